@@ -69,7 +69,11 @@ With ``cache_dir`` the mesh is stored as ``<cache_dir>/<key>.msh`` (gmsh MSH 4.1
 second order), ``key`` being a hash of the geometry, the settings and :data:`MESHER_VERSION`.
 A file that is present is read back (meshio) without calling gmsh. The file is written
 atomically. A cache file that cannot be read, or whose mesh fails the checks (volume, groups),
-is *regenerated* (overwritten atomically) and a warning is logged.
+is *regenerated* (overwritten atomically) and a warning is logged; so is a folder or other
+non-file in its place. The mesh is generated in a temporary folder beside the cache entry
+(``.mesh-<host>-<pid>-*``); SIGTERM/SIGINT during gmsh arrive as ``KeyboardInterrupt`` once the
+gmsh call returns, and the folder is removed; a folder left by a killed process is removed by
+the next build (:func:`remove_stale_temporaries`).
 
 References
 ----------
@@ -362,6 +366,13 @@ def _gmsh_session(*, num_threads: int = 1) -> Iterator[object]:
     saved = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)} if main_thread else {}
     # interruptible=False: gmsh must not install its own SIGINT handler (library code)
     gmsh.initialize(readConfigFiles=False, interruptible=False)
+    # gmsh.initialize has just replaced the C-level SIGTERM/SIGINT handlers by its own, which end
+    # the process at once (exit -15, no run.json, the temporary mesh folder left behind). Put
+    # Python's back for the session: a signal during gmsh.model.mesh.generate is then delivered
+    # when the call returns, as KeyboardInterrupt, and every cleanup runs.
+    for sig, handler in saved.items():
+        if handler is not None:
+            signal.signal(sig, handler)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.Verbosity", 2)
@@ -546,6 +557,69 @@ def _read_cached(path: Path, geometry: MembraneGeometry):
 
 
 # ---------------------------------------------------------------------------------------------
+# temporaries of the cache
+
+#: Temporary mesh folders in the cache are ``.mesh-<host>-<pid>-<random>``: the process that made
+#: one can be told alive or dead, so a folder left by a killed run (SIGKILL) is removed by the
+#: next build while a concurrent build's (a sweep's other worker) is left alone.
+_TEMP_PREFIX = ".mesh-"
+#: A temporary folder from another host, or of the older unnamed form, counts as stale after this.
+STALE_AFTER_S = 24 * 3600.0
+
+
+def _host() -> str:
+    return "".join(c if c.isalnum() else "_" for c in os.uname().nodename)[:40] or "host"
+
+
+def _temp_prefix() -> str:
+    return f"{_TEMP_PREFIX}{_host()}-{os.getpid()}-"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, ValueError):
+        return True  # exists (another user's) or unknowable: leave it
+    return True
+
+
+def remove_stale_temporaries(cache_dir: str | os.PathLike) -> list[Path]:
+    """Remove the temporary mesh folders of dead processes from ``cache_dir``; returns them.
+
+    A folder of this host whose process has ended is stale at once; one of another host (a
+    shared cache) or without a process id only after :data:`STALE_AFTER_S`.
+    """
+    import shutil
+    import time
+
+    removed = []
+    host = _host()
+    try:
+        entries = list(Path(cache_dir).glob(_TEMP_PREFIX + "*"))
+    except OSError:
+        return removed
+    for entry in entries:
+        parts = entry.name[len(_TEMP_PREFIX):].split("-")
+        if len(parts) >= 3 and parts[0] == host and parts[1].isdigit():
+            stale = not _pid_alive(int(parts[1]))
+        else:
+            try:
+                stale = time.time() - entry.lstat().st_mtime > STALE_AFTER_S
+            except OSError:
+                continue
+        if stale:
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink(missing_ok=True)
+            logger.info("removed %s, left by an interrupted mesh build", entry)
+            removed.append(entry)
+    return removed
+
+
+# ---------------------------------------------------------------------------------------------
 # public entry point
 
 
@@ -596,6 +670,14 @@ def build_mesh(
     target: Path | None = None
     if cache_dir is not None:
         target = Path(cache_dir) / f"{key}.msh"
+        if target.exists() and not target.is_file():
+            logger.warning("mesh cache %s is not a file; replacing it", target)
+            if target.is_dir() and not target.is_symlink():
+                import shutil
+
+                shutil.rmtree(target)
+            else:
+                target.unlink()
         if target.is_file():
             report(0.0, f"reading cached mesh {target.name}")
             try:
@@ -611,7 +693,8 @@ def build_mesh(
     out_dir = target.parent if target is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out_dir, prefix=".mesh-") as tmp:
+        remove_stale_temporaries(out_dir)
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=_temp_prefix()) as tmp:
         tmp_path = Path(tmp) / f"{key}.msh"
         _generate_msh(tmp_path, geometry, settings, layout, num_threads, report)
         report(0.8, "converting to scikit-fem")
