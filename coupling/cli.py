@@ -14,7 +14,7 @@ from pathlib import Path
 
 import click
 
-from coupling.design import Design, design_toml, load_design, preset
+from coupling.design import Design, design_toml, load_design, preset, safe_name
 
 
 def _version_text() -> str:
@@ -109,7 +109,7 @@ def init_cmd(path: Path, preset_name: str, force: bool) -> None:
 
     if path.exists() and not force:
         raise click.ClickException(f"{path} exists; use --force to overwrite")
-    d = dataclasses.replace(preset(preset_name), name=path.stem)
+    d = dataclasses.replace(preset(preset_name), name=safe_name(path.stem))
     atomic_write_text(path, design_toml(d))
     click.echo(f"wrote {path} (preset {preset_name})")
 

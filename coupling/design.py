@@ -28,10 +28,13 @@ import dataclasses
 import hashlib
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping
+
+from fem.mesh import MembraneGeometry, MeshSettings, estimate_dofs
 
 
 class DesignError(ValueError):
@@ -52,12 +55,61 @@ class _Key:
     doc: str
 
 
+#: Largest magnitude a number may have anywhere in a design (a 401-digit TOML integer is refused,
+#: not converted to an overflowing float).
+_HUGE = 1e300
+
+
+def _num(v) -> bool:
+    """A finite real number (not a bool), small enough to become a float."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    if isinstance(v, int):
+        return abs(v) <= _HUGE
+    return math.isfinite(v)
+
+
 def _pos(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+    return _num(v) and v > 0
 
 
 def _nonneg(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
+    return _num(v) and v >= 0
+
+
+def _within(lo: float, hi: float, *, lo_open: bool = False) -> Callable[[Any], bool]:
+    """``lo ≤ v ≤ hi`` (``lo < v`` with ``lo_open``): the sane physical range of a size."""
+    return lambda v: _num(v) and (v > lo if lo_open else v >= lo) and v <= hi
+
+
+def _values(check: Callable[[Any], bool], max_len: int) -> Callable[[Any], bool]:
+    """A non-empty list of at most ``max_len`` values that each pass ``check``."""
+    return lambda v: isinstance(v, list) and 0 < len(v) <= max_len and all(check(x) for x in v)
+
+
+#: Most values in one of the operation lists (openings, supplies): every combination is a transient.
+MAX_LIST_VALUES = 200
+#: Default limit of the FEM's unknowns (P2 displacement + P1 pressure), checked on load from the
+#: mesh layout before anything is meshed; ``fem.max_dofs`` raises it. 1.5 million admits level 5
+#: of the default membrane (1.40 million DOFs, several GB for the direct solver).
+DEFAULT_MAX_DOFS = 1_500_000
+
+#: A design's name is its output folder ``results/<name>/`` and part of file names, so it must be
+#: a safe file name on every system: 1–64 characters from ``A–Z a–z 0–9 . _ + -`` not starting
+#: with ``.`` or ``-`` (no separators, no ``..``, no control or invisible characters).
+NAME_RULE = "1–64 characters from A–Z a–z 0–9 . _ + -, not starting with . or -"
+_NAME_RE = re.compile(r"[A-Za-z0-9_+][A-Za-z0-9._+-]{0,63}")
+
+
+def name_ok(name) -> bool:
+    """True if ``name`` is a safe design/study name (:data:`NAME_RULE`)."""
+    return isinstance(name, str) and _NAME_RE.fullmatch(name) is not None
+
+
+def safe_name(text: str) -> str:
+    """A valid name made from ``text`` (a file's stem): other characters become ``_``."""
+    out = re.sub(r"[^A-Za-z0-9._+-]", "_", text)[:64].lstrip(".-")
+    return out if name_ok(out) else "design"
 
 
 def _choice(*options: str) -> Callable[[Any], bool]:
@@ -77,40 +129,44 @@ MEMBRANE_LAWS = ("fem", "analytic", "bulge_fit", "linear_fit")
 
 _SPEC: dict[str, list[_Key]] = {
     "membrane": [
-        _k("length_um", "length_m", 1e-6, "> 0", _pos, "membrane length lm (Table 1)"),
-        _k("width_um", "width_m", 1e-6, "> 0", _pos, "membrane width wm (Table 1)"),
-        _k("thickness_um", "thickness_m", 1e-6, "> 0", _pos, "membrane thickness tm (Table 1)"),
+        _k("length_um", "length_m", 1e-6, "10 … 20000", _within(10, 20000), "membrane length lm (Table 1)"),
+        _k("width_um", "width_m", 1e-6, "10 … 20000", _within(10, 20000), "membrane width wm (Table 1)"),
+        _k("thickness_um", "thickness_m", 1e-6, "1 … 2000 (and the mesh within fem.max_dofs)",
+           _within(1, 2000), "membrane thickness tm (Table 1)"),
     ],
     "material": [
-        _k("young_mpa", "young_pa", 1e6, "> 0", _pos, "Young's modulus E of PDMS (Table 2)"),
+        _k("young_mpa", "young_pa", 1e6, "0.001 … 10000", _within(1e-3, 1e4),
+           "Young's modulus E of PDMS (Table 2)"),
         _k("poisson", "poisson", 1.0, "0 < ν < 0.5", lambda v: _pos(v) and v < 0.5,
            "Poisson ratio ν used by the FEM (Table 2)"),
-        _k("density_kg_m3", "density_kg_m3", 1.0, "> 0", _pos,
+        _k("density_kg_m3", "density_kg_m3", 1.0, "1 … 100000", _within(1, 1e5),
            "PDMS density (Table 2 prints 0.97 kg/m³; 970 is meant)"),
     ],
     "chamber": [
-        _k("length_um", "length_m", 1e-6, "> 0", _pos, "gas chamber length la (Table 1)"),
-        _k("width_um", "width_m", 1e-6, "> 0", _pos, "gas chamber width wa (Table 1)"),
-        _k("height_um", "height_m", 1e-6, "> 0", _pos, "gas chamber height ha (Table 1)"),
-        _k("dead_volume_nl", "dead_volume_m3", 1e-12, "≥ 0", _nonneg,
+        _k("length_um", "length_m", 1e-6, "1 … 100000", _within(1, 1e5), "gas chamber length la (Table 1)"),
+        _k("width_um", "width_m", 1e-6, "1 … 100000", _within(1, 1e5), "gas chamber width wa (Table 1)"),
+        _k("height_um", "height_m", 1e-6, "1 … 100000", _within(1, 1e5), "gas chamber height ha (Table 1)"),
+        _k("dead_volume_nl", "dead_volume_m3", 1e-12, "0 … 1e9", _within(0, 1e9),
            "extra gas volume downstream of the valve (valve dead volume, fittings)"),
     ],
     "channel": [
-        _k("length_um", "length_m", 1e-6, "> 0", _pos, "gas channel length l0 (Table 1)"),
-        _k("width_um", "width_m", 1e-6, "> 0", _pos, "gas channel width w0 (Table 1)"),
-        _k("height_um", "height_m", 1e-6, "> 0", _pos, "gas channel height h0 (Table 1)"),
+        _k("length_um", "length_m", 1e-6, "1 … 1e6", _within(1, 1e6), "gas channel length l0 (Table 1)"),
+        _k("width_um", "width_m", 1e-6, "1 … 100000", _within(1, 1e5), "gas channel width w0 (Table 1)"),
+        _k("height_um", "height_m", 1e-6, "1 … 100000", _within(1, 1e5), "gas channel height h0 (Table 1)"),
         _k("resistance", "resistance", None, '"eq2" or "paper"', _choice("eq2", "paper"),
            'channel resistance Ri: "eq2" computes eq 2 (1.50e10 Pa·s/m³ for Table 1); '
            '"paper" uses the printed 1.57e12 (105× too large, physics.md §2)'),
     ],
     "gas": [
-        _k("viscosity_upa_s", "viscosity_pa_s", 1e-6, "> 0", _pos, "N2 dynamic viscosity (paper: 17.544 µPa·s)"),
-        _k("density_kg_m3", "density_kg_m3", 1.0, "> 0", _pos,
+        _k("viscosity_upa_s", "viscosity_pa_s", 1e-6, "0.1 … 1e6", _within(0.1, 1e6),
+           "N2 dynamic viscosity (paper: 17.544 µPa·s)"),
+        _k("density_kg_m3", "density_kg_m3", 1.0, "0.001 … 10000", _within(1e-3, 1e4),
            "N2 reference density for volumetric flow (paper: 1.160 kg/m³)"),
-        _k("temperature_k", "temperature_k", 1.0, "> 0", _pos, "gas temperature"),
-        _k("r_specific_j_kg_k", "r_specific_j_kg_k", 1.0, "> 0", _pos, "specific gas constant of N2"),
-        _k("gamma", "gamma", 1.0, "> 1", lambda v: _pos(v) and v > 1, "heat capacity ratio"),
-        _k("p_atm_kpa", "p_atm_pa", 1e3, "> 0", _pos, "ambient (atmospheric) pressure, absolute"),
+        _k("temperature_k", "temperature_k", 1.0, "1 … 5000", _within(1, 5000), "gas temperature"),
+        _k("r_specific_j_kg_k", "r_specific_j_kg_k", 1.0, "1 … 1e6", _within(1, 1e6), "specific gas constant of N2"),
+        _k("gamma", "gamma", 1.0, "1 < γ ≤ 3", _within(1, 3, lo_open=True), "heat capacity ratio"),
+        _k("p_atm_kpa", "p_atm_pa", 1e3, "0.001 … 100000", _within(1e-3, 1e5),
+           "ambient (atmospheric) pressure, absolute"),
     ],
     "valve": [
         _k("calibration", "calibration", None, '"A" or "B"', _choice("A", "B"),
@@ -125,17 +181,22 @@ _SPEC: dict[str, list[_Key]] = {
         _k("map_csv", "map_csv", None, "empty or a path to a .csv file",
            lambda v: isinstance(v, str) and (v == "" or v.lower().endswith(".csv")),
            "a user valve table (CSV: opening [-], dP [kPa], Rv [Pa·s/m³]) in place of the surrogate"),
-        _k("rw_eval_kpa", "rw_eval_pa", 1e3, "> 0", _pos,
+        _k("rw_eval_kpa", "rw_eval_pa", 1e3, "0 < p ≤ 100000", _within(0, 1e5, lo_open=True),
            "pressure at which the linear flow law freezes Rw(opening) (paper: 80 kPa)"),
     ],
     "fem": [
         _k("level", "level", None, "integer 0 … 6", lambda v: isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 6,
            "mesh refinement level (each level refines every size by a fixed ratio)"),
-        _k("dp_max_kpa", "dp_max_pa", 1e3, "> 0", _pos, "largest membrane load of the FEM sweep"),
-        _k("dp_step_kpa", "dp_step_pa", 1e3, "0 < step ≤ 5 kPa", lambda v: _pos(v) and v <= 5,
+        _k("dp_max_kpa", "dp_max_pa", 1e3, "0 < ΔP ≤ 10000", _within(0, 1e4, lo_open=True),
+           "largest membrane load of the FEM sweep"),
+        _k("dp_step_kpa", "dp_step_pa", 1e3, "0 < step ≤ 5 kPa and ≤ dp_max_kpa", lambda v: _pos(v) and v <= 5,
            "load-step size of the tabulated curve"),
         _k("load", "load", None, '"follower" or "dead"', _choice("follower", "dead"),
            "pressure load on the deformed face (follower) or the reference face (dead)"),
+        _k("max_dofs", "max_dofs", None, "integer 1000 … 100000000",
+           lambda v: isinstance(v, int) and not isinstance(v, bool) and 1000 <= v <= 100_000_000,
+           "limit of the FEM's unknowns, checked from the mesh layout before meshing (memory ~ 4 kB per "
+           "DOF with the direct solver); not part of the FEM result"),
     ],
     "system": [
         _k("membrane_law", "membrane_law", None,
@@ -151,25 +212,25 @@ _SPEC: dict[str, list[_Key]] = {
            "membrane load argument of C: chamber pressure P2 (physical) or P1 − P2 (Fig 8a caption)"),
         _k("frozen_compliance", "frozen_compliance", None, "true or false", lambda v: isinstance(v, bool),
            "freeze C at ΔP_eval (model (i), the paper's eq 10/11)"),
-        _k("dp_eval_kpa", "dp_eval_pa", 1e3, "> 0 (0 = use the supply P1)", _nonneg,
+        _k("dp_eval_kpa", "dp_eval_pa", 1e3, "0 … 100000 (0 = use the supply P1)", _within(0, 1e5),
            "ΔP at which a frozen C is evaluated; 0 means P1 (44.6 kPa reproduces the printed 0.477 ms)"),
         _k("gas_capacitance", "gas_capacitance", None, '"none", "isothermal" or "adiabatic"',
            _choice("none", "isothermal", "adiabatic"), "gas compressibility in the chamber (+ channel)"),
         _k("gas_volume", "gas_volume", None, '"chamber+channel" or "chamber"',
            _choice("chamber+channel", "chamber"), "gas volume downstream of the valve"),
-        _k("start_pressure_pa", "start_pressure_pa", 1.0, "≥ 0", _nonneg,
+        _k("start_pressure_pa", "start_pressure_pa", 1.0, "0 … 1000", _within(0, 1e3),
            "initial chamber gauge pressure of inflation (the analytic C is infinite at 0)"),
     ],
     "operation": [
-        _k("openings", "openings", None, "a list of 0 < s ≤ 1",
-           lambda v: isinstance(v, list) and len(v) > 0 and all(_pos(x) and x <= 1 for x in v),
+        _k("openings", "openings", None, f"a list of 1 … {MAX_LIST_VALUES} values 0 < s ≤ 1",
+           _values(_within(0, 1, lo_open=True), MAX_LIST_VALUES),
            "valve openings to simulate"),
-        _k("supplies_kpa", "supplies_pa", 1e3, "a list of values > 0",
-           lambda v: isinstance(v, list) and len(v) > 0 and all(_pos(x) for x in v),
+        _k("supplies_kpa", "supplies_pa", 1e3, f"a list of 1 … {MAX_LIST_VALUES} values 0 < P1 ≤ 100000",
+           _values(_within(0, 1e5, lo_open=True), MAX_LIST_VALUES),
            "supply (gauge) pressures P1"),
-        _k("target_deflection_um", "target_deflection_m", 1e-6, "> 0", _pos,
+        _k("target_deflection_um", "target_deflection_m", 1e-6, "0 < δ ≤ 100000", _within(0, 1e5, lo_open=True),
            "deflection whose arrival time t_target is reported (inflation)"),
-        _k("release_deflection_um", "release_deflection_m", 1e-6, "> 0", _pos,
+        _k("release_deflection_um", "release_deflection_m", 1e-6, "0 < δ ≤ 100000", _within(0, 1e5, lo_open=True),
            "deflection below which the membrane counts as released (deflation)"),
         _k("deflate", "deflate", None, "true or false", lambda v: isinstance(v, bool),
            "also simulate deflation (venting through the same path)"),
@@ -248,6 +309,7 @@ class FemSpec:
     dp_max_pa: float = 200e3
     dp_step_pa: float = 5e3
     load: str = "follower"
+    max_dofs: int = DEFAULT_MAX_DOFS
 
 
 @dataclass(frozen=True)
@@ -297,9 +359,9 @@ class Design:
     operation: OperationSpec = field(default_factory=OperationSpec)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name or any(c in self.name for c in "/\\"):
-            raise DesignError(f"`name` = {self.name!r}: must be a non-empty string without path separators")
-        if self.preset not in PRESETS:
+        if not name_ok(self.name):
+            raise DesignError(f"`name` = {_short(self.name)}: must be a safe file name, {NAME_RULE}")
+        if not isinstance(self.preset, str) or self.preset not in PRESETS:
             raise DesignError(f"`preset` = {self.preset!r}: allowed values are {', '.join(PRESETS)}")
         for sec, keys in _SPEC.items():
             obj = getattr(self, sec)
@@ -308,7 +370,22 @@ class Design:
                 shown = _to_display(value, key)
                 shown = list(shown) if isinstance(shown, tuple) else shown
                 if not key.check(shown):
-                    raise DesignError(f"`{sec}.{key.toml}` = {shown!r} is outside the allowed range: {key.rule}")
+                    raise DesignError(f"`{sec}.{key.toml}` = {_short(shown)} is outside the allowed range: {key.rule}")
+        if self.fem.dp_step_pa > self.fem.dp_max_pa:
+            raise DesignError(f"`fem.dp_step_kpa` = {_round(self.fem.dp_step_pa / 1e3)} is larger than "
+                              f"`fem.dp_max_kpa` = {_round(self.fem.dp_max_pa / 1e3)}; allowed: step ≤ dp_max_kpa")
+        self._check_mesh_size()
+
+    def _check_mesh_size(self) -> None:
+        """The FEM's unknowns, estimated from the mesh layout (no meshing), within fem.max_dofs."""
+        m = self.membrane
+        n = estimate_dofs(MembraneGeometry(m.length_m, m.width_m, m.thickness_m), MeshSettings(level=self.fem.level))
+        if n > self.fem.max_dofs:
+            raise DesignError(
+                f"`fem.level` = {self.fem.level} with the membrane {_round(m.length_m * 1e6)} × "
+                f"{_round(m.width_m * 1e6)} × {_round(m.thickness_m * 1e6)} µm gives about {n:,} FEM unknowns, more "
+                f"than the limit `fem.max_dofs` = {self.fem.max_dofs:,}; use a lower level or a thicker membrane, or "
+                f"raise fem.max_dofs (memory ~ 4 kB per unknown)")
 
     # -- derived ---------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -324,8 +401,24 @@ class Design:
         """Hash of everything the FEM curve depends on (membrane, material, FEM settings)."""
         payload = {s: dataclasses.asdict(getattr(self, s)) for s in ("membrane", "material", "fem")}
         payload["material"].pop("density_kg_m3", None)  # statics: density plays no part
+        payload["fem"].pop("max_dofs", None)  # a limit, not an input of the result
         text = json.dumps(payload, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _short(value, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters (a 5000-character name stays one short line)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10 ** 30:
+        return f"<an integer of about {int(value.bit_length() * 0.30103) + 1} digits>"
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):  # nested too deeply
+        return f"<a {type(value).__name__}>"
+    return _cut(text, limit)
+
+
+def _cut(text: str, limit: int) -> str:
+    return text if len(text) <= limit else text[: limit - 5] + " …" + text[-3:]
 
 
 def _si(value, factor: float) -> float:
@@ -414,9 +507,15 @@ def design_from_mapping(data: Mapping[str, Any], *, source: str = "design") -> D
             f"{source}: unknown key(s) {sorted(unknown_top)}; allowed: name, preset, "
             + ", ".join(f"[{s}]" for s in _SPEC)
         )
-    base = preset(data.get("preset", "physical"))
-    changes: dict[str, Any] = {"preset": data.get("preset", base.preset)}
+    preset_name = data.get("preset", "physical")
+    if not isinstance(preset_name, str) or preset_name not in PRESETS:
+        raise DesignError(f"{source}: `preset` = {_short(preset_name)}; allowed values are "
+                          + ", ".join(f'"{p}"' for p in PRESETS))
+    base = preset(preset_name)
+    changes: dict[str, Any] = {"preset": preset_name}
     if "name" in data:
+        if not name_ok(data["name"]):
+            raise DesignError(f"{source}: `name` = {_short(data['name'])} must be a safe file name, {NAME_RULE}")
         changes["name"] = data["name"]
     for sec, keys in _SPEC.items():
         if sec not in data:
@@ -434,11 +533,9 @@ def design_from_mapping(data: Mapping[str, Any], *, source: str = "design") -> D
         for toml_key, value in table.items():
             key = by_toml[toml_key]
             probe = list(value) if isinstance(value, (list, tuple)) else value
-            if isinstance(probe, int) and not isinstance(probe, bool) and key.factor is not None:
-                probe = float(probe) if key.attr != "level" else probe
             if not key.check(probe):
                 raise DesignError(
-                    f"{source}: `{sec}.{toml_key}` = {value!r} is outside the allowed range: {key.rule}"
+                    f"{source}: `{sec}.{toml_key}` = {_short(value)} is outside the allowed range: {key.rule}"
                 )
             if key.factor is None:
                 si = value
@@ -456,15 +553,34 @@ def design_from_mapping(data: Mapping[str, Any], *, source: str = "design") -> D
         raise DesignError(f"{source}: {exc}") from None
 
 
+#: Largest design or study file read (a design is ~5 kB; anything this big is not one).
+MAX_TOML_BYTES = 1_000_000
+
+
 def read_toml(path: str | Path, *, what: str = "design file", error: type[Exception] = DesignError) -> dict:
-    """Parse a TOML file; a missing file or bad TOML raises ``error`` naming the file."""
+    """Parse a TOML file (UTF-8, a byte-order mark allowed as in the CSV readers); a missing,
+    unreadable, oversized, non-UTF-8 or bad TOML file raises ``error`` naming the file."""
     path = Path(path)
-    if not path.is_file():
-        raise error(f"{what} {path} not found")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        if not path.is_file():
+            raise error(f"{what} {path} not found" + (" (it is a folder)" if path.is_dir() else ""))
+        if path.stat().st_size > MAX_TOML_BYTES:
+            raise error(f"{path}: {path.stat().st_size} bytes, more than the {MAX_TOML_BYTES} a {what} may have")
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise error(f"{what} {path} cannot be read: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r}); save it as "
+                    "UTF-8") from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise error(f"{path}: not valid TOML: {exc}") from None
+        raise error(f"{path}: not valid TOML: {' '.join(str(exc).split())}") from None
+    except RecursionError:
+        raise error(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
+    return data
 
 
 def load_design(path: str | Path) -> Design:
@@ -475,7 +591,7 @@ def load_design(path: str | Path) -> Design:
     """
     path = Path(path)
     data = read_toml(path)
-    data.setdefault("name", path.stem)
+    data.setdefault("name", safe_name(path.stem))
     design = design_from_mapping(data, source=str(path))
     changes = {}
     for sec, attr, toml_key in (("system", "membrane_law", "membrane_law"), ("valve", "map_csv", "map_csv")):
@@ -484,7 +600,7 @@ def load_design(path: str | Path) -> Design:
             continue
         file = Path(value) if Path(value).is_absolute() else (path.parent / value)
         if not file.is_file():
-            raise DesignError(f"{path}: `{sec}.{toml_key}` = {value!r}: file {file} not found")
+            raise DesignError(f"{path}: `{sec}.{toml_key}` = {_short(value)}: file {_cut(str(file), 200)} not found")
         changes.setdefault(sec, {})[attr] = str(file.resolve())
     for sec, kw in changes.items():
         design = replace(design, **{sec: replace(getattr(design, sec), **kw)})
@@ -497,7 +613,7 @@ def design_toml(design: Design, *, commented: bool = True) -> str:
     lines = [
         "# pneumact design file. Keys carry their unit in the name; SI is used inside.",
         "# Start from a preset and override what you need: unknown keys are errors.",
-        f"name = {_toml_value(d['name'])}",
+        f"name = {_toml_value(d['name'])}  # output folder results/<name>/: {NAME_RULE}",
         f"preset = {_toml_value(d['preset'])}  # \"physical\" (default) or \"paper\"",
     ]
     for sec, keys in _SPEC.items():

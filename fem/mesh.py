@@ -335,6 +335,23 @@ def mesh_layout(geometry: MembraneGeometry, settings: MeshSettings) -> dict:
     }
 
 
+def estimate_dofs(geometry: MembraneGeometry, settings: MeshSettings) -> int:
+    """Unknowns of the P2/P1 membrane problem on this mesh, from :func:`mesh_layout` alone
+    (nothing is meshed): 3 displacement components on the P2 nodes of the mapped
+    ``nx × ny × nz`` box, (2nx+1)(2ny+1)(2nz+1), plus the P1 pressure on its vertices. Exact for
+    the mapped mesh (12 675 + 637 = 13 312 at the default level 1)."""
+    lx, ly, lz = geometry.quarter_extent_m
+    beta = settings.clamp_grading
+    tm = geometry.thickness_m
+    n0 = (max(1.0, beta * lx / (settings.centre_size_x_rel * tm)),
+          max(1.0, beta * ly / (settings.centre_size_y_rel * tm)), float(settings.layers))
+    f = settings.ratio ** settings.level
+    if max(n0) * f > 1e7:  # beyond any machine; no need for the exact rounding
+        return int(min(3 * 8 * n0[0] * n0[1] * n0[2] * f ** 3, 1e30))
+    nx, ny, nz = mesh_layout(geometry, settings)["divisions"]
+    return 3 * (2 * nx + 1) * (2 * ny + 1) * (2 * nz + 1) + (nx + 1) * (ny + 1) * (nz + 1)
+
+
 def cache_key(geometry: MembraneGeometry, settings: MeshSettings) -> str:
     """Hash (16 hex digits of SHA-256) of geometry, settings and :data:`MESHER_VERSION`."""
     payload = {

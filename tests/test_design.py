@@ -39,14 +39,14 @@ def test_paper_preset_names_each_assumption():
     "text, message",
     [
         ("[material]\npoisson = 0.5\n", r"`material.poisson` = 0.5 is outside the allowed range: 0 < ν < 0.5"),
-        ("[membrane]\nthickness_um = -4\n", r"`membrane.thickness_um` = -4 is outside the allowed range: > 0"),
+        ("[membrane]\nthickness_um = -4\n", r"`membrane.thickness_um` = -4 is outside the allowed range: 1 … 2000"),
         ("[membrane]\nthickness_um = 0\n", r"thickness_um` = 0 is outside"),
         ("[membrane]\nthicknes_um = 40\n", r"unknown key\(s\) in \[membrane\]: \['thicknes_um'\]"),
         ("[membrme]\nx = 1\n", r"unknown key\(s\) \['membrme'\]"),
         ("[valve]\ncalibration = \"C\"\n", r'allowed range: "A" or "B"'),
         ("[operation]\nopenings = [0.5, 1.2]\n", r"openings` = \[0.5, 1.2\]"),
         ("[fem]\ndp_step_kpa = 10\n", r"0 < step ≤ 5 kPa"),
-        ("preset = \"fast\"\n", r"preset `fast` is unknown"),
+        ("preset = \"fast\"\n", r"`preset` = 'fast'; allowed values are \"physical\", \"paper\""),
         ("[membrane\nthickness_um = 4\n", r"not valid TOML"),
     ],
 )

@@ -151,7 +151,7 @@ def test_study_file_errors_name_the_key(tmp_path, body, match):
 
 
 def test_invalid_base_is_a_study_error():
-    with pytest.raises(StudyError, match=r"`membrane.thickness_um` = -1 is outside the allowed range: > 0"):
+    with pytest.raises(StudyError, match=r"`membrane.thickness_um` = -1 is outside the allowed range: 1 … 2000"):
         study_from_mapping({"base": {"membrane": {"thickness_um": -1}}, "axes": {"material.young_mpa": [1]}})
 
 
@@ -214,7 +214,7 @@ def test_bad_parameters_give_failed_rows_and_analytic_rows_match_eq4(tmp_path):
     assert len(rows) == 4 and res.n_ok == 1 and res.n_failed == 3
     bad_t = rows[(-5, 0.45, 40)]
     assert bad_t["status"] == "failed"
-    assert "`membrane.thickness_um` = -5 is outside the allowed range: > 0" in bad_t["error"]
+    assert "`membrane.thickness_um` = -5 is outside the allowed range: 1 … 2000" in bad_t["error"]
     assert "`system.plane_strain_poisson` = 0.6 is outside the allowed range: 0 < ν ≤ 0.5" \
         in rows[(40, 0.6, 40)]["error"]
     ok = rows[(40, 0.45, 40)]
