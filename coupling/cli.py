@@ -2,7 +2,9 @@
 
 Every subcommand shares the conventions of design.md: ``--design FILE`` or
 ``--preset paper|physical``, ``--out DIR``, ``--level N`` where a mesh is used, ``-q``; any
-error ends with a one-line message and a non-zero exit status. Tests call :func:`main`.
+error ends with a one-line message on stderr and the exit status says what kind it was
+(:data:`EXIT_USAGE`, :data:`EXIT_ERROR`, :data:`EXIT_INTERRUPTED`, as in the README). Tests call
+:func:`main`.
 """
 
 from __future__ import annotations
@@ -15,6 +17,14 @@ from pathlib import Path
 import click
 
 from coupling.design import Design, design_toml, load_design, preset, safe_name
+
+#: Exit status of a command line the CLI cannot parse (unknown option, bad option value, missing
+#: argument): click's and the POSIX utilities' convention.
+EXIT_USAGE = 2
+#: Exit status of an invalid input file or value, or a run that failed.
+EXIT_ERROR = 1
+#: Exit status when interrupted by Ctrl-C (SIGINT) or `kill` (SIGTERM): 128 + SIGINT.
+EXIT_INTERRUPTED = 130
 
 
 def _version_text() -> str:
@@ -179,6 +189,16 @@ def _csv_floats(text: str | None, name: str, factor: float = 1.0):
         raise click.BadParameter(f"{text!r}: expected comma-separated numbers", param_hint=name) from None
 
 
+def _csv_levels(text: str, name: str = "--levels") -> list[int]:
+    """Comma-separated mesh levels: integers 0 … 6 written as such (``1.5`` is an error, not 1)."""
+    cells = [v.strip() for v in text.split(",") if v.strip()]
+    bad = [v for v in cells if not (v.isascii() and v.isdigit() and int(v) <= 6)]
+    if bad or not cells:
+        raise click.BadParameter(f"{text!r}: expected comma-separated integers 0 … 6 (e.g. 0,1,2)",
+                                 param_hint=name)
+    return [int(v) for v in cells]
+
+
 @cli.command("respond")
 @design_options()
 @cache_options
@@ -246,7 +266,7 @@ def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_ca
 
     design = resolve_design(design_file, preset_name)
     out = resolve_out(design, out_dir)
-    lv = [int(v) for v in _csv_floats(levels, "--levels")]
+    lv = _csv_levels(levels)
     result, best, reason, paths = convergence_stage(design, lv, out, cache_dir=cache_dir,
                                                     progress_factory=_progress_factory(quiet),
                                                     figures=not no_figures)
@@ -360,26 +380,29 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
 def _main(argv: list[str] | None) -> int:
     try:
         cli.main(args=argv, prog_name="pneumact", standalone_mode=False)
     except click.exceptions.Exit as exc:
         return int(exc.exit_code or 0)
     except click.UsageError as exc:
-        exc.show()  # usage line + hint, click's format
-        return exc.exit_code
+        # one line, the command's help named (click's own block is three lines)
+        where = exc.ctx.command_path if exc.ctx is not None else "pneumact"
+        click.echo(f"pneumact: usage error: {_one_line(exc.format_message())} (see `{where} --help`)", err=True)
+        return EXIT_USAGE
     except click.ClickException as exc:
-        click.echo(f"pneumact: error: {exc.format_message()}", err=True)
-        return exc.exit_code
-    except click.exceptions.Abort:
-        click.echo("pneumact: aborted", err=True)
-        return 130
-    except KeyboardInterrupt:
+        click.echo(f"pneumact: error: {_one_line(exc.format_message())}", err=True)
+        return EXIT_ERROR
+    except (click.exceptions.Abort, KeyboardInterrupt):  # click turns Ctrl-C at a prompt into Abort
         click.echo("pneumact: interrupted (files already written are complete)", err=True)
-        return 130
+        return EXIT_INTERRUPTED
     except (ValueError, RuntimeError, OSError) as exc:
-        click.echo(f"pneumact: error: {exc}", err=True)
-        return 1
+        click.echo(f"pneumact: error: {_one_line(exc)}", err=True)
+        return EXIT_ERROR
     return 0
 
 
