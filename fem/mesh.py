@@ -374,32 +374,43 @@ def _gmsh_session(*, num_threads: int = 1) -> Iterator[object]:
 
     if gmsh.isInitialized():
         raise RuntimeError("gmsh is already initialised in this process (nested mesh build)")
-    # gmsh's C++ initialisation installs its own handler for SIGTERM (and others) behind
-    # Python's back; the caller's handlers are put back when the session closes
     import signal
     import threading
 
+    # gmsh.initialize replaces the C-level SIGTERM/SIGINT handlers by its own, which end the
+    # process at once (exit -15, no run.json, the temporary mesh folder left behind). Python's
+    # are put back at once for the session: a signal during gmsh.model.mesh.generate is then
+    # delivered when the call returns, as KeyboardInterrupt, and every cleanup runs. The two
+    # signals are blocked meanwhile, so one that arrives during gmsh.initialize waits for
+    # Python's handler. (interruptible=False: gmsh must not install its own SIGINT handler.)
     main_thread = threading.current_thread() is threading.main_thread()
     saved = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)} if main_thread else {}
-    # interruptible=False: gmsh must not install its own SIGINT handler (library code)
-    gmsh.initialize(readConfigFiles=False, interruptible=False)
-    # gmsh.initialize has just replaced the C-level SIGTERM/SIGINT handlers by its own, which end
-    # the process at once (exit -15, no run.json, the temporary mesh folder left behind). Put
-    # Python's back for the session: a signal during gmsh.model.mesh.generate is then delivered
-    # when the call returns, as KeyboardInterrupt, and every cleanup runs.
-    for sig, handler in saved.items():
-        if handler is not None:
-            signal.signal(sig, handler)
+    blocked = {signal.SIGTERM, signal.SIGINT}
+
+    def restore_handlers():
+        for sig, handler in saved.items():
+            if handler is not None:
+                signal.signal(sig, handler)
+
+    initialized = False
     try:
+        if main_thread:
+            signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+        try:
+            gmsh.initialize(readConfigFiles=False, interruptible=False)
+            initialized = True
+            restore_handlers()
+        finally:
+            if main_thread:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, blocked)  # a pending signal is raised here
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.Verbosity", 2)
         gmsh.option.setNumber("General.NumThreads", int(num_threads))
         yield gmsh
     finally:
-        gmsh.finalize()
-        for sig, handler in saved.items():
-            if handler is not None:
-                signal.signal(sig, handler)
+        if initialized:
+            gmsh.finalize()
+        restore_handlers()
 
 
 def _generate_msh(path: Path, geometry: MembraneGeometry, settings: MeshSettings,
