@@ -72,7 +72,7 @@ def _fem_once(args) -> float:
     """Wall time of one FEM sweep of the bench membrane (fresh curve; the mesh may be cached)."""
     level, cache = args
     from coupling.design import design_from_mapping
-    from coupling.sweep_points import compute_membrane
+    from coupling.sweep.points import compute_membrane
 
     d = design_from_mapping({"fem": {"level": level, "dp_max_kpa": 50}})
     t = time.perf_counter()
@@ -122,9 +122,9 @@ def main(argv=None) -> None:
 
     import tomllib
 
-    from coupling.sweep_points import evaluate_point
-    from coupling.sweep_spec import generate_points, study_from_mapping
-    from coupling.sweep_study import dask_client, run_sweep
+    from coupling.sweep.points import evaluate_point
+    from coupling.sweep.spec import generate_points, study_from_mapping
+    from coupling.sweep.run import dask_client, run_sweep
 
     print(f"machine: {platform.platform()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
           f"load average before {os.getloadavg()[0]:.2f} (shared with other jobs)")

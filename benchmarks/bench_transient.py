@@ -1,4 +1,4 @@
-"""How long one TBC transient takes (coupling.tbc.simulate_transient via response_times).
+"""How long one TBC transient takes (coupling.system.tbc.simulate_transient via response_times).
 
 Cases at opening 0.8, P1 = 80 kPa: the paper preset (model (i), linear Rw), model (ii)
 (analytic C0 P2^-2/3, no gas), the physical default with the compressible valve A (isothermal
@@ -26,10 +26,10 @@ def main() -> None:
     args = ap.parse_args()
 
     from cfd_surrogate.calibration import calibrate_valve
-    from coupling.compliance import AnalyticLaw, FemCurveLaw, LinearFitLaw
-    from coupling.flow import FlowFamily, LinearFlow
-    from coupling.response import response_times, run_response_study
-    from coupling.tbc import SystemModel
+    from coupling.system.compliance import AnalyticLaw, FemCurveLaw, LinearFitLaw
+    from coupling.system.flow import FlowFamily, LinearFlow
+    from coupling.system.response import response_times, run_response_study
+    from coupling.system.tbc import SystemModel
     from fem.curve import MembraneCurve
 
     phys = SystemModel.physical()

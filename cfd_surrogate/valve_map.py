@@ -3,7 +3,7 @@
 This is the data contract between the valve stage and the system model (design.md, "Data
 crossing stages"): the same type whether it was built by :mod:`cfd_surrogate.valve` or read
 from a user's table (a Fluent export or bench measurements; the CSV reader lives in
-:mod:`coupling.valve_outputs`, because this package never imports :mod:`coupling`).
+:mod:`coupling.files.valve`, because this package never imports :mod:`coupling`).
 It depends on numpy and scipy only.
 
 Interpolation is linear in (opening, log ΔP) on log Rv, as the :class:`RegularGridInterpolator`

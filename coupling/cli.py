@@ -8,18 +8,26 @@ error ends with a one-line message and a non-zero exit status. Tests call :func:
 from __future__ import annotations
 
 import dataclasses
+import logging
+import signal
 import sys
 from contextlib import contextmanager
 from pathlib import Path
 
 import click
+from tqdm import tqdm
 
+from coupling.build import system_inputs
 from coupling.design import Design, design_toml, load_design, preset
+from coupling.files._atomic import atomic_write_text
+from coupling.files.gci import gci_summary
+from coupling.mesh_convergence import convergence_stage
+from coupling.pipeline import membrane_stage, mesh_stage, response_stage, run, valve_stage, versions
+from coupling.sweep.run import run_sweep
+from coupling.sweep.spec import load_study, study_template
 
 
 def _version_text() -> str:
-    from coupling.study import versions
-
     v = versions()
     return (f"pneumact {v['pneumact']} (gmsh {v['gmsh']}, scikit-fem {v['scikit-fem']}, "
             f"Python {v['python']})")
@@ -73,8 +81,6 @@ def resolve_out(design: Design, out_dir: Path | None) -> Path:
 @contextmanager
 def progress(total: int | None, desc: str, quiet: bool):
     """A tqdm bar as a callback ``update(n=1, **postfix)``; silent with ``-q``."""
-    from tqdm import tqdm
-
     bar = tqdm(total=total, desc=desc, disable=quiet, unit="step", leave=True, dynamic_ncols=True)
 
     def update(n: int = 1, **postfix) -> None:
@@ -105,8 +111,6 @@ def report(quiet: bool, paths) -> None:
 @click.option("--force", is_flag=True, help="Overwrite an existing file.")
 def init_cmd(path: Path, preset_name: str, force: bool) -> None:
     """Write a commented design file to start from (every key, its unit and allowed range)."""
-    from coupling.tables import atomic_write_text
-
     if path.exists() and not force:
         raise click.ClickException(f"{path} exists; use --force to overwrite")
     d = dataclasses.replace(preset(preset_name), name=path.stem)
@@ -118,8 +122,6 @@ def init_cmd(path: Path, preset_name: str, force: bool) -> None:
 @design_options(with_level=False)
 def valve_cmd(design_file, preset_name, out_dir, quiet) -> None:
     """Valve surrogate: calibrate, tabulate Rv(opening, ΔP), write valve_map.csv and figures."""
-    from coupling.study import valve_stage
-
     design = resolve_design(design_file, preset_name)
     out = resolve_out(design, out_dir)
     stage = valve_stage(design, out)
@@ -155,8 +157,6 @@ def cache_options(f):
 @click.option("--no-figures", is_flag=True, help="Tables only (faster).")
 def run_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh_cache, no_figures) -> None:
     """The main job: membrane FEM, valve map, transients, response times, summary."""
-    from coupling.study import run
-
     design = resolve_design(design_file, preset_name, level)
     out = resolve_out(design, out_dir)
     res = run(design, out, cache_dir=cache_dir, refresh_cache=refresh_cache,
@@ -194,8 +194,6 @@ def _csv_floats(text: str | None, name: str, factor: float = 1.0):
 def respond_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh_cache, membrane_csv, law,
                 valve_csv, openings, supplies_kpa, no_figures) -> None:
     """System model: chamber transients and response times -> transients.csv, response.csv, figures."""
-    from coupling.study import membrane_law_of, membrane_stage, response_stage, valve_of
-
     design = resolve_design(design_file, preset_name, level)
     changes = {}
     if membrane_csv is not None:
@@ -217,8 +215,7 @@ def respond_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refr
     if design.system.membrane_law == "fem":
         curve = membrane_stage(design, None, cache_dir=cache_dir, refresh_cache=refresh_cache,
                                progress_factory=_progress_factory(quiet)).curve
-    valve = valve_of(design)
-    study, paths = response_stage(design, out, membrane_law_of(design, curve), valve,
+    study, paths = response_stage(design, out, system_inputs(design, curve),
                                   progress_factory=_progress_factory(quiet), figures=not no_figures)
     _report_cases(study, quiet)
     report(quiet, paths.values())
@@ -242,8 +239,6 @@ def _report_cases(study, quiet: bool) -> None:
 @click.option("--no-figures", is_flag=True, help="Tables only.")
 def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_cache, levels, no_figures) -> None:
     """Mesh-convergence study: Richardson extrapolation, observed order and GCI per pressure."""
-    from coupling.mesh_convergence import convergence_stage, gci_summary
-
     design = resolve_design(design_file, preset_name)
     out = resolve_out(design, out_dir)
     lv = [int(v) for v in _csv_floats(levels, "--levels")]
@@ -265,8 +260,6 @@ def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_ca
 @cache_options
 def membrane_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh_cache) -> None:
     """Membrane FEM sweep: membrane.csv, membrane.vtu and the deflection/volume figures."""
-    from coupling.study import membrane_stage
-
     design = resolve_design(design_file, preset_name, level)
     out = resolve_out(design, out_dir)
     st = membrane_stage(design, out, cache_dir=cache_dir, refresh_cache=refresh_cache,
@@ -283,8 +276,6 @@ def membrane_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, ref
 @cache_options
 def mesh_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh_cache) -> None:
     """Build (or reuse) the graded quarter-membrane mesh and write it as mesh.vtu."""
-    from coupling.study import mesh_stage
-
     design = resolve_design(design_file, preset_name, level)
     out = resolve_out(design, out_dir)
     mm, path = mesh_stage(design, out, cache_dir=cache_dir, progress_factory=_progress_factory(quiet))
@@ -314,11 +305,6 @@ def mesh_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh
 def sweep_cmd(study_file, template, out_dir, scheduler_address, n_workers, serial, retry_failed, no_figures,
               cache_dir, refresh_cache, quiet) -> None:
     """Design sweep: a base design plus parameter axes -> sweep.csv and figures (resumable)."""
-    import logging
-
-    from coupling.sweep_spec import load_study, study_template
-    from coupling.sweep_study import run_sweep
-
     # the in-process Dask scheduler logs every worker at INFO: keep the terminal to the bar
     logging.getLogger("distributed").setLevel(logging.WARNING)
     if template:
@@ -341,14 +327,10 @@ def sweep_cmd(study_file, template, out_dir, scheduler_address, n_workers, seria
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
-    import logging
-
     # library warnings are shown once, briefly; the per-case ones of the response study are
     # summarised by the commands themselves and recorded in response.csv
-    import signal
-
     logging.basicConfig(level=logging.WARNING, format="pneumact: %(levelname)s: %(message)s")
-    logging.getLogger("coupling.response").setLevel(logging.ERROR)
+    logging.getLogger("coupling.system.response").setLevel(logging.ERROR)
 
     def terminate(signum, frame):  # `kill` ends a run like Ctrl-C: cleanup and run.json happen
         raise KeyboardInterrupt

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from coupling.files._atomic import atomic_open
+
 DPI = 150
 
 
@@ -19,8 +21,6 @@ def pyplot():
 
 def save(fig, path, *, dpi: int = DPI) -> Path:
     """Write ``fig`` to ``path`` atomically (format from the suffix, PNG by default), then close it."""
-    from coupling.tables import atomic_open
-
     path = Path(path)
     with atomic_open(path, "wb") as fh:
         fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")

@@ -1,6 +1,6 @@
 """Figures of the membrane stage: δmax(ΔP), V(ΔP) against the paper's laws, and mesh convergence.
 
-Comparison curves (all from :mod:`coupling.compliance`):
+Comparison curves (all from :mod:`coupling.system.compliance`):
 
 - the paper's FEM fit δmax = 1.284 µm/kPa · ΔP (Liu, Li & Bao 2015, Fig 5);
 - the bulge-test fit, eq 12 (ref. 13 of the paper);
@@ -14,9 +14,17 @@ nL) appear only here, in labels.
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
+
+from coupling.plots._figure import pyplot as _pyplot
+from coupling.plots._figure import save
+from coupling.system import compliance as cc
+from fem.convergence import level_gci
+
+logger = logging.getLogger(__name__)
 
 #: The paper's design point: 100 µm centre deflection at 77.9 kPa (Liu, Li & Bao 2015, §3).
 PAPER_POINT_DP_PA = 77.9e3
@@ -25,22 +33,8 @@ PAPER_POINT_DELTA_M = 100e-6
 EQ12_RANGE_MAX_PA = 110e3
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _save(fig, path: Path) -> Path:
-    from coupling.tables import atomic_open
-
-    path = Path(path)
-    with atomic_open(path, "wb") as fh:
-        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=160, bbox_inches="tight")
-    return path
+    return save(fig, path, dpi=160)
 
 
 def _dp_grid(curve) -> np.ndarray:
@@ -62,8 +56,6 @@ def plot_deflection(curve, path, *, length_m: float, width_m: float, thickness_m
     paper_poisson
         ν of the paper's E' = E/(1 − ν)² (the paper's own number, 3 MPa, uses 0.5).
     """
-    from coupling import compliance as cc
-
     plt = _pyplot()
     dp = _dp_grid(curve)
     e_paper = cc.plane_strain_modulus_pa(young_pa, paper_poisson, "paper")
@@ -105,8 +97,6 @@ def plot_deflection(curve, path, *, length_m: float, width_m: float, thickness_m
 def plot_volume(curve, path, *, length_m: float, width_m: float, thickness_m: float,
                 young_pa: float, poisson: float, paper_poisson: float = 0.5) -> Path:
     """V against ΔP: FEM beside eq 5 on the FEM δmax and eq 7 (eq 4 + 5, both E'); writes ``path``."""
-    from coupling import compliance as cc
-
     plt = _pyplot()
     dp = _dp_grid(curve)
     e_paper = cc.plane_strain_modulus_pa(young_pa, paper_poisson, "paper")
@@ -157,7 +147,6 @@ def plot_convergence(result, path, *, dp_pa: float = 80e3) -> Path:
     else:
         xlabel = "degrees of freedom (quarter model) [-]"
     fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.2))
-    from fem.convergence import level_gci
 
     panels = (
         (axes[0], result.delta_max_m[:, j] * 1e6, result.delta, "delta_max", 1e6, "centre deflection δmax [µm]"),
@@ -196,3 +185,31 @@ def plot_convergence(result, path, *, dp_pa: float = 80e3) -> Path:
         return _save(fig, path)
     finally:
         plt.close(fig)
+
+
+DEFLECTION_PNG = "membrane_deflection.png"
+VOLUME_PNG = "membrane_volume.png"
+CONVERGENCE_PNG = "membrane_convergence.png"
+
+
+def membrane_figures(curve, out_dir, *, geometry, young_pa: float, poisson: float, convergence=None,
+                     paper_poisson: float = 0.5, convergence_dp_pa: float = 80e3) -> dict[str, Path]:
+    """The membrane stage's figures in ``out_dir``: ``membrane_deflection.png``,
+    ``membrane_volume.png`` and, with a :class:`fem.convergence.ConvergenceResult`,
+    ``membrane_convergence.png`` (at ``convergence_dp_pa`` if every level reached it, else at
+    the highest common pressure). ``geometry`` has ``length_m``, ``width_m``, ``thickness_m``;
+    ``young_pa``/``poisson`` give the "correct" E' = E/(1 − ν²), ``paper_poisson`` the paper's
+    E' = E/(1 − ν)². Returns ``{kind: path}``."""
+    out = Path(out_dir)
+    dims = dict(length_m=geometry.length_m, width_m=geometry.width_m, thickness_m=geometry.thickness_m,
+                young_pa=young_pa, poisson=poisson, paper_poisson=paper_poisson)
+    paths = {"deflection_png": plot_deflection(curve, out / DEFLECTION_PNG, **dims),
+             "volume_png": plot_volume(curve, out / VOLUME_PNG, **dims)}
+    if convergence is not None:
+        dp = convergence_dp_pa
+        if not np.any(np.abs(convergence.dp_pa - dp) <= 1e-6):
+            dp = float(convergence.dp_pa[-1])
+            logger.warning("convergence figure at %.1f kPa: %.1f kPa was not reached by every level",
+                           dp / 1e3, convergence_dp_pa / 1e3)
+        paths["convergence_png"] = plot_convergence(convergence, out / CONVERGENCE_PNG, dp_pa=dp)
+    return paths

@@ -7,10 +7,13 @@ the same deformed chamber face, and says which renderer it used.
 
 from __future__ import annotations
 
+import io
 import logging
 from pathlib import Path
 
 import numpy as np
+
+from coupling.files._atomic import atomic_open
 
 log = logging.getLogger(__name__)
 
@@ -42,8 +45,6 @@ def render_deformed_membrane(
     renderer
         ``"auto"`` (pyvista, falling back to matplotlib), ``"pyvista"`` or ``"matplotlib"``.
     """
-    from coupling.tables import atomic_open
-
     path = Path(path)
     points_um = np.asarray(points_m) * 1e6
     disp_um = np.asarray(displacement_m) * 1e6
@@ -78,8 +79,6 @@ def _render_pyvista(points_um, tets, disp_um, title) -> bytes:
 
 
 def _pyvista_png(pv, Image, points_um, tets, disp_um, title) -> bytes:
-    import io
-
     cells = np.hstack([np.full((len(tets), 1), 4), tets]).ravel()
     grid = pv.UnstructuredGrid(cells, np.full(len(tets), pv.CellType.TETRA, dtype=np.uint8),
                                points_um + disp_um)
@@ -104,8 +103,6 @@ def _render_matplotlib(points_um, tets, disp_um, title, path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from coupling.tables import atomic_open
 
     tri = _boundary_triangles(tets)
     # the chamber face: boundary triangles whose reference nodes all lie at z = z_min

@@ -8,7 +8,7 @@
 - response time against the supply pressure per opening (Fig 8d);
 - inflation against deflation (the paper claims they are the same; physics.md §5, item 14).
 
-Every function takes a :class:`coupling.response.ResponseStudy` and a path and returns the
+Every function takes a :class:`coupling.system.response.ResponseStudy` and a path and returns the
 path. Display units (kPa, µm, ms) appear only here, in labels.
 """
 
@@ -20,10 +20,20 @@ import numpy as np
 
 from coupling.plots._figure import pyplot as _pyplot
 from coupling.plots._figure import save as _save
+from coupling.system.compliance import AnalyticLaw
 
 #: The paper's C0 = 0.19e-13 m³·Pa^(−1/3) (eq 9, E' = 3 MPa) and the quoted (RwC0, t) points.
 PAPER_C0_M3_PA13 = 1.900e-14
 PAPER_POINTS = ((0.6, 1.67e-3), (0.55, 1.61e-3))
+
+FIGURES = {
+    "compliance_png": "response_compliance.png",
+    "transients_png": "response_transients.png",
+    "deflation_png": "response_transients_deflate.png",
+    "rwc0_png": "response_vs_rwc0.png",
+    "supply_png": "response_vs_supply.png",
+    "inflate_deflate_png": "response_inflate_vs_deflate.png",
+}
 
 
 def _title(ax, text: str, study) -> None:
@@ -50,8 +60,6 @@ def study_c0(study) -> tuple[float, str]:
 def plot_compliance(study, path, *, dp_max_pa: float = 200e3) -> Path:
     """C(ΔP) of the law in use against C0·ΔP^(−2/3) with the paper's and the corrected E'
     (eq 8), and C_gas = Vg/p2 (isothermal) of the study's gas volume (log-log)."""
-    from coupling.compliance import AnalyticLaw
-
     plt = _pyplot()
     law = study.law
     hi = min(dp_max_pa, law.dp_max_pa)
@@ -190,3 +198,21 @@ def plot_inflate_vs_deflate(study, path, *, opening: float | None = None, supply
         ax.legend(fontsize=8)
     _title(ax, f"Inflation against deflation, opening {s:g}, P1 = {p1 / 1e3:g} kPa", study)
     return _save(fig, path)
+
+
+def response_figures(study, out_dir) -> dict[str, Path]:
+    """The figures of :data:`FIGURES` in ``out_dir`` for the directions the study ran; returns
+    ``{"compliance_png", "transients_png", "deflation_png" (if deflation was run), "rwc0_png",
+    "supply_png", "inflate_deflate_png" (if both directions were run)} -> path``."""
+    out = Path(out_dir)
+    directions = {c.direction for c in study.cases if c.times is not None}
+    paths = {"compliance_png": plot_compliance(study, out / FIGURES["compliance_png"])}
+    if "inflate" in directions:
+        paths["transients_png"] = plot_transients(study, out / FIGURES["transients_png"])
+        paths["rwc0_png"] = plot_response_vs_rwc0(study, out / FIGURES["rwc0_png"])
+        paths["supply_png"] = plot_response_vs_supply(study, out / FIGURES["supply_png"])
+    if "deflate" in directions:
+        paths["deflation_png"] = plot_transients(study, out / FIGURES["deflation_png"], direction="deflate")
+    if directions == {"inflate", "deflate"}:
+        paths["inflate_deflate_png"] = plot_inflate_vs_deflate(study, out / FIGURES["inflate_deflate_png"])
+    return paths

@@ -4,7 +4,7 @@ One PNG per swept key, ``sweep_<key>.png``, two panels:
 
 - response times at the point's opening and supply: T63 and t97 (= "3.5 T", Liu, Li & Bao
   2015 eq 11) of inflation and deflation, in ms (log axis when they span more than a decade);
-- the load ΔP that gives the target deflection (:func:`coupling.compliance.dp_for_delta_max_pa`)
+- the load ΔP that gives the target deflection (:func:`coupling.system.compliance.dp_for_delta_max_pa`)
   and the point's supply pressure, in kPa; the paper's FEM fit δmax = 1.284 µm/kPa · ΔP
   (Fig 5) gives the reference line ΔP = target / 1.284 µm/kPa.
 
@@ -22,8 +22,10 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from coupling.design import preset
 from coupling.plots._figure import pyplot as _pyplot
 from coupling.plots._figure import save as _save
+from coupling.system.compliance import LINEAR_FIT_M_PER_PA
 
 #: The paper's operating point of its headline response times (Fig 8: P1 = 80 kPa, opening 0.8).
 PAPER_OPERATING_POINT = {"operation.supply_kpa": 80.0, "operation.supplies_kpa": 80.0,
@@ -41,8 +43,6 @@ def paper_value(key: str):
     """The paper's value of a study axis key (display units), or ``None``."""
     if key in PAPER_OPERATING_POINT:
         return PAPER_OPERATING_POINT[key]
-    from coupling.design import preset
-
     sec, _, name = key.partition(".")
     v = preset("paper").to_dict().get(sec, {})
     v = v.get(name) if isinstance(v, Mapping) else None
@@ -71,7 +71,7 @@ def plot_sweep_axis(axis, others: Sequence, inputs: Sequence[Mapping], outputs: 
     Parameters
     ----------
     axis
-        The :class:`coupling.sweep_spec.Axis` on the x axis; ``others`` the other axes.
+        The :class:`coupling.sweep.spec.Axis` on the x axis; ``others`` the other axes.
     inputs, outputs
         Per point: ``{axis key: display value}`` and the record outputs (SI; ``None`` for a
         point without a successful row).
@@ -110,8 +110,6 @@ def plot_sweep_axis(axis, others: Sequence, inputs: Sequence[Mapping], outputs: 
     series(ax_p, "supply_pa", 1e3, "supply pressure P1", "0.4", "_", markersize=12)
     targets = {outputs[i].get("target_deflection_m") for i in keep}
     if len(targets) == 1 and None not in targets:
-        from coupling.compliance import LINEAR_FIT_M_PER_PA
-
         target = targets.pop()
         ax_p.axhline(target / LINEAR_FIT_M_PER_PA / 1e3, color="k", ls="--", lw=0.9,
                      label=f"paper's 1.284 µm/kPa fit: {target / LINEAR_FIT_M_PER_PA / 1e3:.4g} kPa "

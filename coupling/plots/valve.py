@@ -16,8 +16,13 @@ from typing import Mapping
 
 import numpy as np
 
+from coupling.files.valve import PAPER_RW_DP_PA, PAPER_RW_PA_S_PER_M3
 from coupling.plots._figure import pyplot as _pyplot
 from coupling.plots._figure import save as _save
+
+RV_VS_OPENING_PNG = "valve_rv_vs_opening.png"
+RV_VS_DP_PNG = "valve_rv_vs_dp.png"
+RW_VS_OPENING_PNG = "valve_rw_vs_opening.png"
 
 
 def _pick(values: np.ndarray, wanted, k: int = 5) -> list[int]:
@@ -111,3 +116,17 @@ def plot_rw_vs_opening(
     out = _save(fig, path)
     plt.close(fig)
     return out
+
+
+def valve_figures(valve_map, out_dir, *, ri_pa_s_per_m3: float, rw_dp_pa: float = PAPER_RW_DP_PA,
+                  paper_rw: Mapping[float, float] = PAPER_RW_PA_S_PER_M3, title: str | None = None) -> dict[str, Path]:
+    """The valve stage's figures in ``out_dir`` (``valve_rv_vs_opening.png``,
+    ``valve_rv_vs_dp.png``, ``valve_rw_vs_opening.png`` at ``rw_dp_pa`` with ``paper_rw``
+    marked); returns ``{kind: path}``."""
+    out = Path(out_dir)
+    return {
+        "rv_vs_opening_png": plot_rv_vs_opening(valve_map, out / RV_VS_OPENING_PNG, title=title),
+        "rv_vs_dp_png": plot_rv_vs_dp(valve_map, out / RV_VS_DP_PNG, title=title),
+        "rw_vs_opening_png": plot_rw_vs_opening(valve_map, out / RW_VS_OPENING_PNG, ri_pa_s_per_m3=ri_pa_s_per_m3,
+                                                dp_pa=rw_dp_pa, paper_rw=paper_rw, title=title),
+    }

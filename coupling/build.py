@@ -1,0 +1,196 @@
+"""The only code that turns a :class:`~coupling.design.Design` into stage objects.
+
+- the FEM inputs of the membrane (:func:`fem_inputs`) and the key of its cached curve
+  (:func:`fem_cache_key`) and GCI table (:func:`gci_key`);
+- the valve: the calibrated surrogate or the user's table, and the channel resistance Ri
+  (:func:`valve_of`, :class:`ValveStage`);
+- the membrane law, the flow family and the system model of :mod:`coupling.system`
+  (:func:`membrane_law_of`, :func:`flow_family_of`, :func:`system_model_of`), all three at once
+  with :func:`system_inputs`.
+
+``run`` (:mod:`coupling.pipeline`), the paper scenarios, the sweep points and the CLI's
+``respond`` call these; none assembles "law + flow + model" by hand.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from cfd_surrogate.calibration import calibrate_valve
+from cfd_surrogate.channel import RI_PAPER_PA_S_PER_M3, channel_resistance
+from cfd_surrogate.gas import Gas
+from coupling.design import Design, with_changes
+from coupling.files.membrane import read_membrane_csv
+from coupling.files.valve import read_valve_map_csv
+from coupling.system import compliance
+from coupling.system.flow import FlowFamily
+from coupling.system.tbc import SystemModel
+from fem.material import NeoHooke
+from fem.mesh import MembraneGeometry, MeshSettings, cache_key
+
+if TYPE_CHECKING:  # pragma: no cover
+    from cfd_surrogate.valve import PoppetValve
+    from cfd_surrogate.valve_map import ValveMap
+    from fem.curve import MembraneCurve
+
+__all__ = [
+    "FEM_CACHE_VERSION",
+    "ValveStage",
+    "fem_inputs",
+    "fem_cache_key",
+    "gci_key",
+    "channel_resistance_of",
+    "gas_of",
+    "valve_variant",
+    "valve_of",
+    "membrane_law_of",
+    "flow_family_of",
+    "system_model_of",
+    "system_inputs",
+]
+
+#: Bump when the FEM solver changes its answers (tolerances, formulation), so cached curves
+#: computed by an older solver are not reused. The mesher has its own version in the mesh key.
+FEM_CACHE_VERSION = "1"
+
+
+@dataclass
+class ValveStage:
+    """The design's valve: the calibrated surrogate (``valve``; ``None`` with a user table),
+    its Rv(opening, ΔP) table (``valve_map``; filled by the valve stage for the surrogate),
+    the channel resistance Ri, and the stage's time and files."""
+
+    valve: "PoppetValve | None"
+    valve_map: "ValveMap | None"
+    ri_pa_s_per_m3: float
+    seconds: float
+    paths: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------------
+# membrane
+
+
+def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, NeoHooke]:
+    """(MembraneGeometry, MeshSettings, NeoHooke) of the design."""
+    m = design.membrane
+    geometry = MembraneGeometry(length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m)
+    settings = MeshSettings(level=design.fem.level)
+    material = NeoHooke.from_young_poisson(design.material.young_pa, design.material.poisson)
+    return geometry, settings, material
+
+
+def fem_cache_key(design: Design) -> str:
+    """Cache key of the design's FEM curve: the design's FEM inputs, the mesh key (geometry,
+    settings, mesher version) and :data:`FEM_CACHE_VERSION`."""
+    geometry, settings, _ = fem_inputs(design)
+    text = "|".join((design.fem_key(), cache_key(geometry, settings), FEM_CACHE_VERSION))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def gci_key(design: Design) -> str:
+    """Key of the GCI table of the design's membrane (:mod:`coupling.files.gci`): its FEM key
+    at level 0, so that every level of one membrane shares one table."""
+    return with_changes(design, "fem", level=0).fem_key()
+
+
+def membrane_law_of(design: Design, curve: "MembraneCurve | None" = None) -> compliance.MembraneLaw:
+    """The membrane compliance law named by ``system.membrane_law`` (a law name, or the path
+    of a membrane-curve CSV read with :func:`coupling.files.membrane.read_membrane_csv`)."""
+    law = design.system.membrane_law
+    m, mat = design.membrane, design.material
+    if law == "fem":
+        if curve is None:
+            raise ValueError("`system.membrane_law` = \"fem\" needs the FEM curve (run the membrane stage)")
+        return compliance.FemCurveLaw(curve)
+    if law == "analytic":
+        return compliance.AnalyticLaw(length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m,
+                                      young_pa=mat.young_pa, poisson=design.system.plane_strain_poisson,
+                                      modulus=design.system.plane_strain_modulus)
+    if law == "bulge_fit":
+        return compliance.BulgeFitLaw(length_m=m.length_m, width_m=m.width_m)
+    if law == "linear_fit":
+        return compliance.LinearFitLaw(length_m=m.length_m, width_m=m.width_m)
+    return compliance.FemCurveLaw(read_membrane_csv(law), name=f"curve {Path(law).name}")
+
+
+# ---------------------------------------------------------------------------------------------
+# valve, channel, gas
+
+
+def channel_resistance_of(design: Design) -> float:
+    """Ri: eq 2 (Bruus' series) for the design's channel, or the paper's printed 1.57e12."""
+    if design.channel.resistance == "paper":
+        return RI_PAPER_PA_S_PER_M3
+    c = design.channel
+    return channel_resistance(c.length_m, c.width_m, c.height_m, design.gas.viscosity_pa_s)
+
+
+def gas_of(design: Design) -> Gas:
+    """The :class:`cfd_surrogate.gas.Gas` of the design's ``[gas]`` table."""
+    g = design.gas
+    return Gas(viscosity_pa_s=g.viscosity_pa_s, density_ref_kg_m3=g.density_kg_m3,
+               r_specific_j_kg_k=g.r_specific_j_kg_k, temperature_k=g.temperature_k, gamma=g.gamma)
+
+
+def valve_variant(design: Design) -> str:
+    """The flow variant the valve is calibrated and tabulated in (the paper's linear flow and
+    eq 3 use the incompressible convention)."""
+    return "compressible" if design.valve.flow == "compressible" else "incompressible"
+
+
+def valve_of(design: Design) -> ValveStage:
+    """The design's valve: the calibrated surrogate (physics.md §4) or the user's table, and Ri."""
+    ri = channel_resistance_of(design)
+    if design.valve.map_csv:
+        return ValveStage(None, read_valve_map_csv(design.valve.map_csv), ri, 0.0)
+    valve = calibrate_valve(design.valve.calibration, variant=valve_variant(design), ri_pa_s_per_m3=ri,
+                            gas=gas_of(design), slip=design.valve.slip, p_atm_pa=design.gas.p_atm_pa)
+    return ValveStage(valve, None, ri, 0.0)
+
+
+def flow_family_of(design: Design, valve: ValveStage) -> FlowFamily:
+    """The flow law per valve opening (``valve.flow`` of the design) through the design's valve."""
+    if valve.valve is not None:
+        return FlowFamily.from_valve(valve.valve, design.valve.flow, ri_pa_s_per_m3=valve.ri_pa_s_per_m3,
+                                     rw_eval_pa=design.valve.rw_eval_pa)
+    return FlowFamily.from_valve_map(valve.valve_map, design.valve.flow, ri_pa_s_per_m3=valve.ri_pa_s_per_m3,
+                                     rw_eval_pa=design.valve.rw_eval_pa)
+
+
+# ---------------------------------------------------------------------------------------------
+# system model
+
+
+def system_model_of(design: Design) -> SystemModel:
+    """The :class:`coupling.system.tbc.SystemModel` of the design."""
+    s, ch, cn, g = design.system, design.chamber, design.channel, design.gas
+    return SystemModel(
+        compliance_argument=s.compliance_argument,
+        frozen_compliance=s.frozen_compliance,
+        dp_eval_pa=s.dp_eval_pa or None,
+        gas_capacitance=s.gas_capacitance,
+        gas_volume=s.gas_volume,
+        chamber_length_m=ch.length_m, chamber_width_m=ch.width_m, chamber_height_m=ch.height_m,
+        channel_length_m=cn.length_m, channel_width_m=cn.width_m, channel_height_m=cn.height_m,
+        dead_volume_m3=ch.dead_volume_m3,
+        p_atm_pa=g.p_atm_pa,
+        gas=gas_of(design),
+        flow=design.valve.flow,
+        channel_resistance=cn.resistance,
+        rw_eval_pa=design.valve.rw_eval_pa,
+        start_pressure_pa=s.start_pressure_pa,
+    )
+
+
+def system_inputs(design: Design, curve: "MembraneCurve | None" = None, valve: ValveStage | None = None
+                  ) -> tuple[compliance.MembraneLaw, FlowFamily, SystemModel]:
+    """(membrane law, flow family, system model) of the design: what the response study of
+    :mod:`coupling.system.response` takes. ``valve`` reuses a valve already built (else
+    :func:`valve_of`); ``curve`` is the FEM curve for ``system.membrane_law = "fem"``."""
+    if valve is None:
+        valve = valve_of(design)
+    return membrane_law_of(design, curve), flow_family_of(design, valve), system_model_of(design)

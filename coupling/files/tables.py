@@ -1,0 +1,209 @@
+"""CSV tables with units in the header.
+
+Every table a person reads is a CSV whose header cells are ``name [unit]`` in display units
+(``dP [kPa]``, ``delta_max [µm]``, ``Rv [Pa·s/m³]``). This module is the only place where
+display units are converted to and from SI: one table of factors, :data:`UNITS`. An optional
+first line starting with ``#`` carries provenance. Files are written atomically
+(:mod:`coupling.files._atomic`).
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from coupling.files._atomic import atomic_open
+
+#: Display unit -> factor to SI (value_SI = value_display * factor). ASCII spellings accepted.
+UNITS: dict[str, float] = {
+    "-": 1.0,
+    "1": 1.0,
+    "Pa": 1.0,
+    "kPa": 1e3,
+    "MPa": 1e6,
+    "m": 1.0,
+    "mm": 1e-3,
+    "µm": 1e-6,
+    "um": 1e-6,
+    "nm": 1e-9,
+    "m³": 1.0,
+    "m^3": 1.0,
+    "µm³": 1e-18,
+    "um^3": 1e-18,
+    "nL": 1e-12,
+    "pL": 1e-15,
+    "s": 1.0,
+    "ms": 1e-3,
+    "µs": 1e-6,
+    "us": 1e-6,
+    "Pa·s/m³": 1.0,
+    "Pa*s/m^3": 1.0,
+    "Pa s/m3": 1.0,
+    "m³/Pa": 1.0,
+    "m^3/Pa": 1.0,
+    "µm³/kPa": 1e-21,
+    "nL/kPa": 1e-15,
+    "m³/s": 1.0,
+    "m^3/s": 1.0,
+    "µL/min": 1e-9 / 60.0,
+    "uL/min": 1e-9 / 60.0,
+    "kg/s": 1.0,
+    "K": 1.0,
+    "%": 1e-2,
+    "m³·Pa^-1/3": 1.0,
+    "s·Pa^2/3": 1.0,
+}
+
+_HEADER = re.compile(r"^\s*(?P<name>[^\[\]]+?)\s*\[(?P<unit>[^\[\]]*)\]\s*$")
+
+
+class TableError(ValueError):
+    """A CSV table is malformed; the message names the file, line or column and the problem."""
+
+
+def unit_factor(unit: str, *, column: str = "?") -> float:
+    """Factor that converts a value in ``unit`` to SI; raises :class:`TableError` if unknown."""
+    try:
+        return UNITS[unit.strip()]
+    except KeyError:
+        raise TableError(
+            f"column `{column}`: unknown unit `{unit}`; known units: {', '.join(sorted(UNITS))}"
+        ) from None
+
+
+def parse_header(cell: str) -> tuple[str, str]:
+    """Split a header cell ``"name [unit]"`` into ``(name, unit)``; a cell without brackets
+    is a unitless column (unit ``""``)."""
+    m = _HEADER.match(cell)
+    if m is None:
+        return cell.strip(), ""
+    return m.group("name").strip(), m.group("unit").strip()
+
+
+# ---------------------------------------------------------------------------------------------
+# CSV
+
+
+def write_csv(
+    path: str | os.PathLike,
+    columns: Mapping[str, tuple[str, Sequence]],
+    *,
+    comment: str | None = None,
+) -> Path:
+    """Write columns given in SI to a CSV in display units, atomically.
+
+    Parameters
+    ----------
+    columns
+        ``{"name": (display_unit, values_si)}``; values are divided by the unit's factor.
+        Use unit ``""`` for text or unitless columns that are written as they are (a unit
+        ``"-"`` column is dimensionless and gets the header ``name [-]``).
+    comment
+        One line of provenance, written first as ``# comment``.
+    """
+    names = list(columns)
+    data = []
+    lengths = set()
+    header = []
+    for name in names:
+        unit, values = columns[name]
+        values = list(values)
+        lengths.add(len(values))
+        if unit:
+            f = unit_factor(unit, column=name)
+            values = [_fmt(v / f) if _is_number(v) else v for v in values]
+            header.append(f"{name} [{unit}]")
+        else:
+            values = [_fmt(v) if _is_number(v) else ("" if v is None else v) for v in values]
+            header.append(name)
+        data.append(values)
+    if len(lengths) > 1:
+        raise ValueError(f"columns have different lengths: {sorted(lengths)}")
+    with atomic_open(path, "w") as fh:
+        if comment:
+            fh.write("# " + " ".join(comment.splitlines()) + "\n")
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(header)
+        for row in zip(*data):
+            w.writerow(row)
+    return Path(path)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    v = float(v)
+    if np.isnan(v):
+        return "nan"
+    return "0" if v == 0 else f"{v:.10g}"
+
+
+def read_csv(path: str | os.PathLike) -> dict[str, tuple[str, list[str]]]:
+    """Read a unit-headed CSV into ``{name: (unit, raw_cells)}`` (cells as strings).
+
+    Lines starting with ``#`` are comments. Raises :class:`TableError` for a missing file, an
+    empty table, a duplicate column or a ragged row (naming the line).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise TableError(f"{path}: file not found")
+    with path.open(encoding="utf-8-sig", newline="") as fh:
+        lines = [(i + 1, line) for i, line in enumerate(fh) if line.strip() and not line.lstrip().startswith("#")]
+    if not lines:
+        raise TableError(f"{path}: no header line (the file is empty or all comments)")
+    rows = list(csv.reader([line for _, line in lines]))
+    lineno = [n for n, _ in lines]
+    header = [parse_header(c) for c in rows[0]]
+    names = [n for n, _ in header]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise TableError(f"{path}: line {lineno[0]}: duplicate column(s) {sorted(dup)}")
+    out = {n: (u, []) for n, u in header}
+    for k, row in enumerate(rows[1:], start=1):
+        if len(row) != len(names):
+            raise TableError(
+                f"{path}: line {lineno[k]}: {len(row)} cells, the header has {len(names)}"
+            )
+        for (n, _), cell in zip(header, row):
+            out[n][1].append(cell.strip())
+    return out
+
+
+def column_si(
+    table: Mapping[str, tuple[str, list[str]]],
+    name: str,
+    *,
+    allowed_units: Sequence[str] | None = None,
+    source: str = "table",
+) -> np.ndarray:
+    """Column ``name`` of a table from :func:`read_csv`, converted to SI floats.
+
+    Raises :class:`TableError` naming the column if it is missing, has a unit outside
+    ``allowed_units``, or a cell that is not a finite number (with its data-row number).
+    """
+    if name not in table:
+        raise TableError(f"{source}: missing column `{name}`; columns present: {list(table)}")
+    unit, cells = table[name]
+    if allowed_units is not None and unit not in allowed_units:
+        raise TableError(
+            f"{source}: column `{name}` has unit `{unit or '(none)'}`; allowed: {', '.join(allowed_units)}"
+        )
+    f = unit_factor(unit, column=name) if unit else 1.0
+    vals = np.empty(len(cells))
+    for i, c in enumerate(cells):
+        try:
+            vals[i] = float(c)
+        except ValueError:
+            raise TableError(f"{source}: column `{name}`, data row {i + 1}: `{c}` is not a number") from None
+        if not np.isfinite(vals[i]):
+            raise TableError(f"{source}: column `{name}`, data row {i + 1}: value `{c}` is not finite")
+    return vals * f

@@ -1,0 +1,65 @@
+"""System-model variants of designs for comparisons: one design (or a variant of it) ->
+(membrane law, flow family, system model) -> response times.
+
+:class:`Scenarios` runs the named variants of physics.md §3.3 built from the two presets
+(:data:`VARIANTS`: the paper's model (i), models (ii) and (ii-b), the physical default and a
+doubled chamber) and any design, reusing valve calibrations. The paper-vs-physics summary and
+the findings of :mod:`coupling.paper.findings` are computed with it.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from coupling.build import ValveStage, system_inputs, valve_of
+from coupling.design import Design, with_changes
+from coupling.system.response import response_times
+
+
+class Scenarios:
+    """Builds and runs system-model variants of designs, reusing valve calibrations.
+
+    ``respond(label, opening, supply_pa, direction)`` runs the labelled variant of
+    :data:`VARIANTS`; the paper-vs-physics summary and the findings use it.
+    """
+
+    def __init__(self, physical: Design, paper: Design, curve=None):
+        self.physical, self.paper, self.curve = physical, paper, curve
+        self._valves: dict = {}
+        self._results: dict = {}
+
+    def valve(self, design: Design) -> ValveStage:
+        key = (design.valve, design.channel, design.gas)
+        if key not in self._valves:
+            self._valves[key] = valve_of(design)
+        return self._valves[key]
+
+    def build(self, design: Design):
+        """(membrane law, flow family, system model) of ``design`` (:func:`coupling.build.system_inputs`)."""
+        return system_inputs(design, self.curve, self.valve(design))
+
+    def run(self, design: Design, opening: float, supply_pa: float, direction: str = "inflate"):
+        law, family, model = self.build(design)
+        _, rt = response_times(law, family(opening), model, supply_pa=supply_pa, direction=direction,
+                               target_deflection_m=design.operation.target_deflection_m,
+                               release_deflection_m=design.operation.release_deflection_m)
+        return rt
+
+    def variant(self, label: str) -> Design:
+        return VARIANTS[label](self)
+
+    def respond(self, label: str, opening: float, supply_pa: float, direction: str = "inflate"):
+        key = (label, opening, supply_pa, direction)
+        if key not in self._results:
+            self._results[key] = self.run(self.variant(label), opening, supply_pa, direction)
+        return self._results[key]
+
+
+#: Named model variants of physics.md §3.3 built from the two presets.
+VARIANTS: dict[str, Callable[[Scenarios], Design]] = {
+    "paper": lambda s: s.paper,
+    "ii": lambda s: with_changes(s.paper, "system", frozen_compliance=False),
+    "ii-b": lambda s: with_changes(s.paper, "system", frozen_compliance=False, compliance_argument="P1-P2"),
+    "physical": lambda s: s.physical,
+    "physical-2x-chamber": lambda s: with_changes(s.physical, "chamber", height_m=2 * s.physical.chamber.height_m),
+}

@@ -1,0 +1,183 @@
+"""``summary.md``: the paper's headline numbers beside the paper preset's and the physical
+default's, which assumption moves each one, and the paper's errors with computed evidence.
+
+Attribution: starting from the paper preset, each of the paper's assumptions
+(:data:`coupling.design.PAPER_ASSUMPTIONS`) is switched to the physical default's setting *alone*
+and the response time recomputed; the change says how much that assumption is responsible for.
+One-at-a-time changes do not add up exactly (the model is nonlinear); the last row switches all
+of them, which is the physical default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Sequence
+
+from coupling.build import channel_resistance_of, membrane_law_of
+from coupling.design import PAPER_ASSUMPTIONS, Design, preset, with_changes
+from coupling.files._atomic import atomic_write_text
+from coupling.paper.findings import Evidence, Finding, check_paper
+from coupling.paper.scenarios import Scenarios
+from coupling.system import compliance as cp
+from coupling.system.response import effective_rw_pa_s_per_m3
+
+P80 = 80e3
+
+
+def _ms(t) -> str:
+    return "not reached" if t is None else f"{t * 1e3:.3g} ms"
+
+
+def _kpa(p) -> str:
+    return "not reached" if p is None else f"{p / 1e3:.4g} kPa"
+
+
+def _switch(paper: Design, physical: Design, dotted: str) -> Design:
+    sec, key = dotted.split(".")
+    new = dataclasses.replace(getattr(paper, sec), **{key: getattr(getattr(physical, sec), key)})
+    return dataclasses.replace(paper, **{sec: new})
+
+
+def attribution(scen, opening: float = 0.8, supply_pa: float = P80, metric: str = "t97") -> list[tuple[str, str, str]]:
+    """Rows (assumption, metric with only it corrected, factor vs the paper preset)."""
+    base = scen.run(scen.paper, opening, supply_pa).get(metric)  # analytic law: always defined
+    rows = [("paper preset (all of the paper's assumptions)", _ms(base), "1")]
+    for dotted, text in PAPER_ASSUMPTIONS.items():
+        try:
+            t = scen.run(_switch(scen.paper, scen.physical, dotted), opening, supply_pa).get(metric)
+            factor = "—" if (t is None or base is None) else f"{t / base:.3g}"
+            rows.append((f"`{dotted}` → {getattr(getattr(scen.physical, dotted.split('.')[0]), dotted.split('.')[1])!r}: "
+                         f"corrects {text}", _ms(t), factor))
+        except Exception as exc:  # a variant that cannot run is reported, not hidden
+            rows.append((f"`{dotted}` corrected", f"failed: {exc}", "—"))
+    try:
+        t = scen.run(scen.physical, opening, supply_pa).get(metric)
+        rows.append(("physical default (all corrected)", _ms(t), "—" if t is None or base is None else f"{t / base:.3g}"))
+    except Exception as exc:
+        rows.append(("physical default (all corrected)", f"failed: {exc}", "—"))
+    return rows
+
+
+def headline_rows(scen, *, ri_paper: float, ri_eq2: float) -> list[tuple[str, str, str, str, str]]:
+    """(quantity, paper printed, paper preset, physical default, what moves it)."""
+    phys, paper = scen.physical, scen.paper
+    m = phys.membrane
+    target = phys.operation.target_deflection_m
+    fem_law = cp.FemCurveLaw(scen.curve) if scen.curve is not None else None
+    dp_fem = cp.dp_for_delta_max_pa(fem_law, target) if fem_law is not None else None
+    dp_fit = target / cp.LINEAR_FIT_M_PER_PA
+    ep_paper = cp.plane_strain_modulus_pa(paper.material.young_pa, paper.system.plane_strain_poisson, "paper")
+    ep_right = cp.plane_strain_modulus_pa(phys.material.young_pa, phys.material.poisson, "correct")
+    dp_eq4 = cp.analytic_dp_for_delta_max_pa(target, m.width_m, m.thickness_m, ep_paper)
+    c0_paper = cp.analytic_c0_m3_pa13(m.length_m, m.width_m, m.thickness_m, ep_paper)
+    c0_right = cp.analytic_c0_m3_pa13(m.length_m, m.width_m, m.thickness_m, ep_right)
+    rows = [(
+        f"ΔP for δmax = {target * 1e6:g} µm", "77.9 kPa (≈ 80 kPa)",
+        f"{dp_fit / 1e3:.4g} kPa (its FEM fit 1.284 µm/kPa); eq 4 with its E': {dp_eq4 / 1e3:.4g} kPa",
+        ("FEM not available" if fem_law is None else
+         f"{_kpa(dp_fem)} (large-deformation FEM)" if dp_fem is not None else
+         f"not reached: the FEM curve ends at {fem_law.dp_max_pa / 1e3:.4g} kPa with δmax = "
+         f"{fem_law.delta_max_m(fem_law.dp_max_pa) * 1e6:.4g} µm ({scen.curve.stop_reason})"),
+        "geometric nonlinearity: the paper's FEM is linear (NLGEOM off)",
+    )]
+    star = {0.8: 0.477e-3, 1.0: 1.61e-3 / 3.5}
+    for s, printed in ((0.8, "T = 0.477 ms, t = 1.67 ms"), (1.0, "t = 1.61 ms")):
+        rp = scen.run(paper, s, P80)
+        # the ΔP_eval that reproduces the printed T (eq 10 inverted: T = Rw C0 ΔP^-2/3)
+        rw = _rw(scen, paper, s)
+        dp_star = (rw * c0_paper / star[s]) ** 1.5
+        rs = scen.run(dataclasses.replace(paper, system=dataclasses.replace(paper.system, dp_eval_pa=dp_star)), s, P80)
+        try:
+            rph = scen.run(phys, s, P80)
+            ph = f"T63 = {_ms(rph.t63_s)}, t97 = {_ms(rph.t97_s)}"
+        except Exception as exc:
+            ph = f"failed: {exc}"
+        rows.append((
+            f"response at opening {s:g}, P1 = 80 kPa", printed,
+            f"at ΔP_eval = P1: T = {_ms(rp.t63_s)}, t97 = {_ms(rp.t97_s)}; at ΔP_eval = {dp_star / 1e3:.3g} kPa: "
+            f"T = {_ms(rs.t63_s)}, t97 = {_ms(rs.t97_s)}",
+            ph, "gas compressibility (see the attribution table), then the membrane law",
+        ))
+    rows.append(("channel resistance Ri (eq 2)", "1.57e12 Pa·s/m³", f"{ri_paper:.4g} Pa·s/m³ (printed value kept)",
+                 f"{ri_eq2:.4g} Pa·s/m³", "arithmetic error in the paper's eq 2 evaluation (105×)"))
+    c_fem = (f"; FEM C(80 kPa) = {fem_law.compliance_m3_per_pa(P80):.3g} m³/Pa"
+             if fem_law is not None and fem_law.dp_max_pa >= P80 else "")
+    rows.append(("C0 (eq 9)", "0.19e-13 m³·Pa^-1/3", f"{c0_paper:.4g} m³·Pa^-1/3 (E' = {ep_paper / 1e6:.3g} MPa)",
+                 f"{c0_right:.4g} (E' = {ep_right / 1e6:.4g} MPa); C0·(80 kPa)^-2/3 = {c0_right * P80 ** (-2 / 3):.3g} m³/Pa{c_fem}",
+                 "plane-strain modulus E/(1−ν)² instead of E/(1−ν²); the FEM replaces eq 9 altogether"))
+    return rows
+
+
+def _rw(scen, design: Design, opening: float) -> float:
+    law, family, model = scen.build(design)
+    return effective_rw_pa_s_per_m3(family(opening), model)
+
+
+def _table(header: Sequence[str], rows) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(str(c).replace("|", "\\|") for c in r) + " |" for r in rows]
+    return out
+
+
+def render_summary(*, design_name: str, headline, attribution_rows, findings: Sequence[Finding],
+                   notes: Sequence[str] = ()) -> str:
+    lines = [
+        f"# pneumact summary: {design_name}",
+        "",
+        "Liu, Li & Bao 2015 (J. Lab. Autom., DOI 10.1177/2211068215584769) as printed, the `paper` preset "
+        "(the paper's assumptions, each a named setting), and the `physical` default (large-deformation FEM "
+        "membrane, isothermal gas in chamber + channel, compressible valve flow, eq 2's Ri).",
+        "",
+        "## Headline numbers",
+        "",
+        *_table(("quantity", "paper (printed)", "paper preset", "physical default", "what moves it"), headline),
+        "",
+        "## Which assumption moves the response time (opening 0.8, P1 = 80 kPa, t97 = the paper's 3.5 T)",
+        "",
+        *_table(("assumption corrected alone", "t97", "× paper preset"), attribution_rows),
+        "",
+        f"## The paper's errors, checked ({len(findings)} items of physics.md §5)",
+        "",
+        *_table(("#", "item", "paper", "evidence computed here", "verdict"),
+                [(f.number, f.title, f.paper, f.evidence, f.verdict) for f in findings]),
+    ]
+    if notes:
+        lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
+    return "\n".join(lines) + "\n"
+
+
+def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = None) -> Path:
+    """summary.md: the paper preset beside this design (physical default unless the design is
+    the paper preset itself), attribution, and the findings of physics.md §5."""
+    paper = preset("paper")
+    physical = design if design.preset == "physical" else dataclasses.replace(design, preset="physical")
+    if physical.system.membrane_law == "fem" and curve is None:
+        physical = with_changes(physical, "system", membrane_law="linear_fit")
+    scen = Scenarios(physical, paper, curve)
+    ri_eq2 = channel_resistance_of(with_changes(physical, "channel", resistance="eq2"))
+    ri_paper = channel_resistance_of(with_changes(physical, "channel", resistance="paper"))
+    fem_law = membrane_law_of(with_changes(physical, "system", membrane_law="fem"), curve) if curve is not None else None
+    notes = []
+    if curve is not None and curve.limit_pressure_pa is not None:
+        notes.append(f"The FEM found a limit point at ΔP = {curve.limit_pressure_pa / 1e3:.4g} kPa "
+                     f"({curve.stop_reason}); supplies above it cannot be held by the membrane.")
+    if curve is None:
+        notes.append("No FEM curve in this run: the physical column uses the paper's 1.284 µm/kPa fit.")
+    elif gci is not None:
+        bands = "; ".join(f"{p}: δmax = {r['delta_max_um']:.4g} µm ± {r['GCI_delta_pct']:.2g} %, "
+                          f"V = {r['V_nL']:.4g} nL ± {r['GCI_V_pct']:.2g} %" for p, r in gci["pressures"].items())
+        gap = f" GCI at {gci['not_available']}." if gci.get("not_available") else ""
+        notes.append(f"Discretisation error of the FEM at mesh level {design.fem.level} (GCI, {gci['source']}): "
+                     f"{bands}.{gap}")
+    else:
+        notes.append(f"No convergence study for this membrane yet: `pneumact converge` gives the GCI of level "
+                     f"{design.fem.level}.")
+    text = render_summary(
+        design_name=design.name,
+        headline=headline_rows(scen, ri_paper=ri_paper, ri_eq2=ri_eq2),
+        attribution_rows=attribution(scen),
+        findings=check_paper(Evidence(physical, ri_eq2, ri_paper, fem_law, scen.respond)),
+        notes=notes,
+    )
+    return atomic_write_text(out_dir / "summary.md", text)

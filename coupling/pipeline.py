@@ -1,0 +1,390 @@
+"""The pipeline behind ``pneumact run`` (design.md, "`pneumact run`").
+
+mesh (graded, the design's level) → FEM sweep 0 → dp_max (or the limit point) → valve map →
+compliance law → transients for every opening × supply (inflation and deflation) → response
+times → ``results/<name>/``. Each stage is a function of the :class:`~coupling.design.Design`
+that writes its own files (atomically) as soon as it finishes, so a failure part-way keeps
+everything finished so far; :func:`run` records each stage's status and time in ``run.json``
+whatever happens, then re-raises.
+
+The stage objects come from :mod:`coupling.build` (the only code that reads a Design into
+them). The FEM curve is cached by :func:`coupling.build.fem_cache_key` (membrane, material, FEM
+settings, mesher and solver versions): a second run with the same membrane skips the FEM; any
+change to those inputs invalidates the entry. Model variants for comparisons live in
+:mod:`coupling.paper.scenarios`, the summary in :mod:`coupling.paper.summary`, the
+mesh-convergence study in :mod:`coupling.mesh_convergence`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import platform
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+import meshio
+
+from coupling.build import ValveStage, fem_cache_key, fem_inputs, gci_key, system_inputs, valve_of, valve_variant
+from coupling.design import Design, design_toml
+from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text
+from coupling.files.cache import curve_cache_path, load_curve, save_curve
+from coupling.files.gci import load_gci
+from coupling.files.membrane import write_membrane_outputs
+from coupling.files.response import write_response_outputs
+from coupling.files.tables import write_csv
+from coupling.files.valve import write_valve_outputs
+from coupling.options import ProgressFactory, null_progress
+from coupling.paper.summary import write_summary
+from coupling.plots.membrane import membrane_figures
+from coupling.plots.picture import render_deformed_membrane
+from coupling.plots.response import response_figures
+from coupling.plots.valve import valve_figures
+from coupling.system.response import ResponseStudy, run_response_study
+from fem.curve import MembraneCurve
+from fem.mesh import build_mesh
+
+log = logging.getLogger(__name__)
+
+class StageFailed(RuntimeError):
+    """A stage of the pipeline failed; earlier stages' files are on disk (see run.json)."""
+
+
+@dataclass
+class MembraneStage:
+    curve: MembraneCurve
+    vtu: Path | None                   # deformed full membrane at the last converged load
+    mesh_stats: dict
+    cached: bool
+    seconds: float
+    timings: dict = field(default_factory=dict)
+    paths: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------------
+# valve stage
+
+
+def valve_stage(design: Design, out_dir: Path | None, *, figures: bool = True) -> ValveStage:
+    """The valve of :func:`valve_of`, tabulated as Rv(opening, ΔP); writes valve_map.csv + figures."""
+    t0 = time.perf_counter()
+    stage = valve_of(design)
+    if stage.valve_map is None:
+        stage.valve_map = stage.valve.table(variant=valve_variant(design), p_atm_pa=design.gas.p_atm_pa)
+    if out_dir is not None:
+        stage.paths = write_valve_outputs(stage.valve_map, out_dir, ri_pa_s_per_m3=stage.ri_pa_s_per_m3,
+                                          valve=stage.valve)
+        if figures:
+            stage.paths.update(valve_figures(stage.valve_map, out_dir, ri_pa_s_per_m3=stage.ri_pa_s_per_m3))
+    stage.seconds = time.perf_counter() - t0
+    return stage
+
+
+# ---------------------------------------------------------------------------------------------
+# membrane stage
+
+
+def _partial_membrane_csv(out_dir: Path, points) -> None:
+    """Stream the converged load steps so far to ``membrane.partial.csv`` (atomic rewrite)."""
+    write_csv(out_dir / "membrane.partial.csv", {
+        "dP": ("kPa", [p.dp_pa for p in points]),
+        "delta_max": ("µm", [p.delta_max_m for p in points]),
+        "delta_max_top": ("µm", [p.delta_max_top_m for p in points]),
+        "V": ("nL", [p.swept_volume_m3 for p in points]),
+        "newton_iterations": ("-", [p.newton_iterations for p in points]),
+    }, comment="pneumact: converged load steps of a sweep in progress (removed when the sweep completes)")
+
+
+DIVERGED = "did not converge"
+
+
+def membrane_stage(design: Design, out_dir: Path | None, *, cache_dir: Path | None = Path("meshes"),
+                   refresh_cache: bool = False, progress_factory: ProgressFactory = null_progress,
+                   figures: bool = True, accept_partial: bool = False) -> MembraneStage:
+    """Mesh + FEM sweep of the design's membrane (or the cached curve), then membrane.csv,
+    membrane.vtu, the picture and figures. A load step that fails away from a limit point keeps
+    the converged steps in ``membrane.partial.csv`` and raises :class:`StageFailed`.
+
+    The cache holds the curve (``curve-<key>.npz``) and the deformed state at the last
+    converged load (``state-<key>.vtu``, written by :func:`fem.export.write_state_vtu`).
+
+    With ``accept_partial`` (the convergence study) a diverged sweep returns, and caches, the
+    curve of its converged steps with ``stop_reason`` starting "did not converge"; without it
+    (the main job) such a curve, fresh or cached, raises :class:`StageFailed`.
+    """
+    t0 = time.perf_counter()
+    geometry, settings, material = fem_inputs(design)
+    key = fem_cache_key(design)
+    cache_path = curve_cache_path(cache_dir, key) if cache_dir is not None else None
+    if cache_dir is not None:
+        vtu = Path(cache_dir) / f"state-{key}.vtu"
+    else:
+        vtu = Path(out_dir) / "membrane.vtu" if out_dir is not None else None
+    cached = bool(cache_path is not None and cache_path.exists() and not refresh_cache)
+    timings: dict = {}
+    if cached:
+        curve = load_curve(cache_path)
+        mesh_stats = dict(curve.provenance.get("mesh_stats", {}))
+    else:
+        curve, result, mesh_stats, timings = _solve_membrane(design, geometry, settings, material, out_dir,
+                                                             cache_dir, progress_factory, accept_partial)
+        if vtu is not None:
+            from fem.export import write_state_vtu  # heavy (scikit-fem)
+
+            write_state_vtu(vtu, result.system, result.final_state, field_data={"dP [Pa]": curve.dp_max_pa})
+        if cache_path is not None:
+            save_curve(cache_path, curve)
+    if vtu is not None and not vtu.exists():
+        vtu = None  # a cache entry from before the state was cached: curve only
+    if curve.stop_reason.startswith(DIVERGED) and not accept_partial:
+        raise StageFailed(f"membrane FEM{' (cached)' if cached else ''}: {curve.stop_reason}; the curve of the "
+                          f"converged steps ends at {curve.dp_max_pa / 1e3:.4g} kPa (try another mesh level or a "
+                          f"lower fem.dp_max_kpa)")
+    paths = {}
+    if out_dir is not None:
+        paths = write_membrane_outputs(curve, out_dir)
+        if figures:
+            paths.update(membrane_figures(curve, out_dir, geometry=geometry, young_pa=design.material.young_pa,
+                                          poisson=design.material.poisson))
+        if vtu is not None:
+            paths.update(_write_state_outputs(out_dir, vtu, design, curve, picture=figures))
+    return MembraneStage(curve, vtu, mesh_stats, cached, time.perf_counter() - t0, timings, paths)
+
+
+def build_mesh_with_progress(geometry, settings, cache_dir, progress_factory: ProgressFactory = null_progress):
+    """:func:`fem.mesh.build_mesh` with its fractional progress shown as a 0-100 bar."""
+    with progress_factory(100, "mesh") as update:
+        done = [0]
+
+        def mesh_progress(frac, msg=""):
+            n = int(round(100 * float(frac))) - done[0]
+            if n > 0:
+                update(n)
+                done[0] += n
+
+        mm = build_mesh(geometry, settings, cache_dir=cache_dir, progress=mesh_progress)
+        mesh_progress(1.0)
+    return mm
+
+
+def mesh_stage(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("meshes"),
+               progress_factory: ProgressFactory = null_progress):
+    """Build (or reuse) the design's mesh and write it as ``mesh.vtu``; returns (MembraneMesh, path)."""
+    geometry, settings, _ = fem_inputs(design)
+    mm = build_mesh_with_progress(geometry, settings, cache_dir, progress_factory)
+    m = mm.mesh
+    path = Path(out_dir) / "mesh.vtu"
+    fd, tmp = tempfile.mkstemp(prefix=".mesh.", suffix=".vtu", dir=out_dir)  # meshio writes by name
+    os.close(fd)
+    try:
+        meshio.write(tmp, meshio.Mesh(m.p.T, [("tetra", m.t.T)]), file_format="vtu")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return mm, path
+
+
+def _solve_membrane(design, geometry, settings, material, out_dir, cache_dir, progress_factory,
+                    accept_partial: bool = False):
+    from fem.newton import LoadStepDidNotConverge  # heavy (scikit-fem)
+    from fem.sweep import pressure_targets, sweep_membrane
+
+    mm = build_mesh_with_progress(geometry, settings, cache_dir, progress_factory)
+    n_steps = len(pressure_targets(design.fem.dp_max_pa, design.fem.dp_step_pa)) - 1
+    provenance = {"design_fem_key": design.fem_key(), "fem_cache_key": fem_cache_key(design), "mesh_level": settings.level, "mesh_key": mm.key,
+                  "mesh_stats": {k: v for k, v in mm.stats.items() if k != "cache_hit"},
+                  "element": "P2/P1 Taylor-Hood (mixed u-p)", "load": design.fem.load,
+                  "young_pa": design.material.young_pa, "poisson": design.material.poisson,
+                  "versions": versions()}
+    points = []
+
+    def on_step(point):
+        points.append(point)
+        if out_dir is not None and len(points) > 1:
+            _partial_membrane_csv(out_dir, points)
+
+    with progress_factory(n_steps, "FEM load steps") as update:
+        last = [0.0]
+
+        def step_progress(dp_pa):
+            # targets are uniform: advance the bar by the targets passed (cutback steps add 0)
+            k = int(round(dp_pa / design.fem.dp_max_pa * n_steps)) - int(round(last[0] / design.fem.dp_max_pa * n_steps))
+            update(max(k, 0), dP=f"{dp_pa / 1e3:.1f} kPa")
+            last[0] = dp_pa
+
+        try:
+            result = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa, dp_step_pa=design.fem.dp_step_pa,
+                                    load=design.fem.load, progress=step_progress, on_step=on_step,
+                                    provenance=provenance)
+        except LoadStepDidNotConverge as exc:
+            partial = getattr(exc, "partial_result", None)
+            if accept_partial and partial is not None:
+                result = dataclasses.replace(partial, curve=dataclasses.replace(
+                    partial.curve, stop_reason=f"{DIVERGED}: {exc}"))
+                if out_dir is not None:
+                    (out_dir / "membrane.partial.csv").unlink(missing_ok=True)
+                return result.curve, result, provenance["mesh_stats"], {k: float(v) for k, v in result.timings.items()}
+            raise StageFailed(
+                f"membrane FEM: {exc}. The {len(points)} converged steps are in "
+                f"{(out_dir / 'membrane.partial.csv') if out_dir is not None else '(no output folder)'}"
+            ) from exc
+    if out_dir is not None:
+        (out_dir / "membrane.partial.csv").unlink(missing_ok=True)
+    timings = {k: float(v) for k, v in result.timings.items()}
+    return result.curve, result, provenance["mesh_stats"], timings
+
+
+def _write_state_outputs(out_dir: Path, vtu: Path, design: Design, curve, *, picture: bool = True) -> dict:
+    """membrane.vtu (a copy of the cached state, for ParaView) and membrane.png (picture)."""
+    out = {}
+    target = out_dir / "membrane.vtu"
+    if vtu.resolve() != target.resolve():
+        atomic_copy(vtu, target)
+    out["vtu"] = target
+    if picture:
+        # the picture depends on the state only: render it once beside the cached VTU
+        cached_png = vtu.with_suffix(".png")
+        if not cached_png.exists() or cached_png.stat().st_mtime < vtu.stat().st_mtime:
+            m = meshio.read(vtu)
+            render_deformed_membrane(m.points, m.cells_dict["tetra10"][:, :4], m.point_data["displacement [m]"],
+                                     cached_png,
+                                     title=f"deformed membrane at ΔP = {curve.dp_max_pa / 1e3:.0f} kPa")
+        png = out_dir / "membrane.png"
+        if cached_png.resolve() != png.resolve():
+            atomic_copy(cached_png, png)
+        out["picture_png"] = png
+    return out
+
+
+def versions() -> dict:
+    """Versions of pneumact, its solvers and libraries, Python and the platform (provenance)."""
+    def v(dist: str) -> str:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    out = {d: v(d) for d in ("pneumact", "scikit-fem", "gmsh", "numpy", "scipy", "meshio", "pyvista")}
+    out["python"] = sys.version.split()[0]
+    out["platform"] = platform.platform()
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# response stage and the whole run
+
+
+def response_stage(design: Design, out_dir: Path | None, inputs: tuple, *,
+                   progress_factory: ProgressFactory = null_progress, figures: bool = True):
+    """Transients and response times for every opening × supply (× deflation) of the system
+    ``inputs`` = (law, flow family, model) of :func:`coupling.build.system_inputs`, written as
+    transients.csv, response.csv and figures. Returns (:class:`coupling.system.response.ResponseStudy`, paths)."""
+    law, family, model = inputs
+    op = design.operation
+    directions = ("inflate", "deflate") if op.deflate else ("inflate",)
+    n = len(op.openings) * len(op.supplies_pa) * len(directions)
+    with progress_factory(n, "transients") as update:
+        study = run_response_study(law, family, model,
+                                   op.openings, op.supplies_pa, directions=directions,
+                                   target_deflection_m=op.target_deflection_m,
+                                   release_deflection_m=op.release_deflection_m, progress=update)
+    paths = {}
+    if out_dir is not None:
+        paths = write_response_outputs(study, out_dir)
+        if figures:
+            paths.update(response_figures(study, out_dir))
+    return study, paths
+
+
+@dataclass
+class RunResult:
+    out_dir: Path
+    stages: dict
+    paths: dict
+    membrane: MembraneStage | None = None
+    valve: ValveStage | None = None
+    response: ResponseStudy | None = None
+    gci: dict | None = None
+
+
+def run(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("meshes"), refresh_cache: bool = False,
+        progress_factory: ProgressFactory = null_progress, figures: bool = True) -> RunResult:
+    """The main job (``pneumact run``): every stage, the summary and run.json.
+
+    Each stage's files are written when it finishes. If a stage fails, ``run.json`` records
+    which one and why (the stages before it are complete on disk) and :class:`StageFailed`
+    is raised with a one-line message.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    res = RunResult(out_dir, {}, {})
+    atomic_write_text(out_dir / "design.toml", design_toml(design))
+    res.paths["design"] = out_dir / "design.toml"
+
+    def stage(name: str, fn):
+        t0 = time.perf_counter()
+        try:
+            value = fn()
+        except BaseException as exc:
+            res.stages[name] = {"status": "failed", "error": f"{type(exc).__name__}: {exc}",
+                                "seconds": time.perf_counter() - t0}
+            _write_run_json(res, design, time.perf_counter() - t_start)
+            if isinstance(exc, (KeyboardInterrupt, StageFailed)):
+                raise
+            if isinstance(exc, Exception):
+                raise StageFailed(f"stage `{name}` failed: {exc} (finished stages are in {out_dir}; see run.json)") from exc
+            raise
+        res.stages[name] = {"status": "done", "seconds": time.perf_counter() - t0}
+        _write_run_json(res, design, time.perf_counter() - t_start)  # what is done is on record
+        return value
+
+    needs_fem = design.system.membrane_law == "fem"
+    if needs_fem:
+        res.membrane = stage("membrane", lambda: membrane_stage(
+            design, out_dir, cache_dir=cache_dir, refresh_cache=refresh_cache,
+            progress_factory=progress_factory, figures=figures))
+        res.stages["membrane"]["cached"] = res.membrane.cached
+        res.paths.update(res.membrane.paths)
+        res.gci = load_gci(cache_dir, gci_key(design), design.fem.level)
+    res.valve = stage("valve", lambda: valve_stage(design, out_dir, figures=figures))
+    res.paths.update(res.valve.paths)
+    curve = res.membrane.curve if res.membrane is not None else None
+    inputs = stage("compliance", lambda: system_inputs(design, curve, res.valve))
+    res.response, paths = stage("response", lambda: response_stage(
+        design, out_dir, inputs, progress_factory=progress_factory, figures=figures))
+    res.paths.update(paths)
+    res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci))
+    _write_run_json(res, design, time.perf_counter() - t_start)
+    res.paths["run_json"] = out_dir / "run.json"
+    return res
+
+
+def _write_run_json(res: RunResult, design: Design, seconds: float) -> None:
+    info = {
+        "design": design.to_dict(),
+        "design_fem_key": design.fem_key(),
+        "versions": versions(),
+        "stages": res.stages,
+        "total_seconds": seconds,
+        "files": {k: str(Path(v).name) for k, v in res.paths.items() if isinstance(v, (str, Path))},
+    }
+    if res.gci is not None:
+        info["gci"] = res.gci
+    elif res.membrane is not None:
+        info["gci"] = "not available: run `pneumact converge` (it stores the GCI of each level for later runs)"
+    if res.membrane is not None:
+        c = res.membrane.curve
+        info["membrane"] = {
+            "mesh_stats": res.membrane.mesh_stats, "cached": res.membrane.cached,
+            "fem_timings_s": res.membrane.timings, "stop_reason": c.stop_reason,
+            "limit_pressure_pa": c.limit_pressure_pa, "dp_max_reached_pa": c.dp_max_pa,
+        }
+    atomic_write_json(res.out_dir / "run.json", info)

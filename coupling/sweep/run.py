@@ -1,0 +1,344 @@
+"""Design sweeps (``pneumact sweep STUDY.toml``): Dask execution, resumable results.
+
+A study (:mod:`coupling.sweep.spec`: the study file, its points) is run here: every point not
+yet recorded is evaluated (:mod:`coupling.sweep.points`) on Dask or serially, its record
+written as it finishes, and ``<out>/sweep.csv`` built from the records.
+
+Execution and results
+---------------------
+Points with the same membrane (:meth:`Design.fem_key`) share one FEM task; the points'
+system-model tasks depend on it (a Dask graph: membranes → points). The FEM curve cache
+(:mod:`coupling.files.cache`, ``cache_dir``) makes a membrane solved in an earlier study free.
+Every finished point is written at once to ``<out>/points/<key>.json`` (atomically), where
+``key`` is a hash of the point's whole design; ``sweep.csv`` is rebuilt from those records
+(atomically, at most once a second and at the end). Re-running a study skips the points whose
+record exists (``retry_failed`` recomputes failed ones), so a killed study resumes where it
+stopped and an edited study computes only its new points. A point that fails (bad value,
+solver failure, membrane FEM failure, lost worker) gets a ``failed`` row with the message;
+the others go on.
+
+The local cluster (default) has one single-threaded worker process per core; an existing
+cluster is used unchanged by its address. Workers must import ``pneumact``, and the cache
+folder must be visible to them (a shared path on a multi-machine cluster); the records are
+written by the process that runs the study.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import os
+import time
+import uuid
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+from coupling.files._atomic import atomic_write_json
+from coupling.files.tables import write_csv
+from coupling.options import ProgressFactory, null_progress
+from coupling.pipeline import versions
+from coupling.plots.sweep import plot_sweep
+from coupling.sweep.points import OUTPUT_COLUMNS, MembraneResult, PointResult, compute_membrane, evaluate_point
+from coupling.sweep.spec import RECORD_FORMAT, StudyPoint, StudySpec, generate_points
+
+log = logging.getLogger(__name__)
+
+__all__ = [
+    "SweepResult",
+    "dask_client",
+    "run_sweep",
+    "read_point_records",
+    "write_sweep_csv",
+]
+
+# ---------------------------------------------------------------------------------------------
+# records and sweep.csv
+
+
+def _record_path(out_dir: Path, key: str) -> Path:
+    return Path(out_dir) / "points" / f"{key}.json"
+
+
+def read_point_records(out_dir: str | Path, keys: Sequence[str] | None = None) -> dict[str, dict]:
+    """The point records in ``<out_dir>/points/`` (all, or those of ``keys``). A record that
+    cannot be read, or has another format, is skipped with a warning (its point is computed
+    again)."""
+    folder = Path(out_dir) / "points"
+    paths = ([_record_path(out_dir, k) for k in keys] if keys is not None
+             else sorted(folder.glob("*.json")) if folder.is_dir() else [])
+    records = {}
+    for p in paths:
+        if not p.is_file():
+            continue
+        try:
+            rec = json.loads(p.read_text(encoding="utf-8"))
+            if rec.get("format") != RECORD_FORMAT or rec.get("key") != p.stem:
+                raise ValueError(f"format {rec.get('format')}, key {rec.get('key')}")
+            PointResult.from_record(rec)
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            log.warning("ignoring unreadable point record %s (%s); the point is computed again", p, exc)
+            continue
+        records[p.stem] = rec
+    return records
+
+
+def write_sweep_csv(path: str | Path, spec: StudySpec, points: Sequence[StudyPoint],
+                    records: Mapping[str, Mapping]) -> Path:
+    """``sweep.csv``: one row per point of the study (pending points have an empty status)."""
+    cols: dict[str, tuple[str, list]] = {"point": ("-", [p.index for p in points]), "key": ("", [p.key for p in points])}
+    for axis in spec.axes:
+        vals = []
+        for p in points:
+            v = p.inputs[axis.key]
+            vals.append(("true" if v else "false") if isinstance(v, bool) else v)
+        cols[axis.label] = ("", vals)  # display values as in the study file; the unit is in the label
+    recs = [records.get(p.key) for p in points]
+    for fld, name, unit in OUTPUT_COLUMNS:
+        cols[name] = (unit, [None if r is None else r["outputs"].get(fld) for r in recs])
+    cols["membrane_law"] = ("", [None if p.design is None else p.design.system.membrane_law for p in points])
+    cols["fem_stop_reason"] = ("", [None if r is None else r["info"].get("fem_stop_reason") for r in recs])
+    cols["fem_cached"] = ("", [None if r is None or "fem_cached" not in r["info"]
+                               else str(bool(r["info"]["fem_cached"])).lower() for r in recs])
+    cols["seconds"] = ("s", [None if r is None else r["info"].get("seconds") for r in recs])
+    cols["status"] = ("", ["pending" if r is None else r["status"] for r in recs])
+    cols["error"] = ("", [None if r is None else r.get("error", "") for r in recs])
+    cols["notes"] = ("", [None if r is None else "; ".join(f"{k}: {v}" for k, v in r.get("notes", {}).items())
+                          for r in recs])
+    done = sum(r is not None for r in recs)
+    return write_csv(path, cols, comment=f"pneumact sweep `{spec.name}` ({spec.sampling}, {len(points)} points, "
+                                         f"{done} finished); point records in points/<key>.json")
+
+
+# ---------------------------------------------------------------------------------------------
+# execution
+
+
+@dataclass
+class SweepResult:
+    """What :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    out_dir, points
+        The output folder and the study's points.
+    records
+        ``{key: record}`` of every finished point (this run's and earlier runs').
+    computed
+        Keys computed in this run (including failed ones), in completion order.
+    skipped
+        Keys of points that already had a record.
+    n_ok, n_failed
+        Rows by status.
+    membranes
+        ``{fem_key: seconds}`` of the membrane tasks run (FEM or cache read).
+    paths, seconds, run_id
+        Files written, wall time, the id written into this run's records.
+    """
+
+    out_dir: Path
+    points: list[StudyPoint]
+    records: dict[str, dict]
+    computed: list[str]
+    skipped: list[str]
+    membranes: dict[str, float]
+    paths: dict[str, Path]
+    seconds: float
+    run_id: str
+
+    @property
+    def n_ok(self) -> int:
+        return sum(self.records.get(p.key, {}).get("status") == "ok" for p in self.points)
+
+    @property
+    def n_failed(self) -> int:
+        return sum(self.records.get(p.key, {}).get("status") == "failed" for p in self.points)
+
+
+@contextmanager
+def dask_client(scheduler_address: str | None = None, *, n_workers: int | None = None):
+    """A ``distributed.Client``: of the cluster at ``scheduler_address`` (used as it is), or of
+    a new local cluster of ``n_workers`` single-threaded worker processes (default one per
+    core), closed on exit."""
+    from distributed import Client, LocalCluster
+
+    if scheduler_address:
+        with Client(scheduler_address) as client:
+            yield client
+        return
+    n = n_workers or os.cpu_count() or 1
+    if n < 1:
+        raise ValueError(f"`n_workers` = {n_workers} is outside the allowed range ≥ 1")
+    # one thread per worker: the FEM (gmsh, PARDISO) is process-global / multithreaded itself;
+    # no dashboard: it needs bokeh and a fixed port another study may hold
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def _group_by_membrane(points: Sequence[StudyPoint]) -> tuple[dict[str, list[StudyPoint]], list[StudyPoint]]:
+    groups: dict[str, list[StudyPoint]] = {}
+    lone = []
+    for p in points:
+        if p.design.system.membrane_law == "fem":
+            groups.setdefault(p.design.fem_key(), []).append(p)
+        else:
+            lone.append(p)
+    return groups, lone
+
+
+def _run_serial(groups, lone, *, cache_dir, refresh_cache, on_done, on_membrane):
+    for fem_key, pts in groups.items():
+        mem = compute_membrane(pts[0].design, cache_dir=cache_dir, refresh_cache=refresh_cache)
+        on_membrane(mem)
+        for p in pts:
+            on_done(p, evaluate_point(p.design, mem, point_key=p.key))
+    for p in lone:
+        on_done(p, evaluate_point(p.design, None, point_key=p.key))
+
+
+def _run_dask(client, groups, lone, *, cache_dir, refresh_cache, on_done, on_membrane, run_id):
+    from distributed import as_completed
+
+    futures = {}
+    mem_futures = {}
+    try:
+        for fem_key, pts in groups.items():
+            # the membrane first (priority), then its points depend on it through the graph
+            mf = client.submit(compute_membrane, pts[0].design, cache_dir=cache_dir, refresh_cache=refresh_cache,
+                               key=f"pneumact-membrane-{fem_key}-{run_id}", priority=10)
+            mem_futures[mf] = fem_key
+            for p in pts:
+                futures[client.submit(evaluate_point, p.design, mf, point_key=p.key,
+                                      key=f"pneumact-point-{p.key}-{run_id}")] = p
+        for p in lone:
+            futures[client.submit(evaluate_point, p.design, None, point_key=p.key,
+                                  key=f"pneumact-point-{p.key}-{run_id}")] = p
+        for fut in as_completed(list(futures) + list(mem_futures)):
+            if fut in mem_futures:
+                if fut.status == "finished":
+                    on_membrane(fut.result())
+                fut.release()
+                continue
+            p = futures.pop(fut)
+            if fut.status == "finished":
+                res = fut.result()
+            else:  # lost worker, cancelled, serialisation ...: record and go on
+                exc = fut.exception()
+                res = PointResult.failed(p.key, f"{type(exc).__name__}: {exc}")
+            on_done(p, res)
+            fut.release()
+    finally:
+        left = list(futures) + [f for f in mem_futures if f.status == "pending"]
+        if left:
+            client.cancel(left)
+
+
+def run_sweep(spec: StudySpec, out_dir: str | Path, *, client=None, scheduler_address: str | None = None,
+              n_workers: int | None = None, serial: bool = False, cache_dir: str | Path | None = Path("meshes"),
+              refresh_cache: bool = False, retry_failed: bool = False,
+              progress_factory: ProgressFactory = null_progress, figures: bool | None = None,
+              csv_interval_s: float = 1.0) -> SweepResult:
+    """Run a study: every point not yet recorded, on Dask (or serially), written as it finishes.
+
+    Parameters
+    ----------
+    spec
+        The study (:func:`coupling.sweep.spec.load_study`).
+    out_dir
+        Output folder: ``sweep.csv``, ``study.json``, ``points/<key>.json``, figures.
+    client
+        An existing ``distributed.Client`` to use (not closed). Else ``scheduler_address``
+        (an existing cluster, used unchanged) or a new local cluster of ``n_workers``
+        single-threaded processes (default one per core).
+    serial
+        Run in this process without Dask (debugging; the benchmark's baseline).
+    cache_dir
+        FEM curve and mesh cache (absolute path passed to the workers); ``None`` = no cache.
+    refresh_cache
+        Recompute the FEM curves of this run's membranes.
+    retry_failed
+        Recompute points whose record says ``failed`` (default: a failed point is finished).
+    progress_factory
+        ``progress_factory(total, "sweep points")`` yields ``update(n=1, ok=.., failed=..)``,
+        called once per finished point.
+    figures
+        Draw the figures (default: the study's ``outputs.figures``).
+    csv_interval_s
+        ``sweep.csv`` is rebuilt at most this often while the study runs (and at the end); the
+        per-point records are written at once regardless.
+
+    Returns
+    -------
+    SweepResult
+    """
+    t_start = time.perf_counter()
+    out_dir = Path(out_dir)
+    (out_dir / "points").mkdir(parents=True, exist_ok=True)
+    cache_dir = Path(cache_dir).resolve() if cache_dir is not None else None
+    run_id = uuid.uuid4().hex[:12]
+    points = generate_points(spec)
+    atomic_write_json(out_dir / "study.json", {
+        "study": spec.to_dict(), "versions": versions(), "run_id": run_id,
+        "points": [{"index": p.index, "key": p.key, "inputs": dict(p.inputs), "error": p.error} for p in points],
+    })
+    keys = list(dict.fromkeys(p.key for p in points))
+    records = read_point_records(out_dir, keys)
+    done = {k for k, r in records.items() if r["status"] == "ok" or not retry_failed}
+    skipped = [k for k in keys if k in done]
+    todo: dict[str, StudyPoint] = {}
+    for p in points:
+        if p.key not in done and p.key not in todo:
+            todo[p.key] = p
+    computed: list[str] = []
+    membranes: dict[str, float] = {}
+    paths = {"csv": out_dir / "sweep.csv", "study": out_dir / "study.json"}
+    last_csv = [0.0]
+    counts = {"ok": 0, "failed": 0}
+
+    def flush_csv(force: bool = False) -> None:
+        now = time.perf_counter()
+        if force or now - last_csv[0] >= csv_interval_s:
+            write_sweep_csv(paths["csv"], spec, points, records)
+            last_csv[0] = time.perf_counter()
+
+    log.info("study %s: %d points, %d finished earlier, %d to compute", spec.name, len(points), len(skipped), len(todo))
+    with progress_factory(len(todo), "sweep points") as update:
+        def on_done(p: StudyPoint, res: PointResult) -> None:
+            if not res.key:
+                res = dataclasses.replace(res, key=p.key)
+            rec = res.to_record(inputs=p.inputs, run_id=run_id)
+            atomic_write_json(_record_path(out_dir, p.key), rec)
+            records[p.key] = rec
+            computed.append(p.key)
+            counts[res.status] = counts.get(res.status, 0) + 1
+            if res.status == "failed":
+                log.info("point %d (%s) failed: %s", p.index, p.key, res.error)
+            update(1, ok=counts["ok"], failed=counts["failed"])
+            flush_csv()
+
+        def on_membrane(mem: MembraneResult) -> None:
+            membranes[mem.fem_key] = mem.seconds
+
+        try:
+            invalid = [p for p in todo.values() if p.design is None]
+            for p in invalid:
+                on_done(p, PointResult.failed(p.key, p.error))
+            valid = [p for p in todo.values() if p.design is not None]
+            groups, lone = _group_by_membrane(valid)
+            if valid and serial:
+                _run_serial(groups, lone, cache_dir=cache_dir, refresh_cache=refresh_cache,
+                            on_done=on_done, on_membrane=on_membrane)
+            elif valid:
+                ctx = nullcontext(client) if client is not None else dask_client(scheduler_address, n_workers=n_workers)
+                with ctx as c:
+                    _run_dask(c, groups, lone, cache_dir=cache_dir, refresh_cache=refresh_cache,
+                              on_done=on_done, on_membrane=on_membrane, run_id=run_id)
+        finally:
+            flush_csv(force=True)
+    if spec.figures if figures is None else figures:
+        paths.update(plot_sweep(spec, points, records, out_dir))
+    return SweepResult(out_dir, points, records, computed, skipped, membranes, paths,
+                       time.perf_counter() - t_start, run_id)

@@ -1,0 +1,538 @@
+r"""The throttle-blind-capacitor (TBC) system model: chamber pressure transients.
+
+The chamber (gauge pressure P2, absolute p2 = P2 + p_atm) is fed from a supply step P1 through
+the valve and the gas channel (inflation), or vented to atmosphere through the same path
+(deflation). Mass balance of the gas downstream of the valve (physics.md §3.1)::
+
+    d/dt [ ρ(p2) · (V_fixed + Vm(ΔPm)) ] = ṁ
+    ⇔  ( C_m + C_gas ) dp2/dt = Q2 ≡ ṁ / ρ(p2),        C_gas = Vg / (n p2),   C_m = dVm/dΔPm
+
+with Vg = V_fixed + Vm, V_fixed = chamber (+ channel) (+ dead volume), ΔPm = P2 the membrane
+load (liquid side at 0 gauge), n = 1 (isothermal) or γ (adiabatic) and ρ(p2) = p2/(R_s T_gas).
+
+- Inflow enters at the supply temperature T (for n = γ this is the exact energy balance of
+  adiabatic filling: V/γ dp/dt + p dV/dt = ṁ R_s T).
+- In deflation the remaining gas expands polytropically from equilibrium at T:
+  T_gas = T (p2/p2(0))^((n−1)/n); with n = 1 this is T. (The valve model still evaluates
+  its ṁ at its own gas temperature T; the colder outflow of adiabatic venting is not modelled.)
+- ``gas_capacitance = "none"`` is the paper's n → ∞: (C_m) dP2/dt = Q2.
+- Volume-kind flow laws (linear, incompressible, valve map) give Q2 directly (ṁ = ρ(p2) Q2);
+  mass-kind laws (the compressible valve) give ṁ (:mod:`coupling.system.flow`).
+
+The paper's model (Liu, Li & Bao 2015, eqs 6 and 8-11) is the special case ``gas_capacitance
+= "none"``, linear flow and C_m = C0 ΔP^(−2/3); model (i) of physics.md §3.3 additionally
+freezes C at C0·ΔP_eval^(−2/3) (``frozen_compliance``), which gives the exponential of eq 6
+with T = Rw C.
+
+Singular start. The analytic C_m → ∞ at ΔP = 0, so with no gas capacitance dP2/dt = 0 at
+P2 = 0 exactly (the solution from 0 is not unique). Inflation therefore starts from the stated
+``start_pressure_pa`` (default 0.01 Pa, as physics.md §3.3 does); the value is recorded in the
+:class:`Transient`. Starting at ε instead of 0 removes ≈ 3 Rw C0 ε^(1/3)/P1 from the time
+(model (ii); 0.5 % of T63 at ε = 0.01 Pa, P1 = 80 kPa).
+
+Numerics (style.md §C4). State y = [P2/P_s, m_in/m_s] with P_s = max(P1, P2(0)) and
+m_s = (p_atm + P_s)(V_fixed + Vm(P_s))/(R_s T): both O(1), so the tolerances ``rtol`` (default 1e-8) and
+``atol`` (default 1e-12) apply to scaled variables; the small ``atol`` keeps relative accuracy
+during the S-shaped start from ε. m_in = ∫ṁ dt is a quadrature state (the gas that entered),
+used to check mass conservation. scipy's ``solve_ivp`` with ``LSODA`` by default (switches to
+BDF when stiff; the valve's choking gives a kink in ṁ, not a discontinuity), dense output,
+and events at the thresholds; integration stops at the terminal ``settle`` event (99.9 % of
+the step by default) or at ``t_max_s``. A failure raises :class:`TransientError` with the
+solver's message; NaN is never returned.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from cfd_surrogate.channel import RI_PAPER_PA_S_PER_M3, channel_resistance
+from cfd_surrogate.gas import Gas
+
+log = logging.getLogger(__name__)
+
+__all__ = ["SystemModel", "Transient", "TransientError", "simulate_transient", "gas_capacitance_m3_per_pa"]
+
+_CHOICES = {
+    "compliance_argument": ("P2", "P1-P2"),
+    "gas_capacitance": ("none", "isothermal", "adiabatic"),
+    "gas_volume": ("chamber+channel", "chamber", "membrane"),
+    "flow": ("linear", "incompressible", "compressible"),
+    "channel_resistance": ("eq2", "paper"),
+    "method": ("LSODA", "Radau", "BDF"),
+}
+
+
+def gas_capacitance_m3_per_pa(volume_m3: float, p_abs_pa: float, polytropic_index: float) -> float:
+    """Pneumatic capacitance of a gas volume, C_gas = V/(n p) [m³/Pa] (physics.md §3.1):
+    the volume of gas at p that enters per unit pressure rise under p V^n = const."""
+    return volume_m3 / (polytropic_index * p_abs_pa)
+
+
+@dataclass(frozen=True)
+class SystemModel:
+    """Every choice of the TBC model (SI), validated on construction. Build with
+    :meth:`paper`, :meth:`physical` or :func:`dataclasses.replace`.
+
+    Parameters
+    ----------
+    compliance_argument
+        ``"P2"``: C_m(P2), the membrane load (physical). ``"P1-P2"``: C_m(|P_supply − P2|),
+        the Fig 8a caption read literally (physics.md §2.2, model ii-b). Deflection and
+        volume outputs always use P2.
+    frozen_compliance
+        Freeze C_m at ``dp_eval_pa`` (model (i), eqs 10-11).
+    dp_eval_pa
+        ΔP at which a frozen C_m is evaluated; ``None`` = the supply P1 (inflation) or P2(0)
+        (deflation). 44.6 kPa reproduces the printed T = 0.477 ms.
+    gas_capacitance
+        ``"none"`` (paper), ``"isothermal"`` (default; thermal relaxation ≈ 0.1-0.2 ms ≪ fill
+        time, physics.md §3.1) or ``"adiabatic"`` (n = γ; the fast bound).
+    polytropic_index
+        Override of n for ``"adiabatic"`` (1 < n ≤ γ); ``None`` = γ of ``gas``.
+    gas_volume
+        ``"chamber+channel"`` (the valve at the supply end of the channel), ``"chamber"`` (the
+        valve at the chamber) or ``"membrane"`` (only the gas in the membrane's swept volume,
+        plus any dead volume: with a mass-flow law this is physics.md §3.3 model (ii-c),
+        "compressible valve, analytic membrane, no gas").
+    chamber_*_m, channel_*_m
+        Table 1: la, wa, ha = 500, 200, 100 µm; l0, w0, h0 = 3000, 100, 100 µm.
+    dead_volume_m3
+        Extra gas volume downstream of the valve (unknown; 0 by default).
+    p_atm_pa
+        Ambient pressure (absolute) = supply pressure while venting.
+    gas
+        :class:`cfd_surrogate.gas.Gas` (N2: T = 298.15 K, R_s = 296.8, μ = 17.544e-6,
+        ρ_ref = 1.160, γ = 1.4).
+    flow
+        Flow law used by :class:`coupling.system.flow.FlowFamily` builders: ``"linear"`` (constant
+        Rw frozen at ``rw_eval_pa``, the paper), ``"incompressible"`` or ``"compressible"``.
+    channel_resistance
+        ``"eq2"`` (computed, 1.4976e10 for Table 1) or ``"paper"`` (the printed 1.57e12).
+    rw_eval_pa
+        ΔP at which linear flow freezes Rw(opening) (80 kPa).
+    start_pressure_pa
+        Initial gauge chamber pressure of inflation (≥ 0; > 0 needed with a compliance that
+        is infinite at 0 and no gas capacitance).
+    settle_fraction
+        The terminal event: inflation stops at P2 = f·P1, deflation at P2 = (1 − f)·P2(0).
+    t_max_s
+        Hard end of the integration; thresholds not crossed by then are "not reached".
+    rtol, atol, method
+        Solver settings in the scaled variables (module docstring).
+    n_output
+        Number of evenly spaced output samples (event times are added).
+    """
+
+    compliance_argument: str = "P2"
+    frozen_compliance: bool = False
+    dp_eval_pa: float | None = None
+    gas_capacitance: str = "isothermal"
+    polytropic_index: float | None = None
+    gas_volume: str = "chamber+channel"
+    chamber_length_m: float = 500e-6
+    chamber_width_m: float = 200e-6
+    chamber_height_m: float = 100e-6
+    channel_length_m: float = 3000e-6
+    channel_width_m: float = 100e-6
+    channel_height_m: float = 100e-6
+    dead_volume_m3: float = 0.0
+    p_atm_pa: float = 101325.0
+    gas: Gas = field(default_factory=Gas)
+    flow: str = "compressible"
+    channel_resistance: str = "eq2"
+    rw_eval_pa: float = 80e3
+    start_pressure_pa: float = 0.01
+    settle_fraction: float = 0.999
+    t_max_s: float = 10.0
+    rtol: float = 1e-8
+    atol: float = 1e-12
+    method: str = "LSODA"
+    n_output: int = 401
+
+    def __post_init__(self) -> None:
+        for name, allowed in _CHOICES.items():
+            v = getattr(self, name)
+            if v not in allowed:
+                raise ValueError(f"`{name}` = {v!r}; allowed: {', '.join(map(repr, allowed))}")
+        if not isinstance(self.frozen_compliance, bool):
+            raise ValueError(f"`frozen_compliance` = {self.frozen_compliance!r}; allowed: True, False")
+        for name in ("chamber_length_m", "chamber_width_m", "chamber_height_m", "channel_length_m",
+                     "channel_width_m", "channel_height_m", "p_atm_pa", "rw_eval_pa", "t_max_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"`{name}` = {v!r} is outside the allowed range 0 < {name} < inf")
+        for name in ("dead_volume_m3", "start_pressure_pa"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"`{name}` = {v!r} is outside the allowed range 0 ≤ {name} < inf")
+        if self.dp_eval_pa is not None and not (math.isfinite(self.dp_eval_pa) and self.dp_eval_pa > 0):
+            raise ValueError(f"`dp_eval_pa` = {self.dp_eval_pa!r} is outside the allowed range: None or > 0")
+        if self.polytropic_index is not None and not (1.0 < self.polytropic_index <= self.gas.gamma):
+            raise ValueError(
+                f"`polytropic_index` = {self.polytropic_index!r} is outside the allowed range "
+                f"1 < n ≤ γ = {self.gas.gamma}")
+        if not (0.5 < self.settle_fraction < 1.0):
+            raise ValueError(f"`settle_fraction` = {self.settle_fraction!r} is outside the allowed range 0.5 < f < 1")
+        if not (0 < self.rtol < 1e-2 and 0 < self.atol < 1e-2):
+            raise ValueError(f"`rtol` = {self.rtol!r}, `atol` = {self.atol!r}: allowed 0 < tol < 1e-2")
+        if not (isinstance(self.n_output, int) and self.n_output >= 2):
+            raise ValueError(f"`n_output` = {self.n_output!r} is outside the allowed range: an integer ≥ 2")
+
+    # -- presets ---------------------------------------------------------------------------
+    @classmethod
+    def paper(cls, **changes) -> "SystemModel":
+        """Model (i) of physics.md §3.3 (Liu, Li & Bao 2015 as printed): C frozen at
+        C0·ΔP_eval^(−2/3) (ΔP_eval = P1 unless ``dp_eval_pa`` is given), no gas capacitance,
+        constant Rw(opening) at 80 kPa, the printed Ri = 1.57e12. Use with the analytic law
+        with E' = E/(1 − ν)² (:class:`coupling.system.compliance.AnalyticLaw` defaults)."""
+        base = dict(compliance_argument="P2", frozen_compliance=True, dp_eval_pa=None,
+                    gas_capacitance="none", flow="linear", channel_resistance="paper", rw_eval_pa=80e3)
+        base.update(changes)
+        return cls(**base)
+
+    @classmethod
+    def physical(cls, **changes) -> "SystemModel":
+        """The physical default: compliance argument P2 (use with the FEM curve), isothermal
+        gas over chamber + channel, compressible flow (valve calibration A) with eq 2's Ri."""
+        base = dict(compliance_argument="P2", frozen_compliance=False, gas_capacitance="isothermal",
+                    gas_volume="chamber+channel", flow="compressible", channel_resistance="eq2")
+        base.update(changes)
+        return cls(**base)
+
+    # -- derived ---------------------------------------------------------------------------
+    @property
+    def ri_pa_s_per_m3(self) -> float:
+        """Channel resistance: eq 2 (Bruus' series) or the paper's printed 1.57e12."""
+        if self.channel_resistance == "paper":
+            return RI_PAPER_PA_S_PER_M3
+        return channel_resistance(self.channel_length_m, self.channel_width_m, self.channel_height_m,
+                                  self.gas.viscosity_pa_s)
+
+    @property
+    def fixed_gas_volume_m3(self) -> float:
+        """V_fixed = chamber (+ channel) + dead volume [m³] (the membrane's V is added in the ODE)."""
+        v = self.dead_volume_m3
+        if self.gas_volume != "membrane":
+            v += self.chamber_length_m * self.chamber_width_m * self.chamber_height_m
+        if self.gas_volume == "chamber+channel":
+            v += self.channel_length_m * self.channel_width_m * self.channel_height_m
+        return v
+
+    @property
+    def index(self) -> float | None:
+        """Polytropic index n of the gas, ``None`` for no gas capacitance."""
+        if self.gas_capacitance == "none":
+            return None
+        if self.gas_capacitance == "isothermal":
+            return 1.0
+        return self.gas.gamma if self.polytropic_index is None else float(self.polytropic_index)
+
+    @property
+    def description(self) -> str:
+        """The model's choices, one line (the ``model`` column of the outputs)."""
+        c = f"C({self.compliance_argument})"
+        if self.frozen_compliance:
+            at = "P1" if self.dp_eval_pa is None else f"{self.dp_eval_pa / 1e3:g} kPa"
+            c = f"C frozen at ΔP = {at}"
+        if self.gas_capacitance == "none":
+            g = "no gas capacitance"
+        else:
+            g = f"{self.gas_capacitance} gas (n = {self.index:g}) over {self.gas_volume}"
+            if self.dead_volume_m3:
+                g += f" + {self.dead_volume_m3 * 1e12:g} nL dead volume"
+        return f"{c}; {g}"
+
+
+class TransientError(RuntimeError):
+    """The ODE solver failed; carries the solver's message and what was computed."""
+
+    def __init__(self, message: str, *, t_s=None, p2_gauge_pa=None):
+        super().__init__(message)
+        self.t_s = t_s
+        self.p2_gauge_pa = p2_gauge_pa
+
+
+@dataclass(frozen=True, eq=False)
+class Transient:
+    """One chamber-pressure transient (SI arrays on a common time grid).
+
+    Attributes
+    ----------
+    t_s, p2_gauge_pa
+        Time and gauge chamber pressure P2.
+    volume_flow_m3_s
+        Q2, volume flow into the chamber at chamber conditions (< 0 when venting).
+    mass_flow_kg_s
+        ṁ into the chamber.
+    delta_max_m, volume_m3
+        Membrane centre deflection and swept volume at ΔPm = P2.
+    mass_in_kg
+        ∫ṁ dt from 0 (the quadrature state).
+    direction, supply_pa, p2_initial_pa
+        ``"inflate"``/``"deflate"``, the supply P1 (for deflation: the pressure vented from)
+        and P2(0) (the stated start pressure for inflation).
+    crossings_s
+        First time P2 crosses each requested level (``None`` if not within the run).
+    levels_pa
+        The requested levels (gauge Pa), same keys.
+    stop_reason
+        ``"settled"`` (the terminal event fired) or ``"reached t_max"``.
+    model, membrane, flow
+        Descriptions of the system model, the membrane law and the flow law.
+    stats
+        Solver statistics: ``nfev``, ``njev``, ``nlu``, ``n_steps``, ``wall_s``.
+    """
+
+    t_s: np.ndarray
+    p2_gauge_pa: np.ndarray
+    volume_flow_m3_s: np.ndarray
+    mass_flow_kg_s: np.ndarray
+    delta_max_m: np.ndarray
+    volume_m3: np.ndarray
+    mass_in_kg: np.ndarray
+    direction: str
+    supply_pa: float
+    p2_initial_pa: float
+    crossings_s: Mapping[str, float | None]
+    levels_pa: Mapping[str, float]
+    stop_reason: str
+    model: str
+    membrane: str
+    flow: str
+    t_end_s: float
+    stats: Mapping[str, float] = field(default_factory=dict)
+    _sol: object = field(default=None, repr=False)
+
+    def p2_at(self, t_s) -> np.ndarray | float:
+        """P2 at any time within the run, from the solver's dense output (Pa)."""
+        y = self._sol(np.asarray(t_s, dtype=float))
+        return y[0] * self.stats["p_scale_pa"]
+
+    def mass_in_at(self, t_s) -> np.ndarray | float:
+        """∫ṁ dt at any time within the run (kg)."""
+        y = self._sol(np.asarray(t_s, dtype=float))
+        return y[1] * self.stats["m_scale_kg"]
+
+
+class _Rhs:
+    """The right-hand side and its pieces (kept together so the outputs use the same code)."""
+
+    def __init__(self, law, flow, model: SystemModel, p_supply_gauge_pa: float, p2_initial_pa: float,
+                 direction: str):
+        self.law, self.flow, self.model = law, flow, model
+        self.p_atm = model.p_atm_pa
+        self.p_sup_abs = model.p_atm_pa + p_supply_gauge_pa
+        self.p_sup_gauge = p_supply_gauge_pa
+        self.p2_0_abs = model.p_atm_pa + p2_initial_pa
+        self.n = model.index
+        self.rs = model.gas.r_specific_j_kg_k
+        self.T = model.gas.temperature_k
+        self.v_fixed = model.fixed_gas_volume_m3
+        self.deflate = direction == "deflate"
+        self.dp_cap = law.dp_max_pa
+        self.c_frozen = None
+        if model.frozen_compliance:
+            dp_eval = model.dp_eval_pa
+            if dp_eval is None:
+                dp_eval = p2_initial_pa if self.deflate else p_supply_gauge_pa
+            self.dp_eval = float(dp_eval)
+            self.c_frozen = float(law.compliance_m3_per_pa(self.dp_eval))
+        if flow.kind not in ("volume", "mass"):
+            raise ValueError(f"flow law kind = {flow.kind!r}; allowed: 'volume', 'mass'")
+
+    def _clip(self, dp: float) -> float:
+        # round-off overshoot beyond the law's range (checked before the run) is clipped
+        return min(max(dp, -self.dp_cap), self.dp_cap)
+
+    def pieces(self, P2: float):
+        """(C_m, C_gas, Q2, ṁ) at gauge chamber pressure P2."""
+        p2 = P2 + self.p_atm
+        if p2 <= 0:
+            raise FloatingPointError(f"absolute chamber pressure {p2} Pa ≤ 0")
+        if self.c_frozen is not None:
+            cm = self.c_frozen
+        elif self.model.compliance_argument == "P2":
+            cm = float(self.law.compliance_m3_per_pa(self._clip(P2)))
+        else:
+            cm = float(self.law.compliance_m3_per_pa(self._clip(self.p_sup_gauge - P2)))
+        t_gas = self.T
+        if self.n is None:
+            cg = 0.0
+        else:
+            vg = self.v_fixed + float(self.law.volume_m3(self._clip(P2)))
+            cg = vg / (self.n * p2)
+            if self.deflate and self.n != 1.0:
+                t_gas = self.T * (p2 / self.p2_0_abs) ** ((self.n - 1.0) / self.n)
+        rho2 = p2 / (self.rs * t_gas)
+        if self.flow.kind == "volume":
+            q2 = float(self.flow.volume_flow_m3_s(self.p_sup_abs, p2))
+            mdot = rho2 * q2
+        else:
+            mdot = float(self.flow.mass_flow_kg_s(self.p_sup_abs, p2))
+            q2 = mdot / rho2
+        return cm, cg, q2, mdot
+
+    def dp2_dt(self, P2: float) -> tuple[float, float]:
+        cm, cg, q2, mdot = self.pieces(P2)
+        c = cm + cg
+        return (0.0 if math.isinf(c) else q2 / c), mdot
+
+
+def simulate_transient(law, flow, model: SystemModel, *, supply_pa: float, direction: str = "inflate",
+                       levels_pa: Mapping[str, float] | None = None) -> Transient:
+    """Integrate one inflation or deflation transient of the TBC model.
+
+    Parameters
+    ----------
+    law
+        A :class:`coupling.system.compliance.MembraneLaw`.
+    flow
+        A :class:`coupling.system.flow.FlowLaw` for one valve opening.
+    model
+        The :class:`SystemModel`.
+    supply_pa
+        Supply gauge pressure P1 > 0. Inflation: P2(0) = ``model.start_pressure_pa``, supply P1.
+        Deflation: P2(0) = P1 (the inflated equilibrium), vented to atmosphere (0 gauge).
+    direction
+        ``"inflate"`` or ``"deflate"``.
+    levels_pa
+        Gauge pressures whose first crossing times are wanted, ``{name: level}``; crossings
+        are found by solver events (upward for inflation, downward for deflation).
+
+    Returns
+    -------
+    Transient
+
+    Raises
+    ------
+    ValueError
+        Bad input, or the supply exceeds the membrane law's range.
+    TransientError
+        The solver failed (its message is kept).
+    """
+    if direction not in ("inflate", "deflate"):
+        raise ValueError(f"`direction` = {direction!r}; allowed: 'inflate', 'deflate'")
+    p1 = float(supply_pa)
+    if not (math.isfinite(p1) and p1 > 0):
+        raise ValueError(f"`supply_pa` = {supply_pa!r} is outside the allowed range 0 < P1 < inf")
+    if p1 > law.dp_max_pa:
+        raise ValueError(
+            f"supply P1 = {p1 / 1e3:g} kPa exceeds the range of membrane law {law.name!r} "
+            f"(ΔP ≤ {law.dp_max_pa / 1e3:g} kPa" + (f"; {law.range_note}" if getattr(law, "range_note", "") else "")
+            + ")")
+    if direction == "inflate":
+        p2_0, p_sup = float(model.start_pressure_pa), p1
+        if p2_0 >= p1:
+            raise ValueError(f"`start_pressure_pa` = {p2_0} must be below the supply P1 = {p1} Pa")
+    else:
+        p2_0, p_sup = p1, 0.0
+    rhs = _Rhs(law, flow, model, p_sup, p2_0, direction)
+    c_m0 = (rhs.c_frozen if rhs.c_frozen is not None else float(law.compliance_m3_per_pa(
+        p2_0 if model.compliance_argument == "P2" else p_sup - p2_0)))
+    if direction == "inflate" and math.isinf(c_m0):
+        raise ValueError(
+            f"`start_pressure_pa` = {p2_0} Pa: membrane law {law.name!r} has an infinite compliance there, "
+            "so dP2/dt = 0 and P2 never leaves it; start from a small positive pressure")
+
+    p_s = max(p1, p2_0, 1.0)
+    v_scale = model.fixed_gas_volume_m3 + float(law.volume_m3(min(p_s, law.dp_max_pa)))
+    if not v_scale > 0:
+        v_scale = 1e-12  # no gas volume at all: any positive scale of the mass quadrature will do
+    m_s = (model.p_atm_pa + p_s) * v_scale / (model.gas.r_specific_j_kg_k * model.gas.temperature_k)
+    sign = 1.0 if direction == "inflate" else -1.0
+
+    # P2 must stay between its start and the supply (ṁ vanishes at p2 = p_supply); a 1 %
+    # excursion beyond that band means a flow law that is not monotone, or a solver blow-up
+    lo = min(p2_0, p_sup) - 0.01 * abs(p1)
+    hi = max(p2_0, p_sup) + 0.01 * abs(p1)
+
+    def fun(t, y):
+        P2 = y[0] * p_s
+        if not lo <= P2 <= hi:
+            raise FloatingPointError(
+                f"P2 = {P2:.6g} Pa at t = {t:.6g} s left the band [{lo:.6g}, {hi:.6g}] Pa between the "
+                "start and the supply pressure (a flow law that is not monotone in the pressure difference?)")
+        d, mdot = rhs.dp2_dt(P2)
+        r = [d / p_s, mdot / m_s]
+        if not (math.isfinite(r[0]) and math.isfinite(r[1])):
+            raise FloatingPointError(f"non-finite rate at t = {t:.6g} s, P2 = {P2:.6g} Pa "
+                                     f"(dP2/dt = {d}, ṁ = {mdot})")
+        return r
+
+    levels = dict(levels_pa or {})
+    f = model.settle_fraction
+    settle = f * p1 if direction == "inflate" else (1.0 - f) * p2_0
+    # move the stop beyond any requested level that lies inside the step
+    for lv in levels.values():
+        if direction == "inflate" and p2_0 < lv < p1:
+            settle = max(settle, 0.5 * (lv + p1))
+        elif direction == "deflate" and 0.0 < lv < p2_0:
+            settle = min(settle, 0.5 * lv)
+
+    events = []
+    names = list(levels)
+    for name in names:
+        lv = float(levels[name])
+        ev = (lambda lv_: (lambda t, y: y[0] * p_s - lv_))(lv)
+        ev.terminal = False
+        ev.direction = sign
+        events.append(ev)
+    stop = lambda t, y: y[0] * p_s - settle  # noqa: E731
+    stop.terminal = True
+    stop.direction = sign
+    events.append(stop)
+
+    y0 = [p2_0 / p_s, 0.0]
+    t0 = time.perf_counter()
+    try:
+        sol = solve_ivp(fun, (0.0, model.t_max_s), y0, method=model.method, dense_output=True,
+                        events=events, rtol=model.rtol, atol=model.atol)
+    except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
+        raise TransientError(f"{direction} at P1 = {p1 / 1e3:g} kPa: solve_ivp ({model.method}) stopped: "
+                             f"{exc}") from exc
+    wall = time.perf_counter() - t0
+    if not sol.success:
+        raise TransientError(
+            f"{direction} at P1 = {p1 / 1e3:g} kPa: solve_ivp ({model.method}) failed: {sol.message}",
+            t_s=sol.t, p2_gauge_pa=sol.y[0] * p_s)
+    t_end = float(sol.t[-1])
+    stop_reason = "settled" if sol.status == 1 else "reached t_max"
+    crossings: dict[str, float | None] = {}
+    for k, name in enumerate(names):
+        lv = float(levels[name])
+        already = (p2_0 >= lv) if direction == "inflate" else (p2_0 <= lv)
+        te = sol.t_events[k]
+        crossings[name] = 0.0 if already else (float(te[0]) if te.size else None)
+
+    grid = np.linspace(0.0, t_end, model.n_output)
+    extra = [v for v in crossings.values() if v is not None]
+    t_out = np.unique(np.concatenate([grid, np.asarray(extra, dtype=float)]))
+    y = sol.sol(t_out)
+    y[:, 0] = y0  # the dense output reproduces y0 to round-off; make it exact
+    P2 = y[0] * p_s
+    q2 = np.empty_like(P2)
+    md = np.empty_like(P2)
+    for i, p in enumerate(P2):
+        _, _, q2[i], md[i] = rhs.pieces(float(p))
+    dcl = np.clip(P2, -law.dp_max_pa, law.dp_max_pa)
+    stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "nlu": int(sol.nlu), "n_steps": int(sol.t.size - 1),
+             "wall_s": wall, "p_scale_pa": p_s, "m_scale_kg": m_s}
+    if rhs.c_frozen is not None:
+        stats["c_frozen_m3_per_pa"] = rhs.c_frozen
+        stats["dp_eval_pa"] = rhs.dp_eval
+    return Transient(
+        t_s=t_out, p2_gauge_pa=P2, volume_flow_m3_s=q2, mass_flow_kg_s=md,
+        delta_max_m=np.asarray(law.delta_max_m(dcl), dtype=float),
+        volume_m3=np.asarray(law.volume_m3(dcl), dtype=float), mass_in_kg=y[1] * m_s,
+        direction=direction, supply_pa=p1, p2_initial_pa=p2_0, crossings_s=crossings,
+        levels_pa={k: float(v) for k, v in levels.items()}, stop_reason=stop_reason,
+        model=model.description + (f"; start P2(0) = {p2_0:g} Pa" if direction == "inflate" else ""),
+        membrane=law.description, flow=flow.description, t_end_s=t_end, stats=stats, _sol=sol.sol,
+    )

@@ -1,0 +1,134 @@
+"""Flow-law adapters (coupling/flow.py): the valve-map series solve against closed forms, and
+the adapters against the valve model they wrap."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cfd_surrogate.calibration import calibrate_valve
+from cfd_surrogate.valve_map import ValveMap
+from coupling.system.flow import (
+    CompressibleValveFlow,
+    FlowFamily,
+    IncompressibleValveFlow,
+    LinearFlow,
+    ValveMapFlow,
+    linear_flow_from_valve,
+)
+
+PA = 101325.0
+RI = 1.4976e10
+
+
+def _map(rv_of_dp):
+    s = np.array([0.2, 0.6, 1.0])
+    dp = np.geomspace(1e3, 200e3, 12)
+    return ValveMap(opening=s, dp_pa=dp, rv_pa_s_per_m3=np.array([[rv_of_dp(p) / x for p in dp] for x in s]))
+
+
+def test_valve_map_constant_rv_is_series_resistance():
+    vm = _map(lambda p: 3e13)
+    f = ValveMapFlow(vm, 1.0, RI)
+    for dp in (2e3, 80e3, -30e3):
+        assert f.volume_flow_m3_s(PA + dp, PA) == pytest.approx(dp / (RI + 3e13), rel=1e-10)
+    assert f.volume_flow_m3_s(PA, PA) == 0.0
+
+
+def test_valve_map_quadratic_valve_solves_the_series():
+    # an inertial valve Rv = k·sqrt(ΔPv) (eq 3 at fixed ΔP) with a large Ri: ΔP = Ri Q + ΔPv, Q = ΔPv/Rv
+    k = 1e11
+    vm = _map(lambda p: k * math.sqrt(p))
+    f = ValveMapFlow(vm, 1.0, 1e13)
+    dp = 80e3
+    q = f.volume_flow_m3_s(PA + dp, PA)
+    # closed form: ΔPv = (Q k)², so ΔP = Ri Q + k² Q²  =>  Q = (−Ri + sqrt(Ri² + 4k²ΔP))/(2k²)
+    q_ref = (-1e13 + math.sqrt(1e26 + 4 * k * k * dp)) / (2 * k * k)
+    assert q == pytest.approx(q_ref, rel=1e-6)  # the map interpolates log Rv in log ΔP: exact for a power law
+    with pytest.raises(ValueError, match="opening"):
+        ValveMapFlow(vm, 0.1, RI)
+
+
+def test_adapters_call_the_valve():
+    valve = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=RI)
+    c = CompressibleValveFlow(valve, 0.8, RI)
+    assert c.mass_flow_kg_s(PA + 80e3, PA) == valve.mass_flow_kg_s(PA + 80e3, PA, 0.8, ri_pa_s_per_m3=RI)
+    assert c.mass_flow_kg_s(PA, PA + 80e3) < 0  # venting
+    inc = IncompressibleValveFlow(valve, 0.8, RI)
+    assert inc.volume_flow_m3_s(PA + 5e3, PA) == valve.volume_flow_incompressible_m3_s(5e3, 0.8, ri_pa_s_per_m3=RI)
+    # the paper's constant Rw(0.8) at 80 kPa is the calibration target 3.158e13 (valve A)
+    assert linear_flow_from_valve(valve, 0.8, ri_pa_s_per_m3=RI).rw_pa_s_per_m3 == pytest.approx(3.158e13, rel=1e-6)
+    fam = FlowFamily.from_valve(valve, "compressible", ri_pa_s_per_m3=RI)
+    assert isinstance(fam(1.0), CompressibleValveFlow)
+    with pytest.raises(ValueError, match="`flow`"):
+        FlowFamily.from_valve(valve, "laminar", ri_pa_s_per_m3=RI)
+
+
+def test_linear_family_table_and_validation():
+    fam = FlowFamily.linear({0.8: 3.158e13})
+    assert fam(0.8).volume_flow_m3_s(PA + 1e3, PA) == pytest.approx(1e3 / 3.158e13)
+    with pytest.raises(ValueError, match="has no Rw"):
+        fam(0.5)
+    with pytest.raises(ValueError, match="`rw_pa_s_per_m3`"):
+        LinearFlow(-1.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# the physical default with the valve surrogate against physics.md §3.3 / §6 (tolerance 5 %:
+# "depends on the surrogate"), and mass conservation through the real compressible valve
+
+from coupling.system.compliance import AnalyticLaw  # noqa: E402
+from coupling.system.response import response_times  # noqa: E402
+from coupling.system.tbc import SystemModel, simulate_transient  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def valve_a():
+    return calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=SystemModel.physical().ri_pa_s_per_m3)
+
+
+def test_model_iii_b_valve_a(valve_a):
+    model = SystemModel.physical()
+    flow = CompressibleValveFlow(valve_a, 0.8, model.ri_pa_s_per_m3)
+    _, rt = response_times(AnalyticLaw(), flow, model, supply_pa=80e3)
+    assert rt.t63_s == pytest.approx(10.4e-3, rel=0.05)
+    assert rt.t97_s == pytest.approx(22.2e-3, rel=0.05)
+    _, rt = response_times(AnalyticLaw(), flow, model, supply_pa=80e3, direction="deflate")
+    assert rt.t63_s == pytest.approx(11.3e-3, rel=0.05)   # to 36.8 %
+    assert rt.t97_s == pytest.approx(28.6e-3, rel=0.05)   # to 3.02 %
+
+
+def test_model_ii_c_bulge_gas_only(valve_a):
+    # physics.md §3.3 (ii-c) "compressible valve, analytic membrane, no gas": 1.35 / 2.48 ms
+    model = SystemModel.physical(gas_volume="membrane")
+    _, rt = response_times(AnalyticLaw(), CompressibleValveFlow(valve_a, 0.8, model.ri_pa_s_per_m3), model,
+                           supply_pa=80e3)
+    assert rt.t63_s == pytest.approx(1.35e-3, rel=0.05)
+    assert rt.t97_s == pytest.approx(2.48e-3, rel=0.05)
+
+
+def test_mass_conserved_through_the_compressible_valve(valve_a):
+    model = SystemModel.physical()
+    tr = simulate_transient(AnalyticLaw(modulus="correct", poisson=0.499),
+                            CompressibleValveFlow(valve_a, 1.0, model.ri_pa_s_per_m3), model, supply_pa=150e3)
+    p2 = tr.p2_gauge_pa + model.p_atm_pa
+    m = p2 * (model.fixed_gas_volume_m3 + tr.volume_m3) / (model.gas.r_specific_j_kg_k * model.gas.temperature_k)
+    np.testing.assert_allclose(tr.mass_in_kg, m - m[0], rtol=0, atol=1e-6 * (m[-1] - m[0]))
+
+
+def test_valve_map_route_matches_the_valve_it_tabulates():
+    # the same incompressible valve, directly and through its own Rv(s, ΔP) table: the series
+    # solve Ri Q + Rv(ΔPv) Q = ΔP is the same physics, so T63/t97 differ only by the table's
+    # interpolation (exact at nodes; s = 0.8 is a node) and the held Rv below its 5 kPa column
+    # the paper's Ri (5 % of Rw) so that dropping or double-counting the channel would show
+    model = SystemModel.physical(flow="incompressible", channel_resistance="paper")
+    ri = model.ri_pa_s_per_m3
+    valve = calibrate_valve("A", variant="incompressible", ri_pa_s_per_m3=ri)
+    vm = valve.table(variant="incompressible", dps_pa=np.geomspace(1e3, 200e3, 25))
+    law = AnalyticLaw()
+    _, direct = response_times(law, IncompressibleValveFlow(valve, 0.8, ri), model, supply_pa=80e3)
+    _, mapped = response_times(law, ValveMapFlow(vm, 0.8, ri), model, supply_pa=80e3)
+    assert mapped.t63_s == pytest.approx(direct.t63_s, rel=2e-3)
+    assert mapped.t97_s == pytest.approx(direct.t97_s, rel=2e-3)

@@ -1,0 +1,256 @@
+"""TBC transients (coupling/tbc.py) against closed forms, conservation and physics.md §6.
+
+References are analytic (the exponential, the separable integrals of models (ii) and (ii-b),
+the algebraic deflation tail) or independently computed values quoted in physics.md §6.
+The flow laws here are analytic stand-ins (constant Rw; an isothermal laminar mass flow), so
+these tests do not depend on the valve surrogate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from coupling.system.compliance import AnalyticLaw, FemCurveLaw, LinearFitLaw
+from coupling.system.flow import LinearFlow
+from coupling.system.tbc import SystemModel, TransientError, simulate_transient
+from fem.curve import MembraneCurve
+
+P1 = 80e3
+LAW = AnalyticLaw()  # E' = E/(1-ν)² = 3 MPa, C0 = 1.900e-14
+C0 = LAW.c0_m3_pa13
+RW = 0.6 / C0  # RwC0 = 0.6 s·Pa^2/3 (physics.md §2.2: Rw(0.8) = 3.158e13)
+X63, X97 = 1 - math.exp(-1), 1 - math.exp(-3.5)
+NO_GAS = SystemModel.paper(frozen_compliance=False)  # model (ii): C0 P2^-2/3, linear, no gas
+
+
+def test_constant_rc_is_the_exponential():
+    law = LinearFitLaw()
+    c = law.compliance_m3_per_pa(1.0)
+    model = SystemModel.paper(frozen_compliance=False, start_pressure_pa=0.0)
+    rc = RW * c
+    levels = {"a": 0.3 * P1, "T63": X63 * P1, "t97": X97 * P1}
+    tr = simulate_transient(law, LinearFlow(RW), model, supply_pa=P1, levels_pa=levels)
+    exact = P1 * (1 - np.exp(-tr.t_s / rc))
+    np.testing.assert_allclose(tr.p2_gauge_pa[1:], exact[1:], rtol=1e-6)
+    for k, x in (("a", 0.3), ("T63", X63), ("t97", X97)):
+        assert tr.crossings_s[k] == pytest.approx(-rc * math.log(1 - x), rel=1e-6)
+    # deflation: P2(0) e^(-t/RC)
+    tr = simulate_transient(law, LinearFlow(RW), model, supply_pa=P1, direction="deflate",
+                            levels_pa={"T63": math.exp(-1) * P1})
+    np.testing.assert_allclose(tr.p2_gauge_pa, P1 * np.exp(-tr.t_s / rc), rtol=1e-6)
+    assert tr.crossings_s["T63"] == pytest.approx(rc, rel=1e-6)
+
+
+def _model_ii_time(x, eps, p1=P1, rwc0=0.6):
+    """t(x) of Rw C0 s^(-2/3) ds/(P1 − s) = dt from s = eps to x, in closed form.
+
+    With s = u³ the integral is 3 Rw C0 ∫ du/(a³ − u³), a = P1^(1/3), whose antiderivative is
+    F(u) = [ln((u² + a u + a²)/(a − u)²)/(6a²) + arctan((2u + a)/(√3 a))/(√3 a²)].
+    """
+    a = p1 ** (1 / 3)
+
+    def F(u):
+        return (math.log((u * u + a * u + a * a) / (a - u) ** 2) / (6 * a * a)
+                + math.atan((2 * u + a) / (math.sqrt(3) * a)) / (math.sqrt(3) * a * a))
+
+    return 3 * rwc0 * (F(x ** (1 / 3)) - F(eps ** (1 / 3)))
+
+
+def test_model_ii_closed_form():
+    # the issue's constants, derived here from the closed form with eps -> 0 (a check of the
+    # derivation): T63 = 3.2609·RwC0·P1^(-2/3), t97 = 6.0344·RwC0·P1^(-2/3)
+    scale = 0.6 * P1 ** (-2 / 3)
+    assert _model_ii_time(X63 * P1, 0.0) / scale == pytest.approx(3.2609, abs=1e-4)
+    assert _model_ii_time(X97 * P1, 0.0) / scale == pytest.approx(6.0344, abs=1e-4)
+    eps = NO_GAS.start_pressure_pa
+    tr = simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1,
+                            levels_pa={"T63": X63 * P1, "t97": X97 * P1, "x": 0.1 * P1})
+    assert tr.p2_initial_pa == eps == 0.01 and "P2(0) = 0.01 Pa" in tr.model
+    for k, x in (("T63", X63), ("t97", X97), ("x", 0.1)):
+        assert tr.crossings_s[k] == pytest.approx(_model_ii_time(x * P1, eps), rel=1e-6), k
+    # the whole curve: t(P2) along the samples
+    sel = (tr.p2_gauge_pa > 1.0) & (tr.p2_gauge_pa < 0.999 * P1)
+    t_ref = np.array([_model_ii_time(p, eps) for p in tr.p2_gauge_pa[sel]])
+    np.testing.assert_allclose(tr.t_s[sel], t_ref, rtol=1e-5)
+
+
+def test_p1_minus_p2_reading_closed_form():
+    # C0 (P1 − P2)^(-2/3) dP2/dt = (P1 − P2)/Rw  =>  t(x) = 1.5 RwC0 (x^(-2/3) − x0^(-2/3)), x = P1 − P2
+    model = SystemModel.paper(frozen_compliance=False, compliance_argument="P1-P2")
+    tr = simulate_transient(LAW, LinearFlow(RW), model, supply_pa=P1,
+                            levels_pa={"T63": X63 * P1, "t97": X97 * P1})
+    x0 = P1 - tr.p2_initial_pa
+    t_of = lambda x: 1.5 * 0.6 * (x ** (-2 / 3) - x0 ** (-2 / 3))  # noqa: E731
+    assert tr.crossings_s["T63"] == pytest.approx(t_of((1 - X63) * P1), rel=1e-6)
+    assert tr.crossings_s["t97"] == pytest.approx(t_of((1 - X97) * P1), rel=1e-6)
+    sel = tr.t_s > 0
+    x = P1 - tr.p2_gauge_pa[sel]
+    np.testing.assert_allclose(tr.t_s[sel], t_of(x), rtol=1e-5)
+    # physics.md §6 (ii-b): 0.4594 / 4.514 ms
+    assert tr.crossings_s["T63"] == pytest.approx(0.4594e-3, rel=5e-3)
+    assert tr.crossings_s["t97"] == pytest.approx(4.514e-3, rel=5e-3)
+
+
+@dataclass(frozen=True)
+class LaminarMassFlow:
+    """Isothermal compressible laminar duct, ṁ = (p_a² − p_b²)/(2 R_s T R) (a stand-in for the
+    valve: an exact closed-form mass-flow law)."""
+
+    r_pa_s_per_m3: float
+    rt: float = 296.8 * 298.15
+    kind: str = "mass"
+    flow_model: str = "compressible"
+    description: str = "laminar isothermal duct"
+
+    def mass_flow_kg_s(self, p_from, p_to):
+        return (p_from**2 - p_to**2) / (2 * self.rt * self.r_pa_s_per_m3)
+
+
+def _stiffening_curve_law():
+    dp = np.linspace(0, 200e3, 41)
+    d = 1.6e-9 * dp / (1 + dp / 150e3)
+    return FemCurveLaw(MembraneCurve(dp_pa=dp, delta_max_m=d, swept_volume_m3=0.45 * 500e-6 * 200e-6 * d))
+
+
+@pytest.mark.parametrize("law", [LAW, _stiffening_curve_law()], ids=["analytic", "curve"])
+@pytest.mark.parametrize("direction", ["inflate", "deflate"])
+def test_gas_mass_is_conserved_isothermal(law, direction):
+    model = SystemModel.physical(dead_volume_m3=2e-12)
+    tr = simulate_transient(law, LaminarMassFlow(RW), model, supply_pa=P1, direction=direction)
+    rt = model.gas.r_specific_j_kg_k * model.gas.temperature_k
+    p2 = tr.p2_gauge_pa + model.p_atm_pa
+    vg = model.fixed_gas_volume_m3 + tr.volume_m3
+    m_chamber = p2 * vg / rt  # chamber gas + the gas in the membrane-swept volume
+    dm = m_chamber - m_chamber[0]
+    scale = abs(dm[-1])
+    np.testing.assert_allclose(tr.mass_in_kg, dm, rtol=0, atol=1e-6 * scale)
+    # and the mass-flow output integrates to the same (Simpson on the samples; coarse check)
+    from scipy.integrate import simpson
+    assert simpson(tr.mass_flow_kg_s, x=tr.t_s) == pytest.approx(dm[-1], rel=2e-3)
+
+
+def test_gas_mass_is_conserved_adiabatic_deflation():
+    # venting: the gas left behind expands isentropically, m = p Vg / (R_s T (p/p0)^((γ-1)/γ))
+    model = SystemModel.physical(gas_capacitance="adiabatic")
+    tr = simulate_transient(LAW, LaminarMassFlow(RW), model, supply_pa=P1, direction="deflate")
+    g = model.gas.gamma
+    p2 = tr.p2_gauge_pa + model.p_atm_pa
+    t_gas = model.gas.temperature_k * (p2 / p2[0]) ** ((g - 1) / g)
+    m = p2 * (model.fixed_gas_volume_m3 + tr.volume_m3) / (model.gas.r_specific_j_kg_k * t_gas)
+    np.testing.assert_allclose(tr.mass_in_kg, m - m[0], rtol=0, atol=1e-6 * abs(m[-1] - m[0]))
+
+
+def test_paper_preset_reproduces_printed_times():
+    # physics.md §6: T = 0.477 ms and t = 3.5T = 1.67 ms need ΔP* = 44.6 kPa; T = 0.3232 ms at 80 kPa
+    levels = {"T63": X63 * P1, "t97": X97 * P1}
+    tr = simulate_transient(LAW, LinearFlow(RW), SystemModel.paper(dp_eval_pa=44.6e3), supply_pa=P1,
+                            levels_pa=levels)
+    assert tr.crossings_s["T63"] == pytest.approx(0.477e-3, rel=1e-3)
+    assert tr.crossings_s["t97"] == pytest.approx(1.67e-3, rel=1e-3)
+    tr = simulate_transient(LAW, LinearFlow(RW), SystemModel.paper(), supply_pa=P1, levels_pa=levels)
+    assert tr.crossings_s["T63"] == pytest.approx(0.3232e-3, rel=1e-3)
+    assert tr.stats["dp_eval_pa"] == P1  # ΔP_eval defaults to the supply
+    assert tr.stats["c_frozen_m3_per_pa"] == pytest.approx(1.023e-17, rel=1e-3)
+
+
+def test_isothermal_gas_model_iii_a():
+    # physics.md §3.3 (iii-a): (ii) + isothermal gas over chamber + channel, Rw(0.8): T63 = 11.2 ms, t97 = 31.8 ms
+    model = SystemModel.paper(frozen_compliance=False, gas_capacitance="isothermal")
+    tr = simulate_transient(LAW, LinearFlow(RW), model, supply_pa=P1, levels_pa={"T63": X63 * P1, "t97": X97 * P1})
+    assert tr.crossings_s["T63"] == pytest.approx(11.2e-3, rel=0.02)
+    assert tr.crossings_s["t97"] == pytest.approx(31.8e-3, rel=0.02)
+
+
+def test_deflation_algebraic_tail():
+    # no gas, C = C0 P^(-2/3), linear Rw: dP/dt = −P^(5/3)/(RwC0) => P^(-2/3) = P0^(-2/3) + 2t/(3RwC0)
+    tr = simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1, direction="deflate")
+    y = tr.p2_gauge_pa ** (-2 / 3)
+    tail = tr.t_s > 0.5 * tr.t_end_s
+    slope = np.polyfit(tr.t_s[tail], y[tail], 1)[0]
+    assert slope == pytest.approx(2 / (3 * 0.6), rel=1e-5), "asymptotic slope of P^(-2/3) against t"
+    np.testing.assert_allclose(y, P1 ** (-2 / 3) + 2 * tr.t_s / (3 * 0.6), rtol=1e-6)
+    # not the exponential: the step is far from symmetric (physics.md §5, item 14)
+    inf = simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1, levels_pa={"T63": X63 * P1})
+    dfl = simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1, direction="deflate",
+                             levels_pa={"T63": (1 - X63) * P1})
+    assert dfl.crossings_s["T63"] < 0.5 * inf.crossings_s["T63"]
+
+
+@dataclass(frozen=True)
+class RunawayFlow:
+    """dP2/dt ∝ P2²: blows up in finite time; the solver must fail loudly."""
+
+    kind: str = "volume"
+    flow_model: str = "linear"
+    description: str = "runaway"
+
+    def volume_flow_m3_s(self, p_from, p_to):
+        return 1e-12 * ((p_to - 101325.0) / 1e3) ** 2
+
+
+def test_runaway_raises_instead_of_returning_nonsense():
+    with pytest.raises(TransientError, match="left the band"):
+        simulate_transient(LinearFitLaw(), RunawayFlow(), SystemModel.paper(frozen_compliance=False),
+                           supply_pa=P1, direction="deflate")
+
+
+def test_solver_failure_raises_with_solver_message(monkeypatch):
+    import coupling.system.tbc as tbc
+
+    class Failed:
+        success, status, message = False, -1, "Required step size is less than spacing between numbers."
+        t = np.array([0.0, 1e-6])
+        y = np.zeros((2, 2))
+
+    monkeypatch.setattr(tbc, "solve_ivp", lambda *a, **k: Failed())
+    with pytest.raises(TransientError, match="Required step size") as info:
+        simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1)
+    assert info.value.t_s is not None  # what was computed is kept
+
+
+def test_input_validation():
+    with pytest.raises(ValueError, match=r"`gas_capacitance` = 'iso'"):
+        SystemModel(gas_capacitance="iso")
+    with pytest.raises(ValueError, match=r"`chamber_height_m` = -1"):
+        SystemModel(chamber_height_m=-1)
+    with pytest.raises(ValueError, match="infinite compliance"):
+        simulate_transient(LAW, LinearFlow(RW), SystemModel.paper(frozen_compliance=False, start_pressure_pa=0.0),
+                           supply_pa=P1)
+    with pytest.raises(ValueError, match=r"supply P1 = 250 kPa exceeds the range"):
+        simulate_transient(_stiffening_curve_law(), LinearFlow(RW), SystemModel.physical(), supply_pa=250e3)
+    with pytest.raises(ValueError, match="`direction`"):
+        simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1, direction="up")
+
+
+def test_gas_volume_and_ri_options():
+    m = SystemModel.physical()
+    assert m.fixed_gas_volume_m3 == pytest.approx(4e-11, rel=1e-12)  # 10 nL chamber + 30 nL channel
+    assert SystemModel.physical(gas_volume="chamber", dead_volume_m3=1e-12).fixed_gas_volume_m3 == pytest.approx(1.1e-11)
+    assert m.ri_pa_s_per_m3 == pytest.approx(1.4976e10, rel=1e-3)  # eq 2, physics.md §6
+    assert SystemModel.paper().ri_pa_s_per_m3 == 1.57e12
+    # C_gas isothermal at 1 atm and 80 kPa gauge, chamber + channel + bulge (physics.md §6)
+    from coupling.system.tbc import gas_capacitance_m3_per_pa
+    assert gas_capacitance_m3_per_pa(4e-11, 101325.0, 1.0) == pytest.approx(3.95e-16, rel=5e-3)
+    vg = 4e-11 + LAW.volume_m3(80e3)
+    assert gas_capacitance_m3_per_pa(vg, 181325.0, 1.0) == pytest.approx(2.34e-16, rel=5e-3)
+
+
+@pytest.mark.parametrize("gas", ["isothermal", "adiabatic"])
+def test_gas_only_capacitor_closed_form(gas):
+    # a (nearly) rigid membrane: V/(n p) dp/dt = (p1 − p)/Rw  =>
+    # t(p) = Rw V/(n p1) · ln[p (p1 − p0) / (p0 (p1 − p))]   (absolute pressures)
+    rigid = LinearFitLaw(slope_m_per_pa=1e-24)
+    model = SystemModel.physical(gas_capacitance=gas, start_pressure_pa=0.0)
+    n = 1.0 if gas == "isothermal" else model.gas.gamma
+    v = model.fixed_gas_volume_m3
+    pa = model.p_atm_pa
+    tr = simulate_transient(rigid, LinearFlow(RW), model, supply_pa=P1,
+                            levels_pa={"T63": X63 * P1, "t97": X97 * P1})
+    p0, p1 = pa, pa + P1
+    t_of = lambda p: RW * v / (n * p1) * math.log(p * (p1 - p0) / (p0 * (p1 - p)))  # noqa: E731
+    assert tr.crossings_s["T63"] == pytest.approx(t_of(pa + X63 * P1), rel=1e-6)
+    assert tr.crossings_s["t97"] == pytest.approx(t_of(pa + X97 * P1), rel=1e-6)

@@ -1,0 +1,96 @@
+"""Design files: presets, TOML round trip, unit conversion on load, validation messages."""
+
+import dataclasses
+import tomllib
+
+import pytest
+
+from coupling.design import (
+    PAPER_ASSUMPTIONS,
+    DesignError,
+    design_from_mapping,
+    design_toml,
+    load_design,
+    preset,
+)
+
+
+@pytest.mark.parametrize("name", ["physical", "paper"])
+def test_commented_template_round_trips_to_the_same_design(name):
+    d = preset(name)
+    assert design_from_mapping(tomllib.loads(design_toml(d))) == d
+
+
+def test_keys_with_units_convert_to_si(tmp_path):
+    p = tmp_path / "thin.toml"
+    p.write_text('[membrane]\nthickness_um = 25\n[material]\nyoung_mpa = 1.5\n[operation]\nsupplies_kpa = [10, 20]\n')
+    d = load_design(p)
+    assert d.name == "thin"
+    assert d.membrane.thickness_m == 25e-6
+    assert d.material.young_pa == 1.5e6
+    assert d.operation.supplies_pa == (10e3, 20e3)
+    # untouched keys keep the preset's (Table 1) values
+    assert d.membrane.width_m == preset().membrane.width_m
+
+
+def test_paper_preset_names_each_assumption():
+    paper, phys = preset("paper"), preset("physical")
+    for dotted in PAPER_ASSUMPTIONS:
+        sec, key = dotted.split(".")
+        assert getattr(getattr(paper, sec), key) != getattr(getattr(phys, sec), key), dotted
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[material]\npoisson = 0.5\n", r"`material.poisson` = 0.5 is outside the allowed range: 0 < ν < 0.5"),
+        ("[membrane]\nthickness_um = -4\n", r"`membrane.thickness_um` = -4 is outside the allowed range: > 0"),
+        ("[membrane]\nthickness_um = 0\n", r"thickness_um` = 0 is outside"),
+        ("[membrane]\nthicknes_um = 40\n", r"unknown key\(s\) in \[membrane\]: \['thicknes_um'\]"),
+        ("[membrme]\nx = 1\n", r"unknown key\(s\) \['membrme'\]"),
+        ("[valve]\ncalibration = \"C\"\n", r'allowed range: "A" or "B"'),
+        ("[operation]\nopenings = [0.5, 1.2]\n", r"openings` = \[0.5, 1.2\]"),
+        ("[fem]\ndp_step_kpa = 10\n", r"0 < step ≤ 5 kPa"),
+        ("preset = \"fast\"\n", r"preset `fast` is unknown"),
+        ("[membrane\nthickness_um = 4\n", r"not valid TOML"),
+    ],
+)
+def test_bad_design_files_name_the_key_value_and_range(tmp_path, text, message):
+    p = tmp_path / "bad.toml"
+    p.write_text(text, encoding="utf-8")
+    with pytest.raises(DesignError, match=message):
+        load_design(p)
+
+
+def test_missing_design_file(tmp_path):
+    with pytest.raises(DesignError, match="not found"):
+        load_design(tmp_path / "none.toml")
+
+
+def test_fem_key_changes_with_membrane_only():
+    d = preset()
+    assert d.fem_key() == dataclasses.replace(d, name="other").fem_key()
+    assert d.fem_key() == preset("paper").fem_key()  # the paper preset changes no FEM input
+    thin = dataclasses.replace(d, membrane=dataclasses.replace(d.membrane, thickness_m=30e-6))
+    assert thin.fem_key() != d.fem_key()
+    finer = dataclasses.replace(d, fem=dataclasses.replace(d.fem, level=2))
+    assert finer.fem_key() != d.fem_key()
+
+
+def test_file_paths_resolve_against_the_design_file(tmp_path):
+    sub = tmp_path / "designs"
+    sub.mkdir()
+    (sub / "my_valve.csv").write_text("opening [-],dP [kPa],Rv [Pa·s/m³]\n", encoding="utf-8")
+    (sub / "d.toml").write_text('[valve]\nmap_csv = "my_valve.csv"\n', encoding="utf-8")
+    d = load_design(sub / "d.toml")
+    assert d.valve.map_csv == str((sub / "my_valve.csv").resolve())
+    (sub / "e.toml").write_text('[valve]\nmap_csv = "missing.csv"\n', encoding="utf-8")
+    with pytest.raises(DesignError, match=r"`valve.map_csv` = 'missing.csv': file .*missing.csv not found"):
+        load_design(sub / "e.toml")
+
+
+def test_membrane_law_typo_is_caught_at_load(tmp_path):
+    p = tmp_path / "t.toml"
+    p.write_text('[system]\nmembrane_law = "anlytic"\n', encoding="utf-8")
+    with pytest.raises(DesignError, match=r'`system.membrane_law` = .anlytic. is outside the allowed range: "fem", '):
+        load_design(p)

@@ -1,0 +1,69 @@
+"""The convergence stage's glue: per-level curves (from the cache or the FEM) -> common pressures
+-> Richardson/GCI. Synthetic curves with a known error law f(h) = f0 (1 + C h^p) must give back
+p, f0 and the cheapest level, and a level that stops early limits the common pressures."""
+
+
+import numpy as np
+import pytest
+
+from coupling import build, mesh_convergence, pipeline
+from coupling.design import preset
+from coupling.files.gci import gci_at, gci_summary, load_gci
+from fem.curve import MembraneCurve
+
+P_TRUE, C_ERR = 2.0, 4e6
+
+
+def _fake_stage(h_of_level, stop_of_level):
+    def stage(design, out_dir, **kw):
+        lv = design.fem.level
+        h = h_of_level[lv]
+        dp = np.arange(0.0, stop_of_level.get(lv, 100e3) + 1, 10e3)
+        delta = 1.0e-9 * dp * (1 + C_ERR * h ** P_TRUE)
+        vol = 4.0e-17 * dp * (1 + 0.5 * C_ERR * h ** P_TRUE)
+        curve = MembraneCurve(dp, delta, vol, provenance={"n_dofs": 1000 * (lv + 1)})
+        return pipeline.MembraneStage(curve, None, {"n_tets": 100 * 8 ** lv, "h_rep_m": h}, True, 0.0)
+    return stage
+
+
+def test_recovers_order_limit_and_cheapest_level(monkeypatch, tmp_path):
+    h = {0: 2e-5, 1: 1e-5, 2: 5e-6, 3: 2.5e-6}
+    monkeypatch.setattr(mesh_convergence, "membrane_stage", _fake_stage(h, {3: 90e3}))
+    result, best, reason, paths = mesh_convergence.convergence_stage(preset(), [0, 1, 2, 3], tmp_path, figures=False,
+                                                          cache_dir=None)
+    # level 3 stops at 90 kPa: the common pressures end there
+    assert result.dp_pa[-1] == pytest.approx(90e3)
+    j = int(np.argmin(abs(result.dp_pa - 80e3)))
+    est = result.delta[3]
+    assert est.order[j] == pytest.approx(P_TRUE, rel=1e-6)
+    assert est.extrapolated[j] == pytest.approx(1e-9 * 80e3, rel=1e-9)
+    # Roache's GCI with r = 2, p = 2: a medium grid L (triple L-1, L, L+1) has
+    # Fs |f_L - f_{L+1}| / f_L · r^p/(r^p - 1); the finest level Fs |f_L - f_{L-1}| / f_L / (r^p - 1)
+    f = {lv: 1 + C_ERR * h[lv] ** 2 for lv in h}
+    gci = {1: 1.25 * (f[1] - f[2]) / f[1] * 4 / 3, 2: 1.25 * (f[2] - f[3]) / f[2] * 4 / 3,
+           3: 1.25 * (f[2] - f[3]) / f[3] / 3}
+    expected = min((lv for lv in (1, 2, 3) if gci[lv] <= 0.005), default=None)
+    assert best == expected, reason
+    assert paths["convergence_csv"].is_file()
+    summary = gci_summary(result)
+    # levels 1 and 2 are medium grids of a triple, level 3 the fine grid of the last one
+    assert set(summary["by_level"]) == {"1", "2", "3"}
+    assert "80 kPa" in summary["by_level"]["3"]["pressures"]
+    # the stored table is what a later run of the design's level picks up
+    assert load_gci(tmp_path / "cache", build.gci_key(preset()), preset().fem.level) is None
+    mesh_convergence.convergence_stage(preset(), [0, 1, 2, 3], None, cache_dir=tmp_path / "cache", figures=False)
+    band = load_gci(tmp_path / "cache", build.gci_key(preset()), preset().fem.level)  # the default design is level 1
+    assert band == summary["by_level"]["1"]
+
+
+def test_needs_three_levels():
+    with pytest.raises(ValueError, match="at least 3 levels"):
+        mesh_convergence.convergence_stage(preset(), [0, 1], None)
+
+
+def test_gci_at_interpolates_the_stored_band_and_refuses_outside():
+    band = {"dP_kPa": [0, 10, 20, 30], "GCI_delta_pct": [float("nan"), 0.2, 0.4, 0.8], "GCI_V_pct": [0, 1, 1, 1]}
+    assert gci_at(band, 15e3) == pytest.approx(0.3)
+    assert gci_at(band, 30e3) == pytest.approx(0.8)
+    assert gci_at(band, 35e3) is None and gci_at(band, 5e3) is None
+    assert gci_at(None, 15e3) is None
