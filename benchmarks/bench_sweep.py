@@ -123,8 +123,8 @@ def main(argv=None) -> None:
     import tomllib
 
     from coupling.sweep.points import evaluate_point
-    from coupling.sweep.spec import generate_points, study_from_mapping
     from coupling.sweep.run import dask_client, run_sweep
+    from coupling.sweep.spec import generate_points, study_from_mapping
 
     print(f"machine: {platform.platform()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
           f"load average before {os.getloadavg()[0]:.2f} (shared with other jobs)")

@@ -12,6 +12,7 @@ Prints the median wall time per transient, the RHS evaluations and the machine.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import statistics
@@ -26,23 +27,25 @@ def main() -> None:
     args = ap.parse_args()
 
     from cfd_surrogate.calibration import calibrate_valve
+    from coupling.build import channel_resistance_of, system_model_of
+    from coupling.design import preset
     from coupling.system.compliance import AnalyticLaw, FemCurveLaw, LinearFitLaw
     from coupling.system.flow import FlowFamily, LinearFlow
     from coupling.system.response import response_times, run_response_study
-    from coupling.system.tbc import SystemModel
     from fem.curve import MembraneCurve
 
-    phys = SystemModel.physical()
-    valve = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=phys.ri_pa_s_per_m3)
-    fam = FlowFamily.from_valve(valve, "compressible", ri_pa_s_per_m3=phys.ri_pa_s_per_m3)
+    phys = system_model_of(preset())
+    ri = channel_resistance_of(preset())
+    valve = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=ri)
+    fam = FlowFamily.from_valve(valve, "compressible", ri_pa_s_per_m3=ri)
     law = AnalyticLaw()
     rw08 = 0.6 / law.c0_m3_pa13
     dp = np.linspace(0, 200e3, 41)
     d = 1.6e-9 * dp / (1 + dp / 150e3)
     curve = FemCurveLaw(MembraneCurve(dp_pa=dp, delta_max_m=d, swept_volume_m3=0.45 * 1e-7 * d))
     cases = [
-        ("paper preset (model i)", law, LinearFlow(rw08), SystemModel.paper()),
-        ("model (ii), no gas", law, LinearFlow(rw08), SystemModel.paper(frozen_compliance=False)),
+        ("paper preset (model i)", law, LinearFlow(rw08), system_model_of(preset("paper"))),
+        ("model (ii), no gas", law, LinearFlow(rw08), dataclasses.replace(system_model_of(preset("paper")), frozen_compliance=False)),
         ("physical, linear-fit law, valve A", LinearFitLaw(), fam(0.8), phys),
         ("physical, PCHIP curve (41 pts), valve A", curve, fam(0.8), phys),
     ]

@@ -21,9 +21,9 @@ def _best_per_call(fn, number: int, repeat: int = 5) -> float:
 
 
 def main() -> int:
+    from cfd_surrogate.calibration import calibrate_valve
     from cfd_surrogate.channel import channel_resistance
     from cfd_surrogate.gas import P_ATM_PA, Gas
-    from cfd_surrogate.calibration import calibrate_valve
 
     gas = Gas()
     ri = channel_resistance(3e-3, 100e-6, 100e-6, gas.viscosity_pa_s)

@@ -48,6 +48,7 @@ __all__ = [
     "valve_of",
     "membrane_law_of",
     "flow_family_of",
+    "gas_volume_of",
     "system_model_of",
     "system_inputs",
 ]
@@ -165,23 +166,32 @@ def flow_family_of(design: Design, valve: ValveStage) -> FlowFamily:
 # system model
 
 
+def gas_volume_of(design: Design) -> tuple[float, str]:
+    """V_fixed of the design and what it is: the gas downstream of the valve besides the
+    membrane's swept volume (``system.gas_volume``: chamber, + channel; + the dead volume)."""
+    ch, cn, where = design.chamber, design.channel, design.system.gas_volume
+    v = ch.dead_volume_m3
+    if where != "membrane":
+        v += ch.length_m * ch.width_m * ch.height_m
+    if where == "chamber+channel":
+        v += cn.length_m * cn.width_m * cn.height_m
+    label = where + (f" + {ch.dead_volume_m3 * 1e12:g} nL dead volume" if ch.dead_volume_m3 else "")
+    return v, label
+
+
 def system_model_of(design: Design) -> SystemModel:
-    """The :class:`coupling.system.tbc.SystemModel` of the design."""
-    s, ch, cn, g = design.system, design.chamber, design.channel, design.gas
+    """The :class:`coupling.system.tbc.SystemModel` of the design (what the ODE reads)."""
+    s = design.system
+    volume, label = gas_volume_of(design)
     return SystemModel(
+        fixed_gas_volume_m3=volume,
+        gas_volume_label=label,
         compliance_argument=s.compliance_argument,
         frozen_compliance=s.frozen_compliance,
-        dp_eval_pa=s.dp_eval_pa or None,
+        dp_eval_pa=s.dp_eval_pa,
         gas_capacitance=s.gas_capacitance,
-        gas_volume=s.gas_volume,
-        chamber_length_m=ch.length_m, chamber_width_m=ch.width_m, chamber_height_m=ch.height_m,
-        channel_length_m=cn.length_m, channel_width_m=cn.width_m, channel_height_m=cn.height_m,
-        dead_volume_m3=ch.dead_volume_m3,
-        p_atm_pa=g.p_atm_pa,
+        p_atm_pa=design.gas.p_atm_pa,
         gas=gas_of(design),
-        flow=design.valve.flow,
-        channel_resistance=cn.resistance,
-        rw_eval_pa=design.valve.rw_eval_pa,
         start_pressure_pa=s.start_pressure_pa,
     )
 

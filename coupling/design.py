@@ -50,6 +50,7 @@ class _Key:
     rule: str            # human-readable allowed range / choices
     check: Callable[[Any], bool]
     doc: str
+    none_as: Any = None  # the file's spelling of the SI value None ("not set"), if the key has one
 
 
 def _pos(v) -> bool:
@@ -68,8 +69,8 @@ def _opt_pos(v) -> bool:
     return v is None or _pos(v)
 
 
-def _k(toml, attr, factor, rule, check, doc):
-    return _Key(toml, attr, factor, rule, check, doc)
+def _k(toml, attr, factor, rule, check, doc, none_as=None):
+    return _Key(toml, attr, factor, rule, check, doc, none_as)
 
 
 #: Built-in membrane laws (any other value of ``system.membrane_law`` is a MembraneCurve CSV).
@@ -151,8 +152,9 @@ _SPEC: dict[str, list[_Key]] = {
            "membrane load argument of C: chamber pressure P2 (physical) or P1 − P2 (Fig 8a caption)"),
         _k("frozen_compliance", "frozen_compliance", None, "true or false", lambda v: isinstance(v, bool),
            "freeze C at ΔP_eval (model (i), the paper's eq 10/11)"),
-        _k("dp_eval_kpa", "dp_eval_pa", 1e3, "> 0 (0 = use the supply P1)", _nonneg,
-           "ΔP at which a frozen C is evaluated; 0 means P1 (44.6 kPa reproduces the printed 0.477 ms)"),
+        _k("dp_eval_kpa", "dp_eval_pa", 1e3, "> 0 (0 = use the supply P1)", _pos,
+           "ΔP at which a frozen C is evaluated; 0 means P1 (44.6 kPa reproduces the printed 0.477 ms)",
+           none_as=0),
         _k("gas_capacitance", "gas_capacitance", None, '"none", "isothermal" or "adiabatic"',
            _choice("none", "isothermal", "adiabatic"), "gas compressibility in the chamber (+ channel)"),
         _k("gas_volume", "gas_volume", None, '"chamber+channel" or "chamber"',
@@ -257,7 +259,7 @@ class SystemSpec:
     plane_strain_poisson: float = 0.499
     compliance_argument: str = "P2"
     frozen_compliance: bool = False
-    dp_eval_pa: float = 0.0
+    dp_eval_pa: float | None = None  # None: at the supply P1 (written 0 in the file)
     gas_capacitance: str = "isothermal"
     gas_volume: str = "chamber+channel"
     start_pressure_pa: float = 0.01
@@ -305,6 +307,8 @@ class Design:
             obj = getattr(self, sec)
             for key in keys:
                 value = getattr(obj, key.attr)
+                if value is None and key.none_as is not None:
+                    continue
                 shown = _to_display(value, key)
                 shown = list(shown) if isinstance(shown, tuple) else shown
                 if not key.check(shown):
@@ -340,6 +344,8 @@ def with_changes(design: Design, section: str, **changes) -> Design:
 
 
 def _to_display(value, key: _Key):
+    if value is None and key.none_as is not None:
+        return key.none_as
     if key.factor is None or value is None:
         return value
     if isinstance(value, (tuple, list)):
@@ -373,7 +379,7 @@ def _paper() -> Design:
             plane_strain_poisson=0.5,
             compliance_argument="P2",
             frozen_compliance=True,
-            dp_eval_pa=0.0,
+            dp_eval_pa=None,
             gas_capacitance="none",
         ),
     )
@@ -433,6 +439,9 @@ def design_from_mapping(data: Mapping[str, Any], *, source: str = "design") -> D
         sec_changes = {}
         for toml_key, value in table.items():
             key = by_toml[toml_key]
+            if key.none_as is not None and value == key.none_as and not isinstance(value, bool):
+                sec_changes[key.attr] = None
+                continue
             probe = list(value) if isinstance(value, (list, tuple)) else value
             if isinstance(probe, int) and not isinstance(probe, bool) and key.factor is not None:
                 probe = float(probe) if key.attr != "level" else probe

@@ -15,6 +15,7 @@ from typing import Callable
 
 import numpy as np
 
+from coupling.build import gas_volume_of
 from coupling.system import compliance as cp
 
 P_PAPER_KPA = 80.0  # the paper's operating point
@@ -168,10 +169,7 @@ def check_paper(ev: Evidence) -> list[Finding]:
     add("t = 3.5 T is not the nonlinear model's response time", "t = 3.5 T (eq 11)",
         f"model (ii) (C = C0·P2^-2/3, the paper's own ODE): t97/T63 = {ratio:.3g}, not 3.5", "confirmed error")
     # 11 ------------------------------------------------------------------------------------
-    model = d.chamber
-    v_gas = model.length_m * model.width_m * model.height_m + model.dead_volume_m3
-    if d.system.gas_volume == "chamber+channel":
-        v_gas += d.channel.length_m * d.channel.width_m * d.channel.height_m
+    v_gas, _ = gas_volume_of(d)
     c_gas = v_gas / (d.gas.p_atm_pa + p80)
     c_m = c0_paper * p80 ** (-2 / 3)
     rp = respond("paper", 0.8, p80, "inflate")

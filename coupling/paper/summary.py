@@ -111,7 +111,7 @@ def headline_rows(scen, *, ri_paper: float, ri_eq2: float) -> list[tuple[str, st
 
 def _rw(scen, design: Design, opening: float) -> float:
     law, family, model = scen.build(design)
-    return effective_rw_pa_s_per_m3(family(opening), model)
+    return effective_rw_pa_s_per_m3(family(opening), model, family.rw_eval_pa)
 
 
 def _table(header: Sequence[str], rows) -> list[str]:

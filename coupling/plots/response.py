@@ -73,7 +73,7 @@ def plot_compliance(study, path, *, dp_max_pa: float = 200e3) -> Path:
     m = study.model
     vg = m.fixed_gas_volume_m3 + law.volume_m3(dp)
     ax.loglog(dp / 1e3, vg / (m.p_atm_pa + dp), ":", color="k", lw=1.2,
-              label=f"C_gas = Vg/p2 (isothermal, {m.gas_volume})")
+              label=f"C_gas = Vg/p2 (isothermal, {m.gas_volume_label})")
     ax.plot([80.0], [1.023e-17], "k*", ms=9, label="paper: C(80 kPa) = 1.02e-17 m³/Pa")
     ax.set_xlabel("membrane load ΔP [kPa]")
     ax.set_ylabel("compliance C = dV/dΔP [m³/Pa]")
@@ -137,7 +137,7 @@ def plot_response_vs_rwc0(study, path, *, supply_pa: float | None = None) -> Pat
     for c, xi in zip(cases, x):
         ax.annotate(f"{c.opening:g}", (xi, (c.times.t97_s or np.nan) * 1e3), fontsize=7, xytext=(3, 3),
                     textcoords="offset points")
-    ax.set_xlabel(f"Rw·C0 [s·Pa^2/3]  (Rw at {study.model.rw_eval_pa / 1e3:g} kPa; {c0_label})")
+    ax.set_xlabel(f"Rw·C0 [s·Pa^2/3]  (Rw at {study.rw_eval_pa / 1e3:g} kPa; {c0_label})")
     ax.set_ylabel("response time [ms]")
     ax.set_xscale("log")
     ax.set_yscale("log")

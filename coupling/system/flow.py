@@ -245,11 +245,14 @@ class FlowFamily:
     """The flow law for each valve opening: ``family(opening) -> FlowLaw``.
 
     Build it with :meth:`linear` (a table or function Rw(opening)), :meth:`from_valve` or
-    :meth:`from_valve_map`; or wrap any callable ``opening -> FlowLaw``.
+    :meth:`from_valve_map`; or wrap any callable ``opening -> FlowLaw``. ``rw_eval_pa`` is the
+    ΔP at which the family's total resistance Rw(opening) is reported (and frozen, for linear
+    flow): 80 kPa, the paper's.
     """
 
     make: Callable[[float], object]
     label: str = ""
+    rw_eval_pa: float = 80e3
 
     def __call__(self, opening: float):
         return self.make(_opening(opening))
@@ -275,11 +278,11 @@ class FlowFamily:
         ``"compressible"`` through a :class:`cfd_surrogate.valve.PoppetValve`."""
         if flow == "linear":
             return cls(lambda s: linear_flow_from_valve(valve, s, ri_pa_s_per_m3=ri_pa_s_per_m3,
-                                                        dp_eval_pa=rw_eval_pa), "linear from valve")
+                                                        dp_eval_pa=rw_eval_pa), "linear from valve", rw_eval_pa)
         if flow == "incompressible":
-            return cls(lambda s: IncompressibleValveFlow(valve, s, ri_pa_s_per_m3), "incompressible valve")
+            return cls(lambda s: IncompressibleValveFlow(valve, s, ri_pa_s_per_m3), "incompressible valve", rw_eval_pa)
         if flow == "compressible":
-            return cls(lambda s: CompressibleValveFlow(valve, s, ri_pa_s_per_m3), "compressible valve")
+            return cls(lambda s: CompressibleValveFlow(valve, s, ri_pa_s_per_m3), "compressible valve", rw_eval_pa)
         raise ValueError(f"`flow` = {flow!r}; allowed: 'linear', 'incompressible', 'compressible'")
 
     @classmethod
@@ -290,5 +293,5 @@ class FlowFamily:
         beyond what its Rv(ΔP) already contains)."""
         if flow == "linear":
             return cls(lambda s: linear_flow_from_valve_map(valve_map, s, ri_pa_s_per_m3=ri_pa_s_per_m3,
-                                                            dp_eval_pa=rw_eval_pa), "linear from valve map")
-        return cls(lambda s: ValveMapFlow(valve_map, s, ri_pa_s_per_m3), "valve map")
+                                                            dp_eval_pa=rw_eval_pa), "linear from valve map", rw_eval_pa)
+        return cls(lambda s: ValveMapFlow(valve_map, s, ri_pa_s_per_m3), "valve map", rw_eval_pa)

@@ -199,11 +199,11 @@ def response_times(law: MembraneLaw, flow, model: SystemModel, *, supply_pa: flo
 # the study
 
 
-def effective_rw_pa_s_per_m3(flow, model: SystemModel, dp_pa: float | None = None) -> float:
-    """Total resistance Rw = ΔP/Q of a flow law at ΔP (default ``model.rw_eval_pa``) with the
-    downstream at p_atm (eq 1; Q of a mass-flow law referred to ρ_ref, the paper's convention).
-    Used as the abscissa of "response time against RwC0" (Fig 8c)."""
-    dp = model.rw_eval_pa if dp_pa is None else float(dp_pa)
+def effective_rw_pa_s_per_m3(flow, model: SystemModel, dp_pa: float) -> float:
+    """Total resistance Rw = ΔP/Q of a flow law at ΔP (the flow family's ``rw_eval_pa``) with
+    the downstream at p_atm (eq 1; Q of a mass-flow law referred to ρ_ref, the paper's
+    convention). Used as the abscissa of "response time against RwC0" (Fig 8c)."""
+    dp = float(dp_pa)
     p_to = model.p_atm_pa
     if flow.kind == "volume":
         q = flow.volume_flow_m3_s(p_to + dp, p_to)
@@ -238,9 +238,11 @@ class ResponseStudy:
     flow_label
         Description of the flow family; per-opening descriptions are in each transient.
     rw_pa_s_per_m3
-        Effective Rw(opening) at ``model.rw_eval_pa`` (:func:`effective_rw_pa_s_per_m3`).
+        Effective Rw(opening) at ``rw_eval_pa`` (:func:`effective_rw_pa_s_per_m3`).
     target_deflection_m, release_deflection_m
         The thresholds of t_target.
+    rw_eval_pa
+        ΔP of ``rw_pa_s_per_m3``.
     """
 
     cases: tuple[ResponseCase, ...]
@@ -250,6 +252,7 @@ class ResponseStudy:
     rw_pa_s_per_m3: Mapping[float, float]
     target_deflection_m: float
     release_deflection_m: float
+    rw_eval_pa: float = 80e3
 
     @property
     def openings(self) -> tuple[float, ...]:
@@ -283,7 +286,8 @@ def run_response_study(law: MembraneLaw, flow_family: Callable[[float], object],
     law
         The membrane law.
     flow_family
-        ``opening -> FlowLaw`` (e.g. :class:`coupling.system.flow.FlowFamily`).
+        ``opening -> FlowLaw`` (e.g. :class:`coupling.system.flow.FlowFamily`); its
+        ``rw_eval_pa``, if it has one, is where Rw(opening) is reported (default 80 kPa).
     model
         The system model.
     openings, supplies_pa
@@ -317,12 +321,13 @@ def run_response_study(law: MembraneLaw, flow_family: Callable[[float], object],
             raise ValueError(f"`directions` value {d!r}; allowed: 'inflate', 'deflate'")
     cases: list[ResponseCase] = []
     rw: dict[float, float] = {}
+    rw_eval_pa = float(getattr(flow_family, "rw_eval_pa", 80e3))
     for s in openings:
         flow = flow_family(s)
         try:
-            rw[s] = effective_rw_pa_s_per_m3(flow, model)
+            rw[s] = effective_rw_pa_s_per_m3(flow, model, rw_eval_pa)
         except ValueError as exc:  # pragma: no cover - a flow law that refuses the eval point
-            log.warning("Rw(%g) at %g Pa not available: %s", s, model.rw_eval_pa, exc)
+            log.warning("Rw(%g) at %g Pa not available: %s", s, rw_eval_pa, exc)
         for p in supplies:
             for d in directions:
                 try:
@@ -337,4 +342,4 @@ def run_response_study(law: MembraneLaw, flow_family: Callable[[float], object],
                     progress(1, case=f"s={s:g} P1={p / 1e3:g}kPa {d}")
     label = getattr(flow_family, "label", "") or getattr(flow, "description", "")
     return ResponseStudy(tuple(cases), law, model, label, rw, float(target_deflection_m),
-                         float(release_deflection_m))
+                         float(release_deflection_m), rw_eval_pa)

@@ -52,8 +52,9 @@ from typing import Mapping
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from cfd_surrogate.channel import RI_PAPER_PA_S_PER_M3, channel_resistance
 from cfd_surrogate.gas import Gas
+from coupling.system._checks import nonnegative as _nonnegative
+from coupling.system._checks import positive as _positive
 
 log = logging.getLogger(__name__)
 
@@ -62,9 +63,6 @@ __all__ = ["SystemModel", "Transient", "TransientError", "simulate_transient", "
 _CHOICES = {
     "compliance_argument": ("P2", "P1-P2"),
     "gas_capacitance": ("none", "isothermal", "adiabatic"),
-    "gas_volume": ("chamber+channel", "chamber", "membrane"),
-    "flow": ("linear", "incompressible", "compressible"),
-    "channel_resistance": ("eq2", "paper"),
     "method": ("LSODA", "Radau", "BDF"),
 }
 
@@ -77,11 +75,18 @@ def gas_capacitance_m3_per_pa(volume_m3: float, p_abs_pa: float, polytropic_inde
 
 @dataclass(frozen=True)
 class SystemModel:
-    """Every choice of the TBC model (SI), validated on construction. Build with
-    :meth:`paper`, :meth:`physical` or :func:`dataclasses.replace`.
+    """What the TBC ODE reads (SI), validated on construction. A design's model is built by
+    :func:`coupling.build.system_model_of` (the presets live in :mod:`coupling.design`); tests
+    and scripts build one explicitly or with :func:`dataclasses.replace`.
 
     Parameters
     ----------
+    fixed_gas_volume_m3
+        V_fixed, the gas volume downstream of the valve besides the membrane's swept volume
+        (chamber, channel, dead volume as the design places the valve) [m³], ≥ 0. With a
+        mass-flow law and 0 this is physics.md §3.3 model (ii-c), "no gas" but the membrane's.
+    gas_volume_label
+        What V_fixed is, for :attr:`description` (e.g. ``"chamber+channel"``).
     compliance_argument
         ``"P2"``: C_m(P2), the membrane load (physical). ``"P1-P2"``: C_m(|P_supply − P2|),
         the Fig 8a caption read literally (physics.md §2.2, model ii-b). Deflection and
@@ -96,27 +101,11 @@ class SystemModel:
         time, physics.md §3.1) or ``"adiabatic"`` (n = γ; the fast bound).
     polytropic_index
         Override of n for ``"adiabatic"`` (1 < n ≤ γ); ``None`` = γ of ``gas``.
-    gas_volume
-        ``"chamber+channel"`` (the valve at the supply end of the channel), ``"chamber"`` (the
-        valve at the chamber) or ``"membrane"`` (only the gas in the membrane's swept volume,
-        plus any dead volume: with a mass-flow law this is physics.md §3.3 model (ii-c),
-        "compressible valve, analytic membrane, no gas").
-    chamber_*_m, channel_*_m
-        Table 1: la, wa, ha = 500, 200, 100 µm; l0, w0, h0 = 3000, 100, 100 µm.
-    dead_volume_m3
-        Extra gas volume downstream of the valve (unknown; 0 by default).
     p_atm_pa
         Ambient pressure (absolute) = supply pressure while venting.
     gas
         :class:`cfd_surrogate.gas.Gas` (N2: T = 298.15 K, R_s = 296.8, μ = 17.544e-6,
         ρ_ref = 1.160, γ = 1.4).
-    flow
-        Flow law used by :class:`coupling.system.flow.FlowFamily` builders: ``"linear"`` (constant
-        Rw frozen at ``rw_eval_pa``, the paper), ``"incompressible"`` or ``"compressible"``.
-    channel_resistance
-        ``"eq2"`` (computed, 1.4976e10 for Table 1) or ``"paper"`` (the printed 1.57e12).
-    rw_eval_pa
-        ΔP at which linear flow freezes Rw(opening) (80 kPa).
     start_pressure_pa
         Initial gauge chamber pressure of inflation (≥ 0; > 0 needed with a compliance that
         is infinite at 0 and no gas capacitance).
@@ -130,24 +119,15 @@ class SystemModel:
         Number of evenly spaced output samples (event times are added).
     """
 
+    fixed_gas_volume_m3: float
+    gas_volume_label: str = ""
     compliance_argument: str = "P2"
     frozen_compliance: bool = False
     dp_eval_pa: float | None = None
     gas_capacitance: str = "isothermal"
     polytropic_index: float | None = None
-    gas_volume: str = "chamber+channel"
-    chamber_length_m: float = 500e-6
-    chamber_width_m: float = 200e-6
-    chamber_height_m: float = 100e-6
-    channel_length_m: float = 3000e-6
-    channel_width_m: float = 100e-6
-    channel_height_m: float = 100e-6
-    dead_volume_m3: float = 0.0
     p_atm_pa: float = 101325.0
     gas: Gas = field(default_factory=Gas)
-    flow: str = "compressible"
-    channel_resistance: str = "eq2"
-    rw_eval_pa: float = 80e3
     start_pressure_pa: float = 0.01
     settle_fraction: float = 0.999
     t_max_s: float = 10.0
@@ -163,15 +143,10 @@ class SystemModel:
                 raise ValueError(f"`{name}` = {v!r}; allowed: {', '.join(map(repr, allowed))}")
         if not isinstance(self.frozen_compliance, bool):
             raise ValueError(f"`frozen_compliance` = {self.frozen_compliance!r}; allowed: True, False")
-        for name in ("chamber_length_m", "chamber_width_m", "chamber_height_m", "channel_length_m",
-                     "channel_width_m", "channel_height_m", "p_atm_pa", "rw_eval_pa", "t_max_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"`{name}` = {v!r} is outside the allowed range 0 < {name} < inf")
-        for name in ("dead_volume_m3", "start_pressure_pa"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"`{name}` = {v!r} is outside the allowed range 0 ≤ {name} < inf")
+        for name in ("p_atm_pa", "t_max_s"):
+            _positive(name, getattr(self, name))
+        for name in ("fixed_gas_volume_m3", "start_pressure_pa"):
+            _nonnegative(name, getattr(self, name))
         if self.dp_eval_pa is not None and not (math.isfinite(self.dp_eval_pa) and self.dp_eval_pa > 0):
             raise ValueError(f"`dp_eval_pa` = {self.dp_eval_pa!r} is outside the allowed range: None or > 0")
         if self.polytropic_index is not None and not (1.0 < self.polytropic_index <= self.gas.gamma):
@@ -185,46 +160,7 @@ class SystemModel:
         if not (isinstance(self.n_output, int) and self.n_output >= 2):
             raise ValueError(f"`n_output` = {self.n_output!r} is outside the allowed range: an integer ≥ 2")
 
-    # -- presets ---------------------------------------------------------------------------
-    @classmethod
-    def paper(cls, **changes) -> "SystemModel":
-        """Model (i) of physics.md §3.3 (Liu, Li & Bao 2015 as printed): C frozen at
-        C0·ΔP_eval^(−2/3) (ΔP_eval = P1 unless ``dp_eval_pa`` is given), no gas capacitance,
-        constant Rw(opening) at 80 kPa, the printed Ri = 1.57e12. Use with the analytic law
-        with E' = E/(1 − ν)² (:class:`coupling.system.compliance.AnalyticLaw` defaults)."""
-        base = dict(compliance_argument="P2", frozen_compliance=True, dp_eval_pa=None,
-                    gas_capacitance="none", flow="linear", channel_resistance="paper", rw_eval_pa=80e3)
-        base.update(changes)
-        return cls(**base)
-
-    @classmethod
-    def physical(cls, **changes) -> "SystemModel":
-        """The physical default: compliance argument P2 (use with the FEM curve), isothermal
-        gas over chamber + channel, compressible flow (valve calibration A) with eq 2's Ri."""
-        base = dict(compliance_argument="P2", frozen_compliance=False, gas_capacitance="isothermal",
-                    gas_volume="chamber+channel", flow="compressible", channel_resistance="eq2")
-        base.update(changes)
-        return cls(**base)
-
     # -- derived ---------------------------------------------------------------------------
-    @property
-    def ri_pa_s_per_m3(self) -> float:
-        """Channel resistance: eq 2 (Bruus' series) or the paper's printed 1.57e12."""
-        if self.channel_resistance == "paper":
-            return RI_PAPER_PA_S_PER_M3
-        return channel_resistance(self.channel_length_m, self.channel_width_m, self.channel_height_m,
-                                  self.gas.viscosity_pa_s)
-
-    @property
-    def fixed_gas_volume_m3(self) -> float:
-        """V_fixed = chamber (+ channel) + dead volume [m³] (the membrane's V is added in the ODE)."""
-        v = self.dead_volume_m3
-        if self.gas_volume != "membrane":
-            v += self.chamber_length_m * self.chamber_width_m * self.chamber_height_m
-        if self.gas_volume == "chamber+channel":
-            v += self.channel_length_m * self.channel_width_m * self.channel_height_m
-        return v
-
     @property
     def index(self) -> float | None:
         """Polytropic index n of the gas, ``None`` for no gas capacitance."""
@@ -244,9 +180,7 @@ class SystemModel:
         if self.gas_capacitance == "none":
             g = "no gas capacitance"
         else:
-            g = f"{self.gas_capacitance} gas (n = {self.index:g}) over {self.gas_volume}"
-            if self.dead_volume_m3:
-                g += f" + {self.dead_volume_m3 * 1e12:g} nL dead volume"
+            g = f"{self.gas_capacitance} gas (n = {self.index:g}) over {self.gas_volume_label}"
         return f"{c}; {g}"
 
 

@@ -47,3 +47,26 @@ def test_system_inputs_agree_with_the_parts():
     assert q == pytest.approx(build.flow_family_of(d, valve)(0.8).volume_flow_m3_s(101325.0 + 80e3, 101325.0),
                               rel=1e-12)
     assert law.description == build.membrane_law_of(d).description
+
+
+def test_gas_volume_and_ri():
+    """V_fixed = chamber (+ channel) (+ dead volume) of Table 1, and Ri computed once (eq 2 or printed)."""
+    m = build.system_model_of(preset())
+    assert m.fixed_gas_volume_m3 == pytest.approx(4e-11, rel=1e-12)  # 10 nL chamber + 30 nL channel
+    d = with_changes(with_changes(preset(), "system", gas_volume="chamber"), "chamber", dead_volume_m3=1e-12)
+    assert build.system_model_of(d).fixed_gas_volume_m3 == pytest.approx(1.1e-11)
+    assert build.system_model_of(d).gas_volume_label == "chamber + 1 nL dead volume"
+    assert build.channel_resistance_of(preset()) == pytest.approx(1.4976e10, rel=1e-3)  # eq 2, physics.md §6
+    assert build.channel_resistance_of(preset("paper")) == 1.57e12
+    assert build.valve_of(preset()).ri_pa_s_per_m3 == build.channel_resistance_of(preset())
+
+
+def test_evaluate_at_supply_is_none_everywhere():
+    """"Evaluate the frozen C at the supply" is None in the design and the model; the file writes 0."""
+    from coupling.design import design_from_mapping, design_toml
+
+    d = preset("paper")
+    assert d.system.dp_eval_pa is None and build.system_model_of(d).dp_eval_pa is None
+    assert "dp_eval_kpa = 0" in design_toml(d)
+    assert design_from_mapping(d.to_dict()).system.dp_eval_pa is None
+    assert design_from_mapping({"preset": "paper", "system": {"dp_eval_kpa": 44.6}}).system.dp_eval_pa == 44.6e3

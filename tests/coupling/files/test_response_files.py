@@ -4,21 +4,26 @@ that parse back, SI round trip, "not reached" as empty cells with the reason, er
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from coupling.build import system_model_of
+from coupling.design import preset
 from coupling.files.response import write_response_outputs
 from coupling.files.tables import column_si, read_csv
 from coupling.plots.response import response_figures
 from coupling.system.compliance import AnalyticLaw, FemCurveLaw, LinearFitLaw
 from coupling.system.flow import FlowFamily
 from coupling.system.response import run_response_study
-from coupling.system.tbc import SystemModel
 from fem.curve import MembraneCurve
 
+PAPER_MODEL = system_model_of(preset("paper"))  # model (i): frozen C, no gas, linear flow (physics.md §3.3)
+PHYSICAL_MODEL = system_model_of(preset())
+
 RW = {0.5: 6e13, 1.0: 3e13}
-MODEL = SystemModel.paper(frozen_compliance=False, start_pressure_pa=0.0, n_output=21)
+MODEL = replace(PAPER_MODEL, frozen_compliance=False, start_pressure_pa=0.0, n_output=21)
 
 
 def _study(law, supplies=(50e3, 90e3)):
@@ -67,7 +72,7 @@ def test_failed_cases_are_rows_with_the_error(tmp_path):
 
 
 def test_figures_are_written(tmp_path):
-    study = run_response_study(AnalyticLaw(), FlowFamily.linear(RW), SystemModel.paper(n_output=21),
+    study = run_response_study(AnalyticLaw(), FlowFamily.linear(RW), replace(PAPER_MODEL, n_output=21),
                                openings=(0.5, 1.0), supplies_pa=(80e3,))
     paths = response_figures(study, tmp_path)
     for key in ("compliance_png", "transients_png", "deflation_png", "rwc0_png", "supply_png",

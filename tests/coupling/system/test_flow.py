@@ -4,12 +4,16 @@ the adapters against the valve model they wrap."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from cfd_surrogate.calibration import calibrate_valve
+from cfd_surrogate.channel import RI_PAPER_PA_S_PER_M3
 from cfd_surrogate.valve_map import ValveMap
+from coupling.build import channel_resistance_of, system_model_of
+from coupling.design import preset
 from coupling.system.flow import (
     CompressibleValveFlow,
     FlowFamily,
@@ -81,17 +85,21 @@ def test_linear_family_table_and_validation():
 
 from coupling.system.compliance import AnalyticLaw  # noqa: E402
 from coupling.system.response import response_times  # noqa: E402
-from coupling.system.tbc import SystemModel, simulate_transient  # noqa: E402
+from coupling.system.tbc import simulate_transient  # noqa: E402
+
+PAPER_MODEL = system_model_of(preset("paper"))  # model (i): frozen C, no gas, linear flow (physics.md §3.3)
+PHYSICAL_MODEL = system_model_of(preset())
+RI_EQ2 = channel_resistance_of(preset())  # eq 2 for Table 1's channel
 
 
 @pytest.fixture(scope="module")
 def valve_a():
-    return calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=SystemModel.physical().ri_pa_s_per_m3)
+    return calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=RI_EQ2)
 
 
 def test_model_iii_b_valve_a(valve_a):
-    model = SystemModel.physical()
-    flow = CompressibleValveFlow(valve_a, 0.8, model.ri_pa_s_per_m3)
+    model = PHYSICAL_MODEL
+    flow = CompressibleValveFlow(valve_a, 0.8, RI_EQ2)
     _, rt = response_times(AnalyticLaw(), flow, model, supply_pa=80e3)
     assert rt.t63_s == pytest.approx(10.4e-3, rel=0.05)
     assert rt.t97_s == pytest.approx(22.2e-3, rel=0.05)
@@ -102,17 +110,17 @@ def test_model_iii_b_valve_a(valve_a):
 
 def test_model_ii_c_bulge_gas_only(valve_a):
     # physics.md §3.3 (ii-c) "compressible valve, analytic membrane, no gas": 1.35 / 2.48 ms
-    model = SystemModel.physical(gas_volume="membrane")
-    _, rt = response_times(AnalyticLaw(), CompressibleValveFlow(valve_a, 0.8, model.ri_pa_s_per_m3), model,
+    model = replace(PHYSICAL_MODEL, fixed_gas_volume_m3=0.0, gas_volume_label="membrane")
+    _, rt = response_times(AnalyticLaw(), CompressibleValveFlow(valve_a, 0.8, RI_EQ2), model,
                            supply_pa=80e3)
     assert rt.t63_s == pytest.approx(1.35e-3, rel=0.05)
     assert rt.t97_s == pytest.approx(2.48e-3, rel=0.05)
 
 
 def test_mass_conserved_through_the_compressible_valve(valve_a):
-    model = SystemModel.physical()
+    model = PHYSICAL_MODEL
     tr = simulate_transient(AnalyticLaw(modulus="correct", poisson=0.499),
-                            CompressibleValveFlow(valve_a, 1.0, model.ri_pa_s_per_m3), model, supply_pa=150e3)
+                            CompressibleValveFlow(valve_a, 1.0, RI_EQ2), model, supply_pa=150e3)
     p2 = tr.p2_gauge_pa + model.p_atm_pa
     m = p2 * (model.fixed_gas_volume_m3 + tr.volume_m3) / (model.gas.r_specific_j_kg_k * model.gas.temperature_k)
     np.testing.assert_allclose(tr.mass_in_kg, m - m[0], rtol=0, atol=1e-6 * (m[-1] - m[0]))
@@ -123,8 +131,8 @@ def test_valve_map_route_matches_the_valve_it_tabulates():
     # solve Ri Q + Rv(ΔPv) Q = ΔP is the same physics, so T63/t97 differ only by the table's
     # interpolation (exact at nodes; s = 0.8 is a node) and the held Rv below its 5 kPa column
     # the paper's Ri (5 % of Rw) so that dropping or double-counting the channel would show
-    model = SystemModel.physical(flow="incompressible", channel_resistance="paper")
-    ri = model.ri_pa_s_per_m3
+    model = PHYSICAL_MODEL
+    ri = RI_PAPER_PA_S_PER_M3
     valve = calibrate_valve("A", variant="incompressible", ri_pa_s_per_m3=ri)
     vm = valve.table(variant="incompressible", dps_pa=np.geomspace(1e3, 200e3, 25))
     law = AnalyticLaw()

@@ -4,10 +4,13 @@ and the times against the exponential of a constant-RC chamber (closed form)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from coupling.build import system_model_of
+from coupling.design import preset
 from coupling.system.compliance import AnalyticLaw, FemCurveLaw, LinearFitLaw
 from coupling.system.flow import FlowFamily, LinearFlow
 from coupling.system.response import (
@@ -17,14 +20,16 @@ from coupling.system.response import (
     response_times,
     run_response_study,
 )
-from coupling.system.tbc import SystemModel
 from fem.curve import MembraneCurve
+
+PAPER_MODEL = system_model_of(preset("paper"))  # model (i): frozen C, no gas, linear flow (physics.md §3.3)
+PHYSICAL_MODEL = system_model_of(preset())
 
 P1 = 80e3
 RW = 3.158e13
 LIN = LinearFitLaw()  # δ = 1.284 µm/kPa ΔP, constant C
 RC = RW * LIN.compliance_m3_per_pa(1.0)
-CONST = SystemModel.paper(frozen_compliance=False, start_pressure_pa=0.0)
+CONST = replace(PAPER_MODEL, frozen_compliance=False, start_pressure_pa=0.0)
 
 
 def test_level_fractions_match_definitions():
@@ -58,7 +63,7 @@ def test_target_beyond_supply_has_a_reason():
     assert "t_target" not in levels
     assert dp_t == pytest.approx(1.6e6, rel=1e-9)
     assert reasons["t_target"] == "target 100 µm needs ΔP = 1600 kPa ≥ supply 80 kPa"
-    _, rt = response_times(law, LinearFlow(RW), SystemModel.paper(), supply_pa=P1)
+    _, rt = response_times(law, LinearFlow(RW), PAPER_MODEL, supply_pa=P1)
     assert rt.t_target_s is None and "1600 kPa" in rt.reasons["t_target"]
     assert rt.t63_s is not None
 
@@ -72,7 +77,7 @@ def test_target_beyond_curve_range_has_a_reason():
 
 
 def test_not_reached_within_t_max():
-    model = SystemModel.paper(frozen_compliance=False, start_pressure_pa=0.0, t_max_s=0.5 * RC)
+    model = replace(PAPER_MODEL, frozen_compliance=False, start_pressure_pa=0.0, t_max_s=0.5 * RC)
     tr, rt = response_times(LIN, LinearFlow(RW), model, supply_pa=P1)
     assert tr.stop_reason == "reached t_max"
     assert rt.t63_s is None and rt.t97_s is None
@@ -82,7 +87,7 @@ def test_not_reached_within_t_max():
 
 
 def test_effective_rw_of_linear_flow():
-    assert effective_rw_pa_s_per_m3(LinearFlow(RW), CONST) == pytest.approx(RW, rel=1e-12)
+    assert effective_rw_pa_s_per_m3(LinearFlow(RW), CONST, 80e3) == pytest.approx(RW, rel=1e-12)
 
 
 def test_study_grid_progress_and_errors():
@@ -110,10 +115,9 @@ def test_release_threshold_met_at_start_gives_zero_time():
     from coupling.system.compliance import LinearFitLaw
     from coupling.system.flow import LinearFlow
     from coupling.system.response import response_times
-    from coupling.system.tbc import SystemModel
 
     law = LinearFitLaw()  # 1.284 µm/kPa: 5 kPa gives 6.4 µm < 10 µm
-    model = SystemModel.paper(frozen_compliance=False, dp_eval_pa=None)
+    model = replace(PAPER_MODEL, frozen_compliance=False, dp_eval_pa=None)
     _, rt = response_times(law, LinearFlow(3.158e13), model, supply_pa=5e3, direction="deflate",
                            release_deflection_m=10e-6)
     assert rt.t_target_s == 0.0

@@ -9,28 +9,33 @@ these tests do not depend on the valve surrogate.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
 
+from coupling.build import system_model_of
+from coupling.design import preset, with_changes
 from coupling.system.compliance import AnalyticLaw, FemCurveLaw, LinearFitLaw
 from coupling.system.flow import LinearFlow
 from coupling.system.tbc import SystemModel, TransientError, simulate_transient
 from fem.curve import MembraneCurve
+
+PAPER_MODEL = system_model_of(preset("paper"))  # model (i): frozen C, no gas, linear flow (physics.md §3.3)
+PHYSICAL_MODEL = system_model_of(preset())
 
 P1 = 80e3
 LAW = AnalyticLaw()  # E' = E/(1-ν)² = 3 MPa, C0 = 1.900e-14
 C0 = LAW.c0_m3_pa13
 RW = 0.6 / C0  # RwC0 = 0.6 s·Pa^2/3 (physics.md §2.2: Rw(0.8) = 3.158e13)
 X63, X97 = 1 - math.exp(-1), 1 - math.exp(-3.5)
-NO_GAS = SystemModel.paper(frozen_compliance=False)  # model (ii): C0 P2^-2/3, linear, no gas
+NO_GAS = replace(PAPER_MODEL, frozen_compliance=False)  # model (ii): C0 P2^-2/3, linear, no gas
 
 
 def test_constant_rc_is_the_exponential():
     law = LinearFitLaw()
     c = law.compliance_m3_per_pa(1.0)
-    model = SystemModel.paper(frozen_compliance=False, start_pressure_pa=0.0)
+    model = replace(PAPER_MODEL, frozen_compliance=False, start_pressure_pa=0.0)
     rc = RW * c
     levels = {"a": 0.3 * P1, "T63": X63 * P1, "t97": X97 * P1}
     tr = simulate_transient(law, LinearFlow(RW), model, supply_pa=P1, levels_pa=levels)
@@ -80,7 +85,7 @@ def test_model_ii_closed_form():
 
 def test_p1_minus_p2_reading_closed_form():
     # C0 (P1 − P2)^(-2/3) dP2/dt = (P1 − P2)/Rw  =>  t(x) = 1.5 RwC0 (x^(-2/3) − x0^(-2/3)), x = P1 − P2
-    model = SystemModel.paper(frozen_compliance=False, compliance_argument="P1-P2")
+    model = replace(PAPER_MODEL, frozen_compliance=False, compliance_argument="P1-P2")
     tr = simulate_transient(LAW, LinearFlow(RW), model, supply_pa=P1,
                             levels_pa={"T63": X63 * P1, "t97": X97 * P1})
     x0 = P1 - tr.p2_initial_pa
@@ -119,7 +124,7 @@ def _stiffening_curve_law():
 @pytest.mark.parametrize("law", [LAW, _stiffening_curve_law()], ids=["analytic", "curve"])
 @pytest.mark.parametrize("direction", ["inflate", "deflate"])
 def test_gas_mass_is_conserved_isothermal(law, direction):
-    model = SystemModel.physical(dead_volume_m3=2e-12)
+    model = system_model_of(with_changes(preset(), "chamber", dead_volume_m3=2e-12))
     tr = simulate_transient(law, LaminarMassFlow(RW), model, supply_pa=P1, direction=direction)
     rt = model.gas.r_specific_j_kg_k * model.gas.temperature_k
     p2 = tr.p2_gauge_pa + model.p_atm_pa
@@ -135,7 +140,7 @@ def test_gas_mass_is_conserved_isothermal(law, direction):
 
 def test_gas_mass_is_conserved_adiabatic_deflation():
     # venting: the gas left behind expands isentropically, m = p Vg / (R_s T (p/p0)^((γ-1)/γ))
-    model = SystemModel.physical(gas_capacitance="adiabatic")
+    model = replace(PHYSICAL_MODEL, gas_capacitance="adiabatic")
     tr = simulate_transient(LAW, LaminarMassFlow(RW), model, supply_pa=P1, direction="deflate")
     g = model.gas.gamma
     p2 = tr.p2_gauge_pa + model.p_atm_pa
@@ -147,11 +152,11 @@ def test_gas_mass_is_conserved_adiabatic_deflation():
 def test_paper_preset_reproduces_printed_times():
     # physics.md §6: T = 0.477 ms and t = 3.5T = 1.67 ms need ΔP* = 44.6 kPa; T = 0.3232 ms at 80 kPa
     levels = {"T63": X63 * P1, "t97": X97 * P1}
-    tr = simulate_transient(LAW, LinearFlow(RW), SystemModel.paper(dp_eval_pa=44.6e3), supply_pa=P1,
+    tr = simulate_transient(LAW, LinearFlow(RW), replace(PAPER_MODEL, dp_eval_pa=44.6e3), supply_pa=P1,
                             levels_pa=levels)
     assert tr.crossings_s["T63"] == pytest.approx(0.477e-3, rel=1e-3)
     assert tr.crossings_s["t97"] == pytest.approx(1.67e-3, rel=1e-3)
-    tr = simulate_transient(LAW, LinearFlow(RW), SystemModel.paper(), supply_pa=P1, levels_pa=levels)
+    tr = simulate_transient(LAW, LinearFlow(RW), PAPER_MODEL, supply_pa=P1, levels_pa=levels)
     assert tr.crossings_s["T63"] == pytest.approx(0.3232e-3, rel=1e-3)
     assert tr.stats["dp_eval_pa"] == P1  # ΔP_eval defaults to the supply
     assert tr.stats["c_frozen_m3_per_pa"] == pytest.approx(1.023e-17, rel=1e-3)
@@ -159,7 +164,7 @@ def test_paper_preset_reproduces_printed_times():
 
 def test_isothermal_gas_model_iii_a():
     # physics.md §3.3 (iii-a): (ii) + isothermal gas over chamber + channel, Rw(0.8): T63 = 11.2 ms, t97 = 31.8 ms
-    model = SystemModel.paper(frozen_compliance=False, gas_capacitance="isothermal")
+    model = replace(PAPER_MODEL, frozen_compliance=False, gas_capacitance="isothermal")
     tr = simulate_transient(LAW, LinearFlow(RW), model, supply_pa=P1, levels_pa={"T63": X63 * P1, "t97": X97 * P1})
     assert tr.crossings_s["T63"] == pytest.approx(11.2e-3, rel=0.02)
     assert tr.crossings_s["t97"] == pytest.approx(31.8e-3, rel=0.02)
@@ -194,7 +199,7 @@ class RunawayFlow:
 
 def test_runaway_raises_instead_of_returning_nonsense():
     with pytest.raises(TransientError, match="left the band"):
-        simulate_transient(LinearFitLaw(), RunawayFlow(), SystemModel.paper(frozen_compliance=False),
+        simulate_transient(LinearFitLaw(), RunawayFlow(), replace(PAPER_MODEL, frozen_compliance=False),
                            supply_pa=P1, direction="deflate")
 
 
@@ -214,24 +219,19 @@ def test_solver_failure_raises_with_solver_message(monkeypatch):
 
 def test_input_validation():
     with pytest.raises(ValueError, match=r"`gas_capacitance` = 'iso'"):
-        SystemModel(gas_capacitance="iso")
-    with pytest.raises(ValueError, match=r"`chamber_height_m` = -1"):
-        SystemModel(chamber_height_m=-1)
+        SystemModel(fixed_gas_volume_m3=4e-11, gas_capacitance="iso")
+    with pytest.raises(ValueError, match=r"`fixed_gas_volume_m3` = -1"):
+        replace(PHYSICAL_MODEL, fixed_gas_volume_m3=-1.0)
     with pytest.raises(ValueError, match="infinite compliance"):
-        simulate_transient(LAW, LinearFlow(RW), SystemModel.paper(frozen_compliance=False, start_pressure_pa=0.0),
+        simulate_transient(LAW, LinearFlow(RW), replace(PAPER_MODEL, frozen_compliance=False, start_pressure_pa=0.0),
                            supply_pa=P1)
     with pytest.raises(ValueError, match=r"supply P1 = 250 kPa exceeds the range"):
-        simulate_transient(_stiffening_curve_law(), LinearFlow(RW), SystemModel.physical(), supply_pa=250e3)
+        simulate_transient(_stiffening_curve_law(), LinearFlow(RW), PHYSICAL_MODEL, supply_pa=250e3)
     with pytest.raises(ValueError, match="`direction`"):
         simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1, direction="up")
 
 
-def test_gas_volume_and_ri_options():
-    m = SystemModel.physical()
-    assert m.fixed_gas_volume_m3 == pytest.approx(4e-11, rel=1e-12)  # 10 nL chamber + 30 nL channel
-    assert SystemModel.physical(gas_volume="chamber", dead_volume_m3=1e-12).fixed_gas_volume_m3 == pytest.approx(1.1e-11)
-    assert m.ri_pa_s_per_m3 == pytest.approx(1.4976e10, rel=1e-3)  # eq 2, physics.md §6
-    assert SystemModel.paper().ri_pa_s_per_m3 == 1.57e12
+def test_gas_capacitance_closed_form():
     # C_gas isothermal at 1 atm and 80 kPa gauge, chamber + channel + bulge (physics.md §6)
     from coupling.system.tbc import gas_capacitance_m3_per_pa
     assert gas_capacitance_m3_per_pa(4e-11, 101325.0, 1.0) == pytest.approx(3.95e-16, rel=5e-3)
@@ -244,7 +244,7 @@ def test_gas_only_capacitor_closed_form(gas):
     # a (nearly) rigid membrane: V/(n p) dp/dt = (p1 − p)/Rw  =>
     # t(p) = Rw V/(n p1) · ln[p (p1 − p0) / (p0 (p1 − p))]   (absolute pressures)
     rigid = LinearFitLaw(slope_m_per_pa=1e-24)
-    model = SystemModel.physical(gas_capacitance=gas, start_pressure_pa=0.0)
+    model = replace(PHYSICAL_MODEL, gas_capacitance=gas, start_pressure_pa=0.0)
     n = 1.0 if gas == "isothermal" else model.gas.gamma
     v = model.fixed_gas_volume_m3
     pa = model.p_atm_pa
