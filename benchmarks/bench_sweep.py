@@ -122,6 +122,7 @@ def main(argv=None) -> None:
 
     import tomllib
 
+    from coupling.options import RunOptions
     from coupling.sweep.points import evaluate_point
     from coupling.sweep.run import dask_client, run_sweep
     from coupling.sweep.spec import generate_points, study_from_mapping
@@ -138,15 +139,15 @@ def main(argv=None) -> None:
         tmp = Path(tmp)
         def serial(tag):
             t0 = time.perf_counter()
-            res = run_sweep(spec, tmp / f"serial_{tag}", serial=True, cache_dir=tmp / f"cache_serial_{tag}",
-                            figures=False)
+            res = run_sweep(spec, tmp / f"serial_{tag}", RunOptions(cache_dir=tmp / f"cache_serial_{tag}",
+                                                                    figures=False), serial=True)
             assert res.n_ok == len(points), f"{res.n_failed} points failed"
             return time.perf_counter() - t0, res
 
         def dask(client, tag):
             t0 = time.perf_counter()
-            res = run_sweep(spec, tmp / f"dask_{tag}", client=client, cache_dir=tmp / f"cache_dask_{tag}",
-                            figures=False)
+            res = run_sweep(spec, tmp / f"dask_{tag}", RunOptions(cache_dir=tmp / f"cache_dask_{tag}", figures=False),
+                            client=client)
             assert res.n_ok == len(points), f"{res.n_failed} points failed"
             return time.perf_counter() - t0, res
 
@@ -210,7 +211,7 @@ def main(argv=None) -> None:
             evaluate_point(p.design)
             direct.append(time.perf_counter() - t)
         t = time.perf_counter()
-        an = run_sweep(an_spec, tmp / "analytic", serial=True, cache_dir=None, figures=False)
+        an = run_sweep(an_spec, tmp / "analytic", RunOptions(cache_dir=None, figures=False), serial=True)
         t_an = time.perf_counter() - t
         own = sum(float(r["info"]["seconds"]) for r in an.records.values())
         bookkeeping = (t_an - own) / len(an_points)

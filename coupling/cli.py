@@ -22,6 +22,7 @@ from coupling.design import Design, design_toml, load_design, preset
 from coupling.files._atomic import atomic_write_text
 from coupling.files.gci import gci_summary
 from coupling.mesh_convergence import convergence_stage
+from coupling.options import RunOptions
 from coupling.pipeline import membrane_stage, mesh_stage, response_stage, run, valve_stage, versions
 from coupling.sweep.run import run_sweep
 from coupling.sweep.spec import load_study, study_template
@@ -138,8 +139,14 @@ def _progress_factory(quiet: bool):
     return lambda total, desc: progress(total, desc, quiet)
 
 
+def run_options(cache_dir: Path | None, refresh_cache: bool = False, quiet: bool = False,
+                figures: bool = True) -> RunOptions:
+    """The :class:`RunOptions` of a subcommand's ``--cache/--refresh-cache/-q/--no-figures``."""
+    return RunOptions(cache_dir=cache_dir, refresh=refresh_cache, progress=_progress_factory(quiet), figures=figures)
+
+
 _cache_options = [
-    click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("meshes"),
+    click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=RunOptions.cache_dir,
                  show_default=True, help="Cache folder for meshes and FEM curves."),
     click.option("--refresh-cache", is_flag=True, help="Recompute the FEM curve even if it is cached."),
 ]
@@ -159,8 +166,7 @@ def run_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh_
     """The main job: membrane FEM, valve map, transients, response times, summary."""
     design = resolve_design(design_file, preset_name, level)
     out = resolve_out(design, out_dir)
-    res = run(design, out, cache_dir=cache_dir, refresh_cache=refresh_cache,
-              progress_factory=_progress_factory(quiet), figures=not no_figures)
+    res = run(design, out, run_options(cache_dir, refresh_cache, quiet, not no_figures))
     _report_cases(res.response, quiet)
     if not quiet:
         for name, st in res.stages.items():
@@ -211,12 +217,12 @@ def respond_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refr
         changes["operation"] = dataclasses.replace(design.operation, **op)
     design = dataclasses.replace(design, **changes)  # validated again
     out = resolve_out(design, out_dir)
+    options = run_options(cache_dir, refresh_cache, quiet, not no_figures)
     curve = None
     if design.system.membrane_law == "fem":
-        curve = membrane_stage(design, None, cache_dir=cache_dir, refresh_cache=refresh_cache,
-                               progress_factory=_progress_factory(quiet)).curve
+        curve = membrane_stage(design, None, options).curve
     study, paths = response_stage(design, out, system_inputs(design, curve),
-                                  progress_factory=_progress_factory(quiet), figures=not no_figures)
+                                  options)
     _report_cases(study, quiet)
     report(quiet, paths.values())
 
@@ -242,9 +248,8 @@ def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_ca
     design = resolve_design(design_file, preset_name)
     out = resolve_out(design, out_dir)
     lv = [int(v) for v in _csv_floats(levels, "--levels")]
-    result, best, reason, paths = convergence_stage(design, lv, out, cache_dir=cache_dir,
-                                                    progress_factory=_progress_factory(quiet),
-                                                    figures=not no_figures)
+    result, best, reason, paths = convergence_stage(design, lv, out,
+                                                    run_options(cache_dir, refresh_cache, quiet, not no_figures))
     if not quiet:
         for level, band in gci_summary(result)["by_level"].items():
             click.echo(f"level {level} ({band['source']}):")
@@ -262,8 +267,7 @@ def membrane_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, ref
     """Membrane FEM sweep: membrane.csv, membrane.vtu and the deflection/volume figures."""
     design = resolve_design(design_file, preset_name, level)
     out = resolve_out(design, out_dir)
-    st = membrane_stage(design, out, cache_dir=cache_dir, refresh_cache=refresh_cache,
-                        progress_factory=_progress_factory(quiet))
+    st = membrane_stage(design, out, run_options(cache_dir, refresh_cache, quiet))
     if not quiet:
         c = st.curve
         click.echo(f"FEM curve to {c.dp_max_pa / 1e3:g} kPa ({c.stop_reason}); "
@@ -278,7 +282,7 @@ def mesh_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh
     """Build (or reuse) the graded quarter-membrane mesh and write it as mesh.vtu."""
     design = resolve_design(design_file, preset_name, level)
     out = resolve_out(design, out_dir)
-    mm, path = mesh_stage(design, out, cache_dir=cache_dir, progress_factory=_progress_factory(quiet))
+    mm, path = mesh_stage(design, out, run_options(cache_dir, quiet=quiet))
     settings = mm.settings
     if not quiet:
         s = mm.stats
@@ -317,8 +321,7 @@ def sweep_cmd(study_file, template, out_dir, scheduler_address, n_workers, seria
     spec = load_study(study_file)
     out = out_dir if out_dir is not None else Path("results") / spec.name
     res = run_sweep(spec, out, scheduler_address=scheduler_address, n_workers=n_workers, serial=serial,
-                    cache_dir=cache_dir, refresh_cache=refresh_cache, retry_failed=retry_failed,
-                    progress_factory=_progress_factory(quiet), figures=False if no_figures else None)
+                    retry_failed=retry_failed, options=run_options(cache_dir, refresh_cache, quiet, not no_figures))
     if not quiet:
         click.echo(f"{len(res.points)} points: {res.n_ok} ok, {res.n_failed} failed "
                    f"({len(res.computed)} computed, {len(res.skipped)} from earlier runs) in {res.seconds:.1f} s")

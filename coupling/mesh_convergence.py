@@ -16,14 +16,13 @@ from coupling.build import gci_key
 from coupling.design import Design, with_changes
 from coupling.files.gci import save_gci
 from coupling.files.membrane import write_convergence_csv
-from coupling.options import ProgressFactory, null_progress
+from coupling.options import RunOptions
 from coupling.pipeline import membrane_stage
 from coupling.plots.membrane import plot_convergence
 from fem.convergence import cheapest_level, study_from_values
 
 
-def convergence_stage(design: Design, levels, out_dir: Path | None, *, cache_dir: Path | None = Path("meshes"),
-                      progress_factory: ProgressFactory = null_progress, figures: bool = True,
+def convergence_stage(design: Design, levels, out_dir: Path | None, options: RunOptions = RunOptions(), *,
                       dp_pa: float = 80e3, tolerance: float = 0.005):
     """Mesh-convergence study of the design's membrane over ``levels`` (≥ 3, coarse to fine).
 
@@ -39,7 +38,7 @@ def convergence_stage(design: Design, levels, out_dir: Path | None, *, cache_dir
     curves, stats, seconds = {}, {}, {}
     for level in levels:
         d = with_changes(design, "fem", level=level)
-        st = membrane_stage(d, None, cache_dir=cache_dir, progress_factory=progress_factory, accept_partial=True)
+        st = membrane_stage(d, None, options, accept_partial=True)
         curves[level], stats[level], seconds[level] = st.curve, st.mesh_stats, st.seconds
     dp_common = curves[levels[0]].dp_pa
     for c in curves.values():
@@ -57,12 +56,12 @@ def convergence_stage(design: Design, levels, out_dir: Path | None, *, cache_dir
     best, reason = (None, f"ΔP = {dp_pa / 1e3:g} kPa is not reached by every level")
     if np.any(np.abs(dp_common - dp_pa) < 1e-6):
         best, reason = cheapest_level(result, dp_pa=dp_pa, tolerance=tolerance)
-    if cache_dir is not None:
-        save_gci(cache_dir, gci_key(design), result, cheapest_level=best, reason=reason)
+    if options.cache_dir is not None:
+        save_gci(options.cache_dir, gci_key(design), result, cheapest_level=best, reason=reason)
     paths = {}
     if out_dir is not None:
         paths["convergence_csv"] = write_convergence_csv(out_dir / "convergence.csv", result)
-        if figures:
+        if options.figures:
             at_dp = dp_pa if np.any(np.abs(dp_common - dp_pa) < 1e-6) else float(dp_common[-1])
             paths["convergence_png"] = plot_convergence(result, out_dir / "convergence.png", dp_pa=at_dp)
     return result, best, reason, paths

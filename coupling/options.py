@@ -1,12 +1,16 @@
 """How a run is carried out, as opposed to what is computed (the :class:`~coupling.design.Design`):
-the progress callback protocol shared by every stage, the CLI and the sweep."""
+:class:`RunOptions` (cache folder, refresh flag, progress callback, figures switch), passed as
+one object through the stages, the convergence study and the sweep, and the progress callback
+protocol they share with the CLI."""
 
 from __future__ import annotations
 
 from contextlib import nullcontext
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable, ContextManager
 
-__all__ = ["ProgressFactory", "null_progress"]
+__all__ = ["ProgressFactory", "null_progress", "RunOptions"]
 
 #: ``progress_factory(total, description) -> context manager yielding update(n=1, **postfix)``
 ProgressFactory = Callable[[int | None, str], ContextManager[Callable[..., None]]]
@@ -15,3 +19,27 @@ ProgressFactory = Callable[[int | None, str], ContextManager[Callable[..., None]
 def null_progress(total: int | None, desc: str) -> ContextManager[Callable[..., None]]:
     """The silent :data:`ProgressFactory`: its ``update`` does nothing."""
     return nullcontext(lambda n=1, **kw: None)
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How to run a job (nothing here changes a computed number).
+
+    Attributes
+    ----------
+    cache_dir
+        Folder of the mesh, FEM-curve and GCI cache (``None``: no cache). The default
+        ``meshes/`` is relative to the working directory; this is the one place it is spelled.
+    refresh
+        Recompute the FEM curve even if it is cached.
+    progress
+        A :data:`ProgressFactory` (the CLI's tqdm bars; silent by default).
+    figures
+        Draw the PNG figures (``False``: tables only). A sweep draws them only if its study
+        file asks for them too.
+    """
+
+    cache_dir: Path | None = Path("meshes")
+    refresh: bool = False
+    progress: ProgressFactory = null_progress
+    figures: bool = True

@@ -39,7 +39,7 @@ from coupling.files.membrane import write_membrane_outputs
 from coupling.files.response import write_response_outputs
 from coupling.files.tables import write_csv
 from coupling.files.valve import write_valve_outputs
-from coupling.options import ProgressFactory, null_progress
+from coupling.options import RunOptions
 from coupling.paper.summary import write_summary
 from coupling.plots.membrane import membrane_figures
 from coupling.plots.picture import render_deformed_membrane
@@ -70,7 +70,7 @@ class MembraneStage:
 # valve stage
 
 
-def valve_stage(design: Design, out_dir: Path | None, *, figures: bool = True) -> ValveStage:
+def valve_stage(design: Design, out_dir: Path | None, options: RunOptions = RunOptions()) -> ValveStage:
     """The valve of :func:`valve_of`, tabulated as Rv(opening, ΔP); writes valve_map.csv + figures."""
     t0 = time.perf_counter()
     stage = valve_of(design)
@@ -79,7 +79,7 @@ def valve_stage(design: Design, out_dir: Path | None, *, figures: bool = True) -
     if out_dir is not None:
         stage.paths = write_valve_outputs(stage.valve_map, out_dir, ri_pa_s_per_m3=stage.ri_pa_s_per_m3,
                                           valve=stage.valve)
-        if figures:
+        if options.figures:
             stage.paths.update(valve_figures(stage.valve_map, out_dir, ri_pa_s_per_m3=stage.ri_pa_s_per_m3))
     stage.seconds = time.perf_counter() - t0
     return stage
@@ -103,9 +103,8 @@ def _partial_membrane_csv(out_dir: Path, points) -> None:
 DIVERGED = "did not converge"
 
 
-def membrane_stage(design: Design, out_dir: Path | None, *, cache_dir: Path | None = Path("meshes"),
-                   refresh_cache: bool = False, progress_factory: ProgressFactory = null_progress,
-                   figures: bool = True, accept_partial: bool = False) -> MembraneStage:
+def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = RunOptions(), *,
+                   accept_partial: bool = False) -> MembraneStage:
     """Mesh + FEM sweep of the design's membrane (or the cached curve), then membrane.csv,
     membrane.vtu, the picture and figures. A load step that fails away from a limit point keeps
     the converged steps in ``membrane.partial.csv`` and raises :class:`StageFailed`.
@@ -118,6 +117,7 @@ def membrane_stage(design: Design, out_dir: Path | None, *, cache_dir: Path | No
     (the main job) such a curve, fresh or cached, raises :class:`StageFailed`.
     """
     t0 = time.perf_counter()
+    cache_dir = options.cache_dir
     geometry, settings, material = fem_inputs(design)
     key = fem_cache_key(design)
     cache_path = curve_cache_path(cache_dir, key) if cache_dir is not None else None
@@ -125,14 +125,14 @@ def membrane_stage(design: Design, out_dir: Path | None, *, cache_dir: Path | No
         vtu = Path(cache_dir) / f"state-{key}.vtu"
     else:
         vtu = Path(out_dir) / "membrane.vtu" if out_dir is not None else None
-    cached = bool(cache_path is not None and cache_path.exists() and not refresh_cache)
+    cached = bool(cache_path is not None and cache_path.exists() and not options.refresh)
     timings: dict = {}
     if cached:
         curve = load_curve(cache_path)
         mesh_stats = dict(curve.provenance.get("mesh_stats", {}))
     else:
         curve, result, mesh_stats, timings = _solve_membrane(design, geometry, settings, material, out_dir,
-                                                             cache_dir, progress_factory, accept_partial)
+                                                             options, accept_partial)
         if vtu is not None:
             from fem.export import write_state_vtu  # heavy (scikit-fem)
 
@@ -148,17 +148,17 @@ def membrane_stage(design: Design, out_dir: Path | None, *, cache_dir: Path | No
     paths = {}
     if out_dir is not None:
         paths = write_membrane_outputs(curve, out_dir)
-        if figures:
+        if options.figures:
             paths.update(membrane_figures(curve, out_dir, geometry=geometry, young_pa=design.material.young_pa,
                                           poisson=design.material.poisson))
         if vtu is not None:
-            paths.update(_write_state_outputs(out_dir, vtu, design, curve, picture=figures))
+            paths.update(_write_state_outputs(out_dir, vtu, design, curve, picture=options.figures))
     return MembraneStage(curve, vtu, mesh_stats, cached, time.perf_counter() - t0, timings, paths)
 
 
-def build_mesh_with_progress(geometry, settings, cache_dir, progress_factory: ProgressFactory = null_progress):
+def build_mesh_with_progress(geometry, settings, options: RunOptions = RunOptions()):
     """:func:`fem.mesh.build_mesh` with its fractional progress shown as a 0-100 bar."""
-    with progress_factory(100, "mesh") as update:
+    with options.progress(100, "mesh") as update:
         done = [0]
 
         def mesh_progress(frac, msg=""):
@@ -167,16 +167,15 @@ def build_mesh_with_progress(geometry, settings, cache_dir, progress_factory: Pr
                 update(n)
                 done[0] += n
 
-        mm = build_mesh(geometry, settings, cache_dir=cache_dir, progress=mesh_progress)
+        mm = build_mesh(geometry, settings, cache_dir=options.cache_dir, progress=mesh_progress)
         mesh_progress(1.0)
     return mm
 
 
-def mesh_stage(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("meshes"),
-               progress_factory: ProgressFactory = null_progress):
+def mesh_stage(design: Design, out_dir: Path, options: RunOptions = RunOptions()):
     """Build (or reuse) the design's mesh and write it as ``mesh.vtu``; returns (MembraneMesh, path)."""
     geometry, settings, _ = fem_inputs(design)
-    mm = build_mesh_with_progress(geometry, settings, cache_dir, progress_factory)
+    mm = build_mesh_with_progress(geometry, settings, options)
     m = mm.mesh
     path = Path(out_dir) / "mesh.vtu"
     fd, tmp = tempfile.mkstemp(prefix=".mesh.", suffix=".vtu", dir=out_dir)  # meshio writes by name
@@ -191,12 +190,12 @@ def mesh_stage(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("
     return mm, path
 
 
-def _solve_membrane(design, geometry, settings, material, out_dir, cache_dir, progress_factory,
+def _solve_membrane(design, geometry, settings, material, out_dir, options: RunOptions,
                     accept_partial: bool = False):
     from fem.newton import LoadStepDidNotConverge  # heavy (scikit-fem)
     from fem.sweep import pressure_targets, sweep_membrane
 
-    mm = build_mesh_with_progress(geometry, settings, cache_dir, progress_factory)
+    mm = build_mesh_with_progress(geometry, settings, options)
     n_steps = len(pressure_targets(design.fem.dp_max_pa, design.fem.dp_step_pa)) - 1
     provenance = {"design_fem_key": design.fem_key(), "fem_cache_key": fem_cache_key(design), "mesh_level": settings.level, "mesh_key": mm.key,
                   "mesh_stats": {k: v for k, v in mm.stats.items() if k != "cache_hit"},
@@ -210,7 +209,7 @@ def _solve_membrane(design, geometry, settings, material, out_dir, cache_dir, pr
         if out_dir is not None and len(points) > 1:
             _partial_membrane_csv(out_dir, points)
 
-    with progress_factory(n_steps, "FEM load steps") as update:
+    with options.progress(n_steps, "FEM load steps") as update:
         last = [0.0]
 
         def step_progress(dp_pa):
@@ -281,8 +280,7 @@ def versions() -> dict:
 # response stage and the whole run
 
 
-def response_stage(design: Design, out_dir: Path | None, inputs: tuple, *,
-                   progress_factory: ProgressFactory = null_progress, figures: bool = True):
+def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options: RunOptions = RunOptions()):
     """Transients and response times for every opening × supply (× deflation) of the system
     ``inputs`` = (law, flow family, model) of :func:`coupling.build.system_inputs`, written as
     transients.csv, response.csv and figures. Returns (:class:`coupling.system.response.ResponseStudy`, paths)."""
@@ -290,7 +288,7 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, *,
     op = design.operation
     directions = ("inflate", "deflate") if op.deflate else ("inflate",)
     n = len(op.openings) * len(op.supplies_pa) * len(directions)
-    with progress_factory(n, "transients") as update:
+    with options.progress(n, "transients") as update:
         study = run_response_study(law, family, model,
                                    op.openings, op.supplies_pa, directions=directions,
                                    target_deflection_m=op.target_deflection_m,
@@ -298,7 +296,7 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, *,
     paths = {}
     if out_dir is not None:
         paths = write_response_outputs(study, out_dir)
-        if figures:
+        if options.figures:
             paths.update(response_figures(study, out_dir))
     return study, paths
 
@@ -314,8 +312,7 @@ class RunResult:
     gci: dict | None = None
 
 
-def run(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("meshes"), refresh_cache: bool = False,
-        progress_factory: ProgressFactory = null_progress, figures: bool = True) -> RunResult:
+def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> RunResult:
     """The main job (``pneumact run``): every stage, the summary and run.json.
 
     Each stage's files are written when it finishes. If a stage fails, ``run.json`` records
@@ -348,18 +345,16 @@ def run(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("meshes"
 
     needs_fem = design.system.membrane_law == "fem"
     if needs_fem:
-        res.membrane = stage("membrane", lambda: membrane_stage(
-            design, out_dir, cache_dir=cache_dir, refresh_cache=refresh_cache,
-            progress_factory=progress_factory, figures=figures))
+        res.membrane = stage("membrane", lambda: membrane_stage(design, out_dir, options))
         res.stages["membrane"]["cached"] = res.membrane.cached
         res.paths.update(res.membrane.paths)
-        res.gci = load_gci(cache_dir, gci_key(design), design.fem.level)
-    res.valve = stage("valve", lambda: valve_stage(design, out_dir, figures=figures))
+        res.gci = load_gci(options.cache_dir, gci_key(design), design.fem.level)
+    res.valve = stage("valve", lambda: valve_stage(design, out_dir, options))
     res.paths.update(res.valve.paths)
     curve = res.membrane.curve if res.membrane is not None else None
     inputs = stage("compliance", lambda: system_inputs(design, curve, res.valve))
     res.response, paths = stage("response", lambda: response_stage(
-        design, out_dir, inputs, progress_factory=progress_factory, figures=figures))
+        design, out_dir, inputs, options))
     res.paths.update(paths)
     res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci))
     _write_run_json(res, design, time.perf_counter() - t_start)

@@ -29,6 +29,7 @@ from typing import Any, Mapping
 from coupling.build import gci_key, system_inputs
 from coupling.design import Design
 from coupling.files.gci import gci_at, load_gci
+from coupling.options import RunOptions
 from coupling.pipeline import membrane_stage
 from coupling.sweep.spec import RECORD_FORMAT
 from coupling.system.compliance import dp_for_delta_max_pa
@@ -69,8 +70,9 @@ def compute_membrane(design: Design, *, cache_dir: Path | str | None, refresh_ca
     on this membrane record it."""
     t0 = time.perf_counter()
     try:
-        st = membrane_stage(design, None, cache_dir=Path(cache_dir) if cache_dir is not None else None,
-                            refresh_cache=refresh_cache, figures=False)
+        options = RunOptions(cache_dir=Path(cache_dir) if cache_dir is not None else None, refresh=refresh_cache,
+                             figures=False)
+        st = membrane_stage(design, None, options)
     except Exception as exc:  # recorded in every dependent row
         log.warning("membrane %s failed: %s", design.fem_key(), exc)
         return MembraneResult(design.fem_key(), None, False, time.perf_counter() - t0, f"{type(exc).__name__}: {exc}")

@@ -38,7 +38,7 @@ from typing import Mapping, Sequence
 
 from coupling.files._atomic import atomic_write_json
 from coupling.files.tables import write_csv
-from coupling.options import ProgressFactory, null_progress
+from coupling.options import RunOptions
 from coupling.pipeline import versions
 from coupling.plots.sweep import plot_sweep
 from coupling.sweep.points import OUTPUT_COLUMNS, MembraneResult, PointResult, compute_membrane, evaluate_point
@@ -236,11 +236,9 @@ def _run_dask(client, groups, lone, *, cache_dir, refresh_cache, on_done, on_mem
             client.cancel(left)
 
 
-def run_sweep(spec: StudySpec, out_dir: str | Path, *, client=None, scheduler_address: str | None = None,
-              n_workers: int | None = None, serial: bool = False, cache_dir: str | Path | None = Path("meshes"),
-              refresh_cache: bool = False, retry_failed: bool = False,
-              progress_factory: ProgressFactory = null_progress, figures: bool | None = None,
-              csv_interval_s: float = 1.0) -> SweepResult:
+def run_sweep(spec: StudySpec, out_dir: str | Path, options: RunOptions = RunOptions(), *, client=None,
+              scheduler_address: str | None = None, n_workers: int | None = None, serial: bool = False,
+              retry_failed: bool = False, csv_interval_s: float = 1.0) -> SweepResult:
     """Run a study: every point not yet recorded, on Dask (or serially), written as it finishes.
 
     Parameters
@@ -253,19 +251,16 @@ def run_sweep(spec: StudySpec, out_dir: str | Path, *, client=None, scheduler_ad
         An existing ``distributed.Client`` to use (not closed). Else ``scheduler_address``
         (an existing cluster, used unchanged) or a new local cluster of ``n_workers``
         single-threaded processes (default one per core).
+    options
+        The :class:`~coupling.options.RunOptions`: the FEM curve and mesh cache (its absolute
+        path is passed to the workers; ``None`` = no cache), ``refresh`` (recompute the FEM
+        curves of this run's membranes), ``progress`` (``progress(total, "sweep points")``
+        yields ``update(n=1, ok=.., failed=..)``, called once per finished point) and
+        ``figures`` (the figures are drawn if it and the study's ``outputs.figures`` are true).
     serial
         Run in this process without Dask (debugging; the benchmark's baseline).
-    cache_dir
-        FEM curve and mesh cache (absolute path passed to the workers); ``None`` = no cache.
-    refresh_cache
-        Recompute the FEM curves of this run's membranes.
     retry_failed
         Recompute points whose record says ``failed`` (default: a failed point is finished).
-    progress_factory
-        ``progress_factory(total, "sweep points")`` yields ``update(n=1, ok=.., failed=..)``,
-        called once per finished point.
-    figures
-        Draw the figures (default: the study's ``outputs.figures``).
     csv_interval_s
         ``sweep.csv`` is rebuilt at most this often while the study runs (and at the end); the
         per-point records are written at once regardless.
@@ -277,7 +272,8 @@ def run_sweep(spec: StudySpec, out_dir: str | Path, *, client=None, scheduler_ad
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
     (out_dir / "points").mkdir(parents=True, exist_ok=True)
-    cache_dir = Path(cache_dir).resolve() if cache_dir is not None else None
+    cache_dir = Path(options.cache_dir).resolve() if options.cache_dir is not None else None
+    refresh_cache = options.refresh
     run_id = uuid.uuid4().hex[:12]
     points = generate_points(spec)
     atomic_write_json(out_dir / "study.json", {
@@ -305,7 +301,7 @@ def run_sweep(spec: StudySpec, out_dir: str | Path, *, client=None, scheduler_ad
             last_csv[0] = time.perf_counter()
 
     log.info("study %s: %d points, %d finished earlier, %d to compute", spec.name, len(points), len(skipped), len(todo))
-    with progress_factory(len(todo), "sweep points") as update:
+    with options.progress(len(todo), "sweep points") as update:
         def on_done(p: StudyPoint, res: PointResult) -> None:
             if not res.key:
                 res = dataclasses.replace(res, key=p.key)
@@ -338,7 +334,7 @@ def run_sweep(spec: StudySpec, out_dir: str | Path, *, client=None, scheduler_ad
                               on_done=on_done, on_membrane=on_membrane, run_id=run_id)
         finally:
             flush_csv(force=True)
-    if spec.figures if figures is None else figures:
+    if spec.figures and options.figures:
         paths.update(plot_sweep(spec, points, records, out_dir))
     return SweepResult(out_dir, points, records, computed, skipped, membranes, paths,
                        time.perf_counter() - t_start, run_id)

@@ -161,6 +161,7 @@ def test_diverged_sweep_fails_the_main_job_keeps_its_steps_and_feeds_the_study(m
     import fem.sweep as fs
     from coupling import pipeline
     from coupling.design import load_design
+    from coupling.options import RunOptions
     from fem.newton import LoadStepDidNotConverge
 
     real = fs.sweep_membrane
@@ -179,7 +180,7 @@ def test_diverged_sweep_fails_the_main_job_keeps_its_steps_and_feeds_the_study(m
     assert rc == 1 and "did not converge" in err and "membrane.partial.csv" in err
     kept = tables.read_csv(out / "membrane.partial.csv")
     assert tables.column_si(kept, "dP")[-1] == pytest.approx(20e3)
-    st = pipeline.membrane_stage(load_design(TINY), None, cache_dir=cache, accept_partial=True)
+    st = pipeline.membrane_stage(load_design(TINY), None, RunOptions(cache_dir=cache), accept_partial=True)
     assert st.curve.dp_max_pa == pytest.approx(20e3) and st.curve.stop_reason.startswith("did not converge")
     # the cached partial curve does not pass for a complete one in the main job
     rc = main(["membrane", "--design", str(TINY), "--out", str(out), "--cache", str(cache), "-q"])

@@ -9,13 +9,14 @@ import pytest
 from coupling import build, mesh_convergence, pipeline
 from coupling.design import preset
 from coupling.files.gci import gci_at, gci_summary, load_gci
+from coupling.options import RunOptions
 from fem.curve import MembraneCurve
 
 P_TRUE, C_ERR = 2.0, 4e6
 
 
 def _fake_stage(h_of_level, stop_of_level):
-    def stage(design, out_dir, **kw):
+    def stage(design, out_dir, options=None, **kw):
         lv = design.fem.level
         h = h_of_level[lv]
         dp = np.arange(0.0, stop_of_level.get(lv, 100e3) + 1, 10e3)
@@ -29,8 +30,8 @@ def _fake_stage(h_of_level, stop_of_level):
 def test_recovers_order_limit_and_cheapest_level(monkeypatch, tmp_path):
     h = {0: 2e-5, 1: 1e-5, 2: 5e-6, 3: 2.5e-6}
     monkeypatch.setattr(mesh_convergence, "membrane_stage", _fake_stage(h, {3: 90e3}))
-    result, best, reason, paths = mesh_convergence.convergence_stage(preset(), [0, 1, 2, 3], tmp_path, figures=False,
-                                                          cache_dir=None)
+    result, best, reason, paths = mesh_convergence.convergence_stage(preset(), [0, 1, 2, 3], tmp_path,
+                                                                     RunOptions(cache_dir=None, figures=False))
     # level 3 stops at 90 kPa: the common pressures end there
     assert result.dp_pa[-1] == pytest.approx(90e3)
     j = int(np.argmin(abs(result.dp_pa - 80e3)))
@@ -51,7 +52,8 @@ def test_recovers_order_limit_and_cheapest_level(monkeypatch, tmp_path):
     assert "80 kPa" in summary["by_level"]["3"]["pressures"]
     # the stored table is what a later run of the design's level picks up
     assert load_gci(tmp_path / "cache", build.gci_key(preset()), preset().fem.level) is None
-    mesh_convergence.convergence_stage(preset(), [0, 1, 2, 3], None, cache_dir=tmp_path / "cache", figures=False)
+    mesh_convergence.convergence_stage(preset(), [0, 1, 2, 3], None,
+                                       RunOptions(cache_dir=tmp_path / "cache", figures=False))
     band = load_gci(tmp_path / "cache", build.gci_key(preset()), preset().fem.level)  # the default design is level 1
     assert band == summary["by_level"]["1"]
 

@@ -21,6 +21,7 @@ import pytest
 
 from coupling.design import design_toml, preset
 from coupling.files.tables import column_si, read_csv
+from coupling.options import RunOptions
 from coupling.sweep.run import read_point_records, run_sweep
 from coupling.sweep.spec import (
     StudyError,
@@ -209,7 +210,7 @@ def test_bad_parameters_give_failed_rows_and_analytic_rows_match_eq4(tmp_path):
         "operation.supply_kpa" = [40]
     """))
     out = tmp_path / "out"
-    res = run_sweep(spec, out, serial=True, cache_dir=None, figures=True)
+    res = run_sweep(spec, out, RunOptions(cache_dir=None), serial=True)
     rows = {tuple(r["inputs"].values()): r for r in res.records.values()}
     assert len(rows) == 4 and res.n_ok == 1 and res.n_failed == 3
     bad_t = rows[(-5, 0.45, 40)]
@@ -266,7 +267,7 @@ def _one_by_one(design, cache_dir: Path) -> dict:
 
     curve = None
     if design.system.membrane_law == "fem":
-        curve = membrane_stage(design, None, cache_dir=cache_dir, figures=False).curve
+        curve = membrane_stage(design, None, RunOptions(cache_dir=cache_dir, figures=False)).curve
     law = membrane_law_of(design, curve)
     op = design.operation
     p1, s = op.supplies_pa[0], op.openings[0]
@@ -300,7 +301,7 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
     from distributed import get_task_stream
 
     with get_task_stream(dask_client2) as stream:
-        res = run_sweep(spec, out, client=dask_client2, cache_dir=cache, figures=False)
+        res = run_sweep(spec, out, RunOptions(cache_dir=cache, figures=False), client=dask_client2)
     ran = [str(t["key"]) for t in stream.data]
     pts = res.points
     rec = {p.index: res.records[p.key] for p in pts}
@@ -337,7 +338,7 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
     kept = {p.key: (out / "points" / f"{p.key}.json").stat().st_mtime_ns for p in pts if p.key not in lost}
     # through the scheduler's address this time: the `--scheduler ADDRESS` path (a cluster used
     # as it is, by a new client)
-    again = run_sweep(spec, out, scheduler_address=dask_client2.scheduler.address, cache_dir=cache, figures=False)
+    again = run_sweep(spec, out, RunOptions(cache_dir=cache, figures=False), scheduler_address=dask_client2.scheduler.address)
     assert sorted(again.computed) == sorted(lost)
     assert sorted(again.skipped) == sorted(kept)
     for k, mtime in kept.items():  # untouched on disk, still from the first run
@@ -382,7 +383,7 @@ def test_killed_study_resumes_where_it_stopped(tmp_path):
     assert 3 <= n_first < n, "the kill came too late to test resuming"
     table = read_csv(out / "sweep.csv")          # written atomically: complete although killed
     assert len(table["status"][1]) == n and table["status"][1].count("pending") >= n - n_first
-    res = run_sweep(load_study(study), out, serial=True, cache_dir=None, figures=False)
+    res = run_sweep(load_study(study), out, RunOptions(cache_dir=None, figures=False), serial=True)
     assert len(res.computed) == n - n_first and set(res.skipped) == set(first)
     runs = [r["run_id"] for r in res.records.values()]
     assert len(res.records) == n
