@@ -33,7 +33,8 @@ import meshio
 from coupling.build import ValveStage, fem_cache_key, fem_inputs, gci_key, system_inputs, valve_of, valve_variant
 from coupling.design import Design, design_toml
 from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text
-from coupling.files.cache import curve_cache_path, load_curve, save_curve
+from coupling.files.cache import (curve_cache_path, load_entry, parse_curve, parse_png, parse_state_vtu, read_entry,
+                                  remove_entry, save_curve, state_cache_path)
 from coupling.files.gci import load_gci
 from coupling.files.membrane import write_membrane_outputs
 from coupling.files.response import write_response_outputs
@@ -110,7 +111,10 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
     the converged steps in ``membrane.partial.csv`` and raises :class:`StageFailed`.
 
     The cache holds the curve (``curve-<key>.npz``) and the deformed state at the last
-    converged load (``state-<key>.vtu``, written by :func:`fem.export.write_state_vtu`).
+    converged load (``state-<key>.vtu``, written by :func:`fem.export.write_state_vtu`): one
+    entry, both read and checked through :func:`coupling.files.cache.load_entry`. If either is
+    missing or bad (a warning names it) the FEM is solved again; ``options.refresh`` always
+    solves it again, replacing whatever is in the cache.
 
     With ``accept_partial`` (the convergence study) a diverged sweep returns, and caches, the
     curve of its converged steps with ``stop_reason`` starting "did not converge"; without it
@@ -122,13 +126,18 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
     key = fem_cache_key(design)
     cache_path = curve_cache_path(cache_dir, key) if cache_dir is not None else None
     if cache_dir is not None:
-        vtu = Path(cache_dir) / f"state-{key}.vtu"
+        vtu = state_cache_path(cache_dir, key)
     else:
         vtu = Path(out_dir) / "membrane.vtu" if out_dir is not None else None
-    cached = bool(cache_path is not None and cache_path.exists() and not options.refresh)
+    curve = state = None
+    if cache_path is not None:
+        curve = load_entry(cache_path, parse_curve, what="FEM curve", refresh=options.refresh)
+        state = load_entry(vtu, parse_state_vtu, what="FEM state", refresh=options.refresh)
+        if (curve is None) != (state is None):  # half an entry: solve again, replace both
+            curve = state = None
+    cached = curve is not None
     timings: dict = {}
     if cached:
-        curve = load_curve(cache_path)
         mesh_stats = dict(curve.provenance.get("mesh_stats", {}))
     else:
         curve, result, mesh_stats, timings = _solve_membrane(design, geometry, settings, material, out_dir,
@@ -136,11 +145,11 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
         if vtu is not None:
             from fem.export import write_state_vtu  # heavy (scikit-fem)
 
+            if not vtu.is_file():
+                remove_entry(vtu)  # a folder in its place
             write_state_vtu(vtu, result.system, result.final_state, field_data={"dP [Pa]": curve.dp_max_pa})
         if cache_path is not None:
             save_curve(cache_path, curve)
-    if vtu is not None and not vtu.exists():
-        vtu = None  # a cache entry from before the state was cached: curve only
     if curve.stop_reason.startswith(DIVERGED) and not accept_partial:
         raise StageFailed(f"membrane FEM{' (cached)' if cached else ''}: {curve.stop_reason}; the curve of the "
                           f"converged steps ends at {curve.dp_max_pa / 1e3:.4g} kPa (try another mesh level or a "
@@ -152,7 +161,7 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
             paths.update(membrane_figures(curve, out_dir, geometry=geometry, young_pa=design.material.young_pa,
                                           poisson=design.material.poisson))
         if vtu is not None:
-            paths.update(_write_state_outputs(out_dir, vtu, design, curve, picture=options.figures))
+            paths.update(_write_state_outputs(out_dir, vtu, curve, options))
     return MembraneStage(curve, vtu, mesh_stats, cached, time.perf_counter() - t0, timings, paths)
 
 
@@ -203,6 +212,9 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
                   "young_pa": design.material.young_pa, "poisson": design.material.poisson,
                   "versions": versions()}
     points = []
+    partial_csv = out_dir / "membrane.partial.csv" if out_dir is not None else None
+    if partial_csv is not None:
+        partial_csv.unlink(missing_ok=True)  # an earlier run's
 
     def on_step(point):
         points.append(point)
@@ -230,31 +242,39 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
                 if out_dir is not None:
                     (out_dir / "membrane.partial.csv").unlink(missing_ok=True)
                 return result.curve, result, provenance["mesh_stats"], {k: float(v) for k, v in result.timings.items()}
-            raise StageFailed(
-                f"membrane FEM: {exc}. The {len(points)} converged steps are in "
-                f"{(out_dir / 'membrane.partial.csv') if out_dir is not None else '(no output folder)'}"
-            ) from exc
+            if partial_csv is not None and partial_csv.is_file():
+                kept = (f"the {len(points)} converged load steps (to {points[-1].dp_pa / 1e3:.4g} kPa) are in "
+                        f"{partial_csv}")
+            elif len(points) > 1:
+                kept = f"{len(points)} load steps converged (to {points[-1].dp_pa / 1e3:.4g} kPa); no output folder"
+            else:
+                kept = ("no load step above 0 kPa converged, so there is no partial curve (check material.young_mpa, "
+                        "or try a smaller fem.dp_step_kpa)")
+            raise StageFailed(f"membrane FEM: {exc}; {kept}") from exc
     if out_dir is not None:
         (out_dir / "membrane.partial.csv").unlink(missing_ok=True)
     timings = {k: float(v) for k, v in result.timings.items()}
     return result.curve, result, provenance["mesh_stats"], timings
 
 
-def _write_state_outputs(out_dir: Path, vtu: Path, design: Design, curve, *, picture: bool = True) -> dict:
-    """membrane.vtu (a copy of the cached state, for ParaView) and membrane.png (picture)."""
+def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -> dict:
+    """membrane.vtu (a copy of the state, for ParaView) and membrane.png (its picture), each
+    read and checked before it is copied (:func:`coupling.files.cache.read_entry`)."""
     out = {}
     target = out_dir / "membrane.vtu"
+    mesh = read_entry(vtu, parse_state_vtu, what="FEM state")  # just written or just checked
     if vtu.resolve() != target.resolve():
         atomic_copy(vtu, target)
     out["vtu"] = target
-    if picture:
+    if options.figures:
         # the picture depends on the state only: render it once beside the cached VTU
         cached_png = vtu.with_suffix(".png")
-        if not cached_png.exists() or cached_png.stat().st_mtime < vtu.stat().st_mtime:
-            m = meshio.read(vtu)
-            render_deformed_membrane(m.points, m.cells_dict["tetra10"][:, :4], m.point_data["displacement [m]"],
+        stale = cached_png.is_file() and cached_png.stat().st_mtime < vtu.stat().st_mtime  # an older state's
+        if load_entry(cached_png, parse_png, what="membrane picture", refresh=options.refresh or stale) is None:
+            render_deformed_membrane(mesh.points, mesh.cells_dict["tetra10"][:, :4], mesh.point_data["displacement [m]"],
                                      cached_png,
                                      title=f"deformed membrane at ΔP = {curve.dp_max_pa / 1e3:.0f} kPa")
+            read_entry(cached_png, parse_png, what="membrane picture")
         png = out_dir / "membrane.png"
         if cached_png.resolve() != png.resolve():
             atomic_copy(cached_png, png)

@@ -699,7 +699,7 @@ def build_mesh(
     if cache_dir is not None:
         target = Path(cache_dir) / f"{key}.msh"
         if target.exists() and not target.is_file():
-            logger.warning("mesh cache %s is not a file; replacing it", target)
+            logger.warning("mesh cache %s is not a file; regenerating it", target)
             if target.is_dir() and not target.is_symlink():
                 import shutil
 

@@ -10,15 +10,19 @@ error (:func:`load_gci`). The membrane key is the design's FEM key at level 0
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 import numpy as np
 
 from coupling.files._atomic import atomic_write_json
+from coupling.files.cache import CacheError, read_entry, remove_entry
 from fem.convergence import level_gci
 
 #: The pressures at which the store tabulates δmax and V with their GCI.
 GCI_PRESSURES_PA = (20e3, 50e3, 80e3, 100e3, 150e3)
+
+log = logging.getLogger(__name__)
 
 
 def gci_path(cache_dir: str | Path, key: str) -> Path:
@@ -60,19 +64,68 @@ def gci_summary(result, dp_list=GCI_PRESSURES_PA) -> dict:
 
 def save_gci(cache_dir: str | Path, key: str, result, *, cheapest_level, reason: str) -> Path:
     """Store the GCI bands of a convergence study of the membrane ``key`` (atomically)."""
+    if not gci_path(cache_dir, key).is_file():
+        remove_entry(gci_path(cache_dir, key))  # a folder in its place
     return atomic_write_json(gci_path(cache_dir, key), {"reason": reason, "cheapest_level": cheapest_level,
                                                          **gci_summary(result)})
 
 
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_band(level: str, band) -> None:
+    """One level's band as :func:`gci_summary` writes it (what the summary and sweeps read)."""
+    def bad(what):
+        raise CacheError(f"level {level}: {what}")
+
+    if not isinstance(band, dict):
+        bad("not a table")
+    if not isinstance(band.get("source"), str) or not isinstance(band.get("not_available", ""), str):
+        bad("`source` / `not_available` are not text")
+    rows = band.get("pressures")
+    if not isinstance(rows, dict) or not all(isinstance(k, str) for k in rows):
+        bad("`pressures` is not a table")
+    for p, row in rows.items():
+        if not isinstance(row, dict) or not all(_is_num(row.get(k)) for k in _ROW_NUMBERS):
+            bad(f"the row of {p} lacks one of {', '.join(_ROW_NUMBERS)}")
+    series = [band.get(k) for k in ("dP_kPa", "GCI_delta_pct", "GCI_V_pct")]
+    if not all(isinstance(s, list) and all(_is_num(v) for v in s) for s in series) or \
+            len({len(s) for s in series}) != 1:
+        bad("`dP_kPa`, `GCI_delta_pct`, `GCI_V_pct` are not lists of numbers of one length")
+
+
+_ROW_NUMBERS = ("delta_max_um", "GCI_delta_pct", "V_nL", "GCI_V_pct")
+
+
+def parse_gci(path: Path) -> dict:
+    """Read a GCI store completely and check its structure; returns the table."""
+    table = json.loads(path.read_text(encoding="utf-8"))
+    if not isinstance(table, dict) or not isinstance(table.get("by_level"), dict):
+        raise CacheError(f"cache entry {path} (GCI store) has no `by_level` table")
+    for level, band in table["by_level"].items():
+        try:
+            _check_band(level, band)
+        except CacheError as exc:
+            raise CacheError(f"cache entry {path} (GCI store): {exc}") from None
+    return table
+
+
 def load_gci(cache_dir: str | Path | None, key: str, level: int) -> dict | None:
-    """The stored GCI band of mesh ``level`` of the membrane ``key`` (or ``None``)."""
-    if cache_dir is None or not gci_path(cache_dir, key).is_file():
+    """The stored GCI band of mesh ``level`` of the membrane ``key`` (or ``None``).
+
+    A store that is not valid is discarded with a warning (its data cannot be trusted);
+    ``pneumact converge`` rebuilds it."""
+    if cache_dir is None:
         return None
+    path = gci_path(cache_dir, key)
     try:
-        table = json.loads(gci_path(cache_dir, key).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        table = read_entry(path, parse_gci, what="GCI store")
+    except CacheError as exc:
+        log.warning("%s; removed it (run `pneumact converge` to rebuild the GCI)", exc)
+        remove_entry(path)
         return None
-    return table.get("by_level", {}).get(str(level))
+    return None if table is None else table["by_level"].get(str(level))
 
 
 def gci_at(band: dict | None, dp_pa: float, quantity: str = "delta") -> float | None:

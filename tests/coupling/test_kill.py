@@ -21,13 +21,11 @@ import threading
 import time
 from pathlib import Path
 
-import meshio
 import numpy as np
 import pytest
+from _filecheck import check_every_file_parses, temporaries
 
 from coupling.files import tables
-from coupling.files.cache import load_curve
-from coupling.design import load_design
 
 KILL = Path(__file__).resolve().parents[1] / "data" / "kill.toml"
 TIMEOUT = 180
@@ -84,45 +82,6 @@ MOMENTS = {
 
 def run_args(out: Path, cache: Path, *extra):
     return ["run", "--design", str(KILL), "--out", str(out), "--cache", str(cache), *extra]
-
-
-def temporaries(*folders: Path) -> list[Path]:
-    return [p for f in folders if f.exists() for p in f.rglob(".*") if p.name.endswith(".tmp")
-            or p.name.startswith(".mesh-")]
-
-
-def check_every_file_parses(*folders: Path) -> int:
-    """Every (non-temporary) file of the folders read completely by its own reader."""
-    n = 0
-    for folder in folders:
-        for path in sorted(folder.rglob("*")):
-            if path.is_dir() or any(part.startswith(".") for part in path.relative_to(folder).parts):
-                continue
-            suffix = path.suffix
-            if suffix == ".csv":
-                table = tables.read_csv(path)
-                lengths = {len(cells) for _, cells in table.values()}
-                assert len(lengths) == 1, path
-            elif suffix == ".json":
-                json.loads(path.read_text(encoding="utf-8"))
-            elif suffix == ".png":
-                data = path.read_bytes()
-                assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[-8:-4] == b"IEND", path
-            elif suffix == ".vtu":
-                m = meshio.read(path)
-                assert m.points.size and np.all(np.isfinite(m.points)), path
-            elif suffix == ".msh":
-                assert meshio.gmsh.read(path).points.size, path
-            elif suffix == ".npz":
-                assert load_curve(path).dp_pa.size >= 2, path
-            elif suffix == ".toml":
-                load_design(path)
-            elif suffix == ".md":
-                assert path.read_text(encoding="utf-8").strip(), path
-            else:
-                raise AssertionError(f"unexpected file {path}")
-            n += 1
-    return n
 
 
 RESULT_COLUMNS = {"membrane.csv": ("dP", "delta_max", "delta_max_top", "V"),

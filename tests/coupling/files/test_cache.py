@@ -28,5 +28,5 @@ def test_round_trip(tmp_path):
 def test_corrupt_entry_names_the_file_and_the_remedy(tmp_path, content):
     p = tmp_path / "curve-x.npz"
     p.write_bytes(content)
-    with pytest.raises(CacheError, match=r"curve-x.npz is corrupt .*--refresh-cache"):
+    with pytest.raises(CacheError, match=r"curve-x.npz \(FEM curve\) is corrupt .*--refresh-cache"):
         load_curve(p)
