@@ -115,7 +115,7 @@ def membrane_law_of(design: Design, curve: "MembraneCurve | None" = None) -> com
         return compliance.BulgeFitLaw(length_m=m.length_m, width_m=m.width_m)
     if law == "linear_fit":
         return compliance.LinearFitLaw(length_m=m.length_m, width_m=m.width_m)
-    return compliance.FemCurveLaw(read_membrane_csv(law), name=f"curve {Path(law).name}")
+    return compliance.FemCurveLaw(read_membrane_csv(law, increasing=True), name=f"curve {Path(law).name}")
 
 
 # ---------------------------------------------------------------------------------------------

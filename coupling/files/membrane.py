@@ -164,12 +164,15 @@ def write_membrane_csv(path: str | os.PathLike, curve) -> Path:
     return write_csv(path, cols, comment=comment)
 
 
-def read_membrane_csv(path: str | os.PathLike):
+def read_membrane_csv(path: str | os.PathLike, *, increasing: bool = False):
     """Read a membrane curve (ours, or a user's ANSYS/COMSOL export) into a MembraneCurve.
 
     Needs columns ``dP``, ``delta_max`` and ``V`` with units in the header (any pressure,
-    length and volume unit of :data:`UNITS`). A curve that does not start at 0 Pa gets the
-    point (0, 0, 0) prepended.
+    length and volume unit of :data:`UNITS`), ``dP`` strictly increasing from ≥ 0 and ``V`` ≥ 0;
+    with ``increasing`` (a compliance law, :class:`coupling.system.compliance.FemCurveLaw`)
+    also ``delta_max`` and ``V`` strictly increasing. A curve that does not start at 0 Pa gets
+    the point (0, 0, 0) prepended. Every problem is a :class:`TableError` naming the file, the
+    column and the data row.
     """
     table = read_csv(path)
     src = str(path)
@@ -179,13 +182,27 @@ def read_membrane_csv(path: str | os.PathLike):
     top = None
     if "delta_max_top" in table:
         top = column_si(table, "delta_max_top", allowed_units=LENGTH_UNITS, source=src)
-    if dp.size and dp[0] > 0:
+    if not dp.size:
+        raise TableError(f"{src}: no data rows (a curve needs at least one point above 0 kPa)")
+    if dp[0] < 0:
+        raise TableError(f"{src}: column `dP`, data row 1: {table['dP'][1][0]} is negative; the curve starts at 0")
+    cells = table["dP"][1]
+    for i in np.flatnonzero(np.diff(dp) <= 0):
+        raise TableError(f"{src}: column `dP` must be strictly ascending: data rows {i + 1} and {i + 2} are "
+                         f"{cells[i]} and {cells[i + 1]}")
+    for i in np.flatnonzero(vol < 0):
+        raise TableError(f"{src}: column `V`, data row {i + 1}: {table['V'][1][i]} is negative; must be ≥ 0")
+    if increasing:
+        for name, y in (("delta_max", delta), ("V", vol)):
+            for i in np.flatnonzero(np.diff(y) <= 0):
+                raise TableError(f"{src}: column `{name}` must increase strictly with `dP` for a compliance law: "
+                                 f"data rows {i + 1} and {i + 2} are {table[name][1][i]} and {table[name][1][i + 1]}")
+    if dp[0] > 0:
         dp, delta, vol = (np.r_[0.0, a] for a in (dp, delta, vol))
         top = None if top is None else np.r_[0.0, top]
-    try:
-        return MembraneCurve(
-            dp_pa=dp, delta_max_m=delta, swept_volume_m3=vol, delta_max_top_m=top,
-            provenance={"source": src},
-        )
-    except ValueError as exc:
-        raise TableError(f"{src}: {exc}") from None
+        if increasing and not (delta[1] > 0 and vol[1] > 0):
+            raise TableError(f"{src}: the first row (dP > 0) needs delta_max > 0 and V > 0 (the curve starts at 0)")
+    return MembraneCurve(
+        dp_pa=dp, delta_max_m=delta, swept_volume_m3=vol, delta_max_top_m=top,
+        provenance={"source": src},
+    )

@@ -147,34 +147,70 @@ def _fmt(v) -> str:
     return "0" if v == 0 else f"{v:.10g}"
 
 
+#: Largest CSV file read (a valve table or a membrane curve is kilobytes; this is not one).
+MAX_CSV_BYTES = 100_000_000
+
+
+def read_rows(path: str | os.PathLike) -> list[tuple[int, list[str]]]:
+    """``(line number, cells)`` of the non-blank lines of a CSV file that are not ``#``
+    comments: the one place where pneumact reads CSV text (UTF-8, a byte-order mark allowed).
+
+    Every problem is a :class:`TableError` naming the file (and the line): a missing file or a
+    folder, a file that is not UTF-8, a cell longer than the csv module's field limit, an empty
+    table.
+    """
+    path = Path(path)
+    try:
+        if not path.is_file():
+            raise TableError(f"{path}: file not found" + (" (it is a folder)" if path.is_dir() else ""))
+        if path.stat().st_size > MAX_CSV_BYTES:
+            raise TableError(f"{path}: {path.stat().st_size} bytes, more than the {MAX_CSV_BYTES} a table may have")
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise TableError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise TableError(f"{path}: line {line}: not UTF-8 text (byte {raw[exc.start:exc.start + 1]!r}); save the "
+                         "table as UTF-8") from None
+    out = []
+    for n, line in enumerate(re.split(r"\r\n|\r|\n", text), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        try:
+            cells = next(csv.reader([line]), [])
+        except csv.Error as exc:
+            limit = csv.field_size_limit()
+            why = (f"a cell longer than {limit} characters" if "field limit" in str(exc) else str(exc))
+            raise TableError(f"{path}: line {n}: {why}") from None
+        out.append((n, [c.strip() for c in cells]))
+    if not out:
+        raise TableError(f"{path}: no header line (the file is empty or all comments)")
+    return out
+
+
 def read_csv(path: str | os.PathLike) -> dict[str, tuple[str, list[str]]]:
     """Read a unit-headed CSV into ``{name: (unit, raw_cells)}`` (cells as strings).
 
     Lines starting with ``#`` are comments. Raises :class:`TableError` for a missing file, an
-    empty table, a duplicate column or a ragged row (naming the line).
+    empty table, a duplicate column or a ragged row (naming the line), and for everything
+    :func:`read_rows` refuses.
     """
     path = Path(path)
-    if not path.is_file():
-        raise TableError(f"{path}: file not found")
-    with path.open(encoding="utf-8-sig", newline="") as fh:
-        lines = [(i + 1, line) for i, line in enumerate(fh) if line.strip() and not line.lstrip().startswith("#")]
-    if not lines:
-        raise TableError(f"{path}: no header line (the file is empty or all comments)")
-    rows = list(csv.reader([line for _, line in lines]))
-    lineno = [n for n, _ in lines]
-    header = [parse_header(c) for c in rows[0]]
+    rows = read_rows(path)
+    head_line, head = rows[0]
+    header = [parse_header(c) for c in head]
     names = [n for n, _ in header]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
-        raise TableError(f"{path}: line {lineno[0]}: duplicate column(s) {sorted(dup)}")
+        raise TableError(f"{path}: line {head_line}: duplicate column(s) {sorted(dup)}")
     out = {n: (u, []) for n, u in header}
-    for k, row in enumerate(rows[1:], start=1):
+    for line, row in rows[1:]:
         if len(row) != len(names):
-            raise TableError(
-                f"{path}: line {lineno[k]}: {len(row)} cells, the header has {len(names)}"
-            )
+            raise TableError(f"{path}: line {line}: {len(row)} cells, the header has {len(names)}")
         for (n, _), cell in zip(header, row):
-            out[n][1].append(cell.strip())
+            out[n][1].append(cell)
     return out
 
 

@@ -44,7 +44,6 @@ Units: opening ``-`` or ``%``; pressure ``Pa``, ``kPa``, ``MPa``; resistance ``P
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
 import math
@@ -58,7 +57,7 @@ from cfd_surrogate.calibration import total_resistance_pa_s_per_m3
 from cfd_surrogate.gas import P_ATM_PA
 from cfd_surrogate.valve_map import ValveMap
 from coupling.files._atomic import atomic_write_json
-from coupling.files.tables import TableError, parse_header, unit_factor, write_csv
+from coupling.files.tables import TableError, parse_header, read_rows, unit_factor, write_csv
 
 logger = logging.getLogger(__name__)
 
@@ -193,19 +192,8 @@ def valve_summary(valve, *, ri_pa_s_per_m3: float, dp_pa: float = PAPER_RW_DP_PA
 
 
 def _rows(path: Path) -> list[tuple[int, list[str]]]:
-    """(line number, cells) of the non-blank, non-comment lines of a CSV file."""
-    if not path.is_file():
-        raise TableError(f"{path}: file not found")
-    with path.open(encoding="utf-8-sig", newline="") as fh:
-        text = fh.read().splitlines()
-    out = []
-    for n, line in enumerate(text, start=1):
-        if not line.strip() or line.lstrip().startswith("#"):
-            continue
-        out.append((n, [c.strip() for c in next(csv.reader([line]))]))
-    if not out:
-        raise TableError(f"{path}: no header line (the file is empty or all comments)")
-    return out
+    """(line number, cells) of the non-blank, non-comment lines (:func:`coupling.files.tables.read_rows`)."""
+    return read_rows(path)
 
 
 def _factor(src: str, line: int, column: str, unit: str, allowed: Sequence[str], what: str) -> float:

@@ -209,7 +209,7 @@ LONG_FIELD = "dP [kPa],delta_max [µm],V [nL]\n0,0," + "9" * 140_000 + "\n"
 
 def _all_readers(path: Path) -> None:
     """Every CSV reader of the project on ``path``; only their own errors may escape."""
-    readers = [read_membrane_csv, read_valve_map_csv, lambda p: FemCurveLaw(read_membrane_csv(p))]
+    readers = [read_membrane_csv, read_valve_map_csv, lambda p: FemCurveLaw(read_membrane_csv(p, increasing=True))]
     for read in readers:
         try:
             read(path)
@@ -226,7 +226,6 @@ def _all_readers(path: Path) -> None:
             pass
 
 
-@pytest.mark.xfail(strict=True, reason="issue 12 defect 8")
 @given(text=csv_docs)
 @example(text=LONG_FIELD)
 @example(text="opening [-],dP [kPa],Rv [Pa·s/m³]\n0.5,20,1e13\n0.5,80,1e13\n1,20,1e13\n1,80,1e13\n")
@@ -237,7 +236,6 @@ def test_csv_readers_raise_only_table_errors(folder, text):
     _all_readers(path)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 12 defect 10")
 @given(raw=st.binary(max_size=300))
 @example(raw=b"dP [kPa],delta_max [\xb5m],V [nL]\n0,0,0\n")
 def test_csv_readers_on_random_bytes(folder, raw):
