@@ -589,6 +589,8 @@ def read_toml(path: str | Path, *, what: str = "design file", error: type[Except
         raise error(f"{path}: not valid TOML: {' '.join(str(exc).split())}") from None
     except RecursionError:
         raise error(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
+    except ValueError as exc:  # tomllib's int(): an integer of more than 4300 digits
+        raise error(f"{path}: not valid TOML: {' '.join(str(exc).split()[:12])}") from None
     return data
 
 

@@ -18,6 +18,8 @@ TOML; display units in the key names, exactly as in a design file (``pneumact in
                                     # axis) | "lhs" (Latin hypercube: n points, seed)
     # n = 24                        # lhs only: number of points
     # seed = 1                      # lhs only (default 0): same seed -> same points
+    # max_points = 100000           # limit of the study's points (grid size, lhs n, range num),
+                                    # checked before anything is allocated (at most 10 000 000)
 
     [base]                          # the design every point starts from:
     preset = "physical"             #   a preset ...
@@ -58,7 +60,8 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
-from coupling.design import Design, DesignError, design_from_mapping, preset, read_toml
+from coupling.design import (NAME_RULE, Design, DesignError, design_from_mapping, name_ok, preset, read_toml,
+                             safe_name)
 
 __all__ = [
     "StudyError",
@@ -77,7 +80,7 @@ __all__ = [
 RECORD_FORMAT = 1
 
 SAMPLINGS = ("grid", "list", "lhs")
-_TOP_KEYS = ("name", "sampling", "n", "seed", "base", "axes", "outputs")
+_TOP_KEYS = ("name", "sampling", "n", "seed", "max_points", "base", "axes", "outputs")
 _RANGE_KEYS = {"start", "stop", "num", "spacing"}
 _OUTPUT_KEYS = ("figures",)
 #: Convenience axes: a scalar operating point -> a single-entry list key of [operation].
@@ -90,8 +93,11 @@ _SCALAR_LIST_AXES = {
 #: Unit suffix of a design key -> display unit of the CSV header.
 _SUFFIX_UNITS = (("_upa_s", "µPa·s"), ("_j_kg_k", "J/(kg·K)"), ("_kg_m3", "kg/m³"), ("_um", "µm"),
                  ("_mpa", "MPa"), ("_kpa", "kPa"), ("_nl", "nL"), ("_pa", "Pa"), ("_k", "K"))
-#: Longest grid accepted (a typo such as num = 1000 on three axes should not start 1e9 points).
+#: Default limit of a study's points (a typo such as num = 1000 on three axes should not start
+#: 1e9 points): grid size, LHS ``n`` and range ``num`` are checked against it before anything is
+#: allocated. The study key ``max_points`` raises it, up to :data:`MAX_POINTS_CEILING`.
 MAX_POINTS = 100_000
+MAX_POINTS_CEILING = 10_000_000
 
 
 class StudyError(ValueError):
@@ -220,7 +226,24 @@ def _flatten_axes(table: Mapping, prefix: str = "") -> Iterator[tuple[str, Any]]
             yield key, v
 
 
-def _parse_axis(key: str, raw, sampling: str, source: str, sections: Mapping) -> Axis:
+def _finite(v) -> bool:
+    """A finite real number (a huge integer is not: it would overflow to inf as a float)."""
+    if not _is_number(v):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
+def _short(v, limit: int = 60) -> str:
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v) > 10 ** 30:
+        return f"<an integer of about {int(v.bit_length() * 0.30103) + 1} digits>"
+    text = repr(v)
+    return text if len(text) <= limit else text[: limit - 5] + " …" + text[-3:]
+
+
+def _parse_axis(key: str, raw, sampling: str, source: str, sections: Mapping, max_points: int = MAX_POINTS) -> Axis:
     where = f"{source}: axis `{key}`"
     target = _SCALAR_LIST_AXES.get(key, key)
     wrap = key in _SCALAR_LIST_AXES
@@ -235,16 +258,16 @@ def _parse_axis(key: str, raw, sampling: str, source: str, sections: Mapping) ->
             raise StudyError(f"{where}: the list of values is empty")
         return Axis(key, target, values=tuple(raw), wrap_list=wrap)
     if not isinstance(raw, Mapping):
-        raise StudyError(f"{where} = {raw!r}: give a list of values or a range {{start, stop, num}}")
+        raise StudyError(f"{where} = {_short(raw)}: give a list of values or a range {{start, stop, num}}")
     unknown = set(raw) - _RANGE_KEYS
     if unknown:
         raise StudyError(f"{where}: unknown range key(s) {sorted(unknown)}; allowed: start, stop, num, spacing")
     for k in ("start", "stop"):
-        if k not in raw or not _is_number(raw[k]) or not math.isfinite(raw[k]):
-            raise StudyError(f"{where}: range needs a finite number `{k}`, got {raw.get(k)!r}")
+        if k not in raw or not _finite(raw[k]):
+            raise StudyError(f"{where}: range needs a finite number `{k}`, got {_short(raw.get(k))}")
     spacing = raw.get("spacing", "linear")
-    if spacing not in ("linear", "log"):
-        raise StudyError(f"{where}: `spacing` = {spacing!r}; allowed: \"linear\", \"log\"")
+    if not isinstance(spacing, str) or spacing not in ("linear", "log"):
+        raise StudyError(f"{where}: `spacing` = {_short(spacing)}; allowed: \"linear\", \"log\"")
     start, stop = float(raw["start"]), float(raw["stop"])
     if spacing == "log" and not (start > 0 and stop > 0):
         raise StudyError(f"{where}: log spacing needs start > 0 and stop > 0, got {start}, {stop}")
@@ -256,8 +279,9 @@ def _parse_axis(key: str, raw, sampling: str, source: str, sections: Mapping) ->
             raise StudyError(f"{where}: LHS range needs start < stop, got {start}, {stop}")
         return Axis(key, target, start=start, stop=stop, log=spacing == "log", wrap_list=wrap)
     num = raw.get("num")
-    if not (isinstance(num, int) and not isinstance(num, bool) and num >= 1):
-        raise StudyError(f"{where}: range needs an integer `num` ≥ 1, got {num!r}")
+    if not (isinstance(num, int) and not isinstance(num, bool) and 1 <= num <= max_points):
+        raise StudyError(f"{where}: range needs an integer `num`, 1 ≤ num ≤ {max_points} (the study's point limit; "
+                         f"`max_points` raises it), got {_short(num)}")
     vals = np.geomspace(start, stop, num) if spacing == "log" else np.linspace(start, stop, num)
     # 12 significant digits: 0.5 + k·0.5 prints as 1.0, not 1.0000000000000002
     return Axis(key, target, values=tuple(float(f"{v:.12g}") for v in vals), log=spacing == "log", wrap_list=wrap)
@@ -312,18 +336,22 @@ def study_from_mapping(data: Mapping[str, Any], *, source: str = "study", base_d
         raise StudyError(f"{source}: unknown key(s) {sorted(unknown)}; allowed: {', '.join(_TOP_KEYS)}")
     sections = _design_keys()
     name = data.get("name", default_name)
-    if not isinstance(name, str) or not name or any(c in name for c in "/\\"):
-        raise StudyError(f"{source}: `name` = {name!r} must be a non-empty string without path separators")
+    if not name_ok(name):
+        raise StudyError(f"{source}: `name` = {_short(name)} must be a safe file name, {NAME_RULE}")
+    max_points = data.get("max_points", MAX_POINTS)
+    if not (isinstance(max_points, int) and not isinstance(max_points, bool) and 1 <= max_points <= MAX_POINTS_CEILING):
+        raise StudyError(f"{source}: `max_points` = {_short(max_points)} must be an integer, 1 … {MAX_POINTS_CEILING}")
     sampling = data.get("sampling", "grid")
-    if sampling not in SAMPLINGS:
-        raise StudyError(f"{source}: `sampling` = {sampling!r}; allowed: {', '.join(map(repr, SAMPLINGS))}")
+    if not isinstance(sampling, str) or sampling not in SAMPLINGS:
+        raise StudyError(f"{source}: `sampling` = {_short(sampling)}; allowed: {', '.join(map(repr, SAMPLINGS))}")
     n = data.get("n")
     seed = data.get("seed", 0)
     if sampling == "lhs":
-        if not (isinstance(n, int) and not isinstance(n, bool) and n >= 1):
-            raise StudyError(f"{source}: sampling = \"lhs\" needs an integer `n` ≥ 1 (number of points), got {n!r}")
-        if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
-            raise StudyError(f"{source}: `seed` = {seed!r} must be an integer ≥ 0")
+        if not (isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= max_points):
+            raise StudyError(f"{source}: sampling = \"lhs\" needs an integer `n` (number of points), 1 ≤ n ≤ "
+                             f"{max_points} (the study's point limit; `max_points` raises it), got {_short(n)}")
+        if not (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed < 2 ** 63):
+            raise StudyError(f"{source}: `seed` = {_short(seed)} must be an integer, 0 ≤ seed < 2^63")
     elif n is not None or "seed" in data:
         raise StudyError(f"{source}: `n` and `seed` apply to sampling = \"lhs\" only (sampling = {sampling!r})")
     base = _base_mapping(data.get("base"), source=source, base_dir=Path(base_dir), sections=sections)
@@ -335,7 +363,7 @@ def study_from_mapping(data: Mapping[str, Any], *, source: str = "study", base_d
     if not isinstance(axes_raw, Mapping) or not axes_raw:
         raise StudyError(f"{source}: [axes] is missing or empty; give at least one swept key, e.g. "
                          "\"membrane.thickness_um\" = [30, 40, 50]")
-    axes = tuple(_parse_axis(k, v, sampling, source, sections) for k, v in _flatten_axes(axes_raw))
+    axes = tuple(_parse_axis(k, v, sampling, source, sections, max_points) for k, v in _flatten_axes(axes_raw))
     targets = [a.target for a in axes]
     dup = sorted({t for t in targets if targets.count(t) > 1})
     if dup:
@@ -346,14 +374,20 @@ def study_from_mapping(data: Mapping[str, Any], *, source: str = "study", base_d
             raise StudyError(f"{source}: sampling = \"list\" needs axes of equal length, got {lengths}")
     if sampling == "grid":
         total = math.prod(len(a.values) for a in axes)
-        if total > MAX_POINTS:
-            raise StudyError(f"{source}: the grid has {total} points, more than the limit {MAX_POINTS}")
+        if total > max_points:
+            raise StudyError(f"{source}: the grid has {total} points, more than the limit {max_points} "
+                             "(`max_points` raises it)")
+    if sampling == "list" and len(axes[0].values) > max_points:
+        raise StudyError(f"{source}: the list has {len(axes[0].values)} points, more than the limit {max_points} "
+                         "(`max_points` raises it)")
     outputs = data.get("outputs", {})
-    if not isinstance(outputs, Mapping) or set(outputs) - set(_OUTPUT_KEYS):
-        raise StudyError(f"{source}: [outputs] allows only: {', '.join(_OUTPUT_KEYS)}; got {dict(outputs)!r}")
+    if not isinstance(outputs, Mapping):
+        raise StudyError(f"{source}: `outputs` = {_short(outputs)} must be a table ([outputs])")
+    if set(outputs) - set(_OUTPUT_KEYS):
+        raise StudyError(f"{source}: [outputs] allows only: {', '.join(_OUTPUT_KEYS)}; got {sorted(outputs)}")
     figures = outputs.get("figures", True)
     if not isinstance(figures, bool):
-        raise StudyError(f"{source}: `outputs.figures` = {figures!r} must be true or false")
+        raise StudyError(f"{source}: `outputs.figures` = {_short(figures)} must be true or false")
     return StudySpec(name=name, base=base, axes=axes, sampling=sampling, n=n if sampling == "lhs" else None,
                      seed=seed if sampling == "lhs" else 0, figures=figures, source=source)
 
@@ -363,7 +397,7 @@ def load_study(path: str | Path) -> StudySpec:
     found relative to the study file."""
     path = Path(path)
     data = read_toml(path, what="study file", error=StudyError)
-    return study_from_mapping(data, source=str(path), base_dir=path.parent, default_name=path.stem)
+    return study_from_mapping(data, source=str(path), base_dir=path.parent, default_name=safe_name(path.stem))
 
 
 def study_template() -> str:
@@ -378,6 +412,7 @@ sampling = "grid"            # "grid": every combination | "list": i-th value of
                              # "lhs": Latin hypercube of n points (axes are ranges {start, stop})
 # n = 24                     # lhs only
 # seed = 1                   # lhs only: the same seed gives the same points
+# max_points = 100000        # limit of the points (grid size, lhs n, range num), up to 10 000 000
 
 [base]
 preset = "physical"          # or: design = "my_design.toml" (relative to this file)

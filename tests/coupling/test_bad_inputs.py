@@ -189,7 +189,6 @@ CASES = {
 
 #: Defects of issue 12 not fixed yet in this branch: case id -> defect number.
 OPEN_DEFECTS: dict[str, int] = {
-    "study-lhs-n-huge": 6, "study-range-num-huge": 6, "study-lhs-n-401-digits": 5, "study-outputs-number": 5,
 }
 #: Of those, the ones that would allocate without bound if run (not run until fixed).
 UNBOUNDED: set[str] = {"study-lhs-n-huge", "study-range-num-huge"}

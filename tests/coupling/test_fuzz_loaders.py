@@ -157,7 +157,6 @@ study_docs = st.fixed_dictionaries(
 )
 
 
-@pytest.mark.xfail(strict=True, run=False, reason="issue 12 defects 5, 6 (allocates without bound until fixed)")
 @given(doc=study_docs)
 def test_study_loader_raises_only_study_errors_and_bad_points_are_failed_rows(folder, doc):
     path = folder / "study.toml"
@@ -173,7 +172,6 @@ def test_study_loader_raises_only_study_errors_and_bad_points_are_failed_rows(fo
             assert (p.design is None) == bool(p.error)
 
 
-@pytest.mark.xfail(strict=True, run=False, reason="issue 12 defect 6 (allocates without bound until fixed)")
 @given(raw=st.binary(max_size=200))
 def test_study_loader_on_random_bytes(folder, raw):
     path = folder / "bytes-study.toml"

@@ -143,7 +143,7 @@ def test_base_design_file_with_inline_overrides(tmp_path):
      r"equal length"),
     ('sampling = "lhs"\n[axes]\n"membrane.thickness_um" = {start = 1, stop = 2}\n', r"needs an integer `n`"),
     ('smapling = "grid"\n[axes]\n"membrane.thickness_um" = [30]\n', r"unknown key\(s\) \['smapling'\]"),
-    ('[axes]\n"membrane.thickness_um" = {start = 30, stop = 40}\n', r"integer `num` ≥ 1"),
+    ('[axes]\n"membrane.thickness_um" = {start = 30, stop = 40}\n', r"integer `num`, 1 ≤ num ≤ 100000"),
     ('[axes]\n', r"\[axes\] is missing or empty"),
 ])
 def test_study_file_errors_name_the_key(tmp_path, body, match):
