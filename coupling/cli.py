@@ -21,7 +21,7 @@ from tqdm import tqdm
 
 from coupling.build import system_inputs
 from coupling.design import Design, design_toml, load_design, preset, safe_name
-from coupling.files._atomic import atomic_write_text
+from coupling.files._atomic import atomic_write_text, remove_stale_temporaries
 from coupling.files.gci import gci_summary
 from coupling.mesh_convergence import convergence_stage
 from coupling.options import RunOptions
@@ -86,6 +86,7 @@ def resolve_design(design_file: Path | None, preset_name: str | None, level: int
 def resolve_out(design: Design, out_dir: Path | None) -> Path:
     out = out_dir if out_dir is not None else Path("results") / design.name
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)  # left by a killed run (SIGKILL)
     return out
 
 

@@ -32,7 +32,7 @@ import meshio
 
 from coupling.build import ValveStage, fem_cache_key, fem_inputs, gci_key, system_inputs, valve_of, valve_variant
 from coupling.design import Design, design_toml
-from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text
+from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text, remove_stale_temporaries
 from coupling.files.cache import (curve_cache_path, load_entry, parse_curve, parse_png, parse_state_vtu, read_entry,
                                   remove_entry, save_curve, state_cache_path)
 from coupling.files.gci import load_gci
@@ -341,6 +341,9 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    for folder in (out_dir, options.cache_dir):  # what a killed run (SIGKILL) left behind
+        if folder is not None:
+            remove_stale_temporaries(folder)
     t_start = time.perf_counter()
     res = RunResult(out_dir, {}, {})
     atomic_write_text(out_dir / "design.toml", design_toml(design))

@@ -2,22 +2,73 @@
 
 The data is written to a temporary file in the same folder, flushed and fsynced, then moved
 over the target with :func:`os.replace`, so an interrupted run never leaves a half-written
-file behind.
+file behind. The temporary is ``.<name>.<host>-<pid>.<random>.tmp``: one left by a killed
+process (SIGKILL gives it no chance to clean up) is recognised as stale by
+:func:`remove_stale_temporaries`, which the commands call on the folders they write, while a
+concurrent process's is left alone.
 """
 
 from __future__ import annotations
 
 import io
 import json
+import logging
 import os
 import tempfile
+import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator, Mapping
 
 import numpy as np
 
-__all__ = ["atomic_open", "atomic_write_text", "atomic_write_json", "atomic_copy"]
+__all__ = ["atomic_open", "atomic_write_text", "atomic_write_json", "atomic_copy", "remove_stale_temporaries"]
+
+log = logging.getLogger(__name__)
+
+#: A temporary of another host (a shared folder), or without a process id, is stale after this.
+STALE_AFTER_S = 24 * 3600.0
+
+
+def _host() -> str:
+    return "".join(c if c.isalnum() else "_" for c in os.uname().nodename)[:40] or "host"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, ValueError):
+        return True  # another user's process, or unknowable: leave it
+    return True
+
+
+def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
+    """Remove the temporaries of :func:`atomic_open` left in ``folder`` by processes that have
+    ended (this host), or older than :data:`STALE_AFTER_S` (another host, older naming);
+    returns them."""
+    removed = []
+    host = _host()
+    try:
+        entries = [p for p in Path(folder).glob(".*.tmp") if p.is_file() and not p.is_symlink()]
+    except OSError:
+        return removed
+    for p in entries:
+        parts = p.name[: -len(".tmp")].rsplit(".", 2)
+        owner = parts[1].rsplit("-", 1) if len(parts) == 3 else []
+        if len(owner) == 2 and owner[0] == host and owner[1].isdigit():
+            stale = not _pid_alive(int(owner[1]))
+        else:
+            try:
+                stale = time.time() - p.stat().st_mtime > STALE_AFTER_S
+            except OSError:
+                continue
+        if stale:
+            p.unlink(missing_ok=True)
+            log.info("removed %s, left by an interrupted write", p)
+            removed.append(p)
+    return removed
 
 
 @contextmanager
@@ -32,7 +83,7 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator[
     if "b" not in mode:
         kwargs.setdefault("encoding", "utf-8")
         kwargs.setdefault("newline", "")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{_host()}-{os.getpid()}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, mode, **kwargs) as fh:
             yield fh

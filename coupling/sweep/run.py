@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from coupling.files._atomic import atomic_write_json
+from coupling.files._atomic import atomic_write_json, remove_stale_temporaries
 from coupling.files.tables import write_csv
 from coupling.options import RunOptions
 from coupling.pipeline import versions
@@ -272,6 +272,9 @@ def run_sweep(spec: StudySpec, out_dir: str | Path, options: RunOptions = RunOpt
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
     (out_dir / "points").mkdir(parents=True, exist_ok=True)
+    for folder in (out_dir, out_dir / "points", options.cache_dir):  # what a killed study left behind
+        if folder is not None:
+            remove_stale_temporaries(folder)
     cache_dir = Path(options.cache_dir).resolve() if options.cache_dir is not None else None
     refresh_cache = options.refresh
     run_id = uuid.uuid4().hex[:12]

@@ -178,3 +178,15 @@ def test_a_live_process_temporary_is_kept(tmp_path):
     dead.mkdir()
     assert remove_stale_temporaries(tmp_path) == [dead]
     assert live.is_dir()
+
+
+def test_stale_atomic_temporaries_are_removed_and_live_ones_kept(tmp_path):
+    """What SIGKILL leaves of an atomic write is removed by the next run; a live writer's is kept."""
+    from coupling.files._atomic import _host, remove_stale_temporaries
+
+    live = tmp_path / f".run.json.{_host()}-{os.getpid()}.abcd.tmp"
+    dead = tmp_path / f".run.json.{_host()}-999999999.abcd.tmp"
+    for p in (live, dead):
+        p.write_text("{", encoding="utf-8")
+    assert remove_stale_temporaries(tmp_path) == [dead]
+    assert live.is_file()
