@@ -61,7 +61,7 @@ References
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -87,6 +87,7 @@ DEFAULT_CONSTRAINTS: Mapping[str, tuple[int, ...]] = {
 }
 
 _FORMULATIONS = ("mixed", "displacement")
+_KERNELS = ("auto", "structured", "generic")
 _LOADS = ("follower", "dead")
 _EPS = np.zeros((3, 3, 3))
 for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
@@ -176,10 +177,20 @@ class MembraneSystem:
     def __init__(self, mesh, material: NeoHooke, *, formulation: str = "mixed", u_order: int = 2,
                  intorder: int | None = None, facet_intorder: int = 4,
                  constraints: Mapping[str, tuple[int, ...]] = DEFAULT_CONSTRAINTS,
-                 pressure_face: str = "pressure_face", kernel: str = "structured") -> None:
-        if kernel not in ("structured", "generic"):
-            raise ValueError(f"`kernel` = {kernel!r} is not one of ('structured', 'generic')")
+                 pressure_face: str = "pressure_face", kernel: str = "auto",
+                 terms: Sequence[object] = ()) -> None:
+        if kernel not in _KERNELS:
+            raise ValueError(f"`kernel` = {kernel!r} is not one of {_KERNELS}")
+        if kernel == "auto":
+            kernel = "structured" if type(material) is NeoHooke else "generic"
+        elif kernel == "structured" and type(material) is not NeoHooke:
+            raise ValueError(f"`kernel` = 'structured' is the neo-Hookean kernel; {type(material).__name__} "
+                             "needs 'generic' (or 'auto')")
         self.kernel = kernel
+        for term in terms:
+            if not callable(getattr(term, "residual_and_tangent", None)):
+                raise TypeError(f"extra term {term!r} has no residual_and_tangent(x, dp_pa) method")
+        self.terms = tuple(terms)
         if formulation not in _FORMULATIONS:
             raise ValueError(f"`formulation` = {formulation!r} is not one of {_FORMULATIONS}")
         if u_order not in (1, 2):
@@ -258,6 +269,7 @@ class MembraneSystem:
         pos = np.searchsorted(ukey, key)
         assert np.array_equal(ukey[pos], key), "facet DOFs outside the volume sparsity pattern"
         self._fpattern = (take, pos)
+        self._pattern_keys = ukey
         self._unit_dead_load = self._dead_load_vector(1.0)
 
     # ------------------------------------------------------------------ vectors and scaling
@@ -452,9 +464,24 @@ class MembraneSystem:
         return sp.csr_matrix((data, pat.indices, pat.indptr), shape=(pat.n, pat.n))
 
     def residual_free(self, x: np.ndarray, dp_pa: float, load: str = "follower") -> np.ndarray:
-        """r = f_int − f_ext on the free DOFs."""
-        r = self.internal_force(x) - self.external_force(x, dp_pa, load)
-        return r[self.free_dofs]
+        """r = f_int − f_ext (+ the extra terms) on the free DOFs."""
+        r = (self.internal_force(x) - self.external_force(x, dp_pa, load))[self.free_dofs]
+        for term in self.terms:
+            residual = getattr(term, "residual", None)
+            r += residual(x, dp_pa) if residual is not None else term.residual_and_tangent(x, dp_pa)[0]
+        return r
+
+    def load_derivative_free(self, x: np.ndarray, dp_pa: float, load: str = "follower") -> np.ndarray:
+        """∂r/∂Δp at fixed x on the free DOFs: −f_ext(x, 1 Pa) plus the extra terms' ``load_derivative``.
+
+        The path derivative is then dx/dΔp = −K⁻¹ ∂r/∂Δp (:mod:`fem.newton`, :mod:`fem.dense`).
+        """
+        g = -self.external_force(x, 1.0, load)[self.free_dofs]
+        for term in self.terms:
+            derivative = getattr(term, "load_derivative", None)
+            if derivative is not None:
+                g += derivative(x, dp_pa)
+        return g
 
     def residual_and_tangent(self, x: np.ndarray, dp_pa: float, load: str = "follower"
                              ) -> tuple[np.ndarray, sp.csr_matrix]:
@@ -484,7 +511,31 @@ class MembraneSystem:
             r -= np.bincount(ff[keep], weights=fe[keep], minlength=self.n_free)
             take, pos = self._fpattern
             K.data -= np.bincount(pos, weights=Kf.ravel()[take], minlength=K.data.size)
+        for term in self.terms:
+            rt, Kt = term.residual_and_tangent(x, dp_pa)
+            r += rt
+            if Kt is not None:
+                self.add_to_pattern(K, Kt)
         return r, K
+
+    def add_to_pattern(self, K: sp.csr_matrix, extra) -> None:
+        """Add the sparse free-DOF matrix ``extra`` to ``K`` (a matrix of this system) in place.
+
+        The sparsity pattern of ``K`` is fixed (so that the linear solver's symbolic analysis is
+        reused); entries of ``extra`` outside it raise ``ValueError``. Every entry of a facet or
+        element term whose DOFs share a tetrahedron is inside it.
+        """
+        c = sp.coo_matrix(extra)
+        if c.shape != K.shape:
+            raise ValueError(f"extra tangent has shape {c.shape}, expected {K.shape}")
+        if c.nnz == 0:
+            return
+        key = c.row.astype(np.int64) * self.n_free + c.col
+        pos = np.searchsorted(self._pattern_keys, key)
+        pos = np.minimum(pos, self._pattern_keys.size - 1)
+        if not np.array_equal(self._pattern_keys[pos], key):
+            raise ValueError("extra tangent has entries outside the sparsity pattern of the volume DOFs")
+        K.data += np.bincount(pos, weights=c.data, minlength=K.data.size)
 
     # ------------------------------------------------------------------ measures
     def deformation_gradient(self, x: np.ndarray) -> np.ndarray:

@@ -2,7 +2,10 @@
 
 The solver is generic over a *system* with the interface of :class:`fem.forms.MembraneSystem`
 (``residual_and_tangent(x, dp_pa, load)``, ``residual_free``, ``dof_scale()``,
-``reference_force_norm(dp_pa)``, ``expand``, ``free_dofs``, ``swept_volume_quarter``).
+``reference_force_norm(dp_pa)``, ``free_dofs``, ``swept_volume_quarter``, optionally
+``load_derivative_free(x, dp_pa, load)`` = ∂r/∂Δp for the tangent predictor and dense output).
+Extra terms (contact, liquid load) enter through the system's assembly
+(:class:`fem.forms.MembraneSystem`'s ``terms``), not through the solver.
 
 Scaling. The mixed u–p system mixes metres and pascals. Newton works on the dimensionless
 unknowns y = D⁻¹ x with D = diag(L for displacements, μ for pressures) (``dof_scale``) and the
@@ -10,11 +13,21 @@ scaled residual D r (every row then has units of energy), so the linear solver s
 well-scaled matrix D K D and one norm serves all fields. Convergence:
 ‖D r‖ ≤ ``rtol`` · ‖D f_ref(Δp)‖, f_ref the dead-load vector of the current pressure.
 
-Load stepping (pressure control). From the converged path the predictor extrapolates the state
-to the next pressure with the Lagrange polynomial through the last ``predictor_order + 1``
-converged states (order 1 = secant, 2 = quadratic; Crisfield 1991, §9.2). A step that fails
-(residual growing, non-finite, det F ≤ 0, or too many iterations) is retried with half the
+Load stepping (pressure control). Every converged state carries its path derivative
+x' = dx/dΔp = −K⁻¹ ∂r/∂Δp (one extra back-substitution with the factorised tangent). The
+predictor of the next step is the cubic Hermite extrapolation through the last two converged
+states and their derivatives (:func:`fem.dense.hermite`), the tangent (Euler) predictor
+x + Δ x' after the first step, or, for a system without ``load_derivative_free``, the Lagrange
+polynomial through the last ``predictor_order + 1`` states (Crisfield 1991, §9.2). A step that
+fails (residual growing, non-finite, det F ≤ 0, or too many iterations) is retried with half the
 pressure increment, down to ``min_step_pa``.
+
+Dense output. With ``max_step_pa`` larger than the target spacing, the steps are chosen
+adaptively (up to ``max_step_pa``) by the error estimate of the cubic Hermite interpolant
+(:func:`fem.dense.dense_error_estimate`, tolerance ``dense_tol``), and the states at the
+targets in between are *interpolated* (:attr:`LoadPath.table`); the tangent is then refreshed
+at every converged state so that x' is exact. With the default ``max_step_pa=None`` every target
+is a converged step, as before.
 
 Limit point. Under pressure control a limit point (maximum pressure, dp/dV = 0, V the swept
 volume, the work conjugate of the pressure) cannot be passed. The current-stiffness parameter
@@ -29,8 +42,9 @@ and raises :class:`LoadStepDidNotConverge`, which carries every converged step.
 
 Cost. By default (``reuse_factorization=True``) the Newton corrections reuse the last factor
 (modified Newton) while it contracts the residual by ≥ ``reuse_contraction`` per correction,
-and refresh the tangent otherwise: most load steps then need one factorisation and a few
-back-substitutions. The tolerance, hence the converged state, is the same as full Newton's.
+and refresh the tangent otherwise: most load steps then need one factorisation or none and a
+few back-substitutions. The tolerance, hence the converged state, is the same as full Newton's.
+The PARDISO symbolic analysis is done once per sparsity pattern (:mod:`fem.linsolve`).
 
 References
 ----------
@@ -49,43 +63,15 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from fem.dense import dense_error_estimate, hermite, next_increment
 from fem.forms import check_load
 from fem.linsolve import LinearSolver, make_solver
+from fem.newton_core import _QUIET, NewtonResult, _ScaledFactor, newton_solve
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["NewtonResult", "ConvergedStep", "LoadPath", "LoadStepDidNotConverge", "newton_solve",
+__all__ = ["NewtonResult", "ConvergedStep", "TablePoint", "LoadPath", "LoadStepDidNotConverge", "newton_solve",
            "solve_load_path", "extrapolated_limit_pressure"]
-
-
-@dataclass
-class NewtonResult:
-    """Outcome of one Newton solve at fixed pressure.
-
-    Attributes
-    ----------
-    x : full DOF vector of the last iterate.
-    converged : whether ‖D r‖ ≤ rtol ‖D f_ref‖ was reached.
-    iterations : Newton iterations (linear solves) performed.
-    residual_norms : scaled residual norm ‖D r‖ before each iteration and after the last one.
-    reference_norm : ‖D f_ref‖, the norm scale of the tolerance.
-    reason : ``"converged"``, ``"max iterations"``, ``"diverged"`` or ``"non-finite"``.
-    seconds_assembly, seconds_solve : wall time spent in assembly and in factor + solve.
-    factorizations : number of tangent factorisations.
-    inertia : (positive, negative) eigenvalue counts of the last tangent factorised in this
-        solve, when the solver provides them (PARDISO, symmetric), else ``None``.
-    """
-
-    x: np.ndarray
-    converged: bool
-    iterations: int
-    residual_norms: list[float]
-    reference_norm: float
-    reason: str
-    seconds_assembly: float = 0.0
-    seconds_solve: float = 0.0
-    factorizations: int = 0
-    inertia: tuple[int, int] | None = None
 
 
 @dataclass
@@ -102,6 +88,21 @@ class ConvergedStep:
     seconds_solve: float
     factorizations: int = 0
     inertia: tuple[int, int] | None = None
+    dxdp: np.ndarray | None = None  # path derivative dx/dΔp (full vector), when known
+
+
+@dataclass
+class TablePoint:
+    """A state of the path at an output pressure: a converged step or a Hermite interpolant.
+
+    ``step`` is the :class:`ConvergedStep` itself (``interpolated`` False) or the converged end of
+    the interval the state was interpolated in.
+    """
+
+    dp_pa: float
+    x: np.ndarray
+    interpolated: bool
+    step: ConvergedStep
 
 
 @dataclass
@@ -110,10 +111,12 @@ class LoadPath:
 
     ``stop_reason`` is ``"reached dp_max"`` or ``"limit point"``; ``limit_pressure_pa`` is the
     last converged pressure when a limit point was detected (a lower bound of the true maximum
-    within one minimum increment), else ``None``.
+    within one minimum increment), else ``None``. ``table`` holds the states at the targets
+    (converged or interpolated, ascending) and, at a limit point, the last converged state.
     """
 
     steps: list[ConvergedStep] = field(default_factory=list)
+    table: list[TablePoint] = field(default_factory=list)
     stop_reason: str = ""
     limit_pressure_pa: float | None = None
     cutbacks: int = 0
@@ -149,157 +152,6 @@ class LoadStepDidNotConverge(RuntimeError):
             f"{self.last_converged_dp_pa / 1e3:.6g} kPa; |r| = [{norms}]{'; ' + reason if reason else ''})")
 
 
-def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower",
-                 solver: LinearSolver | None = None, rtol: float = 1e-6, max_iterations: int = 12,
-                 divergence_factor: float = 1e3, reuse_factorization: bool = False,
-                 solver_has_factor: bool = False, reuse_contraction: float = 0.3,
-                 max_factorizations: int = 4) -> NewtonResult:
-    """Newton–Raphson for r(x) = f_int(x) − f_ext(x, Δp) = 0 at fixed ``dp_pa`` (Pa).
-
-    Parameters
-    ----------
-    system
-        :class:`fem.forms.MembraneSystem` (or the same interface).
-    x0
-        Full DOF vector of the initial guess (the predictor).
-    dp_pa
-        Pressure in Pa.
-    load
-        ``"follower"`` (default) or ``"dead"``.
-    solver
-        A :class:`fem.linsolve.LinearSolver`; default ``make_solver("auto")``.
-    rtol
-        Relative tolerance on the scaled residual (see module notes). The default 1e-6 changes
-        the centre deflection by < 1e-7 (relative) against 1e-9 along a 0–150 kPa sweep (mesh
-        level 0, measured), far below the discretisation error.
-    max_iterations
-        Maximum number of corrections.
-    divergence_factor
-        The solve is abandoned when ‖D r‖ exceeds this factor times its initial value.
-    reuse_factorization
-        ``False``: full Newton (tangent assembled and factorised every iteration; quadratic
-        convergence). ``True``: *modified* Newton with refresh — a correction uses the factor
-        already held by ``solver`` (from an earlier iterate or load step) as long as each such
-        correction reduces the residual by at least the factor ``reuse_contraction``; otherwise
-        the tangent is re-assembled and re-factorised at the current iterate. The converged
-        state satisfies the same tolerance; only the cost differs (a residual evaluation and a
-        back-substitution instead of a tangent assembly and a factorisation).
-    solver_has_factor
-        Whether ``solver`` holds a usable factor on entry (only with ``reuse_factorization``).
-    reuse_contraction
-        Contraction per correction required to keep a stale factor.
-    max_factorizations
-        With ``reuse_factorization``: give up (``"diverged"``) instead of a further refresh
-        after this many factorisations (the load stepper then cuts the increment).
-
-    Returns
-    -------
-    NewtonResult
-        Not raising: the caller (the load stepper) decides what a failure means.
-    """
-    check_load(load)
-    solver = make_solver("auto") if solver is None else solver
-    d = system.dof_scale()
-    ref = system.reference_force_norm(dp_pa)
-    x = np.array(x0, dtype=float, copy=True)
-    norms: list[float] = []
-    t_asm = t_sol = 0.0
-    reason = "max iterations"
-    data_scale = None
-    stalled = False
-    have_factor = bool(reuse_factorization and solver_has_factor)
-    fresh = False          # the factor was computed at the current solve's iterates
-    use_stale = have_factor
-    factorizations = 0
-    inertia = None
-    last_stale = False
-    x_prev = x
-    for it in range(max_iterations + 1):
-        t0 = time.perf_counter()
-        need_tangent = not (reuse_factorization and use_stale)
-        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            if need_tangent:
-                r, K = system.residual_and_tangent(x, dp_pa, load)
-            else:
-                r, K = system.residual_free(x, dp_pa, load), None
-        rs = d * r
-        norm = float(np.linalg.norm(rs))
-        t_asm += time.perf_counter() - t0
-        norms.append(norm)
-        if last_stale and not (np.isfinite(norm) and norm <= norms[-2]):
-            # a correction with a factor from another state made things worse: undo it and
-            # refresh the tangent at the previous iterate instead of declaring divergence
-            if factorizations >= max_factorizations:
-                reason = "diverged"
-                break
-            x = x_prev
-            norms[-1] = norms[-2]
-            t0 = time.perf_counter()
-            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-                r, K = system.residual_and_tangent(x, dp_pa, load)
-            rs = d * r
-            norm = norms[-1]
-            t_asm += time.perf_counter() - t0
-            use_stale = False
-        elif not np.isfinite(norm):
-            reason = "non-finite"
-            break
-        else:
-            floor_tol = min(1e3 * rtol, 1e-5) * ref
-            floor = it >= 3 and norm > 0.5 * norms[-3] and norm <= floor_tol
-            if norm <= rtol * ref or ((stalled or floor) and norm <= floor_tol):
-                # the second test accepts a residual at its round-off floor (the assembly of
-                # large, cancelling element forces; worse near a limit point) once corrections no
-                # longer change the state or the residual no longer falls, within min(1e3 rtol, 1e-5)
-                return NewtonResult(x, True, it, norms, ref, "converged", t_asm, t_sol, factorizations, inertia)
-            if it > 0 and norm > divergence_factor * norms[0]:
-                reason = "diverged"
-                break
-            if it >= 3 and norms[-1] > norms[-2] > norms[-3]:
-                reason = "diverged"  # two successive increases: no quadratic convergence to come
-                break
-        if it == max_iterations:
-            break
-        if reuse_factorization and use_stale and it > 0 and norm > reuse_contraction * norms[-2]:
-            # the stale factor contracts too slowly: refresh the tangent at this iterate
-            if factorizations >= max_factorizations:
-                reason = "diverged"  # fresh tangents did not help either: cut the step instead
-                break
-            use_stale = False
-            t0 = time.perf_counter()
-            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-                r, K = system.residual_and_tangent(x, dp_pa, load)
-            t_asm += time.perf_counter() - t0
-        t0 = time.perf_counter()
-        try:
-            if K is not None:
-                if data_scale is None:  # D K D by scaling the CSR data (same pattern every time)
-                    rows = np.repeat(np.arange(K.shape[0]), np.diff(K.indptr))
-                    data_scale = d[rows] * d[K.indices]
-                K.data *= data_scale
-                solver.factorize(K)
-                factorizations += 1
-                inertia = getattr(solver, "inertia", None)
-                have_factor = fresh = True
-                if reuse_factorization:
-                    use_stale = True  # keep this factor for the next corrections
-            y = solver.solve(-rs)
-        except Exception as exc:  # a singular or failed factorisation is a failed step, not a crash
-            logger.debug("linear solve failed at ΔP = %g Pa: %s", dp_pa, exc)
-            reason = "singular tangent"
-            t_sol += time.perf_counter() - t0
-            break
-        t_sol += time.perf_counter() - t0
-        if not np.all(np.isfinite(y)):
-            reason = "non-finite"
-            break
-        last_stale = K is None  # this correction used a factor computed at another state
-        x_prev = x.copy()
-        x[system.free_dofs] += d * y
-        stalled = float(np.linalg.norm(y)) <= 1e-10 * (1.0 + float(np.linalg.norm(x[system.free_dofs] / d)))
-    return NewtonResult(x, False, len(norms) - 1, norms, ref, reason, t_asm, t_sol, factorizations, inertia)
-
-
 def extrapolated_limit_pressure(dp_pa: Sequence[float], volume: Sequence[float], n: int = 4) -> float | None:
     """Estimate of the limit (maximum) pressure from the end of a p(V) path, Pa.
 
@@ -333,12 +185,169 @@ def _extrapolate(steps: list[ConvergedStep], dp_pa: float, order: int) -> np.nda
     return x
 
 
+def _predict(steps: list[ConvergedStep], dp_pa: float, order: int) -> tuple[np.ndarray, bool]:
+    """Predictor of the state at ``dp_pa`` and whether it is the cubic Hermite extrapolation.
+
+    Cubic Hermite through the last two converged states and their derivatives when both are
+    known, else the tangent (Euler) step from the last state when its derivative is known, else
+    the Lagrange extrapolation of order ``order`` (at most the number of steps − 1).
+    """
+    last = steps[-1]
+    if len(steps) >= 2 and last.dxdp is not None and steps[-2].dxdp is not None and order > 0:
+        prev = steps[-2]
+        return hermite(prev.dp_pa, prev.x, prev.dxdp, last.dp_pa, last.x, last.dxdp, dp_pa), True
+    if last.dxdp is not None and order > 0:
+        return last.x + (dp_pa - last.dp_pa) * last.dxdp, False
+    return _extrapolate(steps, dp_pa, min(order, len(steps) - 1)), False
+
+
+class _PathStepper:
+    """State of one :func:`solve_load_path` run: the path, the solver and its factor, the secant
+    stiffness of p(V) for the limit-point test, and the table of output states."""
+
+    def __init__(self, system, load, lin, newton_options, limit_stiffness_ratio, on_step, on_point, progress):
+        self.system, self.load, self.lin = system, load, lin
+        self.newton_options = newton_options
+        self.limit_ratio = limit_stiffness_ratio
+        self.on_step, self.on_point, self.progress = on_step, on_point, progress
+        self.path = LoadPath()
+        self.has_factor = False
+        self.scaled = _ScaledFactor(system.dof_scale())
+        self.volumes: list[float] = []
+        self.k_max = 0.0
+        # a stable state of the mixed system has exactly n_p negative eigenvalues (those of the
+        # pressure block −M/κ; Haynsworth inertia additivity): more means an unstable condensed stiffness
+        self.n_constraint_modes = int(getattr(system, "n_p", 0))
+
+    def newton(self, guess: np.ndarray, dp: float) -> NewtonResult:
+        res = newton_solve(self.system, guess, dp, load=self.load, solver=self.lin,
+                           solver_has_factor=self.has_factor, **self.newton_options)
+        self.has_factor = (self.has_factor or res.factorizations > 0) and res.reason != "singular tangent"
+        return res
+
+    def derivative(self, x: np.ndarray, dp: float, refresh: bool):
+        """dx/dΔp at the converged ``x`` = −K⁻¹ ∂r/∂Δp, with the tangent refreshed at ``x`` if asked
+        (exact derivative and inertia) or with the factor held (a predictor only). Returns
+        ``(dxdp or None, inertia or None, seconds assembly, seconds solve, factorisations)``."""
+        if not hasattr(self.system, "load_derivative_free") or not (refresh or self.has_factor):
+            return None, None, 0.0, 0.0, 0
+        d, inertia, n_fact = self.scaled.d, None, 0
+        t0 = time.perf_counter()
+        with np.errstate(**_QUIET):
+            K = self.system.residual_and_tangent(x, dp, self.load)[1] if refresh else None
+            g = self.system.load_derivative_free(x, dp, self.load)
+        t1 = time.perf_counter()
+        try:
+            if K is not None:
+                inertia = self.scaled.factorize(self.lin, K)
+                self.has_factor, n_fact = True, 1
+            y = self.lin.solve(-(d * g))
+        except Exception as exc:
+            logger.debug("tangent solve for dx/dΔp failed at ΔP = %g Pa: %s", dp, exc)
+            self.has_factor = False
+            return None, None, t1 - t0, time.perf_counter() - t1, n_fact
+        dxdp = np.zeros_like(x)
+        dxdp[self.system.free_dofs] = d * y
+        return (dxdp if np.all(np.isfinite(dxdp)) else None), inertia, t1 - t0, time.perf_counter() - t1, n_fact
+
+    def accept(self, dp: float, res: NewtonResult, seconds: float, refresh: bool) -> ConvergedStep:
+        dxdp, inertia, s_asm, s_sol, n_fact = self.derivative(res.x, dp, refresh)
+        step = ConvergedStep(dp, res.x, res.iterations, res.residual_norms[-1],
+                             res.residual_norms[-1] / res.reference_norm, seconds + s_asm + s_sol,
+                             res.seconds_assembly + s_asm, res.seconds_solve + s_sol,
+                             res.factorizations + n_fact, inertia if inertia is not None else res.inertia, dxdp)
+        previous = self.path.steps[-1] if self.path.steps else None
+        self.path.steps.append(step)
+        self.volumes.append(self.system.swept_volume_quarter(step.x))
+        if previous is not None:
+            dv = self.volumes[-1] - self.volumes[-2]
+            k = (dp - previous.dp_pa) / dv if dv > 0 else 0.0
+            self.k_max = max(self.k_max, k)
+            self.path.stiffness_ratio.append(k / self.k_max if self.k_max > 0 else 1.0)
+        if self.on_step is not None:
+            self.on_step(step)
+        if self.progress is not None:
+            self.progress(dp)
+        return step
+
+    def emit(self, dp: float, x: np.ndarray, interpolated: bool, step: ConvergedStep) -> None:
+        point = TablePoint(float(dp), x, interpolated, step)
+        self.path.table.append(point)
+        if self.on_point is not None:
+            self.on_point(point)
+
+    def emit_interval(self, targets: np.ndarray, start: int, tol: float) -> int:
+        """Table points at the targets[start:] in (previous step, last step]; returns the next index."""
+        s1 = self.path.steps[-1]
+        s0 = self.path.steps[-2]
+        i = start
+        while i < targets.size and targets[i] <= s1.dp_pa + tol:
+            t = float(targets[i])
+            if abs(t - s1.dp_pa) <= tol:
+                self.emit(t, s1.x, False, s1)
+            elif s0.dxdp is not None and s1.dxdp is not None:
+                self.emit(t, hermite(s0.dp_pa, s0.x, s0.dxdp, s1.dp_pa, s1.x, s1.dxdp, t), True, s1)
+            else:  # no derivatives: linear interpolation (only for systems without load_derivative_free)
+                w = (t - s0.dp_pa) / (s1.dp_pa - s0.dp_pa)
+                self.emit(t, (1 - w) * s0.x + w * s1.x, True, s1)
+            i += 1
+        return i
+
+    def limit_point(self, step: ConvergedStep) -> bool:
+        """After a converged step: stop at a limit point (extra negative eigenvalue of the
+        tangent, or current stiffness ratio S < limit_stiffness_ratio / 10)?"""
+        path = self.path
+        if step.inertia is not None and step.inertia[1] > self.n_constraint_modes:
+            path.stop_reason, path.limit_pressure_pa = "limit point", step.dp_pa
+            logger.info("limit point: tangent lost positive definiteness at ΔP = %g Pa (%d negative "
+                        "eigenvalues, %d expected)", step.dp_pa, step.inertia[1], self.n_constraint_modes)
+            return True
+        ratio = path.stiffness_ratio[-1] if path.stiffness_ratio else 1.0
+        if ratio < self.limit_ratio / 10:
+            path.stop_reason, path.limit_pressure_pa = "limit point", step.dp_pa
+            logger.info("limit point: current stiffness %.3g of its maximum at ΔP = %g Pa", ratio, step.dp_pa)
+            return True
+        return False
+
+    def near_limit(self) -> bool:
+        return bool(self.path.stiffness_ratio) and self.path.stiffness_ratio[-1] < self.limit_ratio
+
+    def give_up(self, dp: float, res: NewtonResult) -> None:
+        """A step failed at the smallest increment: a limit point if the stiffness is low, else raise."""
+        path, last = self.path, self.path.steps[-1]
+        ratio = path.stiffness_ratio[-1] if path.stiffness_ratio else 1.0
+        if ratio < self.limit_ratio:
+            path.stop_reason, path.limit_pressure_pa = "limit point", last.dp_pa
+            logger.info("limit point at ΔP = %g Pa (stiffness ratio %.3g; %s)", last.dp_pa, ratio, res.reason)
+            return
+        extra = ""
+        if res.inertia is not None and res.inertia[1] > self.n_constraint_modes:
+            extra = (f"; the tangent has {res.inertia[1] - self.n_constraint_modes} negative eigenvalue(s) "
+                     "beyond the pressure block while the global stiffness is not lost: a local "
+                     "instability (e.g. strongly compressed, distorted elements)")
+        p_lim = extrapolated_limit_pressure(path.dp_pa, self.volumes)
+        if p_lim is not None:
+            extra += f"; extrapolated limit pressure ≈ {p_lim / 1e3:.4g} kPa"
+        raise LoadStepDidNotConverge(dp, last.dp_pa, last.x, res.residual_norms, path,
+                                     f"{res.reason}; current stiffness ratio {ratio:.3g}{extra}")
+
+
+def _cut_increment(step: float, spacing: float, max_cutbacks: int, limit_cutbacks: int,
+                   near_limit: bool) -> float | None:
+    """Half the increment, or ``None`` below the floor spacing / 2**max_cutbacks (near a limit
+    point, spacing / 2**min(max_cutbacks, limit_cutbacks): the maximum cannot be passed anyway)."""
+    floor = spacing / 2 ** (min(max_cutbacks, limit_cutbacks) if near_limit else max_cutbacks)
+    return step / 2 if step / 2 >= floor * (1 - 1e-12) else None
+
+
 def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "follower",
                     x0: np.ndarray | None = None, solver: LinearSolver | str = "auto",
                     rtol: float = 1e-6, max_iterations: int = 12, predictor_order: int = 2,
                     max_cutbacks: int = 6, limit_stiffness_ratio: float = 0.3,
                     reuse_factorization: bool = True, limit_cutbacks: int = 4,
+                    max_step_pa: float | None = None, dense_tol: float = 2e-5,
                     on_step: Callable[[ConvergedStep], None] | None = None,
+                    on_point: Callable[[TablePoint], None] | None = None,
                     progress: Callable[[float], None] | None = None) -> LoadPath:
     """Follow the pressure-controlled path through the ascending ``dp_targets_pa``.
 
@@ -347,8 +356,8 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
     system
         :class:`fem.forms.MembraneSystem`.
     dp_targets_pa
-        Ascending pressures (Pa) at which converged states are wanted; the first may be 0.
-        Every target is reached exactly unless the path stops at a limit point.
+        Ascending pressures (Pa) at which states are wanted; the first may be 0. Every target
+        is reached unless the path stops at a limit point.
     load
         ``"follower"`` or ``"dead"``.
     x0
@@ -358,7 +367,9 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
     rtol, max_iterations
         Newton tolerance and iteration limit (:func:`newton_solve`).
     predictor_order
-        0 (previous state), 1 (secant) or 2 (quadratic) extrapolation of the state.
+        0 (previous state), 1 or 2: with 0 the previous state is the guess; otherwise the
+        Hermite/tangent predictor (module notes), or the Lagrange extrapolation of this order for
+        a system without ``load_derivative_free``.
     max_cutbacks
         How many times an increment may be halved; the minimum increment is the target
         spacing / 2**max_cutbacks.
@@ -371,15 +382,25 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
         Near a limit point (S < ``limit_stiffness_ratio``) at most this many halvings are
         tried (the limit pressure is then resolved to spacing / 2**limit_cutbacks), which saves
         the cost of ever smaller failing steps against a maximum that cannot be passed.
+    max_step_pa
+        ``None`` (default): every target is a converged step. A value above the target spacing:
+        adaptive steps up to this size, the targets in between tabulated by the cubic Hermite
+        dense output (module notes).
+    dense_tol
+        Tolerance of the dense-output error estimate (largest displacement-component error
+        relative to the largest displacement; :func:`fem.dense.dense_error_estimate`).
     on_step
-        Called with each :class:`ConvergedStep` as soon as it converges (stream to disk here).
+        Called with each :class:`ConvergedStep` as soon as it converges.
+    on_point
+        Called with each :class:`TablePoint` as soon as it is known (stream to disk here).
     progress
         Called with the last converged pressure (Pa) after each step.
 
     Returns
     -------
     LoadPath
-        All converged steps (targets and intermediate cutback steps).
+        All converged steps and the table of states at the targets (with fixed steps, every
+        converged step, including intermediate cutback steps).
 
     Raises
     ------
@@ -397,97 +418,122 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
         raise ValueError(f"`predictor_order` = {predictor_order} is outside the allowed values 0, 1, 2")
     if max_cutbacks < 0:
         raise ValueError(f"`max_cutbacks` = {max_cutbacks} must be ≥ 0")
+    if max_step_pa is not None and not (np.isfinite(max_step_pa) and max_step_pa > 0):
+        raise ValueError(f"`max_step_pa` = {max_step_pa} is outside the allowed range 0 < max_step_pa < ∞ Pa")
+    if not (np.isfinite(dense_tol) and dense_tol > 0):
+        raise ValueError(f"`dense_tol` = {dense_tol} is outside the allowed range 0 < dense_tol < ∞")
     lin = make_solver(solver) if isinstance(solver, str) else solver
-    path = LoadPath()
-    # a stable state of the mixed system has exactly n_p negative eigenvalues (those of the
-    # pressure block −M/κ; Haynsworth inertia additivity): more means an unstable condensed stiffness
-    n_constraint_modes = int(getattr(system, "n_p", 0))
+    options = {"rtol": rtol, "max_iterations": max_iterations, "reuse_factorization": reuse_factorization}
+    run = _PathStepper(system, load, lin, options, limit_stiffness_ratio, on_step, on_point, progress)
+    spacing = float(np.min(np.diff(targets))) if targets.size > 1 else 0.0
+    dense = max_step_pa is not None and targets.size > 1 and max_step_pa > spacing * (1 + 1e-12)
 
-    def accept(dp: float, res: NewtonResult, seconds: float) -> None:
-        step = ConvergedStep(dp, res.x, res.iterations, res.residual_norms[-1],
-                             res.residual_norms[-1] / res.reference_norm, seconds,
-                             res.seconds_assembly, res.seconds_solve, res.factorizations, res.inertia)
-        path.steps.append(step)
-        if on_step is not None:
-            on_step(step)
-        if progress is not None:
-            progress(dp)
-
-    # first point
     t0 = time.perf_counter()
     start = system.zero_state() if x0 is None else np.asarray(x0, dtype=float)
-    has_factor = False
-
-    def solve(guess, dp):
-        nonlocal has_factor
-        res = newton_solve(system, guess, dp, load=load, solver=lin, rtol=rtol, max_iterations=max_iterations,
-                           reuse_factorization=reuse_factorization, solver_has_factor=has_factor)
-        has_factor = (has_factor or res.factorizations > 0) and res.reason != "singular tangent"
-        return res
-
-    res = solve(start, targets[0])
+    res = run.newton(start, float(targets[0]))
     if not res.converged:
-        raise LoadStepDidNotConverge(targets[0], 0.0, start, res.residual_norms, path, res.reason)
-    accept(float(targets[0]), res, time.perf_counter() - t0)
-    volumes = [system.swept_volume_quarter(res.x)]
-    k_max = 0.0
+        raise LoadStepDidNotConverge(targets[0], 0.0, start, res.residual_norms, run.path, res.reason)
+    first = run.accept(float(targets[0]), res, time.perf_counter() - t0, refresh=dense)
+    run.emit(first.dp_pa, first.x, False, first)
+    if targets.size > 1:
+        if dense:
+            _dense_steps(run, targets, spacing, float(max_step_pa), dense_tol, predictor_order, max_cutbacks,
+                         limit_cutbacks)
+        else:
+            _fixed_steps(run, targets, predictor_order, max_cutbacks, limit_cutbacks)
+    if not run.path.stop_reason:
+        run.path.stop_reason = "reached dp_max"
+    return run.path
 
+
+def _fixed_steps(run: _PathStepper, targets: np.ndarray, order: int, max_cutbacks: int, limit_cutbacks: int) -> None:
+    """Every target a converged step; cutbacks insert intermediate steps (all tabulated)."""
     for i in range(1, targets.size):
         target = float(targets[i])
         spacing = target - float(targets[i - 1])
-        min_step = spacing / 2 ** max_cutbacks
         step = spacing
-        while path.steps[-1].dp_pa < target:
-            last = path.steps[-1]
+        while run.path.steps[-1].dp_pa < target:
+            last = run.path.steps[-1]
             dp = min(last.dp_pa + step, target)
             if target - dp < 1e-9 * spacing:
                 dp = target
-            order = min(predictor_order, len(path.steps) - 1)
-            guess = _extrapolate(path.steps, dp, order)
+            guess = _predict(run.path.steps, dp, order)[0] if order else last.x
             t0 = time.perf_counter()
-            res = solve(guess, dp)
+            res = run.newton(guess, dp)
             if res.converged:
-                accept(dp, res, time.perf_counter() - t0)
-                volumes.append(system.swept_volume_quarter(res.x))
-                dv = volumes[-1] - volumes[-2]
-                k = (dp - last.dp_pa) / dv if dv > 0 else 0.0
-                k_max = max(k_max, k)
-                ratio = k / k_max if k_max > 0 else 1.0
-                path.stiffness_ratio.append(ratio)
-                if res.inertia is not None and res.inertia[1] > n_constraint_modes:
-                    # the condensed stiffness has a negative eigenvalue: past the limit point
-                    path.stop_reason, path.limit_pressure_pa = "limit point", dp
-                    logger.info("limit point: tangent lost positive definiteness at ΔP = %g Pa "
-                                "(%d negative eigenvalues, %d expected)", dp, res.inertia[1], n_constraint_modes)
-                    return path
-                if ratio < limit_stiffness_ratio / 10:
-                    path.stop_reason, path.limit_pressure_pa = "limit point", dp
-                    logger.info("limit point: current stiffness %.3g of its maximum at ΔP = %g Pa", ratio, dp)
-                    return path
-                if step < spacing:
-                    step = min(2 * step, spacing)  # grow back after a cutback
+                new = run.accept(dp, res, time.perf_counter() - t0, refresh=False)
+                run.emit(dp, new.x, False, new)
+                if run.limit_point(new):
+                    return
+                step = min(2 * step, spacing)  # grow back after a cutback
                 continue
-            near_limit = bool(path.stiffness_ratio) and path.stiffness_ratio[-1] < limit_stiffness_ratio
-            floor_step = spacing / 2 ** min(max_cutbacks, limit_cutbacks) if near_limit else min_step
-            if step / 2 >= floor_step * (1 - 1e-12):
-                step /= 2
-                path.cutbacks += 1
+            smaller = _cut_increment(step, spacing, max_cutbacks, limit_cutbacks, run.near_limit())
+            if smaller is not None:
+                step = smaller
+                run.path.cutbacks += 1
                 logger.debug("ΔP = %g Pa failed (%s); cutting the increment to %g Pa", dp, res.reason, step)
                 continue
-            ratio = path.stiffness_ratio[-1] if path.stiffness_ratio else 1.0
-            if ratio < limit_stiffness_ratio:
-                path.stop_reason, path.limit_pressure_pa = "limit point", last.dp_pa
-                logger.info("limit point at ΔP = %g Pa (stiffness ratio %.3g; %s)", last.dp_pa, ratio, res.reason)
-                return path
-            extra = ""
-            if res.inertia is not None and res.inertia[1] > n_constraint_modes:
-                extra = (f"; the tangent has {res.inertia[1] - n_constraint_modes} negative eigenvalue(s) "
-                         "beyond the pressure block while the global stiffness is not lost: a local "
-                         "instability (e.g. strongly compressed, distorted elements)")
-            p_lim = extrapolated_limit_pressure(path.dp_pa, volumes)
-            if p_lim is not None:
-                extra += f"; extrapolated limit pressure ≈ {p_lim / 1e3:.4g} kPa"
-            raise LoadStepDidNotConverge(dp, last.dp_pa, last.x, res.residual_norms, path,
-                                         f"{res.reason}; current stiffness ratio {ratio:.3g}{extra}")
-    path.stop_reason = "reached dp_max"
-    return path
+            run.give_up(dp, res)
+            return
+
+
+def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_step: float, tol: float,
+                 order: int, max_cutbacks: int, limit_cutbacks: int) -> None:
+    """Adaptive steps up to ``max_step`` with the tangent refreshed at every converged state; the
+    targets in between are tabulated by the cubic Hermite dense output (module notes)."""
+    end = float(targets[-1])
+    eps = 1e-9 * spacing
+    step = spacing
+    next_target = 1
+    while run.path.steps[-1].dp_pa < end - eps:
+        last = run.path.steps[-1]
+        dp = min(last.dp_pa + step, end)
+        if end - dp < eps:
+            dp = end
+        h = dp - last.dp_pa
+        guess, is_hermite = _predict(run.path.steps, dp, order) if order else (last.x, False)
+        t0 = time.perf_counter()
+        run.has_factor = False  # the tangent at the predictor: full-Newton first correction
+        res = run.newton(guess, dp)
+        if not res.converged:
+            smaller = _cut_increment(step, spacing, max_cutbacks, limit_cutbacks, run.near_limit())
+            if smaller is not None:
+                step = smaller
+                run.path.cutbacks += 1
+                logger.debug("ΔP = %g Pa failed (%s); cutting the increment to %g Pa", dp, res.reason, step)
+                continue
+            run.give_up(dp, res)
+            if run.path.stop_reason:
+                _tabulate_end(run)
+            return
+        floor = spacing / 2 ** (min(max_cutbacks, limit_cutbacks) if run.near_limit() else max_cutbacks)
+        error = None
+        if is_hermite:
+            h_prev = last.dp_pa - run.path.steps[-2].dp_pa
+            error = dense_error_estimate(guess[: _n_u(run.system, guess)], res.x[: _n_u(run.system, guess)],
+                                         h_prev, h)
+            if error > 4 * tol and h / 2 >= floor * (1 - 1e-12):
+                step = max(next_increment(h, error, tol), floor)  # too coarse for the table: redo smaller
+                logger.debug("ΔP = %g Pa: dense-output error %.2g > %.2g; step %g Pa", dp, error, tol, step)
+                continue
+        new = run.accept(dp, res, time.perf_counter() - t0, refresh=False)
+        next_target = run.emit_interval(targets, next_target, eps)
+        if run.limit_point(new):
+            _tabulate_end(run)
+            return
+        grown = next_increment(h, error, tol) if error is not None else min(2 * h, spacing * 2)
+        if res.iterations > max(4, run.newton_options["max_iterations"] // 2):
+            grown = min(grown, h)  # a hard step: do not grow
+        step = min(max(grown, floor), max_step)
+
+
+def _n_u(system, x: np.ndarray) -> int:
+    """Number of displacement DOFs at the start of the vector (all of it for a system without n_u)."""
+    return int(getattr(system, "n_u", x.size))
+
+
+def _tabulate_end(run: _PathStepper) -> None:
+    """At a limit point, the last converged state ends the table (if not already a target)."""
+    last = run.path.steps[-1]
+    if not run.path.table or run.path.table[-1].dp_pa < last.dp_pa:
+        run.emit(last.dp_pa, last.x, False, last)

@@ -16,7 +16,11 @@ default) on the quarter mesh, follows the pressure-controlled path with
   quadrature points), ``mean_J_minus_1`` (∫(J − 1) dV / V₀: near-incompressibility) and
   ``seconds``.
 
-Every converged step is kept (targets every ``dp_step_pa`` and any intermediate cutback step).
+The curve tabulates the targets every ``dp_step_pa``: by default the load steps are adaptive
+(up to ``max_step_pa``) and the targets between converged steps are cubic Hermite interpolants
+of the converged states and their path derivatives (:mod:`fem.dense`; diagnostic
+``interpolated`` = 1); with ``max_step_pa=None`` every target, and any intermediate cutback
+step, is a converged state.
 A limit point ends the curve with ``stop_reason = "limit point"`` and ``limit_pressure_pa``
 set; any other non-convergence raises :class:`fem.newton.LoadStepDidNotConverge` with the
 partial result attached as ``partial_result``.
@@ -38,11 +42,18 @@ from fem.curve import MembraneCurve
 from fem.forms import MembraneSystem, as_skfem_mesh, check_load
 from fem.linsolve import available_solvers
 from fem.material import NeoHooke
-from fem.newton import ConvergedStep, LoadPath, LoadStepDidNotConverge, solve_load_path
+from fem.newton import LoadPath, LoadStepDidNotConverge, TablePoint, solve_load_path
 
 logger = logging.getLogger(__name__)
 
 __all__ = ["SweepPoint", "SweepResult", "sweep_membrane", "pressure_targets", "MembraneMeasures"]
+
+
+#: Largest adaptive load step of the default sweep, Pa, and the dense-output tolerance (see
+#: :func:`sweep_membrane`; measured: the tabulated curve differs from a 5 kPa-step solve by < 0.05 %,
+#: tests/test_fem_sweep.py).
+DEFAULT_MAX_STEP_PA = 40e3
+DEFAULT_DENSE_TOL = 2e-5
 
 
 def pressure_targets(dp_max_pa: float, dp_step_pa: float) -> np.ndarray:
@@ -170,7 +181,8 @@ class SweepPoint:
     min_det_F: float
     mean_J_minus_1: float
     seconds: float
-    state: np.ndarray = field(repr=False)
+    interpolated: bool = False
+    state: np.ndarray = field(repr=False, default=None)
 
 
 @dataclass(frozen=True)
@@ -195,7 +207,7 @@ class SweepResult:
 
 def _build_curve(points, path: LoadPath, provenance: dict) -> MembraneCurve:
     diag_keys = ("volume_check_m3", "newton_iterations", "residual_norm", "min_det_F", "mean_J_minus_1",
-                 "seconds")
+                 "seconds", "interpolated")
     return MembraneCurve(
         dp_pa=[p.dp_pa for p in points],
         delta_max_m=[p.delta_max_m for p in points],
@@ -211,7 +223,8 @@ def _build_curve(points, path: LoadPath, provenance: dict) -> MembraneCurve:
 def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_step_pa: float = 5e3,
                    load: str = "follower", formulation: str = "mixed", solver: str = "auto",
                    rtol: float = 1e-6, predictor_order: int = 2, max_cutbacks: int = 6,
-                   intorder: int | None = None,
+                   intorder: int | None = None, max_step_pa: float | None = DEFAULT_MAX_STEP_PA,
+                   dense_tol: float = DEFAULT_DENSE_TOL,
                    progress: Callable[[float], None] | None = None,
                    on_step: Callable[[SweepPoint], None] | None = None,
                    provenance: Mapping[str, object] | None = None) -> SweepResult:
@@ -241,6 +254,11 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
         Newton tolerance, predictor order and cutback depth (:func:`fem.newton.solve_load_path`).
     intorder
         Volume quadrature order (default: :class:`fem.forms.MembraneSystem`'s).
+    max_step_pa, dense_tol
+        Largest adaptive load step and the dense-output tolerance
+        (:func:`fem.newton.solve_load_path`): the states at the output pressures between
+        converged steps are cubic Hermite interpolants (diagnostic ``interpolated`` = 1).
+        ``max_step_pa=None`` converges every output pressure.
     progress
         Called with each converged ΔP in Pa (the CLI's progress bar).
     on_step
@@ -273,14 +291,17 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
     t_setup = time.perf_counter() - t_start
     points: list[SweepPoint] = []
 
-    def record(step: ConvergedStep) -> None:
-        jac = system.jacobian_measures(step.x)
+    def record(table_point: TablePoint) -> None:
+        x, step = table_point.x, table_point.step
+        jac = system.jacobian_measures(x)
         point = SweepPoint(
-            dp_pa=step.dp_pa, delta_max_m=measures.delta_max_m(step.x),
-            delta_max_top_m=measures.delta_max_top_m(step.x), swept_volume_m3=measures.swept_volume_m3(step.x),
-            volume_check_m3=measures.volume_check_m3(step.x), newton_iterations=step.iterations,
+            dp_pa=table_point.dp_pa, delta_max_m=measures.delta_max_m(x),
+            delta_max_top_m=measures.delta_max_top_m(x), swept_volume_m3=measures.swept_volume_m3(x),
+            volume_check_m3=measures.volume_check_m3(x),
+            newton_iterations=0 if table_point.interpolated else step.iterations,
             residual_norm=step.relative_residual, min_det_F=jac["min_det_F"],
-            mean_J_minus_1=jac["mean_J_minus_1"], seconds=step.seconds, state=step.x)
+            mean_J_minus_1=jac["mean_J_minus_1"], seconds=0.0 if table_point.interpolated else step.seconds,
+            interpolated=table_point.interpolated, state=x)
         points.append(point)
         if on_step is not None:
             on_step(point)
@@ -290,6 +311,7 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
         "formulation": formulation, "load": load, "n_dofs": system.n_dofs, "n_free_dofs": system.n_free,
         "n_elements": int(system.mesh.nelements), "mu_pa": material.mu_pa, "kappa_pa": material.kappa_pa,
         "rtol": rtol, "dp_step_pa": float(targets[1] - targets[0]), "intorder": system.intorder,
+        "max_step_pa": max_step_pa, "dense_tol": dense_tol,
         "versions": {"scikit-fem": skfem.__version__, "numpy": np.__version__, "scipy": scipy.__version__},
     }
     prov.update(dict(provenance or {}))
@@ -299,14 +321,16 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
         timings = {"setup": t_setup, "total": total,
                    "assembly": sum(s.seconds_assembly for s in path.steps),
                    "solve": sum(s.seconds_solve for s in path.steps),
-                   "newton_iterations": float(sum(s.iterations for s in path.steps))}
+                   "newton_iterations": float(sum(s.iterations for s in path.steps)),
+                   "load_steps": float(len(path.steps) - 1),
+                   "factorizations": float(sum(s.factorizations for s in path.steps))}
         prov["solver"] = available_solvers()[0] if solver == "auto" else solver
         return SweepResult(_build_curve(points, path, prov), tuple(points), system, points[-1].state, timings)
 
     try:
         path = solve_load_path(system, targets, load=load, solver=solver, rtol=rtol,
                                predictor_order=predictor_order, max_cutbacks=max_cutbacks,
-                               on_step=record, progress=progress)
+                               max_step_pa=max_step_pa, dense_tol=dense_tol, on_point=record, progress=progress)
     except LoadStepDidNotConverge as exc:
         exc.partial_result = result(exc.path) if len(points) >= 2 else None
         raise

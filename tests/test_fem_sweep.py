@@ -271,10 +271,15 @@ def test_vtu_export_round_trip(sweep60, tmp_path):
                                                 "membrane_step_0006.vtu"]
 
 
-def test_progress_and_on_step_stream_every_converged_step():
+@pytest.mark.parametrize("max_step_pa", [None, 40e3])
+def test_progress_and_on_step_stream_every_converged_step(max_step_pa):
+    """progress sees every converged pressure (ascending, to the end); on_step every tabulated point."""
     seen, points = [], []
     res = sweep_membrane(quarter_box(2, 2, 1), NeoHooke.from_young_poisson(E, NU), dp_max_pa=20e3, dp_step_pa=10e3,
-                         progress=seen.append, on_step=points.append)
-    assert seen == list(res.curve.dp_pa) == [p.dp_pa for p in points]
+                         progress=seen.append, on_step=points.append, max_step_pa=max_step_pa)
+    assert seen == sorted(seen) and seen[-1] == res.curve.dp_pa[-1] == 20e3
+    assert list(res.curve.dp_pa) == [p.dp_pa for p in points] == [0.0, 10e3, 20e3]
+    if max_step_pa is None:
+        assert seen == list(res.curve.dp_pa)
     assert [p.delta_max_m for p in points] == list(res.curve.delta_max_m)
     assert points[-1].state is res.final_state

@@ -1,0 +1,75 @@
+r"""Cubic Hermite dense output and predictor of a pressure-controlled load path.
+
+At every converged state (Δp_n, x_n) the tangent solve gives the path derivative
+x'_n = dx/dΔp = −K⁻¹ ∂r/∂Δp (differentiate r(x(Δp), Δp) = 0; K = ∂r/∂x). Between two
+converged states the cubic Hermite interpolant through (x_n, x'_n) and (x_{n+1}, x'_{n+1})
+(Hairer, Nørsett & Wanner 1993, §II.6, "dense output") tabulates the state at any pressure in
+between with error
+
+.. math::
+
+    x(p) - H(p) = \frac{x^{(4)}(\xi)}{4!}\,(p - p_n)^2 (p - p_{n+1})^2,
+
+at most h⁴ |x⁽⁴⁾| / 384 at the midpoint (h = p_{n+1} − p_n). The same cubic, *extrapolated*
+from the previous interval [p_{n−1}, p_n] to p_{n+1}, is the predictor of the next step; its error
+there is |x⁽⁴⁾| (h₁ + h₂)² h₂² / 24 (h₁ = p_n − p_{n−1}, h₂ = p_{n+1} − p_n), so the
+predictor error measured after convergence estimates the interpolation error of the new interval:
+
+.. math::
+
+    e_\mathrm{dense} \approx e_\mathrm{pred}\,\frac{h_2^2}{16\,(h_1 + h_2)^2}
+
+(1/64 for equal steps). The load stepper (:func:`fem.newton.solve_load_path`) controls the step
+with this estimate, h_new = h (tol / e_dense)^(1/4) (the error is O(h⁴)), within [h/2, 2h].
+
+References
+----------
+.. [1] E. Hairer, S. P. Nørsett, G. Wanner, *Solving Ordinary Differential Equations I*, 2nd ed.,
+   Springer 1993, §II.6.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["hermite", "dense_error_estimate", "next_increment"]
+
+
+def hermite(p0: float, x0: np.ndarray, d0: np.ndarray, p1: float, x1: np.ndarray, d1: np.ndarray,
+            p: float) -> np.ndarray:
+    """Cubic Hermite polynomial through (p0, x0, x0' = d0) and (p1, x1, d1), evaluated at ``p``.
+
+    Interpolates for p0 ≤ p ≤ p1 and extrapolates outside. Reproduces cubics exactly.
+    """
+    h = p1 - p0
+    if h == 0.0:
+        raise ValueError("`p0` and `p1` must differ")
+    t = (p - p0) / h
+    h00 = (1 + 2 * t) * (1 - t) ** 2
+    h10 = t * (1 - t) ** 2
+    h01 = t * t * (3 - 2 * t)
+    h11 = t * t * (t - 1)
+    return h00 * x0 + (h10 * h) * d0 + h01 * x1 + (h11 * h) * d1
+
+
+def dense_error_estimate(predicted: np.ndarray, converged: np.ndarray, h_prev: float, h: float) -> float:
+    """Relative error of the Hermite interpolant on the new interval, from the predictor error.
+
+    ``predicted`` is the cubic Hermite extrapolation of the previous interval (length
+    ``h_prev``) to the new state ``converged`` (interval length ``h``); the error norm is the
+    largest component difference relative to the largest component of ``converged`` (module
+    docstring).
+    """
+    scale = float(np.max(np.abs(converged)))
+    if scale == 0.0:
+        return 0.0
+    e_pred = float(np.max(np.abs(converged - predicted))) / scale
+    return e_pred * h * h / (16.0 * (h_prev + h) ** 2)
+
+
+def next_increment(h: float, error: float, tol: float, *, safety: float = 0.9, grow: float = 2.0,
+                   shrink: float = 0.5) -> float:
+    """Step-size update h (tol / error)^(1/4) · ``safety``, limited to [``shrink`` h, ``grow`` h]."""
+    if error <= 0.0:
+        return grow * h
+    return h * min(grow, max(shrink, safety * (tol / error) ** 0.25))

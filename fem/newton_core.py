@@ -1,0 +1,223 @@
+"""One Newton–Raphson solve at fixed pressure, full or modified (factor reuse with refresh).
+
+Used by the load stepper :func:`fem.newton.solve_load_path` (see :mod:`fem.newton` for the
+scaling D, the convergence test and the cost model). Generic over a *system* with
+``residual_and_tangent(x, dp_pa, load)``, ``residual_free(x, dp_pa, load)``, ``dof_scale()``,
+``reference_force_norm(dp_pa)`` and ``free_dofs`` (:class:`fem.forms.MembraneSystem`).
+
+References
+----------
+.. [1] M. A. Crisfield, *Non-linear Finite Element Analysis of Solids and Structures*, vol. 1,
+   Wiley 1991, §9.3 (modified Newton).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from fem.forms import check_load
+from fem.linsolve import LinearSolver, make_solver
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["NewtonResult", "newton_solve"]
+
+
+@dataclass
+class NewtonResult:
+    """Outcome of one Newton solve at fixed pressure.
+
+    Attributes
+    ----------
+    x : full DOF vector of the last iterate.
+    converged : whether ‖D r‖ ≤ rtol ‖D f_ref‖ was reached.
+    iterations : Newton iterations (linear solves) performed.
+    residual_norms : scaled residual norm ‖D r‖ before each iteration and after the last one.
+    reference_norm : ‖D f_ref‖, the norm scale of the tolerance.
+    reason : ``"converged"``, ``"max iterations"``, ``"diverged"`` or ``"non-finite"``.
+    seconds_assembly, seconds_solve : wall time spent in assembly and in factor + solve.
+    factorizations : number of tangent factorisations.
+    inertia : (positive, negative) eigenvalue counts of the last tangent factorised in this
+        solve, when the solver provides them (PARDISO, symmetric), else ``None``.
+    """
+
+    x: np.ndarray
+    converged: bool
+    iterations: int
+    residual_norms: list[float]
+    reference_norm: float
+    reason: str
+    seconds_assembly: float = 0.0
+    seconds_solve: float = 0.0
+    factorizations: int = 0
+    inertia: tuple[int, int] | None = None
+
+
+
+_QUIET = {"invalid": "ignore", "divide": "ignore", "over": "ignore"}
+
+
+class _ScaledFactor:
+    """Factorise the scaled tangent D K D (the CSR data scaled in place: same pattern every time)."""
+
+    def __init__(self, d: np.ndarray) -> None:
+        self.d = d
+        self._scale: np.ndarray | None = None
+
+    def factorize(self, solver: LinearSolver, K) -> tuple[int, int] | None:
+        if self._scale is None or self._scale.size != K.data.size:
+            rows = np.repeat(np.arange(K.shape[0]), np.diff(K.indptr))
+            self._scale = self.d[rows] * self.d[K.indices]
+        K.data *= self._scale
+        solver.factorize(K)
+        return getattr(solver, "inertia", None)
+
+
+def _accepts(norm: float, norms: list[float], it: int, stalled: bool, rtol: float, ref: float) -> bool:
+    """Convergence test: ‖D r‖ ≤ rtol ‖D f_ref‖, or a residual at its round-off floor.
+
+    The second test accepts a residual within min(1e3 rtol, 1e-5) of the load once corrections no
+    longer change the state (``stalled``) or the residual no longer falls (the assembly of large,
+    cancelling element forces has a floor; it rises near a limit point).
+    """
+    floor_tol = min(1e3 * rtol, 1e-5) * ref
+    at_floor = it >= 3 and norm > 0.5 * norms[-3] and norm <= floor_tol
+    return norm <= rtol * ref or ((stalled or at_floor) and norm <= floor_tol)
+
+
+def _diverging(norm: float, norms: list[float], it: int, divergence_factor: float) -> bool:
+    """Residual far above its start, or two successive increases (no quadratic convergence to come)."""
+    if it > 0 and norm > divergence_factor * norms[0]:
+        return True
+    return it >= 3 and norms[-1] > norms[-2] > norms[-3]
+
+
+def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower",
+                 solver: LinearSolver | None = None, rtol: float = 1e-6, max_iterations: int = 12,
+                 divergence_factor: float = 1e3, reuse_factorization: bool = False,
+                 solver_has_factor: bool = False, reuse_contraction: float = 0.3,
+                 max_factorizations: int = 4) -> NewtonResult:
+    """Newton–Raphson for r(x) = f_int(x) − f_ext(x, Δp) = 0 at fixed ``dp_pa`` (Pa).
+
+    Parameters
+    ----------
+    system
+        :class:`fem.forms.MembraneSystem` (or the same interface).
+    x0
+        Full DOF vector of the initial guess (the predictor).
+    dp_pa
+        Pressure in Pa.
+    load
+        ``"follower"`` (default) or ``"dead"``.
+    solver
+        A :class:`fem.linsolve.LinearSolver`; default ``make_solver("auto")``.
+    rtol
+        Relative tolerance on the scaled residual (see module notes). The default 1e-6 changes
+        the centre deflection by < 1e-7 (relative) against 1e-9 along a 0–150 kPa sweep (mesh
+        level 0, measured), far below the discretisation error.
+    max_iterations
+        Maximum number of corrections.
+    divergence_factor
+        The solve is abandoned when ‖D r‖ exceeds this factor times its initial value.
+    reuse_factorization
+        ``False``: full Newton (tangent assembled and factorised every iteration; quadratic
+        convergence). ``True``: *modified* Newton with refresh — a correction uses the factor
+        already held by ``solver`` (from an earlier iterate or load step) as long as each such
+        correction reduces the residual by at least the factor ``reuse_contraction``; otherwise
+        the tangent is re-assembled and re-factorised at the current iterate. The converged
+        state satisfies the same tolerance; only the cost differs (a residual evaluation and a
+        back-substitution instead of a tangent assembly and a factorisation).
+    solver_has_factor
+        Whether ``solver`` holds a usable factor on entry (only with ``reuse_factorization``).
+    reuse_contraction
+        Contraction per correction required to keep a stale factor.
+    max_factorizations
+        With ``reuse_factorization``: give up (``"diverged"``) instead of a further refresh
+        after this many factorisations (the load stepper then cuts the increment).
+
+    Returns
+    -------
+    NewtonResult
+        Not raising: the caller (the load stepper) decides what a failure means.
+    """
+    check_load(load)
+    solver = make_solver("auto") if solver is None else solver
+    d = system.dof_scale()
+    ref = system.reference_force_norm(dp_pa)
+    scaled = _ScaledFactor(d)
+    x = np.array(x0, dtype=float, copy=True)
+    norms: list[float] = []
+    seconds = {"assembly": 0.0, "solve": 0.0}
+    reason = "max iterations"
+    stalled = False
+    use_stale = bool(reuse_factorization and solver_has_factor)  # correct with the factor held
+    factorizations = 0
+    inertia = None
+    last_stale = False
+    x_prev = x
+
+    def assemble(state: np.ndarray, with_tangent: bool):
+        t0 = time.perf_counter()
+        with np.errstate(**_QUIET):
+            out = (system.residual_and_tangent(state, dp_pa, load) if with_tangent
+                   else (system.residual_free(state, dp_pa, load), None))
+        seconds["assembly"] += time.perf_counter() - t0
+        return out
+
+    for it in range(max_iterations + 1):
+        r, K = assemble(x, not (reuse_factorization and use_stale))
+        norm = float(np.linalg.norm(d * r))
+        norms.append(norm)
+        if last_stale and not (np.isfinite(norm) and norm <= norms[-2]):
+            # a correction with a factor from another state made things worse: undo it and
+            # refresh the tangent at the previous iterate instead of declaring divergence
+            if factorizations >= max_factorizations:
+                reason = "diverged"
+                break
+            x, norms[-1] = x_prev, norms[-2]
+            r, K = assemble(x, True)
+            norm, use_stale = norms[-1], False
+        elif not np.isfinite(norm):
+            reason = "non-finite"
+            break
+        elif _accepts(norm, norms, it, stalled, rtol, ref):
+            return NewtonResult(x, True, it, norms, ref, "converged", seconds["assembly"], seconds["solve"],
+                                factorizations, inertia)
+        elif _diverging(norm, norms, it, divergence_factor):
+            reason = "diverged"
+            break
+        if it == max_iterations:
+            break
+        if reuse_factorization and use_stale and it > 0 and norm > reuse_contraction * norms[-2]:
+            # the stale factor contracts too slowly: refresh the tangent at this iterate
+            if factorizations >= max_factorizations:
+                reason = "diverged"  # fresh tangents did not help either: cut the step instead
+                break
+            r, K = assemble(x, True)
+            use_stale = False
+        t0 = time.perf_counter()
+        try:
+            if K is not None:
+                inertia = scaled.factorize(solver, K)
+                factorizations += 1
+                use_stale = reuse_factorization  # keep this factor for the next corrections
+            y = solver.solve(-(d * r))
+        except Exception as exc:  # a singular or failed factorisation is a failed step, not a crash
+            logger.debug("linear solve failed at ΔP = %g Pa: %s", dp_pa, exc)
+            reason = "singular tangent"
+            seconds["solve"] += time.perf_counter() - t0
+            break
+        seconds["solve"] += time.perf_counter() - t0
+        if not np.all(np.isfinite(y)):
+            reason = "non-finite"
+            break
+        last_stale = K is None  # this correction used a factor computed at another state
+        x_prev = x.copy()
+        x[system.free_dofs] += d * y
+        stalled = float(np.linalg.norm(y)) <= 1e-10 * (1.0 + float(np.linalg.norm(x[system.free_dofs] / d)))
+    return NewtonResult(x, False, len(norms) - 1, norms, ref, reason, seconds["assembly"], seconds["solve"],
+                        factorizations, inertia)
