@@ -46,6 +46,35 @@ structure computed once. This is the per-Newton-iteration path. The generic scik
 :func:`skfem_internal_forms` and :func:`skfem_follower_forms` are an independent implementation
 of the same tangent, used by the tests to check the fast kernels.
 
+Material laws. The element kernel calls the material's vectorised ``isochoric_stress`` and
+``isochoric_tangent`` (arrays ``(3, 3, *batch)``), ``pressure(J)`` and ``kappa_pa``
+(:mod:`fem.material`), so any law with that interface plugs in (``kernel="auto"``: the generic
+contraction of 𝔸_iso). Only an exact :class:`fem.material.NeoHooke` uses the faster structured
+kernel, which is tested to give the same residual and tangent as the generic one.
+
+Extra terms (contact, liquid pressure, springs). ``MembraneSystem(..., terms=[t1, t2, ...])``
+adds, at every assembly, for each term ``t``:
+
+- ``r_t, K_t = t.residual_and_tangent(x, dp_pa)`` (required): its residual contribution on the
+  *free* DOFs (shape ``(n_free,)``, same sign convention as r = f_int − f_ext: a force pushing
+  the membrane in +z enters with a minus sign) and its tangent ∂r_t/∂x_free as a scipy sparse
+  ``(n_free, n_free)`` matrix, or ``None``. ``x`` is the full DOF vector (see the class notes;
+  :meth:`MembraneSystem.expand` and ``free_dofs`` map between full and free vectors). K_t is
+  added into the fixed sparsity pattern of the volume DOFs (:meth:`MembraneSystem.add_to_pattern`),
+  so the linear solver's symbolic analysis is reused; every pair of DOFs sharing a tetrahedron
+  is in it (facet terms are), others raise ``ValueError``.
+- ``t.residual(x, dp_pa)`` (optional): residual only, used by the modified-Newton corrections
+  instead of ``residual_and_tangent(...)[0]`` when the tangent is not needed.
+- ``t.load_derivative(x, dp_pa)`` (optional): ∂r_t/∂Δp at fixed x on the free DOFs (e.g. a
+  liquid load proportional to Δp), used for the path derivative dx/dΔp of the predictor and the
+  dense output (:mod:`fem.newton`); omitted means zero.
+
+The Newton solver and the load stepper then see the terms through ``residual_and_tangent``,
+``residual_free`` and ``load_derivative_free``, with no change. Facet quadrature data for such
+terms are on the system: ``facet_basis`` (the pressure face), ``_fN``/``_fdN``/``_fdx``/
+``_fnormal``/``_fudofs`` (shape values, gradients, weights, reference normals, DOFs per facet)
+and ``deformation_gradient``/``_F_facet``.
+
 Homogeneous Dirichlet conditions (symmetry planes, clamped faces) are imposed by removing the
 constrained DOFs; all vectors and matrices returned by the ``*_free`` methods live on the free
 DOFs.
@@ -145,7 +174,7 @@ class MembraneSystem:
         :class:`fem.mesh.MembraneMesh` or :class:`skfem.MeshTet` (coordinates in m) with the
         named boundaries of ``constraints`` and ``pressure_face``.
     material
-        :class:`fem.material.NeoHooke`.
+        :class:`fem.material.NeoHooke` or any law with its interface (module docstring).
     formulation
         ``"mixed"`` (P2/P1 Taylor–Hood u–p, default, locking-free) or ``"displacement"``
         (displacement only, order ``u_order``; locks as ν → 0.5).
@@ -166,6 +195,11 @@ class MembraneSystem:
         Boundary name → fixed displacement components (default :data:`DEFAULT_CONSTRAINTS`).
     pressure_face
         Name of the loaded boundary (default ``"pressure_face"``).
+    kernel
+        ``"auto"`` (default: ``"structured"`` for :class:`fem.material.NeoHooke`, ``"generic"``
+        for any other law), ``"structured"`` or ``"generic"``.
+    terms
+        Extra residual/tangent terms (contact, liquid load, ...): see the module docstring.
 
     Notes
     -----
