@@ -255,6 +255,8 @@ class MembraneSystem:
 
         # basis data at quadrature points, (elements, points, functions, 3)
         self._dN = np.stack([self.basis.basis[a][0].grad for a in range(nb)], axis=-1).transpose(1, 2, 3, 0)
+        self._dNt = np.ascontiguousarray(self._dN.transpose(0, 2, 1, 3).reshape(
+            self._dN.shape[0], self._dN.shape[2], -1))  # (elements, functions, points × 3)
         self._dx = self.basis.dx  # (elements, points): weight × |det J|
         self._vol0 = float(self._dx.sum())
         sdofs = self.basis.element_dofs.T  # (elements, nb)
@@ -340,12 +342,23 @@ class MembraneSystem:
         return x[dofs].reshape(dofs.shape[0], -1, 3)  # (elements, nb, 3)
 
     def _F_volume(self, x: np.ndarray) -> np.ndarray:
-        ue = self._gather_u(x, self._udofs)
-        F = np.einsum("eai,eqaJ->iJeq", ue, self._dN)
-        F[0, 0] += 1.0
-        F[1, 1] += 1.0
-        F[2, 2] += 1.0
+        """F at the volume quadrature points, ``(3, 3, elements, points)`` (a view of :meth:`_F_eq`)."""
+        return self._F_eq(x).transpose(2, 3, 0, 1)
+
+    def _F_eq(self, x: np.ndarray) -> np.ndarray:
+        """F = I + Σ_a u_a ⊗ ∇N_a as ``(elements, points, 3, 3)``: one batched matrix product."""
+        ue = np.ascontiguousarray(self._gather_u(x, self._udofs).transpose(0, 2, 1))[:, None]  # (e, 1, 3, nb)
+        F = np.matmul(ue, self._dN)
+        F[..., 0, 0] += 1.0
+        F[..., 1, 1] += 1.0
+        F[..., 2, 2] += 1.0
         return F
+
+    def _contract_dN(self, T: np.ndarray) -> np.ndarray:
+        """Σ_q Σ_J ∂_J N_a T_iJ for T ``(3, 3, e, q)`` (already weighted): ``(e, nb, 3)``."""
+        ne, nq, nb, _ = self._dN.shape
+        Tt = np.ascontiguousarray(T.transpose(2, 3, 1, 0)).reshape(ne, nq * 3, 3)  # (e, q J, i)
+        return np.matmul(self._dNt, Tt)
 
     def _F_facet(self, x: np.ndarray) -> np.ndarray:
         ue = self._gather_u(x, self._fudofs)
@@ -390,13 +403,13 @@ class MembraneSystem:
         if kernel == "generic" or not with_matrix:
             # P = m (F − I₁/3 H) + p J H, contracted once with ∇N (the residual-only path)
             P = (mat.isochoric_stress(F) + p * cof)
-            ru = np.einsum("iJeq,eqaJ->eai", P * dx, dN).reshape(ne, 3 * nb)
+            ru = self._contract_dN(P * dx).reshape(ne, 3 * nb)
         else:
             I1 = np.einsum("iJeq,iJeq->eq", F, F)
             m = mat.mu_pa * J ** (-2.0 / 3.0)
             H = cof / J
-            g = np.einsum("iJeq,eqaJ->eqai", F, dN)  # (e, q, a, i)
-            h = np.einsum("iJeq,eqaJ->eqai", H, dN)
+            g = np.matmul(dN, F.transpose(2, 3, 1, 0))  # (e, q, a, i) = Σ_J ∂_J N_a F_iJ
+            h = np.matmul(dN, H.transpose(2, 3, 1, 0))
             # P:∇N_a = m (g_a − I₁/3 h_a) + p J h_a
             ru = np.einsum("eq,eqai->eai", dx * m, g) + np.einsum("eq,eqai->eai", dx * (p * J - m * I1 / 3.0), h)
             ru = ru.reshape(ne, 3 * nb)
@@ -438,7 +451,7 @@ class MembraneSystem:
         if not self.mixed:
             return re, Kuu
         # K_up[a i, b] = Σ_q w J h_ai N_b ; cof_iJ ∂_J N_a = J h_ai
-        hJ = np.einsum("iJeq,eqaJ->eqai", cof * dx, dN).reshape(ne, nq, 3 * nb)
+        hJ = np.matmul(dN, (cof * dx).transpose(2, 3, 1, 0)).reshape(ne, nq, 3 * nb)
         Kup = np.matmul(np.swapaxes(hJ, 1, 2), self._Np)
         Kpp = -np.matmul(np.swapaxes(self._Np * (dx / mat.kappa_pa)[:, :, None], 1, 2), self._Np)
         Ke = np.empty((ne, 3 * nb + 4, 3 * nb + 4))
