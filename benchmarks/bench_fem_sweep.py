@@ -5,7 +5,8 @@ with load stepping) on the mesh level of the main job, against FElupe 11 (an ope
 the ``bench`` extra) on the *same* mesh and the *same* load steps:
 
 - FElupe: ``RegionQuadraticTetra`` on the tetra10 mesh of our P2 nodes (identical node
-  positions and numbering), ``FieldsMixed(region, n=3)`` (P2 displacement, continuous P1
+  positions and numbering) with our 11-point volume quadrature (FElupe's default has 4 points:
+  with it δmax differs by ~2e-4), ``FieldsMixed(region, n=3)`` (P2 displacement, continuous P1
   pressure and P1 volume ratio), ``NearlyIncompressible(NeoHooke(mu), bulk)`` in a
   ``SolidBody``, the same symmetry and clamp conditions, ``felupe.newtonraphson`` per load
   step from the previous converged state. With J̄ and p in the same P1 space the three-field
@@ -25,7 +26,12 @@ largest relative δmax difference.
 Run::
 
     python benchmarks/bench_fem_sweep.py [--level 1] [--dp-max-kpa 150] [--dp-step-kpa 5]
-                                         [--felupe-solver superlu|pardiso] [--skip-felupe]
+                                         [--felupe-solver pardiso|superlu] [--skip-felupe]
+
+Ours runs twice: with every output pressure a converged step (the same load steps as FElupe:
+the time ratio and the δmax agreement are taken on this run) and with the default adaptive steps
+and cubic Hermite dense output (the same output table; its difference from the first run is
+printed). The last lines are the README's benchmark table.
 
 The machine may be shared with other jobs (it was, when the figures in the report were
 taken): the load average is printed before and after, and timings under load are upper bounds.
@@ -79,16 +85,18 @@ def _setup(level: int):
     return mm, material, time.perf_counter() - t0
 
 
-def run_ours(level: int, dp_max_pa: float, dp_step_pa: float, queue) -> None:
-    """Child process: our sweep; puts a dict of figures on ``queue``."""
+def run_ours(level: int, dp_max_pa: float, dp_step_pa: float, adaptive: bool, queue) -> None:
+    """Child process: our sweep (``adaptive``: the default adaptive steps with dense output, else
+    every output pressure converged, the same load steps as FElupe); puts a dict on ``queue``."""
     from fem.newton import LoadStepDidNotConverge
-    from fem.sweep import sweep_membrane
+    from fem.sweep import DEFAULT_MAX_STEP_PA, sweep_membrane
 
     mm, material, t_mesh = _setup(level)
     t0 = time.perf_counter()
     note = ""
     try:
-        res = sweep_membrane(mm, material, dp_max_pa=dp_max_pa, dp_step_pa=dp_step_pa)
+        res = sweep_membrane(mm, material, dp_max_pa=dp_max_pa, dp_step_pa=dp_step_pa,
+                             max_step_pa=DEFAULT_MAX_STEP_PA if adaptive else None)
     except LoadStepDidNotConverge as exc:
         res, note = exc.partial_result, str(exc)
     total = time.perf_counter() - t0
@@ -125,7 +133,10 @@ def _felupe_problem(mm, material):
         if not found.all():
             raise RuntimeError("could not map the P2 edge nodes to the tetra10 ordering")
     mesh = fe.Mesh(pts, vtk, "tetra10")
-    region = fe.RegionQuadraticTetra(mesh)
+    # the same 11-point quadrature as ours (scikit-fem intorder 4; both on the unit reference
+    # tetrahedron), so that both codes solve the same discrete equations
+    qb = system.basis.quadrature
+    region = fe.RegionQuadraticTetra(mesh, quadrature=fe.quadrature.Scheme(qb[0].T.copy(), qb[1].copy()))
     field = fe.FieldsMixed(region, n=3)  # u: P2, p: P1, J̄: P1 (continuous)
     umat = fe.NearlyIncompressible(fe.NeoHooke(mu=material.mu_pa), bulk=material.kappa_pa)
     solid = fe.SolidBody(umat, field)
@@ -232,13 +243,20 @@ def _in_child(target, *args):
     return out
 
 
+def _row(name: str, level: int, r: dict, seconds: float, ratio: str) -> str:
+    t = r["timings"]
+    return (f"| {name} | {level} | {r['n_dofs']} | {int(t.get('load_steps', len(r['dp_pa']) - 1))} | "
+            f"{int(t.get('newton_iterations', 0))} | {int(t.get('factorizations', 0))} | {seconds:.2f} | "
+            f"{r['peak_rss_mb']:.0f} | {ratio} |")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--level", type=int, default=1, help="mesh level (default 1, the main job's)")
+    ap.add_argument("--level", type=int, default=1, help="mesh level (default 1)")
     ap.add_argument("--dp-max-kpa", type=float, default=150.0)
     ap.add_argument("--dp-step-kpa", type=float, default=5.0)
-    ap.add_argument("--felupe-solver", choices=("superlu", "pardiso"), default="superlu",
-                    help="linear solver handed to felupe.newtonraphson (default: its own, SciPy SuperLU)")
+    ap.add_argument("--felupe-solver", choices=("superlu", "pardiso"), default="pardiso",
+                    help="linear solver handed to felupe.newtonraphson (default PARDISO, its best here)")
     ap.add_argument("--skip-felupe", action="store_true")
     args = ap.parse_args(argv)
     dp_max, dp_step = args.dp_max_kpa * 1e3, args.dp_step_kpa * 1e3
@@ -248,20 +266,33 @@ def main(argv=None) -> int:
     print(f"python {sys.version.split()[0]}, numpy {_version('numpy')}, scipy {_version('scipy')}, "
           f"scikit-fem {_version('scikit-fem')}, felupe {_version('felupe')}, pypardiso {_version('pypardiso')}")
     print(f"problem: Table 1-2 membrane, neo-Hooke E = 0.75 MPa, ν = 0.499, follower pressure "
-          f"0 … {args.dp_max_kpa:g} kPa in steps of {args.dp_step_kpa:g} kPa, mesh level {args.level}")
+          f"0 … {args.dp_max_kpa:g} kPa, output every {args.dp_step_kpa:g} kPa, mesh level {args.level}")
 
-    ours = _in_child(run_ours, args.level, dp_max, dp_step)
-    s, t = ours["stats"], ours["timings"]
-    n_steps = len(ours["dp_pa"]) - 1
-    print(f"\nmesh: divisions {s['divisions']}, {s['n_nodes']} vertices, {s['n_tets']} tets; "
-          f"built in {ours['mesh_s']:.2f} s")
-    print(f"ours   : {ours['n_dofs']} DOFs ({ours['n_free']} free), {n_steps} load steps, "
-          f"{int(ours['iterations'].sum())} Newton iterations ({t.get('newton_iterations', float('nan')):.0f} "
-          f"solves), stop: {ours['note']}")
-    print(f"         total {ours['total_s']:.2f} s (setup {t.get('setup', 0):.2f}, assembly "
-          f"{t.get('assembly', 0):.2f}, factor+solve {t.get('solve', 0):.2f}); per step mean "
-          f"{np.mean(ours['step_s'][1:]):.3f} s, max {np.max(ours['step_s'][1:]):.3f} s; "
-          f"peak RSS {ours['peak_rss_mb']:.0f} MB")
+    rows = []
+    runs = {}
+    for name, adaptive in (("ours, every output converged", False), ("ours, adaptive + dense output", True)):
+        r = _in_child(run_ours, args.level, dp_max, dp_step, adaptive)
+        runs[adaptive] = r
+        s, t = r["stats"], r["timings"]
+        if not adaptive:
+            print(f"\nmesh: divisions {s['divisions']}, {s['n_nodes']} vertices, {s['n_tets']} tets; "
+                  f"built in {r['mesh_s']:.2f} s")
+        print(f"{name}: {r['n_dofs']} DOFs ({r['n_free']} free), {int(t['load_steps'])} load steps, "
+              f"{int(t['newton_iterations'])} Newton iterations, {int(t['factorizations'])} factorisations, "
+              f"stop: {r['note']}")
+        print(f"    total {r['total_s']:.2f} s (setup {t.get('setup', 0):.2f}, assembly {t.get('assembly', 0):.2f}, "
+              f"factor+solve {t.get('solve', 0):.2f}); peak RSS {r['peak_rss_mb']:.0f} MB")
+    fixed, dense = runs[False], runs[True]
+    n = min(len(fixed["dp_pa"]), len(dense["dp_pa"]))
+    same = np.allclose(fixed["dp_pa"][:n], dense["dp_pa"][:n])
+    if same and n > 1:
+        for key, label in (("delta_m", "δmax"), ("volume_m3", "V")):
+            a, b = fixed[key][1:n], dense[key][1:n]
+            print(f"dense output vs every-5-kPa solve: largest relative {label} difference "
+                  f"{np.max(np.abs(a - b) / np.abs(a)):.2e} over {n - 1} output pressures")
+    rows.append(_row("ours (same steps as FElupe)", args.level, fixed, fixed["total_s"], "{ratio}"))
+    rows.append(_row("ours (default: adaptive + dense output)", args.level, dense, dense["total_s"], "{ratio_d}"))
+    ratio = ratio_d = "-"
     if not args.skip_felupe:
         fel = _in_child(run_felupe, args.level, dp_max, dp_step, args.felupe_solver)
         n_fel = len(fel["dp_pa"]) - 1
@@ -270,23 +301,29 @@ def main(argv=None) -> int:
         print(f"         total {fel['total_s']:.2f} s (setup {fel['setup_s']:.2f}; of which our pressure "
               f"item {fel['pressure_item_s']:.2f}); per step mean {np.mean(fel['step_s'][1:]):.3f} s; "
               f"peak RSS {fel['peak_rss_mb']:.0f} MB")
-        common = np.intersect1d(np.round(ours["dp_pa"], 6), np.round(fel["dp_pa"], 6))
+        common = np.intersect1d(np.round(fixed["dp_pa"], 6), np.round(fel["dp_pa"], 6))
         common = common[common > 0]
-        # compare over the pressures both reached; time ratio over the same steps
-        i_o = np.searchsorted(np.round(ours["dp_pa"], 6), common)
+        i_o = np.searchsorted(np.round(fixed["dp_pa"], 6), common)
         i_f = np.searchsorted(np.round(fel["dp_pa"], 6), common)
-        rel = np.abs(fel["delta_m"][i_f] - ours["delta_m"][i_o]) / np.abs(ours["delta_m"][i_o])
-        t_ours = float(np.sum(ours["step_s"][: i_o[-1] + 1])) + t.get("setup", 0.0)
-        t_fel = float(np.sum(fel["step_s"][: i_f[-1] + 1])) + fel["setup_s"]
+        rel = np.abs(fel["delta_m"][i_f] - fixed["delta_m"][i_o]) / np.abs(fixed["delta_m"][i_o])
+        full = common.size == len(fixed["dp_pa"]) - 1 == n_fel
+        t_ours = fixed["total_s"] if full else float(np.sum(fixed["step_s"][: i_o[-1] + 1])) + fixed["timings"]["setup"]
+        t_fel = fel["total_s"] if full else float(np.sum(fel["step_s"][: i_f[-1] + 1])) + fel["setup_s"]
         t_fel_own = t_fel - fel["pressure_item_s"]
         print(f"\nsame {common.size} load steps (0 … {common[-1] / 1e3:g} kPa): ours {t_ours:.2f} s, "
               f"FElupe {t_fel:.2f} s ({t_fel_own:.2f} s without our pressure item)")
-        print(f"ratio FElupe / ours: {t_fel / t_ours:.2f} ({t_fel_own / t_ours:.2f} without the pressure item)")
-        j80 = np.flatnonzero(np.isclose(common, 80e3))
-        at80 = f"; at 80 kPa {rel[j80[0]]:.2e}" if j80.size else ""
-        print(f"δmax agreement: largest relative difference {rel.max():.2e}{at80} "
-              f"(δmax(80 kPa) ours {ours['delta_m'][i_o][j80[0]] * 1e6:.4f} µm)" if j80.size else
-              f"δmax agreement: largest relative difference {rel.max():.2e}")
+        ratio = f"{t_fel / t_ours:.1f}"
+        ratio_d = f"{t_fel / dense['total_s']:.1f}"
+        print(f"ratio FElupe / ours: {t_fel / t_ours:.2f} ({t_fel_own / t_ours:.2f} without the pressure item); "
+              f"FElupe / ours adaptive (same output table): {t_fel / dense['total_s']:.2f}")
+        print(f"δmax agreement (same steps): largest relative difference {rel.max():.2e}")
+        rows.append(f"| FElupe {_version('felupe')} ({args.felupe_solver}) | {args.level} | {fel['n_dofs']} | {n_fel} | "
+                    f"{int(fel['iterations'].sum())} | {int(fel['iterations'].sum())} | {fel['total_s']:.2f} | "
+                    f"{fel['peak_rss_mb']:.0f} | 1 |")
+    print("\n| code | level | DOFs | load steps | Newton iterations | factorisations | s | peak RSS MB | FElupe s / s |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for row in rows:
+        print(row.format(ratio=ratio, ratio_d=ratio_d))
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
 

@@ -28,7 +28,9 @@ SuperLU's on small systems, which matters little because the load stepper reuses
 
 from __future__ import annotations
 
+import ctypes
 import logging
+import os
 from typing import Protocol
 
 import numpy as np
@@ -89,6 +91,46 @@ class SuperLUSolver:
         return self._lu.solve(np.asarray(b, dtype=float))
 
 
+_MKL_DOMAIN_PARDISO = 4  # mkl_service.h
+
+
+def pardiso_threads(requested: int | None = None) -> int:
+    """Threads for PARDISO: ``requested``, else ``MKL_NUM_THREADS`` if set, else all cores
+    (at most 2) unless the machine is already busy (1-minute load average ≥ cores − 0.5: then 1).
+
+    Measured on the shared 2-core machine (level 1, load average 8-10): with 2 threads a
+    refactorisation took 465-520 ms and a substitution 19-22 ms, with 1 thread 380-410 ms and
+    13-15 ms (OpenMP threads waiting for each other when the cores are oversubscribed).
+    """
+    if requested is not None:
+        if requested < 1:
+            raise ValueError(f"`threads` = {requested} must be ≥ 1")
+        return int(requested)
+    env = os.environ.get("MKL_NUM_THREADS", "").strip()
+    if env.isdigit() and int(env) >= 1:
+        return int(env)
+    cores = os.cpu_count() or 1
+    busy = hasattr(os, "getloadavg") and os.getloadavg()[0] >= cores - 0.5
+    return 1 if busy or cores < 2 else 2
+
+
+def _set_pardiso_threads(libmkl, threads: int) -> int:
+    """Set the MKL PARDISO domain's thread count once per process (changing it while a PARDISO
+    handle holds a factor crashes MKL); returns the count in effect."""
+    global _PARDISO_THREADS
+    if _PARDISO_THREADS is None:
+        try:
+            libmkl.MKL_Domain_Set_Num_Threads.argtypes = [ctypes.c_int, ctypes.c_int]
+            libmkl.MKL_Domain_Set_Num_Threads(int(threads), _MKL_DOMAIN_PARDISO)
+            _PARDISO_THREADS = int(libmkl.MKL_Domain_Get_Max_Threads(_MKL_DOMAIN_PARDISO))
+        except AttributeError:  # an MKL without the service functions: leave its default
+            _PARDISO_THREADS = int(threads)
+    return _PARDISO_THREADS
+
+
+_PARDISO_THREADS: int | None = None  # process-wide MKL setting, fixed at the first PARDISO use
+
+
 class PardisoSolver:
     """MKL PARDISO via :mod:`pypardiso`.
 
@@ -105,14 +147,18 @@ class PardisoSolver:
     substitution (phase 33), following the PARDISO phase protocol (MKL Developer Reference,
     "pardiso"). pypardiso's public ``factorize`` would redo the analysis every time, hence the
     direct phase calls through its ``_call_pardiso``.
+
+    Threads: :func:`pardiso_threads` (2 on an idle 2-core machine, 1 when it is busy), set once
+    per process (:attr:`threads`).
     """
 
     name = "pardiso"
 
-    def __init__(self, symmetric: bool | None = None) -> None:
+    def __init__(self, symmetric: bool | None = None, threads: int | None = None) -> None:
         import pypardiso
 
         self._pypardiso = pypardiso
+        self.threads = _set_pardiso_threads(pypardiso.ps.libmkl, pardiso_threads(threads))
         self._force = symmetric
         self._ps = None
         self._pattern: tuple[np.ndarray, np.ndarray] | None = None
