@@ -14,7 +14,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -28,6 +31,7 @@ from coupling.files.valve import read_valve_map_csv
 from coupling.system import compliance
 from coupling.system.flow import FlowFamily
 from coupling.system.tbc import SystemModel
+from fem.curve import MembraneCurve, pressure_targets
 from fem.material import NeoHooke
 from fem.mesh import MembraneGeometry, MeshSettings, cache_key
 
@@ -41,6 +45,9 @@ __all__ = [
     "ValveStage",
     "fem_inputs",
     "fem_cache_key",
+    "fem_state_key",
+    "dimensionless_curve",
+    "curve_for_design",
     "gci_key",
     "channel_resistance_of",
     "gas_of",
@@ -54,7 +61,18 @@ __all__ = [
 
 #: Bump when the FEM solver changes its answers (tolerances, formulation), so cached curves
 #: computed by an older solver are not reused. The mesher has its own version in the mesh key.
-FEM_CACHE_VERSION = "1"
+#: 2: adaptive load steps with dense output; curves stored dimensionless (fem_cache_key).
+FEM_CACHE_VERSION = "2"
+
+#: Fields that scale out of the dimensionless FEM problem (fem_cache_key): the modulus and the
+#: lengths (into ΔP/E and the shape ratios), the density (statics) and the load range and grid
+#: (the stored curve is mapped and resampled). Every other field of the membrane, material and
+#: fem sections — a second modulus or a law name of another material, a liquid side — enters the
+#: key as it is, so the cache can never return a curve of a different dimensionless problem.
+_SCALED_OUT = {"membrane": ("length_m", "width_m", "thickness_m"),
+               "material": ("young_pa", "density_kg_m3"),
+               "fem": ("dp_max_pa", "dp_step_pa")}
+_REF_THICKNESS_M = 40e-6  # canonical size of the mesh key (the mesh depends on the ratios only)
 
 
 @dataclass
@@ -84,11 +102,62 @@ def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, NeoHooke
 
 
 def fem_cache_key(design: Design) -> str:
-    """Cache key of the design's FEM curve: the design's FEM inputs, the mesh key (geometry,
-    settings, mesher version) and :data:`FEM_CACHE_VERSION`."""
+    """Key of the design's *dimensionless* FEM problem, under which its curve is cached.
+
+    For a neo-Hookean solid at fixed ν the curve depends only on ΔP/E and the shape
+    (:meth:`fem.curve.MembraneCurve.scaled`): the key holds the shape ratios length/thickness and
+    width/thickness, every field not in ``_SCALED_OUT`` (ν, load kind, mesh level, any other
+    law's extra parameters), the mesh key of the shape at a canonical size and
+    :data:`FEM_CACHE_VERSION`. A sweep over E or a uniform size change then reuses one solve.
+    """
+    m = design.membrane
+    t = m.thickness_m
+    payload = {section: {k: v for k, v in dataclasses.asdict(getattr(design, section)).items()
+                         if k not in _SCALED_OUT[section]} for section in _SCALED_OUT}
+    payload["shape"] = {"length_over_thickness": f"{m.length_m / t:.12g}", "width_over_thickness": f"{m.width_m / t:.12g}"}
+    geometry, settings, _ = fem_inputs(design)
+    unit = MembraneGeometry(length_m=float(f"{_REF_THICKNESS_M * m.length_m / t:.12g}"),
+                            width_m=float(f"{_REF_THICKNESS_M * m.width_m / t:.12g}"), thickness_m=_REF_THICKNESS_M)
+    payload["mesh"] = cache_key(unit, settings)
+    payload["version"] = FEM_CACHE_VERSION
+    text = json.dumps(payload, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def fem_state_key(design: Design) -> str:
+    """Key of the design's own deformed state (``state-<key>.vtu``): its FEM inputs as they are
+    (the state is in metres and pascals, so it is not shared across scaled designs)."""
     geometry, settings, _ = fem_inputs(design)
     text = "|".join((design.fem_key(), cache_key(geometry, settings), FEM_CACHE_VERSION))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def dimensionless_curve(curve: MembraneCurve, design: Design) -> MembraneCurve:
+    """The design's FEM curve in the units of its dimensionless problem: ΔP/E, lengths/thickness."""
+    E, t = design.material.young_pa, design.membrane.thickness_m
+    return curve.scaled(1.0 / E, 1.0 / t, provenance={"solved_for": {"young_pa": E, "thickness_m": t}})
+
+
+def curve_for_design(stored: MembraneCurve, design: Design) -> MembraneCurve | None:
+    """The dimensionless ``stored`` curve mapped to the design's E and size and resampled on its
+    pressure grid (0, Δ, …, dp_max, :func:`fem.curve.pressure_targets`; cubic Hermite with the
+    stored path derivatives), or ``None`` if the stored curve stops below the design's dp_max
+    while it reached its own dp_max (then the design needs a longer solve)."""
+    E, t = design.material.young_pa, design.membrane.thickness_m
+    mapped = stored.scaled(E, t, provenance={"design_fem_key": design.fem_key(), "young_pa": E,
+                                             "poisson": design.material.poisson, "mapped_to": {
+                                                 "young_pa": E, "thickness_m": t}})
+    dp_max, step = design.fem.dp_max_pa, design.fem.dp_step_pa
+    targets = pressure_targets(dp_max, step)
+    end = mapped.dp_max_pa
+    tol = 1e-9 * step
+    if end < dp_max - tol and stored.stop_reason == "reached dp_max":
+        return None
+    if end >= dp_max - tol:  # covers the design's range: truncate at its dp_max
+        stop = None if math.isclose(end, dp_max, rel_tol=0, abs_tol=tol) else "reached dp_max"
+        return mapped.resampled(targets, stop_reason=stop)
+    grid = targets[targets < end - tol]
+    return mapped.resampled(list(grid) + [end])
 
 
 def gci_key(design: Design) -> str:

@@ -30,7 +30,8 @@ from pathlib import Path
 
 import meshio
 
-from coupling.build import ValveStage, fem_cache_key, fem_inputs, gci_key, system_inputs, valve_of, valve_variant
+from coupling.build import (ValveStage, curve_for_design, dimensionless_curve, fem_cache_key, fem_inputs, fem_state_key,
+                            gci_key, system_inputs, valve_of, valve_variant)
 from coupling.design import Design, design_toml
 from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text
 from coupling.files.cache import curve_cache_path, load_curve, save_curve
@@ -110,8 +111,12 @@ def membrane_stage(design: Design, out_dir: Path | None, *, cache_dir: Path | No
     membrane.vtu, the picture and figures. A load step that fails away from a limit point keeps
     the converged steps in ``membrane.partial.csv`` and raises :class:`StageFailed`.
 
-    The cache holds the curve (``curve-<key>.npz``) and the deformed state at the last
-    converged load (``state-<key>.vtu``, written by :func:`fem.export.write_state_vtu`).
+    The cache holds the dimensionless curve of the design's shape (``curve-<key>.npz``, key
+    :func:`coupling.build.fem_cache_key`: a design that differs only in E or in uniform size
+    reuses it, mapped and resampled by :func:`coupling.build.curve_for_design`) and the deformed
+    state of this design at the last converged load (``state-<key>.vtu``, key
+    :func:`coupling.build.fem_state_key`, written by :func:`fem.export.write_state_vtu`; a
+    mapped curve has no state unless this very design was solved before).
 
     With ``accept_partial`` (the convergence study) a diverged sweep returns, and caches, the
     curve of its converged steps with ``stop_reason`` starting "did not converge"; without it
@@ -122,23 +127,29 @@ def membrane_stage(design: Design, out_dir: Path | None, *, cache_dir: Path | No
     key = fem_cache_key(design)
     cache_path = curve_cache_path(cache_dir, key) if cache_dir is not None else None
     if cache_dir is not None:
-        vtu = Path(cache_dir) / f"state-{key}.vtu"
+        vtu = Path(cache_dir) / f"state-{fem_state_key(design)}.vtu"
     else:
         vtu = Path(out_dir) / "membrane.vtu" if out_dir is not None else None
-    cached = bool(cache_path is not None and cache_path.exists() and not refresh_cache)
+    curve = None
+    if cache_path is not None and cache_path.exists() and not refresh_cache:
+        # the dimensionless curve of this shape, mapped to the design's E and size (None if it
+        # stops short of the design's dp_max: solve again, and keep the longer curve)
+        curve = curve_for_design(load_curve(cache_path), design)
+    cached = curve is not None
     timings: dict = {}
     if cached:
-        curve = load_curve(cache_path)
         mesh_stats = dict(curve.provenance.get("mesh_stats", {}))
     else:
-        curve, result, mesh_stats, timings = _solve_membrane(design, geometry, settings, material, out_dir,
-                                                             cache_dir, progress_factory, accept_partial)
+        solved, result, mesh_stats, timings = _solve_membrane(design, geometry, settings, material, out_dir,
+                                                              cache_dir, progress_factory, accept_partial)
         if vtu is not None:
             from fem.export import write_state_vtu  # heavy (scikit-fem)
 
-            write_state_vtu(vtu, result.system, result.final_state, field_data={"dP [Pa]": curve.dp_max_pa})
+            write_state_vtu(vtu, result.system, result.final_state, field_data={"dP [Pa]": solved.dp_max_pa})
+        stored = dimensionless_curve(solved, design)
         if cache_path is not None:
-            save_curve(cache_path, curve)
+            save_curve(cache_path, stored)
+        curve = curve_for_design(stored, design)  # the same path as a cache hit: identical curves
     if vtu is not None and not vtu.exists():
         vtu = None  # a cache entry from before the state was cached: curve only
     if curve.stop_reason.startswith(DIVERGED) and not accept_partial:

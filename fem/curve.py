@@ -8,10 +8,33 @@ the field name.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Mapping
+import math
+from dataclasses import dataclass, field, replace
+from typing import Mapping, Sequence
 
 import numpy as np
+
+from fem.dense import hermite
+
+
+def pressure_targets(dp_max_pa: float, dp_step_pa: float) -> np.ndarray:
+    """0, Δ, 2Δ, …, dp_max with the uniform spacing Δ ≤ ``dp_step_pa`` that ends on ``dp_max_pa``.
+
+    Raises
+    ------
+    ValueError
+        Unless dp_max_pa > 0 and 0 < dp_step_pa ≤ dp_max_pa.
+    """
+    if not (np.isfinite(dp_max_pa) and dp_max_pa > 0):
+        raise ValueError(f"`dp_max_pa` = {dp_max_pa} is outside the allowed range 0 < dp_max_pa < ∞ Pa")
+    if not (np.isfinite(dp_step_pa) and 0 < dp_step_pa <= dp_max_pa):
+        raise ValueError(f"`dp_step_pa` = {dp_step_pa} is outside the allowed range 0 < dp_step_pa ≤ "
+                         f"dp_max_pa = {dp_max_pa} Pa")
+    n = max(1, math.ceil(dp_max_pa / dp_step_pa - 1e-9))
+    return np.linspace(0.0, dp_max_pa, n + 1)
+
+
+_DERIVATIVES = ("ddelta_max_ddp", "dswept_volume_ddp", "ddelta_max_top_ddp")
 
 
 def _as_1d_float(name: str, values) -> np.ndarray:
@@ -50,6 +73,15 @@ class MembraneCurve:
         The limit (maximum) pressure if the solver found one, else ``None``.
     stop_reason
         Why the sweep stopped (``"reached dp_max"``, ``"limit point"``, ...).
+    ddelta_max_ddp, dswept_volume_ddp, ddelta_max_top_ddp
+        Optional path derivatives dδmax/dΔP (m/Pa), dV/dΔP (m³/Pa) and dδmax,top/dΔP at the points (from the
+        FEM's tangent solve): with them :meth:`resampled` is a cubic Hermite interpolation.
+
+    Scaling (:meth:`scaled`). For a hyperelastic solid whose law has one modulus (neo-Hooke at
+    fixed ν), the problem depends only on ΔP/E and the shape: multiplying the modulus by k
+    multiplies every pressure of the curve by k, multiplying every length by s multiplies the
+    deflections by s and the volumes by s³ at the same pressure (dimensional analysis of the
+    equilibrium equations; tests/fem/test_curve_scaling.py checks it against direct solves).
     """
 
     dp_pa: np.ndarray
@@ -60,18 +92,22 @@ class MembraneCurve:
     diagnostics: Mapping[str, np.ndarray] = field(default_factory=dict)
     limit_pressure_pa: float | None = None
     stop_reason: str = ""
+    ddelta_max_ddp: np.ndarray | None = None
+    dswept_volume_ddp: np.ndarray | None = None
+    ddelta_max_top_ddp: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
         set_("dp_pa", _as_1d_float("dp_pa", self.dp_pa))
         set_("delta_max_m", _as_1d_float("delta_max_m", self.delta_max_m))
         set_("swept_volume_m3", _as_1d_float("swept_volume_m3", self.swept_volume_m3))
-        if self.delta_max_top_m is not None:
-            set_("delta_max_top_m", _as_1d_float("delta_max_top_m", self.delta_max_top_m))
+        for name in ("delta_max_top_m", "ddelta_max_ddp", "dswept_volume_ddp", "ddelta_max_top_ddp"):
+            if getattr(self, name) is not None:
+                set_(name, _as_1d_float(name, getattr(self, name)))
         n = self.dp_pa.size
         if n < 2:
             raise ValueError(f"`dp_pa` needs at least 2 points, got {n}")
-        for name in ("delta_max_m", "swept_volume_m3", "delta_max_top_m"):
+        for name in ("delta_max_m", "swept_volume_m3", "delta_max_top_m", *_DERIVATIVES):
             arr = getattr(self, name)
             if arr is not None and arr.size != n:
                 raise ValueError(f"`{name}` has {arr.size} values but `dp_pa` has {n}")
@@ -106,3 +142,88 @@ class MembraneCurve:
     def dp_max_pa(self) -> float:
         """Largest converged load of the curve, in Pa."""
         return float(self.dp_pa[-1])
+
+    def scaled(self, pressure_factor: float, length_factor: float, provenance: Mapping[str, object] | None = None
+               ) -> "MembraneCurve":
+        """The curve of the same problem with the modulus × ``pressure_factor`` and every length ×
+        ``length_factor`` (class notes): ΔP × k, δ × s, V × s³, dδ/dΔP × s/k, dV/dΔP × s³/k.
+
+        Diagnostics ending in ``_m``/``_m3`` scale like lengths/volumes, the others (iteration
+        counts, relative residuals, J, seconds) are dimensionless or not physical and are kept.
+        ``provenance`` entries update the copy's provenance.
+        """
+        k, s = float(pressure_factor), float(length_factor)
+        if not (np.isfinite(k) and k > 0 and np.isfinite(s) and s > 0):
+            raise ValueError(f"`pressure_factor` = {k} and `length_factor` = {s} must be finite and > 0")
+        opt = lambda a, f: None if a is None else a * f  # noqa: E731
+
+        def diag(key, vals):
+            return vals * s ** 3 if key.endswith("_m3") else vals * s if key.endswith("_m") else vals
+
+        return replace(
+            self, dp_pa=self.dp_pa * k, delta_max_m=self.delta_max_m * s, swept_volume_m3=self.swept_volume_m3 * s ** 3,
+            delta_max_top_m=opt(self.delta_max_top_m, s),
+            ddelta_max_ddp=opt(self.ddelta_max_ddp, s / k), dswept_volume_ddp=opt(self.dswept_volume_ddp, s ** 3 / k),
+            ddelta_max_top_ddp=opt(self.ddelta_max_top_ddp, s / k),
+            diagnostics={key: diag(key, v) for key, v in self.diagnostics.items()},
+            limit_pressure_pa=None if self.limit_pressure_pa is None else self.limit_pressure_pa * k,
+            provenance={**self.provenance, **dict(provenance or {})})
+
+    def resampled(self, dp_pa: Sequence[float], stop_reason: str | None = None) -> "MembraneCurve":
+        """The curve at the pressures ``dp_pa`` (ascending, from 0, within the curve's range).
+
+        Cubic Hermite with the path derivatives (:mod:`fem.dense`; the accuracy of the FEM's dense
+        output) when the curve has them, else linear. A pressure equal to a point of the curve
+        (to 1e-9 of the spacing) takes that point's values exactly. Diagnostics are those of the
+        point at the upper end of each interval (``interpolated`` = 1 for interpolated values).
+        ``stop_reason`` replaces the stop reason (e.g. "reached dp_max" for a truncated curve).
+        """
+        p = np.asarray(dp_pa, dtype=float)
+        x = self.dp_pa
+        tol = 1e-9 * float(np.min(np.diff(x)))
+        if p.ndim != 1 or p.size < 2 or p[0] != 0.0 or np.any(np.diff(p) <= 0) or p[-1] > x[-1] + tol:
+            raise ValueError(f"`dp_pa` must ascend from 0 to at most the curve's last pressure {x[-1]} Pa")
+        j = np.clip(np.searchsorted(x, p - tol), 1, x.size - 1)  # interval (x[j-1], x[j]]
+        exact = np.abs(x[j] - p) <= tol
+        exact_lo = np.abs(x[j - 1] - p) <= tol
+        have_d = self.ddelta_max_ddp is not None and self.dswept_volume_ddp is not None
+
+        def interp(y, dy):
+            out = np.empty(p.size)
+            for n, (jn, pn) in enumerate(zip(j, p)):
+                if exact[n]:
+                    out[n] = y[jn]
+                elif exact_lo[n]:
+                    out[n] = y[jn - 1]
+                elif dy is not None:
+                    out[n] = hermite(x[jn - 1], y[jn - 1], dy[jn - 1], x[jn], y[jn], dy[jn], pn)
+                else:
+                    w = (pn - x[jn - 1]) / (x[jn] - x[jn - 1])
+                    out[n] = (1 - w) * y[jn - 1] + w * y[jn]
+            return out
+
+        def slope(y, dy):
+            if dy is None:
+                return None
+            h = x[j] - x[j - 1]
+            t = (p - x[j - 1]) / h
+            d = ((6 * t * t - 6 * t) * (y[j - 1] - y[j]) / h + (3 * t * t - 4 * t + 1) * dy[j - 1]
+                 + (3 * t * t - 2 * t) * dy[j])
+            return np.where(exact, dy[j], np.where(exact_lo, dy[j - 1], d))
+
+        dd = self.ddelta_max_ddp if have_d else None
+        dv = self.dswept_volume_ddp if have_d else None
+        src = np.where(exact_lo & ~exact, j - 1, j)
+        diags = {key: v[src] for key, v in self.diagnostics.items()}
+        if "interpolated" in diags or have_d:
+            base = diags.get("interpolated", np.zeros(p.size))
+            diags["interpolated"] = np.where(exact | exact_lo, base, 1.0)
+        dt = self.ddelta_max_top_ddp if have_d else None
+        top = None if self.delta_max_top_m is None else interp(self.delta_max_top_m, dt)
+        limit = self.limit_pressure_pa if self.limit_pressure_pa is not None and self.limit_pressure_pa <= p[-1] + tol else None
+        return replace(self, dp_pa=p, delta_max_m=interp(self.delta_max_m, dd),
+                       swept_volume_m3=np.maximum(interp(self.swept_volume_m3, dv), 0.0), delta_max_top_m=top,
+                       ddelta_max_ddp=slope(self.delta_max_m, dd), dswept_volume_ddp=slope(self.swept_volume_m3, dv),
+                       ddelta_max_top_ddp=None if top is None else slope(self.delta_max_top_m, dt),
+                       diagnostics=diags, limit_pressure_pa=limit,
+                       stop_reason=self.stop_reason if stop_reason is None else stop_reason)

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["hermite", "dense_error_estimate", "next_increment"]
+__all__ = ["hermite", "hermite_derivative", "dense_error_estimate", "next_increment"]
 
 
 def hermite(p0: float, x0: np.ndarray, d0: np.ndarray, p1: float, x1: np.ndarray, d1: np.ndarray,
@@ -50,6 +50,16 @@ def hermite(p0: float, x0: np.ndarray, d0: np.ndarray, p1: float, x1: np.ndarray
     h01 = t * t * (3 - 2 * t)
     h11 = t * t * (t - 1)
     return h00 * x0 + (h10 * h) * d0 + h01 * x1 + (h11 * h) * d1
+
+
+def hermite_derivative(p0: float, x0: np.ndarray, d0: np.ndarray, p1: float, x1: np.ndarray, d1: np.ndarray,
+                       p: float) -> np.ndarray:
+    """d/dp of :func:`hermite` at ``p``."""
+    h = p1 - p0
+    if h == 0.0:
+        raise ValueError("`p0` and `p1` must differ")
+    t = (p - p0) / h
+    return ((6 * t * t - 6 * t) * (x0 - x1) / h + (3 * t * t - 4 * t + 1) * d0 + (3 * t * t - 2 * t) * d1)
 
 
 def dense_error_estimate(predicted: np.ndarray, converged: np.ndarray, h_prev: float, h: float) -> float:

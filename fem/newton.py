@@ -63,7 +63,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from fem.dense import dense_error_estimate, hermite, next_increment
+from fem.dense import dense_error_estimate, hermite, hermite_derivative, next_increment
 from fem.forms import check_load
 from fem.linsolve import LinearSolver, make_solver
 from fem.newton_core import _QUIET, NewtonResult, _ScaledFactor, newton_solve
@@ -103,6 +103,7 @@ class TablePoint:
     x: np.ndarray
     interpolated: bool
     step: ConvergedStep
+    dxdp: np.ndarray | None = None  # path derivative (of the interpolant for an interpolated state)
 
 
 @dataclass
@@ -270,8 +271,9 @@ class _PathStepper:
             self.progress(dp)
         return step
 
-    def emit(self, dp: float, x: np.ndarray, interpolated: bool, step: ConvergedStep) -> None:
-        point = TablePoint(float(dp), x, interpolated, step)
+    def emit(self, dp: float, x: np.ndarray, interpolated: bool, step: ConvergedStep,
+             dxdp: np.ndarray | None = None) -> None:
+        point = TablePoint(float(dp), x, interpolated, step, step.dxdp if not interpolated else dxdp)
         self.path.table.append(point)
         if self.on_point is not None:
             self.on_point(point)
@@ -286,7 +288,8 @@ class _PathStepper:
             if abs(t - s1.dp_pa) <= tol:
                 self.emit(t, s1.x, False, s1)
             elif s0.dxdp is not None and s1.dxdp is not None:
-                self.emit(t, hermite(s0.dp_pa, s0.x, s0.dxdp, s1.dp_pa, s1.x, s1.dxdp, t), True, s1)
+                args = (s0.dp_pa, s0.x, s0.dxdp, s1.dp_pa, s1.x, s1.dxdp, t)
+                self.emit(t, hermite(*args), True, s1, hermite_derivative(*args))
             else:  # no derivatives: linear interpolation (only for systems without load_derivative_free)
                 w = (t - s0.dp_pa) / (s1.dp_pa - s0.dp_pa)
                 self.emit(t, (1 - w) * s0.x + w * s1.x, True, s1)

@@ -29,7 +29,6 @@ partial result attached as ``partial_result``.
 from __future__ import annotations
 
 import logging
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Mapping
@@ -38,7 +37,7 @@ import numpy as np
 import scipy
 import skfem
 
-from fem.curve import MembraneCurve
+from fem.curve import MembraneCurve, pressure_targets
 from fem.forms import MembraneSystem, as_skfem_mesh, check_load
 from fem.linsolve import available_solvers
 from fem.material import NeoHooke
@@ -54,23 +53,6 @@ __all__ = ["SweepPoint", "SweepResult", "sweep_membrane", "pressure_targets", "M
 #: tests/test_fem_sweep.py).
 DEFAULT_MAX_STEP_PA = 40e3
 DEFAULT_DENSE_TOL = 2e-5
-
-
-def pressure_targets(dp_max_pa: float, dp_step_pa: float) -> np.ndarray:
-    """0, Δ, 2Δ, …, dp_max with the uniform spacing Δ ≤ ``dp_step_pa`` that ends on ``dp_max_pa``.
-
-    Raises
-    ------
-    ValueError
-        Unless dp_max_pa > 0 and 0 < dp_step_pa ≤ dp_max_pa.
-    """
-    if not (np.isfinite(dp_max_pa) and dp_max_pa > 0):
-        raise ValueError(f"`dp_max_pa` = {dp_max_pa} is outside the allowed range 0 < dp_max_pa < ∞ Pa")
-    if not (np.isfinite(dp_step_pa) and 0 < dp_step_pa <= dp_max_pa):
-        raise ValueError(f"`dp_step_pa` = {dp_step_pa} is outside the allowed range 0 < dp_step_pa ≤ "
-                         f"dp_max_pa = {dp_max_pa} Pa")
-    n = max(1, math.ceil(dp_max_pa / dp_step_pa - 1e-9))
-    return np.linspace(0.0, dp_max_pa, n + 1)
 
 
 class MembraneMeasures:
@@ -182,6 +164,9 @@ class SweepPoint:
     mean_J_minus_1: float
     seconds: float
     interpolated: bool = False
+    ddelta_max_ddp: float | None = None
+    ddelta_max_top_ddp: float | None = None
+    dswept_volume_ddp: float | None = None
     state: np.ndarray = field(repr=False, default=None)
 
 
@@ -217,6 +202,8 @@ def _build_curve(points, path: LoadPath, provenance: dict) -> MembraneCurve:
         diagnostics={k: [getattr(p, k) for p in points] for k in diag_keys},
         limit_pressure_pa=path.limit_pressure_pa,
         stop_reason=path.stop_reason,
+        **{k: [getattr(p, k) for p in points] for k in ("ddelta_max_ddp", "ddelta_max_top_ddp", "dswept_volume_ddp")
+           if all(getattr(p, k) is not None for p in points)},
     )
 
 
@@ -291,6 +278,16 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
     t_setup = time.perf_counter() - t_start
     points: list[SweepPoint] = []
 
+    def derivatives(x, dxdp) -> dict:
+        """dδ/dΔP, dδ_top/dΔP (linear in x) and dV/dΔP (central difference of the cubic V(x)
+        along dx/dΔP, exact to round-off) — only with the dense path's derivatives."""
+        if dxdp is None or max_step_pa is None:
+            return {}
+        eps = 1e-4 * float(np.max(np.abs(x[: system.n_u])) or 1.0) / float(np.max(np.abs(dxdp[: system.n_u])) or 1.0)
+        dv = (measures.swept_volume_m3(x + eps * dxdp) - measures.swept_volume_m3(x - eps * dxdp)) / (2 * eps)
+        return {"ddelta_max_ddp": measures.delta_max_m(dxdp), "ddelta_max_top_ddp": measures.delta_max_top_m(dxdp),
+                "dswept_volume_ddp": dv}
+
     def record(table_point: TablePoint) -> None:
         x, step = table_point.x, table_point.step
         jac = system.jacobian_measures(x)
@@ -301,7 +298,7 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
             newton_iterations=0 if table_point.interpolated else step.iterations,
             residual_norm=step.relative_residual, min_det_F=jac["min_det_F"],
             mean_J_minus_1=jac["mean_J_minus_1"], seconds=0.0 if table_point.interpolated else step.seconds,
-            interpolated=table_point.interpolated, state=x)
+            interpolated=table_point.interpolated, state=x, **derivatives(x, table_point.dxdp))
         points.append(point)
         if on_step is not None:
             on_step(point)

@@ -1,4 +1,4 @@
-"""The FEM result cache: one ``.npz`` per design hash (membrane, material, FEM settings).
+"""The FEM result cache: one ``.npz`` per dimensionless FEM problem (coupling.build.fem_cache_key).
 
 A cached entry holds the whole :class:`fem.curve.MembraneCurve` (arrays, diagnostics,
 provenance, limit pressure, stop reason); the deformed state beside it is a VTU written by
@@ -19,6 +19,9 @@ from coupling.files._atomic import atomic_open
 from fem.curve import MembraneCurve
 
 FORMAT_VERSION = 1
+#: Optional arrays of a curve (stored when present): the top-face deflection and the path
+#: derivatives used to resample a mapped curve (fem.curve.MembraneCurve.resampled).
+_OPTIONAL = ("delta_max_top_m", "ddelta_max_ddp", "dswept_volume_ddp", "ddelta_max_top_ddp")
 
 
 class CacheError(RuntimeError):
@@ -39,8 +42,9 @@ def save_curve(path: str | Path, curve: MembraneCurve) -> Path:
         "diagnostics": list(curve.diagnostics),
     }
     arrays = {"dp_pa": curve.dp_pa, "delta_max_m": curve.delta_max_m, "swept_volume_m3": curve.swept_volume_m3}
-    if curve.delta_max_top_m is not None:
-        arrays["delta_max_top_m"] = curve.delta_max_top_m
+    for name in _OPTIONAL:
+        if getattr(curve, name) is not None:
+            arrays[name] = getattr(curve, name)
     arrays.update({f"diag__{k}": v for k, v in curve.diagnostics.items()})
     arrays["meta"] = np.frombuffer(json.dumps(meta, default=str).encode(), dtype=np.uint8)
     with atomic_open(path, "wb") as fh:
@@ -59,7 +63,7 @@ def load_curve(path: str | Path) -> MembraneCurve:
                 raise CacheError(f"cache entry {path} has format {meta.get('format')}, expected {FORMAT_VERSION}; {hint}")
             curve = MembraneCurve(
                 dp_pa=z["dp_pa"], delta_max_m=z["delta_max_m"], swept_volume_m3=z["swept_volume_m3"],
-                delta_max_top_m=z["delta_max_top_m"] if "delta_max_top_m" in z else None,
+                **{name: z[name] for name in _OPTIONAL if name in z},
                 provenance=meta["provenance"],
                 diagnostics={k: z[f"diag__{k}"] for k in meta["diagnostics"]},
                 limit_pressure_pa=meta["limit_pressure_pa"], stop_reason=meta["stop_reason"],

@@ -1,0 +1,57 @@
+"""Never solve the same shape twice: the FEM curve cache is keyed by the dimensionless problem
+(coupling.build.fem_cache_key) and a cached curve is mapped to another E and size on read."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coupling import pipeline
+from coupling.build import fem_cache_key
+from coupling.design import load_design, with_changes
+
+TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
+
+
+def test_key_is_dimensionless_and_carries_the_other_ratios():
+    d = load_design(TINY)
+    k = fem_cache_key(d)
+    assert fem_cache_key(with_changes(d, "material", young_pa=2.0e6)) == k
+    m = d.membrane
+    assert fem_cache_key(with_changes(d, "membrane", length_m=1.5 * m.length_m, width_m=1.5 * m.width_m,
+                                      thickness_m=1.5 * m.thickness_m)) == k
+    assert fem_cache_key(with_changes(d, "fem", dp_max_pa=30e3, dp_step_pa=2.5e3)) == k
+    for section, change in (("membrane", {"thickness_m": 1.1 * m.thickness_m}), ("material", {"poisson": 0.49}),
+                            ("fem", {"level": 1}), ("fem", {"load": "dead"})):
+        assert fem_cache_key(with_changes(d, section, **change)) != k, (section, change)
+
+
+def test_a_scaled_design_reuses_the_solve_and_matches_a_direct_solve(tmp_path, monkeypatch):
+    """E × 1.6 and every length × 1.25 (dp_max × 1.6 so the dimensionless range is the same):
+    the second design is a cache hit with no FEM solve, and its curve equals the direct solve of
+    that design within the dense-output accuracy; a longer range than cached is solved again."""
+    d = load_design(TINY)
+    m = d.membrane
+    k, s = 1.6, 1.25
+    big = with_changes(with_changes(with_changes(d, "material", young_pa=k * d.material.young_pa), "membrane",
+                                    length_m=s * m.length_m, width_m=s * m.width_m, thickness_m=s * m.thickness_m),
+                       "fem", dp_max_pa=k * d.fem.dp_max_pa)
+    cache = tmp_path / "cache"
+    first = pipeline.membrane_stage(d, None, cache_dir=cache)
+    assert not first.cached
+    solves = []
+    real = pipeline._solve_membrane
+    monkeypatch.setattr(pipeline, "_solve_membrane", lambda *a, **kw: solves.append(1) or real(*a, **kw))
+    mapped = pipeline.membrane_stage(big, None, cache_dir=cache)
+    assert mapped.cached and not solves
+    assert len(list(cache.glob("curve-*.npz"))) == 1
+    direct = pipeline.membrane_stage(big, None, cache_dir=None)
+    np.testing.assert_allclose(mapped.curve.dp_pa, direct.curve.dp_pa, rtol=1e-12)
+    for name in ("delta_max_m", "swept_volume_m3"):
+        a, b = getattr(mapped.curve, name)[1:], getattr(direct.curve, name)[1:]
+        assert np.all(np.abs(a - b) <= 2e-3 * np.abs(b)), name
+        assert np.abs(a - b).max() <= 5e-4 * np.abs(b).max(), name
+    assert mapped.curve.provenance["young_pa"] == pytest.approx(k * d.material.young_pa)
+    # a range beyond the cached one needs a solve (the dimensionless curve stops at its own dp_max)
+    longer = with_changes(d, "fem", dp_max_pa=2 * d.fem.dp_max_pa)
+    assert pipeline.membrane_stage(longer, None, cache_dir=cache).cached is False and solves

@@ -1,0 +1,59 @@
+"""Dimensional analysis of the membrane curve (fem.curve.MembraneCurve.scaled/resampled):
+a curve solved for one modulus and size, mapped to another, equals a direct solve."""
+
+import numpy as np
+import pytest
+
+from _fem_testmesh import quarter_box
+from fem.material import NeoHooke
+from fem.sweep import sweep_membrane
+
+NU = 0.499
+
+
+def _curve(young, size, dp_max, dp_step, **kw):
+    mesh = quarter_box(4, 3, 2, length_m=500e-6 * size, width_m=200e-6 * size, thickness_m=40e-6 * size)
+    return sweep_membrane(mesh, NeoHooke.from_young_poisson(young, NU), dp_max_pa=dp_max, dp_step_pa=dp_step,
+                          rtol=1e-8, **kw).curve
+
+
+def test_mapped_curve_equals_a_direct_solve_to_the_newton_tolerance():
+    """E × 2.5 and lengths × 1.7: pressures × 2.5, δ × 1.7, V × 1.7³ (same dimensionless steps)."""
+    k, s = 2.5, 1.7
+    ref = _curve(0.75e6, 1.0, 120e3, 10e3, max_step_pa=None)
+    direct = _curve(0.75e6 * k, s, 120e3 * k, 10e3 * k, max_step_pa=None)
+    mapped = ref.scaled(k, s)
+    np.testing.assert_allclose(mapped.dp_pa, direct.dp_pa, rtol=1e-12)
+    for name in ("delta_max_m", "swept_volume_m3", "delta_max_top_m"):
+        a, b = getattr(mapped, name), getattr(direct, name)
+        assert np.abs(a - b).max() <= 1e-6 * np.abs(b).max(), name
+    np.testing.assert_allclose(mapped.diagnostics["volume_check_m3"], direct.diagnostics["volume_check_m3"],
+                               rtol=1e-6, atol=1e-9 * direct.swept_volume_m3.max())
+
+
+def test_mapped_and_resampled_dense_curve_matches_the_direct_dense_solve():
+    """The adaptive curve of E, mapped to 2E and resampled every 5 kPa by its Hermite data, agrees
+    with the direct adaptive solve at 2E within the dense-output accuracy (0.05 %) from the
+    second interval of the source table on; in its first interval (0-5 kPa, where the response
+    turns from bending to stretching, large fourth derivative) within 0.2 %."""
+    ref = _curve(0.75e6, 1.0, 150e3, 5e3)
+    assert ref.ddelta_max_ddp is not None and ref.dswept_volume_ddp is not None
+    direct = _curve(1.5e6, 1.0, 150e3, 5e3)
+    mapped = ref.scaled(2.0, 1.0).resampled(direct.dp_pa)
+    first = mapped.dp_pa < 2.0 * ref.dp_pa[1]
+    for name in ("delta_max_m", "swept_volume_m3", "delta_max_top_m"):
+        a, b = getattr(mapped, name)[1:], getattr(direct, name)[1:]
+        rel = np.abs(a - b) / np.abs(b)
+        assert np.all(rel[~first[1:]] <= 5e-4) and np.all(rel <= 2e-3), (name, rel)
+    # resampling at its own points is the identity
+    same = ref.resampled(ref.dp_pa)
+    np.testing.assert_array_equal(same.delta_max_m, ref.delta_max_m)
+    np.testing.assert_array_equal(same.swept_volume_m3, ref.swept_volume_m3)
+    # the slope of the curve is the stored derivative (difference quotient of the table)
+    mid = np.diff(ref.delta_max_m) / np.diff(ref.dp_pa)
+    avg = 0.5 * (ref.ddelta_max_ddp[1:] + ref.ddelta_max_ddp[:-1])
+    assert np.abs(mid - avg).max() <= 0.02 * np.abs(mid).max()
+    with pytest.raises(ValueError, match="`dp_pa`"):
+        ref.resampled([0.0, 300e3])
+    with pytest.raises(ValueError, match="must be finite and > 0"):
+        ref.scaled(-1.0, 1.0)
