@@ -305,7 +305,7 @@ class MembraneSystem:
         pos = np.searchsorted(ukey, key)
         assert np.array_equal(ukey[pos], key), "facet DOFs outside the volume sparsity pattern"
         self._fpattern = (take, pos)
-        self._pattern_keys = ukey
+        self._pattern_keys: np.ndarray | None = None  # row·n + col of the pattern, built when a term needs it
         self._unit_dead_load = self._dead_load_vector(1.0)
 
     # ------------------------------------------------------------------ vectors and scaling
@@ -577,6 +577,10 @@ class MembraneSystem:
             raise ValueError(f"extra tangent has shape {c.shape}, expected {K.shape}")
         if c.nnz == 0:
             return
+        if self._pattern_keys is None:
+            pat = self._pattern
+            self._pattern_keys = (np.repeat(np.arange(self.n_free, dtype=np.int64), np.diff(pat.indptr)) * self.n_free
+                                  + pat.indices)
         key = c.row.astype(np.int64) * self.n_free + c.col
         pos = np.searchsorted(self._pattern_keys, key)
         pos = np.minimum(pos, self._pattern_keys.size - 1)

@@ -25,9 +25,20 @@ pressure increment, down to ``min_step_pa``.
 Dense output. With ``max_step_pa`` larger than the target spacing, the steps are chosen
 adaptively (up to ``max_step_pa``) by the error estimate of the cubic Hermite interpolant
 (:func:`fem.dense.dense_error_estimate`, tolerance ``dense_tol``), and the states at the
-targets in between are *interpolated* (:attr:`LoadPath.table`); the tangent is then refreshed
-at every converged state so that x' is exact. With the default ``max_step_pa=None`` every target
-is a converged step, as before.
+targets in between are *interpolated* (:attr:`LoadPath.table`). With the default
+``max_step_pa=None`` every target is a converged step, as before.
+
+Refresh rule. Fixed steps: the factor is kept across iterations and steps while each correction
+contracts the residual by ≥ ``reuse_contraction`` (0.3), else refreshed at the current iterate.
+Adaptive steps: the tangent is assembled and factorised once per step *at the predictor* (so
+the first correction is a full Newton step from a state within the dense tolerance of the
+solution, and the rest modified Newton with the same rule), and that factor gives x' at the
+converged state (error of the order of the last correction; measured 0.2 % against a
+difference quotient, tests/fem/test_dense.py) and the inertia for the limit-point test.
+Measured (level 0, 0–150 kPa, loaded machine): at 5 kPa fixed steps 30 steps, 163 iterations,
+14 factorisations; adaptive 17 steps, 30 iterations, 18 factorisations, the table within 7e-5
+of the fixed-step one. A refresh at the converged state instead (exact x') contracted only by
+0.1 per correction (59 iterations, 22 factorisations).
 
 Limit point. Under pressure control a limit point (maximum pressure, dp/dV = 0, V the swept
 volume, the work conjugate of the pressure) cannot be passed. The current-stiffness parameter
@@ -222,7 +233,7 @@ class _PathStepper:
 
     def newton(self, guess: np.ndarray, dp: float) -> NewtonResult:
         res = newton_solve(self.system, guess, dp, load=self.load, solver=self.lin,
-                           solver_has_factor=self.has_factor, **self.newton_options)
+                           solver_has_factor=self.has_factor, scaled=self.scaled, **self.newton_options)
         self.has_factor = (self.has_factor or res.factorizations > 0) and res.reason != "singular tangent"
         return res
 

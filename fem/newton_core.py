@@ -100,7 +100,7 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
                  solver: LinearSolver | None = None, rtol: float = 1e-6, max_iterations: int = 12,
                  divergence_factor: float = 1e3, reuse_factorization: bool = False,
                  solver_has_factor: bool = False, reuse_contraction: float = 0.3,
-                 max_factorizations: int = 4) -> NewtonResult:
+                 max_factorizations: int = 4, scaled: "_ScaledFactor | None" = None) -> NewtonResult:
     """Newton–Raphson for r(x) = f_int(x) − f_ext(x, Δp) = 0 at fixed ``dp_pa`` (Pa).
 
     Parameters
@@ -138,6 +138,9 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
     max_factorizations
         With ``reuse_factorization``: give up (``"diverged"``) instead of a further refresh
         after this many factorisations (the load stepper then cuts the increment).
+    scaled
+        The caller's :class:`_ScaledFactor` for this system (the load stepper reuses one across
+        steps: the scaling of the CSR data is computed once).
 
     Returns
     -------
@@ -148,7 +151,7 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
     solver = make_solver("auto") if solver is None else solver
     d = system.dof_scale()
     ref = system.reference_force_norm(dp_pa)
-    scaled = _ScaledFactor(d)
+    scaled = _ScaledFactor(d) if scaled is None else scaled
     x = np.array(x0, dtype=float, copy=True)
     norms: list[float] = []
     seconds = {"assembly": 0.0, "solve": 0.0}
