@@ -196,6 +196,11 @@ def run_felupe(level: int, dp_max_pa: float, dp_step_pa: float, solver_name: str
 
     from fem.sweep import pressure_targets
 
+    import warnings
+
+    # the 11-point rule has one negative weight, which FElupe's volume check reports as
+    # "negative volumes" (the cells are fine: positive with its own 4-point rule)
+    warnings.filterwarnings("ignore", message="Negative volumes")
     mm, material, _ = _setup(level)
     if solver_name == "pardiso":
         import pypardiso

@@ -13,12 +13,13 @@ scaled residual D r (every row then has units of energy), so the linear solver s
 well-scaled matrix D K D and one norm serves all fields. Convergence:
 ‖D r‖ ≤ ``rtol`` · ‖D f_ref(Δp)‖, f_ref the dead-load vector of the current pressure.
 
-Load stepping (pressure control). Every converged state carries its path derivative
-x' = dx/dΔp = −K⁻¹ ∂r/∂Δp (one extra back-substitution with the factorised tangent). The
-predictor of the next step is the cubic Hermite extrapolation through the last two converged
-states and their derivatives (:func:`fem.dense.hermite`), the tangent (Euler) predictor
-x + Δ x' after the first step, or, for a system without ``load_derivative_free``, the Lagrange
-polynomial through the last ``predictor_order + 1`` states (Crisfield 1991, §9.2). A step that
+Load stepping (pressure control). With adaptive steps every converged state carries its path
+derivative x' = dx/dΔp = −K⁻¹ ∂r/∂Δp (one extra back-substitution with the factorised tangent),
+and the predictor of the next step is the cubic Hermite extrapolation through the last two
+converged states and their derivatives (:func:`fem.dense.hermite`; the tangent (Euler)
+predictor x + Δ x' after the first step). With fixed steps (or a system without
+``load_derivative_free``) it is the Lagrange polynomial through the last ``predictor_order + 1``
+states (Crisfield 1991, §9.2). A step that
 fails (residual growing, non-finite, det F ≤ 0, or too many iterations) is retried with half the
 pressure increment, down to ``min_step_pa``.
 
@@ -237,11 +238,13 @@ class _PathStepper:
         self.has_factor = (self.has_factor or res.factorizations > 0) and res.reason != "singular tangent"
         return res
 
-    def derivative(self, x: np.ndarray, dp: float, refresh: bool):
+    def derivative(self, x: np.ndarray, dp: float, refresh: bool | None):
         """dx/dΔp at the converged ``x`` = −K⁻¹ ∂r/∂Δp, with the tangent refreshed at ``x`` if asked
-        (exact derivative and inertia) or with the factor held (a predictor only). Returns
+        (exact derivative and inertia), with the factor held (``False``), or not at all (``None``:
+        fixed steps, whose Lagrange predictor needs no derivative). Returns
         ``(dxdp or None, inertia or None, seconds assembly, seconds solve, factorisations)``."""
-        if not hasattr(self.system, "load_derivative_free") or not (refresh or self.has_factor):
+        if (refresh is None or not hasattr(self.system, "load_derivative_free")
+                or not (refresh or self.has_factor)):
             return None, None, 0.0, 0.0, 0
         d, inertia, n_fact = self.scaled.d, None, 0
         t0 = time.perf_counter()
@@ -262,7 +265,7 @@ class _PathStepper:
         dxdp[self.system.free_dofs] = d * y
         return (dxdp if np.all(np.isfinite(dxdp)) else None), inertia, t1 - t0, time.perf_counter() - t1, n_fact
 
-    def accept(self, dp: float, res: NewtonResult, seconds: float, refresh: bool) -> ConvergedStep:
+    def accept(self, dp: float, res: NewtonResult, seconds: float, refresh: bool | None) -> ConvergedStep:
         dxdp, inertia, s_asm, s_sol, n_fact = self.derivative(res.x, dp, refresh)
         step = ConvergedStep(dp, res.x, res.iterations, res.residual_norms[-1],
                              res.residual_norms[-1] / res.reference_norm, seconds + s_asm + s_sol,
@@ -381,9 +384,9 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
     rtol, max_iterations
         Newton tolerance and iteration limit (:func:`newton_solve`).
     predictor_order
-        0 (previous state), 1 or 2: with 0 the previous state is the guess; otherwise the
-        Hermite/tangent predictor (module notes), or the Lagrange extrapolation of this order for
-        a system without ``load_derivative_free``.
+        0 (previous state), 1 or 2: with 0 the previous state is the guess; otherwise, with
+        adaptive steps, the Hermite/tangent predictor (module notes), with fixed steps the
+        Lagrange extrapolation of this order.
     max_cutbacks
         How many times an increment may be halved; the minimum increment is the target
         spacing / 2**max_cutbacks.
@@ -447,7 +450,7 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
     res = run.newton(start, float(targets[0]))
     if not res.converged:
         raise LoadStepDidNotConverge(targets[0], 0.0, start, res.residual_norms, run.path, res.reason)
-    first = run.accept(float(targets[0]), res, time.perf_counter() - t0, refresh=dense)
+    first = run.accept(float(targets[0]), res, time.perf_counter() - t0, refresh=True if dense else None)
     run.emit(first.dp_pa, first.x, False, first)
     if targets.size > 1:
         if dense:
@@ -461,7 +464,10 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
 
 
 def _fixed_steps(run: _PathStepper, targets: np.ndarray, order: int, max_cutbacks: int, limit_cutbacks: int) -> None:
-    """Every target a converged step; cutbacks insert intermediate steps (all tabulated)."""
+    """Every target a converged step; cutbacks insert intermediate steps (all tabulated). The
+    predictor is the Lagrange extrapolation (no derivative solve): with small steps and a factor
+    from an earlier step, a derivative from that factor predicts worse (measured: 166 against
+    132 iterations for 30 steps of 5 kPa, level 1)."""
     for i in range(1, targets.size):
         target = float(targets[i])
         spacing = target - float(targets[i - 1])
@@ -471,11 +477,11 @@ def _fixed_steps(run: _PathStepper, targets: np.ndarray, order: int, max_cutback
             dp = min(last.dp_pa + step, target)
             if target - dp < 1e-9 * spacing:
                 dp = target
-            guess = _predict(run.path.steps, dp, order)[0] if order else last.x
+            guess = _extrapolate(run.path.steps, dp, min(order, len(run.path.steps) - 1))
             t0 = time.perf_counter()
             res = run.newton(guess, dp)
             if res.converged:
-                new = run.accept(dp, res, time.perf_counter() - t0, refresh=False)
+                new = run.accept(dp, res, time.perf_counter() - t0, refresh=None)
                 run.emit(dp, new.x, False, new)
                 if run.limit_point(new):
                     return
