@@ -34,6 +34,7 @@ def main(argv=None) -> int:
 
     from coupling import pipeline
     from coupling.design import Design, with_changes
+    from coupling.options import RunOptions
 
     base = with_changes(Design(), "fem", level=args.level)
     m, E0, dp0 = base.membrane, base.material.young_pa, base.fem.dp_max_pa
@@ -50,7 +51,7 @@ def main(argv=None) -> int:
         stages = []
         for d in designs:
             t = time.perf_counter()
-            st = pipeline.membrane_stage(d, None, cache_dir=cache)
+            st = pipeline.membrane_stage(d, None, RunOptions(cache_dir=cache))
             stages.append((st, time.perf_counter() - t))
         total = time.perf_counter() - t0
         solves = [t for st, t in stages if not st.cached]
@@ -60,7 +61,7 @@ def main(argv=None) -> int:
               f"without the dimensionless key: ≈ {len(designs)} solves ≈ {len(designs) * sum(solves) / max(len(solves), 1):.0f} s")
         if args.check:
             i = len(designs) - 1
-            direct = pipeline.membrane_stage(designs[i], None, cache_dir=None).curve
+            direct = pipeline.membrane_stage(designs[i], None, RunOptions(cache_dir=None)).curve
             mapped = stages[i][0].curve
             rel = np.abs(mapped.delta_max_m[1:] - direct.delta_max_m[1:]) / np.abs(direct.delta_max_m[1:])
             print(f"mapped (E × 2, size × 1.25) vs direct solve: largest relative δmax difference {rel.max():.2e}")

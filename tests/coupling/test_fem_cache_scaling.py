@@ -9,6 +9,7 @@ import pytest
 from coupling import pipeline
 from coupling.build import fem_cache_key
 from coupling.design import load_design, with_changes
+from coupling.options import RunOptions
 
 TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
 
@@ -37,15 +38,15 @@ def test_a_scaled_design_reuses_the_solve_and_matches_a_direct_solve(tmp_path, m
                                     length_m=s * m.length_m, width_m=s * m.width_m, thickness_m=s * m.thickness_m),
                        "fem", dp_max_pa=k * d.fem.dp_max_pa)
     cache = tmp_path / "cache"
-    first = pipeline.membrane_stage(d, None, cache_dir=cache)
+    first = pipeline.membrane_stage(d, None, RunOptions(cache_dir=cache))
     assert not first.cached
     solves = []
     real = pipeline._solve_membrane
     monkeypatch.setattr(pipeline, "_solve_membrane", lambda *a, **kw: solves.append(1) or real(*a, **kw))
-    mapped = pipeline.membrane_stage(big, None, cache_dir=cache)
+    mapped = pipeline.membrane_stage(big, None, RunOptions(cache_dir=cache))
     assert mapped.cached and not solves
     assert len(list(cache.glob("curve-*.npz"))) == 1
-    direct = pipeline.membrane_stage(big, None, cache_dir=None)
+    direct = pipeline.membrane_stage(big, None, RunOptions(cache_dir=None))
     np.testing.assert_allclose(mapped.curve.dp_pa, direct.curve.dp_pa, rtol=1e-12)
     for name in ("delta_max_m", "swept_volume_m3"):
         a, b = getattr(mapped.curve, name)[1:], getattr(direct.curve, name)[1:]
@@ -54,4 +55,4 @@ def test_a_scaled_design_reuses_the_solve_and_matches_a_direct_solve(tmp_path, m
     assert mapped.curve.provenance["young_pa"] == pytest.approx(k * d.material.young_pa)
     # a range beyond the cached one needs a solve (the dimensionless curve stops at its own dp_max)
     longer = with_changes(d, "fem", dp_max_pa=2 * d.fem.dp_max_pa)
-    assert pipeline.membrane_stage(longer, None, cache_dir=cache).cached is False and solves
+    assert pipeline.membrane_stage(longer, None, RunOptions(cache_dir=cache)).cached is False and solves
