@@ -68,9 +68,11 @@ def main(argv=None) -> int:
         res = exc.partial_result
     total = time.perf_counter() - t0
     c = res.curve
+    t = res.timings
     print(f"level {args.level}: {res.system.n_dofs} DOFs ({res.system.n_free} free); sweep 0 → "
-          f"{c.dp_pa[-1] / 1e3:.4g} kPa ({c.stop_reason}), {c.dp_pa.size - 1} steps, "
-          f"{int(sum(c.diagnostics['newton_iterations']))} Newton iterations")
+          f"{c.dp_pa[-1] / 1e3:.4g} kPa ({c.stop_reason}), {c.dp_pa.size - 1} output pressures, "
+          f"{int(t.get('load_steps', c.dp_pa.size - 1))} converged load steps, "
+          f"{int(t['newton_iterations'])} Newton iterations, {int(t.get('factorizations', 0))} factorisations")
     accounted = 0.0
     for key, (sec, n) in sorted(bucket.items()):
         print(f"  {key:32s} {sec:7.2f} s  {n:5d} calls  {100 * sec / total:5.1f} %")

@@ -134,6 +134,8 @@ class LoadPath:
     limit_pressure_pa: float | None = None
     cutbacks: int = 0
     stiffness_ratio: list[float] = field(default_factory=list)
+    rejected: int = 0  # converged adaptive steps redone smaller for the dense-output accuracy
+    wasted_factorizations: int = 0  # factorisations of failed or rejected attempts
 
     @property
     def dp_pa(self) -> np.ndarray:
@@ -232,9 +234,9 @@ class _PathStepper:
         # pressure block −M/κ; Haynsworth inertia additivity): more means an unstable condensed stiffness
         self.n_constraint_modes = int(getattr(system, "n_p", 0))
 
-    def newton(self, guess: np.ndarray, dp: float) -> NewtonResult:
+    def newton(self, guess: np.ndarray, dp: float, **options) -> NewtonResult:
         res = newton_solve(self.system, guess, dp, load=self.load, solver=self.lin,
-                           solver_has_factor=self.has_factor, scaled=self.scaled, **self.newton_options)
+                           solver_has_factor=self.has_factor, scaled=self.scaled, **{**self.newton_options, **options})
         self.has_factor = (self.has_factor or res.factorizations > 0) and res.reason != "singular tangent"
         return res
 
@@ -480,6 +482,8 @@ def _fixed_steps(run: _PathStepper, targets: np.ndarray, order: int, max_cutback
             guess = _extrapolate(run.path.steps, dp, min(order, len(run.path.steps) - 1))
             t0 = time.perf_counter()
             res = run.newton(guess, dp)
+            if not res.converged:
+                run.path.wasted_factorizations += res.factorizations
             if res.converged:
                 new = run.accept(dp, res, time.perf_counter() - t0, refresh=None)
                 run.emit(dp, new.x, False, new)
@@ -514,8 +518,11 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
         guess, is_hermite = _predict(run.path.steps, dp, order) if order else (last.x, False)
         t0 = time.perf_counter()
         run.has_factor = False  # the tangent at the predictor: full-Newton first correction
-        res = run.newton(guess, dp)
+        # two refreshes at most: a step that needs more is cheaper cut (near a limit point,
+        # measured: failing attempts with four cost 11 of 35 factorisations at level 0)
+        res = run.newton(guess, dp, max_factorizations=2)
         if not res.converged:
+            run.path.wasted_factorizations += res.factorizations
             smaller = _cut_increment(step, spacing, max_cutbacks, limit_cutbacks, run.near_limit())
             if smaller is not None:
                 step = smaller
@@ -532,7 +539,10 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
             h_prev = last.dp_pa - run.path.steps[-2].dp_pa
             error = dense_error_estimate(guess[: _n_u(run.system, guess)], res.x[: _n_u(run.system, guess)],
                                          h_prev, h)
-            if error > 4 * tol and h / 2 >= floor * (1 - 1e-12):
+            if error > 4 * tol and h / 2 >= floor * (1 - 1e-12) and not run.near_limit():
+                # (near a limit point the path is singular in Δp: shrink the next step instead)
+                run.path.rejected += 1
+                run.path.wasted_factorizations += res.factorizations
                 step = max(next_increment(h, error, tol), floor)  # too coarse for the table: redo smaller
                 logger.debug("ΔP = %g Pa: dense-output error %.2g > %.2g; step %g Pa", dp, error, tol, step)
                 continue
@@ -541,7 +551,9 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
         if run.limit_point(new):
             _tabulate_end(run)
             return
-        grown = next_increment(h, error, tol) if error is not None else min(2 * h, spacing * 2)
+        # after the first (Euler-predicted) step the same increment again, so that the next one
+        # has a Hermite predictor and an error estimate (growing blindly was rejected, measured)
+        grown = next_increment(h, error, tol) if error is not None else h
         if res.iterations > max(4, run.newton_options["max_iterations"] // 2):
             grown = min(grown, h)  # a hard step: do not grow
         step = min(max(grown, floor), max_step)

@@ -320,7 +320,8 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
                    "solve": sum(s.seconds_solve for s in path.steps),
                    "newton_iterations": float(sum(s.iterations for s in path.steps)),
                    "load_steps": float(len(path.steps) - 1),
-                   "factorizations": float(sum(s.factorizations for s in path.steps))}
+                   "factorizations": float(sum(s.factorizations for s in path.steps) + path.wasted_factorizations),
+                   "rejected_steps": float(path.rejected), "cutbacks": float(path.cutbacks)}
         prov["solver"] = available_solvers()[0] if solver == "auto" else solver
         return SweepResult(_build_curve(points, path, prov), tuple(points), system, points[-1].state, timings)
 
