@@ -1,0 +1,303 @@
+r"""Time integration of a pneumatic network: node gas masses under switching valves.
+
+State y = [m_i / m_i⁰ for every node i, M_sup / M⁰, M_vent / M⁰]: the gas mass of each node
+scaled by its mass at rest (atmosphere, relaxed membranes), and the mass supplied through the
+solenoids and vented through them (quadratures). Mass balance of node i (physics.md §3.1 for one
+node, the TBC model)::
+
+    dm_i/dt = Σ_links ± ṁ_link + Σ_valves at i ṁ_valve,     m_i = ρ(p_i) · (V_i + Σ Vm(P_i))
+
+with ρ(p) = p/(R_s T) (isothermal) or ρ_atm (p/p_atm)^(1/γ) (adiabatic: each node's gas
+compressed isentropically from the rest state; C_gas = V/(γ p) as the TBC's adiabatic model,
+with heat from the inflow's own enthalpy not tracked), Vm(P) the membrane's swept volume at the
+chamber gauge pressure P (the liquid side at 0 gauge, as in the TBC). p_i(m_i) is the root of
+that monotone relation (closed form for nodes without a membrane, a safeguarded Newton
+iteration otherwise). Every link flow enters two nodes with opposite signs and every valve flow
+also enters a quadrature, so Σ m_i − M_sup + M_vent is a linear invariant of the ODE; BDF and
+Radau preserve linear invariants to round-off, which the mass-balance check reports.
+
+Switching: the valve states are piecewise constant, so the run is split at every actual switch
+(command + delay) and :func:`scipy.integrate.solve_ivp` (BDF by default, or Radau) restarts
+there, with the sparse Jacobian pattern of :meth:`Assembly.sparsity` (finite differences by
+column groups). Crossing times are read from the solvers' dense output by root finding.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from bisect import bisect_right
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from .assembly import Assembly
+
+__all__ = ["NetworkSolution", "integrate"]
+
+
+class NetworkSolveError(RuntimeError):
+    """The ODE solver failed on a segment (its message is kept)."""
+
+
+class _Physics:
+    """Node pressures from masses, and the right-hand side."""
+
+    def __init__(self, net, asm: Assembly):
+        self.net, self.asm = net, asm
+        g = net.gas
+        self.rt = g.rt_j_kg
+        self.p_atm = net.p_atm_pa
+        self.n = 1.0 if net.gas_model == "isothermal" else g.gamma
+        self.rho_atm = self.p_atm / self.rt
+        self.vol = asm.volume_m3
+        self.act = {k: [a.law for a in v] for k, v in asm.actuator_nodes.items()}
+        self.act_idx = np.array(sorted(self.act), dtype=int)
+        groups: dict[int, tuple] = {}
+        for j, i in enumerate(self.act_idx):
+            for law in self.act[int(i)]:
+                groups.setdefault(id(law), (law, []))[1].append(j)
+        self.groups = [(law, np.array(rows, dtype=int)) for law, rows in groups.values()]
+        self.guess = np.full(self.act_idx.size, self.p_atm)
+        self.m0 = np.array([self.rho(self.p_atm) * (self.vol[i] + self._vm(i, 0.0)) for i in range(asm.n_nodes)])
+        self.M0 = float(self.m0.sum())
+        self.coef = 1.0 / (2.0 * self.rt * asm.link_r)
+        self.valve_state = [False] * len(net.solenoids)
+        self.sup_abs = [self.p_atm + net.supply_of(sv).pressure_pa for sv in net.solenoids]
+
+    # gas law ---------------------------------------------------------------------------------
+    def rho(self, p):
+        if self.n == 1.0:
+            return p / self.rt
+        return self.rho_atm * (p / self.p_atm) ** (1.0 / self.n)
+
+    def drho_dp(self, p):
+        if self.n == 1.0:
+            return 1.0 / self.rt
+        return self.rho(p) / (self.n * p)
+
+    def _vm(self, i, P):
+        return sum(float(law.volume_m3(self._clip(law, P))) for law in self.act.get(i, ()))
+
+    @staticmethod
+    def _clip(law, P):
+        cap = law.dp_max_pa
+        return min(max(P, -cap), cap)
+
+    def pressures(self, m: np.ndarray) -> np.ndarray:
+        """Absolute node pressures [Pa] from node masses [kg]."""
+        rho = m / self.vol
+        if self.n == 1.0:
+            p = rho * self.rt
+        else:
+            p = self.p_atm * (np.maximum(rho, 0.0) / self.rho_atm) ** self.n
+        if self.act_idx.size:
+            p[self.act_idx] = self._invert(m[self.act_idx])
+        return p
+
+    def _law_sums(self, P: np.ndarray):
+        """Σ Vm and Σ C of the membranes of every actuator node at gauge pressures P (one
+        vectorised call per distinct law object)."""
+        vm = np.zeros_like(P)
+        cm = np.zeros_like(P)
+        for law, rows in self.groups:
+            cap = law.dp_max_pa
+            x = np.clip(P[rows], -cap, cap)
+            vm[rows] += np.asarray(law.volume_m3(x), dtype=float)
+            cm[rows] += np.asarray(law.compliance_m3_per_pa(x), dtype=float)
+        return vm, cm
+
+    def _invert(self, m: np.ndarray) -> np.ndarray:
+        """p of the actuator nodes with ρ(p)(V + Vm(p − p_atm)) = m: Newton from the last root
+        per node in scalar floats (the FEM law's scalar fast path), a bracketed root find for a
+        node where Newton fails (e.g. the analytic law's cube root at ΔP = 0)."""
+        out = np.empty(m.size)
+        iso = self.n == 1.0
+        rt, p_atm = self.rt, self.p_atm
+        for j in range(m.size):
+            i = int(self.act_idx[j])
+            laws = self.act[i]
+            V = float(self.vol[i])
+            mj = float(m[j])
+            p = float(self.guess[j])
+            ok = False
+            for _ in range(20):
+                P = p - p_atm
+                vm = cm = 0.0
+                for law in laws:
+                    x = min(max(P, -law.dp_max_pa), law.dp_max_pa)
+                    vm += law.volume_m3(x)
+                    cm += law.compliance_m3_per_pa(x)
+                rho = p / rt if iso else self.rho(p)
+                r = rho * (V + vm) - mj
+                if abs(r) <= 1e-13 * mj:
+                    ok = True
+                    break
+                d = (V + vm) / rt + rho * cm if iso else self.drho_dp(p) * (V + vm) + rho * cm
+                if not (math.isfinite(d) and d > 0):
+                    break
+                p_new = p - r / d
+                if not p_new > 0:
+                    break
+                p = p_new
+            if not ok:
+                p = self._invert_scalar(j, mj)
+            out[j] = p
+        self.guess = out
+        return out
+
+    def invert_series(self, i: int, m: np.ndarray) -> np.ndarray:
+        """Absolute pressure of actuator node i for each of the masses ``m`` (vectorised Newton
+        from the gas-only pressure, scalar root finds where it does not converge)."""
+        V = self.vol[i]
+        laws = self.act[i]
+        p = np.maximum(m / V * self.rt, 0.5 * self.p_atm)
+        for _ in range(50):
+            P = p - self.p_atm
+            vm = sum(np.asarray(law.volume_m3(np.clip(P, -law.dp_max_pa, law.dp_max_pa)), float) for law in laws)
+            cm = sum(np.asarray(law.compliance_m3_per_pa(np.clip(P, -law.dp_max_pa, law.dp_max_pa)), float)
+                     for law in laws)
+            d = self.drho_dp(p) * (V + vm) + self.rho(p) * cm
+            if not np.all(np.isfinite(d) & (d > 0)):
+                break
+            r = self.rho(p) * (V + vm) - m
+            if np.all(np.abs(r) <= 1e-13 * m):
+                return p
+            p = np.maximum(p - r / d, 0.5 * p)
+        j = int(np.flatnonzero(self.act_idx == i)[0])
+        return np.array([self._invert_scalar(j, float(x)) for x in m])
+
+    def _invert_scalar(self, j: int, m: float) -> float:
+        i = int(self.act_idx[j])
+        V = self.vol[i]
+        f = lambda p: self.rho(p) * (V + self._vm(i, p - self.p_atm)) - m  # noqa: E731
+        return brentq(f, 0.2 * self.p_atm, 20.0 * self.p_atm, xtol=1e-14 * self.p_atm, rtol=1e-14)
+
+    def stored_mass(self, p_abs: np.ndarray) -> np.ndarray:
+        return np.array([self.rho(p_abs[i]) * (self.vol[i] + self._vm(i, p_abs[i] - self.p_atm))
+                         for i in range(self.asm.n_nodes)])
+
+    # flows -----------------------------------------------------------------------------------
+    def valve_flow(self, k: int, p_out: float) -> float:
+        """Signed ṁ from the valve's active port (supply or vent) into its outlet node [kg/s]."""
+        sv = self.net.solenoids[k]
+        p_b = self.sup_abs[k] if self.valve_state[k] else self.p_atm
+        r = self.asm.valve_series_r[k]
+        if sv.flow == "poppet":
+            return sv.law.mass_flow_kg_s(p_b, p_out, sv.opening, ri_pa_s_per_m3=r, channel_after=True)
+        if r == 0.0 or p_b == p_out:
+            return sv.law.mass_flow_kg_s(p_b, p_out, self.net.gas.temperature_k)
+        c = 1.0 / (2.0 * self.rt * r)
+        g = lambda pm: sv.law.mass_flow_kg_s(p_b, pm, self.net.gas.temperature_k) - c * (pm * pm - p_out * p_out)  # noqa: E731
+        pm = brentq(g, min(p_b, p_out), max(p_b, p_out), xtol=1e-13 * p_b, rtol=1e-14)
+        return c * (pm * pm - p_out * p_out)
+
+    def rhs(self, t, y):
+        n = self.asm.n_nodes
+        m = y[:n] * self.m0
+        p = self.pressures(m)
+        a, b = self.asm.link_a, self.asm.link_b
+        md = self.coef * (p[a] * p[a] - p[b] * p[b])
+        dm = np.bincount(b, md, minlength=n) - np.bincount(a, md, minlength=n)
+        sup = vent = 0.0
+        for k, i in enumerate(self.asm.valve_node):
+            q = self.valve_flow(k, float(p[i]))
+            dm[i] += q
+            if self.valve_state[k]:
+                sup += q
+            else:
+                vent -= q
+        out = np.empty(n + 2)
+        out[:n] = dm / self.m0
+        out[n] = sup / self.M0
+        out[n + 1] = vent / self.M0
+        return out
+
+
+@dataclass(eq=False)
+class NetworkSolution:
+    """The integrated network: dense solution per segment and what the outputs need (SI)."""
+
+    asm: Assembly
+    physics: _Physics
+    t_end_s: float
+    seg_bounds: list[float]
+    seg_sols: list
+    switches: list[tuple[int, float, float, bool]]   # (solenoid, t_command, t_switch, state)
+    stats: dict = field(default_factory=dict)
+
+    def y_at(self, t) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty((self.asm.n_nodes + 2, t.size))
+        for j, tj in enumerate(t):
+            k = min(max(bisect_right(self.seg_bounds, tj) - 1, 0), len(self.seg_sols) - 1)
+            out[:, j] = self.seg_sols[k](tj)
+        return out
+
+    def masses_at(self, t) -> np.ndarray:
+        y = self.y_at(t)
+        return y[:-2] * self.physics.m0[:, None]
+
+    def pressure_gauge_at(self, t) -> np.ndarray:
+        """Gauge pressure of every node [Pa], shape (nodes, times)."""
+        m = self.masses_at(t)
+        return np.column_stack([self.physics.pressures(m[:, j].copy()) for j in range(m.shape[1])]) - \
+            self.physics.p_atm
+
+    def node_pressure(self, i: int, t: float) -> float:
+        return float(self.pressure_gauge_at(t)[i, 0])
+
+    def mass_balance(self) -> dict:
+        """Stored-mass change against the net supplied mass over the run (kg)."""
+        y0, y1 = self.y_at(0.0)[:, 0], self.y_at(self.t_end_s)[:, 0]
+        n = self.asm.n_nodes
+        stored = float(np.dot(y1[:n] - y0[:n], self.physics.m0))
+        inflow = float((y1[n] - y0[n]) * self.physics.M0 - (y1[n + 1] - y0[n + 1]) * self.physics.M0)
+        through = float((y1[n] + y1[n + 1]) * self.physics.M0)
+        scale = max(abs(stored), abs(inflow), through, 1e-300)
+        return {"stored_change_kg": stored, "net_inflow_kg": inflow, "supplied_kg": float(y1[n] * self.physics.M0),
+                "vented_kg": float(y1[n + 1] * self.physics.M0), "relative_error": abs(stored - inflow) / scale}
+
+
+def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progress=None) -> NetworkSolution:
+    """Integrate ``net`` over [0, t_end] from rest (module docstring)."""
+    if method not in ("BDF", "Radau"):
+        raise ValueError(f"`method` = {method!r}; allowed: 'BDF', 'Radau'")
+    ph = _Physics(net, asm)
+    switches = []
+    for k, sv in enumerate(net.solenoids):
+        for tc, ts, s in sv.actual_switches(t_end_s):
+            switches.append((k, tc, ts, s))
+    switches.sort(key=lambda x: (x[2], x[0]))
+    bounds = sorted({0.0, t_end_s} | {ts for _, _, ts, _ in switches if 0.0 < ts < t_end_s})
+    n = asm.n_nodes
+    y = np.ones(n + 2)
+    y[n:] = 0.0
+    sparsity = asm.sparsity()
+    sols = []
+    stats = {"states": n + 2, "nodes": n, "segments": len(bounds) - 1, "steps": 0, "nfev": 0, "njev": 0, "nlu": 0}
+    t0 = time.perf_counter()
+    sw = 0
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        while sw < len(switches) and switches[sw][2] <= a:
+            ph.valve_state[switches[sw][0]] = switches[sw][3]
+            sw += 1
+        try:
+            sol = solve_ivp(ph.rhs, (a, b), y, method=method, jac_sparsity=sparsity, dense_output=True,
+                            rtol=net.rtol, atol=net.atol)
+        except (FloatingPointError, ValueError, ZeroDivisionError) as exc:
+            raise NetworkSolveError(f"solve_ivp ({method}) stopped in [{a * 1e3:.6g}, {b * 1e3:.6g}] ms: {exc}") from exc
+        if not sol.success:
+            raise NetworkSolveError(f"solve_ivp ({method}) failed in [{a * 1e3:.6g}, {b * 1e3:.6g}] ms: {sol.message}")
+        y = sol.y[:, -1].copy()
+        sols.append(sol.sol)
+        stats["steps"] += int(sol.t.size - 1)
+        stats["nfev"] += int(sol.nfev)
+        stats["njev"] += int(sol.njev)
+        stats["nlu"] += int(sol.nlu)
+        if progress is not None:
+            progress(1, t_ms=f"{b * 1e3:.4g}")
+    stats["wall_s"] = time.perf_counter() - t0
+    return NetworkSolution(asm, ph, t_end_s, bounds[:-1], sols, switches, stats)
