@@ -18,8 +18,9 @@ Radau preserve linear invariants to round-off, which the mass-balance check repo
 
 Switching: the valve states are piecewise constant, so the run is split at every actual switch
 (command + delay) and :func:`scipy.integrate.solve_ivp` (BDF by default, or Radau) restarts
-there, with the sparse Jacobian pattern of :meth:`Assembly.sparsity` (finite differences by
-column groups). Crossing times are read from the solvers' dense output by root finding.
+there, with a sparse Jacobian on the pattern of :meth:`Assembly.sparsity` (finite differences
+by column groups, :class:`_GroupedJacobian`; its evaluations count in ``nfev`` only as RHS calls
+made by the Jacobian, reported as ``njev``). Crossing times are read from the solvers' dense output by root finding.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.sparse import csc_matrix
 from scipy.optimize import brentq
 
 from .assembly import Assembly
@@ -200,7 +202,7 @@ class _Physics:
         p = self.pressures(m)
         a, b = self.asm.link_a, self.asm.link_b
         md = self.coef * (p[a] * p[a] - p[b] * p[b])
-        dm = np.bincount(b, md, minlength=n) - np.bincount(a, md, minlength=n)
+        dm = (np.bincount(b, md, minlength=n) - np.bincount(a, md, minlength=n)).astype(float)
         sup = vent = 0.0
         for k, i in enumerate(self.asm.valve_node):
             q = self.valve_flow(k, float(p[i]))
@@ -261,6 +263,52 @@ class NetworkSolution:
                 "vented_kg": float(y1[n + 1] * self.physics.M0), "relative_error": abs(stored - inflow) / scale}
 
 
+class _GroupedJacobian:
+    """Sparse finite-difference Jacobian of the RHS on the pattern of :meth:`Assembly.sparsity`
+    (Curtis, Powell & Reid 1974: columns that share no row are perturbed together, so a
+    Jacobian costs one RHS per colour, about 3 for a chain). The quadrature states' columns are
+    structurally zero and are not perturbed (scipy's own num_jac would keep enlarging its step
+    for such columns until it overflows on long runs)."""
+
+    def __init__(self, fun, pattern, n_free: int):
+        self.fun = fun
+        pat = pattern.tocsc()
+        self.n = pat.shape[0]
+        self.rows = [pat.indices[pat.indptr[j]:pat.indptr[j + 1]] for j in range(n_free)]
+        row_sets = [set(r.tolist()) for r in self.rows]
+        groups: list[list[int]] = []
+        used: list[set] = []
+        for j in range(n_free):
+            for g, u in zip(groups, used):
+                if not (row_sets[j] & u):
+                    g.append(j)
+                    u |= row_sets[j]
+                    break
+            else:
+                groups.append([j])
+                used.append(set(row_sets[j]))
+        self.groups = [np.array(g, dtype=int) for g in groups]
+        self.coo_rows = np.concatenate([self.rows[j] for j in range(n_free)]) if n_free else np.zeros(0, int)
+        self.coo_cols = np.concatenate([np.full(self.rows[j].size, j) for j in range(n_free)]) if n_free else \
+            np.zeros(0, int)
+        self.evaluations = 0
+
+    def __call__(self, t, y):
+        f0 = self.fun(t, y)
+        vals = np.empty(self.coo_rows.size)
+        pos = np.concatenate([[0], np.cumsum([r.size for r in self.rows])])
+        for g in self.groups:
+            h = 1.5e-8 * np.maximum(np.abs(y[g]), 1.0)
+            yp = y.copy()
+            yp[g] += h
+            h = yp[g] - y[g]  # the step actually taken
+            df = self.fun(t, yp) - f0
+            for j, hj in zip(g, h):
+                vals[pos[j]:pos[j + 1]] = df[self.rows[j]] / hj
+        self.evaluations += 1
+        return csc_matrix((vals, (self.coo_rows, self.coo_cols)), shape=(self.n, self.n))
+
+
 def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progress=None) -> NetworkSolution:
     """Integrate ``net`` over [0, t_end] from rest (module docstring)."""
     if method not in ("BDF", "Radau"):
@@ -275,7 +323,7 @@ def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progre
     n = asm.n_nodes
     y = np.ones(n + 2)
     y[n:] = 0.0
-    sparsity = asm.sparsity()
+    jac = _GroupedJacobian(ph.rhs, asm.sparsity(), n)
     sols = []
     stats = {"states": n + 2, "nodes": n, "segments": len(bounds) - 1, "steps": 0, "nfev": 0, "njev": 0, "nlu": 0}
     t0 = time.perf_counter()
@@ -285,7 +333,7 @@ def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progre
             ph.valve_state[switches[sw][0]] = switches[sw][3]
             sw += 1
         try:
-            sol = solve_ivp(ph.rhs, (a, b), y, method=method, jac_sparsity=sparsity, dense_output=True,
+            sol = solve_ivp(ph.rhs, (a, b), y, method=method, jac=jac, dense_output=True,
                             rtol=net.rtol, atol=net.atol)
         except (FloatingPointError, ValueError, ZeroDivisionError) as exc:
             raise NetworkSolveError(f"solve_ivp ({method}) stopped in [{a * 1e3:.6g}, {b * 1e3:.6g}] ms: {exc}") from exc
@@ -300,4 +348,6 @@ def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progre
         if progress is not None:
             progress(1, t_ms=f"{b * 1e3:.4g}")
     stats["wall_s"] = time.perf_counter() - t0
+    stats["jacobian_colours"] = len(jac.groups)
+    stats["nfev_jacobian"] = jac.evaluations * (len(jac.groups) + 1)
     return NetworkSolution(asm, ph, t_end_s, bounds[:-1], sols, switches, stats)

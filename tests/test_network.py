@@ -1,0 +1,163 @@
+"""Control networks (issue 13): the TBC as the one-node special case, gas mass conservation for
+every example, convergence of a blocked line to the diffusion-equation series, and the file's
+validation. The examples run with the linear-fit membrane law (1.284 µm/kPa, eq 5) instead of
+the FEM curve, to keep the suite fast; the FEM law enters through the same MembraneLaw interface."""
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cfd_surrogate.calibration import calibrate_valve
+from coupling.compliance import LinearFitLaw
+from coupling.flow import CompressibleValveFlow
+from coupling.network import NetworkError, load_network, network_from_mapping, template_text
+from coupling.network.elements import mode_rate_error, segments_for_accuracy
+from coupling.network.schedule import Schedule
+from coupling.tbc import SystemModel, simulate_transient
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
+
+
+def _one_actuator(on_ms=(0.0,), off_ms=(), t_end_ms=0.0):
+    return {
+        "network": {"name": "one", "t_end_ms": t_end_ms},
+        "supply": [{"name": "sup", "pressure_kpa": 80}],
+        "vent": [{"name": "atm"}],
+        "solenoid": [{"name": "sv", "supply": "sup", "vent": "atm", "outlet": "out", "flow": "poppet",
+                      "calibration": "A", "opening": 0.8, "on_ms": list(on_ms), "off_ms": list(off_ms)}],
+        "channel": [{"name": "ch", "from": "out", "length_um": 3000, "width_um": 100, "height_um": 100,
+                     "model": "lumped"}],
+        "actuator": [{"name": "v", "channel": "ch", "position_um": 3000, "preset": "physical",
+                      "membrane_law": "linear_fit"}],
+    }
+
+
+def _tbc(direction):
+    model = SystemModel.physical(start_pressure_pa=0.0, rtol=1e-11, atol=1e-14)
+    valve = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=model.ri_pa_s_per_m3, gas=model.gas)
+    flow = CompressibleValveFlow(valve, 0.8, model.ri_pa_s_per_m3)
+    return simulate_transient(LinearFitLaw(), flow, model, supply_pa=80e3, direction=direction)
+
+
+def test_one_actuator_network_reproduces_the_tbc_transient():
+    """supply → valve → channel → actuator (channel lumped as the TBC lumps it) = simulate_transient."""
+    tr = _tbc("inflate")
+    net = network_from_mapping(_one_actuator(t_end_ms=tr.t_end_s * 1e3), cache_dir=None)
+    net = dataclasses.replace(net, rtol=1e-11, atol=1e-14)
+    res = net.simulate()
+    i = res.actuator_node("v")
+    p = res.solution.pressure_gauge_at(tr.t_s)[i]
+    err = np.max(np.abs(p - tr.p2_gauge_pa)) / 80e3
+    assert err < 1e-6, err
+    assert res.assembly.n_nodes == 1  # the valve outlet joined the chamber: the TBC's one node
+
+
+def test_one_actuator_network_reproduces_the_tbc_venting():
+    tr = _tbc("deflate")
+    t_off = 1.0  # ≈ 100 time constants: inflated to equilibrium before venting
+    net = network_from_mapping(_one_actuator(off_ms=[t_off * 1e3], t_end_ms=(t_off + tr.t_end_s) * 1e3), cache_dir=None)
+    net = dataclasses.replace(net, rtol=1e-11, atol=1e-14)
+    res = net.simulate()
+    p = res.solution.pressure_gauge_at(t_off + tr.t_s)[res.actuator_node("v")]
+    assert np.max(np.abs(p - tr.p2_gauge_pa)) / 80e3 < 1e-6
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_examples_conserve_gas_mass(path):
+    res = load_network(path, cache_dir=None, law_override="linear_fit").simulate()
+    mb = res.mass_balance
+    assert mb["supplied_kg"] > 0 and mb["vented_kg"] > 0
+    assert abs(mb["stored_change_kg"] - mb["net_inflow_kg"]) <= 1e-9 * max(mb["supplied_kg"], abs(mb["stored_change_kg"]))
+    # and every actuator closes and opens in every event of the example's schedule
+    assert res.events and res.all_reached()
+
+
+def test_stored_mass_is_the_membrane_and_gas_inventory():
+    """The node masses the solver carries equal ρ(p)(V + Vm(P)) of the pressures it reports."""
+    res = load_network(EXAMPLES[0], cache_dir=None, law_override="linear_fit").simulate(t_end_s=0.05)
+    sol = res.solution
+    m = sol.masses_at(0.03)[:, 0]
+    p = sol.pressure_gauge_at(0.03)[:, 0] + sol.physics.p_atm
+    np.testing.assert_allclose(sol.physics.stored_mass(p), m, rtol=1e-12)
+
+
+def _blocked_line(n, dp=1.0):
+    data = {
+        "network": {"name": "blocked", "t_end_ms": 60, "rtol": 1e-11, "atol": 1e-15},
+        "supply": [{"name": "sup", "pressure_kpa": dp / 1e3}],
+        "vent": [{"name": "atm"}],
+        "solenoid": [{"name": "sv", "supply": "sup", "vent": "atm", "outlet": "a", "flow": "iso6358",
+                      "sonic_conductance_dm3_s_bar": 10, "critical_ratio": 0.5, "on_ms": [0]}],
+        "tube": [{"name": "t", "from": "a", "length_mm": 1000, "bore_mm": 0.5, "segments": n}],
+    }
+    return network_from_mapping(data, cache_dir=None)
+
+
+def test_blocked_line_converges_to_the_diffusion_series():
+    """Small step at one end, closed at the other: p(L, t)/Δ = 1 − Σ 4(−1)^k/((2k+1)π)
+    exp(−(2k+1)²π² t/(4 R C)) with R = 8μL/(πr⁴), C = V/p_atm (isothermal linearisation)."""
+    net = _blocked_line(5)
+    line = net.lines[0]
+    R = line.resistance_pa_s_per_m3(net.gas.viscosity_pa_s)
+    RC = R * line.volume_m3() / net.p_atm_pa
+    t = np.linspace(0.02, 3.0, 150) * RC
+    k = np.arange(400)[:, None]
+    exact = 1 - np.sum(4 * (-1.0) ** k / ((2 * k + 1) * math.pi)
+                       * np.exp(-(2 * k + 1) ** 2 * math.pi ** 2 * t[None, :] / (4 * RC)), axis=0)
+    errors = {}
+    for n in (5, 10, 20, 40):
+        res = _blocked_line(n).simulate(t_end_s=t[-1] * 1.01)
+        end = res.assembly.node("t:end")
+        p = res.solution.pressure_gauge_at(t)[end] / 1.0
+        errors[n] = float(np.max(np.abs(p - exact)))
+    orders = [math.log2(errors[a] / errors[2 * a]) for a in (5, 10, 20)]
+    assert all(1.8 < q < 2.2 for q in orders), (errors, orders)
+    chosen = segments_for_accuracy(0.01)
+    assert chosen == 5 and errors[chosen] < 0.01
+
+
+def test_segment_rule():
+    assert mode_rate_error(5) < 0.01 < mode_rate_error(4)
+    assert segments_for_accuracy(1e-3) > segments_for_accuracy(1e-2)
+
+
+def test_phase_schedule_commands():
+    s = Schedule("phases", frequency_hz=1.0, phases=("101", "100", "110", "010", "011", "001"), column=0)
+    cmds = s.commands(2.0)
+    assert cmds == [(0.0, True), (pytest.approx(3 / 6), False), (1.0, True), (pytest.approx(1.5), False)]
+    s2 = Schedule("periodic", frequency_hz=10.0, duty=0.25)
+    assert [c[1] for c in s2.commands(0.2)] == [True, False, True, False]
+    assert s2.commands(0.2)[1][0] == pytest.approx(0.025)
+
+
+@pytest.mark.parametrize("change, message", [
+    (("network", "accuracy", 0.7), "`network.accuracy` = 0.7 is outside the allowed range: 0 < accuracy < 0.5"),
+    (("supply", "pressure_kpa", -1), "`supply[0].pressure_kpa` = -1 is outside the allowed range: > 0"),
+    (("channel", "width_um", 0), "`channel[0].width_um` = 0 is outside the allowed range: > 0"),
+    (("solenoid", "colour", "red"), "`solenoid[0].colour` is not a known key"),
+    (("actuator", "channel", "nowhere"), "`channel` = 'nowhere' is not a [[channel]]"),
+    (("actuator", "position_um", 9000), "`position_um` = 9000 is outside the allowed range 0 … 3000"),
+    (("solenoid", "frequency_hz", 5), "give exactly one schedule"),
+])
+def test_validation_errors_name_the_key(change, message):
+    data = _one_actuator(t_end_ms=10)
+    sec, key, value = change
+    (data[sec] if sec == "network" else data[sec][0])[key] = value
+    with pytest.raises(NetworkError) as exc:
+        network_from_mapping(data, cache_dir=None).simulate()
+    assert message in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_template_lists_every_key_and_parses():
+    from coupling.network.spec import SECTIONS
+
+    text = template_text()
+    tomllib.loads(text)
+    for sec, keys in SECTIONS.items():
+        for k in keys:
+            assert f"\n{k.toml} = " in text, (sec, k.toml)
