@@ -8,18 +8,27 @@ error ends with a one-line message and a non-zero exit status. Tests call :func:
 from __future__ import annotations
 
 import dataclasses
+import logging
+import signal
 import sys
 from contextlib import contextmanager
 from pathlib import Path
 
 import click
+from tqdm import tqdm
 
+from coupling.build import system_inputs
 from coupling.design import Design, design_toml, load_design, preset
+from coupling.files._atomic import atomic_write_text
+from coupling.files.gci import gci_summary
+from coupling.mesh_convergence import convergence_stage
+from coupling.options import RunOptions
+from coupling.pipeline import membrane_stage, mesh_stage, response_stage, run, valve_stage, versions
+from coupling.sweep.run import run_sweep
+from coupling.sweep.spec import load_study, study_template
 
 
 def _version_text() -> str:
-    from coupling.study import versions
-
     v = versions()
     return (f"pneumact {v['pneumact']} (gmsh {v['gmsh']}, scikit-fem {v['scikit-fem']}, "
             f"Python {v['python']})")
@@ -73,8 +82,6 @@ def resolve_out(design: Design, out_dir: Path | None) -> Path:
 @contextmanager
 def progress(total: int | None, desc: str, quiet: bool):
     """A tqdm bar as a callback ``update(n=1, **postfix)``; silent with ``-q``."""
-    from tqdm import tqdm
-
     bar = tqdm(total=total, desc=desc, disable=quiet, unit="step", leave=True, dynamic_ncols=True)
 
     def update(n: int = 1, **postfix) -> None:
@@ -105,8 +112,6 @@ def report(quiet: bool, paths) -> None:
 @click.option("--force", is_flag=True, help="Overwrite an existing file.")
 def init_cmd(path: Path, preset_name: str, force: bool) -> None:
     """Write a commented design file to start from (every key, its unit and allowed range)."""
-    from coupling.tables import atomic_write_text
-
     if path.exists() and not force:
         raise click.ClickException(f"{path} exists; use --force to overwrite")
     d = dataclasses.replace(preset(preset_name), name=path.stem)
@@ -118,8 +123,6 @@ def init_cmd(path: Path, preset_name: str, force: bool) -> None:
 @design_options(with_level=False)
 def valve_cmd(design_file, preset_name, out_dir, quiet) -> None:
     """Valve surrogate: calibrate, tabulate Rv(opening, ΔP), write valve_map.csv and figures."""
-    from coupling.study import valve_stage
-
     design = resolve_design(design_file, preset_name)
     out = resolve_out(design, out_dir)
     stage = valve_stage(design, out)
@@ -136,8 +139,14 @@ def _progress_factory(quiet: bool):
     return lambda total, desc: progress(total, desc, quiet)
 
 
+def run_options(cache_dir: Path | None, refresh_cache: bool = False, quiet: bool = False,
+                figures: bool = True) -> RunOptions:
+    """The :class:`RunOptions` of a subcommand's ``--cache/--refresh-cache/-q/--no-figures``."""
+    return RunOptions(cache_dir=cache_dir, refresh=refresh_cache, progress=_progress_factory(quiet), figures=figures)
+
+
 _cache_options = [
-    click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("meshes"),
+    click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=RunOptions.cache_dir,
                  show_default=True, help="Cache folder for meshes and FEM curves."),
     click.option("--refresh-cache", is_flag=True, help="Recompute the FEM curve even if it is cached."),
 ]
@@ -155,12 +164,9 @@ def cache_options(f):
 @click.option("--no-figures", is_flag=True, help="Tables only (faster).")
 def run_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh_cache, no_figures) -> None:
     """The main job: membrane FEM, valve map, transients, response times, summary."""
-    from coupling.study import run
-
     design = resolve_design(design_file, preset_name, level)
     out = resolve_out(design, out_dir)
-    res = run(design, out, cache_dir=cache_dir, refresh_cache=refresh_cache,
-              progress_factory=_progress_factory(quiet), figures=not no_figures)
+    res = run(design, out, run_options(cache_dir, refresh_cache, quiet, not no_figures))
     _report_cases(res.response, quiet)
     if not quiet:
         for name, st in res.stages.items():
@@ -194,8 +200,6 @@ def _csv_floats(text: str | None, name: str, factor: float = 1.0):
 def respond_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh_cache, membrane_csv, law,
                 valve_csv, openings, supplies_kpa, no_figures) -> None:
     """System model: chamber transients and response times -> transients.csv, response.csv, figures."""
-    from coupling.study import membrane_law_of, membrane_stage, response_stage, valve_of
-
     design = resolve_design(design_file, preset_name, level)
     changes = {}
     if membrane_csv is not None:
@@ -213,13 +217,12 @@ def respond_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refr
         changes["operation"] = dataclasses.replace(design.operation, **op)
     design = dataclasses.replace(design, **changes)  # validated again
     out = resolve_out(design, out_dir)
+    options = run_options(cache_dir, refresh_cache, quiet, not no_figures)
     curve = None
     if design.system.membrane_law == "fem":
-        curve = membrane_stage(design, None, cache_dir=cache_dir, refresh_cache=refresh_cache,
-                               progress_factory=_progress_factory(quiet)).curve
-    valve = valve_of(design)
-    study, paths = response_stage(design, out, membrane_law_of(design, curve), valve,
-                                  progress_factory=_progress_factory(quiet), figures=not no_figures)
+        curve = membrane_stage(design, None, options).curve
+    study, paths = response_stage(design, out, system_inputs(design, curve),
+                                  options)
     _report_cases(study, quiet)
     report(quiet, paths.values())
 
@@ -242,14 +245,11 @@ def _report_cases(study, quiet: bool) -> None:
 @click.option("--no-figures", is_flag=True, help="Tables only.")
 def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_cache, levels, no_figures) -> None:
     """Mesh-convergence study: Richardson extrapolation, observed order and GCI per pressure."""
-    from coupling.mesh_convergence import convergence_stage, gci_summary
-
     design = resolve_design(design_file, preset_name)
     out = resolve_out(design, out_dir)
     lv = [int(v) for v in _csv_floats(levels, "--levels")]
-    result, best, reason, paths = convergence_stage(design, lv, out, cache_dir=cache_dir,
-                                                    progress_factory=_progress_factory(quiet),
-                                                    figures=not no_figures)
+    result, best, reason, paths = convergence_stage(design, lv, out,
+                                                    run_options(cache_dir, refresh_cache, quiet, not no_figures))
     if not quiet:
         for level, band in gci_summary(result)["by_level"].items():
             click.echo(f"level {level} ({band['source']}):")
@@ -265,12 +265,9 @@ def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_ca
 @cache_options
 def membrane_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh_cache) -> None:
     """Membrane FEM sweep: membrane.csv, membrane.vtu and the deflection/volume figures."""
-    from coupling.study import membrane_stage
-
     design = resolve_design(design_file, preset_name, level)
     out = resolve_out(design, out_dir)
-    st = membrane_stage(design, out, cache_dir=cache_dir, refresh_cache=refresh_cache,
-                        progress_factory=_progress_factory(quiet))
+    st = membrane_stage(design, out, run_options(cache_dir, refresh_cache, quiet))
     if not quiet:
         c = st.curve
         click.echo(f"FEM curve to {c.dp_max_pa / 1e3:g} kPa ({c.stop_reason}); "
@@ -283,11 +280,9 @@ def membrane_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, ref
 @cache_options
 def mesh_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh_cache) -> None:
     """Build (or reuse) the graded quarter-membrane mesh and write it as mesh.vtu."""
-    from coupling.study import mesh_stage
-
     design = resolve_design(design_file, preset_name, level)
     out = resolve_out(design, out_dir)
-    mm, path = mesh_stage(design, out, cache_dir=cache_dir, progress_factory=_progress_factory(quiet))
+    mm, path = mesh_stage(design, out, run_options(cache_dir, quiet=quiet))
     settings = mm.settings
     if not quiet:
         s = mm.stats
@@ -314,11 +309,6 @@ def mesh_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh
 def sweep_cmd(study_file, template, out_dir, scheduler_address, n_workers, serial, retry_failed, no_figures,
               cache_dir, refresh_cache, quiet) -> None:
     """Design sweep: a base design plus parameter axes -> sweep.csv and figures (resumable)."""
-    import logging
-
-    from coupling.sweep_spec import load_study, study_template
-    from coupling.sweep_study import run_sweep
-
     # the in-process Dask scheduler logs every worker at INFO: keep the terminal to the bar
     logging.getLogger("distributed").setLevel(logging.WARNING)
     if template:
@@ -331,8 +321,7 @@ def sweep_cmd(study_file, template, out_dir, scheduler_address, n_workers, seria
     spec = load_study(study_file)
     out = out_dir if out_dir is not None else Path("results") / spec.name
     res = run_sweep(spec, out, scheduler_address=scheduler_address, n_workers=n_workers, serial=serial,
-                    cache_dir=cache_dir, refresh_cache=refresh_cache, retry_failed=retry_failed,
-                    progress_factory=_progress_factory(quiet), figures=False if no_figures else None)
+                    retry_failed=retry_failed, options=run_options(cache_dir, refresh_cache, quiet, not no_figures))
     if not quiet:
         click.echo(f"{len(res.points)} points: {res.n_ok} ok, {res.n_failed} failed "
                    f"({len(res.computed)} computed, {len(res.skipped)} from earlier runs) in {res.seconds:.1f} s")
@@ -341,14 +330,10 @@ def sweep_cmd(study_file, template, out_dir, scheduler_address, n_workers, seria
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
-    import logging
-
     # library warnings are shown once, briefly; the per-case ones of the response study are
     # summarised by the commands themselves and recorded in response.csv
-    import signal
-
     logging.basicConfig(level=logging.WARNING, format="pneumact: %(levelname)s: %(message)s")
-    logging.getLogger("coupling.response").setLevel(logging.ERROR)
+    logging.getLogger("coupling.system.response").setLevel(logging.ERROR)
 
     def terminate(signum, frame):  # `kill` ends a run like Ctrl-C: cleanup and run.json happen
         raise KeyboardInterrupt
