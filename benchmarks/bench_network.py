@@ -29,13 +29,14 @@ def main() -> None:
     args = ap.parse_args()
 
     from coupling.network import load_network
+    from coupling.options import RunOptions
 
     print(f"{platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"load average {os.getloadavg()[0]:.2f}")
     cases = [("peristaltic_pump (10 cycles)", ROOT / "examples/peristaltic_pump.toml", {"cycles": 10}),
              ("eight_valve_line", ROOT / "examples/eight_valve_line.toml", {})]
     for label, path, kw in cases:
-        net = load_network(path, cache_dir=Path(args.cache), law_override=args.law or None)
+        net = load_network(path, options=RunOptions(cache_dir=Path(args.cache)), law_override=args.law or None)
         walls = []
         for _ in range(args.repeat):
             t0 = time.perf_counter()

@@ -34,6 +34,7 @@ COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
     ("coupling.pipeline",),                  # the stages and `pneumact run`
     ("coupling.mesh_convergence",),          # `pneumact converge`
     ("coupling.sweep",),                     # `pneumact sweep`
+    ("coupling.network",),                   # `pneumact network`: control networks (issue 13)
     ("coupling.cli",),                       # the command line
 )
 

@@ -10,7 +10,7 @@ r"""The elements of a pneumatic control network (SI), as loaded and validated by
   (eq 2's rectangular-duct R, :func:`cfd_surrogate.channel.channel_resistance`), with its gas
   volume; distributed into N segments (:func:`segments_for_accuracy`), or ``lumped`` as the TBC
   model lumps its channel (resistance in series with the upstream valve, volume at the downstream
-  end: the network's one-node special case reproduces :func:`coupling.tbc.simulate_transient`).
+  end: the network's one-node special case reproduces :func:`coupling.system.tbc.simulate_transient`).
 - :class:`Actuator` -- a membrane valve of a design (its chamber gas volume and its membrane
   law, built by the system model's own code) at a position along a channel.
 
@@ -121,7 +121,7 @@ class Line:
 class Actuator:
     """A membrane valve at ``position_m`` along channel ``channel``.
 
-    ``law`` is a :class:`coupling.compliance.MembraneLaw`; ``chamber_volume_m3`` the gas
+    ``law`` is a :class:`coupling.system.compliance.MembraneLaw`; ``chamber_volume_m3`` the gas
     chamber under the membrane (la·wa·ha + dead volume of its design); ``closing_pressure_pa``
     the chamber gauge pressure at which the valve counts as closed (``None``: the network's
     ``close_fraction`` of the supply), ``opening_pressure_pa`` likewise for open.

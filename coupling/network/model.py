@@ -15,11 +15,19 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from cfd_surrogate.calibration import calibrate_valve
+from cfd_surrogate.channel import channel_resistance
 from cfd_surrogate.gas import Gas
 from cfd_surrogate.iso6358 import Iso6358Valve
+from coupling.build import membrane_law_of
+from coupling.options import RunOptions
+from coupling.pipeline import membrane_stage
 
+from .assembly import assemble
 from .elements import Actuator, Line, Solenoid, Supply, Vent
+from .metrics import evaluate
 from .schedule import Schedule
+from .solve import integrate
 from .spec import NetworkError, parse_network, read_network_toml
 
 __all__ = ["Network", "load_network", "network_from_mapping"]
@@ -96,20 +104,15 @@ class Network:
                  progress=None):
         """Integrate from rest and evaluate every actuator's switching events
         (:func:`coupling.network.metrics.evaluate`)."""
-        from .assembly import assemble
-        from .metrics import evaluate
-        from .solve import integrate
-
         t_end = t_end_s if t_end_s is not None else self.run_length_s(cycles)
         asm = assemble(self)
         sol = integrate(self, asm, t_end, method=method, progress=progress)
         return evaluate(self, sol)
 
 
-def _law_for(design, override: str, level: int, cache_dir, curves: dict):
-    """The membrane law of a design through the pipeline's own builders."""
-    from coupling.study import membrane_law_of, membrane_stage
-
+def _law_for(design, override: str, level: int, options: RunOptions, curves: dict):
+    """The membrane law of a design through the pipeline's own builders (the FEM curve from
+    :func:`coupling.pipeline.membrane_stage`, cached; the law from :func:`coupling.build.membrane_law_of`)."""
     if override:
         design = replace(design, system=replace(design.system, membrane_law=override))
     if level >= 0:
@@ -121,17 +124,17 @@ def _law_for(design, override: str, level: int, cache_dir, curves: dict):
     if design.system.membrane_law == "fem":
         key = design.fem_key()
         if key not in curves:
-            curves[key] = membrane_stage(design, None, cache_dir=cache_dir).curve
+            curves[key] = membrane_stage(design, None, options).curve
         curve = curves[key]
     curves[lkey] = membrane_law_of(design, curve)  # one law object per distinct design
     return design, curves[lkey]
 
 
 def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path | None = None,
-                         cache_dir: Path | None = Path("meshes"), law_override: str | None = None) -> Network:
+                         options: RunOptions = RunOptions(), law_override: str | None = None) -> Network:
     """A :class:`Network` from parsed TOML (validated by :func:`coupling.network.spec.parse_network`).
 
-    ``law_override`` replaces every actuator's membrane law (tests: ``"linear_fit"`` or
+    ``options.cache_dir`` is the FEM cache of the actuators' membranes. ``law_override`` replaces every actuator's membrane law (tests: ``"linear_fit"`` or
     ``"analytic"`` instead of the FEM)."""
     s = parse_network(data, source=source, base_dir=base_dir)
     nw, sch = s["network"], s["schedule"]
@@ -162,9 +165,6 @@ def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path 
             law = Iso6358Valve(t["sonic_conductance_dm3_s_bar"], t["critical_ratio"], t["subsonic_index"],
                                temperature_k=gas.temperature_k)
         else:
-            from cfd_surrogate.calibration import calibrate_valve
-            from cfd_surrogate.channel import channel_resistance
-
             # the surrogate is calibrated to the paper's totals Rw = Ri + Rv with its Table 1 channel
             ri = channel_resistance(3000e-6, 100e-6, 100e-6, gas.viscosity_pa_s)
             law = calibrate_valve(t["calibration"], variant="compressible", ri_pa_s_per_m3=ri, gas=gas,
@@ -178,7 +178,7 @@ def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path 
     curves: dict = {}
     acts = []
     for t in s["actuator"]:
-        design, law = _law_for(t["design_obj"], law_override or t["membrane_law"], t["level"], cache_dir, curves)
+        design, law = _law_for(t["design_obj"], law_override or t["membrane_law"], t["level"], options, curves)
         ch = design.chamber
         acts.append(Actuator(t["name"], t["channel"], t["position_um"], law,
                              ch.length_m * ch.width_m * ch.height_m + ch.dead_volume_m3, design_name=design.name,
@@ -194,7 +194,7 @@ def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path 
         raise NetworkError(f"{source}: {exc}") from None
 
 
-def load_network(path: str | Path, *, cache_dir: Path | None = Path("meshes"),
+def load_network(path: str | Path, *, options: RunOptions = RunOptions(),
                  law_override: str | None = None) -> Network:
     """Read and validate a network file (errors name the file, the key and the range)."""
     path = Path(path)
@@ -202,7 +202,7 @@ def load_network(path: str | Path, *, cache_dir: Path | None = Path("meshes"),
     data.setdefault("network", {})
     if not data["network"].get("name"):
         data["network"]["name"] = path.stem
-    return network_from_mapping(data, source=str(path), base_dir=path.parent, cache_dir=cache_dir,
+    return network_from_mapping(data, source=str(path), base_dir=path.parent, options=options,
                                 law_override=law_override)
 
 

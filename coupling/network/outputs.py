@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling.tables import atomic_write_json, atomic_write_text, write_csv
+from coupling.files._atomic import atomic_open, atomic_write_json, atomic_write_text
+from coupling.files.tables import write_csv
 
 __all__ = ["write_network_outputs", "sample_times"]
 
@@ -176,7 +177,5 @@ def _figures(result, t, P, out_dir: Path) -> dict:
 
 
 def _save(fig, path: Path) -> None:
-    from coupling.tables import atomic_open
-
     with atomic_open(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=110)

@@ -11,15 +11,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cfd_surrogate.calibration import calibrate_valve
-from coupling.compliance import LinearFitLaw
-from coupling.flow import CompressibleValveFlow
+from coupling.options import RunOptions
+from coupling.system.compliance import LinearFitLaw
 from coupling.network import NetworkError, load_network, network_from_mapping, template_text
 from coupling.network.elements import mode_rate_error, segments_for_accuracy
 from coupling.network.schedule import Schedule
-from coupling.tbc import SystemModel, simulate_transient
+from coupling.build import system_inputs
+from coupling.design import preset
+from coupling.system.tbc import simulate_transient
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
+NOCACHE = RunOptions(cache_dir=None)
 EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
 
 
@@ -38,16 +40,19 @@ def _one_actuator(on_ms=(0.0,), off_ms=(), t_end_ms=0.0):
 
 
 def _tbc(direction):
-    model = SystemModel.physical(start_pressure_pa=0.0, rtol=1e-11, atol=1e-14)
-    valve = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=model.ri_pa_s_per_m3, gas=model.gas)
-    flow = CompressibleValveFlow(valve, 0.8, model.ri_pa_s_per_m3)
-    return simulate_transient(LinearFitLaw(), flow, model, supply_pa=80e3, direction=direction)
+    """`pneumact respond`'s transient for the physical preset with the linear-fit law at opening 0.8."""
+    design = preset("physical")
+    design = dataclasses.replace(design, system=dataclasses.replace(design.system, membrane_law="linear_fit"))
+    law, family, model = system_inputs(design)
+    assert isinstance(law, LinearFitLaw)
+    model = dataclasses.replace(model, start_pressure_pa=0.0, rtol=1e-11, atol=1e-14)
+    return simulate_transient(law, family(0.8), model, supply_pa=80e3, direction=direction)
 
 
 def test_one_actuator_network_reproduces_the_tbc_transient():
     """supply → valve → channel → actuator (channel lumped as the TBC lumps it) = simulate_transient."""
     tr = _tbc("inflate")
-    net = network_from_mapping(_one_actuator(t_end_ms=tr.t_end_s * 1e3), cache_dir=None)
+    net = network_from_mapping(_one_actuator(t_end_ms=tr.t_end_s * 1e3), options=NOCACHE)
     net = dataclasses.replace(net, rtol=1e-11, atol=1e-14)
     res = net.simulate()
     i = res.actuator_node("v")
@@ -60,7 +65,7 @@ def test_one_actuator_network_reproduces_the_tbc_transient():
 def test_one_actuator_network_reproduces_the_tbc_venting():
     tr = _tbc("deflate")
     t_off = 1.0  # ≈ 100 time constants: inflated to equilibrium before venting
-    net = network_from_mapping(_one_actuator(off_ms=[t_off * 1e3], t_end_ms=(t_off + tr.t_end_s) * 1e3), cache_dir=None)
+    net = network_from_mapping(_one_actuator(off_ms=[t_off * 1e3], t_end_ms=(t_off + tr.t_end_s) * 1e3), options=NOCACHE)
     net = dataclasses.replace(net, rtol=1e-11, atol=1e-14)
     res = net.simulate()
     p = res.solution.pressure_gauge_at(t_off + tr.t_s)[res.actuator_node("v")]
@@ -69,7 +74,7 @@ def test_one_actuator_network_reproduces_the_tbc_venting():
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_examples_conserve_gas_mass(path):
-    res = load_network(path, cache_dir=None, law_override="linear_fit").simulate()
+    res = load_network(path, options=NOCACHE, law_override="linear_fit").simulate()
     mb = res.mass_balance
     assert mb["supplied_kg"] > 0 and mb["vented_kg"] > 0
     assert abs(mb["stored_change_kg"] - mb["net_inflow_kg"]) <= 1e-9 * max(mb["supplied_kg"], abs(mb["stored_change_kg"]))
@@ -79,7 +84,7 @@ def test_examples_conserve_gas_mass(path):
 
 def test_stored_mass_is_the_membrane_and_gas_inventory():
     """The node masses the solver carries equal ρ(p)(V + Vm(P)) of the pressures it reports."""
-    res = load_network(EXAMPLES[0], cache_dir=None, law_override="linear_fit").simulate(t_end_s=0.05)
+    res = load_network(EXAMPLES[0], options=NOCACHE, law_override="linear_fit").simulate(t_end_s=0.05)
     sol = res.solution
     m = sol.masses_at(0.03)[:, 0]
     p = sol.pressure_gauge_at(0.03)[:, 0] + sol.physics.p_atm
@@ -95,7 +100,7 @@ def _blocked_line(n, dp=1.0):
                       "sonic_conductance_dm3_s_bar": 10, "critical_ratio": 0.5, "on_ms": [0]}],
         "tube": [{"name": "t", "from": "a", "length_mm": 1000, "bore_mm": 0.5, "segments": n}],
     }
-    return network_from_mapping(data, cache_dir=None)
+    return network_from_mapping(data, options=NOCACHE)
 
 
 def test_blocked_line_converges_to_the_diffusion_series():
@@ -149,7 +154,7 @@ def test_validation_errors_name_the_key(change, message):
     sec, key, value = change
     (data[sec] if sec == "network" else data[sec][0])[key] = value
     with pytest.raises(NetworkError) as exc:
-        network_from_mapping(data, cache_dir=None).simulate()
+        network_from_mapping(data, options=NOCACHE).simulate()
     assert message in str(exc.value) and "\n" not in str(exc.value)
 
 
