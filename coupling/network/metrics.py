@@ -16,6 +16,9 @@ P_s = P(t_command):
   opening pressure (``open_fraction`` × P1 by default);
 - ``p_reached``: the highest (close) or lowest (open) P in the window.
 
+The last window of a periodic schedule that the end of the run cuts short (the next command
+lies after it) is marked ``truncated`` and not counted by :meth:`NetworkResult.all_reached`.
+
 Crossings are root-found (Brent) on the solver's dense output after bracketing on a fine
 sample; a threshold not crossed within the window is empty with the reason in ``note``.
 
@@ -56,7 +59,8 @@ class NetworkResult:
 
     def all_reached(self) -> bool:
         """Every close event reached its closing pressure and every open event its opening one."""
-        return all((e["t_close_s"] if e["direction"] == "close" else e["t_open_s"]) is not None for e in self.events)
+        return all((e["t_close_s"] if e["direction"] == "close" else e["t_open_s"]) is not None
+                   for e in self.events if not e["truncated"])
 
     def actuator_node(self, name: str) -> int:
         for i, acts in self.assembly.actuator_nodes.items():
@@ -107,17 +111,23 @@ def evaluate(net, sol) -> NetworkResult:
     for node, acts in sorted(asm.actuator_nodes.items()):
         ks = drivers.get(asm.components[node], [])
         cmds = sorted((tc, k, s) for (k, tc, ts, s) in sol.switches if k in ks)
+        # the command after the run (periodic schedules): tells whether the last window is cut short
+        later = [c[0] for k in ks for c in net.solenoids[k].schedule.commands(sol.t_end_s + 2 * net.solenoids[k].schedule.period_s
+                                                                              if net.solenoids[k].schedule.periodic
+                                                                              else sol.t_end_s) if c[0] >= sol.t_end_s]
+        t_after = min(later) if later else None
         for a in acts:
             for e, (tc, k, state) in enumerate(cmds):
                 t_next = cmds[e + 1][0] if e + 1 < len(cmds) else sol.t_end_s
                 if t_next <= tc:
                     continue
+                truncated = e + 1 == len(cmds) and t_after is not None and t_after > sol.t_end_s
                 t_next = min(t_next, sol.t_end_s)
-                events.append(_event(net, sol, node, a, e, tc, t_next, k, state))
+                events.append(_event(net, sol, node, a, e, tc, t_next, k, state, truncated))
     return NetworkResult(net, sol, events, sol.mass_balance(), dict(sol.stats), list(asm.notes))
 
 
-def _event(net, sol, node, act, e, tc, t_next, k, state) -> dict:
+def _event(net, sol, node, act, e, tc, t_next, k, state, truncated=False) -> dict:
     sv = net.solenoids[k]
     p1 = net.supply_of(sv).pressure_pa
     ts = np.unique(np.concatenate([np.linspace(tc, t_next, _SAMPLES),
@@ -127,7 +137,7 @@ def _event(net, sol, node, act, e, tc, t_next, k, state) -> dict:
     target = p1 if state else 0.0
     notes = []
     out = {"actuator": act.name, "event": e, "direction": "close" if state else "open", "solenoid": sv.name,
-           "t_command_s": tc, "p_start_pa": p_start}
+           "t_command_s": tc, "p_start_pa": p_start, "truncated": truncated}
     for key, f in (("T63_s", T63_FRACTION), ("t97_s", T97_FRACTION)):
         lv = p_start + f * (target - p_start)
         t = _crossing(sol, node, tc, t_next, lv, state, ts, ps)
@@ -149,7 +159,10 @@ def _event(net, sol, node, act, e, tc, t_next, k, state) -> dict:
         out["t_open_s"] = None if t is None else t - tc
         notes.append(f"open at P ≤ {p_open / 1e3:.4g} kPa ({src})" + ("" if t is not None else ": not reached"))
         out["p_reached_pa"] = float(ps.min())
-    if any("not reached" in n for n in notes):
+    if truncated:
+        notes.append(f"window cut short by the end of the run at {t_next * 1e3:.6g} ms (not counted by the "
+                     "frequency search)")
+    elif any("not reached" in n for n in notes):
         notes.append(f"window ends at {t_next * 1e3:.6g} ms")
     out["note"] = "; ".join(notes)
     return out
