@@ -57,10 +57,11 @@ class NetworkResult:
     def assembly(self):
         return self.solution.asm
 
-    def all_reached(self) -> bool:
-        """Every close event reached its closing pressure and every open event its opening one."""
+    def all_reached(self, after_s: float = 0.0) -> bool:
+        """Every close event reached its closing pressure and every open event its opening one
+        (events commanded at or after ``after_s``; windows cut short by the end not counted)."""
         return all((e["t_close_s"] if e["direction"] == "close" else e["t_open_s"]) is not None
-                   for e in self.events if not e["truncated"])
+                   for e in self.events if not e["truncated"] and e["t_command_s"] >= after_s - 1e-12)
 
     def actuator_node(self, name: str) -> int:
         for i, acts in self.assembly.actuator_nodes.items():
@@ -168,10 +169,12 @@ def _event(net, sol, node, act, e, tc, t_next, k, state, truncated=False) -> dic
     return out
 
 
-def max_frequency(net, *, cycles: int = 3, rel_tol: float = 0.01, method: str = "BDF",
+def max_frequency(net, *, cycles: int = 3, warmup_cycles: int = 1, rel_tol: float = 0.01, method: str = "BDF",
                   progress=None) -> dict:
     """Highest common frequency of the periodic schedules at which every event reaches its
-    threshold (module docstring). Returns ``{"frequency_hz", "factor", "trials": [...]}``;
+    threshold (module docstring), judged on ``cycles`` cycles after ``warmup_cycles`` cycles
+    from rest (``warmup_cycles = 0``: from rest, where a phase sequence may give a valve a
+    shorter first window). Returns ``{"frequency_hz", "factor", "upper_hz", "trials": [...]}``;
     ``frequency_hz`` is that of the first solenoid's schedule (the phase sequence's)."""
     if not net.periodic:
         raise ValueError("max_frequency needs periodic or phase schedules on every solenoid")
@@ -179,8 +182,9 @@ def max_frequency(net, *, cycles: int = 3, rel_tol: float = 0.01, method: str = 
     trials = []
 
     def ok(factor: float) -> bool:
-        r = net.with_frequency_factor(factor).simulate(cycles=cycles, method=method)
-        good = r.all_reached()
+        fast = net.with_frequency_factor(factor)
+        r = fast.simulate(cycles=cycles + warmup_cycles, method=method)
+        good = r.all_reached(after_s=warmup_cycles * fast.period_s)
         trials.append({"frequency_hz": f0 * factor, "ok": good, "wall_s": r.stats["wall_s"]})
         if progress is not None:
             progress(1, f=f"{f0 * factor:.4g} Hz")
@@ -207,4 +211,5 @@ def max_frequency(net, *, cycles: int = 3, rel_tol: float = 0.01, method: str = 
             lo = mid
         else:
             hi = mid
-    return {"frequency_hz": f0 * lo, "factor": lo, "upper_hz": f0 * hi, "cycles": cycles, "trials": trials}
+    return {"frequency_hz": f0 * lo, "factor": lo, "upper_hz": f0 * hi, "cycles": cycles,
+            "warmup_cycles": warmup_cycles, "trials": trials}

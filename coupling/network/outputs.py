@@ -109,17 +109,25 @@ def summary_text(result, studies: dict) -> str:
     if "max_frequency" in studies:
         mf = studies["max_frequency"]
         lines += ["", "## Highest frequency", "",
-                  f"Every valve still reaches its closing pressure in each close phase and its opening pressure in "
-                  f"each open phase up to **{mf['frequency_hz']:.4g} Hz** (fails at {mf['upper_hz']:.4g} Hz; "
-                  f"{mf['cycles']} cycles from rest per trial, bisection to {100 * mf['rel_tol']:g} %)."]
+                  f"Every valve still reaches its closing pressure in each close window and its opening pressure in "
+                  f"each open window up to **{mf['frequency_hz']:.4g} Hz** in the periodic regime (fails at "
+                  f"{mf['upper_hz']:.4g} Hz; {mf['cycles']} cycles judged after {mf['warmup_cycles']} warm-up cycle, "
+                  f"bisection to {100 * mf['rel_tol']:g} %)."]
+        if "max_frequency_from_rest" in studies:
+            r = studies["max_frequency_from_rest"]
+            lines.append(f"Counting the start from rest as well (the first {r['cycles']} cycles, where the sequence may "
+                         f"give a valve a one-phase first window): **{r['frequency_hz']:.4g} Hz**.")
     if "tube_share" in studies:
         lines += ["", "## The tubing's share of the response (same network, zero-length tubes)", "",
+                  "Shares: 1 − t(no tubes)/t, and in brackets the same after the solenoid's switching delay "
+                  "(the share of the pneumatic response).", "",
                   "| actuator | t_close [ms] | without tubes [ms] | tubing's share | t_open [ms] | without tubes [ms] "
                   "| tubing's share |", "|---|---|---|---|---|---|---|"]
+        pc = lambda v: "—" if v is None else f"{100 * v:.1f} %"  # noqa: E731
         for name, r in studies["tube_share"].items():
-            lines.append(f"| {name} | {r['t_close_ms']:.4g} | {r['t_close_no_tube_ms']:.4g} | "
-                         f"{100 * r['share_close']:.1f} % | {r['t_open_ms']:.4g} | {r['t_open_no_tube_ms']:.4g} | "
-                         f"{100 * r['share_open']:.1f} % |")
+            lines.append(f"| {name} | {_fmt(r['t_close_ms'], 1)} | {_fmt(r['t_close_no_tube_ms'], 1)} | "
+                         f"{pc(r['share_close'])} ({pc(r['share_close_after_delay'])}) | {_fmt(r['t_open_ms'], 1)} | "
+                         f"{_fmt(r['t_open_no_tube_ms'], 1)} | {pc(r['share_open'])} ({pc(r['share_open_after_delay'])}) |")
     if result.notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in result.notes]
     return "\n".join(lines) + "\n"

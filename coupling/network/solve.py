@@ -57,6 +57,7 @@ class _Physics:
         self.vol = asm.volume_m3
         self.act = {k: [a.law for a in v] for k, v in asm.actuator_nodes.items()}
         self.act_idx = np.array(sorted(self.act), dtype=int)
+        self.act_caps = {k: [(law, float(law.dp_max_pa)) for law in v] for k, v in self.act.items()}
         groups: dict[int, tuple] = {}
         for j, i in enumerate(self.act_idx):
             for law in self.act[int(i)]:
@@ -120,23 +121,24 @@ class _Physics:
         rt, p_atm = self.rt, self.p_atm
         for j in range(m.size):
             i = int(self.act_idx[j])
-            laws = self.act[i]
+            laws = self.act_caps[i]
             V = float(self.vol[i])
             mj = float(m[j])
             p = float(self.guess[j])
             ok = False
             for _ in range(20):
                 P = p - p_atm
-                vm = cm = 0.0
-                for law in laws:
-                    x = min(max(P, -law.dp_max_pa), law.dp_max_pa)
-                    vm += law.volume_m3(x)
-                    cm += law.compliance_m3_per_pa(x)
+                vm = 0.0
+                for law, cap in laws:
+                    vm += law.volume_m3(min(max(P, -cap), cap))
                 rho = p / rt if iso else self.rho(p)
                 r = rho * (V + vm) - mj
                 if abs(r) <= 1e-13 * mj:
                     ok = True
                     break
+                cm = 0.0
+                for law, cap in laws:
+                    cm += law.compliance_m3_per_pa(min(max(P, -cap), cap))
                 d = (V + vm) / rt + rho * cm if iso else self.drho_dp(p) * (V + vm) + rho * cm
                 if not (math.isfinite(d) and d > 0):
                     break
