@@ -1,4 +1,5 @@
-"""The FEM result cache and its one read path.
+"""The FEM result cache (one ``.npz`` per dimensionless FEM problem, coupling.build.fem_cache_key)
+and its one read path.
 
 Entries of the cache folder (besides the meshes of :mod:`fem.mesh`, which checks its own):
 
@@ -37,6 +38,9 @@ log = logging.getLogger(__name__)
 
 FORMAT_VERSION = 1
 T = TypeVar("T")
+#: Optional arrays of a curve (stored when present): the top-face deflection and the path
+#: derivatives used to resample a mapped curve (fem.curve.MembraneCurve.resampled).
+_OPTIONAL = ("delta_max_top_m", "ddelta_max_ddp", "dswept_volume_ddp", "ddelta_max_top_ddp")
 
 
 class CacheError(RuntimeError):
@@ -45,10 +49,6 @@ class CacheError(RuntimeError):
 
 def curve_cache_path(cache_dir: str | Path, key: str) -> Path:
     return Path(cache_dir) / f"curve-{key}.npz"
-
-
-def state_cache_path(cache_dir: str | Path, key: str) -> Path:
-    return Path(cache_dir) / f"state-{key}.vtu"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -117,8 +117,9 @@ def save_curve(path: str | Path, curve: MembraneCurve) -> Path:
         "diagnostics": list(curve.diagnostics),
     }
     arrays = {"dp_pa": curve.dp_pa, "delta_max_m": curve.delta_max_m, "swept_volume_m3": curve.swept_volume_m3}
-    if curve.delta_max_top_m is not None:
-        arrays["delta_max_top_m"] = curve.delta_max_top_m
+    for name in _OPTIONAL:
+        if getattr(curve, name) is not None:
+            arrays[name] = getattr(curve, name)
     arrays.update({f"diag__{k}": v for k, v in curve.diagnostics.items()})
     arrays["meta"] = np.frombuffer(json.dumps(meta, default=str).encode(), dtype=np.uint8)
     if os.path.lexists(path) and not Path(path).is_file():
@@ -138,7 +139,7 @@ def parse_curve(path: Path) -> MembraneCurve:
                              f"expected {FORMAT_VERSION}")
         return MembraneCurve(
             dp_pa=z["dp_pa"], delta_max_m=z["delta_max_m"], swept_volume_m3=z["swept_volume_m3"],
-            delta_max_top_m=z["delta_max_top_m"] if "delta_max_top_m" in z else None,
+            **{name: z[name] for name in _OPTIONAL if name in z},
             provenance=dict(meta["provenance"]),
             diagnostics={k: z[f"diag__{k}"] for k in meta["diagnostics"]},
             limit_pressure_pa=meta["limit_pressure_pa"], stop_reason=str(meta["stop_reason"]),
