@@ -104,15 +104,16 @@ def test_broken_design_file_is_a_one_line_error(tmp_path, capsys):
     assert "Traceback" not in err
 
 
-def test_corrupt_cache_is_regenerated_with_a_warning(tiny_run, tmp_path, capsys):
+def test_corrupt_cache_is_regenerated_with_a_warning(tiny_run, tmp_path, capsys, caplog):
     out, cache = tiny_run
     broken = tmp_path / "cache"
     shutil.copytree(cache, broken)
     for entry in broken.glob("curve-*.npz"):
         entry.write_bytes(b"PK\x03\x04 truncated")
     rc = main(["membrane", "--design", str(TINY), "--out", str(tmp_path / "o"), "--cache", str(broken), "-q"])
-    err = capsys.readouterr().err
-    assert rc == 0 and "is corrupt" in err and "regenerating it" in err and "Traceback" not in err
+    warned = " ".join(r.getMessage() for r in caplog.records)
+    assert rc == 0 and "is corrupt" in warned and "regenerating it" in warned
+    assert "Traceback" not in capsys.readouterr().err
     assert tables.read_csv(tmp_path / "o" / "membrane.csv")["delta_max"] == tables.read_csv(out / "membrane.csv")["delta_max"]
 
 

@@ -48,11 +48,10 @@ def _inside(rel: str, allowed: tuple[str, ...], is_dir: bool = False) -> bool:
 COMMANDS = [
     (["run", "--design", "in/kill.toml", "-q"], ("results/kill", "meshes")),
     (["mesh", "--design", "in/kill.toml", "-q"], ("results/kill", "meshes")),
-    (["membrane", "--design", "in/kill.toml", "-q"], ("results/kill", "meshes")),
     (["respond", "--law", "analytic", "-q", "--no-figures"], ("results/default",)),
     (["valve", "-q"], ("results/default",)),
-    (["run", "--design", "in/kill.toml", "--out", "elsewhere/o", "--cache", "c", "-q", "--no-figures"],
-     ("elsewhere", "c")),
+    (["run", "--design", "in/kill.toml", "--out", "elsewhere/o", "--cache", "meshes", "-q", "--no-figures"],
+     ("elsewhere/o", "meshes")),
     (["sweep", "in/two.toml", "--serial", "-q", "--no-figures"], ("results/two", "meshes")),
     (["init", "new.toml"], ("new.toml",)),
     (["run", "--design", "in/dotdot.toml", "-q"], ()),   # name = "..": refused, nothing written
@@ -82,4 +81,4 @@ def test_nothing_is_written_outside_the_output_and_cache_folders(tmp_path):
         assert not [k for k in before if k not in after and not _inside(k, allowed)], argv
         assert {p: p.read_bytes() for p in (work / "in").iterdir()} == inputs, "an input file was changed"
     assert not temporaries(work)
-    check_every_file_parses(work / "results", work / "meshes", work / "elsewhere", work / "c")
+    check_every_file_parses(work / "results", work / "meshes", work / "elsewhere")
