@@ -226,3 +226,20 @@ def test_a_run_whose_cases_all_fail_exits_non_zero(tiny_run, tmp_path, capsys):
     rc = main(["run", "--design", str(d), "--out", str(tmp_path / "o"), "--cache", str(cache), "-q", "--no-figures"])
     assert rc == 1 and "none of the 2 transients could be computed" in capsys.readouterr().err
     assert (tmp_path / "o" / "response.csv").is_file()
+
+
+def test_a_sweep_failing_at_its_first_load_step_names_no_partial_file(monkeypatch, tmp_path, capsys):
+    """Issue 12, defect 7: with no converged step above 0 kPa nothing is kept, and the message
+    says so instead of naming a membrane.partial.csv that was never written."""
+    import fem.sweep as fs
+    from fem.newton import LoadStepDidNotConverge
+
+    def failing_at_once(mesh, material, **kw):
+        raise LoadStepDidNotConverge(5e3, 0.0, None, [1.0])
+
+    monkeypatch.setattr(fs, "sweep_membrane", failing_at_once)
+    out = tmp_path / "out"
+    rc = main(["membrane", "--design", str(TINY), "--out", str(out), "--cache", str(tmp_path / "cache"), "-q"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "no load step above 0 kPa converged" in err and "partial.csv" not in err, err
+    assert not (out / "membrane.partial.csv").exists()
