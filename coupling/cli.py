@@ -253,9 +253,10 @@ def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_ca
     if not quiet:
         for level, band in gci_summary(result)["by_level"].items():
             click.echo(f"level {level} ({band['source']}):")
-            for p, row in band["pressures"].items():
-                click.echo(f"  {p:>8}: δmax = {row['delta_max_um']:.4g} µm (GCI {row['GCI_delta_pct']:.2g} %, "
-                           f"p = {row['p_delta']:.2f}), V = {row['V_nL']:.4g} nL (GCI {row['GCI_V_pct']:.2g} %)")
+            for row in band["pressures"]:
+                click.echo(f"  {row['dp_pa'] / 1e3:>4g} kPa: δmax = {row['delta_max_m'] * 1e6:.4g} µm "
+                           f"(GCI {100 * row['gci_delta']:.2g} %, p = {row['p_delta']:.2f}), "
+                           f"V = {row['volume_m3'] * 1e12:.4g} nL (GCI {100 * row['gci_volume']:.2g} %)")
         click.echo(reason)
     report(quiet, paths.values())
 

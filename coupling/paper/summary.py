@@ -147,6 +147,19 @@ def render_summary(*, design_name: str, headline, attribution_rows, findings: Se
     return "\n".join(lines) + "\n"
 
 
+def gci_band_text(row: dict) -> str:
+    """One pressure of a stored GCI band (:mod:`coupling.files.gci`, SI) in display units."""
+    return (f"{row['dp_pa'] / 1e3:g} kPa: δmax = {row['delta_max_m'] * 1e6:.4g} µm ± {100 * row['gci_delta']:.2g} %, "
+            f"V = {row['volume_m3'] * 1e12:.4g} nL ± {100 * row['gci_volume']:.2g} %")
+
+
+def gci_gap_text(band: dict) -> str:
+    """Why a stored GCI band lacks some of its pressures, in display units."""
+    missing = ", ".join(f"{p / 1e3:g} kPa" for p in band["missing_pa"])
+    return (f"{missing}: not reached by every level (the common pressures end at "
+            f"{band['common_end_pa'] / 1e3:g} kPa)")
+
+
 def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = None) -> Path:
     """summary.md: the paper preset beside this design (physical default unless the design is
     the paper preset itself), attribution, and the findings of physics.md §5."""
@@ -165,9 +178,8 @@ def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = No
     if curve is None:
         notes.append("No FEM curve in this run: the physical column uses the paper's 1.284 µm/kPa fit.")
     elif gci is not None:
-        bands = "; ".join(f"{p}: δmax = {r['delta_max_um']:.4g} µm ± {r['GCI_delta_pct']:.2g} %, "
-                          f"V = {r['V_nL']:.4g} nL ± {r['GCI_V_pct']:.2g} %" for p, r in gci["pressures"].items())
-        gap = f" GCI at {gci['not_available']}." if gci.get("not_available") else ""
+        bands = "; ".join(gci_band_text(r) for r in gci["pressures"])
+        gap = f" GCI at {gci_gap_text(gci)}." if gci["missing_pa"] else ""
         notes.append(f"Discretisation error of the FEM at mesh level {design.fem.level} (GCI, {gci['source']}): "
                      f"{bands}.{gap}")
     else:

@@ -49,7 +49,7 @@ def test_recovers_order_limit_and_cheapest_level(monkeypatch, tmp_path):
     summary = gci_summary(result)
     # levels 1 and 2 are medium grids of a triple, level 3 the fine grid of the last one
     assert set(summary["by_level"]) == {"1", "2", "3"}
-    assert "80 kPa" in summary["by_level"]["3"]["pressures"]
+    assert 80e3 in [r["dp_pa"] for r in summary["by_level"]["3"]["pressures"]]
     # the stored table is what a later run of the design's level picks up
     assert load_gci(tmp_path / "cache", build.gci_key(preset()), preset().fem.level) is None
     mesh_convergence.convergence_stage(preset(), [0, 1, 2, 3], None,
@@ -64,8 +64,25 @@ def test_needs_three_levels():
 
 
 def test_gci_at_interpolates_the_stored_band_and_refuses_outside():
-    band = {"dP_kPa": [0, 10, 20, 30], "GCI_delta_pct": [float("nan"), 0.2, 0.4, 0.8], "GCI_V_pct": [0, 1, 1, 1]}
-    assert gci_at(band, 15e3) == pytest.approx(0.3)
-    assert gci_at(band, 30e3) == pytest.approx(0.8)
+    band = {"dp_pa": [0, 10e3, 20e3, 30e3], "gci_delta": [float("nan"), 0.002, 0.004, 0.008],
+            "gci_volume": [0, 0.01, 0.01, 0.01]}
+    assert gci_at(band, 15e3) == pytest.approx(0.003)
+    assert gci_at(band, 30e3) == pytest.approx(0.008)
+    assert gci_at(band, 25e3, "volume") == pytest.approx(0.01)
     assert gci_at(band, 35e3) is None and gci_at(band, 5e3) is None
     assert gci_at(None, 15e3) is None
+
+
+def test_store_is_si_and_formatted_only_at_the_edge(tmp_path):
+    """The GCI store holds SI and fractions; the summary's text shows µm, nL and %; a store of the
+    old display-unit layout is ignored rather than misread."""
+    import json
+
+    from coupling.files.gci import gci_path
+    from coupling.paper.summary import gci_band_text
+
+    row = {"dp_pa": 80e3, "delta_max_m": 69.75e-6, "gci_delta": 0.0038, "volume_m3": 3.44e-12, "gci_volume": 0.0081}
+    assert gci_band_text(row) == "80 kPa: δmax = 69.75 µm ± 0.38 %, V = 3.44 nL ± 0.81 %"
+    key = build.gci_key(preset())
+    gci_path(tmp_path, key).write_text(json.dumps({"by_level": {"1": {"dP_kPa": [80], "GCI_delta_pct": [0.38]}}}))
+    assert load_gci(tmp_path, key, 1) is None
