@@ -20,9 +20,10 @@ differences ε21 = φ2 − φ1, ε32 = φ3 − φ2:
   the "coarse-grid GCI" of the pair 1–2), since |φ2 − φ_ext| = |ε21| r21^p/(r21^p − 1).
 
 All functions work element-wise on arrays, e.g. a quantity at every pressure of a sweep.
-:func:`convergence_study` runs the FEM sweep on a family of mesh levels (:mod:`fem.mesh`) and
-applies the procedure to δmax and V at every common pressure; :func:`cheapest_level` picks the
-coarsest level whose GCI meets a tolerance.
+:func:`study_from_values` applies the procedure to δmax and V at every common pressure of a
+family of mesh levels (the one driver that runs the FEM on each level is
+:func:`coupling.mesh_convergence.convergence_stage`); :func:`cheapest_level` picks the coarsest
+level whose GCI meets a tolerance.
 
 References
 ----------
@@ -37,7 +38,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -382,107 +383,3 @@ def cheapest_level(result: ConvergenceResult, *, dp_pa: float = 80e3, tolerance:
                            f"= {100 * g:.3g} % ≤ {100 * tolerance:g} % ({'; '.join(notes)})")
     return None, (f"no level reaches GCI({quantity}, {dp_pa / 1e3:g} kPa) ≤ {100 * tolerance:g} % "
                   f"({'; '.join(notes)})")
-
-
-def _values_at(curve, dp_pa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """δmax and V of ``curve`` at the pressures ``dp_pa`` (which must be nodes of the curve)."""
-    idx = np.searchsorted(curve.dp_pa, dp_pa)
-    idx = np.clip(idx, 0, curve.dp_pa.size - 1)
-    if not np.allclose(curve.dp_pa[idx], dp_pa, rtol=0, atol=1e-6):
-        raise ValueError("study pressures are not nodes of every sweep")
-    return curve.delta_max_m[idx], curve.swept_volume_m3[idx]
-
-
-def convergence_study(geometry, material, levels: Sequence[int] = (0, 1, 2, 3), *,
-                      base_settings=None, dp_max_pa: float = 150e3, dp_step_pa: float = 10e3,
-                      load: str = "follower", solver: str = "auto", cache_dir=None,
-                      progress: Callable[[float, str], None] | None = None,
-                      safety_factor: float = SAFETY_FACTOR_THREE_GRIDS) -> ConvergenceResult:
-    """Run the FEM sweep on every mesh level and apply the three-grid procedure.
-
-    Parameters
-    ----------
-    geometry
-        :class:`fem.mesh.MembraneGeometry` (full membrane).
-    material
-        :class:`fem.material.NeoHooke`.
-    levels
-        At least three strictly ascending mesh levels of one family (the levels of
-        ``base_settings``, default :class:`fem.mesh.MeshSettings`).
-    dp_max_pa, dp_step_pa
-        Sweep range and target spacing in Pa (:func:`fem.sweep.pressure_targets`); δmax and V
-        are compared at the targets reached by every level.
-    load, solver
-        Passed to :func:`fem.sweep.sweep_membrane`.
-    cache_dir
-        Mesh cache folder (:func:`fem.mesh.build_mesh`).
-    progress
-        ``progress(fraction, message)`` over the whole study.
-
-    Returns
-    -------
-    ConvergenceResult
-
-    Notes
-    -----
-    A level whose sweep stops early (limit point, or a step that does not converge) keeps its
-    converged steps; the study then uses the pressures every level reached, and logs it.
-    The representative size is h = (V/N_tets)^(1/3) (Celik et al. 2008, eq 1); for the mapped
-    family N_tets = 6 nx ny nz, so r is the geometric mean of the per-axis count ratios.
-    """
-    import time
-
-    from fem.mesh import MeshSettings, build_mesh
-    from fem.newton import LoadStepDidNotConverge
-    from fem.sweep import pressure_targets, sweep_membrane
-
-    levels = tuple(int(v) for v in levels)
-    if len(levels) < 3 or any(b <= a for a, b in zip(levels, levels[1:])):
-        raise ValueError(f"`levels` = {levels} must be at least 3 strictly ascending mesh levels")
-    base = MeshSettings() if base_settings is None else base_settings
-    targets = pressure_targets(dp_max_pa, dp_step_pa)
-    report = progress if progress is not None else (lambda f, m: None)
-    # cost of a level ~ DOFs^1.3 (sparse direct solves): weights for the progress fraction
-    weights = np.array([base.ratio ** (3.9 * k) for k in levels])
-    weights = np.cumsum(weights) / weights.sum()
-    curves, seconds, stats = {}, {}, {}
-    for i, level in enumerate(levels):
-        t0 = time.perf_counter()
-        done0 = 0.0 if i == 0 else float(weights[i - 1])
-        report(done0, f"level {level}: mesh")
-        mm = build_mesh(geometry, base.with_level(level), cache_dir=cache_dir)
-
-        def step_progress(dp_pa, done0=done0, i=i, level=level):
-            frac = done0 + (weights[i] - done0) * dp_pa / targets[-1]
-            report(float(frac), f"level {level}: ΔP = {dp_pa / 1e3:.0f} kPa")
-
-        try:
-            res = sweep_membrane(mm, material, dp_max_pa=dp_max_pa, dp_step_pa=dp_step_pa, load=load,
-                                 solver=solver, progress=step_progress,
-                                 provenance={"mesh_level": level, "mesh_key": mm.key})
-        except LoadStepDidNotConverge as exc:
-            if getattr(exc, "partial_result", None) is None:
-                raise
-            logger.warning("level %d: %s; using the converged steps", level, exc)
-            res = exc.partial_result
-        curves[level] = res.curve
-        seconds[level] = time.perf_counter() - t0
-        stats[level] = (mm.stats["n_tets"], int(res.curve.provenance.get("n_dofs", res.system.n_dofs)),
-                        mm.stats["h_rep_m"])
-        logger.info("level %d: %d DOFs, %.1f s, up to %.0f kPa", level, stats[level][1], seconds[level],
-                    res.curve.dp_max_pa / 1e3)
-    reached = min(c.dp_max_pa for c in curves.values())
-    common = targets[targets <= reached + 1e-6]
-    if common.size < targets.size:
-        logger.warning("convergence study: only %.0f kPa reached by every level (asked %.0f kPa)",
-                       reached / 1e3, dp_max_pa / 1e3)
-    delta = np.empty((len(levels), common.size))
-    vol = np.empty_like(delta)
-    for i, level in enumerate(levels):
-        delta[i], vol[i] = _values_at(curves[level], common)
-    report(1.0, "convergence study done")
-    return study_from_values(
-        levels, n_tets=[stats[k][0] for k in levels], h_rep_m=[stats[k][2] for k in levels],
-        dp_pa=common, delta_max_m=delta, volume_m3=vol, n_dofs=[stats[k][1] for k in levels],
-        curves=curves, seconds=seconds, safety_factor=safety_factor,
-    )

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from coupling import build, mesh_convergence, pipeline
-from coupling.design import preset
+from coupling.design import preset, with_changes
 from coupling.files.gci import gci_at, gci_summary, load_gci
 from coupling.options import RunOptions
+from fem.convergence import MONOTONE
 from fem.curve import MembraneCurve
 
 P_TRUE, C_ERR = 2.0, 4e6
@@ -86,3 +87,28 @@ def test_store_is_si_and_formatted_only_at_the_edge(tmp_path):
     key = build.gci_key(preset())
     gci_path(tmp_path, key).write_text(json.dumps({"by_level": {"1": {"dP_kPa": [80], "GCI_delta_pct": [0.38]}}}))
     assert load_gci(tmp_path, key, 1) is None
+
+
+@pytest.mark.slow
+def test_observed_order_on_three_fem_levels(tmp_path):
+    """Self-convergence of the real FEM on the default mesh family, levels 0–2, at 5 kPa.
+
+    Band for p: the P2 displacement of a smooth solution converges at O(h³) in point values,
+    while the edge singularity where the clamp meets the faces (Williams 1952) limits the
+    asymptotic rate to ≈ 2λ ≈ 1 on meshes that are not graded enough. The power-graded family
+    must sit between the two: 1 ≤ p ≤ 3.5 (0.5 allowed for pre-asymptotic scatter); the triple
+    must converge monotonically, and the finest level's band must be small (GCI < 2 %).
+    """
+    design = with_changes(preset(), "fem", dp_max_pa=5e3, dp_step_pa=5e3)
+    res, _, _, _ = mesh_convergence.convergence_stage(design, (0, 1, 2), None,
+                                                      RunOptions(cache_dir=tmp_path, figures=False), dp_pa=5e3)
+    np.testing.assert_allclose(res.dp_pa, [0.0, 5e3])
+    assert np.all(np.diff(res.n_dofs) > 0) and np.all(np.diff(res.h_rep_m) < 0)
+    for name, est in (("delta_max", res.delta[2]), ("volume", res.volume[2])):
+        p, kind, gci = float(est.order[1]), est.kind[1], float(est.gci[1])
+        assert kind == MONOTONE, f"{name}: {kind}"
+        assert 1.0 <= p <= 3.5, f"{name}: observed order p = {p:.3f}"
+        assert 0 < gci < 0.02, f"{name}: GCI = {100 * gci:.3f} %"
+    # refinement softens the discrete membrane: δmax grows toward the Richardson limit
+    d = res.delta_max_m[:, 1]
+    assert d[0] < d[1] < d[2] < res.delta[2].extrapolated[1]

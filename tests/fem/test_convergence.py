@@ -147,30 +147,3 @@ def test_study_needs_three_levels_and_refining_sizes():
         fc.study_from_values((0, 1), [1, 2], [2.0, 1.0], [0.0], [[0.0], [0.0]], [[0.0], [0.0]])
     with pytest.raises(ValueError, match="h_rep_m"):
         fc.study_from_values((0, 1, 2), [1, 2, 3], [1.0, 2.0, 0.5], [0.0], np.zeros((3, 1)), np.zeros((3, 1)))
-
-
-@pytest.mark.slow
-def test_observed_order_on_three_fem_levels():
-    """Self-convergence of the real FEM on the default mesh family, levels 0–2, at 5 kPa.
-
-    Band for p: the P2 displacement of a smooth solution converges at O(h³) in point values,
-    while the edge singularity where the clamp meets the faces (Williams 1952) limits the
-    asymptotic rate to ≈ 2λ ≈ 1 on meshes that are not graded enough. The power-graded family
-    must sit between the two: 1 ≤ p ≤ 3.5 (0.5 allowed for pre-asymptotic scatter); the triple
-    must converge monotonically, and the finest level's band must be small (GCI < 2 %).
-    """
-    from fem.material import NeoHooke
-    from fem.mesh import MembraneGeometry
-
-    res = fc.convergence_study(MembraneGeometry(), NeoHooke.from_young_poisson(0.75e6, 0.499),
-                               levels=(0, 1, 2), dp_max_pa=5e3, dp_step_pa=5e3)
-    np.testing.assert_allclose(res.dp_pa, [0.0, 5e3])
-    assert np.all(np.diff(res.n_dofs) > 0) and np.all(np.diff(res.h_rep_m) < 0)
-    for name, est in (("delta_max", res.delta[2]), ("volume", res.volume[2])):
-        p, kind, gci = float(est.order[1]), est.kind[1], float(est.gci[1])
-        assert kind == fc.MONOTONE, f"{name}: {kind}"
-        assert 1.0 <= p <= 3.5, f"{name}: observed order p = {p:.3f}"
-        assert 0 < gci < 0.02, f"{name}: GCI = {100 * gci:.3f} %"
-    # refinement softens the discrete membrane: δmax grows toward the Richardson limit
-    d = res.delta_max_m[:, 1]
-    assert d[0] < d[1] < d[2] < res.delta[2].extrapolated[1]
