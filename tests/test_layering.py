@@ -4,7 +4,7 @@
 - no import cycle anywhere (module level and function level both count);
 - inside ``coupling`` a module imports only from its own layer or the layers below it
   (:data:`COUPLING_LAYERS`, lowest first), and ``coupling.system`` imports nothing of pneumact
-  but ``fem.curve`` and ``cfd_surrogate``;
+  but ``fem.curve``, ``cfd_surrogate`` and ``coupling.units``;
 - function-local imports only for heavy optional libraries (:data:`HEAVY`), so that the import
   graph is visible at the top of each file;
 - the light modules (result types, laws, tables) do not pull in gmsh or scikit-fem.
@@ -25,6 +25,7 @@ PACKAGES = ("fem", "cfd_surrogate", "coupling")
 #: The layers of ``coupling``, lowest first: a module may import its own layer and those below.
 #: A prefix names a module or a whole subpackage. A new module of ``coupling`` goes here.
 COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
+    ("coupling.units",),                     # the display-unit table and formatter (a leaf)
     ("coupling.system",),                    # physics: laws, flow, TBC ODE, response metrics
     ("coupling.design", "coupling.options"),  # what is computed / how a run is carried out
     ("coupling.files",),                     # file formats (reader + writer), cache, GCI store
@@ -159,7 +160,8 @@ def test_no_coupling_module_imports_a_higher_layer():
 
 
 def test_system_imports_only_fem_curve_and_cfd_surrogate():
-    """coupling.system is the physics: no design, files, pipeline; of fem only the result type."""
+    """coupling.system is the physics: no design, files, pipeline; of fem only the result type
+    (and the unit formatter for its messages)."""
     bad = []
     for m, p in MODULES.items():
         if not m.startswith("coupling.system"):
@@ -167,7 +169,7 @@ def test_system_imports_only_fem_curve_and_cfd_surrogate():
         for name, _, line in _imports(m, p):
             top = name.split(".")[0]
             if top in PACKAGES and not (name.startswith("coupling.system") or name == "fem.curve"
-                                        or top == "cfd_surrogate"):
+                                        or name == "coupling.units" or top == "cfd_surrogate"):
                 bad.append(f"{m}:{line} imports {name}")
     assert not bad
 

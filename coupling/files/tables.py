@@ -2,8 +2,8 @@
 
 Every table a person reads is a CSV whose header cells are ``name [unit]`` in display units
 (``dP [kPa]``, ``delta_max [µm]``, ``Rv [Pa·s/m³]``). This module is the only place where
-display units are converted to and from SI: one table of factors, :data:`UNITS`. An optional
-first line starting with ``#`` carries provenance. Files are written atomically
+display units are converted to and from SI: one table of factors, :data:`coupling.units.UNITS`.
+An optional first line starting with ``#`` carries provenance. Files are written atomically
 (:mod:`coupling.files._atomic`).
 """
 
@@ -18,46 +18,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from coupling.files._atomic import atomic_open
-
-#: Display unit -> factor to SI (value_SI = value_display * factor). ASCII spellings accepted.
-UNITS: dict[str, float] = {
-    "-": 1.0,
-    "1": 1.0,
-    "Pa": 1.0,
-    "kPa": 1e3,
-    "MPa": 1e6,
-    "m": 1.0,
-    "mm": 1e-3,
-    "µm": 1e-6,
-    "um": 1e-6,
-    "nm": 1e-9,
-    "m³": 1.0,
-    "m^3": 1.0,
-    "µm³": 1e-18,
-    "um^3": 1e-18,
-    "nL": 1e-12,
-    "pL": 1e-15,
-    "s": 1.0,
-    "ms": 1e-3,
-    "µs": 1e-6,
-    "us": 1e-6,
-    "Pa·s/m³": 1.0,
-    "Pa*s/m^3": 1.0,
-    "Pa s/m3": 1.0,
-    "m³/Pa": 1.0,
-    "m^3/Pa": 1.0,
-    "µm³/kPa": 1e-21,
-    "nL/kPa": 1e-15,
-    "m³/s": 1.0,
-    "m^3/s": 1.0,
-    "µL/min": 1e-9 / 60.0,
-    "uL/min": 1e-9 / 60.0,
-    "kg/s": 1.0,
-    "K": 1.0,
-    "%": 1e-2,
-    "m³·Pa^-1/3": 1.0,
-    "s·Pa^2/3": 1.0,
-}
+from coupling.units import UNITS
 
 _HEADER = re.compile(r"^\s*(?P<name>[^\[\]]+?)\s*\[(?P<unit>[^\[\]]*)\]\s*$")
 

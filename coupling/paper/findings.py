@@ -17,6 +17,7 @@ import numpy as np
 
 from coupling.build import gas_volume_of
 from coupling.system import compliance as cp
+from coupling.units import fmt
 
 P_PAPER_KPA = 80.0  # the paper's operating point
 
@@ -52,10 +53,6 @@ class Evidence:
     ri_paper: float
     fem_law: object | None
     respond: Callable
-
-
-def _ms(t: float | None) -> str:
-    return "not reached" if t is None else f"{t * 1e3:.3g} ms"
 
 
 class _NotComputed:
@@ -163,8 +160,8 @@ def check_paper(ev: Evidence) -> list[Finding]:
     r2 = respond("ii", 0.8, p80, "inflate")
     r2b = respond("ii-b", 0.8, p80, "inflate")
     add("ΔP defined two ways", "C 'as a function of the differential pressure between P1 and P2' (Fig 8a)",
-        f"model (ii-b), C(P1 − P2): T63 = {_ms(r2b.t63_s)}, t97 = {_ms(r2b.t97_s)}; model (ii), C(P2): "
-        f"T63 = {_ms(r2.t63_s)}, t97 = {_ms(r2.t97_s)}", "confirmed error")
+        f"model (ii-b), C(P1 − P2): T63 = {fmt(r2b.t63_s, 'ms', 3)}, t97 = {fmt(r2b.t97_s, 'ms', 3)}; model (ii), C(P2): "
+        f"T63 = {fmt(r2.t63_s, 'ms', 3)}, t97 = {fmt(r2.t97_s, 'ms', 3)}", "confirmed error")
     ratio = (r2.t97_s / r2.t63_s) if (r2.t97_s and r2.t63_s) else float("nan")
     add("t = 3.5 T is not the nonlinear model's response time", "t = 3.5 T (eq 11)",
         f"model (ii) (C = C0·P2^-2/3, the paper's own ODE): t97/T63 = {ratio:.3g}, not 3.5", "confirmed error")
@@ -177,13 +174,13 @@ def check_paper(ev: Evidence) -> list[Finding]:
     add("Gas compressibility ignored", "'response time dominated by membrane capacitance'",
         f"isothermal C_gas = V_fixed/p = {c_gas:.3g} m³/Pa at 80 kPa (chamber{' + channel' if d.system.gas_volume == 'chamber+channel' else ''}) is {c_gas/c_m:.3g}× the analytic C_m = {c_m:.3g}"
         + (f" and {c_gas/fem.compliance_m3_per_pa(p80):.3g}× our FEM's C_m" if fem_reaches(p80) else "")
-        + f"; t97 at opening 0.8: paper preset {_ms(rp.t97_s)}, physical default {_ms(rphys.t97_s)}",
+        + f"; t97 at opening 0.8: paper preset {fmt(rp.t97_s, 'ms', 3)}, physical default {fmt(rphys.t97_s, 'ms', 3)}",
         "confirmed error")
     # 12 ------------------------------------------------------------------------------------
     r2x = respond("physical-2x-chamber", 0.8, p80, "inflate")
     add("Direction of the simulation-vs-experiment explanation",
         "larger simulated chamber/membrane → shorter simulated times",
-        f"doubling the chamber height moves T63 from {_ms(rphys.t63_s)} to {_ms(r2x.t63_s)} "
+        f"doubling the chamber height moves T63 from {fmt(rphys.t63_s, 'ms', 3)} to {fmt(r2x.t63_s, 'ms', 3)} "
         "(physical model): more volume is more capacitance, a longer time", "confirmed error")
     # 13 ------------------------------------------------------------------------------------
     rho = d.gas.density_kg_m3
@@ -199,8 +196,8 @@ def check_paper(ev: Evidence) -> list[Finding]:
     # 14 ------------------------------------------------------------------------------------
     r2d = respond("ii", 0.8, p80, "deflate")
     add("Deflation is not symmetric", "'the same for the recovery time'; P2 = P1·e^(−t/T)",
-        f"model (ii): inflation T63 = {_ms(r2.t63_s)}, t97 = {_ms(r2.t97_s)}; deflation to 36.8 % "
-        f"{_ms(r2d.t63_s)}, to 3 % {_ms(r2d.t97_s)} (algebraic tail: C → ∞ as P → 0)", "confirmed error")
+        f"model (ii): inflation T63 = {fmt(r2.t63_s, 'ms', 3)}, t97 = {fmt(r2.t97_s, 'ms', 3)}; deflation to 36.8 % "
+        f"{fmt(r2d.t63_s, 'ms', 3)}, to 3 % {fmt(r2d.t97_s, 'ms', 3)} (algebraic tail: C → ∞ as P → 0)", "confirmed error")
     # 15-19 ---------------------------------------------------------------------------------
     add("Eq 7 uses la where eq 5 uses lm", "V = (1/6) la wm² (…)^(1/3)",
         f"la = {d.chamber.length_m*1e6:g} µm, lm = {lm*1e6:g} µm: "

@@ -21,16 +21,9 @@ from coupling.paper.findings import Evidence, Finding, check_paper
 from coupling.paper.scenarios import Scenarios
 from coupling.system import compliance as cp
 from coupling.system.response import effective_rw_pa_s_per_m3
+from coupling.units import fmt
 
 P80 = 80e3
-
-
-def _ms(t) -> str:
-    return "not reached" if t is None else f"{t * 1e3:.3g} ms"
-
-
-def _kpa(p) -> str:
-    return "not reached" if p is None else f"{p / 1e3:.4g} kPa"
 
 
 def _switch(paper: Design, physical: Design, dotted: str) -> Design:
@@ -42,18 +35,18 @@ def _switch(paper: Design, physical: Design, dotted: str) -> Design:
 def attribution(scen, opening: float = 0.8, supply_pa: float = P80, metric: str = "t97") -> list[tuple[str, str, str]]:
     """Rows (assumption, metric with only it corrected, factor vs the paper preset)."""
     base = scen.run(scen.paper, opening, supply_pa).get(metric)  # analytic law: always defined
-    rows = [("paper preset (all of the paper's assumptions)", _ms(base), "1")]
+    rows = [("paper preset (all of the paper's assumptions)", fmt(base, 'ms', 3), "1")]
     for dotted, text in PAPER_ASSUMPTIONS.items():
         try:
             t = scen.run(_switch(scen.paper, scen.physical, dotted), opening, supply_pa).get(metric)
             factor = "—" if (t is None or base is None) else f"{t / base:.3g}"
             rows.append((f"`{dotted}` → {getattr(getattr(scen.physical, dotted.split('.')[0]), dotted.split('.')[1])!r}: "
-                         f"corrects {text}", _ms(t), factor))
+                         f"corrects {text}", fmt(t, 'ms', 3), factor))
         except Exception as exc:  # a variant that cannot run is reported, not hidden
             rows.append((f"`{dotted}` corrected", f"failed: {exc}", "—"))
     try:
         t = scen.run(scen.physical, opening, supply_pa).get(metric)
-        rows.append(("physical default (all corrected)", _ms(t), "—" if t is None or base is None else f"{t / base:.3g}"))
+        rows.append(("physical default (all corrected)", fmt(t, 'ms', 3), "—" if t is None or base is None else f"{t / base:.3g}"))
     except Exception as exc:
         rows.append(("physical default (all corrected)", f"failed: {exc}", "—"))
     return rows
@@ -76,7 +69,7 @@ def headline_rows(scen, *, ri_paper: float, ri_eq2: float) -> list[tuple[str, st
         f"ΔP for δmax = {target * 1e6:g} µm", "77.9 kPa (≈ 80 kPa)",
         f"{dp_fit / 1e3:.4g} kPa (its FEM fit 1.284 µm/kPa); eq 4 with its E': {dp_eq4 / 1e3:.4g} kPa",
         ("FEM not available" if fem_law is None else
-         f"{_kpa(dp_fem)} (large-deformation FEM)" if dp_fem is not None else
+         f"{fmt(dp_fem, 'kPa')} (large-deformation FEM)" if dp_fem is not None else
          f"not reached: the FEM curve ends at {fem_law.dp_max_pa / 1e3:.4g} kPa with δmax = "
          f"{fem_law.delta_max_m(fem_law.dp_max_pa) * 1e6:.4g} µm ({scen.curve.stop_reason})"),
         "geometric nonlinearity: the paper's FEM is linear (NLGEOM off)",
@@ -90,13 +83,13 @@ def headline_rows(scen, *, ri_paper: float, ri_eq2: float) -> list[tuple[str, st
         rs = scen.run(dataclasses.replace(paper, system=dataclasses.replace(paper.system, dp_eval_pa=dp_star)), s, P80)
         try:
             rph = scen.run(phys, s, P80)
-            ph = f"T63 = {_ms(rph.t63_s)}, t97 = {_ms(rph.t97_s)}"
+            ph = f"T63 = {fmt(rph.t63_s, 'ms', 3)}, t97 = {fmt(rph.t97_s, 'ms', 3)}"
         except Exception as exc:
             ph = f"failed: {exc}"
         rows.append((
             f"response at opening {s:g}, P1 = 80 kPa", printed,
-            f"at ΔP_eval = P1: T = {_ms(rp.t63_s)}, t97 = {_ms(rp.t97_s)}; at ΔP_eval = {dp_star / 1e3:.3g} kPa: "
-            f"T = {_ms(rs.t63_s)}, t97 = {_ms(rs.t97_s)}",
+            f"at ΔP_eval = P1: T = {fmt(rp.t63_s, 'ms', 3)}, t97 = {fmt(rp.t97_s, 'ms', 3)}; at ΔP_eval = {dp_star / 1e3:.3g} kPa: "
+            f"T = {fmt(rs.t63_s, 'ms', 3)}, t97 = {fmt(rs.t97_s, 'ms', 3)}",
             ph, "gas compressibility (see the attribution table), then the membrane law",
         ))
     rows.append(("channel resistance Ri (eq 2)", "1.57e12 Pa·s/m³", f"{ri_paper:.4g} Pa·s/m³ (printed value kept)",

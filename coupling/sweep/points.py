@@ -34,6 +34,7 @@ from coupling.pipeline import membrane_stage
 from coupling.sweep.spec import RECORD_FORMAT
 from coupling.system.compliance import dp_for_delta_max_pa
 from coupling.system.response import response_times
+from coupling.units import fmt
 from fem.curve import MembraneCurve
 
 log = logging.getLogger(__name__)
@@ -148,16 +149,12 @@ class PointResult:
                    rec.get("error", ""), dict(rec.get("info", {})))
 
 
-def _kpa(p: float) -> str:
-    return f"{p / 1e3:.4g} kPa"
-
-
 def _beyond_range_message(law, supply_pa: float, curve) -> str:
     if curve is not None and curve.limit_pressure_pa is not None:
-        return (f"supply {_kpa(supply_pa)} is above the membrane's limit point at {_kpa(curve.limit_pressure_pa)} "
+        return (f"supply {fmt(supply_pa, 'kPa')} is above the membrane's limit point at {fmt(curve.limit_pressure_pa, 'kPa')} "
                 f"(FEM: {curve.stop_reason}): the membrane cannot hold it")
     end = f" ({curve.stop_reason})" if curve is not None and curve.stop_reason else ""
-    return (f"supply {_kpa(supply_pa)} is beyond the membrane curve, which ends at {_kpa(law.dp_max_pa)}{end}; "
+    return (f"supply {fmt(supply_pa, 'kPa')} is beyond the membrane curve, which ends at {fmt(law.dp_max_pa, 'kPa')}{end}; "
             "set `fem.dp_max_kpa` ≥ the supply")
 
 
@@ -216,7 +213,7 @@ def evaluate_point(design: Design, membrane: MembraneResult | None = None, *, po
         law, family, model = system_inputs(design, curve)
         dp_t = dp_for_delta_max_pa(law, op.target_deflection_m)
         if dp_t is None:
-            rng = f"ΔP ≤ {_kpa(law.dp_max_pa)}" if math.isfinite(law.dp_max_pa) else "any ΔP ≤ 1e10 Pa"
+            rng = f"ΔP ≤ {fmt(law.dp_max_pa, 'kPa')}" if math.isfinite(law.dp_max_pa) else "any ΔP ≤ 1e10 Pa"
             notes[_CSV_NAME["dp_for_target_pa"]] = (f"target {op.target_deflection_m * 1e6:.4g} µm is not "
                                                     f"reached by membrane law {law.name!r} at {rng}")
         out["dp_for_target_pa"] = dp_t

@@ -4,7 +4,7 @@ the chamber-pressure ODE (:mod:`~coupling.system.tbc`) and the response metrics 
 (:mod:`~coupling.system.response`).
 
 This is pneumact's physics layer: it imports only :mod:`fem.curve` (as a type),
-:mod:`cfd_surrogate`, numpy and scipy, never the design, the files or the pipeline above it
+:mod:`cfd_surrogate`, :mod:`coupling.units` (for messages), numpy and scipy, never the design, the files or the pipeline above it
 (tests/test_layering.py).
 """
 

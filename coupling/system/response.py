@@ -26,6 +26,7 @@ from typing import Callable, Mapping, Sequence
 
 from coupling.system.compliance import MembraneLaw, dp_for_delta_max_pa
 from coupling.system.tbc import SystemModel, Transient, TransientError, simulate_transient
+from coupling.units import fmt
 
 log = logging.getLogger(__name__)
 
@@ -109,8 +110,6 @@ def response_levels(law: MembraneLaw, supply_pa: float, direction: str, *, targe
         ΔP at the target (or release) deflection, ``None`` if the law never reaches it.
     """
     p1 = float(supply_pa)
-    um = lambda d: f"{d * 1e6:.4g} µm"  # noqa: E731
-    kpa = lambda p: f"{p / 1e3:.4g} kPa"  # noqa: E731
     levels: dict[str, float] = {}
     reasons: dict[str, str] = {}
     if direction == "inflate":
@@ -119,11 +118,11 @@ def response_levels(law: MembraneLaw, supply_pa: float, direction: str, *, targe
         target = float(target_deflection_m)
         dp_t = dp_for_delta_max_pa(law, target)
         if dp_t is None:
-            rng = (f"δmax ≤ {um(law.delta_max_m(law.dp_max_pa))} for ΔP ≤ {kpa(law.dp_max_pa)}"
+            rng = (f"δmax ≤ {fmt(law.delta_max_m(law.dp_max_pa), 'µm')} for ΔP ≤ {fmt(law.dp_max_pa, 'kPa')}"
                    if math.isfinite(law.dp_max_pa) else "at any ΔP")
-            reasons["t_target"] = f"target {um(target)} is never reached by membrane law {law.name!r} ({rng})"
+            reasons["t_target"] = f"target {fmt(target, 'µm')} is never reached by membrane law {law.name!r} ({rng})"
         elif dp_t >= p1:
-            reasons["t_target"] = f"target {um(target)} needs ΔP = {kpa(dp_t)} ≥ supply {kpa(p1)}"
+            reasons["t_target"] = f"target {fmt(target, 'µm')} needs ΔP = {fmt(dp_t, 'kPa')} ≥ supply {fmt(p1, 'kPa')}"
         else:
             levels["t_target"] = dp_t
     elif direction == "deflate":
@@ -134,8 +133,8 @@ def response_levels(law: MembraneLaw, supply_pa: float, direction: str, *, targe
         if dp_t is None:
             dp_t = math.inf  # the law stays below the threshold over its whole range
         if dp_t <= 0.0:
-            reasons["t_target"] = (f"membrane law {law.name!r} has δmax(0) = {um(law.delta_max_m(0.0))} ≥ "
-                                   f"release threshold {um(target)}")
+            reasons["t_target"] = (f"membrane law {law.name!r} has δmax(0) = {fmt(law.delta_max_m(0.0), 'µm')} ≥ "
+                                   f"release threshold {fmt(target, 'µm')}")
         else:
             levels["t_target"] = min(dp_t, p1)  # at or below P2(0): already released at t = 0
         dp_t = None if math.isinf(dp_t) else dp_t
