@@ -125,7 +125,7 @@ def membrane_law_of(design: Design, curve: "MembraneCurve | None" = None) -> com
 def channel_resistance_of(design: Design) -> float:
     """Ri: eq 2 (Bruus' series) for the design's channel, or the paper's printed 1.57e12."""
     if design.channel.resistance == "paper":
-        return RI_PAPER_PA_S_PER_M3
+        return RI_PAPER_PA_S_PER_M3  # = coupling.reference.PAPER["ri"] (cfd_surrogate cannot import it)
     c = design.channel
     return channel_resistance(c.length_m, c.width_m, c.height_m, design.gas.viscosity_pa_s)
 

@@ -25,7 +25,7 @@ PACKAGES = ("fem", "cfd_surrogate", "coupling")
 #: The layers of ``coupling``, lowest first: a module may import its own layer and those below.
 #: A prefix names a module or a whole subpackage. A new module of ``coupling`` goes here.
 COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
-    ("coupling.units",),                     # the display-unit table and formatter (a leaf)
+    ("coupling.units", "coupling.reference"),  # leaves: the unit table and formatter; the paper's numbers
     ("coupling.system",),                    # physics: laws, flow, TBC ODE, response metrics
     ("coupling.design", "coupling.options"),  # what is computed / how a run is carried out
     ("coupling.files",),                     # file formats (reader + writer), cache, GCI store
@@ -169,7 +169,7 @@ def test_system_imports_only_fem_curve_and_cfd_surrogate():
         for name, _, line in _imports(m, p):
             top = name.split(".")[0]
             if top in PACKAGES and not (name.startswith("coupling.system") or name == "fem.curve"
-                                        or name == "coupling.units" or top == "cfd_surrogate"):
+                                        or name in ("coupling.units", "coupling.reference") or top == "cfd_surrogate"):
                 bad.append(f"{m}:{line} imports {name}")
     assert not bad
 

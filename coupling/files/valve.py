@@ -59,6 +59,7 @@ from cfd_surrogate.gas import P_ATM_PA
 from cfd_surrogate.valve_map import ValveMap
 from coupling.files._atomic import atomic_write_json
 from coupling.files.tables import TableError, parse_header, unit_factor, write_csv
+from coupling.reference import PAPER
 
 logger = logging.getLogger(__name__)
 
@@ -71,8 +72,11 @@ RESISTANCE_UNITS = ("Pa·s/m³", "Pa*s/m^3", "Pa s/m3")
 
 #: The paper's total resistances Rw (Liu, Li & Bao 2015, Fig 6c; Rw(0.8) from RwC0 = 0.6,
 #: physics.md §2.2), at the assumed ΔP = 80 kPa: {opening: Rw [Pa·s/m³]}.
-PAPER_RW_PA_S_PER_M3: Mapping[float, float] = {1.0: 2.87e13, 0.8: 3.158e13}
-PAPER_RW_DP_PA = 80e3
+PAPER_RW_DP_PA = PAPER["dp_operating"].value
+PAPER_RW_PA_S_PER_M3: Mapping[float, float] = {
+    1.0: PAPER["rw_full"].value,
+    0.8: 3.158e13,  # = Ri + Rv implied by RwC0 = 0.6 with the printed C0 (physics.md §2.2), not printed
+}
 
 _WIDE_HEADER = re.compile(
     r"^(?:Rv\s*[\(@]?\s*)?dP\s*=\s*(?P<value>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*"

@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from coupling.build import gas_volume_of
+from coupling.reference import PAPER
 from coupling.system import compliance as cp
 from coupling.units import fmt
 
@@ -149,10 +150,10 @@ def check_paper(ev: Evidence) -> list[Finding]:
         + f"; minimum {100*e_f.min():.1f} % at {fine[e_f.argmin()]/1e3:.0f} kPa; eq 12 reaches {target*1e6:g} µm at "
         f"{dp_bulge/1e3:.4g} kPa", "confirmed error")
     # 8 -------------------------------------------------------------------------------------
-    rwc0 = 0.6
+    rwc0 = PAPER["rwc0_08"].value
     T80 = rwc0 * p80 ** (-2 / 3)
-    dp_star = (rwc0 / 0.477e-3) ** 1.5
-    t_open = 1.67e-3 * 0.55 / 0.6
+    dp_star = (rwc0 / PAPER["t63_08"].value) ** 1.5
+    t_open = PAPER["t_08"].value * PAPER["rwc0_10"].value / rwc0
     add("Response times vs eq 11", "T = 0.477 ms, t = 1.67 ms (RwC0 = 0.6); t = 1.61 ms (0.55)",
         f"eq 10 at 80 kPa: T = {T80*1e3:.4g} ms, t = 3.5T = {3.5*T80*1e3:.4g} ms; T = 0.477 ms needs ΔP = "
         f"{dp_star/1e3:.4g} kPa; t ∝ RwC0 gives t(0.55) = {t_open*1e3:.3g} ms, not 1.61", "confirmed error")

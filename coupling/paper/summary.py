@@ -19,6 +19,7 @@ from coupling.design import PAPER_ASSUMPTIONS, Design, preset, with_changes
 from coupling.files._atomic import atomic_write_text
 from coupling.paper.findings import Evidence, Finding, check_paper
 from coupling.paper.scenarios import Scenarios
+from coupling.reference import PAPER
 from coupling.system import compliance as cp
 from coupling.system.response import effective_rw_pa_s_per_m3
 from coupling.units import fmt
@@ -74,7 +75,7 @@ def headline_rows(scen, *, ri_paper: float, ri_eq2: float) -> list[tuple[str, st
          f"{fem_law.delta_max_m(fem_law.dp_max_pa) * 1e6:.4g} µm ({scen.curve.stop_reason})"),
         "geometric nonlinearity: the paper's FEM is linear (NLGEOM off)",
     )]
-    star = {0.8: 0.477e-3, 1.0: 1.61e-3 / 3.5}
+    star = {0.8: PAPER["t63_08"].value, 1.0: PAPER["t_10"].value / 3.5}
     for s, printed in ((0.8, "T = 0.477 ms, t = 1.67 ms"), (1.0, "t = 1.61 ms")):
         rp = scen.run(paper, s, P80)
         # the ΔP_eval that reproduces the printed T (eq 10 inverted: T = Rw C0 ΔP^-2/3)

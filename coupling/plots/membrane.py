@@ -21,14 +21,15 @@ import numpy as np
 
 from coupling.plots._figure import pyplot as _pyplot
 from coupling.plots._figure import save
+from coupling.reference import PAPER
 from coupling.system import compliance as cc
 from fem.convergence import level_gci
 
 logger = logging.getLogger(__name__)
 
 #: The paper's design point: 100 µm centre deflection at 77.9 kPa (Liu, Li & Bao 2015, §3).
-PAPER_POINT_DP_PA = 77.9e3
-PAPER_POINT_DELTA_M = 100e-6
+PAPER_POINT_DP_PA = PAPER["design_dp"].value
+PAPER_POINT_DELTA_M = PAPER["design_delta"].value
 #: Pressure range over which the paper compares eq 12 with its FEM (0–110 kPa); not drawn beyond.
 EQ12_RANGE_MAX_PA = 110e3
 

@@ -20,11 +20,12 @@ import numpy as np
 
 from coupling.plots._figure import pyplot as _pyplot
 from coupling.plots._figure import save as _save
+from coupling.reference import PAPER
 from coupling.system.compliance import AnalyticLaw
 
 #: The paper's C0 = 0.19e-13 m³·Pa^(−1/3) (eq 9, E' = 3 MPa) and the quoted (RwC0, t) points.
-PAPER_C0_M3_PA13 = 1.900e-14
-PAPER_POINTS = ((0.6, 1.67e-3), (0.55, 1.61e-3))
+PAPER_C0_M3_PA13 = PAPER["c0"].value
+PAPER_POINTS = ((PAPER["rwc0_08"].value, PAPER["t_08"].value), (PAPER["rwc0_10"].value, PAPER["t_10"].value))
 
 FIGURES = {
     "compliance_png": "response_compliance.png",

@@ -38,6 +38,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
 from scipy.optimize import brentq
 
+from coupling.reference import PAPER
 from coupling.system._checks import positive as _positive
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -65,7 +66,7 @@ __all__ = [
 ]
 
 #: The paper's FEM fit, δmax = 1.284 µm/kPa · ΔP (Liu, Li & Bao 2015, Fig 5), in m/Pa.
-LINEAR_FIT_M_PER_PA: float = 1.284e-6 / 1e3
+LINEAR_FIT_M_PER_PA: float = PAPER["linear_fit"].value
 
 #: Eq 12 (bulge-test fit, ref. 13 of the paper) as printed: δmax[µm] = a3 ΔP³ + a2 ΔP² + a1 ΔP + a0,
 #: ΔP in kPa. Highest power first (numpy.polyval order).

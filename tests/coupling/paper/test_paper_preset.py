@@ -11,6 +11,7 @@ from coupling.design import preset
 from coupling.paper.findings import Evidence, check_paper
 from coupling.paper.scenarios import Scenarios
 from coupling.paper.summary import attribution, headline_rows, render_summary
+from coupling.reference import PAPER
 
 
 @pytest.fixture(scope="module")
@@ -21,10 +22,12 @@ def scen():
     return Scenarios(phys, preset("paper"), None)
 
 
-@pytest.mark.parametrize("opening, t63_ms", [(0.8, 0.3232), (1.0, 0.2937)])
-def test_model_i_at_80_kpa(scen, opening, t63_ms):
+# model (i), eq 10: T = Rw·C0·ΔP^-2/3 with the printed RwC0 = 0.6 (opening 0.8) and Rw(1.0)·C0
+@pytest.mark.parametrize("opening, rwc0", [(0.8, PAPER["rwc0_08"].value),
+                                           (1.0, PAPER["rw_full"].value * PAPER["c0"].value)])
+def test_model_i_at_80_kpa(scen, opening, rwc0):
     rt = scen.respond("paper", opening, 80e3)
-    assert rt.t63_s * 1e3 == pytest.approx(t63_ms, rel=1e-3)
+    assert rt.t63_s == pytest.approx(rwc0 * 80e3 ** (-2 / 3), rel=1e-3)  # 0.3232 / 0.2937 ms (physics.md §6)
     # an exponential: t97 (96.98 %) is 3.5 T
     assert rt.t97_s / rt.t63_s == pytest.approx(3.5, rel=2e-3)
 
@@ -33,8 +36,8 @@ def test_printed_times_need_dp_star_44_6_kpa(scen):
     paper = scen.paper
     d = dataclasses.replace(paper, system=dataclasses.replace(paper.system, dp_eval_pa=44.61e3))
     rt = scen.run(d, 0.8, 80e3)
-    assert rt.t63_s * 1e3 == pytest.approx(0.477, rel=2e-3)
-    assert rt.t97_s * 1e3 == pytest.approx(1.67, rel=3e-3)
+    assert rt.t63_s == pytest.approx(PAPER["t63_08"].value, rel=2e-3)
+    assert rt.t97_s == pytest.approx(PAPER["t_08"].value, rel=3e-3)
 
 
 def test_model_ii_and_ii_b_closed_forms(scen):

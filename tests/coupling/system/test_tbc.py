@@ -16,6 +16,7 @@ import pytest
 
 from coupling.build import system_model_of
 from coupling.design import preset, with_changes
+from coupling.reference import PAPER
 from coupling.system.compliance import AnalyticLaw, FemCurveLaw, LinearFitLaw
 from coupling.system.flow import LinearFlow
 from coupling.system.tbc import SystemModel, TransientError, simulate_transient
@@ -27,7 +28,7 @@ PHYSICAL_MODEL = system_model_of(preset())
 P1 = 80e3
 LAW = AnalyticLaw()  # E' = E/(1-ν)² = 3 MPa, C0 = 1.900e-14
 C0 = LAW.c0_m3_pa13
-RW = 0.6 / C0  # RwC0 = 0.6 s·Pa^2/3 (physics.md §2.2: Rw(0.8) = 3.158e13)
+RW = PAPER["rwc0_08"].value / C0  # RwC0 = 0.6 s·Pa^2/3 (physics.md §2.2: Rw(0.8) = 3.158e13)
 X63, X97 = 1 - math.exp(-1), 1 - math.exp(-3.5)
 NO_GAS = replace(PAPER_MODEL, frozen_compliance=False)  # model (ii): C0 P2^-2/3, linear, no gas
 
@@ -154,10 +155,10 @@ def test_paper_preset_reproduces_printed_times():
     levels = {"T63": X63 * P1, "t97": X97 * P1}
     tr = simulate_transient(LAW, LinearFlow(RW), replace(PAPER_MODEL, dp_eval_pa=44.6e3), supply_pa=P1,
                             levels_pa=levels)
-    assert tr.crossings_s["T63"] == pytest.approx(0.477e-3, rel=1e-3)
-    assert tr.crossings_s["t97"] == pytest.approx(1.67e-3, rel=1e-3)
+    assert tr.crossings_s["T63"] == pytest.approx(PAPER["t63_08"].value, rel=1e-3)
+    assert tr.crossings_s["t97"] == pytest.approx(PAPER["t_08"].value, rel=1e-3)
     tr = simulate_transient(LAW, LinearFlow(RW), PAPER_MODEL, supply_pa=P1, levels_pa=levels)
-    assert tr.crossings_s["T63"] == pytest.approx(0.3232e-3, rel=1e-3)
+    assert tr.crossings_s["T63"] == pytest.approx(RW * C0 * P1 ** (-2 / 3), rel=1e-3)  # eq 10: 0.3232 ms
     assert tr.stats["dp_eval_pa"] == P1  # ΔP_eval defaults to the supply
     assert tr.stats["c_frozen_m3_per_pa"] == pytest.approx(1.023e-17, rel=1e-3)
 
