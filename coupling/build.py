@@ -27,7 +27,7 @@ from coupling.files.membrane import read_membrane_csv
 from coupling.files.valve import read_valve_map_csv
 from coupling.system import compliance
 from coupling.system.flow import FlowFamily
-from coupling.system.tbc import SystemModel
+from coupling.system.model import SystemModel
 from fem.material import NeoHooke
 from fem.mesh import MembraneGeometry, MeshSettings, cache_key
 

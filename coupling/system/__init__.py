@@ -10,8 +10,9 @@ This is pneumact's physics layer: it imports only :mod:`fem.curve` (as a type),
 
 from coupling.system.compliance import AnalyticLaw, BulgeFitLaw, FemCurveLaw, LinearFitLaw, MembraneLaw
 from coupling.system.flow import FlowFamily, FlowLaw, LinearFlow
+from coupling.system.model import SystemModel
 from coupling.system.response import ResponseStudy, ResponseTimes, response_times, run_response_study
-from coupling.system.tbc import SystemModel, Transient, TransientError, simulate_transient
+from coupling.system.tbc import Transient, TransientError, simulate_transient
 
 __all__ = [
     "MembraneLaw", "AnalyticLaw", "BulgeFitLaw", "LinearFitLaw", "FemCurveLaw",

@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 from typing import Callable, Mapping, Sequence
 
 from coupling.system.compliance import MembraneLaw, dp_for_delta_max_pa
-from coupling.system.tbc import SystemModel, Transient, TransientError, simulate_transient
+from coupling.system.model import SystemModel
+from coupling.system.tbc import Transient, TransientError, simulate_transient
 from coupling.units import fmt
 
 log = logging.getLogger(__name__)

@@ -52,137 +52,11 @@ from typing import Mapping
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from cfd_surrogate.gas import Gas
-from coupling.system._checks import nonnegative as _nonnegative
-from coupling.system._checks import positive as _positive
+from coupling.system.model import SystemModel, gas_capacitance_m3_per_pa  # noqa: F401 (SystemModel: the ODE's input)
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SystemModel", "Transient", "TransientError", "simulate_transient", "gas_capacitance_m3_per_pa"]
-
-_CHOICES = {
-    "compliance_argument": ("P2", "P1-P2"),
-    "gas_capacitance": ("none", "isothermal", "adiabatic"),
-    "method": ("LSODA", "Radau", "BDF"),
-}
-
-
-def gas_capacitance_m3_per_pa(volume_m3: float, p_abs_pa: float, polytropic_index: float) -> float:
-    """Pneumatic capacitance of a gas volume, C_gas = V/(n p) [m³/Pa] (physics.md §3.1):
-    the volume of gas at p that enters per unit pressure rise under p V^n = const."""
-    return volume_m3 / (polytropic_index * p_abs_pa)
-
-
-@dataclass(frozen=True)
-class SystemModel:
-    """What the TBC ODE reads (SI), validated on construction. A design's model is built by
-    :func:`coupling.build.system_model_of` (the presets live in :mod:`coupling.design`); tests
-    and scripts build one explicitly or with :func:`dataclasses.replace`.
-
-    Parameters
-    ----------
-    fixed_gas_volume_m3
-        V_fixed, the gas volume downstream of the valve besides the membrane's swept volume
-        (chamber, channel, dead volume as the design places the valve) [m³], ≥ 0. With a
-        mass-flow law and 0 this is physics.md §3.3 model (ii-c), "no gas" but the membrane's.
-    gas_volume_label
-        What V_fixed is, for :attr:`description` (e.g. ``"chamber+channel"``).
-    compliance_argument
-        ``"P2"``: C_m(P2), the membrane load (physical). ``"P1-P2"``: C_m(|P_supply − P2|),
-        the Fig 8a caption read literally (physics.md §2.2, model ii-b). Deflection and
-        volume outputs always use P2.
-    frozen_compliance
-        Freeze C_m at ``dp_eval_pa`` (model (i), eqs 10-11).
-    dp_eval_pa
-        ΔP at which a frozen C_m is evaluated; ``None`` = the supply P1 (inflation) or P2(0)
-        (deflation). 44.6 kPa reproduces the printed T = 0.477 ms.
-    gas_capacitance
-        ``"none"`` (paper), ``"isothermal"`` (default; thermal relaxation ≈ 0.1-0.2 ms ≪ fill
-        time, physics.md §3.1) or ``"adiabatic"`` (n = γ; the fast bound).
-    polytropic_index
-        Override of n for ``"adiabatic"`` (1 < n ≤ γ); ``None`` = γ of ``gas``.
-    p_atm_pa
-        Ambient pressure (absolute) = supply pressure while venting.
-    gas
-        :class:`cfd_surrogate.gas.Gas` (N2: T = 298.15 K, R_s = 296.8, μ = 17.544e-6,
-        ρ_ref = 1.160, γ = 1.4).
-    start_pressure_pa
-        Initial gauge chamber pressure of inflation (≥ 0; > 0 needed with a compliance that
-        is infinite at 0 and no gas capacitance).
-    settle_fraction
-        The terminal event: inflation stops at P2 = f·P1, deflation at P2 = (1 − f)·P2(0).
-    t_max_s
-        Hard end of the integration; thresholds not crossed by then are "not reached".
-    rtol, atol, method
-        Solver settings in the scaled variables (module docstring).
-    n_output
-        Number of evenly spaced output samples (event times are added).
-    """
-
-    fixed_gas_volume_m3: float
-    gas_volume_label: str = ""
-    compliance_argument: str = "P2"
-    frozen_compliance: bool = False
-    dp_eval_pa: float | None = None
-    gas_capacitance: str = "isothermal"
-    polytropic_index: float | None = None
-    p_atm_pa: float = 101325.0
-    gas: Gas = field(default_factory=Gas)
-    start_pressure_pa: float = 0.01
-    settle_fraction: float = 0.999
-    t_max_s: float = 10.0
-    rtol: float = 1e-8
-    atol: float = 1e-12
-    method: str = "LSODA"
-    n_output: int = 401
-
-    def __post_init__(self) -> None:
-        for name, allowed in _CHOICES.items():
-            v = getattr(self, name)
-            if v not in allowed:
-                raise ValueError(f"`{name}` = {v!r}; allowed: {', '.join(map(repr, allowed))}")
-        if not isinstance(self.frozen_compliance, bool):
-            raise ValueError(f"`frozen_compliance` = {self.frozen_compliance!r}; allowed: True, False")
-        for name in ("p_atm_pa", "t_max_s"):
-            _positive(name, getattr(self, name))
-        for name in ("fixed_gas_volume_m3", "start_pressure_pa"):
-            _nonnegative(name, getattr(self, name))
-        if self.dp_eval_pa is not None and not (math.isfinite(self.dp_eval_pa) and self.dp_eval_pa > 0):
-            raise ValueError(f"`dp_eval_pa` = {self.dp_eval_pa!r} is outside the allowed range: None or > 0")
-        if self.polytropic_index is not None and not (1.0 < self.polytropic_index <= self.gas.gamma):
-            raise ValueError(
-                f"`polytropic_index` = {self.polytropic_index!r} is outside the allowed range "
-                f"1 < n ≤ γ = {self.gas.gamma}")
-        if not (0.5 < self.settle_fraction < 1.0):
-            raise ValueError(f"`settle_fraction` = {self.settle_fraction!r} is outside the allowed range 0.5 < f < 1")
-        if not (0 < self.rtol < 1e-2 and 0 < self.atol < 1e-2):
-            raise ValueError(f"`rtol` = {self.rtol!r}, `atol` = {self.atol!r}: allowed 0 < tol < 1e-2")
-        if not (isinstance(self.n_output, int) and self.n_output >= 2):
-            raise ValueError(f"`n_output` = {self.n_output!r} is outside the allowed range: an integer ≥ 2")
-
-    # -- derived ---------------------------------------------------------------------------
-    @property
-    def index(self) -> float | None:
-        """Polytropic index n of the gas, ``None`` for no gas capacitance."""
-        if self.gas_capacitance == "none":
-            return None
-        if self.gas_capacitance == "isothermal":
-            return 1.0
-        return self.gas.gamma if self.polytropic_index is None else float(self.polytropic_index)
-
-    @property
-    def description(self) -> str:
-        """The model's choices, one line (the ``model`` column of the outputs)."""
-        c = f"C({self.compliance_argument})"
-        if self.frozen_compliance:
-            at = "P1" if self.dp_eval_pa is None else f"{self.dp_eval_pa / 1e3:g} kPa"
-            c = f"C frozen at ΔP = {at}"
-        if self.gas_capacitance == "none":
-            g = "no gas capacitance"
-        else:
-            g = f"{self.gas_capacitance} gas (n = {self.index:g}) over {self.gas_volume_label}"
-        return f"{c}; {g}"
-
+__all__ = ["Transient", "TransientError", "simulate_transient"]
 
 class TransientError(RuntimeError):
     """The ODE solver failed; carries the solver's message and what was computed."""
@@ -351,106 +225,19 @@ def simulate_transient(law, flow, model: SystemModel, *, supply_pa: float, direc
     TransientError
         The solver failed (its message is kept).
     """
-    if direction not in ("inflate", "deflate"):
-        raise ValueError(f"`direction` = {direction!r}; allowed: 'inflate', 'deflate'")
-    p1 = float(supply_pa)
-    if not (math.isfinite(p1) and p1 > 0):
-        raise ValueError(f"`supply_pa` = {supply_pa!r} is outside the allowed range 0 < P1 < inf")
-    if p1 > law.dp_max_pa:
-        raise ValueError(
-            f"supply P1 = {p1 / 1e3:g} kPa exceeds the range of membrane law {law.name!r} "
-            f"(ΔP ≤ {law.dp_max_pa / 1e3:g} kPa" + (f"; {law.range_note}" if getattr(law, "range_note", "") else "")
-            + ")")
-    if direction == "inflate":
-        p2_0, p_sup = float(model.start_pressure_pa), p1
-        if p2_0 >= p1:
-            raise ValueError(f"`start_pressure_pa` = {p2_0} must be below the supply P1 = {p1} Pa")
-    else:
-        p2_0, p_sup = p1, 0.0
+    p1, p2_0, p_sup = _start(law, model, supply_pa, direction)
     rhs = _Rhs(law, flow, model, p_sup, p2_0, direction)
-    c_m0 = (rhs.c_frozen if rhs.c_frozen is not None else float(law.compliance_m3_per_pa(
-        p2_0 if model.compliance_argument == "P2" else p_sup - p2_0)))
-    if direction == "inflate" and math.isinf(c_m0):
-        raise ValueError(
-            f"`start_pressure_pa` = {p2_0} Pa: membrane law {law.name!r} has an infinite compliance there, "
-            "so dP2/dt = 0 and P2 never leaves it; start from a small positive pressure")
-
-    p_s = max(p1, p2_0, 1.0)
-    v_scale = model.fixed_gas_volume_m3 + float(law.volume_m3(min(p_s, law.dp_max_pa)))
-    if not v_scale > 0:
-        v_scale = 1e-12  # no gas volume at all: any positive scale of the mass quadrature will do
-    m_s = (model.p_atm_pa + p_s) * v_scale / (model.gas.r_specific_j_kg_k * model.gas.temperature_k)
-    sign = 1.0 if direction == "inflate" else -1.0
-
-    # P2 must stay between its start and the supply (ṁ vanishes at p2 = p_supply); a 1 %
-    # excursion beyond that band means a flow law that is not monotone, or a solver blow-up
-    lo = min(p2_0, p_sup) - 0.01 * abs(p1)
-    hi = max(p2_0, p_sup) + 0.01 * abs(p1)
-
-    def fun(t, y):
-        P2 = y[0] * p_s
-        if not lo <= P2 <= hi:
-            raise FloatingPointError(
-                f"P2 = {P2:.6g} Pa at t = {t:.6g} s left the band [{lo:.6g}, {hi:.6g}] Pa between the "
-                "start and the supply pressure (a flow law that is not monotone in the pressure difference?)")
-        d, mdot = rhs.dp2_dt(P2)
-        r = [d / p_s, mdot / m_s]
-        if not (math.isfinite(r[0]) and math.isfinite(r[1])):
-            raise FloatingPointError(f"non-finite rate at t = {t:.6g} s, P2 = {P2:.6g} Pa "
-                                     f"(dP2/dt = {d}, ṁ = {mdot})")
-        return r
-
+    _check_start_compliance(rhs, law, model, p2_0, p_sup, direction)
+    p_s, m_s = _scales(law, model, p1, p2_0)
     levels = dict(levels_pa or {})
-    f = model.settle_fraction
-    settle = f * p1 if direction == "inflate" else (1.0 - f) * p2_0
-    # move the stop beyond any requested level that lies inside the step
-    for lv in levels.values():
-        if direction == "inflate" and p2_0 < lv < p1:
-            settle = max(settle, 0.5 * (lv + p1))
-        elif direction == "deflate" and 0.0 < lv < p2_0:
-            settle = min(settle, 0.5 * lv)
-
-    events = []
     names = list(levels)
-    for name in names:
-        lv = float(levels[name])
-        ev = (lambda lv_: (lambda t, y: y[0] * p_s - lv_))(lv)
-        ev.terminal = False
-        ev.direction = sign
-        events.append(ev)
-    stop = lambda t, y: y[0] * p_s - settle  # noqa: E731
-    stop.terminal = True
-    stop.direction = sign
-    events.append(stop)
-
+    events = _events(levels, _settle_level(model, levels, p1, p2_0, direction), p_s, direction)
     y0 = [p2_0 / p_s, 0.0]
-    t0 = time.perf_counter()
-    try:
-        sol = solve_ivp(fun, (0.0, model.t_max_s), y0, method=model.method, dense_output=True,
-                        events=events, rtol=model.rtol, atol=model.atol)
-    except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
-        raise TransientError(f"{direction} at P1 = {p1 / 1e3:g} kPa: solve_ivp ({model.method}) stopped: "
-                             f"{exc}") from exc
-    wall = time.perf_counter() - t0
-    if not sol.success:
-        raise TransientError(
-            f"{direction} at P1 = {p1 / 1e3:g} kPa: solve_ivp ({model.method}) failed: {sol.message}",
-            t_s=sol.t, p2_gauge_pa=sol.y[0] * p_s)
+    sol, wall = _integrate(_rate(rhs, p1, p2_0, p_sup, p_s, m_s), y0, events, model, p1, p_s, direction)
     t_end = float(sol.t[-1])
     stop_reason = "settled" if sol.status == 1 else "reached t_max"
-    crossings: dict[str, float | None] = {}
-    for k, name in enumerate(names):
-        lv = float(levels[name])
-        already = (p2_0 >= lv) if direction == "inflate" else (p2_0 <= lv)
-        te = sol.t_events[k]
-        crossings[name] = 0.0 if already else (float(te[0]) if te.size else None)
-
-    grid = np.linspace(0.0, t_end, model.n_output)
-    extra = [v for v in crossings.values() if v is not None]
-    t_out = np.unique(np.concatenate([grid, np.asarray(extra, dtype=float)]))
-    y = sol.sol(t_out)
-    y[:, 0] = y0  # the dense output reproduces y0 to round-off; make it exact
-    P2 = y[0] * p_s
+    crossings = _crossings(sol, levels, names, p2_0, direction)
+    t_out, P2, y = _samples(sol, crossings, y0, p_s, t_end, model.n_output)
     q2 = np.empty_like(P2)
     md = np.empty_like(P2)
     for i, p in enumerate(P2):
@@ -470,3 +257,142 @@ def simulate_transient(law, flow, model: SystemModel, *, supply_pa: float, direc
         model=model.description + (f"; start P2(0) = {p2_0:g} Pa" if direction == "inflate" else ""),
         membrane=law.description, flow=flow.description, t_end_s=t_end, stats=stats, _sol=sol.sol,
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# the steps of simulate_transient
+
+
+def _start(law, model: SystemModel, supply_pa: float, direction: str) -> tuple[float, float, float]:
+    """(P1, P2(0), supply gauge pressure) of the transient, after checking the inputs."""
+    if direction not in ("inflate", "deflate"):
+        raise ValueError(f"`direction` = {direction!r}; allowed: 'inflate', 'deflate'")
+    p1 = float(supply_pa)
+    if not (math.isfinite(p1) and p1 > 0):
+        raise ValueError(f"`supply_pa` = {supply_pa!r} is outside the allowed range 0 < P1 < inf")
+    if p1 > law.dp_max_pa:
+        raise ValueError(
+            f"supply P1 = {p1 / 1e3:g} kPa exceeds the range of membrane law {law.name!r} "
+            f"(ΔP ≤ {law.dp_max_pa / 1e3:g} kPa" + (f"; {law.range_note}" if getattr(law, "range_note", "") else "")
+            + ")")
+    if direction == "inflate":
+        p2_0 = float(model.start_pressure_pa)
+        if p2_0 >= p1:
+            raise ValueError(f"`start_pressure_pa` = {p2_0} must be below the supply P1 = {p1} Pa")
+        return p1, p2_0, p1
+    return p1, p1, 0.0
+
+
+def _check_start_compliance(rhs: _Rhs, law, model: SystemModel, p2_0: float, p_sup: float, direction: str) -> None:
+    """Inflation cannot start where the compliance is infinite (module docstring, "Singular start")."""
+    c_m0 = (rhs.c_frozen if rhs.c_frozen is not None else float(law.compliance_m3_per_pa(
+        p2_0 if model.compliance_argument == "P2" else p_sup - p2_0)))
+    if direction == "inflate" and math.isinf(c_m0):
+        raise ValueError(
+            f"`start_pressure_pa` = {p2_0} Pa: membrane law {law.name!r} has an infinite compliance there, "
+            "so dP2/dt = 0 and P2 never leaves it; start from a small positive pressure")
+
+
+def _scales(law, model: SystemModel, p1: float, p2_0: float) -> tuple[float, float]:
+    """The state scales P_s and m_s that make both states O(1) (module docstring, "Numerics")."""
+    p_s = max(p1, p2_0, 1.0)
+    v_scale = model.fixed_gas_volume_m3 + float(law.volume_m3(min(p_s, law.dp_max_pa)))
+    if not v_scale > 0:
+        v_scale = 1e-12  # no gas volume at all: any positive scale of the mass quadrature will do
+    m_s = (model.p_atm_pa + p_s) * v_scale / (model.gas.r_specific_j_kg_k * model.gas.temperature_k)
+    return p_s, m_s
+
+
+def _rate(rhs: _Rhs, p1: float, p2_0: float, p_sup: float, p_s: float, m_s: float):
+    """The scaled right-hand side ``fun(t, y)`` for :func:`scipy.integrate.solve_ivp`, which
+    refuses a P2 outside the band between the start and the supply and a non-finite rate."""
+    # P2 must stay between its start and the supply (ṁ vanishes at p2 = p_supply); a 1 %
+    # excursion beyond that band means a flow law that is not monotone, or a solver blow-up
+    lo = min(p2_0, p_sup) - 0.01 * abs(p1)
+    hi = max(p2_0, p_sup) + 0.01 * abs(p1)
+
+    def fun(t, y):
+        P2 = y[0] * p_s
+        if not lo <= P2 <= hi:
+            raise FloatingPointError(
+                f"P2 = {P2:.6g} Pa at t = {t:.6g} s left the band [{lo:.6g}, {hi:.6g}] Pa between the "
+                "start and the supply pressure (a flow law that is not monotone in the pressure difference?)")
+        d, mdot = rhs.dp2_dt(P2)
+        r = [d / p_s, mdot / m_s]
+        if not (math.isfinite(r[0]) and math.isfinite(r[1])):
+            raise FloatingPointError(f"non-finite rate at t = {t:.6g} s, P2 = {P2:.6g} Pa "
+                                     f"(dP2/dt = {d}, ṁ = {mdot})")
+        return r
+
+    return fun
+
+
+def _settle_level(model: SystemModel, levels: Mapping[str, float], p1: float, p2_0: float, direction: str) -> float:
+    """Where the terminal event stops the run: the settle fraction of the step, moved beyond
+    any requested level that lies inside the step."""
+    f = model.settle_fraction
+    settle = f * p1 if direction == "inflate" else (1.0 - f) * p2_0
+    for lv in levels.values():
+        if direction == "inflate" and p2_0 < lv < p1:
+            settle = max(settle, 0.5 * (lv + p1))
+        elif direction == "deflate" and 0.0 < lv < p2_0:
+            settle = min(settle, 0.5 * lv)
+    return settle
+
+
+def _events(levels: Mapping[str, float], settle: float, p_s: float, direction: str) -> list:
+    """One non-terminal event per requested level, then the terminal settle event; all fire in
+    the direction of the transient (upward for inflation)."""
+    sign = 1.0 if direction == "inflate" else -1.0
+    events = []
+    for name in levels:
+        lv = float(levels[name])
+        ev = (lambda lv_: (lambda t, y: y[0] * p_s - lv_))(lv)
+        ev.terminal = False
+        ev.direction = sign
+        events.append(ev)
+    stop = lambda t, y: y[0] * p_s - settle  # noqa: E731
+    stop.terminal = True
+    stop.direction = sign
+    events.append(stop)
+    return events
+
+
+def _integrate(fun, y0, events, model: SystemModel, p1: float, p_s: float, direction: str):
+    """``solve_ivp`` with dense output and events; a failure is a :class:`TransientError`
+    carrying the solver's message. Returns (solution, wall seconds)."""
+    t0 = time.perf_counter()
+    try:
+        sol = solve_ivp(fun, (0.0, model.t_max_s), y0, method=model.method, dense_output=True,
+                        events=events, rtol=model.rtol, atol=model.atol)
+    except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
+        raise TransientError(f"{direction} at P1 = {p1 / 1e3:g} kPa: solve_ivp ({model.method}) stopped: "
+                             f"{exc}") from exc
+    wall = time.perf_counter() - t0
+    if not sol.success:
+        raise TransientError(
+            f"{direction} at P1 = {p1 / 1e3:g} kPa: solve_ivp ({model.method}) failed: {sol.message}",
+            t_s=sol.t, p2_gauge_pa=sol.y[0] * p_s)
+    return sol, wall
+
+
+def _crossings(sol, levels: Mapping[str, float], names, p2_0: float, direction: str) -> dict[str, float | None]:
+    """First crossing time of each level from the solver's events (0 if the start is already
+    past it, ``None`` if not reached)."""
+    crossings: dict[str, float | None] = {}
+    for k, name in enumerate(names):
+        lv = float(levels[name])
+        already = (p2_0 >= lv) if direction == "inflate" else (p2_0 <= lv)
+        te = sol.t_events[k]
+        crossings[name] = 0.0 if already else (float(te[0]) if te.size else None)
+    return crossings
+
+
+def _samples(sol, crossings, y0, p_s: float, t_end: float, n_output: int):
+    """The output times (an even grid plus the crossing times), P2 there and the scaled state."""
+    grid = np.linspace(0.0, t_end, n_output)
+    extra = [v for v in crossings.values() if v is not None]
+    t_out = np.unique(np.concatenate([grid, np.asarray(extra, dtype=float)]))
+    y = sol.sol(t_out)
+    y[:, 0] = y0  # the dense output reproduces y0 to round-off; make it exact
+    return t_out, y[0] * p_s, y

@@ -19,7 +19,8 @@ from coupling.design import preset, with_changes
 from coupling.reference import PAPER
 from coupling.system.compliance import AnalyticLaw, FemCurveLaw, LinearFitLaw
 from coupling.system.flow import LinearFlow
-from coupling.system.tbc import SystemModel, TransientError, simulate_transient
+from coupling.system.model import SystemModel
+from coupling.system.tbc import TransientError, simulate_transient
 from fem.curve import MembraneCurve
 
 PAPER_MODEL = system_model_of(preset("paper"))  # model (i): frozen C, no gas, linear flow (physics.md §3.3)
@@ -234,7 +235,7 @@ def test_input_validation():
 
 def test_gas_capacitance_closed_form():
     # C_gas isothermal at 1 atm and 80 kPa gauge, chamber + channel + bulge (physics.md §6)
-    from coupling.system.tbc import gas_capacitance_m3_per_pa
+    from coupling.system.model import gas_capacitance_m3_per_pa
     assert gas_capacitance_m3_per_pa(4e-11, 101325.0, 1.0) == pytest.approx(3.95e-16, rel=5e-3)
     vg = 4e-11 + LAW.volume_m3(80e3)
     assert gas_capacitance_m3_per_pa(vg, 181325.0, 1.0) == pytest.approx(2.34e-16, rel=5e-3)
