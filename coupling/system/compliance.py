@@ -196,13 +196,18 @@ class AnalyticLaw(MembraneLaw):
     young_pa: float = PAPER_YOUNG_PA
     poisson: float = PAPER_POISSON
     modulus: str = "paper"
+    _modulus_pa: float = field(init=False, repr=False, compare=False)
+    _c0: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        # validated once, here: the kernels below run on every ODE step and trust these values
         for k in ("length_m", "width_m", "thickness_m"):
             _positive(k, getattr(self, k))
         if self.modulus not in ("paper", "correct"):
             raise ValueError(f"`modulus` = {self.modulus!r}; allowed: 'paper', 'correct'")
-        plane_strain_modulus_pa(self.young_pa, self.poisson, self.modulus)  # validates E, ν
+        e = plane_strain_modulus_pa(self.young_pa, self.poisson, self.modulus)  # validates E, ν
+        object.__setattr__(self, "_modulus_pa", e)
+        object.__setattr__(self, "_c0", analytic_c0_m3_pa13(self.length_m, self.width_m, self.thickness_m, e))
 
     @property
     def name(self) -> str:  # type: ignore[override]
@@ -211,12 +216,12 @@ class AnalyticLaw(MembraneLaw):
     @property
     def modulus_pa(self) -> float:
         """The plane-strain modulus E' in Pa."""
-        return plane_strain_modulus_pa(self.young_pa, self.poisson, self.modulus)
+        return self._modulus_pa
 
     @property
     def c0_m3_pa13(self) -> float:
         """C0 of eq 9 in m³·Pa^(−1/3)."""
-        return analytic_c0_m3_pa13(self.length_m, self.width_m, self.thickness_m, self.modulus_pa)
+        return self._c0
 
     @property
     def description(self) -> str:
