@@ -10,7 +10,7 @@
 ``direction``, ``T63 [ms]``, ``t90 [ms]``, ``t97 [ms]``, ``t_target [ms]``,
 ``target_delta [µm]`` (the inflation target or the deflation release deflection),
 ``target_dP [kPa]`` (the load at that deflection), ``Rw [Pa·s/m³]`` (effective total resistance
-at the model's ``rw_eval_pa``), ``model`` and ``note``.
+at the flow family's ``rw_eval_pa``), ``model`` and ``note``.
 **A time that was not reached is an empty cell**, and ``note`` gives the reason ("target 100 µm
 needs ΔP = 1600 kPa ≥ supply 80 kPa", "not reached within t_max = 10 s ...", or the error that
 stopped the case, in which case every time is empty).
