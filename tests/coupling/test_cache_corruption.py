@@ -121,5 +121,5 @@ def test_the_gci_store_written_by_save_gci_is_read_back(warm):
 
     cache, _ = warm
     band = load_gci(cache, gci_key(load_design(KILL)), 1)
-    assert band is not None and set(band["pressures"]) == {"20 kPa"}
+    assert band is not None and [row["dp_pa"] for row in band["pressures"]] == [20e3]
     assert gci_path(cache, gci_key(load_design(KILL))).is_file()
