@@ -49,7 +49,7 @@ def _folder(p: Path):
 
 CORRUPTIONS = {"truncated": _truncate, "garbled": _garble, "folder": _folder,
                "null": lambda p: p.write_text("null", encoding="utf-8"),
-               "wrong-structure": lambda p: p.write_text('{"by_level": {"0": {"pressures": [1, 2]}}}',
+               "wrong-structure": lambda p: p.write_text('{"format": 2, "by_level": {"0": {"pressures": [1, 2]}}}',
                                                          encoding="utf-8")}
 
 

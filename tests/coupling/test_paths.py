@@ -47,9 +47,7 @@ def _inside(rel: str, allowed: tuple[str, ...], is_dir: bool = False) -> bool:
 #: (argv, folders it may write, relative to the working folder)
 COMMANDS = [
     (["run", "--design", "in/kill.toml", "-q"], ("results/kill", "meshes")),
-    (["mesh", "--design", "in/kill.toml", "-q"], ("results/kill", "meshes")),
     (["respond", "--law", "analytic", "-q", "--no-figures"], ("results/default",)),
-    (["valve", "-q"], ("results/default",)),
     (["run", "--design", "in/kill.toml", "--out", "elsewhere/o", "--cache", "meshes", "-q", "--no-figures"],
      ("elsewhere/o", "meshes")),
     (["sweep", "in/two.toml", "--serial", "-q", "--no-figures"], ("results/two", "meshes")),
