@@ -180,7 +180,9 @@ class SweepResult:
     points : every converged :class:`SweepPoint` (with its DOF vector).
     system : the :class:`fem.forms.MembraneSystem` (bases, DOF layout) for export.
     final_state : full DOF vector of the last converged step.
-    timings : wall seconds: ``setup``, ``total``, ``assembly``, ``solve``, ``newton_iterations``.
+    timings : wall seconds ``setup``, ``total``, ``assembly``, ``solve``, and the counts
+        ``newton_iterations``, ``load_steps`` (converged), ``factorizations`` (including failed
+        and rejected attempts), ``rejected_steps``, ``cutbacks``.
     """
 
     curve: MembraneCurve
