@@ -234,9 +234,12 @@ class _PathStepper:
         # pressure block −M/κ; Haynsworth inertia additivity): more means an unstable condensed stiffness
         self.n_constraint_modes = int(getattr(system, "n_p", 0))
 
-    def newton(self, guess: np.ndarray, dp: float, **options) -> NewtonResult:
+    def newton(self, guess: np.ndarray, dp: float, fresh: bool = False, **options) -> NewtonResult:
+        """Newton at ``dp`` from ``guess``; ``fresh``: factorise the tangent at the guess first
+        (the factor held, if any, stays valid for a derivative if the solve needs none)."""
         res = newton_solve(self.system, guess, dp, load=self.load, solver=self.lin,
-                           solver_has_factor=self.has_factor, scaled=self.scaled, **{**self.newton_options, **options})
+                           solver_has_factor=self.has_factor and not fresh, scaled=self.scaled,
+                           **{**self.newton_options, **options})
         self.has_factor = (self.has_factor or res.factorizations > 0) and res.reason != "singular tangent"
         return res
 
@@ -517,10 +520,10 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
         h = dp - last.dp_pa
         guess, is_hermite = _predict(run.path.steps, dp, order) if order else (last.x, False)
         t0 = time.perf_counter()
-        run.has_factor = False  # the tangent at the predictor: full-Newton first correction
-        # two refreshes at most: a step that needs more is cheaper cut (near a limit point,
-        # measured: failing attempts with four cost 11 of 35 factorisations at level 0)
-        res = run.newton(guess, dp, max_factorizations=2)
+        # the tangent at the predictor (a full-Newton first correction); two refreshes at most: a
+        # step that needs more is cheaper cut (near a limit point, measured: failing attempts
+        # with four cost 11 of 35 factorisations at level 0)
+        res = run.newton(guess, dp, fresh=True, max_factorizations=2)
         if not res.converged:
             run.path.wasted_factorizations += res.factorizations
             smaller = _cut_increment(step, spacing, max_cutbacks, limit_cutbacks, run.near_limit())
