@@ -63,8 +63,18 @@ def main(argv=None) -> int:
             i = len(designs) - 1
             direct = pipeline.membrane_stage(designs[i], None, RunOptions(cache_dir=None)).curve
             mapped = stages[i][0].curve
-            rel = np.abs(mapped.delta_max_m[1:] - direct.delta_max_m[1:]) / np.abs(direct.delta_max_m[1:])
-            print(f"mapped (E × 2, size × 1.25) vs direct solve: largest relative δmax difference {rel.max():.2e}")
+            # common output pressures (the last point of a curve that ends at its limit point is the
+            # limit pressure found by each solve, within the limit-point resolution)
+            common = np.intersect1d(np.round(mapped.dp_pa[1:], 3), np.round(direct.dp_pa[1:], 3))
+            common = common[common < min(mapped.dp_max_pa, direct.dp_max_pa) - 1.0]
+            a = np.interp(common, mapped.dp_pa, mapped.delta_max_m)
+            b = np.interp(common, direct.dp_pa, direct.delta_max_m)
+            rel = np.abs(a - b) / np.abs(b)
+            lim = [c.limit_pressure_pa / 1e3 if c.limit_pressure_pa else float("nan") for c in (mapped, direct)]
+            print(f"mapped (E × 2, size × 1.25) vs direct solve over {common.size} output pressures 5 … "
+                  f"{common[-1] / 1e3:g} kPa: largest relative δmax difference {rel.max():.2e} (at "
+                  f"{common[np.argmax(rel)] / 1e3:g} kPa), median {np.median(rel):.1e}; limit pressure "
+                  f"{lim[0]:.1f} (mapped) / {lim[1]:.1f} kPa (direct)")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
 

@@ -246,7 +246,8 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
     max_step_pa, dense_tol
         Largest adaptive load step and the dense-output tolerance
         (:func:`fem.newton.solve_load_path`): the states at the output pressures between
-        converged steps are cubic Hermite interpolants (diagnostic ``interpolated`` = 1).
+        converged steps are cubic Hermite interpolants (diagnostic ``interpolated`` = 1), and
+        the first interval is tabulated at its quarters too.
         ``max_step_pa=None`` converges every output pressure.
     progress
         Called with each converged ΔP in Pa (the CLI's progress bar).
@@ -268,6 +269,12 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
         :class:`SweepResult` of the converged steps (``None`` if fewer than two).
     """
     targets = pressure_targets(dp_max_pa, dp_step_pa)
+    if max_step_pa is not None and targets.size > 1:
+        # the first interval quartered: the response turns from bending to stretching there
+        # (large fourth derivative), and a cached curve mapped to a stiffer or larger design is
+        # resampled inside it (fem.curve.MembraneCurve.resampled); measured at level 1: Hermite
+        # resampling error 1.5e-3 at the middle of a 5 kPa first interval, < 2e-5 elsewhere
+        targets = np.concatenate([[0.0], targets[1] * np.array([0.25, 0.5, 0.75]), targets[1:]])
     check_load(load)
     t_start = time.perf_counter()
     if isinstance(mesh, MembraneSystem):
@@ -309,7 +316,7 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
         "element": "P2/P1 Taylor–Hood (u–p mixed)" if system.mixed else f"P{system.u_order} displacement",
         "formulation": formulation, "load": load, "n_dofs": system.n_dofs, "n_free_dofs": system.n_free,
         "n_elements": int(system.mesh.nelements), "mu_pa": material.mu_pa, "kappa_pa": material.kappa_pa,
-        "rtol": rtol, "dp_step_pa": float(targets[1] - targets[0]), "intorder": system.intorder,
+        "rtol": rtol, "dp_step_pa": float(targets[-1] - targets[-2]), "intorder": system.intorder,
         "max_step_pa": max_step_pa, "dense_tol": dense_tol,
         "versions": {"scikit-fem": skfem.__version__, "numpy": np.__version__, "scipy": scipy.__version__},
     }

@@ -50,8 +50,7 @@ def test_a_scaled_design_reuses_the_solve_and_matches_a_direct_solve(tmp_path, m
     np.testing.assert_allclose(mapped.curve.dp_pa, direct.curve.dp_pa, rtol=1e-12)
     for name in ("delta_max_m", "swept_volume_m3"):
         a, b = getattr(mapped.curve, name)[1:], getattr(direct.curve, name)[1:]
-        assert np.all(np.abs(a - b) <= 2e-3 * np.abs(b)), name
-        assert np.abs(a - b).max() <= 5e-4 * np.abs(b).max(), name
+        assert np.all(np.abs(a - b) <= 5e-4 * np.abs(b)), name
     assert mapped.curve.provenance["young_pa"] == pytest.approx(k * d.material.young_pa)
     # a range beyond the cached one needs a solve (the dimensionless curve stops at its own dp_max)
     longer = with_changes(d, "fem", dp_max_pa=2 * d.fem.dp_max_pa)

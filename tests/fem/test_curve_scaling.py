@@ -33,18 +33,20 @@ def test_mapped_curve_equals_a_direct_solve_to_the_newton_tolerance():
 
 def test_mapped_and_resampled_dense_curve_matches_the_direct_dense_solve():
     """The adaptive curve of E, mapped to 2E and resampled every 5 kPa by its Hermite data, agrees
-    with the direct adaptive solve at 2E within the dense-output accuracy (0.05 %) from the
-    second interval of the source table on; in its first interval (0-5 kPa, where the response
-    turns from bending to stretching, large fourth derivative) within 0.2 %."""
+    with the direct adaptive solve at 2E within the dense-output accuracy (0.05 %), δ also inside
+    the source's first interval (tabulated at its quarters: the response turns from bending to
+    stretching there); V there within 0.2 % (measured 0.17 % at its middle)."""
     ref = _curve(0.75e6, 1.0, 150e3, 5e3)
     assert ref.ddelta_max_ddp is not None and ref.dswept_volume_ddp is not None
     direct = _curve(1.5e6, 1.0, 150e3, 5e3)
     mapped = ref.scaled(2.0, 1.0).resampled(direct.dp_pa)
-    first = mapped.dp_pa < 2.0 * ref.dp_pa[1]
+    assert list(ref.dp_pa[:5]) == [0.0, 1.25e3, 2.5e3, 3.75e3, 5e3]
     for name in ("delta_max_m", "swept_volume_m3", "delta_max_top_m"):
         a, b = getattr(mapped, name)[1:], getattr(direct, name)[1:]
         rel = np.abs(a - b) / np.abs(b)
-        assert np.all(rel[~first[1:]] <= 5e-4) and np.all(rel <= 2e-3), (name, rel)
+        inside_first = mapped.dp_pa[1:] < 2.0 * ref.dp_pa[1]
+        assert np.all(rel[~inside_first] <= 5e-4), (name, rel)
+        assert np.all(rel <= (5e-4 if name != "swept_volume_m3" else 2e-3)), (name, rel)
     # resampling at its own points is the identity
     same = ref.resampled(ref.dp_pa)
     np.testing.assert_array_equal(same.delta_max_m, ref.delta_max_m)

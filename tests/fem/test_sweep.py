@@ -143,7 +143,8 @@ def sweep60():
 
 def test_sweep_curve_structure_and_reference_state(sweep60):
     c = sweep60.curve
-    np.testing.assert_allclose(c.dp_pa, np.arange(0, 60e3 + 1, 10e3))
+    # every 10 kPa, the first interval also at its quarters (adaptive default, fem.sweep)
+    np.testing.assert_allclose(c.dp_pa, [0.0, 2.5e3, 5e3, 7.5e3, *np.arange(10e3, 60e3 + 1, 10e3)])
     assert c.stop_reason == "reached dp_max" and c.limit_pressure_pa is None
     assert c.delta_max_m[0] == 0.0 and c.swept_volume_m3[0] == 0.0
     assert np.all(sweep60.points[0].state == 0.0)
@@ -267,8 +268,7 @@ def test_vtu_export_round_trip(sweep60, tmp_path):
     writer = StepWriter(tmp_path, sweep60.system, every=3)
     for point in sweep60.points:
         writer(point)
-    assert [p.name for p in writer.written] == ["membrane_step_0000.vtu", "membrane_step_0003.vtu",
-                                                "membrane_step_0006.vtu"]
+    assert [p.name for p in writer.written] == [f"membrane_step_{i:04d}.vtu" for i in range(0, len(sweep60.points), 3)]
 
 
 @pytest.mark.parametrize("max_step_pa", [None, 40e3])
@@ -278,7 +278,8 @@ def test_progress_and_on_step_stream_every_converged_step(max_step_pa):
     res = sweep_membrane(quarter_box(2, 2, 1), NeoHooke.from_young_poisson(E, NU), dp_max_pa=20e3, dp_step_pa=10e3,
                          progress=seen.append, on_step=points.append, max_step_pa=max_step_pa)
     assert seen == sorted(seen) and seen[-1] == res.curve.dp_pa[-1] == 20e3
-    assert list(res.curve.dp_pa) == [p.dp_pa for p in points] == [0.0, 10e3, 20e3]
+    expected = [0.0, 10e3, 20e3] if max_step_pa is None else [0.0, 2.5e3, 5e3, 7.5e3, 10e3, 20e3]
+    assert list(res.curve.dp_pa) == [p.dp_pa for p in points] == expected
     if max_step_pa is None:
         assert seen == list(res.curve.dp_pa)
     assert [p.delta_max_m for p in points] == list(res.curve.delta_max_m)
