@@ -288,13 +288,14 @@ def main(argv=None) -> int:
         print(f"    total {r['total_s']:.2f} s (setup {t.get('setup', 0):.2f}, assembly {t.get('assembly', 0):.2f}, "
               f"factor+solve {t.get('solve', 0):.2f}); peak RSS {r['peak_rss_mb']:.0f} MB")
     fixed, dense = runs[False], runs[True]
-    n = min(len(fixed["dp_pa"]), len(dense["dp_pa"]))
-    same = np.allclose(fixed["dp_pa"][:n], dense["dp_pa"][:n])
-    if same and n > 1:
+    common = np.intersect1d(np.round(fixed["dp_pa"][1:], 6), np.round(dense["dp_pa"][1:], 6))
+    if common.size:
+        i_f = np.searchsorted(np.round(fixed["dp_pa"], 6), common)
+        i_d = np.searchsorted(np.round(dense["dp_pa"], 6), common)
         for key, label in (("delta_m", "δmax"), ("volume_m3", "V")):
-            a, b = fixed[key][1:n], dense[key][1:n]
+            a, b = fixed[key][i_f], dense[key][i_d]
             print(f"dense output vs every-5-kPa solve: largest relative {label} difference "
-                  f"{np.max(np.abs(a - b) / np.abs(a)):.2e} over {n - 1} output pressures")
+                  f"{np.max(np.abs(a - b) / np.abs(a)):.2e} over {common.size} output pressures")
     rows.append(_row("ours (same steps as FElupe)", args.level, fixed, fixed["total_s"], "{ratio}"))
     rows.append(_row("ours (default: adaptive + dense output)", args.level, dense, dense["total_s"], "{ratio_d}"))
     ratio = ratio_d = "-"
