@@ -5,7 +5,8 @@ Cases: examples/peristaltic_pump.toml over 10 cycles, examples/eight_valve_line.
 run. Targets of issue 13: ≤ 2 s each on the 2-core machine.
 
 Run:  python benchmarks/bench_network.py [--repeat N] [--law fem|linear_fit]
-Prints, per case, the median wall time of Network.simulate, the number of states, steps,
+Prints, per case, the median wall and CPU time of Network.simulate (integration + event
+evaluation; CPU time is the fairer figure on a shared, loaded machine), the number of states, steps,
 Jacobian evaluations, RHS evaluations, LU factorisations, and the load average.
 """
 
@@ -37,13 +38,15 @@ def main() -> None:
              ("eight_valve_line", ROOT / "examples/eight_valve_line.toml", {})]
     for label, path, kw in cases:
         net = load_network(path, options=RunOptions(cache_dir=Path(args.cache)), law_override=args.law or None)
-        walls = []
+        walls, cpus = [], []
         for _ in range(args.repeat):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = net.simulate(**kw)
             walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
         s = res.stats
-        print(f"{label:30s} {statistics.median(walls):7.3f} s  (integration {s['wall_s']:.3f} s)  states {s['states']}, "
+        print(f"{label:30s} {statistics.median(walls):7.3f} s wall, {statistics.median(cpus):7.3f} s CPU "
+              f"(integration {s['wall_s']:.3f} s wall)  states {s['states']}, "
               f"segments {s['segments']}, steps {s['steps']}, Jacobians {s['njev']}, RHS {s['nfev']}, LU {s['nlu']}, "
               f"mass balance {res.mass_balance['relative_error']:.1e}")
     print(f"load average after: {os.getloadavg()[0]:.2f}")

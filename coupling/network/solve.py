@@ -25,6 +25,7 @@ made by the Jacobian, reported as ``njev``). Crossing times are read from the so
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from bisect import bisect_right
@@ -227,17 +228,26 @@ class NetworkSolution:
     asm: Assembly
     physics: _Physics
     t_end_s: float
-    seg_bounds: list[float]
-    seg_sols: list
+    seg_bounds: list[float]                          # every segment start (all components)
+    parts: list                                      # _Part per connected component
     switches: list[tuple[int, float, float, bool]]   # (solenoid, t_command, t_switch, state)
     stats: dict = field(default_factory=dict)
 
     def y_at(self, t) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.empty((self.asm.n_nodes + 2, t.size))
-        for j, tj in enumerate(t):
-            k = min(max(bisect_right(self.seg_bounds, tj) - 1, 0), len(self.seg_sols) - 1)
-            out[:, j] = self.seg_sols[k](tj)
+        n = self.asm.n_nodes
+        out = np.zeros((n + 2, t.size))
+        for part in self.parts:
+            if part.sols is None:
+                out[part.nodes, :] = 1.0
+                continue
+            w = part.m_scale / self.physics.M0
+            seg = np.clip(np.searchsorted(part.bounds, t, side="right") - 1, 0, len(part.sols) - 1)
+            for k in np.unique(seg):
+                cols = np.flatnonzero(seg == k)
+                yk = np.asarray(part.sols[k](t[cols])).reshape(-1, cols.size)
+                out[np.ix_(part.nodes, cols)] = yk[:-2]
+                out[n:, cols] += yk[-2:] * w
         return out
 
     def masses_at(self, t) -> np.ndarray:
@@ -311,24 +321,44 @@ class _GroupedJacobian:
         return csc_matrix((vals, (self.coo_rows, self.coo_cols)), shape=(self.n, self.n))
 
 
-def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progress=None) -> NetworkSolution:
-    """Integrate ``net`` over [0, t_end] from rest (module docstring)."""
-    if method not in ("BDF", "Radau"):
-        raise ValueError(f"`method` = {method!r}; allowed: 'BDF', 'Radau'")
+def _sub_assembly(asm: Assembly, nodes: np.ndarray, valves: list[int]) -> Assembly:
+    """The part of ``asm`` on ``nodes`` (a connected component) with the solenoids ``valves``."""
+    where = {int(g): i for i, g in enumerate(nodes)}
+    keep = [j for j, (a, b) in enumerate(zip(asm.link_a, asm.link_b)) if int(a) in where and int(b) in where]
+    return Assembly(
+        node_names=[asm.node_names[g] for g in nodes], volume_m3=asm.volume_m3[nodes],
+        actuator_nodes={where[g]: v for g, v in asm.actuator_nodes.items() if g in where},
+        link_a=np.array([where[int(asm.link_a[j])] for j in keep], dtype=int),
+        link_b=np.array([where[int(asm.link_b[j])] for j in keep], dtype=int),
+        link_r=asm.link_r[keep], valve_node=[where[asm.valve_node[k]] for k in valves],
+        valve_series_r=[asm.valve_series_r[k] for k in valves], segments={}, pieces=[],
+        components=[0] * len(nodes))
+
+
+@dataclass(eq=False)
+class _Part:
+    """One connected component's piecewise dense solution (None: no valve, it stays at rest)."""
+
+    nodes: np.ndarray
+    bounds: list[float]
+    sols: list | None
+    m_scale: float  # its quadratures' mass scale
+
+    def y(self, t: float) -> np.ndarray:
+        k = min(max(bisect_right(self.bounds, t) - 1, 0), len(self.sols) - 1)
+        return self.sols[k](t)
+
+
+def _integrate_part(net, asm: Assembly, t_end_s: float, method: str, stats: dict, progress) -> tuple:
     ph = _Physics(net, asm)
-    switches = []
-    for k, sv in enumerate(net.solenoids):
-        for tc, ts, s in sv.actual_switches(t_end_s):
-            switches.append((k, tc, ts, s))
-    switches.sort(key=lambda x: (x[2], x[0]))
+    switches = sorted(((k, tc, ts, s) for k, sv in enumerate(net.solenoids) for tc, ts, s in sv.actual_switches(t_end_s)),
+                      key=lambda x: (x[2], x[0]))
     bounds = sorted({0.0, t_end_s} | {ts for _, _, ts, _ in switches if 0.0 < ts < t_end_s})
     n = asm.n_nodes
     y = np.ones(n + 2)
     y[n:] = 0.0
     jac = _GroupedJacobian(ph.rhs, asm.sparsity(), n)
     sols = []
-    stats = {"states": n + 2, "nodes": n, "segments": len(bounds) - 1, "steps": 0, "nfev": 0, "njev": 0, "nlu": 0}
-    t0 = time.perf_counter()
     sw = 0
     for a, b in zip(bounds[:-1], bounds[1:]):
         while sw < len(switches) and switches[sw][2] <= a:
@@ -343,13 +373,47 @@ def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progre
             raise NetworkSolveError(f"solve_ivp ({method}) failed in [{a * 1e3:.6g}, {b * 1e3:.6g}] ms: {sol.message}")
         y = sol.y[:, -1].copy()
         sols.append(sol.sol)
+        stats["segments"] += 1
         stats["steps"] += int(sol.t.size - 1)
         stats["nfev"] += int(sol.nfev)
         stats["njev"] += int(sol.njev)
         stats["nlu"] += int(sol.nlu)
         if progress is not None:
             progress(1, t_ms=f"{b * 1e3:.4g}")
+    stats["jacobian_colours"] = max(stats.get("jacobian_colours", 0), len(jac.groups))
+    stats["nfev_jacobian"] = stats.get("nfev_jacobian", 0) + jac.evaluations * (len(jac.groups) + 1)
+    return bounds[:-1], sols, ph.M0
+
+
+def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progress=None) -> NetworkSolution:
+    """Integrate ``net`` over [0, t_end] from rest (module docstring). Connected components that
+    share no node (the three lines of a pump) are independent ODE systems and are integrated
+    one by one, each restarted only at its own valves' switches."""
+    if method not in ("BDF", "Radau"):
+        raise ValueError(f"`method` = {method!r}; allowed: 'BDF', 'Radau'")
+    ph = _Physics(net, asm)
+    switches = []
+    for k, sv in enumerate(net.solenoids):
+        for tc, ts, s in sv.actual_switches(t_end_s):
+            switches.append((k, tc, ts, s))
+    switches.sort(key=lambda x: (x[2], x[0]))
+    n = asm.n_nodes
+    stats = {"states": n + 2, "nodes": n, "components": 0, "segments": 0, "steps": 0, "nfev": 0, "njev": 0,
+             "nlu": 0}
+    comps = np.asarray(asm.components)
+    parts = []
+    t0 = time.perf_counter()
+    for c in sorted(set(asm.components)):
+        nodes = np.flatnonzero(comps == c)
+        valves = [k for k, i in enumerate(asm.valve_node) if comps[i] == c]
+        stats["components"] += 1
+        if not valves:
+            parts.append(_Part(nodes, [0.0], None, 1.0))
+            continue
+        sub_net = dataclasses.replace(net, solenoids=tuple(net.solenoids[k] for k in valves))
+        bounds, sols, m_scale = _integrate_part(sub_net, _sub_assembly(asm, nodes, valves), t_end_s, method, stats,
+                                                progress)
+        parts.append(_Part(nodes, bounds, sols, m_scale))
     stats["wall_s"] = time.perf_counter() - t0
-    stats["jacobian_colours"] = len(jac.groups)
-    stats["nfev_jacobian"] = jac.evaluations * (len(jac.groups) + 1)
-    return NetworkSolution(asm, ph, t_end_s, bounds[:-1], sols, switches, stats)
+    bounds = sorted({b for p in parts for b in p.bounds})
+    return NetworkSolution(asm, ph, t_end_s, bounds, parts, switches, stats)

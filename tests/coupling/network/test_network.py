@@ -91,9 +91,9 @@ def test_stored_mass_is_the_membrane_and_gas_inventory():
     np.testing.assert_allclose(sol.physics.stored_mass(p), m, rtol=1e-12)
 
 
-def _blocked_line(n, dp=1.0):
+def _blocked_line(n, dp=1.0, gas_model="isothermal"):
     data = {
-        "network": {"name": "blocked", "t_end_ms": 60, "rtol": 1e-11, "atol": 1e-15},
+        "network": {"name": "blocked", "t_end_ms": 60, "rtol": 1e-11, "atol": 1e-15, "gas_model": gas_model},
         "supply": [{"name": "sup", "pressure_kpa": dp / 1e3}],
         "vent": [{"name": "atm"}],
         "solenoid": [{"name": "sv", "supply": "sup", "vent": "atm", "outlet": "a", "flow": "iso6358",
@@ -124,6 +124,21 @@ def test_blocked_line_converges_to_the_diffusion_series():
     assert all(1.8 < q < 2.2 for q in orders), (errors, orders)
     chosen = segments_for_accuracy(0.01)
     assert chosen == 5 and errors[chosen] < 0.01
+
+
+def test_adiabatic_blocked_line_has_the_adiabatic_capacitance():
+    """Adiabatic nodes: C = V/(γ p) (the TBC's adiabatic gas), so the same series with RC/γ."""
+    net = _blocked_line(40, gas_model="adiabatic")
+    line = net.lines[0]
+    RC = line.resistance_pa_s_per_m3(net.gas.viscosity_pa_s) * line.volume_m3() / (net.gas.gamma * net.p_atm_pa)
+    t = np.linspace(0.02, 3.0, 60) * RC
+    k = np.arange(400)[:, None]
+    exact = 1 - np.sum(4 * (-1.0) ** k / ((2 * k + 1) * math.pi)
+                       * np.exp(-(2 * k + 1) ** 2 * math.pi ** 2 * t[None, :] / (4 * RC)), axis=0)
+    res = net.simulate(t_end_s=t[-1] * 1.01)
+    p = res.solution.pressure_gauge_at(t)[res.assembly.node("t:end")]
+    assert np.max(np.abs(p - exact)) < 5e-4  # the N = 40 discretisation error (1.5e-4 isothermal)
+    assert res.mass_balance["relative_error"] < 1e-9
 
 
 def test_segment_rule():
