@@ -92,7 +92,18 @@ def _crossing(sol, i: int, t0: float, t1: float, level: float, up: bool, ts, ps)
     if hit.size == 0:
         return None
     k = int(hit[0])
-    g = lambda t: float(_node_pressure(sol, i, t)[0]) - level  # noqa: E731
+    ph = sol.physics
+    guess = float(ps[k]) + ph.p_atm
+
+    def g(t):
+        m = sol.node_mass(i, t)
+        if i in ph.act:
+            p = ph.invert_one(i, m, guess)
+        else:
+            rho = m / ph.vol[i]
+            p = rho * ph.rt if ph.n == 1.0 else ph.p_atm * (rho / ph.rho_atm) ** ph.n
+        return p - ph.p_atm - level
+
     return float(brentq(g, ts[k - 1], ts[k], xtol=1e-12 * max(t1, 1e-9), rtol=1e-12))
 
 

@@ -118,40 +118,39 @@ class _Physics:
         per node in scalar floats (the FEM law's scalar fast path), a bracketed root find for a
         node where Newton fails (e.g. the analytic law's cube root at ΔP = 0)."""
         out = np.empty(m.size)
-        iso = self.n == 1.0
-        rt, p_atm = self.rt, self.p_atm
         for j in range(m.size):
-            i = int(self.act_idx[j])
-            laws = self.act_caps[i]
-            V = float(self.vol[i])
-            mj = float(m[j])
-            p = float(self.guess[j])
-            ok = False
-            for _ in range(20):
-                P = p - p_atm
-                vm = 0.0
-                for law, cap in laws:
-                    vm += law.volume_m3(min(max(P, -cap), cap))
-                rho = p / rt if iso else self.rho(p)
-                r = rho * (V + vm) - mj
-                if abs(r) <= 1e-13 * mj:
-                    ok = True
-                    break
-                cm = 0.0
-                for law, cap in laws:
-                    cm += law.compliance_m3_per_pa(min(max(P, -cap), cap))
-                d = (V + vm) / rt + rho * cm if iso else self.drho_dp(p) * (V + vm) + rho * cm
-                if not (math.isfinite(d) and d > 0):
-                    break
-                p_new = p - r / d
-                if not p_new > 0:
-                    break
-                p = p_new
-            if not ok:
-                p = self._invert_scalar(j, mj)
-            out[j] = p
+            out[j] = self.invert_one(int(self.act_idx[j]), float(m[j]), float(self.guess[j]), j)
         self.guess = out
         return out
+
+    def invert_one(self, i: int, mj: float, p: float, j: int | None = None) -> float:
+        """Absolute pressure of actuator node i holding gas mass ``mj``, Newton from ``p``."""
+        iso = self.n == 1.0
+        rt, p_atm = self.rt, self.p_atm
+        laws = self.act_caps[i]
+        V = float(self.vol[i])
+        for _ in range(20):
+            P = p - p_atm
+            vm = 0.0
+            for law, cap in laws:
+                vm += law.volume_m3(min(max(P, -cap), cap))
+            rho = p / rt if iso else self.rho(p)
+            r = rho * (V + vm) - mj
+            if abs(r) <= 1e-13 * mj:
+                return p
+            cm = 0.0
+            for law, cap in laws:
+                cm += law.compliance_m3_per_pa(min(max(P, -cap), cap))
+            d = (V + vm) / rt + rho * cm if iso else self.drho_dp(p) * (V + vm) + rho * cm
+            if not (math.isfinite(d) and d > 0):
+                break
+            p_new = p - r / d
+            if not p_new > 0:
+                break
+            p = p_new
+        if j is None:
+            j = int(np.flatnonzero(self.act_idx == i)[0])
+        return self._invert_scalar(j, mj)
 
     def invert_series(self, i: int, m: np.ndarray) -> np.ndarray:
         """Absolute pressure of actuator node i for each of the masses ``m`` (vectorised Newton
@@ -249,6 +248,16 @@ class NetworkSolution:
                 out[np.ix_(part.nodes, cols)] = yk[:-2]
                 out[n:, cols] += yk[-2:] * w
         return out
+
+    def node_mass(self, i: int, t: float) -> float:
+        """Gas mass of node i at time t (only its component's dense output is evaluated)."""
+        for part in self.parts:
+            hit = np.flatnonzero(part.nodes == i)
+            if hit.size:
+                if part.sols is None:
+                    return float(self.physics.m0[i])
+                return float(part.y(float(t))[int(hit[0])]) * float(self.physics.m0[i])
+        raise KeyError(i)
 
     def masses_at(self, t) -> np.ndarray:
         y = self.y_at(t)
