@@ -19,7 +19,6 @@ state vector [node masses, supplied mass, vented mass].
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np

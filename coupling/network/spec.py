@@ -63,8 +63,6 @@ class Key:
 
 
 REQUIRED = None
-_OPT = object()  # optional, no value
-
 SECTIONS: dict[str, list[Key]] = {
     "network": [
         Key("name", None, "", "a name without spaces or slashes (default: the file name)",
@@ -198,8 +196,6 @@ def _section(table: dict, sec: str, where: str) -> dict:
             v = k.default
         else:
             v = table[k.toml]
-            if isinstance(v, float) and k.check is _int_nonneg:
-                pass
             if not k.check(v):
                 raise NetworkError(f"`{where}.{k.toml}` = {v!r} is outside the allowed range: {k.rule}")
         if k.factor is not None and isinstance(v, list):
