@@ -186,10 +186,12 @@ def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path 
                              opening_pressure_pa=t["opening_pressure_kpa"] or None,
                              meta={"membrane_law": design.system.membrane_law, "level": design.fem.level}))
     try:
-        return Network(nw["name"] or "network", gas, nw["gas_model"], nw["p_atm_kpa"], supplies, vents, tuple(sols),
+        net = Network(nw["name"] or "network", gas, nw["gas_model"], nw["p_atm_kpa"], supplies, vents, tuple(sols),
                        tuple(lines), tuple(acts), accuracy=nw["accuracy"], close_fraction=nw["close_fraction"],
                        open_fraction=nw["open_fraction"], t_end_s=nw["t_end_ms"], cycles=nw["cycles"],
                        rtol=nw["rtol"], atol=nw["atol"], samples_per_s=nw["samples_per_ms"] * 1e3, source=source)
+        assemble(net)  # the graph's cross-references (channels, positions, gas volumes) checked on load
+        return net
     except NetworkError as exc:
         raise NetworkError(f"{source}: {exc}") from None
 

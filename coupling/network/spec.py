@@ -247,7 +247,8 @@ def read_network_toml(path: Path) -> dict:
 
 
 def template_text() -> str:
-    """A commented network file: every key, its unit, default and allowed range."""
+    """A commented network file: every key, its unit, default and allowed range; as printed it
+    is a runnable one-valve network (supply, solenoid, 1 m tube, 5 mm channel, one actuator)."""
     lines = ["# pneumact network file (`pneumact network FILE`): every key with its default and range.",
              "# Units are in the key names. Nodes are named by from/to/outlet; to = \"\" is a blocked end.", ""]
 
@@ -260,16 +261,21 @@ def template_text() -> str:
             return "[" + ", ".join(show(x) for x in v) + "]"
         return repr(v)
 
-    example_required = {"name": '"x"', "pressure_kpa": "100", "supply": '"supply"', "vent": '"atm"',
-                        "outlet": '"sv1_out"', "from": '"sv1_out"', "length_mm": "1000", "bore_mm": "0.5",
-                        "length_um": "20000", "width_um": "100", "height_um": "50", "channel": '"ch1"',
-                        "position_um": "10000"}
+    # values that make the template itself a small runnable network (one valve, tube, channel)
+    example = {("supply", "name"): '"supply"', ("supply", "pressure_kpa"): "80", ("vent", "name"): '"atm"',
+               ("solenoid", "name"): '"sv1"', ("solenoid", "supply"): '"supply"', ("solenoid", "vent"): '"atm"',
+               ("solenoid", "outlet"): '"sv1_out"', ("solenoid", "on_ms"): "[0]", ("solenoid", "off_ms"): "[100]",
+               ("tube", "name"): '"tube1"', ("tube", "from"): '"sv1_out"', ("tube", "to"): '"port1"',
+               ("tube", "length_mm"): "1000", ("tube", "bore_mm"): "0.5", ("channel", "name"): '"ch1"',
+               ("channel", "from"): '"port1"', ("channel", "length_um"): "5000", ("channel", "width_um"): "100",
+               ("channel", "height_um"): "50", ("actuator", "name"): '"valve1"', ("actuator", "channel"): '"ch1"',
+               ("actuator", "position_um"): "5000", ("network", "t_end_ms"): "200", ("network", "name"): '"template"'}
     for sec, keys in SECTIONS.items():
         head = f"[{sec}]" if sec in ("network", "schedule") else f"[[{sec}]]"
         lines.append(f"{head}  # {_DOC[sec]}")
         for k in keys:
-            v = example_required.get(k.toml, '"..."') if k.default is REQUIRED else show(k.default)
-            req = "required; " if k.default is REQUIRED else ""
+            v = example.get((sec, k.toml), '"..."' if k.default is REQUIRED else show(k.default))
+            req = "required; " if k.default is REQUIRED else f"default {show(k.default)}; "
             lines.append(f"{k.toml} = {v}  # {k.doc} ({req}{k.rule})")
         lines.append("")
     return "\n".join(lines)

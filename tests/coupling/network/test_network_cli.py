@@ -9,9 +9,15 @@ from coupling.cli import main
 ROOT = Path(__file__).resolve().parents[3]
 
 
-def test_template_prints(capsys):
+def test_template_prints_and_runs(capsys, tmp_path):
     assert main(["network", "--template"]) == 0
-    tomllib.loads(capsys.readouterr().out)
+    text = capsys.readouterr().out
+    tomllib.loads(text)
+    f = tmp_path / "template.toml"
+    f.write_text(text, encoding="utf-8")
+    assert main(["network", str(f), "--law", "linear_fit", "--no-studies", "--no-figures", "-q",
+                 "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache")]) == 0
+    assert (tmp_path / "out" / "actuators.csv").is_file()
 
 
 def test_run_writes_the_tables(tmp_path):
