@@ -2,7 +2,9 @@
 Jacobian pattern), with the FEM membrane law of the examples (cached FEM curve in meshes/).
 
 Cases: examples/peristaltic_pump.toml over 10 cycles, examples/eight_valve_line.toml over its
-run. Targets of issue 13: ≤ 2 s each on the 2-core machine.
+run, each as in the file (tube gas inertia on: "auto") and with the tubes' inertance off (the
+pressure front then diffuses; fewer, longer steps). Targets of issue 13: ≤ 2 s each on the
+2-core machine.
 
 Run:  python benchmarks/bench_network.py [--repeat N] [--law fem|linear_fit]
 Prints, per case, the median wall and CPU time of Network.simulate (integration + event
@@ -36,8 +38,15 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.2f}")
     cases = [("peristaltic_pump (10 cycles)", ROOT / "examples/peristaltic_pump.toml", {"cycles": 10}),
              ("eight_valve_line", ROOT / "examples/eight_valve_line.toml", {})]
+    import dataclasses
+
+    runs = []
     for label, path, kw in cases:
         net = load_network(path, options=RunOptions(cache_dir=Path(args.cache)), law_override=args.law or None)
+        runs.append((label, net, kw))
+        off = dataclasses.replace(net, lines=tuple(dataclasses.replace(ln, inertance="off") for ln in net.lines))
+        runs.append((label + ", no inertance", off, kw))
+    for label, net, kw in runs:
         walls, cpus = [], []
         for _ in range(args.repeat):
             t0, c0 = time.perf_counter(), time.process_time()
@@ -45,7 +54,7 @@ def main() -> None:
             walls.append(time.perf_counter() - t0)
             cpus.append(time.process_time() - c0)
         s = res.stats
-        print(f"{label:30s} {statistics.median(walls):7.3f} s wall, {statistics.median(cpus):7.3f} s CPU "
+        print(f"{label:44s} {statistics.median(walls):7.3f} s wall, {statistics.median(cpus):7.3f} s CPU "
               f"(integration {s['wall_s']:.3f} s wall)  states {s['states']}, "
               f"segments {s['segments']}, steps {s['steps']}, Jacobians {s['njev']}, RHS {s['nfev']}, LU {s['nlu']}, "
               f"mass balance {res.mass_balance['relative_error']:.1e}")

@@ -12,6 +12,11 @@ r"""Assembly of a network into gas nodes and links (the graph the solver integra
 - Actuator chambers add their gas volume and their membrane law to the node at their position.
 - Laminar links carry the isothermal compressible Poiseuille flow
   ṁ = (p_a² − p_b²)/(2 R_s T R) (White, *Viscous Fluid Flow*, §3-4; physics.md §3.1).
+- Tube segments may carry gas inertia: then the segment's mass flow is a state,
+  L_m dṁ/dt = p_a − p_b − R ṁ/ρ̄, L_m = (4/3) ℓ/A (the Poiseuille profile's momentum factor),
+  ρ̄ = (p_a + p_b)/(2 R_s T), whose steady state is the law above (the telegraph equation in the
+  limit of many segments). ``inertance = "auto"`` switches it on when its time L/R exceeds
+  ``accuracy`` × the tube's RC time (:func:`_inertance_ratio`); channels never need it (L/R ∝ h²).
 
 The result, :class:`Assembly`, holds index arrays (SI) and the Jacobian sparsity pattern of the
 state vector [node masses, supplied mass, vented mass].
@@ -72,6 +77,7 @@ class Assembly:
     link_a: np.ndarray
     link_b: np.ndarray
     link_r: np.ndarray                     # Pa·s/m³
+    link_l: np.ndarray                     # mass-flow inertance (4/3) ℓ/A [1/m]; 0: none
     valve_node: list[int]                  # per solenoid, its outlet node
     valve_series_r: list[float]            # per solenoid, lumped series resistance
     segments: dict[str, list[int]]         # line -> N per piece (0 for lumped)
@@ -83,17 +89,29 @@ class Assembly:
     def n_nodes(self) -> int:
         return len(self.node_names)
 
+    @property
+    def inertial(self) -> np.ndarray:
+        """Indices of the links that carry their mass flow as a state (inertance > 0)."""
+        return np.flatnonzero(self.link_l > 0)
+
     def sparsity(self, n_quadrature: int = 2):
-        """Jacobian pattern of d[m, M_sup, M_vent]/dt w.r.t. the same states (scipy sparse)."""
-        n = self.n_nodes
-        s = lil_matrix((n + n_quadrature, n + n_quadrature), dtype=np.int8)
-        for i in range(n):
+        """Jacobian pattern of d[m, ṁ_inertial, M_sup, M_vent]/dt w.r.t. the same states."""
+        n, inert = self.n_nodes, self.inertial
+        nq = inert.size
+        size = n + nq + n_quadrature
+        s = lil_matrix((size, size), dtype=np.int8)
+        for i in range(n + nq):
             s[i, i] = 1
-        for a, b in zip(self.link_a, self.link_b):
-            s[a, b] = s[b, a] = 1
+        state = {int(j): n + q for q, j in enumerate(inert)}
+        for j, (a, b) in enumerate(zip(self.link_a, self.link_b)):
+            if j in state:
+                k = state[j]
+                s[a, k] = s[b, k] = s[k, a] = s[k, b] = 1
+            else:
+                s[a, b] = s[b, a] = 1
         for k in self.valve_node:
             for q in range(n_quadrature):
-                s[n + q, k] = 1
+                s[n + nq + q, k] = 1
         return s.tocsr()
 
     def node(self, name: str) -> int:
@@ -160,8 +178,12 @@ def assemble(net) -> Assembly:
             for i, nm in enumerate(names):
                 uf.add(nm)
                 addv(nm, v / n * (0.5 if i in (0, n) else 1.0))
+            inert = 0.0
+            if ln.kind == "tube" and (ln.inertance == "on" or (ln.inertance == "auto"
+                                                               and _inertance_ratio(ln, net.gas) > net.accuracy)):
+                inert = 4.0 / 3.0 * (ell / n) / ln.area_m2
             for i in range(n):
-                links.append((names[i], names[i + 1], r / n))
+                links.append((names[i], names[i + 1], r / n, inert))
             pieces_named.append((ln.name, ln.kind, names, xs))
     for node, acts in actuator_at.items():
         for a in acts:
@@ -185,12 +207,12 @@ def assemble(net) -> Assembly:
         r0, r1 = uf.find(n0), uf.find(n1)
         root_vol[r1] += v
         sv_here = [sv for sv in net.solenoids if uf.find(sv.outlet) == r0]
-        other_links = any(uf.find(a) == r0 or uf.find(b) == r0 for a, b, _ in links)
+        other_links = any(uf.find(a) == r0 or uf.find(b) == r0 for a, b, _, _ in links)
         if sv_here and root_vol[r0] == 0.0 and not other_links and len(sv_here) == 1:
             series[sv_here[0].name] = series.get(sv_here[0].name, 0.0) + r
             redirect[r0] = r1
         else:
-            links.append((n0, n1, r))
+            links.append((n0, n1, r, 0.0))
     roots = sorted({uf.find(nm) for nm in uf.parent} - set(redirect), key=list(uf.parent).index)
     index = {r: i for i, r in enumerate(roots)}
 
@@ -202,14 +224,15 @@ def assemble(net) -> Assembly:
     act_nodes: dict[int, list] = {}
     for node, acts in actuator_at.items():
         act_nodes.setdefault(idx(node), []).extend(acts)
-    la, lb, lr = [], [], []
-    for a, b, r in links:
+    la, lb, lr, ll = [], [], [], []
+    for a, b, r, inert in links:
         ia, ib = idx(a), idx(b)
         if ia == ib:
             continue
         la.append(ia)
         lb.append(ib)
         lr.append(r)
+        ll.append(inert)
     for i, r in enumerate(roots):
         if volume[i] <= 0.0:
             raise NetworkError(f"node {r!r} has no gas volume (attach a tube, channel or actuator, or give the "
@@ -236,12 +259,13 @@ def assemble(net) -> Assembly:
     for line in net.lines:
         if line.kind == "tube" and line.length_m > 0 and line.model == "distributed":
             tau_l = _inertance_ratio(line, net.gas)
-            if tau_l > net.accuracy:
-                notes.append(f"tube {line.name}: gas inertance neglected; its time L/R = {tau_l:.2g} of the line's "
-                             "RC time")
+            on = line.inertance == "on" or (line.inertance == "auto" and tau_l > net.accuracy)
+            notes.append(f"tube {line.name}: gas inertance {'included' if on else 'neglected'} "
+                         f"({line.inertance}); its time L/R is {tau_l:.2g} of the tube's RC time")
     return Assembly(
         node_names=[redirect.get(r, r) for r in roots], volume_m3=volume, actuator_nodes=act_nodes,
         link_a=np.array(la, dtype=int), link_b=np.array(lb, dtype=int), link_r=np.array(lr, dtype=float),
+        link_l=np.array(ll, dtype=float),
         valve_node=valve_node, valve_series_r=[series.get(sv.name, 0.0) for sv in net.solenoids],
         segments=segments, pieces=pieces, components=components, notes=notes,
     )

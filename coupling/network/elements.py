@@ -98,6 +98,7 @@ class Line:
     height_m: float = 0.0        # channel
     segments: int | None = None  # None: from the accuracy
     model: str = "distributed"   # or "lumped"
+    inertance: str = "auto"      # tubes: "auto", "on" or "off"
 
     def resistance_pa_s_per_m3(self, viscosity_pa_s: float, length_m: float | None = None) -> float:
         """Laminar resistance of (a piece of) the line: Hagen–Poiseuille or eq 2 [Pa·s/m³]."""

@@ -172,7 +172,7 @@ def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path 
         sols.append(Solenoid(t["name"], t["supply"], t["vent"], t["outlet"], t["flow"], law, sched,
                              opening=t["opening"], delay_s=t["delay_ms"], dead_volume_m3=t["dead_volume_nl"]))
     lines = [Line("tube", t["name"], t["from"], t["to"] or None, t["length_mm"], bore_m=t["bore_mm"],
-                  segments=t["segments"] or None, model=t["model"]) for t in s["tube"]]
+                  segments=t["segments"] or None, model=t["model"], inertance=t["inertance"]) for t in s["tube"]]
     lines += [Line("channel", t["name"], t["from"], t["to"] or None, t["length_um"], width_m=t["width_um"],
                    height_m=t["height_um"], segments=t["segments"] or None, model=t["model"]) for t in s["channel"]]
     curves: dict = {}

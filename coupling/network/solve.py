@@ -1,8 +1,9 @@
 r"""Time integration of a pneumatic network: node gas masses under switching valves.
 
-State y = [m_i / m_i⁰ for every node i, M_sup / M⁰, M_vent / M⁰]: the gas mass of each node
-scaled by its mass at rest (atmosphere, relaxed membranes), and the mass supplied through the
-solenoids and vented through them (quadratures). Mass balance of node i (physics.md §3.1 for one
+State y = [m_i / m_i⁰ for every node i, ṁ_j / ṁ_j⁰ for every inertial tube segment j,
+M_sup / M⁰, M_vent / M⁰]: the gas mass of each node scaled by its mass at rest (atmosphere,
+relaxed membranes), the mass flow of segments with gas inertia (:mod:`coupling.network.assembly`),
+and the mass supplied through the solenoids and vented through them (quadratures). Mass balance of node i (physics.md §3.1 for one
 node, the TBC model)::
 
     dm_i/dt = Σ_links ± ṁ_link + Σ_valves at i ṁ_valve,     m_i = ρ(p_i) · (V_i + Σ Vm(P_i))
@@ -68,6 +69,10 @@ class _Physics:
         self.m0 = np.array([self.rho(self.p_atm) * (self.vol[i] + self._vm(i, 0.0)) for i in range(asm.n_nodes)])
         self.M0 = float(self.m0.sum())
         self.coef = 1.0 / (2.0 * self.rt * asm.link_r)
+        self.inert = asm.inertial
+        self.nq = int(self.inert.size)
+        # flow scale of an inertial link: its laminar flow at Δ(p²) = p_atm²
+        self.q_scale = self.coef[self.inert] * self.p_atm ** 2
         self.valve_state = [False] * len(net.solenoids)
         self.sup_abs = [self.p_atm + net.supply_of(sv).pressure_pa for sv in net.solenoids]
 
@@ -204,6 +209,14 @@ class _Physics:
         p = self.pressures(m)
         a, b = self.asm.link_a, self.asm.link_b
         md = self.coef * (p[a] * p[a] - p[b] * p[b])
+        nq = self.nq
+        if nq:
+            j = self.inert
+            q = y[n:n + nq] * self.q_scale
+            pa, pb = p[a[j]], p[b[j]]
+            rho = (pa + pb) / (2.0 * self.rt)
+            dq = (pa - pb - self.asm.link_r[j] * q / rho) / self.asm.link_l[j]
+            md[j] = q
         dm = (np.bincount(b, md, minlength=n) - np.bincount(a, md, minlength=n)).astype(float)
         sup = vent = 0.0
         for k, i in enumerate(self.asm.valve_node):
@@ -213,10 +226,12 @@ class _Physics:
                 sup += q
             else:
                 vent -= q
-        out = np.empty(n + 2)
+        out = np.empty(n + nq + 2)
         out[:n] = dm / self.m0
-        out[n] = sup / self.M0
-        out[n + 1] = vent / self.M0
+        if nq:
+            out[n:n + nq] = dq / self.q_scale
+        out[-2] = sup / self.M0
+        out[-1] = vent / self.M0
         return out
 
 
@@ -245,7 +260,7 @@ class NetworkSolution:
             for k in np.unique(seg):
                 cols = np.flatnonzero(seg == k)
                 yk = np.asarray(part.sols[k](t[cols])).reshape(-1, cols.size)
-                out[np.ix_(part.nodes, cols)] = yk[:-2]
+                out[np.ix_(part.nodes, cols)] = yk[:part.nodes.size]
                 out[n:, cols] += yk[-2:] * w
         return out
 
@@ -339,7 +354,7 @@ def _sub_assembly(asm: Assembly, nodes: np.ndarray, valves: list[int]) -> Assemb
         actuator_nodes={where[g]: v for g, v in asm.actuator_nodes.items() if g in where},
         link_a=np.array([where[int(asm.link_a[j])] for j in keep], dtype=int),
         link_b=np.array([where[int(asm.link_b[j])] for j in keep], dtype=int),
-        link_r=asm.link_r[keep], valve_node=[where[asm.valve_node[k]] for k in valves],
+        link_r=asm.link_r[keep], link_l=asm.link_l[keep], valve_node=[where[asm.valve_node[k]] for k in valves],
         valve_series_r=[asm.valve_series_r[k] for k in valves], segments={}, pieces=[],
         components=[0] * len(nodes))
 
@@ -364,9 +379,9 @@ def _integrate_part(net, asm: Assembly, t_end_s: float, method: str, stats: dict
                       key=lambda x: (x[2], x[0]))
     bounds = sorted({0.0, t_end_s} | {ts for _, _, ts, _ in switches if 0.0 < ts < t_end_s})
     n = asm.n_nodes
-    y = np.ones(n + 2)
-    y[n:] = 0.0
-    jac = _GroupedJacobian(ph.rhs, asm.sparsity(), n)
+    y = np.ones(n + ph.nq + 2)
+    y[n:] = 0.0  # link flows and quadratures start at 0
+    jac = _GroupedJacobian(ph.rhs, asm.sparsity(), n + ph.nq)
     sols = []
     sw = 0
     for a, b in zip(bounds[:-1], bounds[1:]):
@@ -391,6 +406,7 @@ def _integrate_part(net, asm: Assembly, t_end_s: float, method: str, stats: dict
             progress(1, t_ms=f"{b * 1e3:.4g}")
     stats["jacobian_colours"] = max(stats.get("jacobian_colours", 0), len(jac.groups))
     stats["nfev_jacobian"] = stats.get("nfev_jacobian", 0) + jac.evaluations * (len(jac.groups) + 1)
+    stats["states"] += ph.nq
     return bounds[:-1], sols, ph.M0
 
 

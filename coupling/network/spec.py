@@ -135,6 +135,8 @@ SECTIONS: dict[str, list[Key]] = {
         Key("segments", None, 0, "integer ≥ 0 (0: from `accuracy`)", _int_nonneg, "number of segments N"),
         Key("model", None, "distributed", '"distributed" or "lumped"', lambda v: v in ("distributed", "lumped"),
             "lumped = the TBC's lumping: R in series with the valve upstream, volume at the downstream node"),
+        Key("inertance", None, "auto", '"auto", "on" or "off"', lambda v: v in ("auto", "on", "off"),
+            "gas inertia (4/3)ρℓ/A of each segment; auto: on when its time L/R exceeds `accuracy` × the RC time"),
     ],
     "channel": [
         Key("name", None, REQUIRED, "a name", _name, "the channel's name"),

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from coupling.options import RunOptions
 from coupling.system.compliance import LinearFitLaw
@@ -91,14 +92,15 @@ def test_stored_mass_is_the_membrane_and_gas_inventory():
     np.testing.assert_allclose(sol.physics.stored_mass(p), m, rtol=1e-12)
 
 
-def _blocked_line(n, dp=1.0, gas_model="isothermal"):
+def _blocked_line(n, dp=1.0, gas_model="isothermal", inertance="off"):
     data = {
         "network": {"name": "blocked", "t_end_ms": 60, "rtol": 1e-11, "atol": 1e-15, "gas_model": gas_model},
         "supply": [{"name": "sup", "pressure_kpa": dp / 1e3}],
         "vent": [{"name": "atm"}],
         "solenoid": [{"name": "sv", "supply": "sup", "vent": "atm", "outlet": "a", "flow": "iso6358",
                       "sonic_conductance_dm3_s_bar": 10, "critical_ratio": 0.5, "on_ms": [0]}],
-        "tube": [{"name": "t", "from": "a", "length_mm": 1000, "bore_mm": 0.5, "segments": n}],
+        "tube": [{"name": "t", "from": "a", "length_mm": 1000, "bore_mm": 0.5, "segments": n,
+                  "inertance": inertance}],
     }
     return network_from_mapping(data, options=NOCACHE)
 
@@ -138,6 +140,40 @@ def test_adiabatic_blocked_line_has_the_adiabatic_capacitance():
     res = net.simulate(t_end_s=t[-1] * 1.01)
     p = res.solution.pressure_gauge_at(t)[res.assembly.node("t:end")]
     assert np.max(np.abs(p - exact)) < 5e-4  # the N = 40 discretisation error (1.5e-4 isothermal)
+    assert res.mass_balance["relative_error"] < 1e-9
+
+
+def test_blocked_line_with_inertance_converges_to_the_telegraph_series():
+    """With gas inertia the line obeys l c p_tt + r c p_t = p_xx (r, c, l per length; l the
+    Poiseuille inertance (4/3)ρ/A): each mode sin((2k+1)πx/2L) decays as the damped oscillator
+    lc a'' + rc a' + k² a = 0 with a(0) = −4Δ/((2k+1)π), a'(0) = 0 (no flow at t = 0)."""
+    net = _blocked_line(40, inertance="on")
+    line = net.lines[0]
+    L = line.length_m
+    r = line.resistance_pa_s_per_m3(net.gas.viscosity_pa_s) / L
+    c = line.area_m2 / net.p_atm_pa
+    l = 4 / 3 * (net.p_atm_pa / net.gas.rt_j_kg) / line.area_m2
+    RC = r * c * L * L
+    k = np.arange(300)
+    kk = ((2 * k + 1) * math.pi / (2 * L)) ** 2
+    alpha = r / (2 * l)                      # a'' + 2α a' + ω0² a = 0
+    w0sq = kk / (l * c)
+    wd = np.sqrt((w0sq - alpha ** 2).astype(complex))
+    amp = -4 * (-1.0) ** k / ((2 * k + 1) * math.pi)
+    far = lambda tt: 1 + np.real(np.exp(-alpha * tt) * (np.cos(wd * tt) + alpha * np.sin(wd * tt) / wd)) @ amp  # noqa
+    level = 1 - math.exp(-1)
+    t63_exact = brentq(lambda tt: far(tt) - level, 0.05 * RC, 0.9 * RC)
+
+    def t63(res):
+        i = res.assembly.node("t:end")
+        return brentq(lambda tt: res.solution.pressure_gauge_at(tt)[i, 0] - level, 0.05 * RC, 0.9 * RC)
+
+    res = net.simulate(t_end_s=RC)
+    res0 = _blocked_line(40).simulate(t_end_s=RC)
+    err, err0 = abs(t63(res) / t63_exact - 1), abs(t63(res0) / t63_exact - 1)
+    # the wave front (the step arrives at the far end after L·sqrt(lc)) is not resolved in the max
+    # norm by any N; the far end's T63 converges (1.6e-5 at N = 40), and without inertia it is off
+    assert err < 2e-4 and err0 > 10 * err, (err, err0)
     assert res.mass_balance["relative_error"] < 1e-9
 
 
