@@ -89,7 +89,8 @@ def _fmt(v, scale=1e3, digits=4):
 def summary_text(result, studies: dict) -> str:
     net, st, mb = result.network, result.stats, result.mass_balance
     lines = [f"# Network `{net.name}`", "",
-             f"{st['nodes']} gas nodes ({st['states']} states with the two mass quadratures), "
+             f"{st['nodes']} gas nodes ({st['states']} states: node masses, the mass flows of tube segments with "
+             f"gas inertia and the two mass quadratures), "
              f"{st['segments']} integration segments, {st['steps']} steps, {st['njev']} Jacobian evaluations, "
              f"{st['nfev']} right-hand sides, {st['wall_s']:.3g} s of integration.",
              f"Mass balance: stored change {mb['stored_change_kg']:.6g} kg, net inflow {mb['net_inflow_kg']:.6g} kg, "
