@@ -240,3 +240,19 @@ def test_max_frequency_is_half_the_inverse_closing_time():
     net = network_from_mapping(mapping({"frequency_hz": 1.0, "duty": 0.5}), options=NOCACHE)
     mf = max_frequency(net, cycles=1, warmup_cycles=0, rel_tol=0.01)
     assert mf["frequency_hz"] <= 1 / (2 * t_close) <= mf["upper_hz"] * 1.0001
+
+
+def test_zero_length_tubes_join_the_valve_to_the_channel():
+    """The tubing-share study's network: tubes of length 0 vanish, the solenoid outlet becomes
+    the channel inlet, and the responses get faster (the tube's R and C are gone)."""
+    from coupling.network.assembly import assemble
+    from coupling.network.job import tube_share
+
+    net = load_network(EXAMPLES[0], options=NOCACHE, law_override="linear_fit")  # eight_valve_line
+    short = net.with_tube_length(0.0)
+    a, a0 = assemble(net), assemble(short)
+    assert a0.n_nodes == a.n_nodes - sum(n for ln in net.lines if ln.kind == "tube" for n in a.segments[ln.name])
+    assert a0.node_names[a0.valve_node[0]] in ("sv_out", "port")
+    res = net.simulate()
+    share = tube_share(net, res)
+    assert all(0.5 < r["share_close"] < 1 and 0.5 < r["share_open"] < 1 for r in share.values())
