@@ -1,8 +1,9 @@
 r"""Time integration of a pneumatic network: node gas masses under switching valves.
 
-State y = [m_i / m_i⁰ for every node i, M_sup / M⁰, M_vent / M⁰]: the gas mass of each node
-scaled by its mass at rest (atmosphere, relaxed membranes), and the mass supplied through the
-solenoids and vented through them (quadratures). Mass balance of node i (physics.md §3.1 for one
+State y = [m_i / m_i⁰ for every node i, ṁ_j / ṁ_j⁰ for every inertial tube segment j,
+M_sup / M⁰, M_vent / M⁰]: the gas mass of each node scaled by its mass at rest (atmosphere,
+relaxed membranes), the mass flow of segments with gas inertia (:mod:`coupling.network.assembly`),
+and the mass supplied through the solenoids and vented through them (quadratures). Mass balance of node i (physics.md §3.1 for one
 node, the TBC model)::
 
     dm_i/dt = Σ_links ± ṁ_link + Σ_valves at i ṁ_valve,     m_i = ρ(p_i) · (V_i + Σ Vm(P_i))
@@ -25,6 +26,7 @@ made by the Jacobian, reported as ``njev``). Crossing times are read from the so
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from bisect import bisect_right
@@ -67,6 +69,10 @@ class _Physics:
         self.m0 = np.array([self.rho(self.p_atm) * (self.vol[i] + self._vm(i, 0.0)) for i in range(asm.n_nodes)])
         self.M0 = float(self.m0.sum())
         self.coef = 1.0 / (2.0 * self.rt * asm.link_r)
+        self.inert = asm.inertial
+        self.nq = int(self.inert.size)
+        # flow scale of an inertial link: its laminar flow at Δ(p²) = p_atm²
+        self.q_scale = self.coef[self.inert] * self.p_atm ** 2
         self.valve_state = [False] * len(net.solenoids)
         self.sup_abs = [self.p_atm + net.supply_of(sv).pressure_pa for sv in net.solenoids]
 
@@ -117,40 +123,39 @@ class _Physics:
         per node in scalar floats (the FEM law's scalar fast path), a bracketed root find for a
         node where Newton fails (e.g. the analytic law's cube root at ΔP = 0)."""
         out = np.empty(m.size)
-        iso = self.n == 1.0
-        rt, p_atm = self.rt, self.p_atm
         for j in range(m.size):
-            i = int(self.act_idx[j])
-            laws = self.act_caps[i]
-            V = float(self.vol[i])
-            mj = float(m[j])
-            p = float(self.guess[j])
-            ok = False
-            for _ in range(20):
-                P = p - p_atm
-                vm = 0.0
-                for law, cap in laws:
-                    vm += law.volume_m3(min(max(P, -cap), cap))
-                rho = p / rt if iso else self.rho(p)
-                r = rho * (V + vm) - mj
-                if abs(r) <= 1e-13 * mj:
-                    ok = True
-                    break
-                cm = 0.0
-                for law, cap in laws:
-                    cm += law.compliance_m3_per_pa(min(max(P, -cap), cap))
-                d = (V + vm) / rt + rho * cm if iso else self.drho_dp(p) * (V + vm) + rho * cm
-                if not (math.isfinite(d) and d > 0):
-                    break
-                p_new = p - r / d
-                if not p_new > 0:
-                    break
-                p = p_new
-            if not ok:
-                p = self._invert_scalar(j, mj)
-            out[j] = p
+            out[j] = self.invert_one(int(self.act_idx[j]), float(m[j]), float(self.guess[j]), j)
         self.guess = out
         return out
+
+    def invert_one(self, i: int, mj: float, p: float, j: int | None = None) -> float:
+        """Absolute pressure of actuator node i holding gas mass ``mj``, Newton from ``p``."""
+        iso = self.n == 1.0
+        rt, p_atm = self.rt, self.p_atm
+        laws = self.act_caps[i]
+        V = float(self.vol[i])
+        for _ in range(20):
+            P = p - p_atm
+            vm = 0.0
+            for law, cap in laws:
+                vm += law.volume_m3(min(max(P, -cap), cap))
+            rho = p / rt if iso else self.rho(p)
+            r = rho * (V + vm) - mj
+            if abs(r) <= 1e-13 * mj:
+                return p
+            cm = 0.0
+            for law, cap in laws:
+                cm += law.compliance_m3_per_pa(min(max(P, -cap), cap))
+            d = (V + vm) / rt + rho * cm if iso else self.drho_dp(p) * (V + vm) + rho * cm
+            if not (math.isfinite(d) and d > 0):
+                break
+            p_new = p - r / d
+            if not p_new > 0:
+                break
+            p = p_new
+        if j is None:
+            j = int(np.flatnonzero(self.act_idx == i)[0])
+        return self._invert_scalar(j, mj)
 
     def invert_series(self, i: int, m: np.ndarray) -> np.ndarray:
         """Absolute pressure of actuator node i for each of the masses ``m`` (vectorised Newton
@@ -204,6 +209,14 @@ class _Physics:
         p = self.pressures(m)
         a, b = self.asm.link_a, self.asm.link_b
         md = self.coef * (p[a] * p[a] - p[b] * p[b])
+        nq = self.nq
+        if nq:
+            j = self.inert
+            q = y[n:n + nq] * self.q_scale
+            pa, pb = p[a[j]], p[b[j]]
+            rho = (pa + pb) / (2.0 * self.rt)
+            dq = (pa - pb - self.asm.link_r[j] * q / rho) / self.asm.link_l[j]
+            md[j] = q
         dm = (np.bincount(b, md, minlength=n) - np.bincount(a, md, minlength=n)).astype(float)
         sup = vent = 0.0
         for k, i in enumerate(self.asm.valve_node):
@@ -213,10 +226,12 @@ class _Physics:
                 sup += q
             else:
                 vent -= q
-        out = np.empty(n + 2)
+        out = np.empty(n + nq + 2)
         out[:n] = dm / self.m0
-        out[n] = sup / self.M0
-        out[n + 1] = vent / self.M0
+        if nq:
+            out[n:n + nq] = dq / self.q_scale
+        out[-2] = sup / self.M0
+        out[-1] = vent / self.M0
         return out
 
 
@@ -227,18 +242,37 @@ class NetworkSolution:
     asm: Assembly
     physics: _Physics
     t_end_s: float
-    seg_bounds: list[float]
-    seg_sols: list
+    seg_bounds: list[float]                          # every segment start (all components)
+    parts: list                                      # _Part per connected component
     switches: list[tuple[int, float, float, bool]]   # (solenoid, t_command, t_switch, state)
     stats: dict = field(default_factory=dict)
 
     def y_at(self, t) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.empty((self.asm.n_nodes + 2, t.size))
-        for j, tj in enumerate(t):
-            k = min(max(bisect_right(self.seg_bounds, tj) - 1, 0), len(self.seg_sols) - 1)
-            out[:, j] = self.seg_sols[k](tj)
+        n = self.asm.n_nodes
+        out = np.zeros((n + 2, t.size))
+        for part in self.parts:
+            if part.sols is None:
+                out[part.nodes, :] = 1.0
+                continue
+            w = part.m_scale / self.physics.M0
+            seg = np.clip(np.searchsorted(part.bounds, t, side="right") - 1, 0, len(part.sols) - 1)
+            for k in np.unique(seg):
+                cols = np.flatnonzero(seg == k)
+                yk = np.asarray(part.sols[k](t[cols])).reshape(-1, cols.size)
+                out[np.ix_(part.nodes, cols)] = yk[:part.nodes.size]
+                out[n:, cols] += yk[-2:] * w
         return out
+
+    def node_mass(self, i: int, t: float) -> float:
+        """Gas mass of node i at time t (only its component's dense output is evaluated)."""
+        for part in self.parts:
+            hit = np.flatnonzero(part.nodes == i)
+            if hit.size:
+                if part.sols is None:
+                    return float(self.physics.m0[i])
+                return float(part.y(float(t))[int(hit[0])]) * float(self.physics.m0[i])
+        raise KeyError(i)
 
     def masses_at(self, t) -> np.ndarray:
         y = self.y_at(t)
@@ -311,24 +345,44 @@ class _GroupedJacobian:
         return csc_matrix((vals, (self.coo_rows, self.coo_cols)), shape=(self.n, self.n))
 
 
-def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progress=None) -> NetworkSolution:
-    """Integrate ``net`` over [0, t_end] from rest (module docstring)."""
-    if method not in ("BDF", "Radau"):
-        raise ValueError(f"`method` = {method!r}; allowed: 'BDF', 'Radau'")
+def _sub_assembly(asm: Assembly, nodes: np.ndarray, valves: list[int]) -> Assembly:
+    """The part of ``asm`` on ``nodes`` (a connected component) with the solenoids ``valves``."""
+    where = {int(g): i for i, g in enumerate(nodes)}
+    keep = [j for j, (a, b) in enumerate(zip(asm.link_a, asm.link_b)) if int(a) in where and int(b) in where]
+    return Assembly(
+        node_names=[asm.node_names[g] for g in nodes], volume_m3=asm.volume_m3[nodes],
+        actuator_nodes={where[g]: v for g, v in asm.actuator_nodes.items() if g in where},
+        link_a=np.array([where[int(asm.link_a[j])] for j in keep], dtype=int),
+        link_b=np.array([where[int(asm.link_b[j])] for j in keep], dtype=int),
+        link_r=asm.link_r[keep], link_l=asm.link_l[keep], valve_node=[where[asm.valve_node[k]] for k in valves],
+        valve_series_r=[asm.valve_series_r[k] for k in valves], segments={}, pieces=[],
+        components=[0] * len(nodes))
+
+
+@dataclass(eq=False)
+class _Part:
+    """One connected component's piecewise dense solution (None: no valve, it stays at rest)."""
+
+    nodes: np.ndarray
+    bounds: list[float]
+    sols: list | None
+    m_scale: float  # its quadratures' mass scale
+
+    def y(self, t: float) -> np.ndarray:
+        k = min(max(bisect_right(self.bounds, t) - 1, 0), len(self.sols) - 1)
+        return self.sols[k](t)
+
+
+def _integrate_part(net, asm: Assembly, t_end_s: float, method: str, stats: dict, progress) -> tuple:
     ph = _Physics(net, asm)
-    switches = []
-    for k, sv in enumerate(net.solenoids):
-        for tc, ts, s in sv.actual_switches(t_end_s):
-            switches.append((k, tc, ts, s))
-    switches.sort(key=lambda x: (x[2], x[0]))
+    switches = sorted(((k, tc, ts, s) for k, sv in enumerate(net.solenoids) for tc, ts, s in sv.actual_switches(t_end_s)),
+                      key=lambda x: (x[2], x[0]))
     bounds = sorted({0.0, t_end_s} | {ts for _, _, ts, _ in switches if 0.0 < ts < t_end_s})
     n = asm.n_nodes
-    y = np.ones(n + 2)
-    y[n:] = 0.0
-    jac = _GroupedJacobian(ph.rhs, asm.sparsity(), n)
+    y = np.ones(n + ph.nq + 2)
+    y[n:] = 0.0  # link flows and quadratures start at 0
+    jac = _GroupedJacobian(ph.rhs, asm.sparsity(), n + ph.nq)
     sols = []
-    stats = {"states": n + 2, "nodes": n, "segments": len(bounds) - 1, "steps": 0, "nfev": 0, "njev": 0, "nlu": 0}
-    t0 = time.perf_counter()
     sw = 0
     for a, b in zip(bounds[:-1], bounds[1:]):
         while sw < len(switches) and switches[sw][2] <= a:
@@ -343,13 +397,48 @@ def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progre
             raise NetworkSolveError(f"solve_ivp ({method}) failed in [{a * 1e3:.6g}, {b * 1e3:.6g}] ms: {sol.message}")
         y = sol.y[:, -1].copy()
         sols.append(sol.sol)
+        stats["segments"] += 1
         stats["steps"] += int(sol.t.size - 1)
         stats["nfev"] += int(sol.nfev)
         stats["njev"] += int(sol.njev)
         stats["nlu"] += int(sol.nlu)
         if progress is not None:
             progress(1, t_ms=f"{b * 1e3:.4g}")
+    stats["jacobian_colours"] = max(stats.get("jacobian_colours", 0), len(jac.groups))
+    stats["nfev_jacobian"] = stats.get("nfev_jacobian", 0) + jac.evaluations * (len(jac.groups) + 1)
+    stats["states"] += ph.nq
+    return bounds[:-1], sols, ph.M0
+
+
+def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progress=None) -> NetworkSolution:
+    """Integrate ``net`` over [0, t_end] from rest (module docstring). Connected components that
+    share no node (the three lines of a pump) are independent ODE systems and are integrated
+    one by one, each restarted only at its own valves' switches."""
+    if method not in ("BDF", "Radau"):
+        raise ValueError(f"`method` = {method!r}; allowed: 'BDF', 'Radau'")
+    ph = _Physics(net, asm)
+    switches = []
+    for k, sv in enumerate(net.solenoids):
+        for tc, ts, s in sv.actual_switches(t_end_s):
+            switches.append((k, tc, ts, s))
+    switches.sort(key=lambda x: (x[2], x[0]))
+    n = asm.n_nodes
+    stats = {"states": n + 2, "nodes": n, "components": 0, "segments": 0, "steps": 0, "nfev": 0, "njev": 0,
+             "nlu": 0}
+    comps = np.asarray(asm.components)
+    parts = []
+    t0 = time.perf_counter()
+    for c in sorted(set(asm.components)):
+        nodes = np.flatnonzero(comps == c)
+        valves = [k for k, i in enumerate(asm.valve_node) if comps[i] == c]
+        stats["components"] += 1
+        if not valves:
+            parts.append(_Part(nodes, [0.0], None, 1.0))
+            continue
+        sub_net = dataclasses.replace(net, solenoids=tuple(net.solenoids[k] for k in valves))
+        bounds, sols, m_scale = _integrate_part(sub_net, _sub_assembly(asm, nodes, valves), t_end_s, method, stats,
+                                                progress)
+        parts.append(_Part(nodes, bounds, sols, m_scale))
     stats["wall_s"] = time.perf_counter() - t0
-    stats["jacobian_colours"] = len(jac.groups)
-    stats["nfev_jacobian"] = jac.evaluations * (len(jac.groups) + 1)
-    return NetworkSolution(asm, ph, t_end_s, bounds[:-1], sols, switches, stats)
+    bounds = sorted({b for p in parts for b in p.bounds})
+    return NetworkSolution(asm, ph, t_end_s, bounds, parts, switches, stats)
