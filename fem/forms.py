@@ -144,7 +144,8 @@ class MembraneSystem:
         :class:`fem.mesh.MembraneMesh` or :class:`skfem.MeshTet` (coordinates in m) with the
         named boundaries of ``constraints`` and ``pressure_face``.
     material
-        :class:`fem.material.NeoHooke`.
+        :class:`fem.material.NeoHooke` or another :class:`fem.material.DecoupledMaterial`
+        (:mod:`fem.material_laws`).
     formulation
         ``"mixed"`` (P2/P1 Taylor–Hood u–p, default, locking-free) or ``"displacement"``
         (displacement only, order ``u_order``; locks as ν → 0.5).
@@ -179,7 +180,8 @@ class MembraneSystem:
                  pressure_face: str = "pressure_face", kernel: str = "structured") -> None:
         if kernel not in ("structured", "generic"):
             raise ValueError(f"`kernel` = {kernel!r} is not one of ('structured', 'generic')")
-        self.kernel = kernel
+        # the structured kernel is neo-Hookean's tangent; other laws contract their own 𝔸_iso
+        self.kernel = kernel if isinstance(material, NeoHooke) else "generic"
         if formulation not in _FORMULATIONS:
             raise ValueError(f"`formulation` = {formulation!r} is not one of {_FORMULATIONS}")
         if u_order not in (1, 2):

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["NeoHooke", "determinant", "cofactor", "cofactor_derivative", "inverse_transpose"]
+__all__ = ["DecoupledMaterial", "NeoHooke", "kappa_from_poisson", "determinant", "cofactor", "cofactor_derivative", "inverse_transpose"]
 
 
 def determinant(F: np.ndarray) -> np.ndarray:
@@ -113,8 +113,70 @@ def _dyad(A, B):
     return np.einsum("ij...,kl...->ijkl...", A, B)
 
 
+class DecoupledMaterial:
+    r"""Shared part of the nearly incompressible laws: ψ = ψ_iso(F) + κ/2 (J − 1)².
+
+    A law supplies ``mu_pa`` (its small-strain shear modulus), ``kappa_pa`` and the isochoric
+    trio :meth:`isochoric_energy`, :meth:`isochoric_stress`, :meth:`isochoric_tangent` on
+    ``(3, 3, *batch)`` arrays; the volumetric part and the totals are the same for all laws
+    (Holzapfel 2000, eq. 6.108), which is what the mixed form of :mod:`fem.forms` needs.
+    """
+
+    mu_pa: float
+    kappa_pa: float
+
+    @property
+    def young_pa(self) -> float:
+        """Small-strain Young's modulus E = 9κμ/(3κ + μ) in Pa."""
+        return 9.0 * self.kappa_pa * self.mu_pa / (3.0 * self.kappa_pa + self.mu_pa)
+
+    @property
+    def poisson(self) -> float:
+        """Small-strain Poisson's ratio ν = (3κ − 2μ)/(2(3κ + μ))."""
+        return (3.0 * self.kappa_pa - 2.0 * self.mu_pa) / (2.0 * (3.0 * self.kappa_pa + self.mu_pa))
+
+    # --- volumetric part U = κ/2 (J − 1)² -----------------------------------------------------
+    def volumetric_energy(self, J: np.ndarray) -> np.ndarray:
+        """U(J) = κ/2 (J − 1)², in Pa."""
+        return 0.5 * self.kappa_pa * (J - 1.0) ** 2
+
+    def pressure(self, J: np.ndarray) -> np.ndarray:
+        """Hydrostatic (Kirchhoff-type) pressure p = U'(J) = κ (J − 1), in Pa."""
+        return self.kappa_pa * (J - 1.0)
+
+    # --- total --------------------------------------------------------------------------------
+    def energy(self, F: np.ndarray) -> np.ndarray:
+        """ψ(F) = ψ_iso + U(J), in Pa (J/m³); shape ``batch``."""
+        return self.isochoric_energy(F) + self.volumetric_energy(determinant(F))
+
+    def stress(self, F: np.ndarray) -> np.ndarray:
+        """First Piola–Kirchhoff stress P = ∂ψ/∂F = P_iso + κ (J − 1) cof F, in Pa."""
+        return self.isochoric_stress(F) + self.pressure(determinant(F)) * cofactor(F)
+
+    def tangent(self, F: np.ndarray) -> np.ndarray:
+        """𝔸 = ∂P/∂F = 𝔸_iso + κ cof F ⊗ cof F + κ (J − 1) ∂cof F/∂F, ``[i, J, k, L]``, in Pa."""
+        cof = cofactor(F)
+        return (self.isochoric_tangent(F) + self.kappa_pa * _dyad(cof, cof)
+                + self.pressure(determinant(F)) * cofactor_derivative(F))
+
+
+def kappa_from_poisson(mu_pa: float, poisson: float) -> float:
+    """Bulk modulus κ = 2μ(1 + ν)/(3(1 − 2ν)) of small-strain shear modulus μ and Poisson's ratio ν.
+
+    Raises
+    ------
+    ValueError
+        If μ ≤ 0 or ν outside 0 < ν < 0.5.
+    """
+    if not (np.isfinite(mu_pa) and mu_pa > 0):
+        raise ValueError(f"`mu_pa` = {mu_pa} is outside the allowed range 0 < μ < ∞ Pa")
+    if not (0.0 < poisson < 0.5):
+        raise ValueError(f"`poisson` = {poisson} is outside the allowed range 0 < ν < 0.5")
+    return 2.0 * mu_pa * (1.0 + poisson) / (3.0 * (1.0 - 2.0 * poisson))
+
+
 @dataclass(frozen=True)
-class NeoHooke:
+class NeoHooke(DecoupledMaterial):
     r"""Decoupled nearly incompressible neo-Hookean material.
 
     ψ = μ/2 (J^(-2/3) tr C − 3) + κ/2 (J − 1)² per unit reference volume (module docstring;
@@ -155,16 +217,6 @@ class NeoHooke:
             raise ValueError(f"`poisson` = {poisson} is outside the allowed range 0 < ν < 0.5")
         return cls(young_pa / (2.0 * (1.0 + poisson)), young_pa / (3.0 * (1.0 - 2.0 * poisson)))
 
-    @property
-    def young_pa(self) -> float:
-        """Small-strain Young's modulus E = 9κμ/(3κ + μ) in Pa."""
-        return 9.0 * self.kappa_pa * self.mu_pa / (3.0 * self.kappa_pa + self.mu_pa)
-
-    @property
-    def poisson(self) -> float:
-        """Small-strain Poisson's ratio ν = (3κ − 2μ)/(2(3κ + μ))."""
-        return (3.0 * self.kappa_pa - 2.0 * self.mu_pa) / (2.0 * (3.0 * self.kappa_pa + self.mu_pa))
-
     # --- isochoric part ψ_iso = μ/2 (J^(-2/3) I1 − 3) -----------------------------------------
     def isochoric_energy(self, F: np.ndarray) -> np.ndarray:
         """ψ_iso = μ/2 (J^(-2/3) tr C − 3), in Pa (J/m³)."""
@@ -192,27 +244,3 @@ class NeoHooke:
              + 2.0 / 9.0 * trC * _dyad(iFT, iFT)
              + trC / 3.0 * np.einsum("iL...,kJ...->iJkL...", iFT, iFT))
         return self.mu_pa * J ** (-2.0 / 3.0) * A
-
-    # --- volumetric part U = κ/2 (J − 1)² -----------------------------------------------------
-    def volumetric_energy(self, J: np.ndarray) -> np.ndarray:
-        """U(J) = κ/2 (J − 1)², in Pa."""
-        return 0.5 * self.kappa_pa * (J - 1.0) ** 2
-
-    def pressure(self, J: np.ndarray) -> np.ndarray:
-        """Hydrostatic (Kirchhoff-type) pressure p = U'(J) = κ (J − 1), in Pa."""
-        return self.kappa_pa * (J - 1.0)
-
-    # --- total --------------------------------------------------------------------------------
-    def energy(self, F: np.ndarray) -> np.ndarray:
-        """ψ(F) = ψ_iso + U(J), in Pa (J/m³); shape ``batch``."""
-        return self.isochoric_energy(F) + self.volumetric_energy(determinant(F))
-
-    def stress(self, F: np.ndarray) -> np.ndarray:
-        """First Piola–Kirchhoff stress P = ∂ψ/∂F = P_iso + κ (J − 1) cof F, in Pa."""
-        return self.isochoric_stress(F) + self.pressure(determinant(F)) * cofactor(F)
-
-    def tangent(self, F: np.ndarray) -> np.ndarray:
-        """𝔸 = ∂P/∂F = 𝔸_iso + κ cof F ⊗ cof F + κ (J − 1) ∂cof F/∂F, ``[i, J, k, L]``, in Pa."""
-        cof = cofactor(F)
-        return (self.isochoric_tangent(F) + self.kappa_pa * _dyad(cof, cof)
-                + self.pressure(determinant(F)) * cofactor_derivative(F))
