@@ -135,7 +135,7 @@ def _check_data(modes, stretch, stress_pa):
                          f"{lam.shape}, {P.shape}")
     bad = [m for m in np.unique(modes) if m not in MODES]
     if bad:
-        raise ValueError(f"`mode` = {bad[0]!r} is not one of {MODES}")
+        raise ValueError(f"`mode` = {str(bad[0])!r} is not one of {MODES}")
     if not np.all(np.isfinite(lam) & (lam > 0)):
         raise ValueError("`stretch` must be finite and > 0 (0 < λ < ∞)")
     if not np.all(np.isfinite(P)):
