@@ -339,6 +339,32 @@ def sweep_cmd(study_file, template, out_dir, scheduler_address, n_workers, seria
     report(quiet, res.paths.values())
 
 
+@cli.command("fit-material")
+@click.argument("data_csv", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--law", type=click.Choice(["neo_hookean", "mooney_rivlin", "yeoh", "gent", "ogden"]),
+              required=True, help="Hyperelastic law to fit.")
+@click.option("--terms", type=click.IntRange(1, 6), default=2, show_default=True, help="Ogden terms.")
+@click.option("--poisson", type=float, default=0.499, show_default=True,
+              help="ν written into the [material] block (the fit itself is incompressible).")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default: results/material_fit_<law>/).")
+@click.option("--no-figures", is_flag=True, help="TOML only.")
+@click.option("-q", "--quiet", is_flag=True, help="Only errors.")
+def fit_material_cmd(data_csv, law, terms, poisson, out_dir, no_figures, quiet) -> None:
+    """Fit a law to stress–stretch data (CSV: mode, stretch [-], stress [kPa]); write a [material] block."""
+    from coupling.material_fit_outputs import fit_material_file
+
+    out = out_dir if out_dir is not None else Path("results") / f"material_fit_{law}"
+    fit, paths = fit_material_file(data_csv, law, out, terms=terms, poisson=poisson, figures=not no_figures)
+    if not quiet:
+        for name, value, se in zip(fit.names, fit.values, fit.standard_errors):
+            unit, f = ("MPa", 1e-6) if name.endswith("_pa") else ("", 1.0)
+            click.echo(f"{name.replace('_pa', ''):>8} = {value * f:.6g} ± {se * f:.2g} {unit}")
+        click.echo(f"RMS residual {fit.rms_residual_pa / 1e3:.4g} kPa over {fit.n_points} points; "
+                   f"small-strain μ = {fit.small_strain_shear_modulus_pa / 1e6:.4g} MPa")
+    report(quiet, paths.values())
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     import logging
