@@ -72,6 +72,34 @@ def _k(toml, attr, factor, rule, check, doc):
     return _Key(toml, attr, factor, rule, check, doc)
 
 
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _opt_finite(v) -> bool:
+    return v is None or _finite(v)
+
+
+def _opt_list(v) -> bool:
+    return v is None or (isinstance(v, (list, tuple)) and len(v) > 0 and all(_finite(x) for x in v))
+
+
+def _opt_number_or_list(v) -> bool:
+    return v is None or _finite(v) or _opt_list(v)
+
+
+#: Material laws and their coefficient keys (TOML); fem.material_laws implements them.
+MATERIAL_LAWS = ("neo_hookean", "mooney_rivlin", "yeoh", "gent", "ogden")
+LAW_KEYS: dict[str, tuple[str, ...]] = {
+    "neo_hookean": ("young_mpa",),
+    "mooney_rivlin": ("c10_mpa", "c01_mpa"),
+    "yeoh": ("c10_mpa", "c20_mpa", "c30_mpa"),
+    "gent": ("mu_mpa", "jm"),
+    "ogden": ("mu_mpa", "alpha"),
+}
+_COEFFICIENT_KEYS = ("c10_mpa", "c01_mpa", "c20_mpa", "c30_mpa", "mu_mpa", "jm", "alpha")
+_BAND_FORMS = {("high", "low"): "low_high", ("mean", "sd"): "mean_sd"}
+
 #: Built-in membrane laws (any other value of ``system.membrane_law`` is a MembraneCurve CSV).
 MEMBRANE_LAWS = ("fem", "analytic", "bulge_fit", "linear_fit")
 
@@ -82,9 +110,23 @@ _SPEC: dict[str, list[_Key]] = {
         _k("thickness_um", "thickness_m", 1e-6, "> 0", _pos, "membrane thickness tm (Table 1)"),
     ],
     "material": [
-        _k("young_mpa", "young_pa", 1e6, "> 0", _pos, "Young's modulus E of PDMS (Table 2)"),
+        _k("law", "law", None, " | ".join(f'"{x}"' for x in MATERIAL_LAWS), _choice(*MATERIAL_LAWS),
+           "hyperelastic law of the FEM (nearly incompressible, decoupled form; fem.material_laws)"),
+        _k("young_mpa", "young_pa", 1e6, "> 0, or a band {low, high} / {mean, sd}", _pos,
+           "Young's modulus E of PDMS (Table 2), neo_hookean only; as a band, e.g. {low = 1.3, high = 3.0} "
+           "or {mean = 1.8, sd = 0.3}, every headline number gets its band (any law: all moduli scaled)"),
+        _k("c10_mpa", "c10_pa", 1e6, "Mooney–Rivlin ≥ 0, Yeoh > 0", _opt_finite,
+           "C10 of mooney_rivlin (c10 (I1 − 3) + c01 (I2 − 3)) and yeoh"),
+        _k("c01_mpa", "c01_pa", 1e6, "≥ 0 (c10 + c01 > 0)", _opt_finite, "C01 of mooney_rivlin"),
+        _k("c20_mpa", "c20_pa", 1e6, "finite", _opt_finite, "C20 of yeoh (c10 x + c20 x² + c30 x³, x = I1 − 3)"),
+        _k("c30_mpa", "c30_pa", 1e6, "finite", _opt_finite, "C30 of yeoh"),
+        _k("mu_mpa", "mu_pa", 1e6, "gent: > 0; ogden: a list of μ_p with μ_p α_p > 0", _opt_number_or_list,
+           "gent: shear modulus μ (−μ Jm/2 ln(1 − (I1 − 3)/Jm)); ogden: μ_p of Σ 2μ_p/α_p² (Σ λ^α_p − 3)"),
+        _k("jm", "jm", 1.0, "> 0", _opt_pos, "gent: limit of I1 − 3"),
+        _k("alpha", "alpha", 1.0, "a list of α_p ≠ 0, as long as mu_mpa", _opt_list,
+           "ogden: exponents α_p"),
         _k("poisson", "poisson", 1.0, "0 < ν < 0.5", lambda v: _pos(v) and v < 0.5,
-           "Poisson ratio ν used by the FEM (Table 2)"),
+           "Poisson ratio ν used by the FEM (Table 2); κ follows from the law's small-strain μ and ν"),
         _k("density_kg_m3", "density_kg_m3", 1.0, "> 0", _pos,
            "PDMS density (Table 2 prints 0.97 kg/m³; 970 is meant)"),
     ],
@@ -202,9 +244,102 @@ class MembraneSpec:
 
 @dataclass(frozen=True)
 class MaterialSpec:
+    """PDMS: the law and its coefficients (SI), ν, density, and an optional modulus band.
+
+    ``young_pa`` is the neo-Hookean E, and for the other laws the small-strain E = 2μ(1 + ν) of
+    their coefficients (derived here, so it always matches them). ``young_band`` is
+    ``("low_high", low_pa, high_pa)`` or ``("mean_sd", mean_pa, sd_pa)`` (small-strain E).
+    """
+
     young_pa: float = 0.75e6
     poisson: float = 0.499
     density_kg_m3: float = 970.0
+    law: str = "neo_hookean"
+    c10_pa: float | None = None
+    c01_pa: float | None = None
+    c20_pa: float | None = None
+    c30_pa: float | None = None
+    mu_pa: float | tuple[float, ...] | None = None
+    jm: float | None = None
+    alpha: tuple[float, ...] | None = None
+    young_band: tuple | None = None
+
+    def __post_init__(self) -> None:
+        if self.law != "neo_hookean":
+            mu = law_shear_modulus_pa(self)
+            if mu is not None and mu > 0 and isinstance(self.poisson, (int, float)):
+                object.__setattr__(self, "young_pa", float(f"{2.0 * mu * (1.0 + self.poisson):.12g}"))
+
+    @property
+    def shear_modulus_pa(self) -> float:
+        """Small-strain shear modulus μ of the law (what makes designs with different laws comparable)."""
+        mu = law_shear_modulus_pa(self)
+        return self.young_pa / (2.0 * (1.0 + self.poisson)) if mu is None else mu
+
+
+def law_shear_modulus_pa(m: "MaterialSpec") -> float | None:
+    """Small-strain μ of the law's coefficients: 2(c10 + c01), 2 c10, μ, Σ μ_p (None for neo_hookean
+    or incomplete coefficients)."""
+    try:
+        if m.law == "mooney_rivlin":
+            return 2.0 * (m.c10_pa + m.c01_pa)
+        if m.law == "yeoh":
+            return 2.0 * m.c10_pa
+        if m.law == "gent":
+            return float(m.mu_pa)
+        if m.law == "ogden":
+            return float(sum(m.mu_pa))
+    except TypeError:
+        return None
+    return None
+
+
+def _check_material(m: MaterialSpec) -> None:
+    """The law's coefficients: present, no others, in range (one-line errors naming the key)."""
+    need = LAW_KEYS[m.law]
+    attr = {k.toml: k.attr for k in _SPEC["material"]}
+    for key in _COEFFICIENT_KEYS:
+        value = getattr(m, attr[key])
+        if key in need and value is None:
+            raise DesignError(f"`material.{key}` is missing: law \"{m.law}\" needs {', '.join(need)}")
+        if key not in need and value is not None:
+            raise DesignError(f"`material.{key}` is not a coefficient of law \"{m.law}\" (its keys: "
+                              f"{', '.join(need)})")
+
+    def bad(key, value, rule):
+        raise DesignError(f"`material.{key}` = {value!r} is outside the allowed range: {rule}")
+
+    mpa = lambda v: _round(v / 1e6)  # noqa: E731
+    if m.law == "mooney_rivlin":
+        for key, v in (("c10_mpa", m.c10_pa), ("c01_mpa", m.c01_pa)):
+            if v < 0:
+                bad(key, mpa(v), "≥ 0")
+        if not m.c10_pa + m.c01_pa > 0:
+            bad("c10_mpa", mpa(m.c10_pa), "c10 + c01 > 0")
+    elif m.law == "yeoh":
+        if not m.c10_pa > 0:
+            bad("c10_mpa", mpa(m.c10_pa), "> 0")
+    elif m.law == "gent":
+        if isinstance(m.mu_pa, tuple) or not m.mu_pa > 0:
+            bad("mu_mpa", m.mu_pa if isinstance(m.mu_pa, tuple) else mpa(m.mu_pa), "a number > 0 for law \"gent\"")
+    elif m.law == "ogden":
+        mus = m.mu_pa if isinstance(m.mu_pa, tuple) else (m.mu_pa,)
+        if len(mus) != len(m.alpha):
+            raise DesignError(f"`material.mu_mpa` has {len(mus)} values but `material.alpha` has {len(m.alpha)}")
+        for p, (mu, a) in enumerate(zip(mus, m.alpha)):
+            if a == 0 or not mu * a > 0:
+                raise DesignError(f"`material.mu_mpa`[{p}] = {mpa(mu)!r}, `material.alpha`[{p}] = {a!r}: "
+                                  "need α ≠ 0 and μ·α > 0 (a stable Ogden term)")
+        if not sum(mus) > 0:
+            bad("mu_mpa", [mpa(x) for x in mus], "Σ μ_p > 0")
+    band = m.young_band
+    if band is not None:
+        form, a, b = band
+        if form == "low_high" and not (0 < a <= b):
+            raise DesignError(f"`material.young_mpa` = {{low = {mpa(a)}, high = {mpa(b)}}}: need 0 < low ≤ high")
+        if form == "mean_sd" and not (a > 0 and 0 <= b and a - 2.5 * b > 0):
+            raise DesignError(f"`material.young_mpa` = {{mean = {mpa(a)}, sd = {mpa(b)}}}: need mean > 0 and "
+                              "0 ≤ sd < mean/2.5 (the 2.5–97.5 % band must stay positive)")
 
 
 @dataclass(frozen=True)
@@ -309,6 +444,7 @@ class Design:
                 shown = list(shown) if isinstance(shown, tuple) else shown
                 if not key.check(shown):
                     raise DesignError(f"`{sec}.{key.toml}` = {shown!r} is outside the allowed range: {key.rule}")
+        _check_material(self.material)
 
     # -- derived ---------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -317,13 +453,24 @@ class Design:
         for sec, keys in _SPEC.items():
             obj = getattr(self, sec)
             out[sec] = {k.toml: _to_display(getattr(obj, k.attr), k) for k in keys}
-            out[sec] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in out[sec].items()}
+            out[sec] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in out[sec].items() if v is not None}
+        mat = self.material
+        if mat.young_band is not None:
+            form, a, b = mat.young_band
+            names = ("low", "high") if form == "low_high" else ("mean", "sd")
+            out["material"]["young_mpa"] = {names[0]: _round(a / 1e6), names[1]: _round(b / 1e6)}
+        elif mat.law != "neo_hookean":
+            del out["material"]["young_mpa"]  # derived from the coefficients
         return out
 
     def fem_key(self) -> str:
         """Hash of everything the FEM curve depends on (membrane, material, FEM settings)."""
         payload = {s: dataclasses.asdict(getattr(self, s)) for s in ("membrane", "material", "fem")}
         payload["material"].pop("density_kg_m3", None)  # statics: density plays no part
+        payload["material"].pop("young_band", None)  # the band scales the nominal curve: no FEM input
+        # unused coefficients (and the default law) are left out: neo-Hookean keys stay as they were
+        payload["material"] = {k: v for k, v in payload["material"].items()
+                               if v is not None and not (k == "law" and v == "neo_hookean")}
         text = json.dumps(payload, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -431,6 +578,9 @@ def design_from_mapping(data: Mapping[str, Any], *, source: str = "design") -> D
                 f"{source}: unknown key(s) in [{sec}]: {sorted(unknown)}; allowed: {', '.join(by_toml)}"
             )
         sec_changes = {}
+        if sec == "material":
+            table = dict(table)
+            sec_changes.update(_material_changes(table, base.material, source))
         for toml_key, value in table.items():
             key = by_toml[toml_key]
             probe = list(value) if isinstance(value, (list, tuple)) else value
@@ -454,6 +604,34 @@ def design_from_mapping(data: Mapping[str, Any], *, source: str = "design") -> D
         return replace(base, **changes)
     except DesignError as exc:
         raise DesignError(f"{source}: {exc}") from None
+
+
+def _material_changes(table: dict, base: MaterialSpec, source: str) -> dict:
+    """The [material] keys that are not plain numbers: a new ``law`` clears the base's
+    coefficients, ``young_mpa`` as a band ({low, high} or {mean, sd}) becomes ``young_band`` and
+    its nominal value. Consumes those entries from ``table``."""
+    changes: dict[str, Any] = {}
+    law = table.get("law", base.law)
+    if "law" in table and table["law"] != base.law:
+        changes.update({k.attr: None for k in _SPEC["material"] if k.toml in _COEFFICIENT_KEYS})
+        changes["young_band"] = None
+    young = table.get("young_mpa")
+    if isinstance(young, Mapping):
+        form = _BAND_FORMS.get(tuple(sorted(young)))
+        if form is None or not all(_pos(v) or (k == "sd" and v == 0) for k, v in young.items()):
+            raise DesignError(f"{source}: `material.young_mpa` = {young!r} is outside the allowed range: a number "
+                              "> 0, {low = .., high = ..} or {mean = .., sd = ..} in MPa (values > 0, sd ≥ 0)")
+        a, b = (young["low"], young["high"]) if form == "low_high" else (young["mean"], young["sd"])
+        changes["young_band"] = (form, _si(a, 1e6), _si(b, 1e6))
+        changes["young_pa"] = _si((a + b) / 2 if form == "low_high" else a, 1e6)
+        del table["young_mpa"]
+    elif young is not None:
+        if law != "neo_hookean":
+            raise DesignError(f"{source}: `material.young_mpa` = {young!r}: law \"{law}\" takes its modulus from "
+                              "its coefficients (E = 2μ(1 + ν)); give young_mpa only as a band {low, high} or "
+                              "{mean, sd}, or use law = \"neo_hookean\"")
+        changes["young_band"] = None
+    return changes
 
 
 def read_toml(path: str | Path, *, what: str = "design file", error: type[Exception] = DesignError) -> dict:
@@ -506,11 +684,18 @@ def design_toml(design: Design, *, commented: bool = True) -> str:
             lines.append(f"# {_SECTION_DOC[sec]}")
         lines.append(f"[{sec}]")
         for key in keys:
+            if key.toml not in d[sec]:  # a coefficient the design's law does not use: documented only
+                if commented:
+                    lines.append(f"# {key.toml} = ...  # {key.doc}; allowed: {key.rule}")
+                continue
             val = d[sec][key.toml]
             line = f"{key.toml} = {_toml_value(val)}"
             if commented:
                 line += f"  # {key.doc}; allowed: {key.rule}"
             lines.append(line)
+        if sec == "material" and commented:
+            lines.append("# coefficients per law: " + "; ".join(f"{law}: {', '.join(k)}" for law, k in LAW_KEYS.items())
+                         + " (MPa; Ogden μ and α are lists)")
     return "\n".join(lines) + "\n"
 
 
@@ -521,4 +706,6 @@ def _toml_value(v) -> str:
         return json.dumps(v, ensure_ascii=False)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, Mapping):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     return repr(v)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from coupling.cli import main
+from coupling.design import load_design
 from fem.material_fit import nominal_stress_pa
 
 TRUE_YEOH = [0.3e6, -0.015e6, 0.004e6]
@@ -49,6 +50,12 @@ def test_every_law_writes_its_design_keys(tmp_path, law, keys):
     assert set(mat) == keys | {"law", "poisson"}
     if law == "neo_hookean":
         assert mat["young_mpa"] == pytest.approx(2 * 0.6 * 1.499, rel=1e-5)
+    # the block pastes into a design file as it is, with the fitted small-strain modulus
+    design = tmp_path / "design.toml"
+    design.write_text('preset = "physical"\n' + (tmp_path / "material_fit.toml").read_text())
+    m = load_design(design).material
+    mu = {"ogden": 0.55e6, "gent": 0.6e6, "neo_hookean": 0.6e6, "mooney_rivlin": 0.6e6}[law]
+    assert m.law == law and m.shear_modulus_pa == pytest.approx(mu, rel=1e-5)
 
 
 def test_bad_data_is_a_one_line_error(tmp_path, capsys):
