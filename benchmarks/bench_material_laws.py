@@ -38,7 +38,7 @@ def main(argv=None) -> int:
     ap.add_argument("--cache", default=str(ROOT / "meshes"))
     args = ap.parse_args(argv)
 
-    from coupling.material_fit_outputs import read_material_data
+    from coupling.files.material_fit import read_material_data
     from fem.material_fit import fit_material
     from fem.material_laws import make_material
     from fem.mesh import MembraneGeometry, MeshSettings, build_mesh

@@ -28,7 +28,8 @@ from coupling.files.valve import read_valve_map_csv
 from coupling.system import compliance
 from coupling.system.flow import FlowFamily
 from coupling.system.tbc import SystemModel
-from fem.material import NeoHooke
+from fem.material import DecoupledMaterial, NeoHooke
+from fem.material_laws import make_material
 from fem.mesh import MembraneGeometry, MeshSettings, cache_key
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -39,6 +40,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "FEM_CACHE_VERSION",
     "ValveStage",
+    "material_of",
     "fem_inputs",
     "fem_cache_key",
     "gci_key",
@@ -74,13 +76,29 @@ class ValveStage:
 # membrane
 
 
-def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, NeoHooke]:
-    """(MembraneGeometry, MeshSettings, NeoHooke) of the design."""
+def material_of(design: Design) -> DecoupledMaterial:
+    """The FEM material of ``[material]``: neo-Hookean from E and ν (as before), or the law of
+    :mod:`fem.material_laws` with its coefficients and κ from its small-strain μ and ν."""
+    m = design.material
+    if m.law == "neo_hookean":
+        return NeoHooke.from_young_poisson(m.young_pa, m.poisson)
+    if m.law == "mooney_rivlin":
+        coeffs = {"c10_pa": m.c10_pa, "c01_pa": m.c01_pa}
+    elif m.law == "yeoh":
+        coeffs = {"c10_pa": m.c10_pa, "c20_pa": m.c20_pa, "c30_pa": m.c30_pa}
+    elif m.law == "gent":
+        coeffs = {"mu_pa": m.mu_pa, "jm": m.jm}
+    else:
+        coeffs = {"mu_terms_pa": tuple(m.mu_pa), "alpha": tuple(m.alpha)}
+    return make_material(m.law, m.poisson, **coeffs)
+
+
+def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, DecoupledMaterial]:
+    """(MembraneGeometry, MeshSettings, material) of the design (:func:`material_of`)."""
     m = design.membrane
     geometry = MembraneGeometry(length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m)
     settings = MeshSettings(level=design.fem.level)
-    material = NeoHooke.from_young_poisson(design.material.young_pa, design.material.poisson)
-    return geometry, settings, material
+    return geometry, settings, material_of(design)
 
 
 def fem_cache_key(design: Design) -> str:

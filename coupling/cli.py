@@ -21,10 +21,13 @@ from coupling.build import system_inputs
 from coupling.design import Design, design_toml, load_design, preset
 from coupling.files._atomic import atomic_write_text
 from coupling.files.gci import gci_summary
+from coupling.files.material_fit import read_material_data, write_material_toml
 from coupling.mesh_convergence import convergence_stage
+from coupling.plots.material import MATERIAL_FIGURES, plot_material_fit
 from coupling.pipeline import membrane_stage, mesh_stage, response_stage, run, valve_stage, versions
 from coupling.sweep.run import run_sweep
 from coupling.sweep.spec import load_study, study_template
+from fem.material_fit import FIT_LAWS, fit_material
 
 
 def _version_text() -> str:
@@ -327,7 +330,7 @@ def sweep_cmd(study_file, template, out_dir, scheduler_address, n_workers, seria
 
 @cli.command("fit-material")
 @click.argument("data_csv", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--law", type=click.Choice(["neo_hookean", "mooney_rivlin", "yeoh", "gent", "ogden"]),
+@click.option("--law", type=click.Choice(FIT_LAWS),
               required=True, help="Hyperelastic law to fit.")
 @click.option("--terms", type=click.IntRange(1, 6), default=2, show_default=True, help="Ogden terms.")
 @click.option("--poisson", type=float, default=0.499, show_default=True,
@@ -338,10 +341,14 @@ def sweep_cmd(study_file, template, out_dir, scheduler_address, n_workers, seria
 @click.option("-q", "--quiet", is_flag=True, help="Only errors.")
 def fit_material_cmd(data_csv, law, terms, poisson, out_dir, no_figures, quiet) -> None:
     """Fit a law to stress–stretch data (CSV: mode, stretch [-], stress [kPa]); write a [material] block."""
-    from coupling.material_fit_outputs import fit_material_file
-
+    if not 0.0 < poisson < 0.5:
+        raise click.BadParameter(f"{poisson} is outside the allowed range 0 < ν < 0.5", param_hint="--poisson")
     out = out_dir if out_dir is not None else Path("results") / f"material_fit_{law}"
-    fit, paths = fit_material_file(data_csv, law, out, terms=terms, poisson=poisson, figures=not no_figures)
+    modes, lam, stress = read_material_data(data_csv)
+    fit = fit_material(law, modes, lam, stress, terms=terms)
+    paths = {"toml": write_material_toml(fit, out, poisson=poisson, source=Path(data_csv).name)}
+    if not no_figures:
+        paths["figure"] = plot_material_fit(fit, modes, lam, stress, out / MATERIAL_FIGURES["fit_png"])
     if not quiet:
         for name, value, se in zip(fit.names, fit.values, fit.standard_errors):
             unit, f = ("MPa", 1e-6) if name.endswith("_pa") else ("", 1.0)

@@ -30,17 +30,19 @@ from pathlib import Path
 
 import meshio
 
+from coupling.band import BandResult, ModulusBand, band_columns, band_studies, fem_design_for_band, modulus_band
 from coupling.build import ValveStage, fem_cache_key, fem_inputs, gci_key, system_inputs, valve_of, valve_variant
 from coupling.design import Design, design_toml
 from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text
 from coupling.files.cache import curve_cache_path, load_curve, save_curve
 from coupling.files.gci import load_gci
 from coupling.files.membrane import write_membrane_outputs
-from coupling.files.response import write_response_outputs
+from coupling.files.response import RESPONSE_CSV, write_response_csv, write_response_outputs
 from coupling.files.tables import write_csv
 from coupling.files.valve import write_valve_outputs
 from coupling.options import ProgressFactory, null_progress
 from coupling.paper.summary import write_summary
+from coupling.plots.material import MATERIAL_FIGURES, plot_membrane_band, plot_response_band
 from coupling.plots.membrane import membrane_figures
 from coupling.plots.picture import render_deformed_membrane
 from coupling.plots.response import response_figures
@@ -202,6 +204,7 @@ def _solve_membrane(design, geometry, settings, material, out_dir, cache_dir, pr
                   "mesh_stats": {k: v for k, v in mm.stats.items() if k != "cache_hit"},
                   "element": "P2/P1 Taylor-Hood (mixed u-p)", "load": design.fem.load,
                   "young_pa": design.material.young_pa, "poisson": design.material.poisson,
+                  "material_law": design.material.law, "shear_modulus_pa": design.material.shear_modulus_pa,
                   "versions": versions()}
     points = []
 
@@ -303,6 +306,27 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, *,
     return study, paths
 
 
+def band_stage(design: Design, out_dir: Path | None, curve: MembraneCurve, valve: ValveStage,
+               study: ResponseStudy, band: ModulusBand, *, progress_factory: ProgressFactory = null_progress,
+               figures: bool = True) -> BandResult:
+    """The material band (:mod:`coupling.band`): the curves at both ends of ``band`` by exact
+    scaling of ``curve`` (no FEM solve), the response study on each, response.csv rewritten
+    with the band columns, and the shaded-band figures."""
+    n = 2 * len(study.cases)
+    with progress_factory(n, "material band") as update:
+        result = band_studies(design, curve, valve, study, band, progress=update)
+    if out_dir is not None:
+        extra = {k: ("ms", v) for k, v in band_columns(result.studies).items()}
+        result.paths = {"response_csv": write_response_csv(study, Path(out_dir) / RESPONSE_CSV, extra)}
+        if figures:
+            result.paths["membrane_band_png"] = plot_membrane_band(
+                curve, {k: result.curves[k] for k in ("low", "high")}, band,
+                Path(out_dir) / MATERIAL_FIGURES["membrane_band_png"])
+            result.paths["response_band_png"] = plot_response_band(
+                result.studies, band, Path(out_dir) / MATERIAL_FIGURES["response_band_png"])
+    return result
+
+
 @dataclass
 class RunResult:
     out_dir: Path
@@ -312,6 +336,7 @@ class RunResult:
     valve: ValveStage | None = None
     response: ResponseStudy | None = None
     gci: dict | None = None
+    band: BandResult | None = None
 
 
 def run(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("meshes"), refresh_cache: bool = False,
@@ -349,7 +374,7 @@ def run(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("meshes"
     needs_fem = design.system.membrane_law == "fem"
     if needs_fem:
         res.membrane = stage("membrane", lambda: membrane_stage(
-            design, out_dir, cache_dir=cache_dir, refresh_cache=refresh_cache,
+            fem_design_for_band(design), out_dir, cache_dir=cache_dir, refresh_cache=refresh_cache,
             progress_factory=progress_factory, figures=figures))
         res.stages["membrane"]["cached"] = res.membrane.cached
         res.paths.update(res.membrane.paths)
@@ -361,7 +386,14 @@ def run(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("meshes"
     res.response, paths = stage("response", lambda: response_stage(
         design, out_dir, inputs, progress_factory=progress_factory, figures=figures))
     res.paths.update(paths)
-    res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci))
+    band = modulus_band(design.material)
+    if band is not None and curve is not None:
+        res.band = stage("band", lambda: band_stage(design, out_dir, curve, res.valve, res.response, band,
+                                                    progress_factory=progress_factory, figures=figures))
+        res.stages["band"]["fem_solves"] = res.band.fem_solves
+        res.paths.update(res.band.paths)
+    res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
+                                                                  band=res.band))
     _write_run_json(res, design, time.perf_counter() - t_start)
     res.paths["run_json"] = out_dir / "run.json"
     return res

@@ -30,6 +30,7 @@ COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
     ("coupling.files",),                     # file formats (reader + writer), cache, GCI store
     ("coupling.plots",),                     # figures
     ("coupling.build",),                     # Design -> stage objects (the only builder)
+    ("coupling.band",),                      # the material band: scaled curves, envelopes
     ("coupling.paper",),                     # scenarios, findings, summary.md
     ("coupling.pipeline",),                  # the stages and `pneumact run`
     ("coupling.mesh_convergence",),          # `pneumact converge`

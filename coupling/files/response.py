@@ -13,7 +13,10 @@
 at the model's ``rw_eval_pa``), ``model`` and ``note``.
 **A time that was not reached is an empty cell**, and ``note`` gives the reason ("target 100 µm
 needs ΔP = 1600 kPa ≥ supply 80 kPa", "not reached within t_max = 10 s ...", or the error that
-stopped the case, in which case every time is empty).
+stopped the case, in which case every time is empty). With a material band
+(``[material] young_mpa = {low, high}`` or ``{mean, sd}``) it has eight more columns,
+``T63_band_low [ms]``, ``T63_band_high [ms]`` and the same for ``t90``, ``t97``, ``t_target``: the
+range of each time over the band's moduli (empty if it is not reached at some modulus).
 
 All units are converted by :func:`coupling.files.tables.write_csv`; files are written atomically.
 """
@@ -50,8 +53,10 @@ def write_transients_csv(study, path) -> Path:
                      comment=f"pneumact transients; {study.description}")
 
 
-def write_response_csv(study, path) -> Path:
-    """One row per opening, supply and direction (module docstring)."""
+def write_response_csv(study, path, extra: dict | None = None) -> Path:
+    """One row per opening, supply and direction (module docstring). ``extra`` adds columns
+    ``{name: (unit, values in SI)}`` in the order of ``study.cases`` (the material band's
+    ``T63_band_low [ms]`` …, :func:`coupling.band.band_columns`)."""
     names = ("opening", "P1", "direction", "T63", "t90", "t97", "t_target", "target_delta", "target_dP", "Rw",
              "model", "note")
     cols = {k: [] for k in names}
@@ -79,11 +84,16 @@ def write_response_csv(study, path) -> Path:
         cols["note"].append("; ".join(f"{k}: {v}" for k, v in rt.reasons.items()))
     units = {"opening": "-", "P1": "kPa", "direction": "", "T63": "ms", "t90": "ms", "t97": "ms", "t_target": "ms",
              "target_delta": "µm", "target_dP": "kPa", "Rw": "Pa·s/m³", "model": "", "note": ""}
-    return write_csv(path, {k: (units[k], cols[k]) for k in names},
+    table = {k: (units[k], cols[k]) for k in names}
+    for k, (unit, values) in (extra or {}).items():
+        if len(values) != len(study.cases):
+            raise ValueError(f"extra column `{k}` has {len(values)} values for {len(study.cases)} cases")
+        table[k] = (unit, list(values))
+    return write_csv(path, table,
                      comment=f"pneumact response times (empty cell = not reached, see note); {study.description}")
 
 
-def write_response_outputs(study, out_dir) -> dict[str, Path]:
+def write_response_outputs(study, out_dir, extra: dict | None = None) -> dict[str, Path]:
     """Write ``transients.csv`` and ``response.csv`` of a :class:`coupling.system.response.ResponseStudy`
     into ``out_dir`` (created if missing); returns ``{"transients_csv", "response_csv"} -> path``.
     The figures are :func:`coupling.plots.response.response_figures`."""
@@ -91,5 +101,5 @@ def write_response_outputs(study, out_dir) -> dict[str, Path]:
     out.mkdir(parents=True, exist_ok=True)
     return {
         "transients_csv": write_transients_csv(study, out / TRANSIENTS_CSV),
-        "response_csv": write_response_csv(study, out / RESPONSE_CSV),
+        "response_csv": write_response_csv(study, out / RESPONSE_CSV, extra),
     }

@@ -17,7 +17,9 @@ from typing import Sequence
 from coupling.build import channel_resistance_of, membrane_law_of
 from coupling.design import PAPER_ASSUMPTIONS, Design, preset, with_changes
 from coupling.files._atomic import atomic_write_text
+from coupling.band import BandResult
 from coupling.paper.findings import Evidence, Finding, check_paper
+from coupling.paper.material import material_section
 from coupling.paper.scenarios import Scenarios
 from coupling.system import compliance as cp
 from coupling.system.response import effective_rw_pa_s_per_m3
@@ -121,7 +123,7 @@ def _table(header: Sequence[str], rows) -> list[str]:
 
 
 def render_summary(*, design_name: str, headline, attribution_rows, findings: Sequence[Finding],
-                   notes: Sequence[str] = ()) -> str:
+                   notes: Sequence[str] = (), material: Sequence[str] = ()) -> str:
     lines = [
         f"# pneumact summary: {design_name}",
         "",
@@ -142,14 +144,18 @@ def render_summary(*, design_name: str, headline, attribution_rows, findings: Se
         *_table(("#", "item", "paper", "evidence computed here", "verdict"),
                 [(f.number, f.title, f.paper, f.evidence, f.verdict) for f in findings]),
     ]
+    if material:
+        lines += ["", *material]
     if notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
     return "\n".join(lines) + "\n"
 
 
-def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = None) -> Path:
+def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = None,
+                  band: "BandResult | None" = None) -> Path:
     """summary.md: the paper preset beside this design (physical default unless the design is
-    the paper preset itself), attribution, and the findings of physics.md §5."""
+    the paper preset itself), attribution, the findings of physics.md §5, and the material
+    section (:mod:`coupling.paper.material`: law, eq-12 inverse fit, material band)."""
     paper = preset("paper")
     physical = design if design.preset == "physical" else dataclasses.replace(design, preset="physical")
     if physical.system.membrane_law == "fem" and curve is None:
@@ -179,5 +185,6 @@ def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = No
         attribution_rows=attribution(scen),
         findings=check_paper(Evidence(physical, ri_eq2, ri_paper, fem_law, scen.respond)),
         notes=notes,
+        material=material_section(design, curve, band),
     )
     return atomic_write_text(out_dir / "summary.md", text)

@@ -1,5 +1,6 @@
-"""Figures of the material band (:mod:`coupling.material_band`): shaded bands of δmax(ΔP), V(ΔP)
-and of the response times against the supply, between the band's two moduli."""
+"""Figures of the material: a law fitted to stress–stretch data (``pneumact fit-material``), and
+the material band (:mod:`coupling.band`): shaded bands of δmax(ΔP), V(ΔP) and of the response
+times against the supply, between the band's two moduli."""
 
 from __future__ import annotations
 
@@ -8,8 +9,32 @@ from pathlib import Path
 import numpy as np
 
 from coupling.plots._figure import pyplot, save
+from fem.material_fit import MODES
 
-__all__ = ["plot_membrane_band", "plot_response_band"]
+__all__ = ["plot_material_fit", "plot_membrane_band", "plot_response_band", "MATERIAL_FIGURES"]
+
+MATERIAL_FIGURES = {"fit_png": "material_fit.png", "membrane_band_png": "membrane_band.png",
+                    "response_band_png": "response_band.png"}
+
+
+def plot_material_fit(fit, modes, stretch, stress_pa, path) -> Path:
+    """Nominal stress data (points) and the fitted law (lines) for each test mode."""
+    plt = pyplot()
+    modes, lam, P = np.asarray(modes, dtype=str), np.asarray(stretch), np.asarray(stress_pa)
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    for i, mode in enumerate(MODES):
+        sel = modes == mode
+        if not np.any(sel):
+            continue
+        ax.plot(lam[sel], P[sel] / 1e3, "o", color=f"C{i}", ms=4, label=f"{mode} (data)")
+        grid = np.linspace(min(1.0, lam[sel].min()), lam[sel].max(), 200)
+        ax.plot(grid, fit.predict_pa(mode, grid) / 1e3, "-", color=f"C{i}", label=f"{mode} ({fit.law} fit)")
+    ax.set_xlabel("stretch λ [-]")
+    ax.set_ylabel("nominal stress [kPa]")
+    ax.set_title(f"{fit.law} fit, RMS residual {fit.rms_residual_pa / 1e3:.3g} kPa")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return save(fig, path)
 
 
 def plot_membrane_band(nominal, ends: dict, band, path) -> Path:

@@ -1,10 +1,11 @@
-"""``pneumact fit-material``: read stress–stretch data, fit a law, write the [material] block.
+"""Files of ``pneumact fit-material``: the stress–stretch data it reads and the TOML it writes.
 
 Input: a unit-headed CSV with columns ``mode`` (``uniaxial`` | ``equibiaxial`` | ``pure_shear``),
 ``stretch [-]`` and ``stress [kPa]`` (nominal stress, incompressible; any pressure unit of
-:data:`coupling.tables.UNITS`). The fit is :func:`fem.material_fit.fit_material`. Output, in
-``DIR``: ``material_fit.toml`` (a ``[material]`` table ready to paste into a design, the
-standard errors and the fit residual as comments) and ``material_fit.png`` (data and fit).
+:data:`coupling.files.tables.UNITS`). The fit is :func:`fem.material_fit.fit_material`. Output:
+``material_fit.toml``, a ``[material]`` table ready to paste into a design (keys of
+:mod:`coupling.design`, MPa), with the standard errors and the fit residual as comments (the
+figure of data and fit is :func:`coupling.plots.material.plot_material_fit`).
 """
 
 from __future__ import annotations
@@ -13,10 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling.tables import TableError, atomic_write_text, column_si, read_csv
-from fem.material_fit import MODES, MaterialFit, fit_material
+from coupling.files._atomic import atomic_write_text
+from coupling.files.tables import TableError, column_si, read_csv
+from fem.material_fit import MODES, MaterialFit
 
-__all__ = ["read_material_data", "material_toml", "write_material_fit", "fit_material_file"]
+__all__ = ["MATERIAL_FIT_TOML", "read_material_data", "material_toml", "write_material_toml"]
+
+MATERIAL_FIT_TOML = "material_fit.toml"
 
 _PRESSURE = ("Pa", "kPa", "MPa")
 
@@ -80,42 +84,6 @@ def material_toml(fit: MaterialFit, *, poisson: float, source: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
-def _figure(fit: MaterialFit, modes, lam, P, path: Path) -> Path:
-    from coupling.plots._figure import pyplot, save
-
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    for i, mode in enumerate(MODES):
-        sel = modes == mode
-        if not np.any(sel):
-            continue
-        ax.plot(lam[sel], P[sel] / 1e3, "o", color=f"C{i}", ms=4, label=f"{mode} (data)")
-        grid = np.linspace(min(1.0, lam[sel].min()), lam[sel].max(), 200)
-        ax.plot(grid, fit.predict_pa(mode, grid) / 1e3, "-", color=f"C{i}", label=f"{mode} ({fit.law} fit)")
-    ax.set_xlabel("stretch λ [-]")
-    ax.set_ylabel("nominal stress [kPa]")
-    ax.set_title(f"{fit.law} fit, RMS residual {fit.rms_residual_pa / 1e3:.3g} kPa")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    return save(fig, path)
-
-
-def write_material_fit(fit: MaterialFit, modes, lam, P, out_dir, *, poisson: float, source: str = "",
-                       figures: bool = True) -> dict[str, Path]:
-    """Write ``material_fit.toml`` (and ``material_fit.png``) into ``out_dir``."""
-    out = Path(out_dir)
-    paths = {"toml": atomic_write_text(out / "material_fit.toml", material_toml(fit, poisson=poisson, source=source))}
-    if figures:
-        paths["figure"] = _figure(fit, modes, lam, P, out / "material_fit.png")
-    return paths
-
-
-def fit_material_file(data_csv, law: str, out_dir, *, terms: int = 2, poisson: float = 0.499,
-                      figures: bool = True) -> tuple[MaterialFit, dict[str, Path]]:
-    """Read ``data_csv``, fit ``law``, write the outputs; returns the fit and the paths."""
-    if not (0.0 < poisson < 0.5):
-        raise ValueError(f"`poisson` = {poisson} is outside the allowed range 0 < ν < 0.5")
-    modes, lam, P = read_material_data(data_csv)
-    fit = fit_material(law, modes, lam, P, terms=terms)
-    return fit, write_material_fit(fit, modes, lam, P, out_dir, poisson=poisson, source=Path(data_csv).name,
-                                   figures=figures)
+def write_material_toml(fit: MaterialFit, out_dir, *, poisson: float, source: str = "") -> Path:
+    """Write ``material_fit.toml`` into ``out_dir`` (atomically)."""
+    return atomic_write_text(Path(out_dir) / MATERIAL_FIT_TOML, material_toml(fit, poisson=poisson, source=source))

@@ -1,13 +1,13 @@
-"""coupling.eq12_fit and coupling.material_band on synthetic curves (no FEM): the inverse fit
+"""coupling.paper.eq12_fit and coupling.band on synthetic curves (no FEM): the inverse fit
 recovers the modulus of a curve that is eq 12 by construction; a zero-width band is the point."""
 
 import numpy as np
 import pytest
 
-from coupling.compliance import bulge_fit_delta_max_m
+from coupling.system.compliance import bulge_fit_delta_max_m
 from coupling.design import design_from_mapping
-from coupling.eq12_fit import eq12_finding, fit_eq12
-from coupling.material_band import band_curves, envelope, modulus_band
+from coupling.paper.eq12_fit import eq12_finding, fit_eq12
+from coupling.band import band_curves, envelope, modulus_band
 from fem.curve import MembraneCurve
 
 
@@ -24,7 +24,7 @@ def test_eq12_fit_recovers_the_modulus_of_a_curve_made_from_eq12():
     assert fit.young_pa == pytest.approx(0.42e6, rel=1e-6) and fit.fit.rms_residual_m < 1e-9
     assert not fit.fit.at_bound
     text = eq12_finding(c, 0.75e6, thickness_m=40e-6)
-    assert "0.42 MPa" in text and "pinned" not in text
+    assert "E = 0.42 ± " in text and "pinned" not in text and "not the bulge curve" in text
 
 
 def test_eq12_fit_reports_a_curve_that_cannot_reach_110_kpa():

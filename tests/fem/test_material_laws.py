@@ -9,7 +9,7 @@ from fem.material import NeoHooke, cofactor, determinant, kappa_from_poisson
 from fem.material_fit import nominal_stress_pa
 from fem.material_laws import Gent, MooneyRivlin, Ogden, Yeoh, make_material, scaled_material
 
-from test_fem_material import _fd_gradient, _random_F
+from test_material import _fd_gradient, _random_F
 
 NU = 0.45  # κ/μ ≈ 10: volumetric and isochoric parts both visible
 MU = 0.6e6
