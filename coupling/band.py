@@ -75,7 +75,8 @@ def fem_design_for_band(design):
     band = modulus_band(design.material)
     if band is None or band.low_pa >= band.nominal_pa:
         return design
-    dp_max = float(f"{design.fem.dp_max_pa * band.nominal_pa / band.low_pa:.12g}")
+    # a hair above, so that the scaled end is not below dp_max by rounding
+    dp_max = float(f"{design.fem.dp_max_pa * band.nominal_pa / band.low_pa * (1 + 1e-9):.12g}")
     return with_changes(design, "fem", dp_max_pa=dp_max)
 
 
@@ -157,7 +158,9 @@ def headline_band_rows(result: BandResult, design) -> list[tuple[str, str, str, 
         rows.append((name, *(_fmt(v, unit, scale) for v in vals), band_txt))
 
     for p in design.operation.supplies_pa:
-        vals = [float(laws[k].delta_max_m(p)) if p <= laws[k].dp_max_pa else None for k in keys]
+        # (1e-9: the scaled end of a curve extended by fem_design_for_band lands on dp_max up to rounding)
+        vals = [float(laws[k].delta_max_m(min(p, laws[k].dp_max_pa))) if p <= laws[k].dp_max_pa * (1 + 1e-9)
+                else None for k in keys]
         row(f"δmax at the supply P1 = {p / 1e3:g} kPa", vals, "µm", 1e6)
     target = design.operation.target_deflection_m
     row(f"ΔP for δmax = {target * 1e6:g} µm", [dp_for_delta_max_pa(laws[k], target) for k in keys], "kPa", 1e-3)

@@ -51,7 +51,8 @@ def eq12_finding(curve, young_pa: float, *, thickness_m: float, law: str = "neo_
     limit = curve.limit_pressure_pa is not None
 
     def fit_text(f: Eq12Fit) -> str:
-        return (f"E = {f.young_pa / 1e6:.3g} ± {f.young_se_pa / 1e6:.2g} MPa, RMS residual "
+        se = "" if f.fit.at_bound else f" ± {f.young_se_pa / 1e6:.2g} (formal standard error)"
+        return (f"E = {f.young_pa / 1e6:.3g}{se} MPa, RMS residual "
                 f"{f.fit.rms_residual_m * 1e6:.3g} µm (max {f.fit.max_abs_residual_m * 1e6:.3g} µm)")
 
     text = (f"**Inverse fit of our FEM to the bulge-test fit (eq 12)**, by the exact modulus scaling of "
