@@ -39,16 +39,12 @@ __all__ = ["scale_curve", "ModulusFit", "fit_modulus", "ShapeFit", "fit_shape_an
 
 
 def scale_curve(curve: MembraneCurve, factor: float) -> MembraneCurve:
-    """The curve of the same membrane with every modulus multiplied by ``factor`` (> 0): Δp × factor."""
+    """The curve of the same membrane with every modulus multiplied by ``factor`` (> 0): Δp × factor
+    (:meth:`fem.curve.MembraneCurve.scaled` at unit length factor; path derivatives / factor)."""
     if not (np.isfinite(factor) and factor > 0):
         raise ValueError(f"`factor` = {factor} is outside the allowed range 0 < factor < ∞")
-    prov = dict(curve.provenance)
-    prov["modulus_scale"] = float(factor) * float(prov.get("modulus_scale", 1.0))
-    return MembraneCurve(
-        dp_pa=curve.dp_pa * factor, delta_max_m=curve.delta_max_m, swept_volume_m3=curve.swept_volume_m3,
-        delta_max_top_m=curve.delta_max_top_m, provenance=prov, diagnostics=curve.diagnostics,
-        limit_pressure_pa=None if curve.limit_pressure_pa is None else curve.limit_pressure_pa * factor,
-        stop_reason=curve.stop_reason)
+    scale = float(factor) * float(curve.provenance.get("modulus_scale", 1.0))
+    return curve.scaled(float(factor), 1.0, provenance={"modulus_scale": scale})
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,35 @@ structure computed once. This is the per-Newton-iteration path. The generic scik
 :func:`skfem_internal_forms` and :func:`skfem_follower_forms` are an independent implementation
 of the same tangent, used by the tests to check the fast kernels.
 
+Material laws. The element kernel calls the material's vectorised ``isochoric_stress`` and
+``isochoric_tangent`` (arrays ``(3, 3, *batch)``), ``pressure(J)`` and ``kappa_pa``
+(:mod:`fem.material`), so any law with that interface plugs in (``kernel="auto"``: the generic
+contraction of 𝔸_iso). Only an exact :class:`fem.material.NeoHooke` uses the faster structured
+kernel, which is tested to give the same residual and tangent as the generic one.
+
+Extra terms (contact, liquid pressure, springs). ``MembraneSystem(..., terms=[t1, t2, ...])``
+adds, at every assembly, for each term ``t``:
+
+- ``r_t, K_t = t.residual_and_tangent(x, dp_pa)`` (required): its residual contribution on the
+  *free* DOFs (shape ``(n_free,)``, same sign convention as r = f_int − f_ext: a force pushing
+  the membrane in +z enters with a minus sign) and its tangent ∂r_t/∂x_free as a scipy sparse
+  ``(n_free, n_free)`` matrix, or ``None``. ``x`` is the full DOF vector (see the class notes;
+  :meth:`MembraneSystem.expand` and ``free_dofs`` map between full and free vectors). K_t is
+  added into the fixed sparsity pattern of the volume DOFs (:meth:`MembraneSystem.add_to_pattern`),
+  so the linear solver's symbolic analysis is reused; every pair of DOFs sharing a tetrahedron
+  is in it (facet terms are), others raise ``ValueError``.
+- ``t.residual(x, dp_pa)`` (optional): residual only, used by the modified-Newton corrections
+  instead of ``residual_and_tangent(...)[0]`` when the tangent is not needed.
+- ``t.load_derivative(x, dp_pa)`` (optional): ∂r_t/∂Δp at fixed x on the free DOFs (e.g. a
+  liquid load proportional to Δp), used for the path derivative dx/dΔp of the predictor and the
+  dense output (:mod:`fem.newton`); omitted means zero.
+
+The Newton solver and the load stepper then see the terms through ``residual_and_tangent``,
+``residual_free`` and ``load_derivative_free``, with no change. Facet quadrature data for such
+terms are on the system: ``facet_basis`` (the pressure face), ``_fN``/``_fdN``/``_fdx``/
+``_fnormal``/``_fudofs`` (shape values, gradients, weights, reference normals, DOFs per facet)
+and ``deformation_gradient``/``_F_facet``.
+
 Homogeneous Dirichlet conditions (symmetry planes, clamped faces) are imposed by removing the
 constrained DOFs; all vectors and matrices returned by the ``*_free`` methods live on the free
 DOFs.
@@ -61,7 +90,7 @@ References
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -87,6 +116,7 @@ DEFAULT_CONSTRAINTS: Mapping[str, tuple[int, ...]] = {
 }
 
 _FORMULATIONS = ("mixed", "displacement")
+_KERNELS = ("auto", "structured", "generic")
 _LOADS = ("follower", "dead")
 _EPS = np.zeros((3, 3, 3))
 for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
@@ -144,8 +174,7 @@ class MembraneSystem:
         :class:`fem.mesh.MembraneMesh` or :class:`skfem.MeshTet` (coordinates in m) with the
         named boundaries of ``constraints`` and ``pressure_face``.
     material
-        :class:`fem.material.NeoHooke` or another :class:`fem.material.DecoupledMaterial`
-        (:mod:`fem.material_laws`).
+        :class:`fem.material.NeoHooke` or any law with its interface (module docstring).
     formulation
         ``"mixed"`` (P2/P1 Taylor–Hood u–p, default, locking-free) or ``"displacement"``
         (displacement only, order ``u_order``; locks as ν → 0.5).
@@ -166,6 +195,11 @@ class MembraneSystem:
         Boundary name → fixed displacement components (default :data:`DEFAULT_CONSTRAINTS`).
     pressure_face
         Name of the loaded boundary (default ``"pressure_face"``).
+    kernel
+        ``"auto"`` (default: ``"structured"`` for :class:`fem.material.NeoHooke`, ``"generic"``
+        for any other law), ``"structured"`` or ``"generic"``.
+    terms
+        Extra residual/tangent terms (contact, liquid load, ...): see the module docstring.
 
     Notes
     -----
@@ -177,11 +211,20 @@ class MembraneSystem:
     def __init__(self, mesh, material: NeoHooke, *, formulation: str = "mixed", u_order: int = 2,
                  intorder: int | None = None, facet_intorder: int = 4,
                  constraints: Mapping[str, tuple[int, ...]] = DEFAULT_CONSTRAINTS,
-                 pressure_face: str = "pressure_face", kernel: str = "structured") -> None:
-        if kernel not in ("structured", "generic"):
-            raise ValueError(f"`kernel` = {kernel!r} is not one of ('structured', 'generic')")
-        # the structured kernel is neo-Hookean's tangent; other laws contract their own 𝔸_iso
-        self.kernel = kernel if isinstance(material, NeoHooke) else "generic"
+                 pressure_face: str = "pressure_face", kernel: str = "auto",
+                 terms: Sequence[object] = ()) -> None:
+        if kernel not in _KERNELS:
+            raise ValueError(f"`kernel` = {kernel!r} is not one of {_KERNELS}")
+        if kernel == "auto":
+            kernel = "structured" if type(material) is NeoHooke else "generic"
+        elif kernel == "structured" and type(material) is not NeoHooke:
+            raise ValueError(f"`kernel` = 'structured' is the neo-Hookean kernel; {type(material).__name__} "
+                             "needs 'generic' (or 'auto')")
+        self.kernel = kernel
+        for term in terms:
+            if not callable(getattr(term, "residual_and_tangent", None)):
+                raise TypeError(f"extra term {term!r} has no residual_and_tangent(x, dp_pa) method")
+        self.terms = tuple(terms)
         if formulation not in _FORMULATIONS:
             raise ValueError(f"`formulation` = {formulation!r} is not one of {_FORMULATIONS}")
         if u_order not in (1, 2):
@@ -212,6 +255,8 @@ class MembraneSystem:
 
         # basis data at quadrature points, (elements, points, functions, 3)
         self._dN = np.stack([self.basis.basis[a][0].grad for a in range(nb)], axis=-1).transpose(1, 2, 3, 0)
+        self._dNt = np.ascontiguousarray(self._dN.transpose(0, 2, 1, 3).reshape(
+            self._dN.shape[0], self._dN.shape[2], -1))  # (elements, functions, points × 3)
         self._dx = self.basis.dx  # (elements, points): weight × |det J|
         self._vol0 = float(self._dx.sum())
         sdofs = self.basis.element_dofs.T  # (elements, nb)
@@ -260,6 +305,7 @@ class MembraneSystem:
         pos = np.searchsorted(ukey, key)
         assert np.array_equal(ukey[pos], key), "facet DOFs outside the volume sparsity pattern"
         self._fpattern = (take, pos)
+        self._pattern_keys: np.ndarray | None = None  # row·n + col of the pattern, built when a term needs it
         self._unit_dead_load = self._dead_load_vector(1.0)
 
     # ------------------------------------------------------------------ vectors and scaling
@@ -296,12 +342,23 @@ class MembraneSystem:
         return x[dofs].reshape(dofs.shape[0], -1, 3)  # (elements, nb, 3)
 
     def _F_volume(self, x: np.ndarray) -> np.ndarray:
-        ue = self._gather_u(x, self._udofs)
-        F = np.einsum("eai,eqaJ->iJeq", ue, self._dN)
-        F[0, 0] += 1.0
-        F[1, 1] += 1.0
-        F[2, 2] += 1.0
+        """F at the volume quadrature points, ``(3, 3, elements, points)`` (a view of :meth:`_F_eq`)."""
+        return self._F_eq(x).transpose(2, 3, 0, 1)
+
+    def _F_eq(self, x: np.ndarray) -> np.ndarray:
+        """F = I + Σ_a u_a ⊗ ∇N_a as ``(elements, points, 3, 3)``: one batched matrix product."""
+        ue = np.ascontiguousarray(self._gather_u(x, self._udofs).transpose(0, 2, 1))[:, None]  # (e, 1, 3, nb)
+        F = np.matmul(ue, self._dN)
+        F[..., 0, 0] += 1.0
+        F[..., 1, 1] += 1.0
+        F[..., 2, 2] += 1.0
         return F
+
+    def _contract_dN(self, T: np.ndarray) -> np.ndarray:
+        """Σ_q Σ_J ∂_J N_a T_iJ for T ``(3, 3, e, q)`` (already weighted): ``(e, nb, 3)``."""
+        ne, nq, nb, _ = self._dN.shape
+        Tt = np.ascontiguousarray(T.transpose(2, 3, 1, 0)).reshape(ne, nq * 3, 3)  # (e, q J, i)
+        return np.matmul(self._dNt, Tt)
 
     def _F_facet(self, x: np.ndarray) -> np.ndarray:
         ue = self._gather_u(x, self._fudofs)
@@ -346,13 +403,13 @@ class MembraneSystem:
         if kernel == "generic" or not with_matrix:
             # P = m (F − I₁/3 H) + p J H, contracted once with ∇N (the residual-only path)
             P = (mat.isochoric_stress(F) + p * cof)
-            ru = np.einsum("iJeq,eqaJ->eai", P * dx, dN).reshape(ne, 3 * nb)
+            ru = self._contract_dN(P * dx).reshape(ne, 3 * nb)
         else:
             I1 = np.einsum("iJeq,iJeq->eq", F, F)
             m = mat.mu_pa * J ** (-2.0 / 3.0)
             H = cof / J
-            g = np.einsum("iJeq,eqaJ->eqai", F, dN)  # (e, q, a, i)
-            h = np.einsum("iJeq,eqaJ->eqai", H, dN)
+            g = np.matmul(dN, F.transpose(2, 3, 1, 0))  # (e, q, a, i) = Σ_J ∂_J N_a F_iJ
+            h = np.matmul(dN, H.transpose(2, 3, 1, 0))
             # P:∇N_a = m (g_a − I₁/3 h_a) + p J h_a
             ru = np.einsum("eq,eqai->eai", dx * m, g) + np.einsum("eq,eqai->eai", dx * (p * J - m * I1 / 3.0), h)
             ru = ru.reshape(ne, 3 * nb)
@@ -394,7 +451,7 @@ class MembraneSystem:
         if not self.mixed:
             return re, Kuu
         # K_up[a i, b] = Σ_q w J h_ai N_b ; cof_iJ ∂_J N_a = J h_ai
-        hJ = np.einsum("iJeq,eqaJ->eqai", cof * dx, dN).reshape(ne, nq, 3 * nb)
+        hJ = np.matmul(dN, (cof * dx).transpose(2, 3, 1, 0)).reshape(ne, nq, 3 * nb)
         Kup = np.matmul(np.swapaxes(hJ, 1, 2), self._Np)
         Kpp = -np.matmul(np.swapaxes(self._Np * (dx / mat.kappa_pa)[:, :, None], 1, 2), self._Np)
         Ke = np.empty((ne, 3 * nb + 4, 3 * nb + 4))
@@ -454,9 +511,24 @@ class MembraneSystem:
         return sp.csr_matrix((data, pat.indices, pat.indptr), shape=(pat.n, pat.n))
 
     def residual_free(self, x: np.ndarray, dp_pa: float, load: str = "follower") -> np.ndarray:
-        """r = f_int − f_ext on the free DOFs."""
-        r = self.internal_force(x) - self.external_force(x, dp_pa, load)
-        return r[self.free_dofs]
+        """r = f_int − f_ext (+ the extra terms) on the free DOFs."""
+        r = (self.internal_force(x) - self.external_force(x, dp_pa, load))[self.free_dofs]
+        for term in self.terms:
+            residual = getattr(term, "residual", None)
+            r += residual(x, dp_pa) if residual is not None else term.residual_and_tangent(x, dp_pa)[0]
+        return r
+
+    def load_derivative_free(self, x: np.ndarray, dp_pa: float, load: str = "follower") -> np.ndarray:
+        """∂r/∂Δp at fixed x on the free DOFs: −f_ext(x, 1 Pa) plus the extra terms' ``load_derivative``.
+
+        The path derivative is then dx/dΔp = −K⁻¹ ∂r/∂Δp (:mod:`fem.newton`, :mod:`fem.dense`).
+        """
+        g = -self.external_force(x, 1.0, load)[self.free_dofs]
+        for term in self.terms:
+            derivative = getattr(term, "load_derivative", None)
+            if derivative is not None:
+                g += derivative(x, dp_pa)
+        return g
 
     def residual_and_tangent(self, x: np.ndarray, dp_pa: float, load: str = "follower"
                              ) -> tuple[np.ndarray, sp.csr_matrix]:
@@ -486,7 +558,35 @@ class MembraneSystem:
             r -= np.bincount(ff[keep], weights=fe[keep], minlength=self.n_free)
             take, pos = self._fpattern
             K.data -= np.bincount(pos, weights=Kf.ravel()[take], minlength=K.data.size)
+        for term in self.terms:
+            rt, Kt = term.residual_and_tangent(x, dp_pa)
+            r += rt
+            if Kt is not None:
+                self.add_to_pattern(K, Kt)
         return r, K
+
+    def add_to_pattern(self, K: sp.csr_matrix, extra) -> None:
+        """Add the sparse free-DOF matrix ``extra`` to ``K`` (a matrix of this system) in place.
+
+        The sparsity pattern of ``K`` is fixed (so that the linear solver's symbolic analysis is
+        reused); entries of ``extra`` outside it raise ``ValueError``. Every entry of a facet or
+        element term whose DOFs share a tetrahedron is inside it.
+        """
+        c = sp.coo_matrix(extra)
+        if c.shape != K.shape:
+            raise ValueError(f"extra tangent has shape {c.shape}, expected {K.shape}")
+        if c.nnz == 0:
+            return
+        if self._pattern_keys is None:
+            pat = self._pattern
+            self._pattern_keys = (np.repeat(np.arange(self.n_free, dtype=np.int64), np.diff(pat.indptr)) * self.n_free
+                                  + pat.indices)
+        key = c.row.astype(np.int64) * self.n_free + c.col
+        pos = np.searchsorted(self._pattern_keys, key)
+        pos = np.minimum(pos, self._pattern_keys.size - 1)
+        if not np.array_equal(self._pattern_keys[pos], key):
+            raise ValueError("extra tangent has entries outside the sparsity pattern of the volume DOFs")
+        K.data += np.bincount(pos, weights=c.data, minlength=K.data.size)
 
     # ------------------------------------------------------------------ measures
     def deformation_gradient(self, x: np.ndarray) -> np.ndarray:

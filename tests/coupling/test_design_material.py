@@ -88,3 +88,18 @@ def test_fit_material_block_pastes_into_a_design(tmp_path):
     p.write_text('preset = "physical"\n' + block)
     m = load_design(p).material
     assert m.law == "ogden" and m.mu_pa == (0.597146e6, 0.00640232e6) and m.alpha == (1.42949, 6.70339)
+
+
+def test_dimensionless_fem_cache_key_of_the_laws():
+    from coupling.build import fem_cache_key
+
+    def yeoh(c10, c20):
+        return _load({"law": "yeoh", "c10_mpa": c10, "c20_mpa": c20, "c30_mpa": 0})
+
+    base = preset()
+    assert fem_cache_key(_load({"law": "neo_hookean"})) == fem_cache_key(base)
+    assert fem_cache_key(_load({"young_mpa": {"low": 0.5, "high": 1.0}})) == fem_cache_key(base)  # E scales out
+    # a common factor on every modulus is the exact scaling: one solve; a shape change is another
+    assert fem_cache_key(yeoh(0.2, 0.02)) == fem_cache_key(yeoh(0.4, 0.04))
+    assert len({fem_cache_key(base), fem_cache_key(yeoh(0.2, 0.02)), fem_cache_key(yeoh(0.2, 0.03)),
+                fem_cache_key(yeoh(0.2, 0.0))}) == 4
