@@ -32,8 +32,8 @@ def material_section(design: Design, curve, band: BandResult | None) -> list[str
     wanted = modulus_band(design.material)
     if band is not None:
         b = band.band
-        lines += ["", f"**Material band**, {b.description} (nominal {b.nominal_pa / 1e6:.4g} MPa): one FEM solve "
-                      f"at the nominal E, the ends by the exact modulus scaling δ_E(ΔP) = δ_E0(ΔP·E0/E) "
+        lines += ["", f"**Material band**, {b.description} (nominal {b.nominal_pa / 1e6:.4g} MPa): the FEM curve "
+                      f"at the nominal E (one solve, or the dimensionless cache), the ends by the exact modulus scaling δ_E(ΔP) = δ_E0(ΔP·E0/E) "
                       f"({band.fem_solves} extra FEM solves; the one sweep ran to "
                       f"{band.curves['nominal'].dp_max_pa / 1e3:.4g} kPa so that the softest end covers "
                       f"`fem.dp_max_kpa`), then one response study per end "
