@@ -30,7 +30,7 @@ from coupling.files.membrane import read_membrane_csv
 from coupling.files.valve import read_valve_map_csv
 from coupling.system import compliance
 from coupling.system.flow import FlowFamily
-from coupling.system.tbc import SystemModel
+from coupling.system.model import SystemModel
 from fem.curve import MembraneCurve, pressure_targets
 from fem.material import DecoupledMaterial, NeoHooke
 from fem.material_laws import make_material
@@ -39,7 +39,7 @@ from fem.mesh import MembraneGeometry, MeshSettings, cache_key
 if TYPE_CHECKING:  # pragma: no cover
     from cfd_surrogate.valve import PoppetValve
     from cfd_surrogate.valve_map import ValveMap
-    from fem.curve import MembraneCurve
+
 
 __all__ = [
     "FEM_CACHE_VERSION",
@@ -229,7 +229,7 @@ def membrane_law_of(design: Design, curve: "MembraneCurve | None" = None) -> com
 def channel_resistance_of(design: Design) -> float:
     """Ri: eq 2 (Bruus' series) for the design's channel, or the paper's printed 1.57e12."""
     if design.channel.resistance == "paper":
-        return RI_PAPER_PA_S_PER_M3
+        return RI_PAPER_PA_S_PER_M3  # = coupling.reference.PAPER["ri"] (cfd_surrogate cannot import it)
     c = design.channel
     return channel_resistance(c.length_m, c.width_m, c.height_m, design.gas.viscosity_pa_s)
 
