@@ -15,13 +15,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coupling.system.closed_forms import PAPER_YOUNG_PA
 from coupling.system.compliance import bulge_fit_delta_max_m
 from fem.bulge_fit import ModulusFit, fit_modulus
 
-__all__ = ["EQ12_FIT_RANGE_PA", "Eq12Fit", "fit_eq12", "eq12_finding"]
+__all__ = ["EQ12_FIT_RANGE_PA", "SYLGARD_184_YOUNG_PA", "Eq12Fit", "fit_eq12", "eq12_finding"]
 
 #: The range on which the paper compares its FEM with eq 12.
 EQ12_FIT_RANGE_PA = 110e3
+#: Young's modulus of Sylgard 184 over its cure temperatures (Johnston et al. 2014, J. Micromech.
+#: Microeng. 24 035017): about 1.3–3 MPa.
+SYLGARD_184_YOUNG_PA = (1.3e6, 3.0e6)
 
 
 @dataclass(frozen=True)
@@ -71,17 +75,18 @@ def eq12_finding(curve, young_pa: float, *, thickness_m: float, law: str = "neo_
                     " (raise `fem.dp_max_kpa`)"))
     text += f". On 0–80 kPa: {fit_text(low)}"
     if low.fit.at_bound:
-        text += (" at the same bound, so the fit does not locate E; the default design (E = 0.75 MPa, whose "
-                 "curve reaches its limit point) gives the full answer.")
+        text += (" at the same bound, so the fit does not locate E; a design whose curve reaches its limit "
+                 "point (the default, E = 0.75 MPa) gives the full answer.")
         return text
     e = low.young_pa
-    inside = 1.3e6 <= e <= 3.0e6
-    text += (f": {e / 0.75e6:.2g}× the paper's E = 0.75 MPa, and "
-             + ("inside" if inside else f"{1.3e6 / e:.2g}–{3.0e6 / e:.2g}× " + ("below" if e < 1.3e6 else "above"))
-             + " Sylgard 184's 1.3–3 MPa (Johnston et al. 2014).")
-    if abs(e / 0.75e6 - 1.0) > 0.1:
+    lo, hi = SYLGARD_184_YOUNG_PA
+    inside = lo <= e <= hi
+    text += (f": {e / PAPER_YOUNG_PA:.2g}× the paper's E = {PAPER_YOUNG_PA / 1e6:g} MPa, and "
+             + ("inside" if inside else f"{lo / e:.2g}–{hi / e:.2g}× " + ("below" if e < lo else "above"))
+             + f" Sylgard 184's {lo / 1e6:g}–{hi / 1e6:g} MPa (Johnston et al. 2014).")
+    if abs(e / PAPER_YOUNG_PA - 1.0) > 0.1:
         text += (f" Eq 12 is therefore not the bulge curve of this {thickness_m * 1e6:.4g} µm membrane at "
-                 f"E = 0.75 MPa" + ("" if inside else ", nor at any usual PDMS modulus") +
+                 f"E = {PAPER_YOUNG_PA / 1e6:g} MPa" + ("" if inside else ", nor at any usual PDMS modulus") +
                  "; it presumably belongs to ref. 13's own membrane, and agreeing or disagreeing with it does not "
                  "test the paper's E.")
     return text
