@@ -2,5 +2,6 @@
 
 Layers, lowest first (tests/test_layering.py): ``units``/``reference`` (leaves) → ``system``
 (the physics) → ``design``/``options`` → ``files`` → ``plots`` → ``build`` (Design → stage
-objects) → ``band`` (the material band) → ``paper`` → ``pipeline`` → ``mesh_convergence`` → ``sweep`` → ``network`` → ``cli``.
+objects) → ``band`` (the material band) → ``paper`` → ``pipeline`` → ``mesh_convergence`` →
+``sweep`` → ``network`` → ``cli``.
 """
