@@ -60,7 +60,7 @@ def main(argv=None) -> int:
         res = sweep_membrane(mesh, mat, dp_max_pa=args.dp_kpa * 1e3, dp_step_pa=args.step_kpa * 1e3)
         t_fem = time.perf_counter() - t0
         c = res.curve
-        it = int(np.sum(c.diagnostics.get("newton_iterations", [0])))
+        it = int(res.timings.get("newton_iterations", 0))  # all Newton iterations of the load path
         rows.append((law, fit, mat, c.delta_max_m[-1], c.swept_volume_m3[-1], c.dp_pa[-1], t_fem, it, t_kernel))
         coeffs = ", ".join(f"{n} = {v / 1e6 if n.endswith('_pa') else v:.4g}" for n, v in fit.params.items())
         print(f"{law}: {coeffs} (MPa for *_pa); fit RMS {fit.rms_residual_pa / 1e3:.3g} kPa", flush=True)
