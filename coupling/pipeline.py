@@ -30,6 +30,7 @@ from pathlib import Path
 
 import meshio
 
+from coupling.band import BandResult, ModulusBand, band_columns, band_studies, fem_design_for_band, modulus_band
 from coupling.build import (ValveStage, curve_for_design, dimensionless_curve, fem_cache_key, fem_inputs, fem_state_key,
                             gci_key, system_inputs, valve_of, valve_variant)
 from coupling.design import Design, design_toml
@@ -38,11 +39,12 @@ from coupling.files.cache import (CacheError, curve_cache_path, load_entry, pars
                                   read_entry, remove_entry, save_curve)
 from coupling.files.gci import load_gci
 from coupling.files.membrane import write_membrane_outputs
-from coupling.files.response import write_response_outputs
+from coupling.files.response import RESPONSE_CSV, write_response_csv, write_response_outputs
 from coupling.files.tables import write_csv
 from coupling.files.valve import write_valve_outputs
 from coupling.options import RunOptions
 from coupling.paper.summary import write_summary
+from coupling.plots.material import MATERIAL_FIGURES, plot_membrane_band, plot_response_band
 from coupling.plots.membrane import membrane_figures
 from coupling.plots.picture import render_deformed_membrane
 from coupling.plots.response import response_figures
@@ -228,6 +230,7 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
                   "mesh_stats": {k: v for k, v in mm.stats.items() if k != "cache_hit"},
                   "element": "P2/P1 Taylor-Hood (mixed u-p)", "load": design.fem.load,
                   "young_pa": design.material.young_pa, "poisson": design.material.poisson,
+                  "material_law": design.material.law, "shear_modulus_pa": design.material.shear_modulus_pa,
                   "versions": versions()}
     points = []
     partial_csv = out_dir / "membrane.partial.csv" if out_dir is not None else None
@@ -339,6 +342,26 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
     return study, paths
 
 
+def band_stage(design: Design, out_dir: Path | None, curve: MembraneCurve, valve: ValveStage,
+               study: ResponseStudy, band: ModulusBand, options: RunOptions = RunOptions()) -> BandResult:
+    """The material band (:mod:`coupling.band`): the curves at both ends of ``band`` by exact
+    scaling of ``curve`` (no FEM solve), the response study on each, response.csv rewritten
+    with the band columns, and the shaded-band figures."""
+    n = 2 * len(study.cases)
+    with options.progress(n, "material band") as update:
+        result = band_studies(design, curve, valve, study, band, progress=update)
+    if out_dir is not None:
+        extra = {k: ("ms", v) for k, v in band_columns(result.studies).items()}
+        result.paths = {"response_csv": write_response_csv(study, Path(out_dir) / RESPONSE_CSV, extra)}
+        if options.figures:
+            result.paths["membrane_band_png"] = plot_membrane_band(
+                curve, {k: result.curves[k] for k in ("low", "high")}, band,
+                Path(out_dir) / MATERIAL_FIGURES["membrane_band_png"])
+            result.paths["response_band_png"] = plot_response_band(
+                result.studies, band, Path(out_dir) / MATERIAL_FIGURES["response_band_png"])
+    return result
+
+
 @dataclass
 class RunResult:
     out_dir: Path
@@ -348,6 +371,7 @@ class RunResult:
     valve: ValveStage | None = None
     response: ResponseStudy | None = None
     gci: dict | None = None
+    band: BandResult | None = None
 
 
 def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> RunResult:
@@ -386,7 +410,7 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
 
     needs_fem = design.system.membrane_law == "fem"
     if needs_fem:
-        res.membrane = stage("membrane", lambda: membrane_stage(design, out_dir, options))
+        res.membrane = stage("membrane", lambda: membrane_stage(fem_design_for_band(design), out_dir, options))
         res.stages["membrane"]["cached"] = res.membrane.cached
         res.paths.update(res.membrane.paths)
         res.gci = load_gci(options.cache_dir, gci_key(design), design.fem.level)
@@ -397,7 +421,13 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
     res.response, paths = stage("response", lambda: response_stage(
         design, out_dir, inputs, options))
     res.paths.update(paths)
-    res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci))
+    band = modulus_band(design.material)
+    if band is not None and curve is not None:
+        res.band = stage("band", lambda: band_stage(design, out_dir, curve, res.valve, res.response, band, options))
+        res.stages["band"]["fem_solves"] = res.band.fem_solves
+        res.paths.update(res.band.paths)
+    res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
+                                                                  band=res.band))
     _write_run_json(res, design, time.perf_counter() - t_start)
     res.paths["run_json"] = out_dir / "run.json"
     return res

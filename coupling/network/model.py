@@ -172,7 +172,7 @@ def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path 
         sols.append(Solenoid(t["name"], t["supply"], t["vent"], t["outlet"], t["flow"], law, sched,
                              opening=t["opening"], delay_s=t["delay_ms"], dead_volume_m3=t["dead_volume_nl"]))
     lines = [Line("tube", t["name"], t["from"], t["to"] or None, t["length_mm"], bore_m=t["bore_mm"],
-                  segments=t["segments"] or None, model=t["model"]) for t in s["tube"]]
+                  segments=t["segments"] or None, model=t["model"], inertance=t["inertance"]) for t in s["tube"]]
     lines += [Line("channel", t["name"], t["from"], t["to"] or None, t["length_um"], width_m=t["width_um"],
                    height_m=t["height_um"], segments=t["segments"] or None, model=t["model"]) for t in s["channel"]]
     curves: dict = {}
@@ -186,10 +186,12 @@ def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path 
                              opening_pressure_pa=t["opening_pressure_kpa"] or None,
                              meta={"membrane_law": design.system.membrane_law, "level": design.fem.level}))
     try:
-        return Network(nw["name"] or "network", gas, nw["gas_model"], nw["p_atm_kpa"], supplies, vents, tuple(sols),
+        net = Network(nw["name"] or "network", gas, nw["gas_model"], nw["p_atm_kpa"], supplies, vents, tuple(sols),
                        tuple(lines), tuple(acts), accuracy=nw["accuracy"], close_fraction=nw["close_fraction"],
                        open_fraction=nw["open_fraction"], t_end_s=nw["t_end_ms"], cycles=nw["cycles"],
                        rtol=nw["rtol"], atol=nw["atol"], samples_per_s=nw["samples_per_ms"] * 1e3, source=source)
+        assemble(net)  # the graph's cross-references (channels, positions, gas volumes) checked on load
+        return net
     except NetworkError as exc:
         raise NetworkError(f"{source}: {exc}") from None
 
