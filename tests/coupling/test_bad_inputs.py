@@ -187,20 +187,9 @@ CASES = {
     "opt-out-is-file": option(["valve", "--out", "{d}/f", "-q"], EXIT_USAGE, "--out", files={"f": "x"}),
 }
 
-#: Defects of issue 12 not fixed yet in this branch: case id -> defect number.
-OPEN_DEFECTS: dict[str, int] = {
-}
-#: Of those, the ones that would allocate without bound if run (not run until fixed).
-UNBOUNDED: set[str] = {"study-lhs-n-huge", "study-range-num-huge"}
-
-
 def _params():
     for case_id, case in CASES.items():
-        marks = []
-        if case_id in OPEN_DEFECTS:
-            marks.append(pytest.mark.xfail(strict=True, run=case_id not in UNBOUNDED,
-                                           reason=f"issue 12 defect {OPEN_DEFECTS[case_id]}"))
-        yield pytest.param(case_id, *case, id=case_id, marks=marks)
+        yield pytest.param(case_id, *case, id=case_id)
 
 
 def test_the_table_has_at_least_60_bad_inputs_of_every_kind():
