@@ -25,8 +25,6 @@ from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import Mapping
 
-from scipy.optimize import brentq
-
 from .gas import P_ATM_PA, Gas
 from .valve import (
     DISCHARGE_COEFFICIENT,
@@ -145,6 +143,7 @@ def calibrate_valve(
     laminar-gap limit (1/s)³ towards 1 as the curtain outgrows the port). The plateau kind
     fixes β = 1/(4 s_p) from π d_s (s_p x_max) = π d_s²/4.
     """
+    from scipy.optimize import brentq
     if isinstance(preset, str):
         if preset not in PRESETS:
             raise ValueError(f"`preset` = {preset!r} is not one of {', '.join(map(repr, PRESETS))}")

@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
-from scipy.interpolate import RegularGridInterpolator
 
 
 def _axis(name: str, values, *, unit: str) -> np.ndarray:
@@ -79,6 +78,7 @@ class ValveMap:
     _logrv_list: list = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        from scipy.interpolate import RegularGridInterpolator
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
         opening = _axis("opening", self.opening, unit="")
         dp = _axis("dp_pa", self.dp_pa, unit="Pa")

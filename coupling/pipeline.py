@@ -28,8 +28,6 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
-import meshio
-
 from coupling.band import BandResult, ModulusBand, band_columns, band_studies, fem_design_for_band, modulus_band
 from coupling.build import (ValveStage, curve_for_design, dimensionless_curve, fem_cache_key, fem_inputs, fem_state_key,
                             gci_key, system_inputs, valve_of, valve_variant)
@@ -187,6 +185,7 @@ def build_mesh_with_progress(geometry, settings, options: RunOptions = RunOption
 
 def mesh_stage(design: Design, out_dir: Path, options: RunOptions = RunOptions()):
     """Build (or reuse) the design's mesh and write it as ``mesh.vtu``; returns (MembraneMesh, path)."""
+    import meshio
     geometry, settings, _ = fem_inputs(design)
     mm = build_mesh_with_progress(geometry, settings, options)
     m = mm.mesh
@@ -256,6 +255,7 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
 
 def _write_state_outputs(out_dir: Path, vtu: Path, design: Design, curve, *, picture: bool = True) -> dict:
     """membrane.vtu (a copy of the cached state, for ParaView) and membrane.png (picture)."""
+    import meshio
     out = {}
     target = out_dir / "membrane.vtu"
     if vtu.resolve() != target.resolve():

@@ -30,8 +30,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
-from scipy.optimize import least_squares, minimize_scalar
 
 from fem.curve import MembraneCurve
 
@@ -81,6 +79,8 @@ def fit_modulus(curve: MembraneCurve, dp_pa, delta_m, *, scale_bounds=(1e-3, 1e3
     scale_bounds
         Search range of s; the lower end is raised to max Δp / curve.dp_max_pa.
     """
+    from scipy.interpolate import PchipInterpolator
+    from scipy.optimize import least_squares
     dp, d = _check_data(dp_pa, delta_m)
     lo, hi = float(scale_bounds[0]), float(scale_bounds[1])
     if not (0 < lo < hi):
@@ -129,6 +129,7 @@ def fit_shape_and_modulus(solve: Callable[[float], MembraneCurve], dp_pa, delta_
     ``solve(shape)`` returns the FEM curve of the law with that shape at a reference modulus;
     each call is one FEM solve (``n_solves`` of them, typically 8–12).
     """
+    from scipy.optimize import minimize_scalar
     dp, d = _check_data(dp_pa, delta_m)
     evaluated, fits = [], {}
 

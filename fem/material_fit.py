@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 __all__ = ["MODES", "FIT_LAWS", "nominal_stress_pa", "MaterialFit", "fit_material", "parameter_names"]
 
@@ -166,6 +165,7 @@ def fit_material(law: str, modes, stretch, stress_pa, *, terms: int = 2) -> Mate
         For an unknown law or mode, inconsistent arrays, fewer points than parameters, or an
         Ogden result that violates μ_p α_p > 0.
     """
+    from scipy.optimize import least_squares
     if law not in FIT_LAWS:
         raise ValueError(f"`law` = {law!r} is not one of {FIT_LAWS}")
     if law == "ogden" and not (isinstance(terms, int) and 1 <= terms <= 6):

@@ -41,8 +41,11 @@ COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
 )
 
 #: Libraries (and heavy parts of our own) that may be imported inside functions.
+#: scipy's optimize/integrate/interpolate/sparse cost 0.2-0.6 s of import each, so they are imported
+#: where they are used and ``pneumact --help`` stays fast (:func:`test_cli_import_is_light`).
 HEAVY = ("gmsh", "skfem", "matplotlib", "pyvista", "PIL", "vtkmodules", "dask", "distributed",
-         "fem.forms", "fem.newton", "fem.sweep", "fem.export", "meshio", "argparse")
+         "fem.forms", "fem.newton", "fem.sweep", "fem.export", "meshio", "argparse",
+         "scipy.optimize", "scipy.integrate", "scipy.interpolate", "scipy.sparse")
 
 
 def _modules() -> dict[str, Path]:
@@ -187,6 +190,17 @@ def test_function_local_imports_are_heavy_libraries_only():
 def test_light_modules_do_not_import_gmsh_or_skfem():
     code = ("import sys, fem, fem.curve, cfd_surrogate.valve_map, coupling.system, coupling.files.tables, "
             "coupling.design; bad = [m for m in ('gmsh', 'skfem') if m in sys.modules]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_cli_import_is_light():
+    """``pneumact --help`` imports the command line only: none of the heavy libraries (they are
+    imported where they are used; benchmarks/bench_startup.py measures the time)."""
+    heavy = ("scipy.optimize", "scipy.integrate", "scipy.interpolate", "scipy.sparse", "scipy.linalg",
+             "matplotlib", "gmsh", "skfem", "meshio", "pyvista", "dask")
+    code = (f"import sys, coupling.cli; bad = [m for m in {heavy!r} if m in sys.modules]; "
             "print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr

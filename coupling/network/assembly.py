@@ -27,7 +27,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.sparse import lil_matrix
 
 from .elements import Line, segments_for_accuracy
 
@@ -96,6 +95,7 @@ class Assembly:
 
     def sparsity(self, n_quadrature: int = 2):
         """Jacobian pattern of d[m, ṁ_inertial, M_sup, M_vent]/dt w.r.t. the same states."""
+        from scipy.sparse import lil_matrix
         n, inert = self.n_nodes, self.inertial
         nq = inert.size
         size = n + nq + n_quadrature

@@ -33,7 +33,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 __all__ = ["NetworkResult", "evaluate", "max_frequency", "T63_FRACTION", "T97_FRACTION"]
 
@@ -85,6 +84,7 @@ def _node_pressure(sol, i: int, t) -> np.ndarray:
 
 def _crossing(sol, i: int, t0: float, t1: float, level: float, up: bool, ts, ps) -> float | None:
     """First time in [t0, t1] at which P_i crosses ``level`` (upwards if ``up``)."""
+    from scipy.optimize import brentq
     s = (ps - level) if up else (level - ps)
     if s[0] >= 0:
         return t0

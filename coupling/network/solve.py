@@ -33,9 +33,6 @@ from bisect import bisect_right
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.sparse import csc_matrix
-from scipy.optimize import brentq
 
 from .assembly import Assembly
 
@@ -179,6 +176,7 @@ class _Physics:
         return np.array([self._invert_scalar(j, float(x)) for x in m])
 
     def _invert_scalar(self, j: int, m: float) -> float:
+        from scipy.optimize import brentq
         i = int(self.act_idx[j])
         V = self.vol[i]
         f = lambda p: self.rho(p) * (V + self._vm(i, p - self.p_atm)) - m  # noqa: E731
@@ -191,6 +189,7 @@ class _Physics:
     # flows -----------------------------------------------------------------------------------
     def valve_flow(self, k: int, p_out: float) -> float:
         """Signed ṁ from the valve's active port (supply or vent) into its outlet node [kg/s]."""
+        from scipy.optimize import brentq
         sv = self.net.solenoids[k]
         p_b = self.sup_abs[k] if self.valve_state[k] else self.p_atm
         r = self.asm.valve_series_r[k]
@@ -330,6 +329,7 @@ class _GroupedJacobian:
         self.evaluations = 0
 
     def __call__(self, t, y):
+        from scipy.sparse import csc_matrix
         f0 = self.fun(t, y)
         vals = np.empty(self.coo_rows.size)
         pos = np.concatenate([[0], np.cumsum([r.size for r in self.rows])])
@@ -374,6 +374,7 @@ class _Part:
 
 
 def _integrate_part(net, asm: Assembly, t_end_s: float, method: str, stats: dict, progress) -> tuple:
+    from scipy.integrate import solve_ivp
     ph = _Physics(net, asm)
     switches = sorted(((k, tc, ts, s) for k, sv in enumerate(net.solenoids) for tc, ts, s in sv.actual_switches(t_end_s)),
                       key=lambda x: (x[2], x[0]))

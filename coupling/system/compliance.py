@@ -35,8 +35,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
-from scipy.optimize import brentq
 
 from coupling.system._checks import positive as _positive
 from coupling.system.closed_forms import (  # noqa: F401 (re-exported: the laws' public face)
@@ -306,6 +304,7 @@ def _pchip_with_positive_ends(x: np.ndarray, y: np.ndarray) -> CubicHermiteSplin
     that happens the end slope is replaced by the end interval's secant; a Hermite cubic whose
     end slopes lie in [0, 3·secant] stays monotone (Fritsch & Carlson 1980), so shape is kept.
     """
+    from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
     slopes = PchipInterpolator(x, y).derivative()(x)
     secant = np.diff(y) / np.diff(x)
     if not slopes[0] > 0:
@@ -412,20 +411,24 @@ class FemCurveLaw(MembraneLaw):
 
     # scalar fast path --------------------------------------------------------------------
     # The ODE right-hand side asks for V and C at one pressure at a time; scipy's spline call
-    # costs ~30 µs of array overhead for that. For a Python float the same cubic Hermite
-    # interpolant (same knots, values and slopes) is evaluated directly, with the same
-    # range check, reflection below 0 and tangent extension. A test compares the two paths.
+    # costs ~30 µs of array overhead for that. For a float (a Python or numpy scalar) the same
+    # piecewise cubic is evaluated in plain Python with the spline's own coefficients and in
+    # the order of scipy's ``PPoly`` evaluation (interval search, local coordinate
+    # s = ΔP − x_i, the sum Σ c_k s^k from the constant term up, the derivative's factors k),
+    # so both paths give the same floating-point numbers; with the same range check,
+    # reflection below 0 and tangent extension. A test compares the two paths.
 
-    def _knots(self, spline) -> tuple[list, list, list]:
+    def _knots(self, spline) -> tuple[list, list, list, list]:
         cache = self.__dict__.setdefault("_scalar_knots", {})
         key = id(spline)
         if key not in cache:
             x = spline.x
-            cache[key] = (x.tolist(), spline(x).tolist(), spline(x, nu=1).tolist())
+            coeffs = [tuple(col) for col in spline.c[::-1].T.tolist()]  # per interval: c0 + c1 s + ...
+            cache[key] = (x.tolist(), coeffs, spline(x).tolist(), spline(x, nu=1).tolist())
         return cache[key]
 
     def _hermite(self, spline, dp: float, deriv: int) -> float:
-        x, y, m = self._knots(spline)
+        x, coeffs, y, m = self._knots(spline)
         if dp < 0.0:  # point reflection: f(−ΔP) = 2 f(0) − f(ΔP), f'(−ΔP) = f'(ΔP)
             inner = self._hermite(spline, -dp, deriv)
             return inner if deriv else 2.0 * y[0] - inner
@@ -436,29 +439,25 @@ class FemCurveLaw(MembraneLaw):
             else:
                 return m[-1] if deriv else y[-1] + m[-1] * (dp - x[-1])
         i = min(max(bisect_right(x, dp) - 1, 0), len(x) - 2)
-        h = x[i + 1] - x[i]
-        t = (dp - x[i]) / h
-        y0, y1, m0, m1 = y[i], y[i + 1], m[i], m[i + 1]
+        s = dp - x[i]
+        c0, c1, c2, c3 = coeffs[i]
         if deriv:
-            return ((6 * t * t - 6 * t) * (y0 - y1) / h + (3 * t * t - 4 * t + 1) * m0
-                    + (3 * t * t - 2 * t) * m1)
-        t2, t3 = t * t, t * t * t
-        return ((2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * h * m0 + (-2 * t3 + 3 * t2) * y1
-                + (t3 - t2) * h * m1)
+            return c1 + c2 * s * 2.0 + c3 * (s * s) * 3.0
+        return c0 + c1 * s + c2 * (s * s) + c3 * (s * s * s)
 
     def delta_max_m(self, dp_pa):
-        if type(dp_pa) is float and math.isfinite(dp_pa):
-            return self._hermite(self._d, dp_pa, 0)
+        if isinstance(dp_pa, float) and math.isfinite(dp_pa):  # also numpy.float64 (the ODE state)
+            return self._hermite(self._d, float(dp_pa), 0)
         return super().delta_max_m(dp_pa)
 
     def volume_m3(self, dp_pa):
-        if type(dp_pa) is float and math.isfinite(dp_pa):
-            return self._hermite(self._v, dp_pa, 0)
+        if isinstance(dp_pa, float) and math.isfinite(dp_pa):  # also numpy.float64 (the ODE state)
+            return self._hermite(self._v, float(dp_pa), 0)
         return super().volume_m3(dp_pa)
 
     def compliance_m3_per_pa(self, dp_pa):
-        if type(dp_pa) is float and math.isfinite(dp_pa):
-            return self._hermite(self._v, dp_pa, 1)
+        if isinstance(dp_pa, float) and math.isfinite(dp_pa):  # also numpy.float64 (the ODE state)
+            return self._hermite(self._v, float(dp_pa), 1)
         return super().compliance_m3_per_pa(dp_pa)
 
 
@@ -476,6 +475,7 @@ def dp_for_delta_max_pa(law: MembraneLaw, delta_max_m: float, *, dp_limit_pa: fl
     not reached within that bracket ("not reached" -- the caller names the reason), and 0 when
     the law already exceeds the target at ΔP = 0 (eq 12's offset).
     """
+    from scipy.optimize import brentq
     target = float(_nonnegative_array("delta_max_m", delta_max_m))
     if law.delta_max_m(0.0) >= target:
         return 0.0

@@ -27,8 +27,6 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Mapping, Protocol, runtime_checkable
 
-from scipy.optimize import brentq
-
 from cfd_surrogate.calibration import total_resistance_pa_s_per_m3
 from coupling.system._checks import nonnegative as _nonnegative
 from coupling.system._checks import positive as _positive
@@ -204,6 +202,7 @@ class ValveMapFlow:
         return float(m.rv(self.opening, max(dpv, m.dp_pa[0])))
 
     def volume_flow_m3_s(self, p_from_pa: float, p_to_pa: float) -> float:
+        from scipy.optimize import brentq
         dp = float(p_from_pa - p_to_pa)
         if dp == 0.0:
             return 0.0

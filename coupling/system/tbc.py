@@ -50,7 +50,6 @@ from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from coupling.system.model import SystemModel, gas_capacitance_m3_per_pa  # noqa: F401 (SystemModel: the ODE's input)
 
@@ -361,6 +360,7 @@ def _events(levels: Mapping[str, float], settle: float, p_s: float, direction: s
 def _integrate(fun, y0, events, model: SystemModel, p1: float, p_s: float, direction: str):
     """``solve_ivp`` with dense output and events; a failure is a :class:`TransientError`
     carrying the solver's message. Returns (solution, wall seconds)."""
+    from scipy.integrate import solve_ivp
     t0 = time.perf_counter()
     try:
         sol = solve_ivp(fun, (0.0, model.t_max_s), y0, method=model.method, dense_output=True,

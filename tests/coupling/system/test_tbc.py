@@ -206,14 +206,14 @@ def test_runaway_raises_instead_of_returning_nonsense():
 
 
 def test_solver_failure_raises_with_solver_message(monkeypatch):
-    import coupling.system.tbc as tbc
+    import scipy.integrate  # tbc imports solve_ivp from it where it integrates
 
     class Failed:
         success, status, message = False, -1, "Required step size is less than spacing between numbers."
         t = np.array([0.0, 1e-6])
         y = np.zeros((2, 2))
 
-    monkeypatch.setattr(tbc, "solve_ivp", lambda *a, **k: Failed())
+    monkeypatch.setattr(scipy.integrate, "solve_ivp", lambda *a, **k: Failed())
     with pytest.raises(TransientError, match="Required step size") as info:
         simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1)
     assert info.value.t_s is not None  # what was computed is kept
