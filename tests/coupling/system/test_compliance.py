@@ -158,7 +158,9 @@ def test_inverse_hits_target(law):
 
 @pytest.mark.parametrize("beyond", ["raise", "tangent"])
 def test_fem_law_scalar_fast_path_equals_the_spline(beyond):
-    """The float fast path of FemCurveLaw evaluates the same interpolant as the array path."""
+    """The float fast path of FemCurveLaw (Python or numpy scalars, as the ODE state gives) gives
+    the same floating-point numbers as the array path: a transient does not depend on which one
+    its right-hand side took."""
     from coupling.system.compliance import FemCurveLaw
     from fem.curve import MembraneCurve
 
@@ -171,7 +173,9 @@ def test_fem_law_scalar_fast_path_equals_the_spline(beyond):
         for f in ("delta_max_m", "volume_m3", "compliance_m3_per_pa"):
             fast = getattr(law, f)(float(p))
             slow = getattr(law, f)(np.array([p]))[0]
-            assert fast == pytest.approx(slow, rel=1e-11, abs=0), (f, p)
+            assert fast == slow, (f, p)
+            fast64 = getattr(law, f)(np.float64(p))
+            assert type(fast64) is float and fast64 == slow, (f, p)
     if beyond == "raise":
         with pytest.raises(ValueError, match="outside the range"):
             law.volume_m3(1.6e5)
