@@ -1,12 +1,12 @@
-"""How long the network examples take (coupling.network: assembly + BDF with the sparse
-Jacobian pattern), with the FEM membrane law of the examples (cached FEM curve in meshes/).
+"""How long the network examples take (coupling.network: assembly + LSODA with the closed-form
+Jacobian, or --method BDF/Radau), with the FEM membrane law of the examples (cached FEM curve in meshes/).
 
 Cases: examples/peristaltic_pump.toml over 10 cycles, examples/eight_valve_line.toml over its
 run, each as in the file (tube gas inertia on: "auto") and with the tubes' inertance off (the
 pressure front then diffuses; fewer, longer steps). Targets of issue 13: ≤ 2 s each on the
 2-core machine.
 
-Run:  python benchmarks/bench_network.py [--repeat N] [--law fem|linear_fit]
+Run:  python benchmarks/bench_network.py [--repeat N] [--law fem|linear_fit] [--method LSODA|BDF|Radau]
 Prints, per case, the median wall and CPU time of Network.simulate (integration + event
 evaluation; CPU time is the fairer figure on a shared, loaded machine), the number of states, steps,
 Jacobian evaluations, RHS evaluations, LU factorisations, and the load average.
@@ -28,6 +28,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--law", default="", help="override the actuators' membrane law (default: the examples')")
+    ap.add_argument("--method", default="LSODA", choices=["LSODA", "BDF", "Radau"], help="solve_ivp method")
     ap.add_argument("--cache", default=str(ROOT / "meshes"), help="FEM cache folder")
     args = ap.parse_args()
 
@@ -35,7 +36,7 @@ def main() -> None:
     from coupling.options import RunOptions
 
     print(f"{platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.2f}")
+          f"load average {os.getloadavg()[0]:.2f}, method {args.method}")
     cases = [("peristaltic_pump (10 cycles)", ROOT / "examples/peristaltic_pump.toml", {"cycles": 10}),
              ("eight_valve_line", ROOT / "examples/eight_valve_line.toml", {})]
     import dataclasses
@@ -50,7 +51,7 @@ def main() -> None:
         walls, cpus = [], []
         for _ in range(args.repeat):
             t0, c0 = time.perf_counter(), time.process_time()
-            res = net.simulate(**kw)
+            res = net.simulate(method=args.method, **kw)
             walls.append(time.perf_counter() - t0)
             cpus.append(time.process_time() - c0)
         s = res.stats

@@ -180,7 +180,7 @@ def _event(net, sol, node, act, e, tc, t_next, k, state, truncated=False) -> dic
     return out
 
 
-def max_frequency(net, *, cycles: int = 3, warmup_cycles: int = 1, rel_tol: float = 0.01, method: str = "BDF",
+def max_frequency(net, *, cycles: int = 3, warmup_cycles: int = 1, rel_tol: float = 0.01, method: str = "LSODA",
                   progress=None) -> dict:
     """Highest common frequency of the periodic schedules at which every event reaches its
     threshold (module docstring), judged on ``cycles`` cycles after ``warmup_cycles`` cycles

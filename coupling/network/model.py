@@ -100,7 +100,7 @@ class Network:
         return replace(self, lines=tuple(replace(ln, length_m=length_m) if ln.kind == "tube" else ln
                                          for ln in self.lines))
 
-    def simulate(self, *, t_end_s: float | None = None, cycles: int | None = None, method: str = "BDF",
+    def simulate(self, *, t_end_s: float | None = None, cycles: int | None = None, method: str = "LSODA",
                  progress=None):
         """Integrate from rest and evaluate every actuator's switching events
         (:func:`coupling.network.metrics.evaluate`)."""

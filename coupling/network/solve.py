@@ -14,14 +14,24 @@ with heat from the inflow's own enthalpy not tracked), Vm(P) the membrane's swep
 chamber gauge pressure P (the liquid side at 0 gauge, as in the TBC). p_i(m_i) is the root of
 that monotone relation (closed form for nodes without a membrane, a safeguarded Newton
 iteration otherwise). Every link flow enters two nodes with opposite signs and every valve flow
-also enters a quadrature, so Σ m_i − M_sup + M_vent is a linear invariant of the ODE; BDF and
-Radau preserve linear invariants to round-off, which the mass-balance check reports.
+also enters a quadrature, so Σ m_i − M_sup + M_vent is a linear invariant of the ODE; linear
+multistep (LSODA's Adams and BDF, scipy's BDF) and Runge-Kutta (Radau) methods preserve linear
+invariants to round-off, which the mass-balance check reports.
 
 Switching: the valve states are piecewise constant, so the run is split at every actual switch
-(command + delay) and :func:`scipy.integrate.solve_ivp` (BDF by default, or Radau) restarts
-there, with a sparse Jacobian on the pattern of :meth:`Assembly.sparsity` (finite differences
-by column groups, :class:`_GroupedJacobian`; its evaluations count in ``nfev`` only as RHS calls
-made by the Jacobian, reported as ``njev``). Crossing times are read from the solvers' dense output by root finding.
+(command + delay) and :func:`scipy.integrate.solve_ivp` restarts there, with the closed-form
+Jacobian of :class:`coupling.network.jacobian.AnalyticJacobian` (dense for LSODA, sparse on the
+pattern of :meth:`Assembly.sparsity` for BDF and Radau). Crossing times are read from the
+solvers' dense output by root finding.
+
+Method: LSODA by default. With tube gas inertia the linearised network has lightly damped
+acoustic modes (eigenvalues about −400 … −800 ± 1000 … 2500i s⁻¹ for the pump's 1 m tubes at
+N = 5, up to 81° from the negative real axis) besides very stiff real ones (to −5e6 s⁻¹).
+BDF of order 3–5 is stable only within 86°, 73°, 52° of that axis, so scipy's BDF keeps
+h|λ| ≈ 1 (steps ≈ 0.3–0.5 ms) long after the ringing has decayed; LSODA takes more steps (its BDF has the same limit) but
+runs them in compiled ODEPACK code, about 4× less CPU per step than scipy's Python BDF (see
+benchmarks/bench_network.py). ``method = "BDF"`` or ``"Radau"`` (A-stable: half the steps,
+but several RHS calls and a complex LU each) give the same results to the tolerance.
 """
 
 from __future__ import annotations
@@ -34,10 +44,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.sparse import csc_matrix
 from scipy.optimize import brentq
 
 from .assembly import Assembly
+from .jacobian import AnalyticJacobian
 
 __all__ = ["NetworkSolution", "integrate"]
 
@@ -75,6 +85,18 @@ class _Physics:
         self.q_scale = self.coef[self.inert] * self.p_atm ** 2
         self.valve_state = [False] * len(net.solenoids)
         self.sup_abs = [self.p_atm + net.supply_of(sv).pressure_pa for sv in net.solenoids]
+        # the RHS's fixed arrays: link ends, inertial links' ends and laws, the signed incidence
+        # matrix (dense for small networks: one product instead of two bincounts)
+        n = asm.n_nodes
+        self.ia, self.ib = asm.link_a[self.inert], asm.link_b[self.inert]
+        self.r_inert, self.l_inert = asm.link_r[self.inert], asm.link_l[self.inert]
+        self.incidence = None
+        if n <= 400:
+            inc = np.zeros((n, asm.link_a.size))
+            np.add.at(inc, (asm.link_b, np.arange(asm.link_a.size)), 1.0)
+            np.add.at(inc, (asm.link_a, np.arange(asm.link_a.size)), -1.0)
+            self.incidence = inc
+        self.valves = list(enumerate(asm.valve_node))
 
     # gas law ---------------------------------------------------------------------------------
     def rho(self, p):
@@ -204,32 +226,31 @@ class _Physics:
         return c * (pm * pm - p_out * p_out)
 
     def rhs(self, t, y):
-        n = self.asm.n_nodes
-        m = y[:n] * self.m0
-        p = self.pressures(m)
+        n, nq = self.asm.n_nodes, self.nq
+        p = self.pressures(y[:n] * self.m0)
+        p2 = p * p
         a, b = self.asm.link_a, self.asm.link_b
-        md = self.coef * (p[a] * p[a] - p[b] * p[b])
-        nq = self.nq
+        md = self.coef * (p2[a] - p2[b])
+        out = np.empty(n + nq + 2)
         if nq:
-            j = self.inert
             q = y[n:n + nq] * self.q_scale
-            pa, pb = p[a[j]], p[b[j]]
+            pa, pb = p[self.ia], p[self.ib]
             rho = (pa + pb) / (2.0 * self.rt)
-            dq = (pa - pb - self.asm.link_r[j] * q / rho) / self.asm.link_l[j]
-            md[j] = q
-        dm = (np.bincount(b, md, minlength=n) - np.bincount(a, md, minlength=n)).astype(float)
+            out[n:n + nq] = (pa - pb - self.r_inert * q / rho) / (self.l_inert * self.q_scale)
+            md[self.inert] = q
+        if self.incidence is not None:
+            dm = self.incidence @ md
+        else:
+            dm = np.bincount(b, md, minlength=n) - np.bincount(a, md, minlength=n)
         sup = vent = 0.0
-        for k, i in enumerate(self.asm.valve_node):
+        for k, i in self.valves:
             q = self.valve_flow(k, float(p[i]))
             dm[i] += q
             if self.valve_state[k]:
                 sup += q
             else:
                 vent -= q
-        out = np.empty(n + nq + 2)
         out[:n] = dm / self.m0
-        if nq:
-            out[n:n + nq] = dq / self.q_scale
         out[-2] = sup / self.M0
         out[-1] = vent / self.M0
         return out
@@ -299,52 +320,6 @@ class NetworkSolution:
                 "vented_kg": float(y1[n + 1] * self.physics.M0), "relative_error": abs(stored - inflow) / scale}
 
 
-class _GroupedJacobian:
-    """Sparse finite-difference Jacobian of the RHS on the pattern of :meth:`Assembly.sparsity`
-    (Curtis, Powell & Reid 1974: columns that share no row are perturbed together, so a
-    Jacobian costs one RHS per colour, about 3 for a chain). The quadrature states' columns are
-    structurally zero and are not perturbed (scipy's own num_jac would keep enlarging its step
-    for such columns until it overflows on long runs)."""
-
-    def __init__(self, fun, pattern, n_free: int):
-        self.fun = fun
-        pat = pattern.tocsc()
-        self.n = pat.shape[0]
-        self.rows = [pat.indices[pat.indptr[j]:pat.indptr[j + 1]] for j in range(n_free)]
-        row_sets = [set(r.tolist()) for r in self.rows]
-        groups: list[list[int]] = []
-        used: list[set] = []
-        for j in range(n_free):
-            for g, u in zip(groups, used):
-                if not (row_sets[j] & u):
-                    g.append(j)
-                    u |= row_sets[j]
-                    break
-            else:
-                groups.append([j])
-                used.append(set(row_sets[j]))
-        self.groups = [np.array(g, dtype=int) for g in groups]
-        self.coo_rows = np.concatenate([self.rows[j] for j in range(n_free)]) if n_free else np.zeros(0, int)
-        self.coo_cols = np.concatenate([np.full(self.rows[j].size, j) for j in range(n_free)]) if n_free else \
-            np.zeros(0, int)
-        self.evaluations = 0
-
-    def __call__(self, t, y):
-        f0 = self.fun(t, y)
-        vals = np.empty(self.coo_rows.size)
-        pos = np.concatenate([[0], np.cumsum([r.size for r in self.rows])])
-        for g in self.groups:
-            h = 1.5e-8 * np.maximum(np.abs(y[g]), 1.0)
-            yp = y.copy()
-            yp[g] += h
-            h = yp[g] - y[g]  # the step actually taken
-            df = self.fun(t, yp) - f0
-            for j, hj in zip(g, h):
-                vals[pos[j]:pos[j + 1]] = df[self.rows[j]] / hj
-        self.evaluations += 1
-        return csc_matrix((vals, (self.coo_rows, self.coo_cols)), shape=(self.n, self.n))
-
-
 def _sub_assembly(asm: Assembly, nodes: np.ndarray, valves: list[int]) -> Assembly:
     """The part of ``asm`` on ``nodes`` (a connected component) with the solenoids ``valves``."""
     where = {int(g): i for i, g in enumerate(nodes)}
@@ -381,7 +356,7 @@ def _integrate_part(net, asm: Assembly, t_end_s: float, method: str, stats: dict
     n = asm.n_nodes
     y = np.ones(n + ph.nq + 2)
     y[n:] = 0.0  # link flows and quadratures start at 0
-    jac = _GroupedJacobian(ph.rhs, asm.sparsity(), n + ph.nq)
+    jac = AnalyticJacobian(ph, dense=method == "LSODA")
     sols = []
     sw = 0
     for a, b in zip(bounds[:-1], bounds[1:]):
@@ -404,18 +379,16 @@ def _integrate_part(net, asm: Assembly, t_end_s: float, method: str, stats: dict
         stats["nlu"] += int(sol.nlu)
         if progress is not None:
             progress(1, t_ms=f"{b * 1e3:.4g}")
-    stats["jacobian_colours"] = max(stats.get("jacobian_colours", 0), len(jac.groups))
-    stats["nfev_jacobian"] = stats.get("nfev_jacobian", 0) + jac.evaluations * (len(jac.groups) + 1)
     stats["states"] += ph.nq
     return bounds[:-1], sols, ph.M0
 
 
-def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "BDF", progress=None) -> NetworkSolution:
+def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "LSODA", progress=None) -> NetworkSolution:
     """Integrate ``net`` over [0, t_end] from rest (module docstring). Connected components that
     share no node (the three lines of a pump) are independent ODE systems and are integrated
     one by one, each restarted only at its own valves' switches."""
-    if method not in ("BDF", "Radau"):
-        raise ValueError(f"`method` = {method!r}; allowed: 'BDF', 'Radau'")
+    if method not in ("BDF", "Radau", "LSODA"):
+        raise ValueError(f"`method` = {method!r}; allowed: 'LSODA', 'BDF', 'Radau'")
     ph = _Physics(net, asm)
     switches = []
     for k, sv in enumerate(net.solenoids):
