@@ -18,7 +18,7 @@ in the scaled state y = [m_i/m_i⁰, ṁ_j/ṁ_j⁰, M_sup/M⁰, M_vent/M⁰] of
 The cumulative supplied/vented masses enter no right-hand side: their columns are zero.
 :class:`GroupedJacobian` is the sparse finite-difference Jacobian on the same pattern (Curtis,
 Powell & Reid 1974), kept as the independent check of the analytic one (tests) and as an option.
-Both return a dense array (LSODA, small systems) or a CSC matrix (BDF, Radau).
+Both return a dense array (LSODA) or a CSC matrix (BDF, Radau).
 """
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ class AnalyticJacobian:
         self.q_entries = np.concatenate([ph.q_scale / m0[ib], -ph.q_scale / m0[ia]])
         self.evaluations = 0
 
-    def dp_dy(self, y: np.ndarray, p: np.ndarray) -> np.ndarray:
+    def dp_dy(self, p: np.ndarray) -> np.ndarray:
         """∂p_i/∂y_i of every node at pressures p (module docstring)."""
         ph = self.ph
         dmdp = ph.drho_dp(p) * ph.vol
@@ -77,7 +77,7 @@ class AnalyticJacobian:
     def __call__(self, t, y):
         ph, n, nq = self.ph, self.n, self.nq
         p = ph.pressures(y[:n] * ph.m0)
-        g = self.dp_dy(y, p)
+        g = self.dp_dy(p)
         la, lb = self.la, self.lb
         da = 2.0 * self.c * p[la] * g[la]     # ∂ṁ/∂y_a of the laminar links (ṁ out of a, into b)
         db = -2.0 * self.c * p[lb] * g[lb]    # ∂ṁ/∂y_b
