@@ -102,10 +102,14 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+from fem import support
+
 logger = logging.getLogger(__name__)
 
 #: Bump when the mesher's output for the same inputs changes (invalidates the cache).
 MESHER_VERSION = "3"
+#: The same for the bonded/channel layouts of :mod:`fem.support` (part of their keys only).
+SUPPORT_MESHER_VERSION = "2"
 
 #: Names of the facet groups (quarter model) and of the volume group.
 BOUNDARY_NAMES = ("symmetry_x", "symmetry_y", "clamped", "pressure_face", "top_face")
@@ -125,42 +129,98 @@ def _check_positive(name: str, value: float, unit: str = "m") -> float:
     return v
 
 
+#: Allowed supports of the membrane layer (see :mod:`fem.support`).
+SUPPORTS = ("clamped", "bonded")
+
+
 @dataclass(frozen=True)
 class MembraneGeometry:
-    """Dimensions of the *full* membrane (SI), Liu, Li & Bao 2015, Table 1.
+    """Dimensions of the *full* membrane (SI), Liu, Li & Bao 2015, Table 1, its support and the
+    liquid footprint on its top face (:mod:`fem.support`).
 
     Parameters
     ----------
     length_m
-        Membrane length lm along x, in m (paper: 500 µm).
+        Membrane (gas chamber) length lm along x, in m (paper: 500 µm).
     width_m
-        Membrane width wm along y, in m (paper: 200 µm).
+        Membrane (gas chamber) width wm along y, in m (paper: 200 µm).
     thickness_m
         Membrane thickness tm along z, in m (paper: 40 µm).
+    support
+        ``"clamped"`` (four outer faces fixed; default) or ``"bonded"`` (a layer continuing
+        ``margin_m`` past the chamber, bonded outside the chamber below and outside the liquid
+        footprint above).
+    margin_m
+        Modelled layer beyond the chamber edge with ``support = "bonded"`` (> 0; ignored, and
+        must be 0, when clamped).
+    liquid_width_m
+        Width of a liquid channel crossing the membrane (top face bonded outside it), or
+        ``None`` (liquid footprint = the chamber footprint). At most the membrane's extent
+        across the channel.
+    liquid_direction
+        Axis of that channel, ``"x"`` or ``"y"``.
 
     Raises
     ------
     ValueError
-        If a dimension is not a finite number > 0 (the message names it).
+        If a value is outside its range (the message names it).
     """
 
     length_m: float = 500e-6
     width_m: float = 200e-6
     thickness_m: float = 40e-6
+    support: str = "clamped"
+    margin_m: float = 0.0
+    liquid_width_m: float | None = None
+    liquid_direction: str = "x"
 
     def __post_init__(self) -> None:
         for name in ("length_m", "width_m", "thickness_m"):
             object.__setattr__(self, name, _check_positive(name, getattr(self, name)))
+        if self.support not in SUPPORTS:
+            raise ValueError(f"`support` = {self.support!r} is not one of {SUPPORTS}")
+        if self.support == "bonded":
+            object.__setattr__(self, "margin_m", _check_positive("margin_m", self.margin_m))
+        elif float(self.margin_m) != 0.0:
+            raise ValueError(f"`margin_m` = {self.margin_m!r} m must be 0 with support = 'clamped'")
+        else:
+            object.__setattr__(self, "margin_m", 0.0)
+        if self.liquid_direction not in ("x", "y"):
+            raise ValueError(f"`liquid_direction` = {self.liquid_direction!r} is not one of ('x', 'y')")
+        if self.liquid_width_m is not None:
+            w = _check_positive("liquid_width_m", self.liquid_width_m)
+            across = self.width_m if self.liquid_direction == "x" else self.length_m
+            if w > across * (1.0 + 1e-12):
+                raise ValueError(f"`liquid_width_m` = {w:.6g} m is outside the allowed range 0 < width ≤ "
+                                 f"{across:.6g} m (the membrane's extent across a channel along "
+                                 f"{self.liquid_direction})")
+            object.__setattr__(self, "liquid_width_m", w)
 
     @property
     def quarter_extent_m(self) -> tuple[float, float, float]:
-        """``(lm/2, wm/2, tm)``: the extent of the quarter model, in m."""
+        """``(lm/2, wm/2, tm)``: the extent of the quarter membrane (chamber), in m."""
         return self.length_m / 2.0, self.width_m / 2.0, self.thickness_m
+
+    @property
+    def model_extent_m(self) -> tuple[float, float, float]:
+        """``(lm/2 + margin, wm/2 + margin, tm)``: the extent of the meshed quarter layer, in m."""
+        return self.length_m / 2.0 + self.margin_m, self.width_m / 2.0 + self.margin_m, self.thickness_m
 
     @property
     def quarter_volume_m3(self) -> float:
         """lm·wm·tm/4, in m³."""
         return self.length_m * self.width_m * self.thickness_m / 4.0
+
+    @property
+    def model_volume_m3(self) -> float:
+        """Volume of the meshed quarter layer, in m³."""
+        lx, ly, lz = self.model_extent_m
+        return lx * ly * lz
+
+    @property
+    def is_plain(self) -> bool:
+        """Clamped without a liquid channel: today's box (its mesh and cache key unchanged)."""
+        return self.support == "clamped" and self.liquid_width_m is None
 
 
 @dataclass(frozen=True)
@@ -316,12 +376,22 @@ def mesh_layout(geometry: MembraneGeometry, settings: MeshSettings) -> dict:
     lx, ly, lz = geometry.quarter_extent_m
     tm = geometry.thickness_m
     beta = settings.clamp_grading
+    f = settings.ratio ** settings.level
+    if not geometry.is_plain:
+        # bonded support and/or a channel: node lines at every bond edge (fem.support)
+        hx, hy = support.liquid_half_widths(geometry)
+        bx = sorted({v for v in (hx, lx) if v < lx * (1 - 1e-12)} | {lx})
+        by = sorted({v for v in (hy, ly) if v < ly * (1 - 1e-12)} | {ly})
+        x = support.axis_nodes(bx, settings.centre_size_x_rel * tm, beta, f, geometry.margin_m)
+        y = support.axis_nodes(by, settings.centre_size_y_rel * tm, beta, f, geometry.margin_m)
+        nz = max(1, int(round(settings.layers * f)))
+        z = lz * face_map(np.arange(nz + 1) / nz, settings.face_grading)
+        return {"divisions": (x.size - 1, y.size - 1, nz), "x": x, "y": y, "z": z}
     n0 = (
         max(1, int(round(beta * lx / (settings.centre_size_x_rel * tm)))),
         max(1, int(round(beta * ly / (settings.centre_size_y_rel * tm)))),
         settings.layers,
     )
-    f = settings.ratio ** settings.level
     n = tuple(max(1, int(round(c * f))) for c in n0)
     return {
         "divisions": n,
@@ -333,8 +403,13 @@ def mesh_layout(geometry: MembraneGeometry, settings: MeshSettings) -> dict:
 
 def cache_key(geometry: MembraneGeometry, settings: MeshSettings) -> str:
     """Hash (16 hex digits of SHA-256) of geometry, settings and :data:`MESHER_VERSION`."""
+    geo = {k: repr(float(getattr(geometry, k))) for k in ("length_m", "width_m", "thickness_m")}
+    if not geometry.is_plain:  # the plain box keeps its key (and its cached meshes)
+        geo.update(support=geometry.support, margin_m=repr(geometry.margin_m),
+                   liquid_width_m=repr(geometry.liquid_width_m), liquid_direction=geometry.liquid_direction,
+                   support_mesher=SUPPORT_MESHER_VERSION)
     payload = {
-        "geometry": {k: repr(float(v)) for k, v in asdict(geometry).items()},
+        "geometry": geo,
         "settings": {k: repr(v) for k, v in asdict(settings).items()},
         "mesher": MESHER_VERSION,
     }
@@ -377,7 +452,7 @@ def _gmsh_session(*, num_threads: int = 1) -> Iterator[object]:
 def _generate_msh(path: Path, geometry: MembraneGeometry, settings: MeshSettings,
                   layout: dict, num_threads: int, report: ProgressCallback) -> None:
     """Build the quarter box by three extrusions, mesh it and write ``path`` (MSH 4.1)."""
-    lx, ly, lz = geometry.quarter_extent_m
+    lx, ly, lz = geometry.model_extent_m
     with _gmsh_session(num_threads=num_threads) as gmsh:
         gmsh.model.add("membrane_quarter")
         geo = gmsh.model.geo
@@ -484,6 +559,8 @@ def _from_meshio(m, geometry: MembraneGeometry):
         if not np.all(found):
             raise ValueError(f"group `{name}`: {int((~found).sum())} triangles are not mesh facets")
         boundaries[name] = np.sort(order[pos]).astype(np.int64)
+    if not geometry.is_plain:
+        boundaries = support.split_faces(p, mesh.facets, boundaries, geometry)
     subdomains = {VOLUME_NAME: np.arange(t.shape[1], dtype=np.int64)}
     return MeshTet(p, t, _boundaries=boundaries, _subdomains=subdomains)
 
@@ -523,11 +600,11 @@ def mesh_statistics(mesh) -> dict:
 def _check_mesh(mesh, geometry: MembraneGeometry) -> None:
     """Raise ValueError if the mesh is not the quarter box with all groups present."""
     stats_vol = float(_tet_volumes(mesh.p, mesh.t).sum())
-    ref = geometry.quarter_volume_m3
+    ref = geometry.model_volume_m3
     if not abs(stats_vol - ref) <= 1e-9 * ref:
-        raise ValueError(f"mesh volume {stats_vol:.6e} m³ differs from lm·wm·tm/4 = {ref:.6e} m³")
+        raise ValueError(f"mesh volume {stats_vol:.6e} m³ differs from the quarter layer's {ref:.6e} m³")
     lo, hi = mesh.p.min(axis=1), mesh.p.max(axis=1)
-    ext = np.array(geometry.quarter_extent_m)
+    ext = np.array(geometry.model_extent_m)
     if not (np.allclose(lo, 0.0, atol=1e-9 * ext.max()) and np.allclose(hi, ext, rtol=1e-9)):
         raise ValueError(f"mesh bounding box {lo}–{hi} m is not the quarter membrane {ext} m")
     missing = [b for b in BOUNDARY_NAMES if b not in (mesh.boundaries or {})]

@@ -1,0 +1,126 @@
+"""Support and footprints of the membrane layer: node lines of the mapped mesh and the split of
+its faces into loaded, wetted and bonded parts.
+
+Two supports (:class:`fem.mesh.MembraneGeometry.support`):
+
+- ``"clamped"``: the idealisation of Liu, Li & Bao 2015 — the membrane is the box over the gas
+  chamber, its four outer faces are fixed.
+- ``"bonded"``: the chip. The membrane is a layer that continues beyond the gas chamber; its
+  bottom face is bonded (zero displacement) outside the chamber footprint and its top face
+  outside the liquid footprint. The modelled layer extends ``margin_m`` past the chamber, and
+  its outer faces are fixed there (far from the chamber, where the layer bonded on both faces
+  does not move).
+
+The liquid footprint (``liquid_width_m``, ``liquid_direction``): a channel of that width centred
+on the membrane with its axis along x or y; outside it the top face is bonded (a channel
+crossing the membrane, the push-up valve). Without a channel the liquid footprint is the
+chamber footprint (a liquid chamber or doormat seat above the whole membrane; with the clamped
+support the whole top face).
+
+Every edge where a bond ends (x = lm/2 and y = wm/2 on the bottom face, the channel's side
+walls on the top face) is a node line of the mesh, so each boundary facet lies wholly inside
+or outside a footprint, and the mesh is graded toward these lines, where the elastic field is
+singular (a bonded–free edge, Williams 1952), by the power maps of :mod:`fem.mesh`: one-sided
+toward a singular line, symmetric between two of them, and coarsening outward across the margin.
+
+The bonded facets are put into the ``clamped`` group (zero displacement), so that the solver's
+constraints are unchanged; ``pressure_face`` is the bottom face inside the chamber footprint (the
+swept volume is measured there) and ``top_face`` the top face inside the liquid footprint (the
+wetted face and the contact face).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["axis_nodes", "liquid_half_widths", "split_faces"]
+
+
+def _clamp_map(s: np.ndarray, beta: float) -> np.ndarray:
+    return 1.0 - (1.0 - s) ** beta
+
+
+def _face_map(s: np.ndarray, beta: float) -> np.ndarray:
+    lower = 0.5 * (2.0 * np.minimum(s, 0.5)) ** beta
+    upper = 1.0 - 0.5 * (2.0 * (1.0 - np.maximum(s, 0.5))) ** beta
+    return np.where(s <= 0.5, lower, upper)
+
+
+def axis_nodes(breaks: list[float], size0: float, beta: float, factor: float,
+               margin_m: float = 0.0) -> np.ndarray:
+    """Node positions along one axis of the quarter model, from 0 to ``breaks[-1] + margin_m``.
+
+    ``breaks`` are the singular lines inside the chamber half-extent, ascending, the last one
+    the chamber edge. The first segment is graded toward its end, later ones toward both ends,
+    the margin mirrors the last segment (the element sizes at the bond edge match on both
+    sides) and continues with the last mirrored size. Level-0 count of a segment of length L:
+    round(β L / size0) (the map's largest element is β L / n); every count is multiplied by
+    ``factor`` = r^level and rounded.
+    """
+    nodes = [np.zeros(1)]
+    start = 0.0
+    for k, end in enumerate(breaks):
+        length = end - start
+        n = max(1, int(round(max(1, int(round(beta * length / size0))) * factor)))
+        s = np.arange(1, n + 1) / n
+        g = _clamp_map(s, beta) if k == 0 else _face_map(s, beta)
+        nodes.append(start + length * g)
+        start = end
+    if margin_m > 0.0:
+        # the margin mirrors the last segment's nodes across the chamber edge (the same element
+        # sizes on both sides of the bond edge, refined with them), continued with its largest
+        # element up to the margin's end
+        edge = breaks[-1]
+        seg_start = breaks[-2] if len(breaks) > 1 else 0.0
+        d = np.sort(edge - np.concatenate([[seg_start], nodes[-1]]))  # distances from the edge
+        d = d[(d > 0.0) & (d < margin_m)]
+        h_last = float(np.diff(np.concatenate([[0.0], d]))[-1]) if d.size else margin_m
+        extra = np.arange(1, int(np.ceil(max(margin_m - (d[-1] if d.size else 0.0), 0.0) / h_last)) + 1)
+        out = np.concatenate([d, (d[-1] if d.size else 0.0) + h_last * extra])
+        out = out[out < margin_m * (1.0 - 1e-9)]
+        if out.size and margin_m - out[-1] < 0.5 * (out[-1] - (out[-2] if out.size > 1 else 0.0)):
+            out = out[:-1]  # no sliver at the margin's end
+        nodes.append(edge + np.append(out, margin_m))
+    x = np.concatenate(nodes)
+    x[-1] = breaks[-1] + margin_m
+    return x
+
+
+def liquid_half_widths(geometry) -> tuple[float, float]:
+    """Half extents (x, y) of the liquid footprint in the quarter model, m (``inf``: unbounded
+    along the channel axis)."""
+    hx, hy = geometry.length_m / 2.0, geometry.width_m / 2.0
+    if geometry.liquid_width_m is None:
+        return hx, hy
+    half = geometry.liquid_width_m / 2.0
+    return (np.inf, half) if geometry.liquid_direction == "x" else (half, np.inf)
+
+
+def split_faces(p: np.ndarray, facets: np.ndarray, boundaries: dict, geometry) -> dict:
+    """Move the bonded facets of ``pressure_face`` and ``top_face`` into ``clamped``.
+
+    Parameters
+    ----------
+    p, facets
+        Mesh points ``(3, n)`` and facet vertex indices ``(3, nf)``.
+    boundaries
+        Name → facet indices of the whole faces (from the mesher).
+    geometry
+        :class:`fem.mesh.MembraneGeometry`.
+    """
+    hx, hy = geometry.length_m / 2.0, geometry.width_m / 2.0
+    lx, ly = liquid_half_widths(geometry)
+    tol = 1e-9 * max(hx, hy)
+    out = dict(boundaries)
+    moved = [out["clamped"]]
+    for name, (ax, ay) in (("pressure_face", (hx, hy)), ("top_face", (lx, ly))):
+        f = out[name]
+        c = p[:, facets[:, f]].mean(axis=1)
+        inside = (c[0] < ax + tol) & (c[1] < ay + tol)
+        out[name] = f[inside]
+        moved.append(f[~inside])
+    out["clamped"] = np.sort(np.concatenate(moved)).astype(np.int64)
+    for name in ("pressure_face", "top_face"):
+        if out[name].size == 0:
+            raise ValueError(f"the {name} has no facet inside its footprint")
+    return out

@@ -1,0 +1,88 @@
+"""Bonded support and liquid footprints of the membrane mesh (fem.support via fem.mesh): the
+geometry of the split faces, and the margin past the chamber that the bonded δmax needs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fem.material import NeoHooke
+from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
+from fem.support import axis_nodes
+
+TM = 40e-6
+
+
+def _areas(mesh, name):
+    f = mesh.boundaries[name]
+    p = mesh.p[:, mesh.facets[:, f]]
+    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0], axis=0), axis=0), \
+        p.mean(axis=1)
+
+
+@pytest.mark.parametrize("geom", [
+    MembraneGeometry(support="bonded", margin_m=2 * TM),
+    MembraneGeometry(support="bonded", margin_m=2 * TM, liquid_width_m=120e-6, liquid_direction="x"),
+    MembraneGeometry(liquid_width_m=300e-6, liquid_direction="y"),
+])
+def test_faces_split_at_the_footprints(geom, tmp_path):
+    m = build_mesh(geom, MeshSettings(level=0)).mesh
+    lx, ly, lz = geom.model_extent_m
+    hx, hy = geom.length_m / 2, geom.width_m / 2
+    vol = np.abs(np.linalg.det(np.stack([m.p[:, m.t[k]] - m.p[:, m.t[0]] for k in (1, 2, 3)], 0).transpose(2, 1, 0))).sum() / 6
+    assert vol == pytest.approx(lx * ly * lz, rel=1e-12)
+    a, c = _areas(m, "pressure_face")
+    assert a.sum() == pytest.approx(hx * hy, rel=1e-12)
+    assert np.all(np.abs(c[2]) < 1e-12) and np.all(c[0] < hx) and np.all(c[1] < hy)
+    a, c = _areas(m, "top_face")
+    if geom.liquid_width_m is None:
+        wet = hx * hy
+    elif geom.liquid_direction == "x":
+        wet = lx * geom.liquid_width_m / 2
+    else:
+        wet = ly * geom.liquid_width_m / 2
+    assert a.sum() == pytest.approx(wet, rel=1e-12)
+    assert np.all(np.abs(c[2] - lz) < 1e-12)
+    # everything else on z = 0 and z = tm is bonded: in the fixed group
+    a, c = _areas(m, "clamped")
+    bonded_faces = 2 * lx * ly - hx * hy - wet
+    lateral = (lx + ly) * lz  # the outer faces
+    assert a.sum() == pytest.approx(bonded_faces + lateral, rel=1e-12)
+
+
+def test_margin_mirrors_the_graded_edge_elements():
+    x = axis_nodes([250e-6], 48e-6, 1.5, 1.0, 80e-6)
+    edge = int(np.flatnonzero(np.isclose(x, 250e-6))[0])
+    h = np.diff(x)
+    assert h[edge] == pytest.approx(h[edge - 1], rel=1e-12)  # the same size on both sides
+    assert x[-1] == pytest.approx(330e-6, rel=1e-15) and np.all(h > 0)
+
+
+def test_bad_support_input():
+    with pytest.raises(ValueError, match="support"):
+        MembraneGeometry(support="glued")
+    with pytest.raises(ValueError, match="margin_m"):
+        MembraneGeometry(support="bonded", margin_m=0.0)
+    with pytest.raises(ValueError, match="margin_m"):
+        MembraneGeometry(margin_m=10e-6)
+    with pytest.raises(ValueError, match="liquid_width_m"):
+        MembraneGeometry(liquid_width_m=250e-6, liquid_direction="x")  # wider than wm = 200 µm
+    with pytest.raises(ValueError, match="liquid_direction"):
+        MembraneGeometry(liquid_width_m=100e-6, liquid_direction="z")
+
+
+def test_bonded_margin_of_two_thicknesses_is_converged(tmp_path):
+    """δmax(20 kPa) of the bonded layer: margin 2 tm against 4 tm changes < 0.2 % (the layer
+    bonded on both faces outside the chamber is held within about a thickness of the edge); the
+    bonded membrane is softer than the clamped box (no rigid clamp at the top corner)."""
+    from fem.sweep import sweep_membrane
+
+    mat = NeoHooke.from_young_poisson(0.75e6, 0.499)
+    d = {}
+    for margin in (0.0, 2 * TM, 4 * TM):
+        g = MembraneGeometry(support="bonded", margin_m=margin) if margin else MembraneGeometry()
+        r = sweep_membrane(build_mesh(g, MeshSettings(level=0), cache_dir=tmp_path), mat,
+                           dp_max_pa=20e3, dp_step_pa=20e3)
+        d[margin] = r.curve.delta_max_m[-1]
+    assert abs(d[2 * TM] / d[4 * TM] - 1.0) < 2e-3
+    assert d[2 * TM] > 1.02 * d[0.0]
