@@ -109,7 +109,7 @@ logger = logging.getLogger(__name__)
 #: Bump when the mesher's output for the same inputs changes (invalidates the cache).
 MESHER_VERSION = "3"
 #: The same for the bonded/channel layouts of :mod:`fem.support` (part of their keys only).
-SUPPORT_MESHER_VERSION = "2"
+SUPPORT_MESHER_VERSION = "3"
 
 #: Names of the facet groups (quarter model) and of the volume group.
 BOUNDARY_NAMES = ("symmetry_x", "symmetry_y", "clamped", "pressure_face", "top_face")
@@ -131,6 +131,8 @@ def _check_positive(name: str, value: float, unit: str = "m") -> float:
 
 #: Allowed supports of the membrane layer (see :mod:`fem.support`).
 SUPPORTS = ("clamped", "bonded")
+#: Allowed liquid footprints on the top face (see :mod:`fem.support`).
+LIQUID_FOOTPRINTS = ("none", "chamber", "channel")
 
 
 @dataclass(frozen=True)
@@ -153,9 +155,13 @@ class MembraneGeometry:
     margin_m
         Modelled layer beyond the chamber edge with ``support = "bonded"`` (> 0; ignored, and
         must be 0, when clamped).
+    liquid
+        The liquid footprint on the top face (bonded outside it, :mod:`fem.support`):
+        ``"none"`` (no layer bonded above: the top face is free; default), ``"chamber"`` (a
+        liquid chamber over the gas chamber's footprint) or ``"channel"`` (a channel of
+        ``liquid_width_m`` crossing the membrane along ``liquid_direction``).
     liquid_width_m
-        Width of a liquid channel crossing the membrane (top face bonded outside it), or
-        ``None`` (liquid footprint = the chamber footprint). At most the membrane's extent
+        Width of the liquid channel (``liquid = "channel"`` only), at most the membrane's extent
         across the channel.
     liquid_direction
         Axis of that channel, ``"x"`` or ``"y"``.
@@ -171,6 +177,7 @@ class MembraneGeometry:
     thickness_m: float = 40e-6
     support: str = "clamped"
     margin_m: float = 0.0
+    liquid: str = "none"
     liquid_width_m: float | None = None
     liquid_direction: str = "x"
 
@@ -187,6 +194,11 @@ class MembraneGeometry:
             object.__setattr__(self, "margin_m", 0.0)
         if self.liquid_direction not in ("x", "y"):
             raise ValueError(f"`liquid_direction` = {self.liquid_direction!r} is not one of ('x', 'y')")
+        if self.liquid not in LIQUID_FOOTPRINTS:
+            raise ValueError(f"`liquid` = {self.liquid!r} is not one of {LIQUID_FOOTPRINTS}")
+        if (self.liquid == "channel") != (self.liquid_width_m is not None):
+            raise ValueError(f"`liquid_width_m` = {self.liquid_width_m!r}: required with liquid = 'channel' "
+                             "and only then")
         if self.liquid_width_m is not None:
             w = _check_positive("liquid_width_m", self.liquid_width_m)
             across = self.width_m if self.liquid_direction == "x" else self.length_m
@@ -220,7 +232,7 @@ class MembraneGeometry:
     @property
     def is_plain(self) -> bool:
         """Clamped without a liquid channel: today's box (its mesh and cache key unchanged)."""
-        return self.support == "clamped" and self.liquid_width_m is None
+        return self.support == "clamped" and self.liquid != "channel"
 
 
 @dataclass(frozen=True)
@@ -405,7 +417,7 @@ def cache_key(geometry: MembraneGeometry, settings: MeshSettings) -> str:
     """Hash (16 hex digits of SHA-256) of geometry, settings and :data:`MESHER_VERSION`."""
     geo = {k: repr(float(getattr(geometry, k))) for k in ("length_m", "width_m", "thickness_m")}
     if not geometry.is_plain:  # the plain box keeps its key (and its cached meshes)
-        geo.update(support=geometry.support, margin_m=repr(geometry.margin_m),
+        geo.update(support=geometry.support, margin_m=repr(geometry.margin_m), liquid=geometry.liquid,
                    liquid_width_m=repr(geometry.liquid_width_m), liquid_direction=geometry.liquid_direction,
                    support_mesher=SUPPORT_MESHER_VERSION)
     payload = {

@@ -11,11 +11,11 @@ Two supports (:class:`fem.mesh.MembraneGeometry.support`):
   its outer faces are fixed there (far from the chamber, where the layer bonded on both faces
   does not move).
 
-The liquid footprint (``liquid_width_m``, ``liquid_direction``): a channel of that width centred
-on the membrane with its axis along x or y; outside it the top face is bonded (a channel
-crossing the membrane, the push-up valve). Without a channel the liquid footprint is the
-chamber footprint (a liquid chamber or doormat seat above the whole membrane; with the clamped
-support the whole top face).
+The liquid footprint (``liquid``): ``"channel"``, a channel of ``liquid_width_m`` centred on
+the membrane with its axis along x or y (``liquid_direction``), outside which the top face is
+bonded (a channel crossing the membrane, the push-up valve); ``"chamber"``, a liquid chamber
+over the gas chamber's footprint (the doormat seat), the top face bonded outside it; ``"none"``,
+no layer bonded above (the top face is free everywhere).
 
 Every edge where a bond ends (x = lm/2 and y = wm/2 on the bottom face, the channel's side
 walls on the top face) is a node line of the mesh, so each boundary facet lies wholly inside
@@ -87,10 +87,12 @@ def axis_nodes(breaks: list[float], size0: float, beta: float, factor: float,
 
 
 def liquid_half_widths(geometry) -> tuple[float, float]:
-    """Half extents (x, y) of the liquid footprint in the quarter model, m (``inf``: unbounded
-    along the channel axis)."""
+    """Half extents (x, y) of the liquid footprint in the quarter model, m (``inf``: unbounded,
+    along a channel's axis or everywhere without a layer above)."""
     hx, hy = geometry.length_m / 2.0, geometry.width_m / 2.0
-    if geometry.liquid_width_m is None:
+    if geometry.liquid == "none":
+        return np.inf, np.inf
+    if geometry.liquid == "chamber":
         return hx, hy
     half = geometry.liquid_width_m / 2.0
     return (np.inf, half) if geometry.liquid_direction == "x" else (half, np.inf)

@@ -22,8 +22,10 @@ def _areas(mesh, name):
 
 @pytest.mark.parametrize("geom", [
     MembraneGeometry(support="bonded", margin_m=2 * TM),
-    MembraneGeometry(support="bonded", margin_m=2 * TM, liquid_width_m=120e-6, liquid_direction="x"),
-    MembraneGeometry(liquid_width_m=300e-6, liquid_direction="y"),
+    MembraneGeometry(support="bonded", margin_m=2 * TM, liquid="chamber"),
+    MembraneGeometry(support="bonded", margin_m=2 * TM, liquid="channel", liquid_width_m=120e-6,
+                     liquid_direction="x"),
+    MembraneGeometry(liquid="channel", liquid_width_m=300e-6, liquid_direction="y"),
 ])
 def test_faces_split_at_the_footprints(geom, tmp_path):
     m = build_mesh(geom, MeshSettings(level=0)).mesh
@@ -35,7 +37,9 @@ def test_faces_split_at_the_footprints(geom, tmp_path):
     assert a.sum() == pytest.approx(hx * hy, rel=1e-12)
     assert np.all(np.abs(c[2]) < 1e-12) and np.all(c[0] < hx) and np.all(c[1] < hy)
     a, c = _areas(m, "top_face")
-    if geom.liquid_width_m is None:
+    if geom.liquid == "none":
+        wet = lx * ly
+    elif geom.liquid == "chamber":
         wet = hx * hy
     elif geom.liquid_direction == "x":
         wet = lx * geom.liquid_width_m / 2
@@ -66,9 +70,13 @@ def test_bad_support_input():
     with pytest.raises(ValueError, match="margin_m"):
         MembraneGeometry(margin_m=10e-6)
     with pytest.raises(ValueError, match="liquid_width_m"):
-        MembraneGeometry(liquid_width_m=250e-6, liquid_direction="x")  # wider than wm = 200 µm
+        MembraneGeometry(liquid="channel", liquid_width_m=250e-6, liquid_direction="x")  # > wm = 200 µm
+    with pytest.raises(ValueError, match="liquid_width_m"):
+        MembraneGeometry(liquid="chamber", liquid_width_m=100e-6)
     with pytest.raises(ValueError, match="liquid_direction"):
-        MembraneGeometry(liquid_width_m=100e-6, liquid_direction="z")
+        MembraneGeometry(liquid="channel", liquid_width_m=100e-6, liquid_direction="z")
+    with pytest.raises(ValueError, match="liquid"):
+        MembraneGeometry(liquid="lake")
 
 
 def test_bonded_margin_of_two_thicknesses_is_converged(tmp_path):
