@@ -12,21 +12,25 @@ in-plane coordinates (reference frame of :mod:`fem.mesh`, top face at z = tm):
 
 Contact (penalty, Gauss-point, frictionless; Wriggers 2006, *Computational Contact Mechanics*,
 §§ 4.1, 6.3). With the current position x = X + u of a top-face quadrature point the gap is
-g = s(x₁, x₂) − x₃ (> 0 open) and the penetration d = ⟨−g⟩. The penalty energy
-Π_c = ½ ε ∫_{Γ_top} d² dA₀ adds to the residual and the tangent
+g = s(x₁, x₂) − x₃ (> 0 open) and the penetration d = ⟨−g⟩. The contact pressure is
+p_c = ε φ(d) with the C¹ ramp φ = d²/(2δ₀) below δ₀ = ζ h and d − δ₀/2 above (a smoothed
+penalty: the tangent does not jump at first contact, which the Newton iterations need with a
+penalty this stiff). Its energy ∫ ε Φ(d) dA₀ (Φ' = φ) adds to the residual and the tangent
 
 .. math::
 
-    r_{ai} \mathrel{+}= ε \int d\,(−∂_i g)\,N_a\,\mathrm dA_0, \qquad
-    K_{ai,bk} \mathrel{+}= ε \int \big[H(d)\,∂_i g\,∂_k g − d\,∂_{ik} g\big] N_a N_b\,\mathrm dA_0,
+    r_{ai} \mathrel{+}= ε \int φ(d)\,(−∂_i g)\,N_a\,\mathrm dA_0, \qquad
+    K_{ai,bk} \mathrel{+}= ε \int \big[φ'(d)\,∂_i g\,∂_k g − φ(d)\,∂_{ik} g\big] N_a N_b\,\mathrm dA_0,
 
 ∂g/∂x = (s,₁, s,₂, −1), the upward normal of the ceiling scaled by its slope: the force is normal
 to the counter-surface (frictionless). The semi-smooth Newton of :mod:`fem.newton` handles the
 active-set change; the tangent is exact off the set d = 0.
 
-Penalty and penetration bound. The contact pressure is p_c = ε d (per reference area). The
+Penalty and penetration bound. The contact pressure p_c = ε φ(d) is per reference area. The
 penalty follows the load, ε = max(|ΔP|, P_l, 1 kPa) / (ζ h) with ζ = ``penetration_target``
-(default 1e-3): a contact pressure of q times the load then penetrates q ζ h. A converged step
+(default 1e-3). One Uzawa update per load step (λ ← p_c after each converged step, p_c = ε φ(d + λ/ε);
+augmented Lagrangian, Simo & Laursen 1992) leaves a penetration of about the step's *increment* of
+contact pressure / ε + δ₀/2. A converged step
 whose largest penetration exceeds ``penetration_bound`` · h (default 0.5 %) is a contact
 failure (:class:`ContactFailure`, raised by :func:`check_penetration` from the sweep, reported like a
 diverged step with the converged steps kept).
@@ -44,17 +48,20 @@ The class :class:`ContactSystem` is a :class:`fem.forms.MembraneSystem` with the
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 import skfem
 
+from fem.curve import MembraneCurve
 from fem.forms import MembraneSystem, as_skfem_mesh
 from fem.material import cofactor, cofactor_derivative
-from fem.newton import LoadStepDidNotConverge
+from fem.newton import LoadStepDidNotConverge, newton_solve, solve_load_path
+from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
 
 __all__ = ["Plane", "ChannelCeiling", "ContactSystem", "ContactFailure", "ContactState",
-           "check_penetration"]
+           "ContactSweep", "check_penetration", "sweep_contact", "touch_pressure"]
 
 _PROFILES = ("rectangular", "rounded")
 
@@ -189,13 +196,14 @@ class ContactSystem(MembraneSystem):
         self._tdN = np.stack([tb.basis[a][0].grad for a in range(nb)], axis=-1).transpose(1, 2, 3, 0)
         self._tdx = tb.dx
         self._tnormal = tb.normals  # outward: +e_z on the top face
-        self._tX = np.asarray(tb.global_coordinates().value)  # (3, f, q)
+        self._tX = np.asarray(tb.global_coordinates())  # (3, f, q)
         ts = tb.element_dofs.T
         self._tdofs = (3 * ts[:, :, None] + np.arange(3)).reshape(ts.shape[0], 3 * nb)
         g2f = np.full(self.n_dofs, -1, dtype=np.int64)
         g2f[self.free_dofs] = np.arange(self.n_free)
         self._tfree = g2f[self._tdofs]
         self._positions = None  # (K pattern signature, take, pos), built on first use
+        self._lam = np.zeros(self._tdx.shape)  # augmented-Lagrangian contact pressures (Pa)
 
     # ------------------------------------------------------------------ the added terms
     def penalty(self, dp_pa: float) -> float:
@@ -204,6 +212,31 @@ class ContactSystem(MembraneSystem):
             return 0.0
         load = max(abs(float(dp_pa)), self.liquid_pressure_pa, 1e3)
         return load / (self.penetration_target * self.surface.depth_m)
+
+    def _shifted_penetration(self, x: np.ndarray, dp_pa: float):
+        """d̃ = −g + λ/ε (the augmented-Lagrangian argument), g, the slopes and ε."""
+        g, ds, dds = self._gap(x)
+        eps = self.penalty(dp_pa)
+        return -g + self._lam / eps, g, ds, dds, eps
+
+    def update_multipliers(self, x: np.ndarray, dp_pa: float) -> None:
+        """λ ← ε φ(d̃) at every top-face point: one Uzawa update, done after each converged load
+        step (the next step then penetrates only by its *increment* of contact pressure / ε)."""
+        if self.surface is None:
+            return
+        dt, _, _, _, eps = self._shifted_penetration(x, dp_pa)
+        phi, _ = self._ramp(np.maximum(dt, 0.0))
+        self._lam = eps * phi
+
+    def reset_multipliers(self) -> None:
+        """λ ← 0 (the pure penalty)."""
+        self._lam = np.zeros_like(self._lam)
+
+    def _ramp(self, d: np.ndarray):
+        """φ(d) and φ'(d) of the C¹ penalty ramp: d²/(2δ₀) below δ₀ = ζ h, d − δ₀/2 above."""
+        d0 = self.penetration_target * self.surface.depth_m
+        phi = np.where(d < d0, 0.5 * d * d / d0, d - 0.5 * d0)
+        return phi, np.where(d < d0, d / d0, 1.0)
 
     def _gap(self, x: np.ndarray):
         ue = x[self._tdofs].reshape(self._tdofs.shape[0], -1, 3)
@@ -216,17 +249,17 @@ class ContactSystem(MembraneSystem):
         fe = np.zeros((nf, nb, 3))
         Ke = np.zeros((nf, nb, 3, nb, 3)) if with_matrix else None
         if self.surface is not None:
-            g, (sx, sy), (sxx, sxy, syy) = self._gap(x)
-            d = np.maximum(-g, 0.0)
+            dt, g, (sx, sy), (sxx, sxy, syy), eps = self._shifted_penetration(x, dp_pa)
+            d = np.maximum(dt, 0.0)
             if np.any(d > 0.0):
-                eps = self.penalty(dp_pa)
+                phi, dphi = self._ramp(d)
                 z = np.zeros_like(sx)
                 dg = np.stack([sx, sy, z - 1.0])  # ∂g/∂x (3, f, q)
-                fe += np.einsum("fq,ifq,fqa->fai", eps * d * self._tdx, -dg, self._tN)
+                fe += np.einsum("fq,ifq,fqa->fai", eps * phi * self._tdx, -dg, self._tN)
                 if with_matrix:
-                    act = (d > 0.0) * eps * self._tdx
                     hess = np.stack([np.stack([sxx, sxy, z]), np.stack([sxy, syy, z]), np.stack([z, z, z])])
-                    A = act * np.einsum("ifq,kfq->ikfq", dg, dg) - (eps * d * self._tdx) * hess
+                    A = (eps * dphi * self._tdx) * np.einsum("ifq,kfq->ikfq", dg, dg) \
+                        - (eps * phi * self._tdx) * hess
                     Ke += np.einsum("ikfq,fqa,fqb->faibk", A, self._tN, self._tN)
         pl = self.liquid_pressure_pa
         if pl > 0.0:
@@ -288,13 +321,13 @@ class ContactSystem(MembraneSystem):
         """:class:`ContactState` of the full DOF vector ``x`` at load ``dp_pa``."""
         if self.surface is None:
             return ContactState(0.0, 0.0, 0.0, 0.0)
-        g, _, _ = self._gap(x)
-        d = np.maximum(-g, 0.0)
-        on = d > 0.0
-        eps = self.penalty(dp_pa)
+        dt, g, _, _, eps = self._shifted_penetration(x, dp_pa)
+        phi, _ = self._ramp(np.maximum(dt, 0.0))
+        pen = np.maximum(-g, 0.0)
+        on = phi > 0.0
         area = float(self.copies * self._tdx[on].sum())
-        pmax = float(eps * d.max() + self.liquid_pressure_pa) if np.any(on) else 0.0
-        return ContactState(area, pmax, float(d.max()), float(self.copies * (eps * d * self._tdx).sum()))
+        pmax = float(eps * phi.max() + self.liquid_pressure_pa) if np.any(on) else 0.0
+        return ContactState(area, pmax, float(pen.max()), float(self.copies * (eps * phi * self._tdx).sum()))
 
 
 def check_penetration(system: ContactSystem, state: ContactState, dp_pa: float, path=None,
@@ -309,3 +342,154 @@ def check_penetration(system: ContactSystem, state: ContactState, dp_pa: float, 
                              f"contact failure: penetration {state.penetration_max_m * 1e6:.4g} µm exceeds "
                              f"{100 * system.penetration_bound:g} % of the depth "
                              f"({limit * 1e6:.4g} µm; contact pressure {state.contact_pressure_max_pa / 1e3:.4g} kPa)")
+
+
+# ---------------------------------------------------------------------------------------------
+# sweeps with contact
+
+
+@dataclass(frozen=True, eq=False)
+class ContactSweep:
+    """A :class:`fem.sweep.SweepResult` with the :class:`ContactState` of every converged step."""
+
+    sweep: object
+    states: tuple[ContactState, ...]
+
+    @property
+    def dp_pa(self) -> np.ndarray:
+        return self.sweep.curve.dp_pa
+
+
+class _PenetrationExceeded(Exception):
+    """Internal: stops the load path at the first step beyond the penetration bound."""
+
+    def __init__(self, failure: "ContactFailure") -> None:
+        super().__init__(str(failure))
+        self.failure = failure
+
+
+def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
+           limit_pressure_pa: float | None, provenance: dict, timings: dict) -> ContactSweep | None:
+    """A :class:`ContactSweep` of the converged ``points`` (``None`` if fewer than two)."""
+    if len(points) < 2:
+        return None
+    keys = ("volume_check_m3", "newton_iterations", "residual_norm", "min_det_F", "mean_J_minus_1", "seconds")
+    curve = MembraneCurve(
+        dp_pa=[p.dp_pa for p in points], delta_max_m=[p.delta_max_m for p in points],
+        swept_volume_m3=[max(p.swept_volume_m3, 0.0) for p in points],
+        delta_max_top_m=[p.delta_max_top_m for p in points], provenance=provenance,
+        diagnostics={k: [getattr(p, k) for p in points] for k in keys},
+        limit_pressure_pa=limit_pressure_pa, stop_reason=stop_reason)
+    res = SweepResult(curve, tuple(points), system, points[-1].state, timings)
+    return ContactSweep(res, tuple(states))
+
+
+def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *, solver: str = "auto",
+                  rtol: float = 1e-6, max_iterations: int = 30, max_cutbacks: int = 6,
+                  reuse_factorization: bool = True,
+                  predictor_order: int = 2, on_step=None, provenance: dict | None = None) -> ContactSweep:
+    """Pressure sweep 0 → ``dp_max_pa`` of a :class:`ContactSystem` (the measures of
+    :func:`fem.sweep.sweep_membrane` plus a :class:`ContactState` per converged step).
+
+    After every converged step the contact pressures become the multipliers of the next
+    (:meth:`ContactSystem.update_multipliers`, augmented Lagrangian with one Uzawa update per
+    load step), and the step's penetration is checked (:func:`check_penetration`).
+
+    Raises
+    ------
+    ContactFailure
+        At the first converged step beyond the penetration bound; ``partial_result`` is the
+        :class:`ContactSweep` of the steps before it (``None`` if fewer than two), like a
+        diverged step.
+    fem.newton.LoadStepDidNotConverge
+        A diverged step; ``partial_result`` as above.
+    """
+    t0 = time.perf_counter()
+    targets = pressure_targets(dp_max_pa, dp_step_pa)
+    system.reset_multipliers()
+    measures = MembraneMeasures(system, system.copies)
+    states: list[ContactState] = []
+    points: list = []
+    prov = {"n_dofs": system.n_dofs, "n_free_dofs": system.n_free, "rtol": rtol,
+            "contact": type(system.surface).__name__ if system.surface is not None else "none",
+            "liquid_pressure_pa": system.liquid_pressure_pa,
+            "penetration_target": system.penetration_target, "penetration_bound": system.penetration_bound,
+            **dict(provenance or {})}
+
+    def record(step) -> None:
+        st = system.contact_state(step.x, step.dp_pa)
+        last = (points[-1].dp_pa, points[-1].state) if points else None
+        try:
+            check_penetration(system, st, step.dp_pa, None, last)
+        except ContactFailure as failure:
+            raise _PenetrationExceeded(failure) from None
+        system.update_multipliers(step.x, step.dp_pa)
+        jac = system.jacobian_measures(step.x)
+        point = SweepPoint(
+            dp_pa=step.dp_pa, delta_max_m=measures.delta_max_m(step.x),
+            delta_max_top_m=measures.delta_max_top_m(step.x), swept_volume_m3=measures.swept_volume_m3(step.x),
+            volume_check_m3=measures.volume_check_m3(step.x), newton_iterations=step.iterations,
+            residual_norm=step.relative_residual, min_det_F=jac["min_det_F"],
+            mean_J_minus_1=jac["mean_J_minus_1"], seconds=step.seconds, state=step.x)
+        states.append(st)
+        points.append(point)
+        if on_step is not None:
+            on_step(point)
+
+    def timings():
+        return {"total": time.perf_counter() - t0,
+                "newton_iterations": float(sum(p.newton_iterations for p in points))}
+
+    try:
+        path = solve_load_path(system, targets, solver=solver, rtol=rtol, max_iterations=max_iterations,
+                               predictor_order=predictor_order, max_cutbacks=max_cutbacks,
+                               reuse_factorization=reuse_factorization, on_step=record)
+    except _PenetrationExceeded as stop:
+        failure = stop.failure
+        failure.partial_result = _build(system, points, states, "contact failure", None, prov, timings())
+        raise failure from None
+    except LoadStepDidNotConverge as exc:
+        exc.partial_result = _build(system, points, states, "did not converge", None, prov, timings())
+        raise
+    out = _build(system, points, states, path.stop_reason, path.limit_pressure_pa, prov, timings())
+    if out is None:
+        raise LoadStepDidNotConverge(targets[-1], points[-1].dp_pa, points[-1].state, [], path,
+                                     "the path stopped before the first load step")
+    return out
+
+
+def touch_pressure(system: ContactSystem, result: ContactSweep, *, rtol: float = 1e-4,
+                   newton_rtol: float = 1e-8) -> float | None:
+    """The pressure of first contact [Pa], by bisection between the last step without and the
+    first step with contact (each trial a Newton solve from the last free state); ``None``
+    if the sweep never touches."""
+    pts = result.sweep.points
+    on = [s.penetration_max_m > 0.0 for s in result.states]
+    if not any(on):
+        return None
+    i = on.index(True)
+    if i == 0:
+        return float(pts[0].dp_pa)
+    lo, hi = float(pts[i - 1].dp_pa), float(pts[i].dp_pa)
+    x_lo, x_hi = pts[i - 1].state, pts[i].state
+    saved = system._lam
+    system.reset_multipliers()  # before first contact every multiplier is 0
+    try:
+        return _bisect_touch(system, lo, hi, x_lo, x_hi, rtol, newton_rtol)
+    finally:
+        system._lam = saved
+
+
+def _bisect_touch(system, lo, hi, x_lo, x_hi, rtol, newton_rtol):
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        guess = x_lo + (x_hi - x_lo) * (mid - lo) / (hi - lo)
+        res = newton_solve(system, guess, mid, rtol=newton_rtol, max_iterations=20)
+        if not res.converged:
+            raise ContactFailure(mid, lo, x_lo, res.residual_norms, None,
+                                 f"contact failure: the touch-pressure bisection did not converge ({res.reason})")
+        if system.contact_state(res.x, mid).penetration_max_m > 0.0:
+            hi, x_hi = mid, res.x
+        else:
+            lo, x_lo = mid, res.x
+    return 0.5 * (lo + hi)
