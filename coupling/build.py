@@ -40,6 +40,8 @@ __all__ = [
     "FEM_CACHE_VERSION",
     "ValveStage",
     "fem_inputs",
+    "LiquidSide",
+    "liquid_side_of",
     "fem_cache_key",
     "gci_key",
     "channel_resistance_of",
@@ -75,9 +77,14 @@ class ValveStage:
 
 
 def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, NeoHooke]:
-    """(MembraneGeometry, MeshSettings, NeoHooke) of the design."""
-    m = design.membrane
-    geometry = MembraneGeometry(length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m)
+    """(MembraneGeometry, MeshSettings, NeoHooke) of the design: the support of ``[membrane]``
+    and the liquid footprint of ``[liquid]`` (plane: the chamber's; channel: the channel's)."""
+    m, liq = design.membrane, design.liquid
+    footprint = {"none": "none", "plane": "chamber", "channel": "channel"}[liq.kind]
+    geometry = MembraneGeometry(
+        length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m, support=m.support,
+        margin_m=m.margin_or_default_m if m.support == "bonded" else 0.0, liquid=footprint,
+        liquid_width_m=liq.width_m if liq.kind == "channel" else None, liquid_direction=liq.direction)
     settings = MeshSettings(level=design.fem.level)
     material = NeoHooke.from_young_poisson(design.material.young_pa, design.material.poisson)
     return geometry, settings, material
@@ -89,6 +96,34 @@ def fem_cache_key(design: Design) -> str:
     geometry, settings, _ = fem_inputs(design)
     text = "|".join((design.fem_key(), cache_key(geometry, settings), FEM_CACHE_VERSION))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class LiquidSide:
+    """The liquid side of the design for the FEM with contact (SI): the ceiling's kind,
+    depth, width, axis and profile, the liquid pressure, and for a channel the valved length
+    (the membrane's extent along the channel axis), viscosity and closed ratio."""
+
+    kind: str
+    depth_m: float
+    width_m: float
+    direction: str
+    profile: str
+    pressure_pa: float
+    viscosity_pa_s: float
+    closed_ratio: float
+    top_m: float
+    valved_length_m: float
+
+
+def liquid_side_of(design: Design) -> LiquidSide | None:
+    """The :class:`LiquidSide` of the design, ``None`` for ``liquid.kind = "none"``."""
+    liq, m = design.liquid, design.membrane
+    if liq.kind == "none":
+        return None
+    along = m.length_m if liq.direction == "x" else m.width_m
+    return LiquidSide(liq.kind, liq.depth_m, liq.width_m, liq.direction, liq.profile, liq.pressure_pa,
+                      liq.viscosity_pa_s, liq.closed_ratio, m.thickness_m, along)
 
 
 def gci_key(design: Design) -> str:

@@ -2,7 +2,7 @@
 
 A design file is TOML whose keys carry their display unit in the name (``thickness_um = 40``);
 values are converted to SI on load, so everything inside pneumact is SI. Sections:
-``[membrane] [material] [chamber] [channel] [gas] [valve] [fem] [system] [operation]``. A file
+``[membrane] [material] [chamber] [channel] [gas] [valve] [fem] [system] [liquid] [operation]``. A file
 starts from a preset (``preset = "physical"`` or ``"paper"``) and overrides what it lists.
 Unknown sections or keys are errors (a misspelt key must not be silently ignored), and every
 value is checked against its allowed range with a message naming the key, the value and the
@@ -80,6 +80,12 @@ _SPEC: dict[str, list[_Key]] = {
         _k("length_um", "length_m", 1e-6, "> 0", _pos, "membrane length lm (Table 1)"),
         _k("width_um", "width_m", 1e-6, "> 0", _pos, "membrane width wm (Table 1)"),
         _k("thickness_um", "thickness_m", 1e-6, "> 0", _pos, "membrane thickness tm (Table 1)"),
+        _k("support", "support", None, '"clamped" or "bonded"', _choice("clamped", "bonded"),
+           'clamped: the four outer faces fixed (the paper); bonded: the membrane layer continues '
+           'past the gas chamber, bonded below outside the chamber and above outside the liquid footprint'),
+        _k("margin_um", "margin_m", 1e-6, "≥ 0 (0 = 2 × thickness_um)", _nonneg,
+           "modelled layer beyond the chamber edge with the bonded support (2 × thickness changes "
+           "δmax by < 0.2 %: 0.04 % against 8 × thickness, level 0, 20 kPa)"),
     ],
     "material": [
         _k("young_mpa", "young_pa", 1e6, "> 0", _pos, "Young's modulus E of PDMS (Table 2)"),
@@ -160,6 +166,25 @@ _SPEC: dict[str, list[_Key]] = {
         _k("start_pressure_pa", "start_pressure_pa", 1.0, "≥ 0", _nonneg,
            "initial chamber gauge pressure of inflation (the analytic C is infinite at 0)"),
     ],
+    "liquid": [
+        _k("kind", "kind", None, '"none", "plane" or "channel"', _choice("none", "plane", "channel"),
+           'the liquid side: none (free membrane, today\'s results); plane (a rigid flat ceiling '
+           'depth_um above the top face over the whole membrane: a liquid chamber, doormat seat); '
+           'channel (a liquid channel crossing the membrane; top face bonded outside it)'),
+        _k("depth_um", "depth_m", 1e-6, "> 0", _pos,
+           "gap from the membrane's top face to the ceiling (channel: its depth at the centre)"),
+        _k("width_um", "width_m", 1e-6, "> 0 and ≤ the membrane's extent across the channel", _pos,
+           "liquid channel width (kind = channel)"),
+        _k("direction", "direction", None, '"x" or "y"', _choice("x", "y"),
+           "axis of the liquid channel: x along the membrane length, y along its width"),
+        _k("profile", "profile", None, '"rectangular" or "rounded"', _choice("rectangular", "rounded"),
+           "channel cross-section: rectangular, or rounded (reflowed resist, taken parabolic)"),
+        _k("pressure_kpa", "pressure_pa", 1e3, "≥ 0", _nonneg,
+           "static liquid gauge pressure Pl on the wetted top face (opposes the gas)"),
+        _k("viscosity_mpa_s", "viscosity_pa_s", 1e-3, "> 0", _pos, "liquid viscosity (water: 1.0)"),
+        _k("closed_ratio", "closed_ratio", 1.0, "> 1", lambda v: _pos(v) and v > 1,
+           "R_liquid / R_open that counts as closed (the hydraulic closing pressure)"),
+    ],
     "operation": [
         _k("openings", "openings", None, "a list of 0 < s ≤ 1",
            lambda v: isinstance(v, list) and len(v) > 0 and all(_pos(x) and x <= 1 for x in v),
@@ -184,6 +209,7 @@ _SECTION_DOC = {
     "gas": "the actuation gas, N2 (paper: μ at 25 °C, ρ at 1 atm)",
     "valve": "the supply valve (surrogate for the paper's Fluent runs, physics.md §4)",
     "fem": "membrane FEM sweep",
+    "liquid": "the liquid side of the valve: contact ceiling, liquid pressure, closing criterion (issue 11)",
     "system": "throttle-blind-capacitor system model (physics.md §3)",
     "operation": "what to simulate",
 }
@@ -198,6 +224,25 @@ class MembraneSpec:
     length_m: float = 500e-6
     width_m: float = 200e-6
     thickness_m: float = 40e-6
+    support: str = "clamped"
+    margin_m: float = 0.0
+
+    @property
+    def margin_or_default_m(self) -> float:
+        """The bonded layer's margin: ``margin_m``, or 2 × thickness when 0."""
+        return self.margin_m if self.margin_m > 0 else 2.0 * self.thickness_m
+
+
+@dataclass(frozen=True)
+class LiquidSpec:
+    kind: str = "none"
+    depth_m: float = 20e-6
+    width_m: float = 100e-6
+    direction: str = "x"
+    profile: str = "rounded"
+    pressure_pa: float = 0.0
+    viscosity_pa_s: float = 1.0e-3
+    closed_ratio: float = 1000.0
 
 
 @dataclass(frozen=True)
@@ -275,7 +320,7 @@ class OperationSpec:
 _SECTIONS = {
     "membrane": MembraneSpec, "material": MaterialSpec, "chamber": ChamberSpec,
     "channel": ChannelSpec, "gas": GasSpec, "valve": ValveSpec, "fem": FemSpec,
-    "system": SystemSpec, "operation": OperationSpec,
+    "system": SystemSpec, "liquid": LiquidSpec, "operation": OperationSpec,
 }
 
 
@@ -294,6 +339,7 @@ class Design:
     valve: ValveSpec = field(default_factory=ValveSpec)
     fem: FemSpec = field(default_factory=FemSpec)
     system: SystemSpec = field(default_factory=SystemSpec)
+    liquid: LiquidSpec = field(default_factory=LiquidSpec)
     operation: OperationSpec = field(default_factory=OperationSpec)
 
     def __post_init__(self) -> None:
@@ -309,6 +355,16 @@ class Design:
                 shown = list(shown) if isinstance(shown, tuple) else shown
                 if not key.check(shown):
                     raise DesignError(f"`{sec}.{key.toml}` = {shown!r} is outside the allowed range: {key.rule}")
+        liq, mem = self.liquid, self.membrane
+        if liq.kind == "channel":
+            across = mem.width_m if liq.direction == "x" else mem.length_m
+            if liq.width_m > across * (1 + 1e-12):
+                raise DesignError(f"`liquid.width_um` = {_round(liq.width_m / 1e-6)!r} is outside the allowed range: "
+                                  f"≤ the membrane's extent across a channel along {liq.direction} "
+                                  f"({_round(across / 1e-6)} µm)")
+        if liq.kind != "none" and self.system.membrane_law != "fem":
+            raise DesignError(f"`liquid.kind` = {liq.kind!r} needs `system.membrane_law` = \"fem\" (contact is "
+                              f"an FEM result), got {self.system.membrane_law!r}")
 
     # -- derived ---------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -324,6 +380,14 @@ class Design:
         """Hash of everything the FEM curve depends on (membrane, material, FEM settings)."""
         payload = {s: dataclasses.asdict(getattr(self, s)) for s in ("membrane", "material", "fem")}
         payload["material"].pop("density_kg_m3", None)  # statics: density plays no part
+        if self.membrane.support == "clamped":  # the clamped box keeps its key
+            payload["membrane"].pop("support")
+            payload["membrane"].pop("margin_m")
+        if self.liquid.kind != "none":  # the ceiling and Pl change the curve; viscosity, ratio do not
+            liq = dataclasses.asdict(self.liquid)
+            for k in ("viscosity_pa_s", "closed_ratio"):
+                liq.pop(k)
+            payload["liquid"] = liq
         text = json.dumps(payload, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 

@@ -46,6 +46,8 @@ from coupling.plots.picture import render_deformed_membrane
 from coupling.plots.response import response_figures
 from coupling.plots.valve import valve_figures
 from coupling.system.response import ResponseStudy, run_response_study
+from coupling.valve_closing import closing_of, solve_with_contact, valve_times
+from coupling.files.closing import write_closing_csv, write_valve_times_csv
 from fem.curve import MembraneCurve
 from fem.mesh import build_mesh
 
@@ -220,9 +222,13 @@ def _solve_membrane(design, geometry, settings, material, out_dir, cache_dir, pr
             last[0] = dp_pa
 
         try:
-            result = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa, dp_step_pa=design.fem.dp_step_pa,
-                                    load=design.fem.load, progress=step_progress, on_step=on_step,
-                                    provenance=provenance)
+            if design.liquid.kind != "none":  # contact with the liquid side's ceiling (issue 11)
+                _, result = solve_with_contact(design, mm, material, on_step=on_step, progress=step_progress,
+                                               provenance=provenance)
+            else:
+                result = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa,
+                                        dp_step_pa=design.fem.dp_step_pa, load=design.fem.load,
+                                        progress=step_progress, on_step=on_step, provenance=provenance)
         except LoadStepDidNotConverge as exc:
             partial = getattr(exc, "partial_result", None)
             if accept_partial and partial is not None:
@@ -303,6 +309,15 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, *,
     return study, paths
 
 
+def closing_stage(design: Design, out_dir: Path, curve, study) -> dict:
+    """closing.csv (touch / seal / hydraulic closing pressures) and valve_times.csv (t_close,
+    t_open per opening and supply) of a design with a liquid side."""
+    closing = closing_of(design, curve)
+    rows = valve_times(design, closing, study)
+    return {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa),
+            "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows)}
+
+
 @dataclass
 class RunResult:
     out_dir: Path
@@ -361,6 +376,8 @@ def run(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("meshes"
     res.response, paths = stage("response", lambda: response_stage(
         design, out_dir, inputs, progress_factory=progress_factory, figures=figures))
     res.paths.update(paths)
+    if design.liquid.kind != "none" and curve is not None:
+        res.paths.update(stage("closing", lambda: closing_stage(design, out_dir, curve, res.response)))
     res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci))
     _write_run_json(res, design, time.perf_counter() - t_start)
     res.paths["run_json"] = out_dir / "run.json"

@@ -317,6 +317,27 @@ class ContactSystem(MembraneSystem):
         return super().reference_force_norm(max(abs(float(dp_pa)), self.liquid_pressure_pa), length_m)
 
     # ------------------------------------------------------------------ measures
+    def top_profiles(self, x: np.ndarray, stations_m: np.ndarray, lateral_m: np.ndarray,
+                     direction: str = "x") -> tuple[np.ndarray, np.ndarray]:
+        """The deformed top surface along lateral lines: for each reference station s along the
+        channel axis (``direction``) and lateral coordinate η, the current lateral coordinate
+        and height of the material point (s, η, tm). Returns two ``(n_stations, n_lateral)``
+        arrays [m] (the cross-section profiles of :mod:`cfd_surrogate.liquid_section`).
+        """
+        if direction not in ("x", "y"):
+            raise ValueError(f"`direction` = {direction!r} is not one of ('x', 'y')")
+        st = np.asarray(stations_m, dtype=float)
+        la = np.asarray(lateral_m, dtype=float)
+        S, E = np.meshgrid(st, la, indexing="ij")
+        top = float(self.mesh.p[2].max())
+        pts = np.stack([S.ravel(), E.ravel()] if direction == "x" else [E.ravel(), S.ravel()])
+        pts = np.vstack([pts, np.full(pts.shape[1], top * (1.0 - 1e-12))])
+        P = self.basis.probes(pts)
+        u = [P @ x[c: self.n_u: 3] for c in range(3)]
+        lat = (E.ravel() + (u[1] if direction == "x" else u[0])).reshape(S.shape)
+        z = (top + u[2]).reshape(S.shape)
+        return lat, z
+
     def contact_state(self, x: np.ndarray, dp_pa: float) -> ContactState:
         """:class:`ContactState` of the full DOF vector ``x`` at load ``dp_pa``."""
         if self.surface is None:

@@ -31,7 +31,7 @@ COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
     ("coupling.plots",),                     # figures
     ("coupling.build",),                     # Design -> stage objects (the only builder)
     ("coupling.paper",),                     # scenarios, findings, summary.md
-    ("coupling.pipeline",),                  # the stages and `pneumact run`
+    ("coupling.valve_closing", "coupling.pipeline"),  # the stages and `pneumact run`
     ("coupling.mesh_convergence",),          # `pneumact converge`
     ("coupling.sweep",),                     # `pneumact sweep`
     ("coupling.cli",),                       # the command line
@@ -39,7 +39,7 @@ COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
 
 #: Libraries (and heavy parts of our own) that may be imported inside functions.
 HEAVY = ("gmsh", "skfem", "matplotlib", "pyvista", "PIL", "vtkmodules", "dask", "distributed",
-         "fem.forms", "fem.newton", "fem.sweep", "fem.export", "meshio", "argparse")
+         "fem.forms", "fem.newton", "fem.sweep", "fem.export", "fem.contact", "meshio", "argparse")
 
 
 def _modules() -> dict[str, Path]:

@@ -151,7 +151,13 @@ def write_membrane_csv(path: str | os.PathLike, curve) -> Path:
     cols["V_um3"] = ("µm³", curve.swept_volume_m3)
     units = {"min_det_F": "-", "newton_iterations": "-", "residual_norm": "-"}
     for key, vals in curve.diagnostics.items():
-        if key.endswith("_m3"):
+        if key.endswith("_pa_s_per_m3"):  # R_liquid (issue 11)
+            cols[key.removesuffix("_pa_s_per_m3")] = ("Pa·s/m³", vals)
+        elif key.endswith("_m2"):
+            cols[key[:-3]] = ("µm²", vals)
+        elif key.endswith("_pa"):
+            cols[key[:-3]] = ("kPa", vals)
+        elif key.endswith("_m3"):
             cols[key[:-3]] = ("nL", vals)
         elif key.endswith("_m"):
             cols[key[:-2]] = ("µm", vals)

@@ -66,3 +66,77 @@ def test_contact_terms_are_not_zero():
         dr = S.residual_free(x, 30e3) - r0
         z = S.expand(dr).reshape(-1)[: S.n_u].reshape(-1, 3)[:, 2]
         assert z.sum() > 0  # r = f_int − f_ext: a downward external force raises the residual
+
+
+# ------------------------------------------------------------------ sweeps on the level-0 mesh
+
+MAT_PDMS = NeoHooke.from_young_poisson(0.75e6, 0.499)
+
+
+@pytest.fixture(scope="module")
+def level0(tmp_path_factory):
+    from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
+
+    return build_mesh(MembraneGeometry(), MeshSettings(level=0), cache_dir=tmp_path_factory.mktemp("m"))
+
+
+@pytest.fixture(scope="module")
+def free_curve(level0):
+    from fem.sweep import sweep_membrane
+
+    return sweep_membrane(level0, MAT_PDMS, dp_max_pa=14e3, dp_step_pa=1e3).curve
+
+
+def test_far_plane_reproduces_the_free_curve(level0, free_curve):
+    from fem.contact import sweep_contact
+
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=1e-3))
+    res = sweep_contact(S, 14e3, 1e3)
+    c = res.sweep.curve
+    np.testing.assert_allclose(c.dp_pa, free_curve.dp_pa)
+    np.testing.assert_allclose(c.delta_max_m, free_curve.delta_max_m, rtol=1e-6, atol=0)
+    np.testing.assert_allclose(c.swept_volume_m3[1:], free_curve.swept_volume_m3[1:], rtol=1e-6, atol=0)
+    assert all(s.contact_area_m2 == 0.0 and s.penetration_max_m == 0.0 for s in res.states)
+
+
+def test_plane_touches_at_the_free_inverse_then_holds(level0, free_curve):
+    """Plane at h = 8 µm: first contact where the free curve has δ_top = h (within 0.5 %); then
+    δ_top stays at h (the centre node sits between the contact quadrature points: at most 3 %
+    below h on this coarse mesh, never above h by more than the penetration bound), every
+    step's penetration is within 0.5 % of h, and V grows more slowly than the free V."""
+    from scipy.interpolate import PchipInterpolator
+
+    from fem.contact import sweep_contact, touch_pressure
+
+    h = 8e-6
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
+    res = sweep_contact(S, 14e3, 2e3)
+    c = res.sweep.curve
+    p_touch = touch_pressure(S, res)
+    p_free = float(PchipInterpolator(free_curve.delta_max_top_m, free_curve.dp_pa)(h))
+    assert p_touch == pytest.approx(p_free, rel=5e-3)
+    after = c.dp_pa > p_touch
+    assert after.sum() >= 2
+    assert np.all(c.delta_max_top_m[after] <= h * (1 + 5e-3))
+    assert np.all(c.delta_max_top_m[after] >= h * (1 - 3e-2))
+    assert max(s.penetration_max_m for s in res.states) <= 5e-3 * h
+    assert all(s.contact_area_m2 > 0 for s, a in zip(res.states, after) if a)
+    v_free = np.interp(c.dp_pa, free_curve.dp_pa, free_curve.swept_volume_m3)
+    i0 = int(np.flatnonzero(after)[0])
+    assert np.all(np.diff(c.swept_volume_m3[i0:]) < np.diff(v_free[i0:]))
+    assert c.swept_volume_m3[-1] < 0.97 * v_free[-1]
+
+
+def test_contact_failure_is_reported_with_the_converged_steps(level0):
+    from fem.contact import ContactFailure, sweep_contact
+
+    h = 8e-6
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h), penetration_target=2e-3,
+                      penetration_bound=2e-3)
+    with pytest.raises(ContactFailure, match="contact failure: penetration") as info:
+        sweep_contact(S, 14e3, 2e3)
+    exc = info.value
+    assert "\n" not in str(exc)
+    part = exc.partial_result
+    assert part is not None and part.sweep.curve.dp_pa[-1] < exc.dp_pa
+    assert all(s.penetration_max_m <= 2e-3 * h for s in part.states)

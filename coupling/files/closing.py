@@ -1,0 +1,58 @@
+"""``closing.csv`` (the valve's closing pressures by definition) and ``valve_times.csv`` (the
+times to close and to reopen), issue 11. Writers only: these tables are results, not inputs.
+
+closing.csv: one row per definition (``touch``, ``seal``, ``hydraulic``; see
+:mod:`coupling.system.closing`), columns ``definition``, ``dP [kPa]`` (ΔP = P2 − P_l, empty when
+not reached), ``P2 [kPa]``, ``leak_area [µm²]`` (the seal row of a channel that does not seal:
+the open area at the largest load), ``note``.
+
+valve_times.csv: ``opening [-]``, ``P1 [kPa]``, ``t_close [ms]``, ``t_open [ms]``, ``note``
+(empty times where the valve does not close at that supply).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+
+from coupling.files._atomic import atomic_write_text
+
+__all__ = ["write_closing_csv", "write_valve_times_csv"]
+
+
+def _num(x, scale: float) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return ""
+    return f"{x / scale:.6g}"
+
+
+def _write(path: Path, header: list[str], rows: list[list[str]], comment: str) -> Path:
+    buf = io.StringIO()
+    buf.write(f"# {comment}\n")
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+    return Path(path)
+
+
+def write_closing_csv(path, closing, liquid_pressure_pa: float) -> Path:
+    """Write the :class:`coupling.system.closing.ClosingPressures` as ``closing.csv``."""
+    rows = []
+    for name, value in (("touch", closing.touch_pa), ("seal", closing.seal_pa), ("hydraulic", closing.hydraulic_pa)):
+        leak = closing.leak_area_m2 if name == "seal" else None
+        p2 = None if value is None else value + liquid_pressure_pa
+        rows.append([name, _num(value, 1e3), _num(p2, 1e3), _num(leak, 1e-12), closing.notes.get(name, "")])
+    return _write(Path(path), ["definition", "dP [kPa]", "P2 [kPa]", "leak_area [µm²]", "note"], rows,
+                  f"pneumact valve closing pressures, dP = P2 - Pl with Pl = {liquid_pressure_pa / 1e3:g} kPa")
+
+
+def write_valve_times_csv(path, rows: list[dict]) -> Path:
+    """Write the t_close / t_open rows of :func:`coupling.valve_closing.valve_times`."""
+    out = [[f"{r['opening']:g}", _num(r["supply_pa"], 1e3), _num(r["t_close_s"], 1e-3), _num(r["t_open_s"], 1e-3),
+            r["note"]] for r in rows]
+    return _write(Path(path), ["opening [-]", "P1 [kPa]", "t_close [ms]", "t_open [ms]", "note"], out,
+                  "pneumact valve times: t_close = inflation until R_liquid/R_open >= closed_ratio, "
+                  "t_open = deflation until it falls back below")

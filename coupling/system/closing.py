@@ -1,0 +1,160 @@
+"""The valve closes: liquid-channel resistance of the deformed membrane, closing pressures by
+definition, and the times to close and to reopen.
+
+Liquid resistance (issue 11). At every converged load the deformed top face of the membrane is
+sampled along lateral lines at stations s along the channel axis (the FEM's
+:meth:`fem.contact.ContactSystem.top_profiles`); each station's open cross-section, between that
+profile and the channel ceiling, is solved for fully developed Stokes flow
+(:func:`cfd_surrogate.liquid_section.section_flow`, half section with the symmetry plane) and
+the resistance of the valved length, the membrane's extent L along the axis, is
+
+    R_liquid = 2 ∫₀^{L/2} R'(s) ds          (R' = μ / ∫φ dA, trapezoidal over the stations),
+
+valid while the section varies slowly along the axis (lubrication along x). R_open is the same
+integral for the undeformed section, computed by the same solver, so R/R_open = 1 at zero load.
+
+Closing pressures (``closing.csv``), ΔP = P2 − P_l (the paper's Pa − Pl):
+
+- ``touch``: first contact (the FEM's bisection, :func:`fem.contact.touch_pressure`);
+- ``seal``: the first load step whose narrowest station has no open area; a rectangular channel
+  does not seal (its corners stay open): the leak area at the largest load is reported instead;
+- ``hydraulic``: R_liquid / R_open reaches ``closed_ratio`` (log R interpolated linearly in ΔP
+  between steps; a sealed step has R = ∞).
+
+Times. With the quasi-static membrane, the liquid resistance is a monotone function of the
+chamber pressure P2, so the valve is closed exactly while P2 ≥ P2_close = P_l + ΔP_hydraulic:
+``t_close`` is the first time an inflation transient reaches P2_close, ``t_open`` the first time a
+deflation transient falls below it (both ``None``, with the reason, where it does not happen).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfd_surrogate.liquid_section import ceiling_profile, line_resistance, section_flow
+
+__all__ = ["ChannelSpec", "ClosingPressures", "liquid_resistance", "open_resistance",
+           "closing_pressures", "crossing_time"]
+
+
+@dataclass(frozen=True)
+class ChannelSpec:
+    """The liquid channel over the membrane (SI): width, depth, ``"rectangular"|"rounded"``,
+    viscosity, the membrane's top face height tm and the valved length L (the membrane's extent
+    along the channel axis)."""
+
+    width_m: float
+    depth_m: float
+    profile: str
+    viscosity_pa_s: float
+    top_m: float
+    valved_length_m: float
+    n_stations: int = 9
+    n_lateral: int = 21
+
+    def stations_m(self) -> np.ndarray:
+        """Reference stations 0 … L/2 along the axis (quarter model)."""
+        return np.linspace(0.0, 0.5 * self.valved_length_m, self.n_stations)
+
+    def lateral_m(self) -> np.ndarray:
+        """Reference lateral samples 0 … w/2 (the symmetry plane to the side wall)."""
+        return np.linspace(0.0, 0.5 * self.width_m, self.n_lateral)
+
+    def ceiling_m(self, lateral_m: np.ndarray) -> np.ndarray:
+        return ceiling_profile(lateral_m, self.width_m, self.depth_m, self.profile, base_m=self.top_m)
+
+
+def liquid_resistance(spec: ChannelSpec, lateral_m: np.ndarray, height_m: np.ndarray
+                      ) -> tuple[float, float]:
+    """(R_liquid [Pa·s/m³], open area at the narrowest station [m²]) of the deformed top
+    surface sampled as ``lateral_m``, ``height_m`` of shape (stations, lateral)."""
+    rp, areas = [], []
+    for lat, z in zip(np.asarray(lateral_m), np.asarray(height_m)):
+        lat = lat - lat[0]  # the symmetry plane stays at 0 (u_y = 0 there); remove round-off
+        top = spec.ceiling_m(lat)
+        sec = section_flow(lat, z, top, symmetric=True, ny=2, nz=6)
+        rp.append(sec.resistance_per_length(spec.viscosity_pa_s))
+        areas.append(sec.open_area_m2)
+    r_half = line_resistance(spec.stations_m(), np.array(rp))
+    return 2.0 * r_half, float(min(areas))
+
+
+def open_resistance(spec: ChannelSpec) -> float:
+    """R_open: the undeformed section over the valved length, by the same solver [Pa·s/m³]."""
+    lat = spec.lateral_m()
+    flat = np.full((spec.n_stations, lat.size), spec.top_m)
+    return liquid_resistance(spec, np.tile(lat, (spec.n_stations, 1)), flat)[0]
+
+
+@dataclass(frozen=True)
+class ClosingPressures:
+    """ΔP = P2 − P_l of each closing definition [Pa] (``None``: not reached), with notes."""
+
+    touch_pa: float | None
+    seal_pa: float | None
+    hydraulic_pa: float | None
+    leak_area_m2: float | None
+    notes: dict
+
+
+def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_m2: np.ndarray | None,
+                      r_open: float | None, closed_ratio: float, touch_pa: float | None,
+                      liquid_pressure_pa: float, profile: str | None) -> ClosingPressures:
+    """The three closing definitions from the curve's columns (gas pressures ``dp_pa``, P2).
+
+    Reported as ΔP = P2 − P_l. ``r_liquid``/``open_area_m2`` are ``None`` for a plane (no
+    channel): then only ``touch`` is defined.
+    """
+    p = np.asarray(dp_pa, dtype=float)
+    notes: dict = {}
+    touch = None if touch_pa is None else float(touch_pa) - liquid_pressure_pa
+    if touch is None:
+        notes["touch"] = f"no contact up to P2 = {p[-1] / 1e3:.4g} kPa"
+    if r_liquid is None:
+        notes["seal"] = notes["hydraulic"] = "defined for a channel only"
+        return ClosingPressures(touch, None, None, None, notes)
+    area = np.asarray(open_area_m2, dtype=float)
+    seal = leak = None
+    closed = np.flatnonzero(area <= 0.0)
+    if closed.size:
+        seal = float(p[closed[0]]) - liquid_pressure_pa
+    else:
+        leak = float(area[-1])
+        notes["seal"] = (f"does not seal up to P2 = {p[-1] / 1e3:.4g} kPa: leak area {leak * 1e12:.4g} µm²"
+                         + (" (the corners of a rectangular channel stay open)" if profile == "rectangular" else ""))
+    ratio = np.asarray(r_liquid, dtype=float) / float(r_open)
+    hyd = None
+    above = np.flatnonzero(ratio >= closed_ratio)
+    if above.size:
+        i = int(above[0])
+        if i == 0:
+            hyd = float(p[0])
+        elif not math.isfinite(ratio[i]):
+            hyd = float(p[i])
+            notes["hydraulic"] = "reached at a sealed step (R = ∞): the step's pressure, an upper bound"
+        else:
+            l0, l1 = math.log(ratio[i - 1]), math.log(ratio[i])
+            hyd = float(p[i - 1] + (p[i] - p[i - 1]) * (math.log(closed_ratio) - l0) / (l1 - l0))
+        hyd -= liquid_pressure_pa
+    else:
+        notes["hydraulic"] = (f"R/R_open reaches {np.nanmax(ratio[np.isfinite(ratio)]):.4g} < {closed_ratio:g} "
+                              f"up to P2 = {p[-1] / 1e3:.4g} kPa")
+    return ClosingPressures(touch, seal, hyd, leak, notes)
+
+
+def crossing_time(t_s: np.ndarray, p2_pa: np.ndarray, level_pa: float, direction: str) -> float | None:
+    """First time P2(t) reaches ``level_pa`` (inflation: from below; deflation: from above),
+    linear between samples; ``None`` if it does not."""
+    t = np.asarray(t_s, dtype=float)
+    p = np.asarray(p2_pa, dtype=float)
+    hit = p >= level_pa if direction == "inflate" else p <= level_pa
+    idx = np.flatnonzero(hit)
+    if not idx.size:
+        return None
+    i = int(idx[0])
+    if i == 0:
+        return float(t[0])
+    return float(t[i - 1] + (t[i] - t[i - 1]) * (level_pa - p[i - 1]) / (p[i] - p[i - 1]))

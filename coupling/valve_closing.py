@@ -1,0 +1,146 @@
+"""The valve-closing part of ``pneumact run`` (issue 11): the FEM sweep with contact and the
+liquid pressure, R_liquid at every converged step, the closing pressures and the times to close
+and to reopen.
+
+- :func:`solve_with_contact` replaces the free sweep of :mod:`coupling.pipeline` when the design
+  has a liquid side: it builds the :class:`fem.contact.ContactSystem` (ceiling and P_l of
+  :func:`coupling.build.liquid_side_of`), sweeps the gas pressure P2 with
+  :func:`fem.contact.sweep_contact`, adds to the curve's diagnostics the contact area, the
+  largest contact pressure and penetration, and for a channel the open area at the narrowest
+  station and R_liquid (:mod:`coupling.system.closing`), and records the touch pressure
+  (:func:`fem.contact.touch_pressure`) and R_open in the provenance. A contact failure is a
+  diverged step: the converged steps are kept.
+- :func:`closing_of` and :func:`valve_times` read the closing pressures and the times back from
+  the curve and the response study.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from coupling.build import LiquidSide, liquid_side_of
+from coupling.design import Design
+from coupling.system.closing import (ChannelSpec, ClosingPressures, closing_pressures, crossing_time,
+                                     liquid_resistance, open_resistance)
+
+__all__ = ["channel_spec_of", "solve_with_contact", "closing_of", "valve_times"]
+
+#: Diagnostics the contact sweep adds to the membrane curve (SI; membrane.csv converts them).
+CONTACT_COLUMNS = ("contact_area_m2", "contact_pressure_max_pa", "penetration_max_m")
+CHANNEL_COLUMNS = ("open_area_m2", "R_liquid_pa_s_per_m3")
+
+
+def channel_spec_of(side: LiquidSide) -> ChannelSpec | None:
+    """The :class:`coupling.system.closing.ChannelSpec` of a channel liquid side (else None)."""
+    if side is None or side.kind != "channel":
+        return None
+    return ChannelSpec(width_m=side.width_m, depth_m=side.depth_m, profile=side.profile,
+                       viscosity_pa_s=side.viscosity_pa_s, top_m=side.top_m,
+                       valved_length_m=side.valved_length_m)
+
+
+def _surface(side: LiquidSide):
+    from fem.contact import ChannelCeiling, Plane  # heavy (scikit-fem)
+
+    if side.kind == "plane":
+        return Plane(top_m=side.top_m, depth_m=side.depth_m)
+    return ChannelCeiling(top_m=side.top_m, depth_m=side.depth_m, width_m=side.width_m,
+                          direction=side.direction, profile=side.profile)
+
+
+def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=None, provenance=None):
+    """The contact sweep of the design's membrane: ``(curve, sweep_result)``.
+
+    Raises :class:`fem.newton.LoadStepDidNotConverge` (a :class:`fem.contact.ContactFailure` for
+    a penetration beyond the bound) with ``partial_result`` = the :class:`fem.sweep.SweepResult`
+    of the converged steps with the same extra columns, or ``None``.
+    """
+    from fem.contact import ContactSystem, sweep_contact, touch_pressure  # heavy (scikit-fem)
+    from fem.newton import LoadStepDidNotConverge
+
+    side = liquid_side_of(design)
+    spec = channel_spec_of(side)
+    system = ContactSystem(mm, material, surface=_surface(side), liquid_pressure_pa=side.pressure_pa)
+    r_open = open_resistance(spec) if spec is not None else None
+    extra: dict[str, list] = {k: [] for k in CONTACT_COLUMNS + (CHANNEL_COLUMNS if spec else ())}
+
+    def record(point):
+        st = system.contact_state(point.state, point.dp_pa)
+        extra["contact_area_m2"].append(st.contact_area_m2)
+        extra["contact_pressure_max_pa"].append(st.contact_pressure_max_pa)
+        extra["penetration_max_m"].append(st.penetration_max_m)
+        if spec is not None:
+            lat, z = system.top_profiles(point.state, spec.stations_m(), spec.lateral_m(), side.direction)
+            r, area = liquid_resistance(spec, lat, z)
+            extra["R_liquid_pa_s_per_m3"].append(r)
+            extra["open_area_m2"].append(area)
+        if on_step is not None:
+            on_step(point)
+        if progress is not None:
+            progress(point.dp_pa)
+
+    prov = {**dict(provenance or {}), "liquid": dataclasses.asdict(side),
+            "R_open_pa_s_per_m3": r_open}
+
+    def finish(result):
+        n = len(result.sweep.points)
+        diags = {**result.sweep.curve.diagnostics, **{k: v[:n] for k, v in extra.items()}}
+        touch = touch_pressure(system, result) if any(s.penetration_max_m > 0 for s in result.states) else None
+        curve = dataclasses.replace(result.sweep.curve, diagnostics=diags,
+                                    provenance={**result.sweep.curve.provenance, **prov, "touch_pa": touch})
+        return curve, dataclasses.replace(result.sweep, curve=curve)
+
+    try:
+        result = sweep_contact(system, design.fem.dp_max_pa, design.fem.dp_step_pa, on_step=record)
+    except LoadStepDidNotConverge as exc:
+        part = getattr(exc, "partial_result", None)
+        exc.partial_result = finish(part)[1] if part is not None else None
+        raise
+    return finish(result)
+
+
+def closing_of(design: Design, curve) -> ClosingPressures | None:
+    """The closing pressures of a contact curve (``None`` without a liquid side)."""
+    side = liquid_side_of(design)
+    if side is None:
+        return None
+    d = curve.diagnostics
+    chan = "R_liquid_pa_s_per_m3" in d
+    return closing_pressures(curve.dp_pa, d["R_liquid_pa_s_per_m3"] if chan else None,
+                             d["open_area_m2"] if chan else None, curve.provenance.get("R_open_pa_s_per_m3"),
+                             side.closed_ratio, curve.provenance.get("touch_pa"), side.pressure_pa,
+                             side.profile if side.kind == "channel" else None)
+
+
+def valve_times(design: Design, closing: ClosingPressures | None, study) -> list[dict]:
+    """t_close (inflation) and t_open (deflation) of every opening × supply of the response
+    study: the first time P2(t) passes P2_close = P_l + ΔP_hydraulic (:mod:`coupling.system.closing`).
+    Rows ``{opening, supply_pa, t_close_s, t_open_s, note}``; times ``None`` with the note where
+    the valve does not close."""
+    side = liquid_side_of(design)
+    rows = []
+    if side is None or closing is None:
+        return rows
+    level = None if closing.hydraulic_pa is None else side.pressure_pa + closing.hydraulic_pa
+    for case in study.cases:
+        if case.direction != "inflate":
+            continue
+        row = {"opening": case.opening, "supply_pa": case.supply_pa, "t_close_s": None, "t_open_s": None, "note": ""}
+        if level is None:
+            row["note"] = "the valve does not close within the FEM range (closing.csv)"
+        elif case.supply_pa <= level:
+            row["note"] = (f"does not close: supply {case.supply_pa / 1e3:.4g} kPa ≤ P2_close "
+                           f"{level / 1e3:.4g} kPa" + (" (Pl ≥ supply)" if side.pressure_pa >= case.supply_pa else ""))
+        else:
+            tr = case.transient
+            row["t_close_s"] = crossing_time(tr.t_s, tr.p2_gauge_pa, level, "inflate")
+            try:
+                down = study.case(case.opening, case.supply_pa, "deflate").transient
+            except (KeyError, ValueError):
+                down = None
+            if down is not None:
+                row["t_open_s"] = crossing_time(down.t_s, down.p2_gauge_pa, level, "deflate")
+            if row["t_close_s"] is None:
+                row["note"] = "not closed within the simulated time"
+        rows.append(row)
+    return rows
