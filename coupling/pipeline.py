@@ -36,7 +36,7 @@ from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_
 from coupling.files.cache import curve_cache_path, load_curve, save_curve
 from coupling.files.gci import load_gci
 from coupling.files.membrane import write_membrane_outputs
-from coupling.files.response import write_response_outputs
+from coupling.files.response import RESPONSE_CSV, write_response_csv, write_response_outputs
 from coupling.files.tables import write_csv
 from coupling.files.valve import write_valve_outputs
 from coupling.options import ProgressFactory, null_progress
@@ -46,7 +46,7 @@ from coupling.plots.picture import render_deformed_membrane
 from coupling.plots.response import response_figures
 from coupling.plots.valve import valve_figures
 from coupling.system.response import ResponseStudy, run_response_study
-from coupling.valve_closing import closing_of, solve_with_contact, valve_times
+from coupling.valve_closing import closing_of, closing_section, solve_with_contact, valve_times
 from coupling.files.closing import write_closing_csv, write_valve_times_csv
 from fem.curve import MembraneCurve
 from fem.mesh import build_mesh
@@ -309,13 +309,16 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, *,
     return study, paths
 
 
-def closing_stage(design: Design, out_dir: Path, curve, study) -> dict:
-    """closing.csv (touch / seal / hydraulic closing pressures) and valve_times.csv (t_close,
-    t_open per opening and supply) of a design with a liquid side."""
+def closing_stage(design: Design, out_dir: Path, curve, study) -> tuple[dict, str]:
+    """closing.csv (touch / seal / hydraulic closing pressures), valve_times.csv and response.csv
+    with t_close / t_open per opening and supply, of a design with a liquid side; returns the
+    paths and the summary's "Valve closing" section."""
     closing = closing_of(design, curve)
     rows = valve_times(design, closing, study)
-    return {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa),
-            "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows)}
+    paths = {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa),
+             "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows),
+             "response_csv": write_response_csv(study, out_dir / RESPONSE_CSV, valve_times=rows)}
+    return paths, closing_section(design, curve, closing, rows)
 
 
 @dataclass
@@ -376,9 +379,13 @@ def run(design: Design, out_dir: Path, *, cache_dir: Path | None = Path("meshes"
     res.response, paths = stage("response", lambda: response_stage(
         design, out_dir, inputs, progress_factory=progress_factory, figures=figures))
     res.paths.update(paths)
+    sections: tuple[str, ...] = ()
     if design.liquid.kind != "none" and curve is not None:
-        res.paths.update(stage("closing", lambda: closing_stage(design, out_dir, curve, res.response)))
-    res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci))
+        paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response))
+        res.paths.update(paths)
+        sections = (section,)
+    res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
+                                                                  sections=sections))
     _write_run_json(res, design, time.perf_counter() - t_start)
     res.paths["run_json"] = out_dir / "run.json"
     return res

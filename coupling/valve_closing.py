@@ -23,7 +23,7 @@ from coupling.design import Design
 from coupling.system.closing import (ChannelSpec, ClosingPressures, closing_pressures, crossing_time,
                                      liquid_resistance, open_resistance)
 
-__all__ = ["channel_spec_of", "solve_with_contact", "closing_of", "valve_times"]
+__all__ = ["channel_spec_of", "solve_with_contact", "closing_of", "valve_times", "closing_section"]
 
 #: Diagnostics the contact sweep adds to the membrane curve (SI; membrane.csv converts them).
 CONTACT_COLUMNS = ("contact_area_m2", "contact_pressure_max_pa", "penetration_max_m")
@@ -144,3 +144,35 @@ def valve_times(design: Design, closing: ClosingPressures | None, study) -> list
                 row["note"] = "not closed within the simulated time"
         rows.append(row)
     return rows
+
+
+def _kpa(x) -> str:
+    return "—" if x is None else f"{x / 1e3:.4g} kPa"
+
+
+def closing_section(design: Design, curve, closing: ClosingPressures, rows: list[dict]) -> str:
+    """The "Valve closing" section of summary.md (Markdown)."""
+    side = liquid_side_of(design)
+    d = curve.diagnostics
+    lines = ["## Valve closing", "",
+             f"Liquid side: {side.kind}" + (f" {side.profile} channel {side.width_m * 1e6:.4g} µm wide along "
+                                            f"{side.direction}" if side.kind == "channel" else "")
+             + f", depth {side.depth_m * 1e6:.4g} µm, Pl = {side.pressure_pa / 1e3:.4g} kPa; support "
+             f"{design.membrane.support}; mesh level {design.fem.level}. ΔP = P2 − Pl.", "",
+             "| definition | ΔP | note |", "|---|---|---|"]
+    for name, v in (("touch", closing.touch_pa), ("seal", closing.seal_pa), ("hydraulic", closing.hydraulic_pa)):
+        lines.append(f"| {name} | {_kpa(v)} | {closing.notes.get(name, '')} |")
+    if closing.leak_area_m2 is not None:
+        lines += ["", f"Leak area at the largest load ({curve.dp_max_pa / 1e3:.4g} kPa): "
+                      f"{closing.leak_area_m2 * 1e12:.4g} µm²."]
+    pen = float(max(d["penetration_max_m"])) if "penetration_max_m" in d else 0.0
+    lines += ["", f"Largest penetration of the ceiling over the sweep: {pen * 1e6:.3g} µm "
+                  f"({100 * pen / side.depth_m:.2g} % of the depth; bound 0.5 %). No GCI of the closing "
+                  "pressures yet (no convergence study with contact)."]
+    if rows:
+        lines += ["", "| opening | P1 | t_close | t_open | note |", "|---|---|---|---|---|"]
+        for r in rows:
+            tc = "—" if r["t_close_s"] is None else f"{r['t_close_s'] * 1e3:.4g} ms"
+            to = "—" if r["t_open_s"] is None else f"{r['t_open_s'] * 1e3:.4g} ms"
+            lines.append(f"| {r['opening']:g} | {r['supply_pa'] / 1e3:.4g} kPa | {tc} | {to} | {r['note']} |")
+    return "\n".join(lines) + "\n"

@@ -50,12 +50,24 @@ def write_transients_csv(study, path) -> Path:
                      comment=f"pneumact transients; {study.description}")
 
 
-def write_response_csv(study, path) -> Path:
-    """One row per opening, supply and direction (module docstring)."""
+def write_response_csv(study, path, valve_times=None) -> Path:
+    """One row per opening, supply and direction (module docstring).
+
+    ``valve_times`` (a valve with a liquid side, issue 11): rows of
+    :func:`coupling.valve_closing.valve_times`; adds ``t_close [ms]`` (inflation rows: until
+    R_liquid/R_open reaches the closed ratio) and ``t_open [ms]`` (deflation rows: until it falls
+    back below), empty with the reason in the note where the valve does not close."""
     names = ("opening", "P1", "direction", "T63", "t90", "t97", "t_target", "target_delta", "target_dP", "Rw",
              "model", "note")
+    if valve_times is not None:
+        names = names[:-2] + ("t_close", "t_open") + names[-2:]
+        vt = {(r["opening"], r["supply_pa"]): r for r in valve_times}
     cols = {k: [] for k in names}
     for c in study.cases:
+        if valve_times is not None:
+            r = vt.get((c.opening, c.supply_pa), {})
+            cols["t_close"].append(r.get("t_close_s") if c.direction == "inflate" else None)
+            cols["t_open"].append(r.get("t_open_s") if c.direction == "deflate" else None)
         rt = c.times
         cols["opening"].append(c.opening)
         cols["P1"].append(c.supply_pa)
@@ -76,9 +88,13 @@ def write_response_csv(study, path) -> Path:
         cols["target_delta"].append(rt.target_deflection_m)
         cols["target_dP"].append(rt.target_dp_pa)
         cols["model"].append(rt.model)
-        cols["note"].append("; ".join(f"{k}: {v}" for k, v in rt.reasons.items()))
+        note = "; ".join(f"{k}: {v}" for k, v in rt.reasons.items())
+        if valve_times is not None and vt.get((c.opening, c.supply_pa), {}).get("note"):
+            note = "; ".join(x for x in (note, f"valve: {vt[(c.opening, c.supply_pa)]['note']}") if x)
+        cols["note"].append(note)
     units = {"opening": "-", "P1": "kPa", "direction": "", "T63": "ms", "t90": "ms", "t97": "ms", "t_target": "ms",
-             "target_delta": "µm", "target_dP": "kPa", "Rw": "Pa·s/m³", "model": "", "note": ""}
+             "target_delta": "µm", "target_dP": "kPa", "Rw": "Pa·s/m³", "model": "", "note": "",
+             "t_close": "ms", "t_open": "ms"}
     return write_csv(path, {k: (units[k], cols[k]) for k in names},
                      comment=f"pneumact response times (empty cell = not reached, see note); {study.description}")
 

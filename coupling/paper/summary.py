@@ -147,9 +147,11 @@ def render_summary(*, design_name: str, headline, attribution_rows, findings: Se
     return "\n".join(lines) + "\n"
 
 
-def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = None) -> Path:
+def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = None,
+                  sections: tuple[str, ...] = ()) -> Path:
     """summary.md: the paper preset beside this design (physical default unless the design is
-    the paper preset itself), attribution, and the findings of physics.md §5."""
+    the paper preset itself), attribution, and the findings of physics.md §5; ``sections``
+    (Markdown, e.g. the valve-closing section of :mod:`coupling.valve_closing`) are appended."""
     paper = preset("paper")
     physical = design if design.preset == "physical" else dataclasses.replace(design, preset="physical")
     if physical.system.membrane_law == "fem" and curve is None:
@@ -180,4 +182,6 @@ def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = No
         findings=check_paper(Evidence(physical, ri_eq2, ri_paper, fem_law, scen.respond)),
         notes=notes,
     )
+    for sec in sections:
+        text = text.rstrip("\n") + "\n\n" + sec.strip("\n") + "\n"
     return atomic_write_text(out_dir / "summary.md", text)
