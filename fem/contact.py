@@ -407,14 +407,16 @@ def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
 
 def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *, solver: str = "auto",
                   rtol: float = 1e-6, max_iterations: int = 30, max_cutbacks: int = 6,
-                  reuse_factorization: bool = True,
+                  reuse_factorization: bool = True, max_uzawa: int = 8,
                   predictor_order: int = 2, on_step=None, provenance: dict | None = None) -> ContactSweep:
     """Pressure sweep 0 → ``dp_max_pa`` of a :class:`ContactSystem` (the measures of
     :func:`fem.sweep.sweep_membrane` plus a :class:`ContactState` per converged step).
 
-    After every converged step the contact pressures become the multipliers of the next
-    (:meth:`ContactSystem.update_multipliers`, augmented Lagrangian with one Uzawa update per
-    load step), and the step's penetration is checked (:func:`check_penetration`).
+    After every converged step the contact pressures become the multipliers
+    (:meth:`ContactSystem.update_multipliers`, augmented Lagrangian); while the penetration is
+    above half the bound the step is re-solved at the same load with the updated multipliers (at
+    most ``max_uzawa`` Uzawa iterations), then its penetration is checked
+    (:func:`check_penetration`) and the multipliers carried to the next step.
 
     Raises
     ------
@@ -440,6 +442,19 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
     def record(step) -> None:
         st = system.contact_state(step.x, step.dp_pa)
         last = (points[-1].dp_pa, points[-1].state) if points else None
+        h = system.surface.depth_m if system.surface is not None else 0.0
+        for _ in range(max_uzawa):
+            # augmented Lagrangian at this load: λ ← p_c and re-solve while the penetration is
+            # above half the bound (the step's state is updated in place for the predictor)
+            if system.surface is None or st.penetration_max_m <= 0.5 * system.penetration_bound * h:
+                break
+            system.update_multipliers(step.x, step.dp_pa)
+            res = newton_solve(system, step.x, step.dp_pa, rtol=rtol, max_iterations=max_iterations)
+            if not res.converged:
+                break  # keep the last converged state; the bound check below decides
+            step.x[:] = res.x
+            step.iterations += res.iterations
+            st = system.contact_state(step.x, step.dp_pa)
         try:
             check_penetration(system, st, step.dp_pa, None, last)
         except ContactFailure as failure:

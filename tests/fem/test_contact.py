@@ -134,7 +134,7 @@ def test_contact_failure_is_reported_with_the_converged_steps(level0):
     S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h), penetration_target=2e-3,
                       penetration_bound=2e-3)
     with pytest.raises(ContactFailure, match="contact failure: penetration") as info:
-        sweep_contact(S, 14e3, 2e3)
+        sweep_contact(S, 14e3, 2e3, max_uzawa=0)  # the pure penalty: no re-solve at the same load
     exc = info.value
     assert "\n" not in str(exc)
     part = exc.partial_result
