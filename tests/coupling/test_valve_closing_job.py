@@ -35,3 +35,30 @@ def test_contact_columns_and_closing_table(run_dir):
     r = tables.read_csv(run_dir / "response.csv")
     assert r["t_close"][0] == "ms" and r["t_open"][0] == "ms"
     assert "## Valve closing" in (run_dir / "summary.md").read_text(encoding="utf-8")
+
+
+def test_valve_times_and_a_liquid_pressure_above_every_supply():
+    """t_close / t_open are the crossings of P2_close = Pl + ΔP_hydraulic; with Pl ≥ a supply
+    the valve never closes there: said so in the note, not an error."""
+    from types import SimpleNamespace
+
+    from coupling.design import design_from_mapping
+    from coupling.system.closing import ClosingPressures
+    from coupling.valve_closing import valve_times
+
+    t = np.linspace(0.0, 1e-2, 101)
+    up = SimpleNamespace(t_s=t, p2_gauge_pa=60e3 * (1 - np.exp(-t / 2e-3)))
+    down = SimpleNamespace(t_s=t, p2_gauge_pa=60e3 * np.exp(-t / 2e-3))
+    cases = [SimpleNamespace(opening=1.0, supply_pa=60e3, direction="inflate", transient=up),
+             SimpleNamespace(opening=1.0, supply_pa=60e3, direction="deflate", transient=down),
+             SimpleNamespace(opening=1.0, supply_pa=20e3, direction="inflate", transient=up)]
+    study = SimpleNamespace(cases=cases, case=lambda s, p, d: next(
+        c for c in cases if (c.opening, c.supply_pa, c.direction) == (s, p, d)))
+    design = design_from_mapping({"liquid": {"kind": "channel", "pressure_kpa": 25}})
+    closing = ClosingPressures(touch_pa=5e3, seal_pa=None, hydraulic_pa=5e3, leak_area_m2=None, notes={})
+    rows = valve_times(design, closing, study)  # P2_close = 30 kPa: half of the 60 kPa step
+    r60 = next(r for r in rows if r["supply_pa"] == 60e3)
+    assert r60["t_close_s"] == pytest.approx(2e-3 * np.log(2), rel=2e-3)
+    assert r60["t_open_s"] == pytest.approx(2e-3 * np.log(2), rel=2e-3)
+    r20 = next(r for r in rows if r["supply_pa"] == 20e3)
+    assert r20["t_close_s"] is None and "Pl ≥ supply" in r20["note"]
