@@ -22,7 +22,8 @@ from coupling.system.tbc import simulate_transient
 
 ROOT = Path(__file__).resolve().parents[3]
 NOCACHE = RunOptions(cache_dir=None)
-EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
+# the network files among the examples (examples/ also holds design files, e.g. issue 11's valves)
+EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[network]" in p.read_text(encoding="utf-8"))
 
 
 def _one_actuator(on_ms=(0.0,), off_ms=(), t_end_ms=0.0):
