@@ -14,9 +14,9 @@ import time
 
 import numpy as np
 
-from fem.convergence import convergence_study
+from fem.convergence import study_from_values
 from fem.material import NeoHooke
-from fem.mesh import MembraneGeometry
+from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
 
 
 def main(argv=None) -> None:
@@ -30,9 +30,30 @@ def main(argv=None) -> None:
     levels = tuple(int(v) for v in args.levels.split(","))
     geom = MembraneGeometry(support="bonded", margin_m=args.margin_um * 1e-6)
     mat = NeoHooke.from_young_poisson(0.75e6, 0.499)
+    from fem.newton import LoadStepDidNotConverge  # heavy
+    from fem.sweep import sweep_membrane
+
     t0 = time.perf_counter()
-    res = convergence_study(geom, mat, levels, dp_max_pa=args.dp_max_kpa * 1e3,
-                            dp_step_pa=args.dp_step_kpa * 1e3, cache_dir=args.cache)
+    curves, seconds, stats = {}, {}, []
+    for k in levels:
+        t1 = time.perf_counter()
+        mm = build_mesh(geom, MeshSettings(level=k), cache_dir=args.cache)
+        try:
+            curves[k] = sweep_membrane(mm, mat, dp_max_pa=args.dp_max_kpa * 1e3,
+                                       dp_step_pa=args.dp_step_kpa * 1e3).curve
+        except LoadStepDidNotConverge as exc:
+            print(f"level {k}: {exc}")
+            curves[k] = exc.partial_result.curve
+        seconds[k] = time.perf_counter() - t1
+        stats.append((mm.stats["n_tets"], mm.stats["n_dofs_p2"], mm.stats["h_rep_m"]))
+    reached = min(c.dp_max_pa for c in curves.values())
+    common = np.array([p for p in curves[levels[0]].dp_pa
+                       if p <= reached + 1e-6 and all(np.any(np.isclose(c.dp_pa, p)) for c in curves.values())])
+    at = lambda c, arr: np.array([arr[np.argmin(np.abs(c.dp_pa - p))] for p in common])  # noqa: E731
+    res = study_from_values(levels, n_tets=[s[0] for s in stats], h_rep_m=[s[2] for s in stats], dp_pa=common,
+                            delta_max_m=[at(curves[k], curves[k].delta_max_m) for k in levels],
+                            volume_m3=[at(curves[k], curves[k].swept_volume_m3) for k in levels],
+                            n_dofs=[s[1] for s in stats], curves=curves, seconds=seconds)
     print(f"bonded support, margin {args.margin_um:g} µm; cores {os.cpu_count()}, "
           f"load average {os.getloadavg()[0]:.2f}; {time.perf_counter() - t0:.0f} s")
     for k in levels:
