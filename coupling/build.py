@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from cfd_surrogate.calibration import calibrate_valve
 from cfd_surrogate.channel import RI_PAPER_PA_S_PER_M3, channel_resistance
 from cfd_surrogate.gas import Gas
@@ -202,6 +204,21 @@ def gci_key(design: Design) -> str:
     return with_changes(design, "fem", level=0).fem_key()
 
 
+def law_curve(design: Design, curve: "MembraneCurve") -> "MembraneCurve":
+    """The curve the compliance law reads. With a liquid side, δmax and V are held by the
+    ceiling once the membrane touches: within the penetration bound they may stall or dip by
+    round-off of the contact solve, so the law takes their running maxima, made strictly
+    increasing by 1e-12 of the final value per step (far below the FEM's accuracy)."""
+    if design.liquid.kind == "none":
+        return curve
+    def mono(a):
+        a = np.maximum.accumulate(np.asarray(a, dtype=float))
+        return a + np.arange(a.size) * 1e-12 * max(abs(float(a[-1])), 1e-30)
+    top = None if curve.delta_max_top_m is None else mono(curve.delta_max_top_m)
+    return dataclasses.replace(curve, delta_max_m=mono(curve.delta_max_m), swept_volume_m3=mono(curve.swept_volume_m3),
+                               delta_max_top_m=top)
+
+
 def membrane_law_of(design: Design, curve: "MembraneCurve | None" = None) -> compliance.MembraneLaw:
     """The membrane compliance law named by ``system.membrane_law`` (a law name, or the path
     of a membrane-curve CSV read with :func:`coupling.files.membrane.read_membrane_csv`)."""
@@ -210,7 +227,7 @@ def membrane_law_of(design: Design, curve: "MembraneCurve | None" = None) -> com
     if law == "fem":
         if curve is None:
             raise ValueError("`system.membrane_law` = \"fem\" needs the FEM curve (run the membrane stage)")
-        return compliance.FemCurveLaw(curve)
+        return compliance.FemCurveLaw(law_curve(design, curve))
     if law == "analytic":
         return compliance.AnalyticLaw(length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m,
                                       young_pa=mat.young_pa, poisson=design.system.plane_strain_poisson,

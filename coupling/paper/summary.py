@@ -14,7 +14,7 @@ import dataclasses
 from pathlib import Path
 from typing import Sequence
 
-from coupling.build import channel_resistance_of, membrane_law_of
+from coupling.build import channel_resistance_of, law_curve, membrane_law_of
 from coupling.design import PAPER_ASSUMPTIONS, Design, preset, with_changes
 from coupling.files._atomic import atomic_write_text
 from coupling.paper.findings import Evidence, Finding, check_paper
@@ -58,7 +58,7 @@ def headline_rows(scen, *, ri_paper: float, ri_eq2: float) -> list[tuple[str, st
     phys, paper = scen.physical, scen.paper
     m = phys.membrane
     target = phys.operation.target_deflection_m
-    fem_law = cp.FemCurveLaw(scen.curve) if scen.curve is not None else None
+    fem_law = cp.FemCurveLaw(law_curve(phys, scen.curve)) if scen.curve is not None else None
     dp_fem = cp.dp_for_delta_max_pa(fem_law, target) if fem_law is not None else None
     dp_fit = target / cp.LINEAR_FIT_M_PER_PA
     ep_paper = cp.plane_strain_modulus_pa(paper.material.young_pa, paper.system.plane_strain_poisson, "paper")
