@@ -34,7 +34,8 @@ from coupling.system import compliance
 from coupling.system.flow import FlowFamily
 from coupling.system.model import SystemModel
 from fem.curve import MembraneCurve, pressure_targets
-from fem.material import NeoHooke
+from fem.material import DecoupledMaterial, NeoHooke
+from fem.material_laws import make_material
 from fem.mesh import MembraneGeometry, MeshSettings, cache_key
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -45,6 +46,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "FEM_CACHE_VERSION",
     "ValveStage",
+    "material_of",
     "fem_inputs",
     "LiquidSide",
     "liquid_side_of",
@@ -97,9 +99,27 @@ class ValveStage:
 # membrane
 
 
-def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, NeoHooke]:
-    """(MembraneGeometry, MeshSettings, NeoHooke) of the design: the support of ``[membrane]``
-    and the liquid footprint of ``[liquid]`` (plane: the chamber's; channel: the channel's)."""
+def material_of(design: Design) -> DecoupledMaterial:
+    """The FEM material of ``[material]``: neo-Hookean from E and ν (as before), or the law of
+    :mod:`fem.material_laws` with its coefficients and κ from its small-strain μ and ν."""
+    m = design.material
+    if m.law == "neo_hookean":
+        return NeoHooke.from_young_poisson(m.young_pa, m.poisson)
+    if m.law == "mooney_rivlin":
+        coeffs = {"c10_pa": m.c10_pa, "c01_pa": m.c01_pa}
+    elif m.law == "yeoh":
+        coeffs = {"c10_pa": m.c10_pa, "c20_pa": m.c20_pa, "c30_pa": m.c30_pa}
+    elif m.law == "gent":
+        coeffs = {"mu_pa": m.mu_pa, "jm": m.jm}
+    else:
+        coeffs = {"mu_terms_pa": tuple(m.mu_pa), "alpha": tuple(m.alpha)}
+    return make_material(m.law, m.poisson, **coeffs)
+
+
+def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, DecoupledMaterial]:
+    """(MembraneGeometry, MeshSettings, material) of the design (:func:`material_of`): the
+    support of ``[membrane]`` and the liquid footprint of ``[liquid]`` (plane: the chamber's;
+    channel: the channel's)."""
     m, liq = design.membrane, design.liquid
     footprint = {"none": "none", "plane": "chamber", "channel": "channel"}[liq.kind]
     geometry = MembraneGeometry(
@@ -107,8 +127,7 @@ def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, NeoHooke
         margin_m=m.margin_or_default_m if m.support == "bonded" else 0.0, liquid=footprint,
         liquid_width_m=liq.width_m if liq.kind == "channel" else None, liquid_direction=liq.direction)
     settings = MeshSettings(level=design.fem.level)
-    material = NeoHooke.from_young_poisson(design.material.young_pa, design.material.poisson)
-    return geometry, settings, material
+    return geometry, settings, material_of(design)
 
 
 def fem_cache_key(design: Design) -> str:
@@ -124,6 +143,7 @@ def fem_cache_key(design: Design) -> str:
     t = m.thickness_m
     payload = {section: {k: v for k, v in dataclasses.asdict(getattr(design, section)).items()
                          if k not in _SCALED_OUT[section]} for section in _SCALED_OUT}
+    payload["material"] = _dimensionless_material(payload["material"], design.material.young_pa)
     payload["shape"] = {"length_over_thickness": f"{m.length_m / t:.12g}", "width_over_thickness": f"{m.width_m / t:.12g}"}
     geometry, settings, _ = fem_inputs(design)
     unit = MembraneGeometry(length_m=float(f"{_REF_THICKNESS_M * m.length_m / t:.12g}"),
@@ -132,6 +152,22 @@ def fem_cache_key(design: Design) -> str:
     payload["version"] = FEM_CACHE_VERSION
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _dimensionless_material(fields: dict, young_pa: float) -> dict:
+    """The material part of the dimensionless key: a law's coefficients in Pa relative to E (its
+    small-strain E for the laws other than neo-Hookean, :class:`coupling.design.MaterialSpec`),
+    since the exact modulus scaling maps designs that differ by a common factor onto one solve;
+    the band (no FEM input), unused coefficients and the default law are left out, so that
+    neo-Hookean keys are those of designs without a ``law`` key."""
+    out = {}
+    for k, v in fields.items():
+        if v is None or k == "young_band" or (k == "law" and v == "neo_hookean"):
+            continue
+        if k.endswith("_pa"):
+            v = [f"{x / young_pa:.12g}" for x in v] if isinstance(v, (tuple, list)) else f"{v / young_pa:.12g}"
+        out[k] = v
+    return out
 
 
 def fem_state_key(design: Design) -> str:

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import meshio
 
+from coupling.band import BandResult, ModulusBand, band_columns, band_studies, fem_design_for_band, modulus_band
 from coupling.build import (ValveStage, curve_for_design, dimensionless_curve, fem_cache_key, fem_inputs, fem_state_key,
                             gci_key, system_inputs, valve_of, valve_variant)
 from coupling.design import Design, design_toml
@@ -42,6 +43,7 @@ from coupling.files.tables import write_csv
 from coupling.files.valve import write_valve_outputs
 from coupling.options import RunOptions
 from coupling.paper.summary import write_summary
+from coupling.plots.material import MATERIAL_FIGURES, plot_membrane_band, plot_response_band
 from coupling.plots.membrane import membrane_figures
 from coupling.plots.picture import render_deformed_membrane
 from coupling.plots.response import response_figures
@@ -218,6 +220,7 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
                   "mesh_stats": {k: v for k, v in mm.stats.items() if k != "cache_hit"},
                   "element": "P2/P1 Taylor-Hood (mixed u-p)", "load": design.fem.load,
                   "young_pa": design.material.young_pa, "poisson": design.material.poisson,
+                  "material_law": design.material.law, "shear_modulus_pa": design.material.shear_modulus_pa,
                   "versions": versions()}
     points = []
 
@@ -322,6 +325,15 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
     return study, paths
 
 
+def _valve_time_columns(study, rows: list[dict]) -> dict:
+    """response.csv's ``t_close [ms]`` (inflation rows) and ``t_open [ms]`` (deflation rows)."""
+    vt = {(r["opening"], r["supply_pa"]): r for r in rows}
+    return {"t_close": ("ms", [vt.get((c.opening, c.supply_pa), {}).get("t_close_s") if c.direction == "inflate"
+                                else None for c in study.cases]),
+            "t_open": ("ms", [vt.get((c.opening, c.supply_pa), {}).get("t_open_s") if c.direction == "deflate"
+                               else None for c in study.cases])}
+
+
 def closing_stage(design: Design, out_dir: Path, curve, study) -> tuple[dict, str]:
     """closing.csv (touch / seal / hydraulic closing pressures), valve_times.csv and response.csv
     with t_close / t_open per opening and supply, of a design with a liquid side; returns the
@@ -330,8 +342,28 @@ def closing_stage(design: Design, out_dir: Path, curve, study) -> tuple[dict, st
     rows = valve_times(design, closing, study)
     paths = {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa),
              "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows),
-             "response_csv": write_response_csv(study, out_dir / RESPONSE_CSV, valve_times=rows)}
+             "response_csv": write_response_csv(study, out_dir / RESPONSE_CSV, _valve_time_columns(study, rows))}
     return paths, closing_section(design, curve, closing, rows)
+
+
+def band_stage(design: Design, out_dir: Path | None, curve: MembraneCurve, valve: ValveStage,
+               study: ResponseStudy, band: ModulusBand, options: RunOptions = RunOptions()) -> BandResult:
+    """The material band (:mod:`coupling.band`): the curves at both ends of ``band`` by exact
+    scaling of ``curve`` (no FEM solve), the response study on each, response.csv rewritten
+    with the band columns, and the shaded-band figures."""
+    n = 2 * len(study.cases)
+    with options.progress(n, "material band") as update:
+        result = band_studies(design, curve, valve, study, band, progress=update)
+    if out_dir is not None:
+        extra = {k: ("ms", v) for k, v in band_columns(result.studies).items()}
+        result.paths = {"response_csv": write_response_csv(study, Path(out_dir) / RESPONSE_CSV, extra)}
+        if options.figures:
+            result.paths["membrane_band_png"] = plot_membrane_band(
+                curve, {k: result.curves[k] for k in ("low", "high")}, band,
+                Path(out_dir) / MATERIAL_FIGURES["membrane_band_png"])
+            result.paths["response_band_png"] = plot_response_band(
+                result.studies, band, Path(out_dir) / MATERIAL_FIGURES["response_band_png"])
+    return result
 
 
 @dataclass
@@ -343,6 +375,7 @@ class RunResult:
     valve: ValveStage | None = None
     response: ResponseStudy | None = None
     gci: dict | None = None
+    band: BandResult | None = None
 
 
 def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> RunResult:
@@ -378,7 +411,7 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
 
     needs_fem = design.system.membrane_law == "fem"
     if needs_fem:
-        res.membrane = stage("membrane", lambda: membrane_stage(design, out_dir, options))
+        res.membrane = stage("membrane", lambda: membrane_stage(fem_design_for_band(design), out_dir, options))
         res.stages["membrane"]["cached"] = res.membrane.cached
         res.paths.update(res.membrane.paths)
         res.gci = load_gci(options.cache_dir, gci_key(design), design.fem.level)
@@ -389,13 +422,18 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
     res.response, paths = stage("response", lambda: response_stage(
         design, out_dir, inputs, options))
     res.paths.update(paths)
+    band = modulus_band(design.material)
+    if band is not None and curve is not None:
+        res.band = stage("band", lambda: band_stage(design, out_dir, curve, res.valve, res.response, band, options))
+        res.stages["band"]["fem_solves"] = res.band.fem_solves
+        res.paths.update(res.band.paths)
     sections: tuple[str, ...] = ()
     if design.liquid.kind != "none" and curve is not None:
         paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response))
         res.paths.update(paths)
         sections = (section,)
     res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
-                                                                  sections=sections))
+                                                                  band=res.band, sections=sections))
     _write_run_json(res, design, time.perf_counter() - t_start)
     res.paths["run_json"] = out_dir / "run.json"
     return res

@@ -13,7 +13,10 @@
 at the flow family's ``rw_eval_pa``), ``model`` and ``note``.
 **A time that was not reached is an empty cell**, and ``note`` gives the reason ("target 100 µm
 needs ΔP = 1600 kPa ≥ supply 80 kPa", "not reached within t_max = 10 s ...", or the error that
-stopped the case, in which case every time is empty).
+stopped the case, in which case every time is empty). With a material band
+(``[material] young_mpa = {low, high}`` or ``{mean, sd}``) it has eight more columns,
+``T63_band_low [ms]``, ``T63_band_high [ms]`` and the same for ``t90``, ``t97``, ``t_target``: the
+range of each time over the band's moduli (empty if it is not reached at some modulus).
 
 All units are converted by :func:`coupling.files.tables.write_csv`; files are written atomically.
 """
@@ -50,24 +53,14 @@ def write_transients_csv(study, path) -> Path:
                      comment=f"pneumact transients; {study.description}")
 
 
-def write_response_csv(study, path, valve_times=None) -> Path:
-    """One row per opening, supply and direction (module docstring).
-
-    ``valve_times`` (a valve with a liquid side, issue 11): rows of
-    :func:`coupling.valve_closing.valve_times`; adds ``t_close [ms]`` (inflation rows: until
-    R_liquid/R_open reaches the closed ratio) and ``t_open [ms]`` (deflation rows: until it falls
-    back below), empty with the reason in the note where the valve does not close."""
+def write_response_csv(study, path, extra: dict | None = None) -> Path:
+    """One row per opening, supply and direction (module docstring). ``extra`` adds columns
+    ``{name: (unit, values in SI)}`` in the order of ``study.cases`` (the material band's
+    ``T63_band_low [ms]`` …, :func:`coupling.band.band_columns`)."""
     names = ("opening", "P1", "direction", "T63", "t90", "t97", "t_target", "target_delta", "target_dP", "Rw",
              "model", "note")
-    if valve_times is not None:
-        names = names[:-2] + ("t_close", "t_open") + names[-2:]
-        vt = {(r["opening"], r["supply_pa"]): r for r in valve_times}
     cols = {k: [] for k in names}
     for c in study.cases:
-        if valve_times is not None:
-            r = vt.get((c.opening, c.supply_pa), {})
-            cols["t_close"].append(r.get("t_close_s") if c.direction == "inflate" else None)
-            cols["t_open"].append(r.get("t_open_s") if c.direction == "deflate" else None)
         rt = c.times
         cols["opening"].append(c.opening)
         cols["P1"].append(c.supply_pa)
@@ -88,18 +81,19 @@ def write_response_csv(study, path, valve_times=None) -> Path:
         cols["target_delta"].append(rt.target_deflection_m)
         cols["target_dP"].append(rt.target_dp_pa)
         cols["model"].append(rt.model)
-        note = "; ".join(f"{k}: {v}" for k, v in rt.reasons.items())
-        if valve_times is not None and vt.get((c.opening, c.supply_pa), {}).get("note"):
-            note = "; ".join(x for x in (note, f"valve: {vt[(c.opening, c.supply_pa)]['note']}") if x)
-        cols["note"].append(note)
+        cols["note"].append("; ".join(f"{k}: {v}" for k, v in rt.reasons.items()))
     units = {"opening": "-", "P1": "kPa", "direction": "", "T63": "ms", "t90": "ms", "t97": "ms", "t_target": "ms",
-             "target_delta": "µm", "target_dP": "kPa", "Rw": "Pa·s/m³", "model": "", "note": "",
-             "t_close": "ms", "t_open": "ms"}
-    return write_csv(path, {k: (units[k], cols[k]) for k in names},
+             "target_delta": "µm", "target_dP": "kPa", "Rw": "Pa·s/m³", "model": "", "note": ""}
+    table = {k: (units[k], cols[k]) for k in names}
+    for k, (unit, values) in (extra or {}).items():
+        if len(values) != len(study.cases):
+            raise ValueError(f"extra column `{k}` has {len(values)} values for {len(study.cases)} cases")
+        table[k] = (unit, list(values))
+    return write_csv(path, table,
                      comment=f"pneumact response times (empty cell = not reached, see note); {study.description}")
 
 
-def write_response_outputs(study, out_dir) -> dict[str, Path]:
+def write_response_outputs(study, out_dir, extra: dict | None = None) -> dict[str, Path]:
     """Write ``transients.csv`` and ``response.csv`` of a :class:`coupling.system.response.ResponseStudy`
     into ``out_dir`` (created if missing); returns ``{"transients_csv", "response_csv"} -> path``.
     The figures are :func:`coupling.plots.response.response_figures`."""
@@ -107,5 +101,5 @@ def write_response_outputs(study, out_dir) -> dict[str, Path]:
     out.mkdir(parents=True, exist_ok=True)
     return {
         "transients_csv": write_transients_csv(study, out / TRANSIENTS_CSV),
-        "response_csv": write_response_csv(study, out / RESPONSE_CSV),
+        "response_csv": write_response_csv(study, out / RESPONSE_CSV, extra),
     }

@@ -17,7 +17,9 @@ from typing import Sequence
 from coupling.build import channel_resistance_of, law_curve, membrane_law_of
 from coupling.design import PAPER_ASSUMPTIONS, Design, preset, with_changes
 from coupling.files._atomic import atomic_write_text
+from coupling.band import BandResult
 from coupling.paper.findings import Evidence, Finding, check_paper
+from coupling.paper.material import material_section
 from coupling.paper.scenarios import Scenarios
 from coupling.reference import PAPER
 from coupling.system import compliance as cp
@@ -115,7 +117,7 @@ def _table(header: Sequence[str], rows) -> list[str]:
 
 
 def render_summary(*, design_name: str, headline, attribution_rows, findings: Sequence[Finding],
-                   notes: Sequence[str] = ()) -> str:
+                   notes: Sequence[str] = (), material: Sequence[str] = ()) -> str:
     lines = [
         f"# pneumact summary: {design_name}",
         "",
@@ -136,6 +138,8 @@ def render_summary(*, design_name: str, headline, attribution_rows, findings: Se
         *_table(("#", "item", "paper", "evidence computed here", "verdict"),
                 [(f.number, f.title, f.paper, f.evidence, f.verdict) for f in findings]),
     ]
+    if material:
+        lines += ["", *material]
     if notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
     return "\n".join(lines) + "\n"
@@ -155,9 +159,10 @@ def gci_gap_text(band: dict) -> str:
 
 
 def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = None,
-                  sections: tuple[str, ...] = ()) -> Path:
+                  band: "BandResult | None" = None, sections: tuple[str, ...] = ()) -> Path:
     """summary.md: the paper preset beside this design (physical default unless the design is
-    the paper preset itself), attribution, and the findings of physics.md §5; ``sections``
+    the paper preset itself), attribution, the findings of physics.md §5, the material
+    section (:mod:`coupling.paper.material`: law, eq-12 inverse fit, material band); ``sections``
     (Markdown, e.g. the valve-closing section of :mod:`coupling.valve_closing`) are appended."""
     paper = preset("paper")
     physical = design if design.preset == "physical" else dataclasses.replace(design, preset="physical")
@@ -187,6 +192,7 @@ def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = No
         attribution_rows=attribution(scen),
         findings=check_paper(Evidence(physical, ri_eq2, ri_paper, fem_law, scen.respond)),
         notes=notes,
+        material=material_section(design, curve, band),
     )
     for sec in sections:
         text = text.rstrip("\n") + "\n\n" + sec.strip("\n") + "\n"
