@@ -71,7 +71,9 @@ def test_modulus_band_forms_and_nominal_value(tmp_path):
 
 def test_fem_key_has_the_law_and_its_coefficients_but_not_the_band():
     base = preset()
-    old = {"membrane": dataclasses.asdict(base.membrane), "fem": dataclasses.asdict(base.fem),
+    membrane = {k: v for k, v in dataclasses.asdict(base.membrane).items()
+                if k not in ("support", "margin_m")}  # issue 11's keys: absent from the clamped key
+    old = {"membrane": membrane, "fem": dataclasses.asdict(base.fem),
            "material": {"young_pa": base.material.young_pa, "poisson": base.material.poisson}}
     old_key = hashlib.sha256(json.dumps(old, sort_keys=True, default=repr).encode()).hexdigest()[:16]
     assert base.fem_key() == old_key  # neo-Hookean designs keep their cache entries

@@ -93,10 +93,12 @@ def test_far_plane_reproduces_the_free_curve(level0, free_curve):
     S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=1e-3))
     res = sweep_contact(S, 14e3, 1e3)
     c = res.sweep.curve
-    np.testing.assert_allclose(c.dp_pa, free_curve.dp_pa)
-    # the free sweep's values at the targets come from its dense output (Hermite, dense_tol 2e-5)
-    np.testing.assert_allclose(c.delta_max_m, free_curve.delta_max_m, rtol=4e-5, atol=0)
-    np.testing.assert_allclose(c.swept_volume_m3[1:], free_curve.swept_volume_m3[1:], rtol=4e-5, atol=0)
+    # the free sweep adds its own (adaptive) steps; its values at the targets come from its dense
+    # output (Hermite, dense_tol 2e-5)
+    idx = [int(np.argmin(np.abs(free_curve.dp_pa - p))) for p in c.dp_pa]
+    np.testing.assert_allclose(free_curve.dp_pa[idx], c.dp_pa, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(c.delta_max_m, free_curve.delta_max_m[idx], rtol=4e-5, atol=0)
+    np.testing.assert_allclose(c.swept_volume_m3[1:], free_curve.swept_volume_m3[idx][1:], rtol=4e-5, atol=0)
     assert all(s.contact_area_m2 == 0.0 and s.penetration_max_m == 0.0 for s in res.states)
 
 
