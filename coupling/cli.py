@@ -2,7 +2,9 @@
 
 Every subcommand shares the conventions of design.md: ``--design FILE`` or
 ``--preset paper|physical``, ``--out DIR``, ``--level N`` where a mesh is used, ``-q``; any
-error ends with a one-line message and a non-zero exit status. Tests call :func:`main`.
+error ends with a one-line message on stderr and the exit status says what kind it was
+(:data:`EXIT_USAGE`, :data:`EXIT_ERROR`, :data:`EXIT_INTERRUPTED`, as in the README). Tests call
+:func:`main`.
 """
 
 from __future__ import annotations
@@ -18,8 +20,8 @@ import click
 from tqdm import tqdm
 
 from coupling.build import system_inputs
-from coupling.design import Design, design_toml, load_design, preset
-from coupling.files._atomic import atomic_write_text
+from coupling.design import Design, design_toml, load_design, preset, safe_name
+from coupling.files._atomic import atomic_write_text, remove_stale_temporaries
 from coupling.files.gci import gci_summary
 from coupling.files.material_fit import read_material_data, write_material_toml
 from coupling.mesh_convergence import convergence_stage
@@ -31,6 +33,14 @@ from coupling.pipeline import membrane_stage, mesh_stage, response_stage, run, v
 from coupling.sweep.run import run_sweep
 from coupling.sweep.spec import load_study, study_template
 from fem.material_fit import FIT_LAWS, fit_material
+
+#: Exit status of a command line the CLI cannot parse (unknown option, bad option value, missing
+#: argument): click's and the POSIX utilities' convention.
+EXIT_USAGE = 2
+#: Exit status of an invalid input file or value, or a run that failed.
+EXIT_ERROR = 1
+#: Exit status when interrupted by Ctrl-C (SIGINT) or `kill` (SIGTERM): 128 + SIGINT.
+EXIT_INTERRUPTED = 130
 
 
 def _version_text() -> str:
@@ -81,6 +91,7 @@ def resolve_design(design_file: Path | None, preset_name: str | None, level: int
 def resolve_out(design: Design, out_dir: Path | None) -> Path:
     out = out_dir if out_dir is not None else Path("results") / design.name
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)  # left by a killed run (SIGKILL)
     return out
 
 
@@ -119,7 +130,7 @@ def init_cmd(path: Path, preset_name: str, force: bool) -> None:
     """Write a commented design file to start from (every key, its unit and allowed range)."""
     if path.exists() and not force:
         raise click.ClickException(f"{path} exists; use --force to overwrite")
-    d = dataclasses.replace(preset(preset_name), name=path.stem)
+    d = dataclasses.replace(preset(preset_name), name=safe_name(path.stem))
     atomic_write_text(path, design_toml(d))
     click.echo(f"wrote {path} (preset {preset_name})")
 
@@ -190,6 +201,16 @@ def _csv_floats(text: str | None, name: str, factor: float = 1.0):
         raise click.BadParameter(f"{text!r}: expected comma-separated numbers", param_hint=name) from None
 
 
+def _csv_levels(text: str, name: str = "--levels") -> list[int]:
+    """Comma-separated mesh levels: integers 0 … 6 written as such (``1.5`` is an error, not 1)."""
+    cells = [v.strip() for v in text.split(",") if v.strip()]
+    bad = [v for v in cells if not (v.isascii() and v.isdigit() and int(v) <= 6)]
+    if bad or not cells:
+        raise click.BadParameter(f"{text!r}: expected comma-separated integers 0 … 6 (e.g. 0,1,2)",
+                                 param_hint=name)
+    return [int(v) for v in cells]
+
+
 @cli.command("respond")
 @design_options()
 @cache_options
@@ -252,7 +273,7 @@ def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_ca
     """Mesh-convergence study: Richardson extrapolation, observed order and GCI per pressure."""
     design = resolve_design(design_file, preset_name)
     out = resolve_out(design, out_dir)
-    lv = [int(v) for v in _csv_floats(levels, "--levels")]
+    lv = _csv_levels(levels)
     result, best, reason, paths = convergence_stage(design, lv, out,
                                                     run_options(cache_dir, refresh_cache, quiet, not no_figures))
     if not quiet:
@@ -415,26 +436,29 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
 def _main(argv: list[str] | None) -> int:
     try:
         cli.main(args=argv, prog_name="pneumact", standalone_mode=False)
     except click.exceptions.Exit as exc:
         return int(exc.exit_code or 0)
     except click.UsageError as exc:
-        exc.show()  # usage line + hint, click's format
-        return exc.exit_code
+        # one line, the command's help named (click's own block is three lines)
+        where = exc.ctx.command_path if exc.ctx is not None else "pneumact"
+        click.echo(f"pneumact: usage error: {_one_line(exc.format_message())} (see `{where} --help`)", err=True)
+        return EXIT_USAGE
     except click.ClickException as exc:
-        click.echo(f"pneumact: error: {exc.format_message()}", err=True)
-        return exc.exit_code
-    except click.exceptions.Abort:
-        click.echo("pneumact: aborted", err=True)
-        return 130
-    except KeyboardInterrupt:
+        click.echo(f"pneumact: error: {_one_line(exc.format_message())}", err=True)
+        return EXIT_ERROR
+    except (click.exceptions.Abort, KeyboardInterrupt):  # click turns Ctrl-C at a prompt into Abort
         click.echo("pneumact: interrupted (files already written are complete)", err=True)
-        return 130
+        return EXIT_INTERRUPTED
     except (ValueError, RuntimeError, OSError) as exc:
-        click.echo(f"pneumact: error: {exc}", err=True)
-        return 1
+        click.echo(f"pneumact: error: {_one_line(exc)}", err=True)
+        return EXIT_ERROR
     return 0
 
 
