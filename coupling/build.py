@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from cfd_surrogate.calibration import calibrate_valve
 from cfd_surrogate.channel import RI_PAPER_PA_S_PER_M3, channel_resistance
 from cfd_surrogate.gas import Gas
@@ -46,6 +48,8 @@ __all__ = [
     "ValveStage",
     "material_of",
     "fem_inputs",
+    "LiquidSide",
+    "liquid_side_of",
     "fem_cache_key",
     "fem_state_key",
     "dimensionless_curve",
@@ -113,9 +117,15 @@ def material_of(design: Design) -> DecoupledMaterial:
 
 
 def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, DecoupledMaterial]:
-    """(MembraneGeometry, MeshSettings, material) of the design (:func:`material_of`)."""
-    m = design.membrane
-    geometry = MembraneGeometry(length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m)
+    """(MembraneGeometry, MeshSettings, material) of the design (:func:`material_of`): the
+    support of ``[membrane]`` and the liquid footprint of ``[liquid]`` (plane: the chamber's;
+    channel: the channel's)."""
+    m, liq = design.membrane, design.liquid
+    footprint = {"none": "none", "plane": "chamber", "channel": "channel"}[liq.kind]
+    geometry = MembraneGeometry(
+        length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m, support=m.support,
+        margin_m=m.margin_or_default_m if m.support == "bonded" else 0.0, liquid=footprint,
+        liquid_width_m=liq.width_m if liq.kind == "channel" else None, liquid_direction=liq.direction)
     settings = MeshSettings(level=design.fem.level)
     return geometry, settings, material_of(design)
 
@@ -168,6 +178,34 @@ def fem_state_key(design: Design) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+@dataclass(frozen=True)
+class LiquidSide:
+    """The liquid side of the design for the FEM with contact (SI): the ceiling's kind,
+    depth, width, axis and profile, the liquid pressure, and for a channel the valved length
+    (the membrane's extent along the channel axis), viscosity and closed ratio."""
+
+    kind: str
+    depth_m: float
+    width_m: float
+    direction: str
+    profile: str
+    pressure_pa: float
+    viscosity_pa_s: float
+    closed_ratio: float
+    top_m: float
+    valved_length_m: float
+
+
+def liquid_side_of(design: Design) -> LiquidSide | None:
+    """The :class:`LiquidSide` of the design, ``None`` for ``liquid.kind = "none"``."""
+    liq, m = design.liquid, design.membrane
+    if liq.kind == "none":
+        return None
+    along = m.length_m if liq.direction == "x" else m.width_m
+    return LiquidSide(liq.kind, liq.depth_m, liq.width_m, liq.direction, liq.profile, liq.pressure_pa,
+                      liq.viscosity_pa_s, liq.closed_ratio, m.thickness_m, along)
+
+
 def dimensionless_curve(curve: MembraneCurve, design: Design) -> MembraneCurve:
     """The design's FEM curve in the units of its dimensionless problem: ΔP/E, lengths/thickness."""
     E, t = design.material.young_pa, design.membrane.thickness_m
@@ -202,6 +240,21 @@ def gci_key(design: Design) -> str:
     return with_changes(design, "fem", level=0).fem_key()
 
 
+def law_curve(design: Design, curve: "MembraneCurve") -> "MembraneCurve":
+    """The curve the compliance law reads. With a liquid side, δmax and V are held by the
+    ceiling once the membrane touches: within the penetration bound they may stall or dip by
+    round-off of the contact solve, so the law takes their running maxima, made strictly
+    increasing by 1e-12 of the final value per step (far below the FEM's accuracy)."""
+    if design.liquid.kind == "none":
+        return curve
+    def mono(a):
+        a = np.maximum.accumulate(np.asarray(a, dtype=float))
+        return a + np.arange(a.size) * 1e-12 * max(abs(float(a[-1])), 1e-30)
+    top = None if curve.delta_max_top_m is None else mono(curve.delta_max_top_m)
+    return dataclasses.replace(curve, delta_max_m=mono(curve.delta_max_m), swept_volume_m3=mono(curve.swept_volume_m3),
+                               delta_max_top_m=top)
+
+
 def membrane_law_of(design: Design, curve: "MembraneCurve | None" = None) -> compliance.MembraneLaw:
     """The membrane compliance law named by ``system.membrane_law`` (a law name, or the path
     of a membrane-curve CSV read with :func:`coupling.files.membrane.read_membrane_csv`)."""
@@ -210,7 +263,7 @@ def membrane_law_of(design: Design, curve: "MembraneCurve | None" = None) -> com
     if law == "fem":
         if curve is None:
             raise ValueError("`system.membrane_law` = \"fem\" needs the FEM curve (run the membrane stage)")
-        return compliance.FemCurveLaw(curve)
+        return compliance.FemCurveLaw(law_curve(design, curve))
     if law == "analytic":
         return compliance.AnalyticLaw(length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m,
                                       young_pa=mat.young_pa, poisson=design.system.plane_strain_poisson,

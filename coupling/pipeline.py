@@ -48,6 +48,8 @@ from coupling.plots.picture import render_deformed_membrane
 from coupling.plots.response import response_figures
 from coupling.plots.valve import valve_figures
 from coupling.system.response import ResponseStudy, run_response_study
+from coupling.valve_closing import closing_of, closing_section, solve_with_contact, valve_times
+from coupling.files.closing import write_closing_csv, write_valve_times_csv
 from fem.curve import MembraneCurve
 from fem.mesh import build_mesh
 
@@ -128,7 +130,10 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
     t0 = time.perf_counter()
     cache_dir = options.cache_dir
     geometry, settings, material = fem_inputs(design)
-    key = fem_cache_key(design)
+    # with a liquid side the curve (contact, Pl, R_liquid) is not a dimensionless one: it is
+    # cached as it is, under the design's own key (liquid section included), and never resampled
+    as_is = design.liquid.kind != "none"
+    key = fem_state_key(design) if as_is else fem_cache_key(design)
     cache_path = curve_cache_path(cache_dir, key) if cache_dir is not None else None
     if cache_dir is not None:
         vtu = Path(cache_dir) / f"state-{fem_state_key(design)}.vtu"
@@ -139,7 +144,7 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
         # the dimensionless curve of this shape, mapped to the design's E and size (None if it
         # stops short of the design's dp_max: solve again, and keep the longer curve)
         stored = load_entry(cache_path, parse_curve, what="FEM curve", refresh=options.refresh)
-        curve = curve_for_design(stored, design) if stored is not None else None
+        curve = None if stored is None else (stored if as_is else curve_for_design(stored, design))
         # this design's state: absent is normal for a mapped curve (curve only); bad means solve again
         try:
             if options.refresh:
@@ -162,10 +167,11 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
             if not vtu.is_file():
                 remove_entry(vtu)  # a folder in its place
             write_state_vtu(vtu, result.system, result.final_state, field_data={"dP [Pa]": solved.dp_max_pa})
-        stored = dimensionless_curve(solved, design)
+        stored = solved if as_is else dimensionless_curve(solved, design)
         if cache_path is not None:
             save_curve(cache_path, stored)
-        curve = curve_for_design(stored, design)  # the same path as a cache hit: identical curves
+        # the same path as a cache hit: identical curves
+        curve = stored if as_is else curve_for_design(stored, design)
     if vtu is not None and not vtu.is_file():
         vtu = None  # a mapped curve (or an entry from before the state was cached): curve only
     if curve.stop_reason.startswith(DIVERGED) and not accept_partial:
@@ -251,9 +257,13 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
             last[0] = dp_pa
 
         try:
-            result = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa, dp_step_pa=design.fem.dp_step_pa,
-                                    load=design.fem.load, progress=step_progress, on_step=on_step,
-                                    provenance=provenance)
+            if design.liquid.kind != "none":  # contact with the liquid side's ceiling (issue 11)
+                _, result = solve_with_contact(design, mm, material, on_step=on_step, progress=step_progress,
+                                               provenance=provenance)
+            else:
+                result = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa,
+                                        dp_step_pa=design.fem.dp_step_pa, load=design.fem.load,
+                                        progress=step_progress, on_step=on_step, provenance=provenance)
         except LoadStepDidNotConverge as exc:
             partial = getattr(exc, "partial_result", None)
             if accept_partial and partial is not None:
@@ -341,6 +351,27 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
     return study, paths
 
 
+def _valve_time_columns(study, rows: list[dict]) -> dict:
+    """response.csv's ``t_close [ms]`` (inflation rows) and ``t_open [ms]`` (deflation rows)."""
+    vt = {(r["opening"], r["supply_pa"]): r for r in rows}
+    return {"t_close": ("ms", [vt.get((c.opening, c.supply_pa), {}).get("t_close_s") if c.direction == "inflate"
+                                else None for c in study.cases]),
+            "t_open": ("ms", [vt.get((c.opening, c.supply_pa), {}).get("t_open_s") if c.direction == "deflate"
+                               else None for c in study.cases])}
+
+
+def closing_stage(design: Design, out_dir: Path, curve, study) -> tuple[dict, str]:
+    """closing.csv (touch / seal / hydraulic closing pressures), valve_times.csv and response.csv
+    with t_close / t_open per opening and supply, of a design with a liquid side; returns the
+    paths and the summary's "Valve closing" section."""
+    closing = closing_of(design, curve)
+    rows = valve_times(design, closing, study)
+    paths = {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa),
+             "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows),
+             "response_csv": write_response_csv(study, out_dir / RESPONSE_CSV, _valve_time_columns(study, rows))}
+    return paths, closing_section(design, curve, closing, rows)
+
+
 def band_stage(design: Design, out_dir: Path | None, curve: MembraneCurve, valve: ValveStage,
                study: ResponseStudy, band: ModulusBand, options: RunOptions = RunOptions()) -> BandResult:
     """The material band (:mod:`coupling.band`): the curves at both ends of ``band`` by exact
@@ -425,8 +456,13 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
         res.band = stage("band", lambda: band_stage(design, out_dir, curve, res.valve, res.response, band, options))
         res.stages["band"]["fem_solves"] = res.band.fem_solves
         res.paths.update(res.band.paths)
+    sections: tuple[str, ...] = ()
+    if design.liquid.kind != "none" and curve is not None:
+        paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response))
+        res.paths.update(paths)
+        sections = (section,)
     res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
-                                                                  band=res.band))
+                                                                  band=res.band, sections=sections))
     _write_run_json(res, design, time.perf_counter() - t_start)
     res.paths["run_json"] = out_dir / "run.json"
     return res

@@ -33,7 +33,7 @@ COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
     ("coupling.build",),                     # Design -> stage objects (the only builder)
     ("coupling.band",),                      # the material band: scaled curves, envelopes
     ("coupling.paper",),                     # scenarios, findings, summary.md
-    ("coupling.pipeline",),                  # the stages and `pneumact run`
+    ("coupling.valve_closing", "coupling.pipeline"),  # the stages and `pneumact run`
     ("coupling.mesh_convergence",),          # `pneumact converge`
     ("coupling.sweep",),                     # `pneumact sweep`
     ("coupling.network",),                   # `pneumact network`: control networks (issue 13)
@@ -44,7 +44,7 @@ COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
 #: scipy's optimize/integrate/interpolate/sparse cost 0.2-0.6 s of import each, so they are imported
 #: where they are used and ``pneumact --help`` stays fast (:func:`test_cli_import_is_light`).
 HEAVY = ("gmsh", "skfem", "matplotlib", "pyvista", "PIL", "vtkmodules", "dask", "distributed",
-         "fem.forms", "fem.newton", "fem.sweep", "fem.export", "meshio", "argparse",
+         "fem.forms", "fem.newton", "fem.sweep", "fem.export", "fem.contact", "meshio", "argparse",
          "scipy.optimize", "scipy.integrate", "scipy.interpolate", "scipy.sparse")
 
 

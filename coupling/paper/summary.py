@@ -14,7 +14,7 @@ import dataclasses
 from pathlib import Path
 from typing import Sequence
 
-from coupling.build import channel_resistance_of, membrane_law_of
+from coupling.build import channel_resistance_of, law_curve, membrane_law_of
 from coupling.design import PAPER_ASSUMPTIONS, Design, preset, with_changes
 from coupling.files._atomic import atomic_write_text
 from coupling.band import BandResult
@@ -60,7 +60,7 @@ def headline_rows(scen, *, ri_paper: float, ri_eq2: float) -> list[tuple[str, st
     phys, paper = scen.physical, scen.paper
     m = phys.membrane
     target = phys.operation.target_deflection_m
-    fem_law = cp.FemCurveLaw(scen.curve) if scen.curve is not None else None
+    fem_law = cp.FemCurveLaw(law_curve(phys, scen.curve)) if scen.curve is not None else None
     dp_fem = cp.dp_for_delta_max_pa(fem_law, target) if fem_law is not None else None
     dp_fit = target / cp.LINEAR_FIT_M_PER_PA
     ep_paper = cp.plane_strain_modulus_pa(paper.material.young_pa, paper.system.plane_strain_poisson, "paper")
@@ -159,10 +159,11 @@ def gci_gap_text(band: dict) -> str:
 
 
 def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = None,
-                  band: "BandResult | None" = None) -> Path:
+                  band: "BandResult | None" = None, sections: tuple[str, ...] = ()) -> Path:
     """summary.md: the paper preset beside this design (physical default unless the design is
-    the paper preset itself), attribution, the findings of physics.md §5, and the material
-    section (:mod:`coupling.paper.material`: law, eq-12 inverse fit, material band)."""
+    the paper preset itself), attribution, the findings of physics.md §5, the material
+    section (:mod:`coupling.paper.material`: law, eq-12 inverse fit, material band); ``sections``
+    (Markdown, e.g. the valve-closing section of :mod:`coupling.valve_closing`) are appended."""
     paper = preset("paper")
     physical = design if design.preset == "physical" else dataclasses.replace(design, preset="physical")
     if physical.system.membrane_law == "fem" and curve is None:
@@ -193,4 +194,6 @@ def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = No
         notes=notes,
         material=material_section(design, curve, band),
     )
+    for sec in sections:
+        text = text.rstrip("\n") + "\n\n" + sec.strip("\n") + "\n"
     return atomic_write_text(out_dir / "summary.md", text)

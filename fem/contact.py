@@ -1,0 +1,531 @@
+r"""Frictionless contact of the membrane's top face with a rigid counter-surface, and the liquid
+pressure on that face.
+
+The counter-surface is the ceiling of the liquid side, a height function z = s(x, y) of the
+in-plane coordinates (reference frame of :mod:`fem.mesh`, top face at z = tm):
+
+- :class:`Plane`: s = tm + h over the whole membrane (a liquid chamber, the doormat seat);
+- :class:`ChannelCeiling`: a channel of width w centred on the membrane, axis along x or y, of
+  depth h, ``"rectangular"`` (s = tm + h) or ``"rounded"`` (the reflowed-resist profile taken
+  parabolic, s = tm + h (1 − (2η/w)²), η the lateral coordinate); outside it the top face is
+  bonded (:mod:`fem.support`).
+
+Contact (penalty, Gauss-point, frictionless; Wriggers 2006, *Computational Contact Mechanics*,
+§§ 4.1, 6.3). With the current position x = X + u of a top-face quadrature point the gap is
+g = s(x₁, x₂) − x₃ (> 0 open) and the penetration d = ⟨−g⟩. The contact pressure is
+p_c = ε φ(d) with the C¹ ramp φ = d²/(2δ₀) below δ₀ = ζ h and d − δ₀/2 above (a smoothed
+penalty: the tangent does not jump at first contact, which the Newton iterations need with a
+penalty this stiff). Its energy ∫ ε Φ(d) dA₀ (Φ' = φ) adds to the residual and the tangent
+
+.. math::
+
+    r_{ai} \mathrel{+}= ε \int φ(d)\,(−∂_i g)\,N_a\,\mathrm dA_0, \qquad
+    K_{ai,bk} \mathrel{+}= ε \int \big[φ'(d)\,∂_i g\,∂_k g − φ(d)\,∂_{ik} g\big] N_a N_b\,\mathrm dA_0,
+
+∂g/∂x = (s,₁, s,₂, −1), the upward normal of the ceiling scaled by its slope: the force is normal
+to the counter-surface (frictionless). The semi-smooth Newton of :mod:`fem.newton` handles the
+active-set change; the tangent is exact off the set d = 0.
+
+Penalty and penetration bound. The contact pressure p_c = ε φ(d) is per reference area. The
+penalty follows the load, ε = max(|ΔP|, P_l, 1 kPa) / (ζ h) with ζ = ``penetration_target``
+(default 1e-3). One Uzawa update per load step (λ ← p_c after each converged step, p_c = ε φ(d + λ/ε);
+augmented Lagrangian, Simo & Laursen 1992) leaves a penetration of about the step's *increment* of
+contact pressure / ε + δ₀/2. A converged step
+whose largest penetration exceeds ``penetration_bound`` · h (default 0.5 %) is a contact
+failure (:class:`ContactFailure`, raised by :func:`check_penetration` from the sweep, reported like a
+diverged step with the converged steps kept).
+
+Liquid pressure. P_l acts on the whole top face inside the liquid footprint as a follower load
+opposing the gas (traction −P_l n da on the deformed face, n da = cof F · N dA, Nanson; tangent as
+in :mod:`fem.forms`, with the top face's outward normal). Where the membrane touches the ceiling
+the liquid is squeezed out and the ceiling carries the load: the reported contact pressure is
+p_c + P_l there (the same total traction on the membrane).
+
+The class :class:`ContactSystem` is a :class:`fem.forms.MembraneSystem` with these terms added to
+``residual_and_tangent`` and ``residual_free``, so :func:`fem.sweep.sweep_membrane` and
+:func:`fem.newton.solve_load_path` use it unchanged.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import skfem
+
+from fem.curve import MembraneCurve
+from fem.forms import MembraneSystem, as_skfem_mesh
+from fem.material import cofactor, cofactor_derivative
+from fem.newton import LoadStepDidNotConverge, newton_solve, solve_load_path
+from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
+
+__all__ = ["Plane", "ChannelCeiling", "ContactSystem", "ContactFailure", "ContactState",
+           "ContactSweep", "check_penetration", "sweep_contact", "touch_pressure"]
+
+_PROFILES = ("rectangular", "rounded")
+
+
+def _positive(name: str, value: float) -> float:
+    v = float(value)
+    if not (np.isfinite(v) and v > 0.0):
+        raise ValueError(f"`{name}` = {value!r} is outside the allowed range {name} > 0")
+    return v
+
+
+@dataclass(frozen=True)
+class Plane:
+    """Rigid plane z = ``top_m`` + ``depth_m`` (``top_m``: the membrane's top face, tm)."""
+
+    top_m: float
+    depth_m: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "depth_m", _positive("depth_m", self.depth_m))
+
+    def evaluate(self, x: np.ndarray, y: np.ndarray):
+        """s, (s,x, s,y), (s,xx, s,xy, s,yy) at the points (arrays of one shape)."""
+        z = np.zeros_like(x)
+        return z + self.top_m + self.depth_m, (z, z), (z, z, z)
+
+
+@dataclass(frozen=True)
+class ChannelCeiling:
+    """Ceiling of a channel of ``width_m`` centred at 0 with its axis along ``direction``.
+
+    ``profile = "rounded"`` is parabolic: s = top + h (1 − (2η/w)²) for |η| ≤ w/2 (reflowed
+    resist), ``"rectangular"``: s = top + h. Outside |η| ≤ w/2 the ceiling is at ``top_m``.
+    """
+
+    top_m: float
+    depth_m: float
+    width_m: float
+    direction: str = "x"
+    profile: str = "rounded"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "depth_m", _positive("depth_m", self.depth_m))
+        object.__setattr__(self, "width_m", _positive("width_m", self.width_m))
+        if self.direction not in ("x", "y"):
+            raise ValueError(f"`direction` = {self.direction!r} is not one of ('x', 'y')")
+        if self.profile not in _PROFILES:
+            raise ValueError(f"`profile` = {self.profile!r} is not one of {_PROFILES}")
+
+    def evaluate(self, x: np.ndarray, y: np.ndarray):
+        eta = y if self.direction == "x" else x
+        z = np.zeros_like(eta)
+        if self.profile == "rectangular":
+            return z + self.top_m + self.depth_m, (z, z), (z, z, z)
+        w2 = (0.5 * self.width_m) ** 2
+        inside = np.abs(eta) < 0.5 * self.width_m
+        s = self.top_m + self.depth_m * np.where(inside, 1.0 - eta**2 / w2, 0.0)
+        ds = np.where(inside, -2.0 * self.depth_m * eta / w2, 0.0)
+        dds = np.where(inside, -2.0 * self.depth_m / w2, 0.0)
+        if self.direction == "x":
+            return s, (z, ds), (z, z, dds)
+        return s, (ds, z), (dds, z, z)
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """Contact measures of one state (full membrane; SI).
+
+    ``contact_area_m2``: reference area of the top face in contact (quadrature weights of the
+    penetrating points × 4 quarters); ``contact_pressure_max_pa``: largest ε d + P_l over the
+    contacting points (0 without contact); ``penetration_max_m``: largest d; ``contact_force_n``:
+    total ∫ ε d dA₀ (full membrane).
+    """
+
+    contact_area_m2: float
+    contact_pressure_max_pa: float
+    penetration_max_m: float
+    contact_force_n: float
+
+
+class ContactFailure(LoadStepDidNotConverge):
+    """A converged step penetrates the counter-surface by more than the stated bound."""
+
+
+class ContactSystem(MembraneSystem):
+    """:class:`MembraneSystem` with contact on ``top_face`` and the liquid pressure on it.
+
+    Parameters
+    ----------
+    mesh, material, **kwargs
+        As for :class:`fem.forms.MembraneSystem`.
+    surface
+        :class:`Plane` or :class:`ChannelCeiling` (its ``depth_m`` is h), or ``None`` (liquid
+        pressure only).
+    liquid_pressure_pa
+        P_l ≥ 0 on the wetted top face (Pa).
+    penetration_target, penetration_bound
+        ζ of the penalty and the largest penetration allowed at a converged step, both as
+        fractions of h (0 < ζ ≤ bound ≤ 0.05).
+    top_face
+        Name of the contact boundary (default ``"top_face"``).
+    contact_intorder
+        Quadrature order on the top face (default 4).
+    symmetry_copies
+        Quarter model → full membrane (4).
+    """
+
+    def __init__(self, mesh, material, *, surface=None, liquid_pressure_pa: float = 0.0,
+                 penetration_target: float = 1e-3, penetration_bound: float = 5e-3,
+                 top_face: str = "top_face", contact_intorder: int = 4, symmetry_copies: int = 4,
+                 **kwargs) -> None:
+        super().__init__(mesh, material, **kwargs)
+        pl = float(liquid_pressure_pa)
+        if not (np.isfinite(pl) and pl >= 0.0):
+            raise ValueError(f"`liquid_pressure_pa` = {liquid_pressure_pa!r} is outside the allowed range ≥ 0 Pa")
+        zeta, bound = float(penetration_target), float(penetration_bound)
+        if not (0.0 < zeta <= bound <= 0.05):
+            raise ValueError(f"`penetration_target` = {zeta}, `penetration_bound` = {bound}: need "
+                             "0 < target ≤ bound ≤ 0.05")
+        m = as_skfem_mesh(mesh)
+        if top_face not in (m.boundaries or {}):
+            raise ValueError(f"boundary {top_face!r} is missing from the mesh (has {sorted(m.boundaries or {})})")
+        self.surface = surface
+        self.liquid_pressure_pa = pl
+        self.penetration_target = zeta
+        self.penetration_bound = bound
+        self.copies = int(symmetry_copies)
+        elem = skfem.ElementTetP2() if self.u_order == 2 else skfem.ElementTetP1()
+        tb = skfem.FacetBasis(m, elem, facets=m.boundaries[top_face], intorder=contact_intorder)
+        nb = tb.Nbfun
+        self._tN = np.stack([np.asarray(tb.basis[a][0]) for a in range(nb)], axis=-1)  # (f, q, nb)
+        self._tdN = np.stack([tb.basis[a][0].grad for a in range(nb)], axis=-1).transpose(1, 2, 3, 0)
+        self._tdx = tb.dx
+        self._tnormal = tb.normals  # outward: +e_z on the top face
+        self._tX = np.asarray(tb.global_coordinates())  # (3, f, q)
+        ts = tb.element_dofs.T
+        self._tdofs = (3 * ts[:, :, None] + np.arange(3)).reshape(ts.shape[0], 3 * nb)
+        g2f = np.full(self.n_dofs, -1, dtype=np.int64)
+        g2f[self.free_dofs] = np.arange(self.n_free)
+        self._tfree = g2f[self._tdofs]
+        self._positions = None  # (K pattern signature, take, pos), built on first use
+        self._lam = np.zeros(self._tdx.shape)  # augmented-Lagrangian contact pressures (Pa)
+
+    # ------------------------------------------------------------------ the added terms
+    def penalty(self, dp_pa: float) -> float:
+        """ε(ΔP) = max(|ΔP|, P_l, 1 kPa) / (ζ h) [Pa/m]; 0 without a surface."""
+        if self.surface is None:
+            return 0.0
+        load = max(abs(float(dp_pa)), self.liquid_pressure_pa, 1e3)
+        return load / (self.penetration_target * self.surface.depth_m)
+
+    def _shifted_penetration(self, x: np.ndarray, dp_pa: float):
+        """d̃ = −g + λ/ε (the augmented-Lagrangian argument), g, the slopes and ε."""
+        g, ds, dds = self._gap(x)
+        eps = self.penalty(dp_pa)
+        return -g + self._lam / eps, g, ds, dds, eps
+
+    def update_multipliers(self, x: np.ndarray, dp_pa: float) -> None:
+        """λ ← ε φ(d̃) at every top-face point: one Uzawa update, done after each converged load
+        step (the next step then penetrates only by its *increment* of contact pressure / ε)."""
+        if self.surface is None:
+            return
+        dt, _, _, _, eps = self._shifted_penetration(x, dp_pa)
+        phi, _ = self._ramp(np.maximum(dt, 0.0))
+        self._lam = eps * phi
+
+    def reset_multipliers(self) -> None:
+        """λ ← 0 (the pure penalty)."""
+        self._lam = np.zeros_like(self._lam)
+
+    def _ramp(self, d: np.ndarray):
+        """φ(d) and φ'(d) of the C¹ penalty ramp: d²/(2δ₀) below δ₀ = ζ h, d − δ₀/2 above."""
+        d0 = self.penetration_target * self.surface.depth_m
+        phi = np.where(d < d0, 0.5 * d * d / d0, d - 0.5 * d0)
+        return phi, np.where(d < d0, d / d0, 1.0)
+
+    def _gap(self, x: np.ndarray):
+        ue = x[self._tdofs].reshape(self._tdofs.shape[0], -1, 3)
+        xq = self._tX + np.einsum("fai,fqa->ifq", ue, self._tN)
+        s, ds, dds = self.surface.evaluate(xq[0], xq[1])
+        return s - xq[2], ds, dds
+
+    def _top_terms(self, x: np.ndarray, dp_pa: float, with_matrix: bool):
+        nf, nq, nb = self._tN.shape
+        fe = np.zeros((nf, nb, 3))
+        Ke = np.zeros((nf, nb, 3, nb, 3)) if with_matrix else None
+        if self.surface is not None:
+            dt, g, (sx, sy), (sxx, sxy, syy), eps = self._shifted_penetration(x, dp_pa)
+            d = np.maximum(dt, 0.0)
+            if np.any(d > 0.0):
+                phi, dphi = self._ramp(d)
+                z = np.zeros_like(sx)
+                dg = np.stack([sx, sy, z - 1.0])  # ∂g/∂x (3, f, q)
+                fe += np.einsum("fq,ifq,fqa->fai", eps * phi * self._tdx, -dg, self._tN)
+                if with_matrix:
+                    hess = np.stack([np.stack([sxx, sxy, z]), np.stack([sxy, syy, z]), np.stack([z, z, z])])
+                    A = (eps * dphi * self._tdx) * np.einsum("ifq,kfq->ikfq", dg, dg) \
+                        - (eps * phi * self._tdx) * hess
+                    Ke += np.einsum("ikfq,fqa,fqb->faibk", A, self._tN, self._tN)
+        pl = self.liquid_pressure_pa
+        if pl > 0.0:
+            ue = x[self._tdofs].reshape(nf, nb, 3)
+            F = np.einsum("fai,fqaJ->iJfq", ue, self._tdN)
+            for i in range(3):
+                F[i, i] += 1.0
+            N = self._tnormal
+            cofN = np.einsum("iIfq,Ifq->ifq", cofactor(F), N)
+            # r = f_int − f_ext with f_ext = −P_l ∫ v·cof F N dA
+            fe += pl * np.einsum("fq,fqa,ifq->fai", self._tdx, self._tN, cofN)
+            if with_matrix:
+                W = np.einsum("iImMfq,Ifq->fqimM", cofactor_derivative(F), N)
+                Ke += pl * np.einsum("fq,fqa,fqimM,fqbM->faibm", self._tdx, self._tN, W, self._tdN)
+        return fe.reshape(nf, 3 * nb), (Ke.reshape(nf, 3 * nb, 3 * nb) if with_matrix else None)
+
+    def _scatter_vector(self, fe: np.ndarray) -> np.ndarray:
+        keep = self._tfree >= 0
+        return np.bincount(self._tfree[keep], weights=fe[keep], minlength=self.n_free)
+
+    def _add_matrix(self, K, Ke: np.ndarray) -> None:
+        """K.data += the facet matrices, in K's own pattern (the facet DOFs are tet DOFs)."""
+        if not K.has_sorted_indices:
+            K.sort_indices()
+        sig = (K.shape, K.nnz, K.indptr[-1])
+        if self._positions is None or self._positions[0] != sig:
+            n = self.n_free
+            rows, cols = np.broadcast_arrays(self._tfree[:, :, None], self._tfree[:, None, :])
+            keep = (rows >= 0) & (cols >= 0)
+            take = np.flatnonzero(keep.ravel())
+            key = rows.ravel()[take] * n + cols.ravel()[take]
+            kkey = np.repeat(np.arange(n, dtype=np.int64), np.diff(K.indptr)) * n + K.indices
+            pos = np.searchsorted(kkey, key)
+            if not np.array_equal(kkey[np.clip(pos, 0, kkey.size - 1)], key):
+                raise RuntimeError("top-face DOF couplings outside the tangent's sparsity pattern")
+            self._positions = (sig, take, pos)
+        _, take, pos = self._positions
+        K.data += np.bincount(pos, weights=Ke.ravel()[take], minlength=K.data.size)
+
+    # ------------------------------------------------------------------ the system interface
+    def residual_free(self, x: np.ndarray, dp_pa: float, load: str = "follower") -> np.ndarray:
+        r = super().residual_free(x, dp_pa, load)
+        fe, _ = self._top_terms(x, dp_pa, False)
+        return r + self._scatter_vector(fe)
+
+    def residual_and_tangent(self, x: np.ndarray, dp_pa: float, load: str = "follower"):
+        r, K = super().residual_and_tangent(x, dp_pa, load)
+        fe, Ke = self._top_terms(x, dp_pa, True)
+        r = r + self._scatter_vector(fe)
+        self._add_matrix(K, Ke)
+        return r, K
+
+    def reference_force_norm(self, dp_pa: float, length_m: float | None = None) -> float:
+        """The residual scale of the larger of ΔP and P_l (the liquid load alone at ΔP = 0)."""
+        return super().reference_force_norm(max(abs(float(dp_pa)), self.liquid_pressure_pa), length_m)
+
+    # ------------------------------------------------------------------ measures
+    def top_profiles(self, x: np.ndarray, stations_m: np.ndarray, lateral_m: np.ndarray,
+                     direction: str = "x") -> tuple[np.ndarray, np.ndarray]:
+        """The deformed top surface along lateral lines: for each reference station s along the
+        channel axis (``direction``) and lateral coordinate η, the current lateral coordinate
+        and height of the material point (s, η, tm). Returns two ``(n_stations, n_lateral)``
+        arrays [m] (the cross-section profiles of :mod:`cfd_surrogate.liquid_section`).
+        """
+        if direction not in ("x", "y"):
+            raise ValueError(f"`direction` = {direction!r} is not one of ('x', 'y')")
+        st = np.asarray(stations_m, dtype=float)
+        la = np.asarray(lateral_m, dtype=float)
+        S, E = np.meshgrid(st, la, indexing="ij")
+        top = float(self.mesh.p[2].max())
+        pts = np.stack([S.ravel(), E.ravel()] if direction == "x" else [E.ravel(), S.ravel()])
+        pts = np.vstack([pts, np.full(pts.shape[1], top * (1.0 - 1e-12))])
+        P = self.basis.probes(pts)
+        u = [P @ x[c: self.n_u: 3] for c in range(3)]
+        lat = (E.ravel() + (u[1] if direction == "x" else u[0])).reshape(S.shape)
+        z = (top + u[2]).reshape(S.shape)
+        return lat, z
+
+    def contact_state(self, x: np.ndarray, dp_pa: float) -> ContactState:
+        """:class:`ContactState` of the full DOF vector ``x`` at load ``dp_pa``."""
+        if self.surface is None:
+            return ContactState(0.0, 0.0, 0.0, 0.0)
+        dt, g, _, _, eps = self._shifted_penetration(x, dp_pa)
+        phi, _ = self._ramp(np.maximum(dt, 0.0))
+        pen = np.maximum(-g, 0.0)
+        on = phi > 0.0
+        area = float(self.copies * self._tdx[on].sum())
+        pmax = float(eps * phi.max() + self.liquid_pressure_pa) if np.any(on) else 0.0
+        return ContactState(area, pmax, float(pen.max()), float(self.copies * (eps * phi * self._tdx).sum()))
+
+
+def check_penetration(system: ContactSystem, state: ContactState, dp_pa: float, path=None,
+                      last_converged=None) -> None:
+    """Raise :class:`ContactFailure` if ``state`` penetrates more than the bound · h."""
+    if system.surface is None:
+        return
+    limit = system.penetration_bound * system.surface.depth_m
+    if state.penetration_max_m > limit:
+        last_dp, last_x = last_converged if last_converged is not None else (0.0, system.zero_state())
+        raise ContactFailure(dp_pa, last_dp, last_x, [], path,
+                             f"contact failure: penetration {state.penetration_max_m * 1e6:.4g} µm exceeds "
+                             f"{100 * system.penetration_bound:g} % of the depth "
+                             f"({limit * 1e6:.4g} µm; contact pressure {state.contact_pressure_max_pa / 1e3:.4g} kPa)")
+
+
+# ---------------------------------------------------------------------------------------------
+# sweeps with contact
+
+
+@dataclass(frozen=True, eq=False)
+class ContactSweep:
+    """A :class:`fem.sweep.SweepResult` with the :class:`ContactState` of every converged step."""
+
+    sweep: object
+    states: tuple[ContactState, ...]
+
+    @property
+    def dp_pa(self) -> np.ndarray:
+        return self.sweep.curve.dp_pa
+
+
+class _PenetrationExceeded(Exception):
+    """Internal: stops the load path at the first step beyond the penetration bound."""
+
+    def __init__(self, failure: "ContactFailure") -> None:
+        super().__init__(str(failure))
+        self.failure = failure
+
+
+def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
+           limit_pressure_pa: float | None, provenance: dict, timings: dict) -> ContactSweep | None:
+    """A :class:`ContactSweep` of the converged ``points`` (``None`` if fewer than two)."""
+    if len(points) < 2:
+        return None
+    keys = ("volume_check_m3", "newton_iterations", "residual_norm", "min_det_F", "mean_J_minus_1", "seconds")
+    curve = MembraneCurve(
+        dp_pa=[p.dp_pa for p in points], delta_max_m=[p.delta_max_m for p in points],
+        swept_volume_m3=[max(p.swept_volume_m3, 0.0) for p in points],
+        delta_max_top_m=[p.delta_max_top_m for p in points], provenance=provenance,
+        diagnostics={k: [getattr(p, k) for p in points] for k in keys},
+        limit_pressure_pa=limit_pressure_pa, stop_reason=stop_reason)
+    res = SweepResult(curve, tuple(points), system, points[-1].state, timings)
+    return ContactSweep(res, tuple(states))
+
+
+def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *, solver: str = "auto",
+                  rtol: float = 1e-6, max_iterations: int = 30, max_cutbacks: int = 6,
+                  reuse_factorization: bool = True, max_uzawa: int = 8,
+                  predictor_order: int = 2, on_step=None, provenance: dict | None = None) -> ContactSweep:
+    """Pressure sweep 0 → ``dp_max_pa`` of a :class:`ContactSystem` (the measures of
+    :func:`fem.sweep.sweep_membrane` plus a :class:`ContactState` per converged step).
+
+    After every converged step the contact pressures become the multipliers
+    (:meth:`ContactSystem.update_multipliers`, augmented Lagrangian); while the penetration is
+    above half the bound the step is re-solved at the same load with the updated multipliers (at
+    most ``max_uzawa`` Uzawa iterations), then its penetration is checked
+    (:func:`check_penetration`) and the multipliers carried to the next step.
+
+    Raises
+    ------
+    ContactFailure
+        At the first converged step beyond the penetration bound; ``partial_result`` is the
+        :class:`ContactSweep` of the steps before it (``None`` if fewer than two), like a
+        diverged step.
+    fem.newton.LoadStepDidNotConverge
+        A diverged step; ``partial_result`` as above.
+    """
+    t0 = time.perf_counter()
+    targets = pressure_targets(dp_max_pa, dp_step_pa)
+    system.reset_multipliers()
+    measures = MembraneMeasures(system, system.copies)
+    states: list[ContactState] = []
+    points: list = []
+    prov = {"n_dofs": system.n_dofs, "n_free_dofs": system.n_free, "rtol": rtol,
+            "contact": type(system.surface).__name__ if system.surface is not None else "none",
+            "liquid_pressure_pa": system.liquid_pressure_pa,
+            "penetration_target": system.penetration_target, "penetration_bound": system.penetration_bound,
+            **dict(provenance or {})}
+
+    def record(step) -> None:
+        st = system.contact_state(step.x, step.dp_pa)
+        last = (points[-1].dp_pa, points[-1].state) if points else None
+        h = system.surface.depth_m if system.surface is not None else 0.0
+        for _ in range(max_uzawa):
+            # augmented Lagrangian at this load: λ ← p_c and re-solve while the penetration is
+            # above half the bound (the step's state is updated in place for the predictor)
+            if system.surface is None or st.penetration_max_m <= 0.5 * system.penetration_bound * h:
+                break
+            system.update_multipliers(step.x, step.dp_pa)
+            res = newton_solve(system, step.x, step.dp_pa, rtol=rtol, max_iterations=max_iterations)
+            if not res.converged:
+                break  # keep the last converged state; the bound check below decides
+            step.x[:] = res.x
+            step.iterations += res.iterations
+            st = system.contact_state(step.x, step.dp_pa)
+        try:
+            check_penetration(system, st, step.dp_pa, None, last)
+        except ContactFailure as failure:
+            raise _PenetrationExceeded(failure) from None
+        system.update_multipliers(step.x, step.dp_pa)
+        jac = system.jacobian_measures(step.x)
+        point = SweepPoint(
+            dp_pa=step.dp_pa, delta_max_m=measures.delta_max_m(step.x),
+            delta_max_top_m=measures.delta_max_top_m(step.x), swept_volume_m3=measures.swept_volume_m3(step.x),
+            volume_check_m3=measures.volume_check_m3(step.x), newton_iterations=step.iterations,
+            residual_norm=step.relative_residual, min_det_F=jac["min_det_F"],
+            mean_J_minus_1=jac["mean_J_minus_1"], seconds=step.seconds, state=step.x)
+        states.append(st)
+        points.append(point)
+        if on_step is not None:
+            on_step(point)
+
+    def timings():
+        return {"total": time.perf_counter() - t0,
+                "newton_iterations": float(sum(p.newton_iterations for p in points))}
+
+    try:
+        path = solve_load_path(system, targets, solver=solver, rtol=rtol, max_iterations=max_iterations,
+                               predictor_order=predictor_order, max_cutbacks=max_cutbacks,
+                               reuse_factorization=reuse_factorization, on_step=record)
+    except _PenetrationExceeded as stop:
+        failure = stop.failure
+        failure.partial_result = _build(system, points, states, "contact failure", None, prov, timings())
+        raise failure from None
+    except LoadStepDidNotConverge as exc:
+        exc.partial_result = _build(system, points, states, "did not converge", None, prov, timings())
+        raise
+    out = _build(system, points, states, path.stop_reason, path.limit_pressure_pa, prov, timings())
+    if out is None:
+        raise LoadStepDidNotConverge(targets[-1], points[-1].dp_pa, points[-1].state, [], path,
+                                     "the path stopped before the first load step")
+    return out
+
+
+def touch_pressure(system: ContactSystem, result: ContactSweep, *, rtol: float = 1e-4,
+                   newton_rtol: float = 1e-8) -> float | None:
+    """The pressure of first contact [Pa], by bisection between the last step without and the
+    first step with contact (each trial a Newton solve from the last free state); ``None``
+    if the sweep never touches."""
+    pts = result.sweep.points
+    on = [s.penetration_max_m > 0.0 for s in result.states]
+    if not any(on):
+        return None
+    i = on.index(True)
+    if i == 0:
+        return float(pts[0].dp_pa)
+    lo, hi = float(pts[i - 1].dp_pa), float(pts[i].dp_pa)
+    x_lo, x_hi = pts[i - 1].state, pts[i].state
+    saved = system._lam
+    system.reset_multipliers()  # before first contact every multiplier is 0
+    try:
+        return _bisect_touch(system, lo, hi, x_lo, x_hi, rtol, newton_rtol)
+    finally:
+        system._lam = saved
+
+
+def _bisect_touch(system, lo, hi, x_lo, x_hi, rtol, newton_rtol):
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        guess = x_lo + (x_hi - x_lo) * (mid - lo) / (hi - lo)
+        res = newton_solve(system, guess, mid, rtol=newton_rtol, max_iterations=20)
+        if not res.converged:
+            raise ContactFailure(mid, lo, x_lo, res.residual_norms, None,
+                                 f"contact failure: the touch-pressure bisection did not converge ({res.reason})")
+        if system.contact_state(res.x, mid).penetration_max_m > 0.0:
+            hi, x_hi = mid, res.x
+        else:
+            lo, x_lo = mid, res.x
+    return 0.5 * (lo + hi)

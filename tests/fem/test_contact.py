@@ -1,0 +1,145 @@
+"""Contact of the top face with a rigid ceiling and the liquid pressure (fem.contact): the
+consistent tangent against finite differences, a far plane reproducing the free curve, and the
+plane at depth h: touch at the free curve's δ_top = h, then held at h within the bound."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _fem_testmesh import quarter_box
+from fem.contact import ChannelCeiling, ContactSystem, Plane
+from fem.material import NeoHooke
+
+MAT = NeoHooke.from_young_poisson(0.75e6, 0.45)
+L, W, T = 500e-6, 200e-6, 40e-6
+
+
+def _state(system, seed=0):
+    rng = np.random.default_rng(seed)
+    X = system.node_locations()
+    bulge = (1 - (2 * X[0] / L) ** 2) * (1 - (2 * X[1] / W) ** 2)
+    u = np.zeros((X.shape[1], 3))
+    u[:, 2] = 12e-6 * bulge
+    u += 1.5e-6 * rng.standard_normal(u.shape) * bulge[:, None]
+    x = system.zero_state()
+    x[: system.n_u] = u.ravel()
+    x[system.fixed] = 0.0
+    x[system.n_u:] = 2e4 * rng.standard_normal(system.n_p)
+    return x
+
+
+@pytest.mark.parametrize("surface, pl", [
+    (Plane(top_m=T, depth_m=8e-6), 0.0),
+    (ChannelCeiling(top_m=T, depth_m=8e-6, width_m=160e-6, direction="x", profile="rounded"), 0.0),
+    (ChannelCeiling(top_m=T, depth_m=8e-6, width_m=400e-6, direction="y", profile="rounded"), 7e3),
+    (None, 12e3),
+])
+def test_contact_and_liquid_tangent_is_derivative_of_residual(surface, pl):
+    S = ContactSystem(quarter_box(4, 3, 2), MAT, surface=surface, liquid_pressure_pa=pl)
+    x = _state(S)
+    dp = 30e3
+    if surface is not None:
+        st = S.contact_state(x, dp)
+        assert 0 < st.contact_area_m2 < L * W  # a part of the face penetrates: active set non-trivial
+    r, K = S.residual_and_tangent(x, dp)
+    np.testing.assert_allclose(r, S.residual_free(x, dp), rtol=1e-12, atol=1e-12 * np.abs(r).max())
+    rng = np.random.default_rng(1)
+    scale = S.dof_scale()
+    for _ in range(3):
+        v = S.expand(scale * rng.standard_normal(S.n_free) * 1e-4)
+        h = 1e-3
+        fd = (S.residual_free(x + h * v, dp) - S.residual_free(x - h * v, dp)) / (2 * h)
+        err = np.linalg.norm((K @ v[S.free_dofs] - fd) * scale) / np.linalg.norm(fd * scale)
+        assert err < 1e-5, err
+
+
+def test_contact_terms_are_not_zero():
+    """The FD test above would pass for terms that vanish: the contact residual must push the
+    penetrating face down and the liquid pressure must push the face down too."""
+    m = quarter_box(4, 3, 2)
+    base = ContactSystem(m, MAT)
+    x = _state(base)
+    r0 = base.residual_free(x, 30e3)
+    for S in (ContactSystem(m, MAT, surface=Plane(top_m=T, depth_m=8e-6)),
+              ContactSystem(m, MAT, liquid_pressure_pa=10e3)):
+        dr = S.residual_free(x, 30e3) - r0
+        z = S.expand(dr).reshape(-1)[: S.n_u].reshape(-1, 3)[:, 2]
+        assert z.sum() > 0  # r = f_int − f_ext: a downward external force raises the residual
+
+
+# ------------------------------------------------------------------ sweeps on the level-0 mesh
+
+MAT_PDMS = NeoHooke.from_young_poisson(0.75e6, 0.499)
+
+
+@pytest.fixture(scope="module")
+def level0(tmp_path_factory):
+    from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
+
+    return build_mesh(MembraneGeometry(), MeshSettings(level=0), cache_dir=tmp_path_factory.mktemp("m"))
+
+
+@pytest.fixture(scope="module")
+def free_curve(level0):
+    from fem.sweep import sweep_membrane
+
+    return sweep_membrane(level0, MAT_PDMS, dp_max_pa=14e3, dp_step_pa=1e3).curve
+
+
+def test_far_plane_reproduces_the_free_curve(level0, free_curve):
+    from fem.contact import sweep_contact
+
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=1e-3))
+    res = sweep_contact(S, 14e3, 1e3)
+    c = res.sweep.curve
+    # the free sweep adds its own (adaptive) steps; its values at the targets come from its dense
+    # output (Hermite, dense_tol 2e-5)
+    idx = [int(np.argmin(np.abs(free_curve.dp_pa - p))) for p in c.dp_pa]
+    np.testing.assert_allclose(free_curve.dp_pa[idx], c.dp_pa, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(c.delta_max_m, free_curve.delta_max_m[idx], rtol=4e-5, atol=0)
+    np.testing.assert_allclose(c.swept_volume_m3[1:], free_curve.swept_volume_m3[idx][1:], rtol=4e-5, atol=0)
+    assert all(s.contact_area_m2 == 0.0 and s.penetration_max_m == 0.0 for s in res.states)
+
+
+def test_plane_touches_at_the_free_inverse_then_holds(level0, free_curve):
+    """Plane at h = 8 µm: first contact where the free curve has δ_top = h (within 0.5 %); then
+    δ_top stays at h (the centre node sits between the contact quadrature points: at most 3 %
+    below h on this coarse mesh, never above h by more than the penetration bound), every
+    step's penetration is within 0.5 % of h, and V grows more slowly than the free V."""
+    from scipy.interpolate import PchipInterpolator
+
+    from fem.contact import sweep_contact, touch_pressure
+
+    h = 8e-6
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
+    res = sweep_contact(S, 14e3, 2e3)
+    c = res.sweep.curve
+    p_touch = touch_pressure(S, res)
+    p_free = float(PchipInterpolator(free_curve.delta_max_top_m, free_curve.dp_pa)(h))
+    assert p_touch == pytest.approx(p_free, rel=5e-3)
+    after = c.dp_pa > p_touch
+    assert after.sum() >= 2
+    assert np.all(c.delta_max_top_m[after] <= h * (1 + 5e-3))
+    assert np.all(c.delta_max_top_m[after] >= h * (1 - 3e-2))
+    assert max(s.penetration_max_m for s in res.states) <= 5e-3 * h
+    assert all(s.contact_area_m2 > 0 for s, a in zip(res.states, after) if a)
+    v_free = np.interp(c.dp_pa, free_curve.dp_pa, free_curve.swept_volume_m3)
+    i0 = int(np.flatnonzero(after)[0])
+    assert np.all(np.diff(c.swept_volume_m3[i0:]) < np.diff(v_free[i0:]))
+    assert c.swept_volume_m3[-1] < 0.97 * v_free[-1]
+
+
+def test_contact_failure_is_reported_with_the_converged_steps(level0):
+    from fem.contact import ContactFailure, sweep_contact
+
+    h = 8e-6
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h), penetration_target=2e-3,
+                      penetration_bound=2e-3)
+    with pytest.raises(ContactFailure, match="contact failure: penetration") as info:
+        sweep_contact(S, 14e3, 2e3, max_uzawa=0)  # the pure penalty: no re-solve at the same load
+    exc = info.value
+    assert "\n" not in str(exc)
+    part = exc.partial_result
+    assert part is not None and part.sweep.curve.dp_pa[-1] < exc.dp_pa
+    assert all(s.penetration_max_m <= 2e-3 * h for s in part.states)
