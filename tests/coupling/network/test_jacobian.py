@@ -16,7 +16,8 @@ from coupling.network.jacobian import AnalyticJacobian, GroupedJacobian
 from coupling.network.solve import _Physics
 
 ROOT = Path(__file__).resolve().parents[3]
-EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
+# the network files among the examples (examples/ also holds membrane design files)
+EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[network]" in p.read_text(encoding="utf-8"))
 
 
 def _state(ph, rng):
