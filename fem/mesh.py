@@ -736,6 +736,17 @@ def remove_stale_temporaries(cache_dir: str | os.PathLike) -> list[Path]:
     return removed
 
 
+def _remove_own_temporaries(cache_dir: Path, prefix: str) -> None:
+    """Remove the temporary mesh folders named with ``prefix`` (this process's) from ``cache_dir``."""
+    import shutil
+
+    for entry in cache_dir.glob(prefix + "*"):
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            entry.unlink(missing_ok=True)
+
+
 # ---------------------------------------------------------------------------------------------
 # public entry point
 
@@ -811,16 +822,25 @@ def build_mesh(
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         remove_stale_temporaries(out_dir)
-    with tempfile.TemporaryDirectory(dir=out_dir, prefix=_temp_prefix()) as tmp:
-        tmp_path = Path(tmp) / f"{key}.msh"
-        _generate_msh(tmp_path, geometry, settings, layout, num_threads, report)
-        report(0.8, "converting to scikit-fem")
-        try:
-            mesh = _read_cached(tmp_path, geometry)
-        except ValueError as exc:
-            raise RuntimeError(f"gmsh produced an invalid membrane mesh: {exc}") from exc
-        if target is not None:
-            os.replace(tmp_path, target)  # same folder: atomic
+    prefix = _temp_prefix()
+    try:
+        with tempfile.TemporaryDirectory(dir=out_dir, prefix=prefix) as tmp:
+            tmp_path = Path(tmp) / f"{key}.msh"
+            _generate_msh(tmp_path, geometry, settings, layout, num_threads, report)
+            report(0.8, "converting to scikit-fem")
+            try:
+                mesh = _read_cached(tmp_path, geometry)
+            except ValueError as exc:
+                raise RuntimeError(f"gmsh produced an invalid membrane mesh: {exc}") from exc
+            if target is not None:
+                os.replace(tmp_path, target)  # same folder: atomic
+    except BaseException:
+        # An interrupt (SIGTERM/SIGINT as KeyboardInterrupt) can land between mkdtemp and the
+        # context manager taking charge of the folder, or inside its own cleanup: remove every
+        # folder of this process by its name, so an interrupted build leaves nothing behind.
+        if out_dir is not None:
+            _remove_own_temporaries(out_dir, prefix)
+        raise
     stats = {**mesh_statistics(mesh), "divisions": layout["divisions"], "cache_hit": False}
     logger.info("mesh level %d: %d nodes, %d tets, %d P2 DOFs", settings.level,
                 stats["n_nodes"], stats["n_tets"], stats["n_dofs_p2"])
