@@ -429,6 +429,10 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
             res.stages[name] = {"status": "failed", "error": f"{type(exc).__name__}: {exc}",
                                 "seconds": time.perf_counter() - t0}
             _write_run_json(res, design, time.perf_counter() - t_start)
+            if isinstance(exc, KeyboardInterrupt):  # the run ends here: leave no temporary behind
+                for folder in (out_dir, options.cache_dir):
+                    if folder is not None:
+                        remove_stale_temporaries(folder, own=True)
             if isinstance(exc, (KeyboardInterrupt, StageFailed)):
                 raise
             if isinstance(exc, Exception):

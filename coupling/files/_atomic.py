@@ -44,10 +44,11 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
+def remove_stale_temporaries(folder: str | os.PathLike, *, own: bool = False) -> list[Path]:
     """Remove the temporaries of :func:`atomic_open` left in ``folder`` by processes that have
     ended (this host), or older than :data:`STALE_AFTER_S` (another host, older naming);
-    returns them."""
+    returns them. ``own=True`` also removes this process's own (an interrupted run that is
+    ending: an interrupt can land between ``mkstemp`` and the cleanup that owns the file)."""
     removed = []
     host = _host()
     try:
@@ -58,7 +59,7 @@ def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
         parts = p.name[: -len(".tmp")].rsplit(".", 2)
         owner = parts[1].rsplit("-", 1) if len(parts) == 3 else []
         if len(owner) == 2 and owner[0] == host and owner[1].isdigit():
-            stale = not _pid_alive(int(owner[1]))
+            stale = (own and int(owner[1]) == os.getpid()) or not _pid_alive(int(owner[1]))
         else:
             try:
                 stale = time.time() - p.stat().st_mtime > STALE_AFTER_S
