@@ -13,6 +13,7 @@ import dataclasses
 import logging
 import signal
 import sys
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -95,12 +96,27 @@ def resolve_out(design: Design, out_dir: Path | None) -> Path:
     return out
 
 
+#: Set by the SIGTERM/SIGINT handler of :func:`main`. Signal handlers are process-wide, so this
+#: flag is too. A KeyboardInterrupt raised by the handler is lost when the signal lands while
+#: Python runs a callback whose exceptions it ignores (seen: an import lock's weakref callback
+#: during a lazy import of scipy); the next progress report then raises it again, and a command
+#: that finishes with a lost interrupt still exits 130.
+_INTERRUPTED = threading.Event()
+
+
+def _raise_if_interrupted() -> None:
+    if _INTERRUPTED.is_set():
+        _INTERRUPTED.clear()  # raised once here; :func:`_main` reports it
+        raise KeyboardInterrupt
+
+
 @contextmanager
 def progress(total: int | None, desc: str, quiet: bool):
     """A tqdm bar as a callback ``update(n=1, **postfix)``; silent with ``-q``."""
     bar = tqdm(total=total, desc=desc, disable=quiet, unit="step", leave=True, dynamic_ncols=True)
 
     def update(n: int = 1, **postfix) -> None:
+        _raise_if_interrupted()
         if postfix:
             bar.set_postfix(postfix, refresh=False)
         bar.update(n)
@@ -427,13 +443,20 @@ def main(argv: list[str] | None = None) -> int:
     logging.getLogger("coupling.system.response").setLevel(logging.ERROR)
 
     def terminate(signum, frame):  # `kill` ends a run like Ctrl-C: cleanup and run.json happen
+        _INTERRUPTED.set()
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, terminate)
+    _INTERRUPTED.clear()
+    previous = {sig: signal.signal(sig, terminate) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
-        return _main(argv)
+        status = _main(argv)
+        if _INTERRUPTED.is_set() and status == 0:  # the interrupt was lost and never raised again
+            click.echo("pneumact: interrupted (files already written are complete)", err=True)
+            status = EXIT_INTERRUPTED
+        return status
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _one_line(text: str) -> str:

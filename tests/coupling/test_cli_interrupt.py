@@ -1,0 +1,33 @@
+"""A SIGTERM/SIGINT whose KeyboardInterrupt Python swallowed (raised inside a callback whose
+exceptions it ignores, e.g. an import lock's weakref callback) still ends the run with 130."""
+
+from __future__ import annotations
+
+import pytest
+
+from coupling import cli
+
+
+def test_a_lost_interrupt_is_raised_at_the_next_progress_report():
+    cli._INTERRUPTED.set()
+    with cli.progress(3, "steps", quiet=True) as update:
+        with pytest.raises(KeyboardInterrupt):
+            update()
+        update()  # raised once only
+    assert not cli._INTERRUPTED.is_set()
+
+
+def test_a_command_that_finishes_after_a_lost_interrupt_exits_130(monkeypatch, capsys):
+    def finishes_after_a_lost_interrupt(argv):
+        cli._INTERRUPTED.set()
+        return 0
+
+    monkeypatch.setattr(cli, "_main", finishes_after_a_lost_interrupt)
+    assert cli.main(["run"]) == cli.EXIT_INTERRUPTED
+    assert "interrupted" in capsys.readouterr().err
+
+
+def test_an_uninterrupted_command_keeps_its_status(monkeypatch):
+    monkeypatch.setattr(cli, "_main", lambda argv: 0)
+    cli._INTERRUPTED.set()  # left over from an earlier in-process call: cleared on entry
+    assert cli.main(["run"]) == 0
