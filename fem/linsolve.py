@@ -95,12 +95,15 @@ _MKL_DOMAIN_PARDISO = 4  # mkl_service.h
 
 
 def pardiso_threads(requested: int | None = None) -> int:
-    """Threads for PARDISO: ``requested``, else ``MKL_NUM_THREADS`` if set, else all cores
-    (at most 2) unless the machine is already busy (1-minute load average ≥ cores − 0.5: then 1).
+    """Threads for PARDISO: ``requested``, else ``MKL_NUM_THREADS`` if set, else 1.
 
-    Measured on the shared 2-core machine (level 1, load average 8-10): with 2 threads a
-    refactorisation took 465-520 ms and a substitution 19-22 ms, with 1 thread 380-410 ms and
-    13-15 ms (OpenMP threads waiting for each other when the cores are oversubscribed).
+    One thread by default so that the answer never depends on the machine: a threaded
+    factorisation sums in another order, and a thread count chosen from the load average made
+    two processes of one sweep differ by 1e-7 in T63 (a clean-clone CI run). Measured on the
+    shared 2-core machine (level 1, load average 8-10): with 2 threads a refactorisation took
+    465-520 ms and a substitution 19-22 ms, with 1 thread 380-410 ms and 13-15 ms (OpenMP
+    threads waiting for each other when the cores are oversubscribed); set MKL_NUM_THREADS=2 on
+    an idle machine to try both cores.
     """
     if requested is not None:
         if requested < 1:
@@ -109,9 +112,7 @@ def pardiso_threads(requested: int | None = None) -> int:
     env = os.environ.get("MKL_NUM_THREADS", "").strip()
     if env.isdigit() and int(env) >= 1:
         return int(env)
-    cores = os.cpu_count() or 1
-    busy = hasattr(os, "getloadavg") and os.getloadavg()[0] >= cores - 0.5
-    return 1 if busy or cores < 2 else 2
+    return 1
 
 
 def _set_pardiso_threads(libmkl, threads: int) -> int:
@@ -148,7 +149,7 @@ class PardisoSolver:
     "pardiso"). pypardiso's public ``factorize`` would redo the analysis every time, hence the
     direct phase calls through its ``_call_pardiso``.
 
-    Threads: :func:`pardiso_threads` (2 on an idle 2-core machine, 1 when it is busy), set once
+    Threads: :func:`pardiso_threads` (1 unless asked for more: deterministic), set once
     per process (:attr:`threads`).
     """
 
