@@ -81,6 +81,14 @@ def compute_membrane(design: Design, *, cache_dir: Path | str | None, refresh_ca
                           gci=load_gci(cache_dir, gci_key(design), design.fem.level))
 
 
+def compute_membrane_after(first: MembraneResult, design: Design, *, cache_dir: Path | str) -> MembraneResult:
+    """:func:`compute_membrane` once ``first`` (a membrane of the same dimensionless FEM problem,
+    :func:`coupling.build.fem_cache_key`) is done: the curve is then read from the cache and
+    mapped to this design's E and size, not solved again (``first`` only orders the tasks)."""
+    del first
+    return compute_membrane(design, cache_dir=cache_dir, refresh_cache=False)
+
+
 #: Output columns of sweep.csv: (record field (SI, unit in the name), CSV name, display unit).
 OUTPUT_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("supply_pa", "supply", "kPa"),

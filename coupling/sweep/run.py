@@ -7,7 +7,10 @@ written as it finishes, and ``<out>/sweep.csv`` built from the records.
 Execution and results
 ---------------------
 Points with the same membrane (:meth:`Design.fem_key`) share one FEM task; the points'
-system-model tasks depend on it (a Dask graph: membranes → points). The FEM curve cache
+system-model tasks depend on it (a Dask graph: membranes → points). Membranes of the same
+dimensionless FEM problem (:func:`coupling.build.fem_cache_key`: they differ only in E or in
+uniform size) share one FEM solve: the first is solved, the others wait for it and read its
+curve from the cache mapped to their E and size. The FEM curve cache
 (:mod:`coupling.files.cache`, ``cache_dir``) makes a membrane solved in an earlier study free.
 Every finished point is written at once to ``<out>/points/<key>.json`` (atomically), where
 ``key`` is a hash of the point's whole design; ``sweep.csv`` is rebuilt from those records
@@ -41,7 +44,9 @@ from coupling.files.tables import write_csv
 from coupling.options import RunOptions
 from coupling.pipeline import versions
 from coupling.plots.sweep import plot_sweep
-from coupling.sweep.points import OUTPUT_COLUMNS, MembraneResult, PointResult, compute_membrane, evaluate_point
+from coupling.build import fem_cache_key
+from coupling.sweep.points import (OUTPUT_COLUMNS, MembraneResult, PointResult, compute_membrane,
+                                   compute_membrane_after, evaluate_point)
 from coupling.sweep.spec import RECORD_FORMAT, StudyPoint, StudySpec, generate_points
 
 log = logging.getLogger(__name__)
@@ -178,23 +183,29 @@ def dask_client(scheduler_address: str | None = None, *, n_workers: int | None =
         yield client
 
 
-def _group_by_membrane(points: Sequence[StudyPoint]) -> tuple[dict[str, list[StudyPoint]], list[StudyPoint]]:
-    groups: dict[str, list[StudyPoint]] = {}
+def _group_by_membrane(points: Sequence[StudyPoint]
+                       ) -> tuple[dict[str, dict[str, list[StudyPoint]]], list[StudyPoint]]:
+    """FEM points grouped by their dimensionless FEM problem (:func:`coupling.build.fem_cache_key`),
+    then by membrane (:meth:`Design.fem_key`); the other points (no FEM) apart."""
+    groups: dict[str, dict[str, list[StudyPoint]]] = {}
     lone = []
     for p in points:
         if p.design.system.membrane_law == "fem":
-            groups.setdefault(p.design.fem_key(), []).append(p)
+            groups.setdefault(fem_cache_key(p.design), {}).setdefault(p.design.fem_key(), []).append(p)
         else:
             lone.append(p)
     return groups, lone
 
 
 def _run_serial(groups, lone, *, cache_dir, refresh_cache, on_done, on_membrane):
-    for fem_key, pts in groups.items():
-        mem = compute_membrane(pts[0].design, cache_dir=cache_dir, refresh_cache=refresh_cache)
-        on_membrane(mem)
-        for p in pts:
-            on_done(p, evaluate_point(p.design, mem, point_key=p.key))
+    for members in groups.values():
+        for i, pts in enumerate(members.values()):
+            # the first membrane of a dimensionless problem is solved (or read); the others are
+            # the same curve mapped to their E and size by the cache: never refreshed again
+            mem = compute_membrane(pts[0].design, cache_dir=cache_dir, refresh_cache=refresh_cache and i == 0)
+            on_membrane(mem)
+            for p in pts:
+                on_done(p, evaluate_point(p.design, mem, point_key=p.key))
     for p in lone:
         on_done(p, evaluate_point(p.design, None, point_key=p.key))
 
@@ -205,14 +216,24 @@ def _run_dask(client, groups, lone, *, cache_dir, refresh_cache, on_done, on_mem
     futures = {}
     mem_futures = {}
     try:
-        for fem_key, pts in groups.items():
-            # the membrane first (priority), then its points depend on it through the graph
-            mf = client.submit(compute_membrane, pts[0].design, cache_dir=cache_dir, refresh_cache=refresh_cache,
-                               key=f"pneumact-membrane-{fem_key}-{run_id}", priority=10)
-            mem_futures[mf] = fem_key
-            for p in pts:
-                futures[client.submit(evaluate_point, p.design, mf, point_key=p.key,
-                                      key=f"pneumact-point-{p.key}-{run_id}")] = p
+        for members in groups.values():
+            first = None
+            for fem_key, pts in members.items():
+                # the membrane first (priority), then its points depend on it through the graph;
+                # the other membranes of the same dimensionless problem wait for the first one
+                # and read its cached curve mapped to their E and size (one FEM solve per problem)
+                if first is None or cache_dir is None:
+                    mf = client.submit(compute_membrane, pts[0].design, cache_dir=cache_dir,
+                                       refresh_cache=refresh_cache, key=f"pneumact-membrane-{fem_key}-{run_id}",
+                                       priority=10)
+                    first = mf
+                else:
+                    mf = client.submit(compute_membrane_after, first, pts[0].design, cache_dir=cache_dir,
+                                       key=f"pneumact-membrane-{fem_key}-{run_id}", priority=10)
+                mem_futures[mf] = fem_key
+                for p in pts:
+                    futures[client.submit(evaluate_point, p.design, mf, point_key=p.key,
+                                          key=f"pneumact-point-{p.key}-{run_id}")] = p
         for p in lone:
             futures[client.submit(evaluate_point, p.design, None, point_key=p.key,
                                   key=f"pneumact-point-{p.key}-{run_id}")] = p

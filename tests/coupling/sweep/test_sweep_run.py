@@ -292,10 +292,11 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
         level = 0
         dp_max_kpa = 40
         [axes]
-        "system.membrane_law" = ["fem", "fem", "analytic", "analytic", "fem", "analytic"]
-        "operation.opening" = [0.4, 1.0, 0.4, 1.0, 1.0, 0.7]
-        "operation.supply_kpa" = [30, 30, 30, 30, 60, 30]
-        "material.poisson" = [0.49, 0.49, 0.49, 0.49, 0.49, 0.5]
+        "system.membrane_law" = ["fem", "fem", "analytic", "analytic", "fem", "analytic", "fem"]
+        "operation.opening" = [0.4, 1.0, 0.4, 1.0, 1.0, 0.7, 1.0]
+        "operation.supply_kpa" = [30, 30, 30, 30, 60, 30, 30]
+        "material.poisson" = [0.49, 0.49, 0.49, 0.49, 0.49, 0.5, 0.49]
+        "material.young_mpa" = [0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 1.5]
     """, base=ANALYTIC_BASE.replace('membrane_law = "analytic"', "")))
     out, cache = tmp_path / "out", tmp_path / "cache"
     from distributed import get_task_stream
@@ -305,12 +306,21 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
     ran = [str(t["key"]) for t in stream.data]
     pts = res.points
     rec = {p.index: res.records[p.key] for p in pts}
-    assert [rec[i]["status"] for i in range(6)] == ["ok", "ok", "ok", "ok", "failed", "failed"]
-    # three FEM points, one membrane: one membrane task ran on the cluster (the scheduler's task
-    # stream), before its points; the invalid point never reached the cluster
-    assert sum("membrane" in k for k in ran) == 1 and sum("point" in k for k in ran) == 5
+    assert [rec[i]["status"] for i in range(7)] == ["ok", "ok", "ok", "ok", "failed", "failed", "ok"]
+    # three FEM points, one membrane, and a fourth of twice the modulus (the same dimensionless
+    # problem): two membrane tasks ran on the cluster (the scheduler's task stream), before their
+    # points, but one FEM solve: one cached curve, the second membrane read from it mapped to
+    # its E; the invalid point never reached the cluster
+    assert sum("membrane" in k for k in ran) == 2 and sum("point" in k for k in ran) == 6
     assert len(list(cache.glob("curve-*.npz"))) == 1
     assert len({rec[i]["info"]["fem_key"] for i in (0, 1, 4)}) == 1
+    assert rec[6]["info"]["fem_key"] != rec[1]["info"]["fem_key"] and rec[6]["info"]["fem_cached"] is True
+    # the mapped curve (neo-Hookean scaling ΔP ∝ E) against a direct FEM solve at 2E: equal to
+    # the Newton and dense-output tolerances; stiffer, so less deflection than at E
+    direct = _one_by_one(pts[6].design, tmp_path / "cache_direct_2E")
+    for f in ("delta_max_at_supply_m", "compliance_at_supply_m3_per_pa", "t63_inflate_s"):
+        assert rec[6]["outputs"][f] == pytest.approx(direct[f], rel=1e-4), f
+    assert rec[6]["outputs"]["delta_max_at_supply_m"] < 0.8 * rec[1]["outputs"]["delta_max_at_supply_m"]
     # a supply beyond the FEM curve fails with the reason, keeping ΔP for the target
     assert "beyond the membrane curve, which ends at 40 kPa" in rec[4]["error"]
     assert rec[4]["outputs"]["dp_for_target_pa"] is not None
@@ -350,7 +360,7 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
             assert again.records[k]["outputs"][f] == res.records[k]["outputs"][f]
     assert again.records[pts[1].key]["info"]["fem_cached"] is True   # the membrane came from the cache
     table = read_csv(out / "sweep.csv")
-    assert table["status"][1] == ["ok", "ok", "ok", "ok", "failed", "failed"]
+    assert table["status"][1] == ["ok", "ok", "ok", "ok", "failed", "failed", "ok"]
 
 
 # ---------------------------------------------------------------------------------------------
