@@ -207,8 +207,19 @@ def test_terminated_run_records_finished_stages(tmp_path):
            "--cache", str(tmp_path / "cache"), "-q"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
-    while time.time() < deadline and not (out / "valve_map.csv").exists() and proc.poll() is None:
-        time.sleep(0.05)
+
+    def membrane_done() -> bool:
+        # run.json is rewritten (atomically) as each stage ends: signal as soon as the membrane
+        # stage is on record, so that the valve, response and summary stages are still to come
+        # (waiting for valve_map.csv raced a fast run to its end)
+        try:
+            info = json.loads((out / "run.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return False
+        return info.get("stages", {}).get("membrane", {}).get("status") == "done"
+
+    while time.time() < deadline and not membrane_done() and proc.poll() is None:
+        time.sleep(0.01)
     assert proc.poll() is None
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
