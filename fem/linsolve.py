@@ -94,16 +94,21 @@ class SuperLUSolver:
 _MKL_DOMAIN_PARDISO = 4  # mkl_service.h
 
 
-def pardiso_threads(requested: int | None = None) -> int:
-    """Threads for PARDISO: ``requested``, else ``MKL_NUM_THREADS`` if set, else 1.
+#: MKL's conditional numerical reproducibility (mkl_cbwr.h): MKL_CBWR_AUTO, and the thread count
+#: PARDISO's CNR mode plans its factorisation for (iparm[33], 0-based): with both, a factor is
+#: bit-for-bit the same on 1 or 2 threads (tests/fem/test_linsolve.py runs both in two processes).
+_MKL_CBWR_AUTO = 2
+CNR_THREADS = 2
 
-    One thread by default so that the answer never depends on the machine: a threaded
-    factorisation sums in another order, and a thread count chosen from the load average made
-    two processes of one sweep differ by 1e-7 in T63 (a clean-clone CI run). Measured on the
-    shared 2-core machine (level 1, load average 8-10): with 2 threads a refactorisation took
-    465-520 ms and a substitution 19-22 ms, with 1 thread 380-410 ms and 13-15 ms (OpenMP
-    threads waiting for each other when the cores are oversubscribed); set MKL_NUM_THREADS=2 on
-    an idle machine to try both cores.
+
+def pardiso_threads(requested: int | None = None) -> int:
+    """Threads for PARDISO: ``requested``, else ``MKL_NUM_THREADS`` if set (Dask's worker
+    processes set it to 1), else min(:data:`CNR_THREADS`, the cores of this machine).
+
+    The answer does not depend on the count: PARDISO runs in MKL's conditional numerical
+    reproducibility mode (:func:`_configure_mkl`), planned for :data:`CNR_THREADS` threads. (Before
+    it did, a thread count chosen from the load average made two processes of one sweep differ by
+    1e-7 in T63, so one thread was the default.)
     """
     if requested is not None:
         if requested < 1:
@@ -112,14 +117,27 @@ def pardiso_threads(requested: int | None = None) -> int:
     env = os.environ.get("MKL_NUM_THREADS", "").strip()
     if env.isdigit() and int(env) >= 1:
         return int(env)
-    return 1
+    return max(1, min(CNR_THREADS, os.cpu_count() or 1))
 
 
 def _set_pardiso_threads(libmkl, threads: int) -> int:
-    """Set the MKL PARDISO domain's thread count once per process (changing it while a PARDISO
-    handle holds a factor crashes MKL); returns the count in effect."""
-    global _PARDISO_THREADS
+    """Configure MKL once per process (changing the thread count while a PARDISO handle holds a
+    factor crashes MKL): conditional numerical reproducibility (MKL_CBWR_AUTO, unless the
+    ``MKL_CBWR`` environment variable chose a branch; it must precede every other MKL call),
+    then the PARDISO domain's thread count. Returns the count in effect."""
+    global _PARDISO_THREADS, _CNR
     if _PARDISO_THREADS is None:
+        try:
+            if not os.environ.get("MKL_CBWR"):
+                libmkl.MKL_CBWR_Set.argtypes = [ctypes.c_int]
+                libmkl.MKL_CBWR_Set.restype = ctypes.c_int
+                _CNR = libmkl.MKL_CBWR_Set(_MKL_CBWR_AUTO) == 0  # MKL_CBWR_SUCCESS
+            else:
+                _CNR = True
+        except AttributeError:
+            _CNR = False
+        if not _CNR:
+            threads = 1  # no reproducibility mode: one thread, so that the answer is the machine's own
         try:
             libmkl.MKL_Domain_Set_Num_Threads.argtypes = [ctypes.c_int, ctypes.c_int]
             libmkl.MKL_Domain_Set_Num_Threads(int(threads), _MKL_DOMAIN_PARDISO)
@@ -129,6 +147,7 @@ def _set_pardiso_threads(libmkl, threads: int) -> int:
     return _PARDISO_THREADS
 
 
+_CNR = False  # process-wide: MKL's reproducibility mode is on (set with the thread count)
 _PARDISO_THREADS: int | None = None  # process-wide MKL setting, fixed at the first PARDISO use
 
 
@@ -149,8 +168,8 @@ class PardisoSolver:
     "pardiso"). pypardiso's public ``factorize`` would redo the analysis every time, hence the
     direct phase calls through its ``_call_pardiso``.
 
-    Threads: :func:`pardiso_threads` (1 unless asked for more: deterministic), set once
-    per process (:attr:`threads`).
+    Threads: :func:`pardiso_threads` (up to 2; the factor is the same for any count, MKL's
+    conditional numerical reproducibility mode), set once per process (:attr:`threads`).
     """
 
     name = "pardiso"
@@ -172,6 +191,8 @@ class PardisoSolver:
         if symmetric:
             for i, v in ((1, 1), (2, 2), (10, 8), (11, 1), (13, 1), (21, 1)):
                 ps.set_iparm(i, v)  # custom iparm; METIS; pivot ε 1e-8; scaling; matching; BK pivots
+        if _CNR:
+            ps.iparm[33] = CNR_THREADS  # CNR mode planned for CNR_THREADS (pypardiso's set_iparm warns)
         return ps
 
     def _phase(self, phase: int, K: sp.csr_matrix, b: np.ndarray) -> np.ndarray:

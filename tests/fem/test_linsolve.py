@@ -73,3 +73,48 @@ def test_make_solver_names():
     assert make_solver("auto").name == available_solvers()[0]
     with pytest.raises(ValueError, match="`solver`"):
         make_solver("umfpack")
+
+
+_SOLVE_SCRIPT = """
+import sys, numpy as np
+sys.path.insert(0, sys.argv[2])
+from _fem_testmesh import quarter_box
+from fem.forms import MembraneSystem
+from fem.linsolve import PardisoSolver
+from fem.material import NeoHooke
+S = MembraneSystem(quarter_box(8, 4, 3), NeoHooke.from_young_poisson(0.75e6, 0.499), threads=1)
+d = S.dof_scale()
+x = S.zero_state()
+x[S.free_dofs] = 1e-8 * np.random.default_rng(5).standard_normal(S.n_free)
+r, K = S.residual_and_tangent(x, 40e3)
+rows = np.repeat(np.arange(K.shape[0]), np.diff(K.indptr))
+K.data *= d[rows] * d[K.indices]
+s = PardisoSolver()
+s.factorize(K)
+np.save(sys.argv[1], s.solve(-d * r))
+print(s.threads)
+"""
+
+
+@pytest.mark.skipif("pardiso" not in available_solvers(), reason="pypardiso not installed")
+def test_pardiso_gives_the_same_bits_on_one_and_two_threads(tmp_path):
+    """MKL's thread count is fixed per process: two processes, MKL_NUM_THREADS = 1 and 2, factorise
+    the same tangent; with conditional numerical reproducibility the solutions are identical
+    (without it they differ in the last bits, and a sweep's Dask rows differed by 1e-7)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parents[1])
+    out = {}
+    for n in (1, 2):
+        env = {**os.environ, "MKL_NUM_THREADS": str(n)}
+        env.pop("MKL_CBWR", None)
+        path = tmp_path / f"x{n}.npy"
+        done = subprocess.run([sys.executable, "-c", _SOLVE_SCRIPT, str(path), here], env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        assert int(done.stdout.split()[-1]) == n  # the thread count in effect
+        out[n] = np.load(path)
+    assert np.all(np.isfinite(out[1])) and np.array_equal(out[1], out[2])
