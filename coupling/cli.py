@@ -442,7 +442,10 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="pneumact: %(levelname)s: %(message)s")
     logging.getLogger("coupling.system.response").setLevel(logging.ERROR)
 
+    received: list[int] = []
+
     def terminate(signum, frame):  # `kill` ends a run like Ctrl-C: cleanup and run.json happen
+        received.append(signum)
         _INTERRUPTED.set()
         raise KeyboardInterrupt
 
@@ -450,7 +453,9 @@ def main(argv: list[str] | None = None) -> int:
     previous = {sig: signal.signal(sig, terminate) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         status = _main(argv)
-        if _INTERRUPTED.is_set() and status == 0:  # the interrupt was lost and never raised again
+        if (received or _INTERRUPTED.is_set()) and status != EXIT_INTERRUPTED:
+            # the interrupt was lost and never raised again (the command finished), or a library
+            # turned it into another error: a signalled command still exits 130
             click.echo("pneumact: interrupted (files already written are complete)", err=True)
             status = EXIT_INTERRUPTED
         return status

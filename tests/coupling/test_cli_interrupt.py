@@ -31,3 +31,24 @@ def test_an_uninterrupted_command_keeps_its_status(monkeypatch):
     monkeypatch.setattr(cli, "_main", lambda argv: 0)
     cli._INTERRUPTED.set()  # left over from an earlier in-process call: cleared on entry
     assert cli.main(["run"]) == 0
+
+
+def test_a_signalled_command_that_ends_in_another_error_exits_130(monkeypatch, capsys):
+    """A SIGTERM whose KeyboardInterrupt a library turned into another error (the command then
+    reports an error, status 1) still exits 130: the run was interrupted."""
+    import os
+    import signal
+    import time
+
+    def error_after_the_signal(argv):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)
+        except KeyboardInterrupt:
+            cli._INTERRUPTED.clear()  # raised once, then lost in the library's own error
+            return cli.EXIT_ERROR
+        return 0
+
+    monkeypatch.setattr(cli, "_main", error_after_the_signal)
+    assert cli.main(["run"]) == cli.EXIT_INTERRUPTED
+    assert "interrupted" in capsys.readouterr().err
