@@ -209,7 +209,8 @@ def liquid_side_of(design: Design) -> LiquidSide | None:
 def dimensionless_curve(curve: MembraneCurve, design: Design) -> MembraneCurve:
     """The design's FEM curve in the units of its dimensionless problem: ΔP/E, lengths/thickness."""
     E, t = design.material.young_pa, design.membrane.thickness_m
-    return curve.scaled(1.0 / E, 1.0 / t, provenance={"solved_for": {"young_pa": E, "thickness_m": t}})
+    return curve.scaled(1.0 / E, 1.0 / t, provenance={"solved_for": {"young_pa": E, "thickness_m": t,
+                                                                     "state_key": fem_state_key(design)}})
 
 
 def curve_for_design(stored: MembraneCurve, design: Design) -> MembraneCurve | None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 import os
 import platform
 import sys
@@ -172,8 +173,10 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
             save_curve(cache_path, stored)
         # the same path as a cache hit: identical curves
         curve = stored if as_is else curve_for_design(stored, design)
+    if cached and not as_is and vtu is not None and not vtu.is_file():
+        _map_solved_state(stored, curve, design, vtu)
     if vtu is not None and not vtu.is_file():
-        vtu = None  # a mapped curve (or an entry from before the state was cached): curve only
+        vtu = None  # a mapped curve without its solved state (or an entry from before): curve only
     if curve.stop_reason.startswith(DIVERGED) and not accept_partial:
         raise StageFailed(f"membrane FEM{' (cached)' if cached else ''}: {curve.stop_reason}; the curve of the "
                           f"converged steps ends at {curve.dp_max_pa / 1e3:.4g} kPa (try another mesh level or a "
@@ -187,6 +190,30 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
         if vtu is not None:
             paths.update(_write_state_outputs(out_dir, vtu, curve, options))
     return MembraneStage(curve, vtu, mesh_stats, cached, time.perf_counter() - t0, timings, paths)
+
+
+def _map_solved_state(stored, curve, design: Design, vtu: Path) -> None:
+    """A mapped curve's deformed state: the state of the design that was solved for the stored
+    dimensionless curve (``state-<its key>.vtu`` beside it in the cache), scaled to this
+    design's size and modulus (:func:`fem.export.scale_state_vtu`), written to ``vtu``, when
+    that state lies at this curve's last pressure (else there is no state: curve only)."""
+    solved = dict(stored.provenance.get("solved_for") or {})
+    key, young, thickness = solved.get("state_key"), solved.get("young_pa"), solved.get("thickness_m")
+    if not key or not young or not thickness:
+        return  # an entry from before the solved state was recorded
+    src = vtu.with_name(f"state-{key}.vtu")
+    end_pa = stored.dp_max_pa * design.material.young_pa  # the solved state's load, mapped
+    if not src.is_file() or not math.isclose(end_pa, curve.dp_max_pa, rel_tol=1e-9):
+        return
+    try:
+        read_entry(src, parse_state_vtu, what="FEM state")
+        from fem.export import scale_state_vtu  # heavy (scikit-fem)
+
+        scale_state_vtu(src, vtu, length_scale=design.membrane.thickness_m / float(thickness),
+                        stress_scale=design.material.young_pa / float(young))
+    except (CacheError, ValueError) as exc:
+        log.warning("the solved state %s cannot be mapped to this design (%s): curve only", src.name, exc)
+        remove_entry(vtu)
 
 
 def build_mesh_with_progress(geometry, settings, options: RunOptions = RunOptions()):

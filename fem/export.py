@@ -31,7 +31,7 @@ import numpy as np
 from fem.forms import MembraneSystem
 from fem.material import cofactor, determinant
 
-__all__ = ["write_state_vtu", "write_vtu", "StepWriter", "state_fields"]
+__all__ = ["write_state_vtu", "write_vtu", "StepWriter", "state_fields", "scale_state_vtu"]
 
 _VTK_EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
 # vertex order (0, 2, 1, 3) reverses a cell's orientation; the edge nodes follow
@@ -145,6 +145,44 @@ def write_state_vtu(path: str | os.PathLike, system: MembraneSystem, state: np.n
     mesh = meshio.Mesh(points, [("tetra10", cells)], point_data=point,
                        cell_data={k: [v] for k, v in cell.items()},
                        field_data={k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in (field_data or {}).items()})
+    return _write_mesh(path, mesh)
+
+
+def _unit_scale(name: str, length_scale: float, stress_scale: float) -> float:
+    """Factor of a field named ``"... [unit]"`` under the scaling of :func:`scale_state_vtu`."""
+    unit = name.rsplit("[", 1)[-1].rstrip("]").strip() if name.endswith("]") else ""
+    factors = {"m": length_scale, "Pa": stress_scale, "-": 1.0}
+    if unit not in factors:
+        raise ValueError(f"field {name!r} has no unit among {sorted(factors)}: it cannot be scaled")
+    return factors[unit]
+
+
+def scale_state_vtu(src: str | os.PathLike, dst: str | os.PathLike, *, length_scale: float,
+                    stress_scale: float) -> Path:
+    """Write the state of ``src`` (:func:`write_state_vtu`) mapped to a membrane ``length_scale``
+    times larger in every length and ``stress_scale`` times stiffer, to ``dst`` (atomically).
+
+    For a neo-Hookean solid at fixed ν the deformation at ΔP/μ is the same (the exact modulus
+    and size scaling of :meth:`fem.curve.MembraneCurve.scaled`): coordinates and every field in
+    metres scale by ``length_scale``, every field in pascals (stresses, the pressure of the
+    state) by ``stress_scale``, dimensionless ones (J, stretches) not at all. A field without one
+    of these units raises ``ValueError``.
+    """
+    for name, v in (("length_scale", length_scale), ("stress_scale", stress_scale)):
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f"`{name}` = {v!r} is outside the allowed range {name} > 0")
+    mesh = meshio.read(src)
+    scale = lambda name: _unit_scale(name, length_scale, stress_scale)  # noqa: E731
+    out = meshio.Mesh(mesh.points * length_scale, mesh.cells,
+                      point_data={k: v * scale(k) for k, v in mesh.point_data.items()},
+                      cell_data={k: [c * scale(k) for c in v] for k, v in mesh.cell_data.items()},
+                      field_data={k: np.asarray(v, dtype=float) * scale(k) for k, v in mesh.field_data.items()})
+    return _write_mesh(Path(dst), out)
+
+
+def _write_mesh(path: Path, mesh: meshio.Mesh) -> Path:
+    """``meshio.write`` as VTU, atomically (a temporary file in the target folder, then
+    ``os.replace``), readable by all like the other results."""
     fd, tmp = tempfile.mkstemp(suffix=".vtu", prefix=f".{path.stem}.", dir=path.parent)
     os.close(fd)
     try:

@@ -55,3 +55,33 @@ def test_a_scaled_design_reuses_the_solve_and_matches_a_direct_solve(tmp_path, m
     # a range beyond the cached one needs a solve (the dimensionless curve stops at its own dp_max)
     longer = with_changes(d, "fem", dp_max_pa=2 * d.fem.dp_max_pa)
     assert pipeline.membrane_stage(longer, None, RunOptions(cache_dir=cache)).cached is False and solves
+
+
+def test_a_mapped_curve_has_the_solved_state_mapped_to_its_size_and_modulus(tmp_path):
+    """The deformed state (VTU) of a scaled design comes from the solved one: coordinates and
+    displacements × s, stresses × k, J unchanged; it equals the direct solve's state to the
+    Newton tolerance. A design whose curve ends elsewhere gets no state (curve only)."""
+    import meshio
+
+    d = load_design(TINY)
+    m = d.membrane
+    k, s = 2.0, 1.25
+    big = with_changes(with_changes(with_changes(d, "material", young_pa=k * d.material.young_pa), "membrane",
+                                    length_m=s * m.length_m, width_m=s * m.width_m, thickness_m=s * m.thickness_m),
+                       "fem", dp_max_pa=k * d.fem.dp_max_pa)
+    cache = tmp_path / "cache"
+    pipeline.membrane_stage(d, None, RunOptions(cache_dir=cache))
+    mapped = pipeline.membrane_stage(big, None, RunOptions(cache_dir=cache))
+    assert mapped.cached and mapped.vtu is not None and mapped.vtu.is_file()
+    direct = pipeline.membrane_stage(big, tmp_path / "direct", RunOptions(cache_dir=None))
+    a, b = meshio.read(mapped.vtu), meshio.read(direct.vtu)
+    np.testing.assert_allclose(a.points, b.points, rtol=0, atol=1e-12 * np.abs(b.points).max())
+    u_a, u_b = a.point_data["displacement [m]"], b.point_data["displacement [m]"]
+    assert np.abs(u_a - u_b).max() <= 1e-5 * np.abs(u_b).max()
+    for name in ("von Mises stress [Pa]", "J [-]"):
+        assert np.abs(a.cell_data[name][0] - b.cell_data[name][0]).max() <= 1e-4 * np.abs(b.cell_data[name][0]).max()
+    p_a, p_b = a.point_data["hydrostatic stress p [Pa]"], b.point_data["hydrostatic stress p [Pa]"]
+    assert np.abs(p_a - p_b).max() <= 1e-4 * np.abs(p_b).max()
+    # the curve ends below the solved state's (mapped) load: no state is made up for it
+    short = with_changes(big, "fem", dp_max_pa=0.5 * big.fem.dp_max_pa)
+    assert pipeline.membrane_stage(short, None, RunOptions(cache_dir=cache)).vtu is None
