@@ -14,6 +14,14 @@ from coupling.options import RunOptions
 TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
 
 
+def _scaled(d, k: float, s: float):
+    """``d`` with E × k, every length × s and dp_max × k (the same dimensionless range)."""
+    m = d.membrane
+    return with_changes(with_changes(with_changes(d, "material", young_pa=k * d.material.young_pa), "membrane",
+                                     length_m=s * m.length_m, width_m=s * m.width_m, thickness_m=s * m.thickness_m),
+                        "fem", dp_max_pa=k * d.fem.dp_max_pa)
+
+
 def test_key_is_dimensionless_and_carries_the_other_ratios():
     d = load_design(TINY)
     k = fem_cache_key(d)
@@ -32,11 +40,8 @@ def test_a_scaled_design_reuses_the_solve_and_matches_a_direct_solve(tmp_path, m
     the second design is a cache hit with no FEM solve, and its curve equals the direct solve of
     that design within the dense-output accuracy; a longer range than cached is solved again."""
     d = load_design(TINY)
-    m = d.membrane
-    k, s = 1.6, 1.25
-    big = with_changes(with_changes(with_changes(d, "material", young_pa=k * d.material.young_pa), "membrane",
-                                    length_m=s * m.length_m, width_m=s * m.width_m, thickness_m=s * m.thickness_m),
-                       "fem", dp_max_pa=k * d.fem.dp_max_pa)
+    k = 1.6
+    big = _scaled(d, k, 1.25)
     cache = tmp_path / "cache"
     first = pipeline.membrane_stage(d, None, RunOptions(cache_dir=cache))
     assert not first.cached
@@ -64,11 +69,8 @@ def test_a_mapped_curve_has_the_solved_state_mapped_to_its_size_and_modulus(tmp_
     import meshio
 
     d = load_design(TINY)
-    m = d.membrane
-    k, s = 2.0, 1.25
-    big = with_changes(with_changes(with_changes(d, "material", young_pa=k * d.material.young_pa), "membrane",
-                                    length_m=s * m.length_m, width_m=s * m.width_m, thickness_m=s * m.thickness_m),
-                       "fem", dp_max_pa=k * d.fem.dp_max_pa)
+    k = 2.0
+    big = _scaled(d, k, 1.25)
     cache = tmp_path / "cache"
     pipeline.membrane_stage(d, None, RunOptions(cache_dir=cache))
     mapped = pipeline.membrane_stage(big, None, RunOptions(cache_dir=cache))
