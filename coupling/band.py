@@ -16,27 +16,56 @@ ends and its band is the min–max of the three; δmax and ΔP(target) are monot
 scaling, so for them — and for every response time that is monotone in E, which the three
 values let one check — the band is the exact image of the E interval (for {mean, sd} the exact
 2.5–97.5 % percentile band, since a monotone map carries quantiles to quantiles: no sampling).
+
+With a liquid side (issue 11: contact with the ceiling, closing pressures, t_close / t_open).
+The contact problem scales like the free one only if every pressure in it scales with E: the
+contact penalty of :class:`fem.contact.ContactSystem` is ε = max(|ΔP|, P_l, 1 kPa)/(ζ h), so
+
+- P_l > 0 breaks the scaling outright (the band keeps P_l fixed, so P_l/E changes along it);
+- the absolute 1 kPa floor breaks it wherever the membrane is in contact below 1 kPa, at the
+  nominal E or at the softest end (first contact at ΔP_touch · min(1, E_low/E_nom) < 1 kPa).
+
+Otherwise (P_l = 0 and first contact at or above the floor at every E of the band) the contact
+curve, its touch pressure and R_liquid(ΔP) scale exactly like the free curve (checked to 1e-15 by
+tests/coupling/test_band_closing.py: δmax, V, contact pressure and touch of two FEM solves), and
+:func:`scale_band_curve` maps it (contact pressures × factor; R_liquid and areas unchanged). In
+the other cases :func:`band_studies` solves the FEM at each end, under each end's own cache key
+(:func:`coupling.build.fem_state_key` holds E and P_l), so no curve of another modulus can be
+returned: 2 extra FEM solves. :func:`scaling_is_exact` decides and says why.
+
+Cost per law. Every law of :mod:`fem.material_laws` is homogeneous of degree one in its moduli
+(c10, c01, c20, c30, μ, μ_p, and κ from μ and ν) at fixed dimensionless parameters (ν, Jm, α_p),
+and the band multiplies *all* moduli by E/E_nom together: 0 extra FEM solves for every law (2
+with a liquid side that does not scale, above). A band on one coefficient alone (a shape
+change, e.g. c20/c10) is not a modulus scaling: it would need one FEM solve per value.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
-from coupling.build import system_inputs
+from coupling.build import law_curve, system_inputs
 from coupling.design import with_changes
 from coupling.system.compliance import FemCurveLaw, dp_for_delta_max_pa
 from coupling.system.response import run_response_study
 from fem.bulge_fit import scale_curve
+from fem.curve import pressure_targets
 
-__all__ = ["BAND_METRICS", "Z975", "ModulusBand", "modulus_band", "fem_design_for_band", "band_curves", "envelope", "band_columns",
-           "BandResult", "band_studies", "headline_band_rows"]
+__all__ = ["BAND_METRICS", "Z975", "CONTACT_PENALTY_FLOOR_PA", "ModulusBand", "modulus_band", "fem_design_for_band",
+           "scaling_is_exact", "scale_band_curve", "end_design", "band_curves", "envelope", "band_columns",
+           "valve_time_band_columns", "BandResult", "band_studies", "headline_band_rows", "band_cost_text"]
 
 #: Response-time metrics that get a band in response.csv.
 BAND_METRICS = ("T63", "t90", "t97", "t_target")
 #: The 97.5 % quantile of the standard normal distribution.
 Z975 = 1.959963984540054
+#: The absolute floor of the contact penalty ε = max(|ΔP|, P_l, floor)/(ζ h) of
+#: :meth:`fem.contact.ContactSystem.penalty` (tests/coupling/test_band_closing.py checks it there).
+CONTACT_PENALTY_FLOOR_PA = 1e3
 
 
 @dataclass(frozen=True)
@@ -71,18 +100,82 @@ def modulus_band(material) -> ModulusBand | None:
 def fem_design_for_band(design):
     """The design whose FEM sweep serves the band: ``fem.dp_max`` × E_nominal/E_low, so that the
     softest end's scaled curve still covers the design's ``fem.dp_max`` (unchanged without a
-    band or when the low end is the nominal E, e.g. a zero-width band)."""
+    band, when the low end is the nominal E, e.g. a zero-width band, or with a liquid pressure
+    P_l > 0, whose ends are solved on their own: :func:`scaling_is_exact`)."""
     band = modulus_band(design.material)
     if band is None or band.low_pa >= band.nominal_pa:
         return design
-    # a hair above, so that the scaled end is not below dp_max by rounding
-    dp_max = float(f"{design.fem.dp_max_pa * band.nominal_pa / band.low_pa * (1 + 1e-9):.12g}")
-    return with_changes(design, "fem", dp_max_pa=dp_max)
+    if design.liquid.kind != "none" and design.liquid.pressure_pa > 0:
+        return design
+    # the design's own load grid 0, Δ, …, dp_max continued by whole steps Δ, so that the extended
+    # sweep passes through the design's loads (a contact sweep is then the same computation up to
+    # dp_max: the same closing pressures as without a band), to the first grid load at or above
+    # dp_max·E_nom/E_low (a hair above: the scaled end is not below dp_max by rounding)
+    dp_max, step = design.fem.dp_max_pa, design.fem.dp_step_pa
+    n = len(pressure_targets(dp_max, step)) - 1
+    delta = dp_max / n
+    m = math.ceil(n * band.nominal_pa / band.low_pa * (1 + 1e-9) - 1e-6)
+    return with_changes(design, "fem", dp_max_pa=float(f"{m * delta:.12g}"), dp_step_pa=float(f"{delta:.12g}"))
+
+
+_NO_TOUCH_RECORD = object()
+
+
+def scaling_is_exact(design, curve, band: ModulusBand) -> tuple[bool, str]:
+    """Whether the band's ends follow from the nominal ``curve`` by the exact modulus scaling
+    (module notes), and why (one sentence)."""
+    if design.liquid.kind == "none":
+        return True, "a free membrane: ΔP/E at fixed shape (every modulus scaled together)"
+    pl = float(design.liquid.pressure_pa)
+    if pl > 0:
+        return False, (f"the liquid pressure P_l = {pl / 1e3:.4g} kPa does not scale with E (P_l/E changes "
+                       "along the band), so the contact curve does not scale")
+    touch = curve.provenance.get("touch_pa", _NO_TOUCH_RECORD)
+    if touch is _NO_TOUCH_RECORD:
+        return False, "the contact curve does not record its touch pressure, so the scaling cannot be checked"
+    if touch is None:
+        return True, "P_l = 0 and no contact within the sweep: the free-membrane scaling"
+    lowest = float(touch) * min(1.0, *band.factors.values())
+    if lowest * (1 - 1e-3) >= CONTACT_PENALTY_FLOOR_PA:
+        return True, (f"P_l = 0 and first contact at ≥ {lowest / 1e3:.4g} kPa at every E of the band, above the "
+                      f"contact penalty's {CONTACT_PENALTY_FLOOR_PA / 1e3:g} kPa floor: the penalty ∝ ΔP in every "
+                      "contact state, so the contact curve scales exactly")
+    return False, (f"first contact at {lowest / 1e3:.4g} kPa at the softest E, below the contact penalty's "
+                   f"{CONTACT_PENALTY_FLOOR_PA / 1e3:g} kPa floor (ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) does not scale there)")
+
+
+def scale_band_curve(curve, factor: float):
+    """:func:`fem.bulge_fit.scale_curve`, with the pressure diagnostics of a contact curve
+    (``*_pa``: the largest contact pressure) and its touch pressure × ``factor`` too; areas and
+    R_liquid (geometry and viscosity only) are unchanged. Exact only where
+    :func:`scaling_is_exact` says so."""
+    c = scale_curve(curve, factor)
+    diags = {k: (v * factor if k.endswith("_pa") else v) for k, v in c.diagnostics.items()}
+    prov = dict(c.provenance)
+    if prov.get("touch_pa") is not None:
+        prov["touch_pa"] = float(prov["touch_pa"]) * factor
+    return dataclasses.replace(c, diagnostics=diags, provenance=prov)
+
+
+def _times(value, factor: float):
+    return tuple(v * factor for v in value) if isinstance(value, (tuple, list)) else value * factor
+
+
+def end_design(design, young_pa: float):
+    """The design at one end of its band, without a band: neo-Hookean E = ``young_pa``; the other
+    laws with every modulus coefficient (``*_pa``) × young_pa/E_nominal (small-strain E = young_pa)."""
+    m = design.material
+    if m.law == "neo_hookean":
+        return with_changes(design, "material", young_pa=float(young_pa), young_band=None)
+    f = float(young_pa) / float(m.young_pa)
+    changes = {k: _times(getattr(m, k), f) for k in ("c10_pa", "c01_pa", "c20_pa", "c30_pa", "mu_pa")
+               if getattr(m, k) is not None}
+    return with_changes(design, "material", young_band=None, **changes)
 
 
 def band_curves(curve, band: ModulusBand) -> dict:
     """``{"low": curve at E_low, "high": curve at E_high}`` by exact scaling of the nominal ``curve``."""
-    return {end: scale_curve(curve, f) for end, f in band.factors.items()}
+    return {end: scale_band_curve(curve, f) for end, f in band.factors.items()}
 
 
 def envelope(values) -> tuple[float | None, float | None]:
@@ -111,32 +204,82 @@ def band_columns(studies: Mapping[str, object]) -> dict[str, list]:
     return cols
 
 
+def valve_time_band_columns(nominal_study, valve_times: Mapping[str, list]) -> dict[str, list]:
+    """Extra response.csv columns ``t_close_band_low``/``_high`` (inflation rows) and
+    ``t_open_band_low``/``_high`` (deflation rows), s, in the order of the nominal study's cases.
+    ``valve_times`` maps ``"nominal"``, ``"low"``, ``"high"`` to the rows of
+    :func:`coupling.valve_closing.valve_times` (one per opening × supply)."""
+    by_key = {k: {(r["opening"], r["supply_pa"]): r for r in rows} for k, rows in valve_times.items()}
+    cols: dict[str, list] = {f"{m}_band_{e}": [] for m in ("t_close", "t_open") for e in ("low", "high")}
+    for c in nominal_study.cases:
+        metric = "t_close" if c.direction == "inflate" else "t_open"
+        rows = [by_key[k].get((c.opening, c.supply_pa)) for k in ("nominal", "low", "high")]
+        lo, hi = (None, None) if any(r is None for r in rows) else envelope(r[f"{metric}_s"] for r in rows)
+        other = "t_open" if metric == "t_close" else "t_close"
+        cols[f"{metric}_band_low"].append(lo)
+        cols[f"{metric}_band_high"].append(hi)
+        cols[f"{other}_band_low"].append(None)
+        cols[f"{other}_band_high"].append(None)
+    return cols
+
+
 @dataclass
 class BandResult:
-    """The band evaluated: curves and response studies at the nominal E and both ends."""
+    """The band evaluated: curves and response studies at the nominal E and both ends; with a
+    liquid side also the closing pressures and valve times of each (filled by the caller:
+    :func:`coupling.pipeline.band_stage`)."""
 
     band: ModulusBand
     curves: dict       # "nominal" / "low" / "high" -> fem.curve.MembraneCurve
     studies: dict      # "nominal" / "low" / "high" -> coupling.system.response.ResponseStudy
     seconds: float
-    fem_solves: int = 0  # always 0: exact scaling
+    exact: bool = True          # the ends by exact scaling (else their own FEM solves)
+    exact_reason: str = ""
+    fem_solves: int = 0         # FEM sweeps the band needed beyond the nominal one (0 or 2)
+    fem_cached: int = 0         # of those, how many came from the cache
+    closings: dict = field(default_factory=dict)     # key -> coupling.system.closing.ClosingPressures
+    valve_times: dict = field(default_factory=dict)  # key -> rows of coupling.valve_closing.valve_times
     paths: dict = field(default_factory=dict)
 
 
 def band_studies(design, curve, valve, nominal_study, band: ModulusBand, *,
-                 progress: Callable[..., None] | None = None) -> BandResult:
-    """Run the design's response study on the scaled curves of both band ends (no FEM solve)."""
+                 progress: Callable[..., None] | None = None,
+                 solve_curve: Callable[..., tuple] | None = None) -> BandResult:
+    """Run the design's response study on the curves of both band ends: by exact scaling of
+    ``curve`` where :func:`scaling_is_exact` holds (no FEM solve), else
+    ``solve_curve(end_design)`` → (curve, cached) for each end (its own FEM sweep)."""
     t0 = time.perf_counter()
     op = design.operation
     directions = tuple(sorted({c.direction for c in nominal_study.cases}, key=("inflate", "deflate").index))
-    curves = {"nominal": curve, **band_curves(curve, band)}
+    exact, reason = scaling_is_exact(design, curve, band)
+    curves = {"nominal": curve}
+    solves = cached = 0
+    if exact:
+        curves.update(band_curves(curve, band))
+    else:
+        if solve_curve is None:
+            raise ValueError(f"the material band needs an FEM solve at each end ({reason}); no solver was given")
+        for end in ("low", "high"):
+            curves[end], hit = solve_curve(end_design(design, getattr(band, f"{end}_pa")))
+            solves += 1
+            cached += int(bool(hit))
     studies = {"nominal": nominal_study}
     for end in ("low", "high"):
         law, family, model = system_inputs(design, curves[end], valve)
         studies[end] = run_response_study(law, family, model, nominal_study.openings, nominal_study.supplies_pa,
                                           directions=directions, target_deflection_m=op.target_deflection_m,
                                           release_deflection_m=op.release_deflection_m, progress=progress)
-    return BandResult(band, curves, studies, time.perf_counter() - t0)
+    return BandResult(band, curves, studies, time.perf_counter() - t0, exact=exact, exact_reason=reason,
+                      fem_solves=solves, fem_cached=cached)
+
+
+def band_cost_text(result: BandResult) -> str:
+    """One sentence: what the band cost in FEM solves, and why."""
+    if result.exact:
+        return f"The band cost 0 extra FEM solves: its ends follow from the nominal curve by exact scaling ({result.exact_reason})."
+    fresh = result.fem_solves - result.fem_cached
+    return (f"The band cost {result.fem_solves} extra FEM solves ({fresh} in this run, {result.fem_cached} from the cache, "
+            f"each under its end's own key): {result.exact_reason}.")
 
 
 def _fmt(v, unit: str, scale: float, digits: str = ".4g") -> str:
@@ -146,7 +289,7 @@ def _fmt(v, unit: str, scale: float, digits: str = ".4g") -> str:
 def headline_band_rows(result: BandResult, design) -> list[tuple[str, str, str, str, str]]:
     """Rows (quantity, nominal E, E_low, E_high, band) of the headline numbers."""
     b = result.band
-    laws = {k: FemCurveLaw(c) for k, c in result.curves.items()}
+    laws = {k: FemCurveLaw(law_curve(design, c)) for k, c in result.curves.items()}  # contact: running maxima
     keys = ("nominal", "low", "high")
     rows = []
 
@@ -177,4 +320,18 @@ def headline_band_rows(result: BandResult, design) -> list[tuple[str, str, str, 
                     c = result.studies[k].case(s, p, "inflate")
                     vals.append(None if c.times is None else c.times.get(metric))
                 row(f"{metric}, opening {s:g}, P1 = {p / 1e3:g} kPa", vals, "ms", 1e3)
+    if result.closings:
+        for name in ("touch", "seal", "hydraulic"):
+            vals = [None if result.closings.get(k) is None else getattr(result.closings[k], f"{name}_pa") for k in keys]
+            if all(v is None for v in vals):
+                continue  # not defined (a plane has touch only) or not reached at any E: see Valve closing
+            row(f"closing pressure ({name}), ΔP = P2 − Pl", vals, "kPa", 1e-3)
+    if result.valve_times:
+        by_key = {k: {(r["opening"], r["supply_pa"]): r for r in result.valve_times.get(k, [])} for k in keys}
+        for s in openings:
+            for p in supplies:
+                for metric in ("t_close", "t_open"):
+                    vals = [by_key[k].get((s, p), {}).get(f"{metric}_s") for k in keys]
+                    if any((s, p) in by_key[k] for k in keys):
+                        row(f"{metric}, opening {s:g}, P1 = {p / 1e3:g} kPa", vals, "ms", 1e3)
     return rows

@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
-from coupling.band import BandResult, ModulusBand, band_columns, band_studies, fem_design_for_band, modulus_band
+from coupling.band import (BandResult, ModulusBand, band_columns, band_studies, fem_design_for_band, modulus_band,
+                           valve_time_band_columns)
 from coupling.build import (ValveStage, curve_for_design, dimensionless_curve, fem_cache_key, fem_inputs, fem_state_key,
                             gci_key, system_inputs, valve_of, valve_variant)
 from coupling.design import Design, design_toml
@@ -45,7 +46,8 @@ from coupling.paper.summary import write_summary
 from coupling.plots.material import MATERIAL_FIGURES, plot_membrane_band, plot_response_band
 from coupling.plots.membrane import membrane_figures
 from coupling.plots.picture import render_deformed_membrane
-from coupling.plots.response import response_figures
+from coupling.plots.response import FIGURES as RESPONSE_FIGURES
+from coupling.plots.response import plot_response_vs_supply, response_figures
 from coupling.plots.valve import valve_figures
 from coupling.system.response import ResponseStudy, run_response_study
 from coupling.valve_closing import closing_of, closing_section, solve_with_contact, valve_times
@@ -375,20 +377,44 @@ def closing_stage(design: Design, out_dir: Path, curve, study) -> tuple[dict, st
 def band_stage(design: Design, out_dir: Path | None, curve: MembraneCurve, valve: ValveStage,
                study: ResponseStudy, band: ModulusBand, options: RunOptions = RunOptions()) -> BandResult:
     """The material band (:mod:`coupling.band`): the curves at both ends of ``band`` by exact
-    scaling of ``curve`` (no FEM solve), the response study on each, response.csv rewritten
-    with the band columns, and the shaded-band figures."""
+    scaling of ``curve`` where that is exact (no FEM solve), else one FEM sweep per end (the
+    membrane stage of each end's design, cached under its own key); the response study on each;
+    with a liquid side the closing pressures and t_close / t_open of each end; response.csv
+    rewritten with the band columns (and, with a liquid side, t_close / t_open and their bands);
+    the shaded-band figures."""
     n = 2 * len(study.cases)
+
+    def solve_curve(end):
+        st = membrane_stage(end, None, options)
+        return st.curve, st.cached
+
     with options.progress(n, "material band") as update:
-        result = band_studies(design, curve, valve, study, band, progress=update)
+        result = band_studies(design, curve, valve, study, band, progress=update, solve_curve=solve_curve)
+    extra = {}
+    if design.liquid.kind != "none":
+        result.closings = {k: closing_of(design, c) for k, c in result.curves.items()}
+        result.valve_times = {k: valve_times(design, result.closings[k], result.studies[k]) for k in result.curves}
+        extra.update(_valve_time_columns(study, result.valve_times["nominal"]))
+    extra.update({k: ("ms", v) for k, v in band_columns(result.studies).items()})
+    if result.valve_times:
+        extra.update({k: ("ms", v) for k, v in valve_time_band_columns(study, result.valve_times).items()})
     if out_dir is not None:
-        extra = {k: ("ms", v) for k, v in band_columns(result.studies).items()}
         result.paths = {"response_csv": write_response_csv(study, Path(out_dir) / RESPONSE_CSV, extra)}
         if options.figures:
             result.paths["membrane_band_png"] = plot_membrane_band(
                 curve, {k: result.curves[k] for k in ("low", "high")}, band,
-                Path(out_dir) / MATERIAL_FIGURES["membrane_band_png"])
+                Path(out_dir) / MATERIAL_FIGURES["membrane_band_png"], exact=result.exact)
             result.paths["response_band_png"] = plot_response_band(
                 result.studies, band, Path(out_dir) / MATERIAL_FIGURES["response_band_png"])
+            # the band where people look: shaded in the membrane and response-vs-supply figures
+            geometry, _, _ = fem_inputs(design)
+            result.paths.update(membrane_figures(
+                curve, out_dir, geometry=geometry, young_pa=design.material.young_pa, poisson=design.material.poisson,
+                band=({k: result.curves[k] for k in ("low", "high")}, band.description)))
+            if any(c.direction == "inflate" and c.times is not None for c in study.cases):
+                result.paths["supply_png"] = plot_response_vs_supply(
+                    study, Path(out_dir) / RESPONSE_FIGURES["supply_png"],
+                    band=({k: result.studies[k] for k in ("low", "high")}, band.description))
     return result
 
 
@@ -455,16 +481,17 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
     res.response, paths = stage("response", lambda: response_stage(
         design, out_dir, inputs, options))
     res.paths.update(paths)
-    band = modulus_band(design.material)
-    if band is not None and curve is not None:
-        res.band = stage("band", lambda: band_stage(design, out_dir, curve, res.valve, res.response, band, options))
-        res.stages["band"]["fem_solves"] = res.band.fem_solves
-        res.paths.update(res.band.paths)
     sections: tuple[str, ...] = ()
     if design.liquid.kind != "none" and curve is not None:
         paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response))
         res.paths.update(paths)
         sections = (section,)
+    band = modulus_band(design.material)
+    if band is not None and curve is not None:  # after closing: its response.csv adds the band columns
+        res.band = stage("band", lambda: band_stage(design, out_dir, curve, res.valve, res.response, band, options))
+        res.stages["band"].update(fem_solves=res.band.fem_solves, fem_solves_cached=res.band.fem_cached,
+                                  exact_scaling=res.band.exact, why=res.band.exact_reason)
+        res.paths.update(res.band.paths)
     res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
                                                                   band=res.band, sections=sections))
     _write_run_json(res, design, time.perf_counter() - t_start)

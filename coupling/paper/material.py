@@ -4,7 +4,7 @@ material band of the headline numbers (:mod:`coupling.band`)."""
 
 from __future__ import annotations
 
-from coupling.band import BandResult, headline_band_rows, modulus_band
+from coupling.band import BandResult, band_cost_text, headline_band_rows, modulus_band
 from coupling.design import LAW_KEYS, Design
 from coupling.paper.eq12_fit import eq12_finding
 
@@ -23,6 +23,20 @@ def _law_line(design: Design) -> str:
             f"with different laws comparable).")
 
 
+def _law_cost(design: Design) -> str:
+    """What a band costs for the design's law (:mod:`coupling.band`, "Cost per law")."""
+    law = design.material.law
+    if law == "neo_hookean":
+        return ("For neo-Hookean the curve depends on ΔP/E alone (dimensionless scaling): no extra FEM solve "
+                "for a free membrane.")
+    scaled = {"mooney_rivlin": "c10 and c01", "yeoh": "c10, c20 and c30", "gent": "μ (Jm fixed)",
+              "ogden": "every μ_p (the α_p fixed)"}[law]
+    return (f"For {law} the band scales all moduli together ({scaled}, κ from μ and ν): the energy is then "
+            f"homogeneous in them, so the scaling is exact and the band needs no extra FEM solve for a free "
+            f"membrane; a band on one coefficient alone (a change of shape of the law) would need one FEM solve "
+            f"per value and is not offered.")
+
+
 def material_section(design: Design, curve, band: BandResult | None) -> list[str]:
     """Markdown lines of the section (without a trailing blank line)."""
     lines = ["## Material", "", _law_line(design)]
@@ -32,14 +46,20 @@ def material_section(design: Design, curve, band: BandResult | None) -> list[str
     wanted = modulus_band(design.material)
     if band is not None:
         b = band.band
+        how = ("the ends by the exact modulus scaling δ_E(ΔP) = δ_E0(ΔP·E0/E)" if band.exact
+               else "each end by its own FEM solve")
         lines += ["", f"**Material band**, {b.description} (nominal {b.nominal_pa / 1e6:.4g} MPa): the FEM curve "
-                      f"at the nominal E (one solve, or the dimensionless cache), the ends by the exact modulus scaling δ_E(ΔP) = δ_E0(ΔP·E0/E) "
-                      f"({band.fem_solves} extra FEM solves; the one sweep ran to "
-                      f"{band.curves['nominal'].dp_max_pa / 1e3:.4g} kPa so that the softest end covers "
-                      f"`fem.dp_max_kpa`), then one response study per end "
-                      f"({band.seconds:.1f} s). The band is the min–max over the three moduli (exact for these "
-                      f"monotone quantities). response.csv has the band columns, membrane_band.png and "
-                      f"response_band.png show it.", "",
+                      f"at the nominal E (one solve, or the cache; the sweep ran to "
+                      f"{band.curves['nominal'].dp_max_pa / 1e3:.4g} kPa"
+                      + (" so that the softest end covers `fem.dp_max_kpa`" if band.exact else "")
+                      + f"), {how}, then one response study per end "
+                      f"({band.seconds:.1f} s). {band_cost_text(band)} {_law_cost(design)} The band is the min–max "
+                      f"over the three moduli: exact for quantities monotone in E (flagged where the three values "
+                      f"are not), and for {{mean, sd}} the 2.5–97.5 % percentile band. response.csv has the band "
+                      f"columns (`<metric>_band_low/high`"
+                      + (", with t_close / t_open and their bands" if band.valve_times else "")
+                      + "); membrane_band.png and response_band.png show it, and the shaded band is drawn in "
+                        "membrane_deflection.png and response_vs_supply.png.", "",
                   f"| quantity | E = {b.nominal_pa / 1e6:.4g} MPa (nominal) | E = {b.low_pa / 1e6:.4g} MPa | "
                   f"E = {b.high_pa / 1e6:.4g} MPa | band |",
                   "|---|---|---|---|---|"]

@@ -37,10 +37,12 @@ def plot_material_fit(fit, modes, stretch, stress_pa, path) -> Path:
     return save(fig, path)
 
 
-def plot_membrane_band(nominal, ends: dict, band, path) -> Path:
-    """δmax and V against ΔP at the nominal E, shaded between the curves at E_low and E_high."""
+def plot_membrane_band(nominal, ends: dict, band, path, *, exact: bool = True) -> Path:
+    """δmax and V against ΔP at the nominal E, shaded between the curves at E_low and E_high
+    (``exact``: the ends by exact scaling of the nominal curve, else their own FEM solves)."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.0))
+    how = "exact scaling" if exact else "own FEM solve"
     top = nominal.dp_max_pa
     grid = np.linspace(0.0, top, 300)
     for ax, attr, scale, label in ((axes[0], "delta_max_m", 1e6, "δmax [µm]"),
@@ -58,13 +60,14 @@ def plot_membrane_band(nominal, ends: dict, band, path) -> Path:
         for end, ls in (("low", "--"), ("high", ":")):
             c = ends[end]
             ax.plot(c.dp_pa / 1e3, getattr(c, attr) * scale, ls, color="C0", lw=1,
-                    label=f"E = {getattr(band, end + '_pa') / 1e6:.4g} MPa (exact scaling)")
+                    label=f"E = {getattr(band, end + '_pa') / 1e6:.4g} MPa ({how})")
         ax.set_xlim(0, top / 1e3)
         ax.set_xlabel("ΔP [kPa]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle("membrane with the material band (one FEM solve, scaled)", fontsize=10)
+    fig.suptitle("membrane with the material band (" + ("one FEM solve, scaled" if exact else "an FEM solve per E")
+                 + ")", fontsize=10)
     return save(fig, path)
 
 

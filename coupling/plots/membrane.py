@@ -42,8 +42,15 @@ def _dp_grid(curve) -> np.ndarray:
     return np.linspace(0.0, curve.dp_max_pa, 301)
 
 
+def shade_band(ax, grid_pa, ends: dict, attr: str, scale: float, label: str, color: str = "C0") -> None:
+    """Shade ``attr`` × ``scale`` between the curves ``ends["low"]`` and ``ends["high"]`` (the
+    material band, :mod:`coupling.band`) on the pressure grid; NaN where a curve has ended."""
+    ys = [np.interp(grid_pa, c.dp_pa, getattr(c, attr) * scale, right=np.nan) for c in (ends["low"], ends["high"])]
+    ax.fill_between(grid_pa / 1e3, np.minimum(*ys), np.maximum(*ys), color=color, alpha=0.2, lw=0, label=label)
+
+
 def plot_deflection(curve, path, *, length_m: float, width_m: float, thickness_m: float,
-                    young_pa: float, poisson: float, paper_poisson: float = 0.5) -> Path:
+                    young_pa: float, poisson: float, paper_poisson: float = 0.5, band=None) -> Path:
     """δmax against ΔP: FEM beside the 1.284·ΔP fit, eq 12 and eq 4 (both E'); writes ``path``.
 
     Parameters
@@ -56,12 +63,17 @@ def plot_deflection(curve, path, *, length_m: float, width_m: float, thickness_m
         E and ν of the material; the *correct* E' = E/(1 − ν²) uses this ν.
     paper_poisson
         ν of the paper's E' = E/(1 − ν)² (the paper's own number, 3 MPa, uses 0.5).
+    band
+        ``(ends, label)``: the material band's curves ``{"low", "high"}`` (:mod:`coupling.band`),
+        shaded around the FEM curve, or ``None``.
     """
     plt = _pyplot()
     dp = _dp_grid(curve)
     e_paper = cc.plane_strain_modulus_pa(young_pa, paper_poisson, "paper")
     e_correct = cc.plane_strain_modulus_pa(young_pa, poisson, "correct")
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    if band is not None:
+        shade_band(ax, dp, band[0], "delta_max_m", 1e6, f"FEM, material band {band[1]}")
     ax.plot(curve.dp_pa / 1e3, curve.delta_max_m * 1e6, "-", color="C0", lw=2.2,
             label="FEM (this work), chamber face")
     if curve.delta_max_top_m is not None:
@@ -96,14 +108,17 @@ def plot_deflection(curve, path, *, length_m: float, width_m: float, thickness_m
 
 
 def plot_volume(curve, path, *, length_m: float, width_m: float, thickness_m: float,
-                young_pa: float, poisson: float, paper_poisson: float = 0.5) -> Path:
-    """V against ΔP: FEM beside eq 5 on the FEM δmax and eq 7 (eq 4 + 5, both E'); writes ``path``."""
+                young_pa: float, poisson: float, paper_poisson: float = 0.5, band=None) -> Path:
+    """V against ΔP: FEM beside eq 5 on the FEM δmax and eq 7 (eq 4 + 5, both E'); writes ``path``
+    (``band`` as for :func:`plot_deflection`)."""
     plt = _pyplot()
     dp = _dp_grid(curve)
     e_paper = cc.plane_strain_modulus_pa(young_pa, paper_poisson, "paper")
     e_correct = cc.plane_strain_modulus_pa(young_pa, poisson, "correct")
     nl = 1e12  # m³ -> nL
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    if band is not None:
+        shade_band(ax, dp, band[0], "swept_volume_m3", nl, f"FEM, material band {band[1]}")
     ax.plot(curve.dp_pa / 1e3, curve.swept_volume_m3 * nl, "-", color="C0", lw=2.2,
             label="FEM (this work)")
     ax.plot(curve.dp_pa / 1e3, cc.parabolic_volume_m3(curve.delta_max_m, length_m, width_m) * nl,
@@ -194,16 +209,17 @@ CONVERGENCE_PNG = "membrane_convergence.png"
 
 
 def membrane_figures(curve, out_dir, *, geometry, young_pa: float, poisson: float, convergence=None,
-                     paper_poisson: float = 0.5, convergence_dp_pa: float = 80e3) -> dict[str, Path]:
+                     paper_poisson: float = 0.5, convergence_dp_pa: float = 80e3, band=None) -> dict[str, Path]:
     """The membrane stage's figures in ``out_dir``: ``membrane_deflection.png``,
     ``membrane_volume.png`` and, with a :class:`fem.convergence.ConvergenceResult`,
     ``membrane_convergence.png`` (at ``convergence_dp_pa`` if every level reached it, else at
     the highest common pressure). ``geometry`` has ``length_m``, ``width_m``, ``thickness_m``;
     ``young_pa``/``poisson`` give the "correct" E' = E/(1 − ν²), ``paper_poisson`` the paper's
-    E' = E/(1 − ν)². Returns ``{kind: path}``."""
+    E' = E/(1 − ν)²; ``band`` = ``(ends, label)`` shades the material band in the first two.
+    Returns ``{kind: path}``."""
     out = Path(out_dir)
     dims = dict(length_m=geometry.length_m, width_m=geometry.width_m, thickness_m=geometry.thickness_m,
-                young_pa=young_pa, poisson=poisson, paper_poisson=paper_poisson)
+                young_pa=young_pa, poisson=poisson, paper_poisson=paper_poisson, band=band)
     paths = {"deflection_png": plot_deflection(curve, out / DEFLECTION_PNG, **dims),
              "volume_png": plot_volume(curve, out / VOLUME_PNG, **dims)}
     if convergence is not None:

@@ -148,9 +148,24 @@ def plot_response_vs_rwc0(study, path, *, supply_pa: float | None = None) -> Pat
     return _save(fig, path)
 
 
-def plot_response_vs_supply(study, path, *, metric: str = "t97") -> Path:
+def _band_values(band, case, metric: str) -> tuple[float, float]:
+    """(min, max) of ``metric`` over the nominal case and the same case of the band's studies."""
+    vals = [case.times.get(metric)]
+    for st in band[0].values():
+        try:
+            c = st.case(case.opening, case.supply_pa, case.direction)
+        except (KeyError, ValueError):
+            c = None
+        vals.append(None if c is None or c.times is None else c.times.get(metric))
+    vals = [v for v in vals if v is not None]
+    return (min(vals), max(vals)) if vals else (np.nan, np.nan)
+
+
+def plot_response_vs_supply(study, path, *, metric: str = "t97", band=None) -> Path:
     """``metric`` (solid) and T63 (dashed) against the supply pressure, one line per opening
-    (inflation), and the paper's 1.67 ms / 1.61 ms marked at 80 kPa."""
+    (inflation), and the paper's 1.67 ms / 1.61 ms marked at 80 kPa. ``band`` = ``(studies,
+    label)``, the response studies at the material band's ends ``{"low", "high"}``
+    (:mod:`coupling.band`): both metrics shaded between them."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 4.3))
     for s in study.openings:
@@ -162,6 +177,11 @@ def plot_response_vs_supply(study, path, *, metric: str = "t97") -> Path:
         y63 = np.array([np.nan if c.times.t63_s is None else c.times.t63_s for c in cases])
         (line,) = ax.plot(p, y * 1e3, "o-", ms=3.5, label=f"opening {s:g}: {metric}")
         ax.plot(p, y63 * 1e3, "--", color=line.get_color(), lw=0.9)
+        if band is not None:
+            for m, lab in ((metric, f"material band {band[1]}"), ("T63", None)):
+                lo, hi = np.array([_band_values(band, c, m) for c in cases]).T
+                ax.fill_between(p, lo * 1e3, hi * 1e3, color=line.get_color(), alpha=0.18, lw=0,
+                                label=lab if s == study.openings[0] else None)
     ax.plot([80, 80], [1.67, 1.61], "k*", ms=9, label="paper: 1.67 ms (0.8), 1.61 ms (1.0)")
     ax.plot([], [], "k--", lw=0.9, label="T63 (dashed)")
     ax.set_xlabel("supply pressure P1 [kPa]")
@@ -201,7 +221,7 @@ def plot_inflate_vs_deflate(study, path, *, opening: float | None = None, supply
     return _save(fig, path)
 
 
-def response_figures(study, out_dir) -> dict[str, Path]:
+def response_figures(study, out_dir, *, band=None) -> dict[str, Path]:
     """The figures of :data:`FIGURES` in ``out_dir`` for the directions the study ran; returns
     ``{"compliance_png", "transients_png", "deflation_png" (if deflation was run), "rwc0_png",
     "supply_png", "inflate_deflate_png" (if both directions were run)} -> path``."""
@@ -211,7 +231,7 @@ def response_figures(study, out_dir) -> dict[str, Path]:
     if "inflate" in directions:
         paths["transients_png"] = plot_transients(study, out / FIGURES["transients_png"])
         paths["rwc0_png"] = plot_response_vs_rwc0(study, out / FIGURES["rwc0_png"])
-        paths["supply_png"] = plot_response_vs_supply(study, out / FIGURES["supply_png"])
+        paths["supply_png"] = plot_response_vs_supply(study, out / FIGURES["supply_png"], band=band)
     if "deflate" in directions:
         paths["deflation_png"] = plot_transients(study, out / FIGURES["deflation_png"], direction="deflate")
     if directions == {"inflate", "deflate"}:

@@ -34,6 +34,7 @@ TOML; display units in the key names, exactly as in a design file (``pneumact in
     "valve.calibration" = ["A", "B"]                            # any key, any type
     "operation.opening" = [0.4, 1.0]     # -> operation.openings = [value]
     "operation.supply_kpa" = [80]        # -> operation.supplies_kpa = [value]
+    "material.c20_mpa" = [0.0, 0.02]     # a law coefficient of the base's [material] law
 
     [outputs]
     figures = true                  # PNG figures against each swept parameter
@@ -60,8 +61,8 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
-from coupling.design import (NAME_RULE, Design, DesignError, design_from_mapping, name_ok, preset, read_toml,
-                             safe_name)
+from coupling.design import (LAW_KEYS, NAME_RULE, Design, DesignError, design_from_mapping, name_ok, preset,
+                             read_toml, safe_name)
 
 __all__ = [
     "StudyError",
@@ -212,9 +213,33 @@ def _split_unit(key: str) -> tuple[str, str | None]:
 
 
 def _design_keys() -> dict[str, dict[str, Any]]:
-    """Sections and keys of a design file, with the physical preset's values (display units)."""
+    """Sections and keys of a design file, with the physical preset's values (display units);
+    ``material`` also has every law's coefficient keys (:data:`coupling.design.LAW_KEYS`, value
+    ``None``: not a key of the neo-Hookean preset)."""
     d = preset("physical").to_dict()
-    return {k: v for k, v in d.items() if isinstance(v, dict)}
+    out = {k: dict(v) for k, v in d.items() if isinstance(v, dict)}
+    for keys in LAW_KEYS.values():
+        for k in keys:
+            out["material"].setdefault(k, None)
+    return out
+
+
+def _check_law_axes(axes, base_design: Design, source: str) -> None:
+    """A law-coefficient axis (``material.c20_mpa`` …) must be a coefficient of the base's law
+    (unless ``material.law`` is swept too), so that a study does not make every point fail."""
+    if any(a.target == "material.law" for a in axes):
+        return
+    law = base_design.material.law
+    need = LAW_KEYS[law]
+    coefficient_keys = {k for keys in LAW_KEYS.values() for k in keys} - {"young_mpa"}
+    for a in axes:
+        sec, _, name = a.target.partition(".")
+        if sec == "material" and name in coefficient_keys and name not in need:
+            raise StudyError(f"{source}: axis `{a.key}` is not a coefficient of the base's law \"{law}\" (its keys: "
+                             f"{', '.join(need)}); set [base.material] law (and its coefficients) or sweep material.law")
+        if sec == "material" and name == "young_mpa" and law != "neo_hookean":
+            raise StudyError(f"{source}: axis `{a.key}`: the base's law \"{law}\" takes its modulus from its "
+                             f"coefficients ({', '.join(need)}); sweep those instead")
 
 
 def _flatten_axes(table: Mapping, prefix: str = "") -> Iterator[tuple[str, Any]]:
@@ -356,7 +381,7 @@ def study_from_mapping(data: Mapping[str, Any], *, source: str = "study", base_d
         raise StudyError(f"{source}: `n` and `seed` apply to sampling = \"lhs\" only (sampling = {sampling!r})")
     base = _base_mapping(data.get("base"), source=source, base_dir=Path(base_dir), sections=sections)
     try:
-        design_from_mapping({**base, "name": name}, source=f"{source} [base]")
+        base_design = design_from_mapping({**base, "name": name}, source=f"{source} [base]")
     except DesignError as exc:
         raise StudyError(str(exc)) from None
     axes_raw = data.get("axes")
@@ -364,6 +389,7 @@ def study_from_mapping(data: Mapping[str, Any], *, source: str = "study", base_d
         raise StudyError(f"{source}: [axes] is missing or empty; give at least one swept key, e.g. "
                          "\"membrane.thickness_um\" = [30, 40, 50]")
     axes = tuple(_parse_axis(k, v, sampling, source, sections, max_points) for k, v in _flatten_axes(axes_raw))
+    _check_law_axes(axes, base_design, source)
     targets = [a.target for a in axes]
     dup = sorted({t for t in targets if targets.count(t) > 1})
     if dup:
@@ -431,6 +457,8 @@ deflate = true
 "operation.opening" = [0.4, 1.0]                            # valve opening of the point
 "operation.supply_kpa" = [50]                               # supply pressure of the point
 # "system.membrane_law" = ["fem", "analytic"]               # any design key can be an axis
+# "material.c20_mpa" = [0.0, 0.01, 0.02]   # a law coefficient: with [base.material] law = "yeoh",
+#                                          # c10_mpa, c20_mpa, c30_mpa (a coefficient of the base's law)
 
 [outputs]
 figures = true               # response time and required pressure against each swept parameter
