@@ -293,12 +293,13 @@ def headline_band_rows(result: BandResult, design) -> list[tuple[str, str, str, 
     keys = ("nominal", "low", "high")
     rows = []
 
-    def row(name, vals, unit, scale):
+    def row(name, vals, unit, scale, missing=None):
         lo, hi = envelope(vals)
         band_txt = "open (not reached at some E)" if lo is None else f"{lo * scale:.4g}–{hi * scale:.4g} {unit}"
         if lo is not None and vals[0] != sorted(vals)[1]:  # monotone in E ⇔ the nominal is the middle value
             band_txt += " (not monotone in E over the three values)"
-        rows.append((name, *(_fmt(v, unit, scale) for v in vals), band_txt))
+        cells = [_fmt(v, unit, scale) if v is not None or missing is None else missing[i] for i, v in enumerate(vals)]
+        rows.append((name, *cells, band_txt))
 
     for p in design.operation.supplies_pa:
         # (1e-9: the scaled end of a curve extended by fem_design_for_band lands on dp_max up to rounding)
@@ -306,7 +307,8 @@ def headline_band_rows(result: BandResult, design) -> list[tuple[str, str, str, 
                 else None for k in keys]
         row(f"δmax at the supply P1 = {p / 1e3:g} kPa", vals, "µm", 1e6)
     target = design.operation.target_deflection_m
-    row(f"ΔP for δmax = {target * 1e6:g} µm", [dp_for_delta_max_pa(laws[k], target) for k in keys], "kPa", 1e-3)
+    row(f"ΔP for δmax = {target * 1e6:g} µm", [dp_for_delta_max_pa(laws[k], target) for k in keys], "kPa", 1e-3,
+        missing=[f"not reached up to {laws[k].dp_max_pa / 1e3:.4g} kPa (the FEM range)" for k in keys])
     if all(result.curves[k].limit_pressure_pa is not None for k in keys):
         row("limit pressure (pressure control)", [result.curves[k].limit_pressure_pa for k in keys], "kPa", 1e-3)
     nominal = result.studies["nominal"]
@@ -332,6 +334,6 @@ def headline_band_rows(result: BandResult, design) -> list[tuple[str, str, str, 
             for p in supplies:
                 for metric in ("t_close", "t_open"):
                     vals = [by_key[k].get((s, p), {}).get(f"{metric}_s") for k in keys]
-                    if any((s, p) in by_key[k] for k in keys):
+                    if any(v is not None for v in vals):  # else: not closed at any E (see Valve closing)
                         row(f"{metric}, opening {s:g}, P1 = {p / 1e3:g} kPa", vals, "ms", 1e3)
     return rows

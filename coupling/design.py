@@ -174,7 +174,8 @@ _SPEC: dict[str, list[_Key]] = {
            "hyperelastic law of the FEM (nearly incompressible, decoupled form; fem.material_laws)"),
         _k("young_mpa", "young_pa", 1e6, "0.001 … 10000, or a band {low, high} / {mean, sd}", _within(1e-3, 1e4),
            "Young's modulus E of PDMS (Table 2), neo_hookean only; as a band, e.g. {low = 1.3, high = 3.0} "
-           "or {mean = 1.8, sd = 0.3}, every headline number gets its band (any law: all moduli scaled)"),
+           "or {mean = 1.8, sd = 0.3}, every headline number gets its band (any law: all moduli scaled, no extra "
+           "FEM solve; with a liquid side at pressure_kpa > 0, or first contact below 1 kPa, one FEM solve per end)"),
         _k("c10_mpa", "c10_pa", 1e6, "Mooney–Rivlin ≥ 0, Yeoh > 0", _opt_finite,
            "C10 of mooney_rivlin (c10 (I1 − 3) + c01 (I2 − 3)) and yeoh"),
         _k("c01_mpa", "c01_pa", 1e6, "≥ 0 (c10 + c01 > 0)", _opt_finite, "C01 of mooney_rivlin"),
