@@ -2,7 +2,8 @@
 
 ``[material] young_mpa = {low = 1.3, high = 3.0}`` or ``{mean = 1.8, sd = 0.3}`` (small-strain
 E; :class:`coupling.design.MaterialSpec`). The FEM is solved once, at the nominal E (the middle
-of the range, or the mean); the curves at the band's ends follow from it exactly by the modulus
+of the range, or the mean; for the other laws the small-strain E of their coefficients, which the
+design check requires to lie in the band); the curves at the band's ends follow from it exactly by the modulus
 scaling of :func:`fem.bulge_fit.scale_curve`, δ_E(ΔP) = δ_E0(ΔP·E0/E) and V likewise, which
 holds for every law of :mod:`fem.material_laws` when all its moduli scale together at fixed ν
 (and fixed Jm, α): no extra FEM solve. (A band on a *shape* coefficient, e.g. c20 alone, would

@@ -448,6 +448,13 @@ def _check_material(m: MaterialSpec) -> None:
         if form == "mean_sd" and not (a > 0 and 0 <= b and a - 2.5 * b > 0):
             raise DesignError(f"`material.young_mpa` = {{mean = {mpa(a)}, sd = {mpa(b)}}}: need mean > 0 and "
                               "0 ≤ sd < mean/2.5 (the 2.5–97.5 % band must stay positive)")
+        # another law's nominal E is that of its coefficients: it must lie in the band (the band's
+        # numbers are the min–max over the nominal and both ends)
+        lo, hi = (a, b) if form == "low_high" else (a - 1.959963984540054 * b, a + 1.959963984540054 * b)
+        if m.law != "neo_hookean" and not (lo * (1 - 1e-9) <= m.young_pa <= hi * (1 + 1e-9)):
+            raise DesignError(f"`material.young_mpa` band {mpa(lo)}–{mpa(hi)} MPa does not contain the small-strain "
+                              f"E = {mpa(m.young_pa)} MPa of law \"{m.law}\"'s coefficients (the band's nominal): "
+                              "scale the coefficients into the band, or move the band")
 
 
 @dataclass(frozen=True)

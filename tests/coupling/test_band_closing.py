@@ -112,3 +112,15 @@ def test_the_contact_curve_scales_exactly_with_the_modulus():
                                atol=1e-11 * c1.swept_volume_m3.max())
     np.testing.assert_allclose(p2, 2 * p1, rtol=1e-10, atol=1e-10 * p1.max())
     assert t2 == pytest.approx(2 * t1, rel=1e-12)
+
+
+def test_a_band_must_contain_the_law_coefficients_modulus():
+    from coupling.design import DesignError
+
+    yeoh = {"law": "yeoh", "c10_mpa": 0.1, "c20_mpa": 0.0, "c30_mpa": 0.0}  # E = 2·2c10·1.499 = 0.5996 MPa
+    with pytest.raises(DesignError, match=r"band 1.3–3 MPa does not contain the small-strain E = 0.5996 MPa"):
+        design_from_mapping({"material": {**yeoh, "young_mpa": {"low": 1.3, "high": 3.0}}})
+    with pytest.raises(DesignError, match=r"does not contain"):
+        design_from_mapping({"material": {**yeoh, "young_mpa": {"mean": 1.0, "sd": 0.1}}})
+    ok = design_from_mapping({"material": {**yeoh, "young_mpa": {"low": 0.5, "high": 0.7}}})
+    assert ok.material.young_pa == pytest.approx(0.5996e6)
