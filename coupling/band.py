@@ -27,12 +27,17 @@ contact penalty of :class:`fem.contact.ContactSystem` is ε = max(|ΔP|, P_l, 1 
   nominal E or at the softest end (first contact at ΔP_touch · min(1, E_low/E_nom) < 1 kPa).
 
 Otherwise (P_l = 0 and first contact at or above the floor at every E of the band) the contact
-curve, its touch pressure and R_liquid(ΔP) scale exactly like the free curve (checked to 1e-15 by
-tests/coupling/test_band_closing.py: δmax, V, contact pressure and touch of two FEM solves), and
+curve, its touch pressure and R_liquid(ΔP) scale exactly like the free curve (two FEM solves at E
+and 2E agree to 1e-15 in δmax, V, contact pressure and touch; tests/coupling/test_band_closing.py
+asks 1e-11), and
 :func:`scale_band_curve` maps it (contact pressures × factor; R_liquid and areas unchanged). In
 the other cases :func:`band_studies` solves the FEM at each end, under each end's own cache key
 (:func:`coupling.build.fem_state_key` holds E and P_l), so no curve of another modulus can be
-returned: 2 extra FEM solves. :func:`scaling_is_exact` decides and says why.
+returned: 2 extra FEM solves. :func:`scaling_is_exact` decides and says why. How wrong a scaled
+curve would be there (the paper's membrane, level 0, plane, solves at E = 0.75 and 1.5 MPa on
+load grids scaled by 2): with first contact at 0.81 kPa (1 µm gap, below the floor) δmax differs
+by 9e-5 and the contact pressure by 1.4e-3 of their largest values; with P_l = 2 kPa (8 µm gap)
+the touch pressure at 1.5 MPa is 15.26 kPa against 2 × 8.63 = 17.26 kPa by scaling (12 % off).
 
 Cost per law. Every law of :mod:`fem.material_laws` is homogeneous of degree one in its moduli
 (c10, c01, c20, c30, μ, μ_p, and κ from μ and ν) at fixed dimensionless parameters (ν, Jm, α_p),

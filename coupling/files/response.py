@@ -16,7 +16,10 @@ needs ΔP = 1600 kPa ≥ supply 80 kPa", "not reached within t_max = 10 s ...", 
 stopped the case, in which case every time is empty). With a material band
 (``[material] young_mpa = {low, high}`` or ``{mean, sd}``) it has eight more columns,
 ``T63_band_low [ms]``, ``T63_band_high [ms]`` and the same for ``t90``, ``t97``, ``t_target``: the
-range of each time over the band's moduli (empty if it is not reached at some modulus).
+range of each time over the band's moduli (empty if it is not reached at some modulus). A design
+with a ``[liquid]`` side adds ``t_close [ms]`` (inflation rows) and ``t_open [ms]`` (deflation
+rows), and with a band also ``t_close_band_low/high [ms]`` and ``t_open_band_low/high [ms]``
+(:mod:`coupling.valve_closing`, :func:`coupling.band.valve_time_band_columns`).
 
 All units are converted by :func:`coupling.files.tables.write_csv`; files are written atomically.
 """

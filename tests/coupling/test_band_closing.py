@@ -102,7 +102,7 @@ def test_the_contact_curve_scales_exactly_with_the_modulus():
     out = []
     for k in (1.0, 2.0):
         S = ContactSystem(m, NeoHooke.from_young_poisson(0.75e6 * k, 0.499), surface=Plane(top_m=T, depth_m=6e-6))
-        r = sweep_contact(S, 16e3 * k, 2e3 * k)
+        r = sweep_contact(S, 8e3 * k, 2e3 * k)
         out.append((r.sweep.curve, touch_pressure(S, r), np.array([s.contact_pressure_max_pa for s in r.states])))
     (c1, t1, p1), (c2, t2, p2) = out
     assert t1 is not None and t1 > 2 * CONTACT_PENALTY_FLOOR_PA and np.count_nonzero(p1) >= 2

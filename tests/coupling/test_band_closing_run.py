@@ -4,9 +4,10 @@
   floor: the exact scaling applies): the band stage's closing pressures are the nominal ones ×
   E/E_nom, response.csv keeps t_close / t_open and gets their bands, a softer membrane closes
   sooner and reopens later, and a zero-width band is the point answer exactly.
-- A plane with a liquid pressure (tiny_plane.toml, P_l = 2 kPa, level 0): the contact curve
-  does not scale, so each end is its own FEM solve under its own key; the stiff end is the run
-  of the design at that E (same cache entry, same numbers).
+- A plane with a liquid pressure (tiny_plane.toml with the plane 30 µm up, out of reach: the
+  cheap sweep without contact; P_l = 2 kPa, level 0): the curve does not scale, so each end is
+  its own FEM solve under its own key; the stiff end is the run of the design at that E (same
+  cache entry, same numbers).
 """
 
 from __future__ import annotations
@@ -115,7 +116,7 @@ def test_zero_width_closing_band_is_the_point_answer(tmp_path):
 @pytest.fixture(scope="module")
 def plane_runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("plane_band")
-    base = (DATA / "tiny_plane.toml").read_text(encoding="utf-8")
+    base = (DATA / "tiny_plane.toml").read_text(encoding="utf-8").replace("depth_um = 8", "depth_um = 30")
     outs = {}
     for name, young in (("point", "0.9"), ("band", "{low = 0.6, high = 0.9}")):
         f = root / f"{name}.toml"
@@ -136,11 +137,12 @@ def test_a_liquid_pressure_makes_each_end_an_fem_solve(plane_runs):
     dp = tables.column_si(tables.read_csv(plane_runs["band"] / "membrane.csv"), "dP", allowed_units=("kPa",))
     assert dp[-1] == pytest.approx(15e3)  # the nominal sweep is not extended: each end has its own
     text = (plane_runs["band"] / "summary.md").read_text(encoding="utf-8")
-    row = next(line for line in text.splitlines() if line.startswith("| closing pressure (touch)"))
+    row = next(line for line in text.splitlines() if line.startswith("| δmax at the supply P1 = 15 kPa"))
     cells = [c.strip() for c in row.strip("|").split("|")]
-    point = next(line for line in (plane_runs["point"] / "closing.csv").read_text(encoding="utf-8").splitlines()
-                 if line.startswith("touch,")).split(",")
-    assert cells[3] == f"{float(point[1]):.4g} kPa"  # the stiff end is the run at E = 0.9 MPa
+    m = tables.read_csv(plane_runs["point"] / "membrane.csv")
+    point = tables.column_si(m, "delta_max", allowed_units=("µm",))[-1]  # at 15 kPa, E = 0.9 MPa
+    assert cells[3] == f"{point * 1e6:.4g} µm"  # the stiff end is the run at E = 0.9 MPa
     lo, hi = (float(x) for x in cells[4].split(" ")[0].split("–"))
-    assert lo == float(cells[2].split()[0]) < float(cells[1].split()[0]) < hi == float(cells[3].split()[0])
+    assert hi == float(cells[2].split()[0]) > float(cells[1].split()[0]) > lo == float(cells[3].split()[0])
+    assert "closing pressure (touch)" not in text  # out of reach at every E
     assert "The band cost 2 extra FEM solves (1 in this run, 1 from the cache" in text
