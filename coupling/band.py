@@ -37,7 +37,7 @@ returned: 2 extra FEM solves. :func:`scaling_is_exact` decides and says why. How
 curve would be there (the paper's membrane, level 0, plane, solves at E = 0.75 and 1.5 MPa on
 load grids scaled by 2): with first contact at 0.81 kPa (1 µm gap, below the floor) δmax differs
 by 9e-5 and the contact pressure by 1.4e-3 of their largest values; with P_l = 2 kPa (8 µm gap)
-the touch pressure at 1.5 MPa is 15.26 kPa against 2 × 8.63 = 17.26 kPa by scaling (12 % off).
+the touch pressure at 1.5 MPa is 15.26 kPa against 2 × 8.63 = 17.26 kPa by scaling (13 % off).
 
 Cost per law. Every law of :mod:`fem.material_laws` is homogeneous of degree one in its moduli
 (c10, c01, c20, c30, μ, μ_p, and κ from μ and ν) at fixed dimensionless parameters (ν, Jm, α_p),
