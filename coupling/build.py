@@ -244,8 +244,11 @@ def law_curve(design: Design, curve: "MembraneCurve") -> "MembraneCurve":
     """The curve the compliance law reads. With a liquid side, δmax and V are held by the
     ceiling once the membrane touches: within the penetration bound they may stall or dip by
     round-off of the contact solve, so the law takes their running maxima, made strictly
-    increasing by 1e-12 of the final value per step (far below the FEM's accuracy)."""
-    if design.liquid.kind == "none":
+    increasing by 1e-12 of the final value per step (far below the FEM's accuracy). The curve's
+    own provenance decides too: a contact curve read by a variant without a liquid side (the
+    summary's attribution runs the paper preset on the design's FEM curve) is treated alike."""
+    contact = str((curve.provenance or {}).get("contact", "none")) not in ("none", "")
+    if design.liquid.kind == "none" and not contact:
         return curve
     def mono(a):
         a = np.maximum.accumulate(np.asarray(a, dtype=float))

@@ -28,9 +28,16 @@ active-set change; the tangent is exact off the set d = 0.
 
 Penalty and penetration bound. The contact pressure p_c = ε φ(d) is per reference area. The
 penalty follows the load, ε = max(|ΔP|, P_l, 1 kPa) / (ζ h) with ζ = ``penetration_target``
-(default 1e-3). One Uzawa update per load step (λ ← p_c after each converged step, p_c = ε φ(d + λ/ε);
-augmented Lagrangian, Simo & Laursen 1992) leaves a penetration of about the step's *increment* of
-contact pressure / ε + δ₀/2. A converged step
+(default 1e-2), and the ramp width δ₀ = ``ramp_fraction`` · h (default 1e-3) is set apart from
+it. Augmented Lagrangian (Uzawa; Simo & Laursen 1992): p_c = ε φ(d + λ/ε), and after each
+converged load step λ ← p_c and the step is re-solved at the same load while its largest
+penetration is above half the bound; the multipliers are carried to the next step. Where the
+contact is fully active the iteration converges to a penetration δ₀/2 (0.05 % of h). Why a
+soft penalty with re-solves rather than a stiff one: measured on the push-up example (level 0,
+0–10 kPa), ζ = 1e-3 (δ₀ = ζ h) needs 6 cutbacks and 81 Newton iterations in 76 CPU s, its
+first corrections after an active-set change contracting by only ~0.7; ζ = 1e-2 with
+δ₀ = 1e-3 h needs 1 cutback, the re-solves start from the converged step's factor (modified
+Newton, mostly back-substitutions) and the sweep takes 40 CPU s. A converged step
 whose largest penetration exceeds ``penetration_bound`` · h (default 0.5 %) is a contact
 failure (:class:`ContactFailure`, raised by :func:`check_penetration` from the sweep, reported like a
 diverged step with the converged steps kept).
@@ -41,22 +48,26 @@ in :mod:`fem.forms`, with the top face's outward normal). Where the membrane tou
 the liquid is squeezed out and the ceiling carries the load: the reported contact pressure is
 p_c + P_l there (the same total traction on the membrane).
 
-The class :class:`ContactSystem` is a :class:`fem.forms.MembraneSystem` with these terms added to
-``residual_and_tangent`` and ``residual_free``, so :func:`fem.sweep.sweep_membrane` and
+The terms are a :class:`ContactTerm` on the ``terms=`` hook of :class:`fem.forms.MembraneSystem`
+(residual, tangent as :class:`fem.forms.PatternEntries` at positions computed once, and ∂r/∂Δp
+of the load-dependent penalty); :class:`ContactSystem` is the membrane system with that term
+and the measures of the top face, so :func:`fem.sweep.sweep_membrane` and
 :func:`fem.newton.solve_load_path` use it unchanged.
 """
 
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 import skfem
 
 from fem.curve import MembraneCurve
-from fem.forms import MembraneSystem, as_skfem_mesh
+from fem.forms import MembraneSystem, PatternEntries, as_skfem_mesh
 from fem.material import cofactor, cofactor_derivative
+from fem.linsolve import make_solver
 from fem.newton import LoadStepDidNotConverge, newton_solve, solve_load_path
 from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
 
@@ -146,50 +157,45 @@ class ContactFailure(LoadStepDidNotConverge):
     """A converged step penetrates the counter-surface by more than the stated bound."""
 
 
-class ContactSystem(MembraneSystem):
-    """:class:`MembraneSystem` with contact on ``top_face`` and the liquid pressure on it.
+class ContactTerm:
+    """Contact on ``top_face`` and the liquid pressure on it, as an extra term of
+    :class:`fem.forms.MembraneSystem` (its ``terms=`` hook: residual, tangent as
+    :class:`fem.forms.PatternEntries`, and ∂r/∂Δp through the load-dependent penalty).
 
-    Parameters
-    ----------
-    mesh, material, **kwargs
-        As for :class:`fem.forms.MembraneSystem`.
-    surface
-        :class:`Plane` or :class:`ChannelCeiling` (its ``depth_m`` is h), or ``None`` (liquid
-        pressure only).
-    liquid_pressure_pa
-        P_l ≥ 0 on the wetted top face (Pa).
-    penetration_target, penetration_bound
-        ζ of the penalty and the largest penetration allowed at a converged step, both as
-        fractions of h (0 < ζ ≤ bound ≤ 0.05).
-    top_face
-        Name of the contact boundary (default ``"top_face"``).
-    contact_intorder
-        Quadrature order on the top face (default 4).
-    symmetry_copies
-        Quarter model → full membrane (4).
+    Built unbound with the parameters (validated here), then :meth:`bind` to the system whose
+    DOFs it uses (:class:`ContactSystem` does both). Parameters as for :class:`ContactSystem`.
     """
 
-    def __init__(self, mesh, material, *, surface=None, liquid_pressure_pa: float = 0.0,
-                 penetration_target: float = 1e-3, penetration_bound: float = 5e-3,
-                 top_face: str = "top_face", contact_intorder: int = 4, symmetry_copies: int = 4,
-                 **kwargs) -> None:
-        super().__init__(mesh, material, **kwargs)
+    def __init__(self, *, surface=None, liquid_pressure_pa: float = 0.0, penetration_target: float = 1e-2,
+                 penetration_bound: float = 5e-3, ramp_fraction: float | None = 1e-3,
+                 symmetry_copies: int = 4) -> None:
         pl = float(liquid_pressure_pa)
         if not (np.isfinite(pl) and pl >= 0.0):
             raise ValueError(f"`liquid_pressure_pa` = {liquid_pressure_pa!r} is outside the allowed range ≥ 0 Pa")
         zeta, bound = float(penetration_target), float(penetration_bound)
-        if not (0.0 < zeta <= bound <= 0.05):
+        if not (0.0 < zeta <= 0.05 and 0.0 < bound <= 0.05):
             raise ValueError(f"`penetration_target` = {zeta}, `penetration_bound` = {bound}: need "
-                             "0 < target ≤ bound ≤ 0.05")
-        m = as_skfem_mesh(mesh)
-        if top_face not in (m.boundaries or {}):
-            raise ValueError(f"boundary {top_face!r} is missing from the mesh (has {sorted(m.boundaries or {})})")
+                             "0 < target ≤ 0.05 and 0 < bound ≤ 0.05")
+        ramp = zeta if ramp_fraction is None else float(ramp_fraction)
+        if not (0.0 < ramp <= 2.0 * bound):
+            raise ValueError(f"`ramp_fraction` = {ramp_fraction!r} is outside the allowed range "
+                             f"0 < ramp_fraction ≤ 2 × penetration_bound = {2 * bound:g}")
         self.surface = surface
         self.liquid_pressure_pa = pl
         self.penetration_target = zeta
         self.penetration_bound = bound
+        self.ramp_fraction = ramp
         self.copies = int(symmetry_copies)
-        elem = skfem.ElementTetP2() if self.u_order == 2 else skfem.ElementTetP1()
+        self._contact_on = True
+        self.penalty_factor = 1.0
+        self._bound = False
+
+    def bind(self, system: MembraneSystem, top_face: str = "top_face", contact_intorder: int = 4) -> "ContactTerm":
+        """Take the top-face quadrature data and DOF maps of ``system`` (once)."""
+        m = as_skfem_mesh(system.mesh)
+        if top_face not in (m.boundaries or {}):
+            raise ValueError(f"boundary {top_face!r} is missing from the mesh (has {sorted(m.boundaries or {})})")
+        elem = skfem.ElementTetP2() if system.u_order == 2 else skfem.ElementTetP1()
         tb = skfem.FacetBasis(m, elem, facets=m.boundaries[top_face], intorder=contact_intorder)
         nb = tb.Nbfun
         self._tN = np.stack([np.asarray(tb.basis[a][0]) for a in range(nb)], axis=-1)  # (f, q, nb)
@@ -199,19 +205,25 @@ class ContactSystem(MembraneSystem):
         self._tX = np.asarray(tb.global_coordinates())  # (3, f, q)
         ts = tb.element_dofs.T
         self._tdofs = (3 * ts[:, :, None] + np.arange(3)).reshape(ts.shape[0], 3 * nb)
-        g2f = np.full(self.n_dofs, -1, dtype=np.int64)
-        g2f[self.free_dofs] = np.arange(self.n_free)
+        g2f = np.full(system.n_dofs, -1, dtype=np.int64)
+        g2f[system.free_dofs] = np.arange(system.n_free)
         self._tfree = g2f[self._tdofs]
-        self._positions = None  # (K pattern signature, take, pos), built on first use
+        self.n_free = system.n_free
+        rows, cols = np.broadcast_arrays(self._tfree[:, :, None], self._tfree[:, None, :])
+        keep = (rows >= 0) & (cols >= 0)
+        self._take = np.flatnonzero(keep.ravel())
+        # the facet DOFs are tet DOFs: every pair is in the volume pattern
+        self._positions = system.pattern_positions(rows.ravel()[self._take], cols.ravel()[self._take])
         self._lam = np.zeros(self._tdx.shape)  # augmented-Lagrangian contact pressures (Pa)
+        self._bound = True
+        return self
 
-    # ------------------------------------------------------------------ the added terms
     def penalty(self, dp_pa: float) -> float:
         """ε(ΔP) = max(|ΔP|, P_l, 1 kPa) / (ζ h) [Pa/m]; 0 without a surface."""
         if self.surface is None:
             return 0.0
         load = max(abs(float(dp_pa)), self.liquid_pressure_pa, 1e3)
-        return load / (self.penetration_target * self.surface.depth_m)
+        return self.penalty_factor * load / (self.penetration_target * self.surface.depth_m)
 
     def _shifted_penetration(self, x: np.ndarray, dp_pa: float):
         """d̃ = −g + λ/ε (the augmented-Lagrangian argument), g, the slopes and ε."""
@@ -234,9 +246,22 @@ class ContactSystem(MembraneSystem):
 
     def _ramp(self, d: np.ndarray):
         """φ(d) and φ'(d) of the C¹ penalty ramp: d²/(2δ₀) below δ₀ = ζ h, d − δ₀/2 above."""
-        d0 = self.penetration_target * self.surface.depth_m
+        d0 = self.ramp_fraction * self.surface.depth_m
         phi = np.where(d < d0, 0.5 * d * d / d0, d - 0.5 * d0)
         return phi, np.where(d < d0, d / d0, 1.0)
+
+    def gap(self, x: np.ndarray) -> np.ndarray:
+        """g = s(x₁, x₂) − x₃ at the top-face quadrature points (m; > 0 open), ``(facets, points)``."""
+        return self._gap(x)[0]
+
+    @contextmanager
+    def contact_suspended(self):
+        """Within the block the contact terms are off (the free problem; the liquid load stays)."""
+        self._contact_on = False
+        try:
+            yield self
+        finally:
+            self._contact_on = True
 
     def _gap(self, x: np.ndarray):
         ue = x[self._tdofs].reshape(self._tdofs.shape[0], -1, 3)
@@ -248,7 +273,7 @@ class ContactSystem(MembraneSystem):
         nf, nq, nb = self._tN.shape
         fe = np.zeros((nf, nb, 3))
         Ke = np.zeros((nf, nb, 3, nb, 3)) if with_matrix else None
-        if self.surface is not None:
+        if self.surface is not None and self._contact_on:
             dt, g, (sx, sy), (sxx, sxy, syy), eps = self._shifted_penetration(x, dp_pa)
             d = np.maximum(dt, 0.0)
             if np.any(d > 0.0):
@@ -280,37 +305,138 @@ class ContactSystem(MembraneSystem):
         keep = self._tfree >= 0
         return np.bincount(self._tfree[keep], weights=fe[keep], minlength=self.n_free)
 
-    def _add_matrix(self, K, Ke: np.ndarray) -> None:
-        """K.data += the facet matrices, in K's own pattern (the facet DOFs are tet DOFs)."""
-        if not K.has_sorted_indices:
-            K.sort_indices()
-        sig = (K.shape, K.nnz, K.indptr[-1])
-        if self._positions is None or self._positions[0] != sig:
-            n = self.n_free
-            rows, cols = np.broadcast_arrays(self._tfree[:, :, None], self._tfree[:, None, :])
-            keep = (rows >= 0) & (cols >= 0)
-            take = np.flatnonzero(keep.ravel())
-            key = rows.ravel()[take] * n + cols.ravel()[take]
-            kkey = np.repeat(np.arange(n, dtype=np.int64), np.diff(K.indptr)) * n + K.indices
-            pos = np.searchsorted(kkey, key)
-            if not np.array_equal(kkey[np.clip(pos, 0, kkey.size - 1)], key):
-                raise RuntimeError("top-face DOF couplings outside the tangent's sparsity pattern")
-            self._positions = (sig, take, pos)
-        _, take, pos = self._positions
-        K.data += np.bincount(pos, weights=Ke.ravel()[take], minlength=K.data.size)
-
-    # ------------------------------------------------------------------ the system interface
-    def residual_free(self, x: np.ndarray, dp_pa: float, load: str = "follower") -> np.ndarray:
-        r = super().residual_free(x, dp_pa, load)
+    # ------------------------------------------------------------------ the terms= interface
+    def residual(self, x: np.ndarray, dp_pa: float) -> np.ndarray:
+        """The term's residual on the free DOFs."""
         fe, _ = self._top_terms(x, dp_pa, False)
-        return r + self._scatter_vector(fe)
+        return self._scatter_vector(fe)
 
-    def residual_and_tangent(self, x: np.ndarray, dp_pa: float, load: str = "follower"):
-        r, K = super().residual_and_tangent(x, dp_pa, load)
+    def residual_and_tangent(self, x: np.ndarray, dp_pa: float):
+        """Residual on the free DOFs and the tangent as :class:`fem.forms.PatternEntries`."""
         fe, Ke = self._top_terms(x, dp_pa, True)
-        r = r + self._scatter_vector(fe)
-        self._add_matrix(K, Ke)
-        return r, K
+        return self._scatter_vector(fe), PatternEntries(self._positions, Ke.ravel()[self._take])
+
+    def load_derivative(self, x: np.ndarray, dp_pa: float) -> np.ndarray:
+        """∂r/∂Δp at fixed x and λ: the penalty ε grows with |ΔP| above max(P_l, 1 kPa), and
+        ∂(ε φ(−g + λ/ε))/∂ε = φ − φ' λ/ε (the liquid load does not depend on Δp)."""
+        if self.surface is None or not self._contact_on:
+            return np.zeros(self.n_free)
+        dp = abs(float(dp_pa))
+        if dp <= max(self.liquid_pressure_pa, 1e3):
+            return np.zeros(self.n_free)
+        dt, g, (sx, sy), _, eps = self._shifted_penetration(x, dp_pa)
+        d = np.maximum(dt, 0.0)
+        phi, dphi = self._ramp(d)
+        deps = eps / dp * np.sign(float(dp_pa))
+        w = deps * (phi - dphi * self._lam / eps) * self._tdx
+        dg = np.stack([sx, sy, np.zeros_like(sx) - 1.0])
+        fe = np.einsum("fq,ifq,fqa->fai", w, -dg, self._tN).reshape(self._tdofs.shape)
+        return self._scatter_vector(fe)
+
+    def contact_state(self, x: np.ndarray, dp_pa: float) -> ContactState:
+        """:class:`ContactState` of the full DOF vector ``x`` at load ``dp_pa``."""
+        if self.surface is None:
+            return ContactState(0.0, 0.0, 0.0, 0.0)
+        dt, g, _, _, eps = self._shifted_penetration(x, dp_pa)
+        phi, _ = self._ramp(np.maximum(dt, 0.0))
+        pen = np.maximum(-g, 0.0)
+        on = phi > 0.0
+        area = float(self.copies * self._tdx[on].sum())
+        pmax = float(eps * phi.max() + self.liquid_pressure_pa) if np.any(on) else 0.0
+        return ContactState(area, pmax, float(pen.max()), float(self.copies * (eps * phi * self._tdx).sum()))
+
+
+
+
+class ContactSystem(MembraneSystem):
+    """:class:`MembraneSystem` with a :class:`ContactTerm` on ``top_face`` (contact and the
+    liquid pressure) through the ``terms=`` hook: the bulk kernels, the Newton solver and the
+    load stepper are those of the free membrane.
+
+    Parameters
+    ----------
+    mesh, material, **kwargs
+        As for :class:`fem.forms.MembraneSystem` (further ``terms`` are kept).
+    surface
+        :class:`Plane` or :class:`ChannelCeiling` (its ``depth_m`` is h), or ``None`` (liquid
+        pressure only).
+    liquid_pressure_pa
+        P_l ≥ 0 on the wetted top face (Pa).
+    penetration_target
+        ζ of the penalty ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) (0 < ζ ≤ 0.05; default 1e-2: a penalty
+        soft enough for Newton at active-set changes, the augmented-Lagrangian re-solves of
+        :func:`sweep_contact` remove the penetration).
+    penetration_bound
+        Largest penetration allowed at a converged step, a fraction of h (≤ 0.05; 0.5 %).
+    ramp_fraction
+        Width δ₀ of the C¹ ramp as a fraction of h (default 1e-3; ``None``: = ζ). The
+        augmented Lagrangian converges to a penetration δ₀/2 where the contact is fully active.
+    top_face
+        Name of the contact boundary (default ``"top_face"``).
+    contact_intorder
+        Quadrature order on the top face (default 4).
+    symmetry_copies
+        Quarter model → full membrane (4).
+    """
+
+    def __init__(self, mesh, material, *, surface=None, liquid_pressure_pa: float = 0.0,
+                 penetration_target: float = 1e-2, penetration_bound: float = 5e-3,
+                 ramp_fraction: float | None = 1e-3,
+                 top_face: str = "top_face", contact_intorder: int = 4, symmetry_copies: int = 4,
+                 terms=(), **kwargs) -> None:
+        term = ContactTerm(surface=surface, liquid_pressure_pa=liquid_pressure_pa,
+                           penetration_target=penetration_target, penetration_bound=penetration_bound,
+                           ramp_fraction=ramp_fraction, symmetry_copies=symmetry_copies)
+        m = as_skfem_mesh(mesh)
+        if top_face not in (m.boundaries or {}):
+            raise ValueError(f"boundary {top_face!r} is missing from the mesh (has {sorted(m.boundaries or {})})")
+        super().__init__(mesh, material, terms=(*terms, term), **kwargs)
+        self.contact = term.bind(self, top_face, contact_intorder)
+
+    # the term's parameters and state, read through the system (the sweeps and measures use them)
+    surface = property(lambda self: self.contact.surface)
+    liquid_pressure_pa = property(lambda self: self.contact.liquid_pressure_pa)
+    penetration_target = property(lambda self: self.contact.penetration_target)
+    penetration_bound = property(lambda self: self.contact.penetration_bound)
+    ramp_fraction = property(lambda self: self.contact.ramp_fraction)
+    copies = property(lambda self: self.contact.copies)
+
+    @property
+    def penalty_factor(self) -> float:
+        return self.contact.penalty_factor
+
+    @penalty_factor.setter
+    def penalty_factor(self, value: float) -> None:
+        self.contact.penalty_factor = float(value)
+
+    @property
+    def _lam(self) -> np.ndarray:
+        return self.contact._lam
+
+    @_lam.setter
+    def _lam(self, value: np.ndarray) -> None:
+        self.contact._lam = value
+
+    def penalty(self, dp_pa: float) -> float:
+        return self.contact.penalty(dp_pa)
+
+    def update_multipliers(self, x: np.ndarray, dp_pa: float) -> None:
+        self.contact.update_multipliers(x, dp_pa)
+
+    def reset_multipliers(self) -> None:
+        self.contact.reset_multipliers()
+
+    def gap(self, x: np.ndarray) -> np.ndarray:
+        return self.contact.gap(x)
+
+    def contact_suspended(self):
+        return self.contact.contact_suspended()
+
+    def contact_state(self, x: np.ndarray, dp_pa: float) -> "ContactState":
+        return self.contact.contact_state(x, dp_pa)
+
+    def _top_terms(self, x: np.ndarray, dp_pa: float, with_matrix: bool):
+        return self.contact._top_terms(x, dp_pa, with_matrix)
 
     def reference_force_norm(self, dp_pa: float, length_m: float | None = None) -> float:
         """The residual scale of the larger of ΔP and P_l (the liquid load alone at ΔP = 0)."""
@@ -338,18 +464,6 @@ class ContactSystem(MembraneSystem):
         z = (top + u[2]).reshape(S.shape)
         return lat, z
 
-    def contact_state(self, x: np.ndarray, dp_pa: float) -> ContactState:
-        """:class:`ContactState` of the full DOF vector ``x`` at load ``dp_pa``."""
-        if self.surface is None:
-            return ContactState(0.0, 0.0, 0.0, 0.0)
-        dt, g, _, _, eps = self._shifted_penetration(x, dp_pa)
-        phi, _ = self._ramp(np.maximum(dt, 0.0))
-        pen = np.maximum(-g, 0.0)
-        on = phi > 0.0
-        area = float(self.copies * self._tdx[on].sum())
-        pmax = float(eps * phi.max() + self.liquid_pressure_pa) if np.any(on) else 0.0
-        return ContactState(area, pmax, float(pen.max()), float(self.copies * (eps * phi * self._tdx).sum()))
-
 
 def check_penetration(system: ContactSystem, state: ContactState, dp_pa: float, path=None,
                       last_converged=None) -> None:
@@ -375,6 +489,7 @@ class ContactSweep:
 
     sweep: object
     states: tuple[ContactState, ...]
+    linear_solver: object = None  # the sweep's solver (holds a factor near the end state)
 
     @property
     def dp_pa(self) -> np.ndarray:
@@ -390,7 +505,8 @@ class _PenetrationExceeded(Exception):
 
 
 def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
-           limit_pressure_pa: float | None, provenance: dict, timings: dict) -> ContactSweep | None:
+           limit_pressure_pa: float | None, provenance: dict, timings: dict,
+           linear_solver=None) -> ContactSweep | None:
     """A :class:`ContactSweep` of the converged ``points`` (``None`` if fewer than two)."""
     if len(points) < 2:
         return None
@@ -402,21 +518,27 @@ def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
         diagnostics={k: [getattr(p, k) for p in points] for k in keys},
         limit_pressure_pa=limit_pressure_pa, stop_reason=stop_reason)
     res = SweepResult(curve, tuple(points), system, points[-1].state, timings)
-    return ContactSweep(res, tuple(states))
+    return ContactSweep(res, tuple(states), linear_solver)
 
 
 def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *, solver: str = "auto",
                   rtol: float = 1e-6, max_iterations: int = 30, max_cutbacks: int = 6,
-                  reuse_factorization: bool = True, max_uzawa: int = 8,
-                  predictor_order: int = 2, on_step=None, provenance: dict | None = None) -> ContactSweep:
+                  reuse_factorization: bool = True, max_uzawa: int = 12, uzawa_stiffening: float = 1.0,
+                  predictor_order: int = 0, on_step=None, provenance: dict | None = None) -> ContactSweep:
     """Pressure sweep 0 → ``dp_max_pa`` of a :class:`ContactSystem` (the measures of
     :func:`fem.sweep.sweep_membrane` plus a :class:`ContactState` per converged step).
 
     After every converged step the contact pressures become the multipliers
     (:meth:`ContactSystem.update_multipliers`, augmented Lagrangian); while the penetration is
     above half the bound the step is re-solved at the same load with the updated multipliers (at
-    most ``max_uzawa`` Uzawa iterations), then its penetration is checked
-    (:func:`check_penetration`) and the multipliers carried to the next step.
+    most ``max_uzawa`` Uzawa iterations; ``uzawa_stiffening`` > 1 raises ε by that factor per
+    re-solve, which diverged on the push-up example: default 1), then its penetration is checked
+    (:func:`check_penetration`) and the multipliers carried to the next step. One linear solver
+    serves the path, the re-solves and :func:`touch_pressure` (``ContactSweep.linear_solver``).
+    The predictor is the last converged state (``predictor_order=0``): an extrapolation of the
+    free bulge carries the face through the ceiling (measured on the push-up example, 0–10 kPa,
+    ζ = 1e-3: order 2 starts the step after first contact at 190× the load's residual and
+    takes 117 CPU s, order 0 85 CPU s).
 
     Raises
     ------
@@ -430,36 +552,47 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
     t0 = time.perf_counter()
     targets = pressure_targets(dp_max_pa, dp_step_pa)
     system.reset_multipliers()
+    # one linear solver for the path, the Uzawa re-solves and the touch search: one symbolic
+    # analysis, and the re-solves start from the factor of the converged step (modified Newton)
+    lin = make_solver(solver) if isinstance(solver, str) else solver
     measures = MembraneMeasures(system, system.copies)
     states: list[ContactState] = []
     points: list = []
+    counters = {"uzawa_solves": 0, "uzawa_iterations": 0}
     prov = {"n_dofs": system.n_dofs, "n_free_dofs": system.n_free, "rtol": rtol,
             "contact": type(system.surface).__name__ if system.surface is not None else "none",
             "liquid_pressure_pa": system.liquid_pressure_pa,
             "penetration_target": system.penetration_target, "penetration_bound": system.penetration_bound,
-            **dict(provenance or {})}
+            "ramp_fraction": system.ramp_fraction, **dict(provenance or {})}
 
     def record(step) -> None:
         st = system.contact_state(step.x, step.dp_pa)
         last = (points[-1].dp_pa, points[-1].state) if points else None
         h = system.surface.depth_m if system.surface is not None else 0.0
-        for _ in range(max_uzawa):
+        for k in range(max_uzawa):
             # augmented Lagrangian at this load: λ ← p_c and re-solve while the penetration is
             # above half the bound (the step's state is updated in place for the predictor)
             if system.surface is None or st.penetration_max_m <= 0.5 * system.penetration_bound * h:
                 break
             system.update_multipliers(step.x, step.dp_pa)
-            res = newton_solve(system, step.x, step.dp_pa, rtol=rtol, max_iterations=max_iterations)
+            system.penalty_factor = min(uzawa_stiffening ** (k + 1), 100.0)
+            res = newton_solve(system, step.x, step.dp_pa, rtol=rtol, max_iterations=max_iterations,
+                               solver=lin, reuse_factorization=reuse_factorization,
+                               solver_has_factor=step.iterations > 0)
+            counters["uzawa_solves"] += 1
+            counters["uzawa_iterations"] += res.iterations
             if not res.converged:
                 break  # keep the last converged state; the bound check below decides
             step.x[:] = res.x
             step.iterations += res.iterations
             st = system.contact_state(step.x, step.dp_pa)
+        # λ ← p_c with the penalty it was solved with, then the next step starts soft again
+        system.update_multipliers(step.x, step.dp_pa)
+        system.penalty_factor = 1.0
         try:
             check_penetration(system, st, step.dp_pa, None, last)
         except ContactFailure as failure:
             raise _PenetrationExceeded(failure) from None
-        system.update_multipliers(step.x, step.dp_pa)
         jac = system.jacobian_measures(step.x)
         point = SweepPoint(
             dp_pa=step.dp_pa, delta_max_m=measures.delta_max_m(step.x),
@@ -474,10 +607,11 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
 
     def timings():
         return {"total": time.perf_counter() - t0,
-                "newton_iterations": float(sum(p.newton_iterations for p in points))}
+                "newton_iterations": float(sum(p.newton_iterations for p in points)),
+                **{k: float(v) for k, v in counters.items()}}
 
     try:
-        path = solve_load_path(system, targets, solver=solver, rtol=rtol, max_iterations=max_iterations,
+        path = solve_load_path(system, targets, solver=lin, rtol=rtol, max_iterations=max_iterations,
                                predictor_order=predictor_order, max_cutbacks=max_cutbacks,
                                reuse_factorization=reuse_factorization, on_step=record)
     except _PenetrationExceeded as stop:
@@ -487,7 +621,8 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
     except LoadStepDidNotConverge as exc:
         exc.partial_result = _build(system, points, states, "did not converge", None, prov, timings())
         raise
-    out = _build(system, points, states, path.stop_reason, path.limit_pressure_pa, prov, timings())
+    out = _build(system, points, states, path.stop_reason, path.limit_pressure_pa, prov,
+                 {**timings(), "cutbacks": float(path.cutbacks)}, lin)
     if out is None:
         raise LoadStepDidNotConverge(targets[-1], points[-1].dp_pa, points[-1].state, [], path,
                                      "the path stopped before the first load step")
@@ -495,10 +630,16 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
 
 
 def touch_pressure(system: ContactSystem, result: ContactSweep, *, rtol: float = 1e-4,
-                   newton_rtol: float = 1e-8) -> float | None:
-    """The pressure of first contact [Pa], by bisection between the last step without and the
-    first step with contact (each trial a Newton solve from the last free state); ``None``
-    if the sweep never touches."""
+                   newton_rtol: float = 1e-8, solver=None) -> float | None:
+    """The pressure of first contact [Pa]; ``None`` if the sweep never touches.
+
+    Before first contact the solution is the free one, so the touch pressure is the root of
+    g_min(ΔP), the smallest gap of the *free* solution over the contact quadrature points
+    (contact suspended, :meth:`ContactSystem.contact_suspended`), between the last step without
+    and the first step with contact. Found by the Illinois variant of regula falsi (Dahlquist &
+    Björck, *Numerical Methods*, §6.2.3) to ``rtol`` in ΔP; each trial is a modified-Newton solve
+    with the sweep's solver from the interpolated free states of the bracket.
+    """
     pts = result.sweep.points
     on = [s.penetration_max_m > 0.0 for s in result.states]
     if not any(on):
@@ -506,26 +647,51 @@ def touch_pressure(system: ContactSystem, result: ContactSweep, *, rtol: float =
     i = on.index(True)
     if i == 0:
         return float(pts[0].dp_pa)
-    lo, hi = float(pts[i - 1].dp_pa), float(pts[i].dp_pa)
-    x_lo, x_hi = pts[i - 1].state, pts[i].state
+    lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
     saved = system._lam
     system.reset_multipliers()  # before first contact every multiplier is 0
     try:
-        return _bisect_touch(system, lo, hi, x_lo, x_hi, rtol, newton_rtol)
+        with system.contact_suspended():
+            return _touch_root(system, lin, float(pts[i - 1].dp_pa), pts[i - 1].state, float(pts[i].dp_pa),
+                               pts[i].state, rtol, newton_rtol)
     finally:
         system._lam = saved
 
 
-def _bisect_touch(system, lo, hi, x_lo, x_hi, rtol, newton_rtol):
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        guess = x_lo + (x_hi - x_lo) * (mid - lo) / (hi - lo)
-        res = newton_solve(system, guess, mid, rtol=newton_rtol, max_iterations=20)
-        if not res.converged:
-            raise ContactFailure(mid, lo, x_lo, res.residual_norms, None,
-                                 f"contact failure: the touch-pressure bisection did not converge ({res.reason})")
-        if system.contact_state(res.x, mid).penetration_max_m > 0.0:
-            hi, x_hi = mid, res.x
+def _free_solve(system, lin, guess, dp, newton_rtol, lo):
+    res = newton_solve(system, guess, dp, rtol=newton_rtol, max_iterations=25, solver=lin,
+                       reuse_factorization=True, solver_has_factor=getattr(lin, "_K", None) is not None)
+    if not res.converged:
+        raise ContactFailure(dp, lo[0], lo[1], res.residual_norms, None,
+                             f"contact failure: the touch-pressure search did not converge ({res.reason})")
+    return res.x
+
+
+def _touch_root(system, lin, lo, x_lo, hi, x_hi, rtol, newton_rtol):
+    a, xa = lo, x_lo
+    fa = float(system.gap(xa).min())
+    b = hi
+    xb = _free_solve(system, lin, x_hi, b, newton_rtol, (lo, x_lo))
+    fb = float(system.gap(xb).min())
+    if not (fa > 0.0 and fb <= 0.0):
+        return 0.5 * (a + b)  # no sign change of the free gap: the bracket's midpoint
+    side = 0
+    for _ in range(60):
+        c = b - fb * (b - a) / (fb - fa)
+        c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
+        xc = _free_solve(system, lin, xa + (xb - xa) * (c - a) / (b - a), c, newton_rtol, (lo, x_lo))
+        fc = float(system.gap(xc).min())
+        slope = (fb - fa) / (b - a)
+        if fc > 0.0:
+            a, fa, xa = c, fc, xc
+            if side < 0:
+                fb *= 0.5
+            side = -1
         else:
-            lo, x_lo = mid, res.x
-    return 0.5 * (lo + hi)
+            b, fb, xb = c, fc, xc
+            if side > 0:
+                fa *= 0.5
+            side = 1
+        if b - a <= rtol * b or abs(fc / slope) <= 0.5 * rtol * c:
+            return c
+    return 0.5 * (a + b)

@@ -60,7 +60,9 @@ adds, at every assembly, for each term ``t``:
   the membrane in +z enters with a minus sign) and its tangent ∂r_t/∂x_free as a scipy sparse
   ``(n_free, n_free)`` matrix, or ``None``. ``x`` is the full DOF vector (see the class notes;
   :meth:`MembraneSystem.expand` and ``free_dofs`` map between full and free vectors). K_t is
-  added into the fixed sparsity pattern of the volume DOFs (:meth:`MembraneSystem.add_to_pattern`),
+  added into the fixed sparsity pattern of the volume DOFs (:meth:`MembraneSystem.add_to_pattern`;
+  or a :class:`PatternEntries` of values at positions computed once with
+  :meth:`MembraneSystem.pattern_positions`, which skips the pattern search per assembly),
   so the linear solver's symbolic analysis is reused; every pair of DOFs sharing a tetrahedron
   is in it (facet terms are), others raise ``ValueError``.
 - ``t.residual(x, dp_pa)`` (optional): residual only, used by the modified-Newton corrections
@@ -103,6 +105,7 @@ from fem.material import NeoHooke, cofactor, cofactor_derivative, determinant
 __all__ = [
     "DEFAULT_CONSTRAINTS",
     "MembraneSystem",
+    "PatternEntries",
     "skfem_internal_forms",
     "skfem_follower_forms",
 ]
@@ -137,6 +140,19 @@ def check_load(load: str) -> str:
     if load not in _LOADS:
         raise ValueError(f"`load` = {load!r} is not one of {_LOADS}")
     return load
+
+
+@dataclass(frozen=True)
+class PatternEntries:
+    """A term's tangent as values at fixed positions of the system matrix's CSR data.
+
+    ``positions`` come from :meth:`MembraneSystem.pattern_positions` (computed once by the
+    term), ``values`` are added there (duplicates summed): the scatter of an extra facet or
+    element term without a sparse matrix and a pattern search at every assembly.
+    """
+
+    positions: np.ndarray
+    values: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -572,21 +588,31 @@ class MembraneSystem:
         reused); entries of ``extra`` outside it raise ``ValueError``. Every entry of a facet or
         element term whose DOFs share a tetrahedron is inside it.
         """
+        if isinstance(extra, PatternEntries):
+            K.data += np.bincount(extra.positions, weights=extra.values, minlength=K.data.size)
+            return
         c = sp.coo_matrix(extra)
         if c.shape != K.shape:
             raise ValueError(f"extra tangent has shape {c.shape}, expected {K.shape}")
         if c.nnz == 0:
             return
+        pos = self.pattern_positions(c.row, c.col)
+        K.data += np.bincount(pos, weights=c.data, minlength=K.data.size)
+
+    def pattern_positions(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Positions in the CSR data of this system's matrices of the free-DOF entries
+        (``rows``, ``cols``) (for :class:`PatternEntries`); ``ValueError`` for an entry outside
+        the fixed sparsity pattern."""
         if self._pattern_keys is None:
             pat = self._pattern
             self._pattern_keys = (np.repeat(np.arange(self.n_free, dtype=np.int64), np.diff(pat.indptr)) * self.n_free
                                   + pat.indices)
-        key = c.row.astype(np.int64) * self.n_free + c.col
+        key = np.asarray(rows, dtype=np.int64) * self.n_free + np.asarray(cols, dtype=np.int64)
         pos = np.searchsorted(self._pattern_keys, key)
         pos = np.minimum(pos, self._pattern_keys.size - 1)
         if not np.array_equal(self._pattern_keys[pos], key):
             raise ValueError("extra tangent has entries outside the sparsity pattern of the volume DOFs")
-        K.data += np.bincount(pos, weights=c.data, minlength=K.data.size)
+        return pos
 
     # ------------------------------------------------------------------ measures
     def deformation_gradient(self, x: np.ndarray) -> np.ndarray:

@@ -35,6 +35,25 @@ def _switch(paper: Design, physical: Design, dotted: str) -> Design:
     return dataclasses.replace(paper, **{sec: new})
 
 
+def headline_supply(scen) -> tuple[float, str]:
+    """The supply P1 of the headline and attribution rows and why: the paper's 80 kPa when the
+    physical default's membrane law covers it, else the largest of the design's own supplies
+    within the law's range (a valve design swept only to its closing), with the reason."""
+    try:
+        law = scen.build(scen.physical)[0]
+    except Exception:  # the rows report the failure themselves
+        return P80, ""
+    top = law.dp_max_pa
+    if top >= P80 * (1 - 1e-9):
+        return P80, ""
+    own = [p for p in scen.physical.operation.supplies_pa if p <= top * (1 + 1e-9)]
+    if not own:
+        return P80, ""
+    p1 = max(own)
+    return p1, (f"P1 = {p1 / 1e3:g} kPa, the largest of the design's supplies within its membrane law "
+                f"(0–{top / 1e3:.4g} kPa; {law.range_note}), instead of the paper's 80 kPa")
+
+
 def attribution(scen, opening: float = 0.8, supply_pa: float = P80, metric: str = "t97") -> list[tuple[str, str, str]]:
     """Rows (assumption, metric with only it corrected, factor vs the paper preset)."""
     base = scen.run(scen.paper, opening, supply_pa).get(metric)  # analytic law: always defined
@@ -55,8 +74,9 @@ def attribution(scen, opening: float = 0.8, supply_pa: float = P80, metric: str 
     return rows
 
 
-def headline_rows(scen, *, ri_paper: float, ri_eq2: float) -> list[tuple[str, str, str, str, str]]:
-    """(quantity, paper printed, paper preset, physical default, what moves it)."""
+def headline_rows(scen, *, ri_paper: float, ri_eq2: float, supply_pa: float = P80) -> list[tuple[str, str, str, str, str]]:
+    """(quantity, paper printed, paper preset, physical default, what moves it); the response
+    rows at ``supply_pa`` (the paper's printed times are at 80 kPa)."""
     phys, paper = scen.physical, scen.paper
     m = phys.membrane
     target = phys.operation.target_deflection_m
@@ -79,18 +99,20 @@ def headline_rows(scen, *, ri_paper: float, ri_eq2: float) -> list[tuple[str, st
     )]
     star = {0.8: PAPER["t63_08"].value, 1.0: PAPER["t_10"].value / 3.5}
     for s, printed in ((0.8, "T = 0.477 ms, t = 1.67 ms"), (1.0, "t = 1.61 ms")):
-        rp = scen.run(paper, s, P80)
+        rp = scen.run(paper, s, supply_pa)
         # the ΔP_eval that reproduces the printed T (eq 10 inverted: T = Rw C0 ΔP^-2/3)
         rw = _rw(scen, paper, s)
         dp_star = (rw * c0_paper / star[s]) ** 1.5
-        rs = scen.run(dataclasses.replace(paper, system=dataclasses.replace(paper.system, dp_eval_pa=dp_star)), s, P80)
+        rs = scen.run(dataclasses.replace(paper, system=dataclasses.replace(paper.system, dp_eval_pa=dp_star)), s,
+                      supply_pa)
         try:
-            rph = scen.run(phys, s, P80)
+            rph = scen.run(phys, s, supply_pa)
             ph = f"T63 = {fmt(rph.t63_s, 'ms', 3)}, t97 = {fmt(rph.t97_s, 'ms', 3)}"
         except Exception as exc:
             ph = f"failed: {exc}"
         rows.append((
-            f"response at opening {s:g}, P1 = 80 kPa", printed,
+            f"response at opening {s:g}, P1 = {supply_pa / 1e3:g} kPa",
+            printed if supply_pa == P80 else f"{printed} (at 80 kPa)",
             f"at ΔP_eval = P1: T = {fmt(rp.t63_s, 'ms', 3)}, t97 = {fmt(rp.t97_s, 'ms', 3)}; at ΔP_eval = {dp_star / 1e3:.3g} kPa: "
             f"T = {fmt(rs.t63_s, 'ms', 3)}, t97 = {fmt(rs.t97_s, 'ms', 3)}",
             ph, "gas compressibility (see the attribution table), then the membrane law",
@@ -117,7 +139,7 @@ def _table(header: Sequence[str], rows) -> list[str]:
 
 
 def render_summary(*, design_name: str, headline, attribution_rows, findings: Sequence[Finding],
-                   notes: Sequence[str] = (), material: Sequence[str] = ()) -> str:
+                   notes: Sequence[str] = (), material: Sequence[str] = (), supply_pa: float = P80) -> str:
     lines = [
         f"# pneumact summary: {design_name}",
         "",
@@ -129,7 +151,8 @@ def render_summary(*, design_name: str, headline, attribution_rows, findings: Se
         "",
         *_table(("quantity", "paper (printed)", "paper preset", "physical default", "what moves it"), headline),
         "",
-        "## Which assumption moves the response time (opening 0.8, P1 = 80 kPa, t97 = the paper's 3.5 T)",
+        f"## Which assumption moves the response time (opening 0.8, P1 = {supply_pa / 1e3:g} kPa, "
+        "t97 = the paper's 3.5 T)",
         "",
         *_table(("assumption corrected alone", "t97", "× paper preset"), attribution_rows),
         "",
@@ -173,6 +196,9 @@ def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = No
     ri_paper = channel_resistance_of(with_changes(physical, "channel", resistance="paper"))
     fem_law = membrane_law_of(with_changes(physical, "system", membrane_law="fem"), curve) if curve is not None else None
     notes = []
+    p1, why = headline_supply(scen)
+    if why:
+        notes.append(f"Headline and attribution rows at {why}.")
     if curve is not None and curve.limit_pressure_pa is not None:
         notes.append(f"The FEM found a limit point at ΔP = {curve.limit_pressure_pa / 1e3:.4g} kPa "
                      f"({curve.stop_reason}); supplies above it cannot be held by the membrane.")
@@ -188,11 +214,12 @@ def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = No
                      f"{design.fem.level}.")
     text = render_summary(
         design_name=design.name,
-        headline=headline_rows(scen, ri_paper=ri_paper, ri_eq2=ri_eq2),
-        attribution_rows=attribution(scen),
+        headline=headline_rows(scen, ri_paper=ri_paper, ri_eq2=ri_eq2, supply_pa=p1),
+        attribution_rows=attribution(scen, supply_pa=p1),
         findings=check_paper(Evidence(physical, ri_eq2, ri_paper, fem_law, scen.respond)),
         notes=notes,
         material=material_section(design, curve, band),
+        supply_pa=p1,
     )
     for sec in sections:
         text = text.rstrip("\n") + "\n\n" + sec.strip("\n") + "\n"

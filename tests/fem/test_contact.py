@@ -54,6 +54,46 @@ def test_contact_and_liquid_tangent_is_derivative_of_residual(surface, pl):
         assert err < 1e-5, err
 
 
+@pytest.mark.parametrize("surface, pl", [
+    (Plane(top_m=T, depth_m=8e-6), 0.0),
+    (ChannelCeiling(top_m=T, depth_m=8e-6, width_m=160e-6, direction="x", profile="rounded"), 7e3),
+])
+def test_load_derivative_is_the_pressure_derivative_of_the_residual(surface, pl):
+    """∂r/∂Δp at fixed x (the path derivative of the load stepper): the gas load and the
+    load-dependent penalty of the contact term, against a central difference in Δp; with
+    multipliers λ ≠ 0 so that the λ/ε shift is exercised."""
+    S = ContactSystem(quarter_box(4, 3, 2), MAT, surface=surface, liquid_pressure_pa=pl)
+    x = _state(S)
+    S.update_multipliers(x, 25e3)
+    assert np.any(S._lam > 0)
+    dp, h = 30e3, 1.0
+    fd = (S.residual_free(x, dp + h) - S.residual_free(x, dp - h)) / (2 * h)
+    g = S.load_derivative_free(x, dp)
+    free_only = -S.external_force(x, 1.0)[S.free_dofs]
+    assert np.linalg.norm(g - free_only) > 1e-3 * np.linalg.norm(g)  # the contact part is not zero
+    np.testing.assert_allclose(g, fd, rtol=0, atol=1e-6 * np.abs(fd).max())
+
+
+def test_contact_is_a_term_of_the_membrane_system():
+    """ContactSystem adds its physics through the terms= hook of MembraneSystem only: a plain
+    MembraneSystem with the bound ContactTerm gives the same residual and tangent."""
+    from fem.contact import ContactTerm
+    from fem.forms import MembraneSystem
+
+    m = quarter_box(4, 3, 2)
+    surface = Plane(top_m=T, depth_m=8e-6)
+    S = ContactSystem(m, MAT, surface=surface, liquid_pressure_pa=3e3)
+    term = ContactTerm(surface=surface, liquid_pressure_pa=3e3)
+    P = MembraneSystem(m, MAT, terms=[term])
+    term.bind(P)
+    x = _state(S)
+    r1, K1 = S.residual_and_tangent(x, 30e3)
+    r2, K2 = P.residual_and_tangent(x, 30e3)
+    np.testing.assert_allclose(r1, r2, rtol=0, atol=1e-12 * np.abs(r1).max())
+    assert abs(K1 - K2).max() <= 1e-12 * abs(K1).max()
+    assert type(S).residual_and_tangent is MembraneSystem.residual_and_tangent
+
+
 def test_contact_terms_are_not_zero():
     """The FD test above would pass for terms that vanish: the contact residual must push the
     penetrating face down and the liquid pressure must push the face down too."""
