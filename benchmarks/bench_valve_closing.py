@@ -41,19 +41,25 @@ def main(argv=None) -> None:
 
     from fem.sweep import sweep_membrane  # heavy
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     free = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa, dp_step_pa=design.fem.dp_step_pa)
-    t_free = time.perf_counter() - t0
+    t_free, c_free = time.perf_counter() - t0, time.process_time() - c0
     it_free = free.curve.diagnostics["newton_iterations"][1:]
-    print(f"free sweep:    {t_free:7.1f} s, {it_free.size} steps, Newton iterations/step {it_free.mean():.2f}")
+    print(f"free sweep:    {t_free:7.1f} s wall, {c_free:7.1f} s CPU, {it_free.size} steps, Newton iterations/step "
+          f"{it_free.mean():.2f} (load average {os.getloadavg()[0]:.2f})")
 
-    t0 = time.perf_counter()
-    curve, _ = solve_with_contact(design, mm, material)
-    t_c = time.perf_counter() - t0
+    t0, c0 = time.perf_counter(), time.process_time()
+    curve, res = solve_with_contact(design, mm, material)
+    t_c, c_c = time.perf_counter() - t0, time.process_time() - c0
     d = curve.diagnostics
     it = d["newton_iterations"][1:]
     on = d["contact_area_m2"][1:] > 0
-    print(f"contact sweep: {t_c:7.1f} s, {it.size} steps ({int(on.sum())} in contact), Newton iterations/step "
+    tm = res.timings
+    print(f"contact sweep: {t_c:7.1f} s wall, {c_c:7.1f} s CPU (touch search included), {it.size} steps "
+          f"({int(on.sum())} in contact, {int(tm.get('cutbacks', 0))} cutbacks, {int(tm.get('uzawa_solves', 0))} "
+          f"Uzawa re-solves with {int(tm.get('uzawa_iterations', 0))} iterations; load average "
+          f"{os.getloadavg()[0]:.2f})")
+    print(f"  Newton iterations/step (Uzawa re-solves included) "
           f"{it[~on].mean() if (~on).any() else float('nan'):.2f} before contact, "
           f"{it[on].mean() if on.any() else float('nan'):.2f} in contact; touch at "
           f"{(curve.provenance.get('touch_pa') or float('nan')) / 1e3:.4g} kPa")

@@ -44,7 +44,8 @@ from coupling.options import RunOptions
 from coupling.paper.summary import write_summary
 from coupling.plots.material import MATERIAL_FIGURES, plot_membrane_band, plot_response_band
 from coupling.plots.membrane import membrane_figures
-from coupling.plots.picture import render_deformed_membrane
+from coupling.plots.closing import closing_figures
+from coupling.plots.picture import render_contact_pressure, render_deformed_membrane
 from coupling.plots.response import response_figures
 from coupling.plots.valve import valve_figures
 from coupling.system.response import ResponseStudy, run_response_study
@@ -309,6 +310,12 @@ def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -
         if cached_png.resolve() != png.resolve():
             atomic_copy(cached_png, png)
         out["picture_png"] = png
+        pc = mesh.point_data.get("contact pressure [Pa]")
+        if pc is not None:  # a liquid side (issue 11): the closed valve's top face
+            out["contact_png"] = out_dir / "membrane_contact.png"
+            render_contact_pressure(mesh.points, mesh.cells_dict["tetra10"][:, :4], mesh.point_data["displacement [m]"],
+                                    pc, out["contact_png"],
+                                    title=f"top face at P2 = {curve.dp_max_pa / 1e3:.0f} kPa: contact pressure")
     return out
 
 
@@ -360,7 +367,7 @@ def _valve_time_columns(study, rows: list[dict]) -> dict:
                                else None for c in study.cases])}
 
 
-def closing_stage(design: Design, out_dir: Path, curve, study) -> tuple[dict, str]:
+def closing_stage(design: Design, out_dir: Path, curve, study, options: RunOptions = RunOptions()) -> tuple[dict, str]:
     """closing.csv (touch / seal / hydraulic closing pressures), valve_times.csv and response.csv
     with t_close / t_open per opening and supply, of a design with a liquid side; returns the
     paths and the summary's "Valve closing" section."""
@@ -369,6 +376,9 @@ def closing_stage(design: Design, out_dir: Path, curve, study) -> tuple[dict, st
     paths = {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa),
              "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows),
              "response_csv": write_response_csv(study, out_dir / RESPONSE_CSV, _valve_time_columns(study, rows))}
+    if options.figures:
+        paths.update(closing_figures(curve, closing, out_dir, liquid_pressure_pa=design.liquid.pressure_pa,
+                                     closed_ratio=design.liquid.closed_ratio))
     return paths, closing_section(design, curve, closing, rows)
 
 
@@ -462,7 +472,7 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
         res.paths.update(res.band.paths)
     sections: tuple[str, ...] = ()
     if design.liquid.kind != "none" and curve is not None:
-        paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response))
+        paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response, options))
         res.paths.update(paths)
         sections = (section,)
     res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,

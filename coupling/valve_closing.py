@@ -25,6 +25,10 @@ from coupling.system.closing import (ChannelSpec, ClosingPressures, closing_pres
 
 __all__ = ["channel_spec_of", "solve_with_contact", "closing_of", "valve_times", "closing_section"]
 
+#: Liquid pressure drop across the valved length at which summary.md states the leak flow of a
+#: channel that does not seal (Stokes flow: the leak is linear in it).
+LEAK_DP_PA = 10e3
+
 #: Diagnostics the contact sweep adds to the membrane curve (SI; membrane.csv converts them).
 CONTACT_COLUMNS = ("contact_area_m2", "contact_pressure_max_pa", "penetration_max_m")
 CHANNEL_COLUMNS = ("open_area_m2", "R_liquid_pa_s_per_m3")
@@ -114,14 +118,18 @@ def closing_of(design: Design, curve) -> ClosingPressures | None:
 
 def valve_times(design: Design, closing: ClosingPressures | None, study) -> list[dict]:
     """t_close (inflation) and t_open (deflation) of every opening × supply of the response
-    study: the first time P2(t) passes P2_close = P_l + ΔP_hydraulic (:mod:`coupling.system.closing`).
+    study: the first time P2(t) passes P2_close = P_l + ΔP_hydraulic (:mod:`coupling.system.closing`;
+    over a plane, which has no channel resistance, P_l + ΔP_touch: the seat closes at contact).
     Rows ``{opening, supply_pa, t_close_s, t_open_s, note}``; times ``None`` with the note where
     the valve does not close."""
     side = liquid_side_of(design)
     rows = []
     if side is None or closing is None:
         return rows
-    level = None if closing.hydraulic_pa is None else side.pressure_pa + closing.hydraulic_pa
+    # a channel closes hydraulically (R_liquid/R_open ≥ closed_ratio); over a plane (a doormat
+    # seat) there is no channel resistance: the seat closes where the membrane touches it
+    dp_close = closing.hydraulic_pa if side.kind == "channel" else closing.touch_pa
+    level = None if dp_close is None else side.pressure_pa + dp_close
     for case in study.cases:
         if case.direction != "inflate":
             continue
@@ -163,8 +171,17 @@ def closing_section(design: Design, curve, closing: ClosingPressures, rows: list
     for name, v in (("touch", closing.touch_pa), ("seal", closing.seal_pa), ("hydraulic", closing.hydraulic_pa)):
         lines.append(f"| {name} | {_kpa(v)} | {closing.notes.get(name, '')} |")
     if closing.leak_area_m2 is not None:
-        lines += ["", f"Leak area at the largest load ({curve.dp_max_pa / 1e3:.4g} kPa): "
-                      f"{closing.leak_area_m2 * 1e12:.4g} µm²."]
+        text = (f"The valve does not seal: leak area at the largest load (P2 = {curve.dp_max_pa / 1e3:.4g} kPa) "
+                f"{closing.leak_area_m2 * 1e12:.4g} µm² (open area at the narrowest station)")
+        r = d.get("R_liquid_pa_s_per_m3")
+        r_open = curve.provenance.get("R_open_pa_s_per_m3")
+        if r is not None and len(r) and r_open:
+            r_end = float(r[-1])
+            q = LEAK_DP_PA / r_end  # Stokes flow: Q = Δp_l / R
+            text += (f"; the liquid resistance left is R_liquid = {r_end:.4g} Pa·s/m³ ({r_end / r_open:.4g} × R_open), "
+                     f"so a liquid pressure drop of {LEAK_DP_PA / 1e3:g} kPa across the valved length drives a leak "
+                     f"of Q = Δp/R_liquid = {q * 1e12 * 60:.4g} nL/min ({q * 1e15:.4g} pL/s; linear in Δp)")
+        lines += ["", text + "."]
     pen = float(max(d["penetration_max_m"])) if "penetration_max_m" in d else 0.0
     lines += ["", f"Largest penetration of the ceiling over the sweep: {pen * 1e6:.3g} µm "
                   f"({100 * pen / side.depth_m:.2g} % of the depth; bound 0.5 %). No GCI of the closing "

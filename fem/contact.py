@@ -204,6 +204,8 @@ class ContactTerm:
         self._tnormal = tb.normals  # outward: +e_z on the top face
         self._tX = np.asarray(tb.global_coordinates())  # (3, f, q)
         ts = tb.element_dofs.T
+        self._tnodes = ts  # (f, nb) P2 node indices of each top facet
+        self.n_nodes = system.n_nodes
         self._tdofs = (3 * ts[:, :, None] + np.arange(3)).reshape(ts.shape[0], 3 * nb)
         g2f = np.full(system.n_dofs, -1, dtype=np.int64)
         g2f[system.free_dofs] = np.arange(system.n_free)
@@ -300,6 +302,31 @@ class ContactTerm:
                 W = np.einsum("iImMfq,Ifq->fqimM", cofactor_derivative(F), N)
                 Ke += pl * np.einsum("fq,fqa,fqimM,fqbM->faibm", self._tdx, self._tN, W, self._tdN)
         return fe.reshape(nf, 3 * nb), (Ke.reshape(nf, 3 * nb, 3 * nb) if with_matrix else None)
+
+    def contact_pressure_nodes(self, x: np.ndarray | None = None, dp_pa: float | None = None) -> np.ndarray:
+        """Contact pressure [Pa] at the P2 nodes (0 off the top face and where it is open).
+
+        At each top-face quadrature point p = ε φ(d̃) + P_l where it touches (the load the ceiling
+        carries, :class:`ContactState`); each facet's area mean of it is given to the facet's
+        nodes, and a node takes the area-weighted mean over its facets (a nodal field for
+        pictures and ParaView, not a projection). Without ``x`` the multipliers are used: after
+        a step of :func:`sweep_contact` they are its contact pressures (λ ← ε φ(d̃)).
+        """
+        if self.surface is None:
+            return np.zeros(self.n_nodes)
+        if x is None:
+            pc = np.asarray(self._lam, dtype=float)
+        else:
+            dt, _, _, _, eps = self._shifted_penetration(x, dp_pa)
+            pc = eps * self._ramp(np.maximum(dt, 0.0))[0]
+        pc = np.where(pc > 0.0, pc + self.liquid_pressure_pa, 0.0)
+        area = self._tdx.sum(axis=1)
+        mean = (pc * self._tdx).sum(axis=1) / area
+        nb = self._tnodes.shape[1]
+        w = np.repeat(area, nb)
+        num = np.bincount(self._tnodes.ravel(), weights=np.repeat(mean, nb) * w, minlength=self.n_nodes)
+        den = np.bincount(self._tnodes.ravel(), weights=w, minlength=self.n_nodes)
+        return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
 
     def _scatter_vector(self, fe: np.ndarray) -> np.ndarray:
         keep = self._tfree >= 0
@@ -437,6 +464,16 @@ class ContactSystem(MembraneSystem):
 
     def _top_terms(self, x: np.ndarray, dp_pa: float, with_matrix: bool):
         return self.contact._top_terms(x, dp_pa, with_matrix)
+
+    def contact_pressure_nodes(self, x: np.ndarray | None = None, dp_pa: float | None = None) -> np.ndarray:
+        return self.contact.contact_pressure_nodes(x, dp_pa)
+
+    def extra_point_fields(self, state: np.ndarray) -> dict:
+        """Point fields for :func:`fem.export.state_fields`: ``contact pressure [Pa]`` of the
+        last converged step of the sweep (the multipliers; :meth:`ContactTerm.contact_pressure_nodes`)."""
+        if self.surface is None:
+            return {}
+        return {"contact pressure [Pa]": self.contact_pressure_nodes()}
 
     def reference_force_norm(self, dp_pa: float, length_m: float | None = None) -> float:
         """The residual scale of the larger of ΔP and P_l (the liquid load alone at ΔP = 0)."""

@@ -9,7 +9,8 @@ y = 0 into the full membrane (u_x, u_y change sign with the reflection).
 
 Fields
 ------
-point data: ``displacement [m]``; ``hydrostatic stress p [Pa]`` (the mixed formulation's field
+point data: ``displacement [m]``; with contact (:class:`fem.contact.ContactSystem`) also
+``contact pressure [Pa]`` (``extra_point_fields`` of the system); ``hydrostatic stress p [Pa]`` (the mixed formulation's field
 p ≈ κ(J − 1), the Kirchhoff mean stress: positive in tension, i.e. minus the usual pressure;
 linear, so its edge-node values are the means of the vertex values).
 cell data (means over the cell's quadrature points): ``J [-]`` (det F), ``min J [-]``,
@@ -68,6 +69,9 @@ def state_fields(system: MembraneSystem, state: np.ndarray) -> tuple[dict, dict]
         pn[:nv] = p
         pn[nv:] = p[system.mesh.edges].mean(axis=0)  # P2 node numbering: vertices, then edges
         point["hydrostatic stress p [Pa]"] = pn
+    extra = getattr(system, "extra_point_fields", None)
+    if callable(extra):  # e.g. the contact pressure of fem.contact.ContactSystem
+        point.update(extra(state))
     F = system.deformation_gradient(state)  # (3, 3, e, q)
     J = determinant(F)
     C = np.einsum("kIeq,kJeq->eqIJ", F, F)

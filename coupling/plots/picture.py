@@ -124,3 +124,78 @@ def _render_matplotlib(points_um, tets, disp_um, title, path: Path) -> None:
     with atomic_open(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=150, bbox_inches="tight")
     plt.close(fig)
+
+
+def _top_face(points_um: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Boundary triangles whose reference nodes all lie on the top face z = z_max."""
+    tri = _boundary_triangles(tets)
+    z = points_um[:, 2]
+    on = np.all(np.isclose(z[tri], z.max(), atol=1e-9 * max(1.0, np.ptp(z))), axis=1)
+    return tri[on]
+
+
+def render_contact_pressure(points_m: np.ndarray, tets: np.ndarray, displacement_m: np.ndarray,
+                            contact_pressure_pa: np.ndarray, path: str | Path, *, title: str = "",
+                            renderer: str = "auto") -> str:
+    """Write a PNG of the deformed top face of the membrane (the face that closes the liquid
+    channel) coloured by the contact pressure [kPa]; returns the renderer used (pyvista
+    off-screen, matplotlib if no OpenGL context can be made)."""
+    path = Path(path)
+    points_um = np.asarray(points_m) * 1e6
+    disp_um = np.asarray(displacement_m) * 1e6
+    pc_kpa = np.asarray(contact_pressure_pa, dtype=float) / 1e3
+    face = _top_face(points_um, np.asarray(tets)[:, :4])
+    xyz = points_um + disp_um
+    if renderer in ("auto", "pyvista"):
+        try:
+            import pyvista as pv
+            from PIL import Image
+            from vtkmodules.vtkCommonCore import vtkLogger
+
+            verbosity = vtkLogger.GetCurrentVerbosityCutoff()
+            vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
+            try:
+                faces = np.hstack([np.full((len(face), 1), 3), face]).ravel()
+                surf = pv.PolyData(xyz, faces)
+                surf.point_data["contact pressure [kPa]"] = pc_kpa
+                plotter = pv.Plotter(off_screen=True, window_size=(1400, 900))
+                plotter.add_mesh(surf, scalars="contact pressure [kPa]", cmap="inferno", show_edges=True,
+                                 edge_color="#555555", line_width=0.3,
+                                 scalar_bar_args={"title": "contact pressure [kPa]"})
+                plotter.add_axes()
+                if title:
+                    plotter.add_text(title, font_size=11)
+                plotter.camera_position = "iso"
+                plotter.camera.elevation = 15
+                img = plotter.screenshot(return_img=True)
+                plotter.close()
+            finally:
+                vtkLogger.SetStderrVerbosity(verbosity)
+            buf = io.BytesIO()
+            Image.fromarray(img).save(buf, format="PNG")
+            with atomic_open(path, "wb") as fh:
+                fh.write(buf.getvalue())
+            return "pyvista"
+        except Exception as exc:
+            if renderer == "pyvista":
+                raise
+            log.info("pyvista rendering failed (%s); using matplotlib", exc)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(9, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    surf = ax.plot_trisurf(xyz[:, 0], xyz[:, 1], xyz[:, 2], triangles=face, cmap="inferno", linewidth=0.1,
+                           edgecolor="#555555")
+    surf.set_array(pc_kpa[face].mean(axis=1))
+    fig.colorbar(surf, ax=ax, shrink=0.6, label="contact pressure [kPa]")
+    ax.set_xlabel("x [µm]")
+    ax.set_ylabel("y [µm]")
+    ax.set_zlabel("z [µm]")
+    ax.set_title(title or "top face coloured by contact pressure")
+    with atomic_open(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=150, bbox_inches="tight")
+    plt.close(fig)
+    return "matplotlib"

@@ -120,7 +120,11 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     seal = leak = None
     closed = np.flatnonzero(area <= 0.0)
     if closed.size:
-        seal = float(p[closed[0]]) - liquid_pressure_pa
+        i = int(closed[0])
+        seal = float(p[i]) - liquid_pressure_pa
+        if i > 0:
+            notes["seal"] = (f"the first load step with no open area: an upper bound, within "
+                             f"{(p[i] - p[i - 1]) / 1e3:.3g} kPa of the seal")
     else:
         leak = float(area[-1])
         notes["seal"] = (f"does not seal up to P2 = {p[-1] / 1e3:.4g} kPa: leak area {leak * 1e12:.4g} µm²"

@@ -183,3 +183,55 @@ def test_contact_failure_is_reported_with_the_converged_steps(level0):
     part = exc.partial_result
     assert part is not None and part.sweep.curve.dp_pa[-1] < exc.dp_pa
     assert all(s.penetration_max_m <= 2e-3 * h for s in part.states)
+
+
+def test_contact_pressure_field_carries_the_contact_force(level0, tmp_path):
+    """The nodal contact-pressure field of the VTU (fem.export via ContactSystem.extra_point_fields):
+    zero off the top face, ≥ 0, and its integral over the top face is the contact force of
+    the quadrature points (an averaging, so within 15 %); the VTU carries it."""
+    import meshio
+
+    from fem.contact import sweep_contact
+    from fem.export import write_state_vtu
+
+    h = 8e-6
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
+    res = sweep_contact(S, 14e3, 2e3)
+    x, dp = res.sweep.final_state, float(res.dp_pa[-1])
+    pn = S.contact_pressure_nodes()
+    # from the state with the updated multipliers: one Uzawa update ahead, nearly the same
+    np.testing.assert_allclose(pn, S.contact_pressure_nodes(x, dp), rtol=0, atol=2e-2 * pn.max())
+    top = np.zeros(S.n_nodes, dtype=bool)
+    top[S.contact._tnodes.ravel()] = True
+    assert pn.min() >= 0 and np.all(pn[~top] == 0) and pn.max() > 0
+    integral = float((np.einsum("fqa,fa->fq", S.contact._tN, pn[S.contact._tnodes]) * S.contact._tdx).sum())
+    force = res.states[-1].contact_force_n / S.copies
+    assert integral == pytest.approx(force, rel=0.15)
+    path = write_state_vtu(tmp_path / "s.vtu", S, x, field_data={"dP [Pa]": dp})
+    m = meshio.read(path)
+    assert np.isclose(np.max(m.point_data["contact pressure [Pa]"]), pn.max())
+
+
+def test_closing_figures_and_contact_picture(level0, tmp_path):
+    """The closing figures (areas, R_liquid on a log axis with a sealed step) and the picture of
+    the top face coloured by contact pressure are written as PNGs."""
+    from types import SimpleNamespace
+
+    from coupling.plots.closing import closing_figures
+    from coupling.plots.picture import render_contact_pressure
+    from coupling.system.closing import ClosingPressures
+
+    curve = SimpleNamespace(dp_pa=np.array([0.0, 5e3, 10e3, 15e3]), provenance={"R_open_pa_s_per_m3": 2e13},
+                            diagnostics={"contact_area_m2": np.array([0, 1e-10, 3e-10, 5e-10]),
+                                         "open_area_m2": np.array([6e-10, 2e-10, 1e-11, 0.0]),
+                                         "R_liquid_pa_s_per_m3": np.array([2e13, 1e15, 1e17, np.inf])})
+    closing = ClosingPressures(touch_pa=3e3, seal_pa=15e3, hydraulic_pa=8e3, leak_area_m2=None, notes={})
+    paths = closing_figures(curve, closing, tmp_path, liquid_pressure_pa=0.0, closed_ratio=1000)
+    assert set(paths) == {"closing_areas_png", "closing_r_liquid_png"}
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=8e-6))
+    X = S.node_locations().T
+    pc = np.where(np.isclose(X[:, 2], X[:, 2].max()), 1e4 * (1 + X[:, 0] / X[:, 0].max()), 0.0)
+    used = render_contact_pressure(X, S.mesh.t.T, np.zeros_like(X), pc, tmp_path / "c.png", title="test")
+    assert used in ("pyvista", "matplotlib")
+    for p in [*paths.values(), tmp_path / "c.png"]:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
