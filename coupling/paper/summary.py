@@ -36,9 +36,13 @@ def _switch(paper: Design, physical: Design, dotted: str) -> Design:
 
 
 def headline_supply(scen) -> tuple[float, str]:
-    """The supply P1 of the headline and attribution rows and why: the paper's 80 kPa when the
-    physical default's membrane law covers it, else the largest of the design's own supplies
-    within the law's range (a valve design swept only to its closing), with the reason."""
+    """The supply P1 of the headline and attribution rows and why: the paper's 80 kPa, except for
+    a valve design (a liquid side) whose membrane law stops below it (swept only past its
+    closing): then the largest of the design's own supplies within the law's range, with the
+    reason. (A free membrane keeps the paper's operating point: its rows compare with the
+    printed numbers, and a curve that stops short says so in its row.)"""
+    if scen.physical.liquid.kind == "none":
+        return P80, ""
     try:
         law = scen.build(scen.physical)[0]
     except Exception:  # the rows report the failure themselves
