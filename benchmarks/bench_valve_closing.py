@@ -44,9 +44,10 @@ def main(argv=None) -> None:
     t0, c0 = time.perf_counter(), time.process_time()
     free = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa, dp_step_pa=design.fem.dp_step_pa)
     t_free, c_free = time.perf_counter() - t0, time.process_time() - c0
-    it_free = free.curve.diagnostics["newton_iterations"][1:]
-    print(f"free sweep:    {t_free:7.1f} s wall, {c_free:7.1f} s CPU, {it_free.size} steps, Newton iterations/step "
-          f"{it_free.mean():.2f} (load average {os.getloadavg()[0]:.2f})")
+    ft = free.timings  # the free sweep's default is adaptive steps with dense output: count its steps
+    print(f"free sweep:    {t_free:7.1f} s wall, {c_free:7.1f} s CPU, {int(ft['load_steps'])} load steps "
+          f"(adaptive), Newton iterations/step {ft['newton_iterations'] / max(ft['load_steps'], 1):.2f}, "
+          f"{int(ft['factorizations'])} factorisations (load average {os.getloadavg()[0]:.2f})")
 
     t0, c0 = time.perf_counter(), time.process_time()
     curve, res = solve_with_contact(design, mm, material)

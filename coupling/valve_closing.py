@@ -135,7 +135,9 @@ def valve_times(design: Design, closing: ClosingPressures | None, study) -> list
             continue
         row = {"opening": case.opening, "supply_pa": case.supply_pa, "t_close_s": None, "t_open_s": None, "note": ""}
         if level is None:
-            row["note"] = "the valve does not close within the FEM range (closing.csv)"
+            row["note"] = ("never closes: the channel does not seal, R/R_open stays below the closed ratio "
+                           "(the leak: closing.csv, summary.md)" if closing.leak_area_m2 is not None else
+                           "the valve does not close within the FEM range (closing.csv)")
         elif case.supply_pa <= level:
             row["note"] = (f"does not close: supply {case.supply_pa / 1e3:.4g} kPa ≤ P2_close "
                            f"{level / 1e3:.4g} kPa" + (" (Pl ≥ supply)" if side.pressure_pa >= case.supply_pa else ""))

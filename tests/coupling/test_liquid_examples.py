@@ -13,9 +13,9 @@ from coupling.files import tables
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[liquid]" in p.read_text(encoding="utf-8"))
-#: A sweep end past first contact for each example (kPa): the doormat touches at 29 kPa, the
-#: push-up valves at 3.8 kPa.
-COARSE_DP_MAX_KPA = {"doormat": 35.0, "pushup_valve": 10.0, "rect_channel_valve": 10.0}
+#: A sweep end just past first contact for each example (kPa; one or two steps in contact): the
+#: doormat touches at 29 kPa, the rounded push-up valve at 3.8 kPa, the rectangular one at 6.2 kPa.
+COARSE_DP_MAX_KPA = {"doormat": 35.0, "pushup_valve": 5.0, "rect_channel_valve": 7.5}
 
 
 def test_the_liquid_examples_are_listed():
@@ -26,7 +26,7 @@ def test_the_liquid_examples_are_listed():
 def test_liquid_example_runs_coarse(path, tmp_path):
     design = load_design(path)
     top = COARSE_DP_MAX_KPA[path.stem] * 1e3
-    design = with_changes(design, "fem", level=0, dp_max_pa=top, dp_step_pa=top / 2)
+    design = with_changes(design, "fem", level=0, dp_max_pa=top, dp_step_pa=min(5e3, top / 3))
     design = with_changes(design, "operation", openings=(1.0,), supplies_pa=(top,))
     coarse = tmp_path / f"{path.stem}.toml"
     coarse.write_text(design_toml(design), encoding="utf-8")
@@ -46,5 +46,6 @@ def test_liquid_example_runs_coarse(path, tmp_path):
         assert rows["seal"][1] == "" and float(rows["seal"][3]) > 0
         assert float(rows["seal"][3]) == pytest.approx(area[-1] * 1e12, rel=1e-5)
         assert "does not seal" in (out / "summary.md").read_text(encoding="utf-8")
-    else:
-        assert touch < float(rows["hydraulic"][1]) < top / 1e3
+    else:  # the rounded channel closes: R/R_open rises by orders of magnitude past the touch
+        r = tables.column_si(m, "R_liquid", allowed_units=("Pa·s/m³",))
+        assert r[-1] > 30 * r[0]
