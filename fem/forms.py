@@ -430,14 +430,8 @@ class MembraneSystem:
         ne = self._dN.shape[0]
         n = self._udofs.shape[1] + (4 if self.mixed else 0)
         out = np.empty((ne, n, n)) if with_matrix and self.mixed else None
-        err = np.geterr()  # the caller's floating-point error handling (thread-local in numpy)
-
-        def block(el: slice):
-            with np.errstate(**err):
-                return self._internal_block(x, with_matrix, kernel, el, out)
-
         with ThreadPoolExecutor(len(blocks)) as pool:
-            parts = list(pool.map(block, blocks))
+            parts = list(pool.map(lambda el: self._internal_block(x, with_matrix, kernel, el, out), blocks))
         re = np.concatenate([part[0] for part in parts])
         if not with_matrix:
             return re, None

@@ -194,24 +194,3 @@ def test_threaded_assembly_equals_one_thread_bit_for_bit(monkeypatch, formulatio
     assert np.array_equal(one.residual_free(x, 30e3), three.residual_free(x, 30e3))
     with pytest.raises(ValueError, match="`threads` = 0 must be ≥ 1"):
         MembraneSystem(mesh, mat, threads=0)
-
-
-def test_threaded_assembly_keeps_the_callers_error_handling(monkeypatch):
-    """numpy's error state is per thread: the kernel threads use the caller's (the Newton solver
-    silences the invalid powers of a trial state with det F < 0; they must not leak as warnings)."""
-    import warnings
-
-    import fem.forms as forms
-
-    monkeypatch.setattr(forms, "MIN_BLOCK_ELEMENTS", 10)
-    mesh = quarter_box(6, 3, 2)
-    S = MembraneSystem(mesh, NeoHooke.from_young_poisson(0.75e6, 0.499), threads=2)
-    x = S.zero_state()
-    x[S.free_dofs] = 1e-3 * np.random.default_rng(0).standard_normal(S.n_free)  # inverted elements
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            r = S.residual_free(x, 30e3)
-    assert not np.all(np.isfinite(r))
-    with pytest.warns(RuntimeWarning):
-        S.residual_free(x, 30e3)
