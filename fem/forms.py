@@ -91,8 +91,6 @@ References
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
@@ -108,7 +106,6 @@ __all__ = [
     "DEFAULT_CONSTRAINTS",
     "MembraneSystem",
     "PatternEntries",
-    "assembly_threads",
     "skfem_internal_forms",
     "skfem_follower_forms",
 ]
@@ -120,24 +117,6 @@ DEFAULT_CONSTRAINTS: Mapping[str, tuple[int, ...]] = {
     "symmetry_y": (1,),
     "clamped": (0, 1, 2),
 }
-
-#: Fewest elements per assembly thread: below it the thread start-up and the smaller batches
-#: cost more than the second core gives (level 0 of fem.mesh assembles on one thread).
-MIN_BLOCK_ELEMENTS = 1000
-
-
-def assembly_threads(requested: int | None = None) -> int:
-    """Threads for the element kernels: ``requested``, else ``OMP_NUM_THREADS`` if set (Dask's
-    worker processes set it to 1), else min(2, the cores of this machine)."""
-    if requested is not None:
-        if int(requested) < 1:
-            raise ValueError(f"`threads` = {requested} must be ≥ 1")
-        return int(requested)
-    env = os.environ.get("OMP_NUM_THREADS", "").strip()
-    if env.isdigit() and int(env) >= 1:
-        return int(env)
-    return max(1, min(2, os.cpu_count() or 1))
-
 
 _FORMULATIONS = ("mixed", "displacement")
 _KERNELS = ("auto", "structured", "generic")
@@ -237,10 +216,6 @@ class MembraneSystem:
         for any other law), ``"structured"`` or ``"generic"``.
     terms
         Extra residual/tangent terms (contact, liquid load, ...): see the module docstring.
-    threads
-        Threads of the element kernels (:func:`assembly_threads`: by default ``OMP_NUM_THREADS``
-        if set, else up to 2 cores; meshes under :data:`MIN_BLOCK_ELEMENTS` elements per thread
-        use fewer). The result is the same for any count.
 
     Notes
     -----
@@ -253,7 +228,7 @@ class MembraneSystem:
                  intorder: int | None = None, facet_intorder: int = 4,
                  constraints: Mapping[str, tuple[int, ...]] = DEFAULT_CONSTRAINTS,
                  pressure_face: str = "pressure_face", kernel: str = "auto",
-                 terms: Sequence[object] = (), threads: int | None = None) -> None:
+                 terms: Sequence[object] = ()) -> None:
         if kernel not in _KERNELS:
             raise ValueError(f"`kernel` = {kernel!r} is not one of {_KERNELS}")
         if kernel == "auto":
@@ -300,10 +275,6 @@ class MembraneSystem:
             self._dN.shape[0], self._dN.shape[2], -1))  # (elements, functions, points × 3)
         self._dx = self.basis.dx  # (elements, points): weight × |det J|
         self._vol0 = float(self._dx.sum())
-        ne = self._dN.shape[0]
-        self.assembly_threads = max(1, min(assembly_threads(threads), ne // MIN_BLOCK_ELEMENTS))
-        bounds = np.linspace(0, ne, self.assembly_threads + 1).round().astype(int)
-        self._blocks = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
         sdofs = self.basis.element_dofs.T  # (elements, nb)
         self._udofs = (3 * sdofs[:, :, None] + np.arange(3)).reshape(sdofs.shape[0], 3 * nb)
         if self.mixed:
@@ -386,26 +357,24 @@ class MembraneSystem:
     def _gather_u(self, x: np.ndarray, dofs: np.ndarray) -> np.ndarray:
         return x[dofs].reshape(dofs.shape[0], -1, 3)  # (elements, nb, 3)
 
-    def _F_volume(self, x: np.ndarray, el: slice = slice(None)) -> np.ndarray:
-        """F at the volume quadrature points of the elements ``el``, ``(3, 3, elements, points)``
-        (a view of :meth:`_F_eq`)."""
-        return self._F_eq(x, el).transpose(2, 3, 0, 1)
+    def _F_volume(self, x: np.ndarray) -> np.ndarray:
+        """F at the volume quadrature points, ``(3, 3, elements, points)`` (a view of :meth:`_F_eq`)."""
+        return self._F_eq(x).transpose(2, 3, 0, 1)
 
-    def _F_eq(self, x: np.ndarray, el: slice = slice(None)) -> np.ndarray:
+    def _F_eq(self, x: np.ndarray) -> np.ndarray:
         """F = I + Σ_a u_a ⊗ ∇N_a as ``(elements, points, 3, 3)``: one batched matrix product."""
-        ue = np.ascontiguousarray(self._gather_u(x, self._udofs[el]).transpose(0, 2, 1))[:, None]  # (e, 1, 3, nb)
-        F = np.matmul(ue, self._dN[el])
+        ue = np.ascontiguousarray(self._gather_u(x, self._udofs).transpose(0, 2, 1))[:, None]  # (e, 1, 3, nb)
+        F = np.matmul(ue, self._dN)
         F[..., 0, 0] += 1.0
         F[..., 1, 1] += 1.0
         F[..., 2, 2] += 1.0
         return F
 
-    def _contract_dN(self, T: np.ndarray, el: slice = slice(None)) -> np.ndarray:
-        """Σ_q Σ_J ∂_J N_a T_iJ for T ``(3, 3, e, q)`` (already weighted) of the elements ``el``:
-        ``(e, nb, 3)``."""
-        _, nq, nb, _ = self._dN.shape
-        Tt = np.ascontiguousarray(T.transpose(2, 3, 1, 0)).reshape(T.shape[2], nq * 3, 3)  # (e, q J, i)
-        return np.matmul(self._dNt[el], Tt)
+    def _contract_dN(self, T: np.ndarray) -> np.ndarray:
+        """Σ_q Σ_J ∂_J N_a T_iJ for T ``(3, 3, e, q)`` (already weighted): ``(e, nb, 3)``."""
+        ne, nq, nb, _ = self._dN.shape
+        Tt = np.ascontiguousarray(T.transpose(2, 3, 1, 0)).reshape(ne, nq * 3, 3)  # (e, q J, i)
+        return np.matmul(self._dNt, Tt)
 
     def _F_facet(self, x: np.ndarray) -> np.ndarray:
         ue = self._gather_u(x, self._fudofs)
@@ -415,32 +384,12 @@ class MembraneSystem:
         F[2, 2] += 1.0
         return F
 
-    def _p_volume(self, x: np.ndarray, el: slice = slice(None)) -> np.ndarray:
-        return np.einsum("eb,eqb->eq", x[self._pdofs[el]], self._Np[el])
+    def _p_volume(self, x: np.ndarray) -> np.ndarray:
+        return np.einsum("eb,eqb->eq", x[self._pdofs], self._Np)
 
     # ------------------------------------------------------------------ internal forces
     def _internal(self, x: np.ndarray, with_matrix: bool, kernel: str | None = None):
-        """Element residuals (and matrices) of the internal forces, ``(elements, n)`` and
-        ``(elements, n, n)``: :meth:`_internal_block` over the element blocks of
-        :attr:`assembly_threads` threads (numpy's batched products release the GIL; the blocks
-        write disjoint rows, so the result does not depend on the thread count)."""
-        blocks = self._blocks
-        if len(blocks) == 1:
-            return self._internal_block(x, with_matrix, kernel, blocks[0])
-        ne = self._dN.shape[0]
-        n = self._udofs.shape[1] + (4 if self.mixed else 0)
-        out = np.empty((ne, n, n)) if with_matrix and self.mixed else None
-        with ThreadPoolExecutor(len(blocks)) as pool:
-            parts = list(pool.map(lambda el: self._internal_block(x, with_matrix, kernel, el, out), blocks))
-        re = np.concatenate([part[0] for part in parts])
-        if not with_matrix:
-            return re, None
-        return re, (out if out is not None else np.concatenate([part[1] for part in parts]))
-
-    def _internal_block(self, x: np.ndarray, with_matrix: bool, kernel: str | None = None,
-                        el: slice = slice(None), out: np.ndarray | None = None):
-        """Element residuals (and matrices) of the internal forces of the elements ``el`` (the
-        mixed element matrices written into ``out[el]`` when given).
+        """Element residuals (and matrices) of the internal forces.
 
         ``kernel="structured"`` (default) uses the structure of the neo-Hookean tangent: with
         m = μ J^(-2/3), I₁ = tr C, H = F⁻ᵀ and the per-node vectors g_a = F ∇N_a, h_a = H ∇N_a,
@@ -455,15 +404,14 @@ class MembraneSystem:
         """
         kernel = self.kernel if kernel is None else kernel
         mat = self.material
-        F = self._F_volume(x, el)
-        dx = self._dx[el]
-        dN = self._dN[el]
-        Np = self._Np[el] if self.mixed else None
+        F = self._F_volume(x)
+        dx = self._dx
+        dN = self._dN
         ne, nq, nb, _ = dN.shape
         J = determinant(F)
         cof = cofactor(F)
         if self.mixed:
-            p = self._p_volume(x, el)
+            p = self._p_volume(x)
             kap = 0.0
         else:
             p = mat.pressure(J)
@@ -471,7 +419,7 @@ class MembraneSystem:
         if kernel == "generic" or not with_matrix:
             # P = m (F − I₁/3 H) + p J H, contracted once with ∇N (the residual-only path)
             P = (mat.isochoric_stress(F) + p * cof)
-            ru = self._contract_dN(P * dx, el).reshape(ne, 3 * nb)
+            ru = self._contract_dN(P * dx).reshape(ne, 3 * nb)
         else:
             I1 = np.einsum("iJeq,iJeq->eq", F, F)
             m = mat.mu_pa * J ** (-2.0 / 3.0)
@@ -482,7 +430,7 @@ class MembraneSystem:
             ru = np.einsum("eq,eqai->eai", dx * m, g) + np.einsum("eq,eqai->eai", dx * (p * J - m * I1 / 3.0), h)
             ru = ru.reshape(ne, 3 * nb)
         if self.mixed:
-            rp = np.einsum("eq,eqb->eb", (J - 1.0 - p / mat.kappa_pa) * dx, Np)
+            rp = np.einsum("eq,eqb->eb", (J - 1.0 - p / mat.kappa_pa) * dx, self._Np)
             re = np.hstack([ru, rp])
         else:
             re = ru
@@ -520,9 +468,9 @@ class MembraneSystem:
             return re, Kuu
         # K_up[a i, b] = Σ_q w J h_ai N_b ; cof_iJ ∂_J N_a = J h_ai
         hJ = np.matmul(dN, (cof * dx).transpose(2, 3, 1, 0)).reshape(ne, nq, 3 * nb)
-        Kup = np.matmul(np.swapaxes(hJ, 1, 2), Np)
-        Kpp = -np.matmul(np.swapaxes(Np * (dx / mat.kappa_pa)[:, :, None], 1, 2), Np)
-        Ke = np.empty((ne, 3 * nb + 4, 3 * nb + 4)) if out is None else out[el]
+        Kup = np.matmul(np.swapaxes(hJ, 1, 2), self._Np)
+        Kpp = -np.matmul(np.swapaxes(self._Np * (dx / mat.kappa_pa)[:, :, None], 1, 2), self._Np)
+        Ke = np.empty((ne, 3 * nb + 4, 3 * nb + 4))
         Ke[:, : 3 * nb, : 3 * nb] = Kuu
         Ke[:, : 3 * nb, 3 * nb:] = Kup
         Ke[:, 3 * nb:, : 3 * nb] = np.swapaxes(Kup, 1, 2)

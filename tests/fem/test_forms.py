@@ -171,26 +171,3 @@ def test_swept_volume_is_exact_for_a_p2_surface(mesh, stretch):
     x[: S.n_u] = u.ravel()
     exact = (1 + stretch) * c / (L / 2) * (L / 2) ** 2 / 2 * (W / 2) ** 2 / 2
     assert S.swept_volume_quarter(x) == pytest.approx(exact, rel=1e-12)
-
-
-@pytest.mark.parametrize("formulation", ["mixed", "displacement"])
-def test_threaded_assembly_equals_one_thread_bit_for_bit(monkeypatch, formulation):
-    """The element kernels split over threads give the very same residual and tangent (disjoint
-    element blocks, the same batched products): the answer never depends on the core count."""
-    import fem.forms as forms
-
-    monkeypatch.setattr(forms, "MIN_BLOCK_ELEMENTS", 10)
-    mesh = quarter_box(6, 3, 2)
-    mat = NeoHooke.from_young_poisson(0.75e6, 0.499)
-    one = MembraneSystem(mesh, mat, formulation=formulation, threads=1)
-    three = MembraneSystem(mesh, mat, formulation=formulation, threads=3)
-    assert (one.assembly_threads, three.assembly_threads) == (1, 3)
-    rng = np.random.default_rng(3)
-    x = one.zero_state()
-    x[one.free_dofs] = 1e-7 * rng.standard_normal(one.n_free)
-    r1, K1 = one.residual_and_tangent(x, 30e3)
-    r3, K3 = three.residual_and_tangent(x, 30e3)
-    assert np.array_equal(r1, r3) and np.array_equal(K1.data, K3.data)
-    assert np.array_equal(one.residual_free(x, 30e3), three.residual_free(x, 30e3))
-    with pytest.raises(ValueError, match="`threads` = 0 must be ≥ 1"):
-        MembraneSystem(mesh, mat, threads=0)
