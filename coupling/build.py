@@ -69,7 +69,10 @@ __all__ = [
 #: Bump when the FEM solver changes its answers (tolerances, formulation), so cached curves
 #: computed by an older solver are not reused. The mesher has its own version in the mesh key.
 #: 2: adaptive load steps with dense output; curves stored dimensionless (fem_cache_key).
-FEM_CACHE_VERSION = "2"
+#: 3: the limit point found by the lowest failed pressure (the curve ends 0.16 % lower), the
+#:    contact penalty ζ = 1e-2 with its own ramp (a contact curve moves by up to 2 %), the solved
+#:    state's key recorded for mapped curves.
+FEM_CACHE_VERSION = "3"
 
 #: Fields that scale out of the dimensionless FEM problem (fem_cache_key): the modulus and the
 #: lengths (into ΔP/E and the shape ratios), the density (statics) and the load range and grid
