@@ -82,7 +82,7 @@ from _fem_testmesh import quarter_box
 from fem.forms import MembraneSystem
 from fem.linsolve import PardisoSolver
 from fem.material import NeoHooke
-S = MembraneSystem(quarter_box(8, 4, 3), NeoHooke.from_young_poisson(0.75e6, 0.499), threads=1)
+S = MembraneSystem(quarter_box(8, 4, 3), NeoHooke.from_young_poisson(0.75e6, 0.499))
 d = S.dof_scale()
 x = S.zero_state()
 x[S.free_dofs] = 1e-8 * np.random.default_rng(5).standard_normal(S.n_free)
