@@ -106,7 +106,7 @@ def pardiso_threads(requested: int | None = None) -> int:
     processes set it to 1), else min(:data:`CNR_THREADS`, the cores of this machine).
 
     The answer does not depend on the count: PARDISO runs in MKL's conditional numerical
-    reproducibility mode (:func:`_configure_mkl`), planned for :data:`CNR_THREADS` threads. (Before
+    reproducibility mode (:func:`_set_pardiso_threads`), planned for :data:`CNR_THREADS` threads. (Before
     it did, a thread count chosen from the load average made two processes of one sweep differ by
     1e-7 in T63, so one thread was the default.)
     """

@@ -83,7 +83,7 @@ from fem.newton_core import _QUIET, NewtonResult, _ScaledFactor, newton_solve
 logger = logging.getLogger(__name__)
 
 __all__ = ["NewtonResult", "ConvergedStep", "TablePoint", "LoadPath", "LoadStepDidNotConverge", "newton_solve",
-           "solve_load_path", "extrapolated_limit_pressure", "fold_pressure"]
+           "solve_load_path", "extrapolated_limit_pressure", "fold_pressure", "volume_rate"]
 
 
 @dataclass
@@ -186,6 +186,15 @@ def extrapolated_limit_pressure(dp_pa: Sequence[float], volume: Sequence[float],
     return float(p[-1] + 0.5 * k[-1] * max(v_star - v[-1], 0.0))
 
 
+def volume_rate(system, x: np.ndarray, dxdp: np.ndarray) -> float:
+    """dV/dΔp of the meshed part at the state ``x`` along its path derivative ``dxdp``: the central
+    difference of the cubic V(x) (``system.swept_volume_quarter``), exact to round-off."""
+    n_u = _n_u(system, x)
+    eps = 1e-4 * float(np.max(np.abs(x[:n_u])) or 1.0) / float(np.max(np.abs(dxdp[:n_u])) or 1.0)
+    vol = system.swept_volume_quarter
+    return (vol(x + eps * dxdp) - vol(x - eps * dxdp)) / (2 * eps)
+
+
 def fold_pressure(p0: float, rate0: float, p1: float, rate1: float) -> float | None:
     """Limit (fold) pressure extrapolated from two path rates dV/dΔp, Pa, or ``None``.
 
@@ -245,7 +254,6 @@ class _PathStepper:
         self.has_factor = False
         self.scaled = _ScaledFactor(system.dof_scale())
         self.volumes: list[float] = []
-        self.rates: list[tuple[float, float]] = []  # (Δp, dV/dΔp) of converged steps with a derivative
         self.k_max = 0.0
         # a stable state of the mixed system has exactly n_p negative eigenvalues (those of the
         # pressure block −M/κ; Haynsworth inertia additivity): more means an unstable condensed stiffness
@@ -296,8 +304,6 @@ class _PathStepper:
         previous = self.path.steps[-1] if self.path.steps else None
         self.path.steps.append(step)
         self.volumes.append(self.system.swept_volume_quarter(step.x))
-        if dxdp is not None:
-            self.rates.append((dp, self.volume_rate(step.x, dxdp)))
         if previous is not None:
             dv = self.volumes[-1] - self.volumes[-2]
             k = (dp - previous.dp_pa) / dv if dv > 0 else 0.0
@@ -309,19 +315,14 @@ class _PathStepper:
             self.progress(dp)
         return step
 
-    def volume_rate(self, x: np.ndarray, dxdp: np.ndarray) -> float:
-        """dV/dΔp of the meshed part along the path derivative: central difference of the cubic
-        V(x) (:meth:`fem.forms.MembraneSystem.swept_volume_quarter`), exact to round-off."""
-        n_u = _n_u(self.system, x)
-        eps = 1e-4 * float(np.max(np.abs(x[:n_u])) or 1.0) / float(np.max(np.abs(dxdp[:n_u])) or 1.0)
-        vol = self.system.swept_volume_quarter
-        return (vol(x + eps * dxdp) - vol(x - eps * dxdp)) / (2 * eps)
-
     def fold_estimate(self) -> float | None:
-        """:func:`fold_pressure` of the last two converged steps with a derivative, Pa, or ``None``."""
-        if len(self.rates) < 2:
+        """:func:`fold_pressure` from the last two converged steps with a path derivative, Pa, or
+        ``None`` (derived when asked: it is reported with a limit point, not used to step)."""
+        steps = [s for s in self.path.steps[-2:] if s.dxdp is not None]
+        if len(steps) < 2:
             return None
-        return fold_pressure(*self.rates[-2], *self.rates[-1])
+        (p0, r0), (p1, r1) = ((s.dp_pa, volume_rate(self.system, s.x, s.dxdp)) for s in steps)
+        return fold_pressure(p0, r0, p1, r1)
 
     def emit(self, dp: float, x: np.ndarray, interpolated: bool, step: ConvergedStep,
              dxdp: np.ndarray | None = None) -> None:
@@ -618,8 +619,6 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
         if res.iterations > max(4, run.newton_options["max_iterations"] // 2):
             grown = min(grown, h)  # a hard step: do not grow
         step = min(max(grown, floor), max_step)
-        logger.debug("ΔP = %g Pa converged; stiffness ratio %.3g; fold estimate %s Pa", dp,
-                     run.path.stiffness_ratio[-1] if run.path.stiffness_ratio else 1.0, run.fold_estimate())
 
 
 def _n_u(system, x: np.ndarray) -> int:

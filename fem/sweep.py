@@ -41,7 +41,7 @@ from fem.curve import MembraneCurve, pressure_targets
 from fem.forms import MembraneSystem, as_skfem_mesh, check_load
 from fem.linsolve import available_solvers
 from fem.material import NeoHooke
-from fem.newton import LoadPath, LoadStepDidNotConverge, TablePoint, solve_load_path
+from fem.newton import LoadPath, LoadStepDidNotConverge, TablePoint, solve_load_path, volume_rate
 
 logger = logging.getLogger(__name__)
 
@@ -292,8 +292,7 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
         along dx/dΔP, exact to round-off) — only with the dense path's derivatives."""
         if dxdp is None or max_step_pa is None:
             return {}
-        eps = 1e-4 * float(np.max(np.abs(x[: system.n_u])) or 1.0) / float(np.max(np.abs(dxdp[: system.n_u])) or 1.0)
-        dv = (measures.swept_volume_m3(x + eps * dxdp) - measures.swept_volume_m3(x - eps * dxdp)) / (2 * eps)
+        dv = measures.copies * volume_rate(system, x, dxdp)
         return {"ddelta_max_ddp": measures.delta_max_m(dxdp), "ddelta_max_top_ddp": measures.delta_max_top_m(dxdp),
                 "dswept_volume_ddp": dv}
 
