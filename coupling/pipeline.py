@@ -484,6 +484,11 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
     atomic_write_text(out_dir / "design.toml", design_toml(design))
     res.paths["design"] = out_dir / "design.toml"
 
+    def remove_own_temporaries() -> None:
+        for folder in (out_dir, options.cache_dir):
+            if folder is not None:
+                remove_stale_temporaries(folder, own=True)
+
     def stage(name: str, fn):
         t0 = time.perf_counter()
         try:
@@ -493,9 +498,7 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
                                 "seconds": time.perf_counter() - t0}
             _write_run_json(res, design, time.perf_counter() - t_start)
             if isinstance(exc, KeyboardInterrupt):  # the run ends here: leave no temporary behind
-                for folder in (out_dir, options.cache_dir):
-                    if folder is not None:
-                        remove_stale_temporaries(folder, own=True)
+                remove_own_temporaries()
             if isinstance(exc, (KeyboardInterrupt, StageFailed)):
                 raise
             if isinstance(exc, Exception):
@@ -505,32 +508,46 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
         _write_run_json(res, design, time.perf_counter() - t_start)  # what is done is on record
         return value
 
-    needs_fem = design.system.membrane_law == "fem"
-    if needs_fem:
-        res.membrane = stage("membrane", lambda: membrane_stage(fem_design_for_band(design), out_dir, options))
-        res.stages["membrane"]["cached"] = res.membrane.cached
-        res.paths.update(res.membrane.paths)
-        res.gci = load_gci(options.cache_dir, gci_key(design), design.fem.level)
-    res.valve = stage("valve", lambda: valve_stage(design, out_dir, options))
-    res.paths.update(res.valve.paths)
-    curve = res.membrane.curve if res.membrane is not None else None
-    inputs = stage("compliance", lambda: system_inputs(design, curve, res.valve))
-    res.response, paths = stage("response", lambda: response_stage(
-        design, out_dir, inputs, options))
-    res.paths.update(paths)
-    sections: tuple[str, ...] = ()
-    if design.liquid.kind != "none" and curve is not None:
-        paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response, options))
+    def stages() -> None:
+        needs_fem = design.system.membrane_law == "fem"
+        if needs_fem:
+            res.membrane = stage("membrane", lambda: membrane_stage(fem_design_for_band(design), out_dir, options))
+            res.stages["membrane"]["cached"] = res.membrane.cached
+            res.paths.update(res.membrane.paths)
+            res.gci = load_gci(options.cache_dir, gci_key(design), design.fem.level)
+        res.valve = stage("valve", lambda: valve_stage(design, out_dir, options))
+        res.paths.update(res.valve.paths)
+        curve = res.membrane.curve if res.membrane is not None else None
+        inputs = stage("compliance", lambda: system_inputs(design, curve, res.valve))
+        res.response, paths = stage("response", lambda: response_stage(
+            design, out_dir, inputs, options))
         res.paths.update(paths)
-        sections = (section,)
-    band = modulus_band(design.material)
-    if band is not None and curve is not None:  # after closing: its response.csv adds the band columns
-        res.band = stage("band", lambda: band_stage(design, out_dir, curve, res.valve, res.response, band, options))
-        res.stages["band"].update(fem_solves=res.band.fem_solves, fem_solves_cached=res.band.fem_cached,
-                                  exact_scaling=res.band.exact, why=res.band.exact_reason)
-        res.paths.update(res.band.paths)
-    res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
-                                                                  band=res.band, sections=sections))
+        sections: tuple[str, ...] = ()
+        if design.liquid.kind != "none" and curve is not None:
+            paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response, options))
+            res.paths.update(paths)
+            sections = (section,)
+        band = modulus_band(design.material)
+        if band is not None and curve is not None:  # after closing: its response.csv adds the band columns
+            res.band = stage("band", lambda: band_stage(design, out_dir, curve, res.valve, res.response, band, options))
+            res.stages["band"].update(fem_solves=res.band.fem_solves, fem_solves_cached=res.band.fem_cached,
+                                      exact_scaling=res.band.exact, why=res.band.exact_reason)
+            res.paths.update(res.band.paths)
+        res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
+                                                                      band=res.band, sections=sections))
+
+    try:
+        stages()
+    except KeyboardInterrupt:
+        if not any(st.get("status") == "failed" for st in res.stages.values()):
+            # the interrupt landed between two stages (one on record, the next not begun):
+            # run.json still says where the run ended
+            last = next(reversed(res.stages), None)
+            res.stages["interrupted"] = {"status": "failed", "seconds": 0.0,
+                                         "error": f"KeyboardInterrupt: between stages, after `{last}`"}
+            _write_run_json(res, design, time.perf_counter() - t_start)
+            remove_own_temporaries()
+        raise
     _write_run_json(res, design, time.perf_counter() - t_start)
     res.paths["run_json"] = out_dir / "run.json"
     return res

@@ -254,3 +254,26 @@ def test_a_sweep_failing_at_its_first_load_step_names_no_partial_file(monkeypatc
     err = capsys.readouterr().err
     assert rc == 1 and "no load step above 0 kPa converged" in err and "partial.csv" not in err, err
     assert not (out / "membrane.partial.csv").exists()
+
+
+def test_an_interrupt_between_stages_is_on_record(tiny_run, tmp_path, monkeypatch):
+    """A KeyboardInterrupt that lands after one stage is on record and before the next begins
+    (the kill series saw one right after the membrane stage's run.json): exit 130, run.json
+    says where the run ended, no temporary left."""
+    from coupling import pipeline
+
+    _, cache = tiny_run
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pipeline, "load_gci", interrupted)  # runs between the membrane and valve stages
+    out = tmp_path / "out"
+    rc = main(["run", "--design", str(TINY), "--out", str(out), "--cache", str(cache), "-q", "--no-figures"])
+    assert rc == 130
+    info = json.loads((out / "run.json").read_text(encoding="utf-8"))
+    assert info["stages"]["membrane"]["status"] == "done"
+    failed = {k: v for k, v in info["stages"].items() if v["status"] == "failed"}
+    assert list(failed) == ["interrupted"] and "KeyboardInterrupt" in failed["interrupted"]["error"]
+    assert "after `membrane`" in failed["interrupted"]["error"]
+    assert not list(out.glob(".*.tmp")) and not list(cache.glob(".*.tmp"))
