@@ -100,6 +100,7 @@ import skfem
 from skfem import BilinearForm, LinearForm
 from skfem.helpers import ddot, dot, grad
 
+from fem import compiled_kernel
 from fem.material import NeoHooke, cofactor, cofactor_derivative, determinant
 
 __all__ = [
@@ -119,7 +120,7 @@ DEFAULT_CONSTRAINTS: Mapping[str, tuple[int, ...]] = {
 }
 
 _FORMULATIONS = ("mixed", "displacement")
-_KERNELS = ("auto", "structured", "generic")
+_KERNELS = ("auto", "compiled", "structured", "generic")
 _LOADS = ("follower", "dead")
 _EPS = np.zeros((3, 3, 3))
 for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
@@ -232,10 +233,21 @@ class MembraneSystem:
         if kernel not in _KERNELS:
             raise ValueError(f"`kernel` = {kernel!r} is not one of {_KERNELS}")
         if kernel == "auto":
-            kernel = "structured" if type(material) is NeoHooke else "generic"
-        elif kernel == "structured" and type(material) is not NeoHooke:
-            raise ValueError(f"`kernel` = 'structured' is the neo-Hookean kernel; {type(material).__name__} "
+            if type(material) is not NeoHooke:
+                kernel = "generic"
+            elif formulation == "mixed" and compiled_kernel.available():
+                kernel = "compiled"
+            else:
+                kernel = "structured"
+        elif kernel in ("structured", "compiled") and type(material) is not NeoHooke:
+            raise ValueError(f"`kernel` = {kernel!r} is the neo-Hookean kernel; {type(material).__name__} "
                              "needs 'generic' (or 'auto')")
+        if kernel == "compiled":
+            if formulation != "mixed":
+                raise ValueError("`kernel` = 'compiled' is the mixed (P2/P1) kernel; the displacement "
+                                 "formulation needs 'structured' or 'generic'")
+            if not compiled_kernel.available():
+                raise ValueError("`kernel` = 'compiled' needs numba, which cannot be imported here")
         self.kernel = kernel
         for term in terms:
             if not callable(getattr(term, "residual_and_tangent", None)):
@@ -322,6 +334,7 @@ class MembraneSystem:
         assert np.array_equal(ukey[pos], key), "facet DOFs outside the volume sparsity pattern"
         self._fpattern = (take, pos)
         self._pattern_keys: np.ndarray | None = None  # row·n + col of the pattern, built when a term needs it
+        self._scatter: tuple[np.ndarray, np.ndarray] | None = None  # compiled kernel's scatter map
         self._unit_dead_load = self._dead_load_vector(1.0)
 
     # ------------------------------------------------------------------ vectors and scaling
@@ -362,9 +375,11 @@ class MembraneSystem:
         return self._F_eq(x).transpose(2, 3, 0, 1)
 
     def _F_eq(self, x: np.ndarray) -> np.ndarray:
-        """F = I + Σ_a u_a ⊗ ∇N_a as ``(elements, points, 3, 3)``: one batched matrix product."""
-        ue = np.ascontiguousarray(self._gather_u(x, self._udofs).transpose(0, 2, 1))[:, None]  # (e, 1, 3, nb)
-        F = np.matmul(ue, self._dN)
+        """F = I + Σ_a u_a ⊗ ∇N_a as ``(elements, points, 3, 3)``: one (3 × nb)·(nb × 3 nq) matrix
+        product per element (3× faster than nq products of 3 × nb by nb × 3, measured)."""
+        ne, nq = self._dx.shape
+        ue = self._gather_u(x, self._udofs).transpose(0, 2, 1)  # (e, 3, nb)
+        F = np.matmul(ue, self._dNt).reshape(ne, 3, nq, 3).transpose(0, 2, 1, 3)
         F[..., 0, 0] += 1.0
         F[..., 1, 1] += 1.0
         F[..., 2, 2] += 1.0
@@ -528,7 +543,11 @@ class MembraneSystem:
 
     def residual_free(self, x: np.ndarray, dp_pa: float, load: str = "follower") -> np.ndarray:
         """r = f_int − f_ext (+ the extra terms) on the free DOFs."""
-        r = (self.internal_force(x) - self.external_force(x, dp_pa, load))[self.free_dofs]
+        if self.kernel == "compiled":
+            r, _ = self._compiled(x, False)
+            r -= self.external_force(x, dp_pa, load)[self.free_dofs]
+        else:
+            r = (self.internal_force(x) - self.external_force(x, dp_pa, load))[self.free_dofs]
         for term in self.terms:
             residual = getattr(term, "residual", None)
             r += residual(x, dp_pa) if residual is not None else term.residual_and_tangent(x, dp_pa)[0]
@@ -560,11 +579,14 @@ class MembraneSystem:
             ``"follower"`` or ``"dead"``.
         """
         check_load(load)
-        re, Ke = self._internal(x, True)
-        fe_dofs = self._edofs_free
-        keep = fe_dofs >= 0
-        r = np.bincount(fe_dofs[keep], weights=re[keep], minlength=self.n_free)
-        K = self._pattern.matrix(Ke)
+        if self.kernel == "compiled":
+            r, K = self._compiled(x, True)
+        else:
+            re, Ke = self._internal(x, True)
+            fe_dofs = self._edofs_free
+            keep = fe_dofs >= 0
+            r = np.bincount(fe_dofs[keep], weights=re[keep], minlength=self.n_free)
+            K = self._pattern.matrix(Ke)
         if load == "dead":
             r -= dp_pa * self._unit_dead_load[self.free_dofs]
         else:
@@ -579,6 +601,25 @@ class MembraneSystem:
             r += rt
             if Kt is not None:
                 self.add_to_pattern(K, Kt)
+        return r, K
+
+    def _compiled(self, x: np.ndarray, with_matrix: bool) -> tuple[np.ndarray, sp.csr_matrix | None]:
+        """Internal-force residual on the free DOFs (and the tangent) by the compiled element loop
+        (:mod:`fem.compiled_kernel`), filled straight into the fixed CSR structure. A state with
+        det F ≤ 0 somewhere gives a non-finite residual (as the numpy kernels do)."""
+        pat = self._pattern
+        if self._scatter is None:
+            self._scatter = compiled_kernel.scatter_map(self._edofs_free, pat.position, pat.take)
+        efree, positions = self._scatter
+        r = np.zeros(self.n_free)
+        data = np.zeros(pat.indices.size) if with_matrix else np.zeros(1)
+        jmin = compiled_kernel.element_loop()(
+            np.ascontiguousarray(x, dtype=float), self._udofs, self._pdofs, self._dN, self._Np, self._dx,
+            float(self.material.mu_pa), float(self.material.kappa_pa), efree, positions, r, data,
+            bool(with_matrix))
+        if not jmin > 0.0:
+            r[:] = np.nan
+        K = sp.csr_matrix((data, pat.indices, pat.indptr), shape=(pat.n, pat.n)) if with_matrix else None
         return r, K
 
     def add_to_pattern(self, K: sp.csr_matrix, extra) -> None:

@@ -127,6 +127,13 @@ def _set_pardiso_threads(libmkl, threads: int) -> int:
     then the PARDISO domain's thread count. Returns the count in effect."""
     global _PARDISO_THREADS, _CNR
     if _PARDISO_THREADS is None:
+        # Intel OpenMP threads spin for KMP_BLOCKTIME (default 200 ms) after each PARDISO phase,
+        # holding both cores: numpy's OpenBLAS, which threads its level-1 calls on vectors of this
+        # size, then waited for them (measured: np.linalg.norm of 11 401 values 5–8 ms right after a
+        # factorisation instead of 4 µs; 224 such calls were 1.7 s of a 23 s level-1 sweep). 0 makes
+        # them sleep at once; the environment is read when MKL loads its OpenMP runtime, at the
+        # first PARDISO call below (a value the user set is kept).
+        os.environ.setdefault("KMP_BLOCKTIME", "0")
         try:
             if not os.environ.get("MKL_CBWR"):
                 libmkl.MKL_CBWR_Set.argtypes = [ctypes.c_int]

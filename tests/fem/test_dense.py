@@ -6,6 +6,7 @@ import pytest
 import scipy.sparse as sp
 
 from _fem_testmesh import quarter_box
+from fem import compiled_kernel
 from fem.dense import dense_error_estimate, hermite, next_increment
 from fem.forms import MembraneSystem
 from fem.material import NeoHooke
@@ -85,7 +86,8 @@ def test_generic_path_for_any_law_equals_the_neo_hooke_kernel(formulation):
     mesh = quarter_box(3, 2, 2)
     fast = MembraneSystem(mesh, MAT, formulation=formulation)
     other = MembraneSystem(mesh, _DelegatingLaw(MAT), formulation=formulation)
-    assert fast.kernel == "structured" and other.kernel == "generic"
+    expected = "compiled" if formulation == "mixed" and compiled_kernel.available() else "structured"
+    assert fast.kernel == expected and other.kernel == "generic"
     x = fast.zero_state()
     rng = np.random.default_rng(3)
     x[: fast.n_u] = 2e-7 * rng.standard_normal(fast.n_u)

@@ -6,6 +6,7 @@ import pytest
 import skfem
 
 from _fem_testmesh import quarter_box
+from fem import compiled_kernel
 from fem.forms import MembraneSystem, skfem_follower_forms, skfem_internal_forms
 from fem.material import NeoHooke
 
@@ -110,6 +111,36 @@ def test_structured_kernel_equals_generic_contraction(mesh):
         r2, K2 = ref.residual_and_tangent(x, 1e4)
         assert np.abs(r1 - r2).max() <= 1e-12 * np.abs(r2).max()
         assert abs(K1 - K2).max() <= 1e-12 * abs(K2).max()
+
+
+@pytest.mark.skipif(not compiled_kernel.available(), reason="numba cannot be imported here")
+def test_compiled_kernel_equals_the_numpy_kernels(mesh):
+    """The compiled element loop (fem.compiled_kernel) gives the residual, the residual-only path
+    and the tangent of both numpy kernels (the rank-structured one and the contraction with the
+    full 𝔸), on a deformed state with a pressure field, with the follower load and an extra term
+    on top; an inverted state gives a non-finite residual, as the numpy kernels do."""
+    compiled = MembraneSystem(mesh, MAT)
+    assert compiled.kernel == "compiled"
+    structured = MembraneSystem(mesh, MAT, kernel="structured")
+    generic = MembraneSystem(mesh, MAT, kernel="generic")
+    for seed in (4, 8):
+        x = _deformed_state(compiled, seed=seed)
+        r0, K0 = compiled.residual_and_tangent(x, 3e4)
+        for ref in (structured, generic):
+            r1, K1 = ref.residual_and_tangent(x, 3e4)
+            assert np.abs(r0 - r1).max() <= 1e-12 * np.abs(r1).max()
+            assert abs(K0 - K1).max() <= 1e-12 * abs(K1).max()
+            np.testing.assert_array_equal(K0.indptr, K1.indptr)
+            np.testing.assert_array_equal(K0.indices, K1.indices)
+        rr = compiled.residual_free(x, 3e4)
+        assert np.abs(rr - r0).max() <= 1e-12 * np.abs(r0).max()
+    inverted = compiled.zero_state()
+    inverted[2: compiled.n_u: 3] = -compiled.node_locations()[2] * 3.0  # z → −2 z: det F < 0
+    inverted[compiled.fixed] = 0.0
+    assert not np.all(np.isfinite(compiled.residual_free(inverted, 1e4)))
+    assert not np.all(np.isfinite(structured.residual_free(inverted, 1e4)))
+    with pytest.raises(ValueError, match="`kernel` = 'compiled'"):
+        MembraneSystem(mesh, MAT, formulation="displacement", kernel="compiled")
 
 
 def test_against_independent_skfem_forms(mesh):

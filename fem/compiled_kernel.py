@@ -1,0 +1,228 @@
+r"""Compiled (numba) element loop of the mixed neo-Hookean residual and tangent.
+
+The same element residual and matrix as the ``"structured"`` numpy kernel of
+:class:`fem.forms.MembraneSystem` (Taylor–Hood P2/P1, perturbed-Lagrangian neo-Hookean energy,
+Holzapfel 2000, §8.4): with m = μ J^(-2/3), I₁ = tr C, H = F⁻ᵀ, p the mixed pressure and, per
+node, g_a = F ∇N_a, h_a = H ∇N_a,
+
+.. math::
+
+    r_{ai} &= \sum_q w\,[\,m\,g_{ai} + (pJ - m I_1/3)\,h_{ai}\,], \qquad
+    r_{b}  = \sum_q w\,(J - 1 - p/\kappa)\,N_b, \\
+    K_{ai,bk} &= \sum_q w\,[\,m\,\delta_{ik}\,\nabla N_a\cdot\nabla N_b
+                 - \tfrac{2m}{3}(g_{ai}h_{bk} + h_{ai}g_{bk})
+                 + (\tfrac{2m I_1}{9} + pJ)\,h_{ai}h_{bk} + (\tfrac{m I_1}{3} - pJ)\,h_{ak}h_{bi}\,], \\
+    K_{ai,b} &= K_{b,ai} = \sum_q w\,J\,h_{ai}\,N_b, \qquad K_{a,b} = -\sum_q \frac{w}{\kappa} N_a N_b ,
+
+evaluated element by element, quadrature point by quadrature point, in one pass, and added
+*straight into* the CSR data array of the free-DOF matrix through a scatter map computed once
+(position of each element entry in the data, −1 for a constrained row or column), so that no
+element-matrix array (ne × 34 × 34) and no temporary of the batched products is formed.
+
+Why numba (a compiled kernel): the numpy kernel is a dozen batched products of small
+matrices (3 × 10, 10 × 3, 30 × 33) whose per-call overhead and temporaries dominate: measured at
+mesh level 1 (2 592 tetrahedra × 11 points, one thread), 85 ms per tangent, of which the main
+30 × 33 × 30 product is 13 ms. The compiled loop does the same arithmetic in cache (see
+``benchmarks/profile_fem_sweep.py`` for the figures). It is compiled on first use and cached on
+disk (``cache=True``), so later processes load it in well under a second.
+
+Only the neo-Hookean law of :class:`fem.material.NeoHooke` in the mixed formulation uses this
+kernel; any other law or formulation uses the numpy kernels (:mod:`fem.forms`), which are the
+reference the tests compare this one with.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+__all__ = ["available", "element_loop", "scatter_map"]
+
+
+def available() -> bool:
+    """Whether numba imports here (else :mod:`fem.forms` falls back to its numpy kernel)."""
+    try:
+        import numba  # noqa: F401
+    except Exception:  # ImportError, or a numba built against another numpy
+        return False
+    return True
+
+
+def local_order(nb: int = 10, n_extra: int = 4) -> np.ndarray:
+    """Element DOF (order of :class:`fem.forms.MembraneSystem`: 3 a + i, then the pressures) of
+    each row of the compiled kernel's local matrix (component-major: i nb + a, then the pressures)."""
+    comp, node = np.divmod(np.arange(3 * nb), nb)
+    return np.concatenate([3 * node + comp, 3 * nb + np.arange(n_extra)])
+
+
+def scatter_map(edofs_free: np.ndarray, pattern_position: np.ndarray, take: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The free-DOF index of every local element DOF ``(ne, nd)`` and the position in the CSR data
+    of every local element entry ``(ne, nd, nd)`` (−1 where the row or column is constrained), in
+    the kernel's local order (:func:`local_order`), from :class:`fem.forms._Pattern`'s ``take``
+    (flat indices of the kept entries, element DOF order) and ``position``."""
+    ne, nd = edofs_free.shape
+    pos = np.full(ne * nd * nd, -1, dtype=np.int32)
+    pos[take] = pattern_position
+    order = local_order((nd - 4) // 3)  # nd = 3 nb + 4 (P2 displacement, P1 pressure)
+    pos = pos.reshape(ne, nd, nd)[:, order][:, :, order]
+    return np.ascontiguousarray(edofs_free[:, order]), np.ascontiguousarray(pos)
+
+
+@functools.lru_cache(maxsize=None)
+def element_loop():
+    """The compiled function (built on first call; numba's on-disk cache makes later processes
+    skip the compilation)::
+
+        loop(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, r_out, data_out, with_matrix)
+
+    ``x`` full DOF vector; ``udofs (ne, 30)``, ``pdofs (ne, 4)`` global DOFs of each element;
+    ``dN (ne, nq, 10, 3)`` reference shape-function gradients, ``Np (ne, nq, 4)`` pressure shape
+    values, ``dx (ne, nq)`` quadrature weights × |det J|; ``efree (ne, 34)`` free-DOF index of
+    each local element DOF (−1 constrained) and ``positions (ne, 34, 34)``, both from :func:`scatter_map`.
+    Adds the residual into ``r_out`` (free DOFs) and, if ``with_matrix``, the tangent into
+    ``data_out`` (CSR data of the free-DOF matrix). Returns the smallest J met (≤ 0: the state is
+    inverted somewhere; the outputs are then not to be used).
+    """
+    import numba
+
+    return numba.njit(cache=True, nogil=True, boundscheck=False)(_element_loop)
+
+
+def _element_loop(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, r_out, data_out, with_matrix):
+    ne, nq, nb, _ = dN.shape
+    nu = 3 * nb
+    nd = nu + 4
+    ue = np.empty((3, nb))
+    pe = np.empty(4)
+    g = np.empty((3, nb))
+    h = np.empty((3, nb))
+    t = np.empty((3, nb))
+    lap = np.empty((nb, nb))
+    F = np.empty((3, 3))
+    cof = np.empty((3, 3))
+    re = np.empty(nd)
+    Ke = np.empty((nd, nd))  # local order: component-major, row/column 10 i + a, then the 4 pressures
+    jmin = np.inf
+    third = 1.0 / 3.0
+    for e in range(ne):
+        for a in range(nb):
+            for i in range(3):
+                ue[i, a] = x[udofs[e, 3 * a + i]]
+        for b in range(4):
+            pe[b] = x[pdofs[e, b]]
+        re[:] = 0.0
+        if with_matrix:
+            Ke[:, :] = 0.0
+        for q in range(nq):
+            w = dx[e, q]
+            for i in range(3):
+                for jj in range(3):
+                    s = 1.0 if i == jj else 0.0
+                    for a in range(nb):
+                        s += ue[i, a] * dN[e, q, a, jj]
+                    F[i, jj] = s
+            cof[0, 0] = F[1, 1] * F[2, 2] - F[1, 2] * F[2, 1]
+            cof[0, 1] = F[1, 2] * F[2, 0] - F[1, 0] * F[2, 2]
+            cof[0, 2] = F[1, 0] * F[2, 1] - F[1, 1] * F[2, 0]
+            cof[1, 0] = F[0, 2] * F[2, 1] - F[0, 1] * F[2, 2]
+            cof[1, 1] = F[0, 0] * F[2, 2] - F[0, 2] * F[2, 0]
+            cof[1, 2] = F[0, 1] * F[2, 0] - F[0, 0] * F[2, 1]
+            cof[2, 0] = F[0, 1] * F[1, 2] - F[0, 2] * F[1, 1]
+            cof[2, 1] = F[0, 2] * F[1, 0] - F[0, 0] * F[1, 2]
+            cof[2, 2] = F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0]
+            J = F[0, 0] * cof[0, 0] + F[0, 1] * cof[0, 1] + F[0, 2] * cof[0, 2]
+            if J < jmin:
+                jmin = J
+            if not J > 0.0:
+                continue
+            I1 = 0.0
+            for i in range(3):
+                for jj in range(3):
+                    I1 += F[i, jj] * F[i, jj]
+            p = 0.0
+            for b in range(4):
+                p += Np[e, q, b] * pe[b]
+            m = mu * J ** (-2.0 / 3.0)
+            iJ = 1.0 / J
+            for i in range(3):
+                for a in range(nb):
+                    sg = 0.0
+                    sh = 0.0
+                    for jj in range(3):
+                        d = dN[e, q, a, jj]
+                        sg += F[i, jj] * d
+                        sh += cof[i, jj] * d
+                    g[i, a] = sg
+                    h[i, a] = sh * iJ
+            cg = w * m
+            ch = w * (p * J - m * I1 * third)
+            for i in range(3):
+                for a in range(nb):
+                    re[i * nb + a] += cg * g[i, a] + ch * h[i, a]
+            cp = w * (J - 1.0 - p / kappa)
+            for b in range(4):
+                re[nu + b] += cp * Np[e, q, b]
+            if not with_matrix:
+                continue
+            c1 = -2.0 * third * cg
+            c3 = w * (2.0 / 9.0 * m * I1 + p * J)
+            c4 = w * (m * I1 * third - p * J)
+            wJ = w * J
+            wk = w / kappa
+            # K[(i a), (k b)] = c1 g_ia h_kb + h_ia (c1 g_kb + c3 h_kb) + c4 h_ka h_ib + δ_ik cg ∇N_a·∇N_b,
+            # accumulated for the blocks k ≥ i only (the matrix is symmetric; mirrored at the scatter)
+            for k in range(3):
+                for b in range(nb):
+                    t[k, b] = c1 * g[k, b] + c3 * h[k, b]
+            for a in range(nb):
+                for b in range(nb):
+                    lap[a, b] = cg * (dN[e, q, a, 0] * dN[e, q, b, 0] + dN[e, q, a, 1] * dN[e, q, b, 1]
+                                      + dN[e, q, a, 2] * dN[e, q, b, 2])
+            for i in range(3):
+                for a in range(nb):
+                    row = i * nb + a
+                    gai = c1 * g[i, a]
+                    hai = h[i, a]
+                    for k in range(i, 3):
+                        hak = c4 * h[k, a]
+                        base = k * nb
+                        for b in range(nb):
+                            Ke[row, base + b] += gai * h[k, b] + hai * t[k, b] + hak * h[i, b]
+                    base = i * nb
+                    for b in range(nb):
+                        Ke[row, base + b] += lap[a, b]
+                    hj = wJ * h[i, a]
+                    for b in range(4):
+                        Ke[row, nu + b] += hj * Np[e, q, b]
+            for a in range(4):
+                na = wk * Np[e, q, a]
+                for b in range(4):
+                    Ke[nu + a, nu + b] -= na * Np[e, q, b]
+        # scatter (efree and positions are in the local order)
+        for rl in range(nd):
+            f = efree[e, rl]
+            if f >= 0:
+                r_out[f] += re[rl]
+        if with_matrix:
+            for rl in range(nu):
+                if efree[e, rl] < 0:
+                    continue
+                ib = rl // nb
+                for cl in range(nd):
+                    pos = positions[e, rl, cl]
+                    if pos >= 0:
+                        # blocks below the diagonal (k < i) from their mirror image
+                        data_out[pos] += Ke[cl, rl] if cl < ib * nb else Ke[rl, cl]
+            for rl in range(nu, nd):  # K_pu = K_upᵀ (only the u-rows were accumulated)
+                if efree[e, rl] < 0:
+                    continue
+                for cl in range(nu):
+                    pos = positions[e, rl, cl]
+                    if pos >= 0:
+                        data_out[pos] += Ke[cl, rl]
+                for cl in range(nu, nd):
+                    pos = positions[e, rl, cl]
+                    if pos >= 0:
+                        data_out[pos] += Ke[rl, cl]
+    return jmin
