@@ -364,7 +364,8 @@ class MembraneSystem:
         """‖scaled dead-load vector‖ at ``max(|dp_pa|, 1e-6 μ)``: the residual norm scale."""
         s = self.dof_scale(length_m)
         scale = max(abs(dp_pa), 1e-6 * self.material.mu_pa)
-        return float(np.linalg.norm(s * self._unit_dead_load[self.free_dofs]) * scale)
+        v = s * self._unit_dead_load[self.free_dofs]
+        return float(np.sqrt(np.einsum("i,i->", v, v)) * scale)  # no BLAS: see fem.newton_core._norm
 
     # ------------------------------------------------------------------ kinematics
     def _gather_u(self, x: np.ndarray, dofs: np.ndarray) -> np.ndarray:

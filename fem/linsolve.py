@@ -60,7 +60,23 @@ class LinearSolver(Protocol):
         """(positive, negative) eigenvalue counts of the last factor if the solver provides them."""
 
 
+def _point_pypardiso_at_mkl() -> None:
+    """Tell pypardiso where MKL's runtime library is (``PYPARDISO_MKL_RT``, its documented
+    setting) when it sits where the ``mkl`` wheel puts it, ``<prefix>/lib/libmkl_rt.so*``:
+    otherwise every ``PyPardisoSolver()`` (one at import, one per solver) globs the whole
+    ``<prefix>/lib`` tree for it, measured 0.4 s each. A value already set is kept."""
+    if os.environ.get("PYPARDISO_MKL_RT"):
+        return
+    import glob
+    import sys
+
+    found = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libmkl_rt.so*")), key=len)
+    if found:
+        os.environ["PYPARDISO_MKL_RT"] = found[0]
+
+
 def _pardiso_importable() -> bool:
+    _point_pypardiso_at_mkl()
     try:
         import pypardiso  # noqa: F401
     except ImportError:
@@ -182,6 +198,7 @@ class PardisoSolver:
     name = "pardiso"
 
     def __init__(self, symmetric: bool | None = None, threads: int | None = None) -> None:
+        _point_pypardiso_at_mkl()
         import pypardiso
 
         self._pypardiso = pypardiso

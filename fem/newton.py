@@ -245,10 +245,12 @@ class _PathStepper:
     """State of one :func:`solve_load_path` run: the path, the solver and its factor, the secant
     stiffness of p(V) for the limit-point test, and the table of output states."""
 
-    def __init__(self, system, load, lin, newton_options, limit_stiffness_ratio, on_step, on_point, progress):
+    def __init__(self, system, load, lin, newton_options, limit_stiffness_ratio, on_step, on_point, progress,
+                 snap_stiffness_ratio: float = 0.0):
         self.system, self.load, self.lin = system, load, lin
         self.newton_options = newton_options
         self.limit_ratio = limit_stiffness_ratio
+        self.snap_ratio = snap_stiffness_ratio
         self.on_step, self.on_point, self.progress = on_step, on_point, progress
         self.path = LoadPath()
         self.has_factor = False
@@ -368,6 +370,10 @@ class _PathStepper:
     def near_limit(self) -> bool:
         return bool(self.path.stiffness_ratio) and self.path.stiffness_ratio[-1] < self.limit_ratio
 
+    def snapping(self) -> bool:
+        """Whether adaptive steps land on the output targets (S < ``snap_stiffness_ratio``)."""
+        return bool(self.path.stiffness_ratio) and self.path.stiffness_ratio[-1] < self.snap_ratio
+
     def give_up(self, dp: float, res: NewtonResult) -> None:
         """A step failed at the smallest increment: a limit point if the stiffness is low, else raise."""
         path, last = self.path, self.path.steps[-1]
@@ -402,6 +408,7 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
                     max_cutbacks: int = 6, limit_stiffness_ratio: float = 0.3,
                     reuse_factorization: bool = True, limit_cutbacks: int = 4,
                     max_step_pa: float | None = None, dense_tol: float = 2e-5,
+                    snap_stiffness_ratio: float = 0.5,
                     on_step: Callable[[ConvergedStep], None] | None = None,
                     on_point: Callable[[TablePoint], None] | None = None,
                     progress: Callable[[float], None] | None = None) -> LoadPath:
@@ -445,6 +452,14 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
     dense_tol
         Tolerance of the dense-output error estimate (largest displacement-component error
         relative to the largest displacement; :func:`fem.dense.dense_error_estimate`).
+    snap_stiffness_ratio
+        Adaptive steps only: once the current-stiffness parameter S falls below this ratio
+        (default 0.5; the path turns towards a limit point), each step ends on the first
+        output target it would pass (:func:`_snap_to_target`), so the targets there are
+        converged states, not interpolants. Measured at level 1 (default design, ``dense_tol``
+        2e-5, against a solve converged at every 5 kPa): the largest table error in δmax fell
+        from 2.2e-4 (at 165 kPa) to 8.2e-5, with the same 31 factorisations (24 steps instead
+        of 23); snapping from S < 0.8 gave 2.3e-5 but 2 factorisations more. 0 never snaps.
     on_step
         Called with each :class:`ConvergedStep` as soon as it converges.
     on_point
@@ -476,11 +491,14 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
         raise ValueError(f"`max_cutbacks` = {max_cutbacks} must be ≥ 0")
     if max_step_pa is not None and not (np.isfinite(max_step_pa) and max_step_pa > 0):
         raise ValueError(f"`max_step_pa` = {max_step_pa} is outside the allowed range 0 < max_step_pa < ∞ Pa")
+    if not (np.isfinite(snap_stiffness_ratio) and snap_stiffness_ratio >= 0):
+        raise ValueError(f"`snap_stiffness_ratio` = {snap_stiffness_ratio} is outside the allowed range 0 ≤ ratio < ∞")
     if not (np.isfinite(dense_tol) and dense_tol > 0):
         raise ValueError(f"`dense_tol` = {dense_tol} is outside the allowed range 0 < dense_tol < ∞")
     lin = make_solver(solver) if isinstance(solver, str) else solver
     options = {"rtol": rtol, "max_iterations": max_iterations, "reuse_factorization": reuse_factorization}
-    run = _PathStepper(system, load, lin, options, limit_stiffness_ratio, on_step, on_point, progress)
+    run = _PathStepper(system, load, lin, options, limit_stiffness_ratio, on_step, on_point, progress,
+                       snap_stiffness_ratio)
     spacing = float(np.min(np.diff(targets))) if targets.size > 1 else 0.0
     dense = max_step_pa is not None and targets.size > 1 and max_step_pa > spacing * (1 + 1e-12)
 
@@ -573,6 +591,8 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
         dp = min(last.dp_pa + step, end)
         if end - dp < eps:
             dp = end
+        if run.snapping():
+            dp = _snap_to_target(targets, last.dp_pa, dp, eps)
         h = dp - last.dp_pa
         guess, is_hermite = _predict(run.path.steps, dp, order) if order else (last.x, False)
         t0 = time.perf_counter()
@@ -619,6 +639,23 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
         if res.iterations > max(4, run.newton_options["max_iterations"] // 2):
             grown = min(grown, h)  # a hard step: do not grow
         step = min(max(grown, floor), max_step)
+
+
+def _snap_to_target(targets: np.ndarray, p_last: float, dp: float, eps: float) -> float:
+    """The end of a step from ``p_last`` towards ``dp`` that lands on the output targets: the first
+    target in (p_last, dp] if there is one; else, when the next target lies less than half a step
+    beyond ``dp``, the midpoint to it (so that the next step reaches it without a sliver step);
+    else ``dp``. Near a limit point the Hermite interpolant of the turning path is not within the
+    dense tolerance (measured at level 1: 1.7e-3 at 160 kPa with ``dense_tol`` 1e-4)."""
+    ahead = targets[targets > p_last + eps]
+    if not ahead.size:
+        return dp
+    first = float(ahead[0])
+    if first <= dp + eps:
+        return first
+    if first < dp + 0.5 * (dp - p_last):
+        return p_last + 0.5 * (first - p_last)
+    return dp
 
 
 def _n_u(system, x: np.ndarray) -> int:

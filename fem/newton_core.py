@@ -61,6 +61,13 @@ class NewtonResult:
 _QUIET = {"invalid": "ignore", "divide": "ignore", "over": "ignore"}
 
 
+def _norm(v: np.ndarray) -> float:
+    """Euclidean norm without BLAS: numpy's OpenBLAS threads its dot product at this size, and
+    on a busy machine each call then waited for a core (measured: 5–11 ms per call instead of
+    10 µs, 2.5 s of a level-1 sweep under load)."""
+    return float(np.sqrt(np.einsum("i,i->", v, v)))
+
+
 class _ScaledFactor:
     """Factorise the scaled tangent D K D (the CSR data scaled in place: same pattern every time)."""
 
@@ -173,7 +180,7 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
 
     for it in range(max_iterations + 1):
         r, K = assemble(x, not (reuse_factorization and use_stale))
-        norm = float(np.linalg.norm(d * r))
+        norm = _norm(d * r)
         norms.append(norm)
         if last_stale and not (np.isfinite(norm) and norm <= norms[-2]):
             # a correction with a factor from another state made things worse: undo it and
@@ -221,6 +228,6 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
         last_stale = K is None  # this correction used a factor computed at another state
         x_prev = x.copy()
         x[system.free_dofs] += d * y
-        stalled = float(np.linalg.norm(y)) <= 1e-10 * (1.0 + float(np.linalg.norm(x[system.free_dofs] / d)))
+        stalled = _norm(y) <= 1e-10 * (1.0 + _norm(x[system.free_dofs] / d))
     return NewtonResult(x, False, len(norms) - 1, norms, ref, reason, seconds["assembly"], seconds["solve"],
                         factorizations, inertia)

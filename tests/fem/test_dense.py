@@ -69,6 +69,23 @@ def test_dense_table_matches_a_5kpa_step_solve(system):
         assert np.all(np.abs(tab - ref) <= 5e-4 * np.abs(ref))
 
 
+def test_snapped_steps_land_on_the_targets(system):
+    """Where the current stiffness ratio is below ``snap_stiffness_ratio`` (here everywhere after
+    the first step: 1.01) every target is a converged step, not an interpolant, and the table
+    equals the fixed-step solve to the Newton tolerance there; below it (0: never) targets are
+    interpolated."""
+    targets = pressure_targets(60e3, 5e3)
+    fine = solve_load_path(system, targets)
+    snapped = solve_load_path(system, targets, max_step_pa=40e3, snap_stiffness_ratio=1.01)
+    free = solve_load_path(system, targets, max_step_pa=40e3, snap_stiffness_ratio=0.0)
+    assert [p.dp_pa for p in snapped.table] == list(targets)
+    assert not any(p.interpolated for p in snapped.table[2:])
+    assert sum(p.interpolated for p in free.table) >= 3
+    m = MembraneMeasures(system)
+    for p, q in zip(snapped.table[2:], fine.table[2:]):
+        assert m.delta_max_m(p.x) == pytest.approx(m.delta_max_m(q.x), rel=1e-5)
+
+
 class _DelegatingLaw:
     """A material 'law' that is not NeoHooke (so MembraneSystem uses the generic kernel) with the
     same isochoric interface: the generic path must reproduce the structured neo-Hooke kernel."""
