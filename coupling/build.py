@@ -72,7 +72,9 @@ __all__ = [
 #: 3: the limit point found by the lowest failed pressure (the curve ends 0.16 % lower), the
 #:    contact penalty ζ = 1e-2 with its own ramp (a contact curve moves by up to 2 %), the solved
 #:    state's key recorded for mapped curves.
-FEM_CACHE_VERSION = "3"
+#: 4: near the limit point the adaptive steps land on the output targets (the curve ends at
+#:    168.05 instead of 167.86 kPa at level 1; table points there within 1e-4 of before).
+FEM_CACHE_VERSION = "4"
 
 #: Fields that scale out of the dimensionless FEM problem (fem_cache_key): the modulus and the
 #: lengths (into ΔP/E and the shape ratios), the density (statics) and the load range and grid
