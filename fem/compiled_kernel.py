@@ -56,17 +56,15 @@ def local_order(nb: int = 10, n_extra: int = 4) -> np.ndarray:
     return np.concatenate([3 * node + comp, 3 * nb + np.arange(n_extra)])
 
 
-def scatter_map(edofs_free: np.ndarray, pattern_position: np.ndarray, take: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def scatter_map(edofs_free: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The free-DOF index of every local element DOF ``(ne, nd)`` and the position in the CSR data
     of every local element entry ``(ne, nd, nd)`` (−1 where the row or column is constrained), in
-    the kernel's local order (:func:`local_order`), from :class:`fem.forms._Pattern`'s ``take``
-    (flat indices of the kept entries, element DOF order) and ``position``."""
+    the kernel's local order (:func:`local_order`), from the element-order ``positions`` of
+    :class:`fem.forms._Pattern`."""
     ne, nd = edofs_free.shape
-    pos = np.full(ne * nd * nd, -1, dtype=np.int32)
-    pos[take] = pattern_position
     order = local_order((nd - 4) // 3)  # nd = 3 nb + 4 (P2 displacement, P1 pressure)
-    pos = pos.reshape(ne, nd, nd)[:, order][:, :, order]
-    return np.ascontiguousarray(edofs_free[:, order]), np.ascontiguousarray(pos)
+    return (np.ascontiguousarray(edofs_free[:, order]),
+            np.ascontiguousarray(positions[:, order][:, :, order], dtype=np.int32))
 
 
 @functools.lru_cache(maxsize=None)

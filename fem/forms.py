@@ -91,6 +91,7 @@ References
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
@@ -158,27 +159,52 @@ class PatternEntries:
 
 @dataclass(frozen=True)
 class _Pattern:
-    """CSR structure of the free-DOF matrix and the scatter map of the element entries."""
+    """CSR structure of the free-DOF matrix and the scatter map of the element entries.
+
+    ``positions[e, r, c]`` is the position in the CSR data of entry (r, c) of element e's matrix
+    (element DOF order), −1 where its row or column is constrained: int32, 12 MB at level 1.
+    Built by SciPy's COO → CSR conversion (duplicates summed) and a blockwise binary search of
+    each element entry in it (the earlier ``np.unique(..., return_inverse=True)`` of all 64-bit
+    keys peaked at 148 MB at level 1).
+    """
 
     indptr: np.ndarray
     indices: np.ndarray
-    take: np.ndarray      # flat indices of kept (free–free) element entries
-    position: np.ndarray  # their position in the CSR data array
+    positions: np.ndarray  # (elements, nd, nd) int32
     n: int
 
     @classmethod
-    def build(cls, rows: np.ndarray, cols: np.ndarray, n: int) -> "_Pattern":
-        keep = (rows >= 0) & (cols >= 0)
-        take = np.flatnonzero(keep.ravel())
-        key = rows.ravel()[take].astype(np.int64) * n + cols.ravel()[take]
-        unique, position = np.unique(key, return_inverse=True)
-        r, c = np.divmod(unique, n)
-        indptr = np.zeros(n + 1, dtype=np.int64)
-        np.cumsum(np.bincount(r, minlength=n), out=indptr[1:])
-        return cls(indptr.astype(np.int32), c.astype(np.int32), take, position.astype(np.int64), n)
+    def build(cls, edofs_free: np.ndarray, n: int, chunk: int = 256) -> "_Pattern":
+        fe = np.asarray(edofs_free, dtype=np.int64)
+        ne, nd = fe.shape
+        # the structure: SciPy's COO → CSR conversion sums the duplicate (row, col) pairs in place
+        valid = (fe[:, :, None] >= 0) & (fe[:, None, :] >= 0)
+        rows = np.broadcast_to(fe[:, :, None], valid.shape)[valid].astype(np.int32)
+        cols = np.broadcast_to(fe[:, None, :], valid.shape)[valid].astype(np.int32)
+        S = sp.coo_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(n, n)).tocsr()
+        del rows, cols, valid
+        S.sort_indices()
+        keys = np.repeat(np.arange(n, dtype=np.int64), np.diff(S.indptr)) * n + S.indices
+        # the position of every element entry, a block of elements at a time
+        positions = np.full((ne, nd, nd), -1, dtype=np.int32)
+        for start in range(0, ne, chunk):
+            f = fe[start:start + chunk]
+            ok = (f[:, :, None] >= 0) & (f[:, None, :] >= 0)
+            k = f[:, :, None] * n + f[:, None, :]
+            positions[start:start + chunk][ok] = np.searchsorted(keys, k[ok])
+        return cls(S.indptr.astype(np.int32), S.indices.astype(np.int32), positions, n)
+
+    @functools.cached_property
+    def scatter(self) -> tuple[np.ndarray, np.ndarray]:
+        """(flat indices of the kept element entries, their CSR positions) for ``np.bincount``
+        (the numpy kernels' scatter; built on first use)."""
+        flat = self.positions.ravel()
+        take = np.flatnonzero(flat >= 0)
+        return take, flat[take]
 
     def matrix(self, values: np.ndarray) -> sp.csr_matrix:
-        data = np.bincount(self.position, weights=values.ravel()[self.take], minlength=self.indices.size)
+        take, position = self.scatter
+        data = np.bincount(position, weights=values.ravel()[take], minlength=self.indices.size)
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
 
@@ -282,9 +308,13 @@ class MembraneSystem:
         self.n_dofs = self.n_u + self.n_p
 
         # basis data at quadrature points, (elements, points, functions, 3)
-        self._dN = np.stack([self.basis.basis[a][0].grad for a in range(nb)], axis=-1).transpose(1, 2, 3, 0)
-        self._dNt = np.ascontiguousarray(self._dN.transpose(0, 2, 1, 3).reshape(
-            self._dN.shape[0], self._dN.shape[2], -1))  # (elements, functions, points × 3)
+        # one array, two views: (elements, functions, points × 3) and (elements, points, functions, 3)
+        ne_, nq_ = self.basis.dx.shape
+        self._dNt = np.empty((ne_, nb, nq_ * 3))
+        dN = self._dNt.reshape(ne_, nb, nq_, 3)
+        for a in range(nb):
+            dN[:, a] = np.moveaxis(self.basis.basis[a][0].grad, 0, -1)  # (3, e, q) → (e, q, 3)
+        self._dN = dN.transpose(0, 2, 1, 3)
         self._dx = self.basis.dx  # (elements, points): weight × |det J|
         self._vol0 = float(self._dx.sum())
         sdofs = self.basis.element_dofs.T  # (elements, nb)
@@ -320,8 +350,7 @@ class MembraneSystem:
         self._g2f = g2f
         fe = g2f[edofs]
         self._edofs_free = fe
-        rows, cols = np.broadcast_arrays(fe[:, :, None], fe[:, None, :])
-        self._pattern = _Pattern.build(rows, cols, self.n_free)
+        self._pattern = _Pattern.build(fe, self.n_free)
         # facet entries scattered into the same structure (a facet's DOFs are its tet's DOFs)
         ff = g2f[self._fudofs]
         rows, cols = np.broadcast_arrays(ff[:, :, None], ff[:, None, :])
@@ -610,7 +639,7 @@ class MembraneSystem:
         det F ≤ 0 somewhere gives a non-finite residual (as the numpy kernels do)."""
         pat = self._pattern
         if self._scatter is None:
-            self._scatter = compiled_kernel.scatter_map(self._edofs_free, pat.position, pat.take)
+            self._scatter = compiled_kernel.scatter_map(self._edofs_free, pat.positions)
         efree, positions = self._scatter
         r = np.zeros(self.n_free)
         data = np.zeros(pat.indices.size) if with_matrix else np.zeros(1)

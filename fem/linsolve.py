@@ -39,7 +39,8 @@ import scipy.sparse.linalg as spl
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["LinearSolver", "SuperLUSolver", "PardisoSolver", "make_solver", "available_solvers", "SOLVERS"]
+__all__ = ["LinearSolver", "SuperLUSolver", "PardisoSolver", "make_solver", "available_solvers", "is_symmetric",
+           "SOLVERS"]
 
 SOLVERS = ("auto", "pardiso", "superlu")
 
@@ -232,8 +233,7 @@ class PardisoSolver:
                 and np.array_equal(self._pattern[0], K.indptr) and np.array_equal(self._pattern[1], K.indices))
         if not same:
             if self._force is None:
-                scale = abs(K).max()
-                symmetric = bool(abs(K - K.T).max() <= 1e-12 * scale)
+                symmetric = is_symmetric(K)
             else:
                 symmetric = bool(self._force)
             if self._ps is not None:
@@ -270,6 +270,19 @@ class PardisoSolver:
             raise RuntimeError("PardisoSolver.solve called before factorize")
         b = np.asfortranarray(np.asarray(b, dtype=float))
         return self._phase(33, self._K, b)
+
+
+def is_symmetric(K: sp.csr_matrix, rtol: float = 1e-12) -> bool:
+    """‖K − Kᵀ‖_max ≤ ``rtol`` ‖K‖_max for a CSR matrix with sorted indices, with one transposed
+    copy as the only large temporary (``abs(K − K.T)`` formed three: about 60 MB at level 1).
+    A pattern that is not structurally symmetric counts as non-symmetric."""
+    T = K.T.tocsr()
+    T.sort_indices()
+    if not (np.array_equal(T.indptr, K.indptr) and np.array_equal(T.indices, K.indices)):
+        return False
+    scale = float(np.max(np.abs(K.data))) if K.nnz else 0.0
+    T.data -= K.data
+    return bool(np.max(np.abs(T.data), initial=0.0) <= rtol * scale)
 
 
 def make_solver(name: str = "auto") -> LinearSolver:

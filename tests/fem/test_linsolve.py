@@ -2,11 +2,12 @@
 inertia against a dense eigenvalue count, name validation."""
 
 import numpy as np
+import scipy.sparse as sp
 import pytest
 
 from _fem_testmesh import quarter_box
 from fem.forms import MembraneSystem
-from fem.linsolve import PardisoSolver, SuperLUSolver, available_solvers, make_solver
+from fem.linsolve import PardisoSolver, SuperLUSolver, available_solvers, is_symmetric, make_solver
 from fem.material import NeoHooke
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
@@ -66,6 +67,22 @@ def test_non_symmetric_tangent_is_detected():
     p.factorize(K)
     assert p.symmetric is False and p.inertia is None
     assert np.linalg.norm(K @ p.solve(b) - b) < 1e-10 * np.linalg.norm(b)
+
+
+def test_is_symmetric():
+    """Symmetric to round-off, numerically non-symmetric, structurally non-symmetric."""
+    rng = np.random.default_rng(1)
+    A = sp.random(40, 40, density=0.2, random_state=2, format="csr")
+    S = (A + A.T).tocsr()
+    S.sort_indices()
+    assert is_symmetric(S)
+    N = S.copy()
+    N.data[rng.integers(N.nnz)] *= 1.0 + 1e-9
+    assert not is_symmetric(N)
+    U = sp.triu(S, k=1).tocsr() + sp.eye(40, format="csr")
+    U.sort_indices()
+    assert not is_symmetric(U)
+    assert is_symmetric(sp.eye(5, format="csr"))
 
 
 def test_make_solver_names():
