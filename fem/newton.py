@@ -167,6 +167,17 @@ class LoadStepDidNotConverge(RuntimeError):
             f"{self.last_converged_dp_pa / 1e3:.6g} kPa; |r| = [{norms}]{'; ' + reason if reason else ''})")
 
 
+#: Where the current-stiffness parameter S falls below this, the path turns towards a limit point
+#: and the dense-output tolerance is multiplied by :data:`TURNING_TOL_FACTOR`. Measured at level 1
+#: (default design, against a solve converged at every 5 kPa): one tolerance of 2e-5 everywhere,
+#: 31 factorisations and a largest table error of 8.2e-5 in δmax; 1e-4 on the stiff path and
+#: 2e-5 where it turns, 28 factorisations and 1.7e-4 (at 145 kPa); 1e-4 everywhere, a step from 130 to 157 kPa
+#: across the turn and 1.7e-3 at 160 kPa; 2e-4 on the stiff path, 31 factorisations (failed steps
+#: near the limit).
+TURNING_STIFFNESS_RATIO = 0.9
+TURNING_TOL_FACTOR = 0.2
+
+
 def extrapolated_limit_pressure(dp_pa: Sequence[float], volume: Sequence[float], n: int = 4) -> float | None:
     """Estimate of the limit (maximum) pressure from the end of a p(V) path, Pa.
 
@@ -370,6 +381,14 @@ class _PathStepper:
     def near_limit(self) -> bool:
         return bool(self.path.stiffness_ratio) and self.path.stiffness_ratio[-1] < self.limit_ratio
 
+    def dense_tolerance(self, tol: float) -> float:
+        """The dense-output tolerance at this point of the path: ``tol`` while the path is stiff
+        (S ≥ :data:`TURNING_STIFFNESS_RATIO`), ``tol`` × :data:`TURNING_TOL_FACTOR` once it turns
+        towards a limit point, where the error estimate of the Hermite extrapolation (an
+        asymptotic one, for a smooth path) underestimates the error of the next interval."""
+        ratio = self.path.stiffness_ratio[-1] if self.path.stiffness_ratio else 1.0
+        return tol if ratio >= TURNING_STIFFNESS_RATIO else tol * TURNING_TOL_FACTOR
+
     def snapping(self) -> bool:
         """Whether adaptive steps land on the output targets (S < ``snap_stiffness_ratio``)."""
         return bool(self.path.stiffness_ratio) and self.path.stiffness_ratio[-1] < self.snap_ratio
@@ -407,7 +426,7 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
                     rtol: float = 1e-6, max_iterations: int = 12, predictor_order: int = 2,
                     max_cutbacks: int = 6, limit_stiffness_ratio: float = 0.3,
                     reuse_factorization: bool = True, limit_cutbacks: int = 4,
-                    max_step_pa: float | None = None, dense_tol: float = 2e-5,
+                    max_step_pa: float | None = None, dense_tol: float = 1e-4,
                     snap_stiffness_ratio: float = 0.5,
                     on_step: Callable[[ConvergedStep], None] | None = None,
                     on_point: Callable[[TablePoint], None] | None = None,
@@ -451,7 +470,8 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
         dense output (module notes).
     dense_tol
         Tolerance of the dense-output error estimate (largest displacement-component error
-        relative to the largest displacement; :func:`fem.dense.dense_error_estimate`).
+        relative to the largest displacement; :func:`fem.dense.dense_error_estimate`) while the
+        path is stiff; × :data:`TURNING_TOL_FACTOR` (0.2) once S < :data:`TURNING_STIFFNESS_RATIO`.
     snap_stiffness_ratio
         Adaptive steps only: once the current-stiffness parameter S falls below this ratio
         (default 0.5; the path turns towards a limit point), each step ends on the first
@@ -621,11 +641,12 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
             h_prev = last.dp_pa - run.path.steps[-2].dp_pa
             error = dense_error_estimate(guess[: _n_u(run.system, guess)], res.x[: _n_u(run.system, guess)],
                                          h_prev, h)
-            if error > 4 * tol and h / 2 >= floor * (1 - 1e-12) and not run.near_limit():
+            tol_here = run.dense_tolerance(tol)
+            if error > 4 * tol_here and h / 2 >= floor * (1 - 1e-12) and not run.near_limit():
                 # (near a limit point the path is singular in Δp: shrink the next step instead)
                 run.path.rejected += 1
                 run.path.wasted_factorizations += res.factorizations
-                step = max(next_increment(h, error, tol), floor)  # too coarse for the table: redo smaller
+                step = max(next_increment(h, error, tol_here), floor)  # too coarse for the table: redo smaller
                 logger.debug("ΔP = %g Pa: dense-output error %.2g > %.2g; step %g Pa", dp, error, tol, step)
                 continue
         new = run.accept(dp, res, time.perf_counter() - t0, refresh=False)
@@ -635,7 +656,7 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
             return
         # after the first (Euler-predicted) step the same increment again, so that the next one
         # has a Hermite predictor and an error estimate (growing blindly was rejected, measured)
-        grown = next_increment(h, error, tol) if error is not None else h
+        grown = next_increment(h, error, run.dense_tolerance(tol)) if error is not None else h
         if res.iterations > max(4, run.newton_options["max_iterations"] // 2):
             grown = min(grown, h)  # a hard step: do not grow
         step = min(max(grown, floor), max_step)

@@ -52,7 +52,7 @@ __all__ = ["SweepPoint", "SweepResult", "sweep_membrane", "pressure_targets", "M
 #: :func:`sweep_membrane`; measured: the tabulated curve differs from a 5 kPa-step solve by < 0.05 %,
 #: tests/test_fem_sweep.py).
 DEFAULT_MAX_STEP_PA = 40e3
-DEFAULT_DENSE_TOL = 2e-5
+DEFAULT_DENSE_TOL = 1e-4  # on the stiff path; 2e-5 where it turns (fem.newton.TURNING_TOL_FACTOR)
 
 
 class MembraneMeasures:

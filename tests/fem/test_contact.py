@@ -124,7 +124,8 @@ def level0(tmp_path_factory):
 def free_curve(level0):
     from fem.sweep import sweep_membrane
 
-    return sweep_membrane(level0, MAT_PDMS, dp_max_pa=14e3, dp_step_pa=1e3).curve
+    # every target a converged step (no dense output), so that the comparisons are solver to solver
+    return sweep_membrane(level0, MAT_PDMS, dp_max_pa=14e3, dp_step_pa=1e3, max_step_pa=None).curve
 
 
 def test_far_plane_reproduces_the_free_curve(level0, free_curve):
@@ -133,12 +134,11 @@ def test_far_plane_reproduces_the_free_curve(level0, free_curve):
     S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=1e-3))
     res = sweep_contact(S, 14e3, 1e3)
     c = res.sweep.curve
-    # the free sweep adds its own (adaptive) steps; its values at the targets come from its dense
-    # output (Hermite, dense_tol 2e-5)
+    # both converged at every target: equal to the Newton tolerance
     idx = [int(np.argmin(np.abs(free_curve.dp_pa - p))) for p in c.dp_pa]
     np.testing.assert_allclose(free_curve.dp_pa[idx], c.dp_pa, rtol=0, atol=1e-6)
-    np.testing.assert_allclose(c.delta_max_m, free_curve.delta_max_m[idx], rtol=4e-5, atol=0)
-    np.testing.assert_allclose(c.swept_volume_m3[1:], free_curve.swept_volume_m3[idx][1:], rtol=4e-5, atol=0)
+    np.testing.assert_allclose(c.delta_max_m, free_curve.delta_max_m[idx], rtol=2e-6, atol=0)
+    np.testing.assert_allclose(c.swept_volume_m3[1:], free_curve.swept_volume_m3[idx][1:], rtol=2e-6, atol=0)
     assert all(s.contact_area_m2 == 0.0 and s.penetration_max_m == 0.0 for s in res.states)
 
 
