@@ -22,9 +22,13 @@ element-matrix array (ne × 34 × 34) and no temporary of the batched products i
 Why numba (a compiled kernel): the numpy kernel is a dozen batched products of small
 matrices (3 × 10, 10 × 3, 30 × 33) whose per-call overhead and temporaries dominate: measured at
 mesh level 1 (2 592 tetrahedra × 11 points, one thread), 85 ms per tangent, of which the main
-30 × 33 × 30 product is 13 ms. The compiled loop does the same arithmetic in cache (see
-``benchmarks/profile_fem_sweep.py`` for the figures). It is compiled on first use and cached on
-disk (``cache=True``), so later processes load it in well under a second.
+30 × 33 × 30 product is 13 ms. The compiled loop does the same arithmetic in cache, with the
+factor c₁g_kb + c₃h_kb formed once per point and only the blocks k ≥ i of the symmetric matrix
+accumulated: 32 ms per tangent and 5.5 ms per residual on the same mesh (numpy 107 and 14 ms,
+measured back to back; ``benchmarks/profile_fem_sweep.py`` for a whole sweep). Two threads on
+two element halves were slower on this shared machine (60 against 35 ms at load 2.6) and are not
+used. It is compiled on first use (about 3 s) and cached on disk (``cache=True``), so later
+processes load it in about 0.2 s (plus numba's import, 0.3 s and 107 MB).
 
 Only the neo-Hookean law of :class:`fem.material.NeoHooke` in the mixed formulation uses this
 kernel; any other law or formulation uses the numpy kernels (:mod:`fem.forms`), which are the
