@@ -72,9 +72,11 @@ __all__ = [
 #: 3: the limit point found by the lowest failed pressure (the curve ends 0.16 % lower), the
 #:    contact penalty ζ = 1e-2 with its own ramp (a contact curve moves by up to 2 %), the solved
 #:    state's key recorded for mapped curves.
-#: 4: near the limit point the adaptive steps land on the output targets (the curve ends at
-#:    168.05 instead of 167.86 kPa at level 1; table points there within 1e-4 of before).
-FEM_CACHE_VERSION = "4"
+#: 4: (branch i11d) the contact area integrated with sub-facet resolution.
+#: 5: the compiled element kernel; near the limit point the adaptive steps land on the output
+#:    targets, the dense tolerance 1e-4 on the stiff path and 2e-5 where it turns (a level-1 curve
+#:    moves by up to 1.7e-4; it ends at 168.0 instead of 167.86 kPa).
+FEM_CACHE_VERSION = "5"
 
 #: Fields that scale out of the dimensionless FEM problem (fem_cache_key): the modulus and the
 #: lengths (into ΔP/E and the shape ratios), the density (statics) and the load range and grid
