@@ -74,7 +74,9 @@ __all__ = [
 #:    state's key recorded for mapped curves.
 #: 4: near the limit point the adaptive steps land on the output targets (the curve ends at
 #:    168.05 instead of 167.86 kPa at level 1; table points there within 1e-4 of before).
-FEM_CACHE_VERSION = "4"
+#: 5: the contact area measured with sub-facet resolution (fem.contact.ContactTerm.contact_area),
+#:    the seal and hydraulic closing pressures located by bisection / regula falsi.
+FEM_CACHE_VERSION = "5"
 
 #: Fields that scale out of the dimensionless FEM problem (fem_cache_key): the modulus and the
 #: lengths (into ΔP/E and the shape ratios), the density (statics) and the load range and grid

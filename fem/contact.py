@@ -141,8 +141,8 @@ class ChannelCeiling:
 class ContactState:
     """Contact measures of one state (full membrane; SI).
 
-    ``contact_area_m2``: reference area of the top face in contact (quadrature weights of the
-    penetrating points × 4 quarters); ``contact_pressure_max_pa``: largest ε d + P_l over the
+    ``contact_area_m2``: reference area of the top face in contact, g ≤ 0, with sub-facet
+    resolution (:meth:`ContactTerm.contact_area`; × 4 quarters); ``contact_pressure_max_pa``: largest ε d + P_l over the
     contacting points (0 without contact); ``penetration_max_m``: largest d; ``contact_force_n``:
     total ∫ ε d dA₀ (full membrane).
     """
@@ -151,6 +151,35 @@ class ContactState:
     contact_pressure_max_pa: float
     penetration_max_m: float
     contact_force_n: float
+
+
+def _facet_lattice(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Points (i/n, j/n), i + j ≤ n, of the reference triangle ``(2, m)`` and the vertex
+    indices ``(n², 3)`` of its n² sub-triangles."""
+    idx = {}
+    pts = []
+    for j in range(n + 1):
+        for i in range(n + 1 - j):
+            idx[i, j] = len(pts)
+            pts.append((i / n, j / n))
+    tris = []
+    for j in range(n):
+        for i in range(n - j):
+            tris.append((idx[i, j], idx[i + 1, j], idx[i, j + 1]))
+            if i + j < n - 1:
+                tris.append((idx[i + 1, j], idx[i + 1, j + 1], idx[i, j + 1]))
+    return np.array(pts, dtype=float).T.copy(), np.array(tris, dtype=np.int64)
+
+
+def _negative_fraction(g: np.ndarray) -> np.ndarray:
+    """Area fraction of each triangle where the linear interpolant of its vertex values
+    ``g[..., 3]`` is ≤ 0 (exact: the zero line cuts off a similar triangle at one vertex)."""
+    g = np.sort(g, axis=-1)
+    a, b, c = g[..., 0], g[..., 1], g[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        one = np.where(a < 0.0, a * a / ((a - b) * (a - c)), 0.0)  # only the smallest ≤ 0
+        two = np.where(c > 0.0, 1.0 - c * c / ((c - a) * (c - b)), 1.0)  # only the largest > 0
+    return np.where(c <= 0.0, 1.0, np.where(a > 0.0, 0.0, np.where(b <= 0.0, two, one)))
 
 
 class ContactFailure(LoadStepDidNotConverge):
@@ -168,7 +197,7 @@ class ContactTerm:
 
     def __init__(self, *, surface=None, liquid_pressure_pa: float = 0.0, penetration_target: float = 1e-2,
                  penetration_bound: float = 5e-3, ramp_fraction: float | None = 1e-3,
-                 symmetry_copies: int = 4) -> None:
+                 symmetry_copies: int = 4, area_subdivisions: int = 4) -> None:
         pl = float(liquid_pressure_pa)
         if not (np.isfinite(pl) and pl >= 0.0):
             raise ValueError(f"`liquid_pressure_pa` = {liquid_pressure_pa!r} is outside the allowed range ≥ 0 Pa")
@@ -186,6 +215,9 @@ class ContactTerm:
         self.penetration_bound = bound
         self.ramp_fraction = ramp
         self.copies = int(symmetry_copies)
+        if isinstance(area_subdivisions, bool) or int(area_subdivisions) != area_subdivisions or area_subdivisions < 1:
+            raise ValueError(f"`area_subdivisions` = {area_subdivisions!r} must be an integer ≥ 1")
+        self.area_subdivisions = int(area_subdivisions)
         self._contact_on = True
         self.penalty_factor = 1.0
         self._bound = False
@@ -217,6 +249,13 @@ class ContactTerm:
         # the facet DOFs are tet DOFs: every pair is in the volume pattern
         self._positions = system.pattern_positions(rows.ravel()[self._take], cols.ravel()[self._take])
         self._lam = np.zeros(self._tdx.shape)  # augmented-Lagrangian contact pressures (Pa)
+        # the contact area's sub-facet lattice: n² sub-triangles per facet (contact_area_m2)
+        pts, self._sub_tris = _facet_lattice(self.area_subdivisions)
+        sb = skfem.FacetBasis(m, elem, facets=m.boundaries[top_face],
+                              quadrature=(pts, np.full(pts.shape[1], 1.0 / pts.shape[1])))
+        self._sN = np.stack([np.asarray(sb.basis[a][0]) for a in range(nb)], axis=-1)
+        self._sX = np.asarray(sb.global_coordinates())
+        self._farea = self._tdx.sum(axis=1)  # reference area of each top facet
         self._bound = True
         return self
 
@@ -265,11 +304,30 @@ class ContactTerm:
         finally:
             self._contact_on = True
 
-    def _gap(self, x: np.ndarray):
+    def _gap(self, x: np.ndarray, N: np.ndarray | None = None, X: np.ndarray | None = None):
         ue = x[self._tdofs].reshape(self._tdofs.shape[0], -1, 3)
-        xq = self._tX + np.einsum("fai,fqa->ifq", ue, self._tN)
+        N = self._tN if N is None else N
+        xq = (self._tX if X is None else X) + np.einsum("fai,fqa->ifq", ue, N)
         s, ds, dds = self.surface.evaluate(xq[0], xq[1])
         return s - xq[2], ds, dds
+
+    def contact_area(self, x: np.ndarray) -> float:
+        """Reference area of the top face where the gap is closed, g ≤ 0 (m², full membrane).
+
+        Measured with sub-facet resolution, not by counting quadrature points (whose weights
+        quantise the area: the count jumps by whole weights as the contact edge crosses a point,
+        which made the area non-monotone under mesh refinement): the gap of the P2 field is
+        evaluated on a lattice of ``area_subdivisions``² sub-triangles of every top facet and
+        the part of each sub-triangle where its linear interpolant is ≤ 0 is integrated exactly
+        (marching triangles). With the augmented Lagrangian every point that carries contact
+        pressure has g < 0 (ε φ(d̃) = λ gives −g = d̃ − λ/ε > 0), so this is the contact zone.
+        """
+        if self.surface is None:
+            return 0.0
+        g = self._gap(x, self._sN, self._sX)[0][:, self._sub_tris]  # (f, n², 3)
+        frac = _negative_fraction(g)
+        n2 = self._sub_tris.shape[0]
+        return float(self.copies * (frac.sum(axis=1) * self._farea / n2).sum())
 
     def _top_terms(self, x: np.ndarray, dp_pa: float, with_matrix: bool):
         nf, nq, nb = self._tN.shape
@@ -368,7 +426,7 @@ class ContactTerm:
         phi, _ = self._ramp(np.maximum(dt, 0.0))
         pen = np.maximum(-g, 0.0)
         on = phi > 0.0
-        area = float(self.copies * self._tdx[on].sum())
+        area = self.contact_area(x)
         pmax = float(eps * phi.max() + self.liquid_pressure_pa) if np.any(on) else 0.0
         return ContactState(area, pmax, float(pen.max()), float(self.copies * (eps * phi * self._tdx).sum()))
 

@@ -235,3 +235,23 @@ def test_closing_figures_and_contact_picture(level0, tmp_path):
     assert used in ("pyvista", "matplotlib")
     for p in [*paths.values(), tmp_path / "c.png"]:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_contact_area_is_the_measure_of_the_closed_gap():
+    """The contact area integrates the set g ≤ 0 with sub-facet resolution: for a P2-exact
+    paraboloid bulge u_z = A (1 − ξ² − η²) (ξ = 2x/L, η = 2y/W) under a plane at h the set is
+    the ellipse ξ² + η² ≤ 1 − h/A, of area π L W (1 − h/A)/4 (full membrane). The error falls
+    with the mesh at second order (the gap is interpolated linearly on the sub-triangles:
+    0.74, 0.19, 0.050 %), where counting the quadrature weights of the closed points is not
+    even monotone (0.60, 2.75, 0.11 %)."""
+    A, h = 10e-6, 6e-6
+    exact = np.pi * L * W * (1 - h / A) / 4
+    errors = []
+    for n in ((4, 2, 1), (8, 4, 1), (16, 8, 1)):
+        S = ContactSystem(quarter_box(*n, grade=1.0), MAT, surface=Plane(top_m=T, depth_m=h))
+        X = S.node_locations()
+        x = S.zero_state()
+        x[2: S.n_u: 3] = A * (1 - (2 * X[0] / L) ** 2 - (2 * X[1] / W) ** 2)
+        errors.append(abs(S.contact_state(x, 10e3).contact_area_m2 / exact - 1))
+    assert errors[0] < 0.02 and errors[2] < 2e-3
+    assert errors[1] < 0.3 * errors[0] and errors[2] < 0.3 * errors[1]  # order ≥ 1.7
