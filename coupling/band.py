@@ -152,14 +152,18 @@ def scaling_is_exact(design, curve, band: ModulusBand) -> tuple[bool, str]:
 
 def scale_band_curve(curve, factor: float):
     """:func:`fem.bulge_fit.scale_curve`, with the pressure diagnostics of a contact curve
-    (``*_pa``: the largest contact pressure) and its touch pressure × ``factor`` too; areas and
+    (``*_pa``: the largest contact pressure) and its touch, seal and hydraulic pressures × ``factor`` too; areas and
     R_liquid (geometry and viscosity only) are unchanged. Exact only where
     :func:`scaling_is_exact` says so."""
     c = scale_curve(curve, factor)
     diags = {k: (v * factor if k.endswith("_pa") else v) for k, v in c.diagnostics.items()}
     prov = dict(c.provenance)
-    if prov.get("touch_pa") is not None:
-        prov["touch_pa"] = float(prov["touch_pa"]) * factor
+    for key in ("touch_pa", "seal_pa", "hydraulic_pa"):
+        if prov.get(key) is not None:
+            prov[key] = float(prov[key]) * factor
+    for key in ("seal_bracket_pa", "hydraulic_bracket_pa"):
+        if prov.get(key) is not None:
+            prov[key] = [float(v) * factor for v in prov[key]]
     return dataclasses.replace(c, diagnostics=diags, provenance=prov)
 
 

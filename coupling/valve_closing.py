@@ -8,7 +8,8 @@ and to reopen.
   :func:`fem.contact.sweep_contact`, adds to the curve's diagnostics the contact area, the
   largest contact pressure and penetration, and for a channel the open area at the narrowest
   station and R_liquid (:mod:`coupling.system.closing`), and records the touch pressure
-  (:func:`fem.contact.touch_pressure`) and R_open in the provenance. A contact failure is a
+  (:func:`fem.contact.touch_pressure`), the seal and hydraulic pressures located between the
+  steps (:func:`locate_closing`) and R_open in the provenance. A contact failure is a
   diverged step: the converged steps are kept.
 - :func:`closing_of` and :func:`valve_times` read the closing pressures and the times back from
   the curve and the response study.
@@ -17,13 +18,17 @@ and to reopen.
 from __future__ import annotations
 
 import dataclasses
+import math
+
+import numpy as np
 
 from coupling.build import LiquidSide, liquid_side_of
 from coupling.design import Design
 from coupling.system.closing import (ChannelSpec, ClosingPressures, closing_pressures, crossing_time,
                                      liquid_resistance, open_resistance)
 
-__all__ = ["channel_spec_of", "solve_with_contact", "closing_of", "valve_times", "closing_section"]
+__all__ = ["channel_spec_of", "solve_with_contact", "locate_closing", "closing_of", "valve_times",
+           "closing_section"]
 
 #: Liquid pressure drop across the valved length at which summary.md states the leak flow of a
 #: channel that does not seal (Stokes flow: the leak is linear in it).
@@ -32,6 +37,11 @@ LEAK_DP_PA = 10e3
 #: Diagnostics the contact sweep adds to the membrane curve (SI; membrane.csv converts them).
 CONTACT_COLUMNS = ("contact_area_m2", "contact_pressure_max_pa", "penetration_max_m")
 CHANNEL_COLUMNS = ("open_area_m2", "R_liquid_pa_s_per_m3")
+
+#: Bracket of the located seal pressure, relative to P2 (:func:`locate_closing`).
+SEAL_RTOL = 2.5e-3
+#: Tolerance of the located hydraulic closing pressure, relative to P2.
+HYDRAULIC_RTOL = 1e-3
 
 
 def channel_spec_of(side: LiquidSide) -> ChannelSpec | None:
@@ -90,8 +100,13 @@ def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=N
         n = len(result.sweep.points)
         diags = {**result.sweep.curve.diagnostics, **{k: v[:n] for k, v in extra.items()}}
         touch = touch_pressure(system, result) if any(s.penetration_max_m > 0 for s in result.states) else None
+        located = {}
+        if spec is not None and result.multipliers:
+            located = locate_closing(system, result, spec, side, r_open, extra["open_area_m2"][:n],
+                                     extra["R_liquid_pa_s_per_m3"][:n])
         curve = dataclasses.replace(result.sweep.curve, diagnostics=diags,
-                                    provenance={**result.sweep.curve.provenance, **prov, "touch_pa": touch})
+                                    provenance={**result.sweep.curve.provenance, **prov, "touch_pa": touch,
+                                                **located})
         return curve, dataclasses.replace(result.sweep, curve=curve)
 
     try:
@@ -103,6 +118,58 @@ def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=N
     return finish(result)
 
 
+def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: float, open_area, r_liquid) -> dict:
+    """The seal and hydraulic closing pressures (P2, Pa) located between the sweep's steps, not
+    read off the load-step grid (provenance entries ``seal_pa``, ``seal_bracket_pa``,
+    ``hydraulic_pa``, ``hydraulic_bracket_pa``; absent where not reached):
+
+    - seal: the first pressure with no open area (≤ :meth:`ChannelSpec.seal_area_m2`), by
+      bisection between the last open and the first sealed step, to a bracket ≤ :data:`SEAL_RTOL` × P2 (the estimate
+      is its midpoint: the open area of the last pocket vanishes like a power of the distance to
+      the seal, which regula falsi would follow slowly);
+    - hydraulic: ln(R_liquid/R_open) = ln(closed_ratio), by Illinois regula falsi between the
+      steps that bracket it (bisection while an end is sealed, R = ∞), to :data:`HYDRAULIC_RTOL`
+      × P2.
+
+    Each trial is a contact solve of :func:`fem.contact.solve_contact_at` from the lower end of
+    the bracket; a trial that does not converge leaves that definition to the step grid."""
+    from fem.contact import locate_transition  # heavy (scikit-fem)
+    from fem.newton import LoadStepDidNotConverge
+
+    def measure(x):
+        lat, z = system.top_profiles(x, spec.stations_m(), spec.lateral_m(), side.direction)
+        return liquid_resistance(spec, lat, z)
+
+    p = np.asarray(result.dp_pa, dtype=float)
+    out: dict = {}
+    area = np.asarray(open_area, dtype=float)
+    tol = spec.seal_area_m2(system.penetration_bound)
+    closed = np.flatnonzero(area <= tol)
+    if closed.size and closed[0] > 0:
+        i = int(closed[0])
+        try:
+            t = locate_transition(system, result, i, lambda x: tol - measure(x)[1], method="bisection",
+                                  tol_pa=SEAL_RTOL * p[i])
+            out.update(seal_pa=t.dp_pa, seal_bracket_pa=[t.low_pa, t.high_pa])
+        except LoadStepDidNotConverge:  # the step-grid value stands (closing_pressures says so)
+            pass
+    ratio = np.asarray(r_liquid, dtype=float) / float(r_open)
+    above = np.flatnonzero(ratio >= side.closed_ratio)
+    if above.size and above[0] > 0:
+        i = int(above[0])
+
+        def excess(x):
+            r = measure(x)[0]
+            return math.inf if not math.isfinite(r) else math.log(r / r_open) - math.log(side.closed_ratio)
+
+        try:
+            t = locate_transition(system, result, i, excess, method="regula_falsi", tol_pa=HYDRAULIC_RTOL * p[i])
+            out.update(hydraulic_pa=t.dp_pa, hydraulic_bracket_pa=[t.low_pa, t.high_pa])
+        except LoadStepDidNotConverge:
+            pass
+    return out
+
+
 def closing_of(design: Design, curve) -> ClosingPressures | None:
     """The closing pressures of a contact curve (``None`` without a liquid side)."""
     side = liquid_side_of(design)
@@ -110,10 +177,20 @@ def closing_of(design: Design, curve) -> ClosingPressures | None:
         return None
     d = curve.diagnostics
     chan = "R_liquid_pa_s_per_m3" in d
+    prov = curve.provenance
     return closing_pressures(curve.dp_pa, d["R_liquid_pa_s_per_m3"] if chan else None,
-                             d["open_area_m2"] if chan else None, curve.provenance.get("R_open_pa_s_per_m3"),
-                             side.closed_ratio, curve.provenance.get("touch_pa"), side.pressure_pa,
-                             side.profile if side.kind == "channel" else None)
+                             d["open_area_m2"] if chan else None, prov.get("R_open_pa_s_per_m3"),
+                             side.closed_ratio, prov.get("touch_pa"), side.pressure_pa,
+                             side.profile if side.kind == "channel" else None,
+                             seal=_located(prov, "seal"), hydraulic=_located(prov, "hydraulic"),
+                             seal_area_m2=channel_spec_of(side).seal_area_m2(prov.get("penetration_bound", 5e-3))
+                             if chan else 0.0)
+
+
+def _located(prov: dict, name: str):
+    """``(P2, (low, high))`` of a located closing pressure in the curve's provenance, or None."""
+    v, b = prov.get(f"{name}_pa"), prov.get(f"{name}_bracket_pa")
+    return None if v is None or b is None else (float(v), (float(b[0]), float(b[1])))
 
 
 def valve_times(design: Design, closing: ClosingPressures | None, study) -> list[dict]:

@@ -72,7 +72,8 @@ from fem.newton import LoadStepDidNotConverge, newton_solve, solve_load_path
 from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
 
 __all__ = ["Plane", "ChannelCeiling", "ContactSystem", "ContactFailure", "ContactState",
-           "ContactSweep", "check_penetration", "sweep_contact", "touch_pressure"]
+           "ContactSweep", "Transition", "check_penetration", "locate_transition", "solve_contact_at",
+           "sweep_contact", "touch_pressure"]
 
 _PROFILES = ("rectangular", "rounded")
 
@@ -585,6 +586,7 @@ class ContactSweep:
     sweep: object
     states: tuple[ContactState, ...]
     linear_solver: object = None  # the sweep's solver (holds a factor near the end state)
+    multipliers: tuple = ()  # the augmented-Lagrangian multipliers λ after each converged step
 
     @property
     def dp_pa(self) -> np.ndarray:
@@ -601,7 +603,7 @@ class _PenetrationExceeded(Exception):
 
 def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
            limit_pressure_pa: float | None, provenance: dict, timings: dict,
-           linear_solver=None) -> ContactSweep | None:
+           linear_solver=None, multipliers=()) -> ContactSweep | None:
     """A :class:`ContactSweep` of the converged ``points`` (``None`` if fewer than two)."""
     if len(points) < 2:
         return None
@@ -613,7 +615,35 @@ def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
         diagnostics={k: [getattr(p, k) for p in points] for k in keys},
         limit_pressure_pa=limit_pressure_pa, stop_reason=stop_reason)
     res = SweepResult(curve, tuple(points), system, points[-1].state, timings)
-    return ContactSweep(res, tuple(states), linear_solver)
+    return ContactSweep(res, tuple(states), linear_solver, tuple(multipliers[:len(points)]))
+
+
+def _augment(system: ContactSystem, step, lin, counters: dict, *, rtol: float, max_iterations: int,
+             reuse_factorization: bool, max_uzawa: int, uzawa_stiffening: float) -> ContactState:
+    """The augmented-Lagrangian iterations at the load of a converged ``step`` (updated in
+    place): λ ← p_c and re-solve while the penetration is above half the bound, then λ ← p_c
+    with the penalty it was solved with (the next step starts soft again). Returns the step's
+    :class:`ContactState`."""
+    st = system.contact_state(step.x, step.dp_pa)
+    h = system.surface.depth_m if system.surface is not None else 0.0
+    for k in range(max_uzawa):
+        if system.surface is None or st.penetration_max_m <= 0.5 * system.penetration_bound * h:
+            break
+        system.update_multipliers(step.x, step.dp_pa)
+        system.penalty_factor = min(uzawa_stiffening ** (k + 1), 100.0)
+        res = newton_solve(system, step.x, step.dp_pa, rtol=rtol, max_iterations=max_iterations,
+                           solver=lin, reuse_factorization=reuse_factorization,
+                           solver_has_factor=step.iterations > 0)
+        counters["uzawa_solves"] = counters.get("uzawa_solves", 0) + 1
+        counters["uzawa_iterations"] = counters.get("uzawa_iterations", 0) + res.iterations
+        if not res.converged:
+            break  # keep the last converged state; the bound check decides
+        step.x[:] = res.x
+        step.iterations += res.iterations
+        st = system.contact_state(step.x, step.dp_pa)
+    system.update_multipliers(step.x, step.dp_pa)
+    system.penalty_factor = 1.0
+    return st
 
 
 def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *, solver: str = "auto",
@@ -653,6 +683,7 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
     measures = MembraneMeasures(system, system.copies)
     states: list[ContactState] = []
     points: list = []
+    multipliers: list[np.ndarray] = []
     counters = {"uzawa_solves": 0, "uzawa_iterations": 0}
     prov = {"n_dofs": system.n_dofs, "n_free_dofs": system.n_free, "rtol": rtol,
             "contact": type(system.surface).__name__ if system.surface is not None else "none",
@@ -661,29 +692,11 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
             "ramp_fraction": system.ramp_fraction, **dict(provenance or {})}
 
     def record(step) -> None:
-        st = system.contact_state(step.x, step.dp_pa)
         last = (points[-1].dp_pa, points[-1].state) if points else None
-        h = system.surface.depth_m if system.surface is not None else 0.0
-        for k in range(max_uzawa):
-            # augmented Lagrangian at this load: λ ← p_c and re-solve while the penetration is
-            # above half the bound (the step's state is updated in place for the predictor)
-            if system.surface is None or st.penetration_max_m <= 0.5 * system.penetration_bound * h:
-                break
-            system.update_multipliers(step.x, step.dp_pa)
-            system.penalty_factor = min(uzawa_stiffening ** (k + 1), 100.0)
-            res = newton_solve(system, step.x, step.dp_pa, rtol=rtol, max_iterations=max_iterations,
-                               solver=lin, reuse_factorization=reuse_factorization,
-                               solver_has_factor=step.iterations > 0)
-            counters["uzawa_solves"] += 1
-            counters["uzawa_iterations"] += res.iterations
-            if not res.converged:
-                break  # keep the last converged state; the bound check below decides
-            step.x[:] = res.x
-            step.iterations += res.iterations
-            st = system.contact_state(step.x, step.dp_pa)
-        # λ ← p_c with the penalty it was solved with, then the next step starts soft again
-        system.update_multipliers(step.x, step.dp_pa)
-        system.penalty_factor = 1.0
+        st = _augment(system, step, lin, counters, rtol=rtol, max_iterations=max_iterations,
+                      reuse_factorization=reuse_factorization, max_uzawa=max_uzawa,
+                      uzawa_stiffening=uzawa_stiffening)
+        multipliers.append(system._lam.copy())
         try:
             check_penetration(system, st, step.dp_pa, None, last)
         except ContactFailure as failure:
@@ -711,13 +724,15 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
                                reuse_factorization=reuse_factorization, on_step=record)
     except _PenetrationExceeded as stop:
         failure = stop.failure
-        failure.partial_result = _build(system, points, states, "contact failure", None, prov, timings())
+        failure.partial_result = _build(system, points, states, "contact failure", None, prov, timings(),
+                                        multipliers=multipliers)
         raise failure from None
     except LoadStepDidNotConverge as exc:
-        exc.partial_result = _build(system, points, states, "did not converge", None, prov, timings())
+        exc.partial_result = _build(system, points, states, "did not converge", None, prov, timings(),
+                                    multipliers=multipliers)
         raise
     out = _build(system, points, states, path.stop_reason, path.limit_pressure_pa, prov,
-                 {**timings(), "cutbacks": float(path.cutbacks)}, lin)
+                 {**timings(), "cutbacks": float(path.cutbacks)}, lin, multipliers)
     if out is None:
         raise LoadStepDidNotConverge(targets[-1], points[-1].dp_pa, points[-1].state, [], path,
                                      "the path stopped before the first load step")
@@ -790,3 +805,105 @@ def _touch_root(system, lin, lo, x_lo, hi, x_hi, rtol, newton_rtol):
         if b - a <= rtol * b or abs(fc / slope) <= 0.5 * rtol * c:
             return c
     return 0.5 * (a + b)
+
+
+def solve_contact_at(system: ContactSystem, result: ContactSweep, index: int, dp_pa: float, *,
+                     x0: np.ndarray | None = None, lam0: np.ndarray | None = None, dp0_pa: float | None = None,
+                     solver=None, rtol: float = 1e-6, max_iterations: int = 30, max_cutbacks: int = 6,
+                     max_uzawa: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """The contact state at ``dp_pa`` on the sweep's path, solved like a step of
+    :func:`sweep_contact` (Newton with cutbacks, then the augmented-Lagrangian re-solves) from
+    the converged step ``index`` (its state and multipliers) or from ``x0``/``lam0`` at
+    ``dp0_pa``. Returns ``(x, λ)``; the system's multipliers are left at λ. Raises
+    :class:`fem.newton.LoadStepDidNotConverge` if the step does not converge."""
+    lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
+    if x0 is None:
+        x0, lam0, dp0_pa = result.sweep.points[index].state, result.multipliers[index], result.sweep.points[index].dp_pa
+    system._lam = np.array(lam0, dtype=float, copy=True)
+    counters: dict = {}
+
+    def aug(step) -> None:
+        _augment(system, step, lin, counters, rtol=rtol, max_iterations=max_iterations,
+                 reuse_factorization=True, max_uzawa=max_uzawa, uzawa_stiffening=1.0)
+
+    path = solve_load_path(system, [float(dp0_pa), float(dp_pa)], x0=np.array(x0, copy=True), solver=lin,
+                           rtol=rtol, max_iterations=max_iterations, predictor_order=0,
+                           max_cutbacks=max_cutbacks, reuse_factorization=True, on_step=aug)
+    last = path.steps[-1]
+    if abs(last.dp_pa - dp_pa) > 1e-9 * max(abs(dp_pa), 1.0):
+        raise LoadStepDidNotConverge(dp_pa, last.dp_pa, last.x, [], path,
+                                     f"the path stopped at {last.dp_pa:.6g} Pa before {dp_pa:.6g} Pa")
+    return last.x, system._lam.copy()
+
+
+@dataclass(frozen=True)
+class Transition:
+    """Where a measure of the contact state crosses its threshold on the path (Pa): ``dp_pa``
+    with the bracket ``[low_pa, high_pa]`` that holds it (``high_pa − low_pa`` ≤ the tolerance
+    asked for, or the regula-falsi estimate's own bound), and the number of trial solves."""
+
+    dp_pa: float
+    low_pa: float
+    high_pa: float
+    trials: int
+
+    @property
+    def half_width_pa(self) -> float:
+        return 0.5 * (self.high_pa - self.low_pa)
+
+
+def locate_transition(system: ContactSystem, result: ContactSweep, index: int, value, *,
+                      method: str = "bisection", tol_pa: float = 10.0, max_trials: int = 40,
+                      solver=None) -> Transition:
+    """The pressure in (p[index−1], p[index]] where ``value(x)`` first reaches 0 from below
+    (``value`` < 0 at step index−1, ≥ 0 at step index; it may be +inf), each trial a contact
+    solve of :func:`solve_contact_at` from the current lower end of the bracket (its state and
+    multipliers: the path is followed upward).
+
+    ``method = "bisection"``: halve the bracket until it is ≤ ``tol_pa`` (for a measure that
+    stays at its threshold past the root, e.g. −open area: the first load with no open area);
+    the estimate is the bracket's midpoint. ``"regula_falsi"``: Illinois regula falsi (Dahlquist
+    & Björck §6.2.3) on a measure that passes through 0 smoothly (e.g. ln R/R_open − ln ratio),
+    bisection while an end is infinite; stops when the bracket or the estimate's correction is
+    ≤ ``tol_pa``. The system's multipliers are restored afterwards.
+    """
+    if method not in ("bisection", "regula_falsi"):
+        raise ValueError(f"`method` = {method!r} is not one of ('bisection', 'regula_falsi')")
+    pts = result.sweep.points
+    if not 0 < index < len(pts):
+        raise ValueError(f"`index` = {index} is outside 1 … {len(pts) - 1}")
+    lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
+    saved = system._lam
+    a, xa, la = float(pts[index - 1].dp_pa), pts[index - 1].state, result.multipliers[index - 1]
+    b = float(pts[index].dp_pa)
+    fa, fb = float(value(xa)), float(value(pts[index].state))
+    if not (fa < 0.0 <= fb):
+        raise ValueError(f"the measure does not cross 0 between steps {index - 1} and {index} ({fa:g}, {fb:g})")
+    trials, side, c = 0, 0, 0.5 * (a + b)
+    try:
+        while trials < max_trials and b - a > tol_pa:
+            if method == "regula_falsi" and np.isfinite(fb):
+                c = b - fb * (b - a) / (fb - fa)
+                c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
+            else:
+                c = 0.5 * (a + b)
+            xc, lc = solve_contact_at(system, result, index, c, x0=xa, lam0=la, dp0_pa=a, solver=lin)
+            fc = float(value(xc))
+            trials += 1
+            slope = (fb - fa) / (b - a) if np.isfinite(fb) else None
+            if fc < 0.0:
+                a, fa, xa, la = c, fc, xc, lc
+                if method == "regula_falsi" and side < 0:
+                    fb *= 0.5
+                side = -1
+            else:
+                b, fb = c, fc
+                if method == "regula_falsi" and side > 0:
+                    fa *= 0.5
+                side = 1
+            if method == "regula_falsi" and slope is not None and np.isfinite(fc) and slope > 0 \
+                    and abs(fc / slope) <= 0.5 * tol_pa:
+                return Transition(c, a, b, trials)
+    finally:
+        system._lam = saved
+    return Transition(0.5 * (a + b) if method == "bisection" else c, a, b, trials)

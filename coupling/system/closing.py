@@ -16,10 +16,15 @@ integral for the undeformed section, computed by the same solver, so R/R_open = 
 Closing pressures (``closing.csv``), ΔP = P2 − P_l (the paper's Pa − Pl):
 
 - ``touch``: first contact (the FEM's bisection, :func:`fem.contact.touch_pressure`);
-- ``seal``: the first load step whose narrowest station has no open area; a rectangular channel
-  does not seal (its corners stay open): the leak area at the largest load is reported instead;
-- ``hydraulic``: R_liquid / R_open reaches ``closed_ratio`` (log R interpolated linearly in ΔP
-  between steps; a sealed step has R = ∞).
+- ``seal``: the first pressure whose narrowest station has no open area (≤ the contact
+  tolerance's sliver, :meth:`ChannelSpec.seal_area_m2`), located between the
+  last open and the first sealed load step by bisection (:func:`coupling.valve_closing.locate_closing`;
+  without it, the first sealed step: an upper bound); a rectangular channel does not seal (its
+  corners stay open): the leak area at the largest load is reported instead;
+- ``hydraulic``: R_liquid / R_open reaches ``closed_ratio``, located by regula falsi on
+  ln(R/R_open) between the steps that bracket it (without it, log R interpolated linearly in ΔP
+  between steps, which depends on the step: R rises ~200× in one 2.5 kPa step; a sealed step
+  has R = ∞).
 
 Times. With the quasi-static membrane, the liquid resistance is a monotone function of the
 chamber pressure P2, so the valve is closed exactly while P2 ≥ P2_close = P_l + ΔP_hydraulic:
@@ -63,6 +68,14 @@ class ChannelSpec:
         """Reference lateral samples 0 … w/2 (the symmetry plane to the side wall)."""
         return np.linspace(0.0, 0.5 * self.width_m, self.n_lateral)
 
+    def seal_area_m2(self, penetration_bound: float = 5e-3) -> float:
+        """The open area below which a station counts as sealed [m²]: a sliver as thick as the
+        contact's largest allowed penetration (``penetration_bound`` × depth, :mod:`fem.contact`)
+        across one lateral sample interval, both halves of the section. A gap thinner than the
+        penetration bound is not resolved by the contact (the last pocket of a closing channel
+        flickers at that level: 1e-3 µm² reappearing after a sealed step)."""
+        return 2.0 * penetration_bound * self.depth_m * 0.5 * self.width_m / (self.n_lateral - 1)
+
     def ceiling_m(self, lateral_m: np.ndarray) -> np.ndarray:
         return ceiling_profile(lateral_m, self.width_m, self.depth_m, self.profile, base_m=self.top_m)
 
@@ -102,12 +115,18 @@ class ClosingPressures:
 
 def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_m2: np.ndarray | None,
                       r_open: float | None, closed_ratio: float, touch_pa: float | None,
-                      liquid_pressure_pa: float, profile: str | None) -> ClosingPressures:
+                      liquid_pressure_pa: float, profile: str | None, *, seal=None,
+                      hydraulic=None, seal_area_m2: float = 0.0) -> ClosingPressures:
     """The three closing definitions from the curve's columns (gas pressures ``dp_pa``, P2).
 
     Reported as ΔP = P2 − P_l. ``r_liquid``/``open_area_m2`` are ``None`` for a plane (no
-    channel): then only ``touch`` is defined.
+    channel): then only ``touch`` is defined. ``seal``/``hydraulic``: ``(P2, (low, high))`` of
+    the pressure located between the steps (:func:`coupling.valve_closing.locate_closing`);
+    without them the seal is the first sealed step (an upper bound) and the hydraulic pressure
+    log-interpolated between the steps. A station counts as sealed when its open area is ≤
+    ``seal_area_m2`` (:meth:`ChannelSpec.seal_area_m2`).
     """
+    located_seal, located_hydraulic = seal, hydraulic
     p = np.asarray(dp_pa, dtype=float)
     notes: dict = {}
     touch = None if touch_pa is None else float(touch_pa) - liquid_pressure_pa
@@ -118,8 +137,12 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
         return ClosingPressures(touch, None, None, None, notes)
     area = np.asarray(open_area_m2, dtype=float)
     seal = leak = None
-    closed = np.flatnonzero(area <= 0.0)
-    if closed.size:
+    closed = np.flatnonzero(area <= seal_area_m2)
+    if closed.size and located_seal is not None:
+        seal, (lo, hi) = float(located_seal[0]) - liquid_pressure_pa, located_seal[1]
+        notes["seal"] = (f"open area ≤ {seal_area_m2 * 1e12:.3g} µm² (the contact tolerance), located between the "
+                         f"load steps by bisection: in P2 = {lo / 1e3:.5g} … {hi / 1e3:.5g} kPa")
+    elif closed.size:
         i = int(closed[0])
         seal = float(p[i]) - liquid_pressure_pa
         if i > 0:
@@ -132,7 +155,12 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     ratio = np.asarray(r_liquid, dtype=float) / float(r_open)
     hyd = None
     above = np.flatnonzero(ratio >= closed_ratio)
-    if above.size:
+    if above.size and located_hydraulic is not None:
+        hyd, (lo, hi) = float(located_hydraulic[0]), located_hydraulic[1]
+        notes["hydraulic"] = (f"located between the load steps (regula falsi on ln R/R_open): within "
+                              f"P2 = {lo / 1e3:.5g} … {hi / 1e3:.5g} kPa")
+        hyd -= liquid_pressure_pa
+    elif above.size:
         i = int(above[0])
         if i == 0:
             hyd = float(p[0])
