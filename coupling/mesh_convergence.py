@@ -3,7 +3,9 @@
 Each level is the main job's membrane stage (:func:`coupling.pipeline.membrane_stage`, so every
 curve is cached); the GCI bands of the levels (Roache 1998; Celik et al. 2008; computed by
 :mod:`fem.convergence`) are stored beside the cache (:mod:`coupling.files.gci`), so that a later
-``pneumact run`` of one of these levels reports its discretisation error.
+``pneumact run`` of one of these levels reports its discretisation error. With a liquid side the
+closing pressures of every level get their GCI too (:func:`closing_estimates`; closing.csv's
+``GCI [%]`` column).
 """
 
 from __future__ import annotations
@@ -19,7 +21,43 @@ from coupling.files.membrane import write_convergence_csv
 from coupling.options import RunOptions
 from coupling.pipeline import membrane_stage
 from coupling.plots.membrane import plot_convergence
-from fem.convergence import cheapest_level, study_from_values
+from coupling.valve_closing import closing_of
+from fem.convergence import cheapest_level, study_from_values, three_grid_estimate
+
+
+def closing_estimates(design: Design, levels, h_rep_m, curves) -> dict:
+    """The three-grid estimates of the closing pressures (touch, seal, hydraulic; ΔP = P2 − P_l,
+    :func:`coupling.valve_closing.closing_of`) of a design with a liquid side, as
+    ``{level: {definition: {"dp_pa", "gci", "order", "kind", "source"}}}``: like the δmax bands
+    (:func:`fem.convergence.level_gci`), a level that is the medium grid of a triple gets its
+    medium-grid GCI, the finest level the fine-grid GCI of the triple ending at it. A definition
+    not reached at every level of a triple gets no band. Empty without a liquid side."""
+    if design.liquid.kind == "none":
+        return {}
+    values = {}
+    for v in levels:
+        c = closing_of(with_changes(design, "fem", level=v), curves[v])
+        values[v] = {"touch": c.touch_pa, "seal": c.seal_pa, "hydraulic": c.hydraulic_pa}
+    h = list(h_rep_m)
+    out: dict = {}
+    for i in range(2, len(levels)):
+        trio = levels[i - 2: i + 1]
+        est_of = {}
+        for name in ("touch", "seal", "hydraulic"):
+            vals = [values[v][name] for v in trio]
+            if any(x is None for x in vals):
+                continue
+            est_of[name] = three_grid_estimate(vals[2], vals[1], vals[0], h[i - 1] / h[i], h[i - 2] / h[i - 1])
+        src = "-".join(str(v) for v in trio)
+        for level, which, label in ((trio[1], "gci_medium", f"medium grid of levels {src}"),
+                                    (trio[2], "gci", f"fine grid of levels {src}")):
+            if which == "gci" and i != len(levels) - 1:
+                continue  # a level inside the family takes its medium-grid band
+            for name, e in est_of.items():
+                out.setdefault(level, {})[name] = {
+                    "dp_pa": float(values[level][name]), "gci": float(getattr(e, which)),
+                    "order": float(e.order), "kind": str(e.kind), "source": label}
+    return out
 
 
 def convergence_stage(design: Design, levels, out_dir: Path | None, options: RunOptions = RunOptions(), *,
@@ -56,8 +94,9 @@ def convergence_stage(design: Design, levels, out_dir: Path | None, options: Run
     best, reason = (None, f"ΔP = {dp_pa / 1e3:g} kPa is not reached by every level")
     if np.any(np.abs(dp_common - dp_pa) < 1e-6):
         best, reason = cheapest_level(result, dp_pa=dp_pa, tolerance=tolerance)
+    closing = closing_estimates(design, levels, [stats[v]["h_rep_m"] for v in levels], curves)
     if options.cache_dir is not None:
-        save_gci(options.cache_dir, gci_key(design), result, cheapest_level=best, reason=reason)
+        save_gci(options.cache_dir, gci_key(design), result, cheapest_level=best, reason=reason, closing=closing)
     paths = {}
     if out_dir is not None:
         paths["convergence_csv"] = write_convergence_csv(out_dir / "convergence.csv", result)

@@ -37,7 +37,7 @@ from coupling.design import Design, design_toml
 from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text, remove_stale_temporaries
 from coupling.files.cache import (CacheError, curve_cache_path, load_entry, parse_curve, parse_png, parse_state_vtu,
                                   read_entry, remove_entry, save_curve)
-from coupling.files.gci import load_gci
+from coupling.files.gci import closing_gci, load_gci
 from coupling.files.membrane import write_membrane_outputs
 from coupling.files.response import RESPONSE_CSV, write_response_csv, write_response_outputs
 from coupling.files.tables import write_csv
@@ -396,19 +396,23 @@ def _valve_time_columns(study, rows: list[dict]) -> dict:
                                else None for c in study.cases])}
 
 
-def closing_stage(design: Design, out_dir: Path, curve, study, options: RunOptions = RunOptions()) -> tuple[dict, str]:
-    """closing.csv (touch / seal / hydraulic closing pressures), valve_times.csv and response.csv
+def closing_stage(design: Design, out_dir: Path, curve, study, options: RunOptions = RunOptions(),
+                  gci: dict | None = None) -> tuple[dict, str]:
+    """closing.csv (touch / seal / hydraulic closing pressures, with their GCI from the level's
+    stored band ``gci`` of a ``pneumact converge`` study), valve_times.csv and response.csv
     with t_close / t_open per opening and supply, of a design with a liquid side; returns the
     paths and the summary's "Valve closing" section."""
     closing = closing_of(design, curve)
     rows = valve_times(design, closing, study)
-    paths = {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa),
+    bands = {name: closing_gci(gci, name) for name in ("touch", "seal", "hydraulic")}
+    bands = {k: v for k, v in bands.items() if v is not None}
+    paths = {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa, bands),
              "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows),
              "response_csv": write_response_csv(study, out_dir / RESPONSE_CSV, _valve_time_columns(study, rows))}
     if options.figures:
         paths.update(closing_figures(curve, closing, out_dir, liquid_pressure_pa=design.liquid.pressure_pa,
                                      closed_ratio=design.liquid.closed_ratio))
-    return paths, closing_section(design, curve, closing, rows)
+    return paths, closing_section(design, curve, closing, rows, bands if gci is not None else None)
 
 
 def band_stage(design: Design, out_dir: Path | None, curve: MembraneCurve, valve: ValveStage,
@@ -524,7 +528,8 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
         res.paths.update(paths)
         sections: tuple[str, ...] = ()
         if design.liquid.kind != "none" and curve is not None:
-            paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response, options))
+            paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response, options,
+                                                                    res.gci))
             res.paths.update(paths)
             sections = (section,)
         band = modulus_band(design.material)

@@ -237,8 +237,10 @@ def _kpa(x) -> str:
     return "—" if x is None else f"{x / 1e3:.4g} kPa"
 
 
-def closing_section(design: Design, curve, closing: ClosingPressures, rows: list[dict]) -> str:
-    """The "Valve closing" section of summary.md (Markdown)."""
+def closing_section(design: Design, curve, closing: ClosingPressures, rows: list[dict],
+                    gci: dict | None = None) -> str:
+    """The "Valve closing" section of summary.md (Markdown); ``gci``: ``{definition: GCI}`` of
+    this level from a convergence study (``None``: no study)."""
     side = liquid_side_of(design)
     d = curve.diagnostics
     lines = ["## Valve closing", "",
@@ -246,9 +248,11 @@ def closing_section(design: Design, curve, closing: ClosingPressures, rows: list
                                             f"{side.direction}" if side.kind == "channel" else "")
              + f", depth {side.depth_m * 1e6:.4g} µm, Pl = {side.pressure_pa / 1e3:.4g} kPa; support "
              f"{design.membrane.support}; mesh level {design.fem.level}. ΔP = P2 − Pl.", "",
-             "| definition | ΔP | note |", "|---|---|---|"]
+             "| definition | ΔP | GCI | note |", "|---|---|---|---|"]
     for name, v in (("touch", closing.touch_pa), ("seal", closing.seal_pa), ("hydraulic", closing.hydraulic_pa)):
-        lines.append(f"| {name} | {_kpa(v)} | {closing.notes.get(name, '')} |")
+        g = (gci or {}).get(name)
+        gtxt = "—" if v is None or g is None else ("not monotone" if not math.isfinite(g) else f"{100 * g:.2g} %")
+        lines.append(f"| {name} | {_kpa(v)} | {gtxt} | {closing.notes.get(name, '')} |")
     if closing.leak_area_m2 is not None:
         text = (f"The valve does not seal: leak area at the largest load (P2 = {curve.dp_max_pa / 1e3:.4g} kPa) "
                 f"{closing.leak_area_m2 * 1e12:.4g} µm² (open area at the narrowest station)")
@@ -263,8 +267,9 @@ def closing_section(design: Design, curve, closing: ClosingPressures, rows: list
         lines += ["", text + "."]
     pen = float(max(d["penetration_max_m"])) if "penetration_max_m" in d else 0.0
     lines += ["", f"Largest penetration of the ceiling over the sweep: {pen * 1e6:.3g} µm "
-                  f"({100 * pen / side.depth_m:.2g} % of the depth; bound 0.5 %). No GCI of the closing "
-                  "pressures yet (no convergence study with contact)."]
+                  f"({100 * pen / side.depth_m:.2g} % of the depth; bound 0.5 %). "
+                  + ("GCI of the closing pressures from `pneumact converge` (Celik et al. 2008)." if gci is not None
+                     else "No GCI of the closing pressures: run `pneumact converge` on this design.")]
     if rows:
         lines += ["", "| opening | P1 | t_close | t_open | note |", "|---|---|---|---|---|"]
         for r in rows:

@@ -3,7 +3,8 @@ times to close and to reopen), issue 11. Writers only: these tables are results,
 
 closing.csv: one row per definition (``touch``, ``seal``, ``hydraulic``; see
 :mod:`coupling.system.closing`), columns ``definition``, ``dP [kPa]`` (ΔP = P2 − P_l, empty when
-not reached), ``P2 [kPa]``, ``leak_area [µm²]`` (the seal row of a channel that does not seal:
+not reached), ``P2 [kPa]``, ``GCI [%]`` (of that closing pressure at this mesh level, from a
+``pneumact converge`` study; empty without one), ``leak_area [µm²]`` (the seal row of a channel that does not seal:
 the open area at the largest load), ``note``.
 
 valve_times.csv: ``opening [-]``, ``P1 [kPa]``, ``t_close [ms]``, ``t_open [ms]``, ``note``
@@ -38,15 +39,22 @@ def _write(path: Path, header: list[str], rows: list[list[str]], comment: str) -
     return Path(path)
 
 
-def write_closing_csv(path, closing, liquid_pressure_pa: float) -> Path:
-    """Write the :class:`coupling.system.closing.ClosingPressures` as ``closing.csv``."""
+def write_closing_csv(path, closing, liquid_pressure_pa: float, gci: dict | None = None) -> Path:
+    """Write the :class:`coupling.system.closing.ClosingPressures` as ``closing.csv``; ``gci``:
+    ``{definition: GCI as a fraction}`` from a convergence study (``GCI [%]`` empty without one,
+    or where that definition has no band)."""
     rows = []
+    gci = gci or {}
     for name, value in (("touch", closing.touch_pa), ("seal", closing.seal_pa), ("hydraulic", closing.hydraulic_pa)):
         leak = closing.leak_area_m2 if name == "seal" else None
         p2 = None if value is None else value + liquid_pressure_pa
-        rows.append([name, _num(value, 1e3), _num(p2, 1e3), _num(leak, 1e-12), closing.notes.get(name, "")])
-    return _write(Path(path), ["definition", "dP [kPa]", "P2 [kPa]", "leak_area [µm²]", "note"], rows,
-                  f"pneumact valve closing pressures, dP = P2 - Pl with Pl = {liquid_pressure_pa / 1e3:g} kPa")
+        g = gci.get(name)
+        rows.append([name, _num(value, 1e3), _num(p2, 1e3), _num(None if value is None else g, 1e-2), _num(leak, 1e-12),
+                     closing.notes.get(name, "")])
+    note = ("GCI from `pneumact converge`" if gci else
+            "no GCI: run `pneumact converge` on this design (it stores the GCI of the closing pressures of each level)")
+    return _write(Path(path), ["definition", "dP [kPa]", "P2 [kPa]", "GCI [%]", "leak_area [µm²]", "note"], rows,
+                  f"pneumact valve closing pressures, dP = P2 - Pl with Pl = {liquid_pressure_pa / 1e3:g} kPa; {note}")
 
 
 def write_valve_times_csv(path, rows: list[dict]) -> Path:

@@ -69,12 +69,30 @@ def gci_summary(result, dp_list=GCI_PRESSURES_PA) -> dict:
     return out
 
 
-def save_gci(cache_dir: str | Path, key: str, result, *, cheapest_level, reason: str) -> Path:
-    """Store the GCI bands of a convergence study of the membrane ``key`` (atomically)."""
+def save_gci(cache_dir: str | Path, key: str, result, *, cheapest_level, reason: str,
+             closing: dict | None = None) -> Path:
+    """Store the GCI bands of a convergence study of the membrane ``key`` (atomically); with
+    ``closing`` (:func:`coupling.mesh_convergence.closing_estimates`) each level's band gains
+    ``closing``: ``{definition: {dp_pa, gci, order, kind, source}}``."""
     if not gci_path(cache_dir, key).is_file():
         remove_entry(gci_path(cache_dir, key))  # a folder in its place
-    return atomic_write_json(gci_path(cache_dir, key), {"reason": reason, "cheapest_level": cheapest_level,
-                                                         **gci_summary(result)})
+    table = {"reason": reason, "cheapest_level": cheapest_level, **gci_summary(result)}
+    for level, rows in (closing or {}).items():
+        band = table["by_level"].get(str(level))
+        if band is not None:
+            band["closing"] = {name: {k: (v if isinstance(v, str) else float(v)) for k, v in row.items()}
+                               for name, row in rows.items()}
+    return atomic_write_json(gci_path(cache_dir, key), table)
+
+
+def closing_gci(band: dict | None, definition: str) -> float | None:
+    """The GCI (a fraction) of a closing pressure (``touch``, ``seal``, ``hydraulic``) in a
+    stored level band (:func:`load_gci`), or ``None`` (no study, or not reached at every level
+    of its triple); NaN where the triple does not converge monotonically."""
+    row = ((band or {}).get("closing") or {}).get(definition)
+    if not isinstance(row, dict) or not _is_num(row.get("gci")):
+        return None
+    return float(row["gci"])
 
 
 def _is_num(v) -> bool:

@@ -43,8 +43,8 @@ def test_liquid_example_runs_coarse(path, tmp_path):
     area = tables.column_si(m, "open_area", allowed_units=("µm²",))
     assert area[0] > 0 and area[-1] < area[0]
     if design.liquid.profile == "rectangular":  # never seals: the leak area at the largest load
-        assert rows["seal"][1] == "" and float(rows["seal"][3]) > 0
-        assert float(rows["seal"][3]) == pytest.approx(area[-1] * 1e12, rel=1e-5)
+        assert rows["seal"][1] == "" and float(rows["seal"][4]) > 0
+        assert float(rows["seal"][4]) == pytest.approx(area[-1] * 1e12, rel=1e-5)
         assert "does not seal" in (out / "summary.md").read_text(encoding="utf-8")
     else:  # the rounded channel closes: R/R_open rises by orders of magnitude past the touch
         r = tables.column_si(m, "R_liquid", allowed_units=("Pa·s/m³",))

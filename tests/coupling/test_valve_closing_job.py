@@ -29,7 +29,7 @@ def test_contact_columns_and_closing_table(run_dir):
     assert area[0] == 0 and area[-1] > 0 and np.all(pen <= 5e-3 * 8e-6)
     assert pc[-1] > 2e3  # the ceiling carries at least the liquid pressure where it touches
     text = (run_dir / "closing.csv").read_text(encoding="utf-8")
-    assert "definition,dP [kPa],P2 [kPa],leak_area [µm²],note" in text
+    assert "definition,dP [kPa],P2 [kPa],GCI [%],leak_area [µm²],note" in text
     touch = [line for line in text.splitlines() if line.startswith("touch,")][0].split(",")
     assert float(touch[2]) - float(touch[1]) == pytest.approx(2.0)  # P2 − dP = Pl
     r = tables.read_csv(run_dir / "response.csv")
