@@ -125,7 +125,9 @@ class Actuator:
     ``law`` is a :class:`coupling.system.compliance.MembraneLaw`; ``chamber_volume_m3`` the gas
     chamber under the membrane (la·wa·ha + dead volume of its design); ``closing_pressure_pa``
     the chamber gauge pressure at which the valve counts as closed (``None``: the network's
-    ``close_fraction`` of the supply), ``opening_pressure_pa`` likewise for open.
+    ``close_fraction`` of the supply), ``opening_pressure_pa`` likewise for open;
+    ``closing_source``/``opening_source`` say where they came from (the actuator's key, or the
+    valve design's computed closing, :func:`coupling.network.model.design_closing_level`).
     """
 
     name: str
@@ -137,3 +139,5 @@ class Actuator:
     closing_pressure_pa: float | None = None
     opening_pressure_pa: float | None = None
     meta: dict = field(default_factory=dict)
+    closing_source: str = "closing_pressure_kpa"  # where closing_pressure_pa came from
+    opening_source: str = "opening_pressure_kpa"

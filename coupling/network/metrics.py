@@ -10,10 +10,11 @@ P_s = P(t_command):
 - ``T63``/``t97``: first crossing of P_s + f (P_target − P_s), f = 1 − e^(−1) and 1 − e^(−3.5)
   (the definitions of :mod:`coupling.response`), measured from the **command** (so they include
   the switching delay);
-- ``t_close`` (close events): first time P ≥ the actuator's closing pressure, which until the
-  valve-closing model (issue 11) lands is the network's ``close_fraction`` × P1 unless the
-  actuator gives ``closing_pressure_kpa``; ``t_open`` (open events): first time P ≤ the
-  opening pressure (``open_fraction`` × P1 by default);
+- ``t_close`` (close events): first time P ≥ the actuator's closing pressure: its
+  ``closing_pressure_kpa``, else its valve design's computed closing when the design has a
+  liquid side (:func:`coupling.network.model.design_closing_level`), else the network's
+  ``close_fraction`` × P1; ``t_open`` (open events): first time P ≤ the opening pressure
+  (likewise, ``open_fraction`` × P1 by default); the note names the source;
 - ``p_reached``: the highest (close) or lowest (open) P in the window.
 
 The last window of a periodic schedule that the end of the run cuts short (the next command
@@ -159,14 +160,14 @@ def _event(net, sol, node, act, e, tc, t_next, k, state, truncated=False) -> dic
     out["t_close_s"] = out["t_open_s"] = None
     if state:
         p_close = act.closing_pressure_pa if act.closing_pressure_pa is not None else net.close_fraction * p1
-        src = "closing_pressure_kpa" if act.closing_pressure_pa is not None else f"{net.close_fraction:g} × supply"
+        src = act.closing_source if act.closing_pressure_pa is not None else f"{net.close_fraction:g} × supply"
         t = _crossing(sol, node, tc, t_next, p_close, True, ts, ps)
         out["t_close_s"] = None if t is None else t - tc
         notes.append(f"closed at P ≥ {p_close / 1e3:.4g} kPa ({src})" + ("" if t is not None else ": not reached"))
         out["p_reached_pa"] = float(ps.max())
     else:
         p_open = act.opening_pressure_pa if act.opening_pressure_pa is not None else net.open_fraction * p1
-        src = "opening_pressure_kpa" if act.opening_pressure_pa is not None else f"{net.open_fraction:g} × supply"
+        src = act.opening_source if act.opening_pressure_pa is not None else f"{net.open_fraction:g} × supply"
         t = _crossing(sol, node, tc, t_next, p_open, False, ts, ps)
         out["t_open_s"] = None if t is None else t - tc
         notes.append(f"open at P ≤ {p_open / 1e3:.4g} kPa ({src})" + ("" if t is not None else ": not reached"))

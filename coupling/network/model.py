@@ -22,6 +22,7 @@ from cfd_surrogate.iso6358 import Iso6358Valve
 from coupling.build import membrane_law_of
 from coupling.options import RunOptions
 from coupling.pipeline import membrane_stage
+from coupling.valve_closing import closing_of
 
 from .assembly import assemble
 from .elements import Actuator, Line, Solenoid, Supply, Vent
@@ -130,6 +131,42 @@ def _law_for(design, override: str, level: int, options: RunOptions, curves: dic
     return design, curves[lkey]
 
 
+def design_closing_level(design, curve) -> tuple[float | None, str]:
+    """The chamber gauge pressure P2 at which a valve design with a liquid side is closed, from
+    its own FEM curve with contact: P_l + ΔP_hydraulic (R_liquid/R_open ≥ closed_ratio) for a
+    channel, P_l + ΔP_touch over a plane (a seat closes at contact), as in the valve job's
+    t_close (:func:`coupling.valve_closing.valve_times`); ``(None, why)`` where it does not
+    close within the FEM range. The second item names the source for the output."""
+    closing = closing_of(design, curve)
+    side = design.liquid
+    name, value = ("hydraulic", closing.hydraulic_pa) if side.kind == "channel" else ("touch", closing.touch_pa)
+    if value is None:
+        return None, (f"design {design.name!r} does not close within its FEM range ({name} closing not reached)")
+    level = side.pressure_pa + value
+    return level, (f"design {design.name!r}: {name} closing ΔP = {value / 1e3:.4g} kPa + Pl "
+                   f"{side.pressure_pa / 1e3:.4g} kPa, FEM level {design.fem.level}")
+
+
+def _closing_thresholds(t: dict, design, options: RunOptions, curves: dict):
+    """(closing P, source, opening P, source) of an actuator: its own keys first, else, for a
+    valve design with a liquid side, the design's computed closing (:func:`design_closing_level`;
+    the valve reopens when P2 falls back below it), else ``None`` (the network's fractions)."""
+    closing = t["closing_pressure_kpa"] or None
+    opening = t["opening_pressure_kpa"] or None
+    csrc, osrc = "closing_pressure_kpa", "opening_pressure_kpa"
+    if design.liquid.kind != "none" and (closing is None or opening is None):
+        key = design.fem_key()
+        if key not in curves:
+            curves[key] = membrane_stage(design, None, options).curve
+        level, src = design_closing_level(design, curves[key])
+        if level is not None:
+            if closing is None:
+                closing, csrc = level, src
+            if opening is None:
+                opening, osrc = level, src
+    return closing, csrc, opening, osrc
+
+
 def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path | None = None,
                          options: RunOptions = RunOptions(), law_override: str | None = None) -> Network:
     """A :class:`Network` from parsed TOML (validated by :func:`coupling.network.spec.parse_network`).
@@ -180,11 +217,12 @@ def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path 
     for t in s["actuator"]:
         design, law = _law_for(t["design_obj"], law_override or t["membrane_law"], t["level"], options, curves)
         ch = design.chamber
+        closing, csrc, opening, osrc = _closing_thresholds(t, design, options, curves)
         acts.append(Actuator(t["name"], t["channel"], t["position_um"], law,
                              ch.length_m * ch.width_m * ch.height_m + ch.dead_volume_m3, design_name=design.name,
-                             closing_pressure_pa=t["closing_pressure_kpa"] or None,
-                             opening_pressure_pa=t["opening_pressure_kpa"] or None,
-                             meta={"membrane_law": design.system.membrane_law, "level": design.fem.level}))
+                             closing_pressure_pa=closing, opening_pressure_pa=opening,
+                             meta={"membrane_law": design.system.membrane_law, "level": design.fem.level},
+                             closing_source=csrc, opening_source=osrc))
     try:
         net = Network(nw["name"] or "network", gas, nw["gas_model"], nw["p_atm_kpa"], supplies, vents, tuple(sols),
                        tuple(lines), tuple(acts), accuracy=nw["accuracy"], close_fraction=nw["close_fraction"],
