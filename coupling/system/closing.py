@@ -132,6 +132,10 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     touch = None if touch_pa is None else float(touch_pa) - liquid_pressure_pa
     if touch is None:
         notes["touch"] = f"no contact up to P2 = {p[-1] / 1e3:.4g} kPa"
+    elif profile == "rounded":
+        notes["touch"] = ("first contact at the side-wall corner, where the rounded ceiling meets the bonded face "
+                          "with no gap: a mesh artefact that falls like h^1/2 with the mesh (the membrane rises "
+                          "like √ρ from the bond edge); use seal or hydraulic")
     if r_liquid is None:
         notes["seal"] = notes["hydraulic"] = "defined for a channel only"
         return ClosingPressures(touch, None, None, None, notes)
