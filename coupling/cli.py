@@ -25,7 +25,7 @@ from coupling.design import Design, design_toml, load_design, preset, safe_name
 from coupling.files._atomic import atomic_write_text, remove_stale_temporaries
 from coupling.files.gci import gci_summary
 from coupling.files.material_fit import read_material_data, write_material_toml
-from coupling.mesh_convergence import convergence_stage
+from coupling.mesh_convergence import closing_estimates, convergence_stage
 from coupling.network import load_network, template_text
 from coupling.network.job import run_network
 from coupling.options import RunOptions
@@ -299,6 +299,10 @@ def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_ca
                 click.echo(f"  {row['dp_pa'] / 1e3:>4g} kPa: δmax = {row['delta_max_m'] * 1e6:.4g} µm "
                            f"(GCI {100 * row['gci_delta']:.2g} %, p = {row['p_delta']:.2f}), "
                            f"V = {row['volume_m3'] * 1e12:.4g} nL (GCI {100 * row['gci_volume']:.2g} %)")
+        for level, rows in closing_estimates(design, result.levels, result.h_rep_m, result.curves).items():
+            click.echo(f"level {level} closing (ΔP = P2 − Pl): " + "; ".join(
+                f"{name} {row['dp_pa'] / 1e3:.4g} kPa (GCI {100 * row['gci']:.2g} %, p = {row['order']:.2f}, "
+                f"{row['kind']})" for name, row in rows.items()))
         click.echo(reason)
     report(quiet, paths.values())
 
