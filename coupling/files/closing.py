@@ -49,8 +49,11 @@ def write_closing_csv(path, closing, liquid_pressure_pa: float, gci: dict | None
         leak = closing.leak_area_m2 if name == "seal" else None
         p2 = None if value is None else value + liquid_pressure_pa
         g = gci.get(name)
+        note = closing.notes.get(name, "")
+        if value is not None and g is not None and not math.isfinite(g):
+            note = "; ".join(x for x in (note, "no GCI: the levels of the study do not converge monotonically") if x)
         rows.append([name, _num(value, 1e3), _num(p2, 1e3), _num(None if value is None else g, 1e-2), _num(leak, 1e-12),
-                     closing.notes.get(name, "")])
+                     note])
     note = ("GCI from `pneumact converge`" if gci else
             "no GCI: run `pneumact converge` on this design (it stores the GCI of the closing pressures of each level)")
     return _write(Path(path), ["definition", "dP [kPa]", "P2 [kPa]", "GCI [%]", "leak_area [µm²]", "note"], rows,

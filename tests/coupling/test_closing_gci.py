@@ -58,6 +58,8 @@ def test_closing_csv_carries_the_gci(tmp_path):
     assert text[1] == "definition,dP [kPa],P2 [kPa],GCI [%],leak_area [µm²],note"
     rows = {r.split(",")[0]: r.split(",") for r in text[2:]}
     assert rows["touch"][3] == "1.23" and rows["seal"][3] == "" and rows["hydraulic"][3] == ""
+    text = write_closing_csv(tmp_path / "c2.csv", c, 0.0, {"seal": float("nan")}).read_text(encoding="utf-8")
+    assert "do not converge monotonically" in text.splitlines()[3]  # the seal row
 
 
 def test_the_store_keeps_the_closing_bands(tmp_path):
