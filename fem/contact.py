@@ -72,7 +72,8 @@ from fem.newton import LoadStepDidNotConverge, newton_solve, solve_load_path
 from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
 
 __all__ = ["Plane", "ChannelCeiling", "ContactSystem", "ContactFailure", "ContactState",
-           "ContactSweep", "check_penetration", "sweep_contact", "touch_pressure"]
+           "ContactSweep", "Transition", "check_penetration", "locate_transition", "solve_contact_at",
+           "sweep_contact", "touch_pressure"]
 
 _PROFILES = ("rectangular", "rounded")
 
@@ -141,8 +142,8 @@ class ChannelCeiling:
 class ContactState:
     """Contact measures of one state (full membrane; SI).
 
-    ``contact_area_m2``: reference area of the top face in contact (quadrature weights of the
-    penetrating points × 4 quarters); ``contact_pressure_max_pa``: largest ε d + P_l over the
+    ``contact_area_m2``: reference area of the top face in contact, g ≤ 0, with sub-facet
+    resolution (:meth:`ContactTerm.contact_area`; × 4 quarters); ``contact_pressure_max_pa``: largest ε d + P_l over the
     contacting points (0 without contact); ``penetration_max_m``: largest d; ``contact_force_n``:
     total ∫ ε d dA₀ (full membrane).
     """
@@ -151,6 +152,35 @@ class ContactState:
     contact_pressure_max_pa: float
     penetration_max_m: float
     contact_force_n: float
+
+
+def _facet_lattice(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Points (i/n, j/n), i + j ≤ n, of the reference triangle ``(2, m)`` and the vertex
+    indices ``(n², 3)`` of its n² sub-triangles."""
+    idx = {}
+    pts = []
+    for j in range(n + 1):
+        for i in range(n + 1 - j):
+            idx[i, j] = len(pts)
+            pts.append((i / n, j / n))
+    tris = []
+    for j in range(n):
+        for i in range(n - j):
+            tris.append((idx[i, j], idx[i + 1, j], idx[i, j + 1]))
+            if i + j < n - 1:
+                tris.append((idx[i + 1, j], idx[i + 1, j + 1], idx[i, j + 1]))
+    return np.array(pts, dtype=float).T.copy(), np.array(tris, dtype=np.int64)
+
+
+def _negative_fraction(g: np.ndarray) -> np.ndarray:
+    """Area fraction of each triangle where the linear interpolant of its vertex values
+    ``g[..., 3]`` is ≤ 0 (exact: the zero line cuts off a similar triangle at one vertex)."""
+    g = np.sort(g, axis=-1)
+    a, b, c = g[..., 0], g[..., 1], g[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        one = np.where(a < 0.0, a * a / ((a - b) * (a - c)), 0.0)  # only the smallest ≤ 0
+        two = np.where(c > 0.0, 1.0 - c * c / ((c - a) * (c - b)), 1.0)  # only the largest > 0
+    return np.where(c <= 0.0, 1.0, np.where(a > 0.0, 0.0, np.where(b <= 0.0, two, one)))
 
 
 class ContactFailure(LoadStepDidNotConverge):
@@ -168,7 +198,7 @@ class ContactTerm:
 
     def __init__(self, *, surface=None, liquid_pressure_pa: float = 0.0, penetration_target: float = 1e-2,
                  penetration_bound: float = 5e-3, ramp_fraction: float | None = 1e-3,
-                 symmetry_copies: int = 4) -> None:
+                 symmetry_copies: int = 4, area_subdivisions: int = 4) -> None:
         pl = float(liquid_pressure_pa)
         if not (np.isfinite(pl) and pl >= 0.0):
             raise ValueError(f"`liquid_pressure_pa` = {liquid_pressure_pa!r} is outside the allowed range ≥ 0 Pa")
@@ -186,6 +216,9 @@ class ContactTerm:
         self.penetration_bound = bound
         self.ramp_fraction = ramp
         self.copies = int(symmetry_copies)
+        if isinstance(area_subdivisions, bool) or int(area_subdivisions) != area_subdivisions or area_subdivisions < 1:
+            raise ValueError(f"`area_subdivisions` = {area_subdivisions!r} must be an integer ≥ 1")
+        self.area_subdivisions = int(area_subdivisions)
         self._contact_on = True
         self.penalty_factor = 1.0
         self._bound = False
@@ -217,6 +250,13 @@ class ContactTerm:
         # the facet DOFs are tet DOFs: every pair is in the volume pattern
         self._positions = system.pattern_positions(rows.ravel()[self._take], cols.ravel()[self._take])
         self._lam = np.zeros(self._tdx.shape)  # augmented-Lagrangian contact pressures (Pa)
+        # the contact area's sub-facet lattice: n² sub-triangles per facet (contact_area_m2)
+        pts, self._sub_tris = _facet_lattice(self.area_subdivisions)
+        sb = skfem.FacetBasis(m, elem, facets=m.boundaries[top_face],
+                              quadrature=(pts, np.full(pts.shape[1], 1.0 / pts.shape[1])))
+        self._sN = np.stack([np.asarray(sb.basis[a][0]) for a in range(nb)], axis=-1)
+        self._sX = np.asarray(sb.global_coordinates())
+        self._farea = self._tdx.sum(axis=1)  # reference area of each top facet
         self._bound = True
         return self
 
@@ -265,11 +305,30 @@ class ContactTerm:
         finally:
             self._contact_on = True
 
-    def _gap(self, x: np.ndarray):
+    def _gap(self, x: np.ndarray, N: np.ndarray | None = None, X: np.ndarray | None = None):
         ue = x[self._tdofs].reshape(self._tdofs.shape[0], -1, 3)
-        xq = self._tX + np.einsum("fai,fqa->ifq", ue, self._tN)
+        N = self._tN if N is None else N
+        xq = (self._tX if X is None else X) + np.einsum("fai,fqa->ifq", ue, N)
         s, ds, dds = self.surface.evaluate(xq[0], xq[1])
         return s - xq[2], ds, dds
+
+    def contact_area(self, x: np.ndarray) -> float:
+        """Reference area of the top face where the gap is closed, g ≤ 0 (m², full membrane).
+
+        Measured with sub-facet resolution, not by counting quadrature points (whose weights
+        quantise the area: the count jumps by whole weights as the contact edge crosses a point,
+        which made the area non-monotone under mesh refinement): the gap of the P2 field is
+        evaluated on a lattice of ``area_subdivisions``² sub-triangles of every top facet and
+        the part of each sub-triangle where its linear interpolant is ≤ 0 is integrated exactly
+        (marching triangles). With the augmented Lagrangian every point that carries contact
+        pressure has g < 0 (ε φ(d̃) = λ gives −g = d̃ − λ/ε > 0), so this is the contact zone.
+        """
+        if self.surface is None:
+            return 0.0
+        g = self._gap(x, self._sN, self._sX)[0][:, self._sub_tris]  # (f, n², 3)
+        frac = _negative_fraction(g)
+        n2 = self._sub_tris.shape[0]
+        return float(self.copies * (frac.sum(axis=1) * self._farea / n2).sum())
 
     def _top_terms(self, x: np.ndarray, dp_pa: float, with_matrix: bool):
         nf, nq, nb = self._tN.shape
@@ -368,7 +427,7 @@ class ContactTerm:
         phi, _ = self._ramp(np.maximum(dt, 0.0))
         pen = np.maximum(-g, 0.0)
         on = phi > 0.0
-        area = float(self.copies * self._tdx[on].sum())
+        area = self.contact_area(x)
         pmax = float(eps * phi.max() + self.liquid_pressure_pa) if np.any(on) else 0.0
         return ContactState(area, pmax, float(pen.max()), float(self.copies * (eps * phi * self._tdx).sum()))
 
@@ -527,6 +586,7 @@ class ContactSweep:
     sweep: object
     states: tuple[ContactState, ...]
     linear_solver: object = None  # the sweep's solver (holds a factor near the end state)
+    multipliers: tuple = ()  # the augmented-Lagrangian multipliers λ after each converged step
 
     @property
     def dp_pa(self) -> np.ndarray:
@@ -543,7 +603,7 @@ class _PenetrationExceeded(Exception):
 
 def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
            limit_pressure_pa: float | None, provenance: dict, timings: dict,
-           linear_solver=None) -> ContactSweep | None:
+           linear_solver=None, multipliers=()) -> ContactSweep | None:
     """A :class:`ContactSweep` of the converged ``points`` (``None`` if fewer than two)."""
     if len(points) < 2:
         return None
@@ -555,7 +615,35 @@ def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
         diagnostics={k: [getattr(p, k) for p in points] for k in keys},
         limit_pressure_pa=limit_pressure_pa, stop_reason=stop_reason)
     res = SweepResult(curve, tuple(points), system, points[-1].state, timings)
-    return ContactSweep(res, tuple(states), linear_solver)
+    return ContactSweep(res, tuple(states), linear_solver, tuple(multipliers[:len(points)]))
+
+
+def _augment(system: ContactSystem, step, lin, counters: dict, *, rtol: float, max_iterations: int,
+             reuse_factorization: bool, max_uzawa: int, uzawa_stiffening: float) -> ContactState:
+    """The augmented-Lagrangian iterations at the load of a converged ``step`` (updated in
+    place): λ ← p_c and re-solve while the penetration is above half the bound, then λ ← p_c
+    with the penalty it was solved with (the next step starts soft again). Returns the step's
+    :class:`ContactState`."""
+    st = system.contact_state(step.x, step.dp_pa)
+    h = system.surface.depth_m if system.surface is not None else 0.0
+    for k in range(max_uzawa):
+        if system.surface is None or st.penetration_max_m <= 0.5 * system.penetration_bound * h:
+            break
+        system.update_multipliers(step.x, step.dp_pa)
+        system.penalty_factor = min(uzawa_stiffening ** (k + 1), 100.0)
+        res = newton_solve(system, step.x, step.dp_pa, rtol=rtol, max_iterations=max_iterations,
+                           solver=lin, reuse_factorization=reuse_factorization,
+                           solver_has_factor=step.iterations > 0)
+        counters["uzawa_solves"] = counters.get("uzawa_solves", 0) + 1
+        counters["uzawa_iterations"] = counters.get("uzawa_iterations", 0) + res.iterations
+        if not res.converged:
+            break  # keep the last converged state; the bound check decides
+        step.x[:] = res.x
+        step.iterations += res.iterations
+        st = system.contact_state(step.x, step.dp_pa)
+    system.update_multipliers(step.x, step.dp_pa)
+    system.penalty_factor = 1.0
+    return st
 
 
 def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *, solver: str = "auto",
@@ -595,6 +683,7 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
     measures = MembraneMeasures(system, system.copies)
     states: list[ContactState] = []
     points: list = []
+    multipliers: list[np.ndarray] = []
     counters = {"uzawa_solves": 0, "uzawa_iterations": 0}
     prov = {"n_dofs": system.n_dofs, "n_free_dofs": system.n_free, "rtol": rtol,
             "contact": type(system.surface).__name__ if system.surface is not None else "none",
@@ -603,29 +692,11 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
             "ramp_fraction": system.ramp_fraction, **dict(provenance or {})}
 
     def record(step) -> None:
-        st = system.contact_state(step.x, step.dp_pa)
         last = (points[-1].dp_pa, points[-1].state) if points else None
-        h = system.surface.depth_m if system.surface is not None else 0.0
-        for k in range(max_uzawa):
-            # augmented Lagrangian at this load: λ ← p_c and re-solve while the penetration is
-            # above half the bound (the step's state is updated in place for the predictor)
-            if system.surface is None or st.penetration_max_m <= 0.5 * system.penetration_bound * h:
-                break
-            system.update_multipliers(step.x, step.dp_pa)
-            system.penalty_factor = min(uzawa_stiffening ** (k + 1), 100.0)
-            res = newton_solve(system, step.x, step.dp_pa, rtol=rtol, max_iterations=max_iterations,
-                               solver=lin, reuse_factorization=reuse_factorization,
-                               solver_has_factor=step.iterations > 0)
-            counters["uzawa_solves"] += 1
-            counters["uzawa_iterations"] += res.iterations
-            if not res.converged:
-                break  # keep the last converged state; the bound check below decides
-            step.x[:] = res.x
-            step.iterations += res.iterations
-            st = system.contact_state(step.x, step.dp_pa)
-        # λ ← p_c with the penalty it was solved with, then the next step starts soft again
-        system.update_multipliers(step.x, step.dp_pa)
-        system.penalty_factor = 1.0
+        st = _augment(system, step, lin, counters, rtol=rtol, max_iterations=max_iterations,
+                      reuse_factorization=reuse_factorization, max_uzawa=max_uzawa,
+                      uzawa_stiffening=uzawa_stiffening)
+        multipliers.append(system._lam.copy())
         try:
             check_penetration(system, st, step.dp_pa, None, last)
         except ContactFailure as failure:
@@ -653,13 +724,15 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
                                reuse_factorization=reuse_factorization, on_step=record)
     except _PenetrationExceeded as stop:
         failure = stop.failure
-        failure.partial_result = _build(system, points, states, "contact failure", None, prov, timings())
+        failure.partial_result = _build(system, points, states, "contact failure", None, prov, timings(),
+                                        multipliers=multipliers)
         raise failure from None
     except LoadStepDidNotConverge as exc:
-        exc.partial_result = _build(system, points, states, "did not converge", None, prov, timings())
+        exc.partial_result = _build(system, points, states, "did not converge", None, prov, timings(),
+                                    multipliers=multipliers)
         raise
     out = _build(system, points, states, path.stop_reason, path.limit_pressure_pa, prov,
-                 {**timings(), "cutbacks": float(path.cutbacks)}, lin)
+                 {**timings(), "cutbacks": float(path.cutbacks)}, lin, multipliers)
     if out is None:
         raise LoadStepDidNotConverge(targets[-1], points[-1].dp_pa, points[-1].state, [], path,
                                      "the path stopped before the first load step")
@@ -732,3 +805,105 @@ def _touch_root(system, lin, lo, x_lo, hi, x_hi, rtol, newton_rtol):
         if b - a <= rtol * b or abs(fc / slope) <= 0.5 * rtol * c:
             return c
     return 0.5 * (a + b)
+
+
+def solve_contact_at(system: ContactSystem, result: ContactSweep, index: int, dp_pa: float, *,
+                     x0: np.ndarray | None = None, lam0: np.ndarray | None = None, dp0_pa: float | None = None,
+                     solver=None, rtol: float = 1e-6, max_iterations: int = 30, max_cutbacks: int = 6,
+                     max_uzawa: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """The contact state at ``dp_pa`` on the sweep's path, solved like a step of
+    :func:`sweep_contact` (Newton with cutbacks, then the augmented-Lagrangian re-solves) from
+    the converged step ``index`` (its state and multipliers) or from ``x0``/``lam0`` at
+    ``dp0_pa``. Returns ``(x, λ)``; the system's multipliers are left at λ. Raises
+    :class:`fem.newton.LoadStepDidNotConverge` if the step does not converge."""
+    lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
+    if x0 is None:
+        x0, lam0, dp0_pa = result.sweep.points[index].state, result.multipliers[index], result.sweep.points[index].dp_pa
+    system._lam = np.array(lam0, dtype=float, copy=True)
+    counters: dict = {}
+
+    def aug(step) -> None:
+        _augment(system, step, lin, counters, rtol=rtol, max_iterations=max_iterations,
+                 reuse_factorization=True, max_uzawa=max_uzawa, uzawa_stiffening=1.0)
+
+    path = solve_load_path(system, [float(dp0_pa), float(dp_pa)], x0=np.array(x0, copy=True), solver=lin,
+                           rtol=rtol, max_iterations=max_iterations, predictor_order=0,
+                           max_cutbacks=max_cutbacks, reuse_factorization=True, on_step=aug)
+    last = path.steps[-1]
+    if abs(last.dp_pa - dp_pa) > 1e-9 * max(abs(dp_pa), 1.0):
+        raise LoadStepDidNotConverge(dp_pa, last.dp_pa, last.x, [], path,
+                                     f"the path stopped at {last.dp_pa:.6g} Pa before {dp_pa:.6g} Pa")
+    return last.x, system._lam.copy()
+
+
+@dataclass(frozen=True)
+class Transition:
+    """Where a measure of the contact state crosses its threshold on the path (Pa): ``dp_pa``
+    with the bracket ``[low_pa, high_pa]`` that holds it (``high_pa − low_pa`` ≤ the tolerance
+    asked for, or the regula-falsi estimate's own bound), and the number of trial solves."""
+
+    dp_pa: float
+    low_pa: float
+    high_pa: float
+    trials: int
+
+    @property
+    def half_width_pa(self) -> float:
+        return 0.5 * (self.high_pa - self.low_pa)
+
+
+def locate_transition(system: ContactSystem, result: ContactSweep, index: int, value, *,
+                      method: str = "bisection", tol_pa: float = 10.0, max_trials: int = 40,
+                      solver=None) -> Transition:
+    """The pressure in (p[index−1], p[index]] where ``value(x)`` first reaches 0 from below
+    (``value`` < 0 at step index−1, ≥ 0 at step index; it may be +inf), each trial a contact
+    solve of :func:`solve_contact_at` from the current lower end of the bracket (its state and
+    multipliers: the path is followed upward).
+
+    ``method = "bisection"``: halve the bracket until it is ≤ ``tol_pa`` (for a measure that
+    stays at its threshold past the root, e.g. −open area: the first load with no open area);
+    the estimate is the bracket's midpoint. ``"regula_falsi"``: Illinois regula falsi (Dahlquist
+    & Björck §6.2.3) on a measure that passes through 0 smoothly (e.g. ln R/R_open − ln ratio),
+    bisection while an end is infinite; stops when the bracket or the estimate's correction is
+    ≤ ``tol_pa``. The system's multipliers are restored afterwards.
+    """
+    if method not in ("bisection", "regula_falsi"):
+        raise ValueError(f"`method` = {method!r} is not one of ('bisection', 'regula_falsi')")
+    pts = result.sweep.points
+    if not 0 < index < len(pts):
+        raise ValueError(f"`index` = {index} is outside 1 … {len(pts) - 1}")
+    lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
+    saved = system._lam
+    a, xa, la = float(pts[index - 1].dp_pa), pts[index - 1].state, result.multipliers[index - 1]
+    b = float(pts[index].dp_pa)
+    fa, fb = float(value(xa)), float(value(pts[index].state))
+    if not (fa < 0.0 <= fb):
+        raise ValueError(f"the measure does not cross 0 between steps {index - 1} and {index} ({fa:g}, {fb:g})")
+    trials, side, c = 0, 0, 0.5 * (a + b)
+    try:
+        while trials < max_trials and b - a > tol_pa:
+            if method == "regula_falsi" and np.isfinite(fb):
+                c = b - fb * (b - a) / (fb - fa)
+                c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
+            else:
+                c = 0.5 * (a + b)
+            xc, lc = solve_contact_at(system, result, index, c, x0=xa, lam0=la, dp0_pa=a, solver=lin)
+            fc = float(value(xc))
+            trials += 1
+            slope = (fb - fa) / (b - a) if np.isfinite(fb) else None
+            if fc < 0.0:
+                a, fa, xa, la = c, fc, xc, lc
+                if method == "regula_falsi" and side < 0:
+                    fb *= 0.5
+                side = -1
+            else:
+                b, fb = c, fc
+                if method == "regula_falsi" and side > 0:
+                    fa *= 0.5
+                side = 1
+            if method == "regula_falsi" and slope is not None and np.isfinite(fc) and slope > 0 \
+                    and abs(fc / slope) <= 0.5 * tol_pa:
+                return Transition(c, a, b, trials)
+    finally:
+        system._lam = saved
+    return Transition(0.5 * (a + b) if method == "bisection" else c, a, b, trials)
