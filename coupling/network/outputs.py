@@ -95,9 +95,11 @@ def summary_text(result, studies: dict) -> str:
              f"{st['nfev']} right-hand sides, {st['wall_s']:.3g} s of integration.",
              f"Mass balance: stored change {mb['stored_change_kg']:.6g} kg, net inflow {mb['net_inflow_kg']:.6g} kg, "
              f"relative error {mb['relative_error']:.2g}.", "",
-             f"Closed: chamber pressure ≥ the actuator's closing pressure, or {net.close_fraction:g} × supply when its "
-             f"design has none (the valve-closing model of issue 11 is not yet used); open: ≤ {net.open_fraction:g} × "
-             "supply. Times are from the solenoid command (they include its switching delay).", "",
+             f"Closed: chamber pressure ≥ the actuator's closing pressure (its `closing_pressure_kpa`, else the "
+             f"computed closing of its valve design's liquid side, else {net.close_fraction:g} × supply; "
+             "actuators.csv's note names the source); open: below the matching opening pressure "
+             f"(else ≤ {net.open_fraction:g} × supply). Times are from the solenoid command (they include its "
+             "switching delay).", "",
              "## First close and open event per actuator", "",
              "| actuator | t_close [ms] | T63 close [ms] | t_open [ms] | T63 open [ms] |", "|---|---|---|---|---|"]
     seen = {}
