@@ -27,7 +27,7 @@ import numpy as np
 from cfd_surrogate.calibration import calibrate_valve
 from cfd_surrogate.channel import RI_PAPER_PA_S_PER_M3, channel_resistance
 from cfd_surrogate.gas import Gas
-from coupling.design import Design, with_changes
+from coupling.design import DEFAULT_RATIO, Design, with_changes
 from coupling.files.membrane import read_membrane_csv
 from coupling.files.valve import read_valve_map_csv
 from coupling.system import compliance
@@ -134,7 +134,7 @@ def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, Decouple
         length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m, support=m.support,
         margin_m=m.margin_or_default_m if m.support == "bonded" else 0.0, liquid=footprint,
         liquid_width_m=liq.width_m if liq.kind == "channel" else None, liquid_direction=liq.direction)
-    settings = MeshSettings(level=design.fem.level)
+    settings = MeshSettings(level=design.fem.level, ratio=design.fem.ratio)
     return geometry, settings, material_of(design)
 
 
@@ -151,6 +151,8 @@ def fem_cache_key(design: Design) -> str:
     t = m.thickness_m
     payload = {section: {k: v for k, v in dataclasses.asdict(getattr(design, section)).items()
                          if k not in _SCALED_OUT[section]} for section in _SCALED_OUT}
+    if design.fem.ratio == DEFAULT_RATIO:  # the default ratio keeps the keys of the cached curves
+        payload["fem"].pop("ratio")
     payload["material"] = _dimensionless_material(payload["material"], design.material.young_pa)
     payload["shape"] = {"length_over_thickness": f"{m.length_m / t:.12g}", "width_over_thickness": f"{m.width_m / t:.12g}"}
     geometry, settings, _ = fem_inputs(design)

@@ -94,6 +94,8 @@ MAX_LIST_VALUES = 200
 #: mesh layout before anything is meshed; ``fem.max_dofs`` raises it. 1.5 million admits level 5
 #: of the default membrane (1.40 million DOFs, several GB for the direct solver).
 DEFAULT_MAX_DOFS = 1_500_000
+#: Default mesh refinement ratio between levels (``fem.refinement_ratio``; :class:`fem.mesh.MeshSettings`).
+DEFAULT_RATIO = MeshSettings.ratio
 
 #: A design's name is its output folder ``results/<name>/`` and part of file names, so it must be
 #: a safe file name on every system: 1–64 characters from ``A–Z a–z 0–9 . _ + -`` not starting
@@ -235,7 +237,11 @@ _SPEC: dict[str, list[_Key]] = {
     ],
     "fem": [
         _k("level", "level", None, "integer 0 … 6", lambda v: isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 6,
-           "mesh refinement level (each level refines every size by a fixed ratio)"),
+           "mesh refinement level (each level refines every size by refinement_ratio)"),
+        _k("refinement_ratio", "ratio", 1.0, "1.2 … 2 (dimensionless)", _within(1.2, 2.0),
+           "mesh refinement ratio r between consecutive levels: level ℓ multiplies every element count "
+           "by r^ℓ, the unknowns by about r^(3ℓ) (1.5: level 2 has 11× the unknowns of level 0; 1.2: 3×); "
+           "a convergence study (pneumact converge) compares levels of one ratio"),
         _k("dp_max_kpa", "dp_max_pa", 1e3, "0 < ΔP ≤ 10000", _within(0, 1e4, lo_open=True),
            "largest membrane load of the FEM sweep"),
         _k("dp_step_kpa", "dp_step_pa", 1e3, "0 < step ≤ 5 kPa and ≤ dp_max_kpa", lambda v: _pos(v) and v <= 5,
@@ -499,6 +505,7 @@ class FemSpec:
     dp_step_pa: float = 5e3
     load: str = "follower"
     max_dofs: int = DEFAULT_MAX_DOFS
+    ratio: float = DEFAULT_RATIO
 
 
 @dataclass(frozen=True)
@@ -582,10 +589,11 @@ class Design:
     def _check_mesh_size(self) -> None:
         """The FEM's unknowns, estimated from the mesh layout (no meshing), within fem.max_dofs."""
         m = self.membrane
-        n = estimate_dofs(MembraneGeometry(m.length_m, m.width_m, m.thickness_m), MeshSettings(level=self.fem.level))
+        n = estimate_dofs(MembraneGeometry(m.length_m, m.width_m, m.thickness_m),
+                          MeshSettings(level=self.fem.level, ratio=self.fem.ratio))
         if n > self.fem.max_dofs:
             raise DesignError(
-                f"`fem.level` = {self.fem.level} with the membrane {_round(m.length_m * 1e6)} × "
+                f"`fem.level` = {self.fem.level} (refinement_ratio {_round(self.fem.ratio)}) with the membrane {_round(m.length_m * 1e6)} × "
                 f"{_round(m.width_m * 1e6)} × {_round(m.thickness_m * 1e6)} µm gives about {n:,} FEM unknowns, more "
                 f"than the limit `fem.max_dofs` = {self.fem.max_dofs:,}; use a lower level or a thicker membrane, or "
                 f"raise fem.max_dofs (memory ~ 4 kB per unknown)")
@@ -612,6 +620,8 @@ class Design:
         payload = {s: dataclasses.asdict(getattr(self, s)) for s in ("membrane", "material", "fem")}
         payload["material"].pop("density_kg_m3", None)  # statics: density plays no part
         payload["fem"].pop("max_dofs", None)  # a limit, not an input of the result
+        if self.fem.ratio == DEFAULT_RATIO:  # designs with the default ratio keep their key
+            payload["fem"].pop("ratio")
         if self.membrane.support == "clamped":  # the clamped box keeps its key
             payload["membrane"].pop("support")
             payload["membrane"].pop("margin_m")

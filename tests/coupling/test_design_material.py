@@ -73,7 +73,8 @@ def test_fem_key_has_the_law_and_its_coefficients_but_not_the_band():
     base = preset()
     membrane = {k: v for k, v in dataclasses.asdict(base.membrane).items()
                 if k not in ("support", "margin_m")}  # issue 11's keys: absent from the clamped key
-    fem = {k: v for k, v in dataclasses.asdict(base.fem).items() if k != "max_dofs"}  # a limit, added later
+    # max_dofs: a limit, added later; ratio: absent from the key at its default (added later)
+    fem = {k: v for k, v in dataclasses.asdict(base.fem).items() if k not in ("max_dofs", "ratio")}
     old = {"membrane": membrane, "fem": fem,
            "material": {"young_pa": base.material.young_pa, "poisson": base.material.poisson}}
     old_key = hashlib.sha256(json.dumps(old, sort_keys=True, default=repr).encode()).hexdigest()[:16]
