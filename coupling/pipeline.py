@@ -37,7 +37,7 @@ from coupling.design import Design, design_toml
 from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text, remove_stale_temporaries
 from coupling.files.cache import (CacheError, curve_cache_path, load_entry, parse_curve, parse_png, parse_state_vtu,
                                   read_entry, remove_entry, save_curve)
-from coupling.files.gci import closing_gci, load_gci
+from coupling.files.gci import closing_gci, closing_kind, load_gci
 from coupling.files.membrane import write_membrane_outputs
 from coupling.files.response import RESPONSE_CSV, write_response_csv, write_response_outputs
 from coupling.files.tables import write_csv
@@ -406,13 +406,14 @@ def closing_stage(design: Design, out_dir: Path, curve, study, options: RunOptio
     rows = valve_times(design, closing, study)
     bands = {name: closing_gci(gci, name) for name in ("touch", "seal", "hydraulic")}
     bands = {k: v for k, v in bands.items() if v is not None}
-    paths = {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa, bands),
+    kinds = {name: closing_kind(gci, name) for name in bands}
+    paths = {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa, bands, kinds),
              "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows),
              "response_csv": write_response_csv(study, out_dir / RESPONSE_CSV, _valve_time_columns(study, rows))}
     if options.figures:
         paths.update(closing_figures(curve, closing, out_dir, liquid_pressure_pa=design.liquid.pressure_pa,
                                      closed_ratio=design.liquid.closed_ratio))
-    return paths, closing_section(design, curve, closing, rows, bands if gci is not None else None)
+    return paths, closing_section(design, curve, closing, rows, bands if gci is not None else None, kinds)
 
 
 def band_stage(design: Design, out_dir: Path | None, curve: MembraneCurve, valve: ValveStage,

@@ -238,9 +238,9 @@ def _kpa(x) -> str:
 
 
 def closing_section(design: Design, curve, closing: ClosingPressures, rows: list[dict],
-                    gci: dict | None = None) -> str:
+                    gci: dict | None = None, kinds: dict | None = None) -> str:
     """The "Valve closing" section of summary.md (Markdown); ``gci``: ``{definition: GCI}`` of
-    this level from a convergence study (``None``: no study)."""
+    this level from a convergence study (``None``: no study), ``kinds`` how each converges."""
     side = liquid_side_of(design)
     d = curve.diagnostics
     lines = ["## Valve closing", "",
@@ -252,6 +252,8 @@ def closing_section(design: Design, curve, closing: ClosingPressures, rows: list
     for name, v in (("touch", closing.touch_pa), ("seal", closing.seal_pa), ("hydraulic", closing.hydraulic_pa)):
         g = (gci or {}).get(name)
         gtxt = "—" if v is None or g is None else ("not monotone" if not math.isfinite(g) else f"{100 * g:.2g} %")
+        if v is not None and g is not None and math.isfinite(g) and (kinds or {}).get(name) == "oscillatory":
+            gtxt += " (oscillatory: indicative only)"
         lines.append(f"| {name} | {_kpa(v)} | {gtxt} | {closing.notes.get(name, '')} |")
     if closing.leak_area_m2 is not None:
         text = (f"The valve does not seal: leak area at the largest load (P2 = {curve.dp_max_pa / 1e3:.4g} kPa) "

@@ -39,12 +39,15 @@ def _write(path: Path, header: list[str], rows: list[list[str]], comment: str) -
     return Path(path)
 
 
-def write_closing_csv(path, closing, liquid_pressure_pa: float, gci: dict | None = None) -> Path:
+def write_closing_csv(path, closing, liquid_pressure_pa: float, gci: dict | None = None,
+                      kinds: dict | None = None) -> Path:
     """Write the :class:`coupling.system.closing.ClosingPressures` as ``closing.csv``; ``gci``:
     ``{definition: GCI as a fraction}`` from a convergence study (``GCI [%]`` empty without one,
-    or where that definition has no band)."""
+    or where that definition has no band); ``kinds``: ``{definition: "monotone" | "oscillatory" |
+    ...}`` of the study's triple (an oscillatory one's GCI is flagged as indicative in its note)."""
     rows = []
     gci = gci or {}
+    kinds = kinds or {}
     for name, value in (("touch", closing.touch_pa), ("seal", closing.seal_pa), ("hydraulic", closing.hydraulic_pa)):
         leak = closing.leak_area_m2 if name == "seal" else None
         p2 = None if value is None else value + liquid_pressure_pa
@@ -52,6 +55,9 @@ def write_closing_csv(path, closing, liquid_pressure_pa: float, gci: dict | None
         note = closing.notes.get(name, "")
         if value is not None and g is not None and not math.isfinite(g):
             note = "; ".join(x for x in (note, "no GCI: the levels of the study do not converge monotonically") if x)
+        elif value is not None and g is not None and kinds.get(name) == "oscillatory":
+            note = "; ".join(x for x in (note, "the levels of the study oscillate: this GCI is only indicative "
+                                               "(Celik et al. 2008)") if x)
         rows.append([name, _num(value, 1e3), _num(p2, 1e3), _num(None if value is None else g, 1e-2), _num(leak, 1e-12),
                      note])
     note = ("GCI from `pneumact converge`" if gci else

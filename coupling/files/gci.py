@@ -95,6 +95,14 @@ def closing_gci(band: dict | None, definition: str) -> float | None:
     return float(row["gci"])
 
 
+def closing_kind(band: dict | None, definition: str) -> str | None:
+    """How the closing pressure ``definition`` converges over the study's triple: ``"monotone"``,
+    ``"oscillatory"`` (its GCI is only indicative, Celik et al. 2008), ``"divergent"``, or ``None``."""
+    row = ((band or {}).get("closing") or {}).get(definition)
+    kind = row.get("kind") if isinstance(row, dict) else None
+    return kind if isinstance(kind, str) else None
+
+
 def _is_num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
