@@ -73,6 +73,7 @@ import numpy as np
 from ._checks import check_nonnegative as _check_nonnegative
 from ._checks import check_positive as _check_positive
 from .gas import P_ATM_PA, Gas
+from .valve_kernel import FlowKernel
 from .valve_map import ValveMap
 
 log = logging.getLogger(__name__)
@@ -265,36 +266,22 @@ class PoppetValve:
             np.asarray(p_up_pa, dtype=float), np.asarray(p_down_pa, dtype=float), np.asarray(opening, dtype=float)
         )
         out = np.empty(pu.shape)
-        for idx in np.ndindex(pu.shape):
-            out[idx] = self._mass_flow_scalar(float(pu[idx]), float(pd[idx]), float(s[idx]), ri, channel_after)
+        bad = ~((s > 0.0) & (s <= 1.0))
+        if np.any(bad):
+            raise ValueError(f"`opening` = {s[bad].flat[0]} is outside the allowed range 0 < opening ≤ 1")
+        for si in np.unique(s):  # one kernel per opening, each on its pressures at once
+            at = s == si
+            out[at] = self.flow_kernel(float(si), ri_pa_s_per_m3=ri, channel_after=channel_after).array(pu[at], pd[at])
         return float(out) if out.ndim == 0 else out
 
+    def flow_kernel(self, opening: float, *, ri_pa_s_per_m3: float = 0.0, channel_after: bool = True):
+        """The series flow of one opening set up once (:class:`cfd_surrogate.valve_kernel.FlowKernel`):
+        ``kernel.scalar(p_up, p_down)`` is :meth:`mass_flow_kg_s` for floats without the per-call
+        set-up, ``kernel.array(p_up, p_down)`` the same root find vectorised over arrays."""
+        return FlowKernel(self, opening, ri_pa_s_per_m3=ri_pa_s_per_m3, channel_after=channel_after)
+
     def _mass_flow_scalar(self, p_up: float, p_down: float, s: float, ri: float, channel_after: bool) -> float:
-        if not (0.0 < s <= 1.0):
-            raise ValueError(f"`opening` = {s} is outside the allowed range 0 < opening ≤ 1")
-        if not (0.0 < p_up < math.inf):
-            raise ValueError(f"`p_up_pa` = {p_up} is outside the allowed range: a finite pressure > 0 Pa")
-        if not (0.0 < p_down < math.inf):
-            raise ValueError(f"`p_down_pa` = {p_down} is outside the allowed range: a finite pressure > 0 Pa")
-        if p_up == p_down:
-            return 0.0
-        x = s * self.stroke_max_m
-        ac = math.pi * self.port_diameter_m * x
-        ap = self.port_area_m2
-        cda2 = (self.discharge_coefficient * ac * ap) ** 2 / (ac * ac + ap * ap)
-        r_gap = 6.0 * self.gas.viscosity_pa_s * math.log(self.land_ratio) / (math.pi * x**3)
-        k_gap = 12.0 * self._c_slip / x if self.slip else 0.0
-        gap = (r_gap, k_gap)
-        chan = ((ri, 0.0),) if ri > 0.0 else ()
-        if p_up > p_down:
-            # supply -> [channel] -> orifice -> gap -> [channel] -> chamber
-            up = () if channel_after else chan
-            down = (chan + (gap,)) if channel_after else (gap,)
-            return self._series_flow(p_up, p_down, cda2, up, down)
-        # reverse: chamber -> [channel] -> gap -> orifice -> [channel] -> supply
-        up = (chan + (gap,)) if channel_after else (gap,)
-        down = () if channel_after else chan
-        return -self._series_flow(p_down, p_up, cda2, up, down)
+        return FlowKernel(self, s, ri_pa_s_per_m3=ri, channel_after=channel_after).scalar(p_up, p_down)
 
     def _series_flow(self, p_h: float, p_l: float, cda2: float, up: tuple, down: tuple) -> float:
         """ṁ ≥ 0 from p_h to p_l through ``up`` laminar elements (ordered from the high end),

@@ -25,7 +25,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, Mapping, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Callable, ClassVar, Mapping, Protocol, runtime_checkable
+
+import numpy as np
 
 from cfd_surrogate.calibration import total_resistance_pa_s_per_m3
 from coupling.system._checks import nonnegative as _nonnegative
@@ -142,10 +144,16 @@ class CompressibleValveFlow:
     channel_after: bool = True
     kind: str = "mass"
     flow_model: str = "compressible"
+    #: mass_flow_kg_s takes arrays of pressures (coupling.system.tbc samples a transient at once)
+    accepts_arrays: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         _opening(self.opening)
         _nonnegative("ri_pa_s_per_m3", self.ri_pa_s_per_m3)
+        # the opening's elements set up once (the transient's right-hand side calls this law
+        # hundreds of times); the same root find as valve.mass_flow_kg_s, to the bit
+        object.__setattr__(self, "_kernel", self.valve.flow_kernel(
+            self.opening, ri_pa_s_per_m3=self.ri_pa_s_per_m3, channel_after=self.channel_after))
 
     @property
     def description(self) -> str:
@@ -153,11 +161,14 @@ class CompressibleValveFlow:
         return (f"compressible valve {cal} (orifice + gap + channel), s = {self.opening:g}, "
                 f"Ri = {self.ri_pa_s_per_m3:.4g} Pa·s/m³")
 
-    def mass_flow_kg_s(self, p_from_pa: float, p_to_pa: float) -> float:
-        return self.valve.mass_flow_kg_s(
-            float(p_from_pa), float(p_to_pa), self.opening, ri_pa_s_per_m3=self.ri_pa_s_per_m3,
-            channel_after=self.channel_after,
-        )
+    def mass_flow_kg_s(self, p_from_pa, p_to_pa):
+        """ṁ [kg/s] from ``p_from_pa`` to ``p_to_pa`` (absolute); a float for floats, else an
+        array of the broadcast shape (the root find vectorised, :mod:`cfd_surrogate.valve_kernel`)."""
+        if isinstance(p_from_pa, float | int) and isinstance(p_to_pa, float | int):  # also numpy.float64
+            return self._kernel.scalar(float(p_from_pa), float(p_to_pa))
+        if np.ndim(p_from_pa) == 0 and np.ndim(p_to_pa) == 0:
+            return self._kernel.scalar(float(p_from_pa), float(p_to_pa))
+        return self._kernel.array(p_from_pa, p_to_pa)
 
 
 @dataclass(frozen=True, eq=False)

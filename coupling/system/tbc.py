@@ -186,6 +186,25 @@ class _Rhs:
             q2 = mdot / rho2
         return cm, cg, q2, mdot
 
+    def flows(self, P2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Q2, ṁ) at an array of gauge chamber pressures: what :meth:`pieces` gives, at once
+        for a flow law that takes arrays (the same numbers), else point by point."""
+        P2 = np.asarray(P2, dtype=float)
+        if not getattr(self.flow, "accepts_arrays", False) or self.flow.kind != "mass":
+            q2, md = np.empty_like(P2), np.empty_like(P2)
+            for i, p in enumerate(P2):
+                _, _, q2[i], md[i] = self.pieces(float(p))
+            return q2, md
+        p2 = P2 + self.p_atm
+        if np.any(p2 <= 0):
+            raise FloatingPointError(f"absolute chamber pressure {p2[p2 <= 0][0]} Pa ≤ 0")
+        t_gas = self.T
+        if self.n is not None and self.deflate and self.n != 1.0:
+            t_gas = self.T * (p2 / self.p2_0_abs) ** ((self.n - 1.0) / self.n)
+        rho2 = p2 / (self.rs * t_gas)
+        mdot = np.asarray(self.flow.mass_flow_kg_s(self.p_sup_abs, p2), dtype=float)
+        return mdot / rho2, mdot
+
     def dp2_dt(self, P2: float) -> tuple[float, float]:
         cm, cg, q2, mdot = self.pieces(P2)
         c = cm + cg
@@ -237,10 +256,7 @@ def simulate_transient(law, flow, model: SystemModel, *, supply_pa: float, direc
     stop_reason = "settled" if sol.status == 1 else "reached t_max"
     crossings = _crossings(sol, levels, names, p2_0, direction)
     t_out, P2, y = _samples(sol, crossings, y0, p_s, t_end, model.n_output)
-    q2 = np.empty_like(P2)
-    md = np.empty_like(P2)
-    for i, p in enumerate(P2):
-        _, _, q2[i], md[i] = rhs.pieces(float(p))
+    q2, md = rhs.flows(P2)
     dcl = np.clip(P2, -law.dp_max_pa, law.dp_max_pa)
     stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "nlu": int(sol.nlu), "n_steps": int(sol.t.size - 1),
              "wall_s": wall, "p_scale_pa": p_s, "m_scale_kg": m_s}

@@ -256,3 +256,20 @@ def test_gas_only_capacitor_closed_form(gas):
     t_of = lambda p: RW * v / (n * p1) * math.log(p * (p1 - p0) / (p0 * (p1 - p)))  # noqa: E731
     assert tr.crossings_s["T63"] == pytest.approx(t_of(pa + X63 * P1), rel=1e-6)
     assert tr.crossings_s["t97"] == pytest.approx(t_of(pa + X97 * P1), rel=1e-6)
+
+
+@pytest.mark.parametrize("gas,direction", [("isothermal", "inflate"), ("adiabatic", "deflate")])
+def test_sampled_flows_equal_the_right_hand_side_pieces(gas, direction):
+    # the output samples evaluate the compressible valve on the whole P2 array at once
+    # (_Rhs.flows); they must be the numbers the ODE's right-hand side uses at those pressures
+    from cfd_surrogate.calibration import calibrate_valve
+    from coupling.system.flow import CompressibleValveFlow
+    from coupling.system.tbc import _Rhs
+    valve = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=1.5e10)
+    flow = CompressibleValveFlow(valve, 0.6, ri_pa_s_per_m3=1.5e10)
+    model = replace(PHYSICAL_MODEL, gas_capacitance=gas)
+    tr = simulate_transient(LAW, flow, model, supply_pa=P1, direction=direction)
+    rhs = _Rhs(LAW, flow, model, P1 if direction == "inflate" else 0.0, tr.p2_initial_pa, direction)
+    ref = np.array([rhs.pieces(float(p))[2:] for p in tr.p2_gauge_pa])
+    np.testing.assert_allclose(tr.volume_flow_m3_s, ref[:, 0], rtol=1e-14, atol=0)
+    np.testing.assert_allclose(tr.mass_flow_kg_s, ref[:, 1], rtol=1e-14, atol=0)
