@@ -77,10 +77,13 @@ def write_csv(
         lengths.add(len(values))
         if unit:
             f = unit_factor(unit, column=name)
-            values = [_fmt(v / f) if _is_number(v) else v for v in values]
+            # a Python float (the bulk: columns from .tolist()) formats inline as _fmt does
+            values = [(f"{x:.10g}" if (x := v / f) else "0") if type(v) is float else
+                      (_fmt(v / f) if _is_number(v) else v) for v in values]
             header.append(f"{name} [{unit}]")
         else:
-            values = [_fmt(v) if _is_number(v) else ("" if v is None else v) for v in values]
+            values = [(f"{v:.10g}" if v else "0") if type(v) is float else
+                      (_fmt(v) if _is_number(v) else ("" if v is None else v)) for v in values]
             header.append(name)
         data.append(values)
     if len(lengths) > 1:
@@ -90,8 +93,7 @@ def write_csv(
             fh.write("# " + " ".join(comment.splitlines()) + "\n")
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(header)
-        for row in zip(*data):
-            w.writerow(row)
+        w.writerows(zip(*data))
     return Path(path)
 
 
