@@ -7,8 +7,8 @@ Compares every CSV present in OLD (``membrane.csv``, ``valve_map.csv``, ``respon
 ``summary.md`` (the headline table first) and the numeric leaves of ``run.json``, and prints the
 largest relative difference per file, |a − b| / max(|a|, |b|). Text cells must be equal (their
 numbers are compared as numbers). Wall-clock times (``seconds`` columns, ``*seconds*`` and
-``fem_timings_s`` keys), cache hits (``cached``) and library versions are not results and are
-skipped.
+``fem_timings_s`` keys), cache hits (``cached``), library versions and the ``figures`` stage
+(present when a worker drew the figures) are not results and are skipped.
 
 Exit status 0 when every file is present in NEW, has the same shape and every difference is
 ≤ ``--tol``; 1 otherwise. This is a guard for behaviour-preserving changes, not a physics test.
@@ -27,6 +27,9 @@ from pathlib import Path
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 SKIP_COLUMNS = {"seconds [s]"}
 SKIP_KEYS = ("seconds", "fem_timings_s", "versions", "platform", "cached")
+#: run.json stages that say how a run was carried out: `figures` (drawn by a worker process
+#: while the run computed, coupling.plots.pool) is there or not depending on the cores free
+EXECUTION_STAGES = {"figures"}
 
 
 def rel(a: float, b: float) -> float:
@@ -107,6 +110,8 @@ def _walk(a, b, path: str, d: Diff) -> None:
     if any(k in path.rsplit(".", 1)[-1] for k in SKIP_KEYS):
         return
     if isinstance(a, dict) and isinstance(b, dict):
+        if path == ".stages":  # how the run was carried out, not a result
+            a, b = ({k: v for k, v in x.items() if k not in EXECUTION_STAGES} for x in (a, b))
         if set(a) != set(b):
             d.problems.append(f"{path}: keys differ: {sorted(set(a) ^ set(b))}")
         for k in set(a) & set(b):

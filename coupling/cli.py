@@ -198,7 +198,9 @@ def run_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh_
     """The main job: membrane FEM, valve map, transients, response times, summary."""
     design = resolve_design(design_file, preset_name, level)
     out = resolve_out(design, out_dir)
-    res = run(design, out, run_options(cache_dir, refresh_cache, quiet, not no_figures))
+    # the figures are drawn in a worker process meanwhile (on 2+ cores; coupling.plots.pool)
+    res = run(design, out, dataclasses.replace(run_options(cache_dir, refresh_cache, quiet, not no_figures),
+                                               figure_process=True))
     _report_cases(res.response, quiet)
     if not quiet:
         for name, st in res.stages.items():

@@ -6,7 +6,7 @@ protocol they share with the CLI."""
 from __future__ import annotations
 
 from contextlib import nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, ContextManager
 
@@ -37,9 +37,19 @@ class RunOptions:
     figures
         Draw the PNG figures (``False``: tables only). A sweep draws them only if its study
         file asks for them too.
+    figure_process
+        :func:`coupling.pipeline.run` draws the figures of the membrane, valve and response
+        stages in a worker process while it computes (:mod:`coupling.plots.pool`), if this
+        process may use two or more cores and one of them is free (1-minute load average);
+        ``pneumact run`` does. The files are the same.
+    figure_pool
+        Set by :func:`coupling.pipeline.run` for its stages: the running
+        :class:`coupling.plots.pool.FigurePool` (``None``: figures are drawn where they are asked for).
     """
 
     cache_dir: Path | None = Path("meshes")
     refresh: bool = False
     progress: ProgressFactory = null_progress
     figures: bool = True
+    figure_process: bool = False
+    figure_pool: object | None = field(default=None, compare=False, repr=False)

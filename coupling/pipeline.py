@@ -48,6 +48,7 @@ from coupling.plots.material import MATERIAL_FIGURES, plot_membrane_band, plot_r
 from coupling.plots.membrane import membrane_figures
 from coupling.plots.closing import closing_figures
 from coupling.plots.picture import render_contact_pressure, render_deformed_membrane
+from coupling.plots.pool import FigurePool, worth_a_worker
 from coupling.plots.response import FIGURES as RESPONSE_FIGURES
 from coupling.plots.response import plot_response_vs_supply, response_figures
 from coupling.plots.valve import valve_figures
@@ -74,6 +75,22 @@ class MembraneStage:
     paths: dict = field(default_factory=dict)
 
 
+def _figures(options: RunOptions, fn, *args, **kwargs) -> dict:
+    """``fn(*args, **kwargs)``'s figures: drawn now, or (a run with a figure worker,
+    ``options.figure_pool``) queued to the worker: ``{}`` now, the paths when :func:`run` collects them."""
+    if options.figure_pool is None:
+        return fn(*args, **kwargs)
+    options.figure_pool.submit(fn, *args, **kwargs)
+    return {}
+
+
+def _wait_for_figures(options: RunOptions) -> None:
+    """Let the figures queued to the worker finish (a stage that draws over one of them does
+    so after it)."""
+    if options.figure_pool is not None:
+        options.figure_pool.wait()
+
+
 # ---------------------------------------------------------------------------------------------
 # valve stage
 
@@ -88,7 +105,8 @@ def valve_stage(design: Design, out_dir: Path | None, options: RunOptions = RunO
         stage.paths = write_valve_outputs(stage.valve_map, out_dir, ri_pa_s_per_m3=stage.ri_pa_s_per_m3,
                                           valve=stage.valve)
         if options.figures:
-            stage.paths.update(valve_figures(stage.valve_map, out_dir, ri_pa_s_per_m3=stage.ri_pa_s_per_m3))
+            stage.paths.update(_figures(options, valve_figures, stage.valve_map, out_dir,
+                                        ri_pa_s_per_m3=stage.ri_pa_s_per_m3))
     stage.seconds = time.perf_counter() - t0
     return stage
 
@@ -188,8 +206,8 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
     if out_dir is not None:
         paths = write_membrane_outputs(curve, out_dir)
         if options.figures:
-            paths.update(membrane_figures(curve, out_dir, geometry=geometry, young_pa=design.material.young_pa,
-                                          poisson=design.material.poisson))
+            paths.update(_figures(options, membrane_figures, curve, out_dir, geometry=geometry,
+                                  young_pa=design.material.young_pa, poisson=design.material.poisson))
         if vtu is not None:
             paths.update(_write_state_outputs(out_dir, vtu, curve, options))
     return MembraneStage(curve, vtu, mesh_stats, cached, time.perf_counter() - t0, timings, paths)
@@ -383,7 +401,7 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
     if out_dir is not None:
         paths = write_response_outputs(study, out_dir)
         if options.figures:
-            paths.update(response_figures(study, out_dir))
+            paths.update(_figures(options, response_figures, study, out_dir))
     return study, paths
 
 
@@ -402,6 +420,7 @@ def closing_stage(design: Design, out_dir: Path, curve, study, options: RunOptio
     paths and the summary's "Valve closing" section."""
     closing = closing_of(design, curve)
     rows = valve_times(design, closing, study)
+    _wait_for_figures(options)  # its figures come after the queued ones
     paths = {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa),
              "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows),
              "response_csv": write_response_csv(study, out_dir / RESPONSE_CSV, _valve_time_columns(study, rows))}
@@ -420,6 +439,7 @@ def band_stage(design: Design, out_dir: Path | None, curve: MembraneCurve, valve
     rewritten with the band columns (and, with a liquid side, t_close / t_open and their bands);
     the shaded-band figures."""
     n = 2 * len(study.cases)
+    _wait_for_figures(options)  # it redraws the membrane and response-vs-supply figures with the band
 
     def solve_curve(end):
         st = membrane_stage(end, None, options)
@@ -483,8 +503,14 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
     res = RunResult(out_dir, {}, {})
     atomic_write_text(out_dir / "design.toml", design_toml(design))
     res.paths["design"] = out_dir / "design.toml"
+    pool = None
+    if options.figures and options.figure_process and options.figure_pool is None and worth_a_worker():
+        pool = FigurePool()  # the figures are drawn on the other core while the stages compute
+        options = dataclasses.replace(options, figure_pool=pool)
 
     def remove_own_temporaries() -> None:
+        if pool is not None:  # its unfinished temporaries then belong to a dead process
+            pool.close(kill=True)
         for folder in (out_dir, options.cache_dir):
             if folder is not None:
                 remove_stale_temporaries(folder, own=True)
@@ -535,9 +561,18 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
             res.paths.update(res.band.paths)
         res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
                                                                       band=res.band, sections=sections))
+        if pool is not None:
+            res.paths.update(stage("figures", pool.wait))  # drawn by the worker meanwhile
 
     try:
         stages()
+    except StageFailed:
+        if pool is not None:  # the figures of the stages that finished are completed
+            try:
+                pool.wait()
+            except Exception:  # noqa: BLE001 - the stage's own failure is the one reported
+                pass
+        raise
     except KeyboardInterrupt:
         if not any(st.get("status") == "failed" for st in res.stages.values()):
             # the interrupt landed between two stages (one on record, the next not begun):
@@ -548,6 +583,9 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
             _write_run_json(res, design, time.perf_counter() - t_start)
             remove_own_temporaries()
         raise
+    finally:
+        if pool is not None:
+            pool.close(kill=True)  # nothing is left running by now, unless the run failed
     _write_run_json(res, design, time.perf_counter() - t_start)
     res.paths["run_json"] = out_dir / "run.json"
     return res

@@ -1,0 +1,114 @@
+"""Figures drawn in a worker process while the run goes on computing.
+
+A cached ``pneumact run`` spends about half its CPU time drawing its PNG figures (matplotlib
+lays out and rasterises every text and line in Python). Nothing computed waits for a figure, so
+:class:`FigurePool` hands each stage's figure function, with the data it plots, to one worker
+process (``spawn``: a fresh interpreter, no state shared with the caller; it imports matplotlib
+while the caller is still reading the cache) and the caller continues with the next stage; on
+a machine with two cores the figures then cost little wall time. :meth:`FigurePool.wait`
+waits for them at the end of the run and returns their paths, or raises the first figure's
+error.
+
+The worker writes every file atomically like the caller (:mod:`coupling.files._atomic`); if
+the run is interrupted, :meth:`FigurePool.close` with ``kill=True`` ends the worker and waits
+for it, so that its unfinished temporaries belong to a dead process and the run's cleanup
+removes them.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Callable
+
+import coupling.plots.membrane  # noqa: F401 (imported by the worker before its first figure)
+import coupling.plots.response  # noqa: F401
+import coupling.plots.valve  # noqa: F401
+from coupling.plots._figure import pyplot
+
+__all__ = ["FigurePool", "usable_cores", "worth_a_worker"]
+
+
+def usable_cores() -> int:
+    """CPU cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def worth_a_worker() -> bool:
+    """Whether a figure worker can run beside this process: two or more usable cores, and
+    the 1-minute load average leaves one of them free (on a busy machine the worker would only
+    add its start-up, ~1 s CPU, to the run)."""
+    n = usable_cores()
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # pragma: no cover
+        load = 0.0
+    return n >= 2 and load <= n - 1
+
+
+def _warm_up() -> None:
+    """The worker's initializer: matplotlib (the figure modules came with this module), before
+    the first job arrives."""
+    pyplot()
+
+
+class FigurePool:
+    """One worker process drawing figure functions ``fn(*args, **kwargs) -> {name: path}``.
+
+    Use as a context manager (the worker is ended on leaving it) or call :meth:`close`.
+    """
+
+    def __init__(self) -> None:
+        self._executor = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_warm_up)
+        self._jobs: list = []
+        self.paths: dict[str, Path] = {}
+        self._closed = False
+        self._executor.submit(int)  # start the worker (and its imports) now, not at the first figure
+
+    def submit(self, fn: Callable[..., dict], *args, **kwargs) -> None:
+        """Draw ``fn(*args, **kwargs)`` in the worker (``fn`` and its arguments are pickled)."""
+        self._jobs.append(self._executor.submit(fn, *args, **kwargs))
+
+    def wait(self) -> dict[str, Path]:
+        """Wait for every figure submitted so far; the paths of all figures drawn, merged in
+        submission order. The first error of a figure function is raised here (after the
+        others have finished)."""
+        error = None
+        jobs, self._jobs = self._jobs, []
+        for job in jobs:
+            try:
+                self.paths.update(job.result())
+            except Exception as exc:  # noqa: BLE001 - re-raised below, after the rest have finished
+                error = error or exc
+        if error is not None:
+            raise error
+        return dict(self.paths)
+
+    def close(self, *, kill: bool = False) -> None:
+        """End the worker: after its jobs (``kill=False``) or at once (``kill=True``: an
+        interrupted run; the worker is terminated and awaited). Closing twice does nothing."""
+        if self._closed:
+            return
+        self._closed = True
+        if kill and any(not job.done() for job in self._jobs):
+            # ProcessPoolExecutor has no public way to stop a running job (Python < 3.14)
+            processes = list(getattr(self._executor, "_processes", {}).values())
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            for p in processes:
+                p.terminate()
+            for p in processes:
+                p.join(timeout=10)
+        else:
+            self._executor.shutdown(wait=True)
+
+    def __enter__(self) -> "FigurePool":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close(kill=exc_type is not None)

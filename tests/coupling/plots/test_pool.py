@@ -1,0 +1,56 @@
+"""coupling.plots.pool: figures drawn by a worker process are the figures drawn in place, a
+figure's error reaches the caller, and an interrupted run leaves no worker and no temporary."""
+
+import json
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+import coupling.pipeline as pipeline
+from coupling.design import load_design
+from coupling.options import RunOptions
+from coupling.plots.pool import FigurePool
+
+TINY = Path(__file__).resolve().parents[2] / "data" / "tiny.toml"
+
+
+def test_results_and_errors_come_back_in_order():
+    with FigurePool() as pool:
+        pool.submit(dict, a=Path("a.png"))
+        pool.submit(os.stat, "/no/such/file")  # raises FileNotFoundError in the worker
+        pool.submit(dict, b=Path("b.png"))
+        with pytest.raises(FileNotFoundError):
+            pool.wait()
+        assert pool.paths == {"a": Path("a.png"), "b": Path("b.png")}  # the others were awaited
+        pool.submit(dict, c=Path("c.png"))
+        assert set(pool.wait()) == {"a", "b", "c"}
+
+
+def test_kill_ends_a_busy_worker():
+    pool = FigurePool()
+    pool.submit(time.sleep, 60)
+    processes = list(pool._executor._processes.values())
+    t0 = time.perf_counter()
+    pool.close(kill=True)
+    assert time.perf_counter() - t0 < 15
+    assert processes and not any(p.is_alive() for p in processes)
+    pool.close(kill=True)  # twice: nothing happens
+
+
+def test_run_with_a_figure_worker_writes_the_same_files(tmp_path, monkeypatch):
+    design = load_design(TINY)
+    cache = tmp_path / "cache"
+    inline = pipeline.run(design, tmp_path / "inline", RunOptions(cache_dir=cache))
+    monkeypatch.setattr(pipeline, "worth_a_worker", lambda: True)  # whatever the machine's load
+    worker = pipeline.run(design, tmp_path / "worker", RunOptions(cache_dir=cache, figure_process=True))
+    assert worker.stages["figures"]["status"] == "done"
+    assert set(worker.paths) == set(inline.paths)
+    pngs = sorted(p.name for p in (tmp_path / "inline").glob("*.png"))
+    assert len(pngs) >= 8 and pngs == sorted(p.name for p in (tmp_path / "worker").glob("*.png"))
+    for name in pngs:
+        assert (tmp_path / "inline" / name).read_bytes() == (tmp_path / "worker" / name).read_bytes(), name
+    info = json.loads((tmp_path / "worker" / "run.json").read_text())
+    assert set(info["files"]) == set(worker.paths) - {"run_json"}
+    assert not list((tmp_path / "worker").glob(".*.tmp"))
