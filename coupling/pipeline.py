@@ -35,7 +35,7 @@ from coupling.build import (ValveStage, curve_for_design, dimensionless_curve, f
                             gci_key, system_inputs, valve_of, valve_variant)
 from coupling.design import Design, design_toml
 from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text, remove_stale_temporaries
-from coupling.files.cache import (CacheError, curve_cache_path, load_entry, parse_curve, parse_png, parse_state_vtu,
+from coupling.files.cache import (CacheError, curve_cache_path, load_entry, parse_curve, parse_state_vtu,
                                   read_entry, remove_entry, save_curve)
 from coupling.files.gci import load_gci
 from coupling.files.membrane import write_membrane_outputs
@@ -47,7 +47,7 @@ from coupling.paper.summary import write_summary
 from coupling.plots.material import MATERIAL_FIGURES, plot_membrane_band, plot_response_band
 from coupling.plots.membrane import membrane_figures
 from coupling.plots.closing import closing_figures
-from coupling.plots.picture import render_contact_pressure, render_deformed_membrane
+from coupling.plots.picture import membrane_picture, render_contact_pressure
 from coupling.plots.pool import FigurePool, worth_a_worker
 from coupling.plots.response import FIGURES as RESPONSE_FIGURES
 from coupling.plots.response import plot_response_vs_supply, response_figures
@@ -348,15 +348,10 @@ def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -
         # the picture depends on the state only: render it once beside the cached VTU
         cached_png = vtu.with_suffix(".png")
         stale = cached_png.is_file() and cached_png.stat().st_mtime < vtu.stat().st_mtime  # an older state's
-        if load_entry(cached_png, parse_png, what="membrane picture", refresh=options.refresh or stale) is None:
-            render_deformed_membrane(mesh.points, mesh.cells_dict["tetra10"][:, :4], mesh.point_data["displacement [m]"],
-                                     cached_png,
-                                     title=f"deformed membrane at ΔP = {curve.dp_max_pa / 1e3:.0f} kPa")
-            read_entry(cached_png, parse_png, what="membrane picture")
-        png = out_dir / "membrane.png"
-        if cached_png.resolve() != png.resolve():
-            atomic_copy(cached_png, png)
-        out["picture_png"] = png
+        out.update(_figures(options, membrane_picture, mesh.points, mesh.cells_dict["tetra10"][:, :4],
+                            mesh.point_data["displacement [m]"], cached_png, out_dir / "membrane.png",
+                            title=f"deformed membrane at ΔP = {curve.dp_max_pa / 1e3:.0f} kPa",
+                            refresh=options.refresh or stale))
         pc = mesh.point_data.get("contact pressure [Pa]")
         if pc is not None:  # a liquid side (issue 11): the closed valve's top face
             out["contact_png"] = out_dir / "membrane_contact.png"

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling.files._atomic import atomic_open
+from coupling.files._atomic import atomic_copy, atomic_open
+from coupling.files.cache import load_entry, parse_png, read_entry
 
 log = logging.getLogger(__name__)
 
@@ -24,6 +25,21 @@ def _boundary_triangles(tets: np.ndarray) -> np.ndarray:
     key = np.sort(faces, axis=1)
     _, idx, counts = np.unique(key, axis=0, return_index=True, return_counts=True)
     return faces[idx[counts == 1]]
+
+
+def membrane_picture(points_m, tets, displacement_m, cached_png: Path, png: Path, *, title: str,
+                     refresh: bool = False) -> dict[str, Path]:
+    """``membrane.png`` at ``png``: the picture of a state depends on the state only, so it is
+    rendered once (:func:`render_deformed_membrane`) to ``cached_png`` beside the cached VTU,
+    checked, and copied; ``refresh`` (or a bad entry) renders it again. Returns
+    ``{"picture_png": png}``."""
+    cached_png, png = Path(cached_png), Path(png)
+    if load_entry(cached_png, parse_png, what="membrane picture", refresh=refresh) is None:
+        render_deformed_membrane(points_m, tets, displacement_m, cached_png, title=title)
+        read_entry(cached_png, parse_png, what="membrane picture")
+    if cached_png.resolve() != png.resolve():
+        atomic_copy(cached_png, png)
+    return {"picture_png": png}
 
 
 def render_deformed_membrane(

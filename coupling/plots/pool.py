@@ -17,6 +17,7 @@ removes them.
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Callable
 
 import coupling.plots.membrane  # noqa: F401 (imported by the worker before its first figure)
+import coupling.plots.picture  # noqa: F401
 import coupling.plots.response  # noqa: F401
 import coupling.plots.valve  # noqa: F401
 from coupling.plots._figure import pyplot
@@ -41,19 +43,21 @@ def usable_cores() -> int:
 
 def worth_a_worker() -> bool:
     """Whether a figure worker can run beside this process: two or more usable cores, and
-    the 1-minute load average leaves one of them free (on a busy machine the worker would only
-    add its start-up, ~1 s CPU, to the run)."""
+    a 1-minute load average below n − 0.5, i.e. about one of them free (a run that just ended
+    still counts in it for a minute; on a busy machine the worker would only add its start-up,
+    about 0.6 s CPU, to the run)."""
     n = usable_cores()
     try:
         load = os.getloadavg()[0]
     except OSError:  # pragma: no cover
         load = 0.0
-    return n >= 2 and load <= n - 1
+    return n >= 2 and load < n - 0.5
 
 
 def _warm_up() -> None:
     """The worker's initializer: matplotlib (the figure modules came with this module), before
-    the first job arrives."""
+    the first job arrives; warnings (a bad cached picture) printed as the command line prints them."""
+    logging.basicConfig(level=logging.WARNING, format="pneumact: %(levelname)s: %(message)s")
     pyplot()
 
 

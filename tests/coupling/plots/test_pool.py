@@ -41,10 +41,11 @@ def test_kill_ends_a_busy_worker():
 
 def test_run_with_a_figure_worker_writes_the_same_files(tmp_path, monkeypatch):
     design = load_design(TINY)
-    cache = tmp_path / "cache"
-    inline = pipeline.run(design, tmp_path / "inline", RunOptions(cache_dir=cache))
+    inline = pipeline.run(design, tmp_path / "inline", RunOptions(cache_dir=tmp_path / "c1"))
     monkeypatch.setattr(pipeline, "worth_a_worker", lambda: True)  # whatever the machine's load
-    worker = pipeline.run(design, tmp_path / "worker", RunOptions(cache_dir=cache, figure_process=True))
+    # a cold run: the worker also renders the membrane picture into its cache
+    worker = pipeline.run(design, tmp_path / "worker", RunOptions(cache_dir=tmp_path / "c2", figure_process=True))
+    assert list((tmp_path / "c2").glob("state-*.png"))
     assert worker.stages["figures"]["status"] == "done"
     assert set(worker.paths) == set(inline.paths)
     pngs = sorted(p.name for p in (tmp_path / "inline").glob("*.png"))
