@@ -555,7 +555,8 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
                                       exact_scaling=res.band.exact, why=res.band.exact_reason)
             res.paths.update(res.band.paths)
         res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
-                                                                      band=res.band, sections=sections))
+                                                                      band=res.band, sections=sections,
+                                                                      valve=res.valve))
         if pool is not None:
             res.paths.update(stage("figures", pool.wait))  # drawn by the worker meanwhile
 

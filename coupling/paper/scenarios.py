@@ -23,13 +23,20 @@ class Scenarios:
     :data:`VARIANTS`; the paper-vs-physics summary and the findings use it.
     """
 
-    def __init__(self, physical: Design, paper: Design, curve=None):
+    def __init__(self, physical: Design, paper: Design, curve=None, *,
+                 valves: tuple[tuple[Design, ValveStage], ...] = ()):
         self.physical, self.paper, self.curve = physical, paper, curve
         self._valves: dict = {}
         self._results: dict = {}
+        for design, stage in valves:  # calibrations already made (the run's valve stage)
+            self._valves[self._valve_key(design)] = stage
+
+    @staticmethod
+    def _valve_key(design: Design) -> tuple:
+        return (design.valve, design.channel, design.gas)
 
     def valve(self, design: Design) -> ValveStage:
-        key = (design.valve, design.channel, design.gas)
+        key = self._valve_key(design)
         if key not in self._valves:
             self._valves[key] = valve_of(design)
         return self._valves[key]
