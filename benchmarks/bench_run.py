@@ -1,7 +1,7 @@
 """Wall and CPU time of ``pneumact run`` cold (empty cache) and with the FEM cached, and where
 the cached run's time goes (issue 10 targets: cold ≤ 15 s, cached ≤ 3 s on the 2-core machine).
 
-    python benchmarks/bench_run.py [--repeat 3] [--design FILE] [--skip-cold]
+    python benchmarks/bench_run.py [--repeat 3] [--design FILE] [--cache DIR] [--checkout DIR]
 
 Each run is the command a user types, ``pneumact run --out OUT --cache CACHE -q``, in a fresh
 process (``python -m coupling.cli``). Printed per run: wall seconds, CPU seconds (user + system
@@ -12,7 +12,9 @@ stages' wall seconds from run.json (``response`` = the transients + transients.c
 ``figures`` = the wait for the figure worker at the end, when one was used), the same run with
 ``--no-figures`` (so the figures' share is the difference) and the process start and exit
 (wall of the run − the stages). The machine is shared: compare CPU seconds, and runs made back
-to back.
+to back: ``--checkout DIR`` runs the pneumact source tree in DIR instead of the installed one
+(e.g. ``git worktree add /tmp/before main``), ``--cache DIR`` starts from that cache (no cold
+run if it holds the design's FEM curve).
 """
 
 from __future__ import annotations
@@ -43,8 +45,25 @@ def timed(cmd: list[str]) -> dict:
     return {"wall": wall, "cpu": cpu, "load": load}
 
 
+#: Run the command line of the source tree in argv[1], not the installed (editable) pneumact.
+CHECKOUT = ("import sys; sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]; "
+            "sys.path.insert(0, sys.argv.pop(1)); sys.argv[0] = 'pneumact'; from coupling.cli import main; "
+            "sys.exit(main())")
+ARGS: argparse.Namespace
+
+
+def python(*code: str) -> list[str]:
+    """``python -m coupling.cli``, or the same from ``--checkout``."""
+    if ARGS.checkout is None:
+        return [sys.executable, *code]
+    if code[0] == "-m":
+        return [sys.executable, "-c", CHECKOUT, str(ARGS.checkout), *code[2:]]
+    return [sys.executable, "-c", f"import sys; sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in "
+            f"repr(f).lower()]; sys.path.insert(0, {str(ARGS.checkout)!r}); {code[1]}"]
+
+
 def run_cmd(out: Path, cache: Path, design: str | None, *extra: str) -> list[str]:
-    cmd = [sys.executable, "-m", "coupling.cli", "run", "--out", str(out), "--cache", str(cache), "-q", *extra]
+    cmd = python("-m", "coupling.cli", "run", "--out", str(out), "--cache", str(cache), "-q", *extra)
     return cmd + (["--design", design] if design else [])
 
 
@@ -63,14 +82,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--design", default=None, help="a design file (default: the built-in default design)")
-    ap.add_argument("--skip-cold", action="store_true", help="no cold run (the cache is still filled first)")
-    args = ap.parse_args()
-    print(f"{os.cpu_count()} CPUs, Python {sys.version.split()[0]}; load average {os.getloadavg()}")
+    ap.add_argument("--cache", type=Path, default=None, help="start from this cache (default: empty: a cold run)")
+    ap.add_argument("--checkout", type=Path, default=None, help="run the pneumact source tree in this folder")
+    global ARGS
+    ARGS = args = ap.parse_args()
+    print(f"{os.cpu_count()} CPUs, Python {sys.version.split()[0]}; load average {os.getloadavg()}; "
+          f"pneumact from {args.checkout or 'the installed package'}")
     with tempfile.TemporaryDirectory(prefix="bench_run.") as tmp:
         root = Path(tmp)
-        cache = root / "cache"
+        cache = args.cache or root / "cache"
         cold = timed(run_cmd(root / "cold", cache, args.design))
-        print(line("cold (mesh + FEM + all)" if not args.skip_cold else "first run (fills the cache)", [cold]))
+        print(line("first run (cache given)" if args.cache else "cold (mesh + FEM + all)", [cold]))
         cold_stages = stages(root / "cold")
         print("   stages [s wall]: " + ", ".join(f"{k} {v:.2f}" for k, v in cold_stages.items()))
         cached, nofig, st = [], [], []
@@ -80,7 +102,7 @@ def main() -> None:
             nofig.append(timed(run_cmd(root / f"n{i}", cache, args.design, "--no-figures")))
         imports = []
         for _ in range(args.repeat):
-            imports.append(timed([sys.executable, "-c", "import coupling.cli, coupling.pipeline"]))
+            imports.append(timed(python("-c", "import coupling.cli, coupling.pipeline")))
         print(line("cached", cached))
         print(line("cached, --no-figures", nofig))
         print(line("imports only", imports))
