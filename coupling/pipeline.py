@@ -396,7 +396,9 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
     if out_dir is not None:
         paths = write_response_outputs(study, out_dir)
         if options.figures:
-            paths.update(_figures(options, response_figures, study, out_dir))
+            # the worker gets the samples, not the solver's dense output the figures do not use
+            plotted = study if options.figure_pool is None else study.without_dense_output()
+            paths.update(_figures(options, response_figures, plotted, out_dir))
     return study, paths
 
 

@@ -42,16 +42,10 @@ def usable_cores() -> int:
 
 
 def worth_a_worker() -> bool:
-    """Whether a figure worker can run beside this process: two or more usable cores, and
-    a 1-minute load average below n − 0.5, i.e. about one of them free (a run that just ended
-    still counts in it for a minute; on a busy machine the worker would only add its start-up,
-    about 0.6 s CPU, to the run)."""
-    n = usable_cores()
-    try:
-        load = os.getloadavg()[0]
-    except OSError:  # pragma: no cover
-        load = 0.0
-    return n >= 2 and load < n - 0.5
+    """Whether a figure worker can run beside this process: two or more usable cores. (Not
+    the load: on a busy machine the two processes still get two shares of it; the worker's
+    start-up costs about 0.6 s CPU.)"""
+    return usable_cores() >= 2
 
 
 def _warm_up() -> None:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping, Sequence
 
 from coupling.system.compliance import MembraneLaw, dp_for_delta_max_pa
@@ -271,6 +271,13 @@ class ResponseStudy:
     @property
     def description(self) -> str:
         return f"{self.model.description}; {self.law.description}; {self.flow_label}"
+
+    def without_dense_output(self) -> "ResponseStudy":
+        """The same study whose transients keep their samples but not the solver's dense output
+        (``Transient.p2_at``): what a figure needs, a tenth of the pickle (sent to a worker)."""
+        cases = tuple(c if c.transient is None else replace(c, transient=replace(c.transient, _sol=None))
+                      for c in self.cases)
+        return replace(self, cases=cases)
 
 
 def run_response_study(law: MembraneLaw, flow_family: Callable[[float], object], model: SystemModel,
