@@ -327,7 +327,7 @@ def _rate(rhs: _Rhs, p1: float, p2_0: float, p_sup: float, p_s: float, m_s: floa
     hi = max(p2_0, p_sup) + 0.01 * abs(p1)
 
     def fun(t, y):
-        P2 = y[0] * p_s
+        P2 = float(y[0]) * p_s  # a Python float: the same product, cheaper arithmetic downstream
         if not lo <= P2 <= hi:
             raise FloatingPointError(
                 f"P2 = {P2:.6g} Pa at t = {t:.6g} s left the band [{lo:.6g}, {hi:.6g}] Pa between the "
