@@ -470,8 +470,12 @@ def _gmsh_session(*, num_threads: int = 1) -> Iterator[object]:
     # delivered when the call returns, as KeyboardInterrupt, and every cleanup runs. The two
     # signals are blocked meanwhile, so one that arrives during gmsh.initialize waits for
     # Python's handler. (interruptible=False: gmsh must not install its own SIGINT handler.)
+    # It also sets SIGPIPE back to the default (end the process), which Python ignores (a write
+    # to a closed pipe is then BrokenPipeError): once meshed, a run was killed by SIGPIPE when it
+    # ended its figure worker (coupling.plots.pool). Python's disposition is put back too.
     main_thread = threading.current_thread() is threading.main_thread()
-    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)} if main_thread else {}
+    saved = ({sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGPIPE)}
+             if main_thread else {})
     blocked = {signal.SIGTERM, signal.SIGINT}
 
     def restore_handlers():

@@ -102,6 +102,7 @@ class FigurePool:
                 p.terminate()
             for p in processes:
                 p.join(timeout=10)
+            self._executor.shutdown(wait=True)  # its threads and queues (the pool is broken now)
         else:
             self._executor.shutdown(wait=True)
 

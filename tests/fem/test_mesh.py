@@ -208,3 +208,17 @@ def test_bad_geometry_raises_naming_the_field(kwargs, match):
 def test_bad_settings_raise_naming_the_field(kwargs, match):
     with pytest.raises(ValueError, match=match):
         MeshSettings(**kwargs)
+
+
+def test_a_gmsh_session_leaves_python_ignoring_sigpipe():
+    # gmsh.initialize resets SIGPIPE to "end the process"; after the session a write to a
+    # closed pipe must again be BrokenPipeError (a killed pipe reader, an ended worker)
+    import subprocess
+    import sys
+    code = ("import os\n"
+            "from fem.mesh import _gmsh_session\n"
+            "with _gmsh_session():\n    pass\n"
+            "r, w = os.pipe()\nos.close(r)\n"
+            "try:\n    os.write(w, b'x')\nexcept BrokenPipeError:\n    print('BrokenPipeError')\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "BrokenPipeError", (r.returncode, r.stderr[-500:])
