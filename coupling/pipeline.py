@@ -48,9 +48,9 @@ from coupling.plots.material import MATERIAL_FIGURES, plot_membrane_band, plot_r
 from coupling.plots.membrane import membrane_figures
 from coupling.plots.closing import closing_figures
 from coupling.plots.picture import membrane_picture, render_contact_pressure
-from coupling.plots.pool import FigurePool, worth_a_worker
+from coupling.plots.pool import FigurePool, named_figure, worth_a_worker
 from coupling.plots.response import FIGURES as RESPONSE_FIGURES
-from coupling.plots.response import plot_response_vs_supply, response_figures
+from coupling.plots.response import plot_response_vs_supply, response_figure_jobs, response_figures
 from coupling.plots.valve import valve_figures
 from coupling.system.response import ResponseStudy, run_response_study
 from coupling.valve_closing import closing_of, closing_section, solve_with_contact, valve_times
@@ -396,9 +396,11 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
     if out_dir is not None:
         paths = write_response_outputs(study, out_dir)
         if options.figures:
-            # the worker gets the samples, not the solver's dense output the figures do not use
-            plotted = study if options.figure_pool is None else study.without_dense_output()
-            paths.update(_figures(options, response_figures, plotted, out_dir))
+            if options.figure_pool is None:
+                paths.update(response_figures(study, out_dir))
+            else:  # one job per figure; the worker gets the samples, not the solvers' dense output
+                for name, fn, args, kwargs in response_figure_jobs(study.without_dense_output(), out_dir):
+                    options.figure_pool.submit(named_figure, name, fn, *args, **kwargs)
     return study, paths
 
 

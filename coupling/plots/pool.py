@@ -30,7 +30,7 @@ import coupling.plots.response  # noqa: F401
 import coupling.plots.valve  # noqa: F401
 from coupling.plots._figure import pyplot
 
-__all__ = ["FigurePool", "usable_cores", "worth_a_worker"]
+__all__ = ["FigurePool", "named_figure", "usable_cores", "worth_a_worker"]
 
 
 def usable_cores() -> int:
@@ -46,6 +46,11 @@ def worth_a_worker() -> bool:
     the load: on a busy machine the two processes still get two shares of it; the worker's
     start-up costs about 0.6 s CPU.)"""
     return usable_cores() >= 2
+
+
+def named_figure(name: str, fn: Callable[..., Path], *args, **kwargs) -> dict[str, Path]:
+    """``{name: fn(*args, **kwargs)}``: a job of one figure function that returns its path."""
+    return {name: fn(*args, **kwargs)}
 
 
 def _warm_up() -> None:
@@ -71,19 +76,32 @@ class FigurePool:
 
     def submit(self, fn: Callable[..., dict], *args, **kwargs) -> None:
         """Draw ``fn(*args, **kwargs)`` in the worker (``fn`` and its arguments are pickled)."""
-        self._jobs.append(self._executor.submit(fn, *args, **kwargs))
+        self._jobs.append((self._executor.submit(fn, *args, **kwargs), (fn, args, kwargs)))
 
     def wait(self) -> dict[str, Path]:
         """Wait for every figure submitted so far; the paths of all figures drawn, merged in
-        submission order. The first error of a figure function is raised here (after the
-        others have finished)."""
+        submission order. Jobs the worker has not started yet are drawn here, from the last one
+        back, while the worker goes on with the first ones (so both cores finish together).
+        The first error of a figure function is raised here (after the others have finished)."""
         error = None
         jobs, self._jobs = self._jobs, []
-        for job in jobs:
-            try:
-                self.paths.update(job.result())
-            except Exception as exc:  # noqa: BLE001 - re-raised below, after the rest have finished
-                error = error or exc
+        results: list = [None] * len(jobs)
+        for i in reversed(range(len(jobs))):
+            future, (fn, args, kwargs) = jobs[i]
+            if future.cancel():  # not started by the worker: draw it in this process
+                try:
+                    results[i] = fn(*args, **kwargs)
+                except Exception as exc:  # noqa: BLE001 - re-raised below, after the rest have finished
+                    error = exc
+        for i, (future, _) in enumerate(jobs):
+            if results[i] is None and not future.cancelled():
+                try:
+                    results[i] = future.result()
+                except Exception as exc:  # noqa: BLE001
+                    error = error or exc
+        for r in results:
+            if r is not None:
+                self.paths.update(r)
         if error is not None:
             raise error
         return dict(self.paths)
@@ -94,7 +112,7 @@ class FigurePool:
         if self._closed:
             return
         self._closed = True
-        if kill and any(not job.done() for job in self._jobs):
+        if kill and any(not future.done() for future, _ in self._jobs):
             # ProcessPoolExecutor has no public way to stop a running job (Python < 3.14)
             processes = list(getattr(self._executor, "_processes", {}).values())
             self._executor.shutdown(wait=False, cancel_futures=True)

@@ -221,19 +221,27 @@ def plot_inflate_vs_deflate(study, path, *, opening: float | None = None, supply
     return _save(fig, path)
 
 
+def response_figure_jobs(study, out_dir, *, band=None) -> list[tuple]:
+    """The figures of :func:`response_figures` as separate jobs ``(name, function, args,
+    kwargs)``, each ``function(*args, **kwargs) -> path``, in the order they are drawn (a figure
+    worker and the caller can share them, :mod:`coupling.plots.pool`)."""
+    out = Path(out_dir)
+    directions = {c.direction for c in study.cases if c.times is not None}
+    jobs = [("compliance_png", plot_compliance, (study, out / FIGURES["compliance_png"]), {})]
+    if "inflate" in directions:
+        jobs += [("transients_png", plot_transients, (study, out / FIGURES["transients_png"]), {}),
+                 ("rwc0_png", plot_response_vs_rwc0, (study, out / FIGURES["rwc0_png"]), {}),
+                 ("supply_png", plot_response_vs_supply, (study, out / FIGURES["supply_png"]), {"band": band})]
+    if "deflate" in directions:
+        jobs.append(("deflation_png", plot_transients, (study, out / FIGURES["deflation_png"]),
+                     {"direction": "deflate"}))
+    if directions == {"inflate", "deflate"}:
+        jobs.append(("inflate_deflate_png", plot_inflate_vs_deflate, (study, out / FIGURES["inflate_deflate_png"]), {}))
+    return jobs
+
+
 def response_figures(study, out_dir, *, band=None) -> dict[str, Path]:
     """The figures of :data:`FIGURES` in ``out_dir`` for the directions the study ran; returns
     ``{"compliance_png", "transients_png", "deflation_png" (if deflation was run), "rwc0_png",
     "supply_png", "inflate_deflate_png" (if both directions were run)} -> path``."""
-    out = Path(out_dir)
-    directions = {c.direction for c in study.cases if c.times is not None}
-    paths = {"compliance_png": plot_compliance(study, out / FIGURES["compliance_png"])}
-    if "inflate" in directions:
-        paths["transients_png"] = plot_transients(study, out / FIGURES["transients_png"])
-        paths["rwc0_png"] = plot_response_vs_rwc0(study, out / FIGURES["rwc0_png"])
-        paths["supply_png"] = plot_response_vs_supply(study, out / FIGURES["supply_png"], band=band)
-    if "deflate" in directions:
-        paths["deflation_png"] = plot_transients(study, out / FIGURES["deflation_png"], direction="deflate")
-    if directions == {"inflate", "deflate"}:
-        paths["inflate_deflate_png"] = plot_inflate_vs_deflate(study, out / FIGURES["inflate_deflate_png"])
-    return paths
+    return {name: fn(*args, **kwargs) for name, fn, args, kwargs in response_figure_jobs(study, out_dir, band=band)}

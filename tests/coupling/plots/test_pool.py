@@ -11,7 +11,7 @@ import pytest
 import coupling.pipeline as pipeline
 from coupling.design import load_design
 from coupling.options import RunOptions
-from coupling.plots.pool import FigurePool
+from coupling.plots.pool import FigurePool, named_figure
 
 TINY = Path(__file__).resolve().parents[2] / "data" / "tiny.toml"
 
@@ -55,3 +55,15 @@ def test_run_with_a_figure_worker_writes_the_same_files(tmp_path, monkeypatch):
     info = json.loads((tmp_path / "worker" / "run.json").read_text())
     assert set(info["files"]) == set(worker.paths) - {"run_json"}
     assert not list((tmp_path / "worker").glob(".*.tmp"))
+
+
+def test_jobs_the_worker_has_not_started_are_drawn_by_the_caller():
+    with FigurePool() as pool:
+        pool.submit(time.sleep, 3)  # keeps the worker busy: the last jobs fall to the caller
+        pool.submit(dict)
+        for k in range(4):
+            pool.submit(named_figure, f"j{k}", os.getpid)
+        paths = pool.wait()
+    assert set(paths) == {"j0", "j1", "j2", "j3"}  # each ran once, merged in submission order
+    assert list(paths) == ["j0", "j1", "j2", "j3"]
+    assert paths["j3"] == os.getpid()  # drawn here while the worker slept
