@@ -40,7 +40,8 @@ class RunOptions:
     figure_process
         :func:`coupling.pipeline.run` draws the figures of the membrane, valve and response
         stages in a worker process while it computes (:mod:`coupling.plots.pool`), if this
-        process may use two or more cores; ``pneumact run`` does. The files are the same.
+        process may use two or more cores and about one of them is free (1-minute load average
+        below n − 0.5); ``pneumact run`` does. The files are the same.
     figure_pool
         Set by :func:`coupling.pipeline.run` for its stages: the running
         :class:`coupling.plots.pool.FigurePool` (``None``: figures are drawn where they are asked for).

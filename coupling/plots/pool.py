@@ -42,10 +42,17 @@ def usable_cores() -> int:
 
 
 def worth_a_worker() -> bool:
-    """Whether a figure worker can run beside this process: two or more usable cores. (Not
-    the load: on a busy machine the two processes still get two shares of it; the worker's
-    start-up costs about 0.6 s CPU.)"""
-    return usable_cores() >= 2
+    """Whether a figure worker can run beside this process: two or more usable cores, and a
+    1-minute load average below n − 0.5, i.e. about a core free (a run that just ended still
+    counts in it for a minute). On a busy machine the worker does not pay: measured with the
+    load average at 3.5 on 2 cores, a cached run took 15.2 s wall and 10.1 s CPU with it and
+    12.7 s / 8.6 s without (the worker's start-up and the contention for the cores)."""
+    n = usable_cores()
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # pragma: no cover - no load average on this platform
+        load = 0.0
+    return n >= 2 and load < n - 0.5
 
 
 def named_figure(name: str, fn: Callable[..., Path], *args, **kwargs) -> dict[str, Path]:
