@@ -28,6 +28,7 @@ class Scenarios:
         self.physical, self.paper, self.curve = physical, paper, curve
         self._valves: dict = {}
         self._results: dict = {}
+        self._runs: dict = {}
         for design, stage in valves:  # calibrations already made (the run's valve stage)
             self._valves[self._valve_key(design)] = stage
 
@@ -46,11 +47,15 @@ class Scenarios:
         return system_inputs(design, self.curve, self.valve(design))
 
     def run(self, design: Design, opening: float, supply_pa: float, direction: str = "inflate"):
-        law, family, model = self.build(design)
-        _, rt = response_times(law, family(opening), model, supply_pa=supply_pa, direction=direction,
-                               target_deflection_m=design.operation.target_deflection_m,
-                               release_deflection_m=design.operation.release_deflection_m)
-        return rt
+        """The response times of ``design`` (computed once per design and case: the summary's
+        tables ask for some of them more than once)."""
+        key = (design, float(opening), float(supply_pa), direction)
+        if key not in self._runs:
+            law, family, model = self.build(design)
+            _, self._runs[key] = response_times(law, family(opening), model, supply_pa=supply_pa, direction=direction,
+                                                target_deflection_m=design.operation.target_deflection_m,
+                                                release_deflection_m=design.operation.release_deflection_m)
+        return self._runs[key]
 
     def variant(self, label: str) -> Design:
         return VARIANTS[label](self)
