@@ -20,7 +20,8 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Callable
 
@@ -82,8 +83,15 @@ class FigurePool:
         self._executor.submit(int)  # start the worker (and its imports) now, not at the first figure
 
     def submit(self, fn: Callable[..., dict], *args, **kwargs) -> None:
-        """Draw ``fn(*args, **kwargs)`` in the worker (``fn`` and its arguments are pickled)."""
-        self._jobs.append((self._executor.submit(fn, *args, **kwargs), (fn, args, kwargs)))
+        """Draw ``fn(*args, **kwargs)`` in the worker (``fn`` and its arguments are pickled);
+        if the worker has died (a crash, a script without the ``__main__`` guard that
+        ``spawn`` needs), the figure is drawn here and now instead."""
+        try:
+            future = self._executor.submit(fn, *args, **kwargs)
+        except (BrokenProcessPool, RuntimeError):  # RuntimeError: submit after shutdown
+            future = Future()
+            future.set_result(fn(*args, **kwargs))
+        self._jobs.append((future, (fn, args, kwargs)))
 
     def wait(self) -> dict[str, Path]:
         """Wait for every figure submitted so far; the paths of all figures drawn, merged in
@@ -100,10 +108,13 @@ class FigurePool:
                     results[i] = fn(*args, **kwargs)
                 except Exception as exc:  # noqa: BLE001 - re-raised below, after the rest have finished
                     error = exc
-        for i, (future, _) in enumerate(jobs):
+        for i, (future, (fn, args, kwargs)) in enumerate(jobs):
             if results[i] is None and not future.cancelled():
                 try:
-                    results[i] = future.result()
+                    try:
+                        results[i] = future.result()
+                    except BrokenProcessPool:  # the worker died: this figure is drawn here
+                        results[i] = fn(*args, **kwargs)
                 except Exception as exc:  # noqa: BLE001
                     error = error or exc
         for r in results:
