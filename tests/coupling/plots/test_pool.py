@@ -67,3 +67,16 @@ def test_jobs_the_worker_has_not_started_are_drawn_by_the_caller():
     assert set(paths) == {"j0", "j1", "j2", "j3"}  # each ran once, merged in submission order
     assert list(paths) == ["j0", "j1", "j2", "j3"]
     assert paths["j3"] == os.getpid()  # drawn here while the worker slept
+
+
+def test_a_dead_worker_leaves_its_figures_to_the_caller():
+    with FigurePool() as pool:
+        pool.submit(dict)
+        pool.wait()  # the worker is up
+        for p in pool._executor._processes.values():
+            p.kill()
+            p.join()
+        time.sleep(0.5)
+        pool.submit(named_figure, "a", os.getpid)
+        pool.submit(named_figure, "b", os.getpid)
+        assert pool.wait() == {"a": os.getpid(), "b": os.getpid()}
