@@ -75,8 +75,12 @@ class FigurePool:
     """
 
     def __init__(self) -> None:
+        # the worker imports pneumact from where this process did, whatever its sys.path says
+        # first (under pytest a tests/coupling folder would shadow the package)
+        root = str(Path(__file__).resolve().parents[2])
+        bootstrap = f"import sys; sys.path.insert(0, {root!r}); from coupling.plots.pool import _warm_up; _warm_up()"
         self._executor = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=_warm_up)
+                                             initializer=exec, initargs=(bootstrap, {}))
         self._jobs: list = []
         self.paths: dict[str, Path] = {}
         self._closed = False
@@ -101,9 +105,10 @@ class FigurePool:
         error = None
         jobs, self._jobs = self._jobs, []
         results: list = [None] * len(jobs)
+        broken = getattr(self._executor, "_broken", False)  # then its futures all fail: drawn below
         for i in reversed(range(len(jobs))):
             future, (fn, args, kwargs) = jobs[i]
-            if future.cancel():  # not started by the worker: draw it in this process
+            if not broken and future.cancel():  # not started by the worker: draw it in this process
                 try:
                     results[i] = fn(*args, **kwargs)
                 except Exception as exc:  # noqa: BLE001 - re-raised below, after the rest have finished
