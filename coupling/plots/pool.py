@@ -45,9 +45,10 @@ def usable_cores() -> int:
 def worth_a_worker() -> bool:
     """Whether a figure worker can run beside this process: two or more usable cores, and a
     1-minute load average below n − 0.5, i.e. about a core free (a run that just ended still
-    counts in it for a minute). On a busy machine the worker does not pay: measured with the
-    load average at 3.5 on 2 cores, a cached run took 15.2 s wall and 10.1 s CPU with it and
-    12.7 s / 8.6 s without (the worker's start-up and the contention for the cores)."""
+    counts in it for a minute). On a busy machine the worker does not pay: with the load
+    average at 2.8 on 2 cores, a cached run of the default design took 8.7-10.7 s wall
+    (8.8 s CPU in all) with it and 8.4-8.6 s wall (7.4 s CPU) without, back to back
+    (the worker's start-up, 0.7 s CPU, and the contention for the cores)."""
     n = usable_cores()
     try:
         load = os.getloadavg()[0]
