@@ -41,11 +41,12 @@ def test_kill_ends_a_busy_worker():
 
 def test_run_with_a_figure_worker_writes_the_same_files(tmp_path, monkeypatch):
     design = load_design(TINY)
-    inline = pipeline.run(design, tmp_path / "inline", RunOptions(cache_dir=tmp_path / "c1"))
+    cache = tmp_path / "cache"
     monkeypatch.setattr(pipeline, "worth_a_worker", lambda: True)  # whatever the machine's load
-    # a cold run: the worker also renders the membrane picture into its cache
-    worker = pipeline.run(design, tmp_path / "worker", RunOptions(cache_dir=tmp_path / "c2", figure_process=True))
-    assert list((tmp_path / "c2").glob("state-*.png"))
+    # a cold run: the worker also renders the membrane picture into the cache
+    worker = pipeline.run(design, tmp_path / "worker", RunOptions(cache_dir=cache, figure_process=True))
+    assert worker.membrane.cached is False and list(cache.glob("state-*.png"))
+    inline = pipeline.run(design, tmp_path / "inline", RunOptions(cache_dir=cache))
     assert worker.stages["figures"]["status"] == "done"
     assert set(worker.paths) == set(inline.paths)
     pngs = sorted(p.name for p in (tmp_path / "inline").glob("*.png"))
