@@ -20,6 +20,8 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import threading
+import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -62,9 +64,22 @@ def named_figure(name: str, fn: Callable[..., Path], *args, **kwargs) -> dict[st
     return {name: fn(*args, **kwargs)}
 
 
-def _warm_up() -> None:
-    """The worker's initializer: matplotlib (the figure modules came with this module), before
-    the first job arrives; warnings (a bad cached picture) printed as the command line prints them."""
+def _exit_with_parent(parent: int, period_s: float = 0.2) -> None:
+    """End this process when ``parent`` is gone (the worker's queue never reports it: the
+    worker holds both ends of its pipe). A run killed with SIGKILL left its idle worker behind
+    for good; now the worker follows within ``period_s`` (a figure it was writing is left as a
+    temporary of a dead process, which the next run removes)."""
+    while os.getppid() == parent:
+        time.sleep(period_s)
+    os._exit(1)
+
+
+def _warm_up(parent: int) -> None:
+    """The worker's initializer: a watch on the run's process ``parent`` (its pid, given by
+    the parent: it may have died before the worker got here), then matplotlib (the figure
+    modules came with this module), before the first job arrives; warnings (a bad cached
+    picture) printed as the command line prints them."""
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True, name="parent watch").start()
     logging.basicConfig(level=logging.WARNING, format="pneumact: %(levelname)s: %(message)s")
     pyplot()
 
@@ -79,7 +94,8 @@ class FigurePool:
         # the worker imports pneumact from where this process did, whatever its sys.path says
         # first (under pytest a tests/coupling folder would shadow the package)
         root = str(Path(__file__).resolve().parents[2])
-        bootstrap = f"import sys; sys.path.insert(0, {root!r}); from coupling.plots.pool import _warm_up; _warm_up()"
+        bootstrap = (f"import sys; sys.path.insert(0, {root!r}); from coupling.plots.pool import _warm_up; "
+                     f"_warm_up({os.getpid()})")
         self._executor = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
                                              initializer=exec, initargs=(bootstrap, {}))
         self._jobs: list = []

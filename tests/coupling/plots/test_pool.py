@@ -81,3 +81,34 @@ def test_a_dead_worker_leaves_its_figures_to_the_caller():
         pool.submit(named_figure, "a", os.getpid)
         pool.submit(named_figure, "b", os.getpid)
         assert pool.wait() == {"a": os.getpid(), "b": os.getpid()}
+
+
+def test_the_worker_ends_when_the_run_is_killed(tmp_path):
+    # a process with a figure worker, killed with SIGKILL (here while the worker may still be
+    # starting: the caller drew the one figure itself): its worker must not stay behind
+    import signal
+    import subprocess
+    import sys
+    code = ("import sys, time\n"
+            "from coupling.plots.pool import FigurePool\n"
+            "if __name__ == '__main__':\n"
+            "    pool = FigurePool()\n"
+            "    pool.submit(dict)\n"
+            "    pool.wait()\n"
+            "    print(*[p.pid for p in pool._executor._processes.values()], flush=True)\n"
+            "    time.sleep(60)\n")
+    script = tmp_path / "run.py"
+    script.write_text(code)
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    worker = int(proc.stdout.readline())
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    deadline = time.time() + 15
+    while time.time() < deadline:
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.1)
+    os.kill(worker, signal.SIGKILL)
+    raise AssertionError("the figure worker outlived its killed parent")
