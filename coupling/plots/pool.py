@@ -148,7 +148,7 @@ class FigurePool:
 
     def close(self, *, kill: bool = False) -> None:
         """End the worker: after its jobs (``kill=False``) or at once (``kill=True``: an
-        interrupted run; the worker is terminated and awaited). Closing twice does nothing."""
+        interrupted run; the worker is killed and awaited). Closing twice does nothing."""
         if self._closed:
             return
         self._closed = True
@@ -157,7 +157,7 @@ class FigurePool:
             processes = list(getattr(self._executor, "_processes", {}).values())
             self._executor.shutdown(wait=False, cancel_futures=True)
             for p in processes:
-                p.terminate()
+                p.kill()  # SIGKILL: SIGTERM may be blocked or ignored in a worker that inherited that
             for p in processes:
                 p.join(timeout=10)
             self._executor.shutdown(wait=True)  # its threads and queues (the pool is broken now)
