@@ -1,0 +1,114 @@
+"""coupling.plots.pool: figures drawn by a worker process are the figures drawn in place, a
+figure's error reaches the caller, and an interrupted run leaves no worker and no temporary."""
+
+import json
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+import coupling.pipeline as pipeline
+from coupling.design import load_design
+from coupling.options import RunOptions
+from coupling.plots.pool import FigurePool, named_figure
+
+TINY = Path(__file__).resolve().parents[2] / "data" / "tiny.toml"
+
+
+def test_results_and_errors_come_back_in_order():
+    with FigurePool() as pool:
+        pool.submit(dict, a=Path("a.png"))
+        pool.submit(os.stat, "/no/such/file")  # raises FileNotFoundError in the worker
+        pool.submit(dict, b=Path("b.png"))
+        with pytest.raises(FileNotFoundError):
+            pool.wait()
+        assert pool.paths == {"a": Path("a.png"), "b": Path("b.png")}  # the others were awaited
+        pool.submit(dict, c=Path("c.png"))
+        assert set(pool.wait()) == {"a", "b", "c"}
+
+
+def test_kill_ends_a_busy_worker():
+    pool = FigurePool()
+    pool.submit(time.sleep, 60)
+    processes = list(pool._executor._processes.values())
+    t0 = time.perf_counter()
+    pool.close(kill=True)
+    assert time.perf_counter() - t0 < 15
+    assert processes and not any(p.is_alive() for p in processes)
+    pool.close(kill=True)  # twice: nothing happens
+
+
+def test_run_with_a_figure_worker_writes_the_same_files(tmp_path, monkeypatch):
+    design = load_design(TINY)
+    cache = tmp_path / "cache"
+    monkeypatch.setattr(pipeline, "worth_a_worker", lambda: True)  # whatever the machine's load
+    # a cold run: the worker also renders the membrane picture into the cache
+    worker = pipeline.run(design, tmp_path / "worker", RunOptions(cache_dir=cache, figure_process=True))
+    assert worker.membrane.cached is False and list(cache.glob("state-*.png"))
+    inline = pipeline.run(design, tmp_path / "inline", RunOptions(cache_dir=cache))
+    assert worker.stages["figures"]["status"] == "done"
+    assert set(worker.paths) == set(inline.paths)
+    pngs = sorted(p.name for p in (tmp_path / "inline").glob("*.png"))
+    assert len(pngs) >= 8 and pngs == sorted(p.name for p in (tmp_path / "worker").glob("*.png"))
+    for name in pngs:
+        assert (tmp_path / "inline" / name).read_bytes() == (tmp_path / "worker" / name).read_bytes(), name
+    info = json.loads((tmp_path / "worker" / "run.json").read_text())
+    assert set(info["files"]) == set(worker.paths) - {"run_json"}
+    assert not list((tmp_path / "worker").glob(".*.tmp"))
+
+
+def test_jobs_the_worker_has_not_started_are_drawn_by_the_caller():
+    with FigurePool() as pool:
+        pool.submit(time.sleep, 3)  # keeps the worker busy: the last jobs fall to the caller
+        pool.submit(dict)
+        for k in range(4):
+            pool.submit(named_figure, f"j{k}", os.getpid)
+        paths = pool.wait()
+    assert set(paths) == {"j0", "j1", "j2", "j3"}  # each ran once, merged in submission order
+    assert list(paths) == ["j0", "j1", "j2", "j3"]
+    assert paths["j3"] == os.getpid()  # drawn here while the worker slept
+
+
+def test_a_dead_worker_leaves_its_figures_to_the_caller():
+    with FigurePool() as pool:
+        pool.submit(dict)
+        pool.wait()  # the worker is up
+        for p in pool._executor._processes.values():
+            p.kill()
+            p.join()
+        time.sleep(0.5)
+        pool.submit(named_figure, "a", os.getpid)
+        pool.submit(named_figure, "b", os.getpid)
+        assert pool.wait() == {"a": os.getpid(), "b": os.getpid()}
+
+
+def test_the_worker_ends_when_the_run_is_killed(tmp_path):
+    # a process with a figure worker, killed with SIGKILL (here while the worker may still be
+    # starting: the caller drew the one figure itself): its worker must not stay behind
+    import signal
+    import subprocess
+    import sys
+    code = ("import sys, time\n"
+            "from coupling.plots.pool import FigurePool\n"
+            "if __name__ == '__main__':\n"
+            "    pool = FigurePool()\n"
+            "    pool.submit(dict)\n"
+            "    pool.wait()\n"
+            "    print(*[p.pid for p in pool._executor._processes.values()], flush=True)\n"
+            "    time.sleep(60)\n")
+    script = tmp_path / "run.py"
+    script.write_text(code)
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    worker = int(proc.stdout.readline())
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    deadline = time.time() + 15
+    while time.time() < deadline:
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.1)
+    os.kill(worker, signal.SIGKILL)
+    raise AssertionError("the figure worker outlived its killed parent")
