@@ -594,6 +594,12 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
             pool.close(kill=True)  # nothing is left running by now, unless the run failed
     _write_run_json(res, design, time.perf_counter() - t_start)
     res.paths["run_json"] = out_dir / "run.json"
+    for folder in (out_dir, options.cache_dir):
+        # once more at the end: the figure worker of a run killed just before this one started
+        # (SIGKILL) outlives it by up to its parent-watch period, so its last temporary could not
+        # be told stale at the start (seen once in the kill series [valve-map-SIGKILL])
+        if folder is not None:
+            remove_stale_temporaries(folder)
     return res
 
 

@@ -454,15 +454,40 @@ def cache_key(geometry: MembraneGeometry, settings: MeshSettings) -> str:
 # gmsh
 
 
+def _import_gmsh():
+    """``import gmsh`` with SIGTERM/SIGINT blocked and Python's handlers put back after it: loading
+    the gmsh library can install C-level handlers that end the process at once (exit -15: a
+    SIGTERM right at the start of meshing did so in the kill series [meshing-SIGTERM])."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        import gmsh
+
+        return gmsh
+    blocked = {signal.SIGTERM, signal.SIGINT}
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGPIPE)}
+    signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+    try:
+        import gmsh
+
+        for sig, handler in saved.items():
+            if handler is not None:
+                signal.signal(sig, handler)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, blocked)  # a pending signal is raised here
+    return gmsh
+
+
 @contextmanager
 def _gmsh_session(*, num_threads: int = 1) -> Iterator[object]:
     """The one place where gmsh's process-global state is opened and closed."""
-    import gmsh
-
-    if gmsh.isInitialized():
-        raise RuntimeError("gmsh is already initialised in this process (nested mesh build)")
     import signal
     import threading
+
+    gmsh = _import_gmsh()
+    if gmsh.isInitialized():
+        raise RuntimeError("gmsh is already initialised in this process (nested mesh build)")
 
     # gmsh.initialize replaces the C-level SIGTERM/SIGINT handlers by its own, which end the
     # process at once (exit -15, no run.json, the temporary mesh folder left behind). Python's
@@ -499,9 +524,18 @@ def _gmsh_session(*, num_threads: int = 1) -> Iterator[object]:
         gmsh.option.setNumber("General.NumThreads", int(num_threads))
         yield gmsh
     finally:
-        if initialized:
-            gmsh.finalize()
-        restore_handlers()
+        # gmsh.finalize may put its own handlers back as well: the signals wait (blocked) until
+        # Python's are restored (a SIGTERM in that window ended the process with -15, seen in
+        # the kill series [meshing-SIGTERM])
+        if main_thread:
+            signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+        try:
+            if initialized:
+                gmsh.finalize()
+            restore_handlers()
+        finally:
+            if main_thread:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, blocked)
 
 
 def _generate_msh(path: Path, geometry: MembraneGeometry, settings: MeshSettings,
