@@ -107,6 +107,7 @@ from typing import Callable, Iterator
 import numpy as np
 
 from fem import support
+from fem.owner import host_tag, owner_alive
 
 logger = logging.getLogger(__name__)
 
@@ -722,22 +723,11 @@ _TEMP_PREFIX = ".mesh-"
 STALE_AFTER_S = 24 * 3600.0
 
 
-def _host() -> str:
-    return "".join(c if c.isalnum() else "_" for c in os.uname().nodename)[:40] or "host"
+_host = host_tag
 
 
 def _temp_prefix() -> str:
     return f"{_TEMP_PREFIX}{_host()}-{os.getpid()}-"
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OverflowError, ValueError):
-        return True  # exists (another user's) or unknowable: leave it
-    return True
 
 
 def remove_stale_temporaries(cache_dir: str | os.PathLike) -> list[Path]:
@@ -757,13 +747,14 @@ def remove_stale_temporaries(cache_dir: str | os.PathLike) -> list[Path]:
         return removed
     for entry in entries:
         parts = entry.name[len(_TEMP_PREFIX):].split("-")
+        try:
+            mtime = entry.lstat().st_mtime
+        except OSError:
+            continue
         if len(parts) >= 3 and parts[0] == host and parts[1].isdigit():
-            stale = not _pid_alive(int(parts[1]))
+            stale = not owner_alive(int(parts[1]), mtime)
         else:
-            try:
-                stale = time.time() - entry.lstat().st_mtime > STALE_AFTER_S
-            except OSError:
-                continue
+            stale = time.time() - mtime > STALE_AFTER_S
         if stale:
             if entry.is_dir() and not entry.is_symlink():
                 shutil.rmtree(entry, ignore_errors=True)

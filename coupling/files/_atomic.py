@@ -22,6 +22,8 @@ from typing import Iterator, Mapping
 
 import numpy as np
 
+from fem.owner import host_tag, owner_alive
+
 __all__ = ["atomic_open", "atomic_write_text", "atomic_write_json", "atomic_copy", "remove_stale_temporaries"]
 
 log = logging.getLogger(__name__)
@@ -30,18 +32,7 @@ log = logging.getLogger(__name__)
 STALE_AFTER_S = 24 * 3600.0
 
 
-def _host() -> str:
-    return "".join(c if c.isalnum() else "_" for c in os.uname().nodename)[:40] or "host"
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OverflowError, ValueError):
-        return True  # another user's process, or unknowable: leave it
-    return True
+_host = host_tag
 
 
 def remove_stale_temporaries(folder: str | os.PathLike, *, own: bool = False) -> list[Path]:
@@ -58,13 +49,14 @@ def remove_stale_temporaries(folder: str | os.PathLike, *, own: bool = False) ->
     for p in entries:
         parts = p.name[: -len(".tmp")].rsplit(".", 2)
         owner = parts[1].rsplit("-", 1) if len(parts) == 3 else []
+        try:
+            mtime = p.stat().st_mtime
+        except OSError:
+            continue
         if len(owner) == 2 and owner[0] == host and owner[1].isdigit():
-            stale = (own and int(owner[1]) == os.getpid()) or not _pid_alive(int(owner[1]))
+            stale = (own and int(owner[1]) == os.getpid()) or not owner_alive(int(owner[1]), mtime)
         else:
-            try:
-                stale = time.time() - p.stat().st_mtime > STALE_AFTER_S
-            except OSError:
-                continue
+            stale = time.time() - mtime > STALE_AFTER_S
         if stale:
             p.unlink(missing_ok=True)
             log.info("removed %s, left by an interrupted write", p)

@@ -20,6 +20,8 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import signal
+import sys
 import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -74,11 +76,30 @@ def _exit_with_parent(parent: int, period_s: float = 0.2) -> None:
     os._exit(1)
 
 
+def _die_with_parent(parent: int) -> None:
+    """Ask Linux to SIGKILL this process the moment ``parent`` ends (prctl(2)
+    ``PR_SET_PDEATHSIG``), then end at once if it already has. The parent-watch thread alone
+    could leave a figure half-written for longer than a rerun takes, if the drawing holds the
+    GIL (seen once in CI: [valve-map-SIGKILL] found the worker's temporary after the rerun).
+    Elsewhere (not Linux) the watch thread is the only guard."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no libc prctl
+            pass
+    if os.getppid() != parent:  # the parent ended before the request was in place
+        os._exit(1)
+
+
 def _warm_up(parent: int) -> None:
     """The worker's initializer: a watch on the run's process ``parent`` (its pid, given by
     the parent: it may have died before the worker got here), then matplotlib (the figure
     modules came with this module), before the first job arrives; warnings (a bad cached
     picture) printed as the command line prints them."""
+    _die_with_parent(parent)
     threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True, name="parent watch").start()
     logging.basicConfig(level=logging.WARNING, format="pneumact: %(levelname)s: %(message)s")
     pyplot()

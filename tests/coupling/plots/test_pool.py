@@ -12,6 +12,7 @@ import coupling.pipeline as pipeline
 from coupling.design import load_design
 from coupling.options import RunOptions
 from coupling.plots.pool import FigurePool, named_figure
+from fem.owner import owner_alive
 
 TINY = Path(__file__).resolve().parents[2] / "data" / "tiny.toml"
 
@@ -35,7 +36,9 @@ def test_kill_ends_a_busy_worker():
     t0 = time.perf_counter()
     pool.close(kill=True)
     assert time.perf_counter() - t0 < 15
-    assert processes and not any(p.is_alive() for p in processes)
+    # the OS's word, not Process.is_alive(): that says True for a process the executor's own
+    # thread reaped first (its waitpid fails here), which made this test flaky when run alone
+    assert processes and not any(owner_alive(p.pid) for p in processes)
     pool.close(kill=True)  # twice: nothing happens
 
 
