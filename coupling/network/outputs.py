@@ -92,7 +92,8 @@ def summary_text(result, studies: dict) -> str:
              f"{st['nodes']} gas nodes ({st['states']} states: node masses, the mass flows of tube segments with "
              f"gas inertia and the two mass quadratures), "
              f"{st['segments']} integration segments, {st['steps']} steps, {st['njev']} Jacobian evaluations, "
-             f"{st['nfev']} right-hand sides, {st['wall_s']:.3g} s of integration.",
+             f"{st['nfev']} right-hand sides (the wall time is in network.json: this file stays the same when the "
+             "results are regenerated).",
              f"Mass balance: stored change {mb['stored_change_kg']:.6g} kg, net inflow {mb['net_inflow_kg']:.6g} kg, "
              f"relative error {mb['relative_error']:.2g}.", "",
              f"Closed: chamber pressure ≥ the actuator's closing pressure (its `closing_pressure_kpa`, else the "
