@@ -52,6 +52,7 @@ __all__ = [
     "liquid_side_of",
     "fem_cache_key",
     "fem_state_key",
+    "limit_by_volume",
     "dimensionless_curve",
     "curve_for_design",
     "gci_key",
@@ -138,6 +139,14 @@ def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, Decouple
     return geometry, settings, material_of(design)
 
 
+def limit_by_volume(design: Design) -> bool:
+    """Whether the design's sweep goes on by volume control where pressure control ends
+    (:func:`fem.sweep.sweep_membrane`'s ``limit_by_volume``): the bonded layer without a liquid
+    side, whose pressure-controlled path ends short of its maximum at the finer mesh levels
+    (issue 11). The clamped box keeps its pressure-controlled curves (and their cache keys)."""
+    return design.membrane.support == "bonded" and design.liquid.kind == "none"
+
+
 def fem_cache_key(design: Design) -> str:
     """Key of the design's *dimensionless* FEM problem, under which its curve is cached.
 
@@ -159,6 +168,8 @@ def fem_cache_key(design: Design) -> str:
     unit = MembraneGeometry(length_m=float(f"{_REF_THICKNESS_M * m.length_m / t:.12g}"),
                             width_m=float(f"{_REF_THICKNESS_M * m.width_m / t:.12g}"), thickness_m=_REF_THICKNESS_M)
     payload["mesh"] = cache_key(unit, settings)
+    if limit_by_volume(design):  # (only these keys change: the clamped curves keep theirs)
+        payload["limit"] = "volume control past the pressure-controlled end"
     payload["version"] = FEM_CACHE_VERSION
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -32,7 +32,7 @@ from pathlib import Path
 from coupling.band import (BandResult, ModulusBand, band_columns, band_studies, fem_design_for_band, modulus_band,
                            valve_time_band_columns)
 from coupling.build import (ValveStage, curve_for_design, dimensionless_curve, fem_cache_key, fem_inputs, fem_state_key,
-                            gci_key, system_inputs, valve_of, valve_variant)
+                            gci_key, limit_by_volume, system_inputs, valve_of, valve_variant)
 from coupling.design import Design, design_toml
 from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text, remove_stale_temporaries
 from coupling.files.cache import (CacheError, curve_cache_path, load_entry, parse_curve, parse_state_vtu,
@@ -309,8 +309,11 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
                 _, result = solve_with_contact(design, mm, material, on_step=on_step, progress=step_progress,
                                                provenance=provenance)
             else:
+                # the bonded layer: continue past the pressure-controlled end by volume control to
+                # the membrane's pressure maximum (issue 11; fem.sweep, benchmarks/bench_bonded_convergence.py)
                 result = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa,
                                         dp_step_pa=design.fem.dp_step_pa, load=design.fem.load,
+                                        limit_by_volume=limit_by_volume(design),
                                         progress=step_progress, on_step=on_step, provenance=provenance)
         except LoadStepDidNotConverge as exc:
             partial = getattr(exc, "partial_result", None)

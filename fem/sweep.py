@@ -41,7 +41,7 @@ from fem.curve import MembraneCurve, pressure_targets
 from fem.forms import MembraneSystem, as_skfem_mesh, check_load
 from fem.linsolve import available_solvers
 from fem.material import NeoHooke
-from fem.newton import LoadPath, LoadStepDidNotConverge, TablePoint, solve_load_path, volume_rate
+from fem.newton import ConvergedStep, LoadPath, LoadStepDidNotConverge, TablePoint, solve_load_path, volume_rate
 
 logger = logging.getLogger(__name__)
 
@@ -53,6 +53,10 @@ __all__ = ["SweepPoint", "SweepResult", "sweep_membrane", "pressure_targets", "M
 #: tests/test_fem_sweep.py).
 DEFAULT_MAX_STEP_PA = 40e3
 DEFAULT_DENSE_TOL = 1e-4  # on the stiff path; 2e-5 where it turns (fem.newton.TURNING_TOL_FACTOR)
+#: Volume step of the continuation past the pressure-controlled end (``limit_by_volume``), relative
+#: to the swept volume there (measured on the bonded default membrane, level 0: 2 Newton
+#: iterations per step at 1 %, 2-3 at 2 %; the maximum located to < 0.01 kPa either way).
+VOLUME_STEP_REL = 0.02
 
 
 class MembraneMeasures:
@@ -213,7 +217,7 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
                    load: str = "follower", formulation: str = "mixed", solver: str = "auto",
                    rtol: float = 1e-6, predictor_order: int = 2, max_cutbacks: int = 6,
                    intorder: int | None = None, max_step_pa: float | None = DEFAULT_MAX_STEP_PA,
-                   dense_tol: float = DEFAULT_DENSE_TOL,
+                   dense_tol: float = DEFAULT_DENSE_TOL, limit_by_volume: bool = False,
                    progress: Callable[[float], None] | None = None,
                    on_step: Callable[[SweepPoint], None] | None = None,
                    provenance: Mapping[str, object] | None = None) -> SweepResult:
@@ -249,6 +253,19 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
         converged steps are cubic Hermite interpolants (diagnostic ``interpolated`` = 1), and
         the first interval is tabulated at its quarters too.
         ``max_step_pa=None`` converges every output pressure.
+    limit_by_volume
+        Where the pressure-controlled path ends short of ``dp_max_pa`` (a limit point, or a step
+        that did not converge), continue it with the swept volume prescribed
+        (:func:`fem.volume_control.follow_volume`, from the last converged step, steps of
+        :data:`VOLUME_STEP_REL`), which passes a pressure maximum. Its rising branch is appended
+        to the curve (converged states). If it passes the maximum, the curve ends there with
+        ``stop_reason = "limit point"`` (``provenance["limit_pressure_located_over_end"]``: the
+        maximum of the interpolated path over the curve's end, ≥ 1); if it fails first, with
+        ``"limit point ≈ x % above the curve's end (extrapolated …)"``, the reason it failed and
+        min det F, and ``provenance["limit_pressure_estimate_over_end"]``
+        (:func:`fem.volume_control.extrapolated_maximum`); a path whose slope dΔp/dV is not falling raises as
+        before. Only for a system without extra terms (no contact). Default ``False`` (the
+        clamped design's curves are the pressure-controlled ones).
     progress
         Called with each converged ΔP in Pa (the CLI's progress bar).
     on_step
@@ -338,12 +355,60 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
                                predictor_order=predictor_order, max_cutbacks=max_cutbacks,
                                max_step_pa=max_step_pa, dense_tol=dense_tol, on_point=record, progress=progress)
     except LoadStepDidNotConverge as exc:
-        exc.partial_result = result(exc.path) if len(points) >= 2 else None
-        raise
+        if not (limit_by_volume and len(points) >= 2 and exc.path is not None and len(exc.path.steps) >= 2
+                and _continue_by_volume(system, exc.path, record, prov, load, rtol, progress)):
+            exc.partial_result = result(exc.path) if len(points) >= 2 else None
+            raise
+        path = exc.path
+    else:
+        if limit_by_volume and path.stop_reason == "limit point" and len(path.steps) >= 2:
+            _continue_by_volume(system, path, record, prov, load, rtol, progress)
     if len(points) < 2:
         raise LoadStepDidNotConverge(targets[1], points[-1].dp_pa, points[-1].state, [], path,
                                      "the path stopped before the first load step")
     return result(path)
+
+
+def _continue_by_volume(system, path: LoadPath, record, prov: dict, load: str, rtol: float, progress) -> bool:
+    """Continue ``path`` from its last converged step by volume control (``limit_by_volume`` of
+    :func:`sweep_membrane`): append the rising branch (``record``), set the stop reason and the
+    limit pressure; ``False`` (nothing changed) if the slope dΔp/dV is not falling toward a maximum."""
+    from fem.volume_control import extrapolated_maximum, follow_volume, pressure_maximum
+
+    last, before = path.steps[-1], path.steps[-2]
+    t0 = time.perf_counter()
+    vp = follow_volume(system, last.x, last.dp_pa, VOLUME_STEP_REL * system.swept_volume_quarter(last.x),
+                       x_prev=before.x, dp_prev_pa=before.dp_pa, load=load, rtol=rtol)
+    if len(vp.points) < 2:
+        return False
+    located = pressure_maximum(vp.volume_m3, vp.dp_pa, vp.dp_dv)
+    estimate = None if located is not None else extrapolated_maximum(vp.volume_m3, vp.dp_pa, vp.dp_dv)
+    if located is None and estimate is None:
+        return False
+    i_top = int(np.argmax(vp.dp_pa))
+    seconds = (time.perf_counter() - t0) / max(len(vp.points) - 1, 1)
+    for q in vp.points[1:i_top + 1]:
+        if q.dp_pa <= path.steps[-1].dp_pa or not q.dp_dv > 0:
+            continue  # the stable branch only (a state past the maximum has dV/dΔP < 0: no compliance)
+        step = ConvergedStep(q.dp_pa, q.x, q.iterations, float("nan"), q.relative_residual, seconds, 0.0, 0.0,
+                             dxdp=q.dxdp)
+        path.steps.append(step)
+        record(TablePoint(q.dp_pa, q.x, False, step, q.dxdp))
+        if progress is not None:
+            progress(q.dp_pa)
+    top = path.steps[-1].dp_pa
+    path.limit_pressure_pa = top
+    min_j = system.jacobian_measures(vp.points[-1].x)["min_det_F"]
+    # scale-free entries (the cached curve is dimensionless: fem.curve.MembraneCurve.scaled)
+    prov["limit_search"] = f"volume control past the pressure-controlled end: {vp.stop_reason} (min det F {min_j:.3g})"
+    if located is not None:
+        path.stop_reason = "limit point"
+        prov["limit_pressure_located_over_end"] = located[1] / top
+    else:
+        path.stop_reason = (f"limit point ≈ {100 * (estimate[1] / top - 1):.2g} % above the curve's end (extrapolated "
+                            f"from dΔp/dV; the volume-controlled path stops: {vp.stop_reason}, min det F {min_j:.3g})")
+        prov["limit_pressure_estimate_over_end"] = estimate[1] / top
+    return True
 
 
 def _main(argv=None) -> None:

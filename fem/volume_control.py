@@ -1,0 +1,264 @@
+"""Volume-controlled continuation of the membrane path: through and past its pressure maximum.
+
+Under pressure control a limit point (maximum pressure) of the inflated membrane cannot be
+passed (:mod:`fem.newton`), so whether a pressure-controlled path ended at the membrane's
+physical maximum or at a numerical failure short of it cannot be told from that path alone.
+Prescribing the swept volume V instead (the work conjugate of the follower pressure) makes the
+maximum an ordinary point of the path: the pressure becomes an unknown and the extended system
+
+    r(x, Δp) = 0,        V(x) − V* = 0
+
+is regular at a simple limit point even though the tangent K = ∂r/∂x is singular there
+(Crisfield 1991, §9.3: displacement control by a generalised displacement, here V; Riks 1979).
+Each Newton correction is solved by *bordering* with the factor of K: K y₁ = −r, K y₂ = −∂r/∂Δp,
+δΔp = (V* − V − a·y₁)/(a·y₂), δx = y₁ + δΔp y₂, with a = ∂V/∂x. For the follower pressure
+f_ext = Δp ∂V/∂x (the pressure's virtual work is Δp δV), so a = −∂r/∂Δp exactly; the test suite
+checks it against a difference quotient of V.
+
+Along the path dΔp/dV = 1/(a·y₂) at a converged state: positive while the membrane stiffens,
+zero at the maximum, negative beyond. :func:`pressure_maximum` locates the maximum from the
+converged points (a parabola through the three around the largest pressure, or the zero of the
+path slope dΔp/dV between two points that bracket it).
+
+References
+----------
+.. [1] M. A. Crisfield, *Non-linear Finite Element Analysis of Solids and Structures*, vol. 1,
+   Wiley 1991, §9.3.
+.. [2] E. Riks, "An incremental approach to the solution of snapping and buckling problems",
+   Int. J. Solids Struct. 15 (1979) 529–551.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fem.linsolve import make_solver
+from fem.newton_core import _QUIET, _ScaledFactor
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["VolumePoint", "VolumePath", "extrapolated_maximum", "follow_volume", "pressure_maximum", "volume_gradient"]
+
+
+@dataclass(frozen=True)
+class VolumePoint:
+    """A converged state at a prescribed volume: pressure Pa, swept volume of the meshed part m³,
+    dΔp/dV Pa/m³ (of the meshed part), Newton iterations, the state ``x`` and its pressure-path
+    derivative ``dxdp`` = −K⁻¹ ∂r/∂Δp (full vector; unbounded at the maximum itself)."""
+
+    dp_pa: float
+    volume_m3: float
+    dp_dv: float
+    iterations: int
+    x: np.ndarray = field(repr=False)
+    dxdp: np.ndarray | None = field(repr=False, default=None)
+    relative_residual: float = float("nan")  # ‖D r‖ / ‖D f_ref(Δp)‖ at convergence
+
+
+@dataclass
+class VolumePath:
+    """The converged points of :func:`follow_volume` (ascending volume) and why it stopped:
+    ``"past the maximum"`` or ``"step failed: <reason>"`` or ``"reached the last volume"``."""
+
+    points: list[VolumePoint] = field(default_factory=list)
+    stop_reason: str = ""
+    cutbacks: int = 0
+
+    @property
+    def dp_pa(self) -> np.ndarray:
+        return np.array([p.dp_pa for p in self.points])
+
+    @property
+    def volume_m3(self) -> np.ndarray:
+        return np.array([p.volume_m3 for p in self.points])
+
+    @property
+    def dp_dv(self) -> np.ndarray:
+        return np.array([p.dp_dv for p in self.points])
+
+
+def volume_gradient(system, x: np.ndarray, load: str = "follower") -> np.ndarray:
+    """a = ∂V/∂x on the free DOFs of the meshed part: f_ext(x, 1 Pa) of the follower pressure
+    (the pressure's virtual work is Δp δV), i.e. −∂r/∂Δp without extra terms."""
+    return -system.load_derivative_free(x, 1.0, load)
+
+
+def _bordered_newton(system, lin, scaled, x0, p0, v_target, rtol, max_iterations, load):
+    """Newton on (r(x, Δp) = 0, V(x) = v_target) from (x0, p0); returns
+    (x, p, dp/dV, dx/dΔp, iterations, ok, why), ``why`` being the relative residual once converged."""
+    d = scaled.d
+    free = system.free_dofs
+    x, p = np.array(x0, dtype=float, copy=True), float(p0)
+    scale_v = abs(v_target)
+    for it in range(max_iterations + 1):
+        with np.errstate(**_QUIET):
+            r, K = system.residual_and_tangent(x, p, load)
+            g = system.load_derivative_free(x, p, load)
+            v = system.swept_volume_quarter(x)
+        norm = float(np.linalg.norm(d * r))
+        ref = system.reference_force_norm(max(abs(p), 1.0))
+        if not (np.isfinite(norm) and np.isfinite(v)):
+            return x, p, np.nan, None, it, False, "non-finite (det F ≤ 0 at a quadrature point)"
+        try:
+            scaled.factorize(lin, K)
+            y1 = lin.solve(-(d * r))
+            y2 = lin.solve(-(d * g))
+        except Exception as exc:  # a failed factorisation is a failed step
+            return x, p, np.nan, None, it, False, f"singular tangent ({exc})"
+        a = -(d * g)  # D a, a = ∂V/∂x
+        ay2 = float(a @ y2)
+        dp_dv = 1.0 / ay2 if ay2 != 0 else np.inf  # of the converged state once the correction vanishes
+        rel = norm / ref
+        if norm <= rtol * ref and abs(v - v_target) <= 1e-9 * scale_v:
+            dxdp = np.zeros_like(x)
+            dxdp[free] = d * y2
+            return x, p, dp_dv, dxdp, it, True, rel
+        if it == max_iterations:
+            break
+        dp = ((v_target - v) - float(a @ y1)) / ay2
+        dy = y1 + dp * y2
+        if not np.all(np.isfinite(dy)):
+            return x, p, np.nan, None, it, False, "non-finite correction"
+        x[free] += d * dy
+        p += dp
+    return x, p, np.nan, None, max_iterations, False, "max iterations"
+
+
+def follow_volume(system, x0: np.ndarray, dp0_pa: float, dv_m3: float, *, x_prev: np.ndarray | None = None,
+                  dp_prev_pa: float | None = None, max_steps: int = 40, past_maximum_steps: int = 3,
+                  drop_fraction: float = 0.002, max_cutbacks: int = 4, rtol: float = 1e-6,
+                  max_iterations: int = 12, load: str = "follower", solver: str = "auto") -> VolumePath:
+    """Continue the path from the converged state ``x0`` at ``dp0_pa`` in steps of swept volume.
+
+    Parameters
+    ----------
+    system
+        :class:`fem.forms.MembraneSystem` (follower pressure on its pressure face).
+    x0, dp0_pa
+        A converged state of the pressure-controlled path and its pressure (Pa).
+    dv_m3
+        Volume increment of the meshed part (m³, > 0); halved on a failed step up to
+        ``max_cutbacks`` times, grown back after a success.
+    x_prev, dp_prev_pa
+        An earlier converged state (optional): the first predictor is then the secant through both.
+    max_steps
+        Converged steps at most.
+    past_maximum_steps, drop_fraction
+        Stop once the pressure has fallen on ``past_maximum_steps`` consecutive steps and by more
+        than ``drop_fraction`` of the largest pressure (the maximum is then bracketed).
+    rtol, max_iterations, load, solver
+        As :func:`fem.newton.newton_solve` (full Newton: the tangent is refreshed every correction).
+
+    Returns
+    -------
+    VolumePath
+        The start state is its first point.
+    """
+    if not (np.isfinite(dv_m3) and dv_m3 > 0):
+        raise ValueError(f"`dv_m3` = {dv_m3} is outside the allowed range 0 < dv < ∞ m³")
+    if getattr(system, "terms", ()):
+        raise ValueError("volume control needs a system without extra terms (contact, liquid load): "
+                         "∂V/∂x = −∂r/∂Δp holds for the follower pressure alone")
+    lin = make_solver(solver)
+    scaled = _ScaledFactor(system.dof_scale())
+    path = VolumePath()
+    x, p, rate, dxdp, _, ok, why = _bordered_newton(system, lin, scaled, x0, dp0_pa,
+                                                    system.swept_volume_quarter(x0), rtol, max_iterations, load)
+    if not ok:
+        path.stop_reason = f"start state not converged: {why}"
+        return path
+    path.points.append(VolumePoint(p, system.swept_volume_quarter(x), rate, 0, x, dxdp, why))
+    prev = None
+    if x_prev is not None and dp_prev_pa is not None:
+        prev = (np.asarray(x_prev, dtype=float), float(dp_prev_pa), system.swept_volume_quarter(x_prev))
+    step, cut, falling = dv_m3, 0, 0
+    while len(path.points) <= max_steps:
+        last = path.points[-1]
+        v_target = last.volume_m3 + step
+        if prev is not None and prev[2] < last.volume_m3:
+            w = step / (last.volume_m3 - prev[2])  # secant predictor in V
+            guess_x, guess_p = last.x + w * (last.x - prev[0]), last.dp_pa + w * (last.dp_pa - prev[1])
+        else:
+            guess_x, guess_p = last.x, last.dp_pa
+        x, p, rate, dxdp, its, ok, why = _bordered_newton(system, lin, scaled, guess_x, guess_p, v_target,
+                                                          rtol, max_iterations, load)
+        if not ok:
+            if cut < max_cutbacks:
+                step, cut = 0.5 * step, cut + 1
+                path.cutbacks += 1
+                logger.debug("V = %g m³ failed (%s); increment %g m³", v_target, why, step)
+                continue
+            path.stop_reason = f"step failed: {why}"
+            return path
+        prev = (last.x, last.dp_pa, last.volume_m3)
+        path.points.append(VolumePoint(p, system.swept_volume_quarter(x), rate, its, x, dxdp, why))
+        falling = falling + 1 if p < last.dp_pa else 0
+        p_top = max(q.dp_pa for q in path.points)
+        if falling >= past_maximum_steps and p < (1.0 - drop_fraction) * p_top:
+            path.stop_reason = "past the maximum"
+            return path
+        if cut > 0:
+            step, cut = 2.0 * step, cut - 1
+    path.stop_reason = "reached the last volume"
+    return path
+
+
+def pressure_maximum(volume_m3, dp_pa, dp_dv=None) -> tuple[float, float] | None:
+    """The maximum (V*, Δp*) of a path p(V) given at ascending volumes, or ``None`` if the
+    pressure has no interior maximum among the points.
+
+    With the path slopes ``dp_dv`` (dΔp/dV at each point), the cubic Hermite interpolant of the
+    interval where the slope changes sign is maximised; without them, the parabola through the
+    largest pressure and its two neighbours.
+    """
+    v, p = np.asarray(volume_m3, dtype=float), np.asarray(dp_pa, dtype=float)
+    i = int(np.argmax(p))
+    if i == 0 or i == p.size - 1:
+        return None
+    if dp_dv is not None:
+        s = np.asarray(dp_dv, dtype=float)
+        j = i if s[i] > 0 else i - 1  # the interval [j, j+1] where the slope changes sign
+        if np.isfinite(s[j]) and np.isfinite(s[j + 1]) and s[j] > 0 >= s[j + 1]:
+            h = v[j + 1] - v[j]
+            vv = np.linspace(v[j], v[j + 1], 2001)
+            t = (vv - v[j]) / h
+            h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
+            pp = h00 * p[j] + h10 * h * s[j] + h01 * p[j + 1] + h11 * h * s[j + 1]
+            k = int(np.argmax(pp))
+            return float(vv[k]), float(pp[k])
+    a, b, c = np.polyfit(v[i - 1:i + 2], p[i - 1:i + 2], 2)
+    if a >= 0:
+        return float(v[i]), float(p[i])
+    vs = -b / (2 * a)
+    return float(vs), float(np.polyval([a, b, c], vs))
+
+
+def extrapolated_maximum(volume_m3, dp_pa, dp_dv, n: int = 6) -> tuple[float, float] | None:
+    """The maximum (V*, Δp*) of a path that ends short of it, from its slopes dΔp/dV, or ``None``.
+
+    Near a simple limit point dΔp/dV falls smoothly through zero (p ≈ p* − a (V − V*)², so the
+    slope is linear in V; farther away it curves a little): a quadratic in V is fitted to the
+    slopes of the last ``n`` points (a line for fewer than four points), its first zero beyond the
+    last point is V*, and Δp* is the last pressure plus the fit's integral from there to V*.
+    ``None`` if the slope is not falling toward zero. (Checked against a path that passes its
+    maximum, truncated: benchmarks/bench_bonded_convergence.py prints the error.)
+    """
+    v, p, s = (np.asarray(a, dtype=float) for a in (volume_m3, dp_pa, dp_dv))
+    ok = np.isfinite(s)
+    v, p, s = v[ok][-n:], p[ok][-n:], s[ok][-n:]
+    if v.size < 2 or not (s[-1] > 0 and s[-1] < s[0]):
+        return None
+    scale = v[-1]
+    t = (v - v[-1]) / scale
+    coef = np.polyfit(t, s, 2 if v.size >= 4 else 1)
+    roots = np.roots(coef)
+    real = np.sort(roots[np.isreal(roots)].real)
+    ahead = real[real > 0]
+    if not ahead.size:
+        return None
+    t_star = float(ahead[0])
+    integral = np.polyval(np.polyint(coef), t_star) - np.polyval(np.polyint(coef), 0.0)
+    return float(v[-1] + t_star * scale), float(p[-1] + integral * scale)
