@@ -23,7 +23,9 @@ of the converged states and their path derivatives (:mod:`fem.dense`; diagnostic
 step, is a converged state.
 A limit point ends the curve with ``stop_reason = "limit point"`` and ``limit_pressure_pa``
 set; any other non-convergence raises :class:`fem.newton.LoadStepDidNotConverge` with the
-partial result attached as ``partial_result``.
+partial result attached as ``partial_result``. With ``limit_by_volume`` a path that ends short
+of ``dp_max_pa`` is continued by volume control (:mod:`fem.volume_control`) to the membrane's
+pressure maximum, which pressure control cannot resolve (the bonded layer, issue 11).
 """
 
 from __future__ import annotations
