@@ -61,6 +61,16 @@ def _values_at(run: dict, dp_pa: float):
     return run["measures"].delta_max_m(res.x), run["measures"].swept_volume_m3(res.x)
 
 
+def _worst_element(system, x) -> tuple[float, float, float]:
+    """Centroid (µm) of the element with the smallest det F at a quadrature point."""
+    from fem.material import determinant
+
+    J = determinant(system.deformation_gradient(x))
+    e = int(np.argmin(J.min(axis=1)))
+    m = system.mesh
+    return tuple(float(v) for v in (m.p[:, m.t[:, e]].mean(axis=1) * 1e6).round(1))
+
+
 def run_level(level: int, geom, mat, args) -> dict:
     from fem.newton import LoadStepDidNotConverge  # heavy
     from fem.sweep import MembraneMeasures, sweep_membrane
@@ -83,13 +93,20 @@ def run_level(level: int, geom, mat, args) -> dict:
     vp = follow_volume(system, last.state, last.dp_pa, args.dv_rel * v0, x_prev=before.state,
                        dp_prev_pa=before.dp_pa, max_steps=120)
     jm = system.jacobian_measures(vp.points[-1].x)["min_det_F"]
+    where = _worst_element(system, vp.points[-1].x)
     top = pressure_maximum(vp.volume_m3, vp.dp_pa, vp.dp_dv)
+    # the whole rising path's (quarter V, Δp, dΔp/dV): the curve's output pressures below the
+    # pressure-controlled end, then the volume path (for the extrapolation when it fails early)
+    c = sr.curve
+    below = c.dp_pa < last.dp_pa - 1e-6
+    whole = (np.concatenate([c.swept_volume_m3[below] / 4, vp.volume_m3]), np.concatenate([c.dp_pa[below], vp.dp_pa]),
+             np.concatenate([4 / c.dswept_volume_ddp[below], vp.dp_dv]))
     if top is not None:
         v_max, p_max, how = top[0], top[1], "located on the volume path (dΔp/dV changes sign)"
     else:
-        ext = extrapolated_maximum(vp.volume_m3, vp.dp_pa, vp.dp_dv)
+        ext = extrapolated_maximum(*whole)
         v_max, p_max = (None, None) if ext is None else ext
-        how = "extrapolated from dΔp/dV (the path failed before it)"
+        how = "extrapolated from (dΔp/dV)² of the last 3 points of the path (it failed before the maximum)"
     i_top = int(np.argmax(vp.dp_pa))
     # the rising branch near the end: the last converged pressure-controlled steps (close together
     # there) and the volume path (its start is the pressure-controlled end)
@@ -97,7 +114,7 @@ def run_level(level: int, geom, mat, args) -> dict:
     return {"level": level, "n_dofs": int(system.n_dofs), "h_rep_m": float(mm.stats["h_rep_m"]),
             "n_tets": int(mm.stats["n_tets"]), "curve": sr.curve, "pc_end_pa": float(last.dp_pa),
             "pc_reason": pc_reason, "pc_min_det_F": float(sr.curve.diagnostics["min_det_F"][-1]),
-            "vc": vp, "vc_reason": vp.stop_reason, "vc_min_det_F": float(jm),
+            "vc": vp, "vc_reason": vp.stop_reason, "vc_min_det_F": float(jm), "worst_um": where, "whole": whole,
             "highest_pa": float(max(vp.dp_pa.max(), last.dp_pa)), "p_max_pa": p_max,
             "v_max_m3": None if v_max is None else 4 * v_max, "p_max_how": how, "system": system,
             "measures": meas, "rising_volume": rising, "wall_s_sweep": wall_pc, "cpu_s_sweep": cpu_pc,
@@ -133,7 +150,7 @@ def main(argv=None) -> None:
               f"{r['pc_end_pa'] / 1e3:.2f} kPa ({r['pc_reason'][:160]}; min det F {r['pc_min_det_F']:.3f}); "
               f"volume control to V = {4 * vp.volume_m3[-1] * 1e12:.3f} nL, highest load "
               f"{r['highest_pa'] / 1e3:.2f} kPa, dΔp/dV at its end {vp.dp_dv[-1] / 4 * 1e-15:.3f} kPa/nL "
-              f"({r['vc_reason']}; min det F {r['vc_min_det_F']:.3f}); sweep {r['wall_s_sweep']:.0f} s wall / "
+              f"({r['vc_reason']}; min det F {r['vc_min_det_F']:.3f} in the element at {r['worst_um']} µm); sweep {r['wall_s_sweep']:.0f} s wall / "
               f"{r['cpu_s_sweep']:.0f} s CPU, all {r['wall_s']:.0f} s wall / {r['cpu_s']:.0f} s CPU")
         pm = r["p_max_pa"]
         where = "—" if pm is None else f"{pm / 1e3:.2f} kPa at V = {r['v_max_m3'] * 1e12:.3f} nL"
@@ -146,9 +163,9 @@ def main(argv=None) -> None:
     if located and failed:
         ref = located[0]
         v_cut = min(f["vc"].volume_m3[-1] for f in failed)
-        vp = ref["vc"]
-        keep = vp.volume_m3 <= v_cut * (1 + 1e-9)
-        ext = extrapolated_maximum(vp.volume_m3[keep], vp.dp_pa[keep], vp.dp_dv[keep])
+        v, p, slope = ref["whole"]
+        keep = v <= v_cut * (1 + 1e-9)
+        ext = extrapolated_maximum(v[keep], p[keep], slope[keep])
         if ext is not None:
             print(f"extrapolation check: level {ref['level']}'s path cut at V = {4 * v_cut * 1e12:.3f} nL gives "
                   f"{ext[1] / 1e3:.2f} kPa against its located maximum {ref['p_max_pa'] / 1e3:.2f} kPa "

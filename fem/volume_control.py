@@ -236,29 +236,26 @@ def pressure_maximum(volume_m3, dp_pa, dp_dv=None) -> tuple[float, float] | None
     return float(vs), float(np.polyval([a, b, c], vs))
 
 
-def extrapolated_maximum(volume_m3, dp_pa, dp_dv, n: int = 6) -> tuple[float, float] | None:
+def extrapolated_maximum(volume_m3, dp_pa, dp_dv, n: int = 3) -> tuple[float, float] | None:
     """The maximum (V*, Δp*) of a path that ends short of it, from its slopes dΔp/dV, or ``None``.
 
-    Near a simple limit point dΔp/dV falls smoothly through zero (p ≈ p* − a (V − V*)², so the
-    slope is linear in V; farther away it curves a little): a quadratic in V is fitted to the
-    slopes of the last ``n`` points (a line for fewer than four points), its first zero beyond the
-    last point is V*, and Δp* is the last pressure plus the fit's integral from there to V*.
-    ``None`` if the slope is not falling toward zero. (Checked against a path that passes its
-    maximum, truncated: benchmarks/bench_bonded_convergence.py prints the error.)
+    Near a simple limit point p ≈ p* − a (V − V*)², so the squared slope (dΔp/dV)² = 4a (p* − p)
+    falls linearly to zero in p (the fold asymptotics of :func:`fem.newton.fold_pressure`): a line
+    is fitted to (p, (dΔp/dV)²) of the last ``n`` points, its zero is p*, and
+    V* = V_last + 2 (p* − p_last)/(dΔp/dV)_last (the integral of dV = dp/slope along it).
+    ``None`` if the squared slope is not falling. Its error grows with the distance to the
+    maximum (on the bonded default membrane, level 0: −0.22 % from 140.3 kPa, −2.7 % from 130 kPa;
+    benchmarks/bench_bonded_convergence.py prints it).
     """
     v, p, s = (np.asarray(a, dtype=float) for a in (volume_m3, dp_pa, dp_dv))
-    ok = np.isfinite(s)
+    ok = np.isfinite(s) & (s > 0)
     v, p, s = v[ok][-n:], p[ok][-n:], s[ok][-n:]
-    if v.size < 2 or not (s[-1] > 0 and s[-1] < s[0]):
+    if v.size < 2 or not (p[-1] > p[0] and s[-1] < s[0]):
         return None
-    scale = v[-1]
-    t = (v - v[-1]) / scale
-    coef = np.polyfit(t, s, 2 if v.size >= 4 else 1)
-    roots = np.roots(coef)
-    real = np.sort(roots[np.isreal(roots)].real)
-    ahead = real[real > 0]
-    if not ahead.size:
+    slope, intercept = np.polyfit(p - p[-1], s ** 2, 1)
+    if not slope < 0:
         return None
-    t_star = float(ahead[0])
-    integral = np.polyval(np.polyint(coef), t_star) - np.polyval(np.polyint(coef), 0.0)
-    return float(v[-1] + t_star * scale), float(p[-1] + integral * scale)
+    p_star = float(p[-1] - intercept / slope)
+    if p_star < p[-1]:
+        return None
+    return float(v[-1] + 2.0 * (p_star - p[-1]) / s[-1]), p_star

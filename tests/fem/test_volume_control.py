@@ -97,13 +97,15 @@ def test_sweep_limit_by_volume_reaches_the_maximum(bonded):
 
 def test_maximum_of_a_parabola_located_and_extrapolated():
     """p = p* − a (V − V*)²: the located maximum is exact (Hermite with the exact slopes, or the
-    parabola through three points); the extrapolation from the rising half alone too (the slope
-    is linear in V); a path whose slope does not fall gives none."""
+    parabola through three points); the extrapolation from rising points alone too ((dp/dV)² is
+    linear in p); a path whose slope does not fall gives none."""
     v = np.linspace(0.0, 2.0, 11)
     p, s = 3.0 - 0.7 * (v - 1.3) ** 2, -1.4 * (v - 1.3)
     assert pressure_maximum(v, p, s) == pytest.approx((1.3, 3.0), rel=1e-6)
     assert pressure_maximum(v, p) == pytest.approx((1.3, 3.0), rel=1e-12)
+    # from the rising part alone (the squared slope is linear in p for the parabola)
     assert extrapolated_maximum(v[:6], p[:6], s[:6]) == pytest.approx((1.3, 3.0), rel=1e-10)
+    assert extrapolated_maximum(v[:3], p[:3], s[:3], n=3) == pytest.approx((1.3, 3.0), rel=1e-10)
     assert pressure_maximum(v, v) is None
     assert extrapolated_maximum(v, 2 * v, np.full_like(v, 2.0)) is None
 
