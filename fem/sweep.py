@@ -384,7 +384,16 @@ def _continue_by_volume(system, path: LoadPath, record, prov: dict, load: str, r
     if len(vp.points) < 2:
         return False
     located = pressure_maximum(vp.volume_m3, vp.dp_pa, vp.dp_dv)
-    estimate = None if located is not None else extrapolated_maximum(vp.volume_m3, vp.dp_pa, vp.dp_dv)
+    estimate = None
+    if located is None:
+        # the slopes of the last pressure-controlled steps too (a volume path that fails at once
+        # has too few points of its own)
+        earlier = [q for q in path.steps[-3:-1] if q.dxdp is not None]
+        rates = [volume_rate(system, q.x, q.dxdp) for q in earlier]
+        estimate = extrapolated_maximum(
+            np.concatenate([[system.swept_volume_quarter(q.x) for q in earlier], vp.volume_m3]),
+            np.concatenate([[q.dp_pa for q in earlier], vp.dp_pa]),
+            np.concatenate([[1.0 / r if r > 0 else np.nan for r in rates], vp.dp_dv]))
     if located is None and estimate is None:
         return False
     i_top = int(np.argmax(vp.dp_pa))

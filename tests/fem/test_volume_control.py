@@ -122,3 +122,21 @@ def test_volume_control_refuses_extra_terms(bonded):
         follow_volume(other, path.steps[-1].x, path.steps[-1].dp_pa, 1e-15)
     with pytest.raises(ValueError, match="dv"):
         follow_volume(system, path.steps[-1].x, path.steps[-1].dp_pa, 0.0)
+
+
+def test_sweep_extrapolates_the_maximum_when_the_volume_path_stops_short(bonded, monkeypatch):
+    """A volume path that stops before the maximum (here: after one step) ends the curve with the
+    maximum extrapolated from (dΔp/dV)² (scale-free, in the stop reason and the provenance); the
+    estimate agrees with the maximum the full volume path locates."""
+    import fem.volume_control as vc
+
+    mm = bonded[0]
+    full = sweep_membrane(mm, MAT, dp_max_pa=200e3, dp_step_pa=5e3, limit_by_volume=True).curve
+    p_located = full.dp_max_pa * full.provenance["limit_pressure_located_over_end"]
+    real = vc.follow_volume
+    monkeypatch.setattr(vc, "follow_volume", lambda *a, **kw: real(*a, **{**kw, "max_steps": 1}))
+    short = sweep_membrane(mm, MAT, dp_max_pa=200e3, dp_step_pa=5e3, limit_by_volume=True).curve
+    assert short.stop_reason.startswith("limit point ≈") and "extrapolated" in short.stop_reason
+    assert short.dp_max_pa < full.dp_max_pa
+    p_est = short.dp_max_pa * short.provenance["limit_pressure_estimate_over_end"]
+    assert p_est == pytest.approx(p_located, rel=3e-3)
