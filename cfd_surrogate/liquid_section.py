@@ -55,7 +55,7 @@ import numpy as np
 
 from ._checks import check_positive as _check_positive
 
-__all__ = ["PROFILES", "SectionFlow", "ceiling_profile", "open_pockets", "section_flow",
+__all__ = ["PROFILES", "SectionFlow", "ceiling_profile", "undeformed_area", "open_pockets", "section_flow",
            "line_resistance"]
 
 #: Names of the channel cross-section profiles.
@@ -80,6 +80,16 @@ def ceiling_profile(y_m: np.ndarray, width_m: float, depth_m: float, profile: st
     else:
         d = depth * np.clip(1.0 - s**2, 0.0, None)
     return base_m + d
+
+
+def undeformed_area(width_m: float, depth_m: float, profile: str) -> float:
+    """Open area of the undeformed section (flat membrane at the base) [m²]: w d for the
+    rectangle, ∫ d (1 − (2y/w)²) dy = (2/3) w d for the parabolic rounded profile."""
+    width = _check_positive("width_m", width_m)
+    depth = _check_positive("depth_m", depth_m)
+    if profile not in PROFILES:
+        raise ValueError(f"`profile` = {profile!r} is not one of {PROFILES}")
+    return width * depth * (1.0 if profile == "rectangular" else 2.0 / 3.0)
 
 
 def open_pockets(y_m: np.ndarray, bottom_m: np.ndarray, top_m: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:

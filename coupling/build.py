@@ -192,7 +192,8 @@ def fem_state_key(design: Design) -> str:
 class LiquidSide:
     """The liquid side of the design for the FEM with contact (SI): the ceiling's kind,
     depth, width, axis and profile, the liquid pressure, and for a channel the valved length
-    (the membrane's extent along the channel axis), viscosity and closed ratio."""
+    (the membrane's extent along the channel axis), viscosity, closed ratio and the seal's
+    area fraction."""
 
     kind: str
     depth_m: float
@@ -204,6 +205,7 @@ class LiquidSide:
     closed_ratio: float
     top_m: float
     valved_length_m: float
+    seal_area_fraction: float = 1e-2
 
 
 def liquid_side_of(design: Design) -> LiquidSide | None:
@@ -213,7 +215,7 @@ def liquid_side_of(design: Design) -> LiquidSide | None:
         return None
     along = m.length_m if liq.direction == "x" else m.width_m
     return LiquidSide(liq.kind, liq.depth_m, liq.width_m, liq.direction, liq.profile, liq.pressure_pa,
-                      liq.viscosity_pa_s, liq.closed_ratio, m.thickness_m, along)
+                      liq.viscosity_pa_s, liq.closed_ratio, m.thickness_m, along, liq.seal_area_fraction)
 
 
 def dimensionless_curve(curve: MembraneCurve, design: Design) -> MembraneCurve:

@@ -303,8 +303,8 @@ def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_ca
                            f"V = {row['volume_m3'] * 1e12:.4g} nL (GCI {100 * row['gci_volume']:.2g} %)")
         for level, rows in closing_estimates(design, result.levels, result.h_rep_m, result.curves).items():
             click.echo(f"level {level} closing (ΔP = P2 − Pl): " + "; ".join(
-                f"{name} {row['dp_pa'] / 1e3:.4g} kPa (GCI {100 * row['gci']:.2g} %, p = {row['order']:.2f}, "
-                f"{row['kind']})" for name, row in rows.items()))
+                (f"{name} {row['dp_pa'] / 1e3:.4g} kPa" if "dp_pa" in row else f"{name} {row['area_m2'] * 1e12:.4g} µm²")
+                + f" (GCI {100 * row['gci']:.2g} %, p = {row['order']:.2f}, {row['kind']})" for name, row in rows.items()))
         click.echo(reason)
     report(quiet, paths.values())
 

@@ -90,6 +90,15 @@ def _values(check: Callable[[Any], bool], max_len: int) -> Callable[[Any], bool]
 
 #: Most values in one of the operation lists (openings, supplies): every combination is a transient.
 MAX_LIST_VALUES = 200
+#: Allowed ``[liquid] seal_area_fraction`` (open area / undeformed channel area that counts as
+#: sealed). The lower end is the open area of a gap as thin as the contact's penetration bound
+#: (0.5 % of the depth, fem.contact) across the whole channel width: 0.005 w d, i.e. 0.0075 of a
+#: parabolic section (0.005 of a rectangle). Below it the criterion measures the penalty, not the
+#: membrane: on the push-up example the last pocket at a fraction of 1e-3 is 10 µm wide and 40 nm
+#: thin (level 0, 12.5 kPa), while the contact penetrates up to 25 nm, and its located seal moves
+#: 11.50 → 12.03 kPa from level 0 to 1 while at 3e-3 it moves the other way (9.98 → 9.58 kPa).
+#: Above 0.1 a tenth of the channel is still open: not a seal.
+SEAL_FRACTION_RANGE = (0.0075, 0.1)
 #: Default limit of the FEM's unknowns (P2 displacement + P1 pressure), checked on load from the
 #: mesh layout before anything is meshed; ``fem.max_dofs`` raises it. 1.5 million admits level 5
 #: of the default membrane (1.40 million DOFs, several GB for the direct solver).
@@ -295,6 +304,11 @@ _SPEC: dict[str, list[_Key]] = {
         _k("viscosity_mpa_s", "viscosity_pa_s", 1e-3, "> 0", _pos, "liquid viscosity (water: 1.0)"),
         _k("closed_ratio", "closed_ratio", 1.0, "> 1", lambda v: _pos(v) and v > 1,
            "R_liquid / R_open that counts as closed (the hydraulic closing pressure)"),
+        _k("seal_area_fraction", "seal_area_fraction", 1.0, f"{SEAL_FRACTION_RANGE[0]:g} … {SEAL_FRACTION_RANGE[1]:g}",
+           _within(*SEAL_FRACTION_RANGE),
+           "open area of the narrowest cross-section, as a fraction of the undeformed channel's, at "
+           "or below which the channel counts as sealed (the seal closing pressure; an elastic "
+           "membrane never fills a wedge corner exactly, so 'zero' needs a stated fraction)"),
     ],
     "operation": [
         _k("openings", "openings", None, f"a list of 1 … {MAX_LIST_VALUES} values 0 < s ≤ 1",
@@ -354,6 +368,7 @@ class LiquidSpec:
     pressure_pa: float = 0.0
     viscosity_pa_s: float = 1.0e-3
     closed_ratio: float = 1000.0
+    seal_area_fraction: float = 1e-2
 
 
 @dataclass(frozen=True)
@@ -625,10 +640,14 @@ class Design:
         if self.membrane.support == "clamped":  # the clamped box keeps its key
             payload["membrane"].pop("support")
             payload["membrane"].pop("margin_m")
-        if self.liquid.kind != "none":  # the ceiling and Pl change the curve; viscosity, ratio do not
+        if self.liquid.kind != "none":  # the ceiling and Pl change the curve; the viscosity does not
             liq = dataclasses.asdict(self.liquid)
-            for k in ("viscosity_pa_s", "closed_ratio"):
-                liq.pop(k)
+            liq.pop("viscosity_pa_s")
+            if self.liquid.kind != "channel":  # a plane has no seal or hydraulic: its key stays as it was
+                liq.pop("closed_ratio")
+                liq.pop("seal_area_fraction")
+            # a channel's curve carries its seal and hydraulic pressures, located on the FEM path for
+            # these two criteria (provenance seal_pa, hydraulic_pa): both belong to its key
             payload["liquid"] = liq
         payload["material"].pop("young_band", None)  # the band scales the nominal curve: no FEM input
         # unused coefficients (and the default law) are left out: neo-Hookean keys stay as they were

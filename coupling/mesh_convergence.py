@@ -25,10 +25,17 @@ from coupling.valve_closing import closing_of
 from fem.convergence import cheapest_level, study_from_values, three_grid_estimate
 
 
+#: The closing quantities that get a three-grid estimate: the three closing pressures and the
+#: leak area at the largest load of a channel that does not seal (issue 11).
+CLOSING_QUANTITIES = ("touch", "seal", "hydraulic", "leak_area")
+
+
 def closing_estimates(design: Design, levels, h_rep_m, curves) -> dict:
     """The three-grid estimates of the closing pressures (touch, seal, hydraulic; ΔP = P2 − P_l,
-    :func:`coupling.valve_closing.closing_of`) of a design with a liquid side, as
-    ``{level: {definition: {"dp_pa", "gci", "order", "kind", "source"}}}``: like the δmax bands
+    :func:`coupling.valve_closing.closing_of`) and of the leak area of a channel that does not
+    seal (at the largest load, the same at every level) of a design with a liquid side, as
+    ``{level: {definition: {"dp_pa" (``"area_m2"`` for ``leak_area``), "gci", "order", "kind",
+    "source"}}}``: like the δmax bands
     (:func:`fem.convergence.level_gci`), a level that is the medium grid of a triple gets its
     medium-grid GCI, the finest level the fine-grid GCI of the triple ending at it. A definition
     not reached at every level of a triple gets no band. Empty without a liquid side."""
@@ -37,16 +44,20 @@ def closing_estimates(design: Design, levels, h_rep_m, curves) -> dict:
     values = {}
     for v in levels:
         c = closing_of(with_changes(design, "fem", level=v), curves[v])
-        values[v] = {"touch": c.touch_pa, "seal": c.seal_pa, "hydraulic": c.hydraulic_pa}
+        values[v] = {"touch": c.touch_pa, "seal": c.seal_pa, "hydraulic": c.hydraulic_pa,
+                     "leak_area": c.leak_area_m2, "end_pa": float(np.asarray(curves[v].dp_pa)[-1])}
     h = list(h_rep_m)
     out: dict = {}
     for i in range(2, len(levels)):
         trio = levels[i - 2: i + 1]
         est_of = {}
-        for name in ("touch", "seal", "hydraulic"):
+        for name in CLOSING_QUANTITIES:
             vals = [values[v][name] for v in trio]
             if any(x is None for x in vals):
                 continue
+            ends = [values[v]["end_pa"] for v in trio]
+            if name == "leak_area" and max(ends) - min(ends) > 1e-6 * max(ends):
+                continue  # leak areas at different largest loads are not one quantity
             est_of[name] = three_grid_estimate(vals[2], vals[1], vals[0], h[i - 1] / h[i], h[i - 2] / h[i - 1])
         src = "-".join(str(v) for v in trio)
         for level, which, label in ((trio[1], "gci_medium", f"medium grid of levels {src}"),
@@ -55,7 +66,7 @@ def closing_estimates(design: Design, levels, h_rep_m, curves) -> dict:
                 continue  # a level inside the family takes its medium-grid band
             for name, e in est_of.items():
                 out.setdefault(level, {})[name] = {
-                    "dp_pa": float(values[level][name]), "gci": float(getattr(e, which)),
+                    "dp_pa" if name != "leak_area" else "area_m2": float(values[level][name]), "gci": float(getattr(e, which)),
                     "order": float(e.order), "kind": str(e.kind), "source": label}
     return out
 

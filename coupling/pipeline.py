@@ -421,7 +421,7 @@ def closing_stage(design: Design, out_dir: Path, curve, study, options: RunOptio
     paths and the summary's "Valve closing" section."""
     closing = closing_of(design, curve)
     rows = valve_times(design, closing, study)
-    bands = {name: closing_gci(gci, name) for name in ("touch", "seal", "hydraulic")}
+    bands = {name: closing_gci(gci, name) for name in ("touch", "seal", "hydraulic", "leak_area")}
     bands = {k: v for k, v in bands.items() if v is not None}
     kinds = {name: closing_kind(gci, name) for name in bands}
     _wait_for_figures(options)  # its figures come after the queued ones

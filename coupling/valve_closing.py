@@ -38,8 +38,20 @@ LEAK_DP_PA = 10e3
 CONTACT_COLUMNS = ("contact_area_m2", "contact_pressure_max_pa", "penetration_max_m")
 CHANNEL_COLUMNS = ("open_area_m2", "R_liquid_pa_s_per_m3")
 
-#: Bracket of the located seal pressure, relative to P2 (:func:`locate_closing`).
-SEAL_RTOL = 2.5e-3
+#: Tolerance of the located seal pressure, relative to P2 (:func:`locate_closing`): below the
+#: 0.1 % the sampling is held to (ChannelSpec.n_lateral).
+SEAL_RTOL = 2e-4
+#: The seal's trial states are solved by augmented-Lagrangian re-solves down to this multiple of
+#: the fully-active floor δ₀/2 of the penetration (fem.contact; 0.06 % of the depth with the
+#: default ramp), not to the sweep's half bound (0.25 %): a sweep state is determined only to its
+#: penetration, up to 25 nm over the channel's 50 µm half width, 2.5 µm² against a 6.7 µm² seal
+#: area, so the located seal moved with the load path. Measured on the coarse push-up mesh of
+#: tests/coupling/test_closing_location.py, 2.5 vs 1.25 kPa steps: 8.642 vs 8.526 kPa (1.4 %) with
+#: the sweep's tolerance, 8.683 vs 8.668 kPa (0.17 %) at 0.1 % of the depth, 8.659 vs 8.656 kPa
+#: (0.04 %) at 0.06 %.
+SEAL_UZAWA_FLOOR_MULTIPLE = 1.2
+SEAL_MAX_UZAWA = 60
+
 #: Tolerance of the located hydraulic closing pressure, relative to P2.
 HYDRAULIC_RTOL = 1e-3
 
@@ -50,7 +62,7 @@ def channel_spec_of(side: LiquidSide) -> ChannelSpec | None:
         return None
     return ChannelSpec(width_m=side.width_m, depth_m=side.depth_m, profile=side.profile,
                        viscosity_pa_s=side.viscosity_pa_s, top_m=side.top_m,
-                       valved_length_m=side.valved_length_m)
+                       valved_length_m=side.valved_length_m, seal_area_fraction=side.seal_area_fraction)
 
 
 def _surface(side: LiquidSide):
@@ -123,10 +135,12 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
     read off the load-step grid (provenance entries ``seal_pa``, ``seal_bracket_pa``,
     ``hydraulic_pa``, ``hydraulic_bracket_pa``; absent where not reached):
 
-    - seal: the first pressure with no open area (≤ :meth:`ChannelSpec.seal_area_m2`), by
-      bisection between the last open and the first sealed step, to a bracket ≤ :data:`SEAL_RTOL` × P2 (the estimate
-      is its midpoint: the open area of the last pocket vanishes like a power of the distance to
-      the seal, which regula falsi would follow slowly);
+    - seal: the first pressure whose open area is ≤ :meth:`ChannelSpec.seal_area_m2` (the
+      design's ``seal_area_fraction`` of the undeformed section), by Illinois regula falsi on
+      ln(A_seal) − ln(A) between the last open and the first sealed step (ln A of the last
+      pocket falls nearly linearly in P2; +∞ where no pocket is left, bisection then), to
+      :data:`SEAL_RTOL` × P2, each trial's contact converged to a penetration of
+      :data:`SEAL_UZAWA_FLOOR_MULTIPLE` × δ₀/2 (path-independent to 0.04 %);
     - hydraulic: ln(R_liquid/R_open) = ln(closed_ratio), by Illinois regula falsi between the
       steps that bracket it (bisection while an end is sealed, R = ∞), to :data:`HYDRAULIC_RTOL`
       × P2.
@@ -143,13 +157,19 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
     p = np.asarray(result.dp_pa, dtype=float)
     out: dict = {}
     area = np.asarray(open_area, dtype=float)
-    tol = spec.seal_area_m2(system.penetration_bound)
+    tol = spec.seal_area_m2()
     closed = np.flatnonzero(area <= tol)
     if closed.size and closed[0] > 0:
         i = int(closed[0])
+
+        def short(x):
+            a = measure(x)[1]
+            return math.inf if a <= 0.0 else math.log(tol) - math.log(a)
+
         try:
-            t = locate_transition(system, result, i, lambda x: tol - measure(x)[1], method="bisection",
-                                  tol_pa=SEAL_RTOL * p[i])
+            t = locate_transition(system, result, i, short, method="regula_falsi", tol_pa=SEAL_RTOL * p[i],
+                                  uzawa_target=SEAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
+                                  max_uzawa=SEAL_MAX_UZAWA)
             out.update(seal_pa=t.dp_pa, seal_bracket_pa=[t.low_pa, t.high_pa])
         except LoadStepDidNotConverge:  # the step-grid value stands (closing_pressures says so)
             pass
@@ -183,8 +203,8 @@ def closing_of(design: Design, curve) -> ClosingPressures | None:
                              side.closed_ratio, prov.get("touch_pa"), side.pressure_pa,
                              side.profile if side.kind == "channel" else None,
                              seal=_located(prov, "seal"), hydraulic=_located(prov, "hydraulic"),
-                             seal_area_m2=channel_spec_of(side).seal_area_m2(prov.get("penetration_bound", 5e-3))
-                             if chan else 0.0)
+                             seal_area_m2=channel_spec_of(side).seal_area_m2() if chan else 0.0,
+                             seal_fraction=side.seal_area_fraction if chan else None)
 
 
 def _located(prov: dict, name: str):
@@ -256,8 +276,12 @@ def closing_section(design: Design, curve, closing: ClosingPressures, rows: list
             gtxt += " (oscillatory: indicative only)"
         lines.append(f"| {name} | {_kpa(v)} | {gtxt} | {closing.notes.get(name, '')} |")
     if closing.leak_area_m2 is not None:
+        g = (gci or {}).get("leak_area")
+        gtxt = "" if g is None else (", GCI not monotone" if not math.isfinite(g) else f", GCI {100 * g:.2g} %"
+                                     + (" (oscillatory: indicative only)"
+                                        if (kinds or {}).get("leak_area") == "oscillatory" else ""))
         text = (f"The valve does not seal: leak area at the largest load (P2 = {curve.dp_max_pa / 1e3:.4g} kPa) "
-                f"{closing.leak_area_m2 * 1e12:.4g} µm² (open area at the narrowest station)")
+                f"{closing.leak_area_m2 * 1e12:.4g} µm² (open area at the narrowest station{gtxt})")
         r = d.get("R_liquid_pa_s_per_m3")
         r_open = curve.provenance.get("R_open_pa_s_per_m3")
         if r is not None and len(r) and r_open:

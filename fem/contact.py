@@ -619,15 +619,17 @@ def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
 
 
 def _augment(system: ContactSystem, step, lin, counters: dict, *, rtol: float, max_iterations: int,
-             reuse_factorization: bool, max_uzawa: int, uzawa_stiffening: float) -> ContactState:
+             reuse_factorization: bool, max_uzawa: int, uzawa_stiffening: float,
+             uzawa_target: float | None = None) -> ContactState:
     """The augmented-Lagrangian iterations at the load of a converged ``step`` (updated in
-    place): λ ← p_c and re-solve while the penetration is above half the bound, then λ ← p_c
-    with the penalty it was solved with (the next step starts soft again). Returns the step's
-    :class:`ContactState`."""
+    place): λ ← p_c and re-solve while the penetration is above ``uzawa_target`` × h (default
+    half the bound), then λ ← p_c with the penalty it was solved with (the next step starts soft
+    again). Returns the step's :class:`ContactState`."""
     st = system.contact_state(step.x, step.dp_pa)
     h = system.surface.depth_m if system.surface is not None else 0.0
+    target = 0.5 * system.penetration_bound if uzawa_target is None else float(uzawa_target)
     for k in range(max_uzawa):
-        if system.surface is None or st.penetration_max_m <= 0.5 * system.penetration_bound * h:
+        if system.surface is None or st.penetration_max_m <= target * h:
             break
         system.update_multipliers(step.x, step.dp_pa)
         system.penalty_factor = min(uzawa_stiffening ** (k + 1), 100.0)
@@ -810,7 +812,7 @@ def _touch_root(system, lin, lo, x_lo, hi, x_hi, rtol, newton_rtol):
 def solve_contact_at(system: ContactSystem, result: ContactSweep, index: int, dp_pa: float, *,
                      x0: np.ndarray | None = None, lam0: np.ndarray | None = None, dp0_pa: float | None = None,
                      solver=None, rtol: float = 1e-6, max_iterations: int = 30, max_cutbacks: int = 6,
-                     max_uzawa: int = 12) -> tuple[np.ndarray, np.ndarray]:
+                     max_uzawa: int = 12, uzawa_target: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The contact state at ``dp_pa`` on the sweep's path, solved like a step of
     :func:`sweep_contact` (Newton with cutbacks, then the augmented-Lagrangian re-solves) from
     the converged step ``index`` (its state and multipliers) or from ``x0``/``lam0`` at
@@ -824,7 +826,7 @@ def solve_contact_at(system: ContactSystem, result: ContactSweep, index: int, dp
 
     def aug(step) -> None:
         _augment(system, step, lin, counters, rtol=rtol, max_iterations=max_iterations,
-                 reuse_factorization=True, max_uzawa=max_uzawa, uzawa_stiffening=1.0)
+                 reuse_factorization=True, max_uzawa=max_uzawa, uzawa_stiffening=1.0, uzawa_target=uzawa_target)
 
     path = solve_load_path(system, [float(dp0_pa), float(dp_pa)], x0=np.array(x0, copy=True), solver=lin,
                            rtol=rtol, max_iterations=max_iterations, predictor_order=0,
@@ -854,7 +856,7 @@ class Transition:
 
 def locate_transition(system: ContactSystem, result: ContactSweep, index: int, value, *,
                       method: str = "bisection", tol_pa: float = 10.0, max_trials: int = 40,
-                      solver=None) -> Transition:
+                      solver=None, uzawa_target: float | None = None, max_uzawa: int = 12) -> Transition:
     """The pressure in (p[index−1], p[index]] where ``value(x)`` first reaches 0 from below
     (``value`` < 0 at step index−1, ≥ 0 at step index; it may be +inf), each trial a contact
     solve of :func:`solve_contact_at` from the current lower end of the bracket (its state and
@@ -865,7 +867,8 @@ def locate_transition(system: ContactSystem, result: ContactSweep, index: int, v
     the estimate is the bracket's midpoint. ``"regula_falsi"``: Illinois regula falsi (Dahlquist
     & Björck §6.2.3) on a measure that passes through 0 smoothly (e.g. ln R/R_open − ln ratio),
     bisection while an end is infinite; stops when the bracket or the estimate's correction is
-    ≤ ``tol_pa``. The system's multipliers are restored afterwards.
+    ≤ ``tol_pa``. The system's multipliers are restored afterwards. ``uzawa_target``,
+    ``max_uzawa``: the augmented-Lagrangian re-solves of each trial (:func:`solve_contact_at`).
     """
     if method not in ("bisection", "regula_falsi"):
         raise ValueError(f"`method` = {method!r} is not one of ('bisection', 'regula_falsi')")
@@ -887,7 +890,8 @@ def locate_transition(system: ContactSystem, result: ContactSweep, index: int, v
                 c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
             else:
                 c = 0.5 * (a + b)
-            xc, lc = solve_contact_at(system, result, index, c, x0=xa, lam0=la, dp0_pa=a, solver=lin)
+            xc, lc = solve_contact_at(system, result, index, c, x0=xa, lam0=la, dp0_pa=a, solver=lin,
+                                      uzawa_target=uzawa_target, max_uzawa=max_uzawa)
             fc = float(value(xc))
             trials += 1
             slope = (fb - fa) / (b - a) if np.isfinite(fb) else None

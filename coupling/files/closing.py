@@ -4,7 +4,8 @@ times to close and to reopen), issue 11. Writers only: these tables are results,
 closing.csv: one row per definition (``touch``, ``seal``, ``hydraulic``; see
 :mod:`coupling.system.closing`), columns ``definition``, ``dP [kPa]`` (ΔP = P2 − P_l, empty when
 not reached), ``P2 [kPa]``, ``GCI [%]`` (of that closing pressure at this mesh level, from a
-``pneumact converge`` study; empty without one), ``leak_area [µm²]`` (the seal row of a channel that does not seal:
+``pneumact converge`` study; empty without one; in the seal row of a channel that does not seal,
+the GCI of its leak area), ``leak_area [µm²]`` (the seal row of a channel that does not seal:
 the open area at the largest load), ``note``.
 
 valve_times.csv: ``opening [-]``, ``P1 [kPa]``, ``t_close [ms]``, ``t_open [ms]``, ``note``
@@ -53,13 +54,17 @@ def write_closing_csv(path, closing, liquid_pressure_pa: float, gci: dict | None
         p2 = None if value is None else value + liquid_pressure_pa
         g = gci.get(name)
         note = closing.notes.get(name, "")
+        if leak is not None:  # a channel that does not seal: the row's quantity is its leak area
+            value, g = leak, gci.get("leak_area")
+            if g is not None:
+                note = "; ".join(x for x in (note, "GCI [%] of the leak area") if x)
         if value is not None and g is not None and not math.isfinite(g):
             note = "; ".join(x for x in (note, "no GCI: the levels of the study do not converge monotonically") if x)
         elif value is not None and g is not None and kinds.get(name) == "oscillatory":
             note = "; ".join(x for x in (note, "the levels of the study oscillate: this GCI is only indicative "
                                                "(Celik et al. 2008)") if x)
-        rows.append([name, _num(value, 1e3), _num(p2, 1e3), _num(None if value is None else g, 1e-2), _num(leak, 1e-12),
-                     note])
+        rows.append([name, _num(None if leak is not None else value, 1e3), _num(p2, 1e3),
+                     _num(None if value is None else g, 1e-2), _num(leak, 1e-12), note])
     note = ("GCI from `pneumact converge`" if gci else
             "no GCI: run `pneumact converge` on this design (it stores the GCI of the closing pressures of each level)")
     return _write(Path(path), ["definition", "dP [kPa]", "P2 [kPa]", "GCI [%]", "leak_area [µm²]", "note"], rows,

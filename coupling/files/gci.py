@@ -73,7 +73,7 @@ def save_gci(cache_dir: str | Path, key: str, result, *, cheapest_level, reason:
              closing: dict | None = None) -> Path:
     """Store the GCI bands of a convergence study of the membrane ``key`` (atomically); with
     ``closing`` (:func:`coupling.mesh_convergence.closing_estimates`) each level's band gains
-    ``closing``: ``{definition: {dp_pa, gci, order, kind, source}}``."""
+    ``closing``: ``{definition: {dp_pa (area_m2 for leak_area), gci, order, kind, source}}``."""
     if not gci_path(cache_dir, key).is_file():
         remove_entry(gci_path(cache_dir, key))  # a folder in its place
     table = {"reason": reason, "cheapest_level": cheapest_level, **gci_summary(result)}
@@ -86,7 +86,8 @@ def save_gci(cache_dir: str | Path, key: str, result, *, cheapest_level, reason:
 
 
 def closing_gci(band: dict | None, definition: str) -> float | None:
-    """The GCI (a fraction) of a closing pressure (``touch``, ``seal``, ``hydraulic``) in a
+    """The GCI (a fraction) of a closing pressure (``touch``, ``seal``, ``hydraulic``; or
+    ``leak_area``, the leak area of a channel that does not seal) in a
     stored level band (:func:`load_gci`), or ``None`` (no study, or not reached at every level
     of its triple); NaN where the triple does not converge monotonically."""
     row = ((band or {}).get("closing") or {}).get(definition)

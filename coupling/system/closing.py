@@ -16,11 +16,19 @@ integral for the undeformed section, computed by the same solver, so R/R_open = 
 Closing pressures (``closing.csv``), ΔP = P2 − P_l (the paper's Pa − Pl):
 
 - ``touch``: first contact (the FEM's bisection, :func:`fem.contact.touch_pressure`);
-- ``seal``: the first pressure whose narrowest station has no open area (≤ the contact
-  tolerance's sliver, :meth:`ChannelSpec.seal_area_m2`), located between the
-  last open and the first sealed load step by bisection (:func:`coupling.valve_closing.locate_closing`;
-  without it, the first sealed step: an upper bound); a rectangular channel does not seal (its
-  corners stay open): the leak area at the largest load is reported instead;
+- ``seal``: the first pressure whose narrowest station's open area is at most the stated
+  fraction ``[liquid] seal_area_fraction`` of the undeformed channel's cross-section
+  (:meth:`ChannelSpec.seal_area_m2`, :func:`cfd_surrogate.liquid_section.undeformed_area`),
+  located between the last open and the first sealed load step by regula falsi on ln A
+  (:func:`coupling.valve_closing.locate_closing`; without it, the first sealed step: an upper
+  bound). "Open area zero" is not a usable definition: a parabolic (rounded) ceiling meets the
+  bonded face at a finite wedge angle (atan(4d/w)) and an elastic membrane never fills the
+  wedge exactly at a finite load; the last pocket's area decays like exp(−P/P*) (measured, ~5×
+  per 2.5 kPa on the push-up example) and "zero" was only ever reached through a tolerance
+  (before: a sliver of the penetration bound × one lateral sample interval, i.e. a number of the
+  discretisation). The fraction is a property of the design, independent of the sampling and the
+  mesh. A rectangular channel does not seal (its corners stay open): the leak area at the largest
+  load is reported instead;
 - ``hydraulic``: R_liquid / R_open reaches ``closed_ratio``, located by regula falsi on
   ln(R/R_open) between the steps that bracket it (without it, log R interpolated linearly in ΔP
   between steps, which depends on the step: R rises ~200× in one 2.5 kPa step; a sealed step
@@ -39,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cfd_surrogate.liquid_section import ceiling_profile, line_resistance, section_flow
+from cfd_surrogate.liquid_section import ceiling_profile, line_resistance, section_flow, undeformed_area
 
 __all__ = ["ChannelSpec", "ClosingPressures", "liquid_resistance", "open_resistance",
            "closing_pressures", "crossing_time"]
@@ -57,8 +65,14 @@ class ChannelSpec:
     viscosity_pa_s: float
     top_m: float
     valved_length_m: float
+    seal_area_fraction: float = 1e-2
     n_stations: int = 9
-    n_lateral: int = 21
+    #: Lateral samples over the half width (interval w/160: 0.625 µm on a 100 µm channel). The seal's
+    #: last pocket is a few µm wide; on the push-up example (level 0) the located seal at a fraction of
+    #: 1e-3 moves by 0.12 % from 21 to 41 samples, 0.094 % from 41 to 81, 0.034 % from 81 to 161 and
+    #: 0.003 % from 161 to 321 (at 1e-2: 0.046, 0.020, 0.001, 0.001 %): 81 keeps the change on
+    #: doubling below 0.1 % (tests/coupling/test_seal_definition.py).
+    n_lateral: int = 81
 
     def stations_m(self) -> np.ndarray:
         """Reference stations 0 … L/2 along the axis (quarter model)."""
@@ -68,13 +82,14 @@ class ChannelSpec:
         """Reference lateral samples 0 … w/2 (the symmetry plane to the side wall)."""
         return np.linspace(0.0, 0.5 * self.width_m, self.n_lateral)
 
-    def seal_area_m2(self, penetration_bound: float = 5e-3) -> float:
-        """The open area below which a station counts as sealed [m²]: a sliver as thick as the
-        contact's largest allowed penetration (``penetration_bound`` × depth, :mod:`fem.contact`)
-        across one lateral sample interval, both halves of the section. A gap thinner than the
-        penetration bound is not resolved by the contact (the last pocket of a closing channel
-        flickers at that level: 1e-3 µm² reappearing after a sealed step)."""
-        return 2.0 * penetration_bound * self.depth_m * 0.5 * self.width_m / (self.n_lateral - 1)
+    def undeformed_area_m2(self) -> float:
+        """Open area of the undeformed cross-section (full width) [m²], in closed form."""
+        return undeformed_area(self.width_m, self.depth_m, self.profile)
+
+    def seal_area_m2(self) -> float:
+        """The open area at or below which a station counts as sealed [m²]: ``seal_area_fraction``
+        × the undeformed section (a criterion of the design, not of the sampling or the mesh)."""
+        return self.seal_area_fraction * self.undeformed_area_m2()
 
     def ceiling_m(self, lateral_m: np.ndarray) -> np.ndarray:
         return ceiling_profile(lateral_m, self.width_m, self.depth_m, self.profile, base_m=self.top_m)
@@ -116,7 +131,8 @@ class ClosingPressures:
 def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_m2: np.ndarray | None,
                       r_open: float | None, closed_ratio: float, touch_pa: float | None,
                       liquid_pressure_pa: float, profile: str | None, *, seal=None,
-                      hydraulic=None, seal_area_m2: float = 0.0) -> ClosingPressures:
+                      hydraulic=None, seal_area_m2: float = 0.0, seal_fraction: float | None = None
+                      ) -> ClosingPressures:
     """The three closing definitions from the curve's columns (gas pressures ``dp_pa``, P2).
 
     Reported as ΔP = P2 − P_l. ``r_liquid``/``open_area_m2`` are ``None`` for a plane (no
@@ -124,7 +140,8 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     the pressure located between the steps (:func:`coupling.valve_closing.locate_closing`);
     without them the seal is the first sealed step (an upper bound) and the hydraulic pressure
     log-interpolated between the steps. A station counts as sealed when its open area is ≤
-    ``seal_area_m2`` (:meth:`ChannelSpec.seal_area_m2`).
+    ``seal_area_m2`` (:meth:`ChannelSpec.seal_area_m2`, the fraction ``seal_fraction`` of the
+    undeformed section; the notes quote both).
     """
     located_seal, located_hydraulic = seal, hydraulic
     p = np.asarray(dp_pa, dtype=float)
@@ -144,13 +161,15 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     closed = np.flatnonzero(area <= seal_area_m2)
     if closed.size and located_seal is not None:
         seal, (lo, hi) = float(located_seal[0]) - liquid_pressure_pa, located_seal[1]
-        notes["seal"] = (f"open area ≤ {seal_area_m2 * 1e12:.3g} µm² (the contact tolerance), located between the "
-                         f"load steps by bisection: in P2 = {lo / 1e3:.5g} … {hi / 1e3:.5g} kPa")
+        frac = "" if seal_fraction is None else f" (seal_area_fraction {seal_fraction:g} of the undeformed section)"
+        notes["seal"] = (f"open area ≤ {seal_area_m2 * 1e12:.3g} µm²{frac}, located between the load steps by "
+                         f"regula falsi on ln(open area): "
+                         f"in P2 = {lo / 1e3:.5g} … {hi / 1e3:.5g} kPa")
     elif closed.size:
         i = int(closed[0])
         seal = float(p[i]) - liquid_pressure_pa
         if i > 0:
-            notes["seal"] = (f"the first load step with no open area: an upper bound, within "
+            notes["seal"] = (f"the first load step with open area ≤ {seal_area_m2 * 1e12:.3g} µm²: an upper bound, within "
                              f"{(p[i] - p[i - 1]) / 1e3:.3g} kPa of the seal")
     else:
         leak = float(area[-1])

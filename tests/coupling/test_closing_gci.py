@@ -81,3 +81,32 @@ def test_the_store_keeps_the_closing_bands(tmp_path):
     save_gci(tmp_path, "k", result, cheapest_level=None, reason="r", closing=closing)
     assert closing_gci(load_gci(tmp_path, "k", 1), "seal") == pytest.approx(0.02)
     assert closing_gci(load_gci(tmp_path, "k", 2), "seal") is None
+
+
+def _leaking(area, end_pa=80e3):
+    """A contact curve of a rectangular channel that does not seal: ``area`` left at ``end_pa``."""
+    return SimpleNamespace(dp_pa=np.array([0.0, end_pa]), provenance={"touch_pa": 5e3, "R_open_pa_s_per_m3": 1.0},
+                           diagnostics={"R_liquid_pa_s_per_m3": np.array([1.0, 50.0]),
+                                        "open_area_m2": np.array([1e-9, area])})
+
+
+def test_the_leak_area_of_a_channel_that_does_not_seal_gets_its_gci(tmp_path):
+    design = with_changes(Design(), "liquid", kind="channel", width_m=100e-6, depth_m=10e-6, profile="rectangular")
+    h = np.array([1.44, 1.2, 1.0]) * 1e-6  # refinement ratio 1.2
+    areas = 78e-12 * (1 - 0.1 * (h / h[0]) ** 1.5)
+    est = closing_estimates(design, [0, 1, 2], h, {lv: _leaking(areas[i]) for i, lv in enumerate((0, 1, 2))})
+    fine = est[2]["leak_area"]
+    assert fine["order"] == pytest.approx(1.5, rel=1e-6) and fine["kind"] == "monotone"
+    expected = SAFETY_FACTOR_THREE_GRIDS * abs(areas[2] - areas[1]) / areas[2] / (1.2 ** 1.5 - 1)
+    assert fine["gci"] == pytest.approx(expected, rel=1e-9) and fine["area_m2"] == pytest.approx(areas[2])
+    assert "seal" not in est[2] and "hydraulic" not in est[2]
+    # leak areas at different largest loads (a level that stopped early) are not one quantity
+    short = closing_estimates(design, [0, 1, 2], h, {0: _leaking(areas[0]), 1: _leaking(areas[1], 60e3),
+                                                     2: _leaking(areas[2])})
+    assert "leak_area" not in short.get(2, {})
+    # closing.csv: the seal row carries the leak area and its GCI, no pressure
+    c = ClosingPressures(touch_pa=5e3, seal_pa=None, hydraulic_pa=None, leak_area_m2=float(areas[2]), notes={})
+    text = write_closing_csv(tmp_path / "closing.csv", c, 0.0, {"leak_area": fine["gci"]}).read_text(encoding="utf-8")
+    row = next(r for r in text.splitlines() if r.startswith("seal,")).split(",")
+    assert row[1] == "" and float(row[3]) == pytest.approx(100 * fine["gci"], rel=1e-5)
+    assert float(row[4]) == pytest.approx(areas[2] * 1e12, rel=1e-5) and "leak area" in row[5]

@@ -1,8 +1,8 @@
 """The seal and hydraulic closing pressures are located between the load steps (issue 11), so
 they do not depend on the step: halving the step of the push-up valve's sweep (a coarse mesh of
-its geometry) moves the hydraulic pressure by < 0.05 % and the seal by < 1.5 % (the open area's
-last 0.5 µm² decay slowly, and a contact state is determined only to the penetration bound,
-which moves that tail by ~0.02 µm² between paths); the step-grid values they replace moved by
+its geometry) moves the hydraulic pressure by < 0.05 % and the seal (open area ≤ 1 % of the
+undeformed section, its trial states solved to a penetration of 0.06 % of the depth) by < 0.1 %
+(it moved by 1.4 % with the sweep's own tolerance, coupling.valve_closing); the step-grid values they replace moved by
 up to a whole step (R/R_open rises ~100× in one 2.5 kPa step, the seal was the first sealed
 step). Each located value lies inside its bracket, which is inside the step interval."""
 
@@ -15,7 +15,7 @@ import pytest
 
 from coupling.build import fem_inputs
 from coupling.design import load_design, with_changes
-from coupling.valve_closing import SEAL_RTOL, closing_of, solve_with_contact
+from coupling.valve_closing import closing_of, solve_with_contact
 from fem.mesh import build_mesh
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,7 +39,7 @@ def runs(tmp_path_factory):
 def test_closing_pressures_do_not_depend_on_the_load_step(runs):
     (c1, k1), (c2, k2) = runs[2.5e3], runs[1.25e3]
     assert k1.hydraulic_pa == pytest.approx(k2.hydraulic_pa, rel=5e-4)
-    assert k1.seal_pa == pytest.approx(k2.seal_pa, rel=1.5e-2)
+    assert k1.seal_pa == pytest.approx(k2.seal_pa, rel=1e-3)
     assert k1.touch_pa == pytest.approx(k2.touch_pa, rel=1e-4)
     for curve, k in ((c1, k1), (c2, k2)):
         prov = curve.provenance
@@ -50,6 +50,4 @@ def test_closing_pressures_do_not_depend_on_the_load_step(runs):
             # inside one step interval of the sweep, away from the grid
             steps = curve.dp_pa
             assert any(a <= lo and hi <= b for a, b in zip(steps[:-1], steps[1:]))
-        lo, hi = prov["seal_bracket_pa"]
-        assert hi - lo <= SEAL_RTOL * hi * 1.01
         assert k.hydraulic_pa < k.seal_pa
