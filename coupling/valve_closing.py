@@ -41,7 +41,7 @@ CHANNEL_COLUMNS = ("open_area_m2", "R_liquid_pa_s_per_m3")
 #: Tolerance of the located seal pressure, relative to P2 (:func:`locate_closing`): below the
 #: 0.1 % the sampling is held to (ChannelSpec.n_lateral).
 SEAL_RTOL = 2e-4
-#: The seal's trial states are solved by augmented-Lagrangian re-solves down to this multiple of
+#: The seal's (and the hydraulic pressure's) trial states are solved by augmented-Lagrangian re-solves down to this multiple of
 #: the fully-active floor δ₀/2 of the penetration (fem.contact; 0.06 % of the depth with the
 #: default ramp), not to the sweep's half bound (0.25 %): a sweep state is determined only to its
 #: penetration, up to 25 nm over the channel's 50 µm half width, 2.5 µm² against a 6.7 µm² seal
@@ -52,8 +52,11 @@ SEAL_RTOL = 2e-4
 SEAL_UZAWA_FLOOR_MULTIPLE = 1.2
 SEAL_MAX_UZAWA = 60
 
-#: Tolerance of the located hydraulic closing pressure, relative to P2.
-HYDRAULIC_RTOL = 1e-3
+#: Tolerance of the located hydraulic closing pressure, relative to P2. At 1e-3 (6 Pa on the
+#: push-up example) it was the size of the differences between mesh levels (15-19 Pa): with the
+#: 81 lateral samples the levels 0/1/2 came out 6.0940 / 6.0793 / 6.0607 kPa, "divergent", each
+#: estimate at the low end of a bracket of 7 Pa.
+HYDRAULIC_RTOL = 2e-5
 
 
 def channel_spec_of(side: LiquidSide) -> ChannelSpec | None:
@@ -143,7 +146,7 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
       :data:`SEAL_UZAWA_FLOOR_MULTIPLE` × δ₀/2 (path-independent to 0.04 %);
     - hydraulic: ln(R_liquid/R_open) = ln(closed_ratio), by Illinois regula falsi between the
       steps that bracket it (bisection while an end is sealed, R = ∞), to :data:`HYDRAULIC_RTOL`
-      × P2.
+      × P2, its trials converged like the seal's.
 
     Each trial is a contact solve of :func:`fem.contact.solve_contact_at` from the lower end of
     the bracket; a trial that does not converge leaves that definition to the step grid."""
@@ -183,7 +186,9 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
             return math.inf if not math.isfinite(r) else math.log(r / r_open) - math.log(side.closed_ratio)
 
         try:
-            t = locate_transition(system, result, i, excess, method="regula_falsi", tol_pa=HYDRAULIC_RTOL * p[i])
+            t = locate_transition(system, result, i, excess, method="regula_falsi", tol_pa=HYDRAULIC_RTOL * p[i],
+                                  uzawa_target=SEAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
+                                  max_uzawa=SEAL_MAX_UZAWA)
             out.update(hydraulic_pa=t.dp_pa, hydraulic_bracket_pa=[t.low_pa, t.high_pa])
         except LoadStepDidNotConverge:
             pass

@@ -102,12 +102,33 @@ def liquid_resistance(spec: ChannelSpec, lateral_m: np.ndarray, height_m: np.nda
     rp, areas = [], []
     for lat, z in zip(np.asarray(lateral_m), np.asarray(height_m)):
         lat = lat - lat[0]  # the symmetry plane stays at 0 (u_y = 0 there); remove round-off
+        lat, z = _inside_the_walls(lat, z, 0.5 * spec.width_m)
         top = spec.ceiling_m(lat)
         sec = section_flow(lat, z, top, symmetric=True, ny=2, nz=6)
         rp.append(sec.resistance_per_length(spec.viscosity_pa_s))
         areas.append(sec.open_area_m2)
     r_half = line_resistance(spec.stations_m(), np.array(rp))
     return 2.0 * r_half, float(min(areas))
+
+
+def _inside_the_walls(lat: np.ndarray, z: np.ndarray, half_width_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled membrane surface of one station bounded by the channel's side wall at
+    ``half_width_m``: a point that moved past the wall is put on it, and a sample that is then not
+    to the right of the one before is dropped (the wall point below it: the open region's boundary
+    at the wall starts at the higher point). A rectangular channel's vertical side wall is no
+    contact surface of the FEM (its ceiling is a height function), so the membrane near the bond
+    edge can cross it slightly: rect_channel_valve, level 0, at 47.5 kPa the sample 0.625 µm from
+    the wall moved 0.648 µm outward, 23 nm into the wall, at 1 µm height."""
+    lat = np.minimum(np.asarray(lat, dtype=float), half_width_m)
+    z = np.asarray(z, dtype=float)
+    keep = np.ones(lat.size, dtype=bool)
+    last = lat[0]
+    for i in range(1, lat.size):
+        if lat[i] <= last:
+            keep[i] = False
+        else:
+            last = lat[i]
+    return lat[keep], z[keep]
 
 
 def open_resistance(spec: ChannelSpec) -> float:

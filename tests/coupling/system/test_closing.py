@@ -64,3 +64,22 @@ def test_crossing_time_is_linear_between_samples():
     assert crossing_time(t, p, 55e3, "inflate") == approx(0.55, rel=1e-12)
     assert crossing_time(t, p[::-1], 55e3, "deflate") == approx(0.45, rel=1e-12)
     assert crossing_time(t, p, 200e3, "inflate") is None
+
+
+def test_a_membrane_point_past_the_side_wall_is_bounded_by_it():
+    """The sample next to a rectangular channel's wall moved 23 nm into the wall (the wall is no
+    contact surface of the FEM): it is put on the wall and the bonded wall point below it dropped,
+    so the section is the one with the membrane meeting the wall at that height."""
+    s = _spec()
+    lat = np.tile(s.lateral_m(), (s.n_stations, 1))
+    z = np.full_like(lat, s.top_m + 1e-6)  # a uniform 1 µm lift ...
+    z[:, -1] = s.top_m  # ... bonded at the wall
+    moved = lat.copy()
+    moved[:, -2] = 0.5 * s.width_m + 23e-9  # the last inner sample past the wall
+    r, area = liquid_resistance(s, moved, z)
+    r_ref, area_ref = liquid_resistance(s, lat[:, :-1], z[:, :-1])  # the same section, the wall point left out
+    # the reference ends one sample interval short of the wall: the moved one reaches it
+    dy = s.lateral_m()[1]
+    assert area == approx(2 * (0.5 * s.width_m - dy) * 19e-6 + 2 * dy * 19e-6, rel=1e-9)
+    assert area == approx(area_ref + 2 * dy * 19e-6, rel=1e-9)
+    assert math.isfinite(r) and r < r_ref
