@@ -184,8 +184,8 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
         seal, (lo, hi) = float(located_seal[0]) - liquid_pressure_pa, located_seal[1]
         frac = "" if seal_fraction is None else f" (seal_area_fraction {seal_fraction:g} of the undeformed section)"
         notes["seal"] = (f"open area ≤ {seal_area_m2 * 1e12:.3g} µm²{frac}, located between the load steps by "
-                         f"regula falsi on ln(open area): "
-                         f"in P2 = {lo / 1e3:.5g} … {hi / 1e3:.5g} kPa")
+                         f"regula falsi on ln(open area) to 0.02 % of P2 (last bracket P2 = {lo / 1e3:.5g} … "
+                         f"{hi / 1e3:.5g} kPa)")
     elif closed.size:
         i = int(closed[0])
         seal = float(p[i]) - liquid_pressure_pa
