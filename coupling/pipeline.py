@@ -53,7 +53,7 @@ from coupling.plots.response import FIGURES as RESPONSE_FIGURES
 from coupling.plots.response import plot_response_vs_supply, response_figure_jobs, response_figures
 from coupling.plots.valve import valve_figures
 from coupling.system.response import ResponseStudy, run_response_study
-from coupling.valve_closing import closing_of, closing_section, solve_with_contact, valve_times
+from coupling.valve_closing import closing_of, closing_section, solve_with_contact, valve_times, with_design_viscosity
 from coupling.files.closing import write_closing_csv, write_valve_times_csv
 from fem.curve import MembraneCurve
 from fem.mesh import build_mesh
@@ -166,7 +166,7 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
         # the dimensionless curve of this shape, mapped to the design's E and size (None if it
         # stops short of the design's dp_max: solve again, and keep the longer curve)
         stored = load_entry(cache_path, parse_curve, what="FEM curve", refresh=options.refresh)
-        curve = None if stored is None else (stored if as_is else curve_for_design(stored, design))
+        curve = None if stored is None else (with_design_viscosity(stored, design) if as_is else curve_for_design(stored, design))
         # this design's state: absent is normal for a mapped curve (curve only); bad means solve again
         try:
             if options.refresh:

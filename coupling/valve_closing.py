@@ -28,7 +28,7 @@ from coupling.system.closing import (ChannelSpec, ClosingPressures, closing_pres
                                      liquid_resistance, open_resistance)
 
 __all__ = ["channel_spec_of", "solve_with_contact", "locate_closing", "closing_of", "valve_times",
-           "closing_section"]
+           "closing_section", "with_design_viscosity"]
 
 #: Liquid pressure drop across the valved length at which summary.md states the leak flow of a
 #: channel that does not seal (Stokes flow: the leak is linear in it).
@@ -193,6 +193,30 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
         except LoadStepDidNotConverge:
             pass
     return out
+
+
+def with_design_viscosity(curve, design: Design):
+    """A cached contact ``curve`` for the design's liquid viscosity.
+
+    The viscosity is not part of the FEM's cache key: it does not move the membrane. The
+    channel's resistances (R_liquid at every step, R_open) are Stokes resistances,
+    exactly proportional to the viscosity (fully developed flow, White, *Viscous Fluid Flow*,
+    §3-3). So they are scaled by μ_design/μ_solved here, instead of being read as they were
+    solved. R/R_open, and with it every closing pressure, does not change. Without a channel,
+    or at the viscosity the curve was solved with, the curve is returned as it is."""
+    side = liquid_side_of(design)
+    liq = dict(curve.provenance.get("liquid") or {})
+    mu_solved = liq.get("viscosity_pa_s")
+    if side is None or side.kind != "channel" or mu_solved is None or float(mu_solved) == side.viscosity_pa_s:
+        return curve
+    f = side.viscosity_pa_s / float(mu_solved)
+    diags = dict(curve.diagnostics)
+    if "R_liquid_pa_s_per_m3" in diags:
+        diags["R_liquid_pa_s_per_m3"] = np.asarray(diags["R_liquid_pa_s_per_m3"], dtype=float) * f
+    prov = {**curve.provenance, "liquid": {**liq, "viscosity_pa_s": side.viscosity_pa_s}}
+    if prov.get("R_open_pa_s_per_m3") is not None:
+        prov["R_open_pa_s_per_m3"] = float(prov["R_open_pa_s_per_m3"]) * f
+    return dataclasses.replace(curve, diagnostics=diags, provenance=prov)
 
 
 def closing_of(design: Design, curve) -> ClosingPressures | None:

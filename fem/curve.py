@@ -148,8 +148,10 @@ class MembraneCurve:
         """The curve of the same problem with the modulus × ``pressure_factor`` and every length ×
         ``length_factor`` (class notes): ΔP × k, δ × s, V × s³, dδ/dΔP × s/k, dV/dΔP × s³/k.
 
-        Diagnostics ending in ``_m``/``_m3`` scale like lengths/volumes, the others (iteration
-        counts, relative residuals, J, seconds) are dimensionless or not physical and are kept.
+        Diagnostics scale by their unit suffix: ``_m``/``_m2``/``_m3`` like lengths, areas and
+        volumes, ``_pa`` (a contact pressure) like the pressures, ``_pa_s_per_m3`` (a Stokes
+        resistance ∝ μ L/h⁴ at fixed viscosity) like s⁻³; the others (iteration counts, relative
+        residuals, J, seconds) are dimensionless or not physical and are kept.
         ``provenance`` entries update the copy's provenance.
         """
         k, s = float(pressure_factor), float(length_factor)
@@ -158,7 +160,10 @@ class MembraneCurve:
         opt = lambda a, f: None if a is None else a * f  # noqa: E731
 
         def diag(key, vals):
-            return vals * s ** 3 if key.endswith("_m3") else vals * s if key.endswith("_m") else vals
+            for suffix, factor in (("_pa_s_per_m3", s ** -3), ("_m3", s ** 3), ("_m2", s ** 2), ("_m", s), ("_pa", k)):
+                if key.endswith(suffix):
+                    return vals * factor
+            return vals
 
         return replace(
             self, dp_pa=self.dp_pa * k, delta_max_m=self.delta_max_m * s, swept_volume_m3=self.swept_volume_m3 * s ** 3,

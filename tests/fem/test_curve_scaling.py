@@ -59,3 +59,25 @@ def test_mapped_and_resampled_dense_curve_matches_the_direct_dense_solve():
         ref.resampled([0.0, 300e3])
     with pytest.raises(ValueError, match="must be finite and > 0"):
         ref.scaled(-1.0, 1.0)
+
+
+def test_contact_diagnostics_scale_by_their_units():
+    """The contact columns of a curve mapped by k (modulus) and s (lengths): areas × s², the
+    contact pressure × k, the penetration × s, a Stokes resistance ∝ μL/h⁴ × s⁻³ (the flat
+    channel of gap h, width w and length L: R = 12 μ L/(w h³), every length × s)."""
+    from fem.curve import MembraneCurve
+
+    mu, length, width, gap = 1e-3, 500e-6, 100e-6, np.array([10e-6, 5e-6])
+    r = 12 * mu * length / (width * gap**3)
+    c = MembraneCurve(dp_pa=[0.0, 1e3], delta_max_m=[0.0, 1e-6], swept_volume_m3=[0.0, 1e-13],
+                      diagnostics={"contact_area_m2": np.array([0.0, 2e-10]), "contact_pressure_max_pa": np.array([0.0, 3e3]),
+                                   "penetration_max_m": np.array([0.0, 1e-8]), "R_liquid_pa_s_per_m3": r,
+                                   "newton_iterations": np.array([0, 4])})
+    k, s = 3.0, 2.0
+    m = c.scaled(k, s)
+    d = m.diagnostics
+    np.testing.assert_allclose(d["contact_area_m2"], [0.0, 2e-10 * s**2])
+    np.testing.assert_allclose(d["contact_pressure_max_pa"], [0.0, 3e3 * k])
+    np.testing.assert_allclose(d["penetration_max_m"], [0.0, 1e-8 * s])
+    np.testing.assert_allclose(d["R_liquid_pa_s_per_m3"], 12 * mu * (s * length) / (s * width * (s * gap) ** 3))
+    np.testing.assert_array_equal(d["newton_iterations"], [0, 4])
