@@ -151,12 +151,11 @@ def scaling_is_exact(design, curve, band: ModulusBand) -> tuple[bool, str]:
 
 
 def scale_band_curve(curve, factor: float):
-    """:func:`fem.bulge_fit.scale_curve`, with the pressure diagnostics of a contact curve
-    (``*_pa``: the largest contact pressure) and its touch, seal and hydraulic pressures × ``factor`` too; areas and
-    R_liquid (geometry and viscosity only) are unchanged. Exact only where
-    :func:`scaling_is_exact` says so."""
+    """:func:`fem.bulge_fit.scale_curve` (which maps the pressure diagnostics of a contact
+    curve, ``*_pa``: the largest contact pressure, × ``factor``; areas and R_liquid, geometry and
+    viscosity only, stay), with its touch, seal and hydraulic pressures × ``factor`` too. Exact
+    only where :func:`scaling_is_exact` says so."""
     c = scale_curve(curve, factor)
-    diags = {k: (v * factor if k.endswith("_pa") else v) for k, v in c.diagnostics.items()}
     prov = dict(c.provenance)
     for key in ("touch_pa", "seal_pa", "hydraulic_pa"):
         if prov.get(key) is not None:
@@ -164,7 +163,7 @@ def scale_band_curve(curve, factor: float):
     for key in ("seal_bracket_pa", "hydraulic_bracket_pa"):
         if prov.get(key) is not None:
             prov[key] = [float(v) * factor for v in prov[key]]
-    return dataclasses.replace(c, diagnostics=diags, provenance=prov)
+    return dataclasses.replace(c, provenance=prov)
 
 
 def _times(value, factor: float):
