@@ -41,7 +41,7 @@ CHANNEL_COLUMNS = ("open_area_m2", "R_liquid_pa_s_per_m3")
 #: Tolerance of the located seal pressure, relative to P2 (:func:`locate_closing`): below the
 #: 0.1 % the sampling is held to (ChannelSpec.n_lateral).
 SEAL_RTOL = 2e-4
-#: The seal's (and the hydraulic pressure's) trial states are solved by augmented-Lagrangian re-solves down to this multiple of
+#: The trial states of the seal and the hydraulic pressure are solved by augmented-Lagrangian re-solves down to this multiple of
 #: the fully-active floor δ₀/2 of the penetration (fem.contact; 0.06 % of the depth with the
 #: default ramp), not to the sweep's half bound (0.25 %): a sweep state is determined only to its
 #: penetration, up to 25 nm over the channel's 50 µm half width, 2.5 µm² against a 6.7 µm² seal
@@ -49,8 +49,8 @@ SEAL_RTOL = 2e-4
 #: tests/coupling/test_closing_location.py, 2.5 vs 1.25 kPa steps: 8.642 vs 8.526 kPa (1.4 %) with
 #: the sweep's tolerance, 8.683 vs 8.668 kPa (0.17 %) at 0.1 % of the depth, 8.659 vs 8.656 kPa
 #: (0.04 %) at 0.06 %.
-SEAL_UZAWA_FLOOR_MULTIPLE = 1.2
-SEAL_MAX_UZAWA = 60
+TRIAL_UZAWA_FLOOR_MULTIPLE = 1.2
+TRIAL_MAX_UZAWA = 60
 
 #: Tolerance of the located hydraulic closing pressure, relative to P2. At 1e-3 (6 Pa on the
 #: push-up example) it was the size of the differences between mesh levels (15-19 Pa): with the
@@ -143,7 +143,7 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
       ln(A_seal) − ln(A) between the last open and the first sealed step (ln A of the last
       pocket falls nearly linearly in P2; +∞ where no pocket is left, bisection then), to
       :data:`SEAL_RTOL` × P2, each trial's contact converged to a penetration of
-      :data:`SEAL_UZAWA_FLOOR_MULTIPLE` × δ₀/2 (path-independent to 0.04 %);
+      :data:`TRIAL_UZAWA_FLOOR_MULTIPLE` × δ₀/2 (path-independent to 0.04 %);
     - hydraulic: ln(R_liquid/R_open) = ln(closed_ratio), by Illinois regula falsi between the
       steps that bracket it (bisection while an end is sealed, R = ∞), to :data:`HYDRAULIC_RTOL`
       × P2, its trials converged like the seal's.
@@ -171,8 +171,8 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
 
         try:
             t = locate_transition(system, result, i, short, method="regula_falsi", tol_pa=SEAL_RTOL * p[i],
-                                  uzawa_target=SEAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
-                                  max_uzawa=SEAL_MAX_UZAWA)
+                                  uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
+                                  max_uzawa=TRIAL_MAX_UZAWA)
             out.update(seal_pa=t.dp_pa, seal_bracket_pa=[t.low_pa, t.high_pa])
         except LoadStepDidNotConverge:  # the step-grid value stands (closing_pressures says so)
             pass
@@ -187,8 +187,8 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
 
         try:
             t = locate_transition(system, result, i, excess, method="regula_falsi", tol_pa=HYDRAULIC_RTOL * p[i],
-                                  uzawa_target=SEAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
-                                  max_uzawa=SEAL_MAX_UZAWA)
+                                  uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
+                                  max_uzawa=TRIAL_MAX_UZAWA)
             out.update(hydraulic_pa=t.dp_pa, hydraulic_bracket_pa=[t.low_pa, t.high_pa])
         except LoadStepDidNotConverge:
             pass

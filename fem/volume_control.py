@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fem.linsolve import make_solver
-from fem.newton_core import _QUIET, _ScaledFactor
+from fem.newton_core import _QUIET, _norm, _ScaledFactor
 
 logger = logging.getLogger(__name__)
 
@@ -98,7 +98,7 @@ def _bordered_newton(system, lin, scaled, x0, p0, v_target, rtol, max_iterations
             r, K = system.residual_and_tangent(x, p, load)
             g = system.load_derivative_free(x, p, load)
             v = system.swept_volume_quarter(x)
-        norm = float(np.linalg.norm(d * r))
+        norm = _norm(d * r)
         ref = system.reference_force_norm(max(abs(p), 1.0))
         if not (np.isfinite(norm) and np.isfinite(v)):
             return x, p, np.nan, None, it, False, "non-finite (det F ≤ 0 at a quadrature point)"
