@@ -61,7 +61,8 @@ gmsh generates second-order (10-node) tetrahedra; the cached ``.msh`` keeps them
 gets the *linear* vertex mesh (:class:`skfem.MeshTet`): the geometry is a box, so the linear
 geometry is exact and the P2 fields of the solver sit on it without loss.
 
-gmsh holds process-global state: it is opened only in :func:`_gmsh_session` of this module.
+gmsh holds process-global state and replaces the process's signal handlers: it runs only in a
+child process (:mod:`fem.mesh_worker`), so the caller's state and signal handling are untouched.
 
 Cache
 -----
@@ -71,9 +72,9 @@ A file that is present is read back (meshio) without calling gmsh. The file is w
 atomically. A cache file that cannot be read, or whose mesh fails the checks (volume, groups),
 is *regenerated* (overwritten atomically) and a warning is logged; so is a folder or other
 non-file in its place. The mesh is generated in a temporary folder beside the cache entry
-(``.mesh-<host>-<pid>-*``); SIGTERM/SIGINT during gmsh arrive as ``KeyboardInterrupt`` once the
-gmsh call returns, and the folder is removed; a folder left by a killed process is removed by
-the next build (:func:`remove_stale_temporaries`).
+(``.mesh-<host>-<pid>-*``); SIGTERM/SIGINT during gmsh arrive as ``KeyboardInterrupt`` at
+once, the mesher is ended and the folder removed; a folder left by a killed process is removed
+by the next build (:func:`remove_stale_temporaries`).
 
 References
 ----------
@@ -99,14 +100,13 @@ import logging
 import math
 import os
 import tempfile
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable
 
 import numpy as np
 
-from fem import support
+from fem import mesh_worker, support
 from fem.owner import host_tag, owner_alive
 
 logger = logging.getLogger(__name__)
@@ -116,9 +116,8 @@ MESHER_VERSION = "3"
 #: The same for the bonded/channel layouts of :mod:`fem.support` (part of their keys only).
 SUPPORT_MESHER_VERSION = "3"
 
-#: Names of the facet groups (quarter model) and of the volume group.
-BOUNDARY_NAMES = ("symmetry_x", "symmetry_y", "clamped", "pressure_face", "top_face")
-VOLUME_NAME = "membrane"
+#: Names of the facet groups (quarter model) and of the volume group (named by the mesher).
+BOUNDARY_NAMES, VOLUME_NAME = mesh_worker.BOUNDARY_NAMES, mesh_worker.VOLUME_NAME
 
 #: ``progress(fraction, message)``: fraction in [0, 1].
 ProgressCallback = Callable[[float, str], None]
@@ -452,141 +451,53 @@ def cache_key(geometry: MembraneGeometry, settings: MeshSettings) -> str:
 
 
 # ---------------------------------------------------------------------------------------------
-# gmsh
-
-
-def _import_gmsh():
-    """``import gmsh`` with SIGTERM/SIGINT blocked and Python's handlers put back after it: loading
-    the gmsh library can install C-level handlers that end the process at once (exit -15: a
-    SIGTERM right at the start of meshing did so in the kill series [meshing-SIGTERM])."""
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        import gmsh
-
-        return gmsh
-    blocked = {signal.SIGTERM, signal.SIGINT}
-    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGPIPE)}
-    signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
-    try:
-        import gmsh
-
-        for sig, handler in saved.items():
-            if handler is not None:
-                signal.signal(sig, handler)
-    finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, blocked)  # a pending signal is raised here
-    return gmsh
-
-
-@contextmanager
-def _gmsh_session(*, num_threads: int = 1) -> Iterator[object]:
-    """The one place where gmsh's process-global state is opened and closed."""
-    import signal
-    import threading
-
-    gmsh = _import_gmsh()
-    if gmsh.isInitialized():
-        raise RuntimeError("gmsh is already initialised in this process (nested mesh build)")
-
-    # gmsh.initialize replaces the C-level SIGTERM/SIGINT handlers by its own, which end the
-    # process at once (exit -15, no run.json, the temporary mesh folder left behind). Python's
-    # are put back at once for the session: a signal during gmsh.model.mesh.generate is then
-    # delivered when the call returns, as KeyboardInterrupt, and every cleanup runs. The two
-    # signals are blocked meanwhile, so one that arrives during gmsh.initialize waits for
-    # Python's handler. (interruptible=False: gmsh must not install its own SIGINT handler.)
-    # It also sets SIGPIPE back to the default (end the process), which Python ignores (a write
-    # to a closed pipe is then BrokenPipeError): once meshed, a run was killed by SIGPIPE when it
-    # ended its figure worker (coupling.plots.pool). Python's disposition is put back too.
-    main_thread = threading.current_thread() is threading.main_thread()
-    saved = ({sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGPIPE)}
-             if main_thread else {})
-    blocked = {signal.SIGTERM, signal.SIGINT}
-
-    def restore_handlers():
-        for sig, handler in saved.items():
-            if handler is not None:
-                signal.signal(sig, handler)
-
-    initialized = False
-    try:
-        if main_thread:
-            signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
-        try:
-            gmsh.initialize(readConfigFiles=False, interruptible=False)
-            initialized = True
-            restore_handlers()
-        finally:
-            if main_thread:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, blocked)  # a pending signal is raised here
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.Verbosity", 2)
-        gmsh.option.setNumber("General.NumThreads", int(num_threads))
-        yield gmsh
-    finally:
-        # gmsh.finalize may put its own handlers back as well: the signals wait (blocked) until
-        # Python's are restored (a SIGTERM in that window ended the process with -15, seen in
-        # the kill series [meshing-SIGTERM])
-        if main_thread:
-            signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
-        try:
-            if initialized:
-                gmsh.finalize()
-            restore_handlers()
-        finally:
-            if main_thread:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, blocked)
+# gmsh (in a child process: fem.mesh_worker)
 
 
 def _generate_msh(path: Path, geometry: MembraneGeometry, settings: MeshSettings,
                   layout: dict, num_threads: int, report: ProgressCallback) -> None:
-    """Build the quarter box by three extrusions, mesh it and write ``path`` (MSH 4.1)."""
-    lx, ly, lz = geometry.model_extent_m
-    with _gmsh_session(num_threads=num_threads) as gmsh:
-        gmsh.model.add("membrane_quarter")
-        geo = gmsh.model.geo
+    """Write the mesh file ``path`` by :func:`fem.mesh_worker.write_msh` in a child process.
 
-        def heights(nodes: np.ndarray) -> list[float]:
-            return list((nodes[1:] / nodes[-1]).astype(float))
+    The child's progress lines are passed to ``report``; its error is raised here as
+    ``RuntimeError``. Whatever ends this call early (``KeyboardInterrupt`` from SIGTERM or
+    Ctrl-C, an error in ``report``) kills the child and waits for it first, so no mesher outlives
+    the build and the temporary folder can be removed. The child runs in a session of its own:
+    a Ctrl-C at the terminal reaches only this process, which then ends the child.
+    """
+    import pickle
+    import subprocess
+    import sys
 
-        p0 = geo.addPoint(0.0, 0.0, 0.0)
-        nx, ny, nz = layout["divisions"]
-        ex = geo.extrude([(0, p0)], lx, 0.0, 0.0, numElements=[1] * nx, heights=heights(layout["x"]))
-        lines = [d for d in ex if d[0] == 1]
-        ey = geo.extrude(lines, 0.0, ly, 0.0, numElements=[1] * ny, heights=heights(layout["y"]))
-        surfs = [d for d in ey if d[0] == 2]
-        ez = geo.extrude(surfs, 0.0, 0.0, lz, numElements=[1] * nz, heights=heights(layout["z"]))
-        vols = [d[1] for d in ez if d[0] == 3]
-        geo.synchronize()
-
-        # identify the six faces by their bounding boxes (robust to gmsh's tag numbering)
-        tol = 1e-9 * max(lx, ly, lz)
-        groups: dict[str, list[int]] = {name: [] for name in BOUNDARY_NAMES}
-        for dim, tag in gmsh.model.getEntities(2):
-            x0, y0, z0, x1, y1, z1 = gmsh.model.getBoundingBox(dim, tag)
-            if abs(x1 - x0) < tol:
-                groups["symmetry_x" if abs(x0) < tol else "clamped"].append(tag)
-            elif abs(y1 - y0) < tol:
-                groups["symmetry_y" if abs(y0) < tol else "clamped"].append(tag)
-            elif abs(z1 - z0) < tol:
-                groups["pressure_face" if abs(z0) < tol else "top_face"].append(tag)
-        for name, tags in groups.items():
-            if not tags:
-                raise RuntimeError(f"gmsh: no surface found for physical group `{name}`")
-            gmsh.model.addPhysicalGroup(2, tags, name=name)
-        gmsh.model.addPhysicalGroup(3, vols, name=VOLUME_NAME)
-
-        report(0.2, "meshing (gmsh)")
-        gmsh.model.mesh.generate(3)
-        if settings.order == 2:
-            report(0.6, "second-order elements (gmsh)")
-            gmsh.model.mesh.setOrder(2)
-        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
-        gmsh.option.setNumber("Mesh.Binary", 1)
-        gmsh.option.setNumber("Mesh.SaveAll", 0)  # only elements of physical groups
-        report(0.7, "writing mesh file")
-        gmsh.write(str(path))
+    root = str(Path(__file__).resolve().parents[1])  # the child imports this very package
+    boot = f"import sys; sys.path.insert(0, {root!r}); from fem.mesh_worker import main; sys.exit(main())"
+    request = pickle.dumps((geometry, settings, layout, int(num_threads), str(path), os.getpid()))
+    proc = subprocess.Popen([sys.executable, "-c", boot], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    log: list[str] = []
+    try:
+        try:
+            proc.stdin.write(request)
+            proc.stdin.close()
+        except BrokenPipeError:  # the child ended at once: its status and output say why
+            pass
+        for raw in proc.stdout:
+            line = raw.decode("utf-8", "replace").rstrip()
+            kind, _, rest = line.partition(" ")
+            if kind == mesh_worker.PROGRESS:
+                fraction, _, message = rest.partition(" ")
+                report(float(fraction), message)
+            elif line:
+                log = (log + [line])[-20:]
+        rc = proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stdout.close()
+    if rc != 0:
+        errors = [ln[len(mesh_worker.ERROR) + 1:] for ln in log if ln.startswith(mesh_worker.ERROR + " ")]
+        detail = errors[-1] if errors else (log[-1] if log else "no message")
+        raise RuntimeError(f"gmsh mesh generation failed (mesher exit status {rc}): {detail}")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -12,9 +12,12 @@ not its owner.
 
 from __future__ import annotations
 
+import ctypes
 import os
+import signal
+import sys
 
-__all__ = ["host_tag", "owner_alive"]
+__all__ = ["die_with_parent", "host_tag", "owner_alive"]
 
 #: a process that started this long after the temporary was last written cannot be its owner
 #: (the boot time in /proc/stat is in whole seconds)
@@ -79,3 +82,19 @@ def owner_alive(pid: int, written_at: float | None = None) -> bool:
     if written_at is not None and start is not None and start > written_at + _START_SLACK_S:
         return False  # the pid was taken by a later process
     return True
+
+
+def die_with_parent(parent: int) -> None:
+    """Ask Linux to SIGKILL this process the moment its parent ends (prctl(2)
+    ``PR_SET_PDEATHSIG``), then end at once if ``parent`` (the pid the parent passed down) has
+    already gone. A helper process (the figure worker, the gmsh mesher) then never outlives a
+    run killed with SIGKILL, and the temporaries it was writing belong to a dead process, which
+    the next run removes. Elsewhere (not Linux) the request is skipped."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no libc prctl
+            pass
+    if os.getppid() != parent:  # the parent ended before the request was in place
+        os._exit(1)

@@ -17,7 +17,6 @@ removes them.
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import multiprocessing
 import os
@@ -35,6 +34,7 @@ import coupling.plots.picture  # noqa: F401
 import coupling.plots.response  # noqa: F401
 import coupling.plots.valve  # noqa: F401
 from coupling.plots._figure import pyplot
+from fem.owner import die_with_parent
 
 __all__ = ["FigurePool", "named_figure", "usable_cores", "worth_a_worker"]
 
@@ -77,28 +77,14 @@ def _exit_with_parent(parent: int, period_s: float = 0.2) -> None:
     os._exit(1)
 
 
-def _die_with_parent(parent: int) -> None:
-    """Ask Linux to SIGKILL this process the moment ``parent`` ends (prctl(2)
-    ``PR_SET_PDEATHSIG``), then end at once if it already has. The parent-watch thread alone
-    could leave a figure half-written for longer than a rerun takes, if the drawing holds the
-    GIL (seen once in CI: [valve-map-SIGKILL] found the worker's temporary after the rerun).
-    Elsewhere (not Linux) the watch thread is the only guard."""
-    if sys.platform.startswith("linux"):
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
-        except (OSError, AttributeError):  # pragma: no cover - no libc prctl
-            pass
-    if os.getppid() != parent:  # the parent ended before the request was in place
-        os._exit(1)
-
-
 def _warm_up(parent: int) -> None:
     """The worker's initializer: a watch on the run's process ``parent`` (its pid, given by
     the parent: it may have died before the worker got here), then matplotlib (the figure
     modules came with this module), before the first job arrives; warnings (a bad cached
     picture) printed as the command line prints them."""
-    _die_with_parent(parent)
+    die_with_parent(parent)  # a SIGKILLed run takes its worker with it (seen once in CI:
+    # [valve-map-SIGKILL] found the worker's temporary after the rerun, the watch thread alone
+    # having left a figure half-written while the drawing held the GIL)
     threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True, name="parent watch").start()
     logging.basicConfig(level=logging.WARNING, format="pneumact: %(levelname)s: %(message)s")
     pyplot()

@@ -6,6 +6,9 @@ code printed earlier.
 
 from __future__ import annotations
 
+import os
+import sys
+
 import numpy as np
 import pytest
 
@@ -129,7 +132,7 @@ def test_cache_hit_returns_same_mesh_without_gmsh(tmp_path, monkeypatch):
     def no_gmsh(*a, **k):
         raise AssertionError("gmsh must not be called on a cache hit")
 
-    monkeypatch.setattr(fm, "_gmsh_session", no_gmsh)
+    monkeypatch.setattr(fm, "_generate_msh", no_gmsh)
     second = build_mesh(GEOM, st, cache_dir=tmp_path)
     assert second.stats["cache_hit"]
     np.testing.assert_array_equal(second.mesh.p, first.mesh.p)
@@ -210,15 +213,71 @@ def test_bad_settings_raise_naming_the_field(kwargs, match):
         MeshSettings(**kwargs)
 
 
-def test_a_gmsh_session_leaves_python_ignoring_sigpipe():
-    # gmsh.initialize resets SIGPIPE to "end the process"; after the session a write to a
-    # closed pipe must again be BrokenPipeError (a killed pipe reader, an ended worker)
-    import subprocess
-    import sys
-    code = ("import os\n"
-            "from fem.mesh import _gmsh_session\n"
-            "with _gmsh_session():\n    pass\n"
-            "r, w = os.pipe()\nos.close(r)\n"
-            "try:\n    os.write(w, b'x')\nexcept BrokenPipeError:\n    print('BrokenPipeError')\n")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0 and r.stdout.strip() == "BrokenPipeError", (r.returncode, r.stderr[-500:])
+def _disposition(sig: int) -> int:
+    """The C-level handler address of ``sig`` (sigaction(2); glibc's struct on Linux)."""
+    import ctypes
+
+    class Sigaction(ctypes.Structure):
+        _fields_ = [("handler", ctypes.c_void_p), ("mask", ctypes.c_ulong * 16),
+                    ("flags", ctypes.c_int), ("restorer", ctypes.c_void_p)]
+
+    sa = Sigaction()
+    assert ctypes.CDLL(None).sigaction(int(sig), None, ctypes.byref(sa)) == 0
+    return sa.handler or 0
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="sigaction layout of glibc")
+def test_a_mesh_build_never_touches_the_callers_signal_handlers(tmp_path):
+    """gmsh's import, initialize and finalize replace SIGTERM, SIGINT and SIGPIPE handlers for
+    milliseconds; in the caller's process a SIGTERM then killed a run (status -15: CI
+    [meshing-SIGTERM]), even with the signals blocked in the main thread, because another
+    thread took it. A thread polls the dispositions during two uncached builds: they must
+    never change (and Python still ignores SIGPIPE afterwards: BrokenPipeError, not death)."""
+    import signal
+    import threading
+    import time
+
+    sigs = (signal.SIGTERM, signal.SIGINT, signal.SIGPIPE)
+    before = {s: _disposition(s) for s in sigs}
+    changed: list = []
+    polls = [0]
+    stop = threading.Event()
+
+    def watch():
+        while not stop.is_set():
+            polls[0] += 1
+            changed.extend(s for s in sigs if _disposition(s) != before[s])
+            time.sleep(1e-4)  # the GIL for the build (a tight loop starves it)
+
+    t = threading.Thread(target=watch, daemon=True)
+    t.start()
+    try:
+        for level in (0, 1):
+            build_mesh(GEOM, MeshSettings(level=level), cache_dir=tmp_path / str(level))
+    finally:
+        stop.set()
+        t.join()
+    assert polls[0] > 100, "the watch must have run during the builds"
+    assert not changed, f"{len(changed)} polls saw a replaced handler: {sorted(set(changed))}"
+    r, w = os.pipe()
+    os.close(r)
+    with pytest.raises(BrokenPipeError):
+        os.write(w, b"x")
+    os.close(w)
+
+
+def test_a_mesher_error_is_a_runtime_error_naming_gmsh(tmp_path, monkeypatch):
+    """A failure inside the mesher process arrives as RuntimeError with its message, and no
+    temporary folder is left."""
+    st = MeshSettings(level=0)
+    real = fm.mesh_layout
+
+    def bad_layout(geometry, settings):
+        layout = real(geometry, settings)
+        layout["x"] = None  # the mesher cannot compute the layer heights: TypeError in the child
+        return layout
+
+    monkeypatch.setattr(fm, "mesh_layout", bad_layout)
+    with pytest.raises(RuntimeError, match="gmsh mesh generation failed .*TypeError"):
+        build_mesh(GEOM, st, cache_dir=tmp_path)
+    assert not list(tmp_path.iterdir())
