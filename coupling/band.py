@@ -56,6 +56,7 @@ from typing import Callable, Mapping
 
 from coupling.build import law_curve, system_inputs
 from coupling.design import with_changes
+from coupling.system.closing import DEFINITIONS
 from coupling.system.compliance import FemCurveLaw, dp_for_delta_max_pa
 from coupling.system.response import run_response_study
 from fem.bulge_fit import scale_curve
@@ -157,10 +158,10 @@ def scale_band_curve(curve, factor: float):
     only where :func:`scaling_is_exact` says so."""
     c = scale_curve(curve, factor)
     prov = dict(c.provenance)
-    for key in ("touch_pa", "seal_pa", "hydraulic_pa"):
+    for key in ("touch_pa", "crown_pa", "seal_pa", "hydraulic_pa"):
         if prov.get(key) is not None:
             prov[key] = float(prov[key]) * factor
-    for key in ("seal_bracket_pa", "hydraulic_bracket_pa"):
+    for key in ("crown_bracket_pa", "seal_bracket_pa", "hydraulic_bracket_pa"):
         if prov.get(key) is not None:
             prov[key] = [float(v) * factor for v in prov[key]]
     return dataclasses.replace(c, provenance=prov)
@@ -332,8 +333,8 @@ def headline_band_rows(result: BandResult, design) -> list[tuple[str, str, str, 
                     vals.append(None if c.times is None else c.times.get(metric))
                 row(f"{metric}, opening {s:g}, P1 = {p / 1e3:g} kPa", vals, "ms", 1e3)
     if result.closings:
-        for name in ("touch", "seal", "hydraulic"):
-            vals = [None if result.closings.get(k) is None else getattr(result.closings[k], f"{name}_pa") for k in keys]
+        for name in DEFINITIONS:
+            vals = [None if result.closings.get(k) is None else result.closings[k].value(name) for k in keys]
             if all(v is None for v in vals):
                 continue  # not defined (a plane has touch only) or not reached at any E: see Valve closing
             row(f"closing pressure ({name}), ΔP = P2 − Pl", vals, "kPa", 1e-3)

@@ -170,6 +170,9 @@ def fem_cache_key(design: Design) -> str:
     payload["mesh"] = cache_key(unit, settings)
     if limit_by_volume(design):  # (only these keys change: the clamped curves keep theirs)
         payload["limit"] = "volume control past the pressure-controlled end"
+    if design.liquid.kind == "channel" and design.liquid.profile == "rounded":
+        # a rounded channel's curve carries the crown contact located on its path
+        payload["closing"] = "crown located"
     payload["version"] = FEM_CACHE_VERSION
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

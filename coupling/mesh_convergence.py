@@ -22,12 +22,13 @@ from coupling.options import RunOptions
 from coupling.pipeline import membrane_stage
 from coupling.plots.membrane import plot_convergence
 from coupling.valve_closing import closing_of
+from coupling.system.closing import DEFINITIONS
 from fem.convergence import cheapest_level, study_from_values, three_grid_estimate
 
 
 #: The closing quantities that get a three-grid estimate: the three closing pressures and the
 #: leak area at the largest load of a channel that does not seal (issue 11).
-CLOSING_QUANTITIES = ("touch", "seal", "hydraulic", "leak_area")
+CLOSING_QUANTITIES = DEFINITIONS + ("leak_area",)
 
 
 def closing_estimates(design: Design, levels, h_rep_m, curves) -> dict:
@@ -44,8 +45,7 @@ def closing_estimates(design: Design, levels, h_rep_m, curves) -> dict:
     values = {}
     for v in levels:
         c = closing_of(with_changes(design, "fem", level=v), curves[v])
-        values[v] = {"touch": c.touch_pa, "seal": c.seal_pa, "hydraulic": c.hydraulic_pa,
-                     "leak_area": c.leak_area_m2, "end_pa": float(np.asarray(curves[v].dp_pa)[-1])}
+        values[v] = {**{name: c.value(name) for name in DEFINITIONS}, "leak_area": c.leak_area_m2, "end_pa": float(np.asarray(curves[v].dp_pa)[-1])}
     h = list(h_rep_m)
     out: dict = {}
     for i in range(2, len(levels)):

@@ -52,6 +52,7 @@ from coupling.plots.pool import FigurePool, named_figure, worth_a_worker
 from coupling.plots.response import FIGURES as RESPONSE_FIGURES
 from coupling.plots.response import plot_response_vs_supply, response_figure_jobs, response_figures
 from coupling.plots.valve import valve_figures
+from coupling.system.closing import DEFINITIONS
 from coupling.system.response import ResponseStudy, run_response_study
 from coupling.valve_closing import closing_of, closing_section, solve_with_contact, valve_times, with_design_viscosity
 from coupling.files.closing import write_closing_csv, write_valve_times_csv
@@ -424,7 +425,7 @@ def closing_stage(design: Design, out_dir: Path, curve, study, options: RunOptio
     paths and the summary's "Valve closing" section."""
     closing = closing_of(design, curve)
     rows = valve_times(design, closing, study)
-    bands = {name: closing_gci(gci, name) for name in ("touch", "seal", "hydraulic", "leak_area")}
+    bands = {name: closing_gci(gci, name) for name in DEFINITIONS + ("leak_area",)}
     bands = {k: v for k, v in bands.items() if v is not None}
     kinds = {name: closing_kind(gci, name) for name in bands}
     _wait_for_figures(options)  # its figures come after the queued ones

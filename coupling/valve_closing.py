@@ -8,8 +8,8 @@ and to reopen.
   :func:`fem.contact.sweep_contact`, adds to the curve's diagnostics the contact area, the
   largest contact pressure and penetration, and for a channel the open area at the narrowest
   station and R_liquid (:mod:`coupling.system.closing`), and records the touch pressure
-  (:func:`fem.contact.touch_pressure`), the seal and hydraulic pressures located between the
-  steps (:func:`locate_closing`) and R_open in the provenance. A contact failure is a
+  (:func:`fem.contact.touch_pressure`), the crown, seal and hydraulic pressures located between
+  the steps (:func:`locate_closing`) and R_open in the provenance. A contact failure is a
   diverged step: the converged steps are kept.
 - :func:`closing_of` and :func:`valve_times` read the closing pressures and the times back from
   the curve and the response study.
@@ -24,7 +24,7 @@ import numpy as np
 
 from coupling.build import LiquidSide, liquid_side_of
 from coupling.design import Design
-from coupling.system.closing import (ChannelSpec, ClosingPressures, closing_pressures, crossing_time,
+from coupling.system.closing import (DEFINITIONS, ChannelSpec, ClosingPressures, closing_pressures, crossing_time,
                                      liquid_resistance, open_resistance)
 
 __all__ = ["channel_spec_of", "solve_with_contact", "locate_closing", "closing_of", "valve_times",
@@ -57,6 +57,9 @@ TRIAL_MAX_UZAWA = 60
 #: 81 lateral samples the levels 0/1/2 came out 6.0940 / 6.0793 / 6.0607 kPa, "divergent", each
 #: estimate at the low end of a bracket of 7 Pa.
 HYDRAULIC_RTOL = 2e-5
+#: Tolerance of the located crown contact, relative to P2 (the gap at the centre is smooth up
+#: to contact: regula falsi converges in a few trials).
+CROWN_RTOL = 2e-5
 
 
 def channel_spec_of(side: LiquidSide) -> ChannelSpec | None:
@@ -134,9 +137,14 @@ def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=N
 
 
 def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: float, open_area, r_liquid) -> dict:
-    """The seal and hydraulic closing pressures (P2, Pa) located between the sweep's steps, not
-    read off the load-step grid (provenance entries ``seal_pa``, ``seal_bracket_pa``,
-    ``hydraulic_pa``, ``hydraulic_bracket_pa``; absent where not reached):
+    """The crown, seal and hydraulic closing pressures (P2, Pa) located between the sweep's
+    steps, not read off the load-step grid (provenance entries ``crown_pa``,
+    ``crown_bracket_pa``, ``seal_pa``, ``seal_bracket_pa``, ``hydraulic_pa``,
+    ``hydraulic_bracket_pa``; absent where not reached):
+
+    - crown (a rounded channel): the height of the top face along the channel's centreline, its
+      highest station, minus the ceiling's crown height, by Illinois regula falsi between the
+      last step below and the first in contact (penetration ≥ 0), to :data:`CROWN_RTOL` × P2;
 
     - seal: the first pressure whose open area is ≤ :meth:`ChannelSpec.seal_area_m2` (the
       design's ``seal_area_fraction`` of the undeformed section), by Illinois regula falsi on
@@ -159,6 +167,22 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
 
     p = np.asarray(result.dp_pa, dtype=float)
     out: dict = {}
+    crown_m = float(spec.ceiling_m(np.zeros(1))[0])
+
+    def crown_excess(x):  # > 0: the centreline is in contact with the crown (penetrates it)
+        return float(system.top_profiles(x, spec.stations_m(), np.zeros(1), side.direction)[1].max()) - crown_m
+
+    states = [pt.state for pt in result.sweep.points] if spec.profile == "rounded" else []
+    first = next((k for k, x in enumerate(states) if crown_excess(x) >= 0.0), None)
+    if first is not None and first > 0:
+        try:
+            t = locate_transition(system, result, first, crown_excess, method="regula_falsi",
+                                  tol_pa=CROWN_RTOL * p[first],
+                                  uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
+                                  max_uzawa=TRIAL_MAX_UZAWA)
+            out.update(crown_pa=t.dp_pa, crown_bracket_pa=[t.low_pa, t.high_pa])
+        except LoadStepDidNotConverge:  # no crown value then (closing_pressures says so)
+            pass
     area = np.asarray(open_area, dtype=float)
     tol = spec.seal_area_m2()
     closed = np.flatnonzero(area <= tol)
@@ -232,6 +256,7 @@ def closing_of(design: Design, curve) -> ClosingPressures | None:
                              side.closed_ratio, prov.get("touch_pa"), side.pressure_pa,
                              side.profile if side.kind == "channel" else None,
                              seal=_located(prov, "seal"), hydraulic=_located(prov, "hydraulic"),
+                             crown=_located(prov, "crown"),
                              seal_area_m2=channel_spec_of(side).seal_area_m2() if chan else 0.0,
                              seal_fraction=side.seal_area_fraction if chan else None)
 
@@ -298,7 +323,10 @@ def closing_section(design: Design, curve, closing: ClosingPressures, rows: list
              + f", depth {side.depth_m * 1e6:.4g} µm, Pl = {side.pressure_pa / 1e3:.4g} kPa; support "
              f"{design.membrane.support}; mesh level {design.fem.level}. ΔP = P2 − Pl.", "",
              "| definition | ΔP | GCI | note |", "|---|---|---|---|"]
-    for name, v in (("touch", closing.touch_pa), ("seal", closing.seal_pa), ("hydraulic", closing.hydraulic_pa)):
+    for name in DEFINITIONS:
+        v = closing.value(name)
+        if v is None and side.kind != "channel" and name != "touch":
+            continue  # a plane has touch only
         g = (gci or {}).get(name)
         gtxt = "—" if v is None or g is None else ("not monotone" if not math.isfinite(g) else f"{100 * g:.2g} %")
         if v is not None and g is not None and math.isfinite(g) and (kinds or {}).get(name) == "oscillatory":

@@ -1,7 +1,7 @@
 """``closing.csv`` (the valve's closing pressures by definition) and ``valve_times.csv`` (the
 times to close and to reopen), issue 11. Writers only: these tables are results, not inputs.
 
-closing.csv: one row per definition (``touch``, ``seal``, ``hydraulic``; see
+closing.csv: one row per definition (``touch``, ``crown``, ``seal``, ``hydraulic``; see
 :mod:`coupling.system.closing`), columns ``definition``, ``dP [kPa]`` (ΔP = P2 − P_l, empty when
 not reached), ``P2 [kPa]``, ``GCI [%]`` (of that closing pressure at this mesh level, from a
 ``pneumact converge`` study; empty without one; in the seal row of a channel that does not seal,
@@ -20,6 +20,7 @@ import math
 from pathlib import Path
 
 from coupling.files._atomic import atomic_write_text
+from coupling.system.closing import DEFINITIONS
 
 __all__ = ["write_closing_csv", "write_valve_times_csv"]
 
@@ -49,7 +50,8 @@ def write_closing_csv(path, closing, liquid_pressure_pa: float, gci: dict | None
     rows = []
     gci = gci or {}
     kinds = kinds or {}
-    for name, value in (("touch", closing.touch_pa), ("seal", closing.seal_pa), ("hydraulic", closing.hydraulic_pa)):
+    for name in DEFINITIONS:
+        value = closing.value(name)
         leak = closing.leak_area_m2 if name == "seal" else None
         p2 = None if value is None else value + liquid_pressure_pa
         g = gci.get(name)

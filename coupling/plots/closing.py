@@ -16,7 +16,8 @@ from coupling.plots._figure import pyplot, save
 
 __all__ = ["closing_figures", "plot_closing_areas", "plot_liquid_resistance"]
 
-_MARKS = (("touch", "touch_pa", "#555555", ":"), ("seal", "seal_pa", "#d62728", "--"),
+_MARKS = (("touch", "touch_pa", "#555555", ":"), ("crown", "crown_pa", "#9467bd", (0, (1, 3))),
+          ("seal", "seal_pa", "#d62728", "--"),
           ("hydraulic", "hydraulic_pa", "#1f77b4", "-."))
 
 

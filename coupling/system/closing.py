@@ -15,7 +15,16 @@ integral for the undeformed section, computed by the same solver, so R/R_open = 
 
 Closing pressures (``closing.csv``), ΔP = P2 − P_l (the paper's Pa − Pl):
 
-- ``touch``: first contact (the FEM's bisection, :func:`fem.contact.touch_pressure`);
+- ``touch``: first contact anywhere (the FEM's bisection, :func:`fem.contact.touch_pressure`);
+- ``crown`` (a rounded channel): first contact with the channel's crown, the highest line of its
+  ceiling (the centreline): the top face on the centreline reaches the ceiling, located between
+  the load steps by regula falsi on the gap (:func:`coupling.valve_closing.locate_closing`).
+  Over a rounded channel the first contact anywhere is at the side-wall corner, where the
+  ceiling meets the bonded face with no gap: a mesh artefact that falls with the mesh; the crown
+  is the touch a designer means there, and it converges. A rectangular channel's ceiling is
+  flat, with a 90° corner at a finite depth: its first contact is with the ceiling itself (and
+  not always on the centreline: on a coarse mesh of rect_channel_valve it began 3 µm off it, the
+  centre 35 nm below), so ``touch`` is its crown and no separate row is given;
 - ``seal``: the first pressure whose narrowest station's open area is at most the stated
   fraction ``[liquid] seal_area_fraction`` of the undeformed channel's cross-section
   (:meth:`ChannelSpec.seal_area_m2`, :func:`cfd_surrogate.liquid_section.undeformed_area`),
@@ -49,8 +58,11 @@ import numpy as np
 
 from cfd_surrogate.liquid_section import ceiling_profile, line_resistance, section_flow, undeformed_area
 
-__all__ = ["ChannelSpec", "ClosingPressures", "liquid_resistance", "open_resistance",
+__all__ = ["ChannelSpec", "ClosingPressures", "DEFINITIONS", "liquid_resistance", "open_resistance",
            "closing_pressures", "crossing_time"]
+
+#: The closing definitions, in the order of closing.csv (a plane has ``touch`` only).
+DEFINITIONS = ("touch", "crown", "seal", "hydraulic")
 
 
 @dataclass(frozen=True)
@@ -147,18 +159,26 @@ class ClosingPressures:
     hydraulic_pa: float | None
     leak_area_m2: float | None
     notes: dict
+    crown_pa: float | None = None
+
+    def value(self, name: str) -> float | None:
+        """ΔP of the definition ``name`` (one of :data:`DEFINITIONS`) [Pa]."""
+        if name not in DEFINITIONS:
+            raise ValueError(f"`name` = {name!r} is not one of {DEFINITIONS}")
+        return getattr(self, f"{name}_pa")
 
 
 def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_m2: np.ndarray | None,
                       r_open: float | None, closed_ratio: float, touch_pa: float | None,
                       liquid_pressure_pa: float, profile: str | None, *, seal=None,
-                      hydraulic=None, seal_area_m2: float = 0.0, seal_fraction: float | None = None
-                      ) -> ClosingPressures:
+                      hydraulic=None, seal_area_m2: float = 0.0, seal_fraction: float | None = None,
+                      crown=None) -> ClosingPressures:
     """The three closing definitions from the curve's columns (gas pressures ``dp_pa``, P2).
 
     Reported as ΔP = P2 − P_l. ``r_liquid``/``open_area_m2`` are ``None`` for a plane (no
     channel): then only ``touch`` is defined. ``seal``/``hydraulic``: ``(P2, (low, high))`` of
     the pressure located between the steps (:func:`coupling.valve_closing.locate_closing`);
+    ``crown`` the same of the crown contact (``None``: not located, or not reached);
     without them the seal is the first sealed step (an upper bound) and the hydraulic pressure
     log-interpolated between the steps. A station counts as sealed when its open area is ≤
     ``seal_area_m2`` (:meth:`ChannelSpec.seal_area_m2`, the fraction ``seal_fraction`` of the
@@ -173,10 +193,20 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     elif profile == "rounded":
         notes["touch"] = ("first contact at the side-wall corner, where the rounded ceiling meets the bonded face "
                           "with no gap: a mesh artefact that falls like h^1/2 with the mesh (the membrane rises "
-                          "like √ρ from the bond edge); use seal or hydraulic")
+                          "like √ρ from the bond edge); use crown, seal or hydraulic")
     if r_liquid is None:
-        notes["seal"] = notes["hydraulic"] = "defined for a channel only"
+        notes["crown"] = notes["seal"] = notes["hydraulic"] = "defined for a channel only"
         return ClosingPressures(touch, None, None, None, notes)
+    crown_dp = None
+    if crown is not None:
+        crown_dp = float(crown[0]) - liquid_pressure_pa
+        lo, hi = crown[1]
+        notes["crown"] = (f"the membrane centre reaches the channel's crown (centreline), located between the load "
+                          f"steps by regula falsi on its gap (last bracket P2 = {lo / 1e3:.5g} … {hi / 1e3:.5g} kPa)")
+    elif profile == "rectangular":
+        notes["crown"] = "a rectangular channel's ceiling is flat: its first contact (touch) is with the ceiling itself"
+    else:
+        notes["crown"] = f"the crown not reached (or not located) up to P2 = {p[-1] / 1e3:.4g} kPa"
     area = np.asarray(open_area_m2, dtype=float)
     seal = leak = None
     closed = np.flatnonzero(area <= seal_area_m2)
@@ -218,7 +248,7 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     else:
         notes["hydraulic"] = (f"R/R_open reaches {np.nanmax(ratio[np.isfinite(ratio)]):.4g} < {closed_ratio:g} "
                               f"up to P2 = {p[-1] / 1e3:.4g} kPa")
-    return ClosingPressures(touch, seal, hyd, leak, notes)
+    return ClosingPressures(touch, seal, hyd, leak, notes, crown_dp)
 
 
 def crossing_time(t_s: np.ndarray, p2_pa: np.ndarray, level_pa: float, direction: str) -> float | None:

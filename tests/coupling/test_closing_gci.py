@@ -59,14 +59,16 @@ def test_closing_csv_carries_the_gci(tmp_path):
     rows = {r.split(",")[0]: r.split(",") for r in text[2:]}
     assert rows["touch"][3] == "1.23" and rows["seal"][3] == "" and rows["hydraulic"][3] == ""
     text = write_closing_csv(tmp_path / "c2.csv", c, 0.0, {"seal": float("nan")}).read_text(encoding="utf-8")
-    assert "do not converge monotonically" in text.splitlines()[3]  # the seal row
+    seal_row = next(r for r in text.splitlines() if r.startswith("seal,"))
+    assert "do not converge monotonically" in seal_row
     # an oscillatory triple keeps its (Celik) GCI, flagged as indicative; a monotone one is not flagged
     band["closing"]["seal"] = {"dp_pa": 16e3, "gci": 0.37, "order": 1.0, "kind": "oscillatory", "source": "x"}
     kinds = {k: closing_kind(band, k) for k in ("touch", "seal")}
     assert kinds == {"touch": "monotone", "seal": "oscillatory"} and closing_kind(band, "hydraulic") is None
     lines = write_closing_csv(tmp_path / "c3.csv", c, 0.0, {"touch": 0.0123, "seal": 0.37}, kinds
                               ).read_text(encoding="utf-8").splitlines()
-    assert "oscillate" in lines[3] and "only indicative" in lines[3] and "oscillate" not in lines[2]
+    by_name = {r.split(",")[0]: r for r in lines[2:]}
+    assert "oscillate" in by_name["seal"] and "only indicative" in by_name["seal"] and "oscillate" not in by_name["touch"]
 
 
 def test_the_store_keeps_the_closing_bands(tmp_path):

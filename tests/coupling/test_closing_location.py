@@ -51,3 +51,22 @@ def test_closing_pressures_do_not_depend_on_the_load_step(runs):
             steps = curve.dp_pa
             assert any(a <= lo and hi <= b for a, b in zip(steps[:-1], steps[1:]))
         assert k.hydraulic_pa < k.seal_pa
+
+
+def test_the_crown_contact_is_located_and_follows_the_first_contact_at_the_wall(runs):
+    """Over the rounded channel the first contact is at the side-wall corner (touch); the crown
+    contact (the membrane centre reaching the channel's centreline) comes later. It is located
+    inside the step interval where the centre's top deflection crosses the 10 µm depth, in a
+    bracket of ≤ 0.1 %, and does not depend on the load step (0.05 %)."""
+    (c1, k1), (c2, k2) = runs[2.5e3], runs[1.25e3]
+    assert k1.crown_pa == pytest.approx(k2.crown_pa, rel=5e-4)
+    for curve, k in ((c1, k1), (c2, k2)):
+        lo, hi = curve.provenance["crown_bracket_pa"]
+        assert lo <= k.crown_pa <= hi and hi - lo <= 1e-3 * hi
+        assert k.touch_pa < k.crown_pa
+        assert "crown" in k.notes["crown"]
+        # the centre's top deflection crosses the 10 µm depth inside the bracket's step interval
+        d_top = curve.delta_max_top_m
+        steps = curve.dp_pa
+        j = next(i for i, v in enumerate(d_top) if v >= 10e-6)
+        assert steps[j - 1] <= k.crown_pa <= steps[j]
