@@ -470,7 +470,7 @@ def _generate_msh(path: Path, geometry: MembraneGeometry, settings: MeshSettings
 
     root = str(Path(__file__).resolve().parents[1])  # the child imports this very package
     boot = f"import sys; sys.path.insert(0, {root!r}); from fem.mesh_worker import main; sys.exit(main())"
-    request = pickle.dumps((geometry, settings, layout, int(num_threads), str(path), os.getpid()))
+    request = pickle.dumps((mesh_worker.request_of(geometry, settings, layout, num_threads), str(path), os.getpid()))
     proc = subprocess.Popen([sys.executable, "-c", boot], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, start_new_session=True)
     log: list[str] = []

@@ -10,8 +10,9 @@ run.json and with the temporary mesh folder left behind (CI, kill series
 [meshing-SIGTERM]). In a child the caller's signal handling is never touched: a SIGTERM or
 Ctrl-C reaches the caller as ``KeyboardInterrupt`` at any moment, and the caller ends the child.
 
-Protocol (private to :mod:`fem.mesh`). The caller writes the pickled request
-``(geometry, settings, layout, num_threads, path, parent_pid)`` to the child's stdin; the child
+Protocol (private to :mod:`fem.mesh`). The caller writes the pickled request, plain Python data
+(:func:`request_of`: the box, the layer heights, the order, the threads, the file, its own pid),
+to the child's stdin, so that the child imports nothing of pneumact's but this module; the child
 prints one line ``PROGRESS <fraction> <message>`` per step on stdout, writes the mesh file to
 ``path`` (MSH 4.1, binary, second order) and exits 0. On an error it prints the message as
 ``ERROR <message>`` and exits 1. The child asks the kernel to SIGKILL it when the caller dies
@@ -29,9 +30,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-import numpy as np
-
-__all__ = ["BOUNDARY_NAMES", "ERROR", "PROGRESS", "VOLUME_NAME", "main", "write_msh"]
+__all__ = ["BOUNDARY_NAMES", "ERROR", "PROGRESS", "VOLUME_NAME", "main", "request_of", "write_msh"]
 
 #: Names of the facet groups (quarter model) and of the volume group the mesher writes
 #: (re-exported by :mod:`fem.mesh`, whose docstring tabulates them).
@@ -60,27 +59,34 @@ def gmsh_session(*, num_threads: int = 1) -> Iterator[object]:
         gmsh.finalize()
 
 
-def write_msh(path: Path, geometry, settings, layout: dict, num_threads: int, report) -> None:
-    """Build the quarter box by three extrusions, mesh it and write ``path`` (MSH 4.1).
+def request_of(geometry, settings, layout: dict, num_threads: int) -> dict:
+    """The mesher's inputs as plain data: the quarter box ``extent_m`` (lx, ly, lz), the
+    cumulative layer heights along x, y, z as fractions in (0, 1] (``layout["x"|"y"|"z"]`` of
+    :func:`fem.mesh.mesh_layout`, node positions from 0), the element ``order`` and gmsh's
+    ``num_threads``."""
+    def heights(nodes) -> list[float]:
+        return [float(v) / float(nodes[-1]) for v in nodes[1:]]
 
-    The layer positions along x, y and z are ``layout["x"|"y"|"z"]`` (:func:`fem.mesh.mesh_layout`);
-    the six faces are named by their bounding boxes (:data:`BOUNDARY_NAMES`).
+    return {"extent_m": tuple(float(v) for v in geometry.model_extent_m),
+            "heights": [heights(layout[a]) for a in ("x", "y", "z")],
+            "order": int(settings.order), "num_threads": int(num_threads)}
+
+
+def write_msh(path: Path, request: dict, report) -> None:
+    """Build the quarter box of :func:`request_of` by three extrusions, mesh it and write
+    ``path`` (MSH 4.1); the six faces are named by their bounding boxes (:data:`BOUNDARY_NAMES`).
     """
-    lx, ly, lz = geometry.model_extent_m
-    with gmsh_session(num_threads=num_threads) as gmsh:
+    lx, ly, lz = request["extent_m"]
+    hx, hy, hz = request["heights"]
+    with gmsh_session(num_threads=request["num_threads"]) as gmsh:
         gmsh.model.add("membrane_quarter")
         geo = gmsh.model.geo
-
-        def heights(nodes: np.ndarray) -> list[float]:
-            return list((nodes[1:] / nodes[-1]).astype(float))
-
         p0 = geo.addPoint(0.0, 0.0, 0.0)
-        nx, ny, nz = layout["divisions"]
-        ex = geo.extrude([(0, p0)], lx, 0.0, 0.0, numElements=[1] * nx, heights=heights(layout["x"]))
+        ex = geo.extrude([(0, p0)], lx, 0.0, 0.0, numElements=[1] * len(hx), heights=hx)
         lines = [d for d in ex if d[0] == 1]
-        ey = geo.extrude(lines, 0.0, ly, 0.0, numElements=[1] * ny, heights=heights(layout["y"]))
+        ey = geo.extrude(lines, 0.0, ly, 0.0, numElements=[1] * len(hy), heights=hy)
         surfs = [d for d in ey if d[0] == 2]
-        ez = geo.extrude(surfs, 0.0, 0.0, lz, numElements=[1] * nz, heights=heights(layout["z"]))
+        ez = geo.extrude(surfs, 0.0, 0.0, lz, numElements=[1] * len(hz), heights=hz)
         vols = [d[1] for d in ez if d[0] == 3]
         geo.synchronize()
 
@@ -103,7 +109,7 @@ def write_msh(path: Path, geometry, settings, layout: dict, num_threads: int, re
 
         report(0.2, "meshing (gmsh)")
         gmsh.model.mesh.generate(3)
-        if settings.order == 2:
+        if request["order"] == 2:
             report(0.6, "second-order elements (gmsh)")
             gmsh.model.mesh.setOrder(2)
         gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
@@ -121,10 +127,10 @@ def main() -> int:
     """The child's entry point: read the request from stdin, write the mesh, exit 0 (or 1)."""
     from fem.owner import die_with_parent
 
-    geometry, settings, layout, num_threads, path, parent = pickle.load(sys.stdin.buffer)
+    request, path, parent = pickle.load(sys.stdin.buffer)
     die_with_parent(parent)
     try:
-        write_msh(Path(path), geometry, settings, layout, num_threads, _report)
+        write_msh(Path(path), request, _report)
     except Exception as exc:  # the caller raises it as RuntimeError with this message
         print(f"{ERROR} {type(exc).__name__}: {' '.join(str(exc).split())}", flush=True)
         return 1

@@ -266,18 +266,12 @@ def test_a_mesh_build_never_touches_the_callers_signal_handlers(tmp_path):
     os.close(w)
 
 
-def test_a_mesher_error_is_a_runtime_error_naming_gmsh(tmp_path, monkeypatch):
-    """A failure inside the mesher process arrives as RuntimeError with its message, and no
-    temporary folder is left."""
+def test_a_mesher_error_is_a_runtime_error_naming_gmsh(tmp_path):
+    """A failure inside the mesher process (here gmsh cannot write the file: its folder does not
+    exist) arrives as RuntimeError with gmsh's message."""
     st = MeshSettings(level=0)
-    real = fm.mesh_layout
-
-    def bad_layout(geometry, settings):
-        layout = real(geometry, settings)
-        layout["x"] = None  # the mesher cannot compute the layer heights: TypeError in the child
-        return layout
-
-    monkeypatch.setattr(fm, "mesh_layout", bad_layout)
-    with pytest.raises(RuntimeError, match="gmsh mesh generation failed .*TypeError"):
-        build_mesh(GEOM, st, cache_dir=tmp_path)
-    assert not list(tmp_path.iterdir())
+    seen = []
+    with pytest.raises(RuntimeError, match="gmsh mesh generation failed .*"):
+        fm._generate_msh(tmp_path / "no such folder" / "m.msh", GEOM, st, fm.mesh_layout(GEOM, st), 1,
+                         lambda f, msg: seen.append(f))
+    assert seen and seen[-1] == 0.7  # it got as far as writing (the progress lines arrived)
