@@ -20,8 +20,13 @@ Closing pressures (``closing.csv``), ΔP = P2 − P_l (the paper's Pa − Pl):
   ceiling (the centreline): the top face on the centreline reaches the ceiling, located between
   the load steps by regula falsi on the gap (:func:`coupling.valve_closing.locate_closing`).
   Over a rounded channel the first contact anywhere is at the side-wall corner, where the
-  ceiling meets the bonded face with no gap: a mesh artefact that falls with the mesh; the crown
-  is the touch a designer means there, and it converges. A rectangular channel's ceiling is
+  ceiling meets the bonded face with no gap (a mesh artefact that falls with the mesh), and the
+  membrane then conforms to the ceiling from the walls inward: the crown is the *last* line to
+  close. Its gap closes tangentially (push-up example, level 1: 8 nm, 0.08 % of the depth, at
+  7.5 kPa, contact at 9.0 kPa), within the contact's regularisation, so the crown pressure is
+  sensitive to the mesh: levels 0/1/2 of the push-up study 10.00 / 9.00 / 8.25 kPa, GCI 40 % /
+  32 % (p = 1.45), above the seal (7.81 kPa). It says where the membrane conforms fully, not
+  when the valve closes: use seal or hydraulic. A rectangular channel's ceiling is
   flat, with a 90° corner at a finite depth: its first contact is with the ceiling itself (and
   not always on the centreline: on a coarse mesh of rect_channel_valve it began 3 µm off it, the
   centre 35 nm below), so ``touch`` is its crown and no separate row is given;
@@ -193,7 +198,7 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     elif profile == "rounded":
         notes["touch"] = ("first contact at the side-wall corner, where the rounded ceiling meets the bonded face "
                           "with no gap: a mesh artefact that falls like h^1/2 with the mesh (the membrane rises "
-                          "like √ρ from the bond edge); use crown, seal or hydraulic")
+                          "like √ρ from the bond edge); use seal or hydraulic")
     if r_liquid is None:
         notes["crown"] = notes["seal"] = notes["hydraulic"] = "defined for a channel only"
         return ClosingPressures(touch, None, None, None, notes)
@@ -201,8 +206,10 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     if crown is not None:
         crown_dp = float(crown[0]) - liquid_pressure_pa
         lo, hi = crown[1]
-        notes["crown"] = (f"the membrane centre reaches the channel's crown (centreline), located between the load "
-                          f"steps by regula falsi on its gap (last bracket P2 = {lo / 1e3:.5g} … {hi / 1e3:.5g} kPa)")
+        notes["crown"] = (f"the membrane reaches the channel's crown (centreline), the last line to close over a rounded "
+                          f"ceiling; located between the load steps by regula falsi on its gap (last bracket P2 = "
+                          f"{lo / 1e3:.5g} … {hi / 1e3:.5g} kPa); the gap closes tangentially, so this pressure is "
+                          f"sensitive to the mesh (see its GCI): where the membrane conforms, not when the valve closes")
     elif profile == "rectangular":
         notes["crown"] = "a rectangular channel's ceiling is flat: its first contact (touch) is with the ceiling itself"
     else:
