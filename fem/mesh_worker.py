@@ -44,11 +44,9 @@ ERROR = "ERROR"
 
 @contextmanager
 def gmsh_session(*, num_threads: int = 1) -> Iterator[object]:
-    """The one place where gmsh's process-global state is opened and closed (in the child)."""
+    """gmsh opened for one mesh in this (child) process, and closed."""
     import gmsh
 
-    if gmsh.isInitialized():
-        raise RuntimeError("gmsh is already initialised in this process (nested mesh build)")
     gmsh.initialize(readConfigFiles=False, interruptible=False)
     try:
         gmsh.option.setNumber("General.Terminal", 0)

@@ -20,8 +20,6 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
-import signal
-import sys
 import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
