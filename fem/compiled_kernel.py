@@ -25,10 +25,18 @@ mesh level 1 (2 592 tetrahedra × 11 points, one thread), 85 ms per tangent, of 
 30 × 33 × 30 product is 13 ms. The compiled loop does the same arithmetic in cache, with the
 factor c₁g_kb + c₃h_kb formed once per point and only the blocks k ≥ i of the symmetric matrix
 accumulated: 32 ms per tangent and 5.5 ms per residual on the same mesh (numpy 107 and 14 ms,
-measured back to back; ``benchmarks/profile_fem_sweep.py`` for a whole sweep). Two threads on
-two element halves were slower on this shared machine (60 against 35 ms at load 2.6) and are not
-used. It is compiled on first use (about 3 s) and cached on disk (``cache=True``), so later
-processes load it in about 0.2 s (plus numba's import, 0.3 s and 107 MB).
+measured back to back; ``benchmarks/profile_fem_sweep.py`` for a whole sweep). It is compiled on
+first use (about 3 s) and cached on disk (``cache=True``), so later processes load it in about
+0.2 s (plus numba's import, 0.3 s and 107 MB).
+
+Both cores (:func:`assemble`). The elements are split into :data:`CHUNKS` fixed halves, each
+added into its own residual and CSR data array, which are then summed: the two halves run on two
+threads (the loop releases the GIL) or one after the other, with the same result bit for bit,
+so the answer does not depend on the thread count (as PARDISO's, :mod:`fem.linsolve`). Measured
+at level 1 on the idle 2-core machine: 15.6 ms per tangent on two threads against 27.8 ms on
+one (the extra data array is 7.6 MB). On a busy machine two threads can be slower (60 against
+35 ms at load average 2.6, measured earlier): the thread count follows PARDISO's
+(:func:`fem.linsolve.pardiso_threads`: ``MKL_NUM_THREADS``, which a Dask worker sets to 1).
 
 Only the neo-Hookean law of :class:`fem.material.NeoHooke` in the mixed formulation uses this
 kernel; any other law or formulation uses the numpy kernels (:mod:`fem.forms`), which are the
@@ -41,7 +49,11 @@ import functools
 
 import numpy as np
 
-__all__ = ["available", "element_loop", "scatter_map"]
+__all__ = ["CHUNKS", "assemble", "available", "element_loop", "scatter_map"]
+
+#: Fixed element chunks of :func:`assemble` (the summation order, hence the result, depends on
+#: this number only, not on the threads that run them).
+CHUNKS = 2
 
 
 def available() -> bool:
@@ -89,6 +101,42 @@ def element_loop():
     import numba
 
     return numba.njit(cache=True, nogil=True, boundscheck=False)(_element_loop)
+
+
+def assemble(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, n_free: int, nnz: int,
+             with_matrix: bool, threads: int = 1):
+    """The residual (free DOFs) and, if ``with_matrix``, the CSR data of the tangent, by
+    :func:`element_loop` over :data:`CHUNKS` fixed element chunks, on ``min(threads, CHUNKS)``
+    threads. Returns ``(r, data or None, smallest J)``; the arguments are those of the loop."""
+    import threading
+
+    loop = element_loop()
+    ne = udofs.shape[0]
+    bounds = np.linspace(0, ne, CHUNKS + 1).astype(int)
+    outs = [(np.zeros(n_free), np.zeros(nnz if with_matrix else 1)) for _ in range(CHUNKS)]
+    jmin = np.full(CHUNKS, np.inf)
+
+    def run(c: int) -> None:
+        a, b = bounds[c], bounds[c + 1]
+        jmin[c] = loop(x, udofs[a:b], pdofs[a:b], dN[a:b], Np[a:b], dx[a:b], mu, kappa, efree[a:b],
+                       positions[a:b], outs[c][0], outs[c][1], with_matrix)
+
+    helpers = []
+    if threads > 1:
+        for c in range(1, min(threads, CHUNKS)):
+            helpers.append(threading.Thread(target=run, args=(c,), daemon=True))
+            helpers[-1].start()
+    for c in range(CHUNKS):
+        if threads <= 1 or c == 0 or c >= threads:
+            run(c)
+    for t in helpers:
+        t.join()
+    r, data = outs[0]
+    for r_c, data_c in outs[1:]:
+        r += r_c
+        if with_matrix:
+            data += data_c
+    return r, (data if with_matrix else None), float(jmin.min())
 
 
 def _element_loop(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, r_out, data_out, with_matrix):

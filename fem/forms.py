@@ -102,7 +102,10 @@ from skfem import BilinearForm, LinearForm
 from skfem.helpers import ddot, dot, grad
 
 from fem import compiled_kernel
+from fem.linsolve import pardiso_threads
 from fem.material import NeoHooke, cofactor, cofactor_derivative, determinant
+
+
 
 __all__ = [
     "DEFAULT_CONSTRAINTS",
@@ -275,6 +278,9 @@ class MembraneSystem:
             if not compiled_kernel.available():
                 raise ValueError("`kernel` = 'compiled' needs numba, which cannot be imported here")
         self.kernel = kernel
+        #: threads of the compiled element loop (:func:`fem.compiled_kernel.assemble`; the result
+        #: does not depend on it): PARDISO's count (``MKL_NUM_THREADS``, else up to 2 usable cores)
+        self.assembly_threads = pardiso_threads()
         for term in terms:
             if not callable(getattr(term, "residual_and_tangent", None)):
                 raise TypeError(f"extra term {term!r} has no residual_and_tangent(x, dp_pa) method")
@@ -641,12 +647,10 @@ class MembraneSystem:
         if self._scatter is None:
             self._scatter = compiled_kernel.scatter_map(self._edofs_free, pat.positions)
         efree, positions = self._scatter
-        r = np.zeros(self.n_free)
-        data = np.zeros(pat.indices.size) if with_matrix else np.zeros(1)
-        jmin = compiled_kernel.element_loop()(
+        r, data, jmin = compiled_kernel.assemble(
             np.ascontiguousarray(x, dtype=float), self._udofs, self._pdofs, self._dN, self._Np, self._dx,
-            float(self.material.mu_pa), float(self.material.kappa_pa), efree, positions, r, data,
-            bool(with_matrix))
+            float(self.material.mu_pa), float(self.material.kappa_pa), efree, positions, self.n_free,
+            pat.indices.size, bool(with_matrix), self.assembly_threads)
         if not jmin > 0.0:
             r[:] = np.nan
         K = sp.csr_matrix((data, pat.indices, pat.indptr), shape=(pat.n, pat.n)) if with_matrix else None

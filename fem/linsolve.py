@@ -39,7 +39,7 @@ import scipy.sparse.linalg as spl
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["LinearSolver", "SuperLUSolver", "PardisoSolver", "make_solver", "available_solvers", "is_symmetric",
+__all__ = ["usable_cores", "LinearSolver", "SuperLUSolver", "PardisoSolver", "make_solver", "available_solvers", "is_symmetric",
            "SOLVERS"]
 
 SOLVERS = ("auto", "pardiso", "superlu")
@@ -118,9 +118,18 @@ _MKL_CBWR_AUTO = 2
 CNR_THREADS = 2
 
 
+def usable_cores() -> int:
+    """CPU cores this process may run on (its affinity mask, where the platform has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 def pardiso_threads(requested: int | None = None) -> int:
-    """Threads for PARDISO: ``requested``, else ``MKL_NUM_THREADS`` if set (Dask's worker
-    processes set it to 1), else min(:data:`CNR_THREADS`, the cores of this machine).
+    """Threads for PARDISO (and the compiled element loop, :mod:`fem.compiled_kernel`):
+    ``requested``, else ``MKL_NUM_THREADS`` if set (Dask's worker processes set it to 1), else
+    min(:data:`CNR_THREADS`, the usable cores).
 
     The answer does not depend on the count: PARDISO runs in MKL's conditional numerical
     reproducibility mode (:func:`_set_pardiso_threads`), planned for :data:`CNR_THREADS` threads. (Before
@@ -134,7 +143,7 @@ def pardiso_threads(requested: int | None = None) -> int:
     env = os.environ.get("MKL_NUM_THREADS", "").strip()
     if env.isdigit() and int(env) >= 1:
         return int(env)
-    return max(1, min(CNR_THREADS, os.cpu_count() or 1))
+    return max(1, min(CNR_THREADS, usable_cores()))
 
 
 def _set_pardiso_threads(libmkl, threads: int) -> int:

@@ -32,17 +32,10 @@ import coupling.plots.picture  # noqa: F401
 import coupling.plots.response  # noqa: F401
 import coupling.plots.valve  # noqa: F401
 from coupling.plots._figure import pyplot
+from fem.linsolve import usable_cores
 from fem.owner import die_with_parent
 
 __all__ = ["FigurePool", "named_figure", "usable_cores", "worth_a_worker"]
-
-
-def usable_cores() -> int:
-    """CPU cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def worth_a_worker() -> bool:

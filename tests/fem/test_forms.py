@@ -143,6 +143,43 @@ def test_compiled_kernel_equals_the_numpy_kernels(mesh):
         MembraneSystem(mesh, MAT, formulation="displacement", kernel="compiled")
 
 
+@pytest.mark.skipif(not compiled_kernel.available(), reason="numba cannot be imported here")
+def test_compiled_assembly_is_the_same_on_one_and_two_threads(mesh):
+    """fem.compiled_kernel.assemble splits the elements into fixed chunks: on one thread or two,
+    the residual and the tangent are the same bit for bit, they equal one pass of the element
+    loop over all elements to round-off, and an element inverted in the second chunk only still
+    makes the residual non-finite."""
+    one, two = MembraneSystem(mesh, MAT), MembraneSystem(mesh, MAT)
+    one.assembly_threads, two.assembly_threads = 1, 2
+    x = _deformed_state(one, seed=6)
+    r1, K1 = one.residual_and_tangent(x, 3e4)
+    r2, K2 = two.residual_and_tangent(x, 3e4)
+    np.testing.assert_array_equal(r1, r2)
+    np.testing.assert_array_equal(K1.data, K2.data)
+    np.testing.assert_array_equal(one.residual_free(x, 3e4), two.residual_free(x, 3e4))
+    # the internal forces of one pass over all elements (no chunks)
+    efree, positions = one._scatter
+    r_all, data_all = np.zeros(one.n_free), np.zeros(K1.data.size)
+    compiled_kernel.element_loop()(x, one._udofs, one._pdofs, one._dN, one._Np, one._dx, MAT.mu_pa,
+                                   MAT.kappa_pa, efree, positions, r_all, data_all, True)
+    r_int, K_int = one._compiled(x, True)
+    assert np.abs(r_int - r_all).max() <= 1e-13 * np.abs(r_all).max()
+    assert np.abs(K_int.data - data_all).max() <= 1e-13 * np.abs(data_all).max()
+    # move one node that only elements of the second chunk have far across them (they invert)
+    h = one._udofs.shape[0] // compiled_kernel.CHUNKS
+    own = np.setdiff1d(one._udofs[h:, 2::3], one._udofs[:h, 2::3])
+    own = own[np.isin(own, one.free_dofs)]
+    assert own.size
+    bad = one.zero_state()
+    bad[own[0]] = -5.0 * float(np.ptp(one.node_locations()[2]))
+    j_first = compiled_kernel.element_loop()(bad, one._udofs[:h], one._pdofs[:h], one._dN[:h], one._Np[:h],
+                                             one._dx[:h], MAT.mu_pa, MAT.kappa_pa, efree[:h], positions[:h],
+                                             np.zeros(one.n_free), np.zeros(1), False)
+    assert j_first > 0
+    assert not np.all(np.isfinite(two.residual_free(bad, 1e4)))
+    assert not np.all(np.isfinite(one.residual_free(bad, 1e4)))
+
+
 def test_against_independent_skfem_forms(mesh):
     """Displacement formulation: batched kernels = scikit-fem's generic forms (other formulas)."""
     S = MembraneSystem(mesh, MAT, formulation="displacement", u_order=2)
