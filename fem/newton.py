@@ -55,8 +55,15 @@ and raises :class:`LoadStepDidNotConverge`, which carries every converged step.
 Cost. By default (``reuse_factorization=True``) the Newton corrections reuse the last factor
 (modified Newton) while it contracts the residual by ≥ ``reuse_contraction`` per correction,
 and refresh the tangent otherwise: most load steps then need one factorisation or none and a
-few back-substitutions. The tolerance, hence the converged state, is the same as full Newton's.
-The PARDISO symbolic analysis is done once per sparsity pattern (:mod:`fem.linsolve`).
+few back-substitutions. A refresh assembles the tangent at the iterate but first tries to solve
+the correction by GMRES preconditioned with the factor held (``krylov_maxiter``,
+:mod:`fem.krylov`): a full (inexact) Newton correction for a few back-substitutions; only if
+GMRES does not converge is the tangent factorised. The path derivative of such a step is solved
+the same way. Measured (default design, adaptive steps, idle machine): at level 2 to 130 kPa,
+17 factorisations instead of 24 and 26.4 s instead of 36.5 s; at level 1 to the limit point, 24
+instead of 28 factorisations for the same time (there a back-substitution costs 1/13 of a
+factorisation, at level 2 about 1/30). The tolerance, hence the converged state, is the same as
+full Newton's. The PARDISO symbolic analysis is done once per sparsity pattern (:mod:`fem.linsolve`).
 
 References
 ----------
@@ -77,6 +84,7 @@ import numpy as np
 
 from fem.dense import dense_error_estimate, hermite, hermite_derivative, next_increment
 from fem.forms import check_load
+from fem.krylov import solve_preconditioned
 from fem.linsolve import LinearSolver, make_solver
 from fem.newton_core import _QUIET, NewtonResult, _ScaledFactor, newton_solve
 
@@ -176,6 +184,12 @@ class LoadStepDidNotConverge(RuntimeError):
 #: near the limit).
 TURNING_STIFFNESS_RATIO = 0.9
 TURNING_TOL_FACTOR = 0.2
+
+#: GMRES iterations allowed for a Newton correction with the factor held (instead of a
+#: refresh, :func:`fem.newton_core.newton_solve`), and the relative residual of the path
+#: derivative solved the same way (:meth:`_PathStepper.derivative`).
+KRYLOV_MAXITER = 12
+DERIVATIVE_RTOL = 1e-4
 
 
 def extrapolated_limit_pressure(dp_pa: Sequence[float], volume: Sequence[float], n: int = 4) -> float | None:
@@ -281,10 +295,13 @@ class _PathStepper:
         self.has_factor = (self.has_factor or res.factorizations > 0) and res.reason != "singular tangent"
         return res
 
-    def derivative(self, x: np.ndarray, dp: float, refresh: bool | None):
+    def derivative(self, x: np.ndarray, dp: float, refresh: bool | None, tangent=None):
         """dx/dΔp at the converged ``x`` = −K⁻¹ ∂r/∂Δp, with the tangent refreshed at ``x`` if asked
         (exact derivative and inertia), with the factor held (``False``), or not at all (``None``:
-        fixed steps, whose Lagrange predictor needs no derivative). Returns
+        fixed steps, whose Lagrange predictor needs no derivative). ``tangent``: the scaled
+        tangent of the Newton solve's last GMRES correction (:class:`NewtonResult`), if any; the
+        derivative is then solved with it by GMRES preconditioned with the factor held, to
+        :data:`DERIVATIVE_RTOL` (refreshed at ``x`` if that fails). Returns
         ``(dxdp or None, inertia or None, seconds assembly, seconds solve, factorisations)``."""
         if (refresh is None or not hasattr(self.system, "load_derivative_free")
                 or not (refresh or self.has_factor)):
@@ -299,7 +316,16 @@ class _PathStepper:
             if K is not None:
                 inertia = self.scaled.factorize(self.lin, K)
                 self.has_factor, n_fact = True, 1
-            y = self.lin.solve(-(d * g))
+                y = self.lin.solve(-(d * g))
+            elif tangent is not None:
+                # the Newton solve corrected with GMRES: its factor is not of a nearby state
+                out = solve_preconditioned(tangent.dot, self.lin.solve, -(d * g), rtol=DERIVATIVE_RTOL,
+                                           maxiter=self.newton_options.get("krylov_maxiter", 0) or 1)
+                if not out.converged:
+                    return self.derivative(x, dp, True)
+                y = out.y
+            else:
+                y = self.lin.solve(-(d * g))
         except Exception as exc:
             logger.debug("tangent solve for dx/dΔp failed at ΔP = %g Pa: %s", dp, exc)
             self.has_factor = False
@@ -309,7 +335,7 @@ class _PathStepper:
         return (dxdp if np.all(np.isfinite(dxdp)) else None), inertia, t1 - t0, time.perf_counter() - t1, n_fact
 
     def accept(self, dp: float, res: NewtonResult, seconds: float, refresh: bool | None) -> ConvergedStep:
-        dxdp, inertia, s_asm, s_sol, n_fact = self.derivative(res.x, dp, refresh)
+        dxdp, inertia, s_asm, s_sol, n_fact = self.derivative(res.x, dp, refresh, res.tangent)
         step = ConvergedStep(dp, res.x, res.iterations, res.residual_norms[-1],
                              res.residual_norms[-1] / res.reference_norm, seconds + s_asm + s_sol,
                              res.seconds_assembly + s_asm, res.seconds_solve + s_sol,
@@ -425,7 +451,8 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
                     x0: np.ndarray | None = None, solver: LinearSolver | str = "auto",
                     rtol: float = 1e-6, max_iterations: int = 12, predictor_order: int = 2,
                     max_cutbacks: int = 6, limit_stiffness_ratio: float = 0.3,
-                    reuse_factorization: bool = True, limit_cutbacks: int = 4,
+                    reuse_factorization: bool = True, krylov_maxiter: int = KRYLOV_MAXITER,
+                    limit_cutbacks: int = 4,
                     max_step_pa: float | None = None, dense_tol: float = 1e-4,
                     snap_stiffness_ratio: float = 0.5,
                     on_step: Callable[[ConvergedStep], None] | None = None,
@@ -460,6 +487,10 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
     reuse_factorization
         Modified Newton with refresh across iterations and load steps (default; see
         :func:`newton_solve`); ``False`` for full Newton.
+    krylov_maxiter
+        With ``reuse_factorization``: a refresh is first tried as a GMRES correction
+        preconditioned with the factor held, with at most this many iterations
+        (:func:`newton_solve`; default :data:`KRYLOV_MAXITER`); 0 always factorises.
     limit_cutbacks
         Near a limit point (S < ``limit_stiffness_ratio``) at most this many halvings are
         tried (the limit pressure is then resolved to spacing / 2**limit_cutbacks), which saves
@@ -516,7 +547,10 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
     if not (np.isfinite(dense_tol) and dense_tol > 0):
         raise ValueError(f"`dense_tol` = {dense_tol} is outside the allowed range 0 < dense_tol < ∞")
     lin = make_solver(solver) if isinstance(solver, str) else solver
-    options = {"rtol": rtol, "max_iterations": max_iterations, "reuse_factorization": reuse_factorization}
+    if not (isinstance(krylov_maxiter, (int, np.integer)) and krylov_maxiter >= 0):
+        raise ValueError(f"`krylov_maxiter` = {krylov_maxiter!r} must be an integer ≥ 0")
+    options = {"rtol": rtol, "max_iterations": max_iterations, "reuse_factorization": reuse_factorization,
+               "krylov_maxiter": int(krylov_maxiter) if reuse_factorization else 0}
     run = _PathStepper(system, load, lin, options, limit_stiffness_ratio, on_step, on_point, progress,
                        snap_stiffness_ratio)
     spacing = float(np.min(np.diff(targets))) if targets.size > 1 else 0.0

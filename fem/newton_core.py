@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fem.forms import check_load
+from fem.krylov import solve_preconditioned
 from fem.linsolve import LinearSolver, make_solver
 
 logger = logging.getLogger(__name__)
@@ -43,6 +44,11 @@ class NewtonResult:
     factorizations : number of tangent factorisations.
     inertia : (positive, negative) eigenvalue counts of the last tangent factorised in this
         solve, when the solver provides them (PARDISO, symmetric), else ``None``.
+    krylov_corrections, krylov_products : corrections solved by GMRES with the factor held
+        (instead of a refresh), and their products with the tangent (:mod:`fem.krylov`).
+    tangent : the scaled tangent D K D of the last GMRES correction (``None`` if none): the
+        factor held is not that of a nearby state, and the caller's path derivative solves
+        with this operator (:meth:`fem.newton._PathStepper.derivative`).
     """
 
     x: np.ndarray
@@ -55,10 +61,18 @@ class NewtonResult:
     seconds_solve: float = 0.0
     factorizations: int = 0
     inertia: tuple[int, int] | None = None
+    krylov_corrections: int = 0
+    krylov_products: int = 0
+    tangent: object | None = None
 
 
 
 _QUIET = {"invalid": "ignore", "divide": "ignore", "over": "ignore"}
+
+#: Relative (preconditioned) residual of a GMRES Newton correction (:func:`newton_solve`): the
+#: forcing term of the inexact Newton method (Dembo, Eisenstat & Steihaug 1982); each correction
+#: then contracts the residual by about this factor or better, far below ``reuse_contraction``.
+KRYLOV_RTOL = 1e-3
 
 
 def _norm(v: np.ndarray) -> float:
@@ -75,12 +89,16 @@ class _ScaledFactor:
         self.d = d
         self._scale: np.ndarray | None = None
 
-    def factorize(self, solver: LinearSolver, K) -> tuple[int, int] | None:
+    def scale(self, K):
+        """D K D, in place (``K`` is a freshly assembled CSR matrix of the fixed pattern)."""
         if self._scale is None or self._scale.size != K.data.size:
             rows = np.repeat(np.arange(K.shape[0]), np.diff(K.indptr))
             self._scale = self.d[rows] * self.d[K.indices]
         K.data *= self._scale
-        solver.factorize(K)
+        return K
+
+    def factorize(self, solver: LinearSolver, K, *, already_scaled: bool = False) -> tuple[int, int] | None:
+        solver.factorize(K if already_scaled else self.scale(K))
         return getattr(solver, "inertia", None)
 
 
@@ -107,7 +125,8 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
                  solver: LinearSolver | None = None, rtol: float = 1e-6, max_iterations: int = 12,
                  divergence_factor: float = 1e3, reuse_factorization: bool = False,
                  solver_has_factor: bool = False, reuse_contraction: float = 0.3,
-                 max_factorizations: int = 4, scaled: "_ScaledFactor | None" = None) -> NewtonResult:
+                 max_factorizations: int = 4, scaled: "_ScaledFactor | None" = None,
+                 krylov_maxiter: int = 0, krylov_rtol: float = KRYLOV_RTOL) -> NewtonResult:
     """Newton–Raphson for r(x) = f_int(x) − f_ext(x, Δp) = 0 at fixed ``dp_pa`` (Pa).
 
     Parameters
@@ -148,6 +167,13 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
     scaled
         The caller's :class:`_ScaledFactor` for this system (the load stepper reuses one across
         steps: the scaling of the CSR data is computed once).
+    krylov_maxiter, krylov_rtol
+        With ``reuse_factorization``: where the factor held would be refreshed, the tangent at
+        the iterate is assembled but not factorised, and the correction is solved by GMRES
+        preconditioned with the factor held (:func:`fem.krylov.solve_preconditioned`, to the
+        relative residual ``krylov_rtol``, at most ``krylov_maxiter`` iterations); the rest of
+        the solve then makes full (inexact) Newton corrections the same way. Only when GMRES
+        does not converge is the tangent factorised. 0 (default): refresh by factorising.
 
     Returns
     -------
@@ -169,6 +195,9 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
     inertia = None
     last_stale = False
     x_prev = x
+    krylov = {"mode": False, "corrections": 0, "products": 0, "tangent": None}
+    refreshes = 0  # factorisations, and GMRES corrections that did not contract (Newton is not converging)
+    last_krylov = False
 
     def assemble(state: np.ndarray, with_tangent: bool):
         t0 = time.perf_counter()
@@ -178,44 +207,79 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
         seconds["assembly"] += time.perf_counter() - t0
         return out
 
+    def krylov_correction(K, b):
+        """GMRES on the scaled K with the factor held, or ``None`` (K is then scaled: factorise
+        it with ``already_scaled``)."""
+        A = scaled.scale(K)
+        out = solve_preconditioned(A.dot, solver.solve, b, rtol=krylov_rtol, maxiter=krylov_maxiter)
+        krylov["products"] += out.products
+        if not out.converged:
+            krylov["mode"] = False
+            return None
+        krylov.update(mode=True, tangent=A, corrections=krylov["corrections"] + 1)
+        return out.y
+
+    def result(converged: bool, why: str) -> NewtonResult:
+        return NewtonResult(x, converged, len(norms) - 1, norms, ref, why, seconds["assembly"], seconds["solve"],
+                            factorizations, inertia, krylov["corrections"], krylov["products"], krylov["tangent"])
+
     for it in range(max_iterations + 1):
-        r, K = assemble(x, not (reuse_factorization and use_stale))
+        r, K = assemble(x, not (reuse_factorization and use_stale) or krylov["mode"])
         norm = _norm(d * r)
         norms.append(norm)
+        refresh = False  # this correction replaces the factor held (or, with GMRES, corrects without it)
+        if last_krylov and not (np.isfinite(norm) and norm <= reuse_contraction * norms[-2]):
+            # a Newton correction (GMRES) that does not contract: as costly a sign as a refresh
+            refreshes += 1
+            if refreshes >= max_factorizations:
+                reason = "diverged" if np.isfinite(norm) else "non-finite"
+                break
         if last_stale and not (np.isfinite(norm) and norm <= norms[-2]):
             # a correction with a factor from another state made things worse: undo it and
             # refresh the tangent at the previous iterate instead of declaring divergence
-            if factorizations >= max_factorizations:
+            if refreshes >= max_factorizations and not krylov_maxiter:
                 reason = "diverged"
                 break
             x, norms[-1] = x_prev, norms[-2]
             r, K = assemble(x, True)
-            norm, use_stale = norms[-1], False
+            norm, use_stale, refresh = norms[-1], False, True
         elif not np.isfinite(norm):
             reason = "non-finite"
             break
         elif _accepts(norm, norms, it, stalled, rtol, ref):
-            return NewtonResult(x, True, it, norms, ref, "converged", seconds["assembly"], seconds["solve"],
-                                factorizations, inertia)
+            return result(True, "converged")
         elif _diverging(norm, norms, it, divergence_factor):
             reason = "diverged"
             break
         if it == max_iterations:
             break
-        if reuse_factorization and use_stale and it > 0 and norm > reuse_contraction * norms[-2]:
+        if (reuse_factorization and use_stale and not krylov["mode"] and it > 0
+                and norm > reuse_contraction * norms[-2]):
             # the stale factor contracts too slowly: refresh the tangent at this iterate
-            if factorizations >= max_factorizations:
+            if refreshes >= max_factorizations and not krylov_maxiter:
                 reason = "diverged"  # fresh tangents did not help either: cut the step instead
                 break
             r, K = assemble(x, True)
-            use_stale = False
+            use_stale, refresh = False, True
         t0 = time.perf_counter()
         try:
-            if K is not None:
-                inertia = scaled.factorize(solver, K)
-                factorizations += 1
-                use_stale = reuse_factorization  # keep this factor for the next corrections
-            y = solver.solve(-(d * r))
+            y = None
+            is_scaled = False
+            if K is not None and krylov_maxiter and (refresh or krylov["mode"]):
+                y = krylov_correction(K, -(d * r))
+                is_scaled = True
+                use_stale = use_stale or y is not None
+            if y is None:
+                if K is not None:
+                    if is_scaled and refreshes >= max_factorizations:
+                        reason = "diverged"  # GMRES failed and the factorisations are spent: cut the step
+                        seconds["solve"] += time.perf_counter() - t0
+                        break
+                    inertia = scaled.factorize(solver, K, already_scaled=is_scaled)
+                    factorizations += 1
+                    refreshes += 1
+                    use_stale = reuse_factorization  # keep this factor for the next corrections
+                y = solver.solve(-(d * r))
         except Exception as exc:  # a singular or failed factorisation is a failed step, not a crash
             logger.debug("linear solve failed at ΔP = %g Pa: %s", dp_pa, exc)
             reason = "singular tangent"
@@ -226,8 +290,8 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
             reason = "non-finite"
             break
         last_stale = K is None  # this correction used a factor computed at another state
+        last_krylov = K is not None and krylov["mode"]
         x_prev = x.copy()
         x[system.free_dofs] += d * y
         stalled = _norm(y) <= 1e-10 * (1.0 + _norm(x[system.free_dofs] / d))
-    return NewtonResult(x, False, len(norms) - 1, norms, ref, reason, seconds["assembly"], seconds["solve"],
-                        factorizations, inertia)
+    return result(False, reason)

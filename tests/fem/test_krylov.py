@@ -1,0 +1,111 @@
+"""GMRES preconditioned with the factor of another matrix (fem.krylov), and the Newton
+corrections and path derivatives that use it instead of a refresh (fem.newton_core, fem.newton)."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spl
+
+from _fem_testmesh import quarter_box
+from fem.forms import MembraneSystem
+from fem.krylov import solve_preconditioned
+from fem.linsolve import make_solver
+from fem.material import NeoHooke
+from fem.newton import newton_solve, solve_load_path
+from fem.newton_core import _ScaledFactor
+from fem.sweep import MembraneMeasures
+
+MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
+
+
+def _perturbed_pair(n=300, shift=0.3, seed=0):
+    rng = np.random.default_rng(seed)
+    A = (sp.random(n, n, density=0.03, random_state=seed) + 6.0 * sp.eye(n)).tocsr()
+    A0 = A + sp.diags(rng.uniform(-shift, shift, n) * 6.0)
+    return A, spl.splu(A0.tocsc()), rng.normal(size=n)
+
+
+def test_preconditioned_gmres_solves_to_its_tolerance_and_reports_failure():
+    """Against a direct solve of A: the returned y meets ‖M(b − A y)‖ ≤ rtol ‖M b‖ (measured
+    here, not taken from GMRES), with more products for a tighter tolerance; a preconditioner
+    of another matrix within a too small budget is reported as not converged."""
+    A, lu0, b = _perturbed_pair()
+    exact = spl.spsolve(A.tocsc(), b)
+    loose = solve_preconditioned(A.dot, lu0.solve, b, rtol=1e-3, maxiter=30)
+    tight = solve_preconditioned(A.dot, lu0.solve, b, rtol=1e-10, maxiter=30)
+    for out, tol in ((loose, 1e-3), (tight, 1e-10)):
+        assert out.converged
+        measured = np.linalg.norm(lu0.solve(b - A @ out.y)) / np.linalg.norm(lu0.solve(b))
+        assert measured <= 1.01 * tol
+    assert tight.products > loose.products >= 2
+    assert np.linalg.norm(tight.y - exact) <= 1e-8 * np.linalg.norm(exact)
+    far = spl.splu((A + 50.0 * sp.eye(A.shape[0])).tocsc())  # a poor preconditioner
+    out = solve_preconditioned(A.dot, far.solve, b, rtol=1e-10, maxiter=3)
+    assert not out.converged and out.products == 4
+    # the exact factor: M b is the answer already, one product measures it
+    lu = spl.splu(A.tocsc())
+    out = solve_preconditioned(A.dot, lu.solve, b, rtol=1e-8, maxiter=5)
+    assert out.converged and out.products == 1
+
+
+@pytest.fixture(scope="module")
+def system():
+    return MembraneSystem(quarter_box(4, 3, 2), MAT)
+
+
+def test_newton_with_gmres_instead_of_refreshes_reaches_the_full_newton_state(system):
+    """A factor of the stress-free tangent is held; Newton at 60 kPa from the zero state then
+    contracts too slowly with it and refreshes: by GMRES with that factor (no factorisation),
+    to the same state as full Newton, or by factorising when GMRES is switched off."""
+    full = newton_solve(system, system.zero_state(), 60e3, reuse_factorization=False, rtol=1e-10)
+    assert full.converged
+
+    def held():
+        lin = make_solver("auto")
+        sc = _ScaledFactor(system.dof_scale())
+        sc.factorize(lin, system.residual_and_tangent(system.zero_state(), 0.0)[1])
+        return lin, sc
+
+    outs = {}
+    for maxiter in (0, 20):
+        lin, sc = held()
+        outs[maxiter] = newton_solve(system, system.zero_state(), 60e3, solver=lin, scaled=sc, rtol=1e-10,
+                                     reuse_factorization=True, solver_has_factor=True, max_factorizations=6,
+                                     max_iterations=25,
+                                     krylov_maxiter=maxiter)
+    krylov, refresh = outs[20], outs[0]
+    assert krylov.converged and refresh.converged
+    assert krylov.factorizations == 0 and krylov.krylov_corrections >= 1 and krylov.tangent is not None
+    assert refresh.factorizations >= 1 and refresh.krylov_corrections == 0 and refresh.tangent is None
+    for out in (krylov, refresh):
+        assert np.linalg.norm(out.x - full.x) <= 1e-8 * np.linalg.norm(full.x)
+
+
+def test_load_path_with_gmres_corrections_gives_the_same_table(system):
+    """Adaptive steps with and without GMRES corrections: the same δmax table (to the Newton
+    tolerance and the dense-output tolerance), the GMRES path with fewer factorisations, and its
+    path derivatives (solved by GMRES where a step used it) equal to a difference quotient of
+    converged states."""
+    targets = np.arange(0.0, 120e3 + 1, 5e3)
+    m = MembraneMeasures(system)
+    with_k = solve_load_path(system, targets, max_step_pa=40e3)
+    without = solve_load_path(system, targets, max_step_pa=40e3, krylov_maxiter=0)
+    da = np.array([m.delta_max_m(p.x) for p in with_k.table])
+    db = np.array([m.delta_max_m(p.x) for p in without.table])
+    assert da.size == db.size == targets.size
+    assert np.max(np.abs(da - db)) <= 2e-4 * np.max(np.abs(db))
+    f_with = sum(s.factorizations for s in with_k.steps) + with_k.wasted_factorizations
+    f_without = sum(s.factorizations for s in without.steps) + without.wasted_factorizations
+    assert f_with <= f_without
+    # a derivative check on the last step: (x(p + h) − x(p − h)) / 2h with two fresh solves
+    last = with_k.steps[-1]
+    h = 200.0
+    xp = newton_solve(system, last.x + h * last.dxdp, last.dp_pa + h, rtol=1e-11).x
+    xm = newton_solve(system, last.x - h * last.dxdp, last.dp_pa - h, rtol=1e-11).x
+    quotient = (xp - xm) / (2 * h)
+    assert np.linalg.norm(last.dxdp - quotient) <= 5e-3 * np.linalg.norm(quotient)
+
+
+def test_bad_krylov_budget_is_rejected(system):
+    with pytest.raises(ValueError, match="krylov_maxiter"):
+        solve_load_path(system, [0.0, 10e3], krylov_maxiter=-1)
