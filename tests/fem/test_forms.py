@@ -138,7 +138,8 @@ def test_compiled_kernel_equals_the_numpy_kernels(mesh):
     inverted[2: compiled.n_u: 3] = -compiled.node_locations()[2] * 3.0  # z → −2 z: det F < 0
     inverted[compiled.fixed] = 0.0
     assert not np.all(np.isfinite(compiled.residual_free(inverted, 1e4)))
-    assert not np.all(np.isfinite(structured.residual_free(inverted, 1e4)))
+    with np.errstate(invalid="ignore"):  # J^(-2/3) of a negative J: the NaN expected here
+        assert not np.all(np.isfinite(structured.residual_free(inverted, 1e4)))
     with pytest.raises(ValueError, match="`kernel` = 'compiled'"):
         MembraneSystem(mesh, MAT, formulation="displacement", kernel="compiled")
 

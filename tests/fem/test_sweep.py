@@ -163,7 +163,7 @@ def test_near_incompressibility_and_the_mixed_constraint(sweep60):
     mean_J1 = S.jacobian_measures(x)["mean_J_minus_1"]
     assert abs(mean_J1) < 3e-3
     pb = S.pressure_basis
-    mean_p = float(np.sum(pb.interpolate(S.pressure_field(x)).value * pb.dx)) / S.reference_volume_m3
+    mean_p = float(np.sum(np.asarray(pb.interpolate(S.pressure_field(x))) * pb.dx)) / S.reference_volume_m3
     assert mean_J1 == pytest.approx(mean_p / S.material.kappa_pa, rel=1e-5)
     assert sweep60.curve.diagnostics["min_det_F"][-1] > 0
 
