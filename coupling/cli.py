@@ -112,8 +112,10 @@ def _raise_if_interrupted() -> None:
 
 @contextmanager
 def progress(total: int | None, desc: str, quiet: bool):
-    """A tqdm bar as a callback ``update(n=1, **postfix)``; silent with ``-q``."""
-    bar = tqdm(total=total, desc=desc, disable=quiet, unit="step", leave=True, dynamic_ncols=True)
+    """A tqdm bar as a callback ``update(n=1, **postfix)``; silent with ``-q``, and when there is
+    nothing to do (``total`` 0: e.g. a sweep whose points are all recorded, which printed an
+    empty "sweep points: 0step" bar)."""
+    bar = tqdm(total=total, desc=desc, disable=quiet or total == 0, unit="step", leave=True, dynamic_ncols=True)
 
     def update(n: int = 1, **postfix) -> None:
         _raise_if_interrupted()

@@ -6,6 +6,7 @@
 - On a local Dask cluster the terminal stays quiet: no INFO lines of the scheduler and nannies
   (Dask's import set its loggers back to INFO after the command had set them to WARNING), and no
   warning that the HTTP port 8787 is taken when another study is running.
+- A study whose points are all recorded shows no empty bar.
 """
 
 from __future__ import annotations
@@ -105,9 +106,14 @@ def test_a_dask_sweep_prints_only_its_summary(tmp_path):
             held.listen()
         except OSError:
             pass  # already taken: the same situation
-        r = subprocess.run([sys.executable, "-m", "coupling.cli", "sweep", str(study), "--out", str(tmp_path / "out"),
-                            "--workers", "1", "--no-figures", "--cache", str(tmp_path / "cache")],
-                           capture_output=True, text=True, timeout=300, cwd=ROOT)
+        command = [sys.executable, "-m", "coupling.cli", "sweep", str(study), "--out", str(tmp_path / "out"),
+                   "--workers", "1", "--no-figures", "--cache", str(tmp_path / "cache")]
+        r = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert "INFO" not in r.stderr and "8787" not in r.stderr, r.stderr
     assert "2 points: 2 ok, 0 failed" in r.stdout
+    assert "sweep points" in r.stderr  # the bar
+    # again: every point is recorded, so there is no bar (it was an empty "sweep points: 0step")
+    again = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert again.returncode == 0, again.stderr
+    assert "sweep points" not in again.stderr, again.stderr
