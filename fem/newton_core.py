@@ -278,6 +278,7 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
                     inertia = scaled.factorize(solver, K, already_scaled=is_scaled)
                     factorizations += 1
                     refreshes += 1
+                    krylov["tangent"] = None  # the factor is now of this state: derivatives use it
                     use_stale = reuse_factorization  # keep this factor for the next corrections
                 y = solver.solve(-(d * r))
         except Exception as exc:  # a singular or failed factorisation is a failed step, not a crash
