@@ -37,9 +37,11 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 
+from fem.cores import usable_cores
+
 logger = logging.getLogger(__name__)
 
-__all__ = ["usable_cores", "LinearSolver", "SuperLUSolver", "PardisoSolver", "make_solver", "available_solvers", "is_symmetric",
+__all__ = ["LinearSolver", "SuperLUSolver", "PardisoSolver", "make_solver", "available_solvers", "is_symmetric",
            "SOLVERS"]
 
 SOLVERS = ("auto", "pardiso", "superlu")
@@ -116,14 +118,6 @@ _MKL_DOMAIN_PARDISO = 4  # mkl_service.h
 #: bit-for-bit the same on 1 or 2 threads (tests/fem/test_linsolve.py runs both in two processes).
 _MKL_CBWR_AUTO = 2
 CNR_THREADS = 2
-
-
-def usable_cores() -> int:
-    """CPU cores this process may run on (its affinity mask, where the platform has one)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def pardiso_threads(requested: int | None = None) -> int:

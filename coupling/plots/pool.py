@@ -32,10 +32,10 @@ import coupling.plots.picture  # noqa: F401
 import coupling.plots.response  # noqa: F401
 import coupling.plots.valve  # noqa: F401
 from coupling.plots._figure import pyplot
-from fem.linsolve import usable_cores
+from fem.cores import usable_cores
 from fem.owner import die_with_parent
 
-__all__ = ["FigurePool", "named_figure", "usable_cores", "worth_a_worker"]
+__all__ = ["FigurePool", "named_figure", "worth_a_worker"]
 
 
 def worth_a_worker() -> bool:
