@@ -228,12 +228,6 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
         norm = _norm(d * r)
         norms.append(norm)
         refresh = False  # this correction replaces the factor held (or, with GMRES, corrects without it)
-        if last_krylov and not (np.isfinite(norm) and norm <= reuse_contraction * norms[-2]):
-            # a Newton correction (GMRES) that does not contract: as costly a sign as a refresh
-            refreshes += 1
-            if refreshes >= max_factorizations:
-                reason = "diverged" if np.isfinite(norm) else "non-finite"
-                break
         if last_stale and not (np.isfinite(norm) and norm <= norms[-2]):
             # a correction with a factor from another state made things worse: undo it and
             # refresh the tangent at the previous iterate instead of declaring divergence
@@ -251,6 +245,12 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
         elif _diverging(norm, norms, it, divergence_factor):
             reason = "diverged"
             break
+        elif last_krylov and norm > reuse_contraction * norms[-2]:
+            # a Newton correction (GMRES) that did not contract: as costly a sign as a refresh
+            refreshes += 1
+            if refreshes >= max_factorizations:
+                reason = "diverged"
+                break
         if it == max_iterations:
             break
         if (reuse_factorization and use_stale and not krylov["mode"] and it > 0
