@@ -1,4 +1,4 @@
-"""What every figure module shares: a headless pyplot and an atomic PNG save."""
+"""What every figure module shares: a headless pyplot, a fixed layout and an atomic PNG save."""
 
 from __future__ import annotations
 
@@ -56,11 +56,81 @@ def _plain_log_labels(fig) -> None:
                     put(plain)
 
 
-def save(fig, path, *, dpi: int = DPI) -> Path:
-    """Write ``fig`` to ``path`` atomically (format from the suffix, PNG by default), then close it."""
+#: room [in] beside an axes box for its tick labels and axis label (left, bottom) and for the
+#: overhang of the last tick label (right, top), in :func:`fixed_layout`
+TICK_MARGINS_IN = {"left": 0.85, "right": 0.25, "bottom": 0.6, "top": 0.15}
+#: free border [in] around the outermost text, as ``bbox_inches="tight"``'s ``pad_inches`` (0.1) gave
+PAD_IN = 0.1
+
+
+def fixed_layout(fig, axes_in: tuple[float, float], *, gap_in: float = 0.45, dpi: float = DPI) -> None:
+    """Size ``fig`` around its axes, stacked in one column, each ``axes_in`` = (width, height)
+    inches, ``gap_in`` apart, and place them there, so that :func:`save` draws the figure once
+    instead of twice: ``bbox_inches="tight"`` lays out every tick and text in a first pass to
+    find the bounding box (1.0 of the 3.1 s CPU of a cached run's figures, measured in one
+    process for the default design). Laid out without drawing, at the ``dpi`` the figure is
+    saved with (text extents do not scale exactly with the dpi: font hinting):
+
+    - the tick side of each axes gets :data:`TICK_MARGINS_IN`, room for tick labels of up to
+      about six characters and the axis label;
+    - the texts whose size the data decide are measured (their text layout only; no tick is
+      computed): the titles above the axes (the first one sets the top margin, the others
+      widen the gap above their axes; a title or x label wider than its axes widens both side
+      margins) and
+      legends that reach beyond the right edge of their axes (``bbox_to_anchor``), which widen
+      the right margin; :data:`PAD_IN` is left around them.
+    """
+    fig.set_dpi(dpi)
+    renderer = fig.canvas.get_renderer()
+    axes = fig.axes
+    w, h = axes_in
+    left, right = TICK_MARGINS_IN["left"], TICK_MARGINS_IN["right"]
+    title_h = []
+    for ax in axes:
+        t = ax.title
+        if t.get_text():
+            ext = t.get_window_extent(renderer)
+            title_h.append((ext.height + ax.titleOffsetTrans.get_matrix()[1, 2]) / dpi)  # + axes.titlepad
+            beyond = ext.width / dpi / 2 - w / 2 + PAD_IN  # the title's overhang on each side of its axes
+            left, right = max(left, beyond), max(right, beyond)
+        else:
+            title_h.append(0.0)
+        label = ax.xaxis.label
+        if label.get_text():  # an x label wider than its axes, centred under it
+            beyond = label.get_window_extent(renderer).width / dpi / 2 - w / 2 + PAD_IN
+            left, right = max(left, beyond), max(right, beyond)
+    top = max(TICK_MARGINS_IN["top"], title_h[0] + PAD_IN)
+    gaps = [max(gap_in, th + PAD_IN) for th in title_h[1:]] + [0.0]
+    height = TICK_MARGINS_IN["bottom"] + len(axes) * h + sum(gaps) + top
+
+    def place(right: float) -> None:
+        width = left + w + right
+        fig.set_size_inches(width, height)
+        y = height - top
+        for ax, gap in zip(axes, gaps):
+            ax.set_position([left / width, (y - h) / height, w / width, h / height])
+            y -= h + gap
+
+    place(right)
+    # a legend beside its axes: its extent relative to the axes does not depend on the right margin
+    overhang = [(leg.get_window_extent(renderer).x1 - ax.bbox.x1) / dpi
+                for ax in axes if (leg := ax.get_legend()) is not None]
+    wanted = max([right] + [o + PAD_IN for o in overhang])
+    if wanted > right:
+        place(wanted)
+
+
+def save(fig, path, *, dpi: int = DPI, axes_in: tuple[float, float] | None = None, gap_in: float = 0.45) -> Path:
+    """Write ``fig`` to ``path`` atomically (format from the suffix, PNG by default), then close
+    it: laid out by :func:`fixed_layout` around axes of ``axes_in`` inches (``gap_in`` apart) and
+    drawn once, or without ``axes_in`` cropped to its content (``bbox_inches="tight"``, two
+    layout passes)."""
     path = Path(path)
+    tight = axes_in is None
+    if not tight:
+        fixed_layout(fig, axes_in, gap_in=gap_in, dpi=dpi)
     _plain_log_labels(fig)
     with atomic_open(path, "wb") as fh:
-        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
+        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight" if tight else None)
     pyplot().close(fig)
     return path

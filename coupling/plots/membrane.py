@@ -34,8 +34,12 @@ PAPER_POINT_DELTA_M = PAPER["design_delta"].value
 EQ12_RANGE_MAX_PA = 110e3
 
 
-def _save(fig, path: Path) -> Path:
-    return save(fig, path, dpi=160)
+#: the axes box [in] of the δmax(ΔP) and V(ΔP) figures (:func:`coupling.plots._figure.fixed_layout`)
+CURVE_AXES_IN = (4.96, 3.54)
+
+
+def _save(fig, path: Path, *, axes_in=None) -> Path:
+    return save(fig, path, dpi=160, axes_in=axes_in)
 
 
 def _dp_grid(curve) -> np.ndarray:
@@ -102,7 +106,7 @@ def plot_deflection(curve, path, *, length_m: float, width_m: float, thickness_m
     ax.set_title(f"Membrane {length_m * 1e6:.0f} × {width_m * 1e6:.0f} × {thickness_m * 1e6:.0f} µm, "
                  f"E = {young_pa / 1e6:.2f} MPa, ν = {poisson:g}", fontsize=9)
     try:
-        return _save(fig, path)
+        return _save(fig, path, axes_in=CURVE_AXES_IN)
     finally:
         plt.close(fig)
 
@@ -142,7 +146,7 @@ def plot_volume(curve, path, *, length_m: float, width_m: float, thickness_m: fl
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
     try:
-        return _save(fig, path)
+        return _save(fig, path, axes_in=CURVE_AXES_IN)
     finally:
         plt.close(fig)
 

@@ -37,6 +37,13 @@ FIGURES = {
 }
 
 
+#: the axes box [in] of the one-axes figures and of each of the two stacked transient axes, and
+#: the gap between those (:func:`coupling.plots._figure.fixed_layout`)
+AXES_IN = (4.65, 3.31)
+TRANSIENT_AXES_IN = (4.96, 2.24)
+TRANSIENT_GAP_IN = 0.45
+
+
 def _title(ax, text: str, study) -> None:
     ax.set_title(f"{text}\n{study.model.description}", fontsize=8)
 
@@ -81,7 +88,7 @@ def plot_compliance(study, path, *, dp_max_pa: float = 200e3) -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     _title(ax, "Membrane compliance (Fig 8a)", study)
-    return _save(fig, path)
+    return _save(fig, path, axes_in=AXES_IN)
 
 
 def plot_transients(study, path, *, supply_pa: float | None = None, direction: str = "inflate") -> Path:
@@ -111,7 +118,7 @@ def plot_transients(study, path, *, supply_pa: float | None = None, direction: s
         a.grid(True, alpha=0.3)
         a.legend(fontsize=7)
     _title(a1, f"{direction.capitalize()} at P1 = {p1 / 1e3:g} kPa (Fig 8b)", study)
-    return _save(fig, path)
+    return _save(fig, path, axes_in=TRANSIENT_AXES_IN, gap_in=TRANSIENT_GAP_IN)
 
 
 def plot_response_vs_rwc0(study, path, *, supply_pa: float | None = None) -> Path:
@@ -145,7 +152,7 @@ def plot_response_vs_rwc0(study, path, *, supply_pa: float | None = None) -> Pat
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1.0), loc="upper left")
     _title(ax, f"Response time against RwC0, P1 = {p1 / 1e3:g} kPa (Fig 8c)", study)
-    return _save(fig, path)
+    return _save(fig, path, axes_in=AXES_IN)
 
 
 def _band_values(band, case, metric: str) -> tuple[float, float]:
@@ -190,7 +197,7 @@ def plot_response_vs_supply(study, path, *, metric: str = "t97", band=None) -> P
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1.0), loc="upper left")
     _title(ax, "Response time against supply pressure (Fig 8d)", study)
-    return _save(fig, path)
+    return _save(fig, path, axes_in=AXES_IN)
 
 
 def plot_inflate_vs_deflate(study, path, *, opening: float | None = None, supply_pa: float | None = None) -> Path:
@@ -218,7 +225,7 @@ def plot_inflate_vs_deflate(study, path, *, opening: float | None = None, supply
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
     _title(ax, f"Inflation against deflation, opening {s:g}, P1 = {p1 / 1e3:g} kPa", study)
-    return _save(fig, path)
+    return _save(fig, path, axes_in=AXES_IN)
 
 
 def response_figure_jobs(study, out_dir, *, band=None) -> list[tuple]:

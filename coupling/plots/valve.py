@@ -23,6 +23,8 @@ from coupling.plots._figure import save as _save
 RV_VS_OPENING_PNG = "valve_rv_vs_opening.png"
 RV_VS_DP_PNG = "valve_rv_vs_dp.png"
 RW_VS_OPENING_PNG = "valve_rw_vs_opening.png"
+#: the axes box [in] of every valve figure (:func:`coupling.plots._figure.fixed_layout`)
+AXES_IN = (4.65, 3.23)
 
 
 def _pick(values: np.ndarray, wanted, k: int = 5) -> list[int]:
@@ -53,7 +55,7 @@ def plot_rv_vs_opening(valve_map, path, *, dps_pa=(5e3, 20e3, 80e3, 200e3), titl
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     _title(ax, "Valve resistance vs opening (cf. paper Fig 6a)", title)
-    out = _save(fig, path)
+    out = _save(fig, path, axes_in=AXES_IN)
     plt.close(fig)
     return out
 
@@ -73,7 +75,7 @@ def plot_rv_vs_dp(valve_map, path, *, openings=(0.2, 0.5, 0.8, 1.0), title: str 
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     _title(ax, "Valve resistance vs pressure drop (cf. paper Fig 6b)", title)
-    out = _save(fig, path)
+    out = _save(fig, path, axes_in=AXES_IN)
     plt.close(fig)
     return out
 
@@ -113,7 +115,7 @@ def plot_rw_vs_opening(
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     _title(ax, "Total resistance vs opening (cf. paper Fig 6c)", title)
-    out = _save(fig, path)
+    out = _save(fig, path, axes_in=AXES_IN)
     plt.close(fig)
     return out
 
