@@ -59,6 +59,9 @@ def _plain_log_labels(fig) -> None:
 #: room [in] beside an axes box for its tick labels and axis label (left, bottom) and for the
 #: overhang of the last tick label (right, top), in :func:`fixed_layout`
 TICK_MARGINS_IN = {"left": 0.85, "right": 0.25, "bottom": 0.6, "top": 0.15}
+#: zlib level of the PNG files (Pillow's default 6): the same pixels, 7 % larger files, 13 ms less
+#: per figure (37 → 24 ms to encode a transients figure; 0.11 s CPU of a run's 11 figures)
+PNG_COMPRESS_LEVEL = 3
 #: free border [in] around the outermost text, as ``bbox_inches="tight"``'s ``pad_inches`` (0.1) gave
 PAD_IN = 0.1
 
@@ -131,6 +134,8 @@ def save(fig, path, *, dpi: int = DPI, axes_in: tuple[float, float] | None = Non
         fixed_layout(fig, axes_in, gap_in=gap_in, dpi=dpi)
     _plain_log_labels(fig)
     with atomic_open(path, "wb") as fh:
-        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight" if tight else None)
+        fmt = path.suffix.lstrip(".") or "png"
+        fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight" if tight else None,
+                    **({"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}))
     pyplot().close(fig)
     return path
