@@ -51,7 +51,7 @@ from coupling.plots.picture import membrane_picture, render_contact_pressure
 from coupling.plots.pool import FigurePool, named_figure, worth_a_worker
 from coupling.plots.response import FIGURES as RESPONSE_FIGURES
 from coupling.plots.response import plot_response_vs_supply, response_figure_jobs, response_figures
-from coupling.plots.valve import valve_figures
+from coupling.plots.valve import draw_valve_figures, valve_curves
 from coupling.system.closing import DEFINITIONS
 from coupling.system.response import ResponseStudy, run_response_study
 from coupling.valve_closing import closing_of, closing_section, solve_with_contact, valve_times, with_design_viscosity
@@ -106,7 +106,8 @@ def valve_stage(design: Design, out_dir: Path | None, options: RunOptions = RunO
         stage.paths = write_valve_outputs(stage.valve_map, out_dir, ri_pa_s_per_m3=stage.ri_pa_s_per_m3,
                                           valve=stage.valve)
         if options.figures:
-            stage.paths.update(_figures(options, valve_figures, stage.valve_map, out_dir,
+            # evaluated here: the worker draws arrays (no scipy to import for the map's interpolant)
+            stage.paths.update(_figures(options, draw_valve_figures, valve_curves(stage.valve_map), out_dir,
                                         ri_pa_s_per_m3=stage.ri_pa_s_per_m3))
     stage.seconds = time.perf_counter() - t0
     return stage
@@ -403,7 +404,7 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
             if options.figure_pool is None:
                 paths.update(response_figures(study, out_dir))
             else:  # one job per figure; the worker gets the samples, not the solvers' dense output
-                for name, fn, args, kwargs in response_figure_jobs(study.without_dense_output(), out_dir):
+                for name, fn, args, kwargs in response_figure_jobs(study, out_dir):  # arrays and labels only
                     options.figure_pool.submit(named_figure, name, fn, *args, **kwargs)
     return study, paths
 

@@ -14,6 +14,7 @@ path. Display units (kPa, µm, ms) appear only here, in labels.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -65,29 +66,55 @@ def study_c0(study) -> tuple[float, str]:
     return PAPER_C0_M3_PA13, "C0 = paper's 1.90e-14 m³·Pa^-1/3 (scale only)"
 
 
+@dataclass(frozen=True)
+class ComplianceCurves:
+    """What :func:`plot_compliance` draws of the study's law, evaluated where the law lives:
+    arrays and labels only, so that a figure worker unpickles them without scipy (a FEM law
+    is a scipy spline)."""
+
+    dp_pa: np.ndarray
+    law_compliance_m3_per_pa: np.ndarray
+    law_label: str
+    gas_compliance_m3_per_pa: np.ndarray
+    gas_volume_label: str
+    model_description: str
+
+
+def compliance_curves(study, *, dp_max_pa: float = 200e3) -> ComplianceCurves:
+    """C(ΔP) of the study's law and C_gas = Vg/p2 (isothermal) of its gas volume on 200
+    log-spaced loads up to ``dp_max_pa`` (or the law's range)."""
+    law, m = study.law, study.model
+    hi = min(dp_max_pa, law.dp_max_pa)
+    dp = np.geomspace(min(1e3, hi / 10), hi, 200)
+    vg = m.fixed_gas_volume_m3 + law.volume_m3(dp)
+    return ComplianceCurves(dp, law.compliance_m3_per_pa(dp), f"{law.name} (in use)", vg / (m.p_atm_pa + dp),
+                            m.gas_volume_label, m.description)
+
+
 def plot_compliance(study, path, *, dp_max_pa: float = 200e3) -> Path:
     """C(ΔP) of the law in use against C0·ΔP^(−2/3) with the paper's and the corrected E'
     (eq 8), and C_gas = Vg/p2 (isothermal) of the study's gas volume (log-log)."""
+    return draw_compliance(compliance_curves(study, dp_max_pa=dp_max_pa), path)
+
+
+def draw_compliance(curves: ComplianceCurves, path) -> Path:
+    """:func:`plot_compliance` from the evaluated :class:`ComplianceCurves`."""
     plt = _pyplot()
-    law = study.law
-    hi = min(dp_max_pa, law.dp_max_pa)
-    dp = np.geomspace(min(1e3, hi / 10), hi, 200)
+    dp = curves.dp_pa
     fig, ax = plt.subplots(figsize=(6.0, 4.3))
-    ax.loglog(dp / 1e3, law.compliance_m3_per_pa(dp), lw=2, label=f"{law.name} (in use)")
+    ax.loglog(dp / 1e3, curves.law_compliance_m3_per_pa, lw=2, label=curves.law_label)
     for lab, a in (("C0·ΔP^-2/3, E' = E/(1−ν)² (paper, C0 = 1.90e-14 m³·Pa^-1/3)", AnalyticLaw(modulus="paper")),
                    ("C0·ΔP^-2/3, E' = E/(1−ν²) (C0 = 2.74e-14 m³·Pa^-1/3)",
                     AnalyticLaw(poisson=0.499, modulus="correct"))):
         ax.loglog(dp / 1e3, a.compliance_m3_per_pa(dp), "--", lw=1.1, label=lab)
-    m = study.model
-    vg = m.fixed_gas_volume_m3 + law.volume_m3(dp)
-    ax.loglog(dp / 1e3, vg / (m.p_atm_pa + dp), ":", color="k", lw=1.2,
-              label=f"C_gas = Vg/p2 (isothermal, {m.gas_volume_label})")
+    ax.loglog(dp / 1e3, curves.gas_compliance_m3_per_pa, ":", color="k", lw=1.2,
+              label=f"C_gas = Vg/p2 (isothermal, {curves.gas_volume_label})")
     ax.plot([80.0], [1.023e-17], "k*", ms=9, label="paper: C(80 kPa) = 1.02e-17 m³/Pa")
     ax.set_xlabel("membrane load ΔP [kPa]")
     ax.set_ylabel("compliance C = dV/dΔP [m³/Pa]")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    _title(ax, "Membrane compliance (Fig 8a)", study)
+    ax.set_title(f"Membrane compliance (Fig 8a)\n{curves.model_description}", fontsize=8)
     return _save(fig, path, axes_in=AXES_IN)
 
 
@@ -234,7 +261,8 @@ def response_figure_jobs(study, out_dir, *, band=None) -> list[tuple]:
     worker and the caller can share them, :mod:`coupling.plots.pool`)."""
     out = Path(out_dir)
     directions = {c.direction for c in study.cases if c.times is not None}
-    jobs = [("compliance_png", plot_compliance, (study, out / FIGURES["compliance_png"]), {})]
+    jobs = [("compliance_png", draw_compliance, (compliance_curves(study), out / FIGURES["compliance_png"]), {})]
+    study = study.for_figures()  # the rest reads samples and labels only
     if "inflate" in directions:
         jobs += [("transients_png", plot_transients, (study, out / FIGURES["transients_png"]), {}),
                  ("rwc0_png", plot_response_vs_rwc0, (study, out / FIGURES["rwc0_png"]), {}),

@@ -11,6 +11,7 @@ between them as lines. Display units (kPa, Pa·s/m³) appear only here, in label
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
@@ -40,15 +41,69 @@ def _title(ax, text: str, title: str | None) -> None:
     ax.set_title(text if not title else f"{text}\n{title}", fontsize=9)
 
 
+@dataclass(frozen=True)
+class ValveCurves:
+    """What the valve figures draw, evaluated from a :class:`~cfd_surrogate.valve_map.ValveMap`:
+    numpy arrays only, so that a figure worker (:mod:`coupling.plots.pool`) unpickles them
+    without scipy (the map's interpolant is a ``RegularGridInterpolator``; importing scipy was
+    0.45 s CPU of the worker's start).
+
+    Attributes
+    ----------
+    opening, dp_pa, rv_pa_s_per_m3
+        The table: its axes and Rv at the nodes (drawn as markers).
+    s_fine, by_dp
+        A fine opening grid and, per table column picked, ``(ΔP, Rv(s_fine, ΔP))``.
+    dp_fine, by_opening
+        A fine ΔP grid and, per table row picked, ``(s, Rv(s, dp_fine))``.
+    rw_dp_pa, rv_at_rw_dp, rv_nodes_at_rw_dp
+        The ΔP of the Rw figure (clipped into the table) and Rv(s_fine, ·), Rv(opening, ·) there.
+    """
+
+    opening: np.ndarray
+    dp_pa: np.ndarray
+    rv_pa_s_per_m3: np.ndarray
+    s_fine: np.ndarray
+    by_dp: tuple
+    dp_fine: np.ndarray
+    by_opening: tuple
+    rw_dp_pa: float
+    rv_at_rw_dp: np.ndarray
+    rv_nodes_at_rw_dp: np.ndarray
+
+
+def valve_curves(valve_map, *, dps_pa=(5e3, 20e3, 80e3, 200e3), openings=(0.2, 0.5, 0.8, 1.0),
+                 rw_dp_pa: float = PAPER_RW_DP_PA) -> ValveCurves:
+    """The curves of the valve figures: Rv(opening) at the table columns nearest to ``dps_pa``,
+    Rv(ΔP) at the rows nearest to ``openings``, and Rv at ``rw_dp_pa`` (the nearest table end
+    if it lies outside the table), each on 200 points."""
+    s_fine = np.linspace(valve_map.opening[0], valve_map.opening[-1], 200)
+    dp_fine = np.geomspace(valve_map.dp_pa[0], valve_map.dp_pa[-1], 200)
+    lo, hi = valve_map.dp_pa[0], valve_map.dp_pa[-1]
+    dp = float(min(max(rw_dp_pa, lo), hi))
+    return ValveCurves(
+        opening=np.asarray(valve_map.opening), dp_pa=np.asarray(valve_map.dp_pa),
+        rv_pa_s_per_m3=np.asarray(valve_map.rv_pa_s_per_m3),
+        s_fine=s_fine, by_dp=tuple((valve_map.dp_pa[j], valve_map.rv(s_fine, valve_map.dp_pa[j]))
+                                   for j in _pick(valve_map.dp_pa, dps_pa)),
+        dp_fine=dp_fine, by_opening=tuple((valve_map.opening[i], valve_map.rv(valve_map.opening[i], dp_fine))
+                                          for i in _pick(valve_map.opening, openings)),
+        rw_dp_pa=dp, rv_at_rw_dp=valve_map.rv(s_fine, dp), rv_nodes_at_rw_dp=valve_map.rv(valve_map.opening, dp))
+
+
 def plot_rv_vs_opening(valve_map, path, *, dps_pa=(5e3, 20e3, 80e3, 200e3), title: str | None = None) -> Path:
     """Rv against opening at the table columns nearest to ``dps_pa``; writes ``path``."""
+    return draw_rv_vs_opening(valve_curves(valve_map, dps_pa=dps_pa), path, title=title)
+
+
+def draw_rv_vs_opening(curves: ValveCurves, path, *, title: str | None = None) -> Path:
+    """:func:`plot_rv_vs_opening` from the evaluated :class:`ValveCurves`."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    s_fine = np.linspace(valve_map.opening[0], valve_map.opening[-1], 200)
-    for j in _pick(valve_map.dp_pa, dps_pa):
-        dp = valve_map.dp_pa[j]
-        (line,) = ax.semilogy(s_fine, valve_map.rv(s_fine, dp), lw=1.2)
-        ax.semilogy(valve_map.opening, valve_map.rv_pa_s_per_m3[:, j], "o", ms=3.5, color=line.get_color(),
+    for dp, rv in curves.by_dp:
+        j = int(np.flatnonzero(curves.dp_pa == dp)[0])
+        (line,) = ax.semilogy(curves.s_fine, rv, lw=1.2)
+        ax.semilogy(curves.opening, curves.rv_pa_s_per_m3[:, j], "o", ms=3.5, color=line.get_color(),
                     label=f"ΔP = {dp / 1e3:g} kPa")
     ax.set_xlabel("opening s = x/x_max [-]")
     ax.set_ylabel("valve resistance Rv [Pa·s/m³]")
@@ -62,13 +117,17 @@ def plot_rv_vs_opening(valve_map, path, *, dps_pa=(5e3, 20e3, 80e3, 200e3), titl
 
 def plot_rv_vs_dp(valve_map, path, *, openings=(0.2, 0.5, 0.8, 1.0), title: str | None = None) -> Path:
     """Rv against ΔP at the table rows nearest to ``openings``; writes ``path``."""
+    return draw_rv_vs_dp(valve_curves(valve_map, openings=openings), path, title=title)
+
+
+def draw_rv_vs_dp(curves: ValveCurves, path, *, title: str | None = None) -> Path:
+    """:func:`plot_rv_vs_dp` from the evaluated :class:`ValveCurves`."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    dp_fine = np.geomspace(valve_map.dp_pa[0], valve_map.dp_pa[-1], 200)
-    for i in _pick(valve_map.opening, openings):
-        s = valve_map.opening[i]
-        (line,) = ax.loglog(dp_fine / 1e3, valve_map.rv(s, dp_fine), lw=1.2)
-        ax.loglog(valve_map.dp_pa / 1e3, valve_map.rv_pa_s_per_m3[i], "o", ms=3.5, color=line.get_color(),
+    for s, rv in curves.by_opening:
+        i = int(np.flatnonzero(curves.opening == s)[0])
+        (line,) = ax.loglog(curves.dp_fine / 1e3, rv, lw=1.2)
+        ax.loglog(curves.dp_pa / 1e3, curves.rv_pa_s_per_m3[i], "o", ms=3.5, color=line.get_color(),
                   label=f"opening {s:g}")
     ax.set_xlabel("valve pressure drop ΔP [kPa]")
     ax.set_ylabel("valve resistance Rv [Pa·s/m³]")
@@ -93,15 +152,19 @@ def plot_rw_vs_opening(
 
     If ``dp_pa`` lies outside the table the nearest column is used (and named in the legend).
     """
+    return draw_rw_vs_opening(valve_curves(valve_map, rw_dp_pa=dp_pa), path, ri_pa_s_per_m3=ri_pa_s_per_m3,
+                              paper_rw=paper_rw, title=title)
+
+
+def draw_rw_vs_opening(curves: ValveCurves, path, *, ri_pa_s_per_m3: float,
+                       paper_rw: Mapping[float, float] | None = None, title: str | None = None) -> Path:
+    """:func:`plot_rw_vs_opening` from the evaluated :class:`ValveCurves`."""
     plt = _pyplot()
-    lo, hi = valve_map.dp_pa[0], valve_map.dp_pa[-1]
-    dp = float(min(max(dp_pa, lo), hi))
+    dp = curves.rw_dp_pa
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    s_fine = np.linspace(valve_map.opening[0], valve_map.opening[-1], 200)
-    ax.semilogy(s_fine, ri_pa_s_per_m3 + valve_map.rv(s_fine, dp), lw=1.4, color="C0",
+    ax.semilogy(curves.s_fine, ri_pa_s_per_m3 + curves.rv_at_rw_dp, lw=1.4, color="C0",
                 label=f"Rw = Ri + Rv, ΔP = {dp / 1e3:g} kPa")
-    ax.semilogy(valve_map.opening, ri_pa_s_per_m3 + valve_map.rv(valve_map.opening, dp), "o", ms=3.5,
-                color="C0")
+    ax.semilogy(curves.opening, ri_pa_s_per_m3 + curves.rv_nodes_at_rw_dp, "o", ms=3.5, color="C0")
     if ri_pa_s_per_m3 > 0:
         ax.axhline(ri_pa_s_per_m3, color="0.4", ls="--", lw=1.0,
                    label=f"Ri (channel) = {ri_pa_s_per_m3:.3g} Pa·s/m³")
@@ -125,10 +188,18 @@ def valve_figures(valve_map, out_dir, *, ri_pa_s_per_m3: float, rw_dp_pa: float 
     """The valve stage's figures in ``out_dir`` (``valve_rv_vs_opening.png``,
     ``valve_rv_vs_dp.png``, ``valve_rw_vs_opening.png`` at ``rw_dp_pa`` with ``paper_rw``
     marked); returns ``{kind: path}``."""
+    return draw_valve_figures(valve_curves(valve_map, rw_dp_pa=rw_dp_pa), out_dir, ri_pa_s_per_m3=ri_pa_s_per_m3,
+                              paper_rw=paper_rw, title=title)
+
+
+def draw_valve_figures(curves: ValveCurves, out_dir, *, ri_pa_s_per_m3: float,
+                       paper_rw: Mapping[float, float] = PAPER_RW_PA_S_PER_M3,
+                       title: str | None = None) -> dict[str, Path]:
+    """:func:`valve_figures` from the evaluated :class:`ValveCurves` (what a figure worker gets)."""
     out = Path(out_dir)
     return {
-        "rv_vs_opening_png": plot_rv_vs_opening(valve_map, out / RV_VS_OPENING_PNG, title=title),
-        "rv_vs_dp_png": plot_rv_vs_dp(valve_map, out / RV_VS_DP_PNG, title=title),
-        "rw_vs_opening_png": plot_rw_vs_opening(valve_map, out / RW_VS_OPENING_PNG, ri_pa_s_per_m3=ri_pa_s_per_m3,
-                                                dp_pa=rw_dp_pa, paper_rw=paper_rw, title=title),
+        "rv_vs_opening_png": draw_rv_vs_opening(curves, out / RV_VS_OPENING_PNG, title=title),
+        "rv_vs_dp_png": draw_rv_vs_dp(curves, out / RV_VS_DP_PNG, title=title),
+        "rw_vs_opening_png": draw_rw_vs_opening(curves, out / RW_VS_OPENING_PNG, ri_pa_s_per_m3=ri_pa_s_per_m3,
+                                                paper_rw=paper_rw, title=title),
     }

@@ -225,6 +225,22 @@ class ResponseCase:
     error: str | None = None
 
 
+@dataclass(frozen=True)
+class LawLabel:
+    """What the response figures read of a membrane law besides its curves: its name,
+    description, range and, for a law that has one (the analytic law), C0."""
+
+    name: str
+    description: str
+    dp_max_pa: float
+    c0_m3_pa13: float | None = None
+
+    @classmethod
+    def of(cls, law) -> "LawLabel":
+        c0 = getattr(law, "c0_m3_pa13", None)
+        return cls(law.name, law.description, float(law.dp_max_pa), None if c0 is None else float(c0))
+
+
 @dataclass(frozen=True, eq=False)
 class ResponseStudy:
     """Every case of :func:`run_response_study`, with what the outputs need to label them.
@@ -271,6 +287,14 @@ class ResponseStudy:
     @property
     def description(self) -> str:
         return f"{self.model.description}; {self.law.description}; {self.flow_label}"
+
+    def for_figures(self) -> "ResponseStudy":
+        """:meth:`without_dense_output`, with the law replaced by its :class:`LawLabel`: what
+        the figures of :mod:`coupling.plots.response` read besides the curves that
+        :func:`coupling.plots.response.compliance_curves` evaluates, picklable without scipy (a
+        FEM law's splines are scipy objects; a figure worker spent 0.45 s CPU importing scipy
+        to unpickle them)."""
+        return replace(self.without_dense_output(), law=LawLabel.of(self.law))
 
     def without_dense_output(self) -> "ResponseStudy":
         """The same study whose transients keep their samples but not the solver's dense output
