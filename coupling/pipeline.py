@@ -50,10 +50,12 @@ from coupling.plots.closing import closing_figures
 from coupling.plots.picture import membrane_picture, render_contact_pressure
 from coupling.plots.pool import FigurePool, named_figure, worth_a_worker
 from coupling.plots.response import FIGURES as RESPONSE_FIGURES
-from coupling.plots.response import plot_response_vs_supply, response_figure_jobs, response_figures
+from coupling.plots.response import (REFERENCE_SUPPLY_FIGURES, compliance_curves, draw_compliance,
+                                     plot_response_vs_supply, reference_supply, response_figure_jobs,
+                                     response_figures)
 from coupling.plots.valve import draw_valve_figures, valve_curves
 from coupling.system.closing import DEFINITIONS
-from coupling.system.response import ResponseStudy, run_response_study
+from coupling.system.response import ResponseStudy, merge_studies, run_response_study
 from coupling.valve_closing import closing_of, closing_section, solve_with_contact, valve_times, with_design_viscosity
 from coupling.files.closing import write_closing_csv, write_valve_times_csv
 from fem.curve import MembraneCurve
@@ -392,20 +394,46 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
     op = design.operation
     directions = ("inflate", "deflate") if op.deflate else ("inflate",)
     n = len(op.openings) * len(op.supplies_pa) * len(directions)
+    pool = options.figure_pool if out_dir is not None and options.figures else None
+    submitted: set[str] = set()
+
+    def submit(study, names) -> None:
+        """The figures ``names`` of ``study`` to the worker, one job each (arrays and labels
+        only: coupling.plots.response.response_figure_jobs)."""
+        for name, fn, args, kwargs in response_figure_jobs(study, out_dir):
+            if name in names and name not in submitted:
+                pool.submit(named_figure, name, fn, *args, **kwargs)
+                submitted.add(name)
+
+    def study_of(supplies, update):
+        return run_response_study(law, family, model, op.openings, supplies, directions=directions,
+                                  target_deflection_m=op.target_deflection_m,
+                                  release_deflection_m=op.release_deflection_m, progress=update)
+
     with options.progress(n, "transients") as update:
-        study = run_response_study(law, family, model,
-                                   op.openings, op.supplies_pa, directions=directions,
-                                   target_deflection_m=op.target_deflection_m,
-                                   release_deflection_m=op.release_deflection_m, progress=update)
+        if pool is None or len(set(op.supplies_pa)) != len(op.supplies_pa):
+            study = study_of(op.supplies_pa, update)
+        else:
+            # the worker draws while the transients run: the compliance figure needs the law
+            # only, four more the reference supply's cases only, computed first (each case is
+            # computed on its own: the same study as one pass over all supplies)
+            pool.submit(named_figure, "compliance_png", draw_compliance, compliance_curves(law, model),
+                        Path(out_dir) / RESPONSE_FIGURES["compliance_png"])
+            submitted.add("compliance_png")
+            ref = reference_supply(op.supplies_pa)
+            first = study_of([ref], update)
+            submit(first, REFERENCE_SUPPLY_FIGURES)
+            rest = [p for p in op.supplies_pa if p != ref]
+            parts = [first, study_of(rest, update)] if rest else [first]
+            study = merge_studies(parts, op.openings, op.supplies_pa, directions)
     paths = {}
     if out_dir is not None:
         paths = write_response_outputs(study, out_dir)
         if options.figures:
-            if options.figure_pool is None:
+            if pool is None:
                 paths.update(response_figures(study, out_dir))
-            else:  # one job per figure; the worker gets the samples, not the solvers' dense output
-                for name, fn, args, kwargs in response_figure_jobs(study, out_dir):  # arrays and labels only
-                    options.figure_pool.submit(named_figure, name, fn, *args, **kwargs)
+            else:
+                submit(study, RESPONSE_FIGURES)  # those not drawn yet
     return study, paths
 
 

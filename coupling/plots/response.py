@@ -49,9 +49,14 @@ def _title(ax, text: str, study) -> None:
     ax.set_title(f"{text}\n{study.model.description}", fontsize=8)
 
 
-def _reference_supply(study, wanted: float = 80e3) -> float:
-    sup = np.array(study.supplies_pa)
+def reference_supply(supplies_pa, wanted: float = 80e3) -> float:
+    """The supply the one-supply figures show: the one nearest 80 kPa (the paper's Fig 8b-c)."""
+    sup = np.array(supplies_pa)
     return float(sup[np.argmin(np.abs(sup - wanted))])
+
+
+def _reference_supply(study, wanted: float = 80e3) -> float:
+    return reference_supply(study.supplies_pa, wanted)
 
 
 def _ok(study, direction: str):
@@ -80,10 +85,11 @@ class ComplianceCurves:
     model_description: str
 
 
-def compliance_curves(study, *, dp_max_pa: float = 200e3) -> ComplianceCurves:
-    """C(ΔP) of the study's law and C_gas = Vg/p2 (isothermal) of its gas volume on 200
-    log-spaced loads up to ``dp_max_pa`` (or the law's range)."""
-    law, m = study.law, study.model
+def compliance_curves(law, model, *, dp_max_pa: float = 200e3) -> ComplianceCurves:
+    """C(ΔP) of the membrane ``law`` and C_gas = Vg/p2 (isothermal) of the gas volume of the
+    system ``model`` on 200 log-spaced loads up to ``dp_max_pa`` (or the law's range): all the
+    compliance figure needs, known before any transient is run."""
+    m = model
     hi = min(dp_max_pa, law.dp_max_pa)
     dp = np.geomspace(min(1e3, hi / 10), hi, 200)
     vg = m.fixed_gas_volume_m3 + law.volume_m3(dp)
@@ -94,7 +100,7 @@ def compliance_curves(study, *, dp_max_pa: float = 200e3) -> ComplianceCurves:
 def plot_compliance(study, path, *, dp_max_pa: float = 200e3) -> Path:
     """C(ΔP) of the law in use against C0·ΔP^(−2/3) with the paper's and the corrected E'
     (eq 8), and C_gas = Vg/p2 (isothermal) of the study's gas volume (log-log)."""
-    return draw_compliance(compliance_curves(study, dp_max_pa=dp_max_pa), path)
+    return draw_compliance(compliance_curves(study.law, study.model, dp_max_pa=dp_max_pa), path)
 
 
 def draw_compliance(curves: ComplianceCurves, path) -> Path:
@@ -255,13 +261,19 @@ def plot_inflate_vs_deflate(study, path, *, opening: float | None = None, supply
     return _save(fig, path, axes_in=AXES_IN)
 
 
+#: the figures that show the reference supply only (:func:`reference_supply`): drawn from the
+#: cases at that supply, so a run can draw them while it computes the other supplies
+REFERENCE_SUPPLY_FIGURES = ("transients_png", "rwc0_png", "deflation_png", "inflate_deflate_png")
+
+
 def response_figure_jobs(study, out_dir, *, band=None) -> list[tuple]:
     """The figures of :func:`response_figures` as separate jobs ``(name, function, args,
     kwargs)``, each ``function(*args, **kwargs) -> path``, in the order they are drawn (a figure
     worker and the caller can share them, :mod:`coupling.plots.pool`)."""
     out = Path(out_dir)
     directions = {c.direction for c in study.cases if c.times is not None}
-    jobs = [("compliance_png", draw_compliance, (compliance_curves(study), out / FIGURES["compliance_png"]), {})]
+    jobs = [("compliance_png", draw_compliance, (compliance_curves(study.law, study.model),
+                                                 out / FIGURES["compliance_png"]), {})]
     study = study.for_figures()  # the rest reads samples and labels only
     if "inflate" in directions:
         jobs += [("transients_png", plot_transients, (study, out / FIGURES["transients_png"]), {}),

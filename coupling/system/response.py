@@ -374,3 +374,20 @@ def run_response_study(law: MembraneLaw, flow_family: Callable[[float], object],
     label = getattr(flow_family, "label", "") or getattr(flow, "description", "")
     return ResponseStudy(tuple(cases), law, model, label, rw, float(target_deflection_m),
                          float(release_deflection_m), rw_eval_pa)
+
+
+def merge_studies(parts: Sequence[ResponseStudy], openings: Sequence[float], supplies_pa: Sequence[float],
+                  directions: Sequence[str] = ("inflate", "deflate")) -> ResponseStudy:
+    """One study of the cases of ``parts`` (studies of the same law, flow family and model on
+    disjoint supplies, e.g. one supply computed first), in the order of
+    :func:`run_response_study` over ``openings`` → ``supplies_pa`` → ``directions``: the study
+    that one call over all supplies gives (every case is computed on its own)."""
+    by_key = {(c.opening, c.supply_pa, c.direction): c for part in parts for c in part.cases}
+    keys = [(float(o), float(p), d) for o in openings for p in supplies_pa for d in directions]
+    if sorted(by_key) != sorted(keys):
+        raise ValueError("the parts do not hold each (opening, supply, direction) exactly once")
+    first = parts[0]
+    rw = {}
+    for part in parts:
+        rw.update(part.rw_pa_s_per_m3)
+    return replace(first, cases=tuple(by_key[k] for k in keys), rw_pa_s_per_m3=rw)

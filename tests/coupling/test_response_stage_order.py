@@ -1,0 +1,84 @@
+"""The response stage with a figure worker (coupling.pipeline.response_stage): the compliance
+figure is queued before any transient, the reference supply's four figures once its cases are
+computed and before the other supplies are, the supply figure at the end; and the study is the
+one a single pass over all supplies gives (coupling.system.response.merge_studies)."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coupling.build import system_inputs, system_model_of
+from coupling.design import load_design
+from coupling.options import RunOptions
+from coupling.pipeline import response_stage
+from coupling.plots.response import REFERENCE_SUPPLY_FIGURES, reference_supply
+from coupling.system.compliance import AnalyticLaw
+from coupling.system.flow import FlowFamily
+from coupling.system.response import merge_studies, run_response_study
+
+TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
+
+
+class RecordingPool:
+    """A figure pool that draws nothing and records what was queued when."""
+
+    def __init__(self, done):
+        self.done, self.queued = done, []
+
+    def submit(self, fn, name, *args, **kwargs):
+        self.queued.append((name, self.done[0]))
+
+
+def _same_cases(a, b):
+    assert [(c.opening, c.supply_pa, c.direction) for c in a.cases] == [(c.opening, c.supply_pa, c.direction)
+                                                                        for c in b.cases]
+    for x, y in zip(a.cases, b.cases):
+        assert x.error == y.error and x.times == y.times
+        if x.transient is not None:
+            np.testing.assert_array_equal(x.transient.p2_gauge_pa, y.transient.p2_gauge_pa)
+            np.testing.assert_array_equal(x.transient.t_s, y.transient.t_s)
+    assert a.rw_pa_s_per_m3 == b.rw_pa_s_per_m3
+
+
+def test_figures_are_queued_as_their_cases_are_done(tmp_path):
+    design = load_design(TINY)
+    design = replace(design, operation=replace(design.operation, openings=(0.5, 1.0),
+                                               supplies_pa=(20e3, 50e3, 80e3, 110e3)))
+    inputs = system_inputs(replace(design, system=replace(design.system, membrane_law="analytic")))
+    done = [0]
+
+    @contextmanager
+    def progress(total, desc):
+        def update(n=1, **kw):
+            done[0] += n
+        yield update
+
+    pool = RecordingPool(done)
+    opts = RunOptions(cache_dir=None, progress=progress, figure_pool=pool)
+    study, _ = response_stage(design, tmp_path, inputs, opts)
+    n_ref = len(design.operation.openings) * 2  # inflation and deflation at the reference supply
+    when = dict(pool.queued)
+    assert len(when) == len(pool.queued) == 6
+    assert when["compliance_png"] == 0
+    assert {when[k] for k in REFERENCE_SUPPLY_FIGURES} == {n_ref}
+    assert when["supply_png"] == len(study.cases) == done[0]
+    plain, _ = response_stage(design, tmp_path / "plain", inputs, replace(opts, figure_pool=None, figures=False))
+    _same_cases(study, plain)
+
+
+def test_merge_studies_is_the_single_pass():
+    law, flows = AnalyticLaw(), FlowFamily.linear({0.5: 6e13, 1.0: 3e13})
+    model = replace(system_model_of(load_design(TINY)), n_output=21)
+    openings, supplies = (0.5, 1.0), (20e3, 80e3, 150e3)
+    whole = run_response_study(law, flows, model, openings, supplies)
+    ref = reference_supply(supplies)
+    parts = [run_response_study(law, flows, model, openings, [ref]),
+             run_response_study(law, flows, model, openings, [p for p in supplies if p != ref])]
+    _same_cases(merge_studies(parts, openings, supplies), whole)
+    with pytest.raises(ValueError, match="exactly once"):
+        merge_studies(parts[:1], openings, supplies)
