@@ -599,7 +599,7 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
             res.paths.update(res.band.paths)
         res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
                                                                       band=res.band, sections=sections,
-                                                                      valve=res.valve))
+                                                                      valve=res.valve, study=res.response))
         if pool is not None:
             res.paths.update(stage("figures", pool.wait))  # drawn by the worker meanwhile
 

@@ -20,17 +20,25 @@ class Scenarios:
     """Builds and runs system-model variants of designs, reusing valve calibrations.
 
     ``respond(label, opening, supply_pa, direction)`` runs the labelled variant of
-    :data:`VARIANTS`; the paper-vs-physics summary and the findings use it.
+    :data:`VARIANTS`; the paper-vs-physics summary and the findings use it. ``valves`` and
+    ``studies`` are ``(design, valve stage)`` and ``(design, response study)`` pairs the run
+    has already computed (:func:`coupling.pipeline.run`): their calibrations and the study's
+    cases (the same inputs to :func:`coupling.system.response.response_times`, so the same
+    numbers) are used instead of being computed again.
     """
 
     def __init__(self, physical: Design, paper: Design, curve=None, *,
-                 valves: tuple[tuple[Design, ValveStage], ...] = ()):
+                 valves: tuple[tuple[Design, ValveStage], ...] = (), studies: tuple = ()):
         self.physical, self.paper, self.curve = physical, paper, curve
         self._valves: dict = {}
         self._results: dict = {}
         self._runs: dict = {}
         for design, stage in valves:  # calibrations already made (the run's valve stage)
             self._valves[self._valve_key(design)] = stage
+        for design, study in studies:  # transients already computed (the run's response study of `design`)
+            for c in study.cases:
+                if c.times is not None:
+                    self._runs[(design, float(c.opening), float(c.supply_pa), c.direction)] = c.times
 
     @staticmethod
     def _valve_key(design: Design) -> tuple:

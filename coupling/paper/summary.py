@@ -194,18 +194,20 @@ def gci_gap_text(band: dict) -> str:
 
 def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = None,
                   band: "BandResult | None" = None, sections: tuple[str, ...] = (),
-                  valve: ValveStage | None = None) -> Path:
+                  valve: ValveStage | None = None, study=None) -> Path:
     """summary.md: the paper preset beside this design (physical default unless the design is
     the paper preset itself), attribution, the findings of physics.md §5, the material
     section (:mod:`coupling.paper.material`: law, eq-12 inverse fit, material band); ``sections``
     (Markdown, e.g. the valve-closing section of :mod:`coupling.valve_closing`) are appended.
     ``valve``: the run's valve stage of ``design`` (:func:`coupling.build.valve_of`), whose
-    calibration is then not made again."""
+    calibration is then not made again; ``study``: the run's response study of ``design`` (with
+    ``valve``), whose cases are then not computed again."""
     paper = preset("paper")
     physical = design if design.preset == "physical" else dataclasses.replace(design, preset="physical")
     if physical.system.membrane_law == "fem" and curve is None:
         physical = with_changes(physical, "system", membrane_law="linear_fit")
-    scen = Scenarios(physical, paper, curve, valves=((design, valve),) if valve is not None else ())
+    scen = Scenarios(physical, paper, curve, valves=((design, valve),) if valve is not None else (),
+                     studies=((design, study),) if study is not None and valve is not None else ())
     ri_eq2 = channel_resistance_of(with_changes(physical, "channel", resistance="eq2"))
     ri_paper = channel_resistance_of(with_changes(physical, "channel", resistance="paper"))
     fem_law = membrane_law_of(with_changes(physical, "system", membrane_law="fem"), curve) if curve is not None else None
