@@ -389,7 +389,12 @@ def versions() -> dict:
 def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options: RunOptions = RunOptions()):
     """Transients and response times for every opening × supply (× deflation) of the system
     ``inputs`` = (law, flow family, model) of :func:`coupling.build.system_inputs`, written as
-    transients.csv, response.csv and figures. Returns (:class:`coupling.system.response.ResponseStudy`, paths)."""
+    transients.csv, response.csv and figures. Returns (:class:`coupling.system.response.ResponseStudy`, paths).
+
+    With a figure worker (``options.figure_pool``) the figures are queued as soon as what they
+    show is computed: the compliance figure before the transients, the four figures of the
+    reference supply (:data:`coupling.plots.response.REFERENCE_SUPPLY_FIGURES`) once its cases,
+    computed first, are done, the supply figure at the end."""
     law, family, model = inputs
     op = design.operation
     directions = ("inflate", "deflate") if op.deflate else ("inflate",)
