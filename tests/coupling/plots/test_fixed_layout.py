@@ -102,3 +102,15 @@ def test_wide_texts_widen_the_margins():
     np.testing.assert_allclose(ax.get_position().width * w, 2.0)
     np.testing.assert_allclose(ax.get_position().height * h, 2.0)
     plt.close(fig)
+
+
+def test_supply_figure_with_a_material_band_fits(tmp_path, drawn):
+    """The band's entry lengthens the legend beside the axes (coupling.pipeline.band_stage draws it)."""
+    from coupling.plots.response import plot_response_vs_supply
+
+    model = replace(system_model_of(preset()), n_output=21)
+    study = run_response_study(AnalyticLaw(), FlowFamily.linear({0.5: 6e13, 1.0: 3e13}), model,
+                               openings=(0.5, 1.0), supplies_pa=(20e3, 80e3), directions=("inflate",))
+    band = ({"low": study, "high": study}, "E = 0.60-0.90 MPa (fit of the bulge test, 95 % interval)")
+    plot_response_vs_supply(study, tmp_path / "supply.png", band=band)
+    _check(drawn, 1)
