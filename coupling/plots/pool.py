@@ -152,11 +152,14 @@ class FigurePool:
 
     def close(self, *, kill: bool = False) -> None:
         """End the worker: after its jobs (``kill=False``) or at once (``kill=True``: an
-        interrupted run; the worker is killed and awaited). Closing twice does nothing."""
+        interrupted run; the worker is killed and awaited). A worker with no job left is killed
+        at once too: it has written and closed every file, and ending it normally made the run
+        wait about 0.1 s for its interpreter to tear down matplotlib, numpy and the rest (measured
+        with an idle worker: close 0.095 s, against a few ms killed). Closing twice does nothing."""
         if self._closed:
             return
         self._closed = True
-        if kill and any(not future.done() for future, _ in self._jobs):
+        if kill or all(future.done() for future, _ in self._jobs):
             # ProcessPoolExecutor has no public way to stop a running job (Python < 3.14)
             processes = list(getattr(self._executor, "_processes", {}).values())
             self._executor.shutdown(wait=False, cancel_futures=True)

@@ -115,3 +115,23 @@ def test_the_worker_ends_when_the_run_is_killed(tmp_path):
         time.sleep(0.1)
     os.kill(worker, signal.SIGKILL)
     raise AssertionError("the figure worker outlived its killed parent")
+
+
+def test_an_idle_worker_is_ended_at_once():
+    """Nothing left to draw: close() kills the worker (SIGKILL) instead of letting it tear down its
+    interpreter while the run waits; a worker with a job in progress is still awaited."""
+    import signal
+
+    pool = FigurePool()
+    pool.submit(named_figure, "a", os.getpid)
+    assert set(pool.wait()) == {"a"}
+    processes = list(pool._executor._processes.values())
+    pool.close()
+    assert processes and all(p.exitcode == -signal.SIGKILL for p in processes)
+
+    pool = FigurePool()
+    pool.submit(time.sleep, 1.0)
+    processes = list(pool._executor._processes.values())
+    pool.close()  # the job is in progress: awaited, then the worker exits normally
+    assert all(p.exitcode == 0 for p in processes)
+    assert pool._jobs[0][0].done() and pool._jobs[0][0].exception() is None
