@@ -14,6 +14,7 @@ path. Display units (kPa, µm, ms) appear only here, in labels.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -37,13 +38,25 @@ FIGURES = {
 }
 
 
+#: the axes box [in] of the one-axes figures and of each of the two stacked transient axes, and
+#: the gap between those (:func:`coupling.plots._figure.fixed_layout`)
+AXES_IN = (4.65, 3.31)
+TRANSIENT_AXES_IN = (4.96, 2.24)
+TRANSIENT_GAP_IN = 0.45
+
+
 def _title(ax, text: str, study) -> None:
     ax.set_title(f"{text}\n{study.model.description}", fontsize=8)
 
 
-def _reference_supply(study, wanted: float = 80e3) -> float:
-    sup = np.array(study.supplies_pa)
+def reference_supply(supplies_pa, wanted: float = 80e3) -> float:
+    """The supply the one-supply figures show: the one nearest 80 kPa (the paper's Fig 8b-c)."""
+    sup = np.array(supplies_pa)
     return float(sup[np.argmin(np.abs(sup - wanted))])
+
+
+def _reference_supply(study, wanted: float = 80e3) -> float:
+    return reference_supply(study.supplies_pa, wanted)
 
 
 def _ok(study, direction: str):
@@ -58,30 +71,57 @@ def study_c0(study) -> tuple[float, str]:
     return PAPER_C0_M3_PA13, "C0 = paper's 1.90e-14 m³·Pa^-1/3 (scale only)"
 
 
+@dataclass(frozen=True)
+class ComplianceCurves:
+    """What :func:`plot_compliance` draws of the study's law, evaluated where the law lives:
+    arrays and labels only, so that a figure worker unpickles them without scipy (a FEM law
+    is a scipy spline)."""
+
+    dp_pa: np.ndarray
+    law_compliance_m3_per_pa: np.ndarray
+    law_label: str
+    gas_compliance_m3_per_pa: np.ndarray
+    gas_volume_label: str
+    model_description: str
+
+
+def compliance_curves(law, model, *, dp_max_pa: float = 200e3) -> ComplianceCurves:
+    """C(ΔP) of the membrane ``law`` and C_gas = Vg/p2 (isothermal) of the gas volume of the
+    system ``model`` on 200 log-spaced loads up to ``dp_max_pa`` (or the law's range): all the
+    compliance figure needs, known before any transient is run."""
+    m = model
+    hi = min(dp_max_pa, law.dp_max_pa)
+    dp = np.geomspace(min(1e3, hi / 10), hi, 200)
+    vg = m.fixed_gas_volume_m3 + law.volume_m3(dp)
+    return ComplianceCurves(dp, law.compliance_m3_per_pa(dp), f"{law.name} (in use)", vg / (m.p_atm_pa + dp),
+                            m.gas_volume_label, m.description)
+
+
 def plot_compliance(study, path, *, dp_max_pa: float = 200e3) -> Path:
     """C(ΔP) of the law in use against C0·ΔP^(−2/3) with the paper's and the corrected E'
     (eq 8), and C_gas = Vg/p2 (isothermal) of the study's gas volume (log-log)."""
+    return draw_compliance(compliance_curves(study.law, study.model, dp_max_pa=dp_max_pa), path)
+
+
+def draw_compliance(curves: ComplianceCurves, path) -> Path:
+    """:func:`plot_compliance` from the evaluated :class:`ComplianceCurves`."""
     plt = _pyplot()
-    law = study.law
-    hi = min(dp_max_pa, law.dp_max_pa)
-    dp = np.geomspace(min(1e3, hi / 10), hi, 200)
+    dp = curves.dp_pa
     fig, ax = plt.subplots(figsize=(6.0, 4.3))
-    ax.loglog(dp / 1e3, law.compliance_m3_per_pa(dp), lw=2, label=f"{law.name} (in use)")
+    ax.loglog(dp / 1e3, curves.law_compliance_m3_per_pa, lw=2, label=curves.law_label)
     for lab, a in (("C0·ΔP^-2/3, E' = E/(1−ν)² (paper, C0 = 1.90e-14 m³·Pa^-1/3)", AnalyticLaw(modulus="paper")),
                    ("C0·ΔP^-2/3, E' = E/(1−ν²) (C0 = 2.74e-14 m³·Pa^-1/3)",
                     AnalyticLaw(poisson=0.499, modulus="correct"))):
         ax.loglog(dp / 1e3, a.compliance_m3_per_pa(dp), "--", lw=1.1, label=lab)
-    m = study.model
-    vg = m.fixed_gas_volume_m3 + law.volume_m3(dp)
-    ax.loglog(dp / 1e3, vg / (m.p_atm_pa + dp), ":", color="k", lw=1.2,
-              label=f"C_gas = Vg/p2 (isothermal, {m.gas_volume_label})")
+    ax.loglog(dp / 1e3, curves.gas_compliance_m3_per_pa, ":", color="k", lw=1.2,
+              label=f"C_gas = Vg/p2 (isothermal, {curves.gas_volume_label})")
     ax.plot([80.0], [1.023e-17], "k*", ms=9, label="paper: C(80 kPa) = 1.02e-17 m³/Pa")
     ax.set_xlabel("membrane load ΔP [kPa]")
     ax.set_ylabel("compliance C = dV/dΔP [m³/Pa]")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    _title(ax, "Membrane compliance (Fig 8a)", study)
-    return _save(fig, path)
+    ax.set_title(f"Membrane compliance (Fig 8a)\n{curves.model_description}", fontsize=8)
+    return _save(fig, path, axes_in=AXES_IN)
 
 
 def plot_transients(study, path, *, supply_pa: float | None = None, direction: str = "inflate") -> Path:
@@ -111,7 +151,7 @@ def plot_transients(study, path, *, supply_pa: float | None = None, direction: s
         a.grid(True, alpha=0.3)
         a.legend(fontsize=7)
     _title(a1, f"{direction.capitalize()} at P1 = {p1 / 1e3:g} kPa (Fig 8b)", study)
-    return _save(fig, path)
+    return _save(fig, path, axes_in=TRANSIENT_AXES_IN, gap_in=TRANSIENT_GAP_IN)
 
 
 def plot_response_vs_rwc0(study, path, *, supply_pa: float | None = None) -> Path:
@@ -145,7 +185,7 @@ def plot_response_vs_rwc0(study, path, *, supply_pa: float | None = None) -> Pat
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1.0), loc="upper left")
     _title(ax, f"Response time against RwC0, P1 = {p1 / 1e3:g} kPa (Fig 8c)", study)
-    return _save(fig, path)
+    return _save(fig, path, axes_in=AXES_IN)
 
 
 def _band_values(band, case, metric: str) -> tuple[float, float]:
@@ -190,7 +230,7 @@ def plot_response_vs_supply(study, path, *, metric: str = "t97", band=None) -> P
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1.0), loc="upper left")
     _title(ax, "Response time against supply pressure (Fig 8d)", study)
-    return _save(fig, path)
+    return _save(fig, path, axes_in=AXES_IN)
 
 
 def plot_inflate_vs_deflate(study, path, *, opening: float | None = None, supply_pa: float | None = None) -> Path:
@@ -218,7 +258,12 @@ def plot_inflate_vs_deflate(study, path, *, opening: float | None = None, supply
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
     _title(ax, f"Inflation against deflation, opening {s:g}, P1 = {p1 / 1e3:g} kPa", study)
-    return _save(fig, path)
+    return _save(fig, path, axes_in=AXES_IN)
+
+
+#: the figures that show the reference supply only (:func:`reference_supply`): drawn from the
+#: cases at that supply, so a run can draw them while it computes the other supplies
+REFERENCE_SUPPLY_FIGURES = ("transients_png", "rwc0_png", "deflation_png", "inflate_deflate_png")
 
 
 def response_figure_jobs(study, out_dir, *, band=None) -> list[tuple]:
@@ -227,7 +272,9 @@ def response_figure_jobs(study, out_dir, *, band=None) -> list[tuple]:
     worker and the caller can share them, :mod:`coupling.plots.pool`)."""
     out = Path(out_dir)
     directions = {c.direction for c in study.cases if c.times is not None}
-    jobs = [("compliance_png", plot_compliance, (study, out / FIGURES["compliance_png"]), {})]
+    jobs = [("compliance_png", draw_compliance, (compliance_curves(study.law, study.model),
+                                                 out / FIGURES["compliance_png"]), {})]
+    study = study.for_figures()  # the rest reads samples and labels only
     if "inflate" in directions:
         jobs += [("transients_png", plot_transients, (study, out / FIGURES["transients_png"]), {}),
                  ("rwc0_png", plot_response_vs_rwc0, (study, out / FIGURES["rwc0_png"]), {}),

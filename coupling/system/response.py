@@ -225,6 +225,22 @@ class ResponseCase:
     error: str | None = None
 
 
+@dataclass(frozen=True)
+class LawLabel:
+    """What the response figures read of a membrane law besides its curves: its name,
+    description, range and, for a law that has one (the analytic law), C0."""
+
+    name: str
+    description: str
+    dp_max_pa: float
+    c0_m3_pa13: float | None = None
+
+    @classmethod
+    def of(cls, law) -> "LawLabel":
+        c0 = getattr(law, "c0_m3_pa13", None)
+        return cls(law.name, law.description, float(law.dp_max_pa), None if c0 is None else float(c0))
+
+
 @dataclass(frozen=True, eq=False)
 class ResponseStudy:
     """Every case of :func:`run_response_study`, with what the outputs need to label them.
@@ -271,6 +287,14 @@ class ResponseStudy:
     @property
     def description(self) -> str:
         return f"{self.model.description}; {self.law.description}; {self.flow_label}"
+
+    def for_figures(self) -> "ResponseStudy":
+        """:meth:`without_dense_output`, with the law replaced by its :class:`LawLabel`: what
+        the figures of :mod:`coupling.plots.response` read besides the curves that
+        :func:`coupling.plots.response.compliance_curves` evaluates, picklable without scipy (a
+        FEM law's splines are scipy objects; a figure worker spent 0.45 s CPU importing scipy
+        to unpickle them)."""
+        return replace(self.without_dense_output(), law=LawLabel.of(self.law))
 
     def without_dense_output(self) -> "ResponseStudy":
         """The same study whose transients keep their samples but not the solver's dense output
@@ -350,3 +374,20 @@ def run_response_study(law: MembraneLaw, flow_family: Callable[[float], object],
     label = getattr(flow_family, "label", "") or getattr(flow, "description", "")
     return ResponseStudy(tuple(cases), law, model, label, rw, float(target_deflection_m),
                          float(release_deflection_m), rw_eval_pa)
+
+
+def merge_studies(parts: Sequence[ResponseStudy], openings: Sequence[float], supplies_pa: Sequence[float],
+                  directions: Sequence[str] = ("inflate", "deflate")) -> ResponseStudy:
+    """One study of the cases of ``parts`` (studies of the same law, flow family and model on
+    disjoint supplies, e.g. one supply computed first), in the order of
+    :func:`run_response_study` over ``openings`` → ``supplies_pa`` → ``directions``: the study
+    that one call over all supplies gives (every case is computed on its own)."""
+    by_key = {(c.opening, c.supply_pa, c.direction): c for part in parts for c in part.cases}
+    keys = [(float(o), float(p), d) for o in openings for p in supplies_pa for d in directions]
+    if sorted(by_key) != sorted(keys):
+        raise ValueError("the parts do not hold each (opening, supply, direction) exactly once")
+    first = parts[0]
+    rw = {}
+    for part in parts:
+        rw.update(part.rw_pa_s_per_m3)
+    return replace(first, cases=tuple(by_key[k] for k in keys), rw_pa_s_per_m3=rw)
