@@ -55,15 +55,13 @@ and raises :class:`LoadStepDidNotConverge`, which carries every converged step.
 Cost. By default (``reuse_factorization=True``) the Newton corrections reuse the last factor
 (modified Newton) while it contracts the residual by ≥ ``reuse_contraction`` per correction,
 and refresh the tangent otherwise: most load steps then need one factorisation or none and a
-few back-substitutions. A refresh assembles the tangent at the iterate but first tries to solve
-the correction by GMRES preconditioned with the factor held (``krylov_maxiter``,
-:mod:`fem.krylov`): a full (inexact) Newton correction for a few back-substitutions; only if
-GMRES does not converge is the tangent factorised. The path derivative of such a step is solved
-the same way. Measured (default design, adaptive steps, idle machine): at level 2 to 130 kPa,
-17 factorisations instead of 24 and 26.4 s instead of 36.5 s; at level 1 to the limit point, 24
-instead of 28 factorisations for the same time (there a back-substitution costs 1/13 of a
-factorisation, at level 2 about 1/30). The tolerance, hence the converged state, is the same as
-full Newton's. The PARDISO symbolic analysis is done once per sparsity pattern (:mod:`fem.linsolve`).
+few back-substitutions. On a system of at least :data:`KRYLOV_MIN_FREE_DOFS` free DOFs a
+refresh assembles the tangent at the iterate but first tries to solve the correction by GMRES
+preconditioned with the factor held (``krylov_maxiter``, :mod:`fem.krylov`): a full (inexact)
+Newton correction for a few back-substitutions; only if GMRES does not converge is the tangent
+factorised. The path derivative of such a step is solved the same way. The tolerance, hence
+the converged state, is the same as full Newton's. The PARDISO symbolic analysis is done once
+per sparsity pattern (:mod:`fem.linsolve`).
 
 References
 ----------
@@ -144,6 +142,7 @@ class LoadPath:
     stiffness_ratio: list[float] = field(default_factory=list)
     rejected: int = 0  # converged adaptive steps redone smaller for the dense-output accuracy
     wasted_factorizations: int = 0  # factorisations of failed or rejected attempts
+    krylov_corrections: int = 0  # Newton corrections solved by GMRES with the factor held, all attempts
 
     @property
     def dp_pa(self) -> np.ndarray:
@@ -190,6 +189,15 @@ TURNING_TOL_FACTOR = 0.2
 #: derivative solved the same way (:meth:`_PathStepper.derivative`).
 KRYLOV_MAXITER = 12
 DERIVATIVE_RTOL = 1e-4
+#: Systems from this many free DOFs refresh by GMRES (``krylov_maxiter`` of
+#: :func:`solve_load_path`): a GMRES correction costs a tangent assembly and a few
+#: back-substitutions, a refresh a factorisation, and the factorisation grows faster with the
+#: size. Measured (default design, adaptive steps, idle 2-core machine, back to back): level 1
+#: (11 401 free DOFs; factorisation 105 ms, substitution 8 ms) 5.67-5.80 s with GMRES refreshes
+#: against 5.4 s without (24 against 28 factorisations, but 6 more tangents and 35 more
+#: substitutions); level 2 (37 810; 1.09 s and 35 ms) to 130 kPa 17 instead of 24
+#: factorisations.
+KRYLOV_MIN_FREE_DOFS = 20_000
 
 
 def extrapolated_limit_pressure(dp_pa: Sequence[float], volume: Sequence[float], n: int = 4) -> float | None:
@@ -292,6 +300,7 @@ class _PathStepper:
         res = newton_solve(self.system, guess, dp, load=self.load, solver=self.lin,
                            solver_has_factor=self.has_factor and not fresh, scaled=self.scaled,
                            **{**self.newton_options, **options})
+        self.path.krylov_corrections += res.krylov_corrections
         self.has_factor = (self.has_factor or res.factorizations > 0) and res.reason != "singular tangent"
         return res
 
@@ -451,7 +460,7 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
                     x0: np.ndarray | None = None, solver: LinearSolver | str = "auto",
                     rtol: float = 1e-6, max_iterations: int = 12, predictor_order: int = 2,
                     max_cutbacks: int = 6, limit_stiffness_ratio: float = 0.3,
-                    reuse_factorization: bool = True, krylov_maxiter: int = KRYLOV_MAXITER,
+                    reuse_factorization: bool = True, krylov_maxiter: int | None = None,
                     limit_cutbacks: int = 4,
                     max_step_pa: float | None = None, dense_tol: float = 1e-4,
                     snap_stiffness_ratio: float = 0.5,
@@ -490,7 +499,8 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
     krylov_maxiter
         With ``reuse_factorization``: a refresh is first tried as a GMRES correction
         preconditioned with the factor held, with at most this many iterations
-        (:func:`newton_solve`; default :data:`KRYLOV_MAXITER`); 0 always factorises.
+        (:func:`newton_solve`); 0 always factorises. Default ``None``: :data:`KRYLOV_MAXITER`
+        for a system of at least :data:`KRYLOV_MIN_FREE_DOFS` free DOFs, else 0.
     limit_cutbacks
         Near a limit point (S < ``limit_stiffness_ratio``) at most this many halvings are
         tried (the limit pressure is then resolved to spacing / 2**limit_cutbacks), which saves
@@ -547,6 +557,8 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
     if not (np.isfinite(dense_tol) and dense_tol > 0):
         raise ValueError(f"`dense_tol` = {dense_tol} is outside the allowed range 0 < dense_tol < ∞")
     lin = make_solver(solver) if isinstance(solver, str) else solver
+    if krylov_maxiter is None:
+        krylov_maxiter = KRYLOV_MAXITER if int(getattr(system, "n_free", 0)) >= KRYLOV_MIN_FREE_DOFS else 0
     if not (isinstance(krylov_maxiter, (int, np.integer)) and krylov_maxiter >= 0):
         raise ValueError(f"`krylov_maxiter` = {krylov_maxiter!r} must be an integer ≥ 0")
     options = {"rtol": rtol, "max_iterations": max_iterations, "reuse_factorization": reuse_factorization,

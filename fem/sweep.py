@@ -188,7 +188,8 @@ class SweepResult:
     final_state : full DOF vector of the last converged step.
     timings : wall seconds ``setup``, ``total``, ``assembly``, ``solve``, and the counts
         ``newton_iterations``, ``load_steps`` (converged), ``factorizations`` (including failed
-        and rejected attempts), ``rejected_steps``, ``cutbacks``.
+        and rejected attempts), ``krylov_corrections`` (Newton corrections solved by GMRES with
+        the factor held, :mod:`fem.krylov`), ``rejected_steps``, ``cutbacks``.
     """
 
     curve: MembraneCurve
@@ -348,6 +349,7 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
                    "newton_iterations": float(sum(s.iterations for s in path.steps)),
                    "load_steps": float(len(path.steps) - 1),
                    "factorizations": float(sum(s.factorizations for s in path.steps) + path.wasted_factorizations),
+                   "krylov_corrections": float(path.krylov_corrections),
                    "rejected_steps": float(path.rejected), "cutbacks": float(path.cutbacks)}
         prov["solver"] = available_solvers()[0] if solver == "auto" else solver
         return SweepResult(_build_curve(points, path, prov), tuple(points), system, points[-1].state, timings)

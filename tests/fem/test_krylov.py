@@ -11,7 +11,7 @@ from fem.forms import MembraneSystem
 from fem.krylov import solve_preconditioned
 from fem.linsolve import make_solver
 from fem.material import NeoHooke
-from fem.newton import newton_solve, solve_load_path
+from fem.newton import KRYLOV_MAXITER, KRYLOV_MIN_FREE_DOFS, _PathStepper, newton_solve, solve_load_path
 from fem.newton_core import _ScaledFactor
 from fem.sweep import MembraneMeasures
 
@@ -81,29 +81,48 @@ def test_newton_with_gmres_instead_of_refreshes_reaches_the_full_newton_state(sy
         assert np.linalg.norm(out.x - full.x) <= 1e-8 * np.linalg.norm(full.x)
 
 
-def test_load_path_with_gmres_corrections_gives_the_same_table(system):
-    """Adaptive steps with and without GMRES corrections: the same δmax table (to the Newton
-    tolerance and the dense-output tolerance), the GMRES path with fewer factorisations, and its
-    path derivatives (solved by GMRES where a step used it) equal to a difference quotient of
-    converged states."""
-    targets = np.arange(0.0, 120e3 + 1, 5e3)
+def test_load_path_with_gmres_corrections_gives_the_same_table():
+    """Adaptive steps to the limit point with and without GMRES corrections (forced on for this
+    small mesh, which by default has none): some refreshes are GMRES corrections, with fewer
+    factorisations in all, the same δmax table (to the Newton and dense-output tolerances) and
+    the same limit pressure within the limit resolution (5 kPa / 2⁴)."""
+    system = MembraneSystem(quarter_box(6, 4, 2), MAT)
+    assert system.n_free < KRYLOV_MIN_FREE_DOFS
+    targets = np.arange(0.0, 200e3 + 1, 5e3)
     m = MembraneMeasures(system)
-    with_k = solve_load_path(system, targets, max_step_pa=40e3)
-    without = solve_load_path(system, targets, max_step_pa=40e3, krylov_maxiter=0)
-    da = np.array([m.delta_max_m(p.x) for p in with_k.table])
-    db = np.array([m.delta_max_m(p.x) for p in without.table])
-    assert da.size == db.size == targets.size
-    assert np.max(np.abs(da - db)) <= 2e-4 * np.max(np.abs(db))
+    with_k = solve_load_path(system, targets, max_step_pa=80e3, krylov_maxiter=KRYLOV_MAXITER)
+    without = solve_load_path(system, targets, max_step_pa=80e3)
+    assert without.krylov_corrections == 0 < with_k.krylov_corrections
+    assert with_k.stop_reason == without.stop_reason == "limit point"
+    assert abs(with_k.limit_pressure_pa - without.limit_pressure_pa) <= 5e3 / 16
+    table_k = {p.dp_pa: m.delta_max_m(p.x) for p in with_k.table}
+    table = {p.dp_pa: m.delta_max_m(p.x) for p in without.table}
+    common = sorted(set(table_k) & set(table) & set(targets))
+    assert len(common) >= 30
+    worst = max(abs(table_k[p] - table[p]) / abs(table[p]) for p in common if p > 0)
+    assert worst <= 2e-4
     f_with = sum(s.factorizations for s in with_k.steps) + with_k.wasted_factorizations
     f_without = sum(s.factorizations for s in without.steps) + without.wasted_factorizations
-    assert f_with <= f_without
-    # a derivative check on the last step: (x(p + h) − x(p − h)) / 2h with two fresh solves
-    last = with_k.steps[-1]
-    h = 200.0
-    xp = newton_solve(system, last.x + h * last.dxdp, last.dp_pa + h, rtol=1e-11).x
-    xm = newton_solve(system, last.x - h * last.dxdp, last.dp_pa - h, rtol=1e-11).x
-    quotient = (xp - xm) / (2 * h)
-    assert np.linalg.norm(last.dxdp - quotient) <= 5e-3 * np.linalg.norm(quotient)
+    assert f_with < f_without
+
+
+def test_path_derivative_with_the_factor_of_another_state(system):
+    """The path derivative at 60 kPa with only the stress-free factor held and the scaled tangent
+    of the Newton solve's last GMRES correction (here: the tangent at the state): by GMRES, no
+    factorisation, equal to the derivative of a factorisation at the state within the GMRES
+    tolerance; the factor alone (the derivative without GMRES) is far off."""
+    x = newton_solve(system, system.zero_state(), 60e3, reuse_factorization=False, rtol=1e-11).x
+    lin = make_solver("auto")
+    run = _PathStepper(system, "follower", lin, {"krylov_maxiter": KRYLOV_MAXITER}, 0.3, None, None, None)
+    run.scaled.factorize(lin, system.residual_and_tangent(system.zero_state(), 0.0)[1])
+    run.has_factor = True
+    tangent = run.scaled.scale(system.residual_and_tangent(x, 60e3)[1])
+    dxdp, inertia, _, _, n_fact = run.derivative(x, 60e3, False, tangent)
+    exact = _PathStepper(system, "follower", make_solver("auto"), {}, 0.3, None, None, None).derivative(x, 60e3, True)[0]
+    assert n_fact == 0 and inertia is None
+    assert np.linalg.norm(dxdp - exact) <= 1e-3 * np.linalg.norm(exact)
+    stale = run.derivative(x, 60e3, False)[0]  # no tangent: the factor held alone
+    assert np.linalg.norm(stale - exact) > 1e-2 * np.linalg.norm(exact)
 
 
 def test_bad_krylov_budget_is_rejected(system):
