@@ -8,11 +8,7 @@ the elements of one opening (C_dA², the laminar elements in both flow direction
 
 - :meth:`FlowKernel.scalar`: the same root find as the valve's scalar path
   (:meth:`PoppetValve._series_flow`, one monotone Newton iteration on ṁ safeguarded by
-  bisection, physics.md §3.1), without the per-call set-up: the products of constants that
-  the iteration forms on every residual (2 R_s T R, R_s T R, K/2, K²/4, 2/γ, ...) are formed
-  once, in the order the valve's code multiplies them (Python evaluates ``2.0 * rt * r * m``
-  as ``((2.0 * rt) * r) * m``), and the residual is inlined in the loop, so its ṁ are the
-  valve path's to the bit (tests/test_valve_kernel.py) at about half the cost;
+  bisection, physics.md §3.1), without the per-call set-up;
 - :meth:`FlowKernel.array`: the same iteration run on numpy arrays, every element with its
   own bracket [lo, hi], Newton step, bisection fallback and convergence test
   (|step| ≤ 1e-13 ṁ or a bracket narrower than 1e-13 of its upper end). Its ṁ agree with the
@@ -71,13 +67,6 @@ class FlowKernel:
         self.fwd = (() if channel_after else chan, (chan + (gap,)) if channel_after else (gap,))
         # reverse: chamber -> [channel] -> gap -> orifice -> [channel] -> supply
         self.rev = ((chan + (gap,)) if channel_after else (gap,), () if channel_after else chan)
-        rt, g = valve._rt, valve.gas.gamma
-        self._const = (self.cda2 * valve._k_orifice, rt, 2.0 * rt, (g - 1.0) / g, valve._pr_crit, valve._psi_crit,
-                       2.0 / g, 2.0 / g - 1.0, (g + 1.0) / g, 1.0 / g)
-        # per laminar element: (R, K, K/2, K²/4 as (0.25 K) K, 2 R_s T R as (2 R_s T) R, R_s T R)
-        prep = lambda chain: tuple((r, k, 0.5 * k, 0.25 * k * k, 2.0 * rt * r, rt * r) for r, k in chain)  # noqa: E731
-        self._fwd_c = tuple(prep(c) for c in self.fwd)
-        self._rev_c = tuple(prep(c) for c in self.rev)
 
     # ------------------------------------------------------------------ scalar
     def scalar(self, p_up: float, p_down: float) -> float:
@@ -87,101 +76,10 @@ class FlowKernel:
         if not (0.0 < p_down < math.inf):
             raise ValueError(f"`p_down_pa` = {p_down} is outside the allowed range: a finite pressure > 0 Pa")
         if p_up > p_down:
-            return self._series_scalar(p_up, p_down, *self._fwd_c)
+            return self.valve._series_flow(p_up, p_down, self.cda2, *self.fwd)
         if p_up < p_down:
-            return -self._series_scalar(p_down, p_up, *self._rev_c)
+            return -self.valve._series_flow(p_down, p_up, self.cda2, *self.rev)
         return 0.0
-
-    def _series_scalar(self, p_h: float, p_l: float, up: tuple, down: tuple) -> float:
-        """``PoppetValve._series_flow(p_h, p_l, cda2, up, down)`` statement for statement, with
-        the constant products formed once (:meth:`__init__`) and the residual inlined."""
-        ck, rt, rt2, e, pr_c, psi_c, g2, g2m1, gp1, g1 = self._const
-        dp_total = p_h - p_l
-        # orifice alone across the full difference
-        delta = dp_total / p_h
-        if 1.0 - delta <= pr_c:
-            m_orifice = math.sqrt(ck * p_h * p_h * psi_c)
-        else:
-            psi = (1.0 - delta) ** g2 * -math.expm1(e * math.log1p(-delta))
-            m_orifice = math.sqrt(ck * p_h * p_h * psi)
-        # laminar elements alone (an upper bound with slip: the slip factor at its maximum, p_l)
-        r_lam = 0.0
-        for r, k, _, _, _, _ in up + down:
-            r_lam += r / (1.0 + k / (2.0 * p_l))
-        if r_lam == 0.0:
-            return m_orifice
-        m_laminar = dp_total * (p_h + p_l) / (rt2 * r_lam)
-        lo, hi = 0.0, min(m_orifice, m_laminar)
-        # start at the incompressible series solution of Δp = a Q² + b Q in mass-flow form
-        m = 2.0 / (1.0 / m_laminar + math.sqrt(1.0 / m_laminar**2 + 4.0 / m_orifice**2))
-        hi_tried = False
-        for _ in range(_MAX_ITER):
-            # the residual r(ṁ) = ṁ_o(p_a, p_b)² − ṁ² and its derivative (None: infeasible ṁ)
-            res = None
-            drop_up, pa, dpa = 0.0, p_h, 0.0
-            for _, _, hk, qk, a, b in up:
-                pin = pa + hk
-                am = a * m
-                arg = pin * pin - am
-                if arg <= qk:
-                    break
-                pout = math.sqrt(arg)
-                drop_up += am / (pin + pout)
-                dpa = (pin * dpa - b) / pout
-                pa = p_h - drop_up
-            else:
-                drop_dn, pb, dpb = 0.0, p_l, 0.0
-                for _, _, hk, _, a, b in down:
-                    pout = pb + hk
-                    am = a * m
-                    pin = math.sqrt(pout * pout + am)
-                    drop_dn += am / (pin + pout)
-                    dpb = (pout * dpb + b) / pin
-                    pb = p_l + drop_dn
-                diff = dp_total - drop_up - drop_dn
-                if diff > 0.0:
-                    delta = diff / pa
-                    if 1.0 - delta <= pr_c:  # choked: ṁ_o = C_dA p_a sqrt(k ψ_c)
-                        f = pa * pa * psi_c
-                        df = 2.0 * pa * psi_c * dpa
-                    else:
-                        pr = 1.0 - delta
-                        one_minus = -math.expm1(e * math.log1p(-delta))  # 1 − pr^((γ−1)/γ)
-                        psi = pr ** g2 * one_minus
-                        dpsi = g2 * pr ** g2m1 - gp1 * pr ** g1
-                        f = pa * pa * psi
-                        df = (2.0 * pa * psi - pb * dpsi) * dpa + pa * dpsi * dpb
-                    res = (ck * f - m * m, ck * df - 2.0 * m)
-            if res is None:  # beyond the feasible range: ṁ too large
-                hi = m
-                m_new = 0.5 * (lo + hi)
-            else:
-                r2, dr2 = res
-                if r2 == 0.0:
-                    return m
-                if r2 > 0.0:
-                    lo = m
-                else:
-                    hi = m
-                if dr2 < 0.0:
-                    step = -r2 / dr2
-                    if abs(step) <= _REL_TOL * m:  # Newton has converged
-                        return min(max(m + step, lo), hi)
-                    m_new = m + step
-                else:
-                    m_new = 0.5 * (lo + hi)
-                if m_new >= hi and not hi_tried:
-                    # the root may sit on the bracket end (choked orifice, no upstream element)
-                    m_new, hi_tried = hi, True
-                elif not (lo < m_new < hi):
-                    m_new = 0.5 * (lo + hi)
-            if hi - lo <= _REL_TOL * hi:
-                return 0.5 * (lo + hi)
-            m = m_new
-        raise RuntimeError(
-            f"valve flow did not converge in {_MAX_ITER} iterations (p_h = {p_h} Pa, p_l = {p_l} Pa, "
-            f"bracket [{lo}, {hi}] kg/s)"
-        )
 
     # ------------------------------------------------------------------ arrays
     def array(self, p_up, p_down) -> np.ndarray:

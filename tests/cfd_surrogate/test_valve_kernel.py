@@ -42,26 +42,3 @@ def test_kernel_rejects_what_the_valve_rejects():
         k.array(np.array([2e5, np.nan]), P_ATM_PA)
     with pytest.raises(ValueError, match="`opening` = 1.5"):
         PoppetValve(4e-6, 1.8e-6).flow_kernel(1.5)
-
-
-@pytest.mark.parametrize("slip,channel_after,ri", list(itertools.product([False, True], [True, False],
-                                                                           [0.0, RI_EQ2, 1.57e12])))
-def test_scalar_kernel_is_the_valves_root_find_to_the_bit(slip, channel_after, ri):
-    """FlowKernel.scalar (constant products formed once, residual inlined) against the valve's own
-    iteration, PoppetValve._series_flow, called with the same elements: equal floats."""
-    valve = PoppetValve(4e-6, 1.8e-6, slip=slip)
-    rng = np.random.default_rng(7)
-    p = np.concatenate([np.linspace(0.3 * P_ATM_PA, 5e5, 40), rng.uniform(0.2e5, 6e5, 200),
-                        P_ATM_PA * (1 + np.logspace(-12, -3, 10))])
-    for s in (0.01, 0.2, 0.63, 1.0):
-        k = valve.flow_kernel(s, ri_pa_s_per_m3=ri, channel_after=channel_after)
-        for a in p:
-            for b in (P_ATM_PA, 2e5, float(rng.uniform(0.2e5, 6e5))):
-                a, b = float(a), float(b)
-                if a > b:
-                    ref = valve._series_flow(a, b, k.cda2, *k.fwd)
-                elif a < b:
-                    ref = -valve._series_flow(b, a, k.cda2, *k.rev)
-                else:
-                    ref = 0.0
-                assert k.scalar(a, b) == ref, (s, a, b)
