@@ -116,10 +116,15 @@ def assemble(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, n_free: i
     outs = [(np.zeros(n_free), np.zeros(nnz if with_matrix else 1)) for _ in range(CHUNKS)]
     jmin = np.full(CHUNKS, np.inf)
 
+    errors: list[BaseException] = []
+
     def run(c: int) -> None:
         a, b = bounds[c], bounds[c + 1]
-        jmin[c] = loop(x, udofs[a:b], pdofs[a:b], dN[a:b], Np[a:b], dx[a:b], mu, kappa, efree[a:b],
-                       positions[a:b], outs[c][0], outs[c][1], with_matrix)
+        try:
+            jmin[c] = loop(x, udofs[a:b], pdofs[a:b], dN[a:b], Np[a:b], dx[a:b], mu, kappa, efree[a:b],
+                           positions[a:b], outs[c][0], outs[c][1], with_matrix)
+        except BaseException as exc:  # raised again in the caller's thread, not lost with a helper
+            errors.append(exc)
 
     helpers = []
     if threads > 1:
@@ -131,6 +136,8 @@ def assemble(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, n_free: i
             run(c)
     for t in helpers:
         t.join()
+    if errors:
+        raise errors[0]
     r, data = outs[0]
     for r_c, data_c in outs[1:]:
         r += r_c

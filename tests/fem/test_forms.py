@@ -181,6 +181,27 @@ def test_compiled_assembly_is_the_same_on_one_and_two_threads(mesh):
     assert not np.all(np.isfinite(one.residual_free(bad, 1e4)))
 
 
+def test_an_error_in_the_helper_threads_chunk_reaches_the_caller(monkeypatch):
+    """fem.compiled_kernel.assemble on two threads: an exception raised by the element loop in
+    the helper thread (its chunk) is raised in the caller, not lost with the thread (which would
+    leave that chunk's forces out of the sum)."""
+    import threading
+
+    def loop(x, udofs, *args):
+        if threading.current_thread() is not threading.main_thread():
+            raise ValueError("the second chunk failed")
+        return 1.0
+
+    monkeypatch.setattr(compiled_kernel, "element_loop", lambda: loop)
+    ne, nd = 4, 34
+    args = (np.zeros(3), np.zeros((ne, 30), int), np.zeros((ne, 4), int), np.zeros((ne, 1, 10, 3)),
+            np.zeros((ne, 1, 4)), np.zeros((ne, 1)), 1.0, 1.0, np.zeros((ne, nd), int),
+            np.zeros((ne, nd, nd), np.int32), 3, 5, True)
+    assert compiled_kernel.assemble(*args, threads=1)[2] == 1.0  # one thread: no helper, no error
+    with pytest.raises(ValueError, match="the second chunk failed"):
+        compiled_kernel.assemble(*args, threads=2)
+
+
 def test_against_independent_skfem_forms(mesh):
     """Displacement formulation: batched kernels = scikit-fem's generic forms (other formulas)."""
     S = MembraneSystem(mesh, MAT, formulation="displacement", u_order=2)
