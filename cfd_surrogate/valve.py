@@ -459,6 +459,13 @@ class PoppetValve:
         """
         _check_variant(variant)
         scalar = np.ndim(dp_pa) == 0 and np.ndim(opening) == 0
+        if scalar and variant == "compressible":
+            # the scalar root find: the array one costs ~1 ms per call of set-up and per-iteration
+            # array work whatever the size (the calibration's nested root finds call this ~200 times)
+            dp, p_atm = float(dp_pa), _check_positive("p_atm_pa", p_atm_pa)
+            if not (math.isfinite(dp) and dp > 0.0):
+                raise ValueError(f"`dp_pa` = {dp} is outside the allowed range: a finite ΔP > 0 Pa")
+            return dp / (self.mass_flow_kg_s(p_atm + dp, p_atm, float(opening)) / self.gas.density_ref_kg_m3)
         s, dp = np.broadcast_arrays(np.asarray(opening, dtype=float), np.asarray(dp_pa, dtype=float))
         bad = ~(np.isfinite(dp) & (dp > 0.0))
         if np.any(bad):

@@ -311,6 +311,12 @@ def test_resistance_definitions_and_table():
     assert rv_c == approx(dp * GAS.density_ref_kg_m3 / VALVE.mass_flow_kg_s(P_ATM_PA + dp, P_ATM_PA, 0.8), rel=1e-14)
     rv_i = VALVE.resistance_pa_s_per_m3(0.8, dp, variant="incompressible")
     assert rv_i == approx(dp / VALVE.volume_flow_incompressible_m3_s(dp, 0.8), rel=1e-14)
+    # floats take the scalar root find, arrays the vectorised one: the same resistances
+    s, d = np.meshgrid([0.05, 0.3, 0.8, 1.0], [1e2, 5e3, 80e3, 3e5])
+    rv_array = VALVE.resistance_pa_s_per_m3(s, d)
+    rv_scalar = [VALVE.resistance_pa_s_per_m3(float(a), float(b)) for a, b in zip(s.ravel(), d.ravel())]
+    assert all(isinstance(r, float) for r in rv_scalar)
+    np.testing.assert_allclose(rv_scalar, rv_array.ravel(), rtol=1e-12)
     for variant in ("compressible", "incompressible"):
         vm = VALVE.table([0.1, 0.5, 1.0], [5e3, 80e3, 200e3], variant)
         assert vm.rv(0.5, 80e3) == VALVE.resistance_pa_s_per_m3(0.5, 80e3, variant=variant)
