@@ -1,12 +1,15 @@
-"""How long one TBC transient takes (coupling.system.tbc.simulate_transient via response_times).
+"""How long one TBC transient takes (coupling.system.tbc.simulate_transient via response_times),
+by quadrature (the default) and by time stepping (LSODA), and how far apart the two are.
 
 Cases at opening 0.8, P1 = 80 kPa: the paper preset (model (i), linear Rw), model (ii)
 (analytic C0 P2^-2/3, no gas), the physical default with the compressible valve A (isothermal
 gas, eq 2's Ri) with the linear-fit law and with a tabulated PCHIP curve, inflation and
-deflation; then a full default study (5 openings × 6 supplies × 2 directions).
+deflation; then a full default study (5 openings × 6 supplies × 2 directions) each way.
 
 Run:  python benchmarks/bench_transient.py [--repeat N]
-Prints the median wall time per transient, the RHS evaluations and the machine.
+Prints per case and method the median wall time per transient, the right-hand-side
+evaluations (nfev) and the steps (quadrature: panels); the largest relative difference of the
+response times T63 / t90 / t97 between the methods; the machine.
 """
 
 from __future__ import annotations
@@ -51,22 +54,32 @@ def main() -> None:
     ]
     print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} CPUs, "
           f"Python {platform.python_version()} (timings under whatever load the machine carries)")
-    print(f"{'case':44s} {'dir':8s} {'median [ms]':>12s} {'nfev':>6s} {'steps':>6s}")
+    methods = {"quadrature": lambda m: m, "LSODA": lambda m: dataclasses.replace(m, method="LSODA")}
+    print(f"{'case':44s} {'dir':8s} {'method':10s} {'median [ms]':>12s} {'nfev':>6s} {'steps':>6s} "
+          f"{'max |Δt|/t':>11s}")
     for name, lw, fl, model in cases:
         for direction in ("inflate", "deflate"):
-            times, tr = [], None
-            for _ in range(args.repeat):
-                t0 = time.perf_counter()
-                tr, _ = response_times(lw, fl, model, supply_pa=80e3, direction=direction)
-                times.append(time.perf_counter() - t0)
-            print(f"{name:44s} {direction:8s} {statistics.median(times) * 1e3:12.2f} "
-                  f"{tr.stats['nfev']:6d} {tr.stats['n_steps']:6d}")
-    t0 = time.perf_counter()
-    study = run_response_study(LinearFitLaw(), fam, phys)
-    wall = time.perf_counter() - t0
-    n = len(study.cases)
-    print(f"default study (physical, valve A, linear-fit law): {n} transients in {wall:.2f} s "
-          f"({wall / n * 1e3:.1f} ms each)")
+            got = {}
+            for method, make in methods.items():
+                times, tr, rt = [], None, None
+                for _ in range(args.repeat):
+                    t0 = time.perf_counter()
+                    tr, rt = response_times(lw, fl, make(model), supply_pa=80e3, direction=direction)
+                    times.append(time.perf_counter() - t0)
+                got[method] = (statistics.median(times), tr, rt)
+            (_, _, rq), (_, _, rl) = got["quadrature"], got["LSODA"]
+            diff = max(abs(a / b - 1.0) for a, b in ((rq.t63_s, rl.t63_s), (rq.t90_s, rl.t90_s), (rq.t97_s, rl.t97_s))
+                       if a and b)
+            for method, (med, tr, _) in got.items():
+                print(f"{name:44s} {direction:8s} {method:10s} {med * 1e3:12.2f} {tr.stats['nfev']:6d} "
+                      f"{tr.stats['n_steps']:6d} {diff if method == 'LSODA' else float('nan'):11.1e}")
+    for method, make in methods.items():
+        t0 = time.perf_counter()
+        study = run_response_study(LinearFitLaw(), fam, make(phys))
+        wall = time.perf_counter() - t0
+        n = len(study.cases)
+        print(f"default study (physical, valve A, linear-fit law), {method}: {n} transients in {wall:.2f} s "
+              f"({wall / n * 1e3:.1f} ms each)")
 
 
 if __name__ == "__main__":

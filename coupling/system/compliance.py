@@ -118,6 +118,12 @@ class MembraneLaw(abc.ABC):
         """Why the law's range ends at ``dp_max_pa`` (empty for unbounded laws)."""
         return ""
 
+    @property
+    def knots_pa(self) -> tuple[float, ...]:
+        """Loads where the law's derivatives jump (a tabulated law's knots; none for the closed
+        forms): the quadrature of a transient puts panel ends there."""
+        return ()
+
     # kernels, ΔP ≥ 0 ------------------------------------------------------------------------
     @abc.abstractmethod
     def _delta(self, dp: np.ndarray) -> np.ndarray: ...
@@ -388,6 +394,11 @@ class FemCurveLaw(MembraneLaw):
             return (f"the FEM found a limit point at {c.limit_pressure_pa / 1e3:.4g} kPa: no equilibrium "
                     "above it under pressure control")
         return f"the curve stops at {c.dp_max_pa / 1e3:.4g} kPa" + (f" ({c.stop_reason})" if c.stop_reason else "")
+
+    @property
+    def knots_pa(self) -> tuple[float, ...]:
+        """The curve's loads: C(ΔP) is piecewise quadratic between them, with slope kinks there."""
+        return tuple(float(x) for x in self.curve.dp_pa)
 
     def _eval(self, spline, dp: np.ndarray, deriv: int) -> np.ndarray:
         x_end = self.curve.dp_max_pa

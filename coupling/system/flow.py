@@ -87,6 +87,8 @@ class LinearFlow:
     label: str = ""
     kind: str = "volume"
     flow_model: str = "linear"
+    #: volume_flow_m3_s takes arrays of pressures (numpy arithmetic)
+    accepts_arrays: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         _positive("rw_pa_s_per_m3", self.rw_pa_s_per_m3)

@@ -15,7 +15,7 @@ __all__ = ["SystemModel", "gas_capacitance_m3_per_pa"]
 _CHOICES = {
     "compliance_argument": ("P2", "P1-P2"),
     "gas_capacitance": ("none", "isothermal", "adiabatic"),
-    "method": ("LSODA", "Radau", "BDF"),
+    "method": ("quadrature", "LSODA", "Radau", "BDF"),
 }
 
 
@@ -65,8 +65,13 @@ class SystemModel:
         The terminal event: inflation stops at P2 = f·P1, deflation at P2 = (1 − f)·P2(0).
     t_max_s
         Hard end of the integration; thresholds not crossed by then are "not reached".
-    rtol, atol, method
-        Solver settings in the scaled variables (module docstring).
+    method
+        ``"quadrature"`` (default): the transient as t(P2) = ∫ dP/F(P), adaptive Gauss-Legendre
+        (:mod:`coupling.system.tbc_quadrature`); ``"LSODA"``, ``"Radau"``, ``"BDF"``: time
+        stepping by scipy's ``solve_ivp`` (:mod:`coupling.system.tbc`, "Numerics").
+    rtol, atol
+        Relative tolerance of either method; ``atol``: absolute tolerance of the time stepper in
+        its scaled variables (the quadrature needs none: its integrands keep one sign).
     n_output
         Number of evenly spaced output samples (event times are added).
     """
@@ -85,7 +90,7 @@ class SystemModel:
     t_max_s: float = 10.0
     rtol: float = 1e-8
     atol: float = 1e-12
-    method: str = "LSODA"
+    method: str = "quadrature"
     n_output: int = 401
 
     def __post_init__(self) -> None:

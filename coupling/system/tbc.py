@@ -30,15 +30,21 @@ P2 = 0 exactly (the solution from 0 is not unique). Inflation therefore starts f
 :class:`Transient`. Starting at ε instead of 0 removes ≈ 3 Rw C0 ε^(1/3)/P1 from the time
 (model (ii); 0.5 % of T63 at ε = 0.01 Pa, P1 = 80 kPa).
 
-Numerics (style.md §C4). State y = [P2/P_s, m_in/m_s] with P_s = max(P1, P2(0)) and
-m_s = (p_atm + P_s)(V_fixed + Vm(P_s))/(R_s T): both O(1), so the tolerances ``rtol`` (default 1e-8) and
-``atol`` (default 1e-12) apply to scaled variables; the small ``atol`` keeps relative accuracy
-during the S-shaped start from ε. m_in = ∫ṁ dt is a quadrature state (the gas that entered),
-used to check mass conservation. scipy's ``solve_ivp`` with ``LSODA`` by default (switches to
-BDF when stiff; the valve's choking gives a kink in ṁ, not a discontinuity), dense output,
-and events at the thresholds; integration stops at the terminal ``settle`` event (99.9 % of
-the step by default) or at ``t_max_s``. A failure raises :class:`TransientError` with the
-solver's message; NaN is never returned.
+Numerics. Every piece of the right-hand side is a function of P2 alone, so the transient is
+the inverse of the quadrature t(P2) = ∫ dP/F(P) (and m_in = ∫ ṁ/F dP), which
+``method = "quadrature"`` (the default) computes by adaptive Gauss-Legendre with its dense
+output (:mod:`coupling.system.tbc_quadrature`): a threshold's crossing time is that integral
+at the threshold, to ``rtol`` (default 1e-8) relative; a flow law that stops the chamber short of
+the settle level (dP2/dt of the wrong sign or zero) is an error. ``method = "LSODA"``,
+``"Radau"`` or ``"BDF"`` integrates the same equation in time instead (style.md §C4): state
+y = [P2/P_s, m_in/m_s] with P_s = max(P1, P2(0)) and m_s = (p_atm + P_s)(V_fixed + Vm(P_s))/(R_s T),
+both O(1), so ``rtol`` and ``atol`` (default 1e-12) apply to scaled variables (the small
+``atol`` keeps relative accuracy during the S-shaped start from ε); scipy's ``solve_ivp`` with
+dense output and events at the thresholds (LSODA switches to BDF when stiff; the valve's
+choking gives a kink in ṁ, not a discontinuity). Both stop at the settle level (99.9 % of the
+step by default) or at ``t_max_s``, and agree to 1e-8 (tests/coupling/system/test_tbc_quadrature.py);
+the quadrature is 3-6× faster (benchmarks/bench_transient.py). A failure raises
+:class:`TransientError` with the solver's message; NaN is never returned.
 """
 
 from __future__ import annotations
@@ -52,6 +58,8 @@ from typing import Mapping
 import numpy as np
 
 from coupling.system.model import SystemModel, gas_capacitance_m3_per_pa  # noqa: F401 (SystemModel: the ODE's input)
+from coupling.system.tbc_quadrature import (MIN_PANELS, QuadratureError, QuadratureSolution, graded_breakpoints,
+                                            integrate_panels)
 
 log = logging.getLogger(__name__)
 
@@ -190,7 +198,7 @@ class _Rhs:
         """(Q2, ṁ) at an array of gauge chamber pressures: what :meth:`pieces` gives, at once
         for a flow law that takes arrays (the same numbers), else point by point."""
         P2 = np.asarray(P2, dtype=float)
-        if not getattr(self.flow, "accepts_arrays", False) or self.flow.kind != "mass":
+        if not getattr(self.flow, "accepts_arrays", False):
             q2, md = np.empty_like(P2), np.empty_like(P2)
             for i, p in enumerate(P2):
                 _, _, q2[i], md[i] = self.pieces(float(p))
@@ -202,8 +210,32 @@ class _Rhs:
         if self.n is not None and self.deflate and self.n != 1.0:
             t_gas = self.T * (p2 / self.p2_0_abs) ** ((self.n - 1.0) / self.n)
         rho2 = p2 / (self.rs * t_gas)
+        if self.flow.kind == "volume":
+            q2 = np.asarray(self.flow.volume_flow_m3_s(self.p_sup_abs, p2), dtype=float) * np.ones_like(p2)
+            return q2, rho2 * q2
         mdot = np.asarray(self.flow.mass_flow_kg_s(self.p_sup_abs, p2), dtype=float)
         return mdot / rho2, mdot
+
+    def rates(self, P2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(dP2/dt, ṁ) at an array of gauge chamber pressures: :meth:`dp2_dt` at once (the
+        quadrature of :mod:`coupling.system.tbc_quadrature` evaluates all its nodes together)."""
+        P2 = np.asarray(P2, dtype=float)
+        q2, mdot = self.flows(P2)
+        cap = self.dp_cap
+        if self.c_frozen is not None:
+            cm = np.full(P2.shape, self.c_frozen)
+        elif self.model.compliance_argument == "P2":
+            cm = np.asarray(self.law.compliance_m3_per_pa(np.clip(P2, -cap, cap)), dtype=float)
+        else:
+            cm = np.asarray(self.law.compliance_m3_per_pa(np.clip(self.p_sup_gauge - P2, -cap, cap)), dtype=float)
+        if self.n is None:
+            c = cm
+        else:
+            vg = self.v_fixed + np.asarray(self.law.volume_m3(np.clip(P2, -cap, cap)), dtype=float)
+            c = cm + vg / (self.n * (P2 + self.p_atm))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rate = np.where(np.isinf(c), 0.0, q2 / c)
+        return rate, mdot
 
     def dp2_dt(self, P2: float) -> tuple[float, float]:
         cm, cg, q2, mdot = self.pieces(P2)
@@ -248,18 +280,24 @@ def simulate_transient(law, flow, model: SystemModel, *, supply_pa: float, direc
     _check_start_compliance(rhs, law, model, p2_0, p_sup, direction)
     p_s, m_s = _scales(law, model, p1, p2_0)
     levels = dict(levels_pa or {})
-    names = list(levels)
-    events = _events(levels, _settle_level(model, levels, p1, p2_0, direction), p_s, direction)
+    settle = _settle_level(model, levels, p1, p2_0, direction)
     y0 = [p2_0 / p_s, 0.0]
-    sol, wall = _integrate(_rate(rhs, p1, p2_0, p_sup, p_s, m_s), y0, events, model, p1, p_s, direction)
-    t_end = float(sol.t[-1])
-    stop_reason = "settled" if sol.status == 1 else "reached t_max"
-    crossings = _crossings(sol, levels, names, p2_0, direction)
-    t_out, P2, y = _samples(sol, crossings, y0, p_s, t_end, model.n_output)
+    if model.method == "quadrature":
+        dense, t_end, stop_reason, crossings, stats = _by_quadrature(rhs, law, model, p1, p2_0, p_sup, settle,
+                                                                     levels, p_s, m_s, direction)
+    else:
+        names = list(levels)
+        events = _events(levels, settle, p_s, direction)
+        sol, wall = _integrate(_rate(rhs, p1, p2_0, p_sup, p_s, m_s), y0, events, model, p1, p_s, direction)
+        dense, t_end = sol.sol, float(sol.t[-1])
+        stop_reason = "settled" if sol.status == 1 else "reached t_max"
+        crossings = _crossings(sol, levels, names, p2_0, direction)
+        stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "nlu": int(sol.nlu), "n_steps": int(sol.t.size - 1),
+                 "wall_s": wall}
+    stats.update(p_scale_pa=p_s, m_scale_kg=m_s)
+    t_out, P2, y = _samples(dense, crossings, y0, p_s, t_end, model.n_output)
     q2, md = rhs.flows(P2)
     dcl = np.clip(P2, -law.dp_max_pa, law.dp_max_pa)
-    stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "nlu": int(sol.nlu), "n_steps": int(sol.t.size - 1),
-             "wall_s": wall, "p_scale_pa": p_s, "m_scale_kg": m_s}
     if rhs.c_frozen is not None:
         stats["c_frozen_m3_per_pa"] = rhs.c_frozen
         stats["dp_eval_pa"] = rhs.dp_eval
@@ -270,7 +308,7 @@ def simulate_transient(law, flow, model: SystemModel, *, supply_pa: float, direc
         direction=direction, supply_pa=p1, p2_initial_pa=p2_0, crossings_s=crossings,
         levels_pa={k: float(v) for k, v in levels.items()}, stop_reason=stop_reason,
         model=model.description + (f"; start P2(0) = {p2_0:g} Pa" if direction == "inflate" else ""),
-        membrane=law.description, flow=flow.description, t_end_s=t_end, stats=stats, _sol=sol.sol,
+        membrane=law.description, flow=flow.description, t_end_s=t_end, stats=stats, _sol=dense,
     )
 
 
@@ -392,6 +430,63 @@ def _integrate(fun, y0, events, model: SystemModel, p1: float, p_s: float, direc
     return sol, wall
 
 
+def _by_quadrature(rhs: _Rhs, law, model: SystemModel, p1: float, p2_0: float, p_sup: float, settle: float,
+                   levels: Mapping[str, float], p_s: float, m_s: float, direction: str):
+    """The transient as the quadrature t(P2) = ∫ dP/F, m_in = ∫ ṁ/F dP from P2(0) to the settle
+    level (:mod:`coupling.system.tbc_quadrature`); returns (dense output, t_end, stop reason,
+    crossings, stats) as the time-stepping branch does."""
+    t0 = time.perf_counter()
+    a, span = p2_0, settle - p2_0
+
+    def integrands(s: np.ndarray) -> np.ndarray:
+        P2 = a + span * s
+        try:
+            rate, mdot = rhs.rates(P2)
+        except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
+            raise TransientError(f"{direction} at P1 = {p1 / 1e3:g} kPa: {exc}") from exc
+        bad = ~(np.isfinite(rate) & np.isfinite(mdot) & (rate * span > 0))
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise TransientError(
+                f"{direction} at P1 = {p1 / 1e3:g} kPa: dP2/dt = {rate[i]:.6g} Pa/s at P2 = {P2[i]:.6g} Pa, so the "
+                f"chamber cannot get from {p2_0:.6g} Pa to {settle:.6g} Pa (a flow law that is not monotone in the "
+                "pressure difference, or an infinite compliance?)")
+        return np.stack([span / rate, span * mdot / rate])
+
+    def to_s(pressures) -> list[float]:
+        return [(float(x) - a) / span for x in pressures]
+
+    knots = np.asarray(getattr(law, "knots_pa", ()), dtype=float)
+    kinks = list(knots) + ([p_sup - k for k in knots] if model.compliance_argument != "P2" else [])
+    inner = [x for x in to_s(kinks) + to_s(levels.values()) if 0.0 < x < 1.0]
+    # the integrand is singular at P2 = p_sup (no flow) and, for a compliance infinite at ΔP = 0
+    # (C0·ΔP^(-2/3)), where the compliance's argument vanishes; elsewhere 1/F is smooth
+    singular = [p_sup]
+    c_zero = p_sup if model.compliance_argument != "P2" else 0.0
+    if rhs.c_frozen is None and not math.isfinite(float(law.compliance_m3_per_pa(0.0))):
+        singular.append(c_zero)
+    breakpoints = np.unique(np.concatenate([graded_breakpoints(to_s(singular)),
+                                            np.linspace(0.0, 1.0, MIN_PANELS + 1), inner]))
+    try:
+        panels = integrate_panels(integrands, breakpoints, rtol=model.rtol)
+    except QuadratureError as exc:
+        raise TransientError(f"{direction} at P1 = {p1 / 1e3:g} kPa: {exc}") from exc
+    dense = QuadratureSolution(panels, a, settle, p_s, m_s)
+    t_settle = dense.t_total
+    settled = t_settle <= model.t_max_s
+    t_end = t_settle if settled else float(model.t_max_s)
+    crossings: dict[str, float | None] = {}
+    for name, lv in levels.items():
+        lv = float(lv)
+        already = (p2_0 >= lv) if direction == "inflate" else (p2_0 <= lv)
+        inside = (lv - a) / span
+        t = 0.0 if already else (float(dense.t_at_s(inside)[0]) if 0.0 < inside <= 1.0 else None)
+        crossings[name] = t if t is None or t <= t_end else None
+    stats = {"nfev": int(panels.evaluations), "njev": 0, "nlu": 0, "n_steps": int(panels.lo.size),
+             "rounds": int(panels.rounds), "wall_s": time.perf_counter() - t0}
+    return dense, t_end, ("settled" if settled else "reached t_max"), crossings, stats
+
+
 def _crossings(sol, levels: Mapping[str, float], names, p2_0: float, direction: str) -> dict[str, float | None]:
     """First crossing time of each level from the solver's events (0 if the start is already
     past it, ``None`` if not reached)."""
@@ -404,11 +499,12 @@ def _crossings(sol, levels: Mapping[str, float], names, p2_0: float, direction: 
     return crossings
 
 
-def _samples(sol, crossings, y0, p_s: float, t_end: float, n_output: int):
-    """The output times (an even grid plus the crossing times), P2 there and the scaled state."""
+def _samples(dense, crossings, y0, p_s: float, t_end: float, n_output: int):
+    """The output times (an even grid plus the crossing times), P2 there (from the dense output
+    ``dense(t) -> scaled state``) and the scaled state."""
     grid = np.linspace(0.0, t_end, n_output)
     extra = [v for v in crossings.values() if v is not None]
     t_out = np.unique(np.concatenate([grid, np.asarray(extra, dtype=float)]))
-    y = sol.sol(t_out)
+    y = dense(t_out)
     y[:, 0] = y0  # the dense output reproduces y0 to round-off; make it exact
     return t_out, y[0] * p_s, y

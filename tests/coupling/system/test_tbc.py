@@ -34,22 +34,28 @@ X63, X97 = 1 - math.exp(-1), 1 - math.exp(-3.5)
 NO_GAS = replace(PAPER_MODEL, frozen_compliance=False)  # model (ii): C0 P2^-2/3, linear, no gas
 
 
-def test_constant_rc_is_the_exponential():
+#: both ways of computing a transient against the closed forms: the quadrature t(P2) = ∫ dP/F
+#: (the default) to its tolerance, and the time stepper (LSODA) to its own
+METHODS = pytest.mark.parametrize("method, rel", [("quadrature", 1e-9), ("LSODA", 1e-6)])
+
+
+@METHODS
+def test_constant_rc_is_the_exponential(method, rel):
     law = LinearFitLaw()
     c = law.compliance_m3_per_pa(1.0)
-    model = replace(PAPER_MODEL, frozen_compliance=False, start_pressure_pa=0.0)
+    model = replace(PAPER_MODEL, frozen_compliance=False, start_pressure_pa=0.0, method=method)
     rc = RW * c
     levels = {"a": 0.3 * P1, "T63": X63 * P1, "t97": X97 * P1}
     tr = simulate_transient(law, LinearFlow(RW), model, supply_pa=P1, levels_pa=levels)
     exact = P1 * (1 - np.exp(-tr.t_s / rc))
-    np.testing.assert_allclose(tr.p2_gauge_pa[1:], exact[1:], rtol=1e-6)
+    np.testing.assert_allclose(tr.p2_gauge_pa[1:], exact[1:], rtol=rel)
     for k, x in (("a", 0.3), ("T63", X63), ("t97", X97)):
-        assert tr.crossings_s[k] == pytest.approx(-rc * math.log(1 - x), rel=1e-6)
+        assert tr.crossings_s[k] == pytest.approx(-rc * math.log(1 - x), rel=rel)
     # deflation: P2(0) e^(-t/RC)
     tr = simulate_transient(law, LinearFlow(RW), model, supply_pa=P1, direction="deflate",
                             levels_pa={"T63": math.exp(-1) * P1})
-    np.testing.assert_allclose(tr.p2_gauge_pa, P1 * np.exp(-tr.t_s / rc), rtol=1e-6)
-    assert tr.crossings_s["T63"] == pytest.approx(rc, rel=1e-6)
+    np.testing.assert_allclose(tr.p2_gauge_pa, P1 * np.exp(-tr.t_s / rc), rtol=rel)
+    assert tr.crossings_s["T63"] == pytest.approx(rc, rel=rel)
 
 
 def _model_ii_time(x, eps, p1=P1, rwc0=0.6):
@@ -67,36 +73,39 @@ def _model_ii_time(x, eps, p1=P1, rwc0=0.6):
     return 3 * rwc0 * (F(x ** (1 / 3)) - F(eps ** (1 / 3)))
 
 
-def test_model_ii_closed_form():
+@METHODS
+def test_model_ii_closed_form(method, rel):
     # the constants, derived here from the closed form with eps -> 0 (a check of the
     # derivation): T63 = 3.2609·RwC0·P1^(-2/3), t97 = 6.0344·RwC0·P1^(-2/3)
     scale = 0.6 * P1 ** (-2 / 3)
     assert _model_ii_time(X63 * P1, 0.0) / scale == pytest.approx(3.2609, abs=1e-4)
     assert _model_ii_time(X97 * P1, 0.0) / scale == pytest.approx(6.0344, abs=1e-4)
     eps = NO_GAS.start_pressure_pa
-    tr = simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1,
+    tr = simulate_transient(LAW, LinearFlow(RW), replace(NO_GAS, method=method), supply_pa=P1,
                             levels_pa={"T63": X63 * P1, "t97": X97 * P1, "x": 0.1 * P1})
     assert tr.p2_initial_pa == eps == 0.01 and "P2(0) = 0.01 Pa" in tr.model
     for k, x in (("T63", X63), ("t97", X97), ("x", 0.1)):
-        assert tr.crossings_s[k] == pytest.approx(_model_ii_time(x * P1, eps), rel=1e-6), k
-    # the whole curve: t(P2) along the samples
+        assert tr.crossings_s[k] == pytest.approx(_model_ii_time(x * P1, eps), rel=rel), k
+    # the whole curve: t(P2) along the samples (t is flat in P2 near the supply: compared where
+    # a relative error of P2 does not amplify much)
     sel = (tr.p2_gauge_pa > 1.0) & (tr.p2_gauge_pa < 0.999 * P1)
     t_ref = np.array([_model_ii_time(p, eps) for p in tr.p2_gauge_pa[sel]])
-    np.testing.assert_allclose(tr.t_s[sel], t_ref, rtol=1e-5)
+    np.testing.assert_allclose(tr.t_s[sel], t_ref, rtol=10 * rel)
 
 
-def test_p1_minus_p2_reading_closed_form():
+@METHODS
+def test_p1_minus_p2_reading_closed_form(method, rel):
     # C0 (P1 − P2)^(-2/3) dP2/dt = (P1 − P2)/Rw  =>  t(x) = 1.5 RwC0 (x^(-2/3) − x0^(-2/3)), x = P1 − P2
-    model = replace(PAPER_MODEL, frozen_compliance=False, compliance_argument="P1-P2")
+    model = replace(PAPER_MODEL, frozen_compliance=False, compliance_argument="P1-P2", method=method)
     tr = simulate_transient(LAW, LinearFlow(RW), model, supply_pa=P1,
                             levels_pa={"T63": X63 * P1, "t97": X97 * P1})
     x0 = P1 - tr.p2_initial_pa
     t_of = lambda x: 1.5 * 0.6 * (x ** (-2 / 3) - x0 ** (-2 / 3))  # noqa: E731
-    assert tr.crossings_s["T63"] == pytest.approx(t_of((1 - X63) * P1), rel=1e-6)
-    assert tr.crossings_s["t97"] == pytest.approx(t_of((1 - X97) * P1), rel=1e-6)
+    assert tr.crossings_s["T63"] == pytest.approx(t_of((1 - X63) * P1), rel=rel)
+    assert tr.crossings_s["t97"] == pytest.approx(t_of((1 - X97) * P1), rel=rel)
     sel = tr.t_s > 0
     x = P1 - tr.p2_gauge_pa[sel]
-    np.testing.assert_allclose(tr.t_s[sel], t_of(x), rtol=1e-5)
+    np.testing.assert_allclose(tr.t_s[sel], t_of(x), rtol=10 * rel)
     # physics.md §6 (ii-b): 0.4594 / 4.514 ms
     assert tr.crossings_s["T63"] == pytest.approx(0.4594e-3, rel=5e-3)
     assert tr.crossings_s["t97"] == pytest.approx(4.514e-3, rel=5e-3)
@@ -199,9 +208,13 @@ class RunawayFlow:
         return 1e-12 * ((p_to - 101325.0) / 1e3) ** 2
 
 
-def test_runaway_raises_instead_of_returning_nonsense():
-    with pytest.raises(TransientError, match="left the band"):
-        simulate_transient(LinearFitLaw(), RunawayFlow(), replace(PAPER_MODEL, frozen_compliance=False),
+@pytest.mark.parametrize("method, message", [("quadrature", "cannot get from 80000 Pa to 80 Pa"),
+                                             ("LSODA", "left the band")])
+def test_runaway_raises_instead_of_returning_nonsense(method, message):
+    # a flow that speeds up as the chamber empties: the quadrature sees dP2/dt of the wrong
+    # sign (the chamber would fill while venting), the time stepper P2 leaving the band
+    with pytest.raises(TransientError, match=message):
+        simulate_transient(LinearFitLaw(), RunawayFlow(), replace(PAPER_MODEL, frozen_compliance=False, method=method),
                            supply_pa=P1, direction="deflate")
 
 
@@ -215,7 +228,7 @@ def test_solver_failure_raises_with_solver_message(monkeypatch):
 
     monkeypatch.setattr(scipy.integrate, "solve_ivp", lambda *a, **k: Failed())
     with pytest.raises(TransientError, match="Required step size") as info:
-        simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1)
+        simulate_transient(LAW, LinearFlow(RW), replace(NO_GAS, method="LSODA"), supply_pa=P1)
     assert info.value.t_s is not None  # what was computed is kept
 
 
