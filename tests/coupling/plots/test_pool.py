@@ -73,6 +73,48 @@ def test_jobs_the_worker_has_not_started_are_drawn_by_the_caller():
     assert paths["j3"] == os.getpid()  # drawn here while the worker slept
 
 
+def test_only_the_job_in_progress_is_out_of_the_callers_reach():
+    # ProcessPoolExecutor alone queues two more jobs into the worker, where they cannot be
+    # cancelled: the caller waited while the worker drew them. Handed over one at a time, every
+    # job the worker has not begun is the caller's to draw.
+    with FigurePool() as pool:
+        pool.submit(named_figure, "up", os.getpid)
+        time.sleep(0.2)  # handed to the worker (else the caller would draw it in wait())
+        pool.wait()  # the worker is up
+        pool.submit(time.sleep, 2)
+        time.sleep(0.5)  # the worker is sleeping now
+        for k in range(3):
+            pool.submit(named_figure, f"j{k}", os.getpid)
+        time.sleep(0.5)  # the caller computes on; the worker still sleeps
+        paths = pool.wait()
+    assert [paths[f"j{k}"] for k in range(3)] == [os.getpid()] * 3
+    assert paths["up"] != os.getpid()
+
+
+@pytest.mark.parametrize("threads, method", [(0, "fork"), (1, "spawn")])
+def test_worker_is_a_fork_of_a_single_threaded_process(tmp_path, threads, method):
+    # a fork starts with the caller's imports (numpy, pneumact): only matplotlib is left to
+    # import; with another thread running, a lock it holds would stay locked in the fork
+    import subprocess
+    import sys
+    code = ("import os, threading, time\n"
+            "from coupling.plots.pool import FigurePool, named_figure\n"
+            "if __name__ == '__main__':\n"
+            f"    for _ in range({threads}):\n"
+            "        threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\n"
+            "    with FigurePool() as pool:\n"
+            "        pool.submit(named_figure, 'pid', os.getpid)\n"
+            "        time.sleep(0.2)\n"
+            "        print(pool.start_method, pool.wait()['pid'] != os.getpid(), flush=True)\n")
+    script = tmp_path / "run.py"
+    script.write_text(code)
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120,
+                         cwd=Path(__file__).resolve().parents[3])
+    assert out.returncode == 0, out.stderr
+    expected = method if sys.platform.startswith("linux") else "spawn"
+    assert out.stdout.split() == [expected, "True"]
+
+
 def test_a_dead_worker_leaves_its_figures_to_the_caller():
     with FigurePool() as pool:
         pool.submit(dict)
@@ -134,4 +176,4 @@ def test_an_idle_worker_is_ended_at_once():
     processes = list(pool._executor._processes.values())
     pool.close()  # the job is in progress: awaited, then the worker exits normally
     assert all(p.exitcode == 0 for p in processes)
-    assert pool._jobs[0][0].done() and pool._jobs[0][0].exception() is None
+    assert pool._jobs[0].future.done() and pool._jobs[0].future.exception() is None
