@@ -18,6 +18,7 @@ mesh-convergence study in :mod:`coupling.mesh_convergence`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import math
 import os
@@ -370,6 +371,13 @@ def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -
 
 def versions() -> dict:
     """Versions of pneumact, its solvers and libraries, Python and the platform (provenance)."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _versions() -> tuple:
+    # looked up once per process: run.json is rewritten after every stage, and each lookup of
+    # the installed distributions' metadata took about 10 ms
     def v(dist: str) -> str:
         try:
             return metadata.version(dist)
@@ -379,7 +387,7 @@ def versions() -> dict:
     out = {d: v(d) for d in ("pneumact", "scikit-fem", "gmsh", "numpy", "scipy", "meshio", "pyvista")}
     out["python"] = sys.version.split()[0]
     out["platform"] = platform.platform()
-    return out
+    return tuple(out.items())
 
 
 # ---------------------------------------------------------------------------------------------
