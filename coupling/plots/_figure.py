@@ -5,6 +5,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+
 from coupling.files._atomic import atomic_open
 
 DPI = 150
@@ -54,6 +56,35 @@ def _plain_log_labels(fig) -> None:
                     plain = PlainLogFormatter.__new__(PlainLogFormatter)
                     plain.__dict__.update(f.__dict__)  # its settings (base, which minor ticks get labels)
                     put(plain)
+
+
+def _one_two_five_minor_ticks(fig) -> None:
+    """Log axes spanning more than a decade get their minor ticks at 2 and 5 of each decade
+    (the 1-2-5 series) where matplotlib's default would put them at 2, 3, …, 9: the same rule
+    decides whether a decade gets minor ticks at all (none over many decades), and those of 2
+    and 5 are kept. (Over a decade or less matplotlib labels minor ticks, the only labels there
+    may be: that axis keeps them all.) Each tick is an object of its own with two marks, a grid
+    line and two labels, created anew for every figure: the 8 per decade were ≈ 0.3 s CPU of a
+    cached run's figures (benchmarks/bench_run.py), and a log grid at 2 and 5 reads as well as
+    one with eight lines per decade."""
+    from matplotlib.ticker import LogLocator
+
+    class OneTwoFive(LogLocator):
+        def tick_values(self, vmin, vmax):
+            ticks = super().tick_values(vmin, vmax)
+            lo, hi = sorted((vmin, vmax))
+            if not (lo > 0 and np.log10(hi / lo) > 1.0):
+                return ticks
+            with np.errstate(divide="ignore", invalid="ignore"):
+                mantissa = ticks / 10.0 ** np.floor(np.log10(ticks) + 1e-9)
+            keep = (np.abs(mantissa - 2.0) < 1e-6) | (np.abs(mantissa - 5.0) < 1e-6)
+            return ticks[keep]
+
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            loc = axis.get_minor_locator()
+            if type(loc) is LogLocator and loc._subs == "auto" and loc._base == 10.0:  # matplotlib's default
+                axis.set_minor_locator(OneTwoFive(base=10.0, subs="auto", numticks=loc.numticks))
 
 
 #: room [in] beside an axes box for its tick labels and axis label (left, bottom) and for the
@@ -133,6 +164,7 @@ def save(fig, path, *, dpi: int = DPI, axes_in: tuple[float, float] | None = Non
     if not tight:
         fixed_layout(fig, axes_in, gap_in=gap_in, dpi=dpi)
     _plain_log_labels(fig)
+    _one_two_five_minor_ticks(fig)
     with atomic_open(path, "wb") as fh:
         fmt = path.suffix.lstrip(".") or "png"
         fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight" if tight else None,
