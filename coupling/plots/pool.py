@@ -45,18 +45,25 @@ __all__ = ["FigurePool", "named_figure", "worth_a_worker"]
 
 
 def worth_a_worker() -> bool:
-    """Whether a figure worker can run beside this process: two or more usable cores, and a
-    1-minute load average below n − 0.5, i.e. about a core free (a run that just ended still
-    counts in it for a minute). On a busy machine the worker does not pay: with the load
-    average at 2.8 on 2 cores, a cached run of the default design took 8.7-10.7 s wall
-    (8.8 s CPU in all) with it and 8.4-8.6 s wall (7.4 s CPU) without, back to back
-    (the worker's start-up, 0.7 s CPU, and the contention for the cores)."""
+    """Whether a figure worker can run beside this process: two or more usable cores, and
+    either a worker that is a fork of this process (:func:`_can_fork`) or a 1-minute load
+    average below n − 0.5, i.e. about a core free (a run that just ended still counts in it for
+    a minute). A spawned worker does not pay on a busy machine: with the load average at 2.8 on
+    2 cores, a cached run of the default design took 8.7-10.7 s wall (8.8 s CPU in all) with it
+    and 8.4-8.6 s wall (7.4 s CPU) without, back to back (the worker's start-up, 0.7 s CPU, and
+    the contention for the cores). A forked one starts with the run's imports and does pay: with
+    busy loops on 0 / 1 / 2 of the 2 cores, 2.65 / 3.69 / 4.99 s with it against 3.84 / 3.90 /
+    6.12 s without (medians of 3, alternated; ``python benchmarks/bench_worker_load.py``)."""
     n = usable_cores()
+    if n < 2:
+        return False
+    if _can_fork():
+        return True
     try:
         load = os.getloadavg()[0]
     except OSError:  # pragma: no cover - no load average on this platform
         load = 0.0
-    return n >= 2 and load < n - 0.5
+    return load < n - 0.5
 
 
 def _can_fork() -> bool:

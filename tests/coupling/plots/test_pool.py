@@ -177,3 +177,17 @@ def test_an_idle_worker_is_ended_at_once():
     pool.close()  # the job is in progress: awaited, then the worker exits normally
     assert all(p.exitcode == 0 for p in processes)
     assert pool._jobs[0].future.done() and pool._jobs[0].future.exception() is None
+
+
+def test_a_forked_worker_is_used_whatever_the_load(monkeypatch):
+    import coupling.plots.pool as pool
+    monkeypatch.setattr(pool, "usable_cores", lambda: 2)
+    monkeypatch.setattr(pool.os, "getloadavg", lambda: (3.0, 3.0, 3.0))
+    monkeypatch.setattr(pool, "_can_fork", lambda: True)
+    assert pool.worth_a_worker()  # a fork pays even then (benchmarks/bench_worker_load.py)
+    monkeypatch.setattr(pool, "_can_fork", lambda: False)
+    assert not pool.worth_a_worker()  # a spawned one does not
+    monkeypatch.setattr(pool.os, "getloadavg", lambda: (0.4, 0.4, 0.4))
+    assert pool.worth_a_worker()
+    monkeypatch.setattr(pool, "usable_cores", lambda: 1)
+    assert not pool.worth_a_worker()
