@@ -113,6 +113,8 @@ class IncompressibleValveFlow:
     rho_kg_m3: float | None = None
     kind: str = "volume"
     flow_model: str = "incompressible"
+    #: volume_flow_m3_s takes arrays of pressures (the closed form is vectorised)
+    accepts_arrays: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         _opening(self.opening)
@@ -127,9 +129,11 @@ class IncompressibleValveFlow:
         return (f"incompressible valve {cal} (eq 1-3, ρ = {rho:.4g} kg/m³), s = {self.opening:g}, "
                 f"Ri = {self.ri_pa_s_per_m3:.4g} Pa·s/m³")
 
-    def volume_flow_m3_s(self, p_from_pa: float, p_to_pa: float) -> float:
+    def volume_flow_m3_s(self, p_from_pa, p_to_pa):
+        """Q [m³/s]; a float for floats, else an array of the broadcast shape."""
+        dp = np.asarray(p_from_pa, dtype=float) - np.asarray(p_to_pa, dtype=float)
         return self.valve.volume_flow_incompressible_m3_s(
-            float(p_from_pa - p_to_pa), self.opening, ri_pa_s_per_m3=self.ri_pa_s_per_m3,
+            float(dp) if dp.ndim == 0 else dp, self.opening, ri_pa_s_per_m3=self.ri_pa_s_per_m3,
             rho_kg_m3=self.rho_kg_m3,
         )
 
@@ -194,6 +198,9 @@ class ValveMapFlow:
     ri_pa_s_per_m3: float = 0.0
     kind: str = "volume"
     flow_model: str = "valve map"
+    #: volume_flow_m3_s takes arrays of pressures (the root find vectorised: scipy's elementwise
+    #: Chandrupatla bracketing, the scalar path's Brent one pressure at a time)
+    accepts_arrays: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         _opening(self.opening)
@@ -214,7 +221,11 @@ class ValveMapFlow:
                              f"[{m.dp_pa[0] / 1e3:g}, {m.dp_pa[-1] / 1e3:g}] kPa (the table is not extrapolated)")
         return float(m.rv(self.opening, max(dpv, m.dp_pa[0])))
 
-    def volume_flow_m3_s(self, p_from_pa: float, p_to_pa: float) -> float:
+    def volume_flow_m3_s(self, p_from_pa, p_to_pa):
+        """Q [m³/s]; a float for floats, else an array of the broadcast shape."""
+        if np.ndim(p_from_pa) or np.ndim(p_to_pa):
+            return self._volume_flow_array(*np.broadcast_arrays(np.asarray(p_from_pa, dtype=float),
+                                                                np.asarray(p_to_pa, dtype=float)))
         from scipy.optimize import brentq
         dp = float(p_from_pa - p_to_pa)
         if dp == 0.0:
@@ -227,6 +238,38 @@ class ValveMapFlow:
             g = lambda x: x * (1.0 + ri / self._rv(x)) - a  # noqa: E731
             dpv = brentq(g, 0.0, a, xtol=1e-12 * a, rtol=1e-13)
         return math.copysign(dpv / self._rv(dpv), dp)
+
+    def _rv_array(self, dpv: np.ndarray) -> np.ndarray:
+        m = self.valve_map
+        if dpv.size and float(np.max(dpv)) > m.dp_pa[-1] * (1 + 1e-9):
+            self._rv(float(np.max(dpv)))  # the scalar path's error message
+        return np.asarray(m.rv(self.opening, np.maximum(dpv, m.dp_pa[0])), dtype=float)
+
+    def _volume_flow_array(self, p_from: np.ndarray, p_to: np.ndarray) -> np.ndarray:
+        """:meth:`volume_flow_m3_s` on arrays: the same root g(ΔPv) = ΔPv (1 + Ri/Rv) − |ΔP| on
+        [0, |ΔP|], for all pressures at once (``scipy.optimize.elementwise.find_root``)."""
+        dp = p_from - p_to
+        a = np.abs(dp)
+        out = np.zeros(dp.shape)
+        live = a > 0.0
+        if not np.any(live):
+            return out
+        a_live = a[live]
+        ri = self.ri_pa_s_per_m3
+        if ri == 0.0:
+            dpv = a_live
+        else:
+            from scipy.optimize import elementwise
+            res = elementwise.find_root(lambda x, target: x * (1.0 + ri / self._rv_array(x)) - target,
+                                        (np.zeros_like(a_live), a_live), args=(a_live,),
+                                        tolerances={"xrtol": 1e-13, "xatol": 0.0})
+            if not np.all(res.success):
+                i = int(np.flatnonzero(~res.success)[0])
+                raise RuntimeError(f"valve map flow: the root find failed at ΔP = {a_live[i]:.6g} Pa "
+                                   f"(status {int(res.status[i])})")
+            dpv = res.x
+        out[live] = np.copysign(dpv / self._rv_array(dpv), dp[live])
+        return out
 
 
 def linear_flow_from_valve(valve: "PoppetValve", opening: float, *, ri_pa_s_per_m3: float,

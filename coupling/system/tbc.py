@@ -102,7 +102,9 @@ class Transient:
     model, membrane, flow
         Descriptions of the system model, the membrane law and the flow law.
     stats
-        Solver statistics: ``nfev``, ``njev``, ``nlu``, ``n_steps``, ``wall_s``.
+        Solver statistics: ``nfev``, ``njev``, ``nlu``, ``n_steps``, ``wall_s`` (quadrature:
+        ``nfev`` the points where F was evaluated, ``n_steps`` the panels, ``rounds`` the
+        adaptive rounds; ``njev`` = ``nlu`` = 0).
     """
 
     t_s: np.ndarray

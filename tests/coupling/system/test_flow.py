@@ -55,6 +55,27 @@ def test_valve_map_quadratic_valve_solves_the_series():
         ValveMapFlow(vm, 0.1, RI)
 
 
+def test_valve_map_on_arrays_is_the_scalar_root_find():
+    # the quadrature of a transient asks for the flow at all its nodes at once: the vectorised
+    # root find gives what Brent gives one pressure at a time, venting and zero flow included
+    k = 1e11
+    f = ValveMapFlow(_map(lambda p: k * math.sqrt(p)), 0.8, 1e13)
+    p_to = PA + np.array([-40e3, -5e3, -0.5e3, 0.0, 1e3, 20e3, 79e3, 80e3])
+    got = f.volume_flow_m3_s(PA + 80e3, p_to)
+    assert got.shape == p_to.shape and got[-1] == 0.0
+    np.testing.assert_allclose(got, [f.volume_flow_m3_s(PA + 80e3, float(x)) for x in p_to], rtol=1e-12, atol=0)
+    with pytest.raises(ValueError, match="outside the valve table"):
+        f.volume_flow_m3_s(PA + 500e3, p_to)
+
+
+def test_incompressible_valve_on_arrays():
+    valve = calibrate_valve("A", variant="incompressible", ri_pa_s_per_m3=RI)
+    inc = IncompressibleValveFlow(valve, 0.8, RI)
+    p_to = PA + np.array([-30e3, 0.0, 5e3, 79e3])
+    np.testing.assert_allclose(inc.volume_flow_m3_s(PA + 80e3, p_to),
+                               [inc.volume_flow_m3_s(PA + 80e3, float(x)) for x in p_to], rtol=1e-15, atol=0)
+
+
 def test_adapters_call_the_valve():
     valve = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=RI)
     c = CompressibleValveFlow(valve, 0.8, RI)

@@ -110,10 +110,24 @@ def valve_family():
                                  ri_pa_s_per_m3=RI)
 
 
+@pytest.fixture(scope="module")
+def flows(valve_family):
+    """The flow laws a design can use, at opening 0.6: the compressible valve (a mass flow with
+    choking), the incompressible valve and a tabulated valve map (volume flows, each solved by a
+    scalar root find per pressure; the map holds Rv below its first ΔP: a slope kink)."""
+    from cfd_surrogate.calibration import calibrate_valve
+    inc = calibrate_valve("A", variant="incompressible", ri_pa_s_per_m3=RI)
+    vmap = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=RI).table()
+    return {"compressible": valve_family(0.6),
+            "incompressible": FlowFamily.from_valve(inc, "incompressible", ri_pa_s_per_m3=RI)(0.6),
+            "valve map": FlowFamily.from_valve_map(vmap, "valve map", ri_pa_s_per_m3=RI)(0.6)}
+
+
 @pytest.mark.parametrize("direction", ["inflate", "deflate"])
-@pytest.mark.parametrize("gas", ["isothermal", "adiabatic"])
-def test_quadrature_matches_lsoda(valve_family, direction, gas):
-    law, flow = _curve_law(), valve_family(0.6)
+@pytest.mark.parametrize("gas, flow_name", [("isothermal", "compressible"), ("adiabatic", "compressible"),
+                                            ("isothermal", "incompressible"), ("isothermal", "valve map")])
+def test_quadrature_matches_lsoda(flows, direction, gas, flow_name):
+    law, flow = _curve_law(), flows[flow_name]
     model = replace(PHYSICAL, gas_capacitance=gas)
     levels = {"a": 0.3 * 60e3, "b": 0.632 * 60e3, "c": 0.9 * 60e3} if direction == "inflate" else \
         {"a": 0.7 * 60e3, "b": 0.368 * 60e3, "c": 0.1 * 60e3}
