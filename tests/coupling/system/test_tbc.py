@@ -286,3 +286,25 @@ def test_sampled_flows_equal_the_right_hand_side_pieces(gas, direction):
     ref = np.array([rhs.pieces(float(p))[2:] for p in tr.p2_gauge_pa])
     np.testing.assert_allclose(tr.volume_flow_m3_s, ref[:, 0], rtol=1e-14, atol=0)
     np.testing.assert_allclose(tr.mass_flow_kg_s, ref[:, 1], rtol=1e-14, atol=0)
+
+
+@pytest.mark.parametrize("variant", ["physical", "adiabatic-deflate", "no-gas", "frozen", "P1-P2"])
+def test_vectorised_rate_is_the_scalar_right_hand_side(variant):
+    # the quadrature evaluates dP2/dt with _Rhs.rates on arrays, the time stepper with the
+    # scalar _Rhs.dp2_dt: two codings of one right-hand side, which must give the same numbers
+    from coupling.system.tbc import _Rhs
+    law = _stiffening_curve_law()
+    model, direction = {
+        "physical": (PHYSICAL_MODEL, "inflate"),
+        "adiabatic-deflate": (replace(PHYSICAL_MODEL, gas_capacitance="adiabatic"), "deflate"),
+        "no-gas": (replace(PAPER_MODEL, frozen_compliance=False), "inflate"),
+        "frozen": (PAPER_MODEL, "inflate"),
+        "P1-P2": (replace(PAPER_MODEL, frozen_compliance=False, compliance_argument="P1-P2"), "inflate"),
+    }[variant]
+    p_sup, p2_0 = (P1, 0.01) if direction == "inflate" else (0.0, P1)
+    rhs = _Rhs(law, LinearFlow(RW), model, p_sup, p2_0, direction)
+    p2 = np.linspace(0.02, 0.98, 25) * P1
+    rate, mdot = rhs.rates(p2)
+    scalar = np.array([rhs.dp2_dt(float(p)) for p in p2])
+    np.testing.assert_allclose(rate, scalar[:, 0], rtol=1e-13, atol=0)
+    np.testing.assert_allclose(mdot, scalar[:, 1], rtol=1e-13, atol=0)
