@@ -169,7 +169,10 @@ def test_an_idle_worker_is_ended_at_once():
     assert set(pool.wait()) == {"a"}
     processes = list(pool._executor._processes.values())
     pool.close()
-    assert processes and all(p.exitcode == -signal.SIGKILL for p in processes)
+    # the OS's word: the executor's own thread may reap the killed worker before close() joins
+    # it, and then its Process object never learns the exit status (seen once in CI)
+    assert processes and not any(owner_alive(p.pid) for p in processes)
+    assert all(p.exitcode in (None, -signal.SIGKILL) for p in processes)
 
     pool = FigurePool()
     pool.submit(time.sleep, 1.0)
