@@ -90,8 +90,9 @@ def run_level(level: int, geom, mat, args) -> dict:
     steps = [q for q in sr.points if not q.interpolated]
     last, before = steps[-1], steps[-2]
     v0 = system.swept_volume_quarter(last.state)
-    vp = follow_volume(system, last.state, last.dp_pa, args.dv_rel * v0, x_prev=before.state,
-                       dp_prev_pa=before.dp_pa, max_steps=120)
+    vp = follow_volume(
+        system, last.state, last.dp_pa, args.dv_rel * v0, x_prev=before.state, dp_prev_pa=before.dp_pa, max_steps=120
+    )
     jm = system.jacobian_measures(vp.points[-1].x)["min_det_F"]
     where = _worst_element(system, vp.points[-1].x)
     top = pressure_maximum(vp.volume_m3, vp.dp_pa, vp.dp_dv)
@@ -99,8 +100,11 @@ def run_level(level: int, geom, mat, args) -> dict:
     # pressure-controlled end, then the volume path (for the extrapolation when it fails early)
     c = sr.curve
     below = c.dp_pa < last.dp_pa - 1e-6
-    whole = (np.concatenate([c.swept_volume_m3[below] / 4, vp.volume_m3]), np.concatenate([c.dp_pa[below], vp.dp_pa]),
-             np.concatenate([4 / c.dswept_volume_ddp[below], vp.dp_dv]))
+    whole = (
+        np.concatenate([c.swept_volume_m3[below] / 4, vp.volume_m3]),
+        np.concatenate([c.dp_pa[below], vp.dp_pa]),
+        np.concatenate([4 / c.dswept_volume_ddp[below], vp.dp_dv]),
+    )
     if top is not None:
         v_max, p_max, how = top[0], top[1], "located on the volume path (dΔp/dV changes sign)"
     else:
@@ -110,15 +114,33 @@ def run_level(level: int, geom, mat, args) -> dict:
     i_top = int(np.argmax(vp.dp_pa))
     # the rising branch near the end: the last converged pressure-controlled steps (close together
     # there) and the volume path (its start is the pressure-controlled end)
-    rising = [(q.dp_pa, q.state) for q in steps[-4:-1]] + [(q.dp_pa, q.x) for q in vp.points[:i_top + 1]]
-    return {"level": level, "n_dofs": int(system.n_dofs), "h_rep_m": float(mm.stats["h_rep_m"]),
-            "n_tets": int(mm.stats["n_tets"]), "curve": sr.curve, "pc_end_pa": float(last.dp_pa),
-            "pc_reason": pc_reason, "pc_min_det_F": float(sr.curve.diagnostics["min_det_F"][-1]),
-            "vc": vp, "vc_reason": vp.stop_reason, "vc_min_det_F": float(jm), "worst_um": where, "whole": whole,
-            "highest_pa": float(max(vp.dp_pa.max(), last.dp_pa)), "p_max_pa": p_max,
-            "v_max_m3": None if v_max is None else 4 * v_max, "p_max_how": how, "system": system,
-            "measures": meas, "rising_volume": rising, "wall_s_sweep": wall_pc, "cpu_s_sweep": cpu_pc,
-            "wall_s": time.perf_counter() - t_wall, "cpu_s": time.process_time() - t_cpu}
+    rising = [(q.dp_pa, q.state) for q in steps[-4:-1]] + [(q.dp_pa, q.x) for q in vp.points[: i_top + 1]]
+    return {
+        "level": level,
+        "n_dofs": int(system.n_dofs),
+        "h_rep_m": float(mm.stats["h_rep_m"]),
+        "n_tets": int(mm.stats["n_tets"]),
+        "curve": sr.curve,
+        "pc_end_pa": float(last.dp_pa),
+        "pc_reason": pc_reason,
+        "pc_min_det_F": float(sr.curve.diagnostics["min_det_F"][-1]),
+        "vc": vp,
+        "vc_reason": vp.stop_reason,
+        "vc_min_det_F": float(jm),
+        "worst_um": where,
+        "whole": whole,
+        "highest_pa": float(max(vp.dp_pa.max(), last.dp_pa)),
+        "p_max_pa": p_max,
+        "v_max_m3": None if v_max is None else 4 * v_max,
+        "p_max_how": how,
+        "system": system,
+        "measures": meas,
+        "rising_volume": rising,
+        "wall_s_sweep": wall_pc,
+        "cpu_s_sweep": cpu_pc,
+        "wall_s": time.perf_counter() - t_wall,
+        "cpu_s": time.process_time() - t_cpu,
+    }
 
 
 def main(argv=None) -> None:
@@ -140,23 +162,36 @@ def main(argv=None) -> None:
     for k in levels:
         runs.append(run_level(k, geom, mat, args))
         r = runs[-1]
-        print(f"level {k}: done in {r['wall_s']:.0f} s wall, {r['cpu_s']:.0f} s CPU "
-              f"(load average {os.getloadavg()[0]:.2f})", flush=True)
-    print(f"\nbonded support, margin {args.margin_um:g} µm; cores {os.cpu_count()}, load average "
-          f"{os.getloadavg()[0]:.2f}; total {time.perf_counter() - t0:.0f} s wall, {time.process_time() - c0:.0f} s CPU")
+        print(
+            f"level {k}: done in {r['wall_s']:.0f} s wall, {r['cpu_s']:.0f} s CPU "
+            f"(load average {os.getloadavg()[0]:.2f})",
+            flush=True,
+        )
+    print(
+        f"\nbonded support, margin {args.margin_um:g} µm; cores {os.cpu_count()}, load average "
+        f"{os.getloadavg()[0]:.2f}; total {time.perf_counter() - t0:.0f} s wall, {time.process_time() - c0:.0f} s CPU"
+    )
     for r in runs:
         vp = r["vc"]
-        print(f"level {r['level']}: {r['n_dofs']} DOFs, {r['n_tets']} tets; pressure control to "
-              f"{r['pc_end_pa'] / 1e3:.2f} kPa ({r['pc_reason'][:160]}; min det F {r['pc_min_det_F']:.3f}); "
-              f"volume control to V = {4 * vp.volume_m3[-1] * 1e12:.3f} nL, highest load "
-              f"{r['highest_pa'] / 1e3:.2f} kPa, dΔp/dV at its end {vp.dp_dv[-1] / 4 * 1e-15:.3f} kPa/nL "
-              f"({r['vc_reason']}; min det F {r['vc_min_det_F']:.3f} in the element at {r['worst_um']} µm); sweep {r['wall_s_sweep']:.0f} s wall / "
-              f"{r['cpu_s_sweep']:.0f} s CPU, all {r['wall_s']:.0f} s wall / {r['cpu_s']:.0f} s CPU")
+        print(
+            f"level {r['level']}: {r['n_dofs']} DOFs, {r['n_tets']} tets; pressure control to "
+            f"{r['pc_end_pa'] / 1e3:.2f} kPa ({r['pc_reason'][:160]}; min det F {r['pc_min_det_F']:.3f}); "
+            f"volume control to V = {4 * vp.volume_m3[-1] * 1e12:.3f} nL, highest load "
+            f"{r['highest_pa'] / 1e3:.2f} kPa, dΔp/dV at its end {vp.dp_dv[-1] / 4 * 1e-15:.3f} kPa/nL "
+            f"({r['vc_reason']}; min det F {r['vc_min_det_F']:.3f} in the element at {r['worst_um']} "
+            f"µm); sweep {r['wall_s_sweep']:.0f} s wall / "
+            f"{r['cpu_s_sweep']:.0f} s CPU, all {r['wall_s']:.0f} s wall / {r['cpu_s']:.0f} s CPU"
+        )
         pm = r["p_max_pa"]
         where = "—" if pm is None else f"{pm / 1e3:.2f} kPa at V = {r['v_max_m3'] * 1e12:.3f} nL"
         print(f"   pressure maximum {where} ({r['p_max_how']})")
-        print("   volume path: " + ", ".join(f"{4 * v * 1e12:.2f} nL {p / 1e3:.2f} kPa {s / 4 * 1e-15:+.2f}"
-                                            for v, p, s in zip(vp.volume_m3[::3], vp.dp_pa[::3], vp.dp_dv[::3])))
+        print(
+            "   volume path: "
+            + ", ".join(
+                f"{4 * v * 1e12:.2f} nL {p / 1e3:.2f} kPa {s / 4 * 1e-15:+.2f}"
+                for v, p, s in zip(vp.volume_m3[::3], vp.dp_pa[::3], vp.dp_dv[::3])
+            )
+        )
     # the extrapolation's error, measured on a level that passes its maximum
     located = [r for r in runs if r["p_max_how"].startswith("located")]
     failed = [r for r in runs if not r["p_max_how"].startswith("located")]
@@ -167,9 +202,11 @@ def main(argv=None) -> None:
         keep = v <= v_cut * (1 + 1e-9)
         ext = extrapolated_maximum(v[keep], p[keep], slope[keep])
         if ext is not None:
-            print(f"extrapolation check: level {ref['level']}'s path cut at V = {4 * v_cut * 1e12:.3f} nL gives "
-                  f"{ext[1] / 1e3:.2f} kPa against its located maximum {ref['p_max_pa'] / 1e3:.2f} kPa "
-                  f"({100 * (ext[1] / ref['p_max_pa'] - 1):+.2f} %)")
+            print(
+                f"extrapolation check: level {ref['level']}'s path cut at V = {4 * v_cut * 1e12:.3f} nL gives "
+                f"{ext[1] / 1e3:.2f} kPa against its located maximum {ref['p_max_pa'] / 1e3:.2f} kPa "
+                f"({100 * (ext[1] / ref['p_max_pa'] - 1):+.2f} %)"
+            )
     if len(runs) < 3:
         return
     h = [r["h_rep_m"] for r in runs]
@@ -177,30 +214,40 @@ def main(argv=None) -> None:
     pmax = [r["p_max_pa"] for r in runs]
     if all(p is not None for p in pmax):
         e = three_grid_estimate(pmax[-1], pmax[-2], pmax[-3], r21, r32)
-        print("pressure maximum per level " + " / ".join(f"{p / 1e3:.2f}" for p in pmax)
-              + f" kPa: GCI {100 * float(e.gci):.3g} % (p = {float(e.order):.2f}, {e.kind}), extrapolated "
-              f"{float(e.extrapolated) / 1e3:.2f} kPa")
+        print(
+            "pressure maximum per level "
+            + " / ".join(f"{p / 1e3:.2f}" for p in pmax)
+            + f" kPa: GCI {100 * float(e.gci):.3g} % (p = {float(e.order):.2f}, {e.kind}), extrapolated "
+            f"{float(e.extrapolated) / 1e3:.2f} kPa"
+        )
     common = np.floor(min(r["highest_pa"] for r in runs) / 1e3) * 1e3
     for dp in sorted({20e3, 80e3, common, 150e3}):
         above = [r["level"] for r in runs if r["p_max_pa"] is not None and dp > r["p_max_pa"]]
         if above:
-            print(f"{dp / 1e3:5.0f} kPa: above the pressure maximum of level(s) {above}: no equilibrium there "
-                  "(the membrane snaps through under pressure control), no δmax, V, GCI")
+            print(
+                f"{dp / 1e3:5.0f} kPa: above the pressure maximum of level(s) {above}: no equilibrium there "
+                "(the membrane snaps through under pressure control), no δmax, V, GCI"
+            )
             continue
         vals = [_values_at(r, dp) for r in runs]
         if any(v is None for v in vals):
-            print(f"{dp / 1e3:5.0f} kPa: not reached by every level "
-                  + str([r["level"] for r, v in zip(runs, vals) if v is None]))
+            print(
+                f"{dp / 1e3:5.0f} kPa: not reached by every level "
+                + str([r["level"] for r, v in zip(runs, vals) if v is None])
+            )
             continue
         d = [v[0] for v in vals]
         vol = [v[1] for v in vals]
         ed = three_grid_estimate(d[-1], d[-2], d[-3], r21, r32)
         ev = three_grid_estimate(vol[-1], vol[-2], vol[-3], r21, r32)
         tag = " (highest load all levels reach)" if dp == common else ""
-        print(f"{dp / 1e3:5.0f} kPa{tag}: δmax " + " / ".join(f"{x * 1e6:.3f}" for x in d)
-              + f" µm, GCI {100 * float(ed.gci):.3g} % (p = {float(ed.order):.2f}, {ed.kind}); V "
-              + " / ".join(f"{x * 1e12:.4f}" for x in vol)
-              + f" nL, GCI {100 * float(ev.gci):.3g} % (p = {float(ev.order):.2f}, {ev.kind})")
+        print(
+            f"{dp / 1e3:5.0f} kPa{tag}: δmax "
+            + " / ".join(f"{x * 1e6:.3f}" for x in d)
+            + f" µm, GCI {100 * float(ed.gci):.3g} % (p = {float(ed.order):.2f}, {ed.kind}); V "
+            + " / ".join(f"{x * 1e12:.4f}" for x in vol)
+            + f" nL, GCI {100 * float(ev.gci):.3g} % (p = {float(ev.order):.2f}, {ev.kind})"
+        )
 
 
 if __name__ == "__main__":

@@ -51,10 +51,17 @@ def main(argv=None) -> int:
 
     def solve(r):
         t = time.perf_counter()
-        c = sweep_membrane(mesh, Yeoh(mu / 2, r * mu / 2, 0.0, kappa_from_poisson(mu, nu)),
-                           dp_max_pa=args.dp_max_kpa * 1e3, dp_step_pa=5e3).curve
-        print(f"  r = c20/c10 = {r:.4f}: curve to {c.dp_max_pa / 1e3:.4g} kPa ({c.stop_reason}), "
-              f"δmax end {c.delta_max_m[-1] * 1e6:.4g} µm, {time.perf_counter() - t:.1f} s", flush=True)
+        c = sweep_membrane(
+            mesh,
+            Yeoh(mu / 2, r * mu / 2, 0.0, kappa_from_poisson(mu, nu)),
+            dp_max_pa=args.dp_max_kpa * 1e3,
+            dp_step_pa=5e3,
+        ).curve
+        print(
+            f"  r = c20/c10 = {r:.4f}: curve to {c.dp_max_pa / 1e3:.4g} kPa ({c.stop_reason}), "
+            f"δmax end {c.delta_max_m[-1] * 1e6:.4g} µm, {time.perf_counter() - t:.1f} s",
+            flush=True,
+        )
         return c
 
     fit = fit_shape_and_modulus(solve, dp, data, (args.rmin, args.rmax), xatol=5e-3)
@@ -62,9 +69,11 @@ def main(argv=None) -> int:
     print(f"\nmesh level {args.level}; {fit.n_solves} FEM solves in {time.perf_counter() - t0:.1f} s")
     for r, rms in fit.evaluated:
         print(f"  r = {r:.4f}: RMS {rms * 1e6:.3g} µm")
-    print(f"best: c20/c10 = {fit.shape:.4f}, E = {m.scale * e_ref / 1e6:.4g} MPa (c10 = {m.scale * mu / 2 / 1e6:.4g} "
-          f"MPa), RMS {m.rms_residual_m * 1e6:.3g} µm, max {m.max_abs_residual_m * 1e6:.3g} µm"
-          f"{' (modulus at its bound)' if m.at_bound else ''}")
+    print(
+        f"best: c20/c10 = {fit.shape:.4f}, E = {m.scale * e_ref / 1e6:.4g} MPa (c10 = {m.scale * mu / 2 / 1e6:.4g} "
+        f"MPa), RMS {m.rms_residual_m * 1e6:.3g} µm, max {m.max_abs_residual_m * 1e6:.3g} µm"
+        f"{' (modulus at its bound)' if m.at_bound else ''}"
+    )
     print(f"load average after: {os.getloadavg()}")
     return 0
 

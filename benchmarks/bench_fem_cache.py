@@ -42,7 +42,9 @@ def main(argv=None) -> int:
     for k in (0.5, 0.75, 1.0, 1.5, 2.0):
         for s in (0.75, 1.0, 1.25):
             d = with_changes(base, "material", young_pa=k * E0)
-            d = with_changes(d, "membrane", length_m=s * m.length_m, width_m=s * m.width_m, thickness_m=s * m.thickness_m)
+            d = with_changes(
+                d, "membrane", length_m=s * m.length_m, width_m=s * m.width_m, thickness_m=s * m.thickness_m
+            )
             designs.append(with_changes(d, "fem", dp_max_pa=k * dp0))
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -56,9 +58,13 @@ def main(argv=None) -> int:
         total = time.perf_counter() - t0
         solves = [t for st, t in stages if not st.cached]
         hits = [t for st, t in stages if st.cached]
-        print(f"level {args.level}: {len(designs)} points (E × 0.5…2, size × 0.75…1.25), {len(solves)} FEM solve(s), "
-              f"{total:.2f} s in all; the solve {sum(solves):.2f} s, a mapped point {np.mean(hits) * 1e3:.1f} ms on average; "
-              f"without the dimensionless key: ≈ {len(designs)} solves ≈ {len(designs) * sum(solves) / max(len(solves), 1):.0f} s")
+        print(
+            f"level {args.level}: {len(designs)} points (E × 0.5…2, size × 0.75…1.25), {len(solves)} FEM solve(s), "
+            f"{total:.2f} s in all; the solve {sum(solves):.2f} s, a mapped point "
+            f"{np.mean(hits) * 1e3:.1f} ms on average; "
+            f"without the dimensionless key: ≈ {len(designs)} solves ≈ "
+            f"{len(designs) * sum(solves) / max(len(solves), 1):.0f} s"
+        )
         if args.check:
             i = len(designs) - 1
             direct = pipeline.membrane_stage(designs[i], None, RunOptions(cache_dir=None)).curve
@@ -71,10 +77,12 @@ def main(argv=None) -> int:
             b = np.interp(common, direct.dp_pa, direct.delta_max_m)
             rel = np.abs(a - b) / np.abs(b)
             lim = [c.limit_pressure_pa / 1e3 if c.limit_pressure_pa else float("nan") for c in (mapped, direct)]
-            print(f"mapped (E × 2, size × 1.25) vs direct solve over {common.size} output pressures 5 … "
-                  f"{common[-1] / 1e3:g} kPa: largest relative δmax difference {rel.max():.2e} (at "
-                  f"{common[np.argmax(rel)] / 1e3:g} kPa), median {np.median(rel):.1e}; limit pressure "
-                  f"{lim[0]:.1f} (mapped) / {lim[1]:.1f} kPa (direct)")
+            print(
+                f"mapped (E × 2, size × 1.25) vs direct solve over {common.size} output pressures 5 … "
+                f"{common[-1] / 1e3:g} kPa: largest relative δmax difference {rel.max():.2e} (at "
+                f"{common[np.argmax(rel)] / 1e3:g} kPa), median {np.median(rel):.1e}; limit pressure "
+                f"{lim[0]:.1f} (mapped) / {lim[1]:.1f} kPa (direct)"
+            )
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
 

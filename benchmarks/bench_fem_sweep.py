@@ -95,19 +95,34 @@ def run_ours(level: int, dp_max_pa: float, dp_step_pa: float, adaptive: bool, qu
     t0 = time.perf_counter()
     note = ""
     try:
-        res = sweep_membrane(mm, material, dp_max_pa=dp_max_pa, dp_step_pa=dp_step_pa,
-                             max_step_pa=DEFAULT_MAX_STEP_PA if adaptive else None)
+        res = sweep_membrane(
+            mm,
+            material,
+            dp_max_pa=dp_max_pa,
+            dp_step_pa=dp_step_pa,
+            max_step_pa=DEFAULT_MAX_STEP_PA if adaptive else None,
+        )
     except LoadStepDidNotConverge as exc:
         res, note = exc.partial_result, str(exc)
     total = time.perf_counter() - t0
     c = res.curve
-    queue.put({
-        "mesh_s": t_mesh, "total_s": total, "timings": dict(res.timings), "note": note or c.stop_reason,
-        "n_dofs": int(res.system.n_dofs), "n_free": int(res.system.n_free),
-        "dp_pa": c.dp_pa, "delta_m": c.delta_max_m, "volume_m3": c.swept_volume_m3,
-        "iterations": c.diagnostics["newton_iterations"], "step_s": c.diagnostics["seconds"],
-        "stats": {k: v for k, v in mm.stats.items()}, "peak_rss_mb": _peak_rss_mb(),
-    })
+    queue.put(
+        {
+            "mesh_s": t_mesh,
+            "total_s": total,
+            "timings": dict(res.timings),
+            "note": note or c.stop_reason,
+            "n_dofs": int(res.system.n_dofs),
+            "n_free": int(res.system.n_free),
+            "dp_pa": c.dp_pa,
+            "delta_m": c.delta_max_m,
+            "volume_m3": c.swept_volume_m3,
+            "iterations": c.diagnostics["newton_iterations"],
+            "step_s": c.diagnostics["seconds"],
+            "stats": {k: v for k, v in mm.stats.items()},
+            "peak_rss_mb": _peak_rss_mb(),
+        }
+    )
 
 
 def _felupe_problem(mm, material):
@@ -192,11 +207,11 @@ def _felupe_problem(mm, material):
 
 def run_felupe(level: int, dp_max_pa: float, dp_step_pa: float, solver_name: str, queue) -> None:
     """Child process: the same sweep with FElupe; puts a dict of figures on ``queue``."""
+    import warnings
+
     import felupe as fe
 
     from fem.sweep import pressure_targets
-
-    import warnings
 
     # the 11-point rule has one negative weight, which FElupe's volume check reports as
     # "negative volumes" (the cells are fine: positive with its own 4-point rule)
@@ -217,8 +232,9 @@ def run_felupe(level: int, dp_max_pa: float, dp_step_pa: float, solver_name: str
         ts = time.perf_counter()
         pressure.dp_pa = float(dp)
         try:
-            res = fe.newtonraphson(items=[solid, pressure], x0=field, dof1=dof1, dof0=dof0, tol=1e-8,
-                                   solver=solver, verbose=0)
+            res = fe.newtonraphson(
+                items=[solid, pressure], x0=field, dof1=dof1, dof0=dof0, tol=1e-8, solver=solver, verbose=0
+            )
         except Exception as exc:  # FElupe raises on non-convergence
             note = f"FElupe stopped at {dp / 1e3:.1f} kPa: {type(exc).__name__}: {exc}"
             break
@@ -232,10 +248,21 @@ def run_felupe(level: int, dp_max_pa: float, dp_step_pa: float, solver_name: str
         its.append(int(res.iterations))
         step_s.append(time.perf_counter() - ts)
     total = time.perf_counter() - t0
-    queue.put({"setup_s": t_setup, "total_s": total, "pressure_item_s": pressure.seconds, "n_dofs": n_dofs,
-               "n_active": int(len(dof1)), "dp_pa": np.array(dps), "delta_m": np.array(deltas),
-               "iterations": np.array(its), "step_s": np.array(step_s), "note": note,
-               "peak_rss_mb": _peak_rss_mb()})
+    queue.put(
+        {
+            "setup_s": t_setup,
+            "total_s": total,
+            "pressure_item_s": pressure.seconds,
+            "n_dofs": n_dofs,
+            "n_active": int(len(dof1)),
+            "dp_pa": np.array(dps),
+            "delta_m": np.array(deltas),
+            "iterations": np.array(its),
+            "step_s": np.array(step_s),
+            "note": note,
+            "peak_rss_mb": _peak_rss_mb(),
+        }
+    )
 
 
 def _in_child(target, *args):
@@ -250,9 +277,11 @@ def _in_child(target, *args):
 
 def _row(name: str, level: int, r: dict, seconds: float, ratio: str) -> str:
     t = r["timings"]
-    return (f"| {name} | {level} | {r['n_dofs']} | {int(t.get('load_steps', len(r['dp_pa']) - 1))} | "
-            f"{int(t.get('newton_iterations', 0))} | {int(t.get('factorizations', 0))} | {seconds:.2f} | "
-            f"{r['peak_rss_mb']:.0f} | {ratio} |")
+    return (
+        f"| {name} | {level} | {r['n_dofs']} | {int(t.get('load_steps', len(r['dp_pa']) - 1))} | "
+        f"{int(t.get('newton_iterations', 0))} | {int(t.get('factorizations', 0))} | {seconds:.2f} | "
+        f"{r['peak_rss_mb']:.0f} | {ratio} |"
+    )
 
 
 def main(argv=None) -> int:
@@ -260,18 +289,26 @@ def main(argv=None) -> int:
     ap.add_argument("--level", type=int, default=1, help="mesh level (default 1)")
     ap.add_argument("--dp-max-kpa", type=float, default=150.0)
     ap.add_argument("--dp-step-kpa", type=float, default=5.0)
-    ap.add_argument("--felupe-solver", choices=("superlu", "pardiso"), default="pardiso",
-                    help="linear solver handed to felupe.newtonraphson (default PARDISO, its best here)")
+    ap.add_argument(
+        "--felupe-solver",
+        choices=("superlu", "pardiso"),
+        default="pardiso",
+        help="linear solver handed to felupe.newtonraphson (default PARDISO, its best here)",
+    )
     ap.add_argument("--skip-felupe", action="store_true")
     args = ap.parse_args(argv)
     dp_max, dp_step = args.dp_max_kpa * 1e3, args.dp_step_kpa * 1e3
 
     print(f"machine: {_cpu_model()}, {os.cpu_count()} logical cores, {platform.platform()}")
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
-    print(f"python {sys.version.split()[0]}, numpy {_version('numpy')}, scipy {_version('scipy')}, "
-          f"scikit-fem {_version('scikit-fem')}, felupe {_version('felupe')}, pypardiso {_version('pypardiso')}")
-    print(f"problem: Table 1-2 membrane, neo-Hooke E = 0.75 MPa, ν = 0.499, follower pressure "
-          f"0 … {args.dp_max_kpa:g} kPa, output every {args.dp_step_kpa:g} kPa, mesh level {args.level}")
+    print(
+        f"python {sys.version.split()[0]}, numpy {_version('numpy')}, scipy {_version('scipy')}, "
+        f"scikit-fem {_version('scikit-fem')}, felupe {_version('felupe')}, pypardiso {_version('pypardiso')}"
+    )
+    print(
+        f"problem: Table 1-2 membrane, neo-Hooke E = 0.75 MPa, ν = 0.499, follower pressure "
+        f"0 … {args.dp_max_kpa:g} kPa, output every {args.dp_step_kpa:g} kPa, mesh level {args.level}"
+    )
 
     rows = []
     runs = {}
@@ -280,13 +317,19 @@ def main(argv=None) -> int:
         runs[adaptive] = r
         s, t = r["stats"], r["timings"]
         if not adaptive:
-            print(f"\nmesh: divisions {s['divisions']}, {s['n_nodes']} vertices, {s['n_tets']} tets; "
-                  f"built in {r['mesh_s']:.2f} s")
-        print(f"{name}: {r['n_dofs']} DOFs ({r['n_free']} free), {int(t['load_steps'])} load steps, "
-              f"{int(t['newton_iterations'])} Newton iterations, {int(t['factorizations'])} factorisations, "
-              f"stop: {r['note']}")
-        print(f"    total {r['total_s']:.2f} s (setup {t.get('setup', 0):.2f}, assembly {t.get('assembly', 0):.2f}, "
-              f"factor+solve {t.get('solve', 0):.2f}); peak RSS {r['peak_rss_mb']:.0f} MB")
+            print(
+                f"\nmesh: divisions {s['divisions']}, {s['n_nodes']} vertices, {s['n_tets']} tets; "
+                f"built in {r['mesh_s']:.2f} s"
+            )
+        print(
+            f"{name}: {r['n_dofs']} DOFs ({r['n_free']} free), {int(t['load_steps'])} load steps, "
+            f"{int(t['newton_iterations'])} Newton iterations, {int(t['factorizations'])} factorisations, "
+            f"stop: {r['note']}"
+        )
+        print(
+            f"    total {r['total_s']:.2f} s (setup {t.get('setup', 0):.2f}, assembly {t.get('assembly', 0):.2f}, "
+            f"factor+solve {t.get('solve', 0):.2f}); peak RSS {r['peak_rss_mb']:.0f} MB"
+        )
     fixed, dense = runs[False], runs[True]
     common = np.intersect1d(np.round(fixed["dp_pa"][1:], 6), np.round(dense["dp_pa"][1:], 6))
     if common.size:
@@ -294,19 +337,25 @@ def main(argv=None) -> int:
         i_d = np.searchsorted(np.round(dense["dp_pa"], 6), common)
         for key, label in (("delta_m", "δmax"), ("volume_m3", "V")):
             a, b = fixed[key][i_f], dense[key][i_d]
-            print(f"dense output vs every-5-kPa solve: largest relative {label} difference "
-                  f"{np.max(np.abs(a - b) / np.abs(a)):.2e} over {common.size} output pressures")
+            print(
+                f"dense output vs every-5-kPa solve: largest relative {label} difference "
+                f"{np.max(np.abs(a - b) / np.abs(a)):.2e} over {common.size} output pressures"
+            )
     rows.append(_row("ours (same steps as FElupe)", args.level, fixed, fixed["total_s"], "{ratio}"))
     rows.append(_row("ours (default: adaptive + dense output)", args.level, dense, dense["total_s"], "{ratio_d}"))
     ratio = ratio_d = "-"
     if not args.skip_felupe:
         fel = _in_child(run_felupe, args.level, dp_max, dp_step, args.felupe_solver)
         n_fel = len(fel["dp_pa"]) - 1
-        print(f"FElupe : {fel['n_dofs']} DOFs ({fel['n_active']} active), {n_fel} load steps, "
-              f"{int(fel['iterations'].sum())} Newton iterations, solver {args.felupe_solver}, stop: {fel['note']}")
-        print(f"         total {fel['total_s']:.2f} s (setup {fel['setup_s']:.2f}; of which our pressure "
-              f"item {fel['pressure_item_s']:.2f}); per step mean {np.mean(fel['step_s'][1:]):.3f} s; "
-              f"peak RSS {fel['peak_rss_mb']:.0f} MB")
+        print(
+            f"FElupe : {fel['n_dofs']} DOFs ({fel['n_active']} active), {n_fel} load steps, "
+            f"{int(fel['iterations'].sum())} Newton iterations, solver {args.felupe_solver}, stop: {fel['note']}"
+        )
+        print(
+            f"         total {fel['total_s']:.2f} s (setup {fel['setup_s']:.2f}; of which our pressure "
+            f"item {fel['pressure_item_s']:.2f}); per step mean {np.mean(fel['step_s'][1:]):.3f} s; "
+            f"peak RSS {fel['peak_rss_mb']:.0f} MB"
+        )
         common = np.intersect1d(np.round(fixed["dp_pa"], 6), np.round(fel["dp_pa"], 6))
         common = common[common > 0]
         i_o = np.searchsorted(np.round(fixed["dp_pa"], 6), common)
@@ -316,17 +365,25 @@ def main(argv=None) -> int:
         t_ours = fixed["total_s"] if full else float(np.sum(fixed["step_s"][: i_o[-1] + 1])) + fixed["timings"]["setup"]
         t_fel = fel["total_s"] if full else float(np.sum(fel["step_s"][: i_f[-1] + 1])) + fel["setup_s"]
         t_fel_own = t_fel - fel["pressure_item_s"]
-        print(f"\nsame {common.size} load steps (0 … {common[-1] / 1e3:g} kPa): ours {t_ours:.2f} s, "
-              f"FElupe {t_fel:.2f} s ({t_fel_own:.2f} s without our pressure item)")
+        print(
+            f"\nsame {common.size} load steps (0 … {common[-1] / 1e3:g} kPa): ours {t_ours:.2f} s, "
+            f"FElupe {t_fel:.2f} s ({t_fel_own:.2f} s without our pressure item)"
+        )
         ratio = f"{t_fel / t_ours:.1f}"
         ratio_d = f"{t_fel / dense['total_s']:.1f}"
-        print(f"ratio FElupe / ours: {t_fel / t_ours:.2f} ({t_fel_own / t_ours:.2f} without the pressure item); "
-              f"FElupe / ours adaptive (same output table): {t_fel / dense['total_s']:.2f}")
+        print(
+            f"ratio FElupe / ours: {t_fel / t_ours:.2f} ({t_fel_own / t_ours:.2f} without the pressure item); "
+            f"FElupe / ours adaptive (same output table): {t_fel / dense['total_s']:.2f}"
+        )
         print(f"δmax agreement (same steps): largest relative difference {rel.max():.2e}")
-        rows.append(f"| FElupe {_version('felupe')} ({args.felupe_solver}) | {args.level} | {fel['n_dofs']} | {n_fel} | "
-                    f"{int(fel['iterations'].sum())} | {int(fel['iterations'].sum())} | {fel['total_s']:.2f} | "
-                    f"{fel['peak_rss_mb']:.0f} | 1 |")
-    print("\n| code | level | DOFs | load steps | Newton iterations | factorisations | s | peak RSS MB | FElupe s / s |")
+        rows.append(
+            f"| FElupe {_version('felupe')} ({args.felupe_solver}) | {args.level} | {fel['n_dofs']} | {n_fel} | "
+            f"{int(fel['iterations'].sum())} | {int(fel['iterations'].sum())} | {fel['total_s']:.2f} | "
+            f"{fel['peak_rss_mb']:.0f} | 1 |"
+        )
+    print(
+        "\n| code | level | DOFs | load steps | Newton iterations | factorisations | s | peak RSS MB | FElupe s / s |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for row in rows:
         print(row.format(ratio=ratio, ratio_d=ratio_d))

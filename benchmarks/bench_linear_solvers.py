@@ -42,16 +42,20 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--solvers", nargs="+", default=None)
     args = ap.parse_args()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.2f} (shared machine: times are upper bounds)")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"load average {os.getloadavg()[0]:.2f} (shared machine: times are upper bounds)"
+    )
     material = NeoHooke.from_young_poisson(0.75e6, 0.499)
     factories = {"superlu": SuperLUSolver}
     if "pardiso" in available_solvers():
-        factories["pardiso-sym"] = lambda: PardisoSolver(symmetric=True)   # what "auto" uses here
+        factories["pardiso-sym"] = lambda: PardisoSolver(symmetric=True)  # what "auto" uses here
         factories["pardiso-lu"] = lambda: PardisoSolver(symmetric=False)
     solvers = args.solvers or list(factories)
-    print(f"{'level':>5} {'free DOFs':>10} {'nnz':>10} {'assembly s':>11} "
-          + " ".join(f"{s + ' ' + k:>22}" for s in solvers for k in ("first", "refactor", "solve")))
+    print(
+        f"{'level':>5} {'free DOFs':>10} {'nnz':>10} {'assembly s':>11} "
+        + " ".join(f"{s + ' ' + k:>22}" for s in solvers for k in ("first", "refactor", "solve"))
+    )
     for level in args.levels:
         mm = build_mesh(MembraneGeometry(), MeshSettings(level=level))
         system = MembraneSystem(mm, material)
@@ -69,9 +73,11 @@ def main() -> None:
         b = -d * r
         cells = []
         for name in solvers:
+
             def first():
                 s = factories[name]()
                 s.factorize(K)
+
             s = factories[name]()
             t_first = _best(first, 1 if name == "superlu" and K.shape[0] > 5e4 else args.repeat)
             s.factorize(K)

@@ -65,13 +65,17 @@ def main(argv=None) -> int:
         coeffs = ", ".join(f"{n} = {v / 1e6 if n.endswith('_pa') else v:.4g}" for n, v in fit.params.items())
         print(f"{law}: {coeffs} (MPa for *_pa); fit RMS {fit.rms_residual_pa / 1e3:.3g} kPa", flush=True)
     print(f"\nmesh level {args.level}, {mesh.stats.get('n_tets')} tets; data {Path(args.data).name}")
-    print("| law | fit RMS [kPa] | μ0 [MPa] | E0 [MPa] | δmax(80 kPa) [µm] | V [nL] | FEM [s] | Newton its | "
-          "kernel 1e5 pts [s] |")
+    print(
+        "| law | fit RMS [kPa] | μ0 [MPa] | E0 [MPa] | δmax(80 kPa) [µm] | V [nL] | FEM [s] | Newton its | "
+        "kernel 1e5 pts [s] |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for law, fit, mat, d, v, dp, t_fem, it, tk in rows:
         reached = "" if abs(dp - args.dp_kpa * 1e3) < 1 else f" (stopped at {dp / 1e3:.4g} kPa)"
-        print(f"| {law} | {fit.rms_residual_pa / 1e3:.3g} | {mat.mu_pa / 1e6:.4g} | {mat.young_pa / 1e6:.4g} | "
-              f"{d * 1e6:.4g}{reached} | {v * 1e12:.4g} | {t_fem:.1f} | {it} | {tk:.2f} |")
+        print(
+            f"| {law} | {fit.rms_residual_pa / 1e3:.3g} | {mat.mu_pa / 1e6:.4g} | {mat.young_pa / 1e6:.4g} | "
+            f"{d * 1e6:.4g}{reached} | {v * 1e12:.4g} | {t_fem:.1f} | {it} | {tk:.2f} |"
+        )
     print(f"load average after: {os.getloadavg()}")
     return 0
 

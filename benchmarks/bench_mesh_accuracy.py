@@ -55,8 +55,13 @@ def solve(fields: dict, dp_max_pa: float):
         res = exc.partial_result
     c = res.curve
     at = {float(p): float(d) for p, d in zip(c.dp_pa, c.delta_max_m)}
-    return (int(res.system.n_dofs), {p: at.get(p) for p in LOADS_PA}, float(c.dp_pa[-1]),
-            c.stop_reason or "reached the last load", time.perf_counter() - t0)
+    return (
+        int(res.system.n_dofs),
+        {p: at.get(p) for p in LOADS_PA},
+        float(c.dp_pa[-1]),
+        c.stop_reason or "reached the last load",
+        time.perf_counter() - t0,
+    )
 
 
 def order_and_limit(coarse: float, medium: float, fine: float, r: float = 1.5) -> tuple[float, float]:
@@ -71,8 +76,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-level-3", action="store_true", help="reference from levels 0-1-2 (fast)")
     ap.add_argument("--to-limit", action="store_true", help="also sweep the level-1 variants to 200 kPa")
     args = ap.parse_args(argv)
-    print(f"cores {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}, "
-          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}")
+    print(
+        f"cores {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}, "
+        f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}"
+    )
     levels = (0, 1, 2) if args.no_level_3 else (0, 1, 2, 3)
     rows = {}
     for lv in levels:

@@ -35,10 +35,14 @@ def main() -> None:
     from coupling.network import load_network
     from coupling.options import RunOptions
 
-    print(f"{platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.2f}, method {args.method}")
-    cases = [("peristaltic_pump (10 cycles)", ROOT / "examples/peristaltic_pump.toml", {"cycles": 10}),
-             ("eight_valve_line", ROOT / "examples/eight_valve_line.toml", {})]
+    print(
+        f"{platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"load average {os.getloadavg()[0]:.2f}, method {args.method}"
+    )
+    cases = [
+        ("peristaltic_pump (10 cycles)", ROOT / "examples/peristaltic_pump.toml", {"cycles": 10}),
+        ("eight_valve_line", ROOT / "examples/eight_valve_line.toml", {}),
+    ]
     import dataclasses
 
     runs = []
@@ -55,10 +59,12 @@ def main() -> None:
             walls.append(time.perf_counter() - t0)
             cpus.append(time.process_time() - c0)
         s = res.stats
-        print(f"{label:44s} {statistics.median(walls):7.3f} s wall, {statistics.median(cpus):7.3f} s CPU "
-              f"(integration {s['wall_s']:.3f} s wall)  states {s['states']}, "
-              f"segments {s['segments']}, steps {s['steps']}, Jacobians {s['njev']}, RHS {s['nfev']}, LU {s['nlu']}, "
-              f"mass balance {res.mass_balance['relative_error']:.1e}")
+        print(
+            f"{label:44s} {statistics.median(walls):7.3f} s wall, {statistics.median(cpus):7.3f} s CPU "
+            f"(integration {s['wall_s']:.3f} s wall)  states {s['states']}, "
+            f"segments {s['segments']}, steps {s['steps']}, Jacobians {s['njev']}, RHS {s['nfev']}, LU {s['nlu']}, "
+            f"mass balance {res.mass_balance['relative_error']:.1e}"
+        )
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

@@ -46,9 +46,11 @@ def timed(cmd: list[str]) -> dict:
 
 
 #: Run the command line of the source tree in argv[1], not the installed (editable) pneumact.
-CHECKOUT = ("import sys; sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]; "
-            "sys.path.insert(0, sys.argv.pop(1)); sys.argv[0] = 'pneumact'; from coupling.cli import main; "
-            "sys.exit(main())")
+CHECKOUT = (
+    "import sys; sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]; "
+    "sys.path.insert(0, sys.argv.pop(1)); sys.argv[0] = 'pneumact'; from coupling.cli import main; "
+    "sys.exit(main())"
+)
 ARGS: argparse.Namespace
 
 
@@ -58,8 +60,12 @@ def python(*code: str) -> list[str]:
         return [sys.executable, *code]
     if code[0] == "-m":
         return [sys.executable, "-c", CHECKOUT, str(ARGS.checkout), *code[2:]]
-    return [sys.executable, "-c", f"import sys; sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in "
-            f"repr(f).lower()]; sys.path.insert(0, {str(ARGS.checkout)!r}); {code[1]}"]
+    return [
+        sys.executable,
+        "-c",
+        f"import sys; sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in "
+        f"repr(f).lower()]; sys.path.insert(0, {str(ARGS.checkout)!r}); {code[1]}",
+    ]
 
 
 def run_cmd(out: Path, cache: Path, design: str | None, *extra: str) -> list[str]:
@@ -74,8 +80,10 @@ def stages(out: Path) -> dict:
 
 def line(name: str, rows: list[dict]) -> str:
     walls, cpus = [r["wall"] for r in rows], [r["cpu"] for r in rows]
-    return (f"{name:<26} wall {statistics.median(walls):6.2f} s (best {min(walls):5.2f})   "
-            f"CPU {statistics.median(cpus):6.2f} s   load {rows[0]['load']:.2f}")
+    return (
+        f"{name:<26} wall {statistics.median(walls):6.2f} s (best {min(walls):5.2f})   "
+        f"CPU {statistics.median(cpus):6.2f} s   load {rows[0]['load']:.2f}"
+    )
 
 
 def main() -> None:
@@ -86,8 +94,10 @@ def main() -> None:
     ap.add_argument("--checkout", type=Path, default=None, help="run the pneumact source tree in this folder")
     global ARGS
     ARGS = args = ap.parse_args()
-    print(f"{os.cpu_count()} CPUs, Python {sys.version.split()[0]}; load average {os.getloadavg()}; "
-          f"pneumact from {args.checkout or 'the installed package'}")
+    print(
+        f"{os.cpu_count()} CPUs, Python {sys.version.split()[0]}; load average {os.getloadavg()}; "
+        f"pneumact from {args.checkout or 'the installed package'}"
+    )
     with tempfile.TemporaryDirectory(prefix="bench_run.") as tmp:
         root = Path(tmp)
         cache = args.cache or root / "cache"
@@ -109,11 +119,16 @@ def main() -> None:
         keys = list(dict.fromkeys(k for s in st for k in s))
         med = {k: statistics.median(s.get(k, 0.0) for s in st) for k in keys}
         other = statistics.median(c["wall"] for c in cached) - sum(med.values())
-        print("cached run breakdown [s wall, median]: " + ", ".join(f"{k} {v:.2f}" for k, v in med.items())
-              + f", process start/imports/exit {other:.2f}")
+        print(
+            "cached run breakdown [s wall, median]: "
+            + ", ".join(f"{k} {v:.2f}" for k, v in med.items())
+            + f", process start/imports/exit {other:.2f}"
+        )
         fig = statistics.median(c["cpu"] for c in cached) - statistics.median(c["cpu"] for c in nofig)
-        print(f"figures: {fig:.2f} s CPU (cached − --no-figures)" +
-              ("; drawn by a worker process beside the run" if "figures" in med else "; drawn in the run's process"))
+        print(
+            f"figures: {fig:.2f} s CPU (cached − --no-figures)"
+            + ("; drawn by a worker process beside the run" if "figures" in med else "; drawn in the run's process")
+        )
 
 
 if __name__ == "__main__":

@@ -19,8 +19,19 @@ import subprocess
 import sys
 import time
 
-HEAVY = ("scipy.optimize", "scipy.integrate", "scipy.interpolate", "scipy.sparse", "scipy.linalg",
-         "matplotlib", "gmsh", "skfem", "meshio", "pyvista", "dask")
+HEAVY = (
+    "scipy.optimize",
+    "scipy.integrate",
+    "scipy.interpolate",
+    "scipy.sparse",
+    "scipy.linalg",
+    "matplotlib",
+    "gmsh",
+    "skfem",
+    "meshio",
+    "pyvista",
+    "dask",
+)
 
 COMMANDS = {
     "import coupling.cli": [sys.executable, "-c", "import coupling.cli"],
@@ -41,8 +52,9 @@ def timed(cmd: list[str]) -> tuple[float, float]:
 
 def import_profile(top: int) -> list[tuple[float, str]]:
     """The ``top`` largest cumulative import times (s, module) of ``import coupling.cli``."""
-    r = subprocess.run([sys.executable, "-X", "importtime", "-c", "import coupling.cli"],
-                       capture_output=True, text=True, check=True)
+    r = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", "import coupling.cli"], capture_output=True, text=True, check=True
+    )
     rows = []
     for line in r.stderr.splitlines():
         parts = line.split("|")
@@ -63,8 +75,10 @@ def main() -> None:
         timed(cmd)  # warm the file cache
         runs = [timed(cmd) for _ in range(args.repeat)]
         walls, cpus = [w for w, _ in runs], [c for _, c in runs]
-        print(f"{name:<22} {min(walls):10.3f} {statistics.median(walls):10.3f} "
-              f"{min(cpus):10.3f} {statistics.median(cpus):10.3f}")
+        print(
+            f"{name:<22} {min(walls):10.3f} {statistics.median(walls):10.3f} "
+            f"{min(cpus):10.3f} {statistics.median(cpus):10.3f}"
+        )
     code = f"import sys, coupling.cli; print([m for m in {HEAVY!r} if m in sys.modules])"
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     print(f"heavy libraries loaded by `import coupling.cli`: {loaded}")

@@ -48,15 +48,21 @@ def main() -> None:
     curve = FemCurveLaw(MembraneCurve(dp_pa=dp, delta_max_m=d, swept_volume_m3=0.45 * 1e-7 * d))
     cases = [
         ("paper preset (model i)", law, LinearFlow(rw08), system_model_of(preset("paper"))),
-        ("model (ii), no gas", law, LinearFlow(rw08), dataclasses.replace(system_model_of(preset("paper")), frozen_compliance=False)),
+        (
+            "model (ii), no gas",
+            law,
+            LinearFlow(rw08),
+            dataclasses.replace(system_model_of(preset("paper")), frozen_compliance=False),
+        ),
         ("physical, linear-fit law, valve A", LinearFitLaw(), fam(0.8), phys),
         ("physical, PCHIP curve (41 pts), valve A", curve, fam(0.8), phys),
     ]
-    print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} CPUs, "
-          f"Python {platform.python_version()} (timings under whatever load the machine carries)")
+    print(
+        f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} CPUs, "
+        f"Python {platform.python_version()} (timings under whatever load the machine carries)"
+    )
     methods = {"quadrature": lambda m: m, "LSODA": lambda m: dataclasses.replace(m, method="LSODA")}
-    print(f"{'case':44s} {'dir':8s} {'method':10s} {'median [ms]':>12s} {'nfev':>6s} {'steps':>6s} "
-          f"{'max |Δt|/t':>11s}")
+    print(f"{'case':44s} {'dir':8s} {'method':10s} {'median [ms]':>12s} {'nfev':>6s} {'steps':>6s} {'max |Δt|/t':>11s}")
     for name, lw, fl, model in cases:
         for direction in ("inflate", "deflate"):
             got = {}
@@ -68,18 +74,25 @@ def main() -> None:
                     times.append(time.perf_counter() - t0)
                 got[method] = (statistics.median(times), tr, rt)
             (_, _, rq), (_, _, rl) = got["quadrature"], got["LSODA"]
-            diff = max(abs(a / b - 1.0) for a, b in ((rq.t63_s, rl.t63_s), (rq.t90_s, rl.t90_s), (rq.t97_s, rl.t97_s))
-                       if a and b)
+            diff = max(
+                abs(a / b - 1.0)
+                for a, b in ((rq.t63_s, rl.t63_s), (rq.t90_s, rl.t90_s), (rq.t97_s, rl.t97_s))
+                if a and b
+            )
             for method, (med, tr, _) in got.items():
-                print(f"{name:44s} {direction:8s} {method:10s} {med * 1e3:12.2f} {tr.stats['nfev']:6d} "
-                      f"{tr.stats['n_steps']:6d} {diff if method == 'LSODA' else float('nan'):11.1e}")
+                print(
+                    f"{name:44s} {direction:8s} {method:10s} {med * 1e3:12.2f} {tr.stats['nfev']:6d} "
+                    f"{tr.stats['n_steps']:6d} {diff if method == 'LSODA' else float('nan'):11.1e}"
+                )
     for method, make in methods.items():
         t0 = time.perf_counter()
         study = run_response_study(LinearFitLaw(), fam, make(phys))
         wall = time.perf_counter() - t0
         n = len(study.cases)
-        print(f"default study (physical, valve A, linear-fit law), {method}: {n} transients in {wall:.2f} s "
-              f"({wall / n * 1e3:.1f} ms each)")
+        print(
+            f"default study (physical, valve A, linear-fit law), {method}: {n} transients in {wall:.2f} s "
+            f"({wall / n * 1e3:.1f} ms each)"
+        )
 
 
 if __name__ == "__main__":

@@ -27,8 +27,10 @@ def main() -> int:
 
     gas = Gas()
     ri = channel_resistance(3e-3, 100e-6, 100e-6, gas.viscosity_pa_s)
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {sys.version.split()[0]}, numpy {np.__version__} (timings under whatever load the box has)")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {sys.version.split()[0]}, numpy {np.__version__} (timings under whatever load the box has)"
+    )
     t_cal = _best_per_call(lambda: calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=ri), 3, 3)
     print(f"calibration A (compressible, two nested brentq): {t_cal * 1e3:.1f} ms")
     valve = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=ri)
@@ -50,8 +52,9 @@ def main() -> int:
     print(f"one incompressible closed-form Q evaluation (scalar):  {t * 1e6:.1f} µs")
     pu = P_ATM_PA + np.linspace(1e3, 200e3, 1000)
     t = _best_per_call(lambda: valve.mass_flow_kg_s(pu, P_ATM_PA, 0.8, ri_pa_s_per_m3=ri), 3)
-    print(f"array of 1000 compressible ṁ (loop over the scalar kernel): {t * 1e3:.2f} ms "
-          f"({t / 1000 * 1e6:.1f} µs each)")
+    print(
+        f"array of 1000 compressible ṁ (loop over the scalar kernel): {t * 1e3:.2f} ms ({t / 1000 * 1e6:.1f} µs each)"
+    )
     for variant in ("compressible", "incompressible"):
         t = _best_per_call(lambda: valve.table(variant=variant), 3)
         print(f"valve map 12 openings x 10 ΔP ({variant}): {t * 1e3:.2f} ms")

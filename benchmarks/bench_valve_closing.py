@@ -36,8 +36,10 @@ def main(argv=None) -> None:
         design = with_changes(design, "fem", level=args.level)
     geometry, settings, material = fem_inputs(design)
     mm = build_mesh(geometry, settings, cache_dir=args.cache)
-    print(f"{design.name}: level {settings.level}, {mm.stats['n_dofs_p2']} P2 displacement DOFs; cores "
-          f"{os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
+    print(
+        f"{design.name}: level {settings.level}, {mm.stats['n_dofs_p2']} P2 displacement DOFs; cores "
+        f"{os.cpu_count()}, load average {os.getloadavg()[0]:.2f}"
+    )
 
     from fem.sweep import sweep_membrane  # heavy
 
@@ -45,9 +47,11 @@ def main(argv=None) -> None:
     free = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa, dp_step_pa=design.fem.dp_step_pa)
     t_free, c_free = time.perf_counter() - t0, time.process_time() - c0
     ft = free.timings  # the free sweep's default is adaptive steps with dense output: count its steps
-    print(f"free sweep:    {t_free:7.1f} s wall, {c_free:7.1f} s CPU, {int(ft['load_steps'])} load steps "
-          f"(adaptive), Newton iterations/step {ft['newton_iterations'] / max(ft['load_steps'], 1):.2f}, "
-          f"{int(ft['factorizations'])} factorisations (load average {os.getloadavg()[0]:.2f})")
+    print(
+        f"free sweep:    {t_free:7.1f} s wall, {c_free:7.1f} s CPU, {int(ft['load_steps'])} load steps "
+        f"(adaptive), Newton iterations/step {ft['newton_iterations'] / max(ft['load_steps'], 1):.2f}, "
+        f"{int(ft['factorizations'])} factorisations (load average {os.getloadavg()[0]:.2f})"
+    )
 
     t0, c0 = time.perf_counter(), time.process_time()
     curve, res = solve_with_contact(design, mm, material)
@@ -56,14 +60,18 @@ def main(argv=None) -> None:
     it = d["newton_iterations"][1:]
     on = d["contact_area_m2"][1:] > 0
     tm = res.timings
-    print(f"contact sweep: {t_c:7.1f} s wall, {c_c:7.1f} s CPU (touch search included), {it.size} steps "
-          f"({int(on.sum())} in contact, {int(tm.get('cutbacks', 0))} cutbacks, {int(tm.get('uzawa_solves', 0))} "
-          f"Uzawa re-solves with {int(tm.get('uzawa_iterations', 0))} iterations; load average "
-          f"{os.getloadavg()[0]:.2f})")
-    print(f"  Newton iterations/step (Uzawa re-solves included) "
-          f"{it[~on].mean() if (~on).any() else float('nan'):.2f} before contact, "
-          f"{it[on].mean() if on.any() else float('nan'):.2f} in contact; touch at "
-          f"{(curve.provenance.get('touch_pa') or float('nan')) / 1e3:.4g} kPa")
+    print(
+        f"contact sweep: {t_c:7.1f} s wall, {c_c:7.1f} s CPU (touch search included), {it.size} steps "
+        f"({int(on.sum())} in contact, {int(tm.get('cutbacks', 0))} cutbacks, {int(tm.get('uzawa_solves', 0))} "
+        f"Uzawa re-solves with {int(tm.get('uzawa_iterations', 0))} iterations; load average "
+        f"{os.getloadavg()[0]:.2f})"
+    )
+    print(
+        f"  Newton iterations/step (Uzawa re-solves included) "
+        f"{it[~on].mean() if (~on).any() else float('nan'):.2f} before contact, "
+        f"{it[on].mean() if on.any() else float('nan'):.2f} in contact; touch at "
+        f"{(curve.provenance.get('touch_pa') or float('nan')) / 1e3:.4g} kPa"
+    )
     if "R_liquid_pa_s_per_m3" in d:
         r = d["R_liquid_pa_s_per_m3"] / curve.provenance["R_open_pa_s_per_m3"]
         print("R/R_open: " + ", ".join(f"{p / 1e3:.3g} kPa: {x:.3g}" for p, x in zip(curve.dp_pa, r)))

@@ -20,8 +20,10 @@ import sys
 import tempfile
 import time
 
-RUN = ("import sys; import coupling.pipeline as p; p.worth_a_worker = (lambda: {force}); "
-       "from coupling.cli import main; sys.exit(main(['run', '-q', '--cache', sys.argv[1], '--out', sys.argv[2]]))")
+RUN = (
+    "import sys; import coupling.pipeline as p; p.worth_a_worker = (lambda: {force}); "
+    "from coupling.cli import main; sys.exit(main(['run', '-q', '--cache', sys.argv[1], '--out', sys.argv[2]]))"
+)
 
 
 def timed_run(cache: str, force: bool) -> float:
@@ -47,9 +49,11 @@ def main() -> None:
             for _ in range(args.repeat):
                 for force in (True, False):
                     walls[force].append(timed_run(args.cache, force))
-            print(f"{n} busy loop(s): with the worker {statistics.median(walls[True]):.2f} s "
-                  f"(best {min(walls[True]):.2f}), without {statistics.median(walls[False]):.2f} s "
-                  f"(best {min(walls[False]):.2f}); load average {os.getloadavg()[0]:.2f}")
+            print(
+                f"{n} busy loop(s): with the worker {statistics.median(walls[True]):.2f} s "
+                f"(best {min(walls[True]):.2f}), without {statistics.median(walls[False]):.2f} s "
+                f"(best {min(walls[False]):.2f}); load average {os.getloadavg()[0]:.2f}"
+            )
         finally:
             for h in hogs:
                 h.kill()

@@ -158,8 +158,10 @@ def main(argv=None) -> int:
         bad = d.worst > args.tol or d.problems
         ok &= not bad
         overall = max(overall, d.worst)
-        print(f"{name:18s} {d.n:8d} numbers  max rel diff {d.worst:.3e}{'  at ' + d.where if d.worst else ''}"
-              f"{'  FAIL' if bad else ''}")
+        print(
+            f"{name:18s} {d.n:8d} numbers  max rel diff {d.worst:.3e}{'  at ' + d.where if d.worst else ''}"
+            f"{'  FAIL' if bad else ''}"
+        )
         for p in d.problems[:5]:
             print(f"    {p}")
     print(f"largest relative difference: {overall:.3e} (tolerance {args.tol:g}) -> {'OK' if ok else 'FAIL'}")

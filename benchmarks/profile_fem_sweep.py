@@ -69,18 +69,23 @@ def main(argv=None) -> int:
     total = time.perf_counter() - t0
     c = res.curve
     t = res.timings
-    print(f"level {args.level}: {res.system.n_dofs} DOFs ({res.system.n_free} free); sweep 0 → "
-          f"{c.dp_pa[-1] / 1e3:.4g} kPa ({c.stop_reason}), {c.dp_pa.size - 1} output pressures, "
-          f"{int(t.get('load_steps', c.dp_pa.size - 1))} converged load steps, "
-          f"{int(t['newton_iterations'])} Newton iterations, {int(t.get('factorizations', 0))} factorisations")
+    print(
+        f"level {args.level}: {res.system.n_dofs} DOFs ({res.system.n_free} free); sweep 0 → "
+        f"{c.dp_pa[-1] / 1e3:.4g} kPa ({c.stop_reason}), {c.dp_pa.size - 1} output pressures, "
+        f"{int(t.get('load_steps', c.dp_pa.size - 1))} converged load steps, "
+        f"{int(t['newton_iterations'])} Newton iterations, {int(t.get('factorizations', 0))} factorisations"
+    )
     accounted = 0.0
     for key, (sec, n) in sorted(bucket.items()):
         print(f"  {key:32s} {sec:7.2f} s  {n:5d} calls  {100 * sec / total:5.1f} %")
         accounted += sec
-    print(f"  {'other (setup, predictor, measures)':32s} {total - accounted:7.2f} s         "
-          f"{100 * (total - accounted) / total:5.1f} %")
-    print(f"  {'total':32s} {total:7.2f} s; peak RSS "
-          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+    print(
+        f"  {'other (setup, predictor, measures)':32s} {total - accounted:7.2f} s         "
+        f"{100 * (total - accounted) / total:5.1f} %"
+    )
+    print(
+        f"  {'total':32s} {total:7.2f} s; peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB"
+    )
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
 

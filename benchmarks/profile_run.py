@@ -45,8 +45,11 @@ print(json.dumps({"import": t_import, **{k: v["seconds"] for k, v in res.stages.
 
 
 def child(args, out: Path, figures: bool) -> dict:
-    r = subprocess.run([sys.executable, "-c", CHILD, args.preset, str(args.level), str(args.cache), str(out),
-                        "1" if figures else "0"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-c", CHILD, args.preset, str(args.level), str(args.cache), str(out), "1" if figures else "0"],
+        capture_output=True,
+        text=True,
+    )
     if r.returncode != 0:
         sys.exit(r.stderr)
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -63,14 +66,17 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="profile_run.") as tmp:
         t0 = time.perf_counter()
         first = child(args, Path(tmp) / "first", True)
-        print(f"first run ({'cached' if first['cached'] else 'cold: FEM solved'}): "
-              f"{time.perf_counter() - t0:.2f} s wall, {first['process']:.2f} s CPU")
+        print(
+            f"first run ({'cached' if first['cached'] else 'cold: FEM solved'}): "
+            f"{time.perf_counter() - t0:.2f} s wall, {first['process']:.2f} s CPU"
+        )
         print(f"load average {os.getloadavg()[0]:.2f} (1 min); CPU seconds, best of {args.repeat}, FEM cached")
         rows = {}
         for figures in (False, True):
             runs = [child(args, Path(tmp) / f"run{i}", figures) for i in range(args.repeat)]
-            rows["with figures" if figures else "tables only"] = {k: min(r[k] for r in runs)
-                                                                   for k in runs[0] if k != "cached"}
+            rows["with figures" if figures else "tables only"] = {
+                k: min(r[k] for r in runs) for k in runs[0] if k != "cached"
+            }
         keys = list(next(iter(rows.values())))
         print(f"{'':<14}" + "".join(f"{k:>12}" for k in keys))
         for name, row in rows.items():

@@ -144,6 +144,7 @@ def calibrate_valve(
     fixes β = 1/(4 s_p) from π d_s (s_p x_max) = π d_s²/4.
     """
     from scipy.optimize import brentq
+
     if isinstance(preset, str):
         if preset not in PRESETS:
             raise ValueError(f"`preset` = {preset!r} is not one of {', '.join(map(repr, PRESETS))}")
@@ -154,9 +155,7 @@ def calibrate_valve(
     dp = _check_positive("dp_pa", preset.dp_pa)
     rw1 = _check_positive("rw_full_pa_s_per_m3", preset.rw_full_pa_s_per_m3)
     if ri >= rw1:
-        raise ValueError(
-            f"`ri_pa_s_per_m3` = {ri:g} must be below the target Rw(1.0) = {rw1:g} Pa·s/m³"
-        )
+        raise ValueError(f"`ri_pa_s_per_m3` = {ri:g} must be below the target Rw(1.0) = {rw1:g} Pa·s/m³")
     base = PoppetValve(1e-6, 1e-6, discharge_coefficient, land_ratio, slip, gas)
 
     def valve(d, beta):

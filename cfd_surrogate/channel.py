@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from ._checks import check_positive as _check_positive
+from pneumact_common.checks import check_positive as _check_positive
 
 #: The channel resistance printed by Liu, Li & Bao 2015 [Pa·s/m³]. Eq 2 with the paper's own
 #: dimensions gives 1.4976e10 (physics.md §2): use this only to reproduce the paper.

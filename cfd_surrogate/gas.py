@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ._checks import check_positive as _check_positive
+from pneumact_common.checks import check_positive as _check_positive
 
 #: Standard atmospheric pressure [Pa]; the downstream pressure of a valve-map entry.
 P_ATM_PA = 101325.0
@@ -73,6 +73,4 @@ class Gas:
 
         65 nm for N2 at 1 atm and 25 °C.
         """
-        return self.viscosity_pa_s / _check_positive("p_pa", p_pa) * math.sqrt(
-            math.pi * self.rt_j_kg / 2.0
-        )
+        return self.viscosity_pa_s / _check_positive("p_pa", p_pa) * math.sqrt(math.pi * self.rt_j_kg / 2.0)

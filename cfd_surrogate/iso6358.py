@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ._checks import check_positive as _check_positive
+from pneumact_common.checks import check_positive as _check_positive
 
 __all__ = ["Iso6358Valve", "RHO0_KG_M3", "T0_K", "LAMINAR_RATIO", "DM3_S_BAR"]
 
@@ -90,8 +90,9 @@ class Iso6358Valve:
     def mass_flow_kg_s(self, p_from_pa: float, p_to_pa: float, temperature_k: float | None = None) -> float:
         """Signed mass flow from ``p_from_pa`` to ``p_to_pa`` (absolute, > 0) [kg/s]."""
         if not (0.0 < p_from_pa < math.inf and 0.0 < p_to_pa < math.inf):
-            raise ValueError(f"pressures {p_from_pa!r}, {p_to_pa!r} Pa are outside the allowed range: "
-                             "finite absolute pressures > 0")
+            raise ValueError(
+                f"pressures {p_from_pa!r}, {p_to_pa!r} Pa are outside the allowed range: finite absolute pressures > 0"
+            )
         if p_from_pa == p_to_pa:
             return 0.0
         if p_from_pa > p_to_pa:
@@ -100,5 +101,7 @@ class Iso6358Valve:
 
     @property
     def description(self) -> str:
-        return (f"ISO 6358 C = {self.sonic_conductance_m3_s_pa / DM3_S_BAR:.4g} dm³/(s·bar), "
-                f"b = {self.critical_ratio:g}, m = {self.subsonic_index:g}")
+        return (
+            f"ISO 6358 C = {self.sonic_conductance_m3_s_pa / DM3_S_BAR:.4g} dm³/(s·bar), "
+            f"b = {self.critical_ratio:g}, m = {self.subsonic_index:g}"
+        )

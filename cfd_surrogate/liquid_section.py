@@ -53,17 +53,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import check_positive as _check_positive
+from pneumact_common.checks import check_positive as _check_positive
 
-__all__ = ["PROFILES", "SectionFlow", "ceiling_profile", "undeformed_area", "open_pockets", "section_flow",
-           "line_resistance"]
+__all__ = [
+    "PROFILES",
+    "SectionFlow",
+    "ceiling_profile",
+    "undeformed_area",
+    "open_pockets",
+    "section_flow",
+    "line_resistance",
+]
 
 #: Names of the channel cross-section profiles.
 PROFILES = ("rectangular", "rounded")
 
 
-def ceiling_profile(y_m: np.ndarray, width_m: float, depth_m: float, profile: str,
-                    base_m: float = 0.0) -> np.ndarray:
+def ceiling_profile(y_m: np.ndarray, width_m: float, depth_m: float, profile: str, base_m: float = 0.0) -> np.ndarray:
     """Ceiling height c(y) of a channel of ``width_m`` centred at y = 0 [m].
 
     ``"rectangular"``: c = base + depth for |y| ≤ w/2; ``"rounded"`` (parabolic reflowed
@@ -169,12 +175,13 @@ def _pocket_mesh(y: np.ndarray, gap: np.ndarray, ny: int, nz: int):
             n += nz + 1
     p = np.ascontiguousarray(np.array(pts, dtype=float).T)
     a, b_, c_, d_ = index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]
-    tri = np.concatenate([np.stack([a, b_, c_], 0).reshape(3, -1),
-                          np.stack([a, c_, d_], 0).reshape(3, -1)], axis=1)
+    tri = np.concatenate([np.stack([a, b_, c_], 0).reshape(3, -1), np.stack([a, c_, d_], 0).reshape(3, -1)], axis=1)
     good = (tri[0] != tri[1]) & (tri[1] != tri[2]) & (tri[0] != tri[2])
     tri = tri[:, good]
-    area = 0.5 * ((p[0, tri[1]] - p[0, tri[0]]) * (p[1, tri[2]] - p[1, tri[0]])
-                  - (p[0, tri[2]] - p[0, tri[0]]) * (p[1, tri[1]] - p[1, tri[0]]))
+    area = 0.5 * (
+        (p[0, tri[1]] - p[0, tri[0]]) * (p[1, tri[2]] - p[1, tri[0]])
+        - (p[0, tri[2]] - p[0, tri[0]]) * (p[1, tri[1]] - p[1, tri[0]])
+    )
     tri = np.ascontiguousarray(tri[:, area > 0.0])
     return MeshTri(p, tri)
 
@@ -204,8 +211,9 @@ class SectionFlow:
         return mu / self.flow_integral_m4 if self.flow_integral_m4 > 0.0 else float("inf")
 
 
-def section_flow(y_m: np.ndarray, bottom_m: np.ndarray, top_m: np.ndarray, *,
-                 symmetric: bool = False, ny: int = 4, nz: int = 8) -> SectionFlow:
+def section_flow(
+    y_m: np.ndarray, bottom_m: np.ndarray, top_m: np.ndarray, *, symmetric: bool = False, ny: int = 4, nz: int = 8
+) -> SectionFlow:
     """Solve −Δφ = 1, φ = 0 on the walls, on the open section between ``bottom_m`` and ``top_m``.
 
     Parameters

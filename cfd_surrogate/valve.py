@@ -70,8 +70,9 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ._checks import check_nonnegative as _check_nonnegative
-from ._checks import check_positive as _check_positive
+from pneumact_common.checks import check_nonnegative as _check_nonnegative
+from pneumact_common.checks import check_positive as _check_positive
+
 from .gas import P_ATM_PA, Gas
 from .valve_kernel import FlowKernel
 from .valve_map import ValveMap
@@ -155,9 +156,7 @@ class PoppetValve:
         set_("stroke_max_m", _check_positive("stroke_max_m", self.stroke_max_m))
         cd = float(self.discharge_coefficient)
         if not (0.0 < cd <= 1.0):
-            raise ValueError(
-                f"`discharge_coefficient` = {cd} is outside the allowed range 0 < C_d ≤ 1"
-            )
+            raise ValueError(f"`discharge_coefficient` = {cd} is outside the allowed range 0 < C_d ≤ 1")
         set_("discharge_coefficient", cd)
         lr = float(self.land_ratio)
         if not (math.isfinite(lr) and lr > 1.0):
@@ -258,9 +257,7 @@ class PoppetValve:
         dominate there) and strictly monotone in the pressure difference.
         """
         ri = _check_nonnegative("ri_pa_s_per_m3", ri_pa_s_per_m3)
-        if isinstance(p_up_pa, float | int) and isinstance(p_down_pa, float | int) and isinstance(
-            opening, float | int
-        ):
+        if isinstance(p_up_pa, float | int) and isinstance(p_down_pa, float | int) and isinstance(opening, float | int):
             return self._mass_flow_scalar(float(p_up_pa), float(p_down_pa), float(opening), ri, channel_after)
         pu, pd, s = np.broadcast_arrays(
             np.asarray(p_up_pa, dtype=float), np.asarray(p_down_pa, dtype=float), np.asarray(opening, dtype=float)
@@ -440,9 +437,7 @@ class PoppetValve:
         return float(q) if scalar else q
 
     # ------------------------------------------------------------------ resistances
-    def resistance_pa_s_per_m3(
-        self, opening, dp_pa, *, variant: str = "compressible", p_atm_pa: float = P_ATM_PA
-    ):
+    def resistance_pa_s_per_m3(self, opening, dp_pa, *, variant: str = "compressible", p_atm_pa: float = P_ATM_PA):
         """Valve-only resistance Rv = ΔP/Q [Pa·s/m³] (physics.md §4.1).
 
         Parameters

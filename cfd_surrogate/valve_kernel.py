@@ -145,9 +145,12 @@ class FlowKernel:
         delta = dp_total / p_h
         choked = 1.0 - delta <= pr_c
         with np.errstate(invalid="ignore", divide="ignore"):
-            psi = np.where(choked, v._psi_crit,
-                           (1.0 - np.where(choked, 0.0, delta)) ** (2.0 / gamma)
-                           * -np.expm1(e * np.log1p(-np.where(choked, 0.0, delta))))
+            psi = np.where(
+                choked,
+                v._psi_crit,
+                (1.0 - np.where(choked, 0.0, delta)) ** (2.0 / gamma)
+                * -np.expm1(e * np.log1p(-np.where(choked, 0.0, delta))),
+            )
         m_orifice = np.sqrt(ck * p_h * p_h * psi)
         r_lam = np.zeros(p_h.shape)
         for r, k in up + down:
@@ -190,4 +193,5 @@ class FlowKernel:
         i = int(np.flatnonzero(active)[0])
         raise RuntimeError(
             f"valve flow did not converge in {_MAX_ITER} iterations (p_h = {p_h[i]} Pa, p_l = {p_l[i]} Pa, "
-            f"bracket [{lo[i]}, {hi[i]}] kg/s)")
+            f"bracket [{lo[i]}, {hi[i]}] kg/s)"
+        )

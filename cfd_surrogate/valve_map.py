@@ -17,9 +17,12 @@ from __future__ import annotations
 import math
 from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from scipy.interpolate import RegularGridInterpolator
 
 
 def _axis(name: str, values, *, unit: str) -> np.ndarray:
@@ -35,8 +38,7 @@ def _axis(name: str, values, *, unit: str) -> np.ndarray:
     if np.any(steps <= 0):
         bad = int(np.flatnonzero(steps <= 0)[0])
         raise ValueError(
-            f"`{name}` must be strictly ascending: [{bad}] = {arr[bad]:g} {unit}, "
-            f"[{bad + 1}] = {arr[bad + 1]:g} {unit}"
+            f"`{name}` must be strictly ascending: [{bad}] = {arr[bad]:g} {unit}, [{bad + 1}] = {arr[bad + 1]:g} {unit}"
         )
     arr.setflags(write=False)
     return arr
@@ -79,6 +81,7 @@ class ValveMap:
 
     def __post_init__(self) -> None:
         from scipy.interpolate import RegularGridInterpolator
+
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
         opening = _axis("opening", self.opening, unit="")
         dp = _axis("dp_pa", self.dp_pa, unit="Pa")
@@ -107,9 +110,7 @@ class ValveMap:
         set_("provenance", dict(self.provenance))
         set_(
             "_interp",
-            RegularGridInterpolator(
-                (opening, np.log(dp)), np.log(rv), method="linear", bounds_error=True
-            ),
+            RegularGridInterpolator((opening, np.log(dp)), np.log(rv), method="linear", bounds_error=True),
         )
         # plain-Python copies for the scalar path (an ODE right-hand side queries one point)
         set_("_s_list", opening.tolist())
@@ -125,8 +126,9 @@ class ValveMap:
 
     def _check_query(self, name: str, values: np.ndarray, axis: np.ndarray, unit: str, scale: float):
         if np.any(np.isnan(values)):
-            raise ValueError(f"{name} = nan is not a valid query (table range "
-                             f"[{axis[0] / scale:g}, {axis[-1] / scale:g}]{unit})")
+            raise ValueError(
+                f"{name} = nan is not a valid query (table range [{axis[0] / scale:g}, {axis[-1] / scale:g}]{unit})"
+            )
         # a tolerance of a few ulps so that nodes read back from CSV still count as inside
         tol = 4 * np.finfo(float).eps * max(abs(axis[0]), abs(axis[-1]))
         outside = (values < axis[0] - tol) | (values > axis[-1] + tol)
@@ -169,10 +171,16 @@ class ValveMap:
     def _rv_scalar(self, s: float, dp: float) -> float:
         """Scalar path of :meth:`rv`: the same bilinear interpolation in (s, log ΔP) on
         log Rv, in plain Python (≈ 50× faster than a RegularGridInterpolator call)."""
-        sv = self._check_query("opening", np.array(s), self.opening, "", 1.0) if not (
-            self._s_list[0] <= s <= self._s_list[-1]) else s
-        dv = self._check_query("dP", np.array(dp), self.dp_pa, " kPa", 1e3) if not (
-            self._dp_list[0] <= dp <= self._dp_list[-1]) else dp
+        sv = (
+            self._check_query("opening", np.array(s), self.opening, "", 1.0)
+            if not (self._s_list[0] <= s <= self._s_list[-1])
+            else s
+        )
+        dv = (
+            self._check_query("dP", np.array(dp), self.dp_pa, " kPa", 1e3)
+            if not (self._dp_list[0] <= dp <= self._dp_list[-1])
+            else dp
+        )
         s, dp = float(sv), float(dv)
         xs, xd = self._s_list, self._dp_list
         i0, j0 = bisect_left(xs, s), bisect_left(xd, dp)
@@ -184,6 +192,7 @@ class ValveMap:
         ts = (s - xs[i]) / (xs[i + 1] - xs[i])
         tp = (math.log(dp) - ld[j]) / (ld[j + 1] - ld[j])
         lr = self._logrv_list
-        value = ((1.0 - ts) * ((1.0 - tp) * lr[i][j] + tp * lr[i][j + 1])
-                 + ts * ((1.0 - tp) * lr[i + 1][j] + tp * lr[i + 1][j + 1]))
+        value = (1.0 - ts) * ((1.0 - tp) * lr[i][j] + tp * lr[i][j + 1]) + ts * (
+            (1.0 - tp) * lr[i + 1][j] + tp * lr[i + 1][j + 1]
+        )
         return math.exp(value)

@@ -62,9 +62,25 @@ from coupling.system.response import run_response_study
 from fem.bulge_fit import scale_curve
 from fem.curve import pressure_targets
 
-__all__ = ["BAND_METRICS", "Z975", "CONTACT_PENALTY_FLOOR_PA", "ModulusBand", "modulus_band", "fem_design_for_band",
-           "scaling_is_exact", "scale_band_curve", "end_design", "band_curves", "envelope", "band_columns",
-           "valve_time_band_columns", "BandResult", "band_studies", "headline_band_rows", "band_cost_text"]
+__all__ = [
+    "BAND_METRICS",
+    "Z975",
+    "CONTACT_PENALTY_FLOOR_PA",
+    "ModulusBand",
+    "modulus_band",
+    "fem_design_for_band",
+    "scaling_is_exact",
+    "scale_band_curve",
+    "end_design",
+    "band_curves",
+    "envelope",
+    "band_columns",
+    "valve_time_band_columns",
+    "BandResult",
+    "band_studies",
+    "headline_band_rows",
+    "band_cost_text",
+]
 
 #: Response-time metrics that get a band in response.csv.
 BAND_METRICS = ("T63", "t90", "t97", "t_target")
@@ -100,8 +116,12 @@ def modulus_band(material) -> ModulusBand | None:
     if form == "low_high":
         return ModulusBand(nominal, a, b, f"E = {a / 1e6:.4g}–{b / 1e6:.4g} MPa")
     lo, hi = a - Z975 * b, a + Z975 * b
-    return ModulusBand(nominal, lo, hi, f"E = {a / 1e6:.4g} ± {b / 1e6:.4g} MPa (normal; 2.5–97.5 % band "
-                                        f"{lo / 1e6:.4g}–{hi / 1e6:.4g} MPa)")
+    return ModulusBand(
+        nominal,
+        lo,
+        hi,
+        f"E = {a / 1e6:.4g} ± {b / 1e6:.4g} MPa (normal; 2.5–97.5 % band {lo / 1e6:.4g}–{hi / 1e6:.4g} MPa)",
+    )
 
 
 def fem_design_for_band(design):
@@ -135,8 +155,10 @@ def scaling_is_exact(design, curve, band: ModulusBand) -> tuple[bool, str]:
         return True, "a free membrane: ΔP/E at fixed shape (every modulus scaled together)"
     pl = float(design.liquid.pressure_pa)
     if pl > 0:
-        return False, (f"the liquid pressure P_l = {pl / 1e3:.4g} kPa does not scale with E (P_l/E changes "
-                       "along the band), so the contact curve does not scale")
+        return False, (
+            f"the liquid pressure P_l = {pl / 1e3:.4g} kPa does not scale with E (P_l/E changes "
+            "along the band), so the contact curve does not scale"
+        )
     touch = curve.provenance.get("touch_pa", _NO_TOUCH_RECORD)
     if touch is _NO_TOUCH_RECORD:
         return False, "the contact curve does not record its touch pressure, so the scaling cannot be checked"
@@ -144,11 +166,15 @@ def scaling_is_exact(design, curve, band: ModulusBand) -> tuple[bool, str]:
         return True, "P_l = 0 and no contact within the sweep: the free-membrane scaling"
     lowest = float(touch) * min(1.0, *band.factors.values())
     if lowest * (1 - 1e-3) >= CONTACT_PENALTY_FLOOR_PA:
-        return True, (f"P_l = 0 and first contact at ≥ {lowest / 1e3:.4g} kPa at every E of the band, above the "
-                      f"contact penalty's {CONTACT_PENALTY_FLOOR_PA / 1e3:g} kPa floor: the penalty ∝ ΔP in every "
-                      "contact state, so the contact curve scales exactly")
-    return False, (f"first contact at {lowest / 1e3:.4g} kPa at the softest E, below the contact penalty's "
-                   f"{CONTACT_PENALTY_FLOOR_PA / 1e3:g} kPa floor (ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) does not scale there)")
+        return True, (
+            f"P_l = 0 and first contact at ≥ {lowest / 1e3:.4g} kPa at every E of the band, above the "
+            f"contact penalty's {CONTACT_PENALTY_FLOOR_PA / 1e3:g} kPa floor: the penalty ∝ ΔP in every "
+            "contact state, so the contact curve scales exactly"
+        )
+    return False, (
+        f"first contact at {lowest / 1e3:.4g} kPa at the softest E, below the contact penalty's "
+        f"{CONTACT_PENALTY_FLOOR_PA / 1e3:g} kPa floor (ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) does not scale there)"
+    )
 
 
 def scale_band_curve(curve, factor: float):
@@ -178,8 +204,11 @@ def end_design(design, young_pa: float):
     if m.law == "neo_hookean":
         return with_changes(design, "material", young_pa=float(young_pa), young_band=None)
     f = float(young_pa) / float(m.young_pa)
-    changes = {k: _times(getattr(m, k), f) for k in ("c10_pa", "c01_pa", "c20_pa", "c30_pa", "mu_pa")
-               if getattr(m, k) is not None}
+    changes = {
+        k: _times(getattr(m, k), f)
+        for k in ("c10_pa", "c01_pa", "c20_pa", "c30_pa", "mu_pa")
+        if getattr(m, k) is not None
+    }
     return with_changes(design, "material", young_band=None, **changes)
 
 
@@ -240,21 +269,28 @@ class BandResult:
     :func:`coupling.pipeline.band_stage`)."""
 
     band: ModulusBand
-    curves: dict       # "nominal" / "low" / "high" -> fem.curve.MembraneCurve
-    studies: dict      # "nominal" / "low" / "high" -> coupling.system.response.ResponseStudy
+    curves: dict  # "nominal" / "low" / "high" -> fem.curve.MembraneCurve
+    studies: dict  # "nominal" / "low" / "high" -> coupling.system.response.ResponseStudy
     seconds: float
-    exact: bool = True          # the ends by exact scaling (else their own FEM solves)
+    exact: bool = True  # the ends by exact scaling (else their own FEM solves)
     exact_reason: str = ""
-    fem_solves: int = 0         # FEM sweeps the band needed beyond the nominal one (0 or 2)
-    fem_cached: int = 0         # of those, how many came from the cache
-    closings: dict = field(default_factory=dict)     # key -> coupling.system.closing.ClosingPressures
+    fem_solves: int = 0  # FEM sweeps the band needed beyond the nominal one (0 or 2)
+    fem_cached: int = 0  # of those, how many came from the cache
+    closings: dict = field(default_factory=dict)  # key -> coupling.system.closing.ClosingPressures
     valve_times: dict = field(default_factory=dict)  # key -> rows of coupling.valve_closing.valve_times
     paths: dict = field(default_factory=dict)
 
 
-def band_studies(design, curve, valve, nominal_study, band: ModulusBand, *,
-                 progress: Callable[..., None] | None = None,
-                 solve_curve: Callable[..., tuple] | None = None) -> BandResult:
+def band_studies(
+    design,
+    curve,
+    valve,
+    nominal_study,
+    band: ModulusBand,
+    *,
+    progress: Callable[..., None] | None = None,
+    solve_curve: Callable[..., tuple] | None = None,
+) -> BandResult:
     """Run the design's response study on the curves of both band ends: by exact scaling of
     ``curve`` where :func:`scaling_is_exact` holds (no FEM solve), else
     ``solve_curve(end_design)`` → (curve, cached) for each end (its own FEM sweep)."""
@@ -276,20 +312,41 @@ def band_studies(design, curve, valve, nominal_study, band: ModulusBand, *,
     studies = {"nominal": nominal_study}
     for end in ("low", "high"):
         law, family, model = system_inputs(design, curves[end], valve)
-        studies[end] = run_response_study(law, family, model, nominal_study.openings, nominal_study.supplies_pa,
-                                          directions=directions, target_deflection_m=op.target_deflection_m,
-                                          release_deflection_m=op.release_deflection_m, progress=progress)
-    return BandResult(band, curves, studies, time.perf_counter() - t0, exact=exact, exact_reason=reason,
-                      fem_solves=solves, fem_cached=cached)
+        studies[end] = run_response_study(
+            law,
+            family,
+            model,
+            nominal_study.openings,
+            nominal_study.supplies_pa,
+            directions=directions,
+            target_deflection_m=op.target_deflection_m,
+            release_deflection_m=op.release_deflection_m,
+            progress=progress,
+        )
+    return BandResult(
+        band,
+        curves,
+        studies,
+        time.perf_counter() - t0,
+        exact=exact,
+        exact_reason=reason,
+        fem_solves=solves,
+        fem_cached=cached,
+    )
 
 
 def band_cost_text(result: BandResult) -> str:
     """One sentence: what the band cost in FEM solves, and why."""
     if result.exact:
-        return f"The band cost 0 extra FEM solves: its ends follow from the nominal curve by exact scaling ({result.exact_reason})."
+        return (
+            f"The band cost 0 extra FEM solves: its ends follow from the nominal curve by exact "
+            f"scaling ({result.exact_reason})."
+        )
     fresh = result.fem_solves - result.fem_cached
-    return (f"The band cost {result.fem_solves} extra FEM solves ({fresh} in this run, {result.fem_cached} from the cache, "
-            f"each under its end's own key): {result.exact_reason}.")
+    return (
+        f"The band cost {result.fem_solves} extra FEM solves ({fresh} in this run, {result.fem_cached} from the cache, "
+        f"each under its end's own key): {result.exact_reason}."
+    )
 
 
 def _fmt(v, unit: str, scale: float, digits: str = ".4g") -> str:
@@ -298,7 +355,6 @@ def _fmt(v, unit: str, scale: float, digits: str = ".4g") -> str:
 
 def headline_band_rows(result: BandResult, design) -> list[tuple[str, str, str, str, str]]:
     """Rows (quantity, nominal E, E_low, E_high, band) of the headline numbers."""
-    b = result.band
     laws = {k: FemCurveLaw(law_curve(design, c)) for k, c in result.curves.items()}  # contact: running maxima
     keys = ("nominal", "low", "high")
     rows = []
@@ -313,12 +369,19 @@ def headline_band_rows(result: BandResult, design) -> list[tuple[str, str, str, 
 
     for p in design.operation.supplies_pa:
         # (1e-9: the scaled end of a curve extended by fem_design_for_band lands on dp_max up to rounding)
-        vals = [float(laws[k].delta_max_m(min(p, laws[k].dp_max_pa))) if p <= laws[k].dp_max_pa * (1 + 1e-9)
-                else None for k in keys]
+        vals = [
+            float(laws[k].delta_max_m(min(p, laws[k].dp_max_pa))) if p <= laws[k].dp_max_pa * (1 + 1e-9) else None
+            for k in keys
+        ]
         row(f"δmax at the supply P1 = {p / 1e3:g} kPa", vals, "µm", 1e6)
     target = design.operation.target_deflection_m
-    row(f"ΔP for δmax = {target * 1e6:g} µm", [dp_for_delta_max_pa(laws[k], target) for k in keys], "kPa", 1e-3,
-        missing=[f"not reached up to {laws[k].dp_max_pa / 1e3:.4g} kPa (the FEM range)" for k in keys])
+    row(
+        f"ΔP for δmax = {target * 1e6:g} µm",
+        [dp_for_delta_max_pa(laws[k], target) for k in keys],
+        "kPa",
+        1e-3,
+        missing=[f"not reached up to {laws[k].dp_max_pa / 1e3:.4g} kPa (the FEM range)" for k in keys],
+    )
     if all(result.curves[k].limit_pressure_pa is not None for k in keys):
         row("limit pressure (pressure control)", [result.curves[k].limit_pressure_pa for k in keys], "kPa", 1e-3)
     nominal = result.studies["nominal"]

@@ -85,9 +85,11 @@ FEM_CACHE_VERSION = "5"
 #: (the stored curve is mapped and resampled). Every other field of the membrane, material and
 #: fem sections — a second modulus or a law name of another material, a liquid side — enters the
 #: key as it is, so the cache can never return a curve of a different dimensionless problem.
-_SCALED_OUT = {"membrane": ("length_m", "width_m", "thickness_m"),
-               "material": ("young_pa", "density_kg_m3"),
-               "fem": ("dp_max_pa", "dp_step_pa")}
+_SCALED_OUT = {
+    "membrane": ("length_m", "width_m", "thickness_m"),
+    "material": ("young_pa", "density_kg_m3"),
+    "fem": ("dp_max_pa", "dp_step_pa"),
+}
 _REF_THICKNESS_M = 40e-6  # canonical size of the mesh key (the mesh depends on the ratios only)
 
 
@@ -132,9 +134,15 @@ def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, Decouple
     m, liq = design.membrane, design.liquid
     footprint = {"none": "none", "plane": "chamber", "channel": "channel"}[liq.kind]
     geometry = MembraneGeometry(
-        length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m, support=m.support,
-        margin_m=m.margin_or_default_m if m.support == "bonded" else 0.0, liquid=footprint,
-        liquid_width_m=liq.width_m if liq.kind == "channel" else None, liquid_direction=liq.direction)
+        length_m=m.length_m,
+        width_m=m.width_m,
+        thickness_m=m.thickness_m,
+        support=m.support,
+        margin_m=m.margin_or_default_m if m.support == "bonded" else 0.0,
+        liquid=footprint,
+        liquid_width_m=liq.width_m if liq.kind == "channel" else None,
+        liquid_direction=liq.direction,
+    )
     settings = MeshSettings(level=design.fem.level, ratio=design.fem.ratio)
     return geometry, settings, material_of(design)
 
@@ -158,19 +166,29 @@ def fem_cache_key(design: Design) -> str:
     """
     m = design.membrane
     t = m.thickness_m
-    payload = {section: {k: v for k, v in dataclasses.asdict(getattr(design, section)).items()
-                         if k not in _SCALED_OUT[section]} for section in _SCALED_OUT}
+    payload = {
+        section: {
+            k: v for k, v in dataclasses.asdict(getattr(design, section)).items() if k not in _SCALED_OUT[section]
+        }
+        for section in _SCALED_OUT
+    }
     # the default ratio keeps the keys of the cached curves; level 0 is the same mesh at every
     # ratio (each count is multiplied by ratio**level), so a study at another ratio reuses its curve
     if design.fem.ratio == DEFAULT_RATIO or design.fem.level == 0:
         payload["fem"].pop("ratio")
     payload["material"] = _dimensionless_material(payload["material"], design.material.young_pa)
-    payload["shape"] = {"length_over_thickness": f"{m.length_m / t:.12g}", "width_over_thickness": f"{m.width_m / t:.12g}"}
+    payload["shape"] = {
+        "length_over_thickness": f"{m.length_m / t:.12g}",
+        "width_over_thickness": f"{m.width_m / t:.12g}",
+    }
     geometry, settings, _ = fem_inputs(design)
     if settings.level == 0:
         settings = dataclasses.replace(settings, ratio=DEFAULT_RATIO)
-    unit = MembraneGeometry(length_m=float(f"{_REF_THICKNESS_M * m.length_m / t:.12g}"),
-                            width_m=float(f"{_REF_THICKNESS_M * m.width_m / t:.12g}"), thickness_m=_REF_THICKNESS_M)
+    unit = MembraneGeometry(
+        length_m=float(f"{_REF_THICKNESS_M * m.length_m / t:.12g}"),
+        width_m=float(f"{_REF_THICKNESS_M * m.width_m / t:.12g}"),
+        thickness_m=_REF_THICKNESS_M,
+    )
     payload["mesh"] = cache_key(unit, settings)
     if limit_by_volume(design):  # (only these keys change: the clamped curves keep theirs)
         payload["limit"] = "volume control past the pressure-controlled end"
@@ -232,15 +250,29 @@ def liquid_side_of(design: Design) -> LiquidSide | None:
     if liq.kind == "none":
         return None
     along = m.length_m if liq.direction == "x" else m.width_m
-    return LiquidSide(liq.kind, liq.depth_m, liq.width_m, liq.direction, liq.profile, liq.pressure_pa,
-                      liq.viscosity_pa_s, liq.closed_ratio, m.thickness_m, along, liq.seal_area_fraction)
+    return LiquidSide(
+        liq.kind,
+        liq.depth_m,
+        liq.width_m,
+        liq.direction,
+        liq.profile,
+        liq.pressure_pa,
+        liq.viscosity_pa_s,
+        liq.closed_ratio,
+        m.thickness_m,
+        along,
+        liq.seal_area_fraction,
+    )
 
 
 def dimensionless_curve(curve: MembraneCurve, design: Design) -> MembraneCurve:
     """The design's FEM curve in the units of its dimensionless problem: ΔP/E, lengths/thickness."""
     E, t = design.material.young_pa, design.membrane.thickness_m
-    return curve.scaled(1.0 / E, 1.0 / t, provenance={"solved_for": {"young_pa": E, "thickness_m": t,
-                                                                     "state_key": fem_state_key(design)}})
+    return curve.scaled(
+        1.0 / E,
+        1.0 / t,
+        provenance={"solved_for": {"young_pa": E, "thickness_m": t, "state_key": fem_state_key(design)}},
+    )
 
 
 def curve_for_design(stored: MembraneCurve, design: Design) -> MembraneCurve | None:
@@ -249,9 +281,16 @@ def curve_for_design(stored: MembraneCurve, design: Design) -> MembraneCurve | N
     stored path derivatives), or ``None`` if the stored curve stops below the design's dp_max
     while it reached its own dp_max (then the design needs a longer solve)."""
     E, t = design.material.young_pa, design.membrane.thickness_m
-    mapped = stored.scaled(E, t, provenance={"design_fem_key": design.fem_key(), "young_pa": E,
-                                             "poisson": design.material.poisson, "mapped_to": {
-                                                 "young_pa": E, "thickness_m": t}})
+    mapped = stored.scaled(
+        E,
+        t,
+        provenance={
+            "design_fem_key": design.fem_key(),
+            "young_pa": E,
+            "poisson": design.material.poisson,
+            "mapped_to": {"young_pa": E, "thickness_m": t},
+        },
+    )
     dp_max, step = design.fem.dp_max_pa, design.fem.dp_step_pa
     targets = pressure_targets(dp_max, step)
     end = mapped.dp_max_pa
@@ -281,12 +320,15 @@ def law_curve(design: Design, curve: "MembraneCurve") -> "MembraneCurve":
     contact = str((curve.provenance or {}).get("contact", "none")) not in ("none", "")
     if design.liquid.kind == "none" and not contact:
         return curve
+
     def mono(a):
         a = np.maximum.accumulate(np.asarray(a, dtype=float))
         return a + np.arange(a.size) * 1e-12 * max(abs(float(a[-1])), 1e-30)
+
     top = None if curve.delta_max_top_m is None else mono(curve.delta_max_top_m)
-    return dataclasses.replace(curve, delta_max_m=mono(curve.delta_max_m), swept_volume_m3=mono(curve.swept_volume_m3),
-                               delta_max_top_m=top)
+    return dataclasses.replace(
+        curve, delta_max_m=mono(curve.delta_max_m), swept_volume_m3=mono(curve.swept_volume_m3), delta_max_top_m=top
+    )
 
 
 def membrane_law_of(design: Design, curve: "MembraneCurve | None" = None) -> compliance.MembraneLaw:
@@ -296,12 +338,17 @@ def membrane_law_of(design: Design, curve: "MembraneCurve | None" = None) -> com
     m, mat = design.membrane, design.material
     if law == "fem":
         if curve is None:
-            raise ValueError("`system.membrane_law` = \"fem\" needs the FEM curve (run the membrane stage)")
+            raise ValueError('`system.membrane_law` = "fem" needs the FEM curve (run the membrane stage)')
         return compliance.FemCurveLaw(law_curve(design, curve))
     if law == "analytic":
-        return compliance.AnalyticLaw(length_m=m.length_m, width_m=m.width_m, thickness_m=m.thickness_m,
-                                      young_pa=mat.young_pa, poisson=design.system.plane_strain_poisson,
-                                      modulus=design.system.plane_strain_modulus)
+        return compliance.AnalyticLaw(
+            length_m=m.length_m,
+            width_m=m.width_m,
+            thickness_m=m.thickness_m,
+            young_pa=mat.young_pa,
+            poisson=design.system.plane_strain_poisson,
+            modulus=design.system.plane_strain_modulus,
+        )
     if law == "bulge_fit":
         return compliance.BulgeFitLaw(length_m=m.length_m, width_m=m.width_m)
     if law == "linear_fit":
@@ -324,8 +371,13 @@ def channel_resistance_of(design: Design) -> float:
 def gas_of(design: Design) -> Gas:
     """The :class:`cfd_surrogate.gas.Gas` of the design's ``[gas]`` table."""
     g = design.gas
-    return Gas(viscosity_pa_s=g.viscosity_pa_s, density_ref_kg_m3=g.density_kg_m3,
-               r_specific_j_kg_k=g.r_specific_j_kg_k, temperature_k=g.temperature_k, gamma=g.gamma)
+    return Gas(
+        viscosity_pa_s=g.viscosity_pa_s,
+        density_ref_kg_m3=g.density_kg_m3,
+        r_specific_j_kg_k=g.r_specific_j_kg_k,
+        temperature_k=g.temperature_k,
+        gamma=g.gamma,
+    )
 
 
 def valve_variant(design: Design) -> str:
@@ -339,18 +391,26 @@ def valve_of(design: Design) -> ValveStage:
     ri = channel_resistance_of(design)
     if design.valve.map_csv:
         return ValveStage(None, read_valve_map_csv(design.valve.map_csv), ri, 0.0)
-    valve = calibrate_valve(design.valve.calibration, variant=valve_variant(design), ri_pa_s_per_m3=ri,
-                            gas=gas_of(design), slip=design.valve.slip, p_atm_pa=design.gas.p_atm_pa)
+    valve = calibrate_valve(
+        design.valve.calibration,
+        variant=valve_variant(design),
+        ri_pa_s_per_m3=ri,
+        gas=gas_of(design),
+        slip=design.valve.slip,
+        p_atm_pa=design.gas.p_atm_pa,
+    )
     return ValveStage(valve, None, ri, 0.0)
 
 
 def flow_family_of(design: Design, valve: ValveStage) -> FlowFamily:
     """The flow law per valve opening (``valve.flow`` of the design) through the design's valve."""
     if valve.valve is not None:
-        return FlowFamily.from_valve(valve.valve, design.valve.flow, ri_pa_s_per_m3=valve.ri_pa_s_per_m3,
-                                     rw_eval_pa=design.valve.rw_eval_pa)
-    return FlowFamily.from_valve_map(valve.valve_map, design.valve.flow, ri_pa_s_per_m3=valve.ri_pa_s_per_m3,
-                                     rw_eval_pa=design.valve.rw_eval_pa)
+        return FlowFamily.from_valve(
+            valve.valve, design.valve.flow, ri_pa_s_per_m3=valve.ri_pa_s_per_m3, rw_eval_pa=design.valve.rw_eval_pa
+        )
+    return FlowFamily.from_valve_map(
+        valve.valve_map, design.valve.flow, ri_pa_s_per_m3=valve.ri_pa_s_per_m3, rw_eval_pa=design.valve.rw_eval_pa
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -387,8 +447,9 @@ def system_model_of(design: Design) -> SystemModel:
     )
 
 
-def system_inputs(design: Design, curve: "MembraneCurve | None" = None, valve: ValveStage | None = None
-                  ) -> tuple[compliance.MembraneLaw, FlowFamily, SystemModel]:
+def system_inputs(
+    design: Design, curve: "MembraneCurve | None" = None, valve: ValveStage | None = None
+) -> tuple[compliance.MembraneLaw, FlowFamily, SystemModel]:
     """(membrane law, flow family, system model) of the design: what the response study of
     :mod:`coupling.system.response` takes. ``valve`` reuses a valve already built (else
     :func:`valve_of`); ``curve`` is the FEM curve for ``system.membrane_law = "fem"``."""

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from fem.mesh import MembraneGeometry, MeshSettings, estimate_dofs
+from pneumact_common.bounded import read_text
 
 
 class DesignError(ValueError):
@@ -47,10 +48,10 @@ class DesignError(ValueError):
 
 @dataclass(frozen=True)
 class _Key:
-    toml: str            # key in the TOML file (unit in the name)
-    attr: str            # SI attribute of the section dataclass
+    toml: str  # key in the TOML file (unit in the name)
+    attr: str  # SI attribute of the section dataclass
     factor: float | None  # display -> SI factor; None for non-numeric values
-    rule: str            # human-readable allowed range / choices
+    rule: str  # human-readable allowed range / choices
     check: Callable[[Any], bool]
     doc: str
     none_as: Any = None  # the file's spelling of the SI value None ("not set"), if the key has one
@@ -171,158 +172,430 @@ _SPEC: dict[str, list[_Key]] = {
     "membrane": [
         _k("length_um", "length_m", 1e-6, "10 … 20000", _within(10, 20000), "membrane length lm (Table 1)"),
         _k("width_um", "width_m", 1e-6, "10 … 20000", _within(10, 20000), "membrane width wm (Table 1)"),
-        _k("thickness_um", "thickness_m", 1e-6, "1 … 2000 (and the mesh within fem.max_dofs)",
-           _within(1, 2000), "membrane thickness tm (Table 1)"),
-        _k("support", "support", None, '"clamped" or "bonded"', _choice("clamped", "bonded"),
-           'clamped: the four outer faces fixed (the paper); bonded: the membrane layer continues '
-           'past the gas chamber, bonded below outside the chamber and above outside the liquid footprint'),
-        _k("margin_um", "margin_m", 1e-6, "≥ 0 (0 = 2 × thickness_um)", _nonneg,
-           "modelled layer beyond the chamber edge with the bonded support (2 × thickness changes "
-           "δmax by < 0.2 %: 0.04 % against 8 × thickness, level 0, 20 kPa)"),
+        _k(
+            "thickness_um",
+            "thickness_m",
+            1e-6,
+            "1 … 2000 (and the mesh within fem.max_dofs)",
+            _within(1, 2000),
+            "membrane thickness tm (Table 1)",
+        ),
+        _k(
+            "support",
+            "support",
+            None,
+            '"clamped" or "bonded"',
+            _choice("clamped", "bonded"),
+            "clamped: the four outer faces fixed (the paper); bonded: the membrane layer continues "
+            "past the gas chamber, bonded below outside the chamber and above outside the liquid footprint",
+        ),
+        _k(
+            "margin_um",
+            "margin_m",
+            1e-6,
+            "≥ 0 (0 = 2 × thickness_um)",
+            _nonneg,
+            "modelled layer beyond the chamber edge with the bonded support (2 × thickness changes "
+            "δmax by < 0.2 %: 0.04 % against 8 × thickness, level 0, 20 kPa)",
+        ),
     ],
     "material": [
-        _k("law", "law", None, " | ".join(f'"{x}"' for x in MATERIAL_LAWS), _choice(*MATERIAL_LAWS),
-           "hyperelastic law of the FEM (nearly incompressible, decoupled form; fem.material_laws)"),
-        _k("young_mpa", "young_pa", 1e6, "0.001 … 10000, or a band {low, high} / {mean, sd}", _within(1e-3, 1e4),
-           "Young's modulus E of PDMS (Table 2), neo_hookean only; as a band, e.g. {low = 1.3, high = 3.0} "
-           "or {mean = 1.8, sd = 0.3}, every headline number gets its band (any law: all moduli scaled, no extra "
-           "FEM solve; with a liquid side at pressure_kpa > 0, or first contact below 1 kPa, one FEM solve per end)"),
-        _k("c10_mpa", "c10_pa", 1e6, "Mooney–Rivlin ≥ 0, Yeoh > 0", _opt_finite,
-           "C10 of mooney_rivlin (c10 (I1 − 3) + c01 (I2 − 3)) and yeoh"),
+        _k(
+            "law",
+            "law",
+            None,
+            " | ".join(f'"{x}"' for x in MATERIAL_LAWS),
+            _choice(*MATERIAL_LAWS),
+            "hyperelastic law of the FEM (nearly incompressible, decoupled form; fem.material_laws)",
+        ),
+        _k(
+            "young_mpa",
+            "young_pa",
+            1e6,
+            "0.001 … 10000, or a band {low, high} / {mean, sd}",
+            _within(1e-3, 1e4),
+            "Young's modulus E of PDMS (Table 2), neo_hookean only; as a band, e.g. {low = 1.3, high = 3.0} "
+            "or {mean = 1.8, sd = 0.3}, every headline number gets its band (any law: all moduli scaled, no extra "
+            "FEM solve; with a liquid side at pressure_kpa > 0, or first contact below 1 kPa, one FEM solve per end)",
+        ),
+        _k(
+            "c10_mpa",
+            "c10_pa",
+            1e6,
+            "Mooney–Rivlin ≥ 0, Yeoh > 0",
+            _opt_finite,
+            "C10 of mooney_rivlin (c10 (I1 − 3) + c01 (I2 − 3)) and yeoh",
+        ),
         _k("c01_mpa", "c01_pa", 1e6, "≥ 0 (c10 + c01 > 0)", _opt_finite, "C01 of mooney_rivlin"),
         _k("c20_mpa", "c20_pa", 1e6, "finite", _opt_finite, "C20 of yeoh (c10 x + c20 x² + c30 x³, x = I1 − 3)"),
         _k("c30_mpa", "c30_pa", 1e6, "finite", _opt_finite, "C30 of yeoh"),
-        _k("mu_mpa", "mu_pa", 1e6, "gent: > 0; ogden: a list of μ_p with μ_p α_p > 0", _opt_number_or_list,
-           "gent: shear modulus μ (−μ Jm/2 ln(1 − (I1 − 3)/Jm)); ogden: μ_p of Σ 2μ_p/α_p² (Σ λ^α_p − 3)"),
+        _k(
+            "mu_mpa",
+            "mu_pa",
+            1e6,
+            "gent: > 0; ogden: a list of μ_p with μ_p α_p > 0",
+            _opt_number_or_list,
+            "gent: shear modulus μ (−μ Jm/2 ln(1 − (I1 − 3)/Jm)); ogden: μ_p of Σ 2μ_p/α_p² (Σ λ^α_p − 3)",
+        ),
         _k("jm", "jm", 1.0, "> 0", _opt_pos, "gent: limit of I1 − 3"),
-        _k("alpha", "alpha", 1.0, "a list of α_p ≠ 0, as long as mu_mpa", _opt_list,
-           "ogden: exponents α_p"),
-        _k("poisson", "poisson", 1.0, "0 < ν < 0.5", lambda v: _pos(v) and v < 0.5,
-           "Poisson ratio ν used by the FEM (Table 2); κ follows from the law's small-strain μ and ν"),
-        _k("density_kg_m3", "density_kg_m3", 1.0, "1 … 100000", _within(1, 1e5),
-           "PDMS density (Table 2 prints 0.97 kg/m³; 970 is meant)"),
+        _k("alpha", "alpha", 1.0, "a list of α_p ≠ 0, as long as mu_mpa", _opt_list, "ogden: exponents α_p"),
+        _k(
+            "poisson",
+            "poisson",
+            1.0,
+            "0 < ν < 0.5",
+            lambda v: _pos(v) and v < 0.5,
+            "Poisson ratio ν used by the FEM (Table 2); κ follows from the law's small-strain μ and ν",
+        ),
+        _k(
+            "density_kg_m3",
+            "density_kg_m3",
+            1.0,
+            "1 … 100000",
+            _within(1, 1e5),
+            "PDMS density (Table 2 prints 0.97 kg/m³; 970 is meant)",
+        ),
     ],
     "chamber": [
         _k("length_um", "length_m", 1e-6, "1 … 100000", _within(1, 1e5), "gas chamber length la (Table 1)"),
         _k("width_um", "width_m", 1e-6, "1 … 100000", _within(1, 1e5), "gas chamber width wa (Table 1)"),
         _k("height_um", "height_m", 1e-6, "1 … 100000", _within(1, 1e5), "gas chamber height ha (Table 1)"),
-        _k("dead_volume_nl", "dead_volume_m3", 1e-12, "0 … 1e9", _within(0, 1e9),
-           "extra gas volume downstream of the valve (valve dead volume, fittings)"),
+        _k(
+            "dead_volume_nl",
+            "dead_volume_m3",
+            1e-12,
+            "0 … 1e9",
+            _within(0, 1e9),
+            "extra gas volume downstream of the valve (valve dead volume, fittings)",
+        ),
     ],
     "channel": [
         _k("length_um", "length_m", 1e-6, "1 … 1e6", _within(1, 1e6), "gas channel length l0 (Table 1)"),
         _k("width_um", "width_m", 1e-6, "1 … 100000", _within(1, 1e5), "gas channel width w0 (Table 1)"),
         _k("height_um", "height_m", 1e-6, "1 … 100000", _within(1, 1e5), "gas channel height h0 (Table 1)"),
-        _k("resistance", "resistance", None, '"eq2" or "paper"', _choice("eq2", "paper"),
-           'channel resistance Ri: "eq2" computes eq 2 (1.50e10 Pa·s/m³ for Table 1); '
-           '"paper" uses the printed 1.57e12 (105× too large, physics.md §2)'),
+        _k(
+            "resistance",
+            "resistance",
+            None,
+            '"eq2" or "paper"',
+            _choice("eq2", "paper"),
+            'channel resistance Ri: "eq2" computes eq 2 (1.50e10 Pa·s/m³ for Table 1); '
+            '"paper" uses the printed 1.57e12 (105× too large, physics.md §2)',
+        ),
     ],
     "gas": [
-        _k("viscosity_upa_s", "viscosity_pa_s", 1e-6, "0.1 … 1e6", _within(0.1, 1e6),
-           "N2 dynamic viscosity (paper: 17.544 µPa·s)"),
-        _k("density_kg_m3", "density_kg_m3", 1.0, "0.001 … 10000", _within(1e-3, 1e4),
-           "N2 reference density for volumetric flow (paper: 1.160 kg/m³)"),
+        _k(
+            "viscosity_upa_s",
+            "viscosity_pa_s",
+            1e-6,
+            "0.1 … 1e6",
+            _within(0.1, 1e6),
+            "N2 dynamic viscosity (paper: 17.544 µPa·s)",
+        ),
+        _k(
+            "density_kg_m3",
+            "density_kg_m3",
+            1.0,
+            "0.001 … 10000",
+            _within(1e-3, 1e4),
+            "N2 reference density for volumetric flow (paper: 1.160 kg/m³)",
+        ),
         _k("temperature_k", "temperature_k", 1.0, "1 … 5000", _within(1, 5000), "gas temperature"),
         _k("r_specific_j_kg_k", "r_specific_j_kg_k", 1.0, "1 … 1e6", _within(1, 1e6), "specific gas constant of N2"),
         _k("gamma", "gamma", 1.0, "1 < γ ≤ 3", _within(1, 3, lo_open=True), "heat capacity ratio"),
-        _k("p_atm_kpa", "p_atm_pa", 1e3, "0.001 … 100000", _within(1e-3, 1e5),
-           "ambient (atmospheric) pressure, absolute"),
+        _k(
+            "p_atm_kpa",
+            "p_atm_pa",
+            1e3,
+            "0.001 … 100000",
+            _within(1e-3, 1e5),
+            "ambient (atmospheric) pressure, absolute",
+        ),
     ],
     "valve": [
-        _k("calibration", "calibration", None, '"A" or "B"', _choice("A", "B"),
-           'valve surrogate calibration (physics.md §4): "A" two-point Rw(1.0) = 2.87e13, '
-           'Rw(0.8) = 3.158e13 at 80 kPa; "B" plateau above 20 % opening'),
-        _k("flow", "flow", None, '"compressible", "incompressible" or "linear"',
-           _choice("compressible", "incompressible", "linear"),
-           'flow law: compressible (isentropic orifice + laminar gap + channel), incompressible '
-           '(eq 3, ρ = const), linear (constant Rw(opening), the paper)'),
-        _k("slip", "slip", None, "true or false", lambda v: isinstance(v, bool),
-           "first-order slip in the laminar seat gap"),
-        _k("map_csv", "map_csv", None, "empty or a path to a .csv file",
-           lambda v: isinstance(v, str) and (v == "" or v.lower().endswith(".csv")),
-           "a user valve table (CSV: opening [-], dP [kPa], Rv [Pa·s/m³]) in place of the surrogate"),
-        _k("rw_eval_kpa", "rw_eval_pa", 1e3, "0 < p ≤ 100000", _within(0, 1e5, lo_open=True),
-           "pressure at which the linear flow law freezes Rw(opening) (paper: 80 kPa)"),
+        _k(
+            "calibration",
+            "calibration",
+            None,
+            '"A" or "B"',
+            _choice("A", "B"),
+            'valve surrogate calibration (physics.md §4): "A" two-point Rw(1.0) = 2.87e13, '
+            'Rw(0.8) = 3.158e13 at 80 kPa; "B" plateau above 20 % opening',
+        ),
+        _k(
+            "flow",
+            "flow",
+            None,
+            '"compressible", "incompressible" or "linear"',
+            _choice("compressible", "incompressible", "linear"),
+            "flow law: compressible (isentropic orifice + laminar gap + channel), incompressible "
+            "(eq 3, ρ = const), linear (constant Rw(opening), the paper)",
+        ),
+        _k(
+            "slip",
+            "slip",
+            None,
+            "true or false",
+            lambda v: isinstance(v, bool),
+            "first-order slip in the laminar seat gap",
+        ),
+        _k(
+            "map_csv",
+            "map_csv",
+            None,
+            "empty or a path to a .csv file",
+            lambda v: isinstance(v, str) and (v == "" or v.lower().endswith(".csv")),
+            "a user valve table (CSV: opening [-], dP [kPa], Rv [Pa·s/m³]) in place of the surrogate",
+        ),
+        _k(
+            "rw_eval_kpa",
+            "rw_eval_pa",
+            1e3,
+            "0 < p ≤ 100000",
+            _within(0, 1e5, lo_open=True),
+            "pressure at which the linear flow law freezes Rw(opening) (paper: 80 kPa)",
+        ),
     ],
     "fem": [
-        _k("level", "level", None, "integer 0 … 6", lambda v: isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 6,
-           "mesh refinement level (each level refines every size by refinement_ratio)"),
-        _k("refinement_ratio", "ratio", 1.0, "1.2 … 2 (dimensionless)", _within(1.2, 2.0),
-           "mesh refinement ratio r between consecutive levels: level ℓ multiplies every element count "
-           "by r^ℓ, the unknowns by about r^(3ℓ) (1.5: level 2 has 11× the unknowns of level 0; 1.2: 3×); "
-           "a convergence study (pneumact converge) compares levels of one ratio"),
-        _k("dp_max_kpa", "dp_max_pa", 1e3, "0 < ΔP ≤ 10000", _within(0, 1e4, lo_open=True),
-           "largest membrane load of the FEM sweep"),
-        _k("dp_step_kpa", "dp_step_pa", 1e3, "0 < step ≤ 5 kPa and ≤ dp_max_kpa", lambda v: _pos(v) and v <= 5,
-           "load-step size of the tabulated curve"),
-        _k("load", "load", None, '"follower" or "dead"', _choice("follower", "dead"),
-           "pressure load on the deformed face (follower) or the reference face (dead)"),
-        _k("max_dofs", "max_dofs", None, "integer 1000 … 100000000",
-           lambda v: isinstance(v, int) and not isinstance(v, bool) and 1000 <= v <= 100_000_000,
-           "limit of the FEM's unknowns, checked from the mesh layout before meshing (memory ~ 4 kB per "
-           "DOF with the direct solver); not part of the FEM result"),
+        _k(
+            "level",
+            "level",
+            None,
+            "integer 0 … 6",
+            lambda v: isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 6,
+            "mesh refinement level (each level refines every size by refinement_ratio)",
+        ),
+        _k(
+            "refinement_ratio",
+            "ratio",
+            1.0,
+            "1.2 … 2 (dimensionless)",
+            _within(1.2, 2.0),
+            "mesh refinement ratio r between consecutive levels: level ℓ multiplies every element count "
+            "by r^ℓ, the unknowns by about r^(3ℓ) (1.5: level 2 has 11× the unknowns of level 0; 1.2: 3×); "
+            "a convergence study (pneumact converge) compares levels of one ratio",
+        ),
+        _k(
+            "dp_max_kpa",
+            "dp_max_pa",
+            1e3,
+            "0 < ΔP ≤ 10000",
+            _within(0, 1e4, lo_open=True),
+            "largest membrane load of the FEM sweep",
+        ),
+        _k(
+            "dp_step_kpa",
+            "dp_step_pa",
+            1e3,
+            "0 < step ≤ 5 kPa and ≤ dp_max_kpa",
+            lambda v: _pos(v) and v <= 5,
+            "load-step size of the tabulated curve",
+        ),
+        _k(
+            "load",
+            "load",
+            None,
+            '"follower" or "dead"',
+            _choice("follower", "dead"),
+            "pressure load on the deformed face (follower) or the reference face (dead)",
+        ),
+        _k(
+            "max_dofs",
+            "max_dofs",
+            None,
+            "integer 1000 … 100000000",
+            lambda v: isinstance(v, int) and not isinstance(v, bool) and 1000 <= v <= 100_000_000,
+            "limit of the FEM's unknowns, checked from the mesh layout before meshing (memory ~ 4 kB per "
+            "DOF with the direct solver); not part of the FEM result",
+        ),
     ],
     "system": [
-        _k("membrane_law", "membrane_law", None,
-           '"fem", "analytic", "bulge_fit", "linear_fit" or a path to a .csv file',
-           lambda v: isinstance(v, str) and (v in MEMBRANE_LAWS or v.lower().endswith(".csv")),
-           "membrane compliance law: our FEM curve, eqs 4/9, eq 12, 1.284 µm/kPa, or a MembraneCurve CSV"),
-        _k("plane_strain_modulus", "plane_strain_modulus", None, '"paper" or "correct"',
-           _choice("paper", "correct"),
-           "E' for eqs 4/9: paper E/(1−ν)², correct E/(1−ν²)"),
-        _k("plane_strain_poisson", "plane_strain_poisson", 1.0, "0 < ν ≤ 0.5", lambda v: _pos(v) and v <= 0.5,
-           "ν used in E' (the paper's calculation takes 0.5 although Table 2 says 0.499)"),
-        _k("compliance_argument", "compliance_argument", None, '"P2" or "P1-P2"', _choice("P2", "P1-P2"),
-           "membrane load argument of C: chamber pressure P2 (physical) or P1 − P2 (Fig 8a caption)"),
-        _k("frozen_compliance", "frozen_compliance", None, "true or false", lambda v: isinstance(v, bool),
-           "freeze C at ΔP_eval (model (i), the paper's eq 10/11)"),
-        _k("dp_eval_kpa", "dp_eval_pa", 1e3, "0 < ΔP ≤ 100000 (0 = use the supply P1)", _within(0, 1e5, lo_open=True),
-           "ΔP at which a frozen C is evaluated; 0 means P1 (44.6 kPa reproduces the printed 0.477 ms)",
-           none_as=0),
-        _k("gas_capacitance", "gas_capacitance", None, '"none", "isothermal" or "adiabatic"',
-           _choice("none", "isothermal", "adiabatic"), "gas compressibility in the chamber (+ channel)"),
-        _k("gas_volume", "gas_volume", None, '"chamber+channel" or "chamber"',
-           _choice("chamber+channel", "chamber"), "gas volume downstream of the valve"),
-        _k("start_pressure_pa", "start_pressure_pa", 1.0, "0 … 1000", _within(0, 1e3),
-           "initial chamber gauge pressure of inflation (the analytic C is infinite at 0)"),
+        _k(
+            "membrane_law",
+            "membrane_law",
+            None,
+            '"fem", "analytic", "bulge_fit", "linear_fit" or a path to a .csv file',
+            lambda v: isinstance(v, str) and (v in MEMBRANE_LAWS or v.lower().endswith(".csv")),
+            "membrane compliance law: our FEM curve, eqs 4/9, eq 12, 1.284 µm/kPa, or a MembraneCurve CSV",
+        ),
+        _k(
+            "plane_strain_modulus",
+            "plane_strain_modulus",
+            None,
+            '"paper" or "correct"',
+            _choice("paper", "correct"),
+            "E' for eqs 4/9: paper E/(1−ν)², correct E/(1−ν²)",
+        ),
+        _k(
+            "plane_strain_poisson",
+            "plane_strain_poisson",
+            1.0,
+            "0 < ν ≤ 0.5",
+            lambda v: _pos(v) and v <= 0.5,
+            "ν used in E' (the paper's calculation takes 0.5 although Table 2 says 0.499)",
+        ),
+        _k(
+            "compliance_argument",
+            "compliance_argument",
+            None,
+            '"P2" or "P1-P2"',
+            _choice("P2", "P1-P2"),
+            "membrane load argument of C: chamber pressure P2 (physical) or P1 − P2 (Fig 8a caption)",
+        ),
+        _k(
+            "frozen_compliance",
+            "frozen_compliance",
+            None,
+            "true or false",
+            lambda v: isinstance(v, bool),
+            "freeze C at ΔP_eval (model (i), the paper's eq 10/11)",
+        ),
+        _k(
+            "dp_eval_kpa",
+            "dp_eval_pa",
+            1e3,
+            "0 < ΔP ≤ 100000 (0 = use the supply P1)",
+            _within(0, 1e5, lo_open=True),
+            "ΔP at which a frozen C is evaluated; 0 means P1 (44.6 kPa reproduces the printed 0.477 ms)",
+            none_as=0,
+        ),
+        _k(
+            "gas_capacitance",
+            "gas_capacitance",
+            None,
+            '"none", "isothermal" or "adiabatic"',
+            _choice("none", "isothermal", "adiabatic"),
+            "gas compressibility in the chamber (+ channel)",
+        ),
+        _k(
+            "gas_volume",
+            "gas_volume",
+            None,
+            '"chamber+channel" or "chamber"',
+            _choice("chamber+channel", "chamber"),
+            "gas volume downstream of the valve",
+        ),
+        _k(
+            "start_pressure_pa",
+            "start_pressure_pa",
+            1.0,
+            "0 … 1000",
+            _within(0, 1e3),
+            "initial chamber gauge pressure of inflation (the analytic C is infinite at 0)",
+        ),
     ],
     "liquid": [
-        _k("kind", "kind", None, '"none", "plane" or "channel"', _choice("none", "plane", "channel"),
-           'the liquid side: none (free membrane, today\'s results); plane (a rigid flat ceiling '
-           'depth_um above the top face over the whole membrane: a liquid chamber, doormat seat); '
-           'channel (a liquid channel crossing the membrane; top face bonded outside it)'),
-        _k("depth_um", "depth_m", 1e-6, "> 0", _pos,
-           "gap from the membrane's top face to the ceiling (channel: its depth at the centre)"),
-        _k("width_um", "width_m", 1e-6, "> 0 and ≤ the membrane's extent across the channel", _pos,
-           "liquid channel width (kind = channel)"),
-        _k("direction", "direction", None, '"x" or "y"', _choice("x", "y"),
-           "axis of the liquid channel: x along the membrane length, y along its width"),
-        _k("profile", "profile", None, '"rectangular" or "rounded"', _choice("rectangular", "rounded"),
-           "channel cross-section: rectangular, or rounded (reflowed resist, taken parabolic)"),
-        _k("pressure_kpa", "pressure_pa", 1e3, "≥ 0", _nonneg,
-           "static liquid gauge pressure Pl on the wetted top face (opposes the gas)"),
+        _k(
+            "kind",
+            "kind",
+            None,
+            '"none", "plane" or "channel"',
+            _choice("none", "plane", "channel"),
+            "the liquid side: none (free membrane, today's results); plane (a rigid flat ceiling "
+            "depth_um above the top face over the whole membrane: a liquid chamber, doormat seat); "
+            "channel (a liquid channel crossing the membrane; top face bonded outside it)",
+        ),
+        _k(
+            "depth_um",
+            "depth_m",
+            1e-6,
+            "> 0",
+            _pos,
+            "gap from the membrane's top face to the ceiling (channel: its depth at the centre)",
+        ),
+        _k(
+            "width_um",
+            "width_m",
+            1e-6,
+            "> 0 and ≤ the membrane's extent across the channel",
+            _pos,
+            "liquid channel width (kind = channel)",
+        ),
+        _k(
+            "direction",
+            "direction",
+            None,
+            '"x" or "y"',
+            _choice("x", "y"),
+            "axis of the liquid channel: x along the membrane length, y along its width",
+        ),
+        _k(
+            "profile",
+            "profile",
+            None,
+            '"rectangular" or "rounded"',
+            _choice("rectangular", "rounded"),
+            "channel cross-section: rectangular, or rounded (reflowed resist, taken parabolic)",
+        ),
+        _k(
+            "pressure_kpa",
+            "pressure_pa",
+            1e3,
+            "≥ 0",
+            _nonneg,
+            "static liquid gauge pressure Pl on the wetted top face (opposes the gas)",
+        ),
         _k("viscosity_mpa_s", "viscosity_pa_s", 1e-3, "> 0", _pos, "liquid viscosity (water: 1.0)"),
-        _k("closed_ratio", "closed_ratio", 1.0, "> 1", lambda v: _pos(v) and v > 1,
-           "R_liquid / R_open that counts as closed (the hydraulic closing pressure)"),
-        _k("seal_area_fraction", "seal_area_fraction", 1.0, f"{SEAL_FRACTION_RANGE[0]:g} … {SEAL_FRACTION_RANGE[1]:g}",
-           _within(*SEAL_FRACTION_RANGE),
-           "open area of the narrowest cross-section, as a fraction of the undeformed channel's, at "
-           "or below which the channel counts as sealed (the seal closing pressure; an elastic "
-           "membrane never fills a wedge corner exactly, so 'zero' needs a stated fraction)"),
+        _k(
+            "closed_ratio",
+            "closed_ratio",
+            1.0,
+            "> 1",
+            lambda v: _pos(v) and v > 1,
+            "R_liquid / R_open that counts as closed (the hydraulic closing pressure)",
+        ),
+        _k(
+            "seal_area_fraction",
+            "seal_area_fraction",
+            1.0,
+            f"{SEAL_FRACTION_RANGE[0]:g} … {SEAL_FRACTION_RANGE[1]:g}",
+            _within(*SEAL_FRACTION_RANGE),
+            "open area of the narrowest cross-section, as a fraction of the undeformed channel's, at "
+            "or below which the channel counts as sealed (the seal closing pressure; an elastic "
+            "membrane never fills a wedge corner exactly, so 'zero' needs a stated fraction)",
+        ),
     ],
     "operation": [
-        _k("openings", "openings", None, f"a list of 1 … {MAX_LIST_VALUES} values 0 < s ≤ 1",
-           _values(_within(0, 1, lo_open=True), MAX_LIST_VALUES),
-           "valve openings to simulate"),
-        _k("supplies_kpa", "supplies_pa", 1e3, f"a list of 1 … {MAX_LIST_VALUES} values 0 < P1 ≤ 100000",
-           _values(_within(0, 1e5, lo_open=True), MAX_LIST_VALUES),
-           "supply (gauge) pressures P1"),
-        _k("target_deflection_um", "target_deflection_m", 1e-6, "0 < δ ≤ 100000", _within(0, 1e5, lo_open=True),
-           "deflection whose arrival time t_target is reported (inflation)"),
-        _k("release_deflection_um", "release_deflection_m", 1e-6, "0 < δ ≤ 100000", _within(0, 1e5, lo_open=True),
-           "deflection below which the membrane counts as released (deflation)"),
-        _k("deflate", "deflate", None, "true or false", lambda v: isinstance(v, bool),
-           "also simulate deflation (venting through the same path)"),
+        _k(
+            "openings",
+            "openings",
+            None,
+            f"a list of 1 … {MAX_LIST_VALUES} values 0 < s ≤ 1",
+            _values(_within(0, 1, lo_open=True), MAX_LIST_VALUES),
+            "valve openings to simulate",
+        ),
+        _k(
+            "supplies_kpa",
+            "supplies_pa",
+            1e3,
+            f"a list of 1 … {MAX_LIST_VALUES} values 0 < P1 ≤ 100000",
+            _values(_within(0, 1e5, lo_open=True), MAX_LIST_VALUES),
+            "supply (gauge) pressures P1",
+        ),
+        _k(
+            "target_deflection_um",
+            "target_deflection_m",
+            1e-6,
+            "0 < δ ≤ 100000",
+            _within(0, 1e5, lo_open=True),
+            "deflection whose arrival time t_target is reported (inflation)",
+        ),
+        _k(
+            "release_deflection_um",
+            "release_deflection_m",
+            1e-6,
+            "0 < δ ≤ 100000",
+            _within(0, 1e5, lo_open=True),
+            "deflection below which the membrane counts as released (deflation)",
+        ),
+        _k(
+            "deflate",
+            "deflate",
+            None,
+            "true or false",
+            lambda v: isinstance(v, bool),
+            "also simulate deflation (venting through the same path)",
+        ),
     ],
 }
 
@@ -430,10 +703,9 @@ def _check_material(m: MaterialSpec) -> None:
     for key in _COEFFICIENT_KEYS:
         value = getattr(m, attr[key])
         if key in need and value is None:
-            raise DesignError(f"`material.{key}` is missing: law \"{m.law}\" needs {', '.join(need)}")
+            raise DesignError(f'`material.{key}` is missing: law "{m.law}" needs {", ".join(need)}')
         if key not in need and value is not None:
-            raise DesignError(f"`material.{key}` is not a coefficient of law \"{m.law}\" (its keys: "
-                              f"{', '.join(need)})")
+            raise DesignError(f'`material.{key}` is not a coefficient of law "{m.law}" (its keys: {", ".join(need)})')
 
     def bad(key, value, rule):
         raise DesignError(f"`material.{key}` = {value!r} is outside the allowed range: {rule}")
@@ -450,15 +722,17 @@ def _check_material(m: MaterialSpec) -> None:
             bad("c10_mpa", mpa(m.c10_pa), "> 0")
     elif m.law == "gent":
         if isinstance(m.mu_pa, tuple) or not m.mu_pa > 0:
-            bad("mu_mpa", m.mu_pa if isinstance(m.mu_pa, tuple) else mpa(m.mu_pa), "a number > 0 for law \"gent\"")
+            bad("mu_mpa", m.mu_pa if isinstance(m.mu_pa, tuple) else mpa(m.mu_pa), 'a number > 0 for law "gent"')
     elif m.law == "ogden":
         mus = m.mu_pa if isinstance(m.mu_pa, tuple) else (m.mu_pa,)
         if len(mus) != len(m.alpha):
             raise DesignError(f"`material.mu_mpa` has {len(mus)} values but `material.alpha` has {len(m.alpha)}")
         for p, (mu, a) in enumerate(zip(mus, m.alpha)):
             if a == 0 or not mu * a > 0:
-                raise DesignError(f"`material.mu_mpa`[{p}] = {mpa(mu)!r}, `material.alpha`[{p}] = {a!r}: "
-                                  "need α ≠ 0 and μ·α > 0 (a stable Ogden term)")
+                raise DesignError(
+                    f"`material.mu_mpa`[{p}] = {mpa(mu)!r}, `material.alpha`[{p}] = {a!r}: "
+                    "need α ≠ 0 and μ·α > 0 (a stable Ogden term)"
+                )
         if not sum(mus) > 0:
             bad("mu_mpa", [mpa(x) for x in mus], "Σ μ_p > 0")
     band = m.young_band
@@ -467,15 +741,19 @@ def _check_material(m: MaterialSpec) -> None:
         if form == "low_high" and not (0 < a <= b):
             raise DesignError(f"`material.young_mpa` = {{low = {mpa(a)}, high = {mpa(b)}}}: need 0 < low ≤ high")
         if form == "mean_sd" and not (a > 0 and 0 <= b and a - 2.5 * b > 0):
-            raise DesignError(f"`material.young_mpa` = {{mean = {mpa(a)}, sd = {mpa(b)}}}: need mean > 0 and "
-                              "0 ≤ sd < mean/2.5 (the 2.5–97.5 % band must stay positive)")
+            raise DesignError(
+                f"`material.young_mpa` = {{mean = {mpa(a)}, sd = {mpa(b)}}}: need mean > 0 and "
+                "0 ≤ sd < mean/2.5 (the 2.5–97.5 % band must stay positive)"
+            )
         # another law's nominal E is that of its coefficients: it must lie in the band (the band's
         # numbers are the min–max over the nominal and both ends)
         lo, hi = (a, b) if form == "low_high" else (a - 1.959963984540054 * b, a + 1.959963984540054 * b)
         if m.law != "neo_hookean" and not (lo * (1 - 1e-9) <= m.young_pa <= hi * (1 + 1e-9)):
-            raise DesignError(f"`material.young_mpa` band {mpa(lo)}–{mpa(hi)} MPa does not contain the small-strain "
-                              f"E = {mpa(m.young_pa)} MPa of law \"{m.law}\"'s coefficients (the band's nominal): "
-                              "scale the coefficients into the band, or move the band")
+            raise DesignError(
+                f"`material.young_mpa` band {mpa(lo)}–{mpa(hi)} MPa does not contain the small-strain "
+                f"E = {mpa(m.young_pa)} MPa of law \"{m.law}\"'s coefficients (the band's nominal): "
+                "scale the coefficients into the band, or move the band"
+            )
 
 
 @dataclass(frozen=True)
@@ -546,9 +824,16 @@ class OperationSpec:
 
 
 _SECTIONS = {
-    "membrane": MembraneSpec, "material": MaterialSpec, "chamber": ChamberSpec,
-    "channel": ChannelSpec, "gas": GasSpec, "valve": ValveSpec, "fem": FemSpec,
-    "system": SystemSpec, "liquid": LiquidSpec, "operation": OperationSpec,
+    "membrane": MembraneSpec,
+    "material": MaterialSpec,
+    "chamber": ChamberSpec,
+    "channel": ChannelSpec,
+    "gas": GasSpec,
+    "valve": ValveSpec,
+    "fem": FemSpec,
+    "system": SystemSpec,
+    "liquid": LiquidSpec,
+    "operation": OperationSpec,
 }
 
 
@@ -589,29 +874,39 @@ class Design:
         if liq.kind == "channel":
             across = mem.width_m if liq.direction == "x" else mem.length_m
             if liq.width_m > across * (1 + 1e-12):
-                raise DesignError(f"`liquid.width_um` = {_round(liq.width_m / 1e-6)!r} is outside the allowed range: "
-                                  f"≤ the membrane's extent across a channel along {liq.direction} "
-                                  f"({_round(across / 1e-6)} µm)")
+                raise DesignError(
+                    f"`liquid.width_um` = {_round(liq.width_m / 1e-6)!r} is outside the allowed range: "
+                    f"≤ the membrane's extent across a channel along {liq.direction} "
+                    f"({_round(across / 1e-6)} µm)"
+                )
         if liq.kind != "none" and self.system.membrane_law != "fem":
-            raise DesignError(f"`liquid.kind` = {liq.kind!r} needs `system.membrane_law` = \"fem\" (contact is "
-                              f"an FEM result), got {self.system.membrane_law!r}")
+            raise DesignError(
+                f'`liquid.kind` = {liq.kind!r} needs `system.membrane_law` = "fem" (contact is '
+                f"an FEM result), got {self.system.membrane_law!r}"
+            )
         if self.fem.dp_step_pa > self.fem.dp_max_pa:
-            raise DesignError(f"`fem.dp_step_kpa` = {_round(self.fem.dp_step_pa / 1e3)} is larger than "
-                              f"`fem.dp_max_kpa` = {_round(self.fem.dp_max_pa / 1e3)}; allowed: step ≤ dp_max_kpa")
+            raise DesignError(
+                f"`fem.dp_step_kpa` = {_round(self.fem.dp_step_pa / 1e3)} is larger than "
+                f"`fem.dp_max_kpa` = {_round(self.fem.dp_max_pa / 1e3)}; allowed: step ≤ dp_max_kpa"
+            )
         _check_material(self.material)
         self._check_mesh_size()
 
     def _check_mesh_size(self) -> None:
         """The FEM's unknowns, estimated from the mesh layout (no meshing), within fem.max_dofs."""
         m = self.membrane
-        n = estimate_dofs(MembraneGeometry(m.length_m, m.width_m, m.thickness_m),
-                          MeshSettings(level=self.fem.level, ratio=self.fem.ratio))
+        n = estimate_dofs(
+            MembraneGeometry(m.length_m, m.width_m, m.thickness_m),
+            MeshSettings(level=self.fem.level, ratio=self.fem.ratio),
+        )
         if n > self.fem.max_dofs:
             raise DesignError(
-                f"`fem.level` = {self.fem.level} (refinement_ratio {_round(self.fem.ratio)}) with the membrane {_round(m.length_m * 1e6)} × "
+                f"`fem.level` = {self.fem.level} (refinement_ratio {_round(self.fem.ratio)}) with the "
+                f"membrane {_round(m.length_m * 1e6)} × "
                 f"{_round(m.width_m * 1e6)} × {_round(m.thickness_m * 1e6)} µm gives about {n:,} FEM unknowns, more "
                 f"than the limit `fem.max_dofs` = {self.fem.max_dofs:,}; use a lower level or a thicker membrane, or "
-                f"raise fem.max_dofs (memory ~ 4 kB per unknown)")
+                f"raise fem.max_dofs (memory ~ 4 kB per unknown)"
+            )
 
     # -- derived ---------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -651,15 +946,16 @@ class Design:
             payload["liquid"] = liq
         payload["material"].pop("young_band", None)  # the band scales the nominal curve: no FEM input
         # unused coefficients (and the default law) are left out: neo-Hookean keys stay as they were
-        payload["material"] = {k: v for k, v in payload["material"].items()
-                               if v is not None and not (k == "law" and v == "neo_hookean")}
+        payload["material"] = {
+            k: v for k, v in payload["material"].items() if v is not None and not (k == "law" and v == "neo_hookean")
+        }
         text = json.dumps(payload, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _short(value, limit: int = 60) -> str:
     """``repr(value)`` cut to ``limit`` characters (a 5000-character name stays one short line)."""
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10 ** 30:
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
         return f"<an integer of about {int(value.bit_length() * 0.30103) + 1} digits>"
     try:
         text = repr(value)
@@ -762,8 +1058,9 @@ def design_from_mapping(data: Mapping[str, Any], *, source: str = "design") -> D
         )
     preset_name = data.get("preset", "physical")
     if not isinstance(preset_name, str) or preset_name not in PRESETS:
-        raise DesignError(f"{source}: `preset` = {_short(preset_name)}; allowed values are "
-                          + ", ".join(f'"{p}"' for p in PRESETS))
+        raise DesignError(
+            f"{source}: `preset` = {_short(preset_name)}; allowed values are " + ", ".join(f'"{p}"' for p in PRESETS)
+        )
     base = preset(preset_name)
     changes: dict[str, Any] = {"preset": preset_name}
     if "name" in data:
@@ -779,9 +1076,7 @@ def design_from_mapping(data: Mapping[str, Any], *, source: str = "design") -> D
         by_toml = {k.toml: k for k in keys}
         unknown = set(table) - set(by_toml)
         if unknown:
-            raise DesignError(
-                f"{source}: unknown key(s) in [{sec}]: {sorted(unknown)}; allowed: {', '.join(by_toml)}"
-            )
+            raise DesignError(f"{source}: unknown key(s) in [{sec}]: {sorted(unknown)}; allowed: {', '.join(by_toml)}")
         sec_changes = {}
         if sec == "material":
             table = dict(table)
@@ -825,17 +1120,21 @@ def _material_changes(table: dict, base: MaterialSpec, source: str) -> dict:
     if isinstance(young, Mapping):
         form = _BAND_FORMS.get(tuple(sorted(young)))
         if form is None or not all(_pos(v) or (k == "sd" and v == 0) for k, v in young.items()):
-            raise DesignError(f"{source}: `material.young_mpa` = {young!r} is outside the allowed range: a number "
-                              "> 0, {low = .., high = ..} or {mean = .., sd = ..} in MPa (values > 0, sd ≥ 0)")
+            raise DesignError(
+                f"{source}: `material.young_mpa` = {young!r} is outside the allowed range: a number "
+                "> 0, {low = .., high = ..} or {mean = .., sd = ..} in MPa (values > 0, sd ≥ 0)"
+            )
         a, b = (young["low"], young["high"]) if form == "low_high" else (young["mean"], young["sd"])
         changes["young_band"] = (form, _si(a, 1e6), _si(b, 1e6))
         changes["young_pa"] = _si((a + b) / 2 if form == "low_high" else a, 1e6)
         del table["young_mpa"]
     elif young is not None:
         if law != "neo_hookean":
-            raise DesignError(f"{source}: `material.young_mpa` = {young!r}: law \"{law}\" takes its modulus from "
-                              "its coefficients (E = 2μ(1 + ν)); give young_mpa only as a band {low, high} or "
-                              "{mean, sd}, or use law = \"neo_hookean\"")
+            raise DesignError(
+                f'{source}: `material.young_mpa` = {young!r}: law "{law}" takes its modulus from '
+                "its coefficients (E = 2μ(1 + ν)); give young_mpa only as a band {low, high} or "
+                '{mean, sd}, or use law = "neo_hookean"'
+            )
         changes["young_band"] = None
     return changes
 
@@ -848,19 +1147,7 @@ def read_toml(path: str | Path, *, what: str = "design file", error: type[Except
     """Parse a TOML file (UTF-8, a byte-order mark allowed as in the CSV readers); a missing,
     unreadable, oversized, non-UTF-8 or bad TOML file raises ``error`` naming the file."""
     path = Path(path)
-    try:
-        if not path.is_file():
-            raise error(f"{what} {path} not found" + (" (it is a folder)" if path.is_dir() else ""))
-        if path.stat().st_size > MAX_TOML_BYTES:
-            raise error(f"{path}: {path.stat().st_size} bytes, more than the {MAX_TOML_BYTES} a {what} may have")
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise error(f"{what} {path} cannot be read: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise error(f"{path}: not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r}); save it as "
-                    "UTF-8") from None
+    text = read_text(path, max_bytes=MAX_TOML_BYTES, what=what, error=error)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -903,7 +1190,7 @@ def design_toml(design: Design, *, commented: bool = True) -> str:
         "# pneumact design file. Keys carry their unit in the name; SI is used inside.",
         "# Start from a preset and override what you need: unknown keys are errors.",
         f"name = {_toml_value(d['name'])}  # output folder results/<name>/: {NAME_RULE}",
-        f"preset = {_toml_value(d['preset'])}  # \"physical\" (default) or \"paper\"",
+        f'preset = {_toml_value(d["preset"])}  # "physical" (default) or "paper"',
     ]
     for sec, keys in _SPEC.items():
         lines.append("")
@@ -921,8 +1208,11 @@ def design_toml(design: Design, *, commented: bool = True) -> str:
                 line += f"  # {key.doc}; allowed: {key.rule}"
             lines.append(line)
         if sec == "material" and commented:
-            lines.append("# coefficients per law: " + "; ".join(f"{law}: {', '.join(k)}" for law, k in LAW_KEYS.items())
-                         + " (MPa; Ogden μ and α are lists)")
+            lines.append(
+                "# coefficients per law: "
+                + "; ".join(f"{law}: {', '.join(k)}" for law, k in LAW_KEYS.items())
+                + " (MPa; Ogden μ and α are lists)"
+            )
     return "\n".join(lines) + "\n"
 
 

@@ -21,10 +21,9 @@ from coupling.files.membrane import write_convergence_csv
 from coupling.options import RunOptions
 from coupling.pipeline import membrane_stage
 from coupling.plots.membrane import plot_convergence
-from coupling.valve_closing import closing_of
 from coupling.system.closing import DEFINITIONS
+from coupling.valve_closing import closing_of
 from fem.convergence import cheapest_level, study_from_values, three_grid_estimate
-
 
 #: The closing quantities that get a three-grid estimate: the three closing pressures and the
 #: leak area at the largest load of a channel that does not seal (issue 11).
@@ -45,11 +44,15 @@ def closing_estimates(design: Design, levels, h_rep_m, curves) -> dict:
     values = {}
     for v in levels:
         c = closing_of(with_changes(design, "fem", level=v), curves[v])
-        values[v] = {**{name: c.value(name) for name in DEFINITIONS}, "leak_area": c.leak_area_m2, "end_pa": float(np.asarray(curves[v].dp_pa)[-1])}
+        values[v] = {
+            **{name: c.value(name) for name in DEFINITIONS},
+            "leak_area": c.leak_area_m2,
+            "end_pa": float(np.asarray(curves[v].dp_pa)[-1]),
+        }
     h = list(h_rep_m)
     out: dict = {}
     for i in range(2, len(levels)):
-        trio = levels[i - 2: i + 1]
+        trio = levels[i - 2 : i + 1]
         est_of = {}
         for name in CLOSING_QUANTITIES:
             vals = [values[v][name] for v in trio]
@@ -60,19 +63,32 @@ def closing_estimates(design: Design, levels, h_rep_m, curves) -> dict:
                 continue  # leak areas at different largest loads are not one quantity
             est_of[name] = three_grid_estimate(vals[2], vals[1], vals[0], h[i - 1] / h[i], h[i - 2] / h[i - 1])
         src = "-".join(str(v) for v in trio)
-        for level, which, label in ((trio[1], "gci_medium", f"medium grid of levels {src}"),
-                                    (trio[2], "gci", f"fine grid of levels {src}")):
+        for level, which, label in (
+            (trio[1], "gci_medium", f"medium grid of levels {src}"),
+            (trio[2], "gci", f"fine grid of levels {src}"),
+        ):
             if which == "gci" and i != len(levels) - 1:
                 continue  # a level inside the family takes its medium-grid band
             for name, e in est_of.items():
                 out.setdefault(level, {})[name] = {
-                    "dp_pa" if name != "leak_area" else "area_m2": float(values[level][name]), "gci": float(getattr(e, which)),
-                    "order": float(e.order), "kind": str(e.kind), "source": label}
+                    "dp_pa" if name != "leak_area" else "area_m2": float(values[level][name]),
+                    "gci": float(getattr(e, which)),
+                    "order": float(e.order),
+                    "kind": str(e.kind),
+                    "source": label,
+                }
     return out
 
 
-def convergence_stage(design: Design, levels, out_dir: Path | None, options: RunOptions = RunOptions(), *,
-                      dp_pa: float = 80e3, tolerance: float = 0.005):
+def convergence_stage(
+    design: Design,
+    levels,
+    out_dir: Path | None,
+    options: RunOptions = RunOptions(),
+    *,
+    dp_pa: float = 80e3,
+    tolerance: float = 0.005,
+):
     """Mesh-convergence study of the design's membrane over ``levels`` (≥ 3, coarse to fine).
 
     Each level is the main job's membrane stage (so every curve is cached and a later
@@ -98,10 +114,16 @@ def convergence_stage(design: Design, levels, out_dir: Path | None, options: Run
         return getattr(c, name)[idx]
 
     result = study_from_values(
-        levels, [stats[v]["n_tets"] for v in levels], [stats[v]["h_rep_m"] for v in levels], dp_common,
-        [at(curves[v], "delta_max_m") for v in levels], [at(curves[v], "swept_volume_m3") for v in levels],
+        levels,
+        [stats[v]["n_tets"] for v in levels],
+        [stats[v]["h_rep_m"] for v in levels],
+        dp_common,
+        [at(curves[v], "delta_max_m") for v in levels],
+        [at(curves[v], "swept_volume_m3") for v in levels],
         n_dofs=[int(curves[v].provenance.get("n_dofs", stats[v].get("n_dofs_p2", 0))) for v in levels],
-        curves=curves, seconds=seconds)
+        curves=curves,
+        seconds=seconds,
+    )
     best, reason = (None, f"ΔP = {dp_pa / 1e3:g} kPa is not reached by every level")
     if np.any(np.abs(dp_common - dp_pa) < 1e-6):
         best, reason = cheapest_level(result, dp_pa=dp_pa, tolerance=tolerance)

@@ -30,14 +30,40 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
-from coupling.band import (BandResult, ModulusBand, band_columns, band_studies, fem_design_for_band, modulus_band,
-                           valve_time_band_columns)
-from coupling.build import (ValveStage, curve_for_design, dimensionless_curve, fem_cache_key, fem_inputs, fem_state_key,
-                            gci_key, limit_by_volume, system_inputs, valve_of, valve_variant)
+from coupling.band import (
+    BandResult,
+    ModulusBand,
+    band_columns,
+    band_studies,
+    fem_design_for_band,
+    modulus_band,
+    valve_time_band_columns,
+)
+from coupling.build import (
+    ValveStage,
+    curve_for_design,
+    dimensionless_curve,
+    fem_cache_key,
+    fem_inputs,
+    fem_state_key,
+    gci_key,
+    limit_by_volume,
+    system_inputs,
+    valve_of,
+    valve_variant,
+)
 from coupling.design import Design, design_toml
-from coupling.files._atomic import atomic_copy, atomic_write_json, atomic_write_text, remove_stale_temporaries
-from coupling.files.cache import (CacheError, curve_cache_path, load_entry, parse_curve, parse_state_vtu,
-                                  read_entry, remove_entry, save_curve)
+from coupling.files.cache import (
+    CacheError,
+    curve_cache_path,
+    load_entry,
+    parse_curve,
+    parse_state_vtu,
+    read_entry,
+    remove_entry,
+    save_curve,
+)
+from coupling.files.closing import write_closing_csv, write_valve_times_csv
 from coupling.files.gci import closing_gci, closing_kind, load_gci
 from coupling.files.membrane import write_membrane_outputs
 from coupling.files.response import RESPONSE_CSV, write_response_csv, write_response_outputs
@@ -45,24 +71,31 @@ from coupling.files.tables import write_csv
 from coupling.files.valve import write_valve_outputs
 from coupling.options import RunOptions
 from coupling.paper.summary import write_summary
+from coupling.plots.closing import closing_figures
 from coupling.plots.material import MATERIAL_FIGURES, plot_membrane_band, plot_response_band
 from coupling.plots.membrane import membrane_figures
-from coupling.plots.closing import closing_figures
 from coupling.plots.picture import membrane_picture, render_contact_pressure
 from coupling.plots.pool import FigurePool, named_figure, worth_a_worker
 from coupling.plots.response import FIGURES as RESPONSE_FIGURES
-from coupling.plots.response import (REFERENCE_SUPPLY_FIGURES, compliance_curves, draw_compliance,
-                                     plot_response_vs_supply, reference_supply, response_figure_jobs,
-                                     response_figures)
+from coupling.plots.response import (
+    REFERENCE_SUPPLY_FIGURES,
+    compliance_curves,
+    draw_compliance,
+    plot_response_vs_supply,
+    reference_supply,
+    response_figure_jobs,
+    response_figures,
+)
 from coupling.plots.valve import draw_valve_figures, valve_curves
 from coupling.system.closing import DEFINITIONS
 from coupling.system.response import ResponseStudy, merge_studies, run_response_study
 from coupling.valve_closing import closing_of, closing_section, solve_with_contact, valve_times, with_design_viscosity
-from coupling.files.closing import write_closing_csv, write_valve_times_csv
 from fem.curve import MembraneCurve
 from fem.mesh import build_mesh
+from pneumact_common.atomic import atomic_copy, atomic_write_json, atomic_write_text, remove_stale_temporaries
 
 log = logging.getLogger(__name__)
+
 
 class StageFailed(RuntimeError):
     """A stage of the pipeline failed; earlier stages' files are on disk (see run.json)."""
@@ -71,7 +104,7 @@ class StageFailed(RuntimeError):
 @dataclass
 class MembraneStage:
     curve: MembraneCurve
-    vtu: Path | None                   # deformed full membrane at the last converged load
+    vtu: Path | None  # deformed full membrane at the last converged load
     mesh_stats: dict
     cached: bool
     seconds: float
@@ -106,12 +139,20 @@ def valve_stage(design: Design, out_dir: Path | None, options: RunOptions = RunO
     if stage.valve_map is None:
         stage.valve_map = stage.valve.table(variant=valve_variant(design), p_atm_pa=design.gas.p_atm_pa)
     if out_dir is not None:
-        stage.paths = write_valve_outputs(stage.valve_map, out_dir, ri_pa_s_per_m3=stage.ri_pa_s_per_m3,
-                                          valve=stage.valve)
+        stage.paths = write_valve_outputs(
+            stage.valve_map, out_dir, ri_pa_s_per_m3=stage.ri_pa_s_per_m3, valve=stage.valve
+        )
         if options.figures:
             # evaluated here: the worker draws arrays (no scipy to import for the map's interpolant)
-            stage.paths.update(_figures(options, draw_valve_figures, valve_curves(stage.valve_map), out_dir,
-                                        ri_pa_s_per_m3=stage.ri_pa_s_per_m3))
+            stage.paths.update(
+                _figures(
+                    options,
+                    draw_valve_figures,
+                    valve_curves(stage.valve_map),
+                    out_dir,
+                    ri_pa_s_per_m3=stage.ri_pa_s_per_m3,
+                )
+            )
     stage.seconds = time.perf_counter() - t0
     return stage
 
@@ -122,20 +163,25 @@ def valve_stage(design: Design, out_dir: Path | None, options: RunOptions = RunO
 
 def _partial_membrane_csv(out_dir: Path, points) -> None:
     """Stream the converged load steps so far to ``membrane.partial.csv`` (atomic rewrite)."""
-    write_csv(out_dir / "membrane.partial.csv", {
-        "dP": ("kPa", [p.dp_pa for p in points]),
-        "delta_max": ("µm", [p.delta_max_m for p in points]),
-        "delta_max_top": ("µm", [p.delta_max_top_m for p in points]),
-        "V": ("nL", [p.swept_volume_m3 for p in points]),
-        "newton_iterations": ("-", [p.newton_iterations for p in points]),
-    }, comment="pneumact: converged load steps of a sweep in progress (removed when the sweep completes)")
+    write_csv(
+        out_dir / "membrane.partial.csv",
+        {
+            "dP": ("kPa", [p.dp_pa for p in points]),
+            "delta_max": ("µm", [p.delta_max_m for p in points]),
+            "delta_max_top": ("µm", [p.delta_max_top_m for p in points]),
+            "V": ("nL", [p.swept_volume_m3 for p in points]),
+            "newton_iterations": ("-", [p.newton_iterations for p in points]),
+        },
+        comment="pneumact: converged load steps of a sweep in progress (removed when the sweep completes)",
+    )
 
 
 DIVERGED = "did not converge"
 
 
-def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = RunOptions(), *,
-                   accept_partial: bool = False) -> MembraneStage:
+def membrane_stage(
+    design: Design, out_dir: Path | None, options: RunOptions = RunOptions(), *, accept_partial: bool = False
+) -> MembraneStage:
     """Mesh + FEM sweep of the design's membrane (or the cached curve), then membrane.csv,
     membrane.vtu, the picture and figures. A load step that fails away from a limit point keeps
     the converged steps in ``membrane.partial.csv`` and raises :class:`StageFailed`.
@@ -171,7 +217,11 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
         # the dimensionless curve of this shape, mapped to the design's E and size (None if it
         # stops short of the design's dp_max: solve again, and keep the longer curve)
         stored = load_entry(cache_path, parse_curve, what="FEM curve", refresh=options.refresh)
-        curve = None if stored is None else (with_design_viscosity(stored, design) if as_is else curve_for_design(stored, design))
+        curve = (
+            None
+            if stored is None
+            else (with_design_viscosity(stored, design) if as_is else curve_for_design(stored, design))
+        )
         # this design's state: absent is normal for a mapped curve (curve only); bad means solve again
         try:
             if options.refresh:
@@ -186,8 +236,9 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
     if cached:
         mesh_stats = dict(curve.provenance.get("mesh_stats", {}))
     else:
-        solved, result, mesh_stats, timings = _solve_membrane(design, geometry, settings, material, out_dir,
-                                                              options, accept_partial)
+        solved, result, mesh_stats, timings = _solve_membrane(
+            design, geometry, settings, material, out_dir, options, accept_partial
+        )
         if vtu is not None:
             from fem.export import write_state_vtu  # heavy (scikit-fem)
 
@@ -204,15 +255,26 @@ def membrane_stage(design: Design, out_dir: Path | None, options: RunOptions = R
     if vtu is not None and not vtu.is_file():
         vtu = None  # a mapped curve without its solved state (or an entry from before): curve only
     if curve.stop_reason.startswith(DIVERGED) and not accept_partial:
-        raise StageFailed(f"membrane FEM{' (cached)' if cached else ''}: {curve.stop_reason}; the curve of the "
-                          f"converged steps ends at {curve.dp_max_pa / 1e3:.4g} kPa (try another mesh level or a "
-                          f"lower fem.dp_max_kpa)")
+        raise StageFailed(
+            f"membrane FEM{' (cached)' if cached else ''}: {curve.stop_reason}; the curve of the "
+            f"converged steps ends at {curve.dp_max_pa / 1e3:.4g} kPa (try another mesh level or a "
+            f"lower fem.dp_max_kpa)"
+        )
     paths = {}
     if out_dir is not None:
         paths = write_membrane_outputs(curve, out_dir)
         if options.figures:
-            paths.update(_figures(options, membrane_figures, curve, out_dir, geometry=geometry,
-                                  young_pa=design.material.young_pa, poisson=design.material.poisson))
+            paths.update(
+                _figures(
+                    options,
+                    membrane_figures,
+                    curve,
+                    out_dir,
+                    geometry=geometry,
+                    young_pa=design.material.young_pa,
+                    poisson=design.material.poisson,
+                )
+            )
         if vtu is not None:
             paths.update(_write_state_outputs(out_dir, vtu, curve, options))
     return MembraneStage(curve, vtu, mesh_stats, cached, time.perf_counter() - t0, timings, paths)
@@ -235,8 +297,12 @@ def _map_solved_state(stored, curve, design: Design, vtu: Path) -> None:
         read_entry(src, parse_state_vtu, what="FEM state")
         from fem.export import scale_state_vtu  # heavy (scikit-fem)
 
-        scale_state_vtu(src, vtu, length_scale=design.membrane.thickness_m / float(thickness),
-                        stress_scale=design.material.young_pa / float(young))
+        scale_state_vtu(
+            src,
+            vtu,
+            length_scale=design.membrane.thickness_m / float(thickness),
+            stress_scale=design.material.young_pa / float(young),
+        )
     except (CacheError, ValueError) as exc:
         log.warning("the solved state %s cannot be mapped to this design (%s): curve only", src.name, exc)
         remove_entry(vtu)
@@ -261,6 +327,7 @@ def build_mesh_with_progress(geometry, settings, options: RunOptions = RunOption
 def mesh_stage(design: Design, out_dir: Path, options: RunOptions = RunOptions()):
     """Build (or reuse) the design's mesh and write it as ``mesh.vtu``; returns (MembraneMesh, path)."""
     import meshio
+
     geometry, settings, _ = fem_inputs(design)
     mm = build_mesh_with_progress(geometry, settings, options)
     m = mm.mesh
@@ -277,19 +344,26 @@ def mesh_stage(design: Design, out_dir: Path, options: RunOptions = RunOptions()
     return mm, path
 
 
-def _solve_membrane(design, geometry, settings, material, out_dir, options: RunOptions,
-                    accept_partial: bool = False):
+def _solve_membrane(design, geometry, settings, material, out_dir, options: RunOptions, accept_partial: bool = False):
     from fem.newton import LoadStepDidNotConverge  # heavy (scikit-fem)
     from fem.sweep import pressure_targets, sweep_membrane
 
     mm = build_mesh_with_progress(geometry, settings, options)
     n_steps = len(pressure_targets(design.fem.dp_max_pa, design.fem.dp_step_pa)) - 1
-    provenance = {"design_fem_key": design.fem_key(), "fem_cache_key": fem_cache_key(design), "mesh_level": settings.level, "mesh_key": mm.key,
-                  "mesh_stats": {k: v for k, v in mm.stats.items() if k != "cache_hit"},
-                  "element": "P2/P1 Taylor-Hood (mixed u-p)", "load": design.fem.load,
-                  "young_pa": design.material.young_pa, "poisson": design.material.poisson,
-                  "material_law": design.material.law, "shear_modulus_pa": design.material.shear_modulus_pa,
-                  "versions": versions()}
+    provenance = {
+        "design_fem_key": design.fem_key(),
+        "fem_cache_key": fem_cache_key(design),
+        "mesh_level": settings.level,
+        "mesh_key": mm.key,
+        "mesh_stats": {k: v for k, v in mm.stats.items() if k != "cache_hit"},
+        "element": "P2/P1 Taylor-Hood (mixed u-p)",
+        "load": design.fem.load,
+        "young_pa": design.material.young_pa,
+        "poisson": design.material.poisson,
+        "material_law": design.material.law,
+        "shear_modulus_pa": design.material.shear_modulus_pa,
+        "versions": versions(),
+    }
     points = []
     partial_csv = out_dir / "membrane.partial.csv" if out_dir is not None else None
     if partial_csv is not None:
@@ -305,37 +379,51 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
 
         def step_progress(dp_pa):
             # targets are uniform: advance the bar by the targets passed (cutback steps add 0)
-            k = int(round(dp_pa / design.fem.dp_max_pa * n_steps)) - int(round(last[0] / design.fem.dp_max_pa * n_steps))
+            k = int(round(dp_pa / design.fem.dp_max_pa * n_steps)) - int(
+                round(last[0] / design.fem.dp_max_pa * n_steps)
+            )
             update(max(k, 0), dP=f"{dp_pa / 1e3:.1f} kPa")
             last[0] = dp_pa
 
         try:
             if design.liquid.kind != "none":  # contact with the liquid side's ceiling (issue 11)
-                _, result = solve_with_contact(design, mm, material, on_step=on_step, progress=step_progress,
-                                               provenance=provenance)
+                _, result = solve_with_contact(
+                    design, mm, material, on_step=on_step, progress=step_progress, provenance=provenance
+                )
             else:
                 # the bonded layer: continue past the pressure-controlled end by volume control to
                 # the membrane's pressure maximum (issue 11; fem.sweep, benchmarks/bench_bonded_convergence.py)
-                result = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa,
-                                        dp_step_pa=design.fem.dp_step_pa, load=design.fem.load,
-                                        limit_by_volume=limit_by_volume(design),
-                                        progress=step_progress, on_step=on_step, provenance=provenance)
+                result = sweep_membrane(
+                    mm,
+                    material,
+                    dp_max_pa=design.fem.dp_max_pa,
+                    dp_step_pa=design.fem.dp_step_pa,
+                    load=design.fem.load,
+                    limit_by_volume=limit_by_volume(design),
+                    progress=step_progress,
+                    on_step=on_step,
+                    provenance=provenance,
+                )
         except LoadStepDidNotConverge as exc:
             partial = getattr(exc, "partial_result", None)
             if accept_partial and partial is not None:
-                result = dataclasses.replace(partial, curve=dataclasses.replace(
-                    partial.curve, stop_reason=f"{DIVERGED}: {exc}"))
+                result = dataclasses.replace(
+                    partial, curve=dataclasses.replace(partial.curve, stop_reason=f"{DIVERGED}: {exc}")
+                )
                 if out_dir is not None:
                     (out_dir / "membrane.partial.csv").unlink(missing_ok=True)
                 return result.curve, result, provenance["mesh_stats"], {k: float(v) for k, v in result.timings.items()}
             if partial_csv is not None and partial_csv.is_file():
-                kept = (f"the {len(points)} converged load steps (to {points[-1].dp_pa / 1e3:.4g} kPa) are in "
-                        f"{partial_csv}")
+                kept = (
+                    f"the {len(points)} converged load steps (to {points[-1].dp_pa / 1e3:.4g} kPa) are in {partial_csv}"
+                )
             elif len(points) > 1:
                 kept = f"{len(points)} load steps converged (to {points[-1].dp_pa / 1e3:.4g} kPa); no output folder"
             else:
-                kept = ("no load step above 0 kPa converged, so there is no partial curve (check material.young_mpa, "
-                        "or try a smaller fem.dp_step_kpa)")
+                kept = (
+                    "no load step above 0 kPa converged, so there is no partial curve (check material.young_mpa, "
+                    "or try a smaller fem.dp_step_kpa)"
+                )
             raise StageFailed(f"membrane FEM: {exc}; {kept}") from exc
     if out_dir is not None:
         (out_dir / "membrane.partial.csv").unlink(missing_ok=True)
@@ -356,16 +444,30 @@ def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -
         # the picture depends on the state only: render it once beside the cached VTU
         cached_png = vtu.with_suffix(".png")
         stale = cached_png.is_file() and cached_png.stat().st_mtime < vtu.stat().st_mtime  # an older state's
-        out.update(_figures(options, membrane_picture, mesh.points, mesh.cells_dict["tetra10"][:, :4],
-                            mesh.point_data["displacement [m]"], cached_png, out_dir / "membrane.png",
-                            title=f"deformed membrane at ΔP = {curve.dp_max_pa / 1e3:.0f} kPa",
-                            refresh=options.refresh or stale))
+        out.update(
+            _figures(
+                options,
+                membrane_picture,
+                mesh.points,
+                mesh.cells_dict["tetra10"][:, :4],
+                mesh.point_data["displacement [m]"],
+                cached_png,
+                out_dir / "membrane.png",
+                title=f"deformed membrane at ΔP = {curve.dp_max_pa / 1e3:.0f} kPa",
+                refresh=options.refresh or stale,
+            )
+        )
         pc = mesh.point_data.get("contact pressure [Pa]")
         if pc is not None:  # a liquid side (issue 11): the closed valve's top face
             out["contact_png"] = out_dir / "membrane_contact.png"
-            render_contact_pressure(mesh.points, mesh.cells_dict["tetra10"][:, :4], mesh.point_data["displacement [m]"],
-                                    pc, out["contact_png"],
-                                    title=f"top face at P2 = {curve.dp_max_pa / 1e3:.0f} kPa: contact pressure")
+            render_contact_pressure(
+                mesh.points,
+                mesh.cells_dict["tetra10"][:, :4],
+                mesh.point_data["displacement [m]"],
+                pc,
+                out["contact_png"],
+                title=f"top face at P2 = {curve.dp_max_pa / 1e3:.0f} kPa: contact pressure",
+            )
     return out
 
 
@@ -419,9 +521,17 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
                 submitted.add(name)
 
     def study_of(supplies, update):
-        return run_response_study(law, family, model, op.openings, supplies, directions=directions,
-                                  target_deflection_m=op.target_deflection_m,
-                                  release_deflection_m=op.release_deflection_m, progress=update)
+        return run_response_study(
+            law,
+            family,
+            model,
+            op.openings,
+            supplies,
+            directions=directions,
+            target_deflection_m=op.target_deflection_m,
+            release_deflection_m=op.release_deflection_m,
+            progress=update,
+        )
 
     with options.progress(n, "transients") as update:
         if pool is None or len(set(op.supplies_pa)) != len(op.supplies_pa):
@@ -430,8 +540,13 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
             # the worker draws while the transients run: the compliance figure needs the law
             # only, four more the reference supply's cases only, computed first (each case is
             # computed on its own: the same study as one pass over all supplies)
-            pool.submit(named_figure, "compliance_png", draw_compliance, compliance_curves(law, model),
-                        Path(out_dir) / RESPONSE_FIGURES["compliance_png"])
+            pool.submit(
+                named_figure,
+                "compliance_png",
+                draw_compliance,
+                compliance_curves(law, model),
+                Path(out_dir) / RESPONSE_FIGURES["compliance_png"],
+            )
             submitted.add("compliance_png")
             ref = reference_supply(op.supplies_pa)
             first = study_of([ref], update)
@@ -453,14 +568,27 @@ def response_stage(design: Design, out_dir: Path | None, inputs: tuple, options:
 def _valve_time_columns(study, rows: list[dict]) -> dict:
     """response.csv's ``t_close [ms]`` (inflation rows) and ``t_open [ms]`` (deflation rows)."""
     vt = {(r["opening"], r["supply_pa"]): r for r in rows}
-    return {"t_close": ("ms", [vt.get((c.opening, c.supply_pa), {}).get("t_close_s") if c.direction == "inflate"
-                                else None for c in study.cases]),
-            "t_open": ("ms", [vt.get((c.opening, c.supply_pa), {}).get("t_open_s") if c.direction == "deflate"
-                               else None for c in study.cases])}
+    return {
+        "t_close": (
+            "ms",
+            [
+                vt.get((c.opening, c.supply_pa), {}).get("t_close_s") if c.direction == "inflate" else None
+                for c in study.cases
+            ],
+        ),
+        "t_open": (
+            "ms",
+            [
+                vt.get((c.opening, c.supply_pa), {}).get("t_open_s") if c.direction == "deflate" else None
+                for c in study.cases
+            ],
+        ),
+    }
 
 
-def closing_stage(design: Design, out_dir: Path, curve, study, options: RunOptions = RunOptions(),
-                  gci: dict | None = None) -> tuple[dict, str]:
+def closing_stage(
+    design: Design, out_dir: Path, curve, study, options: RunOptions = RunOptions(), gci: dict | None = None
+) -> tuple[dict, str]:
     """closing.csv (touch / seal / hydraulic closing pressures, with their GCI from the level's
     stored band ``gci`` of a ``pneumact converge`` study), valve_times.csv and response.csv
     with t_close / t_open per opening and supply, of a design with a liquid side; returns the
@@ -471,17 +599,33 @@ def closing_stage(design: Design, out_dir: Path, curve, study, options: RunOptio
     bands = {k: v for k, v in bands.items() if v is not None}
     kinds = {name: closing_kind(gci, name) for name in bands}
     _wait_for_figures(options)  # its figures come after the queued ones
-    paths = {"closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa, bands, kinds),
-             "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows),
-             "response_csv": write_response_csv(study, out_dir / RESPONSE_CSV, _valve_time_columns(study, rows))}
+    paths = {
+        "closing": write_closing_csv(out_dir / "closing.csv", closing, design.liquid.pressure_pa, bands, kinds),
+        "valve_times": write_valve_times_csv(out_dir / "valve_times.csv", rows),
+        "response_csv": write_response_csv(study, out_dir / RESPONSE_CSV, _valve_time_columns(study, rows)),
+    }
     if options.figures:
-        paths.update(closing_figures(curve, closing, out_dir, liquid_pressure_pa=design.liquid.pressure_pa,
-                                     closed_ratio=design.liquid.closed_ratio))
+        paths.update(
+            closing_figures(
+                curve,
+                closing,
+                out_dir,
+                liquid_pressure_pa=design.liquid.pressure_pa,
+                closed_ratio=design.liquid.closed_ratio,
+            )
+        )
     return paths, closing_section(design, curve, closing, rows, bands if gci is not None else None, kinds)
 
 
-def band_stage(design: Design, out_dir: Path | None, curve: MembraneCurve, valve: ValveStage,
-               study: ResponseStudy, band: ModulusBand, options: RunOptions = RunOptions()) -> BandResult:
+def band_stage(
+    design: Design,
+    out_dir: Path | None,
+    curve: MembraneCurve,
+    valve: ValveStage,
+    study: ResponseStudy,
+    band: ModulusBand,
+    options: RunOptions = RunOptions(),
+) -> BandResult:
     """The material band (:mod:`coupling.band`): the curves at both ends of ``band`` by exact
     scaling of ``curve`` where that is exact (no FEM solve), else one FEM sweep per end (the
     membrane stage of each end's design, cached under its own key); the response study on each;
@@ -509,19 +653,33 @@ def band_stage(design: Design, out_dir: Path | None, curve: MembraneCurve, valve
         result.paths = {"response_csv": write_response_csv(study, Path(out_dir) / RESPONSE_CSV, extra)}
         if options.figures:
             result.paths["membrane_band_png"] = plot_membrane_band(
-                curve, {k: result.curves[k] for k in ("low", "high")}, band,
-                Path(out_dir) / MATERIAL_FIGURES["membrane_band_png"], exact=result.exact)
+                curve,
+                {k: result.curves[k] for k in ("low", "high")},
+                band,
+                Path(out_dir) / MATERIAL_FIGURES["membrane_band_png"],
+                exact=result.exact,
+            )
             result.paths["response_band_png"] = plot_response_band(
-                result.studies, band, Path(out_dir) / MATERIAL_FIGURES["response_band_png"])
+                result.studies, band, Path(out_dir) / MATERIAL_FIGURES["response_band_png"]
+            )
             # the band where people look: shaded in the membrane and response-vs-supply figures
             geometry, _, _ = fem_inputs(design)
-            result.paths.update(membrane_figures(
-                curve, out_dir, geometry=geometry, young_pa=design.material.young_pa, poisson=design.material.poisson,
-                band=({k: result.curves[k] for k in ("low", "high")}, band.description)))
+            result.paths.update(
+                membrane_figures(
+                    curve,
+                    out_dir,
+                    geometry=geometry,
+                    young_pa=design.material.young_pa,
+                    poisson=design.material.poisson,
+                    band=({k: result.curves[k] for k in ("low", "high")}, band.description),
+                )
+            )
             if any(c.direction == "inflate" and c.times is not None for c in study.cases):
                 result.paths["supply_png"] = plot_response_vs_supply(
-                    study, Path(out_dir) / RESPONSE_FIGURES["supply_png"],
-                    band=({k: result.studies[k] for k in ("low", "high")}, band.description))
+                    study,
+                    Path(out_dir) / RESPONSE_FIGURES["supply_png"],
+                    band=({k: result.studies[k] for k in ("low", "high")}, band.description),
+                )
     return result
 
 
@@ -570,15 +728,20 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
         try:
             value = fn()
         except BaseException as exc:
-            res.stages[name] = {"status": "failed", "error": f"{type(exc).__name__}: {exc}",
-                                "seconds": time.perf_counter() - t0}
+            res.stages[name] = {
+                "status": "failed",
+                "error": f"{type(exc).__name__}: {exc}",
+                "seconds": time.perf_counter() - t0,
+            }
             _write_run_json(res, design, time.perf_counter() - t_start)
             if isinstance(exc, KeyboardInterrupt):  # the run ends here: leave no temporary behind
                 remove_own_temporaries()
             if isinstance(exc, (KeyboardInterrupt, StageFailed)):
                 raise
             if isinstance(exc, Exception):
-                raise StageFailed(f"stage `{name}` failed: {exc} (finished stages are in {out_dir}; see run.json)") from exc
+                raise StageFailed(
+                    f"stage `{name}` failed: {exc} (finished stages are in {out_dir}; see run.json)"
+                ) from exc
             raise
         res.stages[name] = {"status": "done", "seconds": time.perf_counter() - t0}
         _write_run_json(res, design, time.perf_counter() - t_start)  # what is done is on record
@@ -595,24 +758,38 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
         res.paths.update(res.valve.paths)
         curve = res.membrane.curve if res.membrane is not None else None
         inputs = stage("compliance", lambda: system_inputs(design, curve, res.valve))
-        res.response, paths = stage("response", lambda: response_stage(
-            design, out_dir, inputs, options))
+        res.response, paths = stage("response", lambda: response_stage(design, out_dir, inputs, options))
         res.paths.update(paths)
         sections: tuple[str, ...] = ()
         if design.liquid.kind != "none" and curve is not None:
-            paths, section = stage("closing", lambda: closing_stage(design, out_dir, curve, res.response, options,
-                                                                    res.gci))
+            paths, section = stage(
+                "closing", lambda: closing_stage(design, out_dir, curve, res.response, options, res.gci)
+            )
             res.paths.update(paths)
             sections = (section,)
         band = modulus_band(design.material)
         if band is not None and curve is not None:  # after closing: its response.csv adds the band columns
             res.band = stage("band", lambda: band_stage(design, out_dir, curve, res.valve, res.response, band, options))
-            res.stages["band"].update(fem_solves=res.band.fem_solves, fem_solves_cached=res.band.fem_cached,
-                                      exact_scaling=res.band.exact, why=res.band.exact_reason)
+            res.stages["band"].update(
+                fem_solves=res.band.fem_solves,
+                fem_solves_cached=res.band.fem_cached,
+                exact_scaling=res.band.exact,
+                why=res.band.exact_reason,
+            )
             res.paths.update(res.band.paths)
-        res.paths["summary"] = stage("summary", lambda: write_summary(design, out_dir, curve, gci=res.gci,
-                                                                      band=res.band, sections=sections,
-                                                                      valve=res.valve, study=res.response))
+        res.paths["summary"] = stage(
+            "summary",
+            lambda: write_summary(
+                design,
+                out_dir,
+                curve,
+                gci=res.gci,
+                band=res.band,
+                sections=sections,
+                valve=res.valve,
+                study=res.response,
+            ),
+        )
         if pool is not None:
             res.paths.update(stage("figures", pool.wait))  # drawn by the worker meanwhile
 
@@ -630,8 +807,11 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
             # the interrupt landed between two stages (one on record, the next not begun):
             # run.json still says where the run ended
             last = next(reversed(res.stages), None)
-            res.stages["interrupted"] = {"status": "failed", "seconds": 0.0,
-                                         "error": f"KeyboardInterrupt: between stages, after `{last}`"}
+            res.stages["interrupted"] = {
+                "status": "failed",
+                "seconds": 0.0,
+                "error": f"KeyboardInterrupt: between stages, after `{last}`",
+            }
             _write_run_json(res, design, time.perf_counter() - t_start)
             remove_own_temporaries()
         raise
@@ -665,8 +845,11 @@ def _write_run_json(res: RunResult, design: Design, seconds: float) -> None:
     if res.membrane is not None:
         c = res.membrane.curve
         info["membrane"] = {
-            "mesh_stats": res.membrane.mesh_stats, "cached": res.membrane.cached,
-            "fem_timings_s": res.membrane.timings, "stop_reason": c.stop_reason,
-            "limit_pressure_pa": c.limit_pressure_pa, "dp_max_reached_pa": c.dp_max_pa,
+            "mesh_stats": res.membrane.mesh_stats,
+            "cached": res.membrane.cached,
+            "fem_timings_s": res.membrane.timings,
+            "stop_reason": c.stop_reason,
+            "limit_pressure_pa": c.limit_pressure_pa,
+            "dp_max_reached_pa": c.dp_max_pa,
         }
     atomic_write_json(res.out_dir / "run.json", info)

@@ -24,11 +24,27 @@ import numpy as np
 
 from coupling.build import LiquidSide, liquid_side_of
 from coupling.design import Design
-from coupling.system.closing import (DEFINITIONS, ChannelSpec, ClosingPressures, closing_pressures, crossing_time,
-                                     liquid_resistance, open_resistance)
+from coupling.system.closing import (
+    DEFINITIONS,
+    ChannelSpec,
+    ClosingPressures,
+    closing_pressures,
+    crossing_time,
+    liquid_resistance,
+    open_resistance,
+)
 
-__all__ = ["channel_spec_of", "solve_with_contact", "locate_closing", "closing_of", "closing_level_pa",
-           "close_and_open_times", "valve_times", "closing_section", "with_design_viscosity"]
+__all__ = [
+    "channel_spec_of",
+    "solve_with_contact",
+    "locate_closing",
+    "closing_of",
+    "closing_level_pa",
+    "close_and_open_times",
+    "valve_times",
+    "closing_section",
+    "with_design_viscosity",
+]
 
 #: Liquid pressure drop across the valved length at which summary.md states the leak flow of a
 #: channel that does not seal (Stokes flow: the leak is linear in it).
@@ -41,7 +57,8 @@ CHANNEL_COLUMNS = ("open_area_m2", "R_liquid_pa_s_per_m3")
 #: Tolerance of the located seal pressure, relative to P2 (:func:`locate_closing`): below the
 #: 0.1 % the sampling is held to (ChannelSpec.n_lateral).
 SEAL_RTOL = 2e-4
-#: The trial states of the seal and the hydraulic pressure are solved by augmented-Lagrangian re-solves down to this multiple of
+#: The trial states of the seal and the hydraulic pressure are solved by augmented-Lagrangian re-solves down
+#: to this multiple of
 #: the fully-active floor δ₀/2 of the penetration (fem.contact; 0.06 % of the depth with the
 #: default ramp), not to the sweep's half bound (0.25 %): a sweep state is determined only to its
 #: penetration, up to 25 nm over the channel's 50 µm half width, 2.5 µm² against a 6.7 µm² seal
@@ -66,9 +83,15 @@ def channel_spec_of(side: LiquidSide) -> ChannelSpec | None:
     """The :class:`coupling.system.closing.ChannelSpec` of a channel liquid side (else None)."""
     if side is None or side.kind != "channel":
         return None
-    return ChannelSpec(width_m=side.width_m, depth_m=side.depth_m, profile=side.profile,
-                       viscosity_pa_s=side.viscosity_pa_s, top_m=side.top_m,
-                       valved_length_m=side.valved_length_m, seal_area_fraction=side.seal_area_fraction)
+    return ChannelSpec(
+        width_m=side.width_m,
+        depth_m=side.depth_m,
+        profile=side.profile,
+        viscosity_pa_s=side.viscosity_pa_s,
+        top_m=side.top_m,
+        valved_length_m=side.valved_length_m,
+        seal_area_fraction=side.seal_area_fraction,
+    )
 
 
 def _surface(side: LiquidSide):
@@ -76,8 +99,9 @@ def _surface(side: LiquidSide):
 
     if side.kind == "plane":
         return Plane(top_m=side.top_m, depth_m=side.depth_m)
-    return ChannelCeiling(top_m=side.top_m, depth_m=side.depth_m, width_m=side.width_m,
-                          direction=side.direction, profile=side.profile)
+    return ChannelCeiling(
+        top_m=side.top_m, depth_m=side.depth_m, width_m=side.width_m, direction=side.direction, profile=side.profile
+    )
 
 
 def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=None, provenance=None):
@@ -111,8 +135,7 @@ def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=N
         if progress is not None:
             progress(point.dp_pa)
 
-    prov = {**dict(provenance or {}), "liquid": dataclasses.asdict(side),
-            "R_open_pa_s_per_m3": r_open}
+    prov = {**dict(provenance or {}), "liquid": dataclasses.asdict(side), "R_open_pa_s_per_m3": r_open}
 
     def finish(result):
         n = len(result.sweep.points)
@@ -120,11 +143,14 @@ def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=N
         touch = touch_pressure(system, result) if any(s.penetration_max_m > 0 for s in result.states) else None
         located = {}
         if spec is not None and result.multipliers:
-            located = locate_closing(system, result, spec, side, r_open, extra["open_area_m2"][:n],
-                                     extra["R_liquid_pa_s_per_m3"][:n])
-        curve = dataclasses.replace(result.sweep.curve, diagnostics=diags,
-                                    provenance={**result.sweep.curve.provenance, **prov, "touch_pa": touch,
-                                                **located})
+            located = locate_closing(
+                system, result, spec, side, r_open, extra["open_area_m2"][:n], extra["R_liquid_pa_s_per_m3"][:n]
+            )
+        curve = dataclasses.replace(
+            result.sweep.curve,
+            diagnostics=diags,
+            provenance={**result.sweep.curve.provenance, **prov, "touch_pa": touch, **located},
+        )
         return curve, dataclasses.replace(result.sweep, curve=curve)
 
     try:
@@ -176,10 +202,16 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
     first = next((k for k, x in enumerate(states) if crown_excess(x) >= 0.0), None)
     if first is not None and first > 0:
         try:
-            t = locate_transition(system, result, first, crown_excess, method="regula_falsi",
-                                  tol_pa=CROWN_RTOL * p[first],
-                                  uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
-                                  max_uzawa=TRIAL_MAX_UZAWA)
+            t = locate_transition(
+                system,
+                result,
+                first,
+                crown_excess,
+                method="regula_falsi",
+                tol_pa=CROWN_RTOL * p[first],
+                uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
+                max_uzawa=TRIAL_MAX_UZAWA,
+            )
             out.update(crown_pa=t.dp_pa, crown_bracket_pa=[t.low_pa, t.high_pa])
         except LoadStepDidNotConverge:  # no crown value then (closing_pressures says so)
             pass
@@ -194,9 +226,16 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
             return math.inf if a <= 0.0 else math.log(tol) - math.log(a)
 
         try:
-            t = locate_transition(system, result, i, short, method="regula_falsi", tol_pa=SEAL_RTOL * p[i],
-                                  uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
-                                  max_uzawa=TRIAL_MAX_UZAWA)
+            t = locate_transition(
+                system,
+                result,
+                i,
+                short,
+                method="regula_falsi",
+                tol_pa=SEAL_RTOL * p[i],
+                uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
+                max_uzawa=TRIAL_MAX_UZAWA,
+            )
             out.update(seal_pa=t.dp_pa, seal_bracket_pa=[t.low_pa, t.high_pa])
         except LoadStepDidNotConverge:  # the step-grid value stands (closing_pressures says so)
             pass
@@ -210,9 +249,16 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
             return math.inf if not math.isfinite(r) else math.log(r / r_open) - math.log(side.closed_ratio)
 
         try:
-            t = locate_transition(system, result, i, excess, method="regula_falsi", tol_pa=HYDRAULIC_RTOL * p[i],
-                                  uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
-                                  max_uzawa=TRIAL_MAX_UZAWA)
+            t = locate_transition(
+                system,
+                result,
+                i,
+                excess,
+                method="regula_falsi",
+                tol_pa=HYDRAULIC_RTOL * p[i],
+                uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
+                max_uzawa=TRIAL_MAX_UZAWA,
+            )
             out.update(hydraulic_pa=t.dp_pa, hydraulic_bracket_pa=[t.low_pa, t.high_pa])
         except LoadStepDidNotConverge:
             pass
@@ -251,14 +297,21 @@ def closing_of(design: Design, curve) -> ClosingPressures | None:
     d = curve.diagnostics
     chan = "R_liquid_pa_s_per_m3" in d
     prov = curve.provenance
-    return closing_pressures(curve.dp_pa, d["R_liquid_pa_s_per_m3"] if chan else None,
-                             d["open_area_m2"] if chan else None, prov.get("R_open_pa_s_per_m3"),
-                             side.closed_ratio, prov.get("touch_pa"), side.pressure_pa,
-                             side.profile if side.kind == "channel" else None,
-                             seal=_located(prov, "seal"), hydraulic=_located(prov, "hydraulic"),
-                             crown=_located(prov, "crown"),
-                             seal_area_m2=channel_spec_of(side).seal_area_m2() if chan else 0.0,
-                             seal_fraction=side.seal_area_fraction if chan else None)
+    return closing_pressures(
+        curve.dp_pa,
+        d["R_liquid_pa_s_per_m3"] if chan else None,
+        d["open_area_m2"] if chan else None,
+        prov.get("R_open_pa_s_per_m3"),
+        side.closed_ratio,
+        prov.get("touch_pa"),
+        side.pressure_pa,
+        side.profile if side.kind == "channel" else None,
+        seal=_located(prov, "seal"),
+        hydraulic=_located(prov, "hydraulic"),
+        crown=_located(prov, "crown"),
+        seal_area_m2=channel_spec_of(side).seal_area_m2() if chan else 0.0,
+        seal_fraction=side.seal_area_fraction if chan else None,
+    )
 
 
 def _located(prov: dict, name: str):
@@ -292,14 +345,17 @@ def close_and_open_times(design: Design, closing: ClosingPressures | None, suppl
     level = closing_level_pa(design, closing)
     if level is None:
         if side.kind == "channel" and side.profile == "rectangular" and closing.leak_area_m2 is not None:
-            row["note"] = ("never closes: a rectangular channel does not seal (its corners stay open) and R/R_open "
-                           "stays below the closed ratio; see the leak area")
+            row["note"] = (
+                "never closes: a rectangular channel does not seal (its corners stay open) and R/R_open "
+                "stays below the closed ratio; see the leak area"
+            )
         else:
             why = closing.notes.get("hydraulic" if side.kind == "channel" else "touch", "")
             row["note"] = "does not close within the FEM range" + (f": {why}" if why else "")
     elif supply_pa <= level:
-        row["note"] = (f"does not close: supply {supply_pa / 1e3:.4g} kPa ≤ P2_close "
-                       f"{level / 1e3:.4g} kPa" + (" (Pl ≥ supply)" if side.pressure_pa >= supply_pa else ""))
+        row["note"] = f"does not close: supply {supply_pa / 1e3:.4g} kPa ≤ P2_close {level / 1e3:.4g} kPa" + (
+            " (Pl ≥ supply)" if side.pressure_pa >= supply_pa else ""
+        )
     elif up is None:
         row["note"] = "no inflation transient (the case failed: see its error)"
     else:
@@ -334,18 +390,33 @@ def _kpa(x) -> str:
     return "—" if x is None else f"{x / 1e3:.4g} kPa"
 
 
-def closing_section(design: Design, curve, closing: ClosingPressures, rows: list[dict],
-                    gci: dict | None = None, kinds: dict | None = None) -> str:
+def closing_section(
+    design: Design,
+    curve,
+    closing: ClosingPressures,
+    rows: list[dict],
+    gci: dict | None = None,
+    kinds: dict | None = None,
+) -> str:
     """The "Valve closing" section of summary.md (Markdown); ``gci``: ``{definition: GCI}`` of
     this level from a convergence study (``None``: no study), ``kinds`` how each converges."""
     side = liquid_side_of(design)
     d = curve.diagnostics
-    lines = ["## Valve closing", "",
-             f"Liquid side: {side.kind}" + (f" {side.profile} channel {side.width_m * 1e6:.4g} µm wide along "
-                                            f"{side.direction}" if side.kind == "channel" else "")
-             + f", depth {side.depth_m * 1e6:.4g} µm, Pl = {side.pressure_pa / 1e3:.4g} kPa; support "
-             f"{design.membrane.support}; mesh level {design.fem.level}. ΔP = P2 − Pl.", "",
-             "| definition | ΔP | GCI | note |", "|---|---|---|---|"]
+    lines = [
+        "## Valve closing",
+        "",
+        f"Liquid side: {side.kind}"
+        + (
+            f" {side.profile} channel {side.width_m * 1e6:.4g} µm wide along {side.direction}"
+            if side.kind == "channel"
+            else ""
+        )
+        + f", depth {side.depth_m * 1e6:.4g} µm, Pl = {side.pressure_pa / 1e3:.4g} kPa; support "
+        f"{design.membrane.support}; mesh level {design.fem.level}. ΔP = P2 − Pl.",
+        "",
+        "| definition | ΔP | GCI | note |",
+        "|---|---|---|---|",
+    ]
     for name in DEFINITIONS:
         v = closing.value(name)
         if v is None and side.kind != "channel" and name != "touch":
@@ -357,25 +428,42 @@ def closing_section(design: Design, curve, closing: ClosingPressures, rows: list
         lines.append(f"| {name} | {_kpa(v)} | {gtxt} | {closing.notes.get(name, '')} |")
     if closing.leak_area_m2 is not None:
         g = (gci or {}).get("leak_area")
-        gtxt = "" if g is None else (", GCI not monotone" if not math.isfinite(g) else f", GCI {100 * g:.2g} %"
-                                     + (" (oscillatory: indicative only)"
-                                        if (kinds or {}).get("leak_area") == "oscillatory" else ""))
-        text = (f"The valve does not seal: leak area at the largest load (P2 = {curve.dp_max_pa / 1e3:.4g} kPa) "
-                f"{closing.leak_area_m2 * 1e12:.4g} µm² (open area at the narrowest station{gtxt})")
+        gtxt = (
+            ""
+            if g is None
+            else (
+                ", GCI not monotone"
+                if not math.isfinite(g)
+                else f", GCI {100 * g:.2g} %"
+                + (" (oscillatory: indicative only)" if (kinds or {}).get("leak_area") == "oscillatory" else "")
+            )
+        )
+        text = (
+            f"The valve does not seal: leak area at the largest load (P2 = {curve.dp_max_pa / 1e3:.4g} kPa) "
+            f"{closing.leak_area_m2 * 1e12:.4g} µm² (open area at the narrowest station{gtxt})"
+        )
         r = d.get("R_liquid_pa_s_per_m3")
         r_open = curve.provenance.get("R_open_pa_s_per_m3")
         if r is not None and len(r) and r_open:
             r_end = float(r[-1])
             q = LEAK_DP_PA / r_end  # Stokes flow: Q = Δp_l / R
-            text += (f"; the liquid resistance left is R_liquid = {r_end:.4g} Pa·s/m³ ({r_end / r_open:.4g} × R_open), "
-                     f"so a liquid pressure drop of {LEAK_DP_PA / 1e3:g} kPa across the valved length drives a leak "
-                     f"of Q = Δp/R_liquid = {q * 1e12 * 60:.4g} nL/min ({q * 1e15:.4g} pL/s; linear in Δp)")
+            text += (
+                f"; the liquid resistance left is R_liquid = {r_end:.4g} Pa·s/m³ ({r_end / r_open:.4g} × R_open), "
+                f"so a liquid pressure drop of {LEAK_DP_PA / 1e3:g} kPa across the valved length drives a leak "
+                f"of Q = Δp/R_liquid = {q * 1e12 * 60:.4g} nL/min ({q * 1e15:.4g} pL/s; linear in Δp)"
+            )
         lines += ["", text + "."]
     pen = float(max(d["penetration_max_m"])) if "penetration_max_m" in d else 0.0
-    lines += ["", f"Largest penetration of the ceiling over the sweep: {pen * 1e6:.3g} µm "
-                  f"({100 * pen / side.depth_m:.2g} % of the depth; bound 0.5 %). "
-                  + ("GCI of the closing pressures from `pneumact converge` (Celik et al. 2008)." if gci is not None
-                     else "No GCI of the closing pressures: run `pneumact converge` on this design.")]
+    lines += [
+        "",
+        f"Largest penetration of the ceiling over the sweep: {pen * 1e6:.3g} µm "
+        f"({100 * pen / side.depth_m:.2g} % of the depth; bound 0.5 %). "
+        + (
+            "GCI of the closing pressures from `pneumact converge` (Celik et al. 2008)."
+            if gci is not None
+            else "No GCI of the closing pressures: run `pneumact converge` on this design."
+        ),
+    ]
     if rows:
         lines += ["", "| opening | P1 | t_close | t_open | note |", "|---|---|---|---|---|"]
         for r in rows:

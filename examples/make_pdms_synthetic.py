@@ -22,9 +22,11 @@ RANGES = {"uniaxial": (1.05, 1.9, 18), "equibiaxial": (1.03, 1.45, 12), "pure_sh
 
 def main(path=Path(__file__).with_name("pdms_synthetic.csv"), seed=2014):
     rng = np.random.default_rng(seed)
-    lines = ["# SYNTHETIC data (not measured): two-term Ogden mu = [0.60, 0.002] MPa, alpha = [1.5, 8.0], "
-             "noise 1.5 % + 3 kPa, seed 2014; see examples/make_pdms_synthetic.py",
-             "mode,stretch [-],stress [kPa]"]
+    lines = [
+        "# SYNTHETIC data (not measured): two-term Ogden mu = [0.60, 0.002] MPa, alpha = [1.5, 8.0], "
+        "noise 1.5 % + 3 kPa, seed 2014; see examples/make_pdms_synthetic.py",
+        "mode,stretch [-],stress [kPa]",
+    ]
     for mode, (lo, hi, n) in RANGES.items():
         lam = np.linspace(lo, hi, n)
         P = nominal_stress_pa("ogden", OGDEN, mode, lam)

@@ -81,6 +81,7 @@ def fit_modulus(curve: MembraneCurve, dp_pa, delta_m, *, scale_bounds=(1e-3, 1e3
     """
     from scipy.interpolate import PchipInterpolator
     from scipy.optimize import least_squares
+
     dp, d = _check_data(dp_pa, delta_m)
     lo, hi = float(scale_bounds[0]), float(scale_bounds[1])
     if not (0 < lo < hi):
@@ -88,8 +89,7 @@ def fit_modulus(curve: MembraneCurve, dp_pa, delta_m, *, scale_bounds=(1e-3, 1e3
     reach = float(dp.max() / curve.dp_max_pa)
     lo = max(lo, reach)
     if lo >= hi:
-        raise ValueError(f"the curve ends at {curve.dp_max_pa:g} Pa: scales up to {hi:g} cannot reach "
-                         f"{dp.max():g} Pa")
+        raise ValueError(f"the curve ends at {curve.dp_max_pa:g} Pa: scales up to {hi:g} cannot reach {dp.max():g} Pa")
     interp = PchipInterpolator(curve.dp_pa, curve.delta_max_m, extrapolate=False)
 
     def residual(z):
@@ -100,8 +100,9 @@ def fit_modulus(curve: MembraneCurve, dp_pa, delta_m, *, scale_bounds=(1e-3, 1e3
     grid = np.geomspace(lo, hi, 64)
     costs = [float(np.sum(residual([np.log(s)]) ** 2)) for s in grid]
     z0 = np.log(grid[int(np.argmin(costs))])
-    sol = least_squares(residual, [z0], bounds=([np.log(lo)], [np.log(hi)]), xtol=1e-14, ftol=1e-14,
-                        gtol=1e-14, method="trf")
+    sol = least_squares(
+        residual, [z0], bounds=([np.log(lo)], [np.log(hi)]), xtol=1e-14, ftol=1e-14, gtol=1e-14, method="trf"
+    )
     s = float(np.exp(sol.x[0]))
     r = sol.fun
     k = r.size
@@ -109,7 +110,7 @@ def fit_modulus(curve: MembraneCurve, dp_pa, delta_m, *, scale_bounds=(1e-3, 1e3
     jz = sol.jac[:, 0]
     se = float(s * np.sqrt(s2 / float(jz @ jz))) if float(jz @ jz) > 0 else float("nan")
     at_bound = bool(np.isclose(s, lo, rtol=1e-6) and lo == reach)
-    return ModulusFit(s, se, float(np.sqrt(np.mean(r ** 2))), float(np.max(np.abs(r))), r, at_bound, k)
+    return ModulusFit(s, se, float(np.sqrt(np.mean(r**2))), float(np.max(np.abs(r))), r, at_bound, k)
 
 
 @dataclass(frozen=True)
@@ -122,14 +123,16 @@ class ShapeFit:
     evaluated: tuple  # (shape, rms residual) of every FEM solve
 
 
-def fit_shape_and_modulus(solve: Callable[[float], MembraneCurve], dp_pa, delta_m, shape_bounds,
-                          *, xatol: float = 1e-3, maxiter: int = 12) -> ShapeFit:
+def fit_shape_and_modulus(
+    solve: Callable[[float], MembraneCurve], dp_pa, delta_m, shape_bounds, *, xatol: float = 1e-3, maxiter: int = 12
+) -> ShapeFit:
     """Fit one shape parameter by FEM solves and the modulus by exact scaling.
 
     ``solve(shape)`` returns the FEM curve of the law with that shape at a reference modulus;
     each call is one FEM solve (``n_solves`` of them, typically 8–12).
     """
     from scipy.optimize import minimize_scalar
+
     dp, d = _check_data(dp_pa, delta_m)
     evaluated, fits = [], {}
 

@@ -79,8 +79,10 @@ def scatter_map(edofs_free: np.ndarray, positions: np.ndarray) -> tuple[np.ndarr
     :class:`fem.forms._Pattern`."""
     ne, nd = edofs_free.shape
     order = local_order((nd - 4) // 3)  # nd = 3 nb + 4 (P2 displacement, P1 pressure)
-    return (np.ascontiguousarray(edofs_free[:, order]),
-            np.ascontiguousarray(positions[:, order][:, :, order], dtype=np.int32))
+    return (
+        np.ascontiguousarray(edofs_free[:, order]),
+        np.ascontiguousarray(positions[:, order][:, :, order], dtype=np.int32),
+    )
 
 
 @functools.lru_cache(maxsize=None)
@@ -103,8 +105,9 @@ def element_loop():
     return numba.njit(cache=True, nogil=True, boundscheck=False)(_element_loop)
 
 
-def assemble(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, n_free: int, nnz: int,
-             with_matrix: bool, threads: int = 1):
+def assemble(
+    x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, n_free: int, nnz: int, with_matrix: bool, threads: int = 1
+):
     """The residual (free DOFs) and, if ``with_matrix``, the CSR data of the tangent, by
     :func:`element_loop` over :data:`CHUNKS` fixed element chunks, on ``min(threads, CHUNKS)``
     threads. Returns ``(r, data or None, smallest J)``; the arguments are those of the loop."""
@@ -121,8 +124,21 @@ def assemble(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, n_free: i
     def run(c: int) -> None:
         a, b = bounds[c], bounds[c + 1]
         try:
-            jmin[c] = loop(x, udofs[a:b], pdofs[a:b], dN[a:b], Np[a:b], dx[a:b], mu, kappa, efree[a:b],
-                           positions[a:b], outs[c][0], outs[c][1], with_matrix)
+            jmin[c] = loop(
+                x,
+                udofs[a:b],
+                pdofs[a:b],
+                dN[a:b],
+                Np[a:b],
+                dx[a:b],
+                mu,
+                kappa,
+                efree[a:b],
+                positions[a:b],
+                outs[c][0],
+                outs[c][1],
+                with_matrix,
+            )
         except BaseException as exc:  # raised again in the caller's thread, not lost with a helper
             errors.append(exc)
 
@@ -234,8 +250,11 @@ def _element_loop(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, r_ou
                     t[k, b] = c1 * g[k, b] + c3 * h[k, b]
             for a in range(nb):
                 for b in range(nb):
-                    lap[a, b] = cg * (dN[e, q, a, 0] * dN[e, q, b, 0] + dN[e, q, a, 1] * dN[e, q, b, 1]
-                                      + dN[e, q, a, 2] * dN[e, q, b, 2])
+                    lap[a, b] = cg * (
+                        dN[e, q, a, 0] * dN[e, q, b, 0]
+                        + dN[e, q, a, 1] * dN[e, q, b, 1]
+                        + dN[e, q, a, 2] * dN[e, q, b, 2]
+                    )
             for i in range(3):
                 for a in range(nb):
                     row = i * nb + a

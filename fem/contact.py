@@ -66,23 +66,28 @@ import skfem
 
 from fem.curve import MembraneCurve
 from fem.forms import MembraneSystem, PatternEntries, as_skfem_mesh
-from fem.material import cofactor, cofactor_derivative
 from fem.linsolve import make_solver
+from fem.material import cofactor, cofactor_derivative
 from fem.newton import LoadStepDidNotConverge, newton_solve, solve_load_path
 from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
+from pneumact_common.checks import check_positive as _positive
 
-__all__ = ["Plane", "ChannelCeiling", "ContactSystem", "ContactFailure", "ContactState",
-           "ContactSweep", "Transition", "check_penetration", "locate_transition", "solve_contact_at",
-           "sweep_contact", "touch_pressure"]
+__all__ = [
+    "Plane",
+    "ChannelCeiling",
+    "ContactSystem",
+    "ContactFailure",
+    "ContactState",
+    "ContactSweep",
+    "Transition",
+    "check_penetration",
+    "locate_transition",
+    "solve_contact_at",
+    "sweep_contact",
+    "touch_pressure",
+]
 
 _PROFILES = ("rectangular", "rounded")
-
-
-def _positive(name: str, value: float) -> float:
-    v = float(value)
-    if not (np.isfinite(v) and v > 0.0):
-        raise ValueError(f"`{name}` = {value!r} is outside the allowed range {name} > 0")
-    return v
 
 
 @dataclass(frozen=True)
@@ -93,7 +98,7 @@ class Plane:
     depth_m: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "depth_m", _positive("depth_m", self.depth_m))
+        object.__setattr__(self, "depth_m", _positive("depth_m", self.depth_m, "m"))
 
     def evaluate(self, x: np.ndarray, y: np.ndarray):
         """s, (s,x, s,y), (s,xx, s,xy, s,yy) at the points (arrays of one shape)."""
@@ -116,8 +121,8 @@ class ChannelCeiling:
     profile: str = "rounded"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "depth_m", _positive("depth_m", self.depth_m))
-        object.__setattr__(self, "width_m", _positive("width_m", self.width_m))
+        object.__setattr__(self, "depth_m", _positive("depth_m", self.depth_m, "m"))
+        object.__setattr__(self, "width_m", _positive("width_m", self.width_m, "m"))
         if self.direction not in ("x", "y"):
             raise ValueError(f"`direction` = {self.direction!r} is not one of ('x', 'y')")
         if self.profile not in _PROFILES:
@@ -196,20 +201,32 @@ class ContactTerm:
     DOFs it uses (:class:`ContactSystem` does both). Parameters as for :class:`ContactSystem`.
     """
 
-    def __init__(self, *, surface=None, liquid_pressure_pa: float = 0.0, penetration_target: float = 1e-2,
-                 penetration_bound: float = 5e-3, ramp_fraction: float | None = 1e-3,
-                 symmetry_copies: int = 4, area_subdivisions: int = 4) -> None:
+    def __init__(
+        self,
+        *,
+        surface=None,
+        liquid_pressure_pa: float = 0.0,
+        penetration_target: float = 1e-2,
+        penetration_bound: float = 5e-3,
+        ramp_fraction: float | None = 1e-3,
+        symmetry_copies: int = 4,
+        area_subdivisions: int = 4,
+    ) -> None:
         pl = float(liquid_pressure_pa)
         if not (np.isfinite(pl) and pl >= 0.0):
             raise ValueError(f"`liquid_pressure_pa` = {liquid_pressure_pa!r} is outside the allowed range ≥ 0 Pa")
         zeta, bound = float(penetration_target), float(penetration_bound)
         if not (0.0 < zeta <= 0.05 and 0.0 < bound <= 0.05):
-            raise ValueError(f"`penetration_target` = {zeta}, `penetration_bound` = {bound}: need "
-                             "0 < target ≤ 0.05 and 0 < bound ≤ 0.05")
+            raise ValueError(
+                f"`penetration_target` = {zeta}, `penetration_bound` = {bound}: need "
+                "0 < target ≤ 0.05 and 0 < bound ≤ 0.05"
+            )
         ramp = zeta if ramp_fraction is None else float(ramp_fraction)
         if not (0.0 < ramp <= 2.0 * bound):
-            raise ValueError(f"`ramp_fraction` = {ramp_fraction!r} is outside the allowed range "
-                             f"0 < ramp_fraction ≤ 2 × penetration_bound = {2 * bound:g}")
+            raise ValueError(
+                f"`ramp_fraction` = {ramp_fraction!r} is outside the allowed range "
+                f"0 < ramp_fraction ≤ 2 × penetration_bound = {2 * bound:g}"
+            )
         self.surface = surface
         self.liquid_pressure_pa = pl
         self.penetration_target = zeta
@@ -252,8 +269,9 @@ class ContactTerm:
         self._lam = np.zeros(self._tdx.shape)  # augmented-Lagrangian contact pressures (Pa)
         # the contact area's sub-facet lattice: n² sub-triangles per facet (contact_area_m2)
         pts, self._sub_tris = _facet_lattice(self.area_subdivisions)
-        sb = skfem.FacetBasis(m, elem, facets=m.boundaries[top_face],
-                              quadrature=(pts, np.full(pts.shape[1], 1.0 / pts.shape[1])))
+        sb = skfem.FacetBasis(
+            m, elem, facets=m.boundaries[top_face], quadrature=(pts, np.full(pts.shape[1], 1.0 / pts.shape[1]))
+        )
         self._sN = np.stack([np.asarray(sb.basis[a][0]) for a in range(nb)], axis=-1)
         self._sX = np.asarray(sb.global_coordinates())
         self._farea = self._tdx.sum(axis=1)  # reference area of each top facet
@@ -344,8 +362,7 @@ class ContactTerm:
                 fe += np.einsum("fq,ifq,fqa->fai", eps * phi * self._tdx, -dg, self._tN)
                 if with_matrix:
                     hess = np.stack([np.stack([sxx, sxy, z]), np.stack([sxy, syy, z]), np.stack([z, z, z])])
-                    A = (eps * dphi * self._tdx) * np.einsum("ifq,kfq->ikfq", dg, dg) \
-                        - (eps * phi * self._tdx) * hess
+                    A = (eps * dphi * self._tdx) * np.einsum("ifq,kfq->ikfq", dg, dg) - (eps * phi * self._tdx) * hess
                     Ke += np.einsum("ikfq,fqa,fqb->faibk", A, self._tN, self._tN)
         pl = self.liquid_pressure_pa
         if pl > 0.0:
@@ -432,8 +449,6 @@ class ContactTerm:
         return ContactState(area, pmax, float(pen.max()), float(self.copies * (eps * phi * self._tdx).sum()))
 
 
-
-
 class ContactSystem(MembraneSystem):
     """:class:`MembraneSystem` with a :class:`ContactTerm` on ``top_face`` (contact and the
     liquid pressure) through the ``terms=`` hook: the bulk kernels, the Newton solver and the
@@ -465,14 +480,30 @@ class ContactSystem(MembraneSystem):
         Quarter model → full membrane (4).
     """
 
-    def __init__(self, mesh, material, *, surface=None, liquid_pressure_pa: float = 0.0,
-                 penetration_target: float = 1e-2, penetration_bound: float = 5e-3,
-                 ramp_fraction: float | None = 1e-3,
-                 top_face: str = "top_face", contact_intorder: int = 4, symmetry_copies: int = 4,
-                 terms=(), **kwargs) -> None:
-        term = ContactTerm(surface=surface, liquid_pressure_pa=liquid_pressure_pa,
-                           penetration_target=penetration_target, penetration_bound=penetration_bound,
-                           ramp_fraction=ramp_fraction, symmetry_copies=symmetry_copies)
+    def __init__(
+        self,
+        mesh,
+        material,
+        *,
+        surface=None,
+        liquid_pressure_pa: float = 0.0,
+        penetration_target: float = 1e-2,
+        penetration_bound: float = 5e-3,
+        ramp_fraction: float | None = 1e-3,
+        top_face: str = "top_face",
+        contact_intorder: int = 4,
+        symmetry_copies: int = 4,
+        terms=(),
+        **kwargs,
+    ) -> None:
+        term = ContactTerm(
+            surface=surface,
+            liquid_pressure_pa=liquid_pressure_pa,
+            penetration_target=penetration_target,
+            penetration_bound=penetration_bound,
+            ramp_fraction=ramp_fraction,
+            symmetry_copies=symmetry_copies,
+        )
         m = as_skfem_mesh(mesh)
         if top_face not in (m.boundaries or {}):
             raise ValueError(f"boundary {top_face!r} is missing from the mesh (has {sorted(m.boundaries or {})})")
@@ -539,8 +570,9 @@ class ContactSystem(MembraneSystem):
         return super().reference_force_norm(max(abs(float(dp_pa)), self.liquid_pressure_pa), length_m)
 
     # ------------------------------------------------------------------ measures
-    def top_profiles(self, x: np.ndarray, stations_m: np.ndarray, lateral_m: np.ndarray,
-                     direction: str = "x") -> tuple[np.ndarray, np.ndarray]:
+    def top_profiles(
+        self, x: np.ndarray, stations_m: np.ndarray, lateral_m: np.ndarray, direction: str = "x"
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The deformed top surface along lateral lines: for each reference station s along the
         channel axis (``direction``) and lateral coordinate η, the current lateral coordinate
         and height of the material point (s, η, tm). Returns two ``(n_stations, n_lateral)``
@@ -555,24 +587,29 @@ class ContactSystem(MembraneSystem):
         pts = np.stack([S.ravel(), E.ravel()] if direction == "x" else [E.ravel(), S.ravel()])
         pts = np.vstack([pts, np.full(pts.shape[1], top * (1.0 - 1e-12))])
         P = self.basis.probes(pts)
-        u = [P @ x[c: self.n_u: 3] for c in range(3)]
+        u = [P @ x[c : self.n_u : 3] for c in range(3)]
         lat = (E.ravel() + (u[1] if direction == "x" else u[0])).reshape(S.shape)
         z = (top + u[2]).reshape(S.shape)
         return lat, z
 
 
-def check_penetration(system: ContactSystem, state: ContactState, dp_pa: float, path=None,
-                      last_converged=None) -> None:
+def check_penetration(system: ContactSystem, state: ContactState, dp_pa: float, path=None, last_converged=None) -> None:
     """Raise :class:`ContactFailure` if ``state`` penetrates more than the bound · h."""
     if system.surface is None:
         return
     limit = system.penetration_bound * system.surface.depth_m
     if state.penetration_max_m > limit:
         last_dp, last_x = last_converged if last_converged is not None else (0.0, system.zero_state())
-        raise ContactFailure(dp_pa, last_dp, last_x, [], path,
-                             f"contact failure: penetration {state.penetration_max_m * 1e6:.4g} µm exceeds "
-                             f"{100 * system.penetration_bound:g} % of the depth "
-                             f"({limit * 1e6:.4g} µm; contact pressure {state.contact_pressure_max_pa / 1e3:.4g} kPa)")
+        raise ContactFailure(
+            dp_pa,
+            last_dp,
+            last_x,
+            [],
+            path,
+            f"contact failure: penetration {state.penetration_max_m * 1e6:.4g} µm exceeds "
+            f"{100 * system.penetration_bound:g} % of the depth "
+            f"({limit * 1e6:.4g} µm; contact pressure {state.contact_pressure_max_pa / 1e3:.4g} kPa)",
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -601,26 +638,48 @@ class _PenetrationExceeded(Exception):
         self.failure = failure
 
 
-def _build(system: ContactSystem, points: list, states: list, stop_reason: str,
-           limit_pressure_pa: float | None, provenance: dict, timings: dict,
-           linear_solver=None, multipliers=()) -> ContactSweep | None:
+def _build(
+    system: ContactSystem,
+    points: list,
+    states: list,
+    stop_reason: str,
+    limit_pressure_pa: float | None,
+    provenance: dict,
+    timings: dict,
+    linear_solver=None,
+    multipliers=(),
+) -> ContactSweep | None:
     """A :class:`ContactSweep` of the converged ``points`` (``None`` if fewer than two)."""
     if len(points) < 2:
         return None
     keys = ("volume_check_m3", "newton_iterations", "residual_norm", "min_det_F", "mean_J_minus_1", "seconds")
     curve = MembraneCurve(
-        dp_pa=[p.dp_pa for p in points], delta_max_m=[p.delta_max_m for p in points],
+        dp_pa=[p.dp_pa for p in points],
+        delta_max_m=[p.delta_max_m for p in points],
         swept_volume_m3=[max(p.swept_volume_m3, 0.0) for p in points],
-        delta_max_top_m=[p.delta_max_top_m for p in points], provenance=provenance,
+        delta_max_top_m=[p.delta_max_top_m for p in points],
+        provenance=provenance,
         diagnostics={k: [getattr(p, k) for p in points] for k in keys},
-        limit_pressure_pa=limit_pressure_pa, stop_reason=stop_reason)
+        limit_pressure_pa=limit_pressure_pa,
+        stop_reason=stop_reason,
+    )
     res = SweepResult(curve, tuple(points), system, points[-1].state, timings)
-    return ContactSweep(res, tuple(states), linear_solver, tuple(multipliers[:len(points)]))
+    return ContactSweep(res, tuple(states), linear_solver, tuple(multipliers[: len(points)]))
 
 
-def _augment(system: ContactSystem, step, lin, counters: dict, *, rtol: float, max_iterations: int,
-             reuse_factorization: bool, max_uzawa: int, uzawa_stiffening: float,
-             uzawa_target: float | None = None) -> ContactState:
+def _augment(
+    system: ContactSystem,
+    step,
+    lin,
+    counters: dict,
+    *,
+    rtol: float,
+    max_iterations: int,
+    reuse_factorization: bool,
+    max_uzawa: int,
+    uzawa_stiffening: float,
+    uzawa_target: float | None = None,
+) -> ContactState:
     """The augmented-Lagrangian iterations at the load of a converged ``step`` (updated in
     place): λ ← p_c and re-solve while the penetration is above ``uzawa_target`` × h (default
     half the bound), then λ ← p_c with the penalty it was solved with (the next step starts soft
@@ -633,9 +692,16 @@ def _augment(system: ContactSystem, step, lin, counters: dict, *, rtol: float, m
             break
         system.update_multipliers(step.x, step.dp_pa)
         system.penalty_factor = min(uzawa_stiffening ** (k + 1), 100.0)
-        res = newton_solve(system, step.x, step.dp_pa, rtol=rtol, max_iterations=max_iterations,
-                           solver=lin, reuse_factorization=reuse_factorization,
-                           solver_has_factor=step.iterations > 0)
+        res = newton_solve(
+            system,
+            step.x,
+            step.dp_pa,
+            rtol=rtol,
+            max_iterations=max_iterations,
+            solver=lin,
+            reuse_factorization=reuse_factorization,
+            solver_has_factor=step.iterations > 0,
+        )
         counters["uzawa_solves"] = counters.get("uzawa_solves", 0) + 1
         counters["uzawa_iterations"] = counters.get("uzawa_iterations", 0) + res.iterations
         if not res.converged:
@@ -648,10 +714,22 @@ def _augment(system: ContactSystem, step, lin, counters: dict, *, rtol: float, m
     return st
 
 
-def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *, solver: str = "auto",
-                  rtol: float = 1e-6, max_iterations: int = 30, max_cutbacks: int = 6,
-                  reuse_factorization: bool = True, max_uzawa: int = 12, uzawa_stiffening: float = 1.0,
-                  predictor_order: int = 0, on_step=None, provenance: dict | None = None) -> ContactSweep:
+def sweep_contact(
+    system: ContactSystem,
+    dp_max_pa: float,
+    dp_step_pa: float,
+    *,
+    solver: str = "auto",
+    rtol: float = 1e-6,
+    max_iterations: int = 30,
+    max_cutbacks: int = 6,
+    reuse_factorization: bool = True,
+    max_uzawa: int = 12,
+    uzawa_stiffening: float = 1.0,
+    predictor_order: int = 0,
+    on_step=None,
+    provenance: dict | None = None,
+) -> ContactSweep:
     """Pressure sweep 0 → ``dp_max_pa`` of a :class:`ContactSystem` (the measures of
     :func:`fem.sweep.sweep_membrane` plus a :class:`ContactState` per converged step).
 
@@ -687,17 +765,31 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
     points: list = []
     multipliers: list[np.ndarray] = []
     counters = {"uzawa_solves": 0, "uzawa_iterations": 0}
-    prov = {"n_dofs": system.n_dofs, "n_free_dofs": system.n_free, "rtol": rtol,
-            "contact": type(system.surface).__name__ if system.surface is not None else "none",
-            "liquid_pressure_pa": system.liquid_pressure_pa,
-            "penetration_target": system.penetration_target, "penetration_bound": system.penetration_bound,
-            "ramp_fraction": system.ramp_fraction, **dict(provenance or {})}
+    prov = {
+        "n_dofs": system.n_dofs,
+        "n_free_dofs": system.n_free,
+        "rtol": rtol,
+        "contact": type(system.surface).__name__ if system.surface is not None else "none",
+        "liquid_pressure_pa": system.liquid_pressure_pa,
+        "penetration_target": system.penetration_target,
+        "penetration_bound": system.penetration_bound,
+        "ramp_fraction": system.ramp_fraction,
+        **dict(provenance or {}),
+    }
 
     def record(step) -> None:
         last = (points[-1].dp_pa, points[-1].state) if points else None
-        st = _augment(system, step, lin, counters, rtol=rtol, max_iterations=max_iterations,
-                      reuse_factorization=reuse_factorization, max_uzawa=max_uzawa,
-                      uzawa_stiffening=uzawa_stiffening)
+        st = _augment(
+            system,
+            step,
+            lin,
+            counters,
+            rtol=rtol,
+            max_iterations=max_iterations,
+            reuse_factorization=reuse_factorization,
+            max_uzawa=max_uzawa,
+            uzawa_stiffening=uzawa_stiffening,
+        )
         multipliers.append(system._lam.copy())
         try:
             check_penetration(system, st, step.dp_pa, None, last)
@@ -705,44 +797,74 @@ def sweep_contact(system: ContactSystem, dp_max_pa: float, dp_step_pa: float, *,
             raise _PenetrationExceeded(failure) from None
         jac = system.jacobian_measures(step.x)
         point = SweepPoint(
-            dp_pa=step.dp_pa, delta_max_m=measures.delta_max_m(step.x),
-            delta_max_top_m=measures.delta_max_top_m(step.x), swept_volume_m3=measures.swept_volume_m3(step.x),
-            volume_check_m3=measures.volume_check_m3(step.x), newton_iterations=step.iterations,
-            residual_norm=step.relative_residual, min_det_F=jac["min_det_F"],
-            mean_J_minus_1=jac["mean_J_minus_1"], seconds=step.seconds, state=step.x)
+            dp_pa=step.dp_pa,
+            delta_max_m=measures.delta_max_m(step.x),
+            delta_max_top_m=measures.delta_max_top_m(step.x),
+            swept_volume_m3=measures.swept_volume_m3(step.x),
+            volume_check_m3=measures.volume_check_m3(step.x),
+            newton_iterations=step.iterations,
+            residual_norm=step.relative_residual,
+            min_det_F=jac["min_det_F"],
+            mean_J_minus_1=jac["mean_J_minus_1"],
+            seconds=step.seconds,
+            state=step.x,
+        )
         states.append(st)
         points.append(point)
         if on_step is not None:
             on_step(point)
 
     def timings():
-        return {"total": time.perf_counter() - t0,
-                "newton_iterations": float(sum(p.newton_iterations for p in points)),
-                **{k: float(v) for k, v in counters.items()}}
+        return {
+            "total": time.perf_counter() - t0,
+            "newton_iterations": float(sum(p.newton_iterations for p in points)),
+            **{k: float(v) for k, v in counters.items()},
+        }
 
     try:
-        path = solve_load_path(system, targets, solver=lin, rtol=rtol, max_iterations=max_iterations,
-                               predictor_order=predictor_order, max_cutbacks=max_cutbacks,
-                               reuse_factorization=reuse_factorization, on_step=record)
+        path = solve_load_path(
+            system,
+            targets,
+            solver=lin,
+            rtol=rtol,
+            max_iterations=max_iterations,
+            predictor_order=predictor_order,
+            max_cutbacks=max_cutbacks,
+            reuse_factorization=reuse_factorization,
+            on_step=record,
+        )
     except _PenetrationExceeded as stop:
         failure = stop.failure
-        failure.partial_result = _build(system, points, states, "contact failure", None, prov, timings(),
-                                        multipliers=multipliers)
+        failure.partial_result = _build(
+            system, points, states, "contact failure", None, prov, timings(), multipliers=multipliers
+        )
         raise failure from None
     except LoadStepDidNotConverge as exc:
-        exc.partial_result = _build(system, points, states, "did not converge", None, prov, timings(),
-                                    multipliers=multipliers)
+        exc.partial_result = _build(
+            system, points, states, "did not converge", None, prov, timings(), multipliers=multipliers
+        )
         raise
-    out = _build(system, points, states, path.stop_reason, path.limit_pressure_pa, prov,
-                 {**timings(), "cutbacks": float(path.cutbacks)}, lin, multipliers)
+    out = _build(
+        system,
+        points,
+        states,
+        path.stop_reason,
+        path.limit_pressure_pa,
+        prov,
+        {**timings(), "cutbacks": float(path.cutbacks)},
+        lin,
+        multipliers,
+    )
     if out is None:
-        raise LoadStepDidNotConverge(targets[-1], points[-1].dp_pa, points[-1].state, [], path,
-                                     "the path stopped before the first load step")
+        raise LoadStepDidNotConverge(
+            targets[-1], points[-1].dp_pa, points[-1].state, [], path, "the path stopped before the first load step"
+        )
     return out
 
 
-def touch_pressure(system: ContactSystem, result: ContactSweep, *, rtol: float = 1e-4,
-                   newton_rtol: float = 1e-8, solver=None) -> float | None:
+def touch_pressure(
+    system: ContactSystem, result: ContactSweep, *, rtol: float = 1e-4, newton_rtol: float = 1e-8, solver=None
+) -> float | None:
     """The pressure of first contact [Pa]; ``None`` if the sweep never touches.
 
     Before first contact the solution is the free one, so the touch pressure is the root of
@@ -764,18 +886,40 @@ def touch_pressure(system: ContactSystem, result: ContactSweep, *, rtol: float =
     system.reset_multipliers()  # before first contact every multiplier is 0
     try:
         with system.contact_suspended():
-            return _touch_root(system, lin, float(pts[i - 1].dp_pa), pts[i - 1].state, float(pts[i].dp_pa),
-                               pts[i].state, rtol, newton_rtol)
+            return _touch_root(
+                system,
+                lin,
+                float(pts[i - 1].dp_pa),
+                pts[i - 1].state,
+                float(pts[i].dp_pa),
+                pts[i].state,
+                rtol,
+                newton_rtol,
+            )
     finally:
         system._lam = saved
 
 
 def _free_solve(system, lin, guess, dp, newton_rtol, lo):
-    res = newton_solve(system, guess, dp, rtol=newton_rtol, max_iterations=25, solver=lin,
-                       reuse_factorization=True, solver_has_factor=getattr(lin, "_K", None) is not None)
+    res = newton_solve(
+        system,
+        guess,
+        dp,
+        rtol=newton_rtol,
+        max_iterations=25,
+        solver=lin,
+        reuse_factorization=True,
+        solver_has_factor=getattr(lin, "_K", None) is not None,
+    )
     if not res.converged:
-        raise ContactFailure(dp, lo[0], lo[1], res.residual_norms, None,
-                             f"contact failure: the touch-pressure search did not converge ({res.reason})")
+        raise ContactFailure(
+            dp,
+            lo[0],
+            lo[1],
+            res.residual_norms,
+            None,
+            f"contact failure: the touch-pressure search did not converge ({res.reason})",
+        )
     return res.x
 
 
@@ -809,10 +953,22 @@ def _touch_root(system, lin, lo, x_lo, hi, x_hi, rtol, newton_rtol):
     return 0.5 * (a + b)
 
 
-def solve_contact_at(system: ContactSystem, result: ContactSweep, index: int, dp_pa: float, *,
-                     x0: np.ndarray | None = None, lam0: np.ndarray | None = None, dp0_pa: float | None = None,
-                     solver=None, rtol: float = 1e-6, max_iterations: int = 30, max_cutbacks: int = 6,
-                     max_uzawa: int = 12, uzawa_target: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def solve_contact_at(
+    system: ContactSystem,
+    result: ContactSweep,
+    index: int,
+    dp_pa: float,
+    *,
+    x0: np.ndarray | None = None,
+    lam0: np.ndarray | None = None,
+    dp0_pa: float | None = None,
+    solver=None,
+    rtol: float = 1e-6,
+    max_iterations: int = 30,
+    max_cutbacks: int = 6,
+    max_uzawa: int = 12,
+    uzawa_target: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """The contact state at ``dp_pa`` on the sweep's path, solved like a step of
     :func:`sweep_contact` (Newton with cutbacks, then the augmented-Lagrangian re-solves) from
     the converged step ``index`` (its state and multipliers) or from ``x0``/``lam0`` at
@@ -825,16 +981,36 @@ def solve_contact_at(system: ContactSystem, result: ContactSweep, index: int, dp
     counters: dict = {}
 
     def aug(step) -> None:
-        _augment(system, step, lin, counters, rtol=rtol, max_iterations=max_iterations,
-                 reuse_factorization=True, max_uzawa=max_uzawa, uzawa_stiffening=1.0, uzawa_target=uzawa_target)
+        _augment(
+            system,
+            step,
+            lin,
+            counters,
+            rtol=rtol,
+            max_iterations=max_iterations,
+            reuse_factorization=True,
+            max_uzawa=max_uzawa,
+            uzawa_stiffening=1.0,
+            uzawa_target=uzawa_target,
+        )
 
-    path = solve_load_path(system, [float(dp0_pa), float(dp_pa)], x0=np.array(x0, copy=True), solver=lin,
-                           rtol=rtol, max_iterations=max_iterations, predictor_order=0,
-                           max_cutbacks=max_cutbacks, reuse_factorization=True, on_step=aug)
+    path = solve_load_path(
+        system,
+        [float(dp0_pa), float(dp_pa)],
+        x0=np.array(x0, copy=True),
+        solver=lin,
+        rtol=rtol,
+        max_iterations=max_iterations,
+        predictor_order=0,
+        max_cutbacks=max_cutbacks,
+        reuse_factorization=True,
+        on_step=aug,
+    )
     last = path.steps[-1]
     if abs(last.dp_pa - dp_pa) > 1e-9 * max(abs(dp_pa), 1.0):
-        raise LoadStepDidNotConverge(dp_pa, last.dp_pa, last.x, [], path,
-                                     f"the path stopped at {last.dp_pa:.6g} Pa before {dp_pa:.6g} Pa")
+        raise LoadStepDidNotConverge(
+            dp_pa, last.dp_pa, last.x, [], path, f"the path stopped at {last.dp_pa:.6g} Pa before {dp_pa:.6g} Pa"
+        )
     return last.x, system._lam.copy()
 
 
@@ -854,9 +1030,19 @@ class Transition:
         return 0.5 * (self.high_pa - self.low_pa)
 
 
-def locate_transition(system: ContactSystem, result: ContactSweep, index: int, value, *,
-                      method: str = "bisection", tol_pa: float = 10.0, max_trials: int = 40,
-                      solver=None, uzawa_target: float | None = None, max_uzawa: int = 12) -> Transition:
+def locate_transition(
+    system: ContactSystem,
+    result: ContactSweep,
+    index: int,
+    value,
+    *,
+    method: str = "bisection",
+    tol_pa: float = 10.0,
+    max_trials: int = 40,
+    solver=None,
+    uzawa_target: float | None = None,
+    max_uzawa: int = 12,
+) -> Transition:
     """The pressure in (p[index−1], p[index]] where ``value(x)`` first reaches 0 from below
     (``value`` < 0 at step index−1, ≥ 0 at step index; it may be +inf), each trial a contact
     solve of :func:`solve_contact_at` from the current lower end of the bracket (its state and
@@ -890,8 +1076,18 @@ def locate_transition(system: ContactSystem, result: ContactSweep, index: int, v
                 c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
             else:
                 c = 0.5 * (a + b)
-            xc, lc = solve_contact_at(system, result, index, c, x0=xa, lam0=la, dp0_pa=a, solver=lin,
-                                      uzawa_target=uzawa_target, max_uzawa=max_uzawa)
+            xc, lc = solve_contact_at(
+                system,
+                result,
+                index,
+                c,
+                x0=xa,
+                lam0=la,
+                dp0_pa=a,
+                solver=lin,
+                uzawa_target=uzawa_target,
+                max_uzawa=max_uzawa,
+            )
             fc = float(value(xc))
             trials += 1
             slope = (fb - fa) / (b - a) if np.isfinite(fb) else None
@@ -905,8 +1101,13 @@ def locate_transition(system: ContactSystem, result: ContactSweep, index: int, v
                 if method == "regula_falsi" and side > 0:
                     fa *= 0.5
                 side = 1
-            if method == "regula_falsi" and slope is not None and np.isfinite(fc) and slope > 0 \
-                    and abs(fc / slope) <= 0.5 * tol_pa:
+            if (
+                method == "regula_falsi"
+                and slope is not None
+                and np.isfinite(fc)
+                and slope > 0
+                and abs(fc / slope) <= 0.5 * tol_pa
+            ):
                 return Transition(c, a, b, trials)
     finally:
         system._lam = saved

@@ -115,7 +115,7 @@ def observed_order(phi1, phi2, phi3, r21, r32=None, *, max_iter: int = 200, tol:
     converged = np.zeros(pk.shape, dtype=bool)
     for _ in range(max_iter):
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            q = np.log((r21 ** pk - s) / (r32 ** pk - s))
+            q = np.log((r21**pk - s) / (r32**pk - s))
             new = np.abs(lnq + q) / ln21
         delta = np.abs(new - pk)
         pk = new
@@ -124,8 +124,9 @@ def observed_order(phi1, phi2, phi3, r21, r32=None, *, max_iter: int = 200, tol:
             break
     pk = np.where(converged, pk, np.nan)
     if np.any(~converged):
-        logger.warning("observed order: fixed-point iteration did not converge for %d value(s)",
-                       int((~converged).sum()))
+        logger.warning(
+            "observed order: fixed-point iteration did not converge for %d value(s)", int((~converged).sum())
+        )
     p[ok] = pk
     return p
 
@@ -134,7 +135,7 @@ def richardson_extrapolate(phi1, phi2, r21, p):
     """Richardson-extrapolated value φ_ext = (r21^p φ1 − φ2)/(r21^p − 1) (Celik eq 4)."""
     r21 = _ratio("r21", r21)
     phi1, phi2, p = (np.asarray(a, dtype=float) for a in (phi1, phi2, p))
-    rp = r21 ** p
+    rp = r21**p
     return (rp * phi1 - phi2) / (rp - 1.0)
 
 
@@ -145,7 +146,7 @@ def gci_medium(phi1, phi2, r21, p, *, safety_factor: float = SAFETY_FACTOR_THREE
     if not safety_factor >= 1.0:
         raise ValueError(f"`safety_factor` = {safety_factor} is outside the allowed range Fs ≥ 1")
     phi1, phi2, p = (np.asarray(a, dtype=float) for a in (phi1, phi2, p))
-    rp = r21 ** p
+    rp = r21**p
     with np.errstate(divide="ignore", invalid="ignore"):
         return safety_factor * np.abs((phi1 - phi2) / phi2) * rp / (rp - 1.0)
 
@@ -162,7 +163,7 @@ def gci_fine(phi1, phi2, r21, p, *, safety_factor: float = SAFETY_FACTOR_THREE_G
     phi1, phi2, p = (np.asarray(a, dtype=float) for a in (phi1, phi2, p))
     with np.errstate(divide="ignore", invalid="ignore"):
         e_a = np.abs((phi1 - phi2) / phi1)
-        return safety_factor * e_a / (r21 ** p - 1.0)
+        return safety_factor * e_a / (r21**p - 1.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,8 +204,9 @@ class ThreeGridEstimate:
     kind: np.ndarray
 
 
-def three_grid_estimate(phi1, phi2, phi3, r21, r32=None, *,
-                        safety_factor: float = SAFETY_FACTOR_THREE_GRIDS) -> ThreeGridEstimate:
+def three_grid_estimate(
+    phi1, phi2, phi3, r21, r32=None, *, safety_factor: float = SAFETY_FACTOR_THREE_GRIDS
+) -> ThreeGridEstimate:
     """Observed order, extrapolated value, relative errors and GCI of three grids.
 
     See the module docstring for the formulas; ``phi1`` is the finest grid.
@@ -224,8 +226,7 @@ def three_grid_estimate(phi1, phi2, phi3, r21, r32=None, *,
     with np.errstate(divide="ignore", invalid="ignore"):
         e_a = np.where(exact, 0.0, np.abs((phi1 - phi2) / phi1))
         e_ext = np.where(exact, 0.0, np.abs((ext - phi1) / ext))
-    return ThreeGridEstimate(phi1.copy(), phi2.copy(), phi3.copy(), r21, r32, p, ext, e_a, e_ext, gci,
-                             gci2, kind)
+    return ThreeGridEstimate(phi1.copy(), phi2.copy(), phi3.copy(), r21, r32, p, ext, e_a, e_ext, gci, gci2, kind)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -275,15 +276,24 @@ class ConvergenceResult:
         i = int(np.argmin(np.abs(self.dp_pa - dp_pa)))
         if abs(self.dp_pa[i] - dp_pa) > 1e-6:
             raise ValueError(
-                f"`dp_pa` = {dp_pa} Pa is not a pressure of the study "
-                f"({self.dp_pa[0]:.0f} … {self.dp_pa[-1]:.0f} Pa)"
+                f"`dp_pa` = {dp_pa} Pa is not a pressure of the study ({self.dp_pa[0]:.0f} … {self.dp_pa[-1]:.0f} Pa)"
             )
         return i
 
 
-def study_from_values(levels: Sequence[int], n_tets, h_rep_m, dp_pa, delta_max_m, volume_m3, *,
-                      n_dofs=None, curves=None, seconds=None,
-                      safety_factor: float = SAFETY_FACTOR_THREE_GRIDS) -> ConvergenceResult:
+def study_from_values(
+    levels: Sequence[int],
+    n_tets,
+    h_rep_m,
+    dp_pa,
+    delta_max_m,
+    volume_m3,
+    *,
+    n_dofs=None,
+    curves=None,
+    seconds=None,
+    safety_factor: float = SAFETY_FACTOR_THREE_GRIDS,
+) -> ConvergenceResult:
     """Assemble a :class:`ConvergenceResult` from per-level values (no FEM).
 
     ``h_rep_m`` must decrease with the level; ratios are r = h_coarse/h_fine of consecutive
@@ -305,8 +315,7 @@ def study_from_values(levels: Sequence[int], n_tets, h_rep_m, dp_pa, delta_max_m
     for i in range(2, len(levels)):
         r21, r32 = h[i - 1] / h[i], h[i - 2] / h[i - 1]
         for out, arr in ((delta, delta_max_m), (volume, volume_m3)):
-            out[levels[i]] = three_grid_estimate(arr[i], arr[i - 1], arr[i - 2], r21, r32,
-                                                 safety_factor=safety_factor)
+            out[levels[i]] = three_grid_estimate(arr[i], arr[i - 1], arr[i - 2], r21, r32, safety_factor=safety_factor)
     return ConvergenceResult(
         levels=levels,
         n_tets=np.asarray(n_tets, dtype=int),
@@ -339,16 +348,16 @@ def level_gci(result: ConvergenceResult, quantity: str = "delta_max") -> dict:
     for i, level in enumerate(lv):
         if 0 < i < len(lv) - 1 and lv[i + 1] in est:
             e = est[lv[i + 1]]
-            out[level] = (e.gci_medium, e.kind, e.order,
-                          f"medium grid of levels {lv[i - 1]}-{level}-{lv[i + 1]}")
+            out[level] = (e.gci_medium, e.kind, e.order, f"medium grid of levels {lv[i - 1]}-{level}-{lv[i + 1]}")
         elif level in est:
             e = est[level]
             out[level] = (e.gci, e.kind, e.order, f"fine grid of levels {lv[i - 2]}-{lv[i - 1]}-{level}")
     return out
 
 
-def cheapest_level(result: ConvergenceResult, *, dp_pa: float = 80e3, tolerance: float = 0.005,
-                   quantity: str = "delta_max") -> tuple[int | None, str]:
+def cheapest_level(
+    result: ConvergenceResult, *, dp_pa: float = 80e3, tolerance: float = 0.005, quantity: str = "delta_max"
+) -> tuple[int | None, str]:
     """The coarsest level whose GCI of ``quantity`` at ``dp_pa`` is ≤ ``tolerance``.
 
     The GCI of a level is :func:`level_gci`'s (medium-grid GCI of the triple centred on it,
@@ -379,7 +388,8 @@ def cheapest_level(result: ConvergenceResult, *, dp_pa: float = 80e3, tolerance:
         g, k, p = float(gci[j]), kind[j], float(order[j])
         notes.append(f"level {level}: GCI {100 * g:.3g} % ({source}, p = {p:.2f}, {k})")
         if k in (MONOTONE, EXACT) and np.isfinite(g) and g <= tolerance:
-            return level, (f"level {level} is the coarsest with GCI({quantity}, {dp_pa / 1e3:g} kPa) "
-                           f"= {100 * g:.3g} % ≤ {100 * tolerance:g} % ({'; '.join(notes)})")
-    return None, (f"no level reaches GCI({quantity}, {dp_pa / 1e3:g} kPa) ≤ {100 * tolerance:g} % "
-                  f"({'; '.join(notes)})")
+            return level, (
+                f"level {level} is the coarsest with GCI({quantity}, {dp_pa / 1e3:g} kPa) "
+                f"= {100 * g:.3g} % ≤ {100 * tolerance:g} % ({'; '.join(notes)})"
+            )
+    return None, (f"no level reaches GCI({quantity}, {dp_pa / 1e3:g} kPa) ≤ {100 * tolerance:g} % ({'; '.join(notes)})")

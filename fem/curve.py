@@ -28,8 +28,9 @@ def pressure_targets(dp_max_pa: float, dp_step_pa: float) -> np.ndarray:
     if not (np.isfinite(dp_max_pa) and dp_max_pa > 0):
         raise ValueError(f"`dp_max_pa` = {dp_max_pa} is outside the allowed range 0 < dp_max_pa < ∞ Pa")
     if not (np.isfinite(dp_step_pa) and 0 < dp_step_pa <= dp_max_pa):
-        raise ValueError(f"`dp_step_pa` = {dp_step_pa} is outside the allowed range 0 < dp_step_pa ≤ "
-                         f"dp_max_pa = {dp_max_pa} Pa")
+        raise ValueError(
+            f"`dp_step_pa` = {dp_step_pa} is outside the allowed range 0 < dp_step_pa ≤ dp_max_pa = {dp_max_pa} Pa"
+        )
     n = max(1, math.ceil(dp_max_pa / dp_step_pa - 1e-9))
     return np.linspace(0.0, dp_max_pa, n + 1)
 
@@ -123,8 +124,7 @@ class MembraneCurve:
         if np.any(self.swept_volume_m3 < 0):
             i = int(np.flatnonzero(self.swept_volume_m3 < 0)[0])
             raise ValueError(
-                f"`swept_volume_m3` must be ≥ 0: value {self.swept_volume_m3[i]} m³ at "
-                f"dp_pa = {self.dp_pa[i]} Pa"
+                f"`swept_volume_m3` must be ≥ 0: value {self.swept_volume_m3[i]} m³ at dp_pa = {self.dp_pa[i]} Pa"
             )
         diags = {}
         for key, vals in dict(self.diagnostics).items():
@@ -143,8 +143,9 @@ class MembraneCurve:
         """Largest converged load of the curve, in Pa."""
         return float(self.dp_pa[-1])
 
-    def scaled(self, pressure_factor: float, length_factor: float, provenance: Mapping[str, object] | None = None
-               ) -> "MembraneCurve":
+    def scaled(
+        self, pressure_factor: float, length_factor: float, provenance: Mapping[str, object] | None = None
+    ) -> "MembraneCurve":
         """The curve of the same problem with the modulus × ``pressure_factor`` and every length ×
         ``length_factor`` (class notes): ΔP × k, δ × s, V × s³, dδ/dΔP × s/k, dV/dΔP × s³/k.
 
@@ -160,19 +161,24 @@ class MembraneCurve:
         opt = lambda a, f: None if a is None else a * f  # noqa: E731
 
         def diag(key, vals):
-            for suffix, factor in (("_pa_s_per_m3", s ** -3), ("_m3", s ** 3), ("_m2", s ** 2), ("_m", s), ("_pa", k)):
+            for suffix, factor in (("_pa_s_per_m3", s**-3), ("_m3", s**3), ("_m2", s**2), ("_m", s), ("_pa", k)):
                 if key.endswith(suffix):
                     return vals * factor
             return vals
 
         return replace(
-            self, dp_pa=self.dp_pa * k, delta_max_m=self.delta_max_m * s, swept_volume_m3=self.swept_volume_m3 * s ** 3,
+            self,
+            dp_pa=self.dp_pa * k,
+            delta_max_m=self.delta_max_m * s,
+            swept_volume_m3=self.swept_volume_m3 * s**3,
             delta_max_top_m=opt(self.delta_max_top_m, s),
-            ddelta_max_ddp=opt(self.ddelta_max_ddp, s / k), dswept_volume_ddp=opt(self.dswept_volume_ddp, s ** 3 / k),
+            ddelta_max_ddp=opt(self.ddelta_max_ddp, s / k),
+            dswept_volume_ddp=opt(self.dswept_volume_ddp, s**3 / k),
             ddelta_max_top_ddp=opt(self.ddelta_max_top_ddp, s / k),
             diagnostics={key: diag(key, v) for key, v in self.diagnostics.items()},
             limit_pressure_pa=None if self.limit_pressure_pa is None else self.limit_pressure_pa * k,
-            provenance={**self.provenance, **dict(provenance or {})})
+            provenance={**self.provenance, **dict(provenance or {})},
+        )
 
     def resampled(self, dp_pa: Sequence[float], stop_reason: str | None = None) -> "MembraneCurve":
         """The curve at the pressures ``dp_pa`` (ascending, from 0, within the curve's range).
@@ -212,8 +218,11 @@ class MembraneCurve:
                 return None
             h = x[j] - x[j - 1]
             t = (p - x[j - 1]) / h
-            d = ((6 * t * t - 6 * t) * (y[j - 1] - y[j]) / h + (3 * t * t - 4 * t + 1) * dy[j - 1]
-                 + (3 * t * t - 2 * t) * dy[j])
+            d = (
+                (6 * t * t - 6 * t) * (y[j - 1] - y[j]) / h
+                + (3 * t * t - 4 * t + 1) * dy[j - 1]
+                + (3 * t * t - 2 * t) * dy[j]
+            )
             return np.where(exact, dy[j], np.where(exact_lo, dy[j - 1], d))
 
         dd = self.ddelta_max_ddp if have_d else None
@@ -225,10 +234,21 @@ class MembraneCurve:
             diags["interpolated"] = np.where(exact | exact_lo, base, 1.0)
         dt = self.ddelta_max_top_ddp if have_d else None
         top = None if self.delta_max_top_m is None else interp(self.delta_max_top_m, dt)
-        limit = self.limit_pressure_pa if self.limit_pressure_pa is not None and self.limit_pressure_pa <= p[-1] + tol else None
-        return replace(self, dp_pa=p, delta_max_m=interp(self.delta_max_m, dd),
-                       swept_volume_m3=np.maximum(interp(self.swept_volume_m3, dv), 0.0), delta_max_top_m=top,
-                       ddelta_max_ddp=slope(self.delta_max_m, dd), dswept_volume_ddp=slope(self.swept_volume_m3, dv),
-                       ddelta_max_top_ddp=None if top is None else slope(self.delta_max_top_m, dt),
-                       diagnostics=diags, limit_pressure_pa=limit,
-                       stop_reason=self.stop_reason if stop_reason is None else stop_reason)
+        limit = (
+            self.limit_pressure_pa
+            if self.limit_pressure_pa is not None and self.limit_pressure_pa <= p[-1] + tol
+            else None
+        )
+        return replace(
+            self,
+            dp_pa=p,
+            delta_max_m=interp(self.delta_max_m, dd),
+            swept_volume_m3=np.maximum(interp(self.swept_volume_m3, dv), 0.0),
+            delta_max_top_m=top,
+            ddelta_max_ddp=slope(self.delta_max_m, dd),
+            dswept_volume_ddp=slope(self.swept_volume_m3, dv),
+            ddelta_max_top_ddp=None if top is None else slope(self.delta_max_top_m, dt),
+            diagnostics=diags,
+            limit_pressure_pa=limit,
+            stop_reason=self.stop_reason if stop_reason is None else stop_reason,
+        )

@@ -35,8 +35,9 @@ import numpy as np
 __all__ = ["hermite", "hermite_derivative", "dense_error_estimate", "next_increment"]
 
 
-def hermite(p0: float, x0: np.ndarray, d0: np.ndarray, p1: float, x1: np.ndarray, d1: np.ndarray,
-            p: float) -> np.ndarray:
+def hermite(
+    p0: float, x0: np.ndarray, d0: np.ndarray, p1: float, x1: np.ndarray, d1: np.ndarray, p: float
+) -> np.ndarray:
     """Cubic Hermite polynomial through (p0, x0, x0' = d0) and (p1, x1, d1), evaluated at ``p``.
 
     Interpolates for p0 ≤ p ≤ p1 and extrapolates outside. Reproduces cubics exactly.
@@ -52,14 +53,15 @@ def hermite(p0: float, x0: np.ndarray, d0: np.ndarray, p1: float, x1: np.ndarray
     return h00 * x0 + (h10 * h) * d0 + h01 * x1 + (h11 * h) * d1
 
 
-def hermite_derivative(p0: float, x0: np.ndarray, d0: np.ndarray, p1: float, x1: np.ndarray, d1: np.ndarray,
-                       p: float) -> np.ndarray:
+def hermite_derivative(
+    p0: float, x0: np.ndarray, d0: np.ndarray, p1: float, x1: np.ndarray, d1: np.ndarray, p: float
+) -> np.ndarray:
     """d/dp of :func:`hermite` at ``p``."""
     h = p1 - p0
     if h == 0.0:
         raise ValueError("`p0` and `p1` must differ")
     t = (p - p0) / h
-    return ((6 * t * t - 6 * t) * (x0 - x1) / h + (3 * t * t - 4 * t + 1) * d0 + (3 * t * t - 2 * t) * d1)
+    return (6 * t * t - 6 * t) * (x0 - x1) / h + (3 * t * t - 4 * t + 1) * d0 + (3 * t * t - 2 * t) * d1
 
 
 def dense_error_estimate(predicted: np.ndarray, converged: np.ndarray, h_prev: float, h: float) -> float:
@@ -77,8 +79,9 @@ def dense_error_estimate(predicted: np.ndarray, converged: np.ndarray, h_prev: f
     return e_pred * h * h / (16.0 * (h_prev + h) ** 2)
 
 
-def next_increment(h: float, error: float, tol: float, *, safety: float = 0.9, grow: float = 2.0,
-                   shrink: float = 0.5) -> float:
+def next_increment(
+    h: float, error: float, tol: float, *, safety: float = 0.9, grow: float = 2.0, shrink: float = 0.5
+) -> float:
     """Step-size update h (tol / error)^(1/4) · ``safety``, limited to [``shrink`` h, ``grow`` h]."""
     if error <= 0.0:
         return grow * h

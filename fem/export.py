@@ -10,7 +10,8 @@ y = 0 into the full membrane (u_x, u_y change sign with the reflection).
 Fields
 ------
 point data: ``displacement [m]``; with contact (:class:`fem.contact.ContactSystem`) also
-``contact pressure [Pa]`` (``extra_point_fields`` of the system); ``hydrostatic stress p [Pa]`` (the mixed formulation's field
+``contact pressure [Pa]`` (``extra_point_fields`` of the system); ``hydrostatic stress p [Pa]`` (the mixed
+formulation's field
 p ≈ κ(J − 1), the Kirchhoff mean stress: positive in tension, i.e. minus the usual pressure;
 linear, so its edge-node values are the means of the vertex values).
 cell data (means over the cell's quadrature points): ``J [-]`` (det F), ``min J [-]``,
@@ -85,8 +86,12 @@ def state_fields(system: MembraneSystem, state: np.ndarray) -> tuple[dict, dict]
     sigma = np.einsum("iJeq,kJeq->eqik", P, F) / J[..., None, None]
     dev = sigma - np.trace(sigma, axis1=-2, axis2=-1)[..., None, None] / 3 * np.eye(3)
     vm = np.sqrt(1.5 * np.einsum("eqik,eqik->eq", dev, dev))
-    cell = {"J [-]": J.mean(axis=1), "min J [-]": J.min(axis=1),
-            "max principal stretch [-]": stretch.mean(axis=1), "von Mises stress [Pa]": vm.mean(axis=1)}
+    cell = {
+        "J [-]": J.mean(axis=1),
+        "min J [-]": J.min(axis=1),
+        "max principal stretch [-]": stretch.mean(axis=1),
+        "von Mises stress [Pa]": vm.mean(axis=1),
+    }
     return point, cell
 
 
@@ -102,12 +107,23 @@ def _mirror(points, cells, point_data, cell_data):
             PD[k].append(v * s if v.ndim == 2 and v.shape[1] == 3 else v)
         for k, v in cell_data.items():
             CD[k].append(v)
-    return (np.vstack(P), np.vstack(Cs), {k: np.concatenate(v) for k, v in PD.items()},
-            {k: np.concatenate(v) for k, v in CD.items()})
+    return (
+        np.vstack(P),
+        np.vstack(Cs),
+        {k: np.concatenate(v) for k, v in PD.items()},
+        {k: np.concatenate(v) for k, v in CD.items()},
+    )
 
 
-def write_state_vtu(path: str | os.PathLike, system: MembraneSystem, state: np.ndarray, *,
-                    mirror: bool = True, deformed: bool = False, field_data: dict | None = None) -> Path:
+def write_state_vtu(
+    path: str | os.PathLike,
+    system: MembraneSystem,
+    state: np.ndarray,
+    *,
+    mirror: bool = True,
+    deformed: bool = False,
+    field_data: dict | None = None,
+) -> Path:
     """Write one state of ``system`` to ``path`` (``.vtu``), atomically.
 
     Parameters
@@ -146,9 +162,13 @@ def write_state_vtu(path: str | os.PathLike, system: MembraneSystem, state: np.n
     cells[negative] = cells[negative][:, _FLIP]  # VTK expects positively oriented cells
     if deformed:
         points = points + point["displacement [m]"]
-    mesh = meshio.Mesh(points, [("tetra10", cells)], point_data=point,
-                       cell_data={k: [v] for k, v in cell.items()},
-                       field_data={k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in (field_data or {}).items()})
+    mesh = meshio.Mesh(
+        points,
+        [("tetra10", cells)],
+        point_data=point,
+        cell_data={k: [v] for k, v in cell.items()},
+        field_data={k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in (field_data or {}).items()},
+    )
     return _write_mesh(path, mesh)
 
 
@@ -161,8 +181,9 @@ def _unit_scale(name: str, length_scale: float, stress_scale: float) -> float:
     return factors[unit]
 
 
-def scale_state_vtu(src: str | os.PathLike, dst: str | os.PathLike, *, length_scale: float,
-                    stress_scale: float) -> Path:
+def scale_state_vtu(
+    src: str | os.PathLike, dst: str | os.PathLike, *, length_scale: float, stress_scale: float
+) -> Path:
     """Write the state of ``src`` (:func:`write_state_vtu`) mapped to a membrane ``length_scale``
     times larger in every length and ``stress_scale`` times stiffer, to ``dst`` (atomically).
 
@@ -177,10 +198,13 @@ def scale_state_vtu(src: str | os.PathLike, dst: str | os.PathLike, *, length_sc
             raise ValueError(f"`{name}` = {v!r} is outside the allowed range {name} > 0")
     mesh = meshio.read(src)
     scale = lambda name: _unit_scale(name, length_scale, stress_scale)  # noqa: E731
-    out = meshio.Mesh(mesh.points * length_scale, mesh.cells,
-                      point_data={k: v * scale(k) for k, v in mesh.point_data.items()},
-                      cell_data={k: [c * scale(k) for c in v] for k, v in mesh.cell_data.items()},
-                      field_data={k: np.asarray(v, dtype=float) * scale(k) for k, v in mesh.field_data.items()})
+    out = meshio.Mesh(
+        mesh.points * length_scale,
+        mesh.cells,
+        point_data={k: v * scale(k) for k, v in mesh.point_data.items()},
+        cell_data={k: [c * scale(k) for c in v] for k, v in mesh.cell_data.items()},
+        field_data={k: np.asarray(v, dtype=float) * scale(k) for k, v in mesh.field_data.items()},
+    )
     return _write_mesh(Path(dst), out)
 
 
@@ -219,8 +243,15 @@ class StepWriter:
         File name stem and mirroring (see :func:`write_state_vtu`).
     """
 
-    def __init__(self, folder: str | os.PathLike, system: MembraneSystem, *, every: int = 1,
-                 stem: str = "membrane_step", mirror: bool = True) -> None:
+    def __init__(
+        self,
+        folder: str | os.PathLike,
+        system: MembraneSystem,
+        *,
+        every: int = 1,
+        stem: str = "membrane_step",
+        mirror: bool = True,
+    ) -> None:
         if every < 1:
             raise ValueError(f"`every` = {every} must be ≥ 1")
         self.folder, self.system, self.every, self.stem, self.mirror = Path(folder), system, every, stem, mirror
@@ -230,8 +261,9 @@ class StepWriter:
     def __call__(self, point) -> None:
         if self._count % self.every == 0:
             path = self.folder / f"{self.stem}_{self._count:04d}.vtu"
-            self.written.append(write_state_vtu(path, self.system, point.state, mirror=self.mirror,
-                                                field_data={"dp [Pa]": point.dp_pa}))
+            self.written.append(
+                write_state_vtu(path, self.system, point.state, mirror=self.mirror, field_data={"dp [Pa]": point.dp_pa})
+            )
         self._count += 1
 
 
@@ -244,5 +276,6 @@ def write_vtu(path: str | os.PathLike, result, *, mirror: bool = True, deformed:
     if not (hasattr(result, "system") and hasattr(result, "final_state")):
         raise ValueError(f"`result` must be a fem.sweep.SweepResult, got {type(result).__name__}")
     dp = float(result.curve.dp_pa[-1]) if hasattr(result, "curve") else float("nan")
-    return write_state_vtu(path, result.system, result.final_state, mirror=mirror, deformed=deformed,
-                           field_data={"dp [Pa]": dp})
+    return write_state_vtu(
+        path, result.system, result.final_state, mirror=mirror, deformed=deformed, field_data={"dp [Pa]": dp}
+    )

@@ -105,8 +105,6 @@ from fem import compiled_kernel
 from fem.linsolve import pardiso_threads
 from fem.material import NeoHooke, cofactor, cofactor_derivative, determinant
 
-
-
 __all__ = [
     "DEFAULT_CONSTRAINTS",
     "MembraneSystem",
@@ -191,10 +189,10 @@ class _Pattern:
         # the position of every element entry, a block of elements at a time
         positions = np.full((ne, nd, nd), -1, dtype=np.int32)
         for start in range(0, ne, chunk):
-            f = fe[start:start + chunk]
+            f = fe[start : start + chunk]
             ok = (f[:, :, None] >= 0) & (f[:, None, :] >= 0)
             k = f[:, :, None] * n + f[:, None, :]
-            positions[start:start + chunk][ok] = np.searchsorted(keys, k[ok])
+            positions[start : start + chunk][ok] = np.searchsorted(keys, k[ok])
         return cls(S.indptr.astype(np.int32), S.indices.astype(np.int32), positions, n)
 
     @functools.cached_property
@@ -254,11 +252,20 @@ class MembraneSystem:
     vertex ``v`` (Pa).
     """
 
-    def __init__(self, mesh, material: NeoHooke, *, formulation: str = "mixed", u_order: int = 2,
-                 intorder: int | None = None, facet_intorder: int = 4,
-                 constraints: Mapping[str, tuple[int, ...]] = DEFAULT_CONSTRAINTS,
-                 pressure_face: str = "pressure_face", kernel: str = "auto",
-                 terms: Sequence[object] = ()) -> None:
+    def __init__(
+        self,
+        mesh,
+        material: NeoHooke,
+        *,
+        formulation: str = "mixed",
+        u_order: int = 2,
+        intorder: int | None = None,
+        facet_intorder: int = 4,
+        constraints: Mapping[str, tuple[int, ...]] = DEFAULT_CONSTRAINTS,
+        pressure_face: str = "pressure_face",
+        kernel: str = "auto",
+        terms: Sequence[object] = (),
+    ) -> None:
         if kernel not in _KERNELS:
             raise ValueError(f"`kernel` = {kernel!r} is not one of {_KERNELS}")
         if kernel == "auto":
@@ -269,12 +276,16 @@ class MembraneSystem:
             else:
                 kernel = "structured"
         elif kernel in ("structured", "compiled") and type(material) is not NeoHooke:
-            raise ValueError(f"`kernel` = {kernel!r} is the neo-Hookean kernel; {type(material).__name__} "
-                             "needs 'generic' (or 'auto')")
+            raise ValueError(
+                f"`kernel` = {kernel!r} is the neo-Hookean kernel; {type(material).__name__} "
+                "needs 'generic' (or 'auto')"
+            )
         if kernel == "compiled":
             if formulation != "mixed":
-                raise ValueError("`kernel` = 'compiled' is the mixed (P2/P1) kernel; the displacement "
-                                 "formulation needs 'structured' or 'generic'")
+                raise ValueError(
+                    "`kernel` = 'compiled' is the mixed (P2/P1) kernel; the displacement "
+                    "formulation needs 'structured' or 'generic'"
+                )
             if not compiled_kernel.available():
                 raise ValueError("`kernel` = 'compiled' needs numba, which cannot be imported here")
         self.kernel = kernel
@@ -392,7 +403,7 @@ class MembraneSystem:
         if length_m is None:
             length_m = float(np.ptp(self.mesh.p[2]))
         s = np.full(self.n_dofs, length_m)
-        s[self.n_u:] = self.material.mu_pa
+        s[self.n_u :] = self.material.mu_pa
         return s[self.free_dofs]
 
     def reference_force_norm(self, dp_pa: float, length_m: float | None = None) -> float:
@@ -469,7 +480,7 @@ class MembraneSystem:
             kap = mat.kappa_pa
         if kernel == "generic" or not with_matrix:
             # P = m (F − I₁/3 H) + p J H, contracted once with ∇N (the residual-only path)
-            P = (mat.isochoric_stress(F) + p * cof)
+            P = mat.isochoric_stress(F) + p * cof
             ru = self._contract_dN(P * dx).reshape(ne, 3 * nb)
         else:
             I1 = np.einsum("iJeq,iJeq->eq", F, F)
@@ -523,9 +534,9 @@ class MembraneSystem:
         Kpp = -np.matmul(np.swapaxes(self._Np * (dx / mat.kappa_pa)[:, :, None], 1, 2), self._Np)
         Ke = np.empty((ne, 3 * nb + 4, 3 * nb + 4))
         Ke[:, : 3 * nb, : 3 * nb] = Kuu
-        Ke[:, : 3 * nb, 3 * nb:] = Kup
-        Ke[:, 3 * nb:, : 3 * nb] = np.swapaxes(Kup, 1, 2)
-        Ke[:, 3 * nb:, 3 * nb:] = Kpp
+        Ke[:, : 3 * nb, 3 * nb :] = Kup
+        Ke[:, 3 * nb :, : 3 * nb] = np.swapaxes(Kup, 1, 2)
+        Ke[:, 3 * nb :, 3 * nb :] = Kpp
         return re, Ke
 
     # ------------------------------------------------------------------ loads
@@ -601,8 +612,9 @@ class MembraneSystem:
                 g += derivative(x, dp_pa)
         return g
 
-    def residual_and_tangent(self, x: np.ndarray, dp_pa: float, load: str = "follower"
-                             ) -> tuple[np.ndarray, sp.csr_matrix]:
+    def residual_and_tangent(
+        self, x: np.ndarray, dp_pa: float, load: str = "follower"
+    ) -> tuple[np.ndarray, sp.csr_matrix]:
         """Residual r = f_int − f_ext and tangent K = ∂r/∂x, both on the free DOFs.
 
         Parameters
@@ -648,9 +660,21 @@ class MembraneSystem:
             self._scatter = compiled_kernel.scatter_map(self._edofs_free, pat.positions)
         efree, positions = self._scatter
         r, data, jmin = compiled_kernel.assemble(
-            np.ascontiguousarray(x, dtype=float), self._udofs, self._pdofs, self._dN, self._Np, self._dx,
-            float(self.material.mu_pa), float(self.material.kappa_pa), efree, positions, self.n_free,
-            pat.indices.size, bool(with_matrix), self.assembly_threads)
+            np.ascontiguousarray(x, dtype=float),
+            self._udofs,
+            self._pdofs,
+            self._dN,
+            self._Np,
+            self._dx,
+            float(self.material.mu_pa),
+            float(self.material.kappa_pa),
+            efree,
+            positions,
+            self.n_free,
+            pat.indices.size,
+            bool(with_matrix),
+            self.assembly_threads,
+        )
         if not jmin > 0.0:
             r[:] = np.nan
         K = sp.csr_matrix((data, pat.indices, pat.indptr), shape=(pat.n, pat.n)) if with_matrix else None
@@ -680,8 +704,9 @@ class MembraneSystem:
         the fixed sparsity pattern."""
         if self._pattern_keys is None:
             pat = self._pattern
-            self._pattern_keys = (np.repeat(np.arange(self.n_free, dtype=np.int64), np.diff(pat.indptr)) * self.n_free
-                                  + pat.indices)
+            self._pattern_keys = (
+                np.repeat(np.arange(self.n_free, dtype=np.int64), np.diff(pat.indptr)) * self.n_free + pat.indices
+            )
         key = np.asarray(rows, dtype=np.int64) * self.n_free + np.asarray(cols, dtype=np.int64)
         pos = np.searchsorted(self._pattern_keys, key)
         pos = np.minimum(pos, self._pattern_keys.size - 1)
@@ -697,8 +722,7 @@ class MembraneSystem:
     def jacobian_measures(self, x: np.ndarray) -> dict[str, float]:
         """``min_det_F`` over the quadrature points and the volume change ∫(J − 1) dV / V₀."""
         J = determinant(self._F_volume(x))
-        return {"min_det_F": float(J.min()),
-                "mean_J_minus_1": float(((J - 1.0) * self._dx).sum() / self._vol0)}
+        return {"min_det_F": float(J.min()), "mean_J_minus_1": float(((J - 1.0) * self._dx).sum() / self._vol0)}
 
     def swept_volume_quarter(self, x: np.ndarray) -> float:
         """Volume between the plane z = 0 and the deformed pressure face, of this mesh, in m³.
@@ -730,12 +754,13 @@ class MembraneSystem:
 
     def pressure_field(self, x: np.ndarray) -> np.ndarray | None:
         """The mixed field p ≈ κ(J − 1) at the vertices (Pa; positive in tension), or ``None``."""
-        return x[self.n_u:] if self.mixed else None
+        return x[self.n_u :] if self.mixed else None
 
 
 # ---------------------------------------------------------------------------------------------
 # Generic scikit-fem forms of the displacement formulation: an independent implementation of
 # the same residual and tangent, used by the tests to check MembraneSystem's batched kernels.
+
 
 def _F(w):
     H = grad(w["u"])

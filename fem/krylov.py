@@ -56,9 +56,14 @@ def _norm(v: np.ndarray) -> float:
     return float(np.sqrt(np.einsum("i,i->", v, v)))  # no BLAS (see fem.newton_core._norm)
 
 
-def solve_preconditioned(product: Callable[[np.ndarray], np.ndarray],
-                         precondition: Callable[[np.ndarray], np.ndarray], b: np.ndarray, *,
-                         rtol: float, maxiter: int) -> KrylovResult:
+def solve_preconditioned(
+    product: Callable[[np.ndarray], np.ndarray],
+    precondition: Callable[[np.ndarray], np.ndarray],
+    b: np.ndarray,
+    *,
+    rtol: float,
+    maxiter: int,
+) -> KrylovResult:
     """Solve A y = b for y with A v = ``product(v)`` and the approximate inverse M =
     ``precondition`` (a back-substitution with a nearby factor): GMRES on M A y = M b from
     y₀ = M b, stopped at ‖M (b − A y)‖ ≤ ``rtol`` ‖M b‖ or after ``maxiter`` GMRES iterations
@@ -83,8 +88,9 @@ def solve_preconditioned(product: Callable[[np.ndarray], np.ndarray],
 
     # the correction e of y = M b + e solves M A e = r0: GMRES from zero on it, to rtol·‖M b‖
     # (its own estimate of the preconditioned residual, no further product to check it)
-    e, _ = spl.gmres(operator, r0, rtol=rtol / rel, atol=0.0, restart=maxiter, maxiter=1,
-                     callback=record, callback_type="pr_norm")
+    e, _ = spl.gmres(
+        operator, r0, rtol=rtol / rel, atol=0.0, restart=maxiter, maxiter=1, callback=record, callback_type="pr_norm"
+    )
     rel_out = last["norm"] * rel
     y = mb + e
     ok = bool(np.all(np.isfinite(y)) and rel_out <= rtol)

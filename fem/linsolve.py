@@ -41,8 +41,15 @@ from fem.cores import usable_cores
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["LinearSolver", "SuperLUSolver", "PardisoSolver", "make_solver", "available_solvers", "is_symmetric",
-           "SOLVERS"]
+__all__ = [
+    "LinearSolver",
+    "SuperLUSolver",
+    "PardisoSolver",
+    "make_solver",
+    "available_solvers",
+    "is_symmetric",
+    "SOLVERS",
+]
 
 SOLVERS = ("auto", "pardiso", "superlu")
 
@@ -231,9 +238,13 @@ class PardisoSolver:
         K = sp.csr_matrix(K)
         if not K.has_sorted_indices:
             K.sort_indices()
-        same = (self._pattern is not None and self._pattern[0].shape == K.indptr.shape
-                and self._pattern[1].shape == K.indices.shape
-                and np.array_equal(self._pattern[0], K.indptr) and np.array_equal(self._pattern[1], K.indices))
+        same = (
+            self._pattern is not None
+            and self._pattern[0].shape == K.indptr.shape
+            and self._pattern[1].shape == K.indices.shape
+            and np.array_equal(self._pattern[0], K.indptr)
+            and np.array_equal(self._pattern[1], K.indices)
+        )
         if not same:
             if self._force is None:
                 symmetric = is_symmetric(K)

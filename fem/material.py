@@ -46,14 +46,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DecoupledMaterial", "NeoHooke", "kappa_from_poisson", "determinant", "cofactor", "cofactor_derivative", "inverse_transpose"]
+__all__ = [
+    "DecoupledMaterial",
+    "NeoHooke",
+    "kappa_from_poisson",
+    "determinant",
+    "cofactor",
+    "cofactor_derivative",
+    "inverse_transpose",
+]
 
 
 def determinant(F: np.ndarray) -> np.ndarray:
     """det F of a ``(3, 3, *batch)`` array, by the rule of Sarrus (shape ``batch``)."""
-    return (F[0, 0] * (F[1, 1] * F[2, 2] - F[1, 2] * F[2, 1])
-            - F[0, 1] * (F[1, 0] * F[2, 2] - F[1, 2] * F[2, 0])
-            + F[0, 2] * (F[1, 0] * F[2, 1] - F[1, 1] * F[2, 0]))
+    return (
+        F[0, 0] * (F[1, 1] * F[2, 2] - F[1, 2] * F[2, 1])
+        - F[0, 1] * (F[1, 0] * F[2, 2] - F[1, 2] * F[2, 0])
+        + F[0, 2] * (F[1, 0] * F[2, 1] - F[1, 1] * F[2, 0])
+    )
 
 
 def cofactor(F: np.ndarray) -> np.ndarray:
@@ -156,8 +166,11 @@ class DecoupledMaterial:
     def tangent(self, F: np.ndarray) -> np.ndarray:
         """𝔸 = ∂P/∂F = 𝔸_iso + κ cof F ⊗ cof F + κ (J − 1) ∂cof F/∂F, ``[i, J, k, L]``, in Pa."""
         cof = cofactor(F)
-        return (self.isochoric_tangent(F) + self.kappa_pa * _dyad(cof, cof)
-                + self.pressure(determinant(F)) * cofactor_derivative(F))
+        return (
+            self.isochoric_tangent(F)
+            + self.kappa_pa * _dyad(cof, cof)
+            + self.pressure(determinant(F)) * cofactor_derivative(F)
+        )
 
 
 def kappa_from_poisson(mu_pa: float, poisson: float) -> float:
@@ -240,7 +253,10 @@ class NeoHooke(DecoupledMaterial):
         trC = np.einsum("ij...,ij...->...", F, F)
         eye = np.eye(3)
         ik = np.einsum("ik,JL->iJkL", eye, eye).reshape((3, 3, 3, 3) + (1,) * (F.ndim - 2))
-        A = (ik - 2.0 / 3.0 * (_dyad(F, iFT) + _dyad(iFT, F))
-             + 2.0 / 9.0 * trC * _dyad(iFT, iFT)
-             + trC / 3.0 * np.einsum("iL...,kJ...->iJkL...", iFT, iFT))
+        A = (
+            ik
+            - 2.0 / 3.0 * (_dyad(F, iFT) + _dyad(iFT, F))
+            + 2.0 / 9.0 * trC * _dyad(iFT, iFT)
+            + trC / 3.0 * np.einsum("iL...,kJ...->iJkL...", iFT, iFT)
+        )
         return self.mu_pa * J ** (-2.0 / 3.0) * A

@@ -32,12 +32,12 @@ FIT_LAWS = ("neo_hookean", "mooney_rivlin", "yeoh", "gent", "ogden")
 
 def _invariants(mode: str, lam: np.ndarray):
     if mode == "uniaxial":
-        return lam ** 2 + 2.0 / lam, 2.0 * lam + lam ** -2, 2.0 * (lam - lam ** -2), 1.0 / lam
+        return lam**2 + 2.0 / lam, 2.0 * lam + lam**-2, 2.0 * (lam - lam**-2), 1.0 / lam
     if mode == "equibiaxial":
-        return 2.0 * lam ** 2 + lam ** -4, lam ** 4 + 2.0 * lam ** -2, 2.0 * (lam - lam ** -5), lam ** 2
+        return 2.0 * lam**2 + lam**-4, lam**4 + 2.0 * lam**-2, 2.0 * (lam - lam**-5), lam**2
     if mode == "pure_shear":
-        i = lam ** 2 + 1.0 + lam ** -2
-        return i, i, 2.0 * (lam - lam ** -3), np.ones_like(lam)
+        i = lam**2 + 1.0 + lam**-2
+        return i, i, 2.0 * (lam - lam**-3), np.ones_like(lam)
     raise ValueError(f"`mode` = {mode!r} is not one of {MODES}")
 
 
@@ -74,7 +74,7 @@ def nominal_stress_pa(law: str, params, mode: str, stretch) -> np.ndarray:
         psi1, psi2 = p[0], p[1]
     elif law == "yeoh":
         x = I1 - 3.0
-        psi1, psi2 = p[0] + 2.0 * p[1] * x + 3.0 * p[2] * x ** 2, 0.0
+        psi1, psi2 = p[0] + 2.0 * p[1] * x + 3.0 * p[2] * x**2, 0.0
     elif law == "gent":
         with np.errstate(divide="ignore", invalid="ignore"):
             r = 1.0 - (I1 - 3.0) / p[1]
@@ -90,10 +90,10 @@ class MaterialFit:
 
     law: str
     names: tuple[str, ...]
-    values: np.ndarray          # fitted parameters (Pa or dimensionless)
+    values: np.ndarray  # fitted parameters (Pa or dimensionless)
     standard_errors: np.ndarray  # same units
-    rms_residual_pa: float      # sqrt(SSR / n)
-    residual_sd_pa: float       # s = sqrt(SSR / (n − k))
+    rms_residual_pa: float  # sqrt(SSR / n)
+    residual_sd_pa: float  # s = sqrt(SSR / (n − k))
     n_points: int
 
     @property
@@ -117,8 +117,10 @@ class MaterialFit:
         p = self.params
         if self.law == "ogden":
             n = len(self.names) // 2
-            return {"mu_terms_pa": tuple(float(v) for v in self.values[:n]),
-                    "alpha": tuple(float(v) for v in self.values[n:])}
+            return {
+                "mu_terms_pa": tuple(float(v) for v in self.values[:n]),
+                "alpha": tuple(float(v) for v in self.values[n:]),
+            }
         return p
 
     def predict_pa(self, mode: str, stretch) -> np.ndarray:
@@ -130,8 +132,9 @@ def _check_data(modes, stretch, stress_pa):
     lam = np.asarray(stretch, dtype=float)
     P = np.asarray(stress_pa, dtype=float)
     if not (modes.shape == lam.shape == P.shape and lam.ndim == 1):
-        raise ValueError(f"`mode`, `stretch` and `stress` must be 1-D of one length, got {modes.shape}, "
-                         f"{lam.shape}, {P.shape}")
+        raise ValueError(
+            f"`mode`, `stretch` and `stress` must be 1-D of one length, got {modes.shape}, {lam.shape}, {P.shape}"
+        )
     bad = [m for m in np.unique(modes) if m not in MODES]
     if bad:
         raise ValueError(f"`mode` = {str(bad[0])!r} is not one of {MODES}")
@@ -166,6 +169,7 @@ def fit_material(law: str, modes, stretch, stress_pa, *, terms: int = 2) -> Mate
         Ogden result that violates μ_p α_p > 0.
     """
     from scipy.optimize import least_squares
+
     if law not in FIT_LAWS:
         raise ValueError(f"`law` = {law!r} is not one of {FIT_LAWS}")
     if law == "ogden" and not (isinstance(terms, int) and 1 <= terms <= 6):
@@ -193,14 +197,25 @@ def fit_material(law: str, modes, stretch, stress_pa, *, terms: int = 2) -> Mate
         lower = np.array([0.0, 1e-6])
     elif law in ("neo_hookean",):
         lower = np.array([0.0])
-    sol = least_squares(residual, _initial_guess(law, terms, mu0) / scale, bounds=(lower, np.inf),
-                        x_scale="jac", method="trf", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=20000)
+    sol = least_squares(
+        residual,
+        _initial_guess(law, terms, mu0) / scale,
+        bounds=(lower, np.inf),
+        x_scale="jac",
+        method="trf",
+        xtol=1e-14,
+        ftol=1e-14,
+        gtol=1e-14,
+        max_nfev=20000,
+    )
     x = sol.x * scale
     if law == "ogden":
         for p in range(terms):
             if not x[p] * x[terms + p] > 0:
-                raise ValueError(f"the Ogden fit gives term {p + 1} with μ·α = {x[p] * x[terms + p]:.3g} ≤ 0 "
-                                 "(unstable); try fewer terms")
+                raise ValueError(
+                    f"the Ogden fit gives term {p + 1} with μ·α = {x[p] * x[terms + p]:.3g} ≤ 0 "
+                    "(unstable); try fewer terms"
+                )
     r = sol.fun
     ssr = float(r @ r)
     n = r.size

@@ -61,6 +61,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from fem.material import DecoupledMaterial, NeoHooke, determinant, inverse_transpose, kappa_from_poisson
+from pneumact_common.checks import check_nonnegative as _non_negative
+from pneumact_common.checks import check_positive as _positive
 
 __all__ = ["MooneyRivlin", "Yeoh", "Gent", "Ogden", "LAWS", "make_material", "scaled_material"]
 
@@ -69,16 +71,6 @@ _EYE = np.eye(3)
 
 def _bcast(a: np.ndarray, nbatch: int) -> np.ndarray:
     return a.reshape(a.shape + (1,) * nbatch)
-
-
-def _positive(name: str, value: float) -> None:
-    if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"`{name}` = {value} is outside the allowed range 0 < {name} < ∞")
-
-
-def _non_negative(name: str, value: float) -> None:
-    if not (np.isfinite(value) and value >= 0):
-        raise ValueError(f"`{name}` = {value} is outside the allowed range 0 ≤ {name} < ∞")
 
 
 class _Kinematics:
@@ -95,8 +87,11 @@ class _Kinematics:
 
     def D(self) -> np.ndarray:
         e = _bcast(_EYE, self.nb)
-        D = (np.einsum("BL...,kD...->BDkL...", e, self.F) + np.einsum("kB...,DL...->BDkL...", self.F, e)
-             - 2.0 / 3.0 * np.einsum("BD...,kL...->BDkL...", self.C, self.H))
+        D = (
+            np.einsum("BL...,kD...->BDkL...", e, self.F)
+            + np.einsum("kB...,DL...->BDkL...", self.F, e)
+            - 2.0 / 3.0 * np.einsum("BD...,kL...->BDkL...", self.C, self.H)
+        )
         return self.s * D
 
     def stress(self, T: np.ndarray) -> np.ndarray:
@@ -109,10 +104,12 @@ class _Kinematics:
         H, e = self.H, _bcast(_EYE, self.nb)
         FT = np.einsum("iA...,AJ...->iJ...", self.F, T)
         TC = np.einsum("AB...,AB...->...", T, self.C)
-        A = (2.0 * np.einsum("ik...,JL...->iJkL...", e, T)
-             - 4.0 / 3.0 * (np.einsum("iJ...,kL...->iJkL...", H, FT) + np.einsum("iJ...,kL...->iJkL...", FT, H))
-             + 4.0 / 9.0 * TC * np.einsum("iJ...,kL...->iJkL...", H, H)
-             + 2.0 / 3.0 * TC * np.einsum("iL...,kJ...->iJkL...", H, H))
+        A = (
+            2.0 * np.einsum("ik...,JL...->iJkL...", e, T)
+            - 4.0 / 3.0 * (np.einsum("iJ...,kL...->iJkL...", H, FT) + np.einsum("iJ...,kL...->iJkL...", FT, H))
+            + 4.0 / 9.0 * TC * np.einsum("iJ...,kL...->iJkL...", H, H)
+            + 2.0 / 3.0 * TC * np.einsum("iL...,kJ...->iJkL...", H, H)
+        )
         return self.s * A
 
 
@@ -125,7 +122,7 @@ class _InvariantLaw(DecoupledMaterial):
 
     def _invariants(self, k: _Kinematics):
         I1 = np.einsum("AA...->...", k.Cbar)
-        I2 = 0.5 * (I1 ** 2 - np.einsum("AB...,AB...->...", k.Cbar, k.Cbar))
+        I2 = 0.5 * (I1**2 - np.einsum("AB...,AB...->...", k.Cbar, k.Cbar))
         return I1, I2
 
     def isochoric_energy(self, F: np.ndarray) -> np.ndarray:
@@ -155,8 +152,12 @@ class _InvariantLaw(DecoupledMaterial):
         A = k.frozen_tangent(T) + d[3] * _outer(g1, g1)
         if np.any(d[2] != 0) or np.any(d[4] != 0) or np.any(d[5] != 0):
             g2 = np.einsum("BD...,BDkL...->kL...", Y, D)
-            A = (A + d[4] * (_outer(g1, g2) + _outer(g2, g1)) + d[5] * _outer(g2, g2)
-                 + d[2] * (_outer(g1, g1) - np.einsum("BDiJ...,BDkL...->iJkL...", D, D)))
+            A = (
+                A
+                + d[4] * (_outer(g1, g2) + _outer(g2, g1))
+                + d[5] * _outer(g2, g2)
+                + d[2] * (_outer(g1, g1) - np.einsum("BDiJ...,BDkL...->iJkL...", D, D))
+            )
         return A
 
 
@@ -211,8 +212,7 @@ class Yeoh(_InvariantLaw):
     def _psi(self, I1, I2):
         x, z = I1 - 3.0, np.zeros_like(I1)
         c1, c2, c3 = self.c10_pa, self.c20_pa, self.c30_pa
-        return (c1 * x + c2 * x ** 2 + c3 * x ** 3, c1 + 2 * c2 * x + 3 * c3 * x ** 2, z,
-                2 * c2 + 6 * c3 * x, z, z)
+        return (c1 * x + c2 * x**2 + c3 * x**3, c1 + 2 * c2 * x + 3 * c3 * x**2, z, 2 * c2 + 6 * c3 * x, z, z)
 
 
 @dataclass(frozen=True)
@@ -257,8 +257,9 @@ class Ogden(DecoupledMaterial):
         object.__setattr__(self, "mu_terms_pa", mus)
         object.__setattr__(self, "alpha", als)
         if len(mus) == 0 or len(mus) != len(als):
-            raise ValueError(f"`mu_terms_pa` ({len(mus)} values) and `alpha` ({len(als)} values) must have "
-                             "the same length ≥ 1")
+            raise ValueError(
+                f"`mu_terms_pa` ({len(mus)} values) and `alpha` ({len(als)} values) must have the same length ≥ 1"
+            )
         for i, (m, a) in enumerate(zip(mus, als)):
             if not (np.isfinite(m) and np.isfinite(a) and a != 0 and m * a > 0):
                 raise ValueError(f"Ogden term {i}: `mu_terms_pa` = {m}, `alpha` = {a}: need α ≠ 0 and μ·α > 0")
@@ -275,7 +276,7 @@ class Ogden(DecoupledMaterial):
         for m, a in zip(self.mu_terms_pa, self.alpha):
             h = a / 2.0
             if order == 0:
-                out += 2.0 * m / a ** 2 * c ** h
+                out += 2.0 * m / a**2 * c**h
             elif order == 1:
                 out += m / a * c ** (h - 1.0)
             else:
@@ -290,7 +291,7 @@ class Ogden(DecoupledMaterial):
     def isochoric_energy(self, F: np.ndarray) -> np.ndarray:
         """ψ_iso = Σ_a f(λ̄_a²) − Σ_p 6μ_p/α_p², in Pa."""
         c, _ = self._spectral(_Kinematics(F))
-        const = sum(6.0 * m / a ** 2 for m, a in zip(self.mu_terms_pa, self.alpha))
+        const = sum(6.0 * m / a**2 for m, a in zip(self.mu_terms_pa, self.alpha))
         return self._f(c, 0).sum(axis=-1) - const
 
     def _T(self, c, Q):

@@ -72,9 +72,10 @@ A file that is present is read back (meshio) without calling gmsh. The file is w
 atomically. A cache file that cannot be read, or whose mesh fails the checks (volume, groups),
 is *regenerated* (overwritten atomically) and a warning is logged; so is a folder or other
 non-file in its place. The mesh is generated in a temporary folder beside the cache entry
-(``.mesh-<host>-<pid>-*``); SIGTERM/SIGINT during gmsh arrive as ``KeyboardInterrupt`` at
+(``.mesh.<host>-<pid>.*.tmp``, :func:`pneumact_common.atomic.temporary_prefix`); SIGTERM/SIGINT during gmsh
+arrive as ``KeyboardInterrupt`` at
 once, the mesher is ended and the folder removed; a folder left by a killed process is removed
-by the next build (:func:`remove_stale_temporaries`).
+by the next build (:func:`pneumact_common.atomic.remove_stale_temporaries`).
 
 References
 ----------
@@ -107,7 +108,8 @@ from typing import Callable
 import numpy as np
 
 from fem import mesh_worker, support
-from fem.owner import host_tag, owner_alive
+from pneumact_common.atomic import remove_stale_temporaries, temporary_prefix
+from pneumact_common.checks import check_positive as _check_positive
 
 logger = logging.getLogger(__name__)
 
@@ -121,16 +123,6 @@ BOUNDARY_NAMES, VOLUME_NAME = mesh_worker.BOUNDARY_NAMES, mesh_worker.VOLUME_NAM
 
 #: ``progress(fraction, message)``: fraction in [0, 1].
 ProgressCallback = Callable[[float, str], None]
-
-
-def _check_positive(name: str, value: float, unit: str = "m") -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"`{name}` = {value!r} is not a number") from None
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"`{name}` = {value!r} {unit} is outside the allowed range {name} > 0")
-    return v
 
 
 #: Allowed supports of the membrane layer (see :mod:`fem.support`).
@@ -187,11 +179,11 @@ class MembraneGeometry:
 
     def __post_init__(self) -> None:
         for name in ("length_m", "width_m", "thickness_m"):
-            object.__setattr__(self, name, _check_positive(name, getattr(self, name)))
+            object.__setattr__(self, name, _check_positive(name, getattr(self, name), "m"))
         if self.support not in SUPPORTS:
             raise ValueError(f"`support` = {self.support!r} is not one of {SUPPORTS}")
         if self.support == "bonded":
-            object.__setattr__(self, "margin_m", _check_positive("margin_m", self.margin_m))
+            object.__setattr__(self, "margin_m", _check_positive("margin_m", self.margin_m, "m"))
         elif float(self.margin_m) != 0.0:
             raise ValueError(f"`margin_m` = {self.margin_m!r} m must be 0 with support = 'clamped'")
         else:
@@ -201,15 +193,18 @@ class MembraneGeometry:
         if self.liquid not in LIQUID_FOOTPRINTS:
             raise ValueError(f"`liquid` = {self.liquid!r} is not one of {LIQUID_FOOTPRINTS}")
         if (self.liquid == "channel") != (self.liquid_width_m is not None):
-            raise ValueError(f"`liquid_width_m` = {self.liquid_width_m!r}: required with liquid = 'channel' "
-                             "and only then")
+            raise ValueError(
+                f"`liquid_width_m` = {self.liquid_width_m!r}: required with liquid = 'channel' and only then"
+            )
         if self.liquid_width_m is not None:
-            w = _check_positive("liquid_width_m", self.liquid_width_m)
+            w = _check_positive("liquid_width_m", self.liquid_width_m, "m")
             across = self.width_m if self.liquid_direction == "x" else self.length_m
             if w > across * (1.0 + 1e-12):
-                raise ValueError(f"`liquid_width_m` = {w:.6g} m is outside the allowed range 0 < width ≤ "
-                                 f"{across:.6g} m (the membrane's extent across a channel along "
-                                 f"{self.liquid_direction})")
+                raise ValueError(
+                    f"`liquid_width_m` = {w:.6g} m is outside the allowed range 0 < width ≤ "
+                    f"{across:.6g} m (the membrane's extent across a channel along "
+                    f"{self.liquid_direction})"
+                )
             object.__setattr__(self, "liquid_width_m", w)
 
     @property
@@ -300,7 +295,7 @@ class MeshSettings:
             raise ValueError(f"`ratio` = {self.ratio!r} is outside the allowed range 1.2 ≤ r ≤ 2")
         object.__setattr__(self, "ratio", r)
         for name in ("centre_size_x_rel", "centre_size_y_rel"):
-            v = _check_positive(name, getattr(self, name), unit="(× tm)")
+            v = _check_positive(name, getattr(self, name), "(× tm)")
             if v > 20.0:
                 raise ValueError(f"`{name}` = {v} is outside the allowed range 0 < {name} ≤ 20")
             object.__setattr__(self, name, v)
@@ -392,7 +387,7 @@ def mesh_layout(geometry: MembraneGeometry, settings: MeshSettings) -> dict:
     lx, ly, lz = geometry.quarter_extent_m
     tm = geometry.thickness_m
     beta = settings.clamp_grading
-    f = settings.ratio ** settings.level
+    f = settings.ratio**settings.level
     if not geometry.is_plain:
         # bonded support and/or a channel: node lines at every bond edge (fem.support)
         hx, hy = support.liquid_half_widths(geometry)
@@ -425,11 +420,14 @@ def estimate_dofs(geometry: MembraneGeometry, settings: MeshSettings) -> int:
     lx, ly, lz = geometry.quarter_extent_m
     beta = settings.clamp_grading
     tm = geometry.thickness_m
-    n0 = (max(1.0, beta * lx / (settings.centre_size_x_rel * tm)),
-          max(1.0, beta * ly / (settings.centre_size_y_rel * tm)), float(settings.layers))
-    f = settings.ratio ** settings.level
+    n0 = (
+        max(1.0, beta * lx / (settings.centre_size_x_rel * tm)),
+        max(1.0, beta * ly / (settings.centre_size_y_rel * tm)),
+        float(settings.layers),
+    )
+    f = settings.ratio**settings.level
     if max(n0) * f > 1e7:  # beyond any machine; no need for the exact rounding
-        return int(min(3 * 8 * n0[0] * n0[1] * n0[2] * f ** 3, 1e30))
+        return int(min(3 * 8 * n0[0] * n0[1] * n0[2] * f**3, 1e30))
     nx, ny, nz = mesh_layout(geometry, settings)["divisions"]
     return 3 * (2 * nx + 1) * (2 * ny + 1) * (2 * nz + 1) + (nx + 1) * (ny + 1) * (nz + 1)
 
@@ -438,9 +436,14 @@ def cache_key(geometry: MembraneGeometry, settings: MeshSettings) -> str:
     """Hash (16 hex digits of SHA-256) of geometry, settings and :data:`MESHER_VERSION`."""
     geo = {k: repr(float(getattr(geometry, k))) for k in ("length_m", "width_m", "thickness_m")}
     if not geometry.is_plain:  # the plain box keeps its key (and its cached meshes)
-        geo.update(support=geometry.support, margin_m=repr(geometry.margin_m), liquid=geometry.liquid,
-                   liquid_width_m=repr(geometry.liquid_width_m), liquid_direction=geometry.liquid_direction,
-                   support_mesher=SUPPORT_MESHER_VERSION)
+        geo.update(
+            support=geometry.support,
+            margin_m=repr(geometry.margin_m),
+            liquid=geometry.liquid,
+            liquid_width_m=repr(geometry.liquid_width_m),
+            liquid_direction=geometry.liquid_direction,
+            support_mesher=SUPPORT_MESHER_VERSION,
+        )
     payload = {
         "geometry": geo,
         "settings": {k: repr(v) for k, v in asdict(settings).items()},
@@ -454,8 +457,14 @@ def cache_key(geometry: MembraneGeometry, settings: MeshSettings) -> str:
 # gmsh (in a child process: fem.mesh_worker)
 
 
-def _generate_msh(path: Path, geometry: MembraneGeometry, settings: MeshSettings,
-                  layout: dict, num_threads: int, report: ProgressCallback) -> None:
+def _generate_msh(
+    path: Path,
+    geometry: MembraneGeometry,
+    settings: MeshSettings,
+    layout: dict,
+    num_threads: int,
+    report: ProgressCallback,
+) -> None:
     """Write the mesh file ``path`` by :func:`fem.mesh_worker.write_msh` in a child process.
 
     The child's progress lines are passed to ``report``; its error is raised here as
@@ -471,8 +480,13 @@ def _generate_msh(path: Path, geometry: MembraneGeometry, settings: MeshSettings
     root = str(Path(__file__).resolve().parents[1])  # the child imports this very package
     boot = f"import sys; sys.path.insert(0, {root!r}); from fem.mesh_worker import main; sys.exit(main())"
     request = pickle.dumps((mesh_worker.request_of(geometry, settings, layout, num_threads), str(path), os.getpid()))
-    proc = subprocess.Popen([sys.executable, "-c", boot], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", boot],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
     log: list[str] = []
     try:
         try:
@@ -495,7 +509,7 @@ def _generate_msh(path: Path, geometry: MembraneGeometry, settings: MeshSettings
             proc.wait()
         proc.stdout.close()
     if rc != 0:
-        errors = [ln[len(mesh_worker.ERROR) + 1:] for ln in log if ln.startswith(mesh_worker.ERROR + " ")]
+        errors = [ln[len(mesh_worker.ERROR) + 1 :] for ln in log if ln.startswith(mesh_worker.ERROR + " ")]
         detail = errors[-1] if errors else (log[-1] if log else "no message")
         raise RuntimeError(f"gmsh mesh generation failed (mesher exit status {rc}): {detail}")
 
@@ -576,7 +590,7 @@ def mesh_statistics(mesh) -> dict:
     p, t = mesh.p, mesh.t
     vol = _tet_volumes(p, t)
     e = p[:, mesh.edges[1]] - p[:, mesh.edges[0]]
-    edge_len = np.sqrt((e ** 2).sum(axis=0))
+    edge_len = np.sqrt((e**2).sum(axis=0))
     # mean-ratio quality 12 (3V)^(2/3) / Σ l² (1 for the regular tetrahedron)
     pairs = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
     sum_l2 = sum(((p[:, t[a]] - p[:, t[b]]) ** 2).sum(axis=0) for a, b in pairs)
@@ -621,70 +635,6 @@ def _read_cached(path: Path, geometry: MembraneGeometry):
     mesh = _from_meshio(m, geometry)
     _check_mesh(mesh, geometry)
     return mesh
-
-
-# ---------------------------------------------------------------------------------------------
-# temporaries of the cache
-
-#: Temporary mesh folders in the cache are ``.mesh-<host>-<pid>-<random>``: the process that made
-#: one can be told alive or dead, so a folder left by a killed run (SIGKILL) is removed by the
-#: next build while a concurrent build's (a sweep's other worker) is left alone.
-_TEMP_PREFIX = ".mesh-"
-#: A temporary folder from another host, or of the older unnamed form, counts as stale after this.
-STALE_AFTER_S = 24 * 3600.0
-
-
-_host = host_tag
-
-
-def _temp_prefix() -> str:
-    return f"{_TEMP_PREFIX}{_host()}-{os.getpid()}-"
-
-
-def remove_stale_temporaries(cache_dir: str | os.PathLike) -> list[Path]:
-    """Remove the temporary mesh folders of dead processes from ``cache_dir``; returns them.
-
-    A folder of this host whose process has ended is stale at once; one of another host (a
-    shared cache) or without a process id only after :data:`STALE_AFTER_S`.
-    """
-    import shutil
-    import time
-
-    removed = []
-    host = _host()
-    try:
-        entries = list(Path(cache_dir).glob(_TEMP_PREFIX + "*"))
-    except OSError:
-        return removed
-    for entry in entries:
-        parts = entry.name[len(_TEMP_PREFIX):].split("-")
-        try:
-            mtime = entry.lstat().st_mtime
-        except OSError:
-            continue
-        if len(parts) >= 3 and parts[0] == host and parts[1].isdigit():
-            stale = not owner_alive(int(parts[1]), mtime)
-        else:
-            stale = time.time() - mtime > STALE_AFTER_S
-        if stale:
-            if entry.is_dir() and not entry.is_symlink():
-                shutil.rmtree(entry, ignore_errors=True)
-            else:
-                entry.unlink(missing_ok=True)
-            logger.info("removed %s, left by an interrupted mesh build", entry)
-            removed.append(entry)
-    return removed
-
-
-def _remove_own_temporaries(cache_dir: Path, prefix: str) -> None:
-    """Remove the temporary mesh folders named with ``prefix`` (this process's) from ``cache_dir``."""
-    import shutil
-
-    for entry in cache_dir.glob(prefix + "*"):
-        if entry.is_dir() and not entry.is_symlink():
-            shutil.rmtree(entry, ignore_errors=True)
-        else:
-            entry.unlink(missing_ok=True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -762,9 +712,8 @@ def build_mesh(
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         remove_stale_temporaries(out_dir)
-    prefix = _temp_prefix()
     try:
-        with tempfile.TemporaryDirectory(dir=out_dir, prefix=prefix) as tmp:
+        with tempfile.TemporaryDirectory(dir=out_dir, prefix=temporary_prefix("mesh"), suffix=".tmp") as tmp:
             tmp_path = Path(tmp) / f"{key}.msh"
             _generate_msh(tmp_path, geometry, settings, layout, num_threads, report)
             report(0.8, "converting to scikit-fem")
@@ -779,10 +728,15 @@ def build_mesh(
         # context manager taking charge of the folder, or inside its own cleanup: remove every
         # folder of this process by its name, so an interrupted build leaves nothing behind.
         if out_dir is not None:
-            _remove_own_temporaries(out_dir, prefix)
+            remove_stale_temporaries(out_dir, own=True)
         raise
     stats = {**mesh_statistics(mesh), "divisions": layout["divisions"], "cache_hit": False}
-    logger.info("mesh level %d: %d nodes, %d tets, %d P2 DOFs", settings.level,
-                stats["n_nodes"], stats["n_tets"], stats["n_dofs_p2"])
+    logger.info(
+        "mesh level %d: %d nodes, %d tets, %d P2 DOFs",
+        settings.level,
+        stats["n_nodes"],
+        stats["n_tets"],
+        stats["n_dofs_p2"],
+    )
     report(1.0, "mesh ready")
     return MembraneMesh(mesh, target, stats, key, geometry, settings)

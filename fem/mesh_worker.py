@@ -16,7 +16,7 @@ to the child's stdin, so that the child imports nothing of pneumact's but this m
 prints one line ``PROGRESS <fraction> <message>`` per step on stdout, writes the mesh file to
 ``path`` (MSH 4.1, binary, second order) and exits 0. On an error it prints the message as
 ``ERROR <message>`` and exits 1. The child asks the kernel to SIGKILL it when the caller dies
-(:func:`fem.owner.die_with_parent`), so a SIGKILLed run leaves no mesher behind.
+(:func:`pneumact_common.owner.die_with_parent`), so a SIGKILLed run leaves no mesher behind.
 
 Reference: C. Geuzaine, J.-F. Remacle, "Gmsh: a 3-D finite element mesh generator",
 Int. J. Numer. Meth. Eng. 79 (2009) 1309–1331.
@@ -62,12 +62,16 @@ def request_of(geometry, settings, layout: dict, num_threads: int) -> dict:
     cumulative layer heights along x, y, z as fractions in (0, 1] (``layout["x"|"y"|"z"]`` of
     :func:`fem.mesh.mesh_layout`, node positions from 0), the element ``order`` and gmsh's
     ``num_threads``."""
+
     def heights(nodes) -> list[float]:
         return [float(v) / float(nodes[-1]) for v in nodes[1:]]
 
-    return {"extent_m": tuple(float(v) for v in geometry.model_extent_m),
-            "heights": [heights(layout[a]) for a in ("x", "y", "z")],
-            "order": int(settings.order), "num_threads": int(num_threads)}
+    return {
+        "extent_m": tuple(float(v) for v in geometry.model_extent_m),
+        "heights": [heights(layout[a]) for a in ("x", "y", "z")],
+        "order": int(settings.order),
+        "num_threads": int(num_threads),
+    }
 
 
 def write_msh(path: Path, request: dict, report) -> None:
@@ -123,7 +127,7 @@ def _report(fraction: float, message: str) -> None:
 
 def main() -> int:
     """The child's entry point: read the request from stdin, write the mesh, exit 0 (or 1)."""
-    from fem.owner import die_with_parent
+    from pneumact_common.owner import die_with_parent
 
     request, path, parent = pickle.load(sys.stdin.buffer)
     die_with_parent(parent)

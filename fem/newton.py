@@ -88,8 +88,18 @@ from fem.newton_core import _QUIET, NewtonResult, _ScaledFactor, newton_solve
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["NewtonResult", "ConvergedStep", "TablePoint", "LoadPath", "LoadStepDidNotConverge", "newton_solve",
-           "solve_load_path", "extrapolated_limit_pressure", "fold_pressure", "volume_rate"]
+__all__ = [
+    "NewtonResult",
+    "ConvergedStep",
+    "TablePoint",
+    "LoadPath",
+    "LoadStepDidNotConverge",
+    "newton_solve",
+    "solve_load_path",
+    "extrapolated_limit_pressure",
+    "fold_pressure",
+    "volume_rate",
+]
 
 
 @dataclass
@@ -161,8 +171,15 @@ class LoadStepDidNotConverge(RuntimeError):
     path : the :class:`LoadPath` of all converged steps so far.
     """
 
-    def __init__(self, dp_pa: float, last_converged_dp_pa: float, u_last_converged: np.ndarray,
-                 residual_norms: Sequence[float], path: "LoadPath | None" = None, reason: str = "") -> None:
+    def __init__(
+        self,
+        dp_pa: float,
+        last_converged_dp_pa: float,
+        u_last_converged: np.ndarray,
+        residual_norms: Sequence[float],
+        path: "LoadPath | None" = None,
+        reason: str = "",
+    ) -> None:
         self.dp_pa = float(dp_pa)
         self.last_converged_dp_pa = float(last_converged_dp_pa)
         self.u_last_converged = u_last_converged
@@ -171,7 +188,8 @@ class LoadStepDidNotConverge(RuntimeError):
         norms = ", ".join(f"{r:.3g}" for r in self.residual_norms)
         super().__init__(
             f"ΔP = {self.dp_pa / 1e3:.6g} kPa did not converge (last converged "
-            f"{self.last_converged_dp_pa / 1e3:.6g} kPa; |r| = [{norms}]{'; ' + reason if reason else ''})")
+            f"{self.last_converged_dp_pa / 1e3:.6g} kPa; |r| = [{norms}]{'; ' + reason if reason else ''})"
+        )
 
 
 #: Where the current-stiffness parameter S falls below this, the path turns towards a limit point
@@ -204,14 +222,15 @@ def extrapolated_limit_pressure(dp_pa: Sequence[float], volume: Sequence[float],
     """Estimate of the limit (maximum) pressure from the end of a p(V) path, Pa.
 
     The secant stiffnesses k = Δp/ΔV of the last ``n`` steps are fitted linearly in V; if k
-    falls (by > 1 % over the fitted points), its zero V* is the limit point and p_lim ≈ p_last + k_last (V* − V_last)/2 (the area
+    falls (by > 1 % over the fitted points), its zero V* is the limit point and p_lim ≈ p_last + k_last (V* −
+    V_last)/2 (the area
     under the linear k). ``None`` if the stiffness is not falling.
     """
     p, v = np.asarray(dp_pa, dtype=float), np.asarray(volume, dtype=float)
     if p.size < n + 1:
         return None
-    k = np.diff(p[-(n + 1):]) / np.diff(v[-(n + 1):])
-    vm = 0.5 * (v[-(n + 1):][1:] + v[-(n + 1):][:-1])
+    k = np.diff(p[-(n + 1) :]) / np.diff(v[-(n + 1) :])
+    vm = 0.5 * (v[-(n + 1) :][1:] + v[-(n + 1) :][:-1])
     slope, intercept = np.polyfit(vm, k, 1)
     if not slope * (vm[-1] - vm[0]) < -0.01 * abs(k[-1]) or k[-1] <= 0:
         return None  # the stiffness is not falling measurably
@@ -238,7 +257,7 @@ def fold_pressure(p0: float, rate0: float, p1: float, rate1: float) -> float | N
     """
     if not (rate0 > 0 and rate1 > 0 and p1 > p0):
         return None
-    g0, g1 = rate0 ** -2, rate1 ** -2
+    g0, g1 = rate0**-2, rate1**-2
     if not g1 < g0:
         return None
     return float(p1 + g1 * (p1 - p0) / (g0 - g1))
@@ -246,7 +265,7 @@ def fold_pressure(p0: float, rate0: float, p1: float, rate1: float) -> float | N
 
 def _extrapolate(steps: list[ConvergedStep], dp_pa: float, order: int) -> np.ndarray:
     """Lagrange extrapolation of the state to ``dp_pa`` through the last ``order + 1`` steps."""
-    pts = steps[-(order + 1):]
+    pts = steps[-(order + 1) :]
     ps = [s.dp_pa for s in pts]
     x = np.zeros_like(pts[-1].x)
     for i, si in enumerate(pts):
@@ -278,8 +297,18 @@ class _PathStepper:
     """State of one :func:`solve_load_path` run: the path, the solver and its factor, the secant
     stiffness of p(V) for the limit-point test, and the table of output states."""
 
-    def __init__(self, system, load, lin, newton_options, limit_stiffness_ratio, on_step, on_point, progress,
-                 snap_stiffness_ratio: float = 0.0):
+    def __init__(
+        self,
+        system,
+        load,
+        lin,
+        newton_options,
+        limit_stiffness_ratio,
+        on_step,
+        on_point,
+        progress,
+        snap_stiffness_ratio: float = 0.0,
+    ):
         self.system, self.load, self.lin = system, load, lin
         self.newton_options = newton_options
         self.limit_ratio = limit_stiffness_ratio
@@ -297,9 +326,16 @@ class _PathStepper:
     def newton(self, guess: np.ndarray, dp: float, fresh: bool = False, **options) -> NewtonResult:
         """Newton at ``dp`` from ``guess``; ``fresh``: factorise the tangent at the guess first
         (the factor held, if any, stays valid for a derivative if the solve needs none)."""
-        res = newton_solve(self.system, guess, dp, load=self.load, solver=self.lin,
-                           solver_has_factor=self.has_factor and not fresh, scaled=self.scaled,
-                           **{**self.newton_options, **options})
+        res = newton_solve(
+            self.system,
+            guess,
+            dp,
+            load=self.load,
+            solver=self.lin,
+            solver_has_factor=self.has_factor and not fresh,
+            scaled=self.scaled,
+            **{**self.newton_options, **options},
+        )
         self.path.krylov_corrections += res.krylov_corrections
         self.has_factor = (self.has_factor or res.factorizations > 0) and res.reason != "singular tangent"
         return res
@@ -312,8 +348,7 @@ class _PathStepper:
         derivative is then solved with it by GMRES preconditioned with the factor held, to
         :data:`DERIVATIVE_RTOL` (refreshed at ``x`` if that fails). Returns
         ``(dxdp or None, inertia or None, seconds assembly, seconds solve, factorisations)``."""
-        if (refresh is None or not hasattr(self.system, "load_derivative_free")
-                or not (refresh or self.has_factor)):
+        if refresh is None or not hasattr(self.system, "load_derivative_free") or not (refresh or self.has_factor):
             return None, None, 0.0, 0.0, 0
         d, inertia, n_fact = self.scaled.d, None, 0
         t0 = time.perf_counter()
@@ -328,8 +363,13 @@ class _PathStepper:
                 y = self.lin.solve(-(d * g))
             elif tangent is not None:
                 # the Newton solve corrected with GMRES: its factor is not of a nearby state
-                out = solve_preconditioned(tangent.dot, self.lin.solve, -(d * g), rtol=DERIVATIVE_RTOL,
-                                           maxiter=self.newton_options.get("krylov_maxiter", 0) or 1)
+                out = solve_preconditioned(
+                    tangent.dot,
+                    self.lin.solve,
+                    -(d * g),
+                    rtol=DERIVATIVE_RTOL,
+                    maxiter=self.newton_options.get("krylov_maxiter", 0) or 1,
+                )
                 if not out.converged:
                     return self.derivative(x, dp, True)
                 y = out.y
@@ -345,10 +385,19 @@ class _PathStepper:
 
     def accept(self, dp: float, res: NewtonResult, seconds: float, refresh: bool | None) -> ConvergedStep:
         dxdp, inertia, s_asm, s_sol, n_fact = self.derivative(res.x, dp, refresh, res.tangent)
-        step = ConvergedStep(dp, res.x, res.iterations, res.residual_norms[-1],
-                             res.residual_norms[-1] / res.reference_norm, seconds + s_asm + s_sol,
-                             res.seconds_assembly + s_asm, res.seconds_solve + s_sol,
-                             res.factorizations + n_fact, inertia if inertia is not None else res.inertia, dxdp)
+        step = ConvergedStep(
+            dp,
+            res.x,
+            res.iterations,
+            res.residual_norms[-1],
+            res.residual_norms[-1] / res.reference_norm,
+            seconds + s_asm + s_sol,
+            res.seconds_assembly + s_asm,
+            res.seconds_solve + s_sol,
+            res.factorizations + n_fact,
+            inertia if inertia is not None else res.inertia,
+            dxdp,
+        )
         previous = self.path.steps[-1] if self.path.steps else None
         self.path.steps.append(step)
         self.volumes.append(self.system.swept_volume_quarter(step.x))
@@ -372,8 +421,9 @@ class _PathStepper:
         (p0, r0), (p1, r1) = ((s.dp_pa, volume_rate(self.system, s.x, s.dxdp)) for s in steps)
         return fold_pressure(p0, r0, p1, r1)
 
-    def emit(self, dp: float, x: np.ndarray, interpolated: bool, step: ConvergedStep,
-             dxdp: np.ndarray | None = None) -> None:
+    def emit(
+        self, dp: float, x: np.ndarray, interpolated: bool, step: ConvergedStep, dxdp: np.ndarray | None = None
+    ) -> None:
         point = TablePoint(float(dp), x, interpolated, step, step.dxdp if not interpolated else dxdp)
         self.path.table.append(point)
         if self.on_point is not None:
@@ -403,8 +453,12 @@ class _PathStepper:
         path = self.path
         if step.inertia is not None and step.inertia[1] > self.n_constraint_modes:
             path.stop_reason, path.limit_pressure_pa = "limit point", step.dp_pa
-            logger.info("limit point: tangent lost positive definiteness at ΔP = %g Pa (%d negative "
-                        "eigenvalues, %d expected)", step.dp_pa, step.inertia[1], self.n_constraint_modes)
+            logger.info(
+                "limit point: tangent lost positive definiteness at ΔP = %g Pa (%d negative eigenvalues, %d expected)",
+                step.dp_pa,
+                step.inertia[1],
+                self.n_constraint_modes,
+            )
             return True
         ratio = path.stiffness_ratio[-1] if path.stiffness_ratio else 1.0
         if ratio < self.limit_ratio / 10:
@@ -438,35 +492,55 @@ class _PathStepper:
             return
         extra = ""
         if res.inertia is not None and res.inertia[1] > self.n_constraint_modes:
-            extra = (f"; the tangent has {res.inertia[1] - self.n_constraint_modes} negative eigenvalue(s) "
-                     "beyond the pressure block while the global stiffness is not lost: a local "
-                     "instability (e.g. strongly compressed, distorted elements)")
+            extra = (
+                f"; the tangent has {res.inertia[1] - self.n_constraint_modes} negative eigenvalue(s) "
+                "beyond the pressure block while the global stiffness is not lost: a local "
+                "instability (e.g. strongly compressed, distorted elements)"
+            )
         p_lim = extrapolated_limit_pressure(path.dp_pa, self.volumes)
         if p_lim is not None:
             extra += f"; extrapolated limit pressure ≈ {p_lim / 1e3:.4g} kPa"
-        raise LoadStepDidNotConverge(dp, last.dp_pa, last.x, res.residual_norms, path,
-                                     f"{res.reason}; current stiffness ratio {ratio:.3g}{extra}")
+        raise LoadStepDidNotConverge(
+            dp,
+            last.dp_pa,
+            last.x,
+            res.residual_norms,
+            path,
+            f"{res.reason}; current stiffness ratio {ratio:.3g}{extra}",
+        )
 
 
-def _cut_increment(step: float, spacing: float, max_cutbacks: int, limit_cutbacks: int,
-                   near_limit: bool) -> float | None:
+def _cut_increment(
+    step: float, spacing: float, max_cutbacks: int, limit_cutbacks: int, near_limit: bool
+) -> float | None:
     """Half the increment, or ``None`` below the floor spacing / 2**max_cutbacks (near a limit
     point, spacing / 2**min(max_cutbacks, limit_cutbacks): the maximum cannot be passed anyway)."""
     floor = spacing / 2 ** (min(max_cutbacks, limit_cutbacks) if near_limit else max_cutbacks)
     return step / 2 if step / 2 >= floor * (1 - 1e-12) else None
 
 
-def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "follower",
-                    x0: np.ndarray | None = None, solver: LinearSolver | str = "auto",
-                    rtol: float = 1e-6, max_iterations: int = 12, predictor_order: int = 2,
-                    max_cutbacks: int = 6, limit_stiffness_ratio: float = 0.3,
-                    reuse_factorization: bool = True, krylov_maxiter: int | None = None,
-                    limit_cutbacks: int = 4,
-                    max_step_pa: float | None = None, dense_tol: float = 1e-4,
-                    snap_stiffness_ratio: float = 0.5,
-                    on_step: Callable[[ConvergedStep], None] | None = None,
-                    on_point: Callable[[TablePoint], None] | None = None,
-                    progress: Callable[[float], None] | None = None) -> LoadPath:
+def solve_load_path(
+    system,
+    dp_targets_pa: Sequence[float],
+    *,
+    load: str = "follower",
+    x0: np.ndarray | None = None,
+    solver: LinearSolver | str = "auto",
+    rtol: float = 1e-6,
+    max_iterations: int = 12,
+    predictor_order: int = 2,
+    max_cutbacks: int = 6,
+    limit_stiffness_ratio: float = 0.3,
+    reuse_factorization: bool = True,
+    krylov_maxiter: int | None = None,
+    limit_cutbacks: int = 4,
+    max_step_pa: float | None = None,
+    dense_tol: float = 1e-4,
+    snap_stiffness_ratio: float = 0.5,
+    on_step: Callable[[ConvergedStep], None] | None = None,
+    on_point: Callable[[TablePoint], None] | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> LoadPath:
     """Follow the pressure-controlled path through the ascending ``dp_targets_pa``.
 
     Parameters
@@ -561,10 +635,15 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
         krylov_maxiter = KRYLOV_MAXITER if int(getattr(system, "n_free", 0)) >= KRYLOV_MIN_FREE_DOFS else 0
     if not (isinstance(krylov_maxiter, (int, np.integer)) and krylov_maxiter >= 0):
         raise ValueError(f"`krylov_maxiter` = {krylov_maxiter!r} must be an integer ≥ 0")
-    options = {"rtol": rtol, "max_iterations": max_iterations, "reuse_factorization": reuse_factorization,
-               "krylov_maxiter": int(krylov_maxiter) if reuse_factorization else 0}
-    run = _PathStepper(system, load, lin, options, limit_stiffness_ratio, on_step, on_point, progress,
-                       snap_stiffness_ratio)
+    options = {
+        "rtol": rtol,
+        "max_iterations": max_iterations,
+        "reuse_factorization": reuse_factorization,
+        "krylov_maxiter": int(krylov_maxiter) if reuse_factorization else 0,
+    }
+    run = _PathStepper(
+        system, load, lin, options, limit_stiffness_ratio, on_step, on_point, progress, snap_stiffness_ratio
+    )
     spacing = float(np.min(np.diff(targets))) if targets.size > 1 else 0.0
     dense = max_step_pa is not None and targets.size > 1 and max_step_pa > spacing * (1 + 1e-12)
 
@@ -577,8 +656,9 @@ def solve_load_path(system, dp_targets_pa: Sequence[float], *, load: str = "foll
     run.emit(first.dp_pa, first.x, False, first)
     if targets.size > 1:
         if dense:
-            _dense_steps(run, targets, spacing, float(max_step_pa), dense_tol, predictor_order, max_cutbacks,
-                         limit_cutbacks)
+            _dense_steps(
+                run, targets, spacing, float(max_step_pa), dense_tol, predictor_order, max_cutbacks, limit_cutbacks
+            )
         else:
             _fixed_steps(run, targets, predictor_order, max_cutbacks, limit_cutbacks)
     if not run.path.stop_reason:
@@ -622,8 +702,16 @@ def _fixed_steps(run: _PathStepper, targets: np.ndarray, order: int, max_cutback
             return
 
 
-def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_step: float, tol: float,
-                 order: int, max_cutbacks: int, limit_cutbacks: int) -> None:
+def _dense_steps(
+    run: _PathStepper,
+    targets: np.ndarray,
+    spacing: float,
+    max_step: float,
+    tol: float,
+    order: int,
+    max_cutbacks: int,
+    limit_cutbacks: int,
+) -> None:
     """Adaptive steps up to ``max_step`` with the tangent refreshed at every converged state; the
     targets in between are tabulated by the cubic Hermite dense output (module notes).
 
@@ -649,9 +737,15 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
             step = min(step, 0.5 * (p_fail - last.dp_pa))
             if step < limit_floor * (1 - 1e-12):
                 run.path.stop_reason, run.path.limit_pressure_pa = "limit point", last.dp_pa
-                logger.info("limit point at ΔP = %g Pa: ΔP = %g Pa failed, the limit resolution is %g Pa "
-                            "(stiffness ratio %.3g; fold estimate %s Pa)", last.dp_pa, p_fail, limit_floor,
-                            run.path.stiffness_ratio[-1], run.fold_estimate())
+                logger.info(
+                    "limit point at ΔP = %g Pa: ΔP = %g Pa failed, the limit resolution is %g Pa "
+                    "(stiffness ratio %.3g; fold estimate %s Pa)",
+                    last.dp_pa,
+                    p_fail,
+                    limit_floor,
+                    run.path.stiffness_ratio[-1],
+                    run.fold_estimate(),
+                )
                 _tabulate_end(run)
                 return
         dp = min(last.dp_pa + step, end)
@@ -681,12 +775,11 @@ def _dense_steps(run: _PathStepper, targets: np.ndarray, spacing: float, max_ste
             if run.path.stop_reason:
                 _tabulate_end(run)
             return
-        floor = limit_floor if run.near_limit() else spacing / 2 ** max_cutbacks
+        floor = limit_floor if run.near_limit() else spacing / 2**max_cutbacks
         error = None
         if is_hermite:
             h_prev = last.dp_pa - run.path.steps[-2].dp_pa
-            error = dense_error_estimate(guess[: _n_u(run.system, guess)], res.x[: _n_u(run.system, guess)],
-                                         h_prev, h)
+            error = dense_error_estimate(guess[: _n_u(run.system, guess)], res.x[: _n_u(run.system, guess)], h_prev, h)
             tol_here = run.dense_tolerance(tol)
             if error > 4 * tol_here and h / 2 >= floor * (1 - 1e-12) and not run.near_limit():
                 # (near a limit point the path is singular in Δp: shrink the next step instead)

@@ -66,7 +66,6 @@ class NewtonResult:
     tangent: object | None = None
 
 
-
 _QUIET = {"invalid": "ignore", "divide": "ignore", "over": "ignore"}
 
 #: Relative (preconditioned) residual of a GMRES Newton correction (:func:`newton_solve`): the
@@ -121,12 +120,24 @@ def _diverging(norm: float, norms: list[float], it: int, divergence_factor: floa
     return it >= 3 and norms[-1] > norms[-2] > norms[-3]
 
 
-def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower",
-                 solver: LinearSolver | None = None, rtol: float = 1e-6, max_iterations: int = 12,
-                 divergence_factor: float = 1e3, reuse_factorization: bool = False,
-                 solver_has_factor: bool = False, reuse_contraction: float = 0.3,
-                 max_factorizations: int = 4, scaled: "_ScaledFactor | None" = None,
-                 krylov_maxiter: int = 0, krylov_rtol: float = KRYLOV_RTOL) -> NewtonResult:
+def newton_solve(
+    system,
+    x0: np.ndarray,
+    dp_pa: float,
+    *,
+    load: str = "follower",
+    solver: LinearSolver | None = None,
+    rtol: float = 1e-6,
+    max_iterations: int = 12,
+    divergence_factor: float = 1e3,
+    reuse_factorization: bool = False,
+    solver_has_factor: bool = False,
+    reuse_contraction: float = 0.3,
+    max_factorizations: int = 4,
+    scaled: "_ScaledFactor | None" = None,
+    krylov_maxiter: int = 0,
+    krylov_rtol: float = KRYLOV_RTOL,
+) -> NewtonResult:
     """Newton–Raphson for r(x) = f_int(x) − f_ext(x, Δp) = 0 at fixed ``dp_pa`` (Pa).
 
     Parameters
@@ -202,8 +213,11 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
     def assemble(state: np.ndarray, with_tangent: bool):
         t0 = time.perf_counter()
         with np.errstate(**_QUIET):
-            out = (system.residual_and_tangent(state, dp_pa, load) if with_tangent
-                   else (system.residual_free(state, dp_pa, load), None))
+            out = (
+                system.residual_and_tangent(state, dp_pa, load)
+                if with_tangent
+                else (system.residual_free(state, dp_pa, load), None)
+            )
         seconds["assembly"] += time.perf_counter() - t0
         return out
 
@@ -220,8 +234,21 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
         return out.y
 
     def result(converged: bool, why: str) -> NewtonResult:
-        return NewtonResult(x, converged, len(norms) - 1, norms, ref, why, seconds["assembly"], seconds["solve"],
-                            factorizations, inertia, krylov["corrections"], krylov["products"], krylov["tangent"])
+        return NewtonResult(
+            x,
+            converged,
+            len(norms) - 1,
+            norms,
+            ref,
+            why,
+            seconds["assembly"],
+            seconds["solve"],
+            factorizations,
+            inertia,
+            krylov["corrections"],
+            krylov["products"],
+            krylov["tangent"],
+        )
 
     for it in range(max_iterations + 1):
         r, K = assemble(x, not (reuse_factorization and use_stale) or krylov["mode"])
@@ -253,8 +280,7 @@ def newton_solve(system, x0: np.ndarray, dp_pa: float, *, load: str = "follower"
                 break
         if it == max_iterations:
             break
-        if (reuse_factorization and use_stale and not krylov["mode"] and it > 0
-                and norm > reuse_contraction * norms[-2]):
+        if reuse_factorization and use_stale and not krylov["mode"] and it > 0 and norm > reuse_contraction * norms[-2]:
             # the stale factor contracts too slowly: refresh the tangent at this iterate
             if refreshes >= max_factorizations and not krylov_maxiter:
                 reason = "diverged"  # fresh tangents did not help either: cut the step instead

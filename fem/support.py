@@ -46,8 +46,7 @@ def _face_map(s: np.ndarray, beta: float) -> np.ndarray:
     return np.where(s <= 0.5, lower, upper)
 
 
-def axis_nodes(breaks: list[float], size0: float, beta: float, factor: float,
-               margin_m: float = 0.0) -> np.ndarray:
+def axis_nodes(breaks: list[float], size0: float, beta: float, factor: float, margin_m: float = 0.0) -> np.ndarray:
     """Node positions along one axis of the quarter model, from 0 to ``breaks[-1] + margin_m``.
 
     ``breaks`` are the singular lines inside the chamber half-extent, ascending, the last one

@@ -99,7 +99,7 @@ class MembraneMeasures:
         m = system.mesh
         facets = system.facet_basis.find
         v = m.facets[:, facets]  # (3, nf)
-        e = m.f2e[:, facets]     # (3, nf) edge indices
+        e = m.f2e[:, facets]  # (3, nf) edge indices
         ev = np.sort(m.edges[:, e], axis=0)  # (2, 3, nf)
         nv = m.nvertices
 
@@ -111,8 +111,15 @@ class MembraneMeasures:
 
         if system.u_order == 2:
             m01, m12, m02 = mid(0, 1), mid(1, 2), mid(0, 2)
-            tris = np.concatenate([np.stack([v[0], m01, m02]), np.stack([m01, v[1], m12]),
-                                   np.stack([m02, m12, v[2]]), np.stack([m01, m12, m02])], axis=1)
+            tris = np.concatenate(
+                [
+                    np.stack([v[0], m01, m02]),
+                    np.stack([m01, v[1], m12]),
+                    np.stack([m02, m12, v[2]]),
+                    np.stack([m01, m12, m02]),
+                ],
+                axis=1,
+            )
         else:
             tris = v
         X = system.node_locations()
@@ -200,8 +207,15 @@ class SweepResult:
 
 
 def _build_curve(points, path: LoadPath, provenance: dict) -> MembraneCurve:
-    diag_keys = ("volume_check_m3", "newton_iterations", "residual_norm", "min_det_F", "mean_J_minus_1",
-                 "seconds", "interpolated")
+    diag_keys = (
+        "volume_check_m3",
+        "newton_iterations",
+        "residual_norm",
+        "min_det_F",
+        "mean_J_minus_1",
+        "seconds",
+        "interpolated",
+    )
     return MembraneCurve(
         dp_pa=[p.dp_pa for p in points],
         delta_max_m=[p.delta_max_m for p in points],
@@ -211,19 +225,34 @@ def _build_curve(points, path: LoadPath, provenance: dict) -> MembraneCurve:
         diagnostics={k: [getattr(p, k) for p in points] for k in diag_keys},
         limit_pressure_pa=path.limit_pressure_pa,
         stop_reason=path.stop_reason,
-        **{k: [getattr(p, k) for p in points] for k in ("ddelta_max_ddp", "ddelta_max_top_ddp", "dswept_volume_ddp")
-           if all(getattr(p, k) is not None for p in points)},
+        **{
+            k: [getattr(p, k) for p in points]
+            for k in ("ddelta_max_ddp", "ddelta_max_top_ddp", "dswept_volume_ddp")
+            if all(getattr(p, k) is not None for p in points)
+        },
     )
 
 
-def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_step_pa: float = 5e3,
-                   load: str = "follower", formulation: str = "mixed", solver: str = "auto",
-                   rtol: float = 1e-6, predictor_order: int = 2, max_cutbacks: int = 6,
-                   intorder: int | None = None, max_step_pa: float | None = DEFAULT_MAX_STEP_PA,
-                   dense_tol: float = DEFAULT_DENSE_TOL, limit_by_volume: bool = False,
-                   progress: Callable[[float], None] | None = None,
-                   on_step: Callable[[SweepPoint], None] | None = None,
-                   provenance: Mapping[str, object] | None = None) -> SweepResult:
+def sweep_membrane(
+    mesh,
+    material: NeoHooke,
+    *,
+    dp_max_pa: float = 200e3,
+    dp_step_pa: float = 5e3,
+    load: str = "follower",
+    formulation: str = "mixed",
+    solver: str = "auto",
+    rtol: float = 1e-6,
+    predictor_order: int = 2,
+    max_cutbacks: int = 6,
+    intorder: int | None = None,
+    max_step_pa: float | None = DEFAULT_MAX_STEP_PA,
+    dense_tol: float = DEFAULT_DENSE_TOL,
+    limit_by_volume: bool = False,
+    progress: Callable[[float], None] | None = None,
+    on_step: Callable[[SweepPoint], None] | None = None,
+    provenance: Mapping[str, object] | None = None,
+) -> SweepResult:
     """Pressure sweep of the quarter membrane → full-membrane δmax(ΔP), V(ΔP).
 
     Parameters
@@ -313,54 +342,91 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
         if dxdp is None or max_step_pa is None:
             return {}
         dv = measures.copies * volume_rate(system, x, dxdp)
-        return {"ddelta_max_ddp": measures.delta_max_m(dxdp), "ddelta_max_top_ddp": measures.delta_max_top_m(dxdp),
-                "dswept_volume_ddp": dv}
+        return {
+            "ddelta_max_ddp": measures.delta_max_m(dxdp),
+            "ddelta_max_top_ddp": measures.delta_max_top_m(dxdp),
+            "dswept_volume_ddp": dv,
+        }
 
     def record(table_point: TablePoint) -> None:
         x, step = table_point.x, table_point.step
         jac = system.jacobian_measures(x)
         point = SweepPoint(
-            dp_pa=table_point.dp_pa, delta_max_m=measures.delta_max_m(x),
-            delta_max_top_m=measures.delta_max_top_m(x), swept_volume_m3=measures.swept_volume_m3(x),
+            dp_pa=table_point.dp_pa,
+            delta_max_m=measures.delta_max_m(x),
+            delta_max_top_m=measures.delta_max_top_m(x),
+            swept_volume_m3=measures.swept_volume_m3(x),
             volume_check_m3=measures.volume_check_m3(x),
             newton_iterations=0 if table_point.interpolated else step.iterations,
-            residual_norm=step.relative_residual, min_det_F=jac["min_det_F"],
-            mean_J_minus_1=jac["mean_J_minus_1"], seconds=0.0 if table_point.interpolated else step.seconds,
-            interpolated=table_point.interpolated, state=x, **derivatives(x, table_point.dxdp))
+            residual_norm=step.relative_residual,
+            min_det_F=jac["min_det_F"],
+            mean_J_minus_1=jac["mean_J_minus_1"],
+            seconds=0.0 if table_point.interpolated else step.seconds,
+            interpolated=table_point.interpolated,
+            state=x,
+            **derivatives(x, table_point.dxdp),
+        )
         points.append(point)
         if on_step is not None:
             on_step(point)
 
     prov = {
         "element": "P2/P1 Taylor–Hood (u–p mixed)" if system.mixed else f"P{system.u_order} displacement",
-        "formulation": formulation, "load": load, "n_dofs": system.n_dofs, "n_free_dofs": system.n_free,
-        "n_elements": int(system.mesh.nelements), "mu_pa": material.mu_pa, "kappa_pa": material.kappa_pa,
-        "rtol": rtol, "dp_step_pa": float(targets[-1] - targets[-2]), "intorder": system.intorder,
-        "max_step_pa": max_step_pa, "dense_tol": dense_tol,
+        "formulation": formulation,
+        "load": load,
+        "n_dofs": system.n_dofs,
+        "n_free_dofs": system.n_free,
+        "n_elements": int(system.mesh.nelements),
+        "mu_pa": material.mu_pa,
+        "kappa_pa": material.kappa_pa,
+        "rtol": rtol,
+        "dp_step_pa": float(targets[-1] - targets[-2]),
+        "intorder": system.intorder,
+        "max_step_pa": max_step_pa,
+        "dense_tol": dense_tol,
         "versions": {"scikit-fem": skfem.__version__, "numpy": np.__version__, "scipy": scipy.__version__},
     }
     prov.update(dict(provenance or {}))
 
     def result(path: LoadPath) -> SweepResult:
         total = time.perf_counter() - t_start
-        timings = {"setup": t_setup, "total": total,
-                   "assembly": sum(s.seconds_assembly for s in path.steps),
-                   "solve": sum(s.seconds_solve for s in path.steps),
-                   "newton_iterations": float(sum(s.iterations for s in path.steps)),
-                   "load_steps": float(len(path.steps) - 1),
-                   "factorizations": float(sum(s.factorizations for s in path.steps) + path.wasted_factorizations),
-                   "krylov_corrections": float(path.krylov_corrections),
-                   "rejected_steps": float(path.rejected), "cutbacks": float(path.cutbacks)}
+        timings = {
+            "setup": t_setup,
+            "total": total,
+            "assembly": sum(s.seconds_assembly for s in path.steps),
+            "solve": sum(s.seconds_solve for s in path.steps),
+            "newton_iterations": float(sum(s.iterations for s in path.steps)),
+            "load_steps": float(len(path.steps) - 1),
+            "factorizations": float(sum(s.factorizations for s in path.steps) + path.wasted_factorizations),
+            "krylov_corrections": float(path.krylov_corrections),
+            "rejected_steps": float(path.rejected),
+            "cutbacks": float(path.cutbacks),
+        }
         prov["solver"] = available_solvers()[0] if solver == "auto" else solver
         return SweepResult(_build_curve(points, path, prov), tuple(points), system, points[-1].state, timings)
 
     try:
-        path = solve_load_path(system, targets, load=load, solver=solver, rtol=rtol,
-                               predictor_order=predictor_order, max_cutbacks=max_cutbacks,
-                               max_step_pa=max_step_pa, dense_tol=dense_tol, on_point=record, progress=progress)
+        path = solve_load_path(
+            system,
+            targets,
+            load=load,
+            solver=solver,
+            rtol=rtol,
+            predictor_order=predictor_order,
+            max_cutbacks=max_cutbacks,
+            max_step_pa=max_step_pa,
+            dense_tol=dense_tol,
+            on_point=record,
+            progress=progress,
+        )
     except LoadStepDidNotConverge as exc:
-        if not (limit_by_volume and len(points) >= 2 and exc.path is not None and len(exc.path.steps) >= 2
-                and _continue_by_volume(system, exc.path, record, prov, load, rtol, progress)):
+        if not (
+            limit_by_volume
+            and len(points) >= 2
+            and exc.path is not None
+            and len(exc.path.steps) >= 2
+            and _continue_by_volume(system, exc.path, record, prov, load, rtol, progress)
+        ):
             exc.partial_result = result(exc.path) if len(points) >= 2 else None
             raise
         path = exc.path
@@ -368,8 +434,9 @@ def sweep_membrane(mesh, material: NeoHooke, *, dp_max_pa: float = 200e3, dp_ste
         if limit_by_volume and path.stop_reason == "limit point" and len(path.steps) >= 2:
             _continue_by_volume(system, path, record, prov, load, rtol, progress)
     if len(points) < 2:
-        raise LoadStepDidNotConverge(targets[1], points[-1].dp_pa, points[-1].state, [], path,
-                                     "the path stopped before the first load step")
+        raise LoadStepDidNotConverge(
+            targets[1], points[-1].dp_pa, points[-1].state, [], path, "the path stopped before the first load step"
+        )
     return result(path)
 
 
@@ -381,8 +448,16 @@ def _continue_by_volume(system, path: LoadPath, record, prov: dict, load: str, r
 
     last, before = path.steps[-1], path.steps[-2]
     t0 = time.perf_counter()
-    vp = follow_volume(system, last.x, last.dp_pa, VOLUME_STEP_REL * system.swept_volume_quarter(last.x),
-                       x_prev=before.x, dp_prev_pa=before.dp_pa, load=load, rtol=rtol)
+    vp = follow_volume(
+        system,
+        last.x,
+        last.dp_pa,
+        VOLUME_STEP_REL * system.swept_volume_quarter(last.x),
+        x_prev=before.x,
+        dp_prev_pa=before.dp_pa,
+        load=load,
+        rtol=rtol,
+    )
     if len(vp.points) < 2:
         return False
     located = pressure_maximum(vp.volume_m3, vp.dp_pa, vp.dp_dv)
@@ -395,16 +470,18 @@ def _continue_by_volume(system, path: LoadPath, record, prov: dict, load: str, r
         estimate = extrapolated_maximum(
             np.concatenate([[system.swept_volume_quarter(q.x) for q in earlier], vp.volume_m3]),
             np.concatenate([[q.dp_pa for q in earlier], vp.dp_pa]),
-            np.concatenate([[1.0 / r if r > 0 else np.nan for r in rates], vp.dp_dv]))
+            np.concatenate([[1.0 / r if r > 0 else np.nan for r in rates], vp.dp_dv]),
+        )
     if located is None and estimate is None:
         return False
     i_top = int(np.argmax(vp.dp_pa))
     seconds = (time.perf_counter() - t0) / max(len(vp.points) - 1, 1)
-    for q in vp.points[1:i_top + 1]:
+    for q in vp.points[1 : i_top + 1]:
         if q.dp_pa <= path.steps[-1].dp_pa or not q.dp_dv > 0:
             continue  # the stable branch only (a state past the maximum has dV/dΔP < 0: no compliance)
-        step = ConvergedStep(q.dp_pa, q.x, q.iterations, float("nan"), q.relative_residual, seconds, 0.0, 0.0,
-                             dxdp=q.dxdp)
+        step = ConvergedStep(
+            q.dp_pa, q.x, q.iterations, float("nan"), q.relative_residual, seconds, 0.0, 0.0, dxdp=q.dxdp
+        )
         path.steps.append(step)
         record(TablePoint(q.dp_pa, q.x, False, step, q.dxdp))
         if progress is not None:
@@ -418,8 +495,10 @@ def _continue_by_volume(system, path: LoadPath, record, prov: dict, load: str, r
         path.stop_reason = "limit point"
         prov["limit_pressure_located_over_end"] = located[1] / top
     else:
-        path.stop_reason = (f"limit point ≈ {100 * (estimate[1] / top - 1):.2g} % above the curve's end (extrapolated "
-                            f"from dΔp/dV; the volume-controlled path stops: {vp.stop_reason}, min det F {min_j:.3g})")
+        path.stop_reason = (
+            f"limit point ≈ {100 * (estimate[1] / top - 1):.2g} % above the curve's end (extrapolated "
+            f"from dΔp/dV; the volume-controlled path stops: {vp.stop_reason}, min det F {min_j:.3g})"
+        )
         prov["limit_pressure_estimate_over_end"] = estimate[1] / top
     return True
 
@@ -445,26 +524,41 @@ def _main(argv=None) -> None:
     mm = build_mesh(MembraneGeometry(), MeshSettings(level=args.level))
     material = NeoHooke.from_young_poisson(args.young_pa, args.poisson)
     try:
-        res = sweep_membrane(mm, material, dp_max_pa=args.dp_max_kpa * 1e3, dp_step_pa=args.dp_step_kpa * 1e3,
-                             load=args.load, solver=args.solver, intorder=args.intorder)
+        res = sweep_membrane(
+            mm,
+            material,
+            dp_max_pa=args.dp_max_kpa * 1e3,
+            dp_step_pa=args.dp_step_kpa * 1e3,
+            load=args.load,
+            solver=args.solver,
+            intorder=args.intorder,
+        )
     except LoadStepDidNotConverge as exc:
         print(f"error: {exc}")
         res = exc.partial_result
         if res is None:
             raise SystemExit(1)
     c, t = res.curve, res.timings
-    print(f"level {args.level}: {res.system.n_dofs} DOFs ({res.system.n_free} free), "
-          f"{res.system.mesh.nelements} tets; cores {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}")
-    print(f"{'dp kPa':>9} {'delta um':>10} {'top um':>9} {'V nL':>9} {'Vcheck nL':>10} {'iters':>5} "
-          f"{'s':>6} {'minJ':>6} {'<J-1>':>9}")
+    print(
+        f"level {args.level}: {res.system.n_dofs} DOFs ({res.system.n_free} free), "
+        f"{res.system.mesh.nelements} tets; cores {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}"
+    )
+    print(
+        f"{'dp kPa':>9} {'delta um':>10} {'top um':>9} {'V nL':>9} {'Vcheck nL':>10} {'iters':>5} "
+        f"{'s':>6} {'minJ':>6} {'<J-1>':>9}"
+    )
     d = c.diagnostics
     for i in range(c.dp_pa.size):
-        print(f"{c.dp_pa[i] / 1e3:9.3f} {c.delta_max_m[i] * 1e6:10.4f} {c.delta_max_top_m[i] * 1e6:9.4f} "
-              f"{c.swept_volume_m3[i] * 1e12:9.5f} {d['volume_check_m3'][i] * 1e12:10.5f} "
-              f"{int(d['newton_iterations'][i]):5d} {d['seconds'][i]:6.3f} {d['min_det_F'][i]:6.3f} "
-              f"{d['mean_J_minus_1'][i]:9.2e}")
-    print(f"stop: {c.stop_reason}; limit pressure: {c.limit_pressure_pa}; timings: "
-          + ", ".join(f"{k} {v:.2f}" for k, v in t.items()))
+        print(
+            f"{c.dp_pa[i] / 1e3:9.3f} {c.delta_max_m[i] * 1e6:10.4f} {c.delta_max_top_m[i] * 1e6:9.4f} "
+            f"{c.swept_volume_m3[i] * 1e12:9.5f} {d['volume_check_m3'][i] * 1e12:10.5f} "
+            f"{int(d['newton_iterations'][i]):5d} {d['seconds'][i]:6.3f} {d['min_det_F'][i]:6.3f} "
+            f"{d['mean_J_minus_1'][i]:9.2e}"
+        )
+    print(
+        f"stop: {c.stop_reason}; limit pressure: {c.limit_pressure_pa}; timings: "
+        + ", ".join(f"{k} {v:.2f}" for k, v in t.items())
+    )
 
 
 if __name__ == "__main__":

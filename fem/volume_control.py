@@ -127,10 +127,23 @@ def _bordered_newton(system, lin, scaled, x0, p0, v_target, rtol, max_iterations
     return x, p, np.nan, None, max_iterations, False, "max iterations"
 
 
-def follow_volume(system, x0: np.ndarray, dp0_pa: float, dv_m3: float, *, x_prev: np.ndarray | None = None,
-                  dp_prev_pa: float | None = None, max_steps: int = 40, past_maximum_steps: int = 3,
-                  drop_fraction: float = 0.002, max_cutbacks: int = 4, rtol: float = 1e-6,
-                  max_iterations: int = 12, load: str = "follower", solver: str = "auto") -> VolumePath:
+def follow_volume(
+    system,
+    x0: np.ndarray,
+    dp0_pa: float,
+    dv_m3: float,
+    *,
+    x_prev: np.ndarray | None = None,
+    dp_prev_pa: float | None = None,
+    max_steps: int = 40,
+    past_maximum_steps: int = 3,
+    drop_fraction: float = 0.002,
+    max_cutbacks: int = 4,
+    rtol: float = 1e-6,
+    max_iterations: int = 12,
+    load: str = "follower",
+    solver: str = "auto",
+) -> VolumePath:
     """Continue the path from the converged state ``x0`` at ``dp0_pa`` in steps of swept volume.
 
     Parameters
@@ -160,13 +173,16 @@ def follow_volume(system, x0: np.ndarray, dp0_pa: float, dv_m3: float, *, x_prev
     if not (np.isfinite(dv_m3) and dv_m3 > 0):
         raise ValueError(f"`dv_m3` = {dv_m3} is outside the allowed range 0 < dv < ∞ m³")
     if getattr(system, "terms", ()):
-        raise ValueError("volume control needs a system without extra terms (contact, liquid load): "
-                         "∂V/∂x = −∂r/∂Δp holds for the follower pressure alone")
+        raise ValueError(
+            "volume control needs a system without extra terms (contact, liquid load): "
+            "∂V/∂x = −∂r/∂Δp holds for the follower pressure alone"
+        )
     lin = make_solver(solver)
     scaled = _ScaledFactor(system.dof_scale())
     path = VolumePath()
-    x, p, rate, dxdp, _, ok, why = _bordered_newton(system, lin, scaled, x0, dp0_pa,
-                                                    system.swept_volume_quarter(x0), rtol, max_iterations, load)
+    x, p, rate, dxdp, _, ok, why = _bordered_newton(
+        system, lin, scaled, x0, dp0_pa, system.swept_volume_quarter(x0), rtol, max_iterations, load
+    )
     if not ok:
         path.stop_reason = f"start state not converged: {why}"
         return path
@@ -183,8 +199,9 @@ def follow_volume(system, x0: np.ndarray, dp0_pa: float, dv_m3: float, *, x_prev
             guess_x, guess_p = last.x + w * (last.x - prev[0]), last.dp_pa + w * (last.dp_pa - prev[1])
         else:
             guess_x, guess_p = last.x, last.dp_pa
-        x, p, rate, dxdp, its, ok, why = _bordered_newton(system, lin, scaled, guess_x, guess_p, v_target,
-                                                          rtol, max_iterations, load)
+        x, p, rate, dxdp, its, ok, why = _bordered_newton(
+            system, lin, scaled, guess_x, guess_p, v_target, rtol, max_iterations, load
+        )
         if not ok:
             if cut < max_cutbacks:
                 step, cut = 0.5 * step, cut + 1
@@ -229,7 +246,7 @@ def pressure_maximum(volume_m3, dp_pa, dp_dv=None) -> tuple[float, float] | None
             pp = h00 * p[j] + h10 * h * s[j] + h01 * p[j + 1] + h11 * h * s[j + 1]
             k = int(np.argmax(pp))
             return float(vv[k]), float(pp[k])
-    a, b, c = np.polyfit(v[i - 1:i + 2], p[i - 1:i + 2], 2)
+    a, b, c = np.polyfit(v[i - 1 : i + 2], p[i - 1 : i + 2], 2)
     if a >= 0:
         return float(v[i]), float(p[i])
     vs = -b / (2 * a)
@@ -252,7 +269,7 @@ def extrapolated_maximum(volume_m3, dp_pa, dp_dv, n: int = 3) -> tuple[float, fl
     v, p, s = v[ok][-n:], p[ok][-n:], s[ok][-n:]
     if v.size < 2 or not (p[-1] > p[0] and s[-1] < s[0]):
         return None
-    slope, intercept = np.polyfit(p - p[-1], s ** 2, 1)
+    slope, intercept = np.polyfit(p - p[-1], s**2, 1)
     if not slope < 0:
         return None
     p_star = float(p[-1] - intercept / slope)

@@ -10,19 +10,20 @@ def graded(n: int, length: float, ratio: float = 1.0) -> np.ndarray:
         return np.linspace(0.0, length, n + 1)
     s = np.linspace(0.0, 1.0, n + 1)
     q = ratio
-    return length * (1.0 - q ** s) / (1.0 - q)
+    return length * (1.0 - q**s) / (1.0 - q)
 
 
-def quarter_box(nx=5, ny=3, nz=2, *, length_m=500e-6, width_m=200e-6, thickness_m=40e-6,
-                grade=0.5) -> skfem.MeshTet:
+def quarter_box(nx=5, ny=3, nz=2, *, length_m=500e-6, width_m=200e-6, thickness_m=40e-6, grade=0.5) -> skfem.MeshTet:
     """Quarter membrane x ∈ [0, l/2], y ∈ [0, w/2], z ∈ [0, t] with the mesh contract's boundaries."""
     lx, ly, lz = length_m / 2, width_m / 2, thickness_m
     m = skfem.MeshTet.init_tensor(graded(nx, lx, grade), graded(ny, ly, grade), np.linspace(0, lz, nz + 1))
     tol = 1e-9 * lx
-    return m.with_boundaries({
-        "symmetry_x": lambda x: np.abs(x[0]) < tol,
-        "symmetry_y": lambda x: np.abs(x[1]) < tol,
-        "clamped": lambda x: (np.abs(x[0] - lx) < tol) | (np.abs(x[1] - ly) < tol),
-        "pressure_face": lambda x: np.abs(x[2]) < tol,
-        "top_face": lambda x: np.abs(x[2] - lz) < tol,
-    })
+    return m.with_boundaries(
+        {
+            "symmetry_x": lambda x: np.abs(x[0]) < tol,
+            "symmetry_y": lambda x: np.abs(x[1]) < tol,
+            "clamped": lambda x: (np.abs(x[0] - lx) < tol) | (np.abs(x[1] - ly) < tol),
+            "pressure_face": lambda x: np.abs(x[2]) < tol,
+            "top_face": lambda x: np.abs(x[2] - lz) < tol,
+        }
+    )

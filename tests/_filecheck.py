@@ -15,9 +15,8 @@ from coupling.files.gci import parse_gci
 
 
 def temporaries(*folders: Path) -> list[Path]:
-    """Hidden temporaries of atomic writes (``.*.tmp``) and of mesh builds (``.mesh-*``)."""
-    return [p for f in folders if f.exists() for p in f.rglob(".*") if p.name.endswith(".tmp")
-            or p.name.startswith(".mesh-")]
+    """Hidden temporaries of atomic writes (``.*.tmp``) and of mesh builds (``.mesh.*.tmp`` folders)."""
+    return [p for f in folders if f.exists() for p in f.rglob(".*") if p.name.endswith(".tmp")]
 
 
 def check_every_file_parses(*folders: Path) -> int:

@@ -1,5 +1,6 @@
-"""design.md layering rules, checked on the parsed imports of every module of every package.
+"""The layering rules of docs/architecture.md, checked on the parsed imports of every module.
 
+- ``pneumact_common`` is the leaf: it imports nothing of pneumact, and every package may use it;
 - ``fem`` and ``cfd_surrogate`` never import each other nor ``coupling``;
 - no import cycle anywhere (module level and function level both count);
 - inside ``coupling`` a module imports only from its own layer or the layers below it
@@ -20,32 +21,50 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("fem", "cfd_surrogate", "coupling")
+PACKAGES = ("pneumact_common", "fem", "cfd_surrogate", "coupling")
 
 #: The layers of ``coupling``, lowest first: a module may import its own layer and those below.
 #: A prefix names a module or a whole subpackage. A new module of ``coupling`` goes here.
 COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
     ("coupling.units", "coupling.reference"),  # leaves: the unit table and formatter; the paper's numbers
-    ("coupling.system",),                    # physics: laws, flow, TBC ODE, response metrics
+    ("coupling.system",),  # physics: laws, flow, TBC ODE, response metrics
     ("coupling.design", "coupling.options"),  # what is computed / how a run is carried out
-    ("coupling.files",),                     # file formats (reader + writer), cache, GCI store
-    ("coupling.plots",),                     # figures
-    ("coupling.build",),                     # Design -> stage objects (the only builder)
-    ("coupling.band",),                      # the material band: scaled curves, envelopes
-    ("coupling.paper",),                     # scenarios, findings, summary.md
+    ("coupling.files",),  # file formats (reader + writer), cache, GCI store
+    ("coupling.plots",),  # figures
+    ("coupling.build",),  # Design -> stage objects (the only builder)
+    ("coupling.band",),  # the material band: scaled curves, envelopes
+    ("coupling.paper",),  # scenarios, findings, summary.md
     ("coupling.valve_closing", "coupling.pipeline"),  # the stages and `pneumact run`
-    ("coupling.mesh_convergence",),          # `pneumact converge`
-    ("coupling.sweep",),                     # `pneumact sweep`
-    ("coupling.network",),                   # `pneumact network`: control networks (issue 13)
-    ("coupling.cli",),                       # the command line
+    ("coupling.mesh_convergence",),  # `pneumact converge`
+    ("coupling.sweep",),  # `pneumact sweep`
+    ("coupling.network",),  # `pneumact network`: control networks (issue 13)
+    ("coupling.cli",),  # the command line
 )
 
 #: Libraries (and heavy parts of our own) that may be imported inside functions.
 #: scipy's optimize/integrate/interpolate/sparse cost 0.2-0.6 s of import each, so they are imported
 #: where they are used and ``pneumact --help`` stays fast (:func:`test_cli_import_is_light`).
-HEAVY = ("gmsh", "skfem", "matplotlib", "pyvista", "PIL", "vtkmodules", "dask", "distributed",
-         "fem.forms", "fem.newton", "fem.sweep", "fem.export", "fem.contact", "meshio", "argparse",
-         "scipy.optimize", "scipy.integrate", "scipy.interpolate", "scipy.sparse")
+HEAVY = (
+    "gmsh",
+    "skfem",
+    "matplotlib",
+    "pyvista",
+    "PIL",
+    "vtkmodules",
+    "dask",
+    "distributed",
+    "fem.forms",
+    "fem.newton",
+    "fem.sweep",
+    "fem.export",
+    "fem.contact",
+    "meshio",
+    "argparse",
+    "scipy.optimize",
+    "scipy.integrate",
+    "scipy.interpolate",
+    "scipy.sparse",
+)
 
 
 def _modules() -> dict[str, Path]:
@@ -92,8 +111,7 @@ def _imports(module: str, path: Path) -> list[tuple[str, bool, int]]:
 
 
 def _graph() -> dict[str, set[str]]:
-    return {m: {name for name, _, _ in _imports(m, p) if name in MODULES and name != m}
-            for m, p in MODULES.items()}
+    return {m: {name for name, _, _ in _imports(m, p) if name in MODULES and name != m} for m, p in MODULES.items()}
 
 
 def _layer(module: str) -> int | None:
@@ -103,13 +121,22 @@ def _layer(module: str) -> int | None:
     return None
 
 
-@pytest.mark.parametrize("package, forbidden", [
-    ("fem", {"cfd_surrogate", "coupling"}),
-    ("cfd_surrogate", {"fem", "coupling"}),
-])
+@pytest.mark.parametrize(
+    "package, forbidden",
+    [
+        ("pneumact_common", {"fem", "cfd_surrogate", "coupling"}),
+        ("fem", {"cfd_surrogate", "coupling"}),
+        ("cfd_surrogate", {"fem", "coupling"}),
+    ],
+)
 def test_stages_do_not_import_each_other(package, forbidden):
-    bad = [(m, name) for m, p in MODULES.items() if m.split(".")[0] == package
-           for name, _, _ in _imports(m, p) if name.split(".")[0] in forbidden]
+    bad = [
+        (m, name)
+        for m, p in MODULES.items()
+        if m.split(".")[0] == package
+        for name, _, _ in _imports(m, p)
+        if name.split(".")[0] in forbidden
+    ]
     assert not bad
 
 
@@ -173,24 +200,33 @@ def test_system_imports_only_fem_curve_and_cfd_surrogate():
             continue
         for name, _, line in _imports(m, p):
             top = name.split(".")[0]
-            if top in PACKAGES and not (name.startswith("coupling.system") or name == "fem.curve"
-                                        or name in ("coupling.units", "coupling.reference") or top == "cfd_surrogate"):
+            if top in PACKAGES and not (
+                name.startswith("coupling.system")
+                or name == "fem.curve"
+                or name in ("coupling.units", "coupling.reference")
+                or top in ("cfd_surrogate", "pneumact_common")
+            ):
                 bad.append(f"{m}:{line} imports {name}")
     assert not bad
 
 
 def test_function_local_imports_are_heavy_libraries_only():
-    bad = [f"{m}:{line} imports {name} inside a function"
-           for m, p in MODULES.items() if m.startswith("coupling")
-           for name, at_top, line in _imports(m, p)
-           if not at_top and not any(name == h or name.startswith(h + ".") for h in HEAVY)]
+    bad = [
+        f"{m}:{line} imports {name} inside a function"
+        for m, p in MODULES.items()
+        if m.startswith("coupling")
+        for name, at_top, line in _imports(m, p)
+        if not at_top and not any(name == h or name.startswith(h + ".") for h in HEAVY)
+    ]
     assert not bad
 
 
 def test_light_modules_do_not_import_gmsh_or_skfem():
-    code = ("import sys, fem, fem.curve, cfd_surrogate.valve_map, coupling.system, coupling.files.tables, "
-            "coupling.design; bad = [m for m in ('gmsh', 'skfem') if m in sys.modules]; "
-            "print(bad); sys.exit(1 if bad else 0)")
+    code = (
+        "import sys, fem, fem.curve, cfd_surrogate.valve_map, coupling.system, coupling.files.tables, "
+        "coupling.design; bad = [m for m in ('gmsh', 'skfem') if m in sys.modules]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
 
@@ -198,9 +234,22 @@ def test_light_modules_do_not_import_gmsh_or_skfem():
 def test_cli_import_is_light():
     """``pneumact --help`` imports the command line only: none of the heavy libraries (they are
     imported where they are used; benchmarks/bench_startup.py measures the time)."""
-    heavy = ("scipy.optimize", "scipy.integrate", "scipy.interpolate", "scipy.sparse", "scipy.linalg",
-             "matplotlib", "gmsh", "skfem", "meshio", "pyvista", "dask")
-    code = (f"import sys, coupling.cli; bad = [m for m in {heavy!r} if m in sys.modules]; "
-            "print(bad); sys.exit(1 if bad else 0)")
+    heavy = (
+        "scipy.optimize",
+        "scipy.integrate",
+        "scipy.interpolate",
+        "scipy.sparse",
+        "scipy.linalg",
+        "matplotlib",
+        "gmsh",
+        "skfem",
+        "meshio",
+        "pyvista",
+        "dask",
+    )
+    code = (
+        f"import sys, coupling.cli; bad = [m for m in {heavy!r} if m in sys.modules]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr

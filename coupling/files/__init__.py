@@ -2,5 +2,5 @@
 display units in the files): :mod:`~coupling.files.tables` (unit-headed CSV, the unit table),
 :mod:`~coupling.files.membrane`, :mod:`~coupling.files.valve`, :mod:`~coupling.files.response`,
 the FEM cache (:mod:`~coupling.files.cache`) and the GCI store (:mod:`~coupling.files.gci`).
-Every write is atomic (:mod:`~coupling.files._atomic`). Imports only :mod:`fem` result types,
+Every write is atomic (:mod:`~pneumact_common.atomic`). Imports only :mod:`fem` result types,
 :mod:`cfd_surrogate`, numpy/scipy and :mod:`coupling.system`."""

@@ -31,8 +31,8 @@ from typing import Callable, TypeVar
 
 import numpy as np
 
-from coupling.files._atomic import atomic_open
 from fem.curve import MembraneCurve
+from pneumact_common.atomic import atomic_open
 
 log = logging.getLogger(__name__)
 
@@ -135,14 +135,19 @@ def parse_curve(path: Path) -> MembraneCurve:
     with np.load(path, allow_pickle=False) as z:
         meta = json.loads(bytes(z["meta"]).decode())
         if not isinstance(meta, dict) or meta.get("format") != FORMAT_VERSION:
-            raise CacheError(f"cache entry {path} has format {meta.get('format') if isinstance(meta, dict) else '?'}, "
-                             f"expected {FORMAT_VERSION}")
+            raise CacheError(
+                f"cache entry {path} has format {meta.get('format') if isinstance(meta, dict) else '?'}, "
+                f"expected {FORMAT_VERSION}"
+            )
         return MembraneCurve(
-            dp_pa=z["dp_pa"], delta_max_m=z["delta_max_m"], swept_volume_m3=z["swept_volume_m3"],
+            dp_pa=z["dp_pa"],
+            delta_max_m=z["delta_max_m"],
+            swept_volume_m3=z["swept_volume_m3"],
             **{name: z[name] for name in _OPTIONAL if name in z},
             provenance=dict(meta["provenance"]),
             diagnostics={k: z[f"diag__{k}"] for k in meta["diagnostics"]},
-            limit_pressure_pa=meta["limit_pressure_pa"], stop_reason=str(meta["stop_reason"]),
+            limit_pressure_pa=meta["limit_pressure_pa"],
+            stop_reason=str(meta["stop_reason"]),
         )
 
 

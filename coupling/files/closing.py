@@ -19,8 +19,8 @@ import io
 import math
 from pathlib import Path
 
-from coupling.files._atomic import atomic_write_text
 from coupling.system.closing import DEFINITIONS
+from pneumact_common.atomic import atomic_write_text
 
 __all__ = ["write_closing_csv", "write_valve_times_csv"]
 
@@ -41,8 +41,9 @@ def _write(path: Path, header: list[str], rows: list[list[str]], comment: str) -
     return Path(path)
 
 
-def write_closing_csv(path, closing, liquid_pressure_pa: float, gci: dict | None = None,
-                      kinds: dict | None = None) -> Path:
+def write_closing_csv(
+    path, closing, liquid_pressure_pa: float, gci: dict | None = None, kinds: dict | None = None
+) -> Path:
     """Write the :class:`coupling.system.closing.ClosingPressures` as ``closing.csv``; ``gci``:
     ``{definition: GCI as a fraction}`` from a convergence study (``GCI [%]`` empty without one,
     or where that definition has no band); ``kinds``: ``{definition: "monotone" | "oscillatory" |
@@ -63,20 +64,50 @@ def write_closing_csv(path, closing, liquid_pressure_pa: float, gci: dict | None
         if value is not None and g is not None and not math.isfinite(g):
             note = "; ".join(x for x in (note, "no GCI: the levels of the study do not converge monotonically") if x)
         elif value is not None and g is not None and kinds.get(name) == "oscillatory":
-            note = "; ".join(x for x in (note, "the levels of the study oscillate: this GCI is only indicative "
-                                               "(Celik et al. 2008)") if x)
-        rows.append([name, _num(None if leak is not None else value, 1e3), _num(p2, 1e3),
-                     _num(None if value is None else g, 1e-2), _num(leak, 1e-12), note])
-    note = ("GCI from `pneumact converge`" if gci else
-            "no GCI: run `pneumact converge` on this design (it stores the GCI of the closing pressures of each level)")
-    return _write(Path(path), ["definition", "dP [kPa]", "P2 [kPa]", "GCI [%]", "leak_area [µm²]", "note"], rows,
-                  f"pneumact valve closing pressures, dP = P2 - Pl with Pl = {liquid_pressure_pa / 1e3:g} kPa; {note}")
+            note = "; ".join(
+                x
+                for x in (note, "the levels of the study oscillate: this GCI is only indicative (Celik et al. 2008)")
+                if x
+            )
+        rows.append(
+            [
+                name,
+                _num(None if leak is not None else value, 1e3),
+                _num(p2, 1e3),
+                _num(None if value is None else g, 1e-2),
+                _num(leak, 1e-12),
+                note,
+            ]
+        )
+    note = (
+        "GCI from `pneumact converge`"
+        if gci
+        else "no GCI: run `pneumact converge` on this design (it stores the GCI of the closing pressures of each level)"
+    )
+    return _write(
+        Path(path),
+        ["definition", "dP [kPa]", "P2 [kPa]", "GCI [%]", "leak_area [µm²]", "note"],
+        rows,
+        f"pneumact valve closing pressures, dP = P2 - Pl with Pl = {liquid_pressure_pa / 1e3:g} kPa; {note}",
+    )
 
 
 def write_valve_times_csv(path, rows: list[dict]) -> Path:
     """Write the t_close / t_open rows of :func:`coupling.valve_closing.valve_times`."""
-    out = [[f"{r['opening']:g}", _num(r["supply_pa"], 1e3), _num(r["t_close_s"], 1e-3), _num(r["t_open_s"], 1e-3),
-            r["note"]] for r in rows]
-    return _write(Path(path), ["opening [-]", "P1 [kPa]", "t_close [ms]", "t_open [ms]", "note"], out,
-                  "pneumact valve times: t_close = inflation until R_liquid/R_open >= closed_ratio, "
-                  "t_open = deflation until it falls back below")
+    out = [
+        [
+            f"{r['opening']:g}",
+            _num(r["supply_pa"], 1e3),
+            _num(r["t_close_s"], 1e-3),
+            _num(r["t_open_s"], 1e-3),
+            r["note"],
+        ]
+        for r in rows
+    ]
+    return _write(
+        Path(path),
+        ["opening [-]", "P1 [kPa]", "t_close [ms]", "t_open [ms]", "note"],
+        out,
+        "pneumact valve times: t_close = inflation until R_liquid/R_open >= closed_ratio, "
+        "t_open = deflation until it falls back below",
+    )

@@ -2,7 +2,8 @@
 
 ``pneumact converge`` computes the GCI of each mesh level (Roache 1998; Celik et al. 2008; the
 maths is :mod:`fem.convergence`) and stores them, in SI with the GCI as a fraction, as
-``gci-<membrane key>.json`` in the cache folder, so that a later ``pneumact run`` of one of these levels reports its discretisation
+``gci-<membrane key>.json`` in the cache folder, so that a later ``pneumact run`` of one of these levels
+reports its discretisation
 error (:func:`load_gci`). The membrane key is the design's FEM key at level 0
 (:func:`coupling.build.gci_key`): one file per membrane, all levels in it.
 """
@@ -15,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling.files._atomic import atomic_write_json
 from coupling.files.cache import CacheError, read_entry, remove_entry
 from fem.convergence import level_gci
+from pneumact_common.atomic import atomic_write_json
 
 #: The pressures at which the store tabulates δmax and V with their GCI.
 GCI_PRESSURES_PA = (20e3, 50e3, 80e3, 100e3, 150e3)
@@ -41,8 +42,13 @@ def gci_summary(result, dp_list=GCI_PRESSURES_PA) -> dict:
     bands = {"delta": level_gci(result, "delta_max"), "volume": level_gci(result, "volume")}
     reached = lambda p: bool(np.any(np.abs(result.dp_pa - p) < 1e-6))  # noqa: E731
     missing = [float(p) for p in dp_list if not reached(p)]
-    out = {"format": GCI_FORMAT, "levels": list(result.levels), "missing_pa": missing,
-           "common_end_pa": float(result.dp_pa[-1]), "by_level": {}}
+    out = {
+        "format": GCI_FORMAT,
+        "levels": list(result.levels),
+        "missing_pa": missing,
+        "common_end_pa": float(result.dp_pa[-1]),
+        "by_level": {},
+    }
     for i, level in enumerate(result.levels):
         if level not in bands["delta"]:
             continue
@@ -54,23 +60,34 @@ def gci_summary(result, dp_list=GCI_PRESSURES_PA) -> dict:
             if not hit.size:
                 continue
             j = int(hit[0])
-            rows.append({
-                "dp_pa": float(p),
-                "delta_max_m": float(result.delta_max_m[i, j]), "gci_delta": float(gd[j]),
-                "p_delta": float(pd[j]), "kind_delta": str(kd[j]),
-                "volume_m3": float(result.volume_m3[i, j]), "gci_volume": float(gv[j]),
-                "p_volume": float(pv[j]), "kind_volume": str(kv[j]),
-            })
-        out["by_level"][str(level)] = {"source": src, "pressures": rows, "missing_pa": missing,
-                                       "common_end_pa": out["common_end_pa"],
-                                       "dp_pa": [float(x) for x in result.dp_pa],
-                                       "gci_delta": [float(x) for x in np.asarray(gd, float)],
-                                       "gci_volume": [float(x) for x in np.asarray(gv, float)]}
+            rows.append(
+                {
+                    "dp_pa": float(p),
+                    "delta_max_m": float(result.delta_max_m[i, j]),
+                    "gci_delta": float(gd[j]),
+                    "p_delta": float(pd[j]),
+                    "kind_delta": str(kd[j]),
+                    "volume_m3": float(result.volume_m3[i, j]),
+                    "gci_volume": float(gv[j]),
+                    "p_volume": float(pv[j]),
+                    "kind_volume": str(kv[j]),
+                }
+            )
+        out["by_level"][str(level)] = {
+            "source": src,
+            "pressures": rows,
+            "missing_pa": missing,
+            "common_end_pa": out["common_end_pa"],
+            "dp_pa": [float(x) for x in result.dp_pa],
+            "gci_delta": [float(x) for x in np.asarray(gd, float)],
+            "gci_volume": [float(x) for x in np.asarray(gv, float)],
+        }
     return out
 
 
-def save_gci(cache_dir: str | Path, key: str, result, *, cheapest_level, reason: str,
-             closing: dict | None = None) -> Path:
+def save_gci(
+    cache_dir: str | Path, key: str, result, *, cheapest_level, reason: str, closing: dict | None = None
+) -> Path:
     """Store the GCI bands of a convergence study of the membrane ``key`` (atomically); with
     ``closing`` (:func:`coupling.mesh_convergence.closing_estimates`) each level's band gains
     ``closing``: ``{definition: {dp_pa (area_m2 for leak_area), gci, order, kind, source}}``."""
@@ -80,8 +97,9 @@ def save_gci(cache_dir: str | Path, key: str, result, *, cheapest_level, reason:
     for level, rows in (closing or {}).items():
         band = table["by_level"].get(str(level))
         if band is not None:
-            band["closing"] = {name: {k: (v if isinstance(v, str) else float(v)) for k, v in row.items()}
-                               for name, row in rows.items()}
+            band["closing"] = {
+                name: {k: (v if isinstance(v, str) else float(v)) for k, v in row.items()} for name, row in rows.items()
+            }
     return atomic_write_json(gci_path(cache_dir, key), table)
 
 
@@ -117,6 +135,7 @@ _ROW_NUMBERS = ("dp_pa", "delta_max_m", "gci_delta", "volume_m3", "gci_volume")
 
 def _check_band(level: str, band) -> None:
     """One level's band as :func:`gci_summary` writes it (what the summary and sweeps read)."""
+
     def bad(what):
         raise CacheError(f"level {level}: {what}")
 

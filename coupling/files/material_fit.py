@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling.files._atomic import atomic_write_text
 from coupling.files.tables import TableError, column_si, read_csv
 from fem.material_fit import MODES, MaterialFit
+from pneumact_common.atomic import atomic_write_text
 
 __all__ = ["MATERIAL_FIT_TOML", "read_material_data", "material_toml", "write_material_toml"]
 
@@ -49,14 +49,16 @@ def _mpa(x: float) -> str:
 def material_toml(fit: MaterialFit, *, poisson: float, source: str = "") -> str:
     """The ``[material]`` table of the fitted law (design keys, MPa) with SEs and residual as comments."""
     p, se = fit.params, dict(zip(fit.names, fit.standard_errors))
-    lines = [f"# pneumact fit-material: law {fit.law} fitted to {fit.n_points} points"
-             + (f" of {source}" if source else ""),
-             "# (nominal stress, incompressible; scipy least_squares). Paste the table into a design file.",
-             f"# fit residual: RMS {fit.rms_residual_pa / 1e3:.4g} kPa, s = sqrt(SSR/(n-k)) = "
-             f"{fit.residual_sd_pa / 1e3:.4g} kPa",
-             f"# small-strain shear modulus mu = {_mpa(fit.small_strain_shear_modulus_pa)} MPa "
-             f"(E = 2 mu (1 + nu) = {_mpa(2 * fit.small_strain_shear_modulus_pa * (1 + poisson))} MPa at nu = {poisson:g})",
-             "[material]", f'law = "{fit.law}"']
+    lines = [
+        f"# pneumact fit-material: law {fit.law} fitted to {fit.n_points} points" + (f" of {source}" if source else ""),
+        "# (nominal stress, incompressible; scipy least_squares). Paste the table into a design file.",
+        f"# fit residual: RMS {fit.rms_residual_pa / 1e3:.4g} kPa, s = sqrt(SSR/(n-k)) = "
+        f"{fit.residual_sd_pa / 1e3:.4g} kPa",
+        f"# small-strain shear modulus mu = {_mpa(fit.small_strain_shear_modulus_pa)} MPa "
+        f"(E = 2 mu (1 + nu) = {_mpa(2 * fit.small_strain_shear_modulus_pa * (1 + poisson))} MPa at nu = {poisson:g})",
+        "[material]",
+        f'law = "{fit.law}"',
+    ]
 
     def key(name, value, err, unit=" MPa"):
         v = _mpa(value) if unit else f"{value:.6g}"
@@ -65,14 +67,25 @@ def material_toml(fit: MaterialFit, *, poisson: float, source: str = "") -> str:
 
     if fit.law == "neo_hookean":
         E = 2 * p["mu_pa"] * (1 + poisson)
-        lines.append(f"young_mpa = {_mpa(E)}  # = 2 mu (1 + nu); standard error "
-                     f"{_mpa(2 * se['mu_pa'] * (1 + poisson))} MPa")
+        lines.append(
+            f"young_mpa = {_mpa(E)}  # = 2 mu (1 + nu); standard error {_mpa(2 * se['mu_pa'] * (1 + poisson))} MPa"
+        )
     elif fit.law == "ogden":
         n = len(fit.names) // 2
-        lines.append("mu_mpa = [" + ", ".join(_mpa(v) for v in fit.values[:n]) + "]  # standard errors ["
-                     + ", ".join(_mpa(v) for v in fit.standard_errors[:n]) + "] MPa")
-        lines.append("alpha = [" + ", ".join(f"{v:.6g}" for v in fit.values[n:]) + "]  # standard errors ["
-                     + ", ".join(f"{v:.3g}" for v in fit.standard_errors[n:]) + "]")
+        lines.append(
+            "mu_mpa = ["
+            + ", ".join(_mpa(v) for v in fit.values[:n])
+            + "]  # standard errors ["
+            + ", ".join(_mpa(v) for v in fit.standard_errors[:n])
+            + "] MPa"
+        )
+        lines.append(
+            "alpha = ["
+            + ", ".join(f"{v:.6g}" for v in fit.values[n:])
+            + "]  # standard errors ["
+            + ", ".join(f"{v:.3g}" for v in fit.standard_errors[n:])
+            + "]"
+        )
     else:
         for name in fit.names:
             toml = name.replace("_pa", "_mpa")

@@ -6,7 +6,7 @@ File names are fixed (design.md, "CLI conventions") so that scripts can rely on 
 
 ================================  ==========================================================
 ``membrane.csv``                  δmax, δmax on the top face, V and the per-step diagnostics
-                                  (:func:`write_membrane_csv`)   
+                                  (:func:`write_membrane_csv`)
 ``convergence.csv``               every level × pressure: δmax, V, and for each level that
                                   is the fine grid of a three-grid triple the Richardson
                                   limit, observed order p and GCI of δmax and V
@@ -52,10 +52,27 @@ def write_convergence_csv(path, result, *, comment: str | None = None) -> Path:
     """
     n_p = result.dp_pa.size
     nan = [float("nan")] * n_p
-    cols: dict[str, list] = {k: [] for k in (
-        "level", "n_tets", "n_dofs", "h_rep", "dP", "delta_max", "V",
-        "delta_max_extrapolated", "p_delta", "GCI_delta", "kind_delta",
-        "V_extrapolated", "p_V", "GCI_V", "kind_V", "band")}
+    cols: dict[str, list] = {
+        k: []
+        for k in (
+            "level",
+            "n_tets",
+            "n_dofs",
+            "h_rep",
+            "dP",
+            "delta_max",
+            "V",
+            "delta_max_extrapolated",
+            "p_delta",
+            "GCI_delta",
+            "kind_delta",
+            "V_extrapolated",
+            "p_V",
+            "GCI_V",
+            "kind_V",
+            "band",
+        )
+    }
     bands = {"delta": level_gci(result, "delta_max"), "V": level_gci(result, "volume")}
     lv = result.levels
     for i, level in enumerate(lv):
@@ -83,13 +100,29 @@ def write_convergence_csv(path, result, *, comment: str | None = None) -> Path:
             cols[f"GCI_{tag}"] += list(gci)
             cols[f"kind_{tag}"] += [str(k) for k in kind]
         cols["band"] += [source] * n_p
-    units = {"level": "-", "n_tets": "-", "n_dofs": "-", "h_rep": "µm", "dP": "kPa",
-             "delta_max": "µm", "V": "nL", "delta_max_extrapolated": "µm", "p_delta": "-",
-             "GCI_delta": "%", "kind_delta": "", "V_extrapolated": "nL", "p_V": "-",
-             "GCI_V": "%", "kind_V": "", "band": ""}
+    units = {
+        "level": "-",
+        "n_tets": "-",
+        "n_dofs": "-",
+        "h_rep": "µm",
+        "dP": "kPa",
+        "delta_max": "µm",
+        "V": "nL",
+        "delta_max_extrapolated": "µm",
+        "p_delta": "-",
+        "GCI_delta": "%",
+        "kind_delta": "",
+        "V_extrapolated": "nL",
+        "p_V": "-",
+        "GCI_V": "%",
+        "kind_V": "",
+        "band": "",
+    }
     if comment is None:
-        comment = ("pneumact mesh-convergence study; Richardson extrapolation, observed order and GCI "
-                   "(Fs = 1.25; Roache 1998, Celik et al. 2008) of the triple named in `band`")
+        comment = (
+            "pneumact mesh-convergence study; Richardson extrapolation, observed order and GCI "
+            "(Fs = 1.25; Roache 1998, Celik et al. 2008) of the triple named in `band`"
+        )
     return write_csv(path, {k: (units[k], v) for k, v in cols.items()}, comment=comment)
 
 
@@ -202,21 +235,28 @@ def read_membrane_csv(path: str | os.PathLike, *, increasing: bool = False):
         raise TableError(f"{src}: column `dP`, data row 1: {table['dP'][1][0]} is negative; the curve starts at 0")
     cells = table["dP"][1]
     for i in np.flatnonzero(np.diff(dp) <= 0):
-        raise TableError(f"{src}: column `dP` must be strictly ascending: data rows {i + 1} and {i + 2} are "
-                         f"{cells[i]} and {cells[i + 1]}")
+        raise TableError(
+            f"{src}: column `dP` must be strictly ascending: data rows {i + 1} and {i + 2} are "
+            f"{cells[i]} and {cells[i + 1]}"
+        )
     for i in np.flatnonzero(vol < 0):
         raise TableError(f"{src}: column `V`, data row {i + 1}: {table['V'][1][i]} is negative; must be ≥ 0")
     if increasing:
         for name, y in (("delta_max", delta), ("V", vol)):
             for i in np.flatnonzero(np.diff(y) <= 0):
-                raise TableError(f"{src}: column `{name}` must increase strictly with `dP` for a compliance law: "
-                                 f"data rows {i + 1} and {i + 2} are {table[name][1][i]} and {table[name][1][i + 1]}")
+                raise TableError(
+                    f"{src}: column `{name}` must increase strictly with `dP` for a compliance law: "
+                    f"data rows {i + 1} and {i + 2} are {table[name][1][i]} and {table[name][1][i + 1]}"
+                )
     if dp[0] > 0:
         dp, delta, vol = (np.r_[0.0, a] for a in (dp, delta, vol))
         top = None if top is None else np.r_[0.0, top]
         if increasing and not (delta[1] > 0 and vol[1] > 0):
             raise TableError(f"{src}: the first row (dP > 0) needs delta_max > 0 and V > 0 (the curve starts at 0)")
     return MembraneCurve(
-        dp_pa=dp, delta_max_m=delta, swept_volume_m3=vol, delta_max_top_m=top,
+        dp_pa=dp,
+        delta_max_m=delta,
+        swept_volume_m3=vol,
+        delta_max_top_m=top,
         provenance={"source": src},
     )

@@ -33,6 +33,7 @@ from coupling.files.tables import write_csv
 TRANSIENTS_CSV = "transients.csv"
 RESPONSE_CSV = "response.csv"
 
+
 def write_transients_csv(study, path) -> Path:
     """The transients of every computed case in long format (module docstring)."""
     cols = {k: [] for k in ("opening", "P1", "direction", "t", "P2", "delta_max", "V", "Q", "mdot")}
@@ -50,18 +51,40 @@ def write_transients_csv(study, path) -> Path:
         cols["V"] += tr.volume_m3.tolist()
         cols["Q"] += tr.volume_flow_m3_s.tolist()
         cols["mdot"] += tr.mass_flow_kg_s.tolist()
-    units = {"opening": "-", "P1": "kPa", "direction": "", "t": "ms", "P2": "kPa", "delta_max": "µm",
-             "V": "nL", "Q": "µL/min", "mdot": "kg/s"}
-    return write_csv(path, {k: (units[k], v) for k, v in cols.items()},
-                     comment=f"pneumact transients; {study.description}")
+    units = {
+        "opening": "-",
+        "P1": "kPa",
+        "direction": "",
+        "t": "ms",
+        "P2": "kPa",
+        "delta_max": "µm",
+        "V": "nL",
+        "Q": "µL/min",
+        "mdot": "kg/s",
+    }
+    return write_csv(
+        path, {k: (units[k], v) for k, v in cols.items()}, comment=f"pneumact transients; {study.description}"
+    )
 
 
 def write_response_csv(study, path, extra: dict | None = None) -> Path:
     """One row per opening, supply and direction (module docstring). ``extra`` adds columns
     ``{name: (unit, values in SI)}`` in the order of ``study.cases`` (the material band's
     ``T63_band_low [ms]`` …, :func:`coupling.band.band_columns`)."""
-    names = ("opening", "P1", "direction", "T63", "t90", "t97", "t_target", "target_delta", "target_dP", "Rw",
-             "model", "note")
+    names = (
+        "opening",
+        "P1",
+        "direction",
+        "T63",
+        "t90",
+        "t97",
+        "t_target",
+        "target_delta",
+        "target_dP",
+        "Rw",
+        "model",
+        "note",
+    )
     cols = {k: [] for k in names}
     for c in study.cases:
         rt = c.times
@@ -72,8 +95,9 @@ def write_response_csv(study, path, extra: dict | None = None) -> Path:
         if rt is None:
             for k in ("T63", "t90", "t97", "t_target", "target_dP"):
                 cols[k].append(None)
-            cols["target_delta"].append(study.target_deflection_m if c.direction == "inflate"
-                                        else study.release_deflection_m)
+            cols["target_delta"].append(
+                study.target_deflection_m if c.direction == "inflate" else study.release_deflection_m
+            )
             cols["model"].append(study.description)
             cols["note"].append(f"not computed: {c.error}")
             continue
@@ -85,15 +109,28 @@ def write_response_csv(study, path, extra: dict | None = None) -> Path:
         cols["target_dP"].append(rt.target_dp_pa)
         cols["model"].append(rt.model)
         cols["note"].append("; ".join(f"{k}: {v}" for k, v in rt.reasons.items()))
-    units = {"opening": "-", "P1": "kPa", "direction": "", "T63": "ms", "t90": "ms", "t97": "ms", "t_target": "ms",
-             "target_delta": "µm", "target_dP": "kPa", "Rw": "Pa·s/m³", "model": "", "note": ""}
+    units = {
+        "opening": "-",
+        "P1": "kPa",
+        "direction": "",
+        "T63": "ms",
+        "t90": "ms",
+        "t97": "ms",
+        "t_target": "ms",
+        "target_delta": "µm",
+        "target_dP": "kPa",
+        "Rw": "Pa·s/m³",
+        "model": "",
+        "note": "",
+    }
     table = {k: (units[k], cols[k]) for k in names}
     for k, (unit, values) in (extra or {}).items():
         if len(values) != len(study.cases):
             raise ValueError(f"extra column `{k}` has {len(values)} values for {len(study.cases)} cases")
         table[k] = (unit, list(values))
-    return write_csv(path, table,
-                     comment=f"pneumact response times (empty cell = not reached, see note); {study.description}")
+    return write_csv(
+        path, table, comment=f"pneumact response times (empty cell = not reached, see note); {study.description}"
+    )
 
 
 def write_response_outputs(study, out_dir, extra: dict | None = None) -> dict[str, Path]:

@@ -4,7 +4,7 @@ Every table a person reads is a CSV whose header cells are ``name [unit]`` in di
 (``dP [kPa]``, ``delta_max [µm]``, ``Rv [Pa·s/m³]``). This module is the only place where
 display units are converted to and from SI: one table of factors, :data:`coupling.units.UNITS`.
 An optional first line starting with ``#`` carries provenance. Files are written atomically
-(:mod:`coupling.files._atomic`).
+(:mod:`pneumact_common.atomic`).
 """
 
 from __future__ import annotations
@@ -17,8 +17,9 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from coupling.files._atomic import atomic_open
 from coupling.units import UNITS
+from pneumact_common.atomic import atomic_open
+from pneumact_common.bounded import read_text
 
 _HEADER = re.compile(r"^\s*(?P<name>[^\[\]]+?)\s*\[(?P<unit>[^\[\]]*)\]\s*$")
 
@@ -32,9 +33,7 @@ def unit_factor(unit: str, *, column: str = "?") -> float:
     try:
         return UNITS[unit.strip()]
     except KeyError:
-        raise TableError(
-            f"column `{column}`: unknown unit `{unit}`; known units: {', '.join(sorted(UNITS))}"
-        ) from None
+        raise TableError(f"column `{column}`: unknown unit `{unit}`; known units: {', '.join(sorted(UNITS))}") from None
 
 
 def parse_header(cell: str) -> tuple[str, str]:
@@ -78,12 +77,18 @@ def write_csv(
         if unit:
             f = unit_factor(unit, column=name)
             # a Python float (the bulk: columns from .tolist()) formats inline as _fmt does
-            values = [(f"{x:.10g}" if (x := v / f) else "0") if type(v) is float else
-                      (_fmt(v / f) if _is_number(v) else v) for v in values]
+            values = [
+                (f"{x:.10g}" if (x := v / f) else "0") if type(v) is float else (_fmt(v / f) if _is_number(v) else v)
+                for v in values
+            ]
             header.append(f"{name} [{unit}]")
         else:
-            values = [(f"{v:.10g}" if v else "0") if type(v) is float else
-                      (_fmt(v) if _is_number(v) else ("" if v is None else v)) for v in values]
+            values = [
+                (f"{v:.10g}" if v else "0")
+                if type(v) is float
+                else (_fmt(v) if _is_number(v) else ("" if v is None else v))
+                for v in values
+            ]
             header.append(name)
         data.append(values)
     if len(lengths) > 1:
@@ -123,20 +128,7 @@ def read_rows(path: str | os.PathLike) -> list[tuple[int, list[str]]]:
     table.
     """
     path = Path(path)
-    try:
-        if not path.is_file():
-            raise TableError(f"{path}: file not found" + (" (it is a folder)" if path.is_dir() else ""))
-        if path.stat().st_size > MAX_CSV_BYTES:
-            raise TableError(f"{path}: {path.stat().st_size} bytes, more than the {MAX_CSV_BYTES} a table may have")
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise TableError(f"{path}: cannot be read: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = raw[:exc.start].count(b"\n") + 1
-        raise TableError(f"{path}: line {line}: not UTF-8 text (byte {raw[exc.start:exc.start + 1]!r}); save the "
-                         "table as UTF-8") from None
+    text = read_text(path, max_bytes=MAX_CSV_BYTES, what="table", error=TableError)
     out = []
     for n, line in enumerate(re.split(r"\r\n|\r|\n", text), start=1):
         if not line.strip() or line.lstrip().startswith("#"):
@@ -145,7 +137,7 @@ def read_rows(path: str | os.PathLike) -> list[tuple[int, list[str]]]:
             cells = next(csv.reader([line]), [])
         except csv.Error as exc:
             limit = csv.field_size_limit()
-            why = (f"a cell longer than {limit} characters" if "field limit" in str(exc) else str(exc))
+            why = f"a cell longer than {limit} characters" if "field limit" in str(exc) else str(exc)
             raise TableError(f"{path}: line {n}: {why}") from None
         out.append((n, [c.strip() for c in cells]))
     if not out:

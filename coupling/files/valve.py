@@ -56,9 +56,9 @@ import numpy as np
 from cfd_surrogate.calibration import total_resistance_pa_s_per_m3
 from cfd_surrogate.gas import P_ATM_PA
 from cfd_surrogate.valve_map import ValveMap
-from coupling.files._atomic import atomic_write_json
 from coupling.files.tables import TableError, parse_header, read_rows, unit_factor, write_csv
 from coupling.reference import PAPER
+from pneumact_common.atomic import atomic_write_json
 
 logger = logging.getLogger(__name__)
 
@@ -121,8 +121,15 @@ def write_valve_map_csv(path, valve_map: ValveMap, *, ri_pa_s_per_m3: float, com
     )
 
 
-def write_valve_outputs(valve_map: ValveMap, out_dir, *, ri_pa_s_per_m3: float, rw_dp_pa: float = PAPER_RW_DP_PA,
-                        paper_rw: Mapping[float, float] = PAPER_RW_PA_S_PER_M3, valve=None) -> dict[str, Path]:
+def write_valve_outputs(
+    valve_map: ValveMap,
+    out_dir,
+    *,
+    ri_pa_s_per_m3: float,
+    rw_dp_pa: float = PAPER_RW_DP_PA,
+    paper_rw: Mapping[float, float] = PAPER_RW_PA_S_PER_M3,
+    valve=None,
+) -> dict[str, Path]:
     """Write the valve stage's files into ``out_dir``; returns ``{kind: path}`` (the figures
     are :func:`coupling.plots.valve.valve_figures`).
 
@@ -160,16 +167,22 @@ def write_valve_outputs(valve_map: ValveMap, out_dir, *, ri_pa_s_per_m3: float, 
     return paths
 
 
-def valve_summary(valve, *, ri_pa_s_per_m3: float, dp_pa: float = PAPER_RW_DP_PA,
-                  paper_rw: Mapping[float, float] = PAPER_RW_PA_S_PER_M3) -> dict:
+def valve_summary(
+    valve,
+    *,
+    ri_pa_s_per_m3: float,
+    dp_pa: float = PAPER_RW_DP_PA,
+    paper_rw: Mapping[float, float] = PAPER_RW_PA_S_PER_M3,
+) -> dict:
     """Parameters of a :class:`~cfd_surrogate.valve.PoppetValve` and its Rw = Ri + Rv at the
     paper's openings (in the variant it was calibrated in, else compressible), SI keys."""
     prov = dict(valve.provenance)
     variant = prov.get("variant", "compressible")
     p_atm = float(prov.get("p_atm_pa", P_ATM_PA))
     rw = {
-        f"{s:g}": total_resistance_pa_s_per_m3(valve, s, dp_pa, ri_pa_s_per_m3=ri_pa_s_per_m3, variant=variant,
-                                              p_atm_pa=p_atm)
+        f"{s:g}": total_resistance_pa_s_per_m3(
+            valve, s, dp_pa, ri_pa_s_per_m3=ri_pa_s_per_m3, variant=variant, p_atm_pa=p_atm
+        )
         for s in sorted(paper_rw)
     }
     return {
@@ -179,8 +192,10 @@ def valve_summary(valve, *, ri_pa_s_per_m3: float, dp_pa: float = PAPER_RW_DP_PA
         "land_ratio": valve.land_ratio,
         "slip": valve.slip,
         "effective_area_full_open_m2": valve.effective_area_m2(1.0),
-        "gas": {k: getattr(valve.gas, k) for k in ("viscosity_pa_s", "density_ref_kg_m3", "r_specific_j_kg_k",
-                                                   "temperature_k", "gamma")},
+        "gas": {
+            k: getattr(valve.gas, k)
+            for k in ("viscosity_pa_s", "density_ref_kg_m3", "r_specific_j_kg_k", "temperature_k", "gamma")
+        },
         "calibration": dict(valve.provenance),
         "ri_pa_s_per_m3": float(ri_pa_s_per_m3),
         "variant": variant,
@@ -208,8 +223,7 @@ def _factor(src: str, line: int, column: str, unit: str, allowed: Sequence[str],
         )
     if unit not in allowed:
         raise TableError(
-            f"{src}: line {line}: column `{column}`: unknown unit `{unit}` for {what}; allowed: "
-            f"{', '.join(allowed)}"
+            f"{src}: line {line}: column `{column}`: unknown unit `{unit}` for {what}; allowed: {', '.join(allowed)}"
         )
     return unit_factor(unit, column=column)
 

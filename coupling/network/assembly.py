@@ -62,7 +62,7 @@ class LinePiece:
     line: str
     kind: str
     start_m: float
-    nodes: list[int] = field(default_factory=list)   # node indices along the piece
+    nodes: list[int] = field(default_factory=list)  # node indices along the piece
     positions_m: list[float] = field(default_factory=list)
 
 
@@ -71,17 +71,17 @@ class Assembly:
     """Nodes and links of a network (module docstring); all SI."""
 
     node_names: list[str]
-    volume_m3: np.ndarray                  # fixed gas volume per node
-    actuator_nodes: dict[int, list]        # node -> [Actuator, ...]
+    volume_m3: np.ndarray  # fixed gas volume per node
+    actuator_nodes: dict[int, list]  # node -> [Actuator, ...]
     link_a: np.ndarray
     link_b: np.ndarray
-    link_r: np.ndarray                     # Pa·s/m³
-    link_l: np.ndarray                     # mass-flow inertance (4/3) ℓ/A [1/m]; 0: none
-    valve_node: list[int]                  # per solenoid, its outlet node
-    valve_series_r: list[float]            # per solenoid, lumped series resistance
-    segments: dict[str, list[int]]         # line -> N per piece (0 for lumped)
+    link_r: np.ndarray  # Pa·s/m³
+    link_l: np.ndarray  # mass-flow inertance (4/3) ℓ/A [1/m]; 0: none
+    valve_node: list[int]  # per solenoid, its outlet node
+    valve_series_r: list[float]  # per solenoid, lumped series resistance
+    segments: dict[str, list[int]]  # line -> N per piece (0 for lumped)
     pieces: list[LinePiece]
-    components: list[int]                  # node -> connected component id
+    components: list[int]  # node -> connected component id
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -96,6 +96,7 @@ class Assembly:
     def sparsity(self, n_quadrature: int = 2):
         """Jacobian pattern of d[m, ṁ_inertial, M_sup, M_vent]/dt w.r.t. the same states."""
         from scipy.sparse import lil_matrix
+
         n, inert = self.n_nodes, self.inertial
         nq = inert.size
         size = n + nq + n_quadrature
@@ -137,11 +138,15 @@ def assemble(net) -> Assembly:
     for a in net.actuators:
         ln = next((x for x in net.lines if x.name == a.channel), None)
         if ln is None or ln.kind != "channel":
-            raise NetworkError(f"`actuator` {a.name!r}: `channel` = {a.channel!r} is not a [[channel]] "
-                               f"(channels: {', '.join(x.name for x in net.lines if x.kind == 'channel') or 'none'})")
+            raise NetworkError(
+                f"`actuator` {a.name!r}: `channel` = {a.channel!r} is not a [[channel]] "
+                f"(channels: {', '.join(x.name for x in net.lines if x.kind == 'channel') or 'none'})"
+            )
         if a.position_m > ln.length_m * (1 + 1e-12):
-            raise NetworkError(f"`actuator` {a.name!r}: `position_um` = {a.position_m * 1e6:g} is outside the "
-                               f"allowed range 0 … {ln.length_m * 1e6:g} (the length of channel {ln.name!r})")
+            raise NetworkError(
+                f"`actuator` {a.name!r}: `position_um` = {a.position_m * 1e6:g} is outside the "
+                f"allowed range 0 … {ln.length_m * 1e6:g} (the length of channel {ln.name!r})"
+            )
         by_channel.setdefault(a.channel, []).append(a)
     actuator_at: dict[str, list] = {}
     for ln in net.lines:
@@ -179,8 +184,9 @@ def assemble(net) -> Assembly:
                 uf.add(nm)
                 addv(nm, v / n * (0.5 if i in (0, n) else 1.0))
             inert = 0.0
-            if ln.kind == "tube" and (ln.inertance == "on" or (ln.inertance == "auto"
-                                                               and _inertance_ratio(ln, net.gas) > net.accuracy)):
+            if ln.kind == "tube" and (
+                ln.inertance == "on" or (ln.inertance == "auto" and _inertance_ratio(ln, net.gas) > net.accuracy)
+            ):
                 inert = 4.0 / 3.0 * (ell / n) / ln.area_m2
             for i in range(n):
                 links.append((names[i], names[i + 1], r / n, inert))
@@ -235,8 +241,10 @@ def assemble(net) -> Assembly:
         ll.append(inert)
     for i, r in enumerate(roots):
         if volume[i] <= 0.0:
-            raise NetworkError(f"node {r!r} has no gas volume (attach a tube, channel or actuator, or give the "
-                               "solenoid a `dead_volume_nl`)")
+            raise NetworkError(
+                f"node {r!r} has no gas volume (attach a tube, channel or actuator, or give the "
+                "solenoid a `dead_volume_nl`)"
+            )
     valve_node = [idx(sv.outlet) for sv in net.solenoids]
     pieces = []
     for line, kind, names, xs in pieces_named:
@@ -260,14 +268,24 @@ def assemble(net) -> Assembly:
         if line.kind == "tube" and line.length_m > 0 and line.model == "distributed":
             tau_l = _inertance_ratio(line, net.gas)
             on = line.inertance == "on" or (line.inertance == "auto" and tau_l > net.accuracy)
-            notes.append(f"tube {line.name}: gas inertance {'included' if on else 'neglected'} "
-                         f"({line.inertance}); its time L/R is {tau_l:.2g} of the tube's RC time")
+            notes.append(
+                f"tube {line.name}: gas inertance {'included' if on else 'neglected'} "
+                f"({line.inertance}); its time L/R is {tau_l:.2g} of the tube's RC time"
+            )
     return Assembly(
-        node_names=[redirect.get(r, r) for r in roots], volume_m3=volume, actuator_nodes=act_nodes,
-        link_a=np.array(la, dtype=int), link_b=np.array(lb, dtype=int), link_r=np.array(lr, dtype=float),
+        node_names=[redirect.get(r, r) for r in roots],
+        volume_m3=volume,
+        actuator_nodes=act_nodes,
+        link_a=np.array(la, dtype=int),
+        link_b=np.array(lb, dtype=int),
+        link_r=np.array(lr, dtype=float),
         link_l=np.array(ll, dtype=float),
-        valve_node=valve_node, valve_series_r=[series.get(sv.name, 0.0) for sv in net.solenoids],
-        segments=segments, pieces=pieces, components=components, notes=notes,
+        valve_node=valve_node,
+        valve_series_r=[series.get(sv.name, 0.0) for sv in net.solenoids],
+        segments=segments,
+        pieces=pieces,
+        components=components,
+        notes=notes,
     )
 
 

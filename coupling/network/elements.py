@@ -93,25 +93,25 @@ class Line:
     start: str
     end: str | None
     length_m: float
-    bore_m: float = 0.0          # tube
-    width_m: float = 0.0         # channel
-    height_m: float = 0.0        # channel
+    bore_m: float = 0.0  # tube
+    width_m: float = 0.0  # channel
+    height_m: float = 0.0  # channel
     segments: int | None = None  # None: from the accuracy
-    model: str = "distributed"   # or "lumped"
-    inertance: str = "auto"      # tubes: "auto", "on" or "off"
+    model: str = "distributed"  # or "lumped"
+    inertance: str = "auto"  # tubes: "auto", "on" or "off"
 
     def resistance_pa_s_per_m3(self, viscosity_pa_s: float, length_m: float | None = None) -> float:
         """Laminar resistance of (a piece of) the line: Hagen–Poiseuille or eq 2 [Pa·s/m³]."""
         L = self.length_m if length_m is None else length_m
         if self.kind == "tube":
             r = 0.5 * self.bore_m
-            return 8.0 * viscosity_pa_s * L / (math.pi * r ** 4)
+            return 8.0 * viscosity_pa_s * L / (math.pi * r**4)
         return channel_resistance(L, self.width_m, self.height_m, viscosity_pa_s)
 
     @property
     def area_m2(self) -> float:
         if self.kind == "tube":
-            return math.pi * 0.25 * self.bore_m ** 2
+            return math.pi * 0.25 * self.bore_m**2
         return self.width_m * self.height_m
 
     def volume_m3(self, length_m: float | None = None) -> float:

@@ -78,13 +78,13 @@ class AnalyticJacobian:
         p = ph.pressures(y[:n] * ph.m0)
         g = self.dp_dy(p)
         la, lb = self.la, self.lb
-        da = 2.0 * self.c * p[la] * g[la]     # ∂ṁ/∂y_a of the laminar links (ṁ out of a, into b)
-        db = -2.0 * self.c * p[lb] * g[lb]    # ∂ṁ/∂y_b
+        da = 2.0 * self.c * p[la] * g[la]  # ∂ṁ/∂y_a of the laminar links (ṁ out of a, into b)
+        db = -2.0 * self.c * p[lb] * g[lb]  # ∂ṁ/∂y_b
         fb, fa = self.f_lam
         parts = [da * fb, db * fb, -da * fa, -db * fa]
         if nq:
             ia, ib, qs = ph.ia, ph.ib, ph.q_scale
-            q = y[n:n + nq] * qs
+            q = y[n : n + nq] * qs
             pa, pb = p[ia], p[ib]
             rho = (pa + pb) / (2.0 * ph.rt)
             R, L = ph.r_inert, ph.l_inert
@@ -119,7 +119,7 @@ class GroupedJacobian:
         self.fun, self.dense = fun, dense
         pat = pattern.tocsc()
         self.n = pat.shape[0]
-        self.rows = [pat.indices[pat.indptr[j]:pat.indptr[j + 1]] for j in range(n_free)]
+        self.rows = [pat.indices[pat.indptr[j] : pat.indptr[j + 1]] for j in range(n_free)]
         row_sets = [set(r.tolist()) for r in self.rows]
         groups: list[list[int]] = []
         used: list[set] = []
@@ -134,8 +134,9 @@ class GroupedJacobian:
                 used.append(set(row_sets[j]))
         self.groups = [np.array(g, dtype=int) for g in groups]
         self.coo_rows = np.concatenate([self.rows[j] for j in range(n_free)]) if n_free else np.zeros(0, int)
-        self.coo_cols = np.concatenate([np.full(self.rows[j].size, j) for j in range(n_free)]) if n_free else \
-            np.zeros(0, int)
+        self.coo_cols = (
+            np.concatenate([np.full(self.rows[j].size, j) for j in range(n_free)]) if n_free else np.zeros(0, int)
+        )
         self.pos = np.concatenate([[0], np.cumsum([r.size for r in self.rows])]).astype(int)
         self.evaluations = 0
 
@@ -150,7 +151,7 @@ class GroupedJacobian:
             h = yp[g] - y[g]  # the step actually taken
             df = self.fun(t, yp) - f0
             for j, hj in zip(g, h):
-                vals[pos[j]:pos[j + 1]] = df[self.rows[j]] / hj
+                vals[pos[j] : pos[j + 1]] = df[self.rows[j]] / hj
         self.evaluations += 1
         if self.dense:
             out = np.zeros((self.n, self.n))

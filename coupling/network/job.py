@@ -53,8 +53,16 @@ def tube_share(net, result) -> dict:
     return out
 
 
-def run_network(net, out_dir: Path | None, *, figures: bool = True, studies: bool = True,
-                frequency_cycles: int = 3, frequency_tol: float = 0.01, progress=None) -> tuple:
+def run_network(
+    net,
+    out_dir: Path | None,
+    *,
+    figures: bool = True,
+    studies: bool = True,
+    frequency_cycles: int = 3,
+    frequency_tol: float = 0.01,
+    progress=None,
+) -> tuple:
     """Simulate ``net``; with ``studies``, the tubing share and (periodic schedules) the highest
     frequency; write the outputs if ``out_dir`` is given. Returns ``(result, studies, paths)``."""
     result = net.simulate(progress=progress)

@@ -60,8 +60,11 @@ class NetworkResult:
     def all_reached(self, after_s: float = 0.0) -> bool:
         """Every close event reached its closing pressure and every open event its opening one
         (events commanded at or after ``after_s``; windows cut short by the end not counted)."""
-        return all((e["t_close_s"] if e["direction"] == "close" else e["t_open_s"]) is not None
-                   for e in self.events if not e["truncated"] and e["t_command_s"] >= after_s - 1e-12)
+        return all(
+            (e["t_close_s"] if e["direction"] == "close" else e["t_open_s"]) is not None
+            for e in self.events
+            if not e["truncated"] and e["t_command_s"] >= after_s - 1e-12
+        )
 
     def actuator_node(self, name: str) -> int:
         for i, acts in self.assembly.actuator_nodes.items():
@@ -86,6 +89,7 @@ def _node_pressure(sol, i: int, t) -> np.ndarray:
 def _crossing(sol, i: int, t0: float, t1: float, level: float, up: bool, ts, ps) -> float | None:
     """First time in [t0, t1] at which P_i crosses ``level`` (upwards if ``up``)."""
     from scipy.optimize import brentq
+
     s = (ps - level) if up else (level - ps)
     if s[0] >= 0:
         return t0
@@ -125,9 +129,16 @@ def evaluate(net, sol) -> NetworkResult:
         ks = drivers.get(asm.components[node], [])
         cmds = sorted((tc, k, s) for (k, tc, ts, s) in sol.switches if k in ks)
         # the command after the run (periodic schedules): tells whether the last window is cut short
-        later = [c[0] for k in ks for c in net.solenoids[k].schedule.commands(sol.t_end_s + 2 * net.solenoids[k].schedule.period_s
-                                                                              if net.solenoids[k].schedule.periodic
-                                                                              else sol.t_end_s) if c[0] >= sol.t_end_s]
+        later = [
+            c[0]
+            for k in ks
+            for c in net.solenoids[k].schedule.commands(
+                sol.t_end_s + 2 * net.solenoids[k].schedule.period_s
+                if net.solenoids[k].schedule.periodic
+                else sol.t_end_s
+            )
+            if c[0] >= sol.t_end_s
+        ]
         t_after = min(later) if later else None
         for a in acts:
             for e, (tc, k, state) in enumerate(cmds):
@@ -143,14 +154,20 @@ def evaluate(net, sol) -> NetworkResult:
 def _event(net, sol, node, act, e, tc, t_next, k, state, truncated=False) -> dict:
     sv = net.solenoids[k]
     p1 = net.supply_of(sv).pressure_pa
-    ts = np.unique(np.concatenate([np.linspace(tc, t_next, _SAMPLES),
-                                   [b for b in sol.seg_bounds if tc < b < t_next]]))
+    ts = np.unique(np.concatenate([np.linspace(tc, t_next, _SAMPLES), [b for b in sol.seg_bounds if tc < b < t_next]]))
     ps = _node_pressure(sol, node, ts)
     p_start = float(ps[0])
     target = p1 if state else 0.0
     notes = []
-    out = {"actuator": act.name, "event": e, "direction": "close" if state else "open", "solenoid": sv.name,
-           "t_command_s": tc, "p_start_pa": p_start, "truncated": truncated}
+    out = {
+        "actuator": act.name,
+        "event": e,
+        "direction": "close" if state else "open",
+        "solenoid": sv.name,
+        "t_command_s": tc,
+        "p_start_pa": p_start,
+        "truncated": truncated,
+    }
     for key, f in (("T63_s", T63_FRACTION), ("t97_s", T97_FRACTION)):
         lv = p_start + f * (target - p_start)
         t = _crossing(sol, node, tc, t_next, lv, state, ts, ps)
@@ -173,16 +190,18 @@ def _event(net, sol, node, act, e, tc, t_next, k, state, truncated=False) -> dic
         notes.append(f"open at P ≤ {p_open / 1e3:.4g} kPa ({src})" + ("" if t is not None else ": not reached"))
         out["p_reached_pa"] = float(ps.min())
     if truncated:
-        notes.append(f"window cut short by the end of the run at {t_next * 1e3:.6g} ms (not counted by the "
-                     "frequency search)")
+        notes.append(
+            f"window cut short by the end of the run at {t_next * 1e3:.6g} ms (not counted by the frequency search)"
+        )
     elif any("not reached" in n for n in notes):
         notes.append(f"window ends at {t_next * 1e3:.6g} ms")
     out["note"] = "; ".join(notes)
     return out
 
 
-def max_frequency(net, *, cycles: int = 3, warmup_cycles: int = 1, rel_tol: float = 0.01, method: str = "LSODA",
-                  progress=None) -> dict:
+def max_frequency(
+    net, *, cycles: int = 3, warmup_cycles: int = 1, rel_tol: float = 0.01, method: str = "LSODA", progress=None
+) -> dict:
     """Highest common frequency of the periodic schedules at which every event reaches its
     threshold (module docstring), judged on ``cycles`` cycles after ``warmup_cycles`` cycles
     from rest (``warmup_cycles = 0``: from rest, where a phase sequence may give a valve a
@@ -223,5 +242,11 @@ def max_frequency(net, *, cycles: int = 3, warmup_cycles: int = 1, rel_tol: floa
             lo = mid
         else:
             hi = mid
-    return {"frequency_hz": f0 * lo, "factor": lo, "upper_hz": f0 * hi, "cycles": cycles,
-            "warmup_cycles": warmup_cycles, "trials": trials}
+    return {
+        "frequency_hz": f0 * lo,
+        "factor": lo,
+        "upper_hz": f0 * hi,
+        "cycles": cycles,
+        "warmup_cycles": warmup_cycles,
+        "trials": trials,
+    }

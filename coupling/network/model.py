@@ -61,11 +61,14 @@ class Network:
         ven = {v.name for v in self.vents}
         for sv in self.solenoids:
             if sv.supply not in sup:
-                raise NetworkError(f"solenoid {sv.name!r}: `supply` = {sv.supply!r} is not a [[supply]] "
-                                   f"({', '.join(sorted(sup)) or 'none'})")
+                raise NetworkError(
+                    f"solenoid {sv.name!r}: `supply` = {sv.supply!r} is not a [[supply]] "
+                    f"({', '.join(sorted(sup)) or 'none'})"
+                )
             if sv.vent not in ven:
-                raise NetworkError(f"solenoid {sv.name!r}: `vent` = {sv.vent!r} is not a [[vent]] "
-                                   f"({', '.join(sorted(ven)) or 'none'})")
+                raise NetworkError(
+                    f"solenoid {sv.name!r}: `vent` = {sv.vent!r} is not a [[vent]] ({', '.join(sorted(ven)) or 'none'})"
+                )
         if not self.solenoids:
             raise NetworkError("a network needs at least one [[solenoid]]")
 
@@ -92,17 +95,26 @@ class Network:
 
     def with_frequency_factor(self, factor: float) -> "Network":
         """Every periodic schedule sped up by ``factor`` (delays and hardware unchanged)."""
-        sols = tuple(replace(sv, schedule=sv.schedule.with_frequency(sv.schedule.frequency_hz * factor)
-                             if sv.schedule.periodic else sv.schedule) for sv in self.solenoids)
+        sols = tuple(
+            replace(
+                sv,
+                schedule=sv.schedule.with_frequency(sv.schedule.frequency_hz * factor)
+                if sv.schedule.periodic
+                else sv.schedule,
+            )
+            for sv in self.solenoids
+        )
         return replace(self, solenoids=sols)
 
     def with_tube_length(self, length_m: float) -> "Network":
         """The same network with every tube of length ``length_m`` (0: tubes removed)."""
-        return replace(self, lines=tuple(replace(ln, length_m=length_m) if ln.kind == "tube" else ln
-                                         for ln in self.lines))
+        return replace(
+            self, lines=tuple(replace(ln, length_m=length_m) if ln.kind == "tube" else ln for ln in self.lines)
+        )
 
-    def simulate(self, *, t_end_s: float | None = None, cycles: int | None = None, method: str = "LSODA",
-                 progress=None):
+    def simulate(
+        self, *, t_end_s: float | None = None, cycles: int | None = None, method: str = "LSODA", progress=None
+    ):
         """Integrate from rest and evaluate every actuator's switching events
         (:func:`coupling.network.metrics.evaluate`)."""
         t_end = t_end_s if t_end_s is not None else self.run_length_s(cycles)
@@ -143,8 +155,10 @@ def design_closing_level(design, curve) -> tuple[float | None, str]:
     if level is None:
         return None, (f"design {design.name!r} does not close within its FEM range ({name} closing not reached)")
     value = level - side.pressure_pa
-    return level, (f"design {design.name!r}: {name} closing ΔP = {value / 1e3:.4g} kPa + Pl "
-                   f"{side.pressure_pa / 1e3:.4g} kPa, FEM level {design.fem.level}")
+    return level, (
+        f"design {design.name!r}: {name} closing ΔP = {value / 1e3:.4g} kPa + Pl "
+        f"{side.pressure_pa / 1e3:.4g} kPa, FEM level {design.fem.level}"
+    )
 
 
 def _closing_thresholds(t: dict, design, options: RunOptions, curves: dict):
@@ -167,16 +181,27 @@ def _closing_thresholds(t: dict, design, options: RunOptions, curves: dict):
     return closing, csrc, opening, osrc
 
 
-def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path | None = None,
-                         options: RunOptions = RunOptions(), law_override: str | None = None) -> Network:
+def network_from_mapping(
+    data: dict,
+    *,
+    source: str = "network",
+    base_dir: Path | None = None,
+    options: RunOptions = RunOptions(),
+    law_override: str | None = None,
+) -> Network:
     """A :class:`Network` from parsed TOML (validated by :func:`coupling.network.spec.parse_network`).
 
-    ``options.cache_dir`` is the FEM cache of the actuators' membranes. ``law_override`` replaces every actuator's membrane law (tests: ``"linear_fit"`` or
+    ``options.cache_dir`` is the FEM cache of the actuators' membranes. ``law_override`` replaces every
+    actuator's membrane law (tests: ``"linear_fit"`` or
     ``"analytic"`` instead of the FEM)."""
     s = parse_network(data, source=source, base_dir=base_dir)
     nw, sch = s["network"], s["schedule"]
-    gas = Gas(viscosity_pa_s=nw["viscosity_upa_s"], r_specific_j_kg_k=nw["r_specific_j_kg_k"],
-              temperature_k=nw["temperature_k"], gamma=nw["gamma"])
+    gas = Gas(
+        viscosity_pa_s=nw["viscosity_upa_s"],
+        r_specific_j_kg_k=nw["r_specific_j_kg_k"],
+        temperature_k=nw["temperature_k"],
+        gamma=nw["gamma"],
+    )
     supplies = tuple(Supply(t["name"], t["pressure_kpa"]) for t in s["supply"])
     vents = tuple(Vent(t["name"]) for t in s["vent"])
     sols = []
@@ -184,14 +209,21 @@ def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path 
         where = f"solenoid[{i}] ({t['name']})"
         kinds = [bool(t["phase_column"]), bool(t["on_ms"] or t["off_ms"]), t["frequency_hz"] > 0]
         if sum(kinds) != 1:
-            raise NetworkError(f"{source}: `{where}`: give exactly one schedule: `phase_column`, "
-                               "`on_ms`/`off_ms`, or `frequency_hz` (with `duty`)")
+            raise NetworkError(
+                f"{source}: `{where}`: give exactly one schedule: `phase_column`, "
+                "`on_ms`/`off_ms`, or `frequency_hz` (with `duty`)"
+            )
         try:
             if kinds[0]:
                 if not sch["phases"]:
                     raise NetworkError("`phase_column` needs [schedule].phases")
-                sched = Schedule("phases", frequency_hz=sch["frequency_hz"], start_s=sch["start_ms"],
-                                 phases=tuple(sch["phases"]), column=t["phase_column"] - 1)
+                sched = Schedule(
+                    "phases",
+                    frequency_hz=sch["frequency_hz"],
+                    start_s=sch["start_ms"],
+                    phases=tuple(sch["phases"]),
+                    column=t["phase_column"] - 1,
+                )
             elif kinds[1]:
                 sched = Schedule("times", on_s=tuple(t["on_ms"]), off_s=tuple(t["off_ms"]))
             else:
@@ -199,50 +231,115 @@ def network_from_mapping(data: dict, *, source: str = "network", base_dir: Path 
         except ValueError as exc:
             raise NetworkError(f"{source}: `{where}`: {exc}") from None
         if t["flow"] == "iso6358":
-            law = Iso6358Valve(t["sonic_conductance_dm3_s_bar"], t["critical_ratio"], t["subsonic_index"],
-                               temperature_k=gas.temperature_k)
+            law = Iso6358Valve(
+                t["sonic_conductance_dm3_s_bar"],
+                t["critical_ratio"],
+                t["subsonic_index"],
+                temperature_k=gas.temperature_k,
+            )
         else:
             # the surrogate is calibrated to the paper's totals Rw = Ri + Rv with its Table 1 channel
             ri = channel_resistance(3000e-6, 100e-6, 100e-6, gas.viscosity_pa_s)
-            law = calibrate_valve(t["calibration"], variant="compressible", ri_pa_s_per_m3=ri, gas=gas,
-                                  p_atm_pa=nw["p_atm_kpa"])
-        sols.append(Solenoid(t["name"], t["supply"], t["vent"], t["outlet"], t["flow"], law, sched,
-                             opening=t["opening"], delay_s=t["delay_ms"], dead_volume_m3=t["dead_volume_nl"]))
-    lines = [Line("tube", t["name"], t["from"], t["to"] or None, t["length_mm"], bore_m=t["bore_mm"],
-                  segments=t["segments"] or None, model=t["model"], inertance=t["inertance"]) for t in s["tube"]]
-    lines += [Line("channel", t["name"], t["from"], t["to"] or None, t["length_um"], width_m=t["width_um"],
-                   height_m=t["height_um"], segments=t["segments"] or None, model=t["model"]) for t in s["channel"]]
+            law = calibrate_valve(
+                t["calibration"], variant="compressible", ri_pa_s_per_m3=ri, gas=gas, p_atm_pa=nw["p_atm_kpa"]
+            )
+        sols.append(
+            Solenoid(
+                t["name"],
+                t["supply"],
+                t["vent"],
+                t["outlet"],
+                t["flow"],
+                law,
+                sched,
+                opening=t["opening"],
+                delay_s=t["delay_ms"],
+                dead_volume_m3=t["dead_volume_nl"],
+            )
+        )
+    lines = [
+        Line(
+            "tube",
+            t["name"],
+            t["from"],
+            t["to"] or None,
+            t["length_mm"],
+            bore_m=t["bore_mm"],
+            segments=t["segments"] or None,
+            model=t["model"],
+            inertance=t["inertance"],
+        )
+        for t in s["tube"]
+    ]
+    lines += [
+        Line(
+            "channel",
+            t["name"],
+            t["from"],
+            t["to"] or None,
+            t["length_um"],
+            width_m=t["width_um"],
+            height_m=t["height_um"],
+            segments=t["segments"] or None,
+            model=t["model"],
+        )
+        for t in s["channel"]
+    ]
     curves: dict = {}
     acts = []
     for t in s["actuator"]:
         design, law = _law_for(t["design_obj"], law_override or t["membrane_law"], t["level"], options, curves)
         ch = design.chamber
         closing, csrc, opening, osrc = _closing_thresholds(t, design, options, curves)
-        acts.append(Actuator(t["name"], t["channel"], t["position_um"], law,
-                             ch.length_m * ch.width_m * ch.height_m + ch.dead_volume_m3, design_name=design.name,
-                             closing_pressure_pa=closing, opening_pressure_pa=opening,
-                             meta={"membrane_law": design.system.membrane_law, "level": design.fem.level},
-                             closing_source=csrc, opening_source=osrc))
+        acts.append(
+            Actuator(
+                t["name"],
+                t["channel"],
+                t["position_um"],
+                law,
+                ch.length_m * ch.width_m * ch.height_m + ch.dead_volume_m3,
+                design_name=design.name,
+                closing_pressure_pa=closing,
+                opening_pressure_pa=opening,
+                meta={"membrane_law": design.system.membrane_law, "level": design.fem.level},
+                closing_source=csrc,
+                opening_source=osrc,
+            )
+        )
     try:
-        net = Network(nw["name"] or "network", gas, nw["gas_model"], nw["p_atm_kpa"], supplies, vents, tuple(sols),
-                       tuple(lines), tuple(acts), accuracy=nw["accuracy"], close_fraction=nw["close_fraction"],
-                       open_fraction=nw["open_fraction"], t_end_s=nw["t_end_ms"], cycles=nw["cycles"],
-                       rtol=nw["rtol"], atol=nw["atol"], samples_per_s=nw["samples_per_ms"] * 1e3, source=source)
+        net = Network(
+            nw["name"] or "network",
+            gas,
+            nw["gas_model"],
+            nw["p_atm_kpa"],
+            supplies,
+            vents,
+            tuple(sols),
+            tuple(lines),
+            tuple(acts),
+            accuracy=nw["accuracy"],
+            close_fraction=nw["close_fraction"],
+            open_fraction=nw["open_fraction"],
+            t_end_s=nw["t_end_ms"],
+            cycles=nw["cycles"],
+            rtol=nw["rtol"],
+            atol=nw["atol"],
+            samples_per_s=nw["samples_per_ms"] * 1e3,
+            source=source,
+        )
         assemble(net)  # the graph's cross-references (channels, positions, gas volumes) checked on load
         return net
     except NetworkError as exc:
         raise NetworkError(f"{source}: {exc}") from None
 
 
-def load_network(path: str | Path, *, options: RunOptions = RunOptions(),
-                 law_override: str | None = None) -> Network:
+def load_network(path: str | Path, *, options: RunOptions = RunOptions(), law_override: str | None = None) -> Network:
     """Read and validate a network file (errors name the file, the key and the range)."""
     path = Path(path)
     data = read_network_toml(path)
     data.setdefault("network", {})
     if not data["network"].get("name"):
         data["network"]["name"] = path.stem
-    return network_from_mapping(data, source=str(path), base_dir=path.parent, options=options,
-                                law_override=law_override)
-
-
+    return network_from_mapping(
+        data, source=str(path), base_dir=path.parent, options=options, law_override=law_override
+    )

@@ -19,13 +19,22 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling.files._atomic import atomic_open, atomic_write_json, atomic_write_text
 from coupling.files.tables import write_csv
+from pneumact_common.atomic import atomic_open, atomic_write_json, atomic_write_text
 
 __all__ = ["write_network_outputs", "sample_times"]
 
-_EVENT_COLUMNS = ("actuator", "event", "direction", "T63 [ms]", "t97 [ms]", "t_close [ms]", "t_open [ms]",
-                  "p_reached [kPa]", "note")
+_EVENT_COLUMNS = (
+    "actuator",
+    "event",
+    "direction",
+    "T63 [ms]",
+    "t97 [ms]",
+    "t_close [ms]",
+    "t_open [ms]",
+    "p_reached [kPa]",
+    "note",
+)
 
 
 def sample_times(result) -> np.ndarray:
@@ -45,8 +54,11 @@ def write_network_outputs(result, out_dir: Path, *, figures: bool = True, studie
     cols = {"t": ("ms", t)}
     for i, name in enumerate(asm.node_names):
         cols[name] = ("kPa", P[i])
-    paths = {"network.csv": write_csv(out_dir / "network.csv", cols,
-                                      comment=f"network {net.name}: gauge pressure of every node")}
+    paths = {
+        "network.csv": write_csv(
+            out_dir / "network.csv", cols, comment=f"network {net.name}: gauge pressure of every node"
+        )
+    }
     ev = result.events
     ms = lambda v: None if v is None else v  # noqa: E731
     ecols = {
@@ -58,20 +70,34 @@ def write_network_outputs(result, out_dir: Path, *, figures: bool = True, studie
         "t_close": ("ms", [ms(e["t_close_s"]) for e in ev]),
         "t_open": ("ms", [ms(e["t_open_s"]) for e in ev]),
         "p_reached": ("kPa", [e["p_reached_pa"] for e in ev]),
-        "note": ("", [f"{e['solenoid']} command at {e['t_command_s'] * 1e3:.6g} ms; times from the command; "
-                      + e["note"] for e in ev]),
+        "note": (
+            "",
+            [
+                f"{e['solenoid']} command at {e['t_command_s'] * 1e3:.6g} ms; times from the command; " + e["note"]
+                for e in ev
+            ],
+        ),
     }
-    paths["actuators.csv"] = write_csv(out_dir / "actuators.csv", ecols,
-                                       comment=f"network {net.name}: switching events per actuator")
+    paths["actuators.csv"] = write_csv(
+        out_dir / "actuators.csv", ecols, comment=f"network {net.name}: switching events per actuator"
+    )
     info = {
-        "network": net.name, "source": net.source, "gas_model": net.gas_model, "accuracy": net.accuracy,
-        "close_fraction": net.close_fraction, "open_fraction": net.open_fraction,
-        "t_end_ms": sol.t_end_s * 1e3, "nodes": asm.node_names,
+        "network": net.name,
+        "source": net.source,
+        "gas_model": net.gas_model,
+        "accuracy": net.accuracy,
+        "close_fraction": net.close_fraction,
+        "open_fraction": net.open_fraction,
+        "t_end_ms": sol.t_end_s * 1e3,
+        "nodes": asm.node_names,
         "node_volume_nl": [v * 1e12 for v in asm.volume_m3],
-        "segments_per_line": asm.segments, "solver": result.stats, "mass_balance": result.mass_balance,
+        "segments_per_line": asm.segments,
+        "solver": result.stats,
+        "mass_balance": result.mass_balance,
         "notes": result.notes,
-        "actuators": {a.name: {"design": a.design_name, **a.meta} for acts in asm.actuator_nodes.values()
-                      for a in acts},
+        "actuators": {
+            a.name: {"design": a.design_name, **a.meta} for acts in asm.actuator_nodes.values() for a in acts
+        },
     }
     if studies:
         info["studies"] = studies
@@ -88,50 +114,73 @@ def _fmt(v, scale=1e3, digits=4):
 
 def summary_text(result, studies: dict) -> str:
     net, st, mb = result.network, result.stats, result.mass_balance
-    lines = [f"# Network `{net.name}`", "",
-             f"{st['nodes']} gas nodes ({st['states']} states: node masses, the mass flows of tube segments with "
-             f"gas inertia and the two mass quadratures), "
-             f"{st['segments']} integration segments, {st['steps']} steps, {st['njev']} Jacobian evaluations, "
-             f"{st['nfev']} right-hand sides (the wall time is in network.json: this file stays the same when the "
-             "results are regenerated).",
-             f"Mass balance: stored change {mb['stored_change_kg']:.6g} kg, net inflow {mb['net_inflow_kg']:.6g} kg, "
-             f"relative error {mb['relative_error']:.2g}.", "",
-             f"Closed: chamber pressure ≥ the actuator's closing pressure (its `closing_pressure_kpa`, else the "
-             f"computed closing of its valve design's liquid side, else {net.close_fraction:g} × supply; "
-             "actuators.csv's note names the source); open: below the matching opening pressure "
-             f"(else ≤ {net.open_fraction:g} × supply). Times are from the solenoid command (they include its "
-             "switching delay).", "",
-             "## First close and open event per actuator", "",
-             "| actuator | t_close [ms] | T63 close [ms] | t_open [ms] | T63 open [ms] |", "|---|---|---|---|---|"]
+    lines = [
+        f"# Network `{net.name}`",
+        "",
+        f"{st['nodes']} gas nodes ({st['states']} states: node masses, the mass flows of tube segments with "
+        f"gas inertia and the two mass quadratures), "
+        f"{st['segments']} integration segments, {st['steps']} steps, {st['njev']} Jacobian evaluations, "
+        f"{st['nfev']} right-hand sides (the wall time is in network.json: this file stays the same when the "
+        "results are regenerated).",
+        f"Mass balance: stored change {mb['stored_change_kg']:.6g} kg, net inflow {mb['net_inflow_kg']:.6g} kg, "
+        f"relative error {mb['relative_error']:.2g}.",
+        "",
+        f"Closed: chamber pressure ≥ the actuator's closing pressure (its `closing_pressure_kpa`, else the "
+        f"computed closing of its valve design's liquid side, else {net.close_fraction:g} × supply; "
+        "actuators.csv's note names the source); open: below the matching opening pressure "
+        f"(else ≤ {net.open_fraction:g} × supply). Times are from the solenoid command (they include its "
+        "switching delay).",
+        "",
+        "## First close and open event per actuator",
+        "",
+        "| actuator | t_close [ms] | T63 close [ms] | t_open [ms] | T63 open [ms] |",
+        "|---|---|---|---|---|",
+    ]
     seen = {}
     for e in result.events:
         seen.setdefault(e["actuator"], {}).setdefault(e["direction"], e)
     for name, d in seen.items():
         c, o = d.get("close", {}), d.get("open", {})
-        lines.append(f"| {name} | {_fmt(c.get('t_close_s'))} | {_fmt(c.get('T63_s'))} | {_fmt(o.get('t_open_s'))} | "
-                     f"{_fmt(o.get('T63_s'))} |")
+        lines.append(
+            f"| {name} | {_fmt(c.get('t_close_s'))} | {_fmt(c.get('T63_s'))} | {_fmt(o.get('t_open_s'))} | "
+            f"{_fmt(o.get('T63_s'))} |"
+        )
     if "max_frequency" in studies:
         mf = studies["max_frequency"]
-        lines += ["", "## Highest frequency", "",
-                  f"Every valve still reaches its closing pressure in each close window and its opening pressure in "
-                  f"each open window up to **{mf['frequency_hz']:.4g} Hz** in the periodic regime (fails at "
-                  f"{mf['upper_hz']:.4g} Hz; {mf['cycles']} cycles judged after {mf['warmup_cycles']} warm-up cycle, "
-                  f"bisection to {100 * mf['rel_tol']:g} %)."]
+        lines += [
+            "",
+            "## Highest frequency",
+            "",
+            f"Every valve still reaches its closing pressure in each close window and its opening pressure in "
+            f"each open window up to **{mf['frequency_hz']:.4g} Hz** in the periodic regime (fails at "
+            f"{mf['upper_hz']:.4g} Hz; {mf['cycles']} cycles judged after {mf['warmup_cycles']} warm-up cycle, "
+            f"bisection to {100 * mf['rel_tol']:g} %).",
+        ]
         if "max_frequency_from_rest" in studies:
             r = studies["max_frequency_from_rest"]
-            lines.append(f"Counting the start from rest as well (the first {r['cycles']} cycles, where the sequence may "
-                         f"give a valve a one-phase first window): **{r['frequency_hz']:.4g} Hz**.")
+            lines.append(
+                f"Counting the start from rest as well (the first {r['cycles']} cycles, where the sequence may "
+                f"give a valve a one-phase first window): **{r['frequency_hz']:.4g} Hz**."
+            )
     if "tube_share" in studies:
-        lines += ["", "## The tubing's share of the response (same network, zero-length tubes)", "",
-                  "Shares: 1 − t(no tubes)/t, and in brackets the same after the solenoid's switching delay "
-                  "(the share of the pneumatic response).", "",
-                  "| actuator | t_close [ms] | without tubes [ms] | tubing's share | t_open [ms] | without tubes [ms] "
-                  "| tubing's share |", "|---|---|---|---|---|---|---|"]
+        lines += [
+            "",
+            "## The tubing's share of the response (same network, zero-length tubes)",
+            "",
+            "Shares: 1 − t(no tubes)/t, and in brackets the same after the solenoid's switching delay "
+            "(the share of the pneumatic response).",
+            "",
+            "| actuator | t_close [ms] | without tubes [ms] | tubing's share | t_open [ms] | without tubes [ms] "
+            "| tubing's share |",
+            "|---|---|---|---|---|---|---|",
+        ]
         pc = lambda v: "—" if v is None else f"{100 * v:.1f} %"  # noqa: E731
         for name, r in studies["tube_share"].items():
-            lines.append(f"| {name} | {_fmt(r['t_close_ms'], 1)} | {_fmt(r['t_close_no_tube_ms'], 1)} | "
-                         f"{pc(r['share_close'])} ({pc(r['share_close_after_delay'])}) | {_fmt(r['t_open_ms'], 1)} | "
-                         f"{_fmt(r['t_open_no_tube_ms'], 1)} | {pc(r['share_open'])} ({pc(r['share_open_after_delay'])}) |")
+            lines.append(
+                f"| {name} | {_fmt(r['t_close_ms'], 1)} | {_fmt(r['t_close_no_tube_ms'], 1)} | "
+                f"{pc(r['share_close'])} ({pc(r['share_close_after_delay'])}) | {_fmt(r['t_open_ms'], 1)} | "
+                f"{_fmt(r['t_open_no_tube_ms'], 1)} | {pc(r['share_open'])} ({pc(r['share_open_after_delay'])}) |"
+            )
     if result.notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in result.notes]
     return "\n".join(lines) + "\n"

@@ -59,13 +59,18 @@ class Schedule:
         if self.kind == "periodic" and not (0.0 < self.duty < 1.0):
             raise ValueError(f"schedule `duty` = {self.duty!r} is outside the allowed range 0 < duty < 1")
         if self.kind == "phases":
-            if not self.phases or len({len(p) for p in self.phases}) != 1 or any(set(p) - {"0", "1"}
-                                                                                 for p in self.phases):
-                raise ValueError(f"schedule `phases` = {list(self.phases)!r}: a non-empty list of equal-length "
-                                 "strings of 0 and 1")
+            if (
+                not self.phases
+                or len({len(p) for p in self.phases}) != 1
+                or any(set(p) - {"0", "1"} for p in self.phases)
+            ):
+                raise ValueError(
+                    f"schedule `phases` = {list(self.phases)!r}: a non-empty list of equal-length strings of 0 and 1"
+                )
             if not (0 <= self.column < len(self.phases[0])):
-                raise ValueError(f"`phase_column` = {self.column + 1} is outside the allowed range "
-                                 f"1 … {len(self.phases[0])}")
+                raise ValueError(
+                    f"`phase_column` = {self.column + 1} is outside the allowed range 1 … {len(self.phases[0])}"
+                )
 
     @property
     def periodic(self) -> bool:

@@ -3,7 +3,8 @@ r"""Time integration of a pneumatic network: node gas masses under switching val
 State y = [m_i / m_i⁰ for every node i, ṁ_j / ṁ_j⁰ for every inertial tube segment j,
 M_sup / M⁰, M_vent / M⁰]: the gas mass of each node scaled by its mass at rest (atmosphere,
 relaxed membranes), the mass flow of segments with gas inertia (:mod:`coupling.network.assembly`),
-and the mass supplied through the solenoids and vented through them (quadratures). Mass balance of node i (physics.md §3.1 for one
+and the mass supplied through the solenoids and vented through them (quadratures). Mass balance of node i
+(physics.md §3.1 for one
 node, the TBC model)::
 
     dm_i/dt = Σ_links ± ṁ_link + Σ_valves at i ṁ_valve,     m_i = ρ(p_i) · (V_i + Σ Vm(P_i))
@@ -28,7 +29,8 @@ Method: LSODA by default. With tube gas inertia the linearised network has light
 acoustic modes (eigenvalues about −400 … −800 ± 1000 … 2500i s⁻¹ for the pump's 1 m tubes at
 N = 5, up to 81° from the negative real axis) besides very stiff real ones (to −5e6 s⁻¹).
 BDF of order 3–5 is stable only within 86°, 73°, 52° of that axis, so scipy's BDF keeps
-h|λ| ≈ 1 (steps ≈ 0.3–0.5 ms) long after the ringing has decayed; LSODA takes more steps (its BDF has the same limit) but
+h|λ| ≈ 1 (steps ≈ 0.3–0.5 ms) long after the ringing has decayed; LSODA takes more steps (its BDF has the
+same limit) but
 runs them in compiled ODEPACK code, about 4× less CPU per step than scipy's Python BDF (see
 benchmarks/bench_network.py). ``method = "BDF"`` or ``"Radau"`` (A-stable: half the steps,
 but several RHS calls and a complex LU each) give the same results to the tolerance.
@@ -80,7 +82,7 @@ class _Physics:
         self.inert = asm.inertial
         self.nq = int(self.inert.size)
         # flow scale of an inertial link: its laminar flow at Δ(p²) = p_atm²
-        self.q_scale = self.coef[self.inert] * self.p_atm ** 2
+        self.q_scale = self.coef[self.inert] * self.p_atm**2
         self.valve_state = [False] * len(net.solenoids)
         self.sup_abs = [self.p_atm + net.supply_of(sv).pressure_pa for sv in net.solenoids]
         # the RHS's fixed arrays: link ends, inertial links' ends and laws, the signed incidence
@@ -186,8 +188,9 @@ class _Physics:
         for _ in range(50):
             P = p - self.p_atm
             vm = sum(np.asarray(law.volume_m3(np.clip(P, -law.dp_max_pa, law.dp_max_pa)), float) for law in laws)
-            cm = sum(np.asarray(law.compliance_m3_per_pa(np.clip(P, -law.dp_max_pa, law.dp_max_pa)), float)
-                     for law in laws)
+            cm = sum(
+                np.asarray(law.compliance_m3_per_pa(np.clip(P, -law.dp_max_pa, law.dp_max_pa)), float) for law in laws
+            )
             d = self.drho_dp(p) * (V + vm) + self.rho(p) * cm
             if not np.all(np.isfinite(d) & (d > 0)):
                 break
@@ -200,19 +203,22 @@ class _Physics:
 
     def _invert_scalar(self, j: int, m: float) -> float:
         from scipy.optimize import brentq
+
         i = int(self.act_idx[j])
         V = self.vol[i]
         f = lambda p: self.rho(p) * (V + self._vm(i, p - self.p_atm)) - m  # noqa: E731
         return brentq(f, 0.2 * self.p_atm, 20.0 * self.p_atm, xtol=1e-14 * self.p_atm, rtol=1e-14)
 
     def stored_mass(self, p_abs: np.ndarray) -> np.ndarray:
-        return np.array([self.rho(p_abs[i]) * (self.vol[i] + self._vm(i, p_abs[i] - self.p_atm))
-                         for i in range(self.asm.n_nodes)])
+        return np.array(
+            [self.rho(p_abs[i]) * (self.vol[i] + self._vm(i, p_abs[i] - self.p_atm)) for i in range(self.asm.n_nodes)]
+        )
 
     # flows -----------------------------------------------------------------------------------
     def valve_flow(self, k: int, p_out: float) -> float:
         """Signed ṁ from the valve's active port (supply or vent) into its outlet node [kg/s]."""
         from scipy.optimize import brentq
+
         sv = self.net.solenoids[k]
         p_b = self.sup_abs[k] if self.valve_state[k] else self.p_atm
         r = self.asm.valve_series_r[k]
@@ -233,10 +239,10 @@ class _Physics:
         md = self.coef * (p2[a] - p2[b])
         out = np.empty(n + nq + 2)
         if nq:
-            q = y[n:n + nq] * self.q_scale
+            q = y[n : n + nq] * self.q_scale
             pa, pb = p[self.ia], p[self.ib]
             rho = (pa + pb) / (2.0 * self.rt)
-            out[n:n + nq] = (pa - pb - self.r_inert * q / rho) / (self.l_inert * self.q_scale)
+            out[n : n + nq] = (pa - pb - self.r_inert * q / rho) / (self.l_inert * self.q_scale)
             md[self.inert] = q
         if self.incidence is not None:
             dm = self.incidence @ md
@@ -263,9 +269,9 @@ class NetworkSolution:
     asm: Assembly
     physics: _Physics
     t_end_s: float
-    seg_bounds: list[float]                          # every segment start (all components)
-    parts: list                                      # _Part per connected component
-    switches: list[tuple[int, float, float, bool]]   # (solenoid, t_command, t_switch, state)
+    seg_bounds: list[float]  # every segment start (all components)
+    parts: list  # _Part per connected component
+    switches: list[tuple[int, float, float, bool]]  # (solenoid, t_command, t_switch, state)
     stats: dict = field(default_factory=dict)
 
     def y_at(self, t) -> np.ndarray:
@@ -281,7 +287,7 @@ class NetworkSolution:
             for k in np.unique(seg):
                 cols = np.flatnonzero(seg == k)
                 yk = np.asarray(part.sols[k](t[cols])).reshape(-1, cols.size)
-                out[np.ix_(part.nodes, cols)] = yk[:part.nodes.size]
+                out[np.ix_(part.nodes, cols)] = yk[: part.nodes.size]
                 out[n:, cols] += yk[-2:] * w
         return out
 
@@ -302,8 +308,7 @@ class NetworkSolution:
     def pressure_gauge_at(self, t) -> np.ndarray:
         """Gauge pressure of every node [Pa], shape (nodes, times)."""
         m = self.masses_at(t)
-        return np.column_stack([self.physics.pressures(m[:, j].copy()) for j in range(m.shape[1])]) - \
-            self.physics.p_atm
+        return np.column_stack([self.physics.pressures(m[:, j].copy()) for j in range(m.shape[1])]) - self.physics.p_atm
 
     def node_pressure(self, i: int, t: float) -> float:
         return float(self.pressure_gauge_at(t)[i, 0])
@@ -316,8 +321,13 @@ class NetworkSolution:
         inflow = float((y1[n] - y0[n]) * self.physics.M0 - (y1[n + 1] - y0[n + 1]) * self.physics.M0)
         through = float((y1[n] + y1[n + 1]) * self.physics.M0)
         scale = max(abs(stored), abs(inflow), through, 1e-300)
-        return {"stored_change_kg": stored, "net_inflow_kg": inflow, "supplied_kg": float(y1[n] * self.physics.M0),
-                "vented_kg": float(y1[n + 1] * self.physics.M0), "relative_error": abs(stored - inflow) / scale}
+        return {
+            "stored_change_kg": stored,
+            "net_inflow_kg": inflow,
+            "supplied_kg": float(y1[n] * self.physics.M0),
+            "vented_kg": float(y1[n + 1] * self.physics.M0),
+            "relative_error": abs(stored - inflow) / scale,
+        }
 
 
 def _sub_assembly(asm: Assembly, nodes: np.ndarray, valves: list[int]) -> Assembly:
@@ -325,13 +335,19 @@ def _sub_assembly(asm: Assembly, nodes: np.ndarray, valves: list[int]) -> Assemb
     where = {int(g): i for i, g in enumerate(nodes)}
     keep = [j for j, (a, b) in enumerate(zip(asm.link_a, asm.link_b)) if int(a) in where and int(b) in where]
     return Assembly(
-        node_names=[asm.node_names[g] for g in nodes], volume_m3=asm.volume_m3[nodes],
+        node_names=[asm.node_names[g] for g in nodes],
+        volume_m3=asm.volume_m3[nodes],
         actuator_nodes={where[g]: v for g, v in asm.actuator_nodes.items() if g in where},
         link_a=np.array([where[int(asm.link_a[j])] for j in keep], dtype=int),
         link_b=np.array([where[int(asm.link_b[j])] for j in keep], dtype=int),
-        link_r=asm.link_r[keep], link_l=asm.link_l[keep], valve_node=[where[asm.valve_node[k]] for k in valves],
-        valve_series_r=[asm.valve_series_r[k] for k in valves], segments={}, pieces=[],
-        components=[0] * len(nodes))
+        link_r=asm.link_r[keep],
+        link_l=asm.link_l[keep],
+        valve_node=[where[asm.valve_node[k]] for k in valves],
+        valve_series_r=[asm.valve_series_r[k] for k in valves],
+        segments={},
+        pieces=[],
+        components=[0] * len(nodes),
+    )
 
 
 @dataclass(eq=False)
@@ -350,9 +366,12 @@ class _Part:
 
 def _integrate_part(net, asm: Assembly, t_end_s: float, method: str, stats: dict, progress) -> tuple:
     from scipy.integrate import solve_ivp
+
     ph = _Physics(net, asm)
-    switches = sorted(((k, tc, ts, s) for k, sv in enumerate(net.solenoids) for tc, ts, s in sv.actual_switches(t_end_s)),
-                      key=lambda x: (x[2], x[0]))
+    switches = sorted(
+        ((k, tc, ts, s) for k, sv in enumerate(net.solenoids) for tc, ts, s in sv.actual_switches(t_end_s)),
+        key=lambda x: (x[2], x[0]),
+    )
     bounds = sorted({0.0, t_end_s} | {ts for _, _, ts, _ in switches if 0.0 < ts < t_end_s})
     n = asm.n_nodes
     y = np.ones(n + ph.nq + 2)
@@ -365,10 +384,11 @@ def _integrate_part(net, asm: Assembly, t_end_s: float, method: str, stats: dict
             ph.valve_state[switches[sw][0]] = switches[sw][3]
             sw += 1
         try:
-            sol = solve_ivp(ph.rhs, (a, b), y, method=method, jac=jac, dense_output=True,
-                            rtol=net.rtol, atol=net.atol)
+            sol = solve_ivp(ph.rhs, (a, b), y, method=method, jac=jac, dense_output=True, rtol=net.rtol, atol=net.atol)
         except (FloatingPointError, ValueError, ZeroDivisionError) as exc:
-            raise NetworkSolveError(f"solve_ivp ({method}) stopped in [{a * 1e3:.6g}, {b * 1e3:.6g}] ms: {exc}") from exc
+            raise NetworkSolveError(
+                f"solve_ivp ({method}) stopped in [{a * 1e3:.6g}, {b * 1e3:.6g}] ms: {exc}"
+            ) from exc
         if not sol.success:
             raise NetworkSolveError(f"solve_ivp ({method}) failed in [{a * 1e3:.6g}, {b * 1e3:.6g}] ms: {sol.message}")
         y = sol.y[:, -1].copy()
@@ -397,8 +417,7 @@ def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "LSODA", prog
             switches.append((k, tc, ts, s))
     switches.sort(key=lambda x: (x[2], x[0]))
     n = asm.n_nodes
-    stats = {"states": n + 2, "nodes": n, "components": 0, "segments": 0, "steps": 0, "nfev": 0, "njev": 0,
-             "nlu": 0}
+    stats = {"states": n + 2, "nodes": n, "components": 0, "segments": 0, "steps": 0, "nfev": 0, "njev": 0, "nlu": 0}
     comps = np.asarray(asm.components)
     parts = []
     t0 = time.perf_counter()
@@ -410,8 +429,9 @@ def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "LSODA", prog
             parts.append(_Part(nodes, [0.0], None, 1.0))
             continue
         sub_net = dataclasses.replace(net, solenoids=tuple(net.solenoids[k] for k in valves))
-        bounds, sols, m_scale = _integrate_part(sub_net, _sub_assembly(asm, nodes, valves), t_end_s, method, stats,
-                                                progress)
+        bounds, sols, m_scale = _integrate_part(
+            sub_net, _sub_assembly(asm, nodes, valves), t_end_s, method, stats, progress
+        )
         parts.append(_Part(nodes, bounds, sols, m_scale))
     stats["wall_s"] = time.perf_counter() - t0
     bounds = sorted({b for p in parts for b in p.bounds})

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from coupling.design import DesignError, load_design, preset, read_toml, MEMBRANE_LAWS
+from coupling.design import MEMBRANE_LAWS, DesignError, load_design, preset, read_toml
 
 __all__ = ["NetworkError", "SECTIONS", "parse_network", "template_text"]
 
@@ -55,8 +55,8 @@ def _times(v) -> bool:
 @dataclass(frozen=True)
 class Key:
     toml: str
-    factor: float | None   # display -> SI; None: as is
-    default: Any           # None: required
+    factor: float | None  # display -> SI; None: as is
+    default: Any  # None: required
     rule: str
     check: Callable[[Any], bool]
     doc: str
@@ -65,34 +65,80 @@ class Key:
 REQUIRED = None
 SECTIONS: dict[str, list[Key]] = {
     "network": [
-        Key("name", None, "", "a name without spaces or slashes (default: the file name)",
-            lambda v: v == "" or _name(v), "results go to results/<name>/"),
-        Key("gas_model", None, "isothermal", '"isothermal" or "adiabatic"',
+        Key(
+            "name",
+            None,
+            "",
+            "a name without spaces or slashes (default: the file name)",
+            lambda v: v == "" or _name(v),
+            "results go to results/<name>/",
+        ),
+        Key(
+            "gas_model",
+            None,
+            "isothermal",
+            '"isothermal" or "adiabatic"',
             lambda v: v in ("isothermal", "adiabatic"),
-            "gas in every node: isothermal (p ∝ ρ) or adiabatic (p ∝ ρ^γ from the rest state)"),
-        Key("accuracy", 1.0, 0.01, "0 < accuracy < 0.5", lambda v: _pos(v) and v < 0.5,
-            "each distributed line gets the N whose slowest-mode rate error is ≤ this"),
-        Key("close_fraction", 1.0, 0.9, "0 < f < 1", lambda v: _pos(v) and v < 1,
-            "an actuator without a closing pressure counts as closed at this fraction of its supply"),
-        Key("open_fraction", 1.0, 0.1, "0 < f < 1", lambda v: _pos(v) and v < 1,
-            "an actuator without an opening pressure counts as open below this fraction of its supply"),
+            "gas in every node: isothermal (p ∝ ρ) or adiabatic (p ∝ ρ^γ from the rest state)",
+        ),
+        Key(
+            "accuracy",
+            1.0,
+            0.01,
+            "0 < accuracy < 0.5",
+            lambda v: _pos(v) and v < 0.5,
+            "each distributed line gets the N whose slowest-mode rate error is ≤ this",
+        ),
+        Key(
+            "close_fraction",
+            1.0,
+            0.9,
+            "0 < f < 1",
+            lambda v: _pos(v) and v < 1,
+            "an actuator without a closing pressure counts as closed at this fraction of its supply",
+        ),
+        Key(
+            "open_fraction",
+            1.0,
+            0.1,
+            "0 < f < 1",
+            lambda v: _pos(v) and v < 1,
+            "an actuator without an opening pressure counts as open below this fraction of its supply",
+        ),
         Key("p_atm_kpa", 1e3, 101.325, "> 0", _pos, "ambient pressure (absolute) = the vents' pressure"),
         Key("temperature_k", 1.0, 298.15, "> 0", _pos, "gas temperature"),
         Key("viscosity_upa_s", 1e-6, 17.544, "> 0", _pos, "gas dynamic viscosity (N2)"),
         Key("r_specific_j_kg_k", 1.0, 296.8, "> 0", _pos, "specific gas constant (N2)"),
         Key("gamma", 1.0, 1.4, "1 < γ ≤ 5/3", lambda v: _num(v) and 1 < v <= 5 / 3, "heat capacity ratio"),
         Key("t_end_ms", 1e-3, 0.0, "≥ 0 (0: `cycles` periods of the schedule)", _nonneg, "run length"),
-        Key("cycles", None, 0, "integer ≥ 0", _int_nonneg,
-            "run length in periods of the longest periodic schedule (when t_end_ms = 0)"),
+        Key(
+            "cycles",
+            None,
+            0,
+            "integer ≥ 0",
+            _int_nonneg,
+            "run length in periods of the longest periodic schedule (when t_end_ms = 0)",
+        ),
         Key("rtol", 1.0, 1e-5, "0 < rtol < 0.01", lambda v: _pos(v) and v < 0.01, "solver relative tolerance"),
-        Key("atol", 1.0, 1e-8, "0 < atol < 0.01", lambda v: _pos(v) and v < 0.01,
-            "solver absolute tolerance on the node masses scaled by their mass at rest"),
+        Key(
+            "atol",
+            1.0,
+            1e-8,
+            "0 < atol < 0.01",
+            lambda v: _pos(v) and v < 0.01,
+            "solver absolute tolerance on the node masses scaled by their mass at rest",
+        ),
         Key("samples_per_ms", 1.0, 0.5, "> 0", _pos, "rows of network.csv per ms (switch times added)"),
     ],
     "schedule": [
-        Key("phases", None, [], "a list of equal-length strings of 0 and 1",
+        Key(
+            "phases",
+            None,
+            [],
+            "a list of equal-length strings of 0 and 1",
             lambda v: isinstance(v, list) and all(isinstance(p, str) for p in v),
-            'phase sequence; solenoid k follows character `phase_column` (e.g. ["101", "100", ...])'),
+            'phase sequence; solenoid k follows character `phase_column` (e.g. ["101", "100", ...])',
+        ),
         Key("frequency_hz", 1.0, 1.0, "> 0", _pos, "cycles of the whole sequence per second"),
         Key("start_ms", 1e-3, 0.0, "≥ 0", _nonneg, "time of the first phase"),
     ],
@@ -108,18 +154,36 @@ SECTIONS: dict[str, list[Key]] = {
         Key("supply", None, REQUIRED, "the name of a [[supply]]", _name, "port P"),
         Key("vent", None, REQUIRED, "the name of a [[vent]]", _name, "port R (exhaust)"),
         Key("outlet", None, REQUIRED, "a node name", _name, "port A: the node the valve drives"),
-        Key("flow", None, "iso6358", '"iso6358" or "poppet"', lambda v: v in ("iso6358", "poppet"),
-            "flow law: ISO 6358 rating (datasheet C, b) or the project's calibrated poppet surrogate"),
+        Key(
+            "flow",
+            None,
+            "iso6358",
+            '"iso6358" or "poppet"',
+            lambda v: v in ("iso6358", "poppet"),
+            "flow law: ISO 6358 rating (datasheet C, b) or the project's calibrated poppet surrogate",
+        ),
         Key("sonic_conductance_dm3_s_bar", 1e-8, 0.05, "> 0", _pos, "ISO 6358 sonic conductance C"),
-        Key("critical_ratio", 1.0, 0.3, "0 ≤ b < 0.999", lambda v: _nonneg(v) and v < 0.999,
-            "ISO 6358 critical pressure ratio b"),
+        Key(
+            "critical_ratio",
+            1.0,
+            0.3,
+            "0 ≤ b < 0.999",
+            lambda v: _nonneg(v) and v < 0.999,
+            "ISO 6358 critical pressure ratio b",
+        ),
         Key("subsonic_index", 1.0, 0.5, "> 0", _pos, "ISO 6358 subsonic index m (0.5: the ellipse)"),
         Key("calibration", None, "A", '"A" or "B"', lambda v: v in ("A", "B"), "poppet surrogate calibration"),
         Key("opening", 1.0, 1.0, "0 < s ≤ 1", lambda v: _pos(v) and v <= 1, "poppet opening degree"),
         Key("delay_ms", 1e-3, 0.0, "≥ 0", _nonneg, "switching delay between command and valve"),
         Key("dead_volume_nl", 1e-12, 0.0, "≥ 0", _nonneg, "gas volume of the valve's outlet port"),
-        Key("phase_column", None, 0, "integer ≥ 1 (0: not on the phase sequence)", _int_nonneg,
-            "which character of [schedule].phases this valve follows"),
+        Key(
+            "phase_column",
+            None,
+            0,
+            "integer ≥ 1 (0: not on the phase sequence)",
+            _int_nonneg,
+            "which character of [schedule].phases this valve follows",
+        ),
         Key("on_ms", 1e-3, [], "a list of times ≥ 0", _times, "explicit switch-on commands"),
         Key("off_ms", 1e-3, [], "a list of times ≥ 0", _times, "explicit switch-off commands"),
         Key("frequency_hz", 1.0, 0.0, "≥ 0 (0: no periodic schedule)", _nonneg, "own periodic schedule"),
@@ -133,10 +197,22 @@ SECTIONS: dict[str, list[Key]] = {
         Key("length_mm", 1e-3, REQUIRED, "≥ 0 (0: no tube, its ends joined)", _nonneg, "tube length"),
         Key("bore_mm", 1e-3, REQUIRED, "> 0", _pos, "inner diameter"),
         Key("segments", None, 0, "integer ≥ 0 (0: from `accuracy`)", _int_nonneg, "number of segments N"),
-        Key("model", None, "distributed", '"distributed" or "lumped"', lambda v: v in ("distributed", "lumped"),
-            "lumped = the TBC's lumping: R in series with the valve upstream, volume at the downstream node"),
-        Key("inertance", None, "auto", '"auto", "on" or "off"', lambda v: v in ("auto", "on", "off"),
-            "gas inertia (4/3)ρℓ/A of each segment; auto: on when its time L/R exceeds `accuracy` × the RC time"),
+        Key(
+            "model",
+            None,
+            "distributed",
+            '"distributed" or "lumped"',
+            lambda v: v in ("distributed", "lumped"),
+            "lumped = the TBC's lumping: R in series with the valve upstream, volume at the downstream node",
+        ),
+        Key(
+            "inertance",
+            None,
+            "auto",
+            '"auto", "on" or "off"',
+            lambda v: v in ("auto", "on", "off"),
+            "gas inertia (4/3)ρℓ/A of each segment; auto: on when its time L/R exceeds `accuracy` × the RC time",
+        ),
     ],
     "channel": [
         Key("name", None, REQUIRED, "a name", _name, "the channel's name"),
@@ -145,27 +221,75 @@ SECTIONS: dict[str, list[Key]] = {
         Key("length_um", 1e-6, REQUIRED, "≥ 0", _nonneg, "channel length"),
         Key("width_um", 1e-6, REQUIRED, "> 0", _pos, "channel width"),
         Key("height_um", 1e-6, REQUIRED, "> 0", _pos, "channel height"),
-        Key("segments", None, 0, "integer ≥ 0 (0: from `accuracy`)", _int_nonneg,
-            "segments N of each piece between actuators"),
-        Key("model", None, "distributed", '"distributed" or "lumped"', lambda v: v in ("distributed", "lumped"),
-            "as for tubes"),
+        Key(
+            "segments",
+            None,
+            0,
+            "integer ≥ 0 (0: from `accuracy`)",
+            _int_nonneg,
+            "segments N of each piece between actuators",
+        ),
+        Key(
+            "model",
+            None,
+            "distributed",
+            '"distributed" or "lumped"',
+            lambda v: v in ("distributed", "lumped"),
+            "as for tubes",
+        ),
     ],
     "actuator": [
         Key("name", None, REQUIRED, "a name", _name, "the actuator's name"),
         Key("channel", None, REQUIRED, "the name of a [[channel]]", _name, "the channel it sits on"),
         Key("position_um", 1e-6, REQUIRED, "0 … channel length", _nonneg, "position along the channel"),
-        Key("design", None, "", "a design TOML file (relative to this file) or empty", _str,
-            "the membrane valve's design (pneumact init)"),
-        Key("preset", None, "physical", '"physical" or "paper"', lambda v: v in ("physical", "paper"),
-            "built-in design when `design` is empty"),
-        Key("membrane_law", None, "", '"", "fem", "analytic", "bulge_fit" or "linear_fit"',
-            lambda v: v == "" or v in MEMBRANE_LAWS, "override of the design's system.membrane_law"),
-        Key("level", None, -1, "integer 0 … 6 (-1: the design's)",
-            lambda v: isinstance(v, int) and not isinstance(v, bool) and -1 <= v <= 6, "FEM mesh level"),
-        Key("closing_pressure_kpa", 1e3, 0.0, "≥ 0 (0: close_fraction × supply)", _nonneg,
-            "chamber gauge pressure at which the valve counts as closed"),
-        Key("opening_pressure_kpa", 1e3, 0.0, "≥ 0 (0: open_fraction × supply)", _nonneg,
-            "chamber gauge pressure below which the valve counts as open"),
+        Key(
+            "design",
+            None,
+            "",
+            "a design TOML file (relative to this file) or empty",
+            _str,
+            "the membrane valve's design (pneumact init)",
+        ),
+        Key(
+            "preset",
+            None,
+            "physical",
+            '"physical" or "paper"',
+            lambda v: v in ("physical", "paper"),
+            "built-in design when `design` is empty",
+        ),
+        Key(
+            "membrane_law",
+            None,
+            "",
+            '"", "fem", "analytic", "bulge_fit" or "linear_fit"',
+            lambda v: v == "" or v in MEMBRANE_LAWS,
+            "override of the design's system.membrane_law",
+        ),
+        Key(
+            "level",
+            None,
+            -1,
+            "integer 0 … 6 (-1: the design's)",
+            lambda v: isinstance(v, int) and not isinstance(v, bool) and -1 <= v <= 6,
+            "FEM mesh level",
+        ),
+        Key(
+            "closing_pressure_kpa",
+            1e3,
+            0.0,
+            "≥ 0 (0: close_fraction × supply)",
+            _nonneg,
+            "chamber gauge pressure at which the valve counts as closed",
+        ),
+        Key(
+            "opening_pressure_kpa",
+            1e3,
+            0.0,
+            "≥ 0 (0: open_fraction × supply)",
+            _nonneg,
+            "chamber gauge pressure below which the valve counts as open",
+        ),
     ],
 }
 
@@ -173,9 +297,10 @@ _ARRAYS = ("supply", "vent", "solenoid", "tube", "channel", "actuator")
 _DOC = {
     "network": "the network: gas, solver, thresholds, run length",
     "schedule": "a phase sequence shared by solenoids with `phase_column`",
-    "supply": "regulated supplies", "vent": "vents to atmosphere",
+    "supply": "regulated supplies",
+    "vent": "vents to atmosphere",
     "solenoid": "3/2 solenoid valves: outlet to supply when on, to vent when off; one schedule each "
-                "(phase_column, on_ms/off_ms, or frequency_hz/duty)",
+    "(phase_column, on_ms/off_ms, or frequency_hz/duty)",
     "tube": "off-chip tubing (Hagen–Poiseuille), distributed into N segments",
     "channel": "on-chip control channels (eq 2), split at their actuators",
     "actuator": "membrane valves on a channel",
@@ -215,8 +340,10 @@ def parse_network(data: dict, *, source: str = "network", base_dir: Path | None 
         if k not in SECTIONS:
             raise NetworkError(f"{source}: `{k}` is not a known section; allowed: {', '.join(SECTIONS)}")
     try:
-        out: dict[str, Any] = {"network": _section(data.get("network", {}), "network", "network"),
-                               "schedule": _section(data.get("schedule", {}), "schedule", "schedule")}
+        out: dict[str, Any] = {
+            "network": _section(data.get("network", {}), "network", "network"),
+            "schedule": _section(data.get("schedule", {}), "schedule", "schedule"),
+        }
         for sec in _ARRAYS:
             items = data.get(sec, [])
             if not isinstance(items, list):
@@ -228,8 +355,9 @@ def parse_network(data: dict, *, source: str = "network", base_dir: Path | None 
     for sec in _ARRAYS:
         for i, t in enumerate(out[sec]):
             if t["name"] in names:
-                raise NetworkError(f"{source}: `{sec}[{i}].name` = {t['name']!r} is used twice "
-                                   f"(also a {names[t['name']]})")
+                raise NetworkError(
+                    f"{source}: `{sec}[{i}].name` = {t['name']!r} is used twice (also a {names[t['name']]})"
+                )
             names[t["name"]] = sec
     for i, a in enumerate(out["actuator"]):
         try:
@@ -251,8 +379,11 @@ def read_network_toml(path: Path) -> dict:
 def template_text() -> str:
     """A commented network file: every key, its unit, default and allowed range; as printed it
     is a runnable one-valve network (supply, solenoid, 1 m tube, 5 mm channel, one actuator)."""
-    lines = ["# pneumact network file (`pneumact network FILE`): every key with its default and range.",
-             "# Units are in the key names. Nodes are named by from/to/outlet; to = \"\" is a blocked end.", ""]
+    lines = [
+        "# pneumact network file (`pneumact network FILE`): every key with its default and range.",
+        '# Units are in the key names. Nodes are named by from/to/outlet; to = "" is a blocked end.',
+        "",
+    ]
 
     def show(v):
         if isinstance(v, str):
@@ -264,14 +395,32 @@ def template_text() -> str:
         return repr(v)
 
     # values that make the template itself a small runnable network (one valve, tube, channel)
-    example = {("supply", "name"): '"supply"', ("supply", "pressure_kpa"): "80", ("vent", "name"): '"atm"',
-               ("solenoid", "name"): '"sv1"', ("solenoid", "supply"): '"supply"', ("solenoid", "vent"): '"atm"',
-               ("solenoid", "outlet"): '"sv1_out"', ("solenoid", "on_ms"): "[0]", ("solenoid", "off_ms"): "[100]",
-               ("tube", "name"): '"tube1"', ("tube", "from"): '"sv1_out"', ("tube", "to"): '"port1"',
-               ("tube", "length_mm"): "1000", ("tube", "bore_mm"): "0.5", ("channel", "name"): '"ch1"',
-               ("channel", "from"): '"port1"', ("channel", "length_um"): "5000", ("channel", "width_um"): "100",
-               ("channel", "height_um"): "50", ("actuator", "name"): '"valve1"', ("actuator", "channel"): '"ch1"',
-               ("actuator", "position_um"): "5000", ("network", "t_end_ms"): "200", ("network", "name"): '"template"'}
+    example = {
+        ("supply", "name"): '"supply"',
+        ("supply", "pressure_kpa"): "80",
+        ("vent", "name"): '"atm"',
+        ("solenoid", "name"): '"sv1"',
+        ("solenoid", "supply"): '"supply"',
+        ("solenoid", "vent"): '"atm"',
+        ("solenoid", "outlet"): '"sv1_out"',
+        ("solenoid", "on_ms"): "[0]",
+        ("solenoid", "off_ms"): "[100]",
+        ("tube", "name"): '"tube1"',
+        ("tube", "from"): '"sv1_out"',
+        ("tube", "to"): '"port1"',
+        ("tube", "length_mm"): "1000",
+        ("tube", "bore_mm"): "0.5",
+        ("channel", "name"): '"ch1"',
+        ("channel", "from"): '"port1"',
+        ("channel", "length_um"): "5000",
+        ("channel", "width_um"): "100",
+        ("channel", "height_um"): "50",
+        ("actuator", "name"): '"valve1"',
+        ("actuator", "channel"): '"ch1"',
+        ("actuator", "position_um"): "5000",
+        ("network", "t_end_ms"): "200",
+        ("network", "name"): '"template"',
+    }
     for sec, keys in SECTIONS.items():
         head = f"[{sec}]" if sec in ("network", "schedule") else f"[[{sec}]]"
         lines.append(f"{head}  # {_DOC[sec]}")

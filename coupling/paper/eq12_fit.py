@@ -56,37 +56,53 @@ def eq12_finding(curve, young_pa: float, *, thickness_m: float, law: str = "neo_
 
     def fit_text(f: Eq12Fit) -> str:
         se = "" if f.fit.at_bound else f" ± {f.young_se_pa / 1e6:.2g} (formal standard error)"
-        return (f"E = {f.young_pa / 1e6:.3g}{se} MPa, RMS residual "
-                f"{f.fit.rms_residual_m * 1e6:.3g} µm (max {f.fit.max_abs_residual_m * 1e6:.3g} µm)")
+        return (
+            f"E = {f.young_pa / 1e6:.3g}{se} MPa, RMS residual "
+            f"{f.fit.rms_residual_m * 1e6:.3g} µm (max {f.fit.max_abs_residual_m * 1e6:.3g} µm)"
+        )
 
-    text = (f"**Inverse fit of our FEM to the bulge-test fit (eq 12)**, by the exact modulus scaling of "
-            f"{name} (no extra FEM solve): on 0–110 kPa {fit_text(full)}")
+    text = (
+        f"**Inverse fit of our FEM to the bulge-test fit (eq 12)**, by the exact modulus scaling of "
+        f"{name} (no extra FEM solve): on 0–110 kPa {fit_text(full)}"
+    )
     if full.fit.at_bound and limit:
-        text += (f", pinned at the bound where the membrane's limit point reaches 110 kPa: our curve ends at its "
-                 f"limit point with δmax = {d_end * 1e6:.4g} µm, a deflection no modulus changes")
+        text += (
+            f", pinned at the bound where the membrane's limit point reaches 110 kPa: our curve ends at its "
+            f"limit point with δmax = {d_end * 1e6:.4g} µm, a deflection no modulus changes"
+        )
         if d_end < d110:
-            text += (f", while eq 12 reaches {d110 * 1e6:.4g} µm at 110 kPa: no modulus of this law makes the "
-                     f"membrane follow eq 12 to 110 kPa")
+            text += (
+                f", while eq 12 reaches {d110 * 1e6:.4g} µm at 110 kPa: no modulus of this law makes the "
+                f"membrane follow eq 12 to 110 kPa"
+            )
     elif full.fit.at_bound:
         need = EQ12_FIT_RANGE_PA * young_pa / low.young_pa if not low.fit.at_bound else float("nan")
-        text += (f", pinned at the end of the FEM sweep ({curve.dp_max_pa / 1e3:.4g} kPa at E = "
-                 f"{young_pa / 1e6:.4g} MPa, {curve.stop_reason}): softer moduli need the curve to higher pressures"
-                 + (f" (≈ {need / 1e3:.0f} kPa; raise `fem.dp_max_kpa`)" if need == need else
-                    " (raise `fem.dp_max_kpa`)"))
+        text += (
+            f", pinned at the end of the FEM sweep ({curve.dp_max_pa / 1e3:.4g} kPa at E = "
+            f"{young_pa / 1e6:.4g} MPa, {curve.stop_reason}): softer moduli need the curve to higher pressures"
+            + (f" (≈ {need / 1e3:.0f} kPa; raise `fem.dp_max_kpa`)" if need == need else " (raise `fem.dp_max_kpa`)")
+        )
     text += f". On 0–80 kPa: {fit_text(low)}"
     if low.fit.at_bound:
-        text += (" at the same bound, so the fit does not locate E; a design whose curve reaches its limit "
-                 "point (the default, E = 0.75 MPa) gives the full answer.")
+        text += (
+            " at the same bound, so the fit does not locate E; a design whose curve reaches its limit "
+            "point (the default, E = 0.75 MPa) gives the full answer."
+        )
         return text
     e = low.young_pa
     lo, hi = SYLGARD_184_YOUNG_PA
     inside = lo <= e <= hi
-    text += (f": {e / PAPER_YOUNG_PA:.2g}× the paper's E = {PAPER_YOUNG_PA / 1e6:g} MPa, and "
-             + ("inside" if inside else f"{lo / e:.2g}–{hi / e:.2g}× " + ("below" if e < lo else "above"))
-             + f" Sylgard 184's {lo / 1e6:g}–{hi / 1e6:g} MPa (Johnston et al. 2014).")
+    text += (
+        f": {e / PAPER_YOUNG_PA:.2g}× the paper's E = {PAPER_YOUNG_PA / 1e6:g} MPa, and "
+        + ("inside" if inside else f"{lo / e:.2g}–{hi / e:.2g}× " + ("below" if e < lo else "above"))
+        + f" Sylgard 184's {lo / 1e6:g}–{hi / 1e6:g} MPa (Johnston et al. 2014)."
+    )
     if abs(e / PAPER_YOUNG_PA - 1.0) > 0.1:
-        text += (f" Eq 12 is therefore not the bulge curve of this {thickness_m * 1e6:.4g} µm membrane at "
-                 f"E = {PAPER_YOUNG_PA / 1e6:g} MPa" + ("" if inside else ", nor at any usual PDMS modulus") +
-                 "; it presumably belongs to ref. 13's own membrane, and agreeing or disagreeing with it does not "
-                 "test the paper's E.")
+        text += (
+            f" Eq 12 is therefore not the bulge curve of this {thickness_m * 1e6:.4g} µm membrane at "
+            f"E = {PAPER_YOUNG_PA / 1e6:g} MPa"
+            + ("" if inside else ", nor at any usual PDMS modulus")
+            + "; it presumably belongs to ref. 13's own membrane, and agreeing or disagreeing with it does not "
+            "test the paper's E."
+        )
     return text

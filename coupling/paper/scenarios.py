@@ -27,8 +27,15 @@ class Scenarios:
     numbers) are used instead of being computed again.
     """
 
-    def __init__(self, physical: Design, paper: Design, curve=None, *,
-                 valves: tuple[tuple[Design, ValveStage], ...] = (), studies: tuple = ()):
+    def __init__(
+        self,
+        physical: Design,
+        paper: Design,
+        curve=None,
+        *,
+        valves: tuple[tuple[Design, ValveStage], ...] = (),
+        studies: tuple = (),
+    ):
         self.physical, self.paper, self.curve = physical, paper, curve
         self._valves: dict = {}
         self._results: dict = {}
@@ -60,9 +67,15 @@ class Scenarios:
         key = (design, float(opening), float(supply_pa), direction)
         if key not in self._runs:
             law, family, model = self.build(design)
-            _, self._runs[key] = response_times(law, family(opening), model, supply_pa=supply_pa, direction=direction,
-                                                target_deflection_m=design.operation.target_deflection_m,
-                                                release_deflection_m=design.operation.release_deflection_m)
+            _, self._runs[key] = response_times(
+                law,
+                family(opening),
+                model,
+                supply_pa=supply_pa,
+                direction=direction,
+                target_deflection_m=design.operation.target_deflection_m,
+                release_deflection_m=design.operation.release_deflection_m,
+            )
         return self._runs[key]
 
     def variant(self, label: str) -> Design:

@@ -15,10 +15,9 @@ import math
 from pathlib import Path
 from typing import Sequence
 
+from coupling.band import BandResult
 from coupling.build import ValveStage, channel_resistance_of, law_curve, membrane_law_of
 from coupling.design import PAPER_ASSUMPTIONS, Design, preset, with_changes
-from coupling.files._atomic import atomic_write_text
-from coupling.band import BandResult
 from coupling.paper.findings import Evidence, Finding, check_paper
 from coupling.paper.material import material_section
 from coupling.paper.scenarios import Scenarios
@@ -26,6 +25,7 @@ from coupling.reference import PAPER
 from coupling.system import compliance as cp
 from coupling.system.response import effective_rw_pa_s_per_m3
 from coupling.units import fmt
+from pneumact_common.atomic import atomic_write_text
 
 P80 = 80e3
 
@@ -55,31 +55,47 @@ def headline_supply(scen) -> tuple[float, str]:
     if not own:
         return P80, ""
     p1 = max(own)
-    return p1, (f"P1 = {p1 / 1e3:g} kPa, the largest of the design's supplies within its membrane law "
-                f"(0–{top / 1e3:.4g} kPa; {law.range_note}), instead of the paper's 80 kPa")
+    return p1, (
+        f"P1 = {p1 / 1e3:g} kPa, the largest of the design's supplies within its membrane law "
+        f"(0–{top / 1e3:.4g} kPa; {law.range_note}), instead of the paper's 80 kPa"
+    )
 
 
 def attribution(scen, opening: float = 0.8, supply_pa: float = P80, metric: str = "t97") -> list[tuple[str, str, str]]:
     """Rows (assumption, metric with only it corrected, factor vs the paper preset)."""
     base = scen.run(scen.paper, opening, supply_pa).get(metric)  # analytic law: always defined
-    rows = [("paper preset (all of the paper's assumptions)", fmt(base, 'ms', 3), "1")]
+    rows = [("paper preset (all of the paper's assumptions)", fmt(base, "ms", 3), "1")]
     for dotted, text in PAPER_ASSUMPTIONS.items():
         try:
             t = scen.run(_switch(scen.paper, scen.physical, dotted), opening, supply_pa).get(metric)
             factor = "—" if (t is None or base is None) else f"{t / base:.3g}"
-            rows.append((f"`{dotted}` → {getattr(getattr(scen.physical, dotted.split('.')[0]), dotted.split('.')[1])!r}: "
-                         f"corrects {text}", fmt(t, 'ms', 3), factor))
+            rows.append(
+                (
+                    f"`{dotted}` → {getattr(getattr(scen.physical, dotted.split('.')[0]), dotted.split('.')[1])!r}: "
+                    f"corrects {text}",
+                    fmt(t, "ms", 3),
+                    factor,
+                )
+            )
         except Exception as exc:  # a variant that cannot run is reported, not hidden
             rows.append((f"`{dotted}` corrected", f"failed: {exc}", "—"))
     try:
         t = scen.run(scen.physical, opening, supply_pa).get(metric)
-        rows.append(("physical default (all corrected)", fmt(t, 'ms', 3), "—" if t is None or base is None else f"{t / base:.3g}"))
+        rows.append(
+            (
+                "physical default (all corrected)",
+                fmt(t, "ms", 3),
+                "—" if t is None or base is None else f"{t / base:.3g}",
+            )
+        )
     except Exception as exc:
         rows.append(("physical default (all corrected)", f"failed: {exc}", "—"))
     return rows
 
 
-def headline_rows(scen, *, ri_paper: float, ri_eq2: float, supply_pa: float = P80) -> list[tuple[str, str, str, str, str]]:
+def headline_rows(
+    scen, *, ri_paper: float, ri_eq2: float, supply_pa: float = P80
+) -> list[tuple[str, str, str, str, str]]:
     """(quantity, paper printed, paper preset, physical default, what moves it); the response
     rows at ``supply_pa`` (the paper's printed times are at 80 kPa)."""
     phys, paper = scen.physical, scen.paper
@@ -93,42 +109,71 @@ def headline_rows(scen, *, ri_paper: float, ri_eq2: float, supply_pa: float = P8
     dp_eq4 = cp.analytic_dp_for_delta_max_pa(target, m.width_m, m.thickness_m, ep_paper)
     c0_paper = cp.analytic_c0_m3_pa13(m.length_m, m.width_m, m.thickness_m, ep_paper)
     c0_right = cp.analytic_c0_m3_pa13(m.length_m, m.width_m, m.thickness_m, ep_right)
-    rows = [(
-        f"ΔP for δmax = {target * 1e6:g} µm", "77.9 kPa (≈ 80 kPa)",
-        f"{dp_fit / 1e3:.4g} kPa (its FEM fit 1.284 µm/kPa); eq 4 with its E': {dp_eq4 / 1e3:.4g} kPa",
-        ("FEM not available" if fem_law is None else
-         f"{fmt(dp_fem, 'kPa')} (large-deformation FEM)" if dp_fem is not None else
-         f"not reached: the FEM curve ends at {fem_law.dp_max_pa / 1e3:.4g} kPa with δmax = "
-         f"{fem_law.delta_max_m(fem_law.dp_max_pa) * 1e6:.4g} µm ({scen.curve.stop_reason})"),
-        "geometric nonlinearity: the paper's FEM is linear (NLGEOM off)",
-    )]
+    rows = [
+        (
+            f"ΔP for δmax = {target * 1e6:g} µm",
+            "77.9 kPa (≈ 80 kPa)",
+            f"{dp_fit / 1e3:.4g} kPa (its FEM fit 1.284 µm/kPa); eq 4 with its E': {dp_eq4 / 1e3:.4g} kPa",
+            (
+                "FEM not available"
+                if fem_law is None
+                else f"{fmt(dp_fem, 'kPa')} (large-deformation FEM)"
+                if dp_fem is not None
+                else f"not reached: the FEM curve ends at {fem_law.dp_max_pa / 1e3:.4g} kPa with δmax = "
+                f"{fem_law.delta_max_m(fem_law.dp_max_pa) * 1e6:.4g} µm ({scen.curve.stop_reason})"
+            ),
+            "geometric nonlinearity: the paper's FEM is linear (NLGEOM off)",
+        )
+    ]
     star = {0.8: PAPER["t63_08"].value, 1.0: PAPER["t_10"].value / 3.5}
     for s, printed in ((0.8, "T = 0.477 ms, t = 1.67 ms"), (1.0, "t = 1.61 ms")):
         rp = scen.run(paper, s, supply_pa)
         # the ΔP_eval that reproduces the printed T (eq 10 inverted: T = Rw C0 ΔP^-2/3)
         rw = _rw(scen, paper, s)
         dp_star = (rw * c0_paper / star[s]) ** 1.5
-        rs = scen.run(dataclasses.replace(paper, system=dataclasses.replace(paper.system, dp_eval_pa=dp_star)), s,
-                      supply_pa)
+        rs = scen.run(
+            dataclasses.replace(paper, system=dataclasses.replace(paper.system, dp_eval_pa=dp_star)), s, supply_pa
+        )
         try:
             rph = scen.run(phys, s, supply_pa)
             ph = f"T63 = {fmt(rph.t63_s, 'ms', 3)}, t97 = {fmt(rph.t97_s, 'ms', 3)}"
         except Exception as exc:
             ph = f"failed: {exc}"
-        rows.append((
-            f"response at opening {s:g}, P1 = {supply_pa / 1e3:g} kPa",
-            printed if supply_pa == P80 else f"{printed} (at 80 kPa)",
-            f"at ΔP_eval = P1: T = {fmt(rp.t63_s, 'ms', 3)}, t97 = {fmt(rp.t97_s, 'ms', 3)}; at ΔP_eval = {dp_star / 1e3:.3g} kPa: "
-            f"T = {fmt(rs.t63_s, 'ms', 3)}, t97 = {fmt(rs.t97_s, 'ms', 3)}",
-            ph, "gas compressibility (see the attribution table), then the membrane law",
-        ))
-    rows.append(("channel resistance Ri (eq 2)", "1.57e12 Pa·s/m³", f"{ri_paper:.4g} Pa·s/m³ (printed value kept)",
-                 f"{ri_eq2:.4g} Pa·s/m³", "arithmetic error in the paper's eq 2 evaluation (105×)"))
-    c_fem = (f"; FEM C(80 kPa) = {fem_law.compliance_m3_per_pa(P80):.3g} m³/Pa"
-             if fem_law is not None and fem_law.dp_max_pa >= P80 else "")
-    rows.append(("C0 (eq 9)", "0.19e-13 m³·Pa^-1/3", f"{c0_paper:.4g} m³·Pa^-1/3 (E' = {ep_paper / 1e6:.3g} MPa)",
-                 f"{c0_right:.4g} (E' = {ep_right / 1e6:.4g} MPa); C0·(80 kPa)^-2/3 = {c0_right * P80 ** (-2 / 3):.3g} m³/Pa{c_fem}",
-                 "plane-strain modulus E/(1−ν)² instead of E/(1−ν²); the FEM replaces eq 9 altogether"))
+        rows.append(
+            (
+                f"response at opening {s:g}, P1 = {supply_pa / 1e3:g} kPa",
+                printed if supply_pa == P80 else f"{printed} (at 80 kPa)",
+                f"at ΔP_eval = P1: T = {fmt(rp.t63_s, 'ms', 3)}, t97 = {fmt(rp.t97_s, 'ms', 3)}; at "
+                f"ΔP_eval = {dp_star / 1e3:.3g} kPa: "
+                f"T = {fmt(rs.t63_s, 'ms', 3)}, t97 = {fmt(rs.t97_s, 'ms', 3)}",
+                ph,
+                "gas compressibility (see the attribution table), then the membrane law",
+            )
+        )
+    rows.append(
+        (
+            "channel resistance Ri (eq 2)",
+            "1.57e12 Pa·s/m³",
+            f"{ri_paper:.4g} Pa·s/m³ (printed value kept)",
+            f"{ri_eq2:.4g} Pa·s/m³",
+            "arithmetic error in the paper's eq 2 evaluation (105×)",
+        )
+    )
+    c_fem = (
+        f"; FEM C(80 kPa) = {fem_law.compliance_m3_per_pa(P80):.3g} m³/Pa"
+        if fem_law is not None and fem_law.dp_max_pa >= P80
+        else ""
+    )
+    rows.append(
+        (
+            "C0 (eq 9)",
+            "0.19e-13 m³·Pa^-1/3",
+            f"{c0_paper:.4g} m³·Pa^-1/3 (E' = {ep_paper / 1e6:.3g} MPa)",
+            f"{c0_right:.4g} (E' = {ep_right / 1e6:.4g} MPa); C0·(80 kPa)^-2/3 = "
+            f"{c0_right * P80 ** (-2 / 3):.3g} m³/Pa{c_fem}",
+            "plane-strain modulus E/(1−ν)² instead of E/(1−ν²); the FEM replaces eq 9 altogether",
+        )
+    )
     return rows
 
 
@@ -143,8 +188,16 @@ def _table(header: Sequence[str], rows) -> list[str]:
     return out
 
 
-def render_summary(*, design_name: str, headline, attribution_rows, findings: Sequence[Finding],
-                   notes: Sequence[str] = (), material: Sequence[str] = (), supply_pa: float = P80) -> str:
+def render_summary(
+    *,
+    design_name: str,
+    headline,
+    attribution_rows,
+    findings: Sequence[Finding],
+    notes: Sequence[str] = (),
+    material: Sequence[str] = (),
+    supply_pa: float = P80,
+) -> str:
     lines = [
         f"# pneumact summary: {design_name}",
         "",
@@ -163,8 +216,10 @@ def render_summary(*, design_name: str, headline, attribution_rows, findings: Se
         "",
         f"## The paper's errors, checked ({len(findings)} items of physics.md §5)",
         "",
-        *_table(("#", "item", "paper", "evidence computed here", "verdict"),
-                [(f.number, f.title, f.paper, f.evidence, f.verdict) for f in findings]),
+        *_table(
+            ("#", "item", "paper", "evidence computed here", "verdict"),
+            [(f.number, f.title, f.paper, f.evidence, f.verdict) for f in findings],
+        ),
     ]
     if material:
         lines += ["", *material]
@@ -181,20 +236,29 @@ def _pm_gci(gci: float) -> str:
 
 def gci_band_text(row: dict) -> str:
     """One pressure of a stored GCI band (:mod:`coupling.files.gci`, SI) in display units."""
-    return (f"{row['dp_pa'] / 1e3:g} kPa: δmax = {row['delta_max_m'] * 1e6:.4g} µm{_pm_gci(float(row['gci_delta']))}, "
-            f"V = {row['volume_m3'] * 1e12:.4g} nL{_pm_gci(float(row['gci_volume']))}")
+    return (
+        f"{row['dp_pa'] / 1e3:g} kPa: δmax = {row['delta_max_m'] * 1e6:.4g} µm{_pm_gci(float(row['gci_delta']))}, "
+        f"V = {row['volume_m3'] * 1e12:.4g} nL{_pm_gci(float(row['gci_volume']))}"
+    )
 
 
 def gci_gap_text(band: dict) -> str:
     """Why a stored GCI band lacks some of its pressures, in display units."""
     missing = ", ".join(f"{p / 1e3:g} kPa" for p in band["missing_pa"])
-    return (f"{missing}: not reached by every level (the common pressures end at "
-            f"{band['common_end_pa'] / 1e3:g} kPa)")
+    return f"{missing}: not reached by every level (the common pressures end at {band['common_end_pa'] / 1e3:g} kPa)"
 
 
-def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = None,
-                  band: "BandResult | None" = None, sections: tuple[str, ...] = (),
-                  valve: ValveStage | None = None, study=None) -> Path:
+def write_summary(
+    design: Design,
+    out_dir: Path,
+    curve,
+    *,
+    gci: dict | None = None,
+    band: "BandResult | None" = None,
+    sections: tuple[str, ...] = (),
+    valve: ValveStage | None = None,
+    study=None,
+) -> Path:
     """summary.md: the paper preset beside this design (physical default unless the design is
     the paper preset itself), attribution, the findings of physics.md §5, the material
     section (:mod:`coupling.paper.material`: law, eq-12 inverse fit, material band); ``sections``
@@ -206,28 +270,40 @@ def write_summary(design: Design, out_dir: Path, curve, *, gci: dict | None = No
     physical = design if design.preset == "physical" else dataclasses.replace(design, preset="physical")
     if physical.system.membrane_law == "fem" and curve is None:
         physical = with_changes(physical, "system", membrane_law="linear_fit")
-    scen = Scenarios(physical, paper, curve, valves=((design, valve),) if valve is not None else (),
-                     studies=((design, study),) if study is not None and valve is not None else ())
+    scen = Scenarios(
+        physical,
+        paper,
+        curve,
+        valves=((design, valve),) if valve is not None else (),
+        studies=((design, study),) if study is not None and valve is not None else (),
+    )
     ri_eq2 = channel_resistance_of(with_changes(physical, "channel", resistance="eq2"))
     ri_paper = channel_resistance_of(with_changes(physical, "channel", resistance="paper"))
-    fem_law = membrane_law_of(with_changes(physical, "system", membrane_law="fem"), curve) if curve is not None else None
+    fem_law = (
+        membrane_law_of(with_changes(physical, "system", membrane_law="fem"), curve) if curve is not None else None
+    )
     notes = []
     p1, why = headline_supply(scen)
     if why:
         notes.append(f"Headline and attribution rows at {why}.")
     if curve is not None and curve.limit_pressure_pa is not None:
-        notes.append(f"The FEM found a limit point at ΔP = {curve.limit_pressure_pa / 1e3:.4g} kPa "
-                     f"({curve.stop_reason}); supplies above it cannot be held by the membrane.")
+        notes.append(
+            f"The FEM found a limit point at ΔP = {curve.limit_pressure_pa / 1e3:.4g} kPa "
+            f"({curve.stop_reason}); supplies above it cannot be held by the membrane."
+        )
     if curve is None:
         notes.append("No FEM curve in this run: the physical column uses the paper's 1.284 µm/kPa fit.")
     elif gci is not None:
         bands = "; ".join(gci_band_text(r) for r in gci["pressures"])
         gap = f" GCI at {gci_gap_text(gci)}." if gci["missing_pa"] else ""
-        notes.append(f"Discretisation error of the FEM at mesh level {design.fem.level} (GCI, {gci['source']}): "
-                     f"{bands}.{gap}")
+        notes.append(
+            f"Discretisation error of the FEM at mesh level {design.fem.level} (GCI, {gci['source']}): {bands}.{gap}"
+        )
     else:
-        notes.append(f"No convergence study for this membrane yet: `pneumact converge` gives the GCI of level "
-                     f"{design.fem.level}.")
+        notes.append(
+            f"No convergence study for this membrane yet: `pneumact converge` gives the GCI of level "
+            f"{design.fem.level}."
+        )
     text = render_summary(
         design_name=design.name,
         headline=headline_rows(scen, ri_paper=ri_paper, ri_eq2=ri_eq2, supply_pa=p1),

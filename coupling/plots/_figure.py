@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling.files._atomic import atomic_open
+from pneumact_common.atomic import atomic_open
 
 DPI = 150
 
@@ -49,8 +49,10 @@ def _plain_log_labels(fig) -> None:
 
     for ax in fig.axes:
         for axis in (ax.xaxis, ax.yaxis):
-            for get, put in ((axis.get_major_formatter, axis.set_major_formatter),
-                             (axis.get_minor_formatter, axis.set_minor_formatter)):
+            for get, put in (
+                (axis.get_major_formatter, axis.set_major_formatter),
+                (axis.get_minor_formatter, axis.set_minor_formatter),
+            ):
                 f = get()
                 if type(f) is LogFormatterSciNotation:  # matplotlib's default on a log axis, not a user's choice
                     plain = PlainLogFormatter.__new__(PlainLogFormatter)
@@ -147,8 +149,9 @@ def fixed_layout(fig, axes_in: tuple[float, float], *, gap_in: float = 0.45, dpi
 
     place(right)
     # a legend beside its axes: its extent relative to the axes does not depend on the right margin
-    overhang = [(leg.get_window_extent(renderer).x1 - ax.bbox.x1) / dpi
-                for ax in axes if (leg := ax.get_legend()) is not None]
+    overhang = [
+        (leg.get_window_extent(renderer).x1 - ax.bbox.x1) / dpi for ax in axes if (leg := ax.get_legend()) is not None
+    ]
     wanted = max([right] + [o + PAD_IN for o in overhang])
     if wanted > right:
         place(wanted)
@@ -167,7 +170,12 @@ def save(fig, path, *, dpi: int = DPI, axes_in: tuple[float, float] | None = Non
     _one_two_five_minor_ticks(fig)
     with atomic_open(path, "wb") as fh:
         fmt = path.suffix.lstrip(".") or "png"
-        fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight" if tight else None,
-                    **({"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}))
+        fig.savefig(
+            fh,
+            format=fmt,
+            dpi=dpi,
+            bbox_inches="tight" if tight else None,
+            **({"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}),
+        )
     pyplot().close(fig)
     return path

@@ -16,17 +16,21 @@ from coupling.plots._figure import pyplot, save
 
 __all__ = ["closing_figures", "plot_closing_areas", "plot_liquid_resistance"]
 
-_MARKS = (("touch", "touch_pa", "#555555", ":"), ("crown", "crown_pa", "#9467bd", (0, (1, 3))),
-          ("seal", "seal_pa", "#d62728", "--"),
-          ("hydraulic", "hydraulic_pa", "#1f77b4", "-."))
+_MARKS = (
+    ("touch", "touch_pa", "#555555", ":"),
+    ("crown", "crown_pa", "#9467bd", (0, (1, 3))),
+    ("seal", "seal_pa", "#d62728", "--"),
+    ("hydraulic", "hydraulic_pa", "#1f77b4", "-."),
+)
 
 
 def _mark(ax, closing, liquid_pressure_pa: float) -> None:
     for label, attr, colour, style in _MARKS:
         v = getattr(closing, attr, None)
         if v is not None:
-            ax.axvline((v + liquid_pressure_pa) / 1e3, color=colour, ls=style, lw=1.0,
-                       label=f"{label}: ΔP = {v / 1e3:.3g} kPa")
+            ax.axvline(
+                (v + liquid_pressure_pa) / 1e3, color=colour, ls=style, lw=1.0, label=f"{label}: ΔP = {v / 1e3:.3g} kPa"
+            )
 
 
 def plot_closing_areas(curve, closing, path, *, liquid_pressure_pa: float = 0.0) -> Path:
@@ -50,15 +54,18 @@ def plot_closing_areas(curve, closing, path, *, liquid_pressure_pa: float = 0.0)
     _mark(ax, closing, liquid_pressure_pa)
     h3 = ax.get_legend_handles_labels()
     extra = [(h, lab) for h, lab in zip(*h3) if lab not in handles[1]]
-    ax.legend(handles[0] + [h for h, _ in extra], handles[1] + [lab for _, lab in extra], fontsize=8, loc="center right")
+    ax.legend(
+        handles[0] + [h for h, _ in extra], handles[1] + [lab for _, lab in extra], fontsize=8, loc="center right"
+    )
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.set_title("Valve closing: contact and open area")
     return save(fig, path)
 
 
-def plot_liquid_resistance(curve, closing, path, *, r_open: float, closed_ratio: float,
-                           liquid_pressure_pa: float = 0.0) -> Path:
+def plot_liquid_resistance(
+    curve, closing, path, *, r_open: float, closed_ratio: float, liquid_pressure_pa: float = 0.0
+) -> Path:
     """R_liquid [Pa·s/m³] against P2 [kPa] (log y), R_open and closed_ratio · R_open as lines,
     sealed steps (R = ∞) as triangles at the top; writes ``path``."""
     plt = pyplot()
@@ -86,11 +93,19 @@ def closing_figures(curve, closing, out_dir, *, liquid_pressure_pa: float, close
     """The closing figures of a contact curve into ``out_dir``: ``closing_areas.png`` and, for a
     channel, ``closing_r_liquid.png``; returns their paths."""
     out_dir = Path(out_dir)
-    paths = {"closing_areas_png": plot_closing_areas(curve, closing, out_dir / "closing_areas.png",
-                                                     liquid_pressure_pa=liquid_pressure_pa)}
+    paths = {
+        "closing_areas_png": plot_closing_areas(
+            curve, closing, out_dir / "closing_areas.png", liquid_pressure_pa=liquid_pressure_pa
+        )
+    }
     r_open = curve.provenance.get("R_open_pa_s_per_m3")
     if "R_liquid_pa_s_per_m3" in curve.diagnostics and r_open:
         paths["closing_r_liquid_png"] = plot_liquid_resistance(
-            curve, closing, out_dir / "closing_r_liquid.png", r_open=float(r_open), closed_ratio=closed_ratio,
-            liquid_pressure_pa=liquid_pressure_pa)
+            curve,
+            closing,
+            out_dir / "closing_r_liquid.png",
+            r_open=float(r_open),
+            closed_ratio=closed_ratio,
+            liquid_pressure_pa=liquid_pressure_pa,
+        )
     return paths

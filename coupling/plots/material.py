@@ -13,8 +13,11 @@ from fem.material_fit import MODES
 
 __all__ = ["plot_material_fit", "plot_membrane_band", "plot_response_band", "MATERIAL_FIGURES"]
 
-MATERIAL_FIGURES = {"fit_png": "material_fit.png", "membrane_band_png": "membrane_band.png",
-                    "response_band_png": "response_band.png"}
+MATERIAL_FIGURES = {
+    "fit_png": "material_fit.png",
+    "membrane_band_png": "membrane_band.png",
+    "response_band_png": "response_band.png",
+}
 
 
 def plot_material_fit(fit, modes, stretch, stress_pa, path) -> Path:
@@ -45,29 +48,43 @@ def plot_membrane_band(nominal, ends: dict, band, path, *, exact: bool = True) -
     how = "exact scaling" if exact else "own FEM solve"
     top = nominal.dp_max_pa
     grid = np.linspace(0.0, top, 300)
-    for ax, attr, scale, label in ((axes[0], "delta_max_m", 1e6, "δmax [µm]"),
-                                   (axes[1], "swept_volume_m3", 1e12, "V [nL]")):
+    for ax, attr, scale, label in (
+        (axes[0], "delta_max_m", 1e6, "δmax [µm]"),
+        (axes[1], "swept_volume_m3", 1e12, "V [nL]"),
+    ):
         ys = []
         for c in (ends["low"], ends["high"]):
             # beyond a curve's last point (its limit point, at low E) there is no equilibrium: NaN
             y = np.interp(grid, c.dp_pa, getattr(c, attr) * scale, right=np.nan)
             ys.append(y)
         lo, hi = np.minimum(ys[0], ys[1]), np.maximum(ys[0], ys[1])  # NaN where a curve has ended
-        ax.fill_between(grid / 1e3, lo, hi, color="C0", alpha=0.25, lw=0,
-                        label=f"{band.description}")
-        ax.plot(nominal.dp_pa / 1e3, getattr(nominal, attr) * scale, "-", color="C0",
-                label=f"nominal E = {band.nominal_pa / 1e6:.4g} MPa")
+        ax.fill_between(grid / 1e3, lo, hi, color="C0", alpha=0.25, lw=0, label=f"{band.description}")
+        ax.plot(
+            nominal.dp_pa / 1e3,
+            getattr(nominal, attr) * scale,
+            "-",
+            color="C0",
+            label=f"nominal E = {band.nominal_pa / 1e6:.4g} MPa",
+        )
         for end, ls in (("low", "--"), ("high", ":")):
             c = ends[end]
-            ax.plot(c.dp_pa / 1e3, getattr(c, attr) * scale, ls, color="C0", lw=1,
-                    label=f"E = {getattr(band, end + '_pa') / 1e6:.4g} MPa ({how})")
+            ax.plot(
+                c.dp_pa / 1e3,
+                getattr(c, attr) * scale,
+                ls,
+                color="C0",
+                lw=1,
+                label=f"E = {getattr(band, end + '_pa') / 1e6:.4g} MPa ({how})",
+            )
         ax.set_xlim(0, top / 1e3)
         ax.set_xlabel("ΔP [kPa]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle("membrane with the material band (" + ("one FEM solve, scaled" if exact else "an FEM solve per E")
-                 + ")", fontsize=10)
+    fig.suptitle(
+        "membrane with the material band (" + ("one FEM solve, scaled" if exact else "an FEM solve per E") + ")",
+        fontsize=10,
+    )
     return save(fig, path)
 
 

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling.files._atomic import atomic_copy, atomic_open
 from coupling.files.cache import load_entry, parse_png, read_entry
+from pneumact_common.atomic import atomic_copy, atomic_open
 
 log = logging.getLogger(__name__)
 
@@ -27,8 +27,9 @@ def _boundary_triangles(tets: np.ndarray) -> np.ndarray:
     return faces[idx[counts == 1]]
 
 
-def membrane_picture(points_m, tets, displacement_m, cached_png: Path, png: Path, *, title: str,
-                     refresh: bool = False) -> dict[str, Path]:
+def membrane_picture(
+    points_m, tets, displacement_m, cached_png: Path, png: Path, *, title: str, refresh: bool = False
+) -> dict[str, Path]:
     """``membrane.png`` at ``png``: the picture of a state depends on the state only, so it is
     rendered once (:func:`render_deformed_membrane`) to ``cached_png`` beside the cached VTU,
     checked, and copied; ``refresh`` (or a bad entry) renders it again. Returns
@@ -96,12 +97,18 @@ def _render_pyvista(points_um, tets, disp_um, title) -> bytes:
 
 def _pyvista_png(pv, Image, points_um, tets, disp_um, title) -> bytes:
     cells = np.hstack([np.full((len(tets), 1), 4), tets]).ravel()
-    grid = pv.UnstructuredGrid(cells, np.full(len(tets), pv.CellType.TETRA, dtype=np.uint8),
-                               points_um + disp_um)
+    grid = pv.UnstructuredGrid(cells, np.full(len(tets), pv.CellType.TETRA, dtype=np.uint8), points_um + disp_um)
     grid.point_data["displacement [µm]"] = np.linalg.norm(disp_um, axis=1)
     plotter = pv.Plotter(off_screen=True, window_size=(1400, 900))
-    plotter.add_mesh(grid, scalars="displacement [µm]", cmap="viridis", show_edges=True, edge_color="#333333",
-                     line_width=0.3, scalar_bar_args={"title": "displacement magnitude [µm]"})
+    plotter.add_mesh(
+        grid,
+        scalars="displacement [µm]",
+        cmap="viridis",
+        show_edges=True,
+        edge_color="#333333",
+        line_width=0.3,
+        scalar_bar_args={"title": "displacement magnitude [µm]"},
+    )
     plotter.add_axes()
     if title:
         plotter.add_text(title, font_size=11)
@@ -128,8 +135,9 @@ def _render_matplotlib(points_um, tets, disp_um, title, path: Path) -> None:
     xyz = points_um + disp_um
     fig = plt.figure(figsize=(9, 5.5))
     ax = fig.add_subplot(projection="3d")
-    surf = ax.plot_trisurf(xyz[:, 0], xyz[:, 1], xyz[:, 2], triangles=face, cmap="viridis",
-                           linewidth=0.1, edgecolor="#333333")
+    surf = ax.plot_trisurf(
+        xyz[:, 0], xyz[:, 1], xyz[:, 2], triangles=face, cmap="viridis", linewidth=0.1, edgecolor="#333333"
+    )
     surf.set_array(np.linalg.norm(disp_um, axis=1)[face].mean(axis=1))
     fig.colorbar(surf, ax=ax, shrink=0.6, label="|u| [µm]")
     ax.set_xlabel("x [µm]")
@@ -150,9 +158,16 @@ def _top_face(points_um: np.ndarray, tets: np.ndarray) -> np.ndarray:
     return tri[on]
 
 
-def render_contact_pressure(points_m: np.ndarray, tets: np.ndarray, displacement_m: np.ndarray,
-                            contact_pressure_pa: np.ndarray, path: str | Path, *, title: str = "",
-                            renderer: str = "auto") -> str:
+def render_contact_pressure(
+    points_m: np.ndarray,
+    tets: np.ndarray,
+    displacement_m: np.ndarray,
+    contact_pressure_pa: np.ndarray,
+    path: str | Path,
+    *,
+    title: str = "",
+    renderer: str = "auto",
+) -> str:
     """Write a PNG of the deformed top face of the membrane (the face that closes the liquid
     channel) coloured by the contact pressure [kPa]; returns the renderer used (pyvista
     off-screen, matplotlib if no OpenGL context can be made)."""
@@ -175,9 +190,15 @@ def render_contact_pressure(points_m: np.ndarray, tets: np.ndarray, displacement
                 surf = pv.PolyData(xyz, faces)
                 surf.point_data["contact pressure [kPa]"] = pc_kpa
                 plotter = pv.Plotter(off_screen=True, window_size=(1400, 900))
-                plotter.add_mesh(surf, scalars="contact pressure [kPa]", cmap="inferno", show_edges=True,
-                                 edge_color="#555555", line_width=0.3,
-                                 scalar_bar_args={"title": "contact pressure [kPa]"})
+                plotter.add_mesh(
+                    surf,
+                    scalars="contact pressure [kPa]",
+                    cmap="inferno",
+                    show_edges=True,
+                    edge_color="#555555",
+                    line_width=0.3,
+                    scalar_bar_args={"title": "contact pressure [kPa]"},
+                )
                 plotter.add_axes()
                 if title:
                     plotter.add_text(title, font_size=11)
@@ -203,8 +224,9 @@ def render_contact_pressure(points_m: np.ndarray, tets: np.ndarray, displacement
 
     fig = plt.figure(figsize=(9, 5.5))
     ax = fig.add_subplot(projection="3d")
-    surf = ax.plot_trisurf(xyz[:, 0], xyz[:, 1], xyz[:, 2], triangles=face, cmap="inferno", linewidth=0.1,
-                           edgecolor="#555555")
+    surf = ax.plot_trisurf(
+        xyz[:, 0], xyz[:, 1], xyz[:, 2], triangles=face, cmap="inferno", linewidth=0.1, edgecolor="#555555"
+    )
     surf.set_array(pc_kpa[face].mean(axis=1))
     fig.colorbar(surf, ax=ax, shrink=0.6, label="contact pressure [kPa]")
     ax.set_xlabel("x [µm]")

@@ -11,7 +11,7 @@ at a time, so :meth:`FigurePool.wait`, at the end of the run, draws those it has
 the caller, from the last one back, and returns the paths of all, or raises the first
 figure's error.
 
-The worker writes every file atomically like the caller (:mod:`coupling.files._atomic`); if
+The worker writes every file atomically like the caller (:mod:`pneumact_common.atomic`); if
 the run is interrupted, :meth:`FigurePool.close` with ``kill=True`` ends the worker and waits
 for it, so that its unfinished temporaries belong to a dead process and the run's cleanup
 removes them.
@@ -39,7 +39,7 @@ import coupling.plots.response  # noqa: F401
 import coupling.plots.valve  # noqa: F401
 from coupling.plots._figure import pyplot
 from fem.cores import usable_cores
-from fem.owner import die_with_parent
+from pneumact_common.owner import die_with_parent
 
 __all__ = ["FigurePool", "named_figure", "worth_a_worker"]
 
@@ -139,12 +139,15 @@ class FigurePool:
             # the worker imports pneumact from where this process did, whatever its sys.path says
             # first (under pytest a tests/coupling folder would shadow the package)
             root = str(Path(__file__).resolve().parents[2])
-            bootstrap = (f"import sys; sys.path.insert(0, {root!r}); from coupling.plots.pool import _warm_up; "
-                         f"_warm_up({os.getpid()})")
+            bootstrap = (
+                f"import sys; sys.path.insert(0, {root!r}); from coupling.plots.pool import _warm_up; "
+                f"_warm_up({os.getpid()})"
+            )
             context, initializer, initargs = multiprocessing.get_context("spawn"), exec, (bootstrap, {})
         self.start_method = context.get_start_method()
-        self._executor = ProcessPoolExecutor(max_workers=1, mp_context=context, initializer=initializer,
-                                             initargs=initargs)
+        self._executor = ProcessPoolExecutor(
+            max_workers=1, mp_context=context, initializer=initializer, initargs=initargs
+        )
         self._jobs: list[_Job] = []  # every job since the last wait, in submission order
         self._waiting: deque[_Job] = deque()  # those not handed to the worker yet
         self._cv = threading.Condition()

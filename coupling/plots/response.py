@@ -93,8 +93,14 @@ def compliance_curves(law, model, *, dp_max_pa: float = 200e3) -> ComplianceCurv
     hi = min(dp_max_pa, law.dp_max_pa)
     dp = np.geomspace(min(1e3, hi / 10), hi, 200)
     vg = m.fixed_gas_volume_m3 + law.volume_m3(dp)
-    return ComplianceCurves(dp, law.compliance_m3_per_pa(dp), f"{law.name} (in use)", vg / (m.p_atm_pa + dp),
-                            m.gas_volume_label, m.description)
+    return ComplianceCurves(
+        dp,
+        law.compliance_m3_per_pa(dp),
+        f"{law.name} (in use)",
+        vg / (m.p_atm_pa + dp),
+        m.gas_volume_label,
+        m.description,
+    )
 
 
 def plot_compliance(study, path, *, dp_max_pa: float = 200e3) -> Path:
@@ -109,12 +115,19 @@ def draw_compliance(curves: ComplianceCurves, path) -> Path:
     dp = curves.dp_pa
     fig, ax = plt.subplots(figsize=(6.0, 4.3))
     ax.loglog(dp / 1e3, curves.law_compliance_m3_per_pa, lw=2, label=curves.law_label)
-    for lab, a in (("C0·ΔP^-2/3, E' = E/(1−ν)² (paper, C0 = 1.90e-14 m³·Pa^-1/3)", AnalyticLaw(modulus="paper")),
-                   ("C0·ΔP^-2/3, E' = E/(1−ν²) (C0 = 2.74e-14 m³·Pa^-1/3)",
-                    AnalyticLaw(poisson=0.499, modulus="correct"))):
+    for lab, a in (
+        ("C0·ΔP^-2/3, E' = E/(1−ν)² (paper, C0 = 1.90e-14 m³·Pa^-1/3)", AnalyticLaw(modulus="paper")),
+        ("C0·ΔP^-2/3, E' = E/(1−ν²) (C0 = 2.74e-14 m³·Pa^-1/3)", AnalyticLaw(poisson=0.499, modulus="correct")),
+    ):
         ax.loglog(dp / 1e3, a.compliance_m3_per_pa(dp), "--", lw=1.1, label=lab)
-    ax.loglog(dp / 1e3, curves.gas_compliance_m3_per_pa, ":", color="k", lw=1.2,
-              label=f"C_gas = Vg/p2 (isothermal, {curves.gas_volume_label})")
+    ax.loglog(
+        dp / 1e3,
+        curves.gas_compliance_m3_per_pa,
+        ":",
+        color="k",
+        lw=1.2,
+        label=f"C_gas = Vg/p2 (isothermal, {curves.gas_volume_label})",
+    )
     ax.plot([80.0], [1.023e-17], "k*", ms=9, label="paper: C(80 kPa) = 1.02e-17 m³/Pa")
     ax.set_xlabel("membrane load ΔP [kPa]")
     ax.set_ylabel("compliance C = dV/dΔP [m³/Pa]")
@@ -141,8 +154,13 @@ def plot_transients(study, path, *, supply_pa: float | None = None, direction: s
     lvl = 0.632 if direction == "inflate" else 0.368
     a1.axhline(lvl * p1 / 1e3, color="0.5", lw=0.8, ls=":", label=f"{lvl:.1%} of P1 (T63)")
     thr = study.target_deflection_m if direction == "inflate" else study.release_deflection_m
-    a2.axhline(thr * 1e6, color="0.5", lw=0.8, ls="--", label=f"{'target' if direction == 'inflate' else 'release'} "
-               f"{thr * 1e6:g} µm")
+    a2.axhline(
+        thr * 1e6,
+        color="0.5",
+        lw=0.8,
+        ls="--",
+        label=f"{'target' if direction == 'inflate' else 'release'} {thr * 1e6:g} µm",
+    )
     a1.set_ylabel("chamber pressure P2 [kPa]")
     a2.set_ylabel("centre deflection δmax [µm]")
     a2.set_xlabel("time t [ms] (log scale)")
@@ -161,8 +179,10 @@ def plot_response_vs_rwc0(study, path, *, supply_pa: float | None = None) -> Pat
     plt = _pyplot()
     p1 = _reference_supply(study) if supply_pa is None else supply_pa
     c0, c0_label = study_c0(study)
-    cases = sorted((c for c in _ok(study, "inflate") if c.supply_pa == p1 and c.opening in study.rw_pa_s_per_m3),
-                   key=lambda c: c.opening)
+    cases = sorted(
+        (c for c in _ok(study, "inflate") if c.supply_pa == p1 and c.opening in study.rw_pa_s_per_m3),
+        key=lambda c: c.opening,
+    )
     fig, ax = plt.subplots(figsize=(6.0, 4.3))
     x = np.array([study.rw_pa_s_per_m3[c.opening] * c0 for c in cases])
     for metric, mk in (("T63", "o-"), ("t97", "s-")):
@@ -172,12 +192,23 @@ def plot_response_vs_rwc0(study, path, *, supply_pa: float | None = None) -> Pat
     xmin = min(0.4, float(np.nanmin(x)) if x.size else 0.4) / 1.3
     xs = np.geomspace(xmin, xmax, 50)
     for dp, ls in ((p1, "--"), (44.6e3, ":")):
-        ax.plot(xs, 3.5 * xs * dp ** (-2 / 3) * 1e3, ls, color="0.4", lw=1,
-                label=f"paper eq 11: 3.5·RwC0·({dp / 1e3:g} kPa)^-2/3")
+        ax.plot(
+            xs,
+            3.5 * xs * dp ** (-2 / 3) * 1e3,
+            ls,
+            color="0.4",
+            lw=1,
+            label=f"paper eq 11: 3.5·RwC0·({dp / 1e3:g} kPa)^-2/3",
+        )
     ax.plot(*zip(*[(a, b * 1e3) for a, b in PAPER_POINTS]), "k*", ms=9, label="paper: (0.6, 1.67 ms), (0.55, 1.61 ms)")
     for c, xi in zip(cases, x):
-        ax.annotate(f"{c.opening:g}", (xi, (c.times.t97_s or np.nan) * 1e3), fontsize=7, xytext=(3, 3),
-                    textcoords="offset points")
+        ax.annotate(
+            f"{c.opening:g}",
+            (xi, (c.times.t97_s or np.nan) * 1e3),
+            fontsize=7,
+            xytext=(3, 3),
+            textcoords="offset points",
+        )
     ax.set_xlabel(f"Rw·C0 [s·Pa^2/3]  (Rw at {study.rw_eval_pa / 1e3:g} kPa; {c0_label})")
     ax.set_ylabel("response time [ms]")
     ax.set_xscale("log")
@@ -220,8 +251,15 @@ def plot_response_vs_supply(study, path, *, metric: str = "t97", band=None) -> P
         if band is not None:
             for m, lab in ((metric, f"material band {band[1]}"), ("T63", None)):
                 lo, hi = np.array([_band_values(band, c, m) for c in cases]).T
-                ax.fill_between(p, lo * 1e3, hi * 1e3, color=line.get_color(), alpha=0.18, lw=0,
-                                label=lab if s == study.openings[0] else None)
+                ax.fill_between(
+                    p,
+                    lo * 1e3,
+                    hi * 1e3,
+                    color=line.get_color(),
+                    alpha=0.18,
+                    lw=0,
+                    label=lab if s == study.openings[0] else None,
+                )
     ax.plot([80, 80], [1.67, 1.61], "k*", ms=9, label="paper: 1.67 ms (0.8), 1.61 ms (1.0)")
     ax.plot([], [], "k--", lw=0.9, label="T63 (dashed)")
     ax.set_xlabel("supply pressure P1 [kPa]")
@@ -272,16 +310,25 @@ def response_figure_jobs(study, out_dir, *, band=None) -> list[tuple]:
     worker and the caller can share them, :mod:`coupling.plots.pool`)."""
     out = Path(out_dir)
     directions = {c.direction for c in study.cases if c.times is not None}
-    jobs = [("compliance_png", draw_compliance, (compliance_curves(study.law, study.model),
-                                                 out / FIGURES["compliance_png"]), {})]
+    jobs = [
+        (
+            "compliance_png",
+            draw_compliance,
+            (compliance_curves(study.law, study.model), out / FIGURES["compliance_png"]),
+            {},
+        )
+    ]
     study = study.for_figures()  # the rest reads samples and labels only
     if "inflate" in directions:
-        jobs += [("transients_png", plot_transients, (study, out / FIGURES["transients_png"]), {}),
-                 ("rwc0_png", plot_response_vs_rwc0, (study, out / FIGURES["rwc0_png"]), {}),
-                 ("supply_png", plot_response_vs_supply, (study, out / FIGURES["supply_png"]), {"band": band})]
+        jobs += [
+            ("transients_png", plot_transients, (study, out / FIGURES["transients_png"]), {}),
+            ("rwc0_png", plot_response_vs_rwc0, (study, out / FIGURES["rwc0_png"]), {}),
+            ("supply_png", plot_response_vs_supply, (study, out / FIGURES["supply_png"]), {"band": band}),
+        ]
     if "deflate" in directions:
-        jobs.append(("deflation_png", plot_transients, (study, out / FIGURES["deflation_png"]),
-                     {"direction": "deflate"}))
+        jobs.append(
+            ("deflation_png", plot_transients, (study, out / FIGURES["deflation_png"]), {"direction": "deflate"})
+        )
     if directions == {"inflate", "deflate"}:
         jobs.append(("inflate_deflate_png", plot_inflate_vs_deflate, (study, out / FIGURES["inflate_deflate_png"]), {}))
     return jobs

@@ -35,8 +35,12 @@ from coupling.plots._figure import save as _save
 from coupling.system.compliance import LINEAR_FIT_M_PER_PA
 
 #: The paper's operating point of its headline response times (Fig 8: P1 = 80 kPa, opening 0.8).
-PAPER_OPERATING_POINT = {"operation.supply_kpa": 80.0, "operation.supplies_kpa": 80.0,
-                         "operation.opening": 0.8, "operation.openings": 0.8}
+PAPER_OPERATING_POINT = {
+    "operation.supply_kpa": 80.0,
+    "operation.supplies_kpa": 80.0,
+    "operation.opening": 0.8,
+    "operation.openings": 0.8,
+}
 
 _SERIES = (  # record field, label, colour, marker
     ("t63_inflate_s", "T63 inflation", "C0", "o"),
@@ -91,9 +95,18 @@ def _near_the_points(value: float, xs: np.ndarray, *, log: bool) -> bool:
     return lo - pad <= value <= hi + pad
 
 
-def plot_sweep_axis(axis, others: Sequence, inputs: Sequence[Mapping], outputs: Sequence[Mapping | None],
-                    path: Path, *, title: str, n_failed: int, touch_closes: bool = False,
-                    paper_fit: bool = True) -> Path:
+def plot_sweep_axis(
+    axis,
+    others: Sequence,
+    inputs: Sequence[Mapping],
+    outputs: Sequence[Mapping | None],
+    path: Path,
+    *,
+    title: str,
+    n_failed: int,
+    touch_closes: bool = False,
+    paper_fit: bool = True,
+) -> Path:
     """The two panels (three with a liquid side) against one swept parameter (see the module docstring).
 
     Parameters
@@ -149,9 +162,13 @@ def plot_sweep_axis(axis, others: Sequence, inputs: Sequence[Mapping], outputs: 
     targets = {outputs[i].get("target_deflection_m") for i in keep}
     if paper_fit and len(targets) == 1 and None not in targets:
         target = targets.pop()
-        ax_p.axhline(target / LINEAR_FIT_M_PER_PA / 1e3, color="k", ls="--", lw=0.9,
-                     label=f"paper's 1.284 µm/kPa fit: {target / LINEAR_FIT_M_PER_PA / 1e3:.4g} kPa "
-                           f"for {target * 1e6:.4g} µm")
+        ax_p.axhline(
+            target / LINEAR_FIT_M_PER_PA / 1e3,
+            color="k",
+            ls="--",
+            lw=0.9,
+            label=f"paper's 1.284 µm/kPa fit: {target / LINEAR_FIT_M_PER_PA / 1e3:.4g} kPa for {target * 1e6:.4g} µm",
+        )
     if _log_worthy(p_vals):
         ax_p.set_yscale("log")
     ax_p.set_ylabel("pressure [kPa]")
@@ -209,16 +226,28 @@ def plot_sweep(spec, points: Sequence, records: Mapping[str, Mapping], out_dir: 
             outputs.append(None)
             n_failed += rec is not None
     paper = preset("paper").membrane
-    paper_fit = all(p.design is None or (p.design.membrane.length_m, p.design.membrane.width_m)
-                    == (paper.length_m, paper.width_m) for p in points)
-    touch_closes = any(p.design is not None and p.design.liquid.kind != "none"
-                       and not (p.design.liquid.kind == "channel" and p.design.liquid.profile == "rounded")
-                       for p in points)
+    paper_fit = all(
+        p.design is None or (p.design.membrane.length_m, p.design.membrane.width_m) == (paper.length_m, paper.width_m)
+        for p in points
+    )
+    touch_closes = any(
+        p.design is not None
+        and p.design.liquid.kind != "none"
+        and not (p.design.liquid.kind == "channel" and p.design.liquid.profile == "rounded")
+        for p in points
+    )
     paths = {}
     for axis in spec.axes:
         others = [a for a in spec.axes if a is not axis]
         paths[f"figure {axis.key}"] = plot_sweep_axis(
-            axis, others, inputs, outputs, out_dir / figure_name(axis.key),
-            title=f"sweep `{spec.name}` against {axis.label}", n_failed=n_failed, touch_closes=touch_closes,
-            paper_fit=paper_fit)
+            axis,
+            others,
+            inputs,
+            outputs,
+            out_dir / figure_name(axis.key),
+            title=f"sweep `{spec.name}` against {axis.label}",
+            n_failed=n_failed,
+            touch_closes=touch_closes,
+            paper_fit=paper_fit,
+        )
     return paths

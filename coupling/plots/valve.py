@@ -72,8 +72,9 @@ class ValveCurves:
     rv_nodes_at_rw_dp: np.ndarray
 
 
-def valve_curves(valve_map, *, dps_pa=(5e3, 20e3, 80e3, 200e3), openings=(0.2, 0.5, 0.8, 1.0),
-                 rw_dp_pa: float = PAPER_RW_DP_PA) -> ValveCurves:
+def valve_curves(
+    valve_map, *, dps_pa=(5e3, 20e3, 80e3, 200e3), openings=(0.2, 0.5, 0.8, 1.0), rw_dp_pa: float = PAPER_RW_DP_PA
+) -> ValveCurves:
     """The curves of the valve figures: Rv(opening) at the table columns nearest to ``dps_pa``,
     Rv(ΔP) at the rows nearest to ``openings``, and Rv at ``rw_dp_pa`` (the nearest table end
     if it lies outside the table), each on 200 points."""
@@ -82,13 +83,22 @@ def valve_curves(valve_map, *, dps_pa=(5e3, 20e3, 80e3, 200e3), openings=(0.2, 0
     lo, hi = valve_map.dp_pa[0], valve_map.dp_pa[-1]
     dp = float(min(max(rw_dp_pa, lo), hi))
     return ValveCurves(
-        opening=np.asarray(valve_map.opening), dp_pa=np.asarray(valve_map.dp_pa),
+        opening=np.asarray(valve_map.opening),
+        dp_pa=np.asarray(valve_map.dp_pa),
         rv_pa_s_per_m3=np.asarray(valve_map.rv_pa_s_per_m3),
-        s_fine=s_fine, by_dp=tuple((valve_map.dp_pa[j], valve_map.rv(s_fine, valve_map.dp_pa[j]))
-                                   for j in _pick(valve_map.dp_pa, dps_pa)),
-        dp_fine=dp_fine, by_opening=tuple((valve_map.opening[i], valve_map.rv(valve_map.opening[i], dp_fine))
-                                          for i in _pick(valve_map.opening, openings)),
-        rw_dp_pa=dp, rv_at_rw_dp=valve_map.rv(s_fine, dp), rv_nodes_at_rw_dp=valve_map.rv(valve_map.opening, dp))
+        s_fine=s_fine,
+        by_dp=tuple(
+            (valve_map.dp_pa[j], valve_map.rv(s_fine, valve_map.dp_pa[j])) for j in _pick(valve_map.dp_pa, dps_pa)
+        ),
+        dp_fine=dp_fine,
+        by_opening=tuple(
+            (valve_map.opening[i], valve_map.rv(valve_map.opening[i], dp_fine))
+            for i in _pick(valve_map.opening, openings)
+        ),
+        rw_dp_pa=dp,
+        rv_at_rw_dp=valve_map.rv(s_fine, dp),
+        rv_nodes_at_rw_dp=valve_map.rv(valve_map.opening, dp),
+    )
 
 
 def plot_rv_vs_opening(valve_map, path, *, dps_pa=(5e3, 20e3, 80e3, 200e3), title: str | None = None) -> Path:
@@ -103,8 +113,14 @@ def draw_rv_vs_opening(curves: ValveCurves, path, *, title: str | None = None) -
     for dp, rv in curves.by_dp:
         j = int(np.flatnonzero(curves.dp_pa == dp)[0])
         (line,) = ax.semilogy(curves.s_fine, rv, lw=1.2)
-        ax.semilogy(curves.opening, curves.rv_pa_s_per_m3[:, j], "o", ms=3.5, color=line.get_color(),
-                    label=f"ΔP = {dp / 1e3:g} kPa")
+        ax.semilogy(
+            curves.opening,
+            curves.rv_pa_s_per_m3[:, j],
+            "o",
+            ms=3.5,
+            color=line.get_color(),
+            label=f"ΔP = {dp / 1e3:g} kPa",
+        )
     ax.set_xlabel("opening s = x/x_max [-]")
     ax.set_ylabel("valve resistance Rv [Pa·s/m³]")
     ax.grid(True, which="both", alpha=0.3)
@@ -127,8 +143,9 @@ def draw_rv_vs_dp(curves: ValveCurves, path, *, title: str | None = None) -> Pat
     for s, rv in curves.by_opening:
         i = int(np.flatnonzero(curves.opening == s)[0])
         (line,) = ax.loglog(curves.dp_fine / 1e3, rv, lw=1.2)
-        ax.loglog(curves.dp_pa / 1e3, curves.rv_pa_s_per_m3[i], "o", ms=3.5, color=line.get_color(),
-                  label=f"opening {s:g}")
+        ax.loglog(
+            curves.dp_pa / 1e3, curves.rv_pa_s_per_m3[i], "o", ms=3.5, color=line.get_color(), label=f"opening {s:g}"
+        )
     ax.set_xlabel("valve pressure drop ΔP [kPa]")
     ax.set_ylabel("valve resistance Rv [Pa·s/m³]")
     ax.grid(True, which="both", alpha=0.3)
@@ -152,27 +169,45 @@ def plot_rw_vs_opening(
 
     If ``dp_pa`` lies outside the table the nearest column is used (and named in the legend).
     """
-    return draw_rw_vs_opening(valve_curves(valve_map, rw_dp_pa=dp_pa), path, ri_pa_s_per_m3=ri_pa_s_per_m3,
-                              paper_rw=paper_rw, title=title)
+    return draw_rw_vs_opening(
+        valve_curves(valve_map, rw_dp_pa=dp_pa), path, ri_pa_s_per_m3=ri_pa_s_per_m3, paper_rw=paper_rw, title=title
+    )
 
 
-def draw_rw_vs_opening(curves: ValveCurves, path, *, ri_pa_s_per_m3: float,
-                       paper_rw: Mapping[float, float] | None = None, title: str | None = None) -> Path:
+def draw_rw_vs_opening(
+    curves: ValveCurves,
+    path,
+    *,
+    ri_pa_s_per_m3: float,
+    paper_rw: Mapping[float, float] | None = None,
+    title: str | None = None,
+) -> Path:
     """:func:`plot_rw_vs_opening` from the evaluated :class:`ValveCurves`."""
     plt = _pyplot()
     dp = curves.rw_dp_pa
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    ax.semilogy(curves.s_fine, ri_pa_s_per_m3 + curves.rv_at_rw_dp, lw=1.4, color="C0",
-                label=f"Rw = Ri + Rv, ΔP = {dp / 1e3:g} kPa")
+    ax.semilogy(
+        curves.s_fine,
+        ri_pa_s_per_m3 + curves.rv_at_rw_dp,
+        lw=1.4,
+        color="C0",
+        label=f"Rw = Ri + Rv, ΔP = {dp / 1e3:g} kPa",
+    )
     ax.semilogy(curves.opening, ri_pa_s_per_m3 + curves.rv_nodes_at_rw_dp, "o", ms=3.5, color="C0")
     if ri_pa_s_per_m3 > 0:
-        ax.axhline(ri_pa_s_per_m3, color="0.4", ls="--", lw=1.0,
-                   label=f"Ri (channel) = {ri_pa_s_per_m3:.3g} Pa·s/m³")
+        ax.axhline(ri_pa_s_per_m3, color="0.4", ls="--", lw=1.0, label=f"Ri (channel) = {ri_pa_s_per_m3:.3g} Pa·s/m³")
     for s, rw in sorted((paper_rw or {}).items()):
         full = s == 1.0
-        ax.semilogy([s], [rw], marker="*" if full else "D", ms=11 if full else 7, ls="none",
-                    color="C3" if full else "C1", markeredgecolor="k",
-                    label=f"paper Rw({s:g}) = {rw:.4g} Pa·s/m³")
+        ax.semilogy(
+            [s],
+            [rw],
+            marker="*" if full else "D",
+            ms=11 if full else 7,
+            ls="none",
+            color="C3" if full else "C1",
+            markeredgecolor="k",
+            label=f"paper Rw({s:g}) = {rw:.4g} Pa·s/m³",
+        )
     ax.set_xlabel("opening s = x/x_max [-]")
     ax.set_ylabel("total resistance Rw [Pa·s/m³]")
     ax.grid(True, which="both", alpha=0.3)
@@ -183,23 +218,41 @@ def draw_rw_vs_opening(curves: ValveCurves, path, *, ri_pa_s_per_m3: float,
     return out
 
 
-def valve_figures(valve_map, out_dir, *, ri_pa_s_per_m3: float, rw_dp_pa: float = PAPER_RW_DP_PA,
-                  paper_rw: Mapping[float, float] = PAPER_RW_PA_S_PER_M3, title: str | None = None) -> dict[str, Path]:
+def valve_figures(
+    valve_map,
+    out_dir,
+    *,
+    ri_pa_s_per_m3: float,
+    rw_dp_pa: float = PAPER_RW_DP_PA,
+    paper_rw: Mapping[float, float] = PAPER_RW_PA_S_PER_M3,
+    title: str | None = None,
+) -> dict[str, Path]:
     """The valve stage's figures in ``out_dir`` (``valve_rv_vs_opening.png``,
     ``valve_rv_vs_dp.png``, ``valve_rw_vs_opening.png`` at ``rw_dp_pa`` with ``paper_rw``
     marked); returns ``{kind: path}``."""
-    return draw_valve_figures(valve_curves(valve_map, rw_dp_pa=rw_dp_pa), out_dir, ri_pa_s_per_m3=ri_pa_s_per_m3,
-                              paper_rw=paper_rw, title=title)
+    return draw_valve_figures(
+        valve_curves(valve_map, rw_dp_pa=rw_dp_pa),
+        out_dir,
+        ri_pa_s_per_m3=ri_pa_s_per_m3,
+        paper_rw=paper_rw,
+        title=title,
+    )
 
 
-def draw_valve_figures(curves: ValveCurves, out_dir, *, ri_pa_s_per_m3: float,
-                       paper_rw: Mapping[float, float] = PAPER_RW_PA_S_PER_M3,
-                       title: str | None = None) -> dict[str, Path]:
+def draw_valve_figures(
+    curves: ValveCurves,
+    out_dir,
+    *,
+    ri_pa_s_per_m3: float,
+    paper_rw: Mapping[float, float] = PAPER_RW_PA_S_PER_M3,
+    title: str | None = None,
+) -> dict[str, Path]:
     """:func:`valve_figures` from the evaluated :class:`ValveCurves` (what a figure worker gets)."""
     out = Path(out_dir)
     return {
         "rv_vs_opening_png": draw_rv_vs_opening(curves, out / RV_VS_OPENING_PNG, title=title),
         "rv_vs_dp_png": draw_rv_vs_dp(curves, out / RV_VS_DP_PNG, title=title),
-        "rw_vs_opening_png": draw_rw_vs_opening(curves, out / RW_VS_OPENING_PNG, ri_pa_s_per_m3=ri_pa_s_per_m3,
-                                                paper_rw=paper_rw, title=title),
+        "rw_vs_opening_png": draw_rw_vs_opening(
+            curves, out / RW_VS_OPENING_PNG, ri_pa_s_per_m3=ri_pa_s_per_m3, paper_rw=paper_rw, title=title
+        ),
     }

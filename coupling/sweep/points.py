@@ -72,7 +72,7 @@ class MembraneResult:
     cached: bool = False
     seconds: float = 0.0
     error: str | None = None
-    gci: dict | None = None       # the level's GCI band from an earlier `pneumact converge`
+    gci: dict | None = None  # the level's GCI band from an earlier `pneumact converge`
 
 
 class FemProgress:
@@ -134,25 +134,41 @@ def fem_progress_text(states: Mapping[str, Mapping]) -> str:
         total = msg.get("total")
         if total is not None and msg.get("done", 0) >= total:
             continue
-        parts.setdefault(str(msg.get("stage")), []).append(f"{msg.get('done', 0)}/{total if total is not None else '?'}")
+        parts.setdefault(str(msg.get("stage")), []).append(
+            f"{msg.get('done', 0)}/{total if total is not None else '?'}"
+        )
     return "; ".join(f"{stage} {', '.join(v)}" for stage, v in parts.items())
 
 
-def compute_membrane(design: Design, *, cache_dir: Path | str | None, refresh_cache: bool = False,
-                     progress: ProgressFactory = null_progress) -> MembraneResult:
+def compute_membrane(
+    design: Design,
+    *,
+    cache_dir: Path | str | None,
+    refresh_cache: bool = False,
+    progress: ProgressFactory = null_progress,
+) -> MembraneResult:
     """Mesh + FEM sweep of the design's membrane through :func:`coupling.pipeline.membrane_stage`
     (the curve cache first); a failure is returned, not raised, so that the points depending
     on this membrane record it. ``progress``: the FEM's bars (:class:`FemProgress` in a sweep)."""
     t0 = time.perf_counter()
     try:
-        options = RunOptions(cache_dir=Path(cache_dir) if cache_dir is not None else None, refresh=refresh_cache,
-                             figures=False, progress=progress)
+        options = RunOptions(
+            cache_dir=Path(cache_dir) if cache_dir is not None else None,
+            refresh=refresh_cache,
+            figures=False,
+            progress=progress,
+        )
         st = membrane_stage(design, None, options)
     except Exception as exc:  # recorded in every dependent row
         log.warning("membrane %s failed: %s", design.fem_key(), exc)
         return MembraneResult(design.fem_key(), None, False, time.perf_counter() - t0, f"{type(exc).__name__}: {exc}")
-    return MembraneResult(design.fem_key(), st.curve, st.cached, time.perf_counter() - t0,
-                          gci=load_gci(cache_dir, gci_key(design), design.fem.level))
+    return MembraneResult(
+        design.fem_key(),
+        st.curve,
+        st.cached,
+        time.perf_counter() - t0,
+        gci=load_gci(cache_dir, gci_key(design), design.fem.level),
+    )
 
 
 def compute_membrane_after(first: MembraneResult, design: Design, *, cache_dir: Path | str) -> MembraneResult:
@@ -188,9 +204,13 @@ OUTPUT_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("fem_dp_max_pa", "fem_dp_max_reached", "kPa"),
     ("fem_limit_pressure_pa", "fem_limit_pressure", "kPa"),
 )
-_METRIC_FIELDS = {("inflate", "T63"): "t63_inflate_s", ("inflate", "t97"): "t97_inflate_s",
-                  ("inflate", "t_target"): "t_target_inflate_s", ("deflate", "T63"): "t63_deflate_s",
-                  ("deflate", "t97"): "t97_deflate_s"}
+_METRIC_FIELDS = {
+    ("inflate", "T63"): "t63_inflate_s",
+    ("inflate", "t97"): "t97_inflate_s",
+    ("inflate", "t_target"): "t_target_inflate_s",
+    ("deflate", "T63"): "t63_deflate_s",
+    ("deflate", "t97"): "t97_deflate_s",
+}
 _CSV_NAME = {f: name for f, name, _ in OUTPUT_COLUMNS}
 #: The closing definitions reported per point (``crown``, where a rounded channel's membrane
 #: conforms fully, is left to closing.csv: it is not when the valve closes).
@@ -230,28 +250,48 @@ class PointResult:
         return cls(key, "failed", {f: None for f, _, _ in OUTPUT_COLUMNS}, {}, error, info)
 
     def to_record(self, *, inputs: Mapping[str, Any], run_id: str) -> dict:
-        return {"format": RECORD_FORMAT, "key": self.key, "status": self.status, "error": self.error,
-                "inputs": dict(inputs), "outputs": dict(self.outputs), "notes": dict(self.notes),
-                "info": dict(self.info), "run_id": run_id,
-                "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+        return {
+            "format": RECORD_FORMAT,
+            "key": self.key,
+            "status": self.status,
+            "error": self.error,
+            "inputs": dict(inputs),
+            "outputs": dict(self.outputs),
+            "notes": dict(self.notes),
+            "info": dict(self.info),
+            "run_id": run_id,
+            "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        }
 
     @classmethod
     def from_record(cls, rec: Mapping) -> "PointResult":
-        return cls(rec["key"], rec["status"], dict(rec["outputs"]), dict(rec.get("notes", {})),
-                   rec.get("error", ""), dict(rec.get("info", {})))
+        return cls(
+            rec["key"],
+            rec["status"],
+            dict(rec["outputs"]),
+            dict(rec.get("notes", {})),
+            rec.get("error", ""),
+            dict(rec.get("info", {})),
+        )
 
 
 def _beyond_range_message(law, supply_pa: float, curve) -> str:
     if curve is not None and curve.limit_pressure_pa is not None:
-        return (f"supply {fmt(supply_pa, 'kPa')} is above the membrane's limit point at {fmt(curve.limit_pressure_pa, 'kPa')} "
-                f"(FEM: {curve.stop_reason}): the membrane cannot hold it")
+        return (
+            f"supply {fmt(supply_pa, 'kPa')} is above the membrane's limit point at "
+            f"{fmt(curve.limit_pressure_pa, 'kPa')} "
+            f"(FEM: {curve.stop_reason}): the membrane cannot hold it"
+        )
     end = f" ({curve.stop_reason})" if curve is not None and curve.stop_reason else ""
-    return (f"supply {fmt(supply_pa, 'kPa')} is beyond the membrane curve, which ends at {fmt(law.dp_max_pa, 'kPa')}{end}; "
-            "set `fem.dp_max_kpa` ≥ the supply")
+    return (
+        f"supply {fmt(supply_pa, 'kPa')} is beyond the membrane curve, which ends at {fmt(law.dp_max_pa, 'kPa')}{end}; "
+        "set `fem.dp_max_kpa` ≥ the supply"
+    )
 
 
-def _closing_outputs(design: Design, curve: MembraneCurve | None, membrane: MembraneResult | None,
-                     out: dict, notes: dict) -> ClosingPressures | None:
+def _closing_outputs(
+    design: Design, curve: MembraneCurve | None, membrane: MembraneResult | None, out: dict, notes: dict
+) -> ClosingPressures | None:
     """The closing pressures ΔP = P2 − P_l of a design with a liquid side into ``out`` (with a
     note for each one not reached, and for the rounded channel's touch, a mesh artefact), the
     leak area of a channel that never seals, the GCI of the hydraulic pressure when a
@@ -260,7 +300,9 @@ def _closing_outputs(design: Design, curve: MembraneCurve | None, membrane: Memb
     if design.liquid.kind == "none":
         return None
     if curve is None:
-        notes[_CSV_NAME["dp_touch_pa"]] = "the closing pressures need the FEM contact curve (system.membrane_law = \"fem\")"
+        notes[_CSV_NAME["dp_touch_pa"]] = (
+            'the closing pressures need the FEM contact curve (system.membrane_law = "fem")'
+        )
         return None
     closing = closing_of(design, curve)
     for name, fld in _CLOSING_FIELDS.items():
@@ -268,8 +310,10 @@ def _closing_outputs(design: Design, curve: MembraneCurve | None, membrane: Memb
         if out[fld] is None and name in closing.notes:
             notes[_CSV_NAME[fld]] = closing.notes[name]
     if closing.touch_pa is not None and design.liquid.kind == "channel" and design.liquid.profile == "rounded":
-        notes[_CSV_NAME["dp_touch_pa"]] = ("rounded channel: first contact at the side-wall corner, a mesh artefact; "
-                                           "dP_seal and dP_hydraulic are the closing pressures")
+        notes[_CSV_NAME["dp_touch_pa"]] = (
+            "rounded channel: first contact at the side-wall corner, a mesh artefact; "
+            "dP_seal and dP_hydraulic are the closing pressures"
+        )
     out["leak_area_m2"] = closing.leak_area_m2
     gci = closing_gci(getattr(membrane, "gci", None), "hydraulic")
     if gci is not None and not math.isfinite(gci):
@@ -325,7 +369,7 @@ def evaluate_point(design: Design, membrane: MembraneResult | None = None, *, po
         if design.system.membrane_law == "fem":
             out["fem_level"] = design.fem.level  # GCI: when `pneumact converge` ran for this membrane
             if membrane is None:
-                raise ValueError("`system.membrane_law` = \"fem\" needs the membrane's FEM result")
+                raise ValueError('`system.membrane_law` = "fem" needs the membrane\'s FEM result')
             info.update(fem_key=membrane.fem_key, fem_cached=membrane.cached, fem_seconds=membrane.seconds)
             if membrane.error is not None:
                 raise RuntimeError(f"membrane FEM failed: {membrane.error}")
@@ -339,8 +383,9 @@ def evaluate_point(design: Design, membrane: MembraneResult | None = None, *, po
         dp_t = dp_for_delta_max_pa(law, op.target_deflection_m)
         if dp_t is None:
             rng = f"ΔP ≤ {fmt(law.dp_max_pa, 'kPa')}" if math.isfinite(law.dp_max_pa) else "any ΔP ≤ 1e10 Pa"
-            notes[_CSV_NAME["dp_for_target_pa"]] = (f"target {op.target_deflection_m * 1e6:.4g} µm is not "
-                                                    f"reached by membrane law {law.name!r} at {rng}")
+            notes[_CSV_NAME["dp_for_target_pa"]] = (
+                f"target {op.target_deflection_m * 1e6:.4g} µm is not reached by membrane law {law.name!r} at {rng}"
+            )
         out["dp_for_target_pa"] = dp_t
         if supply > law.dp_max_pa * (1 + 1e-12):
             raise ValueError(_beyond_range_message(law, supply, curve))
@@ -354,9 +399,15 @@ def evaluate_point(design: Design, membrane: MembraneResult | None = None, *, po
         transients = {}
         for direction in directions:
             try:
-                transients[direction], rt = response_times(law, flow, model, supply_pa=supply, direction=direction,
-                                                           target_deflection_m=op.target_deflection_m,
-                                                           release_deflection_m=op.release_deflection_m)
+                transients[direction], rt = response_times(
+                    law,
+                    flow,
+                    model,
+                    supply_pa=supply,
+                    direction=direction,
+                    target_deflection_m=op.target_deflection_m,
+                    release_deflection_m=op.release_deflection_m,
+                )
             except Exception as exc:  # keep the other direction
                 errors.append(f"{direction}: {type(exc).__name__}: {exc}")
                 info[f"traceback_{direction}"] = traceback.format_exc(limit=8)
@@ -373,8 +424,11 @@ def evaluate_point(design: Design, membrane: MembraneResult | None = None, *, po
             if times["t_close_s"] is None:
                 notes[_CSV_NAME["t_close_s"]] = times["note"]
             if times["t_open_s"] is None and times["t_close_s"] is not None:
-                notes[_CSV_NAME["t_open_s"]] = ("deflation not simulated (operation.deflate = false)" if not op.deflate
-                                                else "not reopened within the simulated time")
+                notes[_CSV_NAME["t_open_s"]] = (
+                    "deflation not simulated (operation.deflate = false)"
+                    if not op.deflate
+                    else "not reopened within the simulated time"
+                )
     except Exception as exc:
         log.debug("point %s failed", point_key, exc_info=True)
         errors.append(f"{type(exc).__name__}: {exc}")

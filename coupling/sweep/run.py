@@ -40,15 +40,24 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from coupling.files._atomic import atomic_write_json, remove_stale_temporaries
+from coupling.build import fem_cache_key
 from coupling.files.tables import write_csv
 from coupling.options import RunOptions
 from coupling.pipeline import versions
 from coupling.plots.sweep import plot_sweep
-from coupling.build import fem_cache_key
-from coupling.sweep.points import (OUTPUT_COLUMNS, FemProgress, MembraneResult, PointResult, WorkerEvents,
-                                   compute_membrane, compute_membrane_after, evaluate_point, fem_progress_text)
+from coupling.sweep.points import (
+    OUTPUT_COLUMNS,
+    FemProgress,
+    MembraneResult,
+    PointResult,
+    WorkerEvents,
+    compute_membrane,
+    compute_membrane_after,
+    evaluate_point,
+    fem_progress_text,
+)
 from coupling.sweep.spec import RECORD_FORMAT, StudyPoint, StudySpec, generate_points
+from pneumact_common.atomic import atomic_write_json, remove_stale_temporaries
 
 log = logging.getLogger(__name__)
 
@@ -73,8 +82,13 @@ def read_point_records(out_dir: str | Path, keys: Sequence[str] | None = None) -
     cannot be read, or has another format, is skipped with a warning (its point is computed
     again)."""
     folder = Path(out_dir) / "points"
-    paths = ([_record_path(out_dir, k) for k in keys] if keys is not None
-             else sorted(folder.glob("*.json")) if folder.is_dir() else [])
+    paths = (
+        [_record_path(out_dir, k) for k in keys]
+        if keys is not None
+        else sorted(folder.glob("*.json"))
+        if folder.is_dir()
+        else []
+    )
     records = {}
     for p in paths:
         if not p.is_file():
@@ -91,10 +105,14 @@ def read_point_records(out_dir: str | Path, keys: Sequence[str] | None = None) -
     return records
 
 
-def write_sweep_csv(path: str | Path, spec: StudySpec, points: Sequence[StudyPoint],
-                    records: Mapping[str, Mapping]) -> Path:
+def write_sweep_csv(
+    path: str | Path, spec: StudySpec, points: Sequence[StudyPoint], records: Mapping[str, Mapping]
+) -> Path:
     """``sweep.csv``: one row per point of the study (pending points have an empty status)."""
-    cols: dict[str, tuple[str, list]] = {"point": ("-", [p.index for p in points]), "key": ("", [p.key for p in points])}
+    cols: dict[str, tuple[str, list]] = {
+        "point": ("-", [p.index for p in points]),
+        "key": ("", [p.key for p in points]),
+    }
     for axis in spec.axes:
         vals = []
         for p in points:
@@ -106,18 +124,29 @@ def write_sweep_csv(path: str | Path, spec: StudySpec, points: Sequence[StudyPoi
         cols[name] = (unit, [None if r is None else r["outputs"].get(fld) for r in recs])
     cols["membrane_law"] = ("", [None if p.design is None else p.design.system.membrane_law for p in points])
     cols["fem_stop_reason"] = ("", [None if r is None else r["info"].get("fem_stop_reason") for r in recs])
-    cols["fem_cached"] = ("", [None if r is None or "fem_cached" not in r["info"]
-                               else str(bool(r["info"]["fem_cached"])).lower() for r in recs])
+    cols["fem_cached"] = (
+        "",
+        [
+            None if r is None or "fem_cached" not in r["info"] else str(bool(r["info"]["fem_cached"])).lower()
+            for r in recs
+        ],
+    )
     cols["seconds"] = ("s", [None if r is None else r["info"].get("seconds") for r in recs])
     cols["status"] = ("", ["pending" if r is None else r["status"] for r in recs])
     cols["error"] = ("", [None if r is None else r.get("error", "") for r in recs])
-    cols["notes"] = ("", [None if r is None else "; ".join(f"{k}: {v}" for k, v in r.get("notes", {}).items())
-                          for r in recs])
+    cols["notes"] = (
+        "",
+        [None if r is None else "; ".join(f"{k}: {v}" for k, v in r.get("notes", {}).items()) for r in recs],
+    )
     done = sum(r is not None for r in recs)
-    return write_csv(path, cols, comment=f"pneumact sweep `{spec.name}` ({spec.sampling}, {len(points)} points, "
-                                         f"{done} finished); point records in points/<key>.json; the "
-                                         "dP_*, leak_area, t_close and t_open columns: designs with a liquid "
-                                         "side only (dP = P2 - Pl)")
+    return write_csv(
+        path,
+        cols,
+        comment=f"pneumact sweep `{spec.name}` ({spec.sampling}, {len(points)} points, "
+        f"{done} finished); point records in points/<key>.json; the "
+        "dP_*, leak_area, t_close and t_open columns: designs with a liquid "
+        "side only (dP = P2 - Pl)",
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -182,13 +211,20 @@ def dask_client(scheduler_address: str | None = None, *, n_workers: int | None =
     # one thread per worker: the FEM (gmsh, PARDISO) is process-global / multithreaded itself;
     # no dashboard (it needs bokeh), and the scheduler's HTTP server, which starts regardless, on
     # a free port: on its default 8787 a second study on the machine warned that the port was taken
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      scheduler_kwargs={"dashboard": False}) as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            scheduler_kwargs={"dashboard": False},
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         yield client
 
 
-def _group_by_membrane(points: Sequence[StudyPoint]
-                       ) -> tuple[dict[str, dict[str, list[StudyPoint]]], list[StudyPoint]]:
+def _group_by_membrane(points: Sequence[StudyPoint]) -> tuple[dict[str, dict[str, list[StudyPoint]]], list[StudyPoint]]:
     """FEM points grouped by their dimensionless FEM problem (:func:`coupling.build.fem_cache_key`),
     then by membrane (:meth:`Design.fem_key`); the other points (no FEM) apart."""
     groups: dict[str, dict[str, list[StudyPoint]]] = {}
@@ -206,8 +242,12 @@ def _run_serial(groups, lone, *, cache_dir, refresh_cache, on_done, on_membrane,
         for i, (fem_key, pts) in enumerate(members.items()):
             # the first membrane of a dimensionless problem is solved (or read); the others are
             # the same curve mapped to their E and size by the cache: never refreshed again
-            mem = compute_membrane(pts[0].design, cache_dir=cache_dir, refresh_cache=refresh_cache and i == 0,
-                                   progress=FemProgress(fem_key, on_fem))
+            mem = compute_membrane(
+                pts[0].design,
+                cache_dir=cache_dir,
+                refresh_cache=refresh_cache and i == 0,
+                progress=FemProgress(fem_key, on_fem),
+            )
             on_membrane(mem)
             for p in pts:
                 on_done(p, evaluate_point(p.design, mem, point_key=p.key))
@@ -215,8 +255,9 @@ def _run_serial(groups, lone, *, cache_dir, refresh_cache, on_done, on_membrane,
         on_done(p, evaluate_point(p.design, None, point_key=p.key))
 
 
-def _run_dask(client, groups, lone, *, cache_dir, refresh_cache, on_done, on_membrane, on_fem, run_id,
-              poll_s: float = 0.5):
+def _run_dask(
+    client, groups, lone, *, cache_dir, refresh_cache, on_done, on_membrane, on_fem, run_id, poll_s: float = 0.5
+):
     from distributed import as_completed
 
     futures = {}
@@ -234,20 +275,36 @@ def _run_dask(client, groups, lone, *, cache_dir, refresh_cache, on_done, on_mem
                 # the other membranes of the same dimensionless problem wait for the first one
                 # and read its cached curve mapped to their E and size (one FEM solve per problem)
                 if first is None or cache_dir is None:
-                    mf = client.submit(compute_membrane, pts[0].design, cache_dir=cache_dir,
-                                       refresh_cache=refresh_cache, progress=FemProgress(fem_key, WorkerEvents(topic)),
-                                       key=f"pneumact-membrane-{fem_key}-{run_id}", priority=10)
+                    mf = client.submit(
+                        compute_membrane,
+                        pts[0].design,
+                        cache_dir=cache_dir,
+                        refresh_cache=refresh_cache,
+                        progress=FemProgress(fem_key, WorkerEvents(topic)),
+                        key=f"pneumact-membrane-{fem_key}-{run_id}",
+                        priority=10,
+                    )
                     first = mf
                 else:
-                    mf = client.submit(compute_membrane_after, first, pts[0].design, cache_dir=cache_dir,
-                                       key=f"pneumact-membrane-{fem_key}-{run_id}", priority=10)
+                    mf = client.submit(
+                        compute_membrane_after,
+                        first,
+                        pts[0].design,
+                        cache_dir=cache_dir,
+                        key=f"pneumact-membrane-{fem_key}-{run_id}",
+                        priority=10,
+                    )
                 mem_futures[mf] = fem_key
                 for p in pts:
-                    futures[client.submit(evaluate_point, p.design, mf, point_key=p.key,
-                                          key=f"pneumact-point-{p.key}-{run_id}")] = p
+                    futures[
+                        client.submit(
+                            evaluate_point, p.design, mf, point_key=p.key, key=f"pneumact-point-{p.key}-{run_id}"
+                        )
+                    ] = p
         for p in lone:
-            futures[client.submit(evaluate_point, p.design, None, point_key=p.key,
-                                  key=f"pneumact-point-{p.key}-{run_id}")] = p
+            futures[
+                client.submit(evaluate_point, p.design, None, point_key=p.key, key=f"pneumact-point-{p.key}-{run_id}")
+            ] = p
         done = as_completed(list(futures) + list(mem_futures))
         while not done.is_empty():
             batch = done.next_batch(block=False)
@@ -277,9 +334,18 @@ def _run_dask(client, groups, lone, *, cache_dir, refresh_cache, on_done, on_mem
             client.cancel(left)
 
 
-def run_sweep(spec: StudySpec, out_dir: str | Path, options: RunOptions = RunOptions(), *, client=None,
-              scheduler_address: str | None = None, n_workers: int | None = None, serial: bool = False,
-              retry_failed: bool = False, csv_interval_s: float = 1.0) -> SweepResult:
+def run_sweep(
+    spec: StudySpec,
+    out_dir: str | Path,
+    options: RunOptions = RunOptions(),
+    *,
+    client=None,
+    scheduler_address: str | None = None,
+    n_workers: int | None = None,
+    serial: bool = False,
+    retry_failed: bool = False,
+    csv_interval_s: float = 1.0,
+) -> SweepResult:
     """Run a study: every point not yet recorded, on Dask (or serially), written as it finishes.
 
     Parameters
@@ -320,10 +386,15 @@ def run_sweep(spec: StudySpec, out_dir: str | Path, options: RunOptions = RunOpt
     refresh_cache = options.refresh
     run_id = uuid.uuid4().hex[:12]
     points = generate_points(spec)
-    atomic_write_json(out_dir / "study.json", {
-        "study": spec.to_dict(), "versions": versions(), "run_id": run_id,
-        "points": [{"index": p.index, "key": p.key, "inputs": dict(p.inputs), "error": p.error} for p in points],
-    })
+    atomic_write_json(
+        out_dir / "study.json",
+        {
+            "study": spec.to_dict(),
+            "versions": versions(),
+            "run_id": run_id,
+            "points": [{"index": p.index, "key": p.key, "inputs": dict(p.inputs), "error": p.error} for p in points],
+        },
+    )
     keys = list(dict.fromkeys(p.key for p in points))
     records = read_point_records(out_dir, keys)
     done = {k for k, r in records.items() if r["status"] == "ok" or not retry_failed}
@@ -347,6 +418,7 @@ def run_sweep(spec: StudySpec, out_dir: str | Path, options: RunOptions = RunOpt
 
     log.info("study %s: %d points, %d finished earlier, %d to compute", spec.name, len(points), len(skipped), len(todo))
     with options.progress(len(todo), "sweep points") as update:
+
         def on_done(p: StudyPoint, res: PointResult) -> None:
             if not res.key:
                 res = dataclasses.replace(res, key=p.key)
@@ -380,16 +452,33 @@ def run_sweep(spec: StudySpec, out_dir: str | Path, options: RunOptions = RunOpt
             valid = [p for p in todo.values() if p.design is not None]
             groups, lone = _group_by_membrane(valid)
             if valid and serial:
-                _run_serial(groups, lone, cache_dir=cache_dir, refresh_cache=refresh_cache,
-                            on_done=on_done, on_membrane=on_membrane, on_fem=on_fem)
+                _run_serial(
+                    groups,
+                    lone,
+                    cache_dir=cache_dir,
+                    refresh_cache=refresh_cache,
+                    on_done=on_done,
+                    on_membrane=on_membrane,
+                    on_fem=on_fem,
+                )
             elif valid:
                 ctx = nullcontext(client) if client is not None else dask_client(scheduler_address, n_workers=n_workers)
                 with ctx as c:
-                    _run_dask(c, groups, lone, cache_dir=cache_dir, refresh_cache=refresh_cache,
-                              on_done=on_done, on_membrane=on_membrane, on_fem=on_fem, run_id=run_id)
+                    _run_dask(
+                        c,
+                        groups,
+                        lone,
+                        cache_dir=cache_dir,
+                        refresh_cache=refresh_cache,
+                        on_done=on_done,
+                        on_membrane=on_membrane,
+                        on_fem=on_fem,
+                        run_id=run_id,
+                    )
         finally:
             flush_csv(force=True)
     if spec.figures and options.figures:
         paths.update(plot_sweep(spec, points, records, out_dir))
-    return SweepResult(out_dir, points, records, computed, skipped, membranes, paths,
-                       time.perf_counter() - t_start, run_id)
+    return SweepResult(
+        out_dir, points, records, computed, skipped, membranes, paths, time.perf_counter() - t_start, run_id
+    )

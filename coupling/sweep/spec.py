@@ -61,8 +61,17 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
-from coupling.design import (LAW_KEYS, NAME_RULE, Design, DesignError, design_from_mapping, name_ok, preset,
-                             read_toml, safe_name)
+from coupling.design import (
+    LAW_KEYS,
+    NAME_RULE,
+    Design,
+    DesignError,
+    design_from_mapping,
+    name_ok,
+    preset,
+    read_toml,
+    safe_name,
+)
 
 __all__ = [
     "StudyError",
@@ -93,8 +102,17 @@ _SCALAR_LIST_AXES = {
     "operation.supplies_kpa": "operation.supplies_kpa",
 }
 #: Unit suffix of a design key -> display unit of the CSV header.
-_SUFFIX_UNITS = (("_upa_s", "µPa·s"), ("_j_kg_k", "J/(kg·K)"), ("_kg_m3", "kg/m³"), ("_um", "µm"),
-                 ("_mpa", "MPa"), ("_kpa", "kPa"), ("_nl", "nL"), ("_pa", "Pa"), ("_k", "K"))
+_SUFFIX_UNITS = (
+    ("_upa_s", "µPa·s"),
+    ("_j_kg_k", "J/(kg·K)"),
+    ("_kg_m3", "kg/m³"),
+    ("_um", "µm"),
+    ("_mpa", "MPa"),
+    ("_kpa", "kPa"),
+    ("_nl", "nL"),
+    ("_pa", "Pa"),
+    ("_k", "K"),
+)
 #: Default limit of a study's points (a typo such as num = 1000 on three axes should not start
 #: 1e9 points): grid size, LHS ``n`` and range ``num`` are checked against it before anything is
 #: allocated. The study key ``max_points`` raises it, up to :data:`MAX_POINTS_CEILING`.
@@ -193,8 +211,13 @@ class StudySpec:
 
     def to_dict(self) -> dict:
         return {
-            "name": self.name, "sampling": self.sampling, "n": self.n, "seed": self.seed,
-            "base": copy.deepcopy(dict(self.base)), "figures": self.figures, "source": self.source,
+            "name": self.name,
+            "sampling": self.sampling,
+            "n": self.n,
+            "seed": self.seed,
+            "base": copy.deepcopy(dict(self.base)),
+            "figures": self.figures,
+            "source": self.source,
             "axes": [dataclasses.asdict(a) for a in self.axes],
         }
 
@@ -236,11 +259,15 @@ def _check_law_axes(axes, base_design: Design, source: str) -> None:
     for a in axes:
         sec, _, name = a.target.partition(".")
         if sec == "material" and name in coefficient_keys and name not in need:
-            raise StudyError(f"{source}: axis `{a.key}` is not a coefficient of the base's law \"{law}\" (its keys: "
-                             f"{', '.join(need)}); set [base.material] law (and its coefficients) or sweep material.law")
+            raise StudyError(
+                f'{source}: axis `{a.key}` is not a coefficient of the base\'s law "{law}" (its keys: '
+                f"{', '.join(need)}); set [base.material] law (and its coefficients) or sweep material.law"
+            )
         if sec == "material" and name == "young_mpa" and law != "neo_hookean":
-            raise StudyError(f"{source}: axis `{a.key}`: the base's law \"{law}\" takes its modulus from its "
-                             f"coefficients ({', '.join(need)}); sweep those instead")
+            raise StudyError(
+                f'{source}: axis `{a.key}`: the base\'s law "{law}" takes its modulus from its '
+                f"coefficients ({', '.join(need)}); sweep those instead"
+            )
 
 
 def _flatten_axes(table: Mapping, prefix: str = "") -> Iterator[tuple[str, Any]]:
@@ -263,7 +290,7 @@ def _finite(v) -> bool:
 
 
 def _short(v, limit: int = 60) -> str:
-    if isinstance(v, int) and not isinstance(v, bool) and abs(v) > 10 ** 30:
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v) > 10**30:
         return f"<an integer of about {int(v.bit_length() * 0.30103) + 1} digits>"
     text = repr(v)
     return text if len(text) <= limit else text[: limit - 5] + " …" + text[-3:]
@@ -277,8 +304,9 @@ def _parse_axis(key: str, raw, sampling: str, source: str, sections: Mapping, ma
         sec, _, name = target.partition(".")
         if sec not in sections or name not in sections[sec]:
             allowed = ", ".join(f"{s}.{k}" for s, keys in sections.items() for k in keys)
-            raise StudyError(f"{where} is not a design key; allowed: preset, operation.opening, "
-                             f"operation.supply_kpa, {allowed}")
+            raise StudyError(
+                f"{where} is not a design key; allowed: preset, operation.opening, operation.supply_kpa, {allowed}"
+            )
     if isinstance(raw, list):
         if not raw:
             raise StudyError(f"{where}: the list of values is empty")
@@ -293,21 +321,24 @@ def _parse_axis(key: str, raw, sampling: str, source: str, sections: Mapping, ma
             raise StudyError(f"{where}: range needs a finite number `{k}`, got {_short(raw.get(k))}")
     spacing = raw.get("spacing", "linear")
     if not isinstance(spacing, str) or spacing not in ("linear", "log"):
-        raise StudyError(f"{where}: `spacing` = {_short(spacing)}; allowed: \"linear\", \"log\"")
+        raise StudyError(f'{where}: `spacing` = {_short(spacing)}; allowed: "linear", "log"')
     start, stop = float(raw["start"]), float(raw["stop"])
     if spacing == "log" and not (start > 0 and stop > 0):
         raise StudyError(f"{where}: log spacing needs start > 0 and stop > 0, got {start}, {stop}")
     if sampling == "lhs":
         if "num" in raw:
-            raise StudyError(f"{where}: `num` does not apply to sampling = \"lhs\" (the study's `n` sets the "
-                             "number of points)")
+            raise StudyError(
+                f'{where}: `num` does not apply to sampling = "lhs" (the study\'s `n` sets the number of points)'
+            )
         if not start < stop:
             raise StudyError(f"{where}: LHS range needs start < stop, got {start}, {stop}")
         return Axis(key, target, start=start, stop=stop, log=spacing == "log", wrap_list=wrap)
     num = raw.get("num")
     if not (isinstance(num, int) and not isinstance(num, bool) and 1 <= num <= max_points):
-        raise StudyError(f"{where}: range needs an integer `num`, 1 ≤ num ≤ {max_points} (the study's point limit; "
-                         f"`max_points` raises it), got {_short(num)}")
+        raise StudyError(
+            f"{where}: range needs an integer `num`, 1 ≤ num ≤ {max_points} (the study's point limit; "
+            f"`max_points` raises it), got {_short(num)}"
+        )
     vals = np.geomspace(start, stop, num) if spacing == "log" else np.linspace(start, stop, num)
     # 12 significant digits: 0.5 + k·0.5 prints as 1.0, not 1.0000000000000002
     return Axis(key, target, values=tuple(float(f"{v:.12g}") for v in vals), log=spacing == "log", wrap_list=wrap)
@@ -321,11 +352,14 @@ def _base_mapping(raw, *, source: str, base_dir: Path, sections: Mapping) -> dic
     raw = dict(raw)
     unknown = set(raw) - {"design", "preset", *sections}
     if unknown:
-        raise StudyError(f"{source}: unknown key(s) in [base]: {sorted(unknown)}; allowed: design, preset, "
-                         + ", ".join(f"[base.{s}]" for s in sections))
+        raise StudyError(
+            f"{source}: unknown key(s) in [base]: {sorted(unknown)}; allowed: design, preset, "
+            + ", ".join(f"[base.{s}]" for s in sections)
+        )
     if "design" in raw and "preset" in raw:
-        raise StudyError(f"{source}: [base] gives both `design` and `preset`; give one (a design file names "
-                         "its own preset)")
+        raise StudyError(
+            f"{source}: [base] gives both `design` and `preset`; give one (a design file names its own preset)"
+        )
     if "design" in raw:
         path = Path(raw.pop("design"))
         if not path.is_absolute():
@@ -345,8 +379,9 @@ def _base_mapping(raw, *, source: str, base_dir: Path, sections: Mapping) -> dic
     return data
 
 
-def study_from_mapping(data: Mapping[str, Any], *, source: str = "study", base_dir: Path | str = ".",
-                       default_name: str = "sweep") -> StudySpec:
+def study_from_mapping(
+    data: Mapping[str, Any], *, source: str = "study", base_dir: Path | str = ".", default_name: str = "sweep"
+) -> StudySpec:
     """Build a :class:`StudySpec` from parsed TOML data (see the module docstring).
 
     Raises
@@ -374,12 +409,14 @@ def study_from_mapping(data: Mapping[str, Any], *, source: str = "study", base_d
     seed = data.get("seed", 0)
     if sampling == "lhs":
         if not (isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= max_points):
-            raise StudyError(f"{source}: sampling = \"lhs\" needs an integer `n` (number of points), 1 ≤ n ≤ "
-                             f"{max_points} (the study's point limit; `max_points` raises it), got {_short(n)}")
-        if not (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed < 2 ** 63):
+            raise StudyError(
+                f'{source}: sampling = "lhs" needs an integer `n` (number of points), 1 ≤ n ≤ '
+                f"{max_points} (the study's point limit; `max_points` raises it), got {_short(n)}"
+            )
+        if not (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed < 2**63):
             raise StudyError(f"{source}: `seed` = {_short(seed)} must be an integer, 0 ≤ seed < 2^63")
     elif n is not None or "seed" in data:
-        raise StudyError(f"{source}: `n` and `seed` apply to sampling = \"lhs\" only (sampling = {sampling!r})")
+        raise StudyError(f'{source}: `n` and `seed` apply to sampling = "lhs" only (sampling = {sampling!r})')
     base = _base_mapping(data.get("base"), source=source, base_dir=Path(base_dir), sections=sections)
     try:
         base_design = design_from_mapping({**base, "name": name}, source=f"{source} [base]")
@@ -387,8 +424,10 @@ def study_from_mapping(data: Mapping[str, Any], *, source: str = "study", base_d
         raise StudyError(str(exc)) from None
     axes_raw = data.get("axes")
     if not isinstance(axes_raw, Mapping) or not axes_raw:
-        raise StudyError(f"{source}: [axes] is missing or empty; give at least one swept key, e.g. "
-                         "\"membrane.thickness_um\" = [30, 40, 50]")
+        raise StudyError(
+            f"{source}: [axes] is missing or empty; give at least one swept key, e.g. "
+            '"membrane.thickness_um" = [30, 40, 50]'
+        )
     axes = tuple(_parse_axis(k, v, sampling, source, sections, max_points) for k, v in _flatten_axes(axes_raw))
     _check_law_axes(axes, base_design, source)
     targets = [a.target for a in axes]
@@ -398,15 +437,18 @@ def study_from_mapping(data: Mapping[str, Any], *, source: str = "study", base_d
     if sampling == "list":
         lengths = {a.key: len(a.values) for a in axes}
         if len(set(lengths.values())) > 1:
-            raise StudyError(f"{source}: sampling = \"list\" needs axes of equal length, got {lengths}")
+            raise StudyError(f'{source}: sampling = "list" needs axes of equal length, got {lengths}')
     if sampling == "grid":
         total = math.prod(len(a.values) for a in axes)
         if total > max_points:
-            raise StudyError(f"{source}: the grid has {total} points, more than the limit {max_points} "
-                             "(`max_points` raises it)")
+            raise StudyError(
+                f"{source}: the grid has {total} points, more than the limit {max_points} (`max_points` raises it)"
+            )
     if sampling == "list" and len(axes[0].values) > max_points:
-        raise StudyError(f"{source}: the list has {len(axes[0].values)} points, more than the limit {max_points} "
-                         "(`max_points` raises it)")
+        raise StudyError(
+            f"{source}: the list has {len(axes[0].values)} points, more than the limit {max_points} "
+            "(`max_points` raises it)"
+        )
     outputs = data.get("outputs", {})
     if not isinstance(outputs, Mapping):
         raise StudyError(f"{source}: `outputs` = {_short(outputs)} must be a table ([outputs])")
@@ -415,8 +457,16 @@ def study_from_mapping(data: Mapping[str, Any], *, source: str = "study", base_d
     figures = outputs.get("figures", True)
     if not isinstance(figures, bool):
         raise StudyError(f"{source}: `outputs.figures` = {_short(figures)} must be true or false")
-    return StudySpec(name=name, base=base, axes=axes, sampling=sampling, n=n if sampling == "lhs" else None,
-                     seed=seed if sampling == "lhs" else 0, figures=figures, source=source)
+    return StudySpec(
+        name=name,
+        base=base,
+        axes=axes,
+        sampling=sampling,
+        n=n if sampling == "lhs" else None,
+        seed=seed if sampling == "lhs" else 0,
+        figures=figures,
+        source=source,
+    )
 
 
 def load_study(path: str | Path) -> StudySpec:
@@ -430,7 +480,7 @@ def load_study(path: str | Path) -> StudySpec:
 def study_template() -> str:
     """An example study file (what ``pneumact sweep --template`` prints): 24 points on 12 FEM
     membranes (level 0), a few minutes on two cores."""
-    return '''\
+    return """\
 # pneumact study file: a base design plus parameter axes -> one row per design point in
 # results/<name>/sweep.csv (+ figures). Keys carry their unit in the name, as in a design file
 # (`pneumact init` writes one with every key and its allowed range).
@@ -467,7 +517,7 @@ deflate = true
 [outputs]
 figures = true               # response time and required pressure (and, with a liquid side,
                              # the closing pressures) against each swept parameter
-'''
+"""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -557,8 +607,9 @@ def generate_points(spec: StudySpec) -> list[StudyPoint]:
     and the allowed range) and no design; it becomes a failed row, not an error of the study.
     """
     if spec.sampling == "grid":
-        combos = [dict(zip([a.key for a in spec.axes], vals))
-                  for vals in itertools.product(*[a.values for a in spec.axes])]
+        combos = [
+            dict(zip([a.key for a in spec.axes], vals)) for vals in itertools.product(*[a.values for a in spec.axes])
+        ]
     elif spec.sampling == "list":
         n = len(spec.axes[0].values)
         combos = [{a.key: a.values[i] for a in spec.axes} for i in range(n)]
@@ -576,4 +627,3 @@ def generate_points(spec: StudySpec) -> list[StudyPoint]:
             key = _point_key({"invalid": data})
         points.append(StudyPoint(i, inputs, design, error, key))
     return points
-

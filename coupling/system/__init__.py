@@ -4,7 +4,8 @@ the chamber-pressure ODE (:mod:`~coupling.system.tbc`) and the response metrics 
 (:mod:`~coupling.system.response`).
 
 This is pneumact's physics layer: it imports only :mod:`fem.curve` (as a type),
-:mod:`cfd_surrogate`, :mod:`coupling.units` (for messages), numpy and scipy, never the design, the files or the pipeline above it
+:mod:`cfd_surrogate`, :mod:`coupling.units` (for messages), numpy and scipy, never the design, the files or
+the pipeline above it
 (tests/test_layering.py).
 """
 
@@ -15,8 +16,20 @@ from coupling.system.response import ResponseStudy, ResponseTimes, response_time
 from coupling.system.tbc import Transient, TransientError, simulate_transient
 
 __all__ = [
-    "MembraneLaw", "AnalyticLaw", "BulgeFitLaw", "LinearFitLaw", "FemCurveLaw",
-    "FlowLaw", "FlowFamily", "LinearFlow",
-    "SystemModel", "Transient", "TransientError", "simulate_transient",
-    "ResponseTimes", "ResponseStudy", "response_times", "run_response_study",
+    "MembraneLaw",
+    "AnalyticLaw",
+    "BulgeFitLaw",
+    "LinearFitLaw",
+    "FemCurveLaw",
+    "FlowLaw",
+    "FlowFamily",
+    "LinearFlow",
+    "SystemModel",
+    "Transient",
+    "TransientError",
+    "simulate_transient",
+    "ResponseTimes",
+    "ResponseStudy",
+    "response_times",
+    "run_response_study",
 ]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from coupling.reference import PAPER
-from coupling.system._checks import positive as _positive
+from pneumact_common.checks import check_positive as _positive
 
 #: The paper's FEM fit, δmax = 1.284 µm/kPa · ΔP (Liu, Li & Bao 2015, Fig 5), in m/Pa.
 LINEAR_FIT_M_PER_PA: float = PAPER["linear_fit"].value
@@ -92,9 +92,7 @@ def parabolic_volume_m3(delta_max_m, length_m: float, width_m: float):
 def analytic_volume_m3(dp_pa, length_m: float, width_m: float, thickness_m: float, modulus_pa: float):
     """Swept volume of the plane-strain membrane, eq 7 (eqs 4 and 5 combined):
     V = (1/6) lm wm² (3 wm ΔP / (E' tm))^(1/3)  (m³). The paper writes la for lm; equal here."""
-    return parabolic_volume_m3(
-        analytic_delta_max_m(dp_pa, width_m, thickness_m, modulus_pa), length_m, width_m
-    )
+    return parabolic_volume_m3(analytic_delta_max_m(dp_pa, width_m, thickness_m, modulus_pa), length_m, width_m)
 
 
 def analytic_c0_m3_pa13(length_m: float, width_m: float, thickness_m: float, modulus_pa: float) -> float:
@@ -110,8 +108,7 @@ def analytic_c0_m3_pa13(length_m: float, width_m: float, thickness_m: float, mod
     return l * w * w * (3.0 * w / (e * t)) ** (1.0 / 3.0) / 18.0
 
 
-def analytic_compliance_m3_per_pa(dp_pa, length_m: float, width_m: float, thickness_m: float,
-                                  modulus_pa: float):
+def analytic_compliance_m3_per_pa(dp_pa, length_m: float, width_m: float, thickness_m: float, modulus_pa: float):
     """Compliance of the plane-strain membrane, eq 8: C = dV/dΔP = C0 ΔP^(−2/3) (m³/Pa).
 
     Singular at ΔP = 0 (returns ``inf`` there): the membrane has no bending stiffness.
@@ -123,8 +120,7 @@ def analytic_compliance_m3_per_pa(dp_pa, length_m: float, width_m: float, thickn
     return float(out) if out.ndim == 0 else out
 
 
-def analytic_dp_for_delta_max_pa(delta_max_m: float, width_m: float, thickness_m: float,
-                                 modulus_pa: float) -> float:
+def analytic_dp_for_delta_max_pa(delta_max_m: float, width_m: float, thickness_m: float, modulus_pa: float) -> float:
     """Inverse of eq 4: ΔP = (4/3) E' tm δ³ / (wm/2)⁴ = 64 E' tm δ³ / (3 wm⁴) (Pa).
 
     For δ = wm/2 this is 8 E' tm / (3 wm): 1.60 MPa for the paper's membrane with E' = 3 MPa.
@@ -133,7 +129,7 @@ def analytic_dp_for_delta_max_pa(delta_max_m: float, width_m: float, thickness_m
     w = _positive("width_m", width_m)
     t = _positive("thickness_m", thickness_m)
     e = _positive("modulus_pa", modulus_pa)
-    return 64.0 * e * t * d ** 3 / (3.0 * w ** 4)
+    return 64.0 * e * t * d**3 / (3.0 * w**4)
 
 
 def bulge_fit_delta_max_m(dp_pa):

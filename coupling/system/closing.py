@@ -63,8 +63,15 @@ import numpy as np
 
 from cfd_surrogate.liquid_section import ceiling_profile, line_resistance, section_flow, undeformed_area
 
-__all__ = ["ChannelSpec", "ClosingPressures", "DEFINITIONS", "liquid_resistance", "open_resistance",
-           "closing_pressures", "crossing_time"]
+__all__ = [
+    "ChannelSpec",
+    "ClosingPressures",
+    "DEFINITIONS",
+    "liquid_resistance",
+    "open_resistance",
+    "closing_pressures",
+    "crossing_time",
+]
 
 #: The closing definitions, in the order of closing.csv (a plane has ``touch`` only).
 DEFINITIONS = ("touch", "crown", "seal", "hydraulic")
@@ -112,8 +119,7 @@ class ChannelSpec:
         return ceiling_profile(lateral_m, self.width_m, self.depth_m, self.profile, base_m=self.top_m)
 
 
-def liquid_resistance(spec: ChannelSpec, lateral_m: np.ndarray, height_m: np.ndarray
-                      ) -> tuple[float, float]:
+def liquid_resistance(spec: ChannelSpec, lateral_m: np.ndarray, height_m: np.ndarray) -> tuple[float, float]:
     """(R_liquid [Pa·s/m³], open area at the narrowest station [m²]) of the deformed top
     surface sampled as ``lateral_m``, ``height_m`` of shape (stations, lateral)."""
     rp, areas = [], []
@@ -173,11 +179,22 @@ class ClosingPressures:
         return getattr(self, f"{name}_pa")
 
 
-def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_m2: np.ndarray | None,
-                      r_open: float | None, closed_ratio: float, touch_pa: float | None,
-                      liquid_pressure_pa: float, profile: str | None, *, seal=None,
-                      hydraulic=None, seal_area_m2: float = 0.0, seal_fraction: float | None = None,
-                      crown=None) -> ClosingPressures:
+def closing_pressures(
+    dp_pa: np.ndarray,
+    r_liquid: np.ndarray | None,
+    open_area_m2: np.ndarray | None,
+    r_open: float | None,
+    closed_ratio: float,
+    touch_pa: float | None,
+    liquid_pressure_pa: float,
+    profile: str | None,
+    *,
+    seal=None,
+    hydraulic=None,
+    seal_area_m2: float = 0.0,
+    seal_fraction: float | None = None,
+    crown=None,
+) -> ClosingPressures:
     """The three closing definitions from the curve's columns (gas pressures ``dp_pa``, P2).
 
     Reported as ΔP = P2 − P_l. ``r_liquid``/``open_area_m2`` are ``None`` for a plane (no
@@ -196,9 +213,11 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     if touch is None:
         notes["touch"] = f"no contact up to P2 = {p[-1] / 1e3:.4g} kPa"
     elif profile == "rounded":
-        notes["touch"] = ("first contact at the side-wall corner, where the rounded ceiling meets the bonded face "
-                          "with no gap: a mesh artefact that falls like h^1/2 with the mesh (the membrane rises "
-                          "like √ρ from the bond edge); use seal or hydraulic")
+        notes["touch"] = (
+            "first contact at the side-wall corner, where the rounded ceiling meets the bonded face "
+            "with no gap: a mesh artefact that falls like h^1/2 with the mesh (the membrane rises "
+            "like √ρ from the bond edge); use seal or hydraulic"
+        )
     if r_liquid is None:
         notes["crown"] = notes["seal"] = notes["hydraulic"] = "defined for a channel only"
         return ClosingPressures(touch, None, None, None, notes)
@@ -206,10 +225,12 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     if crown is not None:
         crown_dp = float(crown[0]) - liquid_pressure_pa
         lo, hi = crown[1]
-        notes["crown"] = (f"the membrane reaches the channel's crown (centreline), the last line to close over a rounded "
-                          f"ceiling; located between the load steps by regula falsi on its gap (last bracket P2 = "
-                          f"{lo / 1e3:.5g} … {hi / 1e3:.5g} kPa); the gap closes tangentially, so this pressure is "
-                          f"sensitive to the mesh (see its GCI): where the membrane conforms, not when the valve closes")
+        notes["crown"] = (
+            f"the membrane reaches the channel's crown (centreline), the last line to close over a rounded "
+            f"ceiling; located between the load steps by regula falsi on its gap (last bracket P2 = "
+            f"{lo / 1e3:.5g} … {hi / 1e3:.5g} kPa); the gap closes tangentially, so this pressure is "
+            f"sensitive to the mesh (see its GCI): where the membrane conforms, not when the valve closes"
+        )
     elif profile == "rectangular":
         notes["crown"] = "a rectangular channel's ceiling is flat: its first contact (touch) is with the ceiling itself"
     else:
@@ -220,26 +241,33 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
     if closed.size and located_seal is not None:
         seal, (lo, hi) = float(located_seal[0]) - liquid_pressure_pa, located_seal[1]
         frac = "" if seal_fraction is None else f" (seal_area_fraction {seal_fraction:g} of the undeformed section)"
-        notes["seal"] = (f"open area ≤ {seal_area_m2 * 1e12:.3g} µm²{frac}, located between the load steps by "
-                         f"regula falsi on ln(open area) to 0.02 % of P2 (last bracket P2 = {lo / 1e3:.5g} … "
-                         f"{hi / 1e3:.5g} kPa)")
+        notes["seal"] = (
+            f"open area ≤ {seal_area_m2 * 1e12:.3g} µm²{frac}, located between the load steps by "
+            f"regula falsi on ln(open area) to 0.02 % of P2 (last bracket P2 = {lo / 1e3:.5g} … "
+            f"{hi / 1e3:.5g} kPa)"
+        )
     elif closed.size:
         i = int(closed[0])
         seal = float(p[i]) - liquid_pressure_pa
         if i > 0:
-            notes["seal"] = (f"the first load step with open area ≤ {seal_area_m2 * 1e12:.3g} µm²: an upper bound, within "
-                             f"{(p[i] - p[i - 1]) / 1e3:.3g} kPa of the seal")
+            notes["seal"] = (
+                f"the first load step with open area ≤ {seal_area_m2 * 1e12:.3g} µm²: an upper bound, within "
+                f"{(p[i] - p[i - 1]) / 1e3:.3g} kPa of the seal"
+            )
     else:
         leak = float(area[-1])
-        notes["seal"] = (f"does not seal up to P2 = {p[-1] / 1e3:.4g} kPa: leak area {leak * 1e12:.4g} µm²"
-                         + (" (the corners of a rectangular channel stay open)" if profile == "rectangular" else ""))
+        notes["seal"] = f"does not seal up to P2 = {p[-1] / 1e3:.4g} kPa: leak area {leak * 1e12:.4g} µm²" + (
+            " (the corners of a rectangular channel stay open)" if profile == "rectangular" else ""
+        )
     ratio = np.asarray(r_liquid, dtype=float) / float(r_open)
     hyd = None
     above = np.flatnonzero(ratio >= closed_ratio)
     if above.size and located_hydraulic is not None:
         hyd, (lo, hi) = float(located_hydraulic[0]), located_hydraulic[1]
-        notes["hydraulic"] = (f"located between the load steps (regula falsi on ln R/R_open): within "
-                              f"P2 = {lo / 1e3:.5g} … {hi / 1e3:.5g} kPa")
+        notes["hydraulic"] = (
+            f"located between the load steps (regula falsi on ln R/R_open): within "
+            f"P2 = {lo / 1e3:.5g} … {hi / 1e3:.5g} kPa"
+        )
         hyd -= liquid_pressure_pa
     elif above.size:
         i = int(above[0])
@@ -253,8 +281,10 @@ def closing_pressures(dp_pa: np.ndarray, r_liquid: np.ndarray | None, open_area_
             hyd = float(p[i - 1] + (p[i] - p[i - 1]) * (math.log(closed_ratio) - l0) / (l1 - l0))
         hyd -= liquid_pressure_pa
     else:
-        notes["hydraulic"] = (f"R/R_open reaches {np.nanmax(ratio[np.isfinite(ratio)]):.4g} < {closed_ratio:g} "
-                              f"up to P2 = {p[-1] / 1e3:.4g} kPa")
+        notes["hydraulic"] = (
+            f"R/R_open reaches {np.nanmax(ratio[np.isfinite(ratio)]):.4g} < {closed_ratio:g} "
+            f"up to P2 = {p[-1] / 1e3:.4g} kPa"
+        )
     return ClosingPressures(touch, seal, hyd, leak, notes, crown_dp)
 
 

@@ -36,7 +36,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from coupling.system._checks import positive as _positive
 from coupling.system.closed_forms import (  # noqa: F401 (re-exported: the laws' public face)
     BULGE_FIT_COEFFS_UM_KPA,
     LINEAR_FIT_M_PER_PA,
@@ -57,8 +56,11 @@ from coupling.system.closed_forms import (  # noqa: F401 (re-exported: the laws'
     parabolic_volume_m3,
     plane_strain_modulus_pa,
 )
+from pneumact_common.checks import check_positive as _positive
 
 if TYPE_CHECKING:  # pragma: no cover
+    from scipy.interpolate import CubicHermiteSpline
+
     from fem.curve import MembraneCurve
 
 __all__ = [
@@ -147,8 +149,7 @@ class MembraneLaw(abc.ABC):
         if math.isfinite(hi) and dp.size and float(np.max(np.abs(dp))) > hi * (1 + 1e-12):
             bad = float(np.max(np.abs(dp)))
             raise ValueError(
-                f"`dp_pa` = {bad:.6g} Pa is outside the range of membrane law {self.name!r}: "
-                f"|ΔP| ≤ {hi:.6g} Pa"
+                f"`dp_pa` = {bad:.6g} Pa is outside the range of membrane law {self.name!r}: |ΔP| ≤ {hi:.6g} Pa"
             )
 
     @staticmethod
@@ -311,6 +312,7 @@ def _pchip_with_positive_ends(x: np.ndarray, y: np.ndarray) -> CubicHermiteSplin
     end slopes lie in [0, 3·secant] stays monotone (Fritsch & Carlson 1980), so shape is kept.
     """
     from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
+
     slopes = PchipInterpolator(x, y).derivative()(x)
     secant = np.diff(y) / np.diff(x)
     if not slopes[0] > 0:
@@ -345,7 +347,8 @@ class FemCurveLaw(MembraneLaw):
         constant), a first-order Taylor extension for curves that simply stopped short; the
         choice appears in :attr:`description`.
     name
-        Identifier in outputs (default ``"fem"``, or ``"curve <file>"`` for a membrane CSV, :func:`coupling.build.membrane_law_of`).
+        Identifier in outputs (default ``"fem"``, or ``"curve <file>"`` for a membrane CSV,
+        :func:`coupling.build.membrane_law_of`).
     """
 
     curve: "MembraneCurve"
@@ -359,8 +362,7 @@ class FemCurveLaw(MembraneLaw):
         if self.beyond not in ("raise", "tangent"):
             raise ValueError(f"`beyond` = {self.beyond!r}; allowed: 'raise', 'tangent'")
         x = np.asarray(self.curve.dp_pa, dtype=float)
-        for label, y in (("swept_volume_m3", self.curve.swept_volume_m3),
-                         ("delta_max_m", self.curve.delta_max_m)):
+        for label, y in (("swept_volume_m3", self.curve.swept_volume_m3), ("delta_max_m", self.curve.delta_max_m)):
             steps = np.diff(y)
             if np.any(steps <= 0):
                 i = int(np.flatnonzero(steps <= 0)[0])
@@ -383,16 +385,19 @@ class FemCurveLaw(MembraneLaw):
     def description(self) -> str:
         ext = "" if self.beyond == "raise" else f", tangent extension above {self.curve.dp_max_pa / 1e3:.4g} kPa"
         stop = f", stopped: {self.curve.stop_reason}" if self.curve.stop_reason else ""
-        return (f"{self.name} (PCHIP of {self.curve.dp_pa.size} points, 0-{self.curve.dp_max_pa / 1e3:.4g} kPa"
-                f"{stop}{ext})")
+        return (
+            f"{self.name} (PCHIP of {self.curve.dp_pa.size} points, 0-{self.curve.dp_max_pa / 1e3:.4g} kPa{stop}{ext})"
+        )
 
     @property
     def range_note(self) -> str:
         """Why the law ends where it does (for error messages)."""
         c = self.curve
         if c.limit_pressure_pa is not None:
-            return (f"the FEM found a limit point at {c.limit_pressure_pa / 1e3:.4g} kPa: no equilibrium "
-                    "above it under pressure control")
+            return (
+                f"the FEM found a limit point at {c.limit_pressure_pa / 1e3:.4g} kPa: no equilibrium "
+                "above it under pressure control"
+            )
         return f"the curve stops at {c.dp_max_pa / 1e3:.4g} kPa" + (f" ({c.stop_reason})" if c.stop_reason else "")
 
     @property
@@ -476,8 +481,9 @@ class FemCurveLaw(MembraneLaw):
 # inverse
 
 
-def dp_for_delta_max_pa(law: MembraneLaw, delta_max_m: float, *, dp_limit_pa: float | None = None,
-                        xtol_pa: float = 1e-9) -> float | None:
+def dp_for_delta_max_pa(
+    law: MembraneLaw, delta_max_m: float, *, dp_limit_pa: float | None = None, xtol_pa: float = 1e-9
+) -> float | None:
     """The load ΔP at which ``law`` reaches the deflection ``delta_max_m`` (Pa), or ``None``.
 
     Solved by Brent's method on [0, ΔP_hi] (δmax is increasing in every law). ``ΔP_hi`` is the
@@ -487,6 +493,7 @@ def dp_for_delta_max_pa(law: MembraneLaw, delta_max_m: float, *, dp_limit_pa: fl
     the law already exceeds the target at ΔP = 0 (eq 12's offset).
     """
     from scipy.optimize import brentq
+
     target = float(_nonnegative_array("delta_max_m", delta_max_m))
     if law.delta_max_m(0.0) >= target:
         return 0.0

@@ -30,8 +30,8 @@ from typing import TYPE_CHECKING, Callable, ClassVar, Mapping, Protocol, runtime
 import numpy as np
 
 from cfd_surrogate.calibration import total_resistance_pa_s_per_m3
-from coupling.system._checks import nonnegative as _nonnegative
-from coupling.system._checks import positive as _positive
+from pneumact_common.checks import check_nonnegative as _nonnegative
+from pneumact_common.checks import check_positive as _positive
 
 if TYPE_CHECKING:  # pragma: no cover
     from cfd_surrogate.valve import PoppetValve
@@ -126,14 +126,18 @@ class IncompressibleValveFlow:
     def description(self) -> str:
         rho = self.valve.gas.density_ref_kg_m3 if self.rho_kg_m3 is None else self.rho_kg_m3
         cal = self.valve.provenance.get("preset", "?") if self.valve.provenance else "?"
-        return (f"incompressible valve {cal} (eq 1-3, ρ = {rho:.4g} kg/m³), s = {self.opening:g}, "
-                f"Ri = {self.ri_pa_s_per_m3:.4g} Pa·s/m³")
+        return (
+            f"incompressible valve {cal} (eq 1-3, ρ = {rho:.4g} kg/m³), s = {self.opening:g}, "
+            f"Ri = {self.ri_pa_s_per_m3:.4g} Pa·s/m³"
+        )
 
     def volume_flow_m3_s(self, p_from_pa, p_to_pa):
         """Q [m³/s]; a float for floats, else an array of the broadcast shape."""
         dp = np.asarray(p_from_pa, dtype=float) - np.asarray(p_to_pa, dtype=float)
         return self.valve.volume_flow_incompressible_m3_s(
-            float(dp) if dp.ndim == 0 else dp, self.opening, ri_pa_s_per_m3=self.ri_pa_s_per_m3,
+            float(dp) if dp.ndim == 0 else dp,
+            self.opening,
+            ri_pa_s_per_m3=self.ri_pa_s_per_m3,
             rho_kg_m3=self.rho_kg_m3,
         )
 
@@ -158,14 +162,19 @@ class CompressibleValveFlow:
         _nonnegative("ri_pa_s_per_m3", self.ri_pa_s_per_m3)
         # the opening's elements set up once (the transient's right-hand side calls this law
         # hundreds of times); the same root find as valve.mass_flow_kg_s, to the bit
-        object.__setattr__(self, "_kernel", self.valve.flow_kernel(
-            self.opening, ri_pa_s_per_m3=self.ri_pa_s_per_m3, channel_after=self.channel_after))
+        object.__setattr__(
+            self,
+            "_kernel",
+            self.valve.flow_kernel(self.opening, ri_pa_s_per_m3=self.ri_pa_s_per_m3, channel_after=self.channel_after),
+        )
 
     @property
     def description(self) -> str:
         cal = self.valve.provenance.get("preset", "?") if self.valve.provenance else "?"
-        return (f"compressible valve {cal} (orifice + gap + channel), s = {self.opening:g}, "
-                f"Ri = {self.ri_pa_s_per_m3:.4g} Pa·s/m³")
+        return (
+            f"compressible valve {cal} (orifice + gap + channel), s = {self.opening:g}, "
+            f"Ri = {self.ri_pa_s_per_m3:.4g} Pa·s/m³"
+        )
 
     def mass_flow_kg_s(self, p_from_pa, p_to_pa):
         """ṁ [kg/s] from ``p_from_pa`` to ``p_to_pa`` (absolute); a float for floats, else an
@@ -210,23 +219,29 @@ class ValveMapFlow:
     @property
     def description(self) -> str:
         m = self.valve_map
-        return (f"valve map (Q = ΔPv/Rv(s, ΔPv), table {m.dp_pa[0] / 1e3:g}-{m.dp_pa[-1] / 1e3:g} kPa, "
-                f"Rv held below {m.dp_pa[0] / 1e3:g} kPa), s = {self.opening:g}, "
-                f"Ri = {self.ri_pa_s_per_m3:.4g} Pa·s/m³")
+        return (
+            f"valve map (Q = ΔPv/Rv(s, ΔPv), table {m.dp_pa[0] / 1e3:g}-{m.dp_pa[-1] / 1e3:g} kPa, "
+            f"Rv held below {m.dp_pa[0] / 1e3:g} kPa), s = {self.opening:g}, "
+            f"Ri = {self.ri_pa_s_per_m3:.4g} Pa·s/m³"
+        )
 
     def _rv(self, dpv: float) -> float:
         m = self.valve_map
         if dpv > m.dp_pa[-1] * (1 + 1e-9):
-            raise ValueError(f"valve pressure drop ΔP = {dpv / 1e3:.4g} kPa is outside the valve table's range "
-                             f"[{m.dp_pa[0] / 1e3:g}, {m.dp_pa[-1] / 1e3:g}] kPa (the table is not extrapolated)")
+            raise ValueError(
+                f"valve pressure drop ΔP = {dpv / 1e3:.4g} kPa is outside the valve table's range "
+                f"[{m.dp_pa[0] / 1e3:g}, {m.dp_pa[-1] / 1e3:g}] kPa (the table is not extrapolated)"
+            )
         return float(m.rv(self.opening, max(dpv, m.dp_pa[0])))
 
     def volume_flow_m3_s(self, p_from_pa, p_to_pa):
         """Q [m³/s]; a float for floats, else an array of the broadcast shape."""
         if np.ndim(p_from_pa) or np.ndim(p_to_pa):
-            return self._volume_flow_array(*np.broadcast_arrays(np.asarray(p_from_pa, dtype=float),
-                                                                np.asarray(p_to_pa, dtype=float)))
+            return self._volume_flow_array(
+                *np.broadcast_arrays(np.asarray(p_from_pa, dtype=float), np.asarray(p_to_pa, dtype=float))
+            )
         from scipy.optimize import brentq
+
         dp = float(p_from_pa - p_to_pa)
         if dp == 0.0:
             return 0.0
@@ -260,38 +275,50 @@ class ValveMapFlow:
             dpv = a_live
         else:
             from scipy.optimize import elementwise
-            res = elementwise.find_root(lambda x, target: x * (1.0 + ri / self._rv_array(x)) - target,
-                                        (np.zeros_like(a_live), a_live), args=(a_live,),
-                                        tolerances={"xrtol": 1e-13, "xatol": 0.0})
+
+            res = elementwise.find_root(
+                lambda x, target: x * (1.0 + ri / self._rv_array(x)) - target,
+                (np.zeros_like(a_live), a_live),
+                args=(a_live,),
+                tolerances={"xrtol": 1e-13, "xatol": 0.0},
+            )
             if not np.all(res.success):
                 i = int(np.flatnonzero(~res.success)[0])
-                raise RuntimeError(f"valve map flow: the root find failed at ΔP = {a_live[i]:.6g} Pa "
-                                   f"(status {int(res.status[i])})")
+                raise RuntimeError(
+                    f"valve map flow: the root find failed at ΔP = {a_live[i]:.6g} Pa (status {int(res.status[i])})"
+                )
             dpv = res.x
         out[live] = np.copysign(dpv / self._rv_array(dpv), dp[live])
         return out
 
 
-def linear_flow_from_valve(valve: "PoppetValve", opening: float, *, ri_pa_s_per_m3: float,
-                           dp_eval_pa: float = 80e3, variant: str | None = None) -> LinearFlow:
+def linear_flow_from_valve(
+    valve: "PoppetValve", opening: float, *, ri_pa_s_per_m3: float, dp_eval_pa: float = 80e3, variant: str | None = None
+) -> LinearFlow:
     """The paper's constant Rw(opening) = Ri + Rv(opening, ΔP_eval) (eq 1) from a valve model,
     with the valve's own Rv convention (``variant``: default the variant the valve was
     calibrated in, else ``"compressible"``). With calibration A at 80 kPa this returns the
     calibration targets Rw(1.0) = 2.87e13 and Rw(0.8) = 3.158e13."""
     if variant is None:
         variant = (valve.provenance or {}).get("variant", "compressible")
-    rw = total_resistance_pa_s_per_m3(valve, _opening(opening), _positive("dp_eval_pa", dp_eval_pa),
-                                      ri_pa_s_per_m3=_nonnegative("ri_pa_s_per_m3", ri_pa_s_per_m3),
-                                      variant=variant)
+    rw = total_resistance_pa_s_per_m3(
+        valve,
+        _opening(opening),
+        _positive("dp_eval_pa", dp_eval_pa),
+        ri_pa_s_per_m3=_nonnegative("ri_pa_s_per_m3", ri_pa_s_per_m3),
+        variant=variant,
+    )
     cal = (valve.provenance or {}).get("preset", "?")
     return LinearFlow(rw, label=f"Ri + Rv({opening:g}, {dp_eval_pa / 1e3:g} kPa), valve {cal} {variant}")
 
 
-def linear_flow_from_valve_map(valve_map: "ValveMap", opening: float, *, ri_pa_s_per_m3: float,
-                               dp_eval_pa: float = 80e3) -> LinearFlow:
+def linear_flow_from_valve_map(
+    valve_map: "ValveMap", opening: float, *, ri_pa_s_per_m3: float, dp_eval_pa: float = 80e3
+) -> LinearFlow:
     """Constant Rw(opening) = Ri + Rv(opening, ΔP_eval) from a tabulated valve (eq 1)."""
     rw = _nonnegative("ri_pa_s_per_m3", ri_pa_s_per_m3) + float(
-        valve_map.rv(_opening(opening), _positive("dp_eval_pa", dp_eval_pa)))
+        valve_map.rv(_opening(opening), _positive("dp_eval_pa", dp_eval_pa))
+    )
     return LinearFlow(rw, label=f"Ri + Rv({opening:g}, {dp_eval_pa / 1e3:g} kPa) from a valve map")
 
 
@@ -327,13 +354,17 @@ class FlowFamily:
         return cls(make, "linear flow, Rw(opening) table")
 
     @classmethod
-    def from_valve(cls, valve: "PoppetValve", flow: str, *, ri_pa_s_per_m3: float,
-                   rw_eval_pa: float = 80e3) -> "FlowFamily":
+    def from_valve(
+        cls, valve: "PoppetValve", flow: str, *, ri_pa_s_per_m3: float, rw_eval_pa: float = 80e3
+    ) -> "FlowFamily":
         """``flow`` = ``"linear"`` (Rw frozen at ``rw_eval_pa``), ``"incompressible"`` or
         ``"compressible"`` through a :class:`cfd_surrogate.valve.PoppetValve`."""
         if flow == "linear":
-            return cls(lambda s: linear_flow_from_valve(valve, s, ri_pa_s_per_m3=ri_pa_s_per_m3,
-                                                        dp_eval_pa=rw_eval_pa), "linear from valve", rw_eval_pa)
+            return cls(
+                lambda s: linear_flow_from_valve(valve, s, ri_pa_s_per_m3=ri_pa_s_per_m3, dp_eval_pa=rw_eval_pa),
+                "linear from valve",
+                rw_eval_pa,
+            )
         if flow == "incompressible":
             return cls(lambda s: IncompressibleValveFlow(valve, s, ri_pa_s_per_m3), "incompressible valve", rw_eval_pa)
         if flow == "compressible":
@@ -341,12 +372,18 @@ class FlowFamily:
         raise ValueError(f"`flow` = {flow!r}; allowed: 'linear', 'incompressible', 'compressible'")
 
     @classmethod
-    def from_valve_map(cls, valve_map: "ValveMap", flow: str, *, ri_pa_s_per_m3: float,
-                       rw_eval_pa: float = 80e3) -> "FlowFamily":
+    def from_valve_map(
+        cls, valve_map: "ValveMap", flow: str, *, ri_pa_s_per_m3: float, rw_eval_pa: float = 80e3
+    ) -> "FlowFamily":
         """``flow`` = ``"linear"`` (Rw = Ri + Rv(s, ``rw_eval_pa``)) or anything else: the
         tabulated series flow :class:`ValveMapFlow` (a map cannot model compressibility
         beyond what its Rv(ΔP) already contains)."""
         if flow == "linear":
-            return cls(lambda s: linear_flow_from_valve_map(valve_map, s, ri_pa_s_per_m3=ri_pa_s_per_m3,
-                                                            dp_eval_pa=rw_eval_pa), "linear from valve map", rw_eval_pa)
+            return cls(
+                lambda s: linear_flow_from_valve_map(
+                    valve_map, s, ri_pa_s_per_m3=ri_pa_s_per_m3, dp_eval_pa=rw_eval_pa
+                ),
+                "linear from valve map",
+                rw_eval_pa,
+            )
         return cls(lambda s: ValveMapFlow(valve_map, s, ri_pa_s_per_m3), "valve map", rw_eval_pa)

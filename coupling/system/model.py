@@ -7,8 +7,8 @@ import math
 from dataclasses import dataclass, field
 
 from cfd_surrogate.gas import Gas
-from coupling.system._checks import nonnegative as _nonnegative
-from coupling.system._checks import positive as _positive
+from pneumact_common.checks import check_nonnegative as _nonnegative
+from pneumact_common.checks import check_positive as _positive
 
 __all__ = ["SystemModel", "gas_capacitance_m3_per_pa"]
 
@@ -109,7 +109,8 @@ class SystemModel:
         if self.polytropic_index is not None and not (1.0 < self.polytropic_index <= self.gas.gamma):
             raise ValueError(
                 f"`polytropic_index` = {self.polytropic_index!r} is outside the allowed range "
-                f"1 < n ≤ γ = {self.gas.gamma}")
+                f"1 < n ≤ γ = {self.gas.gamma}"
+            )
         if not (0.5 < self.settle_fraction < 1.0):
             raise ValueError(f"`settle_fraction` = {self.settle_fraction!r} is outside the allowed range 0.5 < f < 1")
         if not (0 < self.rtol < 1e-2 and 0 < self.atol < 1e-2):

@@ -96,8 +96,14 @@ class ResponseTimes:
         return {"T63": self.t63_s, "t90": self.t90_s, "t97": self.t97_s, "t_target": self.t_target_s}[metric]
 
 
-def response_levels(law: MembraneLaw, supply_pa: float, direction: str, *, target_deflection_m: float = 100e-6,
-                    release_deflection_m: float = 10e-6) -> tuple[dict[str, float], dict[str, str], float | None]:
+def response_levels(
+    law: MembraneLaw,
+    supply_pa: float,
+    direction: str,
+    *,
+    target_deflection_m: float = 100e-6,
+    release_deflection_m: float = 10e-6,
+) -> tuple[dict[str, float], dict[str, str], float | None]:
     """Threshold pressures of the metrics, and reasons for thresholds that cannot be reached.
 
     Returns
@@ -119,8 +125,11 @@ def response_levels(law: MembraneLaw, supply_pa: float, direction: str, *, targe
         target = float(target_deflection_m)
         dp_t = dp_for_delta_max_pa(law, target)
         if dp_t is None:
-            rng = (f"δmax ≤ {fmt(law.delta_max_m(law.dp_max_pa), 'µm')} for ΔP ≤ {fmt(law.dp_max_pa, 'kPa')}"
-                   if math.isfinite(law.dp_max_pa) else "at any ΔP")
+            rng = (
+                f"δmax ≤ {fmt(law.delta_max_m(law.dp_max_pa), 'µm')} for ΔP ≤ {fmt(law.dp_max_pa, 'kPa')}"
+                if math.isfinite(law.dp_max_pa)
+                else "at any ΔP"
+            )
             reasons["t_target"] = f"target {fmt(target, 'µm')} is never reached by membrane law {law.name!r} ({rng})"
         elif dp_t >= p1:
             reasons["t_target"] = f"target {fmt(target, 'µm')} needs ΔP = {fmt(dp_t, 'kPa')} ≥ supply {fmt(p1, 'kPa')}"
@@ -134,8 +143,10 @@ def response_levels(law: MembraneLaw, supply_pa: float, direction: str, *, targe
         if dp_t is None:
             dp_t = math.inf  # the law stays below the threshold over its whole range
         if dp_t <= 0.0:
-            reasons["t_target"] = (f"membrane law {law.name!r} has δmax(0) = {fmt(law.delta_max_m(0.0), 'µm')} ≥ "
-                                   f"release threshold {fmt(target, 'µm')}")
+            reasons["t_target"] = (
+                f"membrane law {law.name!r} has δmax(0) = {fmt(law.delta_max_m(0.0), 'µm')} ≥ "
+                f"release threshold {fmt(target, 'µm')}"
+            )
         else:
             levels["t_target"] = min(dp_t, p1)  # at or below P2(0): already released at t = 0
         dp_t = None if math.isinf(dp_t) else dp_t
@@ -144,9 +155,16 @@ def response_levels(law: MembraneLaw, supply_pa: float, direction: str, *, targe
     return levels, reasons, dp_t
 
 
-def response_times(law: MembraneLaw, flow, model: SystemModel, *, supply_pa: float, direction: str = "inflate",
-                   target_deflection_m: float = 100e-6,
-                   release_deflection_m: float = 10e-6) -> tuple[Transient, ResponseTimes]:
+def response_times(
+    law: MembraneLaw,
+    flow,
+    model: SystemModel,
+    *,
+    supply_pa: float,
+    direction: str = "inflate",
+    target_deflection_m: float = 100e-6,
+    release_deflection_m: float = 10e-6,
+) -> tuple[Transient, ResponseTimes]:
     """Simulate one transient and read its response times.
 
     Parameters
@@ -162,16 +180,22 @@ def response_times(law: MembraneLaw, flow, model: SystemModel, *, supply_pa: flo
     -------
     (Transient, ResponseTimes)
     """
-    levels, reasons, dp_t = response_levels(law, supply_pa, direction, target_deflection_m=target_deflection_m,
-                                            release_deflection_m=release_deflection_m)
+    levels, reasons, dp_t = response_levels(
+        law, supply_pa, direction, target_deflection_m=target_deflection_m, release_deflection_m=release_deflection_m
+    )
     # a threshold the start state already satisfies is crossed at t = 0 (e.g. a membrane that
     # is below the release deflection even when inflated); an ODE event placed exactly at the
     # initial value has no sign change to find
     p_start = float(supply_pa) if direction == "deflate" else float(model.start_pressure_pa)
-    at_start = {m for m, lv in levels.items()
-                if (lv >= p_start if direction == "deflate" else lv <= p_start)}
-    tr = simulate_transient(law, flow, model, supply_pa=supply_pa, direction=direction,
-                            levels_pa={m: lv for m, lv in levels.items() if m not in at_start})
+    at_start = {m for m, lv in levels.items() if (lv >= p_start if direction == "deflate" else lv <= p_start)}
+    tr = simulate_transient(
+        law,
+        flow,
+        model,
+        supply_pa=supply_pa,
+        direction=direction,
+        levels_pa={m: lv for m, lv in levels.items() if m not in at_start},
+    )
     out: dict[str, float | None] = {}
     reasons = dict(reasons)
     for m in METRICS:
@@ -183,14 +207,22 @@ def response_times(law: MembraneLaw, flow, model: SystemModel, *, supply_pa: flo
             continue
         t = tr.crossings_s.get(m)
         if t is None:
-            reasons[m] = (f"not reached within t_max = {model.t_max_s:g} s "
-                          f"(P2 = {tr.p2_gauge_pa[-1] / 1e3:.4g} kPa at the end)")
+            reasons[m] = (
+                f"not reached within t_max = {model.t_max_s:g} s (P2 = {tr.p2_gauge_pa[-1] / 1e3:.4g} kPa at the end)"
+            )
         out[m] = t
     rt = ResponseTimes(
-        direction=direction, supply_pa=float(supply_pa), t63_s=out["T63"], t90_s=out["t90"], t97_s=out["t97"],
-        t_target_s=out["t_target"], reasons=reasons,
+        direction=direction,
+        supply_pa=float(supply_pa),
+        t63_s=out["T63"],
+        t90_s=out["t90"],
+        t97_s=out["t97"],
+        t_target_s=out["t_target"],
+        reasons=reasons,
         target_deflection_m=float(target_deflection_m if direction == "inflate" else release_deflection_m),
-        target_dp_pa=dp_t, levels_pa=levels, model=f"{tr.model}; {tr.membrane}; {tr.flow}",
+        target_dp_pa=dp_t,
+        levels_pa=levels,
+        model=f"{tr.model}; {tr.membrane}; {tr.flow}",
     )
     return tr, rt
 
@@ -299,17 +331,24 @@ class ResponseStudy:
     def without_dense_output(self) -> "ResponseStudy":
         """The same study whose transients keep their samples but not the solver's dense output
         (``Transient.p2_at``): what a figure needs, a tenth of the pickle (sent to a worker)."""
-        cases = tuple(c if c.transient is None else replace(c, transient=replace(c.transient, _sol=None))
-                      for c in self.cases)
+        cases = tuple(
+            c if c.transient is None else replace(c, transient=replace(c.transient, _sol=None)) for c in self.cases
+        )
         return replace(self, cases=cases)
 
 
-def run_response_study(law: MembraneLaw, flow_family: Callable[[float], object], model: SystemModel,
-                       openings: Sequence[float] = DEFAULT_OPENINGS,
-                       supplies_pa: Sequence[float] = DEFAULT_SUPPLIES_PA, *,
-                       directions: Sequence[str] = ("inflate", "deflate"),
-                       target_deflection_m: float = 100e-6, release_deflection_m: float = 10e-6,
-                       progress: Callable[..., None] | None = None) -> ResponseStudy:
+def run_response_study(
+    law: MembraneLaw,
+    flow_family: Callable[[float], object],
+    model: SystemModel,
+    openings: Sequence[float] = DEFAULT_OPENINGS,
+    supplies_pa: Sequence[float] = DEFAULT_SUPPLIES_PA,
+    *,
+    directions: Sequence[str] = ("inflate", "deflate"),
+    target_deflection_m: float = 100e-6,
+    release_deflection_m: float = 10e-6,
+    progress: Callable[..., None] | None = None,
+) -> ResponseStudy:
     """Transients and response times for every opening × supply × direction.
 
     Parameters
@@ -362,9 +401,15 @@ def run_response_study(law: MembraneLaw, flow_family: Callable[[float], object],
         for p in supplies:
             for d in directions:
                 try:
-                    tr, rt = response_times(law, flow, model, supply_pa=p, direction=d,
-                                            target_deflection_m=target_deflection_m,
-                                            release_deflection_m=release_deflection_m)
+                    tr, rt = response_times(
+                        law,
+                        flow,
+                        model,
+                        supply_pa=p,
+                        direction=d,
+                        target_deflection_m=target_deflection_m,
+                        release_deflection_m=release_deflection_m,
+                    )
                     cases.append(ResponseCase(s, p, d, tr, rt))
                 except (ValueError, TransientError) as exc:
                     log.warning("opening %g, P1 = %g kPa, %s: %s", s, p / 1e3, d, exc)
@@ -372,12 +417,17 @@ def run_response_study(law: MembraneLaw, flow_family: Callable[[float], object],
                 if progress is not None:
                     progress(1, case=f"s={s:g} P1={p / 1e3:g}kPa {d}")
     label = getattr(flow_family, "label", "") or getattr(flow, "description", "")
-    return ResponseStudy(tuple(cases), law, model, label, rw, float(target_deflection_m),
-                         float(release_deflection_m), rw_eval_pa)
+    return ResponseStudy(
+        tuple(cases), law, model, label, rw, float(target_deflection_m), float(release_deflection_m), rw_eval_pa
+    )
 
 
-def merge_studies(parts: Sequence[ResponseStudy], openings: Sequence[float], supplies_pa: Sequence[float],
-                  directions: Sequence[str] = ("inflate", "deflate")) -> ResponseStudy:
+def merge_studies(
+    parts: Sequence[ResponseStudy],
+    openings: Sequence[float],
+    supplies_pa: Sequence[float],
+    directions: Sequence[str] = ("inflate", "deflate"),
+) -> ResponseStudy:
     """One study of the cases of ``parts`` (studies of the same law, flow family and model on
     disjoint supplies, e.g. one supply computed first), in the order of
     :func:`run_response_study` over ``openings`` → ``supplies_pa`` → ``directions``: the study

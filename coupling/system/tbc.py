@@ -58,12 +58,18 @@ from typing import Mapping
 import numpy as np
 
 from coupling.system.model import SystemModel, gas_capacitance_m3_per_pa  # noqa: F401 (SystemModel: the ODE's input)
-from coupling.system.tbc_quadrature import (MIN_PANELS, QuadratureError, QuadratureSolution, graded_breakpoints,
-                                            integrate_panels)
+from coupling.system.tbc_quadrature import (
+    MIN_PANELS,
+    QuadratureError,
+    QuadratureSolution,
+    graded_breakpoints,
+    integrate_panels,
+)
 
 log = logging.getLogger(__name__)
 
 __all__ = ["Transient", "TransientError", "simulate_transient"]
+
 
 class TransientError(RuntimeError):
     """The ODE solver failed; carries the solver's message and what was computed."""
@@ -141,8 +147,7 @@ class Transient:
 class _Rhs:
     """The right-hand side and its pieces (kept together so the outputs use the same code)."""
 
-    def __init__(self, law, flow, model: SystemModel, p_supply_gauge_pa: float, p2_initial_pa: float,
-                 direction: str):
+    def __init__(self, law, flow, model: SystemModel, p_supply_gauge_pa: float, p2_initial_pa: float, direction: str):
         self.law, self.flow, self.model = law, flow, model
         self.p_atm = model.p_atm_pa
         self.p_sup_abs = model.p_atm_pa + p_supply_gauge_pa
@@ -245,8 +250,15 @@ class _Rhs:
         return (0.0 if math.isinf(c) else q2 / c), mdot
 
 
-def simulate_transient(law, flow, model: SystemModel, *, supply_pa: float, direction: str = "inflate",
-                       levels_pa: Mapping[str, float] | None = None) -> Transient:
+def simulate_transient(
+    law,
+    flow,
+    model: SystemModel,
+    *,
+    supply_pa: float,
+    direction: str = "inflate",
+    levels_pa: Mapping[str, float] | None = None,
+) -> Transient:
     """Integrate one inflation or deflation transient of the TBC model.
 
     Parameters
@@ -285,8 +297,9 @@ def simulate_transient(law, flow, model: SystemModel, *, supply_pa: float, direc
     settle = _settle_level(model, levels, p1, p2_0, direction)
     y0 = [p2_0 / p_s, 0.0]
     if model.method == "quadrature":
-        dense, t_end, stop_reason, crossings, stats = _by_quadrature(rhs, law, model, p1, p2_0, p_sup, settle,
-                                                                     levels, p_s, m_s, direction)
+        dense, t_end, stop_reason, crossings, stats = _by_quadrature(
+            rhs, law, model, p1, p2_0, p_sup, settle, levels, p_s, m_s, direction
+        )
     else:
         names = list(levels)
         events = _events(levels, settle, p_s, direction)
@@ -294,8 +307,13 @@ def simulate_transient(law, flow, model: SystemModel, *, supply_pa: float, direc
         dense, t_end = sol.sol, float(sol.t[-1])
         stop_reason = "settled" if sol.status == 1 else "reached t_max"
         crossings = _crossings(sol, levels, names, p2_0, direction)
-        stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "nlu": int(sol.nlu), "n_steps": int(sol.t.size - 1),
-                 "wall_s": wall}
+        stats = {
+            "nfev": int(sol.nfev),
+            "njev": int(sol.njev),
+            "nlu": int(sol.nlu),
+            "n_steps": int(sol.t.size - 1),
+            "wall_s": wall,
+        }
     stats.update(p_scale_pa=p_s, m_scale_kg=m_s)
     t_out, P2, y = _samples(dense, crossings, y0, p_s, t_end, model.n_output)
     q2, md = rhs.flows(P2)
@@ -304,13 +322,25 @@ def simulate_transient(law, flow, model: SystemModel, *, supply_pa: float, direc
         stats["c_frozen_m3_per_pa"] = rhs.c_frozen
         stats["dp_eval_pa"] = rhs.dp_eval
     return Transient(
-        t_s=t_out, p2_gauge_pa=P2, volume_flow_m3_s=q2, mass_flow_kg_s=md,
+        t_s=t_out,
+        p2_gauge_pa=P2,
+        volume_flow_m3_s=q2,
+        mass_flow_kg_s=md,
         delta_max_m=np.asarray(law.delta_max_m(dcl), dtype=float),
-        volume_m3=np.asarray(law.volume_m3(dcl), dtype=float), mass_in_kg=y[1] * m_s,
-        direction=direction, supply_pa=p1, p2_initial_pa=p2_0, crossings_s=crossings,
-        levels_pa={k: float(v) for k, v in levels.items()}, stop_reason=stop_reason,
+        volume_m3=np.asarray(law.volume_m3(dcl), dtype=float),
+        mass_in_kg=y[1] * m_s,
+        direction=direction,
+        supply_pa=p1,
+        p2_initial_pa=p2_0,
+        crossings_s=crossings,
+        levels_pa={k: float(v) for k, v in levels.items()},
+        stop_reason=stop_reason,
         model=model.description + (f"; start P2(0) = {p2_0:g} Pa" if direction == "inflate" else ""),
-        membrane=law.description, flow=flow.description, t_end_s=t_end, stats=stats, _sol=dense,
+        membrane=law.description,
+        flow=flow.description,
+        t_end_s=t_end,
+        stats=stats,
+        _sol=dense,
     )
 
 
@@ -328,8 +358,10 @@ def _start(law, model: SystemModel, supply_pa: float, direction: str) -> tuple[f
     if p1 > law.dp_max_pa:
         raise ValueError(
             f"supply P1 = {p1 / 1e3:g} kPa exceeds the range of membrane law {law.name!r} "
-            f"(ΔP ≤ {law.dp_max_pa / 1e3:g} kPa" + (f"; {law.range_note}" if getattr(law, "range_note", "") else "")
-            + ")")
+            f"(ΔP ≤ {law.dp_max_pa / 1e3:g} kPa"
+            + (f"; {law.range_note}" if getattr(law, "range_note", "") else "")
+            + ")"
+        )
     if direction == "inflate":
         p2_0 = float(model.start_pressure_pa)
         if p2_0 >= p1:
@@ -340,12 +372,16 @@ def _start(law, model: SystemModel, supply_pa: float, direction: str) -> tuple[f
 
 def _check_start_compliance(rhs: _Rhs, law, model: SystemModel, p2_0: float, p_sup: float, direction: str) -> None:
     """Inflation cannot start where the compliance is infinite (module docstring, "Singular start")."""
-    c_m0 = (rhs.c_frozen if rhs.c_frozen is not None else float(law.compliance_m3_per_pa(
-        p2_0 if model.compliance_argument == "P2" else p_sup - p2_0)))
+    c_m0 = (
+        rhs.c_frozen
+        if rhs.c_frozen is not None
+        else float(law.compliance_m3_per_pa(p2_0 if model.compliance_argument == "P2" else p_sup - p2_0))
+    )
     if direction == "inflate" and math.isinf(c_m0):
         raise ValueError(
             f"`start_pressure_pa` = {p2_0} Pa: membrane law {law.name!r} has an infinite compliance there, "
-            "so dP2/dt = 0 and P2 never leaves it; start from a small positive pressure")
+            "so dP2/dt = 0 and P2 never leaves it; start from a small positive pressure"
+        )
 
 
 def _scales(law, model: SystemModel, p1: float, p2_0: float) -> tuple[float, float]:
@@ -371,12 +407,12 @@ def _rate(rhs: _Rhs, p1: float, p2_0: float, p_sup: float, p_s: float, m_s: floa
         if not lo <= P2 <= hi:
             raise FloatingPointError(
                 f"P2 = {P2:.6g} Pa at t = {t:.6g} s left the band [{lo:.6g}, {hi:.6g}] Pa between the "
-                "start and the supply pressure (a flow law that is not monotone in the pressure difference?)")
+                "start and the supply pressure (a flow law that is not monotone in the pressure difference?)"
+            )
         d, mdot = rhs.dp2_dt(P2)
         r = [d / p_s, mdot / m_s]
         if not (math.isfinite(r[0]) and math.isfinite(r[1])):
-            raise FloatingPointError(f"non-finite rate at t = {t:.6g} s, P2 = {P2:.6g} Pa "
-                                     f"(dP2/dt = {d}, ṁ = {mdot})")
+            raise FloatingPointError(f"non-finite rate at t = {t:.6g} s, P2 = {P2:.6g} Pa (dP2/dt = {d}, ṁ = {mdot})")
         return r
 
     return fun
@@ -402,7 +438,7 @@ def _events(levels: Mapping[str, float], settle: float, p_s: float, direction: s
     events = []
     for name in levels:
         lv = float(levels[name])
-        ev = (lambda lv_: (lambda t, y: y[0] * p_s - lv_))(lv)
+        ev = (lambda lv_: lambda t, y: y[0] * p_s - lv_)(lv)
         ev.terminal = False
         ev.direction = sign
         events.append(ev)
@@ -417,23 +453,46 @@ def _integrate(fun, y0, events, model: SystemModel, p1: float, p_s: float, direc
     """``solve_ivp`` with dense output and events; a failure is a :class:`TransientError`
     carrying the solver's message. Returns (solution, wall seconds)."""
     from scipy.integrate import solve_ivp
+
     t0 = time.perf_counter()
     try:
-        sol = solve_ivp(fun, (0.0, model.t_max_s), y0, method=model.method, dense_output=True,
-                        events=events, rtol=model.rtol, atol=model.atol)
+        sol = solve_ivp(
+            fun,
+            (0.0, model.t_max_s),
+            y0,
+            method=model.method,
+            dense_output=True,
+            events=events,
+            rtol=model.rtol,
+            atol=model.atol,
+        )
     except (FloatingPointError, OverflowError, ZeroDivisionError) as exc:
-        raise TransientError(f"{direction} at P1 = {p1 / 1e3:g} kPa: solve_ivp ({model.method}) stopped: "
-                             f"{exc}") from exc
+        raise TransientError(
+            f"{direction} at P1 = {p1 / 1e3:g} kPa: solve_ivp ({model.method}) stopped: {exc}"
+        ) from exc
     wall = time.perf_counter() - t0
     if not sol.success:
         raise TransientError(
             f"{direction} at P1 = {p1 / 1e3:g} kPa: solve_ivp ({model.method}) failed: {sol.message}",
-            t_s=sol.t, p2_gauge_pa=sol.y[0] * p_s)
+            t_s=sol.t,
+            p2_gauge_pa=sol.y[0] * p_s,
+        )
     return sol, wall
 
 
-def _by_quadrature(rhs: _Rhs, law, model: SystemModel, p1: float, p2_0: float, p_sup: float, settle: float,
-                   levels: Mapping[str, float], p_s: float, m_s: float, direction: str):
+def _by_quadrature(
+    rhs: _Rhs,
+    law,
+    model: SystemModel,
+    p1: float,
+    p2_0: float,
+    p_sup: float,
+    settle: float,
+    levels: Mapping[str, float],
+    p_s: float,
+    m_s: float,
+    direction: str,
+):
     """The transient as the quadrature t(P2) = ∫ dP/F, m_in = ∫ ṁ/F dP from P2(0) to the settle
     level (:mod:`coupling.system.tbc_quadrature`); returns (dense output, t_end, stop reason,
     crossings, stats) as the time-stepping branch does."""
@@ -452,7 +511,8 @@ def _by_quadrature(rhs: _Rhs, law, model: SystemModel, p1: float, p2_0: float, p
             raise TransientError(
                 f"{direction} at P1 = {p1 / 1e3:g} kPa: dP2/dt = {rate[i]:.6g} Pa/s at P2 = {P2[i]:.6g} Pa, so the "
                 f"chamber cannot get from {p2_0:.6g} Pa to {settle:.6g} Pa (a flow law that is not monotone in the "
-                "pressure difference, or an infinite compliance?)")
+                "pressure difference, or an infinite compliance?)"
+            )
         return np.stack([span / rate, span * mdot / rate])
 
     def to_s(pressures) -> list[float]:
@@ -467,8 +527,9 @@ def _by_quadrature(rhs: _Rhs, law, model: SystemModel, p1: float, p2_0: float, p
     c_zero = p_sup if model.compliance_argument != "P2" else 0.0
     if rhs.c_frozen is None and not math.isfinite(float(law.compliance_m3_per_pa(0.0))):
         singular.append(c_zero)
-    breakpoints = np.unique(np.concatenate([graded_breakpoints(to_s(singular)),
-                                            np.linspace(0.0, 1.0, MIN_PANELS + 1), inner]))
+    breakpoints = np.unique(
+        np.concatenate([graded_breakpoints(to_s(singular)), np.linspace(0.0, 1.0, MIN_PANELS + 1), inner])
+    )
     try:
         panels = integrate_panels(integrands, breakpoints, rtol=model.rtol)
     except QuadratureError as exc:
@@ -484,8 +545,14 @@ def _by_quadrature(rhs: _Rhs, law, model: SystemModel, p1: float, p2_0: float, p
         inside = (lv - a) / span
         t = 0.0 if already else (float(dense.t_at_s(inside)[0]) if 0.0 < inside <= 1.0 else None)
         crossings[name] = t if t is None or t <= t_end else None
-    stats = {"nfev": int(panels.evaluations), "njev": 0, "nlu": 0, "n_steps": int(panels.lo.size),
-             "rounds": int(panels.rounds), "wall_s": time.perf_counter() - t0}
+    stats = {
+        "nfev": int(panels.evaluations),
+        "njev": 0,
+        "nlu": 0,
+        "n_steps": int(panels.lo.size),
+        "rounds": int(panels.rounds),
+        "wall_s": time.perf_counter() - t0,
+    }
     return dense, t_end, ("settled" if settled else "reached t_max"), crossings, stats
 
 

@@ -44,8 +44,15 @@ from typing import Callable
 import numpy as np
 from numpy.polynomial import legendre
 
-__all__ = ["N_NODES", "MIN_PANELS", "Panels", "QuadratureSolution", "QuadratureError", "integrate_panels",
-           "graded_breakpoints"]
+__all__ = [
+    "N_NODES",
+    "MIN_PANELS",
+    "Panels",
+    "QuadratureSolution",
+    "QuadratureError",
+    "integrate_panels",
+    "graded_breakpoints",
+]
 
 #: Gauss-Legendre nodes per panel (exact for polynomials of degree 2n − 1)
 N_NODES = 8
@@ -93,7 +100,7 @@ def graded_breakpoints(singular_s: list[float]) -> np.ndarray:
             continue
         if d > 0.0:
             k = np.arange(1, int(math.ceil(math.log((0.5 + d) / d) / math.log(r))) + 1)
-            offsets = d * (r ** k - 1.0)  # distance from the end, the singular point d beyond it
+            offsets = d * (r**k - 1.0)  # distance from the end, the singular point d beyond it
         else:
             offsets = 0.5 * r ** -np.arange(1, GRADE_LEVELS + 1, dtype=float)
         offsets = offsets[offsets < 0.5]
@@ -141,8 +148,9 @@ class Panels:
         return np.einsum("kn,kn->k", self.coeffs[which, k, :], v)
 
 
-def integrate_panels(fun: Callable[[np.ndarray], np.ndarray], breakpoints: np.ndarray, *, rtol: float,
-                     max_rounds: int = MAX_ROUNDS) -> Panels:
+def integrate_panels(
+    fun: Callable[[np.ndarray], np.ndarray], breakpoints: np.ndarray, *, rtol: float, max_rounds: int = MAX_ROUNDS
+) -> Panels:
     """Adaptive composite Gauss-Legendre of the integrands ``fun(s) -> (q, len(s))`` over
     [0, 1] (module docstring, "Rule"). Each integrand must keep one sign on [0, 1].
 
@@ -193,8 +201,10 @@ def integrate_panels(fun: Callable[[np.ndarray], np.ndarray], breakpoints: np.nd
         lo, hi = np.concatenate([lo[bad], mid[bad]]), np.concatenate([mid[bad], hi[bad]])
         values = np.concatenate([halves[:, bad, :N_NODES], halves[:, bad, N_NODES:]], axis=1)
     worst = float(lo[0])
-    raise QuadratureError(f"the quadrature did not converge in {max_rounds} bisections (near s = {worst:.6g} of the "
-                          f"transient's pressure range; {lo.size} panel(s) still failing rtol = {rtol:g})")
+    raise QuadratureError(
+        f"the quadrature did not converge in {max_rounds} bisections (near s = {worst:.6g} of the "
+        f"transient's pressure range; {lo.size} panel(s) still failing rtol = {rtol:g})"
+    )
 
 
 def _evaluate(fun, lo: np.ndarray, hi: np.ndarray, xi: np.ndarray) -> np.ndarray:

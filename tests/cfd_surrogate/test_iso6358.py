@@ -14,7 +14,8 @@ def test_choked_formula_by_hand():
     assert v.mass_flow_kg_s(6e5, 1e5, temperature_k=T0_K) == pytest.approx(1e-8 * 1.185 * 6e5, rel=1e-14)
     # a hotter upstream gas passes less mass: × sqrt(293.15/333.15)
     assert v.mass_flow_kg_s(6e5, 1e5, temperature_k=333.15) == pytest.approx(
-        7.11e-3 * math.sqrt(293.15 / 333.15), rel=1e-12)
+        7.11e-3 * math.sqrt(293.15 / 333.15), rel=1e-12
+    )
     # choked: independent of p2 below b p1
     assert v.mass_flow_kg_s(6e5, 0.2 * 6e5, T0_K) == v.mass_flow_kg_s(6e5, 0.3 * 6e5, T0_K)
 
@@ -25,7 +26,7 @@ def test_subsonic_formula_by_hand(m):
     p1 = 4e5
     q_star = 0.5e-8 * RHO0_KG_M3 * p1
     # r = 0.65: (r − b)/(1 − b) = 0.5, 1 − 0.25 = 0.75
-    assert v.mass_flow_kg_s(p1, 0.65 * p1, T0_K) == pytest.approx(q_star * 0.75 ** m, rel=1e-13)
+    assert v.mass_flow_kg_s(p1, 0.65 * p1, T0_K) == pytest.approx(q_star * 0.75**m, rel=1e-13)
     # laminar branch: linear in (1 − r), joins the subsonic branch at r = 0.999
     x = (0.999 - 0.3) / 0.7
     q999 = q_star * (1 - x * x) ** m
@@ -51,8 +52,19 @@ def test_isentropic_nozzle_is_the_ideal_case():
     (White, Fluid Mechanics ch. 9); the ellipse approximates its subsonic curve within 1 %."""
     g, R, A = 1.4, 287.0, 1e-6
     b = (2 / (g + 1)) ** (g / (g - 1))
-    q_noz = lambda p1, r: A * p1 * math.sqrt(2 * g / ((g - 1) * R * T0_K) * (max(r, b) ** (2 / g)  # noqa: E731
-                                                                         - max(r, b) ** ((g + 1) / g)))
+    q_noz = lambda p1, r: (
+        A
+        * p1
+        * math.sqrt(
+            2
+            * g
+            / ((g - 1) * R * T0_K)
+            * (
+                max(r, b) ** (2 / g)  # noqa: E731
+                - max(r, b) ** ((g + 1) / g)
+            )
+        )
+    )
     C = q_noz(1e5, 0.0) / (RHO0_KG_M3 * 1e5)
     choked_closed_form = A * 1e5 * math.sqrt(g / (R * T0_K)) * (2 / (g + 1)) ** ((g + 1) / (2 * (g - 1)))
     assert q_noz(1e5, 0.0) == pytest.approx(choked_closed_form, rel=1e-12)

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from cfd_surrogate.channel import channel_resistance
-from cfd_surrogate.liquid_section import (ceiling_profile, line_resistance, open_pockets,
-                                          section_flow)
+from cfd_surrogate.liquid_section import ceiling_profile, line_resistance, open_pockets, section_flow
 
 approx = functools.partial(pytest.approx, abs=0.0)
 MU = 1.0e-3  # water, Pa·s
@@ -69,8 +68,7 @@ def test_cross_section_mesh_convergence_order(profile, p_min):
     if profile == "rounded":
         y = np.linspace(0.0, w / 2, 11)
         top = ceiling_profile(y, w, d, profile)
-    q = [section_flow(y, np.zeros_like(y), top, symmetric=True, ny=n, nz=2 * n).flow_integral_m4
-         for n in (1, 2, 4)]
+    q = [section_flow(y, np.zeros_like(y), top, symmetric=True, ny=n, nz=2 * n).flow_integral_m4 for n in (1, 2, 4)]
     p = math.log(abs(q[0] - q[1]) / abs(q[1] - q[2])) / math.log(2.0)
     assert p >= p_min
     q_ext = q[2] + (q[2] - q[1]) / (2.0**p - 1.0)

@@ -12,9 +12,9 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
+from cfd_surrogate.calibration import calibrate_valve
 from cfd_surrogate.channel import RI_PAPER_PA_S_PER_M3, channel_resistance
 from cfd_surrogate.gas import P_ATM_PA, Gas
-from cfd_surrogate.calibration import calibrate_valve
 from cfd_surrogate.valve import PoppetValve
 
 # pytest.approx has a default absolute tolerance of 1e-12, which would make every comparison of
@@ -193,8 +193,9 @@ def test_series_with_slip_against_nested_independent_root_finds(s):
     c = cda(v, s)
 
     def p_v_forward(pm):  # gap outlet = channel inlet
-        return brentq(lambda pv: _gap_flow_slip(v, s, pm, pv) - _channel_flow(ri, pv, p_lo), p_lo, pm,
-                      xtol=1e-10, rtol=1e-15)
+        return brentq(
+            lambda pv: _gap_flow_slip(v, s, pm, pv) - _channel_flow(ri, pv, p_lo), p_lo, pm, xtol=1e-10, rtol=1e-15
+        )
 
     def f_forward(pm):
         return nozzle(c, p_hi, pm) - _channel_flow(ri, p_v_forward(pm), p_lo)
@@ -204,8 +205,9 @@ def test_series_with_slip_against_nested_independent_root_finds(s):
     assert v.mass_flow_kg_s(p_hi, p_lo, s, ri_pa_s_per_m3=ri) == approx(m_fwd, rel=1e-8)
 
     def p_v_reverse(pm):  # channel outlet = gap inlet
-        return brentq(lambda pv: _channel_flow(ri, p_hi, pv) - _gap_flow_slip(v, s, pv, pm), pm, p_hi,
-                      xtol=1e-10, rtol=1e-15)
+        return brentq(
+            lambda pv: _channel_flow(ri, p_hi, pv) - _gap_flow_slip(v, s, pv, pm), pm, p_hi, xtol=1e-10, rtol=1e-15
+        )
 
     def f_reverse(pm):
         return _channel_flow(ri, p_hi, p_v_reverse(pm)) - nozzle(c, pm, p_lo)
@@ -234,8 +236,12 @@ def test_zero_at_zero_difference_sign_and_monotone(slip, channel_after):
     p_down = np.linspace(40e3, 400e3, 73)
     p_down = np.sort(np.r_[p_down, p_up, p_up - 1.0, p_up + 1.0])
     for s in (0.05, 0.5, 1.0):
-        m = np.array([v.mass_flow_kg_s(p_up, float(p), s, ri_pa_s_per_m3=RI_PAPER_PA_S_PER_M3,
-                                       channel_after=channel_after) for p in p_down])
+        m = np.array(
+            [
+                v.mass_flow_kg_s(p_up, float(p), s, ri_pa_s_per_m3=RI_PAPER_PA_S_PER_M3, channel_after=channel_after)
+                for p in p_down
+            ]
+        )
         # non-increasing everywhere (flat where choked, up to the 1e-13 solver tolerance) ...
         assert np.all(np.diff(m) <= 1e-12 * np.abs(m).max()), "ṁ must not rise with p_down"
         # ... and strictly decreasing where the orifice is not choked in either direction
@@ -284,7 +290,9 @@ def test_incompressible_closed_form_satisfies_the_quadratic():
     for s in (0.1, 0.6, 1.0):
         for dp in (5e3, 80e3, -80e3):
             q = VALVE.volume_flow_incompressible_m3_s(dp, s, ri_pa_s_per_m3=RI_PAPER_PA_S_PER_M3)
-            lhs = (RI_PAPER_PA_S_PER_M3 + r_gap(VALVE, s)) * q + GAS.density_ref_kg_m3 * q * abs(q) / (2 * cda(VALVE, s) ** 2)
+            lhs = (RI_PAPER_PA_S_PER_M3 + r_gap(VALVE, s)) * q + GAS.density_ref_kg_m3 * q * abs(q) / (
+                2 * cda(VALVE, s) ** 2
+            )
             assert lhs == approx(dp, rel=1e-12)
 
 

@@ -26,10 +26,34 @@ FIELD = "x" * 140_000  # over the csv module's default field limit (131 072)
 # run a design file: every bad design is caught while loading, before the mesh
 RUN = ["run", "--design", "{d}/bad.toml", "--out", "{d}/out", "--cache", "{d}/cache", "-q", "--no-figures"]
 # the system model from a membrane CSV (no FEM)
-RESPOND_M = ["respond", "--design", "{d}/tiny.toml", "--membrane-csv", "{d}/m.csv", "--out", "{d}/out",
-             "--cache", "{d}/cache", "-q", "--no-figures"]
-RESPOND_V = ["respond", "--design", "{d}/tiny.toml", "--law", "analytic", "--valve-csv", "{d}/v.csv",
-             "--out", "{d}/out", "--cache", "{d}/cache", "-q", "--no-figures"]
+RESPOND_M = [
+    "respond",
+    "--design",
+    "{d}/tiny.toml",
+    "--membrane-csv",
+    "{d}/m.csv",
+    "--out",
+    "{d}/out",
+    "--cache",
+    "{d}/cache",
+    "-q",
+    "--no-figures",
+]
+RESPOND_V = [
+    "respond",
+    "--design",
+    "{d}/tiny.toml",
+    "--law",
+    "analytic",
+    "--valve-csv",
+    "{d}/v.csv",
+    "--out",
+    "{d}/out",
+    "--cache",
+    "{d}/cache",
+    "-q",
+    "--no-figures",
+]
 SWEEP = ["sweep", "{d}/study.toml", "--serial", "--out", "{d}/out", "--cache", "{d}/cache", "-q", "--no-figures"]
 
 STUDY_OK_AXES = '[axes]\n"membrane.thickness_um" = [40]\n'
@@ -87,8 +111,7 @@ CASES = {
     "load-unknown": design('[fem]\nload = "pushing"\n', "fem.load"),
     "openings-over-1": design("[operation]\nopenings = [0.5, 1.2]\n", "operation.openings"),
     "openings-empty": design("[operation]\nopenings = []\n", "operation.openings"),
-    "openings-too-many": design("[operation]\nopenings = [" + ", ".join(["0.5"] * 201) + "]\n",
-                                "operation.openings"),
+    "openings-too-many": design("[operation]\nopenings = [" + ", ".join(["0.5"] * 201) + "]\n", "operation.openings"),
     "supplies-scalar": design("[operation]\nsupplies_kpa = 5\n", "operation.supplies_kpa"),
     "supplies-absurd": design("[operation]\nsupplies_kpa = [1e12]\n", "operation.supplies_kpa"),
     "supplies-huge-int": design(f"[operation]\nsupplies_kpa = [{HUGE}]\n", "operation.supplies_kpa"),
@@ -113,39 +136,47 @@ CASES = {
     "start-pressure-negative": design("[system]\nstart_pressure_pa = -1\n", "system.start_pressure_pa"),
     "dead-volume-negative": design("[chamber]\ndead_volume_nl = -1\n", "chamber.dead_volume_nl"),
     "toml-broken": design("[membrane\nthickness_um = 4\n", "bad.toml"),
-    "toml-not-utf8": design(b"name = \"caf\xe9\"\n", "bad.toml"),
+    "toml-not-utf8": design(b'name = "caf\xe9"\n', "bad.toml"),
     "toml-deep-nesting": design("x = " + "[" * 5000 + "]" * 5000 + "\n", "bad.toml"),
     "design-missing": option(RUN, EXIT_ERROR, "bad.toml"),
     "design-is-folder": option(RUN, EXIT_USAGE, "bad.toml", files={"bad.toml/x": ""}),
     # ---- study files (sweep) -------------------------------------------------------------------
     "study-unknown-key": study("colour = 1\n" + STUDY_OK_AXES, "colour"),
     "study-sampling": study('sampling = "random"\n' + STUDY_OK_AXES, "sampling"),
-    "study-lhs-no-n": study('sampling = "lhs"\n[axes]\n"membrane.thickness_um" = {start = 30, stop = 50}\n',
-                            "`n`"),
-    "study-lhs-n-zero": study('sampling = "lhs"\nn = 0\n[axes]\n"membrane.thickness_um" = {start = 30, stop = 50}\n',
-                              "`n`"),
-    "study-lhs-n-huge": study('sampling = "lhs"\nn = 1000000000\n'
-                              '[axes]\n"membrane.thickness_um" = {start = 30, stop = 50}\n', "`n`"),
-    "study-lhs-n-401-digits": study(f'sampling = "lhs"\nn = {HUGE}\n'
-                                    '[axes]\n"membrane.thickness_um" = {start = 30, stop = 50}\n', "`n`"),
-    "study-seed-negative": study('sampling = "lhs"\nn = 2\nseed = -1\n'
-                                 '[axes]\n"membrane.thickness_um" = {start = 30, stop = 50}\n', "seed"),
+    "study-lhs-no-n": study('sampling = "lhs"\n[axes]\n"membrane.thickness_um" = {start = 30, stop = 50}\n', "`n`"),
+    "study-lhs-n-zero": study(
+        'sampling = "lhs"\nn = 0\n[axes]\n"membrane.thickness_um" = {start = 30, stop = 50}\n', "`n`"
+    ),
+    "study-lhs-n-huge": study(
+        'sampling = "lhs"\nn = 1000000000\n[axes]\n"membrane.thickness_um" = {start = 30, stop = 50}\n', "`n`"
+    ),
+    "study-lhs-n-401-digits": study(
+        f'sampling = "lhs"\nn = {HUGE}\n[axes]\n"membrane.thickness_um" = {{start = 30, stop = 50}}\n', "`n`"
+    ),
+    "study-seed-negative": study(
+        'sampling = "lhs"\nn = 2\nseed = -1\n[axes]\n"membrane.thickness_um" = {start = 30, stop = 50}\n', "seed"
+    ),
     "study-no-axes": study('name = "s"\n', "[axes]"),
     "study-axis-unknown": study('[axes]\n"membrane.colour" = [1]\n', "membrane.colour"),
     "study-axis-empty": study('[axes]\n"membrane.thickness_um" = []\n', "membrane.thickness_um"),
-    "study-range-num-zero": study('[axes]\n"membrane.thickness_um" = {start = 30, stop = 50, num = 0}\n',
-                                  "membrane.thickness_um"),
-    "study-range-num-huge": study('[axes]\n"membrane.thickness_um" = {start = 30, stop = 50, num = 1000000000000}\n',
-                                  "membrane.thickness_um"),
+    "study-range-num-zero": study(
+        '[axes]\n"membrane.thickness_um" = {start = 30, stop = 50, num = 0}\n', "membrane.thickness_um"
+    ),
+    "study-range-num-huge": study(
+        '[axes]\n"membrane.thickness_um" = {start = 30, stop = 50, num = 1000000000000}\n', "membrane.thickness_um"
+    ),
     "study-range-no-stop": study('[axes]\n"membrane.thickness_um" = {start = 30, num = 3}\n', "stop"),
-    "study-grid-too-big": study('[axes]\n"membrane.thickness_um" = {start = 30, stop = 50, num = 1000}\n'
-                                '"material.young_mpa" = {start = 0.5, stop = 2, num = 1000}\n', "limit"),
+    "study-grid-too-big": study(
+        '[axes]\n"membrane.thickness_um" = {start = 30, stop = 50, num = 1000}\n'
+        '"material.young_mpa" = {start = 0.5, stop = 2, num = 1000}\n',
+        "limit",
+    ),
     "study-outputs-number": study("outputs = 5\n" + STUDY_OK_AXES, "outputs"),
     "study-base-preset-list": study("[base]\npreset = []\n" + STUDY_OK_AXES, "preset"),
     "study-base-bad-key": study("[base.membrane]\nthickness_um = -1\n" + STUDY_OK_AXES, "membrane.thickness_um"),
     "study-base-design-missing": study('[base]\ndesign = "nope.toml"\n' + STUDY_OK_AXES, "nope.toml"),
     "study-name-dotdot": study('name = ".."\n' + STUDY_OK_AXES, "name"),
-    "study-not-utf8": study(b"name = \"\xff\"\n", "study.toml"),
+    "study-not-utf8": study(b'name = "\xff"\n', "study.toml"),
     "study-missing": option(SWEEP, EXIT_ERROR, "study.toml"),
     # ---- CSV tables (respond --membrane-csv / --valve-csv) ---------------------------------------
     "mcsv-empty": mcsv(""),
@@ -176,16 +207,19 @@ CASES = {
     "opt-levels-text": option(["converge", "--levels", "a,b,c", "--out", "{d}/o"], EXIT_USAGE, "--levels"),
     "opt-levels-two": option(["converge", "--levels", "0,1", "--out", "{d}/o"], EXIT_ERROR, "levels"),
     "opt-openings-text": option(["respond", "--openings", "a,b", "--out", "{d}/o"], EXIT_USAGE, "--openings"),
-    "opt-openings-over-1": option(["respond", "--law", "analytic", "--openings", "1.5", "--out", "{d}/o"],
-                                  EXIT_ERROR, "operation.openings"),
-    "opt-supplies-negative": option(["respond", "--law", "analytic", "--supplies-kpa=-5", "--out", "{d}/o"],
-                                    EXIT_ERROR, "operation.supplies_kpa"),
+    "opt-openings-over-1": option(
+        ["respond", "--law", "analytic", "--openings", "1.5", "--out", "{d}/o"], EXIT_ERROR, "operation.openings"
+    ),
+    "opt-supplies-negative": option(
+        ["respond", "--law", "analytic", "--supplies-kpa=-5", "--out", "{d}/o"], EXIT_ERROR, "operation.supplies_kpa"
+    ),
     "opt-sweep-no-file": option(["sweep"], EXIT_USAGE, "study file"),
     "opt-sweep-serial-workers": option(["sweep", "{d}/s.toml", "--serial", "--workers", "2"], EXIT_USAGE, "--serial"),
     "opt-sweep-workers-zero": option(["sweep", "{d}/s.toml", "--workers", "0"], EXIT_USAGE, "--workers"),
     "opt-init-exists": option(["init", "{d}/exists.toml"], EXIT_ERROR, "exists.toml", files={"exists.toml": ""}),
     "opt-out-is-file": option(["valve", "--out", "{d}/f", "-q"], EXIT_USAGE, "--out", files={"f": "x"}),
 }
+
 
 def _params():
     for case_id, case in CASES.items():
@@ -195,8 +229,11 @@ def _params():
 def test_the_table_has_at_least_60_bad_inputs_of_every_kind():
     kinds = {"design": 0, "study": 0, "csv": 0, "option": 0}
     for case_id, (_, argv, _, _) in CASES.items():
-        kind = ("option" if case_id.startswith("opt-") or argv not in (RUN, SWEEP, RESPOND_M, RESPOND_V)
-                else {id(RUN): "design", id(SWEEP): "study", id(RESPOND_M): "csv", id(RESPOND_V): "csv"}[id(argv)])
+        kind = (
+            "option"
+            if case_id.startswith("opt-") or argv not in (RUN, SWEEP, RESPOND_M, RESPOND_V)
+            else {id(RUN): "design", id(SWEEP): "study", id(RESPOND_M): "csv", id(RESPOND_V): "csv"}[id(argv)]
+        )
         kinds[kind] += 1
     assert len(CASES) >= 60 and all(n >= 10 for n in kinds.values()), kinds
 

@@ -4,10 +4,10 @@ recovers the modulus of a curve that is eq 12 by construction; a zero-width band
 import numpy as np
 import pytest
 
-from coupling.system.compliance import bulge_fit_delta_max_m
+from coupling.band import band_curves, envelope, modulus_band
 from coupling.design import design_from_mapping
 from coupling.paper.eq12_fit import eq12_finding, fit_eq12
-from coupling.band import band_curves, envelope, modulus_band
+from coupling.system.compliance import bulge_fit_delta_max_m
 from fem.curve import MembraneCurve
 
 
@@ -39,8 +39,9 @@ def test_band_ends_and_zero_width_band():
     b = modulus_band(d.material)
     assert (b.nominal_pa, b.low_pa, b.high_pa) == (2.15e6, 1.3e6, 3.0e6)
     n = modulus_band(design_from_mapping({"material": {"young_mpa": {"mean": 1.8, "sd": 0.2}}}).material)
-    assert n.low_pa == pytest.approx(1.8e6 - 1.96 * 0.2e6, rel=1e-4) and n.high_pa == pytest.approx(1.8e6 + 0.392e6,
-                                                                                                   rel=1e-4)
+    assert n.low_pa == pytest.approx(1.8e6 - 1.96 * 0.2e6, rel=1e-4) and n.high_pa == pytest.approx(
+        1.8e6 + 0.392e6, rel=1e-4
+    )
     assert modulus_band(design_from_mapping({}).material) is None
     zero = modulus_band(design_from_mapping({"material": {"young_mpa": {"low": 0.75, "high": 0.75}}}).material)
     c = _eq12_curve(0.42e6, 0.75e6, 200e3)

@@ -6,10 +6,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _fem_testmesh import quarter_box
-from coupling.band import (CONTACT_PENALTY_FLOOR_PA, ModulusBand, end_design, scale_band_curve, scaling_is_exact,
-                           valve_time_band_columns)
+
+from coupling.band import (
+    CONTACT_PENALTY_FLOOR_PA,
+    ModulusBand,
+    end_design,
+    scale_band_curve,
+    scaling_is_exact,
+    valve_time_band_columns,
+)
 from coupling.design import design_from_mapping
 from fem.curve import MembraneCurve
 from fem.material import NeoHooke
@@ -20,10 +26,12 @@ T = 40e-6
 def _contact_curve(touch_pa, **prov):
     dp = np.linspace(0.0, 20e3, 5)
     d = 1e-6 * np.array([0.0, 4.0, 7.0, 7.9, 8.0])
-    diags = {"contact_pressure_max_pa": np.array([0.0, 0.0, 0.0, 3e3, 9e3]),
-             "contact_area_m2": np.array([0.0, 0.0, 0.0, 1e-9, 4e-9]),
-             "R_liquid_pa_s_per_m3": np.array([1e12, 2e12, 5e12, 1e14, 1e16]),
-             "penetration_max_m": np.array([0.0, 0.0, 0.0, 1e-9, 2e-9])}
+    diags = {
+        "contact_pressure_max_pa": np.array([0.0, 0.0, 0.0, 3e3, 9e3]),
+        "contact_area_m2": np.array([0.0, 0.0, 0.0, 1e-9, 4e-9]),
+        "R_liquid_pa_s_per_m3": np.array([1e12, 2e12, 5e12, 1e14, 1e16]),
+        "penetration_max_m": np.array([0.0, 0.0, 0.0, 1e-9, 2e-9]),
+    }
     return MembraneCurve(dp, d, 1e-12 * d / d.max(), diagnostics=diags, provenance={"touch_pa": touch_pa, **prov})
 
 
@@ -31,8 +39,9 @@ def test_the_penalty_floor_is_that_of_the_contact_system():
     from fem.contact import ContactSystem, Plane
 
     h = 8e-6
-    S = ContactSystem(quarter_box(4, 3, 2), NeoHooke.from_young_poisson(0.75e6, 0.45),
-                      surface=Plane(top_m=T, depth_m=h))
+    S = ContactSystem(
+        quarter_box(4, 3, 2), NeoHooke.from_young_poisson(0.75e6, 0.45), surface=Plane(top_m=T, depth_m=h)
+    )
     zh = S.penetration_target * h
     assert S.penalty(0.0) * zh == pytest.approx(CONTACT_PENALTY_FLOOR_PA, rel=1e-12)
     assert S.penalty(0.3 * CONTACT_PENALTY_FLOOR_PA) * zh == pytest.approx(CONTACT_PENALTY_FLOOR_PA, rel=1e-12)
@@ -61,15 +70,26 @@ def test_scale_band_curve_maps_the_pressure_columns_and_the_touch():
     s = scale_band_curve(c, 1.5)
     np.testing.assert_array_equal(s.dp_pa, 1.5 * c.dp_pa)
     np.testing.assert_array_equal(s.delta_max_m, c.delta_max_m)
-    np.testing.assert_array_equal(s.diagnostics["contact_pressure_max_pa"], 1.5 * c.diagnostics["contact_pressure_max_pa"])
+    np.testing.assert_array_equal(
+        s.diagnostics["contact_pressure_max_pa"], 1.5 * c.diagnostics["contact_pressure_max_pa"]
+    )
     for k in ("contact_area_m2", "R_liquid_pa_s_per_m3", "penetration_max_m"):  # geometry only
         np.testing.assert_array_equal(s.diagnostics[k], c.diagnostics[k])
     assert s.provenance["touch_pa"] == 9e3 and s.provenance["R_open_pa_s_per_m3"] == 1e12
 
 
 def test_end_design_scales_every_modulus_of_the_law():
-    d = design_from_mapping({"material": {"law": "yeoh", "c10_mpa": 0.4, "c20_mpa": 0.02, "c30_mpa": 0.001,
-                                          "young_mpa": {"low": 1.0, "high": 3.0}}})
+    d = design_from_mapping(
+        {
+            "material": {
+                "law": "yeoh",
+                "c10_mpa": 0.4,
+                "c20_mpa": 0.02,
+                "c30_mpa": 0.001,
+                "young_mpa": {"low": 1.0, "high": 3.0},
+            }
+        }
+    )
     e = end_design(d, 1.2e6)
     f = 1.2e6 / d.material.young_pa
     assert e.material.young_band is None and e.material.young_pa == pytest.approx(1.2e6, rel=1e-12)
@@ -82,13 +102,24 @@ def test_end_design_scales_every_modulus_of_the_law():
 def test_valve_time_band_columns():
     from types import SimpleNamespace
 
-    cases = [SimpleNamespace(opening=1.0, supply_pa=p, direction=d) for d in ("inflate", "deflate") for p in (20e3, 40e3)]
+    cases = [
+        SimpleNamespace(opening=1.0, supply_pa=p, direction=d) for d in ("inflate", "deflate") for p in (20e3, 40e3)
+    ]
     study = SimpleNamespace(cases=cases)
-    rows = {k: [{"opening": 1.0, "supply_pa": 20e3, "t_close_s": tc, "t_open_s": to},
-                {"opening": 1.0, "supply_pa": 40e3, "t_close_s": None if k == "low" else 1e-3, "t_open_s": 2e-3}]
-            for k, tc, to in (("nominal", 2e-3, 4e-3), ("low", 1e-3, 5e-3), ("high", 3e-3, 3e-3))}
+    rows = {
+        k: [
+            {"opening": 1.0, "supply_pa": 20e3, "t_close_s": tc, "t_open_s": to},
+            {"opening": 1.0, "supply_pa": 40e3, "t_close_s": None if k == "low" else 1e-3, "t_open_s": 2e-3},
+        ]
+        for k, tc, to in (("nominal", 2e-3, 4e-3), ("low", 1e-3, 5e-3), ("high", 3e-3, 3e-3))
+    }
     cols = valve_time_band_columns(study, rows)
-    assert cols["t_close_band_low"] == [1e-3, None, None, None] and cols["t_close_band_high"] == [3e-3, None, None, None]
+    assert cols["t_close_band_low"] == [1e-3, None, None, None] and cols["t_close_band_high"] == [
+        3e-3,
+        None,
+        None,
+        None,
+    ]
     assert cols["t_open_band_low"] == [None, None, 3e-3, 2e-3] and cols["t_open_band_high"] == [None, None, 5e-3, 2e-3]
 
 
@@ -108,8 +139,9 @@ def test_the_contact_curve_scales_exactly_with_the_modulus():
     assert t1 is not None and t1 > 2 * CONTACT_PENALTY_FLOOR_PA and np.count_nonzero(p1) >= 2
     np.testing.assert_allclose(c2.dp_pa, 2 * c1.dp_pa, rtol=1e-14)
     np.testing.assert_allclose(c2.delta_max_m, c1.delta_max_m, rtol=1e-11, atol=1e-11 * c1.delta_max_m.max())
-    np.testing.assert_allclose(c2.swept_volume_m3, c1.swept_volume_m3, rtol=1e-11,
-                               atol=1e-11 * c1.swept_volume_m3.max())
+    np.testing.assert_allclose(
+        c2.swept_volume_m3, c1.swept_volume_m3, rtol=1e-11, atol=1e-11 * c1.swept_volume_m3.max()
+    )
     np.testing.assert_allclose(p2, 2 * p1, rtol=1e-10, atol=1e-10 * p1.max())
     assert t2 == pytest.approx(2 * t1, rel=1e-12)
 

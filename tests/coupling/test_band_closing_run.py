@@ -24,24 +24,38 @@ from coupling.cli import main
 from coupling.design import design_from_mapping
 from coupling.files import tables
 from coupling.options import RunOptions
-from coupling.pipeline import band_stage, closing_stage, response_stage, valve_stage
 from coupling.paper.material import material_section
+from coupling.pipeline import band_stage, closing_stage, response_stage, valve_stage
 from fem.curve import MembraneCurve
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def _channel(young):
-    return design_from_mapping({
-        "name": "hand_channel",
-        "membrane": {"length_um": 300, "width_um": 100, "thickness_um": 10, "support": "bonded", "margin_um": 0},
-        "material": {"young_mpa": young},
-        "chamber": {"length_um": 300, "width_um": 100, "height_um": 15},
-        "liquid": {"kind": "channel", "depth_um": 10, "width_um": 100, "direction": "y", "profile": "rounded",
-                   "pressure_kpa": 0, "closed_ratio": 1000},
-        "fem": {"level": 0, "dp_max_kpa": 30, "dp_step_kpa": 2},
-        "operation": {"openings": [1.0], "supplies_kpa": [15, 25], "target_deflection_um": 8,
-                      "release_deflection_um": 1}})
+    return design_from_mapping(
+        {
+            "name": "hand_channel",
+            "membrane": {"length_um": 300, "width_um": 100, "thickness_um": 10, "support": "bonded", "margin_um": 0},
+            "material": {"young_mpa": young},
+            "chamber": {"length_um": 300, "width_um": 100, "height_um": 15},
+            "liquid": {
+                "kind": "channel",
+                "depth_um": 10,
+                "width_um": 100,
+                "direction": "y",
+                "profile": "rounded",
+                "pressure_kpa": 0,
+                "closed_ratio": 1000,
+            },
+            "fem": {"level": 0, "dp_max_kpa": 30, "dp_step_kpa": 2},
+            "operation": {
+                "openings": [1.0],
+                "supplies_kpa": [15, 25],
+                "target_deflection_um": 8,
+                "release_deflection_um": 1,
+            },
+        }
+    )
 
 
 def _hand_curve(dp_max_pa):
@@ -53,12 +67,20 @@ def _hand_curve(dp_max_pa):
     ratio = np.exp(np.log(1e3) * (dp / 6e3) ** 1.5)
     area = np.clip(200e-12 * (1 - dp / 17e3), 0.0, None)
     r = np.where(area > 0, r_open * ratio, np.inf)
-    diags = {"contact_area_m2": np.where(dp > 3.7e3, 1e-9 * dp / 1e3, 0.0),
-             "contact_pressure_max_pa": np.where(dp > 3.7e3, dp, 0.0),
-             "penetration_max_m": np.where(dp > 3.7e3, 1e-9, 0.0),
-             "open_area_m2": area, "R_liquid_pa_s_per_m3": r}
-    return MembraneCurve(dp, d, 0.5 * 300e-6 * 100e-6 * d, diagnostics=diags,
-                         provenance={"touch_pa": 3.7e3, "R_open_pa_s_per_m3": r_open})
+    diags = {
+        "contact_area_m2": np.where(dp > 3.7e3, 1e-9 * dp / 1e3, 0.0),
+        "contact_pressure_max_pa": np.where(dp > 3.7e3, dp, 0.0),
+        "penetration_max_m": np.where(dp > 3.7e3, 1e-9, 0.0),
+        "open_area_m2": area,
+        "R_liquid_pa_s_per_m3": r,
+    }
+    return MembraneCurve(
+        dp,
+        d,
+        0.5 * 300e-6 * 100e-6 * d,
+        diagnostics=diags,
+        provenance={"touch_pa": 3.7e3, "R_open_pa_s_per_m3": r_open},
+    )
 
 
 def _band_run(tmp_path, young):
@@ -120,11 +142,15 @@ def plane_runs(tmp_path_factory):
     outs = {}
     for name, young in (("point", "0.9"), ("band", "{low = 0.6, high = 0.9}")):
         f = root / f"{name}.toml"
-        f.write_text(base.replace('name = "tiny_plane"', f'name = "{name}"') + f"\n[material]\nyoung_mpa = {young}\n",
-                     encoding="utf-8")
+        f.write_text(
+            base.replace('name = "tiny_plane"', f'name = "{name}"') + f"\n[material]\nyoung_mpa = {young}\n",
+            encoding="utf-8",
+        )
         out = root / name
-        assert main(["run", "--design", str(f), "--out", str(out), "--cache", str(root / "cache"), "-q",
-                     "--no-figures"]) == 0
+        assert (
+            main(["run", "--design", str(f), "--out", str(out), "--cache", str(root / "cache"), "-q", "--no-figures"])
+            == 0
+        )
         outs[name] = out
     return outs
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from coupling import pipeline
-from coupling.build import fem_cache_key, limit_by_volume
+from coupling.build import limit_by_volume
 from coupling.design import load_design, with_changes
 from coupling.options import RunOptions
 

@@ -14,7 +14,7 @@ from fem.curve import MembraneCurve
 
 def _curve(n=15):
     dp = np.linspace(0.0, 200e3, n)
-    d = 5e-10 * dp + 1e-15 * dp ** 2
+    d = 5e-10 * dp + 1e-15 * dp**2
     return MembraneCurve(dp_pa=dp, delta_max_m=d, swept_volume_m3=2 / 3 * 0.8 * 500e-6 * 200e-6 * d)
 
 
@@ -27,8 +27,9 @@ def test_membrane_csv_law_round_trip(tmp_path):
     np.testing.assert_allclose(law.volume_m3(p), cm.FemCurveLaw(c).volume_m3(p), rtol=1e-9)
 
 
-@pytest.mark.parametrize("name, cls", [("analytic", cm.AnalyticLaw), ("bulge_fit", cm.BulgeFitLaw),
-                                       ("linear_fit", cm.LinearFitLaw)])
+@pytest.mark.parametrize(
+    "name, cls", [("analytic", cm.AnalyticLaw), ("bulge_fit", cm.BulgeFitLaw), ("linear_fit", cm.LinearFitLaw)]
+)
 def test_law_names(name, cls):
     assert isinstance(build.membrane_law_of(with_changes(preset(), "system", membrane_law=name)), cls)
 
@@ -44,8 +45,9 @@ def test_system_inputs_agree_with_the_parts():
     assert model == build.system_model_of(d)
     valve = build.valve_of(d)
     q = family(0.8).volume_flow_m3_s(101325.0 + 80e3, 101325.0)
-    assert q == pytest.approx(build.flow_family_of(d, valve)(0.8).volume_flow_m3_s(101325.0 + 80e3, 101325.0),
-                              rel=1e-12)
+    assert q == pytest.approx(
+        build.flow_family_of(d, valve)(0.8).volume_flow_m3_s(101325.0 + 80e3, 101325.0), rel=1e-12
+    )
     assert law.description == build.membrane_law_of(d).description
 
 
@@ -62,7 +64,7 @@ def test_gas_volume_and_ri():
 
 
 def test_evaluate_at_supply_is_none_everywhere():
-    """"Evaluate the frozen C at the supply" is None in the design and the model; the file writes 0."""
+    """ "Evaluate the frozen C at the supply" is None in the design and the model; the file writes 0."""
     from coupling.design import design_from_mapping, design_toml
 
     d = preset("paper")

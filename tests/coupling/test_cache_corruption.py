@@ -27,8 +27,7 @@ from fem.convergence import study_from_values
 KILL = Path(__file__).resolve().parents[1] / "data" / "kill.toml"
 
 #: entry kind -> glob of its file in the cache folder
-KINDS = {"mesh": "*.msh", "curve": "curve-*.npz", "state": "state-*.vtu", "picture": "state-*.png",
-         "gci": "gci-*.json"}
+KINDS = {"mesh": "*.msh", "curve": "curve-*.npz", "state": "state-*.vtu", "picture": "state-*.png", "gci": "gci-*.json"}
 
 
 def _truncate(p: Path):
@@ -38,7 +37,7 @@ def _truncate(p: Path):
 def _garble(p: Path):
     data = bytearray(p.read_bytes())
     mid = len(data) // 2
-    data[mid:mid + 64] = bytes(b ^ 0xFF for b in data[mid:mid + 64])
+    data[mid : mid + 64] = bytes(b ^ 0xFF for b in data[mid : mid + 64])
     p.write_bytes(bytes(data))
 
 
@@ -47,19 +46,29 @@ def _folder(p: Path):
     (p / "inside").mkdir(parents=True)
 
 
-CORRUPTIONS = {"truncated": _truncate, "garbled": _garble, "folder": _folder,
-               "null": lambda p: p.write_text("null", encoding="utf-8"),
-               "wrong-structure": lambda p: p.write_text('{"format": 2, "by_level": {"0": {"pressures": [1, 2]}}}',
-                                                         encoding="utf-8")}
+CORRUPTIONS = {
+    "truncated": _truncate,
+    "garbled": _garble,
+    "folder": _folder,
+    "null": lambda p: p.write_text("null", encoding="utf-8"),
+    "wrong-structure": lambda p: p.write_text(
+        '{"format": 2, "by_level": {"0": {"pressures": [1, 2]}}}', encoding="utf-8"
+    ),
+}
 
 
 def _write_gci(cache: Path) -> Path:
     """A GCI store of the kill design's membrane from a synthetic three-level study (the
     store's format, not the FEM, is what is tested here)."""
     dp = np.array([0.0, 10e3, 20e3])
-    result = study_from_values([0, 1, 2], [100, 340, 1150], [4e-6, 2.7e-6, 1.8e-6], dp,
-                               np.array([[0, 10e-6, 19e-6], [0, 10.4e-6, 19.8e-6], [0, 10.5e-6, 20e-6]]),
-                               np.array([[0, 1e-12, 2e-12], [0, 1.04e-12, 2.08e-12], [0, 1.05e-12, 2.1e-12]]))
+    result = study_from_values(
+        [0, 1, 2],
+        [100, 340, 1150],
+        [4e-6, 2.7e-6, 1.8e-6],
+        dp,
+        np.array([[0, 10e-6, 19e-6], [0, 10.4e-6, 19.8e-6], [0, 10.5e-6, 20e-6]]),
+        np.array([[0, 1e-12, 2e-12], [0, 1.04e-12, 2.08e-12], [0, 1.05e-12, 2.1e-12]]),
+    )
     return save_gci(cache, gci_key(load_design(KILL)), result, cheapest_level=0, reason="synthetic")
 
 
@@ -111,8 +120,9 @@ def test_corrupt_entry_is_regenerated_and_never_reaches_the_output(warm, tmp_pat
         assert entry.is_file(), "regenerated"
         ref = parse_state_vtu(warm[1] / "membrane.vtu")
         got = parse_state_vtu(out / "membrane.vtu")
-        np.testing.assert_allclose(got.point_data["displacement [m]"], ref.point_data["displacement [m]"],
-                                   rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(
+            got.point_data["displacement [m]"], ref.point_data["displacement [m]"], rtol=1e-9, atol=1e-15
+        )
         assert (out / "membrane.png").stat().st_size > 1000
 
 

@@ -22,10 +22,18 @@ from fem.convergence import SAFETY_FACTOR_THREE_GRIDS
 
 def _curve(touch, seal, hyd):
     """A contact curve whose closing pressures are the given ones (P_l = 0)."""
-    return SimpleNamespace(dp_pa=np.array([0.0, 1.0]), provenance={
-        "touch_pa": touch, "R_open_pa_s_per_m3": 1.0, "seal_pa": seal, "seal_bracket_pa": [seal, seal],
-        "hydraulic_pa": hyd, "hydraulic_bracket_pa": [hyd, hyd]},
-        diagnostics={"R_liquid_pa_s_per_m3": np.array([1.0, np.inf]), "open_area_m2": np.array([1e-9, 0.0])})
+    return SimpleNamespace(
+        dp_pa=np.array([0.0, 1.0]),
+        provenance={
+            "touch_pa": touch,
+            "R_open_pa_s_per_m3": 1.0,
+            "seal_pa": seal,
+            "seal_bracket_pa": [seal, seal],
+            "hydraulic_pa": hyd,
+            "hydraulic_bracket_pa": [hyd, hyd],
+        },
+        diagnostics={"R_liquid_pa_s_per_m3": np.array([1.0, np.inf]), "open_area_m2": np.array([1e-9, 0.0])},
+    )
 
 
 def test_closing_estimates_recover_order_and_gci():
@@ -53,8 +61,11 @@ def test_closing_csv_carries_the_gci(tmp_path):
     gci = {k: closing_gci(band, k) for k in ("touch", "seal", "hydraulic")}
     assert gci == {"touch": 0.0123, "seal": None, "hydraulic": None}
     c = ClosingPressures(touch_pa=3e3, seal_pa=16e3, hydraulic_pa=None, leak_area_m2=None, notes={})
-    text = write_closing_csv(tmp_path / "closing.csv", c, 0.0, {k: v for k, v in gci.items() if v is not None}
-                             ).read_text(encoding="utf-8").splitlines()
+    text = (
+        write_closing_csv(tmp_path / "closing.csv", c, 0.0, {k: v for k, v in gci.items() if v is not None})
+        .read_text(encoding="utf-8")
+        .splitlines()
+    )
     assert text[1] == "definition,dP [kPa],P2 [kPa],GCI [%],leak_area [µm²],note"
     rows = {r.split(",")[0]: r.split(",") for r in text[2:]}
     assert rows["touch"][3] == "1.23" and rows["seal"][3] == "" and rows["hydraulic"][3] == ""
@@ -65,10 +76,15 @@ def test_closing_csv_carries_the_gci(tmp_path):
     band["closing"]["seal"] = {"dp_pa": 16e3, "gci": 0.37, "order": 1.0, "kind": "oscillatory", "source": "x"}
     kinds = {k: closing_kind(band, k) for k in ("touch", "seal")}
     assert kinds == {"touch": "monotone", "seal": "oscillatory"} and closing_kind(band, "hydraulic") is None
-    lines = write_closing_csv(tmp_path / "c3.csv", c, 0.0, {"touch": 0.0123, "seal": 0.37}, kinds
-                              ).read_text(encoding="utf-8").splitlines()
+    lines = (
+        write_closing_csv(tmp_path / "c3.csv", c, 0.0, {"touch": 0.0123, "seal": 0.37}, kinds)
+        .read_text(encoding="utf-8")
+        .splitlines()
+    )
     by_name = {r.split(",")[0]: r for r in lines[2:]}
-    assert "oscillate" in by_name["seal"] and "only indicative" in by_name["seal"] and "oscillate" not in by_name["touch"]
+    assert (
+        "oscillate" in by_name["seal"] and "only indicative" in by_name["seal"] and "oscillate" not in by_name["touch"]
+    )
 
 
 def test_the_store_keeps_the_closing_bands(tmp_path):
@@ -87,9 +103,11 @@ def test_the_store_keeps_the_closing_bands(tmp_path):
 
 def _leaking(area, end_pa=80e3):
     """A contact curve of a rectangular channel that does not seal: ``area`` left at ``end_pa``."""
-    return SimpleNamespace(dp_pa=np.array([0.0, end_pa]), provenance={"touch_pa": 5e3, "R_open_pa_s_per_m3": 1.0},
-                           diagnostics={"R_liquid_pa_s_per_m3": np.array([1.0, 50.0]),
-                                        "open_area_m2": np.array([1e-9, area])})
+    return SimpleNamespace(
+        dp_pa=np.array([0.0, end_pa]),
+        provenance={"touch_pa": 5e3, "R_open_pa_s_per_m3": 1.0},
+        diagnostics={"R_liquid_pa_s_per_m3": np.array([1.0, 50.0]), "open_area_m2": np.array([1e-9, area])},
+    )
 
 
 def test_the_leak_area_of_a_channel_that_does_not_seal_gets_its_gci(tmp_path):
@@ -99,12 +117,13 @@ def test_the_leak_area_of_a_channel_that_does_not_seal_gets_its_gci(tmp_path):
     est = closing_estimates(design, [0, 1, 2], h, {lv: _leaking(areas[i]) for i, lv in enumerate((0, 1, 2))})
     fine = est[2]["leak_area"]
     assert fine["order"] == pytest.approx(1.5, rel=1e-6) and fine["kind"] == "monotone"
-    expected = SAFETY_FACTOR_THREE_GRIDS * abs(areas[2] - areas[1]) / areas[2] / (1.2 ** 1.5 - 1)
+    expected = SAFETY_FACTOR_THREE_GRIDS * abs(areas[2] - areas[1]) / areas[2] / (1.2**1.5 - 1)
     assert fine["gci"] == pytest.approx(expected, rel=1e-9) and fine["area_m2"] == pytest.approx(areas[2])
     assert "seal" not in est[2] and "hydraulic" not in est[2]
     # leak areas at different largest loads (a level that stopped early) are not one quantity
-    short = closing_estimates(design, [0, 1, 2], h, {0: _leaking(areas[0]), 1: _leaking(areas[1], 60e3),
-                                                     2: _leaking(areas[2])})
+    short = closing_estimates(
+        design, [0, 1, 2], h, {0: _leaking(areas[0]), 1: _leaking(areas[1], 60e3), 2: _leaking(areas[2])}
+    )
     assert "leak_area" not in short.get(2, {})
     # closing.csv: the seal row carries the leak area and its GCI, no pressure
     c = ClosingPressures(touch_pa=5e3, seal_pa=None, hydraulic_pa=None, leak_area_m2=float(areas[2]), notes={})

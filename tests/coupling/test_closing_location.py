@@ -25,8 +25,12 @@ ROOT = Path(__file__).resolve().parents[2]
 def runs(tmp_path_factory):
     design = load_design(ROOT / "examples" / "pushup_valve.toml")
     geometry, settings, material = fem_inputs(with_changes(design, "fem", level=0))
-    coarse = dataclasses.replace(settings, centre_size_x_rel=2 * settings.centre_size_x_rel,
-                                 centre_size_y_rel=2 * settings.centre_size_y_rel, layers=2)
+    coarse = dataclasses.replace(
+        settings,
+        centre_size_x_rel=2 * settings.centre_size_x_rel,
+        centre_size_y_rel=2 * settings.centre_size_y_rel,
+        layers=2,
+    )
     mm = build_mesh(geometry, coarse, cache_dir=tmp_path_factory.mktemp("mesh"))
     out = {}
     for step in (2.5e3, 1.25e3):

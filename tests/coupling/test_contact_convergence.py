@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _fem_testmesh import quarter_box
+
 from coupling.system.closing import ChannelSpec, liquid_resistance, open_resistance
 from fem.contact import ContactSystem, Plane, sweep_contact, touch_pressure
 from fem.convergence import MONOTONE, three_grid_estimate
@@ -54,12 +54,15 @@ def family():
     return np.array(rows)
 
 
-@pytest.mark.parametrize("j, name, order, gci", [
-    (0, "touch", (1.0, 2.5), 0.02),
-    (1, "contact area at 7.5 kPa", (1.0, 4.0), 0.10),
-    (2, "R_liquid/R_open at 2.5 kPa (before contact)", (1.0, 2.5), 0.02),
-    (3, "R_liquid/R_open at 7.5 kPa", (1.0, 2.5), 0.02),
-])
+@pytest.mark.parametrize(
+    "j, name, order, gci",
+    [
+        (0, "touch", (1.0, 2.5), 0.02),
+        (1, "contact area at 7.5 kPa", (1.0, 4.0), 0.10),
+        (2, "R_liquid/R_open at 2.5 kPa (before contact)", (1.0, 2.5), 0.02),
+        (3, "R_liquid/R_open at 7.5 kPa", (1.0, 2.5), 0.02),
+    ],
+)
 def test_contact_quantities_converge_with_the_mesh(family, j, name, order, gci):
     coarse, medium, fine = family[:, j]
     est = three_grid_estimate(fine, medium, coarse, RATIO)

@@ -23,7 +23,7 @@ def test_commented_template_round_trips_to_the_same_design(name):
 
 def test_keys_with_units_convert_to_si(tmp_path):
     p = tmp_path / "thin.toml"
-    p.write_text('[membrane]\nthickness_um = 25\n[material]\nyoung_mpa = 1.5\n[operation]\nsupplies_kpa = [10, 20]\n')
+    p.write_text("[membrane]\nthickness_um = 25\n[material]\nyoung_mpa = 1.5\n[operation]\nsupplies_kpa = [10, 20]\n")
     d = load_design(p)
     assert d.name == "thin"
     assert d.membrane.thickness_m == 25e-6
@@ -48,12 +48,12 @@ def test_paper_preset_names_each_assumption():
         ("[membrane]\nthickness_um = 0\n", r"thickness_um` = 0 is outside"),
         ("[membrane]\nthicknes_um = 40\n", r"unknown key\(s\) in \[membrane\]: \['thicknes_um'\]"),
         ("[membrme]\nx = 1\n", r"unknown key\(s\) \['membrme'\]"),
-        ("[valve]\ncalibration = \"C\"\n", r'allowed range: "A" or "B"'),
+        ('[valve]\ncalibration = "C"\n', r'allowed range: "A" or "B"'),
         ("[operation]\nopenings = [0.5, 1.2]\n", r"openings` = \[0.5, 1.2\]"),
         ("[fem]\ndp_step_kpa = 10\n", r"0 < step ≤ 5 kPa"),
         ("[fem]\nrefinement_ratio = 1.1\n", r"`fem.refinement_ratio` = 1.1 is outside the allowed range: 1.2 … 2"),
         ("[fem]\nrefinement_ratio = 2.5\n", r"`fem.refinement_ratio` = 2.5 is outside the allowed range: 1.2 … 2"),
-        ("preset = \"fast\"\n", r"`preset` = 'fast'; allowed values are \"physical\", \"paper\""),
+        ('preset = "fast"\n', r"`preset` = 'fast'; allowed values are \"physical\", \"paper\""),
         ("[membrane\nthickness_um = 4\n", r"not valid TOML"),
     ],
 )

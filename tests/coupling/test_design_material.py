@@ -14,12 +14,15 @@ def _load(material: dict):
     return design_from_mapping({"material": material}, source="t.toml")
 
 
-@pytest.mark.parametrize("material,mu", [
-    ({"law": "mooney_rivlin", "c10_mpa": 0.2, "c01_mpa": 0.05}, 0.5e6),
-    ({"law": "yeoh", "c10_mpa": 0.3, "c20_mpa": -0.01, "c30_mpa": 0.002}, 0.6e6),
-    ({"law": "gent", "mu_mpa": 0.55, "jm": 12}, 0.55e6),
-    ({"law": "ogden", "mu_mpa": [0.5, 0.02], "alpha": [1.5, 6.0]}, 0.52e6),
-])
+@pytest.mark.parametrize(
+    "material,mu",
+    [
+        ({"law": "mooney_rivlin", "c10_mpa": 0.2, "c01_mpa": 0.05}, 0.5e6),
+        ({"law": "yeoh", "c10_mpa": 0.3, "c20_mpa": -0.01, "c30_mpa": 0.002}, 0.6e6),
+        ({"law": "gent", "mu_mpa": 0.55, "jm": 12}, 0.55e6),
+        ({"law": "ogden", "mu_mpa": [0.5, 0.02], "alpha": [1.5, 6.0]}, 0.52e6),
+    ],
+)
 def test_each_law_loads_with_its_small_strain_modulus(material, mu, tmp_path):
     d = _load(material)
     m = d.material
@@ -31,22 +34,27 @@ def test_each_law_loads_with_its_small_strain_modulus(material, mu, tmp_path):
     assert load_design(p).material == m
 
 
-@pytest.mark.parametrize("material,match", [
-    ({"law": "yeoh", "c10_mpa": 0.3, "c20_mpa": 0.0}, r"`material.c30_mpa` is missing: law \"yeoh\""),
-    ({"law": "yeoh", "c10_mpa": 0.3, "c20_mpa": 0, "c30_mpa": 0, "c01_mpa": 0.1},
-     r"`material.c01_mpa` is not a coefficient of law \"yeoh\""),
-    ({"c10_mpa": 0.3}, r"`material.c10_mpa` is not a coefficient of law \"neo_hookean\""),
-    ({"law": "yeoh", "c10_mpa": -0.3, "c20_mpa": 0, "c30_mpa": 0}, r"`material.c10_mpa` = -0.3"),
-    ({"law": "ogden", "mu_mpa": [0.5], "alpha": [1.5, 2]}, r"`material.mu_mpa` has 1 values"),
-    ({"law": "ogden", "mu_mpa": [0.5, 0.1], "alpha": [1.5, -2]}, r"`material.mu_mpa`\[1\]"),
-    ({"law": "gent", "mu_mpa": [0.5], "jm": 3}, r"`material.mu_mpa`"),
-    ({"law": "gent", "mu_mpa": 0.5, "jm": 0}, r"`material.jm`"),
-    ({"law": "arruda_boyce"}, r"`material.law`"),
-    ({"law": "yeoh", "young_mpa": 1.5, "c10_mpa": 0.3, "c20_mpa": 0, "c30_mpa": 0}, r"`material.young_mpa` = 1.5"),
-    ({"young_mpa": {"low": 3.0, "high": 1.3}}, r"low ≤ high"),
-    ({"young_mpa": {"low": 1.3, "sd": 0.1}}, r"`material.young_mpa`"),
-    ({"young_mpa": {"mean": 1.0, "sd": 0.5}}, r"sd < mean/2.5"),
-])
+@pytest.mark.parametrize(
+    "material,match",
+    [
+        ({"law": "yeoh", "c10_mpa": 0.3, "c20_mpa": 0.0}, r"`material.c30_mpa` is missing: law \"yeoh\""),
+        (
+            {"law": "yeoh", "c10_mpa": 0.3, "c20_mpa": 0, "c30_mpa": 0, "c01_mpa": 0.1},
+            r"`material.c01_mpa` is not a coefficient of law \"yeoh\"",
+        ),
+        ({"c10_mpa": 0.3}, r"`material.c10_mpa` is not a coefficient of law \"neo_hookean\""),
+        ({"law": "yeoh", "c10_mpa": -0.3, "c20_mpa": 0, "c30_mpa": 0}, r"`material.c10_mpa` = -0.3"),
+        ({"law": "ogden", "mu_mpa": [0.5], "alpha": [1.5, 2]}, r"`material.mu_mpa` has 1 values"),
+        ({"law": "ogden", "mu_mpa": [0.5, 0.1], "alpha": [1.5, -2]}, r"`material.mu_mpa`\[1\]"),
+        ({"law": "gent", "mu_mpa": [0.5], "jm": 3}, r"`material.mu_mpa`"),
+        ({"law": "gent", "mu_mpa": 0.5, "jm": 0}, r"`material.jm`"),
+        ({"law": "arruda_boyce"}, r"`material.law`"),
+        ({"law": "yeoh", "young_mpa": 1.5, "c10_mpa": 0.3, "c20_mpa": 0, "c30_mpa": 0}, r"`material.young_mpa` = 1.5"),
+        ({"young_mpa": {"low": 3.0, "high": 1.3}}, r"low ≤ high"),
+        ({"young_mpa": {"low": 1.3, "sd": 0.1}}, r"`material.young_mpa`"),
+        ({"young_mpa": {"mean": 1.0, "sd": 0.5}}, r"sd < mean/2.5"),
+    ],
+)
 def test_bad_material_is_a_one_line_error_naming_the_key(material, match):
     with pytest.raises(DesignError, match=match) as exc:
         _load(material)
@@ -71,12 +79,16 @@ def test_modulus_band_forms_and_nominal_value(tmp_path):
 
 def test_fem_key_has_the_law_and_its_coefficients_but_not_the_band():
     base = preset()
-    membrane = {k: v for k, v in dataclasses.asdict(base.membrane).items()
-                if k not in ("support", "margin_m")}  # issue 11's keys: absent from the clamped key
+    membrane = {
+        k: v for k, v in dataclasses.asdict(base.membrane).items() if k not in ("support", "margin_m")
+    }  # issue 11's keys: absent from the clamped key
     # max_dofs: a limit, added later; ratio: absent from the key at its default (added later)
     fem = {k: v for k, v in dataclasses.asdict(base.fem).items() if k not in ("max_dofs", "ratio")}
-    old = {"membrane": membrane, "fem": fem,
-           "material": {"young_pa": base.material.young_pa, "poisson": base.material.poisson}}
+    old = {
+        "membrane": membrane,
+        "fem": fem,
+        "material": {"young_pa": base.material.young_pa, "poisson": base.material.poisson},
+    }
     old_key = hashlib.sha256(json.dumps(old, sort_keys=True, default=repr).encode()).hexdigest()[:16]
     assert base.fem_key() == old_key  # neo-Hookean designs keep their cache entries
     y = _load({"law": "yeoh", "c10_mpa": 0.125, "c20_mpa": 0, "c30_mpa": 0})
@@ -86,8 +98,10 @@ def test_fem_key_has_the_law_and_its_coefficients_but_not_the_band():
 
 
 def test_fit_material_block_pastes_into_a_design(tmp_path):
-    block = ('[material]\nlaw = "ogden"\nmu_mpa = [0.597146, 0.00640232]  # se\n'
-             'alpha = [1.42949, 6.70339]\npoisson = 0.499\n')
+    block = (
+        '[material]\nlaw = "ogden"\nmu_mpa = [0.597146, 0.00640232]  # se\n'
+        "alpha = [1.42949, 6.70339]\npoisson = 0.499\n"
+    )
     p = tmp_path / "d.toml"
     p.write_text('preset = "physical"\n' + block)
     m = load_design(p).material
@@ -105,5 +119,14 @@ def test_dimensionless_fem_cache_key_of_the_laws():
     assert fem_cache_key(_load({"young_mpa": {"low": 0.5, "high": 1.0}})) == fem_cache_key(base)  # E scales out
     # a common factor on every modulus is the exact scaling: one solve; a shape change is another
     assert fem_cache_key(yeoh(0.2, 0.02)) == fem_cache_key(yeoh(0.4, 0.04))
-    assert len({fem_cache_key(base), fem_cache_key(yeoh(0.2, 0.02)), fem_cache_key(yeoh(0.2, 0.03)),
-                fem_cache_key(yeoh(0.2, 0.0))}) == 4
+    assert (
+        len(
+            {
+                fem_cache_key(base),
+                fem_cache_key(yeoh(0.2, 0.02)),
+                fem_cache_key(yeoh(0.2, 0.03)),
+                fem_cache_key(yeoh(0.2, 0.0)),
+            }
+        )
+        == 4
+    )

@@ -17,9 +17,17 @@ TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
 def _scaled(d, k: float, s: float):
     """``d`` with E × k, every length × s and dp_max × k (the same dimensionless range)."""
     m = d.membrane
-    return with_changes(with_changes(with_changes(d, "material", young_pa=k * d.material.young_pa), "membrane",
-                                     length_m=s * m.length_m, width_m=s * m.width_m, thickness_m=s * m.thickness_m),
-                        "fem", dp_max_pa=k * d.fem.dp_max_pa)
+    return with_changes(
+        with_changes(
+            with_changes(d, "material", young_pa=k * d.material.young_pa),
+            "membrane",
+            length_m=s * m.length_m,
+            width_m=s * m.width_m,
+            thickness_m=s * m.thickness_m,
+        ),
+        "fem",
+        dp_max_pa=k * d.fem.dp_max_pa,
+    )
 
 
 def test_key_is_dimensionless_and_carries_the_other_ratios():
@@ -27,11 +35,21 @@ def test_key_is_dimensionless_and_carries_the_other_ratios():
     k = fem_cache_key(d)
     assert fem_cache_key(with_changes(d, "material", young_pa=2.0e6)) == k
     m = d.membrane
-    assert fem_cache_key(with_changes(d, "membrane", length_m=1.5 * m.length_m, width_m=1.5 * m.width_m,
-                                      thickness_m=1.5 * m.thickness_m)) == k
+    assert (
+        fem_cache_key(
+            with_changes(
+                d, "membrane", length_m=1.5 * m.length_m, width_m=1.5 * m.width_m, thickness_m=1.5 * m.thickness_m
+            )
+        )
+        == k
+    )
     assert fem_cache_key(with_changes(d, "fem", dp_max_pa=30e3, dp_step_pa=2.5e3)) == k
-    for section, change in (("membrane", {"thickness_m": 1.1 * m.thickness_m}), ("material", {"poisson": 0.49}),
-                            ("fem", {"level": 1}), ("fem", {"load": "dead"})):
+    for section, change in (
+        ("membrane", {"thickness_m": 1.1 * m.thickness_m}),
+        ("material", {"poisson": 0.49}),
+        ("fem", {"level": 1}),
+        ("fem", {"load": "dead"}),
+    ):
         assert fem_cache_key(with_changes(d, section, **change)) != k, (section, change)
 
 

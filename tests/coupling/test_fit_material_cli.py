@@ -39,11 +39,22 @@ def test_fit_material_writes_a_pasteable_block(tmp_path):
     assert (tmp_path / "out" / "material_fit.png").stat().st_size > 1000
 
 
-@pytest.mark.parametrize("law,keys", [("ogden", {"mu_mpa", "alpha"}), ("gent", {"mu_mpa", "jm"}),
-                                      ("neo_hookean", {"young_mpa"}), ("mooney_rivlin", {"c10_mpa", "c01_mpa"})])
+@pytest.mark.parametrize(
+    "law,keys",
+    [
+        ("ogden", {"mu_mpa", "alpha"}),
+        ("gent", {"mu_mpa", "jm"}),
+        ("neo_hookean", {"young_mpa"}),
+        ("mooney_rivlin", {"c10_mpa", "c01_mpa"}),
+    ],
+)
 def test_every_law_writes_its_design_keys(tmp_path, law, keys):
-    params = {"ogden": [0.5e6, 0.05e6, 1.5, 5.0], "gent": [0.6e6, 5.0], "neo_hookean": [0.6e6],
-              "mooney_rivlin": [0.2e6, 0.1e6]}[law]
+    params = {
+        "ogden": [0.5e6, 0.05e6, 1.5, 5.0],
+        "gent": [0.6e6, 5.0],
+        "neo_hookean": [0.6e6],
+        "mooney_rivlin": [0.2e6, 0.1e6],
+    }[law]
     data = _write_data(tmp_path / "d.csv", law, params)
     assert main(["fit-material", str(data), "--law", law, "--out", str(tmp_path), "-q", "--no-figures"]) == 0
     mat = tomllib.loads((tmp_path / "material_fit.toml").read_text())["material"]

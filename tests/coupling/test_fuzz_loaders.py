@@ -63,20 +63,46 @@ def toml_doc(data: dict) -> str:
     return "\n".join(top + tables) + "\n"
 
 
-huge_ints = st.integers(min_value=-(10 ** 420), max_value=10 ** 420)
+huge_ints = st.integers(min_value=-(10**420), max_value=10**420)
 numbers = st.one_of(
-    st.integers(min_value=-10, max_value=10 ** 6), huge_ints,
+    st.integers(min_value=-10, max_value=10**6),
+    huge_ints,
     st.floats(allow_nan=True, allow_infinity=True),
-    st.floats(min_value=1e-320, max_value=1e-300), st.floats(min_value=1e300, max_value=1.7e308),
-    st.sampled_from([0, 0.0, -0.0, 1, 0.5, 1.5, 5, 40, 80, 200, 1e-6, 1e12, 10 ** 12]),
+    st.floats(min_value=1e-320, max_value=1e-300),
+    st.floats(min_value=1e300, max_value=1.7e308),
+    st.sampled_from([0, 0.0, -0.0, 1, 0.5, 1.5, 5, 40, 80, 200, 1e-6, 1e12, 10**12]),
 )
-texts = st.one_of(st.text(max_size=40), st.sampled_from(["", "..", ".", "a/b", "x\x7f", "a\x00b", "A", "B", "fem",
-                                                          "paper", "physical", "eq2", "analytic", "x.csv",
-                                                          "P2", "follower", "none", "a" * 300]))
+texts = st.one_of(
+    st.text(max_size=40),
+    st.sampled_from(
+        [
+            "",
+            "..",
+            ".",
+            "a/b",
+            "x\x7f",
+            "a\x00b",
+            "A",
+            "B",
+            "fem",
+            "paper",
+            "physical",
+            "eq2",
+            "analytic",
+            "x.csv",
+            "P2",
+            "follower",
+            "none",
+            "a" * 300,
+        ]
+    ),
+)
 scalars = st.one_of(numbers, texts, st.booleans(), st.dates(), st.datetimes())
-values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=6),
-                                                       st.dictionaries(st.text(max_size=8), inner, max_size=4)),
-                      max_leaves=12)
+values = st.recursive(
+    scalars,
+    lambda inner: st.one_of(st.lists(inner, max_size=6), st.dictionaries(st.text(max_size=8), inner, max_size=4)),
+    max_leaves=12,
+)
 
 
 def _section_strategy(sec: str):
@@ -86,9 +112,12 @@ def _section_strategy(sec: str):
 
 design_docs = st.fixed_dictionaries(
     {},
-    optional={"name": st.one_of(texts, values), "preset": st.one_of(st.sampled_from(["physical", "paper"]), values),
-              **{sec: st.one_of(_section_strategy(sec), values) for sec in _SPEC},
-              "extra": values},
+    optional={
+        "name": st.one_of(texts, values),
+        "preset": st.one_of(st.sampled_from(["physical", "paper"]), values),
+        **{sec: st.one_of(_section_strategy(sec), values) for sec in _SPEC},
+        "extra": values,
+    },
 )
 
 
@@ -118,7 +147,7 @@ def test_design_loader_on_a_mutated_template(folder, edits):
     """The template with characters deleted, inserted and replaced: near-valid TOML."""
     text = _TEMPLATE
     for pos, cut, insert in edits:
-        text = text[:pos] + insert + text[pos + cut:]
+        text = text[:pos] + insert + text[pos + cut :]
     path = folder / "mutated.toml"
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
     _load_design_or_own_error(path)
@@ -139,21 +168,45 @@ def test_design_loader_on_random_bytes(folder, raw):
 
 
 _DESIGN_KEYS = [f"{sec}.{k.toml}" for sec, keys in _SPEC.items() for k in keys] + [
-    "preset", "operation.opening", "operation.supply_kpa"]
-range_axes = st.fixed_dictionaries({}, optional={"start": numbers, "stop": numbers, "num": numbers,
-                                                 "spacing": st.one_of(st.sampled_from(["linear", "log"]), values)})
-axes = st.dictionaries(st.one_of(st.sampled_from(_DESIGN_KEYS), st.text(max_size=12)),
-                       st.one_of(st.lists(values, max_size=4), range_axes, values), max_size=3)
+    "preset",
+    "operation.opening",
+    "operation.supply_kpa",
+]
+range_axes = st.fixed_dictionaries(
+    {},
+    optional={
+        "start": numbers,
+        "stop": numbers,
+        "num": numbers,
+        "spacing": st.one_of(st.sampled_from(["linear", "log"]), values),
+    },
+)
+axes = st.dictionaries(
+    st.one_of(st.sampled_from(_DESIGN_KEYS), st.text(max_size=12)),
+    st.one_of(st.lists(values, max_size=4), range_axes, values),
+    max_size=3,
+)
 study_docs = st.fixed_dictionaries(
     {},
-    optional={"name": st.one_of(texts, values),
-              "sampling": st.one_of(st.sampled_from(["grid", "list", "lhs"]), values),
-              "n": numbers, "seed": numbers,
-              "base": st.one_of(st.fixed_dictionaries({}, optional={
-                  "preset": st.one_of(st.sampled_from(["physical", "paper"]), values),
-                  "fem": _section_strategy("fem"), "membrane": _section_strategy("membrane")}), values),
-              "axes": st.one_of(axes, values),
-              "outputs": st.one_of(st.fixed_dictionaries({}, optional={"figures": values}), values)},
+    optional={
+        "name": st.one_of(texts, values),
+        "sampling": st.one_of(st.sampled_from(["grid", "list", "lhs"]), values),
+        "n": numbers,
+        "seed": numbers,
+        "base": st.one_of(
+            st.fixed_dictionaries(
+                {},
+                optional={
+                    "preset": st.one_of(st.sampled_from(["physical", "paper"]), values),
+                    "fem": _section_strategy("fem"),
+                    "membrane": _section_strategy("membrane"),
+                },
+            ),
+            values,
+        ),
+        "axes": st.one_of(axes, values),
+        "outputs": st.one_of(st.fixed_dictionaries({}, optional={"figures": values}), values),
+    },
 )
 
 
@@ -165,8 +218,11 @@ def test_study_loader_raises_only_study_errors_and_bad_points_are_failed_rows(fo
         spec = load_study(path)
     except StudyError:
         return
-    n_points = spec.n if spec.sampling == "lhs" else (
-        len(spec.axes[0].values) if spec.sampling == "list" else math.prod(len(a.values) for a in spec.axes))
+    n_points = (
+        spec.n
+        if spec.sampling == "lhs"
+        else (len(spec.axes[0].values) if spec.sampling == "list" else math.prod(len(a.values) for a in spec.axes))
+    )
     if n_points <= 200:
         for p in generate_points(spec):  # a bad value is that point's error, not the study's
             assert (p.design is None) == bool(p.error)
@@ -186,21 +242,50 @@ def test_study_loader_on_random_bytes(folder, raw):
 # CSV tables
 
 header_cells = st.one_of(
-    st.sampled_from(["dP [kPa]", "dP [Pa]", "delta_max [µm]", "delta_max [m]", "V [nL]", "V [µm³]",
-                     "delta_max_top [µm]", "opening [-]", "opening [%]", "Rv [Pa·s/m³]", "dP=20 kPa [Pa·s/m³]",
-                     "dP=80 kPa [Pa·s/m³]", "dP [psi]", "V", "dP [kPa", "[]", "dP [kPa] [x]", ""]),
-    st.text(max_size=12))
+    st.sampled_from(
+        [
+            "dP [kPa]",
+            "dP [Pa]",
+            "delta_max [µm]",
+            "delta_max [m]",
+            "V [nL]",
+            "V [µm³]",
+            "delta_max_top [µm]",
+            "opening [-]",
+            "opening [%]",
+            "Rv [Pa·s/m³]",
+            "dP=20 kPa [Pa·s/m³]",
+            "dP=80 kPa [Pa·s/m³]",
+            "dP [psi]",
+            "V",
+            "dP [kPa",
+            "[]",
+            "dP [kPa] [x]",
+            "",
+        ]
+    ),
+    st.text(max_size=12),
+)
 cells = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
-    st.integers(-10, 10 ** 6).map(str), huge_ints.map(str),
+    st.integers(-10, 10**6).map(str),
+    huge_ints.map(str),
     st.sampled_from(["", "nan", "inf", "-1", "0", "1e400", "1e-400", '"1,5"', '"', "0x10", "١٢", " 5 ", "\x00"]),
-    st.text(max_size=10))
+    st.text(max_size=10),
+)
 csv_docs = st.builds(
-    lambda head, rows, bom, comment, eol: (("\ufeff" if bom else "") + ("# provenance\n" if comment else "")
-                                           + eol.join(",".join(r) for r in [head] + rows) + eol),
+    lambda head, rows, bom, comment, eol: (
+        ("\ufeff" if bom else "")
+        + ("# provenance\n" if comment else "")
+        + eol.join(",".join(r) for r in [head] + rows)
+        + eol
+    ),
     st.lists(header_cells, min_size=1, max_size=5),
     st.lists(st.lists(cells, min_size=0, max_size=5), max_size=8),
-    st.booleans(), st.booleans(), st.sampled_from(["\n", "\r\n", "\r"]))
+    st.booleans(),
+    st.booleans(),
+    st.sampled_from(["\n", "\r\n", "\r"]),
+)
 
 LONG_FIELD = "dP [kPa],delta_max [µm],V [nL]\n0,0," + "9" * 140_000 + "\n"
 

@@ -35,8 +35,9 @@ class Run:
     """A ``pneumact`` subprocess whose stderr (progress bars) is collected as it arrives."""
 
     def __init__(self, args, cwd=None):
-        self.proc = subprocess.Popen([sys.executable, "-m", "coupling.cli", *args], cwd=cwd,
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "coupling.cli", *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+        )
         self.err = b""
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -84,9 +85,11 @@ def run_args(out: Path, cache: Path, *extra):
     return ["run", "--design", str(KILL), "--out", str(out), "--cache", str(cache), *extra]
 
 
-RESULT_COLUMNS = {"membrane.csv": ("dP", "delta_max", "delta_max_top", "V"),
-                  "valve_map.csv": ("opening", "dP", "Rv", "Rw"),
-                  "response.csv": ("T63", "t90", "t97", "t_target")}
+RESULT_COLUMNS = {
+    "membrane.csv": ("dP", "delta_max", "delta_max_top", "V"),
+    "valve_map.csv": ("opening", "dP", "Rv", "Rw"),
+    "response.csv": ("T63", "t90", "t97", "t_target"),
+}
 
 
 def results_of(out: Path) -> dict:
@@ -159,9 +162,9 @@ def test_signal_inside_gmsh(tmp_path, sig):
         assert not temporaries(cache)
     else:
         assert rc == -signal.SIGKILL
-        left = [p for p in temporaries(cache) if p.name.startswith(".mesh-")]
+        left = [p for p in temporaries(cache) if p.name.startswith(".mesh.")]
         assert left, "SIGKILL inside gmsh leaves the temporary folder (else the test proves nothing)"
-        from fem.mesh import remove_stale_temporaries
+        from pneumact_common.atomic import remove_stale_temporaries
 
         assert remove_stale_temporaries(cache) == left  # the dead process's folder is stale
         assert not temporaries(cache)
@@ -169,20 +172,21 @@ def test_signal_inside_gmsh(tmp_path, sig):
 
 
 def test_a_live_process_temporary_is_kept(tmp_path):
-    """A concurrent build's temporary folder (a live process) is not removed."""
-    from fem.mesh import _temp_prefix, remove_stale_temporaries
+    """A concurrent build's temporary folder (a live process) is not removed; a dead one's is."""
+    from pneumact_common.atomic import remove_stale_temporaries, temporary_prefix
 
-    live = tmp_path / (_temp_prefix() + "abc")
+    live = tmp_path / (temporary_prefix("mesh") + "abc.tmp")
     live.mkdir()
-    dead = tmp_path / _temp_prefix().replace(f"-{os.getpid()}-", "-999999999-")
+    dead = tmp_path / (temporary_prefix("mesh").replace(f"-{os.getpid()}.", "-999999999.") + "abc.tmp")
     dead.mkdir()
+    (dead / "part.msh").write_text("x", encoding="utf-8")
     assert remove_stale_temporaries(tmp_path) == [dead]
     assert live.is_dir()
 
 
 def test_stale_atomic_temporaries_are_removed_and_live_ones_kept(tmp_path):
     """What SIGKILL leaves of an atomic write is removed by the next run; a live writer's is kept."""
-    from coupling.files._atomic import _host, remove_stale_temporaries
+    from pneumact_common.atomic import _host, remove_stale_temporaries
 
     live = tmp_path / f".run.json.{_host()}-{os.getpid()}.abcd.tmp"
     dead = tmp_path / f".run.json.{_host()}-999999999.abcd.tmp"

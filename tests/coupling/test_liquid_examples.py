@@ -31,10 +31,26 @@ def test_liquid_example_runs_coarse(path, tmp_path):
     coarse = tmp_path / f"{path.stem}.toml"
     coarse.write_text(design_toml(design), encoding="utf-8")
     out = tmp_path / "out"
-    assert main(["run", "--design", str(coarse), "--out", str(out), "--cache", str(tmp_path / "cache"), "-q",
-                 "--no-figures"]) == 0
-    rows = {line.split(",")[0]: line.split(",") for line in
-            (out / "closing.csv").read_text(encoding="utf-8").splitlines()[2:]}
+    assert (
+        main(
+            [
+                "run",
+                "--design",
+                str(coarse),
+                "--out",
+                str(out),
+                "--cache",
+                str(tmp_path / "cache"),
+                "-q",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
+    rows = {
+        line.split(",")[0]: line.split(",")
+        for line in (out / "closing.csv").read_text(encoding="utf-8").splitlines()[2:]
+    }
     touch = float(rows["touch"][1])
     assert 0 < touch < top / 1e3
     if design.liquid.kind != "channel":

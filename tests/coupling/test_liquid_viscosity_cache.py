@@ -27,5 +27,7 @@ def test_a_cached_channel_curve_follows_the_liquid_viscosity(tmp_path):
     assert fin.sum() >= 2
     np.testing.assert_allclose(r_b[fin], r_fresh[fin], rtol=1e-9)
     np.testing.assert_allclose(r_b[fin], 2.5 * r_a[fin], rtol=1e-9)
-    assert np.isclose(b.curve.provenance["R_open_pa_s_per_m3"], fresh.curve.provenance["R_open_pa_s_per_m3"], rtol=1e-12)
+    assert np.isclose(
+        b.curve.provenance["R_open_pa_s_per_m3"], fresh.curve.provenance["R_open_pa_s_per_m3"], rtol=1e-12
+    )
     assert b.curve.provenance["liquid"]["viscosity_pa_s"] == thick.liquid.viscosity_pa_s

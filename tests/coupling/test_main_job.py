@@ -28,8 +28,19 @@ def tiny_run(tmp_path_factory):
     return out, cache
 
 
-EXPECTED = ["membrane.csv", "membrane.vtu", "membrane.png", "membrane_deflection.png", "membrane_volume.png",
-            "valve_map.csv", "transients.csv", "response.csv", "summary.md", "run.json", "design.toml"]
+EXPECTED = [
+    "membrane.csv",
+    "membrane.vtu",
+    "membrane.png",
+    "membrane_deflection.png",
+    "membrane_volume.png",
+    "valve_map.csv",
+    "transients.csv",
+    "response.csv",
+    "summary.md",
+    "run.json",
+    "design.toml",
+]
 
 
 def test_every_output_is_written(tiny_run):
@@ -114,14 +125,28 @@ def test_corrupt_cache_is_regenerated_with_a_warning(tiny_run, tmp_path, capsys,
     warned = " ".join(r.getMessage() for r in caplog.records)
     assert rc == 0 and "is corrupt" in warned and "regenerating it" in warned
     assert "Traceback" not in capsys.readouterr().err
-    assert tables.read_csv(tmp_path / "o" / "membrane.csv")["delta_max"] == tables.read_csv(out / "membrane.csv")["delta_max"]
+    assert (
+        tables.read_csv(tmp_path / "o" / "membrane.csv")["delta_max"]
+        == tables.read_csv(out / "membrane.csv")["delta_max"]
+    )
 
 
 def test_killed_run_leaves_no_half_written_file(tmp_path):
     """SIGKILL a cold run part-way: every file present is complete (written atomically)."""
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "coupling.cli", "run", "--design", str(TINY), "--out", str(out),
-           "--cache", str(tmp_path / "cache"), "-q"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "coupling.cli",
+        "run",
+        "--design",
+        str(TINY),
+        "--out",
+        str(out),
+        "--cache",
+        str(tmp_path / "cache"),
+        "-q",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline and not (out / "membrane.csv").exists() and proc.poll() is None:
@@ -161,6 +186,7 @@ def test_versions_are_looked_up_once_and_each_caller_gets_its_own_copy():
     from importlib import metadata
 
     from coupling import pipeline
+
     pipeline._versions.cache_clear()
     calls = []
     real = metadata.version
@@ -217,8 +243,13 @@ def test_summary_paper_column_matches_physics_md(tiny_run):
     the printed 0.477 / 1.67 ms; Ri = 1.4976e10 vs the printed 1.57e12; C0 = 1.900e-14."""
     out, _ = tiny_run
     text = (out / "summary.md").read_text(encoding="utf-8")
-    for expected in ("T = 0.323 ms, t97 = 1.13 ms", "at ΔP_eval = 44.6 kPa: T = 0.477 ms, t97 = 1.67 ms",
-                     "1.498e+10 Pa·s/m³", "1.57e+12 Pa·s/m³", "1.9e-14 m³·Pa^-1/3"):
+    for expected in (
+        "T = 0.323 ms, t97 = 1.13 ms",
+        "at ΔP_eval = 44.6 kPa: T = 0.477 ms, t97 = 1.67 ms",
+        "1.498e+10 Pa·s/m³",
+        "1.57e+12 Pa·s/m³",
+        "1.9e-14 m³·Pa^-1/3",
+    ):
         assert expected in text, expected
     assert text.count("confirmed error") >= 12
 
@@ -226,8 +257,19 @@ def test_summary_paper_column_matches_physics_md(tiny_run):
 def test_terminated_run_records_finished_stages(tmp_path):
     """SIGTERM ends a run like Ctrl-C: exit 130, no temporary files, run.json says what finished."""
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "coupling.cli", "run", "--design", str(TINY), "--out", str(out),
-           "--cache", str(tmp_path / "cache"), "-q"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "coupling.cli",
+        "run",
+        "--design",
+        str(TINY),
+        "--out",
+        str(out),
+        "--cache",
+        str(tmp_path / "cache"),
+        "-q",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
 
@@ -255,8 +297,9 @@ def test_terminated_run_records_finished_stages(tmp_path):
 def test_a_run_whose_cases_all_fail_exits_non_zero(tiny_run, tmp_path, capsys):
     _, cache = tiny_run
     d = tmp_path / "high.toml"
-    d.write_text(TINY.read_text(encoding="utf-8").replace("supplies_kpa = [20, 40]", "supplies_kpa = [60]"),
-                 encoding="utf-8")
+    d.write_text(
+        TINY.read_text(encoding="utf-8").replace("supplies_kpa = [20, 40]", "supplies_kpa = [60]"), encoding="utf-8"
+    )
     rc = main(["run", "--design", str(d), "--out", str(tmp_path / "o"), "--cache", str(cache), "-q", "--no-figures"])
     assert rc == 1 and "none of the 2 transients could be computed" in capsys.readouterr().err
     assert (tmp_path / "o" / "response.csv").is_file()

@@ -2,7 +2,6 @@
 -> Richardson/GCI. Synthetic curves with a known error law f(h) = f0 (1 + C h^p) must give back
 p, f0 and the cheapest level, and a level that stops early limits the common pressures."""
 
-
 import numpy as np
 import pytest
 
@@ -21,18 +20,20 @@ def _fake_stage(h_of_level, stop_of_level):
         lv = design.fem.level
         h = h_of_level[lv]
         dp = np.arange(0.0, stop_of_level.get(lv, 100e3) + 1, 10e3)
-        delta = 1.0e-9 * dp * (1 + C_ERR * h ** P_TRUE)
-        vol = 4.0e-17 * dp * (1 + 0.5 * C_ERR * h ** P_TRUE)
+        delta = 1.0e-9 * dp * (1 + C_ERR * h**P_TRUE)
+        vol = 4.0e-17 * dp * (1 + 0.5 * C_ERR * h**P_TRUE)
         curve = MembraneCurve(dp, delta, vol, provenance={"n_dofs": 1000 * (lv + 1)})
-        return pipeline.MembraneStage(curve, None, {"n_tets": 100 * 8 ** lv, "h_rep_m": h}, True, 0.0)
+        return pipeline.MembraneStage(curve, None, {"n_tets": 100 * 8**lv, "h_rep_m": h}, True, 0.0)
+
     return stage
 
 
 def test_recovers_order_limit_and_cheapest_level(monkeypatch, tmp_path):
     h = {0: 2e-5, 1: 1e-5, 2: 5e-6, 3: 2.5e-6}
     monkeypatch.setattr(mesh_convergence, "membrane_stage", _fake_stage(h, {3: 90e3}))
-    result, best, reason, paths = mesh_convergence.convergence_stage(preset(), [0, 1, 2, 3], tmp_path,
-                                                                     RunOptions(cache_dir=None, figures=False))
+    result, best, reason, paths = mesh_convergence.convergence_stage(
+        preset(), [0, 1, 2, 3], tmp_path, RunOptions(cache_dir=None, figures=False)
+    )
     # level 3 stops at 90 kPa: the common pressures end there
     assert result.dp_pa[-1] == pytest.approx(90e3)
     j = int(np.argmin(abs(result.dp_pa - 80e3)))
@@ -42,8 +43,11 @@ def test_recovers_order_limit_and_cheapest_level(monkeypatch, tmp_path):
     # Roache's GCI with r = 2, p = 2: a medium grid L (triple L-1, L, L+1) has
     # Fs |f_L - f_{L+1}| / f_L · r^p/(r^p - 1); the finest level Fs |f_L - f_{L-1}| / f_L / (r^p - 1)
     f = {lv: 1 + C_ERR * h[lv] ** 2 for lv in h}
-    gci = {1: 1.25 * (f[1] - f[2]) / f[1] * 4 / 3, 2: 1.25 * (f[2] - f[3]) / f[2] * 4 / 3,
-           3: 1.25 * (f[2] - f[3]) / f[3] / 3}
+    gci = {
+        1: 1.25 * (f[1] - f[2]) / f[1] * 4 / 3,
+        2: 1.25 * (f[2] - f[3]) / f[2] * 4 / 3,
+        3: 1.25 * (f[2] - f[3]) / f[3] / 3,
+    }
     expected = min((lv for lv in (1, 2, 3) if gci[lv] <= 0.005), default=None)
     assert best == expected, reason
     assert paths["convergence_csv"].is_file()
@@ -53,8 +57,9 @@ def test_recovers_order_limit_and_cheapest_level(monkeypatch, tmp_path):
     assert 80e3 in [r["dp_pa"] for r in summary["by_level"]["3"]["pressures"]]
     # the stored table is what a later run of the design's level picks up
     assert load_gci(tmp_path / "cache", build.gci_key(preset()), preset().fem.level) is None
-    mesh_convergence.convergence_stage(preset(), [0, 1, 2, 3], None,
-                                       RunOptions(cache_dir=tmp_path / "cache", figures=False))
+    mesh_convergence.convergence_stage(
+        preset(), [0, 1, 2, 3], None, RunOptions(cache_dir=tmp_path / "cache", figures=False)
+    )
     band = load_gci(tmp_path / "cache", build.gci_key(preset()), preset().fem.level)  # the default design is level 1
     assert band == summary["by_level"]["1"]
 
@@ -65,8 +70,11 @@ def test_needs_three_levels():
 
 
 def test_gci_at_interpolates_the_stored_band_and_refuses_outside():
-    band = {"dp_pa": [0, 10e3, 20e3, 30e3], "gci_delta": [float("nan"), 0.002, 0.004, 0.008],
-            "gci_volume": [0, 0.01, 0.01, 0.01]}
+    band = {
+        "dp_pa": [0, 10e3, 20e3, 30e3],
+        "gci_delta": [float("nan"), 0.002, 0.004, 0.008],
+        "gci_volume": [0, 0.01, 0.01, 0.01],
+    }
     assert gci_at(band, 15e3) == pytest.approx(0.003)
     assert gci_at(band, 30e3) == pytest.approx(0.008)
     assert gci_at(band, 25e3, "volume") == pytest.approx(0.01)
@@ -86,7 +94,8 @@ def test_store_is_si_and_formatted_only_at_the_edge(tmp_path):
     assert gci_band_text(row) == "80 kPa: δmax = 69.75 µm ± 0.38 %, V = 3.44 nL ± 0.81 %"
     # a pressure where the triple does not converge monotonically has no GCI (was "± nan %")
     assert gci_band_text({**row, "gci_volume": float("nan")}) == (
-        "80 kPa: δmax = 69.75 µm ± 0.38 %, V = 3.44 nL (no GCI: not monotone over the levels)")
+        "80 kPa: δmax = 69.75 µm ± 0.38 %, V = 3.44 nL (no GCI: not monotone over the levels)"
+    )
     key = build.gci_key(preset())
     gci_path(tmp_path, key).write_text(json.dumps({"by_level": {"1": {"dP_kPa": [80], "GCI_delta_pct": [0.38]}}}))
     assert load_gci(tmp_path, key, 1) is None
@@ -103,8 +112,9 @@ def test_observed_order_on_three_fem_levels(tmp_path):
     must converge monotonically, and the finest level's band must be small (GCI < 2 %).
     """
     design = with_changes(preset(), "fem", dp_max_pa=5e3, dp_step_pa=5e3)
-    res, _, _, _ = mesh_convergence.convergence_stage(design, (0, 1, 2), None,
-                                                      RunOptions(cache_dir=tmp_path, figures=False), dp_pa=5e3)
+    res, _, _, _ = mesh_convergence.convergence_stage(
+        design, (0, 1, 2), None, RunOptions(cache_dir=tmp_path, figures=False), dp_pa=5e3
+    )
     np.testing.assert_allclose(res.dp_pa, [0.0, 5e3])
     assert np.all(np.diff(res.n_dofs) > 0) and np.all(np.diff(res.h_rep_m) < 0)
     for name, est in (("delta_max", res.delta[2]), ("volume", res.volume[2])):

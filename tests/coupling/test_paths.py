@@ -16,7 +16,7 @@ from _filecheck import check_every_file_parses, temporaries
 
 KILL = (Path(__file__).resolve().parents[1] / "data" / "kill.toml").read_text(encoding="utf-8")
 
-STUDY = '''name = "two"
+STUDY = """name = "two"
 [base]
 preset = "physical"
 [base.system]
@@ -26,7 +26,7 @@ openings = [1.0]
 supplies_kpa = [20]
 [axes]
 "membrane.thickness_um" = [40, 50]
-'''
+"""
 
 
 def _tree(root: Path) -> dict[str, tuple]:
@@ -40,19 +40,23 @@ def _tree(root: Path) -> dict[str, tuple]:
 def _inside(rel: str, allowed: tuple[str, ...], is_dir: bool = False) -> bool:
     """``rel`` is in an allowed folder, or is a folder on the way to one (``results/``)."""
     parts = Path(rel).parts
-    return any(parts[: len(Path(a).parts)] == Path(a).parts or (is_dir and Path(a).parts[: len(parts)] == parts)
-               for a in allowed)
+    return any(
+        parts[: len(Path(a).parts)] == Path(a).parts or (is_dir and Path(a).parts[: len(parts)] == parts)
+        for a in allowed
+    )
 
 
 #: (argv, folders it may write, relative to the working folder)
 COMMANDS = [
     (["run", "--design", "in/kill.toml", "-q"], ("results/kill", "meshes")),
     (["respond", "--law", "analytic", "-q", "--no-figures"], ("results/default",)),
-    (["run", "--design", "in/kill.toml", "--out", "elsewhere/o", "--cache", "meshes", "-q", "--no-figures"],
-     ("elsewhere/o", "meshes")),
+    (
+        ["run", "--design", "in/kill.toml", "--out", "elsewhere/o", "--cache", "meshes", "-q", "--no-figures"],
+        ("elsewhere/o", "meshes"),
+    ),
     (["sweep", "in/two.toml", "--serial", "-q", "--no-figures"], ("results/two", "meshes")),
     (["init", "new.toml"], ("new.toml",)),
-    (["run", "--design", "in/dotdot.toml", "-q"], ()),   # name = "..": refused, nothing written
+    (["run", "--design", "in/dotdot.toml", "-q"], ()),  # name = "..": refused, nothing written
     (["sweep", "in/dotdot-study.toml", "--serial", "-q"], ()),
 ]
 
@@ -64,13 +68,15 @@ def test_nothing_is_written_outside_the_output_and_cache_folders(tmp_path):
     (work / "in" / "kill.toml").write_text(KILL, encoding="utf-8")
     (work / "in" / "two.toml").write_text(STUDY, encoding="utf-8")
     (work / "in" / "dotdot.toml").write_text('name = ".."\n' + KILL.replace('name = "kill"\n', ""), encoding="utf-8")
-    (work / "in" / "dotdot-study.toml").write_text('name = ".."\n' + STUDY.replace('name = "two"\n', ""),
-                                                   encoding="utf-8")
+    (work / "in" / "dotdot-study.toml").write_text(
+        'name = ".."\n' + STUDY.replace('name = "two"\n', ""), encoding="utf-8"
+    )
     inputs = {p: p.read_bytes() for p in (work / "in").iterdir()}
     for argv, allowed in COMMANDS:
         before = _tree(work)
-        r = subprocess.run([sys.executable, "-m", "coupling.cli", *argv], cwd=work, capture_output=True, text=True,
-                           timeout=300)
+        r = subprocess.run(
+            [sys.executable, "-m", "coupling.cli", *argv], cwd=work, capture_output=True, text=True, timeout=300
+        )
         assert (r.returncode == 0) == bool(allowed), (argv, r.stderr[-1500:])
         after = _tree(work)
         changed = sorted(k for k, v in after.items() if before.get(k) != v and not (v[0] and k in before))

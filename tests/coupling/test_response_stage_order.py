@@ -35,8 +35,9 @@ class RecordingPool:
 
 
 def _same_cases(a, b):
-    assert [(c.opening, c.supply_pa, c.direction) for c in a.cases] == [(c.opening, c.supply_pa, c.direction)
-                                                                        for c in b.cases]
+    assert [(c.opening, c.supply_pa, c.direction) for c in a.cases] == [
+        (c.opening, c.supply_pa, c.direction) for c in b.cases
+    ]
     for x, y in zip(a.cases, b.cases):
         assert x.error == y.error and x.times == y.times
         if x.transient is not None:
@@ -47,8 +48,9 @@ def _same_cases(a, b):
 
 def test_figures_are_queued_as_their_cases_are_done(tmp_path):
     design = load_design(TINY)
-    design = replace(design, operation=replace(design.operation, openings=(0.5, 1.0),
-                                               supplies_pa=(20e3, 50e3, 80e3, 110e3)))
+    design = replace(
+        design, operation=replace(design.operation, openings=(0.5, 1.0), supplies_pa=(20e3, 50e3, 80e3, 110e3))
+    )
     inputs = system_inputs(replace(design, system=replace(design.system, membrane_law="analytic")))
     done = [0]
 
@@ -56,6 +58,7 @@ def test_figures_are_queued_as_their_cases_are_done(tmp_path):
     def progress(total, desc):
         def update(n=1, **kw):
             done[0] += n
+
         yield update
 
     pool = RecordingPool(done)
@@ -77,8 +80,10 @@ def test_merge_studies_is_the_single_pass():
     openings, supplies = (0.5, 1.0), (20e3, 80e3, 150e3)
     whole = run_response_study(law, flows, model, openings, supplies)
     ref = reference_supply(supplies)
-    parts = [run_response_study(law, flows, model, openings, [ref]),
-             run_response_study(law, flows, model, openings, [p for p in supplies if p != ref])]
+    parts = [
+        run_response_study(law, flows, model, openings, [ref]),
+        run_response_study(law, flows, model, openings, [p for p in supplies if p != ref]),
+    ]
     _same_cases(merge_studies(parts, openings, supplies), whole)
     with pytest.raises(ValueError, match="exactly once"):
         merge_studies(parts[:1], openings, supplies)

@@ -34,8 +34,17 @@ W, D = 100e-6, 10e-6
 
 def _rounded(n_lateral=None, fraction=1e-2):
     kw = {} if n_lateral is None else {"n_lateral": n_lateral}
-    return ChannelSpec(width_m=W, depth_m=D, profile="rounded", viscosity_pa_s=1e-3, top_m=10e-6,
-                       valved_length_m=100e-6, n_stations=3, seal_area_fraction=fraction, **kw)
+    return ChannelSpec(
+        width_m=W,
+        depth_m=D,
+        profile="rounded",
+        viscosity_pa_s=1e-3,
+        top_m=10e-6,
+        valved_length_m=100e-6,
+        n_stations=3,
+        seal_area_fraction=fraction,
+        **kw,
+    )
 
 
 def _lifted_area(spec, lift_m):
@@ -56,8 +65,7 @@ def test_undeformed_areas_are_the_closed_forms():
 def test_the_seal_sliver_of_a_lifted_membrane_is_resolved_by_the_sampling(fraction):
     def centre_gap_at_seal(spec):
         thr = spec.seal_area_m2()
-        lift = brentq(lambda d: math.log(_lifted_area(spec, d)) - math.log(thr), 0.5 * D, D * (1 - 1e-9),
-                      xtol=1e-16)
+        lift = brentq(lambda d: math.log(_lifted_area(spec, d)) - math.log(thr), 0.5 * D, D * (1 - 1e-9), xtol=1e-16)
         return D - lift
 
     exact = D * fraction ** (2.0 / 3.0)
@@ -79,8 +87,10 @@ def test_the_fraction_is_in_a_channel_key_only():
     assert a.fem_key() != b.fem_key()  # the curve carries its located seal
     assert liquid_side_of(b).seal_area_fraction == 2e-2 and liquid_side_of(a).seal_area_fraction == 1e-2
     plane = {"liquid": {"kind": "plane", "depth_um": 20}}
-    assert design_from_mapping(plane).fem_key() == design_from_mapping(
-        {"liquid": {**plane["liquid"], "seal_area_fraction": 2e-2}}).fem_key()
+    assert (
+        design_from_mapping(plane).fem_key()
+        == design_from_mapping({"liquid": {**plane["liquid"], "seal_area_fraction": 2e-2}}).fem_key()
+    )
 
 
 @pytest.fixture(scope="module")
@@ -91,8 +101,12 @@ def pushup(tmp_path_factory):
 
     design = with_changes(load_design(ROOT / "examples" / "pushup_valve.toml"), "fem", level=0)
     geometry, settings, material = fem_inputs(design)
-    coarse = dataclasses.replace(settings, centre_size_x_rel=2 * settings.centre_size_x_rel,
-                                 centre_size_y_rel=2 * settings.centre_size_y_rel, layers=2)
+    coarse = dataclasses.replace(
+        settings,
+        centre_size_x_rel=2 * settings.centre_size_x_rel,
+        centre_size_y_rel=2 * settings.centre_size_y_rel,
+        layers=2,
+    )
     mm = build_mesh(geometry, coarse, cache_dir=tmp_path_factory.mktemp("mesh"))
     side = liquid_side_of(design)
     system = ContactSystem(mm, material, surface=_surface(side), liquid_pressure_pa=side.pressure_pa)
@@ -126,8 +140,15 @@ def test_the_located_seal_does_not_depend_on_the_lateral_sampling(pushup):
     from fem.contact import solve_contact_at
 
     i = int(np.searchsorted(result.dp_pa, a["seal_pa"]))
-    x, _ = solve_contact_at(system, result, i, a["seal_pa"], x0=result.sweep.points[i - 1].state,
-                            lam0=result.multipliers[i - 1], dp0_pa=float(result.dp_pa[i - 1]))
+    x, _ = solve_contact_at(
+        system,
+        result,
+        i,
+        a["seal_pa"],
+        x0=result.sweep.points[i - 1].state,
+        lam0=result.multipliers[i - 1],
+        dp0_pa=float(result.dp_pa[i - 1]),
+    )
     eta = np.linspace(0.0, 0.5 * spec.width_m, 4 * (spec.n_lateral - 1) + 1)
     lat, z = system.top_profiles(x, np.array([0.0]), eta, side.direction)
     gap = np.clip(spec.ceiling_m(lat[0] - lat[0][0]) - z[0], 0.0, None)

@@ -16,8 +16,10 @@ TINY = Path(__file__).resolve().parents[1] / "data" / "tiny_plane.toml"
 def run_dir(tmp_path_factory):
     root = tmp_path_factory.mktemp("plane")
     out = root / "out"
-    assert main(["run", "--design", str(TINY), "--out", str(out), "--cache", str(root / "cache"), "-q",
-                 "--no-figures"]) == 0
+    assert (
+        main(["run", "--design", str(TINY), "--out", str(out), "--cache", str(root / "cache"), "-q", "--no-figures"])
+        == 0
+    )
     return out
 
 
@@ -49,9 +51,12 @@ def test_valve_times_and_a_liquid_pressure_above_every_supply():
     t = np.linspace(0.0, 1e-2, 101)
     up = SimpleNamespace(t_s=t, p2_gauge_pa=60e3 * (1 - np.exp(-t / 2e-3)))
     down = SimpleNamespace(t_s=t, p2_gauge_pa=60e3 * np.exp(-t / 2e-3))
-    cases = [SimpleNamespace(opening=1.0, supply_pa=60e3, direction="inflate", transient=up),
-             SimpleNamespace(opening=1.0, supply_pa=60e3, direction="deflate", transient=down),
-             SimpleNamespace(opening=1.0, supply_pa=20e3, direction="inflate", transient=up)]
+    cases = [
+        SimpleNamespace(opening=1.0, supply_pa=60e3, direction="inflate", transient=up),
+        SimpleNamespace(opening=1.0, supply_pa=60e3, direction="deflate", transient=down),
+        SimpleNamespace(opening=1.0, supply_pa=20e3, direction="inflate", transient=up),
+    ]
+
     def case(s, p, d):  # as ResponseStudy.case: KeyError for a case not simulated
         found = [c for c in cases if (c.opening, c.supply_pa, c.direction) == (s, p, d)]
         if not found:

@@ -3,13 +3,12 @@ neo-Hookean and for a non-neo-Hookean law), and the inverse fit recovers a known
 
 import numpy as np
 import pytest
+from _fem_testmesh import quarter_box
 
 from fem.bulge_fit import fit_modulus, fit_shape_and_modulus, scale_curve
 from fem.material import NeoHooke
 from fem.material_laws import Yeoh, scaled_material
 from fem.sweep import sweep_membrane
-
-from _fem_testmesh import quarter_box
 
 E0, NU = 0.75e6, 0.499
 MESH = quarter_box(3, 2, 1)
@@ -19,8 +18,9 @@ def _curve(mat, dp_max, step):
     return sweep_membrane(MESH, mat, dp_max_pa=dp_max, dp_step_pa=step).curve
 
 
-@pytest.mark.parametrize("mat", [NeoHooke.from_young_poisson(E0, NU), Yeoh(0.12e6, 0.03e6, 0.002e6, 1.2e8)],
-                         ids=["neo_hookean", "yeoh"])
+@pytest.mark.parametrize(
+    "mat", [NeoHooke.from_young_poisson(E0, NU), Yeoh(0.12e6, 0.03e6, 0.002e6, 1.2e8)], ids=["neo_hookean", "yeoh"]
+)
 def test_scaling_equals_the_fem_solve_at_the_scaled_moduli(mat):
     s = 1.6
     base = _curve(mat, 37.5e3, 12.5e3)

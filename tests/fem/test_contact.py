@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _fem_testmesh import quarter_box
+
 from fem.contact import ChannelCeiling, ContactSystem, Plane
 from fem.material import NeoHooke
 
@@ -25,16 +25,19 @@ def _state(system, seed=0):
     x = system.zero_state()
     x[: system.n_u] = u.ravel()
     x[system.fixed] = 0.0
-    x[system.n_u:] = 2e4 * rng.standard_normal(system.n_p)
+    x[system.n_u :] = 2e4 * rng.standard_normal(system.n_p)
     return x
 
 
-@pytest.mark.parametrize("surface, pl", [
-    (Plane(top_m=T, depth_m=8e-6), 0.0),
-    (ChannelCeiling(top_m=T, depth_m=8e-6, width_m=160e-6, direction="x", profile="rounded"), 0.0),
-    (ChannelCeiling(top_m=T, depth_m=8e-6, width_m=400e-6, direction="y", profile="rounded"), 7e3),
-    (None, 12e3),
-])
+@pytest.mark.parametrize(
+    "surface, pl",
+    [
+        (Plane(top_m=T, depth_m=8e-6), 0.0),
+        (ChannelCeiling(top_m=T, depth_m=8e-6, width_m=160e-6, direction="x", profile="rounded"), 0.0),
+        (ChannelCeiling(top_m=T, depth_m=8e-6, width_m=400e-6, direction="y", profile="rounded"), 7e3),
+        (None, 12e3),
+    ],
+)
 def test_contact_and_liquid_tangent_is_derivative_of_residual(surface, pl):
     S = ContactSystem(quarter_box(4, 3, 2), MAT, surface=surface, liquid_pressure_pa=pl)
     x = _state(S)
@@ -54,10 +57,13 @@ def test_contact_and_liquid_tangent_is_derivative_of_residual(surface, pl):
         assert err < 1e-5, err
 
 
-@pytest.mark.parametrize("surface, pl", [
-    (Plane(top_m=T, depth_m=8e-6), 0.0),
-    (ChannelCeiling(top_m=T, depth_m=8e-6, width_m=160e-6, direction="x", profile="rounded"), 7e3),
-])
+@pytest.mark.parametrize(
+    "surface, pl",
+    [
+        (Plane(top_m=T, depth_m=8e-6), 0.0),
+        (ChannelCeiling(top_m=T, depth_m=8e-6, width_m=160e-6, direction="x", profile="rounded"), 7e3),
+    ],
+)
 def test_load_derivative_is_the_pressure_derivative_of_the_residual(surface, pl):
     """∂r/∂Δp at fixed x (the path derivative of the load stepper): the gas load and the
     load-dependent penalty of the contact term, against a central difference in Δp; with
@@ -101,8 +107,10 @@ def test_contact_terms_are_not_zero():
     base = ContactSystem(m, MAT)
     x = _state(base)
     r0 = base.residual_free(x, 30e3)
-    for S in (ContactSystem(m, MAT, surface=Plane(top_m=T, depth_m=8e-6)),
-              ContactSystem(m, MAT, liquid_pressure_pa=10e3)):
+    for S in (
+        ContactSystem(m, MAT, surface=Plane(top_m=T, depth_m=8e-6)),
+        ContactSystem(m, MAT, liquid_pressure_pa=10e3),
+    ):
         dr = S.residual_free(x, 30e3) - r0
         z = S.expand(dr).reshape(-1)[: S.n_u].reshape(-1, 3)[:, 2]
         assert z.sum() > 0  # r = f_int − f_ext: a downward external force raises the residual
@@ -174,8 +182,9 @@ def test_contact_failure_is_reported_with_the_converged_steps(level0):
     from fem.contact import ContactFailure, sweep_contact
 
     h = 8e-6
-    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h), penetration_target=2e-3,
-                      penetration_bound=2e-3)
+    S = ContactSystem(
+        level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h), penetration_target=2e-3, penetration_bound=2e-3
+    )
     with pytest.raises(ContactFailure, match="contact failure: penetration") as info:
         sweep_contact(S, 14e3, 2e3, max_uzawa=0)  # the pure penalty: no re-solve at the same load
     exc = info.value
@@ -221,10 +230,15 @@ def test_closing_figures_and_contact_picture(level0, tmp_path):
     from coupling.plots.picture import render_contact_pressure
     from coupling.system.closing import ClosingPressures
 
-    curve = SimpleNamespace(dp_pa=np.array([0.0, 5e3, 10e3, 15e3]), provenance={"R_open_pa_s_per_m3": 2e13},
-                            diagnostics={"contact_area_m2": np.array([0, 1e-10, 3e-10, 5e-10]),
-                                         "open_area_m2": np.array([6e-10, 2e-10, 1e-11, 0.0]),
-                                         "R_liquid_pa_s_per_m3": np.array([2e13, 1e15, 1e17, np.inf])})
+    curve = SimpleNamespace(
+        dp_pa=np.array([0.0, 5e3, 10e3, 15e3]),
+        provenance={"R_open_pa_s_per_m3": 2e13},
+        diagnostics={
+            "contact_area_m2": np.array([0, 1e-10, 3e-10, 5e-10]),
+            "open_area_m2": np.array([6e-10, 2e-10, 1e-11, 0.0]),
+            "R_liquid_pa_s_per_m3": np.array([2e13, 1e15, 1e17, np.inf]),
+        },
+    )
     closing = ClosingPressures(touch_pa=3e3, seal_pa=15e3, hydraulic_pa=8e3, leak_area_m2=None, notes={})
     paths = closing_figures(curve, closing, tmp_path, liquid_pressure_pa=0.0, closed_ratio=1000)
     assert set(paths) == {"closing_areas_png", "closing_r_liquid_png"}
@@ -251,7 +265,7 @@ def test_contact_area_is_the_measure_of_the_closed_gap():
         S = ContactSystem(quarter_box(*n, grade=1.0), MAT, surface=Plane(top_m=T, depth_m=h))
         X = S.node_locations()
         x = S.zero_state()
-        x[2: S.n_u: 3] = A * (1 - (2 * X[0] / L) ** 2 - (2 * X[1] / W) ** 2)
+        x[2 : S.n_u : 3] = A * (1 - (2 * X[0] / L) ** 2 - (2 * X[1] / W) ** 2)
         errors.append(abs(S.contact_state(x, 10e3).contact_area_m2 / exact - 1))
     assert errors[0] < 0.02 and errors[2] < 2e-3
     assert errors[1] < 0.3 * errors[0] and errors[2] < 0.3 * errors[1]  # order ≥ 1.7

@@ -20,7 +20,7 @@ def _power_law(h, f0, c, p):
 
 @pytest.mark.parametrize("p_true", [1.0, 2.0, 3.3])
 def test_constant_ratio_recovers_order_and_limit_exactly(p_true):
-    r = 2 ** 0.5
+    r = 2**0.5
     h = np.array([1.0, r, r * r]) * 0.1
     f1, f2, f3 = _power_law(h, 7.5, 3.0, p_true)
     p = fc.observed_order(f1, f2, f3, r)
@@ -99,7 +99,7 @@ def test_bad_ratios_raise():
 
 
 def _synthetic_study(p=2.0, c=-0.05, levels=(0, 1, 2, 3, 4), oscillate_level=None):
-    r = 2 ** 0.5
+    r = 2**0.5
     h = 1e-5 / r ** np.asarray(levels, dtype=float)
     dp = np.array([0.0, 20e3, 50e3, 80e3])
     delta0 = np.array([0.0, 30e-6, 60e-6, 90e-6])
@@ -108,8 +108,9 @@ def _synthetic_study(p=2.0, c=-0.05, levels=(0, 1, 2, 3, 4), oscillate_level=Non
     if oscillate_level is not None:
         i = list(levels).index(oscillate_level)
         delta[i] = delta[i - 1] - 0.5 * (delta[i - 1] - delta[i - 2])  # step back: R < 0
-    return fc.study_from_values(levels, n_tets=6 * (2 ** np.arange(len(levels))), h_rep_m=h,
-                                dp_pa=dp, delta_max_m=delta, volume_m3=vol)
+    return fc.study_from_values(
+        levels, n_tets=6 * (2 ** np.arange(len(levels))), h_rep_m=h, dp_pa=dp, delta_max_m=delta, volume_m3=vol
+    )
 
 
 def test_cheapest_level_meets_tolerance_and_is_the_coarsest():
@@ -117,7 +118,7 @@ def test_cheapest_level_meets_tolerance_and_is_the_coarsest():
     level, why = fc.cheapest_level(res, dp_pa=80e3, tolerance=0.005)
     # independent: for an exact power law the band of level ℓ (fine or medium grid of a triple)
     # is 1.25 × its true relative error, |c|·(h_ℓ/h_0)^p/|1 + c (h_ℓ/h_0)^p|
-    r = 2 ** 0.5
+    r = 2**0.5
     expect = [l for l in (1, 2, 3, 4) if 1.25 * 0.05 * r ** (-2 * l) / (1 - 0.05 * r ** (-2 * l)) <= 0.005]
     assert level == expect[0], why
     assert "GCI" in why

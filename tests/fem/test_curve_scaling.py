@@ -3,8 +3,8 @@ a curve solved for one modulus and size, mapped to another, equals a direct solv
 
 import numpy as np
 import pytest
-
 from _fem_testmesh import quarter_box
+
 from fem.material import NeoHooke
 from fem.sweep import sweep_membrane
 
@@ -13,8 +13,9 @@ NU = 0.499
 
 def _curve(young, size, dp_max, dp_step, **kw):
     mesh = quarter_box(4, 3, 2, length_m=500e-6 * size, width_m=200e-6 * size, thickness_m=40e-6 * size)
-    return sweep_membrane(mesh, NeoHooke.from_young_poisson(young, NU), dp_max_pa=dp_max, dp_step_pa=dp_step,
-                          rtol=1e-8, **kw).curve
+    return sweep_membrane(
+        mesh, NeoHooke.from_young_poisson(young, NU), dp_max_pa=dp_max, dp_step_pa=dp_step, rtol=1e-8, **kw
+    ).curve
 
 
 def test_mapped_curve_equals_a_direct_solve_to_the_newton_tolerance():
@@ -27,8 +28,12 @@ def test_mapped_curve_equals_a_direct_solve_to_the_newton_tolerance():
     for name in ("delta_max_m", "swept_volume_m3", "delta_max_top_m"):
         a, b = getattr(mapped, name), getattr(direct, name)
         assert np.abs(a - b).max() <= 1e-6 * np.abs(b).max(), name
-    np.testing.assert_allclose(mapped.diagnostics["volume_check_m3"], direct.diagnostics["volume_check_m3"],
-                               rtol=1e-6, atol=1e-9 * direct.swept_volume_m3.max())
+    np.testing.assert_allclose(
+        mapped.diagnostics["volume_check_m3"],
+        direct.diagnostics["volume_check_m3"],
+        rtol=1e-6,
+        atol=1e-9 * direct.swept_volume_m3.max(),
+    )
 
 
 def test_mapped_and_resampled_dense_curve_matches_the_direct_dense_solve():
@@ -69,10 +74,18 @@ def test_contact_diagnostics_scale_by_their_units():
 
     mu, length, width, gap = 1e-3, 500e-6, 100e-6, np.array([10e-6, 5e-6])
     r = 12 * mu * length / (width * gap**3)
-    c = MembraneCurve(dp_pa=[0.0, 1e3], delta_max_m=[0.0, 1e-6], swept_volume_m3=[0.0, 1e-13],
-                      diagnostics={"contact_area_m2": np.array([0.0, 2e-10]), "contact_pressure_max_pa": np.array([0.0, 3e3]),
-                                   "penetration_max_m": np.array([0.0, 1e-8]), "R_liquid_pa_s_per_m3": r,
-                                   "newton_iterations": np.array([0, 4])})
+    c = MembraneCurve(
+        dp_pa=[0.0, 1e3],
+        delta_max_m=[0.0, 1e-6],
+        swept_volume_m3=[0.0, 1e-13],
+        diagnostics={
+            "contact_area_m2": np.array([0.0, 2e-10]),
+            "contact_pressure_max_pa": np.array([0.0, 3e3]),
+            "penetration_max_m": np.array([0.0, 1e-8]),
+            "R_liquid_pa_s_per_m3": r,
+            "newton_iterations": np.array([0, 4]),
+        },
+    )
     k, s = 3.0, 2.0
     m = c.scaled(k, s)
     d = m.diagnostics

@@ -4,8 +4,8 @@ the extra-term hook of fem.forms.MembraneSystem."""
 import numpy as np
 import pytest
 import scipy.sparse as sp
-
 from _fem_testmesh import quarter_box
+
 from fem import compiled_kernel
 from fem.dense import dense_error_estimate, hermite, next_increment
 from fem.forms import MembraneSystem
@@ -24,13 +24,13 @@ def system():
 def test_hermite_reproduces_cubics_and_has_fourth_order_error():
     """Exact for cubics; for exp the midpoint error is h⁴ f''''/384 to leading order, and the
     estimate from the extrapolation of the previous interval matches the true error."""
-    f = lambda p: 1 - 2 * p + 3 * p ** 2 - 0.5 * p ** 3  # noqa: E731
-    df = lambda p: -2 + 6 * p - 1.5 * p ** 2  # noqa: E731
+    f = lambda p: 1 - 2 * p + 3 * p**2 - 0.5 * p**3  # noqa: E731
+    df = lambda p: -2 + 6 * p - 1.5 * p**2  # noqa: E731
     for p in (-0.5, 0.3, 0.9, 1.7):
         assert hermite(0.2, f(0.2), df(0.2), 1.1, f(1.1), df(1.1), p) == pytest.approx(f(p), rel=1e-13)
     for h in (0.2, 0.1):
         true = np.exp(0.5 * h) - hermite(0.0, 1.0, 1.0, h, np.exp(h), np.exp(h), 0.5 * h)
-        assert true == pytest.approx(h ** 4 / 384, rel=0.2 * h / 0.1)
+        assert true == pytest.approx(h**4 / 384, rel=0.2 * h / 0.1)
         pred = hermite(-h, np.exp(-h), np.exp(-h), 0.0, 1.0, 1.0, h)
         est = dense_error_estimate(np.array([pred]), np.array([np.exp(h)]), h, h)
         assert est == pytest.approx(true / np.exp(h), rel=0.3)
@@ -166,7 +166,9 @@ def test_extra_terms_enter_residual_tangent_and_load_derivative():
     for pa, pb in zip(a.table, b.table):
         assert 2 * pa.dp_pa == pb.dp_pa
         assert m.delta_max_m(pa.x) == pytest.approx(m.delta_max_m(pb.x), rel=5e-5)
-    np.testing.assert_allclose(double.load_derivative_free(x, 1e4, "dead"), 2 * base.load_derivative_free(x, 1e4, "dead"))
+    np.testing.assert_allclose(
+        double.load_derivative_free(x, 1e4, "dead"), 2 * base.load_derivative_free(x, 1e4, "dead")
+    )
     with pytest.raises(ValueError, match="outside the sparsity pattern"):
         far = sp.csr_matrix(([1.0], ([0], [base.n_free - 1])), shape=(base.n_free, base.n_free))
         base.add_to_pattern(K0, far)

@@ -4,8 +4,8 @@ independent scikit-fem implementation, the affine patch test, and exact volumes.
 import numpy as np
 import pytest
 import skfem
-
 from _fem_testmesh import quarter_box
+
 from fem import compiled_kernel
 from fem.forms import MembraneSystem, skfem_follower_forms, skfem_internal_forms
 from fem.material import NeoHooke
@@ -31,7 +31,7 @@ def _deformed_state(system, seed=0, amplitude=1.5e-6):
     x[: system.n_u] = u.ravel()
     x[system.fixed] = 0.0
     if system.mixed:
-        x[system.n_u:] = 2e4 * rng.standard_normal(system.n_p)
+        x[system.n_u :] = 2e4 * rng.standard_normal(system.n_p)
     return x
 
 
@@ -39,9 +39,10 @@ def _fd_directional(fun, x, v, h):
     return (fun(x + h * v) - fun(x - h * v)) / (2 * h)
 
 
-@pytest.mark.parametrize("formulation, order, load", [("mixed", 2, "follower"), ("mixed", 2, "dead"),
-                                                      ("displacement", 2, "follower"),
-                                                      ("displacement", 1, "follower")])
+@pytest.mark.parametrize(
+    "formulation, order, load",
+    [("mixed", 2, "follower"), ("mixed", 2, "dead"), ("displacement", 2, "follower"), ("displacement", 1, "follower")],
+)
 def test_tangent_is_derivative_of_residual(mesh, formulation, order, load):
     """K·v = d r(x + s v)/ds at s = 0 (central differences), on random free directions v."""
     S = MembraneSystem(mesh, MAT, formulation=formulation, u_order=order)
@@ -75,7 +76,7 @@ def test_follower_load_tangent_by_finite_differences(mesh, constraints):
     rng = np.random.default_rng(3)
     for _ in range(3):
         v = S.expand(1e-6 * rng.standard_normal(S.n_free))
-        v[S.n_u:] = 0.0
+        v[S.n_u :] = 0.0
         fd = _fd_directional(lambda y: S.external_force(y, dp)[S.free_dofs], x, v, 1e-3)
         Kv = K @ v[S.free_dofs]
         assert np.linalg.norm(Kv - fd) < 1e-7 * np.linalg.norm(fd)
@@ -94,7 +95,7 @@ def test_follower_load_is_pressure_times_volume_gradient(mesh):
     rng = np.random.default_rng(7)
     for _ in range(3):
         v = S.expand(1e-6 * rng.standard_normal(S.n_free))
-        v[S.n_u:] = 0.0
+        v[S.n_u :] = 0.0
         dV = _fd_directional(S.swept_volume_quarter, x, v, 1e-3)
         assert f @ v[S.free_dofs] == pytest.approx(dp * dV, rel=1e-7)
     K = S.load_stiffness(x, dp)
@@ -135,7 +136,7 @@ def test_compiled_kernel_equals_the_numpy_kernels(mesh):
         rr = compiled.residual_free(x, 3e4)
         assert np.abs(rr - r0).max() <= 1e-12 * np.abs(r0).max()
     inverted = compiled.zero_state()
-    inverted[2: compiled.n_u: 3] = -compiled.node_locations()[2] * 3.0  # z → −2 z: det F < 0
+    inverted[2 : compiled.n_u : 3] = -compiled.node_locations()[2] * 3.0  # z → −2 z: det F < 0
     inverted[compiled.fixed] = 0.0
     assert not np.all(np.isfinite(compiled.residual_free(inverted, 1e4)))
     with np.errstate(invalid="ignore"):  # J^(-2/3) of a negative J: the NaN expected here
@@ -161,8 +162,21 @@ def test_compiled_assembly_is_the_same_on_one_and_two_threads(mesh):
     # the internal forces of one pass over all elements (no chunks)
     efree, positions = one._scatter
     r_all, data_all = np.zeros(one.n_free), np.zeros(K1.data.size)
-    compiled_kernel.element_loop()(x, one._udofs, one._pdofs, one._dN, one._Np, one._dx, MAT.mu_pa,
-                                   MAT.kappa_pa, efree, positions, r_all, data_all, True)
+    compiled_kernel.element_loop()(
+        x,
+        one._udofs,
+        one._pdofs,
+        one._dN,
+        one._Np,
+        one._dx,
+        MAT.mu_pa,
+        MAT.kappa_pa,
+        efree,
+        positions,
+        r_all,
+        data_all,
+        True,
+    )
     r_int, K_int = one._compiled(x, True)
     assert np.abs(r_int - r_all).max() <= 1e-13 * np.abs(r_all).max()
     assert np.abs(K_int.data - data_all).max() <= 1e-13 * np.abs(data_all).max()
@@ -173,9 +187,21 @@ def test_compiled_assembly_is_the_same_on_one_and_two_threads(mesh):
     assert own.size
     bad = one.zero_state()
     bad[own[0]] = -5.0 * float(np.ptp(one.node_locations()[2]))
-    j_first = compiled_kernel.element_loop()(bad, one._udofs[:h], one._pdofs[:h], one._dN[:h], one._Np[:h],
-                                             one._dx[:h], MAT.mu_pa, MAT.kappa_pa, efree[:h], positions[:h],
-                                             np.zeros(one.n_free), np.zeros(1), False)
+    j_first = compiled_kernel.element_loop()(
+        bad,
+        one._udofs[:h],
+        one._pdofs[:h],
+        one._dN[:h],
+        one._Np[:h],
+        one._dx[:h],
+        MAT.mu_pa,
+        MAT.kappa_pa,
+        efree[:h],
+        positions[:h],
+        np.zeros(one.n_free),
+        np.zeros(1),
+        False,
+    )
     assert j_first > 0
     assert not np.all(np.isfinite(two.residual_free(bad, 1e4)))
     assert not np.all(np.isfinite(one.residual_free(bad, 1e4)))
@@ -194,9 +220,21 @@ def test_an_error_in_the_helper_threads_chunk_reaches_the_caller(monkeypatch):
 
     monkeypatch.setattr(compiled_kernel, "element_loop", lambda: loop)
     ne, nd = 4, 34
-    args = (np.zeros(3), np.zeros((ne, 30), int), np.zeros((ne, 4), int), np.zeros((ne, 1, 10, 3)),
-            np.zeros((ne, 1, 4)), np.zeros((ne, 1)), 1.0, 1.0, np.zeros((ne, nd), int),
-            np.zeros((ne, nd, nd), np.int32), 3, 5, True)
+    args = (
+        np.zeros(3),
+        np.zeros((ne, 30), int),
+        np.zeros((ne, 4), int),
+        np.zeros((ne, 1, 10, 3)),
+        np.zeros((ne, 1, 4)),
+        np.zeros((ne, 1)),
+        1.0,
+        1.0,
+        np.zeros((ne, nd), int),
+        np.zeros((ne, nd, nd), np.int32),
+        3,
+        5,
+        True,
+    )
     assert compiled_kernel.assemble(*args, threads=1)[2] == 1.0  # one thread: no helper, no error
     with pytest.raises(ValueError, match="the second chunk failed"):
         compiled_kernel.assemble(*args, threads=2)
@@ -208,8 +246,9 @@ def test_against_independent_skfem_forms(mesh):
     x = _deformed_state(S, seed=5, amplitude=0.5e-6)
     dp = 40e3
     vb = skfem.Basis(mesh, skfem.ElementVector(skfem.ElementTetP2()), intorder=S.intorder)
-    fb = skfem.FacetBasis(mesh, skfem.ElementVector(skfem.ElementTetP2()),
-                          facets=mesh.boundaries["pressure_face"], intorder=4)
+    fb = skfem.FacetBasis(
+        mesh, skfem.ElementVector(skfem.ElementTetP2()), facets=mesh.boundaries["pressure_face"], intorder=4
+    )
     f_int, k_mat = skfem_internal_forms(MAT)
     f_ext, k_load = skfem_follower_forms(dp)
     r_ref = f_int.assemble(vb, u=x) - f_ext.assemble(fb, u=x)
@@ -230,7 +269,7 @@ def test_affine_patch_residual_vanishes_inside(mesh, formulation):
     x = S.zero_state()
     x[: S.n_u] = (H @ X).T.ravel()
     if S.mixed:
-        x[S.n_u:] = MAT.pressure(np.linalg.det(np.eye(3) + H))
+        x[S.n_u :] = MAT.pressure(np.linalg.det(np.eye(3) + H))
     f = S.internal_force(x)
     on_boundary = np.zeros(X.shape[1], dtype=bool)
     on_boundary[S.basis.get_dofs(mesh.boundary_facets()).all()] = True
@@ -239,7 +278,7 @@ def test_affine_patch_residual_vanishes_inside(mesh, formulation):
     fu = f[: S.n_u].reshape(-1, 3)
     assert np.abs(fu[interior]).max() < 1e-10 * np.abs(fu).max()
     if S.mixed:
-        assert np.abs(f[S.n_u:]).max() < 1e-10 * S.reference_volume_m3
+        assert np.abs(f[S.n_u :]).max() < 1e-10 * S.reference_volume_m3
 
 
 def test_quarter_mesh_volume(mesh):

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
-
 from _fem_testmesh import quarter_box
+
 from fem.forms import MembraneSystem
 from fem.krylov import solve_preconditioned
 from fem.linsolve import make_solver
@@ -69,10 +69,19 @@ def test_newton_with_gmres_instead_of_refreshes_reaches_the_full_newton_state(sy
     outs = {}
     for maxiter in (0, 20):
         lin, sc = held()
-        outs[maxiter] = newton_solve(system, system.zero_state(), 60e3, solver=lin, scaled=sc, rtol=1e-10,
-                                     reuse_factorization=True, solver_has_factor=True, max_factorizations=6,
-                                     max_iterations=25,
-                                     krylov_maxiter=maxiter)
+        outs[maxiter] = newton_solve(
+            system,
+            system.zero_state(),
+            60e3,
+            solver=lin,
+            scaled=sc,
+            rtol=1e-10,
+            reuse_factorization=True,
+            solver_has_factor=True,
+            max_factorizations=6,
+            max_iterations=25,
+            krylov_maxiter=maxiter,
+        )
     krylov, refresh = outs[20], outs[0]
     assert krylov.converged and refresh.converged
     assert krylov.factorizations == 0 and krylov.krylov_corrections >= 1 and krylov.tangent is not None
@@ -118,7 +127,9 @@ def test_path_derivative_with_the_factor_of_another_state(system):
     run.has_factor = True
     tangent = run.scaled.scale(system.residual_and_tangent(x, 60e3)[1])
     dxdp, inertia, _, _, n_fact = run.derivative(x, 60e3, False, tangent)
-    exact = _PathStepper(system, "follower", make_solver("auto"), {}, 0.3, None, None, None).derivative(x, 60e3, True)[0]
+    exact = _PathStepper(system, "follower", make_solver("auto"), {}, 0.3, None, None, None).derivative(x, 60e3, True)[
+        0
+    ]
     assert n_fact == 0 and inertia is None
     assert np.linalg.norm(dxdp - exact) <= 1e-3 * np.linalg.norm(exact)
     stale = run.derivative(x, 60e3, False)[0]  # no tangent: the factor held alone

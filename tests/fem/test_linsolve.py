@@ -2,10 +2,10 @@
 inertia against a dense eigenvalue count, name validation."""
 
 import numpy as np
-import scipy.sparse as sp
 import pytest
-
+import scipy.sparse as sp
 from _fem_testmesh import quarter_box
+
 from fem.forms import MembraneSystem
 from fem.linsolve import PardisoSolver, SuperLUSolver, available_solvers, is_symmetric, make_solver
 from fem.material import NeoHooke
@@ -129,8 +129,9 @@ def test_pardiso_gives_the_same_bits_on_one_and_two_threads(tmp_path):
         env = {**os.environ, "MKL_NUM_THREADS": str(n)}
         env.pop("MKL_CBWR", None)
         path = tmp_path / f"x{n}.npy"
-        done = subprocess.run([sys.executable, "-c", _SOLVE_SCRIPT, str(path), here], env=env,
-                              capture_output=True, text=True, timeout=300)
+        done = subprocess.run(
+            [sys.executable, "-c", _SOLVE_SCRIPT, str(path), here], env=env, capture_output=True, text=True, timeout=300
+        )
         assert done.returncode == 0, done.stderr
         assert int(done.stdout.split()[-1]) == n  # the thread count in effect
         out[n] = np.load(path)

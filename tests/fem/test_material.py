@@ -28,7 +28,7 @@ def _fd_gradient(fun, F, h):
     nbatch = F.ndim - 2
     nS = out.ndim - 1 - nbatch
     out = np.moveaxis(out, 0, nS)  # (*S, 9, *batch)
-    return out.reshape(out.shape[:nS] + (3, 3) + out.shape[nS + 1:])
+    return out.reshape(out.shape[:nS] + (3, 3) + out.shape[nS + 1 :])
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -47,13 +47,17 @@ def test_tangent_is_central_difference_of_stress(seed):
 
 def test_isochoric_tangent_and_cofactor_derivative_by_fd():
     F = _random_F(5)
-    np.testing.assert_allclose(MAT.isochoric_tangent(F), _fd_gradient(MAT.isochoric_stress, F, 1e-6),
-                               rtol=1e-6, atol=1e-6 * MAT.mu_pa)
+    np.testing.assert_allclose(
+        MAT.isochoric_tangent(F), _fd_gradient(MAT.isochoric_stress, F, 1e-6), rtol=1e-6, atol=1e-6 * MAT.mu_pa
+    )
     np.testing.assert_allclose(cofactor(F), _fd_gradient(determinant, F, 1e-6), rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(cofactor_derivative(F), _fd_gradient(cofactor, F, 1e-6), atol=1e-8)
-    np.testing.assert_allclose(inverse_transpose(F),
-                               np.moveaxis(np.linalg.inv(np.moveaxis(F, (0, 1), (-2, -1))), (-1, -2), (0, 1)),
-                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        inverse_transpose(F),
+        np.moveaxis(np.linalg.inv(np.moveaxis(F, (0, 1), (-2, -1))), (-1, -2), (0, 1)),
+        rtol=1e-12,
+        atol=1e-12,
+    )
 
 
 def test_tangent_is_major_symmetric():
@@ -72,8 +76,9 @@ def test_small_strain_hooke_limit():
     F = np.eye(3)[:, :, None, None]
     d = np.eye(3)
     mu, kappa = MAT.mu_pa, MAT.kappa_pa
-    hooke = (mu * (np.einsum("ik,jl->ijkl", d, d) + np.einsum("il,jk->ijkl", d, d))
-             + (kappa - 2 * mu / 3) * np.einsum("ij,kl->ijkl", d, d))
+    hooke = mu * (np.einsum("ik,jl->ijkl", d, d) + np.einsum("il,jk->ijkl", d, d)) + (kappa - 2 * mu / 3) * np.einsum(
+        "ij,kl->ijkl", d, d
+    )
     np.testing.assert_allclose(MAT.tangent(F)[..., 0, 0], hooke, atol=1e-9 * kappa)
     # and E, ν round-trip through μ, κ
     assert MAT.young_pa == pytest.approx(0.75e6, rel=1e-12)
@@ -82,11 +87,13 @@ def test_small_strain_hooke_limit():
 
 def _uniaxial_p11(material: NeoHooke, stretch: float) -> float:
     """P11 in uniaxial tension: solve the lateral stretch for P22 = P33 = 0 (Newton, scalar)."""
-    lat = stretch ** -0.5
+    lat = stretch**-0.5
     for _ in range(50):
+
         def p22(b):
             F = np.diag([stretch, b, b])[:, :, None]
             return material.stress(F)[1, 1, 0]
+
         h = 1e-7
         step = p22(lat) / ((p22(lat + h) - p22(lat - h)) / (2 * h))
         lat -= step
@@ -99,15 +106,22 @@ def _uniaxial_p11(material: NeoHooke, stretch: float) -> float:
 def test_incompressible_uniaxial_limit(stretch):
     """As κ/μ → ∞, P11 → μ (λ − λ⁻²) (incompressible neo-Hooke, Holzapfel 2000, eq. 6.144)."""
     mu = 0.25e6
-    exact = mu * (stretch - stretch ** -2)
+    exact = mu * (stretch - stretch**-2)
     err = [abs(_uniaxial_p11(NeoHooke(mu, r * mu), stretch) - exact) / abs(exact) for r in (1e2, 1e4)]
     assert err[1] < 1e-3, err
     assert err[1] < err[0]  # converges to the incompressible limit as κ grows
 
 
-@pytest.mark.parametrize("young, poisson, name", [(0.75e6, 0.5, "poisson"), (0.75e6, 0.0, "poisson"),
-                                                  (0.75e6, 0.6, "poisson"), (-1.0, 0.3, "young_pa"),
-                                                  (0.0, 0.3, "young_pa")])
+@pytest.mark.parametrize(
+    "young, poisson, name",
+    [
+        (0.75e6, 0.5, "poisson"),
+        (0.75e6, 0.0, "poisson"),
+        (0.75e6, 0.6, "poisson"),
+        (-1.0, 0.3, "young_pa"),
+        (0.0, 0.3, "young_pa"),
+    ],
+)
 def test_bad_moduli_are_rejected_with_the_parameter_name(young, poisson, name):
     with pytest.raises(ValueError, match=f"`{name}`.*allowed range"):
         NeoHooke.from_young_poisson(young, poisson)

@@ -24,8 +24,9 @@ def _data(law, params, noise_pa=0.0, seed=0):
         lams.append(lam)
     lam = np.concatenate(lams)
     modes = np.array(modes)
-    P = np.concatenate([nominal_stress_pa(law, params, m, lam[modes == m]) for m in ("uniaxial", "equibiaxial",
-                                                                                     "pure_shear")])
+    P = np.concatenate(
+        [nominal_stress_pa(law, params, m, lam[modes == m]) for m in ("uniaxial", "equibiaxial", "pure_shear")]
+    )
     return modes, lam, P + noise_pa * rng.standard_normal(P.size)
 
 

@@ -4,12 +4,11 @@ reduction of every law to neo-Hookean when its extra coefficients vanish."""
 
 import numpy as np
 import pytest
+from test_material import _fd_gradient, _random_F
 
 from fem.material import NeoHooke, cofactor, determinant, kappa_from_poisson
 from fem.material_fit import nominal_stress_pa
 from fem.material_laws import Gent, MooneyRivlin, Ogden, Yeoh, make_material, scaled_material
-
-from test_material import _fd_gradient, _random_F
 
 NU = 0.45  # κ/μ ≈ 10: volumetric and isochoric parts both visible
 MU = 0.6e6
@@ -27,8 +26,12 @@ IDS = list(LAWS)
 
 def _special_F():
     """F = I, a repeated-eigenvalue stretch and a nearly repeated one (the spectral tangent's hard cases)."""
-    Fs = [np.eye(3), np.diag([1.2, 1.2, 0.8]), np.diag([1.1, 1.1 + 1e-7, 0.9]),
-          np.array([[1.1, 0.05, 0.0], [0.05, 1.1, 0.0], [0.0, 0.0, 0.85]])]
+    Fs = [
+        np.eye(3),
+        np.diag([1.2, 1.2, 0.8]),
+        np.diag([1.1, 1.1 + 1e-7, 0.9]),
+        np.array([[1.1, 0.05, 0.0], [0.05, 1.1, 0.0], [0.0, 0.0, 0.85]]),
+    ]
     return np.stack(Fs, axis=-1)[:, :, :, None]
 
 
@@ -38,8 +41,9 @@ def test_stress_is_central_difference_of_energy(name, seed):
     mat = LAWS[name]
     for F in (_random_F(seed), _special_F()):
         np.testing.assert_allclose(mat.stress(F), _fd_gradient(mat.energy, F, 1e-6), rtol=1e-6, atol=1e-6 * mat.mu_pa)
-        np.testing.assert_allclose(mat.isochoric_stress(F), _fd_gradient(mat.isochoric_energy, F, 1e-6),
-                                   rtol=1e-6, atol=1e-6 * mat.mu_pa)
+        np.testing.assert_allclose(
+            mat.isochoric_stress(F), _fd_gradient(mat.isochoric_energy, F, 1e-6), rtol=1e-6, atol=1e-6 * mat.mu_pa
+        )
 
 
 @pytest.mark.parametrize("name", IDS)
@@ -47,8 +51,9 @@ def test_stress_is_central_difference_of_energy(name, seed):
 def test_tangent_is_central_difference_of_stress(name, seed):
     mat = LAWS[name]
     for F in (_random_F(seed), _special_F()):
-        np.testing.assert_allclose(mat.tangent(F), _fd_gradient(mat.stress, F, 1e-6), rtol=1e-6,
-                                   atol=1e-6 * mat.kappa_pa)
+        np.testing.assert_allclose(
+            mat.tangent(F), _fd_gradient(mat.stress, F, 1e-6), rtol=1e-6, atol=1e-6 * mat.kappa_pa
+        )
         A = mat.isochoric_tangent(F)
         np.testing.assert_allclose(A, _fd_gradient(mat.isochoric_stress, F, 1e-6), rtol=1e-6, atol=1e-6 * mat.mu_pa)
         np.testing.assert_allclose(A, np.einsum("iJkL...->kLiJ...", A), rtol=1e-12, atol=1e-9 * mat.mu_pa)
@@ -60,8 +65,9 @@ def test_small_strain_limit_is_hooke_with_the_laws_shear_modulus(name):
     F = np.eye(3)[:, :, None]
     d = np.eye(3)
     mu, kappa = mat.mu_pa, mat.kappa_pa
-    hooke = (mu * (np.einsum("ik,jl->ijkl", d, d) + np.einsum("il,jk->ijkl", d, d))
-             + (kappa - 2 * mu / 3) * np.einsum("ij,kl->ijkl", d, d))
+    hooke = mu * (np.einsum("ik,jl->ijkl", d, d) + np.einsum("il,jk->ijkl", d, d)) + (kappa - 2 * mu / 3) * np.einsum(
+        "ij,kl->ijkl", d, d
+    )
     np.testing.assert_allclose(mat.tangent(F)[..., 0], hooke, atol=1e-9 * kappa)
     assert np.allclose(mat.energy(F), 0.0, atol=1e-12 * mu) and np.allclose(mat.stress(F), 0.0, atol=1e-9 * mu)
     assert mat.poisson == pytest.approx(NU, rel=1e-12)
@@ -84,8 +90,11 @@ def test_incompressible_homogeneous_stress_matches_closed_form(name, mode):
     against the hand-derived closed forms of fem.material_fit."""
     mat = LAWS[name]
     lams = np.array([0.8, 1.05, 1.3, 1.6]) if mode != "equibiaxial" else np.array([0.9, 1.1, 1.25])
-    diag = {"uniaxial": lambda l: (l, l ** -0.5, l ** -0.5), "equibiaxial": lambda l: (l, l, l ** -2),
-            "pure_shear": lambda l: (l, 1.0, 1.0 / l)}[mode]
+    diag = {
+        "uniaxial": lambda l: (l, l**-0.5, l**-0.5),
+        "equibiaxial": lambda l: (l, l, l**-2),
+        "pure_shear": lambda l: (l, 1.0, 1.0 / l),
+    }[mode]
     F = np.stack([np.diag(diag(l)) for l in lams], axis=-1)
     assert np.allclose(determinant(F), 1.0)
     P_iso, cof = mat.isochoric_stress(F), cofactor(F)
@@ -98,8 +107,12 @@ def test_incompressible_homogeneous_stress_matches_closed_form(name, mode):
 def test_every_law_reduces_to_neo_hookean():
     nh = NeoHooke(MU, kappa_from_poisson(MU, NU))
     k = nh.kappa_pa
-    reduced = [MooneyRivlin(MU / 2, 0.0, k), Yeoh(MU / 2, 0.0, 0.0, k), Ogden((MU,), (2.0,), k),
-               Ogden((0.4 * MU, 0.6 * MU), (2.0, 2.0), k)]
+    reduced = [
+        MooneyRivlin(MU / 2, 0.0, k),
+        Yeoh(MU / 2, 0.0, 0.0, k),
+        Ogden((MU,), (2.0,), k),
+        Ogden((0.4 * MU, 0.6 * MU), (2.0, 2.0), k),
+    ]
     F = _random_F(7)
     for mat in reduced:
         assert mat.mu_pa == pytest.approx(MU, rel=1e-15)

@@ -3,12 +3,11 @@ neo-Hookean curve (coarse box mesh, a few load steps), and a stiffening law defl
 
 import numpy as np
 import pytest
+from _fem_testmesh import quarter_box
 
 from fem.material import NeoHooke
 from fem.material_laws import Gent, MooneyRivlin, Ogden, Yeoh
 from fem.sweep import sweep_membrane
-
-from _fem_testmesh import quarter_box
 
 NH = NeoHooke.from_young_poisson(0.75e6, 0.499)
 MU, K = NH.mu_pa, NH.kappa_pa
@@ -23,8 +22,11 @@ def nh_curve():
     return _curve(NH)
 
 
-@pytest.mark.parametrize("mat", [MooneyRivlin(MU / 2, 0.0, K), Yeoh(MU / 2, 0.0, 0.0, K), Ogden((MU,), (2.0,), K)],
-                         ids=["mooney_rivlin", "yeoh", "ogden"])
+@pytest.mark.parametrize(
+    "mat",
+    [MooneyRivlin(MU / 2, 0.0, K), Yeoh(MU / 2, 0.0, 0.0, K), Ogden((MU,), (2.0,), K)],
+    ids=["mooney_rivlin", "yeoh", "ogden"],
+)
 def test_law_with_zero_extra_coefficients_gives_the_neo_hookean_curve(mat, nh_curve):
     c = _curve(mat)
     np.testing.assert_array_equal(c.dp_pa, nh_curve.dp_pa)

@@ -81,9 +81,9 @@ def test_levels_refine_by_ratio_cubed():
     r = s.ratio
     n = [build_mesh(GEOM, s.with_level(k)).stats for k in (0, 1, 2)]
     # the default counts 8 × 4 × 4 scale exactly by r = 1.5 for levels 0–2: tets × r³
-    assert n[1]["n_tets"] / n[0]["n_tets"] == pytest.approx(r ** 3, rel=1e-12)
-    assert n[2]["n_tets"] / n[1]["n_tets"] == pytest.approx(r ** 3, rel=1e-12)
-    np.testing.assert_allclose(np.array(n[2]["divisions"]) / np.array(n[0]["divisions"]), r ** 2)
+    assert n[1]["n_tets"] / n[0]["n_tets"] == pytest.approx(r**3, rel=1e-12)
+    assert n[2]["n_tets"] / n[1]["n_tets"] == pytest.approx(r**3, rel=1e-12)
+    np.testing.assert_allclose(np.array(n[2]["divisions"]) / np.array(n[0]["divisions"]), r**2)
     # representative size h = (V/N)^(1/3) shrinks by r per level
     assert n[0]["h_rep_m"] / n[1]["h_rep_m"] == pytest.approx(r, rel=1e-12)
 
@@ -218,8 +218,12 @@ def _disposition(sig: int) -> int:
     import ctypes
 
     class Sigaction(ctypes.Structure):
-        _fields_ = [("handler", ctypes.c_void_p), ("mask", ctypes.c_ulong * 16),
-                    ("flags", ctypes.c_int), ("restorer", ctypes.c_void_p)]
+        _fields_ = [
+            ("handler", ctypes.c_void_p),
+            ("mask", ctypes.c_ulong * 16),
+            ("flags", ctypes.c_int),
+            ("restorer", ctypes.c_void_p),
+        ]
 
     sa = Sigaction()
     assert ctypes.CDLL(None).sigaction(int(sig), None, ctypes.byref(sa)) == 0
@@ -272,6 +276,7 @@ def test_a_mesher_error_is_a_runtime_error_naming_gmsh(tmp_path):
     st = MeshSettings(level=0)
     seen = []
     with pytest.raises(RuntimeError, match="gmsh mesh generation failed .*"):
-        fm._generate_msh(tmp_path / "no such folder" / "m.msh", GEOM, st, fm.mesh_layout(GEOM, st), 1,
-                         lambda f, msg: seen.append(f))
+        fm._generate_msh(
+            tmp_path / "no such folder" / "m.msh", GEOM, st, fm.mesh_layout(GEOM, st), 1, lambda f, msg: seen.append(f)
+        )
     assert seen and seen[-1] == 0.7  # it got as far as writing (the progress lines arrived)

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from _fem_testmesh import quarter_box
+
 from fem.forms import MembraneSystem
 from fem.material import NeoHooke
 from fem.newton import LoadStepDidNotConverge, newton_solve, solve_load_path
@@ -76,16 +76,25 @@ def test_limit_point_is_reported_and_scales_with_the_modulus():
         slope = np.diff(d) / np.diff(dp)
         assert slope[-1] > 3 * slope[len(slope) // 2]
         limits.append(path.limit_pressure_pa)
-    min_step = 5e3 / 2 ** 4  # limit_cutbacks near the limit
+    min_step = 5e3 / 2**4  # limit_cutbacks near the limit
     assert limits[1] == pytest.approx(limits[0] / 2, abs=2 * min_step)
 
 
 def test_non_convergence_raises_with_the_converged_state(system):
     """A step that cannot converge (2 iterations allowed, no cutback) raises and keeps the path."""
     steps = []
-    with pytest.raises(LoadStepDidNotConverge, match=r"ΔP = 20 kPa did not converge \(last converged 0.001 kPa; \|r\| = \[") as info:
-        solve_load_path(system, [0.0, 1.0, 20e3], max_iterations=2, max_cutbacks=0, on_step=steps.append,
-                        reuse_factorization=False, predictor_order=0)
+    with pytest.raises(
+        LoadStepDidNotConverge, match=r"ΔP = 20 kPa did not converge \(last converged 0.001 kPa; \|r\| = \["
+    ) as info:
+        solve_load_path(
+            system,
+            [0.0, 1.0, 20e3],
+            max_iterations=2,
+            max_cutbacks=0,
+            on_step=steps.append,
+            reuse_factorization=False,
+            predictor_order=0,
+        )
     exc = info.value
     assert isinstance(exc, RuntimeError)
     assert exc.dp_pa == 20e3 and exc.last_converged_dp_pa == 1.0
@@ -106,7 +115,7 @@ def test_extrapolated_limit_pressure_of_a_known_curve():
     from fem.newton import extrapolated_limit_pressure
 
     V = np.linspace(0.0, 0.9, 10)
-    p = 2 * V - V ** 2
+    p = 2 * V - V**2
     est = extrapolated_limit_pressure(p, V)
     assert est == pytest.approx(1.0, abs=0.01)
     assert extrapolated_limit_pressure(V, V) is None  # linear: no limit in sight

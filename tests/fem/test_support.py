@@ -16,22 +16,30 @@ TM = 40e-6
 def _areas(mesh, name):
     f = mesh.boundaries[name]
     p = mesh.p[:, mesh.facets[:, f]]
-    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0], axis=0), axis=0), \
-        p.mean(axis=1)
+    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0], axis=0), axis=0), p.mean(axis=1)
 
 
-@pytest.mark.parametrize("geom", [
-    MembraneGeometry(support="bonded", margin_m=2 * TM),
-    MembraneGeometry(support="bonded", margin_m=2 * TM, liquid="chamber"),
-    MembraneGeometry(support="bonded", margin_m=2 * TM, liquid="channel", liquid_width_m=120e-6,
-                     liquid_direction="x"),
-    MembraneGeometry(liquid="channel", liquid_width_m=300e-6, liquid_direction="y"),
-])
+@pytest.mark.parametrize(
+    "geom",
+    [
+        MembraneGeometry(support="bonded", margin_m=2 * TM),
+        MembraneGeometry(support="bonded", margin_m=2 * TM, liquid="chamber"),
+        MembraneGeometry(
+            support="bonded", margin_m=2 * TM, liquid="channel", liquid_width_m=120e-6, liquid_direction="x"
+        ),
+        MembraneGeometry(liquid="channel", liquid_width_m=300e-6, liquid_direction="y"),
+    ],
+)
 def test_faces_split_at_the_footprints(geom, tmp_path):
     m = build_mesh(geom, MeshSettings(level=0)).mesh
     lx, ly, lz = geom.model_extent_m
     hx, hy = geom.length_m / 2, geom.width_m / 2
-    vol = np.abs(np.linalg.det(np.stack([m.p[:, m.t[k]] - m.p[:, m.t[0]] for k in (1, 2, 3)], 0).transpose(2, 1, 0))).sum() / 6
+    vol = (
+        np.abs(
+            np.linalg.det(np.stack([m.p[:, m.t[k]] - m.p[:, m.t[0]] for k in (1, 2, 3)], 0).transpose(2, 1, 0))
+        ).sum()
+        / 6
+    )
     assert vol == pytest.approx(lx * ly * lz, rel=1e-12)
     a, c = _areas(m, "pressure_face")
     assert a.sum() == pytest.approx(hx * hy, rel=1e-12)
@@ -89,8 +97,9 @@ def test_bonded_margin_of_two_thicknesses_is_converged(tmp_path):
     d = {}
     for margin in (0.0, 2 * TM, 4 * TM):
         g = MembraneGeometry(support="bonded", margin_m=margin) if margin else MembraneGeometry()
-        r = sweep_membrane(build_mesh(g, MeshSettings(level=0), cache_dir=tmp_path), mat,
-                           dp_max_pa=20e3, dp_step_pa=20e3)
+        r = sweep_membrane(
+            build_mesh(g, MeshSettings(level=0), cache_dir=tmp_path), mat, dp_max_pa=20e3, dp_step_pa=20e3
+        )
         d[margin] = r.curve.delta_max_m[-1]
     assert abs(d[2 * TM] / d[4 * TM] - 1.0) < 2e-3
     assert d[2 * TM] > 1.02 * d[0.0]

@@ -4,14 +4,13 @@ thick-plate theory), locking, near-incompressibility, the two volume computation
 import numpy as np
 import pytest
 import skfem
+from _fem_testmesh import quarter_box
 from skfem.helpers import ddot, div, sym_grad
 
-from _fem_testmesh import quarter_box
 from fem.forms import MembraneSystem
 from fem.material import NeoHooke
 from fem.newton import newton_solve
 from fem.sweep import MembraneMeasures, pressure_targets, sweep_membrane
-
 
 E, NU = 0.75e6, 0.499
 L, W, T = 500e-6, 200e-6, 40e-6
@@ -45,8 +44,9 @@ def _linear_mixed_deflection(mesh, young, poisson, dp_pa):
     A, B, C = a.assemble(vb), b.assemble(vb, pb), c.assemble(pb)
     K = skfem.bmat([[A, B.T], [B, C]], "csr")
     rhs = np.concatenate([f.assemble(fb), np.zeros(pb.N)])
-    fixed = np.concatenate([vb.get_dofs("symmetry_x").all("u^1"), vb.get_dofs("symmetry_y").all("u^2"),
-                            vb.get_dofs("clamped").all()])
+    fixed = np.concatenate(
+        [vb.get_dofs("symmetry_x").all("u^1"), vb.get_dofs("symmetry_y").all("u^2"), vb.get_dofs("clamped").all()]
+    )
     x = skfem.solve(*skfem.condense(K, rhs, D=fixed))
     centre = np.flatnonzero(np.linalg.norm(vb.doflocs[:, ::3], axis=0) < 1e-12)[0]
     return x[3 * centre + 2]
@@ -60,8 +60,9 @@ def _linear_p2_deflection(mesh, young, poisson, dp_pa):
     fb = skfem.FacetBasis(mesh, skfem.ElementVector(skfem.ElementTetP2()), facets=mesh.boundaries["pressure_face"])
     K = linear_elasticity(*lame_parameters(young, poisson)).assemble(vb)
     rhs = skfem.LinearForm(lambda v, w: dp_pa * v[2]).assemble(fb)
-    fixed = np.concatenate([vb.get_dofs("symmetry_x").all("u^1"), vb.get_dofs("symmetry_y").all("u^2"),
-                            vb.get_dofs("clamped").all()])
+    fixed = np.concatenate(
+        [vb.get_dofs("symmetry_x").all("u^1"), vb.get_dofs("symmetry_y").all("u^2"), vb.get_dofs("clamped").all()]
+    )
     x = skfem.solve(*skfem.condense(K, rhs, D=fixed))
     centre = np.flatnonzero(np.linalg.norm(vb.doflocs[:, ::3], axis=0) < 1e-12)[0]
     return x[3 * centre + 2]
@@ -105,9 +106,9 @@ def test_small_load_compliance_against_thick_plate_theory():
     dp = 100.0
     mat = NeoHooke.from_young_poisson(E, NU)
     compliance = _small_load_deflection(mesh, mat, dp) / dp
-    D = E * T ** 3 / (12 * (1 - NU ** 2))
+    D = E * T**3 / (12 * (1 - NU**2))
     G = E / (2 * (1 + NU))
-    strip = W ** 4 / (384 * D) + W ** 2 / (8 * (5 / 6) * G * T)
+    strip = W**4 / (384 * D) + W**2 / (8 * (5 / 6) * G * T)
     assert strip == pytest.approx(1.38e-9, rel=0.01)  # the physics.md number, in m/Pa
     assert 0.80 * strip < compliance < 1.0 * strip, compliance / strip
 
@@ -137,8 +138,9 @@ def test_mixed_formulation_does_not_lock():
 
 @pytest.fixture(scope="module")
 def sweep60():
-    return sweep_membrane(quarter_box(5, 3, 2), NeoHooke.from_young_poisson(E, NU), dp_max_pa=60e3,
-                          dp_step_pa=10e3, rtol=1e-8)
+    return sweep_membrane(
+        quarter_box(5, 3, 2), NeoHooke.from_young_poisson(E, NU), dp_max_pa=60e3, dp_step_pa=10e3, rtol=1e-8
+    )
 
 
 def test_sweep_curve_structure_and_reference_state(sweep60):
@@ -214,11 +216,17 @@ def test_volume_check_converges_to_the_exact_p2_volume():
     assert gaps[1] < gaps[0] / 2.5, gaps
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"dp_max_pa": 0.0}, "`dp_max_pa`"), ({"dp_max_pa": -1e3}, "`dp_max_pa`"),
-    ({"dp_step_pa": 0.0}, "`dp_step_pa`"), ({"dp_step_pa": 300e3}, "`dp_step_pa`"),
-    ({"load": "gravity"}, "`load`"), ({"formulation": "hybrid"}, "`formulation`"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"dp_max_pa": 0.0}, "`dp_max_pa`"),
+        ({"dp_max_pa": -1e3}, "`dp_max_pa`"),
+        ({"dp_step_pa": 0.0}, "`dp_step_pa`"),
+        ({"dp_step_pa": 300e3}, "`dp_step_pa`"),
+        ({"load": "gravity"}, "`load`"),
+        ({"formulation": "hybrid"}, "`formulation`"),
+    ],
+)
 def test_bad_inputs_are_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
         sweep_membrane(quarter_box(2, 2, 1), NeoHooke.from_young_poisson(E, NU), **kwargs)
@@ -232,8 +240,9 @@ def test_pressure_targets():
 
 def test_limit_point_sweep_returns_the_curve_up_to_it():
     """A soft membrane (E/4) reaches its limit point inside 0–200 kPa: the curve ends there."""
-    c = sweep_membrane(quarter_box(4, 3, 2), NeoHooke.from_young_poisson(E / 4, NU), dp_max_pa=200e3,
-                       dp_step_pa=5e3).curve
+    c = sweep_membrane(
+        quarter_box(4, 3, 2), NeoHooke.from_young_poisson(E / 4, NU), dp_max_pa=200e3, dp_step_pa=5e3
+    ).curve
     assert c.stop_reason == "limit point"
     assert c.limit_pressure_pa == c.dp_max_pa < 200e3
 
@@ -275,8 +284,15 @@ def test_vtu_export_round_trip(sweep60, tmp_path):
 def test_progress_and_on_step_stream_every_converged_step(max_step_pa):
     """progress sees every converged pressure (ascending, to the end); on_step every tabulated point."""
     seen, points = [], []
-    res = sweep_membrane(quarter_box(2, 2, 1), NeoHooke.from_young_poisson(E, NU), dp_max_pa=20e3, dp_step_pa=10e3,
-                         progress=seen.append, on_step=points.append, max_step_pa=max_step_pa)
+    res = sweep_membrane(
+        quarter_box(2, 2, 1),
+        NeoHooke.from_young_poisson(E, NU),
+        dp_max_pa=20e3,
+        dp_step_pa=10e3,
+        progress=seen.append,
+        on_step=points.append,
+        max_step_pa=max_step_pa,
+    )
     assert seen == sorted(seen) and seen[-1] == res.curve.dp_pa[-1] == 20e3
     expected = [0.0, 10e3, 20e3] if max_step_pa is None else [0.0, 2.5e3, 5e3, 7.5e3, 10e3, 20e3]
     assert list(res.curve.dp_pa) == [p.dp_pa for p in points] == expected

@@ -36,7 +36,7 @@ def test_volume_gradient_is_the_follower_load(bonded):
     for _ in range(3):
         dx = np.zeros_like(x)
         dx[system.free_dofs] = rng.standard_normal(system.free_dofs.size)
-        dx[system.n_u:] = 0.0
+        dx[system.n_u :] = 0.0
         dx *= 1e-7 / np.abs(dx).max()
         fd = (system.swept_volume_quarter(x + dx) - system.swept_volume_quarter(x - dx)) / 2
         assert a @ dx[system.free_dofs] == pytest.approx(fd, rel=1e-6)
@@ -52,8 +52,7 @@ def test_volume_control_passes_the_pressure_maximum(bonded):
     assert path.stop_reason == "limit point"
     p_pc = path.steps[-1].dp_pa
     a, b = path.steps[-3], path.steps[-4]
-    vp = follow_volume(system, a.x, a.dp_pa, 0.02 * system.swept_volume_quarter(a.x), x_prev=b.x,
-                       dp_prev_pa=b.dp_pa)
+    vp = follow_volume(system, a.x, a.dp_pa, 0.02 * system.swept_volume_quarter(a.x), x_prev=b.x, dp_prev_pa=b.dp_pa)
     assert vp.stop_reason == "past the maximum"
     assert vp.dp_dv[0] > 0 > vp.dp_dv[-1]
     v_star, p_star = pressure_maximum(vp.volume_m3, vp.dp_pa, vp.dp_dv)

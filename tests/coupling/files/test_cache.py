@@ -9,9 +9,16 @@ from fem.curve import MembraneCurve
 
 def _curve():
     dp = np.linspace(0, 4e4, 9)
-    return MembraneCurve(dp, 1.2e-9 * dp, 3e-17 * dp, delta_max_top_m=1.1e-9 * dp,
-                         provenance={"mesh_level": 0}, diagnostics={"newton_iterations": np.full(9, 3.0)},
-                         limit_pressure_pa=None, stop_reason="reached dp_max")
+    return MembraneCurve(
+        dp,
+        1.2e-9 * dp,
+        3e-17 * dp,
+        delta_max_top_m=1.1e-9 * dp,
+        provenance={"mesh_level": 0},
+        diagnostics={"newton_iterations": np.full(9, 3.0)},
+        limit_pressure_pa=None,
+        stop_reason="reached dp_max",
+    )
 
 
 def test_round_trip(tmp_path):

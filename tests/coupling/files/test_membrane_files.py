@@ -24,30 +24,41 @@ def _curve():
     dp = np.linspace(0.0, 100e3, 11)
     delta = 1.1e-9 * dp / (1 + dp / 4e5)
     return MembraneCurve(
-        dp_pa=dp, delta_max_m=delta, swept_volume_m3=0.5 * GEOM.length_m * GEOM.width_m * delta,
-        delta_max_top_m=0.97 * delta, provenance={"mesh_level": 2},
+        dp_pa=dp,
+        delta_max_m=delta,
+        swept_volume_m3=0.5 * GEOM.length_m * GEOM.width_m * delta,
+        delta_max_top_m=0.97 * delta,
+        provenance={"mesh_level": 2},
         diagnostics={"newton_iterations": np.full(11, 4.0), "min_det_F": np.full(11, 0.99)},
     )
 
 
 def _study():
     levels = (0, 1, 2, 3)
-    r = 2 ** 0.5
+    r = 2**0.5
     h = 1e-5 / r ** np.arange(4)
     dp = np.array([0.0, 20e3, 50e3, 80e3, 100e3])
     limit = np.array([0.0, 25e-6, 60e-6, 95e-6, 118e-6])
     delta = limit * (1 - 0.04 * (h[:, None] / h[0]) ** 2)
     vol = 0.5 * GEOM.length_m * GEOM.width_m * delta
-    return study_from_values(levels, n_tets=[384, 1188, 3072, 8712], h_rep_m=h, dp_pa=dp,
-                             delta_max_m=delta, volume_m3=vol, n_dofs=[2295, 6279, 15147, 40365]), limit
+    return study_from_values(
+        levels,
+        n_tets=[384, 1188, 3072, 8712],
+        h_rep_m=h,
+        dp_pa=dp,
+        delta_max_m=delta,
+        volume_m3=vol,
+        n_dofs=[2295, 6279, 15147, 40365],
+    ), limit
 
 
 def test_membrane_outputs_written_and_parse_back(tmp_path):
     curve = _curve()
     study, limit = _study()
     paths = mo.write_membrane_outputs(curve, tmp_path / "out", convergence=study)
-    paths.update(membrane_figures(curve, tmp_path / "out", geometry=GEOM, young_pa=0.75e6, poisson=0.499,
-                                  convergence=study))
+    paths.update(
+        membrane_figures(curve, tmp_path / "out", geometry=GEOM, young_pa=0.75e6, poisson=0.499, convergence=study)
+    )
     for key in ("membrane_csv", "convergence_csv", "deflection_png", "volume_png", "convergence_png"):
         assert paths[key].is_file(), key
     for key in ("deflection_png", "volume_png", "convergence_png"):
@@ -68,9 +79,18 @@ def test_membrane_outputs_written_and_parse_back(tmp_path):
 
     # convergence.csv: units in the header, values in SI, the extrapolated limit recovered
     conv = read_csv(paths["convergence_csv"])
-    for name, unit in (("level", "-"), ("n_dofs", "-"), ("h_rep", "µm"), ("dP", "kPa"),
-                       ("delta_max", "µm"), ("V", "nL"), ("delta_max_extrapolated", "µm"),
-                       ("p_delta", "-"), ("GCI_delta", "%"), ("GCI_V", "%")):
+    for name, unit in (
+        ("level", "-"),
+        ("n_dofs", "-"),
+        ("h_rep", "µm"),
+        ("dP", "kPa"),
+        ("delta_max", "µm"),
+        ("V", "nL"),
+        ("delta_max_extrapolated", "µm"),
+        ("p_delta", "-"),
+        ("GCI_delta", "%"),
+        ("GCI_V", "%"),
+    ):
         assert conv[name][0] == unit, name
     level = column_si(conv, "level")
     dp = column_si(conv, "dP")

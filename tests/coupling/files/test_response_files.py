@@ -36,7 +36,14 @@ def test_csvs_round_trip_and_mark_not_reached(tmp_path):
     paths = write_response_outputs(study, tmp_path)
     tab = read_csv(paths["response_csv"])
     assert [f"{n} [{u}]" if u else n for n, (u, _) in tab.items()][:7] == [
-        "opening [-]", "P1 [kPa]", "direction", "T63 [ms]", "t90 [ms]", "t97 [ms]", "t_target [ms]"]
+        "opening [-]",
+        "P1 [kPa]",
+        "direction",
+        "T63 [ms]",
+        "t90 [ms]",
+        "t97 [ms]",
+        "t_target [ms]",
+    ]
     assert len(tab["direction"][1]) == 8  # 2 openings × 2 supplies × 2 directions
     # T63 = Rw C for this constant-C law, in ms in the file and back in SI
     rc = {s: rw * law.compliance_m3_per_pa(1.0) for s, rw in RW.items()}
@@ -72,10 +79,14 @@ def test_failed_cases_are_rows_with_the_error(tmp_path):
 
 
 def test_figures_are_written(tmp_path):
-    study = run_response_study(AnalyticLaw(), FlowFamily.linear(RW), replace(PAPER_MODEL, n_output=21),
-                               openings=(0.5, 1.0), supplies_pa=(80e3,))
+    study = run_response_study(
+        AnalyticLaw(),
+        FlowFamily.linear(RW),
+        replace(PAPER_MODEL, n_output=21),
+        openings=(0.5, 1.0),
+        supplies_pa=(80e3,),
+    )
     paths = response_figures(study, tmp_path)
-    for key in ("compliance_png", "transients_png", "deflation_png", "rwc0_png", "supply_png",
-                "inflate_deflate_png"):
+    for key in ("compliance_png", "transients_png", "deflation_png", "rwc0_png", "supply_png", "inflate_deflate_png"):
         data = paths[key].read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n", key

@@ -3,17 +3,19 @@
 import numpy as np
 import pytest
 
-from coupling.files import _atomic, tables
+from coupling.files import tables
 from coupling.files.membrane import read_membrane_csv, write_membrane_csv
 from fem.curve import MembraneCurve
+from pneumact_common import atomic as _atomic
 
 
 def test_round_trip_si_through_display_units(tmp_path):
     dp = np.linspace(0, 2e5, 41)
     delta = 1.3e-9 * dp
     vol = 4e-17 * dp
-    path = tables.write_csv(tmp_path / "t.csv", {"dP": ("kPa", dp), "delta": ("µm", delta), "V": ("nL", vol)},
-                            comment="test")
+    path = tables.write_csv(
+        tmp_path / "t.csv", {"dP": ("kPa", dp), "delta": ("µm", delta), "V": ("nL", vol)}, comment="test"
+    )
     table = tables.read_csv(path)
     assert list(table) == ["dP", "delta", "V"]
     assert table["dP"][0] == "kPa"

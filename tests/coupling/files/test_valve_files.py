@@ -42,9 +42,11 @@ def test_long_csv_round_trip_and_rw_column(tmp_path, vm):
 
 
 def test_long_rows_in_any_order_and_other_units(tmp_path):
-    text = ("# bench export\n"
-            "dP [Pa],Rv [Pa*s/m^3],opening [%]\n"
-            "80000,2.87e13,100\n20000,5.2e14,20\n80000,4.2e14,20\n20000,1.58e13,100\n")
+    text = (
+        "# bench export\n"
+        "dP [Pa],Rv [Pa*s/m^3],opening [%]\n"
+        "80000,2.87e13,100\n20000,5.2e14,20\n80000,4.2e14,20\n20000,1.58e13,100\n"
+    )
     vm = read_valve_map_csv(write(tmp_path, text))
     np.testing.assert_allclose(vm.opening, [0.2, 1.0])
     np.testing.assert_allclose(vm.dp_pa, [20e3, 80e3])
@@ -52,8 +54,11 @@ def test_long_rows_in_any_order_and_other_units(tmp_path):
 
 
 def test_wide_layout_equals_long(tmp_path, vm):
-    text = ("opening [-],dP=20 kPa [Pa·s/m³],Rv(dP=80 kPa) [Pa·s/m³],dP=0.2 MPa [Pa·s/m³]\n"
-            + "\n".join(",".join([f"{s:g}"] + [f"{r:.6e}" for r in row]) for s, row in zip(OPENING, RV)) + "\n")
+    text = (
+        "opening [-],dP=20 kPa [Pa·s/m³],Rv(dP=80 kPa) [Pa·s/m³],dP=0.2 MPa [Pa·s/m³]\n"
+        + "\n".join(",".join([f"{s:g}"] + [f"{r:.6e}" for r in row]) for s, row in zip(OPENING, RV))
+        + "\n"
+    )
     wide = read_valve_map_csv(write(tmp_path, text))
     long = read_valve_map_csv(write_valve_map_csv(tmp_path / "l.csv", vm, ri_pa_s_per_m3=0.0))
     np.testing.assert_allclose(wide.dp_pa, long.dp_pa, rtol=1e-12)
@@ -86,11 +91,19 @@ WIDE_HEAD = "opening [-],dP=20 kPa [Pa·s/m³],dP=80 kPa [Pa·s/m³]\n"
         (WIDE_HEAD + "0.2,1e14,NaN\n", r"line 2: column `dP=80 kPa`: value `NaN` is not finite"),
         (WIDE_HEAD + "0.2,1e14,9e13\n1.0,-1e13,2e13\n", r"line 3: column `dP=20 kPa`: value -1e13 is negative"),
         # axes and nodes
-        (WIDE_HEAD + "0.5,1e14,9e13\n0.2,1e13,2e13\n", r"line 3: opening axis is not strictly ascending: 0.2 after 0.5"),
-        ("opening [-],dP=80 kPa [Pa·s/m³],dP=20 kPa [Pa·s/m³]\n0.2,1e14,9e13\n1.0,1e13,2e13\n",
-         r"line 1: dP axis is not strictly ascending"),
+        (
+            WIDE_HEAD + "0.5,1e14,9e13\n0.2,1e13,2e13\n",
+            r"line 3: opening axis is not strictly ascending: 0.2 after 0.5",
+        ),
+        (
+            "opening [-],dP=80 kPa [Pa·s/m³],dP=20 kPa [Pa·s/m³]\n0.2,1e14,9e13\n1.0,1e13,2e13\n",
+            r"line 1: dP axis is not strictly ascending",
+        ),
         (LONG_HEAD + "0.5,20,1e13\n0.5,80,2e13\n1.0,20,1e13\n", r"missing cell: no row for opening 1, dP 80 kPa"),
-        (LONG_HEAD + "0.5,20,1e13\n0.5,20,2e13\n", r"line 3: duplicate node \(opening 0.5, dP 20 kPa\), first given on line 2"),
+        (
+            LONG_HEAD + "0.5,20,1e13\n0.5,20,2e13\n",
+            r"line 3: duplicate node \(opening 0.5, dP 20 kPa\), first given on line 2",
+        ),
         # structure
         ("# only a comment\n", r"no header line"),
         (LONG_HEAD + "0.5,20\n", r"line 2: 2 cells, the header \(line 1\) has 3"),

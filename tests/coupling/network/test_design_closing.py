@@ -14,14 +14,17 @@ from coupling.network.model import _closing_thresholds, design_closing_level
 
 
 def _channel_curve(dp, ratio, area, touch):
-    return SimpleNamespace(dp_pa=np.asarray(dp, float), provenance={"touch_pa": touch, "R_open_pa_s_per_m3": 2.0},
-                           diagnostics={"R_liquid_pa_s_per_m3": 2.0 * np.asarray(ratio, float),
-                                        "open_area_m2": np.asarray(area, float)})
+    return SimpleNamespace(
+        dp_pa=np.asarray(dp, float),
+        provenance={"touch_pa": touch, "R_open_pa_s_per_m3": 2.0},
+        diagnostics={"R_liquid_pa_s_per_m3": 2.0 * np.asarray(ratio, float), "open_area_m2": np.asarray(area, float)},
+    )
 
 
 def test_channel_design_closes_at_its_hydraulic_pressure():
-    d = with_changes(Design(name="v"), "liquid", kind="channel", width_m=100e-6, depth_m=10e-6, pressure_pa=2e3,
-                     closed_ratio=100.0)
+    d = with_changes(
+        Design(name="v"), "liquid", kind="channel", width_m=100e-6, depth_m=10e-6, pressure_pa=2e3, closed_ratio=100.0
+    )
     # R/R_open 1 → 10 → 1000 between P2 = 4 and 6 kPa: log-linear crossing of 100 at 5 kPa
     curve = _channel_curve([0, 4e3, 6e3], [1, 10, 1000], [5e-10, 2e-10, 1e-10], 3e3)
     level, src = design_closing_level(d, curve)
@@ -40,8 +43,9 @@ def test_a_design_that_never_closes_falls_back_and_says_why():
     curve = _channel_curve([0, 4e3, 6e3], [1, 10, 78], [5e-10, 2e-10, 1e-10], 3e3)
     level, why = design_closing_level(d, curve)
     assert level is None and "does not close" in why
-    closing, _, opening, _ = _closing_thresholds({"closing_pressure_kpa": 0.0, "opening_pressure_kpa": 0.0}, d,
-                                                 None, {d.fem_key(): curve})
+    closing, _, opening, _ = _closing_thresholds(
+        {"closing_pressure_kpa": 0.0, "opening_pressure_kpa": 0.0}, d, None, {d.fem_key(): curve}
+    )
     assert closing is None and opening is None  # the network's fractions
 
 

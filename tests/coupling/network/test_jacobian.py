@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coupling.options import RunOptions
 from coupling.network import load_network
 from coupling.network.assembly import assemble
 from coupling.network.jacobian import AnalyticJacobian, GroupedJacobian
 from coupling.network.solve import _Physics
+from coupling.options import RunOptions
 
 ROOT = Path(__file__).resolve().parents[3]
 # the network files among the examples (examples/ also holds membrane design files)
@@ -26,7 +26,7 @@ def _state(ph, rng):
     n, nq = ph.asm.n_nodes, ph.nq
     y = np.empty(n + nq + 2)
     y[:n] = rng.uniform(1.05, 1.6, n)
-    y[n:n + nq] = rng.uniform(-0.3, 0.3, nq)
+    y[n : n + nq] = rng.uniform(-0.3, 0.3, nq)
     y[-2:] = rng.uniform(0.0, 2.0, 2)
     ph.valve_state = [k % 2 == 0 for k in range(len(ph.valve_state))]
     return y

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from coupling.options import RunOptions
-from coupling.system.compliance import LinearFitLaw
+from coupling.build import system_inputs
+from coupling.design import preset
 from coupling.network import NetworkError, load_network, network_from_mapping, template_text
 from coupling.network.elements import mode_rate_error, segments_for_accuracy
 from coupling.network.schedule import Schedule
-from coupling.build import system_inputs
-from coupling.design import preset
+from coupling.options import RunOptions
+from coupling.system.compliance import LinearFitLaw
 from coupling.system.tbc import simulate_transient
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -32,12 +32,25 @@ def _one_actuator(on_ms=(0.0,), off_ms=(), t_end_ms=0.0):
         "network": {"name": "one", "t_end_ms": t_end_ms},
         "supply": [{"name": "sup", "pressure_kpa": 80}],
         "vent": [{"name": "atm"}],
-        "solenoid": [{"name": "sv", "supply": "sup", "vent": "atm", "outlet": "out", "flow": "poppet",
-                      "calibration": "A", "opening": 0.8, "on_ms": list(on_ms), "off_ms": list(off_ms)}],
-        "channel": [{"name": "ch", "from": "out", "length_um": 3000, "width_um": 100, "height_um": 100,
-                     "model": "lumped"}],
-        "actuator": [{"name": "v", "channel": "ch", "position_um": 3000, "preset": "physical",
-                      "membrane_law": "linear_fit"}],
+        "solenoid": [
+            {
+                "name": "sv",
+                "supply": "sup",
+                "vent": "atm",
+                "outlet": "out",
+                "flow": "poppet",
+                "calibration": "A",
+                "opening": 0.8,
+                "on_ms": list(on_ms),
+                "off_ms": list(off_ms),
+            }
+        ],
+        "channel": [
+            {"name": "ch", "from": "out", "length_um": 3000, "width_um": 100, "height_um": 100, "model": "lumped"}
+        ],
+        "actuator": [
+            {"name": "v", "channel": "ch", "position_um": 3000, "preset": "physical", "membrane_law": "linear_fit"}
+        ],
     }
 
 
@@ -67,7 +80,9 @@ def test_one_actuator_network_reproduces_the_tbc_transient():
 def test_one_actuator_network_reproduces_the_tbc_venting():
     tr = _tbc("deflate")
     t_off = 1.0  # ≈ 100 time constants: inflated to equilibrium before venting
-    net = network_from_mapping(_one_actuator(off_ms=[t_off * 1e3], t_end_ms=(t_off + tr.t_end_s) * 1e3), options=NOCACHE)
+    net = network_from_mapping(
+        _one_actuator(off_ms=[t_off * 1e3], t_end_ms=(t_off + tr.t_end_s) * 1e3), options=NOCACHE
+    )
     net = dataclasses.replace(net, rtol=1e-11, atol=1e-14)
     res = net.simulate()
     p = res.solution.pressure_gauge_at(t_off + tr.t_s)[res.actuator_node("v")]
@@ -79,7 +94,9 @@ def test_examples_conserve_gas_mass(path):
     res = load_network(path, options=NOCACHE, law_override="linear_fit").simulate()
     mb = res.mass_balance
     assert mb["supplied_kg"] > 0 and mb["vented_kg"] > 0
-    assert abs(mb["stored_change_kg"] - mb["net_inflow_kg"]) <= 1e-9 * max(mb["supplied_kg"], abs(mb["stored_change_kg"]))
+    assert abs(mb["stored_change_kg"] - mb["net_inflow_kg"]) <= 1e-9 * max(
+        mb["supplied_kg"], abs(mb["stored_change_kg"])
+    )
     # and every actuator closes and opens in every event of the example's schedule
     assert res.events and res.all_reached()
 
@@ -98,10 +115,19 @@ def _blocked_line(n, dp=1.0, gas_model="isothermal", inertance="off"):
         "network": {"name": "blocked", "t_end_ms": 60, "rtol": 1e-11, "atol": 1e-15, "gas_model": gas_model},
         "supply": [{"name": "sup", "pressure_kpa": dp / 1e3}],
         "vent": [{"name": "atm"}],
-        "solenoid": [{"name": "sv", "supply": "sup", "vent": "atm", "outlet": "a", "flow": "iso6358",
-                      "sonic_conductance_dm3_s_bar": 10, "critical_ratio": 0.5, "on_ms": [0]}],
-        "tube": [{"name": "t", "from": "a", "length_mm": 1000, "bore_mm": 0.5, "segments": n,
-                  "inertance": inertance}],
+        "solenoid": [
+            {
+                "name": "sv",
+                "supply": "sup",
+                "vent": "atm",
+                "outlet": "a",
+                "flow": "iso6358",
+                "sonic_conductance_dm3_s_bar": 10,
+                "critical_ratio": 0.5,
+                "on_ms": [0],
+            }
+        ],
+        "tube": [{"name": "t", "from": "a", "length_mm": 1000, "bore_mm": 0.5, "segments": n, "inertance": inertance}],
     }
     return network_from_mapping(data, options=NOCACHE)
 
@@ -115,8 +141,10 @@ def test_blocked_line_converges_to_the_diffusion_series():
     RC = R * line.volume_m3() / net.p_atm_pa
     t = np.linspace(0.02, 3.0, 150) * RC
     k = np.arange(400)[:, None]
-    exact = 1 - np.sum(4 * (-1.0) ** k / ((2 * k + 1) * math.pi)
-                       * np.exp(-(2 * k + 1) ** 2 * math.pi ** 2 * t[None, :] / (4 * RC)), axis=0)
+    exact = 1 - np.sum(
+        4 * (-1.0) ** k / ((2 * k + 1) * math.pi) * np.exp(-((2 * k + 1) ** 2) * math.pi**2 * t[None, :] / (4 * RC)),
+        axis=0,
+    )
     errors = {}
     for n in (5, 10, 20, 40):
         res = _blocked_line(n).simulate(t_end_s=t[-1] * 1.01)
@@ -136,8 +164,10 @@ def test_adiabatic_blocked_line_has_the_adiabatic_capacitance():
     RC = line.resistance_pa_s_per_m3(net.gas.viscosity_pa_s) * line.volume_m3() / (net.gas.gamma * net.p_atm_pa)
     t = np.linspace(0.02, 3.0, 60) * RC
     k = np.arange(400)[:, None]
-    exact = 1 - np.sum(4 * (-1.0) ** k / ((2 * k + 1) * math.pi)
-                       * np.exp(-(2 * k + 1) ** 2 * math.pi ** 2 * t[None, :] / (4 * RC)), axis=0)
+    exact = 1 - np.sum(
+        4 * (-1.0) ** k / ((2 * k + 1) * math.pi) * np.exp(-((2 * k + 1) ** 2) * math.pi**2 * t[None, :] / (4 * RC)),
+        axis=0,
+    )
     res = net.simulate(t_end_s=t[-1] * 1.01)
     p = res.solution.pressure_gauge_at(t)[res.assembly.node("t:end")]
     assert np.max(np.abs(p - exact)) < 5e-4  # the N = 40 discretisation error (1.5e-4 isothermal)
@@ -157,9 +187,9 @@ def test_blocked_line_with_inertance_converges_to_the_telegraph_series():
     RC = r * c * L * L
     k = np.arange(300)
     kk = ((2 * k + 1) * math.pi / (2 * L)) ** 2
-    alpha = r / (2 * l)                      # a'' + 2α a' + ω0² a = 0
+    alpha = r / (2 * l)  # a'' + 2α a' + ω0² a = 0
     w0sq = kk / (l * c)
-    wd = np.sqrt((w0sq - alpha ** 2).astype(complex))
+    wd = np.sqrt((w0sq - alpha**2).astype(complex))
     amp = -4 * (-1.0) ** k / ((2 * k + 1) * math.pi)
     far = lambda tt: 1 + np.real(np.exp(-alpha * tt) * (np.cos(wd * tt) + alpha * np.sin(wd * tt) / wd)) @ amp  # noqa
     level = 1 - math.exp(-1)
@@ -192,15 +222,18 @@ def test_phase_schedule_commands():
     assert s2.commands(0.2)[1][0] == pytest.approx(0.025)
 
 
-@pytest.mark.parametrize("change, message", [
-    (("network", "accuracy", 0.7), "`network.accuracy` = 0.7 is outside the allowed range: 0 < accuracy < 0.5"),
-    (("supply", "pressure_kpa", -1), "`supply[0].pressure_kpa` = -1 is outside the allowed range: > 0"),
-    (("channel", "width_um", 0), "`channel[0].width_um` = 0 is outside the allowed range: > 0"),
-    (("solenoid", "colour", "red"), "`solenoid[0].colour` is not a known key"),
-    (("actuator", "channel", "nowhere"), "`channel` = 'nowhere' is not a [[channel]]"),
-    (("actuator", "position_um", 9000), "`position_um` = 9000 is outside the allowed range 0 … 3000"),
-    (("solenoid", "frequency_hz", 5), "give exactly one schedule"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (("network", "accuracy", 0.7), "`network.accuracy` = 0.7 is outside the allowed range: 0 < accuracy < 0.5"),
+        (("supply", "pressure_kpa", -1), "`supply[0].pressure_kpa` = -1 is outside the allowed range: > 0"),
+        (("channel", "width_um", 0), "`channel[0].width_um` = 0 is outside the allowed range: > 0"),
+        (("solenoid", "colour", "red"), "`solenoid[0].colour` is not a known key"),
+        (("actuator", "channel", "nowhere"), "`channel` = 'nowhere' is not a [[channel]]"),
+        (("actuator", "position_um", 9000), "`position_um` = 9000 is outside the allowed range 0 … 3000"),
+        (("solenoid", "frequency_hz", 5), "give exactly one schedule"),
+    ],
+)
 def test_validation_errors_name_the_key(change, message):
     data = _one_actuator(t_end_ms=10)
     sec, key, value = change
@@ -229,7 +262,8 @@ def test_max_frequency_is_half_the_inverse_closing_time():
     def mapping(schedule):
         return {
             "network": {"name": "f", "t_end_ms": 200, "open_fraction": 0.99},
-            "supply": [{"name": "sup", "pressure_kpa": 80}], "vent": [{"name": "atm"}],
+            "supply": [{"name": "sup", "pressure_kpa": 80}],
+            "vent": [{"name": "atm"}],
             "solenoid": [{"name": "sv", "supply": "sup", "vent": "atm", "outlet": "out", **schedule}],
             "tube": [{"name": "t", "from": "out", "to": "port", "length_mm": 300, "bore_mm": 0.5}],
             "channel": [{"name": "ch", "from": "port", "length_um": 5000, "width_um": 100, "height_um": 50}],

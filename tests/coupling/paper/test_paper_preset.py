@@ -23,8 +23,9 @@ def scen():
 
 
 # model (i), eq 10: T = Rw·C0·ΔP^-2/3 with the printed RwC0 = 0.6 (opening 0.8) and Rw(1.0)·C0
-@pytest.mark.parametrize("opening, rwc0", [(0.8, PAPER["rwc0_08"].value),
-                                           (1.0, PAPER["rw_full"].value * PAPER["c0"].value)])
+@pytest.mark.parametrize(
+    "opening, rwc0", [(0.8, PAPER["rwc0_08"].value), (1.0, PAPER["rw_full"].value * PAPER["c0"].value)]
+)
 def test_model_i_at_80_kpa(scen, opening, rwc0):
     rt = scen.respond("paper", opening, 80e3)
     assert rt.t63_s == pytest.approx(rwc0 * 80e3 ** (-2 / 3), rel=1e-3)  # 0.3232 / 0.2937 ms (physics.md §6)
@@ -76,8 +77,12 @@ def test_attribution_puts_gas_compressibility_first(scen):
 
 
 def test_summary_renders_every_section(scen):
-    text = render_summary(design_name="t", headline=headline_rows(scen, ri_paper=1.57e12, ri_eq2=1.5e10),
-                          attribution_rows=attribution(scen), findings=[])
+    text = render_summary(
+        design_name="t",
+        headline=headline_rows(scen, ri_paper=1.57e12, ri_eq2=1.5e10),
+        attribution_rows=attribution(scen),
+        findings=[],
+    )
     for heading in ("## Headline numbers", "## Which assumption", "## The paper's errors"):
         assert heading in text
 

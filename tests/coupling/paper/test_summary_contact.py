@@ -14,7 +14,7 @@ from fem.curve import MembraneCurve
 def _contact_curve(dp_max_pa=40e3, contact=True):
     dp = np.linspace(0.0, dp_max_pa, 9)
     delta = np.minimum(10e-6, 3e-9 * dp)  # held by the ceiling at 10 µm
-    delta[-2] += 1e-9                      # a dip within the penetration bound
+    delta[-2] += 1e-9  # a dip within the penetration bound
     vol = 1e-15 * np.sqrt(dp / 1e3)
     prov = {"contact": "ChannelCeiling"} if contact else {}
     return MembraneCurve(dp_pa=dp, delta_max_m=delta, swept_volume_m3=vol, provenance=prov)

@@ -41,8 +41,9 @@ def drawn(monkeypatch):
         out = savefig(self, fname, *args, **kwargs)
         draws = count[0]
         renderer = self.canvas.get_renderer()
-        seen.append((getattr(fname, "name", str(fname)), draws, self.get_tightbbox(renderer),
-                     tuple(self.get_size_inches())))
+        seen.append(
+            (getattr(fname, "name", str(fname)), draws, self.get_tightbbox(renderer), tuple(self.get_size_inches()))
+        )
         return out
 
     monkeypatch.setattr(Figure, "draw", counting_draw)
@@ -55,13 +56,18 @@ def _check(seen, n):
     for name, draws, tb, (w, h) in seen:
         assert draws == 1, f"{name}: drawn {draws} times"
         eps = 0.01  # in
-        assert tb.x0 >= -eps and tb.y0 >= -eps and tb.x1 <= w + eps and tb.y1 <= h + eps, \
+        assert tb.x0 >= -eps and tb.y0 >= -eps and tb.x1 <= w + eps and tb.y1 <= h + eps, (
             f"{name}: content {tb.bounds} beyond the canvas {w:.2f} × {h:.2f} in"
+        )
 
 
 def test_valve_figures_are_drawn_once_and_fit(tmp_path, drawn):
-    vm = ValveMap(np.array([0.05, 0.2, 0.5, 1.0]), np.array([5e3, 20e3, 80e3, 200e3]),
-                  np.geomspace(4e16, 1e13, 16).reshape(4, 4), provenance={"model": "test"})
+    vm = ValveMap(
+        np.array([0.05, 0.2, 0.5, 1.0]),
+        np.array([5e3, 20e3, 80e3, 200e3]),
+        np.geomspace(4e16, 1e13, 16).reshape(4, 4),
+        provenance={"model": "test"},
+    )
     valve_figures(vm, tmp_path, ri_pa_s_per_m3=1.5e10)
     valve_figures(vm, tmp_path, ri_pa_s_per_m3=1.5e10, title="a second title line, as a sweep point gives one")
     _check(drawn, 6)
@@ -71,16 +77,26 @@ def test_membrane_figures_are_drawn_once_and_fit(tmp_path, drawn):
     geom = MembraneGeometry()
     dp = np.linspace(0.0, 168e3, 35)
     delta = 1.1e-9 * dp / (1 + dp / 4e5)
-    curve = MembraneCurve(dp_pa=dp, delta_max_m=delta, swept_volume_m3=0.5 * geom.length_m * geom.width_m * delta,
-                          delta_max_top_m=0.97 * delta, limit_pressure_pa=168e3)
+    curve = MembraneCurve(
+        dp_pa=dp,
+        delta_max_m=delta,
+        swept_volume_m3=0.5 * geom.length_m * geom.width_m * delta,
+        delta_max_top_m=0.97 * delta,
+        limit_pressure_pa=168e3,
+    )
     membrane_figures(curve, tmp_path, geometry=geom, young_pa=0.75e6, poisson=0.499)
     _check(drawn, 2)
 
 
 def test_response_figures_are_drawn_once_and_fit(tmp_path, drawn):
     model = replace(system_model_of(preset()), n_output=41)
-    study = run_response_study(AnalyticLaw(), FlowFamily.linear({0.2: 2e15, 0.5: 6e13, 1.0: 3e13}), model,
-                               openings=(0.2, 0.5, 1.0), supplies_pa=(20e3, 80e3, 150e3))
+    study = run_response_study(
+        AnalyticLaw(),
+        FlowFamily.linear({0.2: 2e15, 0.5: 6e13, 1.0: 3e13}),
+        model,
+        openings=(0.2, 0.5, 1.0),
+        supplies_pa=(20e3, 80e3, 150e3),
+    )
     response_figures(study, tmp_path)
     _check(drawn, 6)
 
@@ -109,8 +125,14 @@ def test_supply_figure_with_a_material_band_fits(tmp_path, drawn):
     from coupling.plots.response import plot_response_vs_supply
 
     model = replace(system_model_of(preset()), n_output=21)
-    study = run_response_study(AnalyticLaw(), FlowFamily.linear({0.5: 6e13, 1.0: 3e13}), model,
-                               openings=(0.5, 1.0), supplies_pa=(20e3, 80e3), directions=("inflate",))
+    study = run_response_study(
+        AnalyticLaw(),
+        FlowFamily.linear({0.5: 6e13, 1.0: 3e13}),
+        model,
+        openings=(0.5, 1.0),
+        supplies_pa=(20e3, 80e3),
+        directions=("inflate",),
+    )
     band = ({"low": study, "high": study}, "E = 0.60-0.90 MPa (fit of the bulge test, 95 % interval)")
     plot_response_vs_supply(study, tmp_path / "supply.png", band=band)
     _check(drawn, 1)

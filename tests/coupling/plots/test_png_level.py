@@ -13,9 +13,9 @@ from coupling.plots._figure import pyplot, save
 def _first_idat(data: bytes) -> bytes:
     pos = 8  # after the PNG signature: chunks of length, type, data, CRC
     while pos < len(data):
-        length, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        length, kind = struct.unpack(">I4s", data[pos : pos + 8])
         if kind == b"IDAT":
-            return data[pos + 8:pos + 8 + length]
+            return data[pos + 8 : pos + 8 + length]
         pos += 12 + length
     raise AssertionError("no IDAT chunk")
 

@@ -12,7 +12,7 @@ import coupling.pipeline as pipeline
 from coupling.design import load_design
 from coupling.options import RunOptions
 from coupling.plots.pool import FigurePool, named_figure
-from fem.owner import owner_alive
+from pneumact_common.owner import owner_alive
 
 TINY = Path(__file__).resolve().parents[2] / "data" / "tiny.toml"
 
@@ -97,19 +97,27 @@ def test_worker_is_a_fork_of_a_single_threaded_process(tmp_path, threads, method
     # import; with another thread running, a lock it holds would stay locked in the fork
     import subprocess
     import sys
-    code = ("import os, threading, time\n"
-            "from coupling.plots.pool import FigurePool, named_figure\n"
-            "if __name__ == '__main__':\n"
-            f"    for _ in range({threads}):\n"
-            "        threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\n"
-            "    with FigurePool() as pool:\n"
-            "        pool.submit(named_figure, 'pid', os.getpid)\n"
-            "        time.sleep(0.2)\n"
-            "        print(pool.start_method, pool.wait()['pid'] != os.getpid(), flush=True)\n")
+
+    code = (
+        "import os, threading, time\n"
+        "from coupling.plots.pool import FigurePool, named_figure\n"
+        "if __name__ == '__main__':\n"
+        f"    for _ in range({threads}):\n"
+        "        threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\n"
+        "    with FigurePool() as pool:\n"
+        "        pool.submit(named_figure, 'pid', os.getpid)\n"
+        "        time.sleep(0.2)\n"
+        "        print(pool.start_method, pool.wait()['pid'] != os.getpid(), flush=True)\n"
+    )
     script = tmp_path / "run.py"
     script.write_text(code)
-    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120,
-                         cwd=Path(__file__).resolve().parents[3])
+    out = subprocess.run(
+        [sys.executable, str(script)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=Path(__file__).resolve().parents[3],
+    )
     assert out.returncode == 0, out.stderr
     expected = method if sys.platform.startswith("linux") else "spawn"
     assert out.stdout.split() == [expected, "True"]
@@ -134,14 +142,17 @@ def test_the_worker_ends_when_the_run_is_killed(tmp_path):
     import signal
     import subprocess
     import sys
-    code = ("import sys, time\n"
-            "from coupling.plots.pool import FigurePool\n"
-            "if __name__ == '__main__':\n"
-            "    pool = FigurePool()\n"
-            "    pool.submit(dict)\n"
-            "    pool.wait()\n"
-            "    print(*[p.pid for p in pool._executor._processes.values()], flush=True)\n"
-            "    time.sleep(60)\n")
+
+    code = (
+        "import sys, time\n"
+        "from coupling.plots.pool import FigurePool\n"
+        "if __name__ == '__main__':\n"
+        "    pool = FigurePool()\n"
+        "    pool.submit(dict)\n"
+        "    pool.wait()\n"
+        "    print(*[p.pid for p in pool._executor._processes.values()], flush=True)\n"
+        "    time.sleep(60)\n"
+    )
     script = tmp_path / "run.py"
     script.write_text(code)
     proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
@@ -184,6 +195,7 @@ def test_an_idle_worker_is_ended_at_once():
 
 def test_a_forked_worker_is_used_whatever_the_load(monkeypatch):
     import coupling.plots.pool as pool
+
     monkeypatch.setattr(pool, "usable_cores", lambda: 2)
     monkeypatch.setattr(pool.os, "getloadavg", lambda: (3.0, 3.0, 3.0))
     monkeypatch.setattr(pool, "_can_fork", lambda: True)

@@ -35,16 +35,17 @@ def _fem_law():
 
 
 def test_the_workers_jobs_unpickle_without_scipy(tmp_path):
-    vm = ValveMap(np.array([0.2, 0.5, 1.0]), np.array([5e3, 80e3, 200e3]),
-                  np.geomspace(1e15, 1e13, 9).reshape(3, 3))
+    vm = ValveMap(np.array([0.2, 0.5, 1.0]), np.array([5e3, 80e3, 200e3]), np.geomspace(1e15, 1e13, 9).reshape(3, 3))
     study = run_response_study(_fem_law(), FLOWS, MODEL, openings=(0.5, 1.0), supplies_pa=(80e3,))
     jobs = [(draw_valve_figures, (valve_curves(vm), tmp_path), {"ri_pa_s_per_m3": 1e10})]
     jobs += [(fn, args, kwargs) for _, fn, args, kwargs in response_figure_jobs(study, tmp_path)]
     blob = tmp_path / "jobs.pkl"
     blob.write_bytes(pickle.dumps(jobs))
-    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); import pickle, coupling.plots.pool; "
-            f"pickle.loads(open({str(blob)!r}, 'rb').read()); "
-            "print(sorted(m for m in sys.modules if m == 'scipy' or m.startswith('scipy.')))")
+    code = (
+        f"import sys; sys.path.insert(0, {str(ROOT)!r}); import pickle, coupling.plots.pool; "
+        f"pickle.loads(open({str(blob)!r}, 'rb').read()); "
+        "print(sorted(m for m in sys.modules if m == 'scipy' or m.startswith('scipy.')))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 

@@ -37,7 +37,9 @@ def test_closing_pressure_of_independent_solves_scales_with_the_modulus(tmp_path
     """The doormat (a plane 8 µm above the membrane, P_l = 2 kPa): halving E and every pressure
     halves the touch pressure; t_close exists where the supply passes P_l + ΔP_touch."""
     (tmp_path / "plane.toml").write_text((DATA / "tiny_plane.toml").read_text(encoding="utf-8"), encoding="utf-8")
-    study = _write(tmp_path / "study.toml", """
+    study = _write(
+        tmp_path / "study.toml",
+        """
         name = "modulus"
         sampling = "list"
         [base]
@@ -48,7 +50,8 @@ def test_closing_pressure_of_independent_solves_scales_with_the_modulus(tmp_path
         "fem.dp_step_kpa" = [5, 2.5]
         "liquid.pressure_kpa" = [2, 1]
         "operation.supply_kpa" = [15, 7.5]
-    """)
+    """,
+    )
     res = run_sweep(load_study(study), tmp_path / "out", RunOptions(cache_dir=None, figures=False), serial=True)
     assert res.n_ok == 2, [r["error"] for r in res.records.values()]
     by_e = {r["inputs"]["material.young_mpa"]: r for r in res.records.values()}
@@ -96,8 +99,22 @@ def channel(tmp_path_factory):
     res = run_sweep(spec, root / "sweep", RunOptions(cache_dir=cache), serial=True)
     (point,) = generate_points(spec)
     (root / "valve.toml").write_text(design_toml(point.design), encoding="utf-8")
-    assert main(["run", "--design", str(root / "valve.toml"), "--out", str(root / "run"), "--cache", str(cache),
-                 "-q", "--no-figures"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--design",
+                str(root / "valve.toml"),
+                "--out",
+                str(root / "run"),
+                "--cache",
+                str(cache),
+                "-q",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     return spec, res, root
 
 

@@ -19,26 +19,35 @@ def test_yeoh_coefficient_axis_sets_the_point_coefficient_and_its_label():
 
 
 def test_gent_jm_axis_and_a_bad_value_is_a_failed_point():
-    spec = study_from_mapping({"base": {"material": {"law": "gent", "mu_mpa": 0.25, "jm": 50}},
-                               "axes": {"material.jm": [20, -1]}})
+    spec = study_from_mapping(
+        {"base": {"material": {"law": "gent", "mu_mpa": 0.25, "jm": 50}}, "axes": {"material.jm": [20, -1]}}
+    )
     ok, bad = generate_points(spec)
     assert ok.design.material.jm == 20 and bad.design is None and "material.jm" in bad.error
 
 
-@pytest.mark.parametrize("base, axes, match", [
-    ({}, {"material.c20_mpa": [0.01]}, r"axis `material.c20_mpa` is not a coefficient of the base's law \"neo_hookean\""),
-    (YEOH, {"material.jm": [20]}, r"axis `material.jm` is not a coefficient of the base's law \"yeoh\""),
-    (YEOH, {"material.young_mpa": [1.0]}, r"takes its modulus from its coefficients"),
-    ({}, {"material.c2O_mpa": [0.01]}, r"axis `material.c2O_mpa` is not a design key"),
-])
+@pytest.mark.parametrize(
+    "base, axes, match",
+    [
+        (
+            {},
+            {"material.c20_mpa": [0.01]},
+            r"axis `material.c20_mpa` is not a coefficient of the base's law \"neo_hookean\"",
+        ),
+        (YEOH, {"material.jm": [20]}, r"axis `material.jm` is not a coefficient of the base's law \"yeoh\""),
+        (YEOH, {"material.young_mpa": [1.0]}, r"takes its modulus from its coefficients"),
+        ({}, {"material.c2O_mpa": [0.01]}, r"axis `material.c2O_mpa` is not a design key"),
+    ],
+)
 def test_law_axis_errors_at_load(base, axes, match):
     with pytest.raises(StudyError, match=match):
         study_from_mapping({"base": base, "axes": axes})
 
 
 def test_a_law_axis_with_its_coefficients_is_checked_per_point():
-    spec = study_from_mapping({"base": {}, "axes": {"material.law": ["neo_hookean", "yeoh"],
-                                                    "material.c10_mpa": [0.25]}})
+    spec = study_from_mapping(
+        {"base": {}, "axes": {"material.law": ["neo_hookean", "yeoh"], "material.c10_mpa": [0.25]}}
+    )
     nh, yeoh = generate_points(spec)
     assert nh.design is None and "c10_mpa" in nh.error  # not a neo-Hookean coefficient
     assert yeoh.design is None and "c20_mpa" in yeoh.error  # yeoh needs c20, c30 too

@@ -55,60 +55,94 @@ def _study(tmp_path: Path, body: str, *, name: str = "study", base: str = ANALYT
 
 
 def test_grid_order_ranges_and_operating_point(tmp_path):
-    spec = load_study(_study(tmp_path, """
+    spec = load_study(
+        _study(
+            tmp_path,
+            """
         [axes]
         "membrane.thickness_um" = [30, 40]
         "operation.opening" = [0.4, 1.0]
         "operation.supply_kpa" = {start = 20, stop = 60, num = 3}
         "material.young_mpa" = {start = 0.1, stop = 10, num = 3, spacing = "log"}
-    """))
+    """,
+        )
+    )
     assert spec.name == "study"
     supply_axis, young_axis = spec.axes[2], spec.axes[3]
-    assert supply_axis.values == (20.0, 40.0, 60.0)                       # linspace
+    assert supply_axis.values == (20.0, 40.0, 60.0)  # linspace
     np.testing.assert_allclose(young_axis.values, [0.1, 1.0, 10.0], rtol=1e-12)  # geomspace
     points = generate_points(spec)
     assert len(points) == 2 * 2 * 3 * 3
     # full factorial, the last axis fastest (itertools.product order)
     p = points[1 * 18 + 0 * 9 + 2 * 3 + 1]
-    assert p.inputs == {"membrane.thickness_um": 40, "operation.opening": 0.4, "operation.supply_kpa": 60.0,
-                        "material.young_mpa": 1.0}
+    assert p.inputs == {
+        "membrane.thickness_um": 40,
+        "operation.opening": 0.4,
+        "operation.supply_kpa": 60.0,
+        "material.young_mpa": 1.0,
+    }
     d = p.design
     assert d.membrane.thickness_m == pytest.approx(40e-6, rel=1e-15)
     assert d.material.young_pa == pytest.approx(1e6, rel=1e-12)
     assert d.operation.openings == (0.4,) and d.operation.supplies_pa == (60e3,)  # single-entry lists
-    assert d.membrane.width_m == preset("physical").membrane.width_m              # the rest is the base
-    assert len({q.key for q in points}) == len(points)                           # a key per design
+    assert d.membrane.width_m == preset("physical").membrane.width_m  # the rest is the base
+    assert len({q.key for q in points}) == len(points)  # a key per design
 
 
 def test_nested_axis_tables_and_preset_axis(tmp_path):
     """``[axes.membrane] thickness_um = ...`` is the same as ``"membrane.thickness_um" = ...``;
     the preset itself can be swept, the base's inline overrides applying on top of it."""
-    spec = load_study(_study(tmp_path, """
+    spec = load_study(
+        _study(
+            tmp_path,
+            """
         [axes]
         preset = ["physical", "paper"]
         [axes.membrane]
         thickness_um = {start = 30, stop = 50, num = 2}
-    """))
+    """,
+        )
+    )
     assert [a.key for a in spec.axes] == ["preset", "membrane.thickness_um"]
     points = generate_points(spec)
     assert [(p.design.preset, p.design.membrane.thickness_m) for p in points] == [
-        ("physical", 30e-6), ("physical", 50e-6), ("paper", 30e-6), ("paper", 50e-6)]
+        ("physical", 30e-6),
+        ("physical", 50e-6),
+        ("paper", 30e-6),
+        ("paper", 50e-6),
+    ]
     assert {p.design.channel.resistance for p in points if p.design.preset == "paper"} == {"paper"}
-    assert all(p.design.system.membrane_law == "analytic" for p in points)   # [base.system] override
+    assert all(p.design.system.membrane_law == "analytic" for p in points)  # [base.system] override
 
 
 def test_point_key_is_a_hash_of_the_design_only(tmp_path):
     """Equal designs share a key (whatever the study's name or the way the value was written);
     a different design gets another key."""
-    a = generate_points(load_study(_study(tmp_path, """
+    a = generate_points(
+        load_study(
+            _study(
+                tmp_path,
+                """
         sampling = "list"
         [axes]
         "membrane.thickness_um" = [40, 40.0, 41]
-    """, name="a")))
-    b = generate_points(load_study(_study(tmp_path, """
+    """,
+                name="a",
+            )
+        )
+    )
+    b = generate_points(
+        load_study(
+            _study(
+                tmp_path,
+                """
         [axes]
         "membrane.thickness_um" = [40]
-    """, name="b")))
+    """,
+                name="b",
+            )
+        )
+    )
     assert a[0].key == a[1].key == b[0].key
     assert a[2].key != a[0].key
 
@@ -120,32 +154,45 @@ def test_base_design_file_with_inline_overrides(tmp_path):
     base = dataclasses.replace(base, membrane=dataclasses.replace(base.membrane, thickness_m=35e-6))
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "valve.toml").write_text(design_toml(base), encoding="utf-8")
-    spec = load_study(_study(tmp_path / "sub", """
+    spec = load_study(
+        _study(
+            tmp_path / "sub",
+            """
         [axes]
         "material.young_mpa" = [1.5]
-    """, base="""
+    """,
+            base="""
         [base]
         design = "valve.toml"
         [base.membrane]
         width_um = 150
-    """))
+    """,
+        )
+    )
     (p,) = generate_points(spec)
-    assert p.design.membrane.thickness_m == pytest.approx(35e-6)   # from the file
-    assert p.design.membrane.width_m == pytest.approx(150e-6)      # inline override
-    assert p.design.material.young_pa == pytest.approx(1.5e6)      # the axis
+    assert p.design.membrane.thickness_m == pytest.approx(35e-6)  # from the file
+    assert p.design.membrane.width_m == pytest.approx(150e-6)  # inline override
+    assert p.design.material.young_pa == pytest.approx(1.5e6)  # the axis
 
 
-@pytest.mark.parametrize("body, match", [
-    ('[axes]\n"membrane.thicknes_um" = [30]\n', r"axis `membrane.thicknes_um` is not a design key"),
-    ('sampling = "lhs"\nn = 4\n[axes]\n"membrane.thickness_um" = {start = 1, stop = 2, num = 3}\n',
-     r"`num` does not apply"),
-    ('sampling = "list"\n[axes]\n"membrane.thickness_um" = [30, 40]\n"material.young_mpa" = [1]\n',
-     r"equal length"),
-    ('sampling = "lhs"\n[axes]\n"membrane.thickness_um" = {start = 1, stop = 2}\n', r"needs an integer `n`"),
-    ('smapling = "grid"\n[axes]\n"membrane.thickness_um" = [30]\n', r"unknown key\(s\) \['smapling'\]"),
-    ('[axes]\n"membrane.thickness_um" = {start = 30, stop = 40}\n', r"integer `num`, 1 ≤ num ≤ 100000"),
-    ('[axes]\n', r"\[axes\] is missing or empty"),
-])
+@pytest.mark.parametrize(
+    "body, match",
+    [
+        ('[axes]\n"membrane.thicknes_um" = [30]\n', r"axis `membrane.thicknes_um` is not a design key"),
+        (
+            'sampling = "lhs"\nn = 4\n[axes]\n"membrane.thickness_um" = {start = 1, stop = 2, num = 3}\n',
+            r"`num` does not apply",
+        ),
+        (
+            'sampling = "list"\n[axes]\n"membrane.thickness_um" = [30, 40]\n"material.young_mpa" = [1]\n',
+            r"equal length",
+        ),
+        ('sampling = "lhs"\n[axes]\n"membrane.thickness_um" = {start = 1, stop = 2}\n', r"needs an integer `n`"),
+        ('smapling = "grid"\n[axes]\n"membrane.thickness_um" = [30]\n', r"unknown key\(s\) \['smapling'\]"),
+        ('[axes]\n"membrane.thickness_um" = {start = 30, stop = 40}\n', r"integer `num`, 1 ≤ num ≤ 100000"),
+        ("[axes]\n", r"\[axes\] is missing or empty"),
+    ],
+)
 def test_study_file_errors_name_the_key(tmp_path, body, match):
     with pytest.raises(StudyError, match=match):
         load_study(_study(tmp_path, body))
@@ -187,14 +234,14 @@ def test_latin_hypercube_reproducible_and_stratified(tmp_path):
     """
     pts = [generate_points(load_study(_study(tmp_path, body.format(seed=s), name=f"s{s}"))) for s in (3, 3, 4)]
     first, again, other = ([tuple(p.inputs.values()) for p in ps] for ps in pts)
-    assert first == again                                  # same seed -> the same points
-    assert first != other                                  # another seed -> other points
+    assert first == again  # same seed -> the same points
+    assert first != other  # another seed -> other points
     t = np.array([p.inputs["membrane.thickness_um"] for p in pts[0]])
     e = np.array([p.inputs["material.young_mpa"] for p in pts[0]])
     s = [p.inputs["operation.opening"] for p in pts[0]]
-    assert sorted(np.floor((t - 20) / 40 * n).astype(int)) == list(range(n))          # linear strata
+    assert sorted(np.floor((t - 20) / 40 * n).astype(int)) == list(range(n))  # linear strata
     assert sorted(np.floor(np.log(e / 0.1) / np.log(100) * n).astype(int)) == list(range(n))  # log strata
-    assert all(s.count(v) == n // 4 for v in (0.25, 0.5, 0.75, 1.0))                 # discrete: balanced
+    assert all(s.count(v) == n // 4 for v in (0.25, 0.5, 0.75, 1.0))  # discrete: balanced
     assert all(p.design.operation.openings == (p.inputs["operation.opening"],) for p in pts[0])
 
 
@@ -203,12 +250,17 @@ def test_latin_hypercube_reproducible_and_stratified(tmp_path):
 
 
 def test_bad_parameters_give_failed_rows_and_analytic_rows_match_eq4(tmp_path):
-    spec = load_study(_study(tmp_path, """
+    spec = load_study(
+        _study(
+            tmp_path,
+            """
         [axes]
         "membrane.thickness_um" = [40, -5]
         "system.plane_strain_poisson" = [0.45, 0.6]
         "operation.supply_kpa" = [40]
-    """))
+    """,
+        )
+    )
     out = tmp_path / "out"
     res = run_sweep(spec, out, RunOptions(cache_dir=None), serial=True)
     rows = {tuple(r["inputs"].values()): r for r in res.records.values()}
@@ -216,8 +268,9 @@ def test_bad_parameters_give_failed_rows_and_analytic_rows_match_eq4(tmp_path):
     bad_t = rows[(-5, 0.45, 40)]
     assert bad_t["status"] == "failed"
     assert "`membrane.thickness_um` = -5 is outside the allowed range: 1 … 2000" in bad_t["error"]
-    assert "`system.plane_strain_poisson` = 0.6 is outside the allowed range: 0 < ν ≤ 0.5" \
-        in rows[(40, 0.6, 40)]["error"]
+    assert (
+        "`system.plane_strain_poisson` = 0.6 is outside the allowed range: 0 < ν ≤ 0.5" in rows[(40, 0.6, 40)]["error"]
+    )
     ok = rows[(40, 0.45, 40)]
     assert ok["status"] == "ok" and ok["error"] == ""
     # independent closed forms (Liu, Li & Bao 2015 eqs 4, 7, 8 with E' = E/(1 − ν²))
@@ -225,10 +278,11 @@ def test_bad_parameters_give_failed_rows_and_analytic_rows_match_eq4(tmp_path):
     ep = compliance.plane_strain_modulus_pa(d.material.young_pa, 0.45, "correct")
     w, l, t = d.membrane.width_m, d.membrane.length_m, 40e-6
     o = ok["outputs"]
-    assert o["delta_max_at_supply_m"] == pytest.approx(
-        (w / 4) * (3 * 40e3 * w / (ep * t)) ** (1 / 3), rel=1e-10)
+    assert o["delta_max_at_supply_m"] == pytest.approx((w / 4) * (3 * 40e3 * w / (ep * t)) ** (1 / 3), rel=1e-10)
     h = 1.0
-    fd = (compliance.analytic_volume_m3(40e3 + h, l, w, t, ep) - compliance.analytic_volume_m3(40e3 - h, l, w, t, ep)) / (2 * h)
+    fd = (
+        compliance.analytic_volume_m3(40e3 + h, l, w, t, ep) - compliance.analytic_volume_m3(40e3 - h, l, w, t, ep)
+    ) / (2 * h)
     assert o["compliance_at_supply_m3_per_pa"] == pytest.approx(fd, rel=1e-6)
     # eq 4 inverted: ΔP = (4δ/w)³ E' t / (3 w)
     assert o["dp_for_target_pa"] == pytest.approx((4 * 30e-6 / w) ** 3 * ep * t / (3 * w), rel=1e-8)
@@ -243,7 +297,10 @@ def test_bad_parameters_give_failed_rows_and_analytic_rows_match_eq4(tmp_path):
     assert column_si({"x": ("ms", [table["T63_inflate"][1][i]])}, "x")[0] == pytest.approx(o["t63_inflate_s"], rel=1e-9)
     assert table["membrane.thickness"][0] == "µm"
     assert sorted(p.name for p in out.glob("*.png")) == [
-        "sweep_membrane_thickness_um.png", "sweep_operation_supply_kpa.png", "sweep_system_plane_strain_poisson.png"]
+        "sweep_membrane_thickness_um.png",
+        "sweep_operation_supply_kpa.png",
+        "sweep_system_plane_strain_poisson.png",
+    ]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -278,15 +335,24 @@ def _one_by_one(design, cache_dir: Path) -> dict:
     out["compliance_at_supply_m3_per_pa"] = law.compliance_m3_per_pa(p1)
     flow = flow_family_of(design, valve_of(design))(s)
     for direction in ("inflate", "deflate"):
-        _, rt = response_times(law, flow, system_model_of(design), supply_pa=p1, direction=direction,
-                               target_deflection_m=op.target_deflection_m,
-                               release_deflection_m=op.release_deflection_m)
+        _, rt = response_times(
+            law,
+            flow,
+            system_model_of(design),
+            supply_pa=p1,
+            direction=direction,
+            target_deflection_m=op.target_deflection_m,
+            release_deflection_m=op.release_deflection_m,
+        )
         out[f"t63_{direction}_s"], out[f"t97_{direction}_s"] = rt.t63_s, rt.t97_s
     return out
 
 
 def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, dask_client2):
-    spec = load_study(_study(tmp_path, """
+    spec = load_study(
+        _study(
+            tmp_path,
+            """
         sampling = "list"
         [base.fem]
         level = 0
@@ -297,7 +363,10 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
         "operation.supply_kpa" = [30, 30, 30, 30, 60, 30, 30]
         "material.poisson" = [0.49, 0.49, 0.49, 0.49, 0.49, 0.5, 0.49]
         "material.young_mpa" = [0.75, 0.75, 0.75, 0.75, 0.75, 0.75, 1.5]
-    """, base=ANALYTIC_BASE.replace('membrane_law = "analytic"', "")))
+    """,
+            base=ANALYTIC_BASE.replace('membrane_law = "analytic"', ""),
+        )
+    )
     out, cache = tmp_path / "out", tmp_path / "cache"
     from distributed import get_task_stream
 
@@ -326,8 +395,15 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
     assert rec[4]["outputs"]["dp_for_target_pa"] is not None
     assert "`material.poisson` = 0.5 is outside the allowed range" in rec[5]["error"]
     # the same numbers as computing each point directly (FEM solved again, in this process)
-    fields = ("dp_for_target_pa", "delta_max_at_supply_m", "compliance_at_supply_m3_per_pa",
-              "t63_inflate_s", "t97_inflate_s", "t63_deflate_s", "t97_deflate_s")
+    fields = (
+        "dp_for_target_pa",
+        "delta_max_at_supply_m",
+        "compliance_at_supply_m3_per_pa",
+        "t63_inflate_s",
+        "t97_inflate_s",
+        "t63_deflate_s",
+        "t97_deflate_s",
+    )
     for p in pts[:5]:
         ref = _one_by_one(p.design, tmp_path / "cache_direct")
         for f in fields:
@@ -348,7 +424,9 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
     kept = {p.key: (out / "points" / f"{p.key}.json").stat().st_mtime_ns for p in pts if p.key not in lost}
     # through the scheduler's address this time: the `--scheduler ADDRESS` path (a cluster used
     # as it is, by a new client)
-    again = run_sweep(spec, out, RunOptions(cache_dir=cache, figures=False), scheduler_address=dask_client2.scheduler.address)
+    again = run_sweep(
+        spec, out, RunOptions(cache_dir=cache, figures=False), scheduler_address=dask_client2.scheduler.address
+    )
     assert sorted(again.computed) == sorted(lost)
     assert sorted(again.skipped) == sorted(kept)
     for k, mtime in kept.items():  # untouched on disk, still from the first run
@@ -358,7 +436,7 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
         assert again.records[k]["run_id"] == again.run_id
         for f in fields:
             assert again.records[k]["outputs"][f] == res.records[k]["outputs"][f]
-    assert again.records[pts[1].key]["info"]["fem_cached"] is True   # the membrane came from the cache
+    assert again.records[pts[1].key]["info"]["fem_cached"] is True  # the membrane came from the cache
     table = read_csv(out / "sweep.csv")
     assert table["status"][1] == ["ok", "ok", "ok", "ok", "failed", "failed", "ok"]
 
@@ -369,16 +447,34 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
 
 def test_killed_study_resumes_where_it_stopped(tmp_path):
     n = 24
-    study = _study(tmp_path, f"""
+    study = _study(
+        tmp_path,
+        f"""
         [axes]
         "membrane.thickness_um" = {{start = 30, stop = 50, num = {n}}}
         "operation.supply_kpa" = [40]
-    """)
+    """,
+    )
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-    proc = subprocess.Popen([sys.executable, "-m", "coupling.cli", "sweep", str(study), "--serial", "-q",
-                             "--no-figures", "--out", str(out)], env=env, cwd=tmp_path,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "coupling.cli",
+            "sweep",
+            str(study),
+            "--serial",
+            "-q",
+            "--no-figures",
+            "--out",
+            str(out),
+        ],
+        env=env,
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     deadline = time.monotonic() + 60
     try:
         while len(list((out / "points").glob("*.json"))) < 3:
@@ -391,13 +487,13 @@ def test_killed_study_resumes_where_it_stopped(tmp_path):
     first = read_point_records(out)
     n_first = len(first)
     assert 3 <= n_first < n, "the kill came too late to test resuming"
-    table = read_csv(out / "sweep.csv")          # written atomically: complete although killed
+    table = read_csv(out / "sweep.csv")  # written atomically: complete although killed
     assert len(table["status"][1]) == n and table["status"][1].count("pending") >= n - n_first
     res = run_sweep(load_study(study), out, RunOptions(cache_dir=None, figures=False), serial=True)
     assert len(res.computed) == n - n_first and set(res.skipped) == set(first)
     runs = [r["run_id"] for r in res.records.values()]
     assert len(res.records) == n
-    assert runs.count(res.run_id) == n - n_first and len(set(runs)) == 2   # every point computed once
+    assert runs.count(res.run_id) == n - n_first and len(set(runs)) == 2  # every point computed once
     assert read_csv(out / "sweep.csv")["status"][1] == ["ok"] * n
     # deflection decreases with thickness (eq 4: δ ∝ t^(-1/3)) along the resumed rows
     t = np.array([p.inputs["membrane.thickness_um"] for p in res.points])

@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 
 from cfd_surrogate.channel import channel_resistance
-from coupling.system.closing import (ChannelSpec, closing_pressures, crossing_time, liquid_resistance,
-                                     open_resistance)
+from coupling.system.closing import ChannelSpec, closing_pressures, crossing_time, liquid_resistance, open_resistance
 
 approx = functools.partial(pytest.approx, abs=0.0)
 MU = 1e-3
 
 
 def _spec(profile="rectangular"):
-    return ChannelSpec(width_m=100e-6, depth_m=20e-6, profile=profile, viscosity_pa_s=MU, top_m=40e-6,
-                       valved_length_m=300e-6)
+    return ChannelSpec(
+        width_m=100e-6, depth_m=20e-6, profile=profile, viscosity_pa_s=MU, top_m=40e-6, valved_length_m=300e-6
+    )
 
 
 def test_open_resistance_of_the_rectangular_section_is_eq2():

@@ -72,8 +72,12 @@ def test_incompressible_valve_on_arrays():
     valve = calibrate_valve("A", variant="incompressible", ri_pa_s_per_m3=RI)
     inc = IncompressibleValveFlow(valve, 0.8, RI)
     p_to = PA + np.array([-30e3, 0.0, 5e3, 79e3])
-    np.testing.assert_allclose(inc.volume_flow_m3_s(PA + 80e3, p_to),
-                               [inc.volume_flow_m3_s(PA + 80e3, float(x)) for x in p_to], rtol=1e-15, atol=0)
+    np.testing.assert_allclose(
+        inc.volume_flow_m3_s(PA + 80e3, p_to),
+        [inc.volume_flow_m3_s(PA + 80e3, float(x)) for x in p_to],
+        rtol=1e-15,
+        atol=0,
+    )
 
 
 def test_adapters_call_the_valve():
@@ -125,23 +129,26 @@ def test_model_iii_b_valve_a(valve_a):
     assert rt.t63_s == pytest.approx(10.4e-3, rel=0.05)
     assert rt.t97_s == pytest.approx(22.2e-3, rel=0.05)
     _, rt = response_times(AnalyticLaw(), flow, model, supply_pa=80e3, direction="deflate")
-    assert rt.t63_s == pytest.approx(11.3e-3, rel=0.05)   # to 36.8 %
-    assert rt.t97_s == pytest.approx(28.6e-3, rel=0.05)   # to 3.02 %
+    assert rt.t63_s == pytest.approx(11.3e-3, rel=0.05)  # to 36.8 %
+    assert rt.t97_s == pytest.approx(28.6e-3, rel=0.05)  # to 3.02 %
 
 
 def test_model_ii_c_bulge_gas_only(valve_a):
     # physics.md §3.3 (ii-c) "compressible valve, analytic membrane, no gas": 1.35 / 2.48 ms
     model = replace(PHYSICAL_MODEL, fixed_gas_volume_m3=0.0, gas_volume_label="membrane")
-    _, rt = response_times(AnalyticLaw(), CompressibleValveFlow(valve_a, 0.8, RI_EQ2), model,
-                           supply_pa=80e3)
+    _, rt = response_times(AnalyticLaw(), CompressibleValveFlow(valve_a, 0.8, RI_EQ2), model, supply_pa=80e3)
     assert rt.t63_s == pytest.approx(1.35e-3, rel=0.05)
     assert rt.t97_s == pytest.approx(2.48e-3, rel=0.05)
 
 
 def test_mass_conserved_through_the_compressible_valve(valve_a):
     model = PHYSICAL_MODEL
-    tr = simulate_transient(AnalyticLaw(modulus="correct", poisson=0.499),
-                            CompressibleValveFlow(valve_a, 1.0, RI_EQ2), model, supply_pa=150e3)
+    tr = simulate_transient(
+        AnalyticLaw(modulus="correct", poisson=0.499),
+        CompressibleValveFlow(valve_a, 1.0, RI_EQ2),
+        model,
+        supply_pa=150e3,
+    )
     p2 = tr.p2_gauge_pa + model.p_atm_pa
     m = p2 * (model.fixed_gas_volume_m3 + tr.volume_m3) / (model.gas.r_specific_j_kg_k * model.gas.temperature_k)
     np.testing.assert_allclose(tr.mass_in_kg, m - m[0], rtol=0, atol=1e-6 * (m[-1] - m[0]))

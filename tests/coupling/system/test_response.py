@@ -51,9 +51,9 @@ def test_inflation_times_are_the_exponential():
 
 def test_deflation_times_are_the_exponential():
     _, rt = response_times(LIN, LinearFlow(RW), CONST, supply_pa=P1, direction="deflate")
-    assert rt.t63_s == pytest.approx(RC, rel=1e-6)       # down to 36.8 %
+    assert rt.t63_s == pytest.approx(RC, rel=1e-6)  # down to 36.8 %
     assert rt.t97_s == pytest.approx(3.5 * RC, rel=1e-6)  # down to 3.02 %
-    dp_r = 10e-6 / 1.284e-9                               # δ < 10 µm
+    dp_r = 10e-6 / 1.284e-9  # δ < 10 µm
     assert rt.t_target_s == pytest.approx(RC * math.log(P1 / dp_r), rel=1e-6)
 
 
@@ -96,8 +96,14 @@ def test_study_grid_progress_and_errors():
     law = FemCurveLaw(MembraneCurve(dp_pa=dp, delta_max_m=1.284e-9 * dp, swept_volume_m3=8.56e-17 * dp))
     calls = []
     family = FlowFamily.linear({0.5: 2 * RW, 1.0: RW})
-    study = run_response_study(law, family, CONST, openings=(0.5, 1.0), supplies_pa=(50e3, 150e3),
-                               progress=lambda n=1, **kw: calls.append(kw["case"]))
+    study = run_response_study(
+        law,
+        family,
+        CONST,
+        openings=(0.5, 1.0),
+        supplies_pa=(50e3, 150e3),
+        progress=lambda n=1, **kw: calls.append(kw["case"]),
+    )
     assert len(study.cases) == len(calls) == 8
     bad = [c for c in study.cases if c.error]
     assert {(c.supply_pa, c.direction) for c in bad} == {(150e3, "inflate"), (150e3, "deflate")}
@@ -118,7 +124,8 @@ def test_release_threshold_met_at_start_gives_zero_time():
 
     law = LinearFitLaw()  # 1.284 µm/kPa: 5 kPa gives 6.4 µm < 10 µm
     model = replace(PAPER_MODEL, frozen_compliance=False, dp_eval_pa=None)
-    _, rt = response_times(law, LinearFlow(3.158e13), model, supply_pa=5e3, direction="deflate",
-                           release_deflection_m=10e-6)
+    _, rt = response_times(
+        law, LinearFlow(3.158e13), model, supply_pa=5e3, direction="deflate", release_deflection_m=10e-6
+    )
     assert rt.t_target_s == 0.0
     assert rt.t63_s > 0

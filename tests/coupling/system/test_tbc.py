@@ -52,8 +52,9 @@ def test_constant_rc_is_the_exponential(method, rel):
     for k, x in (("a", 0.3), ("T63", X63), ("t97", X97)):
         assert tr.crossings_s[k] == pytest.approx(-rc * math.log(1 - x), rel=rel)
     # deflation: P2(0) e^(-t/RC)
-    tr = simulate_transient(law, LinearFlow(RW), model, supply_pa=P1, direction="deflate",
-                            levels_pa={"T63": math.exp(-1) * P1})
+    tr = simulate_transient(
+        law, LinearFlow(RW), model, supply_pa=P1, direction="deflate", levels_pa={"T63": math.exp(-1) * P1}
+    )
     np.testing.assert_allclose(tr.p2_gauge_pa, P1 * np.exp(-tr.t_s / rc), rtol=rel)
     assert tr.crossings_s["T63"] == pytest.approx(rc, rel=rel)
 
@@ -67,8 +68,9 @@ def _model_ii_time(x, eps, p1=P1, rwc0=0.6):
     a = p1 ** (1 / 3)
 
     def F(u):
-        return (math.log((u * u + a * u + a * a) / (a - u) ** 2) / (6 * a * a)
-                + math.atan((2 * u + a) / (math.sqrt(3) * a)) / (math.sqrt(3) * a * a))
+        return math.log((u * u + a * u + a * a) / (a - u) ** 2) / (6 * a * a) + math.atan(
+            (2 * u + a) / (math.sqrt(3) * a)
+        ) / (math.sqrt(3) * a * a)
 
     return 3 * rwc0 * (F(x ** (1 / 3)) - F(eps ** (1 / 3)))
 
@@ -81,8 +83,13 @@ def test_model_ii_closed_form(method, rel):
     assert _model_ii_time(X63 * P1, 0.0) / scale == pytest.approx(3.2609, abs=1e-4)
     assert _model_ii_time(X97 * P1, 0.0) / scale == pytest.approx(6.0344, abs=1e-4)
     eps = NO_GAS.start_pressure_pa
-    tr = simulate_transient(LAW, LinearFlow(RW), replace(NO_GAS, method=method), supply_pa=P1,
-                            levels_pa={"T63": X63 * P1, "t97": X97 * P1, "x": 0.1 * P1})
+    tr = simulate_transient(
+        LAW,
+        LinearFlow(RW),
+        replace(NO_GAS, method=method),
+        supply_pa=P1,
+        levels_pa={"T63": X63 * P1, "t97": X97 * P1, "x": 0.1 * P1},
+    )
     assert tr.p2_initial_pa == eps == 0.01 and "P2(0) = 0.01 Pa" in tr.model
     for k, x in (("T63", X63), ("t97", X97), ("x", 0.1)):
         assert tr.crossings_s[k] == pytest.approx(_model_ii_time(x * P1, eps), rel=rel), k
@@ -97,8 +104,7 @@ def test_model_ii_closed_form(method, rel):
 def test_p1_minus_p2_reading_closed_form(method, rel):
     # C0 (P1 − P2)^(-2/3) dP2/dt = (P1 − P2)/Rw  =>  t(x) = 1.5 RwC0 (x^(-2/3) − x0^(-2/3)), x = P1 − P2
     model = replace(PAPER_MODEL, frozen_compliance=False, compliance_argument="P1-P2", method=method)
-    tr = simulate_transient(LAW, LinearFlow(RW), model, supply_pa=P1,
-                            levels_pa={"T63": X63 * P1, "t97": X97 * P1})
+    tr = simulate_transient(LAW, LinearFlow(RW), model, supply_pa=P1, levels_pa={"T63": X63 * P1, "t97": X97 * P1})
     x0 = P1 - tr.p2_initial_pa
     t_of = lambda x: 1.5 * 0.6 * (x ** (-2 / 3) - x0 ** (-2 / 3))  # noqa: E731
     assert tr.crossings_s["T63"] == pytest.approx(t_of((1 - X63) * P1), rel=rel)
@@ -146,6 +152,7 @@ def test_gas_mass_is_conserved_isothermal(law, direction):
     np.testing.assert_allclose(tr.mass_in_kg, dm, rtol=0, atol=1e-6 * scale)
     # and the mass-flow output integrates to the same (Simpson on the samples; coarse check)
     from scipy.integrate import simpson
+
     assert simpson(tr.mass_flow_kg_s, x=tr.t_s) == pytest.approx(dm[-1], rel=2e-3)
 
 
@@ -163,8 +170,9 @@ def test_gas_mass_is_conserved_adiabatic_deflation():
 def test_paper_preset_reproduces_printed_times():
     # physics.md §6: T = 0.477 ms and t = 3.5T = 1.67 ms need ΔP* = 44.6 kPa; T = 0.3232 ms at 80 kPa
     levels = {"T63": X63 * P1, "t97": X97 * P1}
-    tr = simulate_transient(LAW, LinearFlow(RW), replace(PAPER_MODEL, dp_eval_pa=44.6e3), supply_pa=P1,
-                            levels_pa=levels)
+    tr = simulate_transient(
+        LAW, LinearFlow(RW), replace(PAPER_MODEL, dp_eval_pa=44.6e3), supply_pa=P1, levels_pa=levels
+    )
     assert tr.crossings_s["T63"] == pytest.approx(PAPER["t63_08"].value, rel=1e-3)
     assert tr.crossings_s["t97"] == pytest.approx(PAPER["t_08"].value, rel=1e-3)
     tr = simulate_transient(LAW, LinearFlow(RW), PAPER_MODEL, supply_pa=P1, levels_pa=levels)
@@ -191,8 +199,9 @@ def test_deflation_algebraic_tail():
     np.testing.assert_allclose(y, P1 ** (-2 / 3) + 2 * tr.t_s / (3 * 0.6), rtol=1e-6)
     # not the exponential: the step is far from symmetric (physics.md §5, item 14)
     inf = simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1, levels_pa={"T63": X63 * P1})
-    dfl = simulate_transient(LAW, LinearFlow(RW), NO_GAS, supply_pa=P1, direction="deflate",
-                             levels_pa={"T63": (1 - X63) * P1})
+    dfl = simulate_transient(
+        LAW, LinearFlow(RW), NO_GAS, supply_pa=P1, direction="deflate", levels_pa={"T63": (1 - X63) * P1}
+    )
     assert dfl.crossings_s["T63"] < 0.5 * inf.crossings_s["T63"]
 
 
@@ -208,14 +217,20 @@ class RunawayFlow:
         return 1e-12 * ((p_to - 101325.0) / 1e3) ** 2
 
 
-@pytest.mark.parametrize("method, message", [("quadrature", "cannot get from 80000 Pa to 80 Pa"),
-                                             ("LSODA", "left the band")])
+@pytest.mark.parametrize(
+    "method, message", [("quadrature", "cannot get from 80000 Pa to 80 Pa"), ("LSODA", "left the band")]
+)
 def test_runaway_raises_instead_of_returning_nonsense(method, message):
     # a flow that speeds up as the chamber empties: the quadrature sees dP2/dt of the wrong
     # sign (the chamber would fill while venting), the time stepper P2 leaving the band
     with pytest.raises(TransientError, match=message):
-        simulate_transient(LinearFitLaw(), RunawayFlow(), replace(PAPER_MODEL, frozen_compliance=False, method=method),
-                           supply_pa=P1, direction="deflate")
+        simulate_transient(
+            LinearFitLaw(),
+            RunawayFlow(),
+            replace(PAPER_MODEL, frozen_compliance=False, method=method),
+            supply_pa=P1,
+            direction="deflate",
+        )
 
 
 def test_solver_failure_raises_with_solver_message(monkeypatch):
@@ -238,8 +253,9 @@ def test_input_validation():
     with pytest.raises(ValueError, match=r"`fixed_gas_volume_m3` = -1"):
         replace(PHYSICAL_MODEL, fixed_gas_volume_m3=-1.0)
     with pytest.raises(ValueError, match="infinite compliance"):
-        simulate_transient(LAW, LinearFlow(RW), replace(PAPER_MODEL, frozen_compliance=False, start_pressure_pa=0.0),
-                           supply_pa=P1)
+        simulate_transient(
+            LAW, LinearFlow(RW), replace(PAPER_MODEL, frozen_compliance=False, start_pressure_pa=0.0), supply_pa=P1
+        )
     with pytest.raises(ValueError, match=r"supply P1 = 250 kPa exceeds the range"):
         simulate_transient(_stiffening_curve_law(), LinearFlow(RW), PHYSICAL_MODEL, supply_pa=250e3)
     with pytest.raises(ValueError, match="`direction`"):
@@ -249,6 +265,7 @@ def test_input_validation():
 def test_gas_capacitance_closed_form():
     # C_gas isothermal at 1 atm and 80 kPa gauge, chamber + channel + bulge (physics.md §6)
     from coupling.system.model import gas_capacitance_m3_per_pa
+
     assert gas_capacitance_m3_per_pa(4e-11, 101325.0, 1.0) == pytest.approx(3.95e-16, rel=5e-3)
     vg = 4e-11 + LAW.volume_m3(80e3)
     assert gas_capacitance_m3_per_pa(vg, 181325.0, 1.0) == pytest.approx(2.34e-16, rel=5e-3)
@@ -263,8 +280,7 @@ def test_gas_only_capacitor_closed_form(gas):
     n = 1.0 if gas == "isothermal" else model.gas.gamma
     v = model.fixed_gas_volume_m3
     pa = model.p_atm_pa
-    tr = simulate_transient(rigid, LinearFlow(RW), model, supply_pa=P1,
-                            levels_pa={"T63": X63 * P1, "t97": X97 * P1})
+    tr = simulate_transient(rigid, LinearFlow(RW), model, supply_pa=P1, levels_pa={"T63": X63 * P1, "t97": X97 * P1})
     p0, p1 = pa, pa + P1
     t_of = lambda p: RW * v / (n * p1) * math.log(p * (p1 - p0) / (p0 * (p1 - p)))  # noqa: E731
     assert tr.crossings_s["T63"] == pytest.approx(t_of(pa + X63 * P1), rel=1e-6)
@@ -278,6 +294,7 @@ def test_sampled_flows_equal_the_right_hand_side_pieces(gas, direction):
     from cfd_surrogate.calibration import calibrate_valve
     from coupling.system.flow import CompressibleValveFlow
     from coupling.system.tbc import _Rhs
+
     valve = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=1.5e10)
     flow = CompressibleValveFlow(valve, 0.6, ri_pa_s_per_m3=1.5e10)
     model = replace(PHYSICAL_MODEL, gas_capacitance=gas)
@@ -293,6 +310,7 @@ def test_vectorised_rate_is_the_scalar_right_hand_side(variant):
     # the quadrature evaluates dP2/dt with _Rhs.rates on arrays, the time stepper with the
     # scalar _Rhs.dp2_dt: two codings of one right-hand side, which must give the same numbers
     from coupling.system.tbc import _Rhs
+
     law = _stiffening_curve_law()
     model, direction = {
         "physical": (PHYSICAL_MODEL, "inflate"),

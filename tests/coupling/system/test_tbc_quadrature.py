@@ -19,8 +19,7 @@ from coupling.design import preset
 from coupling.system.compliance import FemCurveLaw
 from coupling.system.flow import FlowFamily, LinearFlow
 from coupling.system.tbc import simulate_transient
-from coupling.system.tbc_quadrature import (QuadratureError, QuadratureSolution, graded_breakpoints,
-                                            integrate_panels)
+from coupling.system.tbc_quadrature import QuadratureError, QuadratureSolution, graded_breakpoints, integrate_panels
 from fem.curve import MembraneCurve
 
 
@@ -29,16 +28,19 @@ def _integrate(fun, singular=(), rtol=1e-10):
     return integrate_panels(lambda s: np.atleast_2d(fun(s)), bp, rtol=rtol)
 
 
-@pytest.mark.parametrize("fun, exact, singular", [
-    (np.exp, math.e - 1.0, ()),
-    # a singularity just beyond each end (the membrane's C0 ΔP^(-2/3) near ΔP = 0; 1/(P1 − P2) at the supply)
-    (lambda s: (s + 1e-7) ** (-2.0 / 3.0), 3.0 * ((1 + 1e-7) ** (1 / 3) - 1e-7 ** (1 / 3)), (-1e-7,)),
-    (lambda s: 1.0 / (1.001 - s), math.log(1.001 / 0.001), (1.001,)),
-    # an integrable singularity on the end itself
-    (lambda s: s ** -0.5, 2.0, (0.0,)),
-    # a slope kink inside a panel (bisection finds it)
-    (lambda s: 1.0 + np.abs(s - 0.3137), 1.0 + (0.3137 ** 2 + 0.6863 ** 2) / 2, ()),
-])
+@pytest.mark.parametrize(
+    "fun, exact, singular",
+    [
+        (np.exp, math.e - 1.0, ()),
+        # a singularity just beyond each end (the membrane's C0 ΔP^(-2/3) near ΔP = 0; 1/(P1 − P2) at the supply)
+        (lambda s: (s + 1e-7) ** (-2.0 / 3.0), 3.0 * ((1 + 1e-7) ** (1 / 3) - 1e-7 ** (1 / 3)), (-1e-7,)),
+        (lambda s: 1.0 / (1.001 - s), math.log(1.001 / 0.001), (1.001,)),
+        # an integrable singularity on the end itself
+        (lambda s: s**-0.5, 2.0, (0.0,)),
+        # a slope kink inside a panel (bisection finds it)
+        (lambda s: 1.0 + np.abs(s - 0.3137), 1.0 + (0.3137**2 + 0.6863**2) / 2, ()),
+    ],
+)
 def test_rule_meets_its_tolerance(fun, exact, singular):
     p = _integrate(fun, singular)
     assert p.cumulative[0, -1] == pytest.approx(exact, rel=1e-9)
@@ -106,8 +108,10 @@ def _curve_law():
 @pytest.fixture(scope="module")
 def valve_family():
     from cfd_surrogate.calibration import calibrate_valve
-    return FlowFamily.from_valve(calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=RI), "compressible",
-                                 ri_pa_s_per_m3=RI)
+
+    return FlowFamily.from_valve(
+        calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=RI), "compressible", ri_pa_s_per_m3=RI
+    )
 
 
 @pytest.fixture(scope="module")
@@ -116,24 +120,43 @@ def flows(valve_family):
     choking), the incompressible valve and a tabulated valve map (volume flows, each solved by a
     scalar root find per pressure; the map holds Rv below its first ΔP: a slope kink)."""
     from cfd_surrogate.calibration import calibrate_valve
+
     inc = calibrate_valve("A", variant="incompressible", ri_pa_s_per_m3=RI)
     vmap = calibrate_valve("A", variant="compressible", ri_pa_s_per_m3=RI).table()
-    return {"compressible": valve_family(0.6),
-            "incompressible": FlowFamily.from_valve(inc, "incompressible", ri_pa_s_per_m3=RI)(0.6),
-            "valve map": FlowFamily.from_valve_map(vmap, "valve map", ri_pa_s_per_m3=RI)(0.6)}
+    return {
+        "compressible": valve_family(0.6),
+        "incompressible": FlowFamily.from_valve(inc, "incompressible", ri_pa_s_per_m3=RI)(0.6),
+        "valve map": FlowFamily.from_valve_map(vmap, "valve map", ri_pa_s_per_m3=RI)(0.6),
+    }
 
 
 @pytest.mark.parametrize("direction", ["inflate", "deflate"])
-@pytest.mark.parametrize("gas, flow_name", [("isothermal", "compressible"), ("adiabatic", "compressible"),
-                                            ("isothermal", "incompressible"), ("isothermal", "valve map")])
+@pytest.mark.parametrize(
+    "gas, flow_name",
+    [
+        ("isothermal", "compressible"),
+        ("adiabatic", "compressible"),
+        ("isothermal", "incompressible"),
+        ("isothermal", "valve map"),
+    ],
+)
 def test_quadrature_matches_lsoda(flows, direction, gas, flow_name):
     law, flow = _curve_law(), flows[flow_name]
     model = replace(PHYSICAL, gas_capacitance=gas)
-    levels = {"a": 0.3 * 60e3, "b": 0.632 * 60e3, "c": 0.9 * 60e3} if direction == "inflate" else \
-        {"a": 0.7 * 60e3, "b": 0.368 * 60e3, "c": 0.1 * 60e3}
+    levels = (
+        {"a": 0.3 * 60e3, "b": 0.632 * 60e3, "c": 0.9 * 60e3}
+        if direction == "inflate"
+        else {"a": 0.7 * 60e3, "b": 0.368 * 60e3, "c": 0.1 * 60e3}
+    )
     q = simulate_transient(law, flow, model, supply_pa=60e3, direction=direction, levels_pa=levels)
-    ref = simulate_transient(law, flow, replace(model, method="LSODA", rtol=1e-11, atol=1e-14), supply_pa=60e3,
-                             direction=direction, levels_pa=levels)
+    ref = simulate_transient(
+        law,
+        flow,
+        replace(model, method="LSODA", rtol=1e-11, atol=1e-14),
+        supply_pa=60e3,
+        direction=direction,
+        levels_pa=levels,
+    )
     assert q.stats["njev"] == 0 and ref.stats["njev"] >= 0
     for k in levels:
         assert q.crossings_s[k] == pytest.approx(ref.crossings_s[k], rel=1e-8)
@@ -152,8 +175,9 @@ def test_reaching_t_max_ends_the_run_there():
     tr = simulate_transient(law, LinearFlow(rw), model, supply_pa=60e3, levels_pa={"half": 30e3, "low": 1e3})
     assert tr.stop_reason == "reached t_max"
     assert tr.t_end_s == 1.0 and tr.t_s[-1] == 1.0
-    full = simulate_transient(law, LinearFlow(rw), replace(model, t_max_s=1e3), supply_pa=60e3,
-                              levels_pa={"half": 30e3, "low": 1e3})
+    full = simulate_transient(
+        law, LinearFlow(rw), replace(model, t_max_s=1e3), supply_pa=60e3, levels_pa={"half": 30e3, "low": 1e3}
+    )
     assert full.stop_reason == "settled" and full.t_end_s > 1.0
     assert full.crossings_s["half"] > 1.0 and tr.crossings_s["half"] is None
     assert tr.crossings_s["low"] == pytest.approx(full.crossings_s["low"], rel=1e-10)

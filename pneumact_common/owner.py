@@ -1,6 +1,6 @@
 """Is the process that owns a temporary file or folder still running?
 
-Interrupted writes (:mod:`coupling.files._atomic`) and mesh builds (:mod:`fem.mesh`) leave
+Interrupted writes (:mod:`pneumact_common.atomic`) and mesh builds (:mod:`fem.mesh`) leave
 temporaries named after their host and process id. One is stale once that process has ended.
 ``os.kill(pid, 0)`` alone is not enough to tell: an ended process that nobody has reaped yet
 (a zombie: its parent was killed and the new parent does not reap) still answers it, and on a
@@ -50,7 +50,7 @@ def _state_and_start(pid: int) -> tuple[str, float | None] | None:
         return ("X", None) if os.path.isdir("/proc/self") else None
     except OSError:
         return None
-    fields = text[text.rfind(")") + 2:].split()  # the command name may hold spaces and ')'
+    fields = text[text.rfind(")") + 2 :].split()  # the command name may hold spaces and ')'
     if not fields:
         return None
     boot = _boot_time()

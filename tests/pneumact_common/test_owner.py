@@ -1,4 +1,4 @@
-"""fem.owner: a temporary's owner is alive only while it runs and only if it predates the write.
+"""pneumact_common.owner: a temporary's owner is alive only while it runs and only if it predates the write.
 
 These cases decide whether an interrupted run's leftovers are removed (a dead owner) or kept
 (a live one); the kill series (tests/coupling/test_kill.py) once failed because an ended
@@ -14,8 +14,8 @@ import time
 
 import pytest
 
-from coupling.files._atomic import remove_stale_temporaries
-from fem.owner import host_tag, owner_alive
+from pneumact_common.atomic import remove_stale_temporaries
+from pneumact_common.owner import host_tag, owner_alive
 
 linux_only = pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs /proc (Linux)")
 

@@ -2,8 +2,9 @@
 
 The data is written to a temporary file in the same folder, flushed and fsynced, then moved
 over the target with :func:`os.replace`, so an interrupted run never leaves a half-written
-file behind. The temporary is ``.<name>.<host>-<pid>.<random>.tmp``: one left by a killed
-process (SIGKILL gives it no chance to clean up) is recognised as stale by
+file behind. Every temporary, a file of :func:`atomic_open` or a folder (a mesh build), is named
+``.<name>.<host>-<pid>.<random>.tmp`` (:func:`temporary_prefix`): one left by a killed process
+(SIGKILL gives it no chance to clean up) is recognised as stale by
 :func:`remove_stale_temporaries`, which the commands call on the folders they write, while a
 concurrent process's is left alone.
 """
@@ -14,6 +15,7 @@ import io
 import json
 import logging
 import os
+import shutil
 import tempfile
 import time
 from contextlib import contextmanager
@@ -22,9 +24,16 @@ from typing import Iterator, Mapping
 
 import numpy as np
 
-from fem.owner import host_tag, owner_alive
+from pneumact_common.owner import host_tag, owner_alive
 
-__all__ = ["atomic_open", "atomic_write_text", "atomic_write_json", "atomic_copy", "remove_stale_temporaries"]
+__all__ = [
+    "atomic_open",
+    "atomic_write_text",
+    "atomic_write_json",
+    "atomic_copy",
+    "remove_stale_temporaries",
+    "temporary_prefix",
+]
 
 log = logging.getLogger(__name__)
 
@@ -35,22 +44,28 @@ STALE_AFTER_S = 24 * 3600.0
 _host = host_tag
 
 
+def temporary_prefix(name: str) -> str:
+    """``.<name>.<host>-<pid>.``: the start of this process's temporaries for ``name`` (pass it
+    with ``suffix=".tmp"`` to :func:`tempfile.mkstemp` or :func:`tempfile.mkdtemp`)."""
+    return f".{name}.{_host()}-{os.getpid()}."
+
+
 def remove_stale_temporaries(folder: str | os.PathLike, *, own: bool = False) -> list[Path]:
-    """Remove the temporaries of :func:`atomic_open` left in ``folder`` by processes that have
-    ended (this host), or older than :data:`STALE_AFTER_S` (another host, older naming);
-    returns them. ``own=True`` also removes this process's own (an interrupted run that is
+    """Remove the temporaries (files or folders named by :func:`temporary_prefix`) left in
+    ``folder`` by processes that have ended (this host), or older than :data:`STALE_AFTER_S`
+    (another host); returns them. ``own=True`` also removes this process's own (an interrupted run that is
     ending: an interrupt can land between ``mkstemp`` and the cleanup that owns the file)."""
     removed = []
     host = _host()
     try:
-        entries = [p for p in Path(folder).glob(".*.tmp") if p.is_file() and not p.is_symlink()]
+        entries = [p for p in Path(folder).glob(".*.tmp") if not p.is_symlink()]
     except OSError:
         return removed
     for p in entries:
         parts = p.name[: -len(".tmp")].rsplit(".", 2)
         owner = parts[1].rsplit("-", 1) if len(parts) == 3 else []
         try:
-            mtime = p.stat().st_mtime
+            mtime = p.lstat().st_mtime
         except OSError:
             continue
         if len(owner) == 2 and owner[0] == host and owner[1].isdigit():
@@ -58,7 +73,10 @@ def remove_stale_temporaries(folder: str | os.PathLike, *, own: bool = False) ->
         else:
             stale = time.time() - mtime > STALE_AFTER_S
         if stale:
-            p.unlink(missing_ok=True)
+            if p.is_dir():
+                shutil.rmtree(p, ignore_errors=True)
+            else:
+                p.unlink(missing_ok=True)
             log.info("removed %s, left by an interrupted write", p)
             removed.append(p)
     return removed
@@ -76,7 +94,7 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator[
     if "b" not in mode:
         kwargs.setdefault("encoding", "utf-8")
         kwargs.setdefault("newline", "")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{_host()}-{os.getpid()}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=temporary_prefix(path.name), suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, mode, **kwargs) as fh:
             yield fh
