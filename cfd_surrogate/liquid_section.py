@@ -1,50 +1,21 @@
 r"""Hydraulic resistance of a (partly closed) liquid channel: fully developed Stokes flow on its
 open cross-section.
 
-Fully developed, laminar, incompressible flow along a straight channel (axis x) has one velocity
-component w(y, z) that solves the Poisson problem on the open cross-section A (Bruus 2008,
-*Theoretical Microfluidics*, §3.4; White, *Viscous Fluid Flow*, §3-3)
+The axial velocity w(y, z) solves −Δw = G/μ on the open section A with w = 0 on the walls, so the
+resistance per length is R' = μ / ∫_A φ dA [Pa·s/m⁴] (φ the solution for G/μ = 1). The section
+lies between the deformed membrane's top surface z = b(y) and the channel ceiling z = c(y), both
+sampled at the lateral coordinates y and taken piecewise linear between the samples; where
+c > b it may split into several *pockets*, each solved on its own (the flows add), and a station
+with no pocket has R' = ∞. Each pocket gets a mapped mesh of P2 triangles (scikit-fem): every
+sample interval split into ``ny`` columns, every column into ``nz`` layers. With
+``symmetric=True`` the samples start at the channel's centre plane y = 0 (a symmetry plane) and
+the half-section's ∫φ dA is doubled.
 
-.. math::
+:func:`line_resistance` integrates R' along the valved length (trapezoidal in the stations);
+:func:`ceiling_profile` gives the ``"rectangular"`` and ``"rounded"`` (parabolic) channel
+ceilings. The theory, its validity and its references are in docs/valve-closing.md.
 
-    -\Delta w = G/\mu \ \text{in } A, \qquad w = 0 \ \text{on the walls}, \qquad G = -\mathrm dp/\mathrm dx,
-
-so the flow is Q = G/μ · ∫_A φ dA with φ the solution for G/μ = 1 and the resistance per length
-is R' = μ / ∫_A φ dA [Pa·s/m⁴]. For a rectangle this is eq 2 of Liu, Li & Bao 2015
-(:func:`cfd_surrogate.channel.channel_resistance`); for a thin, slowly varying gap h(y) it tends
-to the lubrication limit ∫ φ dA → ∫ h³/12 dy (Reynolds).
-
-The section here is bounded below by the deformed membrane's top surface z = b(y) and above by
-the channel ceiling z = c(y) (its side walls are where the gap ends), both given as arrays
-sampled at the lateral coordinates y; the open region is where c > b and may split into several
-*pockets*, each solved on its own (the flows add). The walls are taken piecewise linear between
-the samples (crossings of c = b are located on the segments), so the section is a fixed polygon
-that refinement converges to. Where the ceiling is not lower than the membrane the channel is
-closed there; a station with no pocket has R' = ∞.
-
-Discretisation: each pocket gets a mapped mesh — every sample interval in y is split into
-``ny`` columns, every column into ``nz`` layers from the membrane to the ceiling — of P2
-triangles (scikit-fem); a column of zero height (a pocket's end) collapses into one node and its
-degenerate triangles are dropped. With ``symmetric=True`` the samples start at the channel's
-centre plane y = 0, which is a symmetry plane (∂φ/∂y = 0, natural), and the half-section's
-∫φ dA is doubled.
-
-Along the channel the resistance of the valved length is R = ∫ R'(x) dx
-(:func:`line_resistance`, trapezoidal in the stations): valid while the section changes slowly
-along x (the lubrication assumption along the axis; the error is O((∂h/∂x)²)).
-
-Channel profiles (:func:`ceiling_profile`): ``"rectangular"`` (depth d over the width) and
-``"rounded"``, the reflowed-positive-resist profile of push-up valves, taken *parabolic*:
-c(y) − z₀ = d (1 − (2y/w)²) (Unger et al. 2000 reflow the resist to a rounded section; the
-parabola is our approximation of its shape).
-
-This module never imports :mod:`fem` (design.md layering).
-
-References
-----------
-.. [1] H. Bruus, *Theoretical Microfluidics*, OUP 2008, ch. 3.
-.. [2] M. A. Unger, H.-P. Chou, T. Thorsen, A. Scherer, S. R. Quake, "Monolithic microfabricated
-   valves and pumps by multilayer soft lithography", Science 288 (2000) 113–116.
+This module never imports :mod:`fem` (docs/architecture.md).
 """
 
 from __future__ import annotations

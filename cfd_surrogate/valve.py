@@ -1,55 +1,23 @@
 r"""Physical poppet-valve surrogate: mass flow ṁ(p_up, p_down, opening) and Rv(opening, ΔP).
 
-The paper (Liu, Li & Bao 2015) reduced Fluent runs of its electromagnetic microvalve to a
-resistance map Rv(opening, ΔP) (its Fig 6) and used eq 3, Rv = ε ρ Q/(2 Av²). This module
-replaces the CFD with the poppet model of physics.md §4.1, calibrated to the paper's totals.
+It replaces the paper's Fluent runs (Liu, Li & Bao 2015, eq 3 and Fig 6) with the poppet model of
+docs/physics.md §4.1: a poppet over a round seat port of diameter d_s with stroke x = s·x_max, an
+inertial (orifice) part of effective area C_dA (curtain and port in series) and a laminar radial
+gap over the seat land, R_gap = 6 μ ln(r_o/r_i)/(π x³), optionally with first-order slip.
 
-Geometry (a poppet over a round seat port of diameter d_s, stroke x = s·x_max):
+Two flow variants (docs/physics.md §3.1):
 
-- port area A_p = π d_s²/4, curtain area A_c(s) = π d_s x;
-- inertial (orifice) part, curtain and port in series with a discharge coefficient C_d:
-  1/(C_dA)² = 1/(C_d A_c)² + 1/(C_d A_p)²  (eq 3 with Av/√ε = C_dA);
-- laminar radial gap over the seat land, r_i = d_s/2 to r_o = land_ratio·r_i
-  (Bruus 2008, ch. 3, flow between parallel discs): R_gap = 6 μ ln(r_o/r_i)/(π x³);
-  optionally with first-order (Maxwell) slip, which multiplies the conductance by
-  1 + 6 λ/x (λ the mean free path).
+- **incompressible** (the paper's convention, ρ = 1.160 kg/m³): ΔP = (Ri + R_gap) Q + ρ Q²/(2 (C_dA)²),
+  solved in closed form;
+- **compressible**: isentropic orifice with choking, isothermal laminar gap and (optionally) the
+  channel in series, solved as one monotone root find on ṁ (the laminar elements marched in closed
+  form from both ends; Newton safeguarded by bisection inside a bracket).
 
-Two flow variants:
-
-**incompressible** (eq 1–3, the paper's convention, ρ = 1.160 kg/m³): the pressure drop over
-channel, gap and orifice in series is ΔP = (Ri + R_gap) Q + ρ Q²/(2 (C_dA)²), solved in the
-cancellation-free closed form Q = 2ΔP / (b + sqrt(b² + 4 a ΔP)), a = ρ/(2 (C_dA)²),
-b = Ri + R_gap (physics.md §3.1). With slip, λ is taken at p_atm.
-
-**compressible** (physics.md §3.1): three elements in series,
-
-1. isentropic orifice with choking (White, *Fluid Mechanics*, ch. 9; the nozzle formula)
-   ṁ = C_dA p_u sqrt( 2γ/((γ−1) R_s T) · (pr^(2/γ) − pr^((γ+1)/γ)) ),
-   pr = max(p_b/p_u, (2/(γ+1))^(γ/(γ−1))) (0.5283 for γ = 1.4);
-2. isothermal laminar gap  ṁ = (p_m² − p_v²)/(2 R_s T R_gap); with slip and λ = c/p
-   (c = μ sqrt(π R_s T/2)) the exact integral of the local law is
-   ṁ = (p_m − p_v)(p_m + p_v + 12 c/x)/(2 R_s T R_gap), i.e. the slip factor at the mean
-   gap pressure;
-3. the channel (optional), the same isothermal "(p_v² − p_2²)" law with Ri (eq 2).
-
-The series is solved as **one monotone 1-D root find on ṁ**: for a trial ṁ, the laminar
-elements are marched in closed form from both ends towards the orifice (p_in² − p_out² =
-2 R_s T R ṁ), which gives the pressures p_a, p_b on either side of the orifice; the residual
-ṁ_o(p_a, p_b)² − ṁ² is strictly decreasing in ṁ (p_a falls and p_b rises as ṁ grows), is
-positive at ṁ = 0 and negative at the smaller of the orifice-only and laminar-only flows,
-which bracket the root. A Newton iteration on this residual with analytic derivatives,
-safeguarded by bisection inside the bracket, converges in a handful of steps; everything is
-scalar `math`, so one evaluation takes tens of microseconds (benchmarks/bench_valve.py).
-
-Reverse flow (p_down > p_up, deflation or venting) passes the same elements in the opposite
-order (channel, gap, orifice when the channel is downstream of the valve) and gives a negative
-ṁ. The orifice is assumed to discharge with the same C_dA in both directions.
-
-Valve-map resistances Rv(s, ΔP) are valve-only, ΔP/Q with Q = ṁ/ρ_ref referred to
-ρ_ref = 1.160 kg/m³; the compressible entry has upstream p_atm + ΔP and downstream p_atm
-(physics.md §4.1).
-
-Calibration to the paper's resistances (presets "A" and "B") is in :mod:`cfd_surrogate.calibration`.
+Reverse flow (p_down > p_up, venting) passes the same elements in the opposite order and gives a
+negative ṁ; the orifice discharges with the same C_dA in both directions. Valve-map resistances
+Rv(s, ΔP) are valve-only, ΔP/Q with Q = ṁ/ρ_ref (ρ_ref = 1.160 kg/m³); the compressible entry
+has upstream p_atm + ΔP and downstream p_atm. The calibration to the paper's resistances is
+:mod:`cfd_surrogate.calibration`.
 
 References
 ----------
@@ -455,8 +423,8 @@ class PoppetValve:
         _check_variant(variant)
         scalar = np.ndim(dp_pa) == 0 and np.ndim(opening) == 0
         if scalar and variant == "compressible":
-            # the scalar root find: the array one costs ~1 ms per call of set-up and per-iteration
-            # array work whatever the size (the calibration's nested root finds call this ~200 times)
+            # the scalar root find: the array one pays its set-up and per-iteration array work
+            # whatever the size, and the calibration's nested root finds call this many times
             dp, p_atm = float(dp_pa), _check_positive("p_atm_pa", p_atm_pa)
             if not (math.isfinite(dp) and dp > 0.0):
                 raise ValueError(f"`dp_pa` = {dp} is outside the allowed range: a finite ΔP > 0 Pa")

@@ -1,9 +1,9 @@
 """The ``ValveMap`` type: valve resistance Rv on a grid of opening and pressure drop.
 
-This is the data contract between the valve stage and the system model (design.md, "Data
-crossing stages"): the same type whether it was built by :mod:`cfd_surrogate.valve` or read
-from a user's table (a Fluent export or bench measurements; the CSV reader lives in
-:mod:`coupling.files.valve`, because this package never imports :mod:`coupling`).
+This is the data contract between the valve stage and the system model (docs/architecture.md):
+the same type whether it was built by :mod:`cfd_surrogate.valve` or read from a user's table
+(a Fluent export or bench measurements; the CSV reader lives in :mod:`coupling.files.valve`,
+because this package never imports :mod:`coupling`).
 It depends on numpy and scipy only.
 
 Interpolation is linear in (opening, log ΔP) on log Rv, as the :class:`RegularGridInterpolator`

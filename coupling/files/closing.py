@@ -1,5 +1,5 @@
 """``closing.csv`` (the valve's closing pressures by definition) and ``valve_times.csv`` (the
-times to close and to reopen), issue 11. Writers only: these tables are results, not inputs.
+times to close and to reopen). Writers only: these tables are results, not inputs.
 
 closing.csv: one row per definition (``touch``, ``crown``, ``seal``, ``hydraulic``; see
 :mod:`coupling.system.closing`), columns ``definition``, ``dP [kPa]`` (ΔP = P2 − P_l, empty when
@@ -93,7 +93,7 @@ def write_closing_csv(
 
 
 def write_valve_times_csv(path, rows: list[dict]) -> Path:
-    """Write the t_close / t_open rows of :func:`coupling.valve_closing.valve_times`."""
+    """Write the t_close / t_open rows of :func:`coupling.stages.closing.valve_times`."""
     out = [
         [
             f"{r['opening']:g}",

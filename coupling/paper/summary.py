@@ -262,7 +262,7 @@ def write_summary(
     """summary.md: the paper preset beside this design (physical default unless the design is
     the paper preset itself), attribution, the findings of physics.md §5, the material
     section (:mod:`coupling.paper.material`: law, eq-12 inverse fit, material band); ``sections``
-    (Markdown, e.g. the valve-closing section of :mod:`coupling.valve_closing`) are appended.
+    (Markdown, e.g. the valve-closing section of :mod:`coupling.stages.closing`) are appended.
     ``valve``: the run's valve stage of ``design`` (:func:`coupling.build.valve_of`), whose
     calibration is then not made again; ``study``: the run's response study of ``design`` (with
     ``valve``), whose cases are then not computed again."""

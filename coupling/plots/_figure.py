@@ -38,9 +38,8 @@ def unicode_power_label(label: str) -> str:
 
 def _plain_log_labels(fig) -> None:
     """Log axes label their ticks in plain text (:func:`unicode_power_label`), the same ticks
-    as matplotlib's own formatter chooses: its mathtext labels cost a pyparsing parse each, about
-    10 ms per label string in a fresh process (1.0 s of the figures of a run, measured with
-    cProfile), and the figure worker is a fresh process every run."""
+    as matplotlib's own formatter chooses: its mathtext labels cost a pyparsing parse each in a
+    fresh process, and the figure worker is a fresh process every run (docs/performance.md)."""
     from matplotlib.ticker import LogFormatterSciNotation
 
     class PlainLogFormatter(LogFormatterSciNotation):
@@ -66,9 +65,8 @@ def _one_two_five_minor_ticks(fig) -> None:
     decides whether a decade gets minor ticks at all (none over many decades), and those of 2
     and 5 are kept. (Over a decade or less matplotlib labels minor ticks, the only labels there
     may be: that axis keeps them all.) Each tick is an object of its own with two marks, a grid
-    line and two labels, created anew for every figure: the 8 per decade were ≈ 0.3 s CPU of a
-    cached run's figures (benchmarks/bench_run.py), and a log grid at 2 and 5 reads as well as
-    one with eight lines per decade."""
+    line and two labels, created anew for every figure, and a log grid at 2 and 5 reads as well
+    as one with eight lines per decade."""
     from matplotlib.ticker import LogLocator
 
     class OneTwoFive(LogLocator):
@@ -92,8 +90,8 @@ def _one_two_five_minor_ticks(fig) -> None:
 #: room [in] beside an axes box for its tick labels and axis label (left, bottom) and for the
 #: overhang of the last tick label (right, top), in :func:`fixed_layout`
 TICK_MARGINS_IN = {"left": 0.85, "right": 0.25, "bottom": 0.6, "top": 0.15}
-#: zlib level of the PNG files (Pillow's default 6): the same pixels, 7 % larger files, 13 ms less
-#: per figure (37 → 24 ms to encode a transients figure; 0.11 s CPU of a run's 11 figures)
+#: zlib level of the PNG files (Pillow's default is 6): the same pixels, slightly larger files,
+#: faster to encode
 PNG_COMPRESS_LEVEL = 3
 #: free border [in] around the outermost text, as ``bbox_inches="tight"``'s ``pad_inches`` (0.1) gave
 PAD_IN = 0.1
@@ -102,9 +100,8 @@ PAD_IN = 0.1
 def fixed_layout(fig, axes_in: tuple[float, float], *, gap_in: float = 0.45, dpi: float = DPI) -> None:
     """Size ``fig`` around its axes, stacked in one column, each ``axes_in`` = (width, height)
     inches, ``gap_in`` apart, and place them there, so that :func:`save` draws the figure once
-    instead of twice: ``bbox_inches="tight"`` lays out every tick and text in a first pass to
-    find the bounding box (1.0 of the 3.1 s CPU of a cached run's figures, measured in one
-    process for the default design). Laid out without drawing, at the ``dpi`` the figure is
+    instead of twice (``bbox_inches="tight"`` lays out every tick and text in a first pass to
+    find the bounding box). Laid out without drawing, at the ``dpi`` the figure is
     saved with (text extents do not scale exactly with the dpi: font hinting):
 
     - the tick side of each axes gets :data:`TICK_MARGINS_IN`, room for tick labels of up to

@@ -48,12 +48,9 @@ def worth_a_worker() -> bool:
     """Whether a figure worker can run beside this process: two or more usable cores, and
     either a worker that is a fork of this process (:func:`_can_fork`) or a 1-minute load
     average below n − 0.5, i.e. about a core free (a run that just ended still counts in it for
-    a minute). A spawned worker does not pay on a busy machine: with the load average at 2.8 on
-    2 cores, a cached run of the default design took 8.7-10.7 s wall (8.8 s CPU in all) with it
-    and 8.4-8.6 s wall (7.4 s CPU) without, back to back (the worker's start-up, 0.7 s CPU, and
-    the contention for the cores). A forked one starts with the run's imports and does pay: with
-    busy loops on 0 / 1 / 2 of the 2 cores, 2.65 / 3.69 / 4.99 s with it against 3.84 / 3.90 /
-    6.12 s without (medians of 3, alternated; ``python benchmarks/bench_worker_load.py``)."""
+    a minute). A spawned worker does not pay on a busy machine (its start-up and the contention
+    for the cores); a forked one starts with the run's imports and pays at any load
+    (``python benchmarks/bench_worker_load.py``, docs/performance.md)."""
     n = usable_cores()
     if n < 2:
         return False
@@ -81,9 +78,9 @@ def named_figure(name: str, fn: Callable[..., Path], *args, **kwargs) -> dict[st
 
 def _exit_with_parent(parent: int, period_s: float = 0.2) -> None:
     """End this process when ``parent`` is gone (the worker's queue never reports it: the
-    worker holds both ends of its pipe). A run killed with SIGKILL left its idle worker behind
-    for good; now the worker follows within ``period_s`` (a figure it was writing is left as a
-    temporary of a dead process, which the next run removes)."""
+    worker holds both ends of its pipe), so a run killed with SIGKILL does not leave its worker
+    behind: it follows within ``period_s`` (a figure it was writing is left as a temporary of a
+    dead process, which the next run removes)."""
     while os.getppid() == parent:
         time.sleep(period_s)
     os._exit(1)
@@ -94,9 +91,8 @@ def _warm_up(parent: int) -> None:
     the parent: it may have died before the worker got here), then matplotlib (the figure
     modules came with this module), before the first job arrives; warnings (a bad cached
     picture) printed as the command line prints them."""
-    die_with_parent(parent)  # a SIGKILLed run takes its worker with it (seen once in CI:
-    # [valve-map-SIGKILL] found the worker's temporary after the rerun, the watch thread alone
-    # having left a figure half-written while the drawing held the GIL)
+    die_with_parent(parent)  # a SIGKILLed run takes its worker with it at once (the watch thread
+    # alone can be late while the drawing holds the GIL, leaving a figure half-written)
     threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True, name="parent watch").start()
     logging.basicConfig(level=logging.WARNING, format="pneumact: %(levelname)s: %(message)s")
     pyplot()
@@ -132,8 +128,7 @@ class FigurePool:
     def __init__(self) -> None:
         if _can_fork():
             # a copy of this process: numpy and pneumact are already imported, only matplotlib is
-            # left to import (a spawned worker started 0.6 s later: a fresh interpreter that
-            # imported pneumact's command line again before its figure modules)
+            # left to import (a spawned worker is a fresh interpreter that imports pneumact again)
             context, initializer, initargs = multiprocessing.get_context("fork"), _warm_up, (os.getpid(),)
         else:
             # the worker imports pneumact from where this process did, whatever its sys.path says
@@ -171,8 +166,8 @@ class FigurePool:
     def _feed(self) -> None:
         """The feeder thread: hand the worker one job at a time, the oldest first, and the next
         only when it has finished that one. ProcessPoolExecutor itself moves up to two more
-        jobs into the worker's queue, where they can no longer be cancelled: the caller, done
-        computing, then sat idle while the worker drew them (0.7 s of a cached run)."""
+        jobs into the worker's queue, where they can no longer be cancelled, and the caller, done
+        computing, would sit idle while the worker drew them."""
         while True:
             with self._cv:
                 while not self._waiting and not self._stopped:
@@ -222,9 +217,8 @@ class FigurePool:
         """End the worker: after its jobs (``kill=False``; jobs not handed over yet are queued to
         it first) or at once (``kill=True``: an interrupted run; the worker is killed and
         awaited). A worker with no job left is killed at once too: it has written and closed
-        every file, and ending it normally made the run wait about 0.1 s for its interpreter to
-        tear down matplotlib, numpy and the rest (measured with an idle worker: close 0.095 s,
-        against a few ms killed). Closing twice does nothing."""
+        every file, and ending it normally would make the run wait for its interpreter to tear
+        down matplotlib, numpy and the rest. Closing twice does nothing."""
         if self._closed:
             return
         self._closed = True

@@ -7,7 +7,7 @@ One PNG per swept key, ``sweep_<key>.png``, two panels:
 - the load ΔP that gives the target deflection (:func:`coupling.system.compliance.dp_for_delta_max_pa`)
   and the point's supply pressure, in kPa; the paper's FEM fit δmax = 1.284 µm/kPa · ΔP
   (Fig 5) gives the reference line ΔP = target / 1.284 µm/kPa;
-- for a design with a liquid side (issue 11), a third panel: the valve's closing pressures
+- for a design with a liquid side, a third panel: the valve's closing pressures
   ΔP = P2 − P_l (seal and hydraulic; touch over a plane or a rectangular channel, where it is
   a closing pressure, not the rounded channel's side-wall artefact), in kPa, with the supply;
   and t_close / t_open join the response times.
@@ -112,7 +112,7 @@ def plot_sweep_axis(
     Parameters
     ----------
     axis
-        The :class:`coupling.sweep.spec.Axis` on the x axis; ``others`` the other axes.
+        The :class:`coupling.commands.sweep.spec.Axis` on the x axis; ``others`` the other axes.
     inputs, outputs
         Per point: ``{axis key: display value}`` and the record outputs (SI; ``None`` for a
         point without a successful row).

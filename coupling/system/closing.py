@@ -1,57 +1,29 @@
 """The valve closes: liquid-channel resistance of the deformed membrane, closing pressures by
 definition, and the times to close and to reopen.
 
-Liquid resistance (issue 11). At every converged load the deformed top face of the membrane is
-sampled along lateral lines at stations s along the channel axis (the FEM's
-:meth:`fem.contact.ContactSystem.top_profiles`); each station's open cross-section, between that
-profile and the channel ceiling, is solved for fully developed Stokes flow
-(:func:`cfd_surrogate.liquid_section.section_flow`, half section with the symmetry plane) and
-the resistance of the valved length, the membrane's extent L along the axis, is
+At every converged load the deformed top face is sampled along lateral lines at stations along
+the channel axis (:meth:`fem.contact.ContactSystem.top_profiles`); each station's open section is
+solved for Stokes flow (:func:`cfd_surrogate.liquid_section.section_flow`) and the resistance of
+the valved length L is R_liquid = 2 ∫₀^{L/2} R'(s) ds. R_open is the same integral for the
+undeformed section, so R/R_open = 1 at zero load.
 
-    R_liquid = 2 ∫₀^{L/2} R'(s) ds          (R' = μ / ∫φ dA, trapezoidal over the stations),
+Closing pressures (``closing.csv``), ΔP = P2 − P_l:
 
-valid while the section varies slowly along the axis (lubrication along x). R_open is the same
-integral for the undeformed section, computed by the same solver, so R/R_open = 1 at zero load.
+- ``touch``: first contact anywhere (:func:`fem.contact.touch_pressure`); over a rounded channel
+  a mesh artefact at the side-wall corner;
+- ``crown`` (a rounded channel): the top face reaches the ceiling on the centreline, the last line
+  to close; mesh-sensitive, it says where the membrane conforms, not when the valve closes;
+- ``seal``: the narrowest station's open area is at most ``[liquid] seal_area_fraction`` of the
+  undeformed section (:meth:`ChannelSpec.seal_area_m2`); a rectangular channel does not seal and
+  reports its leak area instead;
+- ``hydraulic``: R_liquid / R_open reaches ``closed_ratio``.
 
-Closing pressures (``closing.csv``), ΔP = P2 − P_l (the paper's Pa − Pl):
+Seal and hydraulic are located between the load steps by regula falsi (on ln A and on
+ln(R/R_open)). The valve is closed while P2 ≥ P2_close = P_l + ΔP_hydraulic: ``t_close`` is the
+first time an inflation transient reaches it, ``t_open`` the first time a deflation transient
+falls below it (``None``, with the reason, where that does not happen).
 
-- ``touch``: first contact anywhere (the FEM's bisection, :func:`fem.contact.touch_pressure`);
-- ``crown`` (a rounded channel): first contact with the channel's crown, the highest line of its
-  ceiling (the centreline): the top face on the centreline reaches the ceiling, located between
-  the load steps by regula falsi on the gap (:func:`coupling.valve_closing.locate_closing`).
-  Over a rounded channel the first contact anywhere is at the side-wall corner, where the
-  ceiling meets the bonded face with no gap (a mesh artefact that falls with the mesh), and the
-  membrane then conforms to the ceiling from the walls inward: the crown is the *last* line to
-  close. Its gap closes tangentially (push-up example, level 1: 8 nm, 0.08 % of the depth, at
-  7.5 kPa, contact at 9.0 kPa), within the contact's regularisation, so the crown pressure is
-  sensitive to the mesh: levels 0/1/2 of the push-up study 10.00 / 9.00 / 8.25 kPa, GCI 40 % /
-  32 % (p = 1.45), above the seal (7.81 kPa). It says where the membrane conforms fully, not
-  when the valve closes: use seal or hydraulic. A rectangular channel's ceiling is
-  flat, with a 90° corner at a finite depth: its first contact is with the ceiling itself (and
-  not always on the centreline: on a coarse mesh of rect_channel_valve it began 3 µm off it, the
-  centre 35 nm below), so ``touch`` is its crown and no separate row is given;
-- ``seal``: the first pressure whose narrowest station's open area is at most the stated
-  fraction ``[liquid] seal_area_fraction`` of the undeformed channel's cross-section
-  (:meth:`ChannelSpec.seal_area_m2`, :func:`cfd_surrogate.liquid_section.undeformed_area`),
-  located between the last open and the first sealed load step by regula falsi on ln A
-  (:func:`coupling.valve_closing.locate_closing`; without it, the first sealed step: an upper
-  bound). "Open area zero" is not a usable definition: a parabolic (rounded) ceiling meets the
-  bonded face at a finite wedge angle (atan(4d/w)) and an elastic membrane never fills the
-  wedge exactly at a finite load; the last pocket's area decays like exp(−P/P*) (measured, ~5×
-  per 2.5 kPa on the push-up example) and "zero" was only ever reached through a tolerance
-  (before: a sliver of the penetration bound × one lateral sample interval, i.e. a number of the
-  discretisation). The fraction is a property of the design, independent of the sampling and the
-  mesh. A rectangular channel does not seal (its corners stay open): the leak area at the largest
-  load is reported instead;
-- ``hydraulic``: R_liquid / R_open reaches ``closed_ratio``, located by regula falsi on
-  ln(R/R_open) between the steps that bracket it (without it, log R interpolated linearly in ΔP
-  between steps, which depends on the step: R rises ~200× in one 2.5 kPa step; a sealed step
-  has R = ∞).
-
-Times. With the quasi-static membrane, the liquid resistance is a monotone function of the
-chamber pressure P2, so the valve is closed exactly while P2 ≥ P2_close = P_l + ΔP_hydraulic:
-``t_close`` is the first time an inflation transient reaches P2_close, ``t_open`` the first time a
-deflation transient falls below it (both ``None``, with the reason, where it does not happen).
+The definitions, their accuracy and the examples' values are in docs/valve-closing.md.
 """
 
 from __future__ import annotations
@@ -199,7 +171,7 @@ def closing_pressures(
 
     Reported as ΔP = P2 − P_l. ``r_liquid``/``open_area_m2`` are ``None`` for a plane (no
     channel): then only ``touch`` is defined. ``seal``/``hydraulic``: ``(P2, (low, high))`` of
-    the pressure located between the steps (:func:`coupling.valve_closing.locate_closing`);
+    the pressure located between the steps (:func:`coupling.stages.closing.locate_closing`);
     ``crown`` the same of the crown contact (``None``: not located, or not reached);
     without them the seal is the first sealed step (an upper bound) and the hydraulic pressure
     log-interpolated between the steps. A station counts as sealed when its open area is ≤

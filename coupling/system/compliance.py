@@ -1,6 +1,6 @@
 """Membrane laws: deflection δmax(ΔP), swept volume V(ΔP) and compliance C(ΔP) = dV/dΔP.
 
-Every law of the system model (design.md, "The system model") sits behind one interface,
+Every law of the system model sits behind one interface,
 :class:`MembraneLaw`, so the throttle-blind-capacitor ODE (:mod:`coupling.system.tbc`) does not care
 where the membrane came from:
 
@@ -16,14 +16,10 @@ where the membrane came from:
 The closed forms themselves (all SI in and out) are :mod:`coupling.system.closed_forms`,
 re-exported here.
 
-Sign convention and ΔP < 0. The load is ΔP = P2 − Pl ≥ 0 (gauge chamber pressure minus the
-liquid-side counter-pressure). A transient that vents to atmosphere approaches ΔP = 0 from
-above, and an adaptive ODE solver may step a round-off distance below it. Every law therefore
-extends itself to ΔP < 0 by point reflection about its value at 0:
-f(−ΔP) = 2 f(0) − f(ΔP) for δ and V, and C(−ΔP) = C(ΔP). This is the exact answer for a
-membrane without pre-stress or pre-deflection (it bulges the other way), and it keeps C
-continuous and positive. It is a robustness device, not a claim about the device's behaviour
-under suction.
+Sign convention: the load is ΔP = P2 − Pl ≥ 0. Every law extends itself to ΔP < 0 by point
+reflection about its value at 0 (f(−ΔP) = 2 f(0) − f(ΔP) for δ and V, C(−ΔP) = C(ΔP)), so a
+venting transient that steps a round-off distance below 0 stays well posed; it is no model of
+the membrane under suction (docs/system-model.md).
 """
 
 from __future__ import annotations
@@ -427,7 +423,7 @@ class FemCurveLaw(MembraneLaw):
 
     # scalar fast path --------------------------------------------------------------------
     # The ODE right-hand side asks for V and C at one pressure at a time; scipy's spline call
-    # costs ~30 µs of array overhead for that. For a float (a Python or numpy scalar) the same
+    # costs mostly array overhead for that. For a float (a Python or numpy scalar) the same
     # piecewise cubic is evaluated in plain Python with the spline's own coefficients and in
     # the order of scipy's ``PPoly`` evaluation (interval search, local coordinate
     # s = ΔP − x_i, the sum Σ c_k s^k from the constant term up, the derivative's factors k),

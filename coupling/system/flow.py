@@ -198,7 +198,7 @@ class ValveMapFlow:
     more; for an inertia-dominated valve, whose Rv falls towards 0 as ΔPv → 0, this
     overestimates Rv near equilibrium and lengthens the tail). Above ΔP_max the map is not
     extrapolated: a valve pressure drop beyond the table raises ``ValueError`` naming the
-    range (design.md: a query outside the grid is an error). The opening must lie inside the
+    range (a query outside the grid is an error). The opening must lie inside the
     table (no extrapolation in s).
     """
 

@@ -1,50 +1,20 @@
 r"""The throttle-blind-capacitor (TBC) system model: chamber pressure transients.
 
-The chamber (gauge pressure P2, absolute p2 = P2 + p_atm) is fed from a supply step P1 through
-the valve and the gas channel (inflation), or vented to atmosphere through the same path
-(deflation). Mass balance of the gas downstream of the valve (physics.md §3.1)::
+The chamber (gauge pressure P2) is fed from a supply step P1 through the valve and the gas channel
+(inflation), or vented to atmosphere through the same path (deflation). The mass balance of the
+gas downstream of the valve (docs/physics.md §3.1)::
 
-    d/dt [ ρ(p2) · (V_fixed + Vm(ΔPm)) ] = ṁ
-    ⇔  ( C_m + C_gas ) dp2/dt = Q2 ≡ ṁ / ρ(p2),        C_gas = Vg / (n p2),   C_m = dVm/dΔPm
+    ( C_m + C_gas ) dp2/dt = Q2 ≡ ṁ / ρ(p2),        C_gas = Vg / (n p2),   C_m = dVm/dΔPm
 
-with Vg = V_fixed + Vm, V_fixed = chamber (+ channel) (+ dead volume), ΔPm = P2 the membrane
-load (liquid side at 0 gauge), n = 1 (isothermal) or γ (adiabatic) and ρ(p2) = p2/(R_s T_gas).
+with n = 1 (isothermal), γ (adiabatic) or ∞ (``gas_capacitance = "none"``, the paper's model).
+:func:`simulate_transient` computes one transient: by default as the quadrature
+t(P2) = ∫ dP/F(P) (``method = "quadrature"``, :mod:`coupling.system.tbc_quadrature`), or by time
+stepping with scipy's ``solve_ivp`` (``"LSODA"``, ``"Radau"``, ``"BDF"``) in scaled variables.
+Both stop at the settle level or at ``t_max_s``. Inflation starts from ``start_pressure_pa``
+(the analytic compliance is infinite at 0). A failure raises :class:`TransientError` with the
+solver's message; NaN is never returned.
 
-- Inflow enters at the supply temperature T (for n = γ this is the exact energy balance of
-  adiabatic filling: V/γ dp/dt + p dV/dt = ṁ R_s T).
-- In deflation the remaining gas expands polytropically from equilibrium at T:
-  T_gas = T (p2/p2(0))^((n−1)/n); with n = 1 this is T. (The valve model still evaluates
-  its ṁ at its own gas temperature T; the colder outflow of adiabatic venting is not modelled.)
-- ``gas_capacitance = "none"`` is the paper's n → ∞: (C_m) dP2/dt = Q2.
-- Volume-kind flow laws (linear, incompressible, valve map) give Q2 directly (ṁ = ρ(p2) Q2);
-  mass-kind laws (the compressible valve) give ṁ (:mod:`coupling.system.flow`).
-
-The paper's model (Liu, Li & Bao 2015, eqs 6 and 8-11) is the special case ``gas_capacitance
-= "none"``, linear flow and C_m = C0 ΔP^(−2/3); model (i) of physics.md §3.3 additionally
-freezes C at C0·ΔP_eval^(−2/3) (``frozen_compliance``), which gives the exponential of eq 6
-with T = Rw C.
-
-Singular start. The analytic C_m → ∞ at ΔP = 0, so with no gas capacitance dP2/dt = 0 at
-P2 = 0 exactly (the solution from 0 is not unique). Inflation therefore starts from the stated
-``start_pressure_pa`` (default 0.01 Pa, as physics.md §3.3 does); the value is recorded in the
-:class:`Transient`. Starting at ε instead of 0 removes ≈ 3 Rw C0 ε^(1/3)/P1 from the time
-(model (ii); 0.5 % of T63 at ε = 0.01 Pa, P1 = 80 kPa).
-
-Numerics. Every piece of the right-hand side is a function of P2 alone, so the transient is
-the inverse of the quadrature t(P2) = ∫ dP/F(P) (and m_in = ∫ ṁ/F dP), which
-``method = "quadrature"`` (the default) computes by adaptive Gauss-Legendre with its dense
-output (:mod:`coupling.system.tbc_quadrature`): a threshold's crossing time is that integral
-at the threshold, to ``rtol`` (default 1e-8) relative; a flow law that stops the chamber short of
-the settle level (dP2/dt of the wrong sign or zero) is an error. ``method = "LSODA"``,
-``"Radau"`` or ``"BDF"`` integrates the same equation in time instead (style.md §C4): state
-y = [P2/P_s, m_in/m_s] with P_s = max(P1, P2(0)) and m_s = (p_atm + P_s)(V_fixed + Vm(P_s))/(R_s T),
-both O(1), so ``rtol`` and ``atol`` (default 1e-12) apply to scaled variables (the small
-``atol`` keeps relative accuracy during the S-shaped start from ε); scipy's ``solve_ivp`` with
-dense output and events at the thresholds (LSODA switches to BDF when stiff; the valve's
-choking gives a kink in ṁ, not a discontinuity). Both stop at the settle level (99.9 % of the
-step by default) or at ``t_max_s``, and agree to 1e-8 (tests/coupling/system/test_tbc_quadrature.py);
-the quadrature is 3-6× faster (benchmarks/bench_transient.py). A failure raises
-:class:`TransientError` with the solver's message; NaN is never returned.
+The equation, its assumptions and the numerics are in docs/system-model.md.
 """
 
 from __future__ import annotations

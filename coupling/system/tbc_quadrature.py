@@ -1,38 +1,17 @@
 r"""The TBC transient by quadrature: time as the integral of dP2/F(P2) instead of time stepping.
 
 The chamber equation of :mod:`coupling.system.tbc` is one autonomous scalar ODE,
-dP2/dt = F(P2) = Q2(P2)/(C_m + C_gas), every piece of F a function of P2 alone (the
-compliance at P2 or at P_supply − P2, the gas volume and temperature, the flow law at fixed
-supply). Between the start a = P2(0) and the supply, F keeps the sign of P_supply − P2 (a flow
-law vanishes only at equal pressures), so P2(t) is strictly monotone and the transient is the
-inverse of (separation of variables; Hairer, Nørsett & Wanner, *Solving Ordinary Differential
-Equations I*, §I.3)::
+dP2/dt = F(P2), and P2(t) is strictly monotone between the start a and the supply, so the
+transient is the inverse of::
 
-    t(P) = ∫_a^P dP'/F(P'),        m_in(P) = ∫_a^P ṁ(P')/F(P') dP'                     (1)
+    t(P) = ∫_a^P dP'/F(P'),        m_in(P) = ∫_a^P ṁ(P')/F(P') dP'
 
-with ṁ the mass flow into the chamber. A threshold's crossing time is (1) at the threshold
-(no event location), the settle time (1) at the settle level b.
+computed by composite :data:`N_NODES`-point Gauss-Legendre on panels graded toward the singular
+ends, refined by adaptive bisection (each round one vectorised evaluation of the integrand) to
+``rtol``. :class:`QuadratureSolution` is the dense output: t and m_in anywhere from each panel's
+interpolant, P2(t) by a safeguarded Newton inversion with no further evaluation of F.
 
-Rule. Composite n-point Gauss-Legendre (:data:`N_NODES`) on panels of s = (P − a)/(b − a) ∈
-[0, 1]:
-
-- First breakpoints: geometric toward each end of [0, 1] from the nearest point where the
-  integrand is singular, P = 0 (C0·ΔP^(−2/3) → ∞) and P = P_supply (Q2 → 0 and 1/F grows like
-  1/(P_supply − P)): panel widths double away from the singular point, so every panel sees a
-  function analytic in a disc of its own size and the rule converges geometrically on it
-  (Davis & Rabinowitz, *Methods of Numerical Integration*, §2.7, graded meshes). Then the
-  caller's breakpoints (the membrane law's knots, where C(ΔP) has slope kinks, and the
-  requested levels) and :data:`MIN_PANELS` even panels.
-- Adaptive bisection, every round one vectorised evaluation of the integrand on all new
-  nodes: a panel is split until, for both integrals of (1), the rule on the panel and on its
-  two halves agree to ``rtol`` of the panel's integral (so the totals are within ``rtol``,
-  every integrand keeping one sign), and the panel's degree n−1 interpolant of the integrand
-  reproduces the values at the halves' nodes to the same tolerance (the dense output integrates
-  that interpolant). An accepted panel is kept as its two halves (the better estimate).
-
-Dense output (:class:`QuadratureSolution`): on each panel the Legendre interpolant of the
-integrand through its Gauss nodes, integrated in closed form, gives t and m_in anywhere inside;
-P2(t) inverts it by a safeguarded Newton iteration, with no further evaluation of F.
+The rule, its breakpoints and its acceptance test are described in docs/system-model.md.
 """
 
 from __future__ import annotations
