@@ -12,7 +12,8 @@ the elements of one opening (C_dA², the laminar elements in both flow direction
 - :meth:`FlowKernel.array`: the same iteration run on numpy arrays, every element with its
   own bracket [lo, hi], Newton step, bisection fallback and convergence test
   (|step| ≤ 1e-13 ṁ or a bracket narrower than 1e-13 of its upper end). Its ṁ agree with the
-  scalar path's to the iteration tolerance (≲ 1e-12 relative; tests/cfd_surrogate/test_valve_kernel.py).
+  scalar path's to the iteration tolerance (≲ 1e-12 relative;
+  tests/cfd_surrogate/test_valve_kernel.py).
 
 The residual is the one of :mod:`cfd_surrogate.valve` (its module docstring): march the laminar
 elements in closed form from both ends, p_in² − p_out² = 2 R_s T R ṁ (P = p + K/2 with slip),

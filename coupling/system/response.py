@@ -14,7 +14,8 @@ Definitions (physics.md §3.1, with the paper's gauge pressures):
 
 Each time is a number (s) or ``None`` with the reason in :attr:`ResponseTimes.reasons`, e.g.
 ``"target 100 µm needs ΔP = 1600 kPa > supply 80 kPa"`` or ``"not reached within t_max = 10 s"``.
-Crossing times come from the solver's events, not from a sampled curve.
+Crossing times are computed at the thresholds themselves (the quadrature's integral there, or the
+time stepper's events), not read off a sampled curve.
 """
 
 from __future__ import annotations
