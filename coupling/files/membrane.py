@@ -215,44 +215,58 @@ def read_membrane_csv(path: str | os.PathLike, *, increasing: bool = False):
     """Read a membrane curve (ours, or a user's ANSYS/COMSOL export) into a MembraneCurve.
 
     Needs columns ``dP``, ``delta_max`` and ``V`` with units in the header (any pressure,
-    length and volume unit of :data:`UNITS`), ``dP`` strictly increasing from ≥ 0 and ``V`` ≥ 0;
-    with ``increasing`` (a compliance law, :class:`coupling.system.compliance.FemCurveLaw`)
-    also ``delta_max`` and ``V`` strictly increasing. A curve that does not start at 0 Pa gets
-    the point (0, 0, 0) prepended. Every problem is a :class:`TableError` naming the file, the
-    column and the data row.
+    length and volume unit of :data:`PRESSURE_UNITS`, :data:`LENGTH_UNITS`,
+    :data:`VOLUME_UNITS`), ``dP`` strictly increasing from ≥ 0 with at least one point above
+    0, and ``V`` ≥ 0; with ``increasing`` (a compliance law,
+    :class:`coupling.system.compliance.FemCurveLaw`) also ``delta_max`` and ``V`` strictly
+    increasing. A curve that does not start at 0 Pa gets the point (0, 0, 0) prepended. Every
+    problem is a one-line :class:`TableError` naming the file, the line and the column as
+    written in its header.
     """
     table = read_csv(path)
-    src = str(path)
-    dp = column_si(table, "dP", allowed_units=PRESSURE_UNITS, source=src)
-    delta = column_si(table, "delta_max", allowed_units=LENGTH_UNITS, source=src)
-    vol = column_si(table, "V", allowed_units=VOLUME_UNITS, source=src)
+    src = table.source
+    dp = column_si(table, "dP", allowed_units=PRESSURE_UNITS, what="a pressure")
+    delta = column_si(table, "delta_max", allowed_units=LENGTH_UNITS, what="a length")
+    vol = column_si(table, "V", allowed_units=VOLUME_UNITS, what="a volume")
     top = None
     if "delta_max_top" in table:
-        top = column_si(table, "delta_max_top", allowed_units=LENGTH_UNITS, source=src)
+        top = column_si(table, "delta_max_top", allowed_units=LENGTH_UNITS, what="a length")
     if not dp.size:
-        raise TableError(f"{src}: no data rows (a curve needs at least one point above 0 kPa)")
+        raise TableError(
+            f"{src}: no data rows after the header (line {table.header_line}); a curve needs at least one point "
+            f"above 0 in `{table.heading('dP')}`"
+        )
+    cell = lambda name, i: table[name][1][i]  # noqa: E731
     if dp[0] < 0:
-        raise TableError(f"{src}: column `dP`, data row 1: {table['dP'][1][0]} is negative; the curve starts at 0")
-    cells = table["dP"][1]
+        raise TableError(f"{table.at('dP', 0)}: {cell('dP', 0)} is negative; the curve starts at 0")
+    if dp.size == 1 and dp[0] == 0:
+        raise TableError(
+            f"{table.at('dP', 0)}: the only data row is at {cell('dP', 0)}; a curve needs at least one point above 0"
+        )
     for i in np.flatnonzero(np.diff(dp) <= 0):
         raise TableError(
-            f"{src}: column `dP` must be strictly ascending: data rows {i + 1} and {i + 2} are "
-            f"{cells[i]} and {cells[i + 1]}"
+            f"{table.at('dP', i + 1)}: {cell('dP', i + 1)} after {cell('dP', i)} on line {table.line(i)}; "
+            f"the column must be strictly ascending"
         )
     for i in np.flatnonzero(vol < 0):
-        raise TableError(f"{src}: column `V`, data row {i + 1}: {table['V'][1][i]} is negative; must be ≥ 0")
+        raise TableError(f"{table.at('V', i)}: {cell('V', i)} is negative; must be ≥ 0")
     if increasing:
         for name, y in (("delta_max", delta), ("V", vol)):
             for i in np.flatnonzero(np.diff(y) <= 0):
                 raise TableError(
-                    f"{src}: column `{name}` must increase strictly with `dP` for a compliance law: "
-                    f"data rows {i + 1} and {i + 2} are {table[name][1][i]} and {table[name][1][i + 1]}"
+                    f"{table.at(name, i + 1)}: {cell(name, i + 1)} after {cell(name, i)} on line "
+                    f"{table.line(i)}; must increase strictly with `{table.heading('dP')}` for a compliance law"
                 )
     if dp[0] > 0:
+        if increasing:
+            for name, y in (("delta_max", delta), ("V", vol)):
+                if not y[0] > 0:
+                    raise TableError(
+                        f"{table.at(name, 0)}: {cell(name, 0)} at the first row (above 0 in "
+                        f"`{table.heading('dP')}`); must be > 0, the curve starts at 0"
+                    )
         dp, delta, vol = (np.r_[0.0, a] for a in (dp, delta, vol))
         top = None if top is None else np.r_[0.0, top]
-        if increasing and not (delta[1] > 0 and vol[1] > 0):
-            raise TableError(f"{src}: the first row (dP > 0) needs delta_max > 0 and V > 0 (the curve starts at 0)")
     return MembraneCurve(
         dp_pa=dp,
         delta_max_m=delta,

@@ -10,6 +10,7 @@ An optional first line starting with ``#`` carries provenance. Files are written
 from __future__ import annotations
 
 import csv
+import math
 import os
 import re
 from pathlib import Path
@@ -145,8 +146,45 @@ def read_rows(path: str | os.PathLike) -> list[tuple[int, list[str]]]:
     return out
 
 
-def read_csv(path: str | os.PathLike) -> dict[str, tuple[str, list[str]]]:
-    """Read a unit-headed CSV into ``{name: (unit, raw_cells)}`` (cells as strings).
+class Table(dict):
+    """A unit-headed CSV read by :func:`read_csv`: ``{name: (unit, raw_cells)}`` (cells as
+    strings), and where each part stands in the file, for messages in the user's words.
+
+    Attributes
+    ----------
+    source
+        The file, as given.
+    header_line
+        Line number of the header.
+    lines
+        Line number of each data row (blank and ``#`` lines skipped), in order.
+    written
+        ``{name: header cell as written}``, e.g. ``{"dP": "dP [kPa]"}``.
+    """
+
+    source: str = "table"
+    header_line: int | None = None
+    lines: list[int] | None = None
+    written: dict[str, str] | None = None
+
+    def heading(self, name: str) -> str:
+        """The header cell of column ``name`` as written in the file (``name`` if not known)."""
+        return (self.written or {}).get(name, name)
+
+    def line(self, row: int) -> int | None:
+        """File line number of data row ``row`` (0-based); ``None`` if not known."""
+        return self.lines[row] if self.lines is not None and 0 <= row < len(self.lines) else None
+
+    def at(self, name: str, row: int | None = None) -> str:
+        """Message prefix ``"<file>: line <n>: column `<header as written>`"`` for column
+        ``name`` at data row ``row`` (0-based), or at the header line when ``row`` is ``None``."""
+        n = self.header_line if row is None else self.line(row)
+        where = f"line {n}: " if n is not None else (f"data row {row + 1}: " if row is not None else "")
+        return f"{self.source}: {where}column `{self.heading(name)}`"
+
+
+def read_csv(path: str | os.PathLike) -> Table:
+    """Read a unit-headed CSV into a :class:`Table`, ``{name: (unit, raw_cells)}``.
 
     Lines starting with ``#`` are comments. Raises :class:`TableError` for a missing file, an
     empty table, a duplicate column or a ragged row (naming the line), and for everything
@@ -160,10 +198,14 @@ def read_csv(path: str | os.PathLike) -> dict[str, tuple[str, list[str]]]:
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise TableError(f"{path}: line {head_line}: duplicate column(s) {sorted(dup)}")
-    out = {n: (u, []) for n, u in header}
+    out = Table((n, (u, [])) for n, u in header)
+    out.source = str(path)
+    out.header_line = head_line
+    out.lines = [line for line, _ in rows[1:]]
+    out.written = dict(zip(names, head))
     for line, row in rows[1:]:
         if len(row) != len(names):
-            raise TableError(f"{path}: line {line}: {len(row)} cells, the header has {len(names)}")
+            raise TableError(f"{path}: line {line}: {len(row)} cells, the header (line {head_line}) has {len(names)}")
         for (n, _), cell in zip(header, row):
             out[n][1].append(cell)
     return out
@@ -174,27 +216,42 @@ def column_si(
     name: str,
     *,
     allowed_units: Sequence[str] | None = None,
-    source: str = "table",
+    source: str | None = None,
+    what: str = "",
 ) -> np.ndarray:
     """Column ``name`` of a table from :func:`read_csv`, converted to SI floats.
 
-    Raises :class:`TableError` naming the column if it is missing, has a unit outside
-    ``allowed_units``, or a cell that is not a finite number (with its data-row number).
+    Raises :class:`TableError` naming the file, the line and the column as written in its
+    header if the column is missing, has a unit outside ``allowed_units`` (``what`` says what
+    the column holds, e.g. ``"a pressure"``), or a cell that is not a finite number, or one
+    too large for SI. ``source`` names the file when ``table`` is a plain mapping.
     """
-    if name not in table:
-        raise TableError(f"{source}: missing column `{name}`; columns present: {list(table)}")
-    unit, cells = table[name]
+    tab = table
+    if not isinstance(table, Table) or (source is not None and source != table.source):
+        tab = Table(table)
+        tab.__dict__.update(getattr(table, "__dict__", {}))
+        if source is not None:
+            tab.source = source
+    if name not in tab:
+        present = ", ".join(f"`{tab.heading(n)}`" for n in tab) or "no columns"
+        kind = f" ({what})" if what else ""
+        where = f"line {tab.header_line}: " if tab.header_line is not None else ""
+        raise TableError(f"{tab.source}: {where}missing column `{name}`{kind}; the header has {present}")
+    unit, cells = tab[name]
     if allowed_units is not None and unit not in allowed_units:
-        raise TableError(
-            f"{source}: column `{name}` has unit `{unit or '(none)'}`; allowed: {', '.join(allowed_units)}"
-        )
-    f = unit_factor(unit, column=name) if unit else 1.0
+        kind = f" for {what}" if what else ""
+        has = f"unit `{unit}` is not one{kind}" if unit else f"no unit{kind} in brackets"
+        raise TableError(f"{tab.at(name)}: {has}; allowed: {', '.join(allowed_units)}")
+    f = unit_factor(unit, column=tab.heading(name)) if unit else 1.0
     vals = np.empty(len(cells))
     for i, c in enumerate(cells):
         try:
-            vals[i] = float(c)
+            v = float(c)
         except ValueError:
-            raise TableError(f"{source}: column `{name}`, data row {i + 1}: `{c}` is not a number") from None
-        if not np.isfinite(vals[i]):
-            raise TableError(f"{source}: column `{name}`, data row {i + 1}: value `{c}` is not finite")
+            raise TableError(f"{tab.at(name, i)}: `{c}` is not a number") from None
+        if not math.isfinite(v):
+            raise TableError(f"{tab.at(name, i)}: value `{c}` is not finite")
+        if not math.isfinite(v * f):
+            raise TableError(f"{tab.at(name, i)}: value `{c}` is too large")
+        vals[i] = v
     return vals * f

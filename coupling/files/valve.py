@@ -38,8 +38,9 @@ other columns (such as our ``Rw``) are ignored::
     1.0,1.58e13,2.87e13
 
 Units: opening ``-`` or ``%``; pressure ``Pa``, ``kPa``, ``MPa``; resistance ``Pa·s/m³``
-(ASCII ``Pa*s/m^3`` or ``Pa s/m3``). Every error names the file, the line and the problem
-(unknown unit, missing cell, NaN, negative value, non-monotone axis, duplicate or missing node).
+(ASCII ``Pa*s/m^3`` or ``Pa s/m3``). Every error is one line naming the file, the line, the
+column as written in its header and the problem (unknown unit, missing cell, NaN, negative value,
+non-monotone axis, duplicate or missing node, fewer than two openings or pressures).
 """
 
 from __future__ import annotations
@@ -216,6 +217,7 @@ def _rows(path: Path) -> list[tuple[int, list[str]]]:
 
 
 def _factor(src: str, line: int, column: str, unit: str, allowed: Sequence[str], what: str) -> float:
+    """SI factor of ``unit``; ``column`` is the header cell as written."""
     if not unit:
         raise TableError(
             f"{src}: line {line}: column `{column}` has no unit; write it in brackets, one of "
@@ -228,7 +230,9 @@ def _factor(src: str, line: int, column: str, unit: str, allowed: Sequence[str],
     return unit_factor(unit, column=column)
 
 
-def _number(src: str, line: int, column: str, cell: str, *, positive: bool = True) -> float:
+def _number(src: str, line: int, column: str, cell: str, *, positive: bool = True, factor: float = 1.0) -> float:
+    """``cell`` × ``factor`` as a finite float (> 0 with ``positive``); ``column`` is the header
+    cell as written."""
     if cell == "":
         raise TableError(f"{src}: line {line}: column `{column}`: missing cell")
     try:
@@ -239,7 +243,9 @@ def _number(src: str, line: int, column: str, cell: str, *, positive: bool = Tru
         raise TableError(f"{src}: line {line}: column `{column}`: value `{cell}` is not finite (NaN or inf)")
     if positive and v <= 0.0:
         raise TableError(f"{src}: line {line}: column `{column}`: value {cell} is negative or zero; must be > 0")
-    return v
+    if not math.isfinite(v * factor):
+        raise TableError(f"{src}: line {line}: column `{column}`: value {cell} is too large")
+    return v * factor
 
 
 def _opening(src: str, line: int, column: str, cell: str, factor: float) -> float:
@@ -269,9 +275,9 @@ def read_valve_map_csv(path) -> ValveMap:
     Raises
     ------
     coupling.files.tables.TableError
-        Naming the file, the line and the problem: unknown or missing unit, missing cell,
-        NaN, a negative value, a non-monotone axis, a duplicate or missing node, or a header
-        that is neither layout.
+        Naming the file, the line, the column as written and the problem: unknown or missing
+        unit, missing cell, NaN, a negative value, a non-monotone axis, a duplicate or missing
+        node, fewer than two openings or pressures, or a header that is neither layout.
     """
     path = Path(path)
     src = str(path)
@@ -282,34 +288,41 @@ def read_valve_map_csv(path) -> ValveMap:
     for n, cells in rows[1:]:
         if len(cells) != len(head):
             raise TableError(f"{src}: line {n}: {len(cells)} cells, the header (line {head_line}) has {len(head)}")
-    if "dP" in names and "Rv" in names:
+    if "dP" in names or "Rv" in names:
         return _read_long(src, rows, parsed)
     if names and names[0] == "opening" and len(names) >= 2:
         return _read_wide(src, rows, parsed)
+    written = ", ".join(f"`{c}`" for c in head)
     raise TableError(
-        f"{src}: line {head_line}: header {head} is neither the long layout (columns `opening [-]`, "
+        f"{src}: line {head_line}: header {written} is neither the long layout (columns `opening [-]`, "
         f"`dP [kPa]`, `Rv [Pa·s/m³]`) nor the wide layout (`opening [-]` then `dP=<value> kPa [Pa·s/m³]` "
         f"per column)"
     )
 
 
 def _read_long(src: str, rows, parsed) -> ValveMap:
-    head_line = rows[0][0]
+    head_line, head = rows[0]
     names = [n for n, _ in parsed]
-    for need in ("opening", "dP", "Rv"):
+    for need, example in (("opening", "opening [-]"), ("dP", "dP [kPa]"), ("Rv", "Rv [Pa·s/m³]")):
         if need not in names:
-            raise TableError(f"{src}: line {head_line}: missing column `{need}` (long layout)")
+            written = ", ".join(f"`{c}`" for c in head)
+            raise TableError(
+                f"{src}: line {head_line}: missing column `{need}` (e.g. `{example}`; long layout); "
+                f"the header has {written}"
+            )
     col = {n: names.index(n) for n in ("opening", "dP", "Rv")}
-    f_s = _factor(src, head_line, "opening", parsed[col["opening"]][1], OPENING_UNITS, "an opening")
-    f_p = _factor(src, head_line, "dP", parsed[col["dP"]][1], PRESSURE_UNITS, "a pressure")
-    f_r = _factor(src, head_line, "Rv", parsed[col["Rv"]][1], RESISTANCE_UNITS, "a resistance")
+    w = {n: head[k] for n, k in col.items()}  # the header cells as written
+    f_s = _factor(src, head_line, w["opening"], parsed[col["opening"]][1], OPENING_UNITS, "an opening")
+    f_p = _factor(src, head_line, w["dP"], parsed[col["dP"]][1], PRESSURE_UNITS, "a pressure")
+    f_r = _factor(src, head_line, w["Rv"], parsed[col["Rv"]][1], RESISTANCE_UNITS, "a resistance")
     if len(rows) < 2:
         raise TableError(f"{src}: no data rows after the header (line {head_line})")
     nodes: dict[tuple[float, float], tuple[float, int]] = {}
+    first: dict[str, dict[float, tuple[int, str]]] = {"opening": {}, "dP": {}}  # value: (line, cell)
     for n, cells in rows[1:]:
-        s = _opening(src, n, "opening", cells[col["opening"]], f_s)
-        dp = _number(src, n, "dP", cells[col["dP"]]) * f_p
-        rv = _number(src, n, "Rv", cells[col["Rv"]]) * f_r
+        s = _opening(src, n, w["opening"], cells[col["opening"]], f_s)
+        dp = _number(src, n, w["dP"], cells[col["dP"]], factor=f_p)
+        rv = _number(src, n, w["Rv"], cells[col["Rv"]], factor=f_r)
         key = (s, dp)
         if key in nodes:
             raise TableError(
@@ -317,8 +330,18 @@ def _read_long(src: str, rows, parsed) -> ValveMap:
                 f"line {nodes[key][1]}"
             )
         nodes[key] = (rv, n)
+        first["opening"].setdefault(s, (n, cells[col["opening"]]))
+        first["dP"].setdefault(dp, (n, cells[col["dP"]]))
     opening = np.array(sorted({k[0] for k in nodes}))
     dp_axis = np.array(sorted({k[1] for k in nodes}))
+    for name, axis in (("opening", opening), ("dP", dp_axis)):
+        if axis.size < 2:
+            line, cell = first[name][axis[0]]
+            which = "the only data row has" if len(rows) == 2 else "every row has"
+            raise TableError(
+                f"{src}: line {line}: column `{w[name]}`: {which} {cell}; a valve map needs at least two "
+                f"openings and two pressures to interpolate"
+            )
     rv = np.empty((opening.size, dp_axis.size))
     for i, s in enumerate(opening):
         for j, dp in enumerate(dp_axis):
@@ -333,41 +356,53 @@ def _read_long(src: str, rows, parsed) -> ValveMap:
 
 
 def _read_wide(src: str, rows, parsed) -> ValveMap:
-    head_line = rows[0][0]
-    f_s = _factor(src, head_line, "opening", parsed[0][1], OPENING_UNITS, "an opening")
+    head_line, head = rows[0]
+    f_s = _factor(src, head_line, head[0], parsed[0][1], OPENING_UNITS, "an opening")
     dp_axis, f_r = [], []
     for k, (name, unit) in enumerate(parsed[1:], start=2):
         m = _WIDE_HEADER.match(name)
         if m is None:
             raise TableError(
-                f"{src}: line {head_line}: column {k} `{name}` is not a `dP=<value> <unit> [Pa·s/m³]` "
+                f"{src}: line {head_line}: column {k} `{head[k - 1]}` is not a `dP=<value> <unit> [Pa·s/m³]` "
                 f"header (wide layout)"
             )
-        f_p = _factor(src, head_line, name, m.group("unit"), PRESSURE_UNITS, "the pressure of a wide-layout column")
-        dp = _number(src, head_line, name, m.group("value")) * f_p
-        f_r.append(_factor(src, head_line, name, unit, RESISTANCE_UNITS, "a resistance"))
+        written = head[k - 1]
+        f_p = _factor(src, head_line, written, m.group("unit"), PRESSURE_UNITS, "the pressure of a wide-layout column")
+        dp = _number(src, head_line, written, m.group("value"), factor=f_p)
+        f_r.append(_factor(src, head_line, written, unit, RESISTANCE_UNITS, "a resistance"))
         if dp_axis and dp <= dp_axis[-1]:
             raise TableError(
-                f"{src}: line {head_line}: dP axis is not strictly ascending: column {k} `{name}` "
-                f"({dp / 1e3:g} kPa) after {dp_axis[-1] / 1e3:g} kPa"
+                f"{src}: line {head_line}: column {k} `{written}`: dP axis is not strictly ascending: "
+                f"{dp / 1e3:g} kPa after {dp_axis[-1] / 1e3:g} kPa"
             )
         dp_axis.append(dp)
+    if len(dp_axis) < 2:
+        raise TableError(
+            f"{src}: line {head_line}: column `{head[1]}`: the only pressure column; a valve map needs at least "
+            f"two pressures (columns `dP=<value> kPa [Pa·s/m³]`) to interpolate"
+        )
     if len(rows) < 2:
         raise TableError(f"{src}: no data rows after the header (line {head_line})")
     opening, rv = [], []
     for n, cells in rows[1:]:
-        s = _opening(src, n, "opening", cells[0], f_s)
+        s = _opening(src, n, head[0], cells[0], f_s)
         if opening and s <= opening[-1]:
             raise TableError(
-                f"{src}: line {n}: opening axis is not strictly ascending: {cells[0]} after {opening[-1]:g}"
+                f"{src}: line {n}: column `{head[0]}`: opening axis is not strictly ascending: {cells[0]} after "
+                f"{opening[-1]:g}"
             )
         opening.append(s)
-        rv.append([_number(src, n, parsed[k][0], cells[k]) * f_r[k - 1] for k in range(1, len(cells))])
+        rv.append([_number(src, n, head[k], cells[k], factor=f_r[k - 1]) for k in range(1, len(cells))])
+    if len(opening) < 2:
+        raise TableError(
+            f"{src}: line {rows[1][0]}: column `{head[0]}`: the only data row; a valve map needs at least two "
+            f"openings (rows) to interpolate"
+        )
     return _build(src, np.array(opening), np.array(dp_axis), np.array(rv), "wide")
 
 
 def _build(src: str, opening, dp, rv, layout: str) -> ValveMap:
     try:
         return ValveMap(opening, dp, rv, provenance={"source": src, "layout": layout})
-    except ValueError as exc:  # e.g. a single opening or pressure
+    except ValueError as exc:  # the readers check every condition of ValveMap first; a last guard
         raise TableError(f"{src}: {exc}") from None

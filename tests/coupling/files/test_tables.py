@@ -4,8 +4,6 @@ import numpy as np
 import pytest
 
 from coupling.files import tables
-from coupling.files.membrane import read_membrane_csv, write_membrane_csv
-from fem.curve import MembraneCurve
 from pneumact_common import atomic as _atomic
 
 
@@ -24,32 +22,6 @@ def test_round_trip_si_through_display_units(tmp_path):
     np.testing.assert_allclose(tables.column_si(table, "V"), vol, rtol=1e-9)
 
 
-def test_membrane_csv_round_trip(tmp_path):
-    dp = np.array([0.0, 1e4, 2e4])
-    curve = MembraneCurve(dp, [0, 1e-5, 2e-5], [0, 1e-12, 2.5e-12], diagnostics={"min_det_F": [1, 0.99, 0.98]})
-    back = read_membrane_csv(write_membrane_csv(tmp_path / "membrane.csv", curve))
-    np.testing.assert_allclose(back.dp_pa, dp, rtol=1e-9)
-    np.testing.assert_allclose(back.swept_volume_m3, curve.swept_volume_m3, rtol=1e-9)
-
-
-@pytest.mark.parametrize(
-    "text, message",
-    [
-        ("dP [kPa],delta_max [furlong],V [nL]\n0,0,0\n", "column `delta_max` has unit `furlong`; allowed"),
-        ("dP [kPa],delta_max [µm],V [nL]\n0,0,0\n10,x,1\n", "data row 2: `x` is not a number"),
-        ("dP [kPa],delta_max [µm],V [nL]\n0,0,0\n10,1\n", "line 3: 2 cells"),
-        ("dP [kPa],delta_max [µm]\n0,0\n", "missing column `V`"),
-        ("dP [kPa],delta_max [µm],V [nL]\n0,0,0\n10,5,1\n5,6,2\n", "strictly ascending"),
-        ("dP [µm],delta_max [µm],V [nL]\n0,0,0\n", "unit `µm`; allowed"),
-    ],
-)
-def test_malformed_membrane_csv_names_the_problem(tmp_path, text, message):
-    p = tmp_path / "bad.csv"
-    p.write_text(text, encoding="utf-8")
-    with pytest.raises(tables.TableError, match=message):
-        read_membrane_csv(p)
-
-
 def test_missing_file_is_a_clear_error(tmp_path):
     with pytest.raises(tables.TableError, match="file not found"):
         tables.read_csv(tmp_path / "nope.csv")
@@ -64,3 +36,22 @@ def test_atomic_write_leaves_old_file_on_failure(tmp_path):
             raise RuntimeError("interrupted")
     assert p.read_text() == "old"
     assert [q.name for q in tmp_path.iterdir()] == ["a.txt"]
+
+
+def test_a_table_knows_the_file_line_and_header_of_every_cell(tmp_path):
+    p = tmp_path / "t.csv"
+    p.write_text("# note\n\n dP  [kPa] ,V [nL]\n0,0\n\n# mid\n10,x\n", encoding="utf-8")
+    table = tables.read_csv(p)
+    assert (table.source, table.header_line, table.lines) == (str(p), 3, [4, 7])
+    assert table.heading("dP") == "dP  [kPa]" and table.at("V", 1) == f"{p}: line 7: column `V [nL]`"
+    with pytest.raises(tables.TableError) as err:
+        tables.column_si(table, "V")
+    assert str(err.value) == f"{p}: line 7: column `V [nL]`: `x` is not a number"
+
+
+def test_column_si_of_a_plain_mapping_names_the_source_and_data_row():
+    plain = {"dP": ("kPa", ["1", "oops"])}
+    with pytest.raises(tables.TableError) as err:
+        tables.column_si(plain, "dP", source="mine")
+    assert str(err.value) == "mine: data row 2: column `dP`: `oops` is not a number"
+    np.testing.assert_array_equal(tables.column_si({"dP": ("kPa", ["2"])}, "dP"), [2e3])

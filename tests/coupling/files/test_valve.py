@@ -1,9 +1,11 @@
-"""valve_map.csv round trip, the two accepted layouts, malformed tables, and the figures."""
+"""valve_map.csv round trip, the two accepted layouts, malformed tables (every refusal one line
+naming the file, the line and the column as written in its header), and the figures."""
 
 import numpy as np
 import pytest
 
 from cfd_surrogate.valve_map import ValveMap
+from coupling.cli import EXIT_ERROR, main
 from coupling.files import tables
 from coupling.files.tables import TableError
 from coupling.files.valve import read_valve_map_csv, write_valve_map_csv, write_valve_outputs
@@ -76,28 +78,31 @@ WIDE_HEAD = "opening [-],dP=20 kPa [Pa·s/m³],dP=80 kPa [Pa·s/m³]\n"
     "text, match",
     [
         # unknown / missing units
-        ("opening [-],dP [psi],Rv [Pa·s/m³]\n0.5,20,1e13\n", r"line 1: column `dP`: unknown unit `psi`"),
-        ("opening [-],dP [kPa],Rv [bar]\n0.5,20,1e13\n", r"line 1: column `Rv`: unknown unit `bar`"),
+        ("opening [-],dP [psi],Rv [Pa·s/m³]\n0.5,20,1e13\n", r"line 1: column `dP \[psi\]`: unknown unit `psi`"),
+        ("opening [-],dP [kPa],Rv [bar]\n0.5,20,1e13\n", r"line 1: column `Rv \[bar\]`: unknown unit `bar`"),
         ("opening,dP [kPa],Rv [Pa·s/m³]\n0.5,20,1e13\n", r"line 1: column `opening` has no unit"),
-        ("opening [-],dP=20 psi [Pa·s/m³]\n0.5,1e13\n", r"line 1: column `dP=20 psi`: unknown unit `psi`"),
+        ("opening [-],dP=20 psi [Pa·s/m³]\n0.5,1e13\n", r"line 1: column `dP=20 psi \[Pa·s/m³\]`: unknown unit `psi`"),
         ("opening [-],dP=20 kPa\n0.5,1e13\n", r"line 1: column `dP=20 kPa` has no unit"),
         # cells
-        (LONG_HEAD + "0.5,20,1e13\n0.5,80,\n", r"line 3: column `Rv`: missing cell"),
-        (LONG_HEAD + "0.5,20,1e13\n0.5,80,nan\n", r"line 3: column `Rv`: value `nan` is not finite"),
-        (LONG_HEAD + "0.5,20,1e13\n0.5,80,-2e13\n", r"line 3: column `Rv`: value -2e13 is negative"),
-        (LONG_HEAD + "0.5,20,1e13\n0.5,abc,2e13\n", r"line 3: column `dP`: `abc` is not a number"),
-        (LONG_HEAD + "1.5,20,1e13\n", r"line 2: column `opening`: opening 1.5 is outside the allowed range"),
-        (WIDE_HEAD + "0.2,1e14,\n1.0,1e13,2e13\n", r"line 2: column `dP=80 kPa`: missing cell"),
-        (WIDE_HEAD + "0.2,1e14,NaN\n", r"line 2: column `dP=80 kPa`: value `NaN` is not finite"),
-        (WIDE_HEAD + "0.2,1e14,9e13\n1.0,-1e13,2e13\n", r"line 3: column `dP=20 kPa`: value -1e13 is negative"),
+        (LONG_HEAD + "0.5,20,1e13\n0.5,80,\n", r"line 3: column `Rv \[Pa·s/m³\]`: missing cell"),
+        (LONG_HEAD + "0.5,20,1e13\n0.5,80,nan\n", r"line 3: column `Rv \[Pa·s/m³\]`: value `nan` is not finite"),
+        (LONG_HEAD + "0.5,20,1e13\n0.5,80,-2e13\n", r"line 3: column `Rv \[Pa·s/m³\]`: value -2e13 is negative"),
+        (LONG_HEAD + "0.5,20,1e13\n0.5,abc,2e13\n", r"line 3: column `dP \[kPa\]`: `abc` is not a number"),
+        (LONG_HEAD + "1.5,20,1e13\n", r"line 2: column `opening \[-\]`: opening 1.5 is outside the allowed range"),
+        (WIDE_HEAD + "0.2,1e14,\n1.0,1e13,2e13\n", r"line 2: column `dP=80 kPa \[Pa·s/m³\]`: missing cell"),
+        (WIDE_HEAD + "0.2,1e14,NaN\n", r"line 2: column `dP=80 kPa \[Pa·s/m³\]`: value `NaN` is not finite"),
+        (
+            WIDE_HEAD + "0.2,1e14,9e13\n1.0,-1e13,2e13\n",
+            r"line 3: column `dP=20 kPa \[Pa·s/m³\]`: value -1e13 is negative",
+        ),
         # axes and nodes
         (
             WIDE_HEAD + "0.5,1e14,9e13\n0.2,1e13,2e13\n",
-            r"line 3: opening axis is not strictly ascending: 0.2 after 0.5",
+            r"line 3: column `opening \[-\]`: opening axis is not strictly ascending: 0.2 after 0.5",
         ),
         (
             "opening [-],dP=80 kPa [Pa·s/m³],dP=20 kPa [Pa·s/m³]\n0.2,1e14,9e13\n1.0,1e13,2e13\n",
-            r"line 1: dP axis is not strictly ascending",
+            r"line 1: column 3 `dP=20 kPa \[Pa·s/m³\]`: dP axis is not strictly ascending: 20 kPa after 80 kPa",
         ),
         (LONG_HEAD + "0.5,20,1e13\n0.5,80,2e13\n1.0,20,1e13\n", r"missing cell: no row for opening 1, dP 80 kPa"),
         (
@@ -108,12 +113,103 @@ WIDE_HEAD = "opening [-],dP=20 kPa [Pa·s/m³],dP=80 kPa [Pa·s/m³]\n"
         ("# only a comment\n", r"no header line"),
         (LONG_HEAD + "0.5,20\n", r"line 2: 2 cells, the header \(line 1\) has 3"),
         ("s [-],p [kPa]\n0.5,20\n", r"neither the long layout"),
-        (LONG_HEAD + "0.5,20,1e13\n", r"at least 2 values"),
+        (
+            LONG_HEAD + "0.5,20,1e13\n",
+            r"line 2: column `opening \[-\]`: the only data row has 0.5; a valve map needs at least two openings and "
+            r"two pressures to interpolate",
+        ),
     ],
 )
 def test_malformed_tables_give_the_promised_messages(tmp_path, text, match):
     with pytest.raises(TableError, match=match):
         read_valve_map_csv(write(tmp_path, text))
+
+
+#: (case, file text, the message after ``<file>: ``): the cases a new user meets, in full
+BAD_MAPS = {
+    "one-row": (
+        LONG_HEAD + "0.5,20,1e13\n",
+        "line 2: column `opening [-]`: the only data row has 0.5; a valve map needs at least two openings and "
+        "two pressures to interpolate",
+    ),
+    "one-opening": (
+        LONG_HEAD + "0.5,20,1e13\n0.5,80,2e13\n",
+        "line 2: column `opening [-]`: every row has 0.5; a valve map needs at least two openings and two "
+        "pressures to interpolate",
+    ),
+    "one-pressure": (
+        "opening [%],dP [Pa],Rv [Pa·s/m³]\n50,20000,1e13\n100,20000,2e13\n",
+        "line 2: column `dP [Pa]`: every row has 20000; a valve map needs at least two openings and two "
+        "pressures to interpolate",
+    ),
+    "wide-one-row": (
+        WIDE_HEAD + "0.5,1e13,2e13\n",
+        "line 2: column `opening [-]`: the only data row; a valve map needs at least two openings (rows) to "
+        "interpolate",
+    ),
+    "wide-one-pressure": (
+        "opening [-],dP=20 kPa [Pa·s/m³]\n0.5,1e13\n1,2e13\n",
+        "line 1: column `dP=20 kPa [Pa·s/m³]`: the only pressure column; a valve map needs at least two pressures "
+        "(columns `dP=<value> kPa [Pa·s/m³]`) to interpolate",
+    ),
+    "non-numeric": (LONG_HEAD + "0.5,20,1e13\n0.5,80,abc\n", "line 3: column `Rv [Pa·s/m³]`: `abc` is not a number"),
+    "nan": (
+        LONG_HEAD + "0.5,20,1e13\n0.5,80,nan\n",
+        "line 3: column `Rv [Pa·s/m³]`: value `nan` is not finite (NaN or inf)",
+    ),
+    "negative": (
+        LONG_HEAD + "0.5,20,1e13\n0.5,80,-2e13\n",
+        "line 3: column `Rv [Pa·s/m³]`: value -2e13 is negative or zero; must be > 0",
+    ),
+    "too-large": (
+        "opening [-],dP [MPa],Rv [Pa·s/m³]\n0.5,1e306,1e13\n",
+        "line 2: column `dP [MPa]`: value 1e306 is too large",
+    ),
+    "dp-not-ascending": (
+        "opening [-],dP=80 kPa [Pa·s/m³],dP=20 kPa [Pa·s/m³]\n0.2,1e14,9e13\n1.0,1e13,2e13\n",
+        "line 1: column 3 `dP=20 kPa [Pa·s/m³]`: dP axis is not strictly ascending: 20 kPa after 80 kPa",
+    ),
+    "opening-not-ascending": (
+        WIDE_HEAD + "0.5,1e14,9e13\n0.2,1e13,2e13\n",
+        "line 3: column `opening [-]`: opening axis is not strictly ascending: 0.2 after 0.5",
+    ),
+    "missing-column": (
+        "opening [-],Rv [Pa·s/m³]\n0.5,1e13\n",
+        "line 1: missing column `dP` (e.g. `dP [kPa]`; long layout); the header has `opening [-]`, `Rv [Pa·s/m³]`",
+    ),
+    "neither-layout": (
+        "s [-],p [kPa]\n0.5,20\n",
+        "line 1: header `s [-]`, `p [kPa]` is neither the long layout (columns `opening [-]`, `dP [kPa]`, "
+        "`Rv [Pa·s/m³]`) nor the wide layout (`opening [-]` then `dP=<value> kPa [Pa·s/m³]` per column)",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_MAPS))
+def test_a_bad_map_is_one_table_error_in_the_users_words(tmp_path, case):
+    text, message = BAD_MAPS[case]
+    path = write(tmp_path, text)
+    with pytest.raises(TableError) as err:
+        read_valve_map_csv(path)
+    assert str(err.value) == f"{path}: {message}"
+
+
+def test_a_bad_map_named_in_a_design_is_one_line_from_pneumact_run(tmp_path, capsys):
+    """As a new user meets it: the CSV named by `valve.map_csv` in the design file."""
+    write(tmp_path, BAD_MAPS["one-row"][0], name="v.csv")
+    design = write(
+        tmp_path,
+        'name = "d"\n[system]\nmembrane_law = "analytic"\n[valve]\nmap_csv = "v.csv"\n'
+        "[operation]\nopenings = [1.0]\nsupplies_kpa = [20]\n",
+        name="d.toml",
+    )
+    args = ["run", "--design", str(design), "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "c")]
+    rc = main([*args, "-q", "--no-figures"])
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("pneumact: WARNING")]
+    assert rc == EXIT_ERROR and len(lines) == 1, err
+    assert f"{tmp_path / 'v.csv'}: {BAD_MAPS['one-row'][1]}" in lines[0]
+    assert "Traceback" not in err
 
 
 def test_missing_file(tmp_path):
