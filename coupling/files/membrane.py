@@ -192,7 +192,7 @@ def write_membrane_csv(path: str | os.PathLike, curve) -> Path:
     for key, vals in curve.diagnostics.items():
         if key == "seconds":
             continue
-        if key.endswith("_pa_s_per_m3"):  # R_liquid (issue 11)
+        if key.endswith("_pa_s_per_m3"):  # R_liquid, the liquid-side resistance
             cols[key.removesuffix("_pa_s_per_m3")] = ("Pa·s/m³", vals)
         elif key.endswith("_m2"):
             cols[key[:-3]] = ("µm²", vals)
