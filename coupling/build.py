@@ -27,7 +27,7 @@ import numpy as np
 from cfd_surrogate.calibration import calibrate_valve
 from cfd_surrogate.channel import RI_PAPER_PA_S_PER_M3, channel_resistance
 from cfd_surrogate.gas import Gas
-from coupling.design import DEFAULT_RATIO, Design, with_changes
+from coupling.design import DEFAULT_RATIO, Design, fem_payload, with_changes
 from coupling.files.membrane import read_membrane_csv
 from coupling.files.valve import read_valve_map_csv
 from coupling.system import compliance
@@ -67,27 +67,17 @@ __all__ = [
     "system_inputs",
 ]
 
-#: Bump when the FEM solver changes its answers (tolerances, formulation), so cached curves
-#: computed by an older solver are not reused. The mesher has its own version in the mesh key.
-#: 2: adaptive load steps with dense output; curves stored dimensionless (fem_cache_key).
-#: 3: the limit point found by the lowest failed pressure (the curve ends 0.16 % lower), the
-#:    contact penalty ζ = 1e-2 with its own ramp (a contact curve moves by up to 2 %), the solved
-#:    state's key recorded for mapped curves.
-#: 4: (only on the branches of one session, never on main) near the limit point the adaptive
-#:    steps land on the output targets / the contact area measured with sub-facet resolution.
-#: 5: both of 4, and the compiled element kernel and the dense tolerance 1e-4 on the stiff path,
-#:    2e-5 where it turns (a level-1 curve moves by up to 1.7e-4; it ends at 168.0 instead of
-#:    167.86 kPa); the seal and hydraulic closing pressures located by bisection / regula falsi.
-FEM_CACHE_VERSION = "5"
+#: Bump when the FEM solver or the cache key changes, so cached curves are not reused across it.
+#: The mesher has its own version in the mesh key.
+FEM_CACHE_VERSION = "6"
 
-#: Fields that scale out of the dimensionless FEM problem (fem_cache_key): the modulus and the
-#: lengths (into ΔP/E and the shape ratios), the density (statics) and the load range and grid
-#: (the stored curve is mapped and resampled). Every other field of the membrane, material and
-#: fem sections — a second modulus or a law name of another material, a liquid side — enters the
-#: key as it is, so the cache can never return a curve of a different dimensionless problem.
+#: FEM inputs that scale out of the dimensionless FEM problem (fem_cache_key): the modulus and the
+#: lengths (into ΔP/E and the shape ratios) and the load range and grid (the stored curve is mapped
+#: and resampled). Every other FEM input enters the key as it is, so the cache can never return a
+#: curve of a different dimensionless problem.
 _SCALED_OUT = {
     "membrane": ("length_m", "width_m", "thickness_m"),
-    "material": ("young_pa", "density_kg_m3"),
+    "material": ("young_pa",),
     "fem": ("dp_max_pa", "dp_step_pa"),
 }
 _REF_THICKNESS_M = 40e-6  # canonical size of the mesh key (the mesh depends on the ratios only)
@@ -150,8 +140,8 @@ def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, Decouple
 def limit_by_volume(design: Design) -> bool:
     """Whether the design's sweep goes on by volume control where pressure control ends
     (:func:`fem.sweep.sweep_membrane`'s ``limit_by_volume``): the bonded layer without a liquid
-    side, whose pressure-controlled path ends short of its maximum at the finer mesh levels
-    (issue 11). The clamped box keeps its pressure-controlled curves (and their cache keys)."""
+    side, whose pressure-controlled path ends short of its maximum at the finer mesh levels.
+    The clamped box keeps its pressure-controlled curves."""
     return design.membrane.support == "bonded" and design.liquid.kind == "none"
 
 
@@ -159,22 +149,20 @@ def fem_cache_key(design: Design) -> str:
     """Key of the design's *dimensionless* FEM problem, under which its curve is cached.
 
     For a neo-Hookean solid at fixed ν the curve depends only on ΔP/E and the shape
-    (:meth:`fem.curve.MembraneCurve.scaled`): the key holds the shape ratios length/thickness and
-    width/thickness, every field not in ``_SCALED_OUT`` (ν, load kind, mesh level, any other
-    law's extra parameters), the mesh key of the shape at a canonical size and
-    :data:`FEM_CACHE_VERSION`. A sweep over E or a uniform size change then reuses one solve.
+    (:meth:`fem.curve.MembraneCurve.scaled`): the key holds the FEM inputs of the design
+    (:func:`coupling.design.fem_payload`) without those in ``_SCALED_OUT``, the shape ratios
+    length/thickness and width/thickness, the moduli over E, the mesh key of the shape at a
+    canonical size and :data:`FEM_CACHE_VERSION`. A sweep over E or a uniform size change then
+    reuses one solve. Level 0 is the same mesh at every refinement ratio (each count is
+    multiplied by ratio**level), so at level 0 the ratio is not part of the key.
     """
     m = design.membrane
     t = m.thickness_m
     payload = {
-        section: {
-            k: v for k, v in dataclasses.asdict(getattr(design, section)).items() if k not in _SCALED_OUT[section]
-        }
-        for section in _SCALED_OUT
+        section: {k: v for k, v in values.items() if k not in _SCALED_OUT.get(section, ())}
+        for section, values in fem_payload(design).items()
     }
-    # the default ratio keeps the keys of the cached curves; level 0 is the same mesh at every
-    # ratio (each count is multiplied by ratio**level), so a study at another ratio reuses its curve
-    if design.fem.ratio == DEFAULT_RATIO or design.fem.level == 0:
+    if design.fem.level == 0:
         payload["fem"].pop("ratio")
     payload["material"] = _dimensionless_material(payload["material"], design.material.young_pa)
     payload["shape"] = {
@@ -190,11 +178,6 @@ def fem_cache_key(design: Design) -> str:
         thickness_m=_REF_THICKNESS_M,
     )
     payload["mesh"] = cache_key(unit, settings)
-    if limit_by_volume(design):  # (only these keys change: the clamped curves keep theirs)
-        payload["limit"] = "volume control past the pressure-controlled end"
-    if design.liquid.kind == "channel" and design.liquid.profile == "rounded":
-        # a rounded channel's curve carries the crown contact located on its path
-        payload["closing"] = "crown located"
     payload["version"] = FEM_CACHE_VERSION
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -203,13 +186,9 @@ def fem_cache_key(design: Design) -> str:
 def _dimensionless_material(fields: dict, young_pa: float) -> dict:
     """The material part of the dimensionless key: a law's coefficients in Pa relative to E (its
     small-strain E for the laws other than neo-Hookean, :class:`coupling.design.MaterialSpec`),
-    since the exact modulus scaling maps designs that differ by a common factor onto one solve;
-    the band (no FEM input), unused coefficients and the default law are left out, so that
-    neo-Hookean keys are those of designs without a ``law`` key."""
+    since the exact modulus scaling maps designs that differ by a common factor onto one solve."""
     out = {}
     for k, v in fields.items():
-        if v is None or k == "young_band" or (k == "law" and v == "neo_hookean"):
-            continue
         if k.endswith("_pa"):
             v = [f"{x / young_pa:.12g}" for x in v] if isinstance(v, (tuple, list)) else f"{v / young_pa:.12g}"
         out[k] = v

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from coupling.design import _SPEC, DesignError, design_toml, load_design, preset
+from coupling.design import DESIGN_KEYS, DesignError, design_toml, load_design, preset
 from coupling.files.membrane import read_membrane_csv
 from coupling.files.tables import TableError, column_si, read_csv
 from coupling.files.valve import read_valve_map_csv
@@ -106,7 +106,7 @@ values = st.recursive(
 
 
 def _section_strategy(sec: str):
-    keys = [k.toml for k in _SPEC[sec]]
+    keys = [k.toml for k in DESIGN_KEYS[sec]]
     return st.dictionaries(st.one_of(st.sampled_from(keys), st.text(max_size=10)), values, max_size=len(keys) + 1)
 
 
@@ -115,7 +115,7 @@ design_docs = st.fixed_dictionaries(
     optional={
         "name": st.one_of(texts, values),
         "preset": st.one_of(st.sampled_from(["physical", "paper"]), values),
-        **{sec: st.one_of(_section_strategy(sec), values) for sec in _SPEC},
+        **{sec: st.one_of(_section_strategy(sec), values) for sec in DESIGN_KEYS},
         "extra": values,
     },
 )
@@ -167,7 +167,7 @@ def test_design_loader_on_random_bytes(folder, raw):
 # study files
 
 
-_DESIGN_KEYS = [f"{sec}.{k.toml}" for sec, keys in _SPEC.items() for k in keys] + [
+_DESIGN_KEYS = [f"{sec}.{k.toml}" for sec, keys in DESIGN_KEYS.items() for k in keys] + [
     "preset",
     "operation.opening",
     "operation.supply_kpa",

@@ -6,6 +6,7 @@ import tomllib
 import pytest
 
 from coupling.design import (
+    DESIGN_KEYS,
     PAPER_ASSUMPTIONS,
     DesignError,
     design_from_mapping,
@@ -96,3 +97,81 @@ def test_membrane_law_typo_is_caught_at_load(tmp_path):
     p.write_text('[system]\nmembrane_law = "anlytic"\n', encoding="utf-8")
     with pytest.raises(DesignError, match=r'`system.membrane_law` = .anlytic. is outside the allowed range: "fem", '):
         load_design(p)
+
+
+# ---------------------------------------------------------------------------------------------
+# the template and the round trip, derived from the key declarations
+
+#: A design with every section changed from the physical preset (and a non-default law).
+EVERY_SECTION = {
+    "name": "every_section",
+    "membrane": {"thickness_um": 30, "support": "bonded", "margin_um": 50},
+    "material": {"law": "yeoh", "c10_mpa": 0.125, "c20_mpa": 0.01, "c30_mpa": 0.001, "density_kg_m3": 1000},
+    "chamber": {"height_um": 80, "dead_volume_nl": 2.5},
+    "channel": {"length_um": 2500, "resistance": "paper"},
+    "gas": {"temperature_k": 310, "gamma": 1.3, "p_atm_kpa": 95},
+    "valve": {"calibration": "B", "slip": True, "flow": "incompressible"},
+    "fem": {"level": 0, "refinement_ratio": 1.2, "dp_max_kpa": 100, "dp_step_kpa": 2.5, "load": "dead"},
+    "system": {"frozen_compliance": True, "dp_eval_kpa": 44.6, "gas_capacitance": "adiabatic"},
+    "liquid": {"kind": "channel", "width_um": 120, "profile": "rectangular", "pressure_kpa": 3},
+    "operation": {"openings": [0.5, 1], "supplies_kpa": [30, 60], "deflate": False},
+}
+BAND = {"material": {"young_mpa": {"mean": 1.8, "sd": 0.3}}, "liquid": {"kind": "plane", "depth_um": 15}}
+
+
+def _designs():
+    return {
+        "physical": preset("physical"),
+        "paper": preset("paper"),
+        "every_section": design_from_mapping(EVERY_SECTION),
+        "band": design_from_mapping(BAND),
+    }
+
+
+@pytest.mark.parametrize("which", ["physical", "paper", "every_section", "band"])
+def test_a_written_template_loads_back_to_the_same_design(tmp_path, which):
+    d = _designs()[which]
+    assert design_from_mapping(tomllib.loads(design_toml(d))) == d
+    assert design_from_mapping(tomllib.loads(design_toml(d, commented=False))) == d
+    path = tmp_path / f"{d.name}.toml"
+    path.write_text(design_toml(d), encoding="utf-8")
+    assert load_design(path) == d
+
+
+def test_the_every_section_design_differs_from_the_preset_in_every_section():
+    d, base = design_from_mapping(EVERY_SECTION), preset()
+    for sec in DESIGN_KEYS:
+        assert getattr(d, sec) != getattr(base, sec), sec
+
+
+@pytest.mark.parametrize("which", ["physical", "every_section"])
+def test_every_declared_key_is_in_the_template_with_its_unit_and_rule(which):
+    text = design_toml(_designs()[which])
+    sections = {}
+    current = None
+    for line in text.splitlines():
+        if line.startswith("["):
+            current = sections.setdefault(line.strip("[]"), [])
+        elif current is not None:
+            current.append(line)
+    assert list(sections) == list(DESIGN_KEYS)
+    for sec, keys in DESIGN_KEYS.items():
+        for k in keys:
+            lines = [x for x in sections[sec] if x.startswith((f"{k.toml} = ", f"# {k.toml} = "))]
+            assert len(lines) == 1, (sec, k.toml)
+            assert lines[0].endswith(f"# {k.doc}; allowed: {k.rule}"), (sec, k.toml)
+
+
+def test_the_template_has_no_history():
+    for d in _designs().values():
+        assert "issue" not in design_toml(d).lower()
+
+
+@pytest.mark.parametrize("sec", ["top", *DESIGN_KEYS])
+def test_an_unknown_key_is_refused(sec):
+    data = {"no_such_key": 1} if sec == "top" else {sec: {"no_such_key": 1}}
+    where = (
+        r"unknown key\(s\) \['no_such_key'\]" if sec == "top" else rf"unknown key\(s\) in \[{sec}\]: \['no_such_key'\]"
+    )
+    with pytest.raises(DesignError, match=where):
+        design_from_mapping(data)

@@ -31,7 +31,7 @@ def test_ratio_reaches_the_mesh_and_refines_each_level_by_r(tmp_path):
     assert preset().fem.ratio == 1.5  # the default family
 
 
-def test_default_ratio_keeps_the_keys_and_another_ratio_changes_them():
+def test_another_ratio_changes_the_keys():
     d = with_changes(preset(), "fem", level=1)
     r12 = with_changes(d, "fem", ratio=1.2)
     assert dataclasses.replace(d, fem=dataclasses.replace(d.fem, ratio=1.5)).fem_key() == d.fem_key()

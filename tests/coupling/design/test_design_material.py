@@ -2,12 +2,10 @@
 round trip and the FEM cache key."""
 
 import dataclasses
-import hashlib
-import json
 
 import pytest
 
-from coupling.design import DesignError, design_from_mapping, design_toml, load_design, preset
+from coupling.design import DesignError, design_from_mapping, design_toml, fem_payload, load_design, preset
 
 
 def _load(material: dict):
@@ -79,18 +77,9 @@ def test_modulus_band_forms_and_nominal_value(tmp_path):
 
 def test_fem_key_has_the_law_and_its_coefficients_but_not_the_band():
     base = preset()
-    membrane = {
-        k: v for k, v in dataclasses.asdict(base.membrane).items() if k not in ("support", "margin_m")
-    }  # issue 11's keys: absent from the clamped key
-    # max_dofs: a limit, added later; ratio: absent from the key at its default (added later)
-    fem = {k: v for k, v in dataclasses.asdict(base.fem).items() if k not in ("max_dofs", "ratio")}
-    old = {
-        "membrane": membrane,
-        "fem": fem,
-        "material": {"young_pa": base.material.young_pa, "poisson": base.material.poisson},
-    }
-    old_key = hashlib.sha256(json.dumps(old, sort_keys=True, default=repr).encode()).hexdigest()[:16]
-    assert base.fem_key() == old_key  # neo-Hookean designs keep their cache entries
+    # the neo-Hookean key: its law, E and ν; no density, no band, no coefficient of another law
+    assert fem_payload(base)["material"] == {"law": "neo_hookean", "young_pa": 0.75e6, "poisson": 0.499}
+    assert base.fem_key() == _load({"law": "neo_hookean", "density_kg_m3": 1000}).fem_key()
     y = _load({"law": "yeoh", "c10_mpa": 0.125, "c20_mpa": 0, "c30_mpa": 0})
     y2 = _load({"law": "yeoh", "c10_mpa": 0.125, "c20_mpa": 0.01, "c30_mpa": 0})
     assert len({base.fem_key(), y.fem_key(), y2.fem_key()}) == 3

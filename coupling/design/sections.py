@@ -1,0 +1,598 @@
+"""The sections of a design: one frozen dataclass per TOML table, each field one key declared
+with :func:`~coupling.design.keys.key` (SI default, TOML name, unit factor, check, rule, doc,
+FEM input). ``section_doc`` is the section's line in the commented template."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from coupling.design.keys import (
+    choice,
+    finite,
+    flag,
+    greater_than,
+    integer,
+    key,
+    nonnegative,
+    number_list,
+    optional,
+    positive,
+    positive_below,
+    values,
+    within,
+)
+from coupling.design.material import LAW_KEYS, MATERIAL_LAWS, law_shear_modulus_pa
+from fem.mesh import MeshSettings
+
+__all__ = [
+    "MEMBRANE_LAWS",
+    "MAX_LIST_VALUES",
+    "SEAL_FRACTION_RANGE",
+    "DEFAULT_MAX_DOFS",
+    "DEFAULT_RATIO",
+    "MembraneSpec",
+    "MaterialSpec",
+    "ChamberSpec",
+    "GasChannelSpec",
+    "GasSpec",
+    "ValveSpec",
+    "FemSpec",
+    "SystemSpec",
+    "LiquidSpec",
+    "OperationSpec",
+]
+
+#: Built-in membrane laws (any other value of ``system.membrane_law`` is a MembraneCurve CSV).
+MEMBRANE_LAWS = ("fem", "analytic", "bulge_fit", "linear_fit")
+#: Most values in one of the operation lists (openings, supplies): every combination is a transient.
+MAX_LIST_VALUES = 200
+#: Allowed ``[liquid] seal_area_fraction``: from a gap as thin as the contact's penetration bound (below
+#: it the criterion measures the penalty) to a tenth of the channel open (docs/design-keys.md).
+SEAL_FRACTION_RANGE = (0.0075, 0.1)
+#: Default limit of the FEM's unknowns (P2 displacement + P1 pressure): admits level 5 of the default membrane.
+DEFAULT_MAX_DOFS = 1_500_000
+#: Default mesh refinement ratio between levels (:class:`fem.mesh.MeshSettings`).
+DEFAULT_RATIO = MeshSettings.ratio
+
+
+# when the FEM reads a key (``fem_input``): a liquid side, a channel, the bonded support
+def _wetted(design) -> bool:
+    return design.liquid.kind != "none"
+
+
+def _channel(design) -> bool:
+    return design.liquid.kind == "channel"
+
+
+def _bonded(design) -> bool:
+    return design.membrane.support == "bonded"
+
+
+_BOOL = "true or false"
+
+
+@dataclass(frozen=True)
+class MembraneSpec:
+    section_doc: ClassVar[str] = "PDMS membrane over the gas chamber (Table 1)"
+
+    length_m: float = key(
+        500e-6, "length_um", 1e-6, within(10, 20000), "10 … 20000", "membrane length lm (Table 1)", fem_input=True
+    )
+    width_m: float = key(
+        200e-6, "width_um", 1e-6, within(10, 20000), "10 … 20000", "membrane width wm (Table 1)", fem_input=True
+    )
+    thickness_m: float = key(
+        40e-6,
+        "thickness_um",
+        1e-6,
+        within(1, 2000),
+        "1 … 2000 (and the mesh within fem.max_dofs)",
+        "membrane thickness tm (Table 1)",
+        fem_input=True,
+    )
+    support: str = key(
+        "clamped",
+        "support",
+        None,
+        choice("clamped", "bonded"),
+        '"clamped" or "bonded"',
+        "clamped: the four outer faces fixed (the paper); bonded: the membrane layer continues "
+        "past the gas chamber, bonded below outside the chamber and above outside the liquid footprint",
+        fem_input=True,
+    )
+    margin_m: float = key(
+        0.0,
+        "margin_um",
+        1e-6,
+        nonnegative,
+        "≥ 0 (0 = 2 × thickness_um)",
+        "modelled layer beyond the chamber edge with the bonded support (2 × thickness changes "
+        "δmax by < 0.2 %: 0.04 % against 8 × thickness, level 0, 20 kPa)",
+        fem_input=_bonded,
+    )
+
+    @property
+    def margin_or_default_m(self) -> float:
+        """The bonded layer's margin: ``margin_m``, or 2 × thickness when 0."""
+        return self.margin_m if self.margin_m > 0 else 2.0 * self.thickness_m
+
+
+@dataclass(frozen=True)
+class MaterialSpec:
+    """PDMS: the law and its coefficients (SI), ν, density, and an optional modulus band.
+
+    ``young_pa`` is the neo-Hookean E, and for the other laws the small-strain E = 2μ(1 + ν) of
+    their coefficients (derived here, so it always matches them). ``young_band``, set from a band
+    ``young_mpa``, is ``("low_high", low_pa, high_pa)`` or ``("mean_sd", mean_pa, sd_pa)`` (small-strain E).
+    """
+
+    section_doc: ClassVar[str] = "PDMS (Table 2), nearly incompressible neo-Hookean in the FEM"
+    section_note: ClassVar[str] = (
+        "coefficients per law: "
+        + "; ".join(f"{law}: {', '.join(k)}" for law, k in LAW_KEYS.items())
+        + " (MPa; Ogden μ and α are lists)"
+    )
+
+    law: str = key(
+        "neo_hookean",
+        "law",
+        None,
+        choice(*MATERIAL_LAWS),
+        " | ".join(f'"{x}"' for x in MATERIAL_LAWS),
+        "hyperelastic law of the FEM (nearly incompressible, decoupled form; fem.material_laws)",
+        fem_input=True,
+    )
+    young_pa: float = key(
+        0.75e6,
+        "young_mpa",
+        1e6,
+        within(1e-3, 1e4),
+        "0.001 … 10000, or a band {low, high} / {mean, sd}",
+        "Young's modulus E of PDMS (Table 2), neo_hookean only; as a band, e.g. {low = 1.3, high = 3.0} "
+        "or {mean = 1.8, sd = 0.3}, every headline number gets its band (any law: all moduli scaled, no extra "
+        "FEM solve; with a liquid side at pressure_kpa > 0, or first contact below 1 kPa, one FEM solve per end)",
+        fem_input=True,
+    )
+    c10_pa: float | None = key(
+        None,
+        "c10_mpa",
+        1e6,
+        optional(finite),
+        "Mooney–Rivlin ≥ 0, Yeoh > 0",
+        "C10 of mooney_rivlin (c10 (I1 − 3) + c01 (I2 − 3)) and yeoh",
+        fem_input=True,
+    )
+    c01_pa: float | None = key(
+        None, "c01_mpa", 1e6, optional(finite), "≥ 0 (c10 + c01 > 0)", "C01 of mooney_rivlin", fem_input=True
+    )
+    c20_pa: float | None = key(
+        None,
+        "c20_mpa",
+        1e6,
+        optional(finite),
+        "finite",
+        "C20 of yeoh (c10 x + c20 x² + c30 x³, x = I1 − 3)",
+        fem_input=True,
+    )
+    c30_pa: float | None = key(None, "c30_mpa", 1e6, optional(finite), "finite", "C30 of yeoh", fem_input=True)
+    mu_pa: float | tuple[float, ...] | None = key(
+        None,
+        "mu_mpa",
+        1e6,
+        optional(lambda v: finite(v) or number_list(v)),
+        "gent: > 0; ogden: a list of μ_p with μ_p α_p > 0",
+        "gent: shear modulus μ (−μ Jm/2 ln(1 − (I1 − 3)/Jm)); ogden: μ_p of Σ 2μ_p/α_p² (Σ λ^α_p − 3)",
+        fem_input=True,
+    )
+    jm: float | None = key(None, "jm", 1.0, optional(positive), "> 0", "gent: limit of I1 − 3", fem_input=True)
+    alpha: tuple[float, ...] | None = key(
+        None,
+        "alpha",
+        1.0,
+        optional(number_list),
+        "a list of α_p ≠ 0, as long as mu_mpa",
+        "ogden: exponents α_p",
+        fem_input=True,
+    )
+    poisson: float = key(
+        0.499,
+        "poisson",
+        1.0,
+        positive_below(0.5, inclusive=False),
+        "0 < ν < 0.5",
+        "Poisson ratio ν used by the FEM (Table 2); κ follows from the law's small-strain μ and ν",
+        fem_input=True,
+    )
+    density_kg_m3: float = key(
+        970.0,
+        "density_kg_m3",
+        1.0,
+        within(1, 1e5),
+        "1 … 100000",
+        "PDMS density (Table 2 prints 0.97 kg/m³; 970 is meant)",
+    )
+    young_band: tuple | None = None  # set from young_mpa as a band (not a key of its own)
+
+    def __post_init__(self) -> None:
+        if self.law != "neo_hookean":
+            mu = law_shear_modulus_pa(self)
+            if mu is not None and mu > 0 and isinstance(self.poisson, (int, float)):
+                object.__setattr__(self, "young_pa", float(f"{2.0 * mu * (1.0 + self.poisson):.12g}"))
+
+    @property
+    def shear_modulus_pa(self) -> float:
+        """Small-strain shear modulus μ of the law (what makes designs with different laws comparable)."""
+        mu = law_shear_modulus_pa(self)
+        return self.young_pa / (2.0 * (1.0 + self.poisson)) if mu is None else mu
+
+
+@dataclass(frozen=True)
+class ChamberSpec:
+    section_doc: ClassVar[str] = "gas chamber under the membrane (Table 1)"
+
+    length_m: float = key(500e-6, "length_um", 1e-6, within(1, 1e5), "1 … 100000", "gas chamber length la (Table 1)")
+    width_m: float = key(200e-6, "width_um", 1e-6, within(1, 1e5), "1 … 100000", "gas chamber width wa (Table 1)")
+    height_m: float = key(100e-6, "height_um", 1e-6, within(1, 1e5), "1 … 100000", "gas chamber height ha (Table 1)")
+    dead_volume_m3: float = key(
+        0.0,
+        "dead_volume_nl",
+        1e-12,
+        within(0, 1e9),
+        "0 … 1e9",
+        "extra gas volume downstream of the valve (valve dead volume, fittings)",
+    )
+
+
+@dataclass(frozen=True)
+class GasChannelSpec:
+    section_doc: ClassVar[str] = "gas channel between the valve and the chamber (Table 1, eq 2)"
+
+    length_m: float = key(3000e-6, "length_um", 1e-6, within(1, 1e6), "1 … 1e6", "gas channel length l0 (Table 1)")
+    width_m: float = key(100e-6, "width_um", 1e-6, within(1, 1e5), "1 … 100000", "gas channel width w0 (Table 1)")
+    height_m: float = key(100e-6, "height_um", 1e-6, within(1, 1e5), "1 … 100000", "gas channel height h0 (Table 1)")
+    resistance: str = key(
+        "eq2",
+        "resistance",
+        None,
+        choice("eq2", "paper"),
+        '"eq2" or "paper"',
+        'channel resistance Ri: "eq2" computes eq 2 (1.50e10 Pa·s/m³ for Table 1); '
+        '"paper" uses the printed 1.57e12 (105× too large, physics.md §2)',
+    )
+
+
+@dataclass(frozen=True)
+class GasSpec:
+    section_doc: ClassVar[str] = "the actuation gas, N2 (paper: μ at 25 °C, ρ at 1 atm)"
+
+    viscosity_pa_s: float = key(
+        17.544e-6,
+        "viscosity_upa_s",
+        1e-6,
+        within(0.1, 1e6),
+        "0.1 … 1e6",
+        "N2 dynamic viscosity (paper: 17.544 µPa·s)",
+    )
+    density_kg_m3: float = key(
+        1.160,
+        "density_kg_m3",
+        1.0,
+        within(1e-3, 1e4),
+        "0.001 … 10000",
+        "N2 reference density for volumetric flow (paper: 1.160 kg/m³)",
+    )
+    temperature_k: float = key(298.15, "temperature_k", 1.0, within(1, 5000), "1 … 5000", "gas temperature")
+    r_specific_j_kg_k: float = key(
+        296.8, "r_specific_j_kg_k", 1.0, within(1, 1e6), "1 … 1e6", "specific gas constant of N2"
+    )
+    gamma: float = key(1.4, "gamma", 1.0, within(1, 3, lo_open=True), "1 < γ ≤ 3", "heat capacity ratio")
+    p_atm_pa: float = key(
+        101325.0,
+        "p_atm_kpa",
+        1e3,
+        within(1e-3, 1e5),
+        "0.001 … 100000",
+        "ambient (atmospheric) pressure, absolute",
+    )
+
+
+@dataclass(frozen=True)
+class ValveSpec:
+    section_doc: ClassVar[str] = "the supply valve (surrogate for the paper's Fluent runs, physics.md §4)"
+
+    calibration: str = key(
+        "A",
+        "calibration",
+        None,
+        choice("A", "B"),
+        '"A" or "B"',
+        'valve surrogate calibration (physics.md §4): "A" two-point Rw(1.0) = 2.87e13, '
+        'Rw(0.8) = 3.158e13 at 80 kPa; "B" plateau above 20 % opening',
+    )
+    flow: str = key(
+        "compressible",
+        "flow",
+        None,
+        choice("compressible", "incompressible", "linear"),
+        '"compressible", "incompressible" or "linear"',
+        "flow law: compressible (isentropic orifice + laminar gap + channel), incompressible "
+        "(eq 3, ρ = const), linear (constant Rw(opening), the paper)",
+    )
+    slip: bool = key(False, "slip", None, flag, _BOOL, "first-order slip in the laminar seat gap")
+    map_csv: str = key(
+        "",
+        "map_csv",
+        None,
+        lambda v: isinstance(v, str) and (v == "" or v.lower().endswith(".csv")),
+        "empty or a path to a .csv file",
+        "a user valve table (CSV: opening [-], dP [kPa], Rv [Pa·s/m³]) in place of the surrogate",
+        file=True,
+    )
+    rw_eval_pa: float = key(
+        80e3,
+        "rw_eval_kpa",
+        1e3,
+        within(0, 1e5, lo_open=True),
+        "0 < p ≤ 100000",
+        "pressure at which the linear flow law freezes Rw(opening) (paper: 80 kPa)",
+    )
+
+
+@dataclass(frozen=True)
+class FemSpec:
+    section_doc: ClassVar[str] = "membrane FEM sweep"
+
+    level: int = key(
+        1,
+        "level",
+        None,
+        integer(0, 6),
+        "integer 0 … 6",
+        "mesh refinement level (each level refines every size by refinement_ratio)",
+        fem_input=True,
+    )
+    ratio: float = key(
+        DEFAULT_RATIO,
+        "refinement_ratio",
+        1.0,
+        within(1.2, 2.0),
+        "1.2 … 2 (dimensionless)",
+        "mesh refinement ratio r between consecutive levels: level ℓ multiplies every element count "
+        "by r^ℓ, the unknowns by about r^(3ℓ) (1.5: level 2 has 11× the unknowns of level 0; 1.2: 3×); "
+        "a convergence study (pneumact converge) compares levels of one ratio",
+        fem_input=True,
+    )
+    dp_max_pa: float = key(
+        200e3,
+        "dp_max_kpa",
+        1e3,
+        within(0, 1e4, lo_open=True),
+        "0 < ΔP ≤ 10000",
+        "largest membrane load of the FEM sweep",
+        fem_input=True,
+    )
+    dp_step_pa: float = key(
+        5e3,
+        "dp_step_kpa",
+        1e3,
+        positive_below(5, inclusive=True),
+        "0 < step ≤ 5 kPa and ≤ dp_max_kpa",
+        "load-step size of the tabulated curve",
+        fem_input=True,
+    )
+    load: str = key(
+        "follower",
+        "load",
+        None,
+        choice("follower", "dead"),
+        '"follower" or "dead"',
+        "pressure load on the deformed face (follower) or the reference face (dead)",
+        fem_input=True,
+    )
+    max_dofs: int = key(
+        DEFAULT_MAX_DOFS,
+        "max_dofs",
+        None,
+        integer(1000, 100_000_000),
+        "integer 1000 … 100000000",
+        "limit of the FEM's unknowns, checked from the mesh layout before meshing (memory ~ 4 kB per "
+        "DOF with the direct solver); not part of the FEM result",
+    )
+
+
+@dataclass(frozen=True)
+class SystemSpec:
+    section_doc: ClassVar[str] = "throttle-blind-capacitor system model (physics.md §3)"
+
+    membrane_law: str = key(
+        "fem",
+        "membrane_law",
+        None,
+        lambda v: isinstance(v, str) and (v in MEMBRANE_LAWS or v.lower().endswith(".csv")),
+        '"fem", "analytic", "bulge_fit", "linear_fit" or a path to a .csv file',
+        "membrane compliance law: our FEM curve, eqs 4/9, eq 12, 1.284 µm/kPa, or a MembraneCurve CSV",
+        file=True,
+    )
+    plane_strain_modulus: str = key(
+        "correct",
+        "plane_strain_modulus",
+        None,
+        choice("paper", "correct"),
+        '"paper" or "correct"',
+        "E' for eqs 4/9: paper E/(1−ν)², correct E/(1−ν²)",
+    )
+    plane_strain_poisson: float = key(
+        0.499,
+        "plane_strain_poisson",
+        1.0,
+        positive_below(0.5, inclusive=True),
+        "0 < ν ≤ 0.5",
+        "ν used in E' (the paper's calculation takes 0.5 although Table 2 says 0.499)",
+    )
+    compliance_argument: str = key(
+        "P2",
+        "compliance_argument",
+        None,
+        choice("P2", "P1-P2"),
+        '"P2" or "P1-P2"',
+        "membrane load argument of C: chamber pressure P2 (physical) or P1 − P2 (Fig 8a caption)",
+    )
+    frozen_compliance: bool = key(
+        False, "frozen_compliance", None, flag, _BOOL, "freeze C at ΔP_eval (model (i), the paper's eq 10/11)"
+    )
+    dp_eval_pa: float | None = key(
+        None,
+        "dp_eval_kpa",
+        1e3,
+        within(0, 1e5, lo_open=True),
+        "0 < ΔP ≤ 100000 (0 = use the supply P1)",
+        "ΔP at which a frozen C is evaluated; 0 means P1 (44.6 kPa reproduces the printed 0.477 ms)",
+        none_as=0,
+    )
+    gas_capacitance: str = key(
+        "isothermal",
+        "gas_capacitance",
+        None,
+        choice("none", "isothermal", "adiabatic"),
+        '"none", "isothermal" or "adiabatic"',
+        "gas compressibility in the chamber (+ channel)",
+    )
+    gas_volume: str = key(
+        "chamber+channel",
+        "gas_volume",
+        None,
+        choice("chamber+channel", "chamber"),
+        '"chamber+channel" or "chamber"',
+        "gas volume downstream of the valve",
+    )
+    start_pressure_pa: float = key(
+        0.01,
+        "start_pressure_pa",
+        1.0,
+        within(0, 1e3),
+        "0 … 1000",
+        "initial chamber gauge pressure of inflation (the analytic C is infinite at 0)",
+    )
+
+
+@dataclass(frozen=True)
+class LiquidSpec:
+    section_doc: ClassVar[str] = "the liquid side of the valve: contact ceiling, liquid pressure, closing criterion"
+
+    kind: str = key(
+        "none",
+        "kind",
+        None,
+        choice("none", "plane", "channel"),
+        '"none", "plane" or "channel"',
+        "the liquid side: none (free membrane); plane (a rigid flat ceiling "
+        "depth_um above the top face over the whole membrane: a liquid chamber, doormat seat); "
+        "channel (a liquid channel crossing the membrane; top face bonded outside it)",
+        fem_input=_wetted,
+    )
+    depth_m: float = key(
+        20e-6,
+        "depth_um",
+        1e-6,
+        positive,
+        "> 0",
+        "gap from the membrane's top face to the ceiling (channel: its depth at the centre)",
+        fem_input=_wetted,
+    )
+    width_m: float = key(
+        100e-6,
+        "width_um",
+        1e-6,
+        positive,
+        "> 0 and ≤ the membrane's extent across the channel",
+        "liquid channel width (kind = channel)",
+        fem_input=_wetted,
+    )
+    direction: str = key(
+        "x",
+        "direction",
+        None,
+        choice("x", "y"),
+        '"x" or "y"',
+        "axis of the liquid channel: x along the membrane length, y along its width",
+        fem_input=_wetted,
+    )
+    profile: str = key(
+        "rounded",
+        "profile",
+        None,
+        choice("rectangular", "rounded"),
+        '"rectangular" or "rounded"',
+        "channel cross-section: rectangular, or rounded (reflowed resist, taken parabolic)",
+        fem_input=_wetted,
+    )
+    pressure_pa: float = key(
+        0.0,
+        "pressure_kpa",
+        1e3,
+        nonnegative,
+        "≥ 0",
+        "static liquid gauge pressure Pl on the wetted top face (opposes the gas)",
+        fem_input=_wetted,
+    )
+    viscosity_pa_s: float = key(1.0e-3, "viscosity_mpa_s", 1e-3, positive, "> 0", "liquid viscosity (water: 1.0)")
+    closed_ratio: float = key(
+        1000.0,
+        "closed_ratio",
+        1.0,
+        greater_than(1),
+        "> 1",
+        "R_liquid / R_open that counts as closed (the hydraulic closing pressure)",
+        fem_input=_channel,
+    )
+    seal_area_fraction: float = key(
+        1e-2,
+        "seal_area_fraction",
+        1.0,
+        within(*SEAL_FRACTION_RANGE),
+        f"{SEAL_FRACTION_RANGE[0]:g} … {SEAL_FRACTION_RANGE[1]:g}",
+        "open area of the narrowest cross-section, as a fraction of the undeformed channel's, at "
+        "or below which the channel counts as sealed (the seal closing pressure; an elastic "
+        "membrane never fills a wedge corner exactly, so 'zero' needs a stated fraction)",
+        fem_input=_channel,
+    )
+
+
+@dataclass(frozen=True)
+class OperationSpec:
+    section_doc: ClassVar[str] = "what to simulate"
+
+    openings: tuple[float, ...] = key(
+        (0.2, 0.4, 0.6, 0.8, 1.0),
+        "openings",
+        None,
+        values(within(0, 1, lo_open=True), MAX_LIST_VALUES),
+        f"a list of 1 … {MAX_LIST_VALUES} values 0 < s ≤ 1",
+        "valve openings to simulate",
+    )
+    supplies_pa: tuple[float, ...] = key(
+        (20e3, 50e3, 80e3, 110e3, 150e3, 200e3),
+        "supplies_kpa",
+        1e3,
+        values(within(0, 1e5, lo_open=True), MAX_LIST_VALUES),
+        f"a list of 1 … {MAX_LIST_VALUES} values 0 < P1 ≤ 100000",
+        "supply (gauge) pressures P1",
+    )
+    target_deflection_m: float = key(
+        100e-6,
+        "target_deflection_um",
+        1e-6,
+        within(0, 1e5, lo_open=True),
+        "0 < δ ≤ 100000",
+        "deflection whose arrival time t_target is reported (inflation)",
+    )
+    release_deflection_m: float = key(
+        10e-6,
+        "release_deflection_um",
+        1e-6,
+        within(0, 1e5, lo_open=True),
+        "0 < δ ≤ 100000",
+        "deflection below which the membrane counts as released (deflation)",
+    )
+    deflate: bool = key(True, "deflate", None, flag, _BOOL, "also simulate deflation (venting through the same path)")
