@@ -101,7 +101,7 @@ class ValveStage:
 
 
 def material_of(design: Design) -> DecoupledMaterial:
-    """The FEM material of ``[material]``: neo-Hookean from E and ν (as before), or the law of
+    """The FEM material of ``[material]``: neo-Hookean from E and ν, or the law of
     :mod:`fem.material_laws` with its coefficients and κ from its small-strain μ and ν."""
     m = design.material
     if m.law == "neo_hookean":

@@ -8,9 +8,10 @@ Unknown sections or keys are errors (a misspelt key must not be silently ignored
 value is checked against its allowed range with a message naming the key, the value and the
 range.
 
-Each key is declared once, as a field of its section (:mod:`coupling.design.sections`, with
-:func:`coupling.design.keys.key`); loading, validation, :meth:`Design.to_dict`, the template and
-the FEM's key (:meth:`Design.fem_key`) are derived from those declarations (docs/design-keys.md).
+Each key is declared once, as a field of its section (:mod:`coupling.design.sections` and
+:mod:`coupling.design.system_sections`, with :func:`coupling.design.keys.key`); loading,
+validation, :meth:`Design.to_dict`, the template and the FEM's key (:meth:`Design.fem_key`) are
+derived from those declarations (docs/design-keys.md).
 
 Presets
 -------
@@ -26,21 +27,23 @@ Presets
 
 from coupling.design.keys import NAME_RULE, DesignError, Key, name_ok, safe_name
 from coupling.design.material import LAW_KEYS, MATERIAL_LAWS, law_shear_modulus_pa
-from coupling.design.model import DESIGN_KEYS, SECTIONS, Design, fem_payload, with_changes
-from coupling.design.presets import PAPER_ASSUMPTIONS, PRESETS, preset
+from coupling.design.model import DESIGN_KEYS, SECTIONS, Design, fem_payload, preset, with_changes
+from coupling.design.presets import PAPER_ASSUMPTIONS, PRESETS
 from coupling.design.sections import (
     DEFAULT_MAX_DOFS,
     DEFAULT_RATIO,
-    MAX_LIST_VALUES,
-    MEMBRANE_LAWS,
     SEAL_FRACTION_RANGE,
-    ChamberSpec,
     FemSpec,
-    GasChannelSpec,
-    GasSpec,
     LiquidSpec,
     MaterialSpec,
     MembraneSpec,
+)
+from coupling.design.system_sections import (
+    MAX_LIST_VALUES,
+    MEMBRANE_LAWS,
+    ChamberSpec,
+    GasChannelSpec,
+    GasSpec,
     OperationSpec,
     SystemSpec,
     ValveSpec,

@@ -29,9 +29,20 @@ __all__ = [
     "flag",
     "optional",
     "number_list",
+    "positive_below",
+    "greater_than",
+    "positive",
+    "nonnegative",
+    "finite",
     "NAME_RULE",
     "name_ok",
     "safe_name",
+    "round_display",
+    "to_si",
+    "to_display",
+    "from_display",
+    "short",
+    "cut",
 ]
 
 

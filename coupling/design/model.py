@@ -1,6 +1,7 @@
 """The :class:`Design`: every input of every stage (SI), validated once on construction from the
-key declarations of its sections (:mod:`coupling.design.sections`), with the checks that span
-keys (liquid channel width, step ≤ range, the law's coefficients, the mesh size) and the FEM's key."""
+key declarations of its sections (:mod:`coupling.design.sections`,
+:mod:`coupling.design.system_sections`), with the checks that span keys (liquid channel width,
+step ≤ range, the law's coefficients, the mesh size), the presets and the FEM's key."""
 
 from __future__ import annotations
 
@@ -12,21 +13,12 @@ from typing import Any
 
 from coupling.design.keys import NAME_RULE, DesignError, Key, keys_of, name_ok, round_display, short, to_display
 from coupling.design.material import check_material
-from coupling.design.sections import (
-    ChamberSpec,
-    FemSpec,
-    GasChannelSpec,
-    GasSpec,
-    LiquidSpec,
-    MaterialSpec,
-    MembraneSpec,
-    OperationSpec,
-    SystemSpec,
-    ValveSpec,
-)
+from coupling.design.presets import PRESETS
+from coupling.design.sections import FemSpec, LiquidSpec, MaterialSpec, MembraneSpec
+from coupling.design.system_sections import ChamberSpec, GasChannelSpec, GasSpec, OperationSpec, SystemSpec, ValveSpec
 from fem.mesh import MembraneGeometry, MeshSettings, estimate_dofs
 
-__all__ = ["Design", "SECTIONS", "DESIGN_KEYS", "with_changes", "fem_payload"]
+__all__ = ["Design", "SECTIONS", "DESIGN_KEYS", "preset", "with_changes", "fem_payload"]
 
 
 def _section(cls):
@@ -52,8 +44,6 @@ class Design:
     operation: OperationSpec = _section(OperationSpec)
 
     def __post_init__(self) -> None:
-        from coupling.design.presets import PRESETS  # the presets are Designs themselves
-
         if not name_ok(self.name):
             raise DesignError(f"`name` = {short(self.name)}: must be a safe file name, {NAME_RULE}")
         if not isinstance(self.preset, str) or self.preset not in PRESETS:
@@ -148,6 +138,16 @@ def fem_payload(design: Design) -> dict[str, dict[str, Any]]:
         if part:
             out[sec] = part
     return out
+
+
+def preset(name: str = "physical") -> Design:
+    """A built-in design (:data:`~coupling.design.presets.PRESETS`): ``"physical"`` (default) or ``"paper"``."""
+    try:
+        settings = PRESETS[name]
+    except (KeyError, TypeError):
+        raise DesignError(f"preset `{name}` is unknown; allowed: {', '.join(PRESETS)}") from None
+    sections = {sec: SECTIONS[sec](**values) for sec, values in settings.items() if sec != "name"}
+    return Design(name=settings["name"], preset=name, **sections)
 
 
 def with_changes(design: Design, section: str, **changes) -> Design:

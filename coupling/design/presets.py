@@ -1,40 +1,32 @@
-"""The built-in designs: ``physical`` (the default) and ``paper`` (Liu, Li & Bao 2015 as printed,
-each of its assumptions a named setting, :data:`PAPER_ASSUMPTIONS`)."""
+"""The built-in designs as data: ``physical`` (the default) and ``paper`` (Liu, Li & Bao 2015 as
+printed, each of its assumptions a named setting, :data:`PAPER_ASSUMPTIONS`).
+:func:`coupling.design.preset` builds the :class:`~coupling.design.Design` of one."""
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Any
 
-from coupling.design.keys import DesignError
-from coupling.design.model import Design
-from coupling.design.sections import GasChannelSpec, SystemSpec, ValveSpec
+__all__ = ["PRESETS", "PAPER_ASSUMPTIONS"]
 
-__all__ = ["PRESETS", "PAPER_ASSUMPTIONS", "preset"]
-
-
-def _physical() -> Design:
-    return Design(name="default", preset="physical")
-
-
-def _paper() -> Design:
-    return Design(
-        name="paper",
-        preset="paper",
-        channel=GasChannelSpec(resistance="paper"),
-        valve=ValveSpec(flow="linear", rw_eval_pa=80e3),
-        system=SystemSpec(
-            membrane_law="analytic",
-            plane_strain_modulus="paper",
-            plane_strain_poisson=0.5,
-            compliance_argument="P2",
-            frozen_compliance=True,
-            dp_eval_pa=None,
-            gas_capacitance="none",
-        ),
-    )
-
-
-PRESETS: dict[str, Callable[[], Design]] = {"physical": _physical, "paper": _paper}
+#: ``{preset: {"name": design name, section: {SI attribute: value}}}``: what each preset sets
+#: besides the section defaults.
+PRESETS: dict[str, dict[str, Any]] = {
+    "physical": {"name": "default"},
+    "paper": {
+        "name": "paper",
+        "channel": {"resistance": "paper"},
+        "valve": {"flow": "linear", "rw_eval_pa": 80e3},
+        "system": {
+            "membrane_law": "analytic",
+            "plane_strain_modulus": "paper",
+            "plane_strain_poisson": 0.5,
+            "compliance_argument": "P2",
+            "frozen_compliance": True,
+            "dp_eval_pa": None,
+            "gas_capacitance": "none",
+        },
+    },
+}
 
 #: The paper preset's assumptions, each a named setting (for summaries).
 PAPER_ASSUMPTIONS: dict[str, str] = {
@@ -46,11 +38,3 @@ PAPER_ASSUMPTIONS: dict[str, str] = {
     "system.gas_capacitance": "no gas compressibility (the chamber gas is an 'air capacitor' 9–23× the membrane's)",
     "valve.flow": "constant Rw(opening) frozen at 80 kPa (linear flow; eq 3 makes Rv flow-dependent)",
 }
-
-
-def preset(name: str = "physical") -> Design:
-    """A built-in design: ``"physical"`` (default) or ``"paper"``."""
-    try:
-        return PRESETS[name]()
-    except KeyError:
-        raise DesignError(f"preset `{name}` is unknown; allowed: {', '.join(PRESETS)}") from None

@@ -12,9 +12,9 @@ from typing import Any, Mapping
 
 from coupling.design.keys import NAME_RULE, DesignError, cut, from_display, name_ok, safe_name, short
 from coupling.design.material import material_changes
-from coupling.design.model import DESIGN_KEYS, SECTIONS, Design
-from coupling.design.presets import PRESETS, preset
-from coupling.design.sections import MEMBRANE_LAWS
+from coupling.design.model import DESIGN_KEYS, SECTIONS, Design, preset
+from coupling.design.presets import PRESETS
+from coupling.design.system_sections import MEMBRANE_LAWS
 from pneumact_common.bounded import read_text
 
 __all__ = ["MAX_TOML_BYTES", "read_toml", "design_from_mapping", "load_design", "design_toml"]

@@ -4,6 +4,7 @@ outside its rule, with the loader's message; TOML names carry the unit their fac
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import pytest
 
@@ -90,3 +91,16 @@ def test_a_declared_key_is_a_field_with_its_metadata():
     (k,) = keys_of(Probe)
     assert (k.attr, k.toml, k.factor, k.rule, k.doc) == ("size_m", "size_um", 1e-6, "> 0", "a size")
     assert k.in_fem(None) and Probe().size_m == 2e-6
+
+
+def test_the_keys_page_lists_every_key():
+    """docs/design-keys.md has a table row for every declared key, under its section."""
+    text = (Path(__file__).resolve().parents[3] / "docs" / "design-keys.md").read_text(encoding="utf-8")
+    listed: dict[str, list[str]] = {}
+    section = None
+    for line in text.splitlines():
+        if line.startswith("### ["):
+            section = listed.setdefault(line[5:].rstrip("]"), [])
+        elif section is not None and line.startswith("| `"):
+            section.append(line.split("`")[1])
+    assert listed == {sec: [k.toml for k in keys] for sec, keys in DESIGN_KEYS.items()}
