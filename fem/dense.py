@@ -19,7 +19,7 @@ predictor error measured after convergence estimates the interpolation error of 
 
     e_\mathrm{dense} \approx e_\mathrm{pred}\,\frac{h_2^2}{16\,(h_1 + h_2)^2}
 
-(1/64 for equal steps). The load stepper (:func:`fem.newton.solve_load_path`) controls the step
+(1/64 for equal steps). The load stepper (:func:`fem.load_path.solve_load_path`) controls the step
 with this estimate, h_new = h (tol / e_dense)^(1/4) (the error is O(h⁴)), within [h/2, 2h].
 
 References

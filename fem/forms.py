@@ -69,7 +69,7 @@ adds, at every assembly, for each term ``t``:
   instead of ``residual_and_tangent(...)[0]`` when the tangent is not needed.
 - ``t.load_derivative(x, dp_pa)`` (optional): ∂r_t/∂Δp at fixed x on the free DOFs (e.g. a
   liquid load proportional to Δp), used for the path derivative dx/dΔp of the predictor and the
-  dense output (:mod:`fem.newton`); omitted means zero.
+  dense output (:mod:`fem.load_path`); omitted means zero.
 
 The Newton solver and the load stepper then see the terms through ``residual_and_tangent``,
 ``residual_free`` and ``load_derivative_free``, with no change. Facet quadrature data for such
@@ -411,7 +411,7 @@ class MembraneSystem:
         s = self.dof_scale(length_m)
         scale = max(abs(dp_pa), 1e-6 * self.material.mu_pa)
         v = s * self._unit_dead_load[self.free_dofs]
-        return float(np.sqrt(np.einsum("i,i->", v, v)) * scale)  # no BLAS: see fem.newton_core._norm
+        return float(np.sqrt(np.einsum("i,i->", v, v)) * scale)  # no BLAS: see fem.newton._norm
 
     # ------------------------------------------------------------------ kinematics
     def _gather_u(self, x: np.ndarray, dofs: np.ndarray) -> np.ndarray:
@@ -603,7 +603,7 @@ class MembraneSystem:
     def load_derivative_free(self, x: np.ndarray, dp_pa: float, load: str = "follower") -> np.ndarray:
         """∂r/∂Δp at fixed x on the free DOFs: −f_ext(x, 1 Pa) plus the extra terms' ``load_derivative``.
 
-        The path derivative is then dx/dΔp = −K⁻¹ ∂r/∂Δp (:mod:`fem.newton`, :mod:`fem.dense`).
+        The path derivative is then dx/dΔp = −K⁻¹ ∂r/∂Δp (:mod:`fem.load_path`, :mod:`fem.dense`).
         """
         g = -self.external_force(x, 1.0, load)[self.free_dofs]
         for term in self.terms:

@@ -1,8 +1,8 @@
 """Linear solves with the tangent of one state and the factor of another: preconditioned GMRES.
 
-The load stepper (:mod:`fem.newton`) keeps a factorised tangent K₀ across Newton corrections
+The load stepper (:mod:`fem.load_path`) keeps a factorised tangent K₀ across Newton corrections
 (modified Newton). When that factor no longer contracts the residual fast enough, the Newton
-solver (:func:`fem.newton_core.newton_solve`) assembles the tangent K at the current iterate and,
+solver (:func:`fem.newton.newton_solve`) assembles the tangent K at the current iterate and,
 instead of factorising it, solves K δ = −r by GMRES (Saad & Schultz 1986) preconditioned with the
 factor held: K₀⁻¹ is an excellent preconditioner of a nearby K, so GMRES on the
 left-preconditioned system
@@ -53,7 +53,7 @@ class KrylovResult:
 
 
 def _norm(v: np.ndarray) -> float:
-    return float(np.sqrt(np.einsum("i,i->", v, v)))  # no BLAS (see fem.newton_core._norm)
+    return float(np.sqrt(np.einsum("i,i->", v, v)))  # no BLAS (see fem.newton._norm)
 
 
 def solve_preconditioned(

@@ -2,7 +2,7 @@
 
 One call builds the discrete system (:class:`fem.forms.MembraneSystem`, mixed P2/P1 by
 default) on the quarter mesh, follows the pressure-controlled path with
-:func:`fem.newton.solve_load_path`, and measures every converged state:
+:func:`fem.load_path.solve_load_path`, and measures every converged state:
 
 - ``delta_max_m``: u_z at the centre of the chamber face, (x, y, z) = (0, 0, 0);
 - ``delta_max_top_m``: u_z at the centre of the top face, (0, 0, tm);
@@ -22,7 +22,7 @@ of the converged states and their path derivatives (:mod:`fem.dense`; diagnostic
 ``interpolated`` = 1); with ``max_step_pa=None`` every target, and any intermediate cutback
 step, is a converged state.
 A limit point ends the curve with ``stop_reason = "limit point"`` and ``limit_pressure_pa``
-set; any other non-convergence raises :class:`fem.newton.LoadStepDidNotConverge` with the
+set; any other non-convergence raises :class:`fem.load_path.LoadStepDidNotConverge` with the
 partial result attached as ``partial_result``. With ``limit_by_volume`` a path that ends short
 of ``dp_max_pa`` is continued by volume control (:mod:`fem.volume_control`) to the membrane's
 pressure maximum, which pressure control cannot resolve (the bonded layer, issue 11).
@@ -42,23 +42,112 @@ import skfem
 from fem.curve import MembraneCurve, pressure_targets
 from fem.forms import MembraneSystem, as_skfem_mesh, check_load
 from fem.linsolve import available_solvers
+from fem.load_path import (
+    ConvergedStep,
+    LoadPath,
+    LoadPathOptions,
+    LoadStepDidNotConverge,
+    TablePoint,
+    solve_load_path,
+    volume_rate,
+)
 from fem.material import NeoHooke
-from fem.newton import ConvergedStep, LoadPath, LoadStepDidNotConverge, TablePoint, solve_load_path, volume_rate
+from fem.newton import NewtonOptions
+from pneumact_common.checks import check_positive
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["SweepPoint", "SweepResult", "sweep_membrane", "pressure_targets", "MembraneMeasures"]
+__all__ = ["SweepOptions", "SweepPoint", "SweepResult", "sweep_membrane", "pressure_targets", "MembraneMeasures"]
 
 
 #: Largest adaptive load step of the default sweep, Pa, and the dense-output tolerance (see
 #: :func:`sweep_membrane`; measured: the tabulated curve differs from a 5 kPa-step solve by < 0.05 %,
 #: tests/test_fem_sweep.py).
 DEFAULT_MAX_STEP_PA = 40e3
-DEFAULT_DENSE_TOL = 1e-4  # on the stiff path; 2e-5 where it turns (fem.newton.TURNING_TOL_FACTOR)
+DEFAULT_DENSE_TOL = 1e-4  # on the stiff path; 2e-5 where it turns (fem.load_path.TURNING_TOL_FACTOR)
 #: Volume step of the continuation past the pressure-controlled end (``limit_by_volume``), relative
 #: to the swept volume there (measured on the bonded default membrane, level 0: 2 Newton
 #: iterations per step at 1 %, 2-3 at 2 %; the maximum located to < 0.01 kPa either way).
 VOLUME_STEP_REL = 0.02
+
+
+def _sweep_path() -> LoadPathOptions:
+    return LoadPathOptions(max_step_pa=DEFAULT_MAX_STEP_PA, dense_tol=DEFAULT_DENSE_TOL)
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """What :func:`sweep_membrane` sweeps and how.
+
+    Attributes
+    ----------
+    dp_max_pa
+        Largest pressure ΔP in Pa (> 0).
+    dp_step_pa
+        Largest spacing of the output pressures in Pa (0 < dp_step_pa ≤ dp_max_pa); the
+        targets are uniform (:func:`pressure_targets`).
+    load
+        ``"follower"`` (pressure on the deformed face, default) or ``"dead"``.
+    formulation
+        ``"mixed"`` (P2/P1 u–p, default) or ``"displacement"`` (P2, locks near ν = 0.5).
+    solver
+        Linear solver: ``"auto"``, ``"pardiso"`` or ``"superlu"`` (:mod:`fem.linsolve`).
+    intorder
+        Volume quadrature order (default ``None``: :class:`fem.forms.MembraneSystem`'s).
+    limit_by_volume
+        Where the pressure-controlled path ends short of ``dp_max_pa`` (a limit point, or a step
+        that did not converge), continue it with the swept volume prescribed
+        (:func:`fem.volume_control.follow_volume`, from the last converged step, steps of
+        :data:`VOLUME_STEP_REL`), which passes a pressure maximum. Its rising branch is appended
+        to the curve (converged states). If it passes the maximum, the curve ends there with
+        ``stop_reason = "limit point"`` (``provenance["limit_pressure_located_over_end"]``: the
+        maximum of the interpolated path over the curve's end, ≥ 1); if it fails first, with
+        ``"limit point ≈ x % above the curve's end (extrapolated …)"``, the reason it failed and
+        min det F, and ``provenance["limit_pressure_estimate_over_end"]``
+        (:func:`fem.volume_control.extrapolated_maximum`); a path whose slope dΔp/dV is not
+        falling raises as before. Only for a system without extra terms (no contact). Default
+        ``False``.
+    path
+        :class:`fem.load_path.LoadPathOptions` of the pressure-controlled path. Default: adaptive
+        steps up to :data:`DEFAULT_MAX_STEP_PA` with the dense-output tolerance
+        :data:`DEFAULT_DENSE_TOL`: the states at the output pressures between converged steps are
+        cubic Hermite interpolants (diagnostic ``interpolated`` = 1), and the first interval is
+        tabulated at its quarters too; ``max_step_pa=None`` converges every output pressure.
+    """
+
+    dp_max_pa: float = 200e3
+    dp_step_pa: float = 5e3
+    load: str = "follower"
+    formulation: str = "mixed"
+    solver: str = "auto"
+    intorder: int | None = None
+    limit_by_volume: bool = False
+    path: LoadPathOptions = field(default_factory=_sweep_path)
+
+    def __post_init__(self) -> None:
+        check_positive("dp_max_pa", self.dp_max_pa, "Pa")
+        check_positive("dp_step_pa", self.dp_step_pa, "Pa")
+        if self.dp_step_pa > self.dp_max_pa:
+            raise ValueError(
+                f"`dp_step_pa` = {self.dp_step_pa!r} Pa is outside the allowed range: "
+                f"0 < dp_step_pa ≤ dp_max_pa = {self.dp_max_pa!r} Pa"
+            )
+        check_load(self.load)
+        if self.formulation not in ("mixed", "displacement"):
+            raise ValueError(f"`formulation` = {self.formulation!r} is not one of ('mixed', 'displacement')")
+        if self.intorder is not None and (
+            isinstance(self.intorder, bool) or not isinstance(self.intorder, (int, np.integer)) or self.intorder < 1
+        ):
+            raise ValueError(f"`intorder` = {self.intorder!r} is outside the allowed range: None or an integer ≥ 1")
+        if not isinstance(self.limit_by_volume, bool):
+            raise ValueError(f"`limit_by_volume` = {self.limit_by_volume!r} must be True or False")
+        if not isinstance(self.path, LoadPathOptions):
+            raise ValueError(f"`path` = {self.path!r} must be a LoadPathOptions")
+
+    @property
+    def newton(self) -> NewtonOptions:
+        """The Newton options of the path's steps."""
+        return self.path.newton
 
 
 class MembraneMeasures:
@@ -236,19 +325,8 @@ def _build_curve(points, path: LoadPath, provenance: dict) -> MembraneCurve:
 def sweep_membrane(
     mesh,
     material: NeoHooke,
+    options: SweepOptions | None = None,
     *,
-    dp_max_pa: float = 200e3,
-    dp_step_pa: float = 5e3,
-    load: str = "follower",
-    formulation: str = "mixed",
-    solver: str = "auto",
-    rtol: float = 1e-6,
-    predictor_order: int = 2,
-    max_cutbacks: int = 6,
-    intorder: int | None = None,
-    max_step_pa: float | None = DEFAULT_MAX_STEP_PA,
-    dense_tol: float = DEFAULT_DENSE_TOL,
-    limit_by_volume: bool = False,
     progress: Callable[[float], None] | None = None,
     on_step: Callable[[SweepPoint], None] | None = None,
     provenance: Mapping[str, object] | None = None,
@@ -264,40 +342,9 @@ def sweep_membrane(
         to set up an :class:`fem.export.StepWriter` before the sweep).
     material
         :class:`fem.material.NeoHooke`.
-    dp_max_pa
-        Largest pressure ΔP in Pa (> 0).
-    dp_step_pa
-        Largest spacing of the output pressures in Pa (0 < dp_step_pa ≤ dp_max_pa); the
-        targets are uniform (:func:`pressure_targets`).
-    load
-        ``"follower"`` (pressure on the deformed face, default) or ``"dead"``.
-    formulation
-        ``"mixed"`` (P2/P1 u–p, default) or ``"displacement"`` (P2, locks near ν = 0.5).
-    solver
-        Linear solver: ``"auto"``, ``"pardiso"`` or ``"superlu"`` (:mod:`fem.linsolve`).
-    rtol, predictor_order, max_cutbacks
-        Newton tolerance, predictor order and cutback depth (:func:`fem.newton.solve_load_path`).
-    intorder
-        Volume quadrature order (default: :class:`fem.forms.MembraneSystem`'s).
-    max_step_pa, dense_tol
-        Largest adaptive load step and the dense-output tolerance
-        (:func:`fem.newton.solve_load_path`): the states at the output pressures between
-        converged steps are cubic Hermite interpolants (diagnostic ``interpolated`` = 1), and
-        the first interval is tabulated at its quarters too.
-        ``max_step_pa=None`` converges every output pressure.
-    limit_by_volume
-        Where the pressure-controlled path ends short of ``dp_max_pa`` (a limit point, or a step
-        that did not converge), continue it with the swept volume prescribed
-        (:func:`fem.volume_control.follow_volume`, from the last converged step, steps of
-        :data:`VOLUME_STEP_REL`), which passes a pressure maximum. Its rising branch is appended
-        to the curve (converged states). If it passes the maximum, the curve ends there with
-        ``stop_reason = "limit point"`` (``provenance["limit_pressure_located_over_end"]``: the
-        maximum of the interpolated path over the curve's end, ≥ 1); if it fails first, with
-        ``"limit point ≈ x % above the curve's end (extrapolated …)"``, the reason it failed and
-        min det F, and ``provenance["limit_pressure_estimate_over_end"]``
-        (:func:`fem.volume_control.extrapolated_maximum`); a path whose slope dΔp/dV is not falling raises as
-        before. Only for a system without extra terms (no contact). Default ``False`` (the
-        clamped design's curves are the pressure-controlled ones).
+    options
+        :class:`SweepOptions` (pressure range, load, formulation, solver, the load path's
+        options); default ``SweepOptions()``.
     progress
         Called with each converged ΔP in Pa (the CLI's progress bar).
     on_step
@@ -312,11 +359,15 @@ def sweep_membrane(
     Raises
     ------
     ValueError
-        For bad ``dp_max_pa``, ``dp_step_pa``, ``load`` or ``formulation``.
-    fem.newton.LoadStepDidNotConverge
+        For a prebuilt system of another material or formulation.
+    fem.load_path.LoadStepDidNotConverge
         When a step fails away from a limit point; ``exc.partial_result`` is the
         :class:`SweepResult` of the converged steps (``None`` if fewer than two).
     """
+    options = SweepOptions() if options is None else options
+    dp_max_pa, dp_step_pa, load = options.dp_max_pa, options.dp_step_pa, options.load
+    formulation, solver, limit_by_volume = options.formulation, options.solver, options.limit_by_volume
+    max_step_pa, rtol = options.path.max_step_pa, options.newton.rtol
     targets = pressure_targets(dp_max_pa, dp_step_pa)
     if max_step_pa is not None and targets.size > 1:
         # the first interval quartered: the response turns from bending to stretching there
@@ -331,7 +382,7 @@ def sweep_membrane(
         if system.material != material or system.formulation != formulation:
             raise ValueError("a prebuilt MembraneSystem must have the given `material` and `formulation`")
     else:
-        system = MembraneSystem(as_skfem_mesh(mesh), material, formulation=formulation, intorder=intorder)
+        system = MembraneSystem(as_skfem_mesh(mesh), material, formulation=formulation, intorder=options.intorder)
     measures = MembraneMeasures(system)
     t_setup = time.perf_counter() - t_start
     points: list[SweepPoint] = []
@@ -383,7 +434,7 @@ def sweep_membrane(
         "dp_step_pa": float(targets[-1] - targets[-2]),
         "intorder": system.intorder,
         "max_step_pa": max_step_pa,
-        "dense_tol": dense_tol,
+        "dense_tol": options.path.dense_tol,
         "versions": {"scikit-fem": skfem.__version__, "numpy": np.__version__, "scipy": scipy.__version__},
     }
     prov.update(dict(provenance or {}))
@@ -409,15 +460,11 @@ def sweep_membrane(
         path = solve_load_path(
             system,
             targets,
+            options.path,
             load=load,
             solver=solver,
-            rtol=rtol,
-            predictor_order=predictor_order,
-            max_cutbacks=max_cutbacks,
-            max_step_pa=max_step_pa,
-            dense_tol=dense_tol,
+            on_step=None if progress is None else lambda step: progress(step.dp_pa),
             on_point=record,
-            progress=progress,
         )
     except LoadStepDidNotConverge as exc:
         if not (
@@ -444,7 +491,7 @@ def _continue_by_volume(system, path: LoadPath, record, prov: dict, load: str, r
     """Continue ``path`` from its last converged step by volume control (``limit_by_volume`` of
     :func:`sweep_membrane`): append the rising branch (``record``), set the stop reason and the
     limit pressure; ``False`` (nothing changed) if the slope dΔp/dV is not falling toward a maximum."""
-    from fem.volume_control import extrapolated_maximum, follow_volume, pressure_maximum
+    from fem.volume_control import VolumeOptions, extrapolated_maximum, follow_volume, pressure_maximum
 
     last, before = path.steps[-1], path.steps[-2]
     t0 = time.perf_counter()
@@ -453,10 +500,10 @@ def _continue_by_volume(system, path: LoadPath, record, prov: dict, load: str, r
         last.x,
         last.dp_pa,
         VOLUME_STEP_REL * system.swept_volume_quarter(last.x),
+        VolumeOptions(rtol=rtol),
         x_prev=before.x,
         dp_prev_pa=before.dp_pa,
         load=load,
-        rtol=rtol,
     )
     if len(vp.points) < 2:
         return False
@@ -524,15 +571,14 @@ def _main(argv=None) -> None:
     mm = build_mesh(MembraneGeometry(), MeshSettings(level=args.level))
     material = NeoHooke.from_young_poisson(args.young_pa, args.poisson)
     try:
-        res = sweep_membrane(
-            mm,
-            material,
+        options = SweepOptions(
             dp_max_pa=args.dp_max_kpa * 1e3,
             dp_step_pa=args.dp_step_kpa * 1e3,
             load=args.load,
             solver=args.solver,
             intorder=args.intorder,
         )
+        res = sweep_membrane(mm, material, options)
     except LoadStepDidNotConverge as exc:
         print(f"error: {exc}")
         res = exc.partial_result

@@ -1,7 +1,7 @@
 """Volume-controlled continuation of the membrane path: through and past its pressure maximum.
 
 Under pressure control a limit point (maximum pressure) of the inflated membrane cannot be
-passed (:mod:`fem.newton`), so whether a pressure-controlled path ended at the membrane's
+passed (:mod:`fem.load_path`), so whether a pressure-controlled path ended at the membrane's
 physical maximum or at a numerical failure short of it cannot be told from that path alone.
 Prescribing the swept volume V instead (the work conjugate of the follower pressure) makes the
 maximum an ordinary point of the path: the pressure becomes an unknown and the extended system
@@ -36,11 +36,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fem.linsolve import make_solver
-from fem.newton_core import _QUIET, _norm, _ScaledFactor
+from fem.newton import _QUIET, _check_count, _check_ratio, _norm, _ScaledFactor
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["VolumePoint", "VolumePath", "extrapolated_maximum", "follow_volume", "pressure_maximum", "volume_gradient"]
+__all__ = [
+    "VolumeOptions",
+    "VolumePoint",
+    "VolumePath",
+    "extrapolated_maximum",
+    "follow_volume",
+    "pressure_maximum",
+    "volume_gradient",
+]
 
 
 @dataclass(frozen=True)
@@ -78,6 +86,46 @@ class VolumePath:
     @property
     def dp_dv(self) -> np.ndarray:
         return np.array([p.dp_dv for p in self.points])
+
+
+@dataclass(frozen=True)
+class VolumeOptions:
+    """Options of the volume-controlled continuation (:func:`follow_volume`).
+
+    Attributes
+    ----------
+    max_steps
+        Converged steps at most (an integer ≥ 1).
+    past_maximum_steps, drop_fraction
+        Stop once the pressure has fallen on ``past_maximum_steps`` (≥ 1) consecutive steps and
+        by more than ``drop_fraction`` (in (0, 1)) of the largest pressure (the maximum is then
+        bracketed).
+    max_cutbacks
+        How many times a volume increment may be halved after a failed step (≥ 0).
+    rtol, max_iterations
+        Newton tolerance and iteration limit of each step, as :class:`fem.newton.NewtonOptions`
+        (full Newton: the tangent is refreshed every correction).
+    solver
+        Linear solver name for :func:`fem.linsolve.make_solver`.
+    """
+
+    max_steps: int = 40
+    past_maximum_steps: int = 3
+    drop_fraction: float = 0.002
+    max_cutbacks: int = 4
+    rtol: float = 1e-6
+    max_iterations: int = 12
+    solver: str = "auto"
+
+    def __post_init__(self) -> None:
+        _check_count("max_steps", self.max_steps, 1)
+        _check_count("past_maximum_steps", self.past_maximum_steps, 1)
+        _check_ratio("drop_fraction", self.drop_fraction)
+        _check_count("max_cutbacks", self.max_cutbacks, 0)
+        _check_ratio("rtol", self.rtol)
+        _check_count("max_iterations", self.max_iterations, 1)
+        if not isinstance(self.solver, str):
+            raise ValueError(f"`solver` = {self.solver!r} must be a solver name")
 
 
 def volume_gradient(system, x: np.ndarray, load: str = "follower") -> np.ndarray:
@@ -132,17 +180,11 @@ def follow_volume(
     x0: np.ndarray,
     dp0_pa: float,
     dv_m3: float,
+    options: VolumeOptions | None = None,
     *,
     x_prev: np.ndarray | None = None,
     dp_prev_pa: float | None = None,
-    max_steps: int = 40,
-    past_maximum_steps: int = 3,
-    drop_fraction: float = 0.002,
-    max_cutbacks: int = 4,
-    rtol: float = 1e-6,
-    max_iterations: int = 12,
     load: str = "follower",
-    solver: str = "auto",
 ) -> VolumePath:
     """Continue the path from the converged state ``x0`` at ``dp0_pa`` in steps of swept volume.
 
@@ -154,16 +196,13 @@ def follow_volume(
         A converged state of the pressure-controlled path and its pressure (Pa).
     dv_m3
         Volume increment of the meshed part (m³, > 0); halved on a failed step up to
-        ``max_cutbacks`` times, grown back after a success.
+        ``options.max_cutbacks`` times, grown back after a success.
+    options
+        :class:`VolumeOptions`; default ``VolumeOptions()``.
     x_prev, dp_prev_pa
         An earlier converged state (optional): the first predictor is then the secant through both.
-    max_steps
-        Converged steps at most.
-    past_maximum_steps, drop_fraction
-        Stop once the pressure has fallen on ``past_maximum_steps`` consecutive steps and by more
-        than ``drop_fraction`` of the largest pressure (the maximum is then bracketed).
-    rtol, max_iterations, load, solver
-        As :func:`fem.newton.newton_solve` (full Newton: the tangent is refreshed every correction).
+    load
+        ``"follower"`` (the volume is the work conjugate of the follower pressure).
 
     Returns
     -------
@@ -177,7 +216,10 @@ def follow_volume(
             "volume control needs a system without extra terms (contact, liquid load): "
             "∂V/∂x = −∂r/∂Δp holds for the follower pressure alone"
         )
-    lin = make_solver(solver)
+    options = VolumeOptions() if options is None else options
+    rtol, max_iterations, max_cutbacks = options.rtol, options.max_iterations, options.max_cutbacks
+    max_steps, past_maximum_steps, drop_fraction = options.max_steps, options.past_maximum_steps, options.drop_fraction
+    lin = make_solver(options.solver)
     scaled = _ScaledFactor(system.dof_scale())
     path = VolumePath()
     x, p, rate, dxdp, _, ok, why = _bordered_newton(
@@ -257,7 +299,7 @@ def extrapolated_maximum(volume_m3, dp_pa, dp_dv, n: int = 3) -> tuple[float, fl
     """The maximum (V*, Δp*) of a path that ends short of it, from its slopes dΔp/dV, or ``None``.
 
     Near a simple limit point p ≈ p* − a (V − V*)², so the squared slope (dΔp/dV)² = 4a (p* − p)
-    falls linearly to zero in p (the fold asymptotics of :func:`fem.newton.fold_pressure`): a line
+    falls linearly to zero in p (the fold asymptotics of :func:`fem.load_path.fold_pressure`): a line
     is fitted to (p, (dΔp/dV)²) of the last ``n`` points, its zero is p*, and
     V* = V_last + 2 (p* − p_last)/(dΔp/dV)_last (the integral of dV = dp/slope along it).
     ``None`` if the squared slope is not falling. Its error grows with the distance to the
