@@ -42,7 +42,7 @@ def _values_at(run: dict, dp_pa: float):
     and above its end: Newton at fixed pressure from the linear interpolant of the two converged
     states that bracket ``dp_pa`` (the last pressure-controlled steps, the volume path's 2 % of V
     apart)."""
-    from fem.newton import newton_solve
+    from fem.newton import NewtonOptions, newton_solve
 
     c = run["curve"]
     i = int(np.argmin(np.abs(c.dp_pa - dp_pa)))
@@ -55,7 +55,7 @@ def _values_at(run: dict, dp_pa: float):
         return None
     (p0, x0), (p1, x1) = pts[j - 1], pts[j]
     w = (dp_pa - p0) / (p1 - p0)
-    res = newton_solve(run["system"], (1 - w) * x0 + w * x1, dp_pa, max_iterations=20)
+    res = newton_solve(run["system"], (1 - w) * x0 + w * x1, dp_pa, NewtonOptions(max_iterations=20))
     if not res.converged:
         return None
     return run["measures"].delta_max_m(res.x), run["measures"].swept_volume_m3(res.x)
@@ -72,14 +72,14 @@ def _worst_element(system, x) -> tuple[float, float, float]:
 
 
 def run_level(level: int, geom, mat, args) -> dict:
-    from fem.newton import LoadStepDidNotConverge  # heavy
-    from fem.sweep import MembraneMeasures, sweep_membrane
-    from fem.volume_control import extrapolated_maximum, follow_volume, pressure_maximum
+    from fem.load_path import LoadStepDidNotConverge  # heavy
+    from fem.sweep import MembraneMeasures, SweepOptions, sweep_membrane
+    from fem.volume_control import VolumeOptions, extrapolated_maximum, follow_volume, pressure_maximum
 
     t_wall, t_cpu = time.perf_counter(), time.process_time()
     mm = build_mesh(geom, MeshSettings(level=level), cache_dir=args.cache)
     try:
-        sr = sweep_membrane(mm, mat, dp_max_pa=args.dp_max_kpa * 1e3, dp_step_pa=args.dp_step_kpa * 1e3)
+        sr = sweep_membrane(mm, mat, SweepOptions(dp_max_pa=args.dp_max_kpa * 1e3, dp_step_pa=args.dp_step_kpa * 1e3))
         pc_reason = sr.curve.stop_reason
     except LoadStepDidNotConverge as exc:
         sr = exc.partial_result
@@ -91,7 +91,13 @@ def run_level(level: int, geom, mat, args) -> dict:
     last, before = steps[-1], steps[-2]
     v0 = system.swept_volume_quarter(last.state)
     vp = follow_volume(
-        system, last.state, last.dp_pa, args.dv_rel * v0, x_prev=before.state, dp_prev_pa=before.dp_pa, max_steps=120
+        system,
+        last.state,
+        last.dp_pa,
+        args.dv_rel * v0,
+        VolumeOptions(max_steps=120),
+        x_prev=before.state,
+        dp_prev_pa=before.dp_pa,
     )
     jm = system.jacobian_measures(vp.points[-1].x)["min_det_F"]
     where = _worst_element(system, vp.points[-1].x)

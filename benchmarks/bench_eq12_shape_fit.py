@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     from fem.material import kappa_from_poisson
     from fem.material_laws import Yeoh
     from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
-    from fem.sweep import sweep_membrane
+    from fem.sweep import SweepOptions, sweep_membrane
 
     print(f"load average before: {os.getloadavg()}")
     mesh = build_mesh(MembraneGeometry(500e-6, 200e-6, 40e-6), MeshSettings(level=args.level), cache_dir=args.cache)
@@ -54,8 +54,7 @@ def main(argv=None) -> int:
         c = sweep_membrane(
             mesh,
             Yeoh(mu / 2, r * mu / 2, 0.0, kappa_from_poisson(mu, nu)),
-            dp_max_pa=args.dp_max_kpa * 1e3,
-            dp_step_pa=5e3,
+            SweepOptions(dp_max_pa=args.dp_max_kpa * 1e3, dp_step_pa=5e3),
         ).curve
         print(
             f"  r = c20/c10 = {r:.4f}: curve to {c.dp_max_pa / 1e3:.4g} kPa ({c.stop_reason}), "

@@ -88,8 +88,8 @@ def _setup(level: int):
 def run_ours(level: int, dp_max_pa: float, dp_step_pa: float, adaptive: bool, queue) -> None:
     """Child process: our sweep (``adaptive``: the default adaptive steps with dense output, else
     every output pressure converged, the same load steps as FElupe); puts a dict on ``queue``."""
-    from fem.newton import LoadStepDidNotConverge
-    from fem.sweep import DEFAULT_MAX_STEP_PA, sweep_membrane
+    from fem.load_path import LoadPathOptions, LoadStepDidNotConverge
+    from fem.sweep import DEFAULT_MAX_STEP_PA, SweepOptions, sweep_membrane
 
     mm, material, t_mesh = _setup(level)
     t0 = time.perf_counter()
@@ -98,9 +98,11 @@ def run_ours(level: int, dp_max_pa: float, dp_step_pa: float, adaptive: bool, qu
         res = sweep_membrane(
             mm,
             material,
-            dp_max_pa=dp_max_pa,
-            dp_step_pa=dp_step_pa,
-            max_step_pa=DEFAULT_MAX_STEP_PA if adaptive else None,
+            SweepOptions(
+                dp_max_pa=dp_max_pa,
+                dp_step_pa=dp_step_pa,
+                path=LoadPathOptions(max_step_pa=DEFAULT_MAX_STEP_PA if adaptive else None),
+            ),
         )
     except LoadStepDidNotConverge as exc:
         res, note = exc.partial_result, str(exc)

@@ -42,7 +42,7 @@ def main(argv=None) -> int:
     from fem.material_fit import fit_material
     from fem.material_laws import make_material
     from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
-    from fem.sweep import sweep_membrane
+    from fem.sweep import SweepOptions, sweep_membrane
 
     print(f"load average before: {os.getloadavg()}")
     modes, lam, P = read_material_data(args.data)
@@ -57,7 +57,7 @@ def main(argv=None) -> int:
         mat.isochoric_stress(F), mat.isochoric_tangent(F)
         t_kernel = time.perf_counter() - t0
         t0 = time.perf_counter()
-        res = sweep_membrane(mesh, mat, dp_max_pa=args.dp_kpa * 1e3, dp_step_pa=args.step_kpa * 1e3)
+        res = sweep_membrane(mesh, mat, SweepOptions(dp_max_pa=args.dp_kpa * 1e3, dp_step_pa=args.step_kpa * 1e3))
         t_fem = time.perf_counter() - t0
         c = res.curve
         it = int(res.timings.get("newton_iterations", 0))  # all Newton iterations of the load path

@@ -42,15 +42,17 @@ VARIANTS = {
 
 def solve(fields: dict, dp_max_pa: float):
     """(DOFs, {load: δmax [m]}, highest load reached [Pa], stop reason, seconds)."""
+    from fem.load_path import LoadStepDidNotConverge
     from fem.material import NeoHooke
     from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
-    from fem.newton import LoadStepDidNotConverge
-    from fem.sweep import sweep_membrane
+    from fem.sweep import SweepOptions, sweep_membrane
 
     mm = build_mesh(MembraneGeometry(), MeshSettings(**fields))
     t0 = time.perf_counter()
     try:
-        res = sweep_membrane(mm, NeoHooke.from_young_poisson(0.75e6, 0.499), dp_max_pa=dp_max_pa, dp_step_pa=5e3)
+        res = sweep_membrane(
+            mm, NeoHooke.from_young_poisson(0.75e6, 0.499), SweepOptions(dp_max_pa=dp_max_pa, dp_step_pa=5e3)
+        )
     except LoadStepDidNotConverge as exc:
         res = exc.partial_result
     c = res.curve

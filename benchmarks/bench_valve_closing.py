@@ -41,10 +41,10 @@ def main(argv=None) -> None:
         f"{os.cpu_count()}, load average {os.getloadavg()[0]:.2f}"
     )
 
-    from fem.sweep import sweep_membrane  # heavy
+    from fem.sweep import SweepOptions, sweep_membrane  # heavy
 
     t0, c0 = time.perf_counter(), time.process_time()
-    free = sweep_membrane(mm, material, dp_max_pa=design.fem.dp_max_pa, dp_step_pa=design.fem.dp_step_pa)
+    free = sweep_membrane(mm, material, SweepOptions(dp_max_pa=design.fem.dp_max_pa, dp_step_pa=design.fem.dp_step_pa))
     t_free, c_free = time.perf_counter() - t0, time.process_time() - c0
     ft = free.timings  # the free sweep's default is adaptive steps with dense output: count its steps
     print(

@@ -46,10 +46,10 @@ def main(argv=None) -> int:
 
     from fem import linsolve
     from fem.forms import MembraneSystem
+    from fem.load_path import LoadStepDidNotConverge
     from fem.material import NeoHooke
     from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
-    from fem.newton import LoadStepDidNotConverge
-    from fem.sweep import sweep_membrane
+    from fem.sweep import SweepOptions, sweep_membrane
 
     bucket = defaultdict(lambda: [0.0, 0])
     _timed(MembraneSystem, "residual_and_tangent", bucket, "assembly: residual + tangent")
@@ -63,7 +63,9 @@ def main(argv=None) -> int:
     material = NeoHooke.from_young_poisson(0.75e6, 0.499)
     t0 = time.perf_counter()
     try:
-        res = sweep_membrane(mm, material, dp_max_pa=args.dp_max_kpa * 1e3, dp_step_pa=args.dp_step_kpa * 1e3)
+        res = sweep_membrane(
+            mm, material, SweepOptions(dp_max_pa=args.dp_max_kpa * 1e3, dp_step_pa=args.dp_step_kpa * 1e3)
+        )
     except LoadStepDidNotConverge as exc:
         res = exc.partial_result
     total = time.perf_counter() - t0

@@ -345,8 +345,8 @@ def mesh_stage(design: Design, out_dir: Path, options: RunOptions = RunOptions()
 
 
 def _solve_membrane(design, geometry, settings, material, out_dir, options: RunOptions, accept_partial: bool = False):
-    from fem.newton import LoadStepDidNotConverge  # heavy (scikit-fem)
-    from fem.sweep import pressure_targets, sweep_membrane
+    from fem.load_path import LoadStepDidNotConverge  # heavy (scikit-fem)
+    from fem.sweep import SweepOptions, pressure_targets, sweep_membrane
 
     mm = build_mesh_with_progress(geometry, settings, options)
     n_steps = len(pressure_targets(design.fem.dp_max_pa, design.fem.dp_step_pa)) - 1
@@ -396,10 +396,12 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
                 result = sweep_membrane(
                     mm,
                     material,
-                    dp_max_pa=design.fem.dp_max_pa,
-                    dp_step_pa=design.fem.dp_step_pa,
-                    load=design.fem.load,
-                    limit_by_volume=limit_by_volume(design),
+                    SweepOptions(
+                        dp_max_pa=design.fem.dp_max_pa,
+                        dp_step_pa=design.fem.dp_step_pa,
+                        load=design.fem.load,
+                        limit_by_volume=limit_by_volume(design),
+                    ),
                     progress=step_progress,
                     on_step=on_step,
                     provenance=provenance,

@@ -5,10 +5,10 @@ and to reopen.
 - :func:`solve_with_contact` replaces the free sweep of :mod:`coupling.pipeline` when the design
   has a liquid side: it builds the :class:`fem.contact.ContactSystem` (ceiling and P_l of
   :func:`coupling.build.liquid_side_of`), sweeps the gas pressure P2 with
-  :func:`fem.contact.sweep_contact`, adds to the curve's diagnostics the contact area, the
+  :func:`fem.contact_sweep.sweep_contact`, adds to the curve's diagnostics the contact area, the
   largest contact pressure and penetration, and for a channel the open area at the narrowest
   station and R_liquid (:mod:`coupling.system.closing`), and records the touch pressure
-  (:func:`fem.contact.touch_pressure`), the crown, seal and hydraulic pressures located between
+  (:func:`fem.contact_location.touch_pressure`), the crown, seal and hydraulic pressures located between
   the steps (:func:`locate_closing`) and R_open in the provenance. A contact failure is a
   diverged step: the converged steps are kept.
 - :func:`closing_of` and :func:`valve_times` read the closing pressures and the times back from
@@ -107,12 +107,14 @@ def _surface(side: LiquidSide):
 def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=None, provenance=None):
     """The contact sweep of the design's membrane: ``(curve, sweep_result)``.
 
-    Raises :class:`fem.newton.LoadStepDidNotConverge` (a :class:`fem.contact.ContactFailure` for
+    Raises :class:`fem.load_path.LoadStepDidNotConverge` (a :class:`fem.contact.ContactFailure` for
     a penetration beyond the bound) with ``partial_result`` = the :class:`fem.sweep.SweepResult`
     of the converged steps with the same extra columns, or ``None``.
     """
-    from fem.contact import ContactSystem, sweep_contact, touch_pressure  # heavy (scikit-fem)
-    from fem.newton import LoadStepDidNotConverge
+    from fem.contact import ContactSystem  # heavy (scikit-fem)
+    from fem.contact_location import touch_pressure
+    from fem.contact_sweep import sweep_contact
+    from fem.load_path import LoadStepDidNotConverge
 
     side = liquid_side_of(design)
     spec = channel_spec_of(side)
@@ -182,10 +184,15 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
       steps that bracket it (bisection while an end is sealed, R = ∞), to :data:`HYDRAULIC_RTOL`
       × P2, its trials converged like the seal's.
 
-    Each trial is a contact solve of :func:`fem.contact.solve_contact_at` from the lower end of
+    Each trial is a contact solve of :func:`fem.contact_sweep.solve_contact_at` from the lower end of
     the bracket; a trial that does not converge leaves that definition to the step grid."""
-    from fem.contact import locate_transition  # heavy (scikit-fem)
-    from fem.newton import LoadStepDidNotConverge
+    from fem.contact_location import TransitionOptions, locate_transition  # heavy (scikit-fem)
+    from fem.contact_sweep import ContactOptions
+    from fem.load_path import LoadStepDidNotConverge
+
+    trial = ContactOptions(
+        uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction, max_uzawa=TRIAL_MAX_UZAWA
+    )
 
     def measure(x):
         lat, z = system.top_profiles(x, spec.stations_m(), spec.lateral_m(), side.direction)
@@ -207,10 +214,7 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
                 result,
                 first,
                 crown_excess,
-                method="regula_falsi",
-                tol_pa=CROWN_RTOL * p[first],
-                uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
-                max_uzawa=TRIAL_MAX_UZAWA,
+                TransitionOptions(method="regula_falsi", tol_pa=CROWN_RTOL * p[first], contact=trial),
             )
             out.update(crown_pa=t.dp_pa, crown_bracket_pa=[t.low_pa, t.high_pa])
         except LoadStepDidNotConverge:  # no crown value then (closing_pressures says so)
@@ -231,10 +235,7 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
                 result,
                 i,
                 short,
-                method="regula_falsi",
-                tol_pa=SEAL_RTOL * p[i],
-                uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
-                max_uzawa=TRIAL_MAX_UZAWA,
+                TransitionOptions(method="regula_falsi", tol_pa=SEAL_RTOL * p[i], contact=trial),
             )
             out.update(seal_pa=t.dp_pa, seal_bracket_pa=[t.low_pa, t.high_pa])
         except LoadStepDidNotConverge:  # the step-grid value stands (closing_pressures says so)
@@ -254,10 +255,7 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
                 result,
                 i,
                 excess,
-                method="regula_falsi",
-                tol_pa=HYDRAULIC_RTOL * p[i],
-                uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
-                max_uzawa=TRIAL_MAX_UZAWA,
+                TransitionOptions(method="regula_falsi", tol_pa=HYDRAULIC_RTOL * p[i], contact=trial),
             )
             out.update(hydraulic_pa=t.dp_pa, hydraulic_bracket_pa=[t.low_pa, t.high_pa])
         except LoadStepDidNotConverge:

@@ -15,7 +15,7 @@ integral for the undeformed section, computed by the same solver, so R/R_open = 
 
 Closing pressures (``closing.csv``), ΔP = P2 − P_l (the paper's Pa − Pl):
 
-- ``touch``: first contact anywhere (the FEM's bisection, :func:`fem.contact.touch_pressure`);
+- ``touch``: first contact anywhere (the FEM's bisection, :func:`fem.contact_location.touch_pressure`);
 - ``crown`` (a rounded channel): first contact with the channel's crown, the highest line of its
   ceiling (the centreline): the top face on the centreline reaches the ceiling, located between
   the load steps by regula falsi on the gap (:func:`coupling.valve_closing.locate_closing`).

@@ -127,7 +127,9 @@ def test_the_contact_curve_scales_exactly_with_the_modulus():
     """Two FEM solves with contact (P_l = 0, first contact above the penalty floor at both E),
     at E and 2E on load grids scaled by 2: the same δmax, V, contact pressures / 2 and touch / 2
     to round-off, so the band may map the nominal contact curve (module notes of coupling.band)."""
-    from fem.contact import ContactSystem, Plane, sweep_contact, touch_pressure
+    from fem.contact import ContactSystem, Plane
+    from fem.contact_location import touch_pressure
+    from fem.contact_sweep import sweep_contact
 
     m = quarter_box(5, 3, 2)
     out = []

@@ -23,7 +23,9 @@ import pytest
 from _fem_testmesh import quarter_box
 
 from coupling.system.closing import ChannelSpec, liquid_resistance, open_resistance
-from fem.contact import ContactSystem, Plane, sweep_contact, touch_pressure
+from fem.contact import ContactSystem, Plane
+from fem.contact_location import touch_pressure
+from fem.contact_sweep import sweep_contact
 from fem.convergence import MONOTONE, three_grid_estimate
 from fem.material import NeoHooke
 

@@ -1,6 +1,7 @@
 """The main job end to end on a tiny design (coarsest mesh, short sweep) through ``main([...])``:
 files, unit headers that parse back to SI, the cache, bad inputs and interruption."""
 
+import dataclasses
 import json
 import os
 import shutil
@@ -213,13 +214,12 @@ def test_diverged_sweep_fails_the_main_job_keeps_its_steps_and_feeds_the_study(m
     from coupling import pipeline
     from coupling.design import load_design
     from coupling.options import RunOptions
-    from fem.newton import LoadStepDidNotConverge
+    from fem.load_path import LoadStepDidNotConverge
 
     real = fs.sweep_membrane
 
-    def diverging(mesh, material, **kw):
-        kw["dp_max_pa"] = 20e3
-        res = real(mesh, material, **kw)
+    def diverging(mesh, material, options, **kw):
+        res = real(mesh, material, dataclasses.replace(options, dp_max_pa=20e3), **kw)
         exc = LoadStepDidNotConverge(25e3, 20e3, res.final_state, [1e-3, 2e-3])
         exc.partial_result = res
         raise exc
@@ -309,9 +309,9 @@ def test_a_sweep_failing_at_its_first_load_step_names_no_partial_file(monkeypatc
     """Issue 12, defect 7: with no converged step above 0 kPa nothing is kept, and the message
     says so instead of naming a membrane.partial.csv that was never written."""
     import fem.sweep as fs
-    from fem.newton import LoadStepDidNotConverge
+    from fem.load_path import LoadStepDidNotConverge
 
-    def failing_at_once(mesh, material, **kw):
+    def failing_at_once(mesh, material, options, **kw):
         raise LoadStepDidNotConverge(5e3, 0.0, None, [1.0])
 
     monkeypatch.setattr(fs, "sweep_membrane", failing_at_once)

@@ -96,7 +96,8 @@ def test_the_fraction_is_in_a_channel_key_only():
 @pytest.fixture(scope="module")
 def pushup(tmp_path_factory):
     """The push-up example on a coarse mesh, swept to 17.5 kPa (it seals near 12 kPa)."""
-    from fem.contact import ContactSystem, sweep_contact
+    from fem.contact import ContactSystem
+    from fem.contact_sweep import sweep_contact
     from fem.mesh import build_mesh
 
     design = with_changes(load_design(ROOT / "examples" / "pushup_valve.toml"), "fem", level=0)
@@ -137,7 +138,7 @@ def test_the_located_seal_does_not_depend_on_the_lateral_sampling(pushup):
     assert lo <= a["seal_pa"] <= hi
     # an independent open area of the state at the located seal: the gap max(c − b, 0) integrated by
     # the trapezoid rule on 4× finer lateral samples of the FEM surface, at the narrowest (centre) station
-    from fem.contact import solve_contact_at
+    from fem.contact_sweep import ContactStart, solve_contact_at
 
     i = int(np.searchsorted(result.dp_pa, a["seal_pa"]))
     x, _ = solve_contact_at(
@@ -145,9 +146,7 @@ def test_the_located_seal_does_not_depend_on_the_lateral_sampling(pushup):
         result,
         i,
         a["seal_pa"],
-        x0=result.sweep.points[i - 1].state,
-        lam0=result.multipliers[i - 1],
-        dp0_pa=float(result.dp_pa[i - 1]),
+        start=ContactStart(result.sweep.points[i - 1].state, result.multipliers[i - 1], float(result.dp_pa[i - 1])),
     )
     eta = np.linspace(0.0, 0.5 * spec.width_m, 4 * (spec.n_lateral - 1) + 1)
     lat, z = system.top_profiles(x, np.array([0.0]), eta, side.direction)

@@ -8,14 +8,14 @@ from _fem_testmesh import quarter_box
 from fem.bulge_fit import fit_modulus, fit_shape_and_modulus, scale_curve
 from fem.material import NeoHooke
 from fem.material_laws import Yeoh, scaled_material
-from fem.sweep import sweep_membrane
+from fem.sweep import SweepOptions, sweep_membrane
 
 E0, NU = 0.75e6, 0.499
 MESH = quarter_box(3, 2, 1)
 
 
 def _curve(mat, dp_max, step):
-    return sweep_membrane(MESH, mat, dp_max_pa=dp_max, dp_step_pa=step).curve
+    return sweep_membrane(MESH, mat, SweepOptions(dp_max_pa=dp_max, dp_step_pa=step)).curve
 
 
 @pytest.mark.parametrize(

@@ -130,14 +130,17 @@ def level0(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def free_curve(level0):
-    from fem.sweep import sweep_membrane
+    from fem.load_path import LoadPathOptions
+    from fem.sweep import SweepOptions, sweep_membrane
 
     # every target a converged step (no dense output), so that the comparisons are solver to solver
-    return sweep_membrane(level0, MAT_PDMS, dp_max_pa=14e3, dp_step_pa=1e3, max_step_pa=None).curve
+    return sweep_membrane(
+        level0, MAT_PDMS, SweepOptions(dp_max_pa=14e3, dp_step_pa=1e3, path=LoadPathOptions(max_step_pa=None))
+    ).curve
 
 
 def test_far_plane_reproduces_the_free_curve(level0, free_curve):
-    from fem.contact import sweep_contact
+    from fem.contact_sweep import sweep_contact
 
     S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=1e-3))
     res = sweep_contact(S, 14e3, 1e3)
@@ -157,7 +160,8 @@ def test_plane_touches_at_the_free_inverse_then_holds(level0, free_curve):
     step's penetration is within 0.5 % of h, and V grows more slowly than the free V."""
     from scipy.interpolate import PchipInterpolator
 
-    from fem.contact import sweep_contact, touch_pressure
+    from fem.contact_location import touch_pressure
+    from fem.contact_sweep import sweep_contact
 
     h = 8e-6
     S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
@@ -179,14 +183,15 @@ def test_plane_touches_at_the_free_inverse_then_holds(level0, free_curve):
 
 
 def test_contact_failure_is_reported_with_the_converged_steps(level0):
-    from fem.contact import ContactFailure, sweep_contact
+    from fem.contact import ContactFailure
+    from fem.contact_sweep import ContactOptions, sweep_contact
 
     h = 8e-6
     S = ContactSystem(
         level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h), penetration_target=2e-3, penetration_bound=2e-3
     )
     with pytest.raises(ContactFailure, match="contact failure: penetration") as info:
-        sweep_contact(S, 14e3, 2e3, max_uzawa=0)  # the pure penalty: no re-solve at the same load
+        sweep_contact(S, 14e3, 2e3, ContactOptions(max_uzawa=0))  # the pure penalty: no re-solve at the same load
     exc = info.value
     assert "\n" not in str(exc)
     part = exc.partial_result
@@ -200,7 +205,7 @@ def test_contact_pressure_field_carries_the_contact_force(level0, tmp_path):
     the quadrature points (an averaging, so within 15 %); the VTU carries it."""
     import meshio
 
-    from fem.contact import sweep_contact
+    from fem.contact_sweep import sweep_contact
     from fem.export import write_state_vtu
 
     h = 8e-6

@@ -5,17 +5,20 @@ import numpy as np
 import pytest
 from _fem_testmesh import quarter_box
 
+from fem.load_path import LoadPathOptions
 from fem.material import NeoHooke
-from fem.sweep import sweep_membrane
+from fem.newton import NewtonOptions
+from fem.sweep import SweepOptions, sweep_membrane
 
 NU = 0.499
+_NEWTON = NewtonOptions(rtol=1e-8, reuse_factorization=True, krylov_maxiter=None)
 
 
-def _curve(young, size, dp_max, dp_step, **kw):
+def _curve(young, size, dp_max, dp_step, **path):
     mesh = quarter_box(4, 3, 2, length_m=500e-6 * size, width_m=200e-6 * size, thickness_m=40e-6 * size)
-    return sweep_membrane(
-        mesh, NeoHooke.from_young_poisson(young, NU), dp_max_pa=dp_max, dp_step_pa=dp_step, rtol=1e-8, **kw
-    ).curve
+    path = LoadPathOptions(**{**dict(max_step_pa=40e3, dense_tol=1e-4), **path, "newton": _NEWTON})
+    options = SweepOptions(dp_max_pa=dp_max, dp_step_pa=dp_step, path=path)
+    return sweep_membrane(mesh, NeoHooke.from_young_poisson(young, NU), options).curve
 
 
 def test_mapped_curve_equals_a_direct_solve_to_the_newton_tolerance():

@@ -1,4 +1,4 @@
-"""Dense output and adaptive load steps (fem.dense, fem.newton), the generic material path and
+"""Dense output and adaptive load steps (fem.dense, fem.load_path), the generic material path and
 the extra-term hook of fem.forms.MembraneSystem."""
 
 import numpy as np
@@ -9,8 +9,9 @@ from _fem_testmesh import quarter_box
 from fem import compiled_kernel
 from fem.dense import dense_error_estimate, hermite, next_increment
 from fem.forms import MembraneSystem
+from fem.load_path import LoadPathOptions, solve_load_path
 from fem.material import NeoHooke
-from fem.newton import newton_solve, solve_load_path
+from fem.newton import NewtonOptions, newton_solve
 from fem.sweep import MembraneMeasures, pressure_targets
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
@@ -41,11 +42,11 @@ def test_hermite_reproduces_cubics_and_has_fourth_order_error():
 def test_path_derivative_equals_difference_quotient(system):
     """dx/dΔp from the tangent solve = central difference of two nearby converged states."""
     dp, h = 40e3, 50.0
-    path = solve_load_path(system, [0.0, dp], max_step_pa=80e3)
+    path = solve_load_path(system, [0.0, dp], LoadPathOptions(max_step_pa=80e3))
     s = path.steps[-1]
     assert s.dp_pa == dp and s.dxdp is not None
-    a = newton_solve(system, s.x, dp - h, rtol=1e-12).x
-    b = newton_solve(system, s.x, dp + h, rtol=1e-12).x
+    a = newton_solve(system, s.x, dp - h, NewtonOptions(rtol=1e-12)).x
+    b = newton_solve(system, s.x, dp + h, NewtonOptions(rtol=1e-12)).x
     fd = (b - a) / (2 * h)
     u = slice(0, system.n_u)
     # the derivative is computed with the factor of the last tangent (at the predictor)
@@ -57,7 +58,7 @@ def test_dense_table_matches_a_5kpa_step_solve(system):
     0.05 % of the path converged at every 5 kPa, with fewer converged steps."""
     targets = pressure_targets(150e3, 5e3)
     fine = solve_load_path(system, targets)
-    dense = solve_load_path(system, targets, max_step_pa=40e3)
+    dense = solve_load_path(system, targets, LoadPathOptions(max_step_pa=40e3))
     m = MembraneMeasures(system)
     assert [p.dp_pa for p in dense.table] == [p.dp_pa for p in fine.table] == list(targets)
     assert sum(p.interpolated for p in dense.table) >= targets.size // 2
@@ -76,8 +77,8 @@ def test_snapped_steps_land_on_the_targets(system):
     interpolated."""
     targets = pressure_targets(60e3, 5e3)
     fine = solve_load_path(system, targets)
-    snapped = solve_load_path(system, targets, max_step_pa=40e3, snap_stiffness_ratio=1.01)
-    free = solve_load_path(system, targets, max_step_pa=40e3, snap_stiffness_ratio=0.0)
+    snapped = solve_load_path(system, targets, LoadPathOptions(max_step_pa=40e3, snap_stiffness_ratio=1.01))
+    free = solve_load_path(system, targets, LoadPathOptions(max_step_pa=40e3, snap_stiffness_ratio=0.0))
     assert [p.dp_pa for p in snapped.table] == list(targets)
     assert not any(p.interpolated for p in snapped.table[2:])
     assert sum(p.interpolated for p in free.table) >= 3
@@ -160,8 +161,8 @@ def test_extra_terms_enter_residual_tangent_and_load_derivative():
     np.testing.assert_allclose(spring.residual_free(x, 1e4), r1, rtol=0, atol=1e-15 * np.abs(r1).max())
     # a second dead load of Δp (through residual and load_derivative) = one dead load of 2 Δp
     double = MembraneSystem(mesh, MAT, terms=[_ExtraDeadLoad(base)])
-    a = solve_load_path(double, [0.0, 30e3, 60e3], load="dead", max_step_pa=60e3)
-    b = solve_load_path(base, [0.0, 60e3, 120e3], load="dead", max_step_pa=120e3)
+    a = solve_load_path(double, [0.0, 30e3, 60e3], LoadPathOptions(max_step_pa=60e3), load="dead")
+    b = solve_load_path(base, [0.0, 60e3, 120e3], LoadPathOptions(max_step_pa=120e3), load="dead")
     m = MembraneMeasures(base)
     for pa, pb in zip(a.table, b.table):
         assert 2 * pa.dp_pa == pb.dp_pa

@@ -1,5 +1,5 @@
 """GMRES preconditioned with the factor of another matrix (fem.krylov), and the Newton
-corrections and path derivatives that use it instead of a refresh (fem.newton_core, fem.newton)."""
+corrections and path derivatives that use it instead of a refresh (fem.newton, fem.load_path)."""
 
 import numpy as np
 import pytest
@@ -10,9 +10,9 @@ from _fem_testmesh import quarter_box
 from fem.forms import MembraneSystem
 from fem.krylov import solve_preconditioned
 from fem.linsolve import make_solver
+from fem.load_path import KRYLOV_MAXITER, KRYLOV_MIN_FREE_DOFS, LoadPathOptions, _PathStepper, solve_load_path
 from fem.material import NeoHooke
-from fem.newton import KRYLOV_MAXITER, KRYLOV_MIN_FREE_DOFS, _PathStepper, newton_solve, solve_load_path
-from fem.newton_core import _ScaledFactor
+from fem.newton import NewtonOptions, _ScaledFactor, newton_solve
 from fem.sweep import MembraneMeasures
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
@@ -57,7 +57,7 @@ def test_newton_with_gmres_instead_of_refreshes_reaches_the_full_newton_state(sy
     """A factor of the stress-free tangent is held; Newton at 60 kPa from the zero state then
     contracts too slowly with it and refreshes: by GMRES with that factor (no factorisation),
     to the same state as full Newton, or by factorising when GMRES is switched off."""
-    full = newton_solve(system, system.zero_state(), 60e3, reuse_factorization=False, rtol=1e-10)
+    full = newton_solve(system, system.zero_state(), 60e3, NewtonOptions(reuse_factorization=False, rtol=1e-10))
     assert full.converged
 
     def held():
@@ -73,14 +73,12 @@ def test_newton_with_gmres_instead_of_refreshes_reaches_the_full_newton_state(sy
             system,
             system.zero_state(),
             60e3,
+            NewtonOptions(
+                rtol=1e-10, reuse_factorization=True, max_factorizations=6, max_iterations=25, krylov_maxiter=maxiter
+            ),
             solver=lin,
             scaled=sc,
-            rtol=1e-10,
-            reuse_factorization=True,
             solver_has_factor=True,
-            max_factorizations=6,
-            max_iterations=25,
-            krylov_maxiter=maxiter,
         )
     krylov, refresh = outs[20], outs[0]
     assert krylov.converged and refresh.converged
@@ -99,8 +97,9 @@ def test_load_path_with_gmres_corrections_gives_the_same_table():
     assert system.n_free < KRYLOV_MIN_FREE_DOFS
     targets = np.arange(0.0, 200e3 + 1, 5e3)
     m = MembraneMeasures(system)
-    with_k = solve_load_path(system, targets, max_step_pa=80e3, krylov_maxiter=KRYLOV_MAXITER)
-    without = solve_load_path(system, targets, max_step_pa=80e3)
+    newton = NewtonOptions(reuse_factorization=True, krylov_maxiter=KRYLOV_MAXITER)
+    with_k = solve_load_path(system, targets, LoadPathOptions(newton=newton, max_step_pa=80e3))
+    without = solve_load_path(system, targets, LoadPathOptions(max_step_pa=80e3))
     assert without.krylov_corrections == 0 < with_k.krylov_corrections
     assert with_k.stop_reason == without.stop_reason == "limit point"
     assert abs(with_k.limit_pressure_pa - without.limit_pressure_pa) <= 5e3 / 16
@@ -120,16 +119,15 @@ def test_path_derivative_with_the_factor_of_another_state(system):
     of the Newton solve's last GMRES correction (here: the tangent at the state): by GMRES, no
     factorisation, equal to the derivative of a factorisation at the state within the GMRES
     tolerance; the factor alone (the derivative without GMRES) is far off."""
-    x = newton_solve(system, system.zero_state(), 60e3, reuse_factorization=False, rtol=1e-11).x
+    x = newton_solve(system, system.zero_state(), 60e3, NewtonOptions(rtol=1e-11)).x
     lin = make_solver("auto")
-    run = _PathStepper(system, "follower", lin, {"krylov_maxiter": KRYLOV_MAXITER}, 0.3, None, None, None)
+    run = _PathStepper(system, "follower", lin, NewtonOptions(krylov_maxiter=KRYLOV_MAXITER), LoadPathOptions())
     run.scaled.factorize(lin, system.residual_and_tangent(system.zero_state(), 0.0)[1])
     run.has_factor = True
     tangent = run.scaled.scale(system.residual_and_tangent(x, 60e3)[1])
     dxdp, inertia, _, _, n_fact = run.derivative(x, 60e3, False, tangent)
-    exact = _PathStepper(system, "follower", make_solver("auto"), {}, 0.3, None, None, None).derivative(x, 60e3, True)[
-        0
-    ]
+    exact = _PathStepper(system, "follower", make_solver("auto"), NewtonOptions(), LoadPathOptions())
+    exact = exact.derivative(x, 60e3, True)[0]
     assert n_fact == 0 and inertia is None
     assert np.linalg.norm(dxdp - exact) <= 1e-3 * np.linalg.norm(exact)
     stale = run.derivative(x, 60e3, False)[0]  # no tangent: the factor held alone
@@ -137,5 +135,5 @@ def test_path_derivative_with_the_factor_of_another_state(system):
 
 
 def test_bad_krylov_budget_is_rejected(system):
-    with pytest.raises(ValueError, match="krylov_maxiter"):
-        solve_load_path(system, [0.0, 10e3], krylov_maxiter=-1)
+    with pytest.raises(ValueError, match="`krylov_maxiter` = -1 is outside the allowed range"):
+        solve_load_path(system, [0.0, 10e3], LoadPathOptions(newton=NewtonOptions(krylov_maxiter=-1)))

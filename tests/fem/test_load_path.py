@@ -5,8 +5,9 @@ import pytest
 from _fem_testmesh import quarter_box
 
 from fem.forms import MembraneSystem
+from fem.load_path import LoadPathOptions, LoadStepDidNotConverge, solve_load_path
 from fem.material import NeoHooke
-from fem.newton import LoadStepDidNotConverge, newton_solve, solve_load_path
+from fem.newton import NewtonOptions, newton_solve
 from fem.sweep import MembraneMeasures
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
@@ -20,7 +21,7 @@ def system():
 @pytest.mark.parametrize("load", ["follower", "dead"])
 def test_full_newton_converges_quadratically(system, load):
     """e_{k+1} / e_k² stays bounded (consistent tangent) for e_k = ‖D r_k‖ / ‖D f‖ above round-off."""
-    res = newton_solve(system, system.zero_state(), 20e3, load=load, reuse_factorization=False, rtol=1e-12)
+    res = newton_solve(system, system.zero_state(), 20e3, NewtonOptions(rtol=1e-12), load=load)
     assert res.converged, res.residual_norms
     e = np.array(res.residual_norms) / res.reference_norm
     assert res.iterations <= 6, e
@@ -41,15 +42,15 @@ def test_stress_free_reference(system):
 
 def test_modified_newton_reaches_the_same_state(system):
     targets = np.arange(0.0, 40e3 + 1, 10e3)
-    a = solve_load_path(system, targets, reuse_factorization=True)
-    b = solve_load_path(system, targets, reuse_factorization=False)
+    a = solve_load_path(system, targets, LoadPathOptions(newton=NewtonOptions(reuse_factorization=True)))
+    b = solve_load_path(system, targets, LoadPathOptions(newton=NewtonOptions(reuse_factorization=False)))
     ua, ub = a.steps[-1].x, b.steps[-1].x
     assert np.linalg.norm(ua - ub) <= 1e-7 * np.linalg.norm(ub)
 
 
 def test_cutback_recovers_a_too_large_step(system):
     """One 150 kPa increment from zero fails; halving reaches the same state as small steps."""
-    big = solve_load_path(system, [0.0, 150e3], max_cutbacks=8)
+    big = solve_load_path(system, [0.0, 150e3], LoadPathOptions(max_cutbacks=8))
     assert big.cutbacks >= 1
     assert big.steps[-1].dp_pa == 150e3 and big.stop_reason == "reached dp_max"
     fine = solve_load_path(system, np.arange(0.0, 150e3 + 1, 5e3))
@@ -89,11 +90,10 @@ def test_non_convergence_raises_with_the_converged_state(system):
         solve_load_path(
             system,
             [0.0, 1.0, 20e3],
-            max_iterations=2,
-            max_cutbacks=0,
+            LoadPathOptions(
+                newton=NewtonOptions(max_iterations=2, reuse_factorization=False), max_cutbacks=0, predictor_order=0
+            ),
             on_step=steps.append,
-            reuse_factorization=False,
-            predictor_order=0,
         )
     exc = info.value
     assert isinstance(exc, RuntimeError)
@@ -112,7 +112,7 @@ def test_bad_targets_rejected(system):
 
 def test_extrapolated_limit_pressure_of_a_known_curve():
     """p(V) = 2V − V² (maximum p = 1 at V = 1): the estimate from points before the peak is close."""
-    from fem.newton import extrapolated_limit_pressure
+    from fem.load_path import extrapolated_limit_pressure
 
     V = np.linspace(0.0, 0.9, 10)
     p = 2 * V - V**2
@@ -124,7 +124,7 @@ def test_extrapolated_limit_pressure_of_a_known_curve():
 def test_fold_pressure_of_a_quadratic_turning_point():
     """V(p) = V* − √(c (p* − p)) has dV/dp = √c / (2 √(p* − p)): the fold extrapolated from two
     rates is p* exactly; a stiffening path (rates falling) has no fold."""
-    from fem.newton import fold_pressure
+    from fem.load_path import fold_pressure
 
     p_star, c = 169.4e3, 3e-12
 

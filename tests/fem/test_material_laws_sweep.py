@@ -7,14 +7,14 @@ from _fem_testmesh import quarter_box
 
 from fem.material import NeoHooke
 from fem.material_laws import Gent, MooneyRivlin, Ogden, Yeoh
-from fem.sweep import sweep_membrane
+from fem.sweep import SweepOptions, sweep_membrane
 
 NH = NeoHooke.from_young_poisson(0.75e6, 0.499)
 MU, K = NH.mu_pa, NH.kappa_pa
 
 
 def _curve(mat):
-    return sweep_membrane(quarter_box(3, 2, 1), mat, dp_max_pa=60e3, dp_step_pa=20e3).curve
+    return sweep_membrane(quarter_box(3, 2, 1), mat, SweepOptions(dp_max_pa=60e3, dp_step_pa=20e3)).curve
 
 
 @pytest.fixture(scope="module")

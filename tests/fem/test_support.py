@@ -91,14 +91,14 @@ def test_bonded_margin_of_two_thicknesses_is_converged(tmp_path):
     """δmax(20 kPa) of the bonded layer: margin 2 tm against 4 tm changes < 0.2 % (the layer
     bonded on both faces outside the chamber is held within about a thickness of the edge); the
     bonded membrane is softer than the clamped box (no rigid clamp at the top corner)."""
-    from fem.sweep import sweep_membrane
+    from fem.sweep import SweepOptions, sweep_membrane
 
     mat = NeoHooke.from_young_poisson(0.75e6, 0.499)
     d = {}
     for margin in (0.0, 2 * TM, 4 * TM):
         g = MembraneGeometry(support="bonded", margin_m=margin) if margin else MembraneGeometry()
         r = sweep_membrane(
-            build_mesh(g, MeshSettings(level=0), cache_dir=tmp_path), mat, dp_max_pa=20e3, dp_step_pa=20e3
+            build_mesh(g, MeshSettings(level=0), cache_dir=tmp_path), mat, SweepOptions(dp_max_pa=20e3, dp_step_pa=20e3)
         )
         d[margin] = r.curve.delta_max_m[-1]
     assert abs(d[2 * TM] / d[4 * TM] - 1.0) < 2e-3

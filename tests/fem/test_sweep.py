@@ -8,9 +8,10 @@ from _fem_testmesh import quarter_box
 from skfem.helpers import ddot, div, sym_grad
 
 from fem.forms import MembraneSystem
+from fem.load_path import LoadPathOptions
 from fem.material import NeoHooke
-from fem.newton import newton_solve
-from fem.sweep import MembraneMeasures, pressure_targets, sweep_membrane
+from fem.newton import NewtonOptions, newton_solve
+from fem.sweep import MembraneMeasures, SweepOptions, pressure_targets, sweep_membrane
 
 E, NU = 0.75e6, 0.499
 L, W, T = 500e-6, 200e-6, 40e-6
@@ -138,9 +139,9 @@ def test_mixed_formulation_does_not_lock():
 
 @pytest.fixture(scope="module")
 def sweep60():
-    return sweep_membrane(
-        quarter_box(5, 3, 2), NeoHooke.from_young_poisson(E, NU), dp_max_pa=60e3, dp_step_pa=10e3, rtol=1e-8
-    )
+    newton = NewtonOptions(rtol=1e-8, reuse_factorization=True, krylov_maxiter=None)
+    options = SweepOptions(dp_max_pa=60e3, dp_step_pa=10e3, path=LoadPathOptions(newton=newton, max_step_pa=40e3))
+    return sweep_membrane(quarter_box(5, 3, 2), NeoHooke.from_young_poisson(E, NU), options)
 
 
 def test_sweep_curve_structure_and_reference_state(sweep60):
@@ -229,7 +230,7 @@ def test_volume_check_converges_to_the_exact_p2_volume():
 )
 def test_bad_inputs_are_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        sweep_membrane(quarter_box(2, 2, 1), NeoHooke.from_young_poisson(E, NU), **kwargs)
+        sweep_membrane(quarter_box(2, 2, 1), NeoHooke.from_young_poisson(E, NU), SweepOptions(**kwargs))
 
 
 def test_pressure_targets():
@@ -240,9 +241,7 @@ def test_pressure_targets():
 
 def test_limit_point_sweep_returns_the_curve_up_to_it():
     """A soft membrane (E/4) reaches its limit point inside 0–200 kPa: the curve ends there."""
-    c = sweep_membrane(
-        quarter_box(4, 3, 2), NeoHooke.from_young_poisson(E / 4, NU), dp_max_pa=200e3, dp_step_pa=5e3
-    ).curve
+    c = sweep_membrane(quarter_box(4, 3, 2), NeoHooke.from_young_poisson(E / 4, NU), SweepOptions()).curve
     assert c.stop_reason == "limit point"
     assert c.limit_pressure_pa == c.dp_max_pa < 200e3
 
@@ -287,11 +286,9 @@ def test_progress_and_on_step_stream_every_converged_step(max_step_pa):
     res = sweep_membrane(
         quarter_box(2, 2, 1),
         NeoHooke.from_young_poisson(E, NU),
-        dp_max_pa=20e3,
-        dp_step_pa=10e3,
+        SweepOptions(dp_max_pa=20e3, dp_step_pa=10e3, path=LoadPathOptions(max_step_pa=max_step_pa)),
         progress=seen.append,
         on_step=points.append,
-        max_step_pa=max_step_pa,
     )
     assert seen == sorted(seen) and seen[-1] == res.curve.dp_pa[-1] == 20e3
     expected = [0.0, 10e3, 20e3] if max_step_pa is None else [0.0, 2.5e3, 5e3, 7.5e3, 10e3, 20e3]

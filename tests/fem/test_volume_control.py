@@ -1,17 +1,24 @@
 """Volume-controlled continuation through the membrane's pressure maximum (fem.volume_control) and
 the sweep's ``limit_by_volume`` (issue 11: the bonded membrane's limit point)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from fem.forms import MembraneSystem, as_skfem_mesh
 from fem.linsolve import make_solver
+from fem.load_path import LoadPathOptions, solve_load_path
 from fem.material import NeoHooke
 from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
-from fem.newton import newton_solve, solve_load_path
-from fem.newton_core import _ScaledFactor
-from fem.sweep import sweep_membrane
-from fem.volume_control import extrapolated_maximum, follow_volume, pressure_maximum, volume_gradient
+from fem.newton import NewtonOptions, _ScaledFactor, newton_solve
+from fem.sweep import SweepOptions, sweep_membrane
+from fem.volume_control import (
+    extrapolated_maximum,
+    follow_volume,
+    pressure_maximum,
+    volume_gradient,
+)
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
 #: A coarse bonded layer (5 × 3 × 2 elements, 1155 P2 DOFs): its pressure maximum is ≈ 148 kPa.
@@ -22,7 +29,7 @@ COARSE = MeshSettings(level=0, layers=2, centre_size_x_rel=2.4, centre_size_y_re
 def bonded():
     mm = build_mesh(MembraneGeometry(support="bonded", margin_m=40e-6), COARSE)
     system = MembraneSystem(as_skfem_mesh(mm), MAT)
-    path = solve_load_path(system, np.arange(0.0, 200e3 + 1, 5e3), max_step_pa=40e3)
+    path = solve_load_path(system, np.arange(0.0, 200e3 + 1, 5e3), LoadPathOptions(max_step_pa=40e3))
     return mm, system, path
 
 
@@ -66,10 +73,10 @@ def test_volume_control_passes_the_pressure_maximum(bonded):
         assert extra == (0 if q.dp_dv > 0 else 1)
     # above the maximum: pressure control from the top state does not converge
     top = vp.points[int(np.argmax(vp.dp_pa))]
-    assert not newton_solve(system, top.x, 1.01 * p_star, max_iterations=20).converged
+    assert not newton_solve(system, top.x, 1.01 * p_star, NewtonOptions(max_iterations=20)).converged
     # below it: the same state as the volume path's
     q = vp.points[2]
-    res = newton_solve(system, vp.points[1].x, q.dp_pa, max_iterations=20)
+    res = newton_solve(system, vp.points[1].x, q.dp_pa, NewtonOptions(max_iterations=20))
     assert res.converged
     assert system.swept_volume_quarter(res.x) == pytest.approx(q.volume_m3, rel=1e-5)
 
@@ -79,8 +86,8 @@ def test_sweep_limit_by_volume_reaches_the_maximum(bonded):
     (converged states), ends with stop_reason "limit point", and its path slope dV/dΔP there is
     far larger than at the pressure-controlled end (the fold: dV/dΔP → ∞)."""
     mm, _, path = bonded
-    plain = sweep_membrane(mm, MAT, dp_max_pa=200e3, dp_step_pa=5e3)
-    cont = sweep_membrane(mm, MAT, dp_max_pa=200e3, dp_step_pa=5e3, limit_by_volume=True)
+    plain = sweep_membrane(mm, MAT, SweepOptions())
+    cont = sweep_membrane(mm, MAT, SweepOptions(limit_by_volume=True))
     assert plain.curve.stop_reason == "limit point"
     c = cont.curve
     assert c.stop_reason == "limit point"
@@ -130,11 +137,13 @@ def test_sweep_extrapolates_the_maximum_when_the_volume_path_stops_short(bonded,
     import fem.volume_control as vc
 
     mm = bonded[0]
-    full = sweep_membrane(mm, MAT, dp_max_pa=200e3, dp_step_pa=5e3, limit_by_volume=True).curve
+    full = sweep_membrane(mm, MAT, SweepOptions(limit_by_volume=True)).curve
     p_located = full.dp_max_pa * full.provenance["limit_pressure_located_over_end"]
     real = vc.follow_volume
-    monkeypatch.setattr(vc, "follow_volume", lambda *a, **kw: real(*a, **{**kw, "max_steps": 1}))
-    short = sweep_membrane(mm, MAT, dp_max_pa=200e3, dp_step_pa=5e3, limit_by_volume=True).curve
+    monkeypatch.setattr(
+        vc, "follow_volume", lambda *a, **kw: real(*a[:4], dataclasses.replace(a[4], max_steps=1), **kw)
+    )
+    short = sweep_membrane(mm, MAT, SweepOptions(limit_by_volume=True)).curve
     assert short.stop_reason.startswith("limit point ≈") and "extrapolated" in short.stop_reason
     assert short.dp_max_pa < full.dp_max_pa
     p_est = short.dp_max_pa * short.provenance["limit_pressure_estimate_over_end"]

@@ -125,10 +125,10 @@ def test_outputs_from_a_real_sweep_with_vtu(tmp_path):
 
     from fem.material import NeoHooke
     from fem.mesh import MeshSettings, build_mesh
-    from fem.sweep import sweep_membrane
+    from fem.sweep import SweepOptions, sweep_membrane
 
     mm = build_mesh(GEOM, MeshSettings(level=0))
-    res = sweep_membrane(mm, NeoHooke.from_young_poisson(0.75e6, 0.499), dp_max_pa=10e3, dp_step_pa=5e3)
+    res = sweep_membrane(mm, NeoHooke.from_young_poisson(0.75e6, 0.499), SweepOptions(dp_max_pa=10e3, dp_step_pa=5e3))
     paths = mo.write_membrane_outputs(res.curve, tmp_path, final_state=res)
     assert paths["vtu"].name == "membrane.vtu" and paths["vtu"].is_file()
     m = meshio.read(paths["vtu"])
