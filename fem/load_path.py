@@ -1,74 +1,18 @@
-"""Newton–Raphson with load stepping, step cutback and limit-point detection.
+"""Pressure-controlled load path: load stepping with cutbacks, adaptive steps with dense output,
+and limit-point detection.
 
-The solver is generic over a *system* with the interface of :class:`fem.forms.MembraneSystem`
-(``residual_and_tangent(x, dp_pa, load)``, ``residual_free``, ``dof_scale()``,
-``reference_force_norm(dp_pa)``, ``free_dofs``, ``swept_volume_quarter``, optionally
-``load_derivative_free(x, dp_pa, load)`` = ∂r/∂Δp for the tangent predictor and dense output).
-Extra terms (contact, liquid load) enter through the system's assembly
-(:class:`fem.forms.MembraneSystem`'s ``terms``), not through the solver.
+:func:`solve_load_path` follows a *system* with the interface of
+:class:`fem.forms.MembraneSystem` (``residual_and_tangent(x, dp_pa, load)``, ``residual_free``,
+``dof_scale()``, ``reference_force_norm(dp_pa)``, ``free_dofs``, ``swept_volume_quarter``,
+optionally ``load_derivative_free(x, dp_pa, load)`` = ∂r/∂Δp for the tangent predictor and dense
+output) through ascending target pressures, each step a :func:`fem.newton.newton_solve`, by a
+:class:`LoadPathOptions`, and returns a :class:`LoadPath`. A step that fails at the smallest
+increment away from a limit point raises :class:`LoadStepDidNotConverge`. Extra terms (contact,
+liquid load) enter through the system's assembly, not through the solver.
 
-Scaling. The mixed u–p system mixes metres and pascals. Newton works on the dimensionless
-unknowns y = D⁻¹ x with D = diag(L for displacements, μ for pressures) (``dof_scale``) and the
-scaled residual D r (every row then has units of energy), so the linear solver sees a
-well-scaled matrix D K D and one norm serves all fields. Convergence:
-‖D r‖ ≤ ``rtol`` · ‖D f_ref(Δp)‖, f_ref the dead-load vector of the current pressure.
-
-Load stepping (pressure control). With adaptive steps every converged state carries its path
-derivative x' = dx/dΔp = −K⁻¹ ∂r/∂Δp (one extra back-substitution with the factorised tangent),
-and the predictor of the next step is the cubic Hermite extrapolation through the last two
-converged states and their derivatives (:func:`fem.dense.hermite`; the tangent (Euler)
-predictor x + Δ x' after the first step). With fixed steps (or a system without
-``load_derivative_free``) it is the Lagrange polynomial through the last ``predictor_order + 1``
-states (Crisfield 1991, §9.2). A step that
-fails (residual growing, non-finite, det F ≤ 0, or too many iterations) is retried with half the
-pressure increment, down to ``min_step_pa``.
-
-Dense output. With ``max_step_pa`` larger than the target spacing, the steps are chosen
-adaptively (up to ``max_step_pa``) by the error estimate of the cubic Hermite interpolant
-(:func:`fem.dense.dense_error_estimate`, tolerance ``dense_tol``), and the states at the
-targets in between are *interpolated* (:attr:`LoadPath.table`). With the default
-``max_step_pa=None`` every target is a converged step, as before.
-
-Refresh rule. Fixed steps: the factor is kept across iterations and steps while each correction
-contracts the residual by ≥ ``reuse_contraction`` (0.3), else refreshed at the current iterate.
-Adaptive steps: the tangent is assembled and factorised once per step *at the predictor* (so
-the first correction is a full Newton step from a state within the dense tolerance of the
-solution, and the rest modified Newton with the same rule), and that factor gives x' at the
-converged state (error of the order of the last correction; measured 0.2 % against a
-difference quotient, tests/fem/test_dense.py) and the inertia for the limit-point test.
-Measured (level 0, 0–150 kPa, loaded machine): at 5 kPa fixed steps 30 steps, 163 iterations,
-14 factorisations; adaptive 17 steps, 30 iterations, 18 factorisations, the table within 7e-5
-of the fixed-step one. A refresh at the converged state instead (exact x') contracted only by
-0.1 per correction (59 iterations, 22 factorisations).
-
-Limit point. Under pressure control a limit point (maximum pressure, dp/dV = 0, V the swept
-volume, the work conjugate of the pressure) cannot be passed. The current-stiffness parameter
-S = (Δp/ΔV)_last step / (Δp/ΔV)_max along the path (Bergan et al. 1978) tends to 0 there. The
-path ends with ``stop_reason = "limit point"`` when (a) the factorised tangent of a converged
-step has more negative eigenvalues than the n_p of the pressure block (the condensed stiffness
-lost positive definiteness; inertia from the symmetric PARDISO factorisation, by Haynsworth's
-inertia additivity for K = [[K_uu, K_up], [K_pu, −M/κ]]), or (b) S < ``limit_stiffness_ratio / 10``
-(slope → ∞), or (c) a step fails at the minimum increment with S < ``limit_stiffness_ratio``.
-A failure at the minimum increment with the stiffness still large is a genuine non-convergence
-and raises :class:`LoadStepDidNotConverge`, which carries every converged step.
-
-Cost. By default (``reuse_factorization=True``) the Newton corrections reuse the last factor
-(modified Newton) while it contracts the residual by ≥ ``reuse_contraction`` per correction,
-and refresh the tangent otherwise: most load steps then need one factorisation or none and a
-few back-substitutions. On a system of at least :data:`KRYLOV_MIN_FREE_DOFS` free DOFs a
-refresh assembles the tangent at the iterate but first tries to solve the correction by GMRES
-preconditioned with the factor held (``krylov_maxiter``, :mod:`fem.krylov`): a full (inexact)
-Newton correction for a few back-substitutions; only if GMRES does not converge is the tangent
-factorised. The path derivative of such a step is solved the same way. The tolerance, hence
-the converged state, is the same as full Newton's. The PARDISO symbolic analysis is done once
-per sparsity pattern (:mod:`fem.linsolve`).
-
-References
-----------
-.. [1] M. A. Crisfield, *Non-linear Finite Element Analysis of Solids and Structures*, vol. 1,
-   Wiley 1991, ch. 9.
-.. [2] P. G. Bergan, G. Horrigmoe, B. Krakeland, T. H. Søreide, "Solution techniques for
-   non-linear finite element problems", IJNME 12 (1978) 1677–1696.
+``docs/fem.md`` ("fem.load_path") has the scaling, the predictors, the refresh rule, the
+limit-point test and the cost model, with their references (Crisfield 1991, ch. 9; Bergan et
+al. 1978).
 """
 
 from __future__ import annotations

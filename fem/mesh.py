@@ -1,96 +1,17 @@
-"""Quarter-symmetric tetrahedral mesh of the clamped rectangular membrane (gmsh), with a cache.
+"""Quarter-symmetric tetrahedral mesh of the rectangular membrane (gmsh), with a cache.
 
-The membrane is the box ``lm × wm × tm`` (Liu, Li & Bao 2015, Table 1), clamped on its four
-lateral faces and loaded by the chamber pressure on its bottom face. Symmetry about ``x = 0``
-and ``y = 0`` reduces it to the quarter ``x ∈ [0, lm/2]``, ``y ∈ [0, wm/2]``, ``z ∈ [0, tm]``
-with the named physical groups
+The membrane is the box ``lm × wm × tm``, clamped (or bonded, :mod:`fem.support`) on its lateral
+faces and loaded by the chamber pressure on its bottom face; symmetry about ``x = 0`` and
+``y = 0`` reduces it to the quarter ``x ∈ [0, lm/2]``, ``y ∈ [0, wm/2]``, ``z ∈ [0, tm]``, with the
+boundaries ``symmetry_x``, ``symmetry_y``, ``clamped``, ``pressure_face`` (z = 0), ``top_face``
+(z = tm) and the subdomain ``membrane`` of a :class:`skfem.MeshTet`. :func:`build_mesh` builds it
+from a :class:`MembraneGeometry` and :class:`MeshSettings` (a mapped, graded mesh; the levels are a
+systematic refinement family) in a child process (:mod:`fem.mesh_worker`), and with
+``cache_dir`` stores it as ``<cache_dir>/<key>.msh``, ``key`` a hash of the geometry, the settings
+and :data:`MESHER_VERSION`, written atomically and regenerated when unreadable.
 
-================  ====================================  =========
-name              where                                 dimension
-================  ====================================  =========
-``symmetry_x``    ``x = 0``                             facets
-``symmetry_y``    ``y = 0``                             facets
-``clamped``       ``x = lm/2`` and ``y = wm/2``         facets
-``pressure_face`` ``z = 0`` (chamber side)              facets
-``top_face``      ``z = tm``                            facets
-``membrane``      the volume                            elements
-================  ====================================  =========
-
-which arrive as ``mesh.boundaries[name]`` and ``mesh.subdomains["membrane"]`` of a
-:class:`skfem.MeshTet`.
-
-Mesh construction
------------------
-The mesh is *mapped and graded*: gmsh extrudes a point along x, the line along y and the
-triangulated rectangle along z, each with prescribed layer positions (``geo.extrude`` with
-``heights``); every prism layer is split into tetrahedra. Node positions follow fixed maps of
-the parameter s = i/n ∈ [0, 1]:
-
-- along x and y (toward the clamped edges x = lm/2 and y = wm/2), the power map
-  g(s) = 1 − (1 − s)^β, β = :attr:`MeshSettings.clamp_grading` (default 1.5);
-- through the thickness (toward both faces), the symmetric power map
-  g(s) = ½ (2s)^β (s ≤ ½), β = :attr:`MeshSettings.face_grading` (default 1: uniform layers).
-
-Why power maps. Where the clamped face meets the loaded and the free face (the edges
-y = wm/2, z = 0 and z = tm; likewise at x = lm/2) the elastic field of the nearly
-incompressible plate is singular, σ ∼ ρ^(λ−1) with an exponent λ < 1 that depends on ν
-(clamped–free right-angle wedge, Williams 1952). On meshes whose sizes all shrink by the same
-factor the error of δmax then converges only like h^(2λ), and three-grid estimates of the order
-drift. With the power map the element at the clamp has the size n^(−β), i.e. it shrinks
-*faster* than the rest under refinement (graded meshes of Babuška, Kellogg & Pitkäranta 1979).
-
-Why β = 1.5 and uniform layers (measured, linear response at 5 kPa and sweeps to 200 kPa on
-the 8×4×4 → 12×6×6 → 18×9×9 family). Stronger grading is more accurate (β = 2 with faces
-graded at 1.5: δmax error 0.3 % at 40 k DOFs, against 0.6 % for β = 1.5 and 0.8 % for a fixed
-geometric grading), but it resolves the corner of the top face at the clamped long edge,
-where the material is compressed without bound (smallest principal stretch 0.34 at 70 kPa);
-the Newton iterations then fail at 70 kPa on the 12×6×6 mesh, against 161 kPa with β = 1.5
-and uniform layers (150 kPa for the geometric grading). A neo-Hookean surface under such
-compression creases (Hong, Zhao & Suo 2009), which no refinement resolves.
-
-A level ``ℓ`` multiplies every element count by ``r^ℓ`` (``r`` = :attr:`MeshSettings.ratio`,
-default 1.5, rounded to whole elements; the default counts 8 × 4 × 4 scale exactly for levels
-0–2) while the maps stay the same, so the levels are a *systematic* refinement family as
-Richardson extrapolation and the grid convergence index require (Roache 1998, ch. 5; Celik et
-al. 2008, step 1). An unstructured (Delaunay) mesh would change its topology between levels
-and add noise to the observed order; so does the rounding of small counts (a ratio √2 turns 2
-layers into 3, 4, 6, 8: the odd levels were relatively finer, and the three-grid order at
-80 kPa scattered between 0.9 and 2.7).
-
-gmsh generates second-order (10-node) tetrahedra; the cached ``.msh`` keeps them. The solver
-gets the *linear* vertex mesh (:class:`skfem.MeshTet`): the geometry is a box, so the linear
-geometry is exact and the P2 fields of the solver sit on it without loss.
-
-gmsh holds process-global state and replaces the process's signal handlers: it runs only in a
-child process (:mod:`fem.mesh_worker`), so the caller's state and signal handling are untouched.
-
-Cache
------
-With ``cache_dir`` the mesh is stored as ``<cache_dir>/<key>.msh`` (gmsh MSH 4.1, binary,
-second order), ``key`` being a hash of the geometry, the settings and :data:`MESHER_VERSION`.
-A file that is present is read back (meshio) without calling gmsh. The file is written
-atomically. A cache file that cannot be read, or whose mesh fails the checks (volume, groups),
-is *regenerated* (overwritten atomically) and a warning is logged; so is a folder or other
-non-file in its place. The mesh is generated in a temporary folder beside the cache entry
-(``.mesh.<host>-<pid>.*.tmp``, :func:`pneumact_common.atomic.temporary_prefix`); SIGTERM/SIGINT during gmsh
-arrive as ``KeyboardInterrupt`` at
-once, the mesher is ended and the folder removed; a folder left by a killed process is removed
-by the next build (:func:`pneumact_common.atomic.remove_stale_temporaries`).
-
-References
-----------
-.. [1] P. J. Roache, *Verification and Validation in Computational Science and Engineering*,
-   Hermosa, 1998.
-.. [2] I. B. Celik et al., "Procedure for estimation and reporting of uncertainty due to
-   discretization in CFD applications", J. Fluids Eng. 130 (2008) 078001.
-.. [3] I. Babuška, R. B. Kellogg, J. Pitkäranta, "Direct and inverse error estimates for finite
-   elements with mesh refinements", Numer. Math. 33 (1979) 447–471.
-.. [4] M. L. Williams, "Stress singularities resulting from various boundary conditions in
-   angular corners of plates in extension", J. Appl. Mech. 19 (1952) 526–528.
-.. [5] W. Hong, X. Zhao, Z. Suo, "Formation of creases on the surfaces of elastomers and
-   gels", Appl. Phys. Lett. 95 (2009) 111901.
-.. [6] C. Geuzaine, J.-F. Remacle, "Gmsh: a 3-D finite element mesh generator", Int. J. Numer.
-   Meth. Eng. 79 (2009) 1309–1331.
+``docs/fem.md`` ("fem.mesh") has the grading maps and why they were chosen (with the
+measurements), the refinement family, the cache rules and the references.
 """
 
 from __future__ import annotations

@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 import skfem
 from _fem_testmesh import quarter_box
+from _oracle import skfem_follower_forms, skfem_internal_forms
 
 from fem import compiled_kernel
-from fem.forms import MembraneSystem, skfem_follower_forms, skfem_internal_forms
+from fem.forms import MembraneSystem
 from fem.material import NeoHooke
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.45)
