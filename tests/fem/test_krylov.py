@@ -10,7 +10,8 @@ from _fem_testmesh import quarter_box
 from fem.forms import MembraneSystem
 from fem.krylov import solve_preconditioned
 from fem.linsolve import make_solver
-from fem.load_path import KRYLOV_MAXITER, KRYLOV_MIN_FREE_DOFS, LoadPathOptions, _PathStepper, solve_load_path
+from fem.load_path import KRYLOV_MIN_FREE_DOFS, LoadPathOptions, solve_load_path
+from fem.load_path_state import KRYLOV_MAXITER, _PathStepper
 from fem.material import NeoHooke
 from fem.newton import NewtonOptions, _ScaledFactor, newton_solve
 from fem.sweep import MembraneMeasures

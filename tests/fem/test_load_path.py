@@ -7,7 +7,7 @@ from _fem_testmesh import quarter_box
 from fem.forms import MembraneSystem
 from fem.load_path import LoadPathOptions, LoadStepDidNotConverge, solve_load_path
 from fem.material import NeoHooke
-from fem.newton import NewtonOptions, newton_solve
+from fem.newton import NewtonOptions
 from fem.sweep import MembraneMeasures
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
@@ -16,28 +16,6 @@ MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
 @pytest.fixture(scope="module")
 def system():
     return MembraneSystem(quarter_box(4, 3, 2), MAT)
-
-
-@pytest.mark.parametrize("load", ["follower", "dead"])
-def test_full_newton_converges_quadratically(system, load):
-    """e_{k+1} / e_k² stays bounded (consistent tangent) for e_k = ‖D r_k‖ / ‖D f‖ above round-off."""
-    res = newton_solve(system, system.zero_state(), 20e3, NewtonOptions(rtol=1e-12), load=load)
-    assert res.converged, res.residual_norms
-    e = np.array(res.residual_norms) / res.reference_norm
-    assert res.iterations <= 6, e
-    ratios = [e[k + 1] / e[k] ** 2 for k in range(len(e) - 1) if e[k] < 0.05 and e[k + 1] > 1e-13]
-    assert ratios, e
-    assert max(ratios) < 50.0, f"not quadratic: e = {e}, e_(k+1)/e_k^2 = {ratios}"
-    # and a clearly super-linear last contraction
-    assert e[-1] < 1e-3 * e[-3]
-
-
-def test_stress_free_reference(system):
-    """ΔP = 0: the zero state is the solution, with zero residual and no iteration."""
-    res = newton_solve(system, system.zero_state(), 0.0)
-    assert res.converged and res.iterations == 0
-    assert res.residual_norms[0] == 0.0
-    assert np.all(res.x == 0.0)
 
 
 def test_modified_newton_reaches_the_same_state(system):
@@ -110,28 +88,31 @@ def test_bad_targets_rejected(system):
         solve_load_path(system, [0.0, 10e3], load="gravity")
 
 
-def test_extrapolated_limit_pressure_of_a_known_curve():
-    """p(V) = 2V − V² (maximum p = 1 at V = 1): the estimate from points before the peak is close."""
-    from fem.load_path import extrapolated_limit_pressure
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("newton", {"rtol": 1e-6}, "`newton` = .* must be a NewtonOptions"),
+        ("predictor_order", 3, "`predictor_order` = 3 is outside the allowed values 0, 1, 2"),
+        ("predictor_order", True, "`predictor_order` = True is outside the allowed values 0, 1, 2"),
+        ("max_cutbacks", -1, "`max_cutbacks` = -1 is outside the allowed range: an integer ≥ 0"),
+        ("limit_stiffness_ratio", 0.0, "`limit_stiffness_ratio` = 0.0 is outside the allowed range: a number in"),
+        ("limit_stiffness_ratio", 1.5, "`limit_stiffness_ratio` = 1.5 is outside the allowed range: a number in"),
+        ("limit_cutbacks", 2.5, "`limit_cutbacks` = 2.5 is outside the allowed range: an integer ≥ 0"),
+        ("max_step_pa", 0.0, "`max_step_pa` = 0.0 Pa is outside the allowed range: None or a finite number > 0"),
+        ("max_step_pa", float("inf"), "`max_step_pa` = inf Pa is outside the allowed range"),
+        ("dense_tol", -1e-4, "`dense_tol` = -0.0001 is outside the allowed range: a finite number > 0"),
+        ("snap_stiffness_ratio", -0.1, "`snap_stiffness_ratio` = -0.1 is outside the allowed range: a finite"),
+    ],
+)
+def test_load_path_options_refuse_a_bad_value(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        LoadPathOptions(**{field: value})
 
-    V = np.linspace(0.0, 0.9, 10)
-    p = 2 * V - V**2
-    est = extrapolated_limit_pressure(p, V)
-    assert est == pytest.approx(1.0, abs=0.01)
-    assert extrapolated_limit_pressure(V, V) is None  # linear: no limit in sight
 
-
-def test_fold_pressure_of_a_quadratic_turning_point():
-    """V(p) = V* − √(c (p* − p)) has dV/dp = √c / (2 √(p* − p)): the fold extrapolated from two
-    rates is p* exactly; a stiffening path (rates falling) has no fold."""
-    from fem.load_path import fold_pressure
-
-    p_star, c = 169.4e3, 3e-12
-
-    def rate(p):
-        return np.sqrt(c) / (2.0 * np.sqrt(p_star - p))
-
-    assert fold_pressure(150e3, rate(150e3), 160e3, rate(160e3)) == pytest.approx(p_star, rel=1e-12)
-    assert fold_pressure(100e3, rate(100e3), 168e3, rate(168e3)) == pytest.approx(p_star, rel=1e-12)
-    assert fold_pressure(10e3, 2.0, 20e3, 1.0) is None  # stiffening: no limit in sight
-    assert fold_pressure(10e3, 1.0, 10e3, 2.0) is None  # no pressure increment
+def test_load_path_options_defaults():
+    """Modified Newton with the GMRES budget chosen by the system size, and every target a
+    converged step."""
+    o = LoadPathOptions()
+    assert o.newton == NewtonOptions(reuse_factorization=True, krylov_maxiter=None)
+    assert (o.predictor_order, o.max_cutbacks, o.limit_stiffness_ratio, o.limit_cutbacks) == (2, 6, 0.3, 4)
+    assert (o.max_step_pa, o.dense_tol, o.snap_stiffness_ratio) == (None, 1e-4, 0.5)

@@ -297,3 +297,30 @@ def test_progress_and_on_step_stream_every_converged_step(max_step_pa):
         assert seen == list(res.curve.dp_pa)
     assert [p.delta_max_m for p in points] == list(res.curve.delta_max_m)
     assert points[-1].state is res.final_state
+
+
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("dp_max_pa", float("nan"), "`dp_max_pa` = nan Pa is outside the allowed range: a finite number > 0"),
+        ("dp_step_pa", -5e3, "`dp_step_pa` = -5000.0 Pa is outside the allowed range: a finite number > 0"),
+        ("dp_step_pa", 300e3, "`dp_step_pa` = 300000.0 Pa is outside the allowed range: 0 < dp_step_pa ≤ dp_max_pa"),
+        ("load", "gravity", "`load` = 'gravity' is not one of"),
+        ("formulation", "hybrid", "`formulation` = 'hybrid' is not one of \\('mixed', 'displacement'\\)"),
+        ("intorder", 0, "`intorder` = 0 is outside the allowed range: None or an integer ≥ 1"),
+        ("limit_by_volume", "yes", "`limit_by_volume` = 'yes' must be True or False"),
+        ("path", None, "`path` = None must be a LoadPathOptions"),
+    ],
+)
+def test_sweep_options_refuse_a_bad_value(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        SweepOptions(**{field: value})
+
+
+def test_sweep_options_defaults():
+    """0–200 kPa every 5 kPa, follower load, mixed P2/P1, adaptive steps up to 40 kPa with the
+    dense-output tolerance 1e-4, the load path's Newton options otherwise."""
+    o = SweepOptions()
+    assert (o.dp_max_pa, o.dp_step_pa, o.load, o.formulation, o.solver) == (200e3, 5e3, "follower", "mixed", "auto")
+    assert (o.intorder, o.limit_by_volume) == (None, False)
+    assert o.path == LoadPathOptions(max_step_pa=40e3, dense_tol=1e-4) and o.newton == LoadPathOptions().newton

@@ -14,6 +14,7 @@ from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
 from fem.newton import NewtonOptions, _ScaledFactor, newton_solve
 from fem.sweep import SweepOptions, sweep_membrane
 from fem.volume_control import (
+    VolumeOptions,
     extrapolated_maximum,
     follow_volume,
     pressure_maximum,
@@ -148,3 +149,26 @@ def test_sweep_extrapolates_the_maximum_when_the_volume_path_stops_short(bonded,
     assert short.dp_max_pa < full.dp_max_pa
     p_est = short.dp_max_pa * short.provenance["limit_pressure_estimate_over_end"]
     assert p_est == pytest.approx(p_located, rel=3e-3)
+
+
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("max_steps", 0, "`max_steps` = 0 is outside the allowed range: an integer ≥ 1"),
+        ("past_maximum_steps", 0, "`past_maximum_steps` = 0 is outside the allowed range: an integer ≥ 1"),
+        ("drop_fraction", 1.0, "`drop_fraction` = 1.0 is outside the allowed range: a number in \\(0, 1\\)"),
+        ("max_cutbacks", -2, "`max_cutbacks` = -2 is outside the allowed range: an integer ≥ 0"),
+        ("rtol", 2.0, "`rtol` = 2.0 is outside the allowed range: a number in \\(0, 1\\)"),
+        ("max_iterations", 1.5, "`max_iterations` = 1.5 is outside the allowed range: an integer ≥ 1"),
+        ("solver", None, "`solver` = None must be a solver name"),
+    ],
+)
+def test_volume_options_refuse_a_bad_value(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        VolumeOptions(**{field: value})
+
+
+def test_volume_options_defaults():
+    o = VolumeOptions()
+    assert (o.max_steps, o.past_maximum_steps, o.drop_fraction, o.max_cutbacks) == (40, 3, 0.002, 4)
+    assert (o.rtol, o.max_iterations, o.solver) == (1e-6, 12, "auto")

@@ -1,0 +1,418 @@
+"""The state of one pressure-controlled load path (:func:`fem.load_path.solve_load_path`): its
+converged steps and output table (:class:`LoadPath`), the stepper that solves, accepts and tests
+each step for a limit point (:class:`_PathStepper`), and the limit-pressure estimates
+(:func:`extrapolated_limit_pressure`, :func:`fold_pressure`, :func:`volume_rate`).
+
+``docs/fem.md`` ("fem.load_path") has the limit-point test and the path derivative.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from fem.dense import hermite, hermite_derivative
+from fem.krylov import solve_preconditioned
+from fem.linsolve import LinearSolver
+from fem.newton import _QUIET, NewtonOptions, NewtonResult, _ScaledFactor, newton_solve
+
+if TYPE_CHECKING:
+    from fem.load_path import LoadPathOptions
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "ConvergedStep",
+    "TablePoint",
+    "LoadPath",
+    "LoadStepDidNotConverge",
+    "extrapolated_limit_pressure",
+    "fold_pressure",
+    "volume_rate",
+]
+
+
+@dataclass
+class ConvergedStep:
+    """One converged point of the load path (pressure in Pa, full DOF vector)."""
+
+    dp_pa: float
+    x: np.ndarray
+    iterations: int
+    residual_norm: float
+    relative_residual: float
+    seconds: float
+    seconds_assembly: float
+    seconds_solve: float
+    factorizations: int = 0
+    inertia: tuple[int, int] | None = None
+    dxdp: np.ndarray | None = None  # path derivative dx/dΔp (full vector), when known
+
+
+@dataclass
+class TablePoint:
+    """A state of the path at an output pressure: a converged step or a Hermite interpolant.
+
+    ``step`` is the :class:`ConvergedStep` itself (``interpolated`` False) or the converged end of
+    the interval the state was interpolated in.
+    """
+
+    dp_pa: float
+    x: np.ndarray
+    interpolated: bool
+    step: ConvergedStep
+    dxdp: np.ndarray | None = None  # path derivative (of the interpolant for an interpolated state)
+
+
+@dataclass
+class LoadPath:
+    """Every converged step of a pressure-controlled path, and why it stopped.
+
+    ``stop_reason`` is ``"reached dp_max"`` or ``"limit point"``; ``limit_pressure_pa`` is the
+    last converged pressure when a limit point was detected (a lower bound of the true maximum
+    within one minimum increment), else ``None``. ``table`` holds the states at the targets
+    (converged or interpolated, ascending) and, at a limit point, the last converged state.
+    """
+
+    steps: list[ConvergedStep] = field(default_factory=list)
+    table: list[TablePoint] = field(default_factory=list)
+    stop_reason: str = ""
+    limit_pressure_pa: float | None = None
+    cutbacks: int = 0
+    stiffness_ratio: list[float] = field(default_factory=list)
+    rejected: int = 0  # converged adaptive steps redone smaller for the dense-output accuracy
+    wasted_factorizations: int = 0  # factorisations of failed or rejected attempts
+    krylov_corrections: int = 0  # Newton corrections solved by GMRES with the factor held, all attempts
+
+    @property
+    def dp_pa(self) -> np.ndarray:
+        return np.array([s.dp_pa for s in self.steps])
+
+
+class LoadStepDidNotConverge(RuntimeError):
+    """A load step failed even at the minimum increment, away from a limit point.
+
+    Attributes
+    ----------
+    dp_pa : the pressure (Pa) that did not converge.
+    last_converged_dp_pa : the last converged pressure (Pa).
+    u_last_converged : full DOF vector of the last converged state.
+    residual_norms : scaled residual norms of the failed attempt.
+    path : the :class:`LoadPath` of all converged steps so far.
+    """
+
+    def __init__(
+        self,
+        dp_pa: float,
+        last_converged_dp_pa: float,
+        u_last_converged: np.ndarray,
+        residual_norms: Sequence[float],
+        path: "LoadPath | None" = None,
+        reason: str = "",
+    ) -> None:
+        self.dp_pa = float(dp_pa)
+        self.last_converged_dp_pa = float(last_converged_dp_pa)
+        self.u_last_converged = u_last_converged
+        self.residual_norms = list(residual_norms)
+        self.path = path
+        norms = ", ".join(f"{r:.3g}" for r in self.residual_norms)
+        super().__init__(
+            f"ΔP = {self.dp_pa / 1e3:.6g} kPa did not converge (last converged "
+            f"{self.last_converged_dp_pa / 1e3:.6g} kPa; |r| = [{norms}]{'; ' + reason if reason else ''})"
+        )
+
+
+#: Where the current-stiffness parameter S falls below this, the path turns towards a limit point
+#: and the dense-output tolerance is multiplied by :data:`TURNING_TOL_FACTOR`. Measured at level 1
+#: (default design, against a solve converged at every 5 kPa): one tolerance of 2e-5 everywhere,
+#: 31 factorisations and a largest table error of 8.2e-5 in δmax; 1e-4 on the stiff path and
+#: 2e-5 where it turns, 28 factorisations and 1.7e-4 (at 145 kPa); 1e-4 everywhere, a step from 130 to 157 kPa
+#: across the turn and 1.7e-3 at 160 kPa; 2e-4 on the stiff path, 31 factorisations (failed steps
+#: near the limit).
+TURNING_STIFFNESS_RATIO = 0.9
+
+
+TURNING_TOL_FACTOR = 0.2
+
+
+#: GMRES iterations allowed for a Newton correction with the factor held (instead of a
+#: refresh, :func:`fem.newton.newton_solve`), and the relative residual of the path
+#: derivative solved the same way (:meth:`_PathStepper.derivative`).
+KRYLOV_MAXITER = 12
+
+
+DERIVATIVE_RTOL = 1e-4
+
+
+def extrapolated_limit_pressure(dp_pa: Sequence[float], volume: Sequence[float], n: int = 4) -> float | None:
+    """Estimate of the limit (maximum) pressure from the end of a p(V) path, Pa.
+
+    The secant stiffnesses k = Δp/ΔV of the last ``n`` steps are fitted linearly in V; if k
+    falls (by > 1 % over the fitted points), its zero V* is the limit point and p_lim ≈ p_last + k_last (V* −
+    V_last)/2 (the area
+    under the linear k). ``None`` if the stiffness is not falling.
+    """
+    p, v = np.asarray(dp_pa, dtype=float), np.asarray(volume, dtype=float)
+    if p.size < n + 1:
+        return None
+    k = np.diff(p[-(n + 1) :]) / np.diff(v[-(n + 1) :])
+    vm = 0.5 * (v[-(n + 1) :][1:] + v[-(n + 1) :][:-1])
+    slope, intercept = np.polyfit(vm, k, 1)
+    if not slope * (vm[-1] - vm[0]) < -0.01 * abs(k[-1]) or k[-1] <= 0:
+        return None  # the stiffness is not falling measurably
+    v_star = -intercept / slope
+    return float(p[-1] + 0.5 * k[-1] * max(v_star - v[-1], 0.0))
+
+
+def volume_rate(system, x: np.ndarray, dxdp: np.ndarray) -> float:
+    """dV/dΔp of the meshed part at the state ``x`` along its path derivative ``dxdp``: the central
+    difference of the cubic V(x) (``system.swept_volume_quarter``), exact to round-off."""
+    n_u = _n_u(system, x)
+    eps = 1e-4 * float(np.max(np.abs(x[:n_u])) or 1.0) / float(np.max(np.abs(dxdp[:n_u])) or 1.0)
+    vol = system.swept_volume_quarter
+    return (vol(x + eps * dxdp) - vol(x - eps * dxdp)) / (2 * eps)
+
+
+def fold_pressure(p0: float, rate0: float, p1: float, rate1: float) -> float | None:
+    """Limit (fold) pressure extrapolated from two path rates dV/dΔp, Pa, or ``None``.
+
+    Near a quadratic turning point of the pressure–volume path, p ≈ p* − a (V − V*)², so
+    g = (dV/dΔp)⁻² = 4a (p* − p) falls linearly to zero at p* (Crisfield 1991, §9.4): the secant
+    of g through (p₀, g₀) and (p₁, g₁) meets zero at p* = p₁ + g₁ (p₁ − p₀)/(g₀ − g₁).
+    ``None`` unless p₁ > p₀, both rates are positive and g falls.
+    """
+    if not (rate0 > 0 and rate1 > 0 and p1 > p0):
+        return None
+    g0, g1 = rate0**-2, rate1**-2
+    if not g1 < g0:
+        return None
+    return float(p1 + g1 * (p1 - p0) / (g0 - g1))
+
+
+class _PathStepper:
+    """State of one :func:`solve_load_path` run: the path, the solver and its factor, the secant
+    stiffness of p(V) for the limit-point test, and the table of output states."""
+
+    def __init__(
+        self,
+        system,
+        load: str,
+        lin: LinearSolver,
+        newton_options: NewtonOptions,
+        options: LoadPathOptions,
+        on_step=None,
+        on_point=None,
+    ):
+        self.system, self.load, self.lin = system, load, lin
+        self.newton_options = newton_options
+        self.limit_ratio = options.limit_stiffness_ratio
+        self.snap_ratio = options.snap_stiffness_ratio
+        self.on_step, self.on_point = on_step, on_point
+        self.path = LoadPath()
+        self.has_factor = False
+        self.scaled = _ScaledFactor(system.dof_scale())
+        self.volumes: list[float] = []
+        self.k_max = 0.0
+        # a stable state of the mixed system has exactly n_p negative eigenvalues (those of the
+        # pressure block −M/κ; Haynsworth inertia additivity): more means an unstable condensed stiffness
+        self.n_constraint_modes = int(getattr(system, "n_p", 0))
+
+    def newton(
+        self, guess: np.ndarray, dp: float, fresh: bool = False, max_factorizations: int | None = None
+    ) -> NewtonResult:
+        """Newton at ``dp`` from ``guess``; ``fresh``: factorise the tangent at the guess first
+        (the factor held, if any, stays valid for a derivative if the solve needs none);
+        ``max_factorizations`` overrides that of the Newton options."""
+        options = self.newton_options
+        if max_factorizations is not None:
+            options = dataclasses.replace(options, max_factorizations=max_factorizations)
+        res = newton_solve(
+            self.system,
+            guess,
+            dp,
+            options,
+            load=self.load,
+            solver=self.lin,
+            solver_has_factor=self.has_factor and not fresh,
+            scaled=self.scaled,
+        )
+        self.path.krylov_corrections += res.krylov_corrections
+        self.has_factor = (self.has_factor or res.factorizations > 0) and res.reason != "singular tangent"
+        return res
+
+    def derivative(self, x: np.ndarray, dp: float, refresh: bool | None, tangent=None):
+        """dx/dΔp at the converged ``x`` = −K⁻¹ ∂r/∂Δp, with the tangent refreshed at ``x`` if asked
+        (exact derivative and inertia), with the factor held (``False``), or not at all (``None``:
+        fixed steps, whose Lagrange predictor needs no derivative). ``tangent``: the scaled
+        tangent of the Newton solve's last GMRES correction (:class:`NewtonResult`), if any; the
+        derivative is then solved with it by GMRES preconditioned with the factor held, to
+        :data:`DERIVATIVE_RTOL` (refreshed at ``x`` if that fails). Returns
+        ``(dxdp or None, inertia or None, seconds assembly, seconds solve, factorisations)``."""
+        if refresh is None or not hasattr(self.system, "load_derivative_free") or not (refresh or self.has_factor):
+            return None, None, 0.0, 0.0, 0
+        d, inertia, n_fact = self.scaled.d, None, 0
+        t0 = time.perf_counter()
+        with np.errstate(**_QUIET):
+            K = self.system.residual_and_tangent(x, dp, self.load)[1] if refresh else None
+            g = self.system.load_derivative_free(x, dp, self.load)
+        t1 = time.perf_counter()
+        try:
+            if K is not None:
+                inertia = self.scaled.factorize(self.lin, K)
+                self.has_factor, n_fact = True, 1
+                y = self.lin.solve(-(d * g))
+            elif tangent is not None:
+                # the Newton solve corrected with GMRES: its factor is not of a nearby state
+                out = solve_preconditioned(
+                    tangent.dot,
+                    self.lin.solve,
+                    -(d * g),
+                    rtol=DERIVATIVE_RTOL,
+                    maxiter=self.newton_options.krylov_maxiter or 1,
+                )
+                if not out.converged:
+                    return self.derivative(x, dp, True)
+                y = out.y
+            else:
+                y = self.lin.solve(-(d * g))
+        except Exception as exc:
+            logger.debug("tangent solve for dx/dΔp failed at ΔP = %g Pa: %s", dp, exc)
+            self.has_factor = False
+            return None, None, t1 - t0, time.perf_counter() - t1, n_fact
+        dxdp = np.zeros_like(x)
+        dxdp[self.system.free_dofs] = d * y
+        return (dxdp if np.all(np.isfinite(dxdp)) else None), inertia, t1 - t0, time.perf_counter() - t1, n_fact
+
+    def accept(self, dp: float, res: NewtonResult, seconds: float, refresh: bool | None) -> ConvergedStep:
+        dxdp, inertia, s_asm, s_sol, n_fact = self.derivative(res.x, dp, refresh, res.tangent)
+        step = ConvergedStep(
+            dp,
+            res.x,
+            res.iterations,
+            res.residual_norms[-1],
+            res.residual_norms[-1] / res.reference_norm,
+            seconds + s_asm + s_sol,
+            res.seconds_assembly + s_asm,
+            res.seconds_solve + s_sol,
+            res.factorizations + n_fact,
+            inertia if inertia is not None else res.inertia,
+            dxdp,
+        )
+        previous = self.path.steps[-1] if self.path.steps else None
+        self.path.steps.append(step)
+        self.volumes.append(self.system.swept_volume_quarter(step.x))
+        if previous is not None:
+            dv = self.volumes[-1] - self.volumes[-2]
+            k = (dp - previous.dp_pa) / dv if dv > 0 else 0.0
+            self.k_max = max(self.k_max, k)
+            self.path.stiffness_ratio.append(k / self.k_max if self.k_max > 0 else 1.0)
+        if self.on_step is not None:
+            self.on_step(step)
+        return step
+
+    def fold_estimate(self) -> float | None:
+        """:func:`fold_pressure` from the last two converged steps with a path derivative, Pa, or
+        ``None`` (derived when asked: it is reported with a limit point, not used to step)."""
+        steps = [s for s in self.path.steps[-2:] if s.dxdp is not None]
+        if len(steps) < 2:
+            return None
+        (p0, r0), (p1, r1) = ((s.dp_pa, volume_rate(self.system, s.x, s.dxdp)) for s in steps)
+        return fold_pressure(p0, r0, p1, r1)
+
+    def emit(
+        self, dp: float, x: np.ndarray, interpolated: bool, step: ConvergedStep, dxdp: np.ndarray | None = None
+    ) -> None:
+        point = TablePoint(float(dp), x, interpolated, step, step.dxdp if not interpolated else dxdp)
+        self.path.table.append(point)
+        if self.on_point is not None:
+            self.on_point(point)
+
+    def emit_interval(self, targets: np.ndarray, start: int, tol: float) -> int:
+        """Table points at the targets[start:] in (previous step, last step]; returns the next index."""
+        s1 = self.path.steps[-1]
+        s0 = self.path.steps[-2]
+        i = start
+        while i < targets.size and targets[i] <= s1.dp_pa + tol:
+            t = float(targets[i])
+            if abs(t - s1.dp_pa) <= tol:
+                self.emit(t, s1.x, False, s1)
+            elif s0.dxdp is not None and s1.dxdp is not None:
+                args = (s0.dp_pa, s0.x, s0.dxdp, s1.dp_pa, s1.x, s1.dxdp, t)
+                self.emit(t, hermite(*args), True, s1, hermite_derivative(*args))
+            else:  # no derivatives: linear interpolation (only for systems without load_derivative_free)
+                w = (t - s0.dp_pa) / (s1.dp_pa - s0.dp_pa)
+                self.emit(t, (1 - w) * s0.x + w * s1.x, True, s1)
+            i += 1
+        return i
+
+    def limit_point(self, step: ConvergedStep) -> bool:
+        """After a converged step: stop at a limit point (extra negative eigenvalue of the
+        tangent, or current stiffness ratio S < limit_stiffness_ratio / 10)?"""
+        path = self.path
+        if step.inertia is not None and step.inertia[1] > self.n_constraint_modes:
+            path.stop_reason, path.limit_pressure_pa = "limit point", step.dp_pa
+            logger.info(
+                "limit point: tangent lost positive definiteness at ΔP = %g Pa (%d negative eigenvalues, %d expected)",
+                step.dp_pa,
+                step.inertia[1],
+                self.n_constraint_modes,
+            )
+            return True
+        ratio = path.stiffness_ratio[-1] if path.stiffness_ratio else 1.0
+        if ratio < self.limit_ratio / 10:
+            path.stop_reason, path.limit_pressure_pa = "limit point", step.dp_pa
+            logger.info("limit point: current stiffness %.3g of its maximum at ΔP = %g Pa", ratio, step.dp_pa)
+            return True
+        return False
+
+    def near_limit(self) -> bool:
+        return bool(self.path.stiffness_ratio) and self.path.stiffness_ratio[-1] < self.limit_ratio
+
+    def dense_tolerance(self, tol: float) -> float:
+        """The dense-output tolerance at this point of the path: ``tol`` while the path is stiff
+        (S ≥ :data:`TURNING_STIFFNESS_RATIO`), ``tol`` × :data:`TURNING_TOL_FACTOR` once it turns
+        towards a limit point, where the error estimate of the Hermite extrapolation (an
+        asymptotic one, for a smooth path) underestimates the error of the next interval."""
+        ratio = self.path.stiffness_ratio[-1] if self.path.stiffness_ratio else 1.0
+        return tol if ratio >= TURNING_STIFFNESS_RATIO else tol * TURNING_TOL_FACTOR
+
+    def snapping(self) -> bool:
+        """Whether adaptive steps land on the output targets (S < ``snap_stiffness_ratio``)."""
+        return bool(self.path.stiffness_ratio) and self.path.stiffness_ratio[-1] < self.snap_ratio
+
+    def give_up(self, dp: float, res: NewtonResult) -> None:
+        """A step failed at the smallest increment: a limit point if the stiffness is low, else raise."""
+        path, last = self.path, self.path.steps[-1]
+        ratio = path.stiffness_ratio[-1] if path.stiffness_ratio else 1.0
+        if ratio < self.limit_ratio:
+            path.stop_reason, path.limit_pressure_pa = "limit point", last.dp_pa
+            logger.info("limit point at ΔP = %g Pa (stiffness ratio %.3g; %s)", last.dp_pa, ratio, res.reason)
+            return
+        extra = ""
+        if res.inertia is not None and res.inertia[1] > self.n_constraint_modes:
+            extra = (
+                f"; the tangent has {res.inertia[1] - self.n_constraint_modes} negative eigenvalue(s) "
+                "beyond the pressure block while the global stiffness is not lost: a local "
+                "instability (e.g. strongly compressed, distorted elements)"
+            )
+        p_lim = extrapolated_limit_pressure(path.dp_pa, self.volumes)
+        if p_lim is not None:
+            extra += f"; extrapolated limit pressure ≈ {p_lim / 1e3:.4g} kPa"
+        raise LoadStepDidNotConverge(
+            dp,
+            last.dp_pa,
+            last.x,
+            res.residual_norms,
+            path,
+            f"{res.reason}; current stiffness ratio {ratio:.3g}{extra}",
+        )
+
+
+def _n_u(system, x: np.ndarray) -> int:
+    """Number of displacement DOFs at the start of the vector (all of it for a system without n_u)."""
+    return int(getattr(system, "n_u", x.size))

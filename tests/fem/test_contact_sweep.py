@@ -1,0 +1,147 @@
+"""Pressure sweeps with contact (fem.contact_sweep): a far plane reproducing the free curve, the
+plane at depth h (touch at the free curve's δ_top = h, then held at h within the bound), a
+contact failure, the contact pressure field, and the options' validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fem.contact import ContactSystem, Plane
+from fem.contact_sweep import ContactOptions
+from fem.material import NeoHooke
+
+T = 40e-6
+
+MAT_PDMS = NeoHooke.from_young_poisson(0.75e6, 0.499)
+
+
+@pytest.fixture(scope="module")
+def level0(tmp_path_factory):
+    from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
+
+    return build_mesh(MembraneGeometry(), MeshSettings(level=0), cache_dir=tmp_path_factory.mktemp("m"))
+
+
+@pytest.fixture(scope="module")
+def free_curve(level0):
+    from fem.load_path import LoadPathOptions
+    from fem.sweep import SweepOptions, sweep_membrane
+
+    # every target a converged step (no dense output), so that the comparisons are solver to solver
+    return sweep_membrane(
+        level0, MAT_PDMS, SweepOptions(dp_max_pa=14e3, dp_step_pa=1e3, path=LoadPathOptions(max_step_pa=None))
+    ).curve
+
+
+def test_far_plane_reproduces_the_free_curve(level0, free_curve):
+    from fem.contact_sweep import sweep_contact
+
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=1e-3))
+    res = sweep_contact(S, 14e3, 1e3)
+    c = res.sweep.curve
+    # both converged at every target: equal to the Newton tolerance
+    idx = [int(np.argmin(np.abs(free_curve.dp_pa - p))) for p in c.dp_pa]
+    np.testing.assert_allclose(free_curve.dp_pa[idx], c.dp_pa, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(c.delta_max_m, free_curve.delta_max_m[idx], rtol=2e-6, atol=0)
+    np.testing.assert_allclose(c.swept_volume_m3[1:], free_curve.swept_volume_m3[idx][1:], rtol=2e-6, atol=0)
+    assert all(s.contact_area_m2 == 0.0 and s.penetration_max_m == 0.0 for s in res.states)
+
+
+def test_plane_touches_at_the_free_inverse_then_holds(level0, free_curve):
+    """Plane at h = 8 µm: first contact where the free curve has δ_top = h (within 0.5 %); then
+    δ_top stays at h (the centre node sits between the contact quadrature points: at most 3 %
+    below h on this coarse mesh, never above h by more than the penetration bound), every
+    step's penetration is within 0.5 % of h, and V grows more slowly than the free V."""
+    from scipy.interpolate import PchipInterpolator
+
+    from fem.contact_location import touch_pressure
+    from fem.contact_sweep import sweep_contact
+
+    h = 8e-6
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
+    res = sweep_contact(S, 14e3, 2e3)
+    c = res.sweep.curve
+    p_touch = touch_pressure(S, res)
+    p_free = float(PchipInterpolator(free_curve.delta_max_top_m, free_curve.dp_pa)(h))
+    assert p_touch == pytest.approx(p_free, rel=5e-3)
+    after = c.dp_pa > p_touch
+    assert after.sum() >= 2
+    assert np.all(c.delta_max_top_m[after] <= h * (1 + 5e-3))
+    assert np.all(c.delta_max_top_m[after] >= h * (1 - 3e-2))
+    assert max(s.penetration_max_m for s in res.states) <= 5e-3 * h
+    assert all(s.contact_area_m2 > 0 for s, a in zip(res.states, after) if a)
+    v_free = np.interp(c.dp_pa, free_curve.dp_pa, free_curve.swept_volume_m3)
+    i0 = int(np.flatnonzero(after)[0])
+    assert np.all(np.diff(c.swept_volume_m3[i0:]) < np.diff(v_free[i0:]))
+    assert c.swept_volume_m3[-1] < 0.97 * v_free[-1]
+
+
+def test_contact_failure_is_reported_with_the_converged_steps(level0):
+    from fem.contact import ContactFailure
+    from fem.contact_sweep import ContactOptions, sweep_contact
+
+    h = 8e-6
+    S = ContactSystem(
+        level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h), penetration_target=2e-3, penetration_bound=2e-3
+    )
+    with pytest.raises(ContactFailure, match="contact failure: penetration") as info:
+        sweep_contact(S, 14e3, 2e3, ContactOptions(max_uzawa=0))  # the pure penalty: no re-solve at the same load
+    exc = info.value
+    assert "\n" not in str(exc)
+    part = exc.partial_result
+    assert part is not None and part.sweep.curve.dp_pa[-1] < exc.dp_pa
+    assert all(s.penetration_max_m <= 2e-3 * h for s in part.states)
+
+
+def test_contact_pressure_field_carries_the_contact_force(level0, tmp_path):
+    """The nodal contact-pressure field of the VTU (fem.export via ContactSystem.extra_point_fields):
+    zero off the top face, ≥ 0, and its integral over the top face is the contact force of
+    the quadrature points (an averaging, so within 15 %); the VTU carries it."""
+    import meshio
+
+    from fem.contact_sweep import sweep_contact
+    from fem.export import write_state_vtu
+
+    h = 8e-6
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
+    res = sweep_contact(S, 14e3, 2e3)
+    x, dp = res.sweep.final_state, float(res.dp_pa[-1])
+    pn = S.contact_pressure_nodes()
+    # from the state with the updated multipliers: one Uzawa update ahead, nearly the same
+    np.testing.assert_allclose(pn, S.contact_pressure_nodes(x, dp), rtol=0, atol=2e-2 * pn.max())
+    top = np.zeros(S.n_nodes, dtype=bool)
+    top[S.contact._tnodes.ravel()] = True
+    assert pn.min() >= 0 and np.all(pn[~top] == 0) and pn.max() > 0
+    integral = float((np.einsum("fqa,fa->fq", S.contact._tN, pn[S.contact._tnodes]) * S.contact._tdx).sum())
+    force = res.states[-1].contact_force_n / S.copies
+    assert integral == pytest.approx(force, rel=0.15)
+    path = write_state_vtu(tmp_path / "s.vtu", S, x, field_data={"dP [Pa]": dp})
+    m = meshio.read(path)
+    assert np.isclose(np.max(m.point_data["contact pressure [Pa]"]), pn.max())
+
+
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("max_uzawa", -1, "`max_uzawa` = -1 is outside the allowed range: an integer ≥ 0"),
+        ("max_uzawa", 1.5, "`max_uzawa` = 1.5 is outside the allowed range: an integer ≥ 0"),
+        ("uzawa_stiffening", 0.5, "`uzawa_stiffening` = 0.5 is outside the allowed range: a finite number ≥ 1"),
+        ("uzawa_stiffening", float("nan"), "`uzawa_stiffening` = nan is outside the allowed range"),
+        ("uzawa_target", -1e-3, "`uzawa_target` = -0.001 is outside the allowed range: None or a finite number ≥ 0"),
+        ("path", {"predictor_order": 0}, "`path` = .* must be a LoadPathOptions"),
+        ("solver", 3, "`solver` = 3 must be a solver name"),
+    ],
+)
+def test_contact_options_refuse_a_bad_value(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        ContactOptions(**{field: value})
+
+
+def test_contact_options_defaults_are_those_of_the_sweep():
+    """Modified Newton with 30 iterations, the last state as predictor, 6 cutbacks, 12 Uzawa
+    re-solves at a fixed penalty, to half the penetration bound."""
+    o = ContactOptions()
+    assert (o.path.newton.max_iterations, o.path.newton.rtol, o.path.newton.reuse_factorization) == (30, 1e-6, True)
+    assert (o.path.predictor_order, o.path.max_cutbacks, o.path.max_step_pa) == (0, 6, None)
+    assert (o.max_uzawa, o.uzawa_stiffening, o.uzawa_target, o.solver) == (12, 1.0, None, "auto")
