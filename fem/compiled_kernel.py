@@ -1,46 +1,14 @@
 r"""Compiled (numba) element loop of the mixed neo-Hookean residual and tangent.
 
 The same element residual and matrix as the ``"structured"`` numpy kernel of
-:class:`fem.forms.MembraneSystem` (Taylor–Hood P2/P1, perturbed-Lagrangian neo-Hookean energy,
-Holzapfel 2000, §8.4): with m = μ J^(-2/3), I₁ = tr C, H = F⁻ᵀ, p the mixed pressure and, per
-node, g_a = F ∇N_a, h_a = H ∇N_a,
+:class:`fem.forms.MembraneSystem` (Taylor–Hood P2/P1, perturbed-Lagrangian neo-Hookean energy),
+one element at a time: :func:`element_loop` (compiled on first use, cached on disk) and
+:func:`assemble`, which runs it over :data:`CHUNKS` fixed element chunks on one or more threads
+(the summation order, hence the result, does not depend on the thread count). :func:`available`
+tells whether numba imports; :func:`scatter_map` maps element entries to the CSR data of the
+free-DOF matrix.
 
-.. math::
-
-    r_{ai} &= \sum_q w\,[\,m\,g_{ai} + (pJ - m I_1/3)\,h_{ai}\,], \qquad
-    r_{b}  = \sum_q w\,(J - 1 - p/\kappa)\,N_b, \\
-    K_{ai,bk} &= \sum_q w\,[\,m\,\delta_{ik}\,\nabla N_a\cdot\nabla N_b
-                 - \tfrac{2m}{3}(g_{ai}h_{bk} + h_{ai}g_{bk})
-                 + (\tfrac{2m I_1}{9} + pJ)\,h_{ai}h_{bk} + (\tfrac{m I_1}{3} - pJ)\,h_{ak}h_{bi}\,], \\
-    K_{ai,b} &= K_{b,ai} = \sum_q w\,J\,h_{ai}\,N_b, \qquad K_{a,b} = -\sum_q \frac{w}{\kappa} N_a N_b ,
-
-evaluated element by element, quadrature point by quadrature point, in one pass, and added
-*straight into* the CSR data array of the free-DOF matrix through a scatter map computed once
-(position of each element entry in the data, −1 for a constrained row or column), so that no
-element-matrix array (ne × 34 × 34) and no temporary of the batched products is formed.
-
-Why numba (a compiled kernel): the numpy kernel is a dozen batched products of small
-matrices (3 × 10, 10 × 3, 30 × 33) whose per-call overhead and temporaries dominate: measured at
-mesh level 1 (2 592 tetrahedra × 11 points, one thread), 85 ms per tangent, of which the main
-30 × 33 × 30 product is 13 ms. The compiled loop does the same arithmetic in cache, with the
-factor c₁g_kb + c₃h_kb formed once per point and only the blocks k ≥ i of the symmetric matrix
-accumulated: 32 ms per tangent and 5.5 ms per residual on the same mesh (numpy 107 and 14 ms,
-measured back to back; ``benchmarks/profile_fem_sweep.py`` for a whole sweep). It is compiled on
-first use (about 3 s) and cached on disk (``cache=True``), so later processes load it in about
-0.2 s (plus numba's import, 0.3 s and 107 MB).
-
-Both cores (:func:`assemble`). The elements are split into :data:`CHUNKS` fixed halves, each
-added into its own residual and CSR data array, which are then summed: the two halves run on two
-threads (the loop releases the GIL) or one after the other, with the same result bit for bit,
-so the answer does not depend on the thread count (as PARDISO's, :mod:`fem.linsolve`). Measured
-at level 1 on the idle 2-core machine: 15.6 ms per tangent on two threads against 27.8 ms on
-one (the extra data array is 7.6 MB). On a busy machine two threads can be slower (60 against
-35 ms at load average 2.6, measured earlier): the thread count follows PARDISO's
-(:func:`fem.linsolve.pardiso_threads`: ``MKL_NUM_THREADS``, which a Dask worker sets to 1).
-
-Only the neo-Hookean law of :class:`fem.material.NeoHooke` in the mixed formulation uses this
-kernel; any other law or formulation uses the numpy kernels (:mod:`fem.forms`), which are the
-reference the tests compare this one with.
+``docs/fem.md`` ("fem.compiled_kernel") has the element formulas and the measured speed-up.
 """
 
 from __future__ import annotations

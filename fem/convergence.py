@@ -1,37 +1,13 @@
 """Mesh-convergence study: Richardson extrapolation, observed order and Roache's GCI.
 
-Three-grid procedure (Roache 1998, ch. 5; Celik et al. 2008, the ASME J. Fluids Eng. procedure).
-With solutions φ1 (fine), φ2 (medium), φ3 (coarse) on grids of representative size
-h1 < h2 < h3 (h = (V/N)^(1/3), Celik eq 1), refinement ratios r21 = h2/h1, r32 = h3/h2 and
-differences ε21 = φ2 − φ1, ε32 = φ3 − φ2:
+The three-grid procedure of Roache (1998, ch. 5) and Celik et al. (2008) on solutions of
+successively refined meshes: the convergence ratio, the observed order, the extrapolated value
+and the grid convergence index with its safety factor, per output pressure (:func:`level_gci`,
+:func:`three_grid_estimate`, :func:`study_from_values`, :class:`ConvergenceResult`), and the
+cheapest level whose GCI meets a tolerance (:func:`cheapest_level`).
 
-- convergence ratio R = ε21/ε32 (Roache 1998): 0 < R < 1 monotone, R < 0 oscillatory,
-  R ≥ 1 divergent;
-- observed order p (Celik eqs 2–3), solved by fixed-point iteration,
-
-      p = | ln|ε32/ε21| + q(p) | / ln r21,   q(p) = ln((r21^p − s)/(r32^p − s)),   s = sign(ε32/ε21),
-
-  which for a constant ratio r reduces to p = ln((φ3 − φ2)/(φ2 − φ1)) / ln r;
-- Richardson extrapolation (Celik eq 4): φ_ext = (r21^p φ1 − φ2)/(r21^p − 1);
-- relative errors e_a = |(φ1 − φ2)/φ1|, e_ext = |(φ_ext − φ1)/φ_ext| (Celik eq 5);
-- fine-grid convergence index GCI_fine = Fs e_a/(r21^p − 1) with the safety factor
-  Fs = 1.25 for a three-grid study (Roache 1998; Celik eq 5), the error band of φ1;
-- the same band for the medium grid, GCI_medium = Fs |ε21/φ2| r21^p/(r21^p − 1) (Roache 1998,
-  the "coarse-grid GCI" of the pair 1–2), since |φ2 − φ_ext| = |ε21| r21^p/(r21^p − 1).
-
-All functions work element-wise on arrays, e.g. a quantity at every pressure of a sweep.
-:func:`study_from_values` applies the procedure to δmax and V at every common pressure of a
-family of mesh levels (the one driver that runs the FEM on each level is
-:func:`coupling.mesh_convergence.convergence_stage`); :func:`cheapest_level` picks the coarsest
-level whose GCI meets a tolerance.
-
-References
-----------
-.. [1] P. J. Roache, *Verification and Validation in Computational Science and Engineering*,
-   Hermosa, Albuquerque, 1998.
-.. [2] I. B. Celik, U. Ghia, P. J. Roache, C. J. Freitas, H. Coleman, P. E. Raad, "Procedure
-   for estimation and reporting of uncertainty due to discretization in CFD applications",
-   J. Fluids Eng. 130 (2008) 078001.
+``docs/fem.md`` ("fem.convergence") has the formulas, the classification of the ratio and the
+references.
 """
 
 from __future__ import annotations

@@ -1,9 +1,8 @@
 """The ``MembraneCurve`` type: δmax(ΔP) and swept volume V(ΔP) of one membrane design.
 
-This is the data contract between the FEM stage and the system model (design.md, "Data crossing
-stages"). It depends on numpy only, so that :mod:`coupling` can read a curve from CSV (a user's
-ANSYS or COMSOL result) without importing gmsh or scikit-fem. All arrays are SI; the unit is in
-the field name.
+This is the data contract between the FEM stage and the system model. It depends on numpy only,
+so that :mod:`coupling` can read a curve from CSV (a user's ANSYS or COMSOL result) without
+importing gmsh or scikit-fem. All arrays are SI; the unit is in the field name.
 """
 
 from __future__ import annotations

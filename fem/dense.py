@@ -1,31 +1,14 @@
 r"""Cubic Hermite dense output and predictor of a pressure-controlled load path.
 
-At every converged state (Δp_n, x_n) the tangent solve gives the path derivative
-x'_n = dx/dΔp = −K⁻¹ ∂r/∂Δp (differentiate r(x(Δp), Δp) = 0; K = ∂r/∂x). Between two
-converged states the cubic Hermite interpolant through (x_n, x'_n) and (x_{n+1}, x'_{n+1})
-(Hairer, Nørsett & Wanner 1993, §II.6, "dense output") tabulates the state at any pressure in
-between with error
+Between two converged states with their path derivatives x' = dx/dΔp, the cubic Hermite
+interpolant (:func:`hermite`, :func:`hermite_derivative`) tabulates the state at any pressure in
+between; the same cubic extrapolated from the previous interval predicts the next step, and its
+error measured after convergence estimates the interpolation error of the new interval
+(:func:`dense_error_estimate`), from which :func:`next_increment` chooses the next step
+(:func:`fem.load_path.solve_load_path`).
 
-.. math::
-
-    x(p) - H(p) = \frac{x^{(4)}(\xi)}{4!}\,(p - p_n)^2 (p - p_{n+1})^2,
-
-at most h⁴ |x⁽⁴⁾| / 384 at the midpoint (h = p_{n+1} − p_n). The same cubic, *extrapolated*
-from the previous interval [p_{n−1}, p_n] to p_{n+1}, is the predictor of the next step; its error
-there is |x⁽⁴⁾| (h₁ + h₂)² h₂² / 24 (h₁ = p_n − p_{n−1}, h₂ = p_{n+1} − p_n), so the
-predictor error measured after convergence estimates the interpolation error of the new interval:
-
-.. math::
-
-    e_\mathrm{dense} \approx e_\mathrm{pred}\,\frac{h_2^2}{16\,(h_1 + h_2)^2}
-
-(1/64 for equal steps). The load stepper (:func:`fem.load_path.solve_load_path`) controls the step
-with this estimate, h_new = h (tol / e_dense)^(1/4) (the error is O(h⁴)), within [h/2, 2h].
-
-References
-----------
-.. [1] E. Hairer, S. P. Nørsett, G. Wanner, *Solving Ordinary Differential Equations I*, 2nd ed.,
-   Springer 1993, §II.6.
+``docs/fem.md`` ("fem.dense") has the error formulas and the step rule, with their references
+(Hairer, Nørsett & Wanner 1993, §II.6).
 """
 
 from __future__ import annotations

@@ -1,29 +1,13 @@
 """Sparse direct solvers for the Newton tangent, behind one small interface.
 
-The membrane tangent is sparse, non-symmetric (follower load) and, for the mixed u–p
-formulation, indefinite (saddle point). Two direct solvers handle it:
+The tangent is sparse, non-symmetric (follower load) and, for the mixed u–p formulation,
+indefinite. :class:`LinearSolver` is the interface (``factorize``, ``solve``, optionally
+``inertia``); :class:`PardisoSolver` (Intel MKL PARDISO through :mod:`pypardiso`, symbolic
+analysis once per sparsity pattern, inertia when symmetric) and :class:`SuperLUSolver`
+(:func:`scipy.sparse.linalg.splu`, always available) implement it; :func:`make_solver` builds one by
+name (``"auto"``: PARDISO when it imports), :func:`available_solvers` lists them.
 
-- ``"pardiso"``: Intel MKL PARDISO through :mod:`pypardiso` (real symmetric indefinite when the
-  matrix is symmetric, with its inertia; else real non-symmetric LU; the analysis phase —
-  fill-reducing METIS ordering and symbolic factorisation — is done once per sparsity pattern
-  and reused by later factorisations);
-- ``"superlu"``: :func:`scipy.sparse.linalg.splu` (SuperLU, COLAMD ordering), always available.
-
-``"auto"`` picks PARDISO when :mod:`pypardiso` imports, else SuperLU. The choice was made by
-measurement on the actual scaled tangents (``python benchmarks/bench_linear_solvers.py --levels
-0 1 2 --repeat 2``, 2 cores shared, load average 1.6; seconds, refactorisation / solve):
-
-=====  =========  ===============  ===================  ==================
-level  free DOFs  SuperLU          PARDISO symmetric    PARDISO LU
-=====  =========  ===============  ===================  ==================
-0      3 465      0.103 / 0.003    0.060 / 0.040        0.088 / 0.031
-1      11 401     1.58 / 0.017     0.201 / 0.036        0.248 / 0.088
-2      37 810     46.0 / 0.149     1.34 / 0.108         3.90 / 0.242
-=====  =========  ===============  ===================  ==================
-
-(mesh levels of fem.mesh as of 17:37 UTC). SuperLU's factorisation grows ~34× from level 1 to 2;
-symmetric PARDISO is 8–34× faster to factorise from level 1 up; its substitution is slower than
-SuperLU's on small systems, which matters little because the load stepper reuses factors.
+``docs/fem.md`` ("fem.linsolve") has the measurements behind the choice.
 """
 
 from __future__ import annotations

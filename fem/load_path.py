@@ -58,14 +58,10 @@ __all__ = [
 ]
 
 
-#: Systems from this many free DOFs refresh by GMRES (``krylov_maxiter`` of
-#: :func:`solve_load_path`): a GMRES correction costs a tangent assembly and a few
+#: Systems from this many free DOFs refresh by GMRES (``krylov_maxiter`` ``None`` of
+#: :class:`LoadPathOptions`): a GMRES correction costs a tangent assembly and a few
 #: back-substitutions, a refresh a factorisation, and the factorisation grows faster with the
-#: size. Measured (default design, adaptive steps, idle 2-core machine, back to back): level 1
-#: (11 401 free DOFs; factorisation 105 ms, substitution 8 ms) 5.67-5.80 s with GMRES refreshes
-#: against 5.4 s without (24 against 28 factorisations, but 6 more tangents and 35 more
-#: substitutions); level 2 (37 810; 1.09 s and 35 ms) to 130 kPa 17 instead of 24
-#: factorisations.
+#: size (``docs/fem.md``, "fem.load_path").
 KRYLOV_MIN_FREE_DOFS = 20_000
 
 
@@ -269,8 +265,7 @@ def solve_load_path(
 def _fixed_steps(run: _PathStepper, targets: np.ndarray, options: LoadPathOptions) -> None:
     """Every target a converged step; cutbacks insert intermediate steps (all tabulated). The
     predictor is the Lagrange extrapolation (no derivative solve): with small steps and a factor
-    from an earlier step, a derivative from that factor predicts worse (measured: 166 against
-    132 iterations for 30 steps of 5 kPa, level 1)."""
+    from an earlier step, a derivative from that factor predicts worse (``docs/fem.md``)."""
     order, max_cutbacks, limit_cutbacks = options.predictor_order, options.max_cutbacks, options.limit_cutbacks
     for i in range(1, targets.size):
         target = float(targets[i])
@@ -313,10 +308,6 @@ def _dense_steps(
     bounds the path: the next step goes at most half way to it, and the path ends when that is
     less than the limit resolution (the output spacing / 2**limit_cutbacks; the output spacing is
     the largest target interval, so that the quartered first interval does not refine it).
-    Measured (level 1, default design): 6 failed attempts near the limit before, 2 after, the
-    limit pressure 0.16 % lower (168.13 → 167.86 kPa; the fold extrapolated from the path
-    derivatives, :meth:`_PathStepper.fold_estimate`, is 169.3–170 kPa: the path ends at a local
-    failure by the clamp before the fold).
     """
     tol, order = options.dense_tol, options.predictor_order
     max_cutbacks, limit_cutbacks = options.max_cutbacks, options.limit_cutbacks
@@ -353,8 +344,7 @@ def _dense_steps(
         guess, is_hermite = _predict(run.path.steps, dp, order) if order else (last.x, False)
         t0 = time.perf_counter()
         # the tangent at the predictor (a full-Newton first correction); two refreshes at most: a
-        # step that needs more is cheaper cut (near a limit point, measured: failing attempts
-        # with four cost 11 of 35 factorisations at level 0)
+        # step that needs more is cheaper cut (docs/fem.md)
         res = run.newton(guess, dp, fresh=True, max_factorizations=2)
         if not res.converged:
             run.path.wasted_factorizations += res.factorizations
@@ -390,7 +380,7 @@ def _dense_steps(
             _tabulate_end(run)
             return
         # after the first (Euler-predicted) step the same increment again, so that the next one
-        # has a Hermite predictor and an error estimate (growing blindly was rejected, measured)
+        # has a Hermite predictor and an error estimate
         grown = next_increment(h, error, run.dense_tolerance(tol)) if error is not None else h
         if res.iterations > max(4, run.newton_options.max_iterations // 2):
             grown = min(grown, h)  # a hard step: do not grow
@@ -402,7 +392,7 @@ def _snap_to_target(targets: np.ndarray, p_last: float, dp: float, eps: float) -
     target in (p_last, dp] if there is one; else, when the next target lies less than half a step
     beyond ``dp``, the midpoint to it (so that the next step reaches it without a sliver step);
     else ``dp``. Near a limit point the Hermite interpolant of the turning path is not within the
-    dense tolerance (measured at level 1: 1.7e-3 at 160 kPa with ``dense_tol`` 1e-4)."""
+    dense tolerance (``docs/fem.md``)."""
     ahead = targets[targets > p_last + eps]
     if not ahead.size:
         return dp

@@ -128,12 +128,7 @@ class LoadStepDidNotConverge(RuntimeError):
 
 
 #: Where the current-stiffness parameter S falls below this, the path turns towards a limit point
-#: and the dense-output tolerance is multiplied by :data:`TURNING_TOL_FACTOR`. Measured at level 1
-#: (default design, against a solve converged at every 5 kPa): one tolerance of 2e-5 everywhere,
-#: 31 factorisations and a largest table error of 8.2e-5 in δmax; 1e-4 on the stiff path and
-#: 2e-5 where it turns, 28 factorisations and 1.7e-4 (at 145 kPa); 1e-4 everywhere, a step from 130 to 157 kPa
-#: across the turn and 1.7e-3 at 160 kPa; 2e-4 on the stiff path, 31 factorisations (failed steps
-#: near the limit).
+#: and the dense-output tolerance is multiplied by :data:`TURNING_TOL_FACTOR` (``docs/fem.md``).
 TURNING_STIFFNESS_RATIO = 0.9
 
 

@@ -1,43 +1,13 @@
-r"""Nearly incompressible neo-Hookean solid: energy, first Piola–Kirchhoff stress, tangent.
+r"""Nearly incompressible hyperelastic solids: energy, first Piola–Kirchhoff stress, tangent.
 
-Pure functions of the deformation gradient, acting on batched arrays of shape ``(3, 3, *batch)``
-(at least one batch axis), so they are tested at material points without a mesh
-(tests/test_fem_material.py: central differences, P(I) = 0, the small-strain Hooke limit and the
-incompressible uniaxial limit).
+Pure functions of the deformation gradient on batched arrays of shape ``(3, 3, *batch)``:
+:class:`DecoupledMaterial` (the interface of a law with an isochoric energy of C̄ = J^(-2/3) C and
+the volumetric U(J) = κ/2 (J − 1)², used by :mod:`fem.forms`), :class:`NeoHooke` (μ, κ; from E and
+ν by :meth:`NeoHooke.from_young_poisson`, :func:`kappa_from_poisson`), and the kinematic helpers
+:func:`determinant`, :func:`cofactor`, :func:`cofactor_derivative`.
 
-Strain energy per unit reference volume (decoupled form, Holzapfel 2000, §6.4, eq. 6.108 with the
-volumetric function of eq. 6.138 in its simplest quadratic member)
-
-.. math::
-
-    \psi(\mathbf F) = \underbrace{\tfrac{\mu}{2}\left(J^{-2/3}\,\mathrm{tr}\,\mathbf C - 3\right)}_{\psi_\mathrm{iso}}
-                    + \underbrace{\tfrac{\kappa}{2}\,(J - 1)^2}_{U(J)},
-    \qquad \mathbf C = \mathbf F^\mathsf{T}\mathbf F,\quad J = \det\mathbf F,
-
-with shear modulus μ and bulk modulus κ. Linearised at F = I it is Hooke's law with the same μ and
-κ, so ``from_young_poisson`` uses the small-strain relations μ = E/(2(1+ν)), κ = E/(3(1−2ν)).
-
-Mixed (u–p) use. The displacement–pressure formulation of :mod:`fem.forms` replaces U(J) by the
-perturbed-Lagrangian term (Simo & Taylor 1991; Holzapfel 2000, §8.4)
-
-.. math::
-
-    \Pi(\mathbf u, p) = \int_{\Omega_0} \Big[\psi_\mathrm{iso}(\mathbf F) + p\,(J - 1)
-                        - \frac{p^2}{2\kappa}\Big]\,\mathrm dV - \Pi_\mathrm{ext}(\mathbf u),
-
-whose stationarity in p gives p = κ(J − 1) pointwise in the continuous limit, so that the two
-formulations share the same exact solution. The pieces it needs are
-:meth:`NeoHooke.isochoric_stress`, :meth:`NeoHooke.isochoric_tangent` and the derivatives of J,
-:func:`cofactor` (∂J/∂F = cof F = J F⁻ᵀ) and :func:`cofactor_derivative` (∂²J/∂F∂F).
-
-Tensor conventions: ``P[i, J]`` = ∂ψ/∂F_iJ; ``A[i, J, k, L]`` = ∂P_iJ/∂F_kL (first elasticity
-tensor, major-symmetric).
-
-References
-----------
-.. [1] G. A. Holzapfel, *Nonlinear Solid Mechanics*, Wiley 2000, ch. 6 and §8.4.
-.. [2] J. C. Simo, R. L. Taylor, "Quasi-incompressible finite elasticity in principal stretches",
-   CMAME 85 (1991) 273–310.
+``docs/fem.md`` ("fem.material") has the energy, the stress and tangent formulas and the
+perturbed-Lagrangian mixed form, with their references (Holzapfel 2000).
 """
 
 from __future__ import annotations

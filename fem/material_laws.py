@@ -1,56 +1,13 @@
 r"""Hyperelastic laws beyond neo-Hookean: Mooney–Rivlin, Yeoh, Gent and N-term Ogden.
 
-Each law is a :class:`fem.material.DecoupledMaterial`: the isochoric energy ψ_iso(C̄) of the
-modified right Cauchy–Green tensor C̄ = J^(-2/3) C plus the volumetric U(J) = κ/2 (J − 1)² of
-neo-Hookean (Holzapfel 2000, §6.4, eq. 6.108), so every law plugs into the same mixed (u–p)
-form of :mod:`fem.forms` through ``isochoric_energy``/``isochoric_stress``/``isochoric_tangent``,
-``mu_pa`` (the law's small-strain shear modulus) and ``kappa_pa``. (A module of its own: with the
-chain rule and the spectral tangent below it would take :mod:`fem.material` well past 450 lines.)
+Each law is a :class:`fem.material.DecoupledMaterial` (the isochoric energy of C̄ plus the
+neo-Hookean volumetric U(J)), so it plugs into the mixed (u–p) form of :mod:`fem.forms` unchanged;
+``mu_pa`` is the law's small-strain shear modulus. :data:`LAWS` names them,
+:func:`make_material` builds one from its name and coefficients, :func:`scaled_material` scales
+its moduli.
 
-Laws (Ī₁ = tr C̄, Ī₂ = ½(Ī₁² − tr C̄²), λ̄_a² the eigenvalues of C̄):
-
-=============== ======================================================= ======================
-law              ψ_iso                                                   small-strain μ
-=============== ======================================================= ======================
-Mooney–Rivlin    c10 (Ī₁ − 3) + c01 (Ī₂ − 3)                               2 (c10 + c01)
-Yeoh             c10 (Ī₁ − 3) + c20 (Ī₁ − 3)² + c30 (Ī₁ − 3)³               2 c10
-Gent             −μ Jm/2 · ln(1 − (Ī₁ − 3)/Jm)                              μ
-Ogden            Σ_p 2μ_p/α_p² (λ̄₁^α_p + λ̄₂^α_p + λ̄₃^α_p − 3)                 Σ_p μ_p
-=============== ======================================================= ======================
-
-(Ogden in the convention of Abaqus, whose μ_p add up to the shear modulus; Ogden 1972 writes
-μ_p/α_p with μ = ½ Σ μ_p α_p.) With c01 = 0, c20 = c30 = 0, Jm → ∞ or one Ogden term with α = 2
-each reduces to neo-Hookean with μ = 2 c10 (tests/test_fem_material_laws.py).
-
-Chain rule (all laws). With T = ∂ψ_iso/∂C̄ (symmetric) and s = J^(-2/3), H = F⁻ᵀ,
-
-.. math::
-
-    \frac{\partial \bar C_{BD}}{\partial F_{kL}} = D_{BDkL}
-        = s\big(\delta_{BL}F_{kD} + F_{kB}\delta_{DL} - \tfrac23 C_{BD}H_{kL}\big),\qquad
-    \mathbf P_\mathrm{iso} = T : D = s\big(2\,\mathbf F\mathbf T - \tfrac23 (\mathbf T:\mathbf C)\,\mathbf H\big),
-
-and the tangent is 𝔸_iso = Dᵀ 𝕃 D + (the derivative of P_iso at frozen T),
-𝕃 = ∂T/∂C̄, with the frozen part
-
-.. math::
-
-    s\big[2\delta_{ik}T_{JL} - \tfrac43\big(H_{iJ}(\mathbf{FT})_{kL} + (\mathbf{FT})_{iJ}H_{kL}\big)
-      + \tfrac49(\mathbf T:\mathbf C) H_{iJ}H_{kL} + \tfrac23(\mathbf T:\mathbf C)H_{iL}H_{kJ}\big].
-
-Invariant laws: T = ψ₁ I + ψ₂ (Ī₁ I − C̄), and Dᵀ𝕃D = ψ₁₁ g₁⊗g₁ + ψ₁₂ (g₁⊗g₂ + g₂⊗g₁) +
-ψ₂₂ g₂⊗g₂ + ψ₂ (g₁⊗g₁ − DᵀD) with g_n = ∂Ī_n/∂F (Holzapfel 2000, eqs. 6.117, 6.193).
-Ogden: T = f′(C̄), f(c) = Σ_p 2μ_p/α_p² c^(α_p/2), and 𝕃 by the Daleckii–Krein formula
-∂f′(C̄)[dC̄] = Q (Γ ∘ (Qᵀ dC̄ Q)) Qᵀ, Γ_ab the first divided difference of f′ at the eigenvalues
-(f″ where two coincide, so the tangent at F = I is exact) (Higham 2008, *Functions of
-Matrices*, thm 3.11; Miehe 1998 for its use in finite elasticity).
-
-References
-----------
-.. [1] G. A. Holzapfel, *Nonlinear Solid Mechanics*, Wiley 2000, §6.4–6.5.
-.. [2] O. H. Yeoh, Rubber Chem. Technol. 66 (1993) 754; A. N. Gent, Rubber Chem. Technol. 69
-   (1996) 59; R. W. Ogden, Proc. R. Soc. A 326 (1972) 565.
-.. [3] N. J. Higham, *Functions of Matrices*, SIAM 2008, §3.2.
+``docs/fem.md`` ("fem.material_laws") has the energies, their small-strain moduli, the spectral
+tangent of Ogden's law and the references.
 """
 
 from __future__ import annotations

@@ -1,32 +1,14 @@
 """Support and footprints of the membrane layer: node lines of the mapped mesh and the split of
 its faces into loaded, wetted and bonded parts.
 
-Two supports (:class:`fem.mesh.MembraneGeometry.support`):
+Two supports (:class:`fem.mesh.MembraneGeometry.support`): ``"clamped"`` (the box over the gas
+chamber, its outer faces fixed) and ``"bonded"`` (a layer that continues ``margin_m`` beyond the
+chamber, bonded outside the chamber footprint on its bottom face and outside the liquid footprint
+on its top face). :func:`axis_nodes` places the node lines so that the footprint edges are mesh
+lines, :func:`liquid_half_widths` gives the liquid footprint, :func:`split_faces` splits the
+boundary facets into the named groups of :mod:`fem.mesh`.
 
-- ``"clamped"``: the idealisation of Liu, Li & Bao 2015 — the membrane is the box over the gas
-  chamber, its four outer faces are fixed.
-- ``"bonded"``: the chip. The membrane is a layer that continues beyond the gas chamber; its
-  bottom face is bonded (zero displacement) outside the chamber footprint and its top face
-  outside the liquid footprint. The modelled layer extends ``margin_m`` past the chamber, and
-  its outer faces are fixed there (far from the chamber, where the layer bonded on both faces
-  does not move).
-
-The liquid footprint (``liquid``): ``"channel"``, a channel of ``liquid_width_m`` centred on
-the membrane with its axis along x or y (``liquid_direction``), outside which the top face is
-bonded (a channel crossing the membrane, the push-up valve); ``"chamber"``, a liquid chamber
-over the gas chamber's footprint (the doormat seat), the top face bonded outside it; ``"none"``,
-no layer bonded above (the top face is free everywhere).
-
-Every edge where a bond ends (x = lm/2 and y = wm/2 on the bottom face, the channel's side
-walls on the top face) is a node line of the mesh, so each boundary facet lies wholly inside
-or outside a footprint, and the mesh is graded toward these lines, where the elastic field is
-singular (a bonded–free edge, Williams 1952), by the power maps of :mod:`fem.mesh`: one-sided
-toward a singular line, symmetric between two of them, and coarsening outward across the margin.
-
-The bonded facets are put into the ``clamped`` group (zero displacement), so that the solver's
-constraints are unchanged; ``pressure_face`` is the bottom face inside the chamber footprint (the
-swept volume is measured there) and ``top_face`` the top face inside the liquid footprint (the
-wetted face and the contact face).
+``docs/fem.md`` ("fem.support") has the footprints and the face groups in full.
 """
 
 from __future__ import annotations

@@ -1,31 +1,17 @@
 """Pressure sweep of the membrane: ΔP = 0 → ``dp_max_pa`` → :class:`fem.curve.MembraneCurve`.
 
-One call builds the discrete system (:class:`fem.forms.MembraneSystem`, mixed P2/P1 by
-default) on the quarter mesh, follows the pressure-controlled path with
-:func:`fem.load_path.solve_load_path`, and measures every converged state:
+:func:`sweep_membrane` builds the discrete system (:class:`fem.forms.MembraneSystem`, mixed P2/P1
+by default) on the quarter mesh, follows the pressure-controlled path with
+:func:`fem.load_path.solve_load_path` by a :class:`SweepOptions`, and measures every tabulated
+state (:class:`MembraneMeasures`): the centre deflections of the chamber and the top face, the
+full-membrane swept volume (exact facet integral, and an independent piecewise-linear check),
+and the diagnostics ``newton_iterations``, ``residual_norm``, ``min_det_F``, ``mean_J_minus_1``,
+``seconds`` and ``interpolated``. A limit point ends the curve (``stop_reason = "limit point"``);
+with ``limit_by_volume`` the path is continued by volume control (:mod:`fem.volume_control`) to
+the membrane's pressure maximum. Any other non-convergence raises
+:class:`fem.load_path.LoadStepDidNotConverge` with the partial result attached.
 
-- ``delta_max_m``: u_z at the centre of the chamber face, (x, y, z) = (0, 0, 0);
-- ``delta_max_top_m``: u_z at the centre of the top face, (0, 0, tm);
-- ``swept_volume_m3``: the *full*-membrane volume between the reference plane z = 0 and the
-  deformed chamber face, 4 × (−∫_{Γ₀} u_z (cof F · N)_z dA) (Nanson's formula and the
-  divergence theorem, :meth:`fem.forms.MembraneSystem.swept_volume_quarter`);
-- diagnostics: ``volume_check_m3`` (the same volume computed independently as the enclosed
-  volume of the piecewise-*linear* triangulation through the deformed P2 face nodes, 4 triangles
-  per face; it differs from the exact P2 value by O(h²)), ``newton_iterations``,
-  ``residual_norm`` (scaled residual / scaled load norm), ``min_det_F`` (over the volume
-  quadrature points), ``mean_J_minus_1`` (∫(J − 1) dV / V₀: near-incompressibility) and
-  ``seconds``.
-
-The curve tabulates the targets every ``dp_step_pa``: by default the load steps are adaptive
-(up to ``max_step_pa``) and the targets between converged steps are cubic Hermite interpolants
-of the converged states and their path derivatives (:mod:`fem.dense`; diagnostic
-``interpolated`` = 1); with ``max_step_pa=None`` every target, and any intermediate cutback
-step, is a converged state.
-A limit point ends the curve with ``stop_reason = "limit point"`` and ``limit_pressure_pa``
-set; any other non-convergence raises :class:`fem.load_path.LoadStepDidNotConverge` with the
-partial result attached as ``partial_result``. With ``limit_by_volume`` a path that ends short
-of ``dp_max_pa`` is continued by volume control (:mod:`fem.volume_control`) to the membrane's
-pressure maximum, which pressure control cannot resolve (the bonded layer, issue 11).
+``docs/fem.md`` ("fem.sweep") has the measures' definitions and the choice of the defaults.
 """
 
 from __future__ import annotations
@@ -60,14 +46,12 @@ logger = logging.getLogger(__name__)
 __all__ = ["SweepOptions", "SweepPoint", "SweepResult", "sweep_membrane", "pressure_targets", "MembraneMeasures"]
 
 
-#: Largest adaptive load step of the default sweep, Pa, and the dense-output tolerance (see
-#: :func:`sweep_membrane`; measured: the tabulated curve differs from a 5 kPa-step solve by < 0.05 %,
-#: tests/test_fem_sweep.py).
+#: Largest adaptive load step of the default sweep, Pa, and the dense-output tolerance
+#: (:class:`SweepOptions`; their accuracy: ``docs/fem.md``, "fem.sweep").
 DEFAULT_MAX_STEP_PA = 40e3
 DEFAULT_DENSE_TOL = 1e-4  # on the stiff path; 2e-5 where it turns (fem.load_path.TURNING_TOL_FACTOR)
 #: Volume step of the continuation past the pressure-controlled end (``limit_by_volume``), relative
-#: to the swept volume there (measured on the bonded default membrane, level 0: 2 Newton
-#: iterations per step at 1 %, 2-3 at 2 %; the maximum located to < 0.01 kPa either way).
+#: to the swept volume there (``docs/fem.md``, "fem.sweep").
 VOLUME_STEP_REL = 0.02
 
 
@@ -371,9 +355,7 @@ def sweep_membrane(
     targets = pressure_targets(dp_max_pa, dp_step_pa)
     if max_step_pa is not None and targets.size > 1:
         # the first interval quartered: the response turns from bending to stretching there
-        # (large fourth derivative), and a cached curve mapped to a stiffer or larger design is
-        # resampled inside it (fem.curve.MembraneCurve.resampled); measured at level 1: Hermite
-        # resampling error 1.5e-3 at the middle of a 5 kPa first interval, < 2e-5 elsewhere
+        # (docs/fem.md, "fem.sweep")
         targets = np.concatenate([[0.0], targets[1] * np.array([0.25, 0.5, 0.75]), targets[1:]])
     check_load(load)
     t_start = time.perf_counter()

@@ -1,31 +1,15 @@
 """Volume-controlled continuation of the membrane path: through and past its pressure maximum.
 
-Under pressure control a limit point (maximum pressure) of the inflated membrane cannot be
-passed (:mod:`fem.load_path`), so whether a pressure-controlled path ended at the membrane's
-physical maximum or at a numerical failure short of it cannot be told from that path alone.
-Prescribing the swept volume V instead (the work conjugate of the follower pressure) makes the
-maximum an ordinary point of the path: the pressure becomes an unknown and the extended system
+Under pressure control a limit point cannot be passed (:mod:`fem.load_path`). With the swept
+volume V prescribed instead (the work conjugate of the follower pressure) the maximum is an
+ordinary point of the path: :func:`follow_volume` solves r(x, Δp) = 0, V(x) = V* by bordered
+Newton corrections with the factor of K, by a :class:`VolumeOptions`, and returns a
+:class:`VolumePath`; :func:`pressure_maximum` locates the maximum from its converged points,
+:func:`extrapolated_maximum` estimates it from a path that ends short of it, and
+:func:`volume_gradient` is a = ∂V/∂x.
 
-    r(x, Δp) = 0,        V(x) − V* = 0
-
-is regular at a simple limit point even though the tangent K = ∂r/∂x is singular there
-(Crisfield 1991, §9.3: displacement control by a generalised displacement, here V; Riks 1979).
-Each Newton correction is solved by *bordering* with the factor of K: K y₁ = −r, K y₂ = −∂r/∂Δp,
-δΔp = (V* − V − a·y₁)/(a·y₂), δx = y₁ + δΔp y₂, with a = ∂V/∂x. For the follower pressure
-f_ext = Δp ∂V/∂x (the pressure's virtual work is Δp δV), so a = −∂r/∂Δp exactly; the test suite
-checks it against a difference quotient of V.
-
-Along the path dΔp/dV = 1/(a·y₂) at a converged state: positive while the membrane stiffens,
-zero at the maximum, negative beyond. :func:`pressure_maximum` locates the maximum from the
-converged points (a parabola through the three around the largest pressure, or the zero of the
-path slope dΔp/dV between two points that bracket it).
-
-References
-----------
-.. [1] M. A. Crisfield, *Non-linear Finite Element Analysis of Solids and Structures*, vol. 1,
-   Wiley 1991, §9.3.
-.. [2] E. Riks, "An incremental approach to the solution of snapping and buckling problems",
-   Int. J. Solids Struct. 15 (1979) 529–551.
+``docs/fem.md`` ("fem.volume_control") has the bordering, the path slope and the references
+(Crisfield 1991, §9.3; Riks 1979).
 """
 
 from __future__ import annotations

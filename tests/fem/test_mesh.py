@@ -14,6 +14,7 @@ import pytest
 
 from fem import mesh as fm
 from fem.mesh import BOUNDARY_NAMES, MembraneGeometry, MeshSettings, build_mesh
+from fem.mesh_file import _tet_volumes
 
 GEOM = MembraneGeometry()  # Liu, Li & Bao 2015, Table 1
 
@@ -32,7 +33,7 @@ def _facet_areas(mesh, facets):
 @pytest.mark.parametrize("level", [0, 1])
 def test_quarter_volume_is_lm_wm_tm_over_4(level):
     mm = build_mesh(GEOM, MeshSettings(level=level))
-    vol = fm._tet_volumes(mm.mesh.p, mm.mesh.t)
+    vol = _tet_volumes(mm.mesh.p, mm.mesh.t)
     assert np.all(vol > 0), "every tetrahedron must be positively oriented"
     ref = 500e-6 * 200e-6 * 40e-6 / 4
     assert vol.sum() == pytest.approx(ref, rel=1e-12)
