@@ -14,10 +14,11 @@ free-DOF matrix.
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CHUNKS", "assemble", "available", "element_loop", "scatter_map"]
+__all__ = ["CHUNKS", "ElementArrays", "assemble", "available", "element_loop", "scatter_map"]
 
 #: Fixed element chunks of :func:`assemble` (the summation order, hence the result, depends on
 #: this number only, not on the threads that run them).
@@ -73,14 +74,36 @@ def element_loop():
     return numba.njit(cache=True, nogil=True, boundscheck=False)(_element_loop)
 
 
-def assemble(
-    x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, n_free: int, nnz: int, with_matrix: bool, threads: int = 1
-):
-    """The residual (free DOFs) and, if ``with_matrix``, the CSR data of the tangent, by
-    :func:`element_loop` over :data:`CHUNKS` fixed element chunks, on ``min(threads, CHUNKS)``
-    threads. Returns ``(r, data or None, smallest J)``; the arguments are those of the loop."""
+@dataclass(frozen=True)
+class ElementArrays:
+    """The fixed element data of the loop (:func:`element_loop`): per element its displacement and
+    pressure DOFs ``udofs``, ``pdofs``, the basis gradients ``dN``, pressure shape values ``Np`` and
+    quadrature weights ``dx``; the moduli ``mu``, ``kappa`` (Pa); the free-DOF index of each
+    element DOF ``efree`` and the CSR position of each element-matrix entry ``positions``
+    (:func:`scatter_map`); the numbers of free DOFs ``n_free`` and of CSR entries ``nnz``."""
+
+    udofs: np.ndarray
+    pdofs: np.ndarray
+    dN: np.ndarray
+    Np: np.ndarray
+    dx: np.ndarray
+    mu: float
+    kappa: float
+    efree: np.ndarray
+    positions: np.ndarray
+    n_free: int
+    nnz: int
+
+
+def assemble(x, elements: ElementArrays, with_matrix: bool, threads: int = 1):
+    """The residual (free DOFs) and, if ``with_matrix``, the CSR data of the tangent at the full
+    state ``x``, by :func:`element_loop` over :data:`CHUNKS` fixed element chunks of ``elements``,
+    on ``min(threads, CHUNKS)`` threads. Returns ``(r, data or None, smallest J)``."""
     import threading
 
+    e = elements
+    udofs, pdofs, dN, Np, dx, mu, kappa = e.udofs, e.pdofs, e.dN, e.Np, e.dx, e.mu, e.kappa
+    efree, positions, n_free, nnz = e.efree, e.positions, e.n_free, e.nnz
     loop = element_loop()
     ne = udofs.shape[0]
     bounds = np.linspace(0, ne, CHUNKS + 1).astype(int)

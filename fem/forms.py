@@ -411,8 +411,7 @@ class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
         if self._scatter is None:
             self._scatter = compiled_kernel.scatter_map(self._edofs_free, pat.positions)
         efree, positions = self._scatter
-        r, data, jmin = compiled_kernel.assemble(
-            np.ascontiguousarray(x, dtype=float),
+        elements = compiled_kernel.ElementArrays(
             self._udofs,
             self._pdofs,
             self._dN,
@@ -424,8 +423,9 @@ class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
             positions,
             self.n_free,
             pat.indices.size,
-            bool(with_matrix),
-            self.assembly_threads,
+        )
+        r, data, jmin = compiled_kernel.assemble(
+            np.ascontiguousarray(x, dtype=float), elements, bool(with_matrix), self.assembly_threads
         )
         if not jmin > 0.0:
             r[:] = np.nan

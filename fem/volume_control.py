@@ -118,9 +118,10 @@ def volume_gradient(system, x: np.ndarray, load: str = "follower") -> np.ndarray
     return -system.load_derivative_free(x, 1.0, load)
 
 
-def _bordered_newton(system, lin, scaled, x0, p0, v_target, rtol, max_iterations, load):
+def _bordered_newton(system, lin, scaled, x0, p0, v_target, options: VolumeOptions, load: str):
     """Newton on (r(x, Δp) = 0, V(x) = v_target) from (x0, p0); returns
     (x, p, dp/dV, dx/dΔp, iterations, ok, why), ``why`` being the relative residual once converged."""
+    rtol, max_iterations = options.rtol, options.max_iterations
     d = scaled.d
     free = system.free_dofs
     x, p = np.array(x0, dtype=float, copy=True), float(p0)
@@ -201,13 +202,13 @@ def follow_volume(
             "∂V/∂x = −∂r/∂Δp holds for the follower pressure alone"
         )
     options = VolumeOptions() if options is None else options
-    rtol, max_iterations, max_cutbacks = options.rtol, options.max_iterations, options.max_cutbacks
+    max_cutbacks = options.max_cutbacks
     max_steps, past_maximum_steps, drop_fraction = options.max_steps, options.past_maximum_steps, options.drop_fraction
     lin = make_solver(options.solver)
     scaled = _ScaledFactor(system.dof_scale())
     path = VolumePath()
     x, p, rate, dxdp, _, ok, why = _bordered_newton(
-        system, lin, scaled, x0, dp0_pa, system.swept_volume_quarter(x0), rtol, max_iterations, load
+        system, lin, scaled, x0, dp0_pa, system.swept_volume_quarter(x0), options, load
     )
     if not ok:
         path.stop_reason = f"start state not converged: {why}"
@@ -226,7 +227,7 @@ def follow_volume(
         else:
             guess_x, guess_p = last.x, last.dp_pa
         x, p, rate, dxdp, its, ok, why = _bordered_newton(
-            system, lin, scaled, guess_x, guess_p, v_target, rtol, max_iterations, load
+            system, lin, scaled, guess_x, guess_p, v_target, options, load
         )
         if not ok:
             if cut < max_cutbacks:

@@ -221,8 +221,7 @@ def test_an_error_in_the_helper_threads_chunk_reaches_the_caller(monkeypatch):
 
     monkeypatch.setattr(compiled_kernel, "element_loop", lambda: loop)
     ne, nd = 4, 34
-    args = (
-        np.zeros(3),
+    elements = compiled_kernel.ElementArrays(
         np.zeros((ne, 30), int),
         np.zeros((ne, 4), int),
         np.zeros((ne, 1, 10, 3)),
@@ -234,8 +233,8 @@ def test_an_error_in_the_helper_threads_chunk_reaches_the_caller(monkeypatch):
         np.zeros((ne, nd, nd), np.int32),
         3,
         5,
-        True,
     )
+    args = (np.zeros(3), elements, True)
     assert compiled_kernel.assemble(*args, threads=1)[2] == 1.0  # one thread: no helper, no error
     with pytest.raises(ValueError, match="the second chunk failed"):
         compiled_kernel.assemble(*args, threads=2)

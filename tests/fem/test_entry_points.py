@@ -1,0 +1,34 @@
+"""The solver modules of fem/ take a problem, an options object and callbacks: no function or
+method there (public or private, ``self`` excluded) has more than 8 parameters, and every module
+of fem/ stays under 600 lines."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+FEM = Path(__file__).resolve().parents[2] / "fem"
+SOLVERS = ("newton", "load_path", "load_path_state", "sweep", "volume_control", "contact_sweep", "contact_location")
+
+
+def _parameters(node: ast.FunctionDef) -> int:
+    a = node.args
+    names = [p.arg for p in (*a.posonlyargs, *a.args, *a.kwonlyargs)]
+    names += [p.arg for p in (a.vararg, a.kwarg) if p is not None]
+    return len(names) - (1 if names[:1] in (["self"], ["cls"]) else 0)
+
+
+@pytest.mark.parametrize("module", SOLVERS)
+def test_no_solver_function_has_more_than_eight_parameters(module):
+    tree = ast.parse((FEM / f"{module}.py").read_text(encoding="utf-8"))
+    wide = [
+        f"{module}.{node.name} ({_parameters(node)})"
+        for node in ast.walk(tree)
+        if isinstance(node, ast.FunctionDef) and _parameters(node) > 8
+    ]
+    assert not wide, wide
+
+
+def test_no_fem_module_is_over_600_lines():
+    long = {p.name: n for p in sorted(FEM.glob("*.py")) if (n := len(p.read_text(encoding="utf-8").splitlines())) > 600}
+    assert not long, long
