@@ -1,4 +1,5 @@
-"""Newton solver and load stepping: quadratic convergence, cutback, limit point, failure report."""
+"""The pressure-controlled load path (fem.load_path): modified against full Newton, cutback, limit
+point, failure report, and the options' validation."""
 
 import numpy as np
 import pytest

@@ -1,5 +1,5 @@
 """Volume-controlled continuation through the membrane's pressure maximum (fem.volume_control) and
-the sweep's ``limit_by_volume`` (issue 11: the bonded membrane's limit point)."""
+the sweep's ``limit_by_volume`` (the bonded membrane's limit point)."""
 
 import dataclasses
 
