@@ -339,7 +339,7 @@ class ContactTerm:
         carries, :class:`ContactState`); each facet's area mean of it is given to the facet's
         nodes, and a node takes the area-weighted mean over its facets (a nodal field for
         pictures and ParaView, not a projection). Without ``x`` the multipliers are used: after
-        a step of :func:`sweep_contact` they are its contact pressures (λ ← ε φ(d̃)).
+        a step of :func:`fem.contact_sweep.sweep_contact` they are its contact pressures (λ ← ε φ(d̃)).
         """
         if self.surface is None:
             return np.zeros(self.n_nodes)
@@ -419,7 +419,7 @@ class ContactSystem(MembraneSystem):
     penetration_target
         ζ of the penalty ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) (0 < ζ ≤ 0.05; default 1e-2: a penalty
         soft enough for Newton at active-set changes, the augmented-Lagrangian re-solves of
-        :func:`sweep_contact` remove the penetration).
+        :func:`fem.contact_sweep.sweep_contact` remove the penetration).
     penetration_bound
         Largest penetration allowed at a converged step, a fraction of h (≤ 0.05; 0.5 %).
     ramp_fraction
