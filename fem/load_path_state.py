@@ -12,7 +12,7 @@ import dataclasses
 import logging
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -20,9 +20,6 @@ from fem.dense import hermite, hermite_derivative
 from fem.krylov import solve_preconditioned
 from fem.linsolve import LinearSolver
 from fem.newton import _QUIET, NewtonOptions, NewtonResult, _ScaledFactor, newton_solve
-
-if TYPE_CHECKING:
-    from fem.load_path import LoadPathOptions
 
 logger = logging.getLogger(__name__)
 
@@ -190,8 +187,9 @@ def fold_pressure(p0: float, rate0: float, p1: float, rate1: float) -> float | N
 
 
 class _PathStepper:
-    """State of one :func:`solve_load_path` run: the path, the solver and its factor, the secant
-    stiffness of p(V) for the limit-point test, and the table of output states."""
+    """State of one :func:`fem.load_path.solve_load_path` run: the path, the solver and its factor,
+    the secant stiffness of p(V) for the limit-point test, and the table of output states.
+    ``options`` is the run's :class:`fem.load_path.LoadPathOptions` (its limit and snap ratios)."""
 
     def __init__(
         self,
@@ -199,7 +197,7 @@ class _PathStepper:
         load: str,
         lin: LinearSolver,
         newton_options: NewtonOptions,
-        options: LoadPathOptions,
+        options,
         on_step=None,
         on_point=None,
     ):

@@ -1,23 +1,20 @@
 """A gmsh mesh file read into the linear :class:`skfem.MeshTet` of :mod:`fem.mesh` with its named
-boundaries, the checks a cached mesh must pass, and the size and quality figures of a mesh."""
+boundaries, the checks a cached mesh must pass, and the size and quality figures of a mesh.
+``geometry`` arguments are :class:`fem.mesh.MembraneGeometry`."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fem import support
 from fem.mesh_worker import BOUNDARY_NAMES, VOLUME_NAME
 
-if TYPE_CHECKING:
-    from fem.mesh import MembraneGeometry
-
 __all__ = ["mesh_statistics"]
 
 
-def _from_meshio(m, geometry: MembraneGeometry):
+def _from_meshio(m, geometry):
     """Linear :class:`skfem.MeshTet` with named boundaries from a (second-order) gmsh mesh."""
     from skfem import MeshTet
 
@@ -111,7 +108,7 @@ def mesh_statistics(mesh) -> dict:
     }
 
 
-def _check_mesh(mesh, geometry: MembraneGeometry) -> None:
+def _check_mesh(mesh, geometry) -> None:
     """Raise ValueError if the mesh is not the quarter box with all groups present."""
     stats_vol = float(_tet_volumes(mesh.p, mesh.t).sum())
     ref = geometry.model_volume_m3
@@ -126,7 +123,7 @@ def _check_mesh(mesh, geometry: MembraneGeometry) -> None:
         raise ValueError(f"mesh lacks boundaries {missing}")
 
 
-def _read_cached(path: Path, geometry: MembraneGeometry):
+def _read_cached(path: Path, geometry):
     import meshio
 
     # meshio.gmsh.read raises ReadError on a bad file (meshio.read would call sys.exit)
