@@ -33,6 +33,7 @@ from pneumact_common.checks import check_positive as _positive
 __all__ = [
     "Plane",
     "ChannelCeiling",
+    "ContactSettings",
     "ContactSystem",
     "ContactFailure",
     "ContactState",
@@ -402,6 +403,53 @@ class ContactTerm:
         return ContactState(area, pmax, float(pen.max()), float(self.copies * (eps * phi * self._tdx).sum()))
 
 
+@dataclass(frozen=True)
+class ContactSettings:
+    """The contact parameters of a :class:`ContactSystem` (checked by :class:`ContactTerm`).
+
+    Attributes
+    ----------
+    penetration_target
+        ζ of the penalty ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) (0 < ζ ≤ 0.05; default 1e-2: a penalty
+        soft enough for Newton at active-set changes, the augmented-Lagrangian re-solves of
+        :func:`fem.contact_sweep.sweep_contact` remove the penetration).
+    penetration_bound
+        Largest penetration allowed at a converged step, a fraction of h (0 < bound ≤ 0.05;
+        default 0.5 %).
+    ramp_fraction
+        Width δ₀ of the C¹ ramp as a fraction of h (0 < δ₀/h ≤ 2 × ``penetration_bound``;
+        default 1e-3; ``None``: = ζ). The augmented Lagrangian converges to a penetration δ₀/2
+        where the contact is fully active.
+    top_face
+        Name of the contact boundary (default ``"top_face"``).
+    contact_intorder
+        Quadrature order on the top face (an integer ≥ 1; default 4).
+    symmetry_copies
+        Meshed part → full membrane (an integer ≥ 1; 4 for the quarter model).
+    """
+
+    penetration_target: float = 1e-2
+    penetration_bound: float = 5e-3
+    ramp_fraction: float | None = 1e-3
+    top_face: str = "top_face"
+    contact_intorder: int = 4
+    symmetry_copies: int = 4
+
+    def __post_init__(self) -> None:
+        ContactTerm(
+            penetration_target=self.penetration_target,
+            penetration_bound=self.penetration_bound,
+            ramp_fraction=self.ramp_fraction,
+            symmetry_copies=self.symmetry_copies,
+        )  # the ranges of the penalty parameters, with their messages
+        if not (isinstance(self.top_face, str) and self.top_face):
+            raise ValueError(f"`top_face` = {self.top_face!r} must be a boundary name")
+        for name in ("contact_intorder", "symmetry_copies"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"`{name}` = {value!r} is outside the allowed range: an integer ≥ 1")
+
+
 class ContactSystem(MembraneSystem):
     """:class:`MembraneSystem` with a :class:`ContactTerm` on ``top_face`` (contact and the
     liquid pressure) through the ``terms=`` hook: the bulk kernels, the Newton solver and the
@@ -416,21 +464,9 @@ class ContactSystem(MembraneSystem):
         pressure only).
     liquid_pressure_pa
         P_l ≥ 0 on the wetted top face (Pa).
-    penetration_target
-        ζ of the penalty ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) (0 < ζ ≤ 0.05; default 1e-2: a penalty
-        soft enough for Newton at active-set changes, the augmented-Lagrangian re-solves of
-        :func:`fem.contact_sweep.sweep_contact` remove the penetration).
-    penetration_bound
-        Largest penetration allowed at a converged step, a fraction of h (≤ 0.05; 0.5 %).
-    ramp_fraction
-        Width δ₀ of the C¹ ramp as a fraction of h (default 1e-3; ``None``: = ζ). The
-        augmented Lagrangian converges to a penetration δ₀/2 where the contact is fully active.
-    top_face
-        Name of the contact boundary (default ``"top_face"``).
-    contact_intorder
-        Quadrature order on the top face (default 4).
-    symmetry_copies
-        Quarter model → full membrane (4).
+    settings
+        :class:`ContactSettings` (penalty, penetration bound, ramp width, contact boundary and
+        its quadrature); default ``ContactSettings()``.
     """
 
     def __init__(
@@ -440,22 +476,19 @@ class ContactSystem(MembraneSystem):
         *,
         surface=None,
         liquid_pressure_pa: float = 0.0,
-        penetration_target: float = 1e-2,
-        penetration_bound: float = 5e-3,
-        ramp_fraction: float | None = 1e-3,
-        top_face: str = "top_face",
-        contact_intorder: int = 4,
-        symmetry_copies: int = 4,
+        settings: ContactSettings | None = None,
         terms=(),
         **kwargs,
     ) -> None:
+        settings = ContactSettings() if settings is None else settings
+        top_face, contact_intorder = settings.top_face, settings.contact_intorder
         term = ContactTerm(
             surface=surface,
             liquid_pressure_pa=liquid_pressure_pa,
-            penetration_target=penetration_target,
-            penetration_bound=penetration_bound,
-            ramp_fraction=ramp_fraction,
-            symmetry_copies=symmetry_copies,
+            penetration_target=settings.penetration_target,
+            penetration_bound=settings.penetration_bound,
+            ramp_fraction=settings.ramp_fraction,
+            symmetry_copies=settings.symmetry_copies,
         )
         m = as_skfem_mesh(mesh)
         if top_face not in (m.boundaries or {}):

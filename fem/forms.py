@@ -16,14 +16,14 @@ Brezzi & Fortin 1991; Bonet & Wood 2008).
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sp
 import skfem
 
 from fem import compiled_kernel
-from fem.forms_dofs import DofMaps, PatternEntries, _Pattern
+from fem.forms_dofs import DEFAULT_CONSTRAINTS, DofMaps, MembraneBoundaries, PatternEntries, _Pattern
 from fem.forms_load import PressureLoad, check_load
 from fem.forms_measures import StateMeasures
 from fem.linsolve import pardiso_threads
@@ -31,19 +31,13 @@ from fem.material import NeoHooke, cofactor, cofactor_derivative, determinant
 
 __all__ = [
     "DEFAULT_CONSTRAINTS",
+    "MembraneBoundaries",
     "MembraneSystem",
     "PatternEntries",
     "as_skfem_mesh",
     "check_load",
 ]
 
-#: Boundary name → constrained displacement components (0 = x, 1 = y, 2 = z) for the quarter
-#: membrane of :mod:`fem.mesh`.
-DEFAULT_CONSTRAINTS: Mapping[str, tuple[int, ...]] = {
-    "symmetry_x": (0,),
-    "symmetry_y": (1,),
-    "clamped": (0, 1, 2),
-}
 
 _FORMULATIONS = ("mixed", "displacement")
 _KERNELS = ("auto", "compiled", "structured", "generic")
@@ -68,7 +62,7 @@ class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
     ----------
     mesh
         :class:`fem.mesh.MembraneMesh` or :class:`skfem.MeshTet` (coordinates in m) with the
-        named boundaries of ``constraints`` and ``pressure_face``.
+        named boundaries of ``boundaries``.
     material
         :class:`fem.material.NeoHooke` or any law with its interface (module docstring).
     formulation
@@ -77,25 +71,16 @@ class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
     u_order
         Polynomial order of the displacement (2, or 1 with ``formulation="displacement"``).
     intorder
-        Volume quadrature order (default 4, the 11-point rule). Order 2 (4 points) is exact for
-        the linearised P2/P1 stiffness on affine tetrahedra and 2–3× cheaper, but at finite
-        strain it lets the thin, strongly compressed elements at the clamped corner develop a
-        spurious near-zero-energy mode: measured on the fem.mesh levels, the sweep stops with a
-        local loss of stability at 161 kPa (level 1) and 110 kPa (level 2) with 4 points, and
-        reaches the limit point (168 kPa, level 1) or 134 kPa (level 2) with 11 points, while
-        δmax(80 kPa) changes by < 0.05 %.
-    facet_intorder
-        Quadrature order on the pressure face (default 4: exact for the follower load and for
-        the swept volume of the P2 surface).
-    constraints
-        Boundary name → fixed displacement components (default :data:`DEFAULT_CONSTRAINTS`).
-    pressure_face
-        Name of the loaded boundary (default ``"pressure_face"``).
+        Volume quadrature order (default 4, the 11-point rule; why not 2: ``docs/fem.md``,
+        "fem.forms").
     kernel
         ``"auto"`` (default: ``"structured"`` for :class:`fem.material.NeoHooke`, ``"generic"``
         for any other law), ``"structured"`` or ``"generic"``.
     terms
         Extra residual/tangent terms (contact, liquid load, ...): see the module docstring.
+    boundaries
+        :class:`fem.forms_dofs.MembraneBoundaries`: the constrained boundaries, the loaded face
+        and its quadrature order (default ``MembraneBoundaries()``).
 
     Notes
     -----
@@ -112,12 +97,12 @@ class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
         formulation: str = "mixed",
         u_order: int = 2,
         intorder: int | None = None,
-        facet_intorder: int = 4,
-        constraints: Mapping[str, tuple[int, ...]] = DEFAULT_CONSTRAINTS,
-        pressure_face: str = "pressure_face",
         kernel: str = "auto",
         terms: Sequence[object] = (),
+        boundaries: MembraneBoundaries | None = None,
     ) -> None:
+        faces = MembraneBoundaries() if boundaries is None else boundaries
+        constraints, pressure_face, facet_intorder = faces.constraints, faces.pressure_face, faces.facet_intorder
         if kernel not in _KERNELS:
             raise ValueError(f"`kernel` = {kernel!r} is not one of {_KERNELS}")
         if kernel == "auto":

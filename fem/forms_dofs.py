@@ -4,12 +4,56 @@ DOF, and the fixed sparsity pattern of the free-DOF tangent that extra terms add
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["DofMaps", "PatternEntries"]
+__all__ = ["DEFAULT_CONSTRAINTS", "DofMaps", "MembraneBoundaries", "PatternEntries"]
+
+#: Boundary name → constrained displacement components (0 = x, 1 = y, 2 = z) for the quarter
+#: membrane of :mod:`fem.mesh`.
+DEFAULT_CONSTRAINTS: Mapping[str, tuple[int, ...]] = {
+    "symmetry_x": (0,),
+    "symmetry_y": (1,),
+    "clamped": (0, 1, 2),
+}
+
+
+@dataclass(frozen=True)
+class MembraneBoundaries:
+    """The boundaries of :class:`fem.forms.MembraneSystem`.
+
+    Attributes
+    ----------
+    constraints
+        Boundary name → fixed displacement components (0 = x, 1 = y, 2 = z); default
+        :data:`DEFAULT_CONSTRAINTS`.
+    pressure_face
+        Name of the loaded boundary (default ``"pressure_face"``).
+    facet_intorder
+        Quadrature order on the pressure face (an integer ≥ 1; default 4: exact for the follower
+        load and for the swept volume of the P2 surface).
+    """
+
+    constraints: Mapping[str, tuple[int, ...]] = field(default_factory=lambda: dict(DEFAULT_CONSTRAINTS))
+    pressure_face: str = "pressure_face"
+    facet_intorder: int = 4
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.constraints, Mapping) or not all(
+            isinstance(name, str) and all(c in (0, 1, 2) and not isinstance(c, bool) for c in comps)
+            for name, comps in self.constraints.items()
+        ):
+            raise ValueError(
+                f"`constraints` = {self.constraints!r} is outside the allowed range: "
+                "boundary names → components among 0, 1, 2"
+            )
+        if not (isinstance(self.pressure_face, str) and self.pressure_face):
+            raise ValueError(f"`pressure_face` = {self.pressure_face!r} must be a boundary name")
+        if isinstance(self.facet_intorder, bool) or not isinstance(self.facet_intorder, int) or self.facet_intorder < 1:
+            raise ValueError(f"`facet_intorder` = {self.facet_intorder!r} is outside the allowed range: an integer ≥ 1")
 
 
 @dataclass(frozen=True)

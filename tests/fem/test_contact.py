@@ -174,3 +174,30 @@ def test_contact_area_is_the_measure_of_the_closed_gap():
         errors.append(abs(S.contact_state(x, 10e3).contact_area_m2 / exact - 1))
     assert errors[0] < 0.02 and errors[2] < 2e-3
     assert errors[1] < 0.3 * errors[0] and errors[2] < 0.3 * errors[1]  # order ≥ 1.7
+
+
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("penetration_target", 0.1, "`penetration_target` = 0.1, `penetration_bound` = 0.005: need 0 < target ≤ 0.05"),
+        ("penetration_bound", 0.0, "`penetration_target` = 0.01, `penetration_bound` = 0.0: need"),
+        ("ramp_fraction", 0.5, "`ramp_fraction` = 0.5 is outside the allowed range 0 < ramp_fraction ≤ 2 × "),
+        ("top_face", "", "`top_face` = '' must be a boundary name"),
+        ("contact_intorder", 0, "`contact_intorder` = 0 is outside the allowed range: an integer ≥ 1"),
+        ("symmetry_copies", 2.0, "`symmetry_copies` = 2.0 is outside the allowed range: an integer ≥ 1"),
+    ],
+)
+def test_contact_settings_refuse_a_bad_value(field, value, match):
+    from fem.contact import ContactSettings
+
+    with pytest.raises(ValueError, match=match):
+        ContactSettings(**{field: value})
+
+
+def test_a_contact_system_without_its_top_face_is_refused():
+    from fem.contact import ContactSettings
+
+    with pytest.raises(ValueError, match="boundary 'lid' is missing from the mesh"):
+        ContactSystem(
+            quarter_box(2, 2, 1), MAT, surface=Plane(top_m=T, depth_m=8e-6), settings=ContactSettings(top_face="lid")
+        )

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fem.contact import ContactSystem, Plane
+from fem.contact import ContactSettings, ContactSystem, Plane
 from fem.contact_sweep import ContactOptions
 from fem.material import NeoHooke
 
@@ -83,7 +83,10 @@ def test_contact_failure_is_reported_with_the_converged_steps(level0):
 
     h = 8e-6
     S = ContactSystem(
-        level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h), penetration_target=2e-3, penetration_bound=2e-3
+        level0,
+        MAT_PDMS,
+        surface=Plane(top_m=T, depth_m=h),
+        settings=ContactSettings(penetration_target=2e-3, penetration_bound=2e-3),
     )
     with pytest.raises(ContactFailure, match="contact failure: penetration") as info:
         sweep_contact(S, 14e3, 2e3, ContactOptions(max_uzawa=0))  # the pure penalty: no re-solve at the same load

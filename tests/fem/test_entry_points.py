@@ -1,6 +1,7 @@
 """The solver modules of fem/ take a problem, an options object and callbacks: no function or
-method there (public or private, ``self`` excluded) has more than 8 parameters, and every module
-of fem/ stays under 600 lines."""
+method there (public or private, ``self`` excluded) has more than 8 parameters, nor any public
+function, method or constructor elsewhere in fem/ (one known exception, listed); every module of
+fem/ stays under 600 lines."""
 
 import ast
 from pathlib import Path
@@ -27,6 +28,31 @@ def test_no_solver_function_has_more_than_eight_parameters(module):
         if isinstance(node, ast.FunctionDef) and _parameters(node) > 8
     ]
     assert not wide, wide
+
+
+#: Public functions still over the limit: a post-processing function of the mesh study (its
+#: per-level arrays), not a solver entry point.
+KNOWN_WIDE = {"convergence.study_from_values"}
+
+
+def _public(tree):
+    """Public functions and the methods (``__init__`` included) of public classes."""
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and not node.name.startswith("_"):
+            yield node.name, node
+        elif isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+            for item in node.body:
+                if isinstance(item, ast.FunctionDef) and (item.name == "__init__" or not item.name.startswith("_")):
+                    yield f"{node.name}.{item.name}", item
+
+
+def test_no_public_fem_function_has_more_than_eight_parameters():
+    wide = set()
+    for path in sorted(FEM.glob("*.py")):
+        for name, node in _public(ast.parse(path.read_text(encoding="utf-8"))):
+            if _parameters(node) > 8:
+                wide.add(f"{path.stem}.{name}")
+    assert wide == KNOWN_WIDE
 
 
 def test_no_fem_module_is_over_600_lines():

@@ -8,7 +8,7 @@ from _fem_testmesh import quarter_box
 from _oracle import skfem_follower_forms, skfem_internal_forms
 
 from fem import compiled_kernel
-from fem.forms import MembraneSystem
+from fem.forms import MembraneBoundaries, MembraneSystem
 from fem.material import NeoHooke
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.45)
@@ -69,7 +69,7 @@ def test_follower_load_tangent_by_finite_differences(mesh, constraints):
     conservative and the tangent is non-symmetric; with the quarter-model constraints the
     face's edge is held on the symmetry planes and it is symmetric (next test).
     """
-    kw = {} if constraints is None else {"constraints": constraints}
+    kw = {} if constraints is None else {"boundaries": MembraneBoundaries(constraints=constraints)}
     S = MembraneSystem(mesh, MAT, **kw)
     x = _deformed_state(S, seed=2, amplitude=3e-6)
     dp = 50e3
@@ -300,3 +300,18 @@ def test_swept_volume_is_exact_for_a_p2_surface(mesh, stretch):
     x[: S.n_u] = u.ravel()
     exact = (1 + stretch) * c / (L / 2) * (L / 2) ** 2 / 2 * (W / 2) ** 2 / 2
     assert S.swept_volume_quarter(x) == pytest.approx(exact, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("constraints", {"clamped": (0, 3)}, "`constraints` = .* is outside the allowed range: boundary names → comp"),
+        ("pressure_face", "", "`pressure_face` = '' must be a boundary name"),
+        ("facet_intorder", 0, "`facet_intorder` = 0 is outside the allowed range: an integer ≥ 1"),
+    ],
+)
+def test_membrane_boundaries_refuse_a_bad_value(field, value, match):
+    from fem.forms import MembraneBoundaries
+
+    with pytest.raises(ValueError, match=match):
+        MembraneBoundaries(**{field: value})

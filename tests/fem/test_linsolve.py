@@ -6,7 +6,7 @@ import pytest
 import scipy.sparse as sp
 from _fem_testmesh import quarter_box
 
-from fem.forms import MembraneSystem
+from fem.forms import MembraneBoundaries, MembraneSystem
 from fem.linsolve import PardisoSolver, SuperLUSolver, available_solvers, is_symmetric, make_solver
 from fem.material import NeoHooke
 
@@ -61,7 +61,7 @@ def test_pardiso_inertia_equals_dense_eigenvalue_count(tangent):
 @pytest.mark.skipif("pardiso" not in available_solvers(), reason="pypardiso not importable")
 def test_non_symmetric_tangent_is_detected():
     """Without the symmetry-plane constraints the follower tangent is non-symmetric → LU."""
-    S = MembraneSystem(quarter_box(3, 2, 1), MAT, constraints={"clamped": (0, 1, 2)})
+    S = MembraneSystem(quarter_box(3, 2, 1), MAT, boundaries=MembraneBoundaries(constraints={"clamped": (0, 1, 2)}))
     K, b = _scaled_tangent(S)
     p = PardisoSolver()
     p.factorize(K)
