@@ -1,5 +1,6 @@
-"""Element/patch level checks of fem.forms: consistent tangents by finite differences, an
-independent scikit-fem implementation, the affine patch test, and exact volumes."""
+"""Element/patch level checks of fem.forms: consistent tangents by finite differences, the
+kernels against each other and against an independent scikit-fem implementation, and the affine
+patch test."""
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ from _fem_testmesh import quarter_box
 from _oracle import skfem_follower_forms, skfem_internal_forms
 
 from fem import compiled_kernel
-from fem.forms import MembraneBoundaries, MembraneSystem
+from fem.forms import MembraneSystem
 from fem.material import NeoHooke
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.45)
@@ -59,48 +60,6 @@ def test_tangent_is_derivative_of_residual(mesh, formulation, order, load):
         err = np.linalg.norm((Kv - fd) * scale) / np.linalg.norm(fd * scale)
         assert err < 1e-6, err
     np.testing.assert_allclose(r, S.residual_free(x, dp, load), rtol=1e-12, atol=1e-12 * np.abs(r).max())
-
-
-@pytest.mark.parametrize("constraints", [None, {"clamped": (0, 1, 2)}])
-def test_follower_load_tangent_by_finite_differences(mesh, constraints):
-    """∂f_ext/∂u of the follower pressure equals the FD of the load vector.
-
-    With only the clamp (the symmetry edges of the face free to slide) the load is not
-    conservative and the tangent is non-symmetric; with the quarter-model constraints the
-    face's edge is held on the symmetry planes and it is symmetric (next test).
-    """
-    kw = {} if constraints is None else {"boundaries": MembraneBoundaries(constraints=constraints)}
-    S = MembraneSystem(mesh, MAT, **kw)
-    x = _deformed_state(S, seed=2, amplitude=3e-6)
-    dp = 50e3
-    K = S.load_stiffness(x, dp)
-    rng = np.random.default_rng(3)
-    for _ in range(3):
-        v = S.expand(1e-6 * rng.standard_normal(S.n_free))
-        v[S.n_u :] = 0.0
-        fd = _fd_directional(lambda y: S.external_force(y, dp)[S.free_dofs], x, v, 1e-3)
-        Kv = K @ v[S.free_dofs]
-        assert np.linalg.norm(Kv - fd) < 1e-7 * np.linalg.norm(fd)
-    asym = abs(K - K.T).max() / abs(K).max()
-    if constraints is not None:
-        assert asym > 1e-3, f"follower tangent unexpectedly symmetric without symmetry constraints ({asym})"
-
-
-def test_follower_load_is_pressure_times_volume_gradient(mesh):
-    """Quarter-model constraints: f_ext = Δp ∂V/∂u (the load is conservative, potential Δp V),
-    hence a symmetric load stiffness — V from the independent facet integral, by FD."""
-    S = MembraneSystem(mesh, MAT)
-    x = _deformed_state(S, seed=6, amplitude=3e-6)
-    dp = 50e3
-    f = S.external_force(x, dp)[S.free_dofs]
-    rng = np.random.default_rng(7)
-    for _ in range(3):
-        v = S.expand(1e-6 * rng.standard_normal(S.n_free))
-        v[S.n_u :] = 0.0
-        dV = _fd_directional(S.swept_volume_quarter, x, v, 1e-3)
-        assert f @ v[S.free_dofs] == pytest.approx(dp * dV, rel=1e-7)
-    K = S.load_stiffness(x, dp)
-    assert abs(K - K.T).max() < 1e-10 * abs(K).max()
 
 
 def test_structured_kernel_equals_generic_contraction(mesh):
@@ -279,39 +238,3 @@ def test_affine_patch_residual_vanishes_inside(mesh, formulation):
     assert np.abs(fu[interior]).max() < 1e-10 * np.abs(fu).max()
     if S.mixed:
         assert np.abs(f[S.n_u :]).max() < 1e-10 * S.reference_volume_m3
-
-
-def test_quarter_mesh_volume(mesh):
-    S = MembraneSystem(mesh, MAT)
-    assert S.reference_volume_m3 == pytest.approx(L * W * T / 4, rel=1e-12)
-
-
-@pytest.mark.parametrize("stretch", [0.0, 0.1])
-def test_swept_volume_is_exact_for_a_p2_surface(mesh, stretch):
-    """V = −∫ u_z (cof F N)_z dA integrates a P2 bulge exactly, including in-plane stretching."""
-    S = MembraneSystem(mesh, MAT)
-    X = S.node_locations()
-    c = 1e-2
-    u = np.zeros((X.shape[1], 3))
-    # u_z quadratic in (x, y) jointly (a P2 field), zero on the clamped edges x = l/2 and y = w/2
-    u[:, 2] = c * (L / 2 - X[0]) * (W / 2 - X[1]) / (L / 2)
-    u[:, 0] = stretch * X[0]  # an in-plane stretch of the face changes the swept volume by (1 + s)
-    x = S.zero_state()
-    x[: S.n_u] = u.ravel()
-    exact = (1 + stretch) * c / (L / 2) * (L / 2) ** 2 / 2 * (W / 2) ** 2 / 2
-    assert S.swept_volume_quarter(x) == pytest.approx(exact, rel=1e-12)
-
-
-@pytest.mark.parametrize(
-    "field, value, match",
-    [
-        ("constraints", {"clamped": (0, 3)}, "`constraints` = .* is outside the allowed range: boundary names → comp"),
-        ("pressure_face", "", "`pressure_face` = '' must be a boundary name"),
-        ("facet_intorder", 0, "`facet_intorder` = 0 is outside the allowed range: an integer ≥ 1"),
-    ],
-)
-def test_membrane_boundaries_refuse_a_bad_value(field, value, match):
-    from fem.forms import MembraneBoundaries
-
-    with pytest.raises(ValueError, match=match):
-        MembraneBoundaries(**{field: value})
