@@ -78,7 +78,7 @@ class LoadPathOptions:
     newton
         :class:`fem.newton.NewtonOptions` of every step. Default: modified Newton with refresh
         across iterations and load steps (``reuse_factorization=True``) and ``krylov_maxiter``
-        ``None``: :data:`KRYLOV_MAXITER` GMRES iterations instead of a refresh for a system of at
+        ``None``: :data:`fem.load_path_state.KRYLOV_MAXITER` GMRES iterations instead of a refresh for a system of at
         least :data:`KRYLOV_MIN_FREE_DOFS` free DOFs, else 0 (always 0 without
         ``reuse_factorization``).
     predictor_order
@@ -100,7 +100,8 @@ class LoadPathOptions:
     dense_tol
         Tolerance (> 0) of the dense-output error estimate (largest displacement-component error
         relative to the largest displacement; :func:`fem.dense.dense_error_estimate`) while the
-        path is stiff; × :data:`TURNING_TOL_FACTOR` once S < :data:`TURNING_STIFFNESS_RATIO`.
+        path is stiff; × ``TURNING_TOL_FACTOR`` once S < ``TURNING_STIFFNESS_RATIO``
+        (:mod:`fem.load_path_state`).
     snap_stiffness_ratio
         Adaptive steps only: once S falls below this ratio (≥ 0) each step ends on the first
         output target it would pass (:func:`_snap_to_target`), so the targets there are

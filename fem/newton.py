@@ -49,7 +49,7 @@ class NewtonResult:
         (instead of a refresh), and their products with the tangent (:mod:`fem.krylov`).
     tangent : the scaled tangent D K D of the last GMRES correction (``None`` if none): the
         factor held is not that of a nearby state, and the caller's path derivative solves
-        with this operator (:meth:`fem.load_path._PathStepper.derivative`).
+        with this operator (:meth:`fem.load_path_state._PathStepper.derivative`).
     """
 
     x: np.ndarray
