@@ -1,90 +1,44 @@
 r"""Frictionless contact of the membrane's top face with a rigid counter-surface, and the liquid
-pressure on that face.
+pressure on that face: the terms the membrane system assembles.
 
 The counter-surface is the ceiling of the liquid side, a height function z = s(x, y) of the
 in-plane coordinates (reference frame of :mod:`fem.mesh`, top face at z = tm):
 
 - :class:`Plane`: s = tm + h over the whole membrane (a liquid chamber, the doormat seat);
 - :class:`ChannelCeiling`: a channel of width w centred on the membrane, axis along x or y, of
-  depth h, ``"rectangular"`` (s = tm + h) or ``"rounded"`` (the reflowed-resist profile taken
-  parabolic, s = tm + h (1 − (2η/w)²), η the lateral coordinate); outside it the top face is
-  bonded (:mod:`fem.support`).
+  depth h, ``"rectangular"`` (s = tm + h) or ``"rounded"`` (s = tm + h (1 − (2η/w)²), η the
+  lateral coordinate); outside it the top face is bonded (:mod:`fem.support`).
 
-Contact (penalty, Gauss-point, frictionless; Wriggers 2006, *Computational Contact Mechanics*,
-§§ 4.1, 6.3). With the current position x = X + u of a top-face quadrature point the gap is
-g = s(x₁, x₂) − x₃ (> 0 open) and the penetration d = ⟨−g⟩. The contact pressure is
-p_c = ε φ(d) with the C¹ ramp φ = d²/(2δ₀) below δ₀ = ζ h and d − δ₀/2 above (a smoothed
-penalty: the tangent does not jump at first contact, which the Newton iterations need with a
-penalty this stiff). Its energy ∫ ε Φ(d) dA₀ (Φ' = φ) adds to the residual and the tangent
-
-.. math::
-
-    r_{ai} \mathrel{+}= ε \int φ(d)\,(−∂_i g)\,N_a\,\mathrm dA_0, \qquad
-    K_{ai,bk} \mathrel{+}= ε \int \big[φ'(d)\,∂_i g\,∂_k g − φ(d)\,∂_{ik} g\big] N_a N_b\,\mathrm dA_0,
-
-∂g/∂x = (s,₁, s,₂, −1), the upward normal of the ceiling scaled by its slope: the force is normal
-to the counter-surface (frictionless). The semi-smooth Newton of :mod:`fem.newton` handles the
-active-set change; the tangent is exact off the set d = 0.
-
-Penalty and penetration bound. The contact pressure p_c = ε φ(d) is per reference area. The
-penalty follows the load, ε = max(|ΔP|, P_l, 1 kPa) / (ζ h) with ζ = ``penetration_target``
-(default 1e-2), and the ramp width δ₀ = ``ramp_fraction`` · h (default 1e-3) is set apart from
-it. Augmented Lagrangian (Uzawa; Simo & Laursen 1992): p_c = ε φ(d + λ/ε), and after each
-converged load step λ ← p_c and the step is re-solved at the same load while its largest
-penetration is above half the bound; the multipliers are carried to the next step. Where the
-contact is fully active the iteration converges to a penetration δ₀/2 (0.05 % of h). Why a
-soft penalty with re-solves rather than a stiff one: measured on the push-up example (level 0,
-0–10 kPa), ζ = 1e-3 (δ₀ = ζ h) needs 6 cutbacks and 81 Newton iterations in 76 CPU s, its
-first corrections after an active-set change contracting by only ~0.7; ζ = 1e-2 with
-δ₀ = 1e-3 h needs 1 cutback, the re-solves start from the converged step's factor (modified
-Newton, mostly back-substitutions) and the sweep takes 40 CPU s. A converged step
-whose largest penetration exceeds ``penetration_bound`` · h (default 0.5 %) is a contact
-failure (:class:`ContactFailure`, raised by :func:`check_penetration` from the sweep, reported like a
-diverged step with the converged steps kept).
-
-Liquid pressure. P_l acts on the whole top face inside the liquid footprint as a follower load
-opposing the gas (traction −P_l n da on the deformed face, n da = cof F · N dA, Nanson; tangent as
-in :mod:`fem.forms`, with the top face's outward normal). Where the membrane touches the ceiling
-the liquid is squeezed out and the ceiling carries the load: the reported contact pressure is
-p_c + P_l there (the same total traction on the membrane).
-
-The terms are a :class:`ContactTerm` on the ``terms=`` hook of :class:`fem.forms.MembraneSystem`
-(residual, tangent as :class:`fem.forms.PatternEntries` at positions computed once, and ∂r/∂Δp
-of the load-dependent penalty); :class:`ContactSystem` is the membrane system with that term
-and the measures of the top face, so :func:`fem.sweep.sweep_membrane` and
-:func:`fem.newton.solve_load_path` use it unchanged.
+The contact is a smoothed penalty with augmented-Lagrangian multipliers, the liquid pressure a
+follower load on the top face (``docs/fem.md``, "Contact", has the formulation, the choice of
+penalty and its references). The terms are a :class:`ContactTerm` on the ``terms=`` hook of
+:class:`fem.forms.MembraneSystem`; :class:`ContactSystem` is the membrane system with that term
+and the measures of the top face, so :func:`fem.load_path.solve_load_path` uses it unchanged.
+Sweeps: :mod:`fem.contact_sweep`; closing pressures between steps: :mod:`fem.contact_location`.
 """
 
 from __future__ import annotations
 
-import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 import skfem
 
-from fem.curve import MembraneCurve
 from fem.forms import MembraneSystem, PatternEntries, as_skfem_mesh
-from fem.linsolve import make_solver
+from fem.load_path import LoadStepDidNotConverge
 from fem.material import cofactor, cofactor_derivative
-from fem.newton import LoadStepDidNotConverge, newton_solve, solve_load_path
-from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
 from pneumact_common.checks import check_positive as _positive
 
 __all__ = [
     "Plane",
     "ChannelCeiling",
+    "ContactSettings",
     "ContactSystem",
     "ContactFailure",
     "ContactState",
-    "ContactSweep",
-    "Transition",
+    "ContactTerm",
     "check_penetration",
-    "locate_transition",
-    "solve_contact_at",
-    "sweep_contact",
-    "touch_pressure",
 ]
 
 _PROFILES = ("rectangular", "rounded")
@@ -386,7 +340,7 @@ class ContactTerm:
         carries, :class:`ContactState`); each facet's area mean of it is given to the facet's
         nodes, and a node takes the area-weighted mean over its facets (a nodal field for
         pictures and ParaView, not a projection). Without ``x`` the multipliers are used: after
-        a step of :func:`sweep_contact` they are its contact pressures (λ ← ε φ(d̃)).
+        a step of :func:`fem.contact_sweep.sweep_contact` they are its contact pressures (λ ← ε φ(d̃)).
         """
         if self.surface is None:
             return np.zeros(self.n_nodes)
@@ -449,6 +403,53 @@ class ContactTerm:
         return ContactState(area, pmax, float(pen.max()), float(self.copies * (eps * phi * self._tdx).sum()))
 
 
+@dataclass(frozen=True)
+class ContactSettings:
+    """The contact parameters of a :class:`ContactSystem` (checked by :class:`ContactTerm`).
+
+    Attributes
+    ----------
+    penetration_target
+        ζ of the penalty ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) (0 < ζ ≤ 0.05; default 1e-2: a penalty
+        soft enough for Newton at active-set changes, the augmented-Lagrangian re-solves of
+        :func:`fem.contact_sweep.sweep_contact` remove the penetration).
+    penetration_bound
+        Largest penetration allowed at a converged step, a fraction of h (0 < bound ≤ 0.05;
+        default 0.5 %).
+    ramp_fraction
+        Width δ₀ of the C¹ ramp as a fraction of h (0 < δ₀/h ≤ 2 × ``penetration_bound``;
+        default 1e-3; ``None``: = ζ). The augmented Lagrangian converges to a penetration δ₀/2
+        where the contact is fully active.
+    top_face
+        Name of the contact boundary (default ``"top_face"``).
+    contact_intorder
+        Quadrature order on the top face (an integer ≥ 1; default 4).
+    symmetry_copies
+        Meshed part → full membrane (an integer ≥ 1; 4 for the quarter model).
+    """
+
+    penetration_target: float = 1e-2
+    penetration_bound: float = 5e-3
+    ramp_fraction: float | None = 1e-3
+    top_face: str = "top_face"
+    contact_intorder: int = 4
+    symmetry_copies: int = 4
+
+    def __post_init__(self) -> None:
+        ContactTerm(
+            penetration_target=self.penetration_target,
+            penetration_bound=self.penetration_bound,
+            ramp_fraction=self.ramp_fraction,
+            symmetry_copies=self.symmetry_copies,
+        )  # the ranges of the penalty parameters, with their messages
+        if not (isinstance(self.top_face, str) and self.top_face):
+            raise ValueError(f"`top_face` = {self.top_face!r} must be a boundary name")
+        for name in ("contact_intorder", "symmetry_copies"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"`{name}` = {value!r} is outside the allowed range: an integer ≥ 1")
+
+
 class ContactSystem(MembraneSystem):
     """:class:`MembraneSystem` with a :class:`ContactTerm` on ``top_face`` (contact and the
     liquid pressure) through the ``terms=`` hook: the bulk kernels, the Newton solver and the
@@ -463,21 +464,9 @@ class ContactSystem(MembraneSystem):
         pressure only).
     liquid_pressure_pa
         P_l ≥ 0 on the wetted top face (Pa).
-    penetration_target
-        ζ of the penalty ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) (0 < ζ ≤ 0.05; default 1e-2: a penalty
-        soft enough for Newton at active-set changes, the augmented-Lagrangian re-solves of
-        :func:`sweep_contact` remove the penetration).
-    penetration_bound
-        Largest penetration allowed at a converged step, a fraction of h (≤ 0.05; 0.5 %).
-    ramp_fraction
-        Width δ₀ of the C¹ ramp as a fraction of h (default 1e-3; ``None``: = ζ). The
-        augmented Lagrangian converges to a penetration δ₀/2 where the contact is fully active.
-    top_face
-        Name of the contact boundary (default ``"top_face"``).
-    contact_intorder
-        Quadrature order on the top face (default 4).
-    symmetry_copies
-        Quarter model → full membrane (4).
+    settings
+        :class:`ContactSettings` (penalty, penetration bound, ramp width, contact boundary and
+        its quadrature); default ``ContactSettings()``.
     """
 
     def __init__(
@@ -487,22 +476,19 @@ class ContactSystem(MembraneSystem):
         *,
         surface=None,
         liquid_pressure_pa: float = 0.0,
-        penetration_target: float = 1e-2,
-        penetration_bound: float = 5e-3,
-        ramp_fraction: float | None = 1e-3,
-        top_face: str = "top_face",
-        contact_intorder: int = 4,
-        symmetry_copies: int = 4,
+        settings: ContactSettings | None = None,
         terms=(),
         **kwargs,
     ) -> None:
+        settings = ContactSettings() if settings is None else settings
+        top_face, contact_intorder = settings.top_face, settings.contact_intorder
         term = ContactTerm(
             surface=surface,
             liquid_pressure_pa=liquid_pressure_pa,
-            penetration_target=penetration_target,
-            penetration_bound=penetration_bound,
-            ramp_fraction=ramp_fraction,
-            symmetry_copies=symmetry_copies,
+            penetration_target=settings.penetration_target,
+            penetration_bound=settings.penetration_bound,
+            ramp_fraction=settings.ramp_fraction,
+            symmetry_copies=settings.symmetry_copies,
         )
         m = as_skfem_mesh(mesh)
         if top_face not in (m.boundaries or {}):
@@ -610,505 +596,3 @@ def check_penetration(system: ContactSystem, state: ContactState, dp_pa: float, 
             f"{100 * system.penetration_bound:g} % of the depth "
             f"({limit * 1e6:.4g} µm; contact pressure {state.contact_pressure_max_pa / 1e3:.4g} kPa)",
         )
-
-
-# ---------------------------------------------------------------------------------------------
-# sweeps with contact
-
-
-@dataclass(frozen=True, eq=False)
-class ContactSweep:
-    """A :class:`fem.sweep.SweepResult` with the :class:`ContactState` of every converged step."""
-
-    sweep: object
-    states: tuple[ContactState, ...]
-    linear_solver: object = None  # the sweep's solver (holds a factor near the end state)
-    multipliers: tuple = ()  # the augmented-Lagrangian multipliers λ after each converged step
-
-    @property
-    def dp_pa(self) -> np.ndarray:
-        return self.sweep.curve.dp_pa
-
-
-class _PenetrationExceeded(Exception):
-    """Internal: stops the load path at the first step beyond the penetration bound."""
-
-    def __init__(self, failure: "ContactFailure") -> None:
-        super().__init__(str(failure))
-        self.failure = failure
-
-
-def _build(
-    system: ContactSystem,
-    points: list,
-    states: list,
-    stop_reason: str,
-    limit_pressure_pa: float | None,
-    provenance: dict,
-    timings: dict,
-    linear_solver=None,
-    multipliers=(),
-) -> ContactSweep | None:
-    """A :class:`ContactSweep` of the converged ``points`` (``None`` if fewer than two)."""
-    if len(points) < 2:
-        return None
-    keys = ("volume_check_m3", "newton_iterations", "residual_norm", "min_det_F", "mean_J_minus_1", "seconds")
-    curve = MembraneCurve(
-        dp_pa=[p.dp_pa for p in points],
-        delta_max_m=[p.delta_max_m for p in points],
-        swept_volume_m3=[max(p.swept_volume_m3, 0.0) for p in points],
-        delta_max_top_m=[p.delta_max_top_m for p in points],
-        provenance=provenance,
-        diagnostics={k: [getattr(p, k) for p in points] for k in keys},
-        limit_pressure_pa=limit_pressure_pa,
-        stop_reason=stop_reason,
-    )
-    res = SweepResult(curve, tuple(points), system, points[-1].state, timings)
-    return ContactSweep(res, tuple(states), linear_solver, tuple(multipliers[: len(points)]))
-
-
-def _augment(
-    system: ContactSystem,
-    step,
-    lin,
-    counters: dict,
-    *,
-    rtol: float,
-    max_iterations: int,
-    reuse_factorization: bool,
-    max_uzawa: int,
-    uzawa_stiffening: float,
-    uzawa_target: float | None = None,
-) -> ContactState:
-    """The augmented-Lagrangian iterations at the load of a converged ``step`` (updated in
-    place): λ ← p_c and re-solve while the penetration is above ``uzawa_target`` × h (default
-    half the bound), then λ ← p_c with the penalty it was solved with (the next step starts soft
-    again). Returns the step's :class:`ContactState`."""
-    st = system.contact_state(step.x, step.dp_pa)
-    h = system.surface.depth_m if system.surface is not None else 0.0
-    target = 0.5 * system.penetration_bound if uzawa_target is None else float(uzawa_target)
-    for k in range(max_uzawa):
-        if system.surface is None or st.penetration_max_m <= target * h:
-            break
-        system.update_multipliers(step.x, step.dp_pa)
-        system.penalty_factor = min(uzawa_stiffening ** (k + 1), 100.0)
-        res = newton_solve(
-            system,
-            step.x,
-            step.dp_pa,
-            rtol=rtol,
-            max_iterations=max_iterations,
-            solver=lin,
-            reuse_factorization=reuse_factorization,
-            solver_has_factor=step.iterations > 0,
-        )
-        counters["uzawa_solves"] = counters.get("uzawa_solves", 0) + 1
-        counters["uzawa_iterations"] = counters.get("uzawa_iterations", 0) + res.iterations
-        if not res.converged:
-            break  # keep the last converged state; the bound check decides
-        step.x[:] = res.x
-        step.iterations += res.iterations
-        st = system.contact_state(step.x, step.dp_pa)
-    system.update_multipliers(step.x, step.dp_pa)
-    system.penalty_factor = 1.0
-    return st
-
-
-def sweep_contact(
-    system: ContactSystem,
-    dp_max_pa: float,
-    dp_step_pa: float,
-    *,
-    solver: str = "auto",
-    rtol: float = 1e-6,
-    max_iterations: int = 30,
-    max_cutbacks: int = 6,
-    reuse_factorization: bool = True,
-    max_uzawa: int = 12,
-    uzawa_stiffening: float = 1.0,
-    predictor_order: int = 0,
-    on_step=None,
-    provenance: dict | None = None,
-) -> ContactSweep:
-    """Pressure sweep 0 → ``dp_max_pa`` of a :class:`ContactSystem` (the measures of
-    :func:`fem.sweep.sweep_membrane` plus a :class:`ContactState` per converged step).
-
-    After every converged step the contact pressures become the multipliers
-    (:meth:`ContactSystem.update_multipliers`, augmented Lagrangian); while the penetration is
-    above half the bound the step is re-solved at the same load with the updated multipliers (at
-    most ``max_uzawa`` Uzawa iterations; ``uzawa_stiffening`` > 1 raises ε by that factor per
-    re-solve, which diverged on the push-up example: default 1), then its penetration is checked
-    (:func:`check_penetration`) and the multipliers carried to the next step. One linear solver
-    serves the path, the re-solves and :func:`touch_pressure` (``ContactSweep.linear_solver``).
-    The predictor is the last converged state (``predictor_order=0``): an extrapolation of the
-    free bulge carries the face through the ceiling (measured on the push-up example, 0–10 kPa,
-    ζ = 1e-3: order 2 starts the step after first contact at 190× the load's residual and
-    takes 117 CPU s, order 0 85 CPU s).
-
-    Raises
-    ------
-    ContactFailure
-        At the first converged step beyond the penetration bound; ``partial_result`` is the
-        :class:`ContactSweep` of the steps before it (``None`` if fewer than two), like a
-        diverged step.
-    fem.newton.LoadStepDidNotConverge
-        A diverged step; ``partial_result`` as above.
-    """
-    t0 = time.perf_counter()
-    targets = pressure_targets(dp_max_pa, dp_step_pa)
-    system.reset_multipliers()
-    # one linear solver for the path, the Uzawa re-solves and the touch search: one symbolic
-    # analysis, and the re-solves start from the factor of the converged step (modified Newton)
-    lin = make_solver(solver) if isinstance(solver, str) else solver
-    measures = MembraneMeasures(system, system.copies)
-    states: list[ContactState] = []
-    points: list = []
-    multipliers: list[np.ndarray] = []
-    counters = {"uzawa_solves": 0, "uzawa_iterations": 0}
-    prov = {
-        "n_dofs": system.n_dofs,
-        "n_free_dofs": system.n_free,
-        "rtol": rtol,
-        "contact": type(system.surface).__name__ if system.surface is not None else "none",
-        "liquid_pressure_pa": system.liquid_pressure_pa,
-        "penetration_target": system.penetration_target,
-        "penetration_bound": system.penetration_bound,
-        "ramp_fraction": system.ramp_fraction,
-        **dict(provenance or {}),
-    }
-
-    def record(step) -> None:
-        last = (points[-1].dp_pa, points[-1].state) if points else None
-        st = _augment(
-            system,
-            step,
-            lin,
-            counters,
-            rtol=rtol,
-            max_iterations=max_iterations,
-            reuse_factorization=reuse_factorization,
-            max_uzawa=max_uzawa,
-            uzawa_stiffening=uzawa_stiffening,
-        )
-        multipliers.append(system._lam.copy())
-        try:
-            check_penetration(system, st, step.dp_pa, None, last)
-        except ContactFailure as failure:
-            raise _PenetrationExceeded(failure) from None
-        jac = system.jacobian_measures(step.x)
-        point = SweepPoint(
-            dp_pa=step.dp_pa,
-            delta_max_m=measures.delta_max_m(step.x),
-            delta_max_top_m=measures.delta_max_top_m(step.x),
-            swept_volume_m3=measures.swept_volume_m3(step.x),
-            volume_check_m3=measures.volume_check_m3(step.x),
-            newton_iterations=step.iterations,
-            residual_norm=step.relative_residual,
-            min_det_F=jac["min_det_F"],
-            mean_J_minus_1=jac["mean_J_minus_1"],
-            seconds=step.seconds,
-            state=step.x,
-        )
-        states.append(st)
-        points.append(point)
-        if on_step is not None:
-            on_step(point)
-
-    def timings():
-        return {
-            "total": time.perf_counter() - t0,
-            "newton_iterations": float(sum(p.newton_iterations for p in points)),
-            **{k: float(v) for k, v in counters.items()},
-        }
-
-    try:
-        path = solve_load_path(
-            system,
-            targets,
-            solver=lin,
-            rtol=rtol,
-            max_iterations=max_iterations,
-            predictor_order=predictor_order,
-            max_cutbacks=max_cutbacks,
-            reuse_factorization=reuse_factorization,
-            on_step=record,
-        )
-    except _PenetrationExceeded as stop:
-        failure = stop.failure
-        failure.partial_result = _build(
-            system, points, states, "contact failure", None, prov, timings(), multipliers=multipliers
-        )
-        raise failure from None
-    except LoadStepDidNotConverge as exc:
-        exc.partial_result = _build(
-            system, points, states, "did not converge", None, prov, timings(), multipliers=multipliers
-        )
-        raise
-    out = _build(
-        system,
-        points,
-        states,
-        path.stop_reason,
-        path.limit_pressure_pa,
-        prov,
-        {**timings(), "cutbacks": float(path.cutbacks)},
-        lin,
-        multipliers,
-    )
-    if out is None:
-        raise LoadStepDidNotConverge(
-            targets[-1], points[-1].dp_pa, points[-1].state, [], path, "the path stopped before the first load step"
-        )
-    return out
-
-
-def touch_pressure(
-    system: ContactSystem, result: ContactSweep, *, rtol: float = 1e-4, newton_rtol: float = 1e-8, solver=None
-) -> float | None:
-    """The pressure of first contact [Pa]; ``None`` if the sweep never touches.
-
-    Before first contact the solution is the free one, so the touch pressure is the root of
-    g_min(ΔP), the smallest gap of the *free* solution over the contact quadrature points
-    (contact suspended, :meth:`ContactSystem.contact_suspended`), between the last step without
-    and the first step with contact. Found by the Illinois variant of regula falsi (Dahlquist &
-    Björck, *Numerical Methods*, §6.2.3) to ``rtol`` in ΔP; each trial is a modified-Newton solve
-    with the sweep's solver from the interpolated free states of the bracket.
-    """
-    pts = result.sweep.points
-    on = [s.penetration_max_m > 0.0 for s in result.states]
-    if not any(on):
-        return None
-    i = on.index(True)
-    if i == 0:
-        return float(pts[0].dp_pa)
-    lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
-    saved = system._lam
-    system.reset_multipliers()  # before first contact every multiplier is 0
-    try:
-        with system.contact_suspended():
-            return _touch_root(
-                system,
-                lin,
-                float(pts[i - 1].dp_pa),
-                pts[i - 1].state,
-                float(pts[i].dp_pa),
-                pts[i].state,
-                rtol,
-                newton_rtol,
-            )
-    finally:
-        system._lam = saved
-
-
-def _free_solve(system, lin, guess, dp, newton_rtol, lo):
-    res = newton_solve(
-        system,
-        guess,
-        dp,
-        rtol=newton_rtol,
-        max_iterations=25,
-        solver=lin,
-        reuse_factorization=True,
-        solver_has_factor=getattr(lin, "_K", None) is not None,
-    )
-    if not res.converged:
-        raise ContactFailure(
-            dp,
-            lo[0],
-            lo[1],
-            res.residual_norms,
-            None,
-            f"contact failure: the touch-pressure search did not converge ({res.reason})",
-        )
-    return res.x
-
-
-def _touch_root(system, lin, lo, x_lo, hi, x_hi, rtol, newton_rtol):
-    a, xa = lo, x_lo
-    fa = float(system.gap(xa).min())
-    b = hi
-    xb = _free_solve(system, lin, x_hi, b, newton_rtol, (lo, x_lo))
-    fb = float(system.gap(xb).min())
-    if not (fa > 0.0 and fb <= 0.0):
-        return 0.5 * (a + b)  # no sign change of the free gap: the bracket's midpoint
-    side = 0
-    for _ in range(60):
-        c = b - fb * (b - a) / (fb - fa)
-        c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
-        xc = _free_solve(system, lin, xa + (xb - xa) * (c - a) / (b - a), c, newton_rtol, (lo, x_lo))
-        fc = float(system.gap(xc).min())
-        slope = (fb - fa) / (b - a)
-        if fc > 0.0:
-            a, fa, xa = c, fc, xc
-            if side < 0:
-                fb *= 0.5
-            side = -1
-        else:
-            b, fb, xb = c, fc, xc
-            if side > 0:
-                fa *= 0.5
-            side = 1
-        if b - a <= rtol * b or abs(fc / slope) <= 0.5 * rtol * c:
-            return c
-    return 0.5 * (a + b)
-
-
-def solve_contact_at(
-    system: ContactSystem,
-    result: ContactSweep,
-    index: int,
-    dp_pa: float,
-    *,
-    x0: np.ndarray | None = None,
-    lam0: np.ndarray | None = None,
-    dp0_pa: float | None = None,
-    solver=None,
-    rtol: float = 1e-6,
-    max_iterations: int = 30,
-    max_cutbacks: int = 6,
-    max_uzawa: int = 12,
-    uzawa_target: float | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The contact state at ``dp_pa`` on the sweep's path, solved like a step of
-    :func:`sweep_contact` (Newton with cutbacks, then the augmented-Lagrangian re-solves) from
-    the converged step ``index`` (its state and multipliers) or from ``x0``/``lam0`` at
-    ``dp0_pa``. Returns ``(x, λ)``; the system's multipliers are left at λ. Raises
-    :class:`fem.newton.LoadStepDidNotConverge` if the step does not converge."""
-    lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
-    if x0 is None:
-        x0, lam0, dp0_pa = result.sweep.points[index].state, result.multipliers[index], result.sweep.points[index].dp_pa
-    system._lam = np.array(lam0, dtype=float, copy=True)
-    counters: dict = {}
-
-    def aug(step) -> None:
-        _augment(
-            system,
-            step,
-            lin,
-            counters,
-            rtol=rtol,
-            max_iterations=max_iterations,
-            reuse_factorization=True,
-            max_uzawa=max_uzawa,
-            uzawa_stiffening=1.0,
-            uzawa_target=uzawa_target,
-        )
-
-    path = solve_load_path(
-        system,
-        [float(dp0_pa), float(dp_pa)],
-        x0=np.array(x0, copy=True),
-        solver=lin,
-        rtol=rtol,
-        max_iterations=max_iterations,
-        predictor_order=0,
-        max_cutbacks=max_cutbacks,
-        reuse_factorization=True,
-        on_step=aug,
-    )
-    last = path.steps[-1]
-    if abs(last.dp_pa - dp_pa) > 1e-9 * max(abs(dp_pa), 1.0):
-        raise LoadStepDidNotConverge(
-            dp_pa, last.dp_pa, last.x, [], path, f"the path stopped at {last.dp_pa:.6g} Pa before {dp_pa:.6g} Pa"
-        )
-    return last.x, system._lam.copy()
-
-
-@dataclass(frozen=True)
-class Transition:
-    """Where a measure of the contact state crosses its threshold on the path (Pa): ``dp_pa``
-    with the bracket ``[low_pa, high_pa]`` that holds it (``high_pa − low_pa`` ≤ the tolerance
-    asked for, or the regula-falsi estimate's own bound), and the number of trial solves."""
-
-    dp_pa: float
-    low_pa: float
-    high_pa: float
-    trials: int
-
-    @property
-    def half_width_pa(self) -> float:
-        return 0.5 * (self.high_pa - self.low_pa)
-
-
-def locate_transition(
-    system: ContactSystem,
-    result: ContactSweep,
-    index: int,
-    value,
-    *,
-    method: str = "bisection",
-    tol_pa: float = 10.0,
-    max_trials: int = 40,
-    solver=None,
-    uzawa_target: float | None = None,
-    max_uzawa: int = 12,
-) -> Transition:
-    """The pressure in (p[index−1], p[index]] where ``value(x)`` first reaches 0 from below
-    (``value`` < 0 at step index−1, ≥ 0 at step index; it may be +inf), each trial a contact
-    solve of :func:`solve_contact_at` from the current lower end of the bracket (its state and
-    multipliers: the path is followed upward).
-
-    ``method = "bisection"``: halve the bracket until it is ≤ ``tol_pa`` (for a measure that
-    stays at its threshold past the root, e.g. −open area: the first load with no open area);
-    the estimate is the bracket's midpoint. ``"regula_falsi"``: Illinois regula falsi (Dahlquist
-    & Björck §6.2.3) on a measure that passes through 0 smoothly (e.g. ln R/R_open − ln ratio),
-    bisection while an end is infinite; stops when the bracket or the estimate's correction is
-    ≤ ``tol_pa``. The system's multipliers are restored afterwards. ``uzawa_target``,
-    ``max_uzawa``: the augmented-Lagrangian re-solves of each trial (:func:`solve_contact_at`).
-    """
-    if method not in ("bisection", "regula_falsi"):
-        raise ValueError(f"`method` = {method!r} is not one of ('bisection', 'regula_falsi')")
-    pts = result.sweep.points
-    if not 0 < index < len(pts):
-        raise ValueError(f"`index` = {index} is outside 1 … {len(pts) - 1}")
-    lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
-    saved = system._lam
-    a, xa, la = float(pts[index - 1].dp_pa), pts[index - 1].state, result.multipliers[index - 1]
-    b = float(pts[index].dp_pa)
-    fa, fb = float(value(xa)), float(value(pts[index].state))
-    if not (fa < 0.0 <= fb):
-        raise ValueError(f"the measure does not cross 0 between steps {index - 1} and {index} ({fa:g}, {fb:g})")
-    trials, side, c = 0, 0, 0.5 * (a + b)
-    try:
-        while trials < max_trials and b - a > tol_pa:
-            if method == "regula_falsi" and np.isfinite(fb):
-                c = b - fb * (b - a) / (fb - fa)
-                c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
-            else:
-                c = 0.5 * (a + b)
-            xc, lc = solve_contact_at(
-                system,
-                result,
-                index,
-                c,
-                x0=xa,
-                lam0=la,
-                dp0_pa=a,
-                solver=lin,
-                uzawa_target=uzawa_target,
-                max_uzawa=max_uzawa,
-            )
-            fc = float(value(xc))
-            trials += 1
-            slope = (fb - fa) / (b - a) if np.isfinite(fb) else None
-            if fc < 0.0:
-                a, fa, xa, la = c, fc, xc, lc
-                if method == "regula_falsi" and side < 0:
-                    fb *= 0.5
-                side = -1
-            else:
-                b, fb = c, fc
-                if method == "regula_falsi" and side > 0:
-                    fa *= 0.5
-                side = 1
-            if (
-                method == "regula_falsi"
-                and slope is not None
-                and np.isfinite(fc)
-                and slope > 0
-                and abs(fc / slope) <= 0.5 * tol_pa
-            ):
-                return Transition(c, a, b, trials)
-    finally:
-        system._lam = saved
-    return Transition(0.5 * (a + b) if method == "bisection" else c, a, b, trials)

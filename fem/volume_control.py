@@ -1,31 +1,15 @@
 """Volume-controlled continuation of the membrane path: through and past its pressure maximum.
 
-Under pressure control a limit point (maximum pressure) of the inflated membrane cannot be
-passed (:mod:`fem.newton`), so whether a pressure-controlled path ended at the membrane's
-physical maximum or at a numerical failure short of it cannot be told from that path alone.
-Prescribing the swept volume V instead (the work conjugate of the follower pressure) makes the
-maximum an ordinary point of the path: the pressure becomes an unknown and the extended system
+Under pressure control a limit point cannot be passed (:mod:`fem.load_path`). With the swept
+volume V prescribed instead (the work conjugate of the follower pressure) the maximum is an
+ordinary point of the path: :func:`follow_volume` solves r(x, Δp) = 0, V(x) = V* by bordered
+Newton corrections with the factor of K, by a :class:`VolumeOptions`, and returns a
+:class:`VolumePath`; :func:`pressure_maximum` locates the maximum from its converged points,
+:func:`extrapolated_maximum` estimates it from a path that ends short of it, and
+:func:`volume_gradient` is a = ∂V/∂x.
 
-    r(x, Δp) = 0,        V(x) − V* = 0
-
-is regular at a simple limit point even though the tangent K = ∂r/∂x is singular there
-(Crisfield 1991, §9.3: displacement control by a generalised displacement, here V; Riks 1979).
-Each Newton correction is solved by *bordering* with the factor of K: K y₁ = −r, K y₂ = −∂r/∂Δp,
-δΔp = (V* − V − a·y₁)/(a·y₂), δx = y₁ + δΔp y₂, with a = ∂V/∂x. For the follower pressure
-f_ext = Δp ∂V/∂x (the pressure's virtual work is Δp δV), so a = −∂r/∂Δp exactly; the test suite
-checks it against a difference quotient of V.
-
-Along the path dΔp/dV = 1/(a·y₂) at a converged state: positive while the membrane stiffens,
-zero at the maximum, negative beyond. :func:`pressure_maximum` locates the maximum from the
-converged points (a parabola through the three around the largest pressure, or the zero of the
-path slope dΔp/dV between two points that bracket it).
-
-References
-----------
-.. [1] M. A. Crisfield, *Non-linear Finite Element Analysis of Solids and Structures*, vol. 1,
-   Wiley 1991, §9.3.
-.. [2] E. Riks, "An incremental approach to the solution of snapping and buckling problems",
-   Int. J. Solids Struct. 15 (1979) 529–551.
+``docs/fem.md`` ("fem.volume_control") has the bordering, the path slope and the references
+(Crisfield 1991, §9.3; Riks 1979).
 """
 
 from __future__ import annotations
@@ -36,11 +20,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fem.linsolve import make_solver
-from fem.newton_core import _QUIET, _norm, _ScaledFactor
+from fem.newton import _QUIET, _check_count, _check_ratio, _norm, _ScaledFactor
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["VolumePoint", "VolumePath", "extrapolated_maximum", "follow_volume", "pressure_maximum", "volume_gradient"]
+__all__ = [
+    "VolumeOptions",
+    "VolumePoint",
+    "VolumePath",
+    "extrapolated_maximum",
+    "follow_volume",
+    "pressure_maximum",
+    "volume_gradient",
+]
 
 
 @dataclass(frozen=True)
@@ -80,15 +72,56 @@ class VolumePath:
         return np.array([p.dp_dv for p in self.points])
 
 
+@dataclass(frozen=True)
+class VolumeOptions:
+    """Options of the volume-controlled continuation (:func:`follow_volume`).
+
+    Attributes
+    ----------
+    max_steps
+        Converged steps at most (an integer ≥ 1).
+    past_maximum_steps, drop_fraction
+        Stop once the pressure has fallen on ``past_maximum_steps`` (≥ 1) consecutive steps and
+        by more than ``drop_fraction`` (in (0, 1)) of the largest pressure (the maximum is then
+        bracketed).
+    max_cutbacks
+        How many times a volume increment may be halved after a failed step (≥ 0).
+    rtol, max_iterations
+        Newton tolerance and iteration limit of each step, as :class:`fem.newton.NewtonOptions`
+        (full Newton: the tangent is refreshed every correction).
+    solver
+        Linear solver name for :func:`fem.linsolve.make_solver`.
+    """
+
+    max_steps: int = 40
+    past_maximum_steps: int = 3
+    drop_fraction: float = 0.002
+    max_cutbacks: int = 4
+    rtol: float = 1e-6
+    max_iterations: int = 12
+    solver: str = "auto"
+
+    def __post_init__(self) -> None:
+        _check_count("max_steps", self.max_steps, 1)
+        _check_count("past_maximum_steps", self.past_maximum_steps, 1)
+        _check_ratio("drop_fraction", self.drop_fraction)
+        _check_count("max_cutbacks", self.max_cutbacks, 0)
+        _check_ratio("rtol", self.rtol)
+        _check_count("max_iterations", self.max_iterations, 1)
+        if not isinstance(self.solver, str):
+            raise ValueError(f"`solver` = {self.solver!r} must be a solver name")
+
+
 def volume_gradient(system, x: np.ndarray, load: str = "follower") -> np.ndarray:
     """a = ∂V/∂x on the free DOFs of the meshed part: f_ext(x, 1 Pa) of the follower pressure
     (the pressure's virtual work is Δp δV), i.e. −∂r/∂Δp without extra terms."""
     return -system.load_derivative_free(x, 1.0, load)
 
 
-def _bordered_newton(system, lin, scaled, x0, p0, v_target, rtol, max_iterations, load):
+def _bordered_newton(system, lin, scaled, x0, p0, v_target, options: VolumeOptions, load: str):
     """Newton on (r(x, Δp) = 0, V(x) = v_target) from (x0, p0); returns
     (x, p, dp/dV, dx/dΔp, iterations, ok, why), ``why`` being the relative residual once converged."""
+    rtol, max_iterations = options.rtol, options.max_iterations
     d = scaled.d
     free = system.free_dofs
     x, p = np.array(x0, dtype=float, copy=True), float(p0)
@@ -132,17 +165,11 @@ def follow_volume(
     x0: np.ndarray,
     dp0_pa: float,
     dv_m3: float,
+    options: VolumeOptions | None = None,
     *,
     x_prev: np.ndarray | None = None,
     dp_prev_pa: float | None = None,
-    max_steps: int = 40,
-    past_maximum_steps: int = 3,
-    drop_fraction: float = 0.002,
-    max_cutbacks: int = 4,
-    rtol: float = 1e-6,
-    max_iterations: int = 12,
     load: str = "follower",
-    solver: str = "auto",
 ) -> VolumePath:
     """Continue the path from the converged state ``x0`` at ``dp0_pa`` in steps of swept volume.
 
@@ -154,16 +181,13 @@ def follow_volume(
         A converged state of the pressure-controlled path and its pressure (Pa).
     dv_m3
         Volume increment of the meshed part (m³, > 0); halved on a failed step up to
-        ``max_cutbacks`` times, grown back after a success.
+        ``options.max_cutbacks`` times, grown back after a success.
+    options
+        :class:`VolumeOptions`; default ``VolumeOptions()``.
     x_prev, dp_prev_pa
         An earlier converged state (optional): the first predictor is then the secant through both.
-    max_steps
-        Converged steps at most.
-    past_maximum_steps, drop_fraction
-        Stop once the pressure has fallen on ``past_maximum_steps`` consecutive steps and by more
-        than ``drop_fraction`` of the largest pressure (the maximum is then bracketed).
-    rtol, max_iterations, load, solver
-        As :func:`fem.newton.newton_solve` (full Newton: the tangent is refreshed every correction).
+    load
+        ``"follower"`` (the volume is the work conjugate of the follower pressure).
 
     Returns
     -------
@@ -177,11 +201,14 @@ def follow_volume(
             "volume control needs a system without extra terms (contact, liquid load): "
             "∂V/∂x = −∂r/∂Δp holds for the follower pressure alone"
         )
-    lin = make_solver(solver)
+    options = VolumeOptions() if options is None else options
+    max_cutbacks = options.max_cutbacks
+    max_steps, past_maximum_steps, drop_fraction = options.max_steps, options.past_maximum_steps, options.drop_fraction
+    lin = make_solver(options.solver)
     scaled = _ScaledFactor(system.dof_scale())
     path = VolumePath()
     x, p, rate, dxdp, _, ok, why = _bordered_newton(
-        system, lin, scaled, x0, dp0_pa, system.swept_volume_quarter(x0), rtol, max_iterations, load
+        system, lin, scaled, x0, dp0_pa, system.swept_volume_quarter(x0), options, load
     )
     if not ok:
         path.stop_reason = f"start state not converged: {why}"
@@ -200,7 +227,7 @@ def follow_volume(
         else:
             guess_x, guess_p = last.x, last.dp_pa
         x, p, rate, dxdp, its, ok, why = _bordered_newton(
-            system, lin, scaled, guess_x, guess_p, v_target, rtol, max_iterations, load
+            system, lin, scaled, guess_x, guess_p, v_target, options, load
         )
         if not ok:
             if cut < max_cutbacks:
@@ -257,7 +284,7 @@ def extrapolated_maximum(volume_m3, dp_pa, dp_dv, n: int = 3) -> tuple[float, fl
     """The maximum (V*, Δp*) of a path that ends short of it, from its slopes dΔp/dV, or ``None``.
 
     Near a simple limit point p ≈ p* − a (V − V*)², so the squared slope (dΔp/dV)² = 4a (p* − p)
-    falls linearly to zero in p (the fold asymptotics of :func:`fem.newton.fold_pressure`): a line
+    falls linearly to zero in p (the fold asymptotics of :func:`fem.load_path.fold_pressure`): a line
     is fitted to (p, (dΔp/dV)²) of the last ``n`` points, its zero is p*, and
     V* = V_last + 2 (p* − p_last)/(dΔp/dV)_last (the integral of dV = dp/slope along it).
     ``None`` if the squared slope is not falling. Its error grows with the distance to the

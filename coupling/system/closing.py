@@ -9,7 +9,7 @@ undeformed section, so R/R_open = 1 at zero load.
 
 Closing pressures (``closing.csv``), ΔP = P2 − P_l:
 
-- ``touch``: first contact anywhere (:func:`fem.contact.touch_pressure`); over a rounded channel
+- ``touch``: first contact anywhere (:func:`fem.contact_location.touch_pressure`); over a rounded channel
   a mesh artefact at the side-wall corner;
 - ``crown`` (a rounded channel): the top face reaches the ceiling on the centreline, the last line
   to close; mesh-sensitive, it says where the membrane conforms, not when the valve closes;

@@ -1,4 +1,7 @@
-"""Newton solver and load stepping: quadratic convergence, cutback, limit point, failure report."""
+"""One Newton solve at fixed pressure (fem.newton): quadratic convergence of full Newton, the
+stress-free reference, and the options' validation."""
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -6,8 +9,7 @@ from _fem_testmesh import quarter_box
 
 from fem.forms import MembraneSystem
 from fem.material import NeoHooke
-from fem.newton import LoadStepDidNotConverge, newton_solve, solve_load_path
-from fem.sweep import MembraneMeasures
+from fem.newton import NewtonOptions, newton_solve
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
 
@@ -20,7 +22,7 @@ def system():
 @pytest.mark.parametrize("load", ["follower", "dead"])
 def test_full_newton_converges_quadratically(system, load):
     """e_{k+1} / e_k² stays bounded (consistent tangent) for e_k = ‖D r_k‖ / ‖D f‖ above round-off."""
-    res = newton_solve(system, system.zero_state(), 20e3, load=load, reuse_factorization=False, rtol=1e-12)
+    res = newton_solve(system, system.zero_state(), 20e3, NewtonOptions(rtol=1e-12), load=load)
     assert res.converged, res.residual_norms
     e = np.array(res.residual_norms) / res.reference_norm
     assert res.iterations <= 6, e
@@ -39,99 +41,40 @@ def test_stress_free_reference(system):
     assert np.all(res.x == 0.0)
 
 
-def test_modified_newton_reaches_the_same_state(system):
-    targets = np.arange(0.0, 40e3 + 1, 10e3)
-    a = solve_load_path(system, targets, reuse_factorization=True)
-    b = solve_load_path(system, targets, reuse_factorization=False)
-    ua, ub = a.steps[-1].x, b.steps[-1].x
-    assert np.linalg.norm(ua - ub) <= 1e-7 * np.linalg.norm(ub)
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("rtol", 0.0, "`rtol` = 0.0 is outside the allowed range: a number in \\(0, 1\\)"),
+        ("rtol", 1.0, "`rtol` = 1.0 is outside the allowed range: a number in \\(0, 1\\)"),
+        ("rtol", float("nan"), "`rtol` = nan is outside the allowed range"),
+        ("max_iterations", 0, "`max_iterations` = 0 is outside the allowed range: an integer ≥ 1"),
+        ("max_iterations", 12.0, "`max_iterations` = 12.0 is outside the allowed range: an integer ≥ 1"),
+        ("max_iterations", True, "`max_iterations` = True is outside the allowed range"),
+        ("divergence_factor", 1.0, "`divergence_factor` = 1.0 is outside the allowed range: a finite number > 1"),
+        ("divergence_factor", -5.0, "`divergence_factor` = -5.0 is outside the allowed range: a finite number > 0"),
+        ("reuse_factorization", 1, "`reuse_factorization` = 1 must be True or False"),
+        ("reuse_contraction", 1.5, "`reuse_contraction` = 1.5 is outside the allowed range: a number in \\(0, 1\\)"),
+        ("max_factorizations", 0, "`max_factorizations` = 0 is outside the allowed range: an integer ≥ 1"),
+        ("krylov_maxiter", -1, "`krylov_maxiter` = -1 is outside the allowed range: an integer ≥ 0"),
+        ("krylov_rtol", 0.0, "`krylov_rtol` = 0.0 is outside the allowed range: a number in \\(0, 1\\)"),
+    ],
+)
+def test_newton_options_refuse_a_bad_value(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        NewtonOptions(**{field: value})
 
 
-def test_cutback_recovers_a_too_large_step(system):
-    """One 150 kPa increment from zero fails; halving reaches the same state as small steps."""
-    big = solve_load_path(system, [0.0, 150e3], max_cutbacks=8)
-    assert big.cutbacks >= 1
-    assert big.steps[-1].dp_pa == 150e3 and big.stop_reason == "reached dp_max"
-    fine = solve_load_path(system, np.arange(0.0, 150e3 + 1, 5e3))
-    m = MembraneMeasures(system)
-    assert m.delta_max_m(big.steps[-1].x) == pytest.approx(m.delta_max_m(fine.steps[-1].x), rel=1e-7)
+def test_newton_options_are_frozen_and_default_to_full_newton():
+    o = NewtonOptions()
+    assert (o.rtol, o.max_iterations, o.divergence_factor, o.reuse_factorization) == (1e-6, 12, 1e3, False)
+    assert (o.reuse_contraction, o.max_factorizations, o.krylov_maxiter, o.krylov_rtol) == (0.3, 4, 0, 1e-3)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        o.rtol = 1e-3
+    assert NewtonOptions(krylov_maxiter=None).krylov_maxiter is None  # the load path chooses
 
 
-def test_limit_point_is_reported_and_scales_with_the_modulus():
-    """Pressure control stops at the maximum pressure with stop_reason 'limit point'; by
-    dimensional analysis (κ/μ fixed) the limit pressure is proportional to E."""
-    mesh = quarter_box(4, 3, 2)
-    limits = []
-    for young in (0.75e6, 0.375e6):
-        mat = NeoHooke.from_young_poisson(young, 0.499)
-        S = MembraneSystem(mesh, mat)
-        path = solve_load_path(S, np.arange(0.0, 400e3 + 1, 5e3))
-        assert path.stop_reason == "limit point"
-        assert path.limit_pressure_pa == path.steps[-1].dp_pa < 400e3
-        dp = path.dp_pa
-        assert np.all(np.diff(dp) > 0)
-        # the secant compliance grows towards the limit (softening branch)
-        m = MembraneMeasures(S)
-        d = np.array([m.delta_max_m(s.x) for s in path.steps])
-        slope = np.diff(d) / np.diff(dp)
-        assert slope[-1] > 3 * slope[len(slope) // 2]
-        limits.append(path.limit_pressure_pa)
-    min_step = 5e3 / 2**4  # limit_cutbacks near the limit
-    assert limits[1] == pytest.approx(limits[0] / 2, abs=2 * min_step)
-
-
-def test_non_convergence_raises_with_the_converged_state(system):
-    """A step that cannot converge (2 iterations allowed, no cutback) raises and keeps the path."""
-    steps = []
-    with pytest.raises(
-        LoadStepDidNotConverge, match=r"ΔP = 20 kPa did not converge \(last converged 0.001 kPa; \|r\| = \["
-    ) as info:
-        solve_load_path(
-            system,
-            [0.0, 1.0, 20e3],
-            max_iterations=2,
-            max_cutbacks=0,
-            on_step=steps.append,
-            reuse_factorization=False,
-            predictor_order=0,
-        )
-    exc = info.value
-    assert isinstance(exc, RuntimeError)
-    assert exc.dp_pa == 20e3 and exc.last_converged_dp_pa == 1.0
-    assert len(exc.residual_norms) >= 1
-    assert [s.dp_pa for s in exc.path.steps] == [0.0, 1.0] == [s.dp_pa for s in steps]
-    assert exc.u_last_converged is exc.path.steps[-1].x
-
-
-def test_bad_targets_rejected(system):
-    with pytest.raises(ValueError, match="strictly ascending"):
-        solve_load_path(system, [0.0, 10e3, 5e3])
-    with pytest.raises(ValueError, match="`load`"):
-        solve_load_path(system, [0.0, 10e3], load="gravity")
-
-
-def test_extrapolated_limit_pressure_of_a_known_curve():
-    """p(V) = 2V − V² (maximum p = 1 at V = 1): the estimate from points before the peak is close."""
-    from fem.newton import extrapolated_limit_pressure
-
-    V = np.linspace(0.0, 0.9, 10)
-    p = 2 * V - V**2
-    est = extrapolated_limit_pressure(p, V)
-    assert est == pytest.approx(1.0, abs=0.01)
-    assert extrapolated_limit_pressure(V, V) is None  # linear: no limit in sight
-
-
-def test_fold_pressure_of_a_quadratic_turning_point():
-    """V(p) = V* − √(c (p* − p)) has dV/dp = √c / (2 √(p* − p)): the fold extrapolated from two
-    rates is p* exactly; a stiffening path (rates falling) has no fold."""
-    from fem.newton import fold_pressure
-
-    p_star, c = 169.4e3, 3e-12
-
-    def rate(p):
-        return np.sqrt(c) / (2.0 * np.sqrt(p_star - p))
-
-    assert fold_pressure(150e3, rate(150e3), 160e3, rate(160e3)) == pytest.approx(p_star, rel=1e-12)
-    assert fold_pressure(100e3, rate(100e3), 168e3, rate(168e3)) == pytest.approx(p_star, rel=1e-12)
-    assert fold_pressure(10e3, 2.0, 20e3, 1.0) is None  # stiffening: no limit in sight
-    assert fold_pressure(10e3, 1.0, 10e3, 2.0) is None  # no pressure increment
+def test_no_options_is_the_default_options(system):
+    """``newton_solve`` without options and with ``NewtonOptions()`` give the same state, bit for bit."""
+    a = newton_solve(system, system.zero_state(), 20e3)
+    b = newton_solve(system, system.zero_state(), 20e3, NewtonOptions())
+    assert np.array_equal(a.x, b.x) and a.residual_norms == b.residual_norms
