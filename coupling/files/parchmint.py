@@ -51,9 +51,13 @@ __all__ = [
     "Component",
     "Terminal",
     "Connection",
+    "Route",
     "Valve",
     "Composite",
     "read_chip",
+    "normalised_entity",
+    "VALVE_ENTITIES",
+    "KNOWN_ENTITIES",
     "MAX_CHIP_BYTES",
     "MAX_SIZE_M",
 ]
@@ -217,6 +221,22 @@ class Connection:
     sinks: tuple[Terminal, ...]
     width_m: float | None
     path_m: float | None
+    routes: tuple["Route", ...] = ()
+
+
+@dataclass(frozen=True)
+class Route:
+    """One routed path of a connection (``paths[]`` of the file): the ``sink`` it leads to (``None``
+    when the path names no component of the connection's sinks) and its way points [m] from the
+    source, repeated points removed."""
+
+    sink: Terminal | None
+    points_m: tuple[tuple[float, float], ...]
+
+    @property
+    def length_m(self) -> float:
+        """Length of the polyline [m]."""
+        return sum(math.dist(a, b) for a, b in zip(self.points_m, self.points_m[1:]))
 
 
 @dataclass(frozen=True)
@@ -324,7 +344,8 @@ def _kind(value: Any) -> str:
     )
 
 
-def _norm_entity(entity: str) -> str:
+def normalised_entity(entity: str) -> str:
+    """An entity name compared with :data:`KNOWN_ENTITIES`: upper case, without spaces, ``_`` or ``-``."""
     return re.sub(r"[\s_\-]", "", entity).upper()
 
 
@@ -425,7 +446,7 @@ class _Reader:
         composites = tuple(
             Composite(c.id, c.entity, c.control_ports)
             for c in components
-            if c.control_ports and _norm_entity(c.entity) not in VALVE_ENTITIES | {"PORT"}
+            if c.control_ports and normalised_entity(c.entity) not in VALVE_ENTITIES | {"PORT"}
         )
         for comp in composites:
             self.warn(
@@ -434,12 +455,12 @@ class _Reader:
             )
         in_map = {v.component for v in valves}
         for i, c in enumerate(components):
-            if _norm_entity(c.entity) in VALVE_ENTITIES and c.id not in in_map:
+            if normalised_entity(c.entity) in VALVE_ENTITIES and c.id not in in_map:
                 self.warn(f"components[{i}] (`{c.id}`, {c.entity}) is not in the valve map: it closes no known channel")
         control_ports = tuple(
             c.id
             for c in components
-            if _norm_entity(c.entity) == "PORT" and any(kinds.get(k) == CONTROL for k in c.layers)
+            if normalised_entity(c.entity) == "PORT" and any(kinds.get(k) == CONTROL for k in c.layers)
         )
         self.schema(doc)
         version = doc.get("version")
@@ -496,7 +517,7 @@ class _Reader:
             seen[cid] = i
             entity = item.get("entity", "")
             entity = entity if isinstance(entity, str) else str(entity)
-            norm = _norm_entity(entity)
+            norm = normalised_entity(entity)
             if norm not in KNOWN_ENTITIES and norm not in unknown:
                 unknown.add(norm)
                 self.warn(
@@ -622,8 +643,29 @@ class _Reader:
                     sinks=sinks,
                     width_m=width,
                     path_m=self.route(item, params, where),
+                    routes=self.routes(item, sinks, where),
                 )
             )
+        return tuple(out)
+
+    def routes(self, item: dict, sinks: tuple[Terminal, ...], where) -> tuple[Route, ...]:
+        """The per-sink polylines of ``paths[]`` (malformed ones are skipped; :meth:`route` warns)."""
+        out = []
+        paths = item.get("paths") or []
+        for k, path in enumerate(paths if isinstance(paths, list) else []):
+            wps = path.get("wayPoints") if isinstance(path, dict) else None
+            at = [*where, "paths", k, "wayPoints"]
+            pts = [self.point(q, [*at, e]) for e, q in enumerate(wps)] if isinstance(wps, list) else [None]
+            if not pts or None in pts:
+                continue
+            points = [(x / UM_PER_M, y / UM_PER_M) for x, y in pts]
+            points = [q for j, q in enumerate(points) if j == 0 or q != points[j - 1]]
+            sink = path.get("sink")
+            named = sink.get("component") if isinstance(sink, dict) else None
+            match = [t for t in sinks if t.component == named]
+            port = sink.get("port") if isinstance(sink, dict) else None
+            exact = [t for t in match if t.port == port]
+            out.append(Route((exact or match or [None])[0], tuple(points)))
         return tuple(out)
 
     def route(self, item: dict, params: dict, where) -> float | None:
@@ -735,7 +777,7 @@ class _Reader:
                     f"valve `{cid}` closes `{e.connection}`, a connection on a {connections[e.connection].kind} layer"
                 )
             entity = components[cid].entity
-            if _norm_entity(entity) not in VALVE_ENTITIES:
+            if normalised_entity(entity) not in VALVE_ENTITIES:
                 self.warn(f"valve `{cid}` is a {entity or 'component without entity'}, not a valve entity")
             port = e.port
             if port is not None and port not in components:

@@ -460,3 +460,17 @@ def test_a_mutated_chip_loads_or_is_a_chip_error(tmp_path_factory, where, value,
         assert "\n" not in str(exc) and str(exc).startswith(f"{path}: ")
     else:
         assert isinstance(chip, Chip)
+
+
+@pytest.mark.parametrize("path", REAL, ids=lambda p: p.stem)
+def test_each_path_of_a_connection_is_a_route_to_its_sink(path):
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    chip = read_chip(path)
+    for item, conn in zip(doc["connections"], chip.connections):
+        paths = item.get("paths") or []
+        assert len(conn.routes) == len(paths)
+        for p, route in zip(paths, conn.routes):
+            pts = [tuple(q[-2:]) for q in p["wayPoints"]]
+            assert route.length_m * 1e6 == pytest.approx(sum(math.dist(a, b) for a, b in zip(pts, pts[1:])))
+            assert route.sink is not None and route.sink.component == p["sink"]["component"]
+            assert all(a != b for a, b in zip(route.points_m, route.points_m[1:]))  # repeated points dropped
