@@ -23,7 +23,8 @@ longer side as the membrane's length). A circular valve (VALVE3D, ``valveRadius`
 square (:data:`coupling.commands.chip.config.CIRCLE_SIDE_PER_RADIUS`): by default the square of
 the same small-deflection centre stiffness, since the closing is decided by how far the centre
 travels against the liquid channel. A valve without these params takes its component's x-span ×
-y-span, and without those it is a :class:`ChipNetworkError`.
+y-span, and without those it is a :class:`ChipNetworkError`; so is a valve whose flow connection
+gives no ``channelWidth`` (the liquid channel's width), or a liquid channel wider than the membrane.
 
 Normally closed valves (valve map type, or ``[valve.ID] normally_closed``) are actuators like the
 others (their chamber loads the control line as much); the network has no vacuum supply to open
@@ -395,6 +396,11 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
     def fail(message: str) -> ChipNetworkError:
         return ChipNetworkError(f"{src}: {message}")
 
+    for kind, given, known in (("valve", config.valves, _valve_ids(chip)), ("port", config.ports, ports)):
+        for cid in given:
+            if cid not in known:
+                warnings.append(f"{config.source}: [{kind}.{cid}] names no {kind} of the chip; ignored")
+
     # what is not modelled
     in_map = {v.component for v in chip.valves}
     for c in chip.components:
@@ -587,6 +593,11 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
         unmodelled=tuple(unmodelled),
         warnings=tuple(warnings),
     )
+
+
+def _valve_ids(chip: Chip) -> set[str]:
+    """The component ids of the chip's valve map."""
+    return {v.component for v in chip.valves}
 
 
 def _connection_channels(c: Connection, source, sinks, width, node, names, warnings, fail) -> list[_Channel]:

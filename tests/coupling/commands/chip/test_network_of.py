@@ -329,3 +329,47 @@ def test_a_valve_no_control_connection_reaches_is_not_modelled(tmp_path):
     assert net.valves == () and [(u.component, u.reason) for u in net.unmodelled] == [
         ("v1", "a valve no control connection reaches")
     ]
+
+
+# ---------------------------------------------------------------------------------------------
+# solved
+
+
+@pytest.mark.slow
+def test_on_the_solved_net_the_farthest_valve_closes_last(tmp_path):
+    """net_valve_test's eight valves on one control net, their closing from the valve design's FEM
+    with contact (level 0, a 20 µm membrane over a 10 µm deep channel: about 10 s)."""
+    from coupling.options import RunOptions
+
+    cfg = config_from_mapping({"actuator": {"level": 0}, "membrane": {"thickness_um": 20}, "liquid": {"depth_um": 10}})
+    net = build(CHIPS / "net_valve_test.json", cfg)
+    network = load_network(net.write(tmp_path / "net"), options=RunOptions(cache_dir=tmp_path / "cache"))
+    events = network.simulate().events
+    path = {v.actuator: v.control_path_m for v in net.valves}
+    close = {e["actuator"]: e for e in events if e["direction"] == "close"}
+    reopen = {e["actuator"]: e for e in events if e["direction"] == "open"}
+    assert set(close) == set(path) and len(path) == 8
+    assert all(e["t_close_s"] is not None and "hydraulic closing" in e["note"] for e in close.values())
+    by_path = sorted(path, key=path.get)
+    assert by_path[-1] == "v16"
+    t_close = [close[a]["t_close_s"] for a in by_path]
+    t_open = [reopen[a]["t_open_s"] for a in by_path]
+    assert t_close == sorted(t_close) and t_close[-1] > t_close[0]
+    assert t_open == sorted(t_open) and t_open[-1] > t_open[0]
+
+
+def test_a_flow_connection_without_width_is_an_error_and_unknown_config_items_are_warned(tmp_path):
+    doc = raw(CHIPS / "valve.json")
+    cfg = config_from_mapping(
+        {"liquid": {"kind": "none"}, "valve": {"v7": {"normally_closed": True}}, "port": {"nope": {"inverted": True}}},
+        source="chip.toml",
+    )
+    net = network_of(read_chip(CHIPS / "valve.json"), cfg)
+    assert "chip.toml: [valve.v7] names no valve of the chip; ignored" in net.warnings
+    assert "chip.toml: [port.nope] names no port of the chip; ignored" in net.warnings
+    flow = next(c for c in doc["connections"] if c["id"] == doc["valves"][0]["connectionid"])
+    del flow["params"]["channelWidth"]
+    with pytest.raises(
+        ChipNetworkError, match=r"chip.json: valve `v1` closes connection `c1`, which gives no channelWidth"
+    ):
+        network_of(read_chip(dump(tmp_path, doc)), DRY)
