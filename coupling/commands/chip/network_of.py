@@ -359,7 +359,7 @@ def _tree(routes: list[tuple[str, tuple, float]], root: str, name: str, names: _
                 node = routes[ending[0]][0]
             else:
                 junctions[0] += 1
-                node = f"{name}.j{junctions[0]}"
+                node = _node_name(f"{name}.j{junctions[0]}")
             channels.append(_Channel(names.new(f"{name}.{len(channels) + 1}"), start, node, s1 - s0, width))
             for i in ending[1:]:  # sinks at the same point: joined by channels of no length
                 channels.append(_Channel(names.new(f"{name}.{len(channels) + 1}"), node, routes[i][0], 0.0, width))
@@ -624,7 +624,7 @@ def _connection_channels(c: Connection, source, sinks, width, node, names, warni
         f"connection `{c.id}`: no path per sink; one channel of its routed length {c.path_m * 1e3:g} mm "
         "with every sink at its end"
     )
-    junction = f"{c.id}.end"
+    junction = _node_name(f"{c.id}.end")
     out = [_Channel(names.new(c.id), root, junction, c.path_m, width)]
     out += [_Channel(names.new(f"{c.id}.{k + 1}"), junction, node(t), 0.0, width) for k, t in enumerate(sinks)]
     return out

@@ -373,3 +373,15 @@ def test_a_flow_connection_without_width_is_an_error_and_unknown_config_items_ar
         ChipNetworkError, match=r"chip.json: valve `v1` closes connection `c1`, which gives no channelWidth"
     ):
         network_of(read_chip(dump(tmp_path, doc)), DRY)
+
+
+def test_ids_with_spaces_and_slashes_become_valid_network_names(tmp_path):
+    doc = raw(CHIPS / "grid_04.json")
+    for c in doc["connections"]:
+        c["id"] = f"net /{c['id']}"
+    for v in doc["valves"]:
+        v["connectionid"] = f"net /{v['connectionid']}"
+    net = network_of(read_chip(dump(tmp_path, doc)), DRY)
+    network = load_network(net.write(tmp_path / "net"), law_override="linear_fit")
+    assert len(network.actuators) == 24
+    assert all(" " not in ch["name"] and "/" not in ch["to"] for ch in net.data["channel"])
