@@ -207,7 +207,10 @@ class Connection:
     """A channel or net on one ``layer`` (id) from ``source`` to ``sinks``; its channel width
     ``width_m`` (``params.channelWidth``) and routed length ``path_m`` (the union of the segments
     of ``params.segments`` and of every ``paths[].wayPoints``, else the polyline
-    ``params.start`` → ``params.wayPoints`` → ``params.end``), both [m], ``None`` if not given."""
+    ``params.start`` → ``params.wayPoints`` → ``params.end``), both [m], ``None`` if not given;
+    ``polylines_m``, the routed path as drawn: the polylines that length is measured on (each
+    segment of ``params.segments``, each ``paths[].wayPoints``, or the one from ``params.start``),
+    each a tuple of points ``(x, y)`` [m]; empty if no route is given."""
 
     id: str
     name: str
@@ -217,6 +220,7 @@ class Connection:
     sinks: tuple[Terminal, ...]
     width_m: float | None
     path_m: float | None
+    polylines_m: tuple[tuple[tuple[float, float], ...], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -612,6 +616,7 @@ class _Reader:
             else:
                 self.warn(f"{_jpath([*where, 'params', 'channelWidth'])}: missing; the channel width is not known")
             name = item.get("name")
+            path_m, polylines = self.route(item, params, where)
             out.append(
                 Connection(
                     id=nid,
@@ -621,14 +626,17 @@ class _Reader:
                     source=source,
                     sinks=sinks,
                     width_m=width,
-                    path_m=self.route(item, params, where),
+                    path_m=path_m,
+                    polylines_m=polylines,
                 )
             )
         return tuple(out)
 
-    def route(self, item: dict, params: dict, where) -> float | None:
-        """Routed length [m] of a connection (see :class:`Connection`)."""
+    def route(self, item: dict, params: dict, where) -> tuple[float | None, tuple]:
+        """Routed length [m] of a connection and the polylines it is measured on, points in [m]
+        (see :class:`Connection`); ``(None, ())`` if no route is given."""
         segments: list[tuple[tuple[float, float], tuple[float, float]]] = []
+        polylines: list[tuple[tuple[float, float], ...]] = []
         given = params.get("segments") or []
         if not isinstance(given, list):
             self.warn(f"{_jpath([*where, 'params', 'segments'])}: not a list of segments; ignored")
@@ -638,6 +646,7 @@ class _Reader:
             ends = [self.point(p, [*at, e]) for e, p in enumerate(seg)] if isinstance(seg, list) else []
             if len(ends) == 2 and None not in ends:
                 segments.append((ends[0], ends[1]))
+                polylines.append((ends[0], ends[1]))
             else:
                 self.warn(f"{_jpath(at)}: not a segment [[x, y], [x, y]]; ignored")
         paths = item.get("paths") or []
@@ -649,6 +658,8 @@ class _Reader:
                 self.warn(f"{_jpath(at)}: not a list of points [x, y]; ignored")
                 continue
             segments += list(zip(pts, pts[1:]))
+            if len(pts) > 1:
+                polylines.append(tuple(pts))
         if not segments:
             wps = params.get("wayPoints") or []
             named = [
@@ -658,9 +669,11 @@ class _Reader:
             ]
             pts = [self.point(q, [*where, *at]) for q, at in named]
             if None in pts:
-                return None
+                return None, ()
             segments = list(zip(pts, pts[1:]))
-        return _union_length(segments) / UM_PER_M
+            polylines = [tuple(pts)]
+        in_m = tuple(tuple((x / UM_PER_M, y / UM_PER_M) for x, y in line) for line in polylines)
+        return _union_length(segments) / UM_PER_M, in_m
 
     def valves(
         self, doc: dict, params: dict, components: Mapping[str, Component], connections: Mapping[str, Connection]

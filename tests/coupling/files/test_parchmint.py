@@ -83,6 +83,32 @@ def test_a_real_chip_loads_with_the_counts_of_its_raw_json(path):
     assert not [w for w in chip.warnings if "schema" in w]
 
 
+@pytest.mark.parametrize("path", REAL, ids=lambda p: p.stem)
+def test_a_connection_keeps_the_polylines_of_its_route_in_metres(path):
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    for conn, item in zip(read_chip(path).connections, doc["connections"]):
+        wanted = [seg for seg in item["params"]["segments"]] + [p["wayPoints"] for p in item["paths"]]
+        assert [[list(q) for q in line] for line in conn.polylines_m] == [
+            [[x / 1e6, y / 1e6] for x, y in line] for line in wanted
+        ]
+        longest = max(sum(math.dist(a, b) for a, b in zip(line, line[1:])) for line in conn.polylines_m)
+        assert longest <= conn.path_m * (1 + 1e-12)
+
+
+def test_a_route_given_by_start_waypoints_and_end_is_one_polyline(tmp_path):
+    doc = raw("valve.json")
+    item = doc["connections"][0]
+    item.pop("paths", None)
+    item["params"].pop("segments", None)
+    item["params"].update(start=[0, 0], wayPoints=[[300, 0]], end=[300, 400])
+    doc["connections"][1]["params"] = {"channelWidth": 100}
+    doc["connections"][1].pop("paths", None)
+    routed, bare = read_chip(dump(tmp_path, doc)).connections[:2]
+    assert routed.polylines_m == (((0.0, 0.0), (300e-6, 0.0), (300e-6, 400e-6)),)
+    assert routed.path_m == pytest.approx(700e-6, rel=1e-12)
+    assert bare.polylines_m == () and bare.path_m is None
+
+
 def test_a_valve_is_driven_by_the_control_port_at_the_far_end_of_its_control_channel():
     chip = read_chip(CHIPS / "net_valve_test.json")
     net = next(c for c in raw("net_valve_test.json")["connections"] if c["id"] == "nt1")
