@@ -18,6 +18,7 @@ only here, in labels.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Collection, Mapping
@@ -140,7 +141,7 @@ def _check_values(t_close_s: Mapping[str, float | None], drawn: Collection[str],
     if unknown:
         raise ValueError(f"not valves of the chip: {', '.join(unknown[:10])}{' …' if len(unknown) > 10 else ''}")
     for vid, t in t_close_s.items():
-        if t is not None and not (isinstance(t, (int, float)) and not isinstance(t, bool) and t >= 0):
+        if t is not None and not (isinstance(t, numbers.Real) and not isinstance(t, bool) and t >= 0):
             raise ValueError(f"t_close of valve {vid!r} must be a number ≥ 0 s, inf or None (never closes); got {t!r}")
 
 
@@ -206,7 +207,8 @@ def _label(ax, items, pt_per_m: float, *, fontsize: float, colour: str, below: b
     if not items:
         return
     pts = np.asarray([xy for _, xy in items], dtype=float) * pt_per_m
-    pts[:, 1] *= -1.0 if not below else 1.0  # display y grows upward, the layout's downward
+    if not below:  # the boxes grow from their points along +y: upward on the figure is −y of the layout
+        pts[:, 1] *= -1.0
     texts = [t for t, _ in items]
     for rotation in (0, 90):
         if _labels_fit(pts, texts, fontsize, rotation):

@@ -194,6 +194,32 @@ def test_a_valve_outside_the_valve_list_is_drawn_where_it_is_given():
     np.testing.assert_allclose(d.timed.get_offsets(), [[35.0, 21.0]])
 
 
+def test_a_valve_without_position_is_drawn_on_its_flow_channel_else_counted_as_not_drawn(tmp_path):
+    doc = json.loads((CHIPS / "net_valve_test.json").read_text(encoding="utf-8"))
+    by_id = {c["id"]: c for c in doc["components"]}
+    first, second = doc["valves"][0], doc["valves"][1]
+    del by_id[first["componentid"]]["params"]["position"]
+    del by_id[second["componentid"]]["params"]["position"]
+    conn = next(c for c in doc["connections"] if c["id"] == second["connectionid"])
+    conn["params"] = {"channelWidth": conn["params"]["channelWidth"]}  # no route: nowhere to draw it
+    conn["paths"] = []
+    path = tmp_path / "chip.json"
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    chip = quiet_read(path)
+    d = draw_chip(chip, times(chip, never_every=None))
+    line = chip.connection(first["connectionid"]).polylines_m[0]
+    at = d.timed_ids.index(first["componentid"])
+    np.testing.assert_allclose(d.timed.get_offsets()[at], np.asarray(line[len(line) // 2]) * 1e3)
+    assert second["componentid"] not in d.timed_ids
+    assert n_offsets(d.timed) == len(chip.valves) - 1
+    assert "1 valve(s) without position, not drawn" in [t.get_text() for t in d.ax.get_legend().get_texts()]
+
+
+def test_numpy_times_are_taken():
+    chip = quiet_read(CHIPS / "valve.json")
+    assert draw_chip(chip, {"v1": np.float32(2e-3)}).timed_ids == ("v1",)
+
+
 def test_a_chip_without_valves_says_so_in_its_title():
     d = draw_chip(quiet_read(CHIPS / "pump.json"), {})
     assert d.ax.get_title() == "pump: no membrane valves"
