@@ -1,6 +1,6 @@
 """Benchmark of the dimensionless FEM-curve cache: a sweep over E and uniform size costs one solve.
 
-Runs :func:`coupling.pipeline.membrane_stage` (mesh + FEM sweep, or the cached curve mapped to
+Runs :func:`coupling.stages.membrane.membrane_stage` (mesh + FEM sweep, or the cached curve mapped to
 the design) for the default design at E × {0.5, 0.75, 1, 1.5, 2} and every length ×
 {0.75, 1, 1.25} (dp_max × the modulus factor, so the dimensionless range is covered): 15 points,
 one shape. Printed: points, FEM solves, total seconds, seconds of the one solve, the largest
@@ -32,9 +32,9 @@ def main(argv=None) -> int:
     ap.add_argument("--check", action="store_true", help="also solve one mapped design directly and compare")
     args = ap.parse_args(argv)
 
-    from coupling import pipeline
     from coupling.design import Design, with_changes
     from coupling.options import RunOptions
+    from coupling.stages import membrane
 
     base = with_changes(Design(), "fem", level=args.level)
     m, E0, dp0 = base.membrane, base.material.young_pa, base.fem.dp_max_pa
@@ -53,7 +53,7 @@ def main(argv=None) -> int:
         stages = []
         for d in designs:
             t = time.perf_counter()
-            st = pipeline.membrane_stage(d, None, RunOptions(cache_dir=cache))
+            st = membrane.membrane_stage(d, None, RunOptions(cache_dir=cache))
             stages.append((st, time.perf_counter() - t))
         total = time.perf_counter() - t0
         solves = [t for st, t in stages if not st.cached]
@@ -67,7 +67,7 @@ def main(argv=None) -> int:
         )
         if args.check:
             i = len(designs) - 1
-            direct = pipeline.membrane_stage(designs[i], None, RunOptions(cache_dir=None)).curve
+            direct = membrane.membrane_stage(designs[i], None, RunOptions(cache_dir=None)).curve
             mapped = stages[i][0].curve
             # common output pressures (the last point of a curve that ends at its limit point is the
             # limit pressure found by each solve, within the limit-point resolution)

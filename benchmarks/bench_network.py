@@ -1,4 +1,4 @@
-"""How long the network examples take (coupling.network: assembly + LSODA with the closed-form
+"""How long the network examples take (coupling.commands.network: assembly + LSODA with the closed-form
 Jacobian, or --method BDF/Radau), with the FEM membrane law of the examples (cached FEM curve in meshes/).
 
 Cases: examples/peristaltic_pump.toml over 10 cycles, examples/eight_valve_line.toml over its
@@ -32,7 +32,7 @@ def main() -> None:
     ap.add_argument("--cache", default=str(ROOT / "meshes"), help="FEM cache folder")
     args = ap.parse_args()
 
-    from coupling.network import load_network
+    from coupling.commands.network import load_network
     from coupling.options import RunOptions
 
     print(

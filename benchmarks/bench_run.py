@@ -4,10 +4,10 @@ the cached run's time goes (issue 10 targets: cold ≤ 15 s, cached ≤ 3 s on t
     python benchmarks/bench_run.py [--repeat 3] [--design FILE] [--cache DIR] [--checkout DIR]
 
 Each run is the command a user types, ``pneumact run --out OUT --cache CACHE -q``, in a fresh
-process (``python -m coupling.cli``). Printed per run: wall seconds, CPU seconds (user + system
+process (``python -m coupling.commands``). Printed per run: wall seconds, CPU seconds (user + system
 of the process and of its figure worker, from ``getrusage(RUSAGE_CHILDREN)``) and the 1-minute
 load average before it; cached runs: the median and best of ``--repeat``. The breakdown of the
-cached run: imports (``import coupling.cli, coupling.pipeline`` in a fresh process, CPU), the
+cached run: imports (``import coupling.commands, coupling.commands.run.pipeline`` in a fresh process, CPU), the
 stages' wall seconds from run.json (``response`` = the transients + transients.csv;
 ``figures`` = the wait for the figure worker at the end, when one was used), the same run with
 ``--no-figures`` (so the figures' share is the difference) and the process start and exit
@@ -48,14 +48,14 @@ def timed(cmd: list[str]) -> dict:
 #: Run the command line of the source tree in argv[1], not the installed (editable) pneumact.
 CHECKOUT = (
     "import sys; sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]; "
-    "sys.path.insert(0, sys.argv.pop(1)); sys.argv[0] = 'pneumact'; from coupling.cli import main; "
+    "sys.path.insert(0, sys.argv.pop(1)); sys.argv[0] = 'pneumact'; from coupling.commands import main; "
     "sys.exit(main())"
 )
 ARGS: argparse.Namespace
 
 
 def python(*code: str) -> list[str]:
-    """``python -m coupling.cli``, or the same from ``--checkout``."""
+    """``python -m coupling.commands``, or the same from ``--checkout``."""
     if ARGS.checkout is None:
         return [sys.executable, *code]
     if code[0] == "-m":
@@ -69,7 +69,7 @@ def python(*code: str) -> list[str]:
 
 
 def run_cmd(out: Path, cache: Path, design: str | None, *extra: str) -> list[str]:
-    cmd = python("-m", "coupling.cli", "run", "--out", str(out), "--cache", str(cache), "-q", *extra)
+    cmd = python("-m", "coupling.commands", "run", "--out", str(out), "--cache", str(cache), "-q", *extra)
     return cmd + (["--design", design] if design else [])
 
 
@@ -112,7 +112,7 @@ def main() -> None:
             nofig.append(timed(run_cmd(root / f"n{i}", cache, args.design, "--no-figures")))
         imports = []
         for _ in range(args.repeat):
-            imports.append(timed(python("-c", "import coupling.cli, coupling.pipeline")))
+            imports.append(timed(python("-c", "import coupling.commands, coupling.commands.run.pipeline")))
         print(line("cached", cached))
         print(line("cached, --no-figures", nofig))
         print(line("imports only", imports))

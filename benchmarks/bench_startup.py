@@ -1,4 +1,4 @@
-"""Start-up cost of the command line: ``import coupling.cli``, ``pneumact --help`` and
+"""Start-up cost of the command line: ``import coupling.commands``, ``pneumact --help`` and
 ``pneumact run --help`` (issue 10 target: ``--help`` ≤ 0.5 s), each in a fresh interpreter.
 
     python benchmarks/bench_startup.py [--repeat 5] [--top 12]
@@ -6,7 +6,7 @@
 Prints, per command, the wall and CPU (user + system of the child) seconds, best and median of
 ``--repeat`` runs, the load average, the heavy libraries the import left in ``sys.modules``
 (should be none: they are imported where they are used) and the ``--top`` largest cumulative
-entries of ``python -X importtime -c "import coupling.cli"``. A figure, not a test.
+entries of ``python -X importtime -c "import coupling.commands"``. A figure, not a test.
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ HEAVY = (
 )
 
 COMMANDS = {
-    "import coupling.cli": [sys.executable, "-c", "import coupling.cli"],
-    "pneumact --help": [sys.executable, "-m", "coupling.cli", "--help"],
-    "pneumact run --help": [sys.executable, "-m", "coupling.cli", "run", "--help"],
+    "import coupling.commands": [sys.executable, "-c", "import coupling.commands"],
+    "pneumact --help": [sys.executable, "-m", "coupling.commands", "--help"],
+    "pneumact run --help": [sys.executable, "-m", "coupling.commands", "run", "--help"],
 }
 
 
@@ -51,9 +51,12 @@ def timed(cmd: list[str]) -> tuple[float, float]:
 
 
 def import_profile(top: int) -> list[tuple[float, str]]:
-    """The ``top`` largest cumulative import times (s, module) of ``import coupling.cli``."""
+    """The ``top`` largest cumulative import times (s, module) of ``import coupling.commands``."""
     r = subprocess.run(
-        [sys.executable, "-X", "importtime", "-c", "import coupling.cli"], capture_output=True, text=True, check=True
+        [sys.executable, "-X", "importtime", "-c", "import coupling.commands"],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     rows = []
     for line in r.stderr.splitlines():
@@ -79,10 +82,10 @@ def main() -> None:
             f"{name:<22} {min(walls):10.3f} {statistics.median(walls):10.3f} "
             f"{min(cpus):10.3f} {statistics.median(cpus):10.3f}"
         )
-    code = f"import sys, coupling.cli; print([m for m in {HEAVY!r} if m in sys.modules])"
+    code = f"import sys, coupling.commands; print([m for m in {HEAVY!r} if m in sys.modules])"
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
-    print(f"heavy libraries loaded by `import coupling.cli`: {loaded}")
-    print("largest cumulative import times (python -X importtime -c 'import coupling.cli'):")
+    print(f"heavy libraries loaded by `import coupling.commands`: {loaded}")
+    print("largest cumulative import times (python -X importtime -c 'import coupling.commands'):")
     for seconds, module in import_profile(args.top):
         print(f"  {seconds:7.3f} s  {module}")
 

@@ -71,8 +71,8 @@ def _noop(x):
 def _fem_once(args) -> float:
     """Wall time of one FEM sweep of the bench membrane (fresh curve; the mesh may be cached)."""
     level, cache = args
+    from coupling.commands.sweep.points import compute_membrane
     from coupling.design import design_from_mapping
-    from coupling.sweep.points import compute_membrane
 
     d = design_from_mapping({"fem": {"level": level, "dp_max_kpa": 50}})
     t = time.perf_counter()
@@ -122,10 +122,10 @@ def main(argv=None) -> None:
 
     import tomllib
 
+    from coupling.commands.sweep.points import evaluate_point
+    from coupling.commands.sweep.run import dask_client, run_sweep
+    from coupling.commands.sweep.spec import generate_points, study_from_mapping
     from coupling.options import RunOptions
-    from coupling.sweep.points import evaluate_point
-    from coupling.sweep.run import dask_client, run_sweep
-    from coupling.sweep.spec import generate_points, study_from_mapping
 
     print(
         f"machine: {platform.platform()}, {os.cpu_count()} cores, Python {platform.python_version()}; "

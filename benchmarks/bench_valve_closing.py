@@ -19,7 +19,7 @@ import numpy as np
 from cfd_surrogate.liquid_section import ceiling_profile, section_flow
 from coupling.build import fem_inputs
 from coupling.design import load_design, with_changes
-from coupling.valve_closing import solve_with_contact
+from coupling.stages.closing import solve_with_contact
 from fem.mesh import build_mesh
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -21,8 +21,8 @@ import tempfile
 import time
 
 RUN = (
-    "import sys; import coupling.pipeline as p; p.worth_a_worker = (lambda: {force}); "
-    "from coupling.cli import main; sys.exit(main(['run', '-q', '--cache', sys.argv[1], '--out', sys.argv[2]]))"
+    "import sys; import coupling.commands.run.pipeline as p; p.worth_a_worker = (lambda: {force}); "
+    "from coupling.commands import main; sys.exit(main(['run', '-q', '--cache', sys.argv[1], '--out', sys.argv[2]]))"
 )
 
 

@@ -4,10 +4,10 @@
 
 The first run fills ``--cache`` (a cold run if it is empty; its wall time is printed). Then each
 configuration (tables only, with figures) runs ``--repeat`` times in a fresh interpreter, and the
-CPU seconds (user + system, ``time.process_time``) of each stage of :func:`coupling.pipeline.run`,
+CPU seconds (user + system, ``time.process_time``) of each stage of :func:`coupling.commands.run.pipeline.run`,
 of the imports and of the whole process are printed, best of the repeats, with the load
 average. CPU, not wall, because the machine is shared. Where the time goes inside a stage:
-``python -m cProfile -o run.prof -m coupling.cli run -q --cache DIR --out OUT``.
+``python -m cProfile -o run.prof -m coupling.commands run -q --cache DIR --out OUT``.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ CHILD = r"""
 import json, sys, time
 t0 = time.process_time()
 from pathlib import Path
-import coupling.pipeline as pipeline
+import coupling.commands.run.pipeline as pipeline
 from coupling.design import preset
 from coupling.options import RunOptions
 t_import = time.process_time() - t0

@@ -8,7 +8,7 @@
   (:func:`membrane_law_of`, :func:`flow_family_of`, :func:`system_model_of`), all three at once
   with :func:`system_inputs`.
 
-``run`` (:mod:`coupling.pipeline`), the paper scenarios, the sweep points and the CLI's
+``run`` (:mod:`coupling.commands.run.pipeline`), the paper scenarios, the sweep points and the CLI's
 ``respond`` call these; none assembles "law + flow + model" by hand.
 """
 

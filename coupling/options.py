@@ -38,14 +38,14 @@ class RunOptions:
         Draw the PNG figures (``False``: tables only). A sweep draws them only if its study
         file asks for them too.
     figure_process
-        :func:`coupling.pipeline.run` draws the figures of the membrane, valve and response
+        :func:`coupling.commands.run.pipeline.run` draws the figures of the membrane, valve and response
         stages in a worker process while it computes (:mod:`coupling.plots.pool`), if this
         process may use two or more cores and about one of them is free (1-minute load average
         below n − 0.5); ``pneumact run`` does. The files are the same. (The worker is started
         with ``spawn``: a script that sets this guards its main code with
         ``if __name__ == "__main__":``, else its figures are drawn in its own process.)
     figure_pool
-        Set by :func:`coupling.pipeline.run` for its stages: the running
+        Set by :func:`coupling.commands.run.pipeline.run` for its stages: the running
         :class:`coupling.plots.pool.FigurePool` (``None``: figures are drawn where they are asked for).
     """
 

@@ -32,13 +32,14 @@ COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
     ("coupling.files",),  # file formats (reader + writer), cache, GCI store
     ("coupling.plots",),  # figures
     ("coupling.build",),  # Design -> stage objects (the only builder)
-    ("coupling.band",),  # the material band: scaled curves, envelopes
+    ("coupling.stages",),  # the stages the commands compose: mesh, membrane, valve, response, closing, band
     ("coupling.paper",),  # scenarios, findings, summary.md
-    ("coupling.valve_closing", "coupling.pipeline"),  # the stages and `pneumact run`
-    ("coupling.mesh_convergence",),  # `pneumact converge`
-    ("coupling.sweep",),  # `pneumact sweep`
-    ("coupling.network",),  # `pneumact network`: control networks (issue 13)
-    ("coupling.cli",),  # the command line
+    ("coupling.commands._shared",),  # what every command shares: options, progress, report, exit codes
+    ("coupling.commands.run",),  # `pneumact run`: the pipeline, run.json, its closing and band stages
+    ("coupling.commands.converge",),  # `pneumact converge`
+    ("coupling.commands.sweep",),  # `pneumact sweep`
+    ("coupling.commands.network",),  # `pneumact network`: control networks
+    ("coupling.commands",),  # the click group, main() and the other commands
 )
 
 #: Libraries (and heavy parts of our own) that may be imported inside functions.
@@ -248,7 +249,7 @@ def test_cli_import_is_light():
         "dask",
     )
     code = (
-        f"import sys, coupling.cli; bad = [m for m in {heavy!r} if m in sys.modules]; "
+        f"import sys, coupling.commands; bad = [m for m in {heavy!r} if m in sys.modules]; "
         "print(bad); sys.exit(1 if bad else 0)"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)

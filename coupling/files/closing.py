@@ -93,7 +93,7 @@ def write_closing_csv(
 
 
 def write_valve_times_csv(path, rows: list[dict]) -> Path:
-    """Write the t_close / t_open rows of :func:`coupling.valve_closing.valve_times`."""
+    """Write the t_close / t_open rows of :func:`coupling.stages.closing.valve_times`."""
     out = [
         [
             f"{r['opening']:g}",

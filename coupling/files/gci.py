@@ -89,7 +89,7 @@ def save_gci(
     cache_dir: str | Path, key: str, result, *, cheapest_level, reason: str, closing: dict | None = None
 ) -> Path:
     """Store the GCI bands of a convergence study of the membrane ``key`` (atomically); with
-    ``closing`` (:func:`coupling.mesh_convergence.closing_estimates`) each level's band gains
+    ``closing`` (:func:`coupling.commands.converge.closing_estimates`) each level's band gains
     ``closing``: ``{definition: {dp_pa (area_m2 for leak_area), gci, order, kind, source}}``."""
     if not gci_path(cache_dir, key).is_file():
         remove_entry(gci_path(cache_dir, key))  # a folder in its place

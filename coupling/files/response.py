@@ -19,7 +19,7 @@ stopped the case, in which case every time is empty). With a material band
 range of each time over the band's moduli (empty if it is not reached at some modulus). A design
 with a ``[liquid]`` side adds ``t_close [ms]`` (inflation rows) and ``t_open [ms]`` (deflation
 rows), and with a band also ``t_close_band_low/high [ms]`` and ``t_open_band_low/high [ms]``
-(:mod:`coupling.valve_closing`, :func:`coupling.band.valve_time_band_columns`).
+(:mod:`coupling.stages.closing`, :func:`coupling.stages.band.valve_time_band_columns`).
 
 All units are converted by :func:`coupling.files.tables.write_csv`; files are written atomically.
 """
@@ -70,7 +70,7 @@ def write_transients_csv(study, path) -> Path:
 def write_response_csv(study, path, extra: dict | None = None) -> Path:
     """One row per opening, supply and direction (module docstring). ``extra`` adds columns
     ``{name: (unit, values in SI)}`` in the order of ``study.cases`` (the material band's
-    ``T63_band_low [ms]`` …, :func:`coupling.band.band_columns`)."""
+    ``T63_band_low [ms]`` …, :func:`coupling.stages.band.band_columns`)."""
     names = (
         "opening",
         "P1",

@@ -1,12 +1,12 @@
 """The ``## Material`` section of summary.md: the law and its small-strain moduli, the inverse
 fit of the FEM to the paper's bulge-test fit (eq 12, :mod:`coupling.paper.eq12_fit`), and the
-material band of the headline numbers (:mod:`coupling.band`)."""
+material band of the headline numbers (:mod:`coupling.stages.band`)."""
 
 from __future__ import annotations
 
-from coupling.band import BandResult, band_cost_text, headline_band_rows, modulus_band
 from coupling.design import LAW_KEYS, Design
 from coupling.paper.eq12_fit import eq12_finding
+from coupling.stages.band import BandResult, band_cost_text, headline_band_rows, modulus_band
 
 __all__ = ["material_section"]
 
@@ -26,7 +26,7 @@ def _law_line(design: Design) -> str:
 
 
 def _law_cost(design: Design) -> str:
-    """What a band costs for the design's law (:mod:`coupling.band`, "Cost per law")."""
+    """What a band costs for the design's law (:mod:`coupling.stages.band`, "Cost per law")."""
     law = design.material.law
     if law == "neo_hookean":
         return (

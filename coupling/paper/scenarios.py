@@ -22,7 +22,7 @@ class Scenarios:
     ``respond(label, opening, supply_pa, direction)`` runs the labelled variant of
     :data:`VARIANTS`; the paper-vs-physics summary and the findings use it. ``valves`` and
     ``studies`` are ``(design, valve stage)`` and ``(design, response study)`` pairs the run
-    has already computed (:func:`coupling.pipeline.run`): their calibrations and the study's
+    has already computed (:func:`coupling.commands.run.pipeline.run`): their calibrations and the study's
     cases (the same inputs to :func:`coupling.system.response.response_times`, so the same
     numbers) are used instead of being computed again.
     """

@@ -15,13 +15,13 @@ import math
 from pathlib import Path
 from typing import Sequence
 
-from coupling.band import BandResult
 from coupling.build import ValveStage, channel_resistance_of, law_curve, membrane_law_of
 from coupling.design import PAPER_ASSUMPTIONS, Design, preset, with_changes
 from coupling.paper.findings import Evidence, Finding, check_paper
 from coupling.paper.material import material_section
 from coupling.paper.scenarios import Scenarios
 from coupling.reference import PAPER
+from coupling.stages.band import BandResult
 from coupling.system import compliance as cp
 from coupling.system.response import effective_rw_pa_s_per_m3
 from coupling.units import fmt
@@ -262,7 +262,7 @@ def write_summary(
     """summary.md: the paper preset beside this design (physical default unless the design is
     the paper preset itself), attribution, the findings of physics.md §5, the material
     section (:mod:`coupling.paper.material`: law, eq-12 inverse fit, material band); ``sections``
-    (Markdown, e.g. the valve-closing section of :mod:`coupling.valve_closing`) are appended.
+    (Markdown, e.g. the valve-closing section of :mod:`coupling.stages.closing`) are appended.
     ``valve``: the run's valve stage of ``design`` (:func:`coupling.build.valve_of`), whose
     calibration is then not made again; ``study``: the run's response study of ``design`` (with
     ``valve``), whose cases are then not computed again."""

@@ -1,7 +1,7 @@
 """Figures of the valve-closing stage (issue 11): contact area and open area against ΔP, and the
 liquid resistance R_liquid against ΔP on a log axis, with the closing pressures marked.
 
-Inputs are the contact curve's diagnostics (SI, :mod:`coupling.valve_closing`) and the
+Inputs are the contact curve's diagnostics (SI, :mod:`coupling.stages.closing`) and the
 :class:`coupling.system.closing.ClosingPressures`; display units (kPa, µm², Pa·s/m³) appear only
 here, in labels. A sealed step has R_liquid = ∞: it is drawn as a marker at the top of the axis.
 """

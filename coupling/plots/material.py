@@ -1,5 +1,5 @@
 """Figures of the material: a law fitted to stress–stretch data (``pneumact fit-material``), and
-the material band (:mod:`coupling.band`): shaded bands of δmax(ΔP), V(ΔP) and of the response
+the material band (:mod:`coupling.stages.band`): shaded bands of δmax(ΔP), V(ΔP) and of the response
 times against the supply, between the band's two moduli."""
 
 from __future__ import annotations

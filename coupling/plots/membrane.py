@@ -48,7 +48,7 @@ def _dp_grid(curve) -> np.ndarray:
 
 def shade_band(ax, grid_pa, ends: dict, attr: str, scale: float, label: str, color: str = "C0") -> None:
     """Shade ``attr`` × ``scale`` between the curves ``ends["low"]`` and ``ends["high"]`` (the
-    material band, :mod:`coupling.band`) on the pressure grid; NaN where a curve has ended."""
+    material band, :mod:`coupling.stages.band`) on the pressure grid; NaN where a curve has ended."""
     ys = [np.interp(grid_pa, c.dp_pa, getattr(c, attr) * scale, right=np.nan) for c in (ends["low"], ends["high"])]
     ax.fill_between(grid_pa / 1e3, np.minimum(*ys), np.maximum(*ys), color=color, alpha=0.2, lw=0, label=label)
 
@@ -78,7 +78,7 @@ def plot_deflection(
     paper_poisson
         ν of the paper's E' = E/(1 − ν)² (the paper's own number, 3 MPa, uses 0.5).
     band
-        ``(ends, label)``: the material band's curves ``{"low", "high"}`` (:mod:`coupling.band`),
+        ``(ends, label)``: the material band's curves ``{"low", "high"}`` (:mod:`coupling.stages.band`),
         shaded around the FEM curve, or ``None``.
     """
     plt = _pyplot()

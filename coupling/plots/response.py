@@ -236,7 +236,7 @@ def plot_response_vs_supply(study, path, *, metric: str = "t97", band=None) -> P
     """``metric`` (solid) and T63 (dashed) against the supply pressure, one line per opening
     (inflation), and the paper's 1.67 ms / 1.61 ms marked at 80 kPa. ``band`` = ``(studies,
     label)``, the response studies at the material band's ends ``{"low", "high"}``
-    (:mod:`coupling.band`): both metrics shaded between them."""
+    (:mod:`coupling.stages.band`): both metrics shaded between them."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 4.3))
     for s in study.openings:

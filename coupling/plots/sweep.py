@@ -112,7 +112,7 @@ def plot_sweep_axis(
     Parameters
     ----------
     axis
-        The :class:`coupling.sweep.spec.Axis` on the x axis; ``others`` the other axes.
+        The :class:`coupling.commands.sweep.spec.Axis` on the x axis; ``others`` the other axes.
     inputs, outputs
         Per point: ``{axis key: display value}`` and the record outputs (SI; ``None`` for a
         point without a successful row).

@@ -18,7 +18,7 @@ Closing pressures (``closing.csv``), ΔP = P2 − P_l (the paper's Pa − Pl):
 - ``touch``: first contact anywhere (the FEM's bisection, :func:`fem.contact.touch_pressure`);
 - ``crown`` (a rounded channel): first contact with the channel's crown, the highest line of its
   ceiling (the centreline): the top face on the centreline reaches the ceiling, located between
-  the load steps by regula falsi on the gap (:func:`coupling.valve_closing.locate_closing`).
+  the load steps by regula falsi on the gap (:func:`coupling.stages.closing.locate_closing`).
   Over a rounded channel the first contact anywhere is at the side-wall corner, where the
   ceiling meets the bonded face with no gap (a mesh artefact that falls with the mesh), and the
   membrane then conforms to the ceiling from the walls inward: the crown is the *last* line to
@@ -34,7 +34,7 @@ Closing pressures (``closing.csv``), ΔP = P2 − P_l (the paper's Pa − Pl):
   fraction ``[liquid] seal_area_fraction`` of the undeformed channel's cross-section
   (:meth:`ChannelSpec.seal_area_m2`, :func:`cfd_surrogate.liquid_section.undeformed_area`),
   located between the last open and the first sealed load step by regula falsi on ln A
-  (:func:`coupling.valve_closing.locate_closing`; without it, the first sealed step: an upper
+  (:func:`coupling.stages.closing.locate_closing`; without it, the first sealed step: an upper
   bound). "Open area zero" is not a usable definition: a parabolic (rounded) ceiling meets the
   bonded face at a finite wedge angle (atan(4d/w)) and an elastic membrane never fills the
   wedge exactly at a finite load; the last pocket's area decays like exp(−P/P*) (measured, ~5×
@@ -199,7 +199,7 @@ def closing_pressures(
 
     Reported as ΔP = P2 − P_l. ``r_liquid``/``open_area_m2`` are ``None`` for a plane (no
     channel): then only ``touch`` is defined. ``seal``/``hydraulic``: ``(P2, (low, high))`` of
-    the pressure located between the steps (:func:`coupling.valve_closing.locate_closing`);
+    the pressure located between the steps (:func:`coupling.stages.closing.locate_closing`);
     ``crown`` the same of the crown contact (``None``: not located, or not reached);
     without them the seal is the first sealed step (an upper bound) and the hydraulic pressure
     log-interpolated between the steps. A station counts as sealed when its open area is ≤

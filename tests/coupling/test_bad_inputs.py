@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from coupling.cli import EXIT_ERROR, EXIT_USAGE, main
+from coupling.commands import EXIT_ERROR, EXIT_USAGE, main
 
 TINY = (Path(__file__).resolve().parents[1] / "data" / "tiny.toml").read_text(encoding="utf-8")
 HUGE = "9" * 401  # a 401-digit integer

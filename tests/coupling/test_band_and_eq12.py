@@ -1,12 +1,12 @@
-"""coupling.paper.eq12_fit and coupling.band on synthetic curves (no FEM): the inverse fit
+"""coupling.paper.eq12_fit and coupling.stages.band on synthetic curves (no FEM): the inverse fit
 recovers the modulus of a curve that is eq 12 by construction; a zero-width band is the point."""
 
 import numpy as np
 import pytest
 
-from coupling.band import band_curves, envelope, modulus_band
 from coupling.design import design_from_mapping
 from coupling.paper.eq12_fit import eq12_finding, fit_eq12
+from coupling.stages.band import band_curves, envelope, modulus_band
 from coupling.system.compliance import bulge_fit_delta_max_m
 from fem.curve import MembraneCurve
 

@@ -1,4 +1,4 @@
-"""The material band of a design with a liquid side (coupling.band): when the contact curve
+"""The material band of a design with a liquid side (coupling.stages.band): when the contact curve
 scales exactly with E (two FEM solves compared), how its pressure columns and touch pressure are
 mapped, and when the band must solve the FEM at each end instead."""
 
@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from _fem_testmesh import quarter_box
 
-from coupling.band import (
+from coupling.design import design_from_mapping
+from coupling.stages.band import (
     CONTACT_PENALTY_FLOOR_PA,
     ModulusBand,
     end_design,
@@ -16,7 +17,6 @@ from coupling.band import (
     scaling_is_exact,
     valve_time_band_columns,
 )
-from coupling.design import design_from_mapping
 from fem.curve import MembraneCurve
 from fem.material import NeoHooke
 
@@ -126,7 +126,7 @@ def test_valve_time_band_columns():
 def test_the_contact_curve_scales_exactly_with_the_modulus():
     """Two FEM solves with contact (P_l = 0, first contact above the penalty floor at both E),
     at E and 2E on load grids scaled by 2: the same δmax, V, contact pressures / 2 and touch / 2
-    to round-off, so the band may map the nominal contact curve (module notes of coupling.band)."""
+    to round-off, so the band may map the nominal contact curve (module notes of coupling.stages.band)."""
     from fem.contact import ContactSystem, Plane, sweep_contact, touch_pressure
 
     m = quarter_box(5, 3, 2)

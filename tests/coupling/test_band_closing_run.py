@@ -18,14 +18,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coupling.band import modulus_band
 from coupling.build import system_inputs
-from coupling.cli import main
+from coupling.commands import main
+from coupling.commands.run.band_stage import band_stage
+from coupling.commands.run.closing_stage import closing_stage
 from coupling.design import design_from_mapping
 from coupling.files import tables
 from coupling.options import RunOptions
 from coupling.paper.material import material_section
-from coupling.pipeline import band_stage, closing_stage, response_stage, valve_stage
+from coupling.stages.band import modulus_band
+from coupling.stages.response import response_stage
+from coupling.stages.valve import valve_stage
 from fem.curve import MembraneCurve
 
 DATA = Path(__file__).resolve().parents[1] / "data"

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coupling.cli import main
+from coupling.commands import main
 from coupling.files import tables
 
 TINY = (Path(__file__).resolve().parents[1] / "data" / "tiny.toml").read_text()

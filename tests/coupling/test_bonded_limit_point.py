@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling import pipeline
 from coupling.build import limit_by_volume
 from coupling.design import load_design, with_changes
 from coupling.options import RunOptions
+from coupling.stages import membrane
 
 TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
 
@@ -18,7 +18,7 @@ def test_bonded_sweep_ends_at_its_pressure_maximum(tmp_path):
     clamped = with_changes(load_design(TINY), "fem", dp_max_pa=200e3)
     bonded = with_changes(clamped, "membrane", support="bonded")
     assert limit_by_volume(bonded) and not limit_by_volume(clamped)
-    stage = pipeline.membrane_stage(bonded, None, RunOptions(cache_dir=tmp_path / "cache"))
+    stage = membrane.membrane_stage(bonded, None, RunOptions(cache_dir=tmp_path / "cache"))
     c = stage.curve
     assert c.stop_reason == "limit point"
     assert c.limit_pressure_pa == c.dp_max_pa < 200e3

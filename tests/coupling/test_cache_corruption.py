@@ -18,7 +18,7 @@ import pytest
 from _filecheck import check_every_file_parses
 
 from coupling.build import gci_key
-from coupling.cli import main
+from coupling.commands import main
 from coupling.design import load_design
 from coupling.files.cache import parse_state_vtu
 from coupling.files.gci import gci_path, save_gci

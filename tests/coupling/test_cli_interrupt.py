@@ -5,21 +5,22 @@ from __future__ import annotations
 
 import pytest
 
-from coupling import cli
+from coupling import commands as cli
+from coupling.commands import _shared
 
 
 def test_a_lost_interrupt_is_raised_at_the_next_progress_report():
-    cli._INTERRUPTED.set()
-    with cli.progress(3, "steps", quiet=True) as update:
+    _shared.INTERRUPTED.set()
+    with _shared.progress(3, "steps", quiet=True) as update:
         with pytest.raises(KeyboardInterrupt):
             update()
         update()  # raised once only
-    assert not cli._INTERRUPTED.is_set()
+    assert not _shared.INTERRUPTED.is_set()
 
 
 def test_a_command_that_finishes_after_a_lost_interrupt_exits_130(monkeypatch, capsys):
     def finishes_after_a_lost_interrupt(argv):
-        cli._INTERRUPTED.set()
+        _shared.INTERRUPTED.set()
         return 0
 
     monkeypatch.setattr(cli, "_main", finishes_after_a_lost_interrupt)
@@ -29,7 +30,7 @@ def test_a_command_that_finishes_after_a_lost_interrupt_exits_130(monkeypatch, c
 
 def test_an_uninterrupted_command_keeps_its_status(monkeypatch):
     monkeypatch.setattr(cli, "_main", lambda argv: 0)
-    cli._INTERRUPTED.set()  # left over from an earlier in-process call: cleared on entry
+    _shared.INTERRUPTED.set()  # left over from an earlier in-process call: cleared on entry
     assert cli.main(["run"]) == 0
 
 
@@ -45,7 +46,7 @@ def test_a_signalled_command_that_ends_in_another_error_exits_130(monkeypatch, c
             os.kill(os.getpid(), signal.SIGTERM)
             time.sleep(5)
         except KeyboardInterrupt:
-            cli._INTERRUPTED.clear()  # raised once, then lost in the library's own error
+            _shared.INTERRUPTED.clear()  # raised once, then lost in the library's own error
             return cli.EXIT_ERROR
         return 0
 

@@ -12,10 +12,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from coupling.commands.converge import closing_estimates
 from coupling.design import Design, with_changes
 from coupling.files.closing import write_closing_csv
 from coupling.files.gci import closing_gci, closing_kind
-from coupling.mesh_convergence import closing_estimates
 from coupling.system.closing import ClosingPressures
 from fem.convergence import SAFETY_FACTOR_THREE_GRIDS
 

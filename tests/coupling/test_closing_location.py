@@ -2,7 +2,7 @@
 they do not depend on the step: halving the step of the push-up valve's sweep (a coarse mesh of
 its geometry) moves the hydraulic pressure by < 0.05 % and the seal (open area ≤ 1 % of the
 undeformed section, its trial states solved to a penetration of 0.06 % of the depth) by < 0.1 %
-(it moved by 1.4 % with the sweep's own tolerance, coupling.valve_closing); the step-grid values they replace moved by
+(it moved by 1.4 % with the sweep's own tolerance, coupling.stages.closing); the step-grid values they replace moved by
 up to a whole step (R/R_open rises ~100× in one 2.5 kPa step, the seal was the first sealed
 step). Each located value lies inside its bracket, which is inside the step interval."""
 
@@ -15,7 +15,7 @@ import pytest
 
 from coupling.build import fem_inputs
 from coupling.design import load_design, with_changes
-from coupling.valve_closing import closing_of, solve_with_contact
+from coupling.stages.closing import closing_of, solve_with_contact
 from fem.mesh import build_mesh
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -6,10 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coupling import pipeline
 from coupling.build import fem_cache_key
 from coupling.design import load_design, with_changes
 from coupling.options import RunOptions
+from coupling.stages import membrane
 
 TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
 
@@ -61,15 +61,15 @@ def test_a_scaled_design_reuses_the_solve_and_matches_a_direct_solve(tmp_path, m
     k = 1.6
     big = _scaled(d, k, 1.25)
     cache = tmp_path / "cache"
-    first = pipeline.membrane_stage(d, None, RunOptions(cache_dir=cache))
+    first = membrane.membrane_stage(d, None, RunOptions(cache_dir=cache))
     assert not first.cached
     solves = []
-    real = pipeline._solve_membrane
-    monkeypatch.setattr(pipeline, "_solve_membrane", lambda *a, **kw: solves.append(1) or real(*a, **kw))
-    mapped = pipeline.membrane_stage(big, None, RunOptions(cache_dir=cache))
+    real = membrane._solve_membrane
+    monkeypatch.setattr(membrane, "_solve_membrane", lambda *a, **kw: solves.append(1) or real(*a, **kw))
+    mapped = membrane.membrane_stage(big, None, RunOptions(cache_dir=cache))
     assert mapped.cached and not solves
     assert len(list(cache.glob("curve-*.npz"))) == 1
-    direct = pipeline.membrane_stage(big, None, RunOptions(cache_dir=None))
+    direct = membrane.membrane_stage(big, None, RunOptions(cache_dir=None))
     np.testing.assert_allclose(mapped.curve.dp_pa, direct.curve.dp_pa, rtol=1e-12)
     for name in ("delta_max_m", "swept_volume_m3"):
         a, b = getattr(mapped.curve, name)[1:], getattr(direct.curve, name)[1:]
@@ -77,7 +77,7 @@ def test_a_scaled_design_reuses_the_solve_and_matches_a_direct_solve(tmp_path, m
     assert mapped.curve.provenance["young_pa"] == pytest.approx(k * d.material.young_pa)
     # a range beyond the cached one needs a solve (the dimensionless curve stops at its own dp_max)
     longer = with_changes(d, "fem", dp_max_pa=2 * d.fem.dp_max_pa)
-    assert pipeline.membrane_stage(longer, None, RunOptions(cache_dir=cache)).cached is False and solves
+    assert membrane.membrane_stage(longer, None, RunOptions(cache_dir=cache)).cached is False and solves
 
 
 def test_a_mapped_curve_has_the_solved_state_mapped_to_its_size_and_modulus(tmp_path):
@@ -90,10 +90,10 @@ def test_a_mapped_curve_has_the_solved_state_mapped_to_its_size_and_modulus(tmp_
     k = 2.0
     big = _scaled(d, k, 1.25)
     cache = tmp_path / "cache"
-    pipeline.membrane_stage(d, None, RunOptions(cache_dir=cache))
-    mapped = pipeline.membrane_stage(big, None, RunOptions(cache_dir=cache))
+    membrane.membrane_stage(d, None, RunOptions(cache_dir=cache))
+    mapped = membrane.membrane_stage(big, None, RunOptions(cache_dir=cache))
     assert mapped.cached and mapped.vtu is not None and mapped.vtu.is_file()
-    direct = pipeline.membrane_stage(big, tmp_path / "direct", RunOptions(cache_dir=None))
+    direct = membrane.membrane_stage(big, tmp_path / "direct", RunOptions(cache_dir=None))
     a, b = meshio.read(mapped.vtu), meshio.read(direct.vtu)
     np.testing.assert_allclose(a.points, b.points, rtol=0, atol=1e-12 * np.abs(b.points).max())
     u_a, u_b = a.point_data["displacement [m]"], b.point_data["displacement [m]"]
@@ -104,4 +104,4 @@ def test_a_mapped_curve_has_the_solved_state_mapped_to_its_size_and_modulus(tmp_
     assert np.abs(p_a - p_b).max() <= 1e-4 * np.abs(p_b).max()
     # the curve ends below the solved state's (mapped) load: no state is made up for it
     short = with_changes(big, "fem", dp_max_pa=0.5 * big.fem.dp_max_pa)
-    assert pipeline.membrane_stage(short, None, RunOptions(cache_dir=cache)).vtu is None
+    assert membrane.membrane_stage(short, None, RunOptions(cache_dir=cache)).vtu is None

@@ -7,7 +7,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from coupling.cli import main
+from coupling.commands import main
 from coupling.design import load_design
 from fem.material_fit import nominal_stress_pa
 

@@ -17,11 +17,11 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
+from coupling.commands.sweep.spec import StudyError, generate_points, load_study
 from coupling.design import _SPEC, DesignError, design_toml, load_design, preset
 from coupling.files.membrane import read_membrane_csv
 from coupling.files.tables import TableError, column_si, read_csv
 from coupling.files.valve import read_valve_map_csv
-from coupling.sweep.spec import StudyError, generate_points, load_study
 from coupling.system.compliance import FemCurveLaw
 
 OWN_ERRORS = (DesignError, StudyError, TableError)

@@ -36,7 +36,10 @@ class Run:
 
     def __init__(self, args, cwd=None):
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "coupling.cli", *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+            [sys.executable, "-m", "coupling.commands", *args],
+            cwd=cwd,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
         )
         self.err = b""
         self._reader = threading.Thread(target=self._read, daemon=True)

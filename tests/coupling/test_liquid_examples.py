@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from coupling.cli import main
+from coupling.commands import main
 from coupling.design import design_toml, load_design, with_changes
 from coupling.files import tables
 

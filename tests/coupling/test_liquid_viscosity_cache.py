@@ -9,7 +9,7 @@ import numpy as np
 
 from coupling.design import load_design, with_changes
 from coupling.options import RunOptions
-from coupling.pipeline import membrane_stage
+from coupling.stages.membrane import membrane_stage
 
 PUSHUP = Path(__file__).resolve().parents[2] / "examples" / "pushup_valve.toml"
 

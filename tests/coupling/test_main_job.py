@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coupling.cli import main
+from coupling.commands import main
 from coupling.files import tables
 
 TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
@@ -137,7 +137,7 @@ def test_killed_run_leaves_no_half_written_file(tmp_path):
     cmd = [
         sys.executable,
         "-m",
-        "coupling.cli",
+        "coupling.commands",
         "run",
         "--design",
         str(TINY),
@@ -185,9 +185,9 @@ def test_version_names_the_solver_stack(capsys):
 def test_versions_are_looked_up_once_and_each_caller_gets_its_own_copy():
     from importlib import metadata
 
-    from coupling import pipeline
+    from coupling.stages import versions
 
-    pipeline._versions.cache_clear()
+    versions._versions.cache_clear()
     calls = []
     real = metadata.version
 
@@ -197,9 +197,9 @@ def test_versions_are_looked_up_once_and_each_caller_gets_its_own_copy():
 
     metadata.version, saved = counting, metadata.version
     try:
-        first = pipeline.versions()
+        first = versions.versions()
         first["scipy"] = "edited by a caller"
-        second = pipeline.versions()
+        second = versions.versions()
     finally:
         metadata.version = saved
     assert second["scipy"] == real("scipy") and second["numpy"] == real("numpy")
@@ -210,9 +210,9 @@ def test_diverged_sweep_fails_the_main_job_keeps_its_steps_and_feeds_the_study(m
     """A load step that fails away from a limit point: the main job stops with a clear message
     and the converged steps on disk; the convergence study uses (and caches) the partial curve."""
     import fem.sweep as fs
-    from coupling import pipeline
     from coupling.design import load_design
     from coupling.options import RunOptions
+    from coupling.stages import membrane
     from fem.newton import LoadStepDidNotConverge
 
     real = fs.sweep_membrane
@@ -231,7 +231,7 @@ def test_diverged_sweep_fails_the_main_job_keeps_its_steps_and_feeds_the_study(m
     assert rc == 1 and "did not converge" in err and "membrane.partial.csv" in err
     kept = tables.read_csv(out / "membrane.partial.csv")
     assert tables.column_si(kept, "dP")[-1] == pytest.approx(20e3)
-    st = pipeline.membrane_stage(load_design(TINY), None, RunOptions(cache_dir=cache), accept_partial=True)
+    st = membrane.membrane_stage(load_design(TINY), None, RunOptions(cache_dir=cache), accept_partial=True)
     assert st.curve.dp_max_pa == pytest.approx(20e3) and st.curve.stop_reason.startswith("did not converge")
     # the cached partial curve does not pass for a complete one in the main job
     rc = main(["membrane", "--design", str(TINY), "--out", str(out), "--cache", str(cache), "-q"])
@@ -260,7 +260,7 @@ def test_terminated_run_records_finished_stages(tmp_path):
     cmd = [
         sys.executable,
         "-m",
-        "coupling.cli",
+        "coupling.commands",
         "run",
         "--design",
         str(TINY),
@@ -326,7 +326,7 @@ def test_an_interrupt_between_stages_is_on_record(tiny_run, tmp_path, monkeypatc
     """A KeyboardInterrupt that lands after one stage is on record and before the next begins
     (the kill series saw one right after the membrane stage's run.json): exit 130, run.json
     says where the run ended, no temporary left."""
-    from coupling import pipeline
+    from coupling.commands.run import pipeline
 
     _, cache = tiny_run
 

@@ -5,10 +5,12 @@ p, f0 and the cheapest level, and a level that stops early limits the common pre
 import numpy as np
 import pytest
 
-from coupling import build, mesh_convergence, pipeline
+from coupling import build
+from coupling.commands import converge
 from coupling.design import preset, with_changes
 from coupling.files.gci import gci_at, gci_summary, load_gci
 from coupling.options import RunOptions
+from coupling.stages import membrane
 from fem.convergence import MONOTONE
 from fem.curve import MembraneCurve
 
@@ -23,15 +25,15 @@ def _fake_stage(h_of_level, stop_of_level):
         delta = 1.0e-9 * dp * (1 + C_ERR * h**P_TRUE)
         vol = 4.0e-17 * dp * (1 + 0.5 * C_ERR * h**P_TRUE)
         curve = MembraneCurve(dp, delta, vol, provenance={"n_dofs": 1000 * (lv + 1)})
-        return pipeline.MembraneStage(curve, None, {"n_tets": 100 * 8**lv, "h_rep_m": h}, True, 0.0)
+        return membrane.MembraneStage(curve, None, {"n_tets": 100 * 8**lv, "h_rep_m": h}, True, 0.0)
 
     return stage
 
 
 def test_recovers_order_limit_and_cheapest_level(monkeypatch, tmp_path):
     h = {0: 2e-5, 1: 1e-5, 2: 5e-6, 3: 2.5e-6}
-    monkeypatch.setattr(mesh_convergence, "membrane_stage", _fake_stage(h, {3: 90e3}))
-    result, best, reason, paths = mesh_convergence.convergence_stage(
+    monkeypatch.setattr(converge, "membrane_stage", _fake_stage(h, {3: 90e3}))
+    result, best, reason, paths = converge.convergence_stage(
         preset(), [0, 1, 2, 3], tmp_path, RunOptions(cache_dir=None, figures=False)
     )
     # level 3 stops at 90 kPa: the common pressures end there
@@ -57,16 +59,14 @@ def test_recovers_order_limit_and_cheapest_level(monkeypatch, tmp_path):
     assert 80e3 in [r["dp_pa"] for r in summary["by_level"]["3"]["pressures"]]
     # the stored table is what a later run of the design's level picks up
     assert load_gci(tmp_path / "cache", build.gci_key(preset()), preset().fem.level) is None
-    mesh_convergence.convergence_stage(
-        preset(), [0, 1, 2, 3], None, RunOptions(cache_dir=tmp_path / "cache", figures=False)
-    )
+    converge.convergence_stage(preset(), [0, 1, 2, 3], None, RunOptions(cache_dir=tmp_path / "cache", figures=False))
     band = load_gci(tmp_path / "cache", build.gci_key(preset()), preset().fem.level)  # the default design is level 1
     assert band == summary["by_level"]["1"]
 
 
 def test_needs_three_levels():
     with pytest.raises(ValueError, match="at least 3 levels"):
-        mesh_convergence.convergence_stage(preset(), [0, 1], None)
+        converge.convergence_stage(preset(), [0, 1], None)
 
 
 def test_gci_at_interpolates_the_stored_band_and_refuses_outside():
@@ -112,7 +112,7 @@ def test_observed_order_on_three_fem_levels(tmp_path):
     must converge monotonically, and the finest level's band must be small (GCI < 2 %).
     """
     design = with_changes(preset(), "fem", dp_max_pa=5e3, dp_step_pa=5e3)
-    res, _, _, _ = mesh_convergence.convergence_stage(
+    res, _, _, _ = converge.convergence_stage(
         design, (0, 1, 2), None, RunOptions(cache_dir=tmp_path, figures=False), dp_pa=5e3
     )
     np.testing.assert_allclose(res.dp_pa, [0.0, 5e3])

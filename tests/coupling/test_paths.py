@@ -75,7 +75,7 @@ def test_nothing_is_written_outside_the_output_and_cache_folders(tmp_path):
     for argv, allowed in COMMANDS:
         before = _tree(work)
         r = subprocess.run(
-            [sys.executable, "-m", "coupling.cli", *argv], cwd=work, capture_output=True, text=True, timeout=300
+            [sys.executable, "-m", "coupling.commands", *argv], cwd=work, capture_output=True, text=True, timeout=300
         )
         assert (r.returncode == 0) == bool(allowed), (argv, r.stderr[-1500:])
         after = _tree(work)

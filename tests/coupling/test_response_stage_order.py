@@ -1,4 +1,4 @@
-"""The response stage with a figure worker (coupling.pipeline.response_stage): the compliance
+"""The response stage with a figure worker (coupling.stages.response.response_stage): the compliance
 figure is queued before any transient, the reference supply's four figures once its cases are
 computed and before the other supplies are, the supply figure at the end; and the study is the
 one a single pass over all supplies gives (coupling.system.response.merge_studies)."""
@@ -15,8 +15,8 @@ import pytest
 from coupling.build import system_inputs, system_model_of
 from coupling.design import load_design
 from coupling.options import RunOptions
-from coupling.pipeline import response_stage
 from coupling.plots.response import REFERENCE_SUPPLY_FIGURES, reference_supply
+from coupling.stages.response import response_stage
 from coupling.system.compliance import AnalyticLaw
 from coupling.system.flow import FlowFamily
 from coupling.system.response import merge_studies, run_response_study

@@ -25,8 +25,8 @@ from scipy.optimize import brentq
 
 from coupling.build import fem_inputs, liquid_side_of
 from coupling.design import DesignError, design_from_mapping, load_design, with_changes
+from coupling.stages.closing import _surface, channel_spec_of, locate_closing
 from coupling.system.closing import ChannelSpec, liquid_resistance
-from coupling.valve_closing import _surface, channel_spec_of, locate_closing
 
 ROOT = Path(__file__).resolve().parents[2]
 W, D = 100e-6, 10e-6

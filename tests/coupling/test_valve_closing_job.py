@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coupling.cli import main
+from coupling.commands import main
 from coupling.files import tables
 
 TINY = Path(__file__).resolve().parents[1] / "data" / "tiny_plane.toml"
@@ -45,8 +45,8 @@ def test_valve_times_and_a_liquid_pressure_above_every_supply():
     from types import SimpleNamespace
 
     from coupling.design import design_from_mapping
+    from coupling.stages.closing import valve_times
     from coupling.system.closing import ClosingPressures
-    from coupling.valve_closing import valve_times
 
     t = np.linspace(0.0, 1e-2, 101)
     up = SimpleNamespace(t_s=t, p2_gauge_pa=60e3 * (1 - np.exp(-t / 2e-3)))

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from coupling.design import load_design
 from coupling.options import RunOptions
-from coupling.pipeline import membrane_stage
+from coupling.stages.membrane import membrane_stage
 
 TINY = Path(__file__).resolve().parents[2] / "data" / "tiny.toml"
 

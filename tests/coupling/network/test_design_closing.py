@@ -9,8 +9,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from coupling.commands.network.model import _closing_thresholds, design_closing_level
 from coupling.design import Design, with_changes
-from coupling.network.model import _closing_thresholds, design_closing_level
 
 
 def _channel_curve(dp, ratio, area, touch):

@@ -1,4 +1,4 @@
-"""The network solver's analytic Jacobian (coupling.network.jacobian) against finite differences
+"""The network solver's analytic Jacobian (coupling.commands.network.jacobian) against finite differences
 of the right-hand side: a central difference per column (independent of both Jacobian codes) and
 the grouped one-sided difference on the sparsity pattern, for both examples (with their inertial
 tube segments), both gas models and two membrane laws, at random non-equilibrium states."""
@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coupling.network import load_network
-from coupling.network.assembly import assemble
-from coupling.network.jacobian import AnalyticJacobian, GroupedJacobian
-from coupling.network.solve import _Physics
+from coupling.commands.network import load_network
+from coupling.commands.network.assembly import assemble
+from coupling.commands.network.jacobian import AnalyticJacobian, GroupedJacobian
+from coupling.commands.network.solve import _Physics
 from coupling.options import RunOptions
 
 ROOT = Path(__file__).resolve().parents[3]

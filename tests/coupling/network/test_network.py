@@ -13,10 +13,10 @@ import pytest
 from scipy.optimize import brentq
 
 from coupling.build import system_inputs
+from coupling.commands.network import NetworkError, load_network, network_from_mapping, template_text
+from coupling.commands.network.elements import mode_rate_error, segments_for_accuracy
+from coupling.commands.network.schedule import Schedule
 from coupling.design import preset
-from coupling.network import NetworkError, load_network, network_from_mapping, template_text
-from coupling.network.elements import mode_rate_error, segments_for_accuracy
-from coupling.network.schedule import Schedule
 from coupling.options import RunOptions
 from coupling.system.compliance import LinearFitLaw
 from coupling.system.tbc import simulate_transient
@@ -244,7 +244,7 @@ def test_validation_errors_name_the_key(change, message):
 
 
 def test_template_lists_every_key_and_parses():
-    from coupling.network.spec import SECTIONS
+    from coupling.commands.network.spec import SECTIONS
 
     text = template_text()
     tomllib.loads(text)
@@ -257,7 +257,7 @@ def test_max_frequency_is_half_the_inverse_closing_time():
     """One line, duty 0.5, judged from rest on its first cycle, opening threshold trivially met
     (open_fraction 0.99): the last frequency whose half period still holds the closing time of
     a single step, f = 1/(2 t_close), to the bisection's 1 %."""
-    from coupling.network.metrics import max_frequency
+    from coupling.commands.network.metrics import max_frequency
 
     def mapping(schedule):
         return {
@@ -280,8 +280,8 @@ def test_max_frequency_is_half_the_inverse_closing_time():
 def test_zero_length_tubes_join_the_valve_to_the_channel():
     """The tubing-share study's network: tubes of length 0 vanish, the solenoid outlet becomes
     the channel inlet, and the responses get faster (the tube's R and C are gone)."""
-    from coupling.network.assembly import assemble
-    from coupling.network.job import tube_share
+    from coupling.commands.network.assembly import assemble
+    from coupling.commands.network.job import tube_share
 
     net = load_network(EXAMPLES[0], options=NOCACHE, law_override="linear_fit")  # eight_valve_line
     short = net.with_tube_length(0.0)

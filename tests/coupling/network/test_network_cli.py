@@ -4,7 +4,7 @@ import csv
 import tomllib
 from pathlib import Path
 
-from coupling.cli import main
+from coupling.commands import main
 
 ROOT = Path(__file__).resolve().parents[3]
 

@@ -121,7 +121,7 @@ def test_wide_texts_widen_the_margins():
 
 
 def test_supply_figure_with_a_material_band_fits(tmp_path, drawn):
-    """The band's entry lengthens the legend beside the axes (coupling.pipeline.band_stage draws it)."""
+    """The band's entry lengthens the legend beside the axes (coupling.commands.run.band_stage.band_stage draws it)."""
     from coupling.plots.response import plot_response_vs_supply
 
     model = replace(system_model_of(preset()), n_output=21)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-import coupling.pipeline as pipeline
+import coupling.commands.run.pipeline as pipeline
 from coupling.design import load_design
 from coupling.options import RunOptions
 from coupling.plots.pool import FigurePool, named_figure

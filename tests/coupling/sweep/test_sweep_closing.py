@@ -17,12 +17,12 @@ from pathlib import Path
 
 import pytest
 
-from coupling.cli import main
+from coupling.commands import main
+from coupling.commands.sweep.run import run_sweep
+from coupling.commands.sweep.spec import generate_points, load_study, study_from_mapping
 from coupling.design import design_toml
 from coupling.files.tables import column_si, read_csv
 from coupling.options import RunOptions
-from coupling.sweep.run import run_sweep
-from coupling.sweep.spec import generate_points, load_study, study_from_mapping
 
 DATA = Path(__file__).resolve().parents[2] / "data"
 ROOT = Path(__file__).resolve().parents[3]

@@ -1,9 +1,9 @@
-"""Law coefficients as sweep axes (coupling.sweep.spec): accepted for the base's law, the points
+"""Law coefficients as sweep axes (coupling.commands.sweep.spec): accepted for the base's law, the points
 carry the swept coefficient, and an axis the base's law does not have is a load-time error."""
 
 import pytest
 
-from coupling.sweep.spec import StudyError, generate_points, study_from_mapping
+from coupling.commands.sweep.spec import StudyError, generate_points, study_from_mapping
 
 YEOH = {"material": {"law": "yeoh", "c10_mpa": 0.25, "c20_mpa": 0.0, "c30_mpa": 0.0}}
 

@@ -1,4 +1,4 @@
-"""Design sweeps (coupling.sweep.run): study files, points, LHS, failures, Dask vs one by one,
+"""Design sweeps (coupling.commands.sweep.run): study files, points, LHS, failures, Dask vs one by one,
 resuming after an interruption and after a kill.
 
 Only one test starts a Dask cluster (2 worker processes); the others run the same engine
@@ -19,11 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coupling.design import design_toml, preset
-from coupling.files.tables import column_si, read_csv
-from coupling.options import RunOptions
-from coupling.sweep.run import read_point_records, run_sweep
-from coupling.sweep.spec import (
+from coupling.commands.sweep.run import read_point_records, run_sweep
+from coupling.commands.sweep.spec import (
     StudyError,
     generate_points,
     latin_hypercube_unit,
@@ -31,6 +28,9 @@ from coupling.sweep.spec import (
     study_from_mapping,
     study_template,
 )
+from coupling.design import design_toml, preset
+from coupling.files.tables import column_si, read_csv
+from coupling.options import RunOptions
 from coupling.system import compliance
 
 ANALYTIC_BASE = """
@@ -204,7 +204,7 @@ def test_invalid_base_is_a_study_error():
 
 
 def test_template_parses_and_shares_membranes(capsys):
-    from coupling.cli import main
+    from coupling.commands import main
 
     assert main(["sweep", "--template"]) == 0
     text = capsys.readouterr().out
@@ -309,7 +309,7 @@ def test_bad_parameters_give_failed_rows_and_analytic_rows_match_eq4(tmp_path):
 
 @pytest.fixture(scope="module")
 def dask_client2():
-    from coupling.sweep.run import dask_client
+    from coupling.commands.sweep.run import dask_client
 
     with dask_client(n_workers=2) as client:
         yield client
@@ -318,7 +318,7 @@ def dask_client2():
 def _one_by_one(design, cache_dir: Path) -> dict:
     """The point computed directly from the pipeline's own functions (no sweep engine)."""
     from coupling.build import flow_family_of, membrane_law_of, system_model_of, valve_of
-    from coupling.pipeline import membrane_stage
+    from coupling.stages.membrane import membrane_stage
     from coupling.system.compliance import dp_for_delta_max_pa
     from coupling.system.response import response_times
 
@@ -461,7 +461,7 @@ def test_killed_study_resumes_where_it_stopped(tmp_path):
         [
             sys.executable,
             "-m",
-            "coupling.cli",
+            "coupling.commands",
             "sweep",
             str(study),
             "--serial",

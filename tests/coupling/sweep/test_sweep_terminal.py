@@ -18,10 +18,10 @@ import textwrap
 from contextlib import contextmanager
 from pathlib import Path
 
+from coupling.commands.sweep.points import FemProgress, fem_progress_text
+from coupling.commands.sweep.run import run_sweep
+from coupling.commands.sweep.spec import load_study
 from coupling.options import RunOptions
-from coupling.sweep.points import FemProgress, fem_progress_text
-from coupling.sweep.run import run_sweep
-from coupling.sweep.spec import load_study
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -130,7 +130,7 @@ def test_a_dask_sweep_prints_only_its_summary(tmp_path):
         command = [
             sys.executable,
             "-m",
-            "coupling.cli",
+            "coupling.commands",
             "sweep",
             str(study),
             "--out",

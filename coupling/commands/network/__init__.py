@@ -2,7 +2,7 @@
 channels and many membrane actuators integrated as one stiff ODE system.
 
 ``network = load_network(path); result = network.simulate()``; the outputs are written by
-:func:`coupling.network.outputs.write_network_outputs`. The TBC model of :mod:`coupling.system.tbc` is
+:func:`coupling.commands.network.outputs.write_network_outputs`. The TBC model of :mod:`coupling.system.tbc` is
 the one-node special case (a lumped channel after one valve).
 """
 

@@ -5,7 +5,7 @@ and compliance at the supply pressure, the pressure that gives the target deflec
 T63/t97 of inflation and deflation at the point's valve opening and supply (physics.md §3; the
 metrics of :mod:`coupling.system.response`), and for a design with a liquid side (issue 11) the
 valve's closing pressures (touch, seal, hydraulic), the leak area of a channel that does not
-seal, and t_close / t_open at the point's opening and supply (:mod:`coupling.valve_closing`, the
+seal, and t_close / t_open at the point's opening and supply (:mod:`coupling.stages.closing`, the
 same functions as ``pneumact run``'s closing.csv and response.csv). The functions here run on a
 Dask worker (or in the process, serially): plain picklable inputs and outputs, and a failure is
 returned, not raised.
@@ -32,16 +32,16 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from coupling.build import gci_key, system_inputs
+from coupling.commands.sweep.spec import RECORD_FORMAT
 from coupling.design import Design
 from coupling.files.gci import closing_gci, gci_at, load_gci
 from coupling.options import ProgressFactory, RunOptions, null_progress
-from coupling.pipeline import membrane_stage
-from coupling.sweep.spec import RECORD_FORMAT
+from coupling.stages.closing import close_and_open_times, closing_of
+from coupling.stages.membrane import membrane_stage
 from coupling.system.closing import ClosingPressures
 from coupling.system.compliance import dp_for_delta_max_pa
 from coupling.system.response import response_times
 from coupling.units import fmt
-from coupling.valve_closing import close_and_open_times, closing_of
 from fem.curve import MembraneCurve
 
 log = logging.getLogger(__name__)
@@ -147,7 +147,7 @@ def compute_membrane(
     refresh_cache: bool = False,
     progress: ProgressFactory = null_progress,
 ) -> MembraneResult:
-    """Mesh + FEM sweep of the design's membrane through :func:`coupling.pipeline.membrane_stage`
+    """Mesh + FEM sweep of the design's membrane through :func:`coupling.stages.membrane.membrane_stage`
     (the curve cache first); a failure is returned, not raised, so that the points depending
     on this membrane record it. ``progress``: the FEM's bars (:class:`FemProgress` in a sweep)."""
     t0 = time.perf_counter()
@@ -332,7 +332,7 @@ def evaluate_point(design: Design, membrane: MembraneResult | None = None, *, po
     deflation (:func:`coupling.system.response.response_times`; T63, t97 = "3.5 T", t_target);
     with a liquid side, the closing pressures of the FEM contact curve, the leak area, and
     t_close / t_open, the times the transients pass P2_close
-    (:func:`coupling.valve_closing.close_and_open_times`).
+    (:func:`coupling.stages.closing.close_and_open_times`).
 
     Never raises: an exception becomes a failed result whose message names it, keeping the
     outputs computed before it.

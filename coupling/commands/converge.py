@@ -1,6 +1,6 @@
 """The mesh-convergence study of a design's membrane (``pneumact converge``).
 
-Each level is the main job's membrane stage (:func:`coupling.pipeline.membrane_stage`, so every
+Each level is the main job's membrane stage (:func:`coupling.stages.membrane.membrane_stage`, so every
 curve is cached); the GCI bands of the levels (Roache 1998; Celik et al. 2008; computed by
 :mod:`fem.convergence`) are stored beside the cache (:mod:`coupling.files.gci`), so that a later
 ``pneumact run`` of one of these levels reports its discretisation error. With a liquid side the
@@ -12,17 +12,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import click
 import numpy as np
 
 from coupling.build import gci_key
+from coupling.commands._shared import cache_options, design_options, report, resolve_design, resolve_out, run_options
 from coupling.design import Design, with_changes
-from coupling.files.gci import save_gci
+from coupling.files.gci import gci_summary, save_gci
 from coupling.files.membrane import write_convergence_csv
 from coupling.options import RunOptions
-from coupling.pipeline import membrane_stage
 from coupling.plots.membrane import plot_convergence
+from coupling.stages.closing import closing_of
+from coupling.stages.membrane import membrane_stage
 from coupling.system.closing import DEFINITIONS
-from coupling.valve_closing import closing_of
 from fem.convergence import cheapest_level, study_from_values, three_grid_estimate
 
 #: The closing quantities that get a three-grid estimate: the three closing pressures and the
@@ -32,7 +34,7 @@ CLOSING_QUANTITIES = DEFINITIONS + ("leak_area",)
 
 def closing_estimates(design: Design, levels, h_rep_m, curves) -> dict:
     """The three-grid estimates of the closing pressures (touch, seal, hydraulic; ΔP = P2 − P_l,
-    :func:`coupling.valve_closing.closing_of`) and of the leak area of a channel that does not
+    :func:`coupling.stages.closing.closing_of`) and of the leak area of a channel that does not
     seal (at the largest load, the same at every level) of a design with a liquid side, as
     ``{level: {definition: {"dp_pa" (``"area_m2"`` for ``leak_area``), "gci", "order", "kind",
     "source"}}}``: like the δmax bands
@@ -137,3 +139,51 @@ def convergence_stage(
             at_dp = dp_pa if np.any(np.abs(dp_common - dp_pa) < 1e-6) else float(dp_common[-1])
             paths["convergence_png"] = plot_convergence(result, out_dir / "convergence.png", dp_pa=at_dp)
     return result, best, reason, paths
+
+
+def _csv_levels(text: str, name: str = "--levels") -> list[int]:
+    """Comma-separated mesh levels: integers 0 … 6 written as such (``1.5`` is an error, not 1)."""
+    cells = [v.strip() for v in text.split(",") if v.strip()]
+    bad = [v for v in cells if not (v.isascii() and v.isdigit() and int(v) <= 6)]
+    if bad or not cells:
+        raise click.BadParameter(f"{text!r}: expected comma-separated integers 0 … 6 (e.g. 0,1,2)", param_hint=name)
+    return [int(v) for v in cells]
+
+
+@click.command("converge")
+@design_options(with_level=False)
+@cache_options
+@click.option("--levels", default="0,1,2", show_default=True, help="Comma-separated mesh levels (≥ 3).")
+@click.option("--no-figures", is_flag=True, help="Tables only.")
+def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_cache, levels, no_figures) -> None:
+    """Mesh-convergence study: Richardson extrapolation, observed order and GCI per pressure."""
+    design = resolve_design(design_file, preset_name)
+    out = resolve_out(design, out_dir)
+    lv = _csv_levels(levels)
+    result, best, reason, paths = convergence_stage(
+        design, lv, out, run_options(cache_dir, refresh_cache, quiet, not no_figures)
+    )
+    if not quiet:
+        for level, band in gci_summary(result)["by_level"].items():
+            click.echo(f"level {level} ({band['source']}):")
+            for row in band["pressures"]:
+                click.echo(
+                    f"  {row['dp_pa'] / 1e3:>4g} kPa: δmax = {row['delta_max_m'] * 1e6:.4g} µm "
+                    f"(GCI {100 * row['gci_delta']:.2g} %, p = {row['p_delta']:.2f}), "
+                    f"V = {row['volume_m3'] * 1e12:.4g} nL (GCI {100 * row['gci_volume']:.2g} %)"
+                )
+        for level, rows in closing_estimates(design, result.levels, result.h_rep_m, result.curves).items():
+            click.echo(
+                f"level {level} closing (ΔP = P2 − Pl): "
+                + "; ".join(
+                    (
+                        f"{name} {row['dp_pa'] / 1e3:.4g} kPa"
+                        if "dp_pa" in row
+                        else f"{name} {row['area_m2'] * 1e12:.4g} µm²"
+                    )
+                    + f" (GCI {100 * row['gci']:.2g} %, p = {row['order']:.2f}, {row['kind']})"
+                    for name, row in rows.items()
+                )
+            )
+        click.echo(reason)
+    report(quiet, paths.values())

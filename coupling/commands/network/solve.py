@@ -2,7 +2,7 @@ r"""Time integration of a pneumatic network: node gas masses under switching val
 
 State y = [m_i / m_i⁰ for every node i, ṁ_j / ṁ_j⁰ for every inertial tube segment j,
 M_sup / M⁰, M_vent / M⁰]: the gas mass of each node scaled by its mass at rest (atmosphere,
-relaxed membranes), the mass flow of segments with gas inertia (:mod:`coupling.network.assembly`),
+relaxed membranes), the mass flow of segments with gas inertia (:mod:`coupling.commands.network.assembly`),
 and the mass supplied through the solenoids and vented through them (quadratures). Mass balance of node i
 (physics.md §3.1 for one
 node, the TBC model)::
@@ -21,7 +21,7 @@ invariants to round-off, which the mass-balance check reports.
 
 Switching: the valve states are piecewise constant, so the run is split at every actual switch
 (command + delay) and :func:`scipy.integrate.solve_ivp` restarts there, with the closed-form
-Jacobian of :class:`coupling.network.jacobian.AnalyticJacobian` (dense for LSODA, sparse on the
+Jacobian of :class:`coupling.commands.network.jacobian.AnalyticJacobian` (dense for LSODA, sparse on the
 pattern of :meth:`Assembly.sparsity` for BDF and Radau). Crossing times are read from the
 solvers' dense output by root finding.
 

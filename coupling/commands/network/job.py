@@ -6,7 +6,7 @@ Studies (each one extra set of runs of the same network):
   length (the solenoid outlet joined to the channel inlet), share = 1 − t(no tubes)/t for the
   first close (t_close) and the first open (t_open) event, and the same with the solenoid's
   switching delay taken off both times (the share of the pneumatic response);
-- **highest frequency** for periodic schedules (:func:`coupling.network.metrics.max_frequency`):
+- **highest frequency** for periodic schedules (:func:`coupling.commands.network.metrics.max_frequency`):
   in the periodic regime (3 cycles judged after 1 warm-up cycle) and from rest (the first
   3 cycles, where a phase sequence may start a valve with a one-phase window).
 """

@@ -6,8 +6,8 @@ values applied, built through :func:`coupling.design.design_from_mapping` (so a 
 reported naming the key, the value and the allowed range); a point whose values are invalid
 keeps the message and becomes a failed row, not an error of the study. Every point has a key,
 a hash of its whole design (and of :data:`RECORD_FORMAT`), which names its record
-``<out>/points/<key>.json``. What a point computes is in :mod:`coupling.sweep.points`; running
-a study and writing its results is :mod:`coupling.sweep.run`.
+``<out>/points/<key>.json``. What a point computes is in :mod:`coupling.commands.sweep.points`; running
+a study and writing its results is :mod:`coupling.commands.sweep.run`.
 
 Study file
 ----------

@@ -1,7 +1,7 @@
 """Design sweeps (``pneumact sweep STUDY.toml``): Dask execution, resumable results.
 
-A study (:mod:`coupling.sweep.spec`: the study file, its points) is run here: every point not
-yet recorded is evaluated (:mod:`coupling.sweep.points`) on Dask or serially, its record
+A study (:mod:`coupling.commands.sweep.spec`: the study file, its points) is run here: every point not
+yet recorded is evaluated (:mod:`coupling.commands.sweep.points`) on Dask or serially, its record
 written as it finishes, and ``<out>/sweep.csv`` built from the records.
 
 Execution and results
@@ -41,11 +41,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 from coupling.build import fem_cache_key
-from coupling.files.tables import write_csv
-from coupling.options import RunOptions
-from coupling.pipeline import versions
-from coupling.plots.sweep import plot_sweep
-from coupling.sweep.points import (
+from coupling.commands.sweep.points import (
     OUTPUT_COLUMNS,
     FemProgress,
     MembraneResult,
@@ -56,13 +52,17 @@ from coupling.sweep.points import (
     evaluate_point,
     fem_progress_text,
 )
-from coupling.sweep.spec import RECORD_FORMAT, StudyPoint, StudySpec, generate_points
+from coupling.commands.sweep.spec import RECORD_FORMAT, StudyPoint, StudySpec, generate_points
+from coupling.files.tables import write_csv
+from coupling.options import RunOptions
+from coupling.plots.sweep import plot_sweep
+from coupling.stages.versions import versions
 from pneumact_common.atomic import atomic_write_json, remove_stale_temporaries
 
 log = logging.getLogger(__name__)
 
 __all__ = [
-    "SweepResult",
+    "StudyResult",
     "dask_client",
     "run_sweep",
     "read_point_records",
@@ -154,7 +154,7 @@ def write_sweep_csv(
 
 
 @dataclass
-class SweepResult:
+class StudyResult:
     """What :func:`run_sweep` did.
 
     Attributes
@@ -345,13 +345,13 @@ def run_sweep(
     serial: bool = False,
     retry_failed: bool = False,
     csv_interval_s: float = 1.0,
-) -> SweepResult:
+) -> StudyResult:
     """Run a study: every point not yet recorded, on Dask (or serially), written as it finishes.
 
     Parameters
     ----------
     spec
-        The study (:func:`coupling.sweep.spec.load_study`).
+        The study (:func:`coupling.commands.sweep.spec.load_study`).
     out_dir
         Output folder: ``sweep.csv``, ``study.json``, ``points/<key>.json``, figures.
     client
@@ -374,7 +374,7 @@ def run_sweep(
 
     Returns
     -------
-    SweepResult
+    StudyResult
     """
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
@@ -479,6 +479,6 @@ def run_sweep(
             flush_csv(force=True)
     if spec.figures and options.figures:
         paths.update(plot_sweep(spec, points, records, out_dir))
-    return SweepResult(
+    return StudyResult(
         out_dir, points, records, computed, skipped, membranes, paths, time.perf_counter() - t_start, run_id
     )

@@ -2,7 +2,7 @@
 liquid pressure, R_liquid at every converged step, the closing pressures and the times to close
 and to reopen.
 
-- :func:`solve_with_contact` replaces the free sweep of :mod:`coupling.pipeline` when the design
+- :func:`solve_with_contact` replaces the free sweep of :mod:`coupling.commands.run.pipeline` when the design
   has a liquid side: it builds the :class:`fem.contact.ContactSystem` (ceiling and P_l of
   :func:`coupling.build.liquid_side_of`), sweeps the gas pressure P2 with
   :func:`fem.contact.sweep_contact`, adds to the curve's diagnostics the contact area, the

@@ -1,9 +1,9 @@
 r"""The elements of a pneumatic control network (SI), as loaded and validated by
-:mod:`coupling.network.spec`.
+:mod:`coupling.commands.network.spec`.
 
 - :class:`Supply` -- a regulated source at a fixed gauge pressure; :class:`Vent` -- atmosphere.
 - :class:`Solenoid` -- a 3/2-way valve: its outlet is connected to its supply while energised
-  and to its vent otherwise, following the :class:`~coupling.network.schedule.Schedule` after
+  and to its vent otherwise, following the :class:`~coupling.commands.network.schedule.Schedule` after
   a switching delay. Flow law: ISO 6358 (:class:`cfd_surrogate.iso6358.Iso6358Valve`) or the
   project's calibrated poppet surrogate (:class:`cfd_surrogate.valve.PoppetValve` at an opening).
 - :class:`Line` -- a tube (round bore, Hagen–Poiseuille R = 8 μ L/(π r⁴)) or an on-chip channel
@@ -127,7 +127,7 @@ class Actuator:
     the chamber gauge pressure at which the valve counts as closed (``None``: the network's
     ``close_fraction`` of the supply), ``opening_pressure_pa`` likewise for open;
     ``closing_source``/``opening_source`` say where they came from (the actuator's key, or the
-    valve design's computed closing, :func:`coupling.network.model.design_closing_level`).
+    valve design's computed closing, :func:`coupling.commands.network.model.design_closing_level`).
     """
 
     name: str

@@ -12,7 +12,7 @@ P_s = P(t_command):
   the switching delay);
 - ``t_close`` (close events): first time P ≥ the actuator's closing pressure: its
   ``closing_pressure_kpa``, else its valve design's computed closing when the design has a
-  liquid side (:func:`coupling.network.model.design_closing_level`), else the network's
+  liquid side (:func:`coupling.commands.network.model.design_closing_level`), else the network's
   ``close_fraction`` × P1; ``t_open`` (open events): first time P ≤ the opening pressure
   (likewise, ``open_fraction`` × P1 by default); the note names the source;
 - ``p_reached``: the highest (close) or lowest (open) P in the window.

@@ -1,7 +1,7 @@
-r"""Jacobians of the network right-hand side (:meth:`coupling.network.solve._Physics.rhs`).
+r"""Jacobians of the network right-hand side (:meth:`coupling.commands.network.solve._Physics.rhs`).
 
 :class:`AnalyticJacobian` (the solver's default) differentiates the element laws in closed form,
-in the scaled state y = [m_i/m_i⁰, ṁ_j/ṁ_j⁰, M_sup/M⁰, M_vent/M⁰] of :mod:`coupling.network.solve`:
+in the scaled state y = [m_i/m_i⁰, ṁ_j/ṁ_j⁰, M_sup/M⁰, M_vent/M⁰] of :mod:`coupling.commands.network.solve`:
 
 - node pressure from mass: ∂p_i/∂y_i = m_i⁰ / (dm/dp)_i with dm/dp = ρ'(p) V_i for a gas node and
   ρ'(p) (V_i + Σ Vm) + ρ(p) Σ C_m for an actuator node (C_m = dVm/dP, the membrane compliance;

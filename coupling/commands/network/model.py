@@ -1,7 +1,7 @@
 """The :class:`Network` (elements + settings, SI) and :func:`load_network`.
 
     network = load_network("examples/peristaltic_pump.toml")
-    result = network.simulate()            # coupling.network.metrics.NetworkResult
+    result = network.simulate()            # coupling.commands.network.metrics.NetworkResult
     result.events                          # per actuator and switching event: T63, t97, t_close, ...
 
 Actuators' membrane laws are built by the system model's own code (the design's
@@ -21,8 +21,8 @@ from cfd_surrogate.gas import Gas
 from cfd_surrogate.iso6358 import Iso6358Valve
 from coupling.build import membrane_law_of
 from coupling.options import RunOptions
-from coupling.pipeline import membrane_stage
-from coupling.valve_closing import closing_level_pa, closing_of
+from coupling.stages.closing import closing_level_pa, closing_of
+from coupling.stages.membrane import membrane_stage
 
 from .assembly import assemble
 from .elements import Actuator, Line, Solenoid, Supply, Vent
@@ -116,7 +116,7 @@ class Network:
         self, *, t_end_s: float | None = None, cycles: int | None = None, method: str = "LSODA", progress=None
     ):
         """Integrate from rest and evaluate every actuator's switching events
-        (:func:`coupling.network.metrics.evaluate`)."""
+        (:func:`coupling.commands.network.metrics.evaluate`)."""
         t_end = t_end_s if t_end_s is not None else self.run_length_s(cycles)
         asm = assemble(self)
         sol = integrate(self, asm, t_end, method=method, progress=progress)
@@ -125,7 +125,7 @@ class Network:
 
 def _law_for(design, override: str, level: int, options: RunOptions, curves: dict):
     """The membrane law of a design through the pipeline's own builders (the FEM curve from
-    :func:`coupling.pipeline.membrane_stage`, cached; the law from :func:`coupling.build.membrane_law_of`)."""
+    :func:`coupling.stages.membrane.membrane_stage`, cached; the law from :func:`coupling.build.membrane_law_of`)."""
     if override:
         design = replace(design, system=replace(design.system, membrane_law=override))
     if level >= 0:
@@ -147,7 +147,7 @@ def design_closing_level(design, curve) -> tuple[float | None, str]:
     """The chamber gauge pressure P2 at which a valve design with a liquid side is closed, from
     its own FEM curve with contact: P_l + ΔP_hydraulic (R_liquid/R_open ≥ closed_ratio) for a
     channel, P_l + ΔP_touch over a plane (a seat closes at contact), as in the valve job's
-    t_close (:func:`coupling.valve_closing.closing_level_pa`); ``(None, why)`` where it does not
+    t_close (:func:`coupling.stages.closing.closing_level_pa`); ``(None, why)`` where it does not
     close within the FEM range. The second item names the source for the output."""
     side = design.liquid
     name = "hydraulic" if side.kind == "channel" else "touch"
@@ -189,7 +189,7 @@ def network_from_mapping(
     options: RunOptions = RunOptions(),
     law_override: str | None = None,
 ) -> Network:
-    """A :class:`Network` from parsed TOML (validated by :func:`coupling.network.spec.parse_network`).
+    """A :class:`Network` from parsed TOML (validated by :func:`coupling.commands.network.spec.parse_network`).
 
     ``options.cache_dir`` is the FEM cache of the actuators' membranes. ``law_override`` replaces every
     actuator's membrane law (tests: ``"linear_fit"`` or

@@ -247,7 +247,7 @@ def valve_time_band_columns(nominal_study, valve_times: Mapping[str, list]) -> d
     """Extra response.csv columns ``t_close_band_low``/``_high`` (inflation rows) and
     ``t_open_band_low``/``_high`` (deflation rows), s, in the order of the nominal study's cases.
     ``valve_times`` maps ``"nominal"``, ``"low"``, ``"high"`` to the rows of
-    :func:`coupling.valve_closing.valve_times` (one per opening × supply)."""
+    :func:`coupling.stages.closing.valve_times` (one per opening × supply)."""
     by_key = {k: {(r["opening"], r["supply_pa"]): r for r in rows} for k, rows in valve_times.items()}
     cols: dict[str, list] = {f"{m}_band_{e}": [] for m in ("t_close", "t_open") for e in ("low", "high")}
     for c in nominal_study.cases:
@@ -266,7 +266,7 @@ def valve_time_band_columns(nominal_study, valve_times: Mapping[str, list]) -> d
 class BandResult:
     """The band evaluated: curves and response studies at the nominal E and both ends; with a
     liquid side also the closing pressures and valve times of each (filled by the caller:
-    :func:`coupling.pipeline.band_stage`)."""
+    :func:`coupling.commands.run.band_stage.band_stage`)."""
 
     band: ModulusBand
     curves: dict  # "nominal" / "low" / "high" -> fem.curve.MembraneCurve
@@ -277,7 +277,7 @@ class BandResult:
     fem_solves: int = 0  # FEM sweeps the band needed beyond the nominal one (0 or 2)
     fem_cached: int = 0  # of those, how many came from the cache
     closings: dict = field(default_factory=dict)  # key -> coupling.system.closing.ClosingPressures
-    valve_times: dict = field(default_factory=dict)  # key -> rows of coupling.valve_closing.valve_times
+    valve_times: dict = field(default_factory=dict)  # key -> rows of coupling.stages.closing.valve_times
     paths: dict = field(default_factory=dict)
 
 

@@ -4,7 +4,7 @@
   grid plus every switch;
 - ``actuators.csv``: per actuator and switching event ``actuator, event, direction, T63 [ms],
   t97 [ms], t_close [ms], t_open [ms], p_reached [kPa], note`` (definitions:
-  :mod:`coupling.network.metrics`);
+  :mod:`coupling.commands.network.metrics`);
 - ``network_lines.png``: the pressure along each line over time (one panel per line, one curve
   per node, coloured by position); ``network_deflection.png``: each actuator's centre deflection
   δmax(P(t)) from its membrane law;

@@ -2,7 +2,7 @@
 
 A schedule gives the *commanded* state of one 3/2 valve over time: ``True`` = energised
 (outlet connected to the supply), ``False`` = de-energised (outlet vented). The valve itself
-follows its command after its switching delay (:mod:`coupling.network.elements`).
+follows its command after its switching delay (:mod:`coupling.commands.network.elements`).
 
 Kinds
 -----

@@ -120,7 +120,7 @@ class Assembly:
 
 
 def assemble(net) -> Assembly:
-    """Build the node/link graph of a :class:`coupling.network.model.Network`."""
+    """Build the node/link graph of a :class:`coupling.commands.network.model.Network`."""
     uf = _Union()
     mu = net.gas.viscosity_pa_s
     vol: dict[str, float] = {}

@@ -1,0 +1,93 @@
+"""``pneumact sweep``: the click command of a design sweep (:func:`coupling.commands.sweep.run.run_sweep`)."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import click
+
+from coupling.commands._shared import cache_options, report, run_options
+from coupling.commands.sweep.run import run_sweep
+from coupling.commands.sweep.spec import load_study, study_template
+
+
+def _quiet_dask() -> None:
+    """Keep the terminal to the progress bar: the in-process Dask scheduler and nannies log every
+    worker at INFO. Importing ``distributed`` sets its loggers from Dask's configuration
+    (``distributed: info``), so the level is set after that import, not before (before, it was
+    undone and a study printed some twenty INFO lines)."""
+    import distributed  # noqa: F401 (its import configures the loggers set below)
+
+    logging.getLogger("distributed").setLevel(logging.WARNING)
+
+
+@click.command("sweep")
+@click.argument("study_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--template", is_flag=True, help="Print an example study file and exit.")
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Output folder (default: results/<study name>/).",
+)
+@click.option(
+    "--scheduler",
+    "scheduler_address",
+    default=None,
+    metavar="ADDRESS",
+    help="Run on the existing Dask cluster at ADDRESS (e.g. tcp://host:8786), unchanged.",
+)
+@click.option(
+    "--workers",
+    "n_workers",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Workers of the local cluster (default: one per core).",
+)
+@click.option("--serial", is_flag=True, help="Run in this process without Dask.")
+@click.option("--retry-failed", is_flag=True, help="Recompute points recorded as failed.")
+@click.option("--no-figures", is_flag=True, help="Tables only.")
+@cache_options
+@click.option("-q", "--quiet", is_flag=True, help="No progress bars, only errors.")
+def sweep_cmd(
+    study_file,
+    template,
+    out_dir,
+    scheduler_address,
+    n_workers,
+    serial,
+    retry_failed,
+    no_figures,
+    cache_dir,
+    refresh_cache,
+    quiet,
+) -> None:
+    """Design sweep: a base design plus parameter axes -> sweep.csv and figures (resumable)."""
+    if template:
+        click.echo(study_template(), nl=False)
+        return
+    if study_file is None:
+        raise click.UsageError("give a study file (see `pneumact sweep --template`)")
+    if serial and (scheduler_address or n_workers):
+        raise click.UsageError("--serial runs without Dask: do not combine it with --scheduler/--workers")
+    spec = load_study(study_file)
+    out = out_dir if out_dir is not None else Path("results") / spec.name
+    if not serial:
+        _quiet_dask()
+    res = run_sweep(
+        spec,
+        out,
+        scheduler_address=scheduler_address,
+        n_workers=n_workers,
+        serial=serial,
+        retry_failed=retry_failed,
+        options=run_options(cache_dir, refresh_cache, quiet, not no_figures),
+    )
+    if not quiet:
+        click.echo(
+            f"{len(res.points)} points: {res.n_ok} ok, {res.n_failed} failed "
+            f"({len(res.computed)} computed, {len(res.skipped)} from earlier runs) in {res.seconds:.1f} s"
+        )
+    report(quiet, res.paths.values())
