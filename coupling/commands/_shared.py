@@ -34,7 +34,7 @@ EXIT_INTERRUPTED = 130
 
 
 def design_options(with_level: bool = True):
-    """``--design/--preset/--out/--level/-q``, the same on every subcommand (design.md)."""
+    """``--design/--preset/--out/--level/-q``, the same on every subcommand (docs/architecture.md)."""
 
     def decorate(f):
         f = click.option("-q", "--quiet", is_flag=True, help="No progress bars, only errors.")(f)
@@ -85,9 +85,9 @@ def resolve_out(design: Design, out_dir: Path | None) -> Path:
     return out
 
 
-#: Set by the SIGTERM/SIGINT handler of :func:`main`. Signal handlers are process-wide, so this
+#: Set by the SIGTERM/SIGINT handler of :func:`coupling.commands.main`. Signal handlers are process-wide, so this
 #: flag is too. A KeyboardInterrupt raised by the handler is lost when the signal lands while
-#: Python runs a callback whose exceptions it ignores (seen: an import lock's weakref callback
+#: Python runs a callback whose exceptions it ignores (e.g. an import lock's weakref callback
 #: during a lazy import of scipy); the next progress report then raises it again, and a command
 #: that finishes with a lost interrupt still exits 130.
 INTERRUPTED = threading.Event()
@@ -95,15 +95,14 @@ INTERRUPTED = threading.Event()
 
 def raise_if_interrupted() -> None:
     if INTERRUPTED.is_set():
-        INTERRUPTED.clear()  # raised once here; :func:`_main` reports it
+        INTERRUPTED.clear()  # raised once here; :func:`coupling.commands.main` reports it
         raise KeyboardInterrupt
 
 
 @contextmanager
 def progress(total: int | None, desc: str, quiet: bool):
     """A tqdm bar as a callback ``update(n=1, **postfix)``; silent with ``-q``, and when there is
-    nothing to do (``total`` 0: e.g. a sweep whose points are all recorded, which printed an
-    empty "sweep points: 0step" bar)."""
+    nothing to do (``total`` 0: e.g. a sweep whose points are all recorded)."""
     bar = tqdm(total=total, desc=desc, disable=quiet or total == 0, unit="step", leave=True, dynamic_ncols=True)
 
     def update(n: int = 1, **postfix) -> None:

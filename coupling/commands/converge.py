@@ -28,7 +28,7 @@ from coupling.system.closing import DEFINITIONS
 from fem.convergence import cheapest_level, study_from_values, three_grid_estimate
 
 #: The closing quantities that get a three-grid estimate: the three closing pressures and the
-#: leak area at the largest load of a channel that does not seal (issue 11).
+#: leak area at the largest load of a channel that does not seal.
 CLOSING_QUANTITIES = DEFINITIONS + ("leak_area",)
 
 

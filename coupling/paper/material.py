@@ -26,7 +26,7 @@ def _law_line(design: Design) -> str:
 
 
 def _law_cost(design: Design) -> str:
-    """What a band costs for the design's law (:mod:`coupling.stages.band`, "Cost per law")."""
+    """What a band costs for the design's law (docs/commands.md, "The material band")."""
     law = design.material.law
     if law == "neo_hookean":
         return (

@@ -1,49 +1,14 @@
 """The band that the PDMS modulus puts on the main job's headline numbers.
 
 ``[material] young_mpa = {low = 1.3, high = 3.0}`` or ``{mean = 1.8, sd = 0.3}`` (small-strain
-E; :class:`coupling.design.MaterialSpec`). The FEM is solved once, at the nominal E (the middle
-of the range, or the mean; for the other laws the small-strain E of their coefficients, which the
-design check requires to lie in the band); the curves at the band's ends follow from it exactly by the modulus
-scaling of :func:`fem.bulge_fit.scale_curve`, δ_E(ΔP) = δ_E0(ΔP·E0/E) and V likewise, which
-holds for every law of :mod:`fem.material_laws` when all its moduli scale together at fixed ν
-(and fixed Jm, α): no extra FEM solve. (A band on a *shape* coefficient, e.g. c20 alone, would
-need one FEM solve per evaluated value; that is not offered.) The system model is then run on
-each curve: two extra response studies. So that the softest end still covers the design's
-``fem.dp_max``, the one FEM sweep runs to ``dp_max`` × E_nominal/E_low (:func:`fem_design_for_band`).
-
-Band ends. For {low, high}: E = low and E = high. For {mean, sd}: the 2.5 % and 97.5 % quantiles
-of a normal E, mean ∓ 1.96 sd. Every headline number is evaluated at the nominal E and at both
-ends and its band is the min–max of the three; δmax and ΔP(target) are monotone in E by the
-scaling, so for them — and for every response time that is monotone in E, which the three
-values let one check — the band is the exact image of the E interval (for {mean, sd} the exact
-2.5–97.5 % percentile band, since a monotone map carries quantiles to quantiles: no sampling).
-
-With a liquid side (issue 11: contact with the ceiling, closing pressures, t_close / t_open).
-The contact problem scales like the free one only if every pressure in it scales with E: the
-contact penalty of :class:`fem.contact.ContactSystem` is ε = max(|ΔP|, P_l, 1 kPa)/(ζ h), so
-
-- P_l > 0 breaks the scaling outright (the band keeps P_l fixed, so P_l/E changes along it);
-- the absolute 1 kPa floor breaks it wherever the membrane is in contact below 1 kPa, at the
-  nominal E or at the softest end (first contact at ΔP_touch · min(1, E_low/E_nom) < 1 kPa).
-
-Otherwise (P_l = 0 and first contact at or above the floor at every E of the band) the contact
-curve, its touch pressure and R_liquid(ΔP) scale exactly like the free curve (two FEM solves at E
-and 2E agree to 1e-15 in δmax, V, contact pressure and touch; tests/coupling/test_band_closing.py
-asks 1e-11), and
-:func:`scale_band_curve` maps it (contact pressures × factor; R_liquid and areas unchanged). In
-the other cases :func:`band_studies` solves the FEM at each end, under each end's own cache key
-(:func:`coupling.build.fem_state_key` holds E and P_l), so no curve of another modulus can be
-returned: 2 extra FEM solves. :func:`scaling_is_exact` decides and says why. How wrong a scaled
-curve would be there (the paper's membrane, level 0, plane, solves at E = 0.75 and 1.5 MPa on
-load grids scaled by 2): with first contact at 0.81 kPa (1 µm gap, below the floor) δmax differs
-by 9e-5 and the contact pressure by 1.4e-3 of their largest values; with P_l = 2 kPa (8 µm gap)
-the touch pressure at 1.5 MPa is 15.26 kPa against 2 × 8.63 = 17.26 kPa by scaling (13 % off).
-
-Cost per law. Every law of :mod:`fem.material_laws` is homogeneous of degree one in its moduli
-(c10, c01, c20, c30, μ, μ_p, and κ from μ and ν) at fixed dimensionless parameters (ν, Jm, α_p),
-and the band multiplies *all* moduli by E/E_nom together: 0 extra FEM solves for every law (2
-with a liquid side that does not scale, above). A band on one coefficient alone (a shape
-change, e.g. c20/c10) is not a modulus scaling: it would need one FEM solve per value.
+E; :class:`coupling.design.MaterialSpec`). The FEM is solved once, at the nominal E, up to
+``fem.dp_max`` × E_nominal/E_low (:func:`fem_design_for_band`); the curves at the band's ends follow
+from it by the modulus scaling of :func:`fem.bulge_fit.scale_curve` where that is exact
+(:func:`scaling_is_exact`), else by one FEM sweep per end (:func:`band_studies`), and the system
+model is run on each curve. The ends are E = low and E = high, or mean ∓ 1.96 sd (the 2.5 % and
+97.5 % quantiles of a normal E); the band of every headline number is the min–max of its values at
+the nominal E and both ends. Why the scaling is exact, when a liquid side breaks it, and what a
+band costs per law: docs/commands.md ("The material band").
 """
 
 from __future__ import annotations
@@ -87,7 +52,7 @@ BAND_METRICS = ("T63", "t90", "t97", "t_target")
 #: The 97.5 % quantile of the standard normal distribution.
 Z975 = 1.959963984540054
 #: The absolute floor of the contact penalty ε = max(|ΔP|, P_l, floor)/(ζ h) of
-#: :meth:`fem.contact.ContactSystem.penalty` (tests/coupling/test_band_closing.py checks it there).
+#: :meth:`fem.contact.ContactSystem.penalty`.
 CONTACT_PENALTY_FLOOR_PA = 1e3
 
 
@@ -150,7 +115,7 @@ _NO_TOUCH_RECORD = object()
 
 def scaling_is_exact(design, curve, band: ModulusBand) -> tuple[bool, str]:
     """Whether the band's ends follow from the nominal ``curve`` by the exact modulus scaling
-    (module notes), and why (one sentence)."""
+    (docs/commands.md, "The material band"), and why (one sentence)."""
     if design.liquid.kind == "none":
         return True, "a free membrane: ΔP/E at fixed shape (every modulus scaled together)"
     pl = float(design.liquid.pressure_pa)

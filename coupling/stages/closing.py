@@ -1,8 +1,8 @@
-"""The valve-closing part of ``pneumact run`` (issue 11): the FEM sweep with contact and the
+"""The valve closing of a design with a liquid side: the FEM sweep with contact and the
 liquid pressure, R_liquid at every converged step, the closing pressures and the times to close
 and to reopen.
 
-- :func:`solve_with_contact` replaces the free sweep of :mod:`coupling.commands.run.pipeline` when the design
+- :func:`solve_with_contact` replaces the free sweep of :mod:`coupling.stages.membrane` when the design
   has a liquid side: it builds the :class:`fem.contact.ContactSystem` (ceiling and P_l of
   :func:`coupling.build.liquid_side_of`), sweeps the gas pressure P2 with
   :func:`fem.contact.sweep_contact`, adds to the curve's diagnostics the contact area, the
@@ -58,21 +58,13 @@ CHANNEL_COLUMNS = ("open_area_m2", "R_liquid_pa_s_per_m3")
 #: 0.1 % the sampling is held to (ChannelSpec.n_lateral).
 SEAL_RTOL = 2e-4
 #: The trial states of the seal and the hydraulic pressure are solved by augmented-Lagrangian re-solves down
-#: to this multiple of
-#: the fully-active floor δ₀/2 of the penetration (fem.contact; 0.06 % of the depth with the
-#: default ramp), not to the sweep's half bound (0.25 %): a sweep state is determined only to its
-#: penetration, up to 25 nm over the channel's 50 µm half width, 2.5 µm² against a 6.7 µm² seal
-#: area, so the located seal moved with the load path. Measured on the coarse push-up mesh of
-#: tests/coupling/test_closing_location.py, 2.5 vs 1.25 kPa steps: 8.642 vs 8.526 kPa (1.4 %) with
-#: the sweep's tolerance, 8.683 vs 8.668 kPa (0.17 %) at 0.1 % of the depth, 8.659 vs 8.656 kPa
-#: (0.04 %) at 0.06 %.
+#: to this multiple of the fully-active floor δ₀/2 of the penetration (fem.contact), not to the
+#: sweep's half bound (why: docs/commands.md, "The valve closing").
 TRIAL_UZAWA_FLOOR_MULTIPLE = 1.2
 TRIAL_MAX_UZAWA = 60
 
-#: Tolerance of the located hydraulic closing pressure, relative to P2. At 1e-3 (6 Pa on the
-#: push-up example) it was the size of the differences between mesh levels (15-19 Pa): with the
-#: 81 lateral samples the levels 0/1/2 came out 6.0940 / 6.0793 / 6.0607 kPa, "divergent", each
-#: estimate at the low end of a bracket of 7 Pa.
+#: Tolerance of the located hydraulic closing pressure, relative to P2: well below the differences
+#: between mesh levels (docs/commands.md, "The valve closing").
 HYDRAULIC_RTOL = 2e-5
 #: Tolerance of the located crown contact, relative to P2 (the gap at the centre is smooth up
 #: to contact: regula falsi converges in a few trials).

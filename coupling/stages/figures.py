@@ -7,7 +7,8 @@ from coupling.options import RunOptions
 
 def draw_or_queue(options: RunOptions, fn, *args, **kwargs) -> dict:
     """``fn(*args, **kwargs)``'s figures: drawn now, or (a run with a figure worker,
-    ``options.figure_pool``) queued to the worker: ``{}`` now, the paths when :func:`run` collects them."""
+    ``options.figure_pool``) queued to the worker: ``{}`` now, the paths when
+    :func:`coupling.commands.run.pipeline.run` collects them."""
     if options.figure_pool is None:
         return fn(*args, **kwargs)
     options.figure_pool.submit(fn, *args, **kwargs)

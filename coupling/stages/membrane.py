@@ -249,13 +249,13 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
             last[0] = dp_pa
 
         try:
-            if design.liquid.kind != "none":  # contact with the liquid side's ceiling (issue 11)
+            if design.liquid.kind != "none":  # contact with the liquid side's ceiling
                 _, result = solve_with_contact(
                     design, mm, material, on_step=on_step, progress=step_progress, provenance=provenance
                 )
             else:
                 # the bonded layer: continue past the pressure-controlled end by volume control to
-                # the membrane's pressure maximum (issue 11; fem.sweep, benchmarks/bench_bonded_convergence.py)
+                # the membrane's pressure maximum (fem.sweep)
                 result = sweep_membrane(
                     mm,
                     material,
@@ -321,7 +321,7 @@ def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -
             )
         )
         pc = mesh.point_data.get("contact pressure [Pa]")
-        if pc is not None:  # a liquid side (issue 11): the closed valve's top face
+        if pc is not None:  # a liquid side: the closed valve's top face
             out["contact_png"] = out_dir / "membrane_contact.png"
             render_contact_pressure(
                 mesh.points,

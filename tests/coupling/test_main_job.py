@@ -81,10 +81,11 @@ def test_run_json_records_stages_and_versions(tiny_run):
     assert "scikit-fem" in info["versions"]
 
 
-def test_second_run_reuses_the_fem_and_a_changed_design_does_not(tiny_run, tmp_path):
+def test_second_run_reuses_the_fem_and_a_changed_design_does_not(tiny_run, tmp_path, capsys):
     out, cache = tiny_run
     again = tmp_path / "again"
     assert main(["membrane", "--design", str(TINY), "--out", str(again), "--cache", str(cache), "-q"]) == 0
+    assert "limit point" not in capsys.readouterr().err  # the tiny design reaches its fem.dp_max_kpa
     a = tables.read_csv(out / "membrane.csv")
     b = tables.read_csv(again / "membrane.csv")
     assert a["delta_max"] == b["delta_max"]

@@ -1,4 +1,4 @@
-"""Pneumatic control networks (issue 13): supplies, 3/2 solenoid valves, tubing, on-chip
+"""Pneumatic control networks (``pneumact network``): supplies, 3/2 solenoid valves, tubing, on-chip
 channels and many membrane actuators integrated as one stiff ODE system.
 
 ``network = load_network(path); result = network.simulate()``; the outputs are written by

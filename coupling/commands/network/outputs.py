@@ -10,7 +10,8 @@
   δmax(P(t)) from its membrane law;
 - ``network.json``: nodes, segments per line, solver figures, mass balance, notes, and the
   studies' figures (maximum frequency, tubing share) when they were run;
-- ``summary.md``: the tables of the closing note of issue 13 for this network.
+- ``summary.md``: the solver's figures, the mass balance and the tables of the first close and open
+  event per actuator and of the studies.
 """
 
 from __future__ import annotations

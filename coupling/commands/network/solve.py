@@ -25,15 +25,8 @@ Jacobian of :class:`coupling.commands.network.jacobian.AnalyticJacobian` (dense 
 pattern of :meth:`Assembly.sparsity` for BDF and Radau). Crossing times are read from the
 solvers' dense output by root finding.
 
-Method: LSODA by default. With tube gas inertia the linearised network has lightly damped
-acoustic modes (eigenvalues about −400 … −800 ± 1000 … 2500i s⁻¹ for the pump's 1 m tubes at
-N = 5, up to 81° from the negative real axis) besides very stiff real ones (to −5e6 s⁻¹).
-BDF of order 3–5 is stable only within 86°, 73°, 52° of that axis, so scipy's BDF keeps
-h|λ| ≈ 1 (steps ≈ 0.3–0.5 ms) long after the ringing has decayed; LSODA takes more steps (its BDF has the
-same limit) but
-runs them in compiled ODEPACK code, about 4× less CPU per step than scipy's Python BDF (see
-benchmarks/bench_network.py). ``method = "BDF"`` or ``"Radau"`` (A-stable: half the steps,
-but several RHS calls and a complex LU each) give the same results to the tolerance.
+Method: LSODA by default; ``method = "BDF"`` or ``"Radau"`` give the same results to the
+tolerance (why LSODA: docs/commands.md, "pneumact network").
 """
 
 from __future__ import annotations

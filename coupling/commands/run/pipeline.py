@@ -1,4 +1,11 @@
-"""RUNDOC"""
+"""The pipeline of ``pneumact run``: every stage, the summary and run.json.
+
+mesh and FEM sweep → valve map → compliance law → transients for every opening × supply → response
+times (→ the valve closing, the material band) → summary.md, in ``results/<name>/``. Each stage
+writes its own files (atomically) as soon as it finishes, so a failure part-way keeps everything
+finished so far; :func:`run` records each stage's status and time in ``run.json`` whatever happens,
+then re-raises. The stages and the files: docs/commands.md.
+"""
 
 from __future__ import annotations
 
@@ -165,7 +172,7 @@ def run(design: Design, out_dir: Path, options: RunOptions = RunOptions()) -> Ru
     for folder in (out_dir, options.cache_dir):
         # once more at the end: the figure worker of a run killed just before this one started
         # (SIGKILL) outlives it by up to its parent-watch period, so its last temporary could not
-        # be told stale at the start (seen once in the kill series [valve-map-SIGKILL])
+        # be told stale at the start
         if folder is not None:
             remove_stale_temporaries(folder)
     return res

@@ -15,8 +15,8 @@ from coupling.commands.sweep.spec import load_study, study_template
 def _quiet_dask() -> None:
     """Keep the terminal to the progress bar: the in-process Dask scheduler and nannies log every
     worker at INFO. Importing ``distributed`` sets its loggers from Dask's configuration
-    (``distributed: info``), so the level is set after that import, not before (before, it was
-    undone and a study printed some twenty INFO lines)."""
+    (``distributed: info``), so the level is set after that import, not before (where the import
+    would undo it)."""
     import distributed  # noqa: F401 (its import configures the loggers set below)
 
     logging.getLogger("distributed").setLevel(logging.WARNING)

@@ -3,7 +3,7 @@
 Each point gives one row of ``<out>/sweep.csv`` (:data:`OUTPUT_COLUMNS`): the membrane's δmax
 and compliance at the supply pressure, the pressure that gives the target deflection, and
 T63/t97 of inflation and deflation at the point's valve opening and supply (physics.md §3; the
-metrics of :mod:`coupling.system.response`), and for a design with a liquid side (issue 11) the
+metrics of :mod:`coupling.system.response`), and for a design with a liquid side the
 valve's closing pressures (touch, seal, hydraulic), the leak area of a channel that does not
 seal, and t_close / t_open at the point's opening and supply (:mod:`coupling.stages.closing`, the
 same functions as ``pneumact run``'s closing.csv and response.csv). The functions here run on a
