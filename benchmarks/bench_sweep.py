@@ -124,7 +124,8 @@ def main(argv=None) -> None:
 
     from coupling.commands.sweep.points import evaluate_point
     from coupling.commands.sweep.run import dask_client, run_sweep
-    from coupling.commands.sweep.spec import generate_points, study_from_mapping
+    from coupling.commands.sweep.sampling import generate_points
+    from coupling.commands.sweep.spec import study_from_mapping
     from coupling.options import RunOptions
 
     print(

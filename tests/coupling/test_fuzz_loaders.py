@@ -17,7 +17,8 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from coupling.commands.sweep.spec import StudyError, generate_points, load_study
+from coupling.commands.sweep.sampling import generate_points
+from coupling.commands.sweep.spec import StudyError, load_study
 from coupling.design import _SPEC, DesignError, design_toml, load_design, preset
 from coupling.files.membrane import read_membrane_csv
 from coupling.files.tables import TableError, column_si, read_csv

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from coupling.build import gci_key, system_inputs
-from coupling.commands.sweep.spec import RECORD_FORMAT
+from coupling.commands.sweep.sampling import RECORD_FORMAT
 from coupling.design import Design
 from coupling.files.gci import closing_gci, gci_at, load_gci
 from coupling.options import ProgressFactory, RunOptions, null_progress

@@ -52,7 +52,8 @@ from coupling.commands.sweep.points import (
     evaluate_point,
     fem_progress_text,
 )
-from coupling.commands.sweep.spec import RECORD_FORMAT, StudyPoint, StudySpec, generate_points
+from coupling.commands.sweep.sampling import RECORD_FORMAT, StudyPoint, generate_points
+from coupling.commands.sweep.spec import StudySpec
 from coupling.files.tables import write_csv
 from coupling.options import RunOptions
 from coupling.plots.sweep import plot_sweep

@@ -5,7 +5,7 @@ A *study* is a base design plus parameter axes. Every design point is the base w
 values applied, built through :func:`coupling.design.design_from_mapping` (so a bad value is
 reported naming the key, the value and the allowed range); a point whose values are invalid
 keeps the message and becomes a failed row, not an error of the study. Every point has a key,
-a hash of its whole design (and of :data:`RECORD_FORMAT`), which names its record
+a hash of its whole design (and of :data:`~coupling.commands.sweep.sampling.RECORD_FORMAT`), which names its record
 ``<out>/points/<key>.json``. What a point computes is in :mod:`coupling.commands.sweep.points`; running
 a study and writing its results is :mod:`coupling.commands.sweep.run`.
 
@@ -51,9 +51,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import hashlib
-import itertools
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,18 +74,11 @@ __all__ = [
     "StudyError",
     "Axis",
     "StudySpec",
-    "StudyPoint",
     "load_study",
     "study_from_mapping",
     "study_template",
-    "latin_hypercube_unit",
-    "generate_points",
 ]
 
-#: Version of the point records; part of every point key, so a change of what a record holds
-#: invalidates old records instead of mixing them in (2: the valve-closing outputs of a design
-#: with a liquid side).
-RECORD_FORMAT = 2
 
 SAMPLINGS = ("grid", "list", "lhs")
 _TOP_KEYS = ("name", "sampling", "n", "seed", "max_points", "base", "axes", "outputs")
@@ -518,112 +508,3 @@ deflate = true
 figures = true               # response time and required pressure (and, with a liquid side,
                              # the closing pressures) against each swept parameter
 """
-
-
-# ---------------------------------------------------------------------------------------------
-# points
-
-
-@dataclass(frozen=True, eq=False)
-class StudyPoint:
-    """One design point of a study.
-
-    Attributes
-    ----------
-    index
-        Position in the study (0-based, the row order of sweep.csv).
-    inputs
-        ``{axis key: value}`` in display units, as in the study file.
-    design
-        The point's :class:`~coupling.design.Design`, or ``None`` if its values are invalid.
-    error
-        The validation message when ``design`` is ``None``.
-    key
-        Hash of the point's design (its record is ``points/<key>.json``).
-    """
-
-    index: int
-    inputs: Mapping[str, Any]
-    design: Design | None
-    error: str | None
-    key: str
-
-
-def latin_hypercube_unit(n: int, d: int, seed: int) -> np.ndarray:
-    """A Latin hypercube sample of ``n`` points in [0, 1)^d (McKay, Beckman & Conover 1979).
-
-    Each coordinate has exactly one point in each of the ``n`` strata [k/n, (k+1)/n); the
-    strata are matched across coordinates by independent random permutations, and the
-    position within a stratum is uniform. ``numpy.random.default_rng(seed)`` makes it
-    reproducible.
-
-    References
-    ----------
-    .. [1] McKay, Beckman & Conover 1979, "A comparison of three methods for selecting values of
-       input variables in the analysis of output from a computer code", Technometrics 21(2).
-    """
-    if n < 1 or d < 1:
-        raise ValueError(f"`n` = {n} and `d` = {d} must be ≥ 1")
-    rng = np.random.default_rng(seed)
-    u = np.empty((n, d))
-    for j in range(d):
-        u[:, j] = (rng.permutation(n) + rng.random(n)) / n
-    return u
-
-
-def _point_key(payload: Mapping) -> str:
-    text = json.dumps({"format": RECORD_FORMAT, **payload}, sort_keys=True, default=repr)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def _design_payload(design: Design) -> dict:
-    d = design.to_dict()
-    d.pop("name")
-    return {"design": d}
-
-
-def _apply(base: Mapping, spec: StudySpec, inputs: Mapping[str, Any]) -> dict:
-    data = copy.deepcopy(dict(base))
-    data["name"] = spec.name
-    for axis in spec.axes:
-        value = inputs[axis.key]
-        if isinstance(value, (np.floating, np.integer)):
-            value = value.item()
-        if axis.wrap_list and not isinstance(value, list):
-            value = [value]
-        if axis.target == "preset":
-            data["preset"] = value
-            continue
-        sec, _, name = axis.target.partition(".")
-        data.setdefault(sec, {})
-        data[sec] = {**data[sec], name: value}
-    return data
-
-
-def generate_points(spec: StudySpec) -> list[StudyPoint]:
-    """Every design point of the study, in order (grid: the last axis varies fastest).
-
-    A point whose values are invalid keeps the validation message (naming the key, the value
-    and the allowed range) and no design; it becomes a failed row, not an error of the study.
-    """
-    if spec.sampling == "grid":
-        combos = [
-            dict(zip([a.key for a in spec.axes], vals)) for vals in itertools.product(*[a.values for a in spec.axes])
-        ]
-    elif spec.sampling == "list":
-        n = len(spec.axes[0].values)
-        combos = [{a.key: a.values[i] for a in spec.axes} for i in range(n)]
-    else:
-        u = latin_hypercube_unit(spec.n, len(spec.axes), spec.seed)
-        combos = [{a.key: a.value_at(u[i, j]) for j, a in enumerate(spec.axes)} for i in range(spec.n)]
-    points = []
-    for i, inputs in enumerate(combos):
-        data = _apply(spec.base, spec, inputs)
-        try:
-            design = design_from_mapping(data, source=f"point {i}")
-            error, key = None, _point_key(_design_payload(design))
-        except DesignError as exc:
-            design, error = None, str(exc)
-            key = _point_key({"invalid": data})
-        points.append(StudyPoint(i, inputs, design, error, key))
-    return points

@@ -19,7 +19,8 @@ import pytest
 
 from coupling.commands import main
 from coupling.commands.sweep.run import run_sweep
-from coupling.commands.sweep.spec import generate_points, load_study, study_from_mapping
+from coupling.commands.sweep.sampling import generate_points
+from coupling.commands.sweep.spec import load_study, study_from_mapping
 from coupling.design import design_toml
 from coupling.files.tables import column_si, read_csv
 from coupling.options import RunOptions

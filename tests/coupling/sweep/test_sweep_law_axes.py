@@ -3,7 +3,8 @@ carry the swept coefficient, and an axis the base's law does not have is a load-
 
 import pytest
 
-from coupling.commands.sweep.spec import StudyError, generate_points, study_from_mapping
+from coupling.commands.sweep.sampling import generate_points
+from coupling.commands.sweep.spec import StudyError, study_from_mapping
 
 YEOH = {"material": {"law": "yeoh", "c10_mpa": 0.25, "c20_mpa": 0.0, "c30_mpa": 0.0}}
 

@@ -20,14 +20,8 @@ import numpy as np
 import pytest
 
 from coupling.commands.sweep.run import read_point_records, run_sweep
-from coupling.commands.sweep.spec import (
-    StudyError,
-    generate_points,
-    latin_hypercube_unit,
-    load_study,
-    study_from_mapping,
-    study_template,
-)
+from coupling.commands.sweep.sampling import generate_points, latin_hypercube_unit
+from coupling.commands.sweep.spec import StudyError, load_study, study_from_mapping, study_template
 from coupling.design import design_toml, preset
 from coupling.files.tables import column_si, read_csv
 from coupling.options import RunOptions
