@@ -10,13 +10,12 @@ folder; ``must_name`` is a text the message must contain.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
+from _paths import DATA, ROOT
 
 from coupling.commands import EXIT_ERROR, EXIT_USAGE, main
 
-TINY = (Path(__file__).resolve().parents[1] / "data" / "tiny.toml").read_text(encoding="utf-8")
+TINY = (DATA / "tiny.toml").read_text(encoding="utf-8")
 HUGE = "9" * 401  # a 401-digit integer
 
 MEMBRANE_OK = "dP [kPa],delta_max [µm],V [nL]\n0,0,0\n10,10,0.5\n20,19,1.0\n40,35,2.0\n"
@@ -276,7 +275,7 @@ def test_a_design_with_a_byte_order_mark_loads(tmp_path):
 
 def test_usage_errors_and_the_readme_agree():
     """The README states the exit convention the CLI implements."""
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert (EXIT_USAGE, EXIT_ERROR) == (2, 1)
     for text in ("2 a usage error", "1 an\ninput or run error", "130 interrupted"):
         assert " ".join(text.split()) in " ".join(readme.split()), text

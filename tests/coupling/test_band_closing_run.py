@@ -13,10 +13,10 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import DATA
 
 from coupling.build import system_inputs
 from coupling.commands import main
@@ -31,7 +31,7 @@ from coupling.stages.response import response_stage
 from coupling.stages.valve import valve_stage
 from fem.curve import MembraneCurve
 
-DATA = Path(__file__).resolve().parents[1] / "data"
+DATA = DATA
 
 
 def _channel(young):

@@ -1,15 +1,14 @@
 """The material band end to end on the tiny design: a zero-width band gives the point answer
 exactly, and the band's end computed by scaling agrees with a run made at that modulus."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from _paths import DATA
 
 from coupling.commands import main
 from coupling.files import tables
 
-TINY = (Path(__file__).resolve().parents[1] / "data" / "tiny.toml").read_text()
+TINY = (DATA / "tiny.toml").read_text()
 
 
 def _run(root, name, band):

@@ -2,16 +2,15 @@
 control where pressure control ends and reports the membrane's pressure maximum as its limit point
 (it does not fail); the clamped box keeps its pressure-controlled sweep and cache key."""
 
-from pathlib import Path
-
 import numpy as np
+from _paths import DATA
 
 from coupling.build import limit_by_volume
 from coupling.design import load_design, with_changes
 from coupling.options import RunOptions
 from coupling.stages import membrane
 
-TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
+TINY = DATA / "tiny.toml"
 
 
 def test_bonded_sweep_ends_at_its_pressure_maximum(tmp_path):

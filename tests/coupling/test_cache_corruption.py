@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _filecheck import check_every_file_parses
+from _paths import DATA
 
 from coupling.build import gci_key
 from coupling.commands import main
@@ -24,7 +25,7 @@ from coupling.files.cache import parse_state_vtu
 from coupling.files.gci import gci_path, save_gci
 from fem.convergence import study_from_values
 
-KILL = Path(__file__).resolve().parents[1] / "data" / "kill.toml"
+KILL = DATA / "kill.toml"
 
 #: entry kind -> glob of its file in the cache folder
 KINDS = {"mesh": "*.msh", "curve": "curve-*.npz", "state": "state-*.vtu", "picture": "state-*.png", "gci": "gci-*.json"}

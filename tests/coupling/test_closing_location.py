@@ -9,16 +9,16 @@ step). Each located value lies inside its bracket, which is inside the step inte
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import pytest
+from _paths import ROOT
 
 from coupling.build import fem_inputs
 from coupling.design import load_design, with_changes
 from coupling.stages.closing import closing_of, solve_with_contact
 from fem.mesh import build_mesh
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = ROOT
 
 
 @pytest.fixture(scope="module")

@@ -1,17 +1,16 @@
 """Never solve the same shape twice: the FEM curve cache is keyed by the dimensionless problem
 (coupling.build.fem_cache_key) and a cached curve is mapped to another E and size on read."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from _paths import DATA
 
 from coupling.build import fem_cache_key
 from coupling.design import load_design, with_changes
 from coupling.options import RunOptions
 from coupling.stages import membrane
 
-TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
+TINY = DATA / "tiny.toml"
 
 
 def _scaled(d, k: float, s: float):

@@ -24,10 +24,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _filecheck import check_every_file_parses, temporaries
+from _paths import DATA
 
 from coupling.files import tables
 
-KILL = Path(__file__).resolve().parents[1] / "data" / "kill.toml"
+KILL = DATA / "kill.toml"
 TIMEOUT = 180
 
 

@@ -3,15 +3,14 @@ in the tests, coarse: their own geometry and mesh level 0, the FEM sweep cut to 
 first contact and one supply inside it. The committed results/<name>/ come from the full files
 (`pneumact run --design examples/<name>.toml`, results/README.md)."""
 
-from pathlib import Path
-
 import pytest
+from _paths import ROOT
 
 from coupling.commands import main
 from coupling.design import design_toml, load_design, with_changes
 from coupling.files import tables
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = ROOT
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[liquid]" in p.read_text(encoding="utf-8"))
 #: A sweep end just past first contact for each example (kPa; one or two steps in contact): the
 #: doormat touches at 29 kPa, the rounded push-up valve at 3.8 kPa, the rectangular one at 6.2 kPa.

@@ -3,15 +3,14 @@ cache key (the membrane does not depend on it), so the curve is reused, and its 
 resistances must follow the design's viscosity. The check is an independent fresh solve at that
 viscosity (without the rescaling the cached R_liquid was the old viscosity's)."""
 
-from pathlib import Path
-
 import numpy as np
+from _paths import ROOT
 
 from coupling.design import load_design, with_changes
 from coupling.options import RunOptions
 from coupling.stages.membrane import membrane_stage
 
-PUSHUP = Path(__file__).resolve().parents[2] / "examples" / "pushup_valve.toml"
+PUSHUP = ROOT / "examples" / "pushup_valve.toml"
 
 
 def test_a_cached_channel_curve_follows_the_liquid_viscosity(tmp_path):

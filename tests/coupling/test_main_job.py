@@ -8,15 +8,15 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import DATA
 
 from coupling.commands import main
 from coupling.files import tables
 
-TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
+TINY = DATA / "tiny.toml"
 
 
 @pytest.fixture(scope="module")

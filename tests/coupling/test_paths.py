@@ -13,8 +13,9 @@ from pathlib import Path
 
 import pytest
 from _filecheck import check_every_file_parses, temporaries
+from _paths import DATA
 
-KILL = (Path(__file__).resolve().parents[1] / "data" / "kill.toml").read_text(encoding="utf-8")
+KILL = (DATA / "kill.toml").read_text(encoding="utf-8")
 
 STUDY = """name = "two"
 [base]

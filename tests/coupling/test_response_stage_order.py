@@ -7,10 +7,10 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import DATA
 
 from coupling.build import system_inputs, system_model_of
 from coupling.design import load_design
@@ -21,7 +21,7 @@ from coupling.system.compliance import AnalyticLaw
 from coupling.system.flow import FlowFamily
 from coupling.system.response import merge_studies, run_response_study
 
-TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
+TINY = DATA / "tiny.toml"
 
 
 class RecordingPool:

@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import ROOT
 from scipy.optimize import brentq
 
 from coupling.build import fem_inputs, liquid_side_of
@@ -28,7 +28,7 @@ from coupling.design import DesignError, design_from_mapping, load_design, with_
 from coupling.stages.closing import _surface, channel_spec_of, locate_closing
 from coupling.system.closing import ChannelSpec, liquid_resistance
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = ROOT
 W, D = 100e-6, 10e-6
 
 

@@ -1,15 +1,14 @@
 """`pneumact run` with a liquid side (issue 11) end to end on a tiny doormat: membrane.csv's
 contact columns, closing.csv, the t_close / t_open columns and the summary section."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from _paths import DATA
 
 from coupling.commands import main
 from coupling.files import tables
 
-TINY = Path(__file__).resolve().parents[1] / "data" / "tiny_plane.toml"
+TINY = DATA / "tiny_plane.toml"
 
 
 @pytest.fixture(scope="module")

@@ -1,11 +1,11 @@
 """``pneumact membrane`` on a membrane too soft to reach ``fem.dp_max_kpa``: the sweep ends at its
 limit point, the command succeeds and says so in one line on stderr."""
 
-from pathlib import Path
+from _paths import DATA
 
 from coupling.commands import main
 
-TINY = Path(__file__).resolve().parents[1] / "data" / "tiny.toml"
+TINY = DATA / "tiny.toml"
 
 
 def test_a_sweep_ending_at_a_limit_point_below_dp_max_says_so_on_stderr(tmp_path, capsys):

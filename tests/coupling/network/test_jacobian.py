@@ -4,10 +4,10 @@ the grouped one-sided difference on the sparsity pattern, for both examples (wit
 tube segments), both gas models and two membrane laws, at random non-equilibrium states."""
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import ROOT
 
 from coupling.commands.network import load_network
 from coupling.commands.network.assembly import assemble
@@ -15,7 +15,7 @@ from coupling.commands.network.jacobian import AnalyticJacobian, GroupedJacobian
 from coupling.commands.network.solve import _Physics
 from coupling.options import RunOptions
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = ROOT
 # the network files among the examples (examples/ also holds membrane design files)
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[network]" in p.read_text(encoding="utf-8"))
 

@@ -6,10 +6,10 @@ the FEM curve, to keep the suite fast; the FEM law enters through the same Membr
 import dataclasses
 import math
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import ROOT
 from scipy.optimize import brentq
 
 from coupling.build import system_inputs
@@ -21,7 +21,7 @@ from coupling.options import RunOptions
 from coupling.system.compliance import LinearFitLaw
 from coupling.system.tbc import simulate_transient
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = ROOT
 NOCACHE = RunOptions(cache_dir=None)
 # the network files among the examples (examples/ also holds design files, e.g. issue 11's valves)
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[network]" in p.read_text(encoding="utf-8"))

@@ -2,11 +2,12 @@
 
 import csv
 import tomllib
-from pathlib import Path
+
+from _paths import ROOT
 
 from coupling.commands import main
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = ROOT
 
 
 def test_template_prints_and_runs(capsys, tmp_path):

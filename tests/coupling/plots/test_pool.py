@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 import pytest
+from _paths import DATA, ROOT
 
 import coupling.commands.run.pipeline as pipeline
 from coupling.design import load_design
@@ -14,7 +15,7 @@ from coupling.options import RunOptions
 from coupling.plots.pool import FigurePool, named_figure
 from pneumact_common.owner import owner_alive
 
-TINY = Path(__file__).resolve().parents[2] / "data" / "tiny.toml"
+TINY = DATA / "tiny.toml"
 
 
 def test_results_and_errors_come_back_in_order():
@@ -116,7 +117,7 @@ def test_worker_is_a_fork_of_a_single_threaded_process(tmp_path, threads, method
         capture_output=True,
         text=True,
         timeout=120,
-        cwd=Path(__file__).resolve().parents[3],
+        cwd=ROOT,
     )
     assert out.returncode == 0, out.stderr
     expected = method if sys.platform.startswith("linux") else "spawn"

@@ -9,9 +9,9 @@ import pickle
 import subprocess
 import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
+from _paths import ROOT
 
 from cfd_surrogate.valve_map import ValveMap
 from coupling.build import system_model_of
@@ -23,7 +23,7 @@ from coupling.system.flow import FlowFamily
 from coupling.system.response import run_response_study
 from fem.curve import MembraneCurve
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = ROOT
 MODEL = replace(system_model_of(preset()), n_output=21)
 FLOWS = FlowFamily.linear({0.5: 6e13, 1.0: 3e13})
 

@@ -16,6 +16,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from _paths import DATA, ROOT
 
 from coupling.commands import main
 from coupling.commands.sweep.run import run_sweep
@@ -25,8 +26,8 @@ from coupling.design import design_toml
 from coupling.files.tables import column_si, read_csv
 from coupling.options import RunOptions
 
-DATA = Path(__file__).resolve().parents[2] / "data"
-ROOT = Path(__file__).resolve().parents[3]
+DATA = DATA
+ROOT = ROOT
 
 
 def _write(path: Path, text: str) -> Path:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import ROOT
 
 from coupling.commands.sweep.run import read_point_records, run_sweep
 from coupling.commands.sweep.sampling import generate_points, latin_hypercube_unit
@@ -450,7 +451,7 @@ def test_killed_study_resumes_where_it_stopped(tmp_path):
     """,
     )
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(
         [
             sys.executable,

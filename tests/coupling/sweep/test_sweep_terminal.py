@@ -18,12 +18,14 @@ import textwrap
 from contextlib import contextmanager
 from pathlib import Path
 
+from _paths import ROOT
+
 from coupling.commands.sweep.points import FemProgress, fem_progress_text
 from coupling.commands.sweep.run import run_sweep
 from coupling.commands.sweep.spec import load_study
 from coupling.options import RunOptions
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = ROOT
 
 
 def _study_file(tmp_path, name: str, base: str, axis: str) -> Path:
