@@ -31,8 +31,6 @@ from coupling.stages.response import response_stage
 from coupling.stages.valve import valve_stage
 from fem.curve import MembraneCurve
 
-DATA = DATA
-
 
 def _channel(young):
     return design_from_mapping(

@@ -4,9 +4,11 @@ one by one."""
 
 import numpy as np
 import pytest
+from _paths import DATA
 
 from coupling import build
-from coupling.design import preset, with_changes
+from coupling.build import fem_cache_key
+from coupling.design import load_design, preset, with_changes
 from coupling.files.membrane import write_membrane_csv
 from coupling.system import compliance as cm
 from fem.curve import MembraneCurve
@@ -72,3 +74,29 @@ def test_evaluate_at_supply_is_none_everywhere():
     assert "dp_eval_kpa = 0" in design_toml(d)
     assert design_from_mapping(d.to_dict()).system.dp_eval_pa is None
     assert design_from_mapping({"preset": "paper", "system": {"dp_eval_kpa": 44.6}}).system.dp_eval_pa == 44.6e3
+
+
+TINY = DATA / "tiny.toml"
+
+
+def test_key_is_dimensionless_and_carries_the_other_ratios():
+    d = load_design(TINY)
+    k = fem_cache_key(d)
+    assert fem_cache_key(with_changes(d, "material", young_pa=2.0e6)) == k
+    m = d.membrane
+    assert (
+        fem_cache_key(
+            with_changes(
+                d, "membrane", length_m=1.5 * m.length_m, width_m=1.5 * m.width_m, thickness_m=1.5 * m.thickness_m
+            )
+        )
+        == k
+    )
+    assert fem_cache_key(with_changes(d, "fem", dp_max_pa=30e3, dp_step_pa=2.5e3)) == k
+    for section, change in (
+        ("membrane", {"thickness_m": 1.1 * m.thickness_m}),
+        ("material", {"poisson": 0.49}),
+        ("fem", {"level": 1}),
+        ("fem", {"load": "dead"}),
+    ):
+        assert fem_cache_key(with_changes(d, section, **change)) != k, (section, change)

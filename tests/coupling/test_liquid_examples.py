@@ -10,7 +10,6 @@ from coupling.commands import main
 from coupling.design import design_toml, load_design, with_changes
 from coupling.files import tables
 
-ROOT = ROOT
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[liquid]" in p.read_text(encoding="utf-8"))
 #: A sweep end just past first contact for each example (kPa; one or two steps in contact): the
 #: doormat touches at 29 kPa, the rounded push-up valve at 3.8 kPa, the rectangular one at 6.2 kPa.

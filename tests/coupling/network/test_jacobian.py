@@ -15,7 +15,6 @@ from coupling.commands.network.jacobian import AnalyticJacobian, GroupedJacobian
 from coupling.commands.network.solve import _Physics
 from coupling.options import RunOptions
 
-ROOT = ROOT
 # the network files among the examples (examples/ also holds membrane design files)
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[network]" in p.read_text(encoding="utf-8"))
 

@@ -21,7 +21,6 @@ from coupling.options import RunOptions
 from coupling.system.compliance import LinearFitLaw
 from coupling.system.tbc import simulate_transient
 
-ROOT = ROOT
 NOCACHE = RunOptions(cache_dir=None)
 # the network files among the examples (examples/ also holds design files, e.g. issue 11's valves)
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[network]" in p.read_text(encoding="utf-8"))

@@ -7,8 +7,6 @@ from _paths import ROOT
 
 from coupling.commands import main
 
-ROOT = ROOT
-
 
 def test_template_prints_and_runs(capsys, tmp_path):
     assert main(["network", "--template"]) == 0

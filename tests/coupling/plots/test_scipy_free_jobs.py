@@ -23,7 +23,6 @@ from coupling.system.flow import FlowFamily
 from coupling.system.response import run_response_study
 from fem.curve import MembraneCurve
 
-ROOT = ROOT
 MODEL = replace(system_model_of(preset()), n_output=21)
 FLOWS = FlowFamily.linear({0.5: 6e13, 1.0: 3e13})
 

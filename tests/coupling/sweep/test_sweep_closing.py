@@ -26,9 +26,6 @@ from coupling.design import design_toml
 from coupling.files.tables import column_si, read_csv
 from coupling.options import RunOptions
 
-DATA = DATA
-ROOT = ROOT
-
 
 def _write(path: Path, text: str) -> Path:
     path.write_text(textwrap.dedent(text), encoding="utf-8")

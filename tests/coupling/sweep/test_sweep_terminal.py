@@ -25,8 +25,6 @@ from coupling.commands.sweep.run import run_sweep
 from coupling.commands.sweep.spec import load_study
 from coupling.options import RunOptions
 
-ROOT = ROOT
-
 
 def _study_file(tmp_path, name: str, base: str, axis: str) -> Path:
     path = tmp_path / f"{name}.toml"

@@ -8,14 +8,17 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from _paths import DATA
 
 from coupling.build import system_model_of
-from coupling.design import preset
+from coupling.design import load_design, preset
+from coupling.plots.response import reference_supply
 from coupling.system.compliance import AnalyticLaw, FemCurveLaw, LinearFitLaw
 from coupling.system.flow import FlowFamily, LinearFlow
 from coupling.system.response import (
     LEVEL_FRACTIONS,
     effective_rw_pa_s_per_m3,
+    merge_studies,
     response_levels,
     response_times,
     run_response_study,
@@ -129,3 +132,33 @@ def test_release_threshold_met_at_start_gives_zero_time():
     )
     assert rt.t_target_s == 0.0
     assert rt.t63_s > 0
+
+
+TINY = DATA / "tiny.toml"
+
+
+def _same_cases(a, b):
+    assert [(c.opening, c.supply_pa, c.direction) for c in a.cases] == [
+        (c.opening, c.supply_pa, c.direction) for c in b.cases
+    ]
+    for x, y in zip(a.cases, b.cases):
+        assert x.error == y.error and x.times == y.times
+        if x.transient is not None:
+            np.testing.assert_array_equal(x.transient.p2_gauge_pa, y.transient.p2_gauge_pa)
+            np.testing.assert_array_equal(x.transient.t_s, y.transient.t_s)
+    assert a.rw_pa_s_per_m3 == b.rw_pa_s_per_m3
+
+
+def test_merge_studies_is_the_single_pass():
+    law, flows = AnalyticLaw(), FlowFamily.linear({0.5: 6e13, 1.0: 3e13})
+    model = replace(system_model_of(load_design(TINY)), n_output=21)
+    openings, supplies = (0.5, 1.0), (20e3, 80e3, 150e3)
+    whole = run_response_study(law, flows, model, openings, supplies)
+    ref = reference_supply(supplies)
+    parts = [
+        run_response_study(law, flows, model, openings, [ref]),
+        run_response_study(law, flows, model, openings, [p for p in supplies if p != ref]),
+    ]
+    _same_cases(merge_studies(parts, openings, supplies), whole)
+    with pytest.raises(ValueError, match="exactly once"):
+        merge_studies(parts[:1], openings, supplies)

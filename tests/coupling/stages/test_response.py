@@ -9,17 +9,13 @@ from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
-import pytest
 from _paths import DATA
 
-from coupling.build import system_inputs, system_model_of
+from coupling.build import system_inputs
 from coupling.design import load_design
 from coupling.options import RunOptions
-from coupling.plots.response import REFERENCE_SUPPLY_FIGURES, reference_supply
+from coupling.plots.response import REFERENCE_SUPPLY_FIGURES
 from coupling.stages.response import response_stage
-from coupling.system.compliance import AnalyticLaw
-from coupling.system.flow import FlowFamily
-from coupling.system.response import merge_studies, run_response_study
 
 TINY = DATA / "tiny.toml"
 
@@ -72,18 +68,3 @@ def test_figures_are_queued_as_their_cases_are_done(tmp_path):
     assert when["supply_png"] == len(study.cases) == done[0]
     plain, _ = response_stage(design, tmp_path / "plain", inputs, replace(opts, figure_pool=None, figures=False))
     _same_cases(study, plain)
-
-
-def test_merge_studies_is_the_single_pass():
-    law, flows = AnalyticLaw(), FlowFamily.linear({0.5: 6e13, 1.0: 3e13})
-    model = replace(system_model_of(load_design(TINY)), n_output=21)
-    openings, supplies = (0.5, 1.0), (20e3, 80e3, 150e3)
-    whole = run_response_study(law, flows, model, openings, supplies)
-    ref = reference_supply(supplies)
-    parts = [
-        run_response_study(law, flows, model, openings, [ref]),
-        run_response_study(law, flows, model, openings, [p for p in supplies if p != ref]),
-    ]
-    _same_cases(merge_studies(parts, openings, supplies), whole)
-    with pytest.raises(ValueError, match="exactly once"):
-        merge_studies(parts[:1], openings, supplies)

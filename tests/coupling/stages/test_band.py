@@ -1,6 +1,7 @@
-"""The material band of a design with a liquid side (coupling.stages.band): when the contact curve
-scales exactly with E (two FEM solves compared), how its pressure columns and touch pressure are
-mapped, and when the band must solve the FEM at each end instead."""
+"""The material band (coupling.stages.band): its ends and a zero-width band on synthetic curves (no
+FEM); with a liquid side, when the contact curve scales exactly with E (two FEM solves compared),
+how its pressure columns and touch pressure are mapped, and when the band must solve the FEM at each
+end instead."""
 
 from __future__ import annotations
 
@@ -12,11 +13,15 @@ from coupling.design import design_from_mapping
 from coupling.stages.band import (
     CONTACT_PENALTY_FLOOR_PA,
     ModulusBand,
+    band_curves,
     end_design,
+    envelope,
+    modulus_band,
     scale_band_curve,
     scaling_is_exact,
     valve_time_band_columns,
 )
+from coupling.system.compliance import bulge_fit_delta_max_m
 from fem.curve import MembraneCurve
 from fem.material import NeoHooke
 
@@ -156,3 +161,27 @@ def test_a_band_must_contain_the_law_coefficients_modulus():
         design_from_mapping({"material": {**yeoh, "young_mpa": {"mean": 1.0, "sd": 0.1}}})
     ok = design_from_mapping({"material": {**yeoh, "young_mpa": {"low": 0.5, "high": 0.7}}})
     assert ok.material.young_pa == pytest.approx(0.5996e6)
+
+
+def _eq12_curve(e_true, e0, dp_max):
+    """A curve at E0 whose scaling to E_true is eq 12 exactly: δ_E0(q) = eq12(q E_true / E0)."""
+    q = np.linspace(0.0, dp_max, 400)
+    d = bulge_fit_delta_max_m(q * e_true / e0)
+    return MembraneCurve(q, d, 1e-12 * d / d.max())
+
+
+def test_band_ends_and_zero_width_band():
+    d = design_from_mapping({"material": {"young_mpa": {"low": 1.3, "high": 3.0}}})
+    b = modulus_band(d.material)
+    assert (b.nominal_pa, b.low_pa, b.high_pa) == (2.15e6, 1.3e6, 3.0e6)
+    n = modulus_band(design_from_mapping({"material": {"young_mpa": {"mean": 1.8, "sd": 0.2}}}).material)
+    assert n.low_pa == pytest.approx(1.8e6 - 1.96 * 0.2e6, rel=1e-4) and n.high_pa == pytest.approx(
+        1.8e6 + 0.392e6, rel=1e-4
+    )
+    assert modulus_band(design_from_mapping({}).material) is None
+    zero = modulus_band(design_from_mapping({"material": {"young_mpa": {"low": 0.75, "high": 0.75}}}).material)
+    c = _eq12_curve(0.42e6, 0.75e6, 200e3)
+    for end in band_curves(c, zero).values():
+        np.testing.assert_array_equal(end.dp_pa, c.dp_pa)
+        np.testing.assert_array_equal(end.delta_max_m, c.delta_max_m)
+    assert envelope([3.0, 1.0, 2.0]) == (1.0, 3.0) and envelope([1.0, None, 2.0]) == (None, None)

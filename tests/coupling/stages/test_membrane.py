@@ -1,14 +1,25 @@
-"""Never solve the same shape twice: the FEM curve cache is keyed by the dimensionless problem
-(coupling.build.fem_cache_key) and a cached curve is mapped to another E and size on read."""
+"""The membrane stage (coupling.stages.membrane.membrane_stage).
+
+- Never solve the same shape twice: the FEM curve cache is keyed by the dimensionless problem
+  (coupling.build.fem_cache_key) and a cached curve is mapped to another E and size on read, with
+  the solved state mapped to its size and modulus.
+- A bonded membrane without a liquid side: the sweep goes on by volume control where pressure
+  control ends and reports the membrane's pressure maximum as its limit point (it does not fail);
+  the clamped box keeps its pressure-controlled sweep and cache key.
+- A cached contact curve read for another liquid viscosity: the viscosity is not in the FEM's
+  cache key (the membrane does not depend on it), so the curve is reused, and its Stokes
+  resistances must follow the design's viscosity (checked against an independent fresh solve at
+  that viscosity)."""
 
 import numpy as np
 import pytest
-from _paths import DATA
+from _paths import DATA, ROOT
 
-from coupling.build import fem_cache_key
+from coupling.build import limit_by_volume
 from coupling.design import load_design, with_changes
 from coupling.options import RunOptions
 from coupling.stages import membrane
+from coupling.stages.membrane import membrane_stage
 
 TINY = DATA / "tiny.toml"
 
@@ -27,29 +38,6 @@ def _scaled(d, k: float, s: float):
         "fem",
         dp_max_pa=k * d.fem.dp_max_pa,
     )
-
-
-def test_key_is_dimensionless_and_carries_the_other_ratios():
-    d = load_design(TINY)
-    k = fem_cache_key(d)
-    assert fem_cache_key(with_changes(d, "material", young_pa=2.0e6)) == k
-    m = d.membrane
-    assert (
-        fem_cache_key(
-            with_changes(
-                d, "membrane", length_m=1.5 * m.length_m, width_m=1.5 * m.width_m, thickness_m=1.5 * m.thickness_m
-            )
-        )
-        == k
-    )
-    assert fem_cache_key(with_changes(d, "fem", dp_max_pa=30e3, dp_step_pa=2.5e3)) == k
-    for section, change in (
-        ("membrane", {"thickness_m": 1.1 * m.thickness_m}),
-        ("material", {"poisson": 0.49}),
-        ("fem", {"level": 1}),
-        ("fem", {"load": "dead"}),
-    ):
-        assert fem_cache_key(with_changes(d, section, **change)) != k, (section, change)
 
 
 def test_a_scaled_design_reuses_the_solve_and_matches_a_direct_solve(tmp_path, monkeypatch):
@@ -104,3 +92,39 @@ def test_a_mapped_curve_has_the_solved_state_mapped_to_its_size_and_modulus(tmp_
     # the curve ends below the solved state's (mapped) load: no state is made up for it
     short = with_changes(big, "fem", dp_max_pa=0.5 * big.fem.dp_max_pa)
     assert membrane.membrane_stage(short, None, RunOptions(cache_dir=cache)).vtu is None
+
+
+def test_bonded_sweep_ends_at_its_pressure_maximum(tmp_path):
+    clamped = with_changes(load_design(TINY), "fem", dp_max_pa=200e3)
+    bonded = with_changes(clamped, "membrane", support="bonded")
+    assert limit_by_volume(bonded) and not limit_by_volume(clamped)
+    stage = membrane.membrane_stage(bonded, None, RunOptions(cache_dir=tmp_path / "cache"))
+    c = stage.curve
+    assert c.stop_reason == "limit point"
+    assert c.limit_pressure_pa == c.dp_max_pa < 200e3
+    assert 1.0 <= c.provenance["limit_pressure_located_over_end"] < 1.001
+    assert "past the maximum" in c.provenance["limit_search"]
+    # at the maximum the path is vertical: dV/dΔP far above its value on the stiff path
+    assert c.dswept_volume_ddp[-1] > 30 * c.dswept_volume_ddp[np.argmin(np.abs(c.dp_pa - 80e3))]
+
+
+PUSHUP = ROOT / "examples" / "pushup_valve.toml"
+
+
+def test_a_cached_channel_curve_follows_the_liquid_viscosity(tmp_path):
+    water = with_changes(load_design(PUSHUP), "fem", level=0, dp_max_pa=4e3, dp_step_pa=2e3)
+    thick = with_changes(water, "liquid", viscosity_pa_s=2.5 * water.liquid.viscosity_pa_s)
+    shared = RunOptions(cache_dir=tmp_path / "cache", figures=False)
+    a = membrane_stage(water, None, shared)
+    b = membrane_stage(thick, None, shared)
+    fresh = membrane_stage(thick, None, RunOptions(cache_dir=tmp_path / "fresh", figures=False))
+    assert not a.cached and b.cached and not fresh.cached  # one FEM problem, reused
+    r_a, r_b, r_fresh = (np.asarray(s.curve.diagnostics["R_liquid_pa_s_per_m3"]) for s in (a, b, fresh))
+    fin = np.isfinite(r_fresh)
+    assert fin.sum() >= 2
+    np.testing.assert_allclose(r_b[fin], r_fresh[fin], rtol=1e-9)
+    np.testing.assert_allclose(r_b[fin], 2.5 * r_a[fin], rtol=1e-9)
+    assert np.isclose(
+        b.curve.provenance["R_open_pa_s_per_m3"], fresh.curve.provenance["R_open_pa_s_per_m3"], rtol=1e-12
+    )
+    assert b.curve.provenance["liquid"]["viscosity_pa_s"] == thick.liquid.viscosity_pa_s

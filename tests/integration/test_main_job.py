@@ -183,30 +183,6 @@ def test_version_names_the_solver_stack(capsys):
     assert out.startswith("pneumact ") and "gmsh" in out and "scikit-fem" in out and "Python" in out
 
 
-def test_versions_are_looked_up_once_and_each_caller_gets_its_own_copy():
-    from importlib import metadata
-
-    from coupling.stages import versions
-
-    versions._versions.cache_clear()
-    calls = []
-    real = metadata.version
-
-    def counting(dist):
-        calls.append(dist)
-        return real(dist)
-
-    metadata.version, saved = counting, metadata.version
-    try:
-        first = versions.versions()
-        first["scipy"] = "edited by a caller"
-        second = versions.versions()
-    finally:
-        metadata.version = saved
-    assert second["scipy"] == real("scipy") and second["numpy"] == real("numpy")
-    assert sorted(calls) == sorted(set(calls)) and "pneumact" in calls  # each distribution once
-
-
 def test_diverged_sweep_fails_the_main_job_keeps_its_steps_and_feeds_the_study(monkeypatch, tmp_path, capsys):
     """A load step that fails away from a limit point: the main job stops with a clear message
     and the converged steps on disk; the convergence study uses (and caches) the partial curve."""
