@@ -5,7 +5,7 @@ same way from every sub-folder (tests mirror the package tree).
 
 The hypothesis profiles of the property tests: ``default`` (what ``python -m pytest`` and CI
 run) a few dozen derandomised examples per property, so the suite stays fast and reproducible;
-``long`` (``python -m pytest tests/coupling/test_fuzz_loaders.py --hypothesis-profile=long``)
+``long`` (``python -m pytest tests/integration/test_fuzz_loaders.py --hypothesis-profile=long``)
 10 000 examples per property, for a fuzzing session. Neither keeps an example database
 (nothing is written into the working folder).
 """

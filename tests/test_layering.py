@@ -8,7 +8,9 @@
   but ``fem.curve``, ``cfd_surrogate`` and ``coupling.units``;
 - function-local imports only for heavy optional libraries (:data:`HEAVY`), so that the import
   graph is visible at the top of each file;
-- the light modules (result types, laws, tables) do not pull in gmsh or scikit-fem.
+- the light modules (result types, laws, tables) do not pull in gmsh or scikit-fem;
+- the tests mirror the packages: every ``tests/**/test_<name>.py`` outside ``tests/integration/``
+  tests the module or package ``<name>`` at the same path.
 """
 
 from __future__ import annotations
@@ -254,3 +256,26 @@ def test_cli_import_is_light():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+#: Test files that check the whole tree rather than one module.
+WHOLE_TREE_TESTS = ("tests/test_layering.py",)
+
+
+def test_every_test_file_mirrors_a_module_or_package():
+    """``tests/<package path>/test_<name>.py`` tests ``<package path>/<name>.py`` or the package
+    ``<package path>/<name>/``; whole-command runs live in ``tests/integration/``."""
+    tests = ROOT / "tests"
+    offenders = []
+    for path in sorted(tests.rglob("test_*.py")):
+        rel = path.relative_to(ROOT)
+        if rel.parts[1] == "integration" or rel.as_posix() in WHOLE_TREE_TESTS:
+            continue
+        where = ROOT.joinpath(*rel.parts[1:-1])
+        name = path.stem.removeprefix("test_")
+        if not ((where / f"{name}.py").is_file() or (where / name / "__init__.py").is_file()):
+            offenders.append(rel.as_posix())
+    print("\n".join(offenders))
+    assert not offenders, (
+        f"test files that mirror no module or package (move them, or to tests/integration/): {offenders}"
+    )

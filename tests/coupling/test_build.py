@@ -7,8 +7,8 @@ import pytest
 from _paths import DATA
 
 from coupling import build
-from coupling.build import fem_cache_key
-from coupling.design import load_design, preset, with_changes
+from coupling.build import channel_resistance_of, fem_cache_key, membrane_law_of
+from coupling.design import design_from_mapping, load_design, preset, with_changes
 from coupling.files.membrane import write_membrane_csv
 from coupling.system import compliance as cm
 from fem.curve import MembraneCurve
@@ -67,7 +67,7 @@ def test_gas_volume_and_ri():
 
 def test_evaluate_at_supply_is_none_everywhere():
     """ "Evaluate the frozen C at the supply" is None in the design and the model; the file writes 0."""
-    from coupling.design import design_from_mapping, design_toml
+    from coupling.design import design_toml
 
     d = preset("paper")
     assert d.system.dp_eval_pa is None and build.system_model_of(d).dp_eval_pa is None
@@ -100,3 +100,37 @@ def test_key_is_dimensionless_and_carries_the_other_ratios():
         ("fem", {"load": "dead"}),
     ):
         assert fem_cache_key(with_changes(d, section, **change)) != k, (section, change)
+
+
+# The paper preset reproduces physics.md §6 (numbers computed there independently from the
+# paper's constants), the findings of §5 are all checked, and the attribution names gas
+# compressibility as the assumption that moves the response time most (physics.md §3.3).
+
+
+def test_channel_resistance_paper_and_eq2():
+    assert channel_resistance_of(preset("paper")) == 1.57e12
+    assert channel_resistance_of(preset("physical")) == pytest.approx(1.4976e10, rel=1e-3)
+
+
+# summary.md of a valve design: its rows must not fail on our own limits. A contact
+# curve, whose δmax plateaus at the ceiling, is a valid compliance law for every variant that
+# reads it (law_curve by the curve's provenance), and the headline/attribution rows use the
+# design's own supplies when its FEM curve does not reach the paper's 80 kPa.
+
+
+def _contact_curve(dp_max_pa=40e3, contact=True):
+    dp = np.linspace(0.0, dp_max_pa, 9)
+    delta = np.minimum(10e-6, 3e-9 * dp)  # held by the ceiling at 10 µm
+    delta[-2] += 1e-9  # a dip within the penetration bound
+    vol = 1e-15 * np.sqrt(dp / 1e3)
+    prov = {"contact": "ChannelCeiling"} if contact else {}
+    return MembraneCurve(dp_pa=dp, delta_max_m=delta, swept_volume_m3=vol, provenance=prov)
+
+
+def test_a_contact_curve_is_a_compliance_law_for_a_variant_without_a_liquid_side():
+    paper_fem = with_changes(preset("paper"), "system", membrane_law="fem")
+    law = membrane_law_of(paper_fem, _contact_curve())
+    assert np.all(np.diff(law.curve.delta_max_m) > 0)
+    assert law.volume_m3(20e3) == pytest.approx(1e-15 * np.sqrt(20.0), rel=1e-9)  # V is untouched
+    with pytest.raises(ValueError, match="strictly increasing"):  # a free curve that dips is still refused
+        membrane_law_of(paper_fem, _contact_curve(contact=False))

@@ -3,19 +3,8 @@ exceptions it ignores, e.g. an import lock's weakref callback) still ends the ru
 
 from __future__ import annotations
 
-import pytest
-
 from coupling import commands as cli
 from coupling.commands import _shared
-
-
-def test_a_lost_interrupt_is_raised_at_the_next_progress_report():
-    _shared.INTERRUPTED.set()
-    with _shared.progress(3, "steps", quiet=True) as update:
-        with pytest.raises(KeyboardInterrupt):
-            update()
-        update()  # raised once only
-    assert not _shared.INTERRUPTED.is_set()
 
 
 def test_a_command_that_finishes_after_a_lost_interrupt_exits_130(monkeypatch, capsys):

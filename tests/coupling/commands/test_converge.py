@@ -2,16 +2,21 @@
 -> Richardson/GCI. Synthetic curves with a known error law f(h) = f0 (1 + C h^p) must give back
 p, f0 and the cheapest level, and a level that stops early limits the common pressures."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from coupling import build
 from coupling.commands import converge
-from coupling.design import preset, with_changes
-from coupling.files.gci import gci_at, gci_summary, load_gci
+from coupling.commands.converge import closing_estimates
+from coupling.design import Design, preset, with_changes
+from coupling.files.closing import write_closing_csv
+from coupling.files.gci import gci_summary, load_gci
 from coupling.options import RunOptions
 from coupling.stages import membrane
-from fem.convergence import MONOTONE
+from coupling.system.closing import ClosingPressures
+from fem.convergence import MONOTONE, SAFETY_FACTOR_THREE_GRIDS
 from fem.curve import MembraneCurve
 
 P_TRUE, C_ERR = 2.0, 4e6
@@ -69,38 +74,6 @@ def test_needs_three_levels():
         converge.convergence_stage(preset(), [0, 1], None)
 
 
-def test_gci_at_interpolates_the_stored_band_and_refuses_outside():
-    band = {
-        "dp_pa": [0, 10e3, 20e3, 30e3],
-        "gci_delta": [float("nan"), 0.002, 0.004, 0.008],
-        "gci_volume": [0, 0.01, 0.01, 0.01],
-    }
-    assert gci_at(band, 15e3) == pytest.approx(0.003)
-    assert gci_at(band, 30e3) == pytest.approx(0.008)
-    assert gci_at(band, 25e3, "volume") == pytest.approx(0.01)
-    assert gci_at(band, 35e3) is None and gci_at(band, 5e3) is None
-    assert gci_at(None, 15e3) is None
-
-
-def test_store_is_si_and_formatted_only_at_the_edge(tmp_path):
-    """The GCI store holds SI and fractions; the summary's text shows µm, nL and %; a store of the
-    old display-unit layout is ignored rather than misread."""
-    import json
-
-    from coupling.files.gci import gci_path
-    from coupling.paper.summary import gci_band_text
-
-    row = {"dp_pa": 80e3, "delta_max_m": 69.75e-6, "gci_delta": 0.0038, "volume_m3": 3.44e-12, "gci_volume": 0.0081}
-    assert gci_band_text(row) == "80 kPa: δmax = 69.75 µm ± 0.38 %, V = 3.44 nL ± 0.81 %"
-    # a pressure where the triple does not converge monotonically has no GCI (was "± nan %")
-    assert gci_band_text({**row, "gci_volume": float("nan")}) == (
-        "80 kPa: δmax = 69.75 µm ± 0.38 %, V = 3.44 nL (no GCI: not monotone over the levels)"
-    )
-    key = build.gci_key(preset())
-    gci_path(tmp_path, key).write_text(json.dumps({"by_level": {"1": {"dP_kPa": [80], "GCI_delta_pct": [0.38]}}}))
-    assert load_gci(tmp_path, key, 1) is None
-
-
 @pytest.mark.slow
 def test_observed_order_on_three_fem_levels(tmp_path):
     """Self-convergence of the real FEM on the default mesh family, levels 0–2, at 5 kPa.
@@ -125,3 +98,79 @@ def test_observed_order_on_three_fem_levels(tmp_path):
     # refinement softens the discrete membrane: δmax grows toward the Richardson limit
     d = res.delta_max_m[:, 1]
     assert d[0] < d[1] < d[2] < res.delta[2].extrapolated[1]
+
+
+# The GCI of the closing pressures: the three-grid estimates of touch / seal /
+# hydraulic over the levels of a `pneumact converge` study, stored with the level's band and
+# written as closing.csv's `GCI [%]` column by a later run.
+#
+# The values per level follow φ(h) = φ₀ (1 + c h^p) exactly (an independent calculation), so the
+# observed order must come out as p and the GCI as Fs |φ1 − φ2|/φ1 / (r^p − 1).
+
+
+def _curve(touch, seal, hyd):
+    """A contact curve whose closing pressures are the given ones (P_l = 0)."""
+    return SimpleNamespace(
+        dp_pa=np.array([0.0, 1.0]),
+        provenance={
+            "touch_pa": touch,
+            "R_open_pa_s_per_m3": 1.0,
+            "seal_pa": seal,
+            "seal_bracket_pa": [seal, seal],
+            "hydraulic_pa": hyd,
+            "hydraulic_bracket_pa": [hyd, hyd],
+        },
+        diagnostics={"R_liquid_pa_s_per_m3": np.array([1.0, np.inf]), "open_area_m2": np.array([1e-9, 0.0])},
+    )
+
+
+def test_closing_estimates_recover_order_and_gci():
+    design = with_changes(Design(), "liquid", kind="channel", width_m=100e-6, depth_m=10e-6)
+    h = np.array([4.0, 2.0, 1.0]) * 1e-6
+    p = {"touch": 1.0, "seal": 2.0, "hydraulic": 1.5}
+    base = {"touch": 3e3, "seal": 16e3, "hydraulic": 6e3}
+    vals = {name: base[name] * (1 + 0.05 * (h / h[0]) ** p[name]) for name in p}
+    curves = {lv: _curve(vals["touch"][i], vals["seal"][i], vals["hydraulic"][i]) for i, lv in enumerate((0, 1, 2))}
+    est = closing_estimates(design, [0, 1, 2], h, curves)
+    assert set(est) == {1, 2}
+    for name in p:
+        fine = est[2][name]
+        assert fine["order"] == pytest.approx(p[name], rel=1e-6) and fine["kind"] == "monotone"
+        phi1, phi2 = vals[name][2], vals[name][1]
+        expected = SAFETY_FACTOR_THREE_GRIDS * abs(phi1 - phi2) / phi1 / (2 ** p[name] - 1)
+        assert fine["gci"] == pytest.approx(expected, rel=1e-9)
+        assert fine["dp_pa"] == pytest.approx(phi1)
+        assert est[1][name]["gci"] > fine["gci"]  # the medium grid's band is wider
+    assert closing_estimates(with_changes(design, "liquid", kind="none"), [0, 1, 2], h, curves) == {}
+
+
+def _leaking(area, end_pa=80e3):
+    """A contact curve of a rectangular channel that does not seal: ``area`` left at ``end_pa``."""
+    return SimpleNamespace(
+        dp_pa=np.array([0.0, end_pa]),
+        provenance={"touch_pa": 5e3, "R_open_pa_s_per_m3": 1.0},
+        diagnostics={"R_liquid_pa_s_per_m3": np.array([1.0, 50.0]), "open_area_m2": np.array([1e-9, area])},
+    )
+
+
+def test_the_leak_area_of_a_channel_that_does_not_seal_gets_its_gci(tmp_path):
+    design = with_changes(Design(), "liquid", kind="channel", width_m=100e-6, depth_m=10e-6, profile="rectangular")
+    h = np.array([1.44, 1.2, 1.0]) * 1e-6  # refinement ratio 1.2
+    areas = 78e-12 * (1 - 0.1 * (h / h[0]) ** 1.5)
+    est = closing_estimates(design, [0, 1, 2], h, {lv: _leaking(areas[i]) for i, lv in enumerate((0, 1, 2))})
+    fine = est[2]["leak_area"]
+    assert fine["order"] == pytest.approx(1.5, rel=1e-6) and fine["kind"] == "monotone"
+    expected = SAFETY_FACTOR_THREE_GRIDS * abs(areas[2] - areas[1]) / areas[2] / (1.2**1.5 - 1)
+    assert fine["gci"] == pytest.approx(expected, rel=1e-9) and fine["area_m2"] == pytest.approx(areas[2])
+    assert "seal" not in est[2] and "hydraulic" not in est[2]
+    # leak areas at different largest loads (a level that stopped early) are not one quantity
+    short = closing_estimates(
+        design, [0, 1, 2], h, {0: _leaking(areas[0]), 1: _leaking(areas[1], 60e3), 2: _leaking(areas[2])}
+    )
+    assert "leak_area" not in short.get(2, {})
+    # closing.csv: the seal row carries the leak area and its GCI, no pressure
+    c = ClosingPressures(touch_pa=5e3, seal_pa=None, hydraulic_pa=None, leak_area_m2=float(areas[2]), notes={})
+    text = write_closing_csv(tmp_path / "closing.csv", c, 0.0, {"leak_area": fine["gci"]}).read_text(encoding="utf-8")
+    row = next(r for r in text.splitlines() if r.startswith("seal,")).split(",")
+    assert row[1] == "" and float(row[3]) == pytest.approx(100 * fine["gci"], rel=1e-5)
+    assert float(row[4]) == pytest.approx(areas[2] * 1e12, rel=1e-5) and "leak area" in row[5]

@@ -12,14 +12,10 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
-from _paths import DATA
 
 from coupling.build import system_inputs
-from coupling.commands import main
 from coupling.commands.run.band_stage import band_stage
 from coupling.commands.run.closing_stage import closing_stage
 from coupling.design import design_from_mapping
@@ -134,42 +130,3 @@ def test_zero_width_closing_band_is_the_point_answer(tmp_path):
         np.testing.assert_array_equal(_col(t, f"{m}_band_low"), point)
         np.testing.assert_array_equal(_col(t, f"{m}_band_high"), point)
     assert res.closings["low"] == res.closings["nominal"] == res.closings["high"]
-
-
-@pytest.fixture(scope="module")
-def plane_runs(tmp_path_factory):
-    root = tmp_path_factory.mktemp("plane_band")
-    base = (DATA / "tiny_plane.toml").read_text(encoding="utf-8").replace("depth_um = 8", "depth_um = 30")
-    outs = {}
-    for name, young in (("point", "0.9"), ("band", "{low = 0.6, high = 0.9}")):
-        f = root / f"{name}.toml"
-        f.write_text(
-            base.replace('name = "tiny_plane"', f'name = "{name}"') + f"\n[material]\nyoung_mpa = {young}\n",
-            encoding="utf-8",
-        )
-        out = root / name
-        assert (
-            main(["run", "--design", str(f), "--out", str(out), "--cache", str(root / "cache"), "-q", "--no-figures"])
-            == 0
-        )
-        outs[name] = out
-    return outs
-
-
-def test_a_liquid_pressure_makes_each_end_an_fem_solve(plane_runs):
-    run = json.loads((plane_runs["band"] / "run.json").read_text(encoding="utf-8"))
-    st = run["stages"]["band"]
-    assert st["exact_scaling"] is False and "P_l = 2 kPa" in st["why"]
-    assert st["fem_solves"] == 2 and st["fem_solves_cached"] == 1  # E = 0.9 MPa: the point run's entry
-    dp = tables.column_si(tables.read_csv(plane_runs["band"] / "membrane.csv"), "dP", allowed_units=("kPa",))
-    assert dp[-1] == pytest.approx(15e3)  # the nominal sweep is not extended: each end has its own
-    text = (plane_runs["band"] / "summary.md").read_text(encoding="utf-8")
-    row = next(line for line in text.splitlines() if line.startswith("| δmax at the supply P1 = 15 kPa"))
-    cells = [c.strip() for c in row.strip("|").split("|")]
-    m = tables.read_csv(plane_runs["point"] / "membrane.csv")
-    point = tables.column_si(m, "delta_max", allowed_units=("µm",))[-1]  # at 15 kPa, E = 0.9 MPa
-    assert cells[3] == f"{point * 1e6:.4g} µm"  # the stiff end is the run at E = 0.9 MPa
-    lo, hi = (float(x) for x in cells[4].split(" ")[0].split("–"))
-    assert hi == float(cells[2].split()[0]) > float(cells[1].split()[0]) > lo == float(cells[3].split()[0])
-    assert "closing pressure (touch)" not in text  # out of reach at every E
-    assert "The band cost 2 extra FEM solves (1 in this run, 1 from the cache" in text

@@ -5,7 +5,6 @@ the FEM curve, to keep the suite fast; the FEM law enters through the same Membr
 
 import dataclasses
 import math
-import tomllib
 
 import numpy as np
 import pytest
@@ -13,15 +12,16 @@ from _paths import ROOT
 from scipy.optimize import brentq
 
 from coupling.build import system_inputs
-from coupling.commands.network import NetworkError, load_network, network_from_mapping, template_text
-from coupling.commands.network.elements import mode_rate_error, segments_for_accuracy
-from coupling.commands.network.schedule import Schedule
+from coupling.commands.network import load_network, network_from_mapping
+from coupling.commands.network.elements import segments_for_accuracy
 from coupling.design import preset
 from coupling.options import RunOptions
 from coupling.system.compliance import LinearFitLaw
 from coupling.system.tbc import simulate_transient
 
 NOCACHE = RunOptions(cache_dir=None)
+
+
 # the network files among the examples (examples/ also holds design files, e.g. issue 11's valves)
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[network]" in p.read_text(encoding="utf-8"))
 
@@ -205,88 +205,3 @@ def test_blocked_line_with_inertance_converges_to_the_telegraph_series():
     # norm by any N; the far end's T63 converges (1.6e-5 at N = 40), and without inertia it is off
     assert err < 2e-4 and err0 > 10 * err, (err, err0)
     assert res.mass_balance["relative_error"] < 1e-9
-
-
-def test_segment_rule():
-    assert mode_rate_error(5) < 0.01 < mode_rate_error(4)
-    assert segments_for_accuracy(1e-3) > segments_for_accuracy(1e-2)
-
-
-def test_phase_schedule_commands():
-    s = Schedule("phases", frequency_hz=1.0, phases=("101", "100", "110", "010", "011", "001"), column=0)
-    cmds = s.commands(2.0)
-    assert cmds == [(0.0, True), (pytest.approx(3 / 6), False), (1.0, True), (pytest.approx(1.5), False)]
-    s2 = Schedule("periodic", frequency_hz=10.0, duty=0.25)
-    assert [c[1] for c in s2.commands(0.2)] == [True, False, True, False]
-    assert s2.commands(0.2)[1][0] == pytest.approx(0.025)
-
-
-@pytest.mark.parametrize(
-    "change, message",
-    [
-        (("network", "accuracy", 0.7), "`network.accuracy` = 0.7 is outside the allowed range: 0 < accuracy < 0.5"),
-        (("supply", "pressure_kpa", -1), "`supply[0].pressure_kpa` = -1 is outside the allowed range: > 0"),
-        (("channel", "width_um", 0), "`channel[0].width_um` = 0 is outside the allowed range: > 0"),
-        (("solenoid", "colour", "red"), "`solenoid[0].colour` is not a known key"),
-        (("actuator", "channel", "nowhere"), "`channel` = 'nowhere' is not a [[channel]]"),
-        (("actuator", "position_um", 9000), "`position_um` = 9000 is outside the allowed range 0 … 3000"),
-        (("solenoid", "frequency_hz", 5), "give exactly one schedule"),
-    ],
-)
-def test_validation_errors_name_the_key(change, message):
-    data = _one_actuator(t_end_ms=10)
-    sec, key, value = change
-    (data[sec] if sec == "network" else data[sec][0])[key] = value
-    with pytest.raises(NetworkError) as exc:
-        network_from_mapping(data, options=NOCACHE).simulate()
-    assert message in str(exc.value) and "\n" not in str(exc.value)
-
-
-def test_template_lists_every_key_and_parses():
-    from coupling.commands.network.spec import SECTIONS
-
-    text = template_text()
-    tomllib.loads(text)
-    for sec, keys in SECTIONS.items():
-        for k in keys:
-            assert f"\n{k.toml} = " in text, (sec, k.toml)
-
-
-def test_max_frequency_is_half_the_inverse_closing_time():
-    """One line, duty 0.5, judged from rest on its first cycle, opening threshold trivially met
-    (open_fraction 0.99): the last frequency whose half period still holds the closing time of
-    a single step, f = 1/(2 t_close), to the bisection's 1 %."""
-    from coupling.commands.network.metrics import max_frequency
-
-    def mapping(schedule):
-        return {
-            "network": {"name": "f", "t_end_ms": 200, "open_fraction": 0.99},
-            "supply": [{"name": "sup", "pressure_kpa": 80}],
-            "vent": [{"name": "atm"}],
-            "solenoid": [{"name": "sv", "supply": "sup", "vent": "atm", "outlet": "out", **schedule}],
-            "tube": [{"name": "t", "from": "out", "to": "port", "length_mm": 300, "bore_mm": 0.5}],
-            "channel": [{"name": "ch", "from": "port", "length_um": 5000, "width_um": 100, "height_um": 50}],
-            "actuator": [{"name": "v", "channel": "ch", "position_um": 5000, "membrane_law": "linear_fit"}],
-        }
-
-    step = network_from_mapping(mapping({"on_ms": [0]}), options=NOCACHE).simulate()
-    t_close = step.events[0]["t_close_s"]
-    net = network_from_mapping(mapping({"frequency_hz": 1.0, "duty": 0.5}), options=NOCACHE)
-    mf = max_frequency(net, cycles=1, warmup_cycles=0, rel_tol=0.01)
-    assert mf["frequency_hz"] <= 1 / (2 * t_close) <= mf["upper_hz"] * 1.0001
-
-
-def test_zero_length_tubes_join_the_valve_to_the_channel():
-    """The tubing-share study's network: tubes of length 0 vanish, the solenoid outlet becomes
-    the channel inlet, and the responses get faster (the tube's R and C are gone)."""
-    from coupling.commands.network.assembly import assemble
-    from coupling.commands.network.job import tube_share
-
-    net = load_network(EXAMPLES[0], options=NOCACHE, law_override="linear_fit")  # eight_valve_line
-    short = net.with_tube_length(0.0)
-    a, a0 = assemble(net), assemble(short)
-    assert a0.n_nodes == a.n_nodes - sum(n for ln in net.lines if ln.kind == "tube" for n in a.segments[ln.name])
-    assert a0.node_names[a0.valve_node[0]] in ("sv_out", "port")
-    res = net.simulate()
-    share = tube_share(net, res)
-    assert all(0.5 < r["share_close"] < 1 and 0.5 < r["share_open"] < 1 for r in share.values())

@@ -1,9 +1,9 @@
-"""Property-based fuzzing of every loader of user files (issue 12): the design loader, the
+"""Property-based fuzzing of every loader of user files: the design loader, the
 study loader and every CSV reader get generated documents (plausible values and wild ones,
 wrong types, huge and tiny numbers, broken syntax, random bytes) and may only raise the
 project's own error types (:data:`OWN_ERRORS`), never a traceback of Python or a library.
 
-Run longer with ``python -m pytest tests/coupling/test_fuzz_loaders.py --hypothesis-profile=long``
+Run longer with ``python -m pytest tests/integration/test_fuzz_loaders.py --hypothesis-profile=long``
 (10 000 examples per property; tests/conftest.py).
 """
 
