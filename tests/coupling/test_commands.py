@@ -1,5 +1,6 @@
-"""A SIGTERM/SIGINT whose KeyboardInterrupt Python swallowed (raised inside a callback whose
-exceptions it ignores, e.g. an import lock's weakref callback) still ends the run with 130."""
+"""main() of the command line (coupling.commands): a SIGTERM/SIGINT whose KeyboardInterrupt Python swallowed
+(raised inside a callback whose exceptions it ignores, e.g. an import lock's weakref callback) still
+ends the command with 130; an uninterrupted command keeps its status."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Table of bad inputs through the command line (issue 12): design keys, study files, CSV tables
+"""Table of bad inputs through the command line: design keys, study files, CSV tables
 and options. Each must end with exactly one error line on stderr that names the key, option or
 file, the documented exit status (2 usage, 1 input/run error; README "Exit status"), and no
 traceback. Every case is rejected before any mesh or FEM work, so the table runs in seconds.

@@ -1,4 +1,4 @@
-"""Benchmarks must not rot (style.md C5): every script with options parses them (its imports
+"""Benchmarks must not rot: every script with options parses them (its imports
 resolve), and the fast one runs to the end and prints its figures. (Timings are the benchmarks' business, not
 a test's.)"""
 

@@ -1,4 +1,4 @@
-"""Cache-corruption series (issue 12): each kind of cache entry (mesh, FEM curve, FEM state,
+"""Cache-corruption series: each kind of cache entry (mesh, FEM curve, FEM state,
 membrane picture, GCI store) truncated, garbled and replaced by a folder. Every run afterwards
 regenerates the entry with a warning naming it (the GCI store, which only ``pneumact converge``
 can rebuild, is removed with a warning saying so), exits 0, leaves a cache whose every entry

@@ -1,4 +1,4 @@
-"""Kill series (issue 12): ``pneumact run`` of a tiny level-0 design (tests/data/kill.toml) killed with SIGKILL and with
+"""Kill series: ``pneumact run`` of a tiny level-0 design (tests/data/kill.toml) killed with SIGKILL and with
 SIGTERM at five moments of a cold run (meshing, FEM sweep, valve map, transients, figures).
 
 After every kill each file left in the output folder and in the cache parses completely; after

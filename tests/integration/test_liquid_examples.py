@@ -1,4 +1,4 @@
-"""The valve examples of issue 11 (every examples/*.toml with a [liquid] side) run end to end
+"""The valve examples (every examples/*.toml with a [liquid] side) run end to end
 in the tests, coarse: their own geometry and mesh level 0, the FEM sweep cut to a few steps past
 first contact and one supply inside it. The committed results/<name>/ come from the full files
 (`pneumact run --design examples/<name>.toml`, results/README.md)."""

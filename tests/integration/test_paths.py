@@ -1,4 +1,4 @@
-"""Path test (issue 12): no command, design, study or option makes pneumact write outside its
+"""Path test: no command, design, study or option makes pneumact write outside its
 output folder and its cache folder. The commands run one after another in a temporary working
 folder (as a new user would, with the default ``results/`` and ``meshes/``, and with ``--out``
 and ``--cache``); after each, every file or folder that appeared or changed in the working

@@ -173,7 +173,7 @@ def test_a_dask_sweep_prints_only_its_summary(tmp_path):
     assert "sweep points" not in again.stderr, again.stderr
 
 
-# Valve-closing outputs of a design sweep (issue 11's valve in `pneumact sweep`): the closing
+# Valve-closing outputs of a design sweep: the closing
 # pressures, the leak area and t_close / t_open of every point with a liquid side.
 #
 # - Physics: a neo-Hookean membrane against a rigid surface is similar under E → kE with every

@@ -1,6 +1,6 @@
-"""The paper preset reproduces physics.md §6 (numbers computed there independently from the
-paper's constants), the findings of §5 are all checked, and the attribution names gas
-compressibility as the assumption that moves the response time most (physics.md §3.3)."""
+"""The paper's scenarios (coupling.paper.scenarios) reproduce physics.md §6 (numbers computed there
+independently from the paper's constants): model (i) at 80 kPa, the printed times at ΔP* = 44.6 kPa,
+the closed forms of models (ii) and (ii-b)."""
 
 import dataclasses
 

@@ -9,7 +9,7 @@ from coupling.options import RunOptions
 NOCACHE = RunOptions(cache_dir=None)
 
 
-# the network files among the examples (examples/ also holds design files, e.g. issue 11's valves)
+# the network files among the examples (examples/ also holds design files, e.g. the valves with a liquid side)
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[network]" in p.read_text(encoding="utf-8"))
 
 

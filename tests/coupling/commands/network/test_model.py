@@ -1,5 +1,5 @@
 """An actuator whose valve design has a liquid side takes its closing level from the design's
-computed closing (issue 11): P_l + the hydraulic ΔP for a channel, P_l + touch over a plane;
+computed closing: P_l + the hydraulic ΔP for a channel, P_l + touch over a plane;
 its own `closing_pressure_kpa` wins; the actuators.csv note names the source."""
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
-"""Control networks (issue 13): the TBC as the one-node special case, gas mass conservation for
-every example, convergence of a blocked line to the diffusion-equation series, and the file's
-validation. The examples run with the linear-fit membrane law (1.284 µm/kPa, eq 5) instead of
-the FEM curve, to keep the suite fast; the FEM law enters through the same MembraneLaw interface."""
+"""The integration of a control network (coupling.commands.network.solve): the TBC as the one-node special
+case, gas mass conservation for every example, convergence of a blocked line to the
+diffusion-equation series (isothermal, adiabatic, with gas inertia). The examples run with the
+linear-fit membrane law (1.284 µm/kPa, eq 5) instead of the FEM curve, to keep the suite fast; the
+FEM law enters through the same MembraneLaw interface."""
 
 import dataclasses
 import math
@@ -22,7 +23,7 @@ from coupling.system.tbc import simulate_transient
 NOCACHE = RunOptions(cache_dir=None)
 
 
-# the network files among the examples (examples/ also holds design files, e.g. issue 11's valves)
+# the network files among the examples (examples/ also holds design files, e.g. the valves with a liquid side)
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[network]" in p.read_text(encoding="utf-8"))
 
 

@@ -1,13 +1,5 @@
-"""What a sweep shows on the terminal.
-
-- Its bar notes the FEM of the membranes it is solving (the mesh, the load steps), serially and
-  from Dask workers (worker events), so a study whose points take minutes each does not sit
-  still at 0/n.
-- On a local Dask cluster the terminal stays quiet: no INFO lines of the scheduler and nannies
-  (Dask's import set its loggers back to INFO after the command had set them to WARNING), and no
-  warning that the HTTP port 8787 is taken when another study is running.
-- A study whose points are all recorded shows no empty bar.
-"""
+"""The FEM progress of a sweep's points (coupling.commands.sweep.points): each bar is sent at its start and
+end and at most once per period, and the text lists the unfinished bars."""
 
 from __future__ import annotations
 

@@ -1,10 +1,11 @@
-"""Design sweeps (coupling.commands.sweep.run): study files, points, LHS, failures, Dask vs one by one,
-resuming after an interruption and after a kill.
+"""Design sweeps (coupling.commands.sweep.run): failed rows for bad parameters and analytic rows that match
+eq 4, Dask rows equal to the points computed one by one and a resume that computes only the missing
+ones, closing pressures of independent solves that scale with the modulus, and the FEM of the
+membranes noted on the terminal (serially and from Dask workers, so a study whose points take
+minutes each does not sit still at 0/n).
 
-Only one test starts a Dask cluster (2 worker processes); the others run the same engine
-serially. FEM points use mesh level 0 and a 40 kPa sweep (about 2 s); most points use the
-analytic membrane law (eq 4), so their outputs can be checked against the closed forms.
-"""
+FEM points use mesh level 0 and a 40 kPa sweep (about 2 s); most points use the analytic membrane
+law (eq 4), so their outputs can be checked against the closed forms."""
 
 from __future__ import annotations
 
@@ -296,7 +297,7 @@ def test_a_dask_sweep_notes_the_fem_of_its_workers(tmp_path):
     assert any("/" in n.get("FEM", "") for n in notes), notes
 
 
-# Valve-closing outputs of a design sweep (issue 11's valve in `pneumact sweep`): the closing
+# Valve-closing outputs of a design sweep: the closing
 # pressures, the leak area and t_close / t_open of every point with a liquid side.
 #
 # - Physics: a neo-Hookean membrane against a rigid surface is similar under E → kE with every

@@ -1,5 +1,7 @@
-"""Law coefficients as sweep axes (coupling.commands.sweep.spec): accepted for the base's law, the points
-carry the swept coefficient, and an axis the base's law does not have is a load-time error."""
+"""Study files (coupling.commands.sweep.spec): grid order, ranges and the operating point, nested axis tables
+and the preset axis, a base design file with inline overrides, errors that name the key, an invalid
+base; law coefficients as axes: accepted for the base's law, the points carry the swept coefficient,
+and an axis the base's law does not have is a load-time error."""
 
 import textwrap
 from pathlib import Path
