@@ -194,7 +194,7 @@ def envelope(values) -> tuple[float | None, float | None]:
 def band_columns(studies: Mapping[str, object]) -> dict[str, list]:
     """Extra response.csv columns ``<metric>_band_low``/``_high`` (s), in the order of the
     nominal study's cases. ``studies`` maps ``"nominal"``, ``"low"``, ``"high"`` to
-    :class:`coupling.response.ResponseStudy` objects of the same cases."""
+    :class:`coupling.system.response.ResponseStudy` objects of the same cases."""
     nominal = studies["nominal"]
     others = [studies[k] for k in ("low", "high")]
     cols: dict[str, list] = {f"{m}_band_{e}": [] for m in BAND_METRICS for e in ("low", "high")}

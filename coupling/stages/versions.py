@@ -16,7 +16,7 @@ def versions() -> dict:
 @functools.lru_cache(maxsize=1)
 def _versions() -> tuple:
     # looked up once per process: run.json is rewritten after every stage, and each lookup of
-    # the installed distributions' metadata took about 10 ms
+    # the installed distributions' metadata reads the site-packages folder
     def v(dist: str) -> str:
         try:
             return metadata.version(dist)

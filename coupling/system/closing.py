@@ -95,7 +95,7 @@ class ChannelSpec:
     #: last pocket is a few µm wide; on the push-up example (level 0) the located seal at a fraction of
     #: 1e-3 moves by 0.12 % from 21 to 41 samples, 0.094 % from 41 to 81, 0.034 % from 81 to 161 and
     #: 0.003 % from 161 to 321 (at 1e-2: 0.046, 0.020, 0.001, 0.001 %): 81 keeps the change on
-    #: doubling below 0.1 % (tests/coupling/test_seal_definition.py).
+    #: doubling below 0.1 % (tests/coupling/stages/test_closing.py).
     n_lateral: int = 81
 
     def stations_m(self) -> np.ndarray:

@@ -8,7 +8,7 @@ P_s = P(t_command):
 - direction ``close`` (valve energised: the chamber is pressurised towards the supply P1) or
   ``open`` (vented towards 0);
 - ``T63``/``t97``: first crossing of P_s + f (P_target − P_s), f = 1 − e^(−1) and 1 − e^(−3.5)
-  (the definitions of :mod:`coupling.response`), measured from the **command** (so they include
+  (the definitions of :mod:`coupling.system.response`), measured from the **command** (so they include
   the switching delay);
 - ``t_close`` (close events): first time P ≥ the actuator's closing pressure: its
   ``closing_pressure_kpa``, else its valve design's computed closing when the design has a

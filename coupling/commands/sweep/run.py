@@ -366,7 +366,7 @@ def run_sweep(
         yields ``update(n=1, ok=.., failed=..)``, called once per finished point) and
         ``figures`` (the figures are drawn if it and the study's ``outputs.figures`` are true).
     serial
-        Run in this process without Dask (debugging; the benchmark's baseline).
+        Run in this process without Dask.
     retry_failed
         Recompute points whose record says ``failed`` (default: a failed point is finished).
     csv_interval_s
