@@ -1,5 +1,8 @@
-"""The material band end to end on the tiny design: a zero-width band gives the point answer
-exactly, and the band's end computed by scaling agrees with a run made at that modulus."""
+"""The material band end to end: on the tiny design a zero-width band gives the point answer exactly, and the
+band's end computed by scaling agrees with a run made at that modulus; a plane with a liquid
+pressure (tiny_plane.toml with the plane 30 µm up, out of reach: the cheap sweep without contact;
+P_l = 2 kPa, level 0) does not scale, so each end is its own FEM solve under its own key, and the
+stiff end is the run of the design at that E (same cache entry, same numbers)."""
 
 import json
 

@@ -1,6 +1,8 @@
-"""The convergence stage's glue: per-level curves (from the cache or the FEM) -> common pressures
--> Richardson/GCI. Synthetic curves with a known error law f(h) = f0 (1 + C h^p) must give back
-p, f0 and the cheapest level, and a level that stops early limits the common pressures."""
+"""The convergence study of `pneumact converge` (coupling.commands.converge): per-level curves (from the cache
+or the FEM) -> common pressures -> Richardson/GCI. Synthetic curves with a known error law
+f(h) = f0 (1 + C h^p) must give back p, f0 and the cheapest level, and a level that stops early
+limits the common pressures; three FEM levels give an observed order; the closing pressures and the
+leak area of a channel that does not seal get their three-grid estimates and GCI."""
 
 from types import SimpleNamespace
 

@@ -1,14 +1,8 @@
-"""The material band's closing pressures and t_close / t_open through the pipeline.
-
-- A channel design on a contact curve made by hand (P_l = 0, first contact above the penalty
-  floor: the exact scaling applies): the band stage's closing pressures are the nominal ones ×
-  E/E_nom, response.csv keeps t_close / t_open and gets their bands, a softer membrane closes
-  sooner and reopens later, and a zero-width band is the point answer exactly.
-- A plane with a liquid pressure (tiny_plane.toml with the plane 30 µm up, out of reach: the
-  cheap sweep without contact; P_l = 2 kPa, level 0): the curve does not scale, so each end is
-  its own FEM solve under its own key; the stiff end is the run of the design at that E (same
-  cache entry, same numbers).
-"""
+"""The band stage of `pneumact run` (coupling.commands.run.band_stage) with a liquid side: a channel design on
+a contact curve made by hand (P_l = 0, first contact above the penalty floor: the exact scaling
+applies): the band stage's closing pressures are the nominal ones × E/E_nom, response.csv keeps
+t_close / t_open and gets their bands, a softer membrane closes sooner and reopens later, and a
+zero-width band is the point answer exactly."""
 
 from __future__ import annotations
 
