@@ -1,7 +1,13 @@
-"""The figures of a run are laid out without a tight-bbox pass (coupling.plots._figure.fixed_layout):
-each is drawn once, and nothing it draws lies outside the saved canvas (matplotlib's own tight
-bounding box of the drawn figure, the independent measure of what ``bbox_inches="tight"`` would
-have kept, fits inside the figure)."""
+"""The figure helpers (coupling.plots._figure).
+
+- The figures of a run are laid out without a tight-bbox pass (fixed_layout): each is drawn once,
+  and nothing it draws lies outside the saved canvas (matplotlib's own tight bounding box of the
+  drawn figure, the independent measure of what ``bbox_inches="tight"`` would have kept, fits
+  inside the figure).
+- Log axes are labelled in plain text with Unicode superscripts: the same ticks and labels as
+  matplotlib's own formatter, without a mathtext parse per label.
+- PNG figures are written with a faster zlib level (PNG_COMPRESS_LEVEL): the same pixels as
+  matplotlib's default PNG, and the stream says which level class wrote it."""
 
 from __future__ import annotations
 

@@ -1,5 +1,8 @@
 """coupling.plots.pool: figures drawn by a worker process are the figures drawn in place, a
-figure's error reaches the caller, and an interrupted run leaves no worker and no temporary."""
+figure's error reaches the caller, and an interrupted run leaves no worker and no temporary; the
+jobs a run sends to its worker unpickle without scipy (the valve figures get the evaluated
+ValveCurves, the compliance figure its ComplianceCurves, the other response figures the study's
+figure view), and the figure view tells the figures what the study itself does."""
 
 import os
 import pickle
