@@ -4,11 +4,11 @@ reduction of every law to neo-Hookean when its extra coefficients vanish."""
 
 import numpy as np
 import pytest
-from test_material import _fd_gradient, _random_F
 
 from fem.material import NeoHooke, cofactor, determinant, kappa_from_poisson
 from fem.material_fit import nominal_stress_pa
 from fem.material_laws import Gent, MooneyRivlin, Ogden, Yeoh, make_material, scaled_material
+from tests.fem.test_material import _fd_gradient, _random_F
 
 NU = 0.45  # κ/μ ≈ 10: volumetric and isochoric parts both visible
 MU = 0.6e6
