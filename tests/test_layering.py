@@ -8,7 +8,9 @@
   but ``fem.curve``, ``cfd_surrogate`` and ``coupling.units``;
 - function-local imports only for heavy optional libraries (:data:`HEAVY`), so that the import
   graph is visible at the top of each file;
-- the light modules (result types, laws, tables) do not pull in gmsh or scikit-fem.
+- the light modules (result types, laws, tables) do not pull in gmsh or scikit-fem;
+- the tests mirror the packages: every ``tests/**/test_<name>.py`` outside ``tests/integration/``
+  tests the module or package ``<name>`` at the same path.
 """
 
 from __future__ import annotations
@@ -32,13 +34,15 @@ COUPLING_LAYERS: tuple[tuple[str, ...], ...] = (
     ("coupling.files",),  # file formats (reader + writer), cache, GCI store
     ("coupling.plots",),  # figures
     ("coupling.build",),  # Design -> stage objects (the only builder)
-    ("coupling.band",),  # the material band: scaled curves, envelopes
+    ("coupling.stages",),  # the stages the commands compose: mesh, membrane, valve, response, closing, band
     ("coupling.paper",),  # scenarios, findings, summary.md
-    ("coupling.valve_closing", "coupling.pipeline"),  # the stages and `pneumact run`
-    ("coupling.mesh_convergence",),  # `pneumact converge`
-    ("coupling.sweep",),  # `pneumact sweep`
-    ("coupling.network",),  # `pneumact network`: control networks (issue 13)
-    ("coupling.cli",),  # the command line
+    ("coupling.commands._shared",),  # what every command shares: options, progress, report, exit codes
+    ("coupling.commands.run",),  # `pneumact run`: the pipeline, run.json, its closing and band stages
+    ("coupling.commands.converge",),  # `pneumact converge`
+    ("coupling.commands.sweep",),  # `pneumact sweep`
+    ("coupling.commands.network",),  # `pneumact network`: control networks
+    ("coupling.commands.chip",),  # `pneumact chip`: a ParchMint chip as a control network
+    ("coupling.commands",),  # the click group, main() and the other commands
 )
 
 #: Libraries (and heavy parts of our own) that may be imported inside functions.
@@ -251,8 +255,30 @@ def test_cli_import_is_light():
         "dask",
     )
     code = (
-        f"import sys, coupling.cli; bad = [m for m in {heavy!r} if m in sys.modules]; "
+        f"import sys, coupling.commands; bad = [m for m in {heavy!r} if m in sys.modules]; "
         "print(bad); sys.exit(1 if bad else 0)"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_every_test_file_mirrors_a_module_or_package():
+    """``tests/<package path>/test_<name>.py`` tests ``<package path>/<name>.py`` or the package
+    ``<package path>/<name>/``, and ``test_<name>_<aspect>.py`` one aspect of it (a file per aspect
+    keeps a large module's tests apart); whole-command runs live in ``tests/integration/`` and
+    checks of the whole repository (``tests/test_*.py``) at the top."""
+    tests = ROOT / "tests"
+    offenders = []
+    for path in sorted(tests.rglob("test_*.py")):
+        rel = path.relative_to(ROOT)
+        if rel.parts[1] == "integration" or len(rel.parts) == 2:
+            continue
+        where = ROOT.joinpath(*rel.parts[1:-1])
+        words = path.stem.removeprefix("test_").split("_")
+        names = ["_".join(words[:k]) for k in range(len(words), 0, -1)]
+        if not any((where / f"{n}.py").is_file() or (where / n / "__init__.py").is_file() for n in names):
+            offenders.append(rel.as_posix())
+    print("\n".join(offenders))
+    assert not offenders, (
+        f"test files that mirror no module or package (move them, or to tests/integration/): {offenders}"
+    )

@@ -2,7 +2,7 @@
 deformed ``.vtu``, written into one output folder (the CLI's ``--out``); the figures are drawn by
 :func:`coupling.plots.membrane.membrane_figures`.
 
-File names are fixed (design.md, "CLI conventions") so that scripts can rely on them:
+File names are fixed (docs/outputs.md) so that scripts can rely on them:
 
 ================================  ==========================================================
 ``membrane.csv``                  δmax, δmax on the top face, V and the per-step diagnostics

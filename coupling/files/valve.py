@@ -1,10 +1,10 @@
 """Files of the valve stage: ``valve_map.csv`` and the valve figures, and reading a user's table.
 
 The CSV reader and writer of :class:`cfd_surrogate.valve_map.ValveMap` live here, not in
-:mod:`cfd_surrogate`, because that package never imports :mod:`coupling` (design.md, layering)
+:mod:`cfd_surrogate`, because that package never imports :mod:`coupling` (docs/architecture.md)
 and the display-unit table :data:`coupling.files.tables.UNITS` must stay the only one.
 
-File names are fixed (design.md, "CLI conventions"):
+File names are fixed (docs/outputs.md):
 
 ===========================  =============================================================
 ``valve_map.csv``            long format, one row per grid node: ``opening [-]``,

@@ -4,9 +4,9 @@ material band of the headline numbers (:mod:`coupling.stages.band`)."""
 
 from __future__ import annotations
 
-from coupling.band import BandResult, band_cost_text, headline_band_rows, modulus_band
 from coupling.design import LAW_KEYS, Design
 from coupling.paper.eq12_fit import eq12_finding
+from coupling.stages.band import BandResult, band_cost_text, headline_band_rows, modulus_band
 
 __all__ = ["material_section"]
 
@@ -26,7 +26,7 @@ def _law_line(design: Design) -> str:
 
 
 def _law_cost(design: Design) -> str:
-    """What a band costs for the design's law (:mod:`coupling.stages.band`, "Cost per law")."""
+    """What a band costs for the design's law (docs/commands.md, "The material band")."""
     law = design.material.law
     if law == "neo_hookean":
         return (

@@ -15,13 +15,13 @@ import math
 from pathlib import Path
 from typing import Sequence
 
-from coupling.band import BandResult
 from coupling.build import ValveStage, channel_resistance_of, law_curve, membrane_law_of
 from coupling.design import PAPER_ASSUMPTIONS, Design, preset, with_changes
 from coupling.paper.findings import Evidence, Finding, check_paper
 from coupling.paper.material import material_section
 from coupling.paper.scenarios import Scenarios
 from coupling.reference import PAPER
+from coupling.stages.band import BandResult
 from coupling.system import compliance as cp
 from coupling.system.response import effective_rw_pa_s_per_m3
 from coupling.units import fmt

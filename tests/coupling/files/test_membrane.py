@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coupling.cli import EXIT_ERROR, main
+from coupling.commands import main
+from coupling.commands._shared import EXIT_ERROR
 from coupling.files import membrane as mo
 from coupling.files.membrane import read_membrane_csv, write_membrane_csv
 from coupling.files.tables import TableError, column_si, read_csv

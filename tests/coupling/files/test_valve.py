@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from cfd_surrogate.valve_map import ValveMap
-from coupling.cli import EXIT_ERROR, main
+from coupling.commands import main
+from coupling.commands._shared import EXIT_ERROR
 from coupling.files import tables
 from coupling.files.tables import TableError
 from coupling.files.valve import read_valve_map_csv, write_valve_map_csv, write_valve_outputs

@@ -15,9 +15,9 @@ import pytest
 
 from coupling.commands.chip.config import CIRCLE_SIDE_PER_RADIUS, config_from_mapping
 from coupling.commands.chip.network_of import DESIGN_FOLDER, ChipNetworkError, network_of
+from coupling.commands.network import load_network
+from coupling.commands.network.spec import parse_network
 from coupling.files.parchmint import read_chip
-from coupling.network import load_network
-from coupling.network.spec import parse_network
 
 CHIPS = Path(__file__).resolve().parents[3] / "data" / "chips"
 REAL = sorted(CHIPS.glob("*.json"))
