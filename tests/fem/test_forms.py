@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import skfem
 from _fem_testmesh import quarter_box
-from _oracle import skfem_follower_forms, skfem_internal_forms
+from tests.fem._oracle import skfem_follower_forms, skfem_internal_forms
 
 from fem import compiled_kernel
 from fem.forms import MembraneSystem

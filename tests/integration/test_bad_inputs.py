@@ -277,5 +277,5 @@ def test_usage_errors_and_the_readme_agree():
     """The README states the exit convention the CLI implements."""
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert (EXIT_USAGE, EXIT_ERROR) == (2, 1)
-    for text in ("2 a usage error", "1 an\ninput or run error", "130 interrupted"):
+    for text in ("0 on success", "2 for a usage error", "1 for an input or run error", "130 when interrupted"):
         assert " ".join(text.split()) in " ".join(readme.split()), text
