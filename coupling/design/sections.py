@@ -92,8 +92,8 @@ class MembraneSpec:
         1e-6,
         nonnegative,
         "≥ 0 (0 = 2 × thickness_um)",
-        "modelled layer beyond the chamber edge with the bonded support (2 × thickness changes "
-        "δmax by < 0.2 %: 0.04 % against 8 × thickness, level 0, 20 kPa)",
+        "modelled layer beyond the chamber edge with the bonded support (2 × thickness is within "
+        "0.2 % of a wider layer in δmax: docs/design-keys.md)",
         fem_input=_bonded,
     )
 
