@@ -1,4 +1,4 @@
-"""Response metrics and the study (coupling/response.py): thresholds, "not reached" reasons,
+"""Response metrics and the study (coupling/system/response.py): thresholds, "not reached" reasons,
 and the times against the exponential of a constant-RC chamber (closed form)."""
 
 from __future__ import annotations
