@@ -33,45 +33,38 @@ them, so their rows time the pressurisation of their membrane (said in their not
 Composites (PUMP, MUX, …), components of unknown entities, valve components that are not in the
 valve map and valves no control connection reaches are listed in :attr:`ChipNetwork.unmodelled`
 with the reason.
+
+The parts: :mod:`.topology` (names, a net's channels as a tree, distances from the ports),
+:mod:`.designs` (footprints and valve designs), :mod:`.network_toml` (the values as written).
 """
 
 from __future__ import annotations
 
-import heapq
 import math
-import re
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from coupling.design import Design, DesignError, design_toml, preset
+from coupling.design import Design, DesignError, design_toml
 from coupling.files.parchmint import (
     CONTROL,
     KNOWN_ENTITIES,
     VALVE_ENTITIES,
     Chip,
-    Component,
-    Connection,
     Terminal,
     normalised_entity,
 )
 from pneumact_common.atomic import atomic_write_text
 
-from .config import CIRCLE_SIDE_PER_RADIUS, ChipConfig
+from .config import ChipConfig
+from .designs import ChipNetworkError, footprint, valve_design
+from .network_toml import rounded, toml_value
+from .topology import Channel, Names, connection_channels, distances, node_name
 
 __all__ = ["ChipNetworkError", "ValveRecord", "Unmodelled", "ChipNetwork", "network_of", "DESIGN_FOLDER"]
 
 #: Folder of the valve designs, beside the network file.
 DESIGN_FOLDER = "designs"
-
-#: Two points closer than this [m] are the same point when per-sink paths are merged.
-_SAME_POINT_M = 1e-9
-
-_CIRCULAR = frozenset({"VALVE3D", "CIRCLEVALVE"})
-
-
-class ChipNetworkError(ValueError):
-    """A chip cannot be turned into a control network; the one-line message names the file and the item."""
 
 
 @dataclass(frozen=True)
@@ -127,13 +120,13 @@ class ChipNetwork:
         notes = {v.actuator: v.note for v in self.valves if v.note}
         for sec in ("network", "schedule"):
             if self.data.get(sec):
-                lines += ["", f"[{sec}]", *(f"{k} = {_toml(v)}" for k, v in self.data[sec].items())]
+                lines += ["", f"[{sec}]", *(f"{k} = {toml_value(v)}" for k, v in self.data[sec].items())]
         for sec in ("supply", "vent", "solenoid", "tube", "channel", "actuator"):
             for item in self.data.get(sec, []):
                 lines += ["", f"[[{sec}]]"]
                 if sec == "actuator" and item["name"] in notes:
                     lines.append(f"# {notes[item['name']]}")
-                lines += [f"{k} = {_toml(v)}" for k, v in item.items()]
+                lines += [f"{k} = {toml_value(v)}" for k, v in item.items()]
         return "\n".join(lines) + "\n"
 
     def design_texts(self) -> dict[str, str]:
@@ -182,210 +175,12 @@ class ChipNetwork:
         return "\n".join(lines) + "\n"
 
 
-def _toml(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml(x) for x in v) + "]"
-    if isinstance(v, float):
-        return repr(_round(v))
-    return repr(v)
-
-
-def _rounded(v):
-    """``v`` with every float rounded by :func:`_round` (so the mapping is what its file says)."""
-    if isinstance(v, dict):
-        return {k: _rounded(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_rounded(x) for x in v]
-    return _round(v) if isinstance(v, float) else v
-
-
-def _round(x: float) -> float:
-    """Display value without the binary noise of the SI round trip (12 significant digits)."""
-    return float(f"{x:.12g}")
-
-
-# ---------------------------------------------------------------------------------------------
-# names
-
-
-class _Names:
-    """Network element and node names from component ids: no spaces, slashes, commas, # or @, unique."""
-
-    def __init__(self) -> None:
-        self.used: set[str] = set()
-
-    def new(self, text: str) -> str:
-        base = re.sub(r"[/\\,#@\s\"']", "_", text) or "_"
-        name, k = base, 1
-        while name in self.used:
-            k += 1
-            name = f"{base}~{k}"
-        self.used.add(name)
-        return name
-
-
-def _node_name(text: str) -> str:
-    """The node of a component (or a composite's port): ``node.<id>``, unsafe characters replaced."""
-    return "node." + re.sub(r"[/\\,#@\s\"']", "_", text)
-
-
-# ---------------------------------------------------------------------------------------------
-# valve designs
-
-
-def _param(comp: Component, *names: str) -> float | None:
-    """The first of ``names`` in the component's params that is a positive number [µm] → [m]."""
-    for n in names:
-        v = comp.params.get(n)
-        if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0:
-            return float(v) * 1e-6
-    return None
-
-
-def footprint(comp: Component, config: ChipConfig) -> tuple[float, float, str]:
-    """(longer side, shorter side [m], how it was found) of a valve component's membrane."""
-    entity = normalised_entity(comp.entity)
-    if entity in _CIRCULAR:
-        radius = _param(comp, "valveRadius", "radius")
-        if radius is not None:
-            side = CIRCLE_SIDE_PER_RADIUS[config["membrane"]["circle_as"]] * radius
-            return side, side, f"circle r = {radius * 1e6:g} µm as a {config['membrane']['circle_as']} square"
-    else:
-        w, l_ = _param(comp, "width"), _param(comp, "length")
-        if w is not None and l_ is not None:
-            return max(w, l_), min(w, l_), "params width × length"
-    if comp.x_span_m and comp.y_span_m and comp.x_span_m > 0 and comp.y_span_m > 0:
-        a, b = comp.x_span_m, comp.y_span_m
-        return max(a, b), min(a, b), "no footprint params: the component's x-span × y-span"
-    need = "valveRadius" if entity in _CIRCULAR else "width and length"
-    raise ChipNetworkError(f"valve `{comp.id}` ({comp.entity}) has no footprint: its params give no {need} (µm)")
-
-
-def _design(name: str, long_m: float, short_m: float, liquid_w_m: float, config: ChipConfig) -> Design:
-    base = preset("physical")
-    mem, liq, act = config["membrane"], config["liquid"], config["actuator"]
-    return replace(
-        base,
-        name=name,
-        membrane=replace(base.membrane, length_m=long_m, width_m=short_m, thickness_m=mem["thickness_um"]),
-        material=replace(base.material, young_pa=mem["young_mpa"]),
-        chamber=replace(base.chamber, length_m=long_m, width_m=short_m, height_m=config["control"]["height_um"]),
-        liquid=replace(
-            base.liquid,
-            kind=liq["kind"],
-            width_m=liquid_w_m,
-            depth_m=liq["depth_um"],
-            direction="y",
-            profile=liq["profile"],
-            pressure_pa=liq["pressure_kpa"],
-        ),
-        fem=replace(base.fem, level=act["level"]),
-    )
-
-
-# ---------------------------------------------------------------------------------------------
-# the control graph
-
-
-@dataclass
-class _Channel:
-    name: str
-    start: str
-    end: str
-    length_m: float
-    width_m: float
-
-
-def _same(p, q) -> bool:
-    return math.dist(p, q) <= _SAME_POINT_M
-
-
-def _shared_length(a: tuple, b: tuple) -> float:
-    """Length [m] of the common start of two polylines from the same point."""
-
-    def marks(poly):
-        s, out = 0.0, [0.0]
-        for p, q in zip(poly, poly[1:]):
-            s += math.dist(p, q)
-            out.append(s)
-        return out
-
-    def at(poly, cum, s):
-        for k in range(len(poly) - 1):
-            if s <= cum[k + 1] + _SAME_POINT_M:
-                seg = cum[k + 1] - cum[k]
-                f = 0.0 if seg == 0 else min(1.0, max(0.0, (s - cum[k]) / seg))
-                return (poly[k][0] + f * (poly[k + 1][0] - poly[k][0]), poly[k][1] + f * (poly[k + 1][1] - poly[k][1]))
-        return poly[-1]
-
-    if not a or not b or not _same(a[0], b[0]):
-        return 0.0
-    ca, cb = marks(a), marks(b)
-    end = min(ca[-1], cb[-1])
-    breaks = sorted({s for s in ca + cb if s <= end} | {end})
-    shared = 0.0
-    for s in breaks[1:]:
-        if not _same(at(a, ca, s), at(b, cb, s)):
-            return shared
-        shared = s
-    return shared
-
-
-def _tree(routes: list[tuple[str, tuple, float]], root: str, name: str, names: _Names, width: float):
-    """Channels of a net whose per-sink paths (``(sink node, polyline, length)``) start at ``root``:
-    a shared stretch is one channel, a junction where paths part, a branch per sink."""
-    n = len(routes)
-    shared = [
-        [routes[i][2] if i == j else _shared_length(routes[i][1], routes[j][1]) for j in range(n)] for i in range(n)
-    ]
-    channels: list[_Channel] = []
-    junctions = [0]
-
-    def grow(group: list[int], s0: float, start: str) -> None:
-        if len(group) == 1:
-            i = group[0]
-            channels.append(
-                _Channel(names.new(f"{name}.{len(channels) + 1}"), start, routes[i][0], routes[i][2] - s0, width)
-            )
-            return
-        s1 = min(shared[i][j] for i in group for j in group if i != j)
-        ending = [i for i in group if routes[i][2] <= s1 + _SAME_POINT_M]
-        if s1 - s0 > _SAME_POINT_M or ending:
-            if ending:
-                node = routes[ending[0]][0]
-            else:
-                junctions[0] += 1
-                node = _node_name(f"{name}.j{junctions[0]}")
-            channels.append(_Channel(names.new(f"{name}.{len(channels) + 1}"), start, node, s1 - s0, width))
-            for i in ending[1:]:  # sinks at the same point: joined by channels of no length
-                channels.append(_Channel(names.new(f"{name}.{len(channels) + 1}"), node, routes[i][0], 0.0, width))
-            start = node
-        rest = [i for i in group if i not in ending]
-        clusters: list[list[int]] = []
-        for i in rest:  # paths that share more than s1 go on together
-            for c in clusters:
-                if shared[i][c[0]] > s1 + _SAME_POINT_M:
-                    c.append(i)
-                    break
-            else:
-                clusters.append([i])
-        for c in clusters:
-            grow(c, s1, start)
-
-    grow(list(range(n)), 0.0, root)
-    return channels
-
-
 def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
     """The control network of ``chip`` (see the module docstring); ``config`` defaults to the
     documented defaults of :mod:`coupling.commands.chip.config`."""
     config = config or ChipConfig()
     src = chip.source
-    names = _Names()
+    names = Names()
     warnings: list[str] = []
     unmodelled: list[Unmodelled] = []
     comps = {c.id: c for c in chip.components}
@@ -424,8 +219,8 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
     def node(t: Terminal) -> str:
         """Ports, valves and junction parts are one node each; a composite's control ports are apart."""
         if t.component in composites and t.port is not None:
-            return _node_name(f"{t.component}.{t.port}")
-        return _node_name(t.component)
+            return node_name(f"{t.component}.{t.port}")
+        return node_name(t.component)
 
     # supply lines
     data: dict[str, Any] = {
@@ -461,15 +256,15 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
             {
                 "name": names.new(f"tube_{pid}"),
                 "from": f"{sv}.out",
-                "to": _node_name(pid),
+                "to": node_name(pid),
                 "length_mm": config.port_tubing_m(pid) * 1e3,
                 "bore_mm": tub["bore_mm"] * 1e3,
             }
         )
-        port_of_node[_node_name(pid)] = pid
+        port_of_node[node_name(pid)] = pid
 
     # control channels
-    channels: list[_Channel] = []
+    channels: list[Channel] = []
     height = config["control"]["height_um"]
     for c in chip.connections:
         if c.kind != CONTROL:
@@ -482,12 +277,12 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
             source, sinks = sinks[0], [source]
         if not sinks:
             continue
-        channels += _connection_channels(c, source, sinks, width, node, names, warnings, fail)
+        channels += connection_channels(c, source, sinks, width, node, names, warnings, fail)
 
     # valves
     designs: dict[str, Design] = {}
     by_shape: dict[tuple, str] = {}
-    dist = _distances(channels, port_of_node)
+    dist = distances(channels, port_of_node)
     ending = {}
     for ch in channels:
         ending.setdefault(ch.end, ch)
@@ -498,7 +293,7 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
     act_cfg = config["actuator"]
     for v in chip.valves:
         comp = comps[v.component]
-        at = _node_name(v.component)
+        at = node_name(v.component)
         ch, pos = (ending[at], ending[at].length_m) if at in ending else (starting.get(at), 0.0)
         if ch is None:
             unmodelled.append(Unmodelled(v.component, comp.entity, "a valve no control connection reaches"))
@@ -516,7 +311,7 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
             liquid = f"_liquid{flow.width_m * 1e6:.6g}um" if wet else ""
             dname = names.new(f"valve_{long_m * 1e6:.6g}x{short_m * 1e6:.6g}um{liquid}")
             try:
-                designs[f"{DESIGN_FOLDER}/{dname}.toml"] = _design(dname, long_m, short_m, flow.width_m, config)
+                designs[f"{DESIGN_FOLDER}/{dname}.toml"] = valve_design(dname, long_m, short_m, flow.width_m, config)
             except DesignError as exc:
                 raise fail(f"valve `{v.component}` ({how}) closing `{v.connection}`: {exc}") from None
             by_shape[shape] = dname
@@ -587,7 +382,7 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
     return ChipNetwork(
         name=data["network"]["name"],
         source=src,
-        data=_rounded(data),
+        data=rounded(data),
         designs=designs,
         valves=tuple(records),
         unmodelled=tuple(unmodelled),
@@ -598,52 +393,3 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
 def _valve_ids(chip: Chip) -> set[str]:
     """The component ids of the chip's valve map."""
     return {v.component for v in chip.valves}
-
-
-def _connection_channels(c: Connection, source, sinks, width, node, names, warnings, fail) -> list[_Channel]:
-    """The channels of one control connection from ``source`` to ``sinks``."""
-    root = node(source)
-    if len(sinks) == 1:
-        length = c.path_m
-        if length is None and c.routes:
-            length = c.routes[0].length_m
-        if length is None:
-            raise fail(f"connection `{c.id}` gives no routed path (params.segments, paths or wayPoints)")
-        return [_Channel(names.new(c.id), root, node(sinks[0]), length, width)]
-    routes = []
-    for t in sinks:
-        r = next((r for r in c.routes if r.sink is not None and r.sink.component == t.component), None)
-        if r is None:
-            break
-        routes.append((node(t), r.points_m, r.length_m))
-    if len(routes) == len(sinks):
-        return _tree(routes, root, c.id, names, width)
-    if c.path_m is None:
-        raise fail(f"connection `{c.id}` gives no routed path (params.segments, paths or wayPoints)")
-    warnings.append(
-        f"connection `{c.id}`: no path per sink; one channel of its routed length {c.path_m * 1e3:g} mm "
-        "with every sink at its end"
-    )
-    junction = _node_name(f"{c.id}.end")
-    out = [_Channel(names.new(c.id), root, junction, c.path_m, width)]
-    out += [_Channel(names.new(f"{c.id}.{k + 1}"), junction, node(t), 0.0, width) for k, t in enumerate(sinks)]
-    return out
-
-
-def _distances(channels: list[_Channel], roots: dict[str, str]) -> dict[str, tuple[float, str]]:
-    """Shortest on-chip distance of every node from a port node and that port's id (Dijkstra)."""
-    adj: dict[str, list[tuple[str, float]]] = {}
-    for ch in channels:
-        adj.setdefault(ch.start, []).append((ch.end, ch.length_m))
-        adj.setdefault(ch.end, []).append((ch.start, ch.length_m))
-    best: dict[str, tuple[float, str]] = {}
-    heap = [(0.0, n, port) for n, port in sorted(roots.items())]
-    while heap:
-        d, n, port = heapq.heappop(heap)
-        if n in best:
-            continue
-        best[n] = (d, port)
-        for m, length in adj.get(n, []):
-            if m not in best:
-                heapq.heappush(heap, (d + length, m, port))
-    return best
