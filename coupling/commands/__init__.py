@@ -10,6 +10,7 @@ import click
 
 from coupling.commands import converge, fit_material, init, membrane, mesh, respond, valve
 from coupling.commands._shared import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_USAGE, INTERRUPTED
+from coupling.commands.chip.command import chip_cmd
 from coupling.commands.network.command import network_cmd
 from coupling.commands.run.command import run_cmd
 from coupling.commands.sweep.command import sweep_cmd
@@ -38,6 +39,7 @@ for _command in (
     sweep_cmd,
     fit_material.fit_material_cmd,
     network_cmd,
+    chip_cmd,
 ):
     cli.add_command(_command)
 

@@ -13,6 +13,17 @@ Per-item settings are tables named by the chip's component ids::
     [port.cp4]
     inverted = true            # the solenoid pressurises the port when its command is 0
     tubing_length_mm = 250     # this port's tubing
+
+The default membrane (``[membrane] thickness_um = "auto"``) is :data:`THICKNESS_PER_SIDE` of the
+valve's shorter side, at least :data:`MIN_AUTO_THICKNESS_UM`: 15 µm for a 100 µm wide valve, the
+thin spin-coated PDMS layer between the flow and control layers of multilayer soft lithography
+(MLSI), which is 10-20 µm for valves of 100-300 µm, so that a valve closes its flow channel well
+below the supply. One fixed thickness does not fit every chip: the pressure a valve needs to
+close grows about as the cube of the membrane's thickness over the fourth power of its width, so
+the 40 µm of a thick membrane never closes a 100 µm valve at the 80 kPa default supply, while
+15 µm on a millimetre valve (chips drawn for milled or laminated devices) is a mesh of millions of
+FEM unknowns. Scaled with the valve, the membrane keeps the valve's proportions of an MLSI valve
+and its FEM the same size. A chip whose membrane is known gives it in ``[membrane] thickness_um``.
 """
 
 from __future__ import annotations
@@ -25,7 +36,17 @@ from typing import Any, Callable, Mapping
 
 from coupling.design import read_toml
 
-__all__ = ["ChipConfigError", "ChipConfig", "SECTIONS", "ITEM_SECTIONS", "load_chip_config", "config_from_mapping"]
+__all__ = [
+    "ChipConfigError",
+    "ChipConfig",
+    "SECTIONS",
+    "ITEM_SECTIONS",
+    "THICKNESS_PER_SIDE",
+    "MIN_AUTO_THICKNESS_UM",
+    "membrane_thickness_m",
+    "load_chip_config",
+    "config_from_mapping",
+]
 
 
 class ChipConfigError(ValueError):
@@ -67,6 +88,11 @@ class Key:
 #: (a = √π r = 1.772 r).
 CIRCLE_SIDE_PER_RADIUS = {"equal_deflection": (64 * 0.00126) ** -0.25, "equal_area": math.sqrt(math.pi)}
 
+#: ``thickness_um = "auto"``: the membrane is this fraction of the valve's shorter side ...
+THICKNESS_PER_SIDE = 0.15
+#: ... and at least this thick [µm].
+MIN_AUTO_THICKNESS_UM = 10.0
+
 SECTIONS: dict[str, list[Key]] = {
     "supply": [
         Key("pressure_kpa", 1e3, 80.0, "0 < p ≤ 1000", _within(0, 1000, lo_open=True), "regulated gauge pressure"),
@@ -99,7 +125,16 @@ SECTIONS: dict[str, list[Key]] = {
         ),
     ],
     "membrane": [
-        Key("thickness_um", 1e-6, 40.0, "1 … 2000", _within(1, 2000), "PDMS membrane thickness"),
+        Key(
+            "thickness_um",
+            1e-6,
+            "auto",
+            '"auto" or 1 … 2000',
+            lambda v: v == "auto" or _within(1, 2000)(v),
+            f"PDMS membrane thickness; auto: {THICKNESS_PER_SIDE:g} × the valve's shorter side, at least "
+            f"{MIN_AUTO_THICKNESS_UM:g} µm (15 µm for a 100 µm valve: the thin spin-coated membrane of multilayer soft "
+            "lithography)",
+        ),
         Key("young_mpa", 1e6, 0.75, "0.001 … 10000", _within(1e-3, 1e4), "Young's modulus of the (neo-Hookean) PDMS"),
         Key(
             "circle_as",
@@ -216,8 +251,16 @@ class ChipConfig:
         return self["tubing"]["length_mm"] if length is None else length
 
 
+def membrane_thickness_m(config: "ChipConfig", short_side_m: float) -> float:
+    """The membrane thickness [m] of a valve whose shorter side is ``short_side_m`` [m]."""
+    t = config["membrane"]["thickness_um"]
+    if t == "auto":
+        return max(THICKNESS_PER_SIDE * short_side_m, MIN_AUTO_THICKNESS_UM * 1e-6)
+    return t
+
+
 def _si(key: Key, v):
-    return float(v) * key.factor if key.factor is not None else v
+    return float(v) * key.factor if key.factor is not None and not isinstance(v, str) else v
 
 
 def _defaults() -> Mapping[str, Mapping[str, Any]]:

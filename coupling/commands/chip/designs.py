@@ -9,7 +9,7 @@ from dataclasses import replace
 from coupling.design import Design, preset
 from coupling.files.parchmint import Component, normalised_entity
 
-from .config import CIRCLE_SIDE_PER_RADIUS, ChipConfig
+from .config import CIRCLE_SIDE_PER_RADIUS, ChipConfig, membrane_thickness_m
 
 _CIRCULAR = frozenset({"VALVE3D", "CIRCLEVALVE"})
 
@@ -52,7 +52,9 @@ def valve_design(name: str, long_m: float, short_m: float, liquid_w_m: float, co
     return replace(
         base,
         name=name,
-        membrane=replace(base.membrane, length_m=long_m, width_m=short_m, thickness_m=mem["thickness_um"]),
+        membrane=replace(
+            base.membrane, length_m=long_m, width_m=short_m, thickness_m=membrane_thickness_m(config, short_m)
+        ),
         material=replace(base.material, young_pa=mem["young_mpa"]),
         chamber=replace(base.chamber, length_m=long_m, width_m=short_m, height_m=config["control"]["height_um"]),
         liquid=replace(

@@ -163,7 +163,8 @@ class ChipNetwork:
                 else "no liquid side"
             )
             lines.append(
-                f"  design {d.name}: membrane {d.membrane.length_m * 1e6:g} × {d.membrane.width_m * 1e6:g} µm, "
+                f"  design {d.name}: membrane {d.membrane.length_m * 1e6:g} × {d.membrane.width_m * 1e6:g} × "
+                f"{d.membrane.thickness_m * 1e6:.4g} µm, "
                 f"{side}; {len(users)} valves"
             )
         if self.unmodelled:

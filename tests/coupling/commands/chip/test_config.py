@@ -8,11 +8,14 @@ import pytest
 
 from coupling.commands.chip.config import (
     ITEM_SECTIONS,
+    MIN_AUTO_THICKNESS_UM,
     SECTIONS,
+    THICKNESS_PER_SIDE,
     ChipConfig,
     ChipConfigError,
     config_from_mapping,
     load_chip_config,
+    membrane_thickness_m,
     template_text,
 )
 
@@ -23,7 +26,7 @@ def test_defaults_in_si():
     assert cfg["tubing"]["length_mm"] == pytest.approx(1.0) and cfg["tubing"]["bore_mm"] == pytest.approx(0.5e-3)
     assert cfg["control"]["height_um"] == pytest.approx(50e-6)
     assert cfg["liquid"]["depth_um"] == pytest.approx(20e-6) and cfg["liquid"]["profile"] == "rounded"
-    assert cfg["membrane"]["thickness_um"] == pytest.approx(40e-6)
+    assert cfg["membrane"]["thickness_um"] == "auto"
     assert cfg["schedule"]["off_ms"] == pytest.approx(0.15)
     assert config_from_mapping({}).values == cfg.values
 
@@ -84,3 +87,14 @@ def test_a_file_that_is_not_toml_names_the_file(tmp_path):
     path.write_text("[supply\npressure_kpa = 80\n", encoding="utf-8")
     with pytest.raises(ChipConfigError, match="bad.toml"):
         load_chip_config(path)
+
+
+def test_the_auto_membrane_scales_with_the_valve_and_a_number_is_taken_as_given():
+    auto = ChipConfig()
+    assert membrane_thickness_m(auto, 100e-6) == pytest.approx(THICKNESS_PER_SIDE * 100e-6)
+    assert membrane_thickness_m(auto, 1230e-6) == pytest.approx(THICKNESS_PER_SIDE * 1230e-6)
+    assert membrane_thickness_m(auto, 20e-6) == pytest.approx(MIN_AUTO_THICKNESS_UM * 1e-6)
+    fixed = config_from_mapping({"membrane": {"thickness_um": 25}})
+    assert membrane_thickness_m(fixed, 1230e-6) == pytest.approx(25e-6)
+    with pytest.raises(ChipConfigError, match=r'`membrane.thickness_um` = \'thick\' .*"auto" or 1 … 2000'):
+        config_from_mapping({"membrane": {"thickness_um": "thick"}})

@@ -1,0 +1,56 @@
+"""``pneumact chip``: the click command of a ParchMint chip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from coupling.commands._shared import cache_options, progress, report, run_options
+from coupling.files.parchmint import read_chip
+
+from .config import ChipConfig, load_chip_config, template_text
+from .job import run_chip
+
+
+@click.command("chip")
+@click.argument("chip_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--config",
+    "config_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Chip configuration TOML (supply, solenoids, tubing, heights, membrane; see --template).",
+)
+@click.option(
+    "--template", is_flag=True, help="Print a commented chip configuration (every key, unit, range) and exit."
+)
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Output folder (default: results/<chip name>/).",
+)
+@click.option("--no-figures", is_flag=True, help="Tables only (no chip_timing.png).")
+@cache_options
+@click.option("-q", "--quiet", is_flag=True, help="No progress bars, only errors.")
+def chip_cmd(chip_file, config_file, template, out_dir, no_figures, cache_dir, refresh_cache, quiet) -> None:
+    """ParchMint chip: every valve timed -> valves.csv, ports.csv, chip_timing.png, network.toml."""
+    if template:
+        click.echo(template_text(), nl=False)
+        return
+    if chip_file is None:
+        raise click.UsageError("give a ParchMint chip file (.json)")
+    config = load_chip_config(config_file) if config_file is not None else ChipConfig()
+    chip = read_chip(chip_file)
+    options = run_options(cache_dir, refresh_cache, quiet)
+    with progress(None, f"chip {chip_file.stem}", quiet) as update:
+        run = run_chip(chip, config, out_dir, options=options, figures=not no_figures, progress=update)
+    if not quiet:
+        closes = sum(r.closes for r in run.valves)
+        click.echo(
+            f"{len(run.valves)} valves ({closes} close at the supply), {run.network.distinct_designs} distinct "
+            f"designs, {run.fem_keys} FEM solves ({run.fem_cached} cached); network solved in {run.solve_s:.2f} s"
+        )
+    report(quiet, run.paths.values())

@@ -1,0 +1,197 @@
+"""The ``pneumact chip`` job: a ParchMint chip's control network built, solved and written.
+
+:func:`run_chip` reads the chip (:func:`coupling.files.parchmint.read_chip`), builds its control
+network (:func:`coupling.commands.chip.network_of.network_of`), writes it as a ``pneumact
+network`` file with its valve designs, loads that file as ``pneumact network`` does (each distinct
+valve design is one FEM, through the cache) and solves it with the same job
+(:func:`coupling.commands.network.job.run_network`). Every valve is timed on its first close
+event (the port's solenoid switched on at 0) and its first open event (switched off at
+``[schedule] off_ms``); times are from the solenoid command, so they include its switching delay.
+
+The outputs (:mod:`coupling.commands.chip.outputs`) are written into one folder, each atomically.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from coupling.build import fem_cache_key, fem_state_key
+from coupling.commands.network import load_network
+from coupling.commands.network.job import run_network
+from coupling.design import load_design
+from coupling.files.cache import curve_cache_path
+from coupling.files.parchmint import Chip, read_chip
+from coupling.options import RunOptions
+
+from .config import ChipConfig
+from .network_of import ChipNetwork, ValveRecord, network_of
+from .outputs import write_chip_outputs
+
+__all__ = ["ValveTiming", "PortTiming", "ChipRun", "run_chip", "NETWORK_FILE"]
+
+#: The network file written into the output folder (its valve designs beside it, in designs/).
+NETWORK_FILE = "network.toml"
+
+
+@dataclass(frozen=True)
+class ValveTiming:
+    """One valve's row: its :class:`ValveRecord`, its closing pressure ``p_close_pa`` (chamber
+    gauge pressure at which it counts as closed) and where that comes from, the first close and
+    open times [s] from the solenoid command (``None`` where not reached), ``closes`` (the
+    chamber reaches ``p_close_pa`` at the supply) and the ``note``."""
+
+    record: ValveRecord
+    p_close_pa: float | None
+    p_close_source: str
+    t_close_s: float | None
+    t_open_s: float | None
+    closes: bool
+    note: str
+
+
+@dataclass(frozen=True)
+class PortTiming:
+    """A control port: its ``valves``, the longest on-chip control path to one of them
+    ``path_m``, its slowest valve (largest t_close + t_open) and ``f_max_hz`` = 1 / (t_close +
+    t_open) of that valve (``None`` if a valve of the port does not close or reopen)."""
+
+    port: str
+    valves: tuple[str, ...]
+    path_m: float | None
+    slowest: str | None
+    f_max_hz: float | None
+
+
+@dataclass
+class ChipRun:
+    """A ``pneumact chip`` run: the chip, its network, the valve and port rows, the FEM figures
+    (``designs`` distinct valve designs, ``fem_keys`` distinct FEM curves, ``fem_cached`` of them
+    already in the cache), the solver's figures and the files written."""
+
+    chip: Chip
+    network: ChipNetwork
+    config: ChipConfig
+    valves: list[ValveTiming]
+    ports: list[PortTiming]
+    fem_keys: int
+    fem_cached: int
+    load_s: float
+    solve_s: float
+    stats: dict
+    late: tuple[str, ...] = ()
+    paths: dict = field(default_factory=dict)
+
+
+#: A valve is *late* when its t_close exceeds this multiple of the median t_close of the chip.
+LATE_FACTOR = 1.5
+
+
+def _fem_counts(network: ChipNetwork, folder: Path, cache_dir: Path | None) -> tuple[int, int]:
+    """(distinct FEM curves of the network's valve designs as written into ``folder``, how many of
+    them are in the cache)."""
+    designs = [load_design(folder / path) for path in network.designs]
+    keys = {fem_state_key(d) if d.liquid.kind != "none" else fem_cache_key(d) for d in designs}
+    if cache_dir is None:
+        return len(keys), 0
+    return len(keys), sum(curve_cache_path(cache_dir, k).is_file() for k in keys)
+
+
+def _first(events: list[dict], actuator: str, direction: str) -> dict | None:
+    return next((e for e in events if e["actuator"] == actuator and e["direction"] == direction), None)
+
+
+def _valve_rows(network: ChipNetwork, net, result) -> list[ValveTiming]:
+    acts = {a.name: a for a in net.actuators}
+    p1 = max(s.pressure_pa for s in net.supplies)
+    rows = []
+    for rec in network.valves:
+        act = acts[rec.actuator]
+        if act.closing_pressure_pa is not None:
+            p_close, src = act.closing_pressure_pa, act.closing_source
+        else:
+            p_close, src = net.close_fraction * p1, f"{net.close_fraction:g} × supply"
+        close, open_ = _first(result.events, rec.actuator, "close"), _first(result.events, rec.actuator, "open")
+        t_close = close["t_close_s"] if close else None
+        closes = t_close is not None
+        t_open = open_["t_open_s"] if open_ and closes else None
+        notes = [rec.note] if rec.note else []
+        if close is None:
+            notes.append("no close event: its port is never switched on in the run")
+        elif not closes:
+            notes.append(
+                f"never closes: its chamber reaches {close['p_reached_pa'] / 1e3:.4g} kPa of the "
+                f"{p_close / 1e3:.4g} kPa it needs"
+            )
+        elif t_open is None:
+            notes.append("does not reopen within the run")
+        rows.append(ValveTiming(rec, p_close, src, t_close, t_open, closes, "; ".join(notes)))
+    return rows
+
+
+def _port_rows(chip: Chip, valves: list[ValveTiming]) -> list[PortTiming]:
+    out = []
+    for port in chip.control_ports:
+        mine = [v for v in valves if v.record.control_port == port]
+        paths = [v.record.control_path_m for v in mine if math.isfinite(v.record.control_path_m)]
+        cycle = {
+            v.record.valve: (v.t_close_s + v.t_open_s if v.t_close_s is not None and v.t_open_s is not None else None)
+            for v in mine
+        }
+        timed = [c for c in cycle.values() if c is not None]
+        slowest = max((k for k, c in cycle.items() if c is not None), key=lambda k: cycle[k], default=None)
+        f_max = 1.0 / max(timed) if timed and len(timed) == len(cycle) and max(timed) > 0 else None
+        out.append(PortTiming(port, tuple(v.record.valve for v in mine), max(paths) if paths else None, slowest, f_max))
+    return out
+
+
+def _late(valves: list[ValveTiming]) -> tuple[str, ...]:
+    times = sorted(v.t_close_s for v in valves if v.t_close_s is not None)
+    if len(times) < 2:
+        return ()
+    n = len(times)
+    median = times[n // 2] if n % 2 else 0.5 * (times[n // 2 - 1] + times[n // 2])
+    return tuple(v.record.valve for v in valves if v.t_close_s is not None and v.t_close_s > LATE_FACTOR * median)
+
+
+def run_chip(
+    chip: Chip | str | Path,
+    config: ChipConfig,
+    out_dir: Path | None,
+    *,
+    options: RunOptions = RunOptions(),
+    figures: bool = True,
+    progress=None,
+) -> ChipRun:
+    """Time every valve of ``chip`` (a :class:`Chip` or its file; module docstring); the outputs
+    go into ``out_dir`` (default ``results/<chip name>/``). Returns the :class:`ChipRun`."""
+    if not isinstance(chip, Chip):
+        chip = read_chip(chip)
+    network = network_of(chip, config)
+    out = Path(out_dir) if out_dir is not None else Path("results") / network.name
+    out.mkdir(parents=True, exist_ok=True)
+    network_path = network.write(out, filename=NETWORK_FILE)
+    fem_keys, fem_cached = _fem_counts(network, out, options.cache_dir)
+    t0 = time.perf_counter()
+    net = load_network(network_path, options=options)
+    t1 = time.perf_counter()
+    result, _, _ = run_network(net, None, figures=False, studies=False, progress=progress)
+    t2 = time.perf_counter()
+    valves = _valve_rows(network, net, result)
+    run = ChipRun(
+        chip=chip,
+        network=network,
+        config=config,
+        valves=valves,
+        ports=_port_rows(chip, valves),
+        fem_keys=fem_keys,
+        fem_cached=fem_cached,
+        load_s=t1 - t0,
+        solve_s=t2 - t1,
+        stats=dict(result.stats),
+        late=_late(valves),
+    )
+    run.paths = {NETWORK_FILE: network_path, **write_chip_outputs(run, out, figures=figures)}
+    return run
