@@ -124,7 +124,7 @@ def summary_text(run) -> str:
         f"({run.fem_cached} of them read from the FEM cache), {len(chip.control_ports)} control ports, "
         f"{len(nw.data.get('channel', []))} control channels; {run.stats.get('nodes', '?')} gas nodes.",
         "",
-        f"Membrane: PDMS, E = {mem['young_mpa'] / 1e6:g} MPa, {thickness} "
+        f"Membrane: PDMS, E = {mem['young_mpa'] / 1e6:g} MPa, {thickness}"
         + (
             f"flow channels {liq['depth_um'] * 1e6:g} µm deep ({liq['profile']}) under the valves."
             if liq["kind"] != "none"
