@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import skfem
 from _fem_testmesh import quarter_box
-from tests.fem._oracle import skfem_follower_forms, skfem_internal_forms
 
 from fem import compiled_kernel
 from fem.forms import MembraneSystem
 from fem.material import NeoHooke
+from tests.fem._oracle import skfem_follower_forms, skfem_internal_forms
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.45)
 L, W, T = 500e-6, 200e-6, 40e-6
