@@ -33,22 +33,52 @@ EXIT_INTERRUPTED = 130
 # shared options
 
 
+#: The membrane laws a command's ``--law`` can choose.
+MEMBRANE_LAWS = ["fem", "analytic", "bulge_fit", "linear_fit"]
+
+
+def out_option(default: str):
+    """``--out DIR`` (the parameter ``out_dir``, None when not given); `default` says in the help
+    which folder is used then, e.g. ``results/<design name>/``."""
+    return click.option(
+        "--out",
+        "out_dir",
+        type=click.Path(file_okay=False, path_type=Path),
+        default=None,
+        help=f"Output folder (default: {default}).",
+    )
+
+
+def quiet_option(help: str = "No progress bars, only errors."):
+    """``-q/--quiet``."""
+    return click.option("-q", "--quiet", is_flag=True, help=help)
+
+
+def law_option(help: str):
+    """``--law`` (one of :data:`MEMBRANE_LAWS`, None when not given)."""
+    return click.option("--law", type=click.Choice(MEMBRANE_LAWS), default=None, help=help)
+
+
+def file_or_template(argument: str, template_help: str):
+    """An optional file argument `argument` and the flag ``--template`` (print an example file and exit)."""
+
+    def decorate(f):
+        f = click.option("--template", is_flag=True, help=template_help)(f)
+        return click.argument(argument, required=False, type=click.Path(dir_okay=False, path_type=Path))(f)
+
+    return decorate
+
+
 def design_options(with_level: bool = True):
     """``--design/--preset/--out/--level/-q``, the same on every subcommand (docs/architecture.md)."""
 
     def decorate(f):
-        f = click.option("-q", "--quiet", is_flag=True, help="No progress bars, only errors.")(f)
+        f = quiet_option()(f)
         if with_level:
             f = click.option(
                 "--level", type=click.IntRange(0, 6), default=None, help="Mesh level (default: the design's)."
             )(f)
-        f = click.option(
-            "--out",
-            "out_dir",
-            type=click.Path(file_okay=False, path_type=Path),
-            default=None,
-            help="Output folder (default: results/<design name>/).",
-        )(f)
+        f = out_option("results/<design name>/")(f)
         f = click.option(
             "--preset",
             "preset_name",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from coupling.commands._shared import report
+from coupling.commands._shared import out_option, quiet_option, report
 from coupling.files.material_fit import read_material_data, write_material_toml
 from coupling.plots.material import MATERIAL_FIGURES, plot_material_fit
 from fem.material_fit import FIT_LAWS, fit_material
@@ -23,15 +23,9 @@ from fem.material_fit import FIT_LAWS, fit_material
     show_default=True,
     help="ν written into the [material] block (the fit itself is incompressible).",
 )
-@click.option(
-    "--out",
-    "out_dir",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=None,
-    help="Output folder (default: results/material_fit_<law>/).",
-)
+@out_option("results/material_fit_<law>/")
 @click.option("--no-figures", is_flag=True, help="TOML only.")
-@click.option("-q", "--quiet", is_flag=True, help="Only errors.")
+@quiet_option("Only errors.")
 def fit_material_cmd(data_csv, law, terms, poisson, out_dir, no_figures, quiet) -> None:
     """Fit a law to stress–stretch data (CSV: mode, stretch [-], stress [kPa]); write a [material] block."""
     if not 0.0 < poisson < 0.5:

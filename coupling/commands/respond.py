@@ -11,6 +11,7 @@ from coupling.build import system_inputs
 from coupling.commands._shared import (
     cache_options,
     design_options,
+    law_option,
     report,
     report_cases,
     resolve_design,
@@ -39,12 +40,7 @@ def _csv_floats(text: str | None, name: str, factor: float = 1.0):
     default=None,
     help="A membrane curve CSV (dP [kPa], delta_max [µm], V [nL]; e.g. ANSYS/COMSOL) as the law.",
 )
-@click.option(
-    "--law",
-    type=click.Choice(["fem", "analytic", "bulge_fit", "linear_fit"]),
-    default=None,
-    help="Membrane law (default: the design's).",
-)
+@law_option("Membrane law (default: the design's).")
 @click.option(
     "--valve-csv",
     type=click.Path(dir_okay=False, path_type=Path),

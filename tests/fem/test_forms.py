@@ -5,36 +5,14 @@ patch test."""
 import numpy as np
 import pytest
 import skfem
-from _fem_testmesh import quarter_box
-from tests.fem._oracle import skfem_follower_forms, skfem_internal_forms
 
 from fem import compiled_kernel
 from fem.forms import MembraneSystem
 from fem.material import NeoHooke
+from tests.fem._oracle import skfem_follower_forms, skfem_internal_forms
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.45)
 L, W, T = 500e-6, 200e-6, 40e-6
-
-
-@pytest.fixture(scope="module")
-def mesh():
-    return quarter_box(4, 3, 2)
-
-
-def _deformed_state(system, seed=0, amplitude=1.5e-6):
-    """A smooth admissible displacement (a bulge plus a random perturbation) and a pressure field."""
-    rng = np.random.default_rng(seed)
-    X = system.node_locations()
-    bulge = (1 - (2 * X[0] / L) ** 2) * (1 - (2 * X[1] / W) ** 2)
-    u = np.zeros((X.shape[1], 3))
-    u[:, 2] = 10e-6 * bulge
-    u += amplitude * rng.standard_normal(u.shape) * bulge[:, None]
-    x = system.zero_state()
-    x[: system.n_u] = u.ravel()
-    x[system.fixed] = 0.0
-    if system.mixed:
-        x[system.n_u :] = 2e4 * rng.standard_normal(system.n_p)
-    return x
 
 
 def _fd_directional(fun, x, v, h):
@@ -45,10 +23,10 @@ def _fd_directional(fun, x, v, h):
     "formulation, order, load",
     [("mixed", 2, "follower"), ("mixed", 2, "dead"), ("displacement", 2, "follower"), ("displacement", 1, "follower")],
 )
-def test_tangent_is_derivative_of_residual(mesh, formulation, order, load):
+def test_tangent_is_derivative_of_residual(mesh, formulation, order, load, deformed_state):
     """K·v = d r(x + s v)/ds at s = 0 (central differences), on random free directions v."""
     S = MembraneSystem(mesh, MAT, formulation=formulation, u_order=order)
-    x = _deformed_state(S)
+    x = deformed_state(S)
     dp = 30e3
     r, K = S.residual_and_tangent(x, dp, load)
     rng = np.random.default_rng(1)
@@ -62,12 +40,12 @@ def test_tangent_is_derivative_of_residual(mesh, formulation, order, load):
     np.testing.assert_allclose(r, S.residual_free(x, dp, load), rtol=1e-12, atol=1e-12 * np.abs(r).max())
 
 
-def test_structured_kernel_equals_generic_contraction(mesh):
+def test_structured_kernel_equals_generic_contraction(mesh, deformed_state):
     """The rank-structured neo-Hooke element matrices equal the contraction with the full 𝔸."""
     for formulation, order in (("mixed", 2), ("displacement", 2), ("displacement", 1)):
         fast = MembraneSystem(mesh, MAT, formulation=formulation, u_order=order)
         ref = MembraneSystem(mesh, MAT, formulation=formulation, u_order=order, kernel="generic")
-        x = _deformed_state(fast, seed=4)
+        x = deformed_state(fast, seed=4)
         r1, K1 = fast.residual_and_tangent(x, 1e4)
         r2, K2 = ref.residual_and_tangent(x, 1e4)
         assert np.abs(r1 - r2).max() <= 1e-12 * np.abs(r2).max()
@@ -75,7 +53,7 @@ def test_structured_kernel_equals_generic_contraction(mesh):
 
 
 @pytest.mark.skipif(not compiled_kernel.available(), reason="numba cannot be imported here")
-def test_compiled_kernel_equals_the_numpy_kernels(mesh):
+def test_compiled_kernel_equals_the_numpy_kernels(mesh, deformed_state):
     """The compiled element loop (fem.compiled_kernel) gives the residual, the residual-only path
     and the tangent of both numpy kernels (the rank-structured one and the contraction with the
     full 𝔸), on a deformed state with a pressure field, with the follower load and an extra term
@@ -85,7 +63,7 @@ def test_compiled_kernel_equals_the_numpy_kernels(mesh):
     structured = MembraneSystem(mesh, MAT, kernel="structured")
     generic = MembraneSystem(mesh, MAT, kernel="generic")
     for seed in (4, 8):
-        x = _deformed_state(compiled, seed=seed)
+        x = deformed_state(compiled, seed=seed)
         r0, K0 = compiled.residual_and_tangent(x, 3e4)
         for ref in (structured, generic):
             r1, K1 = ref.residual_and_tangent(x, 3e4)
@@ -106,14 +84,14 @@ def test_compiled_kernel_equals_the_numpy_kernels(mesh):
 
 
 @pytest.mark.skipif(not compiled_kernel.available(), reason="numba cannot be imported here")
-def test_compiled_assembly_is_the_same_on_one_and_two_threads(mesh):
+def test_compiled_assembly_is_the_same_on_one_and_two_threads(mesh, deformed_state):
     """fem.compiled_kernel.assemble splits the elements into fixed chunks: on one thread or two,
     the residual and the tangent are the same bit for bit, they equal one pass of the element
     loop over all elements to round-off, and an element inverted in the second chunk only still
     makes the residual non-finite."""
     one, two = MembraneSystem(mesh, MAT), MembraneSystem(mesh, MAT)
     one.assembly_threads, two.assembly_threads = 1, 2
-    x = _deformed_state(one, seed=6)
+    x = deformed_state(one, seed=6)
     r1, K1 = one.residual_and_tangent(x, 3e4)
     r2, K2 = two.residual_and_tangent(x, 3e4)
     np.testing.assert_array_equal(r1, r2)
@@ -199,10 +177,10 @@ def test_an_error_in_the_helper_threads_chunk_reaches_the_caller(monkeypatch):
         compiled_kernel.assemble(*args, threads=2)
 
 
-def test_against_independent_skfem_forms(mesh):
+def test_against_independent_skfem_forms(mesh, deformed_state):
     """Displacement formulation: batched kernels = scikit-fem's generic forms (other formulas)."""
     S = MembraneSystem(mesh, MAT, formulation="displacement", u_order=2)
-    x = _deformed_state(S, seed=5, amplitude=0.5e-6)
+    x = deformed_state(S, seed=5, amplitude=0.5e-6)
     dp = 40e3
     vb = skfem.Basis(mesh, skfem.ElementVector(skfem.ElementTetP2()), intorder=S.intorder)
     fb = skfem.FacetBasis(

@@ -3,7 +3,6 @@ differences, with and without the quarter-model constraints, and f_ext = Δp ∂
 
 import numpy as np
 import pytest
-from _fem_testmesh import quarter_box
 
 from fem.forms import MembraneBoundaries, MembraneSystem
 from fem.material import NeoHooke
@@ -12,33 +11,12 @@ MAT = NeoHooke.from_young_poisson(0.75e6, 0.45)
 L, W, T = 500e-6, 200e-6, 40e-6
 
 
-@pytest.fixture(scope="module")
-def mesh():
-    return quarter_box(4, 3, 2)
-
-
-def _deformed_state(system, seed=0, amplitude=1.5e-6):
-    """A smooth admissible displacement (a bulge plus a random perturbation) and a pressure field."""
-    rng = np.random.default_rng(seed)
-    X = system.node_locations()
-    bulge = (1 - (2 * X[0] / L) ** 2) * (1 - (2 * X[1] / W) ** 2)
-    u = np.zeros((X.shape[1], 3))
-    u[:, 2] = 10e-6 * bulge
-    u += amplitude * rng.standard_normal(u.shape) * bulge[:, None]
-    x = system.zero_state()
-    x[: system.n_u] = u.ravel()
-    x[system.fixed] = 0.0
-    if system.mixed:
-        x[system.n_u :] = 2e4 * rng.standard_normal(system.n_p)
-    return x
-
-
 def _fd_directional(fun, x, v, h):
     return (fun(x + h * v) - fun(x - h * v)) / (2 * h)
 
 
 @pytest.mark.parametrize("constraints", [None, {"clamped": (0, 1, 2)}])
-def test_follower_load_tangent_by_finite_differences(mesh, constraints):
+def test_follower_load_tangent_by_finite_differences(mesh, constraints, deformed_state):
     """∂f_ext/∂u of the follower pressure equals the FD of the load vector.
 
     With only the clamp (the symmetry edges of the face free to slide) the load is not
@@ -47,7 +25,7 @@ def test_follower_load_tangent_by_finite_differences(mesh, constraints):
     """
     kw = {} if constraints is None else {"boundaries": MembraneBoundaries(constraints=constraints)}
     S = MembraneSystem(mesh, MAT, **kw)
-    x = _deformed_state(S, seed=2, amplitude=3e-6)
+    x = deformed_state(S, seed=2, amplitude=3e-6)
     dp = 50e3
     K = S.load_stiffness(x, dp)
     rng = np.random.default_rng(3)
@@ -62,11 +40,11 @@ def test_follower_load_tangent_by_finite_differences(mesh, constraints):
         assert asym > 1e-3, f"follower tangent unexpectedly symmetric without symmetry constraints ({asym})"
 
 
-def test_follower_load_is_pressure_times_volume_gradient(mesh):
+def test_follower_load_is_pressure_times_volume_gradient(mesh, deformed_state):
     """Quarter-model constraints: f_ext = Δp ∂V/∂u (the load is conservative, potential Δp V),
     hence a symmetric load stiffness — V from the independent facet integral, by FD."""
     S = MembraneSystem(mesh, MAT)
-    x = _deformed_state(S, seed=6, amplitude=3e-6)
+    x = deformed_state(S, seed=6, amplitude=3e-6)
     dp = 50e3
     f = S.external_force(x, dp)[S.free_dofs]
     rng = np.random.default_rng(7)

@@ -3,34 +3,12 @@ volume of a P2 surface."""
 
 import numpy as np
 import pytest
-from _fem_testmesh import quarter_box
 
 from fem.forms import MembraneSystem
 from fem.material import NeoHooke
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.45)
 L, W, T = 500e-6, 200e-6, 40e-6
-
-
-@pytest.fixture(scope="module")
-def mesh():
-    return quarter_box(4, 3, 2)
-
-
-def _deformed_state(system, seed=0, amplitude=1.5e-6):
-    """A smooth admissible displacement (a bulge plus a random perturbation) and a pressure field."""
-    rng = np.random.default_rng(seed)
-    X = system.node_locations()
-    bulge = (1 - (2 * X[0] / L) ** 2) * (1 - (2 * X[1] / W) ** 2)
-    u = np.zeros((X.shape[1], 3))
-    u[:, 2] = 10e-6 * bulge
-    u += amplitude * rng.standard_normal(u.shape) * bulge[:, None]
-    x = system.zero_state()
-    x[: system.n_u] = u.ravel()
-    x[system.fixed] = 0.0
-    if system.mixed:
-        x[system.n_u :] = 2e4 * rng.standard_normal(system.n_p)
-    return x
 
 
 def _fd_directional(fun, x, v, h):

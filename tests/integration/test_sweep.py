@@ -8,7 +8,6 @@ import signal
 import socket
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
@@ -23,22 +22,7 @@ from coupling.commands.sweep.spec import load_study, study_from_mapping, study_t
 from coupling.design import design_toml
 from coupling.files.tables import read_csv
 from coupling.options import RunOptions
-
-ANALYTIC_BASE = """
-[base]
-preset = "physical"
-[base.system]
-membrane_law = "analytic"
-[base.operation]
-target_deflection_um = 30
-"""
-
-
-def _study(tmp_path: Path, body: str, *, name: str = "study", base: str = ANALYTIC_BASE) -> Path:
-    path = tmp_path / f"{name}.toml"
-    # the body first: its top-level keys (sampling, n, seed) must precede any [table]
-    path.write_text(textwrap.dedent(body) + textwrap.dedent(base), encoding="utf-8")
-    return path
+from tests.coupling.commands.sweep._helpers import write_study, write_study_file
 
 
 def test_template_parses_and_shares_membranes(capsys):
@@ -58,7 +42,7 @@ def test_template_parses_and_shares_membranes(capsys):
 
 def test_killed_study_resumes_where_it_stopped(tmp_path):
     n = 24
-    study = _study(
+    study = write_study(
         tmp_path,
         f"""
         [axes]
@@ -123,17 +107,8 @@ def test_killed_study_resumes_where_it_stopped(tmp_path):
 # - A study whose points are all recorded shows no empty bar.
 
 
-def _study_file(tmp_path, name: str, base: str, axis: str) -> Path:
-    path = tmp_path / f"{name}.toml"
-    path.write_text(
-        f'name = "{name}"\n[base]\npreset = "physical"\n' + textwrap.dedent(base) + f"\n[axes]\n{axis}\n",
-        encoding="utf-8",
-    )
-    return path
-
-
 def test_a_dask_sweep_prints_only_its_summary(tmp_path):
-    study = _study_file(
+    study = write_study_file(
         tmp_path,
         "q",
         """

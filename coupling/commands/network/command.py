@@ -6,33 +6,30 @@ from pathlib import Path
 
 import click
 
-from coupling.commands._shared import cache_options, progress, report, run_options
+from coupling.commands._shared import (
+    cache_options,
+    file_or_template,
+    law_option,
+    out_option,
+    progress,
+    quiet_option,
+    report,
+    run_options,
+)
 from coupling.commands.network import load_network, template_text
 from coupling.commands.network.job import run_network
 
 
 @click.command("network")
-@click.argument("network_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--template", is_flag=True, help="Print a commented network file (every key, unit, range) and exit.")
-@click.option(
-    "--out",
-    "out_dir",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=None,
-    help="Output folder (default: results/<network name>/).",
-)
-@click.option(
-    "--law",
-    type=click.Choice(["fem", "analytic", "bulge_fit", "linear_fit"]),
-    default=None,
-    help="Membrane law of every actuator (default: each design's).",
-)
+@file_or_template("network_file", "Print a commented network file (every key, unit, range) and exit.")
+@out_option("results/<network name>/")
+@law_option("Membrane law of every actuator (default: each design's).")
 @click.option(
     "--no-studies", is_flag=True, help="Skip the tubing-share run and the highest-frequency search (just the schedule)."
 )
 @click.option("--no-figures", is_flag=True, help="Tables only.")
 @cache_options
-@click.option("-q", "--quiet", is_flag=True, help="No progress bars, only errors.")
+@quiet_option()
 def network_cmd(network_file, template, out_dir, law, no_studies, no_figures, cache_dir, refresh_cache, quiet) -> None:
     """Control network: supplies, solenoids, tubing, channels and actuators -> network.csv, actuators.csv."""
     if template:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from coupling.commands._shared import cache_options, report, run_options
+from coupling.commands._shared import cache_options, file_or_template, out_option, quiet_option, report, run_options
 from coupling.commands.sweep.run import run_sweep
 from coupling.commands.sweep.spec import load_study, study_template
 
@@ -23,15 +23,8 @@ def _quiet_dask() -> None:
 
 
 @click.command("sweep")
-@click.argument("study_file", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--template", is_flag=True, help="Print an example study file and exit.")
-@click.option(
-    "--out",
-    "out_dir",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=None,
-    help="Output folder (default: results/<study name>/).",
-)
+@file_or_template("study_file", "Print an example study file and exit.")
+@out_option("results/<study name>/")
 @click.option(
     "--scheduler",
     "scheduler_address",
@@ -50,7 +43,7 @@ def _quiet_dask() -> None:
 @click.option("--retry-failed", is_flag=True, help="Recompute points recorded as failed.")
 @click.option("--no-figures", is_flag=True, help="Tables only.")
 @cache_options
-@click.option("-q", "--quiet", is_flag=True, help="No progress bars, only errors.")
+@quiet_option()
 def sweep_cmd(
     study_file,
     template,

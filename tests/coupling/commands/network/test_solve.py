@@ -19,39 +19,13 @@ from coupling.design import preset
 from coupling.options import RunOptions
 from coupling.system.compliance import LinearFitLaw
 from coupling.system.tbc import simulate_transient
+from tests.coupling.commands.network._helpers import one_actuator
 
 NOCACHE = RunOptions(cache_dir=None)
 
 
 # the network files among the examples (examples/ also holds design files, e.g. the valves with a liquid side)
 EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.toml") if "[network]" in p.read_text(encoding="utf-8"))
-
-
-def _one_actuator(on_ms=(0.0,), off_ms=(), t_end_ms=0.0):
-    return {
-        "network": {"name": "one", "t_end_ms": t_end_ms},
-        "supply": [{"name": "sup", "pressure_kpa": 80}],
-        "vent": [{"name": "atm"}],
-        "solenoid": [
-            {
-                "name": "sv",
-                "supply": "sup",
-                "vent": "atm",
-                "outlet": "out",
-                "flow": "poppet",
-                "calibration": "A",
-                "opening": 0.8,
-                "on_ms": list(on_ms),
-                "off_ms": list(off_ms),
-            }
-        ],
-        "channel": [
-            {"name": "ch", "from": "out", "length_um": 3000, "width_um": 100, "height_um": 100, "model": "lumped"}
-        ],
-        "actuator": [
-            {"name": "v", "channel": "ch", "position_um": 3000, "preset": "physical", "membrane_law": "linear_fit"}
-        ],
-    }
 
 
 def _tbc(direction):
@@ -67,7 +41,7 @@ def _tbc(direction):
 def test_one_actuator_network_reproduces_the_tbc_transient():
     """supply → valve → channel → actuator (channel lumped as the TBC lumps it) = simulate_transient."""
     tr = _tbc("inflate")
-    net = network_from_mapping(_one_actuator(t_end_ms=tr.t_end_s * 1e3), options=NOCACHE)
+    net = network_from_mapping(one_actuator(t_end_ms=tr.t_end_s * 1e3), options=NOCACHE)
     net = dataclasses.replace(net, rtol=1e-11, atol=1e-14)
     res = net.simulate()
     i = res.actuator_node("v")
@@ -80,9 +54,7 @@ def test_one_actuator_network_reproduces_the_tbc_transient():
 def test_one_actuator_network_reproduces_the_tbc_venting():
     tr = _tbc("deflate")
     t_off = 1.0  # ≈ 100 time constants: inflated to equilibrium before venting
-    net = network_from_mapping(
-        _one_actuator(off_ms=[t_off * 1e3], t_end_ms=(t_off + tr.t_end_s) * 1e3), options=NOCACHE
-    )
+    net = network_from_mapping(one_actuator(off_ms=[t_off * 1e3], t_end_ms=(t_off + tr.t_end_s) * 1e3), options=NOCACHE)
     net = dataclasses.replace(net, rtol=1e-11, atol=1e-14)
     res = net.simulate()
     p = res.solution.pressure_gauge_at(t_off + tr.t_s)[res.actuator_node("v")]

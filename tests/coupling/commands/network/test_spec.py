@@ -7,35 +7,9 @@ import pytest
 
 from coupling.commands.network import NetworkError, network_from_mapping, template_text
 from coupling.options import RunOptions
+from tests.coupling.commands.network._helpers import one_actuator
 
 NOCACHE = RunOptions(cache_dir=None)
-
-
-def _one_actuator(on_ms=(0.0,), off_ms=(), t_end_ms=0.0):
-    return {
-        "network": {"name": "one", "t_end_ms": t_end_ms},
-        "supply": [{"name": "sup", "pressure_kpa": 80}],
-        "vent": [{"name": "atm"}],
-        "solenoid": [
-            {
-                "name": "sv",
-                "supply": "sup",
-                "vent": "atm",
-                "outlet": "out",
-                "flow": "poppet",
-                "calibration": "A",
-                "opening": 0.8,
-                "on_ms": list(on_ms),
-                "off_ms": list(off_ms),
-            }
-        ],
-        "channel": [
-            {"name": "ch", "from": "out", "length_um": 3000, "width_um": 100, "height_um": 100, "model": "lumped"}
-        ],
-        "actuator": [
-            {"name": "v", "channel": "ch", "position_um": 3000, "preset": "physical", "membrane_law": "linear_fit"}
-        ],
-    }
 
 
 @pytest.mark.parametrize(
@@ -51,7 +25,7 @@ def _one_actuator(on_ms=(0.0,), off_ms=(), t_end_ms=0.0):
     ],
 )
 def test_validation_errors_name_the_key(change, message):
-    data = _one_actuator(t_end_ms=10)
+    data = one_actuator(t_end_ms=10)
     sec, key, value = change
     (data[sec] if sec == "network" else data[sec][0])[key] = value
     with pytest.raises(NetworkError) as exc:

@@ -22,27 +22,12 @@ from coupling.design import preset
 from coupling.files.tables import column_si, read_csv
 from coupling.options import RunOptions
 from coupling.system import compliance
-
-ANALYTIC_BASE = """
-[base]
-preset = "physical"
-[base.system]
-membrane_law = "analytic"
-[base.operation]
-target_deflection_um = 30
-"""
-
-
-def _study(tmp_path: Path, body: str, *, name: str = "study", base: str = ANALYTIC_BASE) -> Path:
-    path = tmp_path / f"{name}.toml"
-    # the body first: its top-level keys (sampling, n, seed) must precede any [table]
-    path.write_text(textwrap.dedent(body) + textwrap.dedent(base), encoding="utf-8")
-    return path
+from tests.coupling.commands.sweep._helpers import ANALYTIC_BASE, write_study, write_study_file
 
 
 def test_bad_parameters_give_failed_rows_and_analytic_rows_match_eq4(tmp_path):
     spec = load_study(
-        _study(
+        write_study(
             tmp_path,
             """
         [axes]
@@ -137,7 +122,7 @@ def _one_by_one(design, cache_dir: Path) -> dict:
 
 def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, dask_client2):
     spec = load_study(
-        _study(
+        write_study(
             tmp_path,
             """
         sampling = "list"
@@ -239,15 +224,6 @@ def test_dask_rows_equal_one_by_one_and_resume_computes_only_missing(tmp_path, d
 # - A study whose points are all recorded shows no empty bar.
 
 
-def _study_file(tmp_path, name: str, base: str, axis: str) -> Path:
-    path = tmp_path / f"{name}.toml"
-    path.write_text(
-        f'name = "{name}"\n[base]\npreset = "physical"\n' + textwrap.dedent(base) + f"\n[axes]\n{axis}\n",
-        encoding="utf-8",
-    )
-    return path
-
-
 def _recorder():
     notes = []
 
@@ -263,7 +239,7 @@ def _recorder():
 
 def _fem_study(tmp_path):
     return load_study(
-        _study_file(
+        write_study_file(
             tmp_path,
             "fem_progress",
             """

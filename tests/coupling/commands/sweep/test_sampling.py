@@ -3,29 +3,11 @@ the Latin hypercube is reproducible and stratified."""
 
 from __future__ import annotations
 
-import textwrap
-from pathlib import Path
-
 import numpy as np
 
 from coupling.commands.sweep.sampling import generate_points, latin_hypercube_unit
 from coupling.commands.sweep.spec import load_study
-
-ANALYTIC_BASE = """
-[base]
-preset = "physical"
-[base.system]
-membrane_law = "analytic"
-[base.operation]
-target_deflection_um = 30
-"""
-
-
-def _study(tmp_path: Path, body: str, *, name: str = "study", base: str = ANALYTIC_BASE) -> Path:
-    path = tmp_path / f"{name}.toml"
-    # the body first: its top-level keys (sampling, n, seed) must precede any [table]
-    path.write_text(textwrap.dedent(body) + textwrap.dedent(base), encoding="utf-8")
-    return path
+from tests.coupling.commands.sweep._helpers import write_study
 
 
 def test_point_key_is_a_hash_of_the_design_only(tmp_path):
@@ -33,7 +15,7 @@ def test_point_key_is_a_hash_of_the_design_only(tmp_path):
     a different design gets another key."""
     a = generate_points(
         load_study(
-            _study(
+            write_study(
                 tmp_path,
                 """
         sampling = "list"
@@ -46,7 +28,7 @@ def test_point_key_is_a_hash_of_the_design_only(tmp_path):
     )
     b = generate_points(
         load_study(
-            _study(
+            write_study(
                 tmp_path,
                 """
         [axes]
@@ -74,7 +56,7 @@ def test_latin_hypercube_reproducible_and_stratified(tmp_path):
         "material.young_mpa" = {{start = 0.1, stop = 10, spacing = "log"}}
         "operation.opening" = [0.25, 0.5, 0.75, 1.0]
     """
-    pts = [generate_points(load_study(_study(tmp_path, body.format(seed=s), name=f"s{s}"))) for s in (3, 3, 4)]
+    pts = [generate_points(load_study(write_study(tmp_path, body.format(seed=s), name=f"s{s}"))) for s in (3, 3, 4)]
     first, again, other = ([tuple(p.inputs.values()) for p in ps] for ps in pts)
     assert first == again  # same seed -> the same points
     assert first != other  # another seed -> other points

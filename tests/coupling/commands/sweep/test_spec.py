@@ -3,15 +3,13 @@ and the preset axis, a base design file with inline overrides, errors that name 
 base; law coefficients as axes: accepted for the base's law, the points carry the swept coefficient,
 and an axis the base's law does not have is a load-time error."""
 
-import textwrap
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from coupling.commands.sweep.sampling import generate_points
 from coupling.commands.sweep.spec import StudyError, load_study, study_from_mapping
 from coupling.design import design_toml, preset
+from tests.coupling.commands.sweep._helpers import write_study
 
 YEOH = {"material": {"law": "yeoh", "c10_mpa": 0.25, "c20_mpa": 0.0, "c30_mpa": 0.0}}
 
@@ -69,26 +67,9 @@ def test_a_law_axis_with_its_coefficients_is_checked_per_point():
 # analytic membrane law (eq 4), so their outputs can be checked against the closed forms.
 
 
-ANALYTIC_BASE = """
-[base]
-preset = "physical"
-[base.system]
-membrane_law = "analytic"
-[base.operation]
-target_deflection_um = 30
-"""
-
-
-def _study(tmp_path: Path, body: str, *, name: str = "study", base: str = ANALYTIC_BASE) -> Path:
-    path = tmp_path / f"{name}.toml"
-    # the body first: its top-level keys (sampling, n, seed) must precede any [table]
-    path.write_text(textwrap.dedent(body) + textwrap.dedent(base), encoding="utf-8")
-    return path
-
-
 def test_grid_order_ranges_and_operating_point(tmp_path):
     spec = load_study(
-        _study(
+        write_study(
             tmp_path,
             """
         [axes]
@@ -125,7 +106,7 @@ def test_nested_axis_tables_and_preset_axis(tmp_path):
     """``[axes.membrane] thickness_um = ...`` is the same as ``"membrane.thickness_um" = ...``;
     the preset itself can be swept, the base's inline overrides applying on top of it."""
     spec = load_study(
-        _study(
+        write_study(
             tmp_path,
             """
         [axes]
@@ -155,7 +136,7 @@ def test_base_design_file_with_inline_overrides(tmp_path):
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "valve.toml").write_text(design_toml(base), encoding="utf-8")
     spec = load_study(
-        _study(
+        write_study(
             tmp_path / "sub",
             """
         [axes]
@@ -195,7 +176,7 @@ def test_base_design_file_with_inline_overrides(tmp_path):
 )
 def test_study_file_errors_name_the_key(tmp_path, body, match):
     with pytest.raises(StudyError, match=match):
-        load_study(_study(tmp_path, body))
+        load_study(write_study(tmp_path, body))
 
 
 def test_invalid_base_is_a_study_error():
