@@ -19,6 +19,7 @@ import subprocess
 import sys
 import time
 
+# the libraries `import coupling.commands` must not load (tests/test_layering.py checks it)
 HEAVY = (
     "scipy.optimize",
     "scipy.integrate",

@@ -240,22 +240,11 @@ def test_light_modules_do_not_import_gmsh_or_skfem():
 
 def test_cli_import_is_light():
     """``pneumact --help`` imports the command line only: none of the heavy libraries (they are
-    imported where they are used; benchmarks/bench_startup.py measures the time)."""
-    heavy = (
-        "scipy.optimize",
-        "scipy.integrate",
-        "scipy.interpolate",
-        "scipy.sparse",
-        "scipy.linalg",
-        "matplotlib",
-        "gmsh",
-        "skfem",
-        "meshio",
-        "pyvista",
-        "dask",
-    )
+    imported where they are used; benchmarks/bench_startup.py, which lists them, measures the time)."""
+    from benchmarks.bench_startup import HEAVY
+
     code = (
-        f"import sys, coupling.commands; bad = [m for m in {heavy!r} if m in sys.modules]; "
+        f"import sys, coupling.commands; bad = [m for m in {HEAVY!r} if m in sys.modules]; "
         "print(bad); sys.exit(1 if bad else 0)"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)

@@ -192,6 +192,21 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
 
     p = np.asarray(result.dp_pa, dtype=float)
     out: dict = {}
+
+    def refine(i, crossing, rtol):
+        """The transition where `crossing` changes sign between load steps i - 1 and i, to `rtol` × the
+        pressure of step i; None when a trial does not converge."""
+        try:
+            return locate_transition(
+                system,
+                result,
+                i,
+                crossing,
+                TransitionOptions(method="regula_falsi", tol_pa=rtol * p[i], contact=trial),
+            )
+        except LoadStepDidNotConverge:
+            return None
+
     crown_m = float(spec.ceiling_m(np.zeros(1))[0])
 
     def crown_excess(x):  # > 0: the centreline is in contact with the crown (penetrates it)
@@ -200,17 +215,9 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
     states = [pt.state for pt in result.sweep.points] if spec.profile == "rounded" else []
     first = next((k for k, x in enumerate(states) if crown_excess(x) >= 0.0), None)
     if first is not None and first > 0:
-        try:
-            t = locate_transition(
-                system,
-                result,
-                first,
-                crown_excess,
-                TransitionOptions(method="regula_falsi", tol_pa=CROWN_RTOL * p[first], contact=trial),
-            )
+        t = refine(first, crown_excess, CROWN_RTOL)
+        if t is not None:  # else no crown value (closing_pressures says so)
             out.update(crown_pa=t.dp_pa, crown_bracket_pa=[t.low_pa, t.high_pa])
-        except LoadStepDidNotConverge:  # no crown value then (closing_pressures says so)
-            pass
     area = np.asarray(open_area, dtype=float)
     tol = spec.seal_area_m2()
     closed = np.flatnonzero(area <= tol)
@@ -221,17 +228,9 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
             a = measure(x)[1]
             return math.inf if a <= 0.0 else math.log(tol) - math.log(a)
 
-        try:
-            t = locate_transition(
-                system,
-                result,
-                i,
-                short,
-                TransitionOptions(method="regula_falsi", tol_pa=SEAL_RTOL * p[i], contact=trial),
-            )
+        t = refine(i, short, SEAL_RTOL)
+        if t is not None:  # else the step-grid value stands (closing_pressures says so)
             out.update(seal_pa=t.dp_pa, seal_bracket_pa=[t.low_pa, t.high_pa])
-        except LoadStepDidNotConverge:  # the step-grid value stands (closing_pressures says so)
-            pass
     ratio = np.asarray(r_liquid, dtype=float) / float(r_open)
     above = np.flatnonzero(ratio >= side.closed_ratio)
     if above.size and above[0] > 0:
@@ -241,17 +240,9 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
             r = measure(x)[0]
             return math.inf if not math.isfinite(r) else math.log(r / r_open) - math.log(side.closed_ratio)
 
-        try:
-            t = locate_transition(
-                system,
-                result,
-                i,
-                excess,
-                TransitionOptions(method="regula_falsi", tol_pa=HYDRAULIC_RTOL * p[i], contact=trial),
-            )
+        t = refine(i, excess, HYDRAULIC_RTOL)
+        if t is not None:
             out.update(hydraulic_pa=t.dp_pa, hydraulic_bracket_pa=[t.low_pa, t.high_pa])
-        except LoadStepDidNotConverge:
-            pass
     return out
 
 

@@ -12,6 +12,7 @@ from coupling.design import design_from_mapping, load_design, preset, with_chang
 from coupling.files.membrane import write_membrane_csv
 from coupling.system import compliance as cm
 from fem.curve import MembraneCurve
+from tests.coupling._helpers import contact_curve
 
 
 def _curve(n=15):
@@ -118,19 +119,10 @@ def test_channel_resistance_paper_and_eq2():
 # design's own supplies when its FEM curve does not reach the paper's 80 kPa.
 
 
-def _contact_curve(dp_max_pa=40e3, contact=True):
-    dp = np.linspace(0.0, dp_max_pa, 9)
-    delta = np.minimum(10e-6, 3e-9 * dp)  # held by the ceiling at 10 µm
-    delta[-2] += 1e-9  # a dip within the penetration bound
-    vol = 1e-15 * np.sqrt(dp / 1e3)
-    prov = {"contact": "ChannelCeiling"} if contact else {}
-    return MembraneCurve(dp_pa=dp, delta_max_m=delta, swept_volume_m3=vol, provenance=prov)
-
-
 def test_a_contact_curve_is_a_compliance_law_for_a_variant_without_a_liquid_side():
     paper_fem = with_changes(preset("paper"), "system", membrane_law="fem")
-    law = membrane_law_of(paper_fem, _contact_curve())
+    law = membrane_law_of(paper_fem, contact_curve())
     assert np.all(np.diff(law.curve.delta_max_m) > 0)
     assert law.volume_m3(20e3) == pytest.approx(1e-15 * np.sqrt(20.0), rel=1e-9)  # V is untouched
     with pytest.raises(ValueError, match="strictly increasing"):  # a free curve that dips is still refused
-        membrane_law_of(paper_fem, _contact_curve(contact=False))
+        membrane_law_of(paper_fem, contact_curve(contact=False))

@@ -22,38 +22,14 @@ MEMBRANE_OK = "dP [kPa],delta_max [µm],V [nL]\n0,0,0\n10,10,0.5\n20,19,1.0\n40,
 VALVE_OK = "opening [-],dP [kPa],Rv [Pa·s/m³]\n0.5,20,3e13\n0.5,80,3e13\n1,20,2e13\n1,80,2e13\n"
 FIELD = "x" * 140_000  # over the csv module's default field limit (131 072)
 
+# what every command line below ends with: its output and cache folders in {d}, quiet, no figures
+OUTPUTS = ["--out", "{d}/out", "--cache", "{d}/cache", "-q", "--no-figures"]
 # run a design file: every bad design is caught while loading, before the mesh
-RUN = ["run", "--design", "{d}/bad.toml", "--out", "{d}/out", "--cache", "{d}/cache", "-q", "--no-figures"]
+RUN = ["run", "--design", "{d}/bad.toml", *OUTPUTS]
 # the system model from a membrane CSV (no FEM)
-RESPOND_M = [
-    "respond",
-    "--design",
-    "{d}/tiny.toml",
-    "--membrane-csv",
-    "{d}/m.csv",
-    "--out",
-    "{d}/out",
-    "--cache",
-    "{d}/cache",
-    "-q",
-    "--no-figures",
-]
-RESPOND_V = [
-    "respond",
-    "--design",
-    "{d}/tiny.toml",
-    "--law",
-    "analytic",
-    "--valve-csv",
-    "{d}/v.csv",
-    "--out",
-    "{d}/out",
-    "--cache",
-    "{d}/cache",
-    "-q",
-    "--no-figures",
-]
-SWEEP = ["sweep", "{d}/study.toml", "--serial", "--out", "{d}/out", "--cache", "{d}/cache", "-q", "--no-figures"]
+RESPOND_M = ["respond", "--design", "{d}/tiny.toml", "--membrane-csv", "{d}/m.csv", *OUTPUTS]
+RESPOND_V = ["respond", "--design", "{d}/tiny.toml", "--law", "analytic", "--valve-csv", "{d}/v.csv", *OUTPUTS]
+SWEEP = ["sweep", "{d}/study.toml", "--serial", *OUTPUTS]
 
 STUDY_OK_AXES = '[axes]\n"membrane.thickness_um" = [40]\n'
 

@@ -20,6 +20,23 @@ from coupling.files import tables
 TINY = DATA / "tiny.toml"
 
 
+def _run_tiny(out, cache):
+    """The command line of a quiet ``pneumact run`` of the tiny design in a subprocess."""
+    return [
+        sys.executable,
+        "-m",
+        "coupling.commands",
+        "run",
+        "--design",
+        str(TINY),
+        "--out",
+        str(out),
+        "--cache",
+        str(cache),
+        "-q",
+    ]
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("tiny")
@@ -136,19 +153,7 @@ def test_corrupt_cache_is_regenerated_with_a_warning(tiny_run, tmp_path, capsys,
 def test_killed_run_leaves_no_half_written_file(tmp_path):
     """SIGKILL a cold run part-way: every file present is complete (written atomically)."""
     out = tmp_path / "out"
-    cmd = [
-        sys.executable,
-        "-m",
-        "coupling.commands",
-        "run",
-        "--design",
-        str(TINY),
-        "--out",
-        str(out),
-        "--cache",
-        str(tmp_path / "cache"),
-        "-q",
-    ]
+    cmd = _run_tiny(out, tmp_path / "cache")
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline and not (out / "membrane.csv").exists() and proc.poll() is None:
@@ -234,19 +239,7 @@ def test_summary_paper_column_matches_physics_md(tiny_run):
 def test_terminated_run_records_finished_stages(tmp_path):
     """SIGTERM ends a run like Ctrl-C: exit 130, no temporary files, run.json says what finished."""
     out = tmp_path / "out"
-    cmd = [
-        sys.executable,
-        "-m",
-        "coupling.commands",
-        "run",
-        "--design",
-        str(TINY),
-        "--out",
-        str(out),
-        "--cache",
-        str(tmp_path / "cache"),
-        "-q",
-    ]
+    cmd = _run_tiny(out, tmp_path / "cache")
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
 

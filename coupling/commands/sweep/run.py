@@ -452,30 +452,19 @@ def run_sweep(
                 on_done(p, PointResult.failed(p.key, p.error))
             valid = [p for p in todo.values() if p.design is not None]
             groups, lone = _group_by_membrane(valid)
+            engine = dict(
+                cache_dir=cache_dir,
+                refresh_cache=refresh_cache,
+                on_done=on_done,
+                on_membrane=on_membrane,
+                on_fem=on_fem,
+            )
             if valid and serial:
-                _run_serial(
-                    groups,
-                    lone,
-                    cache_dir=cache_dir,
-                    refresh_cache=refresh_cache,
-                    on_done=on_done,
-                    on_membrane=on_membrane,
-                    on_fem=on_fem,
-                )
+                _run_serial(groups, lone, **engine)
             elif valid:
                 ctx = nullcontext(client) if client is not None else dask_client(scheduler_address, n_workers=n_workers)
                 with ctx as c:
-                    _run_dask(
-                        c,
-                        groups,
-                        lone,
-                        cache_dir=cache_dir,
-                        refresh_cache=refresh_cache,
-                        on_done=on_done,
-                        on_membrane=on_membrane,
-                        on_fem=on_fem,
-                        run_id=run_id,
-                    )
+                    _run_dask(c, groups, lone, **engine, run_id=run_id)
         finally:
             flush_csv(force=True)
     if spec.figures and options.figures:

@@ -1,23 +1,12 @@
 """The findings of physics.md §5 (coupling.paper.findings): all nineteen are checked with computed evidence, each
 by its own function."""
 
-import dataclasses
-
 import pytest
 
 from coupling.build import channel_resistance_of
 from coupling.design import preset
 from coupling.paper.findings import Evidence, check_paper
-from coupling.paper.scenarios import Scenarios
 from coupling.reference import PAPER
-
-
-@pytest.fixture(scope="module")
-def scen():
-    # no FEM here (fast): the physical column uses the paper's FEM fit as its membrane law
-    phys = preset("physical")
-    phys = dataclasses.replace(phys, system=dataclasses.replace(phys.system, membrane_law="linear_fit"))
-    return Scenarios(phys, preset("paper"), None)
 
 
 def test_all_nineteen_findings_have_computed_evidence(scen):

@@ -6,17 +6,7 @@ import dataclasses
 
 import pytest
 
-from coupling.design import preset
-from coupling.paper.scenarios import Scenarios
 from coupling.reference import PAPER
-
-
-@pytest.fixture(scope="module")
-def scen():
-    # no FEM here (fast): the physical column uses the paper's FEM fit as its membrane law
-    phys = preset("physical")
-    phys = dataclasses.replace(phys, system=dataclasses.replace(phys.system, membrane_law="linear_fit"))
-    return Scenarios(phys, preset("paper"), None)
 
 
 # model (i), eq 10: T = Rw·C0·ΔP^-2/3 with the printed RwC0 = 0.6 (opening 0.8) and Rw(1.0)·C0

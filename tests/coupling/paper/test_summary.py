@@ -2,11 +2,7 @@
 assumption that moves the response time most (physics.md §3.3); a valve design's rows do not fail on our own
 limits; the summary reuses the study's cases."""
 
-import dataclasses
 from dataclasses import replace
-
-import numpy as np
-import pytest
 
 import coupling.paper.scenarios as scenarios
 from coupling.build import system_inputs, valve_of
@@ -14,15 +10,7 @@ from coupling.design import design_from_mapping, preset, with_changes
 from coupling.paper.scenarios import Scenarios
 from coupling.paper.summary import attribution, headline_rows, render_summary, write_summary
 from coupling.system.response import run_response_study
-from fem.curve import MembraneCurve
-
-
-@pytest.fixture(scope="module")
-def scen():
-    # no FEM here (fast): the physical column uses the paper's FEM fit as its membrane law
-    phys = preset("physical")
-    phys = dataclasses.replace(phys, system=dataclasses.replace(phys.system, membrane_law="linear_fit"))
-    return Scenarios(phys, preset("paper"), None)
+from tests.coupling._helpers import contact_curve
 
 
 def test_attribution_puts_gas_compressibility_first(scen):
@@ -50,23 +38,13 @@ def test_summary_renders_every_section(scen):
 # design's own supplies when its FEM curve does not reach the paper's 80 kPa.
 
 
-def _contact_curve(dp_max_pa=40e3, contact=True):
-    dp = np.linspace(0.0, dp_max_pa, 9)
-    delta = np.minimum(10e-6, 3e-9 * dp)  # held by the ceiling at 10 µm
-    delta[-2] += 1e-9  # a dip within the penetration bound
-    vol = 1e-15 * np.sqrt(dp / 1e3)
-    prov = {"contact": "ChannelCeiling"} if contact else {}
-    return MembraneCurve(dp_pa=dp, delta_max_m=delta, swept_volume_m3=vol, provenance=prov)
-
-
 def test_headline_supply_is_the_designs_own_when_the_curve_stops_short():
-    from coupling.paper.scenarios import Scenarios
     from coupling.paper.summary import P80, headline_supply
 
     design = design_from_mapping({"liquid": {"kind": "channel"}, "operation": {"supplies_kpa": [20, 40, 60]}})
-    p1, why = headline_supply(Scenarios(design, preset("paper"), _contact_curve(40e3)))
+    p1, why = headline_supply(Scenarios(design, preset("paper"), contact_curve(40e3)))
     assert p1 == 40e3 and "40 kPa" in why and "instead of the paper's 80 kPa" in why
-    p1, why = headline_supply(Scenarios(design, preset("paper"), _contact_curve(90e3)))
+    p1, why = headline_supply(Scenarios(design, preset("paper"), contact_curve(90e3)))
     assert p1 == P80 and why == ""
 
 

@@ -28,9 +28,8 @@ from coupling.system.closing import liquid_resistance
 from fem.mesh import build_mesh
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    design = load_design(ROOT / "examples" / "pushup_valve.toml")
+def _coarse_mesh(design, tmp_path_factory):
+    """The level-0 mesh of `design` coarsened (twice the centre element sizes, 2 layers) and its material."""
     geometry, settings, material = fem_inputs(with_changes(design, "fem", level=0))
     coarse = dataclasses.replace(
         settings,
@@ -38,7 +37,13 @@ def runs(tmp_path_factory):
         centre_size_y_rel=2 * settings.centre_size_y_rel,
         layers=2,
     )
-    mm = build_mesh(geometry, coarse, cache_dir=tmp_path_factory.mktemp("mesh"))
+    return build_mesh(geometry, coarse, cache_dir=tmp_path_factory.mktemp("mesh")), material
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    design = load_design(ROOT / "examples" / "pushup_valve.toml")
+    mm, material = _coarse_mesh(design, tmp_path_factory)
     out = {}
     for step in (2.5e3, 1.25e3):
         d = with_changes(design, "fem", dp_max_pa=17.5e3, dp_step_pa=step)
@@ -107,17 +112,9 @@ def pushup(tmp_path_factory):
     """The push-up example on a coarse mesh, swept to 17.5 kPa (it seals near 12 kPa)."""
     from fem.contact import ContactSystem
     from fem.contact_sweep import sweep_contact
-    from fem.mesh import build_mesh
 
     design = with_changes(load_design(ROOT / "examples" / "pushup_valve.toml"), "fem", level=0)
-    geometry, settings, material = fem_inputs(design)
-    coarse = dataclasses.replace(
-        settings,
-        centre_size_x_rel=2 * settings.centre_size_x_rel,
-        centre_size_y_rel=2 * settings.centre_size_y_rel,
-        layers=2,
-    )
-    mm = build_mesh(geometry, coarse, cache_dir=tmp_path_factory.mktemp("mesh"))
+    mm, material = _coarse_mesh(design, tmp_path_factory)
     side = liquid_side_of(design)
     system = ContactSystem(mm, material, surface=_surface(side), liquid_pressure_pa=side.pressure_pa)
     result = sweep_contact(system, 17.5e3, 2.5e3)

@@ -8,7 +8,6 @@ from __future__ import annotations
 from contextlib import contextmanager
 from dataclasses import replace
 
-import numpy as np
 from _paths import DATA
 
 from coupling.build import system_inputs
@@ -16,6 +15,7 @@ from coupling.design import load_design
 from coupling.options import RunOptions
 from coupling.plots.response import REFERENCE_SUPPLY_FIGURES
 from coupling.stages.response import response_stage
+from tests.coupling._helpers import same_cases
 
 TINY = DATA / "tiny.toml"
 
@@ -28,18 +28,6 @@ class RecordingPool:
 
     def submit(self, fn, name, *args, **kwargs):
         self.queued.append((name, self.done[0]))
-
-
-def _same_cases(a, b):
-    assert [(c.opening, c.supply_pa, c.direction) for c in a.cases] == [
-        (c.opening, c.supply_pa, c.direction) for c in b.cases
-    ]
-    for x, y in zip(a.cases, b.cases):
-        assert x.error == y.error and x.times == y.times
-        if x.transient is not None:
-            np.testing.assert_array_equal(x.transient.p2_gauge_pa, y.transient.p2_gauge_pa)
-            np.testing.assert_array_equal(x.transient.t_s, y.transient.t_s)
-    assert a.rw_pa_s_per_m3 == b.rw_pa_s_per_m3
 
 
 def test_figures_are_queued_as_their_cases_are_done(tmp_path):
@@ -67,4 +55,4 @@ def test_figures_are_queued_as_their_cases_are_done(tmp_path):
     assert {when[k] for k in REFERENCE_SUPPLY_FIGURES} == {n_ref}
     assert when["supply_png"] == len(study.cases) == done[0]
     plain, _ = response_stage(design, tmp_path / "plain", inputs, replace(opts, figure_pool=None, figures=False))
-    _same_cases(study, plain)
+    same_cases(study, plain)

@@ -24,6 +24,7 @@ from coupling.system.response import (
     run_response_study,
 )
 from fem.curve import MembraneCurve
+from tests.coupling._helpers import same_cases
 
 PAPER_MODEL = system_model_of(preset("paper"))  # model (i): frozen C, no gas, linear flow (physics.md §3.3)
 PHYSICAL_MODEL = system_model_of(preset())
@@ -137,18 +138,6 @@ def test_release_threshold_met_at_start_gives_zero_time():
 TINY = DATA / "tiny.toml"
 
 
-def _same_cases(a, b):
-    assert [(c.opening, c.supply_pa, c.direction) for c in a.cases] == [
-        (c.opening, c.supply_pa, c.direction) for c in b.cases
-    ]
-    for x, y in zip(a.cases, b.cases):
-        assert x.error == y.error and x.times == y.times
-        if x.transient is not None:
-            np.testing.assert_array_equal(x.transient.p2_gauge_pa, y.transient.p2_gauge_pa)
-            np.testing.assert_array_equal(x.transient.t_s, y.transient.t_s)
-    assert a.rw_pa_s_per_m3 == b.rw_pa_s_per_m3
-
-
 def test_merge_studies_is_the_single_pass():
     law, flows = AnalyticLaw(), FlowFamily.linear({0.5: 6e13, 1.0: 3e13})
     model = replace(system_model_of(load_design(TINY)), n_output=21)
@@ -159,6 +148,6 @@ def test_merge_studies_is_the_single_pass():
         run_response_study(law, flows, model, openings, [ref]),
         run_response_study(law, flows, model, openings, [p for p in supplies if p != ref]),
     ]
-    _same_cases(merge_studies(parts, openings, supplies), whole)
+    same_cases(merge_studies(parts, openings, supplies), whole)
     with pytest.raises(ValueError, match="exactly once"):
         merge_studies(parts[:1], openings, supplies)
