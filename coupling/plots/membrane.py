@@ -118,20 +118,7 @@ def plot_deflection(
         label=f"eq 4, E' = E/(1−ν²) = {e_correct / 1e6:.2f} MPa",
     )
     ax.plot([PAPER_POINT_DP_PA / 1e3], [PAPER_POINT_DELTA_M * 1e6], "k*", ms=12, label="paper: 100 µm at 77.9 kPa")
-    if curve.limit_pressure_pa is not None:
-        ax.axvline(
-            curve.limit_pressure_pa / 1e3,
-            color="0.5",
-            lw=1,
-            ls=":",
-            label=f"limit pressure {curve.limit_pressure_pa / 1e3:.1f} kPa",
-        )
-    ax.set_xlabel("membrane load ΔP [kPa]")
-    ax.set_ylabel("centre deflection δmax [µm]")
-    ax.set_xlim(0, curve.dp_max_pa / 1e3)
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
+    _finish_curve_axes(ax, curve, "centre deflection δmax [µm]")
     ax.set_title(
         f"Membrane {length_m * 1e6:.0f} × {width_m * 1e6:.0f} × {thickness_m * 1e6:.0f} µm, "
         f"E = {young_pa / 1e6:.2f} MPa, ν = {poisson:g}",
@@ -141,6 +128,25 @@ def plot_deflection(
         return _save(fig, path, axes_in=CURVE_AXES_IN)
     finally:
         plt.close(fig)
+
+
+def _finish_curve_axes(ax, curve, ylabel: str) -> None:
+    """The limit-pressure line (when the curve has one), the ΔP axis from 0 to the curve's end, the
+    `ylabel` axis from 0, a grid and the legend."""
+    if curve.limit_pressure_pa is not None:
+        ax.axvline(
+            curve.limit_pressure_pa / 1e3,
+            color="0.5",
+            lw=1,
+            ls=":",
+            label=f"limit pressure {curve.limit_pressure_pa / 1e3:.1f} kPa",
+        )
+    ax.set_xlabel("membrane load ΔP [kPa]")
+    ax.set_ylabel(ylabel)
+    ax.set_xlim(0, curve.dp_max_pa / 1e3)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
 
 
 def plot_volume(
@@ -200,20 +206,7 @@ def plot_volume(
     ax.plot(
         [PAPER_POINT_DP_PA / 1e3], [v_paper * nl], "k*", ms=12, label="paper design point via eq 5 (100 µm, 77.9 kPa)"
     )
-    if curve.limit_pressure_pa is not None:
-        ax.axvline(
-            curve.limit_pressure_pa / 1e3,
-            color="0.5",
-            lw=1,
-            ls=":",
-            label=f"limit pressure {curve.limit_pressure_pa / 1e3:.1f} kPa",
-        )
-    ax.set_xlabel("membrane load ΔP [kPa]")
-    ax.set_ylabel("swept volume V [nL]")
-    ax.set_xlim(0, curve.dp_max_pa / 1e3)
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
+    _finish_curve_axes(ax, curve, "swept volume V [nL]")
     try:
         return _save(fig, path, axes_in=CURVE_AXES_IN)
     finally:
