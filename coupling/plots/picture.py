@@ -62,100 +62,43 @@ def render_deformed_membrane(
     renderer
         ``"auto"`` (pyvista, falling back to matplotlib), ``"pyvista"`` or ``"matplotlib"``.
     """
-    path = Path(path)
     points_um = np.asarray(points_m) * 1e6
     disp_um = np.asarray(displacement_m) * 1e6
     tets = np.asarray(tets)[:, :4]
-    if renderer in ("auto", "pyvista"):
-        try:
-            png = _render_pyvista(points_um, tets, disp_um, title)
-            with atomic_open(path, "wb") as fh:
-                fh.write(png)
-            return "pyvista"
-        except Exception as exc:  # no OpenGL context, no VTK build, ...
-            if renderer == "pyvista":
-                raise
-            log.info("pyvista rendering failed (%s); using matplotlib", exc)
-    _render_matplotlib(points_um, tets, disp_um, title, path)
-    return "matplotlib"
+    magnitude = np.linalg.norm(disp_um, axis=1)
 
+    def pyvista_mesh(pv):
+        cells = np.hstack([np.full((len(tets), 1), 4), tets]).ravel()
+        return pv.UnstructuredGrid(cells, np.full(len(tets), pv.CellType.TETRA, dtype=np.uint8), points_um + disp_um)
 
-def _render_pyvista(points_um, tets, disp_um, title) -> bytes:
-    import pyvista as pv
-    from PIL import Image
-    from vtkmodules.vtkCommonCore import vtkLogger
+    def pyvista_png():
+        return _pyvista_png(
+            pyvista_mesh,
+            "displacement [µm]",
+            magnitude,
+            cmap="viridis",
+            edge_color="#333333",
+            bar_title="displacement magnitude [µm]",
+            title=title,
+            elevation=-25,
+        )
 
-    # VTK logs "bad X server connection" to stderr on headless machines, then renders
-    # off-screen anyway: keep the terminal clean, and restore the verbosity afterwards
-    verbosity = vtkLogger.GetCurrentVerbosityCutoff()
-    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
-    try:
-        return _pyvista_png(pv, Image, points_um, tets, disp_um, title)
-    finally:
-        vtkLogger.SetStderrVerbosity(verbosity)
+    def draw_matplotlib(path):
+        # the chamber face: boundary triangles whose reference nodes all lie at z = z_min
+        xyz = points_um + disp_um
+        _matplotlib_png(
+            path,
+            xyz,
+            _face_at(points_um, tets, points_um[:, 2].min()),
+            magnitude,
+            cmap="viridis",
+            edge_color="#333333",
+            label="|u| [µm]",
+            title=title or "deformed chamber face",
+            box_aspect=(np.ptp(xyz[:, 0]), np.ptp(xyz[:, 1]), max(np.ptp(xyz[:, 2]), 1e-9)),
+        )
 
-
-def _pyvista_png(pv, Image, points_um, tets, disp_um, title) -> bytes:
-    cells = np.hstack([np.full((len(tets), 1), 4), tets]).ravel()
-    grid = pv.UnstructuredGrid(cells, np.full(len(tets), pv.CellType.TETRA, dtype=np.uint8), points_um + disp_um)
-    grid.point_data["displacement [µm]"] = np.linalg.norm(disp_um, axis=1)
-    plotter = pv.Plotter(off_screen=True, window_size=(1400, 900))
-    plotter.add_mesh(
-        grid,
-        scalars="displacement [µm]",
-        cmap="viridis",
-        show_edges=True,
-        edge_color="#333333",
-        line_width=0.3,
-        scalar_bar_args={"title": "displacement magnitude [µm]"},
-    )
-    plotter.add_axes()
-    if title:
-        plotter.add_text(title, font_size=11)
-    plotter.camera_position = "iso"
-    plotter.camera.elevation = -25
-    img = plotter.screenshot(return_img=True)
-    plotter.close()
-    buf = io.BytesIO()
-    Image.fromarray(img).save(buf, format="PNG")
-    return buf.getvalue()
-
-
-def _render_matplotlib(points_um, tets, disp_um, title, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tri = _boundary_triangles(tets)
-    # the chamber face: boundary triangles whose reference nodes all lie at z = z_min
-    z = points_um[:, 2]
-    on_face = np.all(np.isclose(z[tri], z.min(), atol=1e-9 * max(1.0, np.ptp(z))), axis=1)
-    face = tri[on_face]
-    xyz = points_um + disp_um
-    fig = plt.figure(figsize=(9, 5.5))
-    ax = fig.add_subplot(projection="3d")
-    surf = ax.plot_trisurf(
-        xyz[:, 0], xyz[:, 1], xyz[:, 2], triangles=face, cmap="viridis", linewidth=0.1, edgecolor="#333333"
-    )
-    surf.set_array(np.linalg.norm(disp_um, axis=1)[face].mean(axis=1))
-    fig.colorbar(surf, ax=ax, shrink=0.6, label="|u| [µm]")
-    ax.set_xlabel("x [µm]")
-    ax.set_ylabel("y [µm]")
-    ax.set_zlabel("z [µm]")
-    ax.set_box_aspect((np.ptp(xyz[:, 0]), np.ptp(xyz[:, 1]), max(np.ptp(xyz[:, 2]), 1e-9)))
-    ax.set_title(title or "deformed chamber face")
-    with atomic_open(path, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=150, bbox_inches="tight")
-    plt.close(fig)
-
-
-def _top_face(points_um: np.ndarray, tets: np.ndarray) -> np.ndarray:
-    """Boundary triangles whose reference nodes all lie on the top face z = z_max."""
-    tri = _boundary_triangles(tets)
-    z = points_um[:, 2]
-    on = np.all(np.isclose(z[tri], z.max(), atol=1e-9 * max(1.0, np.ptp(z))), axis=1)
-    return tri[on]
+    return _render(Path(path), renderer, pyvista_png, draw_matplotlib)
 
 
 def render_contact_pressure(
@@ -171,52 +114,98 @@ def render_contact_pressure(
     """Write a PNG of the deformed top face of the membrane (the face that closes the liquid
     channel) coloured by the contact pressure [kPa]; returns the renderer used (pyvista
     off-screen, matplotlib if no OpenGL context can be made)."""
-    path = Path(path)
     points_um = np.asarray(points_m) * 1e6
     disp_um = np.asarray(displacement_m) * 1e6
     pc_kpa = np.asarray(contact_pressure_pa, dtype=float) / 1e3
-    face = _top_face(points_um, np.asarray(tets)[:, :4])
+    # the top face: boundary triangles whose reference nodes all lie at z = z_max
+    face = _face_at(points_um, np.asarray(tets)[:, :4], points_um[:, 2].max())
     xyz = points_um + disp_um
+
+    def pyvista_png():
+        return _pyvista_png(
+            lambda pv: pv.PolyData(xyz, np.hstack([np.full((len(face), 1), 3), face]).ravel()),
+            "contact pressure [kPa]",
+            pc_kpa,
+            cmap="inferno",
+            edge_color="#555555",
+            bar_title="contact pressure [kPa]",
+            title=title,
+            elevation=15,
+        )
+
+    def draw_matplotlib(path):
+        _matplotlib_png(
+            path,
+            xyz,
+            face,
+            pc_kpa,
+            cmap="inferno",
+            edge_color="#555555",
+            label="contact pressure [kPa]",
+            title=title or "top face coloured by contact pressure",
+        )
+
+    return _render(Path(path), renderer, pyvista_png, draw_matplotlib)
+
+
+def _render(path: Path, renderer: str, pyvista_png, draw_matplotlib) -> str:
+    """Write ``pyvista_png()`` to ``path`` (renderer ``"auto"`` or ``"pyvista"``); with ``"matplotlib"``, or
+    when pyvista fails under ``"auto"``, ``draw_matplotlib(path)``. Returns the renderer used."""
     if renderer in ("auto", "pyvista"):
         try:
-            import pyvista as pv
-            from PIL import Image
-            from vtkmodules.vtkCommonCore import vtkLogger
-
-            verbosity = vtkLogger.GetCurrentVerbosityCutoff()
-            vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
-            try:
-                faces = np.hstack([np.full((len(face), 1), 3), face]).ravel()
-                surf = pv.PolyData(xyz, faces)
-                surf.point_data["contact pressure [kPa]"] = pc_kpa
-                plotter = pv.Plotter(off_screen=True, window_size=(1400, 900))
-                plotter.add_mesh(
-                    surf,
-                    scalars="contact pressure [kPa]",
-                    cmap="inferno",
-                    show_edges=True,
-                    edge_color="#555555",
-                    line_width=0.3,
-                    scalar_bar_args={"title": "contact pressure [kPa]"},
-                )
-                plotter.add_axes()
-                if title:
-                    plotter.add_text(title, font_size=11)
-                plotter.camera_position = "iso"
-                plotter.camera.elevation = 15
-                img = plotter.screenshot(return_img=True)
-                plotter.close()
-            finally:
-                vtkLogger.SetStderrVerbosity(verbosity)
-            buf = io.BytesIO()
-            Image.fromarray(img).save(buf, format="PNG")
+            png = pyvista_png()
             with atomic_open(path, "wb") as fh:
-                fh.write(buf.getvalue())
+                fh.write(png)
             return "pyvista"
-        except Exception as exc:
+        except Exception as exc:  # no OpenGL context, no VTK build, ...
             if renderer == "pyvista":
                 raise
             log.info("pyvista rendering failed (%s); using matplotlib", exc)
+    draw_matplotlib(path)
+    return "matplotlib"
+
+
+def _pyvista_png(make_mesh, scalars: str, values, *, cmap, edge_color, bar_title, title, elevation) -> bytes:
+    """The PNG of an off-screen pyvista picture of ``make_mesh(pv)`` coloured by its point values
+    ``values`` (named ``scalars``), seen from the iso direction raised by ``elevation`` degrees."""
+    import pyvista as pv
+    from PIL import Image
+    from vtkmodules.vtkCommonCore import vtkLogger
+
+    # VTK logs "bad X server connection" to stderr on headless machines, then renders
+    # off-screen anyway: keep the terminal clean, and restore the verbosity afterwards
+    verbosity = vtkLogger.GetCurrentVerbosityCutoff()
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
+    try:
+        mesh = make_mesh(pv)
+        mesh.point_data[scalars] = values
+        plotter = pv.Plotter(off_screen=True, window_size=(1400, 900))
+        plotter.add_mesh(
+            mesh,
+            scalars=scalars,
+            cmap=cmap,
+            show_edges=True,
+            edge_color=edge_color,
+            line_width=0.3,
+            scalar_bar_args={"title": bar_title},
+        )
+        plotter.add_axes()
+        if title:
+            plotter.add_text(title, font_size=11)
+        plotter.camera_position = "iso"
+        plotter.camera.elevation = elevation
+        img = plotter.screenshot(return_img=True)
+        plotter.close()
+    finally:
+        vtkLogger.SetStderrVerbosity(verbosity)
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def _matplotlib_png(path, xyz, face, values, *, cmap, edge_color, label, title, box_aspect=None) -> None:
+    """Write to ``path`` a matplotlib 3-D surface of the triangles ``face`` of the points ``xyz`` (µm),
+    each coloured by the mean of its nodes' ``values``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -225,15 +214,24 @@ def render_contact_pressure(
     fig = plt.figure(figsize=(9, 5.5))
     ax = fig.add_subplot(projection="3d")
     surf = ax.plot_trisurf(
-        xyz[:, 0], xyz[:, 1], xyz[:, 2], triangles=face, cmap="inferno", linewidth=0.1, edgecolor="#555555"
+        xyz[:, 0], xyz[:, 1], xyz[:, 2], triangles=face, cmap=cmap, linewidth=0.1, edgecolor=edge_color
     )
-    surf.set_array(pc_kpa[face].mean(axis=1))
-    fig.colorbar(surf, ax=ax, shrink=0.6, label="contact pressure [kPa]")
+    surf.set_array(values[face].mean(axis=1))
+    fig.colorbar(surf, ax=ax, shrink=0.6, label=label)
     ax.set_xlabel("x [µm]")
     ax.set_ylabel("y [µm]")
     ax.set_zlabel("z [µm]")
-    ax.set_title(title or "top face coloured by contact pressure")
+    if box_aspect is not None:
+        ax.set_box_aspect(box_aspect)
+    ax.set_title(title)
     with atomic_open(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=150, bbox_inches="tight")
     plt.close(fig)
-    return "matplotlib"
+
+
+def _face_at(points_um: np.ndarray, tets: np.ndarray, z_level: float) -> np.ndarray:
+    """Boundary triangles whose reference nodes all lie on the plane z = ``z_level``."""
+    tri = _boundary_triangles(tets)
+    z = points_um[:, 2]
+    on = np.all(np.isclose(z[tri], z_level, atol=1e-9 * max(1.0, np.ptp(z))), axis=1)
+    return tri[on]
