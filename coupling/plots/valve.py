@@ -72,11 +72,9 @@ class ValveCurves:
     rv_nodes_at_rw_dp: np.ndarray
 
 
-def _finish(plt, fig, ax, path, xlabel: str, ylabel: str, default_title: str, title: str | None) -> Path:
-    """Label the axes, add a grid (major and minor ticks), the legend and the title (:func:`_title`); write ``path`` and
+def _finish(plt, fig, ax, path, default_title: str, title: str | None) -> Path:
+    """Add a grid (major and minor ticks), the legend and the title (:func:`_title`); write ``path`` and
     close the figure."""
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     _title(ax, default_title, title)
@@ -134,16 +132,8 @@ def draw_rv_vs_opening(curves: ValveCurves, path, *, title: str | None = None) -
             color=line.get_color(),
             label=f"ΔP = {dp / 1e3:g} kPa",
         )
-    return _finish(
-        plt,
-        fig,
-        ax,
-        path,
-        "opening s = x/x_max [-]",
-        "valve resistance Rv [Pa·s/m³]",
-        "Valve resistance vs opening (cf. paper Fig 6a)",
-        title,
-    )
+    ax.set(xlabel="opening s = x/x_max [-]", ylabel="valve resistance Rv [Pa·s/m³]")
+    return _finish(plt, fig, ax, path, "Valve resistance vs opening (cf. paper Fig 6a)", title)
 
 
 def plot_rv_vs_dp(valve_map, path, *, openings=(0.2, 0.5, 0.8, 1.0), title: str | None = None) -> Path:
@@ -161,16 +151,8 @@ def draw_rv_vs_dp(curves: ValveCurves, path, *, title: str | None = None) -> Pat
         ax.loglog(
             curves.dp_pa / 1e3, curves.rv_pa_s_per_m3[i], "o", ms=3.5, color=line.get_color(), label=f"opening {s:g}"
         )
-    return _finish(
-        plt,
-        fig,
-        ax,
-        path,
-        "valve pressure drop ΔP [kPa]",
-        "valve resistance Rv [Pa·s/m³]",
-        "Valve resistance vs pressure drop (cf. paper Fig 6b)",
-        title,
-    )
+    ax.set(xlabel="valve pressure drop ΔP [kPa]", ylabel="valve resistance Rv [Pa·s/m³]")
+    return _finish(plt, fig, ax, path, "Valve resistance vs pressure drop (cf. paper Fig 6b)", title)
 
 
 def plot_rw_vs_opening(
@@ -225,16 +207,8 @@ def draw_rw_vs_opening(
             markeredgecolor="k",
             label=f"paper Rw({s:g}) = {rw:.4g} Pa·s/m³",
         )
-    return _finish(
-        plt,
-        fig,
-        ax,
-        path,
-        "opening s = x/x_max [-]",
-        "total resistance Rw [Pa·s/m³]",
-        "Total resistance vs opening (cf. paper Fig 6c)",
-        title,
-    )
+    ax.set(xlabel="opening s = x/x_max [-]", ylabel="total resistance Rw [Pa·s/m³]")
+    return _finish(plt, fig, ax, path, "Total resistance vs opening (cf. paper Fig 6c)", title)
 
 
 def valve_figures(
