@@ -1,4 +1,4 @@
-"""Mesh convergence of the bonded membrane (issue 11): how far each mesh level gets with
+"""Mesh convergence of the bonded membrane: how far each mesh level gets with
 ``support = "bonded"``, why it stops, its pressure maximum, and δmax, V with their GCI at
 20 / 80 / 150 kPa and at the highest load every level reaches (Celik et al. 2008 three-grid
 procedure).

@@ -1,6 +1,6 @@
 """How accurate is δmax at low loads on each mesh, and which refinement buys the accuracy?
 
-Issue 10 asks for the mesh level whose GCI(δmax) is ≤ 0.5 % at every load from 5 to 130 kPa.
+It finds the mesh level whose GCI(δmax) is ≤ 0.5 % at every load from 5 to 130 kPa.
 The error is largest at low loads (bending). This script solves the default design (the Table
 1-2 membrane, neo-Hookean E = 0.75 MPa, ν = 0.499, follower pressure) to 20 kPa on the uniform
 family (levels 0-3, ratio 1.5) and on variants of level 1 (more layers, finer in plane, graded

@@ -3,7 +3,7 @@ Jacobian, or --method BDF/Radau), with the FEM membrane law of the examples (cac
 
 Cases: examples/peristaltic_pump.toml over 10 cycles, examples/eight_valve_line.toml over its
 run, each as in the file (tube gas inertia on: "auto") and with the tubes' inertance off (the
-pressure front then diffuses; fewer, longer steps). Targets of issue 13: ≤ 2 s each on the
+pressure front then diffuses; fewer, longer steps). Targets: ≤ 2 s each on the
 2-core machine.
 
 Run:  python benchmarks/bench_network.py [--repeat N] [--law fem|linear_fit] [--method LSODA|BDF|Radau]

@@ -1,5 +1,5 @@
 """Wall and CPU time of ``pneumact run`` cold (empty cache) and with the FEM cached, and where
-the cached run's time goes (issue 10 targets: cold ≤ 15 s, cached ≤ 3 s on the 2-core machine).
+the cached run's time goes (targets: cold ≤ 15 s, cached ≤ 3 s on the 2-core machine).
 
     python benchmarks/bench_run.py [--repeat 3] [--design FILE] [--cache DIR] [--checkout DIR]
 

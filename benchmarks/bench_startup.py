@@ -1,5 +1,5 @@
 """Start-up cost of the command line: ``import coupling.commands``, ``pneumact --help`` and
-``pneumact run --help`` (issue 10 target: ``--help`` ≤ 0.5 s), each in a fresh interpreter.
+``pneumact run --help`` (target: ``--help`` ≤ 0.5 s), each in a fresh interpreter.
 
     python benchmarks/bench_startup.py [--repeat 5] [--top 12]
 

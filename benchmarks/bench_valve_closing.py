@@ -1,4 +1,4 @@
-"""The valve closing curve of the push-up example (issue 11): the FEM sweep 0 → closed with
+"""The valve closing curve of the push-up example: the FEM sweep 0 → closed with
 contact at the example's mesh level, against the same sweep without the ceiling; wall time,
 Newton iterations per step with and without contact, and cross-section (Stokes) solves per
 second.

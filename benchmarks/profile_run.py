@@ -1,4 +1,4 @@
-"""CPU seconds per stage of a cached ``pneumact run`` (issue 10 target: ≤ 3 s with the FEM cached).
+"""CPU seconds per stage of a cached ``pneumact run`` (target: ≤ 3 s with the FEM cached).
 
     python benchmarks/profile_run.py [--preset physical] [--level N] [--cache DIR] [--repeat 3]
 

@@ -276,7 +276,7 @@ def test_a_run_whose_cases_all_fail_exits_non_zero(tiny_run, tmp_path, capsys):
 
 
 def test_a_sweep_failing_at_its_first_load_step_names_no_partial_file(monkeypatch, tmp_path, capsys):
-    """Issue 12, defect 7: with no converged step above 0 kPa nothing is kept, and the message
+    """With no converged step above 0 kPa nothing is kept, and the message
     says so instead of naming a membrane.partial.csv that was never written."""
     import fem.sweep as fs
     from fem.load_path import LoadStepDidNotConverge
