@@ -30,6 +30,8 @@ from fem.convergence import cheapest_level, study_from_values, three_grid_estima
 #: The closing quantities that get a three-grid estimate: the three closing pressures and the
 #: leak area at the largest load of a channel that does not seal.
 CLOSING_QUANTITIES = DEFINITIONS + ("leak_area",)
+#: The levels of a study when neither ``--levels`` nor the design's ``[fem] study_levels`` names them.
+DEFAULT_LEVELS = (0, 1, 2)
 
 
 def closing_estimates(design: Design, levels, h_rep_m, curves) -> dict:
@@ -141,6 +143,16 @@ def convergence_stage(
     return result, best, reason, paths
 
 
+def study_levels(design: Design, levels: str | None) -> tuple[list[int], str]:
+    """The levels of the study and where they come from: ``levels`` (the ``--levels`` text) if
+    given, else the design's ``[fem] study_levels`` if set, else :data:`DEFAULT_LEVELS`."""
+    if levels is not None:
+        return _csv_levels(levels), "--levels"
+    if design.fem.study_levels:
+        return list(design.fem.study_levels), "the design's [fem] study_levels"
+    return list(DEFAULT_LEVELS), "the default: the design sets no [fem] study_levels"
+
+
 def _csv_levels(text: str, name: str = "--levels") -> list[int]:
     """Comma-separated mesh levels: integers 0 … 6 written as such (``1.5`` is an error, not 1)."""
     cells = [v.strip() for v in text.split(",") if v.strip()]
@@ -153,13 +165,20 @@ def _csv_levels(text: str, name: str = "--levels") -> list[int]:
 @click.command("converge")
 @design_options(with_level=False)
 @cache_options
-@click.option("--levels", default="0,1,2", show_default=True, help="Comma-separated mesh levels (≥ 3).")
+@click.option(
+    "--levels",
+    default=None,
+    help="Comma-separated mesh levels (≥ 3), coarse to fine. Default: the design's [fem] study_levels, "
+    f"else {','.join(map(str, DEFAULT_LEVELS))}; --levels overrides study_levels.",
+)
 @click.option("--no-figures", is_flag=True, help="Tables only.")
 def converge_cmd(design_file, preset_name, out_dir, quiet, cache_dir, refresh_cache, levels, no_figures) -> None:
     """Mesh-convergence study: Richardson extrapolation, observed order and GCI per pressure."""
     design = resolve_design(design_file, preset_name)
     out = resolve_out(design, out_dir)
-    lv = _csv_levels(levels)
+    lv, source = study_levels(design, levels)
+    if not quiet:
+        click.echo(f"levels {', '.join(map(str, lv))} ({source})")
     result, best, reason, paths = convergence_stage(
         design, lv, out, run_options(cache_dir, refresh_cache, quiet, not no_figures)
     )

@@ -27,6 +27,8 @@ from fem.mesh import MeshSettings
 
 __all__ = [
     "SEAL_FRACTION_RANGE",
+    "STUDY_LEVELS_RULE",
+    "study_levels_ok",
     "DEFAULT_MAX_DOFS",
     "DEFAULT_RATIO",
     "MembraneSpec",
@@ -42,6 +44,8 @@ SEAL_FRACTION_RANGE = (0.0075, 0.1)
 DEFAULT_MAX_DOFS = 1_500_000
 #: Default mesh refinement ratio between levels (:class:`fem.mesh.MeshSettings`).
 DEFAULT_RATIO = MeshSettings.ratio
+#: The rule of ``[fem] study_levels``: what ``pneumact converge`` needs (three grids give an order).
+STUDY_LEVELS_RULE = "[] (not set) or 3 or more distinct integers 0 … 6 in ascending order"
 
 
 # when the FEM reads a key (``fem_input``): a liquid side, a channel, the bonded support
@@ -55,6 +59,14 @@ def _channel(design) -> bool:
 
 def _bonded(design) -> bool:
     return design.membrane.support == "bonded"
+
+
+def study_levels_ok(v) -> bool:
+    """``[]``, or a list of 3 or more integers 0 … 6 in strictly ascending order (:data:`STUDY_LEVELS_RULE`)."""
+    level = integer(0, 6)
+    return isinstance(v, list) and (
+        not v or (len(v) >= 3 and all(level(x) for x in v) and all(a < b for a, b in zip(v, v[1:])))
+    )
 
 
 @dataclass(frozen=True)
@@ -235,6 +247,15 @@ class FemSpec:
         "by r^ℓ, the unknowns by about r^(3ℓ) (1.5: level 2 has 11× the unknowns of level 0; 1.2: 3×); "
         "a convergence study (pneumact converge) compares levels of one ratio",
         fem_input=True,
+    )
+    study_levels: tuple[int, ...] = key(
+        (),
+        "study_levels",
+        None,
+        study_levels_ok,
+        STUDY_LEVELS_RULE,
+        "the mesh levels of the design's convergence study, coarse to fine, that pneumact converge solves "
+        "without --levels; `level` gets its GCI from it if it is one of them other than the coarsest",
     )
     dp_max_pa: float = key(
         200e3,

@@ -13,7 +13,8 @@ from coupling.build import fem_cache_key, fem_state_key, gci_key
 from coupling.design import DESIGN_KEYS, MEMBRANE_LAWS, DesignError, design_from_mapping, fem_payload
 
 #: Designs on which each FEM-input key is read: the conditional keys (bonded margin, the liquid
-#: side, the closing criterion) and each law's coefficients.
+#: side, the closing criterion) and each law's coefficients; and one with a convergence study
+#: (a shorter list of levels is the other value of the key).
 BASES = {
     "physical": {},
     "bonded_channel": {
@@ -24,6 +25,7 @@ BASES = {
     "yeoh": {"material": {"law": "yeoh", "c10_mpa": 0.1, "c20_mpa": 0.01, "c30_mpa": 0.001}},
     "gent": {"material": {"law": "gent", "mu_mpa": 0.25, "jm": 80}},
     "ogden": {"material": {"law": "ogden", "mu_mpa": [0.2, 0.05], "alpha": [1.5, 5.0]}},
+    "study": {"fem": {"study_levels": [0, 1, 2, 3]}},
 }
 ALL_KEYS = [pytest.param(sec, k, id=f"{sec}.{k.toml}") for sec, keys in DESIGN_KEYS.items() for k in keys]
 FEM_KEYS = [p for p in ALL_KEYS if p.values[1].fem_input]
