@@ -63,6 +63,7 @@ class Key:
     none_as: Any = None  # the file's spelling of the SI value None ("not set"), if the key has one
     fem_input: bool | Callable[[Any], bool] = False  # read by the FEM (a predicate of the Design: when)
     file: bool = False  # a path, taken relative to the design file
+    plan: bool = False  # says how a study is carried out, not what a design computes (left out of sweep point keys)
 
     def in_fem(self, design) -> bool:
         """Whether this key is an input of ``design``'s FEM solve."""
@@ -83,14 +84,17 @@ def key(
     none_as: Any = None,
     fem_input: bool | Callable[[Any], bool] = False,
     file: bool = False,
+    plan: bool = False,
 ):
     """A section field declared as a design key: its SI ``default``, the TOML name ``toml``
     (display unit in the name), the display→SI ``factor`` (``None``: not a number), the
     ``check`` of a display value and its human ``rule``, the ``doc`` of the template, the
     file's spelling ``none_as`` of the value ``None``, ``fem_input`` (``True``, or a predicate
-    of the :class:`~coupling.design.Design` saying when the FEM reads it) and ``file`` (a path
-    resolved against the design file)."""
-    meta = Key("", toml, factor, check, rule, doc, none_as, fem_input, file)
+    of the :class:`~coupling.design.Design` saying when the FEM reads it), ``file`` (a path
+    resolved against the design file) and ``plan`` (the key says how a study of the design is
+    carried out, e.g. which mesh levels ``pneumact converge`` solves, not what the design
+    computes: a sweep's point key leaves it out)."""
+    meta = Key("", toml, factor, check, rule, doc, none_as, fem_input, file, plan)
     return dataclasses.field(default=default, metadata={_METADATA: meta})
 
 

@@ -256,6 +256,7 @@ class FemSpec:
         STUDY_LEVELS_RULE,
         "the mesh levels of the design's convergence study, coarse to fine, that pneumact converge solves "
         "without --levels; `level` gets its GCI from it if it is one of them other than the coarsest",
+        plan=True,
     )
     dp_max_pa: float = key(
         200e3,

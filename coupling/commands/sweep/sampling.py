@@ -14,7 +14,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from coupling.commands.sweep.spec import StudySpec
-from coupling.design import Design, DesignError, design_from_mapping
+from coupling.design import DESIGN_KEYS, Design, DesignError, design_from_mapping
 
 __all__ = ["RECORD_FORMAT", "StudyPoint", "latin_hypercube_unit", "generate_points"]
 
@@ -76,8 +76,14 @@ def _point_key(payload: Mapping) -> str:
 
 
 def _design_payload(design: Design) -> dict:
+    """What a point's record depends on: the design without its name and its plan keys (how a
+    study is carried out, :func:`coupling.design.keys.key`'s ``plan``)."""
     d = design.to_dict()
     d.pop("name")
+    for sec, keys in DESIGN_KEYS.items():
+        for k in keys:
+            if k.plan:
+                d[sec].pop(k.toml, None)
     return {"design": d}
 
 

@@ -67,3 +67,20 @@ def test_latin_hypercube_reproducible_and_stratified(tmp_path):
     assert sorted(np.floor(np.log(e / 0.1) / np.log(100) * n).astype(int)) == list(range(n))  # log strata
     assert all(s.count(v) == n // 4 for v in (0.25, 0.5, 0.75, 1.0))  # discrete: balanced
     assert all(p.design.operation.openings == (p.inputs["operation.opening"],) for p in pts[0])
+
+
+def test_a_plan_key_does_not_change_a_point_key():
+    """``fem.study_levels`` says how a convergence study is carried out, not what a point
+    computes: the point keys stay (the records a sweep rebuilds from are found), while a key
+    that changes a result moves them."""
+    from coupling.commands.sweep.spec import study_from_mapping
+
+    def keys(base_fem):
+        base = {"preset": "paper", "fem": base_fem}
+        spec = study_from_mapping(
+            {"name": "s", "sampling": "grid", "base": base, "axes": {"membrane.thickness_um": [30, 40]}}
+        )
+        return [p.key for p in generate_points(spec)]
+
+    assert keys({"study_levels": [0, 1, 2]}) == keys({})
+    assert keys({"dp_step_kpa": 2.5}) != keys({})
