@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from coupling.commands._shared import cache_options, progress, report, run_options
+from coupling.commands.sweep.run import quiet_dask_logs
 from coupling.files.parchmint import read_chip
 
 from .config import ChipConfig, load_chip_config, template_text
@@ -32,21 +33,62 @@ from .job import run_chip
     default=None,
     help="Output folder (default: results/<chip name>/).",
 )
+@click.option(
+    "--scheduler",
+    "scheduler_address",
+    default=None,
+    metavar="ADDRESS",
+    help="Solve the valve FEM on the existing Dask cluster at ADDRESS (e.g. tcp://host:8786), unchanged.",
+)
+@click.option(
+    "--workers",
+    "n_workers",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Workers of the local cluster for the valve FEM (default: one per core; one FEM runs in this process).",
+)
+@click.option("--serial", is_flag=True, help="Solve the valve FEM in this process without Dask.")
 @click.option("--no-figures", is_flag=True, help="Tables only (no chip_timing.png).")
 @cache_options
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars, only errors.")
-def chip_cmd(chip_file, config_file, template, out_dir, no_figures, cache_dir, refresh_cache, quiet) -> None:
+def chip_cmd(
+    chip_file,
+    config_file,
+    template,
+    out_dir,
+    scheduler_address,
+    n_workers,
+    serial,
+    no_figures,
+    cache_dir,
+    refresh_cache,
+    quiet,
+) -> None:
     """ParchMint chip: every valve timed -> valves.csv, ports.csv, chip_timing.png, network.toml."""
     if template:
         click.echo(template_text(), nl=False)
         return
     if chip_file is None:
         raise click.UsageError("give a ParchMint chip file (.json)")
+    if serial and (scheduler_address or n_workers):
+        raise click.UsageError("--serial runs without Dask: do not combine it with --scheduler/--workers")
     config = load_chip_config(config_file) if config_file is not None else ChipConfig()
     chip = read_chip(chip_file)
     options = run_options(cache_dir, refresh_cache, quiet)
+    if not serial:
+        quiet_dask_logs()
     with progress(None, f"chip {chip_file.stem}", quiet) as update:
-        run = run_chip(chip, config, out_dir, options=options, figures=not no_figures, progress=update)
+        run = run_chip(
+            chip,
+            config,
+            out_dir,
+            options=options,
+            figures=not no_figures,
+            progress=update,
+            serial=serial,
+            n_workers=n_workers,
+            scheduler_address=scheduler_address,
+        )
     if not quiet:
         closes = sum(r.closes for r in run.valves)
         click.echo(

@@ -2,11 +2,16 @@
 
 :func:`run_chip` reads the chip (:func:`coupling.files.parchmint.read_chip`), builds its control
 network (:func:`coupling.commands.chip.network_of.network_of`), writes it as a ``pneumact
-network`` file with its valve designs, loads that file as ``pneumact network`` does (each distinct
-valve design is one FEM, through the cache) and solves it with the same job
-(:func:`coupling.commands.network.job.run_network`). Every valve is timed on its first close
-event (the port's solenoid switched on at 0) and its first open event (switched off at
-``[schedule] off_ms``); times are from the solenoid command, so they include its switching delay.
+network`` file with its valve designs, solves the FEM of each distinct valve design not yet in the
+cache into the cache (one FEM per design, in parallel on the sweep's Dask engine:
+:func:`coupling.commands.sweep.run.solve_membranes`), then loads that file as ``pneumact network``
+does (the valve curves now read from the cache) and solves it with the same job
+(:func:`coupling.commands.network.job.run_network`). Without a cache the network's loader solves
+each distinct design itself, in this process. With neither ``n_workers`` nor ``scheduler_address``
+given, a single FEM to solve is solved in this process (a local cluster only for two or more).
+Every valve is timed on its first close event (the port's solenoid switched on at 0) and its
+first open event (switched off at ``[schedule] off_ms``); times are from the solenoid command,
+so they include its switching delay.
 
 The outputs (:mod:`coupling.commands.chip.outputs`) are written into one folder, each atomically.
 """
@@ -15,13 +20,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from coupling.build import fem_cache_key, fem_state_key
 from coupling.commands.network import load_network
 from coupling.commands.network.job import run_network
-from coupling.design import load_design
+from coupling.commands.sweep.run import solve_membranes
+from coupling.design import Design, load_design
 from coupling.files.cache import curve_cache_path
 from coupling.files.parchmint import Chip, read_chip
 from coupling.options import RunOptions
@@ -89,14 +95,51 @@ class ChipRun:
 LATE_FACTOR = 1.5
 
 
-def _fem_counts(network: ChipNetwork, folder: Path, cache_dir: Path | None) -> tuple[int, int]:
-    """(distinct FEM curves of the network's valve designs as written into ``folder``, how many of
-    them are in the cache)."""
-    designs = [load_design(folder / path) for path in network.designs]
-    keys = {fem_state_key(d) if d.liquid.kind != "none" else fem_cache_key(d) for d in designs}
-    if cache_dir is None:
-        return len(keys), 0
-    return len(keys), sum(curve_cache_path(cache_dir, k).is_file() for k in keys)
+def _curve_key(design: Design) -> str:
+    """The cache key of a design's FEM curve, as the membrane stage files it
+    (:func:`coupling.stages.membrane.membrane_stage`)."""
+    return fem_state_key(design) if design.liquid.kind != "none" else fem_cache_key(design)
+
+
+def _distinct_designs(network: ChipNetwork, folder: Path) -> dict[str, Design]:
+    """``{curve key: design}``: one valve design (as written into ``folder``) per distinct FEM curve."""
+    designs: dict[str, Design] = {}
+    for path in network.designs:
+        design = load_design(folder / path)
+        designs.setdefault(_curve_key(design), design)
+    return designs
+
+
+def _cached(cache_dir: Path | None, key: str) -> bool:
+    return cache_dir is not None and curve_cache_path(cache_dir, key).is_file()
+
+
+def _solve_designs(designs: dict[str, Design], options: RunOptions, engine: dict) -> None:
+    """The FEM curves of ``designs`` not yet in ``options.cache_dir`` solved into it
+    (:func:`solve_membranes` on ``engine``: ``serial``, ``n_workers``, ``scheduler_address``,
+    ``client``); a failed FEM is a :class:`RuntimeError` naming its valve design."""
+    todo = {k: d for k, d in designs.items() if options.refresh or not _cached(options.cache_dir, k)}
+    if options.cache_dir is None or not todo:
+        return
+    serial = engine.get("serial", False) or (
+        len(todo) == 1 and not any(engine.get(k) for k in ("n_workers", "scheduler_address", "client"))
+    )
+    with options.progress(len(todo), "valve FEM") as update:
+        results = solve_membranes(
+            todo,
+            cache_dir=Path(options.cache_dir).resolve(),
+            refresh_cache=options.refresh,
+            client=engine.get("client"),
+            scheduler_address=engine.get("scheduler_address"),
+            n_workers=engine.get("n_workers"),
+            serial=serial,
+            progress=update,
+        )
+    failed = [(todo[k], r.error) for k, r in results.items() if r.error]
+    if failed:
+        design, error = failed[0]
+        more = f" (and {len(failed) - 1} more valve designs)" if len(failed) > 1 else ""
+        raise RuntimeError(f"valve design {design.name!r}: its FEM failed: {error}{more}")
 
 
 def _first(events: list[dict], actuator: str, direction: str) -> dict | None:
@@ -164,18 +207,30 @@ def run_chip(
     options: RunOptions = RunOptions(),
     figures: bool = True,
     progress=None,
+    serial: bool = False,
+    n_workers: int | None = None,
+    scheduler_address: str | None = None,
+    client=None,
 ) -> ChipRun:
     """Time every valve of ``chip`` (a :class:`Chip` or its file; module docstring); the outputs
-    go into ``out_dir`` (default ``results/<chip name>/``). Returns the :class:`ChipRun`."""
+    go into ``out_dir`` (default ``results/<chip name>/``). The valve FEM runs in this process
+    (``serial``), on ``client``, on the Dask cluster at ``scheduler_address`` or on a local
+    cluster of ``n_workers`` (default one per core), as ``pneumact sweep``'s. ``options.progress``
+    shows the valve FEM, ``progress`` the network's solve.
+    Returns the :class:`ChipRun`."""
     if not isinstance(chip, Chip):
         chip = read_chip(chip)
     network = network_of(chip, config)
     out = Path(out_dir) if out_dir is not None else Path("results") / network.name
     out.mkdir(parents=True, exist_ok=True)
     network_path = network.write(out, filename=NETWORK_FILE)
-    fem_keys, fem_cached = _fem_counts(network, out, options.cache_dir)
+    designs = _distinct_designs(network, out)
+    fem_keys, fem_cached = len(designs), sum(_cached(options.cache_dir, k) for k in designs)
     t0 = time.perf_counter()
-    net = load_network(network_path, options=options)
+    engine = {"serial": serial, "n_workers": n_workers, "scheduler_address": scheduler_address, "client": client}
+    _solve_designs(designs, options, engine)
+    solved = options.cache_dir is not None  # the curves are in the cache now: not solved again
+    net = load_network(network_path, options=replace(options, refresh=False) if solved else options)
     t1 = time.perf_counter()
     result, _, _ = run_network(net, None, figures=False, studies=False, progress=progress)
     t2 = time.perf_counter()

@@ -2,24 +2,13 @@
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 import click
 
 from coupling.commands._shared import cache_options, report, run_options
-from coupling.commands.sweep.run import run_sweep
+from coupling.commands.sweep.run import quiet_dask_logs, run_sweep
 from coupling.commands.sweep.spec import load_study, study_template
-
-
-def _quiet_dask() -> None:
-    """Keep the terminal to the progress bar: the in-process Dask scheduler and nannies log every
-    worker at INFO. Importing ``distributed`` sets its loggers from Dask's configuration
-    (``distributed: info``), so the level is set after that import, not before (where the import
-    would undo it)."""
-    import distributed  # noqa: F401 (its import configures the loggers set below)
-
-    logging.getLogger("distributed").setLevel(logging.WARNING)
 
 
 @click.command("sweep")
@@ -75,7 +64,7 @@ def sweep_cmd(
     spec = load_study(study_file)
     out = out_dir if out_dir is not None else Path("results") / spec.name
     if not serial:
-        _quiet_dask()
+        quiet_dask_logs()
     res = run_sweep(
         spec,
         out,

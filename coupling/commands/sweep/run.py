@@ -38,7 +38,7 @@ from collections import deque
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 from coupling.build import fem_cache_key
 from coupling.commands.sweep.points import (
@@ -54,6 +54,7 @@ from coupling.commands.sweep.points import (
 )
 from coupling.commands.sweep.sampling import RECORD_FORMAT, StudyPoint, generate_points
 from coupling.commands.sweep.spec import StudySpec
+from coupling.design import Design
 from coupling.files.tables import write_csv
 from coupling.options import RunOptions
 from coupling.plots.sweep import plot_sweep
@@ -65,6 +66,8 @@ log = logging.getLogger(__name__)
 __all__ = [
     "StudyResult",
     "dask_client",
+    "quiet_dask_logs",
+    "solve_membranes",
     "run_sweep",
     "read_point_records",
     "write_sweep_csv",
@@ -203,7 +206,11 @@ def dask_client(scheduler_address: str | None = None, *, n_workers: int | None =
     from distributed import Client, LocalCluster
 
     if scheduler_address:
-        with Client(scheduler_address) as client:
+        try:
+            client = Client(scheduler_address)
+        except OSError as exc:  # refused, timed out, unknown host
+            raise OSError(f"cannot reach the Dask scheduler at {scheduler_address!r}: {exc}") from None
+        with client:
             yield client
         return
     n = n_workers or os.cpu_count() or 1
@@ -223,6 +230,101 @@ def dask_client(scheduler_address: str | None = None, *, n_workers: int | None =
         Client(cluster) as client,
     ):
         yield client
+
+
+def quiet_dask_logs() -> None:
+    """Keep the terminal to the progress bar: the in-process Dask scheduler and nannies log every
+    worker at INFO. Importing ``distributed`` sets its loggers from Dask's configuration
+    (``distributed: info``), so the level is set after that import, not before (where the import
+    would undo it)."""
+    import distributed  # noqa: F401 (its import configures the loggers set below)
+
+    logging.getLogger("distributed").setLevel(logging.WARNING)
+
+
+def solve_membranes(
+    designs: Mapping[str, Design],
+    *,
+    cache_dir: Path | None,
+    refresh_cache: bool = False,
+    client=None,
+    scheduler_address: str | None = None,
+    n_workers: int | None = None,
+    serial: bool = False,
+    progress=None,
+    solve: Callable[..., MembraneResult] = compute_membrane,
+    poll_s: float = 0.5,
+) -> dict[str, MembraneResult]:
+    """The FEM curves of independent membranes, ``{label: design}`` (each its own FEM problem),
+    solved into ``cache_dir`` by ``solve`` (:func:`~coupling.commands.sweep.points.compute_membrane`)
+    on the sweep's engine: serially in this process, on ``client``, on the cluster at
+    ``scheduler_address`` or on a new local cluster of ``n_workers`` (:func:`dask_client`).
+    ``progress``: ``update(n=1, **postfix)``, called once per finished membrane and with the
+    FEM's state as its note. Returns ``{label: MembraneResult}`` (a failure is a result with its
+    ``error``, never raised)."""
+    update = progress if progress is not None else (lambda n=1, **postfix: None)
+    states: dict[str, dict] = {}
+    results: dict[str, MembraneResult] = {}
+
+    def on_fem(msg: dict) -> None:
+        states[str(msg.get("membrane"))] = msg
+        text = fem_progress_text(states)
+        update(0, **({"FEM": text} if text else {}))
+
+    def finished(label: str, res: MembraneResult) -> None:
+        results[label] = res
+        states.pop(label, None)
+        update(1)
+
+    if serial or not designs:
+        for label, design in designs.items():
+            finished(
+                label,
+                solve(design, cache_dir=cache_dir, refresh_cache=refresh_cache, progress=FemProgress(label, on_fem)),
+            )
+        return results
+    ctx = nullcontext(client) if client is not None else dask_client(scheduler_address, n_workers=n_workers)
+    with ctx as c:
+        from distributed import as_completed
+
+        run_id = uuid.uuid4().hex[:12]
+        topic = f"pneumact-fem-{run_id}"
+        events: deque[dict] = deque()
+        c.subscribe_topic(topic, lambda event: events.append(event[1]))
+        futures = {}
+        try:
+            for i, (label, design) in enumerate(designs.items()):
+                fut = c.submit(
+                    solve,
+                    design,
+                    cache_dir=cache_dir,
+                    refresh_cache=refresh_cache,
+                    progress=FemProgress(label, WorkerEvents(topic)),
+                    key=f"pneumact-membrane-{i}-{run_id}",
+                )
+                futures[fut] = label
+            done = as_completed(list(futures))
+            while not done.is_empty():
+                batch = done.next_batch(block=False)
+                while events:
+                    on_fem(events.popleft())
+                if not batch:
+                    time.sleep(poll_s)
+                    continue
+                for fut in batch:
+                    label = futures.pop(fut)
+                    if fut.status == "finished":
+                        res = fut.result()
+                    else:  # lost worker, cancelled, serialisation ...: the membrane's error
+                        exc = fut.exception()
+                        res = MembraneResult(label, None, error=f"{type(exc).__name__}: {exc}")
+                    finished(label, res)
+                    fut.release()
+        finally:
+            c.unsubscribe_topic(topic)
+            if futures:
+                c.cancel(list(futures))
+    return results
 
 
 def _group_by_membrane(points: Sequence[StudyPoint]) -> tuple[dict[str, dict[str, list[StudyPoint]]], list[StudyPoint]]:
