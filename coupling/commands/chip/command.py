@@ -48,6 +48,13 @@ from .job import run_chip
     help="Workers of the local cluster for the valve FEM (default: one per core; one FEM runs in this process).",
 )
 @click.option("--serial", is_flag=True, help="Solve the valve FEM in this process without Dask.")
+@click.option(
+    "--schedule",
+    "schedule_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Step table CSV: `t [ms]` or `dt [ms]`, then one column per control port (1 = pressurised).",
+)
 @click.option("--no-figures", is_flag=True, help="Tables only (no chip_timing.png).")
 @cache_options
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars, only errors.")
@@ -59,6 +66,7 @@ def chip_cmd(
     scheduler_address,
     n_workers,
     serial,
+    schedule_file,
     no_figures,
     cache_dir,
     refresh_cache,
@@ -88,6 +96,7 @@ def chip_cmd(
             serial=serial,
             n_workers=n_workers,
             scheduler_address=scheduler_address,
+            schedule=schedule_file,
         )
     if not quiet:
         closes = sum(r.closes for r in run.valves)

@@ -200,6 +200,14 @@ SECTIONS: dict[str, list[Key]] = {
         Key(
             "t_end_ms", 1e-3, 300.0, "> off_ms, ≤ 1000000", _within(0, 1e6, lo_open=True), "length of the simulated run"
         ),
+        Key(
+            "pumps",
+            None,
+            [],
+            "a list of {ports = [...], period_ms = ..., phases = [...]}",
+            lambda v: isinstance(v, list),
+            "peristaltic pumps (phases: 101 100 110 010 011 001 for 3 ports unless given)",
+        ),
     ],
 }
 
@@ -222,7 +230,7 @@ _DOC = {
     "membrane": "the PDMS membrane of every valve (footprints come from the chip)",
     "liquid": "the flow channel under each valve (its width comes from the valve map's connection)",
     "actuator": "when a valve counts as closed / open, and the FEM of the valve designs",
-    "schedule": "the default schedule: every port switched once",
+    "schedule": "every port switched once, unless a pump or the --schedule table names it",
 }
 
 

@@ -9,9 +9,10 @@ does (the valve curves now read from the cache) and solves it with the same job
 (:func:`coupling.commands.network.job.run_network`). Without a cache the network's loader solves
 each distinct design itself, in this process. With neither ``n_workers`` nor ``scheduler_address``
 given, a single FEM to solve is solved in this process (a local cluster only for two or more).
-Every valve is timed on its first close event (the port's solenoid switched on at 0) and its
-first open event (switched off at ``[schedule] off_ms``); times are from the solenoid command,
-so they include its switching delay.
+The ports are switched by the default schedule (every port on at 0, off at ``[schedule] off_ms``),
+a step table or peristaltic pumps (:mod:`coupling.commands.chip.schedules`). Every valve is timed on
+its first close event (its port's first switch-on) and its first open event (the switch-off after
+it); times are from the solenoid command, so they include its switching delay.
 
 The outputs (:mod:`coupling.commands.chip.outputs`) are written into one folder, each atomically.
 """
@@ -35,6 +36,7 @@ from coupling.options import RunOptions
 from .config import ChipConfig
 from .network_of import ChipNetwork, ValveRecord, network_of
 from .outputs import write_chip_outputs
+from .schedules import ChipScheduleError, apply_schedules, pump_states, read_step_table
 
 __all__ = ["ValveTiming", "PortTiming", "ChipRun", "run_chip", "NETWORK_FILE"]
 
@@ -47,7 +49,8 @@ class ValveTiming:
     """One valve's row: its :class:`ValveRecord`, its closing pressure ``p_close_pa`` (chamber
     gauge pressure at which it counts as closed) and where that comes from, the first close and
     open times [s] from the solenoid command (``None`` where not reached), ``closes`` (the
-    chamber reaches ``p_close_pa`` at the supply) and the ``note``."""
+    chamber reaches ``p_close_pa`` at the supply), the ``note`` and the time of the command
+    that closes it ``t_command_s`` [s] from the start of the run (``None``: never switched on)."""
 
     record: ValveRecord
     p_close_pa: float | None
@@ -56,6 +59,7 @@ class ValveTiming:
     t_open_s: float | None
     closes: bool
     note: str
+    t_command_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -170,7 +174,8 @@ def _valve_rows(network: ChipNetwork, net, result) -> list[ValveTiming]:
             )
         elif t_open is None:
             notes.append("does not reopen within the run")
-        rows.append(ValveTiming(rec, p_close, src, t_close, t_open, closes, "; ".join(notes)))
+        t_command = close["t_command_s"] if close else None
+        rows.append(ValveTiming(rec, p_close, src, t_close, t_open, closes, "; ".join(notes), t_command))
     return rows
 
 
@@ -199,6 +204,22 @@ def _late(valves: list[ValveTiming]) -> tuple[str, ...]:
     return tuple(v.record.valve for v in valves if v.t_close_s is not None and v.t_close_s > LATE_FACTOR * median)
 
 
+def _scheduled(network: ChipNetwork, chip: Chip, config: ChipConfig, table: Path | None) -> ChipNetwork:
+    """``network`` with the ports of ``[schedule] pumps`` and of the step table ``table`` switched as
+    they say (:mod:`coupling.commands.chip.schedules`); a port in both is a :class:`ChipScheduleError`."""
+    t_end = config["schedule"]["t_end_ms"]
+    states = pump_states(config["schedule"]["pumps"], chip.control_ports, t_end, config.source)
+    if table is not None:
+        steps = read_step_table(table, chip.control_ports, t_end)
+        both = sorted(set(steps) & set(states))
+        if both:
+            raise ChipScheduleError(
+                f"{table}: port `{both[0]}` is both in the table and in a pump (`schedule.pumps` of {config.source})"
+            )
+        states.update(steps)
+    return apply_schedules(network, states) if states else network
+
+
 def run_chip(
     chip: Chip | str | Path,
     config: ChipConfig,
@@ -211,16 +232,17 @@ def run_chip(
     n_workers: int | None = None,
     scheduler_address: str | None = None,
     client=None,
+    schedule: Path | None = None,
 ) -> ChipRun:
     """Time every valve of ``chip`` (a :class:`Chip` or its file; module docstring); the outputs
     go into ``out_dir`` (default ``results/<chip name>/``). The valve FEM runs in this process
     (``serial``), on ``client``, on the Dask cluster at ``scheduler_address`` or on a local
     cluster of ``n_workers`` (default one per core), as ``pneumact sweep``'s. ``options.progress``
-    shows the valve FEM, ``progress`` the network's solve.
-    Returns the :class:`ChipRun`."""
+    shows the valve FEM, ``progress`` the network's solve. ``schedule``: a step table file
+    (:func:`coupling.commands.chip.schedules.read_step_table`). Returns the :class:`ChipRun`."""
     if not isinstance(chip, Chip):
         chip = read_chip(chip)
-    network = network_of(chip, config)
+    network = _scheduled(network_of(chip, config), chip, config, schedule)
     out = Path(out_dir) if out_dir is not None else Path("results") / network.name
     out.mkdir(parents=True, exist_ok=True)
     network_path = network.write(out, filename=NETWORK_FILE)
