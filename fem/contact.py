@@ -28,6 +28,7 @@ import skfem
 from fem.forms import MembraneSystem, PatternEntries, as_skfem_mesh
 from fem.load_path import LoadStepDidNotConverge
 from fem.material import cofactor, cofactor_derivative
+from pneumact_common.checks import check_integer
 from pneumact_common.checks import check_positive as _positive
 
 __all__ = [
@@ -445,9 +446,7 @@ class ContactSettings:
         if not (isinstance(self.top_face, str) and self.top_face):
             raise ValueError(f"`top_face` = {self.top_face!r} must be a boundary name")
         for name in ("contact_intorder", "symmetry_copies"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"`{name}` = {value!r} is outside the allowed range: an integer ≥ 1")
+            check_integer(name, getattr(self, name), 1)
 
 
 class ContactSystem(MembraneSystem):

@@ -12,8 +12,8 @@ import numpy as np
 from fem.contact import ContactFailure, ContactSystem
 from fem.contact_sweep import ContactOptions, ContactStart, ContactSweep, solve_contact_at
 from fem.linsolve import make_solver
-from fem.newton import NewtonOptions, _check_count, newton_solve
-from pneumact_common.checks import check_positive
+from fem.newton import NewtonOptions, newton_solve
+from pneumact_common.checks import check_integer, check_positive
 
 __all__ = ["Transition", "TransitionOptions", "locate_transition", "touch_pressure"]
 
@@ -48,7 +48,7 @@ class TransitionOptions:
         if self.method not in _METHODS:
             raise ValueError(f"`method` = {self.method!r} is not one of {_METHODS}")
         check_positive("tol_pa", self.tol_pa, "Pa")
-        _check_count("max_trials", self.max_trials, 1)
+        check_integer("max_trials", self.max_trials, 1)
         if not isinstance(self.contact, ContactOptions):
             raise ValueError(f"`contact` = {self.contact!r} must be a ContactOptions")
 

@@ -17,9 +17,9 @@ from fem.contact import ContactFailure, ContactState, ContactSystem, check_penet
 from fem.curve import MembraneCurve
 from fem.linsolve import make_solver
 from fem.load_path import LoadPathOptions, LoadStepDidNotConverge, solve_load_path
-from fem.newton import NewtonOptions, _check_count, newton_solve
+from fem.newton import NewtonOptions, newton_solve
 from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
-from pneumact_common.checks import check_positive, is_nonnegative
+from pneumact_common.checks import check_integer, check_positive, is_nonnegative
 
 __all__ = ["ContactOptions", "ContactStart", "ContactSweep", "solve_contact_at", "sweep_contact"]
 
@@ -64,7 +64,7 @@ class ContactOptions:
     def __post_init__(self) -> None:
         if not isinstance(self.path, LoadPathOptions):
             raise ValueError(f"`path` = {self.path!r} must be a LoadPathOptions")
-        _check_count("max_uzawa", self.max_uzawa, 0)
+        check_integer("max_uzawa", self.max_uzawa, 0)
         check_positive("uzawa_stiffening", self.uzawa_stiffening)
         if self.uzawa_stiffening < 1:
             raise ValueError(

@@ -10,6 +10,8 @@ from typing import Mapping
 import numpy as np
 import scipy.sparse as sp
 
+from pneumact_common.checks import check_integer
+
 __all__ = ["DEFAULT_CONSTRAINTS", "DofMaps", "MembraneBoundaries", "PatternEntries"]
 
 #: Boundary name → constrained displacement components (0 = x, 1 = y, 2 = z) for the quarter
@@ -52,8 +54,7 @@ class MembraneBoundaries:
             )
         if not (isinstance(self.pressure_face, str) and self.pressure_face):
             raise ValueError(f"`pressure_face` = {self.pressure_face!r} must be a boundary name")
-        if isinstance(self.facet_intorder, bool) or not isinstance(self.facet_intorder, int) or self.facet_intorder < 1:
-            raise ValueError(f"`facet_intorder` = {self.facet_intorder!r} is outside the allowed range: an integer ≥ 1")
+        check_integer("facet_intorder", self.facet_intorder, 1)
 
 
 @dataclass(frozen=True)

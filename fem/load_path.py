@@ -40,8 +40,8 @@ from fem.load_path_state import (
     fold_pressure,
     volume_rate,
 )
-from fem.newton import NewtonOptions, _check_count
-from pneumact_common.checks import is_number, is_positive
+from fem.newton import NewtonOptions
+from pneumact_common.checks import check_integer, is_number, is_positive
 
 logger = logging.getLogger(__name__)
 
@@ -122,13 +122,13 @@ class LoadPathOptions:
             raise ValueError(f"`newton` = {self.newton!r} must be a NewtonOptions")
         if isinstance(self.predictor_order, bool) or self.predictor_order not in (0, 1, 2):
             raise ValueError(f"`predictor_order` = {self.predictor_order!r} is outside the allowed values 0, 1, 2")
-        _check_count("max_cutbacks", self.max_cutbacks, 0)
+        check_integer("max_cutbacks", self.max_cutbacks, 0)
         if not (is_positive(self.limit_stiffness_ratio) and self.limit_stiffness_ratio <= 1):
             raise ValueError(
                 f"`limit_stiffness_ratio` = {self.limit_stiffness_ratio!r} is outside the allowed range: "
                 "a number in (0, 1]"
             )
-        _check_count("limit_cutbacks", self.limit_cutbacks, 0)
+        check_integer("limit_cutbacks", self.limit_cutbacks, 0)
         if self.max_step_pa is not None and not is_positive(self.max_step_pa):
             raise ValueError(
                 f"`max_step_pa` = {self.max_step_pa!r} Pa is outside the allowed range: None or a finite number > 0"

@@ -22,7 +22,7 @@ import numpy as np
 from fem.forms import check_load
 from fem.krylov import solve_preconditioned
 from fem.linsolve import LinearSolver, make_solver
-from pneumact_common.checks import check_positive, is_number
+from pneumact_common.checks import check_integer, check_open_unit_interval, check_positive
 
 logger = logging.getLogger(__name__)
 
@@ -75,16 +75,6 @@ _QUIET = {"invalid": "ignore", "divide": "ignore", "over": "ignore"}
 KRYLOV_RTOL = 1e-3
 
 
-def _check_count(name: str, value, lowest: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lowest:
-        raise ValueError(f"`{name}` = {value!r} is outside the allowed range: an integer ≥ {lowest}")
-
-
-def _check_ratio(name: str, value) -> None:
-    if not (is_number(value) and 0 < value < 1):
-        raise ValueError(f"`{name}` = {value!r} is outside the allowed range: a number in (0, 1)")
-
-
 @dataclass(frozen=True)
 class NewtonOptions:
     """Options of one Newton solve (:func:`newton_solve`).
@@ -134,8 +124,8 @@ class NewtonOptions:
     krylov_rtol: float = KRYLOV_RTOL
 
     def __post_init__(self) -> None:
-        _check_ratio("rtol", self.rtol)
-        _check_count("max_iterations", self.max_iterations, 1)
+        check_open_unit_interval("rtol", self.rtol)
+        check_integer("max_iterations", self.max_iterations, 1)
         check_positive("divergence_factor", self.divergence_factor)
         if not self.divergence_factor > 1:
             raise ValueError(
@@ -143,11 +133,11 @@ class NewtonOptions:
             )
         if not isinstance(self.reuse_factorization, bool):
             raise ValueError(f"`reuse_factorization` = {self.reuse_factorization!r} must be True or False")
-        _check_ratio("reuse_contraction", self.reuse_contraction)
-        _check_count("max_factorizations", self.max_factorizations, 1)
+        check_open_unit_interval("reuse_contraction", self.reuse_contraction)
+        check_integer("max_factorizations", self.max_factorizations, 1)
         if self.krylov_maxiter is not None:
-            _check_count("krylov_maxiter", self.krylov_maxiter, 0)
-        _check_ratio("krylov_rtol", self.krylov_rtol)
+            check_integer("krylov_maxiter", self.krylov_maxiter, 0)
+        check_open_unit_interval("krylov_rtol", self.krylov_rtol)
 
 
 def _norm(v: np.ndarray) -> float:

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fem.linsolve import make_solver
-from fem.newton import _QUIET, _check_count, _check_ratio, _norm, _ScaledFactor
+from fem.newton import _QUIET, _norm, _ScaledFactor
+from pneumact_common.checks import check_integer, check_open_unit_interval
 
 logger = logging.getLogger(__name__)
 
@@ -102,12 +103,12 @@ class VolumeOptions:
     solver: str = "auto"
 
     def __post_init__(self) -> None:
-        _check_count("max_steps", self.max_steps, 1)
-        _check_count("past_maximum_steps", self.past_maximum_steps, 1)
-        _check_ratio("drop_fraction", self.drop_fraction)
-        _check_count("max_cutbacks", self.max_cutbacks, 0)
-        _check_ratio("rtol", self.rtol)
-        _check_count("max_iterations", self.max_iterations, 1)
+        check_integer("max_steps", self.max_steps, 1)
+        check_integer("past_maximum_steps", self.past_maximum_steps, 1)
+        check_open_unit_interval("drop_fraction", self.drop_fraction)
+        check_integer("max_cutbacks", self.max_cutbacks, 0)
+        check_open_unit_interval("rtol", self.rtol)
+        check_integer("max_iterations", self.max_iterations, 1)
         if not isinstance(self.solver, str):
             raise ValueError(f"`solver` = {self.solver!r} must be a solver name")
 
