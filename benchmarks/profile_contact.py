@@ -2,7 +2,7 @@
 of the touch, crown, seal and hydraulic pressures after it, each with its Newton solves counted.
 
     python benchmarks/profile_contact.py [--design examples/pushup_valve.toml] [--level 0] [--json OUT]
-                                         [--dp-max-kpa P] [--coarse]
+                                         [--dp-max-kpa P] [--coarse] [--reuse-lower-end] [--uzawa-stall R]
 
 The mesh is built into an empty cache in a temporary directory, then the design's contact sweep
 and closing location run through :func:`coupling.valve_closing.solve_with_contact`, unchanged:
@@ -14,7 +14,8 @@ its Uzawa re-solves; and each part alone), factorisations, the seconds of the sw
 location, and for each location its trial solves, Uzawa updates and Newton iterations per trial.
 ``--json`` writes every Newton solve (phase, role, pressure, iterations, factorisations, residual
 norms, active-set changes between its iterations, the largest penetration after it and where) for
-a closer look.
+a closer look. ``--reuse-lower-end`` and ``--uzawa-stall`` locate with the non-default options
+of :class:`fem.contact_location.TransitionOptions` and :class:`fem.contact_sweep.ContactOptions`.
 """
 
 from __future__ import annotations
@@ -189,6 +190,23 @@ def install(profile: Profile) -> None:
     ContactSystem.__init__ = init_and_watch
 
 
+def located(reuse_lower_end: bool, uzawa_stall: float | None) -> None:
+    """Let coupling.valve_closing.locate_closing's calls of locate_transition use the
+    non-default location options."""
+    import fem.contact_location as loc
+
+    inner = loc.locate_transition
+
+    def wrapped(system, result, index, value, options=None, **kw):
+        options = loc.TransitionOptions() if options is None else options
+        contact = dataclasses.replace(options.contact, uzawa_stall=uzawa_stall)
+        options = dataclasses.replace(options, reuse_lower_end=reuse_lower_end, contact=contact)
+        return inner(system, result, index, value, options, **kw)
+
+    wrapped.__name__ = inner.__name__
+    loc.locate_transition = wrapped
+
+
 def _stats(values) -> str:
     v = np.asarray(list(values), dtype=float)
     return "—" if v.size == 0 else f"{np.median(v):.3g} / {v.max():.0f}"
@@ -257,6 +275,10 @@ def main(argv=None) -> None:
     ap.add_argument(
         "--coarse", action="store_true", help="the coarse mesh of tests/coupling/test_closing_location.py (a check)"
     )
+    ap.add_argument(
+        "--reuse-lower-end", action="store_true", help="locate with TransitionOptions(reuse_lower_end=True)"
+    )
+    ap.add_argument("--uzawa-stall", type=float, default=None, help="the trials' ContactOptions(uzawa_stall=…)")
     args = ap.parse_args(argv)
 
     from coupling.build import fem_inputs
@@ -277,6 +299,8 @@ def main(argv=None) -> None:
         )
     profile = Profile({})
     install(profile)
+    if args.reuse_lower_end or args.uzawa_stall is not None:
+        located(args.reuse_lower_end, args.uzawa_stall)
     with tempfile.TemporaryDirectory(prefix="profile_contact_") as cache:
         t0 = time.perf_counter()
         mm = build_mesh(geometry, settings, cache_dir=cache)

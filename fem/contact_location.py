@@ -37,12 +37,20 @@ class TransitionOptions:
     contact
         :class:`fem.contact_sweep.ContactOptions` of each trial's contact solve
         (:func:`fem.contact_sweep.solve_contact_at`).
+    reuse_lower_end
+        ``False`` (default): each trial augments its start, the bracket's lower end, before the
+        step to the trial pressure (a lower end that stays is augmented again by the next
+        trial). ``True``: the first lower end (a sweep step) is augmented once, and a trial
+        state that becomes the lower end is taken as it is: each trial augments only at its own
+        pressure. Both stop each augmentation by ``contact``; the located pressures agree to the
+        tolerance where the re-solves reach their target (``docs/fem.md``, "Contact").
     """
 
     method: str = "bisection"
     tol_pa: float = 10.0
     max_trials: int = 40
     contact: ContactOptions = field(default_factory=ContactOptions)
+    reuse_lower_end: bool = False
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
@@ -51,6 +59,8 @@ class TransitionOptions:
         check_integer("max_trials", self.max_trials, 1)
         if not isinstance(self.contact, ContactOptions):
             raise ValueError(f"`contact` = {self.contact!r} must be a ContactOptions")
+        if not isinstance(self.reuse_lower_end, bool):
+            raise ValueError(f"`reuse_lower_end` = {self.reuse_lower_end!r} must be True or False")
 
 
 def touch_pressure(
@@ -193,7 +203,12 @@ def locate_transition(
     if not (fa < 0.0 <= fb):
         raise ValueError(f"the measure does not cross 0 between steps {index - 1} and {index} ({fa:g}, {fb:g})")
     trials, side, c = 0, 0, 0.5 * (a + b)
+    reuse = options.reuse_lower_end
     try:
+        if reuse:  # the sweep's state at the lower end, augmented once for every trial
+            xa, la = solve_contact_at(
+                system, result, index, a, options.contact, start=ContactStart(xa, la, a), solver=lin
+            )
         while trials < max_trials and b - a > tol_pa:
             if method == "regula_falsi" and np.isfinite(fb):
                 c = b - fb * (b - a) / (fb - fa)
@@ -201,7 +216,14 @@ def locate_transition(
             else:
                 c = 0.5 * (a + b)
             xc, lc = solve_contact_at(
-                system, result, index, c, options.contact, start=ContactStart(xa, la, a), solver=lin
+                system,
+                result,
+                index,
+                c,
+                options.contact,
+                start=ContactStart(xa, la, a),
+                solver=lin,
+                augment_start=not reuse,
             )
             fc = float(value(xc))
             trials += 1

@@ -19,7 +19,7 @@ from fem.linsolve import make_solver
 from fem.load_path import LoadPathOptions, LoadStepDidNotConverge, solve_load_path
 from fem.newton import NewtonOptions, newton_solve
 from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
-from pneumact_common.checks import check_integer, check_positive, is_nonnegative
+from pneumact_common.checks import check_integer, check_open_unit_interval, check_positive, is_nonnegative
 
 __all__ = ["ContactOptions", "ContactStart", "ContactSweep", "solve_contact_at", "sweep_contact"]
 
@@ -53,6 +53,11 @@ class ContactOptions:
         ``None``: half the system's ``penetration_bound``.
     solver
         Linear solver name for :func:`fem.linsolve.make_solver` (:func:`sweep_contact`).
+    uzawa_stall
+        ``None`` (default): the re-solves stop at ``uzawa_target`` or ``max_uzawa``. A number in
+        (0, 1): they stop too once a re-solve lowers the largest penetration by less than that
+        factor (its value after / before above ``uzawa_stall``): where it sits next to a bonded
+        edge the membrane cannot move away and λ grows without lowering it.
     """
 
     path: LoadPathOptions = field(default_factory=_contact_path)
@@ -60,6 +65,7 @@ class ContactOptions:
     uzawa_stiffening: float = 1.0
     uzawa_target: float | None = None
     solver: str = "auto"
+    uzawa_stall: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.path, LoadPathOptions):
@@ -76,6 +82,8 @@ class ContactOptions:
             )
         if not isinstance(self.solver, str):
             raise ValueError(f"`solver` = {self.solver!r} must be a solver name")
+        if self.uzawa_stall is not None:
+            check_open_unit_interval("uzawa_stall", self.uzawa_stall)
 
 
 @dataclass(frozen=True)
@@ -178,7 +186,9 @@ def _augment(system: ContactSystem, step, lin, counters: dict, options: ContactO
             break  # keep the last converged state; the bound check decides
         step.x[:] = res.x
         step.iterations += res.iterations
-        st = system.contact_state(step.x, step.dp_pa)
+        before, st = st, system.contact_state(step.x, step.dp_pa)
+        if options.uzawa_stall is not None and st.penetration_max_m > options.uzawa_stall * before.penetration_max_m:
+            break  # the largest penetration no longer falls
     system.update_multipliers(step.x, step.dp_pa)
     system.penalty_factor = 1.0
     return st
@@ -302,13 +312,17 @@ def solve_contact_at(
     *,
     start: ContactStart | None = None,
     solver=None,
+    augment_start: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The contact state at ``dp_pa`` on the sweep's path, solved like a step of
     :func:`sweep_contact` (Newton with cutbacks, then the augmented-Lagrangian re-solves, by
     ``options``: :class:`ContactOptions`) from the converged step ``index`` of ``result`` (its
     state and multipliers) or from ``start``. ``solver``: a linear solver instance (default the
-    sweep's). Returns ``(x, λ)``; the system's multipliers are left at λ. Raises
-    :class:`fem.load_path.LoadStepDidNotConverge` if the step does not converge."""
+    sweep's). ``augment_start``: whether the start state is re-solved with updated multipliers
+    too before the step (``False`` for a start already augmented to these ``options``);
+    ``dp_pa`` equal to the start's pressure augments the start alone. Returns ``(x, λ)``; the
+    system's multipliers are left at λ. Raises :class:`fem.load_path.LoadStepDidNotConverge` if
+    the step does not converge."""
     options = ContactOptions() if options is None else options
     lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
     if start is None:
@@ -317,13 +331,18 @@ def solve_contact_at(
         )
     system._lam = np.array(start.lam, dtype=float, copy=True)
     counters: dict = {}
+    skip = [not augment_start]  # the start step is the first one the path reports
 
     def aug(step) -> None:
+        if skip[0]:
+            skip[0] = False
+            return
         _augment(system, step, lin, counters, options)
 
+    same = float(dp_pa) == float(start.dp_pa)
     path = solve_load_path(
         system,
-        [float(start.dp_pa), float(dp_pa)],
+        [float(start.dp_pa)] if same else [float(start.dp_pa), float(dp_pa)],
         options.path,
         x0=np.array(start.x, copy=True),
         solver=lin,

@@ -2,13 +2,16 @@
 pressure and a transition located by bisection inside the step bracket, and the options'
 validation."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from _fem_testmesh import quarter_box
 
+from fem import contact_sweep, load_path_state
 from fem.contact import ContactSystem, Plane
 from fem.contact_location import TransitionOptions, locate_transition, touch_pressure
-from fem.contact_sweep import ContactOptions, sweep_contact
+from fem.contact_sweep import ContactOptions, ContactStart, solve_contact_at, sweep_contact
 from fem.material import NeoHooke
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
@@ -54,6 +57,7 @@ def test_a_measure_that_does_not_cross_is_refused(swept):
         ("tol_pa", float("inf"), "`tol_pa` = inf Pa is outside the allowed range"),
         ("max_trials", 0, "`max_trials` = 0 is outside the allowed range: an integer ≥ 1"),
         ("contact", {"max_uzawa": 1}, "`contact` = .* must be a ContactOptions"),
+        ("reuse_lower_end", 1, "`reuse_lower_end` = 1 must be True or False"),
     ],
 )
 def test_transition_options_refuse_a_bad_value(field, value, match):
@@ -63,4 +67,75 @@ def test_transition_options_refuse_a_bad_value(field, value, match):
 
 def test_transition_options_defaults():
     o = TransitionOptions()
-    assert (o.method, o.tol_pa, o.max_trials, o.contact) == ("bisection", 10.0, 40, ContactOptions())
+    assert (o.method, o.tol_pa, o.max_trials, o.contact, o.reuse_lower_end) == (
+        "bisection",
+        10.0,
+        40,
+        ContactOptions(),
+        False,
+    )
+
+
+def _located(S, r, options):
+    """The transition of the contact area through the mean of steps i − 1 and i (the first two
+    in contact), each trial's re-solves to 0.06 % of the depth as for the closing pressures,
+    and the Newton iterations of the location (the trial solves and their re-solves)."""
+    i = next(k for k, s in enumerate(r.states) if s.contact_area_m2 > 0) + 1
+    level = 0.5 * (r.states[i - 1].contact_area_m2 + r.states[i].contact_area_m2)
+    calls = []
+    inner = contact_sweep.newton_solve, load_path_state.newton_solve
+
+    def counted(fn):
+        def wrapped(*args, **kw):
+            res = fn(*args, **kw)
+            calls.append(res.iterations)
+            return res
+
+        return wrapped
+
+    contact_sweep.newton_solve, load_path_state.newton_solve = (counted(f) for f in inner)
+    try:
+        t = locate_transition(S, r, i, lambda x: S.contact.contact_area(x) - level, options)
+    finally:
+        contact_sweep.newton_solve, load_path_state.newton_solve = inner
+    return t, sum(calls)
+
+
+@pytest.mark.parametrize("reuse, stall", [(True, None), (True, 0.999), (False, 0.999)])
+def test_reused_lower_ends_and_the_stall_stop_locate_the_same_pressure(swept, reuse, stall):
+    """The non-default location options against the default one on a coarse mesh: the same
+    transition to the tolerance (1 Pa), each trial's re-solves to 0.06 % of the depth."""
+    S, r = swept
+    tight = ContactOptions(uzawa_target=0.6e-3, max_uzawa=60)
+    t0, n0 = _located(S, r, TransitionOptions(method="regula_falsi", tol_pa=1.0, contact=tight))
+    other = TransitionOptions(
+        method="regula_falsi",
+        tol_pa=1.0,
+        contact=dataclasses.replace(tight, uzawa_stall=stall),
+        reuse_lower_end=reuse,
+    )
+    t1, n1 = _located(S, r, other)
+    assert t1.dp_pa == pytest.approx(t0.dp_pa, abs=1.0)
+    assert n0 > 0 and n1 > 0
+
+
+def test_a_start_taken_as_it_is_is_not_augmented(swept):
+    """``solve_contact_at`` at the start's own pressure: augmented by default (the penetration
+    falls to the target), solved with the start's multipliers only (no update, the
+    penetration stays) with ``augment_start=False``."""
+    S, r = swept
+    i = next(k for k, s in enumerate(r.states) if s.penetration_max_m > 0)
+    p, x, lam = float(r.dp_pa[i]), r.sweep.points[i].state, r.multipliers[i]
+    tight = ContactOptions(uzawa_target=0.6e-3, max_uzawa=60)
+    start = ContactStart(x, lam, p)
+    saved = S._lam
+    try:
+        xs, ls = solve_contact_at(S, r, i, p, tight, start=start, augment_start=False)
+        np.testing.assert_array_equal(ls, lam)
+        xa, la = solve_contact_at(S, r, i, p, tight, start=start)
+    finally:
+        S._lam = saved
+    h = S.surface.depth_m
+    assert max(-S.gap(xs).min(), 0.0) > 0.6e-3 * h
+    assert max(-S.gap(xa).min(), 0.0) <= 0.6e-3 * h
+    assert not np.array_equal(la, lam)

@@ -134,6 +134,8 @@ def test_contact_pressure_field_carries_the_contact_force(level0, tmp_path):
         ("uzawa_target", -1e-3, "`uzawa_target` = -0.001 is outside the allowed range: None or a finite number ≥ 0"),
         ("path", {"predictor_order": 0}, "`path` = .* must be a LoadPathOptions"),
         ("solver", 3, "`solver` = 3 must be a solver name"),
+        ("uzawa_stall", 1.0, "`uzawa_stall` = 1.0 is outside the allowed range: a number in \\(0, 1\\)"),
+        ("uzawa_stall", 0, "`uzawa_stall` = 0 is outside the allowed range: a number in \\(0, 1\\)"),
     ],
 )
 def test_contact_options_refuse_a_bad_value(field, value, match):
@@ -147,4 +149,4 @@ def test_contact_options_defaults_are_those_of_the_sweep():
     o = ContactOptions()
     assert (o.path.newton.max_iterations, o.path.newton.rtol, o.path.newton.reuse_factorization) == (30, 1e-6, True)
     assert (o.path.predictor_order, o.path.max_cutbacks, o.path.max_step_pa) == (0, 6, None)
-    assert (o.max_uzawa, o.uzawa_stiffening, o.uzawa_target, o.solver) == (12, 1.0, None, "auto")
+    assert (o.max_uzawa, o.uzawa_stiffening, o.uzawa_target, o.solver, o.uzawa_stall) == (12, 1.0, None, "auto", None)
