@@ -173,7 +173,7 @@ class PardisoSolver:
     """MKL PARDISO via :mod:`pypardiso`.
 
     Symmetric matrices (the quarter-membrane tangent is symmetric: the follower pressure is
-    conservative there, see tests/test_fem_forms.py) are factorised as *real symmetric
+    conservative there, see tests/fem/test_forms_load.py) are factorised as *real symmetric
     indefinite* (mtype −2, upper triangle, Bunch–Kaufman pivoting with symmetric weighted
     matching and scaling, iparm 11 = 13 = 1, as MKL recommends for saddle-point matrices), which
     halves the factor and gives the matrix inertia (:attr:`inertia`). Other matrices use real
