@@ -35,6 +35,7 @@ from types import MappingProxyType
 from typing import Any, Callable, Mapping
 
 from coupling.design import read_toml
+from coupling.design.tables import TableKey, read_table, show_value, si_value, template_line
 
 __all__ = [
     "ChipConfigError",
@@ -69,19 +70,6 @@ def _bool(v) -> bool:
     return isinstance(v, bool)
 
 
-@dataclass(frozen=True)
-class Key:
-    """One key: its TOML name, the factor from its unit to SI (``None``: no unit), default, the
-    allowed range as text, its check and its meaning."""
-
-    toml: str
-    factor: float | None
-    default: Any
-    rule: str
-    check: Callable[[Any], bool]
-    doc: str
-
-
 #: Circular membranes (VALVE3D ``valveRadius``) on the rectangular membrane model: the square of
 #: the same small-deflection centre stiffness (clamped plates: w0 = q r⁴/(64 D) for the circle,
 #: 0.00126 q a⁴/D for the square, so a = (64 × 0.00126)^(-1/4) r = 1.877 r), or of the same area
@@ -93,12 +81,12 @@ THICKNESS_PER_SIDE = 0.15
 #: ... and at least this thick [µm].
 MIN_AUTO_THICKNESS_UM = 10.0
 
-SECTIONS: dict[str, list[Key]] = {
+SECTIONS: dict[str, list[TableKey]] = {
     "supply": [
-        Key("pressure_kpa", 1e3, 80.0, "0 < p ≤ 1000", _within(0, 1000, lo_open=True), "regulated gauge pressure"),
+        TableKey("pressure_kpa", 1e3, 80.0, "0 < p ≤ 1000", _within(0, 1000, lo_open=True), "regulated gauge pressure"),
     ],
     "solenoid": [
-        Key(
+        TableKey(
             "sonic_conductance_dm3_s_bar",
             None,
             0.02,
@@ -106,16 +94,18 @@ SECTIONS: dict[str, list[Key]] = {
             _within(0, 100, lo_open=True),
             "ISO 6358 sonic conductance C of each port's 3/2 solenoid valve",
         ),
-        Key("critical_ratio", 1.0, 0.3, "0 ≤ b < 0.999", lambda v: _num(v) and 0 <= v < 0.999, "ISO 6358 b"),
-        Key("delay_ms", 1e-3, 3.0, "0 … 1000", _within(0, 1000), "switching delay between command and valve"),
+        TableKey("critical_ratio", 1.0, 0.3, "0 ≤ b < 0.999", lambda v: _num(v) and 0 <= v < 0.999, "ISO 6358 b"),
+        TableKey("delay_ms", 1e-3, 3.0, "0 … 1000", _within(0, 1000), "switching delay between command and valve"),
     ],
     "tubing": [
-        Key("length_mm", 1e-3, 1000.0, "0 … 100000 (0: no tubing)", _within(0, 1e5), "tubing from solenoid to port"),
-        Key("bore_mm", 1e-3, 0.5, "0 < d ≤ 20", _within(0, 20, lo_open=True), "tubing inner diameter"),
+        TableKey(
+            "length_mm", 1e-3, 1000.0, "0 … 100000 (0: no tubing)", _within(0, 1e5), "tubing from solenoid to port"
+        ),
+        TableKey("bore_mm", 1e-3, 0.5, "0 < d ≤ 20", _within(0, 20, lo_open=True), "tubing inner diameter"),
     ],
     "control": [
-        Key("height_um", 1e-6, 50.0, "0 < h ≤ 5000", _within(0, 5000, lo_open=True), "control channel height"),
-        Key(
+        TableKey("height_um", 1e-6, 50.0, "0 < h ≤ 5000", _within(0, 5000, lo_open=True), "control channel height"),
+        TableKey(
             "width_um",
             1e-6,
             100.0,
@@ -125,7 +115,7 @@ SECTIONS: dict[str, list[Key]] = {
         ),
     ],
     "membrane": [
-        Key(
+        TableKey(
             "thickness_um",
             1e-6,
             "auto",
@@ -135,8 +125,10 @@ SECTIONS: dict[str, list[Key]] = {
             f"{MIN_AUTO_THICKNESS_UM:g} µm (15 µm for a 100 µm valve: the thin spin-coated membrane of multilayer soft "
             "lithography)",
         ),
-        Key("young_mpa", 1e6, 0.75, "0.001 … 10000", _within(1e-3, 1e4), "Young's modulus of the (neo-Hookean) PDMS"),
-        Key(
+        TableKey(
+            "young_mpa", 1e6, 0.75, "0.001 … 10000", _within(1e-3, 1e4), "Young's modulus of the (neo-Hookean) PDMS"
+        ),
+        TableKey(
             "circle_as",
             None,
             "equal_deflection",
@@ -147,7 +139,7 @@ SECTIONS: dict[str, list[Key]] = {
         ),
     ],
     "liquid": [
-        Key(
+        TableKey(
             "kind",
             None,
             "channel",
@@ -156,8 +148,10 @@ SECTIONS: dict[str, list[Key]] = {
             "channel: each valve closes its flow channel (closing from the FEM with contact); none: free "
             "membranes, closed at the network's close_fraction of the supply (any membrane law)",
         ),
-        Key("depth_um", 1e-6, 20.0, "0 < d ≤ 5000", _within(0, 5000, lo_open=True), "flow channel depth at its centre"),
-        Key(
+        TableKey(
+            "depth_um", 1e-6, 20.0, "0 < d ≤ 5000", _within(0, 5000, lo_open=True), "flow channel depth at its centre"
+        ),
+        TableKey(
             "profile",
             None,
             "rounded",
@@ -165,12 +159,12 @@ SECTIONS: dict[str, list[Key]] = {
             _choice("rounded", "rectangular"),
             "flow channel cross-section under the valves (rounded: reflowed resist, parabolic)",
         ),
-        Key(
+        TableKey(
             "pressure_kpa", 1e3, 0.0, "0 … 1000", _within(0, 1000), "static liquid gauge pressure in the flow channels"
         ),
     ],
     "actuator": [
-        Key(
+        TableKey(
             "closing_pressure_kpa",
             1e3,
             0.0,
@@ -178,7 +172,7 @@ SECTIONS: dict[str, list[Key]] = {
             _within(0, 1000),
             "chamber gauge pressure at which every valve counts as closed",
         ),
-        Key(
+        TableKey(
             "opening_pressure_kpa",
             1e3,
             0.0,
@@ -186,7 +180,7 @@ SECTIONS: dict[str, list[Key]] = {
             _within(0, 1000),
             "chamber gauge pressure below which every valve counts as open",
         ),
-        Key(
+        TableKey(
             "level",
             None,
             1,
@@ -196,21 +190,25 @@ SECTIONS: dict[str, list[Key]] = {
         ),
     ],
     "schedule": [
-        Key("off_ms", 1e-3, 150.0, "0 < t ≤ 100000", _within(0, 1e5, lo_open=True), "every port on at 0, off at this"),
-        Key(
+        TableKey(
+            "off_ms", 1e-3, 150.0, "0 < t ≤ 100000", _within(0, 1e5, lo_open=True), "every port on at 0, off at this"
+        ),
+        TableKey(
             "t_end_ms", 1e-3, 300.0, "> off_ms, ≤ 1000000", _within(0, 1e6, lo_open=True), "length of the simulated run"
         ),
     ],
 }
 
 #: Per-item tables ``[valve.<component id>]`` and ``[port.<component id>]``.
-ITEM_SECTIONS: dict[str, list[Key]] = {
+ITEM_SECTIONS: dict[str, list[TableKey]] = {
     "valve": [
-        Key("normally_closed", None, None, "true or false", _bool, "overrides the valve map's NORMALLY_OPEN/CLOSED"),
+        TableKey(
+            "normally_closed", None, None, "true or false", _bool, "overrides the valve map's NORMALLY_OPEN/CLOSED"
+        ),
     ],
     "port": [
-        Key("inverted", None, False, "true or false", _bool, "the port is pressurised when its command is 0"),
-        Key("tubing_length_mm", 1e-3, None, "0 … 100000", _within(0, 1e5), "this port's tubing length"),
+        TableKey("inverted", None, False, "true or false", _bool, "the port is pressurised when its command is 0"),
+        TableKey("tubing_length_mm", 1e-3, None, "0 … 100000", _within(0, 1e5), "this port's tubing length"),
     ],
 }
 
@@ -259,33 +257,10 @@ def membrane_thickness_m(config: "ChipConfig", short_side_m: float) -> float:
     return t
 
 
-def _si(key: Key, v):
-    return float(v) * key.factor if key.factor is not None and not isinstance(v, str) else v
-
-
 def _defaults() -> Mapping[str, Mapping[str, Any]]:
     return MappingProxyType(
-        {sec: MappingProxyType({k.toml: _si(k, k.default) for k in keys}) for sec, keys in SECTIONS.items()}
+        {sec: MappingProxyType({k.toml: si_value(k, k.default) for k in keys}) for sec, keys in SECTIONS.items()}
     )
-
-
-def _table(table, keys: list[Key], where: str, *, fill: bool) -> dict:
-    if not isinstance(table, dict):
-        raise ChipConfigError(f"`{where}` must be a table")
-    known = {k.toml: k for k in keys}
-    for name in table:
-        if name not in known:
-            raise ChipConfigError(f"`{where}.{name}` is not a known key; allowed: {', '.join(known)}")
-    out = {}
-    for k in keys:
-        if k.toml in table:
-            v = table[k.toml]
-            if not k.check(v):
-                raise ChipConfigError(f"`{where}.{k.toml}` = {v!r} is outside the allowed range: {k.rule}")
-            out[k.toml] = _si(k, v)
-        elif fill:
-            out[k.toml] = _si(k, k.default)
-    return out
 
 
 def config_from_mapping(data: Mapping[str, Any], *, source: str = "chip config") -> ChipConfig:
@@ -296,14 +271,17 @@ def config_from_mapping(data: Mapping[str, Any], *, source: str = "chip config")
                 raise ChipConfigError(
                     f"`{name}` is not a known section; allowed: {', '.join([*SECTIONS, *ITEM_SECTIONS])}"
                 )
-        values = {sec: _table(data.get(sec, {}), keys, sec, fill=True) for sec, keys in SECTIONS.items()}
+        values = {
+            sec: read_table(data.get(sec, {}), keys, sec, error=ChipConfigError) for sec, keys in SECTIONS.items()
+        }
         items: dict[str, dict] = {}
         for sec, keys in ITEM_SECTIONS.items():
             tables = data.get(sec, {})
             if not isinstance(tables, dict):
                 raise ChipConfigError(f"`{sec}` must be tables [{sec}.<component id>]")
             items[sec] = {
-                str(cid): MappingProxyType(_table(t, keys, f"{sec}.{cid}", fill=False)) for cid, t in tables.items()
+                str(cid): MappingProxyType(read_table(t, keys, f"{sec}.{cid}", error=ChipConfigError, fill=False))
+                for cid, t in tables.items()
             }
         if values["schedule"]["t_end_ms"] <= values["schedule"]["off_ms"]:
             raise ChipConfigError(
@@ -325,14 +303,6 @@ def load_chip_config(path: str | Path) -> ChipConfig:
     return config_from_mapping(read_toml(path, what="chip config", error=ChipConfigError), source=str(path))
 
 
-def _show(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return f'"{v}"'
-    return repr(v)
-
-
 def template_text() -> str:
     """A commented chip configuration: every key with its unit, default and range (as printed, the defaults)."""
     lines = [
@@ -342,10 +312,10 @@ def template_text() -> str:
     ]
     for sec, keys in SECTIONS.items():
         lines.append(f"[{sec}]  # {_DOC[sec]}")
-        lines += [f"{k.toml} = {_show(k.default)}  # {k.doc} ({k.rule})" for k in keys]
+        lines += [template_line(k, show_value(k.default)) for k in keys]
         lines.append("")
     lines.append("# per valve / per port, by component id (uncomment and name a component of the chip):")
     for sec, keys in ITEM_SECTIONS.items():
         lines.append(f"# [{sec}.ID]")
-        lines += [f"# {k.toml} = ...  # {k.doc} ({k.rule})" for k in keys]
+        lines += ["# " + template_line(k, "...") for k in keys]
     return "\n".join(lines) + "\n"

@@ -11,11 +11,12 @@ its end. Design files of actuators are relative to the network file.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from coupling.design import MEMBRANE_LAWS, DesignError, load_design, preset, read_toml
+from coupling.design.tables import REQUIRED, read_table, show_value, template_line
+from coupling.design.tables import TableKey as Key
 
 __all__ = ["NetworkError", "SECTIONS", "parse_network", "template_text"]
 
@@ -52,17 +53,6 @@ def _times(v) -> bool:
     return isinstance(v, list) and all(_nonneg(x) for x in v)
 
 
-@dataclass(frozen=True)
-class Key:
-    toml: str
-    factor: float | None  # display -> SI; None: as is
-    default: Any  # None: required
-    rule: str
-    check: Callable[[Any], bool]
-    doc: str
-
-
-REQUIRED = None
 SECTIONS: dict[str, list[Key]] = {
     "network": [
         Key(
@@ -309,28 +299,7 @@ _DOC = {
 
 def _section(table: dict, sec: str, where: str) -> dict:
     """Validated SI values of one table; errors name ``where.key``."""
-    if not isinstance(table, dict):
-        raise NetworkError(f"`{where}` must be a table")
-    keys = {k.toml: k for k in SECTIONS[sec]}
-    for k in table:
-        if k not in keys:
-            raise NetworkError(f"`{where}.{k}` is not a known key; allowed: {', '.join(keys)}")
-    out: dict[str, Any] = {}
-    for k in SECTIONS[sec]:
-        if k.toml not in table:
-            if k.default is REQUIRED:
-                raise NetworkError(f"`{where}.{k.toml}` is required ({k.rule})")
-            v = k.default
-        else:
-            v = table[k.toml]
-            if not k.check(v):
-                raise NetworkError(f"`{where}.{k.toml}` = {v!r} is outside the allowed range: {k.rule}")
-        if k.factor is not None and isinstance(v, list):
-            v = [float(x) * k.factor for x in v]
-        elif k.factor is not None:
-            v = float(v) * k.factor
-        out[k.toml] = v
-    return out
+    return read_table(table, SECTIONS[sec], where, error=NetworkError)
 
 
 def parse_network(data: dict, *, source: str = "network", base_dir: Path | None = None) -> dict:
@@ -385,15 +354,6 @@ def template_text() -> str:
         "",
     ]
 
-    def show(v):
-        if isinstance(v, str):
-            return f'"{v}"'
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, list):
-            return "[" + ", ".join(show(x) for x in v) + "]"
-        return repr(v)
-
     # values that make the template itself a small runnable network (one valve, tube, channel)
     example = {
         ("supply", "name"): '"supply"',
@@ -425,8 +385,8 @@ def template_text() -> str:
         head = f"[{sec}]" if sec in ("network", "schedule") else f"[[{sec}]]"
         lines.append(f"{head}  # {_DOC[sec]}")
         for k in keys:
-            v = example.get((sec, k.toml), '"..."' if k.default is REQUIRED else show(k.default))
-            req = "required; " if k.default is REQUIRED else f"default {show(k.default)}; "
-            lines.append(f"{k.toml} = {v}  # {k.doc} ({req}{k.rule})")
+            v = example.get((sec, k.toml), '"..."' if k.default is REQUIRED else show_value(k.default))
+            req = "required; " if k.default is REQUIRED else f"default {show_value(k.default)}; "
+            lines.append(template_line(k, v, req))
         lines.append("")
     return "\n".join(lines)
