@@ -7,7 +7,7 @@ import math
 from dataclasses import replace
 
 from coupling.design import Design, preset
-from coupling.files.parchmint import Component, normalised_entity
+from coupling.files.parchmint import Component, CompositeValve, normalised_entity
 
 from .config import CIRCLE_SIDE_PER_RADIUS, ChipConfig, membrane_thickness_m
 
@@ -44,6 +44,15 @@ def footprint(comp: Component, config: ChipConfig) -> tuple[float, float, str]:
         return max(a, b), min(a, b), "no footprint params: the component's x-span × y-span"
     need = "valveRadius" if entity in _CIRCULAR else "width and length"
     raise ChipNetworkError(f"valve `{comp.id}` ({comp.entity}) has no footprint: its params give no {need} (µm)")
+
+
+def composite_footprint(valve: CompositeValve, config: ChipConfig) -> tuple[float, float, str]:
+    """(longer side, shorter side [m], how it was found) of a composite part's membrane valve."""
+    if valve.radius_m is not None:
+        side = CIRCLE_SIDE_PER_RADIUS[config["membrane"]["circle_as"]] * valve.radius_m
+        return side, side, f"circle r = {valve.radius_m * 1e6:g} µm as a {config['membrane']['circle_as']} square"
+    w, l_ = valve.width_m, valve.length_m
+    return max(w, l_), min(w, l_), "params width × length"
 
 
 def valve_design(name: str, long_m: float, short_m: float, liquid_w_m: float, config: ChipConfig) -> Design:

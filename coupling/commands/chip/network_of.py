@@ -30,9 +30,12 @@ Normally closed valves (valve map type, or ``[valve.ID] normally_closed``) are a
 others (their chamber loads the control line as much); the network has no vacuum supply to open
 them, so their rows time the pressurisation of their membrane (said in their note).
 
-Composites (PUMP, MUX, …), components of unknown entities, valve components that are not in the
-valve map and valves no control connection reaches are listed in :attr:`ChipNetwork.unmodelled`
-with the reason.
+A composite part whose membrane valves its params determine (a PUMP or PUMP3D:
+:mod:`coupling.files.parchmint.composites`) adds one actuator per control port, ``<part>.<port>``,
+at the end of the channel to that port, its pad as the footprint over the part's own flow channel
+(``flowChannelWidth``). Other composites (a MUX, …), components of unknown entities, valve
+components that are not in the valve map and valves no control connection reaches are listed in
+:attr:`ChipNetwork.unmodelled` with the reason.
 
 The parts: :mod:`.topology` (names, a net's channels as a tree, distances from the ports),
 :mod:`.designs` (footprints and valve designs), :mod:`.network_toml` (the values as written).
@@ -42,8 +45,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from coupling.design import Design, DesignError, design_toml
 from coupling.files.parchmint import (
@@ -57,7 +61,7 @@ from coupling.files.parchmint import (
 from pneumact_common.atomic import atomic_write_text
 
 from .config import ChipConfig
-from .designs import ChipNetworkError, footprint, valve_design
+from .designs import ChipNetworkError, composite_footprint, footprint, valve_design
 from .network_toml import rounded, toml_value
 from .topology import Channel, Names, connection_channels, distances, node_name
 
@@ -184,9 +188,7 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
     names = Names()
     warnings: list[str] = []
     unmodelled: list[Unmodelled] = []
-    comps = {c.id: c for c in chip.components}
-    conns = {c.id: c for c in chip.connections}
-    composites = {c.component for c in chip.composites}
+    composites = {c.component: c for c in chip.composites}
     ports = set(chip.control_ports)
 
     def fail(message: str) -> ChipNetworkError:
@@ -202,14 +204,15 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
     for c in chip.components:
         entity = normalised_entity(c.entity)
         if c.id in composites:
-            unmodelled.append(
-                Unmodelled(
-                    c.id,
-                    c.entity,
-                    f"a composite with control ports {', '.join(c.control_ports)}: its membrane valves are not "
-                    "expanded (its control lines end blocked at it)",
+            if not composites[c.id].expanded:
+                unmodelled.append(
+                    Unmodelled(
+                        c.id,
+                        c.entity,
+                        f"a composite with control ports {', '.join(c.control_ports)}: its membrane valves are not "
+                        f"expanded ({composites[c.id].reason}; its control lines end blocked at it)",
+                    )
                 )
-            )
         elif entity not in KNOWN_ENTITIES:
             unmodelled.append(Unmodelled(c.id, c.entity, "an entity pneumact does not know"))
         elif entity in VALVE_ENTITIES and c.id not in in_map:
@@ -292,34 +295,33 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
         starting.setdefault(ch.start, ch)
     records = []
     act_cfg = config["actuator"]
-    for v in chip.valves:
-        comp = comps[v.component]
-        at = node_name(v.component)
+    for site in _sites(chip, config):
+        at = site.node
         ch, pos = (ending[at], ending[at].length_m) if at in ending else (starting.get(at), 0.0)
         if ch is None:
-            unmodelled.append(Unmodelled(v.component, comp.entity, "a valve no control connection reaches"))
+            unmodelled.append(Unmodelled(site.valve, site.entity, "a valve no control connection reaches"))
             continue
         try:
-            long_m, short_m, how = footprint(comp, config)
+            long_m, short_m, how = site.footprint()
         except ChipNetworkError as exc:
             raise fail(str(exc)) from None
-        flow = conns[v.connection]
-        if not flow.width_m:
-            raise fail(f"valve `{v.component}` closes connection `{v.connection}`, which gives no channelWidth")
+        liquid_w = site.liquid_width_m
+        if not liquid_w:
+            raise fail(f"valve `{site.valve}` closes connection `{site.flow}`, which gives no channelWidth")
         wet = config["liquid"]["kind"] != "none"
-        shape = (round(long_m, 12), round(short_m, 12), round(flow.width_m, 12) if wet else None)
+        shape = (round(long_m, 12), round(short_m, 12), round(liquid_w, 12) if wet else None)
         if shape not in by_shape:
-            liquid = f"_liquid{flow.width_m * 1e6:.6g}um" if wet else ""
+            liquid = f"_liquid{liquid_w * 1e6:.6g}um" if wet else ""
             dname = names.new(f"valve_{long_m * 1e6:.6g}x{short_m * 1e6:.6g}um{liquid}")
             try:
-                designs[f"{DESIGN_FOLDER}/{dname}.toml"] = valve_design(dname, long_m, short_m, flow.width_m, config)
+                designs[f"{DESIGN_FOLDER}/{dname}.toml"] = valve_design(dname, long_m, short_m, liquid_w, config)
             except DesignError as exc:
-                raise fail(f"valve `{v.component}` ({how}) closing `{v.connection}`: {exc}") from None
+                raise fail(f"valve `{site.valve}` ({how}) closing `{site.flow}`: {exc}") from None
             by_shape[shape] = dname
         dname = by_shape[shape]
-        nc = config.valve_normally_closed(v.component)
-        normally_open = v.normally_open if nc is None else not nc
-        note = how if how != "params width × length" else ""
+        nc = config.valve_normally_closed(site.valve)
+        normally_open = site.normally_open if nc is None else not nc
+        note = "; ".join(x for x in (site.note, how if how != "params width × length" else "") if x)
         if not normally_open:
             note = "; ".join(
                 x
@@ -329,7 +331,7 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
                 )
                 if x
             )
-        name = names.new(v.component)
+        name = names.new(site.valve)
         actuator = {
             "name": name,
             "channel": ch.name,
@@ -344,16 +346,16 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
         reach = dist.get(ch.end if pos > 0 or ch.length_m == 0 else ch.start, (math.inf, None))
         records.append(
             ValveRecord(
-                valve=v.component,
-                entity=comp.entity,
+                valve=site.valve,
+                entity=site.entity,
                 actuator=name,
-                control_port=reach[1] or v.control_port,
-                flow_connection=v.connection,
+                control_port=reach[1] or site.control_port,
+                flow_connection=site.flow,
                 normally_open=normally_open,
                 design=dname,
                 length_m=long_m,
                 width_m=short_m,
-                liquid_width_m=flow.width_m,
+                liquid_width_m=liquid_w,
                 control_path_m=reach[0],
                 note=note,
             )
@@ -392,5 +394,60 @@ def network_of(chip: Chip, config: ChipConfig | None = None) -> ChipNetwork:
 
 
 def _valve_ids(chip: Chip) -> set[str]:
-    """The component ids of the chip's valve map."""
-    return {v.component for v in chip.valves}
+    """The ids of the chip's valves: its valve map's components and its composites' membrane valves."""
+    return {v.component for v in chip.valves} | {cv.id for c in chip.composites for cv in c.valves}
+
+
+@dataclass(frozen=True)
+class _Site:
+    """A membrane valve to place: its id, entity, the ``node`` its control line reaches, the ``flow``
+    channel it closes (a connection id, or a composite's own channel), its valve map type and
+    control port (``None``: the one that reaches it), its footprint (``footprint()``: longer,
+    shorter side [m], how found), the liquid channel's width [m] and a note for its row."""
+
+    valve: str
+    entity: str
+    node: str
+    flow: str
+    normally_open: bool
+    control_port: str | None
+    footprint: Callable[[], tuple[float, float, str]]
+    liquid_width_m: float | None
+    note: str = ""
+
+
+def _sites(chip: Chip, config: ChipConfig) -> list[_Site]:
+    """Every membrane valve of ``chip``: those of its valve map, then those of its expanded composites."""
+    comps = {c.id: c for c in chip.components}
+    widths = {c.id: c.width_m for c in chip.connections}
+    out = []
+    for v in chip.valves:
+        comp = comps[v.component]
+        out.append(
+            _Site(
+                v.component,
+                comp.entity,
+                node_name(v.component),
+                v.connection,
+                v.normally_open,
+                v.control_port,
+                partial(footprint, comp, config),
+                widths[v.connection],
+            )
+        )
+    for c in chip.composites:
+        for cv in c.valves:
+            out.append(
+                _Site(
+                    cv.id,
+                    cv.entity,
+                    node_name(f"{cv.component}.{cv.control_port}"),
+                    cv.flow_path,
+                    True,
+                    None,
+                    partial(composite_footprint, cv, config),
+                    cv.flow_width_m,
+                    f"membrane valve of the {cv.entity} `{cv.component}` on its control port {cv.control_port}",
+                )
+            )
+    return out

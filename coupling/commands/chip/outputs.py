@@ -88,9 +88,16 @@ def write_chip_outputs(run, out_dir: Path, *, figures: bool = True) -> dict:
         comment=f"chip {name}: f_max = 1 / (t_close + t_open) of the port's slowest valve",
     )
     if figures:
-        t_close = {r.record.valve: r.t_close_s if r.closes else math.inf for r in v}
+        extra = {cv.id: cv.position_m for c in run.chip.composites for cv in c.valves if cv.position_m is not None}
+        drawn = {x.component for x in run.chip.valves} | set(extra)
+        t_close = {r.record.valve: r.t_close_s if r.closes else math.inf for r in v if r.record.valve in drawn}
         paths[CHIP_TIMING_PNG] = plot_chip_timing(
-            run.chip, t_close, out_dir / CHIP_TIMING_PNG, late=run.late, title=f"{name}: t_close of every valve"
+            run.chip,
+            t_close,
+            out_dir / CHIP_TIMING_PNG,
+            late=[x for x in run.late if x in drawn],
+            extra_valves_m=extra,
+            title=f"{name}: t_close of every valve",
         )
     paths["summary.md"] = atomic_write_text(out_dir / "summary.md", summary_text(run))
     return paths

@@ -12,7 +12,8 @@ and never fatal:
 - a connection end that names a port label its component does not declare is resolved to the
   component itself (:attr:`Terminal.port` is ``None``);
 - composite parts with control ports (PUMP, PUMP3D, MUX, …) are listed in :attr:`Chip.composites`,
-  not expanded into their membrane valves (:attr:`Composite.expanded` is ``False``);
+  with their membrane valves where their params say how (:mod:`.composites`: a PUMP's or PUMP3D's
+  one valve per control port), otherwise with the reason they are not expanded;
 - an entity the reader does not know, and whatever else the published v1.2 JSON schema
   (``schemas/parchmint_v1_2.schema.json``, BSD 3-Clause, licence beside it) finds.
 
@@ -24,11 +25,13 @@ size, a file over :data:`MAX_CHIP_BYTES`.
 
 The package: :mod:`.model` (the dataclasses, constants and :class:`ChipError`), :mod:`.reader`
 (the JSON walk, its checks and messages, the schema), :mod:`.routes` (routed lengths and
-polylines of connections), :mod:`.valve_map` (the valve map, wherever it stands).
+polylines of connections), :mod:`.valve_map` (the valve map, wherever it stands), :mod:`.composites`
+(the membrane valves of composite parts).
 """
 
 from __future__ import annotations
 
+from .composites import EXPANDED_ENTITIES, expand
 from .model import (
     CONTROL,
     FLOW,
@@ -41,6 +44,7 @@ from .model import (
     ChipError,
     Component,
     Composite,
+    CompositeValve,
     Connection,
     Layer,
     Port,
@@ -62,6 +66,9 @@ __all__ = [
     "Route",
     "Valve",
     "Composite",
+    "CompositeValve",
+    "expand",
+    "EXPANDED_ENTITIES",
     "read_chip",
     "normalised_entity",
     "VALVE_ENTITIES",

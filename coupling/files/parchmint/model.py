@@ -194,15 +194,39 @@ class Valve:
 
 
 @dataclass(frozen=True)
+class CompositeValve:
+    """A membrane valve of a composite part: ``id`` (``<component id>.<control port label>``), the
+    ``component`` and its ``entity``, the ``control_port`` label of the part that drives it, its pad
+    (``width_m`` across the flow channel × ``length_m`` along it, or ``radius_m`` for a circle,
+    the other ``None``), the ``flow_width_m`` of the part's flow channel, ``flow_path`` the part's
+    own channel it closes (``<component id>:<flow port>-<flow port>``) and ``position_m`` its centre
+    in the chip [m] (``None`` if the chip does not place it)."""
+
+    id: str
+    component: str
+    entity: str
+    control_port: str
+    width_m: float | None
+    length_m: float | None
+    radius_m: float | None
+    flow_width_m: float
+    flow_path: str
+    position_m: tuple[float, float] | None
+
+
+@dataclass(frozen=True)
 class Composite:
     """A composite part with control ports (a PUMP, MUX, …): its ``component`` id, ``entity`` and
-    the labels of its ``control_ports``. ``expanded`` is ``False``: its membrane valves are not
-    among :attr:`Chip.valves`."""
+    the labels of its ``control_ports``. ``expanded``: its membrane valves are known from its params
+    (:mod:`.composites`), listed in ``valves``; otherwise ``reason`` says why not. They are never
+    among :attr:`Chip.valves` (the valve map), which names whole components."""
 
     component: str
     entity: str
     control_ports: tuple[str, ...]
     expanded: bool = False
+    valves: tuple[CompositeValve, ...] = ()
+    reason: str = ""
 
 
 @dataclass(frozen=True)

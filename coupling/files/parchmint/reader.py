@@ -18,6 +18,7 @@ import jsonschema
 from pneumact_common.bounded import read_text
 from pneumact_common.checks import is_number
 
+from .composites import expand
 from .model import (
     CONTROL,
     FLOW,
@@ -176,15 +177,19 @@ class _Reader(Routes, ValveMap):
             )
         valves = self.valves(doc, params, by_id, {c.id: c for c in connections})
         composites = tuple(
-            Composite(c.id, c.entity, c.control_ports)
+            Composite(c.id, c.entity, c.control_ports, bool(parts), parts, reason)
             for c in components
             if c.control_ports and normalised_entity(c.entity) not in VALVE_ENTITIES | {"PORT"}
+            for parts, reason in [expand(c)]
         )
         for comp in composites:
-            self.warn(
-                f"component `{comp.component}` ({comp.entity}) is a composite with control ports "
-                f"{', '.join(comp.control_ports)}; its membrane valves are not expanded"
+            head = f"component `{comp.component}` ({comp.entity}) is a composite with control ports " + ", ".join(
+                comp.control_ports
             )
+            if comp.expanded:
+                self.warn(f"{head}; expanded into its {len(comp.valves)} membrane valves from its params")
+            else:
+                self.warn(f"{head}; its membrane valves are not expanded: {comp.reason}")
         in_map = {v.component for v in valves}
         for i, c in enumerate(components):
             if normalised_entity(c.entity) in VALVE_ENTITIES and c.id not in in_map:

@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from coupling.files.parchmint import Chip, ChipError, Composite, Terminal, read_chip
+from coupling.files.parchmint import Chip, ChipError, Terminal, read_chip
 
 CHIPS = Path(__file__).resolve().parents[2] / "data" / "chips"
 REAL = sorted(CHIPS.glob("*.json"))
@@ -222,14 +222,82 @@ def test_a_layer_without_type_is_taken_from_its_name_with_a_warning(tmp_path):
 
 
 @pytest.mark.parametrize("name, part", [("pump.json", "pump"), ("net_valve_test.json", "m2")])
-def test_a_composite_is_listed_not_expanded(name, part):
+def test_a_composite_is_listed_with_its_control_ports(name, part):
     doc = raw(name)
     item = next(c for c in doc["components"] if c["id"] == part)
     chip = read_chip(CHIPS / name)
     labels = tuple(p["label"] for p in item["ports"] if p["layer"] == "CONTROL")
-    assert chip.composites == (Composite(part, item["entity"], labels, expanded=False),)
+    ((comp,),) = [chip.composites]
+    assert (comp.component, comp.entity, comp.control_ports) == (part, item["entity"], labels)
     assert part not in {v.component for v in chip.valves}
     assert any(f"component `{part}` ({item['entity']}) is a composite" in w for w in chip.warnings)
+
+
+def test_a_pump_is_expanded_into_one_valve_per_control_port_centred_on_it():
+    doc = raw("pump.json")
+    item = next(c for c in doc["components"] if c["entity"] == "PUMP")
+    (comp,) = read_chip(CHIPS / "pump.json").composites
+    control = [p for p in item["ports"] if p["layer"] == "CONTROL"]
+    flow = [p["label"] for p in item["ports"] if p["layer"] == "FLOW"]
+    assert comp.expanded and comp.reason == "" and len(comp.valves) == len(control) == 3
+    x0, y0 = item["params"]["position"]
+    for v, port in zip(comp.valves, control):
+        assert (v.id, v.component, v.control_port) == (f"{item['id']}.{port['label']}", item["id"], port["label"])
+        assert v.width_m == pytest.approx(item["params"]["width"] * 1e-6)
+        assert v.length_m == pytest.approx(item["params"]["length"] * 1e-6) and v.radius_m is None
+        assert v.flow_width_m == pytest.approx(item["params"]["flowChannelWidth"] * 1e-6)
+        assert v.flow_path == f"{item['id']}:{flow[0]}-{flow[1]}"
+        assert v.position_m == pytest.approx(((x0 + port["x"]) * 1e-6, (y0 + port["y"]) * 1e-6))
+    # each valve sits where the chip's control connection to that port ends
+    ends = {
+        c["sinks"][0]["port"]: c["params"]["end"] for c in doc["connections"] if c["sinks"][0]["component"] == "pump"
+    }
+    for v in comp.valves:
+        assert v.position_m == pytest.approx(tuple(x * 1e-6 for x in ends[v.control_port]))
+
+
+def test_a_pump3d_takes_its_valve_radius(tmp_path):
+    doc = raw("pump.json")
+    item = next(c for c in doc["components"] if c["entity"] == "PUMP")
+    item["entity"] = "PUMP3D"
+    item["params"]["valveRadius"] = 700
+    (comp,) = read_chip(dump(tmp_path, doc)).composites
+    assert comp.expanded and [v.radius_m for v in comp.valves] == pytest.approx([700e-6] * 3)
+    assert all(v.width_m is None and v.length_m is None for v in comp.valves)
+
+
+def test_a_rotated_pump_places_its_valves_at_its_span_centre(tmp_path):
+    doc = raw("pump.json")
+    item = next(c for c in doc["components"] if c["entity"] == "PUMP")
+    item["params"]["rotation"] = 90
+    (comp,) = read_chip(dump(tmp_path, doc)).composites
+    x0, y0 = item["params"]["position"]
+    centre = ((x0 + item["x-span"] / 2) * 1e-6, (y0 + item["y-span"] / 2) * 1e-6)
+    assert comp.expanded and all(v.position_m == pytest.approx(centre) for v in comp.valves)
+
+
+@pytest.mark.parametrize(
+    "change, reason",
+    [
+        (lambda p: p["params"].pop("width"), "its params give no width (µm), which size its valves"),
+        (lambda p: p["params"].update(flowChannelWidth=0), "its params give no flowChannelWidth (µm)"),
+        (lambda p: p["ports"].pop(0), "it has 1 FLOW ports, not the 2 its flow channel joins"),
+        (lambda p: p.update(entity="ROTARYMIXER"), "pneumact has no rule for the membrane valves of a ROTARYMIXER"),
+    ],
+)
+def test_a_composite_its_params_do_not_determine_is_not_expanded_with_the_reason(tmp_path, change, reason):
+    doc = raw("pump.json")
+    change(next(c for c in doc["components"] if c["id"] == "pump"))
+    (comp,) = read_chip(dump(tmp_path, doc)).composites
+    assert not comp.expanded and comp.valves == () and comp.reason.startswith(reason)
+    assert any(
+        "its membrane valves are not expanded: " + comp.reason in w for w in read_chip(dump(tmp_path, doc)).warnings
+    )
+
+
+def test_a_mux_is_not_expanded_with_the_reason():
+    (comp,) = read_chip(CHIPS / "net_valve_test.json").composites
+    assert comp.entity == "MUX" and not comp.expanded and "3DuF" in comp.reason
 
 
 def test_an_unknown_entity_is_a_warning(tmp_path):

@@ -1,6 +1,7 @@
 """The chip job's rows, from valve timings made here (no FEM, no solve): each port's path and f_max
 from its slowest valve, no f_max when a valve of the port does not close or reopen, late valves
-against the chip's median."""
+against the chip's median; and the real pump chip's expanded PUMP valves solved (no FEM), each
+timed, in valves.csv, ports.csv and the figure."""
 
 from __future__ import annotations
 
@@ -8,9 +9,14 @@ from pathlib import Path
 
 import pytest
 
-from coupling.commands.chip.job import LATE_FACTOR, ValveTiming, _late, _port_rows
-from coupling.commands.chip.network_of import ValveRecord
+from coupling.commands.chip.config import config_from_mapping
+from coupling.commands.chip.job import LATE_FACTOR, ChipRun, ValveTiming, _late, _port_rows, _valve_rows
+from coupling.commands.chip.network_of import ValveRecord, network_of
+from coupling.commands.chip.outputs import write_chip_outputs
+from coupling.commands.network import load_network
+from coupling.commands.network.job import run_network
 from coupling.files.parchmint import read_chip
+from coupling.files.tables import read_csv
 
 CHIPS = Path(__file__).resolve().parents[3] / "data" / "chips"
 
@@ -49,3 +55,25 @@ def test_late_valves_close_later_than_the_factor_times_the_median():
     assert _late(rows) == tuple(r.record.valve for r in rows if (r.t_close_s or 0) > LATE_FACTOR * median)
     assert _late(rows) == ("d",)
     assert _late(rows[:1]) == ()
+
+
+def test_the_pump_valves_are_timed_and_drawn(tmp_path):
+    chip = read_chip(CHIPS / "pump.json")
+    dry = config_from_mapping({"liquid": {"kind": "none"}})  # free membranes, a linear law: no FEM
+    built = network_of(chip, dry)
+    net = load_network(built.write(tmp_path), law_override="linear_fit")
+    result, _, _ = run_network(net, None, figures=False, studies=False)
+    valves = _valve_rows(built, net, result)
+    assert [r.record.valve for r in valves] == ["pump.3", "pump.4", "pump.5"]
+    assert all(r.closes and r.t_close_s > 0 and r.t_open_s > 0 for r in valves)
+    # the longer the control channel, the later the valve closes
+    by_path = sorted(valves, key=lambda r: r.record.control_path_m)
+    assert [r.t_close_s for r in by_path] == sorted(r.t_close_s for r in by_path)
+    run = ChipRun(chip, built, dry, valves, _port_rows(chip, valves), 1, 0, 0.0, 0.0, dict(result.stats))
+    paths = write_chip_outputs(run, tmp_path / "out")
+    table = read_csv(paths["valves.csv"])
+    assert table["valve"][1] == ["pump.3", "pump.4", "pump.5"]
+    assert table["flow_connection"][1] == ["pump:1-2"] * 3
+    assert (tmp_path / "out" / "chip_timing.png").is_file()
+    ports = read_csv(paths["ports.csv"])
+    assert ports["valves"][1] == ["pump.3", "pump.4", "pump.5"]

@@ -112,19 +112,27 @@ def test_supplies_channels_and_actuators_match_counts_of_the_raw_json(path):
     ports = [c["id"] for c in doc["components"] if c["entity"] == "PORT" and set(c["layers"]) & ctrl]
     assert [s["name"] for s in net.data["solenoid"]] == [f"sv_{p}" for p in ports]
     assert len(net.data["tube"]) == len(ports) and len(net.data["supply"]) == 1
-    reached = set()
+    reached, reached_ports = set(), set()
     names = {c["name"] for c in net.data["channel"]}
     for c in control_connections(doc):
         ends = {c["source"]["component"], *(s["component"] for s in c["sinks"])}
         reached |= ends
+        reached_ports |= {(t["component"], t.get("port")) for t in (c["source"], *c["sinks"])}
         if len(c["sinks"]) == 1:
             assert c["id"] in names  # one channel, named by the connection
         else:
             assert sum(n.split(".")[0] == c["id"] for n in names) >= len(c["sinks"])
     valves = [v["componentid"] for v in doc.get("valves", []) if v["componentid"] in reached]
+    entities = {c["id"]: c["entity"] for c in doc["components"]}
+    # a pump's membrane valves: one per CONTROL port a control connection reaches
+    for c in doc["components"]:
+        if c["entity"] in ("PUMP", "PUMP3D"):
+            for p in c["ports"]:
+                if p["layer"] == "CONTROL" and (c["id"], p["label"]) in reached_ports:
+                    valves.append(f"{c['id']}.{p['label']}")
+                    entities[f"{c['id']}.{p['label']}"] = c["entity"]
     assert sorted(v.valve for v in net.valves) == sorted(valves)
     assert len(net.data["actuator"]) == len(valves)
-    entities = {c["id"]: c["entity"] for c in doc["components"]}
     for v in net.valves:
         assert v.entity == entities[v.valve]
 
@@ -303,10 +311,13 @@ def test_an_inverted_port_swaps_its_commands_and_a_port_its_tubing(tmp_path):
 # what is not modelled
 
 
-def test_composites_and_unknown_entities_are_listed_as_not_modelled(tmp_path):
-    net = build(CHIPS / "pump.json")
+def test_composites_not_expanded_and_unknown_entities_are_listed_as_not_modelled(tmp_path):
+    doc = raw(CHIPS / "pump.json")
+    next(c for c in doc["components"] if c["id"] == "pump")["params"].pop("width")
+    net = network_of(read_chip(dump(tmp_path, doc, "pump.json")), DRY)
     assert [(u.component, u.entity) for u in net.unmodelled] == [("pump", "PUMP")]
     assert "composite" in net.unmodelled[0].reason and "pump (PUMP)" in net.summary_text()
+    assert "its params give no width" in net.unmodelled[0].reason and net.valves == ()
     doc = raw(CHIPS / "valve.json")
     extra = copy.deepcopy(doc["components"][0])
     extra.update(id="w1", name="w1", entity="WARP DRIVE")
@@ -385,3 +396,50 @@ def test_ids_with_spaces_and_slashes_become_valid_network_names(tmp_path):
     network = load_network(net.write(tmp_path / "net"), law_override="linear_fit")
     assert len(network.actuators) == 24
     assert all(" " not in ch["name"] and "/" not in ch["to"] for ch in net.data["channel"])
+
+
+# ---------------------------------------------------------------------------------------------
+# a composite's membrane valves
+
+
+def pump_part() -> dict:
+    doc = raw(CHIPS / "pump.json")
+    return doc, next(c for c in doc["components"] if c["entity"] == "PUMP")
+
+
+def test_the_pump_becomes_one_actuator_per_control_port_on_its_channel():
+    doc, part = pump_part()
+    net = network_of(read_chip(CHIPS / "pump.json"), config_from_mapping({}))
+    # the chip's control connections to the pump, counted from the raw JSON: port label -> (connection, chip port)
+    feeds = {
+        c["sinks"][0]["port"]: (c["id"], c["source"]["component"])
+        for c in doc["connections"]
+        if c["sinks"][0]["component"] == part["id"]
+    }
+    labels = [p["label"] for p in part["ports"] if p["layer"] == "CONTROL"]
+    assert net.unmodelled == () and [v.valve for v in net.valves] == [f"{part['id']}.{k}" for k in labels]
+    acts = {a["name"]: a for a in net.data["actuator"]}
+    channels = {c["name"]: c for c in net.data["channel"]}
+    for v, label in zip(net.valves, labels):
+        connection, port = feeds[label]
+        assert v.entity == "PUMP" and v.control_port == port and v.normally_open
+        assert acts[v.actuator]["channel"] == connection
+        assert acts[v.actuator]["position_um"] == pytest.approx(channels[connection]["length_um"])
+        assert v.control_path_m == pytest.approx(channels[connection]["length_um"] * 1e-6)
+        assert (v.length_m, v.width_m) == pytest.approx(
+            (
+                max(part["params"]["width"], part["params"]["length"]) * 1e-6,
+                min(part["params"]["width"], part["params"]["length"]) * 1e-6,
+            )
+        )
+        assert v.liquid_width_m == pytest.approx(part["params"]["flowChannelWidth"] * 1e-6)
+        assert v.flow_connection == f"{part['id']}:1-2" and "PUMP `pump`" in v.note
+    # one pad size: one valve design
+    assert net.distinct_designs == 1
+
+
+def test_a_pump_valve_takes_its_per_valve_settings():
+    cfg = config_from_mapping({"liquid": {"kind": "none"}, "valve": {"pump.4": {"normally_closed": True}}})
+    net = network_of(read_chip(CHIPS / "pump.json"), cfg)
+    assert [v.normally_open for v in net.valves] == [True, False, True]
+    assert not any("names no valve" in w for w in net.warnings)
