@@ -144,3 +144,36 @@ def test_bad_inputs_are_one_line_errors(tmp_path, capsys):
 def test_no_chip_file_is_a_usage_error(capsys):
     assert main(["chip"]) == 2
     assert "give a ParchMint chip file" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_pump_chip_times_its_expanded_pump_valves(tmp_path):
+    """pump.json's PUMP becomes its three membrane valves, each timed through its valve design's FEM
+    (level 0; the default membrane, 0.15 × the 300 µm pad: a thin MLSI membrane, ~40 s)."""
+    config = tmp_path / "chip.toml"
+    config.write_text("[actuator]\nlevel = 0\n", encoding="utf-8")
+    out = tmp_path / "out"
+    args = ["chip", str(CHIPS / "pump.json"), "--config", str(config), "--out", str(out), "-q"]
+    assert main([*args, "--cache", str(tmp_path / "cache")]) == 0
+    doc = json.loads((CHIPS / "pump.json").read_text(encoding="utf-8"))
+    part = next(c for c in doc["components"] if c["entity"] == "PUMP")
+    feeds = {
+        c["sinks"][0]["port"]: c["source"]["component"]
+        for c in doc["connections"]
+        if c["sinks"][0]["component"] == "pump"
+    }
+    valves = rows(out / "valves.csv")
+    labels = [p["label"] for p in part["ports"] if p["layer"] == "CONTROL"]
+    assert [r["valve"] for r in valves] == [f"pump.{k}" for k in labels]
+    assert [r["control_port"] for r in valves] == [feeds[k] for k in labels]
+    assert all(r["entity"] == "PUMP" and r["flow_connection"] == "pump:1-2" for r in valves)
+    assert all(r["closes"] == "true" and float(r["P_close [kPa]"]) > 0 for r in valves)
+    # the farther the port, the later its valve closes and reopens
+    by_path = sorted(valves, key=lambda r: float(r["control_path [mm]"]))
+    for col in ("t_close [ms]", "t_open [ms]"):
+        times = [float(r[col]) for r in by_path]
+        assert times == sorted(times) and times[0] > 0
+    ports = {r["control_port"]: r for r in rows(out / "ports.csv")}
+    assert {p: r["valves"] for p, r in ports.items()} == {feeds[k]: f"pump.{k}" for k in labels}
+    summary = (out / "summary.md").read_text(encoding="utf-8")
+    assert "3 valves timed, 1 distinct valve designs" in summary and "## Not modelled" not in summary
