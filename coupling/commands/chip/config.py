@@ -196,7 +196,7 @@ SECTIONS: dict[str, list[TableKey]] = {
         TableKey(
             "t_end_ms", 1e-3, 300.0, "> off_ms, ≤ 1000000", _within(0, 1e6, lo_open=True), "length of the simulated run"
         ),
-        Key(
+        TableKey(
             "pumps",
             None,
             [],

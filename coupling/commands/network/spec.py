@@ -15,8 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from coupling.design import MEMBRANE_LAWS, DesignError, load_design, preset, read_toml
-from coupling.design.tables import REQUIRED, read_table, show_value, template_line
-from coupling.design.tables import TableKey as Key
+from coupling.design.tables import REQUIRED, TableKey, read_table, show_value, template_line
 
 __all__ = ["NetworkError", "SECTIONS", "parse_network", "template_text"]
 
@@ -53,9 +52,9 @@ def _times(v) -> bool:
     return isinstance(v, list) and all(_nonneg(x) for x in v)
 
 
-SECTIONS: dict[str, list[Key]] = {
+SECTIONS: dict[str, list[TableKey]] = {
     "network": [
-        Key(
+        TableKey(
             "name",
             None,
             "",
@@ -63,7 +62,7 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: v == "" or _name(v),
             "results go to results/<name>/",
         ),
-        Key(
+        TableKey(
             "gas_model",
             None,
             "isothermal",
@@ -71,7 +70,7 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: v in ("isothermal", "adiabatic"),
             "gas in every node: isothermal (p ∝ ρ) or adiabatic (p ∝ ρ^γ from the rest state)",
         ),
-        Key(
+        TableKey(
             "accuracy",
             1.0,
             0.01,
@@ -79,7 +78,7 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: _pos(v) and v < 0.5,
             "each distributed line gets the N whose slowest-mode rate error is ≤ this",
         ),
-        Key(
+        TableKey(
             "close_fraction",
             1.0,
             0.9,
@@ -87,7 +86,7 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: _pos(v) and v < 1,
             "an actuator without a closing pressure counts as closed at this fraction of its supply",
         ),
-        Key(
+        TableKey(
             "open_fraction",
             1.0,
             0.1,
@@ -95,13 +94,13 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: _pos(v) and v < 1,
             "an actuator without an opening pressure counts as open below this fraction of its supply",
         ),
-        Key("p_atm_kpa", 1e3, 101.325, "> 0", _pos, "ambient pressure (absolute) = the vents' pressure"),
-        Key("temperature_k", 1.0, 298.15, "> 0", _pos, "gas temperature"),
-        Key("viscosity_upa_s", 1e-6, 17.544, "> 0", _pos, "gas dynamic viscosity (N2)"),
-        Key("r_specific_j_kg_k", 1.0, 296.8, "> 0", _pos, "specific gas constant (N2)"),
-        Key("gamma", 1.0, 1.4, "1 < γ ≤ 5/3", lambda v: _num(v) and 1 < v <= 5 / 3, "heat capacity ratio"),
-        Key("t_end_ms", 1e-3, 0.0, "≥ 0 (0: `cycles` periods of the schedule)", _nonneg, "run length"),
-        Key(
+        TableKey("p_atm_kpa", 1e3, 101.325, "> 0", _pos, "ambient pressure (absolute) = the vents' pressure"),
+        TableKey("temperature_k", 1.0, 298.15, "> 0", _pos, "gas temperature"),
+        TableKey("viscosity_upa_s", 1e-6, 17.544, "> 0", _pos, "gas dynamic viscosity (N2)"),
+        TableKey("r_specific_j_kg_k", 1.0, 296.8, "> 0", _pos, "specific gas constant (N2)"),
+        TableKey("gamma", 1.0, 1.4, "1 < γ ≤ 5/3", lambda v: _num(v) and 1 < v <= 5 / 3, "heat capacity ratio"),
+        TableKey("t_end_ms", 1e-3, 0.0, "≥ 0 (0: `cycles` periods of the schedule)", _nonneg, "run length"),
+        TableKey(
             "cycles",
             None,
             0,
@@ -109,8 +108,8 @@ SECTIONS: dict[str, list[Key]] = {
             _int_nonneg,
             "run length in periods of the longest periodic schedule (when t_end_ms = 0)",
         ),
-        Key("rtol", 1.0, 1e-5, "0 < rtol < 0.01", lambda v: _pos(v) and v < 0.01, "solver relative tolerance"),
-        Key(
+        TableKey("rtol", 1.0, 1e-5, "0 < rtol < 0.01", lambda v: _pos(v) and v < 0.01, "solver relative tolerance"),
+        TableKey(
             "atol",
             1.0,
             1e-8,
@@ -118,10 +117,10 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: _pos(v) and v < 0.01,
             "solver absolute tolerance on the node masses scaled by their mass at rest",
         ),
-        Key("samples_per_ms", 1.0, 0.5, "> 0", _pos, "rows of network.csv per ms (switch times added)"),
+        TableKey("samples_per_ms", 1.0, 0.5, "> 0", _pos, "rows of network.csv per ms (switch times added)"),
     ],
     "schedule": [
-        Key(
+        TableKey(
             "phases",
             None,
             [],
@@ -129,22 +128,22 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: isinstance(v, list) and all(isinstance(p, str) for p in v),
             'phase sequence; solenoid k follows character `phase_column` (e.g. ["101", "100", ...])',
         ),
-        Key("frequency_hz", 1.0, 1.0, "> 0", _pos, "cycles of the whole sequence per second"),
-        Key("start_ms", 1e-3, 0.0, "≥ 0", _nonneg, "time of the first phase"),
+        TableKey("frequency_hz", 1.0, 1.0, "> 0", _pos, "cycles of the whole sequence per second"),
+        TableKey("start_ms", 1e-3, 0.0, "≥ 0", _nonneg, "time of the first phase"),
     ],
     "supply": [
-        Key("name", None, REQUIRED, "a name", _name, "the supply's name"),
-        Key("pressure_kpa", 1e3, REQUIRED, "> 0", _pos, "regulated gauge pressure"),
+        TableKey("name", None, REQUIRED, "a name", _name, "the supply's name"),
+        TableKey("pressure_kpa", 1e3, REQUIRED, "> 0", _pos, "regulated gauge pressure"),
     ],
     "vent": [
-        Key("name", None, REQUIRED, "a name", _name, "a vent to atmosphere (0 gauge)"),
+        TableKey("name", None, REQUIRED, "a name", _name, "a vent to atmosphere (0 gauge)"),
     ],
     "solenoid": [
-        Key("name", None, REQUIRED, "a name", _name, "the valve's name"),
-        Key("supply", None, REQUIRED, "the name of a [[supply]]", _name, "port P"),
-        Key("vent", None, REQUIRED, "the name of a [[vent]]", _name, "port R (exhaust)"),
-        Key("outlet", None, REQUIRED, "a node name", _name, "port A: the node the valve drives"),
-        Key(
+        TableKey("name", None, REQUIRED, "a name", _name, "the valve's name"),
+        TableKey("supply", None, REQUIRED, "the name of a [[supply]]", _name, "port P"),
+        TableKey("vent", None, REQUIRED, "the name of a [[vent]]", _name, "port R (exhaust)"),
+        TableKey("outlet", None, REQUIRED, "a node name", _name, "port A: the node the valve drives"),
+        TableKey(
             "flow",
             None,
             "iso6358",
@@ -152,8 +151,8 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: v in ("iso6358", "poppet"),
             "flow law: ISO 6358 rating (datasheet C, b) or the project's calibrated poppet surrogate",
         ),
-        Key("sonic_conductance_dm3_s_bar", 1e-8, 0.05, "> 0", _pos, "ISO 6358 sonic conductance C"),
-        Key(
+        TableKey("sonic_conductance_dm3_s_bar", 1e-8, 0.05, "> 0", _pos, "ISO 6358 sonic conductance C"),
+        TableKey(
             "critical_ratio",
             1.0,
             0.3,
@@ -161,12 +160,12 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: _nonneg(v) and v < 0.999,
             "ISO 6358 critical pressure ratio b",
         ),
-        Key("subsonic_index", 1.0, 0.5, "> 0", _pos, "ISO 6358 subsonic index m (0.5: the ellipse)"),
-        Key("calibration", None, "A", '"A" or "B"', lambda v: v in ("A", "B"), "poppet surrogate calibration"),
-        Key("opening", 1.0, 1.0, "0 < s ≤ 1", lambda v: _pos(v) and v <= 1, "poppet opening degree"),
-        Key("delay_ms", 1e-3, 0.0, "≥ 0", _nonneg, "switching delay between command and valve"),
-        Key("dead_volume_nl", 1e-12, 0.0, "≥ 0", _nonneg, "gas volume of the valve's outlet port"),
-        Key(
+        TableKey("subsonic_index", 1.0, 0.5, "> 0", _pos, "ISO 6358 subsonic index m (0.5: the ellipse)"),
+        TableKey("calibration", None, "A", '"A" or "B"', lambda v: v in ("A", "B"), "poppet surrogate calibration"),
+        TableKey("opening", 1.0, 1.0, "0 < s ≤ 1", lambda v: _pos(v) and v <= 1, "poppet opening degree"),
+        TableKey("delay_ms", 1e-3, 0.0, "≥ 0", _nonneg, "switching delay between command and valve"),
+        TableKey("dead_volume_nl", 1e-12, 0.0, "≥ 0", _nonneg, "gas volume of the valve's outlet port"),
+        TableKey(
             "phase_column",
             None,
             0,
@@ -174,20 +173,20 @@ SECTIONS: dict[str, list[Key]] = {
             _int_nonneg,
             "which character of [schedule].phases this valve follows",
         ),
-        Key("on_ms", 1e-3, [], "a list of times ≥ 0", _times, "explicit switch-on commands"),
-        Key("off_ms", 1e-3, [], "a list of times ≥ 0", _times, "explicit switch-off commands"),
-        Key("frequency_hz", 1.0, 0.0, "≥ 0 (0: no periodic schedule)", _nonneg, "own periodic schedule"),
-        Key("duty", 1.0, 0.5, "0 < duty < 1", lambda v: _pos(v) and v < 1, "on-fraction of the own period"),
-        Key("start_ms", 1e-3, 0.0, "≥ 0", _nonneg, "first switch-on of the own periodic schedule"),
+        TableKey("on_ms", 1e-3, [], "a list of times ≥ 0", _times, "explicit switch-on commands"),
+        TableKey("off_ms", 1e-3, [], "a list of times ≥ 0", _times, "explicit switch-off commands"),
+        TableKey("frequency_hz", 1.0, 0.0, "≥ 0 (0: no periodic schedule)", _nonneg, "own periodic schedule"),
+        TableKey("duty", 1.0, 0.5, "0 < duty < 1", lambda v: _pos(v) and v < 1, "on-fraction of the own period"),
+        TableKey("start_ms", 1e-3, 0.0, "≥ 0", _nonneg, "first switch-on of the own periodic schedule"),
     ],
     "tube": [
-        Key("name", None, REQUIRED, "a name", _name, "the tube's name"),
-        Key("from", None, REQUIRED, "a node name", _name, "upstream node"),
-        Key("to", None, "", 'a node name ("": blocked end)', lambda v: v == "" or _name(v), "downstream node"),
-        Key("length_mm", 1e-3, REQUIRED, "≥ 0 (0: no tube, its ends joined)", _nonneg, "tube length"),
-        Key("bore_mm", 1e-3, REQUIRED, "> 0", _pos, "inner diameter"),
-        Key("segments", None, 0, "integer ≥ 0 (0: from `accuracy`)", _int_nonneg, "number of segments N"),
-        Key(
+        TableKey("name", None, REQUIRED, "a name", _name, "the tube's name"),
+        TableKey("from", None, REQUIRED, "a node name", _name, "upstream node"),
+        TableKey("to", None, "", 'a node name ("": blocked end)', lambda v: v == "" or _name(v), "downstream node"),
+        TableKey("length_mm", 1e-3, REQUIRED, "≥ 0 (0: no tube, its ends joined)", _nonneg, "tube length"),
+        TableKey("bore_mm", 1e-3, REQUIRED, "> 0", _pos, "inner diameter"),
+        TableKey("segments", None, 0, "integer ≥ 0 (0: from `accuracy`)", _int_nonneg, "number of segments N"),
+        TableKey(
             "model",
             None,
             "distributed",
@@ -195,7 +194,7 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: v in ("distributed", "lumped"),
             "lumped = the TBC's lumping: R in series with the valve upstream, volume at the downstream node",
         ),
-        Key(
+        TableKey(
             "inertance",
             None,
             "auto",
@@ -205,13 +204,13 @@ SECTIONS: dict[str, list[Key]] = {
         ),
     ],
     "channel": [
-        Key("name", None, REQUIRED, "a name", _name, "the channel's name"),
-        Key("from", None, REQUIRED, "a node name", _name, "upstream node"),
-        Key("to", None, "", 'a node name ("": blocked end)', lambda v: v == "" or _name(v), "downstream node"),
-        Key("length_um", 1e-6, REQUIRED, "≥ 0", _nonneg, "channel length"),
-        Key("width_um", 1e-6, REQUIRED, "> 0", _pos, "channel width"),
-        Key("height_um", 1e-6, REQUIRED, "> 0", _pos, "channel height"),
-        Key(
+        TableKey("name", None, REQUIRED, "a name", _name, "the channel's name"),
+        TableKey("from", None, REQUIRED, "a node name", _name, "upstream node"),
+        TableKey("to", None, "", 'a node name ("": blocked end)', lambda v: v == "" or _name(v), "downstream node"),
+        TableKey("length_um", 1e-6, REQUIRED, "≥ 0", _nonneg, "channel length"),
+        TableKey("width_um", 1e-6, REQUIRED, "> 0", _pos, "channel width"),
+        TableKey("height_um", 1e-6, REQUIRED, "> 0", _pos, "channel height"),
+        TableKey(
             "segments",
             None,
             0,
@@ -219,7 +218,7 @@ SECTIONS: dict[str, list[Key]] = {
             _int_nonneg,
             "segments N of each piece between actuators",
         ),
-        Key(
+        TableKey(
             "model",
             None,
             "distributed",
@@ -229,10 +228,10 @@ SECTIONS: dict[str, list[Key]] = {
         ),
     ],
     "actuator": [
-        Key("name", None, REQUIRED, "a name", _name, "the actuator's name"),
-        Key("channel", None, REQUIRED, "the name of a [[channel]]", _name, "the channel it sits on"),
-        Key("position_um", 1e-6, REQUIRED, "0 … channel length", _nonneg, "position along the channel"),
-        Key(
+        TableKey("name", None, REQUIRED, "a name", _name, "the actuator's name"),
+        TableKey("channel", None, REQUIRED, "the name of a [[channel]]", _name, "the channel it sits on"),
+        TableKey("position_um", 1e-6, REQUIRED, "0 … channel length", _nonneg, "position along the channel"),
+        TableKey(
             "design",
             None,
             "",
@@ -240,7 +239,7 @@ SECTIONS: dict[str, list[Key]] = {
             _str,
             "the membrane valve's design (pneumact init)",
         ),
-        Key(
+        TableKey(
             "preset",
             None,
             "physical",
@@ -248,7 +247,7 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: v in ("physical", "paper"),
             "built-in design when `design` is empty",
         ),
-        Key(
+        TableKey(
             "membrane_law",
             None,
             "",
@@ -256,7 +255,7 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: v == "" or v in MEMBRANE_LAWS,
             "override of the design's system.membrane_law",
         ),
-        Key(
+        TableKey(
             "level",
             None,
             -1,
@@ -264,7 +263,7 @@ SECTIONS: dict[str, list[Key]] = {
             lambda v: isinstance(v, int) and not isinstance(v, bool) and -1 <= v <= 6,
             "FEM mesh level",
         ),
-        Key(
+        TableKey(
             "closing_pressure_kpa",
             1e3,
             0.0,
@@ -272,7 +271,7 @@ SECTIONS: dict[str, list[Key]] = {
             _nonneg,
             "chamber gauge pressure at which the valve counts as closed",
         ),
-        Key(
+        TableKey(
             "opening_pressure_kpa",
             1e3,
             0.0,

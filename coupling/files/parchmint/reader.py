@@ -39,7 +39,7 @@ from .model import (
 )
 from .model import json_path as _jpath
 from .routes import Routes
-from .valve_map import ValveMap
+from .valve_map import ValveMapReader
 
 logger = logging.getLogger("coupling.files.parchmint")
 
@@ -82,7 +82,7 @@ def _kind(value: Any) -> str:
     )
 
 
-class _Reader(Routes, ValveMap):
+class _Reader(Routes, ValveMapReader):
     """One pass over a parsed document; collects warnings, raises :class:`ChipError`."""
 
     def __init__(self, src: str, doc: Any):

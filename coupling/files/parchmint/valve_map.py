@@ -1,6 +1,6 @@
 """The valve map of a ParchMint chip, wherever the file puts it: the top-level ``valves`` list
 (v1.2), the top-level ``valveMap`` / ``valveTypeMap`` (v1.1) or ``params.valveMap`` /
-``params.valveTypeMap`` (3DuF) (:class:`ValveMap`, a part of the reader)."""
+``params.valveTypeMap`` (3DuF) (:class:`ValveMapReader`, a part of the reader)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from .model import CONTROL, FLOW, VALVE_ENTITIES, Component, Connection, Valve, 
 from .model import json_path as _jpath
 
 
-class ValveMap:
+class ValveMapReader:
     """The valve map readers of :class:`coupling.files.parchmint.reader._Reader` (they use its
     ``fail``, ``warn``, ``obj``, ``lst`` and ``ident``)."""
 
