@@ -69,6 +69,25 @@ def file_or_template(argument: str, template_help: str):
     return decorate
 
 
+def dask_options(scheduler_help: str, workers_help: str, serial_help: str):
+    """``--scheduler ADDRESS``, ``--workers N`` and ``--serial``: where a command's independent
+    solves run (an existing Dask cluster, a local one, or this process); the helps say what runs
+    there. :func:`check_dask_options` refuses ``--serial`` with either of the others."""
+
+    def decorate(f):
+        f = click.option("--serial", is_flag=True, help=serial_help)(f)
+        f = click.option("--workers", "n_workers", type=click.IntRange(min=1), default=None, help=workers_help)(f)
+        return click.option("--scheduler", "scheduler_address", default=None, metavar="ADDRESS", help=scheduler_help)(f)
+
+    return decorate
+
+
+def check_dask_options(serial: bool, scheduler_address: str | None, n_workers: int | None) -> None:
+    """A usage error for ``--serial`` combined with ``--scheduler`` or ``--workers``."""
+    if serial and (scheduler_address or n_workers):
+        raise click.UsageError("--serial runs without Dask: do not combine it with --scheduler/--workers")
+
+
 def design_options(with_level: bool = True):
     """``--design/--preset/--out/--level/-q``, the same on every subcommand (docs/architecture.md)."""
 

@@ -6,7 +6,16 @@ from pathlib import Path
 
 import click
 
-from coupling.commands._shared import cache_options, progress, report, run_options
+from coupling.commands._shared import (
+    cache_options,
+    check_dask_options,
+    dask_options,
+    out_option,
+    progress,
+    quiet_option,
+    report,
+    run_options,
+)
 from coupling.commands.sweep.run import quiet_dask_logs
 from coupling.files.parchmint import read_chip
 
@@ -26,28 +35,12 @@ from .job import run_chip
 @click.option(
     "--template", is_flag=True, help="Print a commented chip configuration (every key, unit, range) and exit."
 )
-@click.option(
-    "--out",
-    "out_dir",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=None,
-    help="Output folder (default: results/<chip name>/).",
+@out_option("results/<chip name>/")
+@dask_options(
+    "Solve the valve FEM on the existing Dask cluster at ADDRESS (e.g. tcp://host:8786), unchanged.",
+    "Workers of the local cluster for the valve FEM (default: one per core; one FEM runs in this process).",
+    "Solve the valve FEM in this process without Dask.",
 )
-@click.option(
-    "--scheduler",
-    "scheduler_address",
-    default=None,
-    metavar="ADDRESS",
-    help="Solve the valve FEM on the existing Dask cluster at ADDRESS (e.g. tcp://host:8786), unchanged.",
-)
-@click.option(
-    "--workers",
-    "n_workers",
-    type=click.IntRange(min=1),
-    default=None,
-    help="Workers of the local cluster for the valve FEM (default: one per core; one FEM runs in this process).",
-)
-@click.option("--serial", is_flag=True, help="Solve the valve FEM in this process without Dask.")
 @click.option(
     "--schedule",
     "schedule_file",
@@ -57,7 +50,7 @@ from .job import run_chip
 )
 @click.option("--no-figures", is_flag=True, help="Tables only (no chip_timing.png).")
 @cache_options
-@click.option("-q", "--quiet", is_flag=True, help="No progress bars, only errors.")
+@quiet_option()
 def chip_cmd(
     chip_file,
     config_file,
@@ -78,8 +71,7 @@ def chip_cmd(
         return
     if chip_file is None:
         raise click.UsageError("give a ParchMint chip file (.json)")
-    if serial and (scheduler_address or n_workers):
-        raise click.UsageError("--serial runs without Dask: do not combine it with --scheduler/--workers")
+    check_dask_options(serial, scheduler_address, n_workers)
     config = load_chip_config(config_file) if config_file is not None else ChipConfig()
     chip = read_chip(chip_file)
     options = run_options(cache_dir, refresh_cache, quiet)

@@ -6,7 +6,16 @@ from pathlib import Path
 
 import click
 
-from coupling.commands._shared import cache_options, file_or_template, out_option, quiet_option, report, run_options
+from coupling.commands._shared import (
+    cache_options,
+    check_dask_options,
+    dask_options,
+    file_or_template,
+    out_option,
+    quiet_option,
+    report,
+    run_options,
+)
 from coupling.commands.sweep.run import quiet_dask_logs, run_sweep
 from coupling.commands.sweep.spec import load_study, study_template
 
@@ -14,21 +23,11 @@ from coupling.commands.sweep.spec import load_study, study_template
 @click.command("sweep")
 @file_or_template("study_file", "Print an example study file and exit.")
 @out_option("results/<study name>/")
-@click.option(
-    "--scheduler",
-    "scheduler_address",
-    default=None,
-    metavar="ADDRESS",
-    help="Run on the existing Dask cluster at ADDRESS (e.g. tcp://host:8786), unchanged.",
+@dask_options(
+    "Run on the existing Dask cluster at ADDRESS (e.g. tcp://host:8786), unchanged.",
+    "Workers of the local cluster (default: one per core).",
+    "Run in this process without Dask.",
 )
-@click.option(
-    "--workers",
-    "n_workers",
-    type=click.IntRange(min=1),
-    default=None,
-    help="Workers of the local cluster (default: one per core).",
-)
-@click.option("--serial", is_flag=True, help="Run in this process without Dask.")
 @click.option("--retry-failed", is_flag=True, help="Recompute points recorded as failed.")
 @click.option("--no-figures", is_flag=True, help="Tables only.")
 @cache_options
@@ -52,8 +51,7 @@ def sweep_cmd(
         return
     if study_file is None:
         raise click.UsageError("give a study file (see `pneumact sweep --template`)")
-    if serial and (scheduler_address or n_workers):
-        raise click.UsageError("--serial runs without Dask: do not combine it with --scheduler/--workers")
+    check_dask_options(serial, scheduler_address, n_workers)
     spec = load_study(study_file)
     out = out_dir if out_dir is not None else Path("results") / spec.name
     if not serial:

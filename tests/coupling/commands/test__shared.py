@@ -44,3 +44,25 @@ def test_option_decorators_help_names_the_default_folder():
     assert "Output folder (default: results/<spec name>/)." in text
     assert "Only errors." in text and "Print an example and exit." in text
     assert text.index("--template") < text.index("--out") < text.index("--law") < text.index("--quiet")
+
+
+def test_dask_options_parse_and_serial_excludes_the_others():
+    """``--scheduler/--workers/--serial`` parse to their parameters; ``--serial`` with either of the
+    others is a usage error (exit 2) naming both."""
+    import click
+    from click.testing import CliRunner
+
+    from coupling.commands._shared import check_dask_options, dask_options
+
+    @click.command()
+    @dask_options("s", "w", "x")
+    def cmd(scheduler_address, n_workers, serial):
+        check_dask_options(serial, scheduler_address, n_workers)
+        click.echo(f"{scheduler_address} {n_workers} {serial}")
+
+    runner = CliRunner()
+    assert runner.invoke(cmd, ["--scheduler", "tcp://h:1", "--workers", "3"]).output.strip() == "tcp://h:1 3 False"
+    assert runner.invoke(cmd, ["--serial"]).output.strip() == "None None True"
+    bad = runner.invoke(cmd, ["--serial", "--workers", "2"])
+    assert bad.exit_code == 2 and "--serial runs without Dask" in bad.output
+    assert runner.invoke(cmd, ["--workers", "0"]).exit_code == 2
