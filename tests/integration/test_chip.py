@@ -71,15 +71,18 @@ def test_net_valve_test_end_to_end(tmp_path, capsys):
     assert float(fed[0]["path [mm]"]) == pytest.approx(float(last["control_path [mm]"]))
 
     summary = (out / "summary.md").read_text(encoding="utf-8")
-    assert "8 valves timed, 1 distinct valve designs" in summary and "1 FEM solves (0 of them read" in summary
+    assert "8 valves timed, 1 distinct valve design (by" in summary and "cache" not in summary
     assert f"Slowest valve: `{last['valve']}`" in summary and "m2" in summary
     network = tomllib.loads((out / "network.toml").read_text(encoding="utf-8"))
     assert {a["name"] for a in network["actuator"]} == valve_ids
 
-    # a second run reads the valve curve from the cache and gives the same table
+    # a second run reads the valve curve from the cache (its report says so) and gives the same
+    # table and a byte-identical summary.md
     again = tmp_path / "out" / "again"
-    assert main([*args, "--out", str(again), "--no-figures"]) == 0
-    assert "1 FEM solves (1 of them read from the FEM cache)" in (again / "summary.md").read_text(encoding="utf-8")
+    capsys.readouterr()
+    assert main([*args[:-1], "--out", str(again), "--no-figures"]) == 0
+    assert "1 FEM curve: 1 read from the cache, 0 solved" in capsys.readouterr().out
+    assert (again / "summary.md").read_bytes() == (out / "summary.md").read_bytes()
     assert rows(again / "valves.csv") == valves
     assert not (again / "chip_timing.png").exists()
 
@@ -176,4 +179,5 @@ def test_the_pump_chip_times_its_expanded_pump_valves(tmp_path):
     ports = {r["control_port"]: r for r in rows(out / "ports.csv")}
     assert {p: r["valves"] for p, r in ports.items()} == {feeds[k]: f"pump.{k}" for k in labels}
     summary = (out / "summary.md").read_text(encoding="utf-8")
-    assert "3 valves timed, 1 distinct valve designs" in summary and "## Not modelled" not in summary
+    assert "3 valves timed, 1 distinct valve design (by" in summary and "## Not modelled" not in summary
+    assert "## Reading the chip" not in summary and "expanded into its 3 membrane valves" in summary

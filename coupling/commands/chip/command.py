@@ -21,6 +21,8 @@ from coupling.files.parchmint import read_chip
 
 from .config import ChipConfig, load_chip_config, template_text
 from .job import run_chip
+from .outputs import fem_report
+from .words import counted
 
 
 @click.command("chip")
@@ -93,7 +95,8 @@ def chip_cmd(
     if not quiet:
         closes = sum(r.closes for r in run.valves)
         click.echo(
-            f"{len(run.valves)} valves ({closes} close at the supply), {run.network.distinct_designs} distinct "
-            f"designs, {run.fem_keys} FEM solves ({run.fem_cached} cached); network solved in {run.solve_s:.2f} s"
+            f"{counted(len(run.valves), 'valve')} ({closes} close at the supply), "
+            f"{counted(run.network.distinct_designs, 'distinct design')}, {fem_report(run)}; "
+            f"network solved in {run.solve_s:.2f} s"
         )
     report(quiet, run.paths.values())

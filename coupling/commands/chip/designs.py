@@ -13,6 +13,12 @@ from .config import CIRCLE_SIDE_PER_RADIUS, ChipConfig, membrane_thickness_m
 
 _CIRCULAR = frozenset({"VALVE3D", "CIRCLEVALVE"})
 
+#: How a valve's note says which square a circular membrane is modelled as (``[membrane] circle_as``).
+CIRCLE_AS_WORDS = {
+    "equal_deflection": "the square of the same centre deflection",
+    "equal_area": "the square of the same area",
+}
+
 
 class ChipNetworkError(ValueError):
     """A chip cannot be turned into a control network; the one-line message names the file and the item."""
@@ -34,7 +40,7 @@ def footprint(comp: Component, config: ChipConfig) -> tuple[float, float, str]:
         radius = _param(comp, "valveRadius", "radius")
         if radius is not None:
             side = CIRCLE_SIDE_PER_RADIUS[config["membrane"]["circle_as"]] * radius
-            return side, side, f"circle r = {radius * 1e6:g} µm as a {config['membrane']['circle_as']} square"
+            return side, side, f"circle r = {radius * 1e6:g} µm as {CIRCLE_AS_WORDS[config['membrane']['circle_as']]}"
     else:
         w, l_ = _param(comp, "width"), _param(comp, "length")
         if w is not None and l_ is not None:
@@ -50,7 +56,11 @@ def composite_footprint(valve: CompositeValve, config: ChipConfig) -> tuple[floa
     """(longer side, shorter side [m], how it was found) of a composite part's membrane valve."""
     if valve.radius_m is not None:
         side = CIRCLE_SIDE_PER_RADIUS[config["membrane"]["circle_as"]] * valve.radius_m
-        return side, side, f"circle r = {valve.radius_m * 1e6:g} µm as a {config['membrane']['circle_as']} square"
+        return (
+            side,
+            side,
+            f"circle r = {valve.radius_m * 1e6:g} µm as {CIRCLE_AS_WORDS[config['membrane']['circle_as']]}",
+        )
     w, l_ = valve.width_m, valve.length_m
     return max(w, l_), min(w, l_), "params width × length"
 

@@ -64,6 +64,7 @@ from .config import ChipConfig
 from .designs import ChipNetworkError, composite_footprint, footprint, valve_design
 from .network_toml import rounded, toml_value
 from .topology import Channel, Names, connection_channels, distances, node_name
+from .words import counted
 
 __all__ = ["ChipNetworkError", "ValveRecord", "Unmodelled", "ChipNetwork", "network_of", "DESIGN_FOLDER"]
 
@@ -154,9 +155,9 @@ class ChipNetwork:
         count = {sec: len(self.data.get(sec, [])) for sec in ("solenoid", "channel", "actuator")}
         closed = sum(not v.normally_open for v in self.valves)
         lines = [
-            f"{Path(self.source).name}: {len(self.valves)} valves ({closed} normally closed), "
-            f"{self.distinct_designs} distinct valve designs (by membrane footprint and liquid channel), "
-            f"{count['solenoid']} control ports, {count['channel']} control channels",
+            f"{Path(self.source).name}: {counted(len(self.valves), 'valve')} ({closed} normally closed), "
+            f"{counted(self.distinct_designs, 'distinct valve design')} (by membrane footprint and liquid channel), "
+            f"{counted(count['solenoid'], 'control port')}, {counted(count['channel'], 'control channel')}",
         ]
         for d in self.designs.values():
             users = [v.valve for v in self.valves if v.design == d.name]
@@ -169,7 +170,7 @@ class ChipNetwork:
             lines.append(
                 f"  design {d.name}: membrane {d.membrane.length_m * 1e6:g} × {d.membrane.width_m * 1e6:g} × "
                 f"{d.membrane.thickness_m * 1e6:.4g} µm, "
-                f"{side}; {len(users)} valves"
+                f"{side}; {counted(len(users), 'valve')}"
             )
         if self.unmodelled:
             lines.append(f"not modelled ({len(self.unmodelled)}):")

@@ -9,8 +9,9 @@
   port's slowest valve, a close and an open window back to back from rest);
 - ``chip_timing.png``: the chip drawn from its geometry, valves coloured by t_close
   (:func:`coupling.plots.chip.plot_chip_timing`);
-- ``summary.md``: valves, distinct designs, FEM solves, what is not modelled, the slowest valve
-  and each port's f_max;
+- ``summary.md``: valves, distinct designs, what is not modelled, the slowest valve and each
+  port's f_max; a function of the chip and the configuration only (how many FEM curves this run
+  solved or read from the cache is in the command's report, :func:`fem_report`);
 - ``network.toml`` and ``designs/``: the network the chip became (written by the job), to edit
   and rerun with ``pneumact network``.
 """
@@ -25,8 +26,9 @@ from coupling.plots.chip import CHIP_TIMING_PNG, plot_chip_timing
 from pneumact_common.atomic import atomic_write_text
 
 from .config import MIN_AUTO_THICKNESS_UM, THICKNESS_PER_SIDE
+from .words import counted, four_digits
 
-__all__ = ["write_chip_outputs", "summary_text", "VALVE_COLUMNS", "PORT_COLUMNS"]
+__all__ = ["write_chip_outputs", "summary_text", "fem_report", "VALVE_COLUMNS", "PORT_COLUMNS"]
 
 VALVE_COLUMNS = (
     "valve",
@@ -103,12 +105,24 @@ def write_chip_outputs(run, out_dir: Path, *, figures: bool = True) -> dict:
     return paths
 
 
+def _num(x: float | None, scale: float = 1.0) -> str:
+    return "—" if x is None else four_digits(x * scale)
+
+
 def _ms(t: float | None) -> str:
-    return "—" if t is None else f"{t * 1e3:.4g}"
+    return _num(t, 1e3)
+
+
+def fem_report(run) -> str:
+    """This run's FEM curves: how many were read from the cache and how many solved (for the
+    command's report; summary.md leaves it out, being the same for a cold and a cached run)."""
+    solved = run.fem_keys - run.fem_cached
+    return f"{counted(run.fem_keys, 'FEM curve')}: {run.fem_cached} read from the cache, {solved} solved"
 
 
 def summary_text(run) -> str:
-    """The run's summary.md (no wall times: the file stays the same when the results are regenerated)."""
+    """The run's summary.md: a function of the chip and the configuration (no wall times, no
+    cache hits), so the file stays the same when the results are regenerated."""
     chip, nw, cfg = run.chip, run.network, run.config
     mem, liq = cfg["membrane"], cfg["liquid"]
     closed = [r for r in run.valves if r.closes]
@@ -126,10 +140,11 @@ def summary_text(run) -> str:
     lines = [
         f"# Chip `{name}`",
         "",
-        f"From `{Path(chip.source).name}`: {len(run.valves)} valves timed, {nw.distinct_designs} distinct valve "
-        f"designs (by membrane footprint and liquid channel), {run.fem_keys} FEM solves "
-        f"({run.fem_cached} of them read from the FEM cache), {len(chip.control_ports)} control ports, "
-        f"{len(nw.data.get('channel', []))} control channels; {run.stats.get('nodes', '?')} gas nodes.",
+        f"From `{Path(chip.source).name}`: {counted(len(run.valves), 'valve')} timed, "
+        f"{counted(nw.distinct_designs, 'distinct valve design')} (by membrane footprint and liquid channel), "
+        f"one FEM curve each, {counted(len(chip.control_ports), 'control port')}, "
+        f"{counted(len(nw.data.get('channel', [])), 'control channel')}; "
+        f"{counted(run.stats['nodes'], 'gas node') if 'nodes' in run.stats else '? gas nodes'}.",
         "",
         f"Membrane: PDMS, E = {mem['young_mpa'] / 1e6:g} MPa, {thickness}"
         + (
@@ -147,7 +162,7 @@ def summary_text(run) -> str:
     if slowest is not None:
         lines.append(
             f"Slowest valve: `{slowest.record.valve}` (port `{slowest.record.control_port}`, "
-            f"control path {slowest.record.control_path_m * 1e3:.4g} mm): t_close {_ms(slowest.t_close_s)} ms, "
+            f"control path {_num(slowest.record.control_path_m, 1e3)} mm): t_close {_ms(slowest.t_close_s)} ms, "
             f"t_open {_ms(slowest.t_open_s)} ms."
         )
     if never:
@@ -173,9 +188,9 @@ def summary_text(run) -> str:
         "|---|---|---|---|---|",
     ]
     for p in run.ports:
-        path = "—" if p.path_m is None else f"{p.path_m * 1e3:.4g}"
-        f = "—" if p.f_max_hz is None else f"{p.f_max_hz:.4g}"
-        lines.append(f"| {p.port} | {len(p.valves)} | {path} | {p.slowest or '—'} | {f} |")
+        lines.append(
+            f"| {p.port} | {len(p.valves)} | {_num(p.path_m, 1e3)} | {p.slowest or '—'} | {_num(p.f_max_hz)} |"
+        )
     lines += [
         "",
         "## Valves",
@@ -186,8 +201,8 @@ def summary_text(run) -> str:
     for r in run.valves:
         cp = _finite(r.record.control_path_m)
         lines.append(
-            f"| {r.record.valve} | {r.record.control_port or '—'} | {'—' if cp is None else f'{cp * 1e3:.4g}'} | "
-            f"{'—' if r.p_close_pa is None else f'{r.p_close_pa / 1e3:.4g}'} | {_ms(r.t_close_s)} | "
+            f"| {r.record.valve} | {r.record.control_port or '—'} | {_num(cp, 1e3)} | "
+            f"{_num(r.p_close_pa, 1e-3)} | {_ms(r.t_close_s)} | "
             f"{_ms(r.t_open_s)} | {'yes' if r.closes else 'no'} |"
         )
     built = nw.summary_text().split("\nnot modelled (")[0].split("\nwarnings (")[0]
@@ -197,11 +212,15 @@ def summary_text(run) -> str:
         lines += [f"- `{u.component}` ({u.entity or 'no entity'}): {u.reason}" for u in nw.unmodelled]
         lines.append("")
     if nw.warnings:
-        lines += [f"## Building the network ({len(nw.warnings)} warnings)", ""]
+        lines += [f"## Building the network ({counted(len(nw.warnings), 'warning')})", ""]
         lines += [f"- {w}" for w in nw.warnings]
         lines.append("")
+    if chip.notes:
+        lines += ["## Read from the chip", ""]
+        lines += [f"- {n}" for n in chip.notes]
+        lines.append("")
     if chip.warnings:
-        lines += [f"## Reading the chip ({len(chip.warnings)} warnings)", ""]
+        lines += [f"## Reading the chip ({counted(len(chip.warnings), 'warning')})", ""]
         lines += [f"- {w}" for w in chip.warnings]
         lines.append("")
     return "\n".join(lines)

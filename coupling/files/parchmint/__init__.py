@@ -1,7 +1,8 @@
 """Reading a microfluidic chip in ParchMint v1.2 (JSON, lengths in µm) as its files in the wild are.
 
 :func:`read_chip` returns a :class:`Chip`: its layers, components, connections and membrane valves,
-in SI, plus the warnings of what it had to work around. Pure data, no physics.
+in SI, plus the warnings of what it had to work around and notes of what it made of the chip
+(a composite expanded). Pure data, no physics.
 
 The reader copes with the known deviations of real files, each reported in :attr:`Chip.warnings`
 and never fatal:

@@ -235,7 +235,8 @@ class Chip:
 
     ``source`` is the file, ``name`` and ``version`` as written; ``control_ports`` the ids of the
     PORT components on a CONTROL layer (the chip's control inlets); ``warnings`` one line each,
-    in the order found.
+    in the order found; ``notes`` what the reader made of the chip that is no deviation (a
+    composite expanded into its membrane valves), one line each.
     """
 
     source: str
@@ -248,6 +249,7 @@ class Chip:
     composites: tuple[Composite, ...]
     control_ports: tuple[str, ...]
     warnings: tuple[str, ...] = field(default=())
+    notes: tuple[str, ...] = field(default=())
 
     def component(self, component_id: str) -> Component:
         """The component with id ``component_id`` (``KeyError`` if none)."""

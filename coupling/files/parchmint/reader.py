@@ -89,6 +89,7 @@ class _Reader(Routes, ValveMapReader):
         self.src = src
         self.doc = doc
         self.warnings: list[str] = []
+        self.notes: list[str] = []
         #: (component, label) named but not declared: its warning (logged once, as a summary)
         self.undeclared: dict[tuple[str, str], str] = {}
 
@@ -104,6 +105,12 @@ class _Reader(Routes, ValveMapReader):
             self.warnings.append(message)
             if log:
                 logger.warning("%s: %s", self.src, message)
+
+    def note(self, message: str) -> None:
+        """Record ``message`` once as information (what the reader made of the chip; not a warning)."""
+        if message not in self.notes:
+            self.notes.append(message)
+            logger.info("%s: %s", self.src, message)
 
     # -- typed access
 
@@ -187,7 +194,7 @@ class _Reader(Routes, ValveMapReader):
                 comp.control_ports
             )
             if comp.expanded:
-                self.warn(f"{head}; expanded into its {len(comp.valves)} membrane valves from its params")
+                self.note(f"{head}; expanded into its {len(comp.valves)} membrane valves from its params")
             else:
                 self.warn(f"{head}; its membrane valves are not expanded: {comp.reason}")
         in_map = {v.component for v in valves}
@@ -212,6 +219,7 @@ class _Reader(Routes, ValveMapReader):
             composites=composites,
             control_ports=control_ports,
             warnings=tuple(self.warnings),
+            notes=tuple(self.notes),
         )
 
     def layers(self, items: list) -> tuple[Layer, ...]:

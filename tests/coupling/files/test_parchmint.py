@@ -230,7 +230,10 @@ def test_a_composite_is_listed_with_its_control_ports(name, part):
     ((comp,),) = [chip.composites]
     assert (comp.component, comp.entity, comp.control_ports) == (part, item["entity"], labels)
     assert part not in {v.component for v in chip.valves}
-    assert any(f"component `{part}` ({item['entity']}) is a composite" in w for w in chip.warnings)
+    head = f"component `{part}` ({item['entity']}) is a composite"
+    # an expanded composite is information (a note), one left unexpanded a warning
+    listed, other = (chip.notes, chip.warnings) if comp.expanded else (chip.warnings, chip.notes)
+    assert any(head in w for w in listed) and not any(head in w for w in other)
 
 
 def test_a_pump_is_expanded_into_one_valve_per_control_port_centred_on_it():

@@ -5,6 +5,7 @@ timed, in valves.csv, ports.csv and the figure."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -12,7 +13,7 @@ import pytest
 from coupling.commands.chip.config import config_from_mapping
 from coupling.commands.chip.job import LATE_FACTOR, ChipRun, ValveTiming, _late, _port_rows, _valve_rows
 from coupling.commands.chip.network_of import ValveRecord, network_of
-from coupling.commands.chip.outputs import write_chip_outputs
+from coupling.commands.chip.outputs import fem_report, summary_text, write_chip_outputs
 from coupling.commands.network import load_network
 from coupling.commands.network.job import run_network
 from coupling.files.parchmint import read_chip
@@ -77,3 +78,17 @@ def test_the_pump_valves_are_timed_and_drawn(tmp_path):
     assert (tmp_path / "out" / "chip_timing.png").is_file()
     ports = read_csv(paths["ports.csv"])
     assert ports["valves"][1] == ["pump.3", "pump.4", "pump.5"]
+
+    # summary.md: counts in the singular where one, the PUMP's expansion read as information (no
+    # warning), no cache figures (a cached run writes the same file); those are in fem_report
+    summary = paths["summary.md"].read_text(encoding="utf-8")
+    assert (
+        "3 valves timed, 1 distinct valve design (by membrane footprint and liquid channel), one FEM curve each"
+        in summary
+    )
+    assert "FEM solve" not in summary and "cache" not in summary and "## Reading the chip" not in summary
+    (note,) = chip.notes
+    assert f"## Read from the chip\n\n- {note}\n" in summary and "expanded into its 3 membrane valves" in note
+    assert summary_text(replace(run, fem_cached=1)) == summary
+    assert fem_report(run) == "1 FEM curve: 0 read from the cache, 1 solved"
+    assert fem_report(replace(run, fem_keys=2, fem_cached=2)) == "2 FEM curves: 2 read from the cache, 0 solved"

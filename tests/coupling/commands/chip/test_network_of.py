@@ -239,7 +239,8 @@ def test_valve_designs_are_distinct_by_membrane_and_liquid_channel():
     (d,) = net.designs.values()
     assert (d.membrane.length_m, d.membrane.width_m) == pytest.approx((300e-6, 100e-6))
     assert d.chamber.length_m * d.chamber.width_m == pytest.approx(300e-6 * 100e-6)
-    assert "24 valves" in net.summary_text() and "1 distinct valve designs" in net.summary_text()
+    text = net.summary_text()
+    assert "24 valves (" in text and "1 distinct valve design (by" in text and "; 24 valves" in text
 
 
 @pytest.mark.parametrize("circle_as", sorted(CIRCLE_SIDE_PER_RADIUS))
@@ -251,7 +252,11 @@ def test_a_circular_valve_is_a_square_of_the_chosen_equivalence(circle_as):
     side = {"equal_deflection": (64 * 0.00126) ** -0.25, "equal_area": math.sqrt(math.pi)}[circle_as] * radius
     for v in net.valves:
         assert v.length_m * 1e6 == pytest.approx(side) and v.width_m == v.length_m
-        assert circle_as in v.note
+        words = {
+            "equal_deflection": "the square of the same centre deflection",
+            "equal_area": "the square of the same area",
+        }
+        assert v.note == f"circle r = {radius:g} µm as {words[circle_as]}"
 
 
 def test_a_valve_without_footprint_params_takes_its_spans_or_is_an_error(tmp_path):
