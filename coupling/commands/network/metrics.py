@@ -74,10 +74,9 @@ class NetworkResult:
 
 
 def _node_pressure(sol, i: int, t) -> np.ndarray:
-    """Gauge pressure of node i at times t (from the dense output of its mass)."""
-    t = np.atleast_1d(np.asarray(t, dtype=float))
+    """Gauge pressure of node i at times t (from the dense output of its component)."""
     ph = sol.physics
-    m = sol.y_at(t)[i] * ph.m0[i]
+    m = sol.node_y_at(i, t) * ph.m0[i]
     if i in ph.act:
         p = ph.invert_series(i, m)
     else:
@@ -140,22 +139,32 @@ def evaluate(net, sol) -> NetworkResult:
             if c[0] >= sol.t_end_s
         ]
         t_after = min(later) if later else None
+        windows = []  # (e, t_command, t_next, solenoid, state, truncated, sample times, pressures)
+        for e, (tc, k, state) in enumerate(cmds):
+            t_next = cmds[e + 1][0] if e + 1 < len(cmds) else sol.t_end_s
+            if t_next <= tc:
+                continue
+            truncated = e + 1 == len(cmds) and t_after is not None and t_after > sol.t_end_s
+            t_next = min(t_next, sol.t_end_s)
+            ts = _window_times(sol, tc, t_next)
+            windows.append((e, tc, t_next, k, state, truncated, ts, _node_pressure(sol, node, ts)))
         for a in acts:
-            for e, (tc, k, state) in enumerate(cmds):
-                t_next = cmds[e + 1][0] if e + 1 < len(cmds) else sol.t_end_s
-                if t_next <= tc:
-                    continue
-                truncated = e + 1 == len(cmds) and t_after is not None and t_after > sol.t_end_s
-                t_next = min(t_next, sol.t_end_s)
-                events.append(_event(net, sol, node, a, e, tc, t_next, k, state, truncated))
+            for e, tc, t_next, k, state, truncated, ts, ps in windows:
+                events.append(_event(net, sol, node, a, e, tc, t_next, k, state, ts, ps, truncated))
     return NetworkResult(net, sol, events, sol.mass_balance(), dict(sol.stats), list(asm.notes))
 
 
-def _event(net, sol, node, act, e, tc, t_next, k, state, truncated=False) -> dict:
+def _window_times(sol, tc: float, t_next: float) -> np.ndarray:
+    """The sample times of an event window: a fine linear grid and the segment starts inside it."""
+    return np.unique(
+        np.concatenate([np.linspace(tc, t_next, _SAMPLES), [b for b in sol.seg_bounds if tc < b < t_next]])
+    )
+
+
+def _event(net, sol, node, act, e, tc, t_next, k, state, ts, ps, truncated=False) -> dict:
+    """One actuator's event in [tc, t_next]; ``ts``/``ps``: the window's samples of its node's pressure."""
     sv = net.solenoids[k]
     p1 = net.supply_of(sv).pressure_pa
-    ts = np.unique(np.concatenate([np.linspace(tc, t_next, _SAMPLES), [b for b in sol.seg_bounds if tc < b < t_next]]))
-    ps = _node_pressure(sol, node, ts)
     p_start = float(ps[0])
     target = p1 if state else 0.0
     notes = []

@@ -36,6 +36,7 @@ import math
 import time
 from bisect import bisect_right
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -284,15 +285,36 @@ class NetworkSolution:
                 out[n:, cols] += yk[-2:] * w
         return out
 
+    @cached_property
+    def _node_rows(self) -> dict[int, tuple[_Part, int]]:
+        """Node → (the component part that holds it, its row in that part)."""
+        return {int(g): (part, r) for part in self.parts for r, g in enumerate(part.nodes)}
+
+    def _part_of(self, i: int) -> tuple[_Part, int]:
+        try:
+            return self._node_rows[int(i)]
+        except KeyError:
+            raise KeyError(i) from None
+
+    def node_y_at(self, i: int, t) -> np.ndarray:
+        """Row i of :meth:`y_at` (node i's scaled mass at times t), from its component's dense output only."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        part, r = self._part_of(i)
+        if part.sols is None:
+            return np.ones(t.size)
+        out = np.empty(t.size)
+        seg = np.clip(np.searchsorted(part.bounds, t, side="right") - 1, 0, len(part.sols) - 1)
+        for k in np.unique(seg):
+            cols = np.flatnonzero(seg == k)
+            out[cols] = np.asarray(part.sols[k](t[cols])).reshape(-1, cols.size)[r]
+        return out
+
     def node_mass(self, i: int, t: float) -> float:
         """Gas mass of node i at time t (only its component's dense output is evaluated)."""
-        for part in self.parts:
-            hit = np.flatnonzero(part.nodes == i)
-            if hit.size:
-                if part.sols is None:
-                    return float(self.physics.m0[i])
-                return float(part.y(float(t))[int(hit[0])]) * float(self.physics.m0[i])
-        raise KeyError(i)
+        part, r = self._part_of(i)
+        if part.sols is None:
+            return float(self.physics.m0[i])
+        return float(part.y(float(t))[r]) * float(self.physics.m0[i])
 
     def masses_at(self, t) -> np.ndarray:
         y = self.y_at(t)

@@ -82,6 +82,21 @@ def test_stored_mass_is_the_membrane_and_gas_inventory():
     np.testing.assert_allclose(sol.physics.stored_mass(p), m, rtol=1e-12)
 
 
+def test_node_rows_are_those_of_the_whole_dense_output():
+    """node_y_at and node_mass (one component's dense output) give bit for bit the rows of y_at (all of them)."""
+    pump = ROOT / "examples" / "peristaltic_pump.toml"
+    res = load_network(pump, options=NOCACHE, law_override="linear_fit").simulate(t_end_s=0.05)
+    sol = res.solution
+    assert len(sol.parts) > 1  # several components: the rows come from different parts
+    t = np.concatenate([np.linspace(0.0, 0.05, 97), sol.seg_bounds])
+    y = sol.y_at(t)
+    for i in range(sol.asm.n_nodes):
+        np.testing.assert_array_equal(sol.node_y_at(i, t), y[i])
+        assert sol.node_mass(i, 0.0123) == sol.y_at(0.0123)[i, 0] * sol.physics.m0[i]
+    with pytest.raises(KeyError):
+        sol.node_y_at(sol.asm.n_nodes, t)
+
+
 def _blocked_line(n, dp=1.0, gas_model="isothermal", inertance="off"):
     data = {
         "network": {"name": "blocked", "t_end_ms": 60, "rtol": 1e-11, "atol": 1e-15, "gas_model": gas_model},
