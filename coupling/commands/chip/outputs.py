@@ -207,20 +207,15 @@ def summary_text(run) -> str:
         )
     built = nw.summary_text().split("\nnot modelled (")[0].split("\nwarnings (")[0]
     lines += ["", "## The network built", "", "```", built.rstrip(), "```", ""]
-    if nw.unmodelled:
-        lines += ["## Not modelled", ""]
-        lines += [f"- `{u.component}` ({u.entity or 'no entity'}): {u.reason}" for u in nw.unmodelled]
-        lines.append("")
-    if nw.warnings:
-        lines += [f"## Building the network ({counted(len(nw.warnings), 'warning')})", ""]
-        lines += [f"- {w}" for w in nw.warnings]
-        lines.append("")
-    if chip.notes:
-        lines += ["## Read from the chip", ""]
-        lines += [f"- {n}" for n in chip.notes]
-        lines.append("")
-    if chip.warnings:
-        lines += [f"## Reading the chip ({counted(len(chip.warnings), 'warning')})", ""]
-        lines += [f"- {w}" for w in chip.warnings]
-        lines.append("")
+    lines += _bullets(
+        "Not modelled", [f"`{u.component}` ({u.entity or 'no entity'}): {u.reason}" for u in nw.unmodelled]
+    )
+    lines += _bullets(f"Building the network ({counted(len(nw.warnings), 'warning')})", nw.warnings)
+    lines += _bullets("Read from the chip", chip.notes)
+    lines += _bullets(f"Reading the chip ({counted(len(chip.warnings), 'warning')})", chip.warnings)
     return "\n".join(lines)
+
+
+def _bullets(title: str, items) -> list[str]:
+    """A ``## title`` section listing ``items`` as bullets, or nothing when there are none."""
+    return ["## " + title, "", *[f"- {x}" for x in items], ""] if items else []
