@@ -45,6 +45,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "FEM_CACHE_VERSION",
+    "CONTACT_SOLVER_VERSION",
     "ValveStage",
     "material_of",
     "fem_inputs",
@@ -70,6 +71,9 @@ __all__ = [
 #: Bump when the FEM solver or the cache key changes, so cached curves are not reused across it.
 #: The mesher has its own version in the mesh key.
 FEM_CACHE_VERSION = "6"
+#: The same for the contact solver (fem.contact, fem.contact_sweep, the closing location): part of
+#: the keys of designs with a liquid side only, so that the free membrane's cached curves stay.
+CONTACT_SOLVER_VERSION = "2"
 
 #: FEM inputs that scale out of the dimensionless FEM problem (fem_cache_key): the modulus and the
 #: lengths (into ΔP/E and the shape ratios) and the load range and grid (the stored curve is mapped
@@ -179,6 +183,8 @@ def fem_cache_key(design: Design) -> str:
     )
     payload["mesh"] = cache_key(unit, settings)
     payload["version"] = FEM_CACHE_VERSION
+    if design.liquid.kind != "none":
+        payload["contact_version"] = CONTACT_SOLVER_VERSION
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -199,7 +205,10 @@ def fem_state_key(design: Design) -> str:
     """Key of the design's own deformed state (``state-<key>.vtu``): its FEM inputs as they are
     (the state is in metres and pascals, so it is not shared across scaled designs)."""
     geometry, settings, _ = fem_inputs(design)
-    text = "|".join((design.fem_key(), cache_key(geometry, settings), FEM_CACHE_VERSION))
+    parts = [design.fem_key(), cache_key(geometry, settings), FEM_CACHE_VERSION]
+    if design.liquid.kind != "none":
+        parts.append(CONTACT_SOLVER_VERSION)
+    text = "|".join(parts)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

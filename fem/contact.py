@@ -9,12 +9,13 @@ in-plane coordinates (reference frame of :mod:`fem.mesh`, top face at z = tm):
   depth h, ``"rectangular"`` (s = tm + h) or ``"rounded"`` (s = tm + h (1 − (2η/w)²), η the
   lateral coordinate); outside it the top face is bonded (:mod:`fem.support`).
 
-The contact is a smoothed penalty with augmented-Lagrangian multipliers, the liquid pressure a
-follower load on the top face (``docs/fem.md``, "Contact", has the formulation, the choice of
-penalty and its references). The terms are a :class:`ContactTerm` on the ``terms=`` hook of
-:class:`fem.forms.MembraneSystem`; :class:`ContactSystem` is the membrane system with that term
-and the measures of the top face, so :func:`fem.load_path.solve_load_path` uses it unchanged.
-Sweeps: :mod:`fem.contact_sweep`; closing pressures between steps: :mod:`fem.contact_location`.
+The contact is a smoothed penalty (optionally with augmented-Lagrangian multipliers,
+:class:`fem.contact_sweep.ContactOptions`), the liquid pressure a follower load on the top face
+(``docs/fem.md``, "Contact", has the formulation, the choice of penalty and its references).
+The terms are a :class:`ContactTerm` on the ``terms=`` hook of :class:`fem.forms.MembraneSystem`;
+:class:`ContactSystem` is the membrane system with that term and the measures of the top face,
+so :func:`fem.load_path.solve_load_path` uses it unchanged. Sweeps: :mod:`fem.contact_sweep`;
+closing pressures between steps: :mod:`fem.contact_location`.
 """
 
 from __future__ import annotations
@@ -25,13 +26,15 @@ from dataclasses import dataclass
 import numpy as np
 import skfem
 
+from fem.contact_surfaces import ChannelCeiling, Plane
 from fem.forms import MembraneSystem, PatternEntries, as_skfem_mesh
 from fem.load_path import LoadStepDidNotConverge
 from fem.material import cofactor, cofactor_derivative
 from pneumact_common.checks import check_integer
-from pneumact_common.checks import check_positive as _positive
 
 __all__ = [
+    "PENETRATION_TARGET",
+    "RAMP_FRACTION",
     "Plane",
     "ChannelCeiling",
     "ContactSettings",
@@ -42,60 +45,12 @@ __all__ = [
     "check_penetration",
 ]
 
-_PROFILES = ("rectangular", "rounded")
-
-
-@dataclass(frozen=True)
-class Plane:
-    """Rigid plane z = ``top_m`` + ``depth_m`` (``top_m``: the membrane's top face, tm)."""
-
-    top_m: float
-    depth_m: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "depth_m", _positive("depth_m", self.depth_m, "m"))
-
-    def evaluate(self, x: np.ndarray, y: np.ndarray):
-        """s, (s,x, s,y), (s,xx, s,xy, s,yy) at the points (arrays of one shape)."""
-        z = np.zeros_like(x)
-        return z + self.top_m + self.depth_m, (z, z), (z, z, z)
-
-
-@dataclass(frozen=True)
-class ChannelCeiling:
-    """Ceiling of a channel of ``width_m`` centred at 0 with its axis along ``direction``.
-
-    ``profile = "rounded"`` is parabolic: s = top + h (1 − (2η/w)²) for |η| ≤ w/2 (reflowed
-    resist), ``"rectangular"``: s = top + h. Outside |η| ≤ w/2 the ceiling is at ``top_m``.
-    """
-
-    top_m: float
-    depth_m: float
-    width_m: float
-    direction: str = "x"
-    profile: str = "rounded"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "depth_m", _positive("depth_m", self.depth_m, "m"))
-        object.__setattr__(self, "width_m", _positive("width_m", self.width_m, "m"))
-        if self.direction not in ("x", "y"):
-            raise ValueError(f"`direction` = {self.direction!r} is not one of ('x', 'y')")
-        if self.profile not in _PROFILES:
-            raise ValueError(f"`profile` = {self.profile!r} is not one of {_PROFILES}")
-
-    def evaluate(self, x: np.ndarray, y: np.ndarray):
-        eta = y if self.direction == "x" else x
-        z = np.zeros_like(eta)
-        if self.profile == "rectangular":
-            return z + self.top_m + self.depth_m, (z, z), (z, z, z)
-        w2 = (0.5 * self.width_m) ** 2
-        inside = np.abs(eta) < 0.5 * self.width_m
-        s = self.top_m + self.depth_m * np.where(inside, 1.0 - eta**2 / w2, 0.0)
-        ds = np.where(inside, -2.0 * self.depth_m * eta / w2, 0.0)
-        dds = np.where(inside, -2.0 * self.depth_m / w2, 0.0)
-        if self.direction == "x":
-            return s, (z, ds), (z, z, dds)
-        return s, (ds, z), (dds, z, z)
+#: Defaults of the penalty ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) and of the width δ₀ of its C¹ ramp
+#: (:class:`ContactSettings`): ζ = 3e-5, δ₀ = 2e-4 h; where the contact pressure equals the load
+#: the penetration is √(2 δ₀ ζ h) = 0.011 % of h. ``docs/fem.md``, "Contact", has the
+#: measurements that chose them.
+PENETRATION_TARGET = 3e-5
+RAMP_FRACTION = 2e-4
 
 
 @dataclass(frozen=True)
@@ -161,9 +116,9 @@ class ContactTerm:
         *,
         surface=None,
         liquid_pressure_pa: float = 0.0,
-        penetration_target: float = 1e-2,
+        penetration_target: float = PENETRATION_TARGET,
         penetration_bound: float = 5e-3,
-        ramp_fraction: float | None = 1e-3,
+        ramp_fraction: float | None = RAMP_FRACTION,
         symmetry_copies: int = 4,
         area_subdivisions: int = 4,
     ) -> None:
@@ -193,6 +148,7 @@ class ContactTerm:
         self.area_subdivisions = int(area_subdivisions)
         self._contact_on = True
         self.penalty_factor = 1.0
+        self.load_pa: float | None = None  # the load of the last converged step of a sweep (its contact field)
         self._bound = False
 
     def bind(self, system: MembraneSystem, top_face: str = "top_face", contact_intorder: int = 4) -> "ContactTerm":
@@ -411,16 +367,18 @@ class ContactSettings:
     Attributes
     ----------
     penetration_target
-        ζ of the penalty ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) (0 < ζ ≤ 0.05; default 1e-2: a penalty
-        soft enough for Newton at active-set changes, the augmented-Lagrangian re-solves of
-        :func:`fem.contact_sweep.sweep_contact` remove the penetration).
+        ζ of the penalty ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) (0 < ζ ≤ 0.05; default
+        :data:`PENETRATION_TARGET` = 3e-5: stiff enough that the pure penalty keeps the
+        penetration a fraction of the bound and moves the closing pressures by less than their
+        mesh error, soft enough for Newton with factor reuse; ``docs/fem.md``, "Contact").
     penetration_bound
         Largest penetration allowed at a converged step, a fraction of h (0 < bound ≤ 0.05;
         default 0.5 %).
     ramp_fraction
         Width δ₀ of the C¹ ramp as a fraction of h (0 < δ₀/h ≤ 2 × ``penetration_bound``;
-        default 1e-3; ``None``: = ζ). The augmented Lagrangian converges to a penetration δ₀/2
-        where the contact is fully active.
+        default :data:`RAMP_FRACTION` = 2e-4; ``None``: = ζ). A contact pressure p has the penetration d with
+        ε φ(d) = p: √(2 δ₀ p/ε) below p = ε δ₀/2, p/ε + δ₀/2 above; the augmented Lagrangian
+        converges to d = δ₀/2 where the contact is fully active.
     top_face
         Name of the contact boundary (default ``"top_face"``).
     contact_intorder
@@ -429,9 +387,9 @@ class ContactSettings:
         Meshed part → full membrane (an integer ≥ 1; 4 for the quarter model).
     """
 
-    penetration_target: float = 1e-2
+    penetration_target: float = PENETRATION_TARGET
     penetration_bound: float = 5e-3
-    ramp_fraction: float | None = 1e-3
+    ramp_fraction: float | None = RAMP_FRACTION
     top_face: str = "top_face"
     contact_intorder: int = 4
     symmetry_copies: int = 4
@@ -544,11 +502,15 @@ class ContactSystem(MembraneSystem):
         return self.contact.contact_pressure_nodes(x, dp_pa)
 
     def extra_point_fields(self, state: np.ndarray) -> dict:
-        """Point fields for :func:`fem.export.state_fields`: ``contact pressure [Pa]`` of the
-        last converged step of the sweep (the multipliers; :meth:`ContactTerm.contact_pressure_nodes`)."""
+        """Point fields for :func:`fem.export.state_fields`: ``contact pressure [Pa]`` of
+        ``state``, the last converged step of the sweep (:meth:`ContactTerm.contact_pressure_nodes`:
+        the multipliers of the augmented Lagrangian, else the penalty's pressure at that step's load)."""
         if self.surface is None:
             return {}
-        return {"contact pressure [Pa]": self.contact_pressure_nodes()}
+        c = self.contact
+        if np.any(c._lam > 0.0) or c.load_pa is None:
+            return {"contact pressure [Pa]": self.contact_pressure_nodes()}
+        return {"contact pressure [Pa]": self.contact_pressure_nodes(state, c.load_pa)}
 
     def reference_force_norm(self, dp_pa: float, length_m: float | None = None) -> float:
         """The residual scale of the larger of ΔP and P_l (the liquid load alone at ΔP = 0)."""

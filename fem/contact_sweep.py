@@ -1,6 +1,6 @@
-"""Pressure sweeps of a :class:`fem.contact.ContactSystem`: the load path with the
-augmented-Lagrangian (Uzawa) re-solves after every converged step, and one contact solve at a
-given pressure on a sweep's path (:func:`solve_contact_at`).
+"""Pressure sweeps of a :class:`fem.contact.ContactSystem`: the load path of the penalty contact
+(by default) or of the augmented Lagrangian with its Uzawa re-solves after every converged step,
+and one contact solve at a given pressure on a sweep's path (:func:`solve_contact_at`).
 
 The contact terms, the penalty and the penetration bound are those of :mod:`fem.contact`;
 ``docs/fem.md`` ("Contact") has the method and its references.
@@ -21,12 +21,15 @@ from fem.newton import NewtonOptions, newton_solve
 from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
 from pneumact_common.checks import check_integer, check_open_unit_interval, check_positive, is_nonnegative
 
-__all__ = ["ContactOptions", "ContactStart", "ContactSweep", "solve_contact_at", "sweep_contact"]
+__all__ = ["FORMULATIONS", "ContactOptions", "ContactStart", "ContactSweep", "solve_contact_at", "sweep_contact"]
+
+#: The contact formulations of :class:`ContactOptions` (``docs/fem.md``, "Contact").
+FORMULATIONS = ("penalty", "augmented")
 
 
 def _contact_path() -> LoadPathOptions:
     return LoadPathOptions(
-        newton=NewtonOptions(max_iterations=30, reuse_factorization=True, krylov_maxiter=None),
+        newton=NewtonOptions(max_iterations=40, reuse_factorization=True, krylov_maxiter=None, max_factorizations=10),
         predictor_order=0,
         max_cutbacks=6,
     )
@@ -41,11 +44,20 @@ class ContactOptions:
     ----------
     path
         :class:`fem.load_path.LoadPathOptions` of the load path; its ``newton`` options serve the
-        Uzawa re-solves too. Default: modified Newton with at most 30 iterations and the last
+        Uzawa re-solves too. Default: modified Newton (factor reuse, GMRES corrections with the
+        factor held) with at most 40 iterations and 10 factorisations per solve, the last
         converged state as predictor (``predictor_order=0``: an extrapolation of the free bulge
         carries the face through the ceiling), 6 cutbacks.
+    formulation
+        ``"penalty"`` (default): the contact pressure is ε φ(−g) of the state alone (the
+        multipliers stay 0): a converged state depends on the pressure only, not on the path to
+        it, and each load step or trial is one Newton solve. ``"augmented"``: after every
+        converged step the contact pressures become multipliers λ and the step is re-solved at
+        the same load (Uzawa) while the penetration is above ``uzawa_target``; the penetration
+        then falls toward δ₀/2 whatever the penalty, at the cost of the re-solves
+        (``docs/fem.md``, "Contact", has the measurements of both).
     max_uzawa
-        Augmented-Lagrangian (Uzawa) re-solves per converged step at most (an integer ≥ 0).
+        ``"augmented"``: re-solves per converged step at most (an integer ≥ 0).
     uzawa_stiffening
         Factor (≥ 1) by which the penalty is raised per re-solve (capped at 100); 1 keeps it.
     uzawa_target
@@ -66,10 +78,13 @@ class ContactOptions:
     uzawa_target: float | None = None
     solver: str = "auto"
     uzawa_stall: float | None = None
+    formulation: str = "penalty"
 
     def __post_init__(self) -> None:
         if not isinstance(self.path, LoadPathOptions):
             raise ValueError(f"`path` = {self.path!r} must be a LoadPathOptions")
+        if self.formulation not in FORMULATIONS:
+            raise ValueError(f"`formulation` = {self.formulation!r} is not one of {FORMULATIONS}")
         check_integer("max_uzawa", self.max_uzawa, 0)
         check_positive("uzawa_stiffening", self.uzawa_stiffening)
         if self.uzawa_stiffening < 1:
@@ -164,12 +179,15 @@ def _build(
 
 
 def _augment(system: ContactSystem, step, lin, counters: dict, options: ContactOptions) -> ContactState:
-    """The augmented-Lagrangian iterations at the load of a converged ``step`` (updated in
-    place): λ ← p_c and re-solve while the penetration is above ``uzawa_target`` × h (default
-    half the bound), then λ ← p_c with the penalty it was solved with (the next step starts soft
-    again). Returns the step's :class:`ContactState`."""
-    uzawa_target, uzawa_stiffening = options.uzawa_target, options.uzawa_stiffening
+    """The step's :class:`ContactState`; with ``formulation = "augmented"`` after the
+    augmented-Lagrangian iterations at the load of a converged ``step`` (updated in place): λ ←
+    p_c and re-solve while the penetration is above ``uzawa_target`` × h (default half the
+    bound), then λ ← p_c with the penalty it was solved with (the next step starts soft again).
+    The penalty formulation leaves the state and the multipliers (0) as they are."""
     st = system.contact_state(step.x, step.dp_pa)
+    if options.formulation == "penalty":
+        return st
+    uzawa_target, uzawa_stiffening = options.uzawa_target, options.uzawa_stiffening
     h = system.surface.depth_m if system.surface is not None else 0.0
     target = 0.5 * system.penetration_bound if uzawa_target is None else float(uzawa_target)
     for k in range(options.max_uzawa):
@@ -207,12 +225,12 @@ def sweep_contact(
     :class:`ContactSystem` (the measures of :func:`fem.sweep.sweep_membrane` plus a
     :class:`ContactState` per converged step).
 
-    After every converged step the contact pressures become the multipliers
-    (:meth:`ContactSystem.update_multipliers`, augmented Lagrangian); while the penetration is
-    above half the bound the step is re-solved at the same load with the updated multipliers (at
-    most ``options.max_uzawa`` Uzawa iterations; ``options.uzawa_stiffening`` > 1 raises ε by that
-    factor per re-solve), then its penetration is checked (:func:`fem.contact.check_penetration`)
-    and the multipliers carried to the next step. One linear solver serves the path, the
+    Every converged step's penetration is checked (:func:`fem.contact.check_penetration`). With
+    ``options.formulation = "augmented"``, before that the contact pressures become the
+    multipliers (:meth:`ContactSystem.update_multipliers`); while the penetration is above half
+    the bound the step is re-solved at the same load with the updated multipliers (at most
+    ``options.max_uzawa`` Uzawa iterations; ``options.uzawa_stiffening`` > 1 raises ε by that
+    factor per re-solve), and the multipliers are carried to the next step. One linear solver serves the path, the
     re-solves and :func:`fem.contact_location.touch_pressure` (``ContactSweep.linear_solver``).
     ``options``: :class:`ContactOptions` (default ``ContactOptions()``); ``on_step`` is called
     with each converged :class:`fem.sweep.SweepPoint`, ``provenance`` adds entries to the curve's.
@@ -246,6 +264,7 @@ def sweep_contact(
             "penetration_target": system.penetration_target,
             "penetration_bound": system.penetration_bound,
             "ramp_fraction": system.ramp_fraction,
+            "contact_formulation": options.formulation,
             **dict(provenance or {}),
         }
     )
@@ -274,6 +293,7 @@ def sweep_contact(
         )
         states.append(st)
         points.append(point)
+        system.contact.load_pa = float(step.dp_pa)
         if on_step is not None:
             on_step(point)
 

@@ -57,11 +57,15 @@ CHANNEL_COLUMNS = ("open_area_m2", "R_liquid_pa_s_per_m3")
 #: Tolerance of the located seal pressure, relative to P2 (:func:`locate_closing`): below the
 #: 0.1 % the sampling is held to (ChannelSpec.n_lateral).
 SEAL_RTOL = 2e-4
-#: The trial states of the seal and the hydraulic pressure are solved by augmented-Lagrangian re-solves down
-#: to this multiple of the fully-active floor δ₀/2 of the penetration (fem.contact), not to the
-#: sweep's half bound (why: docs/commands.md, "The valve closing").
-TRIAL_UZAWA_FLOOR_MULTIPLE = 1.2
-TRIAL_MAX_UZAWA = 60
+
+#: The contact formulations of :func:`solve_with_contact` (fem.contact_sweep.ContactOptions): the
+#: penalty (default) and the augmented Lagrangian with its soft penalty ζ = 1e-2, ramp δ₀ = 1e-3 h, trial states
+#: re-solved down to 1.2 × the fully-active floor δ₀/2 of the penetration, at most 60 times (the
+#: solver before the penalty became the default, kept to compare with; docs/fem.md, "Contact").
+AUGMENTED_PENETRATION_TARGET = 1e-2
+AUGMENTED_RAMP_FRACTION = 1e-3
+AUGMENTED_TRIAL_FLOOR_MULTIPLE = 1.2
+AUGMENTED_TRIAL_MAX_UZAWA = 60
 
 #: Tolerance of the located hydraulic closing pressure, relative to P2: well below the differences
 #: between mesh levels (docs/commands.md, "The valve closing").
@@ -96,21 +100,33 @@ def _surface(side: LiquidSide):
     )
 
 
-def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=None, provenance=None):
-    """The contact sweep of the design's membrane: ``(curve, sweep_result)``.
+def solve_with_contact(
+    design: Design, mm, material, *, on_step=None, progress=None, provenance=None, formulation: str = "penalty"
+):
+    """The contact sweep of the design's membrane: ``(curve, sweep_result)``; ``formulation``:
+    ``"penalty"`` (default) or ``"augmented"`` (:data:`AUGMENTED_PENETRATION_TARGET`).
 
     Raises :class:`fem.load_path.LoadStepDidNotConverge` (a :class:`fem.contact.ContactFailure` for
     a penetration beyond the bound) with ``partial_result`` = the :class:`fem.sweep.SweepResult`
     of the converged steps with the same extra columns, or ``None``.
     """
-    from fem.contact import ContactSystem  # heavy (scikit-fem)
+    from fem.contact import (
+        ContactSettings,
+        ContactSystem,  # heavy (scikit-fem)
+    )
     from fem.contact_location import touch_pressure
-    from fem.contact_sweep import sweep_contact
+    from fem.contact_sweep import ContactOptions, sweep_contact
     from fem.load_path import LoadStepDidNotConverge
 
+    options = ContactOptions(formulation=formulation)
+    settings = (
+        ContactSettings(penetration_target=AUGMENTED_PENETRATION_TARGET, ramp_fraction=AUGMENTED_RAMP_FRACTION)
+        if formulation == "augmented"
+        else None
+    )
     side = liquid_side_of(design)
     spec = channel_spec_of(side)
-    system = ContactSystem(mm, material, surface=_surface(side), liquid_pressure_pa=side.pressure_pa)
+    system = ContactSystem(mm, material, surface=_surface(side), liquid_pressure_pa=side.pressure_pa, settings=settings)
     r_open = open_resistance(spec) if spec is not None else None
     extra: dict[str, list] = {k: [] for k in CONTACT_COLUMNS + (CHANNEL_COLUMNS if spec else ())}
 
@@ -138,7 +154,14 @@ def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=N
         located = {}
         if spec is not None and result.multipliers:
             located = locate_closing(
-                system, result, spec, side, r_open, extra["open_area_m2"][:n], extra["R_liquid_pa_s_per_m3"][:n]
+                system,
+                result,
+                spec,
+                side,
+                r_open,
+                extra["open_area_m2"][:n],
+                extra["R_liquid_pa_s_per_m3"][:n],
+                formulation=formulation,
             )
         curve = dataclasses.replace(
             result.sweep.curve,
@@ -148,7 +171,7 @@ def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=N
         return curve, dataclasses.replace(result.sweep, curve=curve)
 
     try:
-        result = sweep_contact(system, design.fem.dp_max_pa, design.fem.dp_step_pa, on_step=record)
+        result = sweep_contact(system, design.fem.dp_max_pa, design.fem.dp_step_pa, options, on_step=record)
     except LoadStepDidNotConverge as exc:
         part = getattr(exc, "partial_result", None)
         exc.partial_result = finish(part)[1] if part is not None else None
@@ -156,7 +179,17 @@ def solve_with_contact(design: Design, mm, material, *, on_step=None, progress=N
     return finish(result)
 
 
-def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: float, open_area, r_liquid) -> dict:
+def locate_closing(
+    system,
+    result,
+    spec: ChannelSpec,
+    side: LiquidSide,
+    r_open: float,
+    open_area,
+    r_liquid,
+    *,
+    formulation: str = "penalty",
+) -> dict:
     """The crown, seal and hydraulic closing pressures (P2, Pa) located between the sweep's
     steps, not read off the load-step grid (provenance entries ``crown_pa``,
     ``crown_bracket_pa``, ``seal_pa``, ``seal_bracket_pa``, ``hydraulic_pa``,
@@ -170,21 +203,27 @@ def locate_closing(system, result, spec: ChannelSpec, side: LiquidSide, r_open: 
       design's ``seal_area_fraction`` of the undeformed section), by Illinois regula falsi on
       ln(A_seal) − ln(A) between the last open and the first sealed step (ln A of the last
       pocket falls nearly linearly in P2; +∞ where no pocket is left, bisection then), to
-      :data:`SEAL_RTOL` × P2, each trial's contact converged to a penetration of
-      :data:`TRIAL_UZAWA_FLOOR_MULTIPLE` × δ₀/2 (path-independent to 0.04 %);
+      :data:`SEAL_RTOL` × P2;
     - hydraulic: ln(R_liquid/R_open) = ln(closed_ratio), by Illinois regula falsi between the
       steps that bracket it (bisection while an end is sealed, R = ∞), to :data:`HYDRAULIC_RTOL`
-      × P2, its trials converged like the seal's.
+      × P2.
 
     Each trial is a contact solve of :func:`fem.contact_sweep.solve_contact_at` from the lower end of
-    the bracket; a trial that does not converge leaves that definition to the step grid."""
+    the bracket, in the sweep's contact ``formulation``: the penalty (a trial state depends on its
+    pressure only, not on the bracket it was reached from), or the augmented Lagrangian with each
+    trial re-solved down to :data:`AUGMENTED_TRIAL_FLOOR_MULTIPLE` × δ₀/2; a trial that does not
+    converge leaves that definition to the step grid."""
     from fem.contact_location import TransitionOptions, locate_transition  # heavy (scikit-fem)
     from fem.contact_sweep import ContactOptions
     from fem.load_path import LoadStepDidNotConverge
 
-    trial = ContactOptions(
-        uzawa_target=TRIAL_UZAWA_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction, max_uzawa=TRIAL_MAX_UZAWA
-    )
+    trial = ContactOptions(formulation=formulation)
+    if formulation == "augmented":
+        trial = dataclasses.replace(
+            trial,
+            uzawa_target=AUGMENTED_TRIAL_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
+            max_uzawa=AUGMENTED_TRIAL_MAX_UZAWA,
+        )
 
     def measure(x):
         lat, z = system.top_profiles(x, spec.stations_m(), spec.lateral_m(), side.direction)

@@ -11,8 +11,9 @@ Closing pressures (``closing.csv``), ΔP = P2 − P_l:
 
 - ``touch``: first contact anywhere (:func:`fem.contact_location.touch_pressure`); over a rounded channel
   a mesh artefact at the side-wall corner;
-- ``crown`` (a rounded channel): the top face reaches the ceiling on the centreline, the last line
-  to close; mesh-sensitive, it says where the membrane conforms, not when the valve closes;
+- ``crown`` (a rounded channel): the top face reaches the ceiling on the centreline (the
+  membrane's crest meets the channel's crown; the pockets at the side walls close after it);
+  mesh-sensitive, it says where the membrane conforms, not when the valve closes;
 - ``seal``: the narrowest station's open area is at most ``[liquid] seal_area_fraction`` of the
   undeformed section (:meth:`ChannelSpec.seal_area_m2`); a rectangular channel does not seal and
   reports its leak area instead;
@@ -198,8 +199,8 @@ def closing_pressures(
         crown_dp = float(crown[0]) - liquid_pressure_pa
         lo, hi = crown[1]
         notes["crown"] = (
-            f"the membrane reaches the channel's crown (centreline), the last line to close over a rounded "
-            f"ceiling; located between the load steps by regula falsi on its gap (last bracket P2 = "
+            f"the membrane reaches the channel's crown (centreline; the pockets at the side walls close after "
+            f"it); located between the load steps by regula falsi on its gap (last bracket P2 = "
             f"{lo / 1e3:.5g} … {hi / 1e3:.5g} kPa); the gap closes tangentially, so this pressure is "
             f"sensitive to the mesh (see its GCI): where the membrane conforms, not when the valve closes"
         )

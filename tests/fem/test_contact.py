@@ -180,7 +180,7 @@ def test_contact_area_is_the_measure_of_the_closed_gap():
     "field, value, match",
     [
         ("penetration_target", 0.1, "`penetration_target` = 0.1, `penetration_bound` = 0.005: need 0 < target ≤ 0.05"),
-        ("penetration_bound", 0.0, "`penetration_target` = 0.01, `penetration_bound` = 0.0: need"),
+        ("penetration_bound", 0.0, "`penetration_target` = 3e-05, `penetration_bound` = 0.0: need"),
         ("ramp_fraction", 0.5, "`ramp_fraction` = 0.5 is outside the allowed range 0 < ramp_fraction ≤ 2 × "),
         ("top_face", "", "`top_face` = '' must be a boundary name"),
         ("contact_intorder", 0, "`contact_intorder` = 0 is outside the allowed range: an integer ≥ 1"),

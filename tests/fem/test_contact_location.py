@@ -9,7 +9,7 @@ import pytest
 from _fem_testmesh import quarter_box
 
 from fem import contact_sweep, load_path_state
-from fem.contact import ContactSystem, Plane
+from fem.contact import ContactSettings, ContactSystem, Plane
 from fem.contact_location import TransitionOptions, locate_transition, touch_pressure
 from fem.contact_sweep import ContactOptions, ContactStart, solve_contact_at, sweep_contact
 from fem.material import NeoHooke
@@ -22,6 +22,22 @@ T = 40e-6
 def swept():
     S = ContactSystem(quarter_box(4, 3, 2), MAT, surface=Plane(top_m=T, depth_m=8e-6))
     return S, sweep_contact(S, 14e3, 2e3)
+
+
+#: The augmented-Lagrangian formulation with its soft penalty (ζ = 1e-2), whose options these tests check.
+AUGMENTED = ContactOptions(formulation="augmented")
+TIGHT = ContactOptions(formulation="augmented", uzawa_target=0.6e-3, max_uzawa=60)
+
+
+@pytest.fixture(scope="module")
+def augmented():
+    S = ContactSystem(
+        quarter_box(4, 3, 2),
+        MAT,
+        surface=Plane(top_m=T, depth_m=8e-6),
+        settings=ContactSettings(penetration_target=1e-2),
+    )
+    return S, sweep_contact(S, 14e3, 2e3, AUGMENTED)
 
 
 def test_touch_and_first_contact_area_lie_in_the_step_bracket(swept):
@@ -102,11 +118,12 @@ def _located(S, r, options):
 
 
 @pytest.mark.parametrize("reuse, stall", [(True, None), (True, 0.999), (False, 0.999)])
-def test_reused_lower_ends_and_the_stall_stop_locate_the_same_pressure(swept, reuse, stall):
-    """The non-default location options against the default one on a coarse mesh: the same
-    transition to the tolerance (1 Pa), each trial's re-solves to 0.06 % of the depth."""
-    S, r = swept
-    tight = ContactOptions(uzawa_target=0.6e-3, max_uzawa=60)
+def test_reused_lower_ends_and_the_stall_stop_locate_the_same_pressure(augmented, reuse, stall):
+    """The non-default location options of the augmented Lagrangian against its default one on a
+    coarse mesh: the same transition to the tolerance (1 Pa), each trial's re-solves to 0.06 %
+    of the depth."""
+    S, r = augmented
+    tight = TIGHT
     t0, n0 = _located(S, r, TransitionOptions(method="regula_falsi", tol_pa=1.0, contact=tight))
     other = TransitionOptions(
         method="regula_falsi",
@@ -119,14 +136,14 @@ def test_reused_lower_ends_and_the_stall_stop_locate_the_same_pressure(swept, re
     assert n0 > 0 and n1 > 0
 
 
-def test_a_start_taken_as_it_is_is_not_augmented(swept):
-    """``solve_contact_at`` at the start's own pressure: augmented by default (the penetration
-    falls to the target), solved with the start's multipliers only (no update, the
-    penetration stays) with ``augment_start=False``."""
-    S, r = swept
+def test_a_start_taken_as_it_is_is_not_augmented(augmented):
+    """``solve_contact_at`` (augmented Lagrangian) at the start's own pressure: augmented by
+    default (the penetration falls to the target), solved with the start's multipliers only (no
+    update, the penetration stays) with ``augment_start=False``."""
+    S, r = augmented
     i = next(k for k, s in enumerate(r.states) if s.penetration_max_m > 0)
     p, x, lam = float(r.dp_pa[i]), r.sweep.points[i].state, r.multipliers[i]
-    tight = ContactOptions(uzawa_target=0.6e-3, max_uzawa=60)
+    tight = TIGHT
     start = ContactStart(x, lam, p)
     saved = S._lam
     try:

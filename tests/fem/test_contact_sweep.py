@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from fem.contact import ContactSettings, ContactSystem, Plane
 from fem.contact_sweep import ContactOptions
@@ -110,9 +111,9 @@ def test_contact_pressure_field_carries_the_contact_force(level0, tmp_path):
     S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
     res = sweep_contact(S, 14e3, 2e3)
     x, dp = res.sweep.final_state, float(res.dp_pa[-1])
-    pn = S.contact_pressure_nodes()
-    # from the state with the updated multipliers: one Uzawa update ahead, nearly the same
-    np.testing.assert_allclose(pn, S.contact_pressure_nodes(x, dp), rtol=0, atol=2e-2 * pn.max())
+    pn = S.extra_point_fields(x)["contact pressure [Pa]"]
+    # the penalty's pressure of the last step's state at its load
+    np.testing.assert_array_equal(pn, S.contact_pressure_nodes(x, dp))
     top = np.zeros(S.n_nodes, dtype=bool)
     top[S.contact._tnodes.ravel()] = True
     assert pn.min() >= 0 and np.all(pn[~top] == 0) and pn.max() > 0
@@ -136,6 +137,7 @@ def test_contact_pressure_field_carries_the_contact_force(level0, tmp_path):
         ("solver", 3, "`solver` = 3 must be a solver name"),
         ("uzawa_stall", 1.0, "`uzawa_stall` = 1.0 is outside the allowed range: a number in \\(0, 1\\)"),
         ("uzawa_stall", 0, "`uzawa_stall` = 0 is outside the allowed range: a number in \\(0, 1\\)"),
+        ("formulation", "nitsche", "`formulation` = 'nitsche' is not one of \\('penalty', 'augmented'\\)"),
     ],
 )
 def test_contact_options_refuse_a_bad_value(field, value, match):
@@ -144,9 +146,81 @@ def test_contact_options_refuse_a_bad_value(field, value, match):
 
 
 def test_contact_options_defaults_are_those_of_the_sweep():
-    """Modified Newton with 30 iterations, the last state as predictor, 6 cutbacks, 12 Uzawa
-    re-solves at a fixed penalty, to half the penetration bound."""
+    """The penalty formulation; modified Newton with 40 iterations and 10 factorisations, the
+    last state as predictor, 6 cutbacks; for the augmented Lagrangian 12 Uzawa re-solves at a
+    fixed penalty, to half the penetration bound."""
     o = ContactOptions()
-    assert (o.path.newton.max_iterations, o.path.newton.rtol, o.path.newton.reuse_factorization) == (30, 1e-6, True)
+    assert o.formulation == "penalty"
+    assert (o.path.newton.max_iterations, o.path.newton.rtol, o.path.newton.reuse_factorization) == (40, 1e-6, True)
+    assert o.path.newton.max_factorizations == 10
     assert (o.path.predictor_order, o.path.max_cutbacks, o.path.max_step_pa) == (0, 6, None)
     assert (o.max_uzawa, o.uzawa_stiffening, o.uzawa_target, o.solver, o.uzawa_stall) == (12, 1.0, None, "auto", None)
+
+
+def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression():
+    """Analytic case: the quarter block with free lateral faces (no clamp) whose top face starts
+    against the plane, loaded by ΔP below. The exact solution is homogeneous uniaxial compression
+    (Ogden, *Non-linear Elastic Deformations*, §5.3): stretch λ through the thickness, λ^(−1/2)
+    across, Cauchy stress σ_zz = μ (λ² − 1/λ) = −ΔP (incompressible neo-Hookean). The contact
+    then carries ΔP on the deformed face, ΔP/λ per reference area, at every point, and the penalty
+    penetration solves ε φ(d) = ΔP/λ, ε = ΔP/(ζ h): d = √(2 δ₀ ζ h/λ) (in the ramp's quadratic
+    part). The plane starts δ₀ inside the face (a contact stiffness at the first iterate: the
+    block has no other support along z)."""
+    import skfem
+    from _fem_testmesh import graded
+
+    from fem.newton import NewtonOptions, newton_solve
+
+    lx, ly = 250e-6, 100e-6
+    m = skfem.MeshTet.init_tensor(graded(3, lx), graded(2, ly), np.linspace(0.0, T, 3))
+    tol = 1e-9 * lx
+    mesh = m.with_boundaries(
+        {
+            "symmetry_x": lambda x: np.abs(x[0]) < tol,
+            "symmetry_y": lambda x: np.abs(x[1]) < tol,
+            "clamped": lambda x: np.zeros(x.shape[1], dtype=bool),
+            "pressure_face": lambda x: np.abs(x[2]) < tol,
+            "top_face": lambda x: np.abs(x[2] - T) < tol,
+        }
+    )
+    h = 8e-6
+    d0 = ContactSettings().ramp_fraction * h
+    S = ContactSystem(mesh, MAT_PDMS, surface=Plane(top_m=T - h - d0, depth_m=h))  # s = T − δ₀
+    dp = 10e3
+    res = newton_solve(S, S.zero_state(), dp, NewtonOptions(max_iterations=40))
+    assert res.converged
+    x = res.x
+    mu = MAT_PDMS.mu_pa
+    lam = brentq(lambda v: mu * (v * v - 1.0 / v) + dp, 0.5, 1.0)
+    zeta = S.penetration_target
+    d_exact = np.sqrt(2.0 * d0 * zeta * h / lam)
+    assert d_exact < d0  # the ramp's quadratic part
+    pen = -S.gap(x)
+    np.testing.assert_allclose(pen, d_exact, rtol=2e-2)
+    pc = S.penalty(dp) * S.contact._ramp(pen)[0]
+    np.testing.assert_allclose(pc, dp / lam, rtol=5e-3)
+    # the bottom face moves by the compression t (1 − λ) and the top face's −δ₀ + d
+    uz = S.displacement(x)[2]
+    bottom = S.node_locations()[2] < 1e-9 * T
+    np.testing.assert_allclose(uz[bottom], T * (1 - lam) - d0 + d_exact, rtol=2e-3)
+
+
+def test_penalty_states_do_not_depend_on_the_path(level0):
+    """With the penalty a converged state depends on the pressure only: solved at one pressure
+    from the sweep's step just below it and from the step two below, the two states agree to the
+    Newton tolerance (the closing location relies on it: a trial does not depend on its bracket)."""
+    from fem.contact_sweep import ContactStart, solve_contact_at, sweep_contact
+
+    h = 8e-6
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
+    res = sweep_contact(S, 14e3, 2e3)
+    i = next(k for k, s in enumerate(res.states) if s.contact_area_m2 > 0) + 1
+    p = 0.5 * float(res.dp_pa[i] + res.dp_pa[i + 1])
+    pts = res.sweep.points
+    zero = np.zeros_like(res.multipliers[i])
+    xa, _ = solve_contact_at(S, res, i, p, start=ContactStart(pts[i].state, zero, float(pts[i].dp_pa)))
+    xb, _ = solve_contact_at(S, res, i - 1, p, start=ContactStart(pts[i - 1].state, zero, float(pts[i - 1].dp_pa)))
+    u = slice(0, S.n_u)
+    scale = np.abs(xa[u]).max()
+    assert np.abs(xa[u] - xb[u]).max() <= 1e-5 * scale
+    assert S.contact_state(xa, p).contact_area_m2 == pytest.approx(S.contact_state(xb, p).contact_area_m2, rel=1e-3)

@@ -1,9 +1,9 @@
-"""The non-default location options of fem.contact_location / fem.contact_sweep against the
-default location, on the coarse push-up mesh of tests/coupling/stages/test_closing.py: the lower end of each
-bracket augmented once (``TransitionOptions.reuse_lower_end``) and the re-solves stopped where
-the largest penetration no longer falls (``ContactOptions.uzawa_stall``) locate the crown, seal
-and hydraulic pressures within each one's location tolerance of the default, with no more
-Newton iterations."""
+"""The non-default location options of fem.contact_location / fem.contact_sweep for the augmented
+Lagrangian, against its default location, on the coarse push-up mesh of
+tests/coupling/stages/test_closing.py: the lower end of each bracket augmented once
+(``TransitionOptions.reuse_lower_end``) and the re-solves stopped where the largest penetration
+no longer falls (``ContactOptions.uzawa_stall``) locate the crown, seal and hydraulic pressures
+within each one's location tolerance of the default, with no more Newton iterations."""
 
 from __future__ import annotations
 
@@ -54,7 +54,7 @@ def _run(design, mm, material, monkeypatch, options: dict | None):
         m.setattr(csw, "newton_solve", counted(csw.newton_solve))
         m.setattr(lps, "newton_solve", counted(lps.newton_solve))
         m.setattr(loc, "locate_transition", located)
-        curve, _ = solve_with_contact(design, mm, material)
+        curve, _ = solve_with_contact(design, mm, material, formulation="augmented")
     return closing_of(design, curve), sum(iterations)
 
 
