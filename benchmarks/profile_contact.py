@@ -2,7 +2,8 @@
 of the touch, crown, seal and hydraulic pressures after it, each with its Newton solves counted.
 
     python benchmarks/profile_contact.py [--design examples/pushup_valve.toml] [--level 0] [--json OUT]
-                                         [--dp-max-kpa P] [--coarse] [--reuse-lower-end] [--uzawa-stall R]
+                                         [--dp-max-kpa P] [--coarse] [--formulation penalty|augmented]
+                                         [--reuse-lower-end] [--uzawa-stall R]
 
 The mesh is built into an empty cache in a temporary directory, then the design's contact sweep
 and closing location run through :func:`coupling.stages.closing.solve_with_contact`, unchanged:
@@ -14,8 +15,10 @@ its Uzawa re-solves; and each part alone), factorisations, the seconds of the sw
 location, and for each location its trial solves, Uzawa updates and Newton iterations per trial.
 ``--json`` writes every Newton solve (phase, role, pressure, iterations, factorisations, residual
 norms, active-set changes between its iterations, the largest penetration after it and where) for
-a closer look. ``--reuse-lower-end`` and ``--uzawa-stall`` locate with the non-default options
-of :class:`fem.contact_location.TransitionOptions` and :class:`fem.contact_sweep.ContactOptions`.
+a closer look. ``--formulation augmented`` solves with the augmented Lagrangian instead of the
+default penalty (``benchmarks/bench_contact.py`` runs both and compares them);
+``--reuse-lower-end`` and ``--uzawa-stall`` locate with its non-default options of
+:class:`fem.contact_location.TransitionOptions` and :class:`fem.contact_sweep.ContactOptions`.
 """
 
 from __future__ import annotations
@@ -250,6 +253,13 @@ def report(profile: Profile, curve, mesh_seconds: float, total: float, level: in
         f"({len(uz_sw)} in all, {sum(s['iterations'] for s in uz_sw)} Newton iterations, "
         f"{sum(s['factorizations'] for s in uz_sw)} factorisations)"
     )
+    located = sum(profile.cpu.get(k, 0.0) for k in ("touch", "crown", "seal", "hydraulic"))
+    stage = profile.cpu["sweep"] + located
+    pen = max(curve.diagnostics["penetration_max_m"]) / float(prov["liquid"]["depth_m"])
+    print(
+        f"location (touch, crown, seal, hydraulic): {located:.1f} CPU s = {100 * located / stage:.0f} % of the "
+        f"stage's {stage:.1f} CPU s; largest penetration over the sweep {100 * pen:.3g} % of the depth"
+    )
     rows = [("sweep", profile.seconds["sweep"])] + [
         (k, profile.seconds[k]) for k in ("touch", "crown", "seal", "hydraulic") if k in profile.seconds
     ]
@@ -275,6 +285,7 @@ def main(argv=None) -> None:
     ap.add_argument(
         "--coarse", action="store_true", help="the coarse mesh of tests/coupling/stages/test_closing.py (a check)"
     )
+    ap.add_argument("--formulation", choices=("penalty", "augmented"), default="penalty", help="contact formulation")
     ap.add_argument(
         "--reuse-lower-end", action="store_true", help="locate with TransitionOptions(reuse_lower_end=True)"
     )
@@ -306,7 +317,7 @@ def main(argv=None) -> None:
         mm = build_mesh(geometry, settings, cache_dir=cache)
         mesh_seconds = time.perf_counter() - t0
         t0 = time.perf_counter()
-        curve, _ = solve_with_contact(design, mm, material)
+        curve, _ = solve_with_contact(design, mm, material, formulation=args.formulation)
         total = time.perf_counter() - t0
     system = profile.system_box["system"]
     report(profile, curve, mesh_seconds, total, args.level, system.n_dofs, system.n_free)
@@ -315,6 +326,12 @@ def main(argv=None) -> None:
             json.dumps(
                 {
                     "level": args.level,
+                    "formulation": args.formulation,
+                    "n_free": int(system.n_free),
+                    "total_seconds": total,
+                    "contact_penetration_max_over_depth": float(
+                        max(curve.diagnostics["penetration_max_m"]) / system.surface.depth_m
+                    ),
                     "seconds": dict(profile.seconds),
                     "cpu_seconds": dict(profile.cpu),
                     "solves": profile.solves,
