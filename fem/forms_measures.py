@@ -1,5 +1,6 @@
 """Kinematics and measures of a state of :class:`fem.forms.MembraneSystem`: deformation gradients,
-det F, the swept volume of the chamber face, nodal displacements and the pressure field."""
+det F, the smallest principal stretch, the swept volume of the chamber face, nodal displacements
+and the pressure field."""
 
 from __future__ import annotations
 
@@ -51,6 +52,15 @@ class StateMeasures:
         """``min_det_F`` over the quadrature points and the volume change ∫(J − 1) dV / V₀."""
         J = determinant(self._F_volume(x))
         return {"min_det_F": float(J.min()), "mean_J_minus_1": float(((J - 1.0) * self._dx).sum() / self._vol0)}
+
+    def most_compressed(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """The smallest principal stretch over the volume quadrature points, √ of the least
+        eigenvalue of C = FᵀF (Holzapfel 2000, §2.5), and the centroid (m) of its element."""
+        F = self._F_eq(x)
+        lam = np.sqrt(np.maximum(np.linalg.eigvalsh(np.swapaxes(F, -1, -2) @ F)[..., 0], 0.0))
+        e = int(np.argmin(lam.min(axis=1)))
+        m = self.basis.mesh
+        return float(lam[e].min()), m.p[:, m.t[:, e]].mean(axis=1)
 
     def swept_volume_quarter(self, x: np.ndarray) -> float:
         """Volume between the plane z = 0 and the deformed pressure face, of this mesh, in m³.

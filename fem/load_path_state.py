@@ -393,6 +393,13 @@ class _PathStepper:
                 "beyond the pressure block while the global stiffness is not lost: a local "
                 "instability (e.g. strongly compressed, distorted elements)"
             )
+            where = getattr(self.system, "most_compressed", None)
+            if where is not None:
+                stretch, at = where(last.x)
+                extra += (
+                    f"; smallest principal stretch {stretch:.3g} (last converged state) in the element at "
+                    f"x, y, z = {', '.join(f'{1e6 * v:.4g}' for v in at)} µm"
+                )
         p_lim = extrapolated_limit_pressure(path.dp_pa, self.volumes)
         if p_lim is not None:
             extra += f"; extrapolated limit pressure ≈ {p_lim / 1e3:.4g} kPa"

@@ -34,3 +34,25 @@ def test_swept_volume_is_exact_for_a_p2_surface(mesh, stretch):
     x[: S.n_u] = u.ravel()
     exact = (1 + stretch) * c / (L / 2) * (L / 2) ** 2 / 2 * (W / 2) ** 2 / 2
     assert S.swept_volume_quarter(x) == pytest.approx(exact, rel=1e-12)
+
+
+def test_most_compressed_is_the_least_principal_stretch_of_a_rotated_homogeneous_stretch(mesh):
+    """F = R·diag(0.6, 1.3, 1.1) (R a rotation about z): principal stretches 0.6, 1.1, 1.3 at every
+    point, so the least is 0.6, in an element of the box; a local dent lowers it there."""
+    S = MembraneSystem(mesh, MAT)
+    X = S.node_locations()
+    c, s = np.cos(0.4), np.sin(0.4)
+    F = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.diag([0.6, 1.3, 1.1])
+    x = S.zero_state()
+    x[: S.n_u] = ((F - np.eye(3)) @ X).T.ravel()
+    stretch, at = S.most_compressed(x)
+    assert stretch == pytest.approx(0.6, rel=1e-10)
+    assert np.all(at >= 0) and at[0] <= L / 2 and at[1] <= W / 2 and at[2] <= T
+    # compress the nodes near one corner further along x: the least stretch drops and sits there
+    u = x[: S.n_u].reshape(-1, 3).copy()
+    near = np.linalg.norm(X - np.array([[L / 2], [W / 2], [T]]), axis=0) < 0.5 * W
+    u[near, 0] -= 0.2 * (X[0, near] - L / 4).clip(0)
+    x[: S.n_u] = u.ravel()
+    stretch2, at2 = S.most_compressed(x)
+    assert stretch2 < 0.6
+    assert np.linalg.norm(at2 - np.array([L / 2, W / 2, T])) < W
