@@ -393,13 +393,7 @@ class _PathStepper:
                 "beyond the pressure block while the global stiffness is not lost: a local "
                 "instability (e.g. strongly compressed, distorted elements)"
             )
-            where = getattr(self.system, "most_compressed", None)
-            if where is not None:
-                stretch, at = where(last.x)
-                extra += (
-                    f"; smallest principal stretch {stretch:.3g} (last converged state) in the element at "
-                    f"x, y, z = {', '.join(f'{1e6 * v:.4g}' for v in at)} µm"
-                )
+            extra += _where_most_compressed(self.system, last.x)
         p_lim = extrapolated_limit_pressure(path.dp_pa, self.volumes)
         if p_lim is not None:
             extra += f"; extrapolated limit pressure ≈ {p_lim / 1e3:.4g} kPa"
@@ -411,6 +405,23 @@ class _PathStepper:
             path,
             f"{res.reason}; current stiffness ratio {ratio:.3g}{extra}",
         )
+
+
+def _where_most_compressed(system, x: np.ndarray) -> str:
+    """``"; smallest principal stretch … at x, y, z = … µm"`` of the state ``x``, or ``""`` for a
+    system without :meth:`fem.forms_measures.StateMeasures.most_compressed` (the message of a
+    failure must not fail itself)."""
+    where = getattr(system, "most_compressed", None)
+    if where is None:
+        return ""
+    try:
+        stretch, at = where(x)
+    except (ValueError, IndexError, np.linalg.LinAlgError):
+        return ""
+    return (
+        f"; smallest principal stretch {stretch:.3g} (last converged state) in the element at "
+        f"x, y, z = {', '.join(f'{1e6 * v:.4g}' for v in at)} µm"
+    )
 
 
 def _n_u(system, x: np.ndarray) -> int:
