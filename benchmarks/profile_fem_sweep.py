@@ -8,6 +8,10 @@ methods (``residual_and_tangent``, ``residual_free``) and the linear solver's ``
 Run::
 
     python benchmarks/profile_fem_sweep.py [--level 1] [--dp-max-kpa 200] [--dp-step-kpa 5]
+        [--centre-size-x-rel X] [--centre-size-y-rel Y]
+
+The centre sizes choose another mesh family (:class:`fem.mesh.MeshSettings`); the cube family
+4 × 4 × 4 → 6 × 6 × 6 → 9 × 9 × 9 is ``--centre-size-x-rel 2.34375 --centre-size-y-rel 0.9375``.
 """
 
 from __future__ import annotations
@@ -42,6 +46,8 @@ def main(argv=None) -> int:
     ap.add_argument("--level", type=int, default=1)
     ap.add_argument("--dp-max-kpa", type=float, default=200.0)
     ap.add_argument("--dp-step-kpa", type=float, default=5.0)
+    ap.add_argument("--centre-size-x-rel", type=float, default=None)
+    ap.add_argument("--centre-size-y-rel", type=float, default=None)
     args = ap.parse_args(argv)
 
     from fem import linsolve
@@ -59,7 +65,12 @@ def main(argv=None) -> int:
         _timed(cls, "solve", bucket, "solve (substitution)")
 
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
-    mm = build_mesh(MembraneGeometry(), MeshSettings(level=args.level))
+    sizes = {
+        name: value
+        for name, value in (("centre_size_x_rel", args.centre_size_x_rel), ("centre_size_y_rel", args.centre_size_y_rel))
+        if value is not None
+    }
+    mm = build_mesh(MembraneGeometry(), MeshSettings(level=args.level, **sizes))
     material = NeoHooke.from_young_poisson(0.75e6, 0.499)
     t0 = time.perf_counter()
     try:
@@ -75,7 +86,9 @@ def main(argv=None) -> int:
         f"level {args.level}: {res.system.n_dofs} DOFs ({res.system.n_free} free); sweep 0 → "
         f"{c.dp_pa[-1] / 1e3:.4g} kPa ({c.stop_reason}), {c.dp_pa.size - 1} output pressures, "
         f"{int(t.get('load_steps', c.dp_pa.size - 1))} converged load steps, "
-        f"{int(t['newton_iterations'])} Newton iterations, {int(t.get('factorizations', 0))} factorisations"
+        f"{int(t['newton_iterations'])} Newton iterations, {int(t.get('factorizations', 0))} factorisations, "
+        f"{int(t.get('krylov_corrections', 0))} GMRES corrections, {int(t.get('rejected_steps', 0))} rejected "
+        f"steps, {int(t.get('cutbacks', 0))} cutbacks"
     )
     accounted = 0.0
     for key, (sec, n) in sorted(bucket.items()):
