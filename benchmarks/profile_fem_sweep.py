@@ -8,15 +8,18 @@ methods (``residual_and_tangent``, ``residual_free``) and the linear solver's ``
 Run::
 
     python benchmarks/profile_fem_sweep.py [--level 1] [--dp-max-kpa 200] [--dp-step-kpa 5]
-        [--centre-size-x-rel X] [--centre-size-y-rel Y]
+        [--centre-size-x-rel X] [--centre-size-y-rel Y] [--hold-factor]
 
 The centre sizes choose another mesh family (:class:`fem.mesh.MeshSettings`); the cube family
 4 × 4 × 4 → 6 × 6 × 6 → 9 × 9 × 9 is ``--centre-size-x-rel 2.34375 --centre-size-y-rel 0.9375``.
+``--hold-factor`` holds the factor across the adaptive steps
+(:attr:`fem.load_path.LoadPathOptions.factor_each_step` ``False``).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import resource
 import sys
@@ -48,6 +51,7 @@ def main(argv=None) -> int:
     ap.add_argument("--dp-step-kpa", type=float, default=5.0)
     ap.add_argument("--centre-size-x-rel", type=float, default=None)
     ap.add_argument("--centre-size-y-rel", type=float, default=None)
+    ap.add_argument("--hold-factor", action="store_true")
     args = ap.parse_args(argv)
 
     from fem import linsolve
@@ -65,18 +69,16 @@ def main(argv=None) -> int:
         _timed(cls, "solve", bucket, "solve (substitution)")
 
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
-    sizes = {
-        name: value
-        for name, value in (("centre_size_x_rel", args.centre_size_x_rel), ("centre_size_y_rel", args.centre_size_y_rel))
-        if value is not None
-    }
+    given = {"centre_size_x_rel": args.centre_size_x_rel, "centre_size_y_rel": args.centre_size_y_rel}
+    sizes = {name: value for name, value in given.items() if value is not None}
     mm = build_mesh(MembraneGeometry(), MeshSettings(level=args.level, **sizes))
     material = NeoHooke.from_young_poisson(0.75e6, 0.499)
     t0 = time.perf_counter()
     try:
-        res = sweep_membrane(
-            mm, material, SweepOptions(dp_max_pa=args.dp_max_kpa * 1e3, dp_step_pa=args.dp_step_kpa * 1e3)
-        )
+        options = SweepOptions(dp_max_pa=args.dp_max_kpa * 1e3, dp_step_pa=args.dp_step_kpa * 1e3)
+        if args.hold_factor:
+            options = dataclasses.replace(options, path=dataclasses.replace(options.path, factor_each_step=False))
+        res = sweep_membrane(mm, material, options)
     except LoadStepDidNotConverge as exc:
         res = exc.partial_result
     total = time.perf_counter() - t0

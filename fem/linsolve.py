@@ -33,9 +33,12 @@ __all__ = [
     "available_solvers",
     "is_symmetric",
     "SOLVERS",
+    "PRECISIONS",
 ]
 
 SOLVERS = ("auto", "pardiso", "superlu")
+#: Arithmetic of :class:`PardisoSolver`'s factor (``precision``).
+PRECISIONS = ("double", "single")
 
 
 class LinearSolver(Protocol):
@@ -188,16 +191,28 @@ class PardisoSolver:
 
     Threads: :func:`pardiso_threads` (up to 2; the factor is the same for any count, MKL's
     conditional numerical reproducibility mode), set once per process (:attr:`threads`).
+
+    ``precision="single"`` factorises symmetric matrices (others stay double, MKL defaults) and
+    substitutes in single precision (iparm 28 = 1, the
+    matrix and vectors passed as float32; ``solve`` takes and returns float64): an approximate
+    inverse, relative residual about 1e-5 on the membrane tangent, for modified Newton
+    corrections and as the GMRES preconditioner of :mod:`fem.krylov`, at about 0.6 times the
+    factorisation time and half the substitution time (``docs/fem.md``, "fem.linsolve").
     """
 
     name = "pardiso"
 
-    def __init__(self, symmetric: bool | None = None, threads: int | None = None) -> None:
+    def __init__(self, symmetric: bool | None = None, threads: int | None = None, precision: str = "double") -> None:
+        if precision not in PRECISIONS:
+            raise ValueError(f"`precision` = {precision!r} is not one of {PRECISIONS}")
         _point_pypardiso_at_mkl()
         import pypardiso
 
         self._pypardiso = pypardiso
         self.threads = _set_pardiso_threads(pypardiso.ps.libmkl, pardiso_threads(threads))
+        self.precision = precision
+        self._single: tuple[np.ndarray, np.ndarray] | None = None  # 1-based (ia, ja) of the single-precision calls
+        self._single_on = False  # this handle's factor is single precision (symmetric matrices only)
         self._force = symmetric
         self._ps = None
         self._pattern: tuple[np.ndarray, np.ndarray] | None = None
@@ -212,9 +227,14 @@ class PardisoSolver:
                 ps.set_iparm(i, v)  # custom iparm; METIS; pivot ε 1e-8; scaling; matching; BK pivots
         if _CNR:
             ps.iparm[33] = CNR_THREADS  # CNR mode planned for CNR_THREADS (pypardiso's set_iparm warns)
+        self._single_on = self.precision == "single" and symmetric
+        if self._single_on:
+            ps.iparm[27] = 1
         return ps
 
     def _phase(self, phase: int, K: sp.csr_matrix, b: np.ndarray) -> np.ndarray:
+        if self._single_on:
+            return _call_single(self._ps, phase, K.data, *self._single, b)
         self._ps.set_phase(phase)
         return self._ps._call_pardiso(K, b)
 
@@ -248,7 +268,12 @@ class PardisoSolver:
         if self.symmetric:
             keep, indices, indptr = self._upper
             A = sp.csr_matrix((K.data[keep], indices, indptr), shape=K.shape)
-        self._ps._check_A(A)
+        if self._single_on:
+            A = sp.csr_matrix((A.data.astype(np.float32), A.indices, A.indptr), shape=K.shape)
+            if not same:
+                self._single = ((A.indptr + 1).astype(np.int32), (A.indices + 1).astype(np.int32))
+        else:
+            self._ps._check_A(A)
         dummy = np.zeros((K.shape[0], 1), order="F")
         if not same:
             self._phase(11, A, dummy)
@@ -267,7 +292,39 @@ class PardisoSolver:
         if self._K is None:
             raise RuntimeError("PardisoSolver.solve called before factorize")
         b = np.asfortranarray(np.asarray(b, dtype=float))
+        if self._single_on:
+            return self._phase(33, self._K, b.astype(np.float32)).astype(float)
         return self._phase(33, self._K, b)
+
+
+def _call_single(ps, phase: int, data: np.ndarray, ia: np.ndarray, ja: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """One PARDISO phase on the handle ``ps`` (iparm 28 = 1) with float32 ``data`` and ``b`` and
+    the 1-based CSR index arrays ``ia``, ``ja`` (pypardiso's own call passes float64 only)."""
+    b = np.asfortranarray(b, dtype=np.float32)
+    x = np.zeros_like(b)
+    error = ctypes.c_int32(0)
+    i32 = ctypes.POINTER(ctypes.c_int32)
+    ps._mkl_pardiso(
+        ps.pt.ctypes.data_as(ctypes.POINTER(ps._pt_type[0])),
+        ctypes.byref(ctypes.c_int32(1)),  # maxfct
+        ctypes.byref(ctypes.c_int32(1)),  # mnum
+        ctypes.byref(ctypes.c_int32(ps.mtype)),
+        ctypes.byref(ctypes.c_int32(phase)),
+        ctypes.byref(ctypes.c_int32(ia.size - 1)),
+        data.ctypes.data_as(ctypes.c_void_p),
+        ia.ctypes.data_as(i32),
+        ja.ctypes.data_as(i32),
+        ps.perm.ctypes.data_as(i32),
+        ctypes.byref(ctypes.c_int32(1 if b.ndim == 1 else b.shape[1])),  # nrhs
+        ps.iparm.ctypes.data_as(i32),
+        ctypes.byref(ctypes.c_int32(0)),  # msglvl
+        b.ctypes.data_as(ctypes.c_void_p),
+        x.ctypes.data_as(ctypes.c_void_p),
+        ctypes.byref(error),
+    )
+    if error.value != 0:
+        raise RuntimeError(f"PARDISO (single precision) phase {phase} failed with error {error.value}")
+    return x
 
 
 def is_symmetric(K: sp.csr_matrix, rtol: float = 1e-12) -> bool:
@@ -283,8 +340,9 @@ def is_symmetric(K: sp.csr_matrix, rtol: float = 1e-12) -> bool:
     return bool(np.max(np.abs(T.data), initial=0.0) <= rtol * scale)
 
 
-def make_solver(name: str = "auto") -> LinearSolver:
-    """A new solver: ``"auto"`` (PARDISO if importable, else SuperLU), ``"pardiso"`` or ``"superlu"``.
+def make_solver(name: str = "auto", precision: str = "double") -> LinearSolver:
+    """A new solver: ``"auto"`` (PARDISO if importable, else SuperLU), ``"pardiso"`` or ``"superlu"``;
+    ``precision`` (:data:`PRECISIONS`) of a PARDISO factor (SuperLU is always double).
 
     Raises
     ------
@@ -298,5 +356,7 @@ def make_solver(name: str = "auto") -> LinearSolver:
     if name == "pardiso":
         if not _pardiso_importable():
             raise ValueError("`solver` = 'pardiso' needs the pypardiso package, which cannot be imported here")
-        return PardisoSolver()
+        return PardisoSolver(precision=precision)
+    if precision not in PRECISIONS:
+        raise ValueError(f"`precision` = {precision!r} is not one of {PRECISIONS}")
     return SuperLUSolver()

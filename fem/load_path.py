@@ -46,6 +46,7 @@ from pneumact_common.checks import check_integer, is_number, is_positive
 logger = logging.getLogger(__name__)
 
 __all__ = [
+    "KRYLOV_MIN_FREE_DOFS",
     "LoadPathOptions",
     "ConvergedStep",
     "TablePoint",
@@ -106,6 +107,16 @@ class LoadPathOptions:
         Adaptive steps only: once S falls below this ratio (≥ 0) each step ends on the first
         output target it would pass (:func:`_snap_to_target`), so the targets there are
         converged states, not interpolants. 0 never snaps.
+    factor_each_step
+        Adaptive steps with ``reuse_factorization`` only. ``True`` (default): the tangent is
+        factorised at every step's predictor. ``False``: the factor is held across steps: a step
+        starts with modified Newton corrections with it, refreshes by GMRES preconditioned with
+        it (GMRES on: ``krylov_maxiter`` :data:`fem.load_path_state.KRYLOV_MAXITER` unless
+        given), and the path derivative at the converged state is solved by GMRES with that
+        state's tangent (to :data:`fem.load_path_state.DERIVATIVE_RTOL`); a factorisation only
+        where GMRES fails, and a solver made by name factorises in single precision (it only
+        corrects and preconditions). Fewer factorisations, but the step control, fed exact
+        derivatives, takes longer steps where the path turns (``docs/fem.md``, "fem.load_path").
     """
 
     newton: NewtonOptions = field(default_factory=_path_newton)
@@ -116,8 +127,11 @@ class LoadPathOptions:
     max_step_pa: float | None = None
     dense_tol: float = 1e-4
     snap_stiffness_ratio: float = 0.5
+    factor_each_step: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.factor_each_step, bool):
+            raise ValueError(f"`factor_each_step` = {self.factor_each_step!r} must be True or False")
         if not isinstance(self.newton, NewtonOptions):
             raise ValueError(f"`newton` = {self.newton!r} must be a NewtonOptions")
         if isinstance(self.predictor_order, bool) or self.predictor_order not in (0, 1, 2):
@@ -235,16 +249,21 @@ def solve_load_path(
     targets = np.asarray(dp_targets_pa, dtype=float)
     if targets.ndim != 1 or targets.size < 1 or np.any(np.diff(targets) <= 0):
         raise ValueError("`dp_targets_pa` must be a non-empty, strictly ascending 1-D sequence of pressures")
-    lin = make_solver(solver) if isinstance(solver, str) else solver
     newton = options.newton
-    krylov_maxiter = newton.krylov_maxiter
-    if krylov_maxiter is None:
-        krylov_maxiter = KRYLOV_MAXITER if int(getattr(system, "n_free", 0)) >= KRYLOV_MIN_FREE_DOFS else 0
-    newton = dataclasses.replace(newton, krylov_maxiter=int(krylov_maxiter) if newton.reuse_factorization else 0)
-    run = _PathStepper(system, load, lin, newton, options, on_step, on_point)
+    n_free = int(getattr(system, "n_free", 0))
     spacing = float(np.min(np.diff(targets))) if targets.size > 1 else 0.0
     max_step_pa = options.max_step_pa
     dense = max_step_pa is not None and targets.size > 1 and max_step_pa > spacing * (1 + 1e-12)
+    hold = not options.factor_each_step and dense and newton.reuse_factorization
+    krylov_maxiter = newton.krylov_maxiter
+    if krylov_maxiter is None or (hold and krylov_maxiter == 0):
+        krylov_maxiter = KRYLOV_MAXITER if n_free >= KRYLOV_MIN_FREE_DOFS or hold else 0
+    newton = dataclasses.replace(newton, krylov_maxiter=int(krylov_maxiter) if newton.reuse_factorization else 0)
+    if isinstance(solver, str):
+        lin = make_solver(solver, precision="single" if hold else "double")
+    else:
+        lin = solver
+    run = _PathStepper(system, load, lin, newton, options, on_step, on_point, hold_factor=hold)
 
     t0 = time.perf_counter()
     start = system.zero_state() if x0 is None else np.asarray(x0, dtype=float)
@@ -344,9 +363,9 @@ def _dense_steps(
         h = dp - last.dp_pa
         guess, is_hermite = _predict(run.path.steps, dp, order) if order else (last.x, False)
         t0 = time.perf_counter()
-        # the tangent at the predictor (a full-Newton first correction); two refreshes at most: a
-        # step that needs more is cheaper cut (docs/fem.md)
-        res = run.newton(guess, dp, fresh=True, max_factorizations=2)
+        # the tangent at the predictor (a full-Newton first correction), unless the factor is held
+        # across steps; two refreshes at most: a step that needs more is cheaper cut (docs/fem.md)
+        res = run.newton(guess, dp, fresh=not run.hold_factor, max_factorizations=2)
         if not res.converged:
             run.path.wasted_factorizations += res.factorizations
             near = run.near_limit()

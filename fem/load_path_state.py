@@ -130,6 +130,11 @@ TURNING_STIFFNESS_RATIO = 0.9
 
 
 TURNING_TOL_FACTOR = 0.2
+#: Factor on the dense-output tolerance with the factor held across steps
+#: (:attr:`_PathStepper.hold_factor`): its path derivatives are solved at the converged state, the
+#: Hermite predictor is better, and the error estimate, an asymptotic one, lets the steps grow
+#: further than its tolerance allows (``docs/fem.md``, "fem.load_path").
+HELD_TOL_FACTOR = 0.3
 
 
 #: GMRES iterations allowed for a Newton correction with the factor held (instead of a
@@ -200,8 +205,10 @@ class _PathStepper:
         options,
         on_step=None,
         on_point=None,
+        hold_factor: bool = False,
     ):
         self.system, self.load, self.lin = system, load, lin
+        self.hold_factor = hold_factor  # adaptive steps keep the factor (LoadPathOptions.factor_each_step False)
         self.newton_options = newton_options
         self.limit_ratio = options.limit_stiffness_ratio
         self.snap_ratio = options.snap_stiffness_ratio
@@ -244,15 +251,19 @@ class _PathStepper:
         fixed steps, whose Lagrange predictor needs no derivative). ``tangent``: the scaled
         tangent of the Newton solve's last GMRES correction (:class:`NewtonResult`), if any; the
         derivative is then solved with it by GMRES preconditioned with the factor held, to
-        :data:`DERIVATIVE_RTOL` (refreshed at ``x`` if that fails). Returns
+        :data:`DERIVATIVE_RTOL` (refreshed at ``x`` if that fails); with :attr:`hold_factor` and
+        ``refresh`` False the tangent at ``x`` is assembled for that. Returns
         ``(dxdp or None, inertia or None, seconds assembly, seconds solve, factorisations)``."""
         if refresh is None or not hasattr(self.system, "load_derivative_free") or not (refresh or self.has_factor):
             return None, None, 0.0, 0.0, 0
         d, inertia, n_fact = self.scaled.d, None, 0
         t0 = time.perf_counter()
         with np.errstate(**_QUIET):
-            K = self.system.residual_and_tangent(x, dp, self.load)[1] if refresh else None
+            held = self.hold_factor and tangent is None and not refresh
+            K = self.system.residual_and_tangent(x, dp, self.load)[1] if refresh or held else None
             g = self.system.load_derivative_free(x, dp, self.load)
+            if held:  # the factor held is of another state: GMRES with the tangent at x
+                tangent, K = self.scaled.scale(K), None
         t1 = time.perf_counter()
         try:
             if K is not None:
@@ -370,8 +381,11 @@ class _PathStepper:
         """The dense-output tolerance at this point of the path: ``tol`` while the path is stiff
         (S ≥ :data:`TURNING_STIFFNESS_RATIO`), ``tol`` × :data:`TURNING_TOL_FACTOR` once it turns
         towards a limit point, where the error estimate of the Hermite extrapolation (an
-        asymptotic one, for a smooth path) underestimates the error of the next interval."""
+        asymptotic one, for a smooth path) underestimates the error of the next interval
+        (both × :data:`HELD_TOL_FACTOR` with :attr:`hold_factor`)."""
         ratio = self.path.stiffness_ratio[-1] if self.path.stiffness_ratio else 1.0
+        if self.hold_factor:
+            tol *= HELD_TOL_FACTOR
         return tol if ratio >= TURNING_STIFFNESS_RATIO else tol * TURNING_TOL_FACTOR
 
     def snapping(self) -> bool:

@@ -115,6 +115,54 @@ def test_load_path_with_gmres_corrections_gives_the_same_table():
     assert f_with < f_without
 
 
+@pytest.mark.parametrize("single", [False, True])
+def test_load_path_holding_the_factor_across_steps_gives_the_same_table(single):
+    """Adaptive steps to the limit point with the factor held across steps (the solver in double
+    or single precision) against the default and against every target converged: far fewer
+    factorisations, a δmax table as close to the converged one as the default's (to the Newton
+    and dense-output tolerances) and the same limit pressure within the limit resolution."""
+    system = MembraneSystem(quarter_box(6, 4, 2), MAT)
+    targets = np.arange(0.0, 200e3 + 1, 5e3)
+    m = MembraneMeasures(system)
+    lin = make_solver("auto", precision="single" if single else "double")
+    held = solve_load_path(system, targets, LoadPathOptions(max_step_pa=40e3, factor_each_step=False), solver=lin)
+    default = solve_load_path(system, targets, LoadPathOptions(max_step_pa=40e3))
+    every = solve_load_path(system, targets, LoadPathOptions())
+    assert default.krylov_corrections == 0 < held.krylov_corrections
+    assert held.stop_reason == default.stop_reason == "limit point"
+    assert abs(held.limit_pressure_pa - default.limit_pressure_pa) <= 5e3 / 16
+    exact = {p.dp_pa: m.delta_max_m(p.x) for p in every.table}
+
+    def worst(path):
+        table = {p.dp_pa: m.delta_max_m(p.x) for p in path.table if p.dp_pa in exact and p.dp_pa > 0}
+        assert len(table) >= 30
+        return max(abs(v - exact[p]) / abs(exact[p]) for p, v in table.items())
+
+    assert worst(held) <= max(2e-4, 1.5 * worst(default))
+    f_held = sum(s.factorizations for s in held.steps) + held.wasted_factorizations
+    f_default = sum(s.factorizations for s in default.steps) + default.wasted_factorizations
+    assert 2 * f_held < f_default
+
+
+def test_factor_each_step_false_needs_gmres_and_adaptive_steps():
+    """``factor_each_step=False`` turns GMRES on (an explicit ``krylov_maxiter`` of 0 included)
+    and factorises less; with fixed steps it changes nothing."""
+    system = MembraneSystem(quarter_box(3, 2, 1), MAT)
+    targets = np.arange(0.0, 40e3 + 1, 5e3)
+
+    def run(max_step_pa, **kw):
+        newton = NewtonOptions(reuse_factorization=True, krylov_maxiter=kw.pop("krylov_maxiter", None))
+        path = solve_load_path(system, targets, LoadPathOptions(newton=newton, max_step_pa=max_step_pa, **kw))
+        return [s.factorizations for s in path.steps], path.krylov_corrections
+
+    every, held = run(40e3), run(40e3, factor_each_step=False)
+    assert held[1] > 0 == every[1] and sum(held[0]) < sum(every[0])
+    assert run(40e3, factor_each_step=False, krylov_maxiter=0)[1] > 0
+    assert run(None, factor_each_step=False) == run(None)
+    with pytest.raises(ValueError, match="factor_each_step"):
+        LoadPathOptions(factor_each_step=1)
+
+
 def test_path_derivative_with_the_factor_of_another_state(system):
     """The path derivative at 60 kPa with only the stress-free factor held and the scaled tangent
     of the Newton solve's last GMRES correction (here: the tangent at the state): by GMRES, no

@@ -48,6 +48,31 @@ def test_pardiso_matches_superlu_and_reuses_its_analysis(tangent, symmetric):
 
 
 @pytest.mark.skipif("pardiso" not in available_solvers(), reason="pypardiso not importable")
+@pytest.mark.parametrize("symmetric", [True, False])
+def test_single_precision_pardiso_is_an_approximate_inverse_with_the_same_inertia(tangent, symmetric):
+    """A single-precision factor of the symmetric tangent: float64 in and out, a relative
+    residual far below 1 (an approximate inverse for corrections and preconditioning) but not at
+    double's round-off, the double factor's inertia, and a refactorisation of the same pattern
+    with other values; a matrix factorised as non-symmetric stays double."""
+    S, K, b = tangent
+    double = PardisoSolver(symmetric=symmetric)
+    double.factorize(K)
+    p = PardisoSolver(symmetric=symmetric, precision="single")
+    for scale in (1.0, 2.0):
+        p.factorize(K * scale)
+        y = p.solve(b)
+        assert y.dtype == np.float64
+        rel = np.linalg.norm(scale * (K @ y) - b) / np.linalg.norm(b)
+        assert (1e-12 < rel < 1e-2) if symmetric else rel < 1e-10
+    assert p.inertia == double.inertia
+    assert p.symmetric is symmetric
+    with pytest.raises(ValueError, match="precision"):
+        PardisoSolver(precision="half")
+    with pytest.raises(ValueError, match="precision"):
+        make_solver("superlu", precision="half")
+
+
+@pytest.mark.skipif("pardiso" not in available_solvers(), reason="pypardiso not importable")
 def test_pardiso_inertia_equals_dense_eigenvalue_count(tangent):
     """Stable mixed tangent: exactly n_p negative eigenvalues (the pressure block −M/κ)."""
     S, K, b = tangent
