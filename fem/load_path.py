@@ -115,8 +115,10 @@ class LoadPathOptions:
         given), and the path derivative at the converged state is solved by GMRES with that
         state's tangent (to :data:`fem.load_path_state.DERIVATIVE_RTOL`); a factorisation only
         where GMRES fails, and a solver made by name factorises in single precision (it only
-        corrects and preconditions). Fewer factorisations, but the step control, fed exact
-        derivatives, takes longer steps where the path turns (``docs/fem.md``, "fem.load_path").
+        corrects and preconditions). Fewer factorisations; the step control, fed exact
+        derivatives, would take longer steps than the dense tolerance allows, so that tolerance
+        is multiplied by :data:`fem.load_path_state.HELD_TOL_FACTOR` (``docs/fem.md``,
+        "fem.load_path").
     """
 
     newton: NewtonOptions = field(default_factory=_path_newton)
