@@ -17,6 +17,7 @@ from fem.contact import ContactFailure, ContactState, ContactSystem, check_penet
 from fem.curve import MembraneCurve
 from fem.linsolve import make_solver
 from fem.load_path import LoadPathOptions, LoadStepDidNotConverge, solve_load_path
+from fem.load_path_state import KRYLOV_MAXITER
 from fem.newton import NewtonOptions, newton_solve
 from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
 from pneumact_common.checks import check_integer, check_open_unit_interval, check_positive, is_nonnegative
@@ -29,7 +30,9 @@ FORMULATIONS = ("penalty", "augmented")
 
 def _contact_path() -> LoadPathOptions:
     return LoadPathOptions(
-        newton=NewtonOptions(max_iterations=40, reuse_factorization=True, krylov_maxiter=None, max_factorizations=10),
+        newton=NewtonOptions(
+            max_iterations=40, reuse_factorization=True, krylov_maxiter=KRYLOV_MAXITER, max_factorizations=10
+        ),
         predictor_order=0,
         max_cutbacks=6,
     )
@@ -45,7 +48,9 @@ class ContactOptions:
     path
         :class:`fem.load_path.LoadPathOptions` of the load path; its ``newton`` options serve the
         Uzawa re-solves too. Default: modified Newton (factor reuse, GMRES corrections with the
-        factor held) with at most 40 iterations and 10 factorisations per solve, the last
+        factor held at every system size: the contact front changes the tangent every step, and
+        a refresh by factorisation cost the doormat example 166 factorisations and 57 CPU s at
+        level 1 against 25 and 50 s) with at most 40 iterations and 10 factorisations per solve, the last
         converged state as predictor (``predictor_order=0``: an extrapolation of the free bulge
         carries the face through the ceiling), 6 cutbacks.
     formulation
