@@ -22,7 +22,15 @@ from fem.newton import NewtonOptions, newton_solve
 from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
 from pneumact_common.checks import check_integer, check_open_unit_interval, check_positive, is_nonnegative
 
-__all__ = ["FORMULATIONS", "ContactOptions", "ContactStart", "ContactSweep", "solve_contact_at", "sweep_contact"]
+__all__ = [
+    "FORMULATIONS",
+    "ContactOptions",
+    "ContactStart",
+    "ContactSweep",
+    "augmented_options",
+    "solve_contact_at",
+    "sweep_contact",
+]
 
 #: The contact formulations of :class:`ContactOptions` (``docs/fem.md``, "Contact").
 FORMULATIONS = ("penalty", "augmented")
@@ -104,6 +112,19 @@ class ContactOptions:
             raise ValueError(f"`solver` = {self.solver!r} must be a solver name")
         if self.uzawa_stall is not None:
             check_open_unit_interval("uzawa_stall", self.uzawa_stall)
+
+
+def augmented_options(**changes) -> ContactOptions:
+    """The augmented-Lagrangian formulation with the load-path options it was tuned with: modified
+    Newton with at most 30 iterations and 4 factorisations per solve, GMRES refreshes only from
+    :data:`fem.load_path.KRYLOV_MIN_FREE_DOFS` free DOFs (``krylov_maxiter=None``), the last state as
+    predictor, 6 cutbacks; ``changes`` replace further fields (e.g. ``uzawa_target``)."""
+    path = LoadPathOptions(
+        newton=NewtonOptions(max_iterations=30, reuse_factorization=True, krylov_maxiter=None),
+        predictor_order=0,
+        max_cutbacks=6,
+    )
+    return ContactOptions(**{"path": path, "formulation": "augmented", **changes})
 
 
 @dataclass(frozen=True)

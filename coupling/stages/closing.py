@@ -59,9 +59,10 @@ CHANNEL_COLUMNS = ("open_area_m2", "R_liquid_pa_s_per_m3")
 SEAL_RTOL = 2e-4
 
 #: The contact formulations of :func:`solve_with_contact` (fem.contact_sweep.ContactOptions): the
-#: penalty (default) and the augmented Lagrangian with its soft penalty ζ = 1e-2, ramp δ₀ = 1e-3 h, trial states
-#: re-solved down to 1.2 × the fully-active floor δ₀/2 of the penetration, at most 60 times (the
-#: solver before the penalty became the default, kept to compare with; docs/fem.md, "Contact").
+#: penalty (default) and the augmented Lagrangian with its soft penalty ζ = 1e-2, ramp δ₀ = 1e-3 h,
+#: trial states re-solved down to 1.2 × the fully-active floor δ₀/2 of the penetration, at most 60 times, on the
+#: path options of :func:`fem.contact_sweep.augmented_options` (the solver before the penalty
+#: became the default, kept to compare with; docs/fem.md, "Contact").
 AUGMENTED_PENETRATION_TARGET = 1e-2
 AUGMENTED_RAMP_FRACTION = 1e-3
 AUGMENTED_TRIAL_FLOOR_MULTIPLE = 1.2
@@ -110,15 +111,12 @@ def solve_with_contact(
     a penetration beyond the bound) with ``partial_result`` = the :class:`fem.sweep.SweepResult`
     of the converged steps with the same extra columns, or ``None``.
     """
-    from fem.contact import (
-        ContactSettings,
-        ContactSystem,  # heavy (scikit-fem)
-    )
+    from fem.contact import ContactSettings, ContactSystem  # heavy (scikit-fem)
     from fem.contact_location import touch_pressure
-    from fem.contact_sweep import ContactOptions, sweep_contact
+    from fem.contact_sweep import ContactOptions, augmented_options, sweep_contact
     from fem.load_path import LoadStepDidNotConverge
 
-    options = ContactOptions(formulation=formulation)
+    options = augmented_options() if formulation == "augmented" else ContactOptions(formulation=formulation)
     settings = (
         ContactSettings(penetration_target=AUGMENTED_PENETRATION_TARGET, ramp_fraction=AUGMENTED_RAMP_FRACTION)
         if formulation == "augmented"
@@ -214,13 +212,12 @@ def locate_closing(
     trial re-solved down to :data:`AUGMENTED_TRIAL_FLOOR_MULTIPLE` × δ₀/2; a trial that does not
     converge leaves that definition to the step grid."""
     from fem.contact_location import TransitionOptions, locate_transition  # heavy (scikit-fem)
-    from fem.contact_sweep import ContactOptions
+    from fem.contact_sweep import ContactOptions, augmented_options
     from fem.load_path import LoadStepDidNotConverge
 
     trial = ContactOptions(formulation=formulation)
     if formulation == "augmented":
-        trial = dataclasses.replace(
-            trial,
+        trial = augmented_options(
             uzawa_target=AUGMENTED_TRIAL_FLOOR_MULTIPLE * 0.5 * system.ramp_fraction,
             max_uzawa=AUGMENTED_TRIAL_MAX_UZAWA,
         )

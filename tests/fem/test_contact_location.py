@@ -11,7 +11,7 @@ from _fem_testmesh import quarter_box
 from fem import contact_sweep, load_path_state
 from fem.contact import ContactSettings, ContactSystem, Plane
 from fem.contact_location import TransitionOptions, locate_transition, touch_pressure
-from fem.contact_sweep import ContactOptions, ContactStart, solve_contact_at, sweep_contact
+from fem.contact_sweep import ContactOptions, ContactStart, augmented_options, solve_contact_at, sweep_contact
 from fem.material import NeoHooke
 
 MAT = NeoHooke.from_young_poisson(0.75e6, 0.499)
@@ -25,8 +25,8 @@ def swept():
 
 
 #: The augmented-Lagrangian formulation with its soft penalty (ζ = 1e-2), whose options these tests check.
-AUGMENTED = ContactOptions(formulation="augmented")
-TIGHT = ContactOptions(formulation="augmented", uzawa_target=0.6e-3, max_uzawa=60)
+AUGMENTED = augmented_options()
+TIGHT = augmented_options(uzawa_target=0.6e-3, max_uzawa=60)
 
 
 @pytest.fixture(scope="module")
