@@ -77,14 +77,22 @@ def _point_key(payload: Mapping) -> str:
 
 def _design_payload(design: Design) -> dict:
     """What a point's record depends on: the design without its name and its plan keys (how a
-    study is carried out, :func:`coupling.design.keys.key`'s ``plan``)."""
+    study is carried out, :func:`coupling.design.keys.key`'s ``plan``), and the versions of the
+    solvers that made it (:data:`coupling.build.FEM_CACHE_VERSION`, and for a design with a
+    liquid side :data:`coupling.build.CONTACT_SOLVER_VERSION`), so that a record made by an
+    earlier solver is computed again, not reused."""
+    from coupling.build import CONTACT_SOLVER_VERSION, FEM_CACHE_VERSION
+
     d = design.to_dict()
     d.pop("name")
     for sec, keys in DESIGN_KEYS.items():
         for k in keys:
             if k.plan:
                 d[sec].pop(k.toml, None)
-    return {"design": d}
+    solver = {"fem": FEM_CACHE_VERSION}
+    if design.liquid.kind != "none":
+        solver["contact"] = CONTACT_SOLVER_VERSION
+    return {"design": d, "solver": solver}
 
 
 def _apply(base: Mapping, spec: StudySpec, inputs: Mapping[str, Any]) -> dict:

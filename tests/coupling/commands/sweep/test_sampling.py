@@ -84,3 +84,25 @@ def test_a_plan_key_does_not_change_a_point_key():
 
     assert keys({"study_levels": [0, 1, 2]}) == keys({})
     assert keys({"dp_step_kpa": 2.5}) != keys({})
+
+
+def test_a_solver_version_changes_a_point_key(monkeypatch):
+    """A record made by an earlier FEM solver is not reused: the point key moves with
+    FEM_CACHE_VERSION, and for a design with a liquid side with CONTACT_SOLVER_VERSION too (which
+    leaves the free membrane's keys alone)."""
+    import coupling.build as build
+    from coupling.commands.sweep.spec import study_from_mapping
+
+    def key(base):
+        spec = study_from_mapping(
+            {"name": "s", "sampling": "list", "base": base, "axes": {"membrane.thickness_um": [30]}}
+        )
+        return generate_points(spec)[0].key
+
+    free = {"preset": "paper"}
+    wet = {"membrane": {"support": "bonded"}, "liquid": {"kind": "channel", "width_um": 100}}
+    before = key(free), key(wet)
+    monkeypatch.setattr(build, "CONTACT_SOLVER_VERSION", build.CONTACT_SOLVER_VERSION + "-next")
+    assert key(free) == before[0] and key(wet) != before[1]
+    monkeypatch.setattr(build, "FEM_CACHE_VERSION", build.FEM_CACHE_VERSION + "-next")
+    assert key(free) != before[0]
