@@ -13,6 +13,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from coupling import build
 from coupling.commands.sweep.spec import StudySpec
 from coupling.design import DESIGN_KEYS, Design, DesignError, design_from_mapping
 
@@ -81,17 +82,15 @@ def _design_payload(design: Design) -> dict:
     solvers that made it (:data:`coupling.build.FEM_CACHE_VERSION`, and for a design with a
     liquid side :data:`coupling.build.CONTACT_SOLVER_VERSION`), so that a record made by an
     earlier solver is computed again, not reused."""
-    from coupling.build import CONTACT_SOLVER_VERSION, FEM_CACHE_VERSION
-
     d = design.to_dict()
     d.pop("name")
     for sec, keys in DESIGN_KEYS.items():
         for k in keys:
             if k.plan:
                 d[sec].pop(k.toml, None)
-    solver = {"fem": FEM_CACHE_VERSION}
+    solver = {"fem": build.FEM_CACHE_VERSION}
     if design.liquid.kind != "none":
-        solver["contact"] = CONTACT_SOLVER_VERSION
+        solver["contact"] = build.CONTACT_SOLVER_VERSION
     return {"design": d, "solver": solver}
 
 
