@@ -1,14 +1,20 @@
-"""The contact solver before and after, in one run: the push-up valve's membrane stage with the
-augmented Lagrangian (``formulation = "augmented"``, the former solver) and with the default
-penalty, each profiled by ``benchmarks/profile_contact.py`` in its own process (empty mesh cache,
-one thread), and the two side by side.
+"""The contact solver before and after, in one run: the push-up valve's membrane stage in
+several configurations, each profiled by ``benchmarks/profile_contact.py`` in its own process
+(empty mesh cache, one thread), side by side:
+
+- ``augmented``: the augmented Lagrangian (the solver before the penalty), every step 2.5 kPa;
+- ``every-step``: the penalty with every step an output step (``dp_step_closed_kpa`` =
+  ``dp_step_kpa``: the solver before the steps grew after closing);
+- ``default``: the design as it is (penalty, steps growing once the valve has closed).
 
     python benchmarks/bench_contact.py [--design examples/pushup_valve.toml] [--level 0] [--coarse]
+                                       [--configs every-step,default]
 
-Printed per formulation: free DOFs, converged load steps, Newton iterations per converged step
-(median / max, as membrane.csv records them), factorisations, the membrane stage's CPU
-seconds and the location's share of them, the largest penetration, and the touch, crown, seal and
-hydraulic pressures with the penalty's relative difference from the augmented Lagrangian.
+Printed per configuration: free DOFs, converged load steps, Newton iterations in the sweep and per
+converged step (median / max, as membrane.csv records them), factorisations, the membrane
+stage's wall and CPU seconds and the location's share of them, the largest penetration, and the
+touch, crown, seal and hydraulic pressures with their relative difference from the first
+configuration.
 """
 
 from __future__ import annotations
@@ -27,9 +33,22 @@ ROOT = Path(__file__).resolve().parents[1]
 PHASES = ("touch", "crown", "seal", "hydraulic")
 
 
-def profile(formulation: str, args, out: Path) -> dict:
+#: profile_contact.py options of each configuration ("every-step" adds the design's dp_step_kpa)
+CONFIGS = {"augmented": ["--formulation", "augmented"], "every-step": [], "default": []}
+TITLES = {
+    "augmented": "augmented Lagrangian, every step",
+    "every-step": "penalty, every step",
+    "default": "penalty, steps grow after closing (default)",
+}
+
+
+def profile(config: str, args, out: Path) -> dict:
     cmd = [sys.executable, str(ROOT / "benchmarks" / "profile_contact.py"), "--design", args.design]
-    cmd += ["--level", str(args.level), "--formulation", formulation, "--json", str(out)]
+    cmd += ["--level", str(args.level), "--json", str(out), *CONFIGS[config]]
+    if config in ("augmented", "every-step"):
+        from coupling.design import load_design
+
+        cmd += ["--dp-step-closed-kpa", f"{load_design(args.design).fem.dp_step_pa / 1e3:.12g}"]
     if args.coarse:
         cmd.append("--coarse")
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -44,8 +63,10 @@ def summary(d: dict) -> dict:
     return {
         "free DOFs": d["n_free"],
         "steps": len(d["dp_pa"]) - 1,
+        "Newton its in the sweep": int(sum(s["iterations"] for s in d["solves"] if s["phase"] == "sweep")),
         "Newton its per step, median / max": f"{np.median(its):.3g} / {its.max():.0f}",
         "factorisations": sum(s["factorizations"] for s in d["solves"]),
+        "membrane stage, wall s": f"{d['total_seconds']:.1f}",
         "membrane stage, CPU s": f"{stage:.1f}",
         "location share": f"{100 * located / stage:.0f} %",
         "largest penetration / depth": f"{100 * d['contact_penetration_max_over_depth']:.3g} %",
@@ -58,18 +79,27 @@ def main(argv=None) -> None:
     ap.add_argument("--design", default=str(ROOT / "examples" / "pushup_valve.toml"))
     ap.add_argument("--level", type=int, default=0)
     ap.add_argument("--coarse", action="store_true", help="the coarse mesh of the closing tests (a check)")
+    ap.add_argument("--configs", default="every-step,default", help=f"comma-separated, of {', '.join(CONFIGS)}")
     args = ap.parse_args(argv)
+    configs = [c.strip() for c in args.configs.split(",") if c.strip()]
+    unknown = [c for c in configs if c not in CONFIGS]
+    if unknown or not configs:
+        ap.error(f"--configs: {', '.join(unknown) or 'none'} not of {', '.join(CONFIGS)}")
     with tempfile.TemporaryDirectory(prefix="bench_contact_") as tmp:
-        runs = {f: summary(profile(f, args, Path(tmp) / f"{f}.json")) for f in ("augmented", "penalty")}
+        runs = {c: summary(profile(c, args, Path(tmp) / f"{c}.json")) for c in configs}
     print(f"\nload average {os.getloadavg()[0]:.2f}; {args.design}, level {args.level}")
-    print("| | augmented Lagrangian (before) | penalty (default) |\n|---|---|---|")
-    for key in runs["penalty"]:
-        a, p = runs["augmented"][key], runs["penalty"][key]
-        if key in PHASES:
-            diff = "" if a is None or p is None else f" ({(p - a) / a:+.2e})"
-            a = "—" if a is None else f"{a / 1e3:.6g} kPa"
-            p = "—" if p is None else f"{p / 1e3:.6g} kPa{diff}"
-        print(f"| {key} | {a} | {p} |")
+    print("| | " + " | ".join(TITLES[c] for c in configs) + " |\n|---|" + "---|" * len(configs))
+    first = runs[configs[0]]
+    for key in first:
+        cells = []
+        for c in configs:
+            v = runs[c][key]
+            if key in PHASES:
+                a = first[key]
+                diff = "" if c == configs[0] or a is None or v is None else f" ({(v - a) / a:+.2e})"
+                v = "—" if v is None else f"{v / 1e3:.6g} kPa{diff}"
+            cells.append(str(v))
+        print(f"| {key} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@ of the touch, crown, seal and hydraulic pressures after it, each with its Newton
 
     python benchmarks/profile_contact.py [--design examples/pushup_valve.toml] [--level 0] [--json OUT]
                                          [--dp-max-kpa P] [--coarse] [--formulation penalty|augmented]
-                                         [--reuse-lower-end] [--uzawa-stall R]
+                                         [--reuse-lower-end] [--uzawa-stall R] [--dp-step-closed-kpa S]
 
 The mesh is built into an empty cache in a temporary directory, then the design's contact sweep
 and closing location run through :func:`coupling.stages.closing.solve_with_contact`, unchanged:
@@ -290,6 +290,12 @@ def main(argv=None) -> None:
         "--reuse-lower-end", action="store_true", help="locate with TransitionOptions(reuse_lower_end=True)"
     )
     ap.add_argument("--uzawa-stall", type=float, default=None, help="the trials' ContactOptions(uzawa_stall=…)")
+    ap.add_argument(
+        "--dp-step-closed-kpa",
+        type=float,
+        default=None,
+        help="[fem] dp_step_closed_kpa (default the design's; its dp_step_kpa: every step an output step)",
+    )
     args = ap.parse_args(argv)
 
     from coupling.build import fem_inputs
@@ -300,6 +306,8 @@ def main(argv=None) -> None:
     design = with_changes(load_design(args.design), "fem", level=args.level)
     if args.dp_max_kpa is not None:
         design = with_changes(design, "fem", dp_max_pa=1e3 * args.dp_max_kpa)
+    if args.dp_step_closed_kpa is not None:
+        design = with_changes(design, "fem", dp_step_closed_pa=1e3 * args.dp_step_closed_kpa)
     geometry, settings, material = fem_inputs(design)
     if args.coarse:
         settings = dataclasses.replace(

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fem.contact import ContactFailure, ContactState, ContactSystem, check_penetration
-from fem.curve import MembraneCurve
+from fem.curve import MembraneCurve, grown_targets
 from fem.linsolve import make_solver
 from fem.load_path import LoadPathOptions, LoadStepDidNotConverge, solve_load_path
 from fem.load_path_state import KRYLOV_MAXITER
@@ -78,6 +78,11 @@ class ContactOptions:
         ``None``: half the system's ``penetration_bound``.
     solver
         Linear solver name for :func:`fem.linsolve.make_solver` (:func:`sweep_contact`).
+    closed_step_pa
+        ``None`` (default): every load step is one output step. A value (Pa, ≥ the output step):
+        from the first converged step at which the ``closed`` predicate of :func:`sweep_contact`
+        holds, the steps grow by doubling to at most this size (:func:`fem.curve.grown_targets`);
+        cutbacks still halve a step that fails.
     uzawa_stall
         ``None`` (default): the re-solves stop at ``uzawa_target`` or ``max_uzawa``. A number in
         (0, 1): they stop too once a re-solve lowers the largest penetration by less than that
@@ -92,6 +97,7 @@ class ContactOptions:
     solver: str = "auto"
     uzawa_stall: float | None = None
     formulation: str = "penalty"
+    closed_step_pa: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.path, LoadPathOptions):
@@ -112,6 +118,8 @@ class ContactOptions:
             raise ValueError(f"`solver` = {self.solver!r} must be a solver name")
         if self.uzawa_stall is not None:
             check_open_unit_interval("uzawa_stall", self.uzawa_stall)
+        if self.closed_step_pa is not None:
+            check_positive("closed_step_pa", self.closed_step_pa, "Pa")
 
 
 def augmented_options(**changes) -> ContactOptions:
@@ -149,6 +157,11 @@ class ContactSweep:
     @property
     def dp_pa(self) -> np.ndarray:
         return self.sweep.curve.dp_pa
+
+
+class _Closed(Exception):
+    """Internal: stops the load path at the first converged step at which the sweep's ``closed``
+    predicate holds, so that it goes on with grown steps."""
 
 
 class _PenetrationExceeded(Exception):
@@ -246,6 +259,7 @@ def sweep_contact(
     *,
     on_step=None,
     provenance: dict | None = None,
+    closed=None,
 ) -> ContactSweep:
     """Pressure sweep 0 → ``dp_max_pa`` in output steps of ``dp_step_pa`` (Pa) of a
     :class:`ContactSystem` (the measures of :func:`fem.sweep.sweep_membrane` plus a
@@ -260,6 +274,10 @@ def sweep_contact(
     re-solves and :func:`fem.contact_location.touch_pressure` (``ContactSweep.linear_solver``).
     ``options``: :class:`ContactOptions` (default ``ContactOptions()``); ``on_step`` is called
     with each converged :class:`fem.sweep.SweepPoint`, ``provenance`` adds entries to the curve's.
+    ``closed``: a predicate of a converged :class:`fem.sweep.SweepPoint` (called after
+    ``on_step``), e.g. "every closing pressure is bracketed"; from the first step at which it
+    holds the load steps grow to ``options.closed_step_pa`` (no growth when either is ``None``;
+    provenance ``closed_from_pa``, the pressure of that step).
 
     Raises
     ------
@@ -322,6 +340,10 @@ def sweep_contact(
         system.contact.load_pa = float(step.dp_pa)
         if on_step is not None:
             on_step(point)
+        if grow["armed"] and closed(point):
+            grow["armed"] = False
+            if step.dp_pa < targets[-1] * (1 - 1e-12):
+                raise _Closed()
 
     def timings():
         return {
@@ -330,8 +352,34 @@ def sweep_contact(
             **{k: float(v) for k, v in counters.items()},
         }
 
+    grow = {"armed": closed is not None and options.closed_step_pa is not None}
+    cutbacks = 0
     try:
-        path = solve_load_path(system, targets, options.path, solver=lin, on_step=record)
+        try:
+            path = solve_load_path(system, targets, options.path, solver=lin, on_step=record)
+        except _Closed:
+            last = points[-1]
+            gathered.provenance["closed_from_pa"] = float(last.dp_pa)
+            grown = grown_targets(
+                last.dp_pa, float(targets[-1]), float(targets[1] - targets[0]), float(options.closed_step_pa)
+            )
+            cutbacks = sum(1 for p in points[1:] if not _on_grid(p.dp_pa, targets))
+            skip = [True]  # the restart's first step is the state it starts from
+
+            def record_after(step) -> None:
+                if skip[0]:
+                    skip[0] = False
+                    return
+                record(step)
+
+            path = solve_load_path(
+                system,
+                np.concatenate(([last.dp_pa], grown)),
+                options.path,
+                x0=np.array(last.state, copy=True),
+                solver=lin,
+                on_step=record_after,
+            )
     except _PenetrationExceeded as stop:
         failure = stop.failure
         failure.partial_result = _build(gathered, "contact failure", None, timings())
@@ -340,13 +388,21 @@ def sweep_contact(
         exc.partial_result = _build(gathered, "did not converge", None, timings())
         raise
     out = _build(
-        gathered, path.stop_reason, path.limit_pressure_pa, {**timings(), "cutbacks": float(path.cutbacks)}, lin
+        gathered,
+        path.stop_reason,
+        path.limit_pressure_pa,
+        {**timings(), "cutbacks": float(path.cutbacks + cutbacks)},
+        lin,
     )
     if out is None:
         raise LoadStepDidNotConverge(
             targets[-1], points[-1].dp_pa, points[-1].state, [], path, "the path stopped before the first load step"
         )
     return out
+
+
+def _on_grid(dp_pa: float, targets: np.ndarray) -> bool:
+    return bool(np.any(np.abs(targets - dp_pa) <= 1e-9 * max(float(targets[-1]), 1.0)))
 
 
 def solve_contact_at(

@@ -34,6 +34,39 @@ def pressure_targets(dp_max_pa: float, dp_step_pa: float) -> np.ndarray:
     return np.linspace(0.0, dp_max_pa, n + 1)
 
 
+def grown_targets(p_start_pa: float, dp_max_pa: float, dp_step_pa: float, dp_step_max_pa: float) -> np.ndarray:
+    """The load steps from ``p_start_pa`` to ``dp_max_pa`` that grow from ``dp_step_pa`` to
+    ``dp_step_max_pa`` (Pa): increments 2Δ, 4Δ, … (Δ = ``dp_step_pa``) until the next point of the
+    coarse grid :func:`pressure_targets` (``dp_max_pa``, ``dp_step_max_pa``) is reached, then that
+    grid (without a coarse point less than Δ above ``p_start_pa``, unless it is ``dp_max_pa``).
+    Runs that switch below a coarse point share the coarse points above it, so curves of
+    different meshes keep common pressures. ``p_start_pa`` itself is not included.
+
+    Raises
+    ------
+    ValueError
+        Unless 0 ≤ p_start_pa < dp_max_pa and 0 < dp_step_pa ≤ dp_step_max_pa.
+    """
+    if not (np.isfinite(p_start_pa) and 0 <= p_start_pa < dp_max_pa):
+        raise ValueError(f"`p_start_pa` = {p_start_pa} is outside the allowed range 0 ≤ p_start_pa < {dp_max_pa} Pa")
+    if not (np.isfinite(dp_step_pa) and np.isfinite(dp_step_max_pa) and 0 < dp_step_pa <= dp_step_max_pa):
+        raise ValueError(
+            f"`dp_step_max_pa` = {dp_step_max_pa} is outside the allowed range: ≥ dp_step_pa = {dp_step_pa} Pa"
+        )
+    coarse = pressure_targets(dp_max_pa, min(dp_step_max_pa, dp_max_pa))
+    eps = 1e-9 * dp_step_pa
+    ahead = coarse[coarse > p_start_pa + eps]
+    ahead = ahead[(ahead >= p_start_pa + dp_step_pa - eps) | (ahead == ahead[-1])]  # no sliver step first
+    out: list[float] = []
+    p, h = float(p_start_pa), 2.0 * dp_step_pa
+    while p + h < ahead[0] - dp_step_pa + eps:  # at least Δ left to the coarse point
+        p += h
+        out.append(p)
+        h *= 2.0
+    out.extend(float(c) for c in ahead)
+    return np.asarray(out)
+
+
 _DERIVATIVES = ("ddelta_max_ddp", "dswept_volume_ddp", "ddelta_max_top_ddp")
 
 

@@ -64,6 +64,11 @@ class Design:
                 f"`fem.dp_step_kpa` = {round_display(self.fem.dp_step_pa / 1e3)} is larger than "
                 f"`fem.dp_max_kpa` = {round_display(self.fem.dp_max_pa / 1e3)}; allowed: step ≤ dp_max_kpa"
             )
+        if self.fem.dp_step_closed_pa < self.fem.dp_step_pa * (1 - 1e-12):
+            raise DesignError(
+                f"`fem.dp_step_closed_kpa` = {round_display(self.fem.dp_step_closed_pa / 1e3)} is smaller than "
+                f"`fem.dp_step_kpa` = {round_display(self.fem.dp_step_pa / 1e3)}; allowed: ≥ dp_step_kpa"
+            )
         check_material(self.material)
         self._check_mesh_size()
 

@@ -276,6 +276,18 @@ class FemSpec:
         "load-step size of the tabulated curve",
         fem_input=True,
     )
+    dp_step_closed_pa: float = key(
+        10e3,
+        "dp_step_closed_kpa",
+        1e3,
+        within(0, 100, lo_open=True),
+        "0 < step ≤ 100 kPa and ≥ dp_step_kpa",
+        "largest load step once the valve has closed (a liquid side only: a rounded channel once the "
+        "crown, seal and hydraulic pressures are passed, a rectangular channel or a plane once the "
+        "membrane touches): the steps double from dp_step_kpa up to it, on the grid of multiples of it; "
+        "= dp_step_kpa keeps every step at dp_step_kpa",
+        fem_input=_wetted,
+    )
     load: str = key(
         "follower",
         "load",

@@ -71,9 +71,11 @@ AUGMENTED_TRIAL_MAX_UZAWA = 60
 #: Tolerance of the located hydraulic closing pressure, relative to P2: well below the differences
 #: between mesh levels (docs/commands.md, "The valve closing").
 HYDRAULIC_RTOL = 2e-5
-#: Tolerance of the located crown contact, relative to P2 (the gap at the centre is smooth up
-#: to contact: regula falsi converges in a few trials).
-CROWN_RTOL = 2e-5
+#: Width of the crown contact's final bracket, relative to P2 (bisection, :func:`locate_closing`):
+#: the gap at the centre closes tangentially and the penetration after it is nearly 0, so regula
+#: falsi's correction estimate says nothing there; the crown pressure moves by far more than 1 %
+#: between mesh levels (docs/valve-closing.md).
+CROWN_RTOL = 1e-2
 
 
 def channel_spec_of(side: LiquidSide) -> ChannelSpec | None:
@@ -116,7 +118,13 @@ def solve_with_contact(
     from fem.contact_sweep import ContactOptions, augmented_options, sweep_contact
     from fem.load_path import LoadStepDidNotConverge
 
-    options = augmented_options() if formulation == "augmented" else ContactOptions(formulation=formulation)
+    grows = design.fem.dp_step_closed_pa > design.fem.dp_step_pa * (1 + 1e-12)
+    closed_step = design.fem.dp_step_closed_pa if grows else None  # else every step is an output step
+    options = (
+        augmented_options(closed_step_pa=closed_step)
+        if formulation == "augmented"
+        else ContactOptions(formulation=formulation, closed_step_pa=closed_step)
+    )
     settings = (
         ContactSettings(penetration_target=AUGMENTED_PENETRATION_TARGET, ramp_fraction=AUGMENTED_RAMP_FRACTION)
         if formulation == "augmented"
@@ -145,6 +153,20 @@ def solve_with_contact(
 
     prov = {**dict(provenance or {}), "liquid": dataclasses.asdict(side), "R_open_pa_s_per_m3": r_open}
 
+    def closed(point) -> bool:
+        """Whether every closing pressure located between the steps is passed (the steps may grow)."""
+        if extra["penetration_max_m"][-1] <= 0.0:
+            return False
+        if spec is None or spec.profile != "rounded":
+            return True  # touch (a plane; a rectangular channel's seal and hydraulic need its corners)
+        crown_m = float(spec.ceiling_m(np.zeros(1))[0])
+        crown = system.top_profiles(point.state, spec.stations_m(), np.zeros(1), side.direction)[1].max()
+        return (
+            float(crown) >= crown_m
+            and extra["open_area_m2"][-1] <= spec.seal_area_m2()
+            and extra["R_liquid_pa_s_per_m3"][-1] >= side.closed_ratio * r_open
+        )
+
     def finish(result):
         n = len(result.sweep.points)
         diags = {**result.sweep.curve.diagnostics, **{k: v[:n] for k, v in extra.items()}}
@@ -169,7 +191,9 @@ def solve_with_contact(
         return curve, dataclasses.replace(result.sweep, curve=curve)
 
     try:
-        result = sweep_contact(system, design.fem.dp_max_pa, design.fem.dp_step_pa, options, on_step=record)
+        result = sweep_contact(
+            system, design.fem.dp_max_pa, design.fem.dp_step_pa, options, on_step=record, closed=closed
+        )
     except LoadStepDidNotConverge as exc:
         part = getattr(exc, "partial_result", None)
         exc.partial_result = finish(part)[1] if part is not None else None
@@ -194,8 +218,8 @@ def locate_closing(
     ``hydraulic_bracket_pa``; absent where not reached):
 
     - crown (a rounded channel): the height of the top face along the channel's centreline, its
-      highest station, minus the ceiling's crown height, by Illinois regula falsi between the
-      last step below and the first in contact (penetration ≥ 0), to :data:`CROWN_RTOL` × P2;
+      highest station, minus the ceiling's crown height, by bisection between the last step
+      below and the first in contact (penetration ≥ 0), to a bracket of :data:`CROWN_RTOL` × P2;
 
     - seal: the first pressure whose open area is ≤ :meth:`ChannelSpec.seal_area_m2` (the
       design's ``seal_area_fraction`` of the undeformed section), by Illinois regula falsi on
@@ -229,7 +253,7 @@ def locate_closing(
     p = np.asarray(result.dp_pa, dtype=float)
     out: dict = {}
 
-    def refine(i, crossing, rtol):
+    def refine(i, crossing, rtol, method="regula_falsi"):
         """The transition where `crossing` changes sign between load steps i - 1 and i, to `rtol` × the
         pressure of step i; None when a trial does not converge."""
         try:
@@ -238,7 +262,7 @@ def locate_closing(
                 result,
                 i,
                 crossing,
-                TransitionOptions(method="regula_falsi", tol_pa=rtol * p[i], contact=trial),
+                TransitionOptions(method=method, tol_pa=rtol * p[i], contact=trial),
             )
         except LoadStepDidNotConverge:
             return None
@@ -251,7 +275,7 @@ def locate_closing(
     states = [pt.state for pt in result.sweep.points] if spec.profile == "rounded" else []
     first = next((k for k, x in enumerate(states) if crown_excess(x) >= 0.0), None)
     if first is not None and first > 0:
-        t = refine(first, crown_excess, CROWN_RTOL)
+        t = refine(first, crown_excess, CROWN_RTOL, "bisection")
         if t is not None:  # else no crown value (closing_pressures says so)
             out.update(crown_pa=t.dp_pa, crown_bracket_pa=[t.low_pa, t.high_pa])
     area = np.asarray(open_area, dtype=float)

@@ -200,7 +200,7 @@ def closing_pressures(
         lo, hi = crown[1]
         notes["crown"] = (
             f"the membrane reaches the channel's crown (centreline; the pockets at the side walls close after "
-            f"it); located between the load steps by regula falsi on its gap (last bracket P2 = "
+            f"it); located between the load steps by bisection on its gap (last bracket P2 = "
             f"{lo / 1e3:.5g} … {hi / 1e3:.5g} kPa); the gap closes tangentially, so this pressure is "
             f"sensitive to the mesh (see its GCI): where the membrane conforms, not when the valve closes"
         )

@@ -138,6 +138,8 @@ def test_contact_pressure_field_carries_the_contact_force(level0, tmp_path):
         ("uzawa_stall", 1.0, "`uzawa_stall` = 1.0 is outside the allowed range: a number in \\(0, 1\\)"),
         ("uzawa_stall", 0, "`uzawa_stall` = 0 is outside the allowed range: a number in \\(0, 1\\)"),
         ("formulation", "nitsche", "`formulation` = 'nitsche' is not one of \\('penalty', 'augmented'\\)"),
+        ("closed_step_pa", 0.0, "`closed_step_pa` = 0.0 Pa is outside the allowed range"),
+        ("closed_step_pa", float("inf"), "`closed_step_pa` = inf Pa is outside the allowed range"),
     ],
 )
 def test_contact_options_refuse_a_bad_value(field, value, match):
@@ -155,6 +157,7 @@ def test_contact_options_defaults_are_those_of_the_sweep():
     assert o.path.newton.max_factorizations == 10
     assert (o.path.predictor_order, o.path.max_cutbacks, o.path.max_step_pa) == (0, 6, None)
     assert (o.max_uzawa, o.uzawa_stiffening, o.uzawa_target, o.solver, o.uzawa_stall) == (12, 1.0, None, "auto", None)
+    assert o.closed_step_pa is None
 
 
 def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression():
@@ -224,3 +227,52 @@ def test_penalty_states_do_not_depend_on_the_path(level0):
     scale = np.abs(xa[u]).max()
     assert np.abs(xa[u] - xb[u]).max() <= 1e-5 * scale
     assert S.contact_state(xa, p).contact_area_m2 == pytest.approx(S.contact_state(xb, p).contact_area_m2, rel=1e-3)
+
+
+def test_steps_grow_once_closed_and_the_states_stay_those_of_every_step(level0):
+    """With ``closed_step_pa`` and a ``closed`` predicate (here: in contact) the steps double
+    from the first step in contact up to the largest step, on the coarse grid; the penalty state
+    depends on the pressure only, so at the pressures both sweeps reach their δmax, δ_top and V
+    agree to the Newton tolerance, with fewer steps."""
+    from fem.contact_sweep import sweep_contact
+    from fem.curve import grown_targets
+
+    h = 8e-6
+
+    def sweep(options, closed=None):
+        S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
+        return S, sweep_contact(S, 14e3, 1e3, options, closed=closed)
+
+    _, every = sweep(ContactOptions())
+    seen = []
+
+    def in_contact(point):
+        seen.append(point.dp_pa)
+        return S.contact_state(point.state, point.dp_pa).penetration_max_m > 0
+
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
+    grown = sweep_contact(S, 14e3, 1e3, ContactOptions(closed_step_pa=4e3), closed=in_contact)
+    c, e = grown.sweep.curve, every.sweep.curve
+    first = next(float(p) for p, s in zip(e.dp_pa, every.states) if s.penetration_max_m > 0)
+    assert c.provenance["closed_from_pa"] == pytest.approx(first)
+    assert seen[-1] == pytest.approx(first)  # the predicate is not asked again once it held
+    after = c.dp_pa[c.dp_pa > first + 1e-6]
+    wanted = grown_targets(first, 14e3, 1e3, 4e3)
+    assert all(np.min(np.abs(after - p)) < 1e-6 for p in wanted)  # each a step; cutback steps between
+    assert c.dp_pa.size < e.dp_pa.size and c.dp_pa[-1] == pytest.approx(14e3)
+    common = [float(p) for p in c.dp_pa if np.min(np.abs(e.dp_pa - p)) < 1e-6]
+    assert len(common) >= 4
+    for name in ("delta_max_m", "delta_max_top_m", "swept_volume_m3"):
+        a = np.interp(common, c.dp_pa, getattr(c, name))
+        b = np.interp(common, e.dp_pa, getattr(e, name))
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=0)
+
+
+def test_without_a_predicate_or_a_largest_step_every_step_is_an_output_step(level0):
+    from fem.contact_sweep import sweep_contact
+
+    for options, closed in ((ContactOptions(closed_step_pa=4e3), None), (ContactOptions(), lambda point: True)):
+        S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=8e-6))
+        c = sweep_contact(S, 6e3, 2e3, options, closed=closed).sweep.curve
+        np.testing.assert_allclose(c.dp_pa, [0, 2e3, 4e3, 6e3], atol=1e-6)
+        assert "closed_from_pa" not in c.provenance

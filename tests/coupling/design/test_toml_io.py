@@ -52,6 +52,12 @@ def test_paper_preset_names_each_assumption():
         ('[valve]\ncalibration = "C"\n', r'allowed range: "A" or "B"'),
         ("[operation]\nopenings = [0.5, 1.2]\n", r"openings` = \[0.5, 1.2\]"),
         ("[fem]\ndp_step_kpa = 10\n", r"0 < step ≤ 5 kPa"),
+        (
+            "[fem]\ndp_step_kpa = 5\ndp_step_closed_kpa = 2\n",
+            r"`fem.dp_step_closed_kpa` = 2 is smaller than `fem.dp_step_kpa` = 5; allowed: ≥ dp_step_kpa",
+        ),
+        ("[fem]\ndp_step_closed_kpa = 0\n", r"`fem.dp_step_closed_kpa` = 0 is outside the allowed range: 0 < step"),
+        ("[fem]\ndp_step_closed_kpa = 150\n", r"`fem.dp_step_closed_kpa` = 150 is outside the allowed range"),
         ("[fem]\nrefinement_ratio = 1.1\n", r"`fem.refinement_ratio` = 1.1 is outside the allowed range: 1.2 … 2"),
         ("[fem]\nrefinement_ratio = 2.5\n", r"`fem.refinement_ratio` = 2.5 is outside the allowed range: 1.2 … 2"),
         ('preset = "fast"\n', r"`preset` = 'fast'; allowed values are \"physical\", \"paper\""),

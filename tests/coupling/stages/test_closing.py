@@ -23,7 +23,14 @@ from _paths import ROOT
 
 from coupling.build import fem_inputs, liquid_side_of
 from coupling.design import DesignError, design_from_mapping, load_design, with_changes
-from coupling.stages.closing import _surface, channel_spec_of, closing_of, locate_closing, solve_with_contact
+from coupling.stages.closing import (
+    CROWN_RTOL,
+    _surface,
+    channel_spec_of,
+    closing_of,
+    locate_closing,
+    solve_with_contact,
+)
 from coupling.system.closing import liquid_resistance
 from fem.mesh import build_mesh
 
@@ -49,7 +56,28 @@ def runs(tmp_path_factory):
         d = with_changes(design, "fem", dp_max_pa=17.5e3, dp_step_pa=step)
         curve, _ = solve_with_contact(d, mm, material)
         out[step] = (curve, closing_of(d, curve))
+    d = with_changes(design, "fem", dp_max_pa=17.5e3, dp_step_pa=2.5e3, dp_step_closed_pa=2.5e3)
+    curve, _ = solve_with_contact(d, mm, material)
+    out["every step"] = (curve, closing_of(d, curve))
     return out
+
+
+def test_steps_grow_after_the_valve_has_closed_and_nothing_located_moves(runs):
+    """With the default ``dp_step_closed_kpa`` the steps grow from the first step past the
+    crown, seal and hydraulic pressures; each of them lies below that step, so each is located
+    in the same step interval as with every step at ``dp_step_kpa``, to its tolerance, and the
+    state at the end of the sweep is the same (the penalty state depends on the pressure only)."""
+    (grown, k_grown), (every, k_every) = runs[2.5e3], runs["every step"]
+    p_closed = grown.provenance["closed_from_pa"]
+    assert "closed_from_pa" not in every.provenance
+    for name, rtol in (("crown", CROWN_RTOL), ("seal", 2e-4), ("hydraulic", 1e-4)):
+        assert grown.provenance[f"{name}_bracket_pa"][1] <= p_closed
+        assert getattr(k_grown, f"{name}_pa") == pytest.approx(getattr(k_every, f"{name}_pa"), rel=rtol), name
+    assert k_grown.touch_pa == pytest.approx(k_every.touch_pa, rel=1e-6)
+    assert grown.dp_pa.size < every.dp_pa.size
+    assert np.diff(grown.dp_pa[grown.dp_pa >= p_closed - 1e-6]).max() > 2.5e3 * (1 + 1e-9)
+    for name in ("delta_max_m", "swept_volume_m3"):
+        assert getattr(grown, name)[-1] == pytest.approx(getattr(every, name)[-1], rel=1e-5)
 
 
 def test_closing_pressures_do_not_depend_on_the_load_step(runs):
@@ -72,10 +100,11 @@ def test_closing_pressures_do_not_depend_on_the_load_step(runs):
 def test_the_crown_contact_is_located_where_the_centre_reaches_the_depth(runs):
     """The crown contact (the membrane centre reaching the channel's centreline) is located
     inside the step interval where the centre's top deflection crosses the 10 µm depth and does
-    not depend on the load step (0.05 %). (Whether the side-wall corner touches first depends
-    on how finely the mesh resolves that corner: this coarse mesh does not.)"""
+    not depend on the load step beyond its final bracket (1 % of P2, ``CROWN_RTOL``). (Whether
+    the side-wall corner touches first depends on how finely the mesh resolves that corner: this
+    coarse mesh does not.)"""
     (c1, k1), (c2, k2) = runs[2.5e3], runs[1.25e3]
-    assert k1.crown_pa == pytest.approx(k2.crown_pa, rel=5e-4)
+    assert k1.crown_pa == pytest.approx(k2.crown_pa, rel=CROWN_RTOL)
     for curve, k in ((c1, k1), (c2, k2)):
         lo, hi = curve.provenance["crown_bracket_pa"]
         assert lo <= k.crown_pa <= hi
@@ -203,9 +232,9 @@ def test_the_penalty_and_the_augmented_lagrangian_close_the_valve_alike(runs, tm
     later with the penalty (less penetration), the deflection and volume curves within 0.5 %."""
     design = load_design(ROOT / "examples" / "pushup_valve.toml")
     mm, material = _coarse_mesh(design, tmp_path_factory)
-    d = with_changes(design, "fem", dp_max_pa=17.5e3, dp_step_pa=2.5e3)
+    d = with_changes(design, "fem", dp_max_pa=17.5e3, dp_step_pa=2.5e3, dp_step_closed_pa=2.5e3)
     curve_a, _ = solve_with_contact(d, mm, material, formulation="augmented")
-    curve_p, k_p = runs[2.5e3]
+    curve_p, k_p = runs["every step"]
     k_a = closing_of(d, curve_a)
     assert k_p.touch_pa == pytest.approx(k_a.touch_pa, rel=1e-4)  # the touch search's tolerance
     assert k_p.hydraulic_pa == pytest.approx(k_a.hydraulic_pa, rel=1e-3)

@@ -3,7 +3,9 @@ Lagrangian, against its default location, on the coarse push-up mesh of
 tests/coupling/stages/test_closing.py: the lower end of each bracket augmented once
 (``TransitionOptions.reuse_lower_end``) and the re-solves stopped where the largest penetration
 no longer falls (``ContactOptions.uzawa_stall``) locate the crown, seal and hydraulic pressures
-within each one's location tolerance of the default, with no more Newton iterations."""
+within each one's location tolerance of the default, with at most 5 % more Newton iterations (the
+crown is bisected, so its lower end, which the first option reuses, moves at about every other
+trial)."""
 
 from __future__ import annotations
 
@@ -90,4 +92,4 @@ def test_the_options_locate_the_default_closing_pressures(coarse, monkeypatch, o
         assert v0 is not None and v1 is not None
         assert abs(v1 - v0) <= rtol * v0, name
     assert k1.touch_pa == k0.touch_pa
-    assert 0 < n1 <= n0
+    assert 0 < n1 <= 1.05 * n0
