@@ -64,6 +64,10 @@ def summary(d: dict) -> dict:
         "free DOFs": d["n_free"],
         "steps": len(d["dp_pa"]) - 1,
         "Newton its in the sweep": int(sum(s["iterations"] for s in d["solves"] if s["phase"] == "sweep")),
+        "failed attempts in the sweep (their Newton its)": "{} ({})".format(
+            sum(1 for s in d["solves"] if s["phase"] == "sweep" and not s["converged"]),
+            sum(s["iterations"] for s in d["solves"] if s["phase"] == "sweep" and not s["converged"]),
+        ),
         "Newton its per step, median / max": f"{np.median(its):.3g} / {its.max():.0f}",
         "factorisations": sum(s["factorizations"] for s in d["solves"]),
         "membrane stage, wall s": f"{d['total_seconds']:.1f}",

@@ -452,6 +452,7 @@ class ContactSystem(MembraneSystem):
             raise ValueError(f"boundary {top_face!r} is missing from the mesh (has {sorted(m.boundaries or {})})")
         super().__init__(mesh, material, terms=(*terms, term), **kwargs)
         self.contact = term.bind(self, top_face, contact_intorder)
+        self._probes: dict = {}  # (stations, lateral, direction) -> probe matrix of top_profiles
 
     # the term's parameters and state, read through the system (the sweeps and measures use them)
     surface = property(lambda self: self.contact.surface)
@@ -531,9 +532,15 @@ class ContactSystem(MembraneSystem):
         la = np.asarray(lateral_m, dtype=float)
         S, E = np.meshgrid(st, la, indexing="ij")
         top = float(self.mesh.p[2].max())
-        pts = np.stack([S.ravel(), E.ravel()] if direction == "x" else [E.ravel(), S.ravel()])
-        pts = np.vstack([pts, np.full(pts.shape[1], top * (1.0 - 1e-12))])
-        P = self.basis.probes(pts)
+        # the reference points are fixed: their element search and basis values are made once
+        key = (st.tobytes(), la.tobytes(), direction)
+        P = self._probes.get(key)
+        if P is None:
+            pts = np.stack([S.ravel(), E.ravel()] if direction == "x" else [E.ravel(), S.ravel()])
+            pts = np.vstack([pts, np.full(pts.shape[1], top * (1.0 - 1e-12))])
+            if len(self._probes) >= 8:
+                self._probes.clear()
+            P = self._probes[key] = self.basis.probes(pts)
         u = [P @ x[c : self.n_u : 3] for c in range(3)]
         lat = (E.ravel() + (u[1] if direction == "x" else u[0])).reshape(S.shape)
         z = (top + u[2]).reshape(S.shape)

@@ -201,3 +201,22 @@ def test_a_contact_system_without_its_top_face_is_refused():
         ContactSystem(
             quarter_box(2, 2, 1), MAT, surface=Plane(top_m=T, depth_m=8e-6), settings=ContactSettings(top_face="lid")
         )
+
+
+def test_top_profiles_interpolate_the_state_and_reuse_their_probes():
+    """The deformed top along lateral lines: at a mesh vertex of the top face the profile is that
+    vertex's displaced position exactly (P2 interpolation at a node), for any state; the probes
+    of a set of reference points are made once and serve every later state."""
+    m = quarter_box(4, 3, 2)
+    S = ContactSystem(m, MAT, surface=Plane(top_m=T, depth_m=8e-6))
+    X = S.node_locations()
+    top = np.flatnonzero(np.isclose(X[2], T))
+    v = next(i for i in top if 0 < X[0, i] < L / 2 and 0 < X[1, i] < W / 2)  # off the symmetry planes
+    st, la = np.array([X[1, v]]), np.array([X[0, v]])  # channel along y: stations in y, lateral x
+    for seed in (0, 1):
+        x = _state(S, seed)
+        lat, z = S.top_profiles(x, st, la, direction="y")
+        u = x[: S.n_u].reshape(-1, 3)[v]
+        assert lat[0, 0] == pytest.approx(X[0, v] + u[0], rel=1e-9, abs=1e-15)
+        assert z[0, 0] == pytest.approx(T + u[2], rel=1e-9, abs=1e-15)
+    assert len(S._probes) == 1
