@@ -15,7 +15,7 @@ import numpy as np
 
 from fem.contact import ContactFailure, ContactState, ContactSystem, check_penetration
 from fem.curve import MembraneCurve, grown_targets
-from fem.linsolve import make_solver
+from fem.linsolve import PRECISIONS, make_solver
 from fem.load_path import LoadPathOptions, LoadStepDidNotConverge, solve_load_path
 from fem.load_path_state import KRYLOV_MAXITER
 from fem.newton import NewtonOptions, newton_solve
@@ -78,6 +78,15 @@ class ContactOptions:
         ``None``: half the system's ``penetration_bound``.
     solver
         Linear solver name for :func:`fem.linsolve.make_solver` (:func:`sweep_contact`).
+    precision
+        ``"single"`` (default) or ``"double"``: the precision of the PARDISO factor
+        (:data:`fem.linsolve.PRECISIONS`; SuperLU is always double). The factor only corrects
+        (modified Newton) and preconditions the GMRES corrections; residuals, tangents and the
+        convergence test stay in double precision, so a converged state is the same to the
+        Newton tolerance. Single: about 0.6 times the factorisation and half the substitution
+        time; on the push-up example at level 1 the membrane stage took 188 s against 257 s,
+        with fewer failed steps (4 against 6) and the same closing pressures within their
+        tolerances (``docs/fem.md``, "Contact").
     closed_step_pa
         ``None`` (default): every load step is one output step. A value (Pa, ≥ the output step):
         from the first converged step at which the ``closed`` predicate of :func:`sweep_contact`
@@ -98,6 +107,7 @@ class ContactOptions:
     uzawa_stall: float | None = None
     formulation: str = "penalty"
     closed_step_pa: float | None = None
+    precision: str = "single"
 
     def __post_init__(self) -> None:
         if not isinstance(self.path, LoadPathOptions):
@@ -116,6 +126,8 @@ class ContactOptions:
             )
         if not isinstance(self.solver, str):
             raise ValueError(f"`solver` = {self.solver!r} must be a solver name")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"`precision` = {self.precision!r} is not one of {PRECISIONS}")
         if self.uzawa_stall is not None:
             check_open_unit_interval("uzawa_stall", self.uzawa_stall)
         if self.closed_step_pa is not None:
@@ -126,13 +138,14 @@ def augmented_options(**changes) -> ContactOptions:
     """The augmented-Lagrangian formulation with the load-path options it was tuned with: modified
     Newton with at most 30 iterations and 4 factorisations per solve, GMRES refreshes only from
     :data:`fem.load_path.KRYLOV_MIN_FREE_DOFS` free DOFs (``krylov_maxiter=None``), the last state as
-    predictor, 6 cutbacks; ``changes`` replace further fields (e.g. ``uzawa_target``)."""
+    predictor, 6 cutbacks, a double-precision factor; ``changes`` replace further fields (e.g.
+    ``uzawa_target``)."""
     path = LoadPathOptions(
         newton=NewtonOptions(max_iterations=30, reuse_factorization=True, krylov_maxiter=None),
         predictor_order=0,
         max_cutbacks=6,
     )
-    return ContactOptions(**{"path": path, "formulation": "augmented", **changes})
+    return ContactOptions(**{"path": path, "formulation": "augmented", "precision": "double", **changes})
 
 
 @dataclass(frozen=True)
@@ -294,7 +307,7 @@ def sweep_contact(
     system.reset_multipliers()
     # one linear solver for the path, the Uzawa re-solves and the touch search: one symbolic
     # analysis, and the re-solves start from the factor of the converged step (modified Newton)
-    lin = make_solver(options.solver)
+    lin = make_solver(options.solver, precision=options.precision)
     measures = MembraneMeasures(system, system.copies)
     gathered = _Record(system)
     points, states, counters = gathered.points, gathered.states, gathered.counters

@@ -139,6 +139,7 @@ def test_contact_pressure_field_carries_the_contact_force(level0, tmp_path):
         ("uzawa_stall", 0, "`uzawa_stall` = 0 is outside the allowed range: a number in \\(0, 1\\)"),
         ("formulation", "nitsche", "`formulation` = 'nitsche' is not one of \\('penalty', 'augmented'\\)"),
         ("closed_step_pa", 0.0, "`closed_step_pa` = 0.0 Pa is outside the allowed range"),
+        ("precision", "half", "`precision` = 'half' is not one of \\('double', 'single'\\)"),
         ("closed_step_pa", float("inf"), "`closed_step_pa` = inf Pa is outside the allowed range"),
     ],
 )
@@ -157,7 +158,7 @@ def test_contact_options_defaults_are_those_of_the_sweep():
     assert o.path.newton.max_factorizations == 10
     assert (o.path.predictor_order, o.path.max_cutbacks, o.path.max_step_pa) == (0, 6, None)
     assert (o.max_uzawa, o.uzawa_stiffening, o.uzawa_target, o.solver, o.uzawa_stall) == (12, 1.0, None, "auto", None)
-    assert o.closed_step_pa is None
+    assert o.closed_step_pa is None and o.precision == "single"
 
 
 def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression():

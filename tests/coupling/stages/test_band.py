@@ -131,16 +131,19 @@ def test_valve_time_band_columns():
 def test_the_contact_curve_scales_exactly_with_the_modulus():
     """Two FEM solves with contact (P_l = 0, first contact above the penalty floor at both E),
     at E and 2E on load grids scaled by 2: the same δmax, V, contact pressures / 2 and touch / 2
-    to round-off, so the band may map the nominal contact curve (module notes of coupling.stages.band)."""
+    to round-off, so the band may map the nominal contact curve (module notes of coupling.stages.band).
+    With a double-precision factor the two paths are the same to round-off; with the default
+    single-precision factor (the factor's rounding does not scale) they agree to the Newton
+    tolerance at the pressures both reach."""
     from fem.contact import ContactSystem, Plane
     from fem.contact_location import touch_pressure
-    from fem.contact_sweep import sweep_contact
+    from fem.contact_sweep import ContactOptions, sweep_contact
 
     m = quarter_box(5, 3, 2)
     out = []
     for k in (1.0, 2.0):
         S = ContactSystem(m, NeoHooke.from_young_poisson(0.75e6 * k, 0.499), surface=Plane(top_m=T, depth_m=6e-6))
-        r = sweep_contact(S, 8e3 * k, 2e3 * k)
+        r = sweep_contact(S, 8e3 * k, 2e3 * k, ContactOptions(precision="double"))
         out.append((r.sweep.curve, touch_pressure(S, r), np.array([s.contact_pressure_max_pa for s in r.states])))
     (c1, t1, p1), (c2, t2, p2) = out
     assert t1 is not None and t1 > 2 * CONTACT_PENALTY_FLOOR_PA and np.count_nonzero(p1) >= 2
@@ -151,6 +154,17 @@ def test_the_contact_curve_scales_exactly_with_the_modulus():
     )
     np.testing.assert_allclose(p2, 2 * p1, rtol=1e-10, atol=1e-10 * p1.max())
     assert t2 == pytest.approx(2 * t1, rel=1e-12)
+    single = []
+    for k in (1.0, 2.0):
+        S = ContactSystem(m, NeoHooke.from_young_poisson(0.75e6 * k, 0.499), surface=Plane(top_m=T, depth_m=6e-6))
+        single.append(sweep_contact(S, 8e3 * k, 2e3 * k).sweep.curve)
+    s1, s2 = single
+    common = [p for p in s1.dp_pa if np.min(np.abs(s2.dp_pa - 2 * p)) < 1e-6]
+    assert len(common) >= 4
+    for name in ("delta_max_m", "swept_volume_m3"):
+        a = np.interp(common, s1.dp_pa, getattr(s1, name))
+        b = np.interp(2 * np.asarray(common), s2.dp_pa, getattr(s2, name))
+        np.testing.assert_allclose(b, a, rtol=1e-5, atol=1e-9 * np.abs(a).max())
 
 
 def test_a_band_must_contain_the_law_coefficients_modulus():

@@ -251,3 +251,21 @@ def test_the_penalty_and_the_augmented_lagrangian_close_the_valve_alike(runs, tm
     print(
         "seal", k_p.seal_pa, k_a.seal_pa, "hyd", k_p.hydraulic_pa, k_a.hydraulic_pa, "crown", k_p.crown_pa, k_a.crown_pa
     )
+
+
+def test_a_plane_grows_its_steps_from_first_contact(tmp_path):
+    """A plane (the doormat's seat) has one closing pressure, the touch, located below the first
+    step in contact: the steps grow from that step."""
+    design = with_changes(
+        load_design(ROOT / "tests" / "data" / "tiny_plane.toml"), "fem", dp_max_pa=40e3, dp_step_pa=2.5e3
+    )
+    geometry, settings, material = fem_inputs(design)
+    mm = build_mesh(geometry, settings, cache_dir=tmp_path)
+    curve, _ = solve_with_contact(design, mm, material)
+    area = np.asarray(curve.diagnostics["contact_area_m2"])
+    first = float(curve.dp_pa[np.flatnonzero(area > 0)[0]])
+    assert curve.provenance["closed_from_pa"] == pytest.approx(first)
+    assert curve.provenance["touch_pa"] < first
+    steps = np.diff(curve.dp_pa)
+    assert steps[curve.dp_pa[:-1] < first - 1e-6].max() <= 2.5e3 * (1 + 1e-9)
+    assert steps.max() > 2.5e3 * (1 + 1e-9) and curve.dp_pa[-1] == pytest.approx(40e3)
