@@ -292,7 +292,10 @@ def _write(path: Path, text: str) -> Path:
 
 def test_closing_pressure_of_independent_solves_scales_with_the_modulus(tmp_path):
     """The doormat (a plane 8 µm above the membrane, P_l = 2 kPa): halving E and every pressure
-    halves the touch pressure; t_close exists where the supply passes P_l + ΔP_touch."""
+    halves the touch pressure (to twice the touch search's tolerance of 1e-4 of ΔP: each value is
+    within it of its own crossing, the two solves are independent, and the single-precision
+    factor's rounding does not scale) and leaves δmax at
+    the supply (to the Newton tolerance); t_close exists where the supply passes P_l + ΔP_touch."""
     (tmp_path / "plane.toml").write_text((DATA / "tiny_plane.toml").read_text(encoding="utf-8"), encoding="utf-8")
     study = _write(
         tmp_path / "study.toml",
@@ -314,8 +317,8 @@ def test_closing_pressure_of_independent_solves_scales_with_the_modulus(tmp_path
     by_e = {r["inputs"]["material.young_mpa"]: r for r in res.records.values()}
     full, half = by_e[0.75]["outputs"], by_e[0.375]["outputs"]
     assert full["dp_touch_pa"] is not None and 2e3 < full["dp_touch_pa"] < 13e3
-    assert half["dp_touch_pa"] == pytest.approx(0.5 * full["dp_touch_pa"], rel=1e-6)
-    assert half["delta_max_at_supply_m"] == pytest.approx(full["delta_max_at_supply_m"], rel=1e-6)
+    assert half["dp_touch_pa"] == pytest.approx(0.5 * full["dp_touch_pa"], rel=2e-4)
+    assert half["delta_max_at_supply_m"] == pytest.approx(full["delta_max_at_supply_m"], rel=1e-5)
     for o in (full, half):  # a plane has no channel: no seal, no hydraulic pressure, no leak
         assert o["dp_seal_pa"] is None and o["dp_hydraulic_pa"] is None and o["leak_area_m2"] is None
         assert o["t_close_s"] is not None and o["t_open_s"] is not None and o["t_close_s"] > 0
