@@ -103,6 +103,13 @@ def _surface(side: LiquidSide):
     )
 
 
+def _crown_excess(system, spec: ChannelSpec, side: LiquidSide, x) -> float:
+    """The highest top-face height along the channel's centreline minus the ceiling's crown
+    height (m; ≥ 0: the membrane is in contact with the crown)."""
+    crown_m = float(spec.ceiling_m(np.zeros(1))[0])
+    return float(system.top_profiles(x, spec.stations_m(), np.zeros(1), side.direction)[1].max()) - crown_m
+
+
 def solve_with_contact(
     design: Design, mm, material, *, on_step=None, progress=None, provenance=None, formulation: str = "penalty"
 ):
@@ -159,10 +166,8 @@ def solve_with_contact(
             return False
         if spec is None or spec.profile != "rounded":
             return True  # touch (a plane; a rectangular channel's seal and hydraulic need its corners)
-        crown_m = float(spec.ceiling_m(np.zeros(1))[0])
-        crown = system.top_profiles(point.state, spec.stations_m(), np.zeros(1), side.direction)[1].max()
         return (
-            float(crown) >= crown_m
+            _crown_excess(system, spec, side, point.state) >= 0.0
             and extra["open_area_m2"][-1] <= spec.seal_area_m2()
             and extra["R_liquid_pa_s_per_m3"][-1] >= side.closed_ratio * r_open
         )
@@ -267,10 +272,8 @@ def locate_closing(
         except LoadStepDidNotConverge:
             return None
 
-    crown_m = float(spec.ceiling_m(np.zeros(1))[0])
-
     def crown_excess(x):  # > 0: the centreline is in contact with the crown (penetrates it)
-        return float(system.top_profiles(x, spec.stations_m(), np.zeros(1), side.direction)[1].max()) - crown_m
+        return _crown_excess(system, spec, side, x)
 
     states = [pt.state for pt in result.sweep.points] if spec.profile == "rounded" else []
     first = next((k for k, x in enumerate(states) if crown_excess(x) >= 0.0), None)
