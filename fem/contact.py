@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import skfem
 
+from fem.contact_step import STEP_PRESSURE_RATIO, check_step_pressure_ratio, step_fraction
 from fem.contact_surfaces import ChannelCeiling, Plane
 from fem.forms import MembraneSystem, PatternEntries, as_skfem_mesh
 from fem.load_path import LoadStepDidNotConverge
@@ -121,6 +122,7 @@ class ContactTerm:
         ramp_fraction: float | None = RAMP_FRACTION,
         symmetry_copies: int = 4,
         area_subdivisions: int = 4,
+        step_pressure_ratio: float | None = STEP_PRESSURE_RATIO,
     ) -> None:
         pl = float(liquid_pressure_pa)
         if not (np.isfinite(pl) and pl >= 0.0):
@@ -137,6 +139,7 @@ class ContactTerm:
                 f"`ramp_fraction` = {ramp_fraction!r} is outside the allowed range "
                 f"0 < ramp_fraction ≤ 2 × penetration_bound = {2 * bound:g}"
             )
+        self.step_pressure_ratio = check_step_pressure_ratio(step_pressure_ratio)
         self.surface = surface
         self.liquid_pressure_pa = pl
         self.penetration_target = zeta
@@ -224,6 +227,16 @@ class ContactTerm:
     def gap(self, x: np.ndarray) -> np.ndarray:
         """g = s(x₁, x₂) − x₃ at the top-face quadrature points (m; > 0 open), ``(facets, points)``."""
         return self._gap(x)[0]
+
+    def step_fraction(self, x: np.ndarray, x_trial: np.ndarray) -> float:
+        """The fraction of the correction ``x_trial − x`` to take (:func:`fem.contact_step.step_fraction`)
+        with b = ``step_pressure_ratio`` · ζ h / (penalty factor), the depth at which the penalty's
+        pressure ε b is that multiple of the load max(|ΔP|, P_l, 1 kPa); 1 without a limit, a
+        surface or contact."""
+        if self.step_pressure_ratio is None or self.surface is None or not self._contact_on:
+            return 1.0
+        b = self.step_pressure_ratio * self.penetration_target * self.surface.depth_m / self.penalty_factor
+        return step_fraction(self.gap(x), self.gap(x_trial), b)
 
     @contextmanager
     def contact_suspended(self):
@@ -385,6 +398,12 @@ class ContactSettings:
         Quadrature order on the top face (an integer ≥ 1; default 4).
     symmetry_copies
         Meshed part → full membrane (an integer ≥ 1; 4 for the quarter model).
+    step_pressure_ratio
+        A Newton correction is shortened so that it takes no point of the top face deeper than
+        where the penalty's pressure would be this multiple of the load, ratio · ζ h
+        (:meth:`ContactTerm.step_fraction`; 1 ≤ ratio ≤ 1e6, default
+        :data:`STEP_PRESSURE_RATIO` = 100, i.e. 0.3 % of h with the default ζ; ``None``: full
+        corrections). Only the iterates change: a converged state meets the same tolerance.
     """
 
     penetration_target: float = PENETRATION_TARGET
@@ -393,6 +412,7 @@ class ContactSettings:
     top_face: str = "top_face"
     contact_intorder: int = 4
     symmetry_copies: int = 4
+    step_pressure_ratio: float | None = STEP_PRESSURE_RATIO
 
     def __post_init__(self) -> None:
         ContactTerm(
@@ -400,6 +420,7 @@ class ContactSettings:
             penetration_bound=self.penetration_bound,
             ramp_fraction=self.ramp_fraction,
             symmetry_copies=self.symmetry_copies,
+            step_pressure_ratio=self.step_pressure_ratio,
         )  # the ranges of the penalty parameters, with their messages
         if not (isinstance(self.top_face, str) and self.top_face):
             raise ValueError(f"`top_face` = {self.top_face!r} must be a boundary name")
@@ -446,6 +467,7 @@ class ContactSystem(MembraneSystem):
             penetration_bound=settings.penetration_bound,
             ramp_fraction=settings.ramp_fraction,
             symmetry_copies=settings.symmetry_copies,
+            step_pressure_ratio=settings.step_pressure_ratio,
         )
         m = as_skfem_mesh(mesh)
         if top_face not in (m.boundaries or {}):
@@ -512,6 +534,15 @@ class ContactSystem(MembraneSystem):
         if np.any(c._lam > 0.0) or c.load_pa is None:
             return {"contact pressure [Pa]": self.contact_pressure_nodes()}
         return {"contact pressure [Pa]": self.contact_pressure_nodes(state, c.load_pa)}
+
+    def step_limit(self, x: np.ndarray, dx_free: np.ndarray) -> float:
+        """The fraction of the Newton correction ``dx_free`` (free DOFs) from ``x`` to take
+        (:func:`fem.newton.newton_solve`'s hook; :meth:`ContactTerm.step_fraction`)."""
+        if self.contact.step_pressure_ratio is None or self.surface is None:
+            return 1.0
+        trial = np.array(x, dtype=float, copy=True)
+        trial[self.free_dofs] += dx_free
+        return self.contact.step_fraction(x, trial)
 
     def reference_force_norm(self, dp_pa: float, length_m: float | None = None) -> float:
         """The residual scale of the larger of ΔP and P_l (the liquid load alone at ΔP = 0)."""

@@ -180,7 +180,8 @@ def locate_transition(
     """The pressure in (p[index−1], p[index]] where ``value(x)`` first reaches 0 from below
     (``value`` < 0 at step index−1, ≥ 0 at step index; it may be +inf), each trial a contact
     solve of :func:`solve_contact_at` from the current lower end of the bracket (its state and
-    multipliers: the path is followed upward), by ``options`` (:class:`TransitionOptions`;
+    multipliers: the path is followed upward; with the penalty its Newton starts from the state
+    interpolated linearly between the bracket's two ends), by ``options`` (:class:`TransitionOptions`;
     ``solver``: a linear solver instance, default the sweep's).
 
     ``method = "bisection"``: halve the bracket until it is ≤ ``tol_pa`` (for a measure that
@@ -198,7 +199,7 @@ def locate_transition(
     lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
     saved = system._lam
     a, xa, la = float(pts[index - 1].dp_pa), pts[index - 1].state, result.multipliers[index - 1]
-    b = float(pts[index].dp_pa)
+    b, xb = float(pts[index].dp_pa), pts[index].state
     fa, fb = float(value(xa)), float(value(pts[index].state))
     if not (fa < 0.0 <= fb):
         raise ValueError(f"the measure does not cross 0 between steps {index - 1} and {index} ({fa:g}, {fb:g})")
@@ -221,7 +222,7 @@ def locate_transition(
                 index,
                 c,
                 options.contact,
-                start=ContactStart(xa, la, a),
+                start=ContactStart(xa, la, a, guess=xa + (xb - xa) * ((c - a) / (b - a))),
                 solver=lin,
                 augment_start=not reuse,
             )
@@ -234,7 +235,7 @@ def locate_transition(
                     fb *= 0.5
                 side = -1
             else:
-                b, fb = c, fc
+                b, fb, xb = c, fc, xc
                 if method == "regula_falsi" and side > 0:
                     fa *= 0.5
                 side = 1

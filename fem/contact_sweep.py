@@ -16,7 +16,7 @@ import numpy as np
 from fem.contact import ContactFailure, ContactState, ContactSystem, check_penetration
 from fem.curve import MembraneCurve, grown_targets
 from fem.linsolve import PRECISIONS, make_solver
-from fem.load_path import LoadPathOptions, LoadStepDidNotConverge, solve_load_path
+from fem.load_path import LoadPathOptions, LoadStepDidNotConverge, solve_load_path, step_newton_options
 from fem.load_path_state import KRYLOV_MAXITER
 from fem.newton import NewtonOptions, newton_solve
 from fem.sweep import MembraneMeasures, SweepPoint, SweepResult, pressure_targets
@@ -151,11 +151,13 @@ def augmented_options(**changes) -> ContactOptions:
 @dataclass(frozen=True)
 class ContactStart:
     """A converged contact state to start a solve from: the state ``x``, the multipliers
-    ``lam`` and the pressure ``dp_pa`` (Pa)."""
+    ``lam`` and the pressure ``dp_pa`` (Pa), and optionally ``guess``, an initial iterate at the
+    solve's own pressure (:func:`solve_contact_at`)."""
 
     x: np.ndarray
     lam: np.ndarray
     dp_pa: float
+    guess: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -437,7 +439,13 @@ def solve_contact_at(
     too before the step (``False`` for a start already augmented to these ``options``);
     ``dp_pa`` equal to the start's pressure augments the start alone. Returns ``(x, λ)``; the
     system's multipliers are left at λ. Raises :class:`fem.load_path.LoadStepDidNotConverge` if
-    the step does not converge."""
+    the step does not converge.
+
+    With the penalty formulation and a ``start.guess`` (a state near the one at ``dp_pa``, e.g.
+    interpolated between two converged states around it) Newton at ``dp_pa`` starts from the
+    guess; a guess that does not converge is solved from the start as without it. A penalty state
+    depends on its pressure only, so the state is the same to the Newton tolerance, with fewer
+    factorisations than a load step from the start (``docs/fem.md``, "Contact")."""
     options = ContactOptions() if options is None else options
     lin = solver if solver is not None else (result.linear_solver or make_solver("auto"))
     if start is None:
@@ -445,6 +453,10 @@ def solve_contact_at(
             result.sweep.points[index].state, result.multipliers[index], result.sweep.points[index].dp_pa
         )
     system._lam = np.array(start.lam, dtype=float, copy=True)
+    if start.guess is not None and options.formulation == "penalty":
+        x = _solve_from_guess(system, start.guess, float(dp_pa), options, lin)
+        if x is not None:
+            return x, system._lam.copy()
     counters: dict = {}
     skip = [not augment_start]  # the start step is the first one the path reports
 
@@ -469,3 +481,14 @@ def solve_contact_at(
             dp_pa, last.dp_pa, last.x, [], path, f"the path stopped at {last.dp_pa:.6g} Pa before {dp_pa:.6g} Pa"
         )
     return last.x, system._lam.copy()
+
+
+def _solve_from_guess(system: ContactSystem, guess: np.ndarray, dp_pa: float, options: ContactOptions, lin):
+    """The converged penalty state at ``dp_pa`` by one Newton solve from ``guess`` with the load
+    path's Newton options and the factor ``lin`` holds, or ``None`` if it does not converge."""
+    newton = step_newton_options(options.path.newton, system.n_free)
+    x0 = np.array(guess, dtype=float, copy=True)
+    res = newton_solve(system, x0, dp_pa, newton, solver=lin, solver_has_factor=True)
+    if not res.converged:
+        return None
+    return res.x

@@ -53,6 +53,7 @@ __all__ = [
     "LoadPath",
     "LoadStepDidNotConverge",
     "solve_load_path",
+    "step_newton_options",
     "extrapolated_limit_pressure",
     "fold_pressure",
     "volume_rate",
@@ -197,6 +198,16 @@ def _cut_increment(
     return step / 2 if step / 2 >= floor * (1 - 1e-12) else None
 
 
+def step_newton_options(newton: NewtonOptions, n_free: int, *, hold: bool = False) -> NewtonOptions:
+    """The Newton options a load step solves with: ``krylov_maxiter`` ``None`` (or 0 with the
+    factor held across steps) resolved by the system's size, :data:`KRYLOV_MAXITER` GMRES
+    iterations from :data:`KRYLOV_MIN_FREE_DOFS` free DOFs, and no GMRES without factor reuse."""
+    krylov_maxiter = newton.krylov_maxiter
+    if krylov_maxiter is None or (hold and krylov_maxiter == 0):
+        krylov_maxiter = KRYLOV_MAXITER if n_free >= KRYLOV_MIN_FREE_DOFS or hold else 0
+    return dataclasses.replace(newton, krylov_maxiter=int(krylov_maxiter) if newton.reuse_factorization else 0)
+
+
 def solve_load_path(
     system,
     dp_targets_pa: Sequence[float],
@@ -257,10 +268,7 @@ def solve_load_path(
     max_step_pa = options.max_step_pa
     dense = max_step_pa is not None and targets.size > 1 and max_step_pa > spacing * (1 + 1e-12)
     hold = not options.factor_each_step and dense and newton.reuse_factorization
-    krylov_maxiter = newton.krylov_maxiter
-    if krylov_maxiter is None or (hold and krylov_maxiter == 0):
-        krylov_maxiter = KRYLOV_MAXITER if n_free >= KRYLOV_MIN_FREE_DOFS or hold else 0
-    newton = dataclasses.replace(newton, krylov_maxiter=int(krylov_maxiter) if newton.reuse_factorization else 0)
+    newton = step_newton_options(newton, n_free, hold=hold)
     if isinstance(solver, str):
         lin = make_solver(solver, precision="single" if hold else "double")
     else:

@@ -3,7 +3,9 @@
 Used by the load stepper :func:`fem.load_path.solve_load_path` (``docs/fem.md``, "Load path",
 for the scaling D, the convergence test and the cost model). Generic over a *system* with
 ``residual_and_tangent(x, dp_pa, load)``, ``residual_free(x, dp_pa, load)``, ``dof_scale()``,
-``reference_force_norm(dp_pa)`` and ``free_dofs`` (:class:`fem.forms.MembraneSystem`).
+``reference_force_norm(dp_pa)`` and ``free_dofs`` (:class:`fem.forms.MembraneSystem`), and
+optionally ``step_limit(x, dx_free)``: the fraction in (0, 1] of a correction to take
+(:meth:`fem.contact.ContactSystem.step_limit`; without it every correction is taken whole).
 
 References
 ----------
@@ -178,11 +180,13 @@ def _accepts(norm: float, norms: list[float], it: int, stalled: bool, rtol: floa
     return norm <= rtol * ref or ((stalled or at_floor) and norm <= floor_tol)
 
 
-def _diverging(norm: float, norms: list[float], it: int, divergence_factor: float) -> bool:
-    """Residual far above its start, or two successive increases (no quadratic convergence to come)."""
+def _diverging(norm: float, norms: list[float], it: int, divergence_factor: float, shortened: bool = False) -> bool:
+    """Residual far above its start, or two successive increases (no quadratic convergence to
+    come) unless one of the two followed a shortened correction (the system limited it: the
+    residual of a step into contact may rise while the contact set settles)."""
     if it > 0 and norm > divergence_factor * norms[0]:
         return True
-    return it >= 3 and norms[-1] > norms[-2] > norms[-3]
+    return it >= 3 and not shortened and norms[-1] > norms[-2] > norms[-3]
 
 
 def newton_solve(
@@ -247,6 +251,8 @@ def newton_solve(
     krylov = {"mode": False, "corrections": 0, "products": 0, "tangent": None}
     refreshes = 0  # factorisations, and GMRES corrections that did not contract (Newton is not converging)
     last_krylov = False
+    step_limit = getattr(system, "step_limit", None)
+    shortened = [False, False]  # whether the last two corrections were shortened by step_limit
 
     def assemble(state: np.ndarray, with_tangent: bool):
         t0 = time.perf_counter()
@@ -307,7 +313,7 @@ def newton_solve(
             break
         elif _accepts(norm, norms, it, stalled, rtol, ref):
             return result(True, "converged")
-        elif _diverging(norm, norms, it, divergence_factor):
+        elif _diverging(norm, norms, it, divergence_factor, any(shortened)):
             reason = "diverged"
             break
         elif last_krylov and norm > reuse_contraction * norms[-2]:
@@ -357,6 +363,9 @@ def newton_solve(
         last_stale = K is None  # this correction used a factor computed at another state
         last_krylov = K is not None and krylov["mode"]
         x_prev = x.copy()
-        x[system.free_dofs] += d * y
+        dx = d * y
+        alpha = 1.0 if step_limit is None else step_limit(x, dx)
+        shortened = [shortened[1], alpha < 1.0]
+        x[system.free_dofs] += dx if alpha >= 1.0 else alpha * dx
         stalled = _norm(y) <= 1e-10 * (1.0 + _norm(x[system.free_dofs] / d))
     return result(False, reason)

@@ -176,9 +176,39 @@ def test_contact_area_is_the_measure_of_the_closed_gap():
     assert errors[1] < 0.3 * errors[0] and errors[2] < 0.3 * errors[1]  # order ≥ 1.7
 
 
+def test_a_correction_into_the_plane_is_shortened_to_the_step_depth():
+    """The ratio test of ContactTerm.step_fraction on a plane, where the gap is linear in the
+    displacement: a lift of the top face by 2h (u_z = 2h at every free node; the P2 field then
+    reaches a little more between the clamped nodes) is cut to α ≈ (h + b)/(2h) with
+    b = ratio · ζ h, and the deepest point then sits exactly b deep; a lift that stays above the
+    plane and ``step_pressure_ratio = None`` keep the whole correction (the rule itself:
+    tests/fem/test_contact_step.py)."""
+    from fem.contact import ContactSettings
+
+    h = 8e-6
+    S = ContactSystem(quarter_box(4, 2, 1), MAT, surface=Plane(top_m=T, depth_m=h))
+    b = S.contact.step_pressure_ratio * S.penetration_target * h
+    assert b == pytest.approx(3e-3 * h)
+    x0 = S.zero_state()
+    lift = np.zeros(S.n_dofs)
+    lift[2 : S.n_u : 3] = 1.0  # u_z everywhere (the clamped DOFs are not free and stay 0)
+    dx = (2 * h * lift)[S.free_dofs]
+    alpha = S.step_limit(x0, dx)
+    assert 0.8 * (h + b) / (2 * h) < alpha <= (h + b) / (2 * h)
+    x = x0.copy()
+    x[S.free_dofs] += alpha * dx
+    assert -S.gap(x).min() == pytest.approx(b, rel=1e-9)
+    assert S.step_limit(x0, 0.25 * dx) == 1.0  # lifted by h/2: no contact
+    off = ContactSystem(
+        quarter_box(4, 2, 1), MAT, surface=Plane(top_m=T, depth_m=h), settings=ContactSettings(step_pressure_ratio=None)
+    )
+    assert off.step_limit(x0, dx) == 1.0
+
+
 @pytest.mark.parametrize(
     "field, value, match",
     [
+        ("step_pressure_ratio", 0.5, "`step_pressure_ratio` = 0.5 is outside the allowed range 1 ≤ ratio ≤ 1e6"),
         ("penetration_target", 0.1, "`penetration_target` = 0.1, `penetration_bound` = 0.005: need 0 < target ≤ 0.05"),
         ("penetration_bound", 0.0, "`penetration_target` = 3e-05, `penetration_bound` = 0.0: need"),
         ("ramp_fraction", 0.5, "`ramp_fraction` = 0.5 is outside the allowed range 0 < ramp_fraction ≤ 2 × "),

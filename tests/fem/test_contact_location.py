@@ -41,19 +41,19 @@ def augmented():
 
 
 def test_touch_and_first_contact_area_lie_in_the_step_bracket(swept):
-    """The first contact (free gap = 0) and the first load with a contact area > 0 both lie
-    between the last step without and the first step with contact; the bisection ends on a
-    bracket no wider than its tolerance, and the multipliers are restored."""
+    """The first contact (free gap = 0) and the first load with a point of the top face below
+    the plane both lie between the last step without and the first step with contact; the
+    bisection ends on a bracket no wider than its tolerance, and the multipliers are restored.
+    (Not the contact area: on this 4 × 3 × 2 box a penetration at a quadrature point between the
+    area's lattice points gives steps with contact and zero area.)"""
     S, r = swept
-    i = next(k for k, s in enumerate(r.states) if s.contact_area_m2 > 0)
+    i = next(k for k, s in enumerate(r.states) if s.penetration_max_m > 0)
     assert i > 0
     lo, hi = float(r.dp_pa[i - 1]), float(r.dp_pa[i])
     touch = touch_pressure(S, r)
     assert lo < touch <= hi
     lam = S._lam.copy()
-    t = locate_transition(
-        S, r, i, lambda x: 1.0 if S.contact.contact_area(x) > 0 else -1.0, TransitionOptions(tol_pa=100.0)
-    )
+    t = locate_transition(S, r, i, lambda x: 1.0 if S.gap(x).min() < 0 else -1.0, TransitionOptions(tol_pa=100.0))
     assert lo <= t.low_pa < t.high_pa <= hi and t.high_pa - t.low_pa <= 100.0
     assert t.dp_pa == pytest.approx(0.5 * (t.low_pa + t.high_pa)) and t.trials >= 1
     np.testing.assert_array_equal(S._lam, lam)
@@ -139,9 +139,10 @@ def test_reused_lower_ends_and_the_stall_stop_locate_the_same_pressure(augmented
 def test_a_start_taken_as_it_is_is_not_augmented(augmented):
     """``solve_contact_at`` (augmented Lagrangian) at the start's own pressure: augmented by
     default (the penetration falls to the target), solved with the start's multipliers only (no
-    update, the penetration stays) with ``augment_start=False``."""
+    update, the penetration stays) with ``augment_start=False``. The start: the first step
+    that penetrates deeper than the tight target."""
     S, r = augmented
-    i = next(k for k, s in enumerate(r.states) if s.penetration_max_m > 0)
+    i = next(k for k, s in enumerate(r.states) if s.penetration_max_m > 0.6e-3 * S.surface.depth_m)
     p, x, lam = float(r.dp_pa[i]), r.sweep.points[i].state, r.multipliers[i]
     tight = TIGHT
     start = ContactStart(x, lam, p)

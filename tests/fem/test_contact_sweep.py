@@ -161,7 +161,8 @@ def test_contact_options_defaults_are_those_of_the_sweep():
     assert o.closed_step_pa is None and o.precision == "single"
 
 
-def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression():
+@pytest.mark.parametrize("ratio", [None, 100.0])
+def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression(ratio):
     """Analytic case: the quarter block with free lateral faces (no clamp) whose top face starts
     against the plane, loaded by ΔP below. The exact solution is homogeneous uniaxial compression
     (Ogden, *Non-linear Elastic Deformations*, §5.3): stretch λ through the thickness, λ^(−1/2)
@@ -169,7 +170,8 @@ def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression():
     then carries ΔP on the deformed face, ΔP/λ per reference area, at every point, and the penalty
     penetration solves ε φ(d) = ΔP/λ, ε = ΔP/(ζ h): d = √(2 δ₀ ζ h/λ) (in the ramp's quadratic
     part). The plane starts δ₀ inside the face (a contact stiffness at the first iterate: the
-    block has no other support along z)."""
+    block has no other support along z). With and without the shortened corrections
+    (``step_pressure_ratio``; the first correction lifts the top face through the plane)."""
     import skfem
     from _fem_testmesh import graded
 
@@ -189,7 +191,9 @@ def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression():
     )
     h = 8e-6
     d0 = ContactSettings().ramp_fraction * h
-    S = ContactSystem(mesh, MAT_PDMS, surface=Plane(top_m=T - h - d0, depth_m=h))  # s = T − δ₀
+    S = ContactSystem(
+        mesh, MAT_PDMS, surface=Plane(top_m=T - h - d0, depth_m=h), settings=ContactSettings(step_pressure_ratio=ratio)
+    )  # s = T − δ₀
     dp = 10e3
     res = newton_solve(S, S.zero_state(), dp, NewtonOptions(max_iterations=40))
     assert res.converged
@@ -207,6 +211,33 @@ def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression():
     uz = S.displacement(x)[2]
     bottom = S.node_locations()[2] < 1e-9 * T
     np.testing.assert_allclose(uz[bottom], T * (1 - lam) - d0 + d_exact, rtol=2e-3)
+
+
+def test_shortened_corrections_reach_the_same_states_in_fewer_iterations(level0):
+    """The contact Newton with its corrections shortened at the step depth
+    (``ContactSettings.step_pressure_ratio``, default) against full corrections, on the plane at
+    h: the penalty state depends on the pressure only, so at every pressure both sweeps
+    converge to, δmax, δ_top and V agree to the Newton tolerance; the shortened sweep does not
+    take more Newton iterations (full corrections overshoot into the plane, and their penalty
+    forces are hundreds of times the load's)."""
+    from fem.contact_sweep import sweep_contact
+
+    h = 8e-6
+    runs = {}
+    for ratio in (None, 100.0):
+        S = ContactSystem(
+            level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h), settings=ContactSettings(step_pressure_ratio=ratio)
+        )
+        runs[ratio] = sweep_contact(S, 14e3, 2e3).sweep.curve
+    full, short = runs[None], runs[100.0]
+    common = [float(p) for p in short.dp_pa if np.min(np.abs(full.dp_pa - p)) < 1e-6]
+    assert len(common) >= 6 and common[-1] == pytest.approx(14e3)
+    for name in ("delta_max_m", "delta_max_top_m", "swept_volume_m3"):
+        a = np.interp(common, short.dp_pa, getattr(short, name))
+        b = np.interp(common, full.dp_pa, getattr(full, name))
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=0)
+    n = {k: c.diagnostics["newton_iterations"].sum() for k, c in runs.items()}
+    assert n[100.0] <= n[None]
 
 
 def test_penalty_states_do_not_depend_on_the_path(level0):
@@ -228,6 +259,29 @@ def test_penalty_states_do_not_depend_on_the_path(level0):
     scale = np.abs(xa[u]).max()
     assert np.abs(xa[u] - xb[u]).max() <= 1e-5 * scale
     assert S.contact_state(xa, p).contact_area_m2 == pytest.approx(S.contact_state(xb, p).contact_area_m2, rel=1e-3)
+
+
+def test_a_guess_between_two_states_gives_the_state_of_the_path(level0):
+    """``ContactStart.guess`` (the closing location's trial start: the state interpolated between
+    the bracket's ends) gives the state a load step from the start gives, to the Newton
+    tolerance; a guess Newton cannot converge from (the state far through the plane) falls back
+    to that load step."""
+    from fem.contact_sweep import ContactStart, solve_contact_at, sweep_contact
+
+    h = 8e-6
+    S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
+    res = sweep_contact(S, 14e3, 2e3)
+    i = next(k for k, s in enumerate(res.states) if s.contact_area_m2 > 0) + 1
+    a, b = float(res.dp_pa[i]), float(res.dp_pa[i + 1])
+    p = a + 0.3 * (b - a)
+    xa, xb = res.sweep.points[i].state, res.sweep.points[i + 1].state
+    zero = np.zeros_like(res.multipliers[i])
+    ref, _ = solve_contact_at(S, res, i, p, start=ContactStart(xa, zero, a))
+    u = slice(0, S.n_u)
+    scale = np.abs(ref[u]).max()
+    for guess in (xa + 0.3 * (xb - xa), 40.0 * xb):
+        x, _ = solve_contact_at(S, res, i, p, start=ContactStart(xa, zero, a, guess=guess))
+        assert np.abs(x[u] - ref[u]).max() <= 1e-5 * scale
 
 
 def test_steps_grow_once_closed_and_the_states_stay_those_of_every_step(level0):

@@ -98,22 +98,24 @@ def test_closing_pressures_do_not_depend_on_the_load_step(runs):
 
 
 def test_the_crown_contact_is_located_where_the_centre_reaches_the_depth(runs):
-    """The crown contact (the membrane centre reaching the channel's centreline) is located
-    inside the step interval where the centre's top deflection crosses the 10 µm depth and does
-    not depend on the load step beyond its final bracket (1 % of P2, ``CROWN_RTOL``). (Whether
-    the side-wall corner touches first depends on how finely the mesh resolves that corner: this
-    coarse mesh does not.)"""
+    """The crown contact (the highest point of the membrane's top along the channel's
+    centreline reaching the crown's height) is located after the touch and no later than the
+    first step at which the centre's top deflection reaches the 10 µm depth (the centre is on
+    the centreline), inside one step interval, and does not depend on the load step beyond its
+    final bracket (1 % of P2, ``CROWN_RTOL``). (On this coarse mesh the centreline stays within
+    0.3 % of the depth of the crown from 7.5 to 17.5 kPa, the centre a little below it, so the
+    step interval the crown falls in is not pinned here.)"""
     (c1, k1), (c2, k2) = runs[2.5e3], runs[1.25e3]
     assert k1.crown_pa == pytest.approx(k2.crown_pa, rel=CROWN_RTOL)
     for curve, k in ((c1, k1), (c2, k2)):
         lo, hi = curve.provenance["crown_bracket_pa"]
         assert lo <= k.crown_pa <= hi
         assert "crown" in k.notes["crown"]
-        # the centre's top deflection crosses the 10 µm depth inside the bracket's step interval
         d_top = curve.delta_max_top_m
         steps = curve.dp_pa
         j = next(i for i, v in enumerate(d_top) if v >= 10e-6)
-        assert steps[j - 1] <= k.crown_pa <= steps[j]
+        assert k.touch_pa <= k.crown_pa <= steps[j]
+        assert any(a <= lo and hi <= b for a, b in zip(steps[:-1], steps[1:]))
 
 
 @pytest.mark.parametrize("value", [0, 1e-3, 0.007, 0.2, -1e-2, "0.01", True])
