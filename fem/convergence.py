@@ -368,4 +368,7 @@ def cheapest_level(
                 f"level {level} is the coarsest with GCI({quantity}, {dp_pa / 1e3:g} kPa) "
                 f"= {100 * g:.3g} % ≤ {100 * tolerance:g} % ({'; '.join(notes)})"
             )
-    return None, (f"no level reaches GCI({quantity}, {dp_pa / 1e3:g} kPa) ≤ {100 * tolerance:g} % ({'; '.join(notes)})")
+    return None, (
+        f"no level has a monotone triple with GCI({quantity}, {dp_pa / 1e3:g} kPa) ≤ {100 * tolerance:g} % "
+        f"(an oscillatory or divergent triple gives no error band; {'; '.join(notes)})"
+    )
