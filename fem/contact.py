@@ -538,8 +538,6 @@ class ContactSystem(MembraneSystem):
     def step_limit(self, x: np.ndarray, dx_free: np.ndarray) -> float:
         """The fraction of the Newton correction ``dx_free`` (free DOFs) from ``x`` to take
         (:func:`fem.newton.newton_solve`'s hook; :meth:`ContactTerm.step_fraction`)."""
-        if self.contact.step_pressure_ratio is None or self.surface is None:
-            return 1.0
         trial = np.array(x, dtype=float, copy=True)
         trial[self.free_dofs] += dx_free
         return self.contact.step_fraction(x, trial)
