@@ -38,7 +38,7 @@ logger = logging.getLogger(__name__)
 #: Bump when the mesher's output for the same inputs changes (invalidates the cache).
 MESHER_VERSION = "3"
 #: The same for the bonded/channel layouts of :mod:`fem.support` (part of their keys only).
-SUPPORT_MESHER_VERSION = "3"
+SUPPORT_MESHER_VERSION = "4"
 
 #: Names of the facet groups (quarter model) and of the volume group (named by the mesher).
 BOUNDARY_NAMES, VOLUME_NAME = mesh_worker.BOUNDARY_NAMES, mesh_worker.VOLUME_NAME
@@ -315,8 +315,9 @@ def mesh_layout(geometry: MembraneGeometry, settings: MeshSettings) -> dict:
         hx, hy = support.liquid_half_widths(geometry)
         bx = sorted({v for v in (hx, lx) if v < lx * (1 - 1e-12)} | {lx})
         by = sorted({v for v in (hy, ly) if v < ly * (1 - 1e-12)} | {ly})
-        x = support.axis_nodes(bx, settings.centre_size_x_rel * tm, beta, f, geometry.margin_m)
-        y = support.axis_nodes(by, settings.centre_size_y_rel * tm, beta, f, geometry.margin_m)
+        keep = support.BONDED_TOP_KEEP_THICKNESSES * tm  # segments past the liquid edge: top bonded
+        x = support.axis_nodes(bx, settings.centre_size_x_rel * tm, beta, f, geometry.margin_m, keep)
+        y = support.axis_nodes(by, settings.centre_size_y_rel * tm, beta, f, geometry.margin_m, keep)
         nz = max(1, int(round(settings.layers * f)))
         z = lz * face_map(np.arange(nz + 1) / nz, settings.face_grading)
         return {"divisions": (x.size - 1, y.size - 1, nz), "x": x, "y": y, "z": z}

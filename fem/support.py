@@ -28,7 +28,42 @@ def _face_map(s: np.ndarray, beta: float) -> np.ndarray:
     return np.where(s <= 0.5, lower, upper)
 
 
-def axis_nodes(breaks: list[float], size0: float, beta: float, factor: float, margin_m: float = 0.0) -> np.ndarray:
+#: Node lines of the family kept past the edge of the liquid footprint under a bonded top face,
+#: in membrane thicknesses (:func:`axis_nodes`, ``keep_m``).
+BONDED_TOP_KEEP_THICKNESSES = 2.0
+#: Elements (at level 0; × r^level, rounded) from the last kept node line of a segment under the
+#: bonded top to its end, growing geometrically (:func:`axis_nodes`, ``keep_m``).
+BONDED_TOP_COUNT = 3
+
+
+def _geometric_tail(start: float, h0: float, end: float, n: int) -> np.ndarray:
+    """``n`` node positions after ``start`` up to ``end`` (the last), element sizes h0·qⁱ
+    (i = 1…n) with q ≥ 1 solved so that they fill the length; fewer, equal elements of about
+    ``h0`` when the length is shorter than n·h0."""
+    length = end - start
+    if length <= n * h0:
+        n = max(1, int(round(length / h0)))
+        return start + length * np.arange(1, n + 1) / n
+    lo, hi = 1.0, 2.0
+    while h0 * (hi ** (n + 1) - hi) / (hi - 1.0) < length:
+        hi *= 2.0
+    for _ in range(200):  # bisection on the sum of the geometric sizes
+        q = 0.5 * (lo + hi)
+        lo, hi = (q, hi) if h0 * (q ** (n + 1) - q) / (q - 1.0) < length else (lo, q)
+    sizes = h0 * q ** np.arange(1, n + 1)
+    out = start + np.cumsum(sizes * (length / sizes.sum()))
+    out[-1] = end
+    return out
+
+
+def axis_nodes(
+    breaks: list[float],
+    size0: float,
+    beta: float,
+    factor: float,
+    margin_m: float = 0.0,
+    keep_m: float = np.inf,
+) -> np.ndarray:
     """Node positions along one axis of the quarter model, from 0 to ``breaks[-1] + margin_m``.
 
     ``breaks`` are the singular lines inside the chamber half-extent, ascending, the last one
@@ -37,6 +72,14 @@ def axis_nodes(breaks: list[float], size0: float, beta: float, factor: float, ma
     sides) and continues with the last mirrored size. Level-0 count of a segment of length L:
     round(β L / size0) (the map's largest element is β L / n); every count is multiplied by
     ``factor`` = r^level and rounded.
+
+    ``keep_m`` (finite for a segment under a bonded top face, i.e. every segment after the
+    first): such a segment keeps its node lines within ``keep_m`` of its start, the edge of the
+    liquid footprint where the membrane bends, and continues to its end with
+    round(:data:`BONDED_TOP_COUNT` × ``factor``) elements growing geometrically from the last
+    kept size. Bonded on one face and loaded on the other, the layer there is held within about
+    a thickness of that edge (the decay length of an edge load in a layer, Saint-Venant), so its
+    far part needs few elements; ``docs/fem.md`` ("fem.support") has the measurements.
     """
     nodes = [np.zeros(1)]
     start = 0.0
@@ -45,7 +88,14 @@ def axis_nodes(breaks: list[float], size0: float, beta: float, factor: float, ma
         n = max(1, int(round(max(1, int(round(beta * length / size0))) * factor)))
         s = np.arange(1, n + 1) / n
         g = _clamp_map(s, beta) if k == 0 else _face_map(s, beta)
-        nodes.append(start + length * g)
+        seg = start + length * g
+        if k > 0 and start + keep_m < end:
+            kept = seg[seg <= start + keep_m * (1.0 + 1e-9)]
+            m = max(1, int(round(BONDED_TOP_COUNT * factor)))
+            if kept.size and kept.size + m < n:
+                h0 = kept[-1] - (kept[-2] if kept.size > 1 else start)
+                seg = np.concatenate([kept, _geometric_tail(kept[-1], h0, end, m)])
+        nodes.append(seg)
         start = end
     if margin_m > 0.0:
         # the margin mirrors the last segment's nodes across the chamber edge (the same element

@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fem import support
 from fem.material import NeoHooke
 from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
-from fem.support import axis_nodes
+from fem.support import BONDED_TOP_COUNT, axis_nodes
 
 TM = 40e-6
 
@@ -68,6 +69,60 @@ def test_margin_mirrors_the_graded_edge_elements():
     h = np.diff(x)
     assert h[edge] == pytest.approx(h[edge - 1], rel=1e-12)  # the same size on both sides
     assert x[-1] == pytest.approx(330e-6, rel=1e-15) and np.all(h > 0)
+
+
+@pytest.mark.parametrize("factor", [1.0, 1.2, 1.44, 1.728])
+def test_segment_under_the_bonded_top_keeps_the_family_near_the_liquid_edge(factor):
+    """Past the liquid edge (50 µm) the node lines within ``keep_m`` are the family's, the rest
+    of the segment up to the chamber edge (150 µm) has round(BONDED_TOP_COUNT × factor)
+    elements whose sizes grow by one constant ratio from the last kept one; the first segment and
+    the chamber edge are untouched."""
+    args = ([50e-6, 150e-6], 12e-6, 1.5, factor, 20e-6)
+    full, graded = axis_nodes(*args), axis_nodes(*args, keep_m=20e-6)
+    near = full[full <= 70e-6 * (1 + 1e-12)]
+    assert np.array_equal(graded[: near.size], near)
+    tail = graded[near.size - 2 : int(np.flatnonzero(np.isclose(graded, 150e-6))[0]) + 1]
+    h = np.diff(tail)
+    assert h.size - 1 == round(BONDED_TOP_COUNT * factor)
+    q = h[1:] / h[:-1]
+    assert np.all(q > 1.0) and np.allclose(q, q[0], rtol=1e-9)
+    assert graded[-1] == pytest.approx(170e-6, rel=1e-15) and np.all(np.diff(graded) > 0)
+    assert graded.size < full.size
+
+
+def test_short_segment_under_the_bonded_top_is_not_coarsened():
+    """A segment shorter than the kept distance keeps every node line of the family."""
+    args = ([50e-6, 65e-6], 12e-6, 1.5, 1.0, 20e-6)
+    assert np.array_equal(axis_nodes(*args, keep_m=20e-6), axis_nodes(*args))
+
+
+def test_coarse_tail_under_the_bonded_top_keeps_the_deflection(tmp_path, monkeypatch):
+    """δmax(20 kPa) of a bonded layer under a flow channel (level 0): the coarse, geometric tail
+    under the bonded top changes it by < 0.1 % against the family's node lines everywhere, with
+    fewer unknowns (the layer is held within about a thickness of the channel's edge)."""
+    from fem.sweep import SweepOptions, sweep_membrane
+
+    mat = NeoHooke.from_young_poisson(0.75e6, 0.499)
+    t = 10e-6  # the push-up valve's layer: 10 µm over a 100 µm control channel, flow channel 100 µm wide
+    g = MembraneGeometry(
+        length_m=300e-6,
+        width_m=100e-6,
+        thickness_m=t,
+        support="bonded",
+        margin_m=2 * t,
+        liquid="channel",
+        liquid_width_m=100e-6,
+        liquid_direction="y",
+    )
+    d, n = {}, {}
+    graded = support.BONDED_TOP_KEEP_THICKNESSES
+    for keep in (graded, np.inf):
+        monkeypatch.setattr(support, "BONDED_TOP_KEEP_THICKNESSES", keep)
+        mesh = build_mesh(g, MeshSettings(level=0, centre_size_x_rel=1.2, centre_size_y_rel=2.0, layers=3))
+        r = sweep_membrane(mesh, mat, SweepOptions(dp_max_pa=20e3, dp_step_pa=20e3))
+        d[keep], n[keep] = r.curve.delta_max_m[-1], mesh.mesh.p.shape[1]
+    assert abs(d[graded] / d[np.inf] - 1.0) < 1e-3
+    assert n[graded] < 0.8 * n[np.inf]
 
 
 def test_bad_support_input():
