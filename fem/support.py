@@ -34,22 +34,31 @@ BONDED_TOP_KEEP_THICKNESSES = 2.0
 #: Elements (at level 0; × r^level, rounded) from the last kept node line of a segment under the
 #: bonded top to its end, growing geometrically (:func:`axis_nodes`, ``keep_m``).
 BONDED_TOP_COUNT = 3
+#: Largest ratio of neighbouring element sizes there: the count grows until the geometric
+#: ratio is at most this (a bound on the mesh's gradation).
+BONDED_TOP_MAX_GROWTH = 2.0
+
+
+def _geometric_sum(h0: float, q: float, n: int) -> float:
+    """h0 (q + q² + … + qⁿ)."""
+    return h0 * n if q == 1.0 else h0 * (q ** (n + 1) - q) / (q - 1.0)
 
 
 def _geometric_tail(start: float, h0: float, end: float, n: int) -> np.ndarray:
     """``n`` node positions after ``start`` up to ``end`` (the last), element sizes h0·qⁱ
-    (i = 1…n) with q ≥ 1 solved so that they fill the length; fewer, equal elements of about
-    ``h0`` when the length is shorter than n·h0."""
+    (i = 1…n) with q ≥ 1 solved so that they fill the length, n raised until
+    q ≤ :data:`BONDED_TOP_MAX_GROWTH`; fewer, equal elements of about ``h0`` when the length is
+    shorter than n·h0."""
     length = end - start
     if length <= n * h0:
         n = max(1, int(round(length / h0)))
         return start + length * np.arange(1, n + 1) / n
-    lo, hi = 1.0, 2.0
-    while h0 * (hi ** (n + 1) - hi) / (hi - 1.0) < length:
-        hi *= 2.0
+    while _geometric_sum(h0, BONDED_TOP_MAX_GROWTH, n) < length:
+        n += 1
+    lo, hi = 1.0, BONDED_TOP_MAX_GROWTH
     for _ in range(200):  # bisection on the sum of the geometric sizes
         q = 0.5 * (lo + hi)
-        lo, hi = (q, hi) if h0 * (q ** (n + 1) - q) / (q - 1.0) < length else (lo, q)
+        lo, hi = (q, hi) if _geometric_sum(h0, q, n) < length else (lo, q)
     sizes = h0 * q ** np.arange(1, n + 1)
     out = start + np.cumsum(sizes * (length / sizes.sum()))
     out[-1] = end
@@ -76,10 +85,11 @@ def axis_nodes(
     ``keep_m`` (finite for a segment under a bonded top face, i.e. every segment after the
     first): such a segment keeps its node lines within ``keep_m`` of its start, the edge of the
     liquid footprint where the membrane bends, and continues to its end with
-    round(:data:`BONDED_TOP_COUNT` × ``factor``) elements growing geometrically from the last
-    kept size. Bonded on one face and loaded on the other, the layer there is held within about
-    a thickness of that edge (the decay length of an edge load in a layer, Saint-Venant), so its
-    far part needs few elements; ``docs/fem.md`` ("fem.support") has the measurements.
+    round(:data:`BONDED_TOP_COUNT` × ``factor``) elements (more where their ratio would exceed
+    :data:`BONDED_TOP_MAX_GROWTH`) growing geometrically from the last kept size. Bonded on one
+    face and loaded on the other, the layer there is held within about a thickness of that edge
+    (the decay length of an edge load in a layer, Saint-Venant), so its far part needs few
+    elements; ``docs/fem.md`` ("fem.support") has the measurements.
     """
     nodes = [np.zeros(1)]
     start = 0.0

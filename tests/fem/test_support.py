@@ -9,7 +9,7 @@ import pytest
 from fem import support
 from fem.material import NeoHooke
 from fem.mesh import MembraneGeometry, MeshSettings, build_mesh
-from fem.support import BONDED_TOP_COUNT, axis_nodes
+from fem.support import BONDED_TOP_COUNT, BONDED_TOP_MAX_GROWTH, axis_nodes
 
 TM = 40e-6
 
@@ -88,6 +88,15 @@ def test_segment_under_the_bonded_top_keeps_the_family_near_the_liquid_edge(fact
     assert np.all(q > 1.0) and np.allclose(q, q[0], rtol=1e-9)
     assert graded[-1] == pytest.approx(170e-6, rel=1e-15) and np.all(np.diff(graded) > 0)
     assert graded.size < full.size
+
+
+def test_long_segment_under_the_bonded_top_bounds_the_growth():
+    """A control channel 20 times the flow channel's width: more tail elements than the count,
+    no neighbouring sizes in a ratio above BONDED_TOP_MAX_GROWTH."""
+    x = axis_nodes([50e-6, 1000e-6], 12e-6, 1.5, 1.0, 20e-6, keep_m=20e-6)
+    h = np.diff(x[(x >= 50e-6 - 1e-12) & (x <= 1000e-6 + 1e-12)])
+    assert np.all(h[1:] / h[:-1] <= BONDED_TOP_MAX_GROWTH * (1 + 1e-9))
+    assert np.count_nonzero(x > 70e-6 + 1e-12) > BONDED_TOP_COUNT + 1
 
 
 def test_short_segment_under_the_bonded_top_is_not_coarsened():
