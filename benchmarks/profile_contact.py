@@ -296,6 +296,12 @@ def main(argv=None) -> None:
         default=None,
         help="[fem] dp_step_closed_kpa (default the design's; its dp_step_kpa: every step an output step)",
     )
+    ap.add_argument(
+        "--location-worker",
+        action="store_true",
+        help="locate the closing pressures in a worker process beside the sweep, as a run does on two "
+        "cores (the stage's wall time; the location's own counts are then not profiled)",
+    )
     args = ap.parse_args(argv)
 
     from coupling.build import fem_inputs
@@ -325,7 +331,9 @@ def main(argv=None) -> None:
         mm = build_mesh(geometry, settings, cache_dir=cache)
         mesh_seconds = time.perf_counter() - t0
         t0 = time.perf_counter()
-        curve, _ = solve_with_contact(design, mm, material, formulation=args.formulation)
+        curve, _ = solve_with_contact(
+            design, mm, material, formulation=args.formulation, location_worker=args.location_worker
+        )
         total = time.perf_counter() - t0
     system = profile.system_box["system"]
     report(profile, curve, mesh_seconds, total, args.level, system.n_dofs, system.n_free)

@@ -39,7 +39,11 @@ FORMULATIONS = ("penalty", "augmented")
 def _contact_path() -> LoadPathOptions:
     return LoadPathOptions(
         newton=NewtonOptions(
-            max_iterations=40, reuse_factorization=True, krylov_maxiter=KRYLOV_MAXITER, max_factorizations=10
+            max_iterations=40,
+            reuse_factorization=True,
+            krylov_maxiter=KRYLOV_MAXITER,
+            max_factorizations=10,
+            krylov_first=True,
         ),
         predictor_order=0,
         max_cutbacks=6,

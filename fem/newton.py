@@ -114,6 +114,12 @@ class NewtonOptions:
         (:func:`fem.load_path.solve_load_path`); :func:`newton_solve` alone takes it as 0.
     krylov_rtol
         Relative (preconditioned) residual of a GMRES correction, in (0, 1).
+    krylov_first
+        With ``krylov_maxiter`` > 0 and a factor held on entry: the first correction is a GMRES
+        correction on the tangent at the start (preconditioned with the factor held) instead of a
+        modified-Newton correction with the factor alone. For a contact step that first
+        correction is undone in every step, since the factor held knows nothing of the points
+        about to touch (``docs/fem.md``, "Contact").
     """
 
     rtol: float = 1e-6
@@ -124,6 +130,7 @@ class NewtonOptions:
     max_factorizations: int = 4
     krylov_maxiter: int | None = 0
     krylov_rtol: float = KRYLOV_RTOL
+    krylov_first: bool = False
 
     def __post_init__(self) -> None:
         check_open_unit_interval("rtol", self.rtol)
@@ -140,6 +147,8 @@ class NewtonOptions:
         if self.krylov_maxiter is not None:
             check_integer("krylov_maxiter", self.krylov_maxiter, 0)
         check_open_unit_interval("krylov_rtol", self.krylov_rtol)
+        if not isinstance(self.krylov_first, bool):
+            raise ValueError(f"`krylov_first` = {self.krylov_first!r} must be True or False")
 
 
 def _norm(v: np.ndarray) -> float:
@@ -249,6 +258,8 @@ def newton_solve(
     last_stale = False
     x_prev = x
     krylov = {"mode": False, "corrections": 0, "products": 0, "tangent": None}
+    if options.krylov_first and use_stale and krylov_maxiter:
+        krylov["mode"] = True  # the first correction by GMRES on the tangent at x0
     refreshes = 0  # factorisations, and GMRES corrections that did not contract (Newton is not converging)
     last_krylov = False
     step_limit = getattr(system, "step_limit", None)

@@ -111,17 +111,39 @@ def _crown_excess(system, spec: ChannelSpec, side: LiquidSide, x) -> float:
 
 
 def solve_with_contact(
-    design: Design, mm, material, *, on_step=None, progress=None, provenance=None, formulation: str = "penalty"
+    design: Design,
+    mm,
+    material,
+    *,
+    on_step=None,
+    progress=None,
+    provenance=None,
+    formulation: str = "penalty",
+    location_worker: bool | None = None,
 ):
     """The contact sweep of the design's membrane: ``(curve, sweep_result)``; ``formulation``:
     ``"penalty"`` (default) or ``"augmented"`` (:data:`AUGMENTED_PENETRATION_TARGET`).
+
+    The touch, crown, seal and hydraulic pressures are located from the steps that bracket them
+    (:func:`coupling.stages.closing_worker.locate`); ``location_worker``: ``True`` locates them in
+    a worker process while the sweep goes on from the first step at which all are bracketed (if
+    that comes before the end), ``False`` after the sweep in this process, ``None`` (default) in
+    a worker where that pays (a channel, the penalty formulation and
+    :func:`coupling.stages.closing_worker.worth_a_location_worker`). The pressures are the same
+    either way.
 
     Raises :class:`fem.load_path.LoadStepDidNotConverge` (a :class:`fem.contact.ContactFailure` for
     a penetration beyond the bound) with ``partial_result`` = the :class:`fem.sweep.SweepResult`
     of the converged steps with the same extra columns, or ``None``.
     """
+    from coupling.stages.closing_worker import (
+        LocationJob,
+        LocationWorker,
+        SystemInputs,
+        locate,
+        worth_a_location_worker,
+    )
     from fem.contact import ContactSettings, ContactSystem  # heavy (scikit-fem)
-    from fem.contact_location import touch_pressure
     from fem.contact_sweep import ContactOptions, augmented_options, sweep_contact
     from fem.load_path import LoadStepDidNotConverge
 
@@ -139,9 +161,34 @@ def solve_with_contact(
     )
     side = liquid_side_of(design)
     spec = channel_spec_of(side)
-    system = ContactSystem(mm, material, surface=_surface(side), liquid_pressure_pa=side.pressure_pa, settings=settings)
+    surface = _surface(side)
+    system = ContactSystem(mm, material, surface=surface, liquid_pressure_pa=side.pressure_pa, settings=settings)
     r_open = open_resistance(spec) if spec is not None else None
     extra: dict[str, list] = {k: [] for k in CONTACT_COLUMNS + (CHANNEL_COLUMNS if spec else ())}
+    if location_worker is None:
+        location_worker = spec is not None and formulation == "penalty" and worth_a_location_worker(system.n_free)
+    elif location_worker and formulation != "penalty":
+        raise ValueError(
+            "`location_worker` = True needs the penalty formulation (its trial states depend on the pressure only)"
+        )
+    steps: dict[str, list] = {"dp_pa": [], "states": [], "contact": [], "multipliers": []}
+    worker: dict = {"pool": None}
+
+    def job(contact, multipliers, dp_pa, states, n):
+        return LocationJob(
+            tuple(dp_pa[:n]),
+            tuple(np.array(x, dtype=float, copy=True) for x in states[:n]),
+            tuple(contact[:n]),
+            tuple(multipliers[:n]),
+            spec,
+            side,
+            r_open,
+            tuple(extra["open_area_m2"][:n]) if spec is not None else (),
+            tuple(extra["R_liquid_pa_s_per_m3"][:n]) if spec is not None else (),
+            formulation,
+            options.solver,
+            options.precision,
+        )
 
     def record(point):
         st = system.contact_state(point.state, point.dp_pa)
@@ -153,6 +200,15 @@ def solve_with_contact(
             r, area = liquid_resistance(spec, lat, z)
             extra["R_liquid_pa_s_per_m3"].append(r)
             extra["open_area_m2"].append(area)
+        if location_worker and worker["pool"] is None:
+            steps["dp_pa"].append(float(point.dp_pa))
+            steps["states"].append(point.state)
+            steps["contact"].append(st)
+            steps["multipliers"].append(system._lam.copy())
+            if all_located_bracketed(point):  # the rest of the sweep is not needed to locate them
+                n = len(steps["dp_pa"])
+                worker["pool"] = LocationWorker(SystemInputs(mm, material, surface, side.pressure_pa, settings))
+                worker["pool"].submit(job(steps["contact"], steps["multipliers"], steps["dp_pa"], steps["states"], n))
         if on_step is not None:
             on_step(point)
         if progress is not None:
@@ -160,7 +216,7 @@ def solve_with_contact(
 
     prov = {**dict(provenance or {}), "liquid": dataclasses.asdict(side), "R_open_pa_s_per_m3": r_open}
 
-    def closed(point) -> bool:
+    def bracketed(point) -> bool:
         """Whether every closing pressure located between the steps is passed (the steps may grow)."""
         if extra["penetration_max_m"][-1] <= 0.0:
             return False
@@ -172,38 +228,49 @@ def solve_with_contact(
             and extra["R_liquid_pa_s_per_m3"][-1] >= side.closed_ratio * r_open
         )
 
+    def all_located_bracketed(point) -> bool:
+        """Whether touch and every pressure :func:`locate_closing` locates are passed: a channel's
+        seal and hydraulic pressures, and a rounded channel's crown (a plane has only touch, too
+        cheap to locate for a worker; a rectangular channel's corners may stay open to the end)."""
+        if spec is None or extra["penetration_max_m"][-1] <= 0.0:
+            return False
+        return (
+            (spec.profile != "rounded" or _crown_excess(system, spec, side, point.state) >= 0.0)
+            and extra["open_area_m2"][-1] <= spec.seal_area_m2()
+            and extra["R_liquid_pa_s_per_m3"][-1] >= side.closed_ratio * r_open
+        )
+
     def finish(result):
         n = len(result.sweep.points)
         diags = {**result.sweep.curve.diagnostics, **{k: v[:n] for k, v in extra.items()}}
-        touch = touch_pressure(system, result) if any(s.penetration_max_m > 0 for s in result.states) else None
-        located = {}
-        if spec is not None and result.multipliers:
-            located = locate_closing(
+        if worker["pool"] is not None:
+            located = worker["pool"].result(system)
+        else:
+            pts = result.sweep.points
+            located = locate(
                 system,
-                result,
-                spec,
-                side,
-                r_open,
-                extra["open_area_m2"][:n],
-                extra["R_liquid_pa_s_per_m3"][:n],
-                formulation=formulation,
+                job(result.states, result.multipliers, [p.dp_pa for p in pts], [p.state for p in pts], n),
             )
         curve = dataclasses.replace(
             result.sweep.curve,
             diagnostics=diags,
-            provenance={**result.sweep.curve.provenance, **prov, "touch_pa": touch, **located},
+            provenance={**result.sweep.curve.provenance, **prov, **located},
         )
         return curve, dataclasses.replace(result.sweep, curve=curve)
 
     try:
-        result = sweep_contact(
-            system, design.fem.dp_max_pa, design.fem.dp_step_pa, options, on_step=record, closed=closed
-        )
-    except LoadStepDidNotConverge as exc:
-        part = getattr(exc, "partial_result", None)
-        exc.partial_result = finish(part)[1] if part is not None else None
-        raise
-    return finish(result)
+        try:
+            result = sweep_contact(
+                system, design.fem.dp_max_pa, design.fem.dp_step_pa, options, on_step=record, closed=bracketed
+            )
+        except LoadStepDidNotConverge as exc:
+            part = getattr(exc, "partial_result", None)
+            exc.partial_result = finish(part)[1] if part is not None else None
+            raise
+        return finish(result)
+    finally:
+        if worker["pool"] is not None:
+            worker["pool"].close()
 
 
 def locate_closing(

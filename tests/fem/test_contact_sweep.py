@@ -149,13 +149,14 @@ def test_contact_options_refuse_a_bad_value(field, value, match):
 
 
 def test_contact_options_defaults_are_those_of_the_sweep():
-    """The penalty formulation; modified Newton with 40 iterations and 10 factorisations, the
-    last state as predictor, 6 cutbacks; for the augmented Lagrangian 12 Uzawa re-solves at a
-    fixed penalty, to half the penetration bound."""
+    """The penalty formulation; modified Newton with 40 iterations and 10 factorisations, each
+    step's first correction by GMRES on the tangent at its start, the last state as predictor,
+    6 cutbacks; for the augmented Lagrangian 12 Uzawa re-solves at a fixed penalty, to half the
+    penetration bound."""
     o = ContactOptions()
     assert o.formulation == "penalty"
     assert (o.path.newton.max_iterations, o.path.newton.rtol, o.path.newton.reuse_factorization) == (40, 1e-6, True)
-    assert o.path.newton.max_factorizations == 10
+    assert o.path.newton.max_factorizations == 10 and o.path.newton.krylov_first
     assert (o.path.predictor_order, o.path.max_cutbacks, o.path.max_step_pa) == (0, 6, None)
     assert (o.max_uzawa, o.uzawa_stiffening, o.uzawa_target, o.solver, o.uzawa_stall) == (12, 1.0, None, "auto", None)
     assert o.closed_step_pa is None and o.precision == "single"
@@ -238,6 +239,32 @@ def test_shortened_corrections_reach_the_same_states_in_fewer_iterations(level0)
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=0)
     n = {k: c.diagnostics["newton_iterations"].sum() for k, c in runs.items()}
     assert n[100.0] <= n[None]
+
+
+def test_a_first_correction_on_the_tangent_reaches_the_same_states_in_fewer_iterations(level0):
+    """``NewtonOptions.krylov_first`` (the contact sweep's default) against a first correction
+    with the factor held alone, on the plane at h: every step converges to the same δmax, δ_top
+    and V to the Newton tolerance, and the sweep takes fewer Newton iterations (the held factor's
+    correction of a step in contact is undone)."""
+    import dataclasses
+
+    from fem.contact_sweep import sweep_contact
+
+    h = 8e-6
+    runs = {}
+    for first in (False, True):
+        S = ContactSystem(level0, MAT_PDMS, surface=Plane(top_m=T, depth_m=h))
+        o = ContactOptions()
+        o = dataclasses.replace(
+            o, path=dataclasses.replace(o.path, newton=dataclasses.replace(o.path.newton, krylov_first=first))
+        )
+        runs[first] = sweep_contact(S, 14e3, 2e3, o).sweep.curve
+    held, first = runs[False], runs[True]
+    np.testing.assert_allclose(first.dp_pa, held.dp_pa, rtol=0, atol=1e-9)
+    for name in ("delta_max_m", "delta_max_top_m", "swept_volume_m3"):
+        np.testing.assert_allclose(getattr(first, name), getattr(held, name), rtol=1e-5, atol=0)
+    n = {k: c.diagnostics["newton_iterations"].sum() for k, c in runs.items()}
+    assert n[True] < n[False]
 
 
 def test_penalty_states_do_not_depend_on_the_path(level0):

@@ -57,6 +57,7 @@ def test_stress_free_reference(system):
         ("max_factorizations", 0, "`max_factorizations` = 0 is outside the allowed range: an integer ≥ 1"),
         ("krylov_maxiter", -1, "`krylov_maxiter` = -1 is outside the allowed range: an integer ≥ 0"),
         ("krylov_rtol", 0.0, "`krylov_rtol` = 0.0 is outside the allowed range: a number in \\(0, 1\\)"),
+        ("krylov_first", "yes", "`krylov_first` = 'yes' must be True or False"),
     ],
 )
 def test_newton_options_refuse_a_bad_value(field, value, match):
