@@ -73,7 +73,7 @@ __all__ = [
 FEM_CACHE_VERSION = "6"
 #: The same for the contact solver (fem.contact, fem.contact_sweep, the closing location): part of
 #: the keys of designs with a liquid side only, so that the free membrane's cached curves stay.
-CONTACT_SOLVER_VERSION = "4"
+CONTACT_SOLVER_VERSION = "5"
 
 #: FEM inputs that scale out of the dimensionless FEM problem (fem_cache_key): the modulus and the
 #: lengths (into ΔP/E and the shape ratios) and the load range and grid (the stored curve is mapped

@@ -47,11 +47,11 @@ __all__ = [
 ]
 
 #: Defaults of the penalty ε = max(|ΔP|, P_l, 1 kPa)/(ζ h) and of the width δ₀ of its C¹ ramp
-#: (:class:`ContactSettings`): ζ = 3e-5, δ₀ = 2e-4 h; where the contact pressure equals the load
-#: the penetration is √(2 δ₀ ζ h) = 0.011 % of h. ``docs/fem.md``, "Contact", has the
-#: measurements that chose them.
+#: (:class:`ContactSettings`): ζ = 3e-5, δ₀ = 1e-6 h; where the contact pressure equals the load
+#: the penetration is ζ h + δ₀/2 = 0.003 % of h (the ramp only rounds the penalty's kink at first
+#: contact). ``docs/fem.md``, "Contact", has the measurements that chose them.
 PENETRATION_TARGET = 3e-5
-RAMP_FRACTION = 2e-4
+RAMP_FRACTION = 1e-6
 
 
 @dataclass(frozen=True)
@@ -389,7 +389,7 @@ class ContactSettings:
         default 0.5 %).
     ramp_fraction
         Width δ₀ of the C¹ ramp as a fraction of h (0 < δ₀/h ≤ 2 × ``penetration_bound``;
-        default :data:`RAMP_FRACTION` = 2e-4; ``None``: = ζ). A contact pressure p has the penetration d with
+        default :data:`RAMP_FRACTION` = 1e-6; ``None``: = ζ). A contact pressure p has the penetration d with
         ε φ(d) = p: √(2 δ₀ p/ε) below p = ε δ₀/2, p/ε + δ₀/2 above; the augmented Lagrangian
         converges to d = δ₀/2 where the contact is fully active.
     top_face

@@ -162,17 +162,18 @@ def test_contact_options_defaults_are_those_of_the_sweep():
     assert o.closed_step_pa is None and o.precision == "single"
 
 
-@pytest.mark.parametrize("ratio", [None, 100.0])
-def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression(ratio):
+@pytest.mark.parametrize("ratio, ramp", [(None, None), (100.0, None), (100.0, 2e-4)])
+def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression(ratio, ramp):
     """Analytic case: the quarter block with free lateral faces (no clamp) whose top face starts
     against the plane, loaded by ΔP below. The exact solution is homogeneous uniaxial compression
     (Ogden, *Non-linear Elastic Deformations*, §5.3): stretch λ through the thickness, λ^(−1/2)
     across, Cauchy stress σ_zz = μ (λ² − 1/λ) = −ΔP (incompressible neo-Hookean). The contact
     then carries ΔP on the deformed face, ΔP/λ per reference area, at every point, and the penalty
-    penetration solves ε φ(d) = ΔP/λ, ε = ΔP/(ζ h): d = √(2 δ₀ ζ h/λ) (in the ramp's quadratic
-    part). The plane starts δ₀ inside the face (a contact stiffness at the first iterate: the
-    block has no other support along z). With and without the shortened corrections
-    (``step_pressure_ratio``; the first correction lifts the top face through the plane)."""
+    penetration solves ε φ(d) = ΔP/λ, ε = ΔP/(ζ h): d = ζ h/λ + δ₀/2 past the ramp (the default
+    δ₀), √(2 δ₀ ζ h/λ) in its quadratic part (δ₀ = 2e-4 h). The plane starts δ₀ inside the face
+    (a contact stiffness at the first iterate: the block has no other support along z). With and
+    without the shortened corrections (``step_pressure_ratio``; the first correction lifts the top
+    face through the plane)."""
     import skfem
     from _fem_testmesh import graded
 
@@ -191,10 +192,9 @@ def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression(ratio):
         }
     )
     h = 8e-6
-    d0 = ContactSettings().ramp_fraction * h
-    S = ContactSystem(
-        mesh, MAT_PDMS, surface=Plane(top_m=T - h - d0, depth_m=h), settings=ContactSettings(step_pressure_ratio=ratio)
-    )  # s = T − δ₀
+    settings = ContactSettings(step_pressure_ratio=ratio, **({} if ramp is None else {"ramp_fraction": ramp}))
+    d0 = settings.ramp_fraction * h
+    S = ContactSystem(mesh, MAT_PDMS, surface=Plane(top_m=T - h - d0, depth_m=h), settings=settings)  # s = T − δ₀
     dp = 10e3
     res = newton_solve(S, S.zero_state(), dp, NewtonOptions(max_iterations=40))
     assert res.converged
@@ -202,8 +202,9 @@ def test_a_free_block_compressed_against_a_plane_is_uniaxial_compression(ratio):
     mu = MAT_PDMS.mu_pa
     lam = brentq(lambda v: mu * (v * v - 1.0 / v) + dp, 0.5, 1.0)
     zeta = S.penetration_target
-    d_exact = np.sqrt(2.0 * d0 * zeta * h / lam)
-    assert d_exact < d0  # the ramp's quadratic part
+    quadratic = np.sqrt(2.0 * d0 * zeta * h / lam)
+    d_exact = quadratic if quadratic < d0 else zeta * h / lam + 0.5 * d0
+    assert (quadratic < d0) == (ramp is not None)  # which part of the ramp each case tests
     pen = -S.gap(x)
     np.testing.assert_allclose(pen, d_exact, rtol=2e-2)
     pc = S.penalty(dp) * S.contact._ramp(pen)[0]
