@@ -101,6 +101,11 @@ class ContactOptions:
         (0, 1): they stop too once a re-solve lowers the largest penetration by less than that
         factor (its value after / before above ``uzawa_stall``): where it sits next to a bonded
         edge the membrane cannot move away and λ grows without lowering it.
+    threads
+        ``None`` (default): the sweep's PARDISO and element loop take
+        :func:`fem.linsolve.pardiso_threads`. An integer ≥ 1: that many (PARDISO's count is fixed
+        per process at its first use, so it applies only if none came before; the answer is the
+        same for any count, :mod:`fem.linsolve`).
     """
 
     path: LoadPathOptions = field(default_factory=_contact_path)
@@ -112,6 +117,7 @@ class ContactOptions:
     formulation: str = "penalty"
     closed_step_pa: float | None = None
     precision: str = "single"
+    threads: int | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.path, LoadPathOptions):
@@ -132,6 +138,8 @@ class ContactOptions:
             raise ValueError(f"`solver` = {self.solver!r} must be a solver name")
         if self.precision not in PRECISIONS:
             raise ValueError(f"`precision` = {self.precision!r} is not one of {PRECISIONS}")
+        if self.threads is not None:
+            check_integer("threads", self.threads, 1)
         if self.uzawa_stall is not None:
             check_open_unit_interval("uzawa_stall", self.uzawa_stall)
         if self.closed_step_pa is not None:
@@ -313,7 +321,9 @@ def sweep_contact(
     system.reset_multipliers()
     # one linear solver for the path, the Uzawa re-solves and the touch search: one symbolic
     # analysis, and the re-solves start from the factor of the converged step (modified Newton)
-    lin = make_solver(options.solver, precision=options.precision)
+    lin = make_solver(options.solver, precision=options.precision, threads=options.threads)
+    if options.threads is not None:
+        system.assembly_threads = int(options.threads)
     measures = MembraneMeasures(system, system.copies)
     gathered = _Record(system)
     points, states, counters = gathered.points, gathered.states, gathered.counters

@@ -32,6 +32,7 @@ __all__ = [
     "make_solver",
     "available_solvers",
     "is_symmetric",
+    "single_thread_openblas",
     "SOLVERS",
     "PRECISIONS",
 ]
@@ -170,6 +171,27 @@ def _set_pardiso_threads(libmkl, threads: int) -> int:
 
 _CNR = False  # process-wide: MKL's reproducibility mode is on (set with the thread count)
 _PARDISO_THREADS: int | None = None  # process-wide MKL setting, fixed at the first PARDISO use
+_OPENBLAS_LIMITED = False  # process-wide: numpy's and scipy's OpenBLAS held to one thread
+
+
+def single_thread_openblas() -> None:
+    """Hold numpy's and scipy's OpenBLAS to one thread for the rest of the process (once; by
+    threadpoolctl, the maintained way to set a loaded BLAS's threads at run time). The FEM calls
+    BLAS only on vectors (scipy's GMRES: dot products, axpy, norms of one DOF vector), where a
+    second thread costs more than it does: OpenBLAS's threads spin after each call and take the
+    core the element loop, PARDISO or the closing-location worker needs (push-up level 0 contact
+    stage with its worker: 33.4 s wall and 41.3 s CPU with two OpenBLAS threads, 22.0 s and
+    21.9 s with one), and its threaded reductions round differently from the serial ones
+    (closing pressures 3e-11 apart), so one thread also makes the answer the same on any
+    machine. MKL, and so PARDISO's threads, is left alone."""
+    global _OPENBLAS_LIMITED
+    if _OPENBLAS_LIMITED:
+        return
+    _OPENBLAS_LIMITED = True
+    import scipy.linalg  # noqa: F401 - loads scipy's OpenBLAS, so that the limit reaches it
+    from threadpoolctl import ThreadpoolController
+
+    ThreadpoolController().select(internal_api="openblas").limit(limits=1)
 
 
 class PardisoSolver:
@@ -208,6 +230,7 @@ class PardisoSolver:
         _point_pypardiso_at_mkl()
         import pypardiso
 
+        single_thread_openblas()
         self._pypardiso = pypardiso
         self.threads = _set_pardiso_threads(pypardiso.ps.libmkl, pardiso_threads(threads))
         self.precision = precision
@@ -340,9 +363,10 @@ def is_symmetric(K: sp.csr_matrix, rtol: float = 1e-12) -> bool:
     return bool(np.max(np.abs(T.data), initial=0.0) <= rtol * scale)
 
 
-def make_solver(name: str = "auto", precision: str = "double") -> LinearSolver:
+def make_solver(name: str = "auto", precision: str = "double", threads: int | None = None) -> LinearSolver:
     """A new solver: ``"auto"`` (PARDISO if importable, else SuperLU), ``"pardiso"`` or ``"superlu"``;
-    ``precision`` (:data:`PRECISIONS`) of a PARDISO factor (SuperLU is always double).
+    ``precision`` (:data:`PRECISIONS`) of a PARDISO factor (SuperLU is always double); ``threads``
+    of PARDISO (:func:`pardiso_threads`; fixed per process at the first PARDISO solver).
 
     Raises
     ------
@@ -351,12 +375,13 @@ def make_solver(name: str = "auto", precision: str = "double") -> LinearSolver:
     """
     if name not in SOLVERS:
         raise ValueError(f"`solver` = {name!r} is not one of {SOLVERS}")
+    single_thread_openblas()
     if name == "auto":
         name = "pardiso" if _pardiso_importable() else "superlu"
     if name == "pardiso":
         if not _pardiso_importable():
             raise ValueError("`solver` = 'pardiso' needs the pypardiso package, which cannot be imported here")
-        return PardisoSolver(precision=precision)
+        return PardisoSolver(precision=precision, threads=threads)
     if precision not in PRECISIONS:
         raise ValueError(f"`precision` = {precision!r} is not one of {PRECISIONS}")
     return SuperLUSolver()

@@ -171,6 +171,10 @@ def solve_with_contact(
         raise ValueError(
             "`location_worker` = True needs the penalty formulation (its trial states depend on the pressure only)"
         )
+    if location_worker:
+        # the worker takes the second core: the sweep on one thread (on two beside the worker,
+        # three threads on two cores, the push-up run took 120 s instead of 106 s)
+        options = dataclasses.replace(options, threads=1)
     steps: dict[str, list] = {"dp_pa": [], "states": [], "contact": [], "multipliers": []}
     worker: dict = {"pool": None}
 

@@ -161,3 +161,30 @@ def test_pardiso_gives_the_same_bits_on_one_and_two_threads(tmp_path):
         assert int(done.stdout.split()[-1]) == n  # the thread count in effect
         out[n] = np.load(path)
     assert np.all(np.isfinite(out[1])) and np.array_equal(out[1], out[2])
+
+
+_BLAS_SCRIPT = """
+import sys
+sys.path.insert(0, sys.argv[1])
+from threadpoolctl import threadpool_info
+import fem.linsolve as ls
+ls.make_solver("superlu")
+print(sorted({i["num_threads"] for i in threadpool_info() if i["internal_api"] == "openblas"}))
+"""
+
+
+def test_a_solver_holds_openblas_to_one_thread():
+    """In a fresh process with OpenBLAS free to use every core (no thread variables), making a
+    solver leaves numpy's and scipy's OpenBLAS on one thread (MKL's threads are PARDISO's own)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = str(Path(__file__).resolve().parents[2])  # this checkout's fem
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+    done = subprocess.run(
+        [sys.executable, "-c", _BLAS_SCRIPT, root], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split("\n")[-2] == "[1]", done.stdout
