@@ -141,6 +141,7 @@ def test_contact_pressure_field_carries_the_contact_force(level0, tmp_path):
         ("closed_step_pa", 0.0, "`closed_step_pa` = 0.0 Pa is outside the allowed range"),
         ("precision", "half", "`precision` = 'half' is not one of \\('double', 'single'\\)"),
         ("closed_step_pa", float("inf"), "`closed_step_pa` = inf Pa is outside the allowed range"),
+        ("threads", 0, "`threads` = 0 is outside the allowed range: an integer ≥ 1"),
     ],
 )
 def test_contact_options_refuse_a_bad_value(field, value, match):
