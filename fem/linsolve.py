@@ -22,6 +22,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 
 from fem.cores import usable_cores
+from pneumact_common.blas import single_thread_openblas
 
 logger = logging.getLogger(__name__)
 
@@ -32,7 +33,6 @@ __all__ = [
     "make_solver",
     "available_solvers",
     "is_symmetric",
-    "single_thread_openblas",
     "SOLVERS",
     "PRECISIONS",
 ]
@@ -171,27 +171,6 @@ def _set_pardiso_threads(libmkl, threads: int) -> int:
 
 _CNR = False  # process-wide: MKL's reproducibility mode is on (set with the thread count)
 _PARDISO_THREADS: int | None = None  # process-wide MKL setting, fixed at the first PARDISO use
-_OPENBLAS_LIMITED = False  # process-wide: numpy's and scipy's OpenBLAS held to one thread
-
-
-def single_thread_openblas() -> None:
-    """Hold numpy's and scipy's OpenBLAS to one thread for the rest of the process (once; by
-    threadpoolctl, the maintained way to set a loaded BLAS's threads at run time). The FEM calls
-    BLAS only on vectors (scipy's GMRES: dot products, axpy, norms of one DOF vector), where a
-    second thread costs more than it does: OpenBLAS's threads spin after each call and take the
-    core the element loop, PARDISO or the closing-location worker needs (push-up level 0 contact
-    stage with its worker: 33.4 s wall and 41.3 s CPU with two OpenBLAS threads, 22.0 s and
-    21.9 s with one), and its threaded reductions round differently from the serial ones
-    (closing pressures 3e-11 apart), so one thread also makes the answer the same on any
-    machine. MKL, and so PARDISO's threads, is left alone."""
-    global _OPENBLAS_LIMITED
-    if _OPENBLAS_LIMITED:
-        return
-    _OPENBLAS_LIMITED = True
-    import scipy.linalg  # noqa: F401 - loads scipy's OpenBLAS, so that the limit reaches it
-    from threadpoolctl import ThreadpoolController
-
-    ThreadpoolController().select(internal_api="openblas").limit(limits=1)
 
 
 class PardisoSolver:

@@ -424,6 +424,10 @@ def _integrate(fun, y0, events, model: SystemModel, p1: float, p_s: float, direc
     carrying the solver's message. Returns (solution, wall seconds)."""
     from scipy.integrate import solve_ivp
 
+    from pneumact_common.blas import single_thread_openblas
+
+    single_thread_openblas()
+
     t0 = time.perf_counter()
     try:
         sol = solve_ivp(

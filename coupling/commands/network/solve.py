@@ -40,6 +40,8 @@ from functools import cached_property
 
 import numpy as np
 
+from pneumact_common.blas import single_thread_openblas
+
 from .assembly import Assembly
 from .jacobian import AnalyticJacobian
 
@@ -425,6 +427,7 @@ def integrate(net, asm: Assembly, t_end_s: float, *, method: str = "LSODA", prog
     one by one, each restarted only at its own valves' switches."""
     if method not in ("BDF", "Radau", "LSODA"):
         raise ValueError(f"`method` = {method!r}; allowed: 'LSODA', 'BDF', 'Radau'")
+    single_thread_openblas()  # the same answer for any core count (pneumact_common.blas)
     ph = _Physics(net, asm)
     switches = []
     for k, sv in enumerate(net.solenoids):
