@@ -28,6 +28,7 @@ __all__ = [
     "ContactStart",
     "ContactSweep",
     "augmented_options",
+    "new_linear_solver",
     "solve_contact_at",
     "sweep_contact",
 ]
@@ -186,6 +187,13 @@ class ContactSweep:
         return self.sweep.curve.dp_pa
 
 
+def new_linear_solver(options: ContactOptions | None = None):
+    """A new linear solver of the kind a contact sweep with ``options`` uses (its solver name,
+    precision and threads; :func:`fem.linsolve.make_solver`), e.g. for a location of its own."""
+    o = ContactOptions() if options is None else options
+    return make_solver(o.solver, precision=o.precision, threads=o.threads)
+
+
 class _Closed(Exception):
     """Internal: stops the load path at the first converged step at which the sweep's ``closed``
     predicate holds, so that it goes on with grown steps."""
@@ -321,7 +329,7 @@ def sweep_contact(
     system.reset_multipliers()
     # one linear solver for the path, the Uzawa re-solves and the touch search: one symbolic
     # analysis, and the re-solves start from the factor of the converged step (modified Newton)
-    lin = make_solver(options.solver, precision=options.precision, threads=options.threads)
+    lin = new_linear_solver(options)
     if options.threads is not None:
         system.assembly_threads = int(options.threads)
     measures = MembraneMeasures(system, system.copies)

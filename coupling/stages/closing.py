@@ -24,6 +24,7 @@ import numpy as np
 
 from coupling.build import LiquidSide, liquid_side_of
 from coupling.design import Design
+from coupling.stages.closing_worker import LocationJob, LocationWorker, SystemInputs, worth_a_location_worker
 from coupling.system.closing import (
     DEFINITIONS,
     ChannelSpec,
@@ -37,6 +38,7 @@ from coupling.system.closing import (
 __all__ = [
     "channel_spec_of",
     "solve_with_contact",
+    "locate_steps",
     "locate_closing",
     "closing_of",
     "closing_level_pa",
@@ -125,7 +127,7 @@ def solve_with_contact(
     ``"penalty"`` (default) or ``"augmented"`` (:data:`AUGMENTED_PENETRATION_TARGET`).
 
     The touch, crown, seal and hydraulic pressures are located from the steps that bracket them
-    (:func:`coupling.stages.closing_worker.locate`); ``location_worker``: ``True`` locates them in
+    (:func:`locate_steps`); ``location_worker``: ``True`` locates them in
     a worker process while the sweep goes on from the first step at which all are bracketed (if
     that comes before the end), ``False`` after the sweep in this process, ``None`` (default) in
     a worker where that pays (a channel, the penalty formulation and
@@ -136,13 +138,6 @@ def solve_with_contact(
     a penetration beyond the bound) with ``partial_result`` = the :class:`fem.sweep.SweepResult`
     of the converged steps with the same extra columns, or ``None``.
     """
-    from coupling.stages.closing_worker import (
-        LocationJob,
-        LocationWorker,
-        SystemInputs,
-        locate,
-        worth_a_location_worker,
-    )
     from fem.contact import ContactSettings, ContactSystem  # heavy (scikit-fem)
     from fem.contact_sweep import ContactOptions, augmented_options, sweep_contact
     from fem.load_path import LoadStepDidNotConverge
@@ -211,7 +206,9 @@ def solve_with_contact(
             steps["multipliers"].append(system._lam.copy())
             if all_located_bracketed(point):  # the rest of the sweep is not needed to locate them
                 n = len(steps["dp_pa"])
-                worker["pool"] = LocationWorker(SystemInputs(mm, material, surface, side.pressure_pa, settings))
+                worker["pool"] = LocationWorker(
+                    SystemInputs(mm, material, surface, side.pressure_pa, settings), locate_steps
+                )
                 worker["pool"].submit(job(steps["contact"], steps["multipliers"], steps["dp_pa"], steps["states"], n))
         if on_step is not None:
             on_step(point)
@@ -251,7 +248,7 @@ def solve_with_contact(
             located = worker["pool"].result(system)
         else:
             pts = result.sweep.points
-            located = locate(
+            located = locate_steps(
                 system,
                 job(result.states, result.multipliers, [p.dp_pa for p in pts], [p.state for p in pts], n),
             )
@@ -275,6 +272,32 @@ def solve_with_contact(
     finally:
         if worker["pool"] is not None:
             worker["pool"].close()
+
+
+def locate_steps(system, job: LocationJob) -> dict:
+    """``{"touch_pa": …, "crown_pa": …, …}``: the touch pressure (``None`` without contact) and,
+    for a channel, the pressures :func:`locate_closing` finds, from the steps of ``job``
+    (:class:`coupling.stages.closing_worker.LocationJob`) on ``system`` (the sweep's contact
+    system, or one built alike in a worker), with a new linear solver of the sweep's kind."""
+    from fem.contact_location import touch_pressure  # heavy (scikit-fem)
+    from fem.contact_sweep import ContactOptions, new_linear_solver
+
+    lin = new_linear_solver(ContactOptions(solver=job.solver, precision=job.precision))
+    result = job.contact_sweep(lin)
+    touch = touch_pressure(system, result) if any(s.penetration_max_m > 0 for s in job.contact) else None
+    located = {}
+    if job.spec is not None and job.multipliers:
+        located = locate_closing(
+            system,
+            result,
+            job.spec,
+            job.side,
+            job.r_open,
+            list(job.open_area_m2),
+            list(job.r_liquid_pa_s_per_m3),
+            formulation=job.formulation,
+        )
+    return {"touch_pa": touch, **located}
 
 
 def locate_closing(

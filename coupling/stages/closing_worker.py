@@ -1,7 +1,8 @@
 """The closing pressures of a contact sweep, located in a worker process while the sweep goes on.
 
-Once every closing pressure is bracketed by two load steps (the ``closed`` predicate of
-:func:`coupling.stages.closing.solve_with_contact`), the rest of the sweep only presses the
+Once every pressure it locates is bracketed by two load steps (for a rounded channel the step
+from which :func:`coupling.stages.closing.solve_with_contact` grows the steps), the rest of the
+sweep only presses the
 closed membrane on (on the push-up example 8 of its 12 steps, about two thirds of the sweep), and
 the location of the touch, crown, seal and hydraulic pressures needs nothing from it: each trial
 starts from the states of the two steps that bracket its pressure. So on a machine with a core
@@ -9,12 +10,12 @@ to spare, :class:`LocationWorker` hands those states to one spawned process, whi
 same :class:`fem.contact.ContactSystem` and locates the pressures beside the sweep; the wall time
 of the membrane stage is then about that of the sweep alone.
 
-:func:`locate` is the one location both paths run: :func:`fem.contact_location.touch_pressure`
-and :func:`coupling.stages.closing.locate_closing` on a :class:`LocationJob`, with a linear solver
-of its own (of the sweep's kind and precision, not the sweep's, which holds a factor of a later
-state). In this process or in the worker it makes the same trials from the same states, and
-PARDISO's reproducibility mode makes the factor the same on one thread or two
-(:mod:`fem.linsolve`), so the closing pressures do not depend on where they were located
+:func:`coupling.stages.closing.locate_steps` is the one location both paths run:
+:func:`fem.contact_location.touch_pressure` and :func:`coupling.stages.closing.locate_closing` on a
+:class:`LocationJob`, with a linear solver of its own (of the sweep's kind and precision, not the
+sweep's, which holds a factor of a later state). In this process or in the worker it makes the
+same trials from the same states, and PARDISO's reproducibility mode makes the factor the same on
+one thread or two (:mod:`fem.linsolve`), so the closing pressures do not depend on where they were located
 (``tests/coupling/stages/test_closing_worker.py``). Anything that goes wrong in the worker (it
 cannot start, dies, or a trial raises) is logged and the job is run again here, where an error
 is raised as the serial path raises it.
@@ -39,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from fem.cores import usable_cores
+from pneumact_common.owner import die_with_parent
 
 logger = logging.getLogger(__name__)
 
@@ -47,7 +49,6 @@ __all__ = [
     "LocationJob",
     "LocationWorker",
     "SystemInputs",
-    "locate",
     "worth_a_location_worker",
 ]
 
@@ -147,60 +148,31 @@ class _Steps:
         self.curve = _Curve(dp_pa)
 
 
-def locate(system, job: LocationJob) -> dict:
-    """``{"touch_pa": …, "crown_pa": …, …}``: the touch pressure (``None`` without contact) and,
-    for a channel, the pressures :func:`coupling.stages.closing.locate_closing` finds, on
-    ``system`` (the sweep's contact system, or one built alike), with a new linear solver."""
-    from coupling.stages.closing import locate_closing
-    from fem import contact_location
-    from fem.linsolve import make_solver
-
-    lin = make_solver(job.solver, precision=job.precision)
-    result = job.contact_sweep(lin)
-    touch = (
-        contact_location.touch_pressure(system, result) if any(s.penetration_max_m > 0 for s in job.contact) else None
-    )
-    located = {}
-    if job.spec is not None and job.multipliers:
-        located = locate_closing(
-            system,
-            result,
-            job.spec,
-            job.side,
-            job.r_open,
-            list(job.open_area_m2),
-            list(job.r_liquid_pa_s_per_m3),
-            formulation=job.formulation,
-        )
-    return {"touch_pa": touch, **located}
-
-
-def _locate_there(inputs: SystemInputs, job: LocationJob) -> dict:
-    """The worker's job: the contact system built from ``inputs``, then :func:`locate`."""
+def _locate_there(inputs: SystemInputs, locate, job: LocationJob) -> dict:
+    """The worker's job: the contact system built from ``inputs``, then ``locate(system, job)``."""
     return locate(inputs.build(), job)
 
 
 def _warm_up(parent: int) -> None:
     """The worker's initializer: one thread for PARDISO and the element loop, a watch on the
     parent (the worker ends with it), and the heavy imports before the job arrives."""
-    from pneumact_common.owner import die_with_parent
-
     os.environ["MKL_NUM_THREADS"] = "1"
     die_with_parent(parent)
     logging.basicConfig(level=logging.WARNING, format="pneumact: %(levelname)s: %(message)s")
-    import coupling.stages.closing  # noqa: F401
     import fem.contact  # noqa: F401
     import fem.contact_location  # noqa: F401
 
 
 class LocationWorker:
-    """One spawned process that runs :func:`locate` for a :class:`LocationJob` while the caller
-    goes on; :meth:`result` waits for it, or runs the job here if the worker failed.
+    """One spawned process that runs ``locate(system, job)`` for a :class:`LocationJob` while the
+    caller goes on (``locate``: a module-level function, pickled by reference, e.g.
+    :func:`coupling.stages.closing.locate_steps`); :meth:`result` waits for it, or runs the job
+    here if the worker failed. :attr:`where` says which: ``"worker"`` or ``"here"``.
 
     Use as a context manager (the worker is ended on leaving it) or call :meth:`close`.
     """
 
-    def __init__(self, inputs: SystemInputs) -> None:
+    def __init__(self, inputs: SystemInputs, locate) -> None:
         # the worker imports pneumact from where this process did, whatever its sys.path says
         # first (under pytest a tests/coupling folder would shadow the package)
         root = str(Path(__file__).resolve().parents[2])
@@ -209,6 +181,8 @@ class LocationWorker:
             f"_warm_up({os.getpid()})"
         )
         self.inputs = inputs
+        self._locate = locate
+        self.where: str | None = None
         self._executor = ProcessPoolExecutor(
             max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=exec, initargs=(bootstrap, {})
         )
@@ -224,20 +198,23 @@ class LocationWorker:
         with self._lock:
             if self._future is not None:
                 raise RuntimeError("LocationWorker.submit: a job was already submitted")
-            self._future = self._executor.submit(_locate_there, self.inputs, job)
+            self._future = self._executor.submit(_locate_there, self.inputs, self._locate, job)
             self._job = job
 
     def result(self, system) -> dict:
-        """The worker's answer; if it failed, :func:`locate` of the same job on ``system`` here."""
+        """The worker's answer; if it failed, ``locate`` of the same job on ``system`` here."""
         if self._future is None:
             raise RuntimeError("LocationWorker.result: no job was submitted")
         try:
-            return self._future.result()
+            out = self._future.result()
+            self.where = "worker"
+            return out
         except Exception as exc:  # noqa: BLE001 - the serial path decides (and raises) below
+            self.where = "here"
             logger.info(
                 "the location worker failed (%s: %s); locating the closing pressures here", type(exc).__name__, exc
             )
-            return locate(system, self._job)
+            return self._locate(system, self._job)
 
     def close(self) -> None:
         """End the worker (a job still running is abandoned)."""

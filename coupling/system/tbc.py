@@ -35,6 +35,7 @@ from coupling.system.tbc_quadrature import (
     graded_breakpoints,
     integrate_panels,
 )
+from pneumact_common.blas import single_thread_openblas
 
 log = logging.getLogger(__name__)
 
@@ -423,8 +424,6 @@ def _integrate(fun, y0, events, model: SystemModel, p1: float, p_s: float, direc
     """``solve_ivp`` with dense output and events; a failure is a :class:`TransientError`
     carrying the solver's message. Returns (solution, wall seconds)."""
     from scipy.integrate import solve_ivp
-
-    from pneumact_common.blas import single_thread_openblas
 
     single_thread_openblas()
 

@@ -24,7 +24,8 @@ def swept():
     return S, sweep_contact(S, 14e3, 2e3)
 
 
-#: The augmented-Lagrangian formulation with its soft penalty (ζ = 1e-2), whose options these tests check.
+#: The augmented-Lagrangian formulation with its soft penalty (ζ = 1e-2, δ₀ = 1e-3 h, as
+#: coupling.stages.closing solves it), whose options these tests check.
 AUGMENTED = augmented_options()
 TIGHT = augmented_options(uzawa_target=0.6e-3, max_uzawa=60)
 
@@ -35,7 +36,7 @@ def augmented():
         quarter_box(4, 3, 2),
         MAT,
         surface=Plane(top_m=T, depth_m=8e-6),
-        settings=ContactSettings(penetration_target=1e-2),
+        settings=ContactSettings(penetration_target=1e-2, ramp_fraction=1e-3),
     )
     return S, sweep_contact(S, 14e3, 2e3, AUGMENTED)
 

@@ -61,12 +61,16 @@ def serial(case):
 
 def test_the_worker_locates_the_same_pressures_as_this_process(case, serial, monkeypatch):
     design, mm, material = case
+    where = []
+    close = cw.LocationWorker.close
 
-    def not_here(*args, **kwargs):
-        raise AssertionError("the closing pressures were located in this process")
+    def recorded(self):
+        where.append(self.where)
+        close(self)
 
-    monkeypatch.setattr(cw, "locate", not_here)  # this process's; the worker has its own
+    monkeypatch.setattr(cw.LocationWorker, "close", recorded)
     parallel, _ = solve_with_contact(design, mm, material, location_worker=True)
+    assert where == ["worker"]  # the worker answered (no fallback to this process)
     assert serial.provenance["closed_from_pa"] < design.fem.dp_max_pa  # the worker started before the end
     for key in KEYS:
         assert serial.provenance[key] is not None, key
@@ -116,7 +120,16 @@ def test_a_failed_worker_is_replaced_by_the_location_here(case, serial, monkeypa
         submit(self, Unpicklable(**{f.name: getattr(job, f.name) for f in dataclasses.fields(job)}))
 
     monkeypatch.setattr(cw.LocationWorker, "submit", submit_unpicklable)
+    where = []
+    close = cw.LocationWorker.close
+
+    def recorded(self):
+        where.append(self.where)
+        close(self)
+
+    monkeypatch.setattr(cw.LocationWorker, "close", recorded)
     curve, _ = solve_with_contact(design, mm, material, location_worker=True)
+    assert where == ["here"]
     for key in KEYS:
         assert curve.provenance[key] == serial.provenance[key], key
 
