@@ -166,28 +166,15 @@ def solve_with_contact(
         raise ValueError(
             "`location_worker` = True needs the penalty formulation (its trial states depend on the pressure only)"
         )
-    if location_worker:
-        # the worker takes the second core: the sweep on one thread (on two beside the worker,
-        # three threads on two cores, the push-up run took 120 s instead of 106 s)
+    if location_worker:  # the worker takes the second core (docs/valve-closing.md)
         options = dataclasses.replace(options, threads=1)
     steps: dict[str, list] = {"dp_pa": [], "states": [], "contact": [], "multipliers": []}
     worker: dict = {"pool": None}
 
     def job(contact, multipliers, dp_pa, states, n):
-        return LocationJob(
-            tuple(dp_pa[:n]),
-            tuple(np.array(x, dtype=float, copy=True) for x in states[:n]),
-            tuple(contact[:n]),
-            tuple(multipliers[:n]),
-            spec,
-            side,
-            r_open,
-            tuple(extra["open_area_m2"][:n]) if spec is not None else (),
-            tuple(extra["R_liquid_pa_s_per_m3"][:n]) if spec is not None else (),
-            formulation,
-            options.solver,
-            options.precision,
-        )
+        areas = (extra["open_area_m2"], extra["R_liquid_pa_s_per_m3"]) if spec is not None else ((), ())
+        steps_of = (dp_pa, states, contact, multipliers, *areas)
+        return LocationJob.first(n, steps_of, (spec, side, r_open), (formulation, options.solver, options.precision))
 
     def record(point):
         st = system.contact_state(point.state, point.dp_pa)

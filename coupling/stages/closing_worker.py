@@ -122,6 +122,24 @@ class LocationJob:
     solver: str = "auto"
     precision: str = "single"
 
+    @classmethod
+    def first(cls, n: int, steps, channel, solving) -> "LocationJob":
+        """The job of the first ``n`` steps: ``steps`` = (ΔP, states, contact states, multipliers,
+        open areas, R_liquid), each a sequence over the steps (the last two empty for a plane;
+        the states are copied); ``channel`` = (spec, side, r_open); ``solving`` = (formulation,
+        solver name, precision)."""
+        dp_pa, states, contact, multipliers, area, r_liquid = steps
+        return cls(
+            tuple(dp_pa[:n]),
+            tuple(np.array(x, dtype=float, copy=True) for x in states[:n]),
+            tuple(contact[:n]),
+            tuple(multipliers[:n]),
+            *channel,
+            tuple(area[:n]),
+            tuple(r_liquid[:n]),
+            *solving,
+        )
+
     def contact_sweep(self, linear_solver):
         """The steps as a :class:`fem.contact_sweep.ContactSweep` whose solver is ``linear_solver``."""
         from fem.contact_sweep import ContactSweep
