@@ -171,7 +171,7 @@ def solve_with_contact(
     steps: dict[str, list] = {"dp_pa": [], "states": [], "contact": [], "multipliers": []}
     worker: dict = {"pool": None}
 
-    def job(contact, multipliers, dp_pa, states, n):
+    def job(dp_pa, states, contact, multipliers, n):
         areas = (extra["open_area_m2"], extra["R_liquid_pa_s_per_m3"]) if spec is not None else ((), ())
         steps_of = (dp_pa, states, contact, multipliers, *areas)
         return LocationJob.first(n, steps_of, (spec, side, r_open), (formulation, options.solver, options.precision))
@@ -191,12 +191,12 @@ def solve_with_contact(
             steps["states"].append(point.state)
             steps["contact"].append(st)
             steps["multipliers"].append(system._lam.copy())
-            if all_located_bracketed(point):  # the rest of the sweep is not needed to locate them
+            if all_located_passed(point):
                 n = len(steps["dp_pa"])
                 worker["pool"] = LocationWorker(
                     SystemInputs(mm, material, surface, side.pressure_pa, settings), locate_steps
                 )
-                worker["pool"].submit(job(steps["contact"], steps["multipliers"], steps["dp_pa"], steps["states"], n))
+                worker["pool"].submit(job(steps["dp_pa"], steps["states"], steps["contact"], steps["multipliers"], n))
         if on_step is not None:
             on_step(point)
         if progress is not None:
@@ -204,22 +204,9 @@ def solve_with_contact(
 
     prov = {**dict(provenance or {}), "liquid": dataclasses.asdict(side), "R_open_pa_s_per_m3": r_open}
 
-    def bracketed(point) -> bool:
-        """Whether every closing pressure located between the steps is passed (the steps may grow)."""
-        if extra["penetration_max_m"][-1] <= 0.0:
-            return False
-        if spec is None or spec.profile != "rounded":
-            return True  # touch (a plane; a rectangular channel's seal and hydraulic need its corners)
-        return (
-            _crown_excess(system, spec, side, point.state) >= 0.0
-            and extra["open_area_m2"][-1] <= spec.seal_area_m2()
-            and extra["R_liquid_pa_s_per_m3"][-1] >= side.closed_ratio * r_open
-        )
-
-    def all_located_bracketed(point) -> bool:
-        """Whether touch and every pressure :func:`locate_closing` locates are passed: a channel's
-        seal and hydraulic pressures, and a rounded channel's crown (a plane has only touch, too
-        cheap to locate for a worker; a rectangular channel's corners may stay open to the end)."""
+    def all_located_passed(point) -> bool:
+        """Whether a channel's seal and hydraulic pressures, and a rounded channel's crown, are
+        passed (touch is then too): the rest of the sweep is not needed to locate them."""
         if spec is None or extra["penetration_max_m"][-1] <= 0.0:
             return False
         return (
@@ -227,6 +214,14 @@ def solve_with_contact(
             and extra["open_area_m2"][-1] <= spec.seal_area_m2()
             and extra["R_liquid_pa_s_per_m3"][-1] >= side.closed_ratio * r_open
         )
+
+    def bracketed(point) -> bool:
+        """Whether every closing pressure located between the steps is passed (the steps may grow):
+        touch for a plane and a rectangular channel (whose seal and hydraulic pressures need its
+        corners), all of them for a rounded channel."""
+        if extra["penetration_max_m"][-1] <= 0.0:
+            return False
+        return spec is None or spec.profile != "rounded" or all_located_passed(point)
 
     def finish(result):
         n = len(result.sweep.points)
@@ -237,7 +232,7 @@ def solve_with_contact(
             pts = result.sweep.points
             located = locate_steps(
                 system,
-                job(result.states, result.multipliers, [p.dp_pa for p in pts], [p.state for p in pts], n),
+                job([p.dp_pa for p in pts], [p.state for p in pts], result.states, result.multipliers, n),
             )
         curve = dataclasses.replace(
             result.sweep.curve,

@@ -20,6 +20,7 @@ import dataclasses
 import numpy as np
 import pytest
 from _paths import ROOT
+from _valve_testmesh import coarse_valve_mesh
 
 from coupling.build import fem_inputs, liquid_side_of
 from coupling.design import DesignError, design_from_mapping, load_design, with_changes
@@ -36,15 +37,8 @@ from fem.mesh import build_mesh
 
 
 def _coarse_mesh(design, tmp_path_factory):
-    """The level-0 mesh of `design` coarsened (twice the centre element sizes, 2 layers) and its material."""
-    geometry, settings, material = fem_inputs(with_changes(design, "fem", level=0))
-    coarse = dataclasses.replace(
-        settings,
-        centre_size_x_rel=2 * settings.centre_size_x_rel,
-        centre_size_y_rel=2 * settings.centre_size_y_rel,
-        layers=2,
-    )
-    return build_mesh(geometry, coarse, cache_dir=tmp_path_factory.mktemp("mesh")), material
+    """The coarse mesh of `design` (tests/_valve_testmesh.py) and its material."""
+    return coarse_valve_mesh(design, tmp_path_factory.mktemp("mesh"))
 
 
 @pytest.fixture(scope="module")

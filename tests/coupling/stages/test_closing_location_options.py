@@ -13,15 +13,14 @@ import dataclasses
 from pathlib import Path
 
 import pytest
+from _valve_testmesh import coarse_valve_mesh
 
 import fem.contact_location as loc
 import fem.contact_sweep as csw
 import fem.load_path_state as lps
-from coupling.build import fem_inputs
 from coupling.design import load_design, with_changes
 from coupling.stages import closing as valve_closing
 from coupling.stages.closing import closing_of, solve_with_contact
-from fem.mesh import build_mesh
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -63,14 +62,7 @@ def _run(design, mm, material, monkeypatch, options: dict | None):
 @pytest.fixture(scope="module")
 def coarse(tmp_path_factory):
     design = load_design(ROOT / "examples" / "pushup_valve.toml")
-    geometry, settings, material = fem_inputs(with_changes(design, "fem", level=0))
-    settings = dataclasses.replace(
-        settings,
-        centre_size_x_rel=2 * settings.centre_size_x_rel,
-        centre_size_y_rel=2 * settings.centre_size_y_rel,
-        layers=2,
-    )
-    mm = build_mesh(geometry, settings, cache_dir=tmp_path_factory.mktemp("mesh"))
+    mm, material = coarse_valve_mesh(design, tmp_path_factory.mktemp("mesh"))
     return with_changes(design, "fem", dp_max_pa=17.5e3, dp_step_pa=2.5e3), mm, material
 
 

@@ -20,12 +20,11 @@ import multiprocessing
 import numpy as np
 import pytest
 from _paths import ROOT
+from _valve_testmesh import coarse_valve_mesh
 
 import coupling.stages.closing_worker as cw
-from coupling.build import fem_inputs
 from coupling.design import load_design, with_changes
 from coupling.stages.closing import solve_with_contact
-from fem.mesh import build_mesh
 
 KEYS = (
     "touch_pa",
@@ -38,18 +37,24 @@ KEYS = (
 )
 
 
+def _answered_by(monkeypatch) -> list:
+    """The list that each LocationWorker appends its ``where`` to as it is closed."""
+    where = []
+    close = cw.LocationWorker.close
+
+    def recorded(self):
+        where.append(self.where)
+        close(self)
+
+    monkeypatch.setattr(cw.LocationWorker, "close", recorded)
+    return where
+
+
 @pytest.fixture(scope="module")
 def case(tmp_path_factory):
     """The push-up example on a coarse mesh (twice the centre sizes, 2 layers), to 15 kPa."""
     design = load_design(ROOT / "examples" / "pushup_valve.toml")
-    geometry, settings, material = fem_inputs(with_changes(design, "fem", level=0))
-    coarse = dataclasses.replace(
-        settings,
-        centre_size_x_rel=2 * settings.centre_size_x_rel,
-        centre_size_y_rel=2 * settings.centre_size_y_rel,
-        layers=2,
-    )
-    mm = build_mesh(geometry, coarse, cache_dir=tmp_path_factory.mktemp("mesh"))
+    mm, material = coarse_valve_mesh(design, tmp_path_factory.mktemp("mesh"))
     return with_changes(design, "fem", dp_max_pa=15e3), mm, material
 
 
@@ -61,14 +66,7 @@ def serial(case):
 
 def test_the_worker_locates_the_same_pressures_as_this_process(case, serial, monkeypatch):
     design, mm, material = case
-    where = []
-    close = cw.LocationWorker.close
-
-    def recorded(self):
-        where.append(self.where)
-        close(self)
-
-    monkeypatch.setattr(cw.LocationWorker, "close", recorded)
+    where = _answered_by(monkeypatch)
     parallel, _ = solve_with_contact(design, mm, material, location_worker=True)
     assert where == ["worker"]  # the worker answered (no fallback to this process)
     assert serial.provenance["closed_from_pa"] < design.fem.dp_max_pa  # the worker started before the end
@@ -85,9 +83,7 @@ def test_a_channel_whose_corners_stay_open_is_located_after_the_sweep(tmp_path_f
     """The rectangular example: its corners stay open to 15 kPa, so its seal is never bracketed
     and no worker starts (its location needs the whole sweep); the answer is the serial one."""
     design = with_changes(load_design(ROOT / "examples" / "rect_channel_valve.toml"), "fem", dp_max_pa=15e3)
-    geometry, settings, material = fem_inputs(with_changes(design, "fem", level=0))
-    coarse = dataclasses.replace(settings, centre_size_x_rel=2 * settings.centre_size_x_rel, layers=2)
-    mm = build_mesh(geometry, coarse, cache_dir=tmp_path_factory.mktemp("mesh"))
+    mm, material = coarse_valve_mesh(design, tmp_path_factory.mktemp("mesh"), coarse_y=False)
     started = []
     init = cw.LocationWorker.__init__
 
@@ -120,14 +116,7 @@ def test_a_failed_worker_is_replaced_by_the_location_here(case, serial, monkeypa
         submit(self, Unpicklable(**{f.name: getattr(job, f.name) for f in dataclasses.fields(job)}))
 
     monkeypatch.setattr(cw.LocationWorker, "submit", submit_unpicklable)
-    where = []
-    close = cw.LocationWorker.close
-
-    def recorded(self):
-        where.append(self.where)
-        close(self)
-
-    monkeypatch.setattr(cw.LocationWorker, "close", recorded)
+    where = _answered_by(monkeypatch)
     curve, _ = solve_with_contact(design, mm, material, location_worker=True)
     assert where == ["here"]
     for key in KEYS:
