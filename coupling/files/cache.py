@@ -3,14 +3,16 @@ and its one read path.
 
 Entries of the cache folder (besides the meshes of :mod:`fem.mesh`, which checks its own):
 
-=========================  ===============================================================
-``curve-<key>.npz``        the whole :class:`fem.curve.MembraneCurve` (arrays, diagnostics,
-                           provenance, limit pressure, stop reason)
-``state-<key>.vtu``        the deformed state at the last converged load, written by
-                           :func:`fem.export.write_state_vtu` beside the curve
-``state-<key>.png``        the picture of that state (rendered once)
-``gci-<key>.json``         the GCI store of ``pneumact converge`` (:mod:`coupling.files.gci`)
-=========================  ===============================================================
+==============================  ===============================================================
+``curve-<key>.npz``             the whole :class:`fem.curve.MembraneCurve` (arrays, diagnostics,
+                                provenance, limit pressure, stop reason)
+``state-<key>.vtu``             the deformed state at the last converged load, written by
+                                :func:`fem.export.write_state_vtu` beside the curve
+``state-<key>.png``             the picture of that state (rendered once)
+``state-<key>_contact.png``     with a liquid side, the picture of its top face coloured by
+                                contact pressure (rendered once)
+``gci-<key>.json``              the GCI store of ``pneumact converge`` (:mod:`coupling.files.gci`)
+==============================  ===============================================================
 
 Entries are written atomically. Every entry is read through :func:`read_entry`, which checks
 it by parsing it completely (the zip and PNG members carry CRC-32 checksums, the VTU is parsed

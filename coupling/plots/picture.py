@@ -43,6 +43,21 @@ def membrane_picture(
     return {"picture_png": png}
 
 
+def contact_picture(
+    points_m, tets, displacement_m, pressure_pa, cached_png: Path, png: Path, *, title: str, refresh: bool = False
+) -> dict[str, Path]:
+    """``membrane_contact.png`` at ``png``, as :func:`membrane_picture`: rendered once
+    (:func:`render_contact_pressure`) to ``cached_png`` beside the cached VTU, checked, and
+    copied. Returns ``{"contact_png": png}``."""
+    cached_png, png = Path(cached_png), Path(png)
+    if load_entry(cached_png, parse_png, what="contact picture", refresh=refresh) is None:
+        render_contact_pressure(points_m, tets, displacement_m, pressure_pa, cached_png, title=title)
+        read_entry(cached_png, parse_png, what="contact picture")
+    if cached_png.resolve() != png.resolve():
+        atomic_copy(cached_png, png)
+    return {"contact_png": png}
+
+
 def render_deformed_membrane(
     points_m: np.ndarray,
     tets: np.ndarray,

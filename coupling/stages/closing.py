@@ -24,6 +24,7 @@ import numpy as np
 
 from coupling.build import LiquidSide, liquid_side_of
 from coupling.design import Design
+from coupling.stages import closing_worker as cw
 from coupling.stages.closing_worker import LocationJob, LocationWorker, SystemInputs, worth_a_location_worker
 from coupling.system.closing import (
     DEFINITIONS,
@@ -158,6 +159,7 @@ def solve_with_contact(
     spec = channel_spec_of(side)
     surface = _surface(side)
     system = ContactSystem(mm, material, surface=surface, liquid_pressure_pa=side.pressure_pa, settings=settings)
+    own_threads = system.assembly_threads  # the sweep may set it (ContactOptions.threads)
     r_open = open_resistance(spec) if spec is not None else None
     extra: dict[str, list] = {k: [] for k in CONTACT_COLUMNS + (CHANNEL_COLUMNS if spec else ())}
     if location_worker is None:
@@ -197,6 +199,8 @@ def solve_with_contact(
                     SystemInputs(mm, material, surface, side.pressure_pa, settings), locate_steps
                 )
                 worker["pool"].submit(job(steps["dp_pa"], steps["states"], steps["contact"], steps["multipliers"], n))
+        if location_worker:  # the element loop on both cores while the worker is not running
+            system.assembly_threads = cw.sweep_assembly_threads(worker["pool"], own_threads)
         if on_step is not None:
             on_step(point)
         if progress is not None:

@@ -49,6 +49,7 @@ __all__ = [
     "LocationJob",
     "LocationWorker",
     "SystemInputs",
+    "sweep_assembly_threads",
     "worth_a_location_worker",
 ]
 
@@ -57,6 +58,15 @@ __all__ = [
 #: level 0 (15 604 free DOFs) locates its pressures in about 10 s, the coarse test meshes
 #: (about 3 000) in 1–2 s.
 MIN_WORKER_FREE_DOFS = 10_000
+
+
+def sweep_assembly_threads(worker: "LocationWorker | None", default: int) -> int:
+    """Threads of the sweep's element loop (:attr:`fem.forms.MembraneSystem.assembly_threads`)
+    beside a location worker: one while the worker locates, else ``default`` (the system's own
+    count before the sweep set it; the loop's result does not depend on the count,
+    :mod:`fem.compiled_kernel`). PARDISO keeps the one thread it started with: its count is
+    fixed while a handle holds a factor (:mod:`fem.linsolve`)."""
+    return 1 if worker is not None and worker.running else max(1, int(default))
 
 
 def worth_a_location_worker(n_free: int) -> bool:
@@ -210,6 +220,11 @@ class LocationWorker:
     @property
     def submitted(self) -> bool:
         return self._future is not None
+
+    @property
+    def running(self) -> bool:
+        """Whether the job was submitted and the worker has not answered yet."""
+        return self._future is not None and not self._future.done()
 
     def submit(self, job: LocationJob) -> None:
         """Hand ``job`` to the worker (once; its states are pickled now)."""

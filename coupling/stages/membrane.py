@@ -33,7 +33,7 @@ from coupling.files.membrane import write_membrane_outputs
 from coupling.files.tables import write_csv
 from coupling.options import RunOptions
 from coupling.plots.membrane import membrane_figures
-from coupling.plots.picture import membrane_picture, render_contact_pressure
+from coupling.plots.picture import contact_picture, membrane_picture
 from coupling.stages import StageFailed
 from coupling.stages.closing import solve_with_contact, with_design_viscosity
 from coupling.stages.figures import draw_or_queue
@@ -297,8 +297,10 @@ def _solve_membrane(design, geometry, settings, material, out_dir, options: RunO
 
 
 def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -> dict:
-    """membrane.vtu (a copy of the state, for ParaView) and membrane.png (its picture), each
-    read and checked before it is copied (:func:`coupling.files.cache.read_entry`)."""
+    """membrane.vtu (a copy of the state, for ParaView), membrane.png (its picture) and, with a
+    liquid side, membrane_contact.png (its top face), each read and checked before it is copied
+    (:func:`coupling.files.cache.read_entry`); the pictures are rendered once beside the cached
+    VTU, by the figure worker where the run has one."""
     out = {}
     target = out_dir / "membrane.vtu"
     mesh = read_entry(vtu, parse_state_vtu, what="FEM state")  # just written or just checked
@@ -323,14 +325,21 @@ def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -
             )
         )
         pc = mesh.point_data.get("contact pressure [Pa]")
-        if pc is not None:  # a liquid side: the closed valve's top face
-            out["contact_png"] = out_dir / "membrane_contact.png"
-            render_contact_pressure(
-                mesh.points,
-                mesh.cells_dict["tetra10"][:, :4],
-                mesh.point_data["displacement [m]"],
-                pc,
-                out["contact_png"],
-                title=f"top face at P2 = {curve.dp_max_pa / 1e3:.0f} kPa: contact pressure",
+        if pc is not None:  # a liquid side: the closed valve's top face, cached the same way
+            cached_contact = vtu.with_name(vtu.stem + "_contact.png")
+            stale_contact = cached_contact.is_file() and cached_contact.stat().st_mtime < vtu.stat().st_mtime
+            out.update(
+                draw_or_queue(
+                    options,
+                    contact_picture,
+                    mesh.points,
+                    mesh.cells_dict["tetra10"][:, :4],
+                    mesh.point_data["displacement [m]"],
+                    pc,
+                    cached_contact,
+                    out_dir / "membrane_contact.png",
+                    title=f"top face at P2 = {curve.dp_max_pa / 1e3:.0f} kPa: contact pressure",
+                    refresh=options.refresh or stale_contact,
+                )
             )
     return out

@@ -8,6 +8,7 @@
   pressure only, whoever runs it and on how many threads.
 - A worker that fails (here: one whose job cannot be pickled) is replaced by the same location
   in this process, with the same answer.
+- The sweep's element loop leaves the worker its core while it locates, and takes it back after.
 - The rule of when a worker pays: not below :data:`MIN_WORKER_FREE_DOFS` free DOFs, not on one
   core, not from a daemonic process; ``True`` with the augmented formulation is refused.
 """
@@ -67,8 +68,20 @@ def serial(case):
 def test_the_worker_locates_the_same_pressures_as_this_process(case, serial, monkeypatch):
     design, mm, material = case
     where = _answered_by(monkeypatch)
+    shares = []
+    share = cw.sweep_assembly_threads
+
+    def recorded(worker, default):
+        n = share(worker, default)
+        shares.append((worker is not None and worker.running, n))
+        return n
+
+    monkeypatch.setattr(cw, "sweep_assembly_threads", recorded)
     parallel, _ = solve_with_contact(design, mm, material, location_worker=True)
     assert where == ["worker"]  # the worker answered (no fallback to this process)
+    # the element loop ran on one thread beside the running worker, on the default count otherwise
+    assert shares and all(n == 1 for running, n in shares if running)
+    assert any(running for running, _ in shares)
     assert serial.provenance["closed_from_pa"] < design.fem.dp_max_pa  # the worker started before the end
     for key in KEYS:
         assert serial.provenance[key] is not None, key
@@ -121,6 +134,20 @@ def test_a_failed_worker_is_replaced_by_the_location_here(case, serial, monkeypa
     assert where == ["here"]
     for key in KEYS:
         assert curve.provenance[key] == serial.provenance[key], key
+
+
+def test_the_sweep_leaves_one_core_to_the_running_worker():
+    """The sweep's element loop: one thread while the worker locates, the system's own count
+    before it starts and once it has answered."""
+
+    class Worker:
+        running = True
+
+    assert cw.sweep_assembly_threads(Worker(), 2) == 1
+    Worker.running = False
+    assert cw.sweep_assembly_threads(Worker(), 2) == 2
+    assert cw.sweep_assembly_threads(None, 2) == 2
+    assert cw.sweep_assembly_threads(None, 1) == 1
 
 
 def test_when_a_worker_pays(monkeypatch):
