@@ -243,9 +243,19 @@ def gci_band_text(row: dict) -> str:
 
 
 def gci_gap_text(band: dict) -> str:
-    """Why a stored GCI band lacks some of its pressures, in display units."""
-    missing = ", ".join(f"{p / 1e3:g} kPa" for p in band["missing_pa"])
-    return f"{missing}: not reached by every level (the common pressures end at {band['common_end_pa'] / 1e3:g} kPa)"
+    """Why a stored GCI band lacks some of its pressures, in display units: above the common
+    pressures' end not every level reached them; below it they are no load step common to every
+    level (a contact sweep whose steps grow after closing, ``[fem] dp_step_closed_kpa``)."""
+    end = float(band["common_end_pa"])
+    kpa = lambda ps: ", ".join(f"{p / 1e3:g} kPa" for p in ps)  # noqa: E731
+    between = [p for p in band["missing_pa"] if p <= end]
+    beyond = [p for p in band["missing_pa"] if p > end]
+    parts = []
+    if between:
+        parts.append(f"{kpa(between)}: no load step common to every level")
+    if beyond:
+        parts.append(f"{kpa(beyond)}: not reached by every level (the common pressures end at {end / 1e3:g} kPa)")
+    return "; ".join(parts)
 
 
 def write_summary(

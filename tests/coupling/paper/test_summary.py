@@ -8,7 +8,7 @@ import coupling.paper.scenarios as scenarios
 from coupling.build import system_inputs, valve_of
 from coupling.design import design_from_mapping, preset, with_changes
 from coupling.paper.scenarios import Scenarios
-from coupling.paper.summary import attribution, headline_rows, render_summary, write_summary
+from coupling.paper.summary import attribution, gci_gap_text, headline_rows, render_summary, write_summary
 from coupling.system.response import run_response_study
 from tests.coupling._helpers import contact_curve
 
@@ -85,3 +85,14 @@ def test_summary_reuses_the_studys_cases(tmp_path, monkeypatch):
         )
     assert texts["with the study"][0] == texts["alone"][0]
     assert texts["with the study"][1] == texts["alone"][1] - 2  # s = 0.8 and 1.0 at 80 kPa, inflation
+
+
+def test_a_missing_gci_pressure_says_why_it_is_missing():
+    """A listed pressure inside the common range that is no common load step (steps grown after
+    closing) is told apart from one beyond the pressures every level reached."""
+    text = gci_gap_text({"missing_pa": [50e3, 100e3, 150e3], "common_end_pa": 80e3})
+    assert text.startswith("50 kPa: no load step common to every level")
+    assert "100 kPa, 150 kPa: not reached by every level (the common pressures end at 80 kPa)" in text
+    assert gci_gap_text({"missing_pa": [150e3], "common_end_pa": 130e3}) == (
+        "150 kPa: not reached by every level (the common pressures end at 130 kPa)"
+    )
