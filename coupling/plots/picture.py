@@ -27,6 +27,18 @@ def _boundary_triangles(tets: np.ndarray) -> np.ndarray:
     return faces[idx[counts == 1]]
 
 
+def _rendered_once(render, cached_png: Path, png: Path, what: str, refresh: bool) -> Path:
+    """``render(path)`` to ``cached_png`` unless a good entry is there (``refresh``, or a bad
+    entry, renders it again), checked, and copied to ``png``; returns ``png``."""
+    cached_png, png = Path(cached_png), Path(png)
+    if load_entry(cached_png, parse_png, what=what, refresh=refresh) is None:
+        render(cached_png)
+        read_entry(cached_png, parse_png, what=what)
+    if cached_png.resolve() != png.resolve():
+        atomic_copy(cached_png, png)
+    return png
+
+
 def membrane_picture(
     points_m, tets, displacement_m, cached_png: Path, png: Path, *, title: str, refresh: bool = False
 ) -> dict[str, Path]:
@@ -34,28 +46,23 @@ def membrane_picture(
     rendered once (:func:`render_deformed_membrane`) to ``cached_png`` beside the cached VTU,
     checked, and copied; ``refresh`` (or a bad entry) renders it again. Returns
     ``{"picture_png": png}``."""
-    cached_png, png = Path(cached_png), Path(png)
-    if load_entry(cached_png, parse_png, what="membrane picture", refresh=refresh) is None:
-        render_deformed_membrane(points_m, tets, displacement_m, cached_png, title=title)
-        read_entry(cached_png, parse_png, what="membrane picture")
-    if cached_png.resolve() != png.resolve():
-        atomic_copy(cached_png, png)
-    return {"picture_png": png}
+
+    def render(path):
+        render_deformed_membrane(points_m, tets, displacement_m, path, title=title)
+
+    return {"picture_png": _rendered_once(render, cached_png, png, "membrane picture", refresh)}
 
 
 def contact_picture(
     points_m, tets, displacement_m, pressure_pa, cached_png: Path, png: Path, *, title: str, refresh: bool = False
 ) -> dict[str, Path]:
-    """``membrane_contact.png`` at ``png``, as :func:`membrane_picture`: rendered once
-    (:func:`render_contact_pressure`) to ``cached_png`` beside the cached VTU, checked, and
-    copied. Returns ``{"contact_png": png}``."""
-    cached_png, png = Path(cached_png), Path(png)
-    if load_entry(cached_png, parse_png, what="contact picture", refresh=refresh) is None:
-        render_contact_pressure(points_m, tets, displacement_m, pressure_pa, cached_png, title=title)
-        read_entry(cached_png, parse_png, what="contact picture")
-    if cached_png.resolve() != png.resolve():
-        atomic_copy(cached_png, png)
-    return {"contact_png": png}
+    """``membrane_contact.png`` at ``png``, as :func:`membrane_picture` (rendered once by
+    :func:`render_contact_pressure`). Returns ``{"contact_png": png}``."""
+
+    def render(path):
+        render_contact_pressure(points_m, tets, displacement_m, pressure_pa, path, title=title)
+
+    return {"contact_png": _rendered_once(render, cached_png, png, "contact picture", refresh)}
 
 
 def render_deformed_membrane(

@@ -310,7 +310,10 @@ def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -
     if options.figures:
         # the picture depends on the state only: render it once beside the cached VTU
         cached_png = vtu.with_suffix(".png")
-        stale = cached_png.is_file() and cached_png.stat().st_mtime < vtu.stat().st_mtime  # an older state's
+
+        def stale(png: Path) -> bool:  # an older state's picture
+            return png.is_file() and png.stat().st_mtime < vtu.stat().st_mtime
+
         out.update(
             draw_or_queue(
                 options,
@@ -321,13 +324,12 @@ def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -
                 cached_png,
                 out_dir / "membrane.png",
                 title=f"deformed membrane at ΔP = {curve.dp_max_pa / 1e3:.0f} kPa",
-                refresh=options.refresh or stale,
+                refresh=options.refresh or stale(cached_png),
             )
         )
         pc = mesh.point_data.get("contact pressure [Pa]")
         if pc is not None:  # a liquid side: the closed valve's top face, cached the same way
             cached_contact = vtu.with_name(vtu.stem + "_contact.png")
-            stale_contact = cached_contact.is_file() and cached_contact.stat().st_mtime < vtu.stat().st_mtime
             out.update(
                 draw_or_queue(
                     options,
@@ -339,7 +341,7 @@ def _write_state_outputs(out_dir: Path, vtu: Path, curve, options: RunOptions) -
                     cached_contact,
                     out_dir / "membrane_contact.png",
                     title=f"top face at P2 = {curve.dp_max_pa / 1e3:.0f} kPa: contact pressure",
-                    refresh=options.refresh or stale_contact,
+                    refresh=options.refresh or stale(cached_contact),
                 )
             )
     return out
