@@ -4,7 +4,8 @@ Each axis of the quarter box has its level-0 element count and its map of s = i/
 (:func:`fem.mesh.clamp_map`, graded toward the clamped edge; :func:`fem.mesh.face_map`, graded
 toward both faces; ``uniform``); level ℓ multiplies every count by ``ratio**ℓ`` (rounded) while
 the maps stay the same, as :func:`fem.mesh.mesh_layout` does for the default family, and the
-project's gmsh mesher (:mod:`fem.mesh_worker`) builds each level. Every level is swept from 0 to
+project's gmsh mesher (:mod:`fem.mesh_worker`) builds each level (``--element hex``: the
+hexahedra of :mod:`fem.mesh_hex` on the same node lines, Q2/Q1 elements). Every level is swept from 0 to
 the limit point (the default design: Table 1-2 membrane, neo-Hooke E = 0.75 MPa, ν = 0.499,
 follower pressure). The script prints per level the element counts, the DOFs, δmax at 5, 20, 80
 and 130 kPa, the highest converged pressure and why the sweep stopped, the smallest corner
@@ -64,10 +65,15 @@ def layout(geometry, axes, level: int, ratio: float) -> dict:
     return out
 
 
-def build(geometry, lay):
-    """The membrane mesh of ``lay`` from the project's mesher (as :func:`fem.mesh.build_mesh`)."""
+def build(geometry, lay, element: str = "tet"):
+    """The membrane mesh of ``lay`` from the project's mesher (as :func:`fem.mesh.build_mesh`):
+    gmsh's tetrahedra, or with ``element`` ``"hex"`` the hexahedra of :mod:`fem.mesh_hex`."""
     from fem.mesh import MeshSettings, _generate_msh
     from fem.mesh_file import _read_cached
+    from fem.mesh_hex import hex_mesh
+
+    if element == "hex":
+        return hex_mesh(geometry, lay)
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "family.msh"
@@ -75,12 +81,12 @@ def build(geometry, lay):
         return _read_cached(path, geometry)
 
 
-def solve(geometry, lay, dp_max_pa: float) -> dict:
+def solve(geometry, lay, dp_max_pa: float, element: str = "tet") -> dict:
     from fem.load_path import LoadStepDidNotConverge
     from fem.material import NeoHooke
     from fem.sweep import SweepOptions, sweep_membrane
 
-    mesh = build(geometry, lay)
+    mesh = build(geometry, lay, element)
     t0 = time.perf_counter()
     try:
         res = sweep_membrane(
@@ -117,6 +123,7 @@ def main(argv=None) -> int:
     ap.add_argument("--ratio", type=float, default=1.5)
     ap.add_argument("--dp-max-kpa", type=float, default=200.0)
     ap.add_argument("--reference-um", default=None, help="δmax at 5,20,80,130 kPa in µm (blank: none)")
+    ap.add_argument("--element", choices=("tet", "hex"), default="tet", help="cells: tet (gmsh) or hex (fem.mesh_hex)")
     args = ap.parse_args(argv)
 
     from fem.convergence import three_grid_estimate
@@ -132,7 +139,9 @@ def main(argv=None) -> int:
     print("| level | divisions | DOFs | δmax 5 / 20 / 80 / 130 kPa [µm] | corner y, z [µm] | highest load, stop | s |")
     print("|---|---|---|---|---|---|---|")
     for lv in levels:
-        row = solve(geometry, layout(geometry, (args.x, args.y, args.z), lv, args.ratio), args.dp_max_kpa * 1e3)
+        row = solve(
+            geometry, layout(geometry, (args.x, args.y, args.z), lv, args.ratio), args.dp_max_kpa * 1e3, args.element
+        )
         rows.append(row)
         vals = " / ".join("—" if row["delta"][p] is None else f"{row['delta'][p] * 1e6:.4f}" for p in LOADS_PA)
         cy, cz = row["corner_um"]

@@ -137,7 +137,7 @@ def fem_inputs(design: Design) -> tuple[MembraneGeometry, MeshSettings, Decouple
         liquid_width_m=liq.width_m if liq.kind == "channel" else None,
         liquid_direction=liq.direction,
     )
-    settings = MeshSettings(level=design.fem.level, ratio=design.fem.ratio)
+    settings = MeshSettings(level=design.fem.level, ratio=design.fem.ratio, element=design.fem.element)
     return geometry, settings, material_of(design)
 
 

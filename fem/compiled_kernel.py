@@ -41,13 +41,13 @@ def local_order(nb: int = 10, n_extra: int = 4) -> np.ndarray:
     return np.concatenate([3 * node + comp, 3 * nb + np.arange(n_extra)])
 
 
-def scatter_map(edofs_free: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def scatter_map(edofs_free: np.ndarray, positions: np.ndarray, nb: int) -> tuple[np.ndarray, np.ndarray]:
     """The free-DOF index of every local element DOF ``(ne, nd)`` and the position in the CSR data
     of every local element entry ``(ne, nd, nd)`` (−1 where the row or column is constrained), in
     the kernel's local order (:func:`local_order`), from the element-order ``positions`` of
     :class:`fem.forms._Pattern`."""
     ne, nd = edofs_free.shape
-    order = local_order((nd - 4) // 3)  # nd = 3 nb + 4 (P2 displacement, P1 pressure)
+    order = local_order(nb, nd - 3 * nb)
     return (
         np.ascontiguousarray(edofs_free[:, order]),
         np.ascontiguousarray(positions[:, order][:, :, order], dtype=np.int32),
@@ -61,10 +61,12 @@ def element_loop():
 
         loop(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, r_out, data_out, with_matrix)
 
-    ``x`` full DOF vector; ``udofs (ne, 30)``, ``pdofs (ne, 4)`` global DOFs of each element;
-    ``dN (ne, nq, 10, 3)`` reference shape-function gradients, ``Np (ne, nq, 4)`` pressure shape
-    values, ``dx (ne, nq)`` quadrature weights × |det J|; ``efree (ne, 34)`` free-DOF index of
-    each local element DOF (−1 constrained) and ``positions (ne, 34, 34)``, both from :func:`scatter_map`.
+    ``x`` full DOF vector; ``udofs (ne, 3 nb)``, ``pdofs (ne, np)`` global DOFs of each element
+    (nb = 10, np = 4 for P2/P1 tetrahedra, 27 and 8 for Q2/Q1 hexahedra);
+    ``dN (ne, nq, nb, 3)`` reference shape-function gradients, ``Np (ne, nq, np)`` pressure shape
+    values, ``dx (ne, nq)`` quadrature weights × |det J|; ``efree (ne, nd)`` free-DOF index of
+    each local element DOF (−1 constrained) and ``positions (ne, nd, nd)``, nd = 3 nb + np, both
+    from :func:`scatter_map`.
     Adds the residual into ``r_out`` (free DOFs) and, if ``with_matrix``, the tangent into
     ``data_out`` (CSR data of the free-DOF matrix). Returns the smallest J met (≤ 0: the state is
     inverted somewhere; the outputs are then not to be used).
@@ -156,9 +158,10 @@ def assemble(x, elements: ElementArrays, with_matrix: bool, threads: int = 1):
 def _element_loop(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, r_out, data_out, with_matrix):
     ne, nq, nb, _ = dN.shape
     nu = 3 * nb
-    nd = nu + 4
+    npb = Np.shape[2]
+    nd = nu + npb
     ue = np.empty((3, nb))
-    pe = np.empty(4)
+    pe = np.empty(npb)
     g = np.empty((3, nb))
     h = np.empty((3, nb))
     t = np.empty((3, nb))
@@ -166,14 +169,14 @@ def _element_loop(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, r_ou
     F = np.empty((3, 3))
     cof = np.empty((3, 3))
     re = np.empty(nd)
-    Ke = np.empty((nd, nd))  # local order: component-major, row/column 10 i + a, then the 4 pressures
+    Ke = np.empty((nd, nd))  # local order: component-major, row/column nb i + a, then the npb pressures
     jmin = np.inf
     third = 1.0 / 3.0
     for e in range(ne):
         for a in range(nb):
             for i in range(3):
                 ue[i, a] = x[udofs[e, 3 * a + i]]
-        for b in range(4):
+        for b in range(npb):
             pe[b] = x[pdofs[e, b]]
         re[:] = 0.0
         if with_matrix:
@@ -205,7 +208,7 @@ def _element_loop(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, r_ou
                 for jj in range(3):
                     I1 += F[i, jj] * F[i, jj]
             p = 0.0
-            for b in range(4):
+            for b in range(npb):
                 p += Np[e, q, b] * pe[b]
             m = mu * J ** (-2.0 / 3.0)
             iJ = 1.0 / J
@@ -225,7 +228,7 @@ def _element_loop(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, r_ou
                 for a in range(nb):
                     re[i * nb + a] += cg * g[i, a] + ch * h[i, a]
             cp = w * (J - 1.0 - p / kappa)
-            for b in range(4):
+            for b in range(npb):
                 re[nu + b] += cp * Np[e, q, b]
             if not with_matrix:
                 continue
@@ -260,11 +263,11 @@ def _element_loop(x, udofs, pdofs, dN, Np, dx, mu, kappa, efree, positions, r_ou
                     for b in range(nb):
                         Ke[row, base + b] += lap[a, b]
                     hj = wJ * h[i, a]
-                    for b in range(4):
+                    for b in range(npb):
                         Ke[row, nu + b] += hj * Np[e, q, b]
-            for a in range(4):
+            for a in range(npb):
                 na = wk * Np[e, q, a]
-                for b in range(4):
+                for b in range(npb):
                     Ke[nu + a, nu + b] -= na * Np[e, q, b]
         # scatter (efree and positions are in the local order)
         for rl in range(nd):

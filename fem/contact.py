@@ -26,9 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 import skfem
 
+from fem.contact_area import facet_lattice, negative_fraction, square_lattice
 from fem.contact_step import STEP_PRESSURE_RATIO, check_step_pressure_ratio, step_fraction
 from fem.contact_surfaces import ChannelCeiling, Plane
-from fem.forms import MembraneSystem, PatternEntries, as_skfem_mesh
+from fem.forms import MembraneSystem, PatternEntries, as_skfem_mesh, elements_of
 from fem.load_path import LoadStepDidNotConverge
 from fem.material import cofactor, cofactor_derivative
 from pneumact_common.checks import check_integer
@@ -68,35 +69,6 @@ class ContactState:
     contact_pressure_max_pa: float
     penetration_max_m: float
     contact_force_n: float
-
-
-def _facet_lattice(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Points (i/n, j/n), i + j ≤ n, of the reference triangle ``(2, m)`` and the vertex
-    indices ``(n², 3)`` of its n² sub-triangles."""
-    idx = {}
-    pts = []
-    for j in range(n + 1):
-        for i in range(n + 1 - j):
-            idx[i, j] = len(pts)
-            pts.append((i / n, j / n))
-    tris = []
-    for j in range(n):
-        for i in range(n - j):
-            tris.append((idx[i, j], idx[i + 1, j], idx[i, j + 1]))
-            if i + j < n - 1:
-                tris.append((idx[i + 1, j], idx[i + 1, j + 1], idx[i, j + 1]))
-    return np.array(pts, dtype=float).T.copy(), np.array(tris, dtype=np.int64)
-
-
-def _negative_fraction(g: np.ndarray) -> np.ndarray:
-    """Area fraction of each triangle where the linear interpolant of its vertex values
-    ``g[..., 3]`` is ≤ 0 (exact: the zero line cuts off a similar triangle at one vertex)."""
-    g = np.sort(g, axis=-1)
-    a, b, c = g[..., 0], g[..., 1], g[..., 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        one = np.where(a < 0.0, a * a / ((a - b) * (a - c)), 0.0)  # only the smallest ≤ 0
-        two = np.where(c > 0.0, 1.0 - c * c / ((c - a) * (c - b)), 1.0)  # only the largest > 0
-    return np.where(c <= 0.0, 1.0, np.where(a > 0.0, 0.0, np.where(b <= 0.0, two, one)))
 
 
 class ContactFailure(LoadStepDidNotConverge):
@@ -159,7 +131,8 @@ class ContactTerm:
         m = as_skfem_mesh(system.mesh)
         if top_face not in (m.boundaries or {}):
             raise ValueError(f"boundary {top_face!r} is missing from the mesh (has {sorted(m.boundaries or {})})")
-        elem = skfem.ElementTetP2() if system.u_order == 2 else skfem.ElementTetP1()
+        quadratic, linear, _ = elements_of(m)
+        elem = quadratic if system.u_order == 2 else linear
         tb = skfem.FacetBasis(m, elem, facets=m.boundaries[top_face], intorder=contact_intorder)
         nb = tb.Nbfun
         self._tN = np.stack([np.asarray(tb.basis[a][0]) for a in range(nb)], axis=-1)  # (f, q, nb)
@@ -182,7 +155,8 @@ class ContactTerm:
         self._positions = system.pattern_positions(rows.ravel()[self._take], cols.ravel()[self._take])
         self._lam = np.zeros(self._tdx.shape)  # augmented-Lagrangian contact pressures (Pa)
         # the contact area's sub-facet lattice: n² sub-triangles per facet (contact_area_m2)
-        pts, self._sub_tris = _facet_lattice(self.area_subdivisions)
+        lattice = square_lattice if isinstance(m, skfem.MeshHex) else facet_lattice
+        pts, self._sub_tris = lattice(self.area_subdivisions)
         sb = skfem.FacetBasis(
             m, elem, facets=m.boundaries[top_face], quadrature=(pts, np.full(pts.shape[1], 1.0 / pts.shape[1]))
         )
@@ -262,13 +236,14 @@ class ContactTerm:
         which made the area non-monotone under mesh refinement): the gap of the P2 field is
         evaluated on a lattice of ``area_subdivisions``² sub-triangles of every top facet and
         the part of each sub-triangle where its linear interpolant is ≤ 0 is integrated exactly
-        (marching triangles). With the augmented Lagrangian every point that carries contact
+        (marching triangles; a quadrilateral facet of a hexahedral mesh is split into
+        2 × ``area_subdivisions``² sub-triangles). With the augmented Lagrangian every point that carries contact
         pressure has g < 0 (ε φ(d̃) = λ gives −g = d̃ − λ/ε > 0), so this is the contact zone.
         """
         if self.surface is None:
             return 0.0
         g = self._gap(x, self._sN, self._sX)[0][:, self._sub_tris]  # (f, n², 3)
-        frac = _negative_fraction(g)
+        frac = negative_fraction(g)
         n2 = self._sub_tris.shape[0]
         return float(self.copies * (frac.sum(axis=1) * self._farea / n2).sum())
 

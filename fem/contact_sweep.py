@@ -424,6 +424,8 @@ def sweep_contact(
     except LoadStepDidNotConverge as exc:
         exc.partial_result = _build(gathered, "did not converge", None, timings())
         raise
+    if path.local_instability_pa is not None:
+        gathered.provenance["local_instability_pa"] = float(path.local_instability_pa)
     out = _build(
         gathered,
         path.stop_reason,

@@ -1,8 +1,10 @@
 """Deformed membrane states as VTK unstructured grids (``.vtu``, meshio) for ParaView.
 
 The P2 displacement is written on quadratic tetrahedra (VTK ``tetra10``: the 4 vertices and
-the 6 edge nodes in VTK order (0,1), (1,2), (0,2), (0,3), (1,3), (2,3)), so ParaView renders the
-exact P2 field. Points are the *reference* coordinates (m); apply "Warp By Vector" with
+the 6 edge nodes in VTK order (0,1), (1,2), (0,2), (0,3), (1,3), (2,3)), the Q2 displacement of a
+hexahedral mesh (:mod:`fem.mesh_hex`) on triquadratic hexahedra (VTK ``hexahedron27``: 8
+vertices, 12 edge, 6 face and 1 body node, ordered by their place in each box), so ParaView
+renders the exact field. Points are the *reference* coordinates (m); apply "Warp By Vector" with
 ``displacement [m]`` to see the deformed shape (or pass ``deformed=True`` to write the deformed
 coordinates directly). With ``mirror=True`` the quarter model is reflected about x = 0 and
 y = 0 into the full membrane (u_x, u_y change sign with the reflection).
@@ -59,17 +61,73 @@ def _tetra10_cells(system: MembraneSystem) -> np.ndarray:
     return cells
 
 
+#: Places of the 27 nodes of VTK's triquadratic hexahedron in its box (0, ½, 1 along x, y, z).
+_VTK_HEX27 = (
+    np.array(
+        [
+            [0, 0, 0],
+            [2, 0, 0],
+            [2, 2, 0],
+            [0, 2, 0],
+            [0, 0, 2],
+            [2, 0, 2],
+            [2, 2, 2],
+            [0, 2, 2],
+            [1, 0, 0],
+            [2, 1, 0],
+            [1, 2, 0],
+            [0, 1, 0],
+            [1, 0, 2],
+            [2, 1, 2],
+            [1, 2, 2],
+            [0, 1, 2],
+            [0, 0, 1],
+            [2, 0, 1],
+            [2, 2, 1],
+            [0, 2, 1],
+            [0, 1, 1],
+            [2, 1, 1],
+            [1, 0, 1],
+            [1, 2, 1],
+            [1, 1, 0],
+            [1, 1, 2],
+            [1, 1, 1],
+        ],
+        dtype=float,
+    )
+    / 2.0
+)
+
+
+def _hexahedron27_cells(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """The nodes ``cells (n, 27)`` of axis-aligned boxes (``points (N, 3)``) in VTK hexahedron27
+    order (:data:`_VTK_HEX27`): each node is put where it sits in its box, so the order is
+    positive also for a mirrored copy."""
+    X = points[cells]  # (n, 27, 3)
+    lo, hi = X.min(axis=1), X.max(axis=1)
+    target = lo[:, None, :] + _VTK_HEX27[None, :, :] * (hi - lo)[:, None, :]  # (n, 27, 3)
+    dist = np.linalg.norm(target[:, :, None, :] - X[:, None, :, :], axis=-1)  # (n, 27 VTK, 27 skfem)
+    return np.take_along_axis(cells, np.argmin(dist, axis=2), axis=1)
+
+
+def _node_pressure(system: MembraneSystem, p: np.ndarray) -> np.ndarray:
+    """The linear pressure (vertex values ``p``) at every displacement node: a higher-order
+    node's value is the mean of the vertices of its edge, face or cell (exact for P1 on a
+    tetrahedron and for Q1 on a box); the node numbering is vertices, edges, faces, cells."""
+    m = system.mesh
+    parts = [p, p[m.edges].mean(axis=0)]
+    if system.n_nodes > m.nvertices + m.edges.shape[1]:  # Q2: face and body nodes
+        parts += [p[m.facets].mean(axis=0), p[m.t].mean(axis=0)]
+    return np.concatenate(parts)[: system.n_nodes]
+
+
 def state_fields(system: MembraneSystem, state: np.ndarray) -> tuple[dict, dict]:
     """Point and cell fields of one state (see module docstring), on the meshed part."""
     u = system.displacement(state).T  # (n_nodes, 3)
     point = {"displacement [m]": u}
     p = system.pressure_field(state)
     if p is not None:
-        nv = system.mesh.nvertices
-        pn = np.empty(system.n_nodes)
-        pn[:nv] = p
-        pn[nv:] = p[system.mesh.edges].mean(axis=0)  # P2 node numbering: vertices, then edges
-        point["hydrostatic stress p [Pa]"] = pn
+        point["hydrostatic stress p [Pa]"] = _node_pressure(system, p)
     extra = getattr(system, "extra_point_fields", None)
     if callable(extra):  # e.g. the contact pressure of fem.contact.ContactSystem
         point.update(extra(state))
@@ -152,19 +210,25 @@ def write_state_vtu(
     state = np.asarray(state, dtype=float)
     if state.shape != (system.n_dofs,):
         raise ValueError(f"`state` has shape {state.shape}, expected ({system.n_dofs},)")
-    cells = _tetra10_cells(system)
+    hexahedral = system.basis.Nbfun == 27
+    if system.u_order != 2:
+        raise ValueError("VTU export needs the quadratic displacement (u_order = 2)")
+    cells = system.basis.element_dofs.T.copy() if hexahedral else _tetra10_cells(system)
     points = system.node_locations().T.copy()
     point, cell = state_fields(system, state)
     if mirror:
         points, cells, point, cell = _mirror(points, cells, point, cell)
-    a, b, c, d = (points[cells[:, i]] for i in range(4))
-    negative = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) < 0
-    cells[negative] = cells[negative][:, _FLIP]  # VTK expects positively oriented cells
+    if hexahedral:
+        cells = _hexahedron27_cells(points, cells)
+    else:
+        a, b, c, d = (points[cells[:, i]] for i in range(4))
+        negative = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) < 0
+        cells[negative] = cells[negative][:, _FLIP]  # VTK expects positively oriented cells
     if deformed:
         points = points + point["displacement [m]"]
     mesh = meshio.Mesh(
         points,
-        [("tetra10", cells)],
+        [("hexahedron27" if hexahedral else "tetra10", cells)],
         point_data=point,
         cell_data={k: [v] for k, v in cell.items()},
         field_data={k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in (field_data or {}).items()},

@@ -47,12 +47,23 @@ for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
 del _i, _j, _k
 
 
-def as_skfem_mesh(mesh) -> skfem.MeshTet:
-    """Accept a :class:`fem.mesh.MembraneMesh` (attribute ``.mesh``) or a bare ``skfem.MeshTet``."""
+def as_skfem_mesh(mesh) -> skfem.MeshTet | skfem.MeshHex:
+    """Accept a :class:`fem.mesh.MembraneMesh` (attribute ``.mesh``) or a bare ``skfem.MeshTet``
+    or ``skfem.MeshHex``."""
     m = getattr(mesh, "mesh", mesh)
-    if not isinstance(m, skfem.MeshTet):
-        raise TypeError(f"`mesh` must be a skfem.MeshTet or have one as `.mesh`, got {type(mesh).__name__}")
+    if not isinstance(m, (skfem.MeshTet, skfem.MeshHex)):
+        raise TypeError(
+            f"`mesh` must be a skfem.MeshTet or skfem.MeshHex or have one as `.mesh`, got {type(mesh).__name__}"
+        )
     return m
+
+
+def elements_of(m) -> tuple[skfem.Element, skfem.Element, skfem.Element]:
+    """(quadratic, linear displacement, linear pressure) elements of the mesh's cell type:
+    P2 / P1 / P1 on tetrahedra, Q2 / Q1 / Q1 on hexahedra (both Taylor–Hood pairs)."""
+    if isinstance(m, skfem.MeshHex):
+        return skfem.ElementHex2(), skfem.ElementHex1(), skfem.ElementHex1()
+    return skfem.ElementTetP2(), skfem.ElementTetP1(), skfem.ElementTetP1()
 
 
 class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
@@ -150,9 +161,10 @@ class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
         self.u_order = u_order
         self.mixed = formulation == "mixed"
         self.intorder = 4 if intorder is None else int(intorder)
-        elem = skfem.ElementTetP2() if u_order == 2 else skfem.ElementTetP1()
+        quadratic, linear, pressure_element = elements_of(m)
+        elem = quadratic if u_order == 2 else linear
         self.basis = skfem.CellBasis(m, elem, intorder=self.intorder)
-        self.pressure_basis = skfem.CellBasis(m, skfem.ElementTetP1(), intorder=self.intorder) if self.mixed else None
+        self.pressure_basis = skfem.CellBasis(m, pressure_element, intorder=self.intorder) if self.mixed else None
         self.facet_basis = skfem.FacetBasis(m, elem, facets=boundaries[pressure_face], intorder=facet_intorder)
 
         nb = self.basis.Nbfun
@@ -175,7 +187,7 @@ class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
         self._udofs = (3 * sdofs[:, :, None] + np.arange(3)).reshape(sdofs.shape[0], 3 * nb)
         if self.mixed:
             pb = self.pressure_basis
-            self._Np = np.stack([np.asarray(pb.basis[b][0]) for b in range(4)], axis=-1)  # (e, q, 4)
+            self._Np = np.stack([np.asarray(pb.basis[b][0]) for b in range(pb.Nbfun)], axis=-1)  # (e, q, np)
             self._pdofs = pb.element_dofs.T + self.n_u
             edofs = np.hstack([self._udofs, self._pdofs])
         else:
@@ -311,7 +323,8 @@ class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
         hJ = np.matmul(dN, (cof * dx).transpose(2, 3, 1, 0)).reshape(ne, nq, 3 * nb)
         Kup = np.matmul(np.swapaxes(hJ, 1, 2), self._Np)
         Kpp = -np.matmul(np.swapaxes(self._Np * (dx / mat.kappa_pa)[:, :, None], 1, 2), self._Np)
-        Ke = np.empty((ne, 3 * nb + 4, 3 * nb + 4))
+        npb = self._Np.shape[2]
+        Ke = np.empty((ne, 3 * nb + npb, 3 * nb + npb))
         Ke[:, : 3 * nb, : 3 * nb] = Kuu
         Ke[:, : 3 * nb, 3 * nb :] = Kup
         Ke[:, 3 * nb :, : 3 * nb] = np.swapaxes(Kup, 1, 2)
@@ -394,7 +407,7 @@ class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
         det F ≤ 0 somewhere gives a non-finite residual (as the numpy kernels do)."""
         pat = self._pattern
         if self._scatter is None:
-            self._scatter = compiled_kernel.scatter_map(self._edofs_free, pat.positions)
+            self._scatter = compiled_kernel.scatter_map(self._edofs_free, pat.positions, self.basis.Nbfun)
         efree, positions = self._scatter
         elements = compiled_kernel.ElementArrays(
             self._udofs,

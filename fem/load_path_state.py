@@ -82,6 +82,9 @@ class LoadPath:
     limit_pressure_pa: float | None = None
     cutbacks: int = 0
     stiffness_ratio: list[float] = field(default_factory=list)
+    #: first converged pressure (Pa) whose tangent has negative eigenvalues beyond the pressure
+    #: block while the global stiffness is not lost (a local instability; :meth:`_PathStepper.limit_point`)
+    local_instability_pa: float | None = None
     rejected: int = 0  # converged adaptive steps redone smaller for the dense-output accuracy
     wasted_factorizations: int = 0  # factorisations of failed or rejected attempts
     krylov_corrections: int = 0  # Newton corrections solved by GMRES with the factor held, all attempts
@@ -355,9 +358,27 @@ class _PathStepper:
         return i
 
     def limit_point(self, step: ConvergedStep) -> bool:
-        """After a converged step: stop at a limit point (extra negative eigenvalue of the
-        tangent, or current stiffness ratio S < limit_stiffness_ratio / 10)?"""
+        """After a converged step: stop at a limit point (an extra negative eigenvalue of the
+        tangent while the current stiffness ratio S is below ``limit_stiffness_ratio``, or
+        S < limit_stiffness_ratio / 10)? An extra negative eigenvalue while S is higher is a
+        *local* instability (a mode at a clamped or bonded edge, where the ideal corner compresses
+        the layer without bound; ``docs/fem.md``, "fem.mesh"): the first such pressure is kept
+        in :attr:`LoadPath.local_instability_pa`, logged, and the path goes on, since Newton
+        still converges on the path of the global response."""
         path = self.path
+        ratio = path.stiffness_ratio[-1] if path.stiffness_ratio else 1.0
+        if step.inertia is not None and step.inertia[1] > self.n_constraint_modes and ratio >= self.limit_ratio:
+            if path.local_instability_pa is None:
+                path.local_instability_pa = step.dp_pa
+                logger.warning(
+                    "local instability at ΔP = %g Pa: the tangent has %d negative eigenvalue(s) beyond the "
+                    "pressure block while the global stiffness is %.3g of its maximum; the path goes on%s",
+                    step.dp_pa,
+                    step.inertia[1] - self.n_constraint_modes,
+                    ratio,
+                    _where_most_compressed(self.system, step.x),
+                )
+            return False
         if step.inertia is not None and step.inertia[1] > self.n_constraint_modes:
             path.stop_reason, path.limit_pressure_pa = "limit point", step.dp_pa
             logger.info(
@@ -367,7 +388,6 @@ class _PathStepper:
                 self.n_constraint_modes,
             )
             return True
-        ratio = path.stiffness_ratio[-1] if path.stiffness_ratio else 1.0
         if ratio < self.limit_ratio / 10:
             path.stop_reason, path.limit_pressure_pa = "limit point", step.dp_pa
             logger.info("limit point: current stiffness %.3g of its maximum at ΔP = %g Pa", ratio, step.dp_pa)

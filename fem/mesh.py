@@ -28,7 +28,7 @@ from typing import Callable
 
 import numpy as np
 
-from fem import mesh_worker, support
+from fem import mesh_hex, mesh_worker, support
 from fem.mesh_file import _read_cached, mesh_statistics
 from pneumact_common.atomic import remove_stale_temporaries, temporary_prefix
 from pneumact_common.checks import check_positive as _check_positive
@@ -46,6 +46,10 @@ BOUNDARY_NAMES, VOLUME_NAME = mesh_worker.BOUNDARY_NAMES, mesh_worker.VOLUME_NAM
 #: ``progress(fraction, message)``: fraction in [0, 1].
 ProgressCallback = Callable[[float, str], None]
 
+
+#: Cell types of the mesh (:class:`MeshSettings`): gmsh's tetrahedra or the structured hexahedra
+#: of :mod:`fem.mesh_hex`.
+ELEMENTS = ("tet", "hex")
 
 #: Allowed supports of the membrane layer (see :mod:`fem.support`).
 SUPPORTS = ("clamped", "bonded")
@@ -190,6 +194,10 @@ class MeshSettings:
     order
         Geometric order of the gmsh elements kept in the cache file (1 or 2). The returned
         :class:`skfem.MeshTet` is always the linear vertex mesh.
+    element
+        ``"tet"`` (default): gmsh's tetrahedra on the node lines (P2/P1 elements).
+        ``"hex"``: one hexahedron per box of the same lattice (Q2/Q1 elements;
+        :mod:`fem.mesh_hex`), the same unknowns, made without gmsh and not cached.
 
     Raises
     ------
@@ -205,8 +213,11 @@ class MeshSettings:
     clamp_grading: float = 1.5
     face_grading: float = 1.0
     order: int = 2
+    element: str = "tet"
 
     def __post_init__(self) -> None:
+        if self.element not in ELEMENTS:
+            raise ValueError(f"`element` = {self.element!r} is outside the allowed values {', '.join(ELEMENTS)}")
         if isinstance(self.level, bool) or not isinstance(self.level, (int, np.integer)):
             raise ValueError(f"`level` = {self.level!r} must be an integer, 0 ≤ level ≤ 8")
         if not 0 <= int(self.level) <= 8:
@@ -367,9 +378,14 @@ def cache_key(geometry: MembraneGeometry, settings: MeshSettings) -> str:
             liquid_direction=geometry.liquid_direction,
             support_mesher=SUPPORT_MESHER_VERSION,
         )
+    fields = asdict(settings)
+    if fields["element"] == "tet":  # the tetrahedral meshes keep their keys (and their caches)
+        del fields["element"]
+    else:
+        del fields["order"]  # no gmsh elements are kept
     payload = {
         "geometry": geo,
-        "settings": {k: repr(v) for k, v in asdict(settings).items()},
+        "settings": {k: repr(v) for k, v in fields.items()},
         "mesher": MESHER_VERSION,
     }
     text = json.dumps(payload, sort_keys=True)
@@ -488,6 +504,14 @@ def build_mesh(
     report: ProgressCallback = progress if progress is not None else (lambda f, msg: None)
     key = cache_key(geometry, settings)
     layout = mesh_layout(geometry, settings)
+    if settings.element == "hex":
+        if cache_dir is not None:  # the cache of the results built on this mesh
+            Path(cache_dir).mkdir(parents=True, exist_ok=True)
+        report(0.0, f"building hexahedral mesh level {settings.level} (divisions {layout['divisions']})")
+        mesh = mesh_hex.hex_mesh(geometry, layout)
+        stats = {**mesh_hex.hex_mesh_statistics(mesh), "divisions": layout["divisions"], "cache_hit": False}
+        report(1.0, "mesh ready")
+        return MembraneMesh(mesh, None, stats, key, geometry, settings)
 
     target: Path | None = None
     if cache_dir is not None:

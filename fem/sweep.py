@@ -26,6 +26,7 @@ import scipy
 import skfem
 
 from fem.curve import MembraneCurve, pressure_targets
+from fem.face_triangles import pressure_face_triangles
 from fem.forms import MembraneSystem, as_skfem_mesh, check_load
 from fem.linsolve import available_solvers
 from fem.load_path import (
@@ -165,42 +166,7 @@ class MembraneMeasures:
             raise ValueError(f"the mesh has no node at {point} (nearest {d[i]:.3g} m away)")
         return i
 
-    @staticmethod
-    def _face_triangles(system: MembraneSystem) -> np.ndarray:
-        """Linear sub-triangles (3, ntri) of the P2 pressure-face triangles (node indices),
-        oriented counter-clockwise seen from +z in the reference configuration."""
-        m = system.mesh
-        facets = system.facet_basis.find
-        v = m.facets[:, facets]  # (3, nf)
-        e = m.f2e[:, facets]  # (3, nf) edge indices
-        ev = np.sort(m.edges[:, e], axis=0)  # (2, 3, nf)
-        nv = m.nvertices
-
-        def mid(a, b):
-            pair = np.sort(np.stack([v[a], v[b]]), axis=0)  # (2, nf)
-            hit = np.all(ev == pair[:, None, :], axis=0)  # (3, nf)
-            assert np.all(hit.sum(axis=0) == 1)
-            return nv + e[np.argmax(hit, axis=0), np.arange(v.shape[1])]
-
-        if system.u_order == 2:
-            m01, m12, m02 = mid(0, 1), mid(1, 2), mid(0, 2)
-            tris = np.concatenate(
-                [
-                    np.stack([v[0], m01, m02]),
-                    np.stack([m01, v[1], m12]),
-                    np.stack([m02, m12, v[2]]),
-                    np.stack([m01, m12, m02]),
-                ],
-                axis=1,
-            )
-        else:
-            tris = v
-        X = system.node_locations()
-        a, b, c = X[:, tris[0]], X[:, tris[1]], X[:, tris[2]]
-        area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
-        neg = area < 0
-        tris[1:, neg] = tris[2:0:-1, neg]  # orient all: counter-clockwise seen from +z
-        return tris
+    _face_triangles = staticmethod(pressure_face_triangles)
 
     def delta_max_m(self, x: np.ndarray) -> float:
         """Centre deflection u_z(0, 0, 0) of the chamber face, m."""
@@ -289,6 +255,8 @@ def _build_curve(points, path: LoadPath, provenance: dict) -> MembraneCurve:
         "seconds",
         "interpolated",
     )
+    if path.local_instability_pa is not None:
+        provenance = {**provenance, "local_instability_pa": float(path.local_instability_pa)}
     return MembraneCurve(
         dp_pa=[p.dp_pa for p in points],
         delta_max_m=[p.delta_max_m for p in points],

@@ -119,12 +119,15 @@ def convergence_stage(
 
     result = study_from_values(
         levels,
-        [stats[v]["n_tets"] for v in levels],
+        [stats[v].get("n_tets", stats[v].get("n_hex")) for v in levels],
         [stats[v]["h_rep_m"] for v in levels],
         dp_common,
         [at(curves[v], "delta_max_m") for v in levels],
         [at(curves[v], "swept_volume_m3") for v in levels],
-        n_dofs=[int(curves[v].provenance.get("n_dofs", stats[v].get("n_dofs_p2", 0))) for v in levels],
+        n_dofs=[
+            int(curves[v].provenance.get("n_dofs", stats[v].get("n_dofs_p2", stats[v].get("n_dofs_q2", 0))))
+            for v in levels
+        ],
         curves=curves,
         seconds=seconds,
     )
@@ -136,7 +139,9 @@ def convergence_stage(
         save_gci(options.cache_dir, gci_key(design), result, cheapest_level=best, reason=reason, closing=closing)
     paths = {}
     if out_dir is not None:
-        paths["convergence_csv"] = write_convergence_csv(out_dir / "convergence.csv", result)
+        paths["convergence_csv"] = write_convergence_csv(
+            out_dir / "convergence.csv", result, cells="n_hex" if design.fem.element == "hex" else "n_tets"
+        )
         if options.figures:
             at_dp = dp_pa if np.any(np.abs(dp_common - dp_pa) < 1e-6) else float(dp_common[-1])
             paths["convergence_png"] = plot_convergence(result, out_dir / "convergence.png", dp_pa=at_dp)

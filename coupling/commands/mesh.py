@@ -19,8 +19,12 @@ def mesh_cmd(design_file, preset_name, out_dir, level, quiet, cache_dir, refresh
     settings = mm.settings
     if not quiet:
         s = mm.stats
+        if "n_tets" in s:
+            cells = f"{s['n_tets']} tets, {s['n_dofs_p2']} P2 DOFs"
+        else:
+            cells = f"{s['n_hex']} hexahedra, {s['n_dofs_q2']} Q2 DOFs"
         click.echo(
-            f"level {settings.level}: {s['n_nodes']} nodes, {s['n_tets']} tets, {s['n_dofs_p2']} P2 DOFs, "
+            f"level {settings.level}: {s['n_nodes']} nodes, {cells}, "
             f"edges {s['min_edge_m'] * 1e6:.3g}–{s['max_edge_m'] * 1e6:.3g} µm"
             + (" (cached)" if s.get("cache_hit") else "")
         )

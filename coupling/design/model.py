@@ -93,7 +93,7 @@ class Design:
         m = self.membrane
         n = estimate_dofs(
             MembraneGeometry(m.length_m, m.width_m, m.thickness_m),
-            MeshSettings(level=self.fem.level, ratio=self.fem.ratio),
+            MeshSettings(level=self.fem.level, ratio=self.fem.ratio, element=self.fem.element),
         )
         if n > self.fem.max_dofs:
             raise DesignError(

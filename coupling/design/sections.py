@@ -53,6 +53,10 @@ def _wetted(design) -> bool:
     return design.liquid.kind != "none"
 
 
+def _hexahedral(design) -> bool:
+    return design.fem.element != "tet"
+
+
 def _channel(design) -> bool:
     return design.liquid.kind == "channel"
 
@@ -247,6 +251,16 @@ class FemSpec:
         "by r^ℓ, the unknowns by about r^(3ℓ) (1.5: level 2 has 11× the unknowns of level 0; 1.2: 3×); "
         "a convergence study (pneumact converge) compares levels of one ratio",
         fem_input=True,
+    )
+    element: str = key(
+        "tet",
+        "element",
+        None,
+        choice("tet", "hex"),
+        '"tet" or "hex"',
+        "cells of the mesh on the same node lines: tet (gmsh's tetrahedra, P2/P1 Taylor–Hood) or hex (one "
+        "hexahedron per box, Q2/Q1 Taylor–Hood: the same unknowns; docs/fem.md, fem.mesh_hex)",
+        fem_input=_hexahedral,
     )
     study_levels: tuple[int, ...] = key(
         (),

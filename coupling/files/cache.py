@@ -141,7 +141,7 @@ def parse_curve(path: Path) -> MembraneCurve:
                 f"cache entry {path} has format {meta.get('format') if isinstance(meta, dict) else '?'}, "
                 f"expected {FORMAT_VERSION}"
             )
-        return MembraneCurve(
+        curve = MembraneCurve(
             dp_pa=z["dp_pa"],
             delta_max_m=z["delta_max_m"],
             swept_volume_m3=z["swept_volume_m3"],
@@ -151,6 +151,33 @@ def parse_curve(path: Path) -> MembraneCurve:
             limit_pressure_pa=meta["limit_pressure_pa"],
             stop_reason=str(meta["stop_reason"]),
         )
+    if _stopped_stiff(curve):
+        raise CacheError(
+            f"cache entry {path} ends at a 'limit point' where the membrane is still stiff (a local "
+            "instability, which no longer ends a sweep)"
+        )
+    return curve
+
+
+#: Secant stiffness dΔp/dV of a curve's last interval, relative to its largest, above which a
+#: "limit point" end is no global limit (:func:`_stopped_stiff`); the load path stops at one only
+#: below 0.3 of the step secants (fem.load_path_state._PathStepper.limit_point).
+STIFF_END_RATIO = 0.6
+
+
+def _stopped_stiff(curve: MembraneCurve) -> bool:
+    """Whether ``curve`` ends at a "limit point" while its last secant stiffness is at least
+    :data:`STIFF_END_RATIO` of its largest: a curve stopped at a local instability by the rule
+    before :attr:`fem.load_path_state.LoadPath.local_instability_pa` (such a curve is recomputed)."""
+    if curve.stop_reason != "limit point" or curve.dp_pa.size < 3:
+        return False
+    dv = np.diff(curve.swept_volume_m3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.where(dv > 0, np.diff(curve.dp_pa) / dv, np.inf)
+    finite = k[np.isfinite(k)]
+    if not finite.size or not np.isfinite(k[-1]):
+        return True  # the volume no longer grows at all: pressed on a ceiling, no limit
+    return bool(k[-1] >= STIFF_END_RATIO * finite.max())
 
 
 def load_curve(path: str | Path) -> MembraneCurve:
@@ -174,8 +201,24 @@ def load_curve(path: str | Path) -> MembraneCurve:
 DISPLACEMENT = "displacement [m]"
 
 
+#: Cell blocks of a state VTU (:mod:`fem.export`): quadratic tetrahedra, or the triquadratic
+#: hexahedra of a hexahedral mesh.
+STATE_CELLS = ("tetra10", "hexahedron27")
+#: The six tetrahedra (Kuhn's split along the diagonal 0–6) of a hexahedron in VTK vertex order.
+_HEX_TETS = np.array([[0, 1, 2, 6], [0, 2, 3, 6], [0, 3, 7, 6], [0, 7, 4, 6], [0, 4, 5, 6], [0, 5, 1, 6]])
+
+
+def linear_tets(mesh) -> np.ndarray:
+    """Linear tetrahedra ``(n, 4)`` of a state VTU read by :func:`parse_state_vtu` (for its
+    pictures): the vertices of its tetra10 cells, or six per hexahedron27 cell."""
+    if "tetra10" in mesh.cells_dict:
+        return mesh.cells_dict["tetra10"][:, :4]
+    hexes = mesh.cells_dict["hexahedron27"][:, :8]
+    return hexes[:, _HEX_TETS].reshape(-1, 4)
+
+
 def parse_state_vtu(path: Path):
-    """Read a state VTU completely and check it: second-order tetrahedra indexing existing
+    """Read a state VTU completely and check it: second-order tetrahedra (or hexahedra) indexing existing
     points, finite coordinates and a finite displacement per point. Returns the meshio mesh.
 
     ``meshio.vtu.read`` is called directly: ``meshio.read`` ends the process on some bad files.
@@ -183,9 +226,9 @@ def parse_state_vtu(path: Path):
     import meshio  # heavy
 
     m = meshio.vtu.read(str(path))
-    cells = m.cells_dict.get("tetra10")
+    cells = next((m.cells_dict[k] for k in STATE_CELLS if k in m.cells_dict), None)
     if cells is None or not len(cells):
-        raise CacheError(f"cache entry {path} (FEM state) has no tetra10 cells")
+        raise CacheError(f"cache entry {path} (FEM state) has no {' or '.join(STATE_CELLS)} cells")
     n = len(m.points)
     u = m.point_data.get(DISPLACEMENT)
     if u is None or np.shape(u) != (n, 3):

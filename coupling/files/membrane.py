@@ -38,11 +38,12 @@ CONVERGENCE_CSV = "convergence.csv"
 MEMBRANE_VTU = "membrane.vtu"
 
 
-def write_convergence_csv(path, result, *, comment: str | None = None) -> Path:
+def write_convergence_csv(path, result, *, comment: str | None = None, cells: str = "n_tets") -> Path:
     """Write a :class:`fem.convergence.ConvergenceResult` as a long table, one row per
     (level, pressure).
 
-    Columns: ``level [-]``, ``n_tets [-]``, ``n_dofs [-]``, ``h_rep [µm]``, ``dP [kPa]``,
+    Columns: ``level [-]``, ``n_tets [-]`` (``cells``: ``n_hex`` for a hexahedral mesh, the
+    result's cell counts either way), ``n_dofs [-]``, ``h_rep [µm]``, ``dP [kPa]``,
     ``delta_max [µm]``, ``V [nL]``; then the error band of the level
     (:func:`fem.convergence.level_gci`: the medium-grid GCI of the triple centred on the
     level, or for the finest level the fine-grid GCI of the triple ending at it), with that triple's Richardson limit,
@@ -102,7 +103,7 @@ def write_convergence_csv(path, result, *, comment: str | None = None) -> Path:
         cols["band"] += [source] * n_p
     units = {
         "level": "-",
-        "n_tets": "-",
+        cells: "-",
         "n_dofs": "-",
         "h_rep": "µm",
         "dP": "kPa",
@@ -123,7 +124,9 @@ def write_convergence_csv(path, result, *, comment: str | None = None) -> Path:
             "pneumact mesh-convergence study; Richardson extrapolation, observed order and GCI "
             "(Fs = 1.25; Roache 1998, Celik et al. 2008) of the triple named in `band`"
         )
-    return write_csv(path, {k: (units[k], v) for k, v in cols.items()}, comment=comment)
+    cols[cells] = cols.pop("n_tets")
+    order = ["level", cells] + [k for k in cols if k not in ("level", cells)]
+    return write_csv(path, {k: (units[k], cols[k]) for k in order}, comment=comment)
 
 
 def _write_vtu(path: Path, final_state) -> Path:

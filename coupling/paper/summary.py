@@ -301,6 +301,13 @@ def write_summary(
             f"The FEM found a limit point at ΔP = {curve.limit_pressure_pa / 1e3:.4g} kPa "
             f"({curve.stop_reason}); supplies above it cannot be held by the membrane."
         )
+    local = curve.provenance.get("local_instability_pa") if curve is not None else None
+    if local is not None:
+        notes.append(
+            f"From ΔP = {float(local) / 1e3:.4g} kPa the FEM tangent has a negative eigenvalue beyond the "
+            "pressure block while the membrane as a whole is still stiff: a local instability at a clamped "
+            "or bonded edge (docs/fem.md, fem.mesh); the curve goes on along the global response."
+        )
     if curve is None:
         notes.append("No FEM curve in this run: the physical column uses the paper's 1.284 µm/kPa fit.")
     elif gci is not None:

@@ -10,6 +10,7 @@ from coupling.build import fem_inputs
 from coupling.design import Design
 from coupling.options import RunOptions
 from fem.mesh import build_mesh
+from fem.mesh_hex import vtk_hexahedra
 
 
 def build_mesh_with_progress(geometry, settings, options: RunOptions = RunOptions()):
@@ -39,7 +40,8 @@ def mesh_stage(design: Design, out_dir: Path, options: RunOptions = RunOptions()
     fd, tmp = tempfile.mkstemp(prefix=".mesh.", suffix=".vtu", dir=out_dir)  # meshio writes by name
     os.close(fd)
     try:
-        meshio.write(tmp, meshio.Mesh(m.p.T, [("tetra", m.t.T)]), file_format="vtu")
+        cells = ("hexahedron", vtk_hexahedra(m)) if mm.settings.element == "hex" else ("tetra", m.t.T)
+        meshio.write(tmp, meshio.Mesh(m.p.T, [cells]), file_format="vtu")
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:

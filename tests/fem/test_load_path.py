@@ -117,3 +117,54 @@ def test_load_path_options_defaults():
     assert o.newton == NewtonOptions(reuse_factorization=True, krylov_maxiter=None)
     assert (o.predictor_order, o.max_cutbacks, o.limit_stiffness_ratio, o.limit_cutbacks) == (2, 6, 0.3, 4)
     assert (o.max_step_pa, o.dense_tol, o.snap_stiffness_ratio) == (None, 1e-4, 0.5)
+
+
+class _ExtraNegative:
+    """A linear solver whose factors report one negative eigenvalue more than the real one from
+    ``from_pa`` on (set by the test as the load path goes): a local instability while the
+    membrane as a whole is stiff."""
+
+    def __init__(self, from_pa: float):
+        from fem.linsolve import make_solver
+
+        self._solver = make_solver("auto")
+        self.name = self._solver.name
+        self.from_pa = from_pa
+        self.dp_pa = 0.0
+
+    def factorize(self, K):
+        self._solver.factorize(K)
+
+    def solve(self, b):
+        return self._solver.solve(b)
+
+    @property
+    def inertia(self):
+        real = self._solver.inertia
+        if real is None or self.dp_pa < self.from_pa:
+            return real
+        return real[0] - 1, real[1] + 1
+
+
+def test_a_local_instability_while_stiff_does_not_end_the_path(system):
+    """An extra negative eigenvalue at S ≈ 1 (far from the limit point) is kept as
+    ``local_instability_pa`` and the path goes on to its end; the states equal those of the
+    path without it."""
+    from fem.linsolve import available_solvers
+
+    if "pardiso" not in available_solvers():
+        pytest.skip("inertia needs PARDISO")
+    solver = _ExtraNegative(from_pa=20e3)
+    targets = np.arange(0.0, 40e3 + 1, 5e3)
+    path = solve_load_path(
+        system,
+        targets,
+        LoadPathOptions(max_step_pa=20e3),
+        solver=solver,
+        on_step=lambda s: setattr(solver, "dp_pa", s.dp_pa),
+    )
+    assert path.stop_reason == "reached dp_max" and path.limit_pressure_pa is None
+    assert path.local_instability_pa is not None and 20e3 <= path.local_instability_pa < 40e3
+    plain = solve_load_path(system, targets, LoadPathOptions(max_step_pa=20e3))
+    assert plain.local_instability_pa is None
+    assert np.linalg.norm(path.steps[-1].x - plain.steps[-1].x) <= 1e-6 * np.linalg.norm(plain.steps[-1].x)

@@ -74,6 +74,9 @@ def test_any_fem_input_changes_the_fem_key(sec, k):
     pair = _changed(BASES, sec, k, fem=True)
     if pair is None and (sec, k.toml) == ("material", "law"):  # a law comes with its own coefficients
         pair = (design_from_mapping(BASES["yeoh"]), design_from_mapping(BASES["mooney_rivlin"]))
+    if pair is None and (sec, k.toml) == ("fem", "element"):  # read only when not the default "tet"
+        pair = (design_from_mapping(BASES["physical"]), design_from_mapping({"fem": {"element": "hex"}}))
+        assert fem_cache_key(pair[1]) != fem_cache_key(pair[0])
     assert pair is not None, f"no design changes {sec}.{k.toml} alone: add a base design to BASES"
     d, e = pair
     assert e.fem_key() != d.fem_key(), (sec, k.toml)

@@ -37,3 +37,17 @@ def test_corrupt_entry_names_the_file_and_the_remedy(tmp_path, content):
     p.write_bytes(content)
     with pytest.raises(CacheError, match=r"curve-x.npz \(FEM curve\) is corrupt .*--refresh-cache"):
         load_curve(p)
+
+
+def test_a_curve_stopped_while_stiff_is_not_reused_and_a_true_limit_point_is(tmp_path):
+    """A "limit point" end with the last secant stiffness dΔp/dV at its largest (the old stop at a
+    local instability) is refused, so the pipeline recomputes it; a softening end is kept."""
+    import dataclasses
+
+    stiff = dataclasses.replace(_curve(), stop_reason="limit point", limit_pressure_pa=4e4)
+    with pytest.raises(CacheError, match="still stiff"):
+        load_curve(save_curve(tmp_path / "stiff.npz", stiff))
+    dp = np.linspace(0, 4e4, 9)
+    volume = 3e-17 * dp / (1.0 - dp / 4.4e4)  # dΔp/dV falls to a tenth at the end
+    soft = dataclasses.replace(_curve(), swept_volume_m3=volume, stop_reason="limit point", limit_pressure_pa=4e4)
+    assert load_curve(save_curve(tmp_path / "soft.npz", soft)).stop_reason == "limit point"
