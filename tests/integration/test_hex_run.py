@@ -20,7 +20,8 @@ def _touch(out):
 def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("hex")
     hexa = root / "tiny_plane_hex.toml"
-    hexa.write_text((DATA / "tiny_plane.toml").read_text(encoding="utf-8").replace("[fem]\n", '[fem]\nelement = "hex"\n'))
+    text = (DATA / "tiny_plane.toml").read_text(encoding="utf-8")
+    hexa.write_text(text.replace("[fem]\n", '[fem]\nelement = "hex"\n'))
     cache = root / "cache"
     out = {}
     for name, design, extra in (("tet", DATA / "tiny_plane.toml", ["--no-figures"]), ("hex", hexa, [])):
