@@ -72,8 +72,9 @@ class MembraneSystem(DofMaps, PressureLoad, StateMeasures):
     Parameters
     ----------
     mesh
-        :class:`fem.mesh.MembraneMesh` or :class:`skfem.MeshTet` (coordinates in m) with the
-        named boundaries of ``boundaries``.
+        :class:`fem.mesh.MembraneMesh`, :class:`skfem.MeshTet` (P2/P1 elements) or
+        :class:`skfem.MeshHex` (Q2/Q1, :mod:`fem.mesh_hex`), coordinates in m, with the named
+        boundaries of ``boundaries``.
     material
         :class:`fem.material.NeoHooke` or any law with its interface (module docstring).
     formulation
