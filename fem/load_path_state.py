@@ -363,13 +363,21 @@ class _PathStepper:
         S < limit_stiffness_ratio / 10)? An extra negative eigenvalue while S is higher is a
         *local* instability (a mode at a clamped or bonded edge, where the ideal corner compresses
         the layer without bound; ``docs/fem.md``, "fem.mesh"): the first such pressure is kept
-        in :attr:`LoadPath.local_instability_pa`, logged, and the path goes on, since Newton
-        still converges on the path of the global response."""
+        in :attr:`LoadPath.local_instability_pa`, logged, and the path goes on (a contact path
+        with full Newton from there: a fresh tangent every iteration), since Newton still
+        converges on the path of the global response."""
         path = self.path
         ratio = path.stiffness_ratio[-1] if path.stiffness_ratio else 1.0
         if step.inertia is not None and step.inertia[1] > self.n_constraint_modes and ratio >= self.limit_ratio:
             if path.local_instability_pa is None:
                 path.local_instability_pa = step.dp_pa
+                if getattr(self.system, "step_limit", None) is not None:
+                    # a contact path: past it, corrections with the factor held (or GMRES on it)
+                    # fold elements next to the mode; full Newton fails fast and converges in a few
+                    # iterations (measured, docs/fem.md, "fem.mesh_hex"; not so on the free membrane)
+                    self.newton_options = dataclasses.replace(
+                        self.newton_options, reuse_factorization=False, krylov_maxiter=0
+                    )
                 logger.warning(
                     "local instability at ΔP = %g Pa: the tangent has %d negative eigenvalue(s) beyond the "
                     "pressure block while the global stiffness is %.3g of its maximum; the path goes on%s",

@@ -168,3 +168,28 @@ def test_a_local_instability_while_stiff_does_not_end_the_path(system):
     plain = solve_load_path(system, targets, LoadPathOptions(max_step_pa=20e3))
     assert plain.local_instability_pa is None
     assert np.linalg.norm(path.steps[-1].x - plain.steps[-1].x) <= 1e-6 * np.linalg.norm(plain.steps[-1].x)
+
+
+def test_a_contact_path_goes_on_with_full_newton_past_a_local_instability():
+    """With a contact system (``step_limit``) the steps after the local instability refactorise
+    at every iteration (full Newton); those before do not."""
+    from fem.contact import ContactSystem, Plane
+    from fem.linsolve import available_solvers
+
+    if "pardiso" not in available_solvers():
+        pytest.skip("inertia needs PARDISO")
+    mesh = quarter_box(4, 3, 2)
+    S = ContactSystem(mesh, MAT, surface=Plane(top_m=40e-6, depth_m=1e-3))  # far: no contact
+    solver = _ExtraNegative(from_pa=15e3)
+    path = solve_load_path(
+        S,
+        np.arange(0.0, 40e3 + 1, 5e3),
+        LoadPathOptions(newton=NewtonOptions(reuse_factorization=True, krylov_maxiter=None)),
+        solver=solver,
+        on_step=lambda s: setattr(solver, "dp_pa", s.dp_pa),
+    )
+    assert path.stop_reason == "reached dp_max" and path.local_instability_pa is not None
+    after = [s for s in path.steps if s.dp_pa > path.local_instability_pa]
+    before = [s for s in path.steps[1:] if s.dp_pa <= path.local_instability_pa]
+    assert after and all(s.factorizations >= s.iterations for s in after)
+    assert any(s.factorizations < s.iterations for s in before)
