@@ -8,8 +8,8 @@ import meshio
 import numpy as np
 import pytest
 import skfem
+from _fem_testmesh import quarter_box
 from scipy.optimize import brentq
-from skfem.helpers import ddot, div, sym_grad
 
 from fem.contact import ContactSettings, ContactSystem, Plane
 from fem.export import write_state_vtu
@@ -19,6 +19,7 @@ from fem.mesh import MembraneGeometry, MeshSettings, build_mesh, cache_key, esti
 from fem.mesh_hex import hex_mesh
 from fem.newton import NewtonOptions, newton_solve
 from fem.sweep import MembraneMeasures
+from tests.fem._oracle import linear_mixed_deflection
 
 E, NU = 0.75e6, 0.499
 L, W, T = 500e-6, 200e-6, 40e-6
@@ -27,54 +28,7 @@ MAT = NeoHooke.from_young_poisson(E, NU)
 
 def _box(nx, ny, nz, *, clamped=True):
     """A uniform quarter box of hexahedra with the mesh contract's boundaries."""
-    lx, ly = L / 2, W / 2
-    m = skfem.MeshHex.init_tensor(np.linspace(0, lx, nx + 1), np.linspace(0, ly, ny + 1), np.linspace(0, T, nz + 1))
-    tol = 1e-9 * lx
-    return m.with_boundaries(
-        {
-            "symmetry_x": lambda x: np.abs(x[0]) < tol,
-            "symmetry_y": lambda x: np.abs(x[1]) < tol,
-            "clamped": (lambda x: (np.abs(x[0] - lx) < tol) | (np.abs(x[1] - ly) < tol))
-            if clamped
-            else (lambda x: np.zeros(x.shape[1], dtype=bool)),
-            "pressure_face": lambda x: np.abs(x[2]) < tol,
-            "top_face": lambda x: np.abs(x[2] - T) < tol,
-        }
-    )
-
-
-def _linear_mixed_q2q1_deflection(mesh, dp_pa):
-    """Centre deflection of *linear* elasticity with Q2/Q1 u–p elements assembled by scikit-fem's
-    generic forms (the independent implementation of the test for tetrahedra in test_sweep.py)."""
-    mu, kappa = E / (2 * (1 + NU)), E / (3 * (1 - 2 * NU))
-    vb = skfem.Basis(mesh, skfem.ElementVector(skfem.ElementHex2()), intorder=4)
-    pb = skfem.Basis(mesh, skfem.ElementHex1(), intorder=4)
-    fb = skfem.FacetBasis(mesh, skfem.ElementVector(skfem.ElementHex2()), facets=mesh.boundaries["pressure_face"])
-
-    @skfem.BilinearForm
-    def a(u, v, w):
-        return 2 * mu * (ddot(sym_grad(u), sym_grad(v)) - div(u) * div(v) / 3)
-
-    @skfem.BilinearForm
-    def b(u, q, w):
-        return div(u) * q
-
-    @skfem.BilinearForm
-    def c(p, q, w):
-        return -p * q / kappa
-
-    @skfem.LinearForm
-    def f(v, w):
-        return dp_pa * v[2]
-
-    K = skfem.bmat([[a.assemble(vb), b.assemble(vb, pb).T], [b.assemble(vb, pb), c.assemble(pb)]], "csr")
-    rhs = np.concatenate([f.assemble(fb), np.zeros(pb.N)])
-    fixed = np.concatenate(
-        [vb.get_dofs("symmetry_x").all("u^1"), vb.get_dofs("symmetry_y").all("u^2"), vb.get_dofs("clamped").all()]
-    )
-    x = skfem.solve(*skfem.condense(K, rhs, D=fixed))
-    centre = np.flatnonzero(np.linalg.norm(vb.doflocs[:, ::3], axis=0) < 1e-12)[0]
-    return x[3 * centre + 2]
+    return quarter_box(nx, ny, nz, grade=1.0, cells="hex", clamped=clamped)
 
 
 def _small_load(mesh, dp_pa, **kw):
@@ -152,7 +106,7 @@ def test_small_load_matches_linear_mixed_q2q1_elasticity():
     forms): agreement to the O(strain) nonlinearity."""
     mesh = _box(4, 3, 2)
     _, nonlin = _small_load(mesh, 10.0)
-    assert nonlin == pytest.approx(_linear_mixed_q2q1_deflection(mesh, 10.0), rel=2e-4)
+    assert nonlin == pytest.approx(linear_mixed_deflection(mesh, E, NU, 10.0, cells="hex"), rel=2e-4)
 
 
 def test_small_load_compliance_against_thick_plate_theory():
@@ -172,23 +126,9 @@ def test_hexahedra_converge_to_the_tetrahedra_limit():
     discretisations of one continuum problem) to 0.3 %."""
     from fem.convergence import three_grid_estimate
 
-    def tet_box(nx, ny, nz):
-        lx, ly = L / 2, W / 2
-        m = skfem.MeshTet.init_tensor(np.linspace(0, lx, nx + 1), np.linspace(0, ly, ny + 1), np.linspace(0, T, nz + 1))
-        tol = 1e-9 * lx
-        return m.with_boundaries(
-            {
-                "symmetry_x": lambda x: np.abs(x[0]) < tol,
-                "symmetry_y": lambda x: np.abs(x[1]) < tol,
-                "clamped": lambda x: (np.abs(x[0] - lx) < tol) | (np.abs(x[1] - ly) < tol),
-                "pressure_face": lambda x: np.abs(x[2]) < tol,
-                "top_face": lambda x: np.abs(x[2] - T) < tol,
-            }
-        )
-
     counts = [(3, 3, 2), (6, 6, 4), (12, 12, 8)]
     hexa = [_small_load(_box(*n), 100.0)[1] for n in counts]
-    tets = [_small_load(tet_box(*n), 100.0)[1] for n in counts]
+    tets = [_small_load(quarter_box(*n, grade=1.0), 100.0)[1] for n in counts]
     assert hexa[0] < hexa[1] < hexa[2]
     eh = three_grid_estimate(hexa[2], hexa[1], hexa[0], 2.0)
     et = three_grid_estimate(tets[2], tets[1], tets[0], 2.0)

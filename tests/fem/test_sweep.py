@@ -5,52 +5,16 @@ import numpy as np
 import pytest
 import skfem
 from _fem_testmesh import quarter_box
-from skfem.helpers import ddot, div, sym_grad
 
 from fem.forms import MembraneSystem
 from fem.load_path import LoadPathOptions
 from fem.material import NeoHooke
 from fem.newton import NewtonOptions, newton_solve
 from fem.sweep import MembraneMeasures, SweepOptions, pressure_targets, sweep_membrane
+from tests.fem._oracle import linear_mixed_deflection
 
 E, NU = 0.75e6, 0.499
 L, W, T = 500e-6, 200e-6, 40e-6
-
-
-def _linear_mixed_deflection(mesh, young, poisson, dp_pa):
-    """Centre deflection of *linear* elasticity, u–p mixed P2/P1, assembled with scikit-fem's
-    generic forms (sym_grad, div; Brezzi & Fortin 1991): 2μ dev ε(u):ε(v) + p div v = dp v_z on
-    the chamber face, (div u − p/κ) q = 0 — independent of fem.forms' kernels."""
-    mu, kappa = young / (2 * (1 + poisson)), young / (3 * (1 - 2 * poisson))
-    vb = skfem.Basis(mesh, skfem.ElementVector(skfem.ElementTetP2()), intorder=4)
-    pb = skfem.Basis(mesh, skfem.ElementTetP1(), intorder=4)
-    fb = skfem.FacetBasis(mesh, skfem.ElementVector(skfem.ElementTetP2()), facets=mesh.boundaries["pressure_face"])
-
-    @skfem.BilinearForm
-    def a(u, v, w):
-        return 2 * mu * (ddot(sym_grad(u), sym_grad(v)) - div(u) * div(v) / 3)
-
-    @skfem.BilinearForm
-    def b(u, q, w):
-        return div(u) * q
-
-    @skfem.BilinearForm
-    def c(p, q, w):
-        return -p * q / kappa
-
-    @skfem.LinearForm
-    def f(v, w):
-        return dp_pa * v[2]
-
-    A, B, C = a.assemble(vb), b.assemble(vb, pb), c.assemble(pb)
-    K = skfem.bmat([[A, B.T], [B, C]], "csr")
-    rhs = np.concatenate([f.assemble(fb), np.zeros(pb.N)])
-    fixed = np.concatenate(
-        [vb.get_dofs("symmetry_x").all("u^1"), vb.get_dofs("symmetry_y").all("u^2"), vb.get_dofs("clamped").all()]
-    )
-    x = skfem.solve(*skfem.condense(K, rhs, D=fixed))
-    centre = np.flatnonzero(np.linalg.norm(vb.doflocs[:, ::3], axis=0) < 1e-12)[0]
-    return x[3 * centre + 2]
 
 
 def _linear_p2_deflection(mesh, young, poisson, dp_pa):
@@ -83,7 +47,7 @@ def test_small_load_matches_linear_mixed_elasticity(load):
     mesh = quarter_box(5, 3, 2)
     dp = 10.0
     nonlin = _small_load_deflection(mesh, NeoHooke.from_young_poisson(E, NU), dp, load=load)
-    lin = _linear_mixed_deflection(mesh, E, NU, dp)
+    lin = linear_mixed_deflection(mesh, E, NU, dp)
     assert nonlin == pytest.approx(lin, rel=2e-4)
 
 
