@@ -34,6 +34,7 @@ import numpy as np
 
 from fem.forms import MembraneSystem
 from fem.material import cofactor, determinant
+from fem.mesh_hex import nodes_by_place
 
 __all__ = ["write_state_vtu", "write_vtu", "StepWriter", "state_fields", "scale_state_vtu"]
 
@@ -97,17 +98,6 @@ _VTK_HEX27 = (
     )
     / 2.0
 )
-
-
-def _hexahedron27_cells(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
-    """The nodes ``cells (n, 27)`` of axis-aligned boxes (``points (N, 3)``) in VTK hexahedron27
-    order (:data:`_VTK_HEX27`): each node is put where it sits in its box, so the order is
-    positive also for a mirrored copy."""
-    X = points[cells]  # (n, 27, 3)
-    lo, hi = X.min(axis=1), X.max(axis=1)
-    target = lo[:, None, :] + _VTK_HEX27[None, :, :] * (hi - lo)[:, None, :]  # (n, 27, 3)
-    dist = np.linalg.norm(target[:, :, None, :] - X[:, None, :, :], axis=-1)  # (n, 27 VTK, 27 skfem)
-    return np.take_along_axis(cells, np.argmin(dist, axis=2), axis=1)
 
 
 def _node_pressure(system: MembraneSystem, p: np.ndarray) -> np.ndarray:
@@ -219,7 +209,7 @@ def write_state_vtu(
     if mirror:
         points, cells, point, cell = _mirror(points, cells, point, cell)
     if hexahedral:
-        cells = _hexahedron27_cells(points, cells)
+        cells = nodes_by_place(points, cells, _VTK_HEX27)  # positive for the mirrored copies too
     else:
         a, b, c, d = (points[cells[:, i]] for i in range(4))
         negative = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) < 0

@@ -20,7 +20,7 @@ import numpy as np
 
 from fem import support
 
-__all__ = ["hex_mesh", "hex_mesh_statistics", "vtk_hexahedra"]
+__all__ = ["hex_mesh", "hex_mesh_statistics", "nodes_by_place", "vtk_hexahedra"]
 
 
 def hex_mesh(geometry, layout: dict):
@@ -84,12 +84,18 @@ _VTK_HEX8 = np.array(
 )
 
 
+def nodes_by_place(points: np.ndarray, cells: np.ndarray, places: np.ndarray) -> np.ndarray:
+    """The nodes of each axis-aligned box ``cells (n, k)`` (rows of ``points (N, 3)``) put in the
+    order of ``places (m, 3)``, their parametric places in the box (0 … 1 along x, y, z): the
+    node nearest each place. Positive for a mirrored copy too (the places follow the box)."""
+    X = points[cells]  # (n, k, 3)
+    lo, hi = X.min(axis=1), X.max(axis=1)
+    target = lo[:, None, :] + places[None, :, :] * (hi - lo)[:, None, :]  # (n, m, 3)
+    dist = np.linalg.norm(target[:, :, None, :] - X[:, None, :, :], axis=-1)  # (n, m, k)
+    return np.take_along_axis(cells, np.argmin(dist, axis=2), axis=1)
+
+
 def vtk_hexahedra(mesh) -> np.ndarray:
     """The vertices ``(n, 8)`` of each box of ``mesh`` in VTK hexahedron order (positive), put by
     their place in the box (scikit-fem numbers a hexahedron's vertices in an order of its own)."""
-    t = mesh.t.T
-    X = mesh.p.T[t]  # (n, 8, 3)
-    lo, hi = X.min(axis=1), X.max(axis=1)
-    target = lo[:, None, :] + _VTK_HEX8[None, :, :] * (hi - lo)[:, None, :]
-    dist = np.linalg.norm(target[:, :, None, :] - X[:, None, :, :], axis=-1)
-    return np.take_along_axis(t, np.argmin(dist, axis=2), axis=1)
+    return nodes_by_place(mesh.p.T, mesh.t.T, _VTK_HEX8)
